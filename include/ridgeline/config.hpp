@@ -1,0 +1,64 @@
+// ridgeline: build-time options and the one assertion macro.
+//
+// Every option is a 0/1 (or numeric) macro that a user may define before including any
+// ridgeline header, or in a header named by RIDGELINE_USER_CONFIG. Unknown values are errors.
+#ifndef RIDGELINE_CONFIG_HPP
+#define RIDGELINE_CONFIG_HPP
+
+#if defined(RIDGELINE_USER_CONFIG)
+#include RIDGELINE_USER_CONFIG
+#endif
+
+#if __cplusplus < 201703L && !(defined(_MSVC_LANG) && _MSVC_LANG >= 201703L)
+#error "ridgeline needs C++17 or later: compile with -std=c++17 (or newer)."
+#endif
+
+/// RIDGELINE_ENABLE_ASSERT: 1 checks programmer-error preconditions (a view indexed out of range,
+/// unchecked_push_back on a full buffer) and calls the assert handler; 0 compiles them out.
+#ifndef RIDGELINE_ENABLE_ASSERT
+#define RIDGELINE_ENABLE_ASSERT 1
+#endif
+#if RIDGELINE_ENABLE_ASSERT != 0 && RIDGELINE_ENABLE_ASSERT != 1
+#error "RIDGELINE_ENABLE_ASSERT must be 0 or 1."
+#endif
+
+/// RIDGELINE_ENABLE_SIMD: 1 lets hot loops use SSE2 (x86-64) or NEON (AArch64) intrinsics where
+/// the compiler targets them; 0 forces the portable scalar path. Both give identical results.
+#ifndef RIDGELINE_ENABLE_SIMD
+#define RIDGELINE_ENABLE_SIMD 1
+#endif
+#if RIDGELINE_ENABLE_SIMD != 0 && RIDGELINE_ENABLE_SIMD != 1
+#error "RIDGELINE_ENABLE_SIMD must be 0 or 1."
+#endif
+
+namespace ridgeline {
+
+/// Signature of the handler called when a precondition fails (programmer error, not bad input).
+using assert_handler_fn = void (*)(const char* expression, const char* file, int line);
+
+namespace detail {
+inline void default_assert_handler(const char*, const char*, int) { __builtin_trap(); }
+inline assert_handler_fn& assert_handler_ref() noexcept {
+  static assert_handler_fn handler = &default_assert_handler;
+  return handler;
+}
+}  // namespace detail
+
+/// Replaces the precondition-failure handler (default: trap). Returns the previous one.
+inline assert_handler_fn set_assert_handler(assert_handler_fn handler) noexcept {
+  assert_handler_fn previous = detail::assert_handler_ref();
+  detail::assert_handler_ref() = handler ? handler : &detail::default_assert_handler;
+  return previous;
+}
+
+}  // namespace ridgeline
+
+#if RIDGELINE_ENABLE_ASSERT
+#define RIDGELINE_ASSERT(expr)                                                                  \
+  ((expr) ? static_cast<void>(0)                                                               \
+          : ::ridgeline::detail::assert_handler_ref()(#expr, __FILE__, __LINE__))
+#else
+#define RIDGELINE_ASSERT(expr) static_cast<void>(0)
+#endif
+
+#endif  // RIDGELINE_CONFIG_HPP
