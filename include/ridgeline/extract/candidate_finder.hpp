@@ -1,0 +1,164 @@
+// ridgeline: all candidate regions of one line (equation 7) with their centres (equations 8, 9).
+#ifndef RIDGELINE_EXTRACT_CANDIDATE_FINDER_HPP
+#define RIDGELINE_EXTRACT_CANDIDATE_FINDER_HPP
+
+#include <cstdint>
+
+#include "ridgeline/core/fixed_vector.hpp"
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/detail/event_scan.hpp"
+#include "ridgeline/extract/candidate.hpp"
+#include "ridgeline/extract/centroid.hpp"
+#include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/density_weight.hpp"
+
+namespace ridgeline {
+
+/// What the candidate search of one line dropped, counted.
+struct candidate_counts {
+  std::uint32_t regions_too_wide = 0;  ///< regions wider than max_region_width_px (eq. 14, w > 20)
+  std::uint32_t regions_flat = 0;      ///< regions with no weight above their edges
+  std::uint32_t dropped_full = 0;      ///< regions lost because the candidate buffer was full
+
+  constexpr void add(const candidate_counts& o) noexcept {
+    regions_too_wide += o.regions_too_wide;
+    regions_flat += o.regions_flat;
+    dropped_full += o.dropped_full;
+  }
+};
+
+namespace detail {
+
+/// Keeps the buffer in x order; when full, the dimmest candidate makes room for a brighter one
+/// (so that noise cannot push the stripe out) and one drop is counted either way.
+inline void insert_candidate(vector_ref<candidate>& out, const candidate& c,
+                             candidate_counts& counts) noexcept {
+  if (out.full()) {
+    ++counts.dropped_full;
+    std::size_t weakest = 0;
+    for (std::size_t i = 1; i < out.size(); ++i)
+      if (out[i].peak_dn < out[weakest].peak_dn) weakest = i;
+    if (out.size() == 0 || out[weakest].peak_dn >= c.peak_dn) return;
+    for (std::size_t i = weakest; i + 1 < out.size(); ++i) out[i] = out[i + 1];
+    out.pop_back();
+  }
+  out.unchecked_push_back(c);
+  // Regions arrive in x order except after a replacement: restore order by one insertion step.
+  for (std::size_t i = out.size() - 1; i > 0 && out[i].x < out[i - 1].x; --i) {
+    const candidate t = out[i];
+    out[i] = out[i - 1];
+    out[i - 1] = t;
+  }
+}
+
+template <typename Pixel>
+struct region_builder {
+  enum class phase : std::uint8_t { idle, rising, falling };
+
+  const Pixel* line;
+  std::int32_t size_px;
+  std::int32_t max_width_px;
+  std::uint32_t saturation_dn;
+  density_weight<Pixel> weight;
+  vector_ref<candidate>& out;
+  candidate_counts& counts;
+  phase state = phase::idle;
+  std::int32_t b = 0;
+  std::int32_t d = 0;
+
+  void emit() noexcept {
+    state = phase::idle;
+    const std::int32_t width = d - b + 1;
+    if (width > max_width_px) {
+      ++counts.regions_too_wide;
+      return;
+    }
+    candidate c{};
+    if (!region_centroid(line, size_px, b, d, weight, saturation_dn, c.x)) {
+      ++counts.regions_flat;
+      return;
+    }
+    std::uint32_t peak = 0;
+    for (std::int32_t x = b; x <= d; ++x) peak = line[x] > peak ? line[x] : peak;
+    c.first_px = b;
+    c.width_px = static_cast<std::uint16_t>(width);
+    c.peak_dn = static_cast<std::uint16_t>(peak);
+    insert_candidate(out, c, counts);
+  }
+  // I_b - I_a >= K at a = x - 1, b = x.
+  void rising(std::int32_t x) noexcept {
+    if (state == phase::falling) emit();
+    if (state == phase::idle) {
+      b = x;
+      state = phase::rising;
+    } else if (x - b >= max_width_px) {
+      b = x;  // a rise that never fell within the widest region: start again here
+    }
+  }
+  // I_d - I_e >= K at d = x - 1, e = x.
+  void falling(std::int32_t x) noexcept {
+    if (state == phase::rising) {
+      d = x - 1;
+      state = phase::falling;
+    } else if (state == phase::falling) {
+      if (x - 1 - b < max_width_px) {
+        d = x - 1;  // the fall goes on
+      } else {
+        emit();  // a late fall belongs to no rise
+      }
+    }
+  }
+  void finish() noexcept {
+    if (state == phase::falling) emit();
+    state = phase::idle;
+  }
+};
+
+}  // namespace detail
+
+/// Finds the candidate regions of one line and appends their centres to `out` in x order
+/// (`out` is cleared first; its overflow_count() is not used: drops are in `counts`).
+///
+/// The mean filter of width w = cfg.mean_filter_width_px is applied implicitly: the step between
+/// neighbouring w-wide box means is (I[x+h] - I[x-1-h]) / w, so equation 7's test becomes
+/// I[x+h] - I[x-1-h] >= K*w on raw pixels, exact in integers and with no filtered copy of the
+/// line. Region bounds are in the filtered line's coordinates; the centroid reads raw pixels
+/// (a box filter adds nothing to a linear centre of gravity and would blur the peak that
+/// equation 9 emphasises).
+///
+/// `saturation_dn` is the level at which pixels count as clipped (see centroid.hpp).
+/// Preconditions: validate(cfg) == ok, `line` holds `size_px` pixels.
+template <typename Pixel>
+inline void find_candidates(const Pixel* line, std::int32_t size_px, const extractor_config& cfg,
+                            density_weight<Pixel> weight, std::uint32_t saturation_dn,
+                            vector_ref<candidate>& out, candidate_counts& counts) noexcept {
+  out.clear();
+  const std::int32_t w = cfg.mean_filter_width_px;
+  const std::int32_t h = w / 2;
+  const std::int32_t kw = cfg.gradient_threshold_dn * w;
+  // Samples x = h + 1 ... size_px - 1 - h compare box sums that lie wholly inside the line.
+  const std::int32_t count = size_px - w;
+  if (count <= 0) return;
+  if (kw > static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) return;  // no step that large
+
+  detail::region_builder<Pixel> rb{line, size_px, cfg.max_region_width_px, saturation_dn, weight, out, counts};
+  const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
+  const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
+  const std::int32_t x0 = h + 1;
+  auto decode = [&](std::int32_t j_begin, std::int32_t j_end) noexcept {
+    for (std::int32_t j = j_begin; j < j_end; ++j) {
+      const std::int32_t dd = static_cast<std::int32_t>(hi[j]) - static_cast<std::int32_t>(lo[j]);
+      if (dd >= kw) rb.rising(x0 + j);
+      else if (dd <= -kw) rb.falling(x0 + j);
+    }
+  };
+  std::int32_t j = 0;
+  for (; j + detail::event_block_px <= count; j += detail::event_block_px)
+    if (detail::block_has_event(hi + j, lo + j, kw)) decode(j, j + detail::event_block_px);
+  decode(j, count);
+  rb.finish();
+}
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_EXTRACT_CANDIDATE_FINDER_HPP

@@ -1,0 +1,115 @@
+// ridgeline: the extractor's run-time parameters, with the paper's defaults.
+#ifndef RIDGELINE_EXTRACT_CONFIG_HPP
+#define RIDGELINE_EXTRACT_CONFIG_HPP
+
+#include <cstdint>
+
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/extract/axis.hpp"
+
+namespace ridgeline {
+
+/// How one point per line is chosen among the line's candidates.
+enum class spot_policy : std::uint8_t {
+  best = 0,   ///< DWMF-SS score (equations 10-14), then screening and gap repair (default)
+  strongest,  ///< the brightest candidate
+  first,      ///< the candidate with the smallest x
+  last,       ///< the candidate with the largest x
+  all,        ///< every candidate of the line, in x order, unscreened
+};
+
+constexpr const char* to_string(spot_policy p) noexcept {
+  switch (p) {
+    case spot_policy::best: return "best";
+    case spot_policy::strongest: return "strongest";
+    case spot_policy::first: return "first";
+    case spot_policy::last: return "last";
+    case spot_policy::all: return "all";
+  }
+  return "unknown";
+}
+
+/// Largest candidate region the integer centroid handles (its 32-bit sums are proven for this).
+constexpr std::int32_t max_region_width_limit_px = 64;
+/// Largest mean filter width.
+constexpr std::int32_t max_mean_filter_width_px = 15;
+/// Largest continuity neighbourhood (lines each side).
+constexpr std::int32_t max_continuity_radius_lines = 4;
+/// Largest screening and repair windows (they set the streaming latency).
+constexpr std::int32_t max_screen_window_lines = 64;
+
+/// Parameters of the DWMF-SS extractor. Grey levels are in data units (DN) of the frame's bit
+/// depth: a threshold for 12-bit data is 16 times the 8-bit one.
+struct extractor_config {
+  /// Mean (box) filter width across the line before the gradient test, odd, 1 = off.
+  std::int32_t mean_filter_width_px = 3;
+  /// K of equation 7: the smallest grey-level step between neighbouring (filtered) pixels that
+  /// opens (rising) or closes (falling) a candidate region, in DN, >= 1.
+  std::int32_t gradient_threshold_dn = 12;
+  /// Candidate regions wider than this are dropped (the w > 20 rule of equation 14), in px,
+  /// 2..max_region_width_limit_px.
+  std::int32_t max_region_width_px = 20;
+  /// Candidates dimmer than this fraction of the line's brightest candidate are rejected
+  /// (equation 14: 10%), in per-mille.
+  std::int32_t min_relative_intensity_permille = 100;
+  /// Pixels at or above this level are clipped (saturated), in DN; 0 = the full scale of the
+  /// frame's bit depth (2^bits - 1). Regions holding one are centred from their flanks.
+  std::int32_t saturation_level_dn = 0;
+
+  /// zValue of equation 10: the largest offset between a candidate and a neighbouring line's
+  /// candidate that counts as continuous, in 1/256 px.
+  std::int32_t continuity_offset_q8 = 5 * 256;
+  /// Lines on each side searched for continuity (1 = the preceding and the following line).
+  std::int32_t continuity_radius_lines = 1;
+  /// R of equation 13 in px; 0 = the line length (the paper's "total number of columns").
+  std::int32_t history_norm_px = 0;
+  /// Weights of equation 14 in per-mille (the paper's 0.1, 0.8, 0.1). Each 0..1000.
+  std::int32_t alpha_continuity_permille = 100;
+  std::int32_t beta_intensity_permille = 800;
+  std::int32_t gamma_history_permille = 100;
+
+  /// Secondary screening: an offset larger than this from the previous point of a run starts a
+  /// new (suspect) run, in 1/256 px.
+  std::int32_t jump_threshold_q8 = 3 * 256;
+  /// Runs spanning fewer lines than this are discarded (minimum continuity length), >= 1.
+  std::int32_t min_run_length_lines = 5;
+  /// Gaps of at most this many lines inside a run are repaired by equation 15; longer gaps
+  /// stay empty. 0 disables repair.
+  std::int32_t max_gap_lines = 4;
+
+  spot_policy policy = spot_policy::best;
+  stripe_axis axis = stripe_axis::rows;
+};
+
+/// Checks every field against its documented range: status::ok or status::invalid_argument.
+constexpr status validate(const extractor_config& c) noexcept {
+  const bool ok =
+      c.mean_filter_width_px >= 1 && c.mean_filter_width_px <= max_mean_filter_width_px &&
+      (c.mean_filter_width_px % 2) == 1 && c.gradient_threshold_dn >= 1 &&
+      c.gradient_threshold_dn <= 65535 && c.max_region_width_px >= 2 &&
+      c.max_region_width_px <= max_region_width_limit_px &&
+      c.min_relative_intensity_permille >= 0 && c.min_relative_intensity_permille <= 1000 &&
+      c.saturation_level_dn >= 0 && c.saturation_level_dn <= 65535 &&
+      c.continuity_offset_q8 >= 0 && c.continuity_radius_lines >= 0 &&
+      c.continuity_radius_lines <= max_continuity_radius_lines && c.history_norm_px >= 0 &&
+      c.alpha_continuity_permille >= 0 && c.alpha_continuity_permille <= 1000 &&
+      c.beta_intensity_permille >= 0 && c.beta_intensity_permille <= 1000 &&
+      c.gamma_history_permille >= 0 && c.gamma_history_permille <= 1000 &&
+      c.jump_threshold_q8 >= 0 && c.min_run_length_lines >= 1 &&
+      c.min_run_length_lines <= max_screen_window_lines && c.max_gap_lines >= 0 &&
+      c.max_gap_lines <= max_screen_window_lines &&
+      static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::all) &&
+      static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols);
+  return ok ? status::ok : status::invalid_argument;
+}
+
+/// The defaults with grey-level thresholds scaled from 8-bit to `bit_depth` bits.
+constexpr extractor_config default_config_for_bit_depth(int bit_depth) noexcept {
+  extractor_config c{};
+  if (bit_depth > 8) c.gradient_threshold_dn <<= (bit_depth - 8);
+  return c;
+}
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_EXTRACT_CONFIG_HPP

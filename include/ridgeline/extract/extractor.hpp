@@ -1,0 +1,275 @@
+// ridgeline: the DWMF-SS stripe extractor, streaming line by line or over a whole frame.
+//
+// Data flow per line: candidates (equations 7-9) -> choice (equations 10-14 or another spot
+// policy) -> secondary screening and gap repair (equation 15) -> one stripe_point per line.
+// All state lives in the object: no heap, sizes fixed by the template parameters.
+#ifndef RIDGELINE_EXTRACT_EXTRACTOR_HPP
+#define RIDGELINE_EXTRACT_EXTRACTOR_HPP
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ridgeline/core/fixed_vector.hpp"
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/extract/candidate.hpp"
+#include "ridgeline/extract/candidate_finder.hpp"
+#include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/density_weight.hpp"
+#include "ridgeline/extract/dwmf_score.hpp"
+#include "ridgeline/extract/screening.hpp"
+#include "ridgeline/extract/stripe_point.hpp"
+
+namespace ridgeline {
+
+/// Counters of one frame (reset by begin()). Nothing is lost without being counted here.
+struct extraction_stats {
+  std::uint32_t lines = 0;                  ///< lines pushed
+  std::uint32_t candidates = 0;             ///< candidates kept in the per-line buffers
+  std::uint32_t lines_with_overflow = 0;    ///< lines whose candidate buffer was full
+  candidate_counts candidate_drops{};       ///< regions dropped (too wide, flat, buffer full)
+  std::uint32_t chosen_points = 0;          ///< lines where the policy chose a candidate
+  screening_counts screening{};             ///< discarded by screening, filled by repair
+  std::uint32_t measured_points = 0;        ///< emitted points with source measured
+  std::uint32_t empty_lines = 0;            ///< emitted lines with no point
+};
+
+/// The streaming extractor. `MaxCandidates` is the per-line candidate capacity (the stripe, its
+/// reflections, glints); when a line has more, the dimmest are dropped and counted.
+///
+/// Use: configure() once, then per frame begin(), push_line() for every line in order, finish().
+/// Lines are emitted through sink(std::int32_t line, const stripe_point&), exactly once per
+/// line and in order (for spot_policy::all: once per candidate, in x order, or once with an
+/// empty point for a line without candidates), latency_lines() lines after they were pushed;
+/// finish() emits the rest.
+template <typename Pixel, std::size_t MaxCandidates = 8>
+class stripe_extractor {
+  static_assert(is_pixel<Pixel>::value,
+                "stripe_extractor reads 8-bit (std::uint8_t) or 16-bit (std::uint16_t) pixels.");
+  static_assert(MaxCandidates >= 1 && MaxCandidates <= 255,
+                "stripe_extractor needs MaxCandidates between 1 and 255 per line.");
+
+ public:
+  static constexpr std::size_t max_candidates = MaxCandidates;
+
+  stripe_extractor() noexcept { (void)configure(extractor_config{}); }
+
+  /// Sets the parameters. invalid_argument (nothing changed) when validate(cfg) fails.
+  /// Takes effect at the next begin().
+  status configure(const extractor_config& cfg) noexcept {
+    if (validate(cfg) != status::ok) return status::invalid_argument;
+    cfg_ = cfg;
+    return status::ok;
+  }
+  const extractor_config& config() const noexcept { return cfg_; }
+
+  /// Starts a frame of lines of `line_size_px` pixels with `bit_depth` significant bits.
+  /// invalid_argument for line_size_px < 1 or a bit depth the pixel type cannot hold.
+  status begin(std::int32_t line_size_px, int bit_depth) noexcept {
+    if (line_size_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>())
+      return status::invalid_argument;
+    line_size_px_ = line_size_px;
+    weight_ = density_weight<Pixel>(bit_depth);
+    saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
+                                                  : (1u << bit_depth) - 1u;
+    radius_ = cfg_.continuity_radius_lines;
+    screen_.reset(cfg_);
+    stats_ = extraction_stats{};
+    pushed_ = 0;
+    chosen_ = 0;
+    last_choice_line_ = -1;
+    open_ = true;
+    return status::ok;
+  }
+
+  /// Lines between push_line(k) and the emission of line k.
+  constexpr std::int32_t latency_lines() const noexcept {
+    return cfg_.policy == spot_policy::all
+               ? 0
+               : cfg_.continuity_radius_lines + cfg_.min_run_length_lines + cfg_.max_gap_lines;
+  }
+
+  /// Processes the next line. out_of_order before begin() or after finish(); invalid_argument
+  /// when the line's size differs from begin()'s (the line is ignored).
+  template <typename Sink>
+  status push_line(line_view<Pixel> line, Sink&& sink) noexcept {
+    if (!open_) return status::out_of_order;
+    if (line.size_px != line_size_px_ || line.data == nullptr) return status::invalid_argument;
+    const std::int32_t i = pushed_++;
+    ++stats_.lines;
+    vector_ref<candidate> cands(cand_[slot(i)], MaxCandidates);
+    candidate_counts counts{};
+    find_candidates(line.data, line.size_px, cfg_, weight_, saturation_dn_, cands, counts);
+    cand_size_[slot(i)] = static_cast<std::uint8_t>(cands.size());
+    stats_.candidates += static_cast<std::uint32_t>(cands.size());
+    stats_.lines_with_overflow += counts.dropped_full ? 1u : 0u;
+    stats_.candidate_drops.add(counts);
+    if (cfg_.policy == spot_policy::all) {
+      emit_all(i, sink);
+      return status::ok;
+    }
+    if (i - radius_ >= 0) choose(i - radius_, sink);
+    return status::ok;
+  }
+
+  /// Ends the frame and emits every line not yet emitted. out_of_order without begin().
+  template <typename Sink>
+  status finish(Sink&& sink) noexcept {
+    if (!open_) return status::out_of_order;
+    open_ = false;
+    if (cfg_.policy != spot_policy::all) {
+      while (chosen_ < pushed_) choose(chosen_, sink);
+      auto counting = [&](std::int32_t line, const stripe_point& p) noexcept { count_and_emit(line, p, sink); };
+      screen_.finish(counting);
+      stats_.screening = screen_.counts();
+    }
+    return status::ok;
+  }
+
+  const extraction_stats& stats() const noexcept { return stats_; }
+
+ private:
+  // Candidate lists of the last 2r+1 lines.
+  static constexpr std::int32_t cand_ring = 2 * max_continuity_radius_lines + 1;
+  static constexpr std::int32_t slot(std::int32_t line) noexcept { return line % cand_ring; }
+
+  candidate_span span_of(std::int32_t line) const noexcept {
+    return candidate_span{cand_[slot(line)], cand_size_[slot(line)]};
+  }
+
+  template <typename Sink>
+  void count_and_emit(std::int32_t line, const stripe_point& p, Sink& sink) noexcept {
+    if (p.source == point_source::measured) ++stats_.measured_points;
+    if (!p.valid()) ++stats_.empty_lines;
+    sink(line, p);
+  }
+
+  // Chooses the point of line j (all lines up to j + r that exist have been pushed).
+  template <typename Sink>
+  void choose(std::int32_t j, Sink& sink) noexcept {
+    chosen_ = j + 1;
+    candidate_span neighbours[2 * max_continuity_radius_lines];
+    std::size_t n = 0;
+    for (std::int32_t d = 1; d <= radius_; ++d) {
+      if (j - d >= 0) neighbours[n++] = span_of(j - d);
+      if (j + d < pushed_) neighbours[n++] = span_of(j + d);
+    }
+    const bool have_prev = last_choice_line_ >= 0 && j - last_choice_line_ - 1 <= cfg_.max_gap_lines;
+    const candidate_span line = span_of(j);
+    dwmf_scores scores[MaxCandidates];
+    const std::int32_t k = choose_candidate(line, neighbours, n, have_prev ? &last_choice_x_ : nullptr,
+                                            line_size_px_, cfg_, scores);
+    stripe_point p{};
+    if (k >= 0) {
+      const candidate& c = line[static_cast<std::size_t>(k)];
+      p.x = c.x;
+      p.peak = c.peak_dn;
+      p.width_px = c.width_px;
+      p.source = point_source::measured;
+      last_choice_line_ = j;
+      last_choice_x_ = c.x;
+      ++stats_.chosen_points;
+    }
+    auto counting = [&](std::int32_t line_no, const stripe_point& q) noexcept { count_and_emit(line_no, q, sink); };
+    screen_.push(p, counting);
+  }
+
+  template <typename Sink>
+  void emit_all(std::int32_t i, Sink& sink) noexcept {
+    const candidate_span line = span_of(i);
+    if (line.size == 0) {
+      count_and_emit(i, stripe_point{}, sink);
+      return;
+    }
+    for (std::size_t k = 0; k < line.size; ++k) {
+      stripe_point p{line[k].x, line[k].peak_dn, line[k].width_px, point_source::measured};
+      count_and_emit(i, p, sink);
+    }
+  }
+
+  extractor_config cfg_{};
+  density_weight<Pixel> weight_{max_bit_depth<Pixel>()};
+  std::uint32_t saturation_dn_ = (1u << max_bit_depth<Pixel>()) - 1u;
+  candidate cand_[cand_ring][MaxCandidates] = {};
+  std::uint8_t cand_size_[cand_ring] = {};
+  run_screen screen_{};
+  extraction_stats stats_{};
+  std::int32_t line_size_px_ = 0;
+  std::int32_t radius_ = 1;
+  std::int32_t pushed_ = 0;
+  std::int32_t chosen_ = 0;
+  std::int32_t last_choice_line_ = -1;
+  subpixel last_choice_x_{};
+  bool open_ = false;
+};
+
+/// The whole-frame form: one stripe_point per line into out[0 .. lines), where lines are the
+/// image rows (axis rows) or columns (axis cols, gathered into an internal column buffer of
+/// MaxColumnLength pixels). It runs the streaming extractor, so both give identical points.
+template <typename Pixel, std::int32_t MaxColumnLength = 2048, std::size_t MaxCandidates = 8>
+class frame_extractor {
+ public:
+  using line_extractor = stripe_extractor<Pixel, MaxCandidates>;
+
+  /// invalid_argument when validate(cfg) fails.
+  status configure(const extractor_config& cfg) noexcept { return lines_.configure(cfg); }
+  const extractor_config& config() const noexcept { return lines_.config(); }
+
+  /// Extracts one point per line of `img`. Returns
+  /// - invalid_argument: out_count is smaller than the number of lines, the image is empty, or
+  ///   the policy is spot_policy::all (which has several points per line: use extract_all);
+  /// - too_large: axis cols with an image taller than MaxColumnLength;
+  /// - ok otherwise; stats() then describe the frame.
+  status extract(image_view<Pixel> img, stripe_point* out, std::size_t out_count) noexcept {
+    if (lines_.config().policy == spot_policy::all) return status::invalid_argument;
+    auto sink = [out](std::int32_t line, const stripe_point& p) noexcept { out[line] = p; };
+    return run(img, out_count, out != nullptr, sink);
+  }
+
+  /// Every candidate of every line, for spot_policy::all (or to inspect candidates under any
+  /// policy): sink(line, point) once per candidate in line and x order.
+  template <typename Sink>
+  status extract_all(image_view<Pixel> img, Sink&& sink) noexcept {
+    extractor_config c = lines_.config();
+    const extractor_config saved = c;
+    c.policy = spot_policy::all;
+    (void)lines_.configure(c);
+    const status s = run(img, static_cast<std::size_t>(-1), true, sink);
+    (void)lines_.configure(saved);
+    return s;
+  }
+
+  const extraction_stats& stats() const noexcept { return lines_.stats(); }
+  std::int32_t latency_lines() const noexcept { return lines_.latency_lines(); }
+
+ private:
+  template <typename Sink>
+  status run(image_view<Pixel> img, std::size_t out_count, bool have_out, Sink& sink) noexcept {
+    const bool by_rows = lines_.config().axis == stripe_axis::rows;
+    const std::int32_t line_count = by_rows ? img.height_px() : img.width_px();
+    const std::int32_t line_size = by_rows ? img.width_px() : img.height_px();
+    if (img.empty() || !have_out || out_count < static_cast<std::size_t>(line_count))
+      return status::invalid_argument;
+    if (!by_rows && line_size > MaxColumnLength) return status::too_large;
+    const status b = lines_.begin(line_size, img.bit_depth());
+    if (b != status::ok) return b;
+    for (std::int32_t i = 0; i < line_count; ++i) {
+      line_view<Pixel> lv{};
+      if (by_rows) {
+        lv = img.row(i);
+      } else {
+        for (std::int32_t y = 0; y < line_size; ++y) column_[y] = img.row_ptr(y)[i];
+        lv = line_view<Pixel>{column_, line_size};
+      }
+      (void)lines_.push_line(lv, sink);
+    }
+    return lines_.finish(sink);
+  }
+
+  line_extractor lines_{};
+  Pixel column_[MaxColumnLength] = {};
+};
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_EXTRACT_EXTRACTOR_HPP

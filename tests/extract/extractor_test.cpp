@@ -1,0 +1,159 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "ridgeline/extract/extractor.hpp"
+
+using namespace ridgeline;
+
+namespace {
+// A test-local renderer (independent of the simulator): Gaussian stripe per row, noise, clip.
+template <typename Pixel>
+std::vector<Pixel> render(int w, int h, std::vector<double>& truth, double peak, double noise, int bits,
+                          unsigned seed, double bg = 10) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, noise);
+  std::vector<Pixel> img(static_cast<std::size_t>(w * h));
+  truth.assign(static_cast<std::size_t>(h), 0.0);
+  const double full = std::ldexp(1.0, bits) - 1;
+  for (int y = 0; y < h; ++y) {
+    const double x0 = w * 0.5 + 0.2 * w * std::sin(y / 37.0) + 0.31 * std::cos(y / 5.0);
+    truth[static_cast<std::size_t>(y)] = x0;
+    for (int x = 0; x < w; ++x) {
+      const double s = 2.0 * std::sqrt(2.0);
+      double v = bg + peak * 2.0 * std::sqrt(2 * M_PI) * 0.5 * (std::erf((x + 0.5 - x0) / s) - std::erf((x - 0.5 - x0) / s));
+      v = std::fmin(std::fmax(std::round(v + n(rng)), 0.0), full);
+      img[static_cast<std::size_t>(y * w + x)] = static_cast<Pixel>(v);
+    }
+  }
+  return img;
+}
+}  // namespace
+
+TEST_CASE("extractor: finds a clean stripe in every row near the noise bound") {
+  std::vector<double> truth;
+  const auto img = render<std::uint8_t>(320, 240, truth, 200, 2.0, 8, 1);
+  static frame_extractor<std::uint8_t> fx;
+  std::vector<stripe_point> out(240);
+  REQUIRE(fx.extract(image_view<std::uint8_t>(img.data(), 320, 240, 320), out.data(), out.size()) == status::ok);
+  double se = 0;
+  for (int y = 0; y < 240; ++y) {
+    REQUIRE(out[static_cast<std::size_t>(y)].source == point_source::measured);
+    const double e = out[static_cast<std::size_t>(y)].x.px() - truth[static_cast<std::size_t>(y)];
+    se += e * e;
+  }
+  // Cramer-Rao for this model: (2 / 200) * sqrt(2 * 2 / sqrt(pi)) = 0.015 px; allow 1.5x.
+  CHECK(std::sqrt(se / 240) < 0.0225);
+  CHECK(fx.stats().lines == 240);
+  CHECK(fx.stats().measured_points == 240);
+  CHECK(fx.stats().empty_lines == 0);
+}
+
+TEST_CASE("extractor: streaming equals whole-frame, with the documented latency") {
+  std::vector<double> truth;
+  auto img = render<std::uint8_t>(200, 150, truth, 150, 6.0, 8, 2);
+  for (int y = 60; y < 63; ++y)  // a bright glint far from the stripe for three rows
+    for (int x = 20; x < 24; ++x) img[static_cast<std::size_t>(y * 200 + x)] = 255;
+  for (int y = 90; y < 120; ++y)  // a long dropout
+    for (int x = 0; x < 200; ++x) img[static_cast<std::size_t>(y * 200 + x)] = 10;
+  static frame_extractor<std::uint8_t> fx;
+  std::vector<stripe_point> frame(150);
+  REQUIRE(fx.extract(image_view<std::uint8_t>(img.data(), 200, 150, 200), frame.data(), frame.size()) == status::ok);
+
+  static stripe_extractor<std::uint8_t> sx;
+  REQUIRE(sx.begin(200, 8) == status::ok);
+  std::vector<stripe_point> streamed;
+  std::vector<int> pushed_at;
+  int pushed = 0;
+  auto sink = [&](std::int32_t line, const stripe_point& p) {
+    REQUIRE(line == static_cast<int>(streamed.size()));
+    streamed.push_back(p);
+    pushed_at.push_back(pushed);
+  };
+  for (int y = 0; y < 150; ++y) {
+    ++pushed;
+    REQUIRE(sx.push_line(line_view<std::uint8_t>{img.data() + y * 200, 200}, sink) == status::ok);
+  }
+  REQUIRE(sx.finish(sink) == status::ok);
+  REQUIRE(streamed.size() == 150);
+  const int latency = sx.latency_lines();
+  CHECK(latency == 1 + 5 + 4);
+  for (int y = 0; y < 150; ++y) {
+    CAPTURE(y);
+    CHECK(streamed[static_cast<std::size_t>(y)].x == frame[static_cast<std::size_t>(y)].x);
+    CHECK(streamed[static_cast<std::size_t>(y)].source == frame[static_cast<std::size_t>(y)].source);
+    if (y + latency < 150) CHECK(pushed_at[static_cast<std::size_t>(y)] == y + 1 + latency);
+  }
+  // The glint rows keep the stripe, the dropout stays empty: no invented points.
+  for (int y = 60; y < 63; ++y) CHECK(std::fabs(frame[static_cast<std::size_t>(y)].x.px() - truth[static_cast<std::size_t>(y)]) < 0.5);
+  for (int y = 90; y < 120; ++y) CHECK_FALSE(frame[static_cast<std::size_t>(y)].valid());
+}
+
+TEST_CASE("extractor: columns give the same points as rows of the transposed image") {
+  std::vector<double> truth;
+  const auto img = render<std::uint16_t>(160, 120, truth, 3000, 30, 12, 3, 160);
+  std::vector<std::uint16_t> t(static_cast<std::size_t>(160 * 120));
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 160; ++x) t[static_cast<std::size_t>(x * 120 + y)] = img[static_cast<std::size_t>(y * 160 + x)];
+  extractor_config cfg = default_config_for_bit_depth(12);
+  static frame_extractor<std::uint16_t, 256> by_rows, by_cols;
+  REQUIRE(by_rows.configure(cfg) == status::ok);
+  cfg.axis = stripe_axis::cols;
+  REQUIRE(by_cols.configure(cfg) == status::ok);
+  std::vector<stripe_point> a(120), b(120);
+  REQUIRE(by_rows.extract(image_view<std::uint16_t>(img.data(), 160, 120, 160, 12), a.data(), a.size()) == status::ok);
+  REQUIRE(by_cols.extract(image_view<std::uint16_t>(t.data(), 120, 160, 120, 12), b.data(), b.size()) == status::ok);
+  for (int i = 0; i < 120; ++i) {
+    CHECK(a[static_cast<std::size_t>(i)].x == b[static_cast<std::size_t>(i)].x);
+    CHECK(a[static_cast<std::size_t>(i)].valid());
+  }
+}
+
+TEST_CASE("extractor: errors are values") {
+  static frame_extractor<std::uint8_t, 64> fx;
+  std::vector<std::uint8_t> img(100 * 100, 0);
+  std::vector<stripe_point> out(100);
+  const auto view = image_view<std::uint8_t>(img.data(), 100, 100, 100);
+  CHECK(fx.extract(view, out.data(), 99) == status::invalid_argument);
+  CHECK(fx.extract(view, nullptr, 100) == status::invalid_argument);
+  extractor_config cfg;
+  cfg.axis = stripe_axis::cols;
+  REQUIRE(fx.configure(cfg) == status::ok);
+  CHECK(fx.extract(view, out.data(), 100) == status::too_large);  // columns of 100 > 64
+  cfg.mean_filter_width_px = 4;
+  CHECK(fx.configure(cfg) == status::invalid_argument);
+  cfg = extractor_config{};
+  cfg.policy = spot_policy::all;
+  REQUIRE(fx.configure(cfg) == status::ok);
+  CHECK(fx.extract(view, out.data(), 100) == status::invalid_argument);
+
+  static stripe_extractor<std::uint8_t> sx;
+  auto sink = [](std::int32_t, const stripe_point&) {};
+  CHECK(sx.push_line(line_view<std::uint8_t>{img.data(), 100}, sink) == status::out_of_order);
+  CHECK(sx.finish(sink) == status::out_of_order);
+  CHECK(sx.begin(100, 9) == status::invalid_argument);
+  REQUIRE(sx.begin(100, 8) == status::ok);
+  CHECK(sx.push_line(line_view<std::uint8_t>{img.data(), 99}, sink) == status::invalid_argument);
+  CHECK(sx.finish(sink) == status::ok);
+  CHECK(sx.finish(sink) == status::out_of_order);
+}
+
+TEST_CASE("extractor: spot_policy::all reports every candidate of a line in x order") {
+  std::vector<std::uint8_t> img(3 * 100, 10);
+  for (int y = 0; y < 3; ++y)
+    for (int c : {20, 50, 80})
+      for (int d = -2; d <= 2; ++d) img[static_cast<std::size_t>(y * 100 + c + d)] = static_cast<std::uint8_t>(200 - 40 * std::abs(d) + c);
+  static frame_extractor<std::uint8_t> fx;
+  std::vector<std::pair<int, double>> got;
+  REQUIRE(fx.extract_all(image_view<std::uint8_t>(img.data(), 100, 3, 100), [&](std::int32_t line, const stripe_point& p) {
+            if (p.valid()) got.emplace_back(line, p.x.px());
+          }) == status::ok);
+  REQUIRE(got.size() == 9);
+  for (std::size_t i = 0; i < 9; ++i) {
+    CHECK(got[i].first == static_cast<int>(i / 3));
+    CHECK(got[i].second == doctest::Approx(20 + 30 * (i % 3)).epsilon(0.001));
+  }
+}
