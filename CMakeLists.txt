@@ -2,20 +2,63 @@ cmake_minimum_required(VERSION 3.16)
 project(ridgeline VERSION 0.1.0 DESCRIPTION "Allocation-free laser line-scan core" LANGUAGES CXX)
 
 include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+# PROJECT_IS_TOP_LEVEL needs CMake 3.21; this works on 3.16 too.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(RIDGELINE_IS_TOP_LEVEL ON)
+else()
+  set(RIDGELINE_IS_TOP_LEVEL OFF)
+endif()
+
+option(RIDGELINE_BUILD_TESTS "Build the doctest suite and the build checks" ${RIDGELINE_IS_TOP_LEVEL})
+option(RIDGELINE_BUILD_TOOLS "Build the host tools" ${RIDGELINE_IS_TOP_LEVEL})
+option(RIDGELINE_BUILD_BENCHMARKS "Build the benchmarks" ${RIDGELINE_IS_TOP_LEVEL})
+option(RIDGELINE_INSTALL "Generate the install rules and the CMake package" ${RIDGELINE_IS_TOP_LEVEL})
 
 # The core: header-only, C++17.
 add_library(ridgeline INTERFACE)
 add_library(ridgeline::ridgeline ALIAS ridgeline)
+set_target_properties(ridgeline PROPERTIES EXPORT_NAME ridgeline)
 target_include_directories(ridgeline INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ridgeline INTERFACE cxx_std_17)
 
-option(RIDGELINE_BUILD_TESTS "Build the doctest suite" ${PROJECT_IS_TOP_LEVEL})
-option(RIDGELINE_BUILD_TOOLS "Build the host tools" ${PROJECT_IS_TOP_LEVEL})
-option(RIDGELINE_BUILD_BENCHMARKS "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+if(RIDGELINE_INSTALL)
+  # Header-only, so the package files are architecture independent and go under share/.
+  set(RIDGELINE_CMAKE_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/cmake/ridgeline"
+      CACHE STRING "Where ridgelineConfig.cmake is installed, relative to the prefix")
+  # One component, so that tests/package can install exactly the library whatever else
+  # (tools, benchmarks) adds install rules of its own.
+  set(RIDGELINE_INSTALL_COMPONENT ridgeline_development)
+
+  install(TARGETS ridgeline EXPORT ridgelineTargets COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          COMPONENT ${RIDGELINE_INSTALL_COMPONENT} FILES_MATCHING PATTERN "*.hpp")
+  install(EXPORT ridgelineTargets NAMESPACE ridgeline:: DESTINATION ${RIDGELINE_CMAKE_INSTALL_DIR}
+          COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
+
+  configure_package_config_file(cmake/ridgelineConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/ridgelineConfig.cmake
+    INSTALL_DESTINATION ${RIDGELINE_CMAKE_INSTALL_DIR})
+  # Before 1.0 a minor version may break the interface, so only the same minor is compatible.
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ridgelineConfigVersion.cmake
+    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ridgelineConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/ridgelineConfigVersion.cmake
+          DESTINATION ${RIDGELINE_CMAKE_INSTALL_DIR} COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
+endif()
 
 if(RIDGELINE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(RIDGELINE_BUILD_TOOLS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
+  add_subdirectory(tools)
+endif()
+
+if(RIDGELINE_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt)
+  add_subdirectory(benchmarks)
 endif()

@@ -171,10 +171,10 @@ TEST_CASE("event scan: the SIMD block test answers exactly as the scalar one") {
   INFO("event scan path: " << std::string(detail::event_scan_path()));
   std::mt19937 rng(11);
   for (int trial = 0; trial < 20000; ++trial) {
-    std::uint8_t a8[16], b8[16];
-    std::uint16_t a16[16], b16[16];
+    std::uint8_t a8[32], b8[32];
+    std::uint16_t a16[32], b16[32];
     const int spread = 1 + static_cast<int>(rng() % 255);
-    for (int i = 0; i < 16; ++i) {
+    for (int i = 0; i < 32; ++i) {
       const int base = static_cast<int>(rng() % 256);
       a8[i] = static_cast<std::uint8_t>(base);
       b8[i] = static_cast<std::uint8_t>(std::min(255, std::max(0, base + static_cast<int>(rng() % (2 * spread + 1)) - spread)));
@@ -183,7 +183,15 @@ TEST_CASE("event scan: the SIMD block test answers exactly as the scalar one") {
     }
     const std::int32_t kw8 = 1 + static_cast<std::int32_t>(rng() % 255);
     const std::int32_t kw16 = 1 + static_cast<std::int32_t>(rng() % 4500);
-    REQUIRE(detail::block_has_event(a8, b8, kw8) == detail::block_has_event_scalar(a8, b8, kw8));
-    REQUIRE(detail::block_has_event(a16, b16, kw16) == detail::block_has_event_scalar(a16, b16, kw16));
+    const detail::event_masks s8 = detail::block_events(a8, b8, kw8), r8 = detail::block_events_scalar(a8, b8, kw8);
+    const detail::event_masks s16 = detail::block_events(a16, b16, kw16), r16 = detail::block_events_scalar(a16, b16, kw16);
+    REQUIRE(s8.rising == r8.rising);
+    REQUIRE(s8.falling == r8.falling);
+    REQUIRE(s16.rising == r16.rising);
+    REQUIRE(s16.falling == r16.falling);
+    const bool any8 = r8.any() || detail::block_events_scalar(a8 + 16, b8 + 16, kw8).any();
+    const bool any16 = r16.any() || detail::block_events_scalar(a16 + 16, b16 + 16, kw16).any();
+    REQUIRE(detail::pair_has_event(a8, b8, kw8) == any8);
+    REQUIRE(detail::pair_has_event(a16, b16, kw16) == any16);
   }
 }

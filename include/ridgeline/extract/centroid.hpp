@@ -31,11 +31,13 @@ namespace ridgeline {
 /// sum(w * (x - first)) * 256 <= 4096 * (64 * 63 / 2) * 256 < 2^32.
 ///
 /// Returns false (and leaves `out` unchanged) when the region has no structure above its edges
-/// (every weight zero), which is not a stripe.
+/// (every weight zero), which is not a stripe. On success `*peak_out`, when given, receives the
+/// region's brightest pixel in DN.
 template <typename Pixel>
 constexpr bool region_centroid(const Pixel* line, std::int32_t line_size_px, std::int32_t first_px,
                                std::int32_t last_px, density_weight<Pixel> weight,
-                               std::uint32_t saturation_dn, subpixel& out) noexcept {
+                               std::uint32_t saturation_dn, subpixel& out,
+                               std::uint32_t* peak_out = nullptr) noexcept {
   const std::uint32_t left_dn = first_px > 0 ? line[first_px - 1] : line[first_px];
   const std::uint32_t right_dn = last_px + 1 < line_size_px ? line[last_px + 1] : line[last_px];
   const std::uint32_t floor_dn = left_dn > right_dn ? left_dn : right_dn;
@@ -52,6 +54,7 @@ constexpr bool region_centroid(const Pixel* line, std::int32_t line_size_px, std
     peak_dn = v > peak_dn ? v : peak_dn;
   }
   if (sum_w == 0) return false;
+  if (peak_out != nullptr) *peak_out = peak_dn;
   if (peak_dn < saturation_dn || floor_dn >= saturation_dn) {
     out = subpixel::from_q8(first_px * subpixel::one_px_q8 +
                             static_cast<std::int32_t>(div_round_u32(sum_wx << 8, sum_w)));

@@ -29,6 +29,18 @@ constexpr const char* to_string(spot_policy p) noexcept {
   return "unknown";
 }
 
+/// The pixel weight of the centre of gravity (equation 8).
+enum class centroid_weight : std::uint8_t {
+  /// Equation 9's grey-level density weight (bounded above 3/4 of full scale; see
+  /// density_weight.hpp). Best under additive sensor noise: 1.06-1.09x the Cramer-Rao bound in
+  /// the accuracy benchmark. The paper's choice and the default.
+  density = 0,
+  /// w = I - T, the plain grey level above the region's floor. Best when speckle (noise that
+  /// grows with the signal) dominates: equation 9 puts its weight on the peak pixels, where such
+  /// noise is largest (2.3x the bound against 1.5x for linear in the speckle benchmark).
+  linear,
+};
+
 /// Largest candidate region the integer centroid handles (its 32-bit sums are proven for this).
 constexpr std::int32_t max_region_width_limit_px = 64;
 /// Largest mean filter width.
@@ -55,6 +67,8 @@ struct extractor_config {
   /// Pixels at or above this level are clipped (saturated), in DN; 0 = the full scale of the
   /// frame's bit depth (2^bits - 1). Regions holding one are centred from their flanks.
   std::int32_t saturation_level_dn = 0;
+  /// The weight of equation 8's centre of gravity.
+  centroid_weight weight = centroid_weight::density;
 
   /// zValue of equation 10: the largest offset between a candidate and a neighbouring line's
   /// candidate that counts as continuous, in 1/256 px.
@@ -99,6 +113,7 @@ constexpr status validate(const extractor_config& c) noexcept {
       c.min_run_length_lines <= max_screen_window_lines && c.max_gap_lines >= 0 &&
       c.max_gap_lines <= max_screen_window_lines &&
       static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::all) &&
+      static_cast<std::uint8_t>(c.weight) <= static_cast<std::uint8_t>(centroid_weight::linear) &&
       static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols);
   return ok ? status::ok : status::invalid_argument;
 }

@@ -61,9 +61,10 @@ struct density_weight {
   static constexpr int index_bits = density_weight_index_bits<Pixel>();
 
   /// bit_depth: 1..8 for uint8_t, 1..16 for uint16_t (the caller validated it).
-  constexpr explicit density_weight(int bit_depth) noexcept
+  /// linear: weigh by the normalised grey level itself (centroid_weight::linear) instead.
+  constexpr explicit density_weight(int bit_depth, bool linear = false) noexcept
       : shift_right_(bit_depth > index_bits ? bit_depth - index_bits : 0),
-        shift_left_(bit_depth < index_bits ? index_bits - bit_depth : 0) {}
+        shift_left_(bit_depth < index_bits ? index_bits - bit_depth : 0), linear_(linear) {}
 
   /// The weight of a pixel, 0..density_weight_max. Values above the bit depth's full scale are
   /// clamped to it.
@@ -71,12 +72,13 @@ struct density_weight {
     std::uint32_t i = (value_dn >> shift_right_) << shift_left_;
     if (i >= detail::density_weight_table<index_bits>::size)
       i = detail::density_weight_table<index_bits>::size - 1;
-    return detail::density_weight_table<index_bits>::values[i];
+    return linear_ ? (i << 12) >> index_bits : detail::density_weight_table<index_bits>::values[i];
   }
 
  private:
   int shift_right_;
   int shift_left_;
+  bool linear_;
 };
 
 }  // namespace ridgeline

@@ -101,6 +101,9 @@ inline std::int32_t choose_candidate(candidate_span line, const candidate_span* 
                                      dwmf_scores* scores) noexcept {
   if (line.size == 0) return -1;
   std::int32_t best = -1;
+  // One candidate: every policy picks it unless equation 14 rejects it (it is its own I_max, so
+  // only its width can); the scores would change nothing.
+  if (line.size == 1) return dwmf_rejected(line[0], line[0].peak_dn, cfg) ? -1 : 0;
   if (cfg.policy == spot_policy::best) {
     dwmf_score_line(line, neighbours, neighbour_count, previous, line_size_px, cfg, scores);
     std::uint32_t best_score = 0;

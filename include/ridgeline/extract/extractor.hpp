@@ -69,7 +69,7 @@ class stripe_extractor {
     if (line_size_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>())
       return status::invalid_argument;
     line_size_px_ = line_size_px;
-    weight_ = density_weight<Pixel>(bit_depth);
+    weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
     saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
                                                   : (1u << bit_depth) - 1u;
     radius_ = cfg_.continuity_radius_lines;

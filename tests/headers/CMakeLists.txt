@@ -1,0 +1,33 @@
+# One translation unit per public header, that includes only that header (twice, to check the
+# include guard), built as C++17 and as C++20 with strict flags and without exceptions or RTTI.
+# The objects are part of the default build, so a header that does not stand alone fails it.
+file(GLOB_RECURSE RIDGELINE_PUBLIC_HEADERS CONFIGURE_DEPENDS
+  RELATIVE ${PROJECT_SOURCE_DIR}/include
+  ${PROJECT_SOURCE_DIR}/include/ridgeline/*.hpp)
+list(SORT RIDGELINE_PUBLIC_HEADERS)
+
+set(RIDGELINE_HEADER_CHECK_SOURCES)
+foreach(RIDGELINE_HEADER IN LISTS RIDGELINE_PUBLIC_HEADERS)
+  # ridgeline/core/fixed_vector.hpp -> ridgeline__core__fixed_vector.cpp
+  string(REGEX REPLACE "\\.hpp$" "" stem "${RIDGELINE_HEADER}")
+  string(REPLACE "/" "__" stem "${stem}")
+  set(generated ${CMAKE_CURRENT_BINARY_DIR}/generated/${stem}.cpp)
+  # configure_file rewrites only on change, so a re-run of CMake recompiles nothing.
+  configure_file(header_check.cpp.in ${generated} @ONLY)
+  list(APPEND RIDGELINE_HEADER_CHECK_SOURCES ${generated})
+endforeach()
+
+set(RIDGELINE_HEADER_CHECK_FLAGS
+  -Wall -Wextra -pedantic-errors -Werror -fno-exceptions -fno-rtti)
+
+foreach(std IN ITEMS 17 20)
+  set(target ridgeline_header_check_cxx${std})
+  add_library(${target} OBJECT ${RIDGELINE_HEADER_CHECK_SOURCES})
+  target_link_libraries(${target} PRIVATE ridgeline::ridgeline)
+  target_compile_options(${target} PRIVATE ${RIDGELINE_HEADER_CHECK_FLAGS})
+  set_target_properties(${target} PROPERTIES
+    CXX_STANDARD ${std} CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
+endforeach()
+
+list(LENGTH RIDGELINE_PUBLIC_HEADERS count)
+message(STATUS "ridgeline: ${count} public headers checked to compile alone (C++17, C++20)")
