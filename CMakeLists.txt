@@ -62,3 +62,8 @@ endif()
 if(RIDGELINE_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt)
   add_subdirectory(benchmarks)
 endif()
+
+option(RIDGELINE_BUILD_EXAMPLES "Build the examples" ${RIDGELINE_IS_TOP_LEVEL})
+if(RIDGELINE_BUILD_EXAMPLES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/examples/CMakeLists.txt)
+  add_subdirectory(examples)
+endif()

@@ -8,6 +8,12 @@ set(RIDGELINE_TEST_STAGES core extract sim calib depth measure proto)
 # e.g. -DRIDGELINE_TEST_EXCLUDE=extract/foo_test. Empty (everything) by default and in CI.
 set(RIDGELINE_TEST_EXCLUDE "" CACHE STRING "Regex of tests/<stage>/*_test.cpp files to leave out")
 
+# Under an emulator (a cross build with CMAKE_CROSSCOMPILING_EMULATOR, e.g. qemu-aarch64) a
+# wall-clock test measures the emulator, not the code: such test cases are left out there, by
+# doctest name pattern (comma separated). Every other test case runs as on the host.
+set(RIDGELINE_EMULATED_TEST_EXCLUDE "*renders well under a second*" CACHE STRING
+    "doctest --test-case-exclude patterns for test executables run under an emulator")
+
 # Warnings every test target compiles with.
 set(RIDGELINE_TEST_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 
@@ -38,7 +44,11 @@ function(ridgeline_add_doctest_executable name)
   target_compile_options(${name} PRIVATE ${RIDGELINE_TEST_WARNINGS} ${ARG_COMPILE_OPTIONS})
   target_compile_definitions(${name} PRIVATE ${ARG_DEFINITIONS})
   target_link_options(${name} PRIVATE ${ARG_LINK_OPTIONS})
-  add_test(NAME ${name} COMMAND ${name})
+  if(CMAKE_CROSSCOMPILING_EMULATOR AND RIDGELINE_EMULATED_TEST_EXCLUDE)
+    add_test(NAME ${name} COMMAND ${name} "--test-case-exclude=${RIDGELINE_EMULATED_TEST_EXCLUDE}")
+  else()
+    add_test(NAME ${name} COMMAND ${name})
+  endif()
   if(ARG_LABELS)
     set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")
   endif()

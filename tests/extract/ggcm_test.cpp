@@ -224,3 +224,21 @@ TEST_CASE("ggcm: frame argument errors") {
   const image_view<std::uint8_t> tall_view(tall.data(), 1, 65536, 1);
   CHECK(ggcm_frame(tall_view, stripe_axis::cols, ggcm_config{}, out.data(), 1) == status::too_large);
 }
+
+TEST_CASE("ggcm: the vector path for 8-bit lines equals the scalar sums exactly") {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = 1 + static_cast<int>(rng() % 1500);
+    std::vector<std::uint8_t> line(static_cast<std::size_t>(n));
+    for (auto& v : line) v = static_cast<std::uint8_t>(rng() % 256);
+    const std::uint32_t t = rng() % 300;
+    const auto a = ridgeline::detail::ggcm_accumulate_u8(line.data(), n, t);
+    const auto b = ridgeline::detail::ggcm_accumulate(line.data(), n, 1, t);
+    CAPTURE(n);
+    CAPTURE(t);
+    REQUIRE(a.s0 == b.s0);
+    REQUIRE(a.s1 == b.s1);
+    REQUIRE(a.count == b.count);
+    REQUIRE(a.peak == b.peak);
+  }
+}

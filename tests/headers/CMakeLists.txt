@@ -1,10 +1,22 @@
 # One translation unit per public header, that includes only that header (twice, to check the
 # include guard), built as C++17 and as C++20 with strict flags and without exceptions or RTTI.
 # The objects are part of the default build, so a header that does not stand alone fails it.
+#
+# The firmware build (firmware/cortex-m) adds this folder too, to run the same check with the
+# arm-none-eabi compiler; it sets, before add_subdirectory():
+#   RIDGELINE_HEADER_CHECK_EXTRA_FLAGS  more flags, e.g. -ffreestanding
+#   RIDGELINE_HEADER_CHECK_EXCLUDE      headers (ridgeline/...) that cannot build there, each
+#                                       left out by name and reported
+# ridgeline_SOURCE_DIR rather than PROJECT_SOURCE_DIR: the same in the top-level build, and
+# still the ridgeline checkout when another project adds this folder.
 file(GLOB_RECURSE RIDGELINE_PUBLIC_HEADERS CONFIGURE_DEPENDS
-  RELATIVE ${PROJECT_SOURCE_DIR}/include
-  ${PROJECT_SOURCE_DIR}/include/ridgeline/*.hpp)
+  RELATIVE ${ridgeline_SOURCE_DIR}/include
+  ${ridgeline_SOURCE_DIR}/include/ridgeline/*.hpp)
 list(SORT RIDGELINE_PUBLIC_HEADERS)
+foreach(excluded IN LISTS RIDGELINE_HEADER_CHECK_EXCLUDE)
+  list(REMOVE_ITEM RIDGELINE_PUBLIC_HEADERS ${excluded})
+  message(STATUS "ridgeline: header check leaves out ${excluded}")
+endforeach()
 
 set(RIDGELINE_HEADER_CHECK_SOURCES)
 foreach(RIDGELINE_HEADER IN LISTS RIDGELINE_PUBLIC_HEADERS)
@@ -18,7 +30,8 @@ foreach(RIDGELINE_HEADER IN LISTS RIDGELINE_PUBLIC_HEADERS)
 endforeach()
 
 set(RIDGELINE_HEADER_CHECK_FLAGS
-  -Wall -Wextra -pedantic-errors -Werror -fno-exceptions -fno-rtti)
+  -Wall -Wextra -pedantic-errors -Werror -fno-exceptions -fno-rtti
+  ${RIDGELINE_HEADER_CHECK_EXTRA_FLAGS})
 
 foreach(std IN ITEMS 17 20)
   set(target ridgeline_header_check_cxx${std})
@@ -30,4 +43,5 @@ foreach(std IN ITEMS 17 20)
 endforeach()
 
 list(LENGTH RIDGELINE_PUBLIC_HEADERS count)
-message(STATUS "ridgeline: ${count} public headers checked to compile alone (C++17, C++20)")
+message(STATUS "ridgeline: ${count} public headers checked to compile alone (C++17, C++20) "
+               "with ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${RIDGELINE_HEADER_CHECK_EXTRA_FLAGS}")

@@ -15,7 +15,12 @@ the same types, lengths and character sets, plus this project's own rules:
   * with --cxx, the exported files alone are copied to a scratch folder, and
     tests/package/consumer/main.cpp is compiled against them with the manifest's build.flags
     and run, and one file including every exported header is compiled: the export list is
-    complete enough for a user's program.
+    complete enough for a user's program;
+  * with --cross-cxx (and --cross-flags, e.g. "-mcpu=cortex-m4 -mthumb ..."), the same for a
+    bare-metal target, in place of PlatformIO's own build for a board: every exported header
+    is compiled with -ffreestanding, and tests/package/consumer/cortex_m_main.cpp is compiled
+    without exceptions or RTTI and linked with newlib-nano (--specs=nano.specs
+    --specs=nosys.specs), not run.
 
 Exit status 0 when everything holds, 1 otherwise (each problem is printed).
 """
@@ -209,16 +214,55 @@ def check_manifest(c, root, manifest, cmake_version):
     return include_dir, files
 
 
-def build_consumer(c, root, manifest, include_dir, files, cxx, work):
-    """Compiles and runs the consumer against a copy of the exported files only."""
+def copy_export(root, files, work):
+    """A scratch folder holding the exported files only, as the package would."""
     export_root = os.path.join(work, "export")
     shutil.rmtree(work, ignore_errors=True)
     for rel in files:
         dest = os.path.join(export_root, rel)
         os.makedirs(os.path.dirname(dest), exist_ok=True)
         shutil.copy2(os.path.join(root, rel), dest)
+    return export_root
+
+
+def manifest_flags(manifest):
     flags = manifest.get("build", {}).get("flags", [])
-    flags = shlex.split(flags) if isinstance(flags, str) else list(flags)
+    return shlex.split(flags) if isinstance(flags, str) else list(flags)
+
+
+def exported_headers(include_dir, files):
+    prefix = include_dir.rstrip("/") + "/"
+    return [f[len(prefix):] for f in files if f.startswith(prefix) and f.endswith((".hpp", ".h"))]
+
+
+def run(cmd):
+    print("+ " + " ".join(shlex.quote(a) for a in cmd))
+    return subprocess.call(cmd)
+
+
+def build_cross_consumer(c, root, manifest, include_dir, files, cxx, cross_flags, work):
+    """Compiles every exported header and links the Cortex-M consumer, exported files only."""
+    export_root = copy_export(root, files, work)
+    flags = manifest_flags(manifest) + shlex.split(cross_flags or "")
+    strict = ["-Wall", "-Wextra", "-Werror", "-fno-exceptions", "-fno-rtti", "-Os",
+              "-ffunction-sections", "-fdata-sections", "-I", os.path.join(export_root, include_dir)]
+    all_headers = os.path.join(work, "all_headers.cpp")
+    with open(all_headers, "w", encoding="utf-8") as f:
+        f.writelines(f'#include "{h}"\n' for h in exported_headers(include_dir, files))
+    c.expect(run([cxx, *flags, *strict, "-ffreestanding", "-fsyntax-only", all_headers]) == 0,
+             f"the exported headers do not compile freestanding with {cxx}")
+    elf = os.path.join(work, "cortex_m_consumer.elf")
+    source = os.path.join(root, "tests", "package", "consumer", "cortex_m_main.cpp")
+    link = ["-Wl,--gc-sections", "--specs=nano.specs", "--specs=nosys.specs"]
+    if c.expect(run([cxx, *flags, *strict, source, *link, "-o", elf]) == 0,
+                f"the Cortex-M consumer does not build with {cxx} from the exported files"):
+        print(f"cross consumer: linked {elf}")
+
+
+def build_consumer(c, root, manifest, include_dir, files, cxx, work):
+    """Compiles and runs the consumer against a copy of the exported files only."""
+    export_root = copy_export(root, files, work)
+    flags = manifest_flags(manifest)
     exe = os.path.join(work, "consumer")
     cmd = [cxx, *flags, "-Wall", "-Wextra", "-Werror", "-I", os.path.join(export_root, include_dir),
            os.path.join(root, "tests", "package", "consumer", "main.cpp"), "-o", exe]
@@ -244,6 +288,8 @@ def main():
     parser.add_argument("--version", required=True, help="CMake's PROJECT_VERSION")
     parser.add_argument("--cxx", help="C++ compiler for the exported-files consumer build")
     parser.add_argument("--work", help="scratch folder for the consumer build")
+    parser.add_argument("--cross-cxx", help="a bare-metal C++ cross compiler (arm-none-eabi-g++)")
+    parser.add_argument("--cross-flags", help="its target flags, one string")
     args = parser.parse_args()
 
     c = Checker()
@@ -262,6 +308,10 @@ def main():
     if args.cxx and not c.errors:
         build_consumer(c, args.root, manifest, include_dir, files, args.cxx,
                        args.work or os.path.join(args.root, "build", "library-json-check"))
+    if args.cross_cxx and not c.errors:
+        work = args.work or os.path.join(args.root, "build", "library-json-check")
+        build_cross_consumer(c, args.root, manifest, include_dir, files, args.cross_cxx,
+                             args.cross_flags, os.path.join(work, "cross"))
 
     for e in c.errors:
         print(f"library.json: {e}")

@@ -28,6 +28,12 @@ class vector_ref {
   /// Views `capacity` elements at `storage` as an empty vector.
   constexpr vector_ref(T* storage, std::size_t capacity) noexcept
       : data_(storage), capacity_(capacity) {}
+  /// Views `capacity` elements at `storage` whose first `size` (<= capacity, asserted) are
+  /// already in use: a vector resumed over storage kept elsewhere.
+  constexpr vector_ref(T* storage, std::size_t capacity, std::size_t size) noexcept
+      : data_(storage), size_(size), capacity_(capacity) {
+    RIDGELINE_ASSERT(size <= capacity);
+  }
 
   constexpr std::size_t size() const noexcept { return size_; }
   constexpr std::size_t capacity() const noexcept { return capacity_; }

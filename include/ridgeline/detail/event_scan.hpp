@@ -10,15 +10,7 @@
 
 #include <cstdint>
 
-#include "ridgeline/config.hpp"
-
-#if RIDGELINE_ENABLE_SIMD && (defined(__SSE2__) || defined(_M_X64))
-#include <emmintrin.h>
-#define RIDGELINE_DETAIL_SIMD_SSE2 1
-#elif RIDGELINE_ENABLE_SIMD && defined(__aarch64__) && defined(__ARM_NEON)
-#include <arm_neon.h>
-#define RIDGELINE_DETAIL_SIMD_NEON 1
-#endif
+#include "ridgeline/detail/simd.hpp"
 
 namespace ridgeline {
 namespace detail {
@@ -45,16 +37,20 @@ inline event_masks block_events_scalar(const Pixel* hi, const Pixel* lo, std::in
   return m;
 }
 
-/// The name of the path block_events takes on this build ("sse2", "neon" or "scalar").
-constexpr const char* event_scan_path() noexcept {
-#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
-  return "sse2";
-#elif defined(RIDGELINE_DETAIL_SIMD_NEON)
-  return "neon";
-#else
-  return "scalar";
-#endif
+/// The scalar masks of the first n < 16 samples (rows narrower than one block).
+template <typename Pixel>
+inline event_masks block_events_scalar_n(const Pixel* hi, const Pixel* lo, std::int32_t kw, std::int32_t n) noexcept {
+  event_masks m;
+  for (std::int32_t k = 0; k < n && k < event_block_px; ++k) {
+    const std::int32_t d = static_cast<std::int32_t>(hi[k]) - static_cast<std::int32_t>(lo[k]);
+    m.rising |= static_cast<std::uint32_t>(d >= kw) << k;
+    m.falling |= static_cast<std::uint32_t>(d <= -kw) << k;
+  }
+  return m;
 }
+
+/// The name of the path block_events takes on this build ("sse2", "neon" or "scalar").
+constexpr const char* event_scan_path() noexcept { return simd_path(); }
 
 /// 8-bit pixels. Precondition: 1 <= kw <= 255 (the caller skips lines where kw > 255, which
 /// cannot hold a step).

@@ -47,8 +47,9 @@ constexpr std::int32_t max_region_width_limit_px = 64;
 constexpr std::int32_t max_mean_filter_width_px = 15;
 /// Largest continuity neighbourhood (lines each side).
 constexpr std::int32_t max_continuity_radius_lines = 4;
-/// Largest screening and repair windows (they set the streaming latency).
-constexpr std::int32_t max_screen_window_lines = 64;
+/// Largest screening and repair windows (they set the streaming latency; with both at the
+/// limit the screening ring of 128 lines is just enough).
+constexpr std::int32_t max_screen_window_lines = 63;
 
 /// Parameters of the DWMF-SS extractor. Grey levels are in data units (DN) of the frame's bit
 /// depth: a threshold for 12-bit data is 16 times the 8-bit one.

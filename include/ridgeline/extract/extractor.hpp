@@ -95,20 +95,24 @@ class stripe_extractor {
   status push_line(line_view<Pixel> line, Sink&& sink) noexcept {
     if (!open_) return status::out_of_order;
     if (line.size_px != line_size_px_ || line.data == nullptr) return status::invalid_argument;
-    const std::int32_t i = pushed_++;
-    ++stats_.lines;
-    vector_ref<candidate> cands(cand_[slot(i)], MaxCandidates);
+    vector_ref<candidate> cands(cand_[slot(pushed_)], MaxCandidates);
     candidate_counts counts{};
     find_candidates(line.data, line.size_px, cfg_, weight_, saturation_dn_, cands, counts);
-    cand_size_[slot(i)] = static_cast<std::uint8_t>(cands.size());
-    stats_.candidates += static_cast<std::uint32_t>(cands.size());
-    stats_.lines_with_overflow += counts.dropped_full ? 1u : 0u;
-    stats_.candidate_drops.add(counts);
-    if (cfg_.policy == spot_policy::all) {
-      emit_all(i, sink);
-      return status::ok;
-    }
-    if (i - radius_ >= 0) choose(i - radius_, sink);
+    accept_candidates(cands.size(), counts, sink);
+    return status::ok;
+  }
+
+  /// The selection stage alone: takes the next line's candidates, found elsewhere (the
+  /// column-streaming extractor finds them as rows arrive), in x order, at most MaxCandidates
+  /// (more: invalid_argument, nothing taken). `drops` is what their search dropped.
+  template <typename Sink>
+  status push_candidates(const candidate* cands, std::size_t count, const candidate_counts& drops,
+                         Sink&& sink) noexcept {
+    if (!open_) return status::out_of_order;
+    if (count > MaxCandidates || (count > 0 && cands == nullptr)) return status::invalid_argument;
+    candidate* dst = cand_[slot(pushed_)];
+    for (std::size_t k = 0; k < count; ++k) dst[k] = cands[k];
+    accept_candidates(count, drops, sink);
     return status::ok;
   }
 
@@ -129,12 +133,28 @@ class stripe_extractor {
   const extraction_stats& stats() const noexcept { return stats_; }
 
  private:
-  // Candidate lists of the last 2r+1 lines.
-  static constexpr std::int32_t cand_ring = 2 * max_continuity_radius_lines + 1;
-  static constexpr std::int32_t slot(std::int32_t line) noexcept { return line % cand_ring; }
+  // Candidate lists of the last 2r+1 lines, in a ring whose size is a power of two.
+  static constexpr std::int32_t cand_ring = 16;
+  static_assert(cand_ring >= 2 * max_continuity_radius_lines + 1, "the candidate ring must hold 2r+1 lines");
+  static constexpr std::int32_t slot(std::int32_t line) noexcept { return line & (cand_ring - 1); }
 
   candidate_span span_of(std::int32_t line) const noexcept {
     return candidate_span{cand_[slot(line)], cand_size_[slot(line)]};
+  }
+
+  template <typename Sink>
+  void accept_candidates(std::size_t count, const candidate_counts& drops, Sink& sink) noexcept {
+    const std::int32_t i = pushed_++;
+    ++stats_.lines;
+    cand_size_[slot(i)] = static_cast<std::uint8_t>(count);
+    stats_.candidates += static_cast<std::uint32_t>(count);
+    stats_.lines_with_overflow += drops.dropped_full ? 1u : 0u;
+    stats_.candidate_drops.add(drops);
+    if (cfg_.policy == spot_policy::all) {
+      emit_all(i, sink);
+      return;
+    }
+    if (i - radius_ >= 0) choose(i - radius_, sink);
   }
 
   template <typename Sink>

@@ -13,6 +13,7 @@
 
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/detail/simd.hpp"
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
 
@@ -76,6 +77,107 @@ inline ggcm_sums ggcm_accumulate(const Pixel* p, std::int32_t n, std::ptrdiff_t 
   return out;
 }
 
+/// The same sums for contiguous 8-bit pixels with SSE2 or NEON: a fair baseline needs the
+/// vector unit as much as the extractor does (SSE2 has no 32-bit multiply, so the scalar loop's
+/// w * i does not vectorise there). Exactly equal to ggcm_accumulate(p, n, 1, threshold).
+inline ggcm_sums ggcm_accumulate_u8(const std::uint8_t* p, std::int32_t n, std::uint32_t threshold) noexcept {
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2) || defined(RIDGELINE_DETAIL_SIMD_NEON)
+  if (threshold > 255) return ggcm_accumulate(p, n, 1, threshold);  // every weight is 0
+  ggcm_sums out;
+  for (std::int32_t start = 0; start < n; start += ggcm_block_px) {
+    const std::int32_t len = (n - start) < ggcm_block_px ? (n - start) : ggcm_block_px;
+    const std::int32_t vec_len = len & ~15;
+    const std::uint8_t* q = p + start;
+    std::uint32_t b0 = 0, b1 = 0, cnt = 0, pk = out.peak;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+    const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
+    const __m128i zero = _mm_setzero_si128();
+    __m128i s0 = zero, s1 = zero, zeros = zero, mx = zero;
+    __m128i idx_lo = _mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7);
+    __m128i idx_hi = _mm_setr_epi16(8, 9, 10, 11, 12, 13, 14, 15);
+    const __m128i sixteen = _mm_set1_epi16(16);
+    for (std::int32_t i = 0; i < vec_len; i += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q + i));
+      const __m128i wv = _mm_subs_epu8(v, t);  // max(v - T, 0)
+      s0 = _mm_add_epi64(s0, _mm_sad_epu8(wv, zero));
+      // w <= 255 and i <= 255: the 16-bit products and their pair sums fit madd's int32.
+      s1 = _mm_add_epi32(s1, _mm_madd_epi16(_mm_unpacklo_epi8(wv, zero), idx_lo));
+      s1 = _mm_add_epi32(s1, _mm_madd_epi16(_mm_unpackhi_epi8(wv, zero), idx_hi));
+      zeros = _mm_sub_epi8(zeros, _mm_cmpeq_epi8(wv, zero));  // <= 16 per lane per block
+      mx = _mm_max_epu8(mx, v);
+      idx_lo = _mm_add_epi16(idx_lo, sixteen);
+      idx_hi = _mm_add_epi16(idx_hi, sixteen);
+    }
+    alignas(16) std::uint32_t s1v[4];
+    alignas(16) std::uint8_t mxv[16];
+    _mm_store_si128(reinterpret_cast<__m128i*>(s1v), s1);
+    _mm_store_si128(reinterpret_cast<__m128i*>(mxv), mx);
+    b0 = static_cast<std::uint32_t>(_mm_cvtsi128_si32(s0)) +
+         static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(s0, s0)));
+    b1 = s1v[0] + s1v[1] + s1v[2] + s1v[3];
+    const __m128i zsum = _mm_sad_epu8(zeros, zero);
+    cnt = static_cast<std::uint32_t>(vec_len) -
+          (static_cast<std::uint32_t>(_mm_cvtsi128_si32(zsum)) +
+           static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(zsum, zsum))));
+    for (int k = 0; k < 16; ++k) pk = mxv[k] > pk ? mxv[k] : pk;
+#else
+    const uint8x16_t t = vdupq_n_u8(static_cast<std::uint8_t>(threshold));
+    uint32x4_t s0 = vdupq_n_u32(0), s1 = vdupq_n_u32(0), above = vdupq_n_u32(0);
+    uint8x16_t mx = vdupq_n_u8(0);
+    static const std::uint16_t lane_lo[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+    uint16x8_t idx_lo = vld1q_u16(lane_lo);
+    uint16x8_t idx_hi = vaddq_u16(idx_lo, vdupq_n_u16(8));
+    const uint16x8_t sixteen = vdupq_n_u16(16);
+    for (std::int32_t i = 0; i < vec_len; i += 16) {
+      const uint8x16_t v = vld1q_u8(q + i);
+      const uint8x16_t wv = vqsubq_u8(v, t);
+      s0 = vpadalq_u16(s0, vpaddlq_u8(wv));
+      const uint16x8_t wl = vmovl_u8(vget_low_u8(wv));
+      const uint16x8_t wh = vmovl_u8(vget_high_u8(wv));
+      s1 = vmlal_u16(s1, vget_low_u16(wl), vget_low_u16(idx_lo));
+      s1 = vmlal_u16(s1, vget_high_u16(wl), vget_high_u16(idx_lo));
+      s1 = vmlal_u16(s1, vget_low_u16(wh), vget_low_u16(idx_hi));
+      s1 = vmlal_u16(s1, vget_high_u16(wh), vget_high_u16(idx_hi));
+      above = vpadalq_u16(above, vpaddlq_u8(vshrq_n_u8(vtstq_u8(wv, wv), 7)));
+      mx = vmaxq_u8(mx, v);
+      idx_lo = vaddq_u16(idx_lo, sixteen);
+      idx_hi = vaddq_u16(idx_hi, sixteen);
+    }
+    b0 = vaddvq_u32(s0);
+    b1 = vaddvq_u32(s1);
+    cnt = vaddvq_u32(above);
+    const std::uint32_t m = vmaxvq_u8(mx);
+    pk = m > pk ? m : pk;
+#endif
+    for (std::int32_t i = vec_len; i < len; ++i) {
+      const std::uint32_t v = q[i];
+      const std::uint32_t a = static_cast<std::uint32_t>(v > threshold);
+      const std::uint32_t wgt = (v - threshold) & (0u - a);
+      b0 += wgt;
+      b1 += wgt * static_cast<std::uint32_t>(i);
+      cnt += a;
+      pk = v > pk ? v : pk;
+    }
+    out.s0 += b0;
+    out.s1 += static_cast<std::uint64_t>(b1) +
+              static_cast<std::uint64_t>(start) * static_cast<std::uint64_t>(b0);
+    out.count += cnt;
+    out.peak = pk;
+  }
+  return out;
+#else
+  return ggcm_accumulate(p, n, 1, threshold);
+#endif
+}
+
+template <typename Pixel>
+inline ggcm_sums ggcm_line_sums(const Pixel* p, std::int32_t n, std::uint32_t threshold) noexcept {
+  return ggcm_accumulate(p, n, 1, threshold);
+}
+inline ggcm_sums ggcm_line_sums(const std::uint8_t* p, std::int32_t n, std::uint32_t threshold) noexcept {
+  return ggcm_accumulate_u8(p, n, threshold);
+}
+
 /// Turns the sums into a point: x_q8 = round(256 * S1 / S0). 256 * S1 <= 256 * 65535 *
 /// (65534 * 65535 / 2) < 2^56, so the numerator fits 64 bits; a 32-bit division is used when it
 /// fits (the common case on a microcontroller, which has no 64-bit divide instruction).
@@ -107,8 +209,7 @@ template <typename Pixel>
 inline stripe_point ggcm_line(line_view<Pixel> line, const ggcm_config& cfg) noexcept {
   if (line.size_px <= 0 || line.size_px > ggcm_max_line_px || line.data == nullptr)
     return stripe_point{};
-  return detail::ggcm_finish(
-      detail::ggcm_accumulate(line.data, line.size_px, 1, std::uint32_t{cfg.threshold_dn}));
+  return detail::ggcm_finish(detail::ggcm_line_sums(line.data, line.size_px, std::uint32_t{cfg.threshold_dn}));
 }
 
 /// The grey-level centre of gravity of every line of a frame.

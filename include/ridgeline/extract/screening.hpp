@@ -42,8 +42,11 @@ constexpr std::int32_t lerp_round(std::int32_t v1, std::int32_t v2, std::int32_t
 
 class run_screen {
  public:
-  /// Ring capacity: enough for the largest latency the configuration allows.
-  static constexpr std::int32_t ring_lines = 2 * max_screen_window_lines + 2;
+  /// Ring capacity: a power of two (the index is a mask), at least the largest latency the
+  /// configuration allows plus the line being decided.
+  static constexpr std::int32_t ring_lines = 128;
+  static_assert(ring_lines >= 2 * max_screen_window_lines + 1 && (ring_lines & (ring_lines - 1)) == 0,
+                "the screening ring must hold latency + 1 lines and be a power of two");
 
   /// Resets the stage for a new frame with the given parameters (validated by the caller).
   void reset(const extractor_config& cfg) noexcept {
@@ -94,7 +97,7 @@ class run_screen {
     subpixel last_x{};
   };
 
-  slot& at(std::int32_t line) noexcept { return ring_[line % ring_lines]; }
+  slot& at(std::int32_t line) noexcept { return ring_[line & (ring_lines - 1)]; }
 
   bool continues(const run& r, std::int32_t j, const stripe_point& p) const noexcept {
     return r.active && j - r.last - 1 <= max_gap_ && abs_distance_q8(p.x, r.last_x) <= jump_q8_;

@@ -1,0 +1,192 @@
+// Accuracy of the stripe extractors on simulated frames with ground truth, per scenario:
+// dwmf (ridgeline's DWMF-SS, default configuration: equation 9 weights), ggcm (plain centre of
+// gravity over the row), steger, and dwmf_lin (DWMF-SS with centroid_weight::linear).
+//
+//   bench_extract_accuracy [--quick] [--json FILE]
+//
+// Columns: RMS error (px) over rows where the stripe is present and a point was reported;
+// found = share of present rows with a point; chosen = share of present rows whose point is
+// within 1 px of the truth (the true stripe picked); outliers = share of reported points more
+// than 1 px off; invented = points reported inside gaps longer than the repair threshold;
+// CRB = the Cramer-Rao bound of the scenario's noise model for one row's pixels (rows
+// present), where defined. Steger's 2-D kernels also average neighbouring rows, which a per-row
+// bound does not cover, so it can fall below it under speckle.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "../common/report.hpp"
+#include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/extract/ggcm.hpp"
+#include "ridgeline/extract/steger.hpp"
+#include "ridgeline/sim/cramer_rao.hpp"
+#include "ridgeline/sim/scenarios.hpp"
+
+using namespace ridgeline;
+
+namespace {
+
+constexpr int width_px = 640;
+constexpr int height_px = 480;
+
+struct tally {
+  double sum_sq = 0;
+  long present = 0, found = 0, chosen = 0, outliers = 0, reported = 0, invented = 0;
+  long long_gap_rows = 0;
+  double crb_sum_sq = 0;
+  long crb_rows = 0;
+};
+
+// Rows of `truth` that lie in a run of absent rows longer than max_gap (no repair allowed there).
+std::vector<bool> long_gap_rows(const std::vector<sim::truth_row>& truth, int max_gap) {
+  std::vector<bool> out(truth.size(), false);
+  std::size_t i = 0;
+  while (i < truth.size()) {
+    if (truth[i].present) { ++i; continue; }
+    std::size_t j = i;
+    while (j < truth.size() && !truth[j].present) ++j;
+    if (static_cast<int>(j - i) > max_gap)
+      for (std::size_t k = i; k < j; ++k) out[k] = true;
+    i = j;
+  }
+  return out;
+}
+
+void score(const std::vector<sim::truth_row>& truth, const std::vector<stripe_point>& pts,
+           const std::vector<bool>& long_gap, tally& t) {
+  for (std::size_t y = 0; y < truth.size(); ++y) {
+    const bool has = pts[y].valid();
+    if (long_gap[y]) {
+      ++t.long_gap_rows;
+      t.invented += has ? 1 : 0;
+    }
+    if (!truth[y].present) continue;
+    ++t.present;
+    if (!has) continue;
+    ++t.found;
+    ++t.reported;
+    const double e = pts[y].x.px() - truth[y].x_px;
+    if (std::fabs(e) > 1.0) {
+      ++t.outliers;
+    } else {
+      ++t.chosen;
+    }
+    t.sum_sq += e * e;
+  }
+}
+
+template <typename Pixel>
+void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
+  const sim::stripe_scenario sc = sim::make_scenario(id, width_px, height_px);
+  std::vector<Pixel> img(static_cast<std::size_t>(width_px * height_px));
+  std::vector<sim::truth_row> truth(height_px);
+  std::vector<stripe_point> pts(height_px);
+  static frame_extractor<Pixel, 4096> dwmf, dwmf_lin;
+  (void)dwmf.configure(default_config_for_bit_depth(sc.bit_depth));
+  extractor_config lin = default_config_for_bit_depth(sc.bit_depth);
+  lin.weight = centroid_weight::linear;
+  (void)dwmf_lin.configure(lin);
+  const int max_gap = dwmf.config().max_gap_lines;
+  ggcm_config gc;
+  gc.threshold_dn = static_cast<std::uint16_t>(sc.background_dn + 3 * sc.noise_sigma_dn);
+  const std::int32_t curvature_q8 = 256 << (sc.bit_depth > 8 ? sc.bit_depth - 8 : 0);
+  const steger_config stc =
+      steger_config::create(static_cast<std::int32_t>(std::lround(sc.sigma_px * 256)), curvature_q8).value();
+  static steger_scratch<4096> scratch;
+  for (int f = 0; f < frames; ++f) {
+    mutable_image_view<Pixel> out{img.data(), width_px, height_px, width_px, sc.bit_depth};
+    if (sim::render_stripe_frame(sc, 1000u + static_cast<unsigned>(f), out, truth.data(), truth.size()) != status::ok) {
+      std::fprintf(stderr, "render failed for %s\n", sim::to_string(id));
+      std::exit(1);
+    }
+    const image_view<Pixel> view = out.view();
+    const std::vector<bool> long_gap = long_gap_rows(truth, max_gap);
+    if (dwmf.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
+    score(truth, pts, long_gap, t[0]);
+    if (ggcm_frame(view, stripe_axis::rows, gc, pts.data(), pts.size()) != status::ok) std::exit(1);
+    score(truth, pts, long_gap, t[1]);
+    if (steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()) != status::ok) std::exit(1);
+    score(truth, pts, long_gap, t[2]);
+    if (dwmf_lin.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
+    score(truth, pts, long_gap, t[3]);
+    const result<double> crb = sim::crb_rms_px(sc, truth.data(), truth.size());
+    if (crb) {
+      long n = 0;
+      for (const auto& r : truth) n += r.present ? 1 : 0;
+      for (auto& m : t) {
+        m.crb_sum_sq += crb.value() * crb.value() * static_cast<double>(n);
+        m.crb_rows += n;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  if (!opt.ok) return 2;
+  const int frames = opt.quick ? 4 : 40;
+  const char* methods[4] = {"dwmf", "ggcm", "steger", "dwmf_lin"};
+  bench::json_rows json;
+  std::printf("Stripe extraction accuracy, %d frames of %dx%d per scenario (ggcm threshold = background + 3 noise sd)\n\n",
+              frames, width_px, height_px);
+  std::printf("%-15s %-8s %9s %9s %8s %8s %8s %8s %9s %7s\n", "scenario", "method", "rms_px", "crb_px",
+              "rms/crb", "found%", "chosen%", "outlier%", "invented", "of_rows");
+  std::string crb_misses, invented_where;
+  double reflection_chosen = NAN;
+  for (sim::scenario_id id : sim::all_scenarios) {
+    tally t[4];
+    if (id == sim::scenario_id::bit12) run_scenario<std::uint16_t>(id, frames, t);
+    else run_scenario<std::uint8_t>(id, frames, t);
+    for (int m = 0; m < 4; ++m) {
+      const tally& a = t[m];
+      const double rms = a.reported ? std::sqrt(a.sum_sq / static_cast<double>(a.reported)) : NAN;
+      // RMS over the points near the truth too, so that one outlier does not hide the precision.
+      const double crb = a.crb_rows ? std::sqrt(a.crb_sum_sq / static_cast<double>(a.crb_rows)) : NAN;
+      const double found = a.present ? 100.0 * a.found / a.present : NAN;
+      const double chosen = a.present ? 100.0 * a.chosen / a.present : NAN;
+      const double outl = a.reported ? 100.0 * a.outliers / a.reported : NAN;
+      char crb_s[16] = "-", ratio_s[16] = "-";
+      if (crb == crb) {
+        std::snprintf(crb_s, sizeof crb_s, "%.4f", crb);
+        std::snprintf(ratio_s, sizeof ratio_s, "%.2f", rms / crb);
+      }
+      std::printf("%-15s %-8s %9.4f %9s %8s %8.2f %8.2f %8.3f %9ld %7ld\n", sim::to_string(id), methods[m], rms,
+                  crb_s, ratio_s, found, chosen, outl, a.invented, a.long_gap_rows);
+      json.begin_row();
+      json.add("scenario", sim::to_string(id));
+      json.add("method", methods[m]);
+      json.add("frames", static_cast<long long>(frames));
+      json.add("rms_px", rms);
+      json.add("crb_px", crb);
+      json.add("found_share", found / 100);
+      json.add("chosen_share", chosen / 100);
+      json.add("outlier_share", outl / 100);
+      json.add("invented_points", static_cast<long long>(a.invented));
+      json.add("long_gap_rows", static_cast<long long>(a.long_gap_rows));
+      if (m == 0) {
+        if (crb == crb && rms > 1.5 * crb) crb_misses += std::string(crb_misses.empty() ? "" : ", ") + sim::to_string(id);
+        if (id == sim::scenario_id::reflection55) reflection_chosen = chosen;
+        if (a.invented != 0) invented_where += std::string(invented_where.empty() ? "" : ", ") + sim::to_string(id);
+      }
+    }
+  }
+  std::printf("\nGoals for dwmf (default configuration):\n");
+  std::printf("  rms <= 1.5 x CRB wherever the bound is defined:     %s%s%s\n", crb_misses.empty() ? "met" : "NOT MET in ",
+              crb_misses.c_str(), "");
+  std::printf("  true stripe chosen >= 99.8%% beside the reflection:  %s (%.2f%%)\n",
+              reflection_chosen >= 99.8 ? "met" : "NOT MET", reflection_chosen);
+  std::printf("  no invented points in long gaps:                    %s%s\n", invented_where.empty() ? "met" : "NOT MET in ",
+              invented_where.c_str());
+  if (!opt.json_path.empty() &&
+      !json.write(opt.json_path, "extract_accuracy", {{"width_px", std::to_string(width_px)},
+                                                      {"height_px", std::to_string(height_px)},
+                                                      {"frames", std::to_string(frames)}})) {
+    std::fprintf(stderr, "cannot write %s\n", opt.json_path.c_str());
+    return 1;
+  }
+  return 0;
+}

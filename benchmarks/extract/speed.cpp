@@ -1,0 +1,163 @@
+// Speed of the stripe extractors on one core, against the "read floor": one plain pass that
+// sums every pixel of the same frame (SSE2 PSADBW on x86-64, NEON pairwise adds on AArch64, a
+// scalar loop elsewhere), the least work that still reads the whole frame.
+//
+//   bench_extract_speed [--quick] [--json FILE]
+//
+// Frames: the clean scenario (8-bit) at each size. Times are the median over repeated batches
+// of steady_clock time per frame; extraction/read-floor and extraction/ggcm ratios beside.
+// dwmf_cs: the same frame turned so that the stripe crosses the columns, streamed row by row
+// through column_stream_extractor (all per-pixel work as rows arrive, no frame buffer).
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "../common/report.hpp"
+#include "ridgeline/detail/event_scan.hpp"
+#include "ridgeline/extract/column_stream.hpp"
+#include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/extract/ggcm.hpp"
+#include "ridgeline/extract/steger.hpp"
+#include "ridgeline/sim/scenarios.hpp"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#elif defined(__aarch64__)
+#include <arm_neon.h>
+#endif
+
+using namespace ridgeline;
+
+namespace {
+
+__attribute__((noinline)) std::uint64_t read_floor(const std::uint8_t* p, std::size_t n) {
+  std::uint64_t total = 0;
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  __m128i acc = _mm_setzero_si128();
+  const __m128i zero = _mm_setzero_si128();
+  for (; i + 16 <= n; i += 16)
+    acc = _mm_add_epi64(acc, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i)), zero));
+  total = static_cast<std::uint64_t>(_mm_cvtsi128_si64(acc)) +
+          static_cast<std::uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(acc, acc)));
+#elif defined(__aarch64__)
+  uint32x4_t acc = vdupq_n_u32(0);
+  for (; i + 16 <= n; i += 16) acc = vpadalq_u16(acc, vpaddlq_u8(vld1q_u8(p + i)));
+  total = vaddvq_u32(acc);
+#endif
+  for (; i < n; ++i) total += p[i];
+  return total;
+}
+
+const char* read_floor_path() {
+#if defined(__SSE2__)
+  return "sse2";
+#elif defined(__aarch64__)
+  return "neon";
+#else
+  return "scalar";
+#endif
+}
+
+// Median seconds per call of f over `batches` batches of at least `min_batch_s` each.
+template <typename F>
+double time_per_call(F&& f, int batches, double min_batch_s) {
+  using clk = std::chrono::steady_clock;
+  f();  // warm caches and code
+  int reps = 1;
+  for (;;) {
+    const auto t0 = clk::now();
+    for (int r = 0; r < reps; ++r) f();
+    const double s = std::chrono::duration<double>(clk::now() - t0).count();
+    if (s >= min_batch_s) break;
+    reps *= 2;
+  }
+  std::vector<double> per;
+  for (int b = 0; b < batches; ++b) {
+    const auto t0 = clk::now();
+    for (int r = 0; r < reps; ++r) f();
+    per.push_back(std::chrono::duration<double>(clk::now() - t0).count() / reps);
+  }
+  std::sort(per.begin(), per.end());
+  return per[per.size() / 2];
+}
+
+volatile std::uint64_t g_sink;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  if (!opt.ok) return 2;
+  const int batches = opt.quick ? 3 : 7;
+  const double min_batch_s = opt.quick ? 0.01 : 0.05;
+  const int sizes[4][2] = {{640, 480}, {1280, 1024}, {2048, 256}, {2048, 2048}};
+  bench::json_rows json;
+  std::printf("Extraction speed, one core, clean 8-bit stripe; read floor path %s, event scan path %s\n\n",
+              read_floor_path(), detail::event_scan_path());
+  std::printf("%-10s %-7s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
+              "x_floor", "x_ggcm");
+  static frame_extractor<std::uint8_t, 4096> dwmf;
+  static column_stream_extractor<std::uint8_t, 2048, 4, 32> colstream;
+  static steger_scratch<4096> scratch;
+  const steger_config stc = steger_config::create(512, 256).value();
+  for (const auto& wh : sizes) {
+    const int w = wh[0], h = wh[1];
+    const sim::stripe_scenario sc = sim::make_scenario(sim::scenario_id::clean, w, h);
+    std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
+    std::vector<sim::truth_row> truth(static_cast<std::size_t>(h));
+    std::vector<stripe_point> pts(static_cast<std::size_t>(h));
+    mutable_image_view<std::uint8_t> mv{img.data(), w, h, w, 8};
+    if (sim::render_stripe_frame(sc, 7, mv, truth.data(), truth.size()) != status::ok) return 1;
+    const image_view<std::uint8_t> view = mv.view();
+    ggcm_config gc;
+    gc.threshold_dn = 16;
+    const double t_floor = time_per_call([&] { g_sink = read_floor(img.data(), img.size()); }, batches, min_batch_s);
+    const double t_ggcm = time_per_call([&] { (void)ggcm_frame(view, stripe_axis::rows, gc, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_dwmf = time_per_call([&] { (void)dwmf.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    // The same frame turned so the stripe crosses the columns, streamed row by row.
+    std::vector<std::uint8_t> turned(img.size());
+    mutable_image_view<std::uint8_t> tv{turned.data(), h, w, h, 8};
+    if (sim::transpose(view, tv) != status::ok) return 1;
+    double t_cols = 0;
+    if (h <= 2048) {
+      t_cols = time_per_call([&] {
+        (void)colstream.begin(h, 8);
+        for (int y = 0; y < w; ++y) (void)colstream.push_row(tv.view().row(y));
+        (void)colstream.finish([&](std::int32_t c, const stripe_point& p) { pts[static_cast<std::size_t>(c)] = p; });
+      }, batches, min_batch_s);
+    }
+    const double t_steger = time_per_call([&] { (void)steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()); }, batches, min_batch_s);
+    const struct { const char* name; double t; } rows[] = {
+        {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_cs", t_cols}, {"ggcm", t_ggcm}, {"steger", t_steger}};
+    char frame[24];
+    std::snprintf(frame, sizeof frame, "%dx%d", w, h);
+    for (const auto& r : rows) {
+      if (r.t <= 0) continue;
+      const double mpx = static_cast<double>(w) * h / r.t / 1e6;
+      std::printf("%-10s %-7s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
+                  r.t / t_floor, r.t / t_ggcm);
+      json.begin_row();
+      json.add("frame", frame);
+      json.add("width_px", static_cast<long long>(w));
+      json.add("height_px", static_cast<long long>(h));
+      json.add("method", r.name);
+      json.add("ns_per_frame", r.t * 1e9);
+      json.add("frames_per_s", 1.0 / r.t);
+      json.add("mpixel_per_s", mpx);
+      json.add("ratio_to_read_floor", r.t / t_floor);
+      json.add("ratio_to_ggcm", r.t / t_ggcm);
+    }
+  }
+  std::printf("\nGoals: dwmf <= 2x the read floor and <= 1.2x ggcm (see the x_floor and x_ggcm columns).\n");
+  if (!opt.json_path.empty() &&
+      !json.write(opt.json_path, "extract_speed", {{"read_floor_path", read_floor_path()},
+                                                   {"event_scan_path", detail::event_scan_path()}})) {
+    std::fprintf(stderr, "cannot write %s\n", opt.json_path.c_str());
+    return 1;
+  }
+  return 0;
+}

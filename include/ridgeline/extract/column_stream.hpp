@@ -1,0 +1,261 @@
+// ridgeline: streaming extraction of a stripe that crosses the columns (axis cols) while the
+// sensor delivers rows: the usual sensor head, whose laser line lies along the long sensor axis
+// and whose camera DMA hands over one row at a time.
+//
+// The per-pixel work happens as each row arrives: the gradient test of equation 7 runs down
+// every column at once (16 columns per vector step, the same SIMD masks as the row extractor),
+// each column keeps its own region state, and a region's centre (equations 8, 9) is taken from a
+// small ring of the latest rows as soon as the region can no longer grow. Only the choice of one
+// point per column (equations 10-15) waits for the end of the frame, because a column's
+// neighbours and history are the columns beside it. No frame buffer is needed: the ring holds
+// RingRows rows. The points equal frame_extractor's with axis cols exactly (a test checks it).
+#ifndef RIDGELINE_EXTRACT_COLUMN_STREAM_HPP
+#define RIDGELINE_EXTRACT_COLUMN_STREAM_HPP
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#include "ridgeline/core/fixed_vector.hpp"
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/detail/event_scan.hpp"
+#include "ridgeline/extract/candidate_finder.hpp"
+#include "ridgeline/extract/centroid.hpp"
+#include "ridgeline/extract/extractor.hpp"
+
+namespace ridgeline {
+
+/// MaxWidth: the widest row accepted. MaxCandidates: candidates kept per column. RingRows: rows
+/// kept for centroids, a power of two; configure() needs max_region_width_px +
+/// mean_filter_width_px / 2 + 3 <= RingRows (the oldest row a region still open can need). State size is about
+/// RingRows * MaxWidth * sizeof(Pixel) + MaxWidth * (12 * MaxCandidates + 12) bytes.
+template <typename Pixel, std::int32_t MaxWidth, std::size_t MaxCandidates = 4, std::int32_t RingRows = 32>
+class column_stream_extractor {
+  static_assert(is_pixel<Pixel>::value, "column_stream_extractor reads 8-bit or 16-bit pixels.");
+  static_assert(MaxWidth >= 1 && MaxWidth <= 65535, "column_stream_extractor needs MaxWidth in 1..65535.");
+  static_assert(RingRows >= 8 && (RingRows & (RingRows - 1)) == 0,
+                "column_stream_extractor needs RingRows a power of two, at least 8.");
+
+ public:
+  column_stream_extractor() noexcept { (void)configure(extractor_config{}); }
+
+  /// invalid_argument when validate(cfg) fails or the regions and filter need more rows than
+  /// RingRows holds. cfg.axis is ignored (this extractor is for axis cols).
+  status configure(const extractor_config& cfg) noexcept {
+    if (validate(cfg) != status::ok) return status::invalid_argument;
+    if (cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 3 > RingRows ||
+        cfg.mean_filter_width_px + 1 > RingRows)
+      return status::invalid_argument;
+    cfg_ = cfg;
+    cfg_.axis = stripe_axis::cols;
+    return select_.configure(cfg_);
+  }
+  const extractor_config& config() const noexcept { return cfg_; }
+
+  /// Starts a frame of rows of `width_px` pixels: too_large above MaxWidth; invalid_argument
+  /// for a width below 1 or a bit depth the pixel type cannot hold.
+  status begin(std::int32_t width_px, int bit_depth) noexcept {
+    if (width_px > MaxWidth) return status::too_large;
+    if (width_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>()) return status::invalid_argument;
+    width_ = width_px;
+    bit_depth_ = bit_depth;
+    weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
+    saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
+                                                  : (1u << bit_depth) - 1u;
+    rows_ = 0;
+    active_count_ = 0;
+    drops_ = candidate_counts{};
+    for (std::int32_t c = 0; c < width_px; ++c) {
+      state_[c] = phase::idle;
+      count_[c] = 0;
+      dropped_[c] = 0;
+      listed_[c] = 0;
+    }
+    open_ = true;
+    return status::ok;
+  }
+
+  /// Takes the next row: copies it into the ring and advances every column's region search.
+  /// out_of_order outside begin()..finish(); invalid_argument for a row of another width.
+  status push_row(line_view<Pixel> row) noexcept {
+    if (!open_) return status::out_of_order;
+    if (row.size_px != width_ || row.data == nullptr) return status::invalid_argument;
+    Pixel* dst = ring_[rows_ & (RingRows - 1)];
+    std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
+    const std::int32_t w = cfg_.mean_filter_width_px;
+    const std::int32_t r = rows_++;
+    if (r < w) return status::ok;  // the first sample compares rows w and 0
+    const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
+    const std::int32_t kw = cfg_.gradient_threshold_dn * w;
+    if (kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) {
+      const Pixel* hi = dst;
+      const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
+      std::int32_t c = 0;
+      for (; c + 2 * detail::event_block_px <= width_; c += 2 * detail::event_block_px) {
+        if (!detail::pair_has_event(hi + c, lo + c, kw)) continue;
+        for (int half = 0; half < 2; ++half) {
+          const std::int32_t cb = c + half * detail::event_block_px;
+          const detail::event_masks m = detail::block_events(hi + cb, lo + cb, kw);
+          if (m.any()) apply(cb, m, x);
+        }
+      }
+      for (; c + detail::event_block_px <= width_; c += detail::event_block_px) {
+        const detail::event_masks m = detail::block_events(hi + c, lo + c, kw);
+        if (m.any()) apply(c, m, x);
+      }
+      if (c < width_) {
+        if (width_ >= detail::event_block_px) {
+          const std::int32_t back = width_ - detail::event_block_px;
+          detail::event_masks m = detail::block_events(hi + back, lo + back, kw);
+          const std::uint32_t fresh = ~((1u << (c - back)) - 1u);
+          m.rising &= fresh;
+          m.falling &= fresh;
+          if (m.any()) apply(back, m, x);
+        } else {
+          apply(0, detail::block_events_scalar_n(hi, lo, kw, width_), x);
+        }
+      }
+    }
+    sweep(x);
+    return status::ok;
+  }
+
+  /// Ends the frame: closes open regions, chooses one point per column and emits them through
+  /// sink(column, point), in column order. out_of_order without begin().
+  template <typename Sink>
+  status finish(Sink&& sink) noexcept {
+    if (!open_) return status::out_of_order;
+    open_ = false;
+    for (std::int32_t i = 0; i < active_count_; ++i) {
+      const std::int32_t c = active_[i];
+      if (state_[c] == phase::falling) emit(c);
+      state_[c] = phase::idle;
+      listed_[c] = 0;
+    }
+    active_count_ = 0;
+    const std::int32_t line_size = rows_ > 0 ? rows_ : 1;
+    const status b = select_.begin(line_size, bit_depth_);
+    if (b != status::ok) return b;
+    for (std::int32_t c = 0; c < width_; ++c) {
+      candidate_counts col{};
+      if (c == 0) {  // the frame's region drops are carried once, with the first column
+        col.regions_too_wide = drops_.regions_too_wide;
+        col.regions_flat = drops_.regions_flat;
+      }
+      col.dropped_full = dropped_[c];
+      (void)select_.push_candidates(cands_[c], count_[c], col, sink);
+    }
+    return select_.finish(sink);
+  }
+
+  const extraction_stats& stats() const noexcept { return select_.stats(); }
+  /// Rows pushed in the current (or last) frame.
+  std::int32_t rows() const noexcept { return rows_; }
+
+ private:
+  enum class phase : std::uint8_t { idle, rising, falling };
+
+  void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
+    std::uint32_t bits = m.rising | m.falling;
+    while (bits != 0) {
+      const int k = __builtin_ctz(bits);
+      bits &= bits - 1;
+      const std::int32_t c = c0 + k;
+      if ((m.rising >> k) & 1u) rising(c, x);
+      else falling(c, x);
+    }
+  }
+
+  // The same rules as detail::region_builder, one column at a time.
+  void rising(std::int32_t c, std::int32_t x) noexcept {
+    if (state_[c] == phase::falling) {
+      emit(c);  // the column stays on the active list: it opens again at once
+      b_[c] = x;
+      state_[c] = phase::rising;
+    } else if (state_[c] == phase::idle) {
+      b_[c] = x;
+      state_[c] = phase::rising;
+      if (!listed_[c]) {
+        listed_[c] = 1;
+        active_[active_count_++] = static_cast<std::uint16_t>(c);
+      }
+    } else if (x - b_[c] >= cfg_.max_region_width_px) {
+      b_[c] = x;
+    }
+  }
+  void falling(std::int32_t c, std::int32_t x) noexcept {
+    if (state_[c] == phase::rising) {
+      d_[c] = x - 1;
+      state_[c] = phase::falling;
+    } else if (state_[c] == phase::falling) {
+      if (x - 1 - b_[c] < cfg_.max_region_width_px) d_[c] = x - 1;
+      else emit(c);
+    }
+  }
+
+  // After sample x: a falling region that sample x + 1 can no longer extend is final, so it is
+  // centred now, while its rows are still in the ring; idle columns leave the active list.
+  void sweep(std::int32_t x) noexcept {
+    std::int32_t kept = 0;
+    for (std::int32_t i = 0; i < active_count_; ++i) {
+      const std::int32_t c = active_[i];
+      if (state_[c] == phase::falling && x - b_[c] >= cfg_.max_region_width_px) emit(c);
+      if (state_[c] != phase::idle) active_[kept++] = static_cast<std::uint16_t>(c);
+      else listed_[c] = 0;
+    }
+    active_count_ = kept;
+  }
+
+  void emit(std::int32_t c) noexcept {
+    state_[c] = phase::idle;
+    const std::int32_t b = b_[c], d = d_[c];
+    if (d - b + 1 > cfg_.max_region_width_px) {
+      ++drops_.regions_too_wide;
+      return;
+    }
+    // Rows b - 1 .. d + 1 of column c: a (b >= 1 always) and e (the falling sample) exist.
+    Pixel window[max_region_width_limit_px + 2];
+    const std::int32_t n = d - b + 3;
+    for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(b - 1 + i) & (RingRows - 1)][c];
+    candidate cand{};
+    std::uint32_t peak = 0;
+    if (!region_centroid(window, n, 1, n - 2, weight_, saturation_dn_, cand.x, &peak)) {
+      ++drops_.regions_flat;
+      return;
+    }
+    cand.x = subpixel::from_q8(cand.x.q8 + (b - 1) * subpixel::one_px_q8);
+    cand.first_px = b;
+    cand.width_px = static_cast<std::uint16_t>(d - b + 1);
+    cand.peak_dn = static_cast<std::uint16_t>(peak);
+    vector_ref<candidate> list(cands_[c], MaxCandidates, count_[c]);
+    candidate_counts counts{};
+    detail::insert_candidate(list, cand, counts);
+    count_[c] = static_cast<std::uint8_t>(list.size());
+    if (counts.dropped_full != 0 && dropped_[c] < 0xFFFFu) ++dropped_[c];
+  }
+
+  extractor_config cfg_{};
+  stripe_extractor<Pixel, MaxCandidates> select_{};
+  density_weight<Pixel> weight_{max_bit_depth<Pixel>()};
+  std::uint32_t saturation_dn_ = 0;
+  std::int32_t width_ = 0;
+  int bit_depth_ = 8;
+  std::int32_t rows_ = 0;
+  bool open_ = false;
+  candidate_counts drops_{};
+  Pixel ring_[RingRows][MaxWidth] = {};
+  candidate cands_[MaxWidth][MaxCandidates] = {};
+  std::uint8_t count_[MaxWidth] = {};
+  std::uint16_t dropped_[MaxWidth] = {};  // buffer-full drops per column (saturating)
+  std::uint8_t listed_[MaxWidth] = {};    // on the active list
+  phase state_[MaxWidth] = {};
+  std::int32_t b_[MaxWidth] = {};
+  std::int32_t d_[MaxWidth] = {};
+  std::uint16_t active_[MaxWidth] = {};
+  std::int32_t active_count_ = 0;
+};
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_EXTRACT_COLUMN_STREAM_HPP

@@ -1,0 +1,99 @@
+#include <doctest/doctest.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "ridgeline/extract/column_stream.hpp"
+#include "ridgeline/sim/scenarios.hpp"
+
+using namespace ridgeline;
+
+namespace {
+// Renders a scenario with its stripe across rows, transposes it so the stripe crosses the
+// columns, and compares the streamed points with frame_extractor's axis cols, point for point.
+template <typename Pixel>
+void check_equal(sim::scenario_id id, int rows_w, int rows_h, extractor_config cfg, unsigned seed) {
+  sim::stripe_scenario sc = sim::make_scenario(id, rows_w, rows_h);
+  std::vector<Pixel> a(static_cast<std::size_t>(rows_w * rows_h)), t(a.size());
+  std::vector<sim::truth_row> truth(static_cast<std::size_t>(rows_h));
+  mutable_image_view<Pixel> mv{a.data(), rows_w, rows_h, rows_w, sc.bit_depth};
+  REQUIRE(sim::render_stripe_frame(sc, seed, mv, truth.data(), truth.size()) == status::ok);
+  // Transposed: width rows_h (columns = the original rows), height rows_w.
+  mutable_image_view<Pixel> tv{t.data(), rows_h, rows_w, rows_h, sc.bit_depth};
+  REQUIRE(sim::transpose(mv.view(), tv) == status::ok);
+
+  cfg.axis = stripe_axis::cols;
+  static frame_extractor<Pixel, 1024, 4> whole;
+  REQUIRE(whole.configure(cfg) == status::ok);
+  std::vector<stripe_point> expected(static_cast<std::size_t>(rows_h));
+  REQUIRE(whole.extract(tv.view(), expected.data(), expected.size()) == status::ok);
+
+  static column_stream_extractor<Pixel, 1024, 4, 32> cs;
+  REQUIRE(cs.configure(cfg) == status::ok);
+  REQUIRE(cs.begin(rows_h, sc.bit_depth) == status::ok);
+  for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.view().row(y)) == status::ok);
+  std::vector<stripe_point> got;
+  REQUIRE(cs.finish([&](std::int32_t col, const stripe_point& p) {
+            REQUIRE(col == static_cast<int>(got.size()));
+            got.push_back(p);
+          }) == status::ok);
+  REQUIRE(got.size() == expected.size());
+  CAPTURE(sim::to_string(id));
+  int valid = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    CAPTURE(i);
+    CHECK(got[i].x == expected[i].x);
+    CHECK(got[i].source == expected[i].source);
+    CHECK(got[i].peak == expected[i].peak);
+    valid += got[i].valid();
+  }
+  CHECK(valid > rows_h / 2);
+  CHECK(cs.stats().candidates == whole.stats().candidates);
+  CHECK(cs.stats().candidate_drops.dropped_full == whole.stats().candidate_drops.dropped_full);
+  CHECK(cs.stats().candidate_drops.regions_too_wide == whole.stats().candidate_drops.regions_too_wide);
+  CHECK(cs.stats().lines_with_overflow == whole.stats().lines_with_overflow);
+}
+}  // namespace
+
+TEST_CASE("column stream: equals the whole-frame column extractor on every scenario") {
+  for (sim::scenario_id id : sim::all_scenarios) {
+    if (id == sim::scenario_id::bit12) check_equal<std::uint16_t>(id, 200, 150, default_config_for_bit_depth(12), 9);
+    else check_equal<std::uint8_t>(id, 200, 150, extractor_config{}, 9);
+  }
+}
+
+TEST_CASE("column stream: other filters, policies and odd widths") {
+  extractor_config c;
+  for (int w : {1, 3, 7}) {
+    c.mean_filter_width_px = w;
+    check_equal<std::uint8_t>(sim::scenario_id::noisy, 160, 101, c, 3);  // 101 columns: a partial block
+    check_equal<std::uint8_t>(sim::scenario_id::halo_glints, 160, 13, c, 4);  // narrower than a block
+  }
+  c = extractor_config{};
+  c.policy = spot_policy::strongest;
+  check_equal<std::uint8_t>(sim::scenario_id::reflection55, 180, 90, c, 5);
+  c.policy = spot_policy::best;
+  c.weight = centroid_weight::linear;
+  c.max_region_width_px = 12;
+  check_equal<std::uint8_t>(sim::scenario_id::speckle, 180, 90, c, 6);
+}
+
+TEST_CASE("column stream: errors are values") {
+  static column_stream_extractor<std::uint8_t, 64, 4, 16> cs;
+  extractor_config c;
+  c.max_region_width_px = 20;  // 20 + 1 + 3 > 16 rows of ring
+  CHECK(cs.configure(c) == status::invalid_argument);
+  c.max_region_width_px = 10;
+  CHECK(cs.configure(c) == status::ok);
+  std::uint8_t row[65] = {};
+  CHECK(cs.push_row(line_view<std::uint8_t>{row, 64}) == status::out_of_order);
+  CHECK(cs.begin(65, 8) == status::too_large);
+  CHECK(cs.begin(64, 9) == status::invalid_argument);
+  REQUIRE(cs.begin(64, 8) == status::ok);
+  CHECK(cs.push_row(line_view<std::uint8_t>{row, 63}) == status::invalid_argument);
+  CHECK(cs.push_row(line_view<std::uint8_t>{row, 64}) == status::ok);
+  int lines = 0;
+  CHECK(cs.finish([&](std::int32_t, const stripe_point&) { ++lines; }) == status::ok);
+  CHECK(lines == 64);
+  CHECK(cs.finish([&](std::int32_t, const stripe_point&) {}) == status::out_of_order);
+}

@@ -1,0 +1,28 @@
+# Tests of the host tools (tools/): the ridgeline_host library from memory buffers
+# (pgm_test.cpp, csv_test.cpp) and the `ridgeline` program run as a child process
+# (cli_test.cpp). Added by tests/CMakeLists.txt when the tools are built; the targets
+# ridgeline_host and ridgeline_cli come from tools/CMakeLists.txt.
+
+ridgeline_add_doctest_executable(ridgeline_tools_tests
+  SOURCES pgm_test.cpp csv_test.cpp cli_test.cpp
+  LABELS tools)
+target_link_libraries(ridgeline_tools_tests PRIVATE ridgeline_host)
+target_compile_definitions(ridgeline_tools_tests PRIVATE
+  RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
+  RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work")
+add_dependencies(ridgeline_tools_tests ridgeline_cli)
+
+# The reader under AddressSanitizer and UndefinedBehaviorSanitizer: it parses untrusted
+# headers, so every truncation and mutation in pgm_test.cpp also runs here.
+ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
+  SOURCES pgm_test.cpp csv_test.cpp
+          ${PROJECT_SOURCE_DIR}/tools/common/src/pgm.cpp
+          ${PROJECT_SOURCE_DIR}/tools/common/src/csv.cpp
+  COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+  LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+  LABELS tools sanitizer)
+target_include_directories(ridgeline_tools_tests_asan PRIVATE ${PROJECT_SOURCE_DIR}/tools/common/include)
+target_compile_definitions(ridgeline_tools_tests_asan PRIVATE
+  RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_asan")
+set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
+  ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")

@@ -1,0 +1,232 @@
+// ridgeline command-line tool: argument parsing, option values, usage texts.
+#include "cli.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+namespace ridgeline::cli {
+
+bool parsed_args::has(const char* name) const { return last(name) != nullptr; }
+
+const std::string* parsed_args::last(const char* name) const {
+  const std::string* found = nullptr;
+  for (const auto& o : options)
+    if (o.first == name) found = &o.second;
+  return found;
+}
+
+std::vector<std::string> parsed_args::all(const char* name) const {
+  std::vector<std::string> v;
+  for (const auto& o : options)
+    if (o.first == name) v.push_back(o.second);
+  return v;
+}
+
+std::string parse_args(int argc, char** argv, int first, const std::vector<option_spec>& specs,
+                       parsed_args& out) {
+  bool options_done = false;
+  for (int i = first; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (options_done || arg.size() < 2 || arg[0] != '-') {
+      out.positionals.push_back(arg);
+      continue;
+    }
+    if (arg == "--") {
+      options_done = true;
+      continue;
+    }
+    if (arg == "-h" || arg == "--help") {
+      out.help = true;
+      continue;
+    }
+    if (arg.compare(0, 2, "--") != 0) return "unknown option '" + arg + "'";
+    const std::size_t eq = arg.find('=');
+    const std::string name = arg.substr(2, eq == std::string::npos ? std::string::npos : eq - 2);
+    const option_spec* spec = nullptr;
+    for (const option_spec& s : specs)
+      if (name == s.name) spec = &s;
+    if (spec == nullptr) return "unknown option '--" + name + "'";
+    if (!spec->takes_value) {
+      if (eq != std::string::npos) return "option '--" + name + "' takes no value";
+      out.options.emplace_back(name, std::string());
+      continue;
+    }
+    if (eq != std::string::npos) {
+      out.options.emplace_back(name, arg.substr(eq + 1));
+    } else {
+      if (i + 1 >= argc) return "option '--" + name + "' needs a value";
+      out.options.emplace_back(name, argv[++i]);
+    }
+  }
+  return {};
+}
+
+std::string parse_int_option(const std::string& text, const char* name, std::int64_t lo,
+                             std::int64_t hi, std::int64_t& out) {
+  const std::string err = std::string("--") + name + ": expected an integer in " +
+                          std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + text + "'";
+  if (text.empty() || text.size() > 19) return err;
+  std::size_t i = text[0] == '-' ? 1 : 0;
+  if (i == text.size()) return err;
+  for (std::size_t k = i; k < text.size(); ++k)
+    if (text[k] < '0' || text[k] > '9') return err;
+  errno = 0;
+  const long long v = std::strtoll(text.c_str(), nullptr, 10);
+  if (errno == ERANGE || v < lo || v > hi) return err;
+  out = v;
+  return {};
+}
+
+std::string parse_double_option(const std::string& text, const char* name, double lo, double hi,
+                                double& out) {
+  char range[96];
+  std::snprintf(range, sizeof range, "%g..%g", lo, hi);
+  const std::string err =
+      std::string("--") + name + ": expected a number in " + range + ", got '" + text + "'";
+  if (text.empty()) return err;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v) || v < lo || v > hi)
+    return err;
+  out = v;
+  return {};
+}
+
+namespace {
+
+constexpr const char* main_usage =
+    "usage: ridgeline <command> [options]\n"
+    "\n"
+    "Laser stripe extraction on PGM frames, and a simulator to try it on.\n"
+    "\n"
+    "commands:\n"
+    "  extract    sub-pixel stripe centres of PGM frames, as CSV on stdout\n"
+    "  simulate   render synthetic stripe frames (PGM) and their ground truth (CSV)\n"
+    "  demo       simulate sequences in memory, extract them, print accuracy and speed\n"
+    "  help       show the help of a command: ridgeline help extract\n"
+    "\n"
+    "options:\n"
+    "  -h, --help     this text\n"
+    "  --version      the version\n"
+    "\n"
+    "exit status: 0 success, 1 bad input (unreadable or malformed file, frame too large,\n"
+    "output error), 2 usage error (unknown command or option, bad option value).\n";
+
+constexpr const char* extract_usage =
+    "usage: ridgeline extract [options] FILE.pgm...\n"
+    "\n"
+    "Reads each binary PGM (P5, 8-bit, or 16-bit big-endian for maxval >= 256; the bit depth\n"
+    "is the number of bits of maxval) and prints one CSV line per image line:\n"
+    "  frame,row,x\n"
+    "frame is the 0-based index of the file in argument order, row the row index (the column\n"
+    "index with --axis cols), x the stripe centre in px with pixel centres at integer\n"
+    "coordinates, exact to 1/256 px, and empty when the line has no point.\n"
+    "\n"
+    "options:\n"
+    "  --method M       dwmf (default: DWMF-SS extractor), ggcm (grey-level centre of\n"
+    "                   gravity), steger (Hessian ridge centre)\n"
+    "  --axis A         rows (default: the stripe crosses every row) or cols\n"
+    "  dwmf:\n"
+    "  --k DN           gradient threshold K (default 12 at 8 bits, scaled by 2^(bits-8))\n"
+    "  --filter N       mean filter width, odd, 1..15 (default 3; 1 = off)\n"
+    "  --policy P       best (default), strongest, first or last\n"
+    "  ggcm:\n"
+    "  --threshold DN   weights are max(I - T, 0) (default 0, the textbook method)\n"
+    "  steger:\n"
+    "  --sigma PX       Gaussian scale, 0.5..5.33 px (default 2)\n"
+    "  --curvature C    least ridge curvature, DN/px^2 (default 1 at 8 bits, scaled by\n"
+    "                   2^(bits-8))\n"
+    "\n"
+    "Lines are at most 8192 px long (the width, or the height with --axis cols); images are\n"
+    "at most 65535 x 65535 px and 2^28 px. Of a file holding several images only the first\n"
+    "is read.\n"
+    "\n"
+    "Errors: each file is read and checked whole before its lines are printed. At the first\n"
+    "bad file (unreadable, not P5, bad header, maxval 0, zero or absurd size, truncated data,\n"
+    "frame too large) the tool prints 'ridgeline extract: FILE: reason' on stderr and exits\n"
+    "with status 1; the lines of the files before it stay printed. Status 2: usage error.\n";
+
+constexpr const char* simulate_usage =
+    "usage: ridgeline simulate --scenario NAME --out DIR [options]\n"
+    "       ridgeline simulate --list\n"
+    "\n"
+    "Renders synthetic stripe frames to DIR/frame_0000.pgm, DIR/frame_0001.pgm, ... (8-bit\n"
+    "PGM; 16-bit with maxval 4095 for the 12-bit scenario bit12) and their ground truth to\n"
+    "DIR/truth.csv (frame,row,x: x the true centre in px, empty where the stripe is absent),\n"
+    "line for line comparable with the output of 'ridgeline extract DIR/frame_*.pgm'.\n"
+    "The frame number has at least 4 digits, so that the shell's order is the frame order.\n"
+    "\n"
+    "options:\n"
+    "  --scenario NAME  the scenario (see --list)\n"
+    "  --out DIR        output directory (created when missing)\n"
+    "  --frames N       number of frames, 1..100000 (default 10)\n"
+    "  --width W        frame width, 1..8192 px (default 640)\n"
+    "  --height H       frame height, 1..8192 px (default 480)\n"
+    "  --seed S         frame n uses seed S + n (default 1)\n"
+    "  --list           print the scenario names and exit\n"
+    "\n"
+    "exit status: 0 success, 1 output error, 2 usage error (also a scenario that cannot be\n"
+    "rendered at the requested size).\n";
+
+constexpr const char* demo_usage =
+    "usage: ridgeline demo [options]\n"
+    "\n"
+    "Simulates frame sequences in memory (by default 50 frames of 'clean' and 20 of every\n"
+    "other scenario, 640 x 480), extracts every frame with dwmf and, for comparison, with the\n"
+    "baselines ggcm (textbook, T = 0), ggcm-t (T = 64 DN at 8 bits, scaled by 2^(bits-8)) and\n"
+    "steger (defaults of extract), and prints per scenario and method:\n"
+    "  found%    share of the rows with a stripe (truth present) where a point was reported\n"
+    "  rms px    RMS error against the truth over those rows\n"
+    "  outl%     share of those points more than 1 px from the truth\n"
+    "  invented  measured points on rows without a stripe (dropouts; '-': none in scenario)\n"
+    "  filled    gap-repair points on rows without a stripe (dwmf fills gaps <= 4 rows)\n"
+    "  ms/frame, Mpx/s   median extraction time per frame (steady_clock, one thread),\n"
+    "            rendering not included\n"
+    "  crb px    Cramer-Rao bound on the RMS error, where the scenario has one\n"
+    "\n"
+    "options:\n"
+    "  --frames N       frames per scenario, 1..10000 (default 50 for clean, 20 otherwise)\n"
+    "  --scenario NAME  only this scenario (repeatable, or NAME,NAME,...)\n"
+    "  --width W        frame width, 1..8192 px (default 640)\n"
+    "  --height H       frame height, 1..8192 px (default 480)\n"
+    "  --seed S         frame n of a sequence uses seed S + n (default 1)\n"
+    "\n"
+    "exit status: 0 success, 2 usage error.\n";
+
+constexpr const char* help_usage =
+    "usage: ridgeline help [COMMAND]\n"
+    "\n"
+    "Shows the help of COMMAND (extract, simulate, demo), or the overview.\n";
+
+}  // namespace
+
+const char* usage_text(const std::string& command) {
+  if (command.empty()) return main_usage;
+  if (command == "extract") return extract_usage;
+  if (command == "simulate") return simulate_usage;
+  if (command == "demo") return demo_usage;
+  if (command == "help") return help_usage;
+  return nullptr;
+}
+
+int usage_error(const char* command, const std::string& message) {
+  std::fflush(stdout);
+  if (command != nullptr && *command != '\0') {
+    std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
+    // The synopsis: the usage text up to its first blank line.
+    if (const char* u = usage_text(command)) {
+      const char* end = std::strstr(u, "\n\n");
+      std::fprintf(stderr, "%.*s\n", static_cast<int>(end ? end - u : std::strlen(u)), u);
+    }
+    std::fprintf(stderr, "Try 'ridgeline help %s'.\n", command);
+  } else {
+    std::fprintf(stderr, "ridgeline: %s\n\n%s", message.c_str(), main_usage);
+  }
+  return exit_usage;
+}
+
+}  // namespace ridgeline::cli

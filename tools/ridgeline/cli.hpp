@@ -1,0 +1,67 @@
+// ridgeline command-line tool: what the subcommands share (exit codes, argument parsing,
+// messages).
+#ifndef RIDGELINE_TOOLS_CLI_HPP
+#define RIDGELINE_TOOLS_CLI_HPP
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace ridgeline::cli {
+
+/// Exit statuses of every subcommand.
+enum exit_code : int {
+  exit_ok = 0,
+  exit_bad_input = 1,  ///< a bad or unreadable input file, a frame too large, an output error
+  exit_usage = 2,      ///< bad command line: unknown subcommand or option, bad option value
+};
+
+/// One option a subcommand accepts: "--name" alone (a flag) or with a value ("--name V" or
+/// "--name=V").
+struct option_spec {
+  const char* name;  ///< without the leading "--"
+  bool takes_value;
+};
+
+/// A parsed command line: options in the order given, and the other arguments.
+struct parsed_args {
+  std::vector<std::pair<std::string, std::string>> options;
+  std::vector<std::string> positionals;
+  bool help = false;  ///< -h or --help was given
+
+  bool has(const char* name) const;
+  /// The value of the last occurrence of --name, or nullptr.
+  const std::string* last(const char* name) const;
+  /// Every value of --name, in order.
+  std::vector<std::string> all(const char* name) const;
+};
+
+/// Parses argv[first..argc). "--" ends the options ("-" alone is a positional argument).
+/// Returns an empty string, or the usage error ("unknown option '--x'", "option '--out' needs
+/// a value").
+std::string parse_args(int argc, char** argv, int first, const std::vector<option_spec>& specs,
+                       parsed_args& out);
+
+/// Parses a decimal integer in [lo, hi] (the whole string). Returns an empty string or the
+/// error for option `name` ("--frames: expected an integer in 1..100000, got 'x'").
+std::string parse_int_option(const std::string& text, const char* name, std::int64_t lo,
+                             std::int64_t hi, std::int64_t& out);
+/// Parses a finite decimal number in [lo, hi], as parse_int_option.
+std::string parse_double_option(const std::string& text, const char* name, double lo, double hi,
+                                double& out);
+
+/// The usage text of a subcommand ("extract", "simulate", "demo", "help"), or of the whole tool
+/// for "" (the text of `ridgeline --help`). nullptr for an unknown subcommand.
+const char* usage_text(const std::string& command);
+
+/// Prints "ridgeline <command>: <message>" and a pointer to the help on stderr; returns
+/// exit_usage.
+int usage_error(const char* command, const std::string& message);
+
+int run_extract(int argc, char** argv);
+int run_simulate(int argc, char** argv);
+int run_demo(int argc, char** argv);
+
+}  // namespace ridgeline::cli
+
+#endif  // RIDGELINE_TOOLS_CLI_HPP

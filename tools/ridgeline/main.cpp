@@ -1,0 +1,61 @@
+// ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, help.
+#include <cstdio>
+#include <exception>
+#include <new>
+#include <string>
+
+#include "cli.hpp"
+
+#ifndef RIDGELINE_TOOL_VERSION
+#define RIDGELINE_TOOL_VERSION "unknown"
+#endif
+
+namespace {
+
+using namespace ridgeline::cli;
+
+int run_help(int argc, char** argv) {
+  if (argc <= 2) {
+    std::fputs(usage_text(""), stdout);
+    return exit_ok;
+  }
+  if (argc > 3) return usage_error("help", "expected one command name");
+  const std::string topic = argv[2];
+  const char* text = usage_text(topic);
+  if (text == nullptr) return usage_error("help", "unknown command '" + topic + "'");
+  std::fputs(text, stdout);
+  return exit_ok;
+}
+
+int dispatch(int argc, char** argv) {
+  if (argc < 2) return usage_error("", "no command given");
+  const std::string cmd = argv[1];
+  if (cmd == "-h" || cmd == "--help") return run_help(1, argv);
+  if (cmd == "--version") {
+    std::printf("ridgeline %s\n", RIDGELINE_TOOL_VERSION);
+    return exit_ok;
+  }
+  if (cmd == "help") return run_help(argc, argv);
+  if (cmd == "extract") return run_extract(argc, argv);
+  if (cmd == "simulate") return run_simulate(argc, argv);
+  if (cmd == "demo") return run_demo(argc, argv);
+  if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
+  return usage_error("", "unknown command '" + cmd + "'");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Errors are values throughout; this only turns an exhausted heap (or a library exception)
+  // into a message and status 1 instead of an abort.
+  try {
+    return dispatch(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::fflush(stdout);
+    std::fputs("ridgeline: out of memory\n", stderr);
+  } catch (const std::exception& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "ridgeline: internal error: %s\n", e.what());
+  }
+  return exit_bad_input;
+}

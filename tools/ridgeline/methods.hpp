@@ -1,0 +1,74 @@
+// ridgeline command-line tool: the three extraction methods behind one call, for whole frames
+// of either pixel width.
+#ifndef RIDGELINE_TOOLS_METHODS_HPP
+#define RIDGELINE_TOOLS_METHODS_HPP
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/extract/axis.hpp"
+#include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/stripe_point.hpp"
+#include "ridgeline/host/outcome.hpp"
+
+namespace ridgeline::cli {
+
+/// The longest image line the tool extracts, in px: the capacity of the dwmf column buffer and
+/// of the steger scratch rows, applied to all methods alike.
+inline constexpr std::int32_t tool_max_line_px = 8192;
+
+enum class method_id : std::uint8_t { dwmf, ggcm, steger };
+
+const char* to_string(method_id m) noexcept;
+/// Parses "dwmf", "ggcm" or "steger".
+bool parse_method(const std::string& name, method_id& out) noexcept;
+/// Parses "best", "strongest", "first" or "last" (not "all": one point per line).
+bool parse_policy(const std::string& name, spot_policy& out) noexcept;
+
+/// What to run, with the parameters the command line may change. Grey levels that default to
+/// "scaled" follow the frame's bit depth: the 8-bit value times 2^(bits - 8).
+struct method_settings {
+  method_id method = method_id::dwmf;
+  stripe_axis axis = stripe_axis::rows;
+  // dwmf (default_config_for_bit_depth, then these)
+  std::int32_t gradient_threshold_dn = -1;  ///< K in DN; -1: the scaled default
+  std::int32_t mean_filter_width_px = -1;   ///< -1: the default
+  spot_policy policy = spot_policy::best;
+  // ggcm
+  std::int32_t ggcm_threshold_dn = 0;  ///< T in DN
+  // steger
+  std::int32_t steger_sigma_q8 = 512;       ///< 1/256 px
+  std::int32_t steger_curvature_q8 = -1;    ///< 1/256 DN/px^2; -1: 256 scaled
+};
+
+/// Runs a method over whole frames. Holds the extractor state and scratch memory (about
+/// 200 KiB, allocated once); reuse one runner for a sequence.
+class frame_runner {
+ public:
+  frame_runner();
+  ~frame_runner();
+  frame_runner(const frame_runner&) = delete;
+  frame_runner& operator=(const frame_runner&) = delete;
+
+  /// One point per line of img into points (resized to the number of lines: rows, or columns
+  /// with axis cols). Fails, with a message, when a line is longer than tool_max_line_px, the
+  /// image is empty, or a parameter is out of range for this frame's bit depth.
+  host::outcome run(const method_settings& s, image_view<std::uint8_t> img,
+                    std::vector<stripe_point>& points);
+  host::outcome run(const method_settings& s, image_view<std::uint16_t> img,
+                    std::vector<stripe_point>& points);
+
+ private:
+  struct state;
+  template <typename Pixel>
+  host::outcome run_impl(const method_settings& s, image_view<Pixel> img,
+                         std::vector<stripe_point>& points);
+  std::unique_ptr<state> state_;
+};
+
+}  // namespace ridgeline::cli
+
+#endif  // RIDGELINE_TOOLS_METHODS_HPP
