@@ -14,11 +14,13 @@ endfunction()
 ridgeline_add_benchmark(bench_extract_accuracy extract/accuracy.cpp)
 ridgeline_add_benchmark(bench_extract_speed extract/speed.cpp)
 ridgeline_add_benchmark(bench_extract_memory extract/memory.cpp)
+ridgeline_add_benchmark(bench_centroid_variants extract/centroid_variants.cpp)
 
 # All three at full length, tables to the console, JSON into the build tree.
 add_custom_target(bench
   COMMAND bench_extract_accuracy --json ${CMAKE_CURRENT_BINARY_DIR}/extract_accuracy.json
   COMMAND bench_extract_speed --json ${CMAKE_CURRENT_BINARY_DIR}/extract_speed.json
   COMMAND bench_extract_memory --json ${CMAKE_CURRENT_BINARY_DIR}/extract_memory.json
-  DEPENDS bench_extract_accuracy bench_extract_speed bench_extract_memory
+  COMMAND bench_centroid_variants --json ${CMAKE_CURRENT_BINARY_DIR}/centroid_variants.json
+  DEPENDS bench_extract_accuracy bench_extract_speed bench_extract_memory bench_centroid_variants
   USES_TERMINAL)
