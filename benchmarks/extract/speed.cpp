@@ -4,8 +4,8 @@
 //
 //   bench_extract_speed [--quick] [--json FILE]
 //
-// Frames: the clean scenario (8-bit) at each size. Times are the median over repeated batches
-// of steady_clock time per frame; extraction/read-floor and extraction/ggcm ratios beside.
+// Frames: the clean scenario (8-bit) at each size. Times are steady_clock time per frame, the
+// best of repeated batches; extraction/read-floor and extraction/ggcm ratios beside.
 // dwmf_cs: the same frame turned so that the stripe crosses the columns, streamed row by row
 // through column_stream_extractor (all per-pixel work as rows arrive, no frame buffer).
 #include <algorithm>
@@ -62,7 +62,8 @@ const char* read_floor_path() {
 #endif
 }
 
-// Median seconds per call of f over `batches` batches of at least `min_batch_s` each.
+// Seconds per call of f: the fastest of `batches` batches of at least `min_batch_s` each (the
+// least disturbed by other processes; every batch does the same work).
 template <typename F>
 double time_per_call(F&& f, int batches, double min_batch_s) {
   using clk = std::chrono::steady_clock;
@@ -81,8 +82,7 @@ double time_per_call(F&& f, int batches, double min_batch_s) {
     for (int r = 0; r < reps; ++r) f();
     per.push_back(std::chrono::duration<double>(clk::now() - t0).count() / reps);
   }
-  std::sort(per.begin(), per.end());
-  return per[per.size() / 2];
+  return *std::min_element(per.begin(), per.end());
 }
 
 volatile std::uint64_t g_sink;
@@ -92,7 +92,7 @@ volatile std::uint64_t g_sink;
 int main(int argc, char** argv) {
   const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
   if (!opt.ok) return 2;
-  const int batches = opt.quick ? 3 : 7;
+  const int batches = opt.quick ? 3 : 15;
   const double min_batch_s = opt.quick ? 0.01 : 0.05;
   const int sizes[4][2] = {{640, 480}, {1280, 1024}, {2048, 256}, {2048, 2048}};
   bench::json_rows json;
