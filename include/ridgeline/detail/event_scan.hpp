@@ -25,19 +25,8 @@ struct event_masks {
   constexpr bool any() const noexcept { return (rising | falling) != 0; }
 };
 
-/// Scalar form, the definition the SIMD forms must match bit for bit.
-template <typename Pixel>
-inline event_masks block_events_scalar(const Pixel* hi, const Pixel* lo, std::int32_t kw) noexcept {
-  event_masks m;
-  for (int k = 0; k < event_block_px; ++k) {
-    const std::int32_t d = static_cast<std::int32_t>(hi[k]) - static_cast<std::int32_t>(lo[k]);
-    m.rising |= static_cast<std::uint32_t>(d >= kw) << k;
-    m.falling |= static_cast<std::uint32_t>(d <= -kw) << k;
-  }
-  return m;
-}
-
-/// The scalar masks of the first n < 16 samples (rows narrower than one block).
+/// The scalar masks of the first n <= 16 samples: the definition the SIMD forms must match bit
+/// for bit (n < 16 serves lines narrower than one block).
 template <typename Pixel>
 inline event_masks block_events_scalar_n(const Pixel* hi, const Pixel* lo, std::int32_t kw, std::int32_t n) noexcept {
   event_masks m;
@@ -47,6 +36,12 @@ inline event_masks block_events_scalar_n(const Pixel* hi, const Pixel* lo, std::
     m.falling |= static_cast<std::uint32_t>(d <= -kw) << k;
   }
   return m;
+}
+
+/// Scalar form of a whole block.
+template <typename Pixel>
+inline event_masks block_events_scalar(const Pixel* hi, const Pixel* lo, std::int32_t kw) noexcept {
+  return block_events_scalar_n(hi, lo, kw, event_block_px);
 }
 
 /// The name of the path block_events takes on this build ("sse2", "neon" or "scalar").

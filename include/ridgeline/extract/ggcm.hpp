@@ -48,6 +48,36 @@ struct ggcm_sums {
   std::uint32_t peak = 0;  ///< brightest pixel value
 };
 
+/// One block's sums, first moment relative to the block start (see ggcm_block_px).
+struct ggcm_block {
+  std::uint32_t b0 = 0, b1 = 0, count = 0, peak = 0;
+};
+
+/// Adds pixels i = first .. len - 1 of a block read at q[i * step] to `b`. The loop has no
+/// branches (the clamp is a compare turned into a mask) so that, with step known to be 1 after
+/// inlining, compilers vectorise it where the target has a 32-bit multiply.
+template <typename Pixel>
+inline void ggcm_block_scalar(const Pixel* q, std::ptrdiff_t step, std::int32_t first, std::int32_t len,
+                              std::uint32_t threshold, ggcm_block& b) noexcept {
+  for (std::int32_t i = first; i < len; ++i) {
+    const std::uint32_t v = q[static_cast<std::ptrdiff_t>(i) * step];
+    const std::uint32_t above = static_cast<std::uint32_t>(v > threshold);  // 0 or 1
+    const std::uint32_t w = (v - threshold) & (0u - above);                 // max(v - T, 0)
+    b.b0 += w;
+    b.b1 += w * static_cast<std::uint32_t>(i);
+    b.count += above;
+    b.peak = v > b.peak ? v : b.peak;
+  }
+}
+
+/// Folds a block starting at pixel `start` into the line's sums (64-bit first moment).
+inline void ggcm_add_block(ggcm_sums& out, const ggcm_block& b, std::int32_t start) noexcept {
+  out.s0 += b.b0;
+  out.s1 += static_cast<std::uint64_t>(b.b1) + static_cast<std::uint64_t>(start) * static_cast<std::uint64_t>(b.b0);
+  out.count += b.count;
+  out.peak = b.peak;
+}
+
 /// Accumulates one line of n pixels read at p[0], p[step], p[2 step], ... The inner loop has no
 /// branches (the clamp is a compare turned into a mask) so that, with step known to be 1 after
 /// inlining, compilers vectorise it.
@@ -57,22 +87,10 @@ inline ggcm_sums ggcm_accumulate(const Pixel* p, std::int32_t n, std::ptrdiff_t 
   ggcm_sums out;
   for (std::int32_t start = 0; start < n; start += ggcm_block_px) {
     const std::int32_t len = (n - start) < ggcm_block_px ? (n - start) : ggcm_block_px;
-    const Pixel* q = p + static_cast<std::ptrdiff_t>(start) * step;
-    std::uint32_t b0 = 0, b1 = 0, cnt = 0, pk = out.peak;
-    for (std::int32_t i = 0; i < len; ++i) {
-      const std::uint32_t v = q[static_cast<std::ptrdiff_t>(i) * step];
-      const std::uint32_t above = static_cast<std::uint32_t>(v > threshold);  // 0 or 1
-      const std::uint32_t w = (v - threshold) & (0u - above);                 // max(v - T, 0)
-      b0 += w;
-      b1 += w * static_cast<std::uint32_t>(i);
-      cnt += above;
-      pk = v > pk ? v : pk;
-    }
-    out.s0 += b0;
-    out.s1 += static_cast<std::uint64_t>(b1) +
-              static_cast<std::uint64_t>(start) * static_cast<std::uint64_t>(b0);
-    out.count += cnt;
-    out.peak = pk;
+    ggcm_block b{};
+    b.peak = out.peak;
+    ggcm_block_scalar(p + static_cast<std::ptrdiff_t>(start) * step, step, 0, len, threshold, b);
+    ggcm_add_block(out, b, start);
   }
   return out;
 }
@@ -149,20 +167,9 @@ inline ggcm_sums ggcm_accumulate_u8(const std::uint8_t* p, std::int32_t n, std::
     const std::uint32_t m = vmaxvq_u8(mx);
     pk = m > pk ? m : pk;
 #endif
-    for (std::int32_t i = vec_len; i < len; ++i) {
-      const std::uint32_t v = q[i];
-      const std::uint32_t a = static_cast<std::uint32_t>(v > threshold);
-      const std::uint32_t wgt = (v - threshold) & (0u - a);
-      b0 += wgt;
-      b1 += wgt * static_cast<std::uint32_t>(i);
-      cnt += a;
-      pk = v > pk ? v : pk;
-    }
-    out.s0 += b0;
-    out.s1 += static_cast<std::uint64_t>(b1) +
-              static_cast<std::uint64_t>(start) * static_cast<std::uint64_t>(b0);
-    out.count += cnt;
-    out.peak = pk;
+    ggcm_block blk{b0, b1, cnt, pk};
+    ggcm_block_scalar(q, 1, vec_len, len, threshold, blk);
+    ggcm_add_block(out, blk, start);
   }
   return out;
 #else
