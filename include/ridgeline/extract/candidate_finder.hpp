@@ -177,11 +177,7 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
       m.falling &= fresh;
       if (m.any()) decode(back, m);
     } else {
-      for (; j < count; ++j) {
-        const std::int32_t dd = static_cast<std::int32_t>(hi[j]) - static_cast<std::int32_t>(lo[j]);
-        if (dd >= kw) rb.rising(x0 + j);
-        else if (dd <= -kw) rb.falling(x0 + j);
-      }
+      decode(0, detail::block_events_scalar_n(hi, lo, kw, count));  // a line shorter than a block
     }
   }
   rb.finish();
