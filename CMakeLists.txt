@@ -25,6 +25,19 @@ target_include_directories(ridgeline INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ridgeline INTERFACE cxx_std_17)
 
+# Calibration (include/ridgeline/calib/): the same headers plus Eigen (fixed-size types only).
+# Optional: without Eigen 3.3+ there is no ridgeline::calib and the Eigen headers are left out
+# of the header checks and tests.
+find_package(Eigen3 3.3 NO_MODULE)
+if(TARGET Eigen3::Eigen)
+  add_library(ridgeline_calib INTERFACE)
+  add_library(ridgeline::calib ALIAS ridgeline_calib)
+  set_target_properties(ridgeline_calib PROPERTIES EXPORT_NAME calib)
+  target_link_libraries(ridgeline_calib INTERFACE ridgeline::ridgeline Eigen3::Eigen)
+else()
+  message(STATUS "ridgeline: Eigen3 3.3+ not found, so no ridgeline::calib target")
+endif()
+
 if(RIDGELINE_INSTALL)
   # Header-only, so the package files are architecture independent and go under share/.
   set(RIDGELINE_CMAKE_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/cmake/ridgeline"
@@ -38,6 +51,13 @@ if(RIDGELINE_INSTALL)
           COMPONENT ${RIDGELINE_INSTALL_COMPONENT} FILES_MATCHING PATTERN "*.hpp")
   install(EXPORT ridgelineTargets NAMESPACE ridgeline:: DESTINATION ${RIDGELINE_CMAKE_INSTALL_DIR}
           COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
+  # ridgeline::calib in its own export file, so that the package needs Eigen only for it
+  # (ridgelineConfig.cmake looks for Eigen3 only when this file exists).
+  if(TARGET ridgeline_calib)
+    install(TARGETS ridgeline_calib EXPORT ridgelineCalibTargets COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
+    install(EXPORT ridgelineCalibTargets NAMESPACE ridgeline:: DESTINATION ${RIDGELINE_CMAKE_INSTALL_DIR}
+            COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
+  endif()
 
   configure_package_config_file(cmake/ridgelineConfig.cmake.in
     ${CMAKE_CURRENT_BINARY_DIR}/ridgelineConfig.cmake

@@ -13,6 +13,16 @@ file(GLOB_RECURSE RIDGELINE_PUBLIC_HEADERS CONFIGURE_DEPENDS
   RELATIVE ${ridgeline_SOURCE_DIR}/include
   ${ridgeline_SOURCE_DIR}/include/ridgeline/*.hpp)
 list(SORT RIDGELINE_PUBLIC_HEADERS)
+# Headers that include Eigen need ridgeline::calib (Eigen's include path); without it they are
+# left out by name and reported.
+if(NOT TARGET ridgeline::calib)
+  foreach(h IN LISTS RIDGELINE_PUBLIC_HEADERS)
+    file(STRINGS ${ridgeline_SOURCE_DIR}/include/${h} uses_eigen REGEX "#include <Eigen/")
+    if(uses_eigen)
+      list(APPEND RIDGELINE_HEADER_CHECK_EXCLUDE ${h})
+    endif()
+  endforeach()
+endif()
 foreach(excluded IN LISTS RIDGELINE_HEADER_CHECK_EXCLUDE)
   list(REMOVE_ITEM RIDGELINE_PUBLIC_HEADERS ${excluded})
   message(STATUS "ridgeline: header check leaves out ${excluded}")
@@ -37,6 +47,12 @@ foreach(std IN ITEMS 17 20)
   set(target ridgeline_header_check_cxx${std})
   add_library(${target} OBJECT ${RIDGELINE_HEADER_CHECK_SOURCES})
   target_link_libraries(${target} PRIVATE ridgeline::ridgeline)
+  if(TARGET ridgeline::calib)
+    # EIGEN_NO_MALLOC: any heap use by Eigen inside a header aborts at run time (and the
+    # definition is checked to compile here).
+    target_link_libraries(${target} PRIVATE ridgeline::calib)
+    target_compile_definitions(${target} PRIVATE EIGEN_NO_MALLOC)
+  endif()
   target_compile_options(${target} PRIVATE ${RIDGELINE_HEADER_CHECK_FLAGS})
   set_target_properties(${target} PROPERTIES
     CXX_STANDARD ${std} CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)

@@ -235,6 +235,15 @@ def exported_headers(include_dir, files):
     return [f[len(prefix):] for f in files if f.startswith(prefix) and f.endswith((".hpp", ".h"))]
 
 
+# --dependency-include: include directories of the library's own dependencies (Eigen for the
+# calib/ headers), which a PlatformIO project gets through lib_deps, not from this package.
+DEPENDENCY_INCLUDES = []
+
+
+def dependency_includes():
+    return [a for d in DEPENDENCY_INCLUDES for a in ("-isystem", d)]
+
+
 def run(cmd):
     print("+ " + " ".join(shlex.quote(a) for a in cmd))
     return subprocess.call(cmd)
@@ -245,7 +254,8 @@ def build_cross_consumer(c, root, manifest, include_dir, files, cxx, cross_flags
     export_root = copy_export(root, files, work)
     flags = manifest_flags(manifest) + shlex.split(cross_flags or "")
     strict = ["-Wall", "-Wextra", "-Werror", "-fno-exceptions", "-fno-rtti", "-Os",
-              "-ffunction-sections", "-fdata-sections", "-I", os.path.join(export_root, include_dir)]
+              "-ffunction-sections", "-fdata-sections", "-I", os.path.join(export_root, include_dir),
+              *dependency_includes()]
     all_headers = os.path.join(work, "all_headers.cpp")
     with open(all_headers, "w", encoding="utf-8") as f:
         f.writelines(f'#include "{h}"\n' for h in exported_headers(include_dir, files))
@@ -265,7 +275,8 @@ def build_consumer(c, root, manifest, include_dir, files, cxx, work):
     flags = manifest_flags(manifest)
     exe = os.path.join(work, "consumer")
     cmd = [cxx, *flags, "-Wall", "-Wextra", "-Werror", "-I", os.path.join(export_root, include_dir),
-           os.path.join(root, "tests", "package", "consumer", "main.cpp"), "-o", exe]
+           *dependency_includes(), os.path.join(root, "tests", "package", "consumer", "main.cpp"),
+           "-o", exe]
     print("+ " + " ".join(shlex.quote(a) for a in cmd))
     if c.expect(subprocess.call(cmd) == 0, "the consumer does not compile against the exported files"):
         c.expect(subprocess.call([exe]) == 0, "the consumer built from the exported files failed")
@@ -277,7 +288,7 @@ def build_consumer(c, root, manifest, include_dir, files, cxx, work):
     with open(all_headers, "w", encoding="utf-8") as f:
         f.writelines(f'#include "{h}"\n' for h in headers)
     cmd = [cxx, *flags, "-fsyntax-only", "-Wall", "-Wextra", "-Werror",
-           "-I", os.path.join(export_root, include_dir), all_headers]
+           "-I", os.path.join(export_root, include_dir), *dependency_includes(), all_headers]
     c.expect(subprocess.call(cmd) == 0,
              f"the {len(headers)} exported headers do not compile from the exported files alone")
 
@@ -288,11 +299,14 @@ def main():
     parser.add_argument("--version", required=True, help="CMake's PROJECT_VERSION")
     parser.add_argument("--cxx", help="C++ compiler for the exported-files consumer build")
     parser.add_argument("--work", help="scratch folder for the consumer build")
+    parser.add_argument("--dependency-include", action="append", default=[],
+                        help="include directory of a dependency (e.g. Eigen), repeatable")
     parser.add_argument("--cross-cxx", help="a bare-metal C++ cross compiler (arm-none-eabi-g++)")
     parser.add_argument("--cross-flags", help="its target flags, one string")
     args = parser.parse_args()
 
     c = Checker()
+    DEPENDENCY_INCLUDES.extend(args.dependency_include)
     path = os.path.join(args.root, "library.json")
     try:
         with open(path, encoding="utf-8") as f:

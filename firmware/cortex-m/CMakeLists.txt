@@ -1,0 +1,153 @@
+# ridgeline reference firmware and the Cortex-M build checks. Configure with a Cortex-M
+# toolchain file, e.g.
+#
+#   cmake -S firmware/cortex-m -B build/cross/cortex-m4f \
+#         -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/arm-none-eabi-cortex-m4f.cmake
+#
+# Builds (all part of the default build, so a failure fails the build):
+#   ridgeline_fw.elf              the firmware: frame buffer fed row by row, streaming extractor,
+#                                 profile out through a UART-like console (main.cpp)
+#   ridgeline_extractor_only.elf  the extractor alone, for the size report
+#   header checks                 every public header alone, -ffreestanding, C++17 and C++20
+#                                 (tests/headers, the host's generator)
+#   ridgeline_insn_bench_f*.elf   the extractor over the frame 0 and N times (scripts/bench-insn)
+# and after linking each ELF, a check that no heap or exception symbol is in it.
+# CTest: *_no_heap (and that the check rejects an object that allocates and throws); with a
+# qemu machine for the core, firmware_profile (the firmware under qemu against the host's
+# profile of the same frame); firmware_library_json_consumer (the PlatformIO package).
+cmake_minimum_required(VERSION 3.16)
+project(ridgeline_firmware LANGUAGES CXX)
+enable_testing()
+
+if(NOT CMAKE_SYSTEM_PROCESSOR STREQUAL "arm" OR NOT RIDGELINE_CORTEX_M_NAME)
+  message(FATAL_ERROR "firmware/cortex-m: configure with a Cortex-M toolchain file, e.g. "
+                      "-DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/arm-none-eabi-cortex-m4f.cmake")
+endif()
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE MinSizeRel CACHE STRING "" FORCE)  # -Os, as firmware ships
+endif()
+
+get_filename_component(RIDGELINE_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+set(RIDGELINE_HOST_CXX c++ CACHE STRING "Host C++ compiler for the frame generator and the reference")
+# qemu machines with this core and the memory map of cortex-m.ld; none for the M0+.
+set(qemu_machine_cortex-m4f mps2-an386)
+set(qemu_machine_cortex-m7 mps2-an500)
+set(RIDGELINE_FW_QEMU_MACHINE "${qemu_machine_${RIDGELINE_CORTEX_M_NAME}}" CACHE STRING
+    "qemu-system-arm machine that runs the firmware (empty: build only)")
+
+# Eigen (header-only) for the calib/ headers, looked up here too so that its target is visible
+# in this directory (an imported target is visible only where it was found and below).
+find_package(Eigen3 3.3 NO_MODULE QUIET)
+
+# The library as a user's firmware gets it (its tests, tools and benchmarks stay off).
+add_subdirectory(${RIDGELINE_ROOT} ridgeline EXCLUDE_FROM_ALL)
+
+# Every public header alone with the cross compiler. Freestanding: the library promises to need
+# nothing from a hosted C++ library. The sim/ headers use <cmath>, which newlib provides, and
+# the calib/ headers Eigen, which builds for arm-none-eabi too, so no header is left out.
+# Off for a core whose instruction set another build already covers (scripts/cross-check: the
+# M7 shares ARMv7E-M with the M4F), as the Eigen-based calib/ headers are slow to compile.
+option(RIDGELINE_FW_HEADER_CHECK "Compile every public header alone for this core" ON)
+if(RIDGELINE_FW_HEADER_CHECK)
+  set(RIDGELINE_HEADER_CHECK_EXTRA_FLAGS -ffreestanding)
+  set(RIDGELINE_HEADER_CHECK_EXCLUDE "")
+  add_subdirectory(${RIDGELINE_ROOT}/tests/headers ridgeline_header_check)
+endif()
+
+# The host side (frame generator, host reference) with the host compiler, as its own project.
+include(ExternalProject)
+set(host_dir ${CMAKE_CURRENT_BINARY_DIR}/host)
+set(frame_header ${host_dir}/generated/sim_frame.hpp)
+set(host_profile ${host_dir}/host_profile.txt)
+ExternalProject_Add(ridgeline_fw_host
+  SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/host
+  BINARY_DIR ${host_dir}
+  CMAKE_ARGS -DRIDGELINE_ROOT=${RIDGELINE_ROOT} -DCMAKE_BUILD_TYPE=Release
+             -DCMAKE_CXX_COMPILER=${RIDGELINE_HOST_CXX}
+  INSTALL_COMMAND ""
+  BUILD_ALWAYS ON  # its own build decides what is out of date (a changed header, say)
+  BUILD_BYPRODUCTS ${frame_header} ${host_profile})
+
+set(RIDGELINE_FW_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+set(linker_script ${CMAKE_CURRENT_SOURCE_DIR}/cortex-m.ld)
+
+# ridgeline_fw_image(<name> SOURCES ... [ENTRY <symbol>]): one bare-metal ELF, checked for heap
+# and exception symbols as soon as it is linked.
+function(ridgeline_fw_image name)
+  cmake_parse_arguments(ARG "" "ENTRY" "SOURCES" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  set_target_properties(${name} PROPERTIES SUFFIX .elf CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+                                           CXX_EXTENSIONS OFF LINK_DEPENDS ${linker_script})
+  target_link_libraries(${name} PRIVATE ridgeline::ridgeline)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${host_dir}/generated)
+  target_compile_options(${name} PRIVATE ${RIDGELINE_FW_WARNINGS})
+  # No crt0: startup.cpp is the start-up code (and the extractor-only image has none).
+  target_link_options(${name} PRIVATE -nostartfiles -T ${linker_script}
+                      -Wl,-Map=$<TARGET_FILE:${name}>.map)
+  if(ARG_ENTRY)
+    target_link_options(${name} PRIVATE -Wl,--entry=${ARG_ENTRY})
+  endif()
+  add_dependencies(${name} ridgeline_fw_host)
+  add_custom_command(TARGET ${name} POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DFILES=$<TARGET_FILE:${name}>
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake
+    COMMAND ${CMAKE_SIZE} $<TARGET_FILE:${name}>
+    VERBATIM)
+  add_test(NAME ${name}_no_heap
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DFILES=$<TARGET_FILE:${name}>
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake)
+  set_tests_properties(${name}_no_heap PROPERTIES LABELS "cross;noalloc")
+endfunction()
+
+ridgeline_fw_image(ridgeline_fw SOURCES startup.cpp main.cpp)
+ridgeline_fw_image(ridgeline_extractor_only SOURCES extractor_only.cpp ENTRY ridgeline_extract_lines)
+
+# scripts/bench-insn: the extractor over the frame 0 and RIDGELINE_BENCH_FRAMES times; the
+# difference of their instruction counts under qemu is the cost of the frames.
+set(RIDGELINE_BENCH_FRAMES 8 CACHE STRING "Frames extracted by the instruction-count benchmark")
+foreach(frames IN ITEMS 0 ${RIDGELINE_BENCH_FRAMES})
+  ridgeline_fw_image(ridgeline_insn_bench_f${frames} SOURCES startup.cpp insn_bench.cpp)
+  target_compile_definitions(ridgeline_insn_bench_f${frames} PRIVATE RIDGELINE_BENCH_FRAMES=${frames})
+endforeach()
+
+# The check must be able to fail: an object that does use the heap and throws.
+add_library(ridgeline_fw_heap_canary OBJECT heap_canary.cpp)
+target_compile_options(ridgeline_fw_heap_canary PRIVATE -fexceptions)
+add_test(NAME firmware_no_heap_check_detects_heap
+  COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} "-DFILES=$<TARGET_OBJECTS:ridgeline_fw_heap_canary>"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake)
+set_tests_properties(firmware_no_heap_check_detects_heap PROPERTIES LABELS cross WILL_FAIL TRUE)
+
+if(RIDGELINE_FW_QEMU_MACHINE)
+  find_program(RIDGELINE_QEMU_SYSTEM_ARM qemu-system-arm REQUIRED)
+  add_test(NAME firmware_profile
+    COMMAND ${CMAKE_COMMAND} -DQEMU=${RIDGELINE_QEMU_SYSTEM_ARM}
+            -DMACHINE=${RIDGELINE_FW_QEMU_MACHINE} -DELF=$<TARGET_FILE:ridgeline_fw>
+            -DEXPECTED=${host_profile} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/firmware_profile.txt
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
+  set_tests_properties(firmware_profile PROPERTIES LABELS cross TIMEOUT 180)
+endif()
+
+# The PlatformIO package for a board: the files library.json exports, and only those, build a
+# Cortex-M consumer with this toolchain (PlatformIO itself cannot be installed here).
+# One core is enough for this (scripts/cross-check: the M4F); it compiles every header at once.
+option(RIDGELINE_FW_PACKAGE_CHECK "Build the library.json consumer for this core" ON)
+find_package(Python3 COMPONENTS Interpreter)
+if(RIDGELINE_FW_PACKAGE_CHECK AND Python3_Interpreter_FOUND)
+  string(JOIN " " cortex_m_flags ${RIDGELINE_CORTEX_M_FLAGS})
+  get_directory_property(ridgeline_version DIRECTORY ${RIDGELINE_ROOT} DEFINITION PROJECT_VERSION)
+  # The calib/ headers need Eigen, which a PlatformIO project would get through lib_deps.
+  set(dependency_includes)
+  if(TARGET Eigen3::Eigen)
+    get_target_property(eigen_dirs Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+    foreach(d IN LISTS eigen_dirs)
+      list(APPEND dependency_includes "--dependency-include=${d}")
+    endforeach()
+  endif()
+  add_test(NAME firmware_library_json_consumer
+    COMMAND Python3::Interpreter ${RIDGELINE_ROOT}/tests/package/check_library_json.py
+      --root ${RIDGELINE_ROOT} --version ${ridgeline_version}
+      --cross-cxx ${CMAKE_CXX_COMPILER} "--cross-flags=${cortex_m_flags}" ${dependency_includes}
+      --work ${CMAKE_CURRENT_BINARY_DIR}/library_json_check)
+  set_tests_properties(firmware_library_json_consumer PROPERTIES LABELS "cross;package" TIMEOUT 120)
+endif()

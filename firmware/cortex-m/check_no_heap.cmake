@@ -1,0 +1,39 @@
+# cmake -DNM=<arm-none-eabi-nm> -DFILES=<elf or objects, ;-separated> -P check_no_heap.cmake
+cmake_minimum_required(VERSION 3.16)
+#
+# Fails when any of the files defines or references a heap or exception-throwing symbol: the
+# firmware promises to run without a heap and with -fno-exceptions, and a linked ELF that
+# holds one of these has broken that promise, whatever the tests say.
+set(forbidden
+  malloc free calloc realloc memalign aligned_alloc posix_memalign
+  _malloc_r _free_r _calloc_r _realloc_r _memalign_r _sbrk _sbrk_r
+  __cxa_throw __cxa_allocate_exception __cxa_rethrow __cxa_begin_catch)
+string(REPLACE ";" "|" alternatives "${forbidden}")
+# The demangled C++ operators: operator new(unsigned int), operator delete[](void*), ...
+set(pattern "^(${alternatives}|operator new.*|operator delete.*)$")
+
+set(found)
+foreach(file IN LISTS FILES)
+  execute_process(COMMAND ${NM} --demangle ${file}
+    OUTPUT_VARIABLE symbols RESULT_VARIABLE rc ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "no-heap check: ${NM} failed on ${file}: ${err}")
+  endif()
+  string(REPLACE "\n" ";" lines "${symbols}")
+  foreach(line IN LISTS lines)
+    # "<address> <type> <name>" for defined symbols, "         U <name>" for undefined ones.
+    if(line MATCHES "^[0-9a-fA-F ]+ [A-Za-z] (.+)$")
+      if(CMAKE_MATCH_1 MATCHES "${pattern}")
+        list(APPEND found "${CMAKE_MATCH_1}")
+      endif()
+    endif()
+  endforeach()
+endforeach()
+
+list(LENGTH FILES count)
+if(found)
+  list(REMOVE_DUPLICATES found)
+  string(REPLACE ";" ", " found "${found}")
+  message(FATAL_ERROR "no-heap check: FAILED: ${found} in ${FILES}")
+endif()
+message(STATUS "no-heap check: OK, no heap or exception symbol in ${count} file(s)")
