@@ -213,6 +213,21 @@ const char* usage_text(const std::string& command) {
   return nullptr;
 }
 
+std::string parse_int_options(const parsed_args& a, const std::vector<int_option>& table) {
+  for (const int_option& o : table)
+    if (const std::string* v = a.last(o.name)) {
+      std::string err = parse_int_option(*v, o.name, o.lo, o.hi, *o.value);
+      if (!err.empty()) return err;
+    }
+  return {};
+}
+
+int input_error(const char* command, const std::string& path, const std::string& reason) {
+  std::fflush(stdout);
+  std::fprintf(stderr, "ridgeline %s: %s: %s\n", command, path.c_str(), reason.c_str());
+  return exit_bad_input;
+}
+
 int usage_error(const char* command, const std::string& message) {
   std::fflush(stdout);
   if (command != nullptr && *command != '\0') {

@@ -46,6 +46,17 @@ std::string parse_args(int argc, char** argv, int first, const std::vector<optio
 /// error for option `name` ("--frames: expected an integer in 1..100000, got 'x'").
 std::string parse_int_option(const std::string& text, const char* name, std::int64_t lo,
                              std::int64_t hi, std::int64_t& out);
+/// One integer option of a table: --name, its range, and where the value goes (left as it is
+/// when the option is absent).
+struct int_option {
+  const char* name;
+  std::int64_t lo, hi;
+  std::int64_t* value;
+};
+/// Parses every option of `table` present in `a` (the last occurrence wins). Returns an empty
+/// string or the first error, as parse_int_option.
+std::string parse_int_options(const parsed_args& a, const std::vector<int_option>& table);
+
 /// Parses a finite decimal number in [lo, hi], as parse_int_option.
 std::string parse_double_option(const std::string& text, const char* name, double lo, double hi,
                                 double& out);
@@ -57,6 +68,10 @@ const char* usage_text(const std::string& command);
 /// Prints "ridgeline <command>: <message>" and a pointer to the help on stderr; returns
 /// exit_usage.
 int usage_error(const char* command, const std::string& message);
+
+/// Prints "ridgeline <command>: <path>: <reason>" on stderr (after flushing what stdout holds, so
+/// the lines already printed come first); returns exit_bad_input.
+int input_error(const char* command, const std::string& path, const std::string& reason);
 
 int run_extract(int argc, char** argv);
 int run_simulate(int argc, char** argv);

@@ -87,16 +87,9 @@ int run_demo(int argc, char** argv) {
   if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
 
   std::int64_t frames = 0, width = 640, height = 480, seed = 1;
-  struct int_opt {
-    const char* name;
-    std::int64_t lo, hi;
-    std::int64_t* value;
-  };
-  for (const int_opt& o : {int_opt{"frames", 1, 10000, &frames}, int_opt{"width", 1, tool_max_line_px, &width},
-                           int_opt{"height", 1, tool_max_line_px, &height},
-                           int_opt{"seed", 0, INT64_MAX, &seed}})
-    if (const std::string* v = a.last(o.name))
-      if (!(err = parse_int_option(*v, o.name, o.lo, o.hi, *o.value)).empty()) return usage_error(command, err);
+  if (!(err = parse_int_options(a, {int_option{"frames", 1, 10000, &frames}, int_option{"width", 1, tool_max_line_px, &width},
+                           int_option{"height", 1, tool_max_line_px, &height},
+                           int_option{"seed", 0, INT64_MAX, &seed}})).empty()) return usage_error(command, err);
 
   std::vector<sim::scenario_id> scenarios;
   for (const std::string& list : a.all("scenario")) {

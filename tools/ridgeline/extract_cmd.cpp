@@ -59,11 +59,7 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
   return {};
 }
 
-int fail(const std::string& file, const std::string& reason) {
-  std::fflush(stdout);
-  std::fprintf(stderr, "ridgeline %s: %s: %s\n", command, file.c_str(), reason.c_str());
-  return exit_bad_input;
-}
+int fail(const std::string& file, const std::string& reason) { return input_error(command, file, reason); }
 
 }  // namespace
 

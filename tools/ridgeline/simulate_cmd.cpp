@@ -18,11 +18,7 @@ namespace {
 
 constexpr const char* command = "simulate";
 
-int output_error(const std::string& path, const std::string& reason) {
-  std::fflush(stdout);
-  std::fprintf(stderr, "ridgeline %s: %s: %s\n", command, path.c_str(), reason.c_str());
-  return exit_bad_input;
-}
+int output_error(const std::string& path, const std::string& reason) { return input_error(command, path, reason); }
 
 }  // namespace
 
@@ -52,16 +48,9 @@ int run_simulate(int argc, char** argv) {
   if (out_dir == nullptr || out_dir->empty()) return usage_error(command, "--out DIR is required");
 
   std::int64_t frames = 10, width = 640, height = 480, seed = 1;
-  struct int_opt {
-    const char* name;
-    std::int64_t lo, hi;
-    std::int64_t* value;
-  };
-  for (const int_opt& o : {int_opt{"frames", 1, 100000, &frames}, int_opt{"width", 1, tool_max_line_px, &width},
-                           int_opt{"height", 1, tool_max_line_px, &height},
-                           int_opt{"seed", 0, INT64_MAX, &seed}})
-    if (const std::string* v = a.last(o.name))
-      if (!(err = parse_int_option(*v, o.name, o.lo, o.hi, *o.value)).empty()) return usage_error(command, err);
+  if (!(err = parse_int_options(a, {int_option{"frames", 1, 100000, &frames}, int_option{"width", 1, tool_max_line_px, &width},
+                           int_option{"height", 1, tool_max_line_px, &height},
+                           int_option{"seed", 0, INT64_MAX, &seed}})).empty()) return usage_error(command, err);
 
   const sim::stripe_scenario s =
       sim::make_scenario(id, static_cast<int>(width), static_cast<int>(height));
