@@ -13,6 +13,7 @@ endif()
 
 option(RIDGELINE_BUILD_TESTS "Build the doctest suite and the build checks" ${RIDGELINE_IS_TOP_LEVEL})
 option(RIDGELINE_BUILD_TOOLS "Build the host tools" ${RIDGELINE_IS_TOP_LEVEL})
+option(RIDGELINE_BUILD_FUZZ "Build the libFuzzer targets of the wire protocol (clang only)" OFF)
 option(RIDGELINE_BUILD_BENCHMARKS "Build the benchmarks" ${RIDGELINE_IS_TOP_LEVEL})
 option(RIDGELINE_INSTALL "Generate the install rules and the CMake package" ${RIDGELINE_IS_TOP_LEVEL})
 

@@ -16,11 +16,35 @@ ridgeline_add_benchmark(bench_extract_speed extract/speed.cpp)
 ridgeline_add_benchmark(bench_extract_memory extract/memory.cpp)
 ridgeline_add_benchmark(bench_centroid_variants extract/centroid_variants.cpp)
 
+# Calibration (needs Eigen). OpenCV, where installed (Debian: libopencv-calib3d-dev), is a
+# comparison inside this benchmark only, never a dependency of the library.
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_calibration calib/calibration.cpp)
+  target_link_libraries(bench_calibration PRIVATE ridgeline::calib)
+  # alloc_counter.hpp's operator delete frees what its operator new took from malloc.
+  target_compile_options(bench_calibration PRIVATE -Wno-mismatched-new-delete)
+  find_path(RIDGELINE_OPENCV_INCLUDE_DIR opencv2/calib3d.hpp PATH_SUFFIXES opencv4)
+  find_library(RIDGELINE_OPENCV_CALIB3D_LIB opencv_calib3d)
+  find_library(RIDGELINE_OPENCV_CORE_LIB opencv_core)
+  if(RIDGELINE_OPENCV_INCLUDE_DIR AND RIDGELINE_OPENCV_CALIB3D_LIB AND RIDGELINE_OPENCV_CORE_LIB)
+    message(STATUS "ridgeline: bench_calibration compares with OpenCV (${RIDGELINE_OPENCV_CALIB3D_LIB})")
+    target_include_directories(bench_calibration SYSTEM PRIVATE ${RIDGELINE_OPENCV_INCLUDE_DIR})
+    target_link_libraries(bench_calibration PRIVATE ${RIDGELINE_OPENCV_CALIB3D_LIB} ${RIDGELINE_OPENCV_CORE_LIB})
+    target_compile_definitions(bench_calibration PRIVATE RIDGELINE_BENCH_HAS_OPENCV=1)
+  else()
+    message(STATUS "ridgeline: no OpenCV, so bench_calibration runs without its comparison")
+  endif()
+  set(RIDGELINE_CALIB_BENCH_COMMAND COMMAND bench_calibration --json ${CMAKE_CURRENT_BINARY_DIR}/calibration.json)
+  set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration)
+endif()
+
 # All three at full length, tables to the console, JSON into the build tree.
 add_custom_target(bench
   COMMAND bench_extract_accuracy --json ${CMAKE_CURRENT_BINARY_DIR}/extract_accuracy.json
   COMMAND bench_extract_speed --json ${CMAKE_CURRENT_BINARY_DIR}/extract_speed.json
   COMMAND bench_extract_memory --json ${CMAKE_CURRENT_BINARY_DIR}/extract_memory.json
   COMMAND bench_centroid_variants --json ${CMAKE_CURRENT_BINARY_DIR}/centroid_variants.json
+  ${RIDGELINE_CALIB_BENCH_COMMAND}
   DEPENDS bench_extract_accuracy bench_extract_speed bench_extract_memory bench_centroid_variants
+          ${RIDGELINE_CALIB_BENCH_TARGET}
   USES_TERMINAL)

@@ -4,14 +4,14 @@ set(RIDGELINE_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 include(${PROJECT_SOURCE_DIR}/cmake/RidgelineTesting.cmake)
 
 ridgeline_collect_test_sources(RIDGELINE_TEST_SOURCES)
-# The calibration tests need Eigen (ridgeline::calib); without it they are left out.
-if(NOT TARGET ridgeline::calib)
-  set(left_out ${RIDGELINE_TEST_SOURCES})
-  list(FILTER left_out INCLUDE REGEX "/calib/")
-  list(FILTER RIDGELINE_TEST_SOURCES EXCLUDE REGEX "/calib/")
-  if(left_out)
-    message(STATUS "ridgeline: no Eigen3, so the calib tests are left out: ${left_out}")
-  endif()
+# The calibration tests (tests/calib/, and those of the calibration-scene and scan simulators,
+# sim/calib_*_test.cpp and sim/scan_*_test.cpp) need Eigen
+# (ridgeline::calib) and form an executable of their own; without Eigen they are left out.
+set(RIDGELINE_CALIB_TEST_SOURCES ${RIDGELINE_TEST_SOURCES})
+list(FILTER RIDGELINE_CALIB_TEST_SOURCES INCLUDE REGEX "/calib/|/(calib|scan)_[a-z_]*_test\\.cpp$")
+list(REMOVE_ITEM RIDGELINE_TEST_SOURCES ${RIDGELINE_CALIB_TEST_SOURCES})
+if(NOT TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
+  message(STATUS "ridgeline: no Eigen3, so the calib tests are left out: ${RIDGELINE_CALIB_TEST_SOURCES}")
 endif()
 
 # The same unit tests in three builds.
@@ -28,8 +28,10 @@ ridgeline_add_doctest_executable(ridgeline_tests_noexcept
   LABELS unit)
 
 # 3. Under AddressSanitizer and UndefinedBehaviorSanitizer; any report fails the run.
+# -O1: the sanitizers find the same faults, and the build is several times faster than at -O3
+# (the calibration tests' unity translation unit: 206 s at -O3).
 set(RIDGELINE_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
-                             -fno-sanitize-recover=all)
+                             -fno-sanitize-recover=all -O1)
 ridgeline_add_doctest_executable(ridgeline_tests_asan
   SOURCES ${RIDGELINE_TEST_SOURCES}
   COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
@@ -38,13 +40,34 @@ ridgeline_add_doctest_executable(ridgeline_tests_asan
 set_tests_properties(ridgeline_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
 
-# Eigen for the calibration tests, with EIGEN_NO_MALLOC in every translation unit of the test
-# executables (one definition for the whole program): any heap use by Eigen aborts the test.
-if(TARGET ridgeline::calib)
-  foreach(t ridgeline_tests ridgeline_tests_noexcept ridgeline_tests_asan)
+# The calibration tests: with EIGEN_NO_MALLOC in every translation unit (one definition for the
+# whole program), so any heap use by Eigen aborts the test. Built as unity translation units
+# of up to 6 test files: Eigen and the calibration templates then cost their compile time once instead
+# of once per test file (about 15 s each at -O2). As the unit tests, also without exceptions and
+# RTTI, and under the sanitizers.
+if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
+  ridgeline_add_doctest_executable(ridgeline_calib_tests
+    SOURCES ${RIDGELINE_CALIB_TEST_SOURCES}
+    LABELS unit calib)
+  ridgeline_add_doctest_executable(ridgeline_calib_tests_noexcept
+    SOURCES ${RIDGELINE_CALIB_TEST_SOURCES}
+    COMPILE_OPTIONS -fno-exceptions -fno-rtti
+    DEFINITIONS DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS
+    LABELS unit calib)
+  ridgeline_add_doctest_executable(ridgeline_calib_tests_asan
+    SOURCES ${RIDGELINE_CALIB_TEST_SOURCES}
+    COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+    LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+    LABELS unit calib sanitizer)
+  set_tests_properties(ridgeline_calib_tests_asan PROPERTIES
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
+  foreach(t ridgeline_calib_tests ridgeline_calib_tests_noexcept ridgeline_calib_tests_asan)
     target_link_libraries(${t} PRIVATE ridgeline::calib)
     target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
+    set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
   endforeach()
+  # doctest_main.cpp stays out of the unity file (it holds doctest's implementation).
+  set_source_files_properties(${RIDGELINE_TESTS_DIR}/doctest_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 endif()
 
 # Every public header compiles alone (C++17 and C++20); a broken header fails the build.
@@ -52,6 +75,12 @@ add_subdirectory(headers)
 
 # No heap use: global operator new and malloc are replaced and counted.
 add_subdirectory(noalloc)
+
+# The wire protocol's libFuzzer targets (clang with -fsanitize=fuzzer only; CTest label fuzz;
+# scripts/fuzz builds and runs them).
+if(RIDGELINE_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 # The installed CMake package and the PlatformIO manifest.
 add_subdirectory(package)

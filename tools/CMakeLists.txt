@@ -20,11 +20,24 @@ add_executable(ridgeline_cli
   ridgeline/scenes.cpp
   ridgeline/extract_cmd.cpp
   ridgeline/simulate_cmd.cpp
-  ridgeline/demo_cmd.cpp)
+  ridgeline/demo_cmd.cpp
+  ridgeline/calib_cmds.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline_host)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")
 target_compile_options(ridgeline_cli PRIVATE ${RIDGELINE_TOOL_WARNINGS})
+
+# The calibration file (JSON and flash blob) and the calibrate / map / simulate --calib
+# commands need Eigen: only with ridgeline::calib. Without it those commands exit with status 2
+# ("not available in this build").
+if(TARGET ridgeline::calib)
+  add_library(ridgeline_host_calib STATIC common/src/calib_file.cpp)
+  add_library(ridgeline::host_calib ALIAS ridgeline_host_calib)
+  target_link_libraries(ridgeline_host_calib PUBLIC ridgeline_host ridgeline::calib)
+  target_compile_options(ridgeline_host_calib PRIVATE ${RIDGELINE_TOOL_WARNINGS})
+  target_link_libraries(ridgeline_cli PRIVATE ridgeline_host_calib)
+  target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_CALIB=1)
+endif()
 
 if(RIDGELINE_INSTALL)
   # A component of its own, so that installing the library (ridgeline_development) leaves it out.

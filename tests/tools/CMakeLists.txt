@@ -26,3 +26,17 @@ target_compile_definitions(ridgeline_tools_tests_asan PRIVATE
   RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_asan")
 set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
+
+# The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
+# only when Eigen is there (tools/CMakeLists.txt builds ridgeline_host_calib then; tools/ is
+# added after tests/, so the condition is the same one tools/ tests).
+if(TARGET ridgeline::calib)
+  ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
+    SOURCES calib_file_test.cpp calib_cli_test.cpp
+    LABELS tools)
+  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline_host_calib)
+  target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
+    RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
+    RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_calib")
+  add_dependencies(ridgeline_tools_calib_tests ridgeline_cli)
+endif()

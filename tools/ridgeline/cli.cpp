@@ -101,12 +101,15 @@ namespace {
 constexpr const char* main_usage =
     "usage: ridgeline <command> [options]\n"
     "\n"
-    "Laser stripe extraction on PGM frames, and a simulator to try it on.\n"
+    "Laser stripe extraction on PGM frames, sensor calibration, mapping to world points,\n"
+    "and a simulator to try them on.\n"
     "\n"
     "commands:\n"
     "  extract    sub-pixel stripe centres of PGM frames, as CSV on stdout\n"
     "  simulate   render synthetic stripe frames (PGM) and their ground truth (CSV)\n"
     "  demo       simulate sequences in memory, extract them, print accuracy and speed\n"
+    "  calibrate  calibrate camera and laser plane from lifting-platform images (JSON out)\n"
+    "  map        stripe centres (the CSV of extract) to world points with a calibration\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -153,6 +156,9 @@ constexpr const char* extract_usage =
 constexpr const char* simulate_usage =
     "usage: ridgeline simulate --scenario NAME --out DIR [options]\n"
     "       ridgeline simulate --list\n"
+    "       ridgeline simulate --calib auto --out DIR [--steps N] [--step-mm Z] [--seed S]\n"
+    "                          [--width W] [--height H]\n"
+    "       ridgeline simulate --calib two-step --out DIR [--poses N] [--seed S] [--width W] [--height H]\n"
     "\n"
     "Renders synthetic stripe frames to DIR/frame_0000.pgm, DIR/frame_0001.pgm, ... (8-bit\n"
     "PGM; 16-bit with maxval 4095 for the 12-bit scenario bit12) and their ground truth to\n"
@@ -168,6 +174,19 @@ constexpr const char* simulate_usage =
     "  --height H       frame height, 1..8192 px (default 480)\n"
     "  --seed S         frame n uses seed S + n (default 1)\n"
     "  --list           print the scenario names and exit\n"
+    "\n"
+    "--calib auto renders a lifting-platform calibration set of the default calibration scene\n"
+    "(9 x 7 dots, pitch 7 mm: board dots:7x9:7) into DIR: steps.csv (step,z_mm), board_<i>.pgm\n"
+    "and laser_<i>.pgm for every step i, truth.json (the true calibration, calibration file\n"
+    "format, method \"truth\") and laser_truth.csv (step,u_px,v_px,X_mm,Y_mm,Z_mm: the true\n"
+    "stripe centre of every image column and its world point). World points and truth.json use\n"
+    "the frame calibrate recovers: the board at step 0, dot (0, 0) at the origin, X along the\n"
+    "columns, Y along the rows, Z up. --steps 1..64 (default 8),\n"
+    "--step-mm lift per step (default 2), --width/--height 64..8192 (default 640 x 480), step i\n"
+    "uses seeds S + 2i (board) and S + 2i + 1 (laser).\n"
+    "--calib two-step renders the classic method's set of the same scene: --poses N (default 15)\n"
+    "free board poses, board_<k>.pgm and laser_<k>.pgm each, poses.csv, world.pgm (the board on\n"
+    "the platform at Z = 0, defining the world frame), truth.json and laser_truth.csv (step = pose).\n"
     "\n"
     "exit status: 0 success, 1 output error, 2 usage error (also a scenario that cannot be\n"
     "rendered at the requested size).\n";
@@ -197,10 +216,58 @@ constexpr const char* demo_usage =
     "\n"
     "exit status: 0 success, 2 usage error.\n";
 
+constexpr const char* calibrate_usage =
+    "usage: ridgeline calibrate --board dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM] --steps DIR --out FILE.json\n"
+    "                           [--method auto|two-step] [--blob FILE.bin] [--axis rows|cols|auto]\n"
+    "\n"
+    "--method auto (the default): the automatic lifting-platform calibration (auto_calibrate).\n"
+    "DIR holds steps.csv (header step,z_mm; one line per platform step: a step number >= 0 and the\n"
+    "platform Z in mm) and, for every step n, board_<n>.pgm (the dot board, light on) and\n"
+    "laser_<n>.pgm (the stripe, light off). At least 3 steps.\n"
+    "--method two-step: the classic method (two_step_calibrate: Zhang, then a laser-plane fit).\n"
+    "DIR holds poses.csv (header pose; one pose number >= 0 a line, at least 15 poses),\n"
+    "board_<n>.pgm for every pose n, laser_<n>.pgm for the poses with a stripe (at least 2), and\n"
+    "world.pgm: the board lying on the platform, which defines the world frame.\n"
+    "\n"
+    "Every board image is detected (board_detector, dark dots on a bright board), every laser\n"
+    "image extracted with dwmf (measured points only), and the result written to FILE.json\n"
+    "(format ridgeline-calibration, version 1) and, with --blob, the 228-byte flash blob. The\n"
+    "report (reprojection RMS and max in px, stripe world RMS in um, iterations, every parameter\n"
+    "with its standard deviation) goes to stdout and into the file. The world frame is the\n"
+    "board at step 0 (world.pgm for two-step): dot (0, 0) at the origin, X along the columns,\n"
+    "Y along the rows, Z up.\n"
+    "\n"
+    "options:\n"
+    "  --method M     auto (default) or two-step\n"
+    "  --board B      dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM], e.g. dots:7x9:7 (3..64 rows and\n"
+    "                 columns; dot diameter default half the pitch, 0 for point targets)\n"
+    "  --steps DIR    the data set\n"
+    "  --out FILE     the JSON calibration file\n"
+    "  --blob FILE    also the binary blob (calib_blob.hpp) for flash\n"
+    "  --axis A       the extraction axis: rows, cols, or auto (default: both are tried on\n"
+    "                 the first laser image, the one with more points is kept)\n"
+    "\n"
+    "exit status: 0 success, 1 bad input (missing or malformed steps.csv / poses.csv, too few\n"
+    "steps or poses, a missing or bad image, a board not detected, calibration failed, output\n"
+    "error), 2 usage error.\n";
+
+constexpr const char* map_usage =
+    "usage: ridgeline map --calib FILE [--axis rows|cols] [CSV]\n"
+    "\n"
+    "Reads the CSV that 'ridgeline extract' prints (frame,row,x) from CSV or stdin and prints\n"
+    "  frame,row,x,X_mm,Y_mm,Z_mm\n"
+    "the world point (map_to_world) of every stripe centre; X, Y, Z are empty where the line has\n"
+    "no point or the mapping fails. The image point is (u, v) = (x, row) for --axis rows (the\n"
+    "default) and (u, v) = (row, x) for --axis cols: use the axis given to extract. FILE is a\n"
+    "calibration file (JSON) or a calibration blob, told apart by content.\n"
+    "\n"
+    "exit status: 0 success, 1 bad input (bad calibration file; a CSV with a wrong header, a\n"
+    "wrong field count or a non-numeric field, reported with its line number), 2 usage error.\n";
+
 constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
-    "Shows the help of COMMAND (extract, simulate, demo), or the overview.\n";
+    "Shows the help of COMMAND (extract, simulate, demo, calibrate, map), or the overview.\n";
 
 }  // namespace
 
@@ -209,6 +276,8 @@ const char* usage_text(const std::string& command) {
   if (command == "extract") return extract_usage;
   if (command == "simulate") return simulate_usage;
   if (command == "demo") return demo_usage;
+  if (command == "calibrate") return calibrate_usage;
+  if (command == "map") return map_usage;
   if (command == "help") return help_usage;
   return nullptr;
 }

@@ -61,7 +61,7 @@ std::string parse_int_options(const parsed_args& a, const std::vector<int_option
 std::string parse_double_option(const std::string& text, const char* name, double lo, double hi,
                                 double& out);
 
-/// The usage text of a subcommand ("extract", "simulate", "demo", "help"), or of the whole tool
+/// The usage text of a subcommand ("extract", "simulate", "demo", "calibrate", "map", "help"), or of the whole tool
 /// for "" (the text of `ridgeline --help`). nullptr for an unknown subcommand.
 const char* usage_text(const std::string& command);
 
@@ -76,6 +76,11 @@ int input_error(const char* command, const std::string& path, const std::string&
 int run_extract(int argc, char** argv);
 int run_simulate(int argc, char** argv);
 int run_demo(int argc, char** argv);
+// calib_cmds.cpp (status 2 "not available" in a build without Eigen)
+int run_calibrate(int argc, char** argv);
+int run_map(int argc, char** argv);
+/// simulate --calib auto|two-step (run_simulate hands over when --calib is given).
+int run_simulate_calib(int argc, char** argv);
 
 }  // namespace ridgeline::cli
 

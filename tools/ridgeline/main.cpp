@@ -1,4 +1,4 @@
-// ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, help.
+// ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, calibrate, map, help.
 #include <cstdio>
 #include <exception>
 #include <new>
@@ -39,6 +39,8 @@ int dispatch(int argc, char** argv) {
   if (cmd == "extract") return run_extract(argc, argv);
   if (cmd == "simulate") return run_simulate(argc, argv);
   if (cmd == "demo") return run_demo(argc, argv);
+  if (cmd == "calibrate") return run_calibrate(argc, argv);
+  if (cmd == "map") return run_map(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }

@@ -23,6 +23,20 @@ int output_error(const std::string& path, const std::string& reason) { return in
 }  // namespace
 
 int run_simulate(int argc, char** argv) {
+  // A calibration data set (calib_cmds.cpp) when --calib is given.
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--") break;
+    if (arg == "--calib" || arg.compare(0, 8, "--calib=") == 0) {
+      bool help = false;
+      for (int k = 2; k < argc; ++k) help = help || std::string(argv[k]) == "--help" || std::string(argv[k]) == "-h";
+      if (help) {
+        std::fputs(usage_text(command), stdout);
+        return exit_ok;
+      }
+      return run_simulate_calib(argc, argv);
+    }
+  }
   const std::vector<option_spec> specs = {{"scenario", true}, {"frames", true}, {"width", true},
                                           {"height", true},   {"seed", true},   {"out", true},
                                           {"list", false}};

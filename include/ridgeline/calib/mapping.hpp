@@ -1,0 +1,96 @@
+// ridgeline: stripe centre (u, v) -> world point, exact (floating point) and the builder of the
+// integer grid table of fixed_lut.hpp.
+//
+// Table choice, by measurement (tests/calib/mapping_test.cpp prints the figures): a bilinear
+// grid against the exact mapping, default test geometry (640 x 480, f = 800 px, camera 220 mm
+// away at 30 deg, k1 = -0.08). Z resolution, defined as the world Z change per 1 px of stripe
+// displacement along v at the image centre: 671 um/px, so the bound is 67 um. Max error in the
+// measuring range (world Z -10..40 mm): cells of 4 px 11 um, 8 px 39 um, 16 px 157 um, 32 px
+// 624 um; the error grows with the square of the cell. 8 px cells (81 x 61 nodes, 39.5 KB) are
+// the largest that meet the bound. Over the whole image (rays that meet the laser plane far
+// outside the measuring range) the error is far larger (1 mm at 8 px): the table is for the
+// measuring range only. A per-column rational fit was not tried.
+#ifndef RIDGELINE_CALIB_MAPPING_HPP
+#define RIDGELINE_CALIB_MAPPING_HPP
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "ridgeline/calib/camera_model.hpp"
+#include "ridgeline/calib/fixed_lut.hpp"
+#include "ridgeline/calib/types.hpp"
+#include "ridgeline/core/result.hpp"
+#include "ridgeline/core/status.hpp"
+
+namespace ridgeline {
+namespace calib {
+
+/// The stripe centre (u, v) as a camera-frame point (mm) on the laser plane: undistortion,
+/// ray, ray-plane intersection. numeric_failure where undistortion fails or the ray is parallel
+/// to the plane; not_found when the plane is behind the camera along that ray.
+inline result<Eigen::Vector3d> map_to_camera(const sensor_calibration& cal, double u_px, double v_px) noexcept {
+  const result<Eigen::Vector3d> ray = pixel_to_ray(cal.camera, u_px, v_px);
+  if (!ray) return ray.error();
+  return intersect_ray_plane(Eigen::Vector3d::Zero(), *ray, cal.laser_in_camera);
+}
+
+/// The stripe centre (u, v) as a world (platform) point in mm: map_to_camera, then
+/// X = R^T (X_cam - t). The same failures.
+inline result<Eigen::Vector3d> map_to_world(const sensor_calibration& cal, double u_px, double v_px) noexcept {
+  const result<Eigen::Vector3d> c = map_to_camera(cal, u_px, v_px);
+  if (!c) return c.error();
+  return to_world(cal.world_to_camera, *c);
+}
+
+/// The sensor's Z resolution as defined for the table bound: |world Z change| per 1 px of
+/// stripe displacement along v at the image centre (central difference over +-0.5 px), in mm.
+inline result<double> z_resolution_mm_per_px(const sensor_calibration& cal) noexcept {
+  const double u = 0.5 * (cal.image_width_px - 1), v = 0.5 * (cal.image_height_px - 1);
+  const result<Eigen::Vector3d> a = map_to_world(cal, u, v - 0.5);
+  const result<Eigen::Vector3d> b = map_to_world(cal, u, v + 0.5);
+  if (!a) return a.error();
+  if (!b) return b.error();
+  return std::fabs(b->z() - a->z());
+}
+
+/// Fills a fixed_lut over storage[0, capacity) (int32 values, fixed_lut::values_for(...) of
+/// them) from the exact mapping, cells of 2^cell_shift px. invalid_argument for a shift outside
+/// [0, fixed_lut::max_cell_shift] or a non-positive image size; too_large when the storage is
+/// too small. Nodes that do not map, or map beyond +-2^31 um, are set to invalid_node.
+inline status build_fixed_lut(const sensor_calibration& cal, std::int32_t cell_shift, std::int32_t* storage,
+                              std::size_t capacity, fixed_lut& out) noexcept {
+  if (cell_shift < 0 || cell_shift > fixed_lut::max_cell_shift || cal.image_width_px <= 0 || cal.image_height_px <= 0)
+    return status::invalid_argument;
+  const std::size_t need = fixed_lut::values_for(cal.image_width_px, cal.image_height_px, cell_shift);
+  if (storage == nullptr || capacity < need) return status::too_large;
+  fixed_lut t;
+  t.width_px = cal.image_width_px;
+  t.height_px = cal.image_height_px;
+  t.cell_shift = cell_shift;
+  t.nodes_u = fixed_lut::nodes_for(t.width_px, cell_shift);
+  t.nodes_v = fixed_lut::nodes_for(t.height_px, cell_shift);
+  for (std::int32_t j = 0; j < t.nodes_v; ++j) {
+    for (std::int32_t i = 0; i < t.nodes_u; ++i) {
+      std::int32_t* node = storage + 2 * (static_cast<std::ptrdiff_t>(j) * t.nodes_u + i);
+      node[0] = node[1] = fixed_lut::invalid_node;
+      const result<Eigen::Vector3d> w =
+          map_to_world(cal, static_cast<double>(i << cell_shift), static_cast<double>(j << cell_shift));
+      if (!w) continue;
+      const double x_um = std::round(w->x() * 1000.0), z_um = std::round(w->z() * 1000.0);
+      if (std::fabs(x_um) > 2.0e9 || std::fabs(z_um) > 2.0e9) continue;
+      node[0] = static_cast<std::int32_t>(x_um);
+      node[1] = static_cast<std::int32_t>(z_um);
+    }
+  }
+  t.nodes = storage;
+  out = t;
+  return status::ok;
+}
+
+}  // namespace calib
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_CALIB_MAPPING_HPP

@@ -1,0 +1,59 @@
+// ridgeline: rotation vectors (axis times angle, radians) <-> rotation matrices.
+#ifndef RIDGELINE_CALIB_ROTATION_HPP
+#define RIDGELINE_CALIB_ROTATION_HPP
+
+#include <cmath>
+
+#include <Eigen/Core>
+
+namespace ridgeline {
+namespace calib {
+
+/// Rodrigues' formula: the rotation by |r_rad| radians about r_rad / |r_rad|. Below 1e-9 rad the
+/// first-order form I + [r]x is used, which is exact to double precision there.
+inline Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& r_rad) noexcept {
+  const double theta = r_rad.norm();
+  Eigen::Matrix3d k;
+  k << 0.0, -r_rad.z(), r_rad.y(), r_rad.z(), 0.0, -r_rad.x(), -r_rad.y(), r_rad.x(), 0.0;
+  if (theta < 1e-9) return Eigen::Matrix3d::Identity() + k;
+  const double s = std::sin(theta) / theta;
+  const double c = (1.0 - std::cos(theta)) / (theta * theta);
+  return Eigen::Matrix3d::Identity() + s * k + c * (k * k);
+}
+
+/// The rotation vector (radians) of a rotation matrix, angle in [0, pi].
+inline Eigen::Vector3d vector_from_rotation(const Eigen::Matrix3d& R) noexcept {
+  const double cos_theta = std::fmax(-1.0, std::fmin(1.0, 0.5 * (R.trace() - 1.0)));
+  const double theta = std::acos(cos_theta);
+  const Eigen::Vector3d w(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
+  if (theta < 1e-9) return 0.5 * w;
+  if (std::sin(theta) < 1e-6) {
+    // Near pi: the axis from the largest diagonal of (R + I) / 2 = a a^T.
+    const Eigen::Matrix3d a = 0.5 * (R + Eigen::Matrix3d::Identity());
+    int i = 0;
+    if (a(1, 1) > a(i, i)) i = 1;
+    if (a(2, 2) > a(i, i)) i = 2;
+    Eigen::Vector3d axis = a.col(i) / std::sqrt(std::fmax(a(i, i), 1e-300));
+    return theta * axis.normalized();
+  }
+  return (theta / (2.0 * std::sin(theta))) * w;
+}
+
+/// The nearest rotation (Frobenius norm) to a 3x3 matrix, by polar iteration; for matrices
+/// that are already close to a rotation (a homography's columns, a DLT's rotation).
+inline Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) noexcept {
+  // Newton's polar iteration X <- (X + X^-T) / 2 converges quadratically for det(M) > 0.
+  Eigen::Matrix3d X = M;
+  for (int i = 0; i < 30; ++i) {
+    const Eigen::Matrix3d next = 0.5 * (X + X.inverse().transpose());
+    const double change = (next - X).norm();
+    X = next;
+    if (change < 1e-15) break;
+  }
+  return X;
+}
+
+}  // namespace calib
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_CALIB_ROTATION_HPP

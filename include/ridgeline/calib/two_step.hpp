@@ -1,0 +1,550 @@
+// ridgeline: the classic two-step calibration of a laser line-scan sensor (camera first, then
+// the laser plane), the baseline the lifting-platform method (auto_calib.hpp) is compared with.
+//
+//  1. Camera (Zhang 2000): the board in >= min_poses free poses (default 15). Per pose the
+//     board -> image homography (fit_homography), Zhang's closed-form intrinsics
+//     (zhang_intrinsics), the pose of every board (pose_from_homography), distortion 0; then one
+//     Levenberg-Marquardt refinement (lm.hpp) of fx, fy, cx, cy, k1, k2, k3, p1, p2 and all
+//     board poses (rotation vector, t) over the dot reprojection errors (2 px per dot, W = I).
+//  2. Laser plane: every stripe centre of a pose is undistorted to a ray and intersected with
+//     that pose's board plane (camera frame, refined extrinsics); one plane is fitted to all
+//     these 3-D points (PCA of the 3x3 scatter). Points of one pose lie on one line, so stripes
+//     on >= 2 non-parallel poses are needed.
+//  3. World frame: one more board image with the board on the platform at Z = 0 (its board
+//     frame is the world frame): homography of the undistorted dots -> pose -> LM over that pose
+//     alone with the refined camera held fixed, giving world_to_camera.
+//
+// Storage: no heap. All observation arrays belong to the caller. The camera refinement is a
+// block (Schur-complement) LM: a 9 x 9 intrinsics block and one 6 x 6 block per pose, so the
+// stack use grows linearly with MaxPoses (about 1.3 KB per pose in the solver; the solver
+// object lives on the caller's stack, ~25 KB at MaxPoses 16).
+// Errors: no exceptions; a status and report.issue (calib_issue of auto_calib.hpp).
+#ifndef RIDGELINE_CALIB_TWO_STEP_HPP
+#define RIDGELINE_CALIB_TWO_STEP_HPP
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "ridgeline/calib/auto_calib.hpp"
+#include "ridgeline/calib/camera_model.hpp"
+#include "ridgeline/calib/homography.hpp"
+#include "ridgeline/calib/laser_plane.hpp"
+#include "ridgeline/calib/lm.hpp"
+#include "ridgeline/calib/rotation.hpp"
+#include "ridgeline/calib/sym_eigen.hpp"
+#include "ridgeline/calib/sym_solve.hpp"
+#include "ridgeline/calib/types.hpp"
+#include "ridgeline/core/result.hpp"
+#include "ridgeline/core/status.hpp"
+
+namespace ridgeline {
+namespace calib {
+
+/// One free board pose: the dots of its board image and (optionally) the stripe centres of its
+/// laser image. Arrays belong to the caller.
+struct board_pose_view {
+  const board_dot* dots = nullptr;
+  std::size_t dot_count = 0;
+  const image_point* stripe = nullptr;  ///< may be null: no laser image at this pose
+  std::size_t stripe_count = 0;
+};
+
+/// Intrinsic parameter order of two_step_report::intrinsic_sigma.
+namespace two_step_param {
+enum : int { fx, fy, cx, cy, k1, k2, k3, p1, p2, count };
+}
+
+/// The documented minimum number of free board poses of the classic method.
+inline constexpr std::size_t two_step_default_min_poses = 15;
+
+struct two_step_options {
+  std::size_t min_poses = two_step_default_min_poses;  ///< lower only for tests / experiments
+  std::size_t min_dots_per_pose = 8;                    ///< >= 4 (a homography) in any case
+  std::size_t min_stripe_poses = 2;                     ///< poses with stripe points (>= 2)
+  /// The stripe points must span a plane: middle / largest scatter eigenvalue above this.
+  double min_plane_spread = 1e-6;
+  lm_options lm{};
+};
+
+template <std::size_t MaxPoses = 16>
+struct two_step_report {
+  calib_issue issue = calib_issue::none;
+  std::size_t bad_pose = 0;            ///< the offending pose for too_few_dots / collinear_dots
+  // Step 1: camera.
+  lm_stop stop = lm_stop::bad_start;
+  int iterations = 0;                  ///< damped solves of the camera refinement
+  double reprojection_rms_px = 0.0;    ///< dots of all poses, Euclidean
+  double reprojection_max_px = 0.0;
+  double s2 = 0.0;                     ///< variance factor cost / (2 dots - free parameters)
+  std::size_t dots_used = 0;
+  int free_parameters = 0;
+  camera_intrinsics zhang_initial{};   ///< the closed-form start
+  Eigen::Matrix<double, two_step_param::count, 1> intrinsic_sigma =
+      Eigen::Matrix<double, two_step_param::count, 1>::Zero();
+  pose board_to_camera[MaxPoses] = {};  ///< refined extrinsics of the poses
+  std::size_t pose_count = 0;
+  // Step 2: laser plane (camera frame).
+  std::size_t stripe_points_used = 0;
+  std::size_t stripe_points_dropped = 0;  ///< no undistortion or ray behind the camera
+  std::size_t stripe_poses = 0;
+  double plane_rms_um = 0.0;              ///< point-plane distances
+  double plane_sigma_angle_rad = 0.0;     ///< from the scatter: rms / sqrt(eigenvalues), combined
+  double plane_sigma_d_mm = 0.0;
+  // Step 3: world frame.
+  lm_stop world_stop = lm_stop::bad_start;
+  int world_iterations = 0;
+  double world_rms_px = 0.0;
+  Eigen::Matrix<double, 6, 1> world_sigma = Eigen::Matrix<double, 6, 1>::Zero();  ///< r (rad), t (mm)
+};
+
+namespace detail {
+
+inline Eigen::Matrix<double, 6, 1> pose_to_vector(const pose& p) noexcept {
+  Eigen::Matrix<double, 6, 1> v;
+  v.head<3>() = vector_from_rotation(p.R);
+  v.tail<3>() = p.t_mm;
+  return v;
+}
+
+inline bool reproject_dot(const camera_intrinsics& cam, const Eigen::Vector3d& r, const Eigen::Vector3d& tr,
+                          const dot_grid_board& board, const board_dot& d, Eigen::Vector2d& e) noexcept {
+  // The dot's centroid (the ellipse centre, board.dot_diameter_mm > 0) or its centre (0).
+  Eigen::Vector2d xn = Eigen::Vector2d::Zero();
+  if (!circle_centre_normalized(rotation_from_vector(r), tr, d.col * board.pitch_mm, d.row * board.pitch_mm,
+                                0.5 * board.dot_diameter_mm, xn))
+    return false;
+  e = normalized_to_pixel(cam, xn) - Eigen::Vector2d(d.u_px, d.v_px);
+  return true;
+}
+
+/// Step 1: intrinsics + all poses by Levenberg-Marquardt with the block (Schur) structure of
+/// bundle adjustment: the normal equations [U W; W^T V] with U the 9 x 9 intrinsics block, V
+/// block diagonal (one 6 x 6 block per pose), the poses eliminated per iteration
+/// (S = U - sum W_p V_p^-1 W_p^T). Marquardt damping A_jj (1 + lambda), so no parameter scaling
+/// is needed; Jacobians by central differences with step fd_step * scale_j.
+template <std::size_t MaxPoses>
+struct two_step_camera_solver {
+  using vec9 = Eigen::Matrix<double, 9, 1>;
+  using vec6 = Eigen::Matrix<double, 6, 1>;
+  using mat9 = Eigen::Matrix<double, 9, 9>;
+  using mat6 = Eigen::Matrix<double, 6, 6>;
+  using mat96 = Eigen::Matrix<double, 9, 6>;
+  const dot_grid_board* board = nullptr;
+  const board_pose_view* poses = nullptr;
+  std::size_t pose_count = 0;
+  vec9 k = vec9::Zero();
+  vec6 x[MaxPoses];
+  vec9 k_scale = vec9::Ones();
+  double t_scale[MaxPoses] = {};
+  // Normal equations.
+  mat9 U;
+  mat6 V[MaxPoses];
+  mat96 W[MaxPoses];
+  vec9 gk;
+  vec6 gp[MaxPoses];
+
+  static bool res(const dot_grid_board& b, const vec9& k, const vec6& x, const board_dot& d, Eigen::Vector2d& e) noexcept {
+    const camera_intrinsics c{k(0), k(1), k(2), k(3), k(4), k(5), k(6), k(7), k(8)};
+    return reproject_dot(c, x.template head<3>(), x.template tail<3>(), b, d, e);
+  }
+  double cost(const vec9& kk, const vec6* xx, std::size_t* m) const noexcept {
+    double c = 0.0;
+    std::size_t cnt = 0;
+    Eigen::Vector2d e;
+    for (std::size_t p = 0; p < pose_count; ++p)
+      for (std::size_t i = 0; i < poses[p].dot_count; ++i) {
+        if (!res(*board, kk, xx[p], poses[p].dots[i], e)) return std::numeric_limits<double>::infinity();
+        c += e.squaredNorm();
+        cnt += 2;
+      }
+    if (m) *m = cnt;
+    return std::isfinite(c) ? c : std::numeric_limits<double>::infinity();
+  }
+  bool normal(double fd) noexcept {
+    U.setZero();
+    gk.setZero();
+    Eigen::Vector2d e0, ep, em;
+    Eigen::Matrix<double, 2, 9> Jk;
+    Eigen::Matrix<double, 2, 6> Jp;
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      V[p].setZero();
+      W[p].setZero();
+      gp[p].setZero();
+      for (std::size_t i = 0; i < poses[p].dot_count; ++i) {
+        const board_dot& d = poses[p].dots[i];
+        if (!res(*board, k, x[p], d, e0)) return false;
+        vec9 kk = k;
+        for (int j = 0; j < 9; ++j) {
+          const double h = fd * k_scale(j);
+          kk(j) = k(j) + h;
+          const bool a = res(*board, kk, x[p], d, ep);
+          kk(j) = k(j) - h;
+          const bool b = res(*board, kk, x[p], d, em);
+          kk(j) = k(j);
+          if (!a || !b) return false;
+          Jk.col(j) = (ep - em) / (2.0 * h);
+        }
+        vec6 xx = x[p];
+        for (int j = 0; j < 6; ++j) {
+          const double h = fd * (j < 3 ? 1.0 : t_scale[p]);
+          xx(j) = x[p](j) + h;
+          const bool a = res(*board, k, xx, d, ep);
+          xx(j) = x[p](j) - h;
+          const bool b = res(*board, k, xx, d, em);
+          xx(j) = x[p](j);
+          if (!a || !b) return false;
+          Jp.col(j) = (ep - em) / (2.0 * h);
+        }
+        U.noalias() += Jk.transpose() * Jk;
+        V[p].noalias() += Jp.transpose() * Jp;
+        W[p].noalias() += Jk.transpose() * Jp;
+        gk.noalias() += Jk.transpose() * e0;
+        gp[p].noalias() += Jp.transpose() * e0;
+      }
+    }
+    return U.allFinite() && gk.allFinite();
+  }
+  /// The damped step; false when a block is singular.
+  bool step(double lambda, vec9& dk, vec6* dx) const noexcept {
+    mat9 S = U;
+    vec9 r = -gk;
+    for (int j = 0; j < 9; ++j) S(j, j) *= 1.0 + lambda;
+    mat6 Vinv[MaxPoses];
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      mat6 Vd = V[p];
+      for (int j = 0; j < 6; ++j) Vd(j, j) *= 1.0 + lambda;
+      const symmetric_solver<6> l(Vd);
+      if (l.info() != Eigen::Success) return false;
+      Vinv[p] = l.inverse();
+      if (!Vinv[p].allFinite()) return false;
+      const mat96 WV = W[p] * Vinv[p];
+      S.noalias() -= WV * W[p].transpose();
+      r.noalias() += WV * gp[p];
+    }
+    const symmetric_solver<9> ls(S);
+    if (ls.info() != Eigen::Success) return false;
+    dk = ls.solve(r);
+    if (!dk.allFinite()) return false;
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      dx[p] = Vinv[p] * (-gp[p] - W[p].transpose() * dk);
+      if (!dx[p].allFinite()) return false;
+    }
+    return true;
+  }
+  /// The marginal covariance of the intrinsics up to s2: (U - sum W V^-1 W^T)^-1.
+  bool intrinsic_covariance(mat9& C) const noexcept {
+    mat9 S = U;
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      const symmetric_solver<6> l(V[p]);
+      if (l.info() != Eigen::Success) return false;
+      S.noalias() -= W[p] * l.inverse() * W[p].transpose();
+    }
+    const symmetric_solver<9> ls(S);
+    if (ls.info() != Eigen::Success) return false;
+    C = ls.inverse();
+    return C.allFinite();
+  }
+  /// LM as lm.hpp: rejected steps raise lambda, accepted ones lower it; converged when both the
+  /// relative step (scaled) and the relative cost decrease are below the tolerances.
+  status run(const lm_options& opt, lm_stop& reason, int& iterations, double& final_cost, std::size_t& m) noexcept {
+    iterations = 0;
+    double c = cost(k, x, &m);
+    if (!std::isfinite(c) || !normal(opt.fd_step)) { reason = lm_stop::bad_start; return status::invalid_argument; }
+    double lambda = opt.lambda_initial;
+    reason = lm_stop::max_iterations;
+    vec9 dk;
+    vec6 dx[MaxPoses];
+    vec6 xt[MaxPoses];
+    while (iterations < opt.max_iterations) {
+      if (c <= 1e-300) { reason = lm_stop::zero_cost; break; }
+      ++iterations;
+      if (!step(lambda, dk, dx)) {
+        lambda *= opt.lambda_up;
+        if (lambda > opt.lambda_max) { reason = lm_stop::singular; break; }
+        continue;
+      }
+      const vec9 kt = k + dk;
+      double s2 = dk.cwiseQuotient(k_scale).squaredNorm(), n2 = k.cwiseQuotient(k_scale).squaredNorm();
+      for (std::size_t p = 0; p < pose_count; ++p) {
+        xt[p] = x[p] + dx[p];
+        for (int j = 0; j < 6; ++j) {
+          const double sc = j < 3 ? 1.0 : t_scale[p];
+          s2 += (dx[p](j) / sc) * (dx[p](j) / sc);
+          n2 += (x[p](j) / sc) * (x[p](j) / sc);
+        }
+      }
+      const double ct = cost(kt, xt, nullptr);
+      if (ct < c) {
+        const double rel_step = std::sqrt(s2) / (std::sqrt(n2) + opt.step_tolerance);
+        const double rel_dec = (c - ct) / c;
+        k = kt;
+        for (std::size_t p = 0; p < pose_count; ++p) x[p] = xt[p];
+        c = ct;
+        lambda = std::fmax(opt.lambda_min, lambda * opt.lambda_down);
+        if (!normal(opt.fd_step)) { reason = lm_stop::singular; break; }
+        if (rel_step < opt.step_tolerance && rel_dec < opt.cost_tolerance) { reason = lm_stop::converged; break; }
+      } else {
+        lambda *= opt.lambda_up;
+        if (lambda > opt.lambda_max) { reason = lm_stop::damping_limit; break; }
+      }
+    }
+    final_cost = c;
+    if (reason == lm_stop::max_iterations || reason == lm_stop::singular) return status::numeric_failure;
+    return status::ok;
+  }
+};
+
+/// Step 3: one pose with the camera fixed, for lm_minimize<6, 2>.
+struct two_step_pose_problem {
+  const dot_grid_board* board = nullptr;
+  const board_dot* dots = nullptr;
+  std::size_t dot_count = 0;
+  camera_intrinsics cam{};
+  double t_scale = 100.0;
+  std::size_t observation_count() const noexcept { return dot_count; }
+  int residual_dim(std::size_t) const noexcept { return 2; }
+  int active_parameters(std::size_t, int* idx) const noexcept {
+    for (int j = 0; j < 6; ++j) idx[j] = j;
+    return 6;
+  }
+  bool residual(std::size_t i, const Eigen::Matrix<double, 6, 1>& t, Eigen::Vector2d& e) const noexcept {
+    return reproject_dot(cam, t.head<3>(), t.tail<3>(), *board, dots[i], e);
+  }
+  Eigen::Matrix2d weight(std::size_t) const noexcept { return Eigen::Matrix2d::Identity(); }
+  double parameter_scale(int j) const noexcept { return j < 3 ? 1.0 : t_scale; }
+};
+
+inline bool dots_in_board(const dot_grid_board& board, const board_dot* d, std::size_t n) noexcept {
+  for (std::size_t i = 0; i < n; ++i)
+    if (d[i].row < 0 || d[i].row >= board.rows || d[i].col < 0 || d[i].col >= board.cols) return false;
+  return true;
+}
+inline bool dots_span_board(const board_dot* d, std::size_t n) noexcept {
+  return pairs_span_plane_fn(n, [&](std::size_t i) {
+    return point_pair{static_cast<double>(d[i].col), static_cast<double>(d[i].row), 0.0, 0.0};
+  });
+}
+
+}  // namespace detail
+
+/// The pose of a board (board frame -> camera) from its dots with a known camera: homography of
+/// the undistorted dots, pose_from_homography, LM over the 6 pose parameters. Fills the world
+/// fields of `report` (stop, iterations, rms, sigma). Returns ok, invalid_argument (too few /
+/// collinear / out-of-board dots) or numeric_failure.
+template <std::size_t MaxPoses>
+inline status two_step_board_pose(const dot_grid_board& board, const camera_intrinsics& cam, const board_dot* dots,
+                                  std::size_t n, pose& out, two_step_report<MaxPoses>& report,
+                                  const lm_options& lm = lm_options{}) noexcept {
+  if (dots == nullptr || n < 4 || !detail::dots_in_board(board, dots, n) || !detail::dots_span_board(dots, n))
+    return status::invalid_argument;
+  camera_intrinsics pinhole = cam;
+  pinhole.k1 = pinhole.k2 = pinhole.k3 = pinhole.p1 = pinhole.p2 = 0.0;
+  bool undist_ok = true;
+  const result<Eigen::Matrix3d> H = fit_homography_fn(n, [&](std::size_t i) {
+    const result<Eigen::Vector2d> x = undistort_px(cam, dots[i].u_px, dots[i].v_px);
+    if (!x) undist_ok = false;
+    const Eigen::Vector2d xn = x ? *x : Eigen::Vector2d((dots[i].u_px - cam.cx_px) / cam.fx_px, (dots[i].v_px - cam.cy_px) / cam.fy_px);
+    return point_pair{dots[i].col * board.pitch_mm, dots[i].row * board.pitch_mm, cam.fx_px * xn.x() + cam.cx_px,
+                      cam.fy_px * xn.y() + cam.cy_px};
+  });
+  if (!H || !undist_ok) return status::numeric_failure;
+  const result<pose> p0 = pose_from_homography(*H, pinhole);
+  if (!p0) return status::numeric_failure;
+  detail::two_step_pose_problem prob;
+  prob.board = &board;
+  prob.dots = dots;
+  prob.dot_count = n;
+  prob.cam = cam;
+  prob.t_scale = std::fmax(1.0, p0->t_mm.norm());
+  Eigen::Matrix<double, 6, 1> theta = detail::pose_to_vector(*p0);
+  lm_report<6> rep;
+  const status s = lm_minimize<6, 2>(prob, theta, rep, lm);
+  report.world_stop = rep.reason;
+  report.world_iterations = rep.iterations;
+  report.world_rms_px = std::sqrt(rep.final_cost / static_cast<double>(n));
+  report.world_sigma = rep.sigma;
+  if (s != status::ok) return s;
+  out.R = rotation_from_vector(theta.head<3>());
+  out.t_mm = theta.tail<3>();
+  return status::ok;
+}
+
+/// Runs the two-step calibration: `poses` (>= opt.min_poses, <= MaxPoses) free board poses for
+/// the camera and the laser plane, `world_dots` the board on the platform at Z = 0 for the
+/// world frame. Returns ok and fills `out` and `report`; on failure `out` is unchanged and
+/// report.issue says why: invalid_argument (bad_board, bad_image_size, too_few_steps,
+/// too_few_dots, dot_out_of_board, collinear_dots [report.bad_pose; the world board is pose
+/// index pose_count], parallel_poses, too_few_stripe_points, stripe_collinear), too_large
+/// (too_many_steps), numeric_failure (init_failed, refinement_failed).
+template <std::size_t MaxPoses = 16>
+inline status two_step_calibrate(const dot_grid_board& board, const board_pose_view* poses, std::size_t pose_count,
+                                 const board_dot* world_dots, std::size_t world_dot_count, std::int32_t width_px,
+                                 std::int32_t height_px, sensor_calibration& out, two_step_report<MaxPoses>& report,
+                                 const two_step_options& opt = two_step_options{}) noexcept {
+  static_assert(MaxPoses >= 3, "two_step_calibrate needs room for at least 3 poses.");
+  report = two_step_report<MaxPoses>{};
+  const auto fail = [&](calib_issue i, status s) { report.issue = i; return s; };
+  if (board.rows < 2 || board.cols < 2 || !(board.pitch_mm > 0.0)) return fail(calib_issue::bad_board, status::invalid_argument);
+  if (width_px <= 0 || height_px <= 0) return fail(calib_issue::bad_image_size, status::invalid_argument);
+  const std::size_t min_poses = opt.min_poses < 3 ? 3 : opt.min_poses;
+  if (poses == nullptr || pose_count < min_poses) return fail(calib_issue::too_few_steps, status::invalid_argument);
+  if (pose_count > MaxPoses) return fail(calib_issue::too_many_steps, status::too_large);
+  const std::size_t min_dots = opt.min_dots_per_pose < 4 ? 4 : opt.min_dots_per_pose;
+  std::size_t offset[MaxPoses + 1] = {};
+  for (std::size_t p = 0; p <= pose_count; ++p) {
+    const board_dot* d = p < pose_count ? poses[p].dots : world_dots;
+    const std::size_t n = p < pose_count ? poses[p].dot_count : world_dot_count;
+    report.bad_pose = p;
+    if (d == nullptr || n < min_dots) return fail(calib_issue::too_few_dots, status::invalid_argument);
+    if (!detail::dots_in_board(board, d, n)) return fail(calib_issue::dot_out_of_board, status::invalid_argument);
+    if (!detail::dots_span_board(d, n)) return fail(calib_issue::collinear_dots, status::invalid_argument);
+    if (p < pose_count) offset[p + 1] = offset[p] + n;
+  }
+  report.bad_pose = 0;
+
+  // 1a. Homographies, Zhang's intrinsics, poses.
+  Eigen::Matrix3d H[MaxPoses];
+  for (std::size_t p = 0; p < pose_count; ++p) {
+    const board_pose_view& v = poses[p];
+    const result<Eigen::Matrix3d> h = fit_homography_fn(v.dot_count, [&](std::size_t i) {
+      return point_pair{v.dots[i].col * board.pitch_mm, v.dots[i].row * board.pitch_mm, v.dots[i].u_px, v.dots[i].v_px};
+    });
+    if (!h) { report.bad_pose = p; return fail(calib_issue::init_failed, status::numeric_failure); }
+    H[p] = *h;
+  }
+  const result<camera_intrinsics> k0 = zhang_intrinsics(H, pose_count);
+  if (!k0) {
+    if (k0.error() == status::invalid_argument) return fail(calib_issue::parallel_poses, status::invalid_argument);
+    return fail(calib_issue::init_failed, status::numeric_failure);
+  }
+  report.zhang_initial = *k0;
+  detail::two_step_camera_solver<MaxPoses> sol;
+  sol.board = &board;
+  sol.poses = poses;
+  sol.pose_count = pose_count;
+  sol.k << k0->fx_px, k0->fy_px, k0->cx_px, k0->cy_px, 0.0, 0.0, 0.0, 0.0, 0.0;
+  const double f0 = std::fmax(1.0, 0.5 * (std::fabs(k0->fx_px) + std::fabs(k0->fy_px)));
+  sol.k_scale << f0, f0, f0, f0, 0.1, 0.1, 0.1, 0.01, 0.01;
+  for (std::size_t p = 0; p < pose_count; ++p) {
+    const result<pose> ps = pose_from_homography(H[p], *k0);
+    if (!ps) { report.bad_pose = p; return fail(calib_issue::init_failed, status::numeric_failure); }
+    sol.x[p] = detail::pose_to_vector(*ps);
+    sol.t_scale[p] = std::fmax(1.0, ps->t_mm.norm());
+  }
+
+  // 1b. Joint refinement of intrinsics and extrinsics (block LM).
+  double cost = 0.0;
+  std::size_t m = 0;
+  const status s1 = sol.run(opt.lm, report.stop, report.iterations, cost, m);
+  report.dots_used = offset[pose_count];
+  report.free_parameters = 9 + 6 * static_cast<int>(pose_count);
+  if (s1 != status::ok) return fail(calib_issue::refinement_failed, status::numeric_failure);
+  const std::size_t nfree = static_cast<std::size_t>(report.free_parameters);
+  report.s2 = m > nfree ? cost / static_cast<double>(m - nfree) : 0.0;
+  Eigen::Matrix<double, 9, 9> C;
+  if (!sol.intrinsic_covariance(C)) return fail(calib_issue::refinement_failed, status::numeric_failure);
+  for (int j = 0; j < two_step_param::count; ++j) report.intrinsic_sigma(j) = std::sqrt(std::fmax(0.0, report.s2 * C(j, j)));
+  const camera_intrinsics cam{sol.k(0), sol.k(1), sol.k(2), sol.k(3), sol.k(4), sol.k(5), sol.k(6), sol.k(7), sol.k(8)};
+  {
+    double sum = 0.0, mx = 0.0;
+    Eigen::Vector2d e;
+    for (std::size_t p = 0; p < pose_count; ++p)
+      for (std::size_t i = 0; i < poses[p].dot_count; ++i) {
+        if (!sol.res(board, sol.k, sol.x[p], poses[p].dots[i], e)) continue;
+        sum += e.squaredNorm();
+        mx = std::fmax(mx, e.norm());
+      }
+    report.reprojection_rms_px = std::sqrt(sum / static_cast<double>(offset[pose_count]));
+    report.reprojection_max_px = mx;
+  }
+  report.pose_count = pose_count;
+  for (std::size_t p = 0; p < pose_count; ++p) {
+    report.board_to_camera[p].R = rotation_from_vector(sol.x[p].template head<3>());
+    report.board_to_camera[p].t_mm = sol.x[p].template tail<3>();
+  }
+
+  // 2. Laser plane: stripe rays on the board planes, PCA of the scatter (two passes, no storage).
+  const auto for_each_stripe_point = [&](auto&& fn) {
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      const board_pose_view& v = poses[p];
+      if (v.stripe == nullptr || v.stripe_count == 0) continue;
+      const pose& bp = report.board_to_camera[p];
+      plane bpl;
+      bpl.n = bp.R.col(2);
+      bpl.d_mm = bpl.n.dot(bp.t_mm);
+      for (std::size_t i = 0; i < v.stripe_count; ++i) {
+        const result<Eigen::Vector3d> ray = pixel_to_ray(cam, v.stripe[i].u_px, v.stripe[i].v_px);
+        if (!ray) { fn(p, false, Eigen::Vector3d::Zero()); continue; }
+        const result<Eigen::Vector3d> X = intersect_ray_plane(Eigen::Vector3d::Zero(), *ray, bpl);
+        fn(p, X.has_value(), X ? *X : Eigen::Vector3d::Zero());
+      }
+    }
+  };
+  plane_accumulator acc;
+  std::size_t last_pose = MaxPoses, stripe_poses = 0;
+  for_each_stripe_point([&](std::size_t p, bool ok, const Eigen::Vector3d& X) {
+    if (!ok) { ++report.stripe_points_dropped; return; }
+    if (p != last_pose) { ++stripe_poses; last_pose = p; }
+    acc.add(X);
+  });
+  report.stripe_points_used = acc.count();
+  report.stripe_poses = stripe_poses;
+  if (acc.count() < 3) return fail(calib_issue::too_few_stripe_points, status::invalid_argument);
+  const std::size_t min_sp = opt.min_stripe_poses < 2 ? 2 : opt.min_stripe_poses;
+  if (stripe_poses < min_sp) return fail(calib_issue::stripe_collinear, status::invalid_argument);
+  double plane_rms = 0.0;
+  const result<plane> lp = acc.fit(&plane_rms);
+  if (!lp) return fail(calib_issue::stripe_collinear, status::invalid_argument);
+  // Second pass: the scatter about the centroid for the spread test and the plane's sigmas.
+  const Eigen::Vector3d centroid = lp->n * lp->d_mm;  // a point on the plane; refined below
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  for_each_stripe_point([&](std::size_t, bool ok, const Eigen::Vector3d& X) {
+    if (!ok) return;
+    const Eigen::Vector3d d = X - centroid;
+    sum += d;
+    outer.noalias() += d * d.transpose();
+  });
+  const double np = static_cast<double>(acc.count());
+  const Eigen::Vector3d mean = sum / np;
+  const Eigen::Matrix3d scatter = outer - np * mean * mean.transpose();
+  symmetric_eigen<3> es(scatter);
+  if (es.info() != Eigen::Success) return fail(calib_issue::stripe_collinear, status::invalid_argument);
+  const Eigen::Vector3d ev = es.eigenvalues();
+  if (!(ev(1) > opt.min_plane_spread * ev(2))) return fail(calib_issue::stripe_collinear, status::invalid_argument);
+  {
+    // Total least squares: tilt about in-plane axis e_k has variance rms^2 / lambda_k; the offset
+    // at the origin d = n . c gets rms^2 / N plus the tilts times the centroid's lever arm.
+    const Eigen::Vector3d c = centroid + mean;
+    const double r2 = plane_rms * plane_rms;
+    const double va = r2 / ev(1) + r2 / ev(2);
+    const double l1 = es.eigenvectors().col(1).dot(c), l2 = es.eigenvectors().col(2).dot(c);
+    report.plane_sigma_angle_rad = std::sqrt(va);
+    report.plane_sigma_d_mm = std::sqrt(r2 / np + r2 / ev(1) * l1 * l1 + r2 / ev(2) * l2 * l2);
+  }
+  report.plane_rms_um = 1000.0 * plane_rms;
+
+  // 3. World frame from the board on the platform.
+  pose w2c{};
+  const status s3 = two_step_board_pose<MaxPoses>(board, cam, world_dots, world_dot_count, w2c, report, opt.lm);
+  if (s3 != status::ok) { report.bad_pose = pose_count; return fail(calib_issue::refinement_failed, status::numeric_failure); }
+
+  sensor_calibration cal;
+  cal.camera = cam;
+  cal.world_to_camera = w2c;
+  cal.laser_in_camera = *lp;
+  cal.image_width_px = width_px;
+  cal.image_height_px = height_px;
+  out = cal;
+  return status::ok;
+}
+
+}  // namespace calib
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_CALIB_TWO_STEP_HPP

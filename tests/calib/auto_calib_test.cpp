@@ -1,0 +1,129 @@
+// The lifting-platform calibration (auto_calib.hpp) on synthetic data with known truth.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "calib_fixture.hpp"
+#include "ridgeline/calib/auto_calib.hpp"
+#include "ridgeline/calib/mapping.hpp"
+
+// A namespace per file: the calibration tests build as one unity translation unit.
+namespace ridgeline_test_auto_calib_test {
+
+using namespace ridgeline;
+using namespace ridgeline::calib;
+using namespace calib_fixture;
+
+namespace {
+platform_data data;
+stripe_sample workspace[max_steps * max_stripe];
+
+Eigen::Matrix<double, auto_param::count, 1> truth_vector(const sensor_calibration& s) {
+  Eigen::Matrix<double, auto_param::count, 1> t;
+  const camera_intrinsics& c = s.camera;
+  const Eigen::Vector3d r = vector_from_rotation(s.world_to_camera.R);
+  const Eigen::Vector3d q = s.laser_in_camera.n / s.laser_in_camera.d_mm;
+  t << c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.k1, c.k2, c.k3, c.p1, c.p2, r.x(), r.y(), r.z(), s.world_to_camera.t_mm.x(),
+      s.world_to_camera.t_mm.y(), s.world_to_camera.t_mm.z(), q.x(), q.y(), q.z();
+  return t;
+}
+}  // namespace
+
+TEST_CASE("auto_calib: noise-free data gives the true parameters") {
+  const sensor_calibration truth = default_sensor();
+  make_platform(data, truth, 6, 4.0, 0.0, 0.0, 1);
+  sensor_calibration cal;
+  auto_calib_report rep;
+  REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                         sizeof workspace / sizeof workspace[0], cal, rep) == status::ok);
+  MESSAGE("noise-free: reprojection rms " << rep.reprojection_rms_px << " px, stripe world rms "
+          << rep.stripe_world_rms_um << " um, iterations " << rep.iterations << ", stop " << static_cast<int>(rep.stop));
+  // The same with one global homography per step instead of the local 4 x 4 window.
+  auto_calib_options global;
+  global.interpolation_window = 0;
+  sensor_calibration cal_g;
+  auto_calib_report rep_g;
+  REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                         sizeof workspace / sizeof workspace[0], cal_g, rep_g, global) == status::ok);
+  MESSAGE("stripe world rms, noise-free: local 4x4 homography " << rep.stripe_world_rms_um
+          << " um, global homography " << rep_g.stripe_world_rms_um << " um");
+  CHECK(rep.stripe_world_rms_um < rep_g.stripe_world_rms_um);
+  const auto t = truth_vector(truth);
+  CHECK(rep.reprojection_rms_px < 1e-4);
+  CHECK(std::fabs(cal.camera.fx_px - truth.camera.fx_px) < 0.05);
+  CHECK(std::fabs(cal.camera.k1 - truth.camera.k1) < 1e-3);
+  CHECK((cal.world_to_camera.t_mm - truth.world_to_camera.t_mm).norm() < 0.05);
+  CHECK(std::acos(std::fmin(1.0, cal.laser_in_camera.n.dot(truth.laser_in_camera.n))) < 1e-3);
+  CHECK(std::fabs(cal.laser_in_camera.d_mm - truth.laser_in_camera.d_mm) < 0.05);
+  for (int j = 0; j < auto_param::count; ++j) MESSAGE("param " << j << " est " << rep.value(j) << " true " << t(j) << " sigma " << rep.sigma(j));
+}
+
+TEST_CASE("auto_calib: errors over noise realisations agree with the reported sigma") {
+  const sensor_calibration truth = default_sensor();
+  const auto t = truth_vector(truth);
+  constexpr int runs = 8;
+  const bool with_stripe_reprojection = false;
+  Eigen::Matrix<double, auto_param::count, 1> sum_sq = Eigen::Matrix<double, auto_param::count, 1>::Zero();
+  Eigen::Matrix<double, auto_param::count, 1> sum_sigma2 = Eigen::Matrix<double, auto_param::count, 1>::Zero();
+  double world_rms = 0.0, reproj = 0.0;
+  for (int k = 0; k < runs; ++k) {
+    make_platform(data, truth, 6, 4.0, 0.05, 0.05, 100 + k);
+    sensor_calibration cal;
+    auto_calib_report rep;
+    auto_calib_options opt;
+    opt.stripe_reprojection = with_stripe_reprojection;
+    REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                           sizeof workspace / sizeof workspace[0], cal, rep, opt) == status::ok);
+    const auto e = rep.value - t;
+    for (int j = 0; j < auto_param::count; ++j) {
+      CHECK(std::fabs(e(j)) < 4.0 * rep.sigma(j) + 1e-12);
+      sum_sq(j) += e(j) * e(j);
+      sum_sigma2(j) += rep.sigma(j) * rep.sigma(j);
+    }
+    world_rms += rep.stripe_world_rms_um;
+    reproj += rep.reprojection_rms_px;
+  }
+  MESSAGE("sigma_dot = 0.05 px: mean dot reprojection rms " << reproj / runs << " px (expected "
+          << 0.05 * std::sqrt(2.0) << "), stripe world rms " << world_rms / runs << " um");
+  for (int j = 0; j < auto_param::count; ++j) {
+    const double spread = std::sqrt(sum_sq(j) / runs), sigma = std::sqrt(sum_sigma2(j) / runs);
+    MESSAGE("param " << j << ": rms error " << spread << ", reported sigma " << sigma << ", ratio " << spread / sigma);
+    // 8 runs: the rms of 8 N(0, sigma) samples lies within [0.5, 1.6] sigma with ~99% odds;
+    // a factor 2 either way is the bound.
+    CHECK(spread / sigma > 0.4);
+    CHECK(spread / sigma < 2.0);
+  }
+}
+
+TEST_CASE("auto_calib: degenerate input is rejected with a reason") {
+  const sensor_calibration truth = default_sensor();
+  make_platform(data, truth, 6, 4.0, 0.0, 0.0, 3);
+  sensor_calibration cal;
+  auto_calib_report rep;
+  const std::size_t cap = sizeof workspace / sizeof workspace[0];
+  CHECK(auto_calibrate(default_board(), data.steps, 2, 640, 480, workspace, cap, cal, rep) == status::invalid_argument);
+  CHECK(rep.issue == calib_issue::too_few_steps);
+  platform_step s[3] = {data.steps[0], data.steps[1], data.steps[2]};
+  s[2].z_mm = s[1].z_mm;
+  CHECK(auto_calibrate(default_board(), s, 3, 640, 480, workspace, cap, cal, rep) == status::invalid_argument);
+  CHECK(rep.issue == calib_issue::equal_z);
+  s[2] = data.steps[2];
+  s[1].dot_count = 5;
+  CHECK(auto_calibrate(default_board(), s, 3, 640, 480, workspace, cap, cal, rep) == status::invalid_argument);
+  CHECK(rep.issue == calib_issue::too_few_dots);
+  // One board row only: collinear.
+  board_dot row[15];
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < data.steps[1].dot_count && n < 15; ++i)
+    if (data.steps[1].dots[i].row == 5) row[n++] = data.steps[1].dots[i];
+  s[1].dots = row;
+  s[1].dot_count = n;
+  CHECK(auto_calibrate(default_board(), s, 3, 640, 480, workspace, cap, cal, rep) == status::invalid_argument);
+  CHECK(rep.issue == calib_issue::collinear_dots);
+  s[1] = data.steps[1];
+  CHECK(auto_calibrate(default_board(), s, 3, 640, 480, workspace, 10, cal, rep) == status::too_large);
+  CHECK(rep.issue == calib_issue::workspace_too_small);
+  CHECK(auto_calibrate(default_board(), s, 3, 640, 480, workspace, cap, cal, rep) == status::ok);
+}
+
+}  // namespace ridgeline_test_auto_calib_test

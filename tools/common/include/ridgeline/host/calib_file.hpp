@@ -1,0 +1,55 @@
+// ridgeline host library: the calibration file, a versioned human-readable JSON document
+// (format "ridgeline-calibration", version 1; tools/README.md describes every field), and
+// reading either it or the binary flash blob (calib_blob.hpp) by content. Needs Eigen
+// (target ridgeline_host_calib, built only when ridgeline::calib exists).
+#ifndef RIDGELINE_HOST_CALIB_FILE_HPP
+#define RIDGELINE_HOST_CALIB_FILE_HPP
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "ridgeline/calib/types.hpp"
+#include "ridgeline/host/outcome.hpp"
+
+namespace ridgeline::host {
+
+inline constexpr const char* calibration_format_name = "ridgeline-calibration";
+/// The major version this code writes and reads; another major version is rejected.
+inline constexpr int calibration_format_version = 1;
+
+/// One estimated parameter of the report: its value and standard deviation.
+struct calib_parameter {
+  std::string name;
+  double value = 0.0;
+  double sigma = 0.0;
+};
+
+/// The contents of a calibration file.
+struct calibration_file {
+  calib::sensor_calibration cal{};
+  std::string method = "auto";  ///< "auto", "two-step", or "truth" (a simulator's ground truth)
+  /// The report: named figures (numbers) and parameters with standard deviations, in order.
+  std::vector<std::pair<std::string, double>> figures;
+  std::vector<calib_parameter> parameters;
+};
+
+/// The JSON text of f (numbers as %.17g: they read back bit for bit). Fails when a number is
+/// not finite.
+outcome format_calibration_json(const calibration_file& f, std::string& out);
+/// Parses a calibration file's text; errors name the problem (syntax errors with line and
+/// column), not the file.
+outcome parse_calibration_json(const std::string& text, calibration_file& out);
+
+/// Writes the JSON file, or the 228-byte flash blob.
+outcome write_calibration_json_file(const std::string& path, const calibration_file& f);
+outcome write_calibration_blob_file(const std::string& path, const calib::sensor_calibration& cal);
+
+/// Reads a calibration file of either form, told apart by content: the blob starts with the
+/// magic "RLCB", anything else is read as JSON. A blob gives method "blob" and no report.
+/// Errors start with the path ("cal.json: line 3, column 7: expected ':'").
+outcome read_calibration_file(const std::string& path, calibration_file& out);
+
+}  // namespace ridgeline::host
+
+#endif  // RIDGELINE_HOST_CALIB_FILE_HPP

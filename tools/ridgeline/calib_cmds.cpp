@@ -1,0 +1,674 @@
+// ridgeline calibrate, map, simulate --calib: calibration from lifting-platform images, mapping
+// of extracted stripe centres to world points, and simulated calibration data sets.
+// Without Eigen (no ridgeline::calib) each command exits with status 2.
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+
+#ifdef RIDGELINE_TOOL_HAS_CALIB
+#include "methods.hpp"
+#include "ridgeline/calib/auto_calib.hpp"
+#include "ridgeline/calib/board_detect.hpp"
+#include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/calib/two_step.hpp"
+#include "ridgeline/host/calib_file.hpp"
+#include "ridgeline/host/csv.hpp"
+#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/sim/calib_scene.hpp"
+#endif
+
+namespace ridgeline::cli {
+
+#ifndef RIDGELINE_TOOL_HAS_CALIB
+
+namespace {
+int not_available(const char* command, int argc, char** argv) {
+  for (int i = 2; i < argc; ++i)
+    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+      std::fputs(usage_text(command), stdout);
+      return exit_ok;
+    }
+  std::fprintf(stderr, "ridgeline %s: calibration is not available in this build (built without Eigen)\n", command);
+  return exit_usage;
+}
+
+
+}  // namespace
+
+int run_calibrate(int argc, char** argv) { return not_available("calibrate", argc, argv); }
+int run_map(int argc, char** argv) { return not_available("map", argc, argv); }
+int run_simulate_calib(int argc, char** argv) { return not_available("simulate", argc, argv); }
+
+#else
+
+namespace {
+
+namespace fs = std::filesystem;
+
+int fail(const char* command, const std::string& message) {
+  std::fflush(stdout);
+  std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
+  return exit_bad_input;
+}
+
+bool read_text(const std::string& path, std::string& out) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return false;
+  out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  return !f.bad();
+}
+
+bool write_text(const std::string& path, const std::string& text) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) return false;
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  return std::fclose(f) == 0 && ok;
+}
+
+const char* const param_names[calib::auto_param::count] = {"fx_px", "fy_px", "cx_px", "cy_px", "k1", "k2",
+                                                          "k3",    "p1",    "p2",    "rx",    "ry", "rz",
+                                                          "tx_mm", "ty_mm", "tz_mm", "qx",    "qy", "qz"};
+
+// steps.csv: header "step,z_mm", then "<step>,<z>" lines (step a non-negative integer).
+struct step_entry {
+  std::int64_t step = 0;
+  double z_mm = 0.0;
+};
+
+std::string parse_steps_csv(const std::string& path, std::vector<step_entry>& out) {
+  std::string text;
+  if (!read_text(path, text)) return path + ": cannot read the file";
+  std::size_t pos = 0, line_no = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string where = path + ": line " + std::to_string(line_no) + ": ";
+    if (line_no == 1) {
+      if (line != "step,z_mm") return where + "expected the header \"step,z_mm\"";
+      continue;
+    }
+    const std::vector<std::string_view> f = host::split_csv_line(line);
+    if (f.size() != 2) return where + "expected 2 fields, found " + std::to_string(f.size());
+    step_entry e;
+    std::int64_t s = 0;
+    double z = 0.0;
+    if (!parse_int_option(std::string(f[0]), "step", 0, 999999, s).empty()) return where + "bad step number";
+    if (!parse_double_option(std::string(f[1]), "z_mm", -1e6, 1e6, z).empty()) return where + "bad z_mm value";
+    for (const step_entry& o : out)
+      if (o.step == s) return where + "step " + std::to_string(s) + " listed twice";
+    e.step = s;
+    e.z_mm = z;
+    out.push_back(e);
+  }
+  if (line_no == 0) return path + ": empty file (expected the header \"step,z_mm\")";
+  return {};
+}
+
+// "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]" (diameter default: half the pitch). The diameter is
+// part of the dot model: a circular dot's centroid is not the image of its centre.
+bool parse_board(const std::string& spec, calib::dot_grid_board& b) {
+  if (spec.compare(0, 5, "dots:") != 0) return false;
+  const std::size_t x = spec.find('x', 5), colon = spec.find(':', 5);
+  if (x == std::string::npos || colon == std::string::npos || x > colon) return false;
+  const std::size_t colon2 = spec.find(':', colon + 1);
+  std::int64_t rows = 0, cols = 0;
+  double pitch = 0.0;
+  if (!parse_int_option(spec.substr(5, x - 5), "board", 3, 64, rows).empty()) return false;
+  if (!parse_int_option(spec.substr(x + 1, colon - x - 1), "board", 3, 64, cols).empty()) return false;
+  if (!parse_double_option(spec.substr(colon + 1, colon2 == std::string::npos ? std::string::npos : colon2 - colon - 1),
+                           "board", 1e-3, 1e4, pitch).empty())
+    return false;
+  double diameter = pitch / 2.0;
+  if (colon2 != std::string::npos &&
+      (!parse_double_option(spec.substr(colon2 + 1), "board", 0.0, 1e4, diameter).empty() || !(diameter < pitch)))
+    return false;
+  if (rows * cols > 512) return false;
+  b.rows = static_cast<std::int32_t>(rows);
+  b.cols = static_cast<std::int32_t>(cols);
+  b.pitch_mm = pitch;
+  b.dot_diameter_mm = diameter;
+  return true;
+}
+
+// Stripe centres of a laser image as image points, for an axis.
+host::outcome stripe_points(frame_runner& runner, const host::pgm_image& img, stripe_axis axis,
+                            std::vector<calib::image_point>& out) {
+  method_settings s;
+  s.axis = axis;
+  std::vector<stripe_point> pts;
+  const host::outcome o = img.wide() ? runner.run(s, img.view16(), pts) : runner.run(s, img.view8(), pts);
+  if (!o.ok()) return o;
+  out.clear();
+  for (std::size_t line = 0; line < pts.size(); ++line) {
+    if (pts[line].source != point_source::measured) continue;  // gap-filled points are guesses
+    const double x = pts[line].x.px();
+    out.push_back(axis == stripe_axis::rows ? calib::image_point{x, static_cast<double>(line)}
+                                            : calib::image_point{static_cast<double>(line), x});
+  }
+  return host::outcome::success();
+}
+
+calib::board_detector<>& detector() {
+  static calib::board_detector<> d;  // ~0.2 MB of tables: kept out of the stack
+  return d;
+}
+
+
+// Detects the board of one image into dots (resized to the found count); "" or the error.
+std::string detect_board(const std::string& path, const std::string& what, const calib::dot_grid_board& board,
+                         std::int32_t& width, std::int32_t& height, std::vector<calib::board_dot>& dots) {
+  host::pgm_read_result b = host::read_pgm_file(path);
+  if (!b.ok()) return path + ": " + b.message;
+  if (width == 0) { width = b.image.width_px; height = b.image.height_px; }
+  if (b.image.width_px != width || b.image.height_px != height)
+    return path + ": size " + std::to_string(b.image.width_px) + " x " + std::to_string(b.image.height_px) +
+           " differs from the first image's " + std::to_string(width) + " x " + std::to_string(height);
+  const std::size_t ndots = static_cast<std::size_t>(board.rows * board.cols);
+  dots.assign(ndots, calib::board_dot{});
+  const calib::board_detect_config cfg{};
+  const calib::board_detection det = b.image.wide() ? detector().detect(b.image.view16(), board, cfg, dots.data(), ndots)
+                                                    : detector().detect(b.image.view8(), board, cfg, dots.data(), ndots);
+  if (!det.ok())
+    return path + ": " + what + ": board not detected: " + calib::to_string(det.error) + " (" +
+           std::to_string(det.candidates) + " dot-like blobs, " + std::to_string(det.found) + " placed)";
+  dots.resize(static_cast<std::size_t>(det.found));
+  return {};
+}
+
+// The classic method: DIR/poses.csv (header "pose", one pose number >= 0 a line), board_<i>.pgm
+// for every pose, laser_<i>.pgm where the pose has one, world.pgm (the board on the platform
+// at Z = 0).
+int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, const std::string& out_path,
+                       const std::string* blob, int axis_choice) {
+  constexpr const char* command = "calibrate";
+  constexpr std::size_t max_poses = 64;
+  const std::string list = (d / "poses.csv").string();
+  std::string text;
+  if (!read_text(list, text)) return fail(command, list + ": cannot read the file");
+  std::vector<std::int64_t> ids;
+  {
+    std::size_t pos = 0, line_no = 0;
+    while (pos < text.size()) {
+      std::size_t end = text.find('\n', pos);
+      if (end == std::string::npos) end = text.size();
+      std::string line = text.substr(pos, end - pos);
+      pos = end + 1;
+      ++line_no;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      const std::string where = list + ": line " + std::to_string(line_no) + ": ";
+      if (line_no == 1) {
+        if (line != "pose") return fail(command, where + "expected the header \"pose\"");
+        continue;
+      }
+      std::int64_t v = 0;
+      if (!parse_int_option(line, "pose", 0, 999999, v).empty()) return fail(command, where + "bad pose number");
+      for (std::int64_t o : ids)
+        if (o == v) return fail(command, where + "pose " + line + " listed twice");
+      ids.push_back(v);
+    }
+  }
+  const std::size_t need = calib::two_step_default_min_poses;
+  if (ids.size() < need)
+    return fail(command, list + ": " + std::to_string(ids.size()) + " pose(s); the two-step method needs at least " +
+                             std::to_string(need));
+  if (ids.size() > max_poses) return fail(command, list + ": more than " + std::to_string(max_poses) + " poses");
+  std::int32_t width = 0, height = 0;
+  std::vector<std::vector<calib::board_dot>> dots(ids.size());
+  std::vector<std::vector<calib::image_point>> stripes(ids.size());
+  frame_runner runner;
+  stripe_axis axis = axis_choice >= 0 ? static_cast<stripe_axis>(axis_choice) : stripe_axis::rows;
+  bool axis_known = axis_choice >= 0;
+  std::size_t laser_images = 0;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const std::string n = std::to_string(ids[i]);
+    std::string err = detect_board((d / ("board_" + n + ".pgm")).string(), "pose " + n, board, width, height, dots[i]);
+    if (!err.empty()) return fail(command, err);
+    const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
+    if (!fs::exists(lpath)) continue;
+    host::pgm_read_result l = host::read_pgm_file(lpath);
+    if (!l.ok()) return fail(command, lpath + ": " + l.message);
+    if (l.image.width_px != width || l.image.height_px != height)
+      return fail(command, lpath + ": size differs from the board image's");
+    if (!axis_known) {
+      std::vector<calib::image_point> pr, pc;
+      host::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
+      if (o.ok()) o = stripe_points(runner, l.image, stripe_axis::cols, pc);
+      if (!o.ok()) return fail(command, lpath + ": " + o.error);
+      axis = pc.size() > pr.size() ? stripe_axis::cols : stripe_axis::rows;
+      axis_known = true;
+    }
+    const host::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
+    if (!o.ok()) return fail(command, lpath + ": " + o.error);
+    ++laser_images;
+  }
+  std::vector<calib::board_dot> world;
+  std::string err = detect_board((d / "world.pgm").string(), "world board", board, width, height, world);
+  if (!err.empty()) return fail(command, err);
+  std::vector<calib::board_pose_view> views(ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    views[i].dots = dots[i].data();
+    views[i].dot_count = dots[i].size();
+    views[i].stripe = stripes[i].empty() ? nullptr : stripes[i].data();
+    views[i].stripe_count = stripes[i].size();
+  }
+  calib::sensor_calibration cal;
+  auto report = std::make_unique<calib::two_step_report<max_poses>>();
+  const status st = calib::two_step_calibrate<max_poses>(board, views.data(), views.size(), world.data(), world.size(),
+                                                         width, height, cal, *report);
+  const calib::two_step_report<max_poses>& r = *report;
+  if (st != status::ok) {
+    std::string why = calib::to_string(r.issue);
+    if (r.issue == calib::calib_issue::too_few_dots || r.issue == calib::calib_issue::collinear_dots)
+      why += r.bad_pose < ids.size() ? " (pose " + std::to_string(ids[r.bad_pose]) + ")" : " (world board)";
+    return fail(command, d.string() + ": calibration failed: " + why);
+  }
+  host::calibration_file f;
+  f.cal = cal;
+  f.method = "two-step";
+  f.figures = {{"poses", static_cast<double>(ids.size())},
+               {"laser_images", static_cast<double>(laser_images)},
+               {"dots_used", static_cast<double>(r.dots_used)},
+               {"stripe_points_used", static_cast<double>(r.stripe_points_used)},
+               {"stripe_points_dropped", static_cast<double>(r.stripe_points_dropped)},
+               {"reprojection_rms_px", r.reprojection_rms_px},
+               {"reprojection_max_px", r.reprojection_max_px},
+               {"plane_rms_um", r.plane_rms_um},
+               {"plane_sigma_angle_rad", r.plane_sigma_angle_rad},
+               {"plane_sigma_d_mm", r.plane_sigma_d_mm},
+               {"world_rms_px", r.world_rms_px},
+               {"iterations", static_cast<double>(r.iterations)},
+               {"world_iterations", static_cast<double>(r.world_iterations)}};
+  const calib::camera_intrinsics& c = cal.camera;
+  const double vals[] = {c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.k1, c.k2, c.k3, c.p1, c.p2};
+  for (int j = 0; j < calib::two_step_param::count; ++j) f.parameters.push_back({param_names[j], vals[j], r.intrinsic_sigma(j)});
+  host::outcome o = host::write_calibration_json_file(out_path, f);
+  if (!o.ok()) return fail(command, o.error);
+  if (blob != nullptr) {
+    o = host::write_calibration_blob_file(*blob, cal);
+    if (!o.ok()) return fail(command, o.error);
+  }
+  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image), %d x %d px, stripe axis %s\n",
+              ids.size(), laser_images, width, height, axis == stripe_axis::rows ? "rows" : "cols");
+  std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
+              r.stripe_points_dropped);
+  std::printf("  reprojection RMS %.4f px, max %.4f px; world board RMS %.4f px\n", r.reprojection_rms_px,
+              r.reprojection_max_px, r.world_rms_px);
+  std::printf("  laser plane RMS %.2f um, sigma angle %.3g rad, sigma d %.3g mm\n", r.plane_rms_um,
+              r.plane_sigma_angle_rad, r.plane_sigma_d_mm);
+  std::printf("  iterations %d (world pose %d)\n  parameters (value +- standard deviation):\n", r.iterations,
+              r.world_iterations);
+  for (int j = 0; j < calib::two_step_param::count; ++j)
+    std::printf("    %-6s %.9g +- %.3g\n", param_names[j], vals[j], r.intrinsic_sigma(j));
+  std::printf("  written: %s%s%s\n", out_path.c_str(), blob ? ", " : "", blob ? blob->c_str() : "");
+  return exit_ok;
+}
+
+}  // namespace
+
+int run_calibrate(int argc, char** argv) {
+  constexpr const char* command = "calibrate";
+  const std::vector<option_spec> specs = {{"method", true}, {"board", true}, {"steps", true},
+                                          {"out", true},    {"blob", true},  {"axis", true}};
+  parsed_args a;
+  std::string err = parse_args(argc, argv, 2, specs, a);
+  if (!err.empty()) return usage_error(command, err);
+  if (a.help) {
+    std::fputs(usage_text(command), stdout);
+    return exit_ok;
+  }
+  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  const std::string method = a.has("method") ? *a.last("method") : "auto";
+  if (method != "auto" && method != "two-step")
+    return usage_error(command, "unknown method '" + method + "' (auto or two-step)");
+  const std::string* board_spec = a.last("board");
+  if (board_spec == nullptr) return usage_error(command, "--board dots:ROWSxCOLS:PITCH_MM is required");
+  calib::dot_grid_board board;
+  if (!parse_board(*board_spec, board))
+    return usage_error(command, "--board: expected dots:ROWSxCOLS:PITCH_MM (3..64 rows and columns, at most 512 dots), got '" +
+                                    *board_spec + "'");
+  const std::string* dir = a.last("steps");
+  if (dir == nullptr || dir->empty()) return usage_error(command, "--steps DIR is required");
+  const std::string* out_path = a.last("out");
+  if (out_path == nullptr || out_path->empty()) return usage_error(command, "--out FILE.json is required");
+  int axis_choice = -1;  // -1 auto, else stripe_axis
+  if (const std::string* ax = a.last("axis")) {
+    if (*ax == "rows") axis_choice = 0;
+    else if (*ax == "cols") axis_choice = 1;
+    else if (*ax != "auto") return usage_error(command, "unknown axis '" + *ax + "' (rows, cols or auto)");
+  }
+  const fs::path d(*dir);
+  if (method == "two-step") return calibrate_two_step(board, d, *out_path, a.last("blob"), axis_choice);
+
+  std::vector<step_entry> steps;
+  err = parse_steps_csv((d / "steps.csv").string(), steps);
+  if (!err.empty()) return fail(command, err);
+  if (steps.size() < 3)
+    return fail(command, (d / "steps.csv").string() + ": " + std::to_string(steps.size()) +
+                             " step(s); the automatic method needs at least 3 at distinct Z");
+  if (steps.size() > calib::max_platform_steps)
+    return fail(command, (d / "steps.csv").string() + ": more than " + std::to_string(calib::max_platform_steps) + " steps");
+
+  const std::size_t ndots = static_cast<std::size_t>(board.rows * board.cols);
+  std::vector<std::vector<calib::board_dot>> dots(steps.size(), std::vector<calib::board_dot>(ndots));
+  std::vector<std::vector<calib::image_point>> stripes(steps.size());
+  std::int32_t width = 0, height = 0;
+  frame_runner runner;
+  stripe_axis axis = stripe_axis::rows;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const std::string n = std::to_string(steps[i].step);
+    const std::string bpath = (d / ("board_" + n + ".pgm")).string();
+    const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
+    host::pgm_read_result b = host::read_pgm_file(bpath);
+    if (!b.ok()) return fail(command, bpath + ": " + b.message);
+    if (i == 0) { width = b.image.width_px; height = b.image.height_px; }
+    if (b.image.width_px != width || b.image.height_px != height)
+      return fail(command, bpath + ": size " + std::to_string(b.image.width_px) + " x " + std::to_string(b.image.height_px) +
+                               " differs from the first image's " + std::to_string(width) + " x " + std::to_string(height));
+    const calib::board_detect_config cfg{};
+    const calib::board_detection det =
+        b.image.wide() ? detector().detect(b.image.view16(), board, cfg, dots[i].data(), ndots)
+                       : detector().detect(b.image.view8(), board, cfg, dots[i].data(), ndots);
+    if (!det.ok())
+      return fail(command, bpath + ": step " + n + ": board not detected: " + calib::to_string(det.error) + " (" +
+                               std::to_string(det.candidates) + " dot-like blobs, " + std::to_string(det.found) + " placed)");
+    dots[i].resize(static_cast<std::size_t>(det.found));
+    host::pgm_read_result l = host::read_pgm_file(lpath);
+    if (!l.ok()) return fail(command, lpath + ": " + l.message);
+    if (l.image.width_px != width || l.image.height_px != height)
+      return fail(command, lpath + ": size differs from the board image's");
+    if (i == 0) {
+      if (axis_choice >= 0) {
+        axis = static_cast<stripe_axis>(axis_choice);
+      } else {
+        // The axis along which the stripe crosses each line once gives more points.
+        std::vector<calib::image_point> pr, pc;
+        host::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
+        if (!o.ok()) return fail(command, lpath + ": " + o.error);
+        o = stripe_points(runner, l.image, stripe_axis::cols, pc);
+        if (!o.ok()) return fail(command, lpath + ": " + o.error);
+        axis = pc.size() > pr.size() ? stripe_axis::cols : stripe_axis::rows;
+      }
+    }
+    const host::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
+    if (!o.ok()) return fail(command, lpath + ": " + o.error);
+  }
+
+  std::vector<calib::platform_step> ps(steps.size());
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    ps[i].z_mm = steps[i].z_mm;
+    ps[i].dots = dots[i].data();
+    ps[i].dot_count = dots[i].size();
+    ps[i].stripe = stripes[i].data();
+    ps[i].stripe_count = stripes[i].size();
+    total += stripes[i].size();
+  }
+  std::vector<calib::stripe_sample> ws(total + 1);
+  calib::sensor_calibration cal;
+  auto report = std::make_unique<calib::auto_calib_report>();
+  const status st = calib::auto_calibrate(board, ps.data(), ps.size(), width, height, ws.data(), ws.size(), cal, *report);
+  if (st != status::ok)
+    return fail(command, *dir + ": calibration failed: " + calib::to_string(report->issue));
+
+  host::calibration_file f;
+  f.cal = cal;
+  f.method = "auto";
+  const calib::auto_calib_report& r = *report;
+  f.figures = {{"steps", static_cast<double>(steps.size())},
+               {"dots_used", static_cast<double>(r.dots_used)},
+               {"stripe_points_used", static_cast<double>(r.stripe_points_used)},
+               {"stripe_points_dropped", static_cast<double>(r.stripe_points_dropped)},
+               {"reprojection_rms_px", r.reprojection_rms_px},
+               {"reprojection_max_px", r.reprojection_max_px},
+               {"stripe_world_rms_um", r.stripe_world_rms_um},
+               {"stripe_world_max_um", r.stripe_world_max_um},
+               {"plane_rms_um", r.plane_rms_um},
+               {"iterations", static_cast<double>(r.iterations)},
+               {"final_cost", r.final_cost}};
+  for (int j = 0; j < calib::auto_param::count; ++j) f.parameters.push_back({param_names[j], r.value(j), r.sigma(j)});
+  host::outcome o = host::write_calibration_json_file(*out_path, f);
+  if (!o.ok()) return fail(command, o.error);
+  if (const std::string* blob = a.last("blob")) {
+    o = host::write_calibration_blob_file(*blob, cal);
+    if (!o.ok()) return fail(command, o.error);
+  }
+  std::printf("ridgeline calibrate: method auto, %zu steps, %d x %d px, stripe axis %s\n", steps.size(), width, height,
+              axis == stripe_axis::rows ? "rows" : "cols");
+  std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
+              r.stripe_points_dropped);
+  std::printf("  reprojection RMS %.4f px, max %.4f px\n", r.reprojection_rms_px, r.reprojection_max_px);
+  std::printf("  stripe world RMS %.2f um, max %.2f um; plane RMS %.2f um\n", r.stripe_world_rms_um,
+              r.stripe_world_max_um, r.plane_rms_um);
+  std::printf("  iterations %d\n  parameters (value +- standard deviation):\n", r.iterations);
+  for (int j = 0; j < calib::auto_param::count; ++j)
+    std::printf("    %-6s %.9g +- %.3g\n", param_names[j], r.value(j), r.sigma(j));
+  std::printf("  written: %s%s%s\n", out_path->c_str(), a.has("blob") ? ", " : "", a.has("blob") ? a.last("blob")->c_str() : "");
+  return exit_ok;
+}
+
+int run_map(int argc, char** argv) {
+  constexpr const char* command = "map";
+  const std::vector<option_spec> specs = {{"calib", true}, {"axis", true}};
+  parsed_args a;
+  std::string err = parse_args(argc, argv, 2, specs, a);
+  if (!err.empty()) return usage_error(command, err);
+  if (a.help) {
+    std::fputs(usage_text(command), stdout);
+    return exit_ok;
+  }
+  const std::string* cal_path = a.last("calib");
+  if (cal_path == nullptr || cal_path->empty()) return usage_error(command, "--calib FILE is required");
+  stripe_axis axis = stripe_axis::rows;
+  if (const std::string* ax = a.last("axis")) {
+    if (*ax == "rows") axis = stripe_axis::rows;
+    else if (*ax == "cols") axis = stripe_axis::cols;
+    else return usage_error(command, "unknown axis '" + *ax + "' (rows or cols)");
+  }
+  if (a.positionals.size() > 1) return usage_error(command, "expected at most one CSV file");
+  host::calibration_file f;
+  host::outcome o = host::read_calibration_file(*cal_path, f);
+  if (!o.ok()) return fail(command, o.error);
+  std::string text;
+  std::string name = "<stdin>";
+  if (a.positionals.empty() || a.positionals[0] == "-") {
+    char buf[65536];
+    std::size_t got = 0;
+    while ((got = std::fread(buf, 1, sizeof buf, stdin)) > 0) text.append(buf, got);
+    if (std::ferror(stdin)) return fail(command, "<stdin>: read error");
+  } else {
+    name = a.positionals[0];
+    if (!read_text(name, text)) return fail(command, name + ": cannot read the file");
+  }
+  std::vector<host::point_row> rows;
+  o = host::parse_point_csv(text, rows);
+  if (!o.ok()) return fail(command, name + ": " + o.error);
+  std::string out = "frame,row,x,X_mm,Y_mm,Z_mm\n";
+  for (const host::point_row& r : rows) {
+    out += std::to_string(r.frame) + "," + std::to_string(r.row) + ",";
+    if (r.has_x) {
+      host::append_fixed(out, r.x, 8);
+      const double u = axis == stripe_axis::rows ? r.x : static_cast<double>(r.row);
+      const double v = axis == stripe_axis::rows ? static_cast<double>(r.row) : r.x;
+      const result<Eigen::Vector3d> w = calib::map_to_world(f.cal, u, v);
+      if (w) {
+        for (int k = 0; k < 3; ++k) {
+          out.push_back(',');
+          host::append_fixed(out, (*w)(k), 6);
+        }
+      } else {
+        out += ",,,";
+      }
+    } else {
+      out += ",,,";
+    }
+    out.push_back('\n');
+  }
+  if (std::fwrite(out.data(), 1, out.size(), stdout) != out.size() || std::fflush(stdout) != 0) {
+    std::fprintf(stderr, "ridgeline %s: error writing to standard output\n", command);
+    return exit_bad_input;
+  }
+  return exit_ok;
+}
+
+int run_simulate_calib(int argc, char** argv) {
+  constexpr const char* command = "simulate";
+  const std::vector<option_spec> specs = {{"calib", true}, {"steps", true},  {"step-mm", true}, {"seed", true},
+                                          {"width", true}, {"height", true}, {"out", true},     {"poses", true}};
+  parsed_args a;
+  std::string err = parse_args(argc, argv, 2, specs, a);
+  if (!err.empty()) return usage_error(command, err);
+  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  const std::string kind = *a.last("calib");
+  if (kind != "auto" && kind != "two-step") return usage_error(command, "--calib: expected auto or two-step, got '" + kind + "'");
+  const std::string* out_dir = a.last("out");
+  if (out_dir == nullptr || out_dir->empty()) return usage_error(command, "--out DIR is required");
+  std::int64_t nsteps = 8, width = 640, height = 480, seed = 1, nposes = 15;
+  double step_mm = 2.0;
+  struct int_opt {
+    const char* name;
+    std::int64_t lo, hi;
+    std::int64_t* value;
+  };
+  for (const int_opt& o : {int_opt{"steps", 1, 64, &nsteps}, int_opt{"poses", 1, 64, &nposes}, int_opt{"width", 64, 8192, &width},
+                           int_opt{"height", 64, 8192, &height}, int_opt{"seed", 0, INT64_MAX / 4, &seed}})
+    if (const std::string* v = a.last(o.name))
+      if (!(err = parse_int_option(*v, o.name, o.lo, o.hi, *o.value)).empty()) return usage_error(command, err);
+  if (const std::string* v = a.last("step-mm"))
+    if (!(err = parse_double_option(*v, "step-mm", 0.01, 100.0, step_mm)).empty()) return usage_error(command, err);
+
+  sim::calib_scene s = sim::default_calib_scene(static_cast<std::int32_t>(width), static_cast<std::int32_t>(height));
+  s.lift_steps = static_cast<std::int32_t>(nsteps);
+  s.lift_step_mm = step_mm;
+  if (sim::validate(s) != status::ok) return usage_error(command, "the scene cannot be rendered at this size");
+
+  std::error_code ec;
+  const fs::path dir(*out_dir);
+  fs::create_directories(dir, ec);
+  if (ec) return fail(command, *out_dir + ": cannot create the directory: " + ec.message());
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(width * height));
+  mutable_image_view<std::uint8_t> view{px.data(), static_cast<std::int32_t>(width), static_cast<std::int32_t>(height),
+                                        static_cast<std::int32_t>(width), 8};
+  std::vector<sim::dot_truth> dt(static_cast<std::size_t>(s.board.rows * s.board.cols));
+  std::vector<sim::stripe_truth> lt(static_cast<std::size_t>(width));
+  // Everything is written in the frame calibrate recovers: the board at step 0, dot (0, 0) at
+  // the origin (the scene's world frame has it at (board_origin_x_mm, board_origin_y_mm, 0)).
+  const double origin[3] = {s.board_origin_x_mm, s.board_origin_y_mm, 0.0};
+  std::string laser_truth = "step,u_px,v_px,X_mm,Y_mm,Z_mm\n";
+  if (kind == "two-step") {
+    // Free poses: board_<k>.pgm and laser_<k>.pgm for every pose, world.pgm (step 0 of the
+    // platform), poses.csv; laser_truth.csv in the world frame (from the camera-frame truth).
+    sim::free_pose_sequence seq;
+    if (sim::make_free_poses(s, static_cast<std::int32_t>(nposes), static_cast<std::uint64_t>(seed), seq) != status::ok)
+      return usage_error(command, "the free poses cannot be placed in this scene");
+    const calib::pose w2c = lift_board_to_camera(s, 0);  // the world frame = the board at Z = 0
+    std::string poses_csv = "pose\n";
+    for (std::int32_t k = 0; k < seq.count; ++k) {
+      const std::string n = std::to_string(k);
+      const std::uint64_t sd = static_cast<std::uint64_t>(seed) + 2u * static_cast<std::uint64_t>(k);
+      const calib::pose& p = seq.board_to_camera[static_cast<std::size_t>(k)];
+      if (sim::render_board_image(s, p, sd, view, dt.data(), dt.size()) != status::ok)
+        return usage_error(command, "the scene cannot be rendered");
+      const std::string bpath = (dir / ("board_" + n + ".pgm")).string();
+      host::outcome o = host::write_pgm_file(bpath, view.view(), 255);
+      if (!o.ok()) return fail(command, bpath + ": " + o.error);
+      if (sim::render_laser_image(s, p, seq.laser_in_camera, sd + 1u, view, lt.data(), lt.size()) != status::ok)
+        return usage_error(command, "the scene cannot be rendered");
+      const std::string lpath = (dir / ("laser_" + n + ".pgm")).string();
+      o = host::write_pgm_file(lpath, view.view(), 255);
+      if (!o.ok()) return fail(command, lpath + ": " + o.error);
+      poses_csv += n + "\n";
+      for (std::int32_t u = 0; u < width; ++u) {
+        const sim::stripe_truth& t = lt[static_cast<std::size_t>(u)];
+        if (!t.present) continue;
+        const Eigen::Vector3d xw =
+            w2c.R.transpose() * (Eigen::Vector3d(t.camera_mm[0], t.camera_mm[1], t.camera_mm[2]) - w2c.t_mm);
+        laser_truth += n + "," + std::to_string(u) + ",";
+        host::append_fixed(laser_truth, t.v_px, 6);
+        for (int k2 = 0; k2 < 3; ++k2) {
+          laser_truth.push_back(',');
+          host::append_fixed(laser_truth, xw(k2), 6);
+        }
+        laser_truth.push_back('\n');
+      }
+    }
+    if (sim::render_lift_board(s, 0, static_cast<std::uint64_t>(seed) + 1000003u, view, dt.data(), dt.size()) != status::ok)
+      return usage_error(command, "the scene cannot be rendered");
+    const std::string wpath = (dir / "world.pgm").string();
+    const host::outcome wo = host::write_pgm_file(wpath, view.view(), 255);
+    if (!wo.ok()) return fail(command, wpath + ": " + wo.error);
+    const std::string poses_path = (dir / "poses.csv").string();
+    if (!write_text(poses_path, poses_csv)) return fail(command, poses_path + ": write error");
+  }
+  std::string steps_csv = "step,z_mm\n";
+  for (std::int32_t i = 0; kind == "auto" && i < s.lift_steps; ++i) {
+    const std::string n = std::to_string(i);
+    const std::uint64_t sd = static_cast<std::uint64_t>(seed) + 2u * static_cast<std::uint64_t>(i);
+    if (sim::render_lift_board(s, i, sd, view, dt.data(), dt.size()) != status::ok)
+      return usage_error(command, "the scene cannot be rendered");
+    const std::string bpath = (dir / ("board_" + n + ".pgm")).string();
+    host::outcome o = host::write_pgm_file(bpath, view.view(), 255);
+    if (!o.ok()) return fail(command, bpath + ": " + o.error);
+    if (sim::render_lift_laser(s, i, sd + 1u, view, lt.data(), lt.size()) != status::ok)
+      return usage_error(command, "the scene cannot be rendered");
+    const std::string lpath = (dir / ("laser_" + n + ".pgm")).string();
+    o = host::write_pgm_file(lpath, view.view(), 255);
+    if (!o.ok()) return fail(command, lpath + ": " + o.error);
+    steps_csv += n + ",";
+    host::append_fixed(steps_csv, sim::lift_z_mm(s, i), 9);
+    steps_csv.push_back('\n');
+    for (std::int32_t u = 0; u < width; ++u) {
+      const sim::stripe_truth& t = lt[static_cast<std::size_t>(u)];
+      if (!t.present) continue;
+      laser_truth += n + "," + std::to_string(u) + ",";
+      host::append_fixed(laser_truth, t.v_px, 6);
+      for (int k = 0; k < 3; ++k) {
+        laser_truth.push_back(',');
+        host::append_fixed(laser_truth, t.point_mm[k] - origin[k], 6);
+      }
+      laser_truth.push_back('\n');
+    }
+  }
+  const std::string steps_path = (dir / "steps.csv").string();
+  if (kind == "auto" && !write_text(steps_path, steps_csv)) return fail(command, steps_path + ": write error");
+  const std::string lt_path = (dir / "laser_truth.csv").string();
+  if (!write_text(lt_path, laser_truth)) return fail(command, lt_path + ": write error");
+  host::calibration_file truth;
+  truth.method = "truth";
+  truth.cal.camera = s.camera;
+  truth.cal.world_to_camera = s.world_to_camera;
+  truth.cal.world_to_camera.t_mm += s.world_to_camera.R * Eigen::Vector3d(origin[0], origin[1], origin[2]);
+  truth.cal.laser_in_camera = sim::laser_in_camera(s);
+  truth.cal.image_width_px = s.width_px;
+  truth.cal.image_height_px = s.height_px;
+  const std::string truth_path = (dir / "truth.json").string();
+  const host::outcome o = host::write_calibration_json_file(truth_path, truth);
+  if (!o.ok()) return fail(command, o.error);
+  if (kind == "two-step") {
+    std::printf("ridgeline simulate: two-step calibration set, %lld free poses, board dots:%dx%d:%g, %lld x %lld px, "
+                "in %s (poses.csv, world.pgm, truth.json, laser_truth.csv)\n",
+                static_cast<long long>(nposes), s.board.rows, s.board.cols, s.board.pitch_mm,
+                static_cast<long long>(width), static_cast<long long>(height), out_dir->c_str());
+    return exit_ok;
+  }
+  std::printf("ridgeline simulate: lifting-platform calibration set, %d steps of %g mm, board dots:%dx%d:%g, "
+              "%lld x %lld px, in %s (steps.csv, truth.json, laser_truth.csv)\n",
+              s.lift_steps, s.lift_step_mm, s.board.rows, s.board.cols, s.board.pitch_mm,
+              static_cast<long long>(width), static_cast<long long>(height), out_dir->c_str());
+  return exit_ok;
+}
+
+#endif  // RIDGELINE_TOOL_HAS_CALIB
+
+}  // namespace ridgeline::cli
