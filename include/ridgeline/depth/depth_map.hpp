@@ -1,0 +1,501 @@
+// ridgeline: a depth map over caller storage, and the builder that resamples profiles into it.
+//
+// A depth map is the paper's "depth map data space" (section 3.3, Figure 10): a uniform grid of
+// heights Z over X (across the laser line) and Y (along the scan), in real distance units.
+// Heights are integer micrometres (int32) with one invalid value; positions are micrometres.
+//
+// The builder is the per-profile path, so it is integer only (a Cortex-M without FPU runs it):
+// each profile's points are binned onto the X grid where they are dense and linearly
+// interpolated where they are sparse (never across a gap wider than max_gap_um); the profile's
+// scan position (trigger index x pitch, or encoder count x um per count) is quantised to the
+// nearest row; several profiles in one row are averaged; rows skipped between two profiles are
+// filled along Y only across at most max_gap_rows. Everything dropped is counted.
+#ifndef RIDGELINE_DEPTH_DEPTH_MAP_HPP
+#define RIDGELINE_DEPTH_DEPTH_MAP_HPP
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+#include "ridgeline/config.hpp"
+#include "ridgeline/core/result.hpp"
+#include "ridgeline/core/status.hpp"
+
+namespace ridgeline {
+
+/// The height of a cell that holds no measurement.
+constexpr std::int32_t depth_invalid_um = std::numeric_limits<std::int32_t>::min();
+
+namespace detail {
+/// floor(a / b) for b > 0.
+constexpr std::int64_t floor_div(std::int64_t a, std::int64_t b) noexcept {
+  return a >= 0 ? a / b : -((-a + b - 1) / b);
+}
+/// a / b rounded to nearest, halves away from zero, for b > 0.
+constexpr std::int64_t div_round(std::int64_t a, std::int64_t b) noexcept {
+  return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+/// Clamps a 64-bit height to the valid int32 range (never produces depth_invalid_um).
+constexpr std::int32_t clamp_height_um(std::int64_t z) noexcept {
+  return z > std::numeric_limits<std::int32_t>::max()
+             ? std::numeric_limits<std::int32_t>::max()
+             : (z <= depth_invalid_um ? depth_invalid_um + 1 : static_cast<std::int32_t>(z));
+}
+}  // namespace detail
+
+/// A mutable, non-owning view of a depth map: width_cells x height_cells heights (int32 um,
+/// depth_invalid_um where empty) in caller memory, row j (scan position) starting at
+/// data + j * stride_cells. The centre of cell (i, j) is at X = x0_um + i * dx_um,
+/// Y = y0_um + j * dy_um. Read-only users take it by const reference and only read.
+class depth_map {
+ public:
+  constexpr depth_map() noexcept = default;
+
+  /// Checked construction. invalid_argument: null data with a non-empty size, a size < 0 or
+  /// > 32767 cells (the labelling tables use 16-bit coordinates), stride < width, or a pitch
+  /// <= 0.
+  static result<depth_map> create(std::int32_t* data, std::int32_t width_cells,
+                                  std::int32_t height_cells, std::int32_t stride_cells,
+                                  std::int32_t dx_um, std::int32_t dy_um, std::int32_t x0_um = 0,
+                                  std::int32_t y0_um = 0) noexcept {
+    if (width_cells < 0 || height_cells < 0 || width_cells > 32767 || height_cells > 32767)
+      return status::invalid_argument;
+    if (stride_cells < width_cells || dx_um <= 0 || dy_um <= 0) return status::invalid_argument;
+    if (data == nullptr && width_cells > 0 && height_cells > 0) return status::invalid_argument;
+    return depth_map(data, width_cells, height_cells, stride_cells, dx_um, dy_um, x0_um, y0_um);
+  }
+
+  /// Unchecked construction; the caller has validated the arguments as create() does.
+  constexpr depth_map(std::int32_t* data, std::int32_t width_cells, std::int32_t height_cells,
+                      std::int32_t stride_cells, std::int32_t dx_um, std::int32_t dy_um,
+                      std::int32_t x0_um = 0, std::int32_t y0_um = 0) noexcept
+      : data_(data), width_(width_cells), height_(height_cells), stride_(stride_cells), dx_(dx_um),
+        dy_(dy_um), x0_(x0_um), y0_(y0_um) {}
+
+  constexpr std::int32_t* data() const noexcept { return data_; }
+  constexpr std::int32_t width_cells() const noexcept { return width_; }
+  constexpr std::int32_t height_cells() const noexcept { return height_; }
+  constexpr std::int32_t stride_cells() const noexcept { return stride_; }
+  constexpr std::int32_t dx_um() const noexcept { return dx_; }
+  constexpr std::int32_t dy_um() const noexcept { return dy_; }
+  constexpr std::int32_t x0_um() const noexcept { return x0_; }
+  constexpr std::int32_t y0_um() const noexcept { return y0_; }
+  constexpr bool empty() const noexcept { return width_ == 0 || height_ == 0; }
+  /// X of the centre of column i, um (64-bit: i * dx may exceed int32 on huge maps).
+  constexpr std::int64_t cell_x_um(std::int32_t i) const noexcept {
+    return static_cast<std::int64_t>(x0_) + static_cast<std::int64_t>(i) * dx_;
+  }
+  /// Y of the centre of row j, um.
+  constexpr std::int64_t cell_y_um(std::int32_t j) const noexcept {
+    return static_cast<std::int64_t>(y0_) + static_cast<std::int64_t>(j) * dy_;
+  }
+  /// dx * dy, um^2.
+  constexpr std::int64_t cell_area_um2() const noexcept {
+    return static_cast<std::int64_t>(dx_) * dy_;
+  }
+
+  constexpr std::int32_t* row_ptr(std::int32_t j) const noexcept {
+    return RIDGELINE_ASSERT(j >= 0 && j < height_), data_ + static_cast<std::ptrdiff_t>(j) * stride_;
+  }
+  constexpr std::int32_t at(std::int32_t i, std::int32_t j) const noexcept {
+    return RIDGELINE_ASSERT(i >= 0 && i < width_), row_ptr(j)[i];
+  }
+  constexpr std::int32_t& ref(std::int32_t i, std::int32_t j) const noexcept {
+    return RIDGELINE_ASSERT(i >= 0 && i < width_), row_ptr(j)[i];
+  }
+  constexpr bool valid(std::int32_t i, std::int32_t j) const noexcept {
+    return at(i, j) != depth_invalid_um;
+  }
+  /// Sets every cell to z_um (depth_invalid_um to clear the map).
+  constexpr void fill(std::int32_t z_um) const noexcept {
+    for (std::int32_t j = 0; j < height_; ++j) {
+      std::int32_t* r = row_ptr(j);
+      for (std::int32_t i = 0; i < width_; ++i) r[i] = z_um;
+    }
+  }
+  /// Number of cells that hold a height.
+  constexpr std::int64_t valid_count() const noexcept {
+    std::int64_t n = 0;
+    for (std::int32_t j = 0; j < height_; ++j) {
+      const std::int32_t* r = row_ptr(j);
+      for (std::int32_t i = 0; i < width_; ++i) n += r[i] != depth_invalid_um ? 1 : 0;
+    }
+    return n;
+  }
+
+ private:
+  std::int32_t* data_ = nullptr;
+  std::int32_t width_ = 0;
+  std::int32_t height_ = 0;
+  std::int32_t stride_ = 0;
+  std::int32_t dx_ = 1;
+  std::int32_t dy_ = 1;
+  std::int32_t x0_ = 0;
+  std::int32_t y0_ = 0;
+};
+
+/// One calibrated point of a profile: X across the line and Z (height), micrometres. A point
+/// whose z_um is depth_invalid_um is a missing measurement (skipped and counted).
+struct profile_point_um {
+  std::int32_t x_um = 0;
+  std::int32_t z_um = depth_invalid_um;
+};
+
+/// What the builder does when the scan position goes backward (after commercial profilers'
+/// encoder trigger modes). Positions are compared in um along +Y; an encoder that counts down
+/// while the part moves forward takes a negative scale.
+enum class scan_direction_mode : std::uint8_t {
+  /// A backward move is tracked: after it, a profile is accepted only when its position exceeds
+  /// the furthest position reached so far (strictly), so ground scanned once is never written
+  /// again. Also drops a profile at exactly the furthest position (the axis stood still).
+  track_backward,
+  /// Profiles taken while moving backward (position below the previous profile's, accepted or
+  /// not) are dropped; as soon as the motion is forward again (position >= the previous
+  /// profile's) profiles are accepted, also over ground already scanned: those rows are then
+  /// written again (the later pass wins, see depth_map_builder).
+  ignore_backward,
+  /// Every profile is written at its position, whatever the direction (back-and-forth scans).
+  bidirectional,
+};
+
+/// How the builder resamples. All lengths in um, positions relative to the map's grid.
+struct depth_builder_config {
+  scan_direction_mode direction = scan_direction_mode::track_backward;
+  /// Two neighbouring points of a profile further apart than this in X are not interpolated
+  /// between: the cells between them stay empty (unless a point falls into them). Must be >= 0.
+  std::int32_t max_gap_um = 200;
+  /// When two written rows are separated by 1..max_gap_rows empty rows, those rows are filled by
+  /// linear interpolation along Y (cell by cell, only where both ends hold a height and the cell
+  /// is still empty); wider gaps stay empty. 0 disables filling. Must be >= 0.
+  std::int32_t max_gap_rows = 2;
+  /// Points with Z outside [z_min_um, z_max_um] are dropped (counted).
+  std::int32_t z_min_um = depth_invalid_um + 1;
+  std::int32_t z_max_um = std::numeric_limits<std::int32_t>::max();
+  /// push_profile_trigger: Y = trigger_index * trigger_pitch_um_q16 / 65536 (um, rounded).
+  std::int64_t trigger_pitch_um_q16 = 100 * 65536;
+  /// push_profile_encoder: Y = encoder_count * encoder_um_per_count_q16 / 65536 (um, rounded);
+  /// Q16 so that fractional resolutions (0.5 um / count) stay exact. Non-zero.
+  std::int64_t encoder_um_per_count_q16 = 65536;
+};
+
+/// Counts of everything the builder received, wrote, filled or dropped. Nothing is lost
+/// silently: profiles_received == profiles_accepted + profiles_backward + profiles_outside_y,
+/// and points_received == points_in_dropped_profiles + points_binned + points_invalid +
+/// points_out_of_range_z + points_out_of_order + points_outside_x.
+struct depth_build_stats {
+  std::uint32_t profiles_received = 0;
+  std::uint32_t profiles_accepted = 0;   ///< written (alone or averaged) into a row
+  std::uint32_t profiles_backward = 0;   ///< dropped by the direction mode
+  std::uint32_t profiles_outside_y = 0;  ///< position outside the map's rows
+  std::uint32_t profiles_averaged = 0;   ///< accepted into a row that already had a profile of this pass
+  std::uint32_t rows_written = 0;        ///< row flushes (a row written again by a later pass counts again)
+  std::uint32_t rows_rewritten = 0;      ///< row flushes onto a row that an earlier pass had written
+  std::uint32_t rows_filled_y = 0;       ///< empty rows filled (at least partly) by Y interpolation
+  std::uint32_t rows_left_empty = 0;     ///< skipped rows not filled because the gap exceeded max_gap_rows
+  std::uint64_t points_received = 0;
+  std::uint64_t points_in_dropped_profiles = 0;  ///< points of profiles dropped as a whole
+  std::uint64_t points_binned = 0;          ///< points averaged into their nearest cell
+  std::uint64_t points_invalid = 0;         ///< z_um == depth_invalid_um
+  std::uint64_t points_out_of_range_z = 0;  ///< outside [z_min_um, z_max_um]
+  std::uint64_t points_out_of_order = 0;    ///< X below the previous kept point's X
+  std::uint64_t points_outside_x = 0;       ///< nearest cell outside the map (still used to interpolate into it)
+  std::uint64_t cells_interpolated_x = 0;   ///< cells set by interpolation between two points
+  std::uint64_t cells_filled_y = 0;         ///< cells set by interpolation between two rows
+};
+
+/// What happened to one profile.
+enum class profile_fate : std::uint8_t {
+  accepted,             ///< written into its row (possibly averaged with others there)
+  dropped_backward,     ///< dropped by the direction mode (counted in profiles_backward)
+  dropped_outside_map,  ///< its row is outside the map (counted in profiles_outside_y)
+};
+
+/// Resamples profiles into a depth_map. MaxWidthCells bounds the map's width (the builder keeps
+/// one row of accumulators: 24 bytes per cell, plus a 4 KB bit set of written rows). No heap;
+/// integer arithmetic only (64-bit sums).
+///
+/// Several profiles in one row are averaged (the mean of each cell over the profiles that have
+/// it): with jitter several profiles land in a row, and averaging uses all of them (noise falls
+/// by sqrt(n)) and makes the row a box filter of the surface over the row's extent, where "last
+/// wins" would throw data away and make the row depend on which profile came last. The average
+/// is over one visit to the row; when a later pass (ignore_backward or bidirectional) comes back
+/// to a row already written, each cell it measures replaces the older value (the later pass
+/// wins): two passes can be offset by backlash, and blending them would blur edges.
+///
+/// Use: begin(), then push_profile_*() per profile, then finish() (flushes the last row).
+template <std::size_t MaxWidthCells>
+class depth_map_builder {
+  static_assert(MaxWidthCells >= 1 && MaxWidthCells <= 32767,
+                "depth_map_builder: MaxWidthCells must be 1..32767 (the widest map it will build).");
+
+ public:
+  static constexpr std::size_t max_width_cells = MaxWidthCells;
+
+  /// Starts a map: clears `map` to depth_invalid_um and resets the statistics. Returns
+  /// invalid_argument for an empty map, a negative max_gap_um / max_gap_rows, z_min > z_max or a
+  /// zero encoder scale; too_large when the map is wider than MaxWidthCells. On failure the
+  /// builder is idle (pushes return out_of_order).
+  status begin(depth_map map, const depth_builder_config& cfg) noexcept {
+    started_ = false;
+    if (map.empty() || map.data() == nullptr) return status::invalid_argument;
+    if (cfg.max_gap_um < 0 || cfg.max_gap_rows < 0 || cfg.z_min_um > cfg.z_max_um ||
+        cfg.encoder_um_per_count_q16 == 0 || cfg.z_min_um == depth_invalid_um)
+      return status::invalid_argument;
+    if (static_cast<std::size_t>(map.width_cells()) > MaxWidthCells) return status::too_large;
+    map_ = map;
+    cfg_ = cfg;
+    stats_ = depth_build_stats{};
+    map_.fill(depth_invalid_um);
+    for (std::size_t i = 0; i < MaxWidthCells; ++i) {
+      row_sum_[i] = 0;
+      row_count_[i] = 0;
+      bin_sum_[i] = 0;
+      bin_count_[i] = 0;
+    }
+    acc_row_ = -1;
+    last_flushed_row_ = -1;
+    have_position_ = false;
+    high_water_um_ = 0;
+    previous_um_ = 0;
+    for (std::size_t k = 0; k < sizeof(row_written_) / sizeof(row_written_[0]); ++k) row_written_[k] = 0;
+    started_ = true;
+    return status::ok;
+  }
+
+  /// Adds a profile taken at scan position y_um. `points` (count entries) should be in
+  /// increasing X; a point whose X is below the previous kept one is dropped (counted).
+  /// Returns the profile's fate, or out_of_order (no begin(), or after finish()) or
+  /// invalid_argument (null points with count > 0); then nothing is changed or counted.
+  result<profile_fate> push_profile_um(std::int64_t y_um, const profile_point_um* points,
+                                       std::size_t count) noexcept {
+    if (!started_) return status::out_of_order;
+    if (points == nullptr && count > 0) return status::invalid_argument;
+    ++stats_.profiles_received;
+    stats_.points_received += count;
+    if (!direction_accepts(y_um)) {
+      ++stats_.profiles_backward;
+      stats_.points_in_dropped_profiles += count;
+      return profile_fate::dropped_backward;
+    }
+    const std::int64_t row = detail::div_round(y_um - map_.y0_um(), map_.dy_um());
+    if (row < 0 || row >= map_.height_cells()) {
+      ++stats_.profiles_outside_y;
+      stats_.points_in_dropped_profiles += count;
+      return profile_fate::dropped_outside_map;
+    }
+    const std::int32_t r = static_cast<std::int32_t>(row);
+    if (r != acc_row_) {
+      flush();
+      acc_row_ = r;
+    } else {
+      ++stats_.profiles_averaged;
+    }
+    resample(points, count);
+    ++stats_.profiles_accepted;
+    return profile_fate::accepted;
+  }
+
+  /// Adds a profile taken at trigger `index`: Y = index * trigger_pitch_um_q16 / 65536.
+  result<profile_fate> push_profile_trigger(std::int64_t index, const profile_point_um* points,
+                                            std::size_t count) noexcept {
+    return push_profile_um(scale_q16(index, cfg_.trigger_pitch_um_q16), points, count);
+  }
+
+  /// Adds a profile taken at encoder count `count_ticks` (unwrapped to 64 bits by the caller):
+  /// Y = count_ticks * encoder_um_per_count_q16 / 65536.
+  result<profile_fate> push_profile_encoder(std::int64_t count_ticks, const profile_point_um* points,
+                                            std::size_t count) noexcept {
+    return push_profile_um(scale_q16(count_ticks, cfg_.encoder_um_per_count_q16), points, count);
+  }
+
+  /// Writes the last row. Returns out_of_order when not started (or already finished).
+  status finish() noexcept {
+    if (!started_) return status::out_of_order;
+    flush();
+    started_ = false;
+    return status::ok;
+  }
+
+  const depth_build_stats& stats() const noexcept { return stats_; }
+  const depth_map& map() const noexcept { return map_; }
+
+ private:
+  static std::int64_t scale_q16(std::int64_t steps, std::int64_t q16) noexcept {
+    // A product beyond 2^62 (a position of ~70 km) is saturated: it then falls outside any map.
+    const std::int64_t aq = q16 < 0 ? -q16 : q16;
+    const std::int64_t as = steps < 0 ? -steps : steps;
+    if (aq != 0 && as > (std::int64_t{1} << 62) / aq)
+      return (steps < 0) != (q16 < 0) ? -(std::int64_t{1} << 46) : (std::int64_t{1} << 46);
+    return detail::div_round(steps * q16, 65536);
+  }
+
+  bool direction_accepts(std::int64_t y_um) noexcept {
+    if (!have_position_) {
+      have_position_ = true;
+      high_water_um_ = y_um;
+      previous_um_ = y_um;
+      return true;
+    }
+    bool ok = true;
+    switch (cfg_.direction) {
+      case scan_direction_mode::track_backward: ok = y_um > high_water_um_; break;
+      case scan_direction_mode::ignore_backward: ok = y_um >= previous_um_; break;
+      case scan_direction_mode::bidirectional: ok = true; break;
+    }
+    if (y_um > high_water_um_) high_water_um_ = y_um;
+    previous_um_ = y_um;
+    return ok;
+  }
+
+  // Resamples one profile onto the X grid and adds it, as one sample per cell, to the row
+  // accumulators. Pass 1 bins each point into its nearest cell (mean of the points there);
+  // pass 2 interpolates cells that no point fell into between two neighbouring points no more
+  // than max_gap_um apart.
+  void resample(const profile_point_um* pts, std::size_t n) noexcept {
+    const std::int32_t w = map_.width_cells();
+    const std::int64_t dx = map_.dx_um();
+    const std::int64_t x0 = map_.x0_um();
+    // Pass 1: binning. Also marks which points are usable (kept) for pass 2.
+    bool have_prev = false;
+    std::int64_t prev_x = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!usable(pts[k])) continue;
+      if (have_prev && pts[k].x_um < prev_x) {
+        ++stats_.points_out_of_order;
+        continue;
+      }
+      have_prev = true;
+      prev_x = pts[k].x_um;
+      const std::int64_t cell = detail::div_round(pts[k].x_um - x0, dx);
+      if (cell < 0 || cell >= w) {
+        ++stats_.points_outside_x;
+        continue;
+      }
+      bin_sum_[cell] += pts[k].z_um;
+      ++bin_count_[cell];
+      ++stats_.points_binned;
+    }
+    // Pass 2: interpolation between consecutive kept points (same filter as pass 1).
+    have_prev = false;
+    profile_point_um a{};
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!usable_quiet(pts[k])) continue;
+      if (have_prev && pts[k].x_um < a.x_um) continue;
+      const profile_point_um b = pts[k];
+      if (have_prev && b.x_um > a.x_um && static_cast<std::int64_t>(b.x_um) - a.x_um <= cfg_.max_gap_um) {
+        // Cells whose centre lies strictly between a and b.
+        std::int64_t i_first = detail::floor_div(a.x_um - x0, dx) + 1;
+        std::int64_t i_last = -detail::floor_div(-(b.x_um - x0), dx) - 1;  // ceil - 1
+        if (i_first < 0) i_first = 0;
+        if (i_last > w - 1) i_last = w - 1;
+        const std::int64_t span = static_cast<std::int64_t>(b.x_um) - a.x_um;
+        const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
+        for (std::int64_t i = i_first; i <= i_last; ++i) {
+          if (bin_count_[i] != 0) continue;
+          const std::int64_t xc = x0 + i * dx;
+          bin_sum_[i] = a.z_um + detail::div_round(dz * (xc - a.x_um), span);
+          bin_count_[i] = 1;
+          ++stats_.cells_interpolated_x;
+        }
+      }
+      a = b;
+      have_prev = true;
+    }
+    // One sample per cell into the row accumulators; clear the profile bins.
+    for (std::int32_t i = 0; i < w; ++i) {
+      if (bin_count_[i] == 0) continue;
+      row_sum_[i] += detail::div_round(bin_sum_[i], bin_count_[i]);
+      ++row_count_[i];
+      bin_sum_[i] = 0;
+      bin_count_[i] = 0;
+    }
+  }
+
+  bool usable(const profile_point_um& p) noexcept {
+    if (p.z_um == depth_invalid_um) {
+      ++stats_.points_invalid;
+      return false;
+    }
+    if (p.z_um < cfg_.z_min_um || p.z_um > cfg_.z_max_um) {
+      ++stats_.points_out_of_range_z;
+      return false;
+    }
+    return true;
+  }
+  bool usable_quiet(const profile_point_um& p) const noexcept {
+    return p.z_um != depth_invalid_um && p.z_um >= cfg_.z_min_um && p.z_um <= cfg_.z_max_um;
+  }
+
+  // Writes the accumulated row (mean per cell; cells without a sample are left as they are),
+  // then fills the rows between it and the previously written row if the gap is short enough.
+  void flush() noexcept {
+    if (acc_row_ < 0) return;
+    const std::int32_t r = acc_row_;
+    const std::int32_t w = map_.width_cells();
+    std::int32_t* row = map_.row_ptr(r);
+    for (std::int32_t i = 0; i < w; ++i) {
+      if (row_count_[i] == 0) continue;
+      row[i] = detail::clamp_height_um(detail::div_round(row_sum_[i], row_count_[i]));
+      row_sum_[i] = 0;
+      row_count_[i] = 0;
+    }
+    ++stats_.rows_written;
+    if (is_written(r)) ++stats_.rows_rewritten;
+    mark_written(r);
+    if (last_flushed_row_ >= 0 && last_flushed_row_ != r) fill_between(last_flushed_row_, r);
+    last_flushed_row_ = r;
+    acc_row_ = -1;
+  }
+
+  void fill_between(std::int32_t from, std::int32_t to) noexcept {
+    const std::int32_t lo = from < to ? from : to;
+    const std::int32_t hi = from < to ? to : from;
+    const std::int32_t skipped = hi - lo - 1;
+    if (skipped <= 0) return;
+    if (skipped > cfg_.max_gap_rows) {
+      // Only rows never written count as left empty (a bidirectional pass may jump over
+      // written ground).
+      for (std::int32_t j = lo + 1; j < hi; ++j) stats_.rows_left_empty += is_written(j) ? 0u : 1u;
+      return;
+    }
+    const std::int32_t w = map_.width_cells();
+    const std::int32_t* a = map_.row_ptr(lo);
+    const std::int32_t* b = map_.row_ptr(hi);
+    const std::int64_t span = hi - lo;
+    for (std::int32_t j = lo + 1; j < hi; ++j) {
+      std::int32_t* row = map_.row_ptr(j);
+      bool any = false;
+      for (std::int32_t i = 0; i < w; ++i) {
+        if (a[i] == depth_invalid_um || b[i] == depth_invalid_um || row[i] != depth_invalid_um) continue;
+        const std::int64_t dz = static_cast<std::int64_t>(b[i]) - a[i];
+        row[i] = detail::clamp_height_um(a[i] + detail::div_round(dz * (j - lo), span));
+        ++stats_.cells_filled_y;
+        any = true;
+      }
+      if (any) ++stats_.rows_filled_y;
+    }
+  }
+
+  // One bit per map row: written by a flush (for rows_rewritten and rows_left_empty).
+  bool is_written(std::int32_t r) const noexcept { return (row_written_[r >> 5] >> (r & 31)) & 1u; }
+  void mark_written(std::int32_t r) noexcept { row_written_[r >> 5] |= 1u << (r & 31); }
+
+  depth_map map_{};
+  depth_builder_config cfg_{};
+  depth_build_stats stats_{};
+  std::int64_t row_sum_[MaxWidthCells] = {};
+  std::uint32_t row_count_[MaxWidthCells] = {};
+  std::int64_t bin_sum_[MaxWidthCells] = {};
+  std::uint32_t bin_count_[MaxWidthCells] = {};
+  std::uint32_t row_written_[(32767 + 32) / 32] = {};  // 4 KB: any map height up to 32767 rows
+  std::int32_t acc_row_ = -1;
+  std::int32_t last_flushed_row_ = -1;
+  bool have_position_ = false;
+  bool started_ = false;
+  std::int64_t high_water_um_ = 0;
+  std::int64_t previous_um_ = 0;
+};
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_DEPTH_DEPTH_MAP_HPP

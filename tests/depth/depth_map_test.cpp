@@ -1,0 +1,279 @@
+#include <doctest/doctest.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "ridgeline/depth/depth_map.hpp"
+
+namespace ridgeline_test_depth_map {
+
+using namespace ridgeline;
+
+struct map_store {
+  std::vector<std::int32_t> cells;
+  depth_map map;
+  map_store(std::int32_t w, std::int32_t h, std::int32_t dx, std::int32_t dy, std::int32_t x0 = 0, std::int32_t y0 = 0)
+      : cells(static_cast<std::size_t>(w) * h, 0) {
+    map = depth_map::create(cells.data(), w, h, w, dx, dy, x0, y0).value();
+  }
+};
+
+// A flat profile: points every `step` um from x_first to x_last, all at height z.
+std::vector<profile_point_um> flat(std::int32_t x_first, std::int32_t x_last, std::int32_t step, std::int32_t z) {
+  std::vector<profile_point_um> p;
+  for (std::int32_t x = x_first; x <= x_last; x += step) p.push_back(profile_point_um{x, z});
+  return p;
+}
+
+void check_balance(const depth_build_stats& s) {
+  CHECK(s.profiles_received == s.profiles_accepted + s.profiles_backward + s.profiles_outside_y);
+  CHECK(s.points_received == s.points_in_dropped_profiles + s.points_binned + s.points_invalid +
+                                 s.points_out_of_range_z + s.points_out_of_order + s.points_outside_x);
+}
+
+TEST_CASE("depth map: checked construction") {
+  std::int32_t buf[12];
+  CHECK(depth_map::create(buf, 4, 3, 4, 100, 100).has_value());
+  CHECK(depth_map::create(buf, 4, 3, 3, 100, 100).error() == status::invalid_argument);  // stride < width
+  CHECK(depth_map::create(buf, 4, 3, 4, 0, 100).error() == status::invalid_argument);
+  CHECK(depth_map::create(nullptr, 4, 3, 4, 100, 100).error() == status::invalid_argument);
+  CHECK(depth_map::create(buf, 40000, 1, 40000, 100, 100).error() == status::invalid_argument);
+  const depth_map m = depth_map::create(buf, 4, 3, 4, 50, 100, -100, 1000).value();
+  CHECK(m.cell_x_um(3) == 50);
+  CHECK(m.cell_y_um(2) == 1200);
+  CHECK(m.cell_area_um2() == 5000);
+  m.fill(depth_invalid_um);
+  CHECK(m.valid_count() == 0);
+  m.ref(1, 2) = 7;
+  CHECK(m.valid_count() == 1);
+  CHECK(m.at(1, 2) == 7);
+}
+
+TEST_CASE("depth builder: begin validates and calls out of order are refused") {
+  map_store s(8, 4, 100, 100);
+  depth_map_builder<8> b;
+  const profile_point_um p[1] = {{0, 5}};
+  CHECK(b.push_profile_um(0, p, 1).error() == status::out_of_order);
+  depth_builder_config c;
+  c.max_gap_um = -1;
+  CHECK(b.begin(s.map, c) == status::invalid_argument);
+  c = depth_builder_config{};
+  c.encoder_um_per_count_q16 = 0;
+  CHECK(b.begin(s.map, c) == status::invalid_argument);
+  map_store wide(9, 4, 100, 100);
+  CHECK(b.begin(wide.map, depth_builder_config{}) == status::too_large);
+  REQUIRE(b.begin(s.map, depth_builder_config{}) == status::ok);
+  CHECK(s.map.valid_count() == 0);  // cleared to invalid
+  CHECK(b.push_profile_um(0, nullptr, 3).error() == status::invalid_argument);
+  CHECK(b.finish() == status::ok);
+  CHECK(b.finish() == status::out_of_order);
+}
+
+TEST_CASE("depth builder: sparse points are interpolated exactly on a linear profile") {
+  // z = 1000 + 3 x / 10 (um); points every 300 um, cells every 100 um, max gap 300.
+  map_store s(31, 1, 100, 100);
+  depth_map_builder<64> b;
+  depth_builder_config c;
+  c.max_gap_um = 300;
+  REQUIRE(b.begin(s.map, c) == status::ok);
+  std::vector<profile_point_um> p;
+  for (std::int32_t x = 0; x <= 3000; x += 300) p.push_back({x, 1000 + 3 * x / 10});
+  REQUIRE(b.push_profile_um(0, p.data(), p.size()).value() == profile_fate::accepted);
+  REQUIRE(b.finish() == status::ok);
+  for (std::int32_t i = 0; i <= 30; ++i) CHECK(s.map.at(i, 0) == 1000 + 3 * (100 * i) / 10);
+  CHECK(b.stats().points_binned == 11);
+  CHECK(b.stats().cells_interpolated_x == 20);
+  check_balance(b.stats());
+}
+
+TEST_CASE("depth builder: dense points are binned (averaged) into their nearest cell") {
+  // Points every 25 um, cell pitch 100: each point goes to cell round(x / 100) (halves away
+  // from zero), and a cell holds the mean of its points.
+  map_store s(10, 1, 100, 100);
+  depth_map_builder<16> b;
+  REQUIRE(b.begin(s.map, depth_builder_config{}) == status::ok);
+  std::vector<profile_point_um> p;
+  for (std::int32_t x = 0; x <= 1000; x += 25) p.push_back({x, 2 * x});
+  REQUIRE(b.push_profile_um(0, p.data(), p.size()).has_value());
+  REQUIRE(b.finish() == status::ok);
+  // Cell 3 (centre 300): x = 250 (2.5 -> 3), 275, 300, 325 -> mean 287.5 * 2 = 575.
+  CHECK(s.map.at(3, 0) == 575);
+  // Cell 0: x = 0, 25 (0.25 -> 0); 50 rounds to 1 -> mean z = 25.
+  CHECK(s.map.at(0, 0) == 25);
+  CHECK(b.stats().cells_interpolated_x == 0);
+  // 950 (9.5 -> 10), 975 and 1000 round to cell 10: outside the 10-cell map, counted.
+  CHECK(b.stats().points_outside_x == 3);
+  check_balance(b.stats());
+}
+
+TEST_CASE("depth builder: X gaps are filled up to max_gap_um and not beyond") {
+  for (const std::int32_t gap_um : {500, 600}) {
+    map_store s(30, 1, 100, 100);
+    depth_map_builder<32> b;
+    depth_builder_config c;
+    c.max_gap_um = 500;
+    REQUIRE(b.begin(s.map, c) == status::ok);
+    // Points every 100 um to 1000, then the next at 1000 + gap_um and on to 2900.
+    std::vector<profile_point_um> p = flat(0, 1000, 100, 40);
+    const std::vector<profile_point_um> tail = flat(1000 + gap_um, 2900, 100, 40);
+    p.insert(p.end(), tail.begin(), tail.end());
+    REQUIRE(b.push_profile_um(0, p.data(), p.size()).has_value());
+    REQUIRE(b.finish() == status::ok);
+    const std::int32_t hole_cells = gap_um / 100 - 1;
+    for (std::int32_t i = 11; i < 11 + hole_cells; ++i) {
+      if (gap_um <= c.max_gap_um) {
+        CHECK(s.map.at(i, 0) == 40);
+      } else {
+        CHECK(s.map.at(i, 0) == depth_invalid_um);
+      }
+    }
+    CHECK(b.stats().cells_interpolated_x == (gap_um <= c.max_gap_um ? static_cast<std::uint64_t>(hole_cells) : 0u));
+    CHECK(s.map.valid_count() == 30 - (gap_um <= c.max_gap_um ? 0 : hole_cells));
+  }
+}
+
+TEST_CASE("depth builder: Y gaps are filled up to max_gap_rows and not beyond") {
+  map_store s(4, 12, 100, 100);
+  depth_map_builder<4> b;
+  depth_builder_config c;
+  c.max_gap_rows = 2;
+  c.trigger_pitch_um_q16 = 100 * 65536;  // one trigger = one row
+  REQUIRE(b.begin(s.map, c) == status::ok);
+  // Triggers 0, 1, 2, then 5 (2 rows skipped: filled), then 9 (3 rows skipped: left empty).
+  const std::int64_t triggers[] = {0, 1, 2, 5, 9};
+  for (const std::int64_t t : triggers) {
+    const std::vector<profile_point_um> p = flat(0, 300, 100, static_cast<std::int32_t>(1000 + 300 * t));
+    REQUIRE(b.push_profile_trigger(t, p.data(), p.size()).value() == profile_fate::accepted);
+  }
+  REQUIRE(b.finish() == status::ok);
+  // Rows 3, 4 between z(2) = 1600 and z(5) = 2500: 1900, 2200 (linear).
+  CHECK(s.map.at(0, 3) == 1900);
+  CHECK(s.map.at(3, 4) == 2200);
+  for (std::int32_t j = 6; j <= 8; ++j) CHECK(s.map.at(1, j) == depth_invalid_um);
+  CHECK(s.map.at(2, 9) == 1000 + 300 * 9);
+  CHECK(b.stats().rows_filled_y == 2);
+  CHECK(b.stats().cells_filled_y == 8);
+  CHECK(b.stats().rows_left_empty == 3);
+  // A hole in X is not invented by Y filling: only cells valid at both ends are filled.
+  check_balance(b.stats());
+}
+
+TEST_CASE("depth builder: jitter quantises to the nearest row and averages profiles there") {
+  map_store s(3, 5, 100, 100);
+  depth_map_builder<3> b;
+  depth_builder_config c;
+  c.encoder_um_per_count_q16 = 32768;  // 0.5 um per count
+  REQUIRE(b.begin(s.map, c) == status::ok);
+  // Counts 0, 60, 130 -> 0, 30, 65 um -> rows 0, 0, 1; then 190, 420 -> 95, 210 um -> rows 1, 2.
+  const std::int64_t counts[] = {0, 60, 130, 190, 420};
+  const std::int32_t z[] = {100, 201, 500, 700, 900};
+  for (int k = 0; k < 5; ++k) {
+    const std::vector<profile_point_um> p = flat(0, 200, 100, z[k]);
+    REQUIRE(b.push_profile_encoder(counts[k], p.data(), p.size()).value() == profile_fate::accepted);
+  }
+  REQUIRE(b.finish() == status::ok);
+  CHECK(s.map.at(0, 0) == 151);  // (100 + 201) / 2 = 150.5, rounded half away from zero
+  CHECK(s.map.at(1, 1) == 600);
+  CHECK(s.map.at(2, 2) == 900);
+  CHECK(b.stats().profiles_averaged == 2);
+  CHECK(b.stats().rows_written == 3);
+  check_balance(b.stats());
+}
+
+// Positions (um) of a forward move, a reversal and a return: 0 100 200 | 150 100 | 150 200 300.
+// Profile k has height 1000 (k + 1) everywhere.
+struct motion_case {
+  map_store s{2, 4, 100, 100};
+  depth_map_builder<2> b;
+  std::vector<profile_fate> fates;
+  explicit motion_case(scan_direction_mode mode) {
+    depth_builder_config c;
+    c.direction = mode;
+    c.max_gap_rows = 0;
+    REQUIRE(b.begin(s.map, c) == status::ok);
+    const std::int64_t y[] = {0, 100, 200, 140, 90, 140, 210, 300};
+    for (int k = 0; k < 8; ++k) {
+      const std::vector<profile_point_um> p = flat(0, 100, 100, 1000 * (k + 1));
+      fates.push_back(b.push_profile_um(y[k], p.data(), p.size()).value());
+    }
+    REQUIRE(b.finish() == status::ok);
+    check_balance(b.stats());
+  }
+};
+
+TEST_CASE("depth builder: track_backward writes re-scanned ground once") {
+  motion_case m(scan_direction_mode::track_backward);
+  // 140, 90, 140 and 210? 210 > 200 is accepted; only 140, 90, 140 are behind the maximum 200.
+  const profile_fate a = profile_fate::accepted, d = profile_fate::dropped_backward;
+  CHECK(m.fates == std::vector<profile_fate>{a, a, a, d, d, d, a, a});
+  CHECK(m.b.stats().profiles_backward == 3);
+  CHECK(m.s.map.at(0, 0) == 1000);
+  CHECK(m.s.map.at(0, 1) == 2000);
+  CHECK(m.s.map.at(0, 2) == 5000);  // profiles 2 (200) and 6 (210) averaged: (3000 + 7000) / 2
+  CHECK(m.s.map.at(1, 3) == 8000);
+  CHECK(m.b.stats().rows_rewritten == 0);
+}
+
+TEST_CASE("depth builder: ignore_backward drops the backward move, then rewrites") {
+  motion_case m(scan_direction_mode::ignore_backward);
+  // 140 < 200 and 90 < 140 are backward; 140 >= 90 is forward again and accepted.
+  const profile_fate a = profile_fate::accepted, d = profile_fate::dropped_backward;
+  CHECK(m.fates == std::vector<profile_fate>{a, a, a, d, d, a, a, a});
+  CHECK(m.b.stats().profiles_backward == 2);
+  CHECK(m.s.map.at(0, 1) == 6000);  // 140 -> row 1, the later pass wins over profile 1
+  CHECK(m.s.map.at(0, 2) == 7000);  // 210 -> row 2, later pass wins over profile 2
+  CHECK(m.s.map.at(0, 3) == 8000);
+  CHECK(m.b.stats().rows_rewritten == 2);
+}
+
+TEST_CASE("depth builder: bidirectional writes every profile at its position") {
+  motion_case m(scan_direction_mode::bidirectional);
+  for (const profile_fate f : m.fates) CHECK(f == profile_fate::accepted);
+  CHECK(m.b.stats().profiles_backward == 0);
+  // Rows visited: 0, 1, 2, 1 (140), 1 (90: same visit, averaged with 140), 1 (140), 2, 3.
+  CHECK(m.s.map.at(0, 1) == (4000 + 5000 + 6000) / 3);
+  CHECK(m.s.map.at(0, 2) == 7000);
+  CHECK(m.b.stats().profiles_averaged == 2);
+  CHECK(m.b.stats().rows_rewritten == 2);
+}
+
+TEST_CASE("depth builder: every dropped point and profile is counted") {
+  map_store s(10, 3, 100, 100, 0, 1000);
+  depth_map_builder<10> b;
+  depth_builder_config c;
+  c.z_min_um = -500;
+  c.z_max_um = 5000;
+  c.direction = scan_direction_mode::bidirectional;  // so that position 500 is judged by the map
+  REQUIRE(b.begin(s.map, c) == status::ok);
+  const profile_point_um p[] = {
+      {-300, 10},               // nearest cell -3: outside X
+      {0, 10},
+      {100, depth_invalid_um},  // missing
+      {200, 9000},              // above z_max
+      {300, -600},              // below z_min
+      {250, 10},                // kept (250 >= 0, the previous kept X)
+      {150, 10},                // below 250: out of order
+      {400, 10},
+  };
+  REQUIRE(b.push_profile_um(1000, p, 8).value() == profile_fate::accepted);
+  REQUIRE(b.push_profile_um(500, p, 8).value() == profile_fate::dropped_outside_map);  // row -5
+  REQUIRE(b.push_profile_um(5000, p, 8).value() == profile_fate::dropped_outside_map);  // row 40
+  REQUIRE(b.finish() == status::ok);
+  const depth_build_stats& st = b.stats();
+  CHECK(st.profiles_received == 3);
+  CHECK(st.profiles_outside_y == 2);
+  CHECK(st.points_outside_x == 1);
+  CHECK(st.points_invalid == 1);
+  CHECK(st.points_out_of_range_z == 2);
+  CHECK(st.points_out_of_order == 1);
+  CHECK(st.points_binned == 3);
+  CHECK(st.points_in_dropped_profiles == 16);
+  check_balance(st);
+  // The missing and rejected points leave a gap 0 .. 250 wider than max_gap_um (200): not filled.
+  CHECK(s.map.at(0, 0) == 10);
+  CHECK(s.map.at(1, 0) == depth_invalid_um);
+  CHECK(s.map.at(3, 0) == 10);  // 250 rounds to cell 3 (2.5 -> 3); 250 .. 400 is interpolated
+  CHECK(s.map.at(4, 0) == 10);
+}
+
+}  // namespace ridgeline_test_depth_map

@@ -1,0 +1,240 @@
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "ridgeline/depth/depth_map.hpp"
+#include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/measure/otsu.hpp"
+#include "ridgeline/measure/regions.hpp"
+#include "ridgeline/measure/segment.hpp"
+
+namespace ridgeline_test_regions {
+
+using namespace ridgeline;
+
+constexpr double pi = 3.14159265358979323846;
+
+struct map_store {
+  std::vector<std::int32_t> cells;
+  depth_map map;
+  map_store(std::int32_t w, std::int32_t h, std::int32_t dx, std::int32_t dy)
+      : cells(static_cast<std::size_t>(w) * h, 0) {
+    map = depth_map::create(cells.data(), w, h, w, dx, dy, 0, 0).value();
+  }
+};
+
+template <typename F>
+void paint(const depth_map& m, F&& f) {
+  for (std::int32_t j = 0; j < m.height_cells(); ++j)
+    for (std::int32_t i = 0; i < m.width_cells(); ++i)
+      m.ref(i, j) = static_cast<std::int32_t>(std::lround(f(static_cast<double>(m.cell_x_um(i)), static_cast<double>(m.cell_y_um(j)))));
+}
+
+using segmenter = depth_segmenter<4096, 256>;
+
+region_measure only_region(const depth_map& m, segmenter& seg, std::int32_t threshold_um) {
+  REQUIRE(seg.segment(m, threshold_um, segment_config{}) == status::ok);
+  REQUIRE(seg.region_count() == 1);
+  const result<region_measure> r = measure_region(m, seg, 0);
+  REQUIRE(r.has_value());
+  return *r;
+}
+
+TEST_CASE("regions: a box gives its volume, area, heights, box and axes exactly") {
+  // 40 x 10 cells of 50 x 100 um, 1000 um high: 2 mm x 1 mm x 1 mm.
+  map_store s(60, 30, 50, 100);
+  paint(s.map, [](double x, double y) { return x >= 500 && x < 2500 && y >= 1000 && y < 2000 ? 1000.0 : 0.0; });
+  auto seg = std::make_unique<segmenter>();
+  const region_measure r = only_region(s.map, *seg, 100);
+  CHECK(r.cell_count == 400);
+  CHECK(r.volume_mm3 == doctest::Approx(2.0).epsilon(1e-12));  // eq. 16: 400 x 5000 um2 x 1000 um
+  CHECK(r.area_mm2 == doctest::Approx(2.0).epsilon(1e-12));
+  CHECK(r.max_height_mm == doctest::Approx(1.0));
+  CHECK(r.mean_height_mm == doctest::Approx(1.0));
+  CHECK(r.centroid_x_mm == doctest::Approx(1.475));  // cell centres 500 .. 2450
+  CHECK(r.centroid_y_mm == doctest::Approx(1.45));   // 1000 .. 1900
+  CHECK(r.x_first_cell == 10);
+  CHECK(r.x_last_cell == 49);
+  CHECK(r.x_min_mm == doctest::Approx(0.475));
+  CHECK(r.x_max_mm == doctest::Approx(2.475));
+  CHECK(r.axis_angle_rad == doctest::Approx(0.0));
+  CHECK(r.length_mm == doctest::Approx(2.0));
+  CHECK(r.width_mm == doctest::Approx(1.0));
+  CHECK(r.width_moment_mm == doctest::Approx(1.0));
+  CHECK_FALSE(r.touches_border);
+}
+
+TEST_CASE("regions: a triangular prism (bead) gives its volume within the derived error") {
+  // Tent across X: z = H (1 - |x - xc| / a), apex on a cell centre, feet on cell edges
+  // (a = 10.5 dx), 30 rows long. The midpoint rule of eq. 16 is exact on every cell inside one
+  // linear piece; the apex cell counts H dx instead of H dx (1 - dx / (4a)): an excess of
+  // H dx^2 dy / (4a) per row. Rounding to whole um adds at most 0.5 um x cell area per cell.
+  const double dx = 100.0, dy = 100.0, h = 1000.0, a = 1050.0, xc = 4000.0;
+  const int rows = 30;
+  map_store s(81, 40, 100, 100);
+  paint(s.map, [&](double x, double y) {
+    const double t = 1.0 - std::fabs(x - xc) / a;
+    return y >= 500 && y < 500 + rows * dy && t > 0.0 ? h * t : 0.0;
+  });
+  auto seg = std::make_unique<segmenter>();
+  const region_measure r = only_region(s.map, *seg, 0);
+  const double v_true = a * h * rows * dy * 1e-9;                      // mm3
+  const double v_midpoint = v_true + rows * h * dx * dx * dy / (4.0 * a) * 1e-9;
+  const double rounding = 0.5 * static_cast<double>(r.cell_count) * dx * dy * 1e-9;
+  CHECK(std::fabs(r.volume_mm3 - v_midpoint) <= rounding);
+  CHECK(std::fabs(r.volume_mm3 - v_true) <= rows * h * dx * dx * dy / (4.0 * a) * 1e-9 + rounding);
+  // A bead along Y: length 3 mm, footprint 21 cells = 2.1 mm wide.
+  CHECK(r.axis_angle_rad == doctest::Approx(pi / 2));
+  CHECK(r.length_mm == doctest::Approx(3.0));
+  CHECK(r.width_mm == doctest::Approx(2.1));
+  MESSAGE("prism: volume " << r.volume_mm3 << " mm3, true " << v_true << " mm3 (error "
+                           << (r.volume_mm3 - v_true) / v_true * 100.0 << " %), predicted midpoint sum "
+                           << v_midpoint << " mm3, rounding bound " << rounding << " mm3");
+}
+
+TEST_CASE("regions: a hemisphere gives its volume within the per-cell oscillation bound") {
+  // z = sqrt(R^2 - r^2). For each cell, both the true integral over the cell and eq. 16's
+  // f(centre) dx dy lie in [min f, max f] dx dy over the cell, so
+  // |V_eq16 - V| <= sum over cells of dx dy (max f - min f) (f = 0 outside the disc; f is
+  // radial and decreasing, so max and min are at the cell's nearest and farthest points from
+  // the centre), plus rounding 0.5 um x cell area per cell counted.
+  const double R = 2000.0, cx = 5013.0, cy = 3981.0, dx = 50.0, dy = 50.0;
+  map_store s(200, 160, 50, 50);
+  auto f = [&](double r) { return r < R ? std::sqrt(R * R - r * r) : 0.0; };
+  paint(s.map, [&](double x, double y) { return f(std::hypot(x - cx, y - cy)); });
+  auto seg = std::make_unique<segmenter>();
+  const region_measure r = only_region(s.map, *seg, 0);
+  double bound = 0.0;
+  for (std::int32_t j = 0; j < 160; ++j)
+    for (std::int32_t i = 0; i < 200; ++i) {
+      const double x0 = i * dx - dx / 2, x1 = x0 + dx, y0 = j * dy - dy / 2, y1 = y0 + dy;
+      const double ex = std::max({x0 - cx, 0.0, cx - x1}), ey = std::max({y0 - cy, 0.0, cy - y1});
+      const double fx = std::max(std::fabs(x0 - cx), std::fabs(x1 - cx));
+      const double fy = std::max(std::fabs(y0 - cy), std::fabs(y1 - cy));
+      bound += dx * dy * (f(std::hypot(ex, ey)) - f(std::hypot(fx, fy)));
+    }
+  bound = bound * 1e-9 + 0.5 * static_cast<double>(r.cell_count) * dx * dy * 1e-9;
+  const double v_true = 2.0 / 3.0 * pi * R * R * R * 1e-9;
+  CHECK(std::fabs(r.volume_mm3 - v_true) <= bound);
+  CHECK(std::fabs(r.volume_mm3 - v_true) / v_true < 1e-3);  // what it actually achieves
+  CHECK(r.max_height_mm == doctest::Approx(R * 1e-3).epsilon(1e-3));
+  CHECK(r.centroid_x_mm == doctest::Approx(cx * 1e-3).epsilon(1e-3));
+  CHECK(r.centroid_y_mm == doctest::Approx(cy * 1e-3).epsilon(1e-3));
+  CHECK(r.area_mm2 == doctest::Approx(pi * R * R * 1e-6).epsilon(5e-3));
+  MESSAGE("hemisphere R 2 mm on 50 um cells: volume " << r.volume_mm3 << " mm3, true " << v_true
+                                                      << " mm3, error " << (r.volume_mm3 - v_true) / v_true * 100.0
+                                                      << " %, rigorous bound " << bound / v_true * 100.0 << " %");
+}
+
+TEST_CASE("regions: an oblique elliptic bead: axis, length and mean width") {
+  // Semi-axes 1500 x 300 um, major axis at 30 degrees, 25 um cells, 200 um high.
+  const double a = 1500.0, b = 300.0, th = pi / 6, cx = 2500.0, cy = 2000.0;
+  map_store s(200, 160, 25, 25);
+  paint(s.map, [&](double x, double y) {
+    const double u = (x - cx) * std::cos(th) + (y - cy) * std::sin(th);
+    const double v = -(x - cx) * std::sin(th) + (y - cy) * std::cos(th);
+    return (u * u) / (a * a) + (v * v) / (b * b) < 1.0 ? 200.0 : 0.0;
+  });
+  auto seg = std::make_unique<segmenter>();
+  const region_measure r = only_region(s.map, *seg, 100);
+  CHECK(r.axis_angle_rad == doctest::Approx(th).epsilon(0.01));
+  CHECK(std::fabs(r.length_mm - 2.0 * a * 1e-3) <= 2.0 * 25.0 * 1e-3);
+  CHECK(r.area_mm2 == doctest::Approx(pi * a * b * 1e-6).epsilon(0.01));
+  CHECK(r.width_mm == doctest::Approx(pi * b / 2.0 * 1e-3).epsilon(0.03));  // area / length of an ellipse
+  // Second-moment width of an ellipse: sqrt(12 b^2 / 4) = sqrt(3) b.
+  CHECK(r.width_moment_mm == doctest::Approx(std::sqrt(3.0) * b * 1e-3).epsilon(0.02));
+  CHECK(r.volume_mm3 == doctest::Approx(r.area_mm2 * 0.2).epsilon(1e-12));
+  MESSAGE("elliptic bead: angle " << r.axis_angle_rad * 180.0 / pi << " deg (30), length " << r.length_mm
+                                  << " mm (3.0), mean width " << r.width_mm << " mm (" << pi * b / 2e3 << ")");
+}
+
+TEST_CASE("regions: failures and measure_regions capacity") {
+  map_store s(10, 10, 100, 100);
+  paint(s.map, [](double x, double) { return x < 300 || x > 700 ? 500.0 : 0.0; });
+  auto seg = std::make_unique<segmenter>();
+  REQUIRE(seg->segment(s.map, 100, segment_config{}) == status::ok);
+  REQUIRE(seg->region_count() == 2);
+  CHECK(measure_region(s.map, *seg, 2).error() == status::invalid_argument);
+  CHECK(measure_region(s.map, seg->runs(), seg->run_count(), 7).error() == status::not_found);
+  region_measure out[2];
+  CHECK(measure_regions(s.map, *seg, out, 1).error() == status::buffer_full);
+  const result<std::size_t> n = measure_regions(s.map, *seg, out, 2);
+  REQUIRE(n.has_value());
+  CHECK(*n == 2);
+  CHECK(out[0].cell_count == 30);
+  CHECK(out[1].cell_count == 20);
+  CHECK(out[0].touches_border);
+}
+
+TEST_CASE("regions: scan to volume, end to end (profiles, tilt, fit, Otsu, segment, eq. 16)") {
+  // 10 x 6 mm at 50 um; a base plane tilted ~0.8 degree; a 2 x 1 x 0.8 mm box (edges on cell
+  // edges) and a hemisphere of radius 1.5 mm stand on it (heights vertical). Profiles every
+  // 50 um along Y (trigger pitch), points every 37 um along X.
+  const double sx = 0.012, sy = -0.008, base = 500.0, R = 1500.0, hx = 7000.0, hy = 3000.0;
+  auto surface = [&](double x, double y) {
+    double z = base + sx * x + sy * y;
+    if (x >= 975 && x < 2975 && y >= 975 && y < 1975) z += 800.0;
+    const double r = std::hypot(x - hx, y - hy);
+    if (r < R) z += std::sqrt(R * R - r * r);
+    return z;
+  };
+  map_store s(200, 120, 50, 50);
+  auto builder = std::make_unique<depth_map_builder<256>>();
+  depth_builder_config bc;
+  bc.trigger_pitch_um_q16 = 50 * 65536;
+  bc.max_gap_um = 100;
+  REQUIRE(builder->begin(s.map, bc) == status::ok);
+  std::vector<profile_point_um> pts;
+  for (std::int64_t t = 0; t < 120; ++t) {
+    pts.clear();
+    for (std::int32_t x = 0; x < 10000; x += 37)
+      pts.push_back({x, static_cast<std::int32_t>(std::lround(surface(x, 50.0 * static_cast<double>(t))))});
+    REQUIRE(builder->push_profile_trigger(t, pts.data(), pts.size()).value() == profile_fate::accepted);
+  }
+  REQUIRE(builder->finish() == status::ok);
+  CHECK(s.map.valid_count() == 200 * 120);
+
+  const result<plane_fit_result> fit = fit_datum_plane(s.map, whole_map(s.map));
+  REQUIRE(fit.has_value());
+  REQUIRE(rectify_to_plane(s.map, fit->plane, rectify_height::vertical_offset).has_value());
+
+  std::uint32_t bins[256];
+  const result<std::int32_t> otsu = otsu_height_threshold_um(s.map, -100, 10, bins, 256);
+  REQUIRE(otsu.has_value());
+  CHECK(*otsu > 20);
+  CHECK(*otsu < 800);
+
+  // Segment just above the ground noise: a high threshold (Otsu's) cuts the hemisphere's rim,
+  // losing (2 pi / 3) T^3 of it (T = threshold); at T = 20 um that is 1.7e-5 mm3.
+  auto seg = std::make_unique<segmenter>();
+  segment_config sc;
+  sc.min_area_mm2 = 0.1;
+  REQUIRE(seg->segment(s.map, 20, sc) == status::ok);
+  REQUIRE(seg->region_count() == 2);
+  const region_measure box = measure_region(s.map, *seg, 0).value();
+  const region_measure dome = measure_region(s.map, *seg, 1).value();
+  const double v_box = 1.6, v_dome = 2.0 / 3.0 * pi * 1.5 * 1.5 * 1.5;
+  CHECK(box.volume_mm3 == doctest::Approx(v_box).epsilon(2e-3));
+  CHECK(dome.volume_mm3 == doctest::Approx(v_dome).epsilon(3e-3));
+  CHECK(box.length_mm == doctest::Approx(2.0).epsilon(0.03));
+  CHECK(box.width_mm == doctest::Approx(1.0).epsilon(0.03));
+  CHECK(dome.max_height_mm == doctest::Approx(1.5).epsilon(3e-3));
+  // With Otsu's threshold the dome loses its rim: (2 pi / 3) T^3.
+  REQUIRE(seg->segment(s.map, *otsu, sc) == status::ok);
+  const region_measure dome_otsu = measure_region(s.map, *seg, 1).value();
+  const double rim = 2.0 / 3.0 * pi * std::pow(*otsu * 1e-3, 3.0);
+  CHECK(dome_otsu.volume_mm3 < dome.volume_mm3);
+  CHECK(dome.volume_mm3 - dome_otsu.volume_mm3 == doctest::Approx(rim).epsilon(0.1));
+  MESSAGE("end to end: tilt " << fit->plane.tilt_rad() * 180.0 / pi << " deg, fit RMS " << fit->rms_residual_um
+                              << " um; box " << box.volume_mm3 << " mm3 (1.6, error "
+                              << (box.volume_mm3 - v_box) / v_box * 100.0 << " %), hemisphere " << dome.volume_mm3
+                              << " mm3 (" << v_dome << ", error " << (dome.volume_mm3 - v_dome) / v_dome * 100.0
+                              << " %); Otsu threshold " << *otsu << " um cuts " << dome.volume_mm3 - dome_otsu.volume_mm3
+                              << " mm3 of the hemisphere (predicted " << rim << ")");
+}
+
+}  // namespace ridgeline_test_regions
