@@ -1,0 +1,339 @@
+#include <doctest/doctest.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "proto_test_support.hpp"
+#include "ridgeline/proto/frame_decoder.hpp"
+#include "ridgeline/proto/health.hpp"
+#include "ridgeline/proto/measurement.hpp"
+#include "ridgeline/proto/profile.hpp"
+
+namespace ridgeline_test_messages {
+
+using namespace ridgeline;
+using namespace ridgeline::proto;
+using namespace ridgeline_test_proto_support;
+
+// The un-stuffed payload of an encoded frame (via the frame decoder, checked by it).
+bytes payload_of(const std::uint8_t* wire_bytes, std::size_t size) {
+  static frame_decoder<max_payload_bytes + frame_overhead_bytes> d;
+  bytes out;
+  std::size_t frames = 0;
+  d.feed(wire_bytes, size, [&](const frame_view& f) {
+    ++frames;
+    out.assign(f.payload, f.payload + f.payload_bytes);
+  });
+  CHECK(frames == 1);
+  return out;
+}
+
+profile_header extreme_header(bool with_x, std::uint16_t count) {
+  profile_header h;
+  h.sequence = std::numeric_limits<std::uint32_t>::max();
+  h.timestamp_ns = std::numeric_limits<std::uint64_t>::max();
+  h.encoder_count = std::numeric_limits<std::int64_t>::min();
+  h.exposure_us = std::numeric_limits<std::uint32_t>::max();
+  h.flags = static_cast<std::uint16_t>((with_x ? profile_flags::x_present : 0) | profile_flags::frames_dropped |
+                                       profile_flags::saturated | profile_flags::candidates_overflowed);
+  h.dropped_frames_before = 0xFFFF;
+  h.z_scale_nm = std::numeric_limits<std::uint32_t>::max();
+  h.z_offset_nm = std::numeric_limits<std::int32_t>::min();
+  h.x_scale_nm = 1;
+  h.x_offset_nm = std::numeric_limits<std::int32_t>::max();
+  h.point_count = count;
+  return h;
+}
+
+void check_same(const profile_header& a, const profile_header& b) {
+  CHECK(a.sequence == b.sequence);
+  CHECK(a.timestamp_ns == b.timestamp_ns);
+  CHECK(a.encoder_count == b.encoder_count);
+  CHECK(a.exposure_us == b.exposure_us);
+  CHECK(a.flags == b.flags);
+  CHECK(a.dropped_frames_before == b.dropped_frames_before);
+  CHECK(a.z_scale_nm == b.z_scale_nm);
+  CHECK(a.z_offset_nm == b.z_offset_nm);
+  CHECK(a.x_scale_nm == b.x_scale_nm);
+  CHECK(a.x_offset_nm == b.x_offset_nm);
+  CHECK(a.point_count == b.point_count);
+}
+
+TEST_CASE("profile: round trip with boundary values, with and without x") {
+  for (bool with_x : {false, true}) {
+    CAPTURE(with_x);
+    const std::vector<profile_point> pts{{std::numeric_limits<std::int16_t>::max(), std::numeric_limits<std::int16_t>::min()},
+                                         {invalid_point_counts, invalid_point_counts},
+                                         {std::numeric_limits<std::int16_t>::min() + 1, 0},
+                                         {0, std::numeric_limits<std::int16_t>::max()},
+                                         {-1, -1}};
+    const profile_header h = extreme_header(with_x, 5);
+    const std::size_t payload_size = profile_payload_bytes(5, with_x);
+    CHECK(payload_size == 48 + 5 * (with_x ? 4u : 2u));
+    std::uint8_t out[256];
+    const result<std::size_t> n = encode_profile(h, pts.data(), pts.size(), out, sizeof out);
+    REQUIRE(n.has_value());
+    const bytes p = payload_of(out, *n);
+    REQUIRE(p.size() == payload_size);
+    // Offsets of docs/protocol.md, read independently.
+    CHECK(le_at(p, 0, 4) == 0xFFFFFFFFu);
+    CHECK(le_at(p, 4, 8) == 0xFFFFFFFFFFFFFFFFull);
+    CHECK(le_at(p, 12, 8) == 0x8000000000000000ull);
+    CHECK(le_at(p, 20, 4) == 0xFFFFFFFFu);
+    CHECK(le_at(p, 24, 2) == (with_x ? 0x0Fu : 0x0Eu));
+    CHECK(le_at(p, 26, 2) == 0xFFFFu);
+    CHECK(le_at(p, 28, 4) == 0xFFFFFFFFu);
+    CHECK(le_at(p, 32, 4) == 0x80000000u);
+    CHECK(le_at(p, 36, 4) == 1u);
+    CHECK(le_at(p, 40, 4) == 0x7FFFFFFFu);
+    CHECK(le_at(p, 44, 2) == 5u);
+    CHECK(le_at(p, 46, 2) == 0u);
+    CHECK(le_at(p, 48, 2) == 0x7FFFu);
+    CHECK(le_at(p, with_x ? 52 : 50, 2) == 0x8000u);  // the invalid marker
+    if (with_x) CHECK(le_at(p, 50, 2) == 0x8000u);
+
+    profile_point back[5];
+    const result<profile_header> d = decode_profile(p.data(), p.size(), back, 5);
+    REQUIRE(d.has_value());
+    check_same(*d, h);
+    for (std::size_t i = 0; i < 5; ++i) {
+      CHECK(back[i].z_counts == pts[i].z_counts);
+      CHECK(back[i].x_counts == (with_x ? pts[i].x_counts : 0));
+    }
+    CHECK_FALSE(back[1].valid());
+    CHECK(back[0].valid());
+
+    // Exact and one-byte-short output buffers.
+    std::uint8_t exact[256];
+    for (auto& b : exact) b = 0xAA;
+    const result<std::size_t> e = encode_profile(h, pts.data(), pts.size(), exact, *n);
+    REQUIRE(e.has_value());
+    CHECK(*e == *n);
+    CHECK(exact[*n] == 0xAA);
+    for (auto& b : exact) b = 0xAA;
+    CHECK(encode_profile(h, pts.data(), pts.size(), exact, *n - 1).error() == status::buffer_full);
+    for (std::size_t i = *n - 1; i < sizeof exact; ++i) CHECK(exact[i] == 0xAA);
+
+    // A capacity one point short: too_large, and the caller's points untouched.
+    profile_point canary[5];
+    for (auto& c : canary) c = {1234, 4321};
+    CHECK(decode_profile(p.data(), p.size(), canary, 4).error() == status::too_large);
+    for (const auto& c : canary) CHECK(c == profile_point{1234, 4321});
+  }
+}
+
+TEST_CASE("profile: empty and largest profiles") {
+  profile_header h;
+  std::uint8_t small[80];
+  const result<std::size_t> n = encode_profile(h, nullptr, 0, small, sizeof small);
+  REQUIRE(n.has_value());
+  const bytes p = payload_of(small, *n);
+  CHECK(p.size() == 48);
+  const result<profile_header> d = decode_profile(p.data(), p.size(), nullptr, 0);
+  REQUIRE(d.has_value());
+  CHECK(d->point_count == 0);
+
+  for (bool with_x : {false, true}) {
+    const std::size_t max_points = max_profile_points(with_x);
+    CHECK(max_points == (with_x ? 16371u : 32743u));
+    static std::vector<profile_point> pts;
+    pts.assign(max_points + 1, profile_point{});
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      pts[i] = {static_cast<std::int16_t>(i * 7 - 30000), static_cast<std::int16_t>(i)};
+    profile_header big;
+    big.flags = with_x ? profile_flags::x_present : 0;
+    big.point_count = static_cast<std::uint16_t>(max_points);
+    static std::vector<std::uint8_t> out(max_encoded_frame_bytes(max_payload_bytes));
+    const result<std::size_t> e = encode_profile(big, pts.data(), max_points, out.data(), out.size());
+    REQUIRE(e.has_value());
+    const bytes payload = payload_of(out.data(), *e);
+    CHECK(payload.size() <= max_payload_bytes);
+    static std::vector<profile_point> back;
+    back.assign(max_points, profile_point{});
+    const result<profile_header> dd = decode_profile(payload.data(), payload.size(), back.data(), back.size());
+    REQUIRE(dd.has_value());
+    for (std::size_t i = 0; i < max_points; ++i) {
+      CHECK(back[i].z_counts == pts[i].z_counts);
+      if (with_x) CHECK(back[i].x_counts == pts[i].x_counts);
+    }
+    big.point_count = static_cast<std::uint16_t>(max_points + 1);
+    CHECK(encode_profile(big, pts.data(), max_points + 1, out.data(), out.size()).error() == status::too_large);
+  }
+}
+
+TEST_CASE("profile: bad headers are refused on both sides") {
+  const profile_point pts[2] = {{1, 2}, {3, 4}};
+  std::uint8_t out[128];
+  profile_header h;
+  h.point_count = 1;
+  CHECK(encode_profile(h, pts, 2, out, sizeof out).error() == status::invalid_argument);  // count mismatch
+  h.point_count = 2;
+  h.flags = 0x0010;
+  CHECK(encode_profile(h, pts, 2, out, sizeof out).error() == status::invalid_argument);  // reserved flag
+  h.flags = 0;
+  h.z_scale_nm = 0;
+  CHECK(encode_profile(h, pts, 2, out, sizeof out).error() == status::invalid_argument);
+  h.z_scale_nm = 1000;
+  h.dropped_frames_before = 3;  // without the frames_dropped flag
+  CHECK(encode_profile(h, pts, 2, out, sizeof out).error() == status::invalid_argument);
+  h.flags = profile_flags::frames_dropped;
+  const result<std::size_t> n = encode_profile(h, pts, 2, out, sizeof out);
+  REQUIRE(n.has_value());
+  const bytes good = payload_of(out, *n);
+  profile_point back[2];
+  REQUIRE(decode_profile(good.data(), good.size(), back, 2).has_value());
+
+  CHECK(decode_profile(good.data(), 47, back, 2).error() == status::truncated);
+  CHECK(decode_profile(good.data(), good.size() - 1, back, 2).error() == status::truncated);
+  bytes longer = good;
+  longer.push_back(0);
+  CHECK(decode_profile(longer.data(), longer.size(), back, 2).error() == status::bad_format);
+  bytes reserved = good;
+  reserved[46] = 1;
+  CHECK(decode_profile(reserved.data(), reserved.size(), back, 2).error() == status::bad_format);
+  bytes flag = good;
+  flag[25] = 0x80;
+  CHECK(decode_profile(flag.data(), flag.size(), back, 2).error() == status::bad_format);
+  bytes no_drop = good;
+  no_drop[26] = 0;  // count 0 with the flag set
+  CHECK(decode_profile(no_drop.data(), no_drop.size(), back, 2).error() == status::bad_format);
+
+  frame_view wrong;
+  wrong.type = message_type::health;
+  CHECK(decode_profile(wrong, back, 2).error() == status::invalid_argument);
+}
+
+TEST_CASE("profile: integer conversion to nanometres") {
+  profile_header h;
+  h.z_scale_nm = 500;
+  h.z_offset_nm = -1000000;
+  h.x_scale_nm = 25000;
+  h.x_offset_nm = 100;
+  CHECK(z_nm(h, {2000, 0}) == 0);
+  CHECK(z_nm(h, {-32767, 0}) == -1000000 - 32767LL * 500);
+  CHECK(x_nm(h, {0, 0}, 10) == 100 + 10 * 25000);
+  h.flags = profile_flags::x_present;
+  CHECK(x_nm(h, {0, -4}, 10) == 100 - 4 * 25000);
+  h.z_scale_nm = 0xFFFFFFFFu;
+  h.z_offset_nm = std::numeric_limits<std::int32_t>::max();
+  CHECK(z_nm(h, {32767, 0}) == 2147483647LL + 32767LL * 4294967295LL);
+}
+
+region_measurement region(std::uint16_t id, std::int64_t big) {
+  region_measurement m;
+  m.region_id = id;
+  m.flags = region_flags::valid;
+  m.point_count = 0xFFFFFFFFu;
+  m.volume_um3 = big;
+  m.area_um2 = -big;
+  m.min_height_um = std::numeric_limits<std::int32_t>::min();
+  m.max_height_um = std::numeric_limits<std::int32_t>::max();
+  m.mean_height_um = -1;
+  m.centroid_x_um = 123456;
+  m.centroid_z_um = -654321;
+  return m;
+}
+
+TEST_CASE("measurement: round trip, layout, capacity and errors") {
+  measurement_result<4> m;
+  m.header.sequence = 99;
+  m.header.timestamp_ns = 0x0102030405060708ull;
+  m.header.region_count = 3;
+  m.regions[0] = region(0, std::numeric_limits<std::int64_t>::max());
+  m.regions[1] = region(0xFFFF, std::numeric_limits<std::int64_t>::min() + 1);
+  m.regions[2] = region_measurement{};
+  std::uint8_t out[256];
+  const result<std::size_t> n = encode_measurement(m, out, sizeof out);
+  REQUIRE(n.has_value());
+  const bytes p = payload_of(out, *n);
+  REQUIRE(p.size() == 16 + 3 * 44);
+  CHECK(le_at(p, 0, 4) == 99);
+  CHECK(le_at(p, 4, 8) == 0x0102030405060708ull);
+  CHECK(le_at(p, 12, 2) == 3);
+  CHECK(le_at(p, 14, 2) == 0);
+  const std::size_t r1 = 16 + 44;
+  CHECK(le_at(p, r1 + 0, 2) == 0xFFFF);
+  CHECK(le_at(p, r1 + 2, 2) == 1);
+  CHECK(le_at(p, r1 + 4, 4) == 0xFFFFFFFFu);
+  CHECK(le_at(p, r1 + 8, 8) == 0x8000000000000001ull);
+  CHECK(le_at(p, r1 + 16, 8) == 0x7FFFFFFFFFFFFFFFull);
+  CHECK(le_at(p, r1 + 24, 4) == 0x80000000u);
+  CHECK(le_at(p, r1 + 28, 4) == 0x7FFFFFFFu);
+  CHECK(le_at(p, r1 + 32, 4) == 0xFFFFFFFFu);
+  CHECK(le_at(p, r1 + 36, 4) == 123456u);
+  CHECK(le_at(p, r1 + 40, 4) == static_cast<std::uint32_t>(-654321));
+
+  measurement_result<3> back;
+  REQUIRE(decode_measurement(p.data(), p.size(), back) == status::ok);
+  CHECK(back.header.sequence == 99);
+  CHECK(back.header.timestamp_ns == m.header.timestamp_ns);
+  CHECK(back.header.region_count == 3);
+  for (int i = 0; i < 3; ++i) CHECK(back.regions[i] == m.regions[i]);
+
+  measurement_result<2> small;
+  small.regions[0].region_id = 77;
+  CHECK(decode_measurement(p.data(), p.size(), small) == status::too_large);
+  CHECK(small.regions[0].region_id == 77);
+  CHECK(small.header.region_count == 0);
+
+  CHECK(decode_measurement(p.data(), p.size() - 1, back) == status::truncated);
+  CHECK(decode_measurement(p.data(), 15, back) == status::truncated);
+  bytes longer = p;
+  longer.push_back(1);
+  CHECK(decode_measurement(longer.data(), longer.size(), back) == status::bad_format);
+  bytes flag = p;
+  flag[r1 + 2] = 0x03;
+  back.regions[0].region_id = 5;
+  CHECK(decode_measurement(flag.data(), flag.size(), back) == status::bad_format);
+  CHECK(back.regions[0].region_id == 5);  // untouched
+
+  std::uint8_t exact[256];
+  for (auto& b : exact) b = 0xAA;
+  CHECK(encode_measurement(m, exact, *n).has_value());
+  CHECK(exact[*n] == 0xAA);
+  CHECK(encode_measurement(m, exact, *n - 1).error() == status::buffer_full);
+  m.header.region_count = 5;
+  CHECK(encode_measurement(m, out, sizeof out).error() == status::invalid_argument);
+  m.header.region_count = 1;
+  m.regions[0].flags = 0x8000;
+  CHECK(encode_measurement(m, out, sizeof out).error() == status::invalid_argument);
+  CHECK(max_measurement_regions == 1489);
+}
+
+TEST_CASE("health: round trip of extreme values, layout and length errors") {
+  health_message h;
+  h.uptime_ms = 0xFFFFFFFFFFFFFFFFull;
+  h.frames_captured = 0x1122334455667788ull;
+  h.frames_dropped = 1;
+  h.candidate_overflows = 0x8000000000000000ull;
+  h.frames_rejected = 0xFFFFFFFFu;
+  h.queue_depth_frames = 0xFFFF;
+  h.queue_capacity_frames = 16;
+  std::uint8_t out[80];
+  const result<std::size_t> n = encode_health(h, out, sizeof out);
+  REQUIRE(n.has_value());
+  const bytes p = payload_of(out, *n);
+  REQUIRE(p.size() == 40);
+  CHECK(le_at(p, 0, 8) == h.uptime_ms);
+  CHECK(le_at(p, 8, 8) == h.frames_captured);
+  CHECK(le_at(p, 16, 8) == 1);
+  CHECK(le_at(p, 24, 8) == h.candidate_overflows);
+  CHECK(le_at(p, 32, 4) == 0xFFFFFFFFu);
+  CHECK(le_at(p, 36, 2) == 0xFFFF);
+  CHECK(le_at(p, 38, 2) == 16);
+  const result<health_message> d = decode_health(p.data(), p.size());
+  REQUIRE(d.has_value());
+  CHECK(*d == h);
+  CHECK(decode_health(p.data(), 39).error() == status::truncated);
+  bytes longer = p;
+  longer.push_back(0);
+  CHECK(decode_health(longer.data(), longer.size()).error() == status::bad_format);
+  CHECK(encode_health(h, out, *n - 1).error() == status::buffer_full);
+  const result<std::size_t> exact = encode_health(h, out, *n);
+  CHECK(exact.has_value());
+}
+
+}  // namespace ridgeline_test_messages
