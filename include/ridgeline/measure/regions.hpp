@@ -185,6 +185,48 @@ result<std::size_t> measure_regions(const depth_map& map, const depth_segmenter<
   return n;
 }
 
+/// The volume of a region with its rim: eq. 16 over the region's cells dilated by
+/// `margin_cells` (a square neighbourhood, Chebyshev distance), every valid cell of the dilated
+/// mask counted once with its signed height. Segmentation keeps only cells above a threshold, so
+/// the flanks of a bead or dot below it are lost (a spherical cap loses about (2 pi / 3) T^3 /
+/// (3 h) of its volume at threshold T); a margin wider than the flank widths takes them back,
+/// while the noise of the ground in the margin averages to zero on a levelled map.
+/// `mask` is caller storage of at least map.width_cells() * map.height_cells() bytes (it is
+/// cleared and left holding the dilated mask). Cells of other regions inside the margin are
+/// counted too: keep margin_cells below half the gap between regions. Returns the volume in mm3,
+/// or invalid_argument (null or too small storage, margin < 0, a run outside the map),
+/// not_found (no run of `blob`).
+inline result<double> region_volume_with_rim_mm3(const depth_map& map, const pixel_run* runs, std::size_t run_count,
+                                                 std::int32_t blob, std::int32_t margin_cells, std::uint8_t* mask,
+                                                 std::size_t mask_bytes) noexcept {
+  const std::int32_t w = map.width_cells(), h = map.height_cells();
+  if (mask == nullptr || margin_cells < 0 || (runs == nullptr && run_count > 0) ||
+      mask_bytes < static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
+    return status::invalid_argument;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(w) * static_cast<std::size_t>(h); ++i) mask[i] = 0;
+  bool any = false;
+  for (std::size_t k = 0; k < run_count; ++k) {
+    const pixel_run& r = runs[k];
+    if (r.blob != blob) continue;
+    if (r.row < 0 || r.row >= h || r.x_first < 0 || r.x_last >= w || r.x_first > r.x_last) return status::invalid_argument;
+    any = true;
+    const std::int32_t y0 = r.row - margin_cells < 0 ? 0 : r.row - margin_cells;
+    const std::int32_t y1 = r.row + margin_cells >= h ? h - 1 : r.row + margin_cells;
+    const std::int32_t x0 = r.x_first - margin_cells < 0 ? 0 : r.x_first - margin_cells;
+    const std::int32_t x1 = r.x_last + margin_cells >= w ? w - 1 : r.x_last + margin_cells;
+    for (std::int32_t y = y0; y <= y1; ++y)
+      for (std::int32_t x = x0; x <= x1; ++x) mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] = 1;
+  }
+  if (!any) return status::not_found;
+  std::int64_t sum_um = 0;
+  for (std::int32_t y = 0; y < h; ++y)
+    for (std::int32_t x = 0; x < w; ++x)
+      if (mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] && map.valid(x, y))
+        sum_um += map.at(x, y);
+  // um * um * um -> mm3: 1e-9.
+  return static_cast<double>(sum_um) * static_cast<double>(map.dx_um()) * static_cast<double>(map.dy_um()) * 1e-9;
+}
+
 }  // namespace ridgeline
 
 #endif  // RIDGELINE_MEASURE_REGIONS_HPP

@@ -1,0 +1,186 @@
+// ridgeline: the whole measuring chain of a scan, frame -> rows -> points -> world -> depth map
+// -> datum plane -> regions (transparent-adhesive paper, sections 3.3 and 4, Figures 10 to 14):
+//
+//   per frame   stripe extraction (dwmf, extractor.hpp) along the configured axis, mapping of the
+//               measured centres to world X, Z (calib/profile_mapping.hpp), one profile into the
+//               depth map at its scan position (depth/depth_map.hpp: trigger index x pitch, or an
+//               encoder count); bounded time per frame, no heap;
+//   per scan    datum-plane fit (PCA, robust: what stands on the plane is rejected) and
+//               rectification, segmentation by a height threshold (run-length 8-connected
+//               labelling, overflow reported), and per region the measures of regions.hpp, the
+//               volume (eq. 16) taken over the region dilated by a rim margin so that flanks
+//               below the threshold are not lost.
+//
+// Every buffer is the caller's or a member of fixed size; the class is large (frame_extractor
+// column buffer, builder row, run and label tables): keep it static or in a long-lived object.
+// Mapping is double precision (Linux heads); on a microcontroller the same chain would map with
+// calib/fixed_lut.hpp.
+#ifndef RIDGELINE_MEASURE_SCAN_VOLUME_HPP
+#define RIDGELINE_MEASURE_SCAN_VOLUME_HPP
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ridgeline/calib/profile_mapping.hpp"
+#include "ridgeline/calib/types.hpp"
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/core/result.hpp"
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/depth/depth_map.hpp"
+#include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/measure/regions.hpp"
+#include "ridgeline/measure/segment.hpp"
+
+namespace ridgeline {
+
+struct scan_volume_config {
+  extractor_config extraction{};          ///< axis: along which the stripe is found per line
+  depth_builder_config depth{};           ///< positions, direction mode, gap limits
+  plane_fit_config plane{};               ///< robust by default (MAD)
+  rectify_height rectify = rectify_height::vertical_offset;  ///< exact eq.-16 volume on a tilted datum
+  std::int32_t threshold_um = 50;         ///< segmentation: heights above this are "part"
+  segment_config segment{};               ///< minimum height and area
+  std::int32_t rim_margin_cells = 6;      ///< volume over the region dilated by this (0: the region only)
+};
+
+/// Counts of the whole scan: frames == frames_extracted + frames_failed.
+struct scan_volume_stats {
+  std::uint32_t frames = 0;
+  std::uint32_t frames_extracted = 0;
+  std::uint32_t frames_failed = 0;        ///< extraction or mapping refused the frame (bad size)
+  std::uint64_t points_mapped = 0;
+  std::uint64_t points_no_stripe = 0;     ///< lines without a measured centre (occlusion, dropouts)
+  std::uint64_t points_map_failed = 0;
+  double max_y_spread_um = 0.0;           ///< largest world-Y spread of one profile (laser plane tilt)
+};
+
+/// One measured region: the measures of regions.hpp plus the rim-inclusive volume.
+struct scan_region {
+  region_measure measure{};
+  double volume_with_rim_mm3 = 0.0;
+};
+
+/// The per-scan result.
+struct scan_volume_result {
+  plane_fit_result plane{};
+  rectify_stats rectified{};
+  segment_stats segmentation{};
+  std::size_t region_count = 0;          ///< regions found (may exceed what the caller's array holds)
+  std::size_t regions_written = 0;
+};
+
+/// The chain for frames up to MaxLineLength pixels long per line (the column length for axis
+/// cols) and MaxLines lines, maps up to MaxWidthCells cells wide, with run / label tables of
+/// MaxRuns / MaxLabels entries.
+template <typename Pixel, std::int32_t MaxLineLength = 2048, std::size_t MaxLines = 4096,
+          std::size_t MaxWidthCells = 2048, std::size_t MaxRuns = 16384, std::size_t MaxLabels = 4096>
+class scan_volume {
+ public:
+  /// Starts a scan into `map` (caller storage, filled with invalid). invalid_argument for a bad
+  /// configuration (extractor, builder, threshold < 0, margin < 0).
+  status begin(const calib::sensor_calibration& cal, depth_map map, const scan_volume_config& cfg) noexcept {
+    started_ = false;
+    if (cfg.threshold_um < 0 || cfg.rim_margin_cells < 0) return status::invalid_argument;
+    if (frames_.configure(cfg.extraction) != status::ok) return status::invalid_argument;
+    map.fill(depth_invalid_um);
+    if (builder_.begin(map, cfg.depth) != status::ok) return status::invalid_argument;
+    cal_ = cal;
+    cfg_ = cfg;
+    map_ = map;
+    stats_ = scan_volume_stats{};
+    started_ = true;
+    return status::ok;
+  }
+
+  /// One frame at trigger index `trigger` (position trigger x depth.trigger_pitch_um_q16).
+  /// Returns out_of_order before begin(); the extractor's status for a frame it refuses
+  /// (too_large: taller than MaxLineLength with axis cols; counted in frames_failed); else the
+  /// builder's outcome (a profile dropped by the direction mode or outside the map is ok and
+  /// counted by the builder: depth_stats()).
+  status push_frame_trigger(image_view<Pixel> frame, std::int64_t trigger) noexcept {
+    return push(frame, trigger, false);
+  }
+  /// The same with an encoder count (position count x depth.encoder_um_per_count_q16).
+  status push_frame_encoder(image_view<Pixel> frame, std::int64_t count) noexcept { return push(frame, count, true); }
+
+  /// Ends the scan: plane, rectification, segmentation, measures of up to `capacity` regions
+  /// into `out` (their order: the labeller's). Returns out_of_order before begin(); the plane
+  /// fit's error (e.g. not_found: too few valid cells); buffer_full when the run or label table
+  /// overflowed (segmentation().overflow() says which; nothing is measured then); ok otherwise,
+  /// with result.region_count possibly larger than capacity (only `capacity` written).
+  result<scan_volume_result> finish(scan_region* out, std::size_t capacity, std::uint8_t* mask,
+                                    std::size_t mask_bytes) noexcept {
+    if (!started_) return status::out_of_order;
+    started_ = false;
+    if (builder_.finish() != status::ok) return status::out_of_order;
+    scan_volume_result r;
+    const result<plane_fit_result> pf = fit_datum_plane(map_, whole_map(map_), cfg_.plane);
+    if (!pf) return pf.error();
+    r.plane = *pf;
+    const result<rectify_stats> rs = rectify_to_plane(map_, pf->plane, cfg_.rectify);
+    if (!rs) return rs.error();
+    r.rectified = *rs;
+    const status ss = seg_.segment(map_, cfg_.threshold_um, cfg_.segment);
+    r.segmentation = seg_.stats();
+    if (ss != status::ok) return ss;
+    r.region_count = seg_.region_count();
+    for (std::size_t k = 0; k < r.region_count && k < capacity; ++k) {
+      const result<region_measure> m = measure_region(map_, seg_, k);
+      if (!m) return m.error();
+      out[k].measure = *m;
+      const result<double> v = region_volume_with_rim_mm3(map_, seg_.runs(), seg_.run_count(), seg_.region_blob(k),
+                                                         cfg_.rim_margin_cells, mask, mask_bytes);
+      if (!v) return v.error();
+      out[k].volume_with_rim_mm3 = *v;
+      ++r.regions_written;
+    }
+    return r;
+  }
+
+  const scan_volume_stats& stats() const noexcept { return stats_; }
+  const depth_build_stats& depth_stats() const noexcept { return builder_.stats(); }
+  const depth_segmenter<MaxRuns, MaxLabels>& segmentation() const noexcept { return seg_; }
+  const depth_map& map() const noexcept { return map_; }
+
+ private:
+  status push(image_view<Pixel> frame, std::int64_t position, bool encoder) noexcept {
+    if (!started_) return status::out_of_order;
+    ++stats_.frames;
+    const std::size_t lines = static_cast<std::size_t>(cfg_.extraction.axis == stripe_axis::cols ? frame.width_px()
+                                                                                                   : frame.height_px());
+    if (lines > MaxLines) { ++stats_.frames_failed; return status::too_large; }
+    const status es = frames_.extract(frame, points_, lines);
+    if (es != status::ok) { ++stats_.frames_failed; return es; }
+    std::size_t count = 0;
+    calib::profile_mapping_stats ms;
+    if (calib::map_profile_um(cal_, points_, lines, cfg_.extraction.axis, profile_, MaxLines, count, ms) != status::ok) {
+      ++stats_.frames_failed;
+      return status::invalid_argument;
+    }
+    ++stats_.frames_extracted;
+    stats_.points_mapped += ms.mapped;
+    stats_.points_no_stripe += ms.no_point + ms.gap_filled;
+    stats_.points_map_failed += ms.map_failed + ms.out_of_range;
+    if (ms.y_spread_um() > stats_.max_y_spread_um) stats_.max_y_spread_um = ms.y_spread_um();
+    const result<profile_fate> f = encoder ? builder_.push_profile_encoder(position, profile_, count)
+                                           : builder_.push_profile_trigger(position, profile_, count);
+    return f ? status::ok : f.error();
+  }
+
+  frame_extractor<Pixel, MaxLineLength, 8> frames_{};
+  depth_map_builder<MaxWidthCells> builder_{};
+  depth_segmenter<MaxRuns, MaxLabels> seg_{};
+  stripe_point points_[MaxLines] = {};
+  profile_point_um profile_[MaxLines] = {};
+  calib::sensor_calibration cal_{};
+  scan_volume_config cfg_{};
+  depth_map map_{};
+  scan_volume_stats stats_{};
+  bool started_ = false;
+};
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_MEASURE_SCAN_VOLUME_HPP

@@ -1,0 +1,169 @@
+// End to end: simulated scans of the ready-made parts (sim/scan_scene.hpp: the real
+// triangulation geometry, occlusion, noise, transparent-bead reflection) through the whole
+// chain of measure/scan_volume.hpp (extraction, mapping with the scene's calibration, depth
+// map, datum plane, segmentation, eq. 16 volume), against the parts' exact volumes. The
+// transparent-bead reflection is off here: in the default scene it lies 1-4 px from the
+// stripe, inside the same candidate region, and pulls the centre down by ~1 px (measured
+// -24 % volume with it on): an open problem of the extractor, recorded in the README.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_part.hpp"
+#include "ridgeline/sim/scan_scene.hpp"
+
+// A namespace per file: the calibration and scan tests build as unity translation units.
+namespace ridgeline_test_scan_volume {
+
+using namespace ridgeline;
+
+using chain_type = scan_volume<std::uint8_t, 480, 640, 1024, 16384, 4096>;
+
+struct scan_outcome {
+  std::vector<scan_region> regions;
+  scan_volume_result result{};
+  scan_volume_stats stats{};
+  depth_build_stats depth{};
+  std::size_t frames = 0;
+};
+
+// Scans `part` at `pitch_mm` with noise seed `seed` through the chain; map cells 0.1 mm across,
+// one row per frame, X from the features' box - 3 mm.
+scan_outcome run_scan(const sim::scan_part& part, double pitch_mm, std::uint64_t seed, bool reflection = false) {
+  sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm);
+  setup.seed = seed;
+  setup.reflection.enabled = reflection;
+  const sim::calib_scene& sc = setup.scene;
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
+  double box[4];
+  sim::features_box_mm(part, box);
+  const std::int32_t dx_um = 100;
+  const std::int32_t dy_um = static_cast<std::int32_t>(std::lround(pitch_mm * 1000.0));
+  const std::int32_t width = static_cast<std::int32_t>(std::ceil((box[1] - box[0] + 6.0) * 1000.0 / dx_um));
+  const std::int32_t height = setup.frame_count;
+  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  const result<depth_map> map = depth_map::create(cells.data(), width, height, width, dx_um, dy_um,
+                                                  static_cast<std::int32_t>(std::lround((box[0] - 3.0) * 1000.0)), 0);
+  REQUIRE(map);
+  scan_volume_config cfg;
+  cfg.extraction.axis = stripe_axis::cols;
+  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
+  cfg.depth.max_gap_um = 1500;  // occluded flanks: interpolated across, as profilers do
+  cfg.segment.min_area_mm2 = 0.5;
+  auto chain = std::make_unique<chain_type>();
+  REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px));
+  const mutable_image_view<std::uint8_t> view{px.data(), sc.width_px, sc.height_px, sc.width_px, 8};
+  std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(sc.width_px));
+  auto ws = std::make_unique<sim::scan_workspace>();
+  for (std::int32_t n = 0; n < setup.frame_count; ++n) {
+    REQUIRE(sim::render_scan_frame(setup, part, n, view, truth.data(), truth.size(), *ws) == status::ok);
+    REQUIRE(chain->push_frame_trigger(view.view(), n) == status::ok);
+  }
+  scan_outcome out;
+  out.regions.resize(32);
+  std::vector<std::uint8_t> mask(cells.size());
+  const result<scan_volume_result> r = chain->finish(out.regions.data(), out.regions.size(), mask.data(), mask.size());
+  REQUIRE(r);
+  out.result = *r;
+  out.regions.resize(r->regions_written);
+  out.stats = chain->stats();
+  out.depth = chain->depth_stats();
+  out.frames = static_cast<std::size_t>(setup.frame_count);
+  (void)truth;
+  return out;
+}
+
+// The region whose centroid lies nearest the feature's footprint centre (part frame: map y =
+// part y - y_start of the default setup).
+const scan_region* match(const scan_outcome& o, const sim::scan_part& part, const sim::scan_feature& f, double pitch_mm) {
+  const sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm);
+  const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(f);
+  const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
+  const scan_region* best = nullptr;
+  double bd = 1e300;
+  for (const scan_region& r : o.regions) {
+    const double d = std::hypot(r.measure.centroid_x_mm - cx, r.measure.centroid_y_mm - cy);
+    if (d < bd) { bd = d; best = &r; }
+  }
+  return bd < 3.0 ? best : nullptr;
+}
+
+TEST_CASE("scan_volume: a straight bead, end to end, within 3 % of its exact volume") {
+  const sim::scan_part part = sim::make_straight_bead_part();
+  const scan_outcome o = run_scan(part, 0.2, 11);
+  // Bookkeeping: every frame extracted and mapped, every profile accepted.
+  CHECK(o.stats.frames == o.frames);
+  CHECK(o.stats.frames_extracted == o.frames);
+  CHECK(o.stats.points_map_failed == 0);
+  CHECK(o.depth.profiles_accepted == o.frames);
+  CHECK(o.result.segmentation.kept == 1);
+  REQUIRE(o.regions.size() == 1);
+  // The datum: the substrate's 0.3 degree tilt is found.
+  MESSAGE("plane tilt " << o.result.rectified.tilt_rad * 180.0 / 3.14159265358979 << " deg, residual "
+                        << o.result.plane.rms_residual_um << " um");
+  CHECK(std::fabs(o.result.rectified.tilt_rad * 180.0 / 3.14159265358979 - 0.3) < 0.05);
+  const double truth = sim::feature_volume_mm3(part.features[0]);
+  const scan_region& r = o.regions[0];
+  const double rel = (r.volume_with_rim_mm3 - truth) / truth;
+  const double rel_inner = (r.measure.volume_mm3 - truth) / truth;
+  MESSAGE("straight bead: true " << truth << " mm3, measured " << r.volume_with_rim_mm3 << " mm3 ("
+                                 << 100.0 * rel << " %); above threshold only " << r.measure.volume_mm3 << " ("
+                                 << 100.0 * rel_inner << " %); length " << r.measure.length_mm << " mm, width "
+                                 << r.measure.width_mm << " mm");
+  // Measured +1.8 % (pitch 0.2 mm, 0.1 mm cells, the default scene's ~0.45 mm/px Z resolution,
+  // occluded flanks interpolated). The goal is 0.5 %: not met yet (see the README).
+  CHECK(std::fabs(rel) < 0.03);
+  // The threshold alone loses the flanks: the rim margin is what recovers them.
+  CHECK(r.measure.volume_mm3 < r.volume_with_rim_mm3);
+  CHECK(r.measure.max_height_mm == doctest::Approx(part.features[0].height_mm).epsilon(0.05));
+}
+
+TEST_CASE("scan_volume: five dots, each found and measured within 6 % of its exact volume") {
+  const sim::scan_part part = sim::make_dots_part();
+  const scan_outcome o = run_scan(part, 0.2, 5);
+  CHECK(o.stats.frames_extracted == o.frames);
+  REQUIRE(o.regions.size() == static_cast<std::size_t>(part.feature_count));
+  for (std::int32_t k = 0; k < part.feature_count; ++k) {
+    const sim::scan_feature& f = part.features[k];
+    const scan_region* r = match(o, part, f, 0.2);
+    REQUIRE(r != nullptr);
+    const double truth = sim::feature_volume_mm3(f);
+    const double rel = (r->volume_with_rim_mm3 - truth) / truth;
+    MESSAGE("dot " << k << ": true " << truth << " mm3, measured " << r->volume_with_rim_mm3 << " mm3 (" << 100.0 * rel
+                   << " %)");
+    // Measured -4.6 % (the smallest, 0.44 mm3) to +0.5 %; goal 0.5 % not met yet.
+    CHECK(std::fabs(rel) < 0.06);
+  }
+}
+
+TEST_CASE("scan_volume: call order and capacity errors") {
+  auto chain = std::make_unique<chain_type>();
+  std::uint8_t px[64] = {};
+  const image_view<std::uint8_t> img = image_view<std::uint8_t>::create(px, 8, 8, 8, 8).value();
+  CHECK(chain->push_frame_trigger(img, 0) == status::out_of_order);
+  std::uint8_t mask[16];
+  CHECK(chain->finish(nullptr, 0, mask, sizeof mask).error() == status::out_of_order);
+  std::int32_t cells[16];
+  const result<depth_map> map = depth_map::create(cells, 4, 4, 4, 100, 100);
+  REQUIRE(map);
+  scan_volume_config cfg;
+  cfg.threshold_um = -1;
+  CHECK(chain->begin(sim::exact_sensor_calibration(sim::default_calib_scene()), *map, cfg) == status::invalid_argument);
+  cfg = scan_volume_config{};
+  cfg.extraction.axis = stripe_axis::cols;
+  REQUIRE(chain->begin(sim::exact_sensor_calibration(sim::default_calib_scene()), *map, cfg) == status::ok);
+  // A frame with more lines than MaxLines (640 columns) is refused and counted.
+  std::vector<std::uint8_t> wide(700 * 4);
+  const image_view<std::uint8_t> w = image_view<std::uint8_t>::create(wide.data(), 700, 4, 700, 8).value();
+  CHECK(chain->push_frame_trigger(w, 0) == status::too_large);
+  CHECK(chain->stats().frames_failed == 1);
+  // An empty scan has no plane to fit.
+  CHECK_FALSE(chain->finish(nullptr, 0, mask, sizeof mask));
+}
+
+}  // namespace ridgeline_test_scan_volume
