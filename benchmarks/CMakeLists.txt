@@ -34,8 +34,13 @@ if(TARGET ridgeline::calib)
   else()
     message(STATUS "ridgeline: no OpenCV, so bench_calibration runs without its comparison")
   endif()
-  set(RIDGELINE_CALIB_BENCH_COMMAND COMMAND bench_calibration --json ${CMAKE_CURRENT_BINARY_DIR}/calibration.json)
-  set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration)
+  # The whole chain on simulated scans (the scan simulator and the mapping need Eigen).
+  ridgeline_add_benchmark(bench_volume measure/volume.cpp)
+  target_link_libraries(bench_volume PRIVATE ridgeline::calib)
+  target_compile_options(bench_volume PRIVATE -Wno-mismatched-new-delete)
+  set(RIDGELINE_CALIB_BENCH_COMMAND COMMAND bench_calibration --json ${CMAKE_CURRENT_BINARY_DIR}/calibration.json
+      COMMAND bench_volume --json ${CMAKE_CURRENT_BINARY_DIR}/volume.json)
+  set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration bench_volume)
 endif()
 
 # All three at full length, tables to the console, JSON into the build tree.

@@ -1,0 +1,203 @@
+// Volume of simulated parts through the whole chain (measure/scan_volume.hpp): the ready-made
+// parts of sim/scan_part.hpp (straight, curved and annular beads, five dots, on a 0.3 degree
+// substrate) scanned by sim/scan_scene.hpp through the default calibration scene's camera and
+// laser (occlusion, noise), each scan with new noise; the true calibration maps the points.
+//
+// Per part: true volume (exact), mean measured volume and relative error over the scans,
+// repeatability (standard deviation over the scans, as the paper's Table 4 reports), the same
+// chain fed the TRUE stripe centres instead of the extracted ones (so the extraction's share of
+// the error is visible), time per profile (extraction + mapping + depth map) and per scan
+// (analysis at the end), the chain's memory, and the heap allocations of the chain (0).
+//
+//   bench_volume [--quick] [--json FILE]
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../common/alloc_counter.hpp"
+#include "../common/report.hpp"
+#include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_part.hpp"
+#include "ridgeline/sim/scan_scene.hpp"
+
+using namespace ridgeline;
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+using chain_type = scan_volume<std::uint8_t, 2048, 2048, 2048, 65536, 8192>;
+
+struct scan_figures {
+  double volume_mm3 = 0.0;        // sum over the regions (rim-inclusive eq. 16)
+  double truth_v_volume_mm3 = 0.0;  // the same chain fed the true stripe centres
+  std::size_t regions = 0;
+  double profile_us = 0.0;        // per frame: extraction + mapping + depth map
+  double analysis_ms = 0.0;       // per scan: plane, segmentation, measures
+  std::size_t frames = 0;
+  long long heap = 0;
+  bool ok = false;
+};
+
+struct part_case {
+  const char* name;
+  sim::scan_part part;
+};
+
+scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t cell_um, std::uint64_t seed,
+                      const sim::calib_scene& scene) {
+  scan_figures fig;
+  sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, scene);
+  setup.seed = seed;
+  setup.reflection.enabled = false;  // see the README: the reflection merges with the stripe here
+  const sim::calib_scene& sc = setup.scene;
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
+  double box[4];
+  sim::features_box_mm(part, box);
+  const std::int32_t dy_um = static_cast<std::int32_t>(std::lround(pitch_mm * 1000.0));
+  const std::int32_t width = static_cast<std::int32_t>(std::ceil((box[1] - box[0] + 6.0) * 1000.0 / cell_um));
+  const std::int32_t height = setup.frame_count;
+  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  std::vector<std::int32_t> cells_t(cells.size());
+  const std::int32_t x0_um = static_cast<std::int32_t>(std::lround((box[0] - 3.0) * 1000.0));
+  const result<depth_map> map = depth_map::create(cells.data(), width, height, width, cell_um, dy_um, x0_um, 0);
+  const result<depth_map> map_t = depth_map::create(cells_t.data(), width, height, width, cell_um, dy_um, x0_um, 0);
+  if (!map || !map_t) return fig;
+  scan_volume_config cfg;
+  cfg.extraction.axis = stripe_axis::cols;
+  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
+  cfg.depth.max_gap_um = 1500;
+  cfg.segment.min_area_mm2 = 0.3;
+  static chain_type chain, chain_t;
+  if (chain.begin(cal, *map, cfg) != status::ok) return fig;
+  // The truth-fed chain: its own builder, plane and segmentation on the true centres.
+  auto builder = std::make_unique<depth_map_builder<2048>>();
+  map_t->fill(depth_invalid_um);
+  if (builder->begin(*map_t, cfg.depth) != status::ok) return fig;
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px));
+  const mutable_image_view<std::uint8_t> view{px.data(), sc.width_px, sc.height_px, sc.width_px, 8};
+  std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(sc.width_px));
+  std::vector<profile_point_um> prof(static_cast<std::size_t>(sc.width_px));
+  auto ws = std::make_unique<sim::scan_workspace>();
+  double chain_s = 0.0;
+  long long heap = 0;
+  for (std::int32_t n = 0; n < height; ++n) {
+    if (sim::render_scan_frame(setup, part, n, view, truth.data(), truth.size(), *ws) != status::ok) return fig;
+    const long long a0 = bench::heap_allocations.load();
+    const auto t0 = clock_type::now();
+    if (chain.push_frame_trigger(view.view(), n) != status::ok) return fig;
+    chain_s += std::chrono::duration<double>(clock_type::now() - t0).count();
+    heap += bench::heap_allocations.load() - a0;
+    std::size_t k = 0;
+    for (std::size_t u = 0; u < truth.size(); ++u) {
+      if (!truth[u].present) continue;
+      const result<Eigen::Vector3d> w = calib::map_to_world(cal, static_cast<double>(u), truth[u].v_px);
+      if (!w) continue;
+      prof[k++] = profile_point_um{static_cast<std::int32_t>(std::lround(w->x() * 1000.0)),
+                                   static_cast<std::int32_t>(std::lround(w->z() * 1000.0))};
+    }
+    if (!builder->push_profile_trigger(n, prof.data(), k)) return fig;
+  }
+  std::vector<scan_region> regs(64);
+  std::vector<std::uint8_t> mask(cells.size());
+  const long long a0 = bench::heap_allocations.load();
+  const auto t0 = clock_type::now();
+  const result<scan_volume_result> r = chain.finish(regs.data(), regs.size(), mask.data(), mask.size());
+  fig.analysis_ms = std::chrono::duration<double, std::milli>(clock_type::now() - t0).count();
+  heap += bench::heap_allocations.load() - a0;
+  if (!r) return fig;
+  for (std::size_t k = 0; k < r->regions_written; ++k) fig.volume_mm3 += regs[k].volume_with_rim_mm3;
+  fig.regions = r->regions_written;
+  // Truth-fed analysis, the same steps as scan_volume::finish.
+  if (builder->finish() != status::ok) return fig;
+  const result<plane_fit_result> pf = fit_datum_plane(*map_t, whole_map(*map_t), cfg.plane);
+  if (!pf || !rectify_to_plane(*map_t, pf->plane, cfg.rectify)) return fig;
+  static depth_segmenter<65536, 8192> seg;
+  if (seg.segment(*map_t, cfg.threshold_um, cfg.segment) != status::ok) return fig;
+  for (std::size_t k = 0; k < seg.region_count(); ++k) {
+    const result<double> v = region_volume_with_rim_mm3(*map_t, seg.runs(), seg.run_count(), seg.region_blob(k),
+                                                       cfg.rim_margin_cells, mask.data(), mask.size());
+    if (v) fig.truth_v_volume_mm3 += *v;
+  }
+  fig.profile_us = chain_s * 1e6 / height;
+  fig.frames = static_cast<std::size_t>(height);
+  fig.heap = heap;
+  fig.ok = true;
+  return fig;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  if (!opt.ok) return 2;
+  const int scans = opt.quick ? 1 : 20;
+  const double pitch_mm = opt.quick ? 0.3 : 0.1;
+  const std::int32_t cell_um = 100;
+  const part_case parts[] = {{"straight bead", sim::make_straight_bead_part()},
+                             {"curved bead", sim::make_curved_bead_part()},
+                             {"annular bead", sim::make_annular_bead_part()},
+                             {"dots (5)", sim::make_dots_part()}};
+  bench::json_rows json;
+  struct scene_case {
+    const char* name;
+    sim::calib_scene scene;
+  };
+  std::vector<scene_case> scenes = {{"640x480", sim::default_calib_scene(640, 480)}};
+  if (!opt.quick) scenes.push_back({"1280x960", sim::default_calib_scene(1280, 960)});
+  std::printf("Volume through the whole chain: %d scans per part with new noise, pitch %.2f mm, cells %d um across,\n"
+              "true calibration, reflection off. 'truth-v' feeds the same chain the true stripe centres.\n"
+              "chain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
+              scans, pitch_mm, cell_um, sizeof(chain_type));
+  for (const scene_case& sc : scenes) {
+    std::printf("\nscene %s (Z resolution about %.2f mm/px)\n\n", sc.name, sc.name[0] == '6' ? 0.45 : 0.22);
+    std::printf("| part | true mm3 | measured mm3 | rel error %% | repeatability (sd) mm3 | sd %% | truth-v rel error %% "
+                "| frames | us/profile | ms/scan analysis | heap |\n");
+    std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    for (const part_case& pc : parts) {
+      const double truth = sim::part_volume_mm3(pc.part);
+      double sum = 0.0, sum2 = 0.0, tsum = 0.0, prof_us = 0.0, an_ms = 0.0;
+      long long heap = 0;
+      std::size_t frames = 0;
+      int ok = 0;
+      for (int s = 0; s < scans; ++s) {
+        const scan_figures f = run_scan(pc.part, pitch_mm, cell_um, 100u + static_cast<std::uint64_t>(s), sc.scene);
+        if (!f.ok) continue;
+        ++ok;
+        sum += f.volume_mm3;
+        sum2 += f.volume_mm3 * f.volume_mm3;
+        tsum += f.truth_v_volume_mm3;
+        prof_us += f.profile_us;
+        an_ms += f.analysis_ms;
+        heap += f.heap;
+        frames = f.frames;
+      }
+      if (ok == 0) {
+        std::printf("| %s | %.4f | failed | | | | | | | | |\n", pc.name, truth);
+        continue;
+      }
+      const double mean = sum / ok;
+      const double sd = ok > 1 ? std::sqrt(std::fmax(0.0, (sum2 - ok * mean * mean) / (ok - 1))) : 0.0;
+      const double rel = 100.0 * (mean - truth) / truth;
+      const double trel = 100.0 * (tsum / ok - truth) / truth;
+      std::printf("| %s | %.4f | %.4f | %+.2f | %.4f | %.2f | %+.2f | %zu | %.1f | %.2f | %lld |\n", pc.name, truth, mean, rel,
+                  sd, 100.0 * sd / truth, trel, frames, prof_us / ok, an_ms / ok, heap);
+      json.begin_row();
+      json.add("scene", sc.name);
+      json.add("part", pc.name);
+      json.add("true_mm3", truth);
+      json.add("measured_mm3", mean);
+      json.add("relative_error_percent", rel);
+      json.add("repeatability_sd_mm3", sd);
+      json.add("truth_v_relative_error_percent", trel);
+      json.add("us_per_profile", prof_us / ok);
+      json.add("ms_per_scan_analysis", an_ms / ok);
+      json.add("heap_allocations", heap);
+    }
+  }
+  if (!opt.json_path.empty() && !json.write(opt.json_path, "volume", {})) return 1;
+  return 0;
+}
