@@ -6,7 +6,9 @@ set(RIDGELINE_TOOL_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 
 add_library(ridgeline_host STATIC
   common/src/pgm.cpp
-  common/src/csv.cpp)
+  common/src/csv.cpp
+  common/src/depth_io.cpp
+  common/src/volume_report.cpp)
 add_library(ridgeline::host ALIAS ridgeline_host)
 target_include_directories(ridgeline_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common/include)
 target_link_libraries(ridgeline_host PUBLIC ridgeline::ridgeline)
@@ -21,7 +23,9 @@ add_executable(ridgeline_cli
   ridgeline/extract_cmd.cpp
   ridgeline/simulate_cmd.cpp
   ridgeline/demo_cmd.cpp
-  ridgeline/calib_cmds.cpp)
+  ridgeline/calib_cmds.cpp
+  ridgeline/volume_cmd.cpp
+  ridgeline/scan_cmd.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline_host)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")

@@ -4,7 +4,7 @@
 # ridgeline_host and ridgeline_cli come from tools/CMakeLists.txt.
 
 ridgeline_add_doctest_executable(ridgeline_tools_tests
-  SOURCES pgm_test.cpp csv_test.cpp cli_test.cpp
+  SOURCES pgm_test.cpp csv_test.cpp cli_test.cpp depth_io_test.cpp volume_cli_test.cpp
   LABELS tools)
 target_link_libraries(ridgeline_tools_tests PRIVATE ridgeline_host)
 target_compile_definitions(ridgeline_tools_tests PRIVATE
@@ -15,9 +15,11 @@ add_dependencies(ridgeline_tools_tests ridgeline_cli)
 # The reader under AddressSanitizer and UndefinedBehaviorSanitizer: it parses untrusted
 # headers, so every truncation and mutation in pgm_test.cpp also runs here.
 ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
-  SOURCES pgm_test.cpp csv_test.cpp
+  SOURCES pgm_test.cpp csv_test.cpp depth_io_test.cpp
           ${PROJECT_SOURCE_DIR}/tools/common/src/pgm.cpp
           ${PROJECT_SOURCE_DIR}/tools/common/src/csv.cpp
+          ${PROJECT_SOURCE_DIR}/tools/common/src/depth_io.cpp
+          ${PROJECT_SOURCE_DIR}/tools/common/src/volume_report.cpp
   COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LABELS tools sanitizer)
@@ -32,7 +34,7 @@ set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
 # added after tests/, so the condition is the same one tools/ tests).
 if(TARGET ridgeline::calib)
   ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
-    SOURCES calib_file_test.cpp calib_cli_test.cpp
+    SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline_host_calib)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE

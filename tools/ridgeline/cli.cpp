@@ -110,6 +110,8 @@ constexpr const char* main_usage =
     "  demo       simulate sequences in memory, extract them, print accuracy and speed\n"
     "  calibrate  calibrate camera and laser plane from lifting-platform images (JSON out)\n"
     "  map        stripe centres (the CSV of extract) to world points with a calibration\n"
+    "  volume     datum plane, segmentation and region volumes of a depth map (JSON out)\n"
+    "  scan       the whole chain on recorded or simulated frames: depth map and volumes\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -264,10 +266,92 @@ constexpr const char* map_usage =
     "exit status: 0 success, 1 bad input (bad calibration file; a CSV with a wrong header, a\n"
     "wrong field count or a non-numeric field, reported with its line number), 2 usage error.\n";
 
+constexpr const char* volume_usage =
+    "usage: ridgeline volume --map DIR [--plane auto|roi:X0,Y0,X1,Y1|none]\n"
+    "                        [--threshold-um T | --otsu 1d|3d] [--min-height-um H]\n"
+    "                        [--min-area-mm2 A] [--drop-border] [--json FILE]\n"
+    "\n"
+    "Reads the depth map in DIR (depth.json and the 16-bit depth.pgm it names, format\n"
+    "ridgeline-depth-map version 1), fits the datum plane (PCA, robust: residuals beyond\n"
+    "3 x 1.4826 MAD rejected), rewrites every height as its vertical offset above the plane\n"
+    "(so eq. 16 volumes carry no tilt error), binarises, labels 8-connected regions and prints\n"
+    "one line per region: id, volume mm3, area mm2, max and mean height mm, centroid x y mm,\n"
+    "bounding box mm (outer cell edges), length along the principal axis and mean width mm.\n"
+    "\n"
+    "options:\n"
+    "  --map DIR          the depth map directory\n"
+    "  --plane P          auto (default: fit over every valid cell), roi:X0,Y0,X1,Y1 (fit\n"
+    "                     over the cells X0..X1, Y0..Y1, inclusive), none (heights are used\n"
+    "                     as they are)\n"
+    "  --threshold-um T   foreground is height > T um above the plane\n"
+    "  --otsu M           1d (default: Otsu on the height histogram) or 3d (the paper's 3D\n"
+    "                     Otsu on height, 3x3 mean and 3x3 median)\n"
+    "  --min-height-um H  drop regions whose highest cell is below H um (default 0)\n"
+    "  --min-area-mm2 A   drop regions with a smaller footprint (default 0)\n"
+    "  --drop-border      drop regions touching the map's first or last row or column\n"
+    "  --json FILE        also write the report (format ridgeline-volume-report, version 1)\n"
+    "\n"
+    "At most 524288 foreground runs and 65536 provisional labels: more is an error (status 1),\n"
+    "never a silent truncation.\n"
+    "\n"
+    "exit status: 0 success (also with no region), 1 bad input (missing or malformed\n"
+    "depth.json or depth.pgm, sizes that disagree, plane fit failed, segmentation overflow,\n"
+    "output error), 2 usage error.\n";
+
+constexpr const char* scan_usage =
+    "usage: ridgeline scan --calib FILE --frames DIR --pitch-mm P --out OUTDIR [options]\n"
+    "       ridgeline scan --simulate straight|curved|annular|dots [--calib FILE] [--pitch-mm P]\n"
+    "                      [--seed S] [--reflection] [--write-frames] --out OUTDIR [options]\n"
+    "\n"
+    "Runs the whole measuring chain (measure/scan_volume.hpp) on a scan: per frame dwmf stripe\n"
+    "extraction, mapping with the calibration, one depth-map row; per scan the datum plane\n"
+    "(robust PCA), rectification to vertical offsets, segmentation by a height threshold and,\n"
+    "per region, the eq. 16 volume over the region dilated by --rim-cells (so flanks below the\n"
+    "threshold count) and the measures of `ridgeline volume`.\n"
+    "\n"
+    "--frames DIR: DIR holds frame_<n>.pgm, n = 0, 1, 2, ... in scan order (decimal, leading\n"
+    "zeros allowed: frame_7.pgm or frame_0007.pgm, as 'ridgeline simulate' writes), one frame\n"
+    "per P mm of travel. Every number from 0 to the highest must be there exactly once: a gap\n"
+    "or a frame named twice is an error (status 1). Other files are ignored. All frames must\n"
+    "have the calibration's image size and the same maxval.\n"
+    "--simulate PART: renders the scan of a ready-made part of the scan simulator (default\n"
+    "scene, 640 x 480, 8-bit) in memory; the calibration defaults to the simulator's exact one.\n"
+    "The report then also has each region's true volume (nearest feature within 3 mm).\n"
+    "\n"
+    "options:\n"
+    "  --calib FILE        calibration file (JSON) or blob; required with --frames\n"
+    "  --frames DIR        recorded frames (see above)\n"
+    "  --simulate PART     straight, curved, annular or dots\n"
+    "  --pitch-mm P        travel per frame, whole um, 0.001..100 (required with --frames;\n"
+    "                      default 0.1 with --simulate)\n"
+    "  --seed S            simulator noise seed (default 1)\n"
+    "  --reflection        simulate the transparent bead's secondary reflection (default off:\n"
+    "                      it biases the extractor, see the README)\n"
+    "  --write-frames      also write the rendered frames to OUTDIR/frames/frame_<nnnn>.pgm and\n"
+    "                      the calibration used to OUTDIR/frames/calibration.json\n"
+    "  --cell-um D         map cell size across the scan, um (default 100); along the scan\n"
+    "                      one row per frame (the pitch)\n"
+    "  --axis A            stripe axis: rows, cols or auto (default: both tried on frame 0,\n"
+    "                      the one with more points kept)\n"
+    "  --threshold-um T    foreground: height above the datum > T um (default 50)\n"
+    "  --min-area-mm2 A    drop regions with a smaller footprint (default 0.5)\n"
+    "  --rim-cells N       rim margin of the volume, cells (default 6; 0: the region only)\n"
+    "  --max-gap-um G      interpolate a profile across X gaps up to G um (default 1500:\n"
+    "                      occluded flanks)\n"
+    "  --out OUTDIR        output directory (created when missing)\n"
+    "\n"
+    "Writes OUTDIR/depth.pgm + depth.json (the depth map, heights above the fitted datum\n"
+    "plane; 'ridgeline volume --map OUTDIR --plane none' reads it), preview.png, points.ply,\n"
+    "points.csv and report.json (format ridgeline-scan-report, version 1), and prints a table.\n"
+    "\n"
+    "exit status: 0 success (also with no region), 1 bad input (bad calibration file, missing\n"
+    "or corrupt frames, a gap in the numbering, a size or maxval change, plane fit failed,\n"
+    "segmentation overflow, output error), 2 usage error.\n";
+
 constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
-    "Shows the help of COMMAND (extract, simulate, demo, calibrate, map), or the overview.\n";
+    "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume), or the overview.\n";
 
 }  // namespace
 
@@ -278,6 +362,8 @@ const char* usage_text(const std::string& command) {
   if (command == "demo") return demo_usage;
   if (command == "calibrate") return calibrate_usage;
   if (command == "map") return map_usage;
+  if (command == "volume") return volume_usage;
+  if (command == "scan") return scan_usage;
   if (command == "help") return help_usage;
   return nullptr;
 }

@@ -81,6 +81,10 @@ int run_calibrate(int argc, char** argv);
 int run_map(int argc, char** argv);
 /// simulate --calib auto|two-step (run_simulate hands over when --calib is given).
 int run_simulate_calib(int argc, char** argv);
+/// volume_cmd.cpp: datum plane, segmentation and region volumes of a depth map.
+int run_volume(int argc, char** argv);
+/// scan_cmd.cpp: the whole chain on recorded or simulated frames (status 2 without Eigen).
+int run_scan(int argc, char** argv);
 
 }  // namespace ridgeline::cli
 

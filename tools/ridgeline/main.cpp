@@ -1,4 +1,5 @@
-// ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, calibrate, map, help.
+// ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, calibrate, map, volume,
+// scan, help.
 #include <cstdio>
 #include <exception>
 #include <new>
@@ -41,6 +42,8 @@ int dispatch(int argc, char** argv) {
   if (cmd == "demo") return run_demo(argc, argv);
   if (cmd == "calibrate") return run_calibrate(argc, argv);
   if (cmd == "map") return run_map(argc, argv);
+  if (cmd == "volume") return run_volume(argc, argv);
+  if (cmd == "scan") return run_scan(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }

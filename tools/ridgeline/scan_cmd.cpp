@@ -1,0 +1,690 @@
+// ridgeline scan: the whole measuring chain (measure/scan_volume.hpp) on recorded frames
+// (DIR/frame_<n>.pgm) or on the scan simulator (sim/scan_scene.hpp): extraction, mapping, depth
+// map per frame; datum plane, segmentation and rim-inclusive eq.-16 volumes per scan. Writes the
+// depth map files, a preview, point clouds and OUTDIR/report.json. Needs Eigen (the mapping):
+// without it the command exits with status 2.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <utility>
+#include <vector>
+
+#include "cli.hpp"
+
+#ifdef RIDGELINE_TOOL_HAS_CALIB
+#include "methods.hpp"
+#include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/host/calib_file.hpp"
+#include "ridgeline/host/csv.hpp"
+#include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_part.hpp"
+#include "ridgeline/sim/scan_scene.hpp"
+#endif
+
+namespace ridgeline::cli {
+
+#ifndef RIDGELINE_TOOL_HAS_CALIB
+
+int run_scan(int argc, char** argv) {
+  for (int i = 2; i < argc; ++i)
+    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+      std::fputs(usage_text("scan"), stdout);
+      return exit_ok;
+    }
+  std::fprintf(stderr, "ridgeline scan: scan is not available in this build (built without Eigen)\n");
+  return exit_usage;
+}
+
+#else
+
+namespace {
+
+namespace fs = std::filesystem;
+using clock_type = std::chrono::steady_clock;
+
+constexpr const char* command = "scan";
+
+// Capacities of the chain: lines and line lengths as the other commands (tool_max_line_px),
+// maps up to 16384 cells across, and the run / label tables of `ridgeline volume`.
+constexpr std::int32_t max_map_width_cells = 16384;
+constexpr std::int32_t max_scan_frames = host::depth_map_max_side_cells;  // one map row per frame
+template <typename Pixel>
+using chain_type = scan_volume<Pixel, tool_max_line_px, static_cast<std::size_t>(tool_max_line_px),
+                               static_cast<std::size_t>(max_map_width_cells), host::volume_max_runs,
+                               host::volume_max_labels>;
+
+int fail(const std::string& message) {
+  std::fflush(stdout);
+  std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
+  return exit_bad_input;
+}
+
+double ms_since(clock_type::time_point t0) {
+  return std::chrono::duration<double, std::milli>(clock_type::now() - t0).count();
+}
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      o.push_back('\\');
+      o.push_back(c);
+    } else if (u < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      o += buf;
+    } else {
+      o.push_back(c);
+    }
+  }
+  return o + "\"";
+}
+
+std::string fixed(double v, int decimals) { return host::format_fixed(v, decimals); }
+
+std::string g17(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+bool parse_part(const std::string& name, sim::scan_part& out) {
+  if (name == "straight") out = sim::make_straight_bead_part();
+  else if (name == "curved") out = sim::make_curved_bead_part();
+  else if (name == "annular") out = sim::make_annular_bead_part();
+  else if (name == "dots") out = sim::make_dots_part();
+  else return false;
+  return true;
+}
+
+// The frames of a recorded scan: DIR/frame_<n>.pgm, n = 0, 1, 2, ... (decimal, leading zeros
+// allowed: frame_7.pgm and frame_0007.pgm are both frame 7). Other files are ignored. Every
+// number 0..N-1 must be there exactly once: a gap or a name given twice is an error.
+std::string list_frames(const std::string& dir, std::vector<std::string>& paths) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return dir + ": not a directory (or cannot be read)";
+  std::map<std::int64_t, std::string> found;
+  fs::directory_iterator it(dir, ec), end;
+  if (ec) return dir + ": cannot read the directory: " + ec.message();
+  for (; it != end; it.increment(ec)) {
+    if (ec) return dir + ": cannot read the directory: " + ec.message();
+    const std::string name = it->path().filename().string();
+    if (name.size() < 11 || name.compare(0, 6, "frame_") != 0 || name.compare(name.size() - 4, 4, ".pgm") != 0) continue;
+    const std::string digits = name.substr(6, name.size() - 10);
+    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const std::size_t nz = digits.find_first_not_of('0');
+    const std::string sig = nz == std::string::npos ? "0" : digits.substr(nz);
+    if (sig.size() > 9) return dir + "/" + name + ": frame number too large (at most " + std::to_string(max_scan_frames) + " frames)";
+    const std::int64_t n = std::stoll(sig);
+    const auto prev = found.find(n);
+    if (prev != found.end())
+      return dir + ": " + fs::path(prev->second).filename().string() + " and " + name + " both name frame " +
+             std::to_string(n);
+    found[n] = it->path().string();
+  }
+  if (found.empty()) return dir + ": no frame files (expected frame_0.pgm or frame_0000.pgm, frame_1.pgm, ...)";
+  std::int64_t expect = 0;
+  for (const auto& kv : found) {
+    if (kv.first != expect)
+      return dir + ": frame " + std::to_string(expect) + " is missing (found " + std::to_string(found.size()) +
+             " frame files numbered up to " + std::to_string(found.rbegin()->first) +
+             "): frames must be numbered 0, 1, 2, ... without gaps";
+    ++expect;
+  }
+  if (expect > max_scan_frames)
+    return dir + ": " + std::to_string(expect) + " frames, at most " + std::to_string(max_scan_frames) + " (one map row each)";
+  paths.clear();
+  for (const auto& kv : found) paths.push_back(kv.second);
+  return {};
+}
+
+// The X range (mm) of what the camera sees of the platform: the image border, every 4 px,
+// mapped to world Z = 0 (map_to_world with the laser plane replaced by the platform plane).
+bool platform_x_range_mm(const calib::sensor_calibration& cal, double& x_lo, double& x_hi) {
+  calib::sensor_calibration c = cal;
+  const Eigen::Vector3d n = cal.world_to_camera.R * Eigen::Vector3d::UnitZ();
+  c.laser_in_camera.n = n;
+  c.laser_in_camera.d_mm = n.dot(cal.world_to_camera.t_mm);
+  const double w = cal.image_width_px - 1.0, h = cal.image_height_px - 1.0;
+  x_lo = 1e300;
+  x_hi = -1e300;
+  bool any = false;
+  auto add = [&](double u, double v) {
+    const result<Eigen::Vector3d> p = calib::map_to_world(c, u, v);
+    if (!p || !std::isfinite(p->x())) return;
+    x_lo = std::fmin(x_lo, p->x());
+    x_hi = std::fmax(x_hi, p->x());
+    any = true;
+  };
+  for (double u = 0.0; u < w; u += 4.0) { add(u, 0.0); add(u, h); }
+  for (double v = 0.0; v < h; v += 4.0) { add(0.0, v); add(w, v); }
+  add(w, 0.0);
+  add(w, h);
+  return any && x_hi > x_lo;
+}
+
+// The measured stripe points of a frame along an axis (axis auto: as calibrate chooses).
+template <typename Pixel>
+std::size_t measured_points(frame_runner& runner, image_view<Pixel> img, stripe_axis axis) {
+  method_settings s;
+  s.axis = axis;
+  std::vector<stripe_point> pts;
+  if (!runner.run(s, img, pts).ok()) return 0;
+  std::size_t n = 0;
+  for (const stripe_point& p : pts) n += p.source == point_source::measured ? 1u : 0u;
+  return n;
+}
+
+const char* to_string(labelling_overflow o) {
+  return o == labelling_overflow::runs ? "foreground runs" : "provisional labels (separate foreground pieces)";
+}
+
+struct scan_options {
+  std::string calib_path;       // empty: the simulator's exact calibration
+  std::string frames_dir;       // recorded frames, or
+  std::string part_name;        // --simulate
+  sim::scan_part part{};
+  std::string out_dir;
+  bool write_frames = false;
+  bool reflection = false;
+  std::uint64_t seed = 1;
+  std::int32_t pitch_um = 100;
+  double pitch_mm = 0.1;
+  std::int32_t cell_um = 100;
+  int axis_choice = 2;  // 0 rows, 1 cols, 2 auto
+  std::int32_t threshold_um = 50;
+  double min_area_mm2 = 0.5;
+  std::int32_t rim_cells = 6;
+  std::int32_t max_gap_um = 1500;
+};
+
+// Where the frames come from: files, or the simulator.
+struct frame_source {
+  bool simulate = false;
+  std::vector<std::string> paths;
+  sim::scan_setup setup{};
+  std::unique_ptr<sim::scan_workspace> ws;
+  std::vector<sim::scan_column_truth> truth;
+  double render_ms = 0.0, read_ms = 0.0;
+
+  std::int32_t count() const { return simulate ? setup.frame_count : static_cast<std::int32_t>(paths.size()); }
+  std::string name(std::int32_t n) const {
+    return simulate ? "simulated frame " + std::to_string(n) : paths[static_cast<std::size_t>(n)];
+  }
+  // Frame n into img; "" or the error.
+  std::string get(std::int32_t n, host::pgm_image& img) {
+    const clock_type::time_point t0 = clock_type::now();
+    if (!simulate) {
+      host::pgm_read_result r = host::read_pgm_file(paths[static_cast<std::size_t>(n)]);
+      read_ms += ms_since(t0);
+      if (!r.ok()) return paths[static_cast<std::size_t>(n)] + ": " + r.message;
+      img = std::move(r.image);
+      return {};
+    }
+    const sim::calib_scene& sc = setup.scene;
+    img.width_px = sc.width_px;
+    img.height_px = sc.height_px;
+    img.maxval = 255;
+    img.bit_depth = 8;
+    img.pixels16.clear();
+    img.pixels8.resize(static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px));
+    const mutable_image_view<std::uint8_t> view{img.pixels8.data(), sc.width_px, sc.height_px, sc.width_px, 8};
+    if (!ws) ws = std::make_unique<sim::scan_workspace>();
+    truth.resize(static_cast<std::size_t>(sc.width_px));
+    // The part is set by the caller through `part`.
+    const status st = sim::render_scan_frame(setup, *part, n, view, truth.data(), truth.size(), *ws);
+    render_ms += ms_since(t0);
+    if (st != status::ok) return "simulated frame " + std::to_string(n) + ": rendering failed: " + ridgeline::to_string(st);
+    return {};
+  }
+  const sim::scan_part* part = nullptr;
+};
+
+struct scan_outcome {
+  std::vector<scan_region> regions;
+  scan_volume_result result{};
+  scan_volume_stats stats{};
+  depth_build_stats depth{};
+  host::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
+  stripe_axis axis = stripe_axis::rows;
+  std::int32_t frame_width = 0, frame_height = 0;
+  std::uint32_t maxval = 0;
+  int bit_depth = 0;
+  double chain_ms = 0.0, finish_ms = 0.0;
+};
+
+template <typename Pixel>
+image_view<Pixel> view_of(const host::pgm_image& img);
+template <>
+image_view<std::uint8_t> view_of<std::uint8_t>(const host::pgm_image& img) { return img.view8(); }
+template <>
+image_view<std::uint16_t> view_of<std::uint16_t>(const host::pgm_image& img) { return img.view16(); }
+
+// Runs the chain over every frame of src (frame 0 already in `first`). "" or the error.
+template <typename Pixel>
+std::string run_chain(const scan_options& opt, const calib::sensor_calibration& cal, frame_source& src,
+                      host::pgm_image& first, const fs::path& frames_out, scan_outcome& out) {
+  out.frame_width = first.width_px;
+  out.frame_height = first.height_px;
+  out.maxval = first.maxval;
+  out.bit_depth = first.bit_depth;
+  // The stripe axis.
+  if (opt.axis_choice == 2) {
+    frame_runner runner;
+    const std::size_t pr = measured_points(runner, view_of<Pixel>(first), stripe_axis::rows);
+    const std::size_t pc = measured_points(runner, view_of<Pixel>(first), stripe_axis::cols);
+    out.axis = pc > pr ? stripe_axis::cols : stripe_axis::rows;
+  } else {
+    out.axis = opt.axis_choice == 1 ? stripe_axis::cols : stripe_axis::rows;
+  }
+  const std::int32_t lines = out.axis == stripe_axis::cols ? first.width_px : first.height_px;
+  const std::int32_t line_len = out.axis == stripe_axis::cols ? first.height_px : first.width_px;
+  if (lines > tool_max_line_px || line_len > tool_max_line_px)
+    return src.name(0) + ": frame " + std::to_string(first.width_px) + " x " + std::to_string(first.height_px) +
+           " px: lines of at most " + std::to_string(tool_max_line_px) + " px and at most " +
+           std::to_string(tool_max_line_px) + " lines";
+
+  // The map: X over the platform the camera sees, Y = frame index x pitch.
+  double x_lo = 0.0, x_hi = 0.0;
+  if (!platform_x_range_mm(cal, x_lo, x_hi))
+    return "the calibration does not see the platform (no image border point maps to world Z = 0)";
+  const double dx = opt.cell_um;
+  const double lo_cell = std::floor(x_lo * 1000.0 / dx), hi_cell = std::ceil(x_hi * 1000.0 / dx);
+  const double width_d = hi_cell - lo_cell + 1.0;
+  if (width_d > max_map_width_cells)
+    return "the platform the camera sees is " + fixed(x_hi - x_lo, 1) + " mm wide: " + fixed(width_d, 0) +
+           " cells of " + std::to_string(opt.cell_um) + " um, at most " + std::to_string(max_map_width_cells) +
+           " (use a larger --cell-um)";
+  if (std::fabs(lo_cell * dx) > 2e9) return "the platform view lies beyond +-2000 m: a broken calibration";
+  const std::int32_t width = static_cast<std::int32_t>(width_d);
+  const std::int32_t height = src.count();
+  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  const result<depth_map> map =
+      depth_map::create(cells.data(), width, height, width, opt.cell_um, opt.pitch_um,
+                        static_cast<std::int32_t>(lo_cell * dx), 0);
+  if (!map) return "cannot make a depth map of " + std::to_string(width) + " x " + std::to_string(height) + " cells";
+
+  scan_volume_config cfg;
+  cfg.extraction = default_config_for_bit_depth(first.bit_depth);
+  cfg.extraction.axis = out.axis;
+  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
+  cfg.depth.max_gap_um = opt.max_gap_um;
+  cfg.threshold_um = opt.threshold_um;
+  cfg.segment.min_area_mm2 = opt.min_area_mm2;
+  cfg.rim_margin_cells = opt.rim_cells;
+  auto chain = std::make_unique<chain_type<Pixel>>();
+  if (chain->begin(cal, *map, cfg) != status::ok) return "the chain refused its configuration";
+
+  host::pgm_image img;
+  for (std::int32_t n = 0; n < height; ++n) {
+    host::pgm_image& f = n == 0 ? first : img;
+    if (n > 0) {
+      const std::string e = src.get(n, img);
+      if (!e.empty()) return e;
+      if (img.width_px != out.frame_width || img.height_px != out.frame_height)
+        return src.name(n) + ": size " + std::to_string(img.width_px) + " x " + std::to_string(img.height_px) +
+               " px differs from frame 0's " + std::to_string(out.frame_width) + " x " +
+               std::to_string(out.frame_height) + " px";
+      if (img.maxval != out.maxval)
+        return src.name(n) + ": maxval " + std::to_string(img.maxval) + " differs from frame 0's " +
+               std::to_string(out.maxval);
+    }
+    if (!frames_out.empty()) {
+      std::string num = std::to_string(n);
+      if (num.size() < 4) num.insert(0, 4 - num.size(), '0');
+      const std::string p = (frames_out / ("frame_" + num + ".pgm")).string();
+      const host::outcome o = host::write_pgm_file(p, f.view8(), 255);
+      if (!o.ok()) return p + ": " + o.error;
+    }
+    const clock_type::time_point t0 = clock_type::now();
+    const status st = chain->push_frame_trigger(view_of<Pixel>(f), n);
+    out.chain_ms += ms_since(t0);
+    if (st != status::ok) return src.name(n) + ": the chain refused the frame: " + ridgeline::to_string(st);
+  }
+  out.stats = chain->stats();
+
+  const clock_type::time_point t0 = clock_type::now();
+  out.regions.assign(host::volume_max_labels, scan_region{});
+  std::vector<std::uint8_t> mask(cells.size());
+  const result<scan_volume_result> r = chain->finish(out.regions.data(), out.regions.size(), mask.data(), mask.size());
+  out.finish_ms = ms_since(t0);
+  // The builder's last row is flushed by finish(): the map and its counts are complete only now
+  // (and the heights are above the datum plane once the plane fit succeeded).
+  out.depth = chain->depth_stats();
+  out.map = host::depth_map_data::copy_of(chain->map());
+  if (!r) {
+    if (r.error() == status::buffer_full)
+      return "segmentation tables overflowed: more than " +
+             std::to_string(chain->segmentation().overflow() == labelling_overflow::runs ? host::volume_max_runs
+                                                                                         : host::volume_max_labels) +
+             " " + to_string(chain->segmentation().overflow()) + " at threshold " + std::to_string(opt.threshold_um) +
+             " um; the map is too fragmented (noise above the threshold?): raise --threshold-um";
+    std::int64_t valid = 0;
+    for (std::int32_t v : out.map.heights_um) valid += v != depth_invalid_um ? 1 : 0;
+    if (r.error() == status::not_found)
+      return "datum plane fit failed: too few valid cells (" + std::to_string(valid) + " of " +
+             std::to_string(cells.size()) + "): no stripe found in the frames, or a calibration of another sensor?";
+    return std::string("the analysis failed: ") + ridgeline::to_string(r.error());
+  }
+  out.result = *r;
+  out.regions.resize(r->regions_written);
+  return {};
+}
+
+// Per region, the nearest feature of the simulated part (its footprint box centre, in map
+// coordinates: Y = part Y - y_start) within 3 mm; -1 when none.
+std::vector<std::int32_t> match_features(const std::vector<scan_region>& regions, const sim::scan_part& part,
+                                         const sim::scan_setup& setup) {
+  std::vector<std::int32_t> m(regions.size(), -1);
+  for (std::size_t k = 0; k < regions.size(); ++k) {
+    double best = 3.0;
+    for (std::int32_t i = 0; i < part.feature_count; ++i) {
+      const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[static_cast<std::size_t>(i)]);
+      const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
+      const double d = std::hypot(regions[k].measure.centroid_x_mm - cx, regions[k].measure.centroid_y_mm - cy);
+      if (d < best) {
+        best = d;
+        m[k] = i;
+      }
+    }
+  }
+  return m;
+}
+
+}  // namespace
+
+int run_scan(int argc, char** argv) {
+  const std::vector<option_spec> specs = {
+      {"calib", true},        {"frames", true},       {"simulate", true},     {"write-frames", false},
+      {"pitch-mm", true},     {"seed", true},         {"cell-um", true},      {"axis", true},
+      {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
+      {"reflection", false},  {"out", true}};
+  parsed_args a;
+  std::string err = parse_args(argc, argv, 2, specs, a);
+  if (!err.empty()) return usage_error(command, err);
+  if (a.help) {
+    std::fputs(usage_text(command), stdout);
+    return exit_ok;
+  }
+  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+
+  scan_options opt;
+  const std::string* frames = a.last("frames");
+  const std::string* simulate = a.last("simulate");
+  if ((frames == nullptr) == (simulate == nullptr))
+    return usage_error(command, frames ? "--frames and --simulate exclude each other" : "--frames DIR or --simulate PART is required");
+  if (frames != nullptr) {
+    if (frames->empty()) return usage_error(command, "--frames: empty directory name");
+    opt.frames_dir = *frames;
+    for (const char* o : {"seed", "write-frames", "reflection"})
+      if (a.has(o)) return usage_error(command, std::string("--") + o + " needs --simulate");
+  } else {
+    opt.part_name = *simulate;
+    if (!parse_part(opt.part_name, opt.part))
+      return usage_error(command, "--simulate: expected straight, curved, annular or dots, got '" + opt.part_name + "'");
+  }
+  if (const std::string* c = a.last("calib")) {
+    if (c->empty()) return usage_error(command, "--calib: empty file name");
+    opt.calib_path = *c;
+  } else if (frames != nullptr) {
+    return usage_error(command, "--calib FILE is required with --frames");
+  }
+  const std::string* out_dir = a.last("out");
+  if (out_dir == nullptr || out_dir->empty()) return usage_error(command, "--out OUTDIR is required");
+  opt.out_dir = *out_dir;
+  opt.write_frames = a.has("write-frames");
+  opt.reflection = a.has("reflection");
+
+  if (const std::string* p = a.last("pitch-mm")) {
+    if (!(err = parse_double_option(*p, "pitch-mm", 0.001, 100.0, opt.pitch_mm)).empty()) return usage_error(command, err);
+    const double um = opt.pitch_mm * 1000.0;
+    if (std::fabs(um - std::round(um)) > 1e-6)
+      return usage_error(command, "--pitch-mm: must be a whole number of um (0.001 mm steps), got '" + *p + "'");
+    opt.pitch_um = static_cast<std::int32_t>(std::lround(um));
+  } else if (frames != nullptr) {
+    return usage_error(command, "--pitch-mm P is required with --frames (the travel per frame)");
+  }
+  std::int64_t seed = 1, cell = 100, thr = 50, rim = 6, gap = 1500;
+  if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed}, int_option{"cell-um", 1, 100000, &cell},
+                                    int_option{"threshold-um", 0, 1000000, &thr}, int_option{"rim-cells", 0, 1000, &rim},
+                                    int_option{"max-gap-um", 0, 1000000, &gap}}))
+           .empty())
+    return usage_error(command, err);
+  opt.seed = static_cast<std::uint64_t>(seed);
+  opt.cell_um = static_cast<std::int32_t>(cell);
+  opt.threshold_um = static_cast<std::int32_t>(thr);
+  opt.rim_cells = static_cast<std::int32_t>(rim);
+  opt.max_gap_um = static_cast<std::int32_t>(gap);
+  if (const std::string* v = a.last("min-area-mm2"))
+    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, 1e12, opt.min_area_mm2)).empty()) return usage_error(command, err);
+  if (const std::string* ax = a.last("axis")) {
+    if (*ax == "rows") opt.axis_choice = 0;
+    else if (*ax == "cols") opt.axis_choice = 1;
+    else if (*ax == "auto") opt.axis_choice = 2;
+    else return usage_error(command, "--axis: expected rows, cols or auto, got '" + *ax + "'");
+  }
+
+  const clock_type::time_point t_start = clock_type::now();
+  // The calibration.
+  host::calibration_file cal_file;
+  frame_source src;
+  if (!opt.calib_path.empty()) {
+    const host::outcome o = host::read_calibration_file(opt.calib_path, cal_file);
+    if (!o.ok()) return fail(o.error);
+  }
+  if (frames != nullptr) {
+    if (!(err = list_frames(opt.frames_dir, src.paths)).empty()) return fail(err);
+  } else {
+    src.simulate = true;
+    src.part = &opt.part;
+    src.setup = sim::default_scan_setup(opt.part, opt.pitch_mm);
+    src.setup.seed = opt.seed;
+    src.setup.reflection.enabled = opt.reflection;
+    if (src.setup.frame_count > max_scan_frames)
+      return usage_error(command, "--pitch-mm: " + std::to_string(src.setup.frame_count) + " frames, at most " +
+                                      std::to_string(max_scan_frames));
+    if (opt.calib_path.empty()) {
+      cal_file.cal = sim::exact_sensor_calibration(src.setup.scene);
+      cal_file.method = "truth";
+    }
+  }
+  const calib::sensor_calibration& cal = cal_file.cal;
+
+  // Frame 0: size and bit depth of the scan.
+  host::pgm_image first;
+  if (!(err = src.get(0, first)).empty()) return fail(err);
+  if (first.width_px != cal.image_width_px || first.height_px != cal.image_height_px)
+    return fail(src.name(0) + ": frame " + std::to_string(first.width_px) + " x " + std::to_string(first.height_px) +
+                " px, but the calibration is for " + std::to_string(cal.image_width_px) + " x " +
+                std::to_string(cal.image_height_px) + " px images");
+
+  std::error_code ec;
+  const fs::path out_path(opt.out_dir);
+  fs::create_directories(out_path, ec);
+  if (ec) return fail(opt.out_dir + ": cannot create the directory: " + ec.message());
+  fs::path frames_out;
+  if (opt.write_frames) {
+    frames_out = out_path / "frames";
+    fs::create_directories(frames_out, ec);
+    if (ec) return fail(frames_out.string() + ": cannot create the directory: " + ec.message());
+    host::calibration_file truth;
+    truth.cal = cal;
+    truth.method = cal_file.method;
+    const host::outcome o = host::write_calibration_json_file((frames_out / "calibration.json").string(), truth);
+    if (!o.ok()) return fail(o.error);
+  }
+
+  scan_outcome res;
+  err = first.wide() ? run_chain<std::uint16_t>(opt, cal, src, first, frames_out, res)
+                     : run_chain<std::uint8_t>(opt, cal, src, first, frames_out, res);
+  if (!err.empty()) return fail(err);
+
+  // Outputs: the depth map (heights above the datum plane) and its views, then the report.
+  const depth_map out_map = res.map.view();
+  host::outcome o = host::write_depth_map_dir(opt.out_dir, out_map);
+  if (!o.ok()) return fail(o.error);
+  const std::string png = (out_path / "preview.png").string(), ply = (out_path / "points.ply").string(),
+                    csv = (out_path / "points.csv").string(), report_path = (out_path / "report.json").string();
+  if (!(o = host::write_depth_png_file(png, out_map)).ok()) return fail(png + ": " + o.error);
+  if (!(o = host::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
+  if (!(o = host::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
+
+  std::vector<std::int32_t> match;
+  if (src.simulate) match = match_features(res.regions, opt.part, src.setup);
+  std::int64_t valid = 0;
+  for (std::int32_t v : res.map.heights_um) valid += v != depth_invalid_um ? 1 : 0;
+  double total = 0.0, total_thr = 0.0, total_area = 0.0;
+  for (const scan_region& r : res.regions) {
+    total += r.volume_with_rim_mm3;
+    total_thr += r.measure.volume_mm3;
+    total_area += r.measure.area_mm2;
+  }
+  const double rad_to_deg = 180.0 / 3.14159265358979323846;
+  const double tilt_deg = res.result.rectified.tilt_rad * rad_to_deg;
+
+  std::string s = "{\n";
+  s += "  \"format\": \"ridgeline-scan-report\",\n  \"version\": 1,\n";
+  if (src.simulate)
+    s += "  \"source\": {\"kind\": \"simulate\", \"part\": " + json_string(opt.part_name) +
+         ", \"seed\": " + std::to_string(opt.seed) + ", \"reflection\": " + (opt.reflection ? "true" : "false") +
+         ", \"calibration\": " + (opt.calib_path.empty() ? std::string("null") : json_string(opt.calib_path)) + "},\n";
+  else
+    s += "  \"source\": {\"kind\": \"frames\", \"frames_dir\": " + json_string(opt.frames_dir) +
+         ", \"calibration\": " + json_string(opt.calib_path) + "},\n";
+  s += "  \"calibration_method\": " + json_string(cal_file.method) + ",\n";
+  s += "  \"frames\": " + std::to_string(res.stats.frames) + ",\n";
+  s += "  \"frame_size_px\": [" + std::to_string(res.frame_width) + ", " + std::to_string(res.frame_height) +
+       "], \"bit_depth\": " + std::to_string(res.bit_depth) + ", \"axis\": \"" +
+       (res.axis == stripe_axis::cols ? "cols" : "rows") + "\",\n";
+  s += "  \"pitch_mm\": " + fixed(opt.pitch_um / 1000.0, 3) + ",\n";
+  s += "  \"map\": {\"width_cells\": " + std::to_string(out_map.width_cells()) + ", \"height_cells\": " +
+       std::to_string(out_map.height_cells()) + ", \"dx_um\": " + std::to_string(out_map.dx_um()) + ", \"dy_um\": " +
+       std::to_string(out_map.dy_um()) + ", \"x0_um\": " + std::to_string(out_map.x0_um()) + ", \"y0_um\": " +
+       std::to_string(out_map.y0_um()) + ", \"valid_cells\": " + std::to_string(valid) + "},\n";
+  const plane_fit_result& pf = res.result.plane;
+  s += "  \"plane\": {\"normal\": [" + g17(pf.plane.nx) + ", " + g17(pf.plane.ny) + ", " + g17(pf.plane.nz) +
+       "], \"d_um\": " + g17(pf.plane.d_um) + ", \"tilt_deg\": " + fixed(tilt_deg, 6) +
+       ", \"rms_um\": " + fixed(pf.rms_residual_um, 3) + ", \"used_cells\": " + std::to_string(pf.used_cells) +
+       ", \"rejected_cells\": " + std::to_string(pf.rejected_cells) + ", \"iterations\": " +
+       std::to_string(pf.iterations) + "},\n";
+  s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
+       ", \"rim_cells\": " + std::to_string(opt.rim_cells) + ", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+  const scan_volume_stats& cs = res.stats;
+  const depth_build_stats& d = res.depth;
+  s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +
+       std::to_string(cs.frames_extracted) + ", \"frames_failed\": " + std::to_string(cs.frames_failed) +
+       ", \"points_mapped\": " + std::to_string(cs.points_mapped) + ", \"points_no_stripe\": " +
+       std::to_string(cs.points_no_stripe) + ", \"points_map_failed\": " + std::to_string(cs.points_map_failed) +
+       ", \"max_y_spread_um\": " + fixed(cs.max_y_spread_um, 3) + ",\n";
+  s += "    \"depth\": {\"profiles_received\": " + std::to_string(d.profiles_received) +
+       ", \"profiles_accepted\": " + std::to_string(d.profiles_accepted) +
+       ", \"profiles_backward\": " + std::to_string(d.profiles_backward) +
+       ", \"profiles_outside_y\": " + std::to_string(d.profiles_outside_y) +
+       ", \"profiles_averaged\": " + std::to_string(d.profiles_averaged) +
+       ", \"rows_written\": " + std::to_string(d.rows_written) + ", \"rows_filled_y\": " +
+       std::to_string(d.rows_filled_y) + ", \"rows_left_empty\": " + std::to_string(d.rows_left_empty) +
+       ", \"points_received\": " + std::to_string(d.points_received) + ", \"points_binned\": " +
+       std::to_string(d.points_binned) + ", \"points_invalid\": " + std::to_string(d.points_invalid) +
+       ", \"points_out_of_range_z\": " + std::to_string(d.points_out_of_range_z) +
+       ", \"points_out_of_order\": " + std::to_string(d.points_out_of_order) +
+       ", \"points_outside_x\": " + std::to_string(d.points_outside_x) +
+       ", \"cells_interpolated_x\": " + std::to_string(d.cells_interpolated_x) +
+       ", \"cells_filled_y\": " + std::to_string(d.cells_filled_y) + "}},\n";
+  const segment_stats& g = res.result.segmentation;
+  s += "  \"segmentation\": {\"runs\": " + std::to_string(g.runs) + ", \"blobs\": " + std::to_string(g.blobs) +
+       ", \"kept\": " + std::to_string(g.kept) + ", \"dropped_low\": " + std::to_string(g.dropped_low) +
+       ", \"dropped_small\": " + std::to_string(g.dropped_small) + ", \"dropped_border\": " +
+       std::to_string(g.dropped_border) + ", \"max_runs\": " + std::to_string(host::volume_max_runs) +
+       ", \"max_labels\": " + std::to_string(host::volume_max_labels) + "},\n";
+  s += "  \"total_volume_mm3\": " + fixed(total, 6) + ", \"total_volume_above_threshold_mm3\": " + fixed(total_thr, 6) +
+       ", \"total_area_mm2\": " + fixed(total_area, 6) + ",\n";
+  if (src.simulate) {
+    std::size_t matched = 0;
+    for (std::int32_t m : match) matched += m >= 0 ? 1u : 0u;
+    s += "  \"simulation\": {\"part\": " + json_string(opt.part_name) + ", \"features\": " +
+         std::to_string(opt.part.feature_count) + ", \"true_total_volume_mm3\": " +
+         fixed(sim::part_volume_mm3(opt.part), 6) + ", \"regions_matched\": " + std::to_string(matched) + "},\n";
+  }
+  s += "  \"regions\": [";
+  for (std::size_t k = 0; k < res.regions.size(); ++k) {
+    const region_measure& m = res.regions[k].measure;
+    s += k == 0 ? "\n" : ",\n";
+    s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
+         ", \"volume_mm3\": " + fixed(res.regions[k].volume_with_rim_mm3, 6) +
+         ", \"volume_above_threshold_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
+         ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
+         ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +
+         ", \"bbox_mm\": [" + fixed(m.x_min_mm, 3) + ", " + fixed(m.y_min_mm, 3) + ", " + fixed(m.x_max_mm, 3) + ", " +
+         fixed(m.y_max_mm, 3) + "], \"bbox_cells\": [" + std::to_string(m.x_first_cell) + ", " +
+         std::to_string(m.y_first_cell) + ", " + std::to_string(m.x_last_cell) + ", " + std::to_string(m.y_last_cell) +
+         "], \"length_mm\": " + fixed(m.length_mm, 6) + ", \"width_mm\": " + fixed(m.width_mm, 6) +
+         ", \"width_moment_mm\": " + fixed(m.width_moment_mm, 6) + ", \"axis_angle_deg\": " +
+         fixed(m.axis_angle_rad * rad_to_deg, 4) + ", \"touches_border\": " + (m.touches_border ? "true" : "false");
+    if (src.simulate) {
+      if (match[k] >= 0) {
+        const double t = sim::feature_volume_mm3(opt.part.features[static_cast<std::size_t>(match[k])]);
+        s += ", \"true_feature\": " + std::to_string(match[k]) + ", \"true_volume_mm3\": " + fixed(t, 6) +
+             ", \"true_error_pct\": " + fixed(100.0 * (res.regions[k].volume_with_rim_mm3 - t) / t, 4);
+      } else {
+        s += ", \"true_feature\": null, \"true_volume_mm3\": null, \"true_error_pct\": null";
+      }
+    }
+    s += "}";
+  }
+  s += res.regions.empty() ? "]\n" : "\n  ]\n";
+  s += "}\n";
+  if (!(o = host::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
+
+  // The table.
+  const double frames_n = res.stats.frames > 0 ? res.stats.frames : 1;
+  std::printf("ridgeline scan: %u frames of %d x %d px (%d-bit), axis %s, pitch %.3f mm; map %d x %d cells of %d x %d um\n",
+              res.stats.frames, res.frame_width, res.frame_height, res.bit_depth,
+              res.axis == stripe_axis::cols ? "cols" : "rows", opt.pitch_um / 1000.0, out_map.width_cells(),
+              out_map.height_cells(), out_map.dx_um(), out_map.dy_um());
+  std::printf("chain: %u extracted, %u failed; points %llu mapped, %llu without stripe, %llu map failed; "
+              "%u profiles accepted\n",
+              cs.frames_extracted, cs.frames_failed, static_cast<unsigned long long>(cs.points_mapped),
+              static_cast<unsigned long long>(cs.points_no_stripe), static_cast<unsigned long long>(cs.points_map_failed),
+              d.profiles_accepted);
+  std::printf("plane: tilt %.4f deg, rms %.2f um; threshold %d um, rim %d cells; %zu runs, %zu blobs, %zu kept\n",
+              tilt_deg, pf.rms_residual_um, opt.threshold_um, opt.rim_cells, g.runs, g.blobs, g.kept);
+  std::printf("%4s %12s %12s %10s %8s %9s %9s %9s %8s%s\n", "id", "volume_mm3", "above_thr", "area_mm2", "max_h",
+              "cx_mm", "cy_mm", "length", "width", src.simulate ? "     true_mm3    err%" : "");
+  for (std::size_t k = 0; k < res.regions.size(); ++k) {
+    const region_measure& m = res.regions[k].measure;
+    std::printf("%4zu %12.4f %12.4f %10.4f %8.3f %9.3f %9.3f %9.3f %8.3f", k + 1, res.regions[k].volume_with_rim_mm3,
+                m.volume_mm3, m.area_mm2, m.max_height_mm, m.centroid_x_mm, m.centroid_y_mm, m.length_mm, m.width_mm);
+    if (src.simulate && match[k] >= 0) {
+      const double t = sim::feature_volume_mm3(opt.part.features[static_cast<std::size_t>(match[k])]);
+      std::printf(" %12.4f %+7.2f", t, 100.0 * (res.regions[k].volume_with_rim_mm3 - t) / t);
+    } else if (src.simulate) {
+      std::printf(" %12s %7s", "-", "-");
+    }
+    std::printf("\n");
+  }
+  std::printf("total %zu region%s: %.4f mm3 (above threshold %.4f), %.4f mm2", res.regions.size(),
+              res.regions.size() == 1 ? "" : "s", total, total_thr, total_area);
+  if (src.simulate) std::printf("; true %.4f mm3", sim::part_volume_mm3(opt.part));
+  std::printf("\n");
+  std::printf("time: %s %.2f ms/frame, chain %.2f ms/frame, analysis %.1f ms, total %.2f s\n",
+              src.simulate ? "render" : "read", (src.simulate ? src.render_ms : src.read_ms) / frames_n,
+              res.chain_ms / frames_n, res.finish_ms, ms_since(t_start) / 1000.0);
+  std::printf("written: %s (depth.pgm, depth.json, preview.png, points.ply, points.csv, report.json%s)\n",
+              opt.out_dir.c_str(), opt.write_frames ? ", frames/" : "");
+  return exit_ok;
+}
+
+#endif  // RIDGELINE_TOOL_HAS_CALIB
+
+}  // namespace ridgeline::cli
