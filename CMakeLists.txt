@@ -71,6 +71,17 @@ if(RIDGELINE_INSTALL)
           DESTINATION ${RIDGELINE_CMAKE_INSTALL_DIR} COMPONENT ${RIDGELINE_INSTALL_COMPONENT})
 endif()
 
+# The Linux port layer (port/linux: V4L2, GPIO, UART, TCP), before the tests that use it.
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  set(RIDGELINE_PORT_DEFAULT ${RIDGELINE_IS_TOP_LEVEL})
+else()
+  set(RIDGELINE_PORT_DEFAULT OFF)
+endif()
+option(RIDGELINE_BUILD_PORT "Build the Linux port layer (port/linux)" ${RIDGELINE_PORT_DEFAULT})
+if(RIDGELINE_BUILD_PORT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeLists.txt)
+  add_subdirectory(port/linux)
+endif()
+
 if(RIDGELINE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

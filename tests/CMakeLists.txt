@@ -85,6 +85,11 @@ endif()
 # The installed CMake package and the PlatformIO manifest.
 add_subdirectory(package)
 
+# The Linux port layer's tests (real pseudo-terminals, loopback sockets; kernel drivers in a VM).
+if(TARGET ridgeline_port_linux AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/CMakeLists.txt)
+  add_subdirectory(port)
+endif()
+
 # The host tools' tests (tools/: the ridgeline_host library and the ridgeline program).
 if(RIDGELINE_BUILD_TOOLS AND EXISTS ${PROJECT_SOURCE_DIR}/tools/CMakeLists.txt)
   add_subdirectory(tools)

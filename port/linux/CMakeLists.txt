@@ -1,0 +1,16 @@
+# ridgeline_port_linux: the Linux port layer, thin adapters behind the small interfaces of
+# include/ridgeline/port/*.hpp (frame source, trigger, lines, byte streams). C++17, may allocate
+# at setup, never per frame; errors are status values.
+#
+# Sources: src/*.cpp (UART, TCP, V4L2, ...). GPIO (libgpiod 1.6 or 2.x, chosen at configure
+# time) is added by gpio.cmake.
+file(GLOB RIDGELINE_PORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(ridgeline_port_linux STATIC ${RIDGELINE_PORT_SOURCES})
+add_library(ridgeline::port_linux ALIAS ridgeline_port_linux)
+target_include_directories(ridgeline_port_linux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ridgeline_port_linux PUBLIC ridgeline::ridgeline)
+target_compile_options(ridgeline_port_linux PRIVATE -Wall -Wextra -Wpedantic -Werror)
+find_package(Threads REQUIRED)
+target_link_libraries(ridgeline_port_linux PUBLIC Threads::Threads)
+
+include(${CMAKE_CURRENT_SOURCE_DIR}/gpio.cmake OPTIONAL)
