@@ -51,6 +51,9 @@ option(RIDGELINE_FW_HEADER_CHECK "Compile every public header alone for this cor
 if(RIDGELINE_FW_HEADER_CHECK)
   set(RIDGELINE_HEADER_CHECK_EXTRA_FLAGS -ffreestanding)
   set(RIDGELINE_HEADER_CHECK_EXCLUDE "")
+  # The Eigen-based headers in one translation unit per standard (about 20 of them at tens of
+  # seconds each with arm-none-eabi-g++); every other header alone.
+  set(RIDGELINE_HEADER_CHECK_GROUP_EIGEN 17 20)
   add_subdirectory(${RIDGELINE_ROOT}/tests/headers ridgeline_header_check)
 endif()
 
