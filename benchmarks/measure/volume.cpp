@@ -32,6 +32,7 @@ using clock_type = std::chrono::steady_clock;
 using chain_type = scan_volume<std::uint8_t, 2048, 2048, 2048, 65536, 8192>;
 
 struct scan_figures {
+  double worst_feature_rel = 0.0;  // largest |relative error| of one feature (matched by centroid)
   double volume_mm3 = 0.0;        // sum over the regions (rim-inclusive eq. 16)
   double truth_v_volume_mm3 = 0.0;  // the same chain fed the true stripe centres
   std::size_t regions = 0;
@@ -111,6 +112,20 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
   if (!r) return fig;
   for (std::size_t k = 0; k < r->regions_written; ++k) fig.volume_mm3 += regs[k].volume_with_rim_mm3;
   fig.regions = r->regions_written;
+  // Per feature: the region whose centroid is nearest the feature's footprint centre (map y =
+  // part y - y_start); a feature without a region within 3 mm counts as -100 %.
+  for (std::int32_t f = 0; f < part.feature_count; ++f) {
+    const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[f]);
+    const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
+    double best = 1e300, vol = 0.0;
+    for (std::size_t k = 0; k < r->regions_written; ++k) {
+      const double d = std::hypot(regs[k].measure.centroid_x_mm - cx, regs[k].measure.centroid_y_mm - cy);
+      if (d < best) { best = d; vol = regs[k].volume_with_rim_mm3; }
+    }
+    const double tv = sim::feature_volume_mm3(part.features[f]);
+    const double rel = best < 3.0 ? (vol - tv) / tv : -1.0;
+    if (std::fabs(rel) > std::fabs(fig.worst_feature_rel)) fig.worst_feature_rel = rel;
+  }
   // Truth-fed analysis, the same steps as scan_volume::finish.
   if (builder->finish() != status::ok) return fig;
   const result<plane_fit_result> pf = fit_datum_plane(*map_t, whole_map(*map_t), cfg.plane);
@@ -146,51 +161,61 @@ int main(int argc, char** argv) {
     const char* name;
     sim::calib_scene scene;
   };
-  std::vector<scene_case> scenes = {{"640x480", sim::default_calib_scene(640, 480)}};
-  if (!opt.quick) scenes.push_back({"1280x960", sim::default_calib_scene(1280, 960)});
+  // The default calibration scene (640 x 480 over about 90 mm: ~0.14 mm/px across, ~0.45 mm/px
+  // in Z) is coarse for millimetre beads; a profiler's resolution is closer to the second one:
+  // 1280 x 960 with twice the focal length (about 0.06 mm/px across, 0.11 mm/px in Z).
+  std::vector<scene_case> scenes = {{"640x480 default", sim::default_calib_scene(640, 480)}};
+  sim::calib_scene fine = sim::default_calib_scene(1280, 960);
+  fine.camera.fx_px *= 2.0;
+  fine.camera.fy_px *= 2.0;
+  if (!opt.quick) scenes.push_back({"1280x960 fx x2", fine});
   std::printf("Volume through the whole chain: %d scans per part with new noise, pitch %.2f mm, cells %d um across,\n"
               "true calibration, reflection off. 'truth-v' feeds the same chain the true stripe centres.\n"
               "chain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
               scans, pitch_mm, cell_um, sizeof(chain_type));
   for (const scene_case& sc : scenes) {
-    std::printf("\nscene %s (Z resolution about %.2f mm/px)\n\n", sc.name, sc.name[0] == '6' ? 0.45 : 0.22);
-    std::printf("| part | true mm3 | measured mm3 | rel error %% | repeatability (sd) mm3 | sd %% | truth-v rel error %% "
-                "| frames | us/profile | ms/scan analysis | heap |\n");
-    std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    std::printf("\nscene %s, cells %d um\n\n", sc.name, sc.name[0] == '6' ? cell_um : cell_um / 2);
+    std::printf("| part | true mm3 | measured mm3 | rel error %% | worst feature, any scan %% | repeatability (sd) mm3 "
+                "| sd %% | truth-v rel error %% | frames | us/profile | ms/scan analysis | heap |\n");
+    std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
     for (const part_case& pc : parts) {
       const double truth = sim::part_volume_mm3(pc.part);
-      double sum = 0.0, sum2 = 0.0, tsum = 0.0, prof_us = 0.0, an_ms = 0.0;
+      double sum = 0.0, sum2 = 0.0, tsum = 0.0, prof_us = 0.0, an_ms = 0.0, worst = 0.0;
       long long heap = 0;
       std::size_t frames = 0;
       int ok = 0;
       for (int s = 0; s < scans; ++s) {
-        const scan_figures f = run_scan(pc.part, pitch_mm, cell_um, 100u + static_cast<std::uint64_t>(s), sc.scene);
+        const scan_figures f = run_scan(pc.part, pitch_mm, sc.name[0] == '6' ? cell_um : cell_um / 2,
+                                        100u + static_cast<std::uint64_t>(s), sc.scene);
         if (!f.ok) continue;
         ++ok;
         sum += f.volume_mm3;
         sum2 += f.volume_mm3 * f.volume_mm3;
         tsum += f.truth_v_volume_mm3;
+        if (std::fabs(f.worst_feature_rel) > std::fabs(worst)) worst = f.worst_feature_rel;
         prof_us += f.profile_us;
         an_ms += f.analysis_ms;
         heap += f.heap;
         frames = f.frames;
       }
       if (ok == 0) {
-        std::printf("| %s | %.4f | failed | | | | | | | | |\n", pc.name, truth);
+        std::printf("| %s | %.4f | failed | | | | | | | | | |\n", pc.name, truth);
         continue;
       }
       const double mean = sum / ok;
       const double sd = ok > 1 ? std::sqrt(std::fmax(0.0, (sum2 - ok * mean * mean) / (ok - 1))) : 0.0;
       const double rel = 100.0 * (mean - truth) / truth;
       const double trel = 100.0 * (tsum / ok - truth) / truth;
-      std::printf("| %s | %.4f | %.4f | %+.2f | %.4f | %.2f | %+.2f | %zu | %.1f | %.2f | %lld |\n", pc.name, truth, mean, rel,
-                  sd, 100.0 * sd / truth, trel, frames, prof_us / ok, an_ms / ok, heap);
+      std::printf("| %s | %.4f | %.4f | %+.2f | %+.2f | %.4f | %.2f | %+.2f | %zu | %.1f | %.2f | %lld |\n", pc.name, truth,
+                  mean, rel, 100.0 * worst, sd, 100.0 * sd / truth, trel, frames, prof_us / ok, an_ms / ok, heap);
+      std::fflush(stdout);
       json.begin_row();
       json.add("scene", sc.name);
       json.add("part", pc.name);
       json.add("true_mm3", truth);
       json.add("measured_mm3", mean);
       json.add("relative_error_percent", rel);
+      json.add("worst_feature_relative_error_percent", 100.0 * worst);
       json.add("repeatability_sd_mm3", sd);
       json.add("truth_v_relative_error_percent", trel);
       json.add("us_per_profile", prof_us / ok);
