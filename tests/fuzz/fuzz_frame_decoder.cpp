@@ -69,6 +69,13 @@ void check_message(const frame_view& f, const std::uint8_t* frame_wire, std::siz
       FUZZ_CHECK(n.has_value() && same_bytes(out, *n, frame_wire, frame_wire_size));
       return;
     }
+    case message_type::scan_end: {
+      const result<scan_end_message> e = decode_scan_end(f);
+      if (!e) return;
+      const result<std::size_t> n = encode_scan_end(*e, out, sizeof out);
+      FUZZ_CHECK(n.has_value() && same_bytes(out, *n, frame_wire, frame_wire_size));
+      return;
+    }
     case message_type::command: {
       const parsed_command p = parse_command(f);
       if (!p.ok()) return;

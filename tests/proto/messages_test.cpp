@@ -11,6 +11,7 @@
 #include "ridgeline/proto/health.hpp"
 #include "ridgeline/proto/measurement.hpp"
 #include "ridgeline/proto/profile.hpp"
+#include "ridgeline/proto/scan_end.hpp"
 
 namespace ridgeline_test_messages {
 
@@ -171,7 +172,7 @@ TEST_CASE("profile: bad headers are refused on both sides") {
   h.point_count = 1;
   CHECK(encode_profile(h, pts, 2, out, sizeof out).error() == status::invalid_argument);  // count mismatch
   h.point_count = 2;
-  h.flags = 0x0010;
+  h.flags = 0x0020;
   CHECK(encode_profile(h, pts, 2, out, sizeof out).error() == status::invalid_argument);  // reserved flag
   h.flags = 0;
   h.z_scale_nm = 0;
@@ -234,6 +235,7 @@ region_measurement region(std::uint16_t id, std::int64_t big) {
   m.mean_height_um = -1;
   m.centroid_x_um = 123456;
   m.centroid_z_um = -654321;
+  m.centroid_y_um = -7;
   return m;
 }
 
@@ -249,12 +251,12 @@ TEST_CASE("measurement: round trip, layout, capacity and errors") {
   const result<std::size_t> n = encode_measurement(m, out, sizeof out);
   REQUIRE(n.has_value());
   const bytes p = payload_of(out, *n);
-  REQUIRE(p.size() == 16 + 3 * 44);
+  REQUIRE(p.size() == 16 + 3 * 48);
   CHECK(le_at(p, 0, 4) == 99);
   CHECK(le_at(p, 4, 8) == 0x0102030405060708ull);
   CHECK(le_at(p, 12, 2) == 3);
   CHECK(le_at(p, 14, 2) == 0);
-  const std::size_t r1 = 16 + 44;
+  const std::size_t r1 = 16 + 48;
   CHECK(le_at(p, r1 + 0, 2) == 0xFFFF);
   CHECK(le_at(p, r1 + 2, 2) == 1);
   CHECK(le_at(p, r1 + 4, 4) == 0xFFFFFFFFu);
@@ -265,6 +267,7 @@ TEST_CASE("measurement: round trip, layout, capacity and errors") {
   CHECK(le_at(p, r1 + 32, 4) == 0xFFFFFFFFu);
   CHECK(le_at(p, r1 + 36, 4) == 123456u);
   CHECK(le_at(p, r1 + 40, 4) == static_cast<std::uint32_t>(-654321));
+  CHECK(le_at(p, r1 + 44, 4) == static_cast<std::uint32_t>(-7));
 
   measurement_result<3> back;
   REQUIRE(decode_measurement(p.data(), p.size(), back) == status::ok);
@@ -300,7 +303,7 @@ TEST_CASE("measurement: round trip, layout, capacity and errors") {
   m.header.region_count = 1;
   m.regions[0].flags = 0x8000;
   CHECK(encode_measurement(m, out, sizeof out).error() == status::invalid_argument);
-  CHECK(max_measurement_regions == 1489);
+  CHECK(max_measurement_regions == 1364);
 }
 
 TEST_CASE("health: round trip of extreme values, layout and length errors") {
@@ -334,6 +337,83 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   CHECK(encode_health(h, out, *n - 1).error() == status::buffer_full);
   const result<std::size_t> exact = encode_health(h, out, *n);
   CHECK(exact.has_value());
+}
+
+TEST_CASE("scan_end: round trip, layout of docs/protocol.md, and errors") {
+  scan_end_message m;
+  m.scan_id = 3;
+  m.first_sequence = 0xFFFFFFF0u;
+  m.frame_count = 111;
+  m.flags = scan_end_flags::true_volume_present | scan_end_flags::measured;
+  m.position_scale_nm = 200000;
+  m.map_x0_um = -12345;
+  m.map_cell_x_um = 100;
+  m.map_width_cells = 400;
+  m.true_volume_um3 = 18000000000LL;
+  m.timestamp_ns = 0x0102030405060708ull;
+  std::uint8_t out[128];
+  const result<std::size_t> n = encode_scan_end(m, out, sizeof out);
+  REQUIRE(n.has_value());
+  const bytes p = payload_of(out, *n);
+  REQUIRE(p.size() == 48);
+  CHECK(le_at(p, 0, 4) == 3);
+  CHECK(le_at(p, 4, 4) == 0xFFFFFFF0u);
+  CHECK(le_at(p, 8, 4) == 111);
+  CHECK(le_at(p, 12, 2) == 5);
+  CHECK(le_at(p, 14, 2) == 0);
+  CHECK(le_at(p, 16, 4) == 200000);
+  CHECK(le_at(p, 20, 4) == static_cast<std::uint32_t>(-12345));
+  CHECK(le_at(p, 24, 4) == 100);
+  CHECK(le_at(p, 28, 4) == 400);
+  CHECK(le_at(p, 32, 8) == 18000000000ull);
+  CHECK(le_at(p, 40, 8) == 0x0102030405060708ull);
+  const result<scan_end_message> back = decode_scan_end(p.data(), p.size());
+  REQUIRE(back.has_value());
+  CHECK(*back == m);
+
+  CHECK(decode_scan_end(p.data(), 47).error() == status::truncated);
+  bytes longer = p;
+  longer.push_back(0);
+  CHECK(decode_scan_end(longer.data(), longer.size()).error() == status::bad_format);
+  bytes reserved = p;
+  reserved[14] = 1;
+  CHECK(decode_scan_end(reserved.data(), reserved.size()).error() == status::bad_format);
+  bytes flag = p;
+  flag[12] = 0x08;
+  CHECK(decode_scan_end(flag.data(), flag.size()).error() == status::bad_format);
+  bytes no_flag = p;
+  no_flag[12] = 0x04;  // a true volume without true_volume_present
+  CHECK(decode_scan_end(no_flag.data(), no_flag.size()).error() == status::bad_format);
+  bytes cell = p;
+  cell[24] = 0;
+  CHECK(decode_scan_end(cell.data(), cell.size()).error() == status::bad_format);
+
+  scan_end_message bad = m;
+  bad.flags = 0x0010;
+  CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
+  bad = m;
+  bad.flags = 0;
+  CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
+  bad = m;
+  bad.map_cell_x_um = 0;
+  CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
+  CHECK(encode_scan_end(m, out, *n - 1).error() == status::buffer_full);
+}
+
+TEST_CASE("profile: the scan_start flag is bit 4 and round-trips") {
+  profile_header h;
+  h.flags = profile_flags::scan_start;
+  h.point_count = 1;
+  const profile_point pt{5, 0};
+  std::uint8_t out[128];
+  const result<std::size_t> n = encode_profile(h, &pt, 1, out, sizeof out);
+  REQUIRE(n.has_value());
+  const bytes p = payload_of(out, *n);
+  CHECK(le_at(p, 24, 2) == 0x10u);
+  profile_point back[1];
+  const result<profile_header> d = decode_profile(p.data(), p.size(), back, 1);
+  REQUIRE(d.has_value());
+  CHECK(d->flags == profile_flags::scan_start);
 }
 
 }  // namespace ridgeline_test_messages

@@ -46,12 +46,13 @@ enum class message_type : std::uint8_t {
   profile = 0x01,      ///< sensor -> host: one profile (profile.hpp)
   measurement = 0x02,  ///< sensor -> host: per-region measurement results (measurement.hpp)
   health = 0x03,       ///< sensor -> host: counters and uptime (health.hpp)
+  scan_end = 0x04,     ///< sensor -> host: a scan is complete, its bookkeeping (scan_end.hpp)
   command = 0x10,      ///< host -> sensor: a control command (command.hpp)
   reply = 0x11,        ///< sensor -> host: the answer to one command (reply.hpp)
 };
 
 constexpr bool is_known_message_type(std::uint8_t t) noexcept {
-  return t == 0x01 || t == 0x02 || t == 0x03 || t == 0x10 || t == 0x11;
+  return t == 0x01 || t == 0x02 || t == 0x03 || t == 0x04 || t == 0x10 || t == 0x11;
 }
 
 /// Why the decoder dropped the bytes between two 0x00 delimiters. Checked in this order.

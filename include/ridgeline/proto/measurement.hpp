@@ -21,7 +21,7 @@ inline constexpr std::uint16_t valid = 1u << 0;  ///< enough points: the values 
 inline constexpr std::uint16_t known = 0x0001u;
 }  // namespace region_flags
 
-/// The results of one region of interest (44 bytes on the wire).
+/// The results of one region of interest (48 bytes on the wire).
 struct region_measurement {
   std::uint16_t region_id = 0;       ///< the region's number in the sensor's configuration
   std::uint16_t flags = 0;           ///< region_flags
@@ -33,13 +33,15 @@ struct region_measurement {
   std::int32_t mean_height_um = 0;   ///< mean height, um
   std::int32_t centroid_x_um = 0;    ///< area centroid across the profile, um
   std::int32_t centroid_z_um = 0;    ///< area centroid in height, um
+  std::int32_t centroid_y_um = 0;    ///< area centroid along the scan (the depth map's Y), um
 };
 
 constexpr bool operator==(const region_measurement& a, const region_measurement& b) noexcept {
   return a.region_id == b.region_id && a.flags == b.flags && a.point_count == b.point_count &&
          a.volume_um3 == b.volume_um3 && a.area_um2 == b.area_um2 && a.min_height_um == b.min_height_um &&
          a.max_height_um == b.max_height_um && a.mean_height_um == b.mean_height_um &&
-         a.centroid_x_um == b.centroid_x_um && a.centroid_z_um == b.centroid_z_um;
+         a.centroid_x_um == b.centroid_x_um && a.centroid_z_um == b.centroid_z_um &&
+         a.centroid_y_um == b.centroid_y_um;
 }
 
 /// The fixed part of a measurement message (payload offsets 0..15).
@@ -59,8 +61,8 @@ struct measurement_result {
 };
 
 inline constexpr std::size_t measurement_header_bytes = 16;
-inline constexpr std::size_t region_measurement_bytes = 44;
-/// The most regions one frame can carry (1489).
+inline constexpr std::size_t region_measurement_bytes = 48;
+/// The most regions one frame can carry (1364).
 inline constexpr std::size_t max_measurement_regions = (max_payload_bytes - measurement_header_bytes) / region_measurement_bytes;
 
 constexpr std::size_t measurement_payload_bytes(std::size_t regions) noexcept {
@@ -95,6 +97,7 @@ constexpr std::size_t measurement_payload_bytes(std::size_t regions) noexcept {
           detail::put_i32(w, m.mean_height_um);
           detail::put_i32(w, m.centroid_x_um);
           detail::put_i32(w, m.centroid_z_um);
+          detail::put_i32(w, m.centroid_y_um);
         }
       });
 }
@@ -141,6 +144,7 @@ template <std::size_t MaxRegions>
     m.mean_height_um = r.i32();
     m.centroid_x_um = r.i32();
     m.centroid_z_um = r.i32();
+    m.centroid_y_um = r.i32();
   }
   return h;
 }

@@ -25,7 +25,8 @@ inline constexpr std::uint16_t x_present = 1u << 0;               ///< each poin
 inline constexpr std::uint16_t frames_dropped = 1u << 1;          ///< dropped_frames_before > 0
 inline constexpr std::uint16_t saturated = 1u << 2;               ///< some stripe pixels were clipped
 inline constexpr std::uint16_t candidates_overflowed = 1u << 3;   ///< a line had more candidates than kept
-inline constexpr std::uint16_t known = 0x000Fu;
+inline constexpr std::uint16_t scan_start = 1u << 4;              ///< the first profile of a scan (scan_end.hpp)
+inline constexpr std::uint16_t known = 0x001Fu;
 }  // namespace profile_flags
 
 /// The fixed part of a profile message (payload offsets 0..47).

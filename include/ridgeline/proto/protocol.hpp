@@ -11,5 +11,6 @@
 #include "ridgeline/proto/measurement.hpp"
 #include "ridgeline/proto/profile.hpp"
 #include "ridgeline/proto/reply.hpp"
+#include "ridgeline/proto/scan_end.hpp"
 
 #endif  // RIDGELINE_PROTO_PROTOCOL_HPP
