@@ -82,6 +82,11 @@ if(RIDGELINE_BUILD_PORT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeL
   add_subdirectory(port/linux)
 endif()
 
+# The Linux head firmware (firmware/linux: ridgeline-head), on the port layer and the calibration.
+if(TARGET ridgeline_port_linux AND TARGET ridgeline::calib)
+  add_subdirectory(firmware/linux)
+endif()
+
 if(RIDGELINE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

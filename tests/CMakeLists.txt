@@ -90,6 +90,12 @@ if(TARGET ridgeline_port_linux AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/CMake
   add_subdirectory(port)
 endif()
 
+# The head firmware end to end (firmware/linux, added before tests/ when the port layer and
+# Eigen are there).
+if(TARGET ridgeline_head AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)
+  add_subdirectory(firmware)
+endif()
+
 # The host tools' tests (tools/: the ridgeline_host library and the ridgeline program).
 if(RIDGELINE_BUILD_TOOLS AND EXISTS ${PROJECT_SOURCE_DIR}/tools/CMakeLists.txt)
   add_subdirectory(tools)

@@ -139,6 +139,11 @@ class scan_volume {
     return r;
   }
 
+  /// The world profile of the last frame pushed (mapped points in line order; what the head
+  /// sends), valid until the next push; count 0 after a refused frame.
+  const profile_point_um* last_profile() const noexcept { return profile_; }
+  std::size_t last_profile_count() const noexcept { return last_count_; }
+
   const scan_volume_stats& stats() const noexcept { return stats_; }
   const depth_build_stats& depth_stats() const noexcept { return builder_.stats(); }
   const depth_segmenter<MaxRuns, MaxLabels>& segmentation() const noexcept { return seg_; }
@@ -146,6 +151,7 @@ class scan_volume {
 
  private:
   status push(image_view<Pixel> frame, std::int64_t position, bool encoder) noexcept {
+    last_count_ = 0;
     if (!started_) return status::out_of_order;
     ++stats_.frames;
     const std::size_t lines = static_cast<std::size_t>(cfg_.extraction.axis == stripe_axis::cols ? frame.width_px()
@@ -164,6 +170,7 @@ class scan_volume {
     stats_.points_no_stripe += ms.no_point + ms.gap_filled;
     stats_.points_map_failed += ms.map_failed + ms.out_of_range;
     if (ms.y_spread_um() > stats_.max_y_spread_um) stats_.max_y_spread_um = ms.y_spread_um();
+    last_count_ = count;
     const result<profile_fate> f = encoder ? builder_.push_profile_encoder(position, profile_, count)
                                            : builder_.push_profile_trigger(position, profile_, count);
     return f ? status::ok : f.error();
@@ -178,6 +185,7 @@ class scan_volume {
   scan_volume_config cfg_{};
   depth_map map_{};
   scan_volume_stats stats_{};
+  std::size_t last_count_ = 0;
   bool started_ = false;
 };
 

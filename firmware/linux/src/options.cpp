@@ -1,0 +1,191 @@
+// ridgeline-head: settings from the configuration file and the command line (the same keys).
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+#include "ridgeline/head/head.hpp"
+
+namespace ridgeline::head {
+namespace {
+
+std::string bad(const std::string& key, const std::string& what, const std::string& value) {
+  return key + ": expected " + what + ", got '" + value + "'";
+}
+
+bool parse_i64(const std::string& v, std::int64_t lo, std::int64_t hi, std::int64_t& out) {
+  if (v.empty() || v.size() > 19) return false;
+  for (std::size_t i = (v[0] == '-' ? 1 : 0); i < v.size(); ++i)
+    if (v[i] < '0' || v[i] > '9') return false;
+  if (v == "-") return false;
+  errno = 0;
+  const long long x = std::strtoll(v.c_str(), nullptr, 10);
+  if (errno == ERANGE || x < lo || x > hi) return false;
+  out = x;
+  return true;
+}
+
+bool parse_f64(const std::string& v, double lo, double hi, double& out) {
+  if (v.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const double x = std::strtod(v.c_str(), &end);
+  if (errno == ERANGE || end != v.c_str() + v.size() || !std::isfinite(x) || x < lo || x > hi) return false;
+  out = x;
+  return true;
+}
+
+bool parse_bool(const std::string& v, bool& out) {
+  if (v == "1" || v == "true" || v == "yes" || v == "on") { out = true; return true; }
+  if (v == "0" || v == "false" || v == "no" || v == "off") { out = false; return true; }
+  return false;
+}
+
+std::string trim(const std::string& s) {
+  const std::size_t a = s.find_first_not_of(" \t\r");
+  if (a == std::string::npos) return {};
+  const std::size_t b = s.find_last_not_of(" \t\r");
+  return s.substr(a, b - a + 1);
+}
+
+}  // namespace
+
+std::string apply_option(const std::string& key, const std::string& value, head_options& o) {
+  std::int64_t i = 0;
+  double d = 0.0;
+  auto int_opt = [&](std::int64_t lo, std::int64_t hi, auto& dst) -> std::string {
+    if (!parse_i64(value, lo, hi, i))
+      return bad(key, "an integer in " + std::to_string(lo) + ".." + std::to_string(hi), value);
+    dst = static_cast<std::remove_reference_t<decltype(dst)>>(i);
+    return {};
+  };
+  auto dbl_opt = [&](double lo, double hi, double& dst) -> std::string {
+    if (!parse_f64(value, lo, hi, d))
+      return bad(key, "a number in " + std::to_string(lo) + ".." + std::to_string(hi), value);
+    dst = d;
+    return {};
+  };
+  auto bool_opt = [&](bool& dst) -> std::string {
+    return parse_bool(value, dst) ? std::string() : bad(key, "1/0, true/false, yes/no or on/off", value);
+  };
+  if (key == "source") {
+    if (value != "sim" && value.rfind("v4l2:", 0) != 0 && value.rfind("folder:", 0) != 0)
+      return bad(key, "sim, v4l2:/dev/videoN or folder:DIR", value);
+    o.source = value;
+    return {};
+  }
+  if (key == "sim-part") {
+    if (value != "straight" && value != "curved" && value != "annular" && value != "dots")
+      return bad(key, "straight, curved, annular or dots", value);
+    o.sim_part = value;
+    return {};
+  }
+  if (key == "sim-pitch-mm") return dbl_opt(0.01, 10.0, o.sim_pitch_mm);
+  if (key == "sim-seed") return int_opt(0, INT64_MAX, o.sim_seed);
+  if (key == "sim-prerender") return bool_opt(o.sim_prerender);
+  if (key == "tcp") {
+    const std::size_t c = value.rfind(':');
+    if (c == std::string::npos || c == 0 || !parse_i64(value.substr(c + 1), 0, 65535, i))
+      return bad(key, "HOST:PORT (IPv4 dotted quad, port 0..65535)", value);
+    o.tcp = value;
+    return {};
+  }
+  if (key == "serial") {
+    if (value.empty()) return bad(key, "a device path", value);
+    o.serial = value;
+    return {};
+  }
+  if (key == "baud") return int_opt(50, 4000000, o.baud);
+  if (key == "calib") { o.calib_path = value; return {}; }
+  if (key == "trigger") {
+    if (value != "free-run" && value.rfind("gpio:", 0) != 0 && value.rfind("encoder:", 0) != 0)
+      return bad(key, "free-run, gpio:CHIP:LINE or encoder:CHIP:A:B", value);
+    o.trigger = value;
+    return {};
+  }
+  if (key == "period-us") return int_opt(100, 10000000, o.period_us);
+  if (key == "encoder-divider") return int_opt(1, 65535, o.encoder_divider);
+  if (key == "encoder-um") return dbl_opt(0.001, 1000.0, o.encoder_um_per_count);
+  if (key == "pitch-mm") return dbl_opt(0.001, 100.0, o.pitch_mm);
+  if (key == "scan-frames") return int_opt(0, 32767, o.scan_frames);
+  if (key == "cell-um") return int_opt(1, 100000, o.cell_um);
+  if (key == "threshold-um") return int_opt(0, 1000000, o.threshold_um);
+  if (key == "min-area-mm2") return dbl_opt(0.0, 1e6, o.min_area_mm2);
+  if (key == "rim-cells") return int_opt(0, 100, o.rim_cells);
+  if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
+  if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
+  if (key == "health-ms") return int_opt(10, 3600000, o.health_ms);
+  if (key == "max-clients") return int_opt(1, 64, o.max_clients);
+  if (key == "queue-kb") return int_opt(16, 1 << 20, o.queue_kb);
+  if (key == "serial-number") return int_opt(0, 0xFFFFFFFFll, o.serial_number);
+  if (key == "stopped") return bool_opt(o.start_stopped);
+  if (key == "max-scans") return int_opt(0, INT64_MAX, o.max_scans);
+  if (key == "ready-file") { o.ready_file = value; return {}; }
+  if (key == "quiet") return bool_opt(o.quiet);
+  return "unknown key '" + key + "'";
+}
+
+std::string apply_config_text(const std::string& text, head_options& o) {
+  std::size_t pos = 0;
+  int line_no = 0;
+  while (pos <= text.size()) {
+    const std::size_t nl = text.find('\n', pos);
+    const std::string raw = text.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
+    pos = nl == std::string::npos ? text.size() + 1 : nl + 1;
+    ++line_no;
+    const std::size_t hash = raw.find('#');
+    const std::string line = trim(hash == std::string::npos ? raw : raw.substr(0, hash));
+    if (line.empty()) continue;
+    const std::size_t eq = line.find('=');
+    if (eq == std::string::npos) return "line " + std::to_string(line_no) + ": expected 'key = value'";
+    const std::string err = apply_option(trim(line.substr(0, eq)), trim(line.substr(eq + 1)), o);
+    if (!err.empty()) return "line " + std::to_string(line_no) + ": " + err;
+  }
+  return {};
+}
+
+const char* usage_text() noexcept {
+  return "usage: ridgeline-head [--config FILE] [--KEY VALUE]...\n"
+         "\n"
+         "The ridgeline sensor head: frames from a source, stripe extraction and mapping per frame,\n"
+         "one profile message per frame to every client; per scan the depth map, datum plane,\n"
+         "segmentation and volumes, sent as a measurement and a scan-end message; health once a\n"
+         "second; commands from any client (docs/protocol.md). Runs until SIGINT or SIGTERM.\n"
+         "\n"
+         "A configuration file holds 'key = value' lines (# comments) with the keys below; flags\n"
+         "given after it override it.\n"
+         "\n"
+         "  --source S          sim (default) | v4l2:/dev/videoN (8-bit GREY) | folder:DIR (frame_<n>.pgm)\n"
+         "  --tcp HOST:PORT     listen for clients (PORT 0: an ephemeral port, see --ready-file)\n"
+         "  --serial DEVICE     stream on a serial port or pty slave too (both may be active)\n"
+         "  --baud N            serial baud rate (default 115200)\n"
+         "  --calib FILE        calibration JSON or blob (default for sim: the simulator's exact one)\n"
+         "  --trigger T         free-run (default) | gpio:CHIP:LINE | encoder:CHIP:A:B\n"
+         "  --period-us N       free-run period (default 10000; 100..10000000)\n"
+         "  --encoder-divider N a profile every N encoder counts (default 1)\n"
+         "  --encoder-um U      travel per encoder count, um (default 1)\n"
+         "  --pitch-mm P        travel per profile with free-run / gpio (default 0.2; sim: --sim-pitch-mm)\n"
+         "  --scan-frames N     frames per scan (default: the simulated scan's, or the folder's)\n"
+         "  --sim-part P        straight (default) | curved | annular | dots\n"
+         "  --sim-pitch-mm P    simulated travel per frame (default 0.2)\n"
+         "  --sim-seed S        noise seed (scan k uses S + k; default 1)\n"
+         "  --sim-prerender B   render one scan at start and replay it (default off)\n"
+         "  --cell-um D         depth-map cell across the scan, um (default 100)\n"
+         "  --threshold-um T    segmentation threshold (default 50)\n"
+         "  --min-area-mm2 A    smallest region (default 0.5)\n"
+         "  --rim-cells N       volume rim margin (default 6)\n"
+         "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
+         "  --exposure-us N     initial exposure (default 1000)\n"
+         "  --health-ms N       health period (default 1000)\n"
+         "  --max-clients N     TCP clients (default 4)\n"
+         "  --queue-kb N        transmit queue per client and of the serial port, KiB (default 1024)\n"
+         "  --serial-number N   reported by read_version (default 1)\n"
+         "  --stopped B         start stopped, wait for a start command (default off)\n"
+         "  --max-scans N       exit 0 after N scans (default 0: run until stopped)\n"
+         "  --ready-file FILE   written with 'tcp_port=N' once the head is listening\n"
+         "  --quiet B           no line per scan on stderr\n"
+         "\n"
+         "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";
+}
+
+}  // namespace ridgeline::head

@@ -1,0 +1,15 @@
+# End-to-end tests of the head firmware (firmware/linux: ridgeline-head) run as a child process,
+# over loopback TCP and real pseudo-terminals, and of `ridgeline receive` against it. Every wait
+# has a hard timeout; the head is ended with SIGTERM and must exit 0.
+find_package(Threads REQUIRED)
+ridgeline_add_doctest_executable(ridgeline_head_e2e_tests SOURCES head_e2e_test.cpp LABELS firmware)
+target_link_libraries(ridgeline_head_e2e_tests PRIVATE ridgeline_port_linux Threads::Threads)
+target_compile_definitions(ridgeline_head_e2e_tests PRIVATE
+  RIDGELINE_HEAD_PATH="$<TARGET_FILE:ridgeline_head>"
+  RIDGELINE_HEAD_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work")
+add_dependencies(ridgeline_head_e2e_tests ridgeline_head)
+if(RIDGELINE_BUILD_TOOLS)
+  target_compile_definitions(ridgeline_head_e2e_tests PRIVATE RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>")
+  add_dependencies(ridgeline_head_e2e_tests ridgeline_cli)
+endif()
+set_tests_properties(ridgeline_head_e2e_tests PROPERTIES TIMEOUT 300)

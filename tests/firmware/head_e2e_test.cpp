@@ -1,0 +1,596 @@
+// ridgeline-head end to end: the head runs as a child process (posix_spawn) on the simulator;
+// clients read it over loopback TCP and over real pseudo-terminals. Every wait has a hard
+// timeout (a failing test never hangs); the head is ended with SIGTERM and must exit 0.
+#include <doctest/doctest.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ridgeline/port/tcp_server.hpp"
+#include "ridgeline/port/uart.hpp"
+#include "ridgeline/proto/protocol.hpp"
+
+extern char** environ;
+
+namespace ridgeline_test_head_e2e {
+
+using namespace ridgeline;
+using bytes = std::vector<std::uint8_t>;
+using port::monotonic_now_ns;
+
+constexpr std::int64_t ms = 1000000;
+
+std::string work_dir(const std::string& name) {
+  const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
+  ::mkdir(base.c_str(), 0777);
+  const std::string d = base + "/" + name;
+  const std::string cmd = "rm -rf '" + d + "'";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  ::mkdir(d.c_str(), 0777);
+  return d;
+}
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& stdout_path = "/dev/null") {
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  REQUIRE(rc == 0);
+  return pid;
+}
+
+/// Waits up to timeout_ms for the child; its exit status, or -1 (it is then killed).
+int wait_exit(pid_t pid, int timeout_ms) {
+  const std::int64_t end = monotonic_now_ns() + timeout_ms * ms;
+  int st = 0;
+  while (monotonic_now_ns() < end) {
+    const pid_t r = waitpid(pid, &st, WNOHANG);
+    if (r == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    ::usleep(10000);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  return -1;
+}
+
+bool alive(pid_t pid) {
+  int st = 0;
+  return waitpid(pid, &st, WNOHANG) == 0;
+}
+
+/// A head on the simulator (one scan rendered at start and replayed: fast and deterministic).
+struct head_process {
+  pid_t pid = -1;
+  std::uint16_t port = 0;
+  head_process(const std::string& dir, const std::vector<std::string>& extra) {
+    const std::string ready = dir + "/ready";
+    std::vector<std::string> args = {RIDGELINE_HEAD_PATH, "--source", "sim", "--sim-prerender", "1", "--quiet", "1",
+                                     "--ready-file", ready};
+    args.insert(args.end(), extra.begin(), extra.end());
+    pid = spawn(args);
+    const std::int64_t end = monotonic_now_ns() + 30000 * ms;  // includes rendering one scan
+    while (monotonic_now_ns() < end) {
+      std::ifstream in(ready);
+      std::string line;
+      if (in && std::getline(in, line) && line.rfind("tcp_port=", 0) == 0) {
+        port = static_cast<std::uint16_t>(std::atoi(line.c_str() + 9));
+        return;
+      }
+      if (!alive(pid)) break;
+      ::usleep(20000);
+    }
+    FAIL("the head did not become ready");
+  }
+  /// SIGTERM; the exit status (0 expected).
+  int stop() {
+    if (pid < 0) return -1;
+    kill(pid, SIGTERM);
+    const int rc = wait_exit(pid, 15000);
+    pid = -1;
+    return rc;
+  }
+  ~head_process() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      int st = 0;
+      waitpid(pid, &st, 0);
+    }
+  }
+};
+
+/// One verified frame as received.
+struct frame_rec {
+  proto::message_type type;
+  bytes raw;  // un-stuffed: header, payload, CRC
+  const std::uint8_t* payload() const { return raw.data() + proto::frame_header_bytes; }
+  std::size_t payload_bytes() const { return raw.size() - proto::frame_overhead_bytes; }
+};
+
+struct complete_scan {
+  proto::scan_end_message end;
+  std::vector<std::uint32_t> sequences;  // profile sequences in arrival order
+  std::vector<bytes> profile_frames;     // their raw frames
+};
+
+/// Decodes a byte stream into frames and complete scans.
+struct stream {
+  std::unique_ptr<proto::frame_decoder<proto::frame_overhead_bytes + proto::max_payload_bytes>> dec =
+      std::make_unique<proto::frame_decoder<proto::frame_overhead_bytes + proto::max_payload_bytes>>();
+  std::vector<frame_rec> frames;
+  std::vector<complete_scan> scans;
+  complete_scan cur;
+  bool in_scan = false;
+  std::vector<proto::profile_point> pts = std::vector<proto::profile_point>(8192);
+
+  void feed(const std::uint8_t* d, std::size_t n) {
+    dec->feed(d, n, [&](const proto::frame_view& f) {
+      frame_rec r{f.type, bytes(dec->frame_bytes(), dec->frame_bytes() + dec->frame_size())};
+      if (f.type == proto::message_type::profile) {
+        const result<proto::profile_header> h = proto::decode_profile(f, pts.data(), pts.size());
+        REQUIRE(h.has_value());
+        if (h->flags & proto::profile_flags::scan_start) {
+          cur = complete_scan{};
+          in_scan = true;
+        }
+        if (in_scan) {
+          cur.sequences.push_back(h->sequence);
+          cur.profile_frames.push_back(r.raw);
+        }
+      } else if (f.type == proto::message_type::scan_end) {
+        const result<proto::scan_end_message> e = proto::decode_scan_end(f);
+        REQUIRE(e.has_value());
+        if (in_scan && !cur.sequences.empty() && cur.sequences.front() == e->first_sequence) {
+          cur.end = *e;
+          scans.push_back(cur);
+        }
+        in_scan = false;
+      }
+      frames.push_back(std::move(r));
+    });
+  }
+};
+
+struct tcp_reader {
+  port::tcp_client c;
+  stream s;
+  bool open = false;
+  void connect(std::uint16_t port, int rcvbuf = 0) {
+    REQUIRE(c.connect("127.0.0.1", port, 5000 * ms, rcvbuf) == status::ok);
+    open = true;
+  }
+  void pump() {
+    std::uint8_t buf[65536];
+    std::size_t got = 0;
+    while (open && c.read(buf, sizeof buf, 0, got) == status::ok) s.feed(buf, got);
+  }
+};
+
+/// A pty pair: the master fd and the slave's path.
+struct pty {
+  int master = -1;
+  std::string slave;
+  pty() {
+    master = posix_openpt(O_RDWR | O_NOCTTY);
+    REQUIRE(master >= 0);
+    REQUIRE(grantpt(master) == 0);
+    REQUIRE(unlockpt(master) == 0);
+    slave = ptsname(master);
+    termios t{};
+    tcgetattr(master, &t);
+    cfmakeraw(&t);
+    tcsetattr(master, TCSANOW, &t);
+    fcntl(master, F_SETFL, fcntl(master, F_GETFL) | O_NONBLOCK);
+  }
+  ~pty() {
+    if (master >= 0) ::close(master);
+  }
+  /// Reads what is there (waits up to timeout_ms for the first byte).
+  std::size_t read(std::uint8_t* out, std::size_t cap, int timeout_ms) {
+    pollfd p{master, POLLIN, 0};
+    if (::poll(&p, 1, timeout_ms) <= 0) return 0;
+    const ssize_t n = ::read(master, out, cap);
+    return n > 0 ? static_cast<std::size_t>(n) : 0;
+  }
+};
+
+/// Pumps until `done()` or timeout_ms; false on timeout.
+template <typename Pump, typename Done>
+bool pump_until(Pump&& pump, Done&& done, int timeout_ms) {
+  const std::int64_t end = monotonic_now_ns() + timeout_ms * ms;
+  while (monotonic_now_ns() < end) {
+    pump();
+    if (done()) return true;
+    ::usleep(1000);
+  }
+  return false;
+}
+
+void check_scan_whole(const complete_scan& sc) {
+  REQUIRE(sc.sequences.size() == sc.end.frame_count);
+  for (std::size_t i = 0; i < sc.sequences.size(); ++i) CHECK(sc.sequences[i] == sc.end.first_sequence + i);
+}
+
+const complete_scan* find_scan(const stream& s, std::uint32_t id) {
+  for (const complete_scan& c : s.scans)
+    if (c.end.scan_id == id) return &c;
+  return nullptr;
+}
+
+TEST_CASE("head: over loopback TCP and a real pty at once, every profile of a scan arrives once, in order, bit-identical") {
+  const std::string dir = work_dir("tcp_pty");
+  pty p;
+  head_process h(dir, {"--tcp", "127.0.0.1:0", "--serial", p.slave, "--period-us", "4000"});
+  tcp_reader a;
+  a.connect(h.port);
+  stream b;
+  std::uint8_t buf[65536];
+  auto pump = [&] {
+    a.pump();
+    const std::size_t n = p.read(buf, sizeof buf, 0);
+    if (n) b.feed(buf, n);
+  };
+  // Two complete scans on both: the first complete one on each may differ (joining).
+  REQUIRE(pump_until(pump, [&] { return a.s.scans.size() >= 2 && b.scans.size() >= 2; }, 60000));
+  const complete_scan& sa = a.s.scans[1];
+  const complete_scan* sb = find_scan(b, sa.end.scan_id);
+  REQUIRE(sb != nullptr);
+  check_scan_whole(sa);
+  check_scan_whole(*sb);
+  CHECK(sa.end == sb->end);
+  REQUIRE(sa.profile_frames.size() == sb->profile_frames.size());
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < sa.profile_frames.size(); ++i) differing += sa.profile_frames[i] != sb->profile_frames[i];
+  CHECK(differing == 0);
+  CHECK(a.s.dec->counters().rejected() == 0);
+  CHECK(b.dec->counters().rejected() == 0);
+  // The true volume travels with the simulator's scans.
+  CHECK((sa.end.flags & proto::scan_end_flags::true_volume_present) != 0);
+  CHECK(sa.end.true_volume_um3 > 0);
+  // Health messages arrive (once a second).
+  std::size_t health = 0;
+  for (const frame_rec& f : a.s.frames) health += f.type == proto::message_type::health;
+  CHECK(health >= 1);
+  CHECK(h.stop() == 0);
+}
+
+TEST_CASE("head: corrupted bytes on the serial path are counted and dropped, the stream recovers at the next frame") {
+  const std::string dir = work_dir("corrupt");
+  pty head_side, client_side;
+  head_process h(dir, {"--serial", head_side.slave, "--period-us", "4000"});
+  port::uart rx;
+  port::uart_config uc;
+  uc.device_path = client_side.slave;
+  REQUIRE(rx.open(uc) == status::ok);
+  // The relay: head -> client, flipping one byte in every 7th frame (never making or removing
+  // a 0x00, so frame boundaries stay where they are).
+  std::atomic<bool> stop{false};
+  std::atomic<std::uint64_t> frames_relayed{0}, frames_corrupted{0};
+  std::thread relay([&] {
+    std::uint8_t buf[8192];
+    std::uint64_t frame = 0;
+    std::size_t in_frame = 0;
+    while (!stop.load()) {
+      const std::size_t n = head_side.read(buf, sizeof buf, 10);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (buf[i] == 0) {
+          if (in_frame > 0) ++frame;
+          in_frame = 0;
+          continue;
+        }
+        ++in_frame;
+        if (frame % 7 == 3 && in_frame == 20) {
+          std::uint8_t v = static_cast<std::uint8_t>(buf[i] ^ 0x55);
+          if (v == 0) v = static_cast<std::uint8_t>(buf[i] ^ 0xAA);
+          buf[i] = v;
+          ++frames_corrupted;
+        }
+      }
+      // Everything read is written whole (so the count below is what the client can see).
+      std::size_t off = 0;
+      const std::int64_t give_up = monotonic_now_ns() + 2000 * ms;
+      while (off < n && monotonic_now_ns() < give_up) {
+        const ssize_t w = ::write(client_side.master, buf + off, n - off);
+        if (w > 0) off += static_cast<std::size_t>(w);
+        else ::usleep(500);
+      }
+      frames_relayed = frame;
+    }
+  });
+  stream s;
+  std::uint8_t buf[65536];
+  auto pump = [&] {
+    std::size_t got = 0;
+    while (rx.read(buf, sizeof buf, 0, got) == status::ok) s.feed(buf, got);
+  };
+  const bool got_frames = pump_until(pump, [&] { return s.dec->counters().frames_ok >= 400; }, 60000);
+  stop = true;
+  relay.join();
+  // What the relay wrote last reaches the client.
+  pump_until(pump, [&] { return s.dec->counters().frames_ok + s.dec->counters().rejected() >= frames_relayed.load(); },
+             2000);
+  REQUIRE(got_frames);
+  const proto::frame_decoder_counters& c = s.dec->counters();
+  MESSAGE("relayed " << frames_relayed.load() << " frames, corrupted " << frames_corrupted.load() << "; received ok "
+                     << c.frames_ok << ", rejected " << c.rejected() << " (bad CRC " << c.bad_crc << ", COBS "
+                     << c.cobs_error << ", truncated " << c.truncated << ", bad length " << c.bad_length << ")");
+  CHECK(frames_corrupted.load() > 0);
+  // Every corrupted frame was dropped and counted, and only it: the next frame was received.
+  CHECK(c.rejected() == frames_corrupted.load());
+  CHECK(c.frames_ok + c.rejected() == frames_relayed.load());
+  CHECK(alive(h.pid));
+  CHECK(h.stop() == 0);
+}
+
+TEST_CASE("head: a client that disconnects mid-scan, one that never reads and one joining late leave the others complete") {
+  const std::string dir = work_dir("clients");
+  head_process h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "3000", "--queue-kb", "64"});
+  tcp_reader ref, quitter, sleeper, late;
+  ref.connect(h.port);
+  quitter.connect(h.port);
+  sleeper.connect(h.port, 4096);  // never read: its queue fills, it loses whole frames
+  // The quitter leaves in the middle of a scan.
+  REQUIRE(pump_until([&] { ref.pump(); quitter.pump(); },
+                     [&] { return quitter.s.in_scan && quitter.s.cur.sequences.size() >= 30; }, 30000));
+  quitter.c.close();
+  quitter.open = false;
+  // The late joiner arrives half a scan later.
+  REQUIRE(pump_until([&] { ref.pump(); }, [&] { return ref.s.in_scan && ref.s.cur.sequences.size() >= 60; }, 30000));
+  late.connect(h.port);
+  REQUIRE(pump_until([&] { ref.pump(); late.pump(); }, [&] { return ref.s.scans.size() >= 3 && late.s.scans.size() >= 1; },
+                     60000));
+  for (const complete_scan& sc : ref.s.scans) check_scan_whole(sc);
+  const complete_scan& ls = late.s.scans[0];
+  check_scan_whole(ls);
+  const complete_scan* rs = find_scan(ref.s, ls.end.scan_id);
+  REQUIRE(rs != nullptr);
+  CHECK(rs->profile_frames == ls.profile_frames);
+  // The late joiner skipped the partial scan it joined: its first complete scan starts later.
+  CHECK(ls.end.first_sequence > ref.s.scans[0].end.first_sequence);
+  CHECK(alive(h.pid));
+  CHECK(h.stop() == 0);
+}
+
+bytes command_frame(const bytes& payload) {
+  bytes out(proto::max_encoded_frame_bytes(payload.size()));
+  const result<std::size_t> n =
+      proto::encode_frame(proto::message_type::command, payload.data(), payload.size(), out.data(), out.size());
+  REQUIRE(n.has_value());
+  out.resize(*n);
+  return out;
+}
+
+TEST_CASE("head: bad commands get an error reply and change nothing") {
+  const std::string dir = work_dir("commands");
+  head_process h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "5000", "--exposure-us", "1000"});
+  tcp_reader c;
+  c.connect(h.port);
+  struct probe {
+    const char* what;
+    bytes payload;
+    proto::reply_code want;
+  };
+  const std::vector<probe> probes = {
+      {"unknown code", {1, 0, 0x42, 0}, proto::reply_code::unknown_command},
+      {"exposure out of range", {2, 0, 0x03, 0, 5, 0, 0, 0}, proto::reply_code::out_of_range},
+      {"truncated head", {3, 0}, proto::reply_code::truncated},
+      {"truncated arguments", {4, 0, 0x03, 0, 0xF4}, proto::reply_code::truncated},
+      {"trailing bytes", {5, 0, 0x01, 0, 9}, proto::reply_code::malformed},
+      {"trigger mode while running", {6, 0, 0x05, 0, 0, 0, 1, 0, 0x10, 0x27, 0, 0}, proto::reply_code::busy},
+      {"thresholds out of range", {7, 0, 0x04, 0, 0, 0, 0, 0, 100, 0, 20, 0}, proto::reply_code::out_of_range},
+  };
+  for (const probe& p : probes) {
+    const bytes f = command_frame(p.payload);
+    REQUIRE(c.c.send_all(f.data(), f.size(), 2000 * ms) == status::ok);
+  }
+  auto replies = [&] {
+    std::vector<proto::reply_view> r;
+    for (const frame_rec& f : c.s.frames)
+      if (f.type == proto::message_type::reply) {
+        const result<proto::reply_view> v = proto::decode_reply(f.payload(), f.payload_bytes());
+        REQUIRE(v.has_value());
+        r.push_back(*v);
+      }
+    return r;
+  };
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return replies().size() >= probes.size(); }, 10000));
+  const std::vector<proto::reply_view> r = replies();
+  for (std::size_t i = 0; i < probes.size(); ++i) {
+    INFO(probes[i].what);
+    CHECK(r[i].code == probes[i].want);
+  }
+  // Nothing changed: the exposure in the profiles is still 1000 us, and the head still runs.
+  const std::size_t mark = c.s.frames.size();
+  std::vector<proto::profile_point> pts(8192);
+  auto exposures_after = [&](std::size_t from) {
+    std::vector<std::uint32_t> e;
+    for (std::size_t i = from; i < c.s.frames.size(); ++i)
+      if (c.s.frames[i].type == proto::message_type::profile) {
+        const result<proto::profile_header> ph =
+            proto::decode_profile(c.s.frames[i].payload(), c.s.frames[i].payload_bytes(), pts.data(), pts.size());
+        REQUIRE(ph.has_value());
+        e.push_back(ph->exposure_us);
+      }
+    return e;
+  };
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return exposures_after(mark).size() >= 10; }, 10000));
+  for (std::uint32_t e : exposures_after(mark)) CHECK(e == 1000);
+  // A good command does change it (so the check above can fail).
+  const bytes good = command_frame({9, 0, 0x03, 0, 0xBC, 0x02, 0, 0});  // 700 us
+  REQUIRE(c.c.send_all(good.data(), good.size(), 2000 * ms) == status::ok);
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return replies().size() > probes.size(); }, 10000));
+  CHECK(replies().back().code == proto::reply_code::ok);
+  const std::size_t mark2 = c.s.frames.size();
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return exposures_after(mark2).size() >= 5; }, 10000));
+  for (std::uint32_t e : exposures_after(mark2)) CHECK(e == 700);
+  CHECK(h.stop() == 0);
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// Runs the head to completion with stderr into a file; its exit status (-1 on timeout).
+int run_head(const std::string& dir, const std::vector<std::string>& args, std::string& err_text) {
+  std::vector<std::string> a = {RIDGELINE_HEAD_PATH};
+  a.insert(a.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (const std::string& x : a) argv.push_back(const_cast<char*>(x.c_str()));
+  argv.push_back(nullptr);
+  const std::string err_path = dir + "/stderr.txt";
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  REQUIRE(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) == 0);
+  posix_spawn_file_actions_destroy(&fa);
+  const int rc = wait_exit(pid, 60000);
+  err_text = read_text(err_path);
+  return rc;
+}
+
+TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flags over it, SIGINT") {
+  const std::string dir = work_dir("cli");
+  std::string err;
+  CHECK(run_head(dir, {"--help"}, err) == 0);
+  CHECK(run_head(dir, {"--period-us", "5"}, err) == 2);
+  CHECK(err.find("period-us: expected an integer in 100..10000000, got '5'") != std::string::npos);
+  CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
+  CHECK(err.find("unknown key 'no-such'") != std::string::npos);
+  {
+    std::ofstream bad(dir + "/bad.conf");
+    bad << "# a comment\nsource = sim\n\nperiod-us = fast\n";
+  }
+  CHECK(run_head(dir, {"--config", dir + "/bad.conf"}, err) == 2);
+  CHECK(err.find("bad.conf: line 4: period-us: expected an integer") != std::string::npos);
+  CHECK(run_head(dir, {"--serial", "/nonexistent/tty"}, err) == 1);
+  CHECK(err.find("/nonexistent/tty") != std::string::npos);
+  // A configuration file runs the head; the flag after it overrides its max-scans.
+  {
+    std::ofstream good(dir + "/good.conf");
+    good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
+            "tcp = 127.0.0.1:0\n";
+  }
+  CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
+  CHECK(err.find("scan 0: 120 profiles") != std::string::npos);
+  CHECK(err.find("scan 1:") == std::string::npos);
+  // SIGINT ends a running head cleanly, as SIGTERM does.
+  head_process h(dir, {"--tcp", "127.0.0.1:0"});
+  tcp_reader c;
+  c.connect(h.port);
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return c.s.frames.size() >= 5; }, 20000));
+  kill(h.pid, SIGINT);
+  CHECK(wait_exit(h.pid, 15000) == 0);
+  h.pid = -1;
+  // Every frame that reached the client is whole: nothing rejected after the head closed.
+  c.pump();
+  CHECK(c.s.dec->counters().rejected() == 0);
+}
+
+#if defined(RIDGELINE_CLI_PATH)
+
+double json_number(const std::string& text, const std::string& key) {
+  const std::size_t k = text.find("\"" + key + "\":");
+  REQUIRE(k != std::string::npos);
+  return std::strtod(text.c_str() + k + key.size() + 3, nullptr);
+}
+
+void check_receive_output(const std::string& out) {
+  for (const char* f : {"profiles.csv", "profiles.bin", "depth.pgm", "depth.json", "preview.png", "results.json"}) {
+    struct stat st{};
+    INFO(f);
+    CHECK(::stat((out + "/scan_0/" + f).c_str(), &st) == 0);
+    CHECK(st.st_size > 0);
+  }
+  const std::string j = read_text(out + "/scan_0/results.json");
+  const double measured = json_number(j, "volume_mm3");
+  const double truth = json_number(j, "true_volume_mm3");
+  MESSAGE("ridgeline receive: measured " << measured << " mm3, true " << truth << " mm3");
+  REQUIRE(truth > 0.0);
+  // The straight bead through the whole chain: within 3 % (tests/sim/scan_volume_test.cpp).
+  CHECK(std::fabs(measured - truth) / truth < 0.03);
+  CHECK(json_number(j, "profiles_received") == json_number(j, "frame_count"));
+  CHECK(json_number(j, "sequence_gaps") == 0);
+}
+
+TEST_CASE("ridgeline receive over TCP: one scan, every file, the volume within 3 % of the simulator's") {
+  const std::string dir = work_dir("receive_tcp");
+  head_process h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "4000"});
+  const pid_t r = spawn({RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + std::to_string(h.port), "--out",
+                         dir + "/out", "--timeout-s", "60", "--command", "read-version"},
+                        dir + "/stdout.txt");
+  REQUIRE(wait_exit(r, 90000) == 0);
+  const std::string so = read_text(dir + "/stdout.txt");
+  CHECK(so.find("reply to read_version (id 1): ok") != std::string::npos);
+  CHECK(so.find("true volume") != std::string::npos);
+  check_receive_output(dir + "/out");
+  CHECK(h.stop() == 0);
+}
+
+TEST_CASE("ridgeline receive --serial: through a pty relay, commands and one scan") {
+  const std::string dir = work_dir("receive_serial");
+  pty head_side, client_side;
+  head_process h(dir, {"--serial", head_side.slave, "--period-us", "4000"});
+  std::atomic<bool> stop{false};
+  std::thread relay([&] {
+    std::uint8_t buf[8192];
+    while (!stop.load()) {
+      pollfd p[2] = {{head_side.master, POLLIN, 0}, {client_side.master, POLLIN, 0}};
+      if (::poll(p, 2, 10) <= 0) continue;
+      for (int k = 0; k < 2; ++k) {
+        if (!(p[k].revents & POLLIN)) continue;
+        const ssize_t n = ::read(p[k].fd, buf, sizeof buf);
+        if (n <= 0) continue;
+        const int to = k == 0 ? client_side.master : head_side.master;
+        ssize_t off = 0;
+        const std::int64_t end = monotonic_now_ns() + 1000 * ms;
+        while (off < n && monotonic_now_ns() < end && !stop.load()) {
+          const ssize_t w = ::write(to, buf + off, static_cast<std::size_t>(n - off));
+          if (w > 0) off += w;
+          else ::usleep(500);  // nobody reads yet: what does not fit within 1 s is lost
+        }
+      }
+    }
+  });
+  const pid_t r = spawn({RIDGELINE_CLI_PATH, "receive", "--serial", client_side.slave, "--out", dir + "/out",
+                         "--timeout-s", "60", "--command", "read-version"},
+                        dir + "/stdout.txt");
+  const int rc = wait_exit(r, 90000);
+  stop = true;
+  relay.join();
+  REQUIRE(rc == 0);
+  CHECK(read_text(dir + "/stdout.txt").find("reply to read_version (id 1): ok") != std::string::npos);
+  check_receive_output(dir + "/out");
+  CHECK(h.stop() == 0);
+}
+
+#endif
+
+}  // namespace ridgeline_test_head_e2e
