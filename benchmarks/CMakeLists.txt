@@ -43,6 +43,13 @@ if(TARGET ridgeline::calib)
   set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration bench_volume)
 endif()
 
+# The whole head in-process on the simulator (firmware/linux).
+if(TARGET ridgeline_head_lib)
+  ridgeline_add_benchmark(bench_head head/throughput.cpp)
+  target_link_libraries(bench_head PRIVATE ridgeline_head_lib)
+  target_compile_options(bench_head PRIVATE -Wno-mismatched-new-delete)
+endif()
+
 # All three at full length, tables to the console, JSON into the build tree.
 add_custom_target(bench
   COMMAND bench_extract_accuracy --json ${CMAKE_CURRENT_BINARY_DIR}/extract_accuracy.json

@@ -25,7 +25,8 @@ add_executable(ridgeline_cli
   ridgeline/demo_cmd.cpp
   ridgeline/calib_cmds.cpp
   ridgeline/volume_cmd.cpp
-  ridgeline/scan_cmd.cpp)
+  ridgeline/scan_cmd.cpp
+  ridgeline/receive_cmd.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline_host)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")
@@ -41,6 +42,13 @@ if(TARGET ridgeline::calib)
   target_compile_options(ridgeline_host_calib PRIVATE ${RIDGELINE_TOOL_WARNINGS})
   target_link_libraries(ridgeline_cli PRIVATE ridgeline_host_calib)
   target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_CALIB=1)
+endif()
+
+# `ridgeline receive` talks to a head through the port layer's tcp_client and uart; without
+# it the command says "not available".
+if(TARGET ridgeline_port_linux)
+  target_link_libraries(ridgeline_cli PRIVATE ridgeline_port_linux)
+  target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_PORT=1)
 endif()
 
 if(RIDGELINE_INSTALL)

@@ -112,6 +112,7 @@ constexpr const char* main_usage =
     "  map        stripe centres (the CSV of extract) to world points with a calibration\n"
     "  volume     datum plane, segmentation and region volumes of a depth map (JSON out)\n"
     "  scan       the whole chain on recorded or simulated frames: depth map and volumes\n"
+    "  receive    scans from a ridgeline-head over TCP or serial: profiles, depth map, results\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -348,6 +349,28 @@ constexpr const char* scan_usage =
     "or corrupt frames, a gap in the numbering, a size or maxval change, plane fit failed,\n"
     "segmentation overflow, output error), 2 usage error.\n";
 
+constexpr const char* receive_usage =
+    "usage: ridgeline receive --tcp HOST:PORT --out DIR [options]\n"
+    "       ridgeline receive --serial DEVICE [--baud N] --out DIR [options]\n"
+    "\n"
+    "Connects to a ridgeline-head, sends the commands given (in order, each answered before the\n"
+    "next), then waits for the next complete scan (a partial scan in progress when it connects is\n"
+    "skipped), shows progress on stderr, and writes DIR/scan_<k>/: profiles.csv, profiles.bin,\n"
+    "depth.pgm + depth.json (the map rebuilt from the profiles), preview.png and results.json\n"
+    "(the head's measurement and the receiver's counters). Prints the measured volume beside the\n"
+    "true one when the head runs the simulator.\n"
+    "\n"
+    "options:\n"
+    "  --scans N           complete scans to save (default 1; 0: only send the commands)\n"
+    "  --timeout-s T       give up after T s without them (default 60; exit status 1)\n"
+    "  --command C         start | stop | read-version (repeatable)\n"
+    "  --set-exposure-us N set_exposure\n"
+    "  --set-period-us N   set_trigger_mode free-run with period N (refused while running)\n"
+    "  --quiet             no progress line\n"
+    "\n"
+    "exit status: 0 success, 1 connection failure, timeout or output error, 2 usage error (or\n"
+    "not available: a build without port/linux).\n";
+
 constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
@@ -364,6 +387,7 @@ const char* usage_text(const std::string& command) {
   if (command == "map") return map_usage;
   if (command == "volume") return volume_usage;
   if (command == "scan") return scan_usage;
+  if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
   return nullptr;
 }

@@ -85,6 +85,8 @@ int run_simulate_calib(int argc, char** argv);
 int run_volume(int argc, char** argv);
 /// scan_cmd.cpp: the whole chain on recorded or simulated frames (status 2 without Eigen).
 int run_scan(int argc, char** argv);
+/// receive_cmd.cpp: scans from a head over TCP or serial (status 2 without the port layer).
+int run_receive(int argc, char** argv);
 
 }  // namespace ridgeline::cli
 

@@ -44,6 +44,7 @@ int dispatch(int argc, char** argv) {
   if (cmd == "map") return run_map(argc, argv);
   if (cmd == "volume") return run_volume(argc, argv);
   if (cmd == "scan") return run_scan(argc, argv);
+  if (cmd == "receive") return run_receive(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }

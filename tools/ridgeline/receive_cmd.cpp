@@ -1,0 +1,445 @@
+// ridgeline receive: the host side of the wire protocol (docs/protocol.md). Connects to a head
+// over TCP or a serial line, optionally sends commands, waits for complete scans (a profile
+// with scan_start up to the scan_end message) and writes each: the profiles (CSV and the
+// compact binary of tools/README.md), the depth map rebuilt from them with the core's
+// depth_map_builder, its preview picture, and the head's measurement as JSON.
+#include "cli.hpp"
+
+#if defined(RIDGELINE_TOOL_HAS_PORT)
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ridgeline/depth/depth_map.hpp"
+#include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/port/tcp_server.hpp"
+#include "ridgeline/port/uart.hpp"
+#include "ridgeline/proto/protocol.hpp"
+
+namespace ridgeline::cli {
+namespace {
+
+constexpr const char* cmd_name = "receive";
+constexpr std::size_t max_frame_bytes = proto::frame_overhead_bytes + proto::max_payload_bytes;
+
+struct received_profile {
+  proto::profile_header h;
+  std::vector<proto::profile_point> points;
+};
+
+struct scan_data {
+  std::vector<received_profile> profiles;
+  proto::measurement_header mh{};
+  std::vector<proto::region_measurement> regions;
+  bool measured = false;
+  proto::scan_end_message end{};
+  std::uint64_t sequence_gaps = 0;
+};
+
+std::string fmt(double v, int decimals) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  return b;
+}
+
+void put_le(std::vector<std::uint8_t>& out, std::uint64_t v, int bytes) {
+  for (int i = 0; i < bytes; ++i) out.push_back(static_cast<std::uint8_t>((v >> (8 * i)) & 0xFFu));
+}
+
+bool make_dir(const std::string& d) { return ::mkdir(d.c_str(), 0777) == 0 || errno == EEXIST; }
+
+// profiles.bin: tools/README.md "profiles.bin".
+std::vector<std::uint8_t> encode_profiles_bin(const scan_data& s) {
+  std::vector<std::uint8_t> b;
+  for (const char c : {'R', 'L', 'P', 'B'}) b.push_back(static_cast<std::uint8_t>(c));
+  put_le(b, 1, 2);  // version
+  put_le(b, 0, 2);
+  put_le(b, s.profiles.size(), 4);
+  put_le(b, 0, 4);
+  for (const received_profile& p : s.profiles) {
+    put_le(b, p.h.sequence, 4);
+    put_le(b, p.h.timestamp_ns, 8);
+    put_le(b, static_cast<std::uint64_t>(p.h.encoder_count), 8);
+    put_le(b, p.h.exposure_us, 4);
+    put_le(b, p.h.flags, 2);
+    put_le(b, p.h.point_count, 2);
+    put_le(b, p.h.z_scale_nm, 4);
+    put_le(b, static_cast<std::uint32_t>(p.h.z_offset_nm), 4);
+    put_le(b, p.h.x_scale_nm, 4);
+    put_le(b, static_cast<std::uint32_t>(p.h.x_offset_nm), 4);
+    for (std::size_t i = 0; i < p.h.point_count; ++i) {
+      put_le(b, static_cast<std::uint16_t>(p.points[i].z_counts), 2);
+      put_le(b, static_cast<std::uint16_t>(p.points[i].x_counts), 2);
+    }
+  }
+  return b;
+}
+
+std::string counters_json(const proto::frame_decoder_counters& c) {
+  return "{\"frames_ok\": " + std::to_string(c.frames_ok) + ", \"idle_delimiters\": " +
+         std::to_string(c.idle_delimiters) + ", \"rejected\": " + std::to_string(c.rejected()) +
+         ", \"oversized\": " + std::to_string(c.oversized) + ", \"cobs_error\": " + std::to_string(c.cobs_error) +
+         ", \"truncated\": " + std::to_string(c.truncated) + ", \"bad_length\": " + std::to_string(c.bad_length) +
+         ", \"bad_crc\": " + std::to_string(c.bad_crc) + ", \"bad_magic\": " + std::to_string(c.bad_magic) +
+         ", \"unknown_version\": " + std::to_string(c.unknown_version) + ", \"unknown_type\": " +
+         std::to_string(c.unknown_type) + "}";
+}
+
+// Writes DIR/scan_<k>/...; returns an empty string or the error. `measured_mm3` gets the sum.
+std::string write_scan(const std::string& dir, const scan_data& s, const proto::frame_decoder_counters& dec,
+                       std::uint64_t messages_rejected, double& measured_mm3) {
+  if (!make_dir(dir)) return dir + ": " + std::strerror(errno);
+  // profiles.csv
+  std::string csv = "sequence,timestamp_ns,encoder,point,x_mm,z_mm\n";
+  for (const received_profile& p : s.profiles)
+    for (std::size_t i = 0; i < p.h.point_count; ++i) {
+      if (!p.points[i].valid()) continue;
+      csv += std::to_string(p.h.sequence) + "," + std::to_string(p.h.timestamp_ns) + "," +
+             std::to_string(p.h.encoder_count) + "," + std::to_string(i) + "," +
+             fmt(static_cast<double>(proto::x_nm(p.h, p.points[i], i)) * 1e-6, 6) + "," +
+             fmt(static_cast<double>(proto::z_nm(p.h, p.points[i])) * 1e-6, 6) + "\n";
+    }
+  host::outcome o = host::write_bytes_file(dir + "/profiles.csv", csv.data(), csv.size());
+  if (!o.ok()) return o.error;
+  const std::vector<std::uint8_t> bin = encode_profiles_bin(s);
+  o = host::write_bytes_file(dir + "/profiles.bin", bin.data(), bin.size());
+  if (!o.ok()) return o.error;
+
+  // The depth map, rebuilt from the profiles as the head built it (before its datum plane).
+  const proto::scan_end_message& e = s.end;
+  const bool enc = (e.flags & proto::scan_end_flags::encoder_positions) != 0;
+  const std::int32_t dy_um = std::max<std::int32_t>(1, enc ? 1 : e.position_scale_nm / 1000);
+  const std::int32_t width = static_cast<std::int32_t>(std::min<std::uint32_t>(e.map_width_cells, 16384));
+  const std::int32_t height = static_cast<std::int32_t>(std::max<std::uint32_t>(1, std::min<std::uint32_t>(e.frame_count, 32767)));
+  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), depth_invalid_um);
+  const result<depth_map> map = depth_map::create(cells.data(), width, height, width,
+                                                  static_cast<std::int32_t>(e.map_cell_x_um), dy_um, e.map_x0_um, 0);
+  if (!map) return "the scan's map geometry is invalid (width " + std::to_string(width) + ")";
+  auto builder = std::make_unique<depth_map_builder<16384>>();
+  depth_builder_config bc;
+  bc.max_gap_um = 1500;
+  bc.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
+  bc.encoder_um_per_count_q16 = static_cast<std::int64_t>(e.position_scale_nm) * 65536 / 1000;
+  if (builder->begin(*map, bc) != status::ok) return "the depth map builder refused the scan's geometry";
+  std::vector<profile_point_um> pts;
+  for (const received_profile& p : s.profiles) {
+    pts.resize(p.h.point_count);
+    for (std::size_t i = 0; i < p.h.point_count; ++i) {
+      pts[i].x_um = static_cast<std::int32_t>(proto::x_nm(p.h, p.points[i], i) / 1000);
+      pts[i].z_um = p.points[i].valid() ? static_cast<std::int32_t>(proto::z_nm(p.h, p.points[i]) / 1000) : depth_invalid_um;
+    }
+    if (enc) (void)builder->push_profile_encoder(p.h.encoder_count, pts.data(), pts.size());
+    else (void)builder->push_profile_trigger(static_cast<std::int64_t>(p.h.sequence - e.first_sequence), pts.data(), pts.size());
+  }
+  (void)builder->finish();
+  o = host::write_depth_map_dir(dir, *map);
+  if (!o.ok()) return o.error;
+  o = host::write_depth_png_file(dir + "/preview.png", *map);
+  if (!o.ok()) return o.error;
+
+  // results.json
+  measured_mm3 = 0.0;
+  std::string j = "{\n  \"format\": \"ridgeline-receive-results\",\n  \"version\": 1,\n";
+  j += "  \"scan_id\": " + std::to_string(e.scan_id) + ",\n  \"first_sequence\": " + std::to_string(e.first_sequence) +
+       ",\n  \"frame_count\": " + std::to_string(e.frame_count) + ",\n  \"profiles_received\": " +
+       std::to_string(s.profiles.size()) + ",\n  \"sequence_gaps\": " + std::to_string(s.sequence_gaps) +
+       ",\n  \"position_scale_nm\": " + std::to_string(e.position_scale_nm) + ",\n  \"encoder_positions\": " +
+       (enc ? "true" : "false") + ",\n  \"measured\": " + (s.measured ? "true" : "false") + ",\n  \"regions\": [";
+  for (std::size_t k = 0; k < s.regions.size(); ++k) {
+    const proto::region_measurement& r = s.regions[k];
+    measured_mm3 += static_cast<double>(r.volume_um3) * 1e-9;
+    j += std::string(k ? "," : "") + "\n    {\"id\": " + std::to_string(r.region_id) + ", \"valid\": " +
+         ((r.flags & proto::region_flags::valid) ? "true" : "false") + ", \"cells\": " + std::to_string(r.point_count) +
+         ", \"volume_mm3\": " + fmt(static_cast<double>(r.volume_um3) * 1e-9, 6) + ", \"area_mm2\": " +
+         fmt(static_cast<double>(r.area_um2) * 1e-6, 6) + ", \"max_height_mm\": " + fmt(r.max_height_um * 1e-3, 3) +
+         ", \"mean_height_mm\": " + fmt(r.mean_height_um * 1e-3, 3) + ", \"centroid_mm\": [" +
+         fmt(r.centroid_x_um * 1e-3, 3) + ", " + fmt(r.centroid_y_um * 1e-3, 3) + ", " + fmt(r.centroid_z_um * 1e-3, 3) +
+         "]}";
+  }
+  j += std::string(s.regions.empty() ? "" : "\n  ") + "],\n  \"volume_mm3\": " + fmt(measured_mm3, 6) + ",\n";
+  if (e.flags & proto::scan_end_flags::true_volume_present)
+    j += "  \"true_volume_mm3\": " + fmt(static_cast<double>(e.true_volume_um3) * 1e-9, 6) + ",\n";
+  j += "  \"decoder\": " + counters_json(dec) + ",\n  \"messages_rejected\": " + std::to_string(messages_rejected) +
+       "\n}\n";
+  o = host::write_bytes_file(dir + "/results.json", j.data(), j.size());
+  if (!o.ok()) return o.error;
+  return {};
+}
+
+struct link {
+  port::tcp_client tcp;
+  port::uart serial;
+  bool is_tcp = true;
+  status read(std::uint8_t* out, std::size_t cap, std::int64_t timeout_ns, std::size_t& got) {
+    return is_tcp ? tcp.read(out, cap, timeout_ns, got) : serial.read(out, cap, timeout_ns, got);
+  }
+  status send(const std::uint8_t* b, std::size_t n) {
+    if (is_tcp) return tcp.send_all(b, n, 2000000000LL);
+    const status s = serial.send_frame(b, n);
+    if (s != status::ok) return s;
+    return serial.poll_once(2000000000LL);
+  }
+  bool disconnected() const { return is_tcp ? tcp.disconnected() : serial.disconnected(); }
+  std::string error() const { return std::string(is_tcp ? tcp.last_error() : serial.last_error()); }
+};
+
+const char* code_name(proto::command_code c) {
+  switch (c) {
+    case proto::command_code::start: return "start";
+    case proto::command_code::stop: return "stop";
+    case proto::command_code::set_exposure: return "set_exposure";
+    case proto::command_code::set_thresholds: return "set_thresholds";
+    case proto::command_code::set_trigger_mode: return "set_trigger_mode";
+    case proto::command_code::read_calibration: return "read_calibration";
+    case proto::command_code::read_version: return "read_version";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+int run_receive(int argc, char** argv) {
+  const std::vector<option_spec> specs = {{"tcp", true},     {"serial", true},          {"baud", true},
+                                          {"out", true},     {"scans", true},           {"timeout-s", true},
+                                          {"command", true}, {"set-exposure-us", true}, {"set-period-us", true},
+                                          {"quiet", false}};
+  parsed_args a;
+  if (std::string err = parse_args(argc, argv, 2, specs, a); !err.empty()) return usage_error(cmd_name, err);
+  if (a.help) {
+    std::fputs(usage_text(cmd_name), stdout);
+    return exit_ok;
+  }
+  if (!a.positionals.empty()) return usage_error(cmd_name, "unexpected argument '" + a.positionals[0] + "'");
+  if (a.has("tcp") == a.has("serial")) return usage_error(cmd_name, "give exactly one of --tcp HOST:PORT and --serial DEVICE");
+  std::int64_t scans = 1, timeout_s = 60, baud = 115200;
+  if (std::string err = parse_int_options(a, {{"scans", 0, 1000000, &scans},
+                                              {"timeout-s", 1, 86400, &timeout_s},
+                                              {"baud", 50, 4000000, &baud}});
+      !err.empty())
+    return usage_error(cmd_name, err);
+  if (scans > 0 && !a.has("out")) return usage_error(cmd_name, "--out DIR is needed (or --scans 0 to only send commands)");
+  const std::string out_dir = a.has("out") ? *a.last("out") : std::string();
+  const bool quiet = a.has("quiet") || !::isatty(2);  // the progress line only on a terminal
+
+  // The commands, in the order given.
+  std::vector<proto::command> cmds;
+  std::uint16_t next_id = 1;
+  for (const auto& o : a.options) {
+    proto::command c;
+    c.command_id = next_id;
+    if (o.first == "command") {
+      if (o.second == "start") c.code = proto::command_code::start;
+      else if (o.second == "stop") c.code = proto::command_code::stop;
+      else if (o.second == "read-version") c.code = proto::command_code::read_version;
+      else return usage_error(cmd_name, "--command: expected start, stop or read-version, got '" + o.second + "'");
+    } else if (o.first == "set-exposure-us") {
+      std::int64_t v = 0;
+      if (std::string err = parse_int_option(o.second, "set-exposure-us", 0, 0xFFFFFFFFll, v); !err.empty())
+        return usage_error(cmd_name, err);
+      c.code = proto::command_code::set_exposure;
+      c.exposure_us = static_cast<std::uint32_t>(v);
+    } else if (o.first == "set-period-us") {
+      std::int64_t v = 0;
+      if (std::string err = parse_int_option(o.second, "set-period-us", 0, 0xFFFFFFFFll, v); !err.empty())
+        return usage_error(cmd_name, err);
+      c.code = proto::command_code::set_trigger_mode;
+      c.trigger.free_run_period_us = static_cast<std::uint32_t>(v);
+    } else {
+      continue;
+    }
+    cmds.push_back(c);
+    ++next_id;
+  }
+
+  link l;
+  if (a.has("tcp")) {
+    const std::string& hp = *a.last("tcp");
+    const std::size_t c = hp.rfind(':');
+    std::int64_t port = 0;
+    if (c == std::string::npos || !parse_int_option(hp.substr(c + 1), "tcp", 1, 65535, port).empty())
+      return usage_error(cmd_name, "--tcp: expected HOST:PORT, got '" + hp + "'");
+    if (l.tcp.connect(hp.substr(0, c), static_cast<std::uint16_t>(port), 5000000000LL) != status::ok)
+      return input_error(cmd_name, hp, l.error());
+  } else {
+    l.is_tcp = false;
+    port::uart_config uc;
+    uc.device_path = *a.last("serial");
+    uc.baud = static_cast<std::uint32_t>(baud);
+    if (l.serial.open(uc) != status::ok) return input_error(cmd_name, uc.device_path, l.error());
+  }
+
+  auto decoder = std::make_unique<proto::frame_decoder<max_frame_bytes>>();
+  std::vector<std::uint8_t> buf(64 * 1024);
+  std::vector<proto::profile_point> points(proto::max_profile_points(false));
+  std::vector<proto::region_measurement> regions(proto::max_measurement_regions);
+  scan_data cur;
+  bool in_scan = false;
+  std::uint64_t messages_rejected = 0;
+  std::int64_t saved = 0;
+  std::size_t cmd_sent = 0;
+  bool awaiting_reply = false;
+  bool failed = false;
+  const std::int64_t deadline = port::monotonic_now_ns() + timeout_s * 1000000000LL;
+  std::int64_t reply_deadline = 0, last_progress = 0;
+
+  auto send_next_command = [&]() {
+    if (cmd_sent >= cmds.size()) return;
+    std::uint8_t f[128];
+    const result<std::size_t> n = proto::encode_command(cmds[cmd_sent], f, sizeof f);
+    if (!n || l.send(f, *n) != status::ok) {
+      std::fprintf(stderr, "ridgeline receive: sending %s failed: %s\n", code_name(cmds[cmd_sent].code), l.error().c_str());
+      failed = true;
+      return;
+    }
+    awaiting_reply = true;
+    reply_deadline = port::monotonic_now_ns() + 3000000000LL;
+  };
+  send_next_command();
+
+  auto on_frame = [&](const proto::frame_view& f) {
+    switch (f.type) {
+      case proto::message_type::reply: {
+        const result<proto::reply_view> r = proto::decode_reply(f);
+        if (!r) { ++messages_rejected; return; }
+        if (!awaiting_reply || cmd_sent >= cmds.size() || r->command_id != cmds[cmd_sent].command_id) return;
+        std::string extra;
+        if (const result<proto::version_info> v = proto::decode_version_info(*r))
+          extra = ": protocol " + std::to_string(v->protocol_version) + ", firmware " + std::to_string(v->firmware_major) +
+                  "." + std::to_string(v->firmware_minor) + "." + std::to_string(v->firmware_patch) + ", serial " +
+                  std::to_string(v->serial_number);
+        std::printf("reply to %s (id %u): %s%s\n", code_name(cmds[cmd_sent].code), r->command_id, proto::to_string(r->code),
+                    extra.c_str());
+        std::fflush(stdout);
+        awaiting_reply = false;
+        ++cmd_sent;
+        send_next_command();
+        return;
+      }
+      case proto::message_type::profile: {
+        const result<proto::profile_header> h = proto::decode_profile(f, points.data(), points.size());
+        if (!h) { ++messages_rejected; return; }
+        if (h->flags & proto::profile_flags::scan_start) {
+          cur = scan_data{};  // a partial scan before this one is dropped
+          in_scan = true;
+        } else if (!in_scan) {
+          return;  // the middle of a scan that started before we joined
+        }
+        if (!cur.profiles.empty()) {
+          const std::uint32_t d = h->sequence - cur.profiles.back().h.sequence;
+          if (d != 1) cur.sequence_gaps += d - 1;
+        }
+        received_profile rp;
+        rp.h = *h;
+        rp.points.resize(h->point_count);
+        if (h->point_count > 0) std::memcpy(rp.points.data(), points.data(), h->point_count * sizeof(proto::profile_point));
+        cur.profiles.push_back(std::move(rp));
+        return;
+      }
+      case proto::message_type::measurement: {
+        const result<proto::measurement_header> m =
+            proto::decode_measurement(f.payload, f.payload_bytes, regions.data(), regions.size());
+        if (!m) { ++messages_rejected; return; }
+        if (!in_scan) return;
+        cur.mh = *m;
+        cur.regions.clear();
+        for (std::size_t k = 0; k < m->region_count; ++k) cur.regions.push_back(regions[k]);
+        cur.measured = true;
+        return;
+      }
+      case proto::message_type::scan_end: {
+        const result<proto::scan_end_message> e = proto::decode_scan_end(f);
+        if (!e) { ++messages_rejected; return; }
+        if (!in_scan || cur.profiles.empty() || cur.profiles.front().h.sequence != e->first_sequence) {
+          in_scan = false;
+          return;
+        }
+        in_scan = false;
+        if (saved >= scans) return;
+        cur.end = *e;
+        if (!cur.measured) cur.regions.clear();
+        // Profiles lost at the end of the scan count as gaps too.
+        const std::uint32_t last = e->first_sequence + e->frame_count - 1;
+        if (cur.profiles.back().h.sequence != last) cur.sequence_gaps += last - cur.profiles.back().h.sequence;
+        if (!make_dir(out_dir)) {
+          std::fprintf(stderr, "\nridgeline receive: %s: %s\n", out_dir.c_str(), std::strerror(errno));
+          failed = true;
+          return;
+        }
+        const std::string dir = out_dir + "/scan_" + std::to_string(saved);
+        double measured = 0.0;
+        const std::string err = write_scan(dir, cur, decoder->counters(), messages_rejected, measured);
+        if (!err.empty()) {
+          std::fprintf(stderr, "\nridgeline receive: %s\n", err.c_str());
+          failed = true;
+          return;
+        }
+        if (!quiet) std::fputs("\r\033[K", stderr);
+        std::printf("scan %u: %zu profiles (%llu missing), %zu region(s), measured volume %.4f mm3", e->scan_id,
+                    cur.profiles.size(), static_cast<unsigned long long>(cur.sequence_gaps), cur.regions.size(), measured);
+        if (e->flags & proto::scan_end_flags::true_volume_present) {
+          const double t = static_cast<double>(e->true_volume_um3) * 1e-9;
+          std::printf(", true volume %.4f mm3 (%+.2f %%)", t, t > 0 ? 100.0 * (measured - t) / t : 0.0);
+        }
+        std::printf("; picture %s/preview.png\n", dir.c_str());
+        std::fflush(stdout);
+        ++saved;
+        return;
+      }
+      default: return;
+    }
+  };
+
+  while (!failed) {
+    if (saved >= scans && cmd_sent >= cmds.size()) break;
+    const std::int64_t now = port::monotonic_now_ns();
+    if (now >= deadline) {
+      if (!quiet) std::fputs("\n", stderr);
+      std::fprintf(stderr, "ridgeline receive: timeout: %lld of %lld scan(s) complete after %lld s\n",
+                   static_cast<long long>(saved), static_cast<long long>(scans), static_cast<long long>(timeout_s));
+      return exit_bad_input;
+    }
+    if (awaiting_reply && now >= reply_deadline) {
+      std::fprintf(stderr, "ridgeline receive: no reply to %s within 3 s\n", code_name(cmds[cmd_sent].code));
+      return exit_bad_input;
+    }
+    std::size_t got = 0;
+    const status s = l.read(buf.data(), buf.size(), 100000000LL, got);
+    if (s == status::ok) {
+      decoder->feed(buf.data(), got, on_frame);
+    } else if (s != status::timeout || l.disconnected()) {
+      std::fprintf(stderr, "\nridgeline receive: the connection failed: %s\n",
+                   l.disconnected() ? "the head went away" : l.error().c_str());
+      return exit_bad_input;
+    }
+    if (!quiet && now - last_progress > 200000000LL && saved < scans) {
+      last_progress = now;
+      std::fprintf(stderr, "\r\033[Kscan %lld/%lld: %s %zu profiles, %u frames rejected", static_cast<long long>(saved + 1),
+                   static_cast<long long>(scans), in_scan ? "receiving," : "waiting for a scan start,",
+                   in_scan ? cur.profiles.size() : 0, decoder->counters().rejected());
+    }
+  }
+  return failed ? exit_bad_input : exit_ok;
+}
+
+}  // namespace ridgeline::cli
+
+#else  // no port layer in this build
+
+#include <cstdio>
+
+namespace ridgeline::cli {
+int run_receive(int, char**) {
+  std::fputs("ridgeline receive: not available in this build (it needs the Linux port layer, port/linux)\n", stderr);
+  return exit_usage;
+}
+}  // namespace ridgeline::cli
+
+#endif
