@@ -22,48 +22,13 @@
 #error "RIDGELINE_CLI_PATH must name the ridgeline executable (tests/tools/CMakeLists.txt)."
 #endif
 
-extern char** environ;
-
 namespace {
 
 namespace fs = std::filesystem;
 
-struct run_result {
-  int status = -1;  // exit status, -1 when killed by a signal
-  std::string out;
-  std::string err;
-};
 
-// Runs the tool; stdin from `stdin_path` when not empty.
-run_result run_tool(const std::vector<std::string>& args, const std::string& stdin_path = "") {
-  static int counter = 0;
-  const fs::path dir = fs::path(RIDGELINE_TOOLS_TEST_WORK_DIR) / "runs";
-  fs::create_directories(dir);
-  const std::string out_path = (dir / ("run" + std::to_string(counter) + ".out")).string();
-  const std::string err_path = (dir / ("run" + std::to_string(counter) + ".err")).string();
-  ++counter;
-  std::vector<std::string> argv_s{RIDGELINE_CLI_PATH};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  if (!stdin_path.empty()) posix_spawn_file_actions_addopen(&actions, 0, stdin_path.c_str(), O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv_s[0].c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  REQUIRE_MESSAGE(rc == 0, "cannot start " << argv_s[0]);
-  int ws = 0;
-  REQUIRE(waitpid(pid, &ws, 0) == pid);
-  run_result r;
-  r.status = WIFEXITED(ws) ? WEXITSTATUS(ws) : -1;
-  r.out = tool_test::read_file(out_path);
-  r.err = tool_test::read_file(err_path);
-  return r;
-}
+using tool_test::run_result;
+using tool_test::run_tool;
 
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> f;

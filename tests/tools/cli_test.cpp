@@ -19,55 +19,14 @@
 #error "RIDGELINE_CLI_PATH must name the ridgeline executable (tests/tools/CMakeLists.txt)."
 #endif
 
-extern char** environ;
-
 namespace {
 
 namespace fs = std::filesystem;
 using ridgeline::host::point_row;
 
-struct run_result {
-  bool exited = false;  // false: killed by a signal (a crash)
-  int status = -1;      // the exit status when exited
-  int signal = 0;       // the signal otherwise
-  std::string out;
-  std::string err;
-};
 
-// Runs the tool with args, stdout and stderr captured in files of the scratch directory.
-run_result run_tool(const std::vector<std::string>& args) {
-  static int counter = 0;
-  const fs::path dir = fs::path(RIDGELINE_TOOLS_TEST_WORK_DIR) / "runs";
-  fs::create_directories(dir);
-  const std::string out_path = (dir / ("run" + std::to_string(counter) + ".out")).string();
-  const std::string err_path = (dir / ("run" + std::to_string(counter) + ".err")).string();
-  ++counter;
-
-  std::vector<std::string> argv_s;
-  argv_s.push_back(RIDGELINE_CLI_PATH);
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv_s[0].c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  run_result r;
-  REQUIRE_MESSAGE(rc == 0, "cannot start " << argv_s[0]);
-  int wstatus = 0;
-  REQUIRE(waitpid(pid, &wstatus, 0) == pid);
-  r.exited = WIFEXITED(wstatus);
-  r.status = r.exited ? WEXITSTATUS(wstatus) : -1;
-  r.signal = WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0;
-  r.out = tool_test::read_file(out_path);
-  r.err = tool_test::read_file(err_path);
-  return r;
-}
+using tool_test::run_result;
+using tool_test::run_tool;
 
 std::vector<point_row> parse_table(const std::string& csv) {
   std::vector<point_row> rows;

@@ -21,50 +21,17 @@
 #error "RIDGELINE_CLI_PATH must name the ridgeline executable (tests/tools/CMakeLists.txt)."
 #endif
 
-extern char** environ;
-
 namespace {
 
 namespace fs = std::filesystem;
 namespace host = ridgeline::host;
 
-struct run_result {
-  bool exited = false;
-  int status = -1;
-  int signal = 0;
-  std::string out;
-  std::string err;
-};
 
+using tool_test::run_result;
 run_result run_volume_tool(const std::vector<std::string>& args) {
-  static int counter = 0;
-  const fs::path dir = fs::path(RIDGELINE_TOOLS_TEST_WORK_DIR) / "volume_runs";
-  fs::create_directories(dir);
-  const std::string out_path = (dir / ("run" + std::to_string(counter) + ".out")).string();
-  const std::string err_path = (dir / ("run" + std::to_string(counter) + ".err")).string();
-  ++counter;
-  std::vector<std::string> argv_s{RIDGELINE_CLI_PATH, "volume"};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv_s[0].c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  REQUIRE_MESSAGE(rc == 0, "cannot start " << argv_s[0]);
-  int wstatus = 0;
-  REQUIRE(waitpid(pid, &wstatus, 0) == pid);
-  run_result r;
-  r.exited = WIFEXITED(wstatus);
-  r.status = r.exited ? WEXITSTATUS(wstatus) : -1;
-  r.signal = WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0;
-  r.out = tool_test::read_file(out_path);
-  r.err = tool_test::read_file(err_path);
-  return r;
+  std::vector<std::string> a{"volume"};
+  a.insert(a.end(), args.begin(), args.end());
+  return tool_test::run_tool(a);
 }
 
 // A region of the report, read by finding keys in the JSON text (independent of the writer's
