@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "sim_test_support.hpp"
 #include "ridgeline/calib/camera_model.hpp"
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
@@ -27,14 +28,7 @@ using ridgeline::status;
 namespace sim = ridgeline::sim;
 namespace calib = ridgeline::calib;
 
-struct owned_image {
-  std::int32_t w, h;
-  std::vector<std::uint8_t> px;
-  owned_image(std::int32_t width, std::int32_t height)
-      : w(width), h(height), px(static_cast<std::size_t>(width) * static_cast<std::size_t>(height)) {}
-  mutable_image_view<std::uint8_t> view() { return mutable_image_view<std::uint8_t>{px.data(), w, h, w, 8}; }
-  double at(std::int32_t x, std::int32_t y) const { return px[static_cast<std::size_t>(y) * w + x]; }
-};
+using sim_test::owned_image;
 
 // One frame with everything it produced.
 struct frame {

@@ -17,6 +17,16 @@ using ridgeline::status;
 using ridgeline::sim::stripe_scenario;
 using ridgeline::sim::truth_row;
 
+/// An 8-bit image that owns its pixels (for the calibration and scan renderers).
+struct owned_image {
+  std::int32_t w, h;
+  std::vector<std::uint8_t> px;
+  owned_image(std::int32_t width, std::int32_t height)
+      : w(width), h(height), px(static_cast<std::size_t>(width) * static_cast<std::size_t>(height)) {}
+  mutable_image_view<std::uint8_t> view() { return mutable_image_view<std::uint8_t>{px.data(), w, h, w, 8}; }
+  double at(std::int32_t x, std::int32_t y) const { return px[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)]; }
+};
+
 /// A frame that owns its pixels and truth.
 template <typename Pixel>
 struct owned_frame {

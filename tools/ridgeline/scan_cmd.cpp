@@ -149,30 +149,6 @@ std::string list_frames(const std::string& dir, std::vector<std::string>& paths)
   return {};
 }
 
-// The X range (mm) of what the camera sees of the platform: the image border, every 4 px,
-// mapped to world Z = 0 (map_to_world with the laser plane replaced by the platform plane).
-bool platform_x_range_mm(const calib::sensor_calibration& cal, double& x_lo, double& x_hi) {
-  calib::sensor_calibration c = cal;
-  const Eigen::Vector3d n = cal.world_to_camera.R * Eigen::Vector3d::UnitZ();
-  c.laser_in_camera.n = n;
-  c.laser_in_camera.d_mm = n.dot(cal.world_to_camera.t_mm);
-  const double w = cal.image_width_px - 1.0, h = cal.image_height_px - 1.0;
-  x_lo = 1e300;
-  x_hi = -1e300;
-  bool any = false;
-  auto add = [&](double u, double v) {
-    const result<Eigen::Vector3d> p = calib::map_to_world(c, u, v);
-    if (!p || !std::isfinite(p->x())) return;
-    x_lo = std::fmin(x_lo, p->x());
-    x_hi = std::fmax(x_hi, p->x());
-    any = true;
-  };
-  for (double u = 0.0; u < w; u += 4.0) { add(u, 0.0); add(u, h); }
-  for (double v = 0.0; v < h; v += 4.0) { add(0.0, v); add(w, v); }
-  add(w, 0.0);
-  add(w, h);
-  return any && x_hi > x_lo;
-}
 
 // The measured stripe points of a frame along an axis (axis auto: as calibrate chooses).
 template <typename Pixel>
@@ -297,7 +273,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
 
   // The map: X over the platform the camera sees, Y = frame index x pitch.
   double x_lo = 0.0, x_hi = 0.0;
-  if (!platform_x_range_mm(cal, x_lo, x_hi))
+  if (!calib::platform_x_range_mm(cal, x_lo, x_hi))
     return "the calibration does not see the platform (no image border point maps to world Z = 0)";
   const double dx = opt.cell_um;
   const double lo_cell = std::floor(x_lo * 1000.0 / dx), hi_cell = std::ceil(x_hi * 1000.0 / dx);

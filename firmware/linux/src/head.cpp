@@ -214,28 +214,6 @@ class v4l2_source final : public scan_source {
   port::v4l2_capture8 cam_;
 };
 
-// The X range (mm) of the platform the camera sees: the image border, every 4 px, mapped to
-// world Z = 0 (the laser plane replaced by the platform plane).
-bool platform_x_range_mm(const calib::sensor_calibration& cal, double& x_lo, double& x_hi) {
-  calib::sensor_calibration c = cal;
-  const Eigen::Vector3d n = cal.world_to_camera.R * Eigen::Vector3d::UnitZ();
-  c.laser_in_camera.n = n;
-  c.laser_in_camera.d_mm = n.dot(cal.world_to_camera.t_mm);
-  const double w = cal.image_width_px - 1.0, h = cal.image_height_px - 1.0;
-  x_lo = 1e300;
-  x_hi = -1e300;
-  auto add = [&](double u, double v) {
-    const result<Eigen::Vector3d> p = calib::map_to_world(c, u, v);
-    if (!p || !std::isfinite(p->x())) return;
-    x_lo = std::fmin(x_lo, p->x());
-    x_hi = std::fmax(x_hi, p->x());
-  };
-  for (double u = 0.0; u < w; u += 4.0) { add(u, 0.0); add(u, h); }
-  for (double v = 0.0; v < h; v += 4.0) { add(0.0, v); add(w, v); }
-  add(w, 0.0);
-  add(w, h);
-  return x_hi > x_lo;
-}
 
 // Offset and scale (um) so that every value of [lo, hi] fits an i16 count: scale 1 um (exact)
 // for a span up to 65532 um.
@@ -392,7 +370,7 @@ std::string head::impl::setup(const head_options& o) {
 
   // The chain and its map: X over the platform the camera sees, one row per frame.
   double x_lo = 0.0, x_hi = 0.0;
-  if (!platform_x_range_mm(cal, x_lo, x_hi)) return "the calibration does not see the platform";
+  if (!calib::platform_x_range_mm(cal, x_lo, x_hi)) return "the calibration does not see the platform";
   const double dx = o.cell_um;
   const std::int64_t lo_cell = static_cast<std::int64_t>(std::floor(x_lo * 1000.0 / dx));
   const std::int64_t hi_cell = static_cast<std::int64_t>(std::ceil(x_hi * 1000.0 / dx));

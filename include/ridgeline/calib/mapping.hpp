@@ -56,6 +56,33 @@ inline result<double> z_resolution_mm_per_px(const sensor_calibration& cal) noex
   return std::fabs(b->z() - a->z());
 }
 
+/// The world X range (mm) of the platform the camera sees: the image border, every 4 px, mapped
+/// to world Z = 0 (map_to_world with the laser plane replaced by the platform plane). What a
+/// depth map across the scan has to cover. False when no border point maps (the camera does not
+/// see the platform).
+inline bool platform_x_range_mm(const sensor_calibration& cal, double& x_lo_mm, double& x_hi_mm) noexcept {
+  sensor_calibration c = cal;
+  const Eigen::Vector3d n = cal.world_to_camera.R * Eigen::Vector3d::UnitZ();
+  c.laser_in_camera.n = n;
+  c.laser_in_camera.d_mm = n.dot(cal.world_to_camera.t_mm);
+  const double w = cal.image_width_px - 1.0, h = cal.image_height_px - 1.0;
+  x_lo_mm = 1e300;
+  x_hi_mm = -1e300;
+  bool any = false;
+  const auto add = [&](double u, double v) noexcept {
+    const result<Eigen::Vector3d> p = map_to_world(c, u, v);
+    if (!p || !std::isfinite(p->x())) return;
+    x_lo_mm = std::fmin(x_lo_mm, p->x());
+    x_hi_mm = std::fmax(x_hi_mm, p->x());
+    any = true;
+  };
+  for (double u = 0.0; u < w; u += 4.0) { add(u, 0.0); add(u, h); }
+  for (double v = 0.0; v < h; v += 4.0) { add(0.0, v); add(w, v); }
+  add(w, 0.0);
+  add(w, h);
+  return any && x_hi_mm > x_lo_mm;
+}
+
 /// Fills a fixed_lut over storage[0, capacity) (int32 values, fixed_lut::values_for(...) of
 /// them) from the exact mapping, cells of 2^cell_shift px. invalid_argument for a shift outside
 /// [0, fixed_lut::max_cell_shift] or a non-positive image size; too_large when the storage is
