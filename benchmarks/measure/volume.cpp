@@ -49,11 +49,11 @@ struct part_case {
 };
 
 scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t cell_um, std::uint64_t seed,
-                      const sim::calib_scene& scene) {
+                      const sim::calib_scene& scene, bool reflection = false, std::int32_t half_window_px = 0) {
   scan_figures fig;
   sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, scene);
   setup.seed = seed;
-  setup.reflection.enabled = false;  // see the README: the reflection merges with the stripe here
+  setup.reflection.enabled = reflection;  // off in the main tables: see the README
   const sim::calib_scene& sc = setup.scene;
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
   double box[4];
@@ -69,6 +69,7 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
   if (!map || !map_t) return fig;
   scan_volume_config cfg;
   cfg.extraction.axis = stripe_axis::cols;
+  cfg.extraction.centroid_half_window_px = half_window_px;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
   cfg.depth.max_gap_um = 1500;
   cfg.segment.min_area_mm2 = 0.3;
@@ -221,6 +222,34 @@ int main(int argc, char** argv) {
       json.add("us_per_profile", prof_us / ok);
       json.add("ms_per_scan_analysis", an_ms / ok);
       json.add("heap_allocations", heap);
+    }
+  }
+  // The transparent-bead reflection on, at the profiler-resolution scene: the whole-region
+  // centroid (the paper) against the brightest pixel +- 2 px (extractor_config::
+  // centroid_half_window_px), which keeps a reflection merged into the stripe's region out.
+  {
+    const int rscans = opt.quick ? 1 : 5;
+    const double rpitch = opt.quick ? 0.3 : 0.2;
+    std::printf("\nreflection on (relative intensity 0.35), scene 1280x960 fx x2, cells 50 um, pitch %.2f mm, %d scan(s)\n\n",
+                rpitch, rscans);
+    std::printf("| part | true mm3 | whole region: error %% | half window 2 px: error %% |\n| --- | --- | --- | --- |\n");
+    for (const part_case& pc : {parts[0], parts[3]}) {
+      const double truth = sim::part_volume_mm3(pc.part);
+      double v[2] = {0.0, 0.0};
+      int ok[2] = {0, 0};
+      for (int w = 0; w < 2; ++w)
+        for (int s2 = 0; s2 < rscans; ++s2) {
+          const scan_figures f = run_scan(pc.part, rpitch, cell_um / 2, 200u + static_cast<std::uint64_t>(s2), fine, true, w ? 2 : 0);
+          if (f.ok) { v[w] += f.volume_mm3; ++ok[w]; }
+        }
+      const double e0 = ok[0] ? 100.0 * (v[0] / ok[0] - truth) / truth : 0.0;
+      const double e1 = ok[1] ? 100.0 * (v[1] / ok[1] - truth) / truth : 0.0;
+      std::printf("| %s | %.4f | %+.2f | %+.2f |\n", pc.name, truth, e0, e1);
+      json.begin_row();
+      json.add("scene", "1280x960 fx x2, reflection on");
+      json.add("part", pc.name);
+      json.add("whole_region_error_percent", e0);
+      json.add("half_window_2px_error_percent", e1);
     }
   }
   if (!opt.json_path.empty() && !json.write(opt.json_path, "volume", {})) return 1;

@@ -195,3 +195,43 @@ TEST_CASE("event scan: the SIMD block test answers exactly as the scalar one") {
     REQUIRE(detail::pair_has_event(a16, b16, kw16) == any16);
   }
 }
+
+// A stripe (peak 180 DN, sigma 1.5 px, centre 30.3) with a weaker line 4 px below it (35 %: the
+// secondary reflection of a transparent bead) that the gradient test keeps in the same region.
+namespace {
+std::vector<std::uint8_t> stripe_line(double centre_px, double second_rel, double second_offset_px) {
+  std::vector<std::uint8_t> line(64);
+  for (std::size_t x = 0; x < line.size(); ++x) {
+    const double d1 = (static_cast<double>(x) - centre_px) / 1.5;
+    const double d2 = (static_cast<double>(x) - centre_px - second_offset_px) / 1.5;
+    const double v = 6.0 + 180.0 * std::exp(-0.5 * d1 * d1) + second_rel * 180.0 * std::exp(-0.5 * d2 * d2);
+    line[x] = static_cast<std::uint8_t>(std::lround(std::fmin(v, 255.0)));
+  }
+  return line;
+}
+double centre_px(const found& f) { return f.list.size() == 1 ? f.list[0].x.px() : -1.0; }
+}  // namespace
+
+TEST_CASE("candidates: centroid_half_window_px keeps a merged second line out of the centre") {
+  extractor_config whole;
+  extractor_config window = whole;
+  window.centroid_half_window_px = 2;
+  // Alone, the window changes the centre by a few hundredths of a pixel at most.
+  const std::vector<std::uint8_t> clean = stripe_line(30.3, 0.0, 0.0);
+  const double c_whole = centre_px(run(clean, whole));
+  const double c_window = centre_px(run(clean, window));
+  CHECK(std::fabs(c_whole - 30.3) < 0.05);
+  CHECK(std::fabs(c_window - 30.3) < 0.05);
+  // With the merged second line: one region either way; the whole region's centre is pulled
+  // towards it, the windowed one stays within 0.15 px of the stripe.
+  const std::vector<std::uint8_t> merged = stripe_line(30.3, 0.35, 4.0);
+  const found fw = run(merged, whole), fn = run(merged, window);
+  REQUIRE(fw.list.size() == 1);
+  REQUIRE(fn.list.size() == 1);
+  MESSAGE("merged second line: whole region " << centre_px(fw) - 30.3 << " px, window " << centre_px(fn) - 30.3 << " px");
+  CHECK(centre_px(fw) - 30.3 > 0.5);
+  CHECK(std::fabs(centre_px(fn) - 30.3) < 0.15);
+  // Out of range is refused.
+  window.centroid_half_window_px = -1;
+  CHECK(validate(window) == status::invalid_argument);
+}

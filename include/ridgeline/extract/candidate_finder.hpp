@@ -58,6 +58,7 @@ struct region_builder {
   const Pixel* line;
   std::int32_t size_px;
   std::int32_t max_width_px;
+  std::int32_t half_window_px;  // 0: the whole region (extractor_config::centroid_half_window_px)
   std::uint32_t saturation_dn;
   density_weight<Pixel> weight;
   vector_ref<candidate>& out;
@@ -75,7 +76,15 @@ struct region_builder {
     }
     candidate c{};
     std::uint32_t peak = 0;
-    if (!region_centroid(line, size_px, b, d, weight, saturation_dn, c.x, &peak)) {
+    std::int32_t cb = b, cd = d;
+    if (half_window_px > 0) {  // the brightest pixel (the first of equals) and its neighbours
+      std::int32_t p = b;
+      for (std::int32_t x = b + 1; x <= d; ++x)
+        if (line[x] > line[p]) p = x;
+      cb = p - half_window_px > b ? p - half_window_px : b;
+      cd = p + half_window_px < d ? p + half_window_px : d;
+    }
+    if (!region_centroid(line, size_px, cb, cd, weight, saturation_dn, c.x, &peak)) {
       ++counts.regions_flat;
       return;
     }
@@ -140,7 +149,8 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   if (count <= 0) return;
   if (kw > static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) return;  // no step that large
 
-  detail::region_builder<Pixel> rb{line, size_px, cfg.max_region_width_px, saturation_dn, weight, out, counts};
+  detail::region_builder<Pixel> rb{line,  size_px, cfg.max_region_width_px, cfg.centroid_half_window_px,
+                                  saturation_dn, weight, out, counts};
   const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;

@@ -70,6 +70,11 @@ struct extractor_config {
   std::int32_t saturation_level_dn = 0;
   /// The weight of equation 8's centre of gravity.
   centroid_weight weight = centroid_weight::density;
+  /// 0: the centre of gravity spans the whole candidate region (the paper). > 0: only the
+  /// brightest pixel of the region and this many pixels on each side, for stripes with a weaker
+  /// second line close beside them (the secondary reflection of a transparent adhesive) that
+  /// the gradient test cannot separate into a region of its own. In px, 0..max_region_width_limit_px.
+  std::int32_t centroid_half_window_px = 0;
 
   /// zValue of equation 10: the largest offset between a candidate and a neighbouring line's
   /// candidate that counts as continuous, in 1/256 px.
@@ -105,6 +110,7 @@ constexpr status validate(const extractor_config& c) noexcept {
       c.max_region_width_px <= max_region_width_limit_px &&
       c.min_relative_intensity_permille >= 0 && c.min_relative_intensity_permille <= 1000 &&
       c.saturation_level_dn >= 0 && c.saturation_level_dn <= 65535 &&
+      c.centroid_half_window_px >= 0 && c.centroid_half_window_px <= max_region_width_limit_px &&
       c.continuity_offset_q8 >= 0 && c.continuity_radius_lines >= 0 &&
       c.continuity_radius_lines <= max_continuity_radius_lines && c.history_norm_px >= 0 &&
       c.alpha_continuity_permille >= 0 && c.alpha_continuity_permille <= 1000 &&
