@@ -322,13 +322,8 @@ int run_calibrate(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"method", true}, {"board", true}, {"steps", true},
                                           {"out", true},    {"blob", true},  {"axis", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
-  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
+  std::string err;
   const std::string method = a.has("method") ? *a.last("method") : "auto";
   if (method != "auto" && method != "two-step")
     return usage_error(command, "unknown method '" + method + "' (auto or two-step)");
@@ -462,12 +457,8 @@ int run_map(int argc, char** argv) {
   constexpr const char* command = "map";
   const std::vector<option_spec> specs = {{"calib", true}, {"axis", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
+  if (const int rc = parse_command_args(argc, argv, command, specs, a, true); rc >= 0) return rc;
+  std::string err;
   const std::string* cal_path = a.last("calib");
   if (cal_path == nullptr || cal_path->empty()) return usage_error(command, "--calib FILE is required");
   stripe_axis axis = stripe_axis::rows;
@@ -527,9 +518,8 @@ int run_simulate_calib(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"calib", true}, {"steps", true},  {"step-mm", true}, {"seed", true},
                                           {"width", true}, {"height", true}, {"out", true},     {"poses", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
+  std::string err;
   const std::string kind = *a.last("calib");
   if (kind != "auto" && kind != "two-step") return usage_error(command, "--calib: expected auto or two-step, got '" + kind + "'");
   const std::string* out_dir = a.last("out");

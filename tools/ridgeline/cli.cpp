@@ -407,6 +407,19 @@ int input_error(const char* command, const std::string& path, const std::string&
   return exit_bad_input;
 }
 
+int parse_command_args(int argc, char** argv, const char* command, const std::vector<option_spec>& specs,
+                       parsed_args& out, bool positionals) {
+  const std::string err = parse_args(argc, argv, 2, specs, out);
+  if (!err.empty()) return usage_error(command, err);
+  if (out.help) {
+    std::fputs(usage_text(command), stdout);
+    return exit_ok;
+  }
+  if (!positionals && !out.positionals.empty())
+    return usage_error(command, "unexpected argument '" + out.positionals[0] + "'");
+  return -1;
+}
+
 int usage_error(const char* command, const std::string& message) {
   std::fflush(stdout);
   if (command != nullptr && *command != '\0') {

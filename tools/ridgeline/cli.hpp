@@ -42,6 +42,13 @@ struct parsed_args {
 std::string parse_args(int argc, char** argv, int first, const std::vector<option_spec>& specs,
                        parsed_args& out);
 
+/// The start of every subcommand: parse_args from argv[2], then --help. Returns -1 when the
+/// command should go on (options in `out`), else the exit status to return: exit_usage after
+/// printing a usage error (also for a positional argument unless `positionals` is true),
+/// exit_ok after printing the command's help.
+int parse_command_args(int argc, char** argv, const char* command, const std::vector<option_spec>& specs,
+                       parsed_args& out, bool positionals = false);
+
 /// Parses a decimal integer in [lo, hi] (the whole string). Returns an empty string or the
 /// error for option `name` ("--frames: expected an integer in 1..100000, got 'x'").
 std::string parse_int_option(const std::string& text, const char* name, std::int64_t lo,

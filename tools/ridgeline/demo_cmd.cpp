@@ -78,13 +78,8 @@ int run_demo(int argc, char** argv) {
   const std::vector<option_spec> specs = {
       {"frames", true}, {"scenario", true}, {"width", true}, {"height", true}, {"seed", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
-  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
+  std::string err;
 
   std::int64_t frames = 0, width = 640, height = 480, seed = 1;
   if (!(err = parse_int_options(a, {int_option{"frames", 1, 10000, &frames}, int_option{"width", 1, tool_max_line_px, &width},

@@ -68,14 +68,9 @@ int run_extract(int argc, char** argv) {
                                           {"filter", true}, {"policy", true},    {"threshold", true},
                                           {"sigma", true},  {"curvature", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
+  if (const int rc = parse_command_args(argc, argv, command, specs, a, true); rc >= 0) return rc;
   method_settings s;
-  err = settings_from(a, s);
+  std::string err = settings_from(a, s);
   if (!err.empty()) return usage_error(command, err);
   if (a.positionals.empty()) return usage_error(command, "no input files");
 

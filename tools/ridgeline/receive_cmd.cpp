@@ -212,12 +212,7 @@ int run_receive(int argc, char** argv) {
                                           {"command", true}, {"set-exposure-us", true}, {"set-period-us", true},
                                           {"quiet", false}};
   parsed_args a;
-  if (std::string err = parse_args(argc, argv, 2, specs, a); !err.empty()) return usage_error(cmd_name, err);
-  if (a.help) {
-    std::fputs(usage_text(cmd_name), stdout);
-    return exit_ok;
-  }
-  if (!a.positionals.empty()) return usage_error(cmd_name, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, cmd_name, specs, a); rc >= 0) return rc;
   if (a.has("tcp") == a.has("serial")) return usage_error(cmd_name, "give exactly one of --tcp HOST:PORT and --serial DEVICE");
   std::int64_t scans = 1, timeout_s = 60, baud = 115200;
   if (std::string err = parse_int_options(a, {{"scans", 0, 1000000, &scans},

@@ -387,13 +387,8 @@ int run_scan(int argc, char** argv) {
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"out", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
-  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
+  std::string err;
 
   scan_options opt;
   const std::string* frames = a.last("frames");

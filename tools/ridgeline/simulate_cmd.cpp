@@ -41,13 +41,8 @@ int run_simulate(int argc, char** argv) {
                                           {"height", true},   {"seed", true},   {"out", true},
                                           {"list", false}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
-  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
+  std::string err;
   if (a.has("list")) {
     for (sim::scenario_id id : sim::all_scenarios) std::printf("%s\n", sim::to_string(id));
     return exit_ok;

@@ -40,13 +40,8 @@ int run_volume(int argc, char** argv) {
                                           {"otsu", true},          {"min-height-um", true}, {"min-area-mm2", true},
                                           {"drop-border", false},  {"json", true}};
   parsed_args a;
-  std::string err = parse_args(argc, argv, 2, specs, a);
-  if (!err.empty()) return usage_error(command, err);
-  if (a.help) {
-    std::fputs(usage_text(command), stdout);
-    return exit_ok;
-  }
-  if (!a.positionals.empty()) return usage_error(command, "unexpected argument '" + a.positionals[0] + "'");
+  if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
+  std::string err;
   const std::string* dir = a.last("map");
   if (dir == nullptr || dir->empty()) return usage_error(command, "--map DIR is required");
 
