@@ -31,8 +31,12 @@ namespace {
 using clock_type = std::chrono::steady_clock;
 using chain_type = scan_volume<std::uint8_t, 2048, 2048, 2048, 65536, 8192>;
 
+constexpr std::int32_t max_features = sim::max_scan_features;
+
 struct scan_figures {
   double worst_feature_rel = 0.0;  // largest |relative error| of one feature (matched by centroid)
+  double feature_rel[max_features] = {};          // per feature, measured
+  double feature_truth_v_rel[max_features] = {};  // per feature, the truth-fed chain
   double volume_mm3 = 0.0;        // sum over the regions (rim-inclusive eq. 16)
   double truth_v_volume_mm3 = 0.0;  // the same chain fed the true stripe centres
   std::size_t regions = 0;
@@ -48,12 +52,32 @@ struct part_case {
   sim::scan_part part;
 };
 
+// Per feature: the relative volume error of the region whose centroid is nearest the feature's
+// footprint centre (map y = part y - y_start); a feature without a region within 3 mm counts
+// as -100 %.
+void match_features(const sim::scan_part& part, double y_start_mm, const double* cx_mm, const double* cy_mm,
+                    const double* vol_mm3, std::size_t regions, double* rel_out) {
+  for (std::int32_t f = 0; f < part.feature_count; ++f) {
+    const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[f]);
+    const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - y_start_mm;
+    double best = 1e300, vol = 0.0;
+    for (std::size_t k = 0; k < regions; ++k) {
+      const double d = std::hypot(cx_mm[k] - cx, cy_mm[k] - cy);
+      if (d < best) { best = d; vol = vol_mm3[k]; }
+    }
+    const double tv = sim::feature_volume_mm3(part.features[f]);
+    rel_out[f] = best < 3.0 ? (vol - tv) / tv : -1.0;
+  }
+}
+
+// reflection_intensity 0: the reflection off (the main tables).
 scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t cell_um, std::uint64_t seed,
-                      const sim::calib_scene& scene, bool reflection = false, std::int32_t half_window_px = 0) {
+                      const sim::calib_scene& scene, double reflection_intensity = 0.0, std::int32_t half_window_px = 0) {
   scan_figures fig;
   sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, scene);
   setup.seed = seed;
-  setup.reflection.enabled = reflection;  // off in the main tables: see the README
+  setup.reflection.enabled = reflection_intensity > 0.0;
+  setup.reflection.relative_intensity = reflection_intensity;
   const sim::calib_scene& sc = setup.scene;
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
   double box[4];
@@ -113,31 +137,36 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
   if (!r) return fig;
   for (std::size_t k = 0; k < r->regions_written; ++k) fig.volume_mm3 += regs[k].volume_with_rim_mm3;
   fig.regions = r->regions_written;
-  // Per feature: the region whose centroid is nearest the feature's footprint centre (map y =
-  // part y - y_start); a feature without a region within 3 mm counts as -100 %.
-  for (std::int32_t f = 0; f < part.feature_count; ++f) {
-    const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[f]);
-    const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
-    double best = 1e300, vol = 0.0;
-    for (std::size_t k = 0; k < r->regions_written; ++k) {
-      const double d = std::hypot(regs[k].measure.centroid_x_mm - cx, regs[k].measure.centroid_y_mm - cy);
-      if (d < best) { best = d; vol = regs[k].volume_with_rim_mm3; }
-    }
-    const double tv = sim::feature_volume_mm3(part.features[f]);
-    const double rel = best < 3.0 ? (vol - tv) / tv : -1.0;
-    if (std::fabs(rel) > std::fabs(fig.worst_feature_rel)) fig.worst_feature_rel = rel;
+  std::vector<double> cx(r->regions_written), cy(r->regions_written), vols(r->regions_written);
+  for (std::size_t k = 0; k < r->regions_written; ++k) {
+    cx[k] = regs[k].measure.centroid_x_mm;
+    cy[k] = regs[k].measure.centroid_y_mm;
+    vols[k] = regs[k].volume_with_rim_mm3;
   }
+  match_features(part, setup.y_start_mm, cx.data(), cy.data(), vols.data(), vols.size(), fig.feature_rel);
+  for (std::int32_t f = 0; f < part.feature_count; ++f)
+    if (std::fabs(fig.feature_rel[f]) > std::fabs(fig.worst_feature_rel)) fig.worst_feature_rel = fig.feature_rel[f];
   // Truth-fed analysis, the same steps as scan_volume::finish.
   if (builder->finish() != status::ok) return fig;
   const result<plane_fit_result> pf = fit_datum_plane(*map_t, whole_map(*map_t), cfg.plane);
   if (!pf || !rectify_to_plane(*map_t, pf->plane, cfg.rectify)) return fig;
   static depth_segmenter<65536, 8192> seg;
   if (seg.segment(*map_t, cfg.threshold_um, cfg.segment) != status::ok) return fig;
+  cx.assign(seg.region_count(), 0.0);
+  cy.assign(seg.region_count(), 0.0);
+  vols.assign(seg.region_count(), 0.0);
   for (std::size_t k = 0; k < seg.region_count(); ++k) {
-    const result<double> v = region_volume_with_rim_mm3(*map_t, seg.runs(), seg.run_count(), seg.region_blob(k),
-                                                       cfg.rim_margin_cells, mask.data(), mask.size());
-    if (v) fig.truth_v_volume_mm3 += *v;
+    const result<local_datum_volume> v =
+        region_volume_local_datum_mm3(*map_t, seg.runs(), seg.run_count(), seg.region_blob(k), cfg.rim_margin_cells,
+                                      cfg.datum_ring_cells, cfg.threshold_um, mask.data(), mask.size());
+    const result<region_measure> m = measure_region(*map_t, seg, k);
+    if (!v || !m) return fig;
+    fig.truth_v_volume_mm3 += v->volume_mm3;
+    cx[k] = m->centroid_x_mm;
+    cy[k] = m->centroid_y_mm;
+    vols[k] = v->volume_mm3;
   }
+  match_features(part, setup.y_start_mm, cx.data(), cy.data(), vols.data(), vols.size(), fig.feature_truth_v_rel);
   fig.profile_us = chain_s * 1e6 / height;
   fig.frames = static_cast<std::size_t>(height);
   fig.heap = heap;
@@ -161,24 +190,28 @@ int main(int argc, char** argv) {
   struct scene_case {
     const char* name;
     sim::calib_scene scene;
+    std::int32_t cell_um;
   };
   // The default calibration scene (640 x 480 over about 90 mm: ~0.14 mm/px across, ~0.45 mm/px
   // in Z) is coarse for millimetre beads; a profiler's resolution is closer to the second one:
   // 1280 x 960 with twice the focal length (about 0.06 mm/px across, 0.11 mm/px in Z).
-  std::vector<scene_case> scenes = {{"640x480 default", sim::default_calib_scene(640, 480)}};
+  std::vector<scene_case> scenes = {{"640x480 default", sim::default_calib_scene(640, 480), cell_um}};
   sim::calib_scene fine = sim::default_calib_scene(1280, 960);
   fine.camera.fx_px *= 2.0;
   fine.camera.fy_px *= 2.0;
-  if (!opt.quick) scenes.push_back({"1280x960 fx x2", fine});
-  std::printf("Volume through the whole chain: %d scans per part with new noise, pitch %.2f mm, cells %d um across,\n"
-              "true calibration, reflection off. 'truth-v' feeds the same chain the true stripe centres.\n"
-              "chain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
-              scans, pitch_mm, cell_um, sizeof(chain_type));
+  if (!opt.quick) scenes.push_back({"1280x960 fx x2", fine, cell_um / 2});
+  const scan_volume_config defaults{};
+  std::printf("Volume through the whole chain: %d scans per part with new noise, pitch %.2f mm, true calibration,\n"
+              "reflection off, rim margin %d cells, local datum ring %d cells. 'truth-v' feeds the same chain the\n"
+              "true stripe centres.\nchain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
+              scans, pitch_mm, defaults.rim_margin_cells, defaults.datum_ring_cells, sizeof(chain_type));
   for (const scene_case& sc : scenes) {
-    std::printf("\nscene %s, cells %d um\n\n", sc.name, sc.name[0] == '6' ? cell_um : cell_um / 2);
+    std::printf("\nscene %s, cells %d um\n\n", sc.name, sc.cell_um);
     std::printf("| part | true mm3 | measured mm3 | rel error %% | worst feature, any scan %% | repeatability (sd) mm3 "
                 "| sd %% | truth-v rel error %% | frames | us/profile | ms/scan analysis | heap |\n");
     std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    double dot_rel[max_features] = {}, dot_truth_rel[max_features] = {}, dot_worst[max_features] = {};
+    int dot_ok = 0;
     for (const part_case& pc : parts) {
       const double truth = sim::part_volume_mm3(pc.part);
       double sum = 0.0, sum2 = 0.0, tsum = 0.0, prof_us = 0.0, an_ms = 0.0, worst = 0.0;
@@ -186,8 +219,7 @@ int main(int argc, char** argv) {
       std::size_t frames = 0;
       int ok = 0;
       for (int s = 0; s < scans; ++s) {
-        const scan_figures f = run_scan(pc.part, pitch_mm, sc.name[0] == '6' ? cell_um : cell_um / 2,
-                                        100u + static_cast<std::uint64_t>(s), sc.scene);
+        const scan_figures f = run_scan(pc.part, pitch_mm, sc.cell_um, 100u + static_cast<std::uint64_t>(s), sc.scene);
         if (!f.ok) continue;
         ++ok;
         sum += f.volume_mm3;
@@ -198,6 +230,14 @@ int main(int argc, char** argv) {
         an_ms += f.analysis_ms;
         heap += f.heap;
         frames = f.frames;
+        if (pc.part.feature_count > 1) {
+          ++dot_ok;
+          for (std::int32_t k = 0; k < pc.part.feature_count; ++k) {
+            dot_rel[k] += f.feature_rel[k];
+            dot_truth_rel[k] += f.feature_truth_v_rel[k];
+            if (std::fabs(f.feature_rel[k]) > std::fabs(dot_worst[k])) dot_worst[k] = f.feature_rel[k];
+          }
+        }
       }
       if (ok == 0) {
         std::printf("| %s | %.4f | failed | | | | | | | | | |\n", pc.name, truth);
@@ -223,33 +263,63 @@ int main(int argc, char** argv) {
       json.add("ms_per_scan_analysis", an_ms / ok);
       json.add("heap_allocations", heap);
     }
+    // The dots one by one: the truth-fed column shows what the geometry (occlusion of the
+    // hemisphere's far side, bridged by the depth map's gap rule) costs before extraction.
+    if (dot_ok > 0) {
+      const sim::scan_part& dots = parts[3].part;
+      std::printf("\ndots one by one, scene %s (mean over %d scans)\n\n", sc.name, dot_ok);
+      std::printf("| dot | base diameter x height mm | true mm3 | rel error %% | worst scan %% | truth-v rel error %% |\n");
+      std::printf("| --- | --- | --- | --- | --- | --- |\n");
+      for (std::int32_t k = 0; k < dots.feature_count; ++k) {
+        const sim::scan_feature& f = dots.features[k];
+        std::printf("| %d | %.1f x %.1f | %.4f | %+.2f | %+.2f | %+.2f |\n", k + 1, f.width_mm, f.height_mm,
+                    sim::feature_volume_mm3(f), 100.0 * dot_rel[k] / dot_ok, 100.0 * dot_worst[k],
+                    100.0 * dot_truth_rel[k] / dot_ok);
+        json.begin_row();
+        json.add("scene", sc.name);
+        json.add("part", "dot");
+        json.add("dot", static_cast<long long>(k + 1));
+        json.add("true_mm3", sim::feature_volume_mm3(f));
+        json.add("relative_error_percent", 100.0 * dot_rel[k] / dot_ok);
+        json.add("worst_scan_relative_error_percent", 100.0 * dot_worst[k]);
+        json.add("truth_v_relative_error_percent", 100.0 * dot_truth_rel[k] / dot_ok);
+      }
+    }
   }
-  // The transparent-bead reflection on, at the profiler-resolution scene: the whole-region
-  // centroid (the paper) against the brightest pixel +- 2 px (extractor_config::
-  // centroid_half_window_px), which keeps a reflection merged into the stripe's region out.
+  // The transparent-bead reflection at the profiler-resolution scene, by its intensity (what
+  // the paper's complementary spectral background optimisation lowers by the choice of
+  // substrate colour): the whole-region centroid (the paper) against the brightest pixel +- 2 px
+  // (extractor_config::centroid_half_window_px), which keeps a reflection merged into the
+  // stripe's region out once it lies more than ~2 sigma from the stripe.
   {
-    const int rscans = opt.quick ? 1 : 5;
+    const int rscans = opt.quick ? 1 : 3;
     const double rpitch = opt.quick ? 0.3 : 0.2;
-    std::printf("\nreflection on (relative intensity 0.35), scene 1280x960 fx x2, cells 50 um, pitch %.2f mm, %d scan(s)\n\n",
-                rpitch, rscans);
-    std::printf("| part | true mm3 | whole region: error %% | half window 2 px: error %% |\n| --- | --- | --- | --- |\n");
+    const double intensities[] = {0.05, 0.1, 0.2, 0.35};
+    std::printf("\nreflection on, by its peak relative to the stripe's on the substrate (the bead's surface gain is\n"
+                "0.8), scene 1280x960 fx x2, cells 50 um, pitch %.2f mm, %d scan(s) each\n\n", rpitch, rscans);
+    std::printf("| part | reflection intensity | whole region: error %% | half window 2 px: error %% |\n| --- | --- | --- | --- |\n");
     for (const part_case& pc : {parts[0], parts[3]}) {
       const double truth = sim::part_volume_mm3(pc.part);
-      double v[2] = {0.0, 0.0};
-      int ok[2] = {0, 0};
-      for (int w = 0; w < 2; ++w)
-        for (int s2 = 0; s2 < rscans; ++s2) {
-          const scan_figures f = run_scan(pc.part, rpitch, cell_um / 2, 200u + static_cast<std::uint64_t>(s2), fine, true, w ? 2 : 0);
-          if (f.ok) { v[w] += f.volume_mm3; ++ok[w]; }
-        }
-      const double e0 = ok[0] ? 100.0 * (v[0] / ok[0] - truth) / truth : 0.0;
-      const double e1 = ok[1] ? 100.0 * (v[1] / ok[1] - truth) / truth : 0.0;
-      std::printf("| %s | %.4f | %+.2f | %+.2f |\n", pc.name, truth, e0, e1);
-      json.begin_row();
-      json.add("scene", "1280x960 fx x2, reflection on");
-      json.add("part", pc.name);
-      json.add("whole_region_error_percent", e0);
-      json.add("half_window_2px_error_percent", e1);
+      for (double ri : intensities) {
+        if (opt.quick && ri != 0.35 && ri != 0.1) continue;
+        double v[2] = {0.0, 0.0};
+        int ok[2] = {0, 0};
+        for (int w = 0; w < 2; ++w)
+          for (int s2 = 0; s2 < rscans; ++s2) {
+            const scan_figures f = run_scan(pc.part, rpitch, cell_um / 2, 200u + static_cast<std::uint64_t>(s2), fine, ri, w ? 2 : 0);
+            if (f.ok) { v[w] += f.volume_mm3; ++ok[w]; }
+          }
+        const double e0 = ok[0] ? 100.0 * (v[0] / ok[0] - truth) / truth : 0.0;
+        const double e1 = ok[1] ? 100.0 * (v[1] / ok[1] - truth) / truth : 0.0;
+        std::printf("| %s | %.2f | %+.2f | %+.2f |\n", pc.name, ri, e0, e1);
+        std::fflush(stdout);
+        json.begin_row();
+        json.add("scene", "1280x960 fx x2, reflection on");
+        json.add("part", pc.name);
+        json.add("reflection_intensity", ri);
+        json.add("whole_region_error_percent", e0);
+        json.add("half_window_2px_error_percent", e1);
+      }
     }
   }
   if (!opt.json_path.empty() && !json.write(opt.json_path, "volume", {})) return 1;

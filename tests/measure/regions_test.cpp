@@ -170,6 +170,63 @@ TEST_CASE("regions: failures and measure_regions capacity") {
   CHECK(out[0].touches_border);
 }
 
+TEST_CASE("regions: the rim volume over a local datum ring removes a ground offset and skips other parts") {
+  // 100 x 40 cells of 50 x 100 um. The ground is 8 um high left of x = 3000 um (cells 0..59)
+  // and 0 beyond. Part A: cells i 20..39, j 15..24, 1000 um above that ground. Part B: cells
+  // i 47..49, j 15..24, 500 um: inside A's datum ring, but no ground.
+  map_store s(100, 40, 50, 100);
+  for (std::int32_t j = 0; j < 40; ++j)
+    for (std::int32_t i = 0; i < 100; ++i) {
+      std::int32_t z = i < 60 ? 8 : 0;
+      if (i >= 20 && i <= 39 && j >= 15 && j <= 24) z += 1000;
+      if (i >= 47 && i <= 49 && j >= 15 && j <= 24) z = 500;
+      s.map.ref(i, j) = z;
+    }
+  auto seg = std::make_unique<segmenter>();
+  REQUIRE(seg->segment(s.map, 100, segment_config{}) == status::ok);
+  REQUIRE(seg->region_count() == 2);
+  const std::size_t a = measure_region(s.map, *seg, 0)->centroid_x_mm < measure_region(s.map, *seg, 1)->centroid_x_mm ? 0 : 1;
+  const std::int32_t blob = seg->region_blob(a);
+  std::vector<std::uint8_t> mask(100 * 40);
+  // Margin 3: the volume cells are (20 + 6) x (10 + 6) = 416, 200 of them A's. The ring of 6
+  // beyond: (20 + 18) x (10 + 18) = 1064 cells less those 416, less the 2 x 10 cells of B
+  // inside it (i 47, 48): 628 ground cells, all 8 um.
+  const result<local_datum_volume> v =
+      region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, 6, 100, mask.data(), mask.size());
+  REQUIRE(v.has_value());
+  CHECK(v->volume_cells == 416);
+  CHECK(v->ring_cells == 628);
+  CHECK(v->datum_um == doctest::Approx(8.0).epsilon(1e-12));
+  CHECK(v->volume_mm3 == doctest::Approx(200 * 5000.0 * 1000.0 * 1e-9).epsilon(1e-12));  // 1 mm3, the part alone
+  CHECK(mask[static_cast<std::size_t>(15) * 100 + 20] == 2);
+  CHECK(mask[static_cast<std::size_t>(15) * 100 + 45] == 1);
+  CHECK(mask[static_cast<std::size_t>(15) * 100 + 49] == 0);
+  // Over the levelled plane (no ring) the offset counts on all 416 cells.
+  const result<double> plain = region_volume_with_rim_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, mask.data(), mask.size());
+  REQUIRE(plain.has_value());
+  CHECK(*plain == doctest::Approx((200 * 1008.0 + 216 * 8.0) * 5000.0 * 1e-9).epsilon(1e-12));
+  // An invalid ring cell is skipped; a ring with no valid ground leaves the plane as datum.
+  s.map.ref(15, 20) = depth_invalid_um;
+  const result<local_datum_volume> v2 =
+      region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, 6, 100, mask.data(), mask.size());
+  REQUIRE(v2.has_value());
+  CHECK(v2->ring_cells == 627);
+  const result<local_datum_volume> v3 =
+      region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, 6, 5, mask.data(), mask.size());
+  REQUIRE(v3.has_value());
+  CHECK(v3->ring_cells == 0);
+  CHECK(v3->datum_um == 0.0);
+  CHECK(v3->volume_mm3 == doctest::Approx(*plain).epsilon(1e-12));
+  CHECK(region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, -1, 100, mask.data(), mask.size()).error() ==
+        status::invalid_argument);
+  CHECK(region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, 6, -1, mask.data(), mask.size()).error() ==
+        status::invalid_argument);
+  CHECK(region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), 99, 3, 6, 100, mask.data(), mask.size()).error() ==
+        status::not_found);
+  CHECK(region_volume_local_datum_mm3(s.map, seg->runs(), seg->run_count(), blob, 3, 6, 100, mask.data(), mask.size() - 1).error() ==
+        status::invalid_argument);
+}
+
 TEST_CASE("regions: scan to volume, end to end (profiles, tilt, fit, Otsu, segment, eq. 16)") {
   // 10 x 6 mm at 50 um; a base plane tilted ~0.8 degree; a 2 x 1 x 0.8 mm box (edges on cell
   // edges) and a hemisphere of radius 1.5 mm stand on it (heights vertical). Profiles every

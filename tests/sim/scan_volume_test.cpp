@@ -1,10 +1,12 @@
 // End to end: simulated scans of the ready-made parts (sim/scan_scene.hpp: the real
 // triangulation geometry, occlusion, noise, transparent-bead reflection) through the whole
 // chain of measure/scan_volume.hpp (extraction, mapping with the scene's calibration, depth
-// map, datum plane, segmentation, eq. 16 volume), against the parts' exact volumes. The
-// transparent-bead reflection is off here: in the default scene it lies 1-4 px from the
-// stripe, inside the same candidate region, and pulls the centre down by ~1 px (measured
-// -24 % volume with it on): an open problem of the extractor, recorded in the README.
+// map, datum plane, segmentation, eq. 16 volume), against the parts' exact volumes: at the
+// default calibration scene (640 x 480, ~0.45 mm/px in Z: the measured state, short of the
+// issue's goals) and at the profiler-resolution scene (1280 x 960, twice the focal length,
+// ~0.11 mm/px in Z: the goals). The transparent-bead reflection is off except in the last
+// case: in the default scene it lies 1-4 px from the stripe, inside the same candidate region,
+// and pulls the centre down by ~1 px (measured -24 % volume with it on); see docs/volume.md.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -21,7 +23,23 @@ namespace ridgeline_test_scan_volume {
 
 using namespace ridgeline;
 
-using chain_type = scan_volume<std::uint8_t, 480, 640, 1024, 16384, 4096>;
+// Columns of up to 960 px, 1280 of them: both scenes.
+using chain_type = scan_volume<std::uint8_t, 960, 1280, 1024, 16384, 4096>;
+
+// The profiler-resolution scene of bench_volume.
+sim::calib_scene profiler_scene() {
+  sim::calib_scene s = sim::default_calib_scene(1280, 960);
+  s.camera.fx_px *= 2.0;
+  s.camera.fy_px *= 2.0;
+  return s;
+}
+
+struct scan_options {
+  sim::calib_scene scene = sim::default_calib_scene();
+  std::int32_t cell_um = 100;
+  double reflection_intensity = 0.0;  ///< 0: off
+  std::int32_t centroid_half_window_px = 0;
+};
 
 struct scan_outcome {
   std::vector<scan_region> regions;
@@ -31,17 +49,18 @@ struct scan_outcome {
   std::size_t frames = 0;
 };
 
-// Scans `part` at `pitch_mm` with noise seed `seed` through the chain; map cells 0.1 mm across,
-// one row per frame, X from the features' box - 3 mm.
-scan_outcome run_scan(const sim::scan_part& part, double pitch_mm, std::uint64_t seed, bool reflection = false) {
-  sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm);
+// Scans `part` at `pitch_mm` with noise seed `seed` through the chain; map cells opt.cell_um
+// across, one row per frame, X from the features' box - 3 mm.
+scan_outcome run_scan(const sim::scan_part& part, double pitch_mm, std::uint64_t seed, const scan_options& opt = {}) {
+  sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, opt.scene);
   setup.seed = seed;
-  setup.reflection.enabled = reflection;
+  setup.reflection.enabled = opt.reflection_intensity > 0.0;
+  setup.reflection.relative_intensity = opt.reflection_intensity;
   const sim::calib_scene& sc = setup.scene;
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
   double box[4];
   sim::features_box_mm(part, box);
-  const std::int32_t dx_um = 100;
+  const std::int32_t dx_um = opt.cell_um;
   const std::int32_t dy_um = static_cast<std::int32_t>(std::lround(pitch_mm * 1000.0));
   const std::int32_t width = static_cast<std::int32_t>(std::ceil((box[1] - box[0] + 6.0) * 1000.0 / dx_um));
   const std::int32_t height = setup.frame_count;
@@ -51,6 +70,7 @@ scan_outcome run_scan(const sim::scan_part& part, double pitch_mm, std::uint64_t
   REQUIRE(map);
   scan_volume_config cfg;
   cfg.extraction.axis = stripe_axis::cols;
+  cfg.extraction.centroid_half_window_px = opt.centroid_half_window_px;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
   cfg.depth.max_gap_um = 1500;  // occluded flanks: interpolated across, as profilers do
   cfg.segment.min_area_mm2 = 0.5;
@@ -141,6 +161,53 @@ TEST_CASE("scan_volume: five dots, each found and measured within 6 % of its exa
   }
 }
 
+TEST_CASE("scan_volume: at the profiler-resolution scene the issue's goals hold: straight bead 0.5 %, annular 1 %") {
+  scan_options opt;
+  opt.scene = profiler_scene();
+  opt.cell_um = 50;
+  const sim::scan_part straight = sim::make_straight_bead_part();
+  const sim::scan_part ring = sim::make_annular_bead_part();
+  const scan_outcome a = run_scan(straight, 0.2, 21, opt);
+  const scan_outcome b = run_scan(ring, 0.2, 22, opt);
+  REQUIRE(a.regions.size() == 1);
+  REQUIRE(b.regions.size() == 1);
+  const double ta = sim::feature_volume_mm3(straight.features[0]), tb = sim::feature_volume_mm3(ring.features[0]);
+  const double ra = (a.regions[0].volume_with_rim_mm3 - ta) / ta, rb = (b.regions[0].volume_with_rim_mm3 - tb) / tb;
+  MESSAGE("profiler scene: straight bead " << 100.0 * ra << " %, annular bead " << 100.0 * rb << " %; local datum "
+                                           << a.regions[0].local_datum_um << " um over " << a.regions[0].datum_ring_cells
+                                           << " ring cells");
+  // Measured +0.25 % and -0.06 % (bench_volume, 20 scans at pitch 0.1 mm: +0.28 %, -0.02 %).
+  CHECK(std::fabs(ra) < 0.005);
+  CHECK(std::fabs(rb) < 0.01);
+  CHECK(a.regions[0].datum_ring_cells > 0);
+  // The local datum is the ground next to the bead: within a few um of the levelled plane.
+  CHECK(std::fabs(a.regions[0].local_datum_um) < 5.0);
+}
+
+TEST_CASE("scan_volume: the transparent bead's reflection, whole-region centre against the half window") {
+  // The reflection at 0.35 of the stripe's peak (an unsuitable substrate colour) pulls the
+  // whole-region centroid towards the substrate (measured -3.4 %); suppressed to 0.1 (the
+  // paper's spectral background optimisation) and with the centre of gravity over the
+  // brightest pixel +- 2 px, the goal holds again (measured -0.07 %).
+  scan_options opt;
+  opt.scene = profiler_scene();
+  opt.cell_um = 50;
+  const sim::scan_part part = sim::make_straight_bead_part();
+  const double truth = sim::feature_volume_mm3(part.features[0]);
+  opt.reflection_intensity = 0.35;
+  const scan_outcome bad = run_scan(part, 0.3, 31, opt);
+  opt.reflection_intensity = 0.1;
+  opt.centroid_half_window_px = 2;
+  const scan_outcome good = run_scan(part, 0.3, 31, opt);
+  REQUIRE(bad.regions.size() == 1);
+  REQUIRE(good.regions.size() == 1);
+  const double rbad = (bad.regions[0].volume_with_rim_mm3 - truth) / truth;
+  const double rgood = (good.regions[0].volume_with_rim_mm3 - truth) / truth;
+  MESSAGE("reflection 0.35, whole region: " << 100.0 * rbad << " %; reflection 0.1, half window 2 px: " << 100.0 * rgood << " %");
+  CHECK(rbad < -0.02);
+  CHECK(std::fabs(rgood) < 0.005);
+}
+
 TEST_CASE("scan_volume: call order and capacity errors") {
   auto chain = std::make_unique<chain_type>();
   std::uint8_t px[64] = {};
@@ -157,9 +224,9 @@ TEST_CASE("scan_volume: call order and capacity errors") {
   cfg = scan_volume_config{};
   cfg.extraction.axis = stripe_axis::cols;
   REQUIRE(chain->begin(sim::exact_sensor_calibration(sim::default_calib_scene()), *map, cfg) == status::ok);
-  // A frame with more lines than MaxLines (640 columns) is refused and counted.
-  std::vector<std::uint8_t> wide(700 * 4);
-  const image_view<std::uint8_t> w = image_view<std::uint8_t>::create(wide.data(), 700, 4, 700, 8).value();
+  // A frame with more lines than MaxLines (1280 columns) is refused and counted.
+  std::vector<std::uint8_t> wide(1300 * 4);
+  const image_view<std::uint8_t> w = image_view<std::uint8_t>::create(wide.data(), 1300, 4, 1300, 8).value();
   CHECK(chain->push_frame_trigger(w, 0) == status::too_large);
   CHECK(chain->stats().frames_failed == 1);
   // An empty scan has no plane to fit.

@@ -51,7 +51,7 @@ double field(const std::string& s, const std::string& key, std::size_t from = 0)
 
 struct json_region {
   double volume_mm3 = 0, above_mm3 = 0, area_mm2 = 0, max_height_mm = 0, mean_height_mm = 0, cx = 0, cy = 0;
-  double length_mm = 0, width_mm = 0;
+  double length_mm = 0, width_mm = 0, local_datum_um = 0, datum_ring_cells = 0;
   bool has_truth = false;
   double true_mm3 = 0;
 };
@@ -73,6 +73,8 @@ std::vector<json_region> regions_of(const std::string& json) {
     r.mean_height_mm = field(obj, "mean_height_mm");
     r.length_mm = field(obj, "length_mm");
     r.width_mm = field(obj, "width_mm");
+    r.local_datum_um = field(obj, "local_datum_um");
+    r.datum_ring_cells = field(obj, "datum_ring_cells");
     const std::size_t c = obj.find("\"centroid_mm\": [");
     REQUIRE(c != std::string::npos);
     r.cx = number_after(obj, c + 16);
@@ -167,9 +169,12 @@ TEST_CASE("scan --simulate dots: every output file, and the volumes within 6 % o
     REQUIRE(r.has_truth);
     const double rel = (r.volume_mm3 - r.true_mm3) / r.true_mm3;
     MESSAGE("dot at (" << r.cx << ", " << r.cy << ") mm: true " << r.true_mm3 << " mm3, measured " << r.volume_mm3
-                       << " mm3 (" << 100.0 * rel << " %), above threshold only " << r.above_mm3 << " mm3");
+                       << " mm3 (" << 100.0 * rel << " %), above threshold only " << r.above_mm3
+                       << " mm3, local datum " << r.local_datum_um << " um over " << r.datum_ring_cells << " cells");
     CHECK(std::fabs(rel) < 0.06);
-    CHECK(r.above_mm3 <= r.volume_mm3);
+    // The local datum (default ring of 4 cells) is the ground beside the dot: near the plane.
+    CHECK(r.datum_ring_cells > 0);
+    CHECK(std::fabs(r.local_datum_um) < 10.0);
     CHECK(r.area_mm2 > 0.0);
     CHECK(r.max_height_mm > r.mean_height_mm);
     sum_true += r.true_mm3;

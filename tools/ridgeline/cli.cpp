@@ -337,6 +337,8 @@ constexpr const char* scan_usage =
     "  --threshold-um T    foreground: height above the datum > T um (default 50)\n"
     "  --min-area-mm2 A    drop regions with a smaller footprint (default 0.5)\n"
     "  --rim-cells N       rim margin of the volume, cells (default 6; 0: the region only)\n"
+    "  --datum-ring-cells N  ring beyond the rim whose ground (|height| <= --threshold-um) is\n"
+    "                      the region's local datum, cells (default 4; 0: the fitted plane)\n"
     "  --max-gap-um G      interpolate a profile across X gaps up to G um (default 1500:\n"
     "                      occluded flanks)\n"
     "  --out OUTDIR        output directory (created when missing)\n"

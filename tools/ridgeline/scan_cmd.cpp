@@ -182,6 +182,7 @@ struct scan_options {
   std::int32_t threshold_um = 50;
   double min_area_mm2 = 0.5;
   std::int32_t rim_cells = 6;
+  std::int32_t datum_ring_cells = 4;
   std::int32_t max_gap_um = 1500;
 };
 
@@ -299,6 +300,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   cfg.threshold_um = opt.threshold_um;
   cfg.segment.min_area_mm2 = opt.min_area_mm2;
   cfg.rim_margin_cells = opt.rim_cells;
+  cfg.datum_ring_cells = opt.datum_ring_cells;
   auto chain = std::make_unique<chain_type<Pixel>>();
   if (chain->begin(cal, *map, cfg) != status::ok) return "the chain refused its configuration";
 
@@ -385,7 +387,7 @@ int run_scan(int argc, char** argv) {
       {"calib", true},        {"frames", true},       {"simulate", true},     {"write-frames", false},
       {"pitch-mm", true},     {"seed", true},         {"cell-um", true},      {"axis", true},
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
-      {"reflection", false},  {"out", true}};
+      {"reflection", false},  {"datum-ring-cells", true}, {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -426,16 +428,17 @@ int run_scan(int argc, char** argv) {
   } else if (frames != nullptr) {
     return usage_error(command, "--pitch-mm P is required with --frames (the travel per frame)");
   }
-  std::int64_t seed = 1, cell = 100, thr = 50, rim = 6, gap = 1500;
+  std::int64_t seed = 1, cell = 100, thr = 50, rim = 6, ring = 4, gap = 1500;
   if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed}, int_option{"cell-um", 1, 100000, &cell},
                                     int_option{"threshold-um", 0, 1000000, &thr}, int_option{"rim-cells", 0, 1000, &rim},
-                                    int_option{"max-gap-um", 0, 1000000, &gap}}))
+                                    int_option{"datum-ring-cells", 0, 1000, &ring}, int_option{"max-gap-um", 0, 1000000, &gap}}))
            .empty())
     return usage_error(command, err);
   opt.seed = static_cast<std::uint64_t>(seed);
   opt.cell_um = static_cast<std::int32_t>(cell);
   opt.threshold_um = static_cast<std::int32_t>(thr);
   opt.rim_cells = static_cast<std::int32_t>(rim);
+  opt.datum_ring_cells = static_cast<std::int32_t>(ring);
   opt.max_gap_um = static_cast<std::int32_t>(gap);
   if (const std::string* v = a.last("min-area-mm2"))
     if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, 1e12, opt.min_area_mm2)).empty()) return usage_error(command, err);
@@ -550,7 +553,8 @@ int run_scan(int argc, char** argv) {
        ", \"rejected_cells\": " + std::to_string(pf.rejected_cells) + ", \"iterations\": " +
        std::to_string(pf.iterations) + "},\n";
   s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
-       ", \"rim_cells\": " + std::to_string(opt.rim_cells) + ", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+       ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
+       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
   s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +
@@ -593,6 +597,8 @@ int run_scan(int argc, char** argv) {
     s += k == 0 ? "\n" : ",\n";
     s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
          ", \"volume_mm3\": " + fixed(res.regions[k].volume_with_rim_mm3, 6) +
+         ", \"local_datum_um\": " + fixed(res.regions[k].local_datum_um, 3) +
+         ", \"datum_ring_cells\": " + std::to_string(res.regions[k].datum_ring_cells) +
          ", \"volume_above_threshold_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
          ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
          ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +

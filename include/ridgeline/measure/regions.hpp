@@ -185,46 +185,102 @@ result<std::size_t> measure_regions(const depth_map& map, const depth_segmenter<
   return n;
 }
 
-/// The volume of a region with its rim: eq. 16 over the region's cells dilated by
-/// `margin_cells` (a square neighbourhood, Chebyshev distance), every valid cell of the dilated
-/// mask counted once with its signed height. Segmentation keeps only cells above a threshold, so
-/// the flanks of a bead or dot below it are lost (a spherical cap loses about (2 pi / 3) T^3 /
-/// (3 h) of its volume at threshold T); a margin wider than the flank widths takes them back,
-/// while the noise of the ground in the margin averages to zero on a levelled map.
+/// The volume of a region over a local datum: region_volume_local_datum_mm3's result.
+struct local_datum_volume {
+  double volume_mm3 = 0.0;        ///< eq. 16 over the dilated region, heights less datum_um
+  double datum_um = 0.0;          ///< mean height of the datum ring's ground cells (0: no ring)
+  std::size_t ring_cells = 0;     ///< ground cells that made datum_um (0: no ring, or none valid)
+  std::size_t volume_cells = 0;   ///< valid cells summed into volume_mm3
+};
+
+/// The volume of a region with its rim, over a local datum: eq. 16 over the region's cells
+/// dilated by `margin_cells` (a square neighbourhood, Chebyshev distance), every valid cell of
+/// the dilated mask counted once with its signed height less the local datum. Segmentation
+/// keeps only cells above a threshold, so the flanks of a bead or dot below it are lost (a
+/// spherical cap loses about (2 pi / 3) T^3 / (3 h) of its volume at threshold T); a margin
+/// wider than the flank widths takes them back, while the noise of the ground in the margin
+/// averages to zero on a levelled map.
+///
+/// The local datum: with ring_cells > 0, the mean height of the valid cells in the ring
+/// between the margin and margin + ring_cells (Chebyshev) whose |height| is at most
+/// ring_limit_um (ground, not another part). It is subtracted from every summed cell, so a
+/// ground that lies a little off the fitted plane near the region (substrate waviness, a
+/// datum plane fitted over the whole map, the extractor's sub-pixel phase bias where the
+/// stripe runs nearly along the pixel grid) does not add its offset times the region's
+/// footprint to the volume. With ring_cells == 0, or no valid ground cell in the ring, the
+/// datum is 0 (the levelled plane itself).
+///
 /// `mask` is caller storage of at least map.width_cells() * map.height_cells() bytes (it is
-/// cleared and left holding the dilated mask). Cells of other regions inside the margin are
-/// counted too: keep margin_cells below half the gap between regions. Returns the volume in mm3,
-/// or invalid_argument (null or too small storage, margin < 0, a run outside the map),
-/// not_found (no run of `blob`).
-inline result<double> region_volume_with_rim_mm3(const depth_map& map, const pixel_run* runs, std::size_t run_count,
-                                                 std::int32_t blob, std::int32_t margin_cells, std::uint8_t* mask,
-                                                 std::size_t mask_bytes) noexcept {
+/// cleared and left holding 2 for the dilated region and 1 for the ring). Cells of other
+/// regions inside the margin are counted too: keep margin_cells below half the gap between
+/// regions. Returns invalid_argument (null or too small storage, margin or ring < 0, a run
+/// outside the map), not_found (no run of `blob`).
+inline result<local_datum_volume> region_volume_local_datum_mm3(const depth_map& map, const pixel_run* runs,
+                                                                std::size_t run_count, std::int32_t blob,
+                                                                std::int32_t margin_cells, std::int32_t ring_cells,
+                                                                std::int32_t ring_limit_um, std::uint8_t* mask,
+                                                                std::size_t mask_bytes) noexcept {
   const std::int32_t w = map.width_cells(), h = map.height_cells();
-  if (mask == nullptr || margin_cells < 0 || (runs == nullptr && run_count > 0) ||
-      mask_bytes < static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
+  if (mask == nullptr || margin_cells < 0 || ring_cells < 0 || ring_limit_um < 0 ||
+      (runs == nullptr && run_count > 0) || mask_bytes < static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
     return status::invalid_argument;
-  for (std::size_t i = 0; i < static_cast<std::size_t>(w) * static_cast<std::size_t>(h); ++i) mask[i] = 0;
+  const std::size_t cells = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  for (std::size_t i = 0; i < cells; ++i) mask[i] = 0;
+  // Marks the box of run r grown by g cells with `code`, a higher code winning over a lower.
+  auto mark = [&](const pixel_run& r, std::int32_t g, std::uint8_t code) noexcept {
+    const std::int32_t y0 = r.row - g < 0 ? 0 : r.row - g;
+    const std::int32_t y1 = r.row + g >= h ? h - 1 : r.row + g;
+    const std::int32_t x0 = r.x_first - g < 0 ? 0 : r.x_first - g;
+    const std::int32_t x1 = r.x_last + g >= w ? w - 1 : r.x_last + g;
+    for (std::int32_t y = y0; y <= y1; ++y) {
+      std::uint8_t* row = mask + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
+      for (std::int32_t x = x0; x <= x1; ++x)
+        if (row[x] < code) row[x] = code;
+    }
+  };
   bool any = false;
   for (std::size_t k = 0; k < run_count; ++k) {
     const pixel_run& r = runs[k];
     if (r.blob != blob) continue;
     if (r.row < 0 || r.row >= h || r.x_first < 0 || r.x_last >= w || r.x_first > r.x_last) return status::invalid_argument;
     any = true;
-    const std::int32_t y0 = r.row - margin_cells < 0 ? 0 : r.row - margin_cells;
-    const std::int32_t y1 = r.row + margin_cells >= h ? h - 1 : r.row + margin_cells;
-    const std::int32_t x0 = r.x_first - margin_cells < 0 ? 0 : r.x_first - margin_cells;
-    const std::int32_t x1 = r.x_last + margin_cells >= w ? w - 1 : r.x_last + margin_cells;
-    for (std::int32_t y = y0; y <= y1; ++y)
-      for (std::int32_t x = x0; x <= x1; ++x) mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] = 1;
+    if (ring_cells > 0) mark(r, margin_cells + ring_cells, 1);
+    mark(r, margin_cells, 2);
   }
   if (!any) return status::not_found;
-  std::int64_t sum_um = 0;
+  local_datum_volume out;
+  std::int64_t ring_sum_um = 0, sum_um = 0;
   for (std::int32_t y = 0; y < h; ++y)
-    for (std::int32_t x = 0; x < w; ++x)
-      if (mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] && map.valid(x, y))
-        sum_um += map.at(x, y);
+    for (std::int32_t x = 0; x < w; ++x) {
+      const std::uint8_t m = mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)];
+      if (m == 0 || !map.valid(x, y)) continue;
+      const std::int32_t z = map.at(x, y);
+      if (m == 2) {
+        sum_um += z;
+        ++out.volume_cells;
+      } else if (z <= ring_limit_um && z >= -ring_limit_um) {
+        ring_sum_um += z;
+        ++out.ring_cells;
+      }
+    }
+  out.datum_um = out.ring_cells > 0 ? static_cast<double>(ring_sum_um) / static_cast<double>(out.ring_cells) : 0.0;
   // um * um * um -> mm3: 1e-9.
-  return static_cast<double>(sum_um) * static_cast<double>(map.dx_um()) * static_cast<double>(map.dy_um()) * 1e-9;
+  const double net_um = static_cast<double>(sum_um) - out.datum_um * static_cast<double>(out.volume_cells);
+  out.volume_mm3 = net_um * static_cast<double>(map.dx_um()) * static_cast<double>(map.dy_um()) * 1e-9;
+  return out;
+}
+
+/// The volume of a region with its rim over the levelled plane (no local datum): see
+/// region_volume_local_datum_mm3 with ring_cells = 0. `mask` is left holding 2 for the dilated
+/// region. Returns the volume in mm3, or invalid_argument (null or too small storage,
+/// margin < 0, a run outside the map), not_found (no run of `blob`).
+inline result<double> region_volume_with_rim_mm3(const depth_map& map, const pixel_run* runs, std::size_t run_count,
+                                                 std::int32_t blob, std::int32_t margin_cells, std::uint8_t* mask,
+                                                 std::size_t mask_bytes) noexcept {
+  const result<local_datum_volume> r =
+      region_volume_local_datum_mm3(map, runs, run_count, blob, margin_cells, 0, 0, mask, mask_bytes);
+  if (!r) return r.error();
+  return r->volume_mm3;
 }
 
 }  // namespace ridgeline

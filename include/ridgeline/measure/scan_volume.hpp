@@ -43,6 +43,9 @@ struct scan_volume_config {
   std::int32_t threshold_um = 50;         ///< segmentation: heights above this are "part"
   segment_config segment{};               ///< minimum height and area
   std::int32_t rim_margin_cells = 6;      ///< volume over the region dilated by this (0: the region only)
+  /// Width of the ring outside the rim whose ground (|height| <= threshold_um) is each region's
+  /// local datum (regions.hpp, region_volume_local_datum_mm3), cells; 0: the levelled plane.
+  std::int32_t datum_ring_cells = 4;
 };
 
 /// Counts of the whole scan: frames == frames_extracted + frames_failed.
@@ -60,6 +63,8 @@ struct scan_volume_stats {
 struct scan_region {
   region_measure measure{};
   double volume_with_rim_mm3 = 0.0;
+  double local_datum_um = 0.0;   ///< the datum the rim volume was taken over (0 without a ring)
+  std::size_t datum_ring_cells = 0;  ///< ground cells that made it
 };
 
 /// The per-scan result.
@@ -82,7 +87,7 @@ class scan_volume {
   /// configuration (extractor, builder, threshold < 0, margin < 0).
   status begin(const calib::sensor_calibration& cal, depth_map map, const scan_volume_config& cfg) noexcept {
     started_ = false;
-    if (cfg.threshold_um < 0 || cfg.rim_margin_cells < 0) return status::invalid_argument;
+    if (cfg.threshold_um < 0 || cfg.rim_margin_cells < 0 || cfg.datum_ring_cells < 0) return status::invalid_argument;
     if (frames_.configure(cfg.extraction) != status::ok) return status::invalid_argument;
     map.fill(depth_invalid_um);
     if (builder_.begin(map, cfg.depth) != status::ok) return status::invalid_argument;
@@ -130,10 +135,13 @@ class scan_volume {
       const result<region_measure> m = measure_region(map_, seg_, k);
       if (!m) return m.error();
       out[k].measure = *m;
-      const result<double> v = region_volume_with_rim_mm3(map_, seg_.runs(), seg_.run_count(), seg_.region_blob(k),
-                                                         cfg_.rim_margin_cells, mask, mask_bytes);
+      const result<local_datum_volume> v =
+          region_volume_local_datum_mm3(map_, seg_.runs(), seg_.run_count(), seg_.region_blob(k), cfg_.rim_margin_cells,
+                                        cfg_.datum_ring_cells, cfg_.threshold_um, mask, mask_bytes);
       if (!v) return v.error();
-      out[k].volume_with_rim_mm3 = *v;
+      out[k].volume_with_rim_mm3 = v->volume_mm3;
+      out[k].local_datum_um = v->datum_um;
+      out[k].datum_ring_cells = v->ring_cells;
       ++r.regions_written;
     }
     return r;
