@@ -76,6 +76,12 @@ TEST_CASE("column stream: other filters, policies and odd widths") {
   c.weight = centroid_weight::linear;
   c.max_region_width_px = 12;
   check_equal<std::uint8_t>(sim::scenario_id::speckle, 180, 90, c, 6);
+  // The centre of gravity over the brightest pixel +- 2 px (it was ignored by the stream before
+  // both extractors centred their regions in one place, detail::region_centre).
+  c = extractor_config{};
+  c.centroid_half_window_px = 2;
+  check_equal<std::uint8_t>(sim::scenario_id::reflection55, 180, 90, c, 7);
+  check_equal<std::uint8_t>(sim::scenario_id::noisy, 160, 101, c, 8);
 }
 
 TEST_CASE("column stream: errors are values") {

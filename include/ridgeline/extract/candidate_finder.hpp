@@ -51,6 +51,25 @@ inline void insert_candidate(vector_ref<candidate>& out, const candidate& c,
   }
 }
 
+/// The centre of region [b, d] of `line` as the configuration asks: the centre of gravity
+/// (equation 8) over the brightest pixel +- centroid_half_window_px when that is > 0 (the
+/// first of equal brightest pixels), else over the whole region. Both the line extractor and
+/// the column stream centre their regions here. False: nothing above the region's floor.
+template <typename Pixel>
+constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32_t b, std::int32_t d,
+                             const extractor_config& cfg, density_weight<Pixel> weight, std::uint32_t saturation_dn,
+                             subpixel& out, std::uint32_t* peak) noexcept {
+  std::int32_t cb = b, cd = d;
+  if (cfg.centroid_half_window_px > 0) {
+    std::int32_t p = b;
+    for (std::int32_t x = b + 1; x <= d; ++x)
+      if (line[x] > line[p]) p = x;
+    cb = p - cfg.centroid_half_window_px > b ? p - cfg.centroid_half_window_px : b;
+    cd = p + cfg.centroid_half_window_px < d ? p + cfg.centroid_half_window_px : d;
+  }
+  return region_centroid(line, size_px, cb, cd, weight, saturation_dn, out, peak);
+}
+
 template <typename Pixel>
 struct region_builder {
   enum class phase : std::uint8_t { idle, rising, falling };
@@ -58,7 +77,7 @@ struct region_builder {
   const Pixel* line;
   std::int32_t size_px;
   std::int32_t max_width_px;
-  std::int32_t half_window_px;  // 0: the whole region (extractor_config::centroid_half_window_px)
+  const extractor_config& cfg;  // how regions are centred (region_centre)
   std::uint32_t saturation_dn;
   density_weight<Pixel> weight;
   vector_ref<candidate>& out;
@@ -76,15 +95,7 @@ struct region_builder {
     }
     candidate c{};
     std::uint32_t peak = 0;
-    std::int32_t cb = b, cd = d;
-    if (half_window_px > 0) {  // the brightest pixel (the first of equals) and its neighbours
-      std::int32_t p = b;
-      for (std::int32_t x = b + 1; x <= d; ++x)
-        if (line[x] > line[p]) p = x;
-      cb = p - half_window_px > b ? p - half_window_px : b;
-      cd = p + half_window_px < d ? p + half_window_px : d;
-    }
-    if (!region_centroid(line, size_px, cb, cd, weight, saturation_dn, c.x, &peak)) {
+    if (!region_centre(line, size_px, b, d, cfg, weight, saturation_dn, c.x, &peak)) {
       ++counts.regions_flat;
       return;
     }
@@ -149,8 +160,7 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   if (count <= 0) return;
   if (kw > static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) return;  // no step that large
 
-  detail::region_builder<Pixel> rb{line,  size_px, cfg.max_region_width_px, cfg.centroid_half_window_px,
-                                  saturation_dn, weight, out, counts};
+  detail::region_builder<Pixel> rb{line, size_px, cfg.max_region_width_px, cfg, saturation_dn, weight, out, counts};
   const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;

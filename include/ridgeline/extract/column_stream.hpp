@@ -220,7 +220,7 @@ class column_stream_extractor {
     for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(b - 1 + i) & (RingRows - 1)][c];
     candidate cand{};
     std::uint32_t peak = 0;
-    if (!region_centroid(window, n, 1, n - 2, weight_, saturation_dn_, cand.x, &peak)) {
+    if (!detail::region_centre(window, n, 1, n - 2, cfg_, weight_, saturation_dn_, cand.x, &peak)) {
       ++drops_.regions_flat;
       return;
     }
