@@ -72,7 +72,8 @@ void match_features(const sim::scan_part& part, double y_start_mm, const double*
 
 // reflection_intensity 0: the reflection off (the main tables).
 scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t cell_um, std::uint64_t seed,
-                      const sim::calib_scene& scene, double reflection_intensity = 0.0, std::int32_t half_window_px = 0) {
+                      const sim::calib_scene& scene, double reflection_intensity = 0.0, std::int32_t half_window_px = 0,
+                      reflection_side correction = reflection_side::none) {
   scan_figures fig;
   sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, scene);
   setup.seed = seed;
@@ -94,6 +95,7 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
   scan_volume_config cfg;
   cfg.extraction.axis = stripe_axis::cols;
   cfg.extraction.centroid_half_window_px = half_window_px;
+  cfg.reflection.side = correction;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
   cfg.depth.max_gap_um = 1500;
   cfg.segment.min_area_mm2 = 0.3;
@@ -286,39 +288,57 @@ int main(int argc, char** argv) {
       }
     }
   }
-  // The transparent-bead reflection at the profiler-resolution scene, by its intensity (what
-  // the paper's complementary spectral background optimisation lowers by the choice of
-  // substrate colour): the whole-region centroid (the paper) against the brightest pixel +- 2 px
+  // The transparent-bead reflection by its intensity (what the paper's complementary spectral
+  // background optimisation lowers by the choice of substrate colour), three ways: the
+  // whole-region centroid (the paper); the brightest pixel +- 2 px
   // (extractor_config::centroid_half_window_px), which keeps a reflection merged into the
-  // stripe's region out once it lies more than ~2 sigma from the stripe.
+  // stripe's region out once it lies more than ~2 sigma from the stripe; and the whole region
+  // followed by correct_reflection (extract/reflection.hpp, side after: the method of moments
+  // against the substrate's stripe line). Intensity 0 shows what each costs without a
+  // reflection.
   {
     const int rscans = opt.quick ? 1 : 3;
     const double rpitch = opt.quick ? 0.3 : 0.2;
-    const double intensities[] = {0.05, 0.1, 0.2, 0.35};
-    std::printf("\nreflection on, by its peak relative to the stripe's on the substrate (the bead's surface gain is\n"
-                "0.8), scene 1280x960 fx x2, cells 50 um, pitch %.2f mm, %d scan(s) each\n\n", rpitch, rscans);
-    std::printf("| part | reflection intensity | whole region: error %% | half window 2 px: error %% |\n| --- | --- | --- | --- |\n");
-    for (const part_case& pc : {parts[0], parts[3]}) {
-      const double truth = sim::part_volume_mm3(pc.part);
-      for (double ri : intensities) {
-        if (opt.quick && ri != 0.35 && ri != 0.1) continue;
-        double v[2] = {0.0, 0.0};
-        int ok[2] = {0, 0};
-        for (int w = 0; w < 2; ++w)
-          for (int s2 = 0; s2 < rscans; ++s2) {
-            const scan_figures f = run_scan(pc.part, rpitch, cell_um / 2, 200u + static_cast<std::uint64_t>(s2), fine, ri, w ? 2 : 0);
-            if (f.ok) { v[w] += f.volume_mm3; ++ok[w]; }
-          }
-        const double e0 = ok[0] ? 100.0 * (v[0] / ok[0] - truth) / truth : 0.0;
-        const double e1 = ok[1] ? 100.0 * (v[1] / ok[1] - truth) / truth : 0.0;
-        std::printf("| %s | %.2f | %+.2f | %+.2f |\n", pc.name, ri, e0, e1);
-        std::fflush(stdout);
-        json.begin_row();
-        json.add("scene", "1280x960 fx x2, reflection on");
-        json.add("part", pc.name);
-        json.add("reflection_intensity", ri);
-        json.add("whole_region_error_percent", e0);
-        json.add("half_window_2px_error_percent", e1);
+    struct reflection_case {
+      const char* name;
+      sim::calib_scene scene;
+      std::int32_t cell_um;
+      std::vector<double> intensities;
+    };
+    std::vector<reflection_case> rcases = {{"1280x960 fx x2", fine, cell_um / 2, {0.0, 0.05, 0.1, 0.2, 0.35}},
+                                           {"640x480 default", sim::default_calib_scene(640, 480), cell_um, {0.0, 0.35}}};
+    if (opt.quick) {
+      rcases[0].intensities = {0.0, 0.35};
+      rcases.pop_back();
+    }
+    for (const reflection_case& rc : rcases) {
+      std::printf("\nreflection on, by its peak relative to the stripe's on the substrate (the bead's surface gain is\n"
+                  "0.8), scene %s, cells %d um, pitch %.2f mm, %d scan(s) each\n\n", rc.name, rc.cell_um, rpitch, rscans);
+      std::printf("| part | reflection intensity | whole region: error %% | half window 2 px: error %% "
+                  "| whole region + correct_reflection: error %% |\n| --- | --- | --- | --- | --- |\n");
+      for (const part_case& pc : parts) {
+        const double truth = sim::part_volume_mm3(pc.part);
+        for (double ri : rc.intensities) {
+          double v[3] = {0.0, 0.0, 0.0};
+          int ok[3] = {0, 0, 0};
+          for (int w = 0; w < 3; ++w)
+            for (int s2 = 0; s2 < rscans; ++s2) {
+              const scan_figures f = run_scan(pc.part, rpitch, rc.cell_um, 200u + static_cast<std::uint64_t>(s2), rc.scene,
+                                              ri, w == 1 ? 2 : 0, w == 2 ? reflection_side::after : reflection_side::none);
+              if (f.ok) { v[w] += f.volume_mm3; ++ok[w]; }
+            }
+          double e[3];
+          for (int w = 0; w < 3; ++w) e[w] = ok[w] ? 100.0 * (v[w] / ok[w] - truth) / truth : 0.0;
+          std::printf("| %s | %.2f | %+.2f | %+.2f | %+.2f |\n", pc.name, ri, e[0], e[1], e[2]);
+          std::fflush(stdout);
+          json.begin_row();
+          json.add("scene", std::string(rc.name) + ", reflection on");
+          json.add("part", pc.name);
+          json.add("reflection_intensity", ri);
+          json.add("whole_region_error_percent", e[0]);
+          json.add("half_window_2px_error_percent", e[1]);
+          json.add("reflection_corrected_error_percent", e[2]);
+        }
       }
     }
   }

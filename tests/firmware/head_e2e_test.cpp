@@ -482,6 +482,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   CHECK(run_head(dir, {"--help"}, err) == 0);
   CHECK(run_head(dir, {"--period-us", "5"}, err) == 2);
   CHECK(err.find("period-us: expected an integer in 100..10000000, got '5'") != std::string::npos);
+  CHECK(run_head(dir, {"--reflection-side", "below"}, err) == 2);
+  CHECK(err.find("reflection-side: expected none, after or before, got 'below'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -496,7 +498,7 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\n";
+            "tcp = 127.0.0.1:0\nreflection-side = after\ndatum-ring-cells = 3\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);

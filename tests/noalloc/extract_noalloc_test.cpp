@@ -1,5 +1,6 @@
 // The whole extraction pipeline, with every heap call counted: rendering a frame, extracting
-// it whole and streamed, with every spot policy, both weights, both axes, and the baselines.
+// it whole and streamed, with every spot policy, both weights, both axes, the reflection
+// correction and the baselines.
 // Any allocation fails the test.
 #include <doctest/doctest.h>
 
@@ -9,6 +10,7 @@
 #include "ridgeline/extract/column_stream.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/ggcm.hpp"
+#include "ridgeline/extract/reflection.hpp"
 #include "ridgeline/extract/steger.hpp"
 #include "ridgeline/sim/scenarios.hpp"
 
@@ -69,6 +71,14 @@ TEST_CASE("no allocation: simulate and extract with every policy, weight and axi
       (void)fx8.configure(cols);
       if (fx8.extract(tv.view(), points, w) != status::ok) return;
       points_seen += fx8.stats().measured_points;
+      // The reflection correction on those points (both sides).
+      for (reflection_side side : {reflection_side::after, reflection_side::before}) {
+        reflection_config rc;
+        rc.side = side;
+        reflection_stats rs;
+        if (correct_reflection(tv.view(), stripe_axis::cols, points, h, rc, &rs) != status::ok) return;
+        points_seen += rs.ground_points;
+      }
       // Columns streamed row by row.
       (void)column_stream.configure(extractor_config{});
       (void)column_stream.begin(h, 8);

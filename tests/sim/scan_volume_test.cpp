@@ -39,6 +39,7 @@ struct scan_options {
   std::int32_t cell_um = 100;
   double reflection_intensity = 0.0;  ///< 0: off
   std::int32_t centroid_half_window_px = 0;
+  reflection_side correction = reflection_side::none;
 };
 
 struct scan_outcome {
@@ -71,6 +72,7 @@ scan_outcome run_scan(const sim::scan_part& part, double pitch_mm, std::uint64_t
   scan_volume_config cfg;
   cfg.extraction.axis = stripe_axis::cols;
   cfg.extraction.centroid_half_window_px = opt.centroid_half_window_px;
+  cfg.reflection.side = opt.correction;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
   cfg.depth.max_gap_um = 1500;  // occluded flanks: interpolated across, as profilers do
   cfg.segment.min_area_mm2 = 0.5;
@@ -184,11 +186,12 @@ TEST_CASE("scan_volume: at the profiler-resolution scene the issue's goals hold:
   CHECK(std::fabs(a.regions[0].local_datum_um) < 5.0);
 }
 
-TEST_CASE("scan_volume: the transparent bead's reflection, whole-region centre against the half window") {
+TEST_CASE("scan_volume: the transparent bead's reflection: whole region, half window, correct_reflection") {
   // The reflection at 0.35 of the stripe's peak (an unsuitable substrate colour) pulls the
   // whole-region centroid towards the substrate (measured -3.4 %); suppressed to 0.1 (the
   // paper's spectral background optimisation) and with the centre of gravity over the
-  // brightest pixel +- 2 px, the goal holds again (measured -0.07 %).
+  // brightest pixel +- 2 px, the goal holds again (measured -0.07 %); at 0.35 with the
+  // correction of extract/reflection.hpp it holds too (measured +0.14 %).
   scan_options opt;
   opt.scene = profiler_scene();
   opt.cell_um = 50;
@@ -203,9 +206,20 @@ TEST_CASE("scan_volume: the transparent bead's reflection, whole-region centre a
   REQUIRE(good.regions.size() == 1);
   const double rbad = (bad.regions[0].volume_with_rim_mm3 - truth) / truth;
   const double rgood = (good.regions[0].volume_with_rim_mm3 - truth) / truth;
-  MESSAGE("reflection 0.35, whole region: " << 100.0 * rbad << " %; reflection 0.1, half window 2 px: " << 100.0 * rgood << " %");
+  opt.reflection_intensity = 0.35;
+  opt.centroid_half_window_px = 0;
+  opt.correction = reflection_side::after;
+  const scan_outcome fixed = run_scan(part, 0.3, 31, opt);
+  REQUIRE(fixed.regions.size() == 1);
+  const double rfixed = (fixed.regions[0].volume_with_rim_mm3 - truth) / truth;
+  MESSAGE("reflection 0.35, whole region: " << 100.0 * rbad << " %; reflection 0.1, half window 2 px: " << 100.0 * rgood
+                                            << " %; reflection 0.35 corrected: " << 100.0 * rfixed << " % ("
+                                            << fixed.stats.points_reflection_corrected << " points moved)");
   CHECK(rbad < -0.02);
   CHECK(std::fabs(rgood) < 0.005);
+  CHECK(std::fabs(rfixed) < 0.005);
+  CHECK(fixed.stats.points_reflection_corrected > 0);
+  CHECK(fixed.stats.frames_without_ground == 0);
 }
 
 TEST_CASE("scan_volume: call order and capacity errors") {

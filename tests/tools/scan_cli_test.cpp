@@ -220,6 +220,35 @@ TEST_CASE("scan --simulate straight: the bead's volume within 3 % of the truth")
   CHECK(regions[0].length_mm == doctest::Approx(std::hypot(16.0, 20.0) + 1.8).epsilon(0.05));
 }
 
+TEST_CASE("scan --simulate straight --reflection: --reflection-side after takes the reflection out") {
+  // The default scene: the reflection lies 1-4 px from the stripe, inside its region
+  // (bench_volume: -24 % without the correction, +1.5 % with it, +2.0 % reflection-free).
+  const fs::path d = tool_test::fresh_dir("scan_reflection");
+  const run_result plain = run_scan({"--simulate", "straight", "--reflection", "--pitch-mm", "0.3", "--seed", "11",
+                                     "--out", (d / "P").string()});
+  const run_result fixed = run_scan({"--simulate", "straight", "--reflection", "--reflection-side", "after",
+                                     "--pitch-mm", "0.3", "--seed", "11", "--out", (d / "F").string()});
+  REQUIRE_MESSAGE(plain.status == 0, plain.err);
+  REQUIRE_MESSAGE(fixed.status == 0, fixed.err);
+  const std::string jp = tool_test::read_file(d / "P" / "report.json"), jf = tool_test::read_file(d / "F" / "report.json");
+  CHECK(contains(jp, "\"reflection_side\": \"none\""));
+  CHECK(contains(jf, "\"reflection_side\": \"after\""));
+  CHECK(field(jp, "points_reflection_corrected") == 0);
+  CHECK(field(jf, "points_reflection_corrected") > 100);
+  CHECK(field(jf, "frames_without_ground") == 0);
+  const std::vector<json_region> rp = regions_of(jp), rf = regions_of(jf);
+  REQUIRE(rp.size() == 1);
+  REQUIRE(rf.size() == 1);
+  const double ep = (rp[0].volume_mm3 - rp[0].true_mm3) / rp[0].true_mm3;
+  const double ef = (rf[0].volume_mm3 - rf[0].true_mm3) / rf[0].true_mm3;
+  MESSAGE("reflection on, default scene: " << 100.0 * ep << " % plain, " << 100.0 * ef << " % with --reflection-side after");
+  CHECK(ep < -0.10);
+  CHECK(std::fabs(ef) < 0.04);
+  const run_result bad = run_scan({"--simulate", "straight", "--reflection-side", "below", "--out", (d / "X").string()});
+  CHECK(bad.status == 2);
+  CHECK(contains(bad.err, "--reflection-side"));
+}
+
 // A recorded scan of 8 frames (frames 0..7 of the dots scan) to break in various ways.
 fs::path small_scan(const std::string& name) {
   const fs::path src = dots_scan() / "frames";

@@ -183,6 +183,7 @@ struct scan_options {
   double min_area_mm2 = 0.5;
   std::int32_t rim_cells = 6;
   std::int32_t datum_ring_cells = 4;
+  reflection_side reflection_side_choice = reflection_side::none;
   std::int32_t max_gap_um = 1500;
 };
 
@@ -301,6 +302,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   cfg.segment.min_area_mm2 = opt.min_area_mm2;
   cfg.rim_margin_cells = opt.rim_cells;
   cfg.datum_ring_cells = opt.datum_ring_cells;
+  cfg.reflection.side = opt.reflection_side_choice;
   auto chain = std::make_unique<chain_type<Pixel>>();
   if (chain->begin(cal, *map, cfg) != status::ok) return "the chain refused its configuration";
 
@@ -387,7 +389,8 @@ int run_scan(int argc, char** argv) {
       {"calib", true},        {"frames", true},       {"simulate", true},     {"write-frames", false},
       {"pitch-mm", true},     {"seed", true},         {"cell-um", true},      {"axis", true},
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
-      {"reflection", false},  {"datum-ring-cells", true}, {"out", true}};
+      {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
+      {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -447,6 +450,12 @@ int run_scan(int argc, char** argv) {
     else if (*ax == "cols") opt.axis_choice = 1;
     else if (*ax == "auto") opt.axis_choice = 2;
     else return usage_error(command, "--axis: expected rows, cols or auto, got '" + *ax + "'");
+  }
+  if (const std::string* rs = a.last("reflection-side")) {
+    if (*rs == "none") opt.reflection_side_choice = reflection_side::none;
+    else if (*rs == "after") opt.reflection_side_choice = reflection_side::after;
+    else if (*rs == "before") opt.reflection_side_choice = reflection_side::before;
+    else return usage_error(command, "--reflection-side: expected none, after or before, got '" + *rs + "'");
   }
 
   const clock_type::time_point t_start = clock_type::now();
@@ -554,14 +563,17 @@ int run_scan(int argc, char** argv) {
        std::to_string(pf.iterations) + "},\n";
   s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
        ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
-       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"reflection_side\": \"" +
+       to_string(opt.reflection_side_choice) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
   s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +
        std::to_string(cs.frames_extracted) + ", \"frames_failed\": " + std::to_string(cs.frames_failed) +
        ", \"points_mapped\": " + std::to_string(cs.points_mapped) + ", \"points_no_stripe\": " +
        std::to_string(cs.points_no_stripe) + ", \"points_map_failed\": " + std::to_string(cs.points_map_failed) +
-       ", \"max_y_spread_um\": " + fixed(cs.max_y_spread_um, 3) + ",\n";
+       ", \"max_y_spread_um\": " + fixed(cs.max_y_spread_um, 3) +
+       ", \"points_reflection_corrected\": " + std::to_string(cs.points_reflection_corrected) +
+       ", \"frames_without_ground\": " + std::to_string(cs.frames_without_ground) + ",\n";
   s += "    \"depth\": {\"profiles_received\": " + std::to_string(d.profiles_received) +
        ", \"profiles_accepted\": " + std::to_string(d.profiles_accepted) +
        ", \"profiles_backward\": " + std::to_string(d.profiles_backward) +

@@ -113,6 +113,11 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "min-area-mm2") return dbl_opt(0.0, 1e6, o.min_area_mm2);
   if (key == "rim-cells") return int_opt(0, 100, o.rim_cells);
   if (key == "datum-ring-cells") return int_opt(0, 100, o.datum_ring_cells);
+  if (key == "reflection-side") {
+    if (value != "none" && value != "after" && value != "before") return bad(key, "none, after or before", value);
+    o.reflection_side = value;
+    return {};
+  }
   if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
   if (key == "health-ms") return int_opt(10, 3600000, o.health_ms);
@@ -176,6 +181,7 @@ const char* usage_text() noexcept {
          "  --min-area-mm2 A    smallest region (default 0.5)\n"
          "  --rim-cells N       volume rim margin (default 6)\n"
          "  --datum-ring-cells N  local datum ring beyond the rim (default 4; 0: the plane)\n"
+         "  --reflection-side S   none|after|before: substrate reflection correction (default none)\n"
          "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
          "  --exposure-us N     initial exposure (default 1000)\n"
          "  --health-ms N       health period (default 1000)\n"

@@ -186,6 +186,7 @@ class stripe_extractor {
       p.peak = c.peak_dn;
       p.width_px = c.width_px;
       p.source = point_source::measured;
+      p.first_px = static_cast<std::uint16_t>(c.first_px);
       last_choice_line_ = j;
       last_choice_x_ = c.x;
       ++stats_.chosen_points;
@@ -202,7 +203,8 @@ class stripe_extractor {
       return;
     }
     for (std::size_t k = 0; k < line.size; ++k) {
-      stripe_point p{line[k].x, line[k].peak_dn, line[k].width_px, point_source::measured};
+      stripe_point p{line[k].x, line[k].peak_dn, line[k].width_px, point_source::measured,
+                     static_cast<std::uint16_t>(line[k].first_px)};
       count_and_emit(i, p, sink);
     }
   }

@@ -21,6 +21,7 @@ struct stripe_point {
   std::uint16_t peak = 0;       ///< brightest pixel of the candidate region, in data units
   std::uint16_t width_px = 0;   ///< candidate region width in px (0 for interpolated points)
   point_source source = point_source::none;
+  std::uint16_t first_px = 0;   ///< first pixel of the candidate region (with width_px: its span)
 
   constexpr bool valid() const noexcept { return source != point_source::none; }
 };

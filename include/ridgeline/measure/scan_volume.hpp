@@ -30,6 +30,7 @@
 #include "ridgeline/depth/plane_fit.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/extract/reflection.hpp"
 #include "ridgeline/measure/regions.hpp"
 #include "ridgeline/measure/segment.hpp"
 
@@ -37,6 +38,7 @@ namespace ridgeline {
 
 struct scan_volume_config {
   extractor_config extraction{};          ///< axis: along which the stripe is found per line
+  reflection_config reflection{};         ///< the substrate's reflection through a transparent part (off by default)
   depth_builder_config depth{};           ///< positions, direction mode, gap limits
   plane_fit_config plane{};               ///< robust by default (MAD)
   rectify_height rectify = rectify_height::vertical_offset;  ///< exact eq.-16 volume on a tilted datum
@@ -56,6 +58,8 @@ struct scan_volume_stats {
   std::uint64_t points_mapped = 0;
   std::uint64_t points_no_stripe = 0;     ///< lines without a measured centre (occlusion, dropouts)
   std::uint64_t points_map_failed = 0;
+  std::uint64_t points_reflection_corrected = 0;  ///< moved by correct_reflection (reflection.side != none)
+  std::uint32_t frames_without_ground = 0;        ///< frames the reflection correction found no ground line in
   double max_y_spread_um = 0.0;           ///< largest world-Y spread of one profile (laser plane tilt)
 };
 
@@ -84,11 +88,12 @@ template <typename Pixel, std::int32_t MaxLineLength = 2048, std::size_t MaxLine
 class scan_volume {
  public:
   /// Starts a scan into `map` (caller storage, filled with invalid). invalid_argument for a bad
-  /// configuration (extractor, builder, threshold < 0, margin < 0).
+  /// configuration (extractor, reflection correction, builder, threshold < 0, margin < 0).
   status begin(const calib::sensor_calibration& cal, depth_map map, const scan_volume_config& cfg) noexcept {
     started_ = false;
     if (cfg.threshold_um < 0 || cfg.rim_margin_cells < 0 || cfg.datum_ring_cells < 0) return status::invalid_argument;
-    if (frames_.configure(cfg.extraction) != status::ok) return status::invalid_argument;
+    if (frames_.configure(cfg.extraction) != status::ok || validate(cfg.reflection) != status::ok)
+      return status::invalid_argument;
     map.fill(depth_invalid_um);
     if (builder_.begin(map, cfg.depth) != status::ok) return status::invalid_argument;
     cal_ = cal;
@@ -167,6 +172,15 @@ class scan_volume {
     if (lines > MaxLines) { ++stats_.frames_failed; return status::too_large; }
     const status es = frames_.extract(frame, points_, lines);
     if (es != status::ok) { ++stats_.frames_failed; return es; }
+    if (cfg_.reflection.side != reflection_side::none) {
+      reflection_stats rs;
+      if (correct_reflection(frame, cfg_.extraction.axis, points_, lines, cfg_.reflection, &rs) != status::ok) {
+        ++stats_.frames_failed;
+        return status::invalid_argument;
+      }
+      stats_.points_reflection_corrected += rs.corrected_points;
+      if (!rs.ground_found) ++stats_.frames_without_ground;
+    }
     std::size_t count = 0;
     calib::profile_mapping_stats ms;
     if (calib::map_profile_um(cal_, points_, lines, cfg_.extraction.axis, profile_, MaxLines, count, ms) != status::ok) {

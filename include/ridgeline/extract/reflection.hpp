@@ -1,0 +1,334 @@
+// ridgeline: correction of the secondary reflection of a transparent part on a planar substrate,
+// per frame, after extraction (the points of frame_extractor, or of any extractor that fills
+// stripe_point::first_px and width_px).
+//
+// The reflection. Light of the laser sheet that enters a transparent adhesive lights the
+// substrate under it; the camera sees that spot through the adhesive. The spot lies in the
+// laser plane on the substrate, so its image lies on the image of the substrate's stripe: where
+// the stripe would be without the part (the "ground line"). Close to the part's edges (low
+// heights) it merges with the stripe into one candidate region, which equation 7 cannot split,
+// and its light pulls the centre of gravity towards the ground line: a height error of up to
+// the full distance between them times the reflection's share of the light.
+//
+// The correction (method of moments for a mixture of two equal-width profiles, one of known
+// position). Along the line, a region that holds the stripe at m and the reflection at the
+// ground line g, both with the stripe's spread s^2, has, with linear weights (I - T) and the
+// reflection's share q of the light:
+//     C   = (1 - q) m + q g                       (centre of gravity)
+//     Var = s^2 + q (1 - q) (m - g)^2             (spread about C)
+// so that, with D = C - g = (1 - q)(m - g):
+//     m = C + (Var - s^2) / D.
+// s^2 is measured in the same frame on the ground points (those on the ground line), times
+// (1 + f slope^2) for a stripe that crosses the line obliquely (its profile along the line is
+// wider by 1 / cos for f = 1; more where a part's rim bends it, hence f = 1.5 by default, and
+// no correction at all beyond max_slope_q8); the moments are taken over the candidate region
+// widened by moment_margin_px (the gradient test's region cuts the reflection's outer tail),
+// and q is refined once in the widths' mix (the reflection is flat, the stripe sloped). The
+// ground line is a robust straight-line fit to the frame's points,
+// refined at each point by interpolating the residuals of the nearest ground points on either
+// side (lens distortion bends it a little). The correction is applied only where the region
+// spans the ground line (the reflection is inside it), the point lies at least min_offset_q8
+// from the ground line on the part's side, and Var exceeds the stripe's own spread; it is
+// limited to |D| (a reflection share of at most one half).
+//
+// What it assumes: the substrate is a plane (or bends slowly across the frame) and is the
+// ground line's only support; the stripe's profile has the same width on the part as on the
+// substrate, up to the slope factor; one reflection per region. Measured on the scan simulator
+// at the profiler-resolution scene (bench_volume): see docs/volume.md.
+//
+// Integer only (64-bit sums); no heap; four passes over the points to fit the line, one for the
+// ground's spread and one to correct (the nearest ground points tracked as it goes): O(lines +
+// pixels of the corrected regions) per frame.
+#ifndef RIDGELINE_EXTRACT_REFLECTION_HPP
+#define RIDGELINE_EXTRACT_REFLECTION_HPP
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/extract/axis.hpp"
+#include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/stripe_point.hpp"
+
+namespace ridgeline {
+
+/// Where the substrate's reflection lies relative to a part's stripe along the line: the side
+/// of larger or smaller x. For a camera looking down at a part on a substrate, it is the side
+/// to which the stripe moves when the height falls.
+enum class reflection_side : std::uint8_t {
+  none = 0,  ///< no correction
+  after,     ///< the ground line has larger x than the part's stripe
+  before,    ///< the ground line has smaller x
+};
+
+constexpr const char* to_string(reflection_side s) noexcept {
+  switch (s) {
+    case reflection_side::none: return "none";
+    case reflection_side::after: return "after";
+    case reflection_side::before: return "before";
+  }
+  return "unknown";
+}
+
+/// The largest frame correct_reflection takes, lines and pixels per line (its 64-bit sums are
+/// proven for this).
+inline constexpr std::int32_t max_reflection_lines = 8192;
+
+/// Settings of correct_reflection.
+struct reflection_config {
+  reflection_side side = reflection_side::none;
+  /// Points within this distance of the fitted ground line are ground, 1/256 px, >= 1.
+  std::int32_t ground_tolerance_q8 = 77;  // 0.3 px
+  /// Points nearer the ground line than this are left alone (the two profiles coincide and the
+  /// division by D is noise), 1/256 px, >= 1.
+  std::int32_t min_offset_q8 = 128;  // 0.5 px
+  /// How far along the frame the nearest ground points are looked for on either side, lines,
+  /// 1..65535; beyond it the fitted line alone is the ground line.
+  std::int32_t max_bridge_lines = 512;
+  /// The fewest ground points a frame needs for a correction, >= 2.
+  std::int32_t min_ground_points = 16;
+  /// Pixels added on each side of a candidate region for its moments, 0..8: equation 7's region
+  /// ends where the intensity stops falling by K per pixel, which cuts a merged reflection's
+  /// outer tail and so its share of the spread (measured on the scan simulator: the correction
+  /// left +0.13..0.16 px of the bias at 3-5 px from the ground line with 0, within +-0.06 px with
+  /// 2, more noise with 4).
+  std::int32_t moment_margin_px = 2;
+  /// Points where the stripe crosses the line more steeply than this are left alone, 1/256 px
+  /// per line, 0..4096: on a part's steep rim the stripe's own profile along the line widens
+  /// more than the slope factor says (curvature, blur along the stripe) and would pass for a
+  /// reflection.
+  std::int32_t max_slope_q8 = 256;  // 1 px per line
+  /// The stripe's own spread along the line is taken as s^2 (1 + f slope^2) with f this / 1000,
+  /// 1000..4000: 1000 is a straight stripe's exact widening (1 / cos^2); a part's rim bends the
+  /// stripe, which widens it more (measured on the scan simulator: with 1000, reflection-free
+  /// scans gain +0.15..0.2 % of volume from rims taken for reflections; 1500 keeps most of the
+  /// correction and halves that).
+  std::int32_t slope_factor_permille = 1500;
+};
+
+/// Checks every field against its documented range.
+constexpr status validate(const reflection_config& c) noexcept {
+  const bool ok = static_cast<std::uint8_t>(c.side) <= static_cast<std::uint8_t>(reflection_side::before) &&
+                  c.ground_tolerance_q8 >= 1 && c.min_offset_q8 >= 1 && c.max_bridge_lines >= 1 &&
+                  c.max_bridge_lines <= 65535 && c.min_ground_points >= 2 &&
+                  c.moment_margin_px >= 0 && c.moment_margin_px <= 8 && c.max_slope_q8 >= 0 &&
+                  c.max_slope_q8 <= 4096 && c.slope_factor_permille >= 1000 && c.slope_factor_permille <= 4000;
+  return ok ? status::ok : status::invalid_argument;
+}
+
+/// What correct_reflection did to one frame.
+struct reflection_stats {
+  std::uint32_t measured_points = 0;  ///< points with source measured
+  std::uint32_t ground_points = 0;    ///< of them on the ground line
+  std::uint32_t corrected_points = 0;
+  std::int32_t ground_spread_q8 = 0;  ///< the stripe's spread s^2 on the ground, 1/256 px^2
+  bool ground_found = false;          ///< false: too few ground points; nothing corrected
+};
+
+namespace detail {
+
+// Pixel x of line `line` of the frame.
+template <typename Pixel>
+constexpr std::int32_t line_pixel(const image_view<Pixel>& img, stripe_axis axis, std::int32_t line,
+                                  std::int32_t x) noexcept {
+  return axis == stripe_axis::rows ? static_cast<std::int32_t>(img.row_ptr(line)[x])
+                                   : static_cast<std::int32_t>(img.row_ptr(x)[line]);
+}
+
+// Linear-weight moments of a point's region [first, first + width) widened by `ext` pixels on
+// each side (clipped to the line): centre (1/256 px) and spread about it (1/256 px^2), measured
+// from the brighter pixel just outside that span, as region_centroid measures its weights.
+// False for an empty region or one outside the line.
+template <typename Pixel>
+constexpr bool region_moments(const image_view<Pixel>& img, stripe_axis axis, std::int32_t line,
+                              std::int32_t line_size, const stripe_point& p, std::int32_t ext, std::int64_t& centre_q8,
+                              std::int64_t& spread_q8) noexcept {
+  if (p.width_px == 0 || p.width_px > max_region_width_limit_px || p.first_px + p.width_px > line_size) return false;
+  const std::int32_t b = p.first_px - ext < 0 ? 0 : p.first_px - ext;
+  const std::int32_t d = p.first_px + p.width_px - 1 + ext >= line_size ? line_size - 1 : p.first_px + p.width_px - 1 + ext;
+  const std::int32_t left = b > 0 ? line_pixel(img, axis, line, b - 1) : line_pixel(img, axis, line, b);
+  const std::int32_t right = d + 1 < line_size ? line_pixel(img, axis, line, d + 1) : line_pixel(img, axis, line, d);
+  const std::int32_t floor_dn = left > right ? left : right;
+  std::int64_t s0 = 0, s1 = 0, s2 = 0;
+  for (std::int32_t x = b; x <= d; ++x) {
+    const std::int32_t w = line_pixel(img, axis, line, x) - floor_dn;
+    if (w <= 0) continue;
+    const std::int64_t k = x - b;
+    s0 += w;
+    s1 += w * k;
+    s2 += w * k * k;
+  }
+  if (s0 == 0) return false;
+  // Var = s2/s0 - (s1/s0)^2 = (s2 s0 - s1^2) / s0^2; at most 80 pixels (64 + 2 x 8), so
+  // s2 < 80^2 * 65535 * 80 < 2^35 and s0 < 2^23: s2 s0 < 2^58.
+  centre_q8 = static_cast<std::int64_t>(b) * 256 + (s1 * 256 + s0 / 2) / s0;
+  spread_q8 = ((s2 * s0 - s1 * s1) / s0) * 256 / s0;
+  return true;
+}
+
+}  // namespace detail
+
+/// Corrects the points of one frame (points[i] the point of line i, count = the frame's
+/// lines: rows for axis rows, columns for axis cols) for the substrate's reflection, in place:
+/// a corrected point keeps its source (measured) and region and gets the new centre. Returns
+/// invalid_argument (validate(cfg) fails, null points with count > 0, count not the frame's
+/// line count, an empty frame, more than max_reflection_lines lines or pixels per line), ok
+/// otherwise, also when the frame has too few ground points
+/// (stats->ground_found false, nothing changed) or cfg.side is none (nothing done).
+/// `stats` may be null.
+template <typename Pixel>
+status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point* points, std::size_t count,
+                          const reflection_config& cfg, reflection_stats* stats = nullptr) noexcept {
+  reflection_stats st;
+  if (validate(cfg) != status::ok || (points == nullptr && count > 0) || img.empty()) return status::invalid_argument;
+  const std::int32_t lines = axis == stripe_axis::rows ? img.height_px() : img.width_px();
+  const std::int32_t line_size = axis == stripe_axis::rows ? img.width_px() : img.height_px();
+  if (count != static_cast<std::size_t>(lines) || lines > max_reflection_lines || line_size > max_reflection_lines)
+    return status::invalid_argument;
+  if (stats != nullptr) *stats = st;
+  if (cfg.side == reflection_side::none) return status::ok;
+  const std::int32_t n = lines;
+  auto measured = [&](std::int32_t i) noexcept { return points[i].source == point_source::measured; };
+  for (std::int32_t i = 0; i < n; ++i) st.measured_points += measured(i) ? 1u : 0u;
+
+  // Robust line x = a + b (i - ic) over the measured points: three least-squares passes, each
+  // over the points within `keep` of the previous line (4 px, 1 px, then 2 x the tolerance).
+  // Centred sums keep every product in 64 bits: n, |i - ic| <= 2^13, x < 2^21 (q8 of 8192 px),
+  // so |su sx| < 2^26 * 2^34, s0 suu < 2^13 * 2^39.
+  std::int64_t a_q8 = 0, b_q16 = 0;  // b in 1/256 px per line, times 256
+  std::int64_t ic = 0;
+  {
+    std::int64_t si = 0, m = 0;
+    for (std::int32_t i = 0; i < n; ++i)
+      if (measured(i)) { si += i; ++m; }
+    if (m < cfg.min_ground_points) {
+      if (stats != nullptr) *stats = st;
+      return status::ok;
+    }
+    ic = si / m;
+  }
+  auto predict_q8 = [&](std::int64_t i) noexcept { return a_q8 + (b_q16 * (i - ic)) / 256; };
+  const std::int64_t keeps_q8[3] = {4 * 256, 256, 2 * static_cast<std::int64_t>(cfg.ground_tolerance_q8)};
+  for (int pass = 0; pass < 4; ++pass) {
+    std::int64_t s0 = 0, su = 0, suu = 0, sx = 0, sux = 0;
+    for (std::int32_t i = 0; i < n; ++i) {
+      if (!measured(i)) continue;
+      const std::int64_t x = points[i].x.q8;
+      if (pass > 0) {
+        const std::int64_t r = x - predict_q8(i);
+        if (r > keeps_q8[pass - 1] || r < -keeps_q8[pass - 1]) continue;
+      }
+      const std::int64_t u = i - ic;
+      s0 += 1;
+      su += u;
+      suu += u * u;
+      sx += x;
+      sux += u * x;
+    }
+    if (s0 < cfg.min_ground_points) {
+      if (stats != nullptr) *stats = st;
+      return status::ok;
+    }
+    const std::int64_t den = s0 * suu - su * su;  // <= 2^16 * 2^48
+    if (den <= 0) {
+      if (stats != nullptr) *stats = st;
+      return status::ok;
+    }
+    // b = (s0 sux - su sx) / den in q8 per line, with both divided by s0 first.
+    const std::int64_t num = sux - (su * sx) / s0;   // = (s0 sux - su sx) / s0
+    const std::int64_t dd = den / s0;                // = suu - su^2 / s0
+    b_q16 = dd > 0 ? (num * 256) / dd : 0;
+    a_q8 = (sx - (b_q16 * su) / 256) / s0;
+  }
+  auto residual_q8 = [&](std::int32_t i) noexcept { return static_cast<std::int64_t>(points[i].x.q8) - predict_q8(i); };
+  auto is_ground = [&](std::int32_t i) noexcept {
+    if (!measured(i)) return false;
+    const std::int64_t r = residual_q8(i);
+    return r <= cfg.ground_tolerance_q8 && r >= -cfg.ground_tolerance_q8;
+  };
+  // The stripe's spread on the ground.
+  std::int64_t spread_sum = 0;
+  for (std::int32_t i = 0; i < n; ++i) {
+    if (!is_ground(i)) continue;
+    std::int64_t c = 0, v = 0;
+    if (!detail::region_moments(img, axis, i, line_size, points[i], cfg.moment_margin_px, c, v)) continue;
+    spread_sum += v;
+    ++st.ground_points;
+  }
+  if (st.ground_points < static_cast<std::uint32_t>(cfg.min_ground_points)) {
+    if (stats != nullptr) *stats = st;
+    return status::ok;
+  }
+  const std::int64_t spread_q8 = spread_sum / st.ground_points;
+  st.ground_spread_q8 = static_cast<std::int32_t>(spread_q8);
+  st.ground_found = true;
+
+  // The part's side: residual < 0 for side after (the part's stripe at smaller x).
+  const std::int64_t sign = cfg.side == reflection_side::after ? -1 : 1;
+  // The nearest ground points before and after line i, kept up to date as i grows (each index
+  // is visited once by each: O(lines)). Corrected points move away from the ground line, so
+  // they never turn into ground.
+  std::int32_t last_ground = -1, next_ground = 0;
+  for (std::int32_t i = 0; i < n; ++i) {
+    if (next_ground <= i) {
+      next_ground = i + 1;
+      while (next_ground < n && !is_ground(next_ground)) ++next_ground;
+    }
+    if (is_ground(i)) last_ground = i;
+    if (!measured(i)) continue;
+    const std::int64_t r = residual_q8(i);
+    if (r * sign < cfg.min_offset_q8) continue;  // on the ground or on the other side
+    // The ground line here: the fit plus the residuals of the nearest ground points, linearly
+    // interpolated (or the one found, or none).
+    const std::int32_t il = last_ground >= 0 && i - last_ground <= cfg.max_bridge_lines ? last_ground : -1;
+    const std::int32_t ir = next_ground < n && next_ground - i <= cfg.max_bridge_lines ? next_ground : -1;
+    std::int64_t g_q8 = predict_q8(i);
+    if (il >= 0 && ir >= 0)
+      g_q8 += residual_q8(il) + (residual_q8(ir) - residual_q8(il)) * (i - il) / (ir - il);
+    else if (il >= 0)
+      g_q8 += residual_q8(il);
+    else if (ir >= 0)
+      g_q8 += residual_q8(ir);
+    const stripe_point& p = points[i];
+    // Only a region that spans the ground line holds the reflection.
+    const std::int64_t first_q8 = static_cast<std::int64_t>(p.first_px) * 256;
+    const std::int64_t last_q8 = static_cast<std::int64_t>(p.first_px + p.width_px - 1) * 256;
+    if (g_q8 < first_q8 || g_q8 > last_q8) continue;
+    std::int64_t c_q8 = 0, var_q8 = 0;
+    if (!detail::region_moments(img, axis, i, line_size, p, cfg.moment_margin_px, c_q8, var_q8)) continue;
+    const std::int64_t d_q8 = c_q8 - g_q8;  // (1 - q)(m - g): on the part's side
+    if (d_q8 * sign < cfg.min_offset_q8) continue;
+    // The stripe's slope across the line from the neighbours two lines away (q8 px per line).
+    std::int64_t slope_q8 = 0;
+    if (i >= 2 && i + 2 < n && measured(i - 2) && measured(i + 2))
+      slope_q8 = (static_cast<std::int64_t>(points[i + 2].x.q8) - points[i - 2].x.q8) / 4;
+    if (slope_q8 > cfg.max_slope_q8 || slope_q8 < -cfg.max_slope_q8) continue;
+    // Var = q s_r^2 + (1 - q) s_m^2 + q (1 - q)(m - g)^2, the reflection's own spread s_r^2 that
+    // of the ground (it lies on the ground line), the stripe's s_m^2 = s^2 (1 + f slope^2).
+    // First with q = 0, then once more with the q that gives.
+    const std::int64_t tilt_q8 = (spread_q8 * slope_q8 * slope_q8) / 65536 * cfg.slope_factor_permille / 1000;
+    std::int64_t corr_q8 = 0;
+    bool have = false;
+    for (int it = 0; it < 2; ++it) {
+      // q = corr / (m - g) = corr / (D + corr), in 1/256.
+      const std::int64_t m_g_q8 = d_q8 + corr_q8;
+      const std::int64_t q_q8 = it == 0 || m_g_q8 == 0 ? 0 : (corr_q8 * 256) / m_g_q8;
+      const std::int64_t own_q8 = spread_q8 + (tilt_q8 * (256 - q_q8)) / 256;
+      const std::int64_t excess_q8 = var_q8 - own_q8;  // q (1 - q)(m - g)^2
+      if (excess_q8 <= 0) break;
+      corr_q8 = (excess_q8 * 256) / d_q8;
+      if (corr_q8 * sign > d_q8 * sign) corr_q8 = d_q8;  // a share of at most one half
+      have = true;
+    }
+    if (!have) continue;
+    points[i].x = subpixel::from_q8(static_cast<std::int32_t>(c_q8 + corr_q8));
+    ++st.corrected_points;
+  }
+  if (stats != nullptr) *stats = st;
+  return status::ok;
+}
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_EXTRACT_REFLECTION_HPP

@@ -1,0 +1,176 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/extract/reflection.hpp"
+
+namespace ridgeline_test_reflection {
+
+using namespace ridgeline;
+
+// A frame whose stripe crosses the columns (axis cols): the ground line g(u) = 80 + 0.01 u;
+// over columns [p0, p1) a part raises the stripe by `lift_px` (towards smaller v) and, being
+// transparent, leaves a reflection of `share` of the stripe's peak on the ground line. Every
+// profile is a Gaussian of sigma 1.5 px sampled at the pixel centres, on a background of 6 DN.
+struct scene {
+  std::int32_t width = 400, height = 120;
+  std::int32_t p0 = 150, p1 = 250;
+  double lift_px = 3.0, share = 0.4;
+  bool flip = false;  // v -> height - 1 - v: the ground line then has the smaller x
+  double ground(std::int32_t u) const { return 80.0 + 0.01 * u; }
+  double stripe(std::int32_t u) const { return ground(u) - (u >= p0 && u < p1 ? lift_px : 0.0); }
+  double line_x(double v) const { return flip ? height - 1 - v : v; }  // v in line (column) coordinates
+};
+
+std::vector<std::uint8_t> render(const scene& s) {
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(s.width) * static_cast<std::size_t>(s.height));
+  const double sig = 1.5;
+  for (std::int32_t u = 0; u < s.width; ++u) {
+    const bool part = u >= s.p0 && u < s.p1;
+    const double m = s.line_x(s.stripe(u)), g = s.line_x(s.ground(u));
+    for (std::int32_t v = 0; v < s.height; ++v) {
+      double i = 6.0 + 160.0 * std::exp(-(v - m) * (v - m) / (2 * sig * sig));
+      if (part) i += s.share * 160.0 * std::exp(-(v - g) * (v - g) / (2 * sig * sig));
+      px[static_cast<std::size_t>(v) * static_cast<std::size_t>(s.width) + static_cast<std::size_t>(u)] =
+          static_cast<std::uint8_t>(std::lround(std::fmin(i, 255.0)));
+    }
+  }
+  return px;
+}
+
+struct extracted {
+  std::vector<std::uint8_t> px;
+  std::vector<stripe_point> points;
+  image_view<std::uint8_t> view{};
+};
+
+extracted extract(const scene& s) {
+  extracted e;
+  e.px = render(s);
+  e.view = image_view<std::uint8_t>::create(e.px.data(), s.width, s.height, s.width, 8).value();
+  static frame_extractor<std::uint8_t, 512> fx;
+  extractor_config cfg;
+  cfg.axis = stripe_axis::cols;
+  REQUIRE(fx.configure(cfg) == status::ok);
+  e.points.resize(static_cast<std::size_t>(s.width));
+  REQUIRE(fx.extract(e.view, e.points.data(), e.points.size()) == status::ok);
+  return e;
+}
+
+void check_corrected(const scene& s, reflection_side side) {
+  extracted e = extract(s);
+  const std::vector<stripe_point> before = e.points;
+  // Without the correction the reflection pulls the part's points towards the ground line.
+  double worst_before = 0.0;
+  for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u)
+    worst_before = std::fmax(worst_before, std::fabs(before[static_cast<std::size_t>(u)].x.px() - s.line_x(s.stripe(u))));
+  CHECK(worst_before > 0.4);
+  reflection_config rc;
+  rc.side = side;
+  reflection_stats st;
+  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  CHECK(st.ground_found);
+  CHECK(st.measured_points == static_cast<std::uint32_t>(s.width));
+  CHECK(st.ground_points >= static_cast<std::uint32_t>(s.width - (s.p1 - s.p0) - 8));
+  // sigma^2 of the sampled profile about its centre, less what the floor cuts off: near 1.5^2.
+  CHECK(st.ground_spread_q8 / 256.0 == doctest::Approx(2.25).epsilon(0.15));
+  CHECK(st.corrected_points >= static_cast<std::uint32_t>(s.p1 - s.p0 - 10));
+  CHECK(st.corrected_points <= static_cast<std::uint32_t>(s.p1 - s.p0));
+  double worst_after = 0.0;
+  for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u) {
+    const stripe_point& p = e.points[static_cast<std::size_t>(u)];
+    CHECK(p.source == point_source::measured);
+    worst_after = std::fmax(worst_after, std::fabs(p.x.px() - s.line_x(s.stripe(u))));
+  }
+  const std::string name = to_string(side);
+  MESSAGE("reflection " << name << ": worst part error " << worst_before << " px before, " << worst_after
+                        << " px after; spread " << st.ground_spread_q8 / 256.0 << " px^2");
+  // Measured 0.11 px (from 0.67): what is left is the moments' finite window and floor.
+  CHECK(worst_after < 0.15);
+  // Ground points are not touched.
+  for (std::int32_t u = 0; u < s.width; ++u)
+    if (u < s.p0 - 3 || u >= s.p1 + 3) CHECK(e.points[static_cast<std::size_t>(u)].x.q8 == before[static_cast<std::size_t>(u)].x.q8);
+}
+
+TEST_CASE("reflection: a reflection merged into the part's region is taken out (after and before)") {
+  scene s;
+  check_corrected(s, reflection_side::after);
+  s.flip = true;
+  check_corrected(s, reflection_side::before);
+}
+
+TEST_CASE("reflection: points whose region does not reach the ground line, and side none, are left alone") {
+  scene s;
+  s.lift_px = 9.0;  // the reflection is a region of its own, which the extractor does not pick
+  extracted e = extract(s);
+  const std::vector<stripe_point> before = e.points;
+  for (std::int32_t u = s.p0 + 2; u < s.p1 - 2; ++u)
+    CHECK(std::fabs(before[static_cast<std::size_t>(u)].x.px() - s.stripe(u)) < 0.05);
+  reflection_config rc;
+  rc.side = reflection_side::after;
+  reflection_stats st;
+  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  CHECK(st.ground_found);
+  CHECK(st.corrected_points == 0);
+  for (std::size_t u = 0; u < e.points.size(); ++u) CHECK(e.points[u].x.q8 == before[u].x.q8);
+  // The wrong side: the part lies on the side where no reflection is expected, nothing moves.
+  s.lift_px = 3.0;
+  e = extract(s);
+  const std::vector<stripe_point> b2 = e.points;
+  rc.side = reflection_side::before;
+  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  CHECK(st.corrected_points == 0);
+  rc.side = reflection_side::none;
+  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  CHECK(st.corrected_points == 0);
+  for (std::size_t u = 0; u < e.points.size(); ++u) CHECK(e.points[u].x.q8 == b2[u].x.q8);
+}
+
+TEST_CASE("reflection: no ground line, bad arguments") {
+  scene s;
+  s.p0 = 0;
+  s.p1 = 400;  // the part fills the frame
+  s.share = 0.0;
+  extracted e = extract(s);
+  const std::vector<stripe_point> before = e.points;
+  reflection_config rc;
+  rc.side = reflection_side::after;
+  rc.min_ground_points = 500;  // more points than the frame has lines: no ground line
+  reflection_stats st;
+  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  CHECK_FALSE(st.ground_found);
+  CHECK(st.corrected_points == 0);
+  for (std::size_t u = 0; u < e.points.size(); ++u) CHECK(e.points[u].x.q8 == before[u].x.q8);
+  rc = reflection_config{};
+  rc.side = reflection_side::after;
+  CHECK(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size() - 1, rc, &st) ==
+        status::invalid_argument);
+  CHECK(correct_reflection(e.view, stripe_axis::rows, e.points.data(), e.points.size(), rc, &st) ==
+        status::invalid_argument);  // 120 rows, not 400
+  CHECK(correct_reflection(e.view, stripe_axis::cols, static_cast<stripe_point*>(nullptr), e.points.size(), rc, &st) ==
+        status::invalid_argument);
+  for (auto bad : {&reflection_config::ground_tolerance_q8, &reflection_config::min_offset_q8,
+                   &reflection_config::max_bridge_lines, &reflection_config::min_ground_points}) {
+    reflection_config b = rc;
+    b.*bad = 0;
+    CHECK(validate(b) == status::invalid_argument);
+    CHECK(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), b, &st) ==
+          status::invalid_argument);
+  }
+  reflection_config b = rc;
+  b.moment_margin_px = 9;
+  CHECK(validate(b) == status::invalid_argument);
+  b = rc;
+  b.slope_factor_permille = 999;
+  CHECK(validate(b) == status::invalid_argument);
+  b = rc;
+  b.max_slope_q8 = -1;
+  CHECK(validate(b) == status::invalid_argument);
+  CHECK(validate(rc) == status::ok);
+}
+
+}  // namespace ridgeline_test_reflection
