@@ -158,6 +158,37 @@ TEST_CASE("depth builder: Y gaps are filled up to max_gap_rows and not beyond") 
   check_balance(b.stats());
 }
 
+TEST_CASE("depth builder: a profile without points (a dropped frame) leaves a gap that Y filling bridges") {
+  // Rows 0..4; profiles at rows 0, 1 (no points), 2, 3 (every point invalid), 4. Heights 100 at
+  // row 0, 300 at row 2, 700 at row 4: rows 1 and 3 are filled halfway, as a skipped row would.
+  map_store s(3, 5, 100, 100);
+  depth_map_builder<3> b;
+  depth_builder_config c;
+  c.max_gap_rows = 1;
+  REQUIRE(b.begin(s.map, c) == status::ok);
+  s.map.fill(depth_invalid_um);
+  const std::vector<profile_point_um> r0 = flat(0, 200, 100, 100), r2 = flat(0, 200, 100, 300), r4 = flat(0, 200, 100, 700);
+  const std::vector<profile_point_um> bad = flat(0, 200, 100, depth_invalid_um);
+  REQUIRE(b.push_profile_trigger(0, r0.data(), r0.size()).value() == profile_fate::accepted);
+  REQUIRE(b.push_profile_trigger(1, nullptr, 0).value() == profile_fate::accepted);
+  REQUIRE(b.push_profile_trigger(2, r2.data(), r2.size()).value() == profile_fate::accepted);
+  REQUIRE(b.push_profile_trigger(3, bad.data(), bad.size()).value() == profile_fate::accepted);
+  REQUIRE(b.push_profile_trigger(4, r4.data(), r4.size()).value() == profile_fate::accepted);
+  REQUIRE(b.finish() == status::ok);
+  for (std::int32_t i = 0; i < 3; ++i) {
+    CHECK(s.map.at(i, 0) == 100);
+    CHECK(s.map.at(i, 1) == 200);
+    CHECK(s.map.at(i, 2) == 300);
+    CHECK(s.map.at(i, 3) == 500);
+    CHECK(s.map.at(i, 4) == 700);
+  }
+  CHECK(b.stats().rows_written == 3);
+  CHECK(b.stats().rows_without_data == 2);
+  CHECK(b.stats().rows_filled_y == 2);
+  CHECK(b.stats().points_invalid == 3);
+  check_balance(b.stats());
+}
+
 TEST_CASE("depth builder: jitter quantises to the nearest row and averages profiles there") {
   map_store s(3, 5, 100, 100);
   depth_map_builder<3> b;

@@ -66,8 +66,12 @@ void check_corrected(const scene& s, reflection_side side) {
   const std::vector<stripe_point> before = e.points;
   // Without the correction the reflection pulls the part's points towards the ground line.
   double worst_before = 0.0;
-  for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u)
-    worst_before = std::fmax(worst_before, std::fabs(before[static_cast<std::size_t>(u)].x.px() - s.line_x(s.stripe(u))));
+  // (A plain comparison, not std::fmax: g++ 12 for AArch64 crashes vectorising an fmax
+  // reduction at -O3, an internal compiler error in vect_transform_reduction.)
+  for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u) {
+    const double e = std::fabs(before[static_cast<std::size_t>(u)].x.px() - s.line_x(s.stripe(u)));
+    if (e > worst_before) worst_before = e;
+  }
   CHECK(worst_before > 0.4);
   reflection_config rc;
   rc.side = side;
@@ -84,7 +88,8 @@ void check_corrected(const scene& s, reflection_side side) {
   for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u) {
     const stripe_point& p = e.points[static_cast<std::size_t>(u)];
     CHECK(p.source == point_source::measured);
-    worst_after = std::fmax(worst_after, std::fabs(p.x.px() - s.line_x(s.stripe(u))));
+    const double e = std::fabs(p.x.px() - s.line_x(s.stripe(u)));
+    if (e > worst_after) worst_after = e;
   }
   const std::string name = to_string(side);
   MESSAGE("reflection " << name << ": worst part error " << worst_before << " px before, " << worst_after

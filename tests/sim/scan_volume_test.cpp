@@ -40,6 +40,7 @@ struct scan_options {
   double reflection_intensity = 0.0;  ///< 0: off
   std::int32_t centroid_half_window_px = 0;
   reflection_side correction = reflection_side::none;
+  sim::dropout_settings dropout{};
 };
 
 struct scan_outcome {
@@ -57,6 +58,7 @@ scan_outcome run_scan(const sim::scan_part& part, double pitch_mm, std::uint64_t
   setup.seed = seed;
   setup.reflection.enabled = opt.reflection_intensity > 0.0;
   setup.reflection.relative_intensity = opt.reflection_intensity;
+  setup.dropout = opt.dropout;
   const sim::calib_scene& sc = setup.scene;
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
   double box[4];
@@ -220,6 +222,34 @@ TEST_CASE("scan_volume: the transparent bead's reflection: whole region, half wi
   CHECK(std::fabs(rfixed) < 0.005);
   CHECK(fixed.stats.points_reflection_corrected > 0);
   CHECK(fixed.stats.frames_without_ground == 0);
+}
+
+TEST_CASE("scan_volume: dropped frames and dropped column runs are bridged, counted, and cost little volume") {
+  const sim::scan_part part = sim::make_straight_bead_part();
+  const double truth = sim::feature_volume_mm3(part.features[0]);
+  const scan_outcome clean = run_scan(part, 0.2, 41);
+  scan_options opt;
+  opt.dropout.frame_probability = 0.1;       // one frame in ten lost whole
+  opt.dropout.column_run_probability = 0.003;  // runs of 1..12 columns without stripe
+  const scan_outcome lossy = run_scan(part, 0.2, 41, opt);
+  REQUIRE(clean.regions.size() == 1);
+  REQUIRE(lossy.regions.size() == 1);
+  const double rc = (clean.regions[0].volume_with_rim_mm3 - truth) / truth;
+  const double rl = (lossy.regions[0].volume_with_rim_mm3 - truth) / truth;
+  MESSAGE("dropouts: " << 100.0 * rc << " % without, " << 100.0 * rl << " % with; lines without stripe "
+                       << clean.stats.points_no_stripe << " -> " << lossy.stats.points_no_stripe << "; rows filled in Y "
+                       << lossy.depth.rows_filled_y << ", without data " << lossy.depth.rows_without_data
+                       << ", left empty " << lossy.depth.rows_left_empty
+                       << "; cells interpolated in X " << clean.depth.cells_interpolated_x << " -> "
+                       << lossy.depth.cells_interpolated_x);
+  // Every frame still arrives and is extracted; the losses show in the counts.
+  CHECK(lossy.stats.frames_extracted == lossy.frames);
+  CHECK(lossy.stats.points_no_stripe > clean.stats.points_no_stripe + 640);  // at least one whole frame
+  CHECK(lossy.depth.profiles_accepted == lossy.frames);  // a dropped frame still arrives, empty
+  CHECK(lossy.depth.rows_without_data > 0);
+  CHECK(lossy.depth.rows_filled_y > 0);
+  // Gaps of one or two rows (0.2-0.4 mm) and up to 12 columns are bridged: the volume moves little.
+  CHECK(std::fabs(rl - rc) < 0.01);
 }
 
 TEST_CASE("scan_volume: call order and capacity errors") {

@@ -579,7 +579,8 @@ int run_scan(int argc, char** argv) {
        ", \"profiles_backward\": " + std::to_string(d.profiles_backward) +
        ", \"profiles_outside_y\": " + std::to_string(d.profiles_outside_y) +
        ", \"profiles_averaged\": " + std::to_string(d.profiles_averaged) +
-       ", \"rows_written\": " + std::to_string(d.rows_written) + ", \"rows_filled_y\": " +
+       ", \"rows_written\": " + std::to_string(d.rows_written) +
+       ", \"rows_without_data\": " + std::to_string(d.rows_without_data) + ", \"rows_filled_y\": " +
        std::to_string(d.rows_filled_y) + ", \"rows_left_empty\": " + std::to_string(d.rows_left_empty) +
        ", \"points_received\": " + std::to_string(d.points_received) + ", \"points_binned\": " +
        std::to_string(d.points_binned) + ", \"points_invalid\": " + std::to_string(d.points_invalid) +

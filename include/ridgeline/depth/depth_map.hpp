@@ -189,6 +189,7 @@ struct depth_build_stats {
   std::uint32_t profiles_outside_y = 0;  ///< position outside the map's rows
   std::uint32_t profiles_averaged = 0;   ///< accepted into a row that already had a profile of this pass
   std::uint32_t rows_written = 0;        ///< row flushes (a row written again by a later pass counts again)
+  std::uint32_t rows_without_data = 0;   ///< rows whose accepted profiles had no usable point: left as a gap
   std::uint32_t rows_rewritten = 0;      ///< row flushes onto a row that an earlier pass had written
   std::uint32_t rows_filled_y = 0;       ///< empty rows filled (at least partly) by Y interpolation
   std::uint32_t rows_left_empty = 0;     ///< skipped rows not filled because the gap exceeded max_gap_rows
@@ -428,23 +429,31 @@ class depth_map_builder {
 
   // Writes the accumulated row (mean per cell; cells without a sample are left as they are),
   // then fills the rows between it and the previously written row if the gap is short enough.
+  // A row whose profiles brought no usable point (a dropped frame) is not written: it stays a
+  // gap, which the next written row may fill (counted in rows_without_data).
   void flush() noexcept {
     if (acc_row_ < 0) return;
     const std::int32_t r = acc_row_;
     const std::int32_t w = map_.width_cells();
     std::int32_t* row = map_.row_ptr(r);
+    bool any = false;
     for (std::int32_t i = 0; i < w; ++i) {
       if (row_count_[i] == 0) continue;
       row[i] = detail::clamp_height_um(detail::div_round(row_sum_[i], row_count_[i]));
       row_sum_[i] = 0;
       row_count_[i] = 0;
+      any = true;
+    }
+    acc_row_ = -1;
+    if (!any) {
+      ++stats_.rows_without_data;
+      return;
     }
     ++stats_.rows_written;
     if (is_written(r)) ++stats_.rows_rewritten;
     mark_written(r);
     if (last_flushed_row_ >= 0 && last_flushed_row_ != r) fill_between(last_flushed_row_, r);
     last_flushed_row_ = r;
-    acc_row_ = -1;
   }
 
   void fill_between(std::int32_t from, std::int32_t to) noexcept {
