@@ -1,7 +1,10 @@
 // Volume of simulated parts through the whole chain (measure/scan_volume.hpp): the ready-made
 // parts of sim/scan_part.hpp (straight, curved and annular beads, five dots, on a 0.3 degree
 // substrate) scanned by sim/scan_scene.hpp through the default calibration scene's camera and
-// laser (occlusion, noise), each scan with new noise; the true calibration maps the points.
+// laser and a profiler-resolution one (occlusion, noise), each scan with new noise; the true
+// calibration maps the points. Then the same at the finer scene with the transparent bead's
+// reflection, corrected, the dots one by one, and the reflection by intensity against three
+// ways of centring (docs/volume.md has the tables).
 //
 // Per part: true volume (exact), mean measured volume and relative error over the scans,
 // repeatability (standard deviation over the scans, as the paper's Table 4 reports), the same
@@ -193,6 +196,8 @@ int main(int argc, char** argv) {
     const char* name;
     sim::calib_scene scene;
     std::int32_t cell_um;
+    double reflection = 0.0;                          // its intensity; 0: off
+    reflection_side correction = reflection_side::none;
   };
   // The default calibration scene (640 x 480 over about 90 mm: ~0.14 mm/px across, ~0.45 mm/px
   // in Z) is coarse for millimetre beads; a profiler's resolution is closer to the second one:
@@ -201,10 +206,16 @@ int main(int argc, char** argv) {
   sim::calib_scene fine = sim::default_calib_scene(1280, 960);
   fine.camera.fx_px *= 2.0;
   fine.camera.fy_px *= 2.0;
-  if (!opt.quick) scenes.push_back({"1280x960 fx x2", fine, cell_um / 2});
+  if (!opt.quick) {
+    scenes.push_back({"1280x960 fx x2", fine, cell_um / 2});
+    // The same with the transparent bead's reflection at 0.35 of the stripe's peak, corrected
+    // by extract/reflection.hpp (the last tables compare the methods by intensity).
+    scenes.push_back({"1280x960 fx x2, reflection 0.35 + correct_reflection", fine, cell_um / 2, 0.35,
+                      reflection_side::after});
+  }
   const scan_volume_config defaults{};
   std::printf("Volume through the whole chain: %d scans per part with new noise, pitch %.2f mm, true calibration,\n"
-              "reflection off, rim margin %d cells, local datum ring %d cells. 'truth-v' feeds the same chain the\n"
+              "reflection off unless named, rim margin %d cells, local datum ring %d cells. 'truth-v' feeds the same chain the\n"
               "true stripe centres.\nchain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
               scans, pitch_mm, defaults.rim_margin_cells, defaults.datum_ring_cells, sizeof(chain_type));
   for (const scene_case& sc : scenes) {
@@ -221,7 +232,8 @@ int main(int argc, char** argv) {
       std::size_t frames = 0;
       int ok = 0;
       for (int s = 0; s < scans; ++s) {
-        const scan_figures f = run_scan(pc.part, pitch_mm, sc.cell_um, 100u + static_cast<std::uint64_t>(s), sc.scene);
+        const scan_figures f = run_scan(pc.part, pitch_mm, sc.cell_um, 100u + static_cast<std::uint64_t>(s), sc.scene,
+                                        sc.reflection, 0, sc.correction);
         if (!f.ok) continue;
         ++ok;
         sum += f.volume_mm3;
@@ -315,21 +327,23 @@ int main(int argc, char** argv) {
       std::printf("\nreflection on, by its peak relative to the stripe's on the substrate (the bead's surface gain is\n"
                   "0.8), scene %s, cells %d um, pitch %.2f mm, %d scan(s) each\n\n", rc.name, rc.cell_um, rpitch, rscans);
       std::printf("| part | reflection intensity | whole region: error %% | half window 2 px: error %% "
-                  "| whole region + correct_reflection: error %% |\n| --- | --- | --- | --- | --- |\n");
+                  "| whole region + correct_reflection: error %% | us/profile without / with the correction |\n"
+                  "| --- | --- | --- | --- | --- | --- |\n");
       for (const part_case& pc : parts) {
         const double truth = sim::part_volume_mm3(pc.part);
         for (double ri : rc.intensities) {
-          double v[3] = {0.0, 0.0, 0.0};
+          double v[3] = {0.0, 0.0, 0.0}, us[3] = {0.0, 0.0, 0.0};
           int ok[3] = {0, 0, 0};
           for (int w = 0; w < 3; ++w)
             for (int s2 = 0; s2 < rscans; ++s2) {
               const scan_figures f = run_scan(pc.part, rpitch, rc.cell_um, 200u + static_cast<std::uint64_t>(s2), rc.scene,
                                               ri, w == 1 ? 2 : 0, w == 2 ? reflection_side::after : reflection_side::none);
-              if (f.ok) { v[w] += f.volume_mm3; ++ok[w]; }
+              if (f.ok) { v[w] += f.volume_mm3; us[w] += f.profile_us; ++ok[w]; }
             }
           double e[3];
           for (int w = 0; w < 3; ++w) e[w] = ok[w] ? 100.0 * (v[w] / ok[w] - truth) / truth : 0.0;
-          std::printf("| %s | %.2f | %+.2f | %+.2f | %+.2f |\n", pc.name, ri, e[0], e[1], e[2]);
+          std::printf("| %s | %.2f | %+.2f | %+.2f | %+.2f | %.0f / %.0f |\n", pc.name, ri, e[0], e[1], e[2],
+                      ok[0] ? us[0] / ok[0] : 0.0, ok[2] ? us[2] / ok[2] : 0.0);
           std::fflush(stdout);
           json.begin_row();
           json.add("scene", std::string(rc.name) + ", reflection on");
@@ -338,6 +352,8 @@ int main(int argc, char** argv) {
           json.add("whole_region_error_percent", e[0]);
           json.add("half_window_2px_error_percent", e[1]);
           json.add("reflection_corrected_error_percent", e[2]);
+          json.add("us_per_profile_whole_region", ok[0] ? us[0] / ok[0] : 0.0);
+          json.add("us_per_profile_corrected", ok[2] ? us[2] / ok[2] : 0.0);
         }
       }
     }
