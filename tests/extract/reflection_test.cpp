@@ -178,4 +178,16 @@ TEST_CASE("reflection: no ground line, bad arguments") {
   CHECK(validate(rc) == status::ok);
 }
 
+TEST_CASE("reflection: side names read back as to_string writes them") {
+  for (reflection_side side : {reflection_side::none, reflection_side::after, reflection_side::before}) {
+    reflection_side got = side == reflection_side::none ? reflection_side::after : reflection_side::none;
+    CHECK(reflection_side_from_string(to_string(side), got));
+    CHECK(got == side);
+  }
+  reflection_side kept = reflection_side::after;
+  for (const char* bad : {"", "aft", "afterwards", "After", "below"}) CHECK_FALSE(reflection_side_from_string(bad, kept));
+  CHECK_FALSE(reflection_side_from_string(nullptr, kept));
+  CHECK(kept == reflection_side::after);
+}
+
 }  // namespace ridgeline_test_reflection

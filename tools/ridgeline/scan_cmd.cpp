@@ -451,12 +451,9 @@ int run_scan(int argc, char** argv) {
     else if (*ax == "auto") opt.axis_choice = 2;
     else return usage_error(command, "--axis: expected rows, cols or auto, got '" + *ax + "'");
   }
-  if (const std::string* rs = a.last("reflection-side")) {
-    if (*rs == "none") opt.reflection_side_choice = reflection_side::none;
-    else if (*rs == "after") opt.reflection_side_choice = reflection_side::after;
-    else if (*rs == "before") opt.reflection_side_choice = reflection_side::before;
-    else return usage_error(command, "--reflection-side: expected none, after or before, got '" + *rs + "'");
-  }
+  if (const std::string* rs = a.last("reflection-side"))
+    if (!reflection_side_from_string(rs->c_str(), opt.reflection_side_choice))
+      return usage_error(command, "--reflection-side: expected none, after or before, got '" + *rs + "'");
 
   const clock_type::time_point t_start = clock_type::now();
   // The calibration.

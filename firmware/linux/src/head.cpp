@@ -394,9 +394,7 @@ std::string head::impl::setup(const head_options& o) {
   chain_cfg.segment.min_area_mm2 = o.min_area_mm2;
   chain_cfg.rim_margin_cells = o.rim_cells;
   chain_cfg.datum_ring_cells = o.datum_ring_cells;
-  chain_cfg.reflection.side = o.reflection_side == "after"    ? reflection_side::after
-                              : o.reflection_side == "before" ? reflection_side::before
-                                                              : reflection_side::none;
+  chain_cfg.reflection.side = o.reflection;
   settings.thresholds.gradient_threshold_dn = static_cast<std::uint16_t>(chain_cfg.extraction.gradient_threshold_dn);
   settings.thresholds.saturation_level_dn = static_cast<std::uint16_t>(chain_cfg.extraction.saturation_level_dn);
   settings.thresholds.min_relative_intensity_permille =

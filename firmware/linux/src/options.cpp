@@ -114,8 +114,7 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "rim-cells") return int_opt(0, 100, o.rim_cells);
   if (key == "datum-ring-cells") return int_opt(0, 100, o.datum_ring_cells);
   if (key == "reflection-side") {
-    if (value != "none" && value != "after" && value != "before") return bad(key, "none, after or before", value);
-    o.reflection_side = value;
+    if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection)) return bad(key, "none, after or before", value);
     return {};
   }
   if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);

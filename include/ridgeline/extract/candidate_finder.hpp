@@ -76,8 +76,7 @@ struct region_builder {
 
   const Pixel* line;
   std::int32_t size_px;
-  std::int32_t max_width_px;
-  const extractor_config& cfg;  // how regions are centred (region_centre)
+  const extractor_config& cfg;  // the widest region, and how regions are centred (region_centre)
   std::uint32_t saturation_dn;
   density_weight<Pixel> weight;
   vector_ref<candidate>& out;
@@ -89,7 +88,7 @@ struct region_builder {
   void emit() noexcept {
     state = phase::idle;
     const std::int32_t width = d - b + 1;
-    if (width > max_width_px) {
+    if (width > cfg.max_region_width_px) {
       ++counts.regions_too_wide;
       return;
     }
@@ -110,7 +109,7 @@ struct region_builder {
     if (state == phase::idle) {
       b = x;
       state = phase::rising;
-    } else if (x - b >= max_width_px) {
+    } else if (x - b >= cfg.max_region_width_px) {
       b = x;  // a rise that never fell within the widest region: start again here
     }
   }
@@ -120,7 +119,7 @@ struct region_builder {
       d = x - 1;
       state = phase::falling;
     } else if (state == phase::falling) {
-      if (x - 1 - b < max_width_px) {
+      if (x - 1 - b < cfg.max_region_width_px) {
         d = x - 1;  // the fall goes on
       } else {
         emit();  // a late fall belongs to no rise
@@ -160,7 +159,7 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   if (count <= 0) return;
   if (kw > static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) return;  // no step that large
 
-  detail::region_builder<Pixel> rb{line, size_px, cfg.max_region_width_px, cfg, saturation_dn, weight, out, counts};
+  detail::region_builder<Pixel> rb{line, size_px, cfg, saturation_dn, weight, out, counts};
   const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;

@@ -71,6 +71,23 @@ constexpr const char* to_string(reflection_side s) noexcept {
   return "unknown";
 }
 
+/// The side named `name` ("none", "after", "before", as to_string writes them) into `out`;
+/// false (out unchanged) for any other text or null.
+constexpr bool reflection_side_from_string(const char* name, reflection_side& out) noexcept {
+  if (name == nullptr) return false;
+  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(reflection_side::before); ++k) {
+    const reflection_side s = static_cast<reflection_side>(k);
+    const char* t = to_string(s);
+    std::size_t i = 0;
+    while (name[i] != '\0' && name[i] == t[i]) ++i;
+    if (name[i] == '\0' && t[i] == '\0') {
+      out = s;
+      return true;
+    }
+  }
+  return false;
+}
+
 /// The largest frame correct_reflection takes, lines and pixels per line (its 64-bit sums are
 /// proven for this).
 inline constexpr std::int32_t max_reflection_lines = 8192;
@@ -181,19 +198,23 @@ template <typename Pixel>
 status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point* points, std::size_t count,
                           const reflection_config& cfg, reflection_stats* stats = nullptr) noexcept {
   reflection_stats st;
+  auto done = [&]() noexcept {  // every ok outcome: the counts so far
+    if (stats != nullptr) *stats = st;
+    return status::ok;
+  };
   if (validate(cfg) != status::ok || (points == nullptr && count > 0) || img.empty()) return status::invalid_argument;
   const std::int32_t lines = axis == stripe_axis::rows ? img.height_px() : img.width_px();
   const std::int32_t line_size = axis == stripe_axis::rows ? img.width_px() : img.height_px();
   if (count != static_cast<std::size_t>(lines) || lines > max_reflection_lines || line_size > max_reflection_lines)
     return status::invalid_argument;
-  if (stats != nullptr) *stats = st;
-  if (cfg.side == reflection_side::none) return status::ok;
+  if (cfg.side == reflection_side::none) return done();
   const std::int32_t n = lines;
   auto measured = [&](std::int32_t i) noexcept { return points[i].source == point_source::measured; };
   for (std::int32_t i = 0; i < n; ++i) st.measured_points += measured(i) ? 1u : 0u;
 
-  // Robust line x = a + b (i - ic) over the measured points: three least-squares passes, each
-  // over the points within `keep` of the previous line (4 px, 1 px, then 2 x the tolerance).
+  // Robust line x = a + b (i - ic) over the measured points: four least-squares passes, the
+  // first over all of them, each next one over the points within `keep` of the line before
+  // (4 px, 1 px, then 2 x the tolerance).
   // Centred sums keep every product in 64 bits: n, |i - ic| <= 2^13, x < 2^21 (q8 of 8192 px),
   // so |su sx| < 2^26 * 2^34, s0 suu < 2^13 * 2^39.
   std::int64_t a_q8 = 0, b_q16 = 0;  // b in 1/256 px per line, times 256
@@ -202,10 +223,7 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     std::int64_t si = 0, m = 0;
     for (std::int32_t i = 0; i < n; ++i)
       if (measured(i)) { si += i; ++m; }
-    if (m < cfg.min_ground_points) {
-      if (stats != nullptr) *stats = st;
-      return status::ok;
-    }
+    if (m < cfg.min_ground_points) return done();
     ic = si / m;
   }
   auto predict_q8 = [&](std::int64_t i) noexcept { return a_q8 + (b_q16 * (i - ic)) / 256; };
@@ -226,15 +244,9 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
       sx += x;
       sux += u * x;
     }
-    if (s0 < cfg.min_ground_points) {
-      if (stats != nullptr) *stats = st;
-      return status::ok;
-    }
-    const std::int64_t den = s0 * suu - su * su;  // <= 2^16 * 2^48
-    if (den <= 0) {
-      if (stats != nullptr) *stats = st;
-      return status::ok;
-    }
+    if (s0 < cfg.min_ground_points) return done();
+    const std::int64_t den = s0 * suu - su * su;  // < 2^13 * 2^39
+    if (den <= 0) return done();
     // b = (s0 sux - su sx) / den in q8 per line, with both divided by s0 first.
     const std::int64_t num = sux - (su * sx) / s0;   // = (s0 sux - su sx) / s0
     const std::int64_t dd = den / s0;                // = suu - su^2 / s0
@@ -256,10 +268,7 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     spread_sum += v;
     ++st.ground_points;
   }
-  if (st.ground_points < static_cast<std::uint32_t>(cfg.min_ground_points)) {
-    if (stats != nullptr) *stats = st;
-    return status::ok;
-  }
+  if (st.ground_points < static_cast<std::uint32_t>(cfg.min_ground_points)) return done();
   const std::int64_t spread_q8 = spread_sum / st.ground_points;
   st.ground_spread_q8 = static_cast<std::int32_t>(spread_q8);
   st.ground_found = true;
@@ -325,8 +334,7 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     points[i].x = subpixel::from_q8(static_cast<std::int32_t>(c_q8 + corr_q8));
     ++st.corrected_points;
   }
-  if (stats != nullptr) *stats = st;
-  return status::ok;
+  return done();
 }
 
 }  // namespace ridgeline

@@ -18,6 +18,8 @@
 #include <memory>
 #include <string>
 
+#include "ridgeline/extract/reflection.hpp"
+
 namespace ridgeline::head {
 
 inline constexpr std::uint16_t firmware_major = 0;
@@ -47,7 +49,7 @@ struct head_options {
   double min_area_mm2 = 0.5;            ///< min-area-mm2
   std::int32_t rim_cells = 6;           ///< rim-cells
   std::int32_t datum_ring_cells = 4;    ///< datum-ring-cells
-  std::string reflection_side = "none"; ///< reflection-side: none, after, before
+  ridgeline::reflection_side reflection = ridgeline::reflection_side::none;  ///< reflection-side
   std::int32_t max_gap_um = 1500;       ///< max-gap-um
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
