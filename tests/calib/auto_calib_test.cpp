@@ -72,6 +72,9 @@ TEST_CASE("auto_calib: errors over noise realisations agree with the reported si
     auto_calib_report rep;
     auto_calib_options opt;
     opt.stripe_reprojection = with_stripe_reprojection;
+    // The sigmas are those of a fixed model: the automatic choice fixes weak terms at 0, which
+    // then carry a bias of up to 3 sigma and a reported sigma of 0 (tested below).
+    opt.distortion = distortion_model::full;
     REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
                            sizeof workspace / sizeof workspace[0], cal, rep, opt) == status::ok);
     const auto e = rep.value - t;
@@ -93,6 +96,68 @@ TEST_CASE("auto_calib: errors over noise realisations agree with the reported si
     CHECK(spread / sigma > 0.4);
     CHECK(spread / sigma < 2.0);
   }
+}
+
+TEST_CASE("auto_calib: the automatic distortion model keeps the terms the data determine") {
+  // Truth k1 -0.08, k2 0.12, k3 0, p1 5e-4, p2 -3e-4 (default_camera), dots at 0.05 px: at the
+  // field's edge (r ~ 0.33) p2's effect is 3e-4 * r^2 * 800 px ~ 0.03 px, below what 6 steps of
+  // 0.05 px dots resolve; k1, k2 and p1 are well above it, k3 is 0.
+  const sensor_calibration truth = default_sensor();
+  double world_auto = 0.0, world_full = 0.0;
+  constexpr int runs = 4;
+  for (int k = 0; k < runs; ++k) {
+    make_platform(data, truth, 6, 4.0, 0.05, 0.05, 300 + k);
+    sensor_calibration cal_a, cal_f;
+    auto_calib_report rep_a, rep_f;
+    auto_calib_options full;
+    full.distortion = distortion_model::full;
+    REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                           sizeof workspace / sizeof workspace[0], cal_a, rep_a) == status::ok);
+    REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                           sizeof workspace / sizeof workspace[0], cal_f, rep_f, full) == status::ok);
+    const distortion_selection& d = rep_a.distortion;
+    CHECK(d.model == distortion_model::automatic);
+    CHECK(d.state[distortion_term::k1] == distortion_term_state::estimated);
+    CHECK(d.state[distortion_term::k2] == distortion_term_state::estimated);
+    CHECK(d.state[distortion_term::p1] == distortion_term_state::estimated);
+    CHECK(d.state[distortion_term::k3] != distortion_term_state::estimated);
+    CHECK(rep_a.value(auto_param::k3) == 0.0);
+    CHECK(rep_a.sigma(auto_param::k3) == 0.0);
+    CHECK(d.refits >= 1);
+    // Each fixed term was below the threshold when it was fixed; each kept one is above it.
+    for (int t = 0; t < distortion_term::count; ++t) {
+      if (d.state[t] == distortion_term_state::insignificant) CHECK(d.significance[t] < d.min_significance);
+      if (d.state[t] == distortion_term_state::estimated) CHECK(d.significance[t] >= d.min_significance);
+    }
+    // The kept terms agree with the truth within 4 sigma of the smaller model.
+    CHECK(std::fabs(rep_a.value(auto_param::k2) - truth.camera.k2) < 4.0 * rep_a.sigma(auto_param::k2));
+    CHECK(rep_f.distortion.refits == 0);
+    CHECK(rep_a.passes[0].pass == calib_pass::camera);
+    CHECK(rep_a.pass_count == static_cast<std::size_t>(3 + d.refits));
+    CHECK(rep_a.warnings == 0);
+    // Mapping of the true stripe over the calibrated volume: the smaller model is no worse.
+    const auto world_err = [&](const sensor_calibration& cal) {
+      double sum = 0.0;
+      int n = 0;
+      const plane lw = laser_in_world(truth);
+      for (double z = 0.0; z <= 20.0; z += 4.0)
+        for (double x = 2.0; x <= 110.0; x += 4.0) {
+          const Eigen::Vector3d X(x, (lw.d_mm - lw.n.x() * x - lw.n.z() * z) / lw.n.y(), z);
+          double u, v;
+          if (!project_world(truth, X, u, v)) continue;
+          const ridgeline::result<Eigen::Vector3d> w = map_to_world(cal, u, v);
+          REQUIRE(w.has_value());
+          sum += (*w - X).squaredNorm();
+          ++n;
+        }
+      return 1000.0 * std::sqrt(sum / n);
+    };
+    world_auto += world_err(cal_a) / runs;
+    world_full += world_err(cal_f) / runs;
+  }
+  MESSAGE("true stripe mapped, mean RMS over " << runs << " noise draws: automatic model " << world_auto
+          << " um, full model " << world_full << " um");
+  CHECK(world_auto < 1.2 * world_full);
 }
 
 TEST_CASE("auto_calib: degenerate input is rejected with a reason") {

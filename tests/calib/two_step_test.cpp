@@ -52,8 +52,14 @@ TEST_CASE("two_step: noisy data (0.05 px) within the reported uncertainty") {
   make(data, n, sigma, 7);
   sensor_calibration cal;
   two_step_report<16> rep;
+  // The sigmas of a fixed model (the automatic choice fixes weak terms at 0, with sigma 0).
+  two_step_options full;
+  full.distortion = distortion_model::full;
   REQUIRE(two_step_calibrate<16>(calib_fixture::default_board(), data.views, n, data.world, data.world_count, 640, 480,
-                                 cal, rep) == status::ok);
+                                 cal, rep, full) == status::ok);
+  CHECK(rep.distortion.refits == 0);
+  CHECK(rep.passes[0].pass == calib_pass::camera);
+  CHECK(rep.passes[rep.pass_count - 1].pass == calib_pass::world_pose);
   // Intrinsics within 4 reported sigma.
   const Eigen::Matrix<double, 9, 1> err = intrinsics_vector(cal.camera) - intrinsics_vector(data.t.camera);
   for (int j = 0; j < 9; ++j) {

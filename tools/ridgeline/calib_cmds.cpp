@@ -17,6 +17,7 @@
 #include "methods.hpp"
 #include "ridgeline/calib/auto_calib.hpp"
 #include "ridgeline/calib/board_detect.hpp"
+#include "ridgeline/calib/distortion_model.hpp"
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/two_step.hpp"
 #include "ridgeline/host/calib_file.hpp"
@@ -76,6 +77,96 @@ bool write_text(const std::string& path, const std::string& text) {
 const char* const param_names[calib::auto_param::count] = {"fx_px", "fy_px", "cx_px", "cy_px", "k1", "k2",
                                                           "k3",    "p1",    "p2",    "rx",    "ry", "rz",
                                                           "tx_mm", "ty_mm", "tz_mm", "qx",    "qy", "qz"};
+
+// What calibrate hands the solvers besides the data.
+struct solver_settings {
+  calib::distortion_model distortion = calib::distortion_model::automatic;
+  bool verbose = false;
+};
+
+// Two-step parameter names: the 9 intrinsics, then 6 per free pose.
+std::string two_step_name(int j) {
+  if (j < calib::two_step_param::count) return param_names[j];
+  const int p = (j - 9) / 6, k = (j - 9) % 6;
+  return "pose" + std::to_string(p) + "." + param_names[9 + k];
+}
+std::string auto_name(int j) { return j >= 0 && j < calib::auto_param::count ? param_names[j] : "?"; }
+
+std::string mask_names(std::uint64_t mask, std::string (*name)(int)) {
+  std::string s;
+  for (int j = 0; j < 64; ++j)
+    if ((mask >> j) & 1u) s += (s.empty() ? "" : ", ") + name(j);
+  return s;
+}
+
+// One line per pass: what a person needs to see whether it went well.
+std::string pass_line(const calib::calib_pass_report& p, std::string (*name)(int)) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "pass %s: %s after %d iterations, cost %.6g -> %.6g, reprojection RMS %.4f px, %d free",
+                calib::to_string(p.pass), calib::to_string(p.stop), p.iterations, p.initial_cost, p.final_cost,
+                p.reprojection_rms_px, p.free_parameters);
+  std::string s = buf;
+  if (p.distortion_fixed) {
+    std::string f;
+    for (int k = 0; k < calib::distortion_term::count; ++k)
+      if ((p.distortion_fixed >> k) & 1u) f += (f.empty() ? "" : ",") + std::string(calib::distortion_term_name(k));
+    s += "; fixed " + f;
+  }
+  if (p.correlated_i >= 0) {
+    std::snprintf(buf, sizeof buf, "; most correlated %s / %s (%.4f)", name(p.correlated_i).c_str(),
+                  name(p.correlated_j).c_str(), p.correlation);
+    s += buf;
+  }
+  if (p.ill_determined_mask) s += "; NOT DETERMINED by the data: " + mask_names(p.ill_determined_mask, name);
+  return s;
+}
+
+struct progress_context {
+  std::string (*name)(int);
+};
+void print_progress(void* ctx, const calib::calib_pass_report& p) {
+  const progress_context* c = static_cast<const progress_context*>(ctx);
+  std::fprintf(stderr, "ridgeline calibrate: %s\n", pass_line(p, c->name).c_str());
+}
+
+// The distortion terms: estimated or fixed, and why.
+std::string distortion_lines(const calib::distortion_selection& d, const double (&value)[5]) {
+  std::string s = std::string("  distortion model ") + calib::to_string(d.model) + ":\n";
+  char buf[160];
+  for (int k = 0; k < calib::distortion_term::count; ++k) {
+    const calib::distortion_term_state st = d.state[k];
+    if (st == calib::distortion_term_state::estimated)
+      std::snprintf(buf, sizeof buf, "    %-3s %.6g (%.1f sigma)\n", calib::distortion_term_name(k), value[k], d.significance[k]);
+    else if (st == calib::distortion_term_state::not_in_model)
+      std::snprintf(buf, sizeof buf, "    %-3s 0, not in the model\n", calib::distortion_term_name(k));
+    else if (st == calib::distortion_term_state::undetermined)
+      std::snprintf(buf, sizeof buf, "    %-3s fixed at 0: not determined by the data\n", calib::distortion_term_name(k));
+    else
+      std::snprintf(buf, sizeof buf, "    %-3s fixed at 0: not significant (%.2f sigma < %.1f)\n", calib::distortion_term_name(k),
+                    d.significance[k], d.min_significance);
+    s += buf;
+  }
+  return s;
+}
+
+// Text entries for the calibration file's report.
+void add_distortion_notes(const calib::distortion_selection& d, host::calibration_file& f) {
+  f.notes.emplace_back("distortion_model", calib::to_string(d.model));
+  for (int k = 0; k < calib::distortion_term::count; ++k)
+    f.notes.emplace_back(std::string("distortion_") + calib::distortion_term_name(k), calib::to_string(d.state[k]));
+}
+
+// Warnings to stderr (and into the file): a calibration a person should check before use.
+void report_warnings(std::uint32_t warnings, host::calibration_file& f) {
+  std::string all;
+  for (int b = 0; b < 32; ++b) {
+    const std::uint32_t bit = 1u << b;
+    if ((warnings & bit) == 0) continue;
+    std::fprintf(stderr, "ridgeline calibrate: warning: %s\n", calib::calib_warning_text(bit));
+    all += (all.empty() ? "" : "; ") + std::string(calib::calib_warning_text(bit));
+  }
+  if (!all.empty()) f.notes.emplace_back("warnings", all);
+}
 
 // steps.csv: header "step,z_mm", then "<step>,<z>" lines (step a non-negative integer).
 struct step_entry {
@@ -191,7 +282,7 @@ std::string detect_board(const std::string& path, const std::string& what, const
 // for every pose, laser_<i>.pgm where the pose has one, world.pgm (the board on the platform
 // at Z = 0).
 int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, const std::string& out_path,
-                       const std::string* blob, int axis_choice) {
+                       const std::string* blob, int axis_choice, const solver_settings& settings) {
   constexpr const char* command = "calibrate";
   constexpr std::size_t max_poses = 64;
   const std::string list = (d / "poses.csv").string();
@@ -265,13 +356,19 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
   }
   calib::sensor_calibration cal;
   auto report = std::make_unique<calib::two_step_report<max_poses>>();
+  calib::two_step_options topt;
+  topt.distortion = settings.distortion;
+  progress_context pctx{two_step_name};
+  if (settings.verbose) { topt.progress = print_progress; topt.progress_context = &pctx; }
   const status st = calib::two_step_calibrate<max_poses>(board, views.data(), views.size(), world.data(), world.size(),
-                                                         width, height, cal, *report);
+                                                         width, height, cal, *report, topt);
   const calib::two_step_report<max_poses>& r = *report;
   if (st != status::ok) {
     std::string why = calib::to_string(r.issue);
     if (r.issue == calib::calib_issue::too_few_dots || r.issue == calib::calib_issue::collinear_dots)
       why += r.bad_pose < ids.size() ? " (pose " + std::to_string(ids[r.bad_pose]) + ")" : " (world board)";
+    if (r.issue == calib::calib_issue::refinement_failed && r.pass_count > 0)
+      why += " (" + pass_line(r.passes[r.pass_count - 1], two_step_name) + ")";
     return fail(command, d.string() + ": calibration failed: " + why);
   }
   host::calibration_file f;
@@ -293,6 +390,8 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
   const calib::camera_intrinsics& c = cal.camera;
   const double vals[] = {c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.k1, c.k2, c.k3, c.p1, c.p2};
   for (int j = 0; j < calib::two_step_param::count; ++j) f.parameters.push_back({param_names[j], vals[j], r.intrinsic_sigma(j)});
+  add_distortion_notes(r.distortion, f);
+  report_warnings(r.warnings, f);
   host::outcome o = host::write_calibration_json_file(out_path, f);
   if (!o.ok()) return fail(command, o.error);
   if (blob != nullptr) {
@@ -311,6 +410,15 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
               r.world_iterations);
   for (int j = 0; j < calib::two_step_param::count; ++j)
     std::printf("    %-6s %.9g +- %.3g\n", param_names[j], vals[j], r.intrinsic_sigma(j));
+  const double dv[5] = {c.k1, c.k2, c.k3, c.p1, c.p2};
+  std::fputs(distortion_lines(r.distortion, dv).c_str(), stdout);
+  for (std::size_t p = 0; p < r.pass_count; ++p) std::printf("  %s\n", pass_line(r.passes[p], two_step_name).c_str());
+  std::printf("  pose  dots  rms_px  worst_px (row,col)  stripe used/dropped\n");
+  for (std::size_t p = 0; p < r.pose_count; ++p) {
+    const calib::calib_view_stats& v = r.views[p];
+    std::printf("  %4lld  %4u  %.4f  %.4f (%d,%d)  %u/%u\n", static_cast<long long>(ids[p]), v.dots,
+                v.reprojection_rms_px, v.worst_px, v.worst_row, v.worst_col, v.stripe_used, v.stripe_dropped);
+  }
   std::printf("  written: %s%s%s\n", out_path.c_str(), blob ? ", " : "", blob ? blob->c_str() : "");
   return exit_ok;
 }
@@ -319,8 +427,9 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
 
 int run_calibrate(int argc, char** argv) {
   constexpr const char* command = "calibrate";
-  const std::vector<option_spec> specs = {{"method", true}, {"board", true}, {"steps", true},
-                                          {"out", true},    {"blob", true},  {"axis", true}};
+  const std::vector<option_spec> specs = {{"method", true}, {"board", true},      {"steps", true},
+                                          {"out", true},    {"blob", true},       {"axis", true},
+                                          {"distortion", true}, {"verbose", false}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -343,8 +452,14 @@ int run_calibrate(int argc, char** argv) {
     else if (*ax == "cols") axis_choice = 1;
     else if (*ax != "auto") return usage_error(command, "unknown axis '" + *ax + "' (rows, cols or auto)");
   }
+  solver_settings settings;
+  if (const std::string* dm = a.last("distortion")) {
+    if (!calib::distortion_model_from_string(dm->c_str(), settings.distortion))
+      return usage_error(command, "unknown distortion model '" + *dm + "' (auto, none, k1, k1k2, k1k2k3, k1k2p1p2 or full)");
+  }
+  settings.verbose = a.has("verbose");
   const fs::path d(*dir);
-  if (method == "two-step") return calibrate_two_step(board, d, *out_path, a.last("blob"), axis_choice);
+  if (method == "two-step") return calibrate_two_step(board, d, *out_path, a.last("blob"), axis_choice, settings);
 
   std::vector<step_entry> steps;
   err = parse_steps_csv((d / "steps.csv").string(), steps);
@@ -413,9 +528,17 @@ int run_calibrate(int argc, char** argv) {
   std::vector<calib::stripe_sample> ws(total + 1);
   calib::sensor_calibration cal;
   auto report = std::make_unique<calib::auto_calib_report>();
-  const status st = calib::auto_calibrate(board, ps.data(), ps.size(), width, height, ws.data(), ws.size(), cal, *report);
-  if (st != status::ok)
-    return fail(command, *dir + ": calibration failed: " + calib::to_string(report->issue));
+  calib::auto_calib_options aopt;
+  aopt.distortion = settings.distortion;
+  progress_context pctx{auto_name};
+  if (settings.verbose) { aopt.progress = print_progress; aopt.progress_context = &pctx; }
+  const status st = calib::auto_calibrate(board, ps.data(), ps.size(), width, height, ws.data(), ws.size(), cal, *report, aopt);
+  if (st != status::ok) {
+    std::string why = calib::to_string(report->issue);
+    if (report->issue == calib::calib_issue::refinement_failed && report->pass_count > 0)
+      why += " (" + pass_line(report->passes[report->pass_count - 1], auto_name) + ")";
+    return fail(command, *dir + ": calibration failed: " + why);
+  }
 
   host::calibration_file f;
   f.cal = cal;
@@ -433,6 +556,8 @@ int run_calibrate(int argc, char** argv) {
                {"iterations", static_cast<double>(r.iterations)},
                {"final_cost", r.final_cost}};
   for (int j = 0; j < calib::auto_param::count; ++j) f.parameters.push_back({param_names[j], r.value(j), r.sigma(j)});
+  add_distortion_notes(r.distortion, f);
+  report_warnings(r.warnings, f);
   host::outcome o = host::write_calibration_json_file(*out_path, f);
   if (!o.ok()) return fail(command, o.error);
   if (const std::string* blob = a.last("blob")) {
@@ -449,6 +574,16 @@ int run_calibrate(int argc, char** argv) {
   std::printf("  iterations %d\n  parameters (value +- standard deviation):\n", r.iterations);
   for (int j = 0; j < calib::auto_param::count; ++j)
     std::printf("    %-6s %.9g +- %.3g\n", param_names[j], r.value(j), r.sigma(j));
+  const double dv[5] = {r.value(4), r.value(5), r.value(6), r.value(7), r.value(8)};
+  std::fputs(distortion_lines(r.distortion, dv).c_str(), stdout);
+  for (std::size_t p = 0; p < r.pass_count; ++p) std::printf("  %s\n", pass_line(r.passes[p], auto_name).c_str());
+  std::printf("  step  z_mm  dots  rms_px  worst_px (row,col)  stripe used/dropped  plane_rms_um\n");
+  for (std::size_t i = 0; i < r.step_count; ++i) {
+    const calib::calib_view_stats& v = r.steps[i];
+    std::printf("  %4lld  %.3f  %4u  %.4f  %.4f (%d,%d)  %u/%u  %.2f\n", static_cast<long long>(steps[i].step), steps[i].z_mm,
+                v.dots, v.reprojection_rms_px, v.worst_px, v.worst_row, v.worst_col, v.stripe_used, v.stripe_dropped,
+                v.plane_rms_um);
+  }
   std::printf("  written: %s%s%s\n", out_path->c_str(), a.has("blob") ? ", " : "", a.has("blob") ? a.last("blob")->c_str() : "");
   return exit_ok;
 }

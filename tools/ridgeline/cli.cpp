@@ -222,6 +222,7 @@ constexpr const char* demo_usage =
 constexpr const char* calibrate_usage =
     "usage: ridgeline calibrate --board dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM] --steps DIR --out FILE.json\n"
     "                           [--method auto|two-step] [--blob FILE.bin] [--axis rows|cols|auto]\n"
+    "                           [--distortion auto|none|k1|k1k2|k1k2k3|k1k2p1p2|full] [--verbose]\n"
     "\n"
     "--method auto (the default): the automatic lifting-platform calibration (auto_calibrate).\n"
     "DIR holds steps.csv (header step,z_mm; one line per platform step: a step number >= 0 and the\n"
@@ -247,6 +248,10 @@ constexpr const char* calibrate_usage =
     "  --steps DIR    the data set\n"
     "  --out FILE     the JSON calibration file\n"
     "  --blob FILE    also the binary blob (calib_blob.hpp) for flash\n"
+    "  --distortion D the distortion terms estimated: auto (default: all five, then each term\n"
+    "                 the data do not determine, |value| < 3 sigma, fixed at 0 and refitted),\n"
+    "                 none, k1, k1k2, k1k2k3, k1k2p1p2 or full; the report says what was fixed\n"
+    "  --verbose      progress per least-squares pass on stderr\n"
     "  --axis A       the extraction axis: rows, cols, or auto (default: both are tried on\n"
     "                 the first laser image, the one with more points is kept)\n"
     "\n"

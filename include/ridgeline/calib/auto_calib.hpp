@@ -39,11 +39,14 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "ridgeline/calib/calib_report.hpp"
 #include "ridgeline/calib/camera_model.hpp"
+#include "ridgeline/calib/distortion_model.hpp"
 #include "ridgeline/calib/homography.hpp"
 #include "ridgeline/calib/laser_plane.hpp"
 #include "ridgeline/calib/lm.hpp"
 #include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/calib/reprojection.hpp"
 #include "ridgeline/calib/rotation.hpp"
 #include "ridgeline/calib/sym_eigen.hpp"
 #include "ridgeline/calib/sym_solve.hpp"
@@ -70,48 +73,6 @@ struct stripe_sample {
   std::int32_t step = 0;
 };
 
-/// Why a calibration was rejected or failed (the report's `issue`).
-enum class calib_issue : std::uint8_t {
-  none,
-  bad_board,            ///< rows or cols < 2 or pitch <= 0 (invalid_argument)
-  bad_image_size,       ///< width or height <= 0 (invalid_argument)
-  too_few_steps,        ///< fewer steps (or poses) than the method needs (invalid_argument)
-  too_many_steps,       ///< more than the fixed capacity (too_large)
-  equal_z,              ///< two steps at the same Z (within 1e-6 mm) (invalid_argument)
-  too_few_dots,         ///< a step or pose with fewer dots than min_dots (invalid_argument)
-  dot_out_of_board,     ///< a dot index outside the board (invalid_argument)
-  collinear_dots,       ///< a step's dots do not span the board plane (invalid_argument)
-  workspace_too_small,  ///< more stripe points than the workspace holds (too_large)
-  too_few_stripe_points,///< fewer than 3 stripe points survived interpolation (invalid_argument)
-  stripe_collinear,     ///< the stripe points do not span a plane (invalid_argument)
-  parallel_poses,       ///< two-step: the board poses are (near) parallel (invalid_argument)
-  bad_world_pose,       ///< two-step: the world pose index is out of range (invalid_argument)
-  init_failed,          ///< the linear initialisation failed (numeric_failure)
-  refinement_failed,    ///< LM did not converge or met a singular system (numeric_failure)
-};
-
-constexpr const char* to_string(calib_issue i) noexcept {
-  switch (i) {
-    case calib_issue::none: return "ok";
-    case calib_issue::bad_board: return "board needs >= 2 rows and columns and a positive pitch";
-    case calib_issue::bad_image_size: return "image size must be positive";
-    case calib_issue::too_few_steps: return "too few steps or poses";
-    case calib_issue::too_many_steps: return "more steps or poses than the capacity";
-    case calib_issue::equal_z: return "two steps at the same Z";
-    case calib_issue::too_few_dots: return "too few dots at a step or pose";
-    case calib_issue::dot_out_of_board: return "a dot index lies outside the board";
-    case calib_issue::collinear_dots: return "the dots of a step or pose are collinear";
-    case calib_issue::workspace_too_small: return "more stripe points than the workspace holds";
-    case calib_issue::too_few_stripe_points: return "too few stripe points could be interpolated";
-    case calib_issue::stripe_collinear: return "the stripe points do not span a plane";
-    case calib_issue::parallel_poses: return "the board poses are parallel";
-    case calib_issue::bad_world_pose: return "world pose index out of range";
-    case calib_issue::init_failed: return "linear initialisation failed";
-    case calib_issue::refinement_failed: return "refinement did not converge";
-  }
-  return "unknown";
-}
-
 /// Parameter order of the joint refinement (report.value / report.sigma).
 namespace auto_param {
 enum : int { fx, fy, cx, cy, k1, k2, k3, p1, p2, rx, ry, rz, tx, ty, tz, qx, qy, qz, count };
@@ -131,17 +92,26 @@ struct auto_calib_options {
   /// the reported sigmas of the camera parameters then come out 2-4x too small (measured in
   /// tests/calib/auto_calib_test.cpp); the accuracy is the same either way.
   bool stripe_reprojection = false;
+  /// The distortion terms estimated (distortion_model.hpp); automatic by default.
+  distortion_model distortion = distortion_model::automatic;
+  double min_significance = 3.0;  ///< automatic: keep a term while |value| / sigma >= this
   lm_options lm{};
+  calib_progress_fn progress = nullptr;  ///< called after every pass (may be null)
+  void* progress_context = nullptr;
 };
 
 struct auto_calib_report {
   calib_issue issue = calib_issue::none;
-  lm_stop stop = lm_stop::bad_start;
+  lm_stop stop = lm_stop::bad_start;  ///< of the last pass run (the failing one on failure)
+  calib_pass failed_pass = calib_pass::camera;  ///< refinement_failed: the pass that failed
   int iterations = 0;              ///< damped solves, all LM passes
   double final_cost = 0.0;         ///< weighted cost of the final pass
   double s2 = 0.0;                 ///< its variance factor, cost / (m - n)
   double reprojection_rms_px = 0.0;   ///< dots, Euclidean
   double reprojection_max_px = 0.0;
+  std::int16_t worst_step = -1;       ///< the worst dot: its step and board index
+  std::int16_t worst_row = -1;
+  std::int16_t worst_col = -1;
   double stripe_reprojection_rms_px = 0.0;
   double stripe_world_rms_um = 0.0;   ///< |map(u, v) - interpolated world point|
   double stripe_world_max_um = 0.0;
@@ -152,9 +122,29 @@ struct auto_calib_report {
   double sigma_dot_px = 0.0;          ///< residual standard deviations behind W (per coordinate)
   double sigma_stripe_px = 0.0;
   double sigma_plane_mm = 0.0;
+  double max_radius_normalized = 0.0;  ///< the largest |x| of a dot, normalised coordinates
+  /// Parameters of the final pass; sigma 0 for fixed ones, NaN for ill-determined ones.
   Eigen::Matrix<double, auto_param::count, 1> value = Eigen::Matrix<double, auto_param::count, 1>::Zero();
   Eigen::Matrix<double, auto_param::count, 1> sigma = Eigen::Matrix<double, auto_param::count, 1>::Zero();
+  std::uint64_t fixed_mask = 0;           ///< of the final pass
+  std::uint64_t ill_determined_mask = 0;  ///< of the final pass
+  int correlated_i = -1, correlated_j = -1;  ///< the most correlated pair of the final pass
+  double correlation = 0.0;
+  distortion_selection distortion{};  ///< the model and, for automatic, what was fixed and why
+  std::uint32_t warnings = 0;         ///< calib_warning bits
+  calib_pass_report passes[max_calib_passes] = {};
+  std::size_t pass_count = 0;
+  calib_view_stats steps[max_platform_steps] = {};  ///< per step, after the final pass
+  std::size_t step_count = 0;
 };
+
+/// The names of auto_param, for reports.
+constexpr const char* auto_param_name(int j) noexcept {
+  constexpr const char* names[auto_param::count] = {"fx_px", "fy_px", "cx_px", "cy_px", "k1", "k2",
+                                                     "k3",    "p1",    "p2",    "rx",    "ry", "rz",
+                                                     "tx_mm", "ty_mm", "tz_mm", "qx",    "qy", "qz"};
+  return j >= 0 && j < auto_param::count ? names[j] : "?";
+}
 
 /// The world point on the board plane of a step (Z not set) for an image point, by a local
 /// homography from the `window` x `window` dots around it (window 0: all dots, one global
@@ -206,7 +196,9 @@ inline status interpolate_board_point(const dot_grid_board& board, const board_d
 
 namespace detail {
 
-/// The least-squares problem of the joint refinement, for lm_minimize<18, 2>.
+/// The least-squares problem of the joint refinement, for lm_minimize<18, 2>. Derivatives are
+/// analytic (reprojection.hpp); the rotation and its derivatives are computed once per
+/// parameter vector and cached.
 class auto_calib_problem {
  public:
   static constexpr int N = auto_param::count;
@@ -247,11 +239,16 @@ class auto_calib_problem {
   static camera_intrinsics camera_of(const vec& t) noexcept {
     return camera_intrinsics{t(0), t(1), t(2), t(3), t(4), t(5), t(6), t(7), t(8)};
   }
+  /// The step of dot observation i < dot_count().
+  std::size_t step_of_dot(std::size_t i) const noexcept {
+    std::size_t s = 0;
+    while (i >= dot_offset[s + 1]) ++s;
+    return s;
+  }
   /// The world point and image point of observation i < dot_count() + stripe_count.
   void point_of(std::size_t i, Eigen::Vector3d& X, Eigen::Vector2d& uv) const noexcept {
     if (i < dot_count()) {
-      std::size_t s = 0;
-      while (i >= dot_offset[s + 1]) ++s;
+      const std::size_t s = step_of_dot(i);
       const board_dot& d = steps[s].dots[i - dot_offset[s]];
       X = Eigen::Vector3d(d.col * board->pitch_mm, d.row * board->pitch_mm, steps[s].z_mm);
       uv = Eigen::Vector2d(d.u_px, d.v_px);
@@ -261,36 +258,57 @@ class auto_calib_problem {
     X = Eigen::Vector3d(q.x_mm, q.y_mm, q.z_mm);
     uv = Eigen::Vector2d(q.u_px, q.v_px);
   }
-  bool residual(std::size_t i, const vec& t, Eigen::Vector2d& e) const noexcept {
-    const Eigen::Matrix3d R = rotation_from_vector(Eigen::Vector3d(t(9), t(10), t(11)));
-    const Eigen::Vector3d tr(t(12), t(13), t(14));
+  /// Residual and Jacobian (columns in the order of active_parameters).
+  bool jacobian(std::size_t i, const vec& t, Eigen::Vector2d& e, Eigen::Matrix<double, 2, N>& J) const noexcept {
+    const pose_with_derivatives& p = pose_of(t);
     if (i < dot_count() + stripe_count) {
       Eigen::Vector3d X;
       Eigen::Vector2d uv;
       point_of(i, X, uv);
-      if (i < dot_count()) {
-        // A dot: where its centroid appears (the ellipse centre of the circle on the plane
-        // Z = z of its step; board->dot_diameter_mm 0: the projected centre).
-        Eigen::Vector2d xn = Eigen::Vector2d::Zero();
-        if (!circle_centre_normalized(R, R.col(2) * X.z() + tr, X.x(), X.y(), 0.5 * board->dot_diameter_mm, xn))
-          return false;
-        e = normalized_to_pixel(camera_of(t), xn) - uv;
-        return true;
-      }
-      const Eigen::Vector3d c = R * X + tr;
-      if (!(c.z() > 1e-9)) return false;
-      e = normalized_to_pixel(camera_of(t), Eigen::Vector2d(c.x() / c.z(), c.y() / c.z())) - uv;
+      // A dot: where its centroid appears (the ellipse centre of the circle on the plane Z = z
+      // of its step; board->dot_diameter_mm 0: the projected centre). A stripe point: its image.
+      const double radius = i < dot_count() ? 0.5 * board->dot_diameter_mm : 0.0;
+      Eigen::Vector2d px;
+      Eigen::Matrix<double, 2, reprojection_column::count> Jr;
+      if (!dot_image(camera_of(t), p, X.x(), X.y(), X.z(), radius, px, Jr)) return false;
+      e = px - uv;
+      J.template leftCols<15>() = Jr;
       return true;
     }
     const stripe_sample& q = stripe[i - dot_count() - stripe_count];
-    const Eigen::Vector3d c = R * Eigen::Vector3d(q.x_mm, q.y_mm, q.z_mm) + tr;
+    const Eigen::Vector3d X(q.x_mm, q.y_mm, q.z_mm);
+    const Eigen::Vector3d c = p.R * X + p.t_mm;
     const Eigen::Vector3d qv(t(15), t(16), t(17));
     const double nq = qv.norm();
     if (!(nq > 0.0)) return false;
-    e(0) = (qv.dot(c) - 1.0) / nq;  // signed distance (mm) from the plane q . X = 1
+    const double dist = (qv.dot(c) - 1.0) / nq;  // signed distance (mm) from the plane q . X = 1
+    e(0) = dist;
     e(1) = 0.0;
+    J.setZero();
+    for (int k = 0; k < 3; ++k) J(0, k) = qv.dot(p.dR[k] * X) / nq;   // rotation
+    for (int k = 0; k < 3; ++k) J(0, 3 + k) = qv(k) / nq;             // translation
+    for (int k = 0; k < 3; ++k) J(0, 6 + k) = c(k) / nq - dist * qv(k) / (nq * nq);  // q
     return true;
   }
+  bool residual(std::size_t i, const vec& t, Eigen::Vector2d& e) const noexcept {
+    Eigen::Matrix<double, 2, N> J;
+    return jacobian(i, t, e, J);
+  }
+
+ private:
+  const pose_with_derivatives& pose_of(const vec& t) const noexcept {
+    if (!cache_valid_ || t(9) != cache_r_[0] || t(10) != cache_r_[1] || t(11) != cache_r_[2] ||
+        t(12) != cache_t_[0] || t(13) != cache_t_[1] || t(14) != cache_t_[2]) {
+      cache_.set(Eigen::Vector3d(t(9), t(10), t(11)), Eigen::Vector3d(t(12), t(13), t(14)));
+      for (int k = 0; k < 3; ++k) { cache_r_[k] = t(9 + k); cache_t_[k] = t(12 + k); }
+      cache_valid_ = true;
+    }
+    return cache_;
+  }
+  mutable pose_with_derivatives cache_{};
+  mutable double cache_r_[3] = {};
+  mutable double cache_t_[3] = {};
+  mutable bool cache_valid_ = false;
 };
 
 inline Eigen::Matrix2d inverse_covariance_2d(const Eigen::Matrix2d& cov_in, double floor_var) noexcept {
@@ -324,14 +342,18 @@ inline void residual_covariances(const auto_calib_problem& p, const auto_calib_p
 /// Runs the lifting-platform calibration. `workspace` (caller storage, >= the total number of
 /// stripe points) receives the stripe points with their interpolated world points.
 /// Returns ok and fills `out` (camera, world_to_camera, laser plane in the camera frame, image
-/// size) and `report`; on failure `out` is unchanged and report.issue says why:
+/// size) and `report` (every pass, every step, the distortion terms kept and why, warnings:
+/// a returned calibration whose parameters the data do not all determine carries
+/// calib_warning::ill_determined). On failure `out` is unchanged and report.issue says why:
 /// invalid_argument (degenerate input), too_large (capacity), numeric_failure (the
-/// initialisation or LM failed).
+/// initialisation failed, or a pass did not converge: report.failed_pass and report.stop).
+/// A pass that converges is never turned into a failure by its covariance.
 inline status auto_calibrate(const dot_grid_board& board, const platform_step* steps, std::size_t step_count,
                              std::int32_t width_px, std::int32_t height_px, stripe_sample* workspace,
                              std::size_t workspace_capacity, sensor_calibration& out, auto_calib_report& report,
                              const auto_calib_options& opt = auto_calib_options{}) noexcept {
   using vec = detail::auto_calib_problem::vec;
+  constexpr int N = auto_param::count;
   report = auto_calib_report{};
   const auto fail = [&](calib_issue i, status s) { report.issue = i; return s; };
   if (board.rows < 2 || board.cols < 2 || !(board.pitch_mm > 0.0)) return fail(calib_issue::bad_board, status::invalid_argument);
@@ -358,11 +380,13 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   }
   if (stripe_total > workspace_capacity || (stripe_total > 0 && workspace == nullptr))
     return fail(calib_issue::workspace_too_small, status::too_large);
+  report.step_count = step_count;
 
   // (a) Interpolated world points of the stripe centres.
   std::size_t ns = 0;
   for (std::size_t s = 0; s < step_count; ++s) {
     const platform_step& st = steps[s];
+    report.steps[s].dots = static_cast<std::uint32_t>(st.dot_count);
     if (st.stripe == nullptr || st.stripe_count == 0) continue;
     const result<Eigen::Matrix3d> global = fit_homography_fn(st.dot_count, [&](std::size_t i) {
       return point_pair{st.dots[i].u_px, st.dots[i].v_px, st.dots[i].col * board.pitch_mm, st.dots[i].row * board.pitch_mm};
@@ -377,8 +401,10 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
       if (interpolate_board_point(board, st.dots, st.dot_count, *global, q.u_px, q.v_px, opt.interpolation_window,
                                   opt.min_window_dots, q.x_mm, q.y_mm) != status::ok) {
         ++report.stripe_points_dropped;
+        ++report.steps[s].stripe_dropped;
         continue;
       }
+      ++report.steps[s].stripe_used;
       workspace[ns++] = q;
     }
   }
@@ -404,7 +430,27 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
     return point_correspondence{X.x(), X.y(), X.z(), uv.x(), uv.y()};
   }, cam, wc);
   if (dlt != status::ok) return fail(calib_issue::init_failed, status::numeric_failure);
+  // The distortion terms' scales follow what the data reach: k_i by r_max^(2i), p_i by r_max.
+  double rmax = 0.0;
+  for (std::size_t i = 0; i < nd; ++i) {
+    Eigen::Vector3d X;
+    Eigen::Vector2d uv;
+    prob.point_of(i, X, uv);
+    const Eigen::Vector3d c = wc.R * X + wc.t_mm;
+    if (c.z() > 0.0) rmax = std::fmax(rmax, std::sqrt(c.x() * c.x() + c.y() * c.y()) / c.z());
+  }
+  rmax = std::fmax(rmax, 1e-3);
+  report.max_radius_normalized = rmax;
+  const double r2m = rmax * rmax;
+  const double term_scale[distortion_term::count] = {1.0 / r2m, 1.0 / (r2m * r2m), 1.0 / (r2m * r2m * r2m), 1.0 / rmax,
+                                                     1.0 / rmax};
+  std::uint8_t terms = distortion_terms(opt.distortion);
+  report.distortion.model = opt.distortion;
+  report.distortion.min_significance = opt.min_significance;
+  for (int k = 0; k < distortion_term::count; ++k)
+    report.distortion.state[k] = ((terms >> k) & 1u) ? distortion_term_state::estimated : distortion_term_state::not_in_model;
   {
+    // Linear in the free terms with K and the pose fixed; columns scaled to unit size at r_max.
     Eigen::Matrix<double, 5, 5> ata = Eigen::Matrix<double, 5, 5>::Zero();
     Eigen::Matrix<double, 5, 1> atb = Eigen::Matrix<double, 5, 1>::Zero();
     for (std::size_t i = 0; i < nd; ++i) {
@@ -416,14 +462,22 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
       Eigen::Matrix<double, 5, 1> a, b;
       a << x * r2, x * r2 * r2, x * r2 * r2 * r2, 2.0 * x * y, r2 + 2.0 * x * x;
       b << y * r2, y * r2 * r2, y * r2 * r2 * r2, r2 + 2.0 * y * y, 2.0 * x * y;
+      for (int k = 0; k < 5; ++k) {
+        const double f = ((terms >> k) & 1u) ? 1.0 / term_scale[k] : 0.0;
+        a(k) *= f;
+        b(k) *= f;
+      }
       const double dx = (uv.x() - cam.cx_px) / cam.fx_px - x, dy = (uv.y() - cam.cy_px) / cam.fy_px - y;
       ata.noalias() += a * a.transpose() + b * b.transpose();
       atb += a * dx + b * dy;
     }
+    for (int k = 0; k < 5; ++k)
+      if (((terms >> k) & 1u) == 0) { ata.row(k).setZero(); ata.col(k).setZero(); ata(k, k) = 1.0; atb(k) = 0.0; }
     const symmetric_solver<5> ldlt(ata);
     const Eigen::Matrix<double, 5, 1> k = ldlt.solve(atb);
     if (ldlt.info() == Eigen::Success && k.allFinite()) {
-      cam.k1 = k(0); cam.k2 = k(1); cam.k3 = k(2); cam.p1 = k(3); cam.p2 = k(4);
+      cam.k1 = k(0) / term_scale[0]; cam.k2 = k(1) / term_scale[1]; cam.k3 = k(2) / term_scale[2];
+      cam.p1 = k(3) / term_scale[3]; cam.p2 = k(4) / term_scale[4];
     }
   }
   vec theta;
@@ -432,15 +486,57 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
       wc.t_mm.x(), wc.t_mm.y(), wc.t_mm.z(), 0.0, 0.0, 0.0;
   const double f0 = 0.5 * (cam.fx_px + cam.fy_px);
   const double t0 = wc.t_mm.norm() > 1.0 ? wc.t_mm.norm() : 1.0;
-  const double sc[auto_param::count] = {f0, f0, f0, f0, 1.0, 1.0, 1.0, 0.1, 0.1, 1.0, 1.0, 1.0, t0, t0, t0, 1.0, 1.0, 1.0};
+  const double sc[auto_param::count] = {f0, f0, f0, f0, term_scale[0], term_scale[1], term_scale[2], term_scale[3],
+                                        term_scale[4], 1.0, 1.0, 1.0, t0, t0, t0, 1.0, 1.0, 1.0};
   for (int j = 0; j < auto_param::count; ++j) prob.scale[j] = sc[j];
+  const auto distortion_mask = [](std::uint8_t free_terms) noexcept {
+    std::uint64_t m = 0;
+    for (int k = 0; k < distortion_term::count; ++k)
+      if (((free_terms >> k) & 1u) == 0) m |= std::uint64_t{1} << (auto_param::k1 + k);
+    return m;
+  };
+  const auto dot_rms = [&](const vec& t) noexcept {
+    double sum = 0.0;
+    Eigen::Vector2d e;
+    for (std::size_t i = 0; i < nd; ++i)
+      if (prob.residual(i, t, e)) sum += e.squaredNorm();
+    return std::sqrt(sum / static_cast<double>(nd));
+  };
+  const auto record = [&](calib_pass pass, const lm_report<N>& lm) noexcept {
+    calib_pass_report r = detail::pass_report_of(pass, lm);
+    r.reprojection_rms_px = dot_rms(theta);
+    r.distortion_fixed = static_cast<std::uint8_t>(~terms & 0x1fu);
+    report.iterations += lm.iterations;
+    report.stop = lm.reason;
+    if (report.pass_count < max_calib_passes) report.passes[report.pass_count++] = r;
+    if (opt.progress) opt.progress(opt.progress_context, r);
+  };
+  lm_options lo = opt.lm;
+  lm_report<N> lm;
 
-  // Camera alone from the dots (the plane parameters are then unobserved and held fixed).
-  lm_report<auto_param::count> lm;
+  // Camera alone from the dots (the plane parameters are then unobserved and held fixed), with
+  // the automatic choice of distortion terms: fix the least significant one and refit, while
+  // one is below min_significance.
   prob.with_stripes = false;
-  status st = lm_minimize<auto_param::count, 2>(prob, theta, lm, opt.lm);
-  report.iterations += lm.iterations;
-  if (st != status::ok) { report.stop = lm.reason; return fail(calib_issue::refinement_failed, status::numeric_failure); }
+  for (;;) {
+    lo.fixed_mask = opt.lm.fixed_mask | distortion_mask(terms);
+    const status st = lm_minimize<N, 2>(prob, theta, lm, lo);
+    record(calib_pass::camera, lm);
+    if (st != status::ok) { report.failed_pass = calib_pass::camera; return fail(calib_issue::refinement_failed, status::numeric_failure); }
+    double val[distortion_term::count], sig[distortion_term::count];
+    for (int k = 0; k < distortion_term::count; ++k) { val[k] = theta(auto_param::k1 + k); sig[k] = lm.sigma(auto_param::k1 + k); }
+    for (int k = 0; k < distortion_term::count; ++k)
+      if ((terms >> k) & 1u) report.distortion.significance[k] = std::isfinite(sig[k]) && sig[k] > 0.0 ? std::fabs(val[k]) / sig[k] : std::nan("");
+    if (opt.distortion != distortion_model::automatic) break;
+    double t = 0.0;
+    const int k = least_significant_term(terms, val, sig, opt.min_significance, t);
+    if (k < 0) break;
+    terms = static_cast<std::uint8_t>(terms & ~(1u << k));
+    theta(auto_param::k1 + k) = 0.0;
+    report.distortion.state[k] = std::isfinite(sig[k]) ? distortion_term_state::insignificant : distortion_term_state::undetermined;
+    ++report.distortion.refits;
+  }
+  lo.fixed_mask = opt.lm.fixed_mask | distortion_mask(terms);
 
   // The laser plane from the interpolated points in the camera frame.
   {
@@ -470,10 +566,10 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
     report.sigma_dot_px = std::sqrt(0.5 * cd.trace());
     report.sigma_stripe_px = std::sqrt(0.5 * cs.trace());
     report.sigma_plane_mm = std::sqrt(vp);
-    st = lm_minimize<auto_param::count, 2>(prob, theta, lm, opt.lm);
-    report.iterations += lm.iterations;
-    report.stop = lm.reason;
-    if (st != status::ok) return fail(calib_issue::refinement_failed, status::numeric_failure);
+    const status st = lm_minimize<N, 2>(prob, theta, lm, lo);
+    const calib_pass which = pass == 0 ? calib_pass::joint_initial : calib_pass::joint;
+    record(which, lm);
+    if (st != status::ok) { report.failed_pass = which; return fail(calib_issue::refinement_failed, status::numeric_failure); }
     // Circular dots: the detected centroids are not the images of the dot centres (perspective,
     // camera_model.hpp: circle_centre_normalized), and the stripe points were interpolated from
     // the centroids. After the first pass the model knows the shift of every dot: the stripe
@@ -481,12 +577,12 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
     // refines on them. (Measured on rendered images, bench_calibration: without this the world
     // error of the automatic method doubles once the dot model is the ellipse centre.)
     if (pass == 0 && board.dot_diameter_mm > 0.0) {
-      const camera_intrinsics cam = detail::auto_calib_problem::camera_of(theta);
+      const camera_intrinsics cam1 = detail::auto_calib_problem::camera_of(theta);
       const Eigen::Matrix3d R = rotation_from_vector(Eigen::Vector3d(theta(9), theta(10), theta(11)));
       const Eigen::Vector3d tr(theta(12), theta(13), theta(14));
-      for (std::size_t i = 0; i < ns; ++i) {
-        stripe_sample& q = workspace[i];
-        const platform_step& stp = steps[static_cast<std::size_t>(q.step)];
+      for (std::size_t s = 0; s < step_count; ++s) {
+        const platform_step& stp = steps[s];
+        if (stp.stripe == nullptr || stp.stripe_count == 0) continue;
         const Eigen::Vector3d tz = R.col(2) * stp.z_mm + tr;
         const auto shift = [&](const board_dot& d, double& du, double& dv) noexcept {
           Eigen::Vector2d e = Eigen::Vector2d::Zero();
@@ -494,19 +590,24 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
           if (!(c.z() > 1e-9) || !circle_centre_normalized(R, tz, d.col * board.pitch_mm, d.row * board.pitch_mm,
                                                             0.5 * board.dot_diameter_mm, e))
             return;
-          const Eigen::Vector2d a = normalized_to_pixel(cam, e);
-          const Eigen::Vector2d b = normalized_to_pixel(cam, Eigen::Vector2d(c.x() / c.z(), c.y() / c.z()));
+          const Eigen::Vector2d a = normalized_to_pixel(cam1, e);
+          const Eigen::Vector2d b = normalized_to_pixel(cam1, Eigen::Vector2d(c.x() / c.z(), c.y() / c.z()));
           du = a.x() - b.x();
           dv = a.y() - b.y();
         };
         const result<Eigen::Matrix3d> global = fit_homography_fn(stp.dot_count, [&](std::size_t k) {
           return point_pair{stp.dots[k].u_px, stp.dots[k].v_px, stp.dots[k].col * board.pitch_mm, stp.dots[k].row * board.pitch_mm};
         });
-        double x = 0.0, y = 0.0;
-        if (global && interpolate_board_point(board, stp.dots, stp.dot_count, *global, q.u_px, q.v_px,
-                                              opt.interpolation_window, opt.min_window_dots, x, y, shift) == status::ok) {
-          q.x_mm = x;
-          q.y_mm = y;
+        if (!global) continue;
+        for (std::size_t i = 0; i < ns; ++i) {
+          stripe_sample& q = workspace[i];
+          if (static_cast<std::size_t>(q.step) != s) continue;
+          double x = 0.0, y = 0.0;
+          if (interpolate_board_point(board, stp.dots, stp.dot_count, *global, q.u_px, q.v_px,
+                                      opt.interpolation_window, opt.min_window_dots, x, y, shift) == status::ok) {
+            q.x_mm = x;
+            q.y_mm = y;
+          }
         }
       }
     }
@@ -515,6 +616,11 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   report.s2 = lm.s2;
   report.value = theta;
   report.sigma = lm.sigma;
+  report.fixed_mask = lm.fixed_mask;
+  report.ill_determined_mask = lm.ill_determined_mask;
+  report.correlated_i = lm.correlated_i;
+  report.correlated_j = lm.correlated_j;
+  report.correlation = lm.correlation;
 
   sensor_calibration cal;
   cal.camera = detail::auto_calib_problem::camera_of(theta);
@@ -526,16 +632,37 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   cal.image_width_px = width_px;
   cal.image_height_px = height_px;
 
-  // Figures of merit.
+  // Figures of merit, overall and per step.
   double sum = 0.0, mx = 0.0, ssum = 0.0, wsum = 0.0, wmax = 0.0, psum = 0.0;
+  double step_sum[max_platform_steps] = {}, step_psum[max_platform_steps] = {};
   std::size_t wn = 0;
   Eigen::Vector2d e;
   for (std::size_t i = 0; i < nd + 2 * ns; ++i) {
     e.setZero();
     if (!prob.residual(i, theta, e)) continue;
-    if (i < nd) { sum += e.squaredNorm(); mx = std::fmax(mx, e.norm()); }
-    else if (i < nd + ns) ssum += e.squaredNorm();
-    else psum += e(0) * e(0);
+    if (i < nd) {
+      const std::size_t s = prob.step_of_dot(i);
+      const board_dot& d = steps[s].dots[i - dot_offset[s]];
+      const double en = e.norm();
+      sum += e.squaredNorm();
+      step_sum[s] += e.squaredNorm();
+      if (en > report.steps[s].worst_px) {
+        report.steps[s].worst_px = en;
+        report.steps[s].worst_row = d.row;
+        report.steps[s].worst_col = d.col;
+      }
+      if (en > mx) { mx = en; report.worst_step = static_cast<std::int16_t>(s); report.worst_row = d.row; report.worst_col = d.col; }
+    } else if (i < nd + ns) {
+      ssum += e.squaredNorm();
+    } else {
+      psum += e(0) * e(0);
+      step_psum[workspace[i - nd - ns].step] += e(0) * e(0);
+    }
+  }
+  for (std::size_t s = 0; s < step_count; ++s) {
+    calib_view_stats& v = report.steps[s];
+    v.reprojection_rms_px = v.dots ? std::sqrt(step_sum[s] / static_cast<double>(v.dots)) : 0.0;
+    v.plane_rms_um = v.stripe_used ? 1000.0 * std::sqrt(step_psum[s] / static_cast<double>(v.stripe_used)) : 0.0;
   }
   for (std::size_t i = 0; i < ns; ++i) {
     const result<Eigen::Vector3d> w = map_to_world(cal, workspace[i].u_px, workspace[i].v_px);
@@ -551,6 +678,12 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   report.plane_rms_um = 1000.0 * std::sqrt(psum / static_cast<double>(ns));
   report.stripe_world_rms_um = wn ? std::sqrt(wsum / static_cast<double>(wn)) : 0.0;
   report.stripe_world_max_um = wmax;
+
+  // Warnings: what a person should look at before trusting the result.
+  if (report.ill_determined_mask != 0) report.warnings |= calib_warning::ill_determined;
+  if (std::fabs(report.correlation) > strong_correlation_limit) report.warnings |= calib_warning::strong_correlation;
+  if (mx > 6.0 * report.reprojection_rms_px && mx > 0.05) report.warnings |= calib_warning::outlier_dot;
+  if (ns < 3u * static_cast<std::size_t>(lm.free_parameters)) report.warnings |= calib_warning::few_stripe_points;
   out = cal;
   return status::ok;
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <Eigen/Core>
+#include <Eigen/LU>  // inverse() in nearest_rotation
 
 namespace ridgeline {
 namespace calib {
@@ -19,6 +20,28 @@ inline Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& r_rad) noexce
   const double s = std::sin(theta) / theta;
   const double c = (1.0 - std::cos(theta)) / (theta * theta);
   return Eigen::Matrix3d::Identity() + s * k + c * (k * k);
+}
+
+/// The rotation of a rotation vector and its three partial derivatives dR / dr_i (Gallego and
+/// Yezzi, "A compact formula for the derivative of a 3-D rotation in exponential coordinates",
+/// 2015): dR/dr_i = (r_i [r]x + [r x ((I - R) e_i)]x) R / |r|^2; at |r| < 1e-9 the limit
+/// [e_i]x, exact to first order there.
+inline void rotation_with_derivatives(const Eigen::Vector3d& r_rad, Eigen::Matrix3d& R, Eigen::Matrix3d (&dR)[3]) noexcept {
+  R = rotation_from_vector(r_rad);
+  const auto skew = [](const Eigen::Vector3d& a) noexcept {
+    Eigen::Matrix3d k;
+    k << 0.0, -a.z(), a.y(), a.z(), 0.0, -a.x(), -a.y(), a.x(), 0.0;
+    return k;
+  };
+  const double n2 = r_rad.squaredNorm();
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d e = Eigen::Vector3d::Unit(i);
+    if (n2 < 1e-18) { dR[i] = skew(e); continue; }
+    const Eigen::Vector3d a = (Eigen::Matrix3d::Identity() - R) * e;
+    const Eigen::Vector3d w(r_rad.y() * a.z() - r_rad.z() * a.y(), r_rad.z() * a.x() - r_rad.x() * a.z(),
+                            r_rad.x() * a.y() - r_rad.y() * a.x());  // r x a (no Eigen/Geometry here)
+    dR[i] = ((r_rad(i) * skew(r_rad) + skew(w)) / n2) * R;
+  }
 }
 
 /// The rotation vector (radians) of a rotation matrix, angle in [0, pi].

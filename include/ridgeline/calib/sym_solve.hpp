@@ -111,6 +111,44 @@ class symmetric_solver {
   bool ok_ = false;
 };
 
+/// Solves A x = b with A scaled to a unit diagonal first (D^-1 A D^-1 y = D^-1 b, x = D^-1 y),
+/// so that the pivot test compares like with like whatever the unknowns' units. Rows with a
+/// zero diagonal give x_j = 0 (an unobserved or fixed unknown). False when the scaled matrix is
+/// not positive definite or the result is not finite.
+template <int N>
+inline bool equilibrated_solve(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, 1>& b,
+                               Eigen::Matrix<double, N, 1>& x) noexcept {
+  Eigen::Matrix<double, N, 1> d;
+  for (int j = 0; j < N; ++j) d(j) = A(j, j) > 0.0 ? std::sqrt(A(j, j)) : 0.0;
+  Eigen::Matrix<double, N, N> S;
+  Eigen::Matrix<double, N, 1> c;
+  for (int i = 0; i < N; ++i) {
+    c(i) = d(i) > 0.0 ? b(i) / d(i) : 0.0;
+    for (int j = 0; j < N; ++j) S(i, j) = d(i) > 0.0 && d(j) > 0.0 ? A(i, j) / (d(i) * d(j)) : (i == j ? 1.0 : 0.0);
+  }
+  const symmetric_solver<N> l(S);
+  if (l.info() != Eigen::Success) return false;
+  x = l.solve(c);
+  for (int j = 0; j < N; ++j) x(j) = d(j) > 0.0 ? x(j) / d(j) : 0.0;
+  return x.allFinite();
+}
+
+/// A^-1 by equilibrated_solve's scaling; rows and columns with a zero diagonal stay 0.
+template <int N>
+inline bool equilibrated_inverse(const Eigen::Matrix<double, N, N>& A, Eigen::Matrix<double, N, N>& inv) noexcept {
+  Eigen::Matrix<double, N, 1> d;
+  for (int j = 0; j < N; ++j) d(j) = A(j, j) > 0.0 ? std::sqrt(A(j, j)) : 0.0;
+  Eigen::Matrix<double, N, N> S;
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) S(i, j) = d(i) > 0.0 && d(j) > 0.0 ? A(i, j) / (d(i) * d(j)) : (i == j ? 1.0 : 0.0);
+  const symmetric_solver<N> l(S);
+  if (l.info() != Eigen::Success) return false;
+  inv = l.inverse();
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) inv(i, j) = d(i) > 0.0 && d(j) > 0.0 ? inv(i, j) / (d(i) * d(j)) : 0.0;
+  return inv.allFinite();
+}
+
 }  // namespace calib
 }  // namespace ridgeline
 

@@ -30,11 +30,13 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "ridgeline/calib/auto_calib.hpp"
+#include "ridgeline/calib/calib_report.hpp"
+#include "ridgeline/calib/distortion_model.hpp"
 #include "ridgeline/calib/camera_model.hpp"
 #include "ridgeline/calib/homography.hpp"
 #include "ridgeline/calib/laser_plane.hpp"
 #include "ridgeline/calib/lm.hpp"
+#include "ridgeline/calib/reprojection.hpp"
 #include "ridgeline/calib/rotation.hpp"
 #include "ridgeline/calib/sym_eigen.hpp"
 #include "ridgeline/calib/sym_solve.hpp"
@@ -68,7 +70,12 @@ struct two_step_options {
   std::size_t min_stripe_poses = 2;                     ///< poses with stripe points (>= 2)
   /// The stripe points must span a plane: middle / largest scatter eigenvalue above this.
   double min_plane_spread = 1e-6;
+  /// The distortion terms estimated (distortion_model.hpp); automatic by default.
+  distortion_model distortion = distortion_model::automatic;
+  double min_significance = 3.0;  ///< automatic: keep a term while |value| / sigma >= this
   lm_options lm{};
+  calib_progress_fn progress = nullptr;  ///< called after every pass (may be null)
+  void* progress_context = nullptr;
 };
 
 template <std::size_t MaxPoses = 16>
@@ -100,7 +107,25 @@ struct two_step_report {
   int world_iterations = 0;
   double world_rms_px = 0.0;
   Eigen::Matrix<double, 6, 1> world_sigma = Eigen::Matrix<double, 6, 1>::Zero();  ///< r (rad), t (mm)
+  // What the passes found.
+  std::uint32_t ill_determined_intrinsics = 0;  ///< bits of two_step_param: sigma NaN
+  int correlated_i = -1, correlated_j = -1;     ///< the most correlated pair of intrinsics
+  double correlation = 0.0;
+  std::size_t worst_pose = 0;                   ///< the worst dot: its pose and board index
+  std::int16_t worst_row = -1;
+  std::int16_t worst_col = -1;
+  distortion_selection distortion{};  ///< the model and, for automatic, what was fixed and why
+  std::uint32_t warnings = 0;         ///< calib_warning bits
+  calib_pass_report passes[max_calib_passes] = {};
+  std::size_t pass_count = 0;
+  calib_view_stats views[MaxPoses] = {};  ///< per free pose, after the camera refinement
 };
+
+/// The names of two_step_param, for reports.
+constexpr const char* two_step_param_name(int j) noexcept {
+  constexpr const char* names[two_step_param::count] = {"fx_px", "fy_px", "cx_px", "cy_px", "k1", "k2", "k3", "p1", "p2"};
+  return j >= 0 && j < two_step_param::count ? names[j] : "?";
+}
 
 namespace detail {
 
@@ -155,51 +180,48 @@ struct two_step_camera_solver {
   double cost(const vec9& kk, const vec6* xx, std::size_t* m) const noexcept {
     double c = 0.0;
     std::size_t cnt = 0;
-    Eigen::Vector2d e;
-    for (std::size_t p = 0; p < pose_count; ++p)
+    const camera_intrinsics cam{kk(0), kk(1), kk(2), kk(3), kk(4), kk(5), kk(6), kk(7), kk(8)};
+    Eigen::Vector2d xn;
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      const Eigen::Matrix3d R = rotation_from_vector(xx[p].template head<3>());  // once per pose
+      const Eigen::Vector3d t = xx[p].template tail<3>();
       for (std::size_t i = 0; i < poses[p].dot_count; ++i) {
-        if (!res(*board, kk, xx[p], poses[p].dots[i], e)) return std::numeric_limits<double>::infinity();
-        c += e.squaredNorm();
+        const board_dot& d = poses[p].dots[i];
+        if (!circle_centre_normalized(R, t, d.col * board->pitch_mm, d.row * board->pitch_mm, 0.5 * board->dot_diameter_mm, xn))
+          return std::numeric_limits<double>::infinity();
+        c += (normalized_to_pixel(cam, xn) - Eigen::Vector2d(d.u_px, d.v_px)).squaredNorm();
         cnt += 2;
       }
+    }
     if (m) *m = cnt;
     return std::isfinite(c) ? c : std::numeric_limits<double>::infinity();
   }
-  bool normal(double fd) noexcept {
+  /// Intrinsic parameters held fixed (bit j of 0..8: a distortion term left out of the model).
+  std::uint32_t k_fixed = 0;
+
+  /// The normal equations at (k, x) with analytic derivatives (reprojection.hpp); fixed
+  /// intrinsics get no column. `fd` is unused (kept for lm_options' interface).
+  bool normal(double /*fd*/) noexcept {
     U.setZero();
     gk.setZero();
-    Eigen::Vector2d e0, ep, em;
-    Eigen::Matrix<double, 2, 9> Jk;
-    Eigen::Matrix<double, 2, 6> Jp;
+    const camera_intrinsics c{k(0), k(1), k(2), k(3), k(4), k(5), k(6), k(7), k(8)};
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, reprojection_column::count> J;
     for (std::size_t p = 0; p < pose_count; ++p) {
       V[p].setZero();
       W[p].setZero();
       gp[p].setZero();
+      pose_with_derivatives pd;
+      pd.set(x[p].template head<3>(), x[p].template tail<3>());
       for (std::size_t i = 0; i < poses[p].dot_count; ++i) {
         const board_dot& d = poses[p].dots[i];
-        if (!res(*board, k, x[p], d, e0)) return false;
-        vec9 kk = k;
-        for (int j = 0; j < 9; ++j) {
-          const double h = fd * k_scale(j);
-          kk(j) = k(j) + h;
-          const bool a = res(*board, kk, x[p], d, ep);
-          kk(j) = k(j) - h;
-          const bool b = res(*board, kk, x[p], d, em);
-          kk(j) = k(j);
-          if (!a || !b) return false;
-          Jk.col(j) = (ep - em) / (2.0 * h);
-        }
-        vec6 xx = x[p];
-        for (int j = 0; j < 6; ++j) {
-          const double h = fd * (j < 3 ? 1.0 : t_scale[p]);
-          xx(j) = x[p](j) + h;
-          const bool a = res(*board, k, xx, d, ep);
-          xx(j) = x[p](j) - h;
-          const bool b = res(*board, k, xx, d, em);
-          xx(j) = x[p](j);
-          if (!a || !b) return false;
-          Jp.col(j) = (ep - em) / (2.0 * h);
-        }
+        if (!dot_image(c, pd, d.col * board->pitch_mm, d.row * board->pitch_mm, 0.0, 0.5 * board->dot_diameter_mm, uv, J))
+          return false;
+        const Eigen::Vector2d e0 = uv - Eigen::Vector2d(d.u_px, d.v_px);
+        Eigen::Matrix<double, 2, 9> Jk = J.template leftCols<9>();
+        for (int j = 0; j < 9; ++j)
+          if ((k_fixed >> j) & 1u) Jk.col(j).setZero();
+        const Eigen::Matrix<double, 2, 6> Jp = J.template rightCols<6>();
         U.noalias() += Jk.transpose() * Jk;
         V[p].noalias() += Jp.transpose() * Jp;
         W[p].noalias() += Jk.transpose() * Jp;
@@ -209,7 +231,9 @@ struct two_step_camera_solver {
     }
     return U.allFinite() && gk.allFinite();
   }
-  /// The damped step; false when a block is singular.
+  /// The damped step; false when a block is singular. Every solve is equilibrated
+  /// (sym_solve.hpp), so the intrinsics' units (px beside a k3 whose effect is r^6) do not
+  /// decide the pivot test.
   bool step(double lambda, vec9& dk, vec6* dx) const noexcept {
     mat9 S = U;
     vec9 r = -gk;
@@ -218,36 +242,32 @@ struct two_step_camera_solver {
     for (std::size_t p = 0; p < pose_count; ++p) {
       mat6 Vd = V[p];
       for (int j = 0; j < 6; ++j) Vd(j, j) *= 1.0 + lambda;
-      const symmetric_solver<6> l(Vd);
-      if (l.info() != Eigen::Success) return false;
-      Vinv[p] = l.inverse();
-      if (!Vinv[p].allFinite()) return false;
+      if (!equilibrated_inverse<6>(Vd, Vinv[p])) return false;
       const mat96 WV = W[p] * Vinv[p];
       S.noalias() -= WV * W[p].transpose();
       r.noalias() += WV * gp[p];
     }
-    const symmetric_solver<9> ls(S);
-    if (ls.info() != Eigen::Success) return false;
-    dk = ls.solve(r);
-    if (!dk.allFinite()) return false;
+    for (int j = 0; j < 9; ++j)
+      if ((k_fixed >> j) & 1u) { S.row(j).setZero(); S.col(j).setZero(); r(j) = 0.0; }
+    if (!equilibrated_solve<9>(S, r, dk)) return false;
     for (std::size_t p = 0; p < pose_count; ++p) {
       dx[p] = Vinv[p] * (-gp[p] - W[p].transpose() * dk);
       if (!dx[p].allFinite()) return false;
     }
     return true;
   }
-  /// The marginal covariance of the intrinsics up to s2: (U - sum W V^-1 W^T)^-1.
-  bool intrinsic_covariance(mat9& C) const noexcept {
-    mat9 S = U;
+  /// The reduced normal matrix of the intrinsics, U - sum W V^-1 W^T (its inverse is their
+  /// marginal covariance up to s2); false when a pose block is singular.
+  bool reduced_normal(mat9& S) const noexcept {
+    S = U;
     for (std::size_t p = 0; p < pose_count; ++p) {
-      const symmetric_solver<6> l(V[p]);
-      if (l.info() != Eigen::Success) return false;
-      S.noalias() -= W[p] * l.inverse() * W[p].transpose();
+      mat6 Vinv;
+      if (!equilibrated_inverse<6>(V[p], Vinv)) return false;
+      S.noalias() -= W[p] * Vinv * W[p].transpose();
     }
-    const symmetric_solver<9> ls(S);
-    if (ls.info() != Eigen::Success) return false;
-    C = ls.inverse();
-    return C.allFinite();
+    for (int j = 0; j < 9; ++j)
+      if ((k_fixed >> j) & 1u) { S.row(j).setZero(); S.col(j).setZero(); }
+    return S.allFinite();
   }
   /// LM as lm.hpp: rejected steps raise lambda, accepted ones lower it; converged when both the
   /// relative step (scaled) and the relative cost decrease are below the tolerances.
@@ -437,28 +457,123 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
     sol.t_scale[p] = std::fmax(1.0, ps->t_mm.norm());
   }
 
-  // 1b. Joint refinement of intrinsics and extrinsics (block LM).
-  double cost = 0.0;
-  std::size_t m = 0;
-  const status s1 = sol.run(opt.lm, report.stop, report.iterations, cost, m);
+  // 1b. Joint refinement of intrinsics and extrinsics (block LM), with the automatic choice of
+  // distortion terms: fix the least significant one and refit, while one is below
+  // min_significance.
+  std::uint8_t terms = distortion_terms(opt.distortion);
+  report.distortion.model = opt.distortion;
+  report.distortion.min_significance = opt.min_significance;
+  for (int q = 0; q < distortion_term::count; ++q)
+    report.distortion.state[q] = ((terms >> q) & 1u) ? distortion_term_state::estimated : distortion_term_state::not_in_model;
+  {
+    // Distortion scales follow what the data reach (k_i by r_max^(2i), p_i by r_max): they set
+    // the step test's units only, the solves are equilibrated.
+    double rmax = 1e-3;
+    for (std::size_t p = 0; p < pose_count; ++p)
+      for (std::size_t i = 0; i < poses[p].dot_count; ++i)
+        rmax = std::fmax(rmax, std::hypot((poses[p].dots[i].u_px - k0->cx_px) / k0->fx_px,
+                                          (poses[p].dots[i].v_px - k0->cy_px) / k0->fy_px));
+    const double r2 = rmax * rmax;
+    sol.k_scale(4) = 1.0 / r2;
+    sol.k_scale(5) = 1.0 / (r2 * r2);
+    sol.k_scale(6) = 1.0 / (r2 * r2 * r2);
+    sol.k_scale(7) = sol.k_scale(8) = 1.0 / rmax;
+  }
   report.dots_used = offset[pose_count];
-  report.free_parameters = 9 + 6 * static_cast<int>(pose_count);
-  if (s1 != status::ok) return fail(calib_issue::refinement_failed, status::numeric_failure);
-  const std::size_t nfree = static_cast<std::size_t>(report.free_parameters);
-  report.s2 = m > nfree ? cost / static_cast<double>(m - nfree) : 0.0;
-  Eigen::Matrix<double, 9, 9> C;
-  if (!sol.intrinsic_covariance(C)) return fail(calib_issue::refinement_failed, status::numeric_failure);
-  for (int j = 0; j < two_step_param::count; ++j) report.intrinsic_sigma(j) = std::sqrt(std::fmax(0.0, report.s2 * C(j, j)));
+  const auto fixed_of = [](std::uint8_t t) noexcept {
+    std::uint32_t m = 0;
+    for (int q = 0; q < distortion_term::count; ++q)
+      if (((t >> q) & 1u) == 0) m |= 1u << (two_step_param::k1 + q);
+    return m;
+  };
+  const auto record = [&](calib_pass pass, lm_stop stop, int iterations, double c0, double c1, std::size_t m,
+                          int nfree) noexcept {
+    calib_pass_report r;
+    r.pass = pass;
+    r.stop = stop;
+    r.iterations = iterations;
+    r.initial_cost = c0;
+    r.final_cost = c1;
+    r.residuals = m;
+    r.free_parameters = nfree;
+    r.reprojection_rms_px = std::sqrt(c1 / static_cast<double>(m / 2 > 0 ? m / 2 : 1));
+    r.distortion_fixed = static_cast<std::uint8_t>(~terms & 0x1fu);
+    return r;
+  };
+  Eigen::Matrix<double, 9, 9> C = Eigen::Matrix<double, 9, 9>::Zero();
+  covariance_summary<9> cov;
+  for (;;) {
+    sol.k_fixed = fixed_of(terms);
+    double cost = 0.0;
+    std::size_t m = 0;
+    const double c0 = sol.cost(sol.k, sol.x, nullptr);
+    int its = 0;
+    const status s1 = sol.run(opt.lm, report.stop, its, cost, m);
+    report.iterations += its;
+    int nfix = 0;
+    for (int j = 0; j < 9; ++j) nfix += (sol.k_fixed >> j) & 1u;
+    report.free_parameters = 9 - nfix + 6 * static_cast<int>(pose_count);
+    calib_pass_report pr = record(calib_pass::camera, report.stop, its, c0, cost, m, report.free_parameters);
+    const std::size_t nfree = static_cast<std::size_t>(report.free_parameters);
+    report.s2 = m > nfree ? cost / static_cast<double>(m - nfree) : 0.0;
+    Eigen::Matrix<double, 9, 9> S;
+    const bool have_s = s1 == status::ok && sol.reduced_normal(S);
+    std::uint64_t free_mask = 0;
+    for (int j = 0; j < 9; ++j)
+      if (((sol.k_fixed >> j) & 1u) == 0) free_mask |= std::uint64_t{1} << j;
+    if (have_s) {
+      cov = analyse_normal<9>(S, free_mask, report.s2, opt.lm.min_relative_eigenvalue);
+      pr.fixed_mask = ~free_mask & 0x1ffu;
+      pr.ill_determined_mask = cov.ill_determined_mask;
+      pr.min_relative_eigenvalue = cov.min_relative_eigenvalue;
+      pr.correlated_i = cov.correlated_i;
+      pr.correlated_j = cov.correlated_j;
+      pr.correlation = cov.correlation;
+    }
+    if (report.pass_count < max_calib_passes) report.passes[report.pass_count++] = pr;
+    if (opt.progress) opt.progress(opt.progress_context, pr);
+    if (s1 != status::ok) return fail(calib_issue::refinement_failed, status::numeric_failure);
+    // A pose block that cannot be inverted at the solution: its board's pose is not determined.
+    if (!have_s) return fail(calib_issue::refinement_failed, status::numeric_failure);
+    C = cov.covariance;
+    double val[distortion_term::count], sig[distortion_term::count];
+    for (int q = 0; q < distortion_term::count; ++q) { val[q] = sol.k(4 + q); sig[q] = cov.sigma(4 + q); }
+    for (int q = 0; q < distortion_term::count; ++q)
+      if ((terms >> q) & 1u) report.distortion.significance[q] = std::isfinite(sig[q]) && sig[q] > 0.0 ? std::fabs(val[q]) / sig[q] : std::nan("");
+    if (opt.distortion != distortion_model::automatic) break;
+    double t = 0.0;
+    const int q = least_significant_term(terms, val, sig, opt.min_significance, t);
+    if (q < 0) break;
+    terms = static_cast<std::uint8_t>(terms & ~(1u << q));
+    sol.k(4 + q) = 0.0;
+    report.distortion.state[q] = std::isfinite(sig[q]) ? distortion_term_state::insignificant : distortion_term_state::undetermined;
+    ++report.distortion.refits;
+  }
+  for (int j = 0; j < two_step_param::count; ++j) report.intrinsic_sigma(j) = cov.sigma(j);
+  report.ill_determined_intrinsics = static_cast<std::uint32_t>(cov.ill_determined_mask);
+  report.correlated_i = cov.correlated_i;
+  report.correlated_j = cov.correlated_j;
+  report.correlation = cov.correlation;
+  (void)C;
   const camera_intrinsics cam{sol.k(0), sol.k(1), sol.k(2), sol.k(3), sol.k(4), sol.k(5), sol.k(6), sol.k(7), sol.k(8)};
   {
     double sum = 0.0, mx = 0.0;
     Eigen::Vector2d e;
-    for (std::size_t p = 0; p < pose_count; ++p)
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      calib_view_stats& v = report.views[p];
+      v.dots = static_cast<std::uint32_t>(poses[p].dot_count);
+      double psum = 0.0;
       for (std::size_t i = 0; i < poses[p].dot_count; ++i) {
-        if (!sol.res(board, sol.k, sol.x[p], poses[p].dots[i], e)) continue;
+        const board_dot& d = poses[p].dots[i];
+        if (!sol.res(board, sol.k, sol.x[p], d, e)) continue;
+        const double en = e.norm();
         sum += e.squaredNorm();
-        mx = std::fmax(mx, e.norm());
+        psum += e.squaredNorm();
+        if (en > v.worst_px) { v.worst_px = en; v.worst_row = d.row; v.worst_col = d.col; }
+        if (en > mx) { mx = en; report.worst_pose = p; report.worst_row = d.row; report.worst_col = d.col; }
       }
+      v.reprojection_rms_px = v.dots ? std::sqrt(psum / static_cast<double>(v.dots)) : 0.0;
+    }
     report.reprojection_rms_px = std::sqrt(sum / static_cast<double>(offset[pose_count]));
     report.reprojection_max_px = mx;
   }
@@ -488,8 +603,9 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
   plane_accumulator acc;
   std::size_t last_pose = MaxPoses, stripe_poses = 0;
   for_each_stripe_point([&](std::size_t p, bool ok, const Eigen::Vector3d& X) {
-    if (!ok) { ++report.stripe_points_dropped; return; }
+    if (!ok) { ++report.stripe_points_dropped; ++report.views[p].stripe_dropped; return; }
     if (p != last_pose) { ++stripe_poses; last_pose = p; }
+    ++report.views[p].stripe_used;
     acc.add(X);
   });
   report.stripe_points_used = acc.count();
@@ -532,7 +648,28 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
   // 3. World frame from the board on the platform.
   pose w2c{};
   const status s3 = two_step_board_pose<MaxPoses>(board, cam, world_dots, world_dot_count, w2c, report, opt.lm);
+  {
+    calib_pass_report pr;
+    pr.pass = calib_pass::world_pose;
+    pr.stop = report.world_stop;
+    pr.iterations = report.world_iterations;
+    pr.reprojection_rms_px = report.world_rms_px;
+    pr.residuals = 2 * world_dot_count;
+    pr.free_parameters = 6;
+    pr.distortion_fixed = static_cast<std::uint8_t>(~terms & 0x1fu);
+    if (report.pass_count < max_calib_passes) report.passes[report.pass_count++] = pr;
+    if (opt.progress) opt.progress(opt.progress_context, pr);
+  }
   if (s3 != status::ok) { report.bad_pose = pose_count; return fail(calib_issue::refinement_failed, status::numeric_failure); }
+
+  // Warnings: what a person should look at before trusting the result.
+  if (report.ill_determined_intrinsics != 0) report.warnings |= calib_warning::ill_determined;
+  for (int j = 0; j < 6; ++j)
+    if (!std::isfinite(report.world_sigma(j))) report.warnings |= calib_warning::ill_determined;
+  if (std::fabs(report.correlation) > strong_correlation_limit) report.warnings |= calib_warning::strong_correlation;
+  if (report.reprojection_max_px > 6.0 * report.reprojection_rms_px && report.reprojection_max_px > 0.05)
+    report.warnings |= calib_warning::outlier_dot;
+  if (report.stripe_points_used < 50) report.warnings |= calib_warning::few_stripe_points;
 
   sensor_calibration cal;
   cal.camera = cam;

@@ -71,6 +71,48 @@ struct sensor_calibration {
   std::int32_t image_height_px = 480;
 };
 
+/// Why a calibration was rejected or failed (the report's `issue`).
+enum class calib_issue : std::uint8_t {
+  none,
+  bad_board,            ///< rows or cols < 2 or pitch <= 0 (invalid_argument)
+  bad_image_size,       ///< width or height <= 0 (invalid_argument)
+  too_few_steps,        ///< fewer steps (or poses) than the method needs (invalid_argument)
+  too_many_steps,       ///< more than the fixed capacity (too_large)
+  equal_z,              ///< two steps at the same Z (within 1e-6 mm) (invalid_argument)
+  too_few_dots,         ///< a step or pose with fewer dots than min_dots (invalid_argument)
+  dot_out_of_board,     ///< a dot index outside the board (invalid_argument)
+  collinear_dots,       ///< a step's dots do not span the board plane (invalid_argument)
+  workspace_too_small,  ///< more stripe points than the workspace holds (too_large)
+  too_few_stripe_points,///< fewer than 3 stripe points survived interpolation (invalid_argument)
+  stripe_collinear,     ///< the stripe points do not span a plane (invalid_argument)
+  parallel_poses,       ///< two-step: the board poses are (near) parallel (invalid_argument)
+  bad_world_pose,       ///< two-step: the world pose index is out of range (invalid_argument)
+  init_failed,          ///< the linear initialisation failed (numeric_failure)
+  refinement_failed,    ///< LM did not converge or met a singular system (numeric_failure)
+};
+
+constexpr const char* to_string(calib_issue i) noexcept {
+  switch (i) {
+    case calib_issue::none: return "ok";
+    case calib_issue::bad_board: return "board needs >= 2 rows and columns and a positive pitch";
+    case calib_issue::bad_image_size: return "image size must be positive";
+    case calib_issue::too_few_steps: return "too few steps or poses";
+    case calib_issue::too_many_steps: return "more steps or poses than the capacity";
+    case calib_issue::equal_z: return "two steps at the same Z";
+    case calib_issue::too_few_dots: return "too few dots at a step or pose";
+    case calib_issue::dot_out_of_board: return "a dot index lies outside the board";
+    case calib_issue::collinear_dots: return "the dots of a step or pose are collinear";
+    case calib_issue::workspace_too_small: return "more stripe points than the workspace holds";
+    case calib_issue::too_few_stripe_points: return "too few stripe points could be interpolated";
+    case calib_issue::stripe_collinear: return "the stripe points do not span a plane";
+    case calib_issue::parallel_poses: return "the board poses are parallel";
+    case calib_issue::bad_world_pose: return "world pose index out of range";
+    case calib_issue::init_failed: return "linear initialisation failed";
+    case calib_issue::refinement_failed: return "refinement did not converge";
+  }
+  return "unknown";
+}
+
 }  // namespace calib
 }  // namespace ridgeline
 

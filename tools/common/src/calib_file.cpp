@@ -353,6 +353,11 @@ outcome format_calibration_json(const calibration_file& f, std::string& out) {
     o += json_string(fig.first) + ": ";
     num(fig.second);
   }
+  for (const auto& note : f.notes) {
+    o += first ? "\n    " : ",\n    ";
+    first = false;
+    o += json_string(note.first) + ": " + json_string(note.second);
+  }
   if (!f.parameters.empty()) {
     o += first ? "\n    " : ",\n    ";
     first = false;
@@ -362,7 +367,8 @@ outcome format_calibration_json(const calibration_file& f, std::string& out) {
       o += json_string(f.parameters[i].name) + ": {\"value\": ";
       num(f.parameters[i].value);
       o += ", \"sigma\": ";
-      num(f.parameters[i].sigma);
+      if (std::isnan(f.parameters[i].sigma)) o += "null";  // not determined by the data
+      else num(f.parameters[i].sigma);
       o += "}";
     }
     o += "\n    }";
@@ -449,14 +455,19 @@ outcome parse_calibration_json(const std::string& text, calibration_file& out) {
       for (const auto& pm : m.second.members) {
         calib_parameter cp;
         cp.name = pm.first;
+        const json_value* sg = pm.second.kind == json_value::object_v ? pm.second.find("sigma") : nullptr;
+        const bool null_sigma = sg != nullptr && sg->kind == json_value::null_v;
+        if (null_sigma) cp.sigma = std::nan("");
         if (pm.second.kind != json_value::object_v ||
             !r.number(pm.second, "report.parameters." + pm.first, "value", cp.value) ||
-            !r.number(pm.second, "report.parameters." + pm.first, "sigma", cp.sigma))
+            (!null_sigma && !r.number(pm.second, "report.parameters." + pm.first, "sigma", cp.sigma)))
           return outcome::failure(r.error.empty() ? "field \"report.parameters." + pm.first + "\" must be an object" : r.error);
         f.parameters.push_back(cp);
       }
     } else if (m.second.kind == json_value::number_v) {
       f.figures.emplace_back(m.first, m.second.number);
+    } else if (m.second.kind == json_value::string_v) {
+      f.notes.emplace_back(m.first, m.second.text);
     }  // other report entries are kept by nobody: the report is for people
   }
   out = std::move(f);

@@ -22,7 +22,7 @@ inline constexpr int calibration_format_version = 1;
 struct calib_parameter {
   std::string name;
   double value = 0.0;
-  double sigma = 0.0;
+  double sigma = 0.0;  ///< NaN: the data do not determine it (written as null)
 };
 
 /// The contents of a calibration file.
@@ -32,6 +32,8 @@ struct calibration_file {
   /// The report: named figures (numbers) and parameters with standard deviations, in order.
   std::vector<std::pair<std::string, double>> figures;
   std::vector<calib_parameter> parameters;
+  /// Text entries of the report (the distortion model, what was fixed and why, warnings).
+  std::vector<std::pair<std::string, std::string>> notes;
 };
 
 /// The JSON text of f (numbers as %.17g: they read back bit for bit). Fails when a number is
