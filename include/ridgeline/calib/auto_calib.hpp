@@ -154,10 +154,20 @@ constexpr const char* auto_param_name(int j) noexcept {
 /// `shift(dot, du_px, dv_px)` gives the offset of a dot's detected centroid from the image of
 /// its centre (the perspective shift of circular dots), subtracted before fitting; the overload
 /// without it takes the centroids as they are.
+/// The last local homography interpolate_board_point fitted, reused while the next point falls
+/// in the same window (stripe points come in order along the line, so most share a window: this
+/// removes most of the 16-point fits). Reset it (a new object) for another step or dot set.
+struct board_window_cache {
+  int c0 = -1, r0 = -1;
+  status fit = status::not_found;
+  Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
+};
+
 template <typename Shift>
 inline status interpolate_board_point(const dot_grid_board& board, const board_dot* dots, std::size_t n,
                                       const Eigen::Matrix3d& global, double u_px, double v_px, int window,
-                                      int min_dots, double& x_mm, double& y_mm, Shift&& shift) noexcept {
+                                      int min_dots, double& x_mm, double& y_mm, Shift&& shift,
+                                      board_window_cache* cache = nullptr) noexcept {
   double gx = 0.0, gy = 0.0;
   if (!apply_homography(global, u_px, v_px, gx, gy)) return status::not_found;
   const double gc = gx / board.pitch_mm, gr = gy / board.pitch_mm;
@@ -170,6 +180,12 @@ inline status interpolate_board_point(const dot_grid_board& board, const board_d
   int r0 = static_cast<int>(std::floor(gr)) - (wr / 2 - 1);
   c0 = c0 < 0 ? 0 : (c0 > board.cols - wc ? board.cols - wc : c0);
   r0 = r0 < 0 ? 0 : (r0 > board.rows - wr ? board.rows - wr : r0);
+  if (cache != nullptr && cache->c0 == c0 && cache->r0 == r0) {
+    if (cache->fit != status::ok) return cache->fit;
+    if (!apply_homography(cache->H, u_px, v_px, x_mm, y_mm)) return status::numeric_failure;
+    return status::ok;
+  }
+  if (cache != nullptr) { cache->c0 = c0; cache->r0 = r0; cache->fit = status::not_found; }
   point_pair local[64];
   std::size_t k = 0;
   for (std::size_t i = 0; i < n && k < 64; ++i) {
@@ -182,7 +198,11 @@ inline status interpolate_board_point(const dot_grid_board& board, const board_d
   }
   if (static_cast<int>(k) < min_dots) return status::not_found;
   const result<Eigen::Matrix3d> H = fit_homography(local, k);
-  if (!H) return H.error();
+  if (!H) {
+    if (cache != nullptr) cache->fit = H.error();
+    return H.error();
+  }
+  if (cache != nullptr) { cache->fit = status::ok; cache->H = *H; }
   if (!apply_homography(*H, u_px, v_px, x_mm, y_mm)) return status::numeric_failure;
   return status::ok;
 }
@@ -216,11 +236,18 @@ class auto_calib_problem {
   double w_plane = 1.0;
   double scale[N] = {};
 
+  /// Observations: the dots [0, nd), the stripe points' reprojection [nd, nd + nr) (nr = ns
+  /// with stripe_reprojection, else 0: a zero weight would only cost time), their distances
+  /// from the laser plane [nd + nr, nd + nr + ns) (with_stripes).
+  bool stripe_reprojection = false;
   std::size_t dot_count() const noexcept { return dot_offset[step_count]; }
-  std::size_t observation_count() const noexcept { return dot_count() + (with_stripes ? 2 * stripe_count : 0); }
-  int residual_dim(std::size_t i) const noexcept { return i < dot_count() + stripe_count ? 2 : 1; }
+  std::size_t reprojected_stripes() const noexcept { return stripe_reprojection ? stripe_count : 0; }
+  std::size_t observation_count() const noexcept {
+    return dot_count() + (with_stripes ? reprojected_stripes() + stripe_count : 0);
+  }
+  int residual_dim(std::size_t i) const noexcept { return i < dot_count() + reprojected_stripes() ? 2 : 1; }
   int active_parameters(std::size_t i, int* idx) const noexcept {
-    if (i < dot_count() + stripe_count) {
+    if (i < dot_count() + reprojected_stripes()) {
       for (int j = 0; j < 15; ++j) idx[j] = j;
       return 15;
     }
@@ -229,7 +256,7 @@ class auto_calib_problem {
   }
   Eigen::Matrix2d weight(std::size_t i) const noexcept {
     if (i < dot_count()) return w_dot;
-    if (i < dot_count() + stripe_count) return w_stripe;
+    if (i < dot_count() + reprojected_stripes()) return w_stripe;
     Eigen::Matrix2d w = Eigen::Matrix2d::Zero();
     w(0, 0) = w_plane;
     return w;
@@ -261,7 +288,7 @@ class auto_calib_problem {
   /// Residual and Jacobian (columns in the order of active_parameters).
   bool jacobian(std::size_t i, const vec& t, Eigen::Vector2d& e, Eigen::Matrix<double, 2, N>& J) const noexcept {
     const pose_with_derivatives& p = pose_of(t);
-    if (i < dot_count() + stripe_count) {
+    if (i < dot_count() + reprojected_stripes()) {
       Eigen::Vector3d X;
       Eigen::Vector2d uv;
       point_of(i, X, uv);
@@ -275,7 +302,7 @@ class auto_calib_problem {
       J.template leftCols<15>() = Jr;
       return true;
     }
-    const stripe_sample& q = stripe[i - dot_count() - stripe_count];
+    const stripe_sample& q = stripe[i - dot_count() - reprojected_stripes()];
     const Eigen::Vector3d X(q.x_mm, q.y_mm, q.z_mm);
     const Eigen::Vector3d c = p.R * X + p.t_mm;
     const Eigen::Vector3d qv(t(15), t(16), t(17));
@@ -290,9 +317,40 @@ class auto_calib_problem {
     for (int k = 0; k < 3; ++k) J(0, 6 + k) = c(k) / nq - dist * qv(k) / (nq * nq);  // q
     return true;
   }
+  /// The residual alone (the cost evaluations: no derivatives).
   bool residual(std::size_t i, const vec& t, Eigen::Vector2d& e) const noexcept {
-    Eigen::Matrix<double, 2, N> J;
-    return jacobian(i, t, e, J);
+    const pose_with_derivatives& p = pose_of(t);
+    if (i < dot_count() + reprojected_stripes()) {
+      Eigen::Vector3d X;
+      Eigen::Vector2d uv;
+      point_of(i, X, uv);
+      const double radius = i < dot_count() ? 0.5 * board->dot_diameter_mm : 0.0;
+      Eigen::Vector2d xn;
+      if (!circle_centre_normalized(p.R, p.R.col(2) * X.z() + p.t_mm, X.x(), X.y(), radius, xn)) return false;
+      e = normalized_to_pixel(camera_of(t), xn) - uv;
+      return true;
+    }
+    const stripe_sample& q = stripe[i - dot_count() - reprojected_stripes()];
+    const Eigen::Vector3d c = p.R * Eigen::Vector3d(q.x_mm, q.y_mm, q.z_mm) + p.t_mm;
+    const Eigen::Vector3d qv(t(15), t(16), t(17));
+    const double nq = qv.norm();
+    if (!(nq > 0.0)) return false;
+    e(0) = (qv.dot(c) - 1.0) / nq;
+    e(1) = 0.0;
+    return true;
+  }
+  /// By stripe point k (whatever the observation layout): its reprojection residual (px) and
+  /// its signed distance from the laser plane (mm, in e(0)).
+  bool stripe_image_residual(std::size_t k, const vec& t, Eigen::Vector2d& e) const noexcept {
+    const stripe_sample& q = stripe[k];
+    Eigen::Vector2d px;
+    Eigen::Matrix<double, 2, reprojection_column::count> Jr;
+    if (!dot_image(camera_of(t), pose_of(t), q.x_mm, q.y_mm, q.z_mm, 0.0, px, Jr)) return false;
+    e = px - Eigen::Vector2d(q.u_px, q.v_px);
+    return true;
+  }
+  bool plane_residual(std::size_t k, const vec& t, Eigen::Vector2d& e) const noexcept {
+    return residual(dot_count() + reprojected_stripes() + k, t, e);
   }
 
  private:
@@ -326,12 +384,12 @@ inline void residual_covariances(const auto_calib_problem& p, const auto_calib_p
   var_plane = 0.0;
   Eigen::Vector2d e;
   const std::size_t nd = p.dot_count(), ns = p.stripe_count;
-  for (std::size_t i = 0; i < nd + 2 * ns; ++i) {
+  for (std::size_t i = 0; i < nd; ++i)
+    if (p.residual(i, t, e)) cov_dot.noalias() += e * e.transpose();
+  for (std::size_t k = 0; k < ns; ++k) {
+    if (p.stripe_image_residual(k, t, e)) cov_stripe.noalias() += e * e.transpose();
     e.setZero();
-    if (!p.residual(i, t, e)) continue;
-    if (i < nd) cov_dot.noalias() += e * e.transpose();
-    else if (i < nd + ns) cov_stripe.noalias() += e * e.transpose();
-    else var_plane += e(0) * e(0);
+    if (p.plane_residual(k, t, e)) var_plane += e(0) * e(0);
   }
   if (nd) cov_dot /= static_cast<double>(nd);
   if (ns) { cov_stripe /= static_cast<double>(ns); var_plane /= static_cast<double>(ns); }
@@ -392,6 +450,7 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
       return point_pair{st.dots[i].u_px, st.dots[i].v_px, st.dots[i].col * board.pitch_mm, st.dots[i].row * board.pitch_mm};
     });
     if (!global) return fail(calib_issue::init_failed, status::numeric_failure);
+    board_window_cache cache;
     for (std::size_t i = 0; i < st.stripe_count; ++i) {
       stripe_sample q;
       q.u_px = st.stripe[i].u_px;
@@ -399,7 +458,8 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
       q.z_mm = st.z_mm;
       q.step = static_cast<std::int32_t>(s);
       if (interpolate_board_point(board, st.dots, st.dot_count, *global, q.u_px, q.v_px, opt.interpolation_window,
-                                  opt.min_window_dots, q.x_mm, q.y_mm) != status::ok) {
+                                  opt.min_window_dots, q.x_mm, q.y_mm, [](const board_dot&, double&, double&) noexcept {},
+                                  &cache) != status::ok) {
         ++report.stripe_points_dropped;
         ++report.steps[s].stripe_dropped;
         continue;
@@ -420,6 +480,7 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   prob.step_count = step_count;
   prob.stripe = workspace;
   prob.stripe_count = ns;
+  prob.stripe_reprojection = opt.stripe_reprojection;
   const std::size_t nd = dot_offset[step_count];
   camera_intrinsics cam{};
   pose wc{};
@@ -599,12 +660,13 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
           return point_pair{stp.dots[k].u_px, stp.dots[k].v_px, stp.dots[k].col * board.pitch_mm, stp.dots[k].row * board.pitch_mm};
         });
         if (!global) continue;
+        board_window_cache cache;
         for (std::size_t i = 0; i < ns; ++i) {
           stripe_sample& q = workspace[i];
           if (static_cast<std::size_t>(q.step) != s) continue;
           double x = 0.0, y = 0.0;
           if (interpolate_board_point(board, stp.dots, stp.dot_count, *global, q.u_px, q.v_px,
-                                      opt.interpolation_window, opt.min_window_dots, x, y, shift) == status::ok) {
+                                      opt.interpolation_window, opt.min_window_dots, x, y, shift, &cache) == status::ok) {
             q.x_mm = x;
             q.y_mm = y;
           }
@@ -639,7 +701,10 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   Eigen::Vector2d e;
   for (std::size_t i = 0; i < nd + 2 * ns; ++i) {
     e.setZero();
-    if (!prob.residual(i, theta, e)) continue;
+    const bool ok = i < nd ? prob.residual(i, theta, e)
+                           : (i < nd + ns ? prob.stripe_image_residual(i - nd, theta, e)
+                                          : prob.plane_residual(i - nd - ns, theta, e));
+    if (!ok) continue;
     if (i < nd) {
       const std::size_t s = prob.step_of_dot(i);
       const board_dot& d = steps[s].dots[i - dot_offset[s]];

@@ -180,15 +180,59 @@ inline bool lm_normal(const Problem& p, const Eigen::Matrix<double, N, 1>& theta
     }
     for (int a = 0; a < k; ++a)
       if ((fixed_mask >> idx[a]) & 1u) J.col(a).setZero();
+    // The lower triangle of J^T W J over the active parameters only, as plain loops over the
+    // R rows (W and e beyond residual_dim zeroed, so R is a compile-time bound), mirrored once
+    // at the end: the accumulation is most of the work of a normal-equation build.
     Eigen::Matrix<double, R, R> W = p.weight(i);
     for (int r = dim; r < R; ++r) { W.row(r).setZero(); W.col(r).setZero(); e0(r) = 0.0; }
-    const Eigen::Matrix<double, R, 1> We = W * e0;
+    double WJ[R][N];
+    double We[R];
+    for (int r = 0; r < R; ++r) {
+      We[r] = 0.0;
+      for (int q = 0; q < R; ++q) We[r] += W(r, q) * e0(q);
+      for (int a = 0; a < k; ++a) {
+        double v = 0.0;
+        for (int q = 0; q < R; ++q) v += W(r, q) * J(q, a);
+        WJ[r][a] = v;
+      }
+    }
+    double Jr[R][N];  // J's rows as contiguous arrays
+    for (int r = 0; r < R; ++r)
+      for (int a = 0; a < k; ++a) Jr[r][a] = J(r, a);
     for (int a = 0; a < k; ++a) {
-      const Eigen::Matrix<double, R, 1> WJa = W * J.col(a);
-      g(idx[a]) += J.col(a).dot(We);
-      for (int b = 0; b < k; ++b) A(idx[b], idx[a]) += J.col(b).dot(WJa);
+      double ga = 0.0;
+      for (int r = 0; r < R; ++r) ga += Jr[r][a] * We[r];
+      g(idx[a]) += ga;
+    }
+    bool contiguous = true;  // the usual case: idx[a] = idx[0] + a
+    for (int a = 1; a < k; ++a) contiguous = contiguous && idx[a] == idx[0] + a;
+    if (contiguous && k > 0) {
+      // Column by column (column-major A): the inner loop runs down a contiguous column and
+      // vectorises.
+      const int i0 = idx[0];
+      for (int b = 0; b < k; ++b) {
+        double* colb = &A(0, i0 + b) + i0;
+        double w[R];
+        for (int r = 0; r < R; ++r) w[r] = WJ[r][b];
+        for (int a = b; a < k; ++a) {
+          double v = 0.0;
+          for (int r = 0; r < R; ++r) v += Jr[r][a] * w[r];
+          colb[a] += v;
+        }
+      }
+    } else {
+      for (int a = 0; a < k; ++a)
+        for (int b = 0; b <= a; ++b) {
+          double v = 0.0;
+          for (int r = 0; r < R; ++r) v += Jr[r][a] * WJ[r][b];
+          const int ia = idx[a], ib = idx[b];
+          if (ia >= ib) A(ia, ib) += v;
+          else A(ib, ia) += v;
+        }
     }
   }
+  for (int a = 0; a < N; ++a)
+    for (int b = 0; b < a; ++b) A(b, a) = A(a, b);
   return A.allFinite() && g.allFinite();
 }
 
