@@ -1,5 +1,6 @@
 // Calibration with every heap call counted (and EIGEN_NO_MALLOC: Eigen aborts on heap use):
-// the lifting-platform solver, the mapping, the table and the blobs.
+// the lifting-platform solver, the mapping, the table and the blobs; the random sensors of the
+// calibration sweep.
 #include <doctest/doctest.h>
 
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include "ridgeline/calib/fixed_lut.hpp"
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/two_step.hpp"
+#include "ridgeline/sim/random_sensor.hpp"
 
 using namespace ridgeline;
 using namespace ridgeline::calib;
@@ -65,5 +67,26 @@ TEST_CASE("no allocation: the two-step calibration") {
                                 two_step_data.world_count, 640, 480, cal, rep);
   });
   CHECK(st == status::ok);
+  CHECK(s.allocations == 0);
+}
+
+namespace {
+sim::random_sensor random_sensor;
+sim::random_sensor_lift random_lift;
+sim::random_sensor_poses random_poses;
+sim::random_sensor_eval random_eval;
+}  // namespace
+
+TEST_CASE("no allocation: a random sensor of the calibration sweep and all its data") {
+  REQUIRE(ridgeline_test::malloc_is_counted());
+  status st[4] = {status::unsupported, status::unsupported, status::unsupported, status::unsupported};
+  const ridgeline_test::alloc_stats s = ridgeline_test::count_allocations([&] {
+    st[0] = sim::draw_random_sensor(7, random_sensor);
+    st[1] = sim::make_lift_observations(random_sensor, random_lift);
+    st[2] = sim::make_pose_observations(random_sensor, random_poses);
+    st[3] = sim::make_evaluation(random_sensor, random_eval);
+  });
+  for (status x : st) CHECK(x == status::ok);
+  CHECK(random_eval.count > 0);
   CHECK(s.allocations == 0);
 }
