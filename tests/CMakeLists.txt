@@ -68,6 +68,29 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   endforeach()
   # doctest_main.cpp stays out of the unity file (it holds doctest's implementation).
   set_source_files_properties(${RIDGELINE_TESTS_DIR}/doctest_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+
+  # The calibration sweep (calib/calib_sweep_test.cpp, issue 11 item 5): in the three suites
+  # above with 3 random sensors, enough to keep the harness building and clean under the
+  # sanitizers; here with 200 sensors per method, once, in optimised builds only (about 70 s of
+  # CPU at -O3, far longer at -O1 under the sanitizers). Its own label, so `ctest -LE sweep`
+  # leaves it out. RIDGELINE_CALIB_SWEEP_GOALS adds the issue's accuracy goals, which today's
+  # solvers do not meet.
+  option(RIDGELINE_CALIB_SWEEP_GOALS "Assert the calibration sweep's goals (ratio <= 2 everywhere, median <= 1.2)" OFF)
+  if(CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo)$")
+    set(sweep_definitions RIDGELINE_CALIB_SWEEP_CASES=200)
+    if(RIDGELINE_CALIB_SWEEP_GOALS)
+      list(APPEND sweep_definitions RIDGELINE_CALIB_SWEEP_GOALS)
+    endif()
+    ridgeline_add_doctest_executable(ridgeline_calib_sweep_tests
+      SOURCES ${RIDGELINE_TESTS_DIR}/calib/calib_sweep_test.cpp
+      DEFINITIONS ${sweep_definitions}
+      LABELS calib sweep)
+    target_link_libraries(ridgeline_calib_sweep_tests PRIVATE ridgeline::calib)
+    target_compile_definitions(ridgeline_calib_sweep_tests PRIVATE EIGEN_NO_MALLOC)
+  elseif(RIDGELINE_CALIB_SWEEP_GOALS)
+    message(WARNING "ridgeline: RIDGELINE_CALIB_SWEEP_GOALS needs CMAKE_BUILD_TYPE Release or RelWithDebInfo "
+                    "(the full sweep is built only there)")
+  endif()
 endif()
 
 # Every public header compiles alone (C++17 and C++20); a broken header fails the build.
