@@ -19,16 +19,28 @@
 // pixels. (Against the projected centre the error is 3x larger: the perspective shift of
 // circular dots, which both solvers model: camera_model.hpp, circle_centre_normalized.)
 //
-//   bench_calibration [--quick] [--json FILE]
+// Sweep (issue 11, item 5): both methods over seeded random sensors (sim/random_sensor.hpp:
+// image size, field of view, lens, stand-off, triangulation angle, roll, board, lift, poses and
+// noise drawn per seed), on model-consistent observations without rendering, through the same
+// harness as tests/calib/calib_sweep_test.cpp (tests/calib/calib_sweep.hpp; definitions there).
+// ratio = RMS 3-D error of the calibration on held-out stripe pixels / that of the TRUE
+// calibration on the same pixels; good: converged with ratio <= 2. Sensor i is seed 1 + i.
+//
+//   bench_calibration [--quick] [--json FILE] [--sweep N] [--sweep-only]
+//     --sweep N      sensors in the sweep (default 200, --quick 10; 0: no sweep)
+//     --sweep-only   the sweep alone, without the rendered scene
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "../../tests/calib/calib_sweep.hpp"
 #include "../common/alloc_counter.hpp"
 #include "../common/report.hpp"
 #include "ridgeline/calib/auto_calib.hpp"
@@ -410,11 +422,95 @@ struct summary {
   std::size_t n_calib = 0, n_chain = 0;
 };
 
+// ---- the seeded geometry sweep ----------------------------------------------------------
+
+void print_sweep(std::size_t n, bench::json_rows& json) {
+  namespace sweep = calib_sweep;
+  constexpr std::uint64_t first = 1;
+  auto ws = std::make_unique<sweep::workspace>();
+  auto sums = std::make_unique<sweep::summary[]>(2);
+  sums[0].m = sweep::method::auto_lift;
+  sums[1].m = sweep::method::two_step;
+  std::size_t generator_failures = 0;
+  std::vector<std::string> examples[2];
+  char geometry[768];
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t seed = sweep::case_seed(first, i);
+    if (sweep::prepare(*ws, seed) != status::ok) { ++generator_failures; continue; }
+    for (int m = 0; m < 2; ++m) {
+      const sweep::case_result r = sweep::run(*ws, m ? sweep::method::two_step : sweep::method::auto_lift);
+      sums[m].add(r);
+      if (r.cls != sweep::outcome::good && examples[m].size() < 3) {
+        sweep::describe(ws->sensor, geometry, sizeof geometry);
+        char buf[1024];
+        std::snprintf(buf, sizeof buf, "%s, %s: %s", r.cls == sweep::outcome::bad ? "converged but bad" : "failed",
+                      r.cls == sweep::outcome::bad ? "ratio > 2" : calib::to_string(r.issue), geometry);
+        examples[m].push_back(buf);
+      }
+    }
+  }
+  std::printf("\nSweep: %zu random sensors (seeds %llu..%llu, sim/random_sensor.hpp), model-consistent observations;\n"
+              "ratio = RMS 3-D error on held-out stripe pixels / that of the true calibration on the same pixels.\n\n",
+              n, static_cast<unsigned long long>(first), static_cast<unsigned long long>(first + n - 1));
+  std::printf("| method | sensors | good (ratio <= 2) | converged, bad | failed | failure causes | ratio median | ratio p95 "
+              "| ratio worst | Z ratio median | Z ratio p95 | CPU ms median | CPU ms p95 |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+  for (int m = 0; m < 2; ++m) {
+    const sweep::summary& s = sums[m];
+    const sweep::figures f = sweep::figures_of(s);
+    char causes[512];
+    sweep::format_causes(s, causes, sizeof causes);
+    std::printf("| %s | %zu | %zu | %zu | %zu | %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.0f |\n",
+                sweep::to_string(s.m), s.cases, s.good, s.bad, s.failed, causes, f.ratio_median, f.ratio_p95,
+                f.ratio_worst, f.z_ratio_median, f.z_ratio_p95, f.ms_median, f.ms_p95);
+    json.begin_row();
+    json.add("section", "sweep");
+    json.add("method", sweep::to_string(s.m));
+    json.add("sensors", static_cast<long long>(s.cases));
+    json.add("first_seed", static_cast<long long>(first));
+    json.add("good", static_cast<long long>(s.good));
+    json.add("converged_bad", static_cast<long long>(s.bad));
+    json.add("failed", static_cast<long long>(s.failed));
+    for (std::size_t k = 1; k < sweep::issue_count; ++k) {
+      if (!s.by_issue[k]) continue;
+      const std::string key = std::string("failed_") + sweep::issue_name(static_cast<calib::calib_issue>(k));
+      json.add(key.c_str(), static_cast<long long>(s.by_issue[k]));
+    }
+    json.add("ratio_median", f.ratio_median);
+    json.add("ratio_p95", f.ratio_p95);
+    json.add("ratio_worst", f.ratio_worst);
+    json.add("z_ratio_median", f.z_ratio_median);
+    json.add("z_ratio_p95", f.z_ratio_p95);
+    json.add("z_ratio_worst", f.z_ratio_worst);
+    json.add("cpu_ms_median", f.ms_median);
+    json.add("cpu_ms_p95", f.ms_p95);
+  }
+  if (generator_failures) std::printf("\ngenerator failures (sensors left out): %zu\n", generator_failures);
+  for (int m = 0; m < 2; ++m)
+    for (const std::string& e : examples[m]) std::printf("%s %s\n", sweep::to_string(sums[m].m), e.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  // The sweep's own options, taken out before the common ones are parsed.
+  long sweep_cases = -1;
+  bool sweep_only = false;
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--sweep") && i + 1 < argc) sweep_cases = std::strtol(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--sweep-only")) sweep_only = true;
+    else argv[kept++] = argv[i];
+  }
+  const bench::options opt = bench::parse_options(kept, argv, "[--quick] [--json FILE] [--sweep N] [--sweep-only]");
   if (!opt.ok) return 2;
+  if (sweep_cases < 0) sweep_cases = opt.quick ? 10 : 200;
+  if (sweep_only) {
+    bench::json_rows json;
+    if (sweep_cases > 0) print_sweep(static_cast<std::size_t>(sweep_cases), json);
+    if (!opt.json_path.empty() && !json.write(opt.json_path, "calibration", {})) return 1;
+    return 0;
+  }
   const int runs = opt.quick ? 1 : 5;
   const int repeats = opt.quick ? 1 : 3;
   const sim::calib_scene s = sim::default_calib_scene();
@@ -506,6 +602,8 @@ int main(int argc, char** argv) {
 #ifndef RIDGELINE_BENCH_HAS_OPENCV
   std::printf("opencv: not built (no OpenCV found at configure time; Debian: libopencv-calib3d-dev).\n");
 #endif
+  // The sweep reports today's failures; they do not fail the benchmark.
+  if (sweep_cases > 0) print_sweep(static_cast<std::size_t>(sweep_cases), json);
   if (!opt.json_path.empty() && !json.write(opt.json_path, "calibration", {})) return 1;
   return (sums[0].failed || sums[1].failed) ? 1 : 0;
 }

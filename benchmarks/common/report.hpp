@@ -18,7 +18,8 @@ class json_rows {
   void add(const char* key, const char* value) { add(key, std::string(value)); }
   void add(const char* key, double value) {
     char buf[64];
-    if (value != value) std::snprintf(buf, sizeof buf, "null");
+    // JSON has no NaN or infinity: both are written as null.
+    if (value != value || value - value != 0.0) std::snprintf(buf, sizeof buf, "null");
     else std::snprintf(buf, sizeof buf, "%.9g", value);
     rows_.back().emplace_back(key, buf);
   }
