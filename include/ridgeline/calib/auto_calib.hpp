@@ -92,6 +92,11 @@ struct auto_calib_options {
   /// the reported sigmas of the camera parameters then come out 2-4x too small (measured in
   /// tests/calib/auto_calib_test.cpp); the accuracy is the same either way.
   bool stripe_reprojection = false;
+  /// After the first joint pass, interpolate the stripe points again through the model
+  /// (undistorted, one homography per step; see auto_calibrate). false keeps the local
+  /// distorted-image windows, corrected for the dots' perspective shift only (the method before
+  /// issue 11; for comparison).
+  bool model_interpolation = true;
   /// The distortion terms estimated (distortion_model.hpp); automatic by default.
   distortion_model distortion = distortion_model::automatic;
   double min_significance = 3.0;  ///< automatic: keep a term while |value| / sigma >= this
@@ -637,7 +642,47 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
     // points are interpolated again from the shift-corrected centroids, and the second pass
     // refines on them. (Measured on rendered images, bench_calibration: without this the world
     // error of the automatic method doubles once the dot model is the ellipse centre.)
-    if (pass == 0 && board.dot_diameter_mm > 0.0) {
+    if (pass == 0 && opt.model_interpolation) {
+      // The stripe points again, now through the model: undistorted with the first pass's
+      // camera, each step's dots corrected from their ellipse centre to their centre's image
+      // (both in normalised coordinates), one homography per step (exact for a plane under a
+      // pinhole) maps them to the board. The local distorted-image homography of (a) is only a
+      // start: with a strong lens on a coarse board (k1 ~ 0.27, 5 x 6 dots) its window's
+      // curvature biases the points by several um (tests/calib/calib_sweep_test.cpp).
+      const camera_intrinsics cam1 = detail::auto_calib_problem::camera_of(theta);
+      const Eigen::Matrix3d R = rotation_from_vector(Eigen::Vector3d(theta(9), theta(10), theta(11)));
+      const Eigen::Vector3d tr(theta(12), theta(13), theta(14));
+      for (std::size_t s = 0; s < step_count; ++s) {
+        const platform_step& stp = steps[s];
+        if (stp.stripe == nullptr || stp.stripe_count == 0) continue;
+        const Eigen::Vector3d tz = R.col(2) * stp.z_mm + tr;
+        bool ok = true;
+        const result<Eigen::Matrix3d> H = fit_homography_fn(stp.dot_count, [&](std::size_t k) {
+          const board_dot& d = stp.dots[k];
+          const double x = d.col * board.pitch_mm, y = d.row * board.pitch_mm;
+          const result<Eigen::Vector2d> xn = undistort_px(cam1, d.u_px, d.v_px);
+          Eigen::Vector2d e = Eigen::Vector2d::Zero();
+          const Eigen::Vector3d c = R * Eigen::Vector3d(x, y, 0.0) + tz;
+          if (!xn || !(c.z() > 1e-9) || !circle_centre_normalized(R, tz, x, y, 0.5 * board.dot_diameter_mm, e)) {
+            ok = false;
+            return point_pair{0.0, 0.0, x, y};
+          }
+          const Eigen::Vector2d centre = *xn - (e - Eigen::Vector2d(c.x() / c.z(), c.y() / c.z()));
+          return point_pair{centre.x(), centre.y(), x, y};
+        });
+        if (!H || !ok) continue;  // keep the points of (a)
+        for (std::size_t i = 0; i < ns; ++i) {
+          stripe_sample& q = workspace[i];
+          if (static_cast<std::size_t>(q.step) != s) continue;
+          const result<Eigen::Vector2d> xn = undistort_px(cam1, q.u_px, q.v_px);
+          double x = 0.0, y = 0.0;
+          if (xn && apply_homography(*H, xn->x(), xn->y(), x, y)) {
+            q.x_mm = x;
+            q.y_mm = y;
+          }
+        }
+      }
+    } else if (pass == 0 && board.dot_diameter_mm > 0.0) {
       const camera_intrinsics cam1 = detail::auto_calib_problem::camera_of(theta);
       const Eigen::Matrix3d R = rotation_from_vector(Eigen::Vector3d(theta(9), theta(10), theta(11)));
       const Eigen::Vector3d tr(theta(12), theta(13), theta(14));
