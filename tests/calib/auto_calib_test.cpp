@@ -38,16 +38,22 @@ TEST_CASE("auto_calib: noise-free data gives the true parameters") {
                          sizeof workspace / sizeof workspace[0], cal, rep) == status::ok);
   MESSAGE("noise-free: reprojection rms " << rep.reprojection_rms_px << " px, stripe world rms "
           << rep.stripe_world_rms_um << " um, iterations " << rep.iterations << ", stop " << static_cast<int>(rep.stop));
-  // The same with one global homography per step instead of the local 4 x 4 window.
-  auto_calib_options global;
+  // Without the model's second interpolation, the image-space windows: the local 4 x 4 one
+  // absorbs most of the distortion, one global homography per step does not. With it (the
+  // default), the stripe points are exact to rounding.
+  auto_calib_options local, global;
+  local.model_interpolation = global.model_interpolation = false;
   global.interpolation_window = 0;
-  sensor_calibration cal_g;
-  auto_calib_report rep_g;
+  sensor_calibration cal_l, cal_g;
+  auto_calib_report rep_l, rep_g;
+  REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                         sizeof workspace / sizeof workspace[0], cal_l, rep_l, local) == status::ok);
   REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
                          sizeof workspace / sizeof workspace[0], cal_g, rep_g, global) == status::ok);
-  MESSAGE("stripe world rms, noise-free: local 4x4 homography " << rep.stripe_world_rms_um
-          << " um, global homography " << rep_g.stripe_world_rms_um << " um");
-  CHECK(rep.stripe_world_rms_um < rep_g.stripe_world_rms_um);
+  MESSAGE("stripe world rms, noise-free: through the model " << rep.stripe_world_rms_um << " um, local 4x4 homography "
+          << rep_l.stripe_world_rms_um << " um, global homography " << rep_g.stripe_world_rms_um << " um");
+  CHECK(rep_l.stripe_world_rms_um < rep_g.stripe_world_rms_um);
+  CHECK(rep.stripe_world_rms_um < 1e-3);
   const auto t = truth_vector(truth);
   CHECK(rep.reprojection_rms_px < 1e-4);
   CHECK(std::fabs(cal.camera.fx_px - truth.camera.fx_px) < 0.05);
