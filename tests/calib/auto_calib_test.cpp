@@ -166,6 +166,47 @@ TEST_CASE("auto_calib: the automatic distortion model keeps the terms the data d
   CHECK(world_auto < 1.2 * world_full);
 }
 
+TEST_CASE("auto_calib: the self-check predicts the mapping error, and flags a calibration the data hardly fix") {
+  // Dots at 1 px beside stripe centres at 0.01 px: the calibration's own error dominates what
+  // the true calibration would make of the same stripe pixels, by a factor the self-check
+  // predicts from the covariance and the stripe noise it measures on the laser images.
+  const sensor_calibration truth = default_sensor();
+  for (const double sigma_dot : {0.02, 1.0}) {
+    make_platform(data, truth, 6, 4.0, sigma_dot, 0.01, 77);
+    sensor_calibration cal;
+    auto_calib_report rep;
+    REQUIRE(auto_calibrate(default_board(), data.steps, data.step_count, 640, 480, workspace,
+                           sizeof workspace / sizeof workspace[0], cal, rep) == status::ok);
+    // The truth: held-out noisy stripe pixels (the fixture's stripe at other heights) mapped by
+    // both calibrations.
+    calib_fixture::gauss g(5);
+    double sum_cal = 0.0, sum_true = 0.0;
+    int n = 0;
+    const plane lw = laser_in_world(truth);
+    for (double z = 1.0; z <= 19.0; z += 3.0)
+      for (double x = 4.0; x <= 108.0; x += 2.0) {
+        const Eigen::Vector3d X(x, (lw.d_mm - lw.n.x() * x - lw.n.z() * z) / lw.n.y(), z);
+        double u, v;
+        if (!project_world(truth, X, u, v)) continue;
+        v += 0.01 * g();
+        const ridgeline::result<Eigen::Vector3d> a = map_to_world(cal, u, v), b = map_to_world(truth, u, v);
+        REQUIRE(a.has_value());
+        REQUIRE(b.has_value());
+        sum_cal += (*a - X).squaredNorm();
+        sum_true += (*b - X).squaredNorm();
+        ++n;
+      }
+    const double ratio = std::sqrt(sum_cal / sum_true);
+    MESSAGE("dots " << sigma_dot << " px, stripe 0.01 px: measured ratio " << ratio << ", predicted " << rep.predicted.ratio
+            << " (calibration " << rep.predicted.calibration_um << " um, stripe noise " << rep.predicted.noise_um
+            << " um, stripe sigma " << rep.predicted.stripe_sigma_px << " px)");
+    CHECK(rep.predicted.stripe_sigma_px == doctest::Approx(0.01).epsilon(0.3));
+    CHECK(rep.predicted.ratio == doctest::Approx(ratio).epsilon(0.5));
+    CHECK(((rep.warnings & calib_warning::imprecise) != 0) == (sigma_dot > 0.1));
+    CHECK((ratio > 2.0) == (sigma_dot > 0.1));
+  }
+}
+
 TEST_CASE("auto_calib: degenerate input is rejected with a reason") {
   const sensor_calibration truth = default_sensor();
   make_platform(data, truth, 6, 4.0, 0.0, 0.0, 3);

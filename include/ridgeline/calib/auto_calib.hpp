@@ -48,6 +48,7 @@
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/reprojection.hpp"
 #include "ridgeline/calib/rotation.hpp"
+#include "ridgeline/calib/self_check.hpp"
 #include "ridgeline/calib/sym_eigen.hpp"
 #include "ridgeline/calib/sym_solve.hpp"
 #include "ridgeline/calib/types.hpp"
@@ -137,6 +138,7 @@ struct auto_calib_report {
   double correlation = 0.0;
   distortion_selection distortion{};  ///< the model and, for automatic, what was fixed and why
   std::uint32_t warnings = 0;         ///< calib_warning bits
+  mapping_uncertainty predicted{};    ///< the self-check (self_check.hpp) over the stripe points
   calib_pass_report passes[max_calib_passes] = {};
   std::size_t pass_count = 0;
   calib_view_stats steps[max_platform_steps] = {};  ///< per step, after the final pass
@@ -789,6 +791,34 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
   report.stripe_world_rms_um = wn ? std::sqrt(wsum / static_cast<double>(wn)) : 0.0;
   report.stripe_world_max_um = wmax;
 
+  // The self-check: the parameters' covariance and the stripe noise, propagated to the stripe
+  // points of every step.
+  {
+    std::uint64_t free_mask = 0;
+    for (int j = 0; j < N; ++j)
+      if (((lm.fixed_mask >> j) & 1u) == 0) free_mask |= std::uint64_t{1} << j;
+    const covariance_summary<N> cv = analyse_normal<N>(lm.normal, free_mask, lm.s2, opt.lm.min_relative_eigenvalue);
+    stripe_noise_estimate noise;
+    for (std::size_t s = 0; s < step_count; ++s) noise.add(cal.camera, steps[s].stripe, steps[s].stripe_count);
+    double c2 = 0.0, n2 = 0.0;
+    std::size_t samples = 0;
+    for (std::size_t s = 0; s < step_count; ++s) {
+      const mapping_uncertainty m = predict_mapping_uncertainty(cal, cv.covariance, steps[s].stripe, steps[s].stripe_count,
+                                                                noise.sigma_px(), 64 / step_count + 1);
+      c2 += m.calibration_um * m.calibration_um * static_cast<double>(m.samples);
+      n2 += m.noise_um * m.noise_um * static_cast<double>(m.samples);
+      samples += m.samples;
+    }
+    mapping_uncertainty& pu = report.predicted;
+    pu.samples = samples;
+    pu.stripe_sigma_px = noise.sigma_px();
+    if (samples) {
+      pu.calibration_um = std::sqrt(c2 / static_cast<double>(samples));
+      pu.noise_um = std::sqrt(n2 / static_cast<double>(samples));
+      pu.ratio = pu.noise_um > 0.0 ? std::sqrt(1.0 + c2 / n2) : HUGE_VAL;
+      if (pu.ratio > imprecise_ratio_limit) report.warnings |= calib_warning::imprecise;
+    }
+  }
   // Warnings: what a person should look at before trusting the result.
   if (report.ill_determined_mask != 0) report.warnings |= calib_warning::ill_determined;
   if (std::fabs(report.correlation) > strong_correlation_limit) report.warnings |= calib_warning::strong_correlation;

@@ -77,6 +77,10 @@ enum : std::uint32_t {
   outlier_dot = 1u << 2,
   /// Fewer than 3 x the free parameters of stripe points (auto) or fewer than 50 (two-step).
   few_stripe_points = 1u << 3,
+  /// The calibration's own uncertainty, propagated to the stripe points (self_check.hpp), is
+  /// large beside the stripe noise: mapped points are predicted to be more than twice as far
+  /// from the truth as the true calibration would put them.
+  imprecise = 1u << 4,
 };
 }
 
@@ -89,6 +93,10 @@ constexpr const char* calib_warning_text(std::uint32_t bit) noexcept {
     case calib_warning::strong_correlation: return "two parameters are correlated beyond 1 - 1e-6";
     case calib_warning::outlier_dot: return "a dot's reprojection error exceeds 6 x the RMS (misdetection?)";
     case calib_warning::few_stripe_points: return "few stripe points for the laser plane";
+    case calib_warning::imprecise:
+      return "the calibration's own uncertainty is large beside the stripe noise: mapped points are predicted to be "
+             "more than 2 x as far from the truth as with an exact calibration (more views, more dots per view, "
+             "less dot noise; two-step: the world board image alone fixes the world frame)";
     default: return "unknown warning";
   }
 }

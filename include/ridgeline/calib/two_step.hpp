@@ -107,6 +107,7 @@ struct two_step_report {
   int world_iterations = 0;
   double world_rms_px = 0.0;
   Eigen::Matrix<double, 6, 1> world_sigma = Eigen::Matrix<double, 6, 1>::Zero();  ///< r (rad), t (mm)
+  Eigen::Matrix<double, 6, 6> world_covariance = Eigen::Matrix<double, 6, 6>::Zero();  ///< of (r, t)
   // What the passes found.
   std::uint32_t ill_determined_intrinsics = 0;  ///< bits of two_step_param: sigma NaN
   int correlated_i = -1, correlated_j = -1;     ///< the most correlated pair of intrinsics
@@ -388,6 +389,7 @@ inline status two_step_board_pose(const dot_grid_board& board, const camera_intr
   report.world_iterations = rep.iterations;
   report.world_rms_px = std::sqrt(rep.final_cost / static_cast<double>(n));
   report.world_sigma = rep.sigma;
+  report.world_covariance = analyse_normal<6>(rep.normal, 0x3f, rep.s2).covariance;
   if (s != status::ok) return s;
   out.R = rotation_from_vector(theta.head<3>());
   out.t_mm = theta.tail<3>();
