@@ -78,8 +78,8 @@ enum : std::uint32_t {
   /// Fewer than 3 x the free parameters of stripe points (auto) or fewer than 50 (two-step).
   few_stripe_points = 1u << 3,
   /// The calibration's own uncertainty, propagated to the stripe points (self_check.hpp), is
-  /// large beside the stripe noise: mapped points are predicted to be more than twice as far
-  /// from the truth as the true calibration would put them.
+  /// large beside the stripe noise: mapped points are predicted to be more than
+  /// imprecise_ratio_limit (1.5) x as far from the truth as the true calibration would put them.
   imprecise = 1u << 4,
 };
 }
@@ -95,7 +95,7 @@ constexpr const char* calib_warning_text(std::uint32_t bit) noexcept {
     case calib_warning::few_stripe_points: return "few stripe points for the laser plane";
     case calib_warning::imprecise:
       return "the calibration's own uncertainty is large beside the stripe noise: mapped points are predicted to be "
-             "more than 2 x as far from the truth as with an exact calibration (more views, more dots per view, "
+             "more than 1.5 x as far from the truth as with an exact calibration (more views, more dots per view, "
              "less dot noise; two-step: the world board image alone fixes the world frame)";
     default: return "unknown warning";
   }

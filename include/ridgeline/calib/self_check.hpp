@@ -35,8 +35,11 @@ struct mapping_uncertainty {
   std::size_t samples = 0;
 };
 
-/// A predicted ratio above this sets calib_warning::imprecise (the sweep's bound is 2).
-inline constexpr double imprecise_ratio_limit = 2.0;
+/// A predicted ratio above this sets calib_warning::imprecise. Not 2 (the sweep's bound): the
+/// prediction is an expectation, and one calibration's actual ratio scatters about it (on the
+/// sweep's two-step sensors, predicted 1.53 where 2.32 was measured; tests/calib/
+/// calib_sweep_test.cpp). Above 1.5 the calibration's own error exceeds 1.1 x the stripe noise.
+inline constexpr double imprecise_ratio_limit = 1.5;
 
 namespace detail {
 

@@ -38,6 +38,7 @@
 #include "ridgeline/calib/lm.hpp"
 #include "ridgeline/calib/reprojection.hpp"
 #include "ridgeline/calib/rotation.hpp"
+#include "ridgeline/calib/self_check.hpp"
 #include "ridgeline/calib/sym_eigen.hpp"
 #include "ridgeline/calib/sym_solve.hpp"
 #include "ridgeline/calib/types.hpp"
@@ -108,6 +109,7 @@ struct two_step_report {
   double world_rms_px = 0.0;
   Eigen::Matrix<double, 6, 1> world_sigma = Eigen::Matrix<double, 6, 1>::Zero();  ///< r (rad), t (mm)
   Eigen::Matrix<double, 6, 6> world_covariance = Eigen::Matrix<double, 6, 6>::Zero();  ///< of (r, t)
+  mapping_uncertainty predicted{};  ///< the self-check (two_step_calibrate, self_check.hpp)
   // What the passes found.
   std::uint32_t ill_determined_intrinsics = 0;  ///< bits of two_step_param: sigma NaN
   int correlated_i = -1, correlated_j = -1;     ///< the most correlated pair of intrinsics
@@ -353,6 +355,200 @@ inline bool dots_span_board(const board_dot* d, std::size_t n) noexcept {
 
 }  // namespace detail
 
+namespace detail {
+
+/// The two-step method's self-check. Its three stages are estimated one after the other (camera
+/// and board poses; the laser plane from the stripes on those boards; the world pose with the
+/// camera held), so their errors are correlated and a sum of their separate covariances is far
+/// too pessimistic (seen: 90 um predicted where 4 um were measured). Instead the camera's
+/// uncertainty is carried through the later stages to first order: along each principal
+/// direction of the intrinsics' covariance the board poses and the world pose follow by their
+/// conditional update (dx = -V^-1 W^T dk, from the bundle's own normal blocks), the laser plane
+/// is fitted again from the stripe points on the moved boards, and the mapped stripe points
+/// move by dX. To that come the stages' own conditional noise: each free pose's (through the
+/// plane), the world pose's, and the stripe scatter's about the plane. Up to 64 sample points;
+/// the plane refits use every `stride`-th stripe point (at most ~400).
+template <std::size_t MaxPoses>
+inline mapping_uncertainty two_step_self_check(const two_step_camera_solver<MaxPoses>& sol, const dot_grid_board& board,
+                                               const board_pose_view* poses, std::size_t pose_count,
+                                               const board_dot* world_dots, std::size_t world_count,
+                                               const sensor_calibration& cal, const Eigen::Matrix<double, 9, 9>& Ck,
+                                               double s2, const Eigen::Matrix<double, 6, 6>& Cw, double plane_rms_mm,
+                                               std::size_t stripe_total) noexcept {
+  mapping_uncertainty out;
+  using vec9 = Eigen::Matrix<double, 9, 1>;
+  using vec6 = Eigen::Matrix<double, 6, 1>;
+  // Sample points: up to 64 stripe points spread over the poses, with their across-stripe
+  // direction (from the neighbours) for the noise term.
+  constexpr std::size_t max_samples = 64;
+  image_point sample[max_samples];
+  Eigen::Vector2d across[max_samples];
+  std::size_t ns = 0;
+  const std::size_t per_pose = max_samples / (pose_count ? pose_count : 1) > 0 ? max_samples / pose_count : 1;
+  for (std::size_t p = 0; p < pose_count && ns < max_samples; ++p) {
+    const board_pose_view& v = poses[p];
+    if (v.stripe == nullptr || v.stripe_count < 8) continue;
+    const std::size_t step = v.stripe_count / per_pose > 0 ? v.stripe_count / per_pose : 1;
+    for (std::size_t i = 1; i + 1 < v.stripe_count && ns < max_samples; i += step) {
+      const Eigen::Vector2d along(v.stripe[i + 1].u_px - v.stripe[i - 1].u_px, v.stripe[i + 1].v_px - v.stripe[i - 1].v_px);
+      if (!(along.norm() > 1e-9) || along.norm() > 50.0) continue;
+      sample[ns] = v.stripe[i];
+      across[ns] = Eigen::Vector2d(-along.y(), along.x()).normalized();
+      ++ns;
+    }
+  }
+  if (ns == 0) return out;
+  const std::size_t stride = stripe_total / 400 > 0 ? stripe_total / 400 : 1;
+  // The laser plane from the stripe points on the boards (k, x[]), the same subsample always.
+  const auto plane_of = [&](const vec9& k, const vec6* x, plane& pl) noexcept {
+    const camera_intrinsics c{k(0), k(1), k(2), k(3), k(4), k(5), k(6), k(7), k(8)};
+    plane_accumulator acc;
+    for (std::size_t p = 0; p < pose_count; ++p) {
+      const board_pose_view& v = poses[p];
+      if (v.stripe == nullptr) continue;
+      const Eigen::Matrix3d R = rotation_from_vector(x[p].template head<3>());
+      plane bpl;
+      bpl.n = R.col(2);
+      bpl.d_mm = bpl.n.dot(x[p].template tail<3>());
+      for (std::size_t i = p % stride; i < v.stripe_count; i += stride) {
+        const result<Eigen::Vector3d> ray = pixel_to_ray(c, v.stripe[i].u_px, v.stripe[i].v_px);
+        if (!ray) continue;
+        const result<Eigen::Vector3d> X = intersect_ray_plane(Eigen::Vector3d::Zero(), *ray, bpl);
+        if (X) acc.add(*X);
+      }
+    }
+    const result<plane> f = acc.fit();
+    if (!f) return false;
+    pl = *f;
+    return true;
+  };
+  const auto calibration = [&](const vec9& k, const vec6& w, const plane& pl) noexcept {
+    sensor_calibration c = cal;
+    c.camera = camera_intrinsics{k(0), k(1), k(2), k(3), k(4), k(5), k(6), k(7), k(8)};
+    c.world_to_camera.R = rotation_from_vector(w.template head<3>());
+    c.world_to_camera.t_mm = w.template tail<3>();
+    c.laser_in_camera = pl;
+    return c;
+  };
+  vec6 w0;
+  w0.head<3>() = vector_from_rotation(cal.world_to_camera.R);
+  w0.tail<3>() = cal.world_to_camera.t_mm;
+  plane pl0;
+  if (!plane_of(sol.k, sol.x, pl0)) return out;
+  Eigen::Vector3d X0[max_samples];
+  {
+    const sensor_calibration c0 = calibration(sol.k, w0, pl0);
+    for (std::size_t i = 0; i < ns; ++i) {
+      const result<Eigen::Vector3d> X = map_to_world(c0, sample[i].u_px, sample[i].v_px);
+      if (!X) return out;
+      X0[i] = *X;
+    }
+  }
+  double var_sum = 0.0;  // sum over perturbations of the mean |dX|^2 over the samples
+  const auto add_change = [&](const vec9& k, const vec6& w, const plane& pl) noexcept {
+    const sensor_calibration c = calibration(k, w, pl);
+    double sum = 0.0;
+    for (std::size_t i = 0; i < ns; ++i) {
+      const result<Eigen::Vector3d> X = map_to_world(c, sample[i].u_px, sample[i].v_px);
+      if (!X) return false;
+      sum += (*X - X0[i]).squaredNorm();
+    }
+    var_sum += sum / static_cast<double>(ns);
+    return true;
+  };
+  // The world board's blocks with the camera: V_w = sum Jp^T Jp, W_w = sum Jk^T Jp.
+  Eigen::Matrix<double, 6, 6> Vw = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 9, 6> Ww = Eigen::Matrix<double, 9, 6>::Zero();
+  {
+    pose_with_derivatives pd;
+    pd.set(w0.head<3>(), w0.tail<3>());
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, reprojection_column::count> J;
+    for (std::size_t i = 0; i < world_count; ++i) {
+      const board_dot& d = world_dots[i];
+      if (!dot_image(cal.camera, pd, d.col * board.pitch_mm, d.row * board.pitch_mm, 0.0, 0.5 * board.dot_diameter_mm, uv, J))
+        continue;
+      const Eigen::Matrix<double, 2, 9> Jk = J.template leftCols<9>();
+      const Eigen::Matrix<double, 2, 6> Jp = J.template rightCols<6>();
+      Vw.noalias() += Jp.transpose() * Jp;
+      Ww.noalias() += Jk.transpose() * Jp;
+    }
+  }
+  Eigen::Matrix<double, 6, 6> Vw_inv;
+  if (!equilibrated_inverse<6>(Vw, Vw_inv)) return out;
+  Eigen::Matrix<double, 6, 6> Vinv[MaxPoses];
+  for (std::size_t p = 0; p < pose_count; ++p)
+    if (!equilibrated_inverse<6>(sol.V[p], Vinv[p])) return out;
+  vec6 xs[MaxPoses];
+  // 1. The camera's uncertainty, carried through the board poses, the plane and the world pose.
+  {
+    const symmetric_eigen<9> es(Ck);
+    if (es.info() != Eigen::Success) return out;
+    for (int e = 0; e < 9; ++e) {
+      const double lambda = es.eigenvalues()(e);
+      if (!(lambda > 0.0)) continue;
+      const vec9 dk = std::sqrt(lambda) * es.eigenvectors().col(e);
+      const vec9 k = sol.k + dk;
+      for (std::size_t p = 0; p < pose_count; ++p) xs[p] = sol.x[p] - Vinv[p] * (sol.W[p].transpose() * dk);
+      const vec6 w = w0 - Vw_inv * (Ww.transpose() * dk);
+      plane pl;
+      if (!plane_of(k, xs, pl) || !add_change(k, w, pl)) return out;
+    }
+  }
+  // 2. Each free pose's own noise (camera held), through the plane.
+  for (std::size_t p = 0; p < pose_count; ++p) {
+    if (poses[p].stripe == nullptr || poses[p].stripe_count == 0) continue;
+    const Eigen::Matrix<double, 6, 6> Cp = s2 * Vinv[p];
+    const symmetric_eigen<6> es(Cp);
+    if (es.info() != Eigen::Success) return out;
+    for (std::size_t q = 0; q < pose_count; ++q) xs[q] = sol.x[q];
+    for (int e = 0; e < 6; ++e) {
+      const double lambda = es.eigenvalues()(e);
+      if (!(lambda > 0.0)) continue;
+      xs[p] = sol.x[p] + std::sqrt(lambda) * es.eigenvectors().col(e);
+      plane pl;
+      if (!plane_of(sol.k, xs, pl) || !add_change(sol.k, w0, pl)) return out;
+    }
+  }
+  // 3. The world pose's own noise.
+  {
+    const symmetric_eigen<6> es(Cw);
+    if (es.info() != Eigen::Success) return out;
+    for (int e = 0; e < 6; ++e) {
+      const double lambda = es.eigenvalues()(e);
+      if (!(lambda > 0.0)) continue;
+      if (!add_change(sol.k, w0 + std::sqrt(lambda) * es.eigenvectors().col(e), pl0)) return out;
+    }
+  }
+  // 4. The stripe scatter about the plane: an offset of rms / sqrt(N) along the normal and
+  // tilts of rms / sqrt(N) / (the points' spread) are small beside 1-3; approximated by the
+  // offset alone.
+  {
+    plane pl = pl0;
+    pl.d_mm += plane_rms_mm / std::sqrt(static_cast<double>(stripe_total > 0 ? stripe_total : 1));
+    if (!add_change(sol.k, w0, pl)) return out;
+  }
+  // The noise term, as in self_check.hpp.
+  stripe_noise_estimate noise;
+  for (std::size_t p = 0; p < pose_count; ++p) noise.add(cal.camera, poses[p].stripe, poses[p].stripe_count);
+  double noise_sum = 0.0;
+  for (std::size_t i = 0; i < ns; ++i) {
+    const result<Eigen::Vector3d> a = map_to_world(cal, sample[i].u_px + 0.5 * across[i].x(), sample[i].v_px + 0.5 * across[i].y());
+    const result<Eigen::Vector3d> b = map_to_world(cal, sample[i].u_px - 0.5 * across[i].x(), sample[i].v_px - 0.5 * across[i].y());
+    if (!a || !b) return out;
+    noise_sum += (*a - *b).squaredNorm();
+  }
+  out.samples = ns;
+  out.stripe_sigma_px = noise.sigma_px();
+  out.calibration_um = 1000.0 * std::sqrt(var_sum);
+  out.noise_um = 1000.0 * out.stripe_sigma_px * std::sqrt(noise_sum / static_cast<double>(ns));
+  out.ratio = out.noise_um > 0.0 ? std::sqrt(1.0 + out.calibration_um * out.calibration_um / (out.noise_um * out.noise_um))
+                                 : HUGE_VAL;
+  return out;
+}
+
+}  // namespace detail
+
 /// The pose of a board (board frame -> camera) from its dots with a known camera: homography of
 /// the undistorted dots, pose_from_homography, LM over the 6 pose parameters. Fills the world
 /// fields of `report` (stop, iterations, rms, sigma). Returns ok, invalid_argument (too few /
@@ -556,7 +752,6 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
   report.correlated_i = cov.correlated_i;
   report.correlated_j = cov.correlated_j;
   report.correlation = cov.correlation;
-  (void)C;
   const camera_intrinsics cam{sol.k(0), sol.k(1), sol.k(2), sol.k(3), sol.k(4), sol.k(5), sol.k(6), sol.k(7), sol.k(8)};
   {
     double sum = 0.0, mx = 0.0;
@@ -664,6 +859,18 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
   }
   if (s3 != status::ok) { report.bad_pose = pose_count; return fail(calib_issue::refinement_failed, status::numeric_failure); }
 
+  {
+    sensor_calibration c;
+    c.camera = cam;
+    c.world_to_camera = w2c;
+    c.laser_in_camera = *lp;
+    c.image_width_px = width_px;
+    c.image_height_px = height_px;
+    report.predicted = detail::two_step_self_check<MaxPoses>(sol, board, poses, pose_count, world_dots, world_dot_count, c, C,
+                                                             report.s2, report.world_covariance, plane_rms, acc.count());
+    if (report.predicted.samples > 0 && report.predicted.ratio > imprecise_ratio_limit)
+      report.warnings |= calib_warning::imprecise;
+  }
   // Warnings: what a person should look at before trusting the result.
   if (report.ill_determined_intrinsics != 0) report.warnings |= calib_warning::ill_determined;
   for (int j = 0; j < 6; ++j)
