@@ -30,6 +30,9 @@ namespace fs = std::filesystem;
 using tool_test::run_result;
 using tool_test::run_tool;
 
+// A 640 x 480 PGM of plain board (no dots): a board image in which nothing is detected.
+std::string blank_pgm() { return "P5\n640 480\n255\n" + std::string(640 * 480, static_cast<char>(190)); }
+
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> f;
   std::string cur;
@@ -177,6 +180,60 @@ TEST_CASE("simulate --calib two-step -> calibrate --method two-step -> extract -
   CHECK_MESSAGE(few.err.find("3 pose(s); the two-step method needs at least 15") != std::string::npos, few.err);
 }
 
+TEST_CASE("calibrate --method two-step: a pose whose board is not detected is named and left out") {
+  const fs::path work = tool_test::fresh_dir("calib_two_step_skip");
+  const fs::path set = work / "set";
+  const run_result sim = run_tool({"simulate", "--calib", "two-step", "--poses", "16", "--out", set.string()});
+  REQUIRE_MESSAGE(sim.status == 0, sim.err);
+  const std::string cal = (work / "cal.json").string();
+  auto calibrate = [&](const std::string& board) {
+    return run_tool({"calibrate", "--method", "two-step", "--board", board, "--steps", set.string(), "--out", cal});
+  };
+  tool_test::write_file(set / "board_5.pgm", blank_pgm());
+  run_result r = calibrate("dots:7x9:7");
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  CHECK_MESSAGE(r.err.find("board_5.pgm: pose 5: board not detected: too few dots; 0 dot-like blobs; left out") !=
+                    std::string::npos,
+                r.err);
+  CHECK_MESSAGE(r.out.find("method two-step, 15 poses (15 with a laser image, left out: pose 5)") != std::string::npos,
+                r.out);
+  ridgeline::host::calibration_file got;
+  REQUIRE(ridgeline::host::read_calibration_file(cal, got).ok());
+  double poses = -1.0, left_out = -1.0;
+  for (const auto& fig : got.figures) {
+    if (fig.first == "poses") poses = fig.second;
+    if (fig.first == "poses_left_out") left_out = fig.second;
+  }
+  CHECK(poses == 15.0);
+  CHECK(left_out == 1.0);
+
+  // Rows and columns swapped: the free poses are read as the board turned by 90 degrees, but
+  // world.pgm, which fixes the world frame, must show the board as described.
+  r = calibrate("dots:9x7:7");
+  CHECK(r.status == 1);
+  CHECK_MESSAGE(r.err.find("world.pgm: world board: board not detected: the grid fits the board only with rows and "
+                           "columns swapped; 63 dot-like blobs; found 9 columns x 7 rows: did you mean dots:7x9:7?") !=
+                    std::string::npos,
+                r.err);
+  CHECK_MESSAGE(r.err.find("world.pgm defines the world frame and cannot be left out") != std::string::npos, r.err);
+
+  // One pose more left out: fewer than the library's minimum remain.
+  tool_test::write_file(set / "board_9.pgm", blank_pgm());
+  r = calibrate("dots:7x9:7");
+  CHECK(r.status == 1);
+  CHECK_MESSAGE(r.err.find("14 of 16 poses usable (board not detected in poses 5 and 9); the two-step method needs at "
+                           "least 15") != std::string::npos,
+                r.err);
+
+  // world.pgm is not left out.
+  fs::copy_file(set / "board_0.pgm", set / "board_5.pgm", fs::copy_options::overwrite_existing);
+  fs::copy_file(set / "board_0.pgm", set / "board_9.pgm", fs::copy_options::overwrite_existing);
+  tool_test::write_file(set / "world.pgm", blank_pgm());
+  r = calibrate("dots:7x9:7");
+  CHECK(r.status == 1);
+  CHECK_MESSAGE(r.err.find("world.pgm: world board: board not detected: too few dots") != std::string::npos, r.err);
+}
+
 TEST_CASE("calibrate: bad data sets exit 1 with the reason") {
   const fs::path set = data_set();
   const fs::path work = tool_test::fresh_dir("calib_bad");
@@ -222,12 +279,37 @@ TEST_CASE("calibrate: bad data sets exit 1 with the reason") {
     CHECK(r.status == 1);
     CHECK_MESSAGE(r.err.find("laser_3.pgm") != std::string::npos, r.err);
   }
-  SUBCASE("a board that cannot be detected") {
+  SUBCASE("a board that cannot be detected: the step is left out") {
     const fs::path d = copy_set("nodots");
     fs::copy_file(d / "laser_2.pgm", d / "board_2.pgm", fs::copy_options::overwrite_existing);
     const run_result r = calibrate(d);
+    CHECK_MESSAGE(r.status == 0, r.err);
+    CHECK_MESSAGE(r.err.find("board_2.pgm: step 2: board not detected: ") != std::string::npos, r.err);
+    CHECK_MESSAGE(r.err.find("; left out") != std::string::npos, r.err);
+    CHECK_MESSAGE(r.out.find("method auto, 7 steps (left out: step 2)") != std::string::npos, r.out);
+  }
+  SUBCASE("too few steps with a detected board: exit 1 with how many were usable") {
+    const fs::path d = copy_set("mostly_blank");
+    for (int i : {0, 2, 3, 5, 6, 7}) tool_test::write_file(d / ("board_" + std::to_string(i) + ".pgm"), blank_pgm());
+    const run_result r = calibrate(d);
     CHECK(r.status == 1);
-    CHECK_MESSAGE(r.err.find("step 2: board not detected: ") != std::string::npos, r.err);
+    CHECK_MESSAGE(r.err.find("2 of 8 steps usable (board not detected in steps 0, 2, 3, 5, 6 and 7); the automatic "
+                             "method needs at least 3") != std::string::npos,
+                  r.err);
+  }
+  SUBCASE("rows and columns swapped in --board: the swapped description is suggested") {
+    const run_result r = run_tool({"calibrate", "--board", "dots:9x7:7", "--steps", set.string(), "--out", out});
+    CHECK(r.status == 1);
+    CHECK_MESSAGE(r.err.find("board_0.pgm: step 0: board not detected: the grid fits the board only with rows and "
+                             "columns swapped; 63 dot-like blobs; found 9 columns x 7 rows: did you mean dots:7x9:7?") !=
+                      std::string::npos,
+                  r.err);
+    CHECK_MESSAGE(r.err.find("0 of 8 steps usable") != std::string::npos, r.err);
+  }
+  SUBCASE("a board description that does not fit: the extent found against it") {
+    const run_result r = run_tool({"calibrate", "--board", "dots:7x10:7", "--steps", set.string(), "--out", out});
+    CHECK(r.status == 1);
+    CHECK_MESSAGE(r.err.find("found 9 columns x 7 rows, the board has 10 columns x 7 rows") != std::string::npos, r.err);
   }
   SUBCASE("usage errors, and a two-step calibration of a lifting-platform set") {
     CHECK(run_tool({"calibrate", "--board", "dots:7x9", "--steps", set.string(), "--out", out}).status == 2);

@@ -160,38 +160,94 @@ host::outcome stripe_points(frame_runner& runner, const host::pgm_image& img, st
   return host::outcome::success();
 }
 
-calib::board_detector<>& detector() {
-  static calib::board_detector<> d;  // ~0.2 MB of tables: kept out of the stack
+// Room for the largest board --board takes (512 dots) in images up to about 4096 x 3072 (a
+// run per dot and image row, plus noise): ~1.4 MB of tables, kept out of the stack.
+using tool_detector = calib::board_detector<65536, 8192, 512>;
+tool_detector& detector() {
+  static tool_detector d;
   return d;
 }
 
+// The board description with rows and columns swapped: "dots:16x21:3:1.2" -> "dots:21x16:3:1.2".
+std::string swapped_spec(const std::string& spec) {
+  const std::size_t x = spec.find('x', 5), colon = spec.find(':', 5);
+  if (spec.compare(0, 5, "dots:") != 0 || x == std::string::npos || colon == std::string::npos || x > colon) return spec;
+  return "dots:" + spec.substr(x + 1, colon - x - 1) + "x" + spec.substr(5, x - 5) + spec.substr(colon);
+}
 
-// Detects the board of one image into dots (resized to the found count); "" or the error.
-std::string detect_board(const std::string& path, const std::string& what, const calib::dot_grid_board& board,
-                         std::int32_t& width, std::int32_t& height, std::vector<calib::board_dot>& dots) {
+// Why a board was not detected, for the user: the detector's reason and, once it has grown a
+// grid, the extent found against the description; where that extent is the description turned
+// round, the swapped description (and, for an image whose board must be aligned, the other
+// explanation: the board turned by 90 degrees).
+std::string not_detected_reason(const calib::board_detection& det, const calib::dot_grid_board& board,
+                                const std::string& spec, bool aligned) {
+  std::string m = std::string("board not detected: ") + calib::to_string(det.error) + "; " +
+                  std::to_string(det.candidates) + " dot-like blobs";
+  if (det.grid_cols > 0) {
+    m += "; found " + std::to_string(det.grid_cols) + " columns x " + std::to_string(det.grid_rows) + " rows";
+    if (det.grid_cols == board.rows && det.grid_rows == board.cols && board.rows != board.cols) {
+      m += ": did you mean " + swapped_spec(spec) + "?";
+      if (aligned) m += " (or turn the board by 90 degrees: its columns must run along the image's u here)";
+    } else {
+      m += ", the board has " + std::to_string(board.cols) + " columns x " + std::to_string(board.rows) + " rows";
+    }
+  }
+  return m;
+}
+
+enum class board_read { ok, bad_file, not_detected };
+
+// Reads one board image and detects its board into dots (resized to the found count). bad_file:
+// unreadable, or not the size of the first image (why: the message, with the path); not_detected:
+// the detector's reason (why, without the path). `aligned`: the board's columns must run along
+// +u (any_turn off), as for the automatic method's steps and world.pgm, which fix the world frame.
+board_read detect_board(const std::string& path, const calib::dot_grid_board& board, const std::string& spec,
+                        bool aligned, std::int32_t& width, std::int32_t& height, std::vector<calib::board_dot>& dots,
+                        std::string& why) {
   host::pgm_read_result b = host::read_pgm_file(path);
-  if (!b.ok()) return path + ": " + b.message;
+  if (!b.ok()) {
+    why = path + ": " + b.message;
+    return board_read::bad_file;
+  }
   if (width == 0) { width = b.image.width_px; height = b.image.height_px; }
-  if (b.image.width_px != width || b.image.height_px != height)
-    return path + ": size " + std::to_string(b.image.width_px) + " x " + std::to_string(b.image.height_px) +
-           " differs from the first image's " + std::to_string(width) + " x " + std::to_string(height);
+  if (b.image.width_px != width || b.image.height_px != height) {
+    why = path + ": size " + std::to_string(b.image.width_px) + " x " + std::to_string(b.image.height_px) +
+          " differs from the first image's " + std::to_string(width) + " x " + std::to_string(height);
+    return board_read::bad_file;
+  }
   const std::size_t ndots = static_cast<std::size_t>(board.rows * board.cols);
   dots.assign(ndots, calib::board_dot{});
-  const calib::board_detect_config cfg{};
+  calib::board_detect_config cfg{};
+  cfg.any_turn = !aligned;
   const calib::board_detection det = b.image.wide() ? detector().detect(b.image.view16(), board, cfg, dots.data(), ndots)
                                                     : detector().detect(b.image.view8(), board, cfg, dots.data(), ndots);
-  if (!det.ok())
-    return path + ": " + what + ": board not detected: " + calib::to_string(det.error) + " (" +
-           std::to_string(det.candidates) + " dot-like blobs, " + std::to_string(det.found) + " placed)";
+  if (!det.ok()) {
+    why = not_detected_reason(det, board, spec, aligned);
+    return board_read::not_detected;
+  }
   dots.resize(static_cast<std::size_t>(det.found));
-  return {};
+  return board_read::ok;
+}
+
+// Reports an image left out (its board not detected) on stderr.
+void report_left_out(const char* command, const std::string& path, const std::string& what, const std::string& why) {
+  std::fflush(stdout);
+  std::fprintf(stderr, "ridgeline %s: %s: %s: %s; left out\n", command, path.c_str(), what.c_str(), why.c_str());
+}
+
+// "3, 7 and 12"
+std::string list_of(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) out += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
+  return out;
 }
 
 // The classic method: DIR/poses.csv (header "pose", one pose number >= 0 a line), board_<i>.pgm
 // for every pose, laser_<i>.pgm where the pose has one, world.pgm (the board on the platform
-// at Z = 0).
-int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, const std::string& out_path,
-                       const std::string* blob, int axis_choice) {
+// at Z = 0). A pose whose board is not detected is reported and left out while the library's
+// minimum of poses remains; world.pgm fixes the world frame and cannot be left out.
+int calibrate_two_step(const calib::dot_grid_board& board, const std::string& spec, const fs::path& d,
+                       const std::string& out_path, const std::string* blob, int axis_choice) {
   constexpr const char* command = "calibrate";
   constexpr std::size_t max_poses = 64;
   const std::string list = (d / "poses.csv").string();
@@ -219,7 +275,7 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
       ids.push_back(v);
     }
   }
-  const std::size_t need = calib::two_step_default_min_poses;
+  const std::size_t need = calib::two_step_options{}.min_poses;  // the library's minimum
   if (ids.size() < need)
     return fail(command, list + ": " + std::to_string(ids.size()) + " pose(s); the two-step method needs at least " +
                              std::to_string(need));
@@ -231,10 +287,20 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
   stripe_axis axis = axis_choice >= 0 ? static_cast<stripe_axis>(axis_choice) : stripe_axis::rows;
   bool axis_known = axis_choice >= 0;
   std::size_t laser_images = 0;
+  std::vector<std::size_t> used;       // the poses (indices into ids) whose board was detected
+  std::vector<std::string> left_out;   // the numbers of the others
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const std::string n = std::to_string(ids[i]);
-    std::string err = detect_board((d / ("board_" + n + ".pgm")).string(), "pose " + n, board, width, height, dots[i]);
-    if (!err.empty()) return fail(command, err);
+    const std::string bpath = (d / ("board_" + n + ".pgm")).string();
+    std::string why;
+    const board_read br = detect_board(bpath, board, spec, false, width, height, dots[i], why);
+    if (br == board_read::bad_file) return fail(command, why);
+    if (br == board_read::not_detected) {
+      report_left_out(command, bpath, "pose " + n, why);
+      left_out.push_back(n);
+      continue;
+    }
+    used.push_back(i);
     const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
     if (!fs::exists(lpath)) continue;
     host::pgm_read_result l = host::read_pgm_file(lpath);
@@ -253,15 +319,25 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
     if (!o.ok()) return fail(command, lpath + ": " + o.error);
     ++laser_images;
   }
+  if (used.size() < need)
+    return fail(command, d.string() + ": " + std::to_string(used.size()) + " of " + std::to_string(ids.size()) +
+                             " poses usable (board not detected in pose" + (left_out.size() > 1 ? "s " : " ") +
+                             list_of(left_out) + "); the two-step method needs at least " + std::to_string(need));
   std::vector<calib::board_dot> world;
-  std::string err = detect_board((d / "world.pgm").string(), "world board", board, width, height, world);
-  if (!err.empty()) return fail(command, err);
-  std::vector<calib::board_pose_view> views(ids.size());
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    views[i].dots = dots[i].data();
-    views[i].dot_count = dots[i].size();
-    views[i].stripe = stripes[i].empty() ? nullptr : stripes[i].data();
-    views[i].stripe_count = stripes[i].size();
+  const std::string wpath = (d / "world.pgm").string();
+  std::string world_why;
+  const board_read wr = detect_board(wpath, board, spec, true, width, height, world, world_why);
+  if (wr == board_read::bad_file) return fail(command, world_why);
+  if (wr == board_read::not_detected)
+    return fail(command,
+                wpath + ": world board: " + world_why + "; world.pgm defines the world frame and cannot be left out");
+  std::vector<calib::board_pose_view> views(used.size());
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    const std::size_t i = used[k];
+    views[k].dots = dots[i].data();
+    views[k].dot_count = dots[i].size();
+    views[k].stripe = stripes[i].empty() ? nullptr : stripes[i].data();
+    views[k].stripe_count = stripes[i].size();
   }
   calib::sensor_calibration cal;
   auto report = std::make_unique<calib::two_step_report<max_poses>>();
@@ -271,13 +347,14 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
   if (st != status::ok) {
     std::string why = calib::to_string(r.issue);
     if (r.issue == calib::calib_issue::too_few_dots || r.issue == calib::calib_issue::collinear_dots)
-      why += r.bad_pose < ids.size() ? " (pose " + std::to_string(ids[r.bad_pose]) + ")" : " (world board)";
+      why += r.bad_pose < used.size() ? " (pose " + std::to_string(ids[used[r.bad_pose]]) + ")" : " (world board)";
     return fail(command, d.string() + ": calibration failed: " + why);
   }
   host::calibration_file f;
   f.cal = cal;
   f.method = "two-step";
-  f.figures = {{"poses", static_cast<double>(ids.size())},
+  f.figures = {{"poses", static_cast<double>(used.size())},
+               {"poses_left_out", static_cast<double>(left_out.size())},
                {"laser_images", static_cast<double>(laser_images)},
                {"dots_used", static_cast<double>(r.dots_used)},
                {"stripe_points_used", static_cast<double>(r.stripe_points_used)},
@@ -299,8 +376,10 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
     o = host::write_calibration_blob_file(*blob, cal);
     if (!o.ok()) return fail(command, o.error);
   }
-  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image), %d x %d px, stripe axis %s\n",
-              ids.size(), laser_images, width, height, axis == stripe_axis::rows ? "rows" : "cols");
+  const std::string left =
+      left_out.empty() ? "" : ", left out: pose" + std::string(left_out.size() > 1 ? "s " : " ") + list_of(left_out);
+  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image%s), %d x %d px, stripe axis %s\n",
+              used.size(), laser_images, left.c_str(), width, height, axis == stripe_axis::rows ? "rows" : "cols");
   std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
               r.stripe_points_dropped);
   std::printf("  reprojection RMS %.4f px, max %.4f px; world board RMS %.4f px\n", r.reprojection_rms_px,
@@ -344,7 +423,7 @@ int run_calibrate(int argc, char** argv) {
     else if (*ax != "auto") return usage_error(command, "unknown axis '" + *ax + "' (rows, cols or auto)");
   }
   const fs::path d(*dir);
-  if (method == "two-step") return calibrate_two_step(board, d, *out_path, a.last("blob"), axis_choice);
+  if (method == "two-step") return calibrate_two_step(board, *board_spec, d, *out_path, a.last("blob"), axis_choice);
 
   std::vector<step_entry> steps;
   err = parse_steps_csv((d / "steps.csv").string(), steps);
@@ -355,35 +434,35 @@ int run_calibrate(int argc, char** argv) {
   if (steps.size() > calib::max_platform_steps)
     return fail(command, (d / "steps.csv").string() + ": more than " + std::to_string(calib::max_platform_steps) + " steps");
 
-  const std::size_t ndots = static_cast<std::size_t>(board.rows * board.cols);
-  std::vector<std::vector<calib::board_dot>> dots(steps.size(), std::vector<calib::board_dot>(ndots));
+  // A step whose board is not detected is reported and left out while 3 steps remain: the
+  // world frame is the board at Z = 0 whichever steps are used (each step's Z is known).
+  std::vector<std::vector<calib::board_dot>> dots(steps.size());
   std::vector<std::vector<calib::image_point>> stripes(steps.size());
   std::int32_t width = 0, height = 0;
   frame_runner runner;
   stripe_axis axis = stripe_axis::rows;
+  bool axis_known = false;
+  std::vector<std::size_t> used;      // the steps (indices into steps) whose board was detected
+  std::vector<std::string> left_out;  // the numbers of the others
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const std::string n = std::to_string(steps[i].step);
     const std::string bpath = (d / ("board_" + n + ".pgm")).string();
     const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
-    host::pgm_read_result b = host::read_pgm_file(bpath);
-    if (!b.ok()) return fail(command, bpath + ": " + b.message);
-    if (i == 0) { width = b.image.width_px; height = b.image.height_px; }
-    if (b.image.width_px != width || b.image.height_px != height)
-      return fail(command, bpath + ": size " + std::to_string(b.image.width_px) + " x " + std::to_string(b.image.height_px) +
-                               " differs from the first image's " + std::to_string(width) + " x " + std::to_string(height));
-    const calib::board_detect_config cfg{};
-    const calib::board_detection det =
-        b.image.wide() ? detector().detect(b.image.view16(), board, cfg, dots[i].data(), ndots)
-                       : detector().detect(b.image.view8(), board, cfg, dots[i].data(), ndots);
-    if (!det.ok())
-      return fail(command, bpath + ": step " + n + ": board not detected: " + calib::to_string(det.error) + " (" +
-                               std::to_string(det.candidates) + " dot-like blobs, " + std::to_string(det.found) + " placed)");
-    dots[i].resize(static_cast<std::size_t>(det.found));
+    std::string why;
+    const board_read br = detect_board(bpath, board, *board_spec, true, width, height, dots[i], why);
+    if (br == board_read::bad_file) return fail(command, why);
+    if (br == board_read::not_detected) {
+      report_left_out(command, bpath, "step " + n, why);
+      left_out.push_back(n);
+      continue;
+    }
+    used.push_back(i);
     host::pgm_read_result l = host::read_pgm_file(lpath);
     if (!l.ok()) return fail(command, lpath + ": " + l.message);
     if (l.image.width_px != width || l.image.height_px != height)
       return fail(command, lpath + ": size differs from the board image's");
-    if (i == 0) {
+    if (!axis_known) {
+      axis_known = true;
       if (axis_choice >= 0) {
         axis = static_cast<stripe_axis>(axis_choice);
       } else {
@@ -399,15 +478,20 @@ int run_calibrate(int argc, char** argv) {
     const host::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
     if (!o.ok()) return fail(command, lpath + ": " + o.error);
   }
+  if (used.size() < 3)
+    return fail(command, *dir + ": " + std::to_string(used.size()) + " of " + std::to_string(steps.size()) +
+                             " steps usable (board not detected in step" + (left_out.size() > 1 ? "s " : " ") +
+                             list_of(left_out) + "); the automatic method needs at least 3");
 
-  std::vector<calib::platform_step> ps(steps.size());
+  std::vector<calib::platform_step> ps(used.size());
   std::size_t total = 0;
-  for (std::size_t i = 0; i < steps.size(); ++i) {
-    ps[i].z_mm = steps[i].z_mm;
-    ps[i].dots = dots[i].data();
-    ps[i].dot_count = dots[i].size();
-    ps[i].stripe = stripes[i].data();
-    ps[i].stripe_count = stripes[i].size();
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    const std::size_t i = used[k];
+    ps[k].z_mm = steps[i].z_mm;
+    ps[k].dots = dots[i].data();
+    ps[k].dot_count = dots[i].size();
+    ps[k].stripe = stripes[i].data();
+    ps[k].stripe_count = stripes[i].size();
     total += stripes[i].size();
   }
   std::vector<calib::stripe_sample> ws(total + 1);
@@ -421,7 +505,8 @@ int run_calibrate(int argc, char** argv) {
   f.cal = cal;
   f.method = "auto";
   const calib::auto_calib_report& r = *report;
-  f.figures = {{"steps", static_cast<double>(steps.size())},
+  f.figures = {{"steps", static_cast<double>(used.size())},
+               {"steps_left_out", static_cast<double>(left_out.size())},
                {"dots_used", static_cast<double>(r.dots_used)},
                {"stripe_points_used", static_cast<double>(r.stripe_points_used)},
                {"stripe_points_dropped", static_cast<double>(r.stripe_points_dropped)},
@@ -439,8 +524,10 @@ int run_calibrate(int argc, char** argv) {
     o = host::write_calibration_blob_file(*blob, cal);
     if (!o.ok()) return fail(command, o.error);
   }
-  std::printf("ridgeline calibrate: method auto, %zu steps, %d x %d px, stripe axis %s\n", steps.size(), width, height,
-              axis == stripe_axis::rows ? "rows" : "cols");
+  const std::string left =
+      left_out.empty() ? "" : " (left out: step" + std::string(left_out.size() > 1 ? "s " : " ") + list_of(left_out) + ")";
+  std::printf("ridgeline calibrate: method auto, %zu steps%s, %d x %d px, stripe axis %s\n", used.size(), left.c_str(),
+              width, height, axis == stripe_axis::rows ? "rows" : "cols");
   std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
               r.stripe_points_dropped);
   std::printf("  reprojection RMS %.4f px, max %.4f px\n", r.reprojection_rms_px, r.reprojection_max_px);

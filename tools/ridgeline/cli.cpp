@@ -232,11 +232,14 @@ constexpr const char* calibrate_usage =
     "board_<n>.pgm for every pose n, laser_<n>.pgm for the poses with a stripe (at least 2), and\n"
     "world.pgm: the board lying on the platform, which defines the world frame.\n"
     "\n"
-    "Every board image is detected (board_detector, dark dots on a bright board), every laser\n"
-    "image extracted with dwmf (measured points only), and the result written to FILE.json\n"
-    "(format ridgeline-calibration, version 1) and, with --blob, the 228-byte flash blob. The\n"
-    "report (reprojection RMS and max in px, stripe world RMS in um, iterations, every parameter\n"
-    "with its standard deviation) goes to stdout and into the file. The world frame is the\n"
+    "Every board image is detected (board_detector, dark dots on a bright board; a step or pose\n"
+    "whose board is not detected is reported and left out while enough remain, world.pgm\n"
+    "never), every laser image extracted with dwmf (measured points only), and the result\n"
+    "written to FILE.json (format ridgeline-calibration, version 1) and, with --blob, the\n"
+    "228-byte flash blob. The report (reprojection RMS and max in px, stripe world RMS in um,\n"
+    "iterations, every parameter with its standard deviation) goes to stdout and into the\n"
+    "file. The free poses of two-step may show the board at any angle; the steps of auto and\n"
+    "world.pgm must show its columns along the image's u. The world frame is the\n"
     "board at step 0 (world.pgm for two-step): dot (0, 0) at the origin, X along the columns,\n"
     "Y along the rows, Z up.\n"
     "\n"
@@ -251,8 +254,8 @@ constexpr const char* calibrate_usage =
     "                 the first laser image, the one with more points is kept)\n"
     "\n"
     "exit status: 0 success, 1 bad input (missing or malformed steps.csv / poses.csv, too few\n"
-    "steps or poses, a missing or bad image, a board not detected, calibration failed, output\n"
-    "error), 2 usage error.\n";
+    "steps or poses with a detected board, a missing or bad image, world.pgm's board not\n"
+    "detected, calibration failed, output error), 2 usage error.\n";
 
 constexpr const char* map_usage =
     "usage: ridgeline map --calib FILE [--axis rows|cols] [CSV]\n"
