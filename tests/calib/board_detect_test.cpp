@@ -618,17 +618,17 @@ calib::board_detector<65536, 8192, 1024>& big_detector() {
 TEST_CASE("board_detect: sweep over sensors, boards and free poses (any_turn): found, right-handed, accurate") {
   // Seeded, so repeatable. Per case: an image size (mostly 640 x 480: rendering is most of the
   // run time, ~70 ms per 640 x 480 image at -O2); a camera of focal length 1.0..2.2 image
-  // widths with k1 in -0.3..0.1; a board of 5..25 x 5..25 dots (some square, one 25 x 25 at
-  // 2048 x 1536, one 16 rows x 21 cols of 1.2 mm dots at 3 mm pitch at 1024 x 768 tilted by 45
-  // degrees about its diagonal), dot diameter 0.4..0.5 of the pitch; a pose facing the camera,
-  // tilted by 0..45 degrees about a random in-board axis and turned in the image plane by any
-  // angle (some near 45 degrees, where the two grid directions swap); uneven light
-  // (vignetting up to 0.35, gradients up to +-0.3), noise 1..2 DN, blur 0.5..1 px. Each board
-  // is placed fully visible and shrunk until its dots are imaged at >= 9 px across and >= 6 px
-  // apart: the blob filters and the centroid window need less (~5 px), but the noise error
-  // grows as the dots shrink (the window's second moment over the dot's weight: at 2 DN about
-  // 0.02 px for the default scene's 23 px dots, 0.03 px at 8 px), and the bound here is the
-  // default scene's 0.03 px.
+  // widths with k1 in -0.3..0.1; a board of 5..25 x 5..25 dots, dot diameter 0.4..0.5 of the
+  // pitch (some square; one 25 x 25 at 2048 x 1536; and the users' case, 16 rows x 21 cols,
+  // dots 0.4 of the pitch, at 1024 x 768, tilted by 45 degrees about a diagonal and turned by
+  // up to 15 degrees); a pose facing the camera, tilted by 0..45 degrees about a random
+  // in-board axis and turned in the image plane by any angle (some near 45 degrees, where the
+  // two grid directions swap); uneven light (vignetting up to 0.35, gradients up to +-0.3),
+  // noise 1..2 DN, blur 0.5..1 px. Each board is placed fully visible and shrunk until its
+  // dots are imaged at >= 9 px across and >= 6 px apart: the blob filters and the centroid
+  // window need less (~5 px), but the noise error grows as the dots shrink (the window's second
+  // moment over the dot's weight: at 2 DN about 0.02 px for the default scene's 23 px dots,
+  // 0.03 px at 8 px), and the bound here is the default scene's 0.03 px.
   struct image_size {
     std::int32_t w, h, cases;
   };
@@ -656,12 +656,14 @@ TEST_CASE("board_detect: sweep over sensors, boards and free poses (any_turn): f
       double axis = r.uniform(0.0, 360.0);
       double spin = cases % 7 == 3 ? 45.0 + 90.0 * r.uniform_int(0, 3) + r.uniform(-3.0, 3.0) : r.uniform(-180.0, 180.0);
       if (sz.w == 2048) rows = cols = 25;
-      if (sz.w == 1024 && n == 0) {  // the users' case
+      const bool users_case = sz.w == 1024 && n == 0;
+      if (users_case) {  // a free pose of their 21 x 16 board
         rows = 16;
         cols = 21;
         ratio = 0.4;
         tilt = 45.0;
         axis = 45.0 + 90.0 * r.uniform_int(0, 3);
+        spin = r.uniform(-15.0, 15.0);
       }
       s.board_look.blur_sigma_px = r.uniform(0.5, 1.0);
       s.board_look.noise_sigma_dn = r.uniform(1.0, 2.0);
@@ -675,8 +677,10 @@ TEST_CASE("board_detect: sweep over sensors, boards and free poses (any_turn): f
         s.board.rows = rows;
         s.board.cols = cols;
         REQUIRE(sim::validate(s) == status::ok);
-        // At this distance the board's diagonal spans frac of the image's shorter side.
-        double dist = s.camera.fx_px * s.board.pitch_mm * std::hypot(cols, rows) / (frac * sz.h);
+        // At this distance the board's diagonal spans frac of the image's shorter side (the
+        // users' case, turned by 15 degrees at most: its width 0.9 of the image's).
+        double dist = users_case ? s.camera.fx_px * s.board.pitch_mm * cols / (0.9 * sz.w)
+                                 : s.camera.fx_px * s.board.pitch_mm * std::hypot(cols, rows) / (frac * sz.h);
         for (int attempt = 0; attempt < 60 && !placed; ++attempt) {
           if (attempt % 20 == 19) dist *= 1.1;
           p = facing_pose(s, tilt, axis, spin, dist, r.uniform(-0.08, 0.08), r.uniform(-0.06, 0.06));
