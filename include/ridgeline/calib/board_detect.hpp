@@ -76,7 +76,7 @@ enum class board_error : std::uint8_t {
   candidate_overflow,  ///< more dot-like blobs than MaxDots (status buffer_full)
   too_few_dots,        ///< fewer than 5 dot-like blobs (status not_found)
   collinear_dots,      ///< no seed, and the dot-like blobs lie on one line (status not_found)
-  no_seed_cell,        ///< no dot has four neighbours forming a grid cross (status not_found)
+  no_seed_cell,        ///< no dot has two grid steps: opposite neighbour pairs (not_found)
   grid_incomplete,     ///< a whole row or column is missing: the origin is unknown (not_found)
   grid_too_large,      ///< more rows or columns than the board has, either way round (not_found)
   grid_turned,         ///< without any_turn: the grid fits the board only turned by 90 degrees,
