@@ -70,14 +70,14 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   set_source_files_properties(${RIDGELINE_TESTS_DIR}/doctest_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
   # The calibration sweep (calib/calib_sweep_test.cpp, issue 11 item 5): in the three suites
-  # above with 3 random sensors, enough to keep the harness building and clean under the
-  # sanitizers; here with 200 sensors per method, once, in optimised builds only (about 70 s of
-  # CPU at -O3, far longer at -O1 under the sanitizers). Its own label, so `ctest -LE sweep`
-  # leaves it out. RIDGELINE_CALIB_SWEEP_GOALS adds the issue's accuracy goals, which today's
-  # solvers do not meet.
+  # above with 3 small random sensors, enough to keep the harness building and clean under the
+  # sanitizers; here with 200 sensors per method over the full ranges, once, in optimised builds
+  # only (about 2 minutes of CPU at -O3; at -O1 under the sanitizers a calibration is ~20x
+  # slower). Its own label, so `ctest -LE sweep` leaves it out. RIDGELINE_CALIB_SWEEP_GOALS adds
+  # the issue's accuracy goals, which today's solvers do not meet.
   option(RIDGELINE_CALIB_SWEEP_GOALS "Assert the calibration sweep's goals (ratio <= 2 everywhere, median <= 1.2)" OFF)
   if(CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo)$")
-    set(sweep_definitions RIDGELINE_CALIB_SWEEP_CASES=200)
+    set(sweep_definitions RIDGELINE_CALIB_SWEEP_FULL)
     if(RIDGELINE_CALIB_SWEEP_GOALS)
       list(APPEND sweep_definitions RIDGELINE_CALIB_SWEEP_GOALS)
     endif()

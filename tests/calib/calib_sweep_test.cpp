@@ -31,11 +31,15 @@
 // RIDGELINE_CALIB_SWEEP_GOALS (CMake: -DRIDGELINE_CALIB_SWEEP_GOALS=ON); today's solvers do not
 // meet them, so they are off by default.
 //
-// Size. RIDGELINE_CALIB_SWEEP_CASES sensors (3 in the three calib suites, which only keep the
-// harness building and clean under the sanitizers; 200 in ridgeline_calib_sweep_tests, Release
-// only). At run time the environment variables RIDGELINE_CALIB_SWEEP_CASES and
-// RIDGELINE_CALIB_SWEEP_FIRST_SEED override the count and the first seed (case i is seed
-// first + i), e.g. to reproduce one failing seed alone.
+// Size. With RIDGELINE_CALIB_SWEEP_FULL (ridgeline_calib_sweep_tests, Release only) the sweep
+// takes 200 sensors over the full ranges. Without it (the three calib suites, one of them at
+// -O1 under the sanitizers, where one calibration of a large sensor takes 5-8 s) it takes 3
+// small sensors (boards of 5..7 dots a side, 3..4 steps, 12..13 poses): the same code paths,
+// kept building and clean under the sanitizers, at a small cost. The generator's own test
+// always draws over the full ranges (20 sensors, or the sweep's count). At run time the
+// environment variables RIDGELINE_CALIB_SWEEP_CASES and RIDGELINE_CALIB_SWEEP_FIRST_SEED
+// override the count and the first seed (case i is seed first + i), e.g. to reproduce one
+// failing seed alone: RIDGELINE_CALIB_SWEEP_FIRST_SEED=17 RIDGELINE_CALIB_SWEEP_CASES=1.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -48,10 +52,6 @@
 #include "calib_sweep.hpp"
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/sim/random_sensor.hpp"
-
-#ifndef RIDGELINE_CALIB_SWEEP_CASES
-#define RIDGELINE_CALIB_SWEEP_CASES 3
-#endif
 
 // A namespace per file: the calibration tests build as one unity translation unit.
 namespace ridgeline_test_calib_sweep_test {
@@ -73,11 +73,35 @@ std::uint64_t env_or(const char* name, std::uint64_t fallback) {
   const unsigned long long x = std::strtoull(v, &end, 10);
   return (end && *end == '\0') ? static_cast<std::uint64_t>(x) : fallback;
 }
+
+#ifdef RIDGELINE_CALIB_SWEEP_FULL
+constexpr std::size_t default_cases = 200;  // the issue: at least 200 sensors per method
+#else
+constexpr std::size_t default_cases = 3;
+#endif
+
 std::size_t case_count() {
-  const std::uint64_t n = env_or("RIDGELINE_CALIB_SWEEP_CASES", RIDGELINE_CALIB_SWEEP_CASES);
+  const std::uint64_t n = env_or("RIDGELINE_CALIB_SWEEP_CASES", default_cases);
   return n > sweep::max_cases ? sweep::max_cases : static_cast<std::size_t>(n);
 }
 std::uint64_t first_seed() { return env_or("RIDGELINE_CALIB_SWEEP_FIRST_SEED", 1); }
+
+// The ranges the sweep's sensors are drawn from (see "Size" above).
+sim::random_sensor_ranges sweep_ranges() {
+  sim::random_sensor_ranges r;
+#ifndef RIDGELINE_CALIB_SWEEP_FULL
+  r.board_side_min = 5;
+  r.board_side_max = 7;
+  r.steps_min = 3;
+  r.steps_max = 4;
+  r.poses_min = 12;
+  r.poses_max = 13;
+  r.stripe_spacing_min_px = r.stripe_spacing_max_px = 4.0;
+  r.eval_planes = 3;
+  r.eval_points_per_plane = 50;
+#endif
+  return r;
+}
 
 // The noise-free pixel of a world point through the true camera (the simulator's projection).
 bool true_pixel(const sim::random_sensor& s, const Eigen::Vector3d& X, double& u, double& v) {
@@ -193,6 +217,7 @@ TEST_CASE("calib sweep: the random sensors are valid, within their ranges and re
 TEST_CASE("calib sweep: both methods over seeded random sensors") {
   const std::size_t n = case_count();
   const std::uint64_t first = first_seed();
+  const sim::random_sensor_ranges ranges = sweep_ranges();
   // Every case is re-drawn and its data compared; every stride-th is also calibrated again
   // (that doubles its cost, so not all of a long sweep).
   const std::size_t stride = n <= 10 ? 1 : 25;
@@ -205,7 +230,7 @@ TEST_CASE("calib sweep: both methods over seeded random sensors") {
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint64_t seed = sweep::case_seed(first, i);
     CAPTURE(seed);
-    REQUIRE(sweep::prepare(ws, seed) == status::ok);
+    REQUIRE(sweep::prepare(ws, seed, ranges) == status::ok);
     const std::uint64_t data_fp = sweep::data_fingerprint(ws);
     sweep::case_result res[2];
     for (int m = 0; m < 2; ++m) {
@@ -226,7 +251,7 @@ TEST_CASE("calib sweep: both methods over seeded random sensors") {
         MESSAGE(line);
       }
     }
-    REQUIRE(sweep::prepare(ws, seed) == status::ok);
+    REQUIRE(sweep::prepare(ws, seed, ranges) == status::ok);
     CHECK(sweep::data_fingerprint(ws) == data_fp);
     if (i % stride == 0) {
       for (int m = 0; m < 2; ++m) {

@@ -47,8 +47,9 @@
 //    independent per coordinate (u and v); stripe centres every [2, 4] px of image length.
 //
 // Observations: a board image gives the dots wholly inside the image (margin 1 px; partly
-// outside dots are dropped, as a detector drops them), a laser image gives the points of the
-// line laser plane ∩ board plane within the board's dot rectangle and the image, projected. The
+// outside dots are dropped, as a detector drops them), a laser image gives points of the line
+// where the laser plane meets the board plane, within the board's dot rectangle and the image,
+// projected (at most random_sensor_max_stripe per image: a longer line is sampled sparser). The
 // evaluation set: for eval_planes planes Z = const evenly over the lift range, points evenly
 // along the same line on the plane within the board's rectangle and the image, their noisy
 // pixels and their true world points.
@@ -64,7 +65,6 @@
 #ifndef RIDGELINE_SIM_RANDOM_SENSOR_HPP
 #define RIDGELINE_SIM_RANDOM_SENSOR_HPP
 
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -540,9 +540,12 @@ inline status draw_random_sensor(std::uint64_t seed, random_sensor& out,
     s.camera_roll_deg = g.uniform(0.0, 360.0);
     s.stripe_angle_deg = g.uniform(0.0, 180.0);
     s.board.rows = g.uniform_int(r.board_side_min, r.board_side_max);
-    s.board.cols = g.uniform_int(
-        std::max(r.board_side_min, static_cast<std::int32_t>(std::ceil(s.board.rows / r.board_aspect_max - 1e-9))),
-        std::min(r.board_side_max, static_cast<std::int32_t>(std::floor(s.board.rows * r.board_aspect_max + 1e-9))));
+    {
+      // cols within board_aspect_max of rows (the 1e-9 keeps an exact 1.5:1 inside).
+      const auto lo = static_cast<std::int32_t>(std::ceil(s.board.rows / r.board_aspect_max - 1e-9));
+      const auto hi = static_cast<std::int32_t>(std::floor(s.board.rows * r.board_aspect_max + 1e-9));
+      s.board.cols = g.uniform_int(lo > r.board_side_min ? lo : r.board_side_min, hi < r.board_side_max ? hi : r.board_side_max);
+    }
     s.coverage = g.uniform(r.coverage_min, r.coverage_max);
     const double dot_rel = g.uniform(r.dot_rel_min, r.dot_rel_max);
     s.lift_mm = g.uniform(r.lift_min_mm, r.lift_max_mm);
