@@ -440,11 +440,16 @@ void print_sweep(std::size_t n, bench::json_rows& json) {
     for (int m = 0; m < 2; ++m) {
       const sweep::case_result r = sweep::run(*ws, m ? sweep::method::two_step : sweep::method::auto_lift);
       sums[m].add(r);
-      if (r.cls != sweep::outcome::good && examples[m].size() < 3) {
+      if (r.cls != sweep::outcome::good && (r.cls != sweep::outcome::flagged || r.ratio > sweep::good_ratio) &&
+          examples[m].size() < 4) {
         sweep::describe(ws->sensor, geometry, sizeof geometry);
         char buf[1024];
-        std::snprintf(buf, sizeof buf, "%s, %s: %s", r.cls == sweep::outcome::bad ? "converged but bad" : "failed",
-                      r.cls == sweep::outcome::bad ? "ratio > 2" : calib::to_string(r.issue), geometry);
+        char why[96];
+        if (r.cls == sweep::outcome::failed) std::snprintf(why, sizeof why, "%s", calib::to_string(r.issue));
+        else std::snprintf(why, sizeof why, "ratio %.3f, predicted %.3f", r.ratio, r.predicted_ratio);
+        std::snprintf(buf, sizeof buf, "%s, %s: %s",
+                      r.cls == sweep::outcome::bad ? "converged but bad" : (r.cls == sweep::outcome::flagged ? "flagged" : "failed"),
+                      why, geometry);
         examples[m].push_back(buf);
       }
     }
@@ -452,17 +457,20 @@ void print_sweep(std::size_t n, bench::json_rows& json) {
   std::printf("\nSweep: %zu random sensors (seeds %llu..%llu, sim/random_sensor.hpp), model-consistent observations;\n"
               "ratio = RMS 3-D error on held-out stripe pixels / that of the true calibration on the same pixels.\n\n",
               n, static_cast<unsigned long long>(first), static_cast<unsigned long long>(first + n - 1));
-  std::printf("| method | sensors | good (ratio <= 2) | converged, bad | failed | failure causes | ratio median | ratio p95 "
-              "| ratio worst | Z ratio median | Z ratio p95 | CPU ms median | CPU ms p95 |\n");
-  std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+  std::printf("flagged = returned with calib_warning::imprecise or ill_determined (the self-check's stated cause);\n"
+              "bad = returned without a warning and beyond 2x; 'unflagged' ratios are over the results without a warning.\n\n");
+  std::printf("| method | sensors | good (ratio <= 2) | flagged (beyond 2x) | bad | failed | failure causes | unflagged "
+              "ratio median | p95 | worst | all ratio p95 | worst | Z ratio median | CPU ms median | CPU ms p95 |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
   for (int m = 0; m < 2; ++m) {
     const sweep::summary& s = sums[m];
     const sweep::figures f = sweep::figures_of(s);
     char causes[512];
     sweep::format_causes(s, causes, sizeof causes);
-    std::printf("| %s | %zu | %zu | %zu | %zu | %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.0f |\n",
-                sweep::to_string(s.m), s.cases, s.good, s.bad, s.failed, causes, f.ratio_median, f.ratio_p95,
-                f.ratio_worst, f.z_ratio_median, f.z_ratio_p95, f.ms_median, f.ms_p95);
+    std::printf("| %s | %zu | %zu | %zu (%zu) | %zu | %zu | %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.0f |\n",
+                sweep::to_string(s.m), s.cases, s.good, s.flagged, s.flagged_beyond, s.bad, s.failed, causes,
+                f.clean_median, f.clean_p95, f.clean_worst, f.ratio_p95, f.ratio_worst, f.z_ratio_median, f.ms_median,
+                f.ms_p95);
     json.begin_row();
     json.add("section", "sweep");
     json.add("method", sweep::to_string(s.m));
@@ -470,6 +478,11 @@ void print_sweep(std::size_t n, bench::json_rows& json) {
     json.add("first_seed", static_cast<long long>(first));
     json.add("good", static_cast<long long>(s.good));
     json.add("converged_bad", static_cast<long long>(s.bad));
+    json.add("flagged", static_cast<long long>(s.flagged));
+    json.add("flagged_beyond_2x", static_cast<long long>(s.flagged_beyond));
+    json.add("unflagged_ratio_median", f.clean_median);
+    json.add("unflagged_ratio_p95", f.clean_p95);
+    json.add("unflagged_ratio_worst", f.clean_worst);
     json.add("failed", static_cast<long long>(s.failed));
     for (std::size_t k = 1; k < sweep::issue_count; ++k) {
       if (!s.by_issue[k]) continue;

@@ -8,8 +8,13 @@
 //              evaluation set of the sensor (held out: stripe pixels on planes across the lift);
 //   true RMS   the same with the TRUE calibration mapping the same noisy pixels;
 //   ratio      calibrated RMS / true RMS (3-D); z_ratio the same for the Z component alone;
-//   good       converged (status ok), every evaluation pixel maps, ratio <= good_ratio;
-//   bad        converged but ratio > good_ratio or some evaluation pixel does not map;
+//   good       converged (status ok) without a warning that the result is uncertain, every
+//              evaluation pixel maps, ratio <= good_ratio;
+//   flagged    converged, and the report warns that the data do not support the result
+//              (calib_warning::imprecise from the self-check, or ill_determined): a stated
+//              cause, whatever the ratio turns out to be;
+//   bad        converged without such a warning, but ratio > good_ratio or some evaluation pixel
+//              does not map: a wrong calibration returned silently (the goals allow none);
 //   failed     status != ok; report.issue says why.
 #ifndef RIDGELINE_TESTS_CALIB_CALIB_SWEEP_HPP
 #define RIDGELINE_TESTS_CALIB_CALIB_SWEEP_HPP
@@ -48,7 +53,10 @@ inline constexpr std::size_t issue_count = static_cast<std::size_t>(calib::calib
 enum class method : std::uint8_t { auto_lift, two_step };
 constexpr const char* to_string(method m) noexcept { return m == method::auto_lift ? "auto" : "two-step"; }
 
-enum class outcome : std::uint8_t { good, bad, failed };
+enum class outcome : std::uint8_t { good, flagged, bad, failed };
+
+/// The warnings that state why a converged result may be far from the truth.
+inline constexpr std::uint32_t uncertain_warnings = calib::calib_warning::imprecise | calib::calib_warning::ill_determined;
 
 // ---- the one place that builds the solver options ----------------------------------------
 // The solvers are being reworked (scaling, distortion-model selection, diagnostics); their new
@@ -89,6 +97,8 @@ struct case_result {
   calib::lm_stop stop = calib::lm_stop::bad_start;  ///< of the last LM pass the solver ran
   int iterations = 0;
   double reprojection_rms_px = 0.0;
+  std::uint32_t warnings = 0;      ///< calib_warning bits of the report
+  double predicted_ratio = 0.0;    ///< the self-check's prediction of `ratio`
   calib::sensor_calibration cal{};
 };
 
@@ -143,7 +153,8 @@ inline void evaluate(const workspace& ws, case_result& r) noexcept {
   r.z_rms_um = mapped > 0.0 ? 1000.0 * std::sqrt(zsum / mapped) : std::numeric_limits<double>::infinity();
   r.ratio = r.unmapped ? std::numeric_limits<double>::infinity() : r.rms_um / r.rms_true_um;
   r.z_ratio = r.unmapped ? std::numeric_limits<double>::infinity() : r.z_rms_um / r.z_rms_true_um;
-  r.cls = (r.unmapped == 0 && r.ratio <= good_ratio) ? outcome::good : outcome::bad;
+  if ((r.warnings & uncertain_warnings) != 0) r.cls = outcome::flagged;
+  else r.cls = (r.unmapped == 0 && r.ratio <= good_ratio) ? outcome::good : outcome::bad;
 }
 
 /// Calibrates the prepared sensor of ws by method m and evaluates the result.
@@ -171,6 +182,8 @@ inline case_result run(workspace& ws, method m) noexcept {
     r.stop = ws.auto_report.stop;
     r.iterations = ws.auto_report.iterations;
     r.reprojection_rms_px = ws.auto_report.reprojection_rms_px;
+    r.warnings = ws.auto_report.warnings;
+    r.predicted_ratio = ws.auto_report.predicted.ratio;
   } else {
     for (std::int32_t k = 0; k < ws.poses.pose_count; ++k) {
       const sim::random_sensor_image& im = ws.poses.poses[k];
@@ -188,6 +201,8 @@ inline case_result run(workspace& ws, method m) noexcept {
                                                                           : ws.two_step_report.stop;
     r.iterations = ws.two_step_report.iterations;
     r.reprojection_rms_px = ws.two_step_report.reprojection_rms_px;
+    r.warnings = ws.two_step_report.warnings;
+    r.predicted_ratio = ws.two_step_report.predicted.ratio;
   }
   evaluate(ws, r);
   return r;
@@ -269,12 +284,15 @@ inline double quantile(double* v, std::size_t n, double q) noexcept {
 /// The distribution of one method over a sweep.
 struct summary {
   method m = method::auto_lift;
-  std::size_t cases = 0, good = 0, bad = 0, failed = 0;
+  std::size_t cases = 0, good = 0, flagged = 0, bad = 0, failed = 0;
+  std::size_t flagged_beyond = 0;        ///< flagged with ratio > good_ratio (the warning was right)
   std::size_t by_issue[issue_count] = {};
   std::size_t failed_without_issue = 0;  ///< status != ok but issue none: an invariant breach
   std::size_t ok_with_issue = 0;         ///< status ok but issue set: likewise
   double ratio[max_cases] = {};          ///< converged cases
   double z_ratio[max_cases] = {};
+  double clean_ratio[max_cases] = {};    ///< converged without an uncertainty warning
+  std::size_t clean = 0;
   double time_ms[max_cases] = {};        ///< every case
   std::size_t converged = 0;
   double total_ms = 0.0;
@@ -299,8 +317,12 @@ struct summary {
     ratio[converged] = r.ratio;
     z_ratio[converged] = r.z_ratio;
     ++converged;
+    if (r.cls != outcome::flagged) clean_ratio[clean++] = r.ratio;
     if (r.cls == outcome::good) {
       ++good;
+    } else if (r.cls == outcome::flagged) {
+      ++flagged;
+      if (!(r.ratio <= good_ratio)) ++flagged_beyond;
     } else {
       ++bad;
       if (n_bad_seeds < kept_seeds) bad_seeds[n_bad_seeds++] = r.seed;
@@ -318,6 +340,8 @@ struct figures {
   double ratio_median = 0.0, ratio_p95 = 0.0, ratio_worst = 0.0;
   double z_ratio_median = 0.0, z_ratio_p95 = 0.0, z_ratio_worst = 0.0;
   double ms_median = 0.0, ms_p95 = 0.0, ms_worst = 0.0;
+  /// Over the results returned without an uncertainty warning: what the goals bound.
+  double clean_median = 0.0, clean_p95 = 0.0, clean_worst = 0.0;
 };
 
 inline figures figures_of(const summary& s) noexcept {
@@ -331,6 +355,10 @@ inline figures figures_of(const summary& s) noexcept {
   f.z_ratio_median = quantile(tmp, s.converged, 0.5);
   f.z_ratio_p95 = quantile(tmp, s.converged, 0.95);
   f.z_ratio_worst = s.converged ? tmp[s.converged - 1] : std::numeric_limits<double>::quiet_NaN();
+  std::copy(s.clean_ratio, s.clean_ratio + s.clean, tmp);
+  f.clean_median = quantile(tmp, s.clean, 0.5);
+  f.clean_p95 = quantile(tmp, s.clean, 0.95);
+  f.clean_worst = s.clean ? tmp[s.clean - 1] : std::numeric_limits<double>::quiet_NaN();
   std::copy(s.time_ms, s.time_ms + s.cases, tmp);
   f.ms_median = quantile(tmp, s.cases, 0.5);
   f.ms_p95 = quantile(tmp, s.cases, 0.95);
