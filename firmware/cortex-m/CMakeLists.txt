@@ -48,12 +48,16 @@ add_subdirectory(${RIDGELINE_ROOT} ridgeline EXCLUDE_FROM_ALL)
 # Off for a core whose instruction set another build already covers (scripts/cross-check: the
 # M7 shares ARMv7E-M with the M4F), as the Eigen-based calib/ headers are slow to compile.
 option(RIDGELINE_FW_HEADER_CHECK "Compile every public header alone for this core" ON)
+# The Eigen-based headers cost 1 to 10 s each with arm-none-eabi-g++ (about 45 s per standard
+# alone). They have no code of their own for any core, so a build for a second core may check
+# them together (tests/headers: RIDGELINE_HEADER_CHECK_GROUP_EIGEN) and still catch a fault of
+# that core; scripts/cross-check checks them alone for the M4F and together for the M0+.
+set(RIDGELINE_FW_HEADER_CHECK_GROUP_EIGEN "" CACHE STRING
+    "Standards (17;20) in which the Eigen-based headers are checked in one translation unit")
 if(RIDGELINE_FW_HEADER_CHECK)
   set(RIDGELINE_HEADER_CHECK_EXTRA_FLAGS -ffreestanding)
   set(RIDGELINE_HEADER_CHECK_EXCLUDE "")
-  # The Eigen-based headers in one translation unit per standard (about 20 of them at tens of
-  # seconds each with arm-none-eabi-g++); every other header alone.
-  set(RIDGELINE_HEADER_CHECK_GROUP_EIGEN 17 20)
+  set(RIDGELINE_HEADER_CHECK_GROUP_EIGEN ${RIDGELINE_FW_HEADER_CHECK_GROUP_EIGEN})
   add_subdirectory(${RIDGELINE_ROOT}/tests/headers ridgeline_header_check)
 endif()
 

@@ -7,6 +7,8 @@
 #   RIDGELINE_HEADER_CHECK_EXTRA_FLAGS  more flags, e.g. -ffreestanding
 #   RIDGELINE_HEADER_CHECK_EXCLUDE      headers (ridgeline/...) that cannot build there, each
 #                                       left out by name and reported
+#   RIDGELINE_HEADER_CHECK_GROUP_EIGEN  standards in which the Eigen-based headers are checked
+#                                       together instead (below; default: none)
 # ridgeline_SOURCE_DIR rather than PROJECT_SOURCE_DIR: the same in the top-level build, and
 # still the ridgeline checkout when another project adds this folder.
 file(GLOB_RECURSE RIDGELINE_PUBLIC_HEADERS CONFIGURE_DEPENDS
@@ -28,14 +30,14 @@ foreach(excluded IN LISTS RIDGELINE_HEADER_CHECK_EXCLUDE)
   message(STATUS "ridgeline: header check leaves out ${excluded}")
 endforeach()
 
-# Headers built on Eigen (directly, or through calib/ or the Eigen-based simulators) cost 3 to 8 s
-# each to compile. RIDGELINE_HEADER_CHECK_GROUP_EIGEN lists the standards (17, 20) in which
-# they are checked together in one translation unit instead of one each (the host checks them
-# alone in C++17 and together in C++20; the Cortex-M build sets both). Every other header is
-# always checked alone.
-if(NOT DEFINED RIDGELINE_HEADER_CHECK_GROUP_EIGEN)
-  set(RIDGELINE_HEADER_CHECK_GROUP_EIGEN 20)
-endif()
+# Headers built on Eigen (directly, or through calib/ or the Eigen-based simulators) cost 1 to 10 s
+# each to compile. They are checked one by one like the others: a header checked in one
+# translation unit with others borrows their includes (calib/rotation.hpp called inverse(),
+# which only <Eigen/LU> defines, and passed while it was checked together with headers that
+# include <Eigen/LU>). RIDGELINE_HEADER_CHECK_GROUP_EIGEN (default empty) lists standards (17,
+# 20) in which they are instead checked together in one translation unit, for a build that
+# repeats a check another build already makes alone with the same compiler (scripts/cross-check:
+# the Cortex-M0+, whose Eigen-based headers have no code of their own for the core).
 set(RIDGELINE_EIGEN_HEADERS)
 foreach(h IN LISTS RIDGELINE_PUBLIC_HEADERS)
   file(STRINGS ${ridgeline_SOURCE_DIR}/include/${h} heavy
@@ -47,7 +49,6 @@ endforeach()
 
 set(RIDGELINE_HEADER_CHECK_SOURCES)
 set(RIDGELINE_HEADER_CHECK_LIGHT_SOURCES)
-set(RIDGELINE_HEADER_CHECK_HEAVY_SOURCES)
 foreach(RIDGELINE_HEADER IN LISTS RIDGELINE_PUBLIC_HEADERS)
   # ridgeline/core/fixed_vector.hpp -> ridgeline__core__fixed_vector.cpp
   string(REGEX REPLACE "\\.hpp$" "" stem "${RIDGELINE_HEADER}")
@@ -56,9 +57,7 @@ foreach(RIDGELINE_HEADER IN LISTS RIDGELINE_PUBLIC_HEADERS)
   # configure_file rewrites only on change, so a re-run of CMake recompiles nothing.
   configure_file(header_check.cpp.in ${generated} @ONLY)
   list(APPEND RIDGELINE_HEADER_CHECK_SOURCES ${generated})
-  if(RIDGELINE_HEADER IN_LIST RIDGELINE_EIGEN_HEADERS)
-    list(APPEND RIDGELINE_HEADER_CHECK_HEAVY_SOURCES ${generated})
-  else()
+  if(NOT RIDGELINE_HEADER IN_LIST RIDGELINE_EIGEN_HEADERS)
     list(APPEND RIDGELINE_HEADER_CHECK_LIGHT_SOURCES ${generated})
   endif()
 endforeach()
@@ -74,13 +73,8 @@ set(RIDGELINE_HEADER_CHECK_FLAGS
   -Wall -Wextra -pedantic-errors -Werror -fno-exceptions -fno-rtti
   ${RIDGELINE_HEADER_CHECK_EXTRA_FLAGS})
 
-foreach(std IN ITEMS 17 20)
-  set(target ridgeline_header_check_cxx${std})
-  if(std IN_LIST RIDGELINE_HEADER_CHECK_GROUP_EIGEN AND RIDGELINE_EIGEN_HEADERS)
-    add_library(${target} OBJECT ${RIDGELINE_HEADER_CHECK_LIGHT_SOURCES} ${grouped})
-  else()
-    add_library(${target} OBJECT ${RIDGELINE_HEADER_CHECK_SOURCES})
-  endif()
+# ridgeline_header_check_setup(<target> <std>): the checks' settings.
+function(ridgeline_header_check_setup target std)
   target_link_libraries(${target} PRIVATE ridgeline::ridgeline)
   if(TARGET ridgeline::calib)
     # EIGEN_NO_MALLOC: any heap use by Eigen inside a header aborts at run time (and the
@@ -88,11 +82,41 @@ foreach(std IN ITEMS 17 20)
     target_link_libraries(${target} PRIVATE ridgeline::calib)
     target_compile_definitions(${target} PRIVATE EIGEN_NO_MALLOC)
   endif()
-  target_compile_options(${target} PRIVATE ${RIDGELINE_HEADER_CHECK_FLAGS})
-  set_target_properties(${target} PROPERTIES
+  # Eigen with -I, not -isystem: an inline Eigen function used but not defined (a missing
+  # Eigen module) is reported at Eigen's declaration, which a system directory silences.
+  # Eigen 3.4 compiles clean with these flags (GCC 12, arm-none-eabi-g++ 12, clang 14).
+  set_target_properties(${target} PROPERTIES NO_SYSTEM_FROM_IMPORTED ON
     CXX_STANDARD ${std} CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
+  target_compile_options(${target} PRIVATE ${RIDGELINE_HEADER_CHECK_FLAGS})
+endfunction()
+
+foreach(std IN ITEMS 17 20)
+  set(target ridgeline_header_check_cxx${std})
+  if(std IN_LIST RIDGELINE_HEADER_CHECK_GROUP_EIGEN AND RIDGELINE_EIGEN_HEADERS)
+    add_library(${target} OBJECT ${RIDGELINE_HEADER_CHECK_LIGHT_SOURCES} ${grouped})
+  else()
+    add_library(${target} OBJECT ${RIDGELINE_HEADER_CHECK_SOURCES})
+  endif()
+  ridgeline_header_check_setup(${target} ${std})
 endforeach()
 
+# The check must be able to fail: a file with the fault calib/rotation.hpp had (inverse() with
+# only <Eigen/Core>), built on demand with the checks' settings, must be rejected for it.
+if(TARGET ridgeline::calib)
+  add_library(ridgeline_header_check_canary OBJECT EXCLUDE_FROM_ALL incomplete_eigen_canary.cpp)
+  ridgeline_header_check_setup(ridgeline_header_check_canary 17)
+  add_test(NAME ridgeline_header_check_detects_incomplete_header
+    COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target ridgeline_header_check_canary)
+  # The diagnostic, not just a failure: GCC's "used but never defined", clang's "is not defined".
+  set_tests_properties(ridgeline_header_check_detects_incomplete_header PROPERTIES
+    LABELS headers PASS_REGULAR_EXPRESSION "inverse.*(used but never defined|is not defined)" TIMEOUT 120)
+endif()
+
 list(LENGTH RIDGELINE_PUBLIC_HEADERS count)
-message(STATUS "ridgeline: ${count} public headers checked to compile alone (C++17, C++20) "
+set(grouped_note "")
+if(RIDGELINE_HEADER_CHECK_GROUP_EIGEN AND RIDGELINE_EIGEN_HEADERS)
+  string(REPLACE ";" ", " grouped_std "${RIDGELINE_HEADER_CHECK_GROUP_EIGEN}")
+  set(grouped_note " (the Eigen-based ones together in C++${grouped_std})")
+endif()
+message(STATUS "ridgeline: ${count} public headers checked to compile alone (C++17, C++20)${grouped_note} "
                "with ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${RIDGELINE_HEADER_CHECK_EXTRA_FLAGS}")

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <Eigen/Core>
+#include <Eigen/LU>  // MatrixBase::inverse(), which Eigen/Core only declares
 
 namespace ridgeline {
 namespace calib {
