@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include <Eigen/Core>
-#include <Eigen/LU>  // inverse() in nearest_rotation
+#include <Eigen/LU>  // MatrixBase::inverse(), which Eigen/Core only declares
 
 namespace ridgeline {
 namespace calib {
