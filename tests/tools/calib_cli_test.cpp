@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "ridgeline/calib/output_frame.hpp"
 #include "ridgeline/host/calib_file.hpp"
 #include "ridgeline/host/csv.hpp"
 #include "tool_test_support.hpp"
@@ -175,6 +176,78 @@ TEST_CASE("simulate --calib two-step -> calibrate --method two-step -> extract -
                                    "--out", cal});
   CHECK(few.status == 1);
   CHECK_MESSAGE(few.err.find("3 pose(s); the two-step method needs at least 15") != std::string::npos, few.err);
+}
+
+TEST_CASE("calibrate --frame profiler: the board frame's points turned about Z, X along the laser line") {
+  const fs::path set = data_set();
+  const fs::path work = tool_test::fresh_dir("calib_frame");
+  const std::string cal_b = (work / "board.json").string(), cal_p = (work / "profiler.json").string(),
+                    blob_p = (work / "profiler.bin").string();
+  const run_result b = run_tool({"calibrate", "--board", "dots:7x9:7", "--steps", set.string(), "--out", cal_b});
+  REQUIRE_MESSAGE(b.status == 0, b.err);
+  CHECK(b.out.find("world frame board") != std::string::npos);
+  const run_result p = run_tool({"calibrate", "--board", "dots:7x9:7", "--steps", set.string(), "--out", cal_p, "--blob",
+                                 blob_p, "--frame", "profiler"});
+  REQUIRE_MESSAGE(p.status == 0, p.err);
+  CHECK(p.out.find("world frame profiler") != std::string::npos);
+  ridgeline::host::calibration_file fb, fp;
+  REQUIRE(ridgeline::host::read_calibration_file(cal_b, fb).ok());
+  REQUIRE(ridgeline::host::read_calibration_file(cal_p, fp).ok());
+  CHECK(fb.frame == ridgeline::calib::output_frame::board);
+  CHECK(fp.frame == ridgeline::calib::output_frame::profiler);
+  CHECK(tool_test::read_file(cal_p).find("\"world_frame\": \"profiler\"") != std::string::npos);
+  // The same solution, re-expressed: camera and laser plane untouched.
+  CHECK(fp.cal.camera.fx_px == fb.cal.camera.fx_px);
+  CHECK(fp.cal.laser_in_camera.d_mm == fb.cal.laser_in_camera.d_mm);
+  const ridgeline::result<ridgeline::calib::pose> change = ridgeline::calib::world_to_profiler(fb.cal);
+  REQUIRE(change.has_value());
+
+  std::vector<std::string> ex{"extract", "--axis", "cols"};
+  for (int i = 0; i < 8; ++i) ex.push_back((set / ("laser_" + std::to_string(i) + ".pgm")).string());
+  const run_result e = run_tool(ex);
+  REQUIRE(e.status == 0);
+  const std::string ext = (work / "ext.csv").string();
+  tool_test::write_file(ext, e.out);
+  const run_result mb = run_tool({"map", "--axis", "cols", "--calib", cal_b, ext});
+  const run_result mp = run_tool({"map", "--axis", "cols", "--calib", cal_p, ext});
+  const run_result mblob = run_tool({"map", "--axis", "cols", "--calib", blob_p, ext});
+  REQUIRE((mb.status == 0 && mp.status == 0 && mblob.status == 0));
+  CHECK(mblob.out == mp.out);
+  // Line by line: X_p = C X_b + c (6 decimals printed: 1 nm), Z the same, the points on the
+  // laser plane Y = k Z (k of the calibrated plane, nearly 0: it is nearly vertical).
+  const Eigen::Vector3d n_p = fp.cal.world_to_camera.R.transpose() * fp.cal.laser_in_camera.n;
+  const double k = -n_p.z() / n_p.y();
+  std::istringstream ib(mb.out), ip(mp.out);
+  std::string lb, lp;
+  std::getline(ib, lb);
+  std::getline(ip, lp);
+  std::size_t n = 0;
+  double worst = 0.0, x_lo = 1e9, x_hi = -1e9, y_lo = 1e9, y_hi = -1e9;
+  while (std::getline(ib, lb) && std::getline(ip, lp)) {
+    const auto fb_ = split(lb), fp_ = split(lp);
+    REQUIRE((fb_.size() == 6 && fp_.size() == 6));
+    REQUIRE(fb_[3].empty() == fp_[3].empty());
+    if (fb_[3].empty()) continue;
+    const Eigen::Vector3d xb(std::atof(fb_[3].c_str()), std::atof(fb_[4].c_str()), std::atof(fb_[5].c_str()));
+    const Eigen::Vector3d xp(std::atof(fp_[3].c_str()), std::atof(fp_[4].c_str()), std::atof(fp_[5].c_str()));
+    worst = std::fmax(worst, (xp - (change->R * xb + change->t_mm)).norm());
+    CHECK(std::fabs(xp.z() - xb.z()) <= 1.5e-6);
+    CHECK(std::fabs(xp.y() - k * xp.z()) < 1e-5);
+    x_lo = std::fmin(x_lo, xp.x());
+    x_hi = std::fmax(x_hi, xp.x());
+    y_lo = std::fmin(y_lo, xp.y());
+    y_hi = std::fmax(y_hi, xp.y());
+    ++n;
+  }
+  CHECK(n > 8u * 600u);
+  CHECK(worst < 3e-6);
+  MESSAGE("profiler frame: " << n << " points, X " << x_lo << " .. " << x_hi << " mm, Y " << y_lo << " .. " << y_hi
+                             << " mm (k = " << k << ")");
+  CHECK(x_hi - x_lo > 40.0);  // along the line
+  CHECK(y_hi - y_lo < 0.1);   // across it: the plane's tilt times the 14 mm of lift
+
+  CHECK(run_tool({"calibrate", "--board", "dots:7x9:7", "--steps", set.string(), "--out", cal_b, "--frame", "world"})
+            .status == 2);
 }
 
 TEST_CASE("calibrate: bad data sets exit 1 with the reason") {

@@ -103,6 +103,49 @@ TEST_CASE("calibration JSON: written and read back bit for bit, and the blob by 
   CHECK(t1 == t2);
 }
 
+TEST_CASE("calibration JSON: the world frame is written, read back, and board when absent") {
+  using ridgeline::calib::output_frame;
+  const auto dir = tool_test::fresh_dir("calib_file_frame");
+  for (const output_frame frame : {output_frame::board, output_frame::profiler}) {
+    CAPTURE(ridgeline::calib::to_string(frame));
+    calibration_file f = sample();
+    f.frame = frame;
+    std::string text;
+    REQUIRE(ridgeline::host::format_calibration_json(f, text).ok());
+    CHECK(text.find(std::string("\"world_frame\": \"") + ridgeline::calib::to_string(frame) + "\",\n") !=
+          std::string::npos);
+    const std::string json = (dir / "cal.json").string();
+    tool_test::write_file(json, text);
+    calibration_file g;
+    g.frame = frame == output_frame::board ? output_frame::profiler : output_frame::board;
+    REQUIRE(ridgeline::host::read_calibration_file(json, g).ok());
+    CHECK(g.frame == frame);
+    check_equal(f, g);
+    // A file from before the field (the line taken out) is in the board frame.
+    const std::string old_text =
+        replaced(text, std::string("  \"world_frame\": \"") + ridgeline::calib::to_string(frame) + "\",\n", "");
+    tool_test::write_file(json, old_text);
+    calibration_file h;
+    h.frame = output_frame::profiler;
+    REQUIRE(ridgeline::host::read_calibration_file(json, h).ok());
+    CHECK(h.frame == output_frame::board);
+    check_equal(f, h);
+    // A blob has no room for it: board.
+    const std::string blob = (dir / "cal.bin").string();
+    REQUIRE(ridgeline::host::write_calibration_blob_file(blob, f.cal).ok());
+    calibration_file b;
+    b.frame = output_frame::profiler;
+    REQUIRE(ridgeline::host::read_calibration_file(blob, b).ok());
+    CHECK(b.frame == output_frame::board);
+  }
+  const std::string good = good_text();
+  for (const char* bad : {"\"Profiler\"", "\"\"", "1", "null", "\"board\\u0000\"", "[\"board\"]"}) {
+    CAPTURE(bad);
+    const std::string e = error_of(replaced(good, "\"world_frame\": \"board\"", std::string("\"world_frame\": ") + bad));
+    CHECK_MESSAGE(e.find("field \"world_frame\" must be \"board\" or \"profiler\"") != std::string::npos, e);
+  }
+}
+
 TEST_CASE("calibration JSON: a non-finite value is not written") {
   calibration_file f = sample();
   f.cal.camera.k2 = std::nan("");

@@ -18,6 +18,7 @@
 #include "ridgeline/calib/auto_calib.hpp"
 #include "ridgeline/calib/board_detect.hpp"
 #include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/calib/output_frame.hpp"
 #include "ridgeline/calib/two_step.hpp"
 #include "ridgeline/host/calib_file.hpp"
 #include "ridgeline/host/csv.hpp"
@@ -165,6 +166,17 @@ calib::board_detector<>& detector() {
   return d;
 }
 
+// --frame: the solvers' board-frame calibration re-expressed in `frame` before it is written;
+// "" or why it cannot be (calib/output_frame.hpp).
+std::string express_in(calib::output_frame frame, calib::sensor_calibration& cal) {
+  const status st = calib::express_in_frame(cal, frame, cal);
+  if (st == status::ok) return {};
+  const char* why = st == status::numeric_failure ? "the laser plane is parallel to the platform or passes through the camera"
+                    : st == status::not_found     ? "the optical axis does not meet the laser plane in front of the camera"
+                                                  : "the calibration is not finite";
+  return std::string("no ") + calib::to_string(frame) + " frame: " + why;
+}
+
 
 // Detects the board of one image into dots (resized to the found count); "" or the error.
 std::string detect_board(const std::string& path, const std::string& what, const calib::dot_grid_board& board,
@@ -191,7 +203,7 @@ std::string detect_board(const std::string& path, const std::string& what, const
 // for every pose, laser_<i>.pgm where the pose has one, world.pgm (the board on the platform
 // at Z = 0).
 int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, const std::string& out_path,
-                       const std::string* blob, int axis_choice) {
+                       const std::string* blob, int axis_choice, calib::output_frame frame) {
   constexpr const char* command = "calibrate";
   constexpr std::size_t max_poses = 64;
   const std::string list = (d / "poses.csv").string();
@@ -274,9 +286,11 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
       why += r.bad_pose < ids.size() ? " (pose " + std::to_string(ids[r.bad_pose]) + ")" : " (world board)";
     return fail(command, d.string() + ": calibration failed: " + why);
   }
+  if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, d.string() + ": " + e);
   host::calibration_file f;
   f.cal = cal;
   f.method = "two-step";
+  f.frame = frame;
   f.figures = {{"poses", static_cast<double>(ids.size())},
                {"laser_images", static_cast<double>(laser_images)},
                {"dots_used", static_cast<double>(r.dots_used)},
@@ -299,8 +313,9 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
     o = host::write_calibration_blob_file(*blob, cal);
     if (!o.ok()) return fail(command, o.error);
   }
-  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image), %d x %d px, stripe axis %s\n",
-              ids.size(), laser_images, width, height, axis == stripe_axis::rows ? "rows" : "cols");
+  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image), %d x %d px, stripe axis %s, "
+              "world frame %s\n",
+              ids.size(), laser_images, width, height, axis == stripe_axis::rows ? "rows" : "cols", calib::to_string(frame));
   std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
               r.stripe_points_dropped);
   std::printf("  reprojection RMS %.4f px, max %.4f px; world board RMS %.4f px\n", r.reprojection_rms_px,
@@ -320,7 +335,8 @@ int calibrate_two_step(const calib::dot_grid_board& board, const fs::path& d, co
 int run_calibrate(int argc, char** argv) {
   constexpr const char* command = "calibrate";
   const std::vector<option_spec> specs = {{"method", true}, {"board", true}, {"steps", true},
-                                          {"out", true},    {"blob", true},  {"axis", true}};
+                                          {"out", true},    {"blob", true},  {"axis", true},
+                                          {"frame", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -343,8 +359,12 @@ int run_calibrate(int argc, char** argv) {
     else if (*ax == "cols") axis_choice = 1;
     else if (*ax != "auto") return usage_error(command, "unknown axis '" + *ax + "' (rows, cols or auto)");
   }
+  calib::output_frame frame = calib::output_frame::board;  // the solvers' frame, as before --frame
+  if (const std::string* fr = a.last("frame"))
+    if (!calib::output_frame_from_string(fr->c_str(), frame))
+      return usage_error(command, "unknown frame '" + *fr + "' (board or profiler)");
   const fs::path d(*dir);
-  if (method == "two-step") return calibrate_two_step(board, d, *out_path, a.last("blob"), axis_choice);
+  if (method == "two-step") return calibrate_two_step(board, d, *out_path, a.last("blob"), axis_choice, frame);
 
   std::vector<step_entry> steps;
   err = parse_steps_csv((d / "steps.csv").string(), steps);
@@ -416,10 +436,12 @@ int run_calibrate(int argc, char** argv) {
   const status st = calib::auto_calibrate(board, ps.data(), ps.size(), width, height, ws.data(), ws.size(), cal, *report);
   if (st != status::ok)
     return fail(command, *dir + ": calibration failed: " + calib::to_string(report->issue));
+  if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, *dir + ": " + e);
 
   host::calibration_file f;
   f.cal = cal;
   f.method = "auto";
+  f.frame = frame;
   const calib::auto_calib_report& r = *report;
   f.figures = {{"steps", static_cast<double>(steps.size())},
                {"dots_used", static_cast<double>(r.dots_used)},
@@ -439,8 +461,8 @@ int run_calibrate(int argc, char** argv) {
     o = host::write_calibration_blob_file(*blob, cal);
     if (!o.ok()) return fail(command, o.error);
   }
-  std::printf("ridgeline calibrate: method auto, %zu steps, %d x %d px, stripe axis %s\n", steps.size(), width, height,
-              axis == stripe_axis::rows ? "rows" : "cols");
+  std::printf("ridgeline calibrate: method auto, %zu steps, %d x %d px, stripe axis %s, world frame %s\n", steps.size(),
+              width, height, axis == stripe_axis::rows ? "rows" : "cols", calib::to_string(frame));
   std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
               r.stripe_points_dropped);
   std::printf("  reprojection RMS %.4f px, max %.4f px\n", r.reprojection_rms_px, r.reprojection_max_px);

@@ -222,6 +222,7 @@ constexpr const char* demo_usage =
 constexpr const char* calibrate_usage =
     "usage: ridgeline calibrate --board dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM] --steps DIR --out FILE.json\n"
     "                           [--method auto|two-step] [--blob FILE.bin] [--axis rows|cols|auto]\n"
+    "                           [--frame board|profiler]\n"
     "\n"
     "--method auto (the default): the automatic lifting-platform calibration (auto_calibrate).\n"
     "DIR holds steps.csv (header step,z_mm; one line per platform step: a step number >= 0 and the\n"
@@ -236,9 +237,12 @@ constexpr const char* calibrate_usage =
     "image extracted with dwmf (measured points only), and the result written to FILE.json\n"
     "(format ridgeline-calibration, version 1) and, with --blob, the 228-byte flash blob. The\n"
     "report (reprojection RMS and max in px, stripe world RMS in um, iterations, every parameter\n"
-    "with its standard deviation) goes to stdout and into the file. The world frame is the\n"
-    "board at step 0 (world.pgm for two-step): dot (0, 0) at the origin, X along the columns,\n"
-    "Y along the rows, Z up.\n"
+    "with its standard deviation) goes to stdout and into the file. The world frame (--frame,\n"
+    "recorded in the file as world_frame): board (the default) is the board at step 0\n"
+    "(world.pgm for two-step), dot (0, 0) at the origin, X along the columns, Y along the rows,\n"
+    "Z up; profiler has X along the laser line, Y across it (away from the camera), Z up, Z = 0\n"
+    "on the same board, Y = 0 on the laser line there and X = 0 where the optical axis meets\n"
+    "the laser plane (tools/README.md). The report's pose parameters stay the solver's (board).\n"
     "\n"
     "options:\n"
     "  --method M     auto (default) or two-step\n"
@@ -249,10 +253,11 @@ constexpr const char* calibrate_usage =
     "  --blob FILE    also the binary blob (calib_blob.hpp) for flash\n"
     "  --axis A       the extraction axis: rows, cols, or auto (default: both are tried on\n"
     "                 the first laser image, the one with more points is kept)\n"
+    "  --frame F      the world frame of the file: board (default) or profiler\n"
     "\n"
     "exit status: 0 success, 1 bad input (missing or malformed steps.csv / poses.csv, too few\n"
-    "steps or poses, a missing or bad image, a board not detected, calibration failed, output\n"
-    "error), 2 usage error.\n";
+    "steps or poses, a missing or bad image, a board not detected, calibration failed, no\n"
+    "profiler frame (a laser plane parallel to the platform), output error), 2 usage error.\n";
 
 constexpr const char* map_usage =
     "usage: ridgeline map --calib FILE [--axis rows|cols] [CSV]\n"

@@ -4,7 +4,9 @@
 // Frames and units:
 //  - Image: pixels, (u, v) = (column, row), pixel centres at integer coordinates.
 //  - World (platform) frame: millimetres, Z up; Z = 0 is the board plane at the first step of
-//    the lifting-platform sequence; X and Y follow the board's columns and rows.
+//    the lifting-platform sequence; X and Y follow the board's columns and rows (the board
+//    frame; calib/output_frame.hpp re-expresses a calibration in the profiler frame, X along
+//    the laser line).
 //  - Camera frame: millimetres, x right, y down, z along the optical axis.
 //  - A pose maps world to camera: X_cam = R * X_world + t.
 // Distortion is Brown-Conrady as most tools use it: with (x, y) normalised undistorted

@@ -333,7 +333,8 @@ outcome format_calibration_json(const calibration_file& f, std::string& out) {
     num(cam[i].second);
     o += i + 1 < 9 ? ",\n" : "\n";
   }
-  o += "  },\n  \"world_to_camera\": {\n    \"R\": [";
+  o += "  },\n  \"world_frame\": " + json_string(calib::to_string(f.frame)) + ",\n";
+  o += "  \"world_to_camera\": {\n    \"R\": [";
   for (int r = 0; r < 3; ++r) {
     o += r ? ",\n          [" : "[";
     for (int k = 0; k < 3; ++k) { if (k) o += ", "; num(c.world_to_camera.R(r, k)); }
@@ -408,6 +409,12 @@ outcome parse_calibration_json(const std::string& text, calibration_file& out) {
     if (!r.number(*cam, "camera", cam_names[i], *cams[i])) return outcome::failure(r.error);
   if (!(c.camera.fx_px > 0.0) || !(c.camera.fy_px > 0.0))
     return outcome::failure("\"camera\": fx_px and fy_px must be positive");
+  // Optional: every file before it was in the board frame.
+  if (const json_value* fr = root.find("world_frame")) {
+    if (fr->kind != json_value::string_v || fr->text.find('\0') != std::string::npos ||
+        !calib::output_frame_from_string(fr->text.c_str(), f.frame))
+      return outcome::failure("field \"world_frame\" must be \"board\" or \"profiler\"");
+  }
   const json_value* wc = r.member(root, "", "world_to_camera", json_value::object_v, "an object");
   if (wc == nullptr) return outcome::failure(r.error);
   const json_value* R = r.member(*wc, "world_to_camera", "R", json_value::array_v, "an array of 3 rows");

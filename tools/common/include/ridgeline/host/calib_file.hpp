@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "ridgeline/calib/output_frame.hpp"
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/host/outcome.hpp"
 
@@ -29,6 +30,9 @@ struct calib_parameter {
 struct calibration_file {
   calib::sensor_calibration cal{};
   std::string method = "auto";  ///< "auto", "two-step", or "truth" (a simulator's ground truth)
+  /// The world frame of cal.world_to_camera ("world_frame" in the JSON). A file without the
+  /// field (written before it existed) and a blob, which has no room for it, read as board.
+  calib::output_frame frame = calib::output_frame::board;
   /// The report: named figures (numbers) and parameters with standard deviations, in order.
   std::vector<std::pair<std::string, double>> figures;
   std::vector<calib_parameter> parameters;
