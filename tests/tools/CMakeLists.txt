@@ -33,12 +33,37 @@ set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
 # only when Eigen is there (tools/CMakeLists.txt builds ridgeline_host_calib then; tools/ is
 # added after tests/, so the condition is the same one tools/ tests).
 if(TARGET ridgeline::calib)
+  # Geometry B (tests/data/calib-geometry-b/README.md): its images and CSVs unpacked from the
+  # archive into the build tree when the archive is new or changed (CMake alone: cmake -E tar).
+  set(geometry_b_source ${PROJECT_SOURCE_DIR}/tests/data/calib-geometry-b)
+  set(geometry_b_dir ${CMAKE_CURRENT_BINARY_DIR}/data/calib-geometry-b)
+  set(geometry_b_archive ${geometry_b_source}/calib-geometry-b.tar.xz)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${geometry_b_archive})
+  file(SHA256 ${geometry_b_archive} geometry_b_hash)
+  set(geometry_b_stamp ${geometry_b_dir}/unpacked.sha256)
+  set(geometry_b_unpacked "")
+  if(EXISTS ${geometry_b_stamp})
+    file(READ ${geometry_b_stamp} geometry_b_unpacked)
+  endif()
+  if(NOT geometry_b_unpacked STREQUAL geometry_b_hash)
+    file(REMOVE_RECURSE ${geometry_b_dir})
+    file(MAKE_DIRECTORY ${geometry_b_dir})
+    execute_process(COMMAND ${CMAKE_COMMAND} -E tar xf ${geometry_b_archive}
+                    WORKING_DIRECTORY ${geometry_b_dir} RESULT_VARIABLE geometry_b_rc)
+    if(NOT geometry_b_rc EQUAL 0)
+      message(FATAL_ERROR "tests/tools: cannot unpack ${geometry_b_archive}: ${geometry_b_rc}")
+    endif()
+    file(WRITE ${geometry_b_stamp} ${geometry_b_hash})
+  endif()
+  configure_file(${geometry_b_source}/truth.json ${geometry_b_dir}/truth.json COPYONLY)
+
   ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
-    SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp
+    SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline_host_calib)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
     RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
+    RIDGELINE_GEOMETRY_B_DIR="${geometry_b_dir}"
     RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_calib")
   add_dependencies(ridgeline_tools_calib_tests ridgeline_cli)
 endif()
