@@ -19,6 +19,7 @@
 #include "ridgeline/calib/board_detect.hpp"
 #include "ridgeline/calib/distortion_model.hpp"
 #include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/calib/output_frame.hpp"
 #include "ridgeline/calib/two_step.hpp"
 #include "ridgeline/host/calib_file.hpp"
 #include "ridgeline/host/csv.hpp"
@@ -265,6 +266,17 @@ std::string swapped_spec(const std::string& spec) {
   if (spec.compare(0, 5, "dots:") != 0 || x == std::string::npos || colon == std::string::npos || x > colon) return spec;
   return "dots:" + spec.substr(x + 1, colon - x - 1) + "x" + spec.substr(5, x - 5) + spec.substr(colon);
 }
+// --frame: the solvers' board-frame calibration re-expressed in `frame` before it is written;
+// "" or why it cannot be (calib/output_frame.hpp).
+std::string express_in(calib::output_frame frame, calib::sensor_calibration& cal) {
+  const status st = calib::express_in_frame(cal, frame, cal);
+  if (st == status::ok) return {};
+  const char* why = st == status::numeric_failure ? "the laser plane is parallel to the platform or passes through the camera"
+                    : st == status::not_found     ? "the optical axis does not meet the laser plane in front of the camera"
+                                                  : "the calibration is not finite";
+  return std::string("no ") + calib::to_string(frame) + " frame: " + why;
+}
+
 
 // Why a board was not detected, for the user: the detector's reason and, once it has grown a
 // grid, the extent found against the description; where that extent is the description turned
@@ -339,7 +351,7 @@ std::string list_of(const std::vector<std::string>& names) {
 // minimum of poses remains; world.pgm fixes the world frame and cannot be left out.
 int calibrate_two_step(const calib::dot_grid_board& board, const std::string& spec, const fs::path& d,
                        const std::string& out_path, const std::string* blob, int axis_choice,
-                       const solver_settings& settings) {
+                       const solver_settings& settings, calib::output_frame frame) {
   constexpr const char* command = "calibrate";
   constexpr std::size_t max_poses = 64;
   const std::string list = (d / "poses.csv").string();
@@ -448,9 +460,11 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
       why += " (" + pass_line(r.passes[r.pass_count - 1], two_step_name) + ")";
     return fail(command, d.string() + ": calibration failed: " + why);
   }
+  if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, d.string() + ": " + e);
   host::calibration_file f;
   f.cal = cal;
   f.method = "two-step";
+  f.frame = frame;
   f.figures = {{"poses", static_cast<double>(used.size())},
                {"poses_left_out", static_cast<double>(left_out.size())},
                {"laser_images", static_cast<double>(laser_images)},
@@ -478,8 +492,10 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
   }
   const std::string left =
       left_out.empty() ? "" : ", left out: pose" + std::string(left_out.size() > 1 ? "s " : " ") + list_of(left_out);
-  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image%s), %d x %d px, stripe axis %s\n",
-              used.size(), laser_images, left.c_str(), width, height, axis == stripe_axis::rows ? "rows" : "cols");
+  std::printf("ridgeline calibrate: method two-step, %zu poses (%zu with a laser image%s), %d x %d px, stripe axis %s, "
+              "world frame %s\n",
+              used.size(), laser_images, left.c_str(), width, height, axis == stripe_axis::rows ? "rows" : "cols",
+              calib::to_string(frame));
   std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
               r.stripe_points_dropped);
   std::printf("  reprojection RMS %.4f px, max %.4f px; world board RMS %.4f px\n", r.reprojection_rms_px,
@@ -509,7 +525,7 @@ int run_calibrate(int argc, char** argv) {
   constexpr const char* command = "calibrate";
   const std::vector<option_spec> specs = {{"method", true}, {"board", true},      {"steps", true},
                                           {"out", true},    {"blob", true},       {"axis", true},
-                                          {"distortion", true}, {"verbose", false}};
+                                          {"distortion", true}, {"verbose", false}, {"frame", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -538,9 +554,13 @@ int run_calibrate(int argc, char** argv) {
       return usage_error(command, "unknown distortion model '" + *dm + "' (auto, none, k1, k1k2, k1k2k3, k1k2p1p2 or full)");
   }
   settings.verbose = a.has("verbose");
+  calib::output_frame frame = calib::output_frame::board;  // the solvers' frame, as before --frame
+  if (const std::string* fr = a.last("frame"))
+    if (!calib::output_frame_from_string(fr->c_str(), frame))
+      return usage_error(command, "unknown frame '" + *fr + "' (board or profiler)");
   const fs::path d(*dir);
   if (method == "two-step")
-    return calibrate_two_step(board, *board_spec, d, *out_path, a.last("blob"), axis_choice, settings);
+    return calibrate_two_step(board, *board_spec, d, *out_path, a.last("blob"), axis_choice, settings, frame);
 
   std::vector<step_entry> steps;
   err = parse_steps_csv((d / "steps.csv").string(), steps);
@@ -625,10 +645,12 @@ int run_calibrate(int argc, char** argv) {
       why += " (" + pass_line(report->passes[report->pass_count - 1], auto_name) + ")";
     return fail(command, *dir + ": calibration failed: " + why);
   }
+  if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, *dir + ": " + e);
 
   host::calibration_file f;
   f.cal = cal;
   f.method = "auto";
+  f.frame = frame;
   const calib::auto_calib_report& r = *report;
   f.figures = {{"steps", static_cast<double>(used.size())},
                {"steps_left_out", static_cast<double>(left_out.size())},
@@ -653,8 +675,8 @@ int run_calibrate(int argc, char** argv) {
   }
   const std::string left =
       left_out.empty() ? "" : " (left out: step" + std::string(left_out.size() > 1 ? "s " : " ") + list_of(left_out) + ")";
-  std::printf("ridgeline calibrate: method auto, %zu steps%s, %d x %d px, stripe axis %s\n", used.size(), left.c_str(),
-              width, height, axis == stripe_axis::rows ? "rows" : "cols");
+  std::printf("ridgeline calibrate: method auto, %zu steps%s, %d x %d px, stripe axis %s, world frame %s\n", used.size(),
+              left.c_str(), width, height, axis == stripe_axis::rows ? "rows" : "cols", calib::to_string(frame));
   std::printf("  dots used %zu, stripe points used %zu (dropped %zu)\n", r.dots_used, r.stripe_points_used,
               r.stripe_points_dropped);
   std::printf("  reprojection RMS %.4f px, max %.4f px\n", r.reprojection_rms_px, r.reprojection_max_px);
