@@ -223,7 +223,7 @@ constexpr const char* calibrate_usage =
     "usage: ridgeline calibrate --board dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM] --steps DIR --out FILE.json\n"
     "                           [--method auto|two-step] [--blob FILE.bin] [--axis rows|cols|auto]\n"
     "                           [--distortion auto|none|k1|k1k2|k1k2k3|k1k2p1p2|full] [--verbose]\n"
-                           [--frame board|profiler]
+    "                           [--frame board|profiler]\n"
     "\n"
     "--method auto (the default): the automatic lifting-platform calibration (auto_calibrate).\n"
     "DIR holds steps.csv (header step,z_mm; one line per platform step: a step number >= 0 and the\n"
