@@ -114,7 +114,7 @@ std::string pass_line(const calib::calib_pass_report& p, std::string (*name)(int
     s += "; fixed " + f;
   }
   if (p.correlated_i >= 0) {
-    std::snprintf(buf, sizeof buf, "; most correlated %s / %s (%.4f)", name(p.correlated_i).c_str(),
+    std::snprintf(buf, sizeof buf, "; most correlated %s / %s (%.6f)", name(p.correlated_i).c_str(),
                   name(p.correlated_j).c_str(), p.correlation);
     s += buf;
   }

@@ -593,16 +593,9 @@ inline status auto_calibrate(const dot_grid_board& board, const platform_step* s
     if (st != status::ok) { report.failed_pass = calib_pass::camera; return fail(calib_issue::refinement_failed, status::numeric_failure); }
     double val[distortion_term::count], sig[distortion_term::count];
     for (int k = 0; k < distortion_term::count; ++k) { val[k] = theta(auto_param::k1 + k); sig[k] = lm.sigma(auto_param::k1 + k); }
-    for (int k = 0; k < distortion_term::count; ++k)
-      if ((terms >> k) & 1u) report.distortion.significance[k] = std::isfinite(sig[k]) && sig[k] > 0.0 ? std::fabs(val[k]) / sig[k] : std::nan("");
-    if (opt.distortion != distortion_model::automatic) break;
-    double t = 0.0;
-    const int k = least_significant_term(terms, val, sig, opt.min_significance, t);
+    const int k = select_distortion_step(report.distortion, terms, val, sig);
     if (k < 0) break;
-    terms = static_cast<std::uint8_t>(terms & ~(1u << k));
     theta(auto_param::k1 + k) = 0.0;
-    report.distortion.state[k] = std::isfinite(sig[k]) ? distortion_term_state::insignificant : distortion_term_state::undetermined;
-    ++report.distortion.refits;
   }
   lo.fixed_mask = opt.lm.fixed_mask | distortion_mask(terms);
 

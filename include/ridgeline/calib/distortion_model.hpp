@@ -140,6 +140,27 @@ inline int least_significant_term(std::uint8_t free_terms, const double (&value)
   return worst;
 }
 
+/// One round of the automatic choice after a refinement: records each free term's significance
+/// |value| / sigma in `sel` (NaN where sigma is undefined); then, for the automatic model, picks
+/// the term to fix (least_significant_term), marks it (not significant, or not determined),
+/// counts the refit and clears it from `free_terms`. Returns that term, for the caller to set to
+/// 0 and refit; -1 when the model is not automatic or every candidate is significant.
+inline int select_distortion_step(distortion_selection& sel, std::uint8_t& free_terms,
+                                  const double (&value)[distortion_term::count],
+                                  const double (&sigma)[distortion_term::count]) noexcept {
+  for (int k = 0; k < distortion_term::count; ++k)
+    if ((free_terms >> k) & 1u)
+      sel.significance[k] = std::isfinite(sigma[k]) && sigma[k] > 0.0 ? std::fabs(value[k]) / sigma[k] : std::nan("");
+  if (sel.model != distortion_model::automatic) return -1;
+  double t = 0.0;
+  const int k = least_significant_term(free_terms, value, sigma, sel.min_significance, t);
+  if (k < 0) return -1;
+  free_terms = static_cast<std::uint8_t>(free_terms & ~(1u << k));
+  sel.state[k] = std::isfinite(sigma[k]) ? distortion_term_state::insignificant : distortion_term_state::undetermined;
+  ++sel.refits;
+  return k;
+}
+
 }  // namespace calib
 }  // namespace ridgeline
 

@@ -736,16 +736,9 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
     C = cov.covariance;
     double val[distortion_term::count], sig[distortion_term::count];
     for (int q = 0; q < distortion_term::count; ++q) { val[q] = sol.k(4 + q); sig[q] = cov.sigma(4 + q); }
-    for (int q = 0; q < distortion_term::count; ++q)
-      if ((terms >> q) & 1u) report.distortion.significance[q] = std::isfinite(sig[q]) && sig[q] > 0.0 ? std::fabs(val[q]) / sig[q] : std::nan("");
-    if (opt.distortion != distortion_model::automatic) break;
-    double t = 0.0;
-    const int q = least_significant_term(terms, val, sig, opt.min_significance, t);
+    const int q = select_distortion_step(report.distortion, terms, val, sig);
     if (q < 0) break;
-    terms = static_cast<std::uint8_t>(terms & ~(1u << q));
     sol.k(4 + q) = 0.0;
-    report.distortion.state[q] = std::isfinite(sig[q]) ? distortion_term_state::insignificant : distortion_term_state::undetermined;
-    ++report.distortion.refits;
   }
   for (int j = 0; j < two_step_param::count; ++j) report.intrinsic_sigma(j) = cov.sigma(j);
   report.ill_determined_intrinsics = static_cast<std::uint32_t>(cov.ill_determined_mask);
@@ -859,18 +852,16 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
   }
   if (s3 != status::ok) { report.bad_pose = pose_count; return fail(calib_issue::refinement_failed, status::numeric_failure); }
 
-  {
-    sensor_calibration c;
-    c.camera = cam;
-    c.world_to_camera = w2c;
-    c.laser_in_camera = *lp;
-    c.image_width_px = width_px;
-    c.image_height_px = height_px;
-    report.predicted = detail::two_step_self_check<MaxPoses>(sol, board, poses, pose_count, world_dots, world_dot_count, c, C,
-                                                             report.s2, report.world_covariance, plane_rms, acc.count());
-    if (report.predicted.samples > 0 && report.predicted.ratio > imprecise_ratio_limit)
-      report.warnings |= calib_warning::imprecise;
-  }
+  sensor_calibration cal;
+  cal.camera = cam;
+  cal.world_to_camera = w2c;
+  cal.laser_in_camera = *lp;
+  cal.image_width_px = width_px;
+  cal.image_height_px = height_px;
+  report.predicted = detail::two_step_self_check<MaxPoses>(sol, board, poses, pose_count, world_dots, world_dot_count, cal,
+                                                           C, report.s2, report.world_covariance, plane_rms, acc.count());
+  if (report.predicted.samples > 0 && report.predicted.ratio > imprecise_ratio_limit)
+    report.warnings |= calib_warning::imprecise;
   // Warnings: what a person should look at before trusting the result.
   if (report.ill_determined_intrinsics != 0) report.warnings |= calib_warning::ill_determined;
   for (int j = 0; j < 6; ++j)
@@ -879,13 +870,6 @@ inline status two_step_calibrate(const dot_grid_board& board, const board_pose_v
   if (report.reprojection_max_px > 6.0 * report.reprojection_rms_px && report.reprojection_max_px > 0.05)
     report.warnings |= calib_warning::outlier_dot;
   if (report.stripe_points_used < 50) report.warnings |= calib_warning::few_stripe_points;
-
-  sensor_calibration cal;
-  cal.camera = cam;
-  cal.world_to_camera = w2c;
-  cal.laser_in_camera = *lp;
-  cal.image_width_px = width_px;
-  cal.image_height_px = height_px;
   out = cal;
   return status::ok;
 }
