@@ -71,6 +71,7 @@
 #include <cstdint>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross()
 
 #include "ridgeline/calib/camera_model.hpp"
 #include "ridgeline/calib/types.hpp"
