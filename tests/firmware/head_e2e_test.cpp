@@ -255,8 +255,12 @@ TEST_CASE("head: over loopback TCP and a real pty at once, every profile of a sc
   };
   // Two complete scans on both: the first complete one on each may differ (joining).
   REQUIRE(pump_until(pump, [&] { return a.s.scans.size() >= 2 && b.scans.size() >= 2; }, 60000));
-  const complete_scan& sa = a.s.scans[1];
-  const complete_scan* sb = find_scan(b, sa.end.scan_id);
+  // The two links may be a scan apart (one joined later, or the pty lags on a loaded machine):
+  // take TCP's second complete scan and wait until the pty has the same one.
+  const std::uint32_t id = a.s.scans[1].end.scan_id;
+  REQUIRE(pump_until(pump, [&] { return find_scan(b, id) != nullptr; }, 60000));
+  const complete_scan& sa = *find_scan(a.s, id);
+  const complete_scan* sb = find_scan(b, id);
   REQUIRE(sb != nullptr);
   check_scan_whole(sa);
   check_scan_whole(*sb);
