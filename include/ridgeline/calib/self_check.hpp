@@ -115,7 +115,7 @@ inline mapping_uncertainty predict_mapping_uncertainty(const sensor_calibration&
   if (pts == nullptr || n < 3 || max_samples == 0) return out;
   const Eigen::Matrix<double, 18, 1> t0 = detail::parameters_of(cal);
   Eigen::Matrix<double, 18, 1> h;
-  for (int j = 0; j < 18; ++j) h(j) = 1e-6 * std::fmax(std::fabs(t0(j)), j < 4 ? 1.0 : (j < 9 ? 1e-3 : 1e-3));
+  for (int j = 0; j < 18; ++j) h(j) = 1e-6 * std::fmax(std::fabs(t0(j)), j < 4 ? 1.0 : 1e-3);  // px for fx..cy, else a floor of 1e-3
   const std::size_t stride = n / max_samples > 0 ? n / max_samples : 1;
   double cal_sum = 0.0, noise_sum = 0.0;
   for (std::size_t i = 1; i + 1 < n; i += stride) {
