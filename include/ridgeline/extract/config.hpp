@@ -2,6 +2,7 @@
 #ifndef RIDGELINE_EXTRACT_CONFIG_HPP
 #define RIDGELINE_EXTRACT_CONFIG_HPP
 
+#include <cstddef>
 #include <cstdint>
 
 #include "ridgeline/core/status.hpp"
@@ -41,6 +42,49 @@ enum class centroid_weight : std::uint8_t {
   linear,
 };
 
+/// How a candidate region's centre is computed (issue 12: estimators that model the stripe).
+enum class centre_estimator : std::uint8_t {
+  /// Equation 8's centre of gravity with the weight of `centroid_weight` (the paper; default).
+  cog = 0,
+  /// A peak fit over the core of the region: a Gaussian fit on the log intensity of the
+  /// brightest pixel and its neighbours (a parabola where the log is undefined).
+  peak,
+  /// Two components of the stripe's own width, fitted where a region is wider than, or
+  /// asymmetric against, the single-stripe profile measured in the same frame (a stripe with
+  /// a merged reflection); other regions as cog.
+  two,
+  /// A centre robust against a one-sided halo: from the part of the profile above a fraction of
+  /// its peak.
+  robust,
+};
+
+constexpr const char* to_string(centre_estimator e) noexcept {
+  switch (e) {
+    case centre_estimator::cog: return "cog";
+    case centre_estimator::peak: return "peak";
+    case centre_estimator::two: return "two";
+    case centre_estimator::robust: return "robust";
+  }
+  return "unknown";
+}
+
+/// The estimator named `name` ("cog", "peak", "two", "robust", as to_string writes them) into
+/// `out`; false (out unchanged) for any other text or null.
+constexpr bool centre_estimator_from_string(const char* name, centre_estimator& out) noexcept {
+  if (name == nullptr) return false;
+  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(centre_estimator::robust); ++k) {
+    const centre_estimator e = static_cast<centre_estimator>(k);
+    const char* t = to_string(e);
+    std::size_t i = 0;
+    while (name[i] != '\0' && name[i] == t[i]) ++i;
+    if (name[i] == '\0' && t[i] == '\0') {
+      out = e;
+      return true;
+    }
+  }
+  return false;
+}
+
 /// Largest candidate region the integer centroid handles (its 32-bit sums are proven for this).
 constexpr std::int32_t max_region_width_limit_px = 64;
 /// Largest mean filter width.
@@ -75,6 +119,8 @@ struct extractor_config {
   /// second line close beside them (the secondary reflection of a transparent adhesive) that
   /// the gradient test cannot separate into a region of its own. In px, 0..max_region_width_limit_px.
   std::int32_t centroid_half_window_px = 0;
+  /// How each candidate region is centred (centre_estimator).
+  centre_estimator centre = centre_estimator::cog;
 
   /// zValue of equation 10: the largest offset between a candidate and a neighbouring line's
   /// candidate that counts as continuous, in 1/256 px.
@@ -121,6 +167,7 @@ constexpr status validate(const extractor_config& c) noexcept {
       c.max_gap_lines <= max_screen_window_lines &&
       static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::all) &&
       static_cast<std::uint8_t>(c.weight) <= static_cast<std::uint8_t>(centroid_weight::linear) &&
+      static_cast<std::uint8_t>(c.centre) <= static_cast<std::uint8_t>(centre_estimator::robust) &&
       static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols);
   return ok ? status::ok : status::invalid_argument;
 }
