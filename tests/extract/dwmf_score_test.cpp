@@ -1,5 +1,8 @@
 #include <doctest/doctest.h>
 
+#include <cstdlib>
+#include <initializer_list>
+
 #include <cmath>
 
 #include "ridgeline/extract/dwmf_score.hpp"
@@ -82,6 +85,31 @@ TEST_CASE("spot policies: strongest, first, last skip rejected candidates") {
   cfg.policy = spot_policy::last;
   CHECK(choose_candidate({line, 5}, nullptr, 0, nullptr, 100, cfg, s) == 3);  // 50 < 80
   CHECK(choose_candidate({line, 0}, nullptr, 0, nullptr, 100, cfg, s) == -1);
+}
+
+TEST_CASE("spot policies: nearest follows the previous point, leading_edge the configured end") {
+  const candidate line[] = {cand(10, 20), cand(30, 500), cand(50, 800), cand(70, 300), cand(90, 50)};
+  dwmf_scores s[5];
+  extractor_config cfg;
+  cfg.policy = spot_policy::nearest;
+  for (int prev_px : {0, 28, 41, 62, 75, 99}) {
+    const subpixel prev = subpixel::from_px(prev_px);
+    // The nearest of the candidates that equation 14 keeps (x 30, 50, 70), by brute force here.
+    std::int32_t want = -1;
+    for (std::int32_t k : {1, 2, 3})
+      if (want < 0 || std::abs(10 + 20 * k - prev_px) < std::abs(10 + 20 * want - prev_px)) want = k;
+    CHECK(choose_candidate({line, 5}, nullptr, 0, &prev, 100, cfg, s) == want);
+  }
+  // Without a previous point it is DWMF-SS: the brightest here (no neighbours).
+  CHECK(choose_candidate({line, 5}, nullptr, 0, nullptr, 100, cfg, s) == 2);
+  cfg.policy = spot_policy::leading_edge;
+  cfg.leading_end = line_end::low_x;
+  CHECK(choose_candidate({line, 5}, nullptr, 0, nullptr, 100, cfg, s) == 1);
+  cfg.leading_end = line_end::high_x;
+  CHECK(choose_candidate({line, 5}, nullptr, 0, nullptr, 100, cfg, s) == 3);
+  CHECK(validate(cfg) == status::ok);
+  cfg.leading_end = static_cast<line_end>(2);
+  CHECK(validate(cfg) == status::invalid_argument);
 }
 
 TEST_CASE("DWMF-SS: history is clamped at zero beyond R") {

@@ -48,13 +48,15 @@ struct extracted {
   image_view<std::uint8_t> view{};
 };
 
-extracted extract(const scene& s) {
+extracted extract(const scene& s, spot_policy policy = spot_policy::best) {
   extracted e;
   e.px = render(s);
   e.view = image_view<std::uint8_t>::create(e.px.data(), s.width, s.height, s.width, 8).value();
   static frame_extractor<std::uint8_t, 512> fx;
   extractor_config cfg;
   cfg.axis = stripe_axis::cols;
+  cfg.policy = policy;
+  cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;  // the part raises the stripe towards it
   REQUIRE(fx.configure(cfg) == status::ok);
   e.points.resize(static_cast<std::size_t>(s.width));
   REQUIRE(fx.extract(e.view, e.points.data(), e.points.size()) == status::ok);
@@ -106,6 +108,46 @@ TEST_CASE("reflection: a reflection merged into the part's region is taken out (
   check_corrected(s, reflection_side::after);
   s.flip = true;
   check_corrected(s, reflection_side::before);
+}
+
+TEST_CASE("reflection: a reflection brighter than the stripe: the fit recovers it, the moments cannot") {
+  // Reflection peaks of 0.6 .. 1.4 of the stripe's at lifts of 2 .. 3.5 px (1.3 .. 2.3 sigma),
+  // the top surface chosen by spot_policy::leading_edge: the moments are limited to a share of
+  // the light of one half (they stop at C + D), the fit is not. Both sides, noise-free pixels
+  // rounded to DN.
+  for (double share : {0.6, 1.0, 1.4})
+    for (double lift : {2.0, 2.75, 3.5})
+      for (bool flip : {false, true}) {
+        scene s;
+        s.share = share;
+        s.lift_px = lift;
+        s.flip = flip;
+        const reflection_side side = flip ? reflection_side::before : reflection_side::after;
+        double worst[2] = {0.0, 0.0};
+        for (int method = 0; method < 2; ++method) {
+          extracted e = extract(s, spot_policy::leading_edge);
+          reflection_config rc;
+          rc.side = side;
+          rc.method = method == 0 ? reflection_method::fit : reflection_method::moments;
+          reflection_stats st;
+          REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+          INFO("measured " << st.measured_points << " ground " << st.ground_points);
+          REQUIRE(st.ground_found);
+          for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u) {
+            const stripe_point& p = e.points[static_cast<std::size_t>(u)];
+            REQUIRE(p.valid());
+            const double err = std::fabs(p.x.px() - s.line_x(s.stripe(u)));
+            if (err > worst[method]) worst[method] = err;
+          }
+        }
+        MESSAGE("share " << share << ", lift " << lift << " px" << std::string(flip ? " (before)" : "") << ": worst " << worst[0]
+                         << " px with the fit, " << worst[1] << " px with the moments");
+        // Measured at most 0.14 px with the fit (0.26 px for a reflection 1.4 times the stripe
+        // 1.3 sigma from it, where the pair is barely resolved); the moments 0.12 .. 0.60 px
+        // from a share of 1.
+        CHECK(worst[0] < (share > 1.0 && lift < 2.5 ? 0.3 : 0.15));
+        if (lift > 2.5 && share >= 1.0) CHECK(worst[1] > 0.15);
+      }
 }
 
 TEST_CASE("reflection: points whose region does not reach the ground line, and side none, are left alone") {

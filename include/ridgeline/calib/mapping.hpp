@@ -24,6 +24,7 @@
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/extract/axis.hpp"
 
 namespace ridgeline {
 namespace calib {
@@ -54,6 +55,34 @@ inline result<double> z_resolution_mm_per_px(const sensor_calibration& cal) noex
   if (!a) return a.error();
   if (!b) return b.error();
   return std::fabs(b->z() - a->z());
+}
+
+/// The end of an image line (a row for axis rows, a column for axis cols) towards which the
+/// stripe moves when the surface under the laser rises (comes nearer the camera): the image
+/// of the laser-plane point at the image centre and of the same point raised by 1 % of its
+/// distance along the world's up direction within the laser plane (world Z minus its
+/// component along the plane's normal). This is the part's side of a transparent part: the
+/// substrate seen through it lies on the ground line, at the other end
+/// (extractor_config::leading_end, reflection_side). numeric_failure or not_found where
+/// map_to_camera fails at the centre or the raised point does not project; invalid_argument
+/// when up lies across the laser plane or the stripe moves by less than 1e-6 px along the line
+/// (it moves across it: the line axis is the stripe's own direction).
+inline result<line_end> rising_end(const sensor_calibration& cal, stripe_axis axis) noexcept {
+  const double u = 0.5 * (cal.image_width_px - 1), v = 0.5 * (cal.image_height_px - 1);
+  const result<Eigen::Vector3d> p = map_to_camera(cal, u, v);
+  if (!p) return p.error();
+  const Eigen::Vector3d up_cam = cal.world_to_camera.R * Eigen::Vector3d(0.0, 0.0, 1.0);
+  const Eigen::Vector3d n = cal.laser_in_camera.n.normalized();
+  Eigen::Vector3d up = up_cam - up_cam.dot(n) * n;
+  if (!(up.norm() > 1e-6)) return status::invalid_argument;
+  up.normalize();
+  const result<Eigen::Vector2d> a = project_px(cal.camera, *p);
+  const result<Eigen::Vector2d> b = project_px(cal.camera, *p + 0.01 * p->norm() * up);
+  if (!a) return a.error();
+  if (!b) return b.error();
+  const double along = axis == stripe_axis::rows ? b->x() - a->x() : b->y() - a->y();
+  if (!(std::fabs(along) > 1e-6)) return status::invalid_argument;
+  return along > 0.0 ? line_end::high_x : line_end::low_x;
 }
 
 /// The world X range (mm) of the platform the camera sees: the image border, every 4 px, mapped

@@ -17,7 +17,16 @@ enum class spot_policy : std::uint8_t {
   first,      ///< the candidate with the smallest x
   last,       ///< the candidate with the largest x
   all,        ///< every candidate of the line, in x order, unscreened
+  /// The candidate nearest the continuity prediction: the point chosen on the last line that
+  /// had one (within max_gap_lines); without one, as best.
+  nearest,
+  /// The candidate nearest `extractor_config::leading_end`: the surface nearest the sensor, the
+  /// first one the laser meets. For transparent and translucent parts, whose substrate (seen
+  /// through them) and internal scattering light points further along the line than the top
+  /// surface. scan_volume sets leading_end from the calibration.
+  leading_edge,
 };
+
 
 constexpr const char* to_string(spot_policy p) noexcept {
   switch (p) {
@@ -26,6 +35,8 @@ constexpr const char* to_string(spot_policy p) noexcept {
     case spot_policy::first: return "first";
     case spot_policy::last: return "last";
     case spot_policy::all: return "all";
+    case spot_policy::nearest: return "nearest";
+    case spot_policy::leading_edge: return "leading-edge";
   }
   return "unknown";
 }
@@ -144,6 +155,11 @@ struct extractor_config {
   std::int32_t max_gap_lines = 4;
 
   spot_policy policy = spot_policy::best;
+  /// The end of the line towards which the stripe moves when the surface rises (comes nearer
+  /// the camera): what spot_policy::leading_edge looks for. For the default scene's camera,
+  /// looking down on a vertical laser with the stripe along the image rows (axis cols), that is
+  /// low_x (up the image).
+  line_end leading_end = line_end::low_x;
   stripe_axis axis = stripe_axis::rows;
 };
 
@@ -165,7 +181,8 @@ constexpr status validate(const extractor_config& c) noexcept {
       c.jump_threshold_q8 >= 0 && c.min_run_length_lines >= 1 &&
       c.min_run_length_lines <= max_screen_window_lines && c.max_gap_lines >= 0 &&
       c.max_gap_lines <= max_screen_window_lines &&
-      static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::all) &&
+      static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::leading_edge) &&
+      static_cast<std::uint8_t>(c.leading_end) <= static_cast<std::uint8_t>(line_end::high_x) &&
       static_cast<std::uint8_t>(c.weight) <= static_cast<std::uint8_t>(centroid_weight::linear) &&
       static_cast<std::uint8_t>(c.centre) <= static_cast<std::uint8_t>(centre_estimator::robust) &&
       static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols);

@@ -92,8 +92,9 @@ inline void dwmf_score_line(candidate_span line, const candidate_span* neighbour
 }
 
 /// The index of the candidate a single-point policy chooses on `line`, or -1 for none.
-/// best: the highest DWMF final score above 0 (ties: smaller x). strongest, first, last: among
-/// the candidates equation 14 does not reject. `scores` is scratch with room for line.size.
+/// best: the highest DWMF final score above 0 (ties: smaller x). strongest, first, last,
+/// nearest (to `previous`; without it as best; ties: smaller x) and leading_edge (the one
+/// nearest cfg.leading_end): among the candidates equation 14 does not reject. `scores` is scratch with room for line.size.
 /// Precondition: cfg.policy != spot_policy::all.
 inline std::int32_t choose_candidate(candidate_span line, const candidate_span* neighbours,
                                      std::size_t neighbour_count, const subpixel* previous,
@@ -104,7 +105,7 @@ inline std::int32_t choose_candidate(candidate_span line, const candidate_span* 
   // One candidate: every policy picks it unless equation 14 rejects it (it is its own I_max, so
   // only its width can); the scores would change nothing.
   if (line.size == 1) return dwmf_rejected(line[0], line[0].peak_dn, cfg) ? -1 : 0;
-  if (cfg.policy == spot_policy::best) {
+  if (cfg.policy == spot_policy::best || (cfg.policy == spot_policy::nearest && previous == nullptr)) {
     dwmf_score_line(line, neighbours, neighbour_count, previous, line_size_px, cfg, scores);
     std::uint32_t best_score = 0;
     for (std::size_t k = 0; k < line.size; ++k)
@@ -127,6 +128,14 @@ inline std::int32_t choose_candidate(candidate_span line, const candidate_span* 
         break;
       case spot_policy::last:
         best = ki;
+        break;
+      case spot_policy::nearest:
+        if (best < 0 || abs_distance_q8(line[k].x, *previous) <
+                            abs_distance_q8(line[static_cast<std::size_t>(best)].x, *previous))
+          best = ki;
+        break;
+      case spot_policy::leading_edge:
+        if (best < 0 || cfg.leading_end == line_end::high_x) best = ki;
         break;
       default:
         break;

@@ -42,6 +42,7 @@
 #ifndef RIDGELINE_EXTRACT_REFLECTION_HPP
 #define RIDGELINE_EXTRACT_REFLECTION_HPP
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -60,6 +61,26 @@ enum class reflection_side : std::uint8_t {
   none = 0,  ///< no correction
   after,     ///< the ground line has larger x than the part's stripe
   before,    ///< the ground line has smaller x
+  /// From the sensor's geometry: the end of the line opposite calib::rising_end. Resolved by
+  /// scan_volume::begin (reflection_side_for); correct_reflection itself refuses it.
+  automatic,
+};
+
+/// The reflection's side for a sensor whose stripe rises towards `rising` (calib::rising_end):
+/// the substrate lies on the other end.
+constexpr reflection_side reflection_side_for(line_end rising) noexcept {
+  return rising == line_end::low_x ? reflection_side::after : reflection_side::before;
+}
+
+/// How a merged region's stripe centre is recovered.
+enum class reflection_method : std::uint8_t {
+  /// Least squares over the region's pixels of two profiles of the ground's measured width,
+  /// the reflection's fixed on the ground line: the stripe's position by a search with both
+  /// amplitudes solved at each step (works for any share of the reflection). Default.
+  fit = 0,
+  /// The method of moments (header comment): integer only; limited to a reflection share of
+  /// one half.
+  moments,
 };
 
 constexpr const char* to_string(reflection_side s) noexcept {
@@ -67,15 +88,16 @@ constexpr const char* to_string(reflection_side s) noexcept {
     case reflection_side::none: return "none";
     case reflection_side::after: return "after";
     case reflection_side::before: return "before";
+    case reflection_side::automatic: return "auto";
   }
   return "unknown";
 }
 
-/// The side named `name` ("none", "after", "before", as to_string writes them) into `out`;
+/// The side named `name` ("none", "after", "before", "auto", as to_string writes them) into `out`;
 /// false (out unchanged) for any other text or null.
 constexpr bool reflection_side_from_string(const char* name, reflection_side& out) noexcept {
   if (name == nullptr) return false;
-  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(reflection_side::before); ++k) {
+  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(reflection_side::automatic); ++k) {
     const reflection_side s = static_cast<reflection_side>(k);
     const char* t = to_string(s);
     std::size_t i = 0;
@@ -122,11 +144,23 @@ struct reflection_config {
   /// scans gain +0.15..0.2 % of volume from rims taken for reflections; 1500 keeps most of the
   /// correction and halves that).
   std::int32_t slope_factor_permille = 1500;
+  /// How a merged region is resolved.
+  reflection_method method = reflection_method::fit;
+  /// fit: a reflection fitted weaker than this share of the stripe's amplitude is taken as
+  /// none and the point left alone (a region that spans the ground line without a reflection:
+  /// an opaque part's rim), per-mille, 0..1000.
+  std::int32_t min_reflection_share_permille = 60;
+  /// fit: regions whose moments give a reflection share below this keep the moments' centre
+  /// (they are exact there and cheaper); the fit takes the rest, per-mille, 0..1000.
+  std::int32_t fit_above_share_permille = 400;
 };
 
 /// Checks every field against its documented range.
 constexpr status validate(const reflection_config& c) noexcept {
   const bool ok = static_cast<std::uint8_t>(c.side) <= static_cast<std::uint8_t>(reflection_side::before) &&
+                  static_cast<std::uint8_t>(c.method) <= static_cast<std::uint8_t>(reflection_method::moments) &&
+                  c.min_reflection_share_permille >= 0 && c.min_reflection_share_permille <= 1000 &&
+                  c.fit_above_share_permille >= 0 && c.fit_above_share_permille <= 1000 &&
                   c.ground_tolerance_q8 >= 1 && c.min_offset_q8 >= 1 && c.max_bridge_lines >= 1 &&
                   c.max_bridge_lines <= 65535 && c.min_ground_points >= 2 &&
                   c.moment_margin_px >= 0 && c.moment_margin_px <= 8 && c.max_slope_q8 >= 0 &&
@@ -181,6 +215,99 @@ constexpr bool region_moments(const image_view<Pixel>& img, stripe_axis axis, st
   // s2 < 80^2 * 65535 * 80 < 2^35 and s0 < 2^23: s2 s0 < 2^58.
   centre_q8 = static_cast<std::int64_t>(b) * 256 + (s1 * 256 + s0 / 2) / s0;
   spread_q8 = ((s2 * s0 - s1 * s1) / s0) * 256 / s0;
+  return true;
+}
+
+// The fit of reflection_method::fit over pixels [b, d] of `line` (floor subtracted): the
+// stripe's centre m on the part's side of g (sign +1: m > g), profiles exp(-(x - c)^2 / (2 s^2))
+// with s^2 = var_m (stripe) and var_g (reflection), both amplitudes solved by linear least
+// squares at each m (the reflection's clamped at >= 0). A grid of 1/4 px from g to the span's
+// end, then three parabolic refinements of the best step. Single precision: the largest span
+// is 80 px, sums of 80 squares of <= 65535 DN fit a float's range; the result is needed to
+// about 1/256 px of a few-pixel offset. False when no m gives a positive stripe amplitude;
+// else m (px) and the reflection's share A2 / A1.
+template <typename Pixel>
+inline bool fit_merged_pair(const image_view<Pixel>& img, stripe_axis axis, std::int32_t line, std::int32_t b,
+                            std::int32_t d, float floor_dn, float g_px, float var_m, float var_g, int sign,
+                            float& m_px, float& share, float* cost_out = nullptr) noexcept {
+  constexpr std::int32_t cap = max_region_width_limit_px + 2 * 8;
+  float y[cap];
+  float eg[cap];  // the reflection's profile: fixed
+  const std::int32_t n = d - b + 1;
+  if (n < 3 || n > cap || !(var_m > 0.0f) || !(var_g > 0.0f)) return false;
+  for (std::int32_t k = 0; k < n; ++k) {
+    y[k] = static_cast<float>(line_pixel(img, axis, line, b + k)) - floor_dn;
+    const float u = static_cast<float>(b + k) - g_px;
+    eg[k] = std::exp(-u * u / (2.0f * var_g));
+  }
+  float gg = 0.0f, yg = 0.0f, yy = 0.0f;
+  for (std::int32_t k = 0; k < n; ++k) {
+    gg += eg[k] * eg[k];
+    yg += y[k] * eg[k];
+    yy += y[k] * y[k];
+  }
+  // Residual sum of squares at stripe centre m (yy - the projection), with the amplitudes.
+  auto cost = [&](float m, float& a1, float& a2) noexcept {
+    float mm = 0.0f, mg = 0.0f, ym = 0.0f;
+    for (std::int32_t k = 0; k < n; ++k) {
+      const float u = static_cast<float>(b + k) - m;
+      const float e = std::exp(-u * u / (2.0f * var_m));
+      mm += e * e;
+      mg += e * eg[k];
+      ym += y[k] * e;
+    }
+    const float det = mm * gg - mg * mg;
+    a1 = 0.0f;
+    a2 = 0.0f;
+    if (det > 1e-6f * mm * gg) {
+      a1 = (ym * gg - yg * mg) / det;
+      a2 = (yg * mm - ym * mg) / det;
+    }
+    if (!(a2 > 0.0f)) {  // no reflection: the stripe alone
+      a2 = 0.0f;
+      a1 = mm > 0.0f ? ym / mm : 0.0f;
+    }
+    if (!(a1 > 0.0f)) return yy;
+    // |y - a1 e - a2 eg|^2 expanded.
+    return yy - 2.0f * (a1 * ym + a2 * yg) + a1 * a1 * mm + 2.0f * a1 * a2 * mg + a2 * a2 * gg;
+  };
+  const float end_px = sign > 0 ? static_cast<float>(d) : static_cast<float>(b);
+  const float span_px = (end_px - g_px) * static_cast<float>(sign);
+  if (!(span_px > 0.25f)) return false;
+  const std::int32_t steps = static_cast<std::int32_t>(span_px * 4.0f);
+  float best_c = 0.0f, best_t = -1.0f, a1 = 0.0f, a2 = 0.0f;
+  for (std::int32_t k = 1; k <= steps; ++k) {
+    const float t = 0.25f * static_cast<float>(k);
+    const float c = cost(g_px + static_cast<float>(sign) * t, a1, a2);
+    if (a1 > 0.0f && (best_t < 0.0f || c < best_c)) {
+      best_c = c;
+      best_t = t;
+    }
+  }
+  if (best_t < 0.0f) return false;
+  float h = 0.25f;
+  for (int it = 0; it < 3; ++it) {  // a parabola through t - h, t, t + h
+    float q1 = 0.0f, q2 = 0.0f;
+    const float cl = cost(g_px + static_cast<float>(sign) * (best_t - h), q1, q2);
+    const float cr = cost(g_px + static_cast<float>(sign) * (best_t + h), q1, q2);
+    const float den = cl - 2.0f * best_c + cr;
+    if (den > 0.0f) {
+      float step = 0.5f * h * (cl - cr) / den;
+      step = step > h ? h : (step < -h ? -h : step);
+      const float t = best_t + step;
+      const float c = cost(g_px + static_cast<float>(sign) * t, q1, q2);
+      if (q1 > 0.0f && c <= best_c) {
+        best_c = c;
+        best_t = t;
+      }
+    }
+    h *= 0.35f;
+  }
+  (void)cost(g_px + static_cast<float>(sign) * best_t, a1, a2);
+  if (!(a1 > 0.0f)) return false;
+  m_px = g_px + static_cast<float>(sign) * best_t;
+  share = a2 / a1;
+  if (cost_out != nullptr) *cost_out = best_c;
   return true;
 }
 
@@ -329,6 +456,26 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
       corr_q8 = (excess_q8 * 256) / d_q8;
       if (corr_q8 * sign > d_q8 * sign) corr_q8 = d_q8;  // a share of at most one half
       have = true;
+    }
+    // The moments hold for a reflection share well below one half; beyond it the fit decides.
+    // No excess spread: no reflection, nothing to fit.
+    const std::int64_t share_q8 = have && d_q8 + corr_q8 != 0 ? (corr_q8 * 256) / (d_q8 + corr_q8) : 0;
+    if (cfg.method == reflection_method::fit && share_q8 * 1000 >= 256 * static_cast<std::int64_t>(cfg.fit_above_share_permille)) {
+      const std::int32_t ext = cfg.moment_margin_px;
+      const std::int32_t b = p.first_px - ext < 0 ? 0 : p.first_px - ext;
+      const std::int32_t e = p.first_px + p.width_px - 1 + ext >= line_size ? line_size - 1 : p.first_px + p.width_px - 1 + ext;
+      const std::int32_t left = b > 0 ? detail::line_pixel(img, axis, i, b - 1) : detail::line_pixel(img, axis, i, b);
+      const std::int32_t right = e + 1 < line_size ? detail::line_pixel(img, axis, i, e + 1) : detail::line_pixel(img, axis, i, e);
+      float m_px = 0.0f, share = 0.0f;
+      const float var_g = static_cast<float>(spread_q8) / 256.0f;
+      const float var_m = static_cast<float>(spread_q8 + tilt_q8) / 256.0f;
+      if (!detail::fit_merged_pair(img, axis, i, b, e, static_cast<float>(left > right ? left : right),
+                                   static_cast<float>(g_q8) / 256.0f, var_m, var_g, static_cast<int>(sign), m_px, share))
+        continue;
+      if (share * 1000.0f < static_cast<float>(cfg.min_reflection_share_permille)) continue;
+      points[i].x = subpixel::from_q8(static_cast<std::int32_t>(std::lround(m_px * 256.0f)));
+      ++st.corrected_points;
+      continue;
     }
     if (!have) continue;
     points[i].x = subpixel::from_q8(static_cast<std::int32_t>(c_q8 + corr_q8));

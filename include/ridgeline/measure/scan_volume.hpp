@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/profile_mapping.hpp"
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/image_view.hpp"
@@ -49,6 +50,18 @@ struct scan_volume_config {
   /// local datum (regions.hpp, region_volume_local_datum_mm3), cells; 0: the levelled plane.
   std::int32_t datum_ring_cells = 4;
 };
+
+/// `cfg` set up for transparent parts (adhesive beads and dots on a substrate): the substrate,
+/// seen through the part, lights a second stripe on the ground line. The top surface is taken
+/// (spot_policy::leading_edge: the candidate nearest the end of the line the stripe rises
+/// towards, found from the calibration), and a region where the two merge is resolved by a fit
+/// against the ground line (reflection_side::automatic, reflection_method::fit).
+constexpr scan_volume_config for_transparent_parts(scan_volume_config cfg) noexcept {
+  cfg.extraction.policy = spot_policy::leading_edge;
+  cfg.reflection.side = reflection_side::automatic;
+  cfg.reflection.method = reflection_method::fit;
+  return cfg;
+}
 
 /// Counts of the whole scan: frames == frames_extracted + frames_failed.
 struct scan_volume_stats {
@@ -89,8 +102,21 @@ class scan_volume {
  public:
   /// Starts a scan into `map` (caller storage, filled with invalid). invalid_argument for a bad
   /// configuration (extractor, reflection correction, builder, threshold < 0, margin < 0).
-  status begin(const calib::sensor_calibration& cal, depth_map map, const scan_volume_config& cfg) noexcept {
+  ///
+  /// The geometry decides two settings from the calibration (calib::rising_end at the image
+  /// centre): extraction.leading_end, which spot_policy::leading_edge looks for, and
+  /// reflection.side when it is automatic (reflection_side_for). invalid_argument too when either
+  /// is needed and the calibration cannot say (the line axis is the stripe's own direction).
+  /// config() is the configuration with both resolved.
+  status begin(const calib::sensor_calibration& cal, depth_map map, const scan_volume_config& cfg_in) noexcept {
     started_ = false;
+    scan_volume_config cfg = cfg_in;
+    if (cfg.extraction.policy == spot_policy::leading_edge || cfg.reflection.side == reflection_side::automatic) {
+      const result<line_end> rising = calib::rising_end(cal, cfg.extraction.axis);
+      if (!rising) return status::invalid_argument;
+      cfg.extraction.leading_end = *rising;
+      if (cfg.reflection.side == reflection_side::automatic) cfg.reflection.side = reflection_side_for(*rising);
+    }
     if (cfg.threshold_um < 0 || cfg.rim_margin_cells < 0 || cfg.datum_ring_cells < 0) return status::invalid_argument;
     if (frames_.configure(cfg.extraction) != status::ok || validate(cfg.reflection) != status::ok)
       return status::invalid_argument;
@@ -158,6 +184,9 @@ class scan_volume {
   std::size_t last_profile_count() const noexcept { return last_count_; }
 
   const scan_volume_stats& stats() const noexcept { return stats_; }
+  /// The configuration of the scan begun last, with leading_end and an automatic reflection
+  /// side resolved (begin()).
+  const scan_volume_config& config() const noexcept { return cfg_; }
   const depth_build_stats& depth_stats() const noexcept { return builder_.stats(); }
   const depth_segmenter<MaxRuns, MaxLabels>& segmentation() const noexcept { return seg_; }
   const depth_map& map() const noexcept { return map_; }
