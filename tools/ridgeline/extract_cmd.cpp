@@ -41,7 +41,7 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
     s.mean_filter_width_px = static_cast<std::int32_t>(v);
   }
   if (const std::string* p = a.last("policy"))
-    if (!parse_policy(*p, s.policy)) return "unknown policy '" + *p + "' (best, strongest, first or last)";
+    if (!parse_policy(*p, s.policy)) return "unknown policy '" + *p + "' (best, strongest, first, last, nearest or leading-edge)";
   if (const std::string* t = a.last("threshold")) {
     if (!(e = parse_int_option(*t, "threshold", 0, 65535, v)).empty()) return e;
     s.ggcm_threshold_dn = static_cast<std::int32_t>(v);

@@ -28,7 +28,8 @@ bool parse_method(const std::string& name, method_id& out) noexcept {
 }
 
 bool parse_policy(const std::string& name, spot_policy& out) noexcept {
-  for (spot_policy p : {spot_policy::best, spot_policy::strongest, spot_policy::first, spot_policy::last})
+  for (spot_policy p : {spot_policy::best, spot_policy::strongest, spot_policy::first, spot_policy::last,
+                        spot_policy::nearest, spot_policy::leading_edge})
     if (name == to_string(p)) {
       out = p;
       return true;

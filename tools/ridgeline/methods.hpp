@@ -25,7 +25,9 @@ enum class method_id : std::uint8_t { dwmf, ggcm, steger };
 const char* to_string(method_id m) noexcept;
 /// Parses "dwmf", "ggcm" or "steger".
 bool parse_method(const std::string& name, method_id& out) noexcept;
-/// Parses "best", "strongest", "first" or "last" (not "all": one point per line).
+/// Parses "best", "strongest", "first", "last", "nearest" or "leading-edge" (not "all": one
+/// point per line). leading-edge looks for extractor_config::leading_end (low_x unless the
+/// caller sets it; `scan` takes it from the calibration).
 bool parse_policy(const std::string& name, spot_policy& out) noexcept;
 
 /// What to run, with the parameters the command line may change. Grey levels that default to

@@ -184,6 +184,11 @@ struct scan_options {
   std::int32_t rim_cells = 6;
   std::int32_t datum_ring_cells = 4;
   reflection_side reflection_side_choice = reflection_side::none;
+  bool reflection_side_given = false;
+  bool transparent = false;            // --material transparent
+  spot_policy policy = spot_policy::best;
+  bool policy_given = false;
+  double reflection_intensity = 0.35;  // --reflection-intensity (simulator)
   std::int32_t max_gap_um = 1500;
 };
 
@@ -236,6 +241,7 @@ struct scan_outcome {
   depth_build_stats depth{};
   host::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
   stripe_axis axis = stripe_axis::rows;
+  scan_volume_config used{};  // the chain's configuration, the side and leading end resolved
   std::int32_t frame_width = 0, frame_height = 0;
   std::uint32_t maxval = 0;
   int bit_depth = 0;
@@ -302,9 +308,19 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   cfg.segment.min_area_mm2 = opt.min_area_mm2;
   cfg.rim_margin_cells = opt.rim_cells;
   cfg.datum_ring_cells = opt.datum_ring_cells;
-  cfg.reflection.side = opt.reflection_side_choice;
+  if (opt.transparent) cfg = for_transparent_parts(cfg);
+  if (!opt.transparent || opt.reflection_side_given) cfg.reflection.side = opt.reflection_side_choice;
+  if (!opt.transparent || opt.policy_given) cfg.extraction.policy = opt.policy;
   auto chain = std::make_unique<chain_type<Pixel>>();
-  if (chain->begin(cal, *map, cfg) != status::ok) return "the chain refused its configuration";
+  if (chain->begin(cal, *map, cfg) != status::ok) {
+    if (cfg.extraction.policy == spot_policy::leading_edge || cfg.reflection.side == reflection_side::automatic)
+      return "the calibration does not say which way the stripe moves along the " +
+             std::string(out.axis == stripe_axis::cols ? "columns" : "rows") +
+             " when the surface rises (needed by --policy leading-edge and --reflection-side auto): give the "
+             "side with --reflection-side after|before and another --policy";
+    return "the chain refused its configuration";
+  }
+  out.used = chain->config();
 
   host::pgm_image img;
   for (std::int32_t n = 0; n < height; ++n) {
@@ -390,6 +406,7 @@ int run_scan(int argc, char** argv) {
       {"pitch-mm", true},     {"seed", true},         {"cell-um", true},      {"axis", true},
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
+      {"material", true},     {"policy", true},       {"reflection-intensity", true},
       {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
@@ -403,7 +420,7 @@ int run_scan(int argc, char** argv) {
   if (frames != nullptr) {
     if (frames->empty()) return usage_error(command, "--frames: empty directory name");
     opt.frames_dir = *frames;
-    for (const char* o : {"seed", "write-frames", "reflection"})
+    for (const char* o : {"seed", "write-frames", "reflection", "reflection-intensity"})
       if (a.has(o)) return usage_error(command, std::string("--") + o + " needs --simulate");
   } else {
     opt.part_name = *simulate;
@@ -420,7 +437,19 @@ int run_scan(int argc, char** argv) {
   if (out_dir == nullptr || out_dir->empty()) return usage_error(command, "--out OUTDIR is required");
   opt.out_dir = *out_dir;
   opt.write_frames = a.has("write-frames");
-  opt.reflection = a.has("reflection");
+  opt.reflection = a.has("reflection") || a.has("reflection-intensity");
+  if (const std::string* v = a.last("reflection-intensity"))
+    if (!(err = parse_double_option(*v, "reflection-intensity", 0.0, 1.0, opt.reflection_intensity)).empty())
+      return usage_error(command, err);
+  if (const std::string* m = a.last("material")) {
+    if (*m == "transparent") opt.transparent = true;
+    else if (*m != "opaque") return usage_error(command, "--material: expected opaque or transparent, got '" + *m + "'");
+  }
+  if (const std::string* p = a.last("policy")) {
+    if (!parse_policy(*p, opt.policy))
+      return usage_error(command, "--policy: expected best, strongest, first, last, nearest or leading-edge, got '" + *p + "'");
+    opt.policy_given = true;
+  }
 
   if (const std::string* p = a.last("pitch-mm")) {
     if (!(err = parse_double_option(*p, "pitch-mm", 0.001, 100.0, opt.pitch_mm)).empty()) return usage_error(command, err);
@@ -451,9 +480,11 @@ int run_scan(int argc, char** argv) {
     else if (*ax == "auto") opt.axis_choice = 2;
     else return usage_error(command, "--axis: expected rows, cols or auto, got '" + *ax + "'");
   }
-  if (const std::string* rs = a.last("reflection-side"))
+  if (const std::string* rs = a.last("reflection-side")) {
     if (!reflection_side_from_string(rs->c_str(), opt.reflection_side_choice))
-      return usage_error(command, "--reflection-side: expected none, after or before, got '" + *rs + "'");
+      return usage_error(command, "--reflection-side: expected none, after, before or auto, got '" + *rs + "'");
+    opt.reflection_side_given = true;
+  }
 
   const clock_type::time_point t_start = clock_type::now();
   // The calibration.
@@ -471,6 +502,7 @@ int run_scan(int argc, char** argv) {
     src.setup = sim::default_scan_setup(opt.part, opt.pitch_mm);
     src.setup.seed = opt.seed;
     src.setup.reflection.enabled = opt.reflection;
+    src.setup.reflection.relative_intensity = opt.reflection_intensity;
     if (src.setup.frame_count > max_scan_frames)
       return usage_error(command, "--pitch-mm: " + std::to_string(src.setup.frame_count) + " frames, at most " +
                                       std::to_string(max_scan_frames));
@@ -538,6 +570,7 @@ int run_scan(int argc, char** argv) {
   if (src.simulate)
     s += "  \"source\": {\"kind\": \"simulate\", \"part\": " + json_string(opt.part_name) +
          ", \"seed\": " + std::to_string(opt.seed) + ", \"reflection\": " + (opt.reflection ? "true" : "false") +
+         ", \"reflection_intensity\": " + (opt.reflection ? fixed(opt.reflection_intensity, 3) : std::string("null")) +
          ", \"calibration\": " + (opt.calib_path.empty() ? std::string("null") : json_string(opt.calib_path)) + "},\n";
   else
     s += "  \"source\": {\"kind\": \"frames\", \"frames_dir\": " + json_string(opt.frames_dir) +
@@ -560,8 +593,9 @@ int run_scan(int argc, char** argv) {
        std::to_string(pf.iterations) + "},\n";
   s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
        ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
-       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"reflection_side\": \"" +
-       to_string(opt.reflection_side_choice) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"material\": \"" +
+       (opt.transparent ? "transparent" : "opaque") + "\", \"policy\": \"" + to_string(res.used.extraction.policy) +
+       "\", \"reflection_side\": \"" + to_string(res.used.reflection.side) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
   s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +
@@ -644,6 +678,10 @@ int run_scan(int argc, char** argv) {
               cs.frames_extracted, cs.frames_failed, static_cast<unsigned long long>(cs.points_mapped),
               static_cast<unsigned long long>(cs.points_no_stripe), static_cast<unsigned long long>(cs.points_map_failed),
               d.profiles_accepted);
+  std::printf("selection: %s, %s part, policy %s; reflection side %s, %llu points corrected, %u frames without ground\n",
+              to_string(res.used.extraction.centre), opt.transparent ? "transparent" : "opaque",
+              to_string(res.used.extraction.policy), to_string(res.used.reflection.side),
+              static_cast<unsigned long long>(cs.points_reflection_corrected), cs.frames_without_ground);
   std::printf("plane: tilt %.4f deg, rms %.2f um; threshold %d um, rim %d cells; %zu runs, %zu blobs, %zu kept\n",
               tilt_deg, pf.rms_residual_um, opt.threshold_um, opt.rim_cells, g.runs, g.blobs, g.kept);
   std::printf("%4s %12s %12s %10s %8s %9s %9s %9s %8s%s\n", "id", "volume_mm3", "above_thr", "area_mm2", "max_h",

@@ -394,7 +394,9 @@ std::string head::impl::setup(const head_options& o) {
   chain_cfg.segment.min_area_mm2 = o.min_area_mm2;
   chain_cfg.rim_margin_cells = o.rim_cells;
   chain_cfg.datum_ring_cells = o.datum_ring_cells;
-  chain_cfg.reflection.side = o.reflection;
+  if (o.transparent) chain_cfg = for_transparent_parts(chain_cfg);
+  if (!o.transparent || o.reflection_given) chain_cfg.reflection.side = o.reflection;
+  if (!o.transparent || o.policy_given) chain_cfg.extraction.policy = o.policy;
   settings.thresholds.gradient_threshold_dn = static_cast<std::uint16_t>(chain_cfg.extraction.gradient_threshold_dn);
   settings.thresholds.saturation_level_dn = static_cast<std::uint16_t>(chain_cfg.extraction.saturation_level_dn);
   settings.thresholds.min_relative_intensity_permille =
@@ -402,7 +404,11 @@ std::string head::impl::setup(const head_options& o) {
   settings.thresholds.max_region_width_px = static_cast<std::uint16_t>(chain_cfg.extraction.max_region_width_px);
   limits.max_level_dn = 255;  // 8-bit frames
   chain = std::make_unique<chain_type>();
-  if (chain->begin(cal, map, chain_cfg) != status::ok) return "the measuring chain refused its configuration";
+  if (chain->begin(cal, map, chain_cfg) != status::ok)
+    return chain_cfg.extraction.policy == spot_policy::leading_edge || chain_cfg.reflection.side == reflection_side::automatic
+               ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
+                 "moves along the columns when the surface rises (policy leading-edge, reflection-side auto need it)"
+               : "the measuring chain refused its configuration";
 
   // Buffers of the hot path.
   points.assign(max_lines, proto::profile_point{});

@@ -114,8 +114,26 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "rim-cells") return int_opt(0, 100, o.rim_cells);
   if (key == "datum-ring-cells") return int_opt(0, 100, o.datum_ring_cells);
   if (key == "reflection-side") {
-    if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection)) return bad(key, "none, after or before", value);
+    if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection))
+      return bad(key, "none, after, before or auto", value);
+    o.reflection_given = true;
     return {};
+  }
+  if (key == "material") {
+    if (value != "opaque" && value != "transparent") return bad(key, "opaque or transparent", value);
+    o.transparent = value == "transparent";
+    return {};
+  }
+  if (key == "policy") {
+    for (ridgeline::spot_policy p : {ridgeline::spot_policy::best, ridgeline::spot_policy::strongest,
+                                     ridgeline::spot_policy::first, ridgeline::spot_policy::last,
+                                     ridgeline::spot_policy::nearest, ridgeline::spot_policy::leading_edge})
+      if (value == ridgeline::to_string(p)) {
+        o.policy = p;
+        o.policy_given = true;
+        return {};
+      }
+    return bad(key, "best, strongest, first, last, nearest or leading-edge", value);
   }
   if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
@@ -180,7 +198,12 @@ const char* usage_text() noexcept {
          "  --min-area-mm2 A    smallest region (default 0.5)\n"
          "  --rim-cells N       volume rim margin (default 6)\n"
          "  --datum-ring-cells N  local datum ring beyond the rim (default 4; 0: the plane)\n"
-         "  --reflection-side S   none|after|before: substrate reflection correction (default none)\n"
+         "  --material M        opaque|transparent: transparent parts default to --policy leading-edge\n"
+         "                      and --reflection-side auto (default opaque)\n"
+         "  --policy P          best|strongest|first|last|nearest|leading-edge: peak selection\n"
+         "                      (default best; leading-edge with --material transparent)\n"
+         "  --reflection-side S   none|after|before|auto: substrate reflection correction, auto from\n"
+         "                      the calibration (default none; auto with --material transparent)\n"
          "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
          "  --exposure-us N     initial exposure (default 1000)\n"
          "  --health-ms N       health period (default 1000)\n"
