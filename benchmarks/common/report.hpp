@@ -57,11 +57,14 @@ class json_rows {
   std::vector<std::vector<std::pair<std::string, std::string>>> rows_;
 };
 
-/// Command-line options every benchmark takes: --json FILE, --quick.
+/// Command-line options every benchmark takes: --json FILE, --quick, and --section NAME (a
+/// benchmark with named sections runs that one alone; empty: all).
 struct options {
   std::string json_path;
+  std::string section;
   bool quick = false;
   bool ok = true;
+  bool runs(const char* name) const { return section.empty() || section == name; }
 };
 
 inline options parse_options(int argc, char** argv, const char* usage) {
@@ -69,6 +72,7 @@ inline options parse_options(int argc, char** argv, const char* usage) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--json") && i + 1 < argc) o.json_path = argv[++i];
     else if (!std::strcmp(argv[i], "--quick")) o.quick = true;
+    else if (!std::strcmp(argv[i], "--section") && i + 1 < argc) o.section = argv[++i];
     else {
       std::fprintf(stderr, "usage: %s %s\n", argv[0], usage);
       o.ok = false;

@@ -12,7 +12,7 @@
 // the error is visible), time per profile (extraction + mapping + depth map) and per scan
 // (analysis at the end), the chain's memory, and the heap allocations of the chain (0).
 //
-//   bench_volume [--quick] [--json FILE]
+//   bench_volume [--quick] [--json FILE] [--section main|reflection|transparent]
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -23,6 +23,7 @@
 
 #include "../common/alloc_counter.hpp"
 #include "../common/report.hpp"
+#include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
@@ -47,6 +48,8 @@ struct scan_figures {
   double analysis_ms = 0.0;       // per scan: plane, segmentation, measures
   std::size_t frames = 0;
   long long heap = 0;
+  reflection_side side_used = reflection_side::none;  // the chain's, resolved
+  long truth_after = 0, truth_before = 0;  // columns where the simulator put the reflection after / before the stripe
   bool ok = false;
 };
 
@@ -74,10 +77,16 @@ void match_features(const sim::scan_part& part, double y_start_mm, const double*
 }
 
 // reflection_intensity 0: the reflection off (the main tables).
-scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t cell_um, std::uint64_t seed,
+// transparent: for_transparent_parts() (leading edge, side from the calibration, fit), which
+// overrides `correction`; surface_gain >= 0 replaces the features' stripe gain.
+scan_figures run_scan(const sim::scan_part& part_in, double pitch_mm, std::int32_t cell_um, std::uint64_t seed,
                       const sim::calib_scene& scene, double reflection_intensity = 0.0, std::int32_t half_window_px = 0,
-                      reflection_side correction = reflection_side::none) {
+                      reflection_side correction = reflection_side::none, bool transparent = false,
+                      double surface_gain = -1.0, reflection_method method = reflection_method::fit) {
   scan_figures fig;
+  sim::scan_part part = part_in;
+  if (surface_gain >= 0.0)
+    for (std::int32_t k = 0; k < part.feature_count; ++k) part.features[static_cast<std::size_t>(k)].surface_gain = surface_gain;
   sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, scene);
   setup.seed = seed;
   setup.reflection.enabled = reflection_intensity > 0.0;
@@ -99,11 +108,14 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
   cfg.extraction.axis = stripe_axis::cols;
   cfg.extraction.centroid_half_window_px = half_window_px;
   cfg.reflection.side = correction;
+  cfg.reflection.method = method;
+  if (transparent) cfg = for_transparent_parts(cfg);
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
   cfg.depth.max_gap_um = 1500;
   cfg.segment.min_area_mm2 = 0.3;
   static chain_type chain, chain_t;
   if (chain.begin(cal, *map, cfg) != status::ok) return fig;
+  fig.side_used = chain.config().reflection.side;
   // The truth-fed chain: its own builder, plane and segmentation on the true centres.
   auto builder = std::make_unique<depth_map_builder<2048>>();
   map_t->fill(depth_invalid_um);
@@ -122,6 +134,9 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
     if (chain.push_frame_trigger(view.view(), n) != status::ok) return fig;
     chain_s += std::chrono::duration<double>(clock_type::now() - t0).count();
     heap += bench::heap_allocations.load() - a0;
+    for (const sim::scan_column_truth& t : truth)
+      if (t.present && t.reflection && t.feature >= 0 && std::fabs(t.reflection_v_px - t.v_px) > 1.0)
+        ++(t.reflection_v_px > t.v_px ? fig.truth_after : fig.truth_before);
     std::size_t k = 0;
     for (std::size_t u = 0; u < truth.size(); ++u) {
       if (!truth[u].present) continue;
@@ -179,10 +194,25 @@ scan_figures run_scan(const sim::scan_part& part, double pitch_mm, std::int32_t 
   return fig;
 }
 
+// A scene of `w` x `h` px (focal length scaled with the width, as default_calib_scene does)
+// whose camera looks at the laser from the other side (+Y) at `tilt_deg` from the vertical: the
+// stripe rises the other way along the columns, and the substrate's reflection lies before it.
+sim::calib_scene across_scene(std::int32_t w, std::int32_t h, double tilt_deg) {
+  sim::calib_scene s = sim::default_calib_scene(w, h);
+  const double cx_w = s.board_origin_x_mm + 0.5 * (s.board.cols - 1) * s.board.pitch_mm;
+  const double cy_w = s.board_origin_y_mm + 0.5 * (s.board.rows - 1) * s.board.pitch_mm;
+  const double tilt = tilt_deg * 3.14159265358979323846 / 180.0;
+  const double dist = (150.0 - 7.0) / std::cos(tilt);
+  s.world_to_camera = sim::look_at_pose(Eigen::Vector3d(cx_w, cy_w + dist * std::sin(tilt), 150.0),
+                                        Eigen::Vector3d(cx_w, cy_w, 7.0));
+  return s;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  const bench::options opt =
+      bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section main|reflection|transparent]");
   if (!opt.ok) return 2;
   const int scans = opt.quick ? 1 : 20;
   const double pitch_mm = opt.quick ? 0.3 : 0.1;
@@ -219,6 +249,7 @@ int main(int argc, char** argv) {
               "true stripe centres.\nchain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
               scans, pitch_mm, defaults.rim_margin_cells, defaults.datum_ring_cells, sizeof(chain_type));
   for (const scene_case& sc : scenes) {
+    if (!opt.runs("main")) break;
     std::printf("\nscene %s, cells %d um\n\n", sc.name, sc.cell_um);
     std::printf("| part | true mm3 | measured mm3 | rel error %% | worst feature, any scan %% | repeatability (sd) mm3 "
                 "| sd %% | truth-v rel error %% | frames | us/profile | ms/scan analysis | heap |\n");
@@ -308,7 +339,7 @@ int main(int argc, char** argv) {
   // followed by correct_reflection (extract/reflection.hpp, side after: the method of moments
   // against the substrate's stripe line). Intensity 0 shows what each costs without a
   // reflection.
-  {
+  if (opt.runs("reflection")) {
     const int rscans = opt.quick ? 1 : 3;
     const double rpitch = opt.quick ? 0.3 : 0.2;
     struct reflection_case {
@@ -355,6 +386,91 @@ int main(int argc, char** argv) {
           json.add("us_per_profile_whole_region", ok[0] ? us[0] / ok[0] : 0.0);
           json.add("us_per_profile_corrected", ok[2] ? us[2] / ok[2] : 0.0);
         }
+      }
+    }
+  }
+  // Transparent parts (issue 12): the reflection at 0.1 .. 0.7 of the substrate's stripe, the
+  // bead's own stripe at 0.8 (and 0.5: the reflection then outshines it from 0.5 on) of it, at
+  // three geometries: the profiler scene, 1024 x 768 (the default scene's camera, 0.18 mm/px in
+  // Z) and 1024 x 768 from the other side of the laser at 45 deg (the reflection on the other
+  // side, another triangulation angle). Three chains: today's default (DWMF-SS, no correction),
+  // the moments with the side given, and for_transparent_parts() (leading edge, the side found
+  // from the calibration, the fit beyond the moments' range).
+  if (opt.runs("transparent")) {
+    const int tscans = 1;
+    const double tpitch = opt.quick ? 0.3 : 0.2;
+    struct tcase {
+      const char* name;
+      sim::calib_scene scene;
+      std::int32_t cell_um;
+    };
+    std::vector<tcase> tcases = {{"1280x960 fx x2", fine, cell_um / 2},
+                                 {"1024x768", sim::default_calib_scene(1024, 768), cell_um / 2},
+                                 {"1024x768 across at 45 deg", across_scene(1024, 768, 45.0), cell_um / 2}};
+    std::vector<double> intensities = {0.1, 0.3, 0.5, 0.7};
+    std::vector<double> gains = {0.8, 0.5};
+    if (opt.quick) {
+      tcases.erase(tcases.begin());
+      intensities = {0.3, 0.7};
+      gains = {0.8};
+    }
+    for (const tcase& tc : tcases) {
+      const result<double> zres = calib::z_resolution_mm_per_px(sim::exact_sensor_calibration(tc.scene));
+      std::printf("\ntransparent parts, scene %s (%.3f mm/px in Z), cells %d um, pitch %.2f mm, %d scan(s) each\n\n",
+                  tc.name, zres ? *zres : -1.0, tc.cell_um, tpitch, tscans);
+      std::printf("| part | reflection | bead gain | default chain %% | moments, side given %% | transparent %% "
+                  "| side found (simulator's) | us/profile default / transparent |\n"
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+      for (const part_case& pc : parts) {
+        const double truth = sim::part_volume_mm3(pc.part);
+        for (double gain : gains)
+          for (double ri : intensities) {
+            double e[3] = {0.0, 0.0, 0.0}, us[3] = {0.0, 0.0, 0.0};
+            bool okm[3] = {false, false, false};
+            reflection_side found = reflection_side::none;
+            long after = 0, before = 0;
+            for (int m = 0; m < 3; ++m) {
+              double v = 0.0, t_us = 0.0;
+              int ok = 0;
+              for (int s3 = 0; s3 < tscans; ++s3) {
+                // The moments get the side the simulator says (a user who knows it).
+                const reflection_side given = after >= before ? reflection_side::after : reflection_side::before;
+                const scan_figures f = run_scan(pc.part, tpitch, tc.cell_um, 300u + static_cast<std::uint64_t>(s3), tc.scene,
+                                                ri, 0, m == 1 ? given : reflection_side::none, m == 2, gain,
+                                                m == 1 ? reflection_method::moments : reflection_method::fit);
+                if (!f.ok) continue;
+                if (m == 0) { after += f.truth_after; before += f.truth_before; }
+                if (m == 2) found = f.side_used;
+                v += f.volume_mm3;
+                t_us += f.profile_us;
+                ++ok;
+              }
+              okm[m] = ok > 0;
+              e[m] = ok ? 100.0 * (v / ok - truth) / truth : 0.0;
+              us[m] = ok ? t_us / ok : 0.0;
+            }
+            const char* truth_side = after == 0 && before == 0 ? "-" : (after >= before ? "after" : "before");
+            char cell[3][16];
+            for (int m = 0; m < 3; ++m) {
+              if (okm[m]) std::snprintf(cell[m], sizeof cell[m], "%+.2f", e[m]);
+              else std::snprintf(cell[m], sizeof cell[m], "failed");
+            }
+            std::printf("| %s | %.1f | %.1f | %s | %s | %s | %s (%s) | %.0f / %.0f |\n", pc.name, ri, gain, cell[0], cell[1],
+                        cell[2], to_string(found), truth_side, us[0], us[2]);
+            std::fflush(stdout);
+            json.begin_row();
+            json.add("scene", std::string(tc.name) + ", transparent");
+            json.add("part", pc.name);
+            json.add("reflection_intensity", ri);
+            json.add("surface_gain", gain);
+            json.add("default_error_percent", e[0]);
+            json.add("moments_side_given_error_percent", e[1]);
+            json.add("transparent_error_percent", e[2]);
+            json.add("side_found", to_string(found));
+            json.add("side_truth", truth_side);
+            json.add("us_per_profile_default", us[0]);
+            json.add("us_per_profile_transparent", us[2]);
+          }
       }
     }
   }

@@ -111,12 +111,12 @@ TEST_CASE("reflection: a reflection merged into the part's region is taken out (
 }
 
 TEST_CASE("reflection: a reflection brighter than the stripe: the fit recovers it, the moments cannot") {
-  // Reflection peaks of 0.6 .. 1.4 of the stripe's at lifts of 2 .. 3.5 px (1.3 .. 2.3 sigma),
+  // Reflection peaks of 0.6 .. 1.4 of the stripe's at lifts of 2 .. 5 px (1.3 .. 3.3 sigma),
   // the top surface chosen by spot_policy::leading_edge: the moments are limited to a share of
   // the light of one half (they stop at C + D), the fit is not. Both sides, noise-free pixels
   // rounded to DN.
   for (double share : {0.6, 1.0, 1.4})
-    for (double lift : {2.0, 2.75, 3.5})
+    for (double lift : {2.0, 2.75, 3.5, 5.0})
       for (bool flip : {false, true}) {
         scene s;
         s.share = share;
@@ -146,7 +146,10 @@ TEST_CASE("reflection: a reflection brighter than the stripe: the fit recovers i
         // 1.3 sigma from it, where the pair is barely resolved); the moments 0.12 .. 0.60 px
         // from a share of 1.
         CHECK(worst[0] < (share > 1.0 && lift < 2.5 ? 0.3 : 0.15));
-        if (lift > 2.5 && share >= 1.0) CHECK(worst[1] > 0.15);
+        // At 5 px the two are regions of their own: leading_edge takes the stripe, nothing is
+        // left to correct (and the ground line is still found with a quarter of the line
+        // raised that far).
+        if (lift > 2.5 && lift < 4.0 && share >= 1.0) CHECK(worst[1] > 0.15);
       }
 }
 

@@ -249,6 +249,48 @@ TEST_CASE("scan --simulate straight --reflection: --reflection-side after takes 
   CHECK(contains(bad.err, "--reflection-side"));
 }
 
+TEST_CASE("scan --material transparent: the top surface and the reflection's side from the calibration") {
+  // A reflection as bright as 0.6 of the substrate's stripe (the bead's own is 0.8): the default
+  // chain loses a third of the volume (bench_volume: -38 % at 1024 x 768); the transparent one
+  // finds the side (after, for the simulator's camera) and keeps the bead within 3 %.
+  const fs::path d = tool_test::fresh_dir("scan_transparent");
+  const run_result plain = run_scan({"--simulate", "straight", "--reflection-intensity", "0.6", "--pitch-mm", "0.3",
+                                     "--seed", "12", "--out", (d / "P").string()});
+  const run_result tr = run_scan({"--simulate", "straight", "--reflection-intensity", "0.6", "--material", "transparent",
+                                  "--pitch-mm", "0.3", "--seed", "12", "--out", (d / "T").string()});
+  REQUIRE_MESSAGE(plain.status == 0, plain.err);
+  REQUIRE_MESSAGE(tr.status == 0, tr.err);
+  const std::string jp = tool_test::read_file(d / "P" / "report.json"), jt = tool_test::read_file(d / "T" / "report.json");
+  CHECK(contains(jp, "\"material\": \"opaque\", \"policy\": \"best\", \"reflection_side\": \"none\""));
+  CHECK(contains(jt, "\"material\": \"transparent\", \"policy\": \"leading-edge\", \"reflection_side\": \"after\""));
+  CHECK(contains(jt, "\"reflection_intensity\": 0.600"));
+  CHECK(contains(tr.out, "selection: "));
+  const std::vector<json_region> rp = regions_of(jp), rt = regions_of(jt);
+  REQUIRE(rp.size() == 1);
+  REQUIRE(rt.size() == 1);
+  const double ep = (rp[0].volume_mm3 - rp[0].true_mm3) / rp[0].true_mm3;
+  const double et = (rt[0].volume_mm3 - rt[0].true_mm3) / rt[0].true_mm3;
+  MESSAGE("reflection 0.6, default scene: " << 100.0 * ep << " % opaque chain, " << 100.0 * et << " % transparent");
+  CHECK(ep < -0.2);
+  CHECK(std::fabs(et) < 0.03);
+  // An explicit side or policy wins over the material's.
+  const run_result given = run_scan({"--simulate", "straight", "--reflection-intensity", "0.6", "--material", "transparent",
+                                     "--reflection-side", "none", "--policy", "nearest", "--pitch-mm", "0.5", "--out",
+                                     (d / "G").string()});
+  REQUIRE_MESSAGE(given.status == 0, given.err);
+  CHECK(contains(tool_test::read_file(d / "G" / "report.json"),
+                 "\"material\": \"transparent\", \"policy\": \"nearest\", \"reflection_side\": \"none\""));
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"--material", "glass"}, std::vector<std::string>{"--policy", "brightest"},
+        std::vector<std::string>{"--reflection-intensity", "1.5"}}) {
+    std::vector<std::string> a = {"--simulate", "straight", "--out", (d / "X").string()};
+    a.insert(a.end(), args.begin(), args.end());
+    const run_result bad = run_scan(a);
+    CHECK(bad.status == 2);
+    CHECK(contains(bad.err, args[0]));
+  }
+}
+
 // A recorded scan of 8 frames (frames 0..7 of the dots scan) to break in various ways.
 fs::path small_scan(const std::string& name) {
   const fs::path src = dots_scan() / "frames";

@@ -340,8 +340,8 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
   for (std::int32_t i = 0; i < n; ++i) st.measured_points += measured(i) ? 1u : 0u;
 
   // Robust line x = a + b (i - ic) over the measured points: four least-squares passes, the
-  // first over all of them, each next one over the points within `keep` of the line before
-  // (4 px, 1 px, then 2 x the tolerance).
+  // first over all of them (then shifted to the densest band of residuals), each next one over
+  // the points within `keep` of the line before (4 px, 1 px, then 2 x the tolerance).
   // Centred sums keep every product in 64 bits: n, |i - ic| <= 2^13, x < 2^21 (q8 of 8192 px),
   // so |su sx| < 2^26 * 2^34, s0 suu < 2^13 * 2^39.
   std::int64_t a_q8 = 0, b_q16 = 0;  // b in 1/256 px per line, times 256
@@ -379,6 +379,23 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     const std::int64_t dd = den / s0;                // = suu - su^2 / s0
     b_q16 = dd > 0 ? (num * 256) / dd : 0;
     a_q8 = (sx - (b_q16 * su) / 256) / s0;
+    if (pass == 0) {
+      // A part over much of the line pulls the first fit off the ground (a quarter of the line
+      // raised by 5 px moves it 1.25 px, and the 1 px pass would then keep nothing): move it to
+      // the densest 1/4 px band of residuals within +-8 px, where the ground's points lie.
+      std::uint32_t hist[64] = {};
+      for (std::int32_t i = 0; i < n; ++i) {
+        if (!measured(i)) continue;
+        const std::int64_t r = static_cast<std::int64_t>(points[i].x.q8) - predict_q8(i) + 8 * 256;
+        if (r >= 0 && r < 16 * 256) ++hist[r / 64];
+      }
+      std::int32_t best = 32;
+      for (std::int32_t k = 0; k < 64; ++k) {
+        const std::int32_t dk = k > 32 ? k - 32 : 32 - k, db = best > 32 ? best - 32 : 32 - best;
+        if (hist[k] > hist[best] || (hist[k] == hist[best] && dk < db)) best = k;
+      }
+      a_q8 += static_cast<std::int64_t>(best) * 64 + 32 - 8 * 256;
+    }
   }
   auto residual_q8 = [&](std::int32_t i) noexcept { return static_cast<std::int64_t>(points[i].x.q8) - predict_q8(i); };
   auto is_ground = [&](std::int32_t i) noexcept {
