@@ -76,6 +76,8 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   # slower). Its own label, so `ctest -LE sweep` leaves it out. RIDGELINE_CALIB_SWEEP_GOALS (on by
   # default) asserts the issue's goals: no result beyond 2x without a warning that says why, no
   # solver failure, median <= 1.2 and worst <= 2 over the results returned without a warning.
+  # sim/scan_transparent_test.cpp (issue 12) sweeps transparent scans the same way: two draws in
+  # the suites above, 16 here (about 30 s).
   option(RIDGELINE_CALIB_SWEEP_GOALS "Assert the calibration sweep's goals (unwarned ratio <= 2, median <= 1.2)" ON)
   if(CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo)$")
     set(sweep_definitions RIDGELINE_CALIB_SWEEP_FULL)
@@ -83,7 +85,7 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
       list(APPEND sweep_definitions RIDGELINE_CALIB_SWEEP_GOALS)
     endif()
     ridgeline_add_doctest_executable(ridgeline_calib_sweep_tests
-      SOURCES ${RIDGELINE_TESTS_DIR}/calib/calib_sweep_test.cpp
+      SOURCES ${RIDGELINE_TESTS_DIR}/calib/calib_sweep_test.cpp ${RIDGELINE_TESTS_DIR}/sim/scan_transparent_test.cpp
       DEFINITIONS ${sweep_definitions}
       LABELS calib sweep)
     target_link_libraries(ridgeline_calib_sweep_tests PRIVATE ridgeline::calib)

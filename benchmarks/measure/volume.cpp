@@ -12,7 +12,7 @@
 // the error is visible), time per profile (extraction + mapping + depth map) and per scan
 // (analysis at the end), the chain's memory, and the heap allocations of the chain (0).
 //
-//   bench_volume [--quick] [--json FILE] [--section main|reflection|transparent]
+//   bench_volume [--quick] [--json FILE] [--section main|reflection|transparent|cost]
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -212,7 +212,7 @@ sim::calib_scene across_scene(std::int32_t w, std::int32_t h, double tilt_deg) {
 
 int main(int argc, char** argv) {
   const bench::options opt =
-      bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section main|reflection|transparent]");
+      bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section main|reflection|transparent|cost]");
   if (!opt.ok) return 2;
   const int scans = opt.quick ? 1 : 20;
   const double pitch_mm = opt.quick ? 0.3 : 0.1;
@@ -472,6 +472,74 @@ int main(int argc, char** argv) {
             json.add("us_per_profile_transparent", us[2]);
           }
       }
+    }
+  }
+  // The chain's cost per profile with the fits on: frames of the middle of a straight-bead scan
+  // with the reflection at 0.5, rendered once, pushed through a fresh chain per repetition; the
+  // fastest of the repetitions (the least disturbed by other work on the machine).
+  if (opt.runs("transparent") || opt.runs("cost")) {
+    const int reps = opt.quick ? 3 : 15;
+    const int nframes = 12;
+    struct cost_case {
+      const char* name;
+      sim::calib_scene scene;
+    };
+    const cost_case cc[] = {{"1280x960 fx x2", fine}, {"1024x768", sim::default_calib_scene(1024, 768)},
+                            {"640x480 default", sim::default_calib_scene(640, 480)}};
+    std::printf("\nchain cost per profile (extraction, correction, mapping, depth row), straight bead, reflection 0.5,\n"
+                "%d frames of mid-scan, fastest of %d repetitions\n\n", nframes, reps);
+    std::printf("| scene | default us | transparent (leading edge + fit) us | ratio | moments, side given us |\n"
+                "| --- | --- | --- | --- | --- |\n");
+    const sim::scan_part part = sim::make_straight_bead_part();
+    for (const cost_case& c : cc) {
+      sim::scan_setup setup = sim::default_scan_setup(part, 0.2, c.scene);
+      setup.reflection.relative_intensity = 0.5;
+      const std::size_t fpx = static_cast<std::size_t>(c.scene.width_px) * static_cast<std::size_t>(c.scene.height_px);
+      std::vector<std::uint8_t> frames(fpx * nframes);
+      std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(c.scene.width_px));
+      auto ws = std::make_unique<sim::scan_workspace>();
+      bool ok = true;
+      for (int k = 0; k < nframes && ok; ++k) {
+        const mutable_image_view<std::uint8_t> v{frames.data() + fpx * static_cast<std::size_t>(k), c.scene.width_px,
+                                                 c.scene.height_px, c.scene.width_px, 8};
+        ok = sim::render_scan_frame(setup, part, setup.frame_count / 2 - nframes / 2 + k, v, truth.data(), truth.size(),
+                                    *ws) == status::ok;
+      }
+      const calib::sensor_calibration cal = sim::exact_sensor_calibration(c.scene);
+      std::vector<std::int32_t> cells(2048 * nframes);
+      const result<depth_map> map = depth_map::create(cells.data(), 2048, nframes, 2048, 50, 200, 0, 0);
+      double best[3] = {1e300, 1e300, 1e300};
+      for (int m = 0; m < 3 && ok && map; ++m)
+        for (int r = 0; r < reps; ++r) {
+          scan_volume_config cfg;
+          cfg.extraction.axis = stripe_axis::cols;
+          cfg.depth.trigger_pitch_um_q16 = 200ll * 65536;
+          if (m == 1) cfg = for_transparent_parts(cfg);
+          if (m == 2) {
+            cfg.reflection.side = reflection_side::after;
+            cfg.reflection.method = reflection_method::moments;
+          }
+          static chain_type chain;
+          if (chain.begin(cal, *map, cfg) != status::ok) { ok = false; break; }
+          const auto t0 = clock_type::now();
+          for (int k = 0; k < nframes; ++k)
+            (void)chain.push_frame_trigger(image_view<std::uint8_t>::create(frames.data() + fpx * static_cast<std::size_t>(k),
+                                                                            c.scene.width_px, c.scene.height_px,
+                                                                            c.scene.width_px, 8).value(), k);
+          const double us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count() / nframes;
+          if (us < best[m]) best[m] = us;
+        }
+      if (!ok || !map) {
+        std::printf("| %s | failed | | | |\n", c.name);
+        continue;
+      }
+      std::printf("| %s | %.0f | %.0f | %.2f | %.0f |\n", c.name, best[0], best[1], best[1] / best[0], best[2]);
+      std::fflush(stdout);
+      json.begin_row();
+      json.add("scene", std::string(c.name) + ", chain cost");
+      json.add("us_per_profile_default", best[0]);
+      json.add("us_per_profile_transparent", best[1]);
+      json.add("us_per_profile_moments", best[2]);
     }
   }
   if (!opt.json_path.empty() && !json.write(opt.json_path, "volume", {})) return 1;

@@ -1,0 +1,133 @@
+// The scan chain of the scan tests (scan_volume_test.cpp, scan_transparent_test.cpp): a part
+// scanned by the simulator through measure/scan_volume.hpp, and the scenes they share.
+#ifndef RIDGELINE_TESTS_SIM_SCAN_CHAIN_SUPPORT_HPP
+#define RIDGELINE_TESTS_SIM_SCAN_CHAIN_SUPPORT_HPP
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_part.hpp"
+#include "ridgeline/sim/scan_scene.hpp"
+
+namespace ridgeline_test_scan_chain {
+
+using namespace ridgeline;
+
+// Columns of up to 960 px, 1280 of them: both scenes.
+using chain_type = scan_volume<std::uint8_t, 960, 1280, 1024, 16384, 4096>;
+
+// The profiler-resolution scene of bench_volume.
+inline sim::calib_scene profiler_scene() {
+  sim::calib_scene s = sim::default_calib_scene(1280, 960);
+  s.camera.fx_px *= 2.0;
+  s.camera.fy_px *= 2.0;
+  return s;
+}
+
+struct scan_options {
+  sim::calib_scene scene = sim::default_calib_scene();
+  std::int32_t cell_um = 100;
+  double reflection_intensity = 0.0;  ///< 0: off
+  std::int32_t centroid_half_window_px = 0;
+  reflection_side correction = reflection_side::none;
+  sim::dropout_settings dropout{};
+  bool transparent = false;  ///< for_transparent_parts(): leading edge, side from the calibration, fit
+  double surface_gain = -1.0;  ///< the features' stripe gain; < 0: the part's own
+};
+
+struct scan_outcome {
+  std::vector<scan_region> regions;
+  scan_volume_result result{};
+  scan_volume_stats stats{};
+  depth_build_stats depth{};
+  std::size_t frames = 0;
+  reflection_side side_used = reflection_side::none;  ///< the chain's, resolved
+  // The simulator's side of the reflection: columns where the truth has both the stripe on a
+  // feature and the reflection, with the reflection at larger v (after) and smaller v.
+  std::size_t truth_after = 0, truth_before = 0;
+};
+
+// Scans `part` at `pitch_mm` with noise seed `seed` through the chain; map cells opt.cell_um
+// across, one row per frame, X from the features' box - 3 mm.
+inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std::uint64_t seed, const scan_options& opt = {}) {
+  sim::scan_part part = part_in;
+  if (opt.surface_gain >= 0.0)
+    for (std::int32_t k = 0; k < part.feature_count; ++k) part.features[static_cast<std::size_t>(k)].surface_gain = opt.surface_gain;
+  sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm, opt.scene);
+  setup.seed = seed;
+  setup.reflection.enabled = opt.reflection_intensity > 0.0;
+  setup.reflection.relative_intensity = opt.reflection_intensity;
+  setup.dropout = opt.dropout;
+  const sim::calib_scene& sc = setup.scene;
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
+  double box[4];
+  sim::features_box_mm(part, box);
+  const std::int32_t dx_um = opt.cell_um;
+  const std::int32_t dy_um = static_cast<std::int32_t>(std::lround(pitch_mm * 1000.0));
+  const std::int32_t width = static_cast<std::int32_t>(std::ceil((box[1] - box[0] + 6.0) * 1000.0 / dx_um));
+  const std::int32_t height = setup.frame_count;
+  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  const result<depth_map> map = depth_map::create(cells.data(), width, height, width, dx_um, dy_um,
+                                                  static_cast<std::int32_t>(std::lround((box[0] - 3.0) * 1000.0)), 0);
+  REQUIRE(map);
+  scan_volume_config cfg;
+  cfg.extraction.axis = stripe_axis::cols;
+  cfg.extraction.centroid_half_window_px = opt.centroid_half_window_px;
+  cfg.reflection.side = opt.correction;
+  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
+  cfg.depth.max_gap_um = 1500;  // occluded flanks: interpolated across, as profilers do
+  cfg.segment.min_area_mm2 = 0.5;
+  if (opt.transparent) cfg = for_transparent_parts(cfg);
+  auto chain = std::make_unique<chain_type>();
+  REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+  scan_outcome out;
+  out.side_used = chain->config().reflection.side;
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px));
+  const mutable_image_view<std::uint8_t> view{px.data(), sc.width_px, sc.height_px, sc.width_px, 8};
+  std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(sc.width_px));
+  auto ws = std::make_unique<sim::scan_workspace>();
+  for (std::int32_t n = 0; n < setup.frame_count; ++n) {
+    REQUIRE(sim::render_scan_frame(setup, part, n, view, truth.data(), truth.size(), *ws) == status::ok);
+    REQUIRE(chain->push_frame_trigger(view.view(), n) == status::ok);
+    for (const sim::scan_column_truth& t : truth)
+      if (t.present && t.reflection && t.feature >= 0 && std::fabs(t.reflection_v_px - t.v_px) > 1.0)
+        ++(t.reflection_v_px > t.v_px ? out.truth_after : out.truth_before);
+  }
+  out.regions.resize(32);
+  std::vector<std::uint8_t> mask(cells.size());
+  const result<scan_volume_result> r = chain->finish(out.regions.data(), out.regions.size(), mask.data(), mask.size());
+  REQUIRE(r);
+  out.result = *r;
+  out.regions.resize(r->regions_written);
+  out.stats = chain->stats();
+  out.depth = chain->depth_stats();
+  out.frames = static_cast<std::size_t>(setup.frame_count);
+  (void)truth;
+  return out;
+}
+
+// A scene of width_px x 3/4 width_px px with focal_scale times default_calib_scene's focal
+// length (which grows with the width), whose camera looks at the laser from either side at
+// tilt_deg from the vertical (default_calib_scene: 30 deg, from -Y): from the other side the
+// part's stripe moves the other way along the columns, and so does the substrate's reflection.
+inline sim::calib_scene two_sided_scene(std::int32_t width_px, double focal_scale, double tilt_deg, bool other_side) {
+  sim::calib_scene s = sim::default_calib_scene(width_px, width_px * 3 / 4);
+  s.camera.fx_px *= focal_scale;
+  s.camera.fy_px *= focal_scale;
+  const double cx_w = s.board_origin_x_mm + 0.5 * (s.board.cols - 1) * s.board.pitch_mm;
+  const double cy_w = s.board_origin_y_mm + 0.5 * (s.board.rows - 1) * s.board.pitch_mm;
+  const double tilt = tilt_deg * 3.14159265358979323846 / 180.0;
+  const double dist = (150.0 - 7.0) / std::cos(tilt);
+  const double dy = dist * std::sin(tilt) * (other_side ? 1.0 : -1.0);
+  s.world_to_camera = sim::look_at_pose(Eigen::Vector3d(cx_w, cy_w + dy, 150.0), Eigen::Vector3d(cx_w, cy_w, 7.0));
+  return s;
+}
+
+}  // namespace ridgeline_test_scan_chain
+
+#endif  // RIDGELINE_TESTS_SIM_SCAN_CHAIN_SUPPORT_HPP
