@@ -95,6 +95,45 @@ constexpr std::int32_t max_continuity_radius_lines = 4;
 /// limit the screening ring of 128 lines is just enough).
 constexpr std::int32_t max_screen_window_lines = 63;
 
+/// Parameters of centre_estimator::two (extract/two_component.hpp): which regions are fitted
+/// with two components and how the single stripe's width is measured (stripe_width_tracker).
+struct two_component_config {
+  /// The stripe's own spread (the std of its pixel-integrated profile) assumed until a frame
+  /// has measured it (the first frame after configure()), 1/256 px, 64..2048 (0.25 to 8 px).
+  std::int32_t default_sigma_q8 = 512;
+  /// A region is fitted when its spread exceeds the single stripe's by more than this, per-mille
+  /// of the single spread, 0..10000 (a second line at 1 sigma with 30 % of the light adds 21 %).
+  std::int32_t flag_spread_permille = 300;
+  /// ... or when its skewness |mu3| / spread^1.5 exceeds this / 1000, 0..10000 (a lone
+  /// stripe's is within +-0.15 under 2 DN noise at 200 DN).
+  std::int32_t flag_skew_permille = 300;
+  /// The smallest separation of two fitted centres that counts as two lines, per-mille of the
+  /// stripe's sigma, 100..10000; closer, the region keeps its one (cog) centre.
+  std::int32_t min_separation_permille = 500;
+  /// ... and the smallest separation in standard deviations of its own estimate (residuals and
+  /// the fit's normal matrix), per-mille, 0..100000: two lines the noise cannot tell apart are
+  /// one. Near a merger the linearised estimate of that deviation is far too small (the data
+  /// fix the separation's square, not the separation), hence the large default: measured in
+  /// bench_two_component, 3 resolved 35-65 % of pairs 0.25 sigma apart at heights 0.7-0.9 (with
+  /// half of them the wrong way round), 8 none, while still resolving every pair from 2 sigma.
+  std::int32_t min_separation_z_permille = 8000;
+  /// Pixels added on each side of the candidate region for the fit and its moments (equation
+  /// 7's region cuts a merged line's outer tail), 0..8; at most mean_filter_width_px / 2 + 1 are
+  /// used, which is what the column stream has in its ring when a region closes.
+  std::int32_t margin_px = 2;
+  /// Single-looking regions a frame needs before its width replaces the one in use, 1..65535.
+  std::int32_t min_width_regions = 16;
+};
+
+/// Checks every field of a two_component_config against its documented range.
+constexpr bool two_component_config_valid(const two_component_config& t) noexcept {
+  return t.default_sigma_q8 >= 64 && t.default_sigma_q8 <= 2048 && t.flag_spread_permille >= 0 &&
+         t.flag_spread_permille <= 10000 && t.flag_skew_permille >= 0 && t.flag_skew_permille <= 10000 &&
+         t.min_separation_permille >= 100 && t.min_separation_permille <= 10000 &&
+         t.min_separation_z_permille >= 0 && t.min_separation_z_permille <= 100000 && t.margin_px >= 0 &&
+         t.margin_px <= 8 && t.min_width_regions >= 1 && t.min_width_regions <= 65535;
+}
+
 /// Parameters of the DWMF-SS extractor. Grey levels are in data units (DN) of the frame's bit
 /// depth: a threshold for 12-bit data is 16 times the 8-bit one.
 struct extractor_config {
@@ -145,6 +184,9 @@ struct extractor_config {
 
   spot_policy policy = spot_policy::best;
   stripe_axis axis = stripe_axis::rows;
+
+  /// The two-component fit's parameters (used with centre == centre_estimator::two).
+  two_component_config two{};
 };
 
 /// Checks every field against its documented range: status::ok or status::invalid_argument.
@@ -168,7 +210,8 @@ constexpr status validate(const extractor_config& c) noexcept {
       static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::all) &&
       static_cast<std::uint8_t>(c.weight) <= static_cast<std::uint8_t>(centroid_weight::linear) &&
       static_cast<std::uint8_t>(c.centre) <= static_cast<std::uint8_t>(centre_estimator::robust) &&
-      static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols);
+      static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols) &&
+      two_component_config_valid(c.two);
   return ok ? status::ok : status::invalid_argument;
 }
 

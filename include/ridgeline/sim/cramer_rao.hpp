@@ -110,6 +110,80 @@ inline result<double> crb_rms_px(const stripe_scenario& s, const truth_row* trut
   return std::sqrt(sum_sq / static_cast<double>(n));
 }
 
+/// The Cramer-Rao bounds of the two-component model of one line (extract/two_component.hpp):
+/// standard deviations of the centres (px) and heights (DN).
+struct two_component_crb {
+  double m1_px = 0.0;  ///< bound on the std of the first centre
+  double m2_px = 0.0;  ///< bound on the std of the second centre
+  double a1_dn = 0.0;  ///< bound on the std of the first height
+  double a2_dn = 0.0;  ///< bound on the std of the second height
+};
+
+/// The Cramer-Rao bounds for mu_x = F + a1 G_x(m1) + a2 G_x(m2) over pixels first_px .. last_px,
+/// G_x the unit-height Gaussian of std sigma_px integrated over pixel x (as rendered by
+/// stripe_frame.hpp), with m1, m2, a1, a2 and the floor F unknown and sigma known, under
+/// Gaussian noise of variance noise_sigma_dn^2 + 1/12 (quantisation) per pixel: the square
+/// roots of the diagonal of the inverse of the 5 x 5 Fisher information
+///   I_jk = sum_x (d mu_x / d theta_j)(d mu_x / d theta_k) / var,
+///   d mu_x / d m = a (exp(-l^2/2) - exp(-u^2/2)), l, u = (x -+ 0.5 - m) / sigma,
+///   d mu_x / d a = G_x(m), d mu_x / d F = 1.
+/// Double precision, Gauss-Jordan with partial pivoting. Returns the bounds, or
+/// status::invalid_argument (a value not finite, sigma_px or a height not > 0, noise < 0, fewer
+/// than 5 pixels), status::not_found (the information is singular: the two centres coincide,
+/// or a component lies outside the pixels, to double precision).
+inline result<two_component_crb> crb_two_component(double m1_px, double a1_dn, double m2_px, double a2_dn,
+                                                   double sigma_px, double noise_sigma_dn, std::int32_t first_px,
+                                                   std::int32_t last_px) noexcept {
+  const double v[] = {m1_px, a1_dn, m2_px, a2_dn, sigma_px, noise_sigma_dn};
+  for (double x : v)
+    if (!std::isfinite(x)) return status::invalid_argument;
+  if (!(sigma_px > 0.0) || !(a1_dn > 0.0) || !(a2_dn > 0.0) || noise_sigma_dn < 0.0 || last_px - first_px + 1 < 5)
+    return status::invalid_argument;
+  const double var = noise_sigma_dn * noise_sigma_dn + 1.0 / 12.0;
+  double f[5][10] = {};  // [information | identity]
+  for (std::int32_t px = first_px; px <= last_px; ++px) {
+    const double x = static_cast<double>(px);
+    const double l1 = (x - 0.5 - m1_px) / sigma_px, u1 = (x + 0.5 - m1_px) / sigma_px;
+    const double l2 = (x - 0.5 - m2_px) / sigma_px, u2 = (x + 0.5 - m2_px) / sigma_px;
+    const double d[5] = {a1_dn * (std::exp(-0.5 * l1 * l1) - std::exp(-0.5 * u1 * u1)),
+                         a2_dn * (std::exp(-0.5 * l2 * l2) - std::exp(-0.5 * u2 * u2)),
+                         pixel_gaussian(x, m1_px, sigma_px), pixel_gaussian(x, m2_px, sigma_px), 1.0};
+    for (int j = 0; j < 5; ++j)
+      for (int k = 0; k < 5; ++k) f[j][k] += d[j] * d[k] / var;
+  }
+  for (int j = 0; j < 5; ++j) f[j][5 + j] = 1.0;
+  double scale = 0.0;
+  for (int j = 0; j < 5; ++j) scale = f[j][j] > scale ? f[j][j] : scale;
+  for (int c = 0; c < 5; ++c) {
+    int piv = c;
+    for (int r = c + 1; r < 5; ++r)
+      if (std::fabs(f[r][c]) > std::fabs(f[piv][c])) piv = r;
+    if (!(std::fabs(f[piv][c]) > 1e-13 * scale)) return status::not_found;
+    if (piv != c)
+      for (int k = 0; k < 10; ++k) {
+        const double t = f[c][k];
+        f[c][k] = f[piv][k];
+        f[piv][k] = t;
+      }
+    const double inv = 1.0 / f[c][c];
+    for (int k = 0; k < 10; ++k) f[c][k] *= inv;
+    for (int r = 0; r < 5; ++r) {
+      if (r == c) continue;
+      const double m = f[r][c];
+      for (int k = 0; k < 10; ++k) f[r][k] -= m * f[c][k];
+    }
+  }
+  const double diag[4] = {f[0][5], f[1][6], f[2][7], f[3][8]};
+  for (double x : diag)
+    if (!(x > 0.0)) return status::not_found;
+  two_component_crb out;
+  out.m1_px = std::sqrt(diag[0]);
+  out.m2_px = std::sqrt(diag[1]);
+  out.a1_dn = std::sqrt(diag[2]);
+  out.a2_dn = std::sqrt(diag[3]);
+  return out;
+}
+
 }  // namespace ridgeline::sim
 
 #endif  // RIDGELINE_SIM_CRAMER_RAO_HPP
