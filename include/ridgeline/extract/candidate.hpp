@@ -19,6 +19,15 @@ struct candidate {
   std::int32_t first_px = 0;    ///< b: first pixel of the region
   std::uint16_t width_px = 0;   ///< d - b + 1
   std::uint16_t peak_dn = 0;    ///< brightest raw pixel in [b, d], data units (I^(k) of eq. 12)
+  /// centre_estimator::two: the other component's centre, 1/256 px (x is the brighter's);
+  /// equal to x for a region kept single.
+  subpixel second_x{};
+  /// The height above the region's floor of the component at x, DN: the fitted height for a
+  /// region resolved into two, else the brightest pixel less the floor of its window (0 when
+  /// the estimator is not two).
+  std::uint16_t amplitude_dn = 0;
+  /// The fitted height of the component at second_x, DN; 0: the region is single.
+  std::uint16_t second_amplitude_dn = 0;
 };
 
 }  // namespace ridgeline

@@ -11,6 +11,7 @@
 #include "ridgeline/extract/centroid.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/density_weight.hpp"
+#include "ridgeline/extract/two_component.hpp"
 
 namespace ridgeline {
 
@@ -19,11 +20,18 @@ struct candidate_counts {
   std::uint32_t regions_too_wide = 0;  ///< regions wider than max_region_width_px (eq. 14, w > 20)
   std::uint32_t regions_flat = 0;      ///< regions with no weight above their edges
   std::uint32_t dropped_full = 0;      ///< regions lost because the candidate buffer was full
+  /// centre_estimator::two: regions flagged (wider than, or skewed against, the single stripe)
+  /// and so fitted with two components (not drops: they are kept, with one or two centres).
+  std::uint32_t two_fitted = 0;
+  /// Of those, the regions resolved into two components (the others kept their cog centre).
+  std::uint32_t two_resolved = 0;
 
   constexpr void add(const candidate_counts& o) noexcept {
     regions_too_wide += o.regions_too_wide;
     regions_flat += o.regions_flat;
     dropped_full += o.dropped_full;
+    two_fitted += o.two_fitted;
+    two_resolved += o.two_resolved;
   }
 };
 
@@ -70,6 +78,81 @@ constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32
   return region_centroid(line, size_px, cb, cd, weight, saturation_dn, out, peak);
 }
 
+/// The width measurement one line offers stripe_width_tracker: its brightest region (by height
+/// above the window's floor; the first of equal ones), when that region is not clipped, stands
+/// at least 4 K (K = gradient_threshold_dn) above its floor (not a noise blob) and is not
+/// skewed beyond flag_skew. Only the brightest: a separate, dimmer second line (a reflection far
+/// enough to have its own region, often wider) must not pull the median.
+struct width_sample {
+  std::uint32_t height_dn = 0;  ///< the line's brightest region so far
+  region_shape shape{};         ///< its shape
+  bool usable = false;          ///< it qualifies (then add it at the line's end)
+
+  void add_to(stripe_width_tracker& t) const noexcept {
+    if (usable) t.add(single_sigma_px(shape));
+  }
+};
+
+/// centre_estimator::two for region [b, d] of `line`: the region's centre as region_centre
+/// gives it (cog), then, over the region widened by cfg.two.margin_px (at most
+/// mean_filter_width_px / 2 + 1) on each side, its shape (measure_region_shape). Then:
+/// - a clipped region (a pixel at or above saturation_dn) keeps its cog centre (the model does
+///   not hold on clipped pixels);
+/// - a region whose spread is within (1 + flag_spread) of what a lone stripe of the width in use
+///   (width.sigma_px()) shows in the same window (single_spread_px2) and whose |skewness| is
+///   within flag_skew keeps its cog centre;
+/// - any other region is fitted (fit_two_components; ++counts.two_fitted): resolved, out.x is
+///   the brighter component's centre and out.second_x the other's, with their heights
+///   (++counts.two_resolved); any other outcome keeps the cog centre.
+/// Every region is offered as the line's width sample (`sample`, see width_sample).
+/// out.x, peak_dn (via region_centre), second_x, amplitude_dn and second_amplitude_dn are set;
+/// first_px and width_px are the caller's. False: nothing above the region's floor.
+template <typename Pixel>
+inline bool region_centre_two(const Pixel* line, std::int32_t size_px, std::int32_t b, std::int32_t d,
+                              const extractor_config& cfg, density_weight<Pixel> weight, std::uint32_t saturation_dn,
+                              const stripe_width_tracker& width, candidate& out, candidate_counts& counts,
+                              width_sample& sample) noexcept {
+  std::uint32_t peak = 0;
+  if (!region_centre(line, size_px, b, d, cfg, weight, saturation_dn, out.x, &peak)) return false;
+  out.peak_dn = static_cast<std::uint16_t>(peak);
+  out.second_x = out.x;
+  out.amplitude_dn = 0;
+  out.second_amplitude_dn = 0;
+  const std::int32_t h = cfg.mean_filter_width_px / 2;
+  const std::int32_t m = cfg.two.margin_px < h + 1 ? cfg.two.margin_px : h + 1;
+  const std::int32_t lo = b - m > 0 ? b - m : 0;
+  const std::int32_t hi = d + m < size_px - 1 ? d + m : size_px - 1;
+  region_shape sh{};
+  if (!measure_region_shape(line, size_px, lo, hi, sh)) return true;
+  const std::uint32_t height = sh.peak_dn - sh.floor_dn;
+  out.amplitude_dn = static_cast<std::uint16_t>(height);
+  const bool clipped = peak >= saturation_dn;
+  const bool skewed = std::fabs(sh.skew()) > static_cast<float>(cfg.two.flag_skew_permille) / 1000.0f;
+  if (height > sample.height_dn) {
+    sample.height_dn = height;
+    sample.shape = sh;
+    sample.usable = !clipped && !skewed && height >= 4u * static_cast<std::uint32_t>(cfg.gradient_threshold_dn);
+  }
+  if (clipped) return true;
+  const float ref = single_spread_px2(sh, width.sigma_px());
+  const bool wide = sh.spread_px2 > ref * (1.0f + static_cast<float>(cfg.two.flag_spread_permille) / 1000.0f);
+  if (!wide && !skewed) return true;
+  ++counts.two_fitted;
+  const two_fit f = fit_two_components(line, size_px, lo, hi, width.sigma_px(), sh, ref,
+                                       static_cast<float>(cfg.two.min_separation_permille) / 1000.0f,
+                                       static_cast<float>(cfg.two.min_separation_z_permille) / 1000.0f);
+  if (!f.resolved()) return true;
+  ++counts.two_resolved;
+  auto dn = [](float a) noexcept {
+    return static_cast<std::uint16_t>(a >= 65535.0f ? 65535.0f : (a > 0.0f ? a + 0.5f : 0.0f));
+  };
+  out.x = f.m1;
+  out.second_x = f.m2;
+  out.amplitude_dn = dn(f.a1_dn);
+  out.second_amplitude_dn = dn(f.a2_dn);
+  return true;
+}
+
 template <typename Pixel>
 struct region_builder {
   enum class phase : std::uint8_t { idle, rising, falling };
@@ -81,7 +164,9 @@ struct region_builder {
   density_weight<Pixel> weight;
   vector_ref<candidate>& out;
   candidate_counts& counts;
+  stripe_width_tracker* width_tracker;  // centre_estimator::two's width; null: centred as cog
   phase state = phase::idle;
+  width_sample sample{};  // the line's width measurement (centre_estimator::two)
   std::int32_t b = 0;
   std::int32_t d = 0;
 
@@ -93,14 +178,22 @@ struct region_builder {
       return;
     }
     candidate c{};
-    std::uint32_t peak = 0;
-    if (!region_centre(line, size_px, b, d, cfg, weight, saturation_dn, c.x, &peak)) {
-      ++counts.regions_flat;
-      return;
+    if (cfg.centre == centre_estimator::two && width_tracker != nullptr) {
+      if (!region_centre_two(line, size_px, b, d, cfg, weight, saturation_dn, *width_tracker, c, counts, sample)) {
+        ++counts.regions_flat;
+        return;
+      }
+    } else {
+      std::uint32_t peak = 0;
+      if (!region_centre(line, size_px, b, d, cfg, weight, saturation_dn, c.x, &peak)) {
+        ++counts.regions_flat;
+        return;
+      }
+      c.peak_dn = static_cast<std::uint16_t>(peak);
+      c.second_x = c.x;
     }
     c.first_px = b;
     c.width_px = static_cast<std::uint16_t>(width);
-    c.peak_dn = static_cast<std::uint16_t>(peak);
     insert_candidate(out, c, counts);
   }
   // I_b - I_a >= K at a = x - 1, b = x.
@@ -129,6 +222,7 @@ struct region_builder {
   void finish() noexcept {
     if (state == phase::falling) emit();
     state = phase::idle;
+    if (width_tracker != nullptr) sample.add_to(*width_tracker);
   }
 };
 
@@ -145,11 +239,15 @@ struct region_builder {
 /// equation 9 emphasises).
 ///
 /// `saturation_dn` is the level at which pixels count as clipped (see centroid.hpp).
+/// `width`: for cfg.centre == centre_estimator::two, the single stripe's width in use and the
+/// frame's measurement of it (detail::region_centre_two); null: such regions are centred as
+/// cog (second_x = x, amplitudes 0). Unused for the other estimators.
 /// Preconditions: validate(cfg) == ok, `line` holds `size_px` pixels.
 template <typename Pixel>
 inline void find_candidates(const Pixel* line, std::int32_t size_px, const extractor_config& cfg,
                             density_weight<Pixel> weight, std::uint32_t saturation_dn,
-                            vector_ref<candidate>& out, candidate_counts& counts) noexcept {
+                            vector_ref<candidate>& out, candidate_counts& counts,
+                            stripe_width_tracker* width = nullptr) noexcept {
   out.clear();
   const std::int32_t w = cfg.mean_filter_width_px;
   const std::int32_t h = w / 2;
@@ -159,7 +257,7 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   if (count <= 0) return;
   if (kw > static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) return;  // no step that large
 
-  detail::region_builder<Pixel> rb{line, size_px, cfg, saturation_dn, weight, out, counts};
+  detail::region_builder<Pixel> rb{line, size_px, cfg, saturation_dn, weight, out, counts, width};
   const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;

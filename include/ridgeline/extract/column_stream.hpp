@@ -28,8 +28,10 @@ namespace ridgeline {
 
 /// MaxWidth: the widest row accepted. MaxCandidates: candidates kept per column. RingRows: rows
 /// kept for centroids, a power of two; configure() needs max_region_width_px +
-/// mean_filter_width_px / 2 + 3 <= RingRows (the oldest row a region still open can need). State size is about
-/// RingRows * MaxWidth * sizeof(Pixel) + MaxWidth * (12 * MaxCandidates + 12) bytes.
+/// mean_filter_width_px / 2 + 3 <= RingRows (the oldest row a region still open can need), and
+/// with centre_estimator::two max_region_width_px + mean_filter_width_px / 2 + 2 + m <= RingRows
+/// for its margin m = min(two.margin_px, mean_filter_width_px / 2 + 1). State size is about
+/// RingRows * MaxWidth * sizeof(Pixel) + MaxWidth * (20 * MaxCandidates + 28) bytes.
 template <typename Pixel, std::int32_t MaxWidth, std::size_t MaxCandidates = 4, std::int32_t RingRows = 32>
 class column_stream_extractor {
   static_assert(is_pixel<Pixel>::value, "column_stream_extractor reads 8-bit or 16-bit pixels.");
@@ -45,10 +47,12 @@ class column_stream_extractor {
   status configure(const extractor_config& cfg) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
     if (cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 3 > RingRows ||
-        cfg.mean_filter_width_px + 1 > RingRows)
+        cfg.mean_filter_width_px + 1 > RingRows ||
+        cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 2 + two_margin(cfg) > RingRows)
       return status::invalid_argument;
     cfg_ = cfg;
     cfg_.axis = stripe_axis::cols;
+    two_width_.reset(cfg_.two);
     return select_.configure(cfg_);
   }
   const extractor_config& config() const noexcept { return cfg_; }
@@ -64,6 +68,7 @@ class column_stream_extractor {
     saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
                                                   : (1u << bit_depth) - 1u;
     rows_ = 0;
+    two_width_.begin_frame();
     active_count_ = 0;
     drops_ = candidate_counts{};
     for (std::int32_t c = 0; c < width_px; ++c) {
@@ -71,6 +76,7 @@ class column_stream_extractor {
       count_[c] = 0;
       dropped_[c] = 0;
       listed_[c] = 0;
+      sample_[c] = detail::width_sample{};
     }
     open_ = true;
     return status::ok;
@@ -134,6 +140,9 @@ class column_stream_extractor {
       listed_[c] = 0;
     }
     active_count_ = 0;
+    // The columns' width samples, for the next frame (a histogram: the order does not matter).
+    if (cfg_.centre == centre_estimator::two)
+      for (std::int32_t c = 0; c < width_; ++c) sample_[c].add_to(two_width_);
     const std::int32_t line_size = rows_ > 0 ? rows_ : 1;
     const status b = select_.begin(line_size, bit_depth_);
     if (b != status::ok) return b;
@@ -143,6 +152,10 @@ class column_stream_extractor {
         col.regions_too_wide = drops_.regions_too_wide;
         col.regions_flat = drops_.regions_flat;
       }
+      if (c == 0) {
+        col.two_fitted = drops_.two_fitted;
+        col.two_resolved = drops_.two_resolved;
+      }
       col.dropped_full = dropped_[c];
       (void)select_.push_candidates(cands_[c], count_[c], col, sink);
     }
@@ -150,11 +163,19 @@ class column_stream_extractor {
   }
 
   const extraction_stats& stats() const noexcept { return select_.stats(); }
+  /// centre_estimator::two's measurement of the single stripe's width (as stripe_extractor's).
+  const stripe_width_tracker& width() const noexcept { return two_width_; }
   /// Rows pushed in the current (or last) frame.
   std::int32_t rows() const noexcept { return rows_; }
 
  private:
   enum class phase : std::uint8_t { idle, rising, falling };
+
+  // The pixels centre_estimator::two adds on each side of a region (region_centre_two).
+  static constexpr std::int32_t two_margin(const extractor_config& c) noexcept {
+    if (c.centre != centre_estimator::two) return 0;
+    return c.two.margin_px < c.mean_filter_width_px / 2 + 1 ? c.two.margin_px : c.mean_filter_width_px / 2 + 1;
+  }
 
   void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
     std::uint32_t bits = m.rising | m.falling;
@@ -214,20 +235,37 @@ class column_stream_extractor {
       ++drops_.regions_too_wide;
       return;
     }
-    // Rows b - 1 .. d + 1 of column c: a (b >= 1 always) and e (the falling sample) exist.
-    Pixel window[max_region_width_limit_px + 2];
-    const std::int32_t n = d - b + 3;
-    for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(b - 1 + i) & (RingRows - 1)][c];
+    // Rows b - e0 .. d + e0 of column c, e0 = max(1, margin): a (b >= 1 always) and e (the
+    // falling sample) exist, and so do the margin's rows (two_margin <= mean_filter / 2 + 1;
+    // the column's end, rows_, clips them at finish() as the line's end clips them in the line
+    // extractor). The window starts at row `base`.
+    const std::int32_t m = two_margin(cfg_);
+    const std::int32_t e0 = m > 1 ? m : 1;
+    const std::int32_t base = b - e0 > 0 ? b - e0 : 0;
+    const std::int32_t top = d + e0 < rows_ - 1 ? d + e0 : rows_ - 1;
+    Pixel window[max_region_width_limit_px + 2 * 9];
+    const std::int32_t n = top - base + 1;
+    for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(base + i) & (RingRows - 1)][c];
     candidate cand{};
-    std::uint32_t peak = 0;
-    if (!detail::region_centre(window, n, 1, n - 2, cfg_, weight_, saturation_dn_, cand.x, &peak)) {
-      ++drops_.regions_flat;
-      return;
+    if (cfg_.centre == centre_estimator::two) {
+      if (!detail::region_centre_two(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, two_width_, cand,
+                                     drops_, sample_[c])) {
+        ++drops_.regions_flat;
+        return;
+      }
+      cand.second_x = subpixel::from_q8(cand.second_x.q8 + base * subpixel::one_px_q8);
+    } else {
+      std::uint32_t peak = 0;
+      if (!detail::region_centre(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, cand.x, &peak)) {
+        ++drops_.regions_flat;
+        return;
+      }
+      cand.peak_dn = static_cast<std::uint16_t>(peak);
+      cand.second_x = subpixel::from_q8(cand.x.q8 + base * subpixel::one_px_q8);
     }
-    cand.x = subpixel::from_q8(cand.x.q8 + (b - 1) * subpixel::one_px_q8);
+    cand.x = subpixel::from_q8(cand.x.q8 + base * subpixel::one_px_q8);
     cand.first_px = b;
     cand.width_px = static_cast<std::uint16_t>(d - b + 1);
-    cand.peak_dn = static_cast<std::uint16_t>(peak);
     vector_ref<candidate> list(cands_[c], MaxCandidates, count_[c]);
     candidate_counts counts{};
     detail::insert_candidate(list, cand, counts);
@@ -237,6 +275,7 @@ class column_stream_extractor {
 
   extractor_config cfg_{};
   stripe_extractor<Pixel, MaxCandidates> select_{};
+  stripe_width_tracker two_width_{};
   density_weight<Pixel> weight_{max_bit_depth<Pixel>()};
   std::uint32_t saturation_dn_ = 0;
   std::int32_t width_ = 0;
@@ -249,6 +288,7 @@ class column_stream_extractor {
   std::uint8_t count_[MaxWidth] = {};
   std::uint16_t dropped_[MaxWidth] = {};  // buffer-full drops per column (saturating)
   std::uint8_t listed_[MaxWidth] = {};    // on the active list
+  detail::width_sample sample_[MaxWidth] = {};  // centre_estimator::two: each column's width sample
   phase state_[MaxWidth] = {};
   std::int32_t b_[MaxWidth] = {};
   std::int32_t d_[MaxWidth] = {};

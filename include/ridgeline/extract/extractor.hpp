@@ -32,6 +32,10 @@ struct extraction_stats {
   screening_counts screening{};             ///< discarded by screening, filled by repair
   std::uint32_t measured_points = 0;        ///< emitted points with source measured
   std::uint32_t empty_lines = 0;            ///< emitted lines with no point
+  /// centre_estimator::two: regions fitted with two components (candidate_drops.two_fitted).
+  std::uint32_t two_fitted_regions = 0;
+  /// ... and of them resolved into two (candidate_drops.two_resolved).
+  std::uint32_t two_resolved_regions = 0;
 };
 
 /// The streaming extractor. `MaxCandidates` is the per-line candidate capacity (the stripe, its
@@ -55,10 +59,12 @@ class stripe_extractor {
   stripe_extractor() noexcept { (void)configure(extractor_config{}); }
 
   /// Sets the parameters. invalid_argument (nothing changed) when validate(cfg) fails.
-  /// Takes effect at the next begin().
+  /// Takes effect at the next begin(). Resets the single stripe's width that
+  /// centre_estimator::two measures (width()) to cfg.two's default.
   status configure(const extractor_config& cfg) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
     cfg_ = cfg;
+    width_.reset(cfg_.two);
     return status::ok;
   }
   const extractor_config& config() const noexcept { return cfg_; }
@@ -73,6 +79,7 @@ class stripe_extractor {
     saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
                                                   : (1u << bit_depth) - 1u;
     radius_ = cfg_.continuity_radius_lines;
+    width_.begin_frame();  // the last frame's single-stripe width, if it measured one
     screen_.reset(cfg_);
     stats_ = extraction_stats{};
     pushed_ = 0;
@@ -97,7 +104,7 @@ class stripe_extractor {
     if (line.size_px != line_size_px_ || line.data == nullptr) return status::invalid_argument;
     vector_ref<candidate> cands(cand_[slot(pushed_)], MaxCandidates);
     candidate_counts counts{};
-    find_candidates(line.data, line.size_px, cfg_, weight_, saturation_dn_, cands, counts);
+    find_candidates(line.data, line.size_px, cfg_, weight_, saturation_dn_, cands, counts, &width_);
     accept_candidates(cands.size(), counts, sink);
     return status::ok;
   }
@@ -132,6 +139,10 @@ class stripe_extractor {
 
   const extraction_stats& stats() const noexcept { return stats_; }
 
+  /// centre_estimator::two's measurement of the single stripe's width: the width in use in
+  /// this frame (latched from the last frame by begin()) and this frame's measurement so far.
+  const stripe_width_tracker& width() const noexcept { return width_; }
+
  private:
   // Candidate lists of the last 2r+1 lines, in a ring whose size is a power of two.
   static constexpr std::int32_t cand_ring = 16;
@@ -150,6 +161,8 @@ class stripe_extractor {
     stats_.candidates += static_cast<std::uint32_t>(count);
     stats_.lines_with_overflow += drops.dropped_full ? 1u : 0u;
     stats_.candidate_drops.add(drops);
+    stats_.two_fitted_regions += drops.two_fitted;
+    stats_.two_resolved_regions += drops.two_resolved;
     if (cfg_.policy == spot_policy::all) {
       emit_all(i, sink);
       return;
@@ -187,6 +200,9 @@ class stripe_extractor {
       p.width_px = c.width_px;
       p.source = point_source::measured;
       p.first_px = static_cast<std::uint16_t>(c.first_px);
+      p.second_x = c.second_x;
+      p.amplitude_dn = c.amplitude_dn;
+      p.second_amplitude_dn = c.second_amplitude_dn;
       last_choice_line_ = j;
       last_choice_x_ = c.x;
       ++stats_.chosen_points;
@@ -204,7 +220,8 @@ class stripe_extractor {
     }
     for (std::size_t k = 0; k < line.size; ++k) {
       stripe_point p{line[k].x, line[k].peak_dn, line[k].width_px, point_source::measured,
-                     static_cast<std::uint16_t>(line[k].first_px)};
+                     static_cast<std::uint16_t>(line[k].first_px), line[k].second_x, line[k].amplitude_dn,
+                     line[k].second_amplitude_dn};
       count_and_emit(i, p, sink);
     }
   }
@@ -215,6 +232,7 @@ class stripe_extractor {
   candidate cand_[cand_ring][MaxCandidates] = {};
   std::uint8_t cand_size_[cand_ring] = {};
   run_screen screen_{};
+  stripe_width_tracker width_{};
   extraction_stats stats_{};
   std::int32_t line_size_px_ = 0;
   std::int32_t radius_ = 1;
@@ -263,6 +281,8 @@ class frame_extractor {
 
   const extraction_stats& stats() const noexcept { return lines_.stats(); }
   std::int32_t latency_lines() const noexcept { return lines_.latency_lines(); }
+  /// centre_estimator::two's single-stripe width (stripe_extractor::width()).
+  const stripe_width_tracker& width() const noexcept { return lines_.width(); }
 
  private:
   template <typename Sink>

@@ -22,6 +22,13 @@ struct stripe_point {
   std::uint16_t width_px = 0;   ///< candidate region width in px (0 for interpolated points)
   point_source source = point_source::none;
   std::uint16_t first_px = 0;   ///< first pixel of the candidate region (with width_px: its span)
+  /// centre_estimator::two (candidate.hpp): the region's other component, 1/256 px; x holds
+  /// the brighter. Which of the two is the part's stripe is the selection's choice (a
+  /// transparent part's stripe lies away from the substrate's ground line), left to a later
+  /// stage; this stage reports both. Equal to x for a single region.
+  subpixel second_x{};
+  std::uint16_t amplitude_dn = 0;         ///< height of the component at x above the floor, DN
+  std::uint16_t second_amplitude_dn = 0;  ///< height of the component at second_x, DN; 0 = single
 
   constexpr bool valid() const noexcept { return source != point_source::none; }
 };
