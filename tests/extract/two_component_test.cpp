@@ -64,7 +64,7 @@ mixture_result run_mixture(double sep_sigma, double ratio, double sigma, double 
     crb1 += b.value().m1_px * b.value().m1_px;
     crb2 += b.value().m2_px * b.value().m2_px;
     ++r.trials;
-    const two_fit f = fit_two_components(px, line_px, first, last, s, sh, single.spread_px2, 0.5f, 8.0f);
+    const two_fit f = fit_two_components(px, line_px, first, last, s, sh, single.spread_px2, 0.5f, 8.0f, 3.0f);
     CHECK(f.iterations <= two_component_max_iterations);
     if (!f.resolved()) continue;
     CHECK(f.a1_dn >= f.a2_dn);
@@ -187,6 +187,20 @@ TEST_CASE("two_component: closer than the noise can resolve, the fit falls back 
     resolved += f.resolved();
   }
   CHECK(resolved <= 4);
+  // A lone line wider than the stripe (2.5 px against 2): two lines of 2 px can imitate it, one
+  // line of free width explains it as well, and so it is one line.
+  int wide_resolved = 0, wide_one_line = 0;
+  for (int t = 0; t < 200; ++t) {
+    const double m = 40.0 + g.uniform(0.0, 1.0);
+    render_line(m, 110.0, m, 0.0, 2.5, 2.0, g, px);
+    region_shape sh{};
+    REQUIRE(measure_region_shape(px, line_px, 31, 49, sh));
+    const two_fit f = fit_two_components(px, line_px, 31, 49, 2.0207f, sh, 3.8f, 0.5f, 8.0f, 3.0f);
+    wide_resolved += f.resolved();
+    wide_one_line += f.outcome == two_fit_outcome::one_line;
+  }
+  CHECK(wide_resolved <= 10);
+  CHECK(wide_one_line >= 100);
   // Inputs the fit cannot take.
   region_shape sh{};
   CHECK(fit_two_components(px, line_px, 10, 12, 2.0f, sh, 4.0f, 0.5f).outcome == two_fit_outcome::bad_input);

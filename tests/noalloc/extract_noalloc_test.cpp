@@ -84,6 +84,16 @@ TEST_CASE("no allocation: simulate and extract with every policy, weight and axi
       (void)column_stream.begin(h, 8);
       for (int y = 0; y < w; ++y) (void)column_stream.push_row(tv.view().row(y));
       (void)column_stream.finish([&](std::int32_t, const stripe_point& q) { points_seen += q.valid(); });
+      // The two-component fit (centre_estimator::two), by rows and streamed by columns.
+      extractor_config two;
+      two.centre = centre_estimator::two;
+      (void)fx8.configure(two);
+      if (fx8.extract(mv.view(), points, w) != status::ok) return;
+      points_seen += fx8.stats().measured_points;
+      (void)column_stream.configure(two);
+      (void)column_stream.begin(h, 8);
+      for (int y = 0; y < w; ++y) (void)column_stream.push_row(tv.view().row(y));
+      (void)column_stream.finish([&](std::int32_t, const stripe_point& q) { points_seen += q.valid(); });
       // Baselines.
       if (ggcm_frame(mv.view(), stripe_axis::rows, ggcm_config{}, points, w) != status::ok) return;
       if (steger_frame(mv.view(), stripe_axis::rows, steger_config{}, steger_rows, points, w) != status::ok) return;

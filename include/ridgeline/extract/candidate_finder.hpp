@@ -101,7 +101,9 @@ struct width_sample {
 /// - a region whose spread is within (1 + flag_spread) of what a lone stripe of the width in use
 ///   (width.sigma_px()) shows in the same window (single_spread_px2) and whose |skewness| is
 ///   within flag_skew keeps its cog centre;
-/// - any other region is fitted (fit_two_components; ++counts.two_fitted): resolved, out.x is
+/// - any other region is fitted (fit_two_components; ++counts.two_fitted; the comparison with
+///   one line of free width, min_gain_z_permille, only for a region that is not skewed: one
+///   Gaussian line is symmetric, and the comparison doubles the fit's cost): resolved, out.x is
 ///   the brighter component's centre and out.second_x the other's, with their heights
 ///   (++counts.two_resolved); any other outcome keeps the cog centre.
 /// Every region is offered as the line's width sample (`sample`, see width_sample).
@@ -140,7 +142,8 @@ inline bool region_centre_two(const Pixel* line, std::int32_t size_px, std::int3
   ++counts.two_fitted;
   const two_fit f = fit_two_components(line, size_px, lo, hi, width.sigma_px(), sh, ref,
                                        static_cast<float>(cfg.two.min_separation_permille) / 1000.0f,
-                                       static_cast<float>(cfg.two.min_separation_z_permille) / 1000.0f);
+                                       static_cast<float>(cfg.two.min_separation_z_permille) / 1000.0f,
+                                       skewed ? 0.0f : static_cast<float>(cfg.two.min_gain_z_permille) / 1000.0f);
   if (!f.resolved()) return true;
   ++counts.two_resolved;
   auto dn = [](float a) noexcept {

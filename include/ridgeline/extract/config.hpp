@@ -117,6 +117,13 @@ struct two_component_config {
   /// bench_two_component, 3 resolved 35-65 % of pairs 0.25 sigma apart at heights 0.7-0.9 (with
   /// half of them the wrong way round), 8 none, while still resolving every pair from 2 sigma.
   std::int32_t min_separation_z_permille = 8000;
+  /// Two lines must explain the region better than one line of free width (a wider line in a
+  /// region of its own: a reflection, a defocused stretch) by this many residual standard
+  /// deviations (the residual sum of squares by its square), per-mille, 0..100000; 0 = no test.
+  /// Only regions that are not skewed are tested (one line is symmetric). Measured in
+  /// bench_two_component: without it, 316 of the reflection55 scenario's wider reflection
+  /// regions per frame were split into two lines; with 3, 4.5.
+  std::int32_t min_gain_z_permille = 3000;
   /// Pixels added on each side of the candidate region for the fit and its moments (equation
   /// 7's region cuts a merged line's outer tail), 0..8; at most mean_filter_width_px / 2 + 1 are
   /// used, which is what the column stream has in its ring when a region closes.
@@ -130,7 +137,8 @@ constexpr bool two_component_config_valid(const two_component_config& t) noexcep
   return t.default_sigma_q8 >= 64 && t.default_sigma_q8 <= 2048 && t.flag_spread_permille >= 0 &&
          t.flag_spread_permille <= 10000 && t.flag_skew_permille >= 0 && t.flag_skew_permille <= 10000 &&
          t.min_separation_permille >= 100 && t.min_separation_permille <= 10000 &&
-         t.min_separation_z_permille >= 0 && t.min_separation_z_permille <= 100000 && t.margin_px >= 0 &&
+         t.min_separation_z_permille >= 0 && t.min_separation_z_permille <= 100000 &&
+         t.min_gain_z_permille >= 0 && t.min_gain_z_permille <= 100000 && t.margin_px >= 0 &&
          t.margin_px <= 8 && t.min_width_regions >= 1 && t.min_width_regions <= 65535;
 }
 

@@ -54,6 +54,7 @@ enum class two_fit_outcome : std::uint8_t {
                    ///< noise can resolve (one line)
   no_second,       ///< a height converged to <= 0 (no second line), or the moments gave no start
   no_convergence,  ///< the centres still moved after two_component_max_iterations steps
+  one_line,        ///< one line of another width explains the pixels as well (min_gain_z)
   singular,        ///< the normal equations were singular (a component outside the window)
   outside,         ///< a centre left the window
   bad_input,       ///< an empty or too wide window, or a spread s <= 0
@@ -65,6 +66,7 @@ constexpr const char* to_string(two_fit_outcome o) noexcept {
     case two_fit_outcome::too_close: return "too_close";
     case two_fit_outcome::no_second: return "no_second";
     case two_fit_outcome::no_convergence: return "no_convergence";
+    case two_fit_outcome::one_line: return "one_line";
     case two_fit_outcome::singular: return "singular";
     case two_fit_outcome::outside: return "outside";
     case two_fit_outcome::bad_input: return "bad_input";
@@ -224,6 +226,62 @@ inline void gaussian_row(float m, float inv_s2, std::int32_t first, std::int32_t
 
 }  // namespace detail
 
+namespace detail {
+
+// The residual sum of squares of the best single line of free width over the window (pixels
+// 0 .. n - 1 of `v`): I(x) = F + A exp(-(x - m)^2 / (2 w^2)), four parameters by at most
+// two_component_max_iterations Gauss-Newton steps from the window's moments. A very large value
+// when the steps fail (singular, or the line leaves the window): then it explains nothing.
+template <typename Pixel>
+inline float single_line_rss(const Pixel* v, std::int32_t n, const region_shape& shape, float* g) noexcept {
+  float p[4] = {shape.mean_offset_px, static_cast<float>(shape.peak_dn) - static_cast<float>(shape.floor_dn),
+                std::sqrt(shape.spread_px2 > 0.0f ? 1.08f * shape.spread_px2 : 1.0f),
+                static_cast<float>(shape.floor_dn)};  // m, A, w, F
+  constexpr float failed = 3.0e38f;
+  float rss = failed;
+  for (int it = 0; it <= two_component_max_iterations; ++it) {
+    const float inv_w2 = 1.0f / (p[2] * p[2]);
+    gaussian_row(p[0], inv_w2, 0, n, g);
+    float a[4][4] = {}, b[4] = {}, dx[4] = {};
+    float sum = 0.0f;
+    for (std::int32_t i = 0; i < n; ++i) {
+      const float u = static_cast<float>(i) - p[0];
+      const float res = static_cast<float>(v[i]) - (p[3] + p[1] * g[i]);
+      const float j[4] = {p[1] * g[i] * u * inv_w2, g[i], p[1] * g[i] * u * u * inv_w2 / p[2], 1.0f};
+      sum += res * res;
+      for (int r = 0; r < 4; ++r) {
+        b[r] += j[r] * res;
+        for (int c = 0; c <= r; ++c) a[r][c] += j[r] * j[c];
+      }
+    }
+    rss = sum < rss ? sum : rss;  // the best iterate's
+    if (it == two_component_max_iterations) break;
+    for (int r = 0; r < 4; ++r)
+      for (int c = r + 1; c < 4; ++c) a[r][c] = a[c][r];
+    if (!cholesky_solve<4>(a, b, dx)) break;
+    const float w = p[2];
+    dx[0] = dx[0] > w ? w : (dx[0] < -w ? -w : dx[0]);
+    dx[2] = dx[2] > 0.5f * w ? 0.5f * w : (dx[2] < -0.5f * w ? -0.5f * w : dx[2]);
+    for (int k = 0; k < 4; ++k) p[k] += dx[k];
+    if (!(p[0] >= 0.0f && p[0] <= static_cast<float>(n - 1) && p[2] > 0.25f)) break;
+    if (std::fabs(dx[0]) < 1.0f / 512.0f && std::fabs(dx[2]) < 1.0f / 512.0f) {
+      // One more pass gives the residuals at the converged parameters.
+      const float inv = 1.0f / (p[2] * p[2]);
+      gaussian_row(p[0], inv, 0, n, g);
+      float s2 = 0.0f;
+      for (std::int32_t i = 0; i < n; ++i) {
+        const float res = static_cast<float>(v[i]) - (p[3] + p[1] * g[i]);
+        s2 += res * res;
+      }
+      rss = s2 < rss ? s2 : rss;
+      break;
+    }
+  }
+  return rss;
+}
+
+}  // namespace detail
+
 /// Fits I(x) = F + A1 g(x - m1) + A2 g(x - m2) (g a point Gaussian of std sigma_px, see the
 /// header comment) to the pixels [first_px, last_px] of `line`, starting from the window's
 /// moments (`shape`, as measure_region_shape gives them) and `single_spread_px2`, the same
@@ -231,20 +289,24 @@ inline void gaussian_row(float m, float inv_s2, std::int32_t first, std::int32_t
 /// `min_separation_sigma` is the smallest |m1 - m2| / sigma_px that counts as two lines, and
 /// `min_separation_z` the smallest |m1 - m2| in standard deviations of its own estimate (from
 /// the residuals and the inverse normal matrix of the last step): two lines closer than the
-/// noise can tell apart are one.
+/// noise can tell apart are one. `min_gain_z` > 0: two lines must also reduce the residual sum
+/// of squares below that of the best single line of free width (four parameters, at most
+/// two_component_max_iterations more steps) by more than min_gain_z^2 residual variances, or
+/// the outcome is one_line (one line of another width than the stripe's, not two).
 ///
 /// Outcomes (two_fit::outcome): two; too_close (|m1 - m2| < min_separation_sigma * sigma_px,
 /// or < min_separation_z of its standard deviations);
-/// no_second (a height <= 0, or no excess spread and no skew to start from); no_convergence
+/// no_second (a height <= 0, or no excess spread and no skew to start from); one_line (see
+/// min_gain_z); no_convergence
 /// (after two_component_max_iterations steps the centres still moved by more than 1/512 px);
 /// singular; outside (a centre left the window by more than sigma_px); bad_input (an empty or
 /// too wide window, a window outside the line, sigma_px not > 0). Bounded: at most
-/// two_component_max_iterations + 1 passes over the window.
+/// 2 two_component_max_iterations + 4 passes over the window.
 template <typename Pixel>
 inline two_fit fit_two_components(const Pixel* line, std::int32_t size_px, std::int32_t first_px,
                                   std::int32_t last_px, float sigma_px, const region_shape& shape,
                                   float single_spread_px2, float min_separation_sigma,
-                                  float min_separation_z = 0.0f) noexcept {
+                                  float min_separation_z = 0.0f, float min_gain_z = 0.0f) noexcept {
   two_fit r;
   const std::int32_t n = last_px - first_px + 1;
   if (line == nullptr || first_px < 0 || last_px >= size_px || n < 5 || n > two_component_max_window_px ||
@@ -267,6 +329,8 @@ inline two_fit fit_two_components(const Pixel* line, std::int32_t size_px, std::
   delta = delta > max_delta ? max_delta : delta;
   // Window coordinates: pixel first_px + i at i. The shape must be of this window.
   const float mean = shape.mean_offset_px + static_cast<float>(shape.first_px - first_px);
+  region_shape shape_here = shape;
+  shape_here.mean_offset_px = mean;
   float p[5] = {mean - q * delta, 0.0f, mean + (1.0f - q) * delta, 0.0f,
                 static_cast<float>(shape.floor_dn)};  // m1, A1, m2, A2, F
   float g1[two_component_max_window_px], g2[two_component_max_window_px];
@@ -361,6 +425,20 @@ inline two_fit fit_two_components(const Pixel* line, std::int32_t size_px, std::
     r.outcome = two_fit_outcome::too_close;
   else if (!converged) r.outcome = two_fit_outcome::no_convergence;
   else r.outcome = two_fit_outcome::two;
+  if (r.outcome != two_fit_outcome::two || !(min_gain_z > 0.0f)) return r;
+  // Two lines of the stripe's width, or one line of another width (a wider reflection in a
+  // region of its own, a defocused stretch)? Two must explain min_gain_z^2 residual variances
+  // more than the best single line of free width.
+  detail::gaussian_row(p[0], inv_s2, 0, n, g1);
+  detail::gaussian_row(p[2], inv_s2, 0, n, g2);
+  float rss2 = 0.0f;
+  for (std::int32_t i = 0; i < n; ++i) {
+    const float res = static_cast<float>(line[first_px + i]) - (p[4] + p[1] * g1[i] + p[3] * g2[i]);
+    rss2 += res * res;
+  }
+  const float rss1 = detail::single_line_rss(line + first_px, n, shape_here, g1);
+  const float var = rss2 / static_cast<float>(n - 5);
+  if (!(rss1 - rss2 > min_gain_z * min_gain_z * var)) r.outcome = two_fit_outcome::one_line;
   return r;
 }
 
