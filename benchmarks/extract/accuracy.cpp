@@ -1,6 +1,8 @@
 // Accuracy of the stripe extractors on simulated frames with ground truth, per scenario:
 // dwmf (ridgeline's DWMF-SS, default configuration: equation 9 weights), ggcm (plain centre of
-// gravity over the row), steger, and dwmf_lin (DWMF-SS with centroid_weight::linear).
+// gravity over the row), steger, dwmf_lin (DWMF-SS with centroid_weight::linear), and dwmf_two
+// (DWMF-SS with centre_estimator::two: regions wider than, or skewed against, the frame's
+// single stripe fitted with two components, the brighter reported).
 //
 //   bench_extract_accuracy [--quick] [--json FILE]
 //
@@ -78,13 +80,16 @@ void score(const std::vector<sim::truth_row>& truth, const std::vector<stripe_po
 }
 
 template <typename Pixel>
-void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
+void run_scenario(sim::scenario_id id, int frames, tally (&t)[5]) {
   const sim::stripe_scenario sc = sim::make_scenario(id, width_px, height_px);
   std::vector<Pixel> img(static_cast<std::size_t>(width_px * height_px));
   std::vector<sim::truth_row> truth(height_px);
   std::vector<stripe_point> pts(height_px);
-  static frame_extractor<Pixel, 4096> dwmf, dwmf_lin;
+  static frame_extractor<Pixel, 4096> dwmf, dwmf_lin, dwmf_two;
   (void)dwmf.configure(default_config_for_bit_depth(sc.bit_depth));
+  extractor_config two = default_config_for_bit_depth(sc.bit_depth);
+  two.centre = centre_estimator::two;
+  (void)dwmf_two.configure(two);
   extractor_config lin = default_config_for_bit_depth(sc.bit_depth);
   lin.weight = centroid_weight::linear;
   (void)dwmf_lin.configure(lin);
@@ -111,6 +116,8 @@ void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
     score(truth, pts, long_gap, t[2]);
     if (dwmf_lin.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
     score(truth, pts, long_gap, t[3]);
+    if (dwmf_two.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
+    score(truth, pts, long_gap, t[4]);
     const result<double> crb = sim::crb_rms_px(sc, truth.data(), truth.size());
     if (crb) {
       long n = 0;
@@ -129,7 +136,7 @@ int main(int argc, char** argv) {
   const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
   if (!opt.ok) return 2;
   const int frames = opt.quick ? 4 : 40;
-  const char* methods[4] = {"dwmf", "ggcm", "steger", "dwmf_lin"};
+  const char* methods[5] = {"dwmf", "ggcm", "steger", "dwmf_lin", "dwmf_two"};
   bench::json_rows json;
   std::printf("Stripe extraction accuracy, %d frames of %dx%d per scenario (ggcm threshold = background + 3 noise sd)\n\n",
               frames, width_px, height_px);
@@ -138,10 +145,10 @@ int main(int argc, char** argv) {
   std::string crb_misses, invented_where;
   double reflection_chosen = NAN;
   for (sim::scenario_id id : sim::all_scenarios) {
-    tally t[4];
+    tally t[5];
     if (id == sim::scenario_id::bit12) run_scenario<std::uint16_t>(id, frames, t);
     else run_scenario<std::uint8_t>(id, frames, t);
-    for (int m = 0; m < 4; ++m) {
+    for (int m = 0; m < 5; ++m) {
       const tally& a = t[m];
       const double rms = a.reported ? std::sqrt(a.sum_sq / static_cast<double>(a.reported)) : NAN;
       // RMS over the points near the truth too, so that one outlier does not hide the precision.
