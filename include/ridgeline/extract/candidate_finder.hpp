@@ -80,9 +80,13 @@ constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32
 
 /// The width measurement one line offers stripe_width_tracker: its brightest region (by height
 /// above the window's floor; the first of equal ones), when that region is not clipped, stands
-/// at least 4 K (K = gradient_threshold_dn) above its floor (not a noise blob) and is not
-/// skewed beyond flag_skew. Only the brightest: a separate, dimmer second line (a reflection far
-/// enough to have its own region, often wider) must not pull the median.
+/// at least 4 K (K = gradient_threshold_dn) above its floor (not a noise blob) and is one line:
+/// either it looks single against the width in use (not flagged), or it was flagged and its
+/// fit found one line of another width (two_fit_outcome::one_line; so a stripe wider than the
+/// width in use, or than the default, is measured and not flagged for ever). A region resolved
+/// into two, or flagged for its skew, is no sample. Only the brightest: a separate, dimmer
+/// second line (a reflection far enough to have its own region, often wider) must not pull the
+/// median.
 struct width_sample {
   std::uint32_t height_dn = 0;  ///< the line's brightest region so far
   region_shape shape{};         ///< its shape
@@ -130,20 +134,28 @@ inline bool region_centre_two(const Pixel* line, std::int32_t size_px, std::int3
   out.amplitude_dn = static_cast<std::uint16_t>(height);
   const bool clipped = peak >= saturation_dn;
   const bool skewed = std::fabs(sh.skew()) > static_cast<float>(cfg.two.flag_skew_permille) / 1000.0f;
-  if (height > sample.height_dn) {
+  const bool brightest = height > sample.height_dn;
+  const bool measurable = !clipped && height >= 4u * static_cast<std::uint32_t>(cfg.gradient_threshold_dn);
+  if (brightest) {
     sample.height_dn = height;
     sample.shape = sh;
-    sample.usable = !clipped && !skewed && height >= 4u * static_cast<std::uint32_t>(cfg.gradient_threshold_dn);
+    sample.usable = false;
   }
   if (clipped) return true;
   const float ref = single_spread_px2(sh, width.sigma_px());
   const bool wide = sh.spread_px2 > ref * (1.0f + static_cast<float>(cfg.two.flag_spread_permille) / 1000.0f);
-  if (!wide && !skewed) return true;
+  if (!wide && !skewed) {
+    sample.usable = sample.usable || (brightest && measurable);
+    return true;
+  }
   ++counts.two_fitted;
   const two_fit f = fit_two_components(line, size_px, lo, hi, width.sigma_px(), sh, ref,
                                        static_cast<float>(cfg.two.min_separation_permille) / 1000.0f,
                                        static_cast<float>(cfg.two.min_separation_z_permille) / 1000.0f,
                                        skewed ? 0.0f : static_cast<float>(cfg.two.min_gain_z_permille) / 1000.0f);
+  // One line of another width than the one in use: a measurement of the stripe's width (how
+  // the width follows a stripe that became wider than the one in use, or the default).
+  if (f.outcome == two_fit_outcome::one_line && brightest && measurable) sample.usable = true;
   if (!f.resolved()) return true;
   ++counts.two_resolved;
   auto dn = [](float a) noexcept {

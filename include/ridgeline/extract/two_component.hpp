@@ -499,11 +499,12 @@ inline float single_sigma_px(const region_shape& shape) noexcept {
 /// with the same width and give the same points. The stripe's width changes slowly from frame
 /// to frame (focus, the surface), so one frame's delay costs little.
 ///
-/// Why not only the regions that look single: the flag compares with the width in use, so a
-/// stripe wider than that (the default, or after a change of focus) would be flagged
-/// everywhere and never measured. The width is not gated; the median keeps it the single
-/// stripe's as long as fewer than half of a frame's lines hold a merged pair (those that are
-/// skewed are left out anyway).
+/// Which regions are samples (detail::width_sample): one per line, its brightest region, when
+/// it is one line: it looks single against the width in use, or it was flagged (wider) and its
+/// fit found one line of another width better than two of the width in use (a stripe wider
+/// than the default, or after a change of focus, is so measured rather than flagged for ever).
+/// Regions resolved into two never are, so a frame whose every line holds a merged pair keeps
+/// the width in use.
 ///
 /// Early: until a frame has contributed min_width_regions samples (so in the first frame after
 /// reset()), the width in use is two_component_config::default_sigma_q8 (as a pixel-integrated
