@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
       const double n = static_cast<double>(c.resolved);
       const double b1 = n ? c.e1 / n : NAN, r1 = n ? std::sqrt(c.e1sq / n) : NAN;
       const double b2 = n ? c.e2 / n : NAN, r2 = n ? std::sqrt(c.e2sq / n) : NAN;
-      std::printf("%6.1f %6.1f %6.1f %6.1f | %8.4f %8.4f %8.4f %6.2f | %8.4f %8.4f %8.4f %6.2f | %8.4f\n", sep, ratio,
+      std::printf("%6.2f %6.1f %6.1f %6.1f | %8.4f %8.4f %8.4f %6.2f | %8.4f %8.4f %8.4f %6.2f | %8.4f\n", sep, ratio,
                   100.0 * c.resolved / (c.trials ? c.trials : 1), n ? 100.0 * c.swapped / n : NAN, b1, r1, c.crb1, r1 / c.crb1, b2, r2, c.crb2,
                   r2 / c.crb2, c.cog / (c.trials ? c.trials : 1));
       json.begin_row();
