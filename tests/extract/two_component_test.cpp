@@ -321,12 +321,20 @@ TEST_CASE("two_component: a merged second line no longer pulls the centre; singl
 }
 
 TEST_CASE("two_component: the column stream gives the line extractor's points") {
-  for (double offset : {5.0, 7.0, 12.0}) {
+  struct variant {
+    double offset;
+    int filter;
+  };
+  // Mean filters 1 and 7 change the margin the column stream has (mean_filter / 2 + 1).
+  for (variant v : {variant{5.0, 3}, variant{7.0, 3}, variant{12.0, 3}, variant{5.0, 1}, variant{4.0, 7}}) {
+    const double offset = v.offset;
     const sim::stripe_scenario sc = merged_scenario(200, 150, offset, 0.45);
     std::vector<std::uint8_t> a, t(static_cast<std::size_t>(200 * 150));
     std::vector<sim::truth_row> truth;
     extractor_config cfg = two_config();
     cfg.axis = stripe_axis::cols;
+    cfg.mean_filter_width_px = v.filter;
+    CAPTURE(v.filter);
     static frame_extractor<std::uint8_t, 1024, 4> whole;
     static column_stream_extractor<std::uint8_t, 1024, 4, 32> cs;
     REQUIRE(whole.configure(cfg) == status::ok);
@@ -359,6 +367,36 @@ TEST_CASE("two_component: the column stream gives the line extractor's points") 
       if (offset < 6.0 && f > 0) CHECK(whole.stats().two_resolved_regions > 100u);
     }
   }
+}
+
+TEST_CASE("two_component: 12-bit frames") {
+  sim::stripe_scenario sc = merged_scenario(320, 120, 5.0, 0.4);
+  sc.bit_depth = 12;
+  sc.peak_dn = 3200.0;
+  sc.noise_sigma_dn = 32.0;
+  sc.background_dn = 160.0;
+  std::vector<std::uint16_t> img;
+  std::vector<sim::truth_row> truth;
+  static frame_extractor<std::uint16_t, 1024> fx;
+  extractor_config cfg = default_config_for_bit_depth(12);
+  cfg.centre = centre_estimator::two;
+  REQUIRE(fx.configure(cfg) == status::ok);
+  std::vector<stripe_point> pts(static_cast<std::size_t>(sc.height_px));
+  render(sc, 3, img, truth);
+  REQUIRE(fx.extract(image_view<std::uint16_t>(img.data(), sc.width_px, sc.height_px, sc.width_px, 12), pts.data(),
+                     pts.size()) == status::ok);
+  double sq = 0;
+  int n = 0;
+  for (std::size_t y = 0; y < pts.size(); ++y) {
+    if (!truth[y].present || !pts[y].valid()) continue;
+    const double e = pts[y].x.px() - truth[y].x_px;
+    sq += e * e;
+    ++n;
+    if (pts[y].second_amplitude_dn > 0) CHECK(pts[y].second_amplitude_dn == doctest::Approx(1280).epsilon(0.2));
+  }
+  REQUIRE(n > sc.height_px * 9 / 10);
+  CHECK(std::sqrt(sq / n) < 0.06);
+  CHECK(fx.stats().two_resolved_regions >= static_cast<std::uint32_t>(n * 95 / 100));
 }
 
 TEST_CASE("two_component: configuration ranges") {
