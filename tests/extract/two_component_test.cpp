@@ -369,6 +369,46 @@ TEST_CASE("two_component: the column stream gives the line extractor's points") 
   }
 }
 
+TEST_CASE("two_component: the floor's cut of a lone stripe's moments") {
+  CHECK(floor_cut_spread_ratio(8.0f) == 1.0f);
+  CHECK(floor_cut_kurtosis(8.0f) == 3.0f);
+  // Against numerical integrals of (g - g(alpha)) over [-alpha, alpha] in double.
+  for (double alpha : {1.5, 2.0, 3.0, 4.0, 5.0}) {
+    double m0 = 0, m2 = 0, m4 = 0;
+    const int steps = 200000;
+    const double e = std::exp(-0.5 * alpha * alpha), du = 2 * alpha / steps;
+    for (int i = 0; i < steps; ++i) {
+      const double u = -alpha + (i + 0.5) * du, w = (std::exp(-0.5 * u * u) - e) * du;
+      m0 += w;
+      m2 += w * u * u;
+      m4 += w * u * u * u * u;
+    }
+    CAPTURE(alpha);
+    CHECK(floor_cut_spread_ratio(static_cast<float>(alpha)) == doctest::Approx(m2 / m0).epsilon(1e-4));
+    CHECK(floor_cut_kurtosis(static_cast<float>(alpha)) == doctest::Approx(m4 * m0 / (m2 * m2)).epsilon(1e-3));
+  }
+}
+
+TEST_CASE("two_component: the kurtosis pre-test spares the fits of a separate, wider line") {
+  const sim::stripe_scenario sc = sim::make_scenario(sim::scenario_id::reflection55, 320, 240);
+  std::vector<std::uint8_t> img;
+  std::vector<sim::truth_row> truth;
+  render(sc, 8, img, truth);
+  const image_view<std::uint8_t> view(img.data(), sc.width_px, sc.height_px, sc.width_px, 8);
+  std::vector<stripe_point> always(static_cast<std::size_t>(sc.height_px)), spared(always.size());
+  static frame_extractor<std::uint8_t, 1024> fx;
+  extractor_config cfg = two_config();
+  REQUIRE(fx.configure(cfg) == status::ok);
+  REQUIRE(fx.extract(view, always.data(), always.size()) == status::ok);
+  const std::uint32_t fitted_always = fx.stats().two_fitted_regions;
+  cfg.two.one_line_kurtosis_permille = 150;
+  REQUIRE(fx.configure(cfg) == status::ok);
+  REQUIRE(fx.extract(view, spared.data(), spared.size()) == status::ok);
+  CHECK(fitted_always > static_cast<std::uint32_t>(sc.height_px / 2));  // the reflection's regions are wider
+  CHECK(fx.stats().two_fitted_regions < fitted_always / 10);
+  for (std::size_t y = 0; y < always.size(); ++y) CHECK(spared[y].x == always[y].x);  // the stripe is untouched
+}
+
 TEST_CASE("two_component: 12-bit frames") {
   sim::stripe_scenario sc = merged_scenario(320, 120, 5.0, 0.4);
   sc.bit_depth = 12;

@@ -90,9 +90,11 @@ constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32
 struct width_sample {
   std::uint32_t height_dn = 0;  ///< the line's brightest region so far
   region_shape shape{};         ///< its shape
-  bool usable = false;          ///< it qualifies (then add it at the line's end)
+  bool measurable = false;      ///< it is bright enough and unclipped (the line offers a sample)
+  bool usable = false;          ///< it is one line too (then add it at the line's end)
 
   void add_to(stripe_width_tracker& t) const noexcept {
+    if (measurable) t.offer();
     if (usable) t.add(single_sigma_px(shape));
   }
 };
@@ -105,6 +107,8 @@ struct width_sample {
 /// - a region whose spread is within (1 + flag_spread) of what a lone stripe of the width in use
 ///   (width.sigma_px()) shows in the same window (single_spread_px2) and whose |skewness| is
 ///   within flag_skew keeps its cog centre;
+/// - a region flagged for its width alone whose kurtosis is within one_line_kurtosis_permille
+///   of a lone stripe's (floor_cut_kurtosis at its own width) is one wider line: cog, no fit;
 /// - any other region is fitted (fit_two_components; ++counts.two_fitted; the comparison with
 ///   one line of free width, min_gain_z_permille, only for a region that is not skewed: one
 ///   Gaussian line is symmetric, and the comparison doubles the fit's cost): resolved, out.x is
@@ -139,6 +143,7 @@ inline bool region_centre_two(const Pixel* line, std::int32_t size_px, std::int3
   if (brightest) {
     sample.height_dn = height;
     sample.shape = sh;
+    sample.measurable = measurable;
     sample.usable = false;
   }
   if (clipped) return true;
@@ -147,6 +152,15 @@ inline bool region_centre_two(const Pixel* line, std::int32_t size_px, std::int3
   if (!wide && !skewed) {
     sample.usable = sample.usable || (brightest && measurable);
     return true;
+  }
+  // Wide but symmetric, and as peaked as one line: one wider line, without a fit.
+  if (!skewed && cfg.two.one_line_kurtosis_permille > 0) {
+    const float own = single_sigma_px(sh);
+    const float expected = floor_cut_kurtosis(floor_cut_alpha(sh, own));
+    if (sh.kurtosis() >= expected - static_cast<float>(cfg.two.one_line_kurtosis_permille) / 1000.0f) {
+      if (brightest && measurable) sample.usable = true;
+      return true;
+    }
   }
   ++counts.two_fitted;
   const two_fit f = fit_two_components(line, size_px, lo, hi, width.sigma_px(), sh, ref,

@@ -124,6 +124,15 @@ struct two_component_config {
   /// bench_two_component: without it, 316 of the reflection55 scenario's wider reflection
   /// regions per frame were split into two lines; with 3, 4.5.
   std::int32_t min_gain_z_permille = 3000;
+  /// A region flagged for its width alone (not skewed) whose kurtosis is within this of a lone
+  /// stripe's in the same window (floor_cut_kurtosis; two separated lines are flatter: 2.5
+  /// uncut for two equal lines 2 sigma apart, 2.74 at 1.5 sigma, against 3) is one wider line
+  /// without a fit, per-mille, 0..3000; 0 = always fit (default). A saving for targets where
+  /// fits are dear: on the reflection55 scenario (its wider reflection in regions of its own,
+  /// each fitted twice otherwise) 150 cut the fits from 325 to 6 per frame; but a merged
+  /// second line wider than the stripe (4 px away, 55 %, 2.5 px against 2) then passes for one
+  /// line on a sixth of the lines, and its RMS error rose from 0.22 to 0.48 px (50: 0.40 px).
+  std::int32_t one_line_kurtosis_permille = 0;
   /// Pixels added on each side of the candidate region for the fit and its moments (equation
   /// 7's region cuts a merged line's outer tail), 0..8; at most mean_filter_width_px / 2 + 1 are
   /// used, which is what the column stream has in its ring when a region closes.
@@ -138,7 +147,8 @@ constexpr bool two_component_config_valid(const two_component_config& t) noexcep
          t.flag_spread_permille <= 10000 && t.flag_skew_permille >= 0 && t.flag_skew_permille <= 10000 &&
          t.min_separation_permille >= 100 && t.min_separation_permille <= 10000 &&
          t.min_separation_z_permille >= 0 && t.min_separation_z_permille <= 100000 &&
-         t.min_gain_z_permille >= 0 && t.min_gain_z_permille <= 100000 && t.margin_px >= 0 &&
+         t.min_gain_z_permille >= 0 && t.min_gain_z_permille <= 100000 && t.one_line_kurtosis_permille >= 0 &&
+         t.one_line_kurtosis_permille <= 3000 && t.margin_px >= 0 &&
          t.margin_px <= 8 && t.min_width_regions >= 1 && t.min_width_regions <= 65535;
 }
 

@@ -101,6 +101,7 @@ struct region_shape {
   float mean_offset_px = 0.0f;  ///< centre of gravity, px from first_px
   float spread_px2 = 0.0f;  ///< second central moment, px^2
   float third_px3 = 0.0f;   ///< third central moment, px^3
+  float fourth_px4 = 0.0f;  ///< fourth central moment, px^4
   float mass_dn = 0.0f;     ///< sum of the weights, DN px
   std::uint32_t floor_dn = 0;  ///< T
   std::uint32_t peak_dn = 0;   ///< the brightest pixel of the window
@@ -110,6 +111,8 @@ struct region_shape {
   float skew() const noexcept {
     return spread_px2 > 0.0f ? third_px3 / (spread_px2 * std::sqrt(spread_px2)) : 0.0f;
   }
+  /// The kurtosis mu4 / spread^2 (3 for an uncut Gaussian; 0 for a spread of 0).
+  float kurtosis() const noexcept { return spread_px2 > 0.0f ? fourth_px4 / (spread_px2 * spread_px2) : 0.0f; }
 };
 
 /// The shape of window [first_px, last_px] of `line` (size_px pixels). Integer sums (64-bit),
@@ -125,9 +128,9 @@ inline bool measure_region_shape(const Pixel* line, std::int32_t size_px, std::i
   const std::uint32_t left = line[first_px], right = line[last_px];
   const std::uint32_t floor_dn = left > right ? left : right;
   // Coordinates about the window's middle keep the sums small: |k| <= 40, w < 2^16, n <= 80:
-  // |s3| < 40^3 * 2^16 * 80 < 2^39. Relative coordinates only (see two_fit).
+  // s4 < 40^4 * 2^16 * 80 < 2^44. Relative coordinates only (see two_fit).
   const std::int32_t mid = (last_px - first_px) / 2;
-  std::int64_t s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  std::int64_t s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0;
   std::uint32_t peak = 0;
   for (std::int32_t x = first_px; x <= last_px; ++x) {
     const std::uint32_t v = line[x];
@@ -139,6 +142,7 @@ inline bool measure_region_shape(const Pixel* line, std::int32_t size_px, std::i
     s1 += w * k;
     s2 += w * k * k;
     s3 += w * k * k * k;
+    s4 += w * k * k * k * k;
   }
   if (s0 == 0) return false;
   const float n = static_cast<float>(s0);
@@ -148,7 +152,9 @@ inline bool measure_region_shape(const Pixel* line, std::int32_t size_px, std::i
   out.first_px = first_px;
   out.mean_offset_px = static_cast<float>(mid) + e1;
   out.spread_px2 = e2 - e1 * e1;
+  const float e4 = static_cast<float>(s4) / n;
   out.third_px3 = e3 - 3.0f * e1 * e2 + 2.0f * e1 * e1 * e1;
+  out.fourth_px4 = e4 - 4.0f * e1 * e3 + 6.0f * e1 * e1 * e2 - 3.0f * e1 * e1 * e1 * e1;
   out.mass_dn = n;
   out.floor_dn = floor_dn;
   out.peak_dn = peak;
@@ -456,20 +462,44 @@ inline float floor_cut_spread_ratio(float alpha) noexcept {
   return r > 0.05f ? r : 0.05f;
 }
 
+/// The kurtosis a Gaussian keeps measured above a floor at its own level at +-alpha standard
+/// deviations (as floor_cut_spread_ratio): M4 M0 / M2^2 with, e = exp(-alpha^2 / 2) and
+/// I0 = sqrt(2 pi) erf(alpha / sqrt 2), M0 = I0 - 2 alpha e, M2 = M0 - (2/3) alpha^3 e,
+/// M4 = 3 I0 - (2 alpha^3 + 6 alpha) e - (2/5) alpha^5 e. 3 for alpha >= 8.
+inline float floor_cut_kurtosis(float alpha) noexcept {
+  if (!(alpha < 8.0f)) return 3.0f;
+  const float e = std::exp(-0.5f * alpha * alpha);
+  const float i0 = 2.5066283f * std::erf(0.70710678f * alpha);
+  const float a2 = alpha * alpha;
+  const float m0 = i0 - 2.0f * alpha * e;
+  const float m2 = m0 - (2.0f / 3.0f) * a2 * alpha * e;
+  const float m4 = 3.0f * i0 - (2.0f * a2 * alpha + 6.0f * alpha) * e - 0.4f * a2 * a2 * alpha * e;
+  if (!(m0 > 1e-3f) || !(m2 > 1e-6f)) return 3.0f;
+  return m4 * m0 / (m2 * m2);
+}
+
 /// Where the floor of a window (`shape`) cuts a lone stripe of spread s_px centred at the
 /// window's centre of gravity, in units of s: the nearer of the window's end (the floor is an
 /// end pixel) and the level of the floor above the dimmer end, taken as the background (a
 /// neighbour's tail can lift one end): alpha = min(cut / s, sqrt(2 ln((peak - low) / (T - low)))).
-inline float floor_cut_alpha(const region_shape& shape, float s_px) noexcept {
+namespace detail {
+// The two bounds of floor_cut_alpha: the distance to the nearer end (px) and the level (in s).
+inline float floor_cut_px(const region_shape& shape) noexcept {
   const float far_end = static_cast<float>(shape.size_px - 1) - shape.mean_offset_px;
   const float cut = shape.mean_offset_px < far_end ? shape.mean_offset_px : far_end;
-  float alpha = cut > 0.0f ? cut / s_px : 0.0f;
-  if (shape.floor_dn > shape.low_end_dn && shape.peak_dn > shape.floor_dn) {
-    const float level = std::sqrt(2.0f * std::log(static_cast<float>(shape.peak_dn - shape.low_end_dn) /
-                                                  static_cast<float>(shape.floor_dn - shape.low_end_dn)));
-    alpha = level < alpha ? level : alpha;
-  }
-  return alpha;
+  return cut > 0.0f ? cut : 0.0f;
+}
+inline float floor_level_alpha(const region_shape& shape) noexcept {
+  if (!(shape.floor_dn > shape.low_end_dn && shape.peak_dn > shape.floor_dn)) return 8.0f;
+  return std::sqrt(2.0f * std::log(static_cast<float>(shape.peak_dn - shape.low_end_dn) /
+                                   static_cast<float>(shape.floor_dn - shape.low_end_dn)));
+}
+}  // namespace detail
+
+inline float floor_cut_alpha(const region_shape& shape, float s_px) noexcept {
+  const float alpha = detail::floor_cut_px(shape) / s_px;
+  const float level = detail::floor_level_alpha(shape);
+  return level < alpha ? level : alpha;
 }
 
 /// The spread (px^2) a lone stripe of spread s_px would show in a window like `shape`'s:
@@ -479,12 +509,16 @@ inline float single_spread_px2(const region_shape& shape, float s_px) noexcept {
 }
 
 /// The spread s (px) of the lone stripe whose window `shape` is: the spread with the floor's
-/// cut undone, s^2 = spread / floor_cut_spread_ratio(alpha(s)), by six fixed-point steps (the
+/// cut undone, s^2 = spread / floor_cut_spread_ratio(alpha(s)), by four fixed-point steps (the
 /// ratio changes slowly with s). 0 for a shape without spread.
 inline float single_sigma_px(const region_shape& shape) noexcept {
   if (!(shape.spread_px2 > 0.0f)) return 0.0f;
+  const float cut = detail::floor_cut_px(shape), level = detail::floor_level_alpha(shape);
   float s2 = shape.spread_px2;
-  for (int k = 0; k < 6; ++k) s2 = shape.spread_px2 / floor_cut_spread_ratio(floor_cut_alpha(shape, std::sqrt(s2)));
+  for (int k = 0; k < 4; ++k) {
+    const float a = cut / std::sqrt(s2);
+    s2 = shape.spread_px2 / floor_cut_spread_ratio(level < a ? level : a);
+  }
   return std::sqrt(s2);
 }
 
@@ -503,8 +537,9 @@ inline float single_sigma_px(const region_shape& shape) noexcept {
 /// it is one line: it looks single against the width in use, or it was flagged (wider) and its
 /// fit found one line of another width better than two of the width in use (a stripe wider
 /// than the default, or after a change of focus, is so measured rather than flagged for ever).
-/// Regions resolved into two never are, so a frame whose every line holds a merged pair keeps
-/// the width in use.
+/// Regions resolved into two never are, and a frame's median is taken only when its samples
+/// come from at least half of the lines that offered one, so a frame whose lines mostly hold
+/// merged pairs keeps the width in use.
 ///
 /// Early: until a frame has contributed min_width_regions samples (so in the first frame after
 /// reset()), the width in use is two_component_config::default_sigma_q8 (as a pixel-integrated
@@ -525,15 +560,21 @@ class stripe_width_tracker {
     clear();
   }
 
-  /// Ends the frame measured so far: when it had at least min_width_regions samples, its
-  /// median becomes the width in use. Then starts an empty frame.
+  /// Ends the frame measured so far: when it had at least min_width_regions samples, and
+  /// samples from at least half of the lines that offered one (offer(): the single lines are
+  /// the majority, and their median is the single stripe's width), that median becomes the
+  /// width in use. Then starts an empty frame.
   void begin_frame() noexcept {
-    if (count_ >= min_regions_ && count_ > 0) {
+    if (count_ >= min_regions_ && count_ > 0 && 2u * count_ >= offered_) {
       sigma_px_ = frame_median_px();
       measured_ = true;
     }
     clear();
   }
+
+  /// Counts a line whose brightest region could have been a sample (bright enough, unclipped),
+  /// whether it was one or not.
+  void offer() noexcept { ++offered_; }
 
   /// Adds one line's single-stripe width, px (ignored unless > 0).
   void add(float sigma_px) noexcept {
@@ -570,10 +611,12 @@ class stripe_width_tracker {
   void clear() noexcept {
     for (std::uint16_t& h : hist_) h = 0;
     count_ = 0;
+    offered_ = 0;
   }
 
   std::uint16_t hist_[bins] = {};
   std::uint32_t count_ = 0;
+  std::uint32_t offered_ = 0;
   std::uint32_t min_regions_ = 16;
   float sigma_px_ = 2.0207259f;
   bool measured_ = false;
