@@ -14,9 +14,10 @@
 // each fitted centre is compared with the true line on its side, and swap% is the share of
 // resolved trials where the fit's brighter component is the dimmer line (near-equal heights).
 //
-// Part 2, the cost: the extractor on the reflection55 scenario (and on a merged-reflection
-// variant, the second line 4 px from the stripe) with centre cog and with centre two: time per
-// line (profile), regions fitted per frame, and the RMS error against the truth.
+// Part 2, the cost: the extractor on the reflection55 scenario and on two merged variants with
+// centre cog, with centre two, and with two and the kurtosis pre-test
+// (two.one_line_kurtosis_permille = 150, "two+k"): time per line (profile), regions fitted
+// per frame, and the RMS error against the truth.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -112,7 +113,7 @@ struct cost_row {
 // The extractor over `frames` pre-rendered frames of scenario sc, with the estimator `e`: time
 // per line (the best of three passes), RMS error of the reported centre against the truth, and
 // of second_x against the reflection's centre where a region was resolved.
-cost_row run_cost(const sim::stripe_scenario& sc, centre_estimator e, int frames) {
+cost_row run_cost(const sim::stripe_scenario& sc, centre_estimator e, int kurtosis_permille, int frames) {
   const std::size_t px = static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px);
   std::vector<std::uint8_t> img(px * static_cast<std::size_t>(frames));
   std::vector<sim::truth_row> truth(static_cast<std::size_t>(sc.height_px) * static_cast<std::size_t>(frames));
@@ -125,6 +126,7 @@ cost_row run_cost(const sim::stripe_scenario& sc, centre_estimator e, int frames
   static frame_extractor<std::uint8_t, 4096> fx;
   extractor_config cfg;
   cfg.centre = e;
+  cfg.two.one_line_kurtosis_permille = kurtosis_permille;
   (void)fx.configure(cfg);
   std::vector<stripe_point> pts(static_cast<std::size_t>(sc.height_px));
   cost_row r;
@@ -205,7 +207,7 @@ int main(int argc, char** argv) {
   const int frames = opt.quick ? 2 : 20;
   std::printf("\nCost of the fit in the extractor (frame_extractor, rows, 640x480, 8-bit, %d frames; best of 3 passes)\n\n",
               frames);
-  std::printf("%-26s %-5s %10s %12s %12s %9s %12s\n", "scenario", "centre", "ns/line", "fitted/frame",
+  std::printf("%-26s %-7s %10s %12s %12s %9s %12s\n", "scenario", "centre", "ns/line", "fitted/frame",
               "resolved/fr", "rms_px", "second_rms");
   struct named {
     const char* name;
@@ -221,14 +223,16 @@ int main(int argc, char** argv) {
   cases[2].sc.reflection_offset_px = 4.0;
   cases[2].sc.reflection_sigma_px = 2.5;
   for (const named& c : cases)
-    for (centre_estimator e : {centre_estimator::cog, centre_estimator::two}) {
-      const cost_row r = run_cost(c.sc, e, frames);
-      std::printf("%-26s %-5s %10.1f %12.1f %12.1f %9.4f %12.4f\n", c.name, to_string(e), r.ns_per_line,
+    for (int variant = 0; variant < 3; ++variant) {
+      // cog; two (defaults); two with the kurtosis pre-test (one_line_kurtosis_permille 150).
+      const centre_estimator e = variant == 0 ? centre_estimator::cog : centre_estimator::two;
+      const cost_row r = run_cost(c.sc, e, variant == 2 ? 150 : 0, frames);
+      std::printf("%-26s %-7s %10.1f %12.1f %12.1f %9.4f %12.4f\n", c.name, variant == 2 ? "two+k" : to_string(e), r.ns_per_line,
                   r.fitted_per_frame, r.resolved_per_frame, r.rms_px, r.second_rms_px);
       json.begin_row();
       json.add("part", "cost");
       json.add("scenario", c.name);
-      json.add("centre", to_string(e));
+      json.add("centre", variant == 2 ? "two+kurtosis150" : to_string(e));
       json.add("ns_per_line", r.ns_per_line);
       json.add("fitted_per_frame", r.fitted_per_frame);
       json.add("resolved_per_frame", r.resolved_per_frame);

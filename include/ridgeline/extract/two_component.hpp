@@ -8,9 +8,9 @@
 // with s the stripe's own spread, known (measured on the frame's single regions by
 // stripe_width_tracker), and five unknowns: the centres m1, m2 (px), the heights A1, A2 (DN)
 // and the floor F (DN). A pixel integrates the light over its footprint; a pixel-integrated
-// Gaussian of std sigma is, to within 0.3 % of its height for sigma >= 1 px, a point Gaussian of
-// std sqrt(sigma^2 + 1/12), and that is the s the fit takes (the single regions' second moment
-// measures it directly). Least squares with equal weights is the maximum-likelihood fit under
+// Gaussian of std sigma is, to within 0.08 % of its height for sigma >= 1 px (0.005 % at 2 px),
+// a point Gaussian of std sqrt(sigma^2 + 1/12), and that is the s the fit takes (what the
+// single regions' second moment measures, once the floor's cut is undone: single_sigma_px). Least squares with equal weights is the maximum-likelihood fit under
 // additive Gaussian noise, and its error comes close to the Cramer-Rao bound of this model
 // (tests/extract/two_component_test.cpp measures it; docs/extraction.md has the tables).
 //
@@ -19,14 +19,16 @@
 // the second component's share q solves t = (1 - 2q) / sqrt(q (1 - q)) and the separation is
 // sqrt(E / (q (1 - q))); the heights and floor then come from linear least squares with the two
 // centres fixed. Then at most two_component_max_iterations Gauss-Newton steps on all five
-// parameters (5 x 5 normal equations, Cholesky), each centre step limited to s. The outcome is
-// a value (two_fit_outcome): two components, or one of the documented reasons to keep one.
+// parameters (5 x 5 normal equations, Cholesky), each centre step limited to s. Two lines must
+// then be separated by more than the noise can blur, and (optionally) explain the pixels better
+// than one line of free width. The outcome is a value (two_fit_outcome): two components, or one
+// of the documented reasons to keep one.
 //
 // Arithmetic. Single-precision float: a Cortex-M4F (or M7, M33 with FPU) runs it in hardware.
 // A Cortex-M0+ has no FPU and runs it in soft float (the compiler's libgcc routines), about 30
 // to 80 cycles per float operation instead of 1 to 3, so a fit that takes about 10 k cycles on
-// an M4F takes about 300 k on an M0+ (some 5 ms at 64 MHz): there, leave centre == cog, or
-// flag rarely. Cost per fit: one pass over the window's pixels per iteration (the Gaussians by
+// an M4F takes about 300 k on an M0+ (some 5 ms at 64 MHz; estimates from the operation count,
+// not measured on hardware): there, leave centre == cog, or flag rarely. Cost per fit: one pass over the window's pixels per iteration (the Gaussians by
 // a recurrence: three exp per component and iteration, two multiplies per pixel), 20
 // multiply-adds per pixel for the normal equations, and one 5 x 5 Cholesky per iteration; no
 // heap, no recursion, the window at most max_region_width_limit_px + 2 * 8 pixels.
