@@ -221,6 +221,7 @@ TEST_CASE("two_component: the single stripe's width, measured on the fly, conver
       cfg.max_region_width_px = 32;
       static frame_extractor<std::uint8_t, 1024> fx;
       REQUIRE(fx.configure(cfg) == status::ok);
+      fx.reset_width();  // the same configuration as the last round's keeps its width
       CHECK(!fx.width().measured());
       CHECK(fx.width().sigma_px() == doctest::Approx(std::sqrt(4.0 + 1.0 / 12.0)));  // the default, 2 px
       std::vector<std::uint8_t> img;
@@ -239,6 +240,29 @@ TEST_CASE("two_component: the single stripe's width, measured on the fly, conver
         CHECK(fx.width().frame_regions() >= static_cast<std::uint32_t>(sc.height_px * 9 / 10));
       }
     }
+  }
+  // extract_all (which reconfigures the policy) keeps the width; a new cfg.two starts again.
+  {
+    sim::stripe_scenario sc = merged_scenario(320, 240, 18.0, 0.0);
+    sc.sigma_px = 3.0;
+    static frame_extractor<std::uint8_t, 1024> fx;
+    extractor_config cfg = two_config();
+    REQUIRE(fx.configure(cfg) == status::ok);
+    std::vector<std::uint8_t> img;
+    std::vector<sim::truth_row> truth;
+    std::vector<stripe_point> pts(static_cast<std::size_t>(sc.height_px));
+    render(sc, 1, img, truth);
+    const image_view<std::uint8_t> view(img.data(), sc.width_px, sc.height_px, sc.width_px, 8);
+    REQUIRE(fx.extract(view, pts.data(), pts.size()) == status::ok);
+    REQUIRE(fx.extract_all(view, [](std::int32_t, const stripe_point&) {}) == status::ok);
+    CHECK(fx.width().measured());
+    CHECK(fx.width().sigma_px() == doctest::Approx(std::sqrt(9.0 + 1.0 / 12.0)).epsilon(0.03));
+    REQUIRE(fx.configure(cfg) == status::ok);  // the same: kept
+    CHECK(fx.width().measured());
+    cfg.two.default_sigma_q8 = 384;
+    REQUIRE(fx.configure(cfg) == status::ok);  // another: from its default again
+    CHECK(!fx.width().measured());
+    CHECK(fx.width().sigma_px() == doctest::Approx(std::sqrt(1.5 * 1.5 + 1.0 / 12.0)));
   }
   // Every line merged: no line offers a sample, and the width in use stays the default.
   const sim::stripe_scenario sc = merged_scenario(320, 240, 5.0, 0.4);
@@ -339,6 +363,8 @@ TEST_CASE("two_component: the column stream gives the line extractor's points") 
     static column_stream_extractor<std::uint8_t, 1024, 4, 32> cs;
     REQUIRE(whole.configure(cfg) == status::ok);
     REQUIRE(cs.configure(cfg) == status::ok);
+    whole.reset_width();
+    cs.reset_width();
     for (int f = 0; f < 3; ++f) {
       render(sc, 5u + static_cast<unsigned>(f), a, truth);
       mutable_image_view<std::uint8_t> mv{a.data(), 200, 150, 200, 8};

@@ -43,16 +43,20 @@ class column_stream_extractor {
   column_stream_extractor() noexcept { (void)configure(extractor_config{}); }
 
   /// invalid_argument when validate(cfg) fails or the regions and filter need more rows than
-  /// RingRows holds. cfg.axis is ignored (this extractor is for axis cols).
+  /// RingRows holds. cfg.axis is ignored (this extractor is for axis cols). The single
+  /// stripe's width (width()) starts again from cfg.two's default when cfg.centre or cfg.two
+  /// change, as in stripe_extractor::configure.
   status configure(const extractor_config& cfg) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
     if (cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 3 > RingRows ||
         cfg.mean_filter_width_px + 1 > RingRows ||
         cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 2 + two_margin(cfg) > RingRows)
       return status::invalid_argument;
+    const bool fresh = !configured_ || cfg.centre != cfg_.centre || cfg.two != cfg_.two;
     cfg_ = cfg;
     cfg_.axis = stripe_axis::cols;
-    two_width_.reset(cfg_.two);
+    configured_ = true;
+    if (fresh) two_width_.reset(cfg_.two);  // as stripe_extractor::configure
     return select_.configure(cfg_);
   }
   const extractor_config& config() const noexcept { return cfg_; }
@@ -165,6 +169,8 @@ class column_stream_extractor {
   const extraction_stats& stats() const noexcept { return select_.stats(); }
   /// centre_estimator::two's measurement of the single stripe's width (as stripe_extractor's).
   const stripe_width_tracker& width() const noexcept { return two_width_; }
+  /// Starts that width again from the configured default (from the next begin()).
+  void reset_width() noexcept { two_width_.reset(cfg_.two); }
   /// Rows pushed in the current (or last) frame.
   std::int32_t rows() const noexcept { return rows_; }
 
@@ -282,6 +288,7 @@ class column_stream_extractor {
   int bit_depth_ = 8;
   std::int32_t rows_ = 0;
   bool open_ = false;
+  bool configured_ = false;
   candidate_counts drops_{};
   Pixel ring_[RingRows][MaxWidth] = {};
   candidate cands_[MaxWidth][MaxCandidates] = {};

@@ -141,6 +141,17 @@ struct two_component_config {
   std::int32_t min_width_regions = 16;
 };
 
+/// Field-wise equality (whether a new configuration changes the fit).
+constexpr bool operator==(const two_component_config& a, const two_component_config& b) noexcept {
+  return a.default_sigma_q8 == b.default_sigma_q8 && a.flag_spread_permille == b.flag_spread_permille &&
+         a.flag_skew_permille == b.flag_skew_permille && a.min_separation_permille == b.min_separation_permille &&
+         a.min_separation_z_permille == b.min_separation_z_permille &&
+         a.min_gain_z_permille == b.min_gain_z_permille &&
+         a.one_line_kurtosis_permille == b.one_line_kurtosis_permille && a.margin_px == b.margin_px &&
+         a.min_width_regions == b.min_width_regions;
+}
+constexpr bool operator!=(const two_component_config& a, const two_component_config& b) noexcept { return !(a == b); }
+
 /// Checks every field of a two_component_config against its documented range.
 constexpr bool two_component_config_valid(const two_component_config& t) noexcept {
   return t.default_sigma_q8 >= 64 && t.default_sigma_q8 <= 2048 && t.flag_spread_permille >= 0 &&

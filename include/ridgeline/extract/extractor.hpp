@@ -59,14 +59,21 @@ class stripe_extractor {
   stripe_extractor() noexcept { (void)configure(extractor_config{}); }
 
   /// Sets the parameters. invalid_argument (nothing changed) when validate(cfg) fails.
-  /// Takes effect at the next begin(). Resets the single stripe's width that
-  /// centre_estimator::two measures (width()) to cfg.two's default.
+  /// Takes effect at the next begin(). When cfg.centre or cfg.two differ from the current
+  /// ones (and on the first call), the single stripe's width that centre_estimator::two
+  /// measures (width()) starts again from cfg.two's default; another change (the policy, as
+  /// frame_extractor::extract_all makes) keeps it.
   status configure(const extractor_config& cfg) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
+    const bool fresh = !configured_ || cfg.centre != cfg_.centre || cfg.two != cfg_.two;
     cfg_ = cfg;
-    width_.reset(cfg_.two);
+    configured_ = true;
+    if (fresh) width_.reset(cfg_.two);
     return status::ok;
   }
+
+  /// Starts the single stripe's width again from cfg.two's default (from the next begin()).
+  void reset_width() noexcept { width_.reset(cfg_.two); }
   const extractor_config& config() const noexcept { return cfg_; }
 
   /// Starts a frame of lines of `line_size_px` pixels with `bit_depth` significant bits.
@@ -241,6 +248,7 @@ class stripe_extractor {
   std::int32_t last_choice_line_ = -1;
   subpixel last_choice_x_{};
   bool open_ = false;
+  bool configured_ = false;
 };
 
 /// The whole-frame form: one stripe_point per line into out[0 .. lines), where lines are the
@@ -283,6 +291,8 @@ class frame_extractor {
   std::int32_t latency_lines() const noexcept { return lines_.latency_lines(); }
   /// centre_estimator::two's single-stripe width (stripe_extractor::width()).
   const stripe_width_tracker& width() const noexcept { return lines_.width(); }
+  /// Starts that width again from the configured default (stripe_extractor::reset_width()).
+  void reset_width() noexcept { lines_.reset_width(); }
 
  private:
   template <typename Sink>
