@@ -544,7 +544,8 @@ inline float single_sigma_px(const region_shape& shape) noexcept {
 /// merged pairs keeps the width in use.
 ///
 /// Early: until a frame has contributed min_width_regions samples (so in the first frame after
-/// reset()), the width in use is two_component_config::default_sigma_q8 (as a pixel-integrated
+/// reset(), which the extractors call when configure() changes centre or two, and in
+/// reset_width()), the width in use is two_component_config::default_sigma_q8 (as a pixel-integrated
 /// sigma: sqrt(sigma^2 + 1/12)). A frame with fewer keeps the width in use.
 ///
 /// Fixed size (256 bins of 1/32 px up to 8 px, counts saturate at 65535); no heap.
