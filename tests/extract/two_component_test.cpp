@@ -314,10 +314,26 @@ TEST_CASE("two_component: a merged second line no longer pulls the centre; singl
   REQUIRE(n > sc.height_px * 9 / 10);
   cog_bias /= n;
   const double two_rms = std::sqrt(two_sq / n);
+  // The two-component bound of each row over the pixels within 3 sigma of either line.
+  double crb_sq = 0;
+  int crb_n = 0;
+  for (std::size_t y = 0; y < pt.size(); ++y) {
+    if (!truth[y].present) continue;
+    const double x0 = truth[y].x_px;
+    const result<sim::two_component_crb> b =
+        sim::crb_two_component(x0, sc.peak_dn, x0 + 5.0, 0.4 * sc.peak_dn, sc.sigma_px, sc.noise_sigma_dn,
+                               static_cast<std::int32_t>(std::floor(x0 - 6.0)), static_cast<std::int32_t>(std::ceil(x0 + 11.0)));
+    REQUIRE(b);
+    crb_sq += b.value().m1_px * b.value().m1_px;
+    ++crb_n;
+  }
+  const double crb = std::sqrt(crb_sq / crb_n);
   CAPTURE(cog_bias);
   CAPTURE(two_rms);
+  CAPTURE(crb);
   CHECK(cog_bias > 0.5);
   CHECK(two_rms < 0.06);
+  CHECK(two_rms <= 1.3 * crb);  // measured 0.020 px against 0.021 px
   CHECK(two.stats().two_resolved_regions >= static_cast<std::uint32_t>(n * 95 / 100));
   CHECK(two.stats().two_fitted_regions >= two.stats().two_resolved_regions);
   CHECK(std::sqrt(second_sq / two.stats().two_resolved_regions) < 0.15);
