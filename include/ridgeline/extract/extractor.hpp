@@ -210,8 +210,18 @@ class stripe_extractor {
       p.second_x = c.second_x;
       p.amplitude_dn = c.amplitude_dn;
       p.second_amplitude_dn = c.second_amplitude_dn;
+      // leading_edge on a region resolved into two (centre two): the component nearer the
+      // leading end is the surface, the other what lies behind it (a transparent part's
+      // substrate), whichever is brighter.
+      if (cfg_.policy == spot_policy::leading_edge && c.second_amplitude_dn > 0 &&
+          (cfg_.leading_end == line_end::low_x ? c.second_x.q8 < c.x.q8 : c.second_x.q8 > c.x.q8)) {
+        p.x = c.second_x;
+        p.second_x = c.x;
+        p.amplitude_dn = c.second_amplitude_dn;
+        p.second_amplitude_dn = c.amplitude_dn;
+      }
       last_choice_line_ = j;
-      last_choice_x_ = c.x;
+      last_choice_x_ = p.x;
       ++stats_.chosen_points;
     }
     auto counting = [&](std::int32_t line_no, const stripe_point& q) noexcept { count_and_emit(line_no, q, sink); };

@@ -444,6 +444,8 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     else if (ir >= 0)
       g_q8 += residual_q8(ir);
     const stripe_point& p = points[i];
+    // A region the extractor resolved into two (centre_estimator::two) is already taken apart.
+    if (p.second_amplitude_dn > 0) continue;
     // Only a region that spans the ground line holds the reflection.
     const std::int64_t first_q8 = static_cast<std::int64_t>(p.first_px) * 256;
     const std::int64_t last_q8 = static_cast<std::int64_t>(p.first_px + p.width_px - 1) * 256;
