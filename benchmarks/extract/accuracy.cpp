@@ -1,10 +1,15 @@
 // Accuracy of the stripe extractors on simulated frames with ground truth, per scenario:
 // dwmf (ridgeline's DWMF-SS, default configuration: equation 9 weights), ggcm (plain centre of
-// gravity over the row), steger, and dwmf_lin (DWMF-SS with centroid_weight::linear).
+// gravity over the row), steger, dwmf_lin (DWMF-SS with centroid_weight::linear), and DWMF-SS
+// with each centre estimator of issue 12 (extractor_config::centre): dwmf_peak (the Gaussian
+// log fit), dwmf_peak_lin (the same with its speckle weights, centroid_weight::linear),
+// dwmf_robust (the half-level crossing midpoint) and dwmf_two (centre_estimator::two: cog
+// until the two-component fit lands).
 //
 //   bench_extract_accuracy [--quick] [--json FILE]
 //
-// Columns: RMS error (px) over rows where the stripe is present and a point was reported;
+// Columns: bias_px = mean error (px) over the points within 1 px of the truth (the chosen ones);
+// RMS error (px) over rows where the stripe is present and a point was reported;
 // found = share of present rows with a point; chosen = share of present rows whose point is
 // within 1 px of the truth (the true stripe picked); outliers = share of reported points more
 // than 1 px off; invented = points reported inside gaps longer than the repair threshold;
@@ -33,6 +38,7 @@ constexpr int height_px = 480;
 
 struct tally {
   double sum_sq = 0;
+  double sum_chosen = 0;  // sum of the errors of the chosen points (the bias)
   long present = 0, found = 0, chosen = 0, outliers = 0, reported = 0, invented = 0;
   long long_gap_rows = 0;
   double crb_sum_sq = 0;
@@ -72,22 +78,42 @@ void score(const std::vector<sim::truth_row>& truth, const std::vector<stripe_po
       ++t.outliers;
     } else {
       ++t.chosen;
+      t.sum_chosen += e;
     }
     t.sum_sq += e * e;
   }
 }
 
+// The DWMF-SS rows after the first (the default): the variants' names and configurations.
+struct dwmf_variant {
+  const char* name;
+  centroid_weight weight;
+  centre_estimator centre;
+};
+constexpr dwmf_variant variants[] = {
+    {"dwmf_lin", centroid_weight::linear, centre_estimator::cog},
+    {"dwmf_peak", centroid_weight::density, centre_estimator::peak},
+    {"dwmf_peak_lin", centroid_weight::linear, centre_estimator::peak},
+    {"dwmf_robust", centroid_weight::density, centre_estimator::robust},
+    {"dwmf_two", centroid_weight::density, centre_estimator::two},  // issue 12 item 1b fills it
+};
+constexpr int variant_count = static_cast<int>(sizeof variants / sizeof variants[0]);
+constexpr int method_count = 3 + variant_count;
+
 template <typename Pixel>
-void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
+void run_scenario(sim::scenario_id id, int frames, tally (&t)[method_count]) {
   const sim::stripe_scenario sc = sim::make_scenario(id, width_px, height_px);
   std::vector<Pixel> img(static_cast<std::size_t>(width_px * height_px));
   std::vector<sim::truth_row> truth(height_px);
   std::vector<stripe_point> pts(height_px);
-  static frame_extractor<Pixel, 4096> dwmf, dwmf_lin;
+  static frame_extractor<Pixel, 4096> dwmf, dwmf_var[variant_count];
   (void)dwmf.configure(default_config_for_bit_depth(sc.bit_depth));
-  extractor_config lin = default_config_for_bit_depth(sc.bit_depth);
-  lin.weight = centroid_weight::linear;
-  (void)dwmf_lin.configure(lin);
+  for (int v = 0; v < variant_count; ++v) {
+    extractor_config c = default_config_for_bit_depth(sc.bit_depth);
+    c.weight = variants[v].weight;
+    c.centre = variants[v].centre;
+    (void)dwmf_var[v].configure(c);
+  }
   const int max_gap = dwmf.config().max_gap_lines;
   ggcm_config gc;
   gc.threshold_dn = static_cast<std::uint16_t>(sc.background_dn + 3 * sc.noise_sigma_dn);
@@ -109,8 +135,10 @@ void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
     score(truth, pts, long_gap, t[1]);
     if (steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()) != status::ok) std::exit(1);
     score(truth, pts, long_gap, t[2]);
-    if (dwmf_lin.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
-    score(truth, pts, long_gap, t[3]);
+    for (int v = 0; v < variant_count; ++v) {
+      if (dwmf_var[v].extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
+      score(truth, pts, long_gap, t[3 + v]);
+    }
     const result<double> crb = sim::crb_rms_px(sc, truth.data(), truth.size());
     if (crb) {
       long n = 0;
@@ -129,20 +157,22 @@ int main(int argc, char** argv) {
   const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
   if (!opt.ok) return 2;
   const int frames = opt.quick ? 4 : 40;
-  const char* methods[4] = {"dwmf", "ggcm", "steger", "dwmf_lin"};
+  const char* methods[method_count] = {"dwmf", "ggcm", "steger"};
+  for (int v = 0; v < variant_count; ++v) methods[3 + v] = variants[v].name;
   bench::json_rows json;
   std::printf("Stripe extraction accuracy, %d frames of %dx%d per scenario (ggcm threshold = background + 3 noise sd)\n\n",
               frames, width_px, height_px);
-  std::printf("%-15s %-8s %9s %9s %8s %8s %8s %8s %9s %7s\n", "scenario", "method", "rms_px", "crb_px",
+  std::printf("%-15s %-13s %8s %9s %9s %8s %8s %8s %8s %9s %7s\n", "scenario", "method", "bias_px", "rms_px", "crb_px",
               "rms/crb", "found%", "chosen%", "outlier%", "invented", "of_rows");
   std::string crb_misses, invented_where;
   double reflection_chosen = NAN;
   for (sim::scenario_id id : sim::all_scenarios) {
-    tally t[4];
+    tally t[method_count];
     if (id == sim::scenario_id::bit12) run_scenario<std::uint16_t>(id, frames, t);
     else run_scenario<std::uint8_t>(id, frames, t);
-    for (int m = 0; m < 4; ++m) {
+    for (int m = 0; m < method_count; ++m) {
       const tally& a = t[m];
+      const double bias = a.chosen ? a.sum_chosen / static_cast<double>(a.chosen) : NAN;
       const double rms = a.reported ? std::sqrt(a.sum_sq / static_cast<double>(a.reported)) : NAN;
       // RMS over the points near the truth too, so that one outlier does not hide the precision.
       const double crb = a.crb_rows ? std::sqrt(a.crb_sum_sq / static_cast<double>(a.crb_rows)) : NAN;
@@ -154,12 +184,13 @@ int main(int argc, char** argv) {
         std::snprintf(crb_s, sizeof crb_s, "%.4f", crb);
         std::snprintf(ratio_s, sizeof ratio_s, "%.2f", rms / crb);
       }
-      std::printf("%-15s %-8s %9.4f %9s %8s %8.2f %8.2f %8.3f %9ld %7ld\n", sim::to_string(id), methods[m], rms,
+      std::printf("%-15s %-13s %+8.4f %9.4f %9s %8s %8.2f %8.2f %8.3f %9ld %7ld\n", sim::to_string(id), methods[m], bias, rms,
                   crb_s, ratio_s, found, chosen, outl, a.invented, a.long_gap_rows);
       json.begin_row();
       json.add("scenario", sim::to_string(id));
       json.add("method", methods[m]);
       json.add("frames", static_cast<long long>(frames));
+      json.add("bias_px", bias);
       json.add("rms_px", rms);
       json.add("crb_px", crb);
       json.add("found_share", found / 100);

@@ -8,6 +8,7 @@
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/detail/event_scan.hpp"
 #include "ridgeline/extract/candidate.hpp"
+#include "ridgeline/extract/centre_fit.hpp"
 #include "ridgeline/extract/centroid.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/density_weight.hpp"
@@ -51,10 +52,13 @@ inline void insert_candidate(vector_ref<candidate>& out, const candidate& c,
   }
 }
 
-/// The centre of region [b, d] of `line` as the configuration asks: the centre of gravity
-/// (equation 8) over the brightest pixel +- centroid_half_window_px when that is > 0 (the
-/// first of equal brightest pixels), else over the whole region. Both the line extractor and
-/// the column stream centre their regions here. False: nothing above the region's floor.
+/// The centre of region [b, d] of `line` as the configuration asks, over the brightest pixel
+/// +- centroid_half_window_px when that is > 0 (the first of equal brightest pixels), else over
+/// the whole region, by cfg.centre: cog (and two, until it lands) the centre of gravity of
+/// equation 8 (region_centroid), peak the Gaussian log fit (region_peak_fit, its weights by
+/// cfg.weight), robust the half-level crossing midpoint (region_half_level_centre). Both the
+/// line extractor and the column stream centre their regions here. False: nothing above the
+/// region's floor.
 template <typename Pixel>
 constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32_t b, std::int32_t d,
                              const extractor_config& cfg, density_weight<Pixel> weight, std::uint32_t saturation_dn,
@@ -66,6 +70,16 @@ constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32
       if (line[x] > line[p]) p = x;
     cb = p - cfg.centroid_half_window_px > b ? p - cfg.centroid_half_window_px : b;
     cd = p + cfg.centroid_half_window_px < d ? p + cfg.centroid_half_window_px : d;
+  }
+  switch (cfg.centre) {
+    case centre_estimator::peak:
+      return region_peak_fit(line, size_px, cb, cd, weight, cfg.weight == centroid_weight::linear, saturation_dn,
+                             out, peak);
+    case centre_estimator::robust:
+      return region_half_level_centre(line, size_px, cb, cd, weight, saturation_dn, out, peak);
+    case centre_estimator::cog:
+    case centre_estimator::two:  // TODO(issue 12, item 1b): the two-component fit
+      break;
   }
   return region_centroid(line, size_px, cb, cd, weight, saturation_dn, out, peak);
 }
