@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "ridgeline/extract/column_stream.hpp"
@@ -38,7 +39,7 @@ void check_equal(sim::scenario_id id, int rows_w, int rows_h, extractor_config c
             got.push_back(p);
           }) == status::ok);
   REQUIRE(got.size() == expected.size());
-  CAPTURE(sim::to_string(id));
+  CAPTURE(std::string(sim::to_string(id)));
   int valid = 0;
   for (std::size_t i = 0; i < got.size(); ++i) {
     CAPTURE(i);
@@ -59,6 +60,26 @@ TEST_CASE("column stream: equals the whole-frame column extractor on every scena
   for (sim::scenario_id id : sim::all_scenarios) {
     if (id == sim::scenario_id::bit12) check_equal<std::uint16_t>(id, 200, 150, default_config_for_bit_depth(12), 9);
     else check_equal<std::uint8_t>(id, 200, 150, extractor_config{}, 9);
+  }
+}
+
+TEST_CASE("column stream: equals the whole-frame column extractor for every centre estimator") {
+  // Both centre their regions in detail::region_centre, the stream from a window of the region
+  // and one pixel each side: the estimators must read nothing beyond it.
+  for (centre_estimator e : {centre_estimator::cog, centre_estimator::peak, centre_estimator::two,
+                             centre_estimator::robust}) {
+    CAPTURE(std::string(to_string(e)));
+    for (sim::scenario_id id : sim::all_scenarios) {
+      extractor_config c = id == sim::scenario_id::bit12 ? default_config_for_bit_depth(12) : extractor_config{};
+      c.centre = e;
+      if (id == sim::scenario_id::bit12) check_equal<std::uint16_t>(id, 200, 150, c, 10);
+      else check_equal<std::uint8_t>(id, 200, 150, c, 10);
+      c.weight = centroid_weight::linear;  // the peak fit's speckle weights
+      // (+- 3 px lies wholly inside a stripe clipped over more than 7 px: no point; not tested here)
+      c.centroid_half_window_px = id == sim::scenario_id::saturated ? 0 : 3;
+      if (id == sim::scenario_id::bit12) check_equal<std::uint16_t>(id, 200, 150, c, 11);
+      else check_equal<std::uint8_t>(id, 200, 150, c, 11);
+    }
   }
 }
 

@@ -488,6 +488,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   CHECK(err.find("period-us: expected an integer in 100..10000000, got '5'") != std::string::npos);
   CHECK(run_head(dir, {"--reflection-side", "below"}, err) == 2);
   CHECK(err.find("reflection-side: expected none, after or before, got 'below'") != std::string::npos);
+  CHECK(run_head(dir, {"--centre", "middle"}, err) == 2);
+  CHECK(err.find("centre: expected cog, peak, two or robust, got 'middle'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -502,7 +504,7 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\nreflection-side = after\ndatum-ring-cells = 3\n";
+            "tcp = 127.0.0.1:0\nreflection-side = after\ndatum-ring-cells = 3\ncentre = peak\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);

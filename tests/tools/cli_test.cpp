@@ -200,6 +200,23 @@ TEST_CASE("cli: ggcm and steger produce a full table") {
   CHECK(run_tool({"extract", "--method", "ggcm", "--threshold", "40", files[0]}).status == 0);
   CHECK(run_tool({"extract", "--method", "steger", "--sigma", "1.5", "--curvature", "2", files[0]}).status == 0);
   CHECK(run_tool({"extract", "--k", "20", "--filter", "5", "--policy", "strongest", files[0]}).status == 0);
+  // The centre estimators (extractor_config::centre): a point on nearly every row each, cog the
+  // default's output exactly, and the others within a tenth of a pixel of it on a clean stripe.
+  const run_result def = run_tool({"extract", files[0]});
+  REQUIRE(def.status == 0);
+  const std::vector<point_row> def_rows = parse_table(def.out);
+  for (const char* centre : {"cog", "peak", "two", "robust"}) {
+    CAPTURE(centre);
+    const run_result ex = run_tool({"extract", "--centre", centre, files[0]});
+    REQUIRE(ex.status == 0);
+    const std::vector<point_row> got = parse_table(ex.out);
+    REQUIRE(got.size() == def_rows.size());
+    std::size_t close = 0;
+    for (std::size_t i = 0; i < got.size(); ++i)
+      close += got[i].has_x && def_rows[i].has_x && std::fabs(got[i].x - def_rows[i].x) < 0.1;
+    CHECK(close >= 95u);
+    if (std::string(centre) == "cog") CHECK(ex.out == def.out);
+  }
 }
 
 TEST_CASE("cli: bad inputs exit 1 with the file name and the reason, never a signal") {
@@ -284,6 +301,7 @@ TEST_CASE("cli: usage errors exit 2 with the usage on stderr; help exits 0") {
            {"extract", "--k", "0", "a.pgm"},
            {"extract", "--filter", "4", "a.pgm"},
            {"extract", "--policy", "all", "a.pgm"},
+           {"extract", "--centre", "median", "a.pgm"},
            {"extract", "--sigma", "9", "a.pgm"},
            {"extract", "a.pgm", "--method"},
            {"simulate", "--out", "x"},

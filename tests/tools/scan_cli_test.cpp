@@ -249,6 +249,21 @@ TEST_CASE("scan --simulate straight --reflection: --reflection-side after takes 
   CHECK(contains(bad.err, "--reflection-side"));
 }
 
+TEST_CASE("scan --centre: the estimator reaches the report, a bad name is a usage error") {
+  const fs::path d = tool_test::fresh_dir("scan_centre");
+  const run_result peak = run_scan({"--simulate", "straight", "--centre", "peak", "--pitch-mm", "0.3", "--seed", "11",
+                                    "--out", (d / "P").string()});
+  REQUIRE_MESSAGE(peak.status == 0, peak.err);
+  const std::string jp = tool_test::read_file(d / "P" / "report.json");
+  CHECK(contains(jp, "\"centre\": \"peak\""));
+  const std::vector<json_region> rp = regions_of(jp);
+  REQUIRE(rp.size() == 1);
+  CHECK(std::fabs((rp[0].volume_mm3 - rp[0].true_mm3) / rp[0].true_mm3) < 0.05);
+  const run_result bad = run_scan({"--simulate", "straight", "--centre", "mean", "--out", (d / "X").string()});
+  CHECK(bad.status == 2);
+  CHECK(contains(bad.err, "--centre"));
+}
+
 // A recorded scan of 8 frames (frames 0..7 of the dots scan) to break in various ways.
 fs::path small_scan(const std::string& name) {
   const fs::path src = dots_scan() / "frames";

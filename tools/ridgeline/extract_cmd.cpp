@@ -42,6 +42,9 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
   }
   if (const std::string* p = a.last("policy"))
     if (!parse_policy(*p, s.policy)) return "unknown policy '" + *p + "' (best, strongest, first or last)";
+  if (const std::string* c = a.last("centre"))
+    if (!centre_estimator_from_string(c->c_str(), s.centre))
+      return "unknown centre estimator '" + *c + "' (cog, peak, two or robust)";
   if (const std::string* t = a.last("threshold")) {
     if (!(e = parse_int_option(*t, "threshold", 0, 65535, v)).empty()) return e;
     s.ggcm_threshold_dn = static_cast<std::int32_t>(v);
@@ -66,7 +69,7 @@ int fail(const std::string& file, const std::string& reason) { return input_erro
 int run_extract(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"method", true}, {"axis", true},      {"k", true},
                                           {"filter", true}, {"policy", true},    {"threshold", true},
-                                          {"sigma", true},  {"curvature", true}};
+                                          {"sigma", true},  {"curvature", true}, {"centre", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a, true); rc >= 0) return rc;
   method_settings s;

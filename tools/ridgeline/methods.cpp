@@ -85,6 +85,7 @@ host::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel>
       if (s.gradient_threshold_dn > 0) cfg.gradient_threshold_dn = s.gradient_threshold_dn;
       if (s.mean_filter_width_px > 0) cfg.mean_filter_width_px = s.mean_filter_width_px;
       cfg.policy = s.policy;
+      cfg.centre = s.centre;
       cfg.axis = s.axis;
       auto& x = state_->dwmf(static_cast<Pixel*>(nullptr));
       if (x.configure(cfg) != status::ok)

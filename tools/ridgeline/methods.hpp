@@ -37,6 +37,7 @@ struct method_settings {
   std::int32_t gradient_threshold_dn = -1;  ///< K in DN; -1: the scaled default
   std::int32_t mean_filter_width_px = -1;   ///< -1: the default
   spot_policy policy = spot_policy::best;
+  centre_estimator centre = centre_estimator::cog;  ///< how each candidate region is centred
   // ggcm
   std::int32_t ggcm_threshold_dn = 0;  ///< T in DN
   // steger

@@ -184,6 +184,7 @@ struct scan_options {
   std::int32_t rim_cells = 6;
   std::int32_t datum_ring_cells = 4;
   reflection_side reflection_side_choice = reflection_side::none;
+  centre_estimator centre = centre_estimator::cog;
   std::int32_t max_gap_um = 1500;
 };
 
@@ -296,6 +297,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   scan_volume_config cfg;
   cfg.extraction = default_config_for_bit_depth(first.bit_depth);
   cfg.extraction.axis = out.axis;
+  cfg.extraction.centre = opt.centre;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
   cfg.depth.max_gap_um = opt.max_gap_um;
   cfg.threshold_um = opt.threshold_um;
@@ -390,7 +392,7 @@ int run_scan(int argc, char** argv) {
       {"pitch-mm", true},     {"seed", true},         {"cell-um", true},      {"axis", true},
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
-      {"out", true}};
+      {"centre", true},       {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -454,6 +456,9 @@ int run_scan(int argc, char** argv) {
   if (const std::string* rs = a.last("reflection-side"))
     if (!reflection_side_from_string(rs->c_str(), opt.reflection_side_choice))
       return usage_error(command, "--reflection-side: expected none, after or before, got '" + *rs + "'");
+  if (const std::string* ce = a.last("centre"))
+    if (!centre_estimator_from_string(ce->c_str(), opt.centre))
+      return usage_error(command, "--centre: expected cog, peak, two or robust, got '" + *ce + "'");
 
   const clock_type::time_point t_start = clock_type::now();
   // The calibration.
@@ -561,7 +566,7 @@ int run_scan(int argc, char** argv) {
   s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
        ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
        ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"reflection_side\": \"" +
-       to_string(opt.reflection_side_choice) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+       to_string(opt.reflection_side_choice) + "\", \"centre\": \"" + to_string(opt.centre) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
   s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +

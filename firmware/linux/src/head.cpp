@@ -387,6 +387,7 @@ std::string head::impl::setup(const head_options& o) {
   if (!m) return "the depth map geometry is invalid";
   map = *m;
   chain_cfg.extraction.axis = stripe_axis::cols;
+  chain_cfg.extraction.centre = o.centre;
   chain_cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(pitch_um) * 65536;
   chain_cfg.depth.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
   chain_cfg.depth.max_gap_um = o.max_gap_um;

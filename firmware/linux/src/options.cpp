@@ -117,6 +117,10 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection)) return bad(key, "none, after or before", value);
     return {};
   }
+  if (key == "centre") {
+    if (!ridgeline::centre_estimator_from_string(value.c_str(), o.centre)) return bad(key, "cog, peak, two or robust", value);
+    return {};
+  }
   if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
   if (key == "health-ms") return int_opt(10, 3600000, o.health_ms);
@@ -181,6 +185,7 @@ const char* usage_text() noexcept {
          "  --rim-cells N       volume rim margin (default 6)\n"
          "  --datum-ring-cells N  local datum ring beyond the rim (default 4; 0: the plane)\n"
          "  --reflection-side S   none|after|before: substrate reflection correction (default none)\n"
+         "  --centre E          cog|peak|two|robust: how each stripe region is centred (default cog)\n"
          "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
          "  --exposure-us N     initial exposure (default 1000)\n"
          "  --health-ms N       health period (default 1000)\n"

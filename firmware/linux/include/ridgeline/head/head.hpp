@@ -50,6 +50,7 @@ struct head_options {
   std::int32_t rim_cells = 6;           ///< rim-cells
   std::int32_t datum_ring_cells = 4;    ///< datum-ring-cells
   ridgeline::reflection_side reflection = ridgeline::reflection_side::none;  ///< reflection-side
+  ridgeline::centre_estimator centre = ridgeline::centre_estimator::cog;     ///< centre: region centre estimator
   std::int32_t max_gap_um = 1500;       ///< max-gap-um
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
