@@ -52,25 +52,28 @@ void region_of(const profile_spec& s, int& first, int& last) {
 }
 
 // The documented peak fit in double: floor the dimmer outside pixel, pixels outwards from the
-// first brightest while a >= a_p / 32 and within 8 px, weights a^2 (density) or
-// a^2 / (a^2 + (a_p / 8)^2) (linear), least squares of ln a on (1, u, u^2), vertex -b / 2c.
+// first brightest while a >= a_p / 64 and within 8 px, weights a^2 (density) or
+// a^2 / (a^2 + (a_p / 16)^2) (linear), least squares of ln a on (1, u, u^2), vertex -b / 2c.
 // NAN where the documented fit falls back (fewer than 3 pixels, no maximum, vertex outside).
+// A clipped brightest pixel (>= sat) is left out, with a_p at the clipping level.
 template <typename Pixel>
-double reference_peak_fit(const std::vector<Pixel>& v, int first, int last, bool linear) {
+double reference_peak_fit(const std::vector<Pixel>& v, int first, int last, bool linear, double sat = 1e9) {
   const double floor = std::fmin(v[static_cast<std::size_t>(first - 1)], v[static_cast<std::size_t>(last + 1)]);
   int p = first;
   for (int x = first + 1; x <= last; ++x)
     if (v[static_cast<std::size_t>(x)] > v[static_cast<std::size_t>(p)]) p = x;
-  const double ap = v[static_cast<std::size_t>(p)] - floor;
+  const bool clipped = v[static_cast<std::size_t>(p)] >= sat;
+  const double ap = (clipped ? sat : v[static_cast<std::size_t>(p)]) - floor;
   auto a = [&](int x) { return std::fmax(v[static_cast<std::size_t>(x)] - floor, 0.0); };
   int lo = p, hi = p;
-  while (lo > first && lo > p - 8 && a(lo - 1) * 32 >= ap) --lo;
-  while (hi < last && hi < p + 8 && a(hi + 1) * 32 >= ap) ++hi;
-  if (hi - lo + 1 < 3) return NAN;
+  while (lo > first && lo > p - 8 && a(lo - 1) * 64 >= ap) --lo;
+  while (hi < last && hi < p + 8 && a(hi + 1) * 64 >= ap) ++hi;
+  if (hi - lo + 1 < 3 || (clipped && (lo == p || hi == p))) return NAN;
   double m[3][4] = {};
   for (int x = lo; x <= hi; ++x) {
+    if (clipped && x == p) continue;
     const double r = a(x) / ap;
-    const double w = linear ? r * r / (r * r + 1.0 / 64) : r * r;
+    const double w = linear ? r * r / (r * r + 1.0 / 256) : r * r;
     const double u = x - p, y = std::log(a(x));
     const double basis[3] = {1, u, u * u};
     for (int i = 0; i < 3; ++i) {
@@ -311,28 +314,81 @@ TEST_CASE("centre_fit: beside a one-sided halo the robust centre is pulled less 
   CHECK(robust.bias() < 0.32);
 }
 
-TEST_CASE_TEMPLATE("centre_fit: saturated regions keep the flank midpoint of region_centroid", Pixel, std::uint8_t,
-                   std::uint16_t) {
+TEST_CASE_TEMPLATE("centre_fit: saturated regions (two or more clipped pixels) keep the flank midpoint", Pixel,
+                   std::uint8_t, std::uint16_t) {
   std::mt19937 rng(59);
   std::uniform_real_distribution<double> frac(0, 1), sig(0.8, 3.0), over(1.2, 4.0);
   const density_weight<Pixel> w(bits<Pixel>());
   const double scale = full_scale<Pixel>();
   const std::uint32_t sat = static_cast<std::uint32_t>(scale);
+  int wide = 0;
   for (int i = 0; i < 2000; ++i) {
     profile_spec s{30 + frac(rng), sig(rng), over(rng) * scale, 0.04 * scale};
     s.noise_dn = scale / 128;
     const std::vector<Pixel> v = render<Pixel>(s, scale, rng);
     int first = 0, last = 0;
     region_of(s, first, last);
+    int clipped = 0;
+    for (int x = first; x <= last; ++x) clipped += v[static_cast<std::size_t>(x)] >= sat;
     subpixel ref, got;
     REQUIRE(region_centroid(v.data(), line_px, first, last, w, sat, ref));
-    REQUIRE(region_peak_fit(v.data(), line_px, first, last, w, false, sat, got));
-    CHECK(got == ref);
-    REQUIRE(region_peak_fit(v.data(), line_px, first, last, w, true, sat, got));
-    CHECK(got == ref);
+    if (clipped >= 2) {
+      REQUIRE(region_peak_fit(v.data(), line_px, first, last, w, false, sat, got));
+      CHECK(got == ref);
+      REQUIRE(region_peak_fit(v.data(), line_px, first, last, w, true, sat, got));
+      CHECK(got == ref);
+      ++wide;
+    }
     REQUIRE(region_half_level_centre(v.data(), line_px, first, last, w, sat, got));
-    CHECK(got == ref);
+    CHECK(got == ref);  // the robust centre: every clipped region
   }
+  CHECK(wide > 1500);
+}
+
+TEST_CASE_TEMPLATE("centre_fit: one clipped pixel is left out of the peak fit, two keep the flank midpoint", Pixel,
+                   std::uint8_t, std::uint16_t) {
+  std::mt19937 rng(67);
+  std::uniform_real_distribution<double> frac(0, 1), sig(1.0, 3.0);
+  const density_weight<Pixel> w(bits<Pixel>());
+  const double scale = full_scale<Pixel>();
+  const std::uint32_t sat = static_cast<std::uint32_t>(scale);
+  int one = 0, two = 0;
+  stats err;
+  for (int i = 0; i < 4000; ++i) {
+    profile_spec s{30 + frac(rng), sig(rng), 0.9 * scale, 0.04 * scale};
+    std::vector<Pixel> v = render<Pixel>(s, scale, rng);
+    int first = 0, last = 0;
+    region_of(s, first, last);
+    const int p = detail::brightest_px(v.data(), first, last);
+    // Clip the brightest pixel (as a speckle peak above full scale does), and on every other
+    // draw its brighter neighbour too.
+    v[static_cast<std::size_t>(p)] = static_cast<Pixel>(sat);
+    const bool both = i % 2 == 1;
+    const int q = v[static_cast<std::size_t>(p - 1)] > v[static_cast<std::size_t>(p + 1)] ? p - 1 : p + 1;
+    if (both) v[static_cast<std::size_t>(q)] = static_cast<Pixel>(sat);
+    CAPTURE(s.x0_px);
+    CAPTURE(s.sigma_px);
+    subpixel got, flank;
+    REQUIRE(region_peak_fit(v.data(), line_px, first, last, w, false, sat, got));
+    REQUIRE(region_centroid(v.data(), line_px, first, last, w, sat, flank));
+    if (both) {
+      ++two;
+      CHECK(got == flank);
+    } else {
+      const double ref = reference_peak_fit(v, first, last, false, sat);
+      REQUIRE(ref == ref);
+      ++one;
+      CHECK(std::fabs(got.px() - ref) <= 2.0 / 256);
+      err.add(got.px() - s.x0_px);
+    }
+  }
+  CHECK(one == 2000);
+  CHECK(two == 2000);
+  // The pixels beside a clipped one still carry the centre: noiseless, within 0.01 px RMS of
+  // the truth (a_p, the clipping level, only scales the weights and shifts ln a by a constant).
+  MESSAGE("one clipped pixel, peak fit against the truth: bias ", err.bias(), " rms ", err.rms());
+  CHECK(std::fabs(err.bias()) < 0.002);
+  CHECK(err.rms() < 0.01);
 }
 
 TEST_CASE("centre_fit: region_centre dispatches on cfg.centre; cog (and two, for now) is region_centroid") {

@@ -18,9 +18,9 @@ namespace ridgeline {
 constexpr std::int32_t peak_fit_half_window_px = 8;
 /// The peak fit uses the pixels next to the brightest one, outwards, while they stay at or above
 /// 1/peak_fit_cut_ratio of the brightest pixel (all measured from the fit's floor). Measured
-/// against 1/16 in bench_extract_accuracy: equal or better everywhere (speckle with the linear
-/// weights 0.103 px against 0.107 px).
-constexpr std::uint32_t peak_fit_cut_ratio = 32;
+/// in bench_extract_accuracy against 1/16 and 1/32: equal with the default weights, better with
+/// the speckle weights under speckle (0.087 px against 0.090 px at 1/32).
+constexpr std::uint32_t peak_fit_cut_ratio = 64;
 
 namespace detail {
 
@@ -110,7 +110,7 @@ constexpr std::int32_t brightest_px(const Pixel* line, std::int32_t first_px, st
 
 /// The centre of region [first_px, last_px] by a Gaussian fit on the log intensity: the vertex
 /// of the weighted least-squares parabola through ln(I - T) over the brightest pixel p and its
-/// neighbours in the region, outwards while they stay at or above 1/32 of I_p - T and within
+/// neighbours in the region, outwards while they stay at or above 1/64 of I_p - T and within
 /// peak_fit_half_window_px of p. T, the floor, is the dimmer of the two pixels just outside the
 /// region (region_centroid takes the brighter: a centre of gravity needs its weights to reach
 /// zero at both ends, a log fit only needs I - T > 0 and loses less by a floor a little low than
@@ -123,22 +123,31 @@ constexpr std::int32_t brightest_px(const Pixel* line, std::int32_t first_px, st
 /// Weights (per pixel, of its log): `linear_weight` false (centroid_weight::density, the
 /// default), w = a^2 with a = (I - T) / (I_p - T): the inverse variance of ln a under additive
 /// noise, so the fit is the efficient one there (1.0x the Cramer-Rao bound on clean stripes).
-/// `linear_weight` true (centroid_weight::linear, for speckle): w = a^2 / (a^2 + 1/64), nearly
-/// equal over the stripe's core, where multiplicative noise gives ln a a constant variance, and
-/// falling as a^2 in the tails, where additive noise takes over.
+/// `linear_weight` true (centroid_weight::linear, for speckle): w = a^2 / (a^2 + (1/16)^2),
+/// the inverse variance of ln a when speckle of contrast c and additive noise s add, c^2 + s^2 /
+/// (a I_p)^2, with s / c = I_p / 16 (2 DN against 15 % of a 200 DN peak: 13 DN): nearly equal
+/// weights over the stripe's core, where multiplicative noise gives ln a a constant variance,
+/// falling as a^2 in the tails, where additive noise takes over. Measured against 1/8: 0.087
+/// against 0.090 px under speckle, 0.031 against 0.024 px on clean stripes.
 ///
 /// Where the log is undefined (fewer than three pixels above the floor: a stripe narrower than
 /// a pixel) the centre is the vertex of the parabola through I - T of p and its two neighbours.
 /// A fit without a maximum (the parabola opens upwards, which noise on a flat top can do) or
-/// with its vertex outside [first, last] falls back to region_centroid. Saturated regions (a
-/// pixel at or above `saturation_dn`) keep region_centroid's flank midpoint.
+/// with its vertex outside [first, last] falls back to region_centroid. Saturated regions (two
+/// or more pixels at or above `saturation_dn`) keep region_centroid's flank midpoint. A region
+/// with one clipped pixel, its brightest (a speckle peak above full scale, or a stripe just
+/// reaching it), is fitted without that pixel when the fit has pixels on both sides of it
+/// (interpolation, not extrapolation), with a_p taken at the clipping level; else it falls
+/// back too. Under speckle of contrast 0.15 about 7 % of the lines of a 200 DN stripe clip one
+/// pixel; fitting them rather than taking the flank midpoint brings the speckle weights from
+/// 0.103 to 0.087 px (bench_extract_accuracy).
 ///
 /// Integer only (64-bit sums, per region, not per pixel). With u = x - p in [-8, 8], w in
-/// [0, 256] (2^8), y = log2(a) - log2(a_p) in 1/1024 in [-5120 - 2, 0] (a >= a_p / 32):
+/// [0, 256] (2^8), y = log2(a) - log2(a_p) in 1/1024 in [-6144 - 2, 0] (a >= a_p / 64):
 ///   S_k = sum w u^k: S0 <= 17 * 256 < 2^13, |S1| <= 72 * 256, S2 <= 408 * 256 < 2^17,
 ///   |S3| <= 2592 * 256 < 2^20, S4 <= 17544 * 256 < 2^23;
-///   T_k = sum w u^k y: |T0| < 2^13 * 2^12.33 < 2^26, |T1| < 72 * 2^8 * 2^12.33 < 2^27,
-///   |T2| < 408 * 2^8 * 2^12.33 < 2^30;
+///   T_k = sum w u^k y: |T0| < 2^13 * 2^12.6 < 2^26, |T1| < 72 * 2^8 * 2^12.6 < 2^27,
+///   |T2| < 408 * 2^8 * 2^12.6 < 2^30;
 /// eliminating the constant term (S0 times each row less S_k times the first):
 ///   A11 = S0 S2 - S1^2, A12 = S0 S3 - S1 S2, A22 = S0 S4 - S2^2, all < 2^36;
 ///   B1 = S0 T1 - S1 T0, B2 = S0 T2 - S2 T0, both < 2^44;
@@ -159,21 +168,34 @@ constexpr bool region_peak_fit(const Pixel* line, std::int32_t line_size_px, std
   const std::int32_t p = detail::brightest_px(line, first_px, last_px);
   const std::uint32_t floor_dn = left_dn < right_dn ? left_dn : right_dn;
   const std::uint32_t peak_dn = line[p];
-  if (peak_dn <= floor_dn || peak_dn >= saturation_dn)
+  if (peak_dn <= floor_dn || floor_dn >= saturation_dn)
     return region_centroid(line, line_size_px, first_px, last_px, weight, saturation_dn, out, peak_out);
-  const std::uint32_t ap = peak_dn - floor_dn;
+  // One clipped pixel (a speckle peak or a stripe just reaching full scale) is left out of the
+  // fit, which then interpolates between the pixels on both sides of it; a stripe clipped over
+  // two or more pixels keeps region_centroid's flank midpoint.
+  bool clipped = false;
+  if (peak_dn >= saturation_dn) {
+    for (std::int32_t x = first_px; x <= last_px; ++x)
+      if (x != p && line[x] >= saturation_dn)
+        return region_centroid(line, line_size_px, first_px, last_px, weight, saturation_dn, out, peak_out);
+    clipped = true;
+  }
+  // a_p: the brightest pixel over the floor; for a clipped one, the clipping level's.
+  const std::uint32_t ap = (clipped ? saturation_dn : peak_dn) - floor_dn;
   auto above = [&](std::int32_t x) noexcept -> std::uint32_t {
     const std::uint32_t v = line[x];
     return v > floor_dn ? v - floor_dn : 0u;
   };
-  // The fit's pixels: outwards from p while a >= ap / 32 (a * 32 >= ap, exact in integers).
+  // The fit's pixels: outwards from p while a >= ap / 64 (a * 64 >= ap, exact in integers).
   const std::int32_t lo_limit = p - peak_fit_half_window_px > first_px ? p - peak_fit_half_window_px : first_px;
   const std::int32_t hi_limit = p + peak_fit_half_window_px < last_px ? p + peak_fit_half_window_px : last_px;
   std::int32_t lo = p, hi = p;
   while (lo > lo_limit && above(lo - 1) * peak_fit_cut_ratio >= ap) --lo;
   while (hi < hi_limit && above(hi + 1) * peak_fit_cut_ratio >= ap) ++hi;
   std::int32_t centre_q8 = 0;
-  if (hi - lo + 1 < 3) {
+  if (clipped && (lo == p || hi == p))  // not a pixel of the fit on one side: no interpolation
+    return region_centroid(line, line_size_px, first_px, last_px, weight, saturation_dn, out, peak_out);
+  if (hi - lo + 1 < 3 && !clipped) {
     // Parabola through a of p - 1, p, p + 1 (0 outside the line): vertex (r - l) / (2 (2c - l - r)).
     // 2c - l - r > 0 inside the region (a_p is its maximum, and l = c = r would have made both
     // neighbours fit pixels); only a neighbour outside [first, last] brighter than p can make it
@@ -190,10 +212,11 @@ constexpr bool region_peak_fit(const Pixel* line, std::int32_t line_size_px, std
     const std::int32_t yp = detail::log2_q10(ap);
     std::int64_t s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0, t0 = 0, t1 = 0, t2 = 0;
     for (std::int32_t x = lo; x <= hi; ++x) {
+      if (clipped && x == p) continue;
       const std::uint32_t a = above(x);
-      // r = a / ap in 1/256 (8..256); w = r^2 / 256 (density) or 256 r^2 / (r^2 + 32^2).
+      // r = a / ap in 1/256 (4..256); w = r^2 / 256 (density) or 256 r^2 / (r^2 + 16^2).
       const std::uint32_t r = div_round_u32(a << 8, ap);  // a < 2^16: a << 8 < 2^24
-      const std::uint32_t w = linear_weight ? div_round_u32((r * r) << 8, r * r + 1024u) : (r * r + 128u) >> 8;
+      const std::uint32_t w = linear_weight ? div_round_u32((r * r) << 8, r * r + 256u) : (r * r + 128u) >> 8;
       const std::int64_t y = detail::log2_q10(a) - yp;
       const std::int64_t u = x - p;
       s0 += w;
