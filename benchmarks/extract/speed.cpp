@@ -8,6 +8,10 @@
 // best of repeated batches; extraction/read-floor and extraction/ggcm ratios beside.
 // dwmf_cs: the same frame turned so that the stripe crosses the columns, streamed row by row
 // through column_stream_extractor (all per-pixel work as rows arrive, no frame buffer).
+// dwmf_peak, dwmf_robust: dwmf with extractor_config::centre = peak, robust (issue 12; dwmf is
+// centre_estimator::cog). A second table times the centre of one candidate region alone
+// (detail::region_centre over the regions of the 640x480 frames of the clean and speckle
+// scenarios), per estimator, in ns per region.
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -17,6 +21,7 @@
 
 #include "../common/report.hpp"
 #include "ridgeline/detail/event_scan.hpp"
+#include "ridgeline/extract/candidate_finder.hpp"
 #include "ridgeline/extract/column_stream.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/ggcm.hpp"
@@ -98,9 +103,16 @@ int main(int argc, char** argv) {
   bench::json_rows json;
   std::printf("Extraction speed, one core, clean 8-bit stripe; read floor path %s, event scan path %s\n\n",
               read_floor_path(), detail::event_scan_path());
-  std::printf("%-10s %-7s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
+  std::printf("%-10s %-11s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
               "x_floor", "x_ggcm");
-  static frame_extractor<std::uint8_t, 4096> dwmf;
+  static frame_extractor<std::uint8_t, 4096> dwmf, dwmf_peak, dwmf_robust;
+  {
+    extractor_config c;
+    c.centre = centre_estimator::peak;
+    (void)dwmf_peak.configure(c);
+    c.centre = centre_estimator::robust;
+    (void)dwmf_robust.configure(c);
+  }
   static column_stream_extractor<std::uint8_t, 2048, 4, 32> colstream;
   static steger_scratch<4096> scratch;
   const steger_config stc = steger_config::create(512, 256).value();
@@ -118,6 +130,8 @@ int main(int argc, char** argv) {
     const double t_floor = time_per_call([&] { g_sink = read_floor(img.data(), img.size()); }, batches, min_batch_s);
     const double t_ggcm = time_per_call([&] { (void)ggcm_frame(view, stripe_axis::rows, gc, pts.data(), pts.size()); }, batches, min_batch_s);
     const double t_dwmf = time_per_call([&] { (void)dwmf.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_peak = time_per_call([&] { (void)dwmf_peak.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_robust = time_per_call([&] { (void)dwmf_robust.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
     // The same frame turned so the stripe crosses the columns, streamed row by row.
     std::vector<std::uint8_t> turned(img.size());
     mutable_image_view<std::uint8_t> tv{turned.data(), h, w, h, 8};
@@ -132,13 +146,14 @@ int main(int argc, char** argv) {
     }
     const double t_steger = time_per_call([&] { (void)steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()); }, batches, min_batch_s);
     const struct { const char* name; double t; } rows[] = {
-        {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_cs", t_cols}, {"ggcm", t_ggcm}, {"steger", t_steger}};
+        {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_peak", t_peak}, {"dwmf_robust", t_robust},
+        {"dwmf_cs", t_cols}, {"ggcm", t_ggcm}, {"steger", t_steger}};
     char frame[24];
     std::snprintf(frame, sizeof frame, "%dx%d", w, h);
     for (const auto& r : rows) {
       if (r.t <= 0) continue;
       const double mpx = static_cast<double>(w) * h / r.t / 1e6;
-      std::printf("%-10s %-7s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
+      std::printf("%-10s %-11s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
                   r.t / t_floor, r.t / t_ggcm);
       json.begin_row();
       json.add("frame", frame);
@@ -153,6 +168,55 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("\nGoals: dwmf <= 2x the read floor and <= 1.2x ggcm (see the x_floor and x_ggcm columns).\n");
+
+  // The centre of one region alone, per estimator: the regions of 640x480 frames found once,
+  // then detail::region_centre over all of them, repeatedly.
+  std::printf("\nCentre of one candidate region (detail::region_centre), ns per region, 640x480 frames\n\n");
+  std::printf("%-10s %-11s %8s %10s %8s\n", "scenario", "estimator", "regions", "ns/region", "x_cog");
+  for (sim::scenario_id id : {sim::scenario_id::clean, sim::scenario_id::speckle}) {
+    const sim::stripe_scenario sc = sim::make_scenario(id, 640, 480);
+    std::vector<std::uint8_t> img(640u * 480u);
+    std::vector<sim::truth_row> truth(480);
+    mutable_image_view<std::uint8_t> mv{img.data(), 640, 480, 640, 8};
+    if (sim::render_stripe_frame(sc, 7, mv, truth.data(), truth.size()) != status::ok) return 1;
+    struct region {
+      const std::uint8_t* line;
+      std::int32_t b, d;
+    };
+    std::vector<region> regions;
+    const extractor_config base;
+    const density_weight<std::uint8_t> weight(8);
+    for (int y = 0; y < 480; ++y) {
+      std::array<candidate, 16> buf{};
+      vector_ref<candidate> cands{buf.data(), buf.size()};
+      candidate_counts counts;
+      const std::uint8_t* line = img.data() + static_cast<std::size_t>(y) * 640u;
+      find_candidates(line, 640, base, weight, 255, cands, counts);
+      for (const candidate& c : cands) regions.push_back({line, c.first_px, c.first_px + c.width_px - 1});
+    }
+    double t_cog = 0;
+    for (centre_estimator e : {centre_estimator::cog, centre_estimator::peak, centre_estimator::robust}) {
+      extractor_config cfg;
+      cfg.centre = e;
+      const double t = time_per_call([&] {
+        std::uint64_t acc = 0;
+        for (const region& r : regions) {
+          subpixel x;
+          std::uint32_t peak = 0;
+          if (detail::region_centre(r.line, 640, r.b, r.d, cfg, weight, 255u, x, &peak)) acc += static_cast<std::uint32_t>(x.q8);
+        }
+        g_sink = acc;
+      }, batches, min_batch_s) / static_cast<double>(regions.size());
+      if (e == centre_estimator::cog) t_cog = t;
+      std::printf("%-10s %-11s %8zu %10.1f %8.2f\n", sim::to_string(id), to_string(e), regions.size(), t * 1e9, t / t_cog);
+      json.begin_row();
+      json.add("frame", "640x480");
+      json.add("scenario", sim::to_string(id));
+      json.add("method", std::string("region_centre_") + to_string(e));
+      json.add("ns_per_region", t * 1e9);
+      json.add("ratio_to_cog", t / t_cog);
+    }
+  }
   if (!opt.json_path.empty() &&
       !json.write(opt.json_path, "extract_speed", {{"read_floor_path", read_floor_path()},
                                                    {"event_scan_path", detail::event_scan_path()}})) {
