@@ -31,6 +31,17 @@
 #error "RIDGELINE_ENABLE_SIMD must be 0 or 1."
 #endif
 
+/// RIDGELINE_ENABLE_CENTRE_FIT: 1 compiles the centre estimators of extract/centre_fit.hpp
+/// (centre_estimator::peak and robust) into the extractor's region centring; 0 leaves them out
+/// (about 2.8 KiB of Cortex-M4 text: scripts/cross-check prints the sizes), and validate()
+/// then rejects an extractor_config asking for them with status::invalid_argument.
+#ifndef RIDGELINE_ENABLE_CENTRE_FIT
+#define RIDGELINE_ENABLE_CENTRE_FIT 1
+#endif
+#if RIDGELINE_ENABLE_CENTRE_FIT != 0 && RIDGELINE_ENABLE_CENTRE_FIT != 1
+#error "RIDGELINE_ENABLE_CENTRE_FIT must be 0 or 1."
+#endif
+
 namespace ridgeline {
 
 /// Signature of the handler called when a precondition fails (programmer error, not bad input).

@@ -58,7 +58,7 @@ inline void insert_candidate(vector_ref<candidate>& out, const candidate& c,
 /// equation 8 (region_centroid), peak the Gaussian log fit (region_peak_fit, its weights by
 /// cfg.weight), robust the half-level crossing midpoint (region_half_level_centre). Both the
 /// line extractor and the column stream centre their regions here. False: nothing above the
-/// region's floor.
+/// region's floor. With RIDGELINE_ENABLE_CENTRE_FIT 0 only cog is compiled in.
 template <typename Pixel>
 constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32_t b, std::int32_t d,
                              const extractor_config& cfg, density_weight<Pixel> weight, std::uint32_t saturation_dn,
@@ -72,11 +72,16 @@ constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32
     cd = p + cfg.centroid_half_window_px < d ? p + cfg.centroid_half_window_px : d;
   }
   switch (cfg.centre) {
+#if RIDGELINE_ENABLE_CENTRE_FIT
     case centre_estimator::peak:
       return region_peak_fit(line, size_px, cb, cd, weight, cfg.weight == centroid_weight::linear, saturation_dn,
                              out, peak);
     case centre_estimator::robust:
       return region_half_level_centre(line, size_px, cb, cd, weight, saturation_dn, out, peak);
+#else
+    case centre_estimator::peak:    // validate() rejects both in this build
+    case centre_estimator::robust:
+#endif
     case centre_estimator::cog:
     case centre_estimator::two:  // TODO(issue 12, item 1b): the two-component fit
       break;

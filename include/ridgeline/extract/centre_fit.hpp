@@ -27,12 +27,13 @@ namespace detail {
 /// log2 fractional bits of log2_q10.
 constexpr int log2_fraction_bits = 10;
 
-/// round(2^16 * log2(1 + i / 256)), i = 0..256: the mantissa table of log2_q10.
-constexpr std::array<std::uint32_t, 257> make_log2_mantissa_table() noexcept {
+/// round(2^16 * log2(1 + i / 256)), i = 0..255: the mantissa table of log2_q10 (log2(2), the
+/// end of the last step, is 2^16 and not stored, so that the entries fit 16 bits).
+constexpr std::array<std::uint16_t, 256> make_log2_mantissa_table() noexcept {
   // log2(m) for m = 1 + i / 256 in [1, 2] bit by bit (integers only): squaring m doubles its
   // log; each time the square reaches 2 the next bit is 1 and the square is halved. m is held in
   // 30 fractional bits (m^2 < 2^62); 18 bits are formed and rounded to 16.
-  std::array<std::uint32_t, 257> t{};
+  std::array<std::uint16_t, 256> t{};
   for (std::uint32_t i = 0; i < 256; ++i) {
     std::uint64_t m = (std::uint64_t{256} + i) << 22;  // (1 + i/256) * 2^30
     std::uint32_t bits = 0;
@@ -44,13 +45,12 @@ constexpr std::array<std::uint32_t, 257> make_log2_mantissa_table() noexcept {
         m >>= 1;
       }
     }
-    t[i] = (bits + 2u) >> 2;
+    t[i] = static_cast<std::uint16_t>((bits + 2u) >> 2);  // < 2^16: log2(1 + 255/256) < 1 - 2^-9
   }
-  t[256] = 1u << 16;  // log2(2)
   return t;
 }
-/// The table itself (1 KiB of constants).
-inline constexpr std::array<std::uint32_t, 257> log2_mantissa_q16 = make_log2_mantissa_table();
+/// The table itself (512 bytes of constants).
+inline constexpr std::array<std::uint16_t, 256> log2_mantissa_q16 = make_log2_mantissa_table();
 
 /// log2(v) in 1/1024 units for v >= 1 (0 for v = 0, which callers exclude). The mantissa's top
 /// 8 bits index the table, the next 8 interpolate linearly: error < 2^-10 (a table step is at
@@ -62,7 +62,7 @@ constexpr std::int32_t log2_q10(std::uint32_t v) noexcept {
   // The mantissa in 16 fractional bits: m = v / 2^msb in [1, 2), as (v << 16) >> msb.
   const std::uint32_t m16 = msb >= 16 ? (v >> (msb - 16)) & 0xFFFFu : (v << (16 - msb)) & 0xFFFFu;
   const std::uint32_t i = m16 >> 8, f = m16 & 0xFFu;
-  const std::uint32_t lo = log2_mantissa_q16[i], hi = log2_mantissa_q16[i + 1];
+  const std::uint32_t lo = log2_mantissa_q16[i], hi = i < 255 ? log2_mantissa_q16[i + 1] : (1u << 16);
   const std::uint32_t frac16 = lo + (((hi - lo) * f + 128u) >> 8);  // <= 65536, (hi-lo)*f < 2^17
   return static_cast<std::int32_t>((static_cast<std::uint32_t>(msb) << log2_fraction_bits) +
                                    ((frac16 + 32u) >> (16 - log2_fraction_bits)));

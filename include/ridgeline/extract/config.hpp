@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "ridgeline/config.hpp"
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/extract/axis.hpp"
 
@@ -147,7 +148,8 @@ struct extractor_config {
   stripe_axis axis = stripe_axis::rows;
 };
 
-/// Checks every field against its documented range: status::ok or status::invalid_argument.
+/// Checks every field against its documented range: status::ok or status::invalid_argument
+/// (also for centre peak or robust in a build with RIDGELINE_ENABLE_CENTRE_FIT 0).
 constexpr status validate(const extractor_config& c) noexcept {
   const bool ok =
       c.mean_filter_width_px >= 1 && c.mean_filter_width_px <= max_mean_filter_width_px &&
@@ -168,6 +170,7 @@ constexpr status validate(const extractor_config& c) noexcept {
       static_cast<std::uint8_t>(c.policy) <= static_cast<std::uint8_t>(spot_policy::all) &&
       static_cast<std::uint8_t>(c.weight) <= static_cast<std::uint8_t>(centroid_weight::linear) &&
       static_cast<std::uint8_t>(c.centre) <= static_cast<std::uint8_t>(centre_estimator::robust) &&
+      (RIDGELINE_ENABLE_CENTRE_FIT || (c.centre != centre_estimator::peak && c.centre != centre_estimator::robust)) &&
       static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols);
   return ok ? status::ok : status::invalid_argument;
 }
