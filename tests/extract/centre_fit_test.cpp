@@ -275,7 +275,7 @@ TEST_CASE_TEMPLATE("centre_fit: bias and RMS under additive noise and speckle, a
       // Speckle: the linear-weight fit beats both centres of gravity.
       CHECK(peak_lin.rms() < cog_lin.rms());
       CHECK(peak_lin.rms() < cog.rms() * 0.75);
-      CHECK(peak_lin.rms() < 1.25 * crb);
+      CHECK(peak_lin.rms() < 1.15 * crb);  // measured 1.06x here (regions +-2.5 sigma; the benchmark: 1.20x)
     }
   }
 }
@@ -437,4 +437,22 @@ TEST_CASE("centre_fit: a flat region is no stripe for any estimator") {
   CHECK_FALSE(region_peak_fit(v.data(), line_px, 10, 20, w, false, 255, out));
   CHECK_FALSE(region_half_level_centre(v.data(), line_px, 10, 20, w, 255, out));
   CHECK(out == subpixel::from_px(7));
+}
+
+TEST_CASE("centre_fit: every estimator validates, names round-trip, an unknown value is rejected") {
+  for (centre_estimator e : {centre_estimator::cog, centre_estimator::peak, centre_estimator::two,
+                             centre_estimator::robust}) {
+    extractor_config c;
+    c.centre = e;
+    CHECK(validate(c) == status::ok);
+    centre_estimator back = centre_estimator::cog;
+    CHECK(centre_estimator_from_string(to_string(e), back));
+    CHECK(back == e);
+  }
+  extractor_config c;
+  c.centre = static_cast<centre_estimator>(4);
+  CHECK(validate(c) == status::invalid_argument);
+  centre_estimator e = centre_estimator::peak;
+  CHECK_FALSE(centre_estimator_from_string("gauss", e));
+  CHECK(e == centre_estimator::peak);
 }

@@ -1,5 +1,5 @@
 // The whole extraction pipeline, with every heap call counted: rendering a frame, extracting
-// it whole and streamed, with every spot policy, both weights, both axes, the reflection
+// it whole and streamed, with every spot policy, both weights, every centre estimator, both axes, the reflection
 // correction and the baselines.
 // Any allocation fails the test.
 #include <doctest/doctest.h>
@@ -30,7 +30,7 @@ steger_scratch<512> steger_rows;
 column_stream_extractor<std::uint8_t, 512, 4, 32> column_stream;
 }  // namespace
 
-TEST_CASE("no allocation: simulate and extract with every policy, weight and axis") {
+TEST_CASE("no allocation: simulate and extract with every policy, weight, centre estimator and axis") {
   REQUIRE(ridgeline_test::malloc_is_counted());
   long points_seen = 0;
   const ridgeline_test::alloc_stats s = ridgeline_test::count_allocations([&] {
@@ -55,6 +55,14 @@ TEST_CASE("no allocation: simulate and extract with every policy, weight and axi
           if (fx8.extract(mv.view(), points, w) != status::ok) return;
           points_seen += fx8.stats().measured_points;
         }
+      }
+      // Every centre estimator (issue 12).
+      for (centre_estimator ce : {centre_estimator::peak, centre_estimator::robust, centre_estimator::two}) {
+        extractor_config cfg;
+        cfg.centre = ce;
+        (void)fx8.configure(cfg);
+        if (fx8.extract(mv.view(), points, w) != status::ok) return;
+        points_seen += fx8.stats().measured_points;
       }
       (void)fx8.extract_all(mv.view(), [&](std::int32_t, const stripe_point& q) { points_seen += q.valid(); });
       // Streaming, row by row as a DMA line callback would deliver them.
