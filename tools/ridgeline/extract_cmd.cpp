@@ -41,7 +41,7 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
     s.mean_filter_width_px = static_cast<std::int32_t>(v);
   }
   if (const std::string* p = a.last("policy"))
-    if (!parse_policy(*p, s.policy)) return "unknown policy '" + *p + "' (best, strongest, first or last)";
+    if (!parse_policy(*p, s.policy)) return "unknown policy '" + *p + "' (best, strongest, first, last, nearest or leading-edge)";
   if (const std::string* c = a.last("centre"))
     if (!centre_estimator_from_string(c->c_str(), s.centre))
       return "unknown centre estimator '" + *c + "' (cog, peak, two or robust)";
