@@ -195,7 +195,9 @@ int main(int argc, char** argv) {
       for (const candidate& c : cands) regions.push_back({line, c.first_px, c.first_px + c.width_px - 1});
     }
     double t_cog = 0;
-    for (centre_estimator e : {centre_estimator::cog, centre_estimator::peak, centre_estimator::robust}) {
+    // two: cog until issue 12 item 1b lands (its row then measures the two-component fit).
+    for (centre_estimator e : {centre_estimator::cog, centre_estimator::peak, centre_estimator::robust,
+                               centre_estimator::two}) {
       extractor_config cfg;
       cfg.centre = e;
       const double t = time_per_call([&] {

@@ -111,7 +111,7 @@ endfunction()
 ridgeline_fw_image(ridgeline_fw SOURCES startup.cpp main.cpp)
 ridgeline_fw_image(ridgeline_extractor_only SOURCES extractor_only.cpp ENTRY ridgeline_extract_lines)
 # The same with the centre estimators of issue 12 compiled out (RIDGELINE_ENABLE_CENTRE_FIT 0).
-ridgeline_fw_image(ridgeline_extractor_only_cog SOURCES extractor_only_cog.cpp ENTRY ridgeline_extract_lines)
+ridgeline_fw_image(ridgeline_extractor_only_cog SOURCES extractor_only.cpp ENTRY ridgeline_extract_lines)
 target_compile_definitions(ridgeline_extractor_only_cog PRIVATE RIDGELINE_ENABLE_CENTRE_FIT=0)
 # One centre estimator alone (issue 12), for the size report: ridgeline_centre_<name>.elf.
 foreach(centre IN ITEMS cog:0 peak:1 robust:3)

@@ -5,6 +5,26 @@
 
 #include "profile_format.hpp"
 
+#if !RIDGELINE_ENABLE_CENTRE_FIT
+// ridgeline_extractor_only_cog.elf (CMakeLists.txt): the same with the centre estimators of
+// extract/centre_fit.hpp compiled out, the size report's "cog only" column. Such a build must
+// reject them, as a value, not centre with cog in their place.
+namespace {
+constexpr ridgeline::extractor_config with_centre(ridgeline::centre_estimator e) noexcept {
+  ridgeline::extractor_config c{};
+  c.centre = e;
+  return c;
+}
+}  // namespace
+static_assert(ridgeline::validate(with_centre(ridgeline::centre_estimator::peak)) == ridgeline::status::invalid_argument,
+              "a build without the centre fits rejects the peak estimator");
+static_assert(ridgeline::validate(with_centre(ridgeline::centre_estimator::robust)) ==
+                  ridgeline::status::invalid_argument,
+              "a build without the centre fits rejects the robust estimator");
+static_assert(ridgeline::validate(with_centre(ridgeline::centre_estimator::cog)) == ridgeline::status::ok,
+              "cog is always there");
+#endif
+
 namespace {
 ridgeline_fw::extractor_type extractor;
 }
