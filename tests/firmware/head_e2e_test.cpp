@@ -493,6 +493,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   CHECK(run_head(dir, {"--policy", "brightest"}, err) == 2);
   CHECK(err.find("policy: expected best, strongest, first, last, nearest or leading-edge, got 'brightest'") !=
         std::string::npos);
+  CHECK(run_head(dir, {"--centre", "middle"}, err) == 2);
+  CHECK(err.find("centre: expected cog, peak, two or robust, got 'middle'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -507,7 +509,7 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\nmaterial = transparent\ndatum-ring-cells = 3\n";
+            "tcp = 127.0.0.1:0\nmaterial = transparent\ndatum-ring-cells = 3\ncentre = peak\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);

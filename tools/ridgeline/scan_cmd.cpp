@@ -189,6 +189,7 @@ struct scan_options {
   spot_policy policy = spot_policy::best;
   bool policy_given = false;
   double reflection_intensity = 0.35;  // --reflection-intensity (simulator)
+  centre_estimator centre = centre_estimator::cog;
   std::int32_t max_gap_um = 1500;
 };
 
@@ -302,6 +303,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   scan_volume_config cfg;
   cfg.extraction = default_config_for_bit_depth(first.bit_depth);
   cfg.extraction.axis = out.axis;
+  cfg.extraction.centre = opt.centre;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
   cfg.depth.max_gap_um = opt.max_gap_um;
   cfg.threshold_um = opt.threshold_um;
@@ -407,7 +409,7 @@ int run_scan(int argc, char** argv) {
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
       {"material", true},     {"policy", true},       {"reflection-intensity", true},
-      {"out", true}};
+      {"centre", true},       {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -485,6 +487,9 @@ int run_scan(int argc, char** argv) {
       return usage_error(command, "--reflection-side: expected none, after, before or auto, got '" + *rs + "'");
     opt.reflection_side_given = true;
   }
+  if (const std::string* ce = a.last("centre"))
+    if (!centre_estimator_from_string(ce->c_str(), opt.centre))
+      return usage_error(command, "--centre: expected cog, peak, two or robust, got '" + *ce + "'");
 
   const clock_type::time_point t_start = clock_type::now();
   // The calibration.
@@ -595,7 +600,8 @@ int run_scan(int argc, char** argv) {
        ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
        ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"material\": \"" +
        (opt.transparent ? "transparent" : "opaque") + "\", \"policy\": \"" + to_string(res.used.extraction.policy) +
-       "\", \"reflection_side\": \"" + to_string(res.used.reflection.side) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+       "\", \"reflection_side\": \"" + to_string(res.used.reflection.side) + "\", \"centre\": \"" +
+       to_string(res.used.extraction.centre) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
   s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +

@@ -119,6 +119,10 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     o.reflection_given = true;
     return {};
   }
+  if (key == "centre") {
+    if (!ridgeline::centre_estimator_from_string(value.c_str(), o.centre)) return bad(key, "cog, peak, two or robust", value);
+    return {};
+  }
   if (key == "material") {
     if (value != "opaque" && value != "transparent") return bad(key, "opaque or transparent", value);
     o.transparent = value == "transparent";
@@ -204,6 +208,7 @@ const char* usage_text() noexcept {
          "                      (default best; leading-edge with --material transparent)\n"
          "  --reflection-side S   none|after|before|auto: substrate reflection correction, auto from\n"
          "                      the calibration (default none; auto with --material transparent)\n"
+         "  --centre E          cog|peak|two|robust: how each stripe region is centred (default cog)\n"
          "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
          "  --exposure-us N     initial exposure (default 1000)\n"
          "  --health-ms N       health period (default 1000)\n"

@@ -54,6 +54,7 @@ struct head_options {
   bool transparent = false;             ///< material: transparent (leading edge, side auto)
   ridgeline::spot_policy policy = ridgeline::spot_policy::best;  ///< policy
   bool policy_given = false;            ///< policy was set (else material decides)
+  ridgeline::centre_estimator centre = ridgeline::centre_estimator::cog;     ///< centre: region centre estimator
   std::int32_t max_gap_um = 1500;       ///< max-gap-um
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
