@@ -145,15 +145,18 @@ struct region_builder {
 /// equation 9 emphasises).
 ///
 /// `saturation_dn` is the level at which pixels count as clipped (see centroid.hpp).
+/// `gradient_threshold_dn` is K (the automatic threshold's value, or cfg.gradient_threshold_dn
+/// as the overload without it passes), >= 1.
 /// Preconditions: validate(cfg) == ok, `line` holds `size_px` pixels.
 template <typename Pixel>
 inline void find_candidates(const Pixel* line, std::int32_t size_px, const extractor_config& cfg,
-                            density_weight<Pixel> weight, std::uint32_t saturation_dn,
-                            vector_ref<candidate>& out, candidate_counts& counts) noexcept {
+                            std::int32_t gradient_threshold_dn, density_weight<Pixel> weight,
+                            std::uint32_t saturation_dn, vector_ref<candidate>& out,
+                            candidate_counts& counts) noexcept {
   out.clear();
   const std::int32_t w = cfg.mean_filter_width_px;
   const std::int32_t h = w / 2;
-  const std::int32_t kw = cfg.gradient_threshold_dn * w;
+  const std::int32_t kw = gradient_threshold_dn * w;
   // Samples x = h + 1 ... size_px - 1 - h compare box sums that lie wholly inside the line.
   const std::int32_t count = size_px - w;
   if (count <= 0) return;
@@ -200,6 +203,14 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
     }
   }
   rb.finish();
+}
+
+/// find_candidates with K = cfg.gradient_threshold_dn (threshold_mode::fixed).
+template <typename Pixel>
+inline void find_candidates(const Pixel* line, std::int32_t size_px, const extractor_config& cfg,
+                            density_weight<Pixel> weight, std::uint32_t saturation_dn,
+                            vector_ref<candidate>& out, candidate_counts& counts) noexcept {
+  find_candidates(line, size_px, cfg, cfg.gradient_threshold_dn, weight, saturation_dn, out, counts);
 }
 
 }  // namespace ridgeline

@@ -9,6 +9,12 @@
 // point per column (equations 10-15) waits for the end of the frame, because a column's
 // neighbours and history are the columns beside it. No frame buffer is needed: the ring holds
 // RingRows rows. The points equal frame_extractor's with axis cols exactly (a test checks it).
+//
+// threshold_mode::automatic: the noise is sampled as rows arrive (the same steps down the same
+// columns as stripe_extractor samples along them, auto_threshold.hpp) and sets K of the next
+// frame at finish(); a first frame uses cfg.gradient_threshold_dn. A frame begun with an explicit
+// K (begin(width, bits, k)) uses that. With the K of the frame equal, the points equal
+// frame_extractor's in both modes.
 #ifndef RIDGELINE_EXTRACT_COLUMN_STREAM_HPP
 #define RIDGELINE_EXTRACT_COLUMN_STREAM_HPP
 
@@ -20,6 +26,7 @@
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/detail/event_scan.hpp"
+#include "ridgeline/extract/auto_threshold.hpp"
 #include "ridgeline/extract/candidate_finder.hpp"
 #include "ridgeline/extract/centroid.hpp"
 #include "ridgeline/extract/extractor.hpp"
@@ -49,31 +56,39 @@ class column_stream_extractor {
       return status::invalid_argument;
     cfg_ = cfg;
     cfg_.axis = stripe_axis::cols;
+    next_k_dn_ = 0;
+    measured_ = threshold_estimate{};
     return select_.configure(cfg_);
   }
   const extractor_config& config() const noexcept { return cfg_; }
+
+  /// K of the current (or last) frame, DN.
+  std::int32_t gradient_threshold_dn() const noexcept { return k_dn_; }
+  /// The automatic threshold's measurement of the last finished frame (invalid in fixed mode,
+  /// for a frame begun with an explicit K, and before the first frame).
+  const threshold_estimate& measured_threshold() const noexcept { return measured_; }
 
   /// Starts a frame of rows of `width_px` pixels: too_large above MaxWidth; invalid_argument
   /// for a width below 1 or a bit depth the pixel type cannot hold.
   status begin(std::int32_t width_px, int bit_depth) noexcept {
     if (width_px > MaxWidth) return status::too_large;
     if (width_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>()) return status::invalid_argument;
-    width_ = width_px;
-    bit_depth_ = bit_depth;
-    weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
-    saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
-                                                  : (1u << bit_depth) - 1u;
-    rows_ = 0;
-    active_count_ = 0;
-    drops_ = candidate_counts{};
-    for (std::int32_t c = 0; c < width_px; ++c) {
-      state_[c] = phase::idle;
-      count_[c] = 0;
-      dropped_[c] = 0;
-      listed_[c] = 0;
-    }
-    open_ = true;
-    return status::ok;
+    const bool automatic = cfg_.k_mode == threshold_mode::automatic;
+    k_dn_ = automatic && next_k_dn_ > 0 && next_k_bits_ == bit_depth ? next_k_dn_ : cfg_.gradient_threshold_dn;
+    measure_ = automatic;
+    return start(width_px, bit_depth);
+  }
+
+  /// begin() with K = `gradient_threshold_dn` for this frame, whatever the mode (and no
+  /// measurement): invalid_argument also for a K outside 1..65535.
+  status begin(std::int32_t width_px, int bit_depth, std::int32_t gradient_threshold_dn) noexcept {
+    if (width_px > MaxWidth) return status::too_large;
+    if (width_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>() || gradient_threshold_dn < 1 ||
+        gradient_threshold_dn > 65535)
+      return status::invalid_argument;
+    k_dn_ = gradient_threshold_dn;
+    measure_ = false;
+    return start(width_px, bit_depth);
   }
 
   /// Takes the next row: copies it into the ring and advances every column's region search.
@@ -87,7 +102,8 @@ class column_stream_extractor {
     const std::int32_t r = rows_++;
     if (r < w) return status::ok;  // the first sample compares rows w and 0
     const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
-    const std::int32_t kw = cfg_.gradient_threshold_dn * w;
+    if (measure_) measure_row(r);
+    const std::int32_t kw = k_dn_ * w;
     if (kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) {
       const Pixel* hi = dst;
       const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
@@ -134,6 +150,15 @@ class column_stream_extractor {
       listed_[c] = 0;
     }
     active_count_ = 0;
+    if (measure_) {
+      if (rows_ > cfg_.mean_filter_width_px)
+        for (std::int32_t c = 0; c < width_; c += cfg_.noise_sample_step) meter_.add_line_peak(col_peak_[c]);
+      measured_ = meter_.estimate(cfg_);
+      if (measured_.valid()) {
+        next_k_dn_ = measured_.gradient_threshold_dn;
+        next_k_bits_ = bit_depth_;
+      }
+    }
     const std::int32_t line_size = rows_ > 0 ? rows_ : 1;
     const status b = select_.begin(line_size, bit_depth_);
     if (b != status::ok) return b;
@@ -155,6 +180,43 @@ class column_stream_extractor {
 
  private:
   enum class phase : std::uint8_t { idle, rising, falling };
+
+  status start(std::int32_t width_px, int bit_depth) noexcept {
+    width_ = width_px;
+    bit_depth_ = bit_depth;
+    weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
+    saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
+                                                  : (1u << bit_depth) - 1u;
+    rows_ = 0;
+    active_count_ = 0;
+    drops_ = candidate_counts{};
+    for (std::int32_t c = 0; c < width_px; ++c) {
+      state_[c] = phase::idle;
+      count_[c] = 0;
+      dropped_[c] = 0;
+      listed_[c] = 0;
+      col_peak_[c] = 0;
+    }
+    if (measure_) meter_.reset(bit_depth);
+    open_ = true;
+    return status::ok;
+  }
+
+  // The noise samples row r completes: the steps from row r - w to row r of every n-th column,
+  // where r - w is a multiple of n (stripe_extractor's samples j = r - w of line c).
+  void measure_row(std::int32_t r) noexcept {
+    const std::int32_t w = cfg_.mean_filter_width_px;
+    const std::int32_t n = cfg_.noise_sample_step;
+    if (r < w || (r - w) % n != 0) return;
+    const Pixel* hi = ring_[r & (RingRows - 1)];
+    const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
+    for (std::int32_t c = 0; c < width_; c += n) {
+      const std::int32_t d = static_cast<std::int32_t>(hi[c]) - static_cast<std::int32_t>(lo[c]);
+      const std::uint32_t a = static_cast<std::uint32_t>(d < 0 ? -d : d);
+      meter_.add_step(a);
+      if (a > col_peak_[c]) col_peak_[c] = static_cast<std::uint16_t>(a);
+    }
+  }
 
   void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
     std::uint32_t bits = m.rising | m.falling;
@@ -254,6 +316,15 @@ class column_stream_extractor {
   std::int32_t d_[MaxWidth] = {};
   std::uint16_t active_[MaxWidth] = {};
   std::int32_t active_count_ = 0;
+  // The threshold: K of this frame, the measured one for the next, the meter and the largest
+  // sampled step of each sampled column.
+  std::int32_t k_dn_ = 12;
+  std::int32_t next_k_dn_ = 0;
+  int next_k_bits_ = 0;
+  bool measure_ = false;
+  threshold_estimate measured_{};
+  noise_meter meter_{};
+  std::uint16_t col_peak_[MaxWidth] = {};
 };
 
 }  // namespace ridgeline

@@ -85,6 +85,30 @@ constexpr bool centre_estimator_from_string(const char* name, centre_estimator& 
   return false;
 }
 
+/// Where K of equation 7 comes from (issue 12: a fixed threshold misses dim, thin stripes).
+enum class threshold_mode : std::uint8_t {
+  /// K = gradient_threshold_dn on every line (the paper; the library's default).
+  fixed = 0,
+  /// K from the noise and contrast measured on a frame (auto_threshold.hpp): K = max(k_min_dn,
+  /// k_noise_factor_permille x noise / w, k_contrast_permille x contrast / w), where noise is the
+  /// median |I[x+w] - I[x]| of a sample of the frame's steps and contrast the median over the
+  /// sampled lines of their largest step. frame_extractor measures each frame before extracting
+  /// it; the streaming extractors (stripe_extractor, column_stream_extractor) use the value
+  /// measured on the previous frame, and gradient_threshold_dn on a first frame.
+  automatic,
+};
+
+constexpr const char* to_string(threshold_mode m) noexcept {
+  switch (m) {
+    case threshold_mode::fixed: return "fixed";
+    case threshold_mode::automatic: return "auto";
+  }
+  return "unknown";
+}
+
+/// Largest noise sampling step (lines and samples).
+constexpr std::int32_t max_noise_sample_step = 64;
+
 /// Largest candidate region the integer centroid handles (its 32-bit sums are proven for this).
 constexpr std::int32_t max_region_width_limit_px = 64;
 /// Largest mean filter width.
@@ -103,6 +127,20 @@ struct extractor_config {
   /// K of equation 7: the smallest grey-level step between neighbouring (filtered) pixels that
   /// opens (rising) or closes (falling) a candidate region, in DN, >= 1.
   std::int32_t gradient_threshold_dn = 12;
+  /// Where K comes from: gradient_threshold_dn (fixed) or the frame's noise (automatic).
+  threshold_mode k_mode = threshold_mode::fixed;
+  /// Automatic K: its lower bound, in DN (scaled by bit depth like K), 1..65535.
+  std::int32_t k_min_dn = 3;
+  /// Automatic K: K x w >= this multiple of the frame's median step |I[x+w] - I[x]| (about the
+  /// pixel noise sigma for white noise), in per-mille, 0..100000.
+  std::int32_t k_noise_factor_permille = 5000;
+  /// Automatic K: K x w >= this fraction of the frame's contrast (the median over sampled lines
+  /// of their largest step), in per-mille, 0..1000; 0 = off. The default 25 % gives K = 12 on
+  /// the clean scenario (peak 200 DN, sigma 2 px), the paper's value for bright stripes.
+  std::int32_t k_contrast_permille = 250;
+  /// Automatic K: the noise is sampled on every n-th line and every n-th step of it (n = 4:
+  /// 1/16 of the pixels), 1..max_noise_sample_step.
+  std::int32_t noise_sample_step = 4;
   /// Candidate regions wider than this are dropped (the w > 20 rule of equation 14), in px,
   /// 2..max_region_width_limit_px.
   std::int32_t max_region_width_px = 20;
@@ -152,7 +190,11 @@ constexpr status validate(const extractor_config& c) noexcept {
   const bool ok =
       c.mean_filter_width_px >= 1 && c.mean_filter_width_px <= max_mean_filter_width_px &&
       (c.mean_filter_width_px % 2) == 1 && c.gradient_threshold_dn >= 1 &&
-      c.gradient_threshold_dn <= 65535 && c.max_region_width_px >= 2 &&
+      c.gradient_threshold_dn <= 65535 &&
+      static_cast<std::uint8_t>(c.k_mode) <= static_cast<std::uint8_t>(threshold_mode::automatic) &&
+      c.k_min_dn >= 1 && c.k_min_dn <= 65535 && c.k_noise_factor_permille >= 0 &&
+      c.k_noise_factor_permille <= 100000 && c.k_contrast_permille >= 0 && c.k_contrast_permille <= 1000 &&
+      c.noise_sample_step >= 1 && c.noise_sample_step <= max_noise_sample_step && c.max_region_width_px >= 2 &&
       c.max_region_width_px <= max_region_width_limit_px &&
       c.min_relative_intensity_permille >= 0 && c.min_relative_intensity_permille <= 1000 &&
       c.saturation_level_dn >= 0 && c.saturation_level_dn <= 65535 &&
@@ -175,7 +217,10 @@ constexpr status validate(const extractor_config& c) noexcept {
 /// The defaults with grey-level thresholds scaled from 8-bit to `bit_depth` bits.
 constexpr extractor_config default_config_for_bit_depth(int bit_depth) noexcept {
   extractor_config c{};
-  if (bit_depth > 8) c.gradient_threshold_dn <<= (bit_depth - 8);
+  if (bit_depth > 8) {
+    c.gradient_threshold_dn <<= (bit_depth - 8);
+    c.k_min_dn <<= (bit_depth - 8);
+  }
   return c;
 }
 

@@ -12,6 +12,7 @@
 #include "ridgeline/core/fixed_vector.hpp"
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/extract/auto_threshold.hpp"
 #include "ridgeline/extract/candidate.hpp"
 #include "ridgeline/extract/candidate_finder.hpp"
 #include "ridgeline/extract/config.hpp"
@@ -42,6 +43,13 @@ struct extraction_stats {
 /// line and in order (for spot_policy::all: once per candidate, in x order, or once with an
 /// empty point for a line without candidates), latency_lines() lines after they were pushed;
 /// finish() emits the rest.
+///
+/// K of equation 7: with threshold_mode::fixed, cfg.gradient_threshold_dn. With
+/// threshold_mode::automatic the extractor samples the noise of the lines it is pushed
+/// (auto_threshold.hpp) and, at finish(), sets the K of the next frame from it; the first frame
+/// after configure() (or one too small to measure) keeps the K before it, at first
+/// cfg.gradient_threshold_dn. K stays constant within a frame. begin() with an explicit K sets
+/// it for one frame (frame_extractor passes the K it measured on the whole frame).
 template <typename Pixel, std::size_t MaxCandidates = 8>
 class stripe_extractor {
   static_assert(is_pixel<Pixel>::value,
@@ -59,27 +67,41 @@ class stripe_extractor {
   status configure(const extractor_config& cfg) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
     cfg_ = cfg;
+    next_k_dn_ = 0;
+    measured_ = threshold_estimate{};
     return status::ok;
   }
   const extractor_config& config() const noexcept { return cfg_; }
+
+  /// K of the current (or last) frame, DN.
+  std::int32_t gradient_threshold_dn() const noexcept { return k_dn_; }
+  /// The automatic threshold's measurement of the last finished frame (invalid in fixed mode,
+  /// for a frame begun with an explicit K, and before the first frame).
+  const threshold_estimate& measured_threshold() const noexcept { return measured_; }
 
   /// Starts a frame of lines of `line_size_px` pixels with `bit_depth` significant bits.
   /// invalid_argument for line_size_px < 1 or a bit depth the pixel type cannot hold.
   status begin(std::int32_t line_size_px, int bit_depth) noexcept {
     if (line_size_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>())
       return status::invalid_argument;
-    line_size_px_ = line_size_px;
-    weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
-    saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
-                                                  : (1u << bit_depth) - 1u;
-    radius_ = cfg_.continuity_radius_lines;
-    screen_.reset(cfg_);
-    stats_ = extraction_stats{};
-    pushed_ = 0;
-    chosen_ = 0;
-    last_choice_line_ = -1;
-    open_ = true;
-    return status::ok;
+    const bool automatic = cfg_.k_mode == threshold_mode::automatic;
+    k_dn_ = automatic && next_k_dn_ > 0 && next_k_bits_ == bit_depth ? next_k_dn_ : cfg_.gradient_threshold_dn;
+    measure_ = automatic;
+    if (measure_) meter_.reset(bit_depth);
+    bit_depth_ = bit_depth;
+    return start(line_size_px, bit_depth);
+  }
+
+  /// begin() with K = `gradient_threshold_dn` for this frame, whatever the mode (and no
+  /// measurement): invalid_argument also for a K outside 1..65535.
+  status begin(std::int32_t line_size_px, int bit_depth, std::int32_t gradient_threshold_dn) noexcept {
+    if (line_size_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>() || gradient_threshold_dn < 1 ||
+        gradient_threshold_dn > 65535)
+      return status::invalid_argument;
+    k_dn_ = gradient_threshold_dn;
+    measure_ = false;
+    bit_depth_ = bit_depth;
+    return start(line_size_px, bit_depth);
   }
 
   /// Lines between push_line(k) and the emission of line k.
@@ -97,7 +119,8 @@ class stripe_extractor {
     if (line.size_px != line_size_px_ || line.data == nullptr) return status::invalid_argument;
     vector_ref<candidate> cands(cand_[slot(pushed_)], MaxCandidates);
     candidate_counts counts{};
-    find_candidates(line.data, line.size_px, cfg_, weight_, saturation_dn_, cands, counts);
+    if (measure_) meter_.add_line(line.data, line.size_px, pushed_, cfg_.mean_filter_width_px, cfg_.noise_sample_step);
+    find_candidates(line.data, line.size_px, cfg_, k_dn_, weight_, saturation_dn_, cands, counts);
     accept_candidates(cands.size(), counts, sink);
     return status::ok;
   }
@@ -121,6 +144,13 @@ class stripe_extractor {
   status finish(Sink&& sink) noexcept {
     if (!open_) return status::out_of_order;
     open_ = false;
+    if (measure_) {
+      measured_ = meter_.estimate(cfg_);
+      if (measured_.valid()) {
+        next_k_dn_ = measured_.gradient_threshold_dn;
+        next_k_bits_ = bit_depth_;
+      }
+    }
     if (cfg_.policy != spot_policy::all) {
       while (chosen_ < pushed_) choose(chosen_, sink);
       auto counting = [&](std::int32_t line, const stripe_point& p) noexcept { count_and_emit(line, p, sink); };
@@ -133,6 +163,21 @@ class stripe_extractor {
   const extraction_stats& stats() const noexcept { return stats_; }
 
  private:
+  status start(std::int32_t line_size_px, int bit_depth) noexcept {
+    line_size_px_ = line_size_px;
+    weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
+    saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
+                                                  : (1u << bit_depth) - 1u;
+    radius_ = cfg_.continuity_radius_lines;
+    screen_.reset(cfg_);
+    stats_ = extraction_stats{};
+    pushed_ = 0;
+    chosen_ = 0;
+    last_choice_line_ = -1;
+    open_ = true;
+    return status::ok;
+  }
+
   // Candidate lists of the last 2r+1 lines, in a ring whose size is a power of two.
   static constexpr std::int32_t cand_ring = 16;
   static_assert(cand_ring >= 2 * max_continuity_radius_lines + 1, "the candidate ring must hold 2r+1 lines");
@@ -223,6 +268,14 @@ class stripe_extractor {
   std::int32_t last_choice_line_ = -1;
   subpixel last_choice_x_{};
   bool open_ = false;
+  // The threshold: K of this frame, the measured one for the next, the meter.
+  std::int32_t k_dn_ = 12;
+  std::int32_t next_k_dn_ = 0;
+  int next_k_bits_ = 0;
+  int bit_depth_ = 8;
+  bool measure_ = false;
+  threshold_estimate measured_{};
+  noise_meter meter_{};
 };
 
 /// The whole-frame form: one stripe_point per line into out[0 .. lines), where lines are the
@@ -234,7 +287,10 @@ class frame_extractor {
   using line_extractor = stripe_extractor<Pixel, MaxCandidates>;
 
   /// invalid_argument when validate(cfg) fails.
-  status configure(const extractor_config& cfg) noexcept { return lines_.configure(cfg); }
+  status configure(const extractor_config& cfg) noexcept {
+    measured_ = threshold_estimate{};
+    return lines_.configure(cfg);
+  }
   const extractor_config& config() const noexcept { return lines_.config(); }
 
   /// Extracts one point per line of `img`. Returns
@@ -263,6 +319,11 @@ class frame_extractor {
 
   const extraction_stats& stats() const noexcept { return lines_.stats(); }
   std::int32_t latency_lines() const noexcept { return lines_.latency_lines(); }
+  /// K used on the last frame, DN.
+  std::int32_t gradient_threshold_dn() const noexcept { return lines_.gradient_threshold_dn(); }
+  /// With threshold_mode::automatic: the measurement of the last frame, taken before it was
+  /// extracted (its K is the frame's, or gradient_threshold_dn's when too small to measure).
+  const threshold_estimate& measured_threshold() const noexcept { return measured_; }
 
  private:
   template <typename Sink>
@@ -273,7 +334,16 @@ class frame_extractor {
     if (img.empty() || !have_out || out_count < static_cast<std::size_t>(line_count))
       return status::invalid_argument;
     if (!by_rows && line_size > MaxColumnLength) return status::too_large;
-    const status b = lines_.begin(line_size, img.bit_depth());
+    const extractor_config& cfg = lines_.config();
+    status b = status::ok;
+    if (cfg.k_mode == threshold_mode::automatic) {
+      // The whole frame is here: it is measured first and extracted with its own K.
+      measured_ = measure_threshold(img, cfg, meter_);
+      b = lines_.begin(line_size, img.bit_depth(),
+                       measured_.valid() ? measured_.gradient_threshold_dn : cfg.gradient_threshold_dn);
+    } else {
+      b = lines_.begin(line_size, img.bit_depth());
+    }
     if (b != status::ok) return b;
     for (std::int32_t i = 0; i < line_count; ++i) {
       line_view<Pixel> lv{};
@@ -290,6 +360,8 @@ class frame_extractor {
 
   line_extractor lines_{};
   Pixel column_[MaxColumnLength] = {};
+  threshold_estimate measured_{};
+  noise_meter meter_{};
 };
 
 }  // namespace ridgeline

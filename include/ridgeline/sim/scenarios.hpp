@@ -107,6 +107,34 @@ constexpr stripe_scenario make_scenario(scenario_id id, int width_px, int height
   return s;
 }
 
+/// A dim, thin stripe over a dark background (issue 12: the real frames of a thin red laser
+/// ring, peaks 20-60 DN over black, that the fixed K = 12 misses): Gaussian height `peak_dn`,
+/// full width at half maximum `fwhm_px` (sigma = FWHM / 2.3548), additive noise `noise_dn`, on
+/// `background_dn`, 8 bits. The stripe has gaps: two long ones (24 and 36 rows at 30 % and 65 %
+/// of the height, longer than any gap repair, so every point reported there is invented; shorter
+/// on frames below 200 rows) and one random 1-4 row gap per 80 rows; its peak is modulated by 25 %
+/// over 250 rows and the centre curve is that of make_scenario. Not one of the named scenarios:
+/// tests and benchmarks draw its parameters.
+constexpr stripe_scenario make_dim_thin_scenario(int width_px, int height_px, double peak_dn, double fwhm_px,
+                                                 double noise_dn, double background_dn) noexcept {
+  stripe_scenario s = make_scenario(scenario_id::clean, width_px, height_px);
+  s.peak_dn = peak_dn;
+  s.sigma_px = fwhm_px / 2.3548200450309493;
+  s.noise_sigma_dn = noise_dn;
+  s.background_dn = background_dn;
+  s.intensity_modulation = 0.25;
+  s.intensity_period_rows = 250.0;
+  const int a = height_px >= 200 ? 24 : height_px * 12 / 100;
+  const int b = height_px >= 200 ? 36 : height_px * 18 / 100;
+  s.dropouts[0] = row_span{height_px * 3 / 10, a};
+  s.dropouts[1] = row_span{height_px * 13 / 20, b};
+  const int n = height_px / 80;
+  s.random_dropout_count = n < 1 ? 1 : (n > max_random_dropouts ? max_random_dropouts : n);
+  s.random_dropout_min_rows = 1;
+  s.random_dropout_max_rows = 4;
+  return s;
+}
+
 }  // namespace ridgeline::sim
 
 #endif  // RIDGELINE_SIM_SCENARIOS_HPP

@@ -1,0 +1,175 @@
+// ridgeline: the automatic gradient threshold (threshold_mode::automatic): K of equation 7 from
+// the noise and the stripe contrast measured on a frame.
+//
+// Equation 7 on the mean-filtered line is the step test I[x+h] - I[x-1-h] >= K w on raw pixels
+// w = 2h + 1 apart (candidate_finder.hpp). So the noise that matters is that of the same steps:
+// the meter samples |I[j+w] - I[j]| on every n-th line at every n-th j (n = noise_sample_step)
+// into a 256-bin histogram and takes its median, which a stripe (a few samples per line) hardly
+// moves. For white noise of standard deviation sigma the median of |I[j+w] - I[j]| is
+// 0.6745 x sqrt(2) sigma = 0.954 sigma; a step of F times it is F x 0.67 standard deviations of
+// a step, so k_noise_factor_permille = 5000 puts the test 3.4 step sigmas above the noise and a
+// noise candidate (a rise and a fall within one region) at about 1e-7 per sample. The contrast
+// part (k_contrast_permille) is a fraction of the median over the sampled lines of each line's
+// largest sampled step: the stripe's edge where it is present in most lines.
+//
+// Cost: one subtraction, compare and histogram increment per sampled step (1/16 of the pixels at
+// n = 4), a 256-bin pass per frame for the median; integers only.
+#ifndef RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
+#define RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
+
+#include <cstdint>
+
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/extract/axis.hpp"
+#include "ridgeline/extract/config.hpp"
+
+namespace ridgeline {
+
+/// Bins of the noise histograms; the last bin holds every larger step.
+constexpr std::int32_t noise_histogram_bins = 256;
+/// Fewest sampled steps that make an estimate; a frame with fewer leaves K where it was.
+constexpr std::uint32_t min_noise_samples = 64;
+
+/// What the measurement of one frame gave.
+struct threshold_estimate {
+  std::uint32_t samples = 0;               ///< steps sampled
+  std::int32_t noise_q8 = 0;               ///< median |I[j+w] - I[j]| of the samples, 1/256 DN
+  std::int32_t contrast_q8 = 0;            ///< median of the sampled lines' largest steps, 1/256 DN
+  std::int32_t gradient_threshold_dn = 0;  ///< the K they give, DN; 0: too few samples
+
+  /// True when enough steps were sampled for a K.
+  constexpr bool valid() const noexcept { return gradient_threshold_dn > 0; }
+};
+
+/// K from a measured noise and contrast (1/256 DN): max(k_min_dn, ceil(factor x noise / w),
+/// ceil(contrast_permille x contrast / w)), at most 65535. Precondition: validate(cfg) == ok.
+constexpr std::int32_t automatic_gradient_threshold_dn(const extractor_config& cfg, std::int32_t noise_q8,
+                                                       std::int32_t contrast_q8) noexcept {
+  const std::int64_t w = cfg.mean_filter_width_px;
+  const std::int64_t den = 1000 * 256 * w;
+  const std::int64_t kn = (static_cast<std::int64_t>(cfg.k_noise_factor_permille) * noise_q8 + den - 1) / den;
+  const std::int64_t kc = (static_cast<std::int64_t>(cfg.k_contrast_permille) * contrast_q8 + den - 1) / den;
+  std::int64_t k = cfg.k_min_dn;
+  if (kn > k) k = kn;
+  if (kc > k) k = kc;
+  return k > 65535 ? 65535 : static_cast<std::int32_t>(k);
+}
+
+/// Accumulates the sampled steps of a frame and turns them into a threshold_estimate. About
+/// 2 KiB (two histograms of 256 32-bit counts); no heap.
+class noise_meter {
+ public:
+  /// Starts a frame of `bit_depth` bits (1..16). A bin of the step histogram spans 1 DN up to
+  /// 10 bits and 2^(bits - 10) DN above (its 256 bins reach 255 DN at 8 bits, 1020 DN at 12: the
+  /// noise, resolved); one of the line-peak histogram 2^(bits - 8) DN above 8 bits (its bins
+  /// reach full scale: the stripe's edges).
+  constexpr void reset(int bit_depth) noexcept {
+    shift_ = bit_depth > 10 ? bit_depth - 10 : 0;
+    peak_shift_ = bit_depth > 8 ? bit_depth - 8 : 0;
+    samples_ = 0;
+    lines_ = 0;
+    for (std::int32_t i = 0; i < noise_histogram_bins; ++i) {
+      steps_[i] = 0;
+      peaks_[i] = 0;
+    }
+  }
+
+  /// One sampled step |I[j+w] - I[j]|, DN.
+  constexpr void add_step(std::uint32_t abs_step_dn) noexcept {
+    ++steps_[bin(abs_step_dn, shift_)];
+    ++samples_;
+  }
+  /// The largest sampled step of one line (call once per sampled line that had a sample), DN.
+  constexpr void add_line_peak(std::uint32_t max_step_dn) noexcept {
+    ++peaks_[bin(max_step_dn, peak_shift_)];
+    ++lines_;
+  }
+
+  /// Samples line `line_index` of `size_px` pixels when line_index is a multiple of `step`: the
+  /// steps |I[j+w] - I[j]| for j = 0, step, 2 step, ... with j + w < size_px, and their largest.
+  template <typename Pixel>
+  constexpr void add_line(const Pixel* line, std::int32_t size_px, std::int32_t line_index, std::int32_t w,
+                          std::int32_t step) noexcept {
+    if (line_index % step != 0 || size_px <= w) return;
+    std::uint32_t top = 0;
+    for (std::int32_t j = 0; j + w < size_px; j += step) {
+      const std::int32_t d = static_cast<std::int32_t>(line[j + w]) - static_cast<std::int32_t>(line[j]);
+      const std::uint32_t a = static_cast<std::uint32_t>(d < 0 ? -d : d);
+      add_step(a);
+      if (a > top) top = a;
+    }
+    add_line_peak(top);
+  }
+
+  /// Steps sampled since reset().
+  constexpr std::uint32_t samples() const noexcept { return samples_; }
+
+  /// The estimate of the frame so far under cfg (gradient_threshold_dn 0 below min_noise_samples).
+  constexpr threshold_estimate estimate(const extractor_config& cfg) const noexcept {
+    threshold_estimate e{};
+    e.samples = samples_;
+    if (samples_ < min_noise_samples) return e;
+    e.noise_q8 = median_q8(steps_, samples_, shift_);
+    e.contrast_q8 = lines_ > 0 ? median_q8(peaks_, lines_, peak_shift_) : 0;
+    e.gradient_threshold_dn = automatic_gradient_threshold_dn(cfg, e.noise_q8, e.contrast_q8);
+    return e;
+  }
+
+ private:
+  static constexpr std::int32_t bin(std::uint32_t v, int shift) noexcept {
+    const std::uint32_t b = v >> shift;
+    return b >= static_cast<std::uint32_t>(noise_histogram_bins) ? noise_histogram_bins - 1 : static_cast<std::int32_t>(b);
+  }
+
+  // The interpolated median, 1/256 DN. The integers of bin v are v 2^s .. (v+1) 2^s - 1; each
+  // stands for the interval +-1/2 about it (0 for [0, 1/2)), over which its count is spread.
+  static constexpr std::int32_t median_q8(const std::uint32_t (&h)[noise_histogram_bins], std::uint32_t n,
+                                          int shift) noexcept {
+    std::uint32_t cum = 0;
+    std::int32_t v = 0;
+    // The bin holding the middle sample: 2 cum <= n < 2 (cum + h[v]).
+    while (v < noise_histogram_bins - 1 && 2u * (cum + h[v]) <= n) cum += h[v++];
+    const std::int64_t lo = v == 0 ? 0 : (static_cast<std::int64_t>(v) << shift) * 256 - 128;
+    const std::int64_t hi = (static_cast<std::int64_t>(v + 1) << shift) * 256 - 128;
+    const std::int64_t count = h[v] > 0 ? h[v] : 1;
+    const std::int64_t m = lo + (hi - lo) * (static_cast<std::int64_t>(n) - 2 * static_cast<std::int64_t>(cum)) / (2 * count);
+    return static_cast<std::int32_t>(m > 0x7FFFFFFF ? 0x7FFFFFFF : m);
+  }
+
+  std::uint32_t steps_[noise_histogram_bins] = {};
+  std::uint32_t peaks_[noise_histogram_bins] = {};
+  std::uint32_t samples_ = 0;
+  std::uint32_t lines_ = 0;
+  int shift_ = 0;
+  int peak_shift_ = 0;
+};
+
+/// Measures a whole frame with `meter` (reset first) as the streaming extractors do along
+/// cfg.axis: lines are the rows (axis rows) or the columns (axis cols), sampled every
+/// cfg.noise_sample_step lines and steps, steps w = cfg.mean_filter_width_px apart. Returns
+/// meter.estimate(cfg). Precondition: validate(cfg) == ok.
+template <typename Pixel>
+threshold_estimate measure_threshold(image_view<Pixel> img, const extractor_config& cfg, noise_meter& meter) noexcept {
+  meter.reset(img.bit_depth());
+  const std::int32_t w = cfg.mean_filter_width_px;
+  const std::int32_t n = cfg.noise_sample_step;
+  if (cfg.axis == stripe_axis::rows) {
+    for (std::int32_t y = 0; y < img.height_px(); y += n) meter.add_line(img.row_ptr(y), img.width_px(), y, w, n);
+  } else if (img.height_px() > w) {
+    for (std::int32_t c = 0; c < img.width_px(); c += n) {
+      std::uint32_t top = 0;
+      for (std::int32_t j = 0; j + w < img.height_px(); j += n) {
+        const std::int32_t d = static_cast<std::int32_t>(img.row_ptr(j + w)[c]) - static_cast<std::int32_t>(img.row_ptr(j)[c]);
+        const std::uint32_t a = static_cast<std::uint32_t>(d < 0 ? -d : d);
+        meter.add_step(a);
+        if (a > top) top = a;
+      }
+      meter.add_line_peak(top);
+    }
+  }
+  return meter.estimate(cfg);
+}
+
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
