@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "ridgeline/extract/column_stream.hpp"
+#include "ridgeline/sim/rng.hpp"
 #include "ridgeline/sim/scenarios.hpp"
 
 using namespace ridgeline;
@@ -11,9 +12,20 @@ using namespace ridgeline;
 namespace {
 // Renders a scenario with its stripe across rows, transposes it so the stripe crosses the
 // columns, and compares the streamed points with frame_extractor's axis cols, point for point.
+// With threshold_mode::automatic the stream takes the frame twice: the first time it measures
+// it (and must measure what frame_extractor measured), the second time it uses that K, which is
+// the K frame_extractor extracts the frame with.
+template <typename Pixel>
+void check_equal(sim::stripe_scenario sc, extractor_config cfg, unsigned seed, const char* name);
+
 template <typename Pixel>
 void check_equal(sim::scenario_id id, int rows_w, int rows_h, extractor_config cfg, unsigned seed) {
-  sim::stripe_scenario sc = sim::make_scenario(id, rows_w, rows_h);
+  check_equal<Pixel>(sim::make_scenario(id, rows_w, rows_h), cfg, seed, sim::to_string(id));
+}
+
+template <typename Pixel>
+void check_equal(sim::stripe_scenario sc, extractor_config cfg, unsigned seed, const char* name) {
+  const int rows_w = sc.width_px, rows_h = sc.height_px;
   std::vector<Pixel> a(static_cast<std::size_t>(rows_w * rows_h)), t(a.size());
   std::vector<sim::truth_row> truth(static_cast<std::size_t>(rows_h));
   mutable_image_view<Pixel> mv{a.data(), rows_w, rows_h, rows_w, sc.bit_depth};
@@ -30,7 +42,19 @@ void check_equal(sim::scenario_id id, int rows_w, int rows_h, extractor_config c
 
   static column_stream_extractor<Pixel, 1024, 4, 32> cs;
   REQUIRE(cs.configure(cfg) == status::ok);
+  const bool automatic = cfg.k_mode == threshold_mode::automatic;
+  if (automatic) {
+    REQUIRE(cs.begin(rows_h, sc.bit_depth) == status::ok);
+    CHECK(cs.gradient_threshold_dn() == cfg.gradient_threshold_dn);  // a first frame
+    for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.view().row(y)) == status::ok);
+    REQUIRE(cs.finish([](std::int32_t, const stripe_point&) {}) == status::ok);
+    CHECK(cs.measured_threshold().samples == whole.measured_threshold().samples);
+    CHECK(cs.measured_threshold().noise_q8 == whole.measured_threshold().noise_q8);
+    CHECK(cs.measured_threshold().contrast_q8 == whole.measured_threshold().contrast_q8);
+    CHECK(cs.measured_threshold().gradient_threshold_dn == whole.measured_threshold().gradient_threshold_dn);
+  }
   REQUIRE(cs.begin(rows_h, sc.bit_depth) == status::ok);
+  CHECK(cs.gradient_threshold_dn() == whole.gradient_threshold_dn());
   for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.view().row(y)) == status::ok);
   std::vector<stripe_point> got;
   REQUIRE(cs.finish([&](std::int32_t col, const stripe_point& p) {
@@ -38,7 +62,7 @@ void check_equal(sim::scenario_id id, int rows_w, int rows_h, extractor_config c
             got.push_back(p);
           }) == status::ok);
   REQUIRE(got.size() == expected.size());
-  CAPTURE(sim::to_string(id));
+  CAPTURE(name);
   int valid = 0;
   for (std::size_t i = 0; i < got.size(); ++i) {
     CAPTURE(i);
@@ -82,6 +106,32 @@ TEST_CASE("column stream: other filters, policies and odd widths") {
   c.centroid_half_window_px = 2;
   check_equal<std::uint8_t>(sim::scenario_id::reflection55, 180, 90, c, 7);
   check_equal<std::uint8_t>(sim::scenario_id::noisy, 160, 101, c, 8);
+}
+
+TEST_CASE("column stream: equals the whole-frame column extractor with the automatic threshold") {
+  extractor_config c;
+  c.k_mode = threshold_mode::automatic;
+  for (sim::scenario_id id : sim::all_scenarios) {
+    if (id == sim::scenario_id::bit12) {
+      extractor_config c12 = default_config_for_bit_depth(12);
+      c12.k_mode = threshold_mode::automatic;
+      check_equal<std::uint16_t>(id, 200, 150, c12, 11);
+    } else {
+      check_equal<std::uint8_t>(id, 200, 150, c, 11);
+    }
+  }
+  // Dim, thin stripes (K near k_min), other filters, sampling steps and odd widths.
+  sim::rng r(99);
+  for (int i = 0; i < 8; ++i) {
+    const int w = 200 + 40 * (i % 3), h = 101 + 20 * i;  // 101 columns: a partial block
+    sim::stripe_scenario sc = sim::make_dim_thin_scenario(w, h, r.uniform(20.0, 48.0), r.uniform(1.0, 2.0),
+                                                          r.uniform(0.5, 1.5), r.uniform(2.0, 12.0));
+    c.mean_filter_width_px = 1 + 2 * (i % 3);  // 7 px: K >= k_min = 3 is a 21 DN step, above these stripes
+    c.noise_sample_step = 1 + (i * 3) % 7;
+    c.k_contrast_permille = i % 2 == 0 ? 250 : 0;
+    CAPTURE(i);
+    check_equal<std::uint8_t>(sc, c, 100u + static_cast<unsigned>(i), "dim_thin");
+  }
 }
 
 TEST_CASE("column stream: errors are values") {
