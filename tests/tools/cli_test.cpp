@@ -13,6 +13,7 @@
 
 #include "ridgeline/host/csv.hpp"
 #include "ridgeline/host/pgm.hpp"
+#include "ridgeline/sim/scenarios.hpp"
 #include "tool_test_support.hpp"
 
 #ifndef RIDGELINE_CLI_PATH
@@ -202,6 +203,50 @@ TEST_CASE("cli: ggcm and steger produce a full table") {
   CHECK(run_tool({"extract", "--k", "20", "--filter", "5", "--policy", "strongest", files[0]}).status == 0);
 }
 
+TEST_CASE("cli: extract's K is automatic by default, --k N fixes it") {
+  // A dim, thin stripe (peak 30 DN, FWHM 1.5 px, noise 1 DN) with two long gaps: the fixed K = 12
+  // misses most of it, the automatic K finds it and reports nothing in the gaps.
+  const fs::path dir = tool_test::fresh_dir("kauto");
+  const int w = 320, h = 240;
+  const ridgeline::sim::stripe_scenario sc = ridgeline::sim::make_dim_thin_scenario(w, h, 30.0, 1.5, 1.0, 6.0);
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(w * h));
+  std::vector<ridgeline::sim::truth_row> truth(static_cast<std::size_t>(h));
+  ridgeline::mutable_image_view<std::uint8_t> mv{px.data(), w, h, w, 8};
+  REQUIRE(ridgeline::sim::render_stripe_frame(sc, 21, mv, truth.data(), truth.size()) == ridgeline::status::ok);
+  const std::string file = (dir / "dim.pgm").string();
+  REQUIRE(ridgeline::host::write_pgm_file(file, mv.view(), 255).ok());
+  const run_result dflt = run_tool({"extract", file});
+  const run_result automatic = run_tool({"extract", "--k", "auto", file});
+  const run_result fixed = run_tool({"extract", "--k", "12", file});
+  REQUIRE(dflt.status == 0);
+  REQUIRE(automatic.status == 0);
+  REQUIRE(fixed.status == 0);
+  CHECK(dflt.out == automatic.out);
+  auto count = [&](const std::string& out, long& found, long& present, long& in_gaps) {
+    const std::vector<point_row> rows = parse_table(out);
+    REQUIRE(rows.size() == truth.size());
+    found = present = in_gaps = 0;
+    for (std::size_t y = 0; y < rows.size(); ++y) {
+      if (truth[y].present) {
+        ++present;
+        found += rows[y].has_x ? 1 : 0;
+      } else {
+        // Rows of the two long gaps (more than 4 rows from any present row) stay empty.
+        bool near = false;
+        for (std::size_t d = 1; d <= 4 && !near; ++d)
+          near = (y >= d && truth[y - d].present) || (y + d < truth.size() && truth[y + d].present);
+        in_gaps += !near && rows[y].has_x ? 1 : 0;
+      }
+    }
+  };
+  long found = 0, present = 0, in_gaps = 0;
+  count(automatic.out, found, present, in_gaps);
+  CHECK(found >= present * 99 / 100);
+  CHECK(in_gaps == 0);
+  count(fixed.out, found, present, in_gaps);
+  CHECK(found < present * 6 / 10);
+}
+
 TEST_CASE("cli: bad inputs exit 1 with the file name and the reason, never a signal") {
   const fs::path dir = tool_test::fresh_dir("bad");
   struct bad_case {
@@ -282,6 +327,7 @@ TEST_CASE("cli: usage errors exit 2 with the usage on stderr; help exits 0") {
            {"extract", "--method", "magic", "a.pgm"},
            {"extract", "--axis", "diagonal", "a.pgm"},
            {"extract", "--k", "0", "a.pgm"},
+           {"extract", "--k", "automatic", "a.pgm"},
            {"extract", "--filter", "4", "a.pgm"},
            {"extract", "--policy", "all", "a.pgm"},
            {"extract", "--sigma", "9", "a.pgm"},

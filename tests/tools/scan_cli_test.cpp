@@ -220,6 +220,24 @@ TEST_CASE("scan --simulate straight: the bead's volume within 3 % of the truth")
   CHECK(regions[0].length_mm == doctest::Approx(std::hypot(16.0, 20.0) + 1.8).epsilon(0.05));
 }
 
+TEST_CASE("scan --k: the fixed K = 12 and the automatic K (the default) both measure the bead") {
+  // The simulated scan's stripe is bright: auto's K is near the paper's 12, and the volumes agree.
+  const fs::path d = tool_test::fresh_dir("scan_k");
+  double volume[2] = {0, 0};
+  const char* k[2] = {"12", "auto"};
+  for (int i = 0; i < 2; ++i) {
+    const run_result r = run_scan({"--simulate", "straight", "--pitch-mm", "0.3", "--seed", "11", "--k", k[i], "--out",
+                                   (d / k[i]).string()});
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::vector<json_region> regions = regions_of(tool_test::read_file(d / k[i] / "report.json"));
+    REQUIRE(regions.size() == 1);
+    CHECK(std::fabs(regions[0].volume_mm3 - regions[0].true_mm3) < 0.03 * regions[0].true_mm3);
+    volume[i] = regions[0].volume_mm3;
+  }
+  MESSAGE("straight bead: --k 12 " << volume[0] << " mm3, --k auto " << volume[1] << " mm3");
+  CHECK(volume[1] == doctest::Approx(volume[0]).epsilon(0.01));
+}
+
 TEST_CASE("scan --simulate straight --reflection: --reflection-side after takes the reflection out") {
   // The default scene: the reflection lies 1-4 px from the stripe, inside its region
   // (bench_volume: -24 % without the correction, +1.5 % with it, +2.0 % reflection-free).
@@ -355,6 +373,7 @@ TEST_CASE("scan: bad input exits 1, usage errors 2, with the reason") {
         {{"--calib", cal, "--frames", d, "--pitch-mm", "0", "--out", out}, "--pitch-mm: expected a number"},
         {{"--calib", cal, "--frames", d, "--pitch-mm", "0.2", "--axis", "diag", "--out", out}, "--axis: expected rows"},
         {{"--calib", cal, "--frames", d, "--pitch-mm", "0.2", "--cell-um", "0", "--out", out}, "--cell-um"},
+        {{"--calib", cal, "--frames", d, "--pitch-mm", "0.2", "--k", "zero", "--out", out}, "--k: expected"},
         {{"--bogus"}, "unknown option '--bogus'"},
     };
     for (const usage_case& c : cases) {

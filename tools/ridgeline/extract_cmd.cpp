@@ -31,10 +31,8 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
     else
       return "unknown axis '" + *ax + "' (rows or cols)";
   }
-  if (const std::string* k = a.last("k")) {
-    if (!(e = parse_int_option(*k, "k", 1, 65535, v)).empty()) return e;
-    s.gradient_threshold_dn = static_cast<std::int32_t>(v);
-  }
+  if (const std::string* k = a.last("k"))
+    if (!(e = parse_k_option(*k, s)).empty()) return e;
   if (const std::string* f = a.last("filter")) {
     if (!(e = parse_int_option(*f, "filter", 1, max_mean_filter_width_px, v)).empty()) return e;
     if (v % 2 == 0) return "--filter: the mean filter width must be odd, got " + *f;

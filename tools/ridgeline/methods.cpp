@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "cli.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/ggcm.hpp"
 #include "ridgeline/extract/steger.hpp"
@@ -34,6 +35,19 @@ bool parse_policy(const std::string& name, spot_policy& out) noexcept {
       return true;
     }
   return false;
+}
+
+std::string parse_k_option(const std::string& text, method_settings& s) {
+  if (text == "auto") {
+    s.k_auto = true;
+    return {};
+  }
+  std::int64_t v = 0;
+  const std::string e = parse_int_option(text, "k", 1, 65535, v);
+  if (!e.empty()) return e + " (or auto)";
+  s.k_auto = false;
+  s.gradient_threshold_dn = static_cast<std::int32_t>(v);
+  return {};
 }
 
 struct frame_runner::state {
@@ -83,6 +97,7 @@ host::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel>
     case method_id::dwmf: {
       extractor_config cfg = default_config_for_bit_depth(bits);
       if (s.gradient_threshold_dn > 0) cfg.gradient_threshold_dn = s.gradient_threshold_dn;
+      cfg.k_mode = s.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
       if (s.mean_filter_width_px > 0) cfg.mean_filter_width_px = s.mean_filter_width_px;
       cfg.policy = s.policy;
       cfg.axis = s.axis;

@@ -28,13 +28,20 @@ bool parse_method(const std::string& name, method_id& out) noexcept;
 /// Parses "best", "strongest", "first" or "last" (not "all": one point per line).
 bool parse_policy(const std::string& name, spot_policy& out) noexcept;
 
+struct method_settings;
+/// Parses the value of --k: "auto" (k_auto) or a fixed K of 1..65535 DN; "" or the usage error.
+std::string parse_k_option(const std::string& text, method_settings& s);
+
 /// What to run, with the parameters the command line may change. Grey levels that default to
 /// "scaled" follow the frame's bit depth: the 8-bit value times 2^(bits - 8).
 struct method_settings {
   method_id method = method_id::dwmf;
   stripe_axis axis = stripe_axis::rows;
   // dwmf (default_config_for_bit_depth, then these)
-  std::int32_t gradient_threshold_dn = -1;  ///< K in DN; -1: the scaled default
+  /// K from each frame's noise and contrast (threshold_mode::automatic; the tools' default), or
+  /// the fixed gradient_threshold_dn.
+  bool k_auto = true;
+  std::int32_t gradient_threshold_dn = -1;  ///< fixed K in DN; -1: the scaled default (12 at 8 bits)
   std::int32_t mean_filter_width_px = -1;   ///< -1: the default
   spot_policy policy = spot_policy::best;
   // ggcm

@@ -152,9 +152,11 @@ std::string list_frames(const std::string& dir, std::vector<std::string>& paths)
 
 // The measured stripe points of a frame along an axis (axis auto: as calibrate chooses).
 template <typename Pixel>
-std::size_t measured_points(frame_runner& runner, image_view<Pixel> img, stripe_axis axis) {
+std::size_t measured_points(frame_runner& runner, image_view<Pixel> img, stripe_axis axis, const method_settings& k) {
   method_settings s;
   s.axis = axis;
+  s.k_auto = k.k_auto;
+  s.gradient_threshold_dn = k.gradient_threshold_dn;
   std::vector<stripe_point> pts;
   if (!runner.run(s, img, pts).ok()) return 0;
   std::size_t n = 0;
@@ -185,6 +187,7 @@ struct scan_options {
   std::int32_t datum_ring_cells = 4;
   reflection_side reflection_side_choice = reflection_side::none;
   std::int32_t max_gap_um = 1500;
+  method_settings k{};  // --k: only k_auto and gradient_threshold_dn are used
 };
 
 // Where the frames come from: files, or the simulator.
@@ -260,8 +263,8 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   // The stripe axis.
   if (opt.axis_choice == 2) {
     frame_runner runner;
-    const std::size_t pr = measured_points(runner, view_of<Pixel>(first), stripe_axis::rows);
-    const std::size_t pc = measured_points(runner, view_of<Pixel>(first), stripe_axis::cols);
+    const std::size_t pr = measured_points(runner, view_of<Pixel>(first), stripe_axis::rows, opt.k);
+    const std::size_t pc = measured_points(runner, view_of<Pixel>(first), stripe_axis::cols, opt.k);
     out.axis = pc > pr ? stripe_axis::cols : stripe_axis::rows;
   } else {
     out.axis = opt.axis_choice == 1 ? stripe_axis::cols : stripe_axis::rows;
@@ -296,6 +299,8 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   scan_volume_config cfg;
   cfg.extraction = default_config_for_bit_depth(first.bit_depth);
   cfg.extraction.axis = out.axis;
+  cfg.extraction.k_mode = opt.k.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
+  if (!opt.k.k_auto) cfg.extraction.gradient_threshold_dn = opt.k.gradient_threshold_dn;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
   cfg.depth.max_gap_um = opt.max_gap_um;
   cfg.threshold_um = opt.threshold_um;
@@ -390,7 +395,7 @@ int run_scan(int argc, char** argv) {
       {"pitch-mm", true},     {"seed", true},         {"cell-um", true},      {"axis", true},
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
-      {"out", true}};
+      {"k", true},            {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -451,6 +456,8 @@ int run_scan(int argc, char** argv) {
     else if (*ax == "auto") opt.axis_choice = 2;
     else return usage_error(command, "--axis: expected rows, cols or auto, got '" + *ax + "'");
   }
+  if (const std::string* k = a.last("k"))
+    if (!(err = parse_k_option(*k, opt.k)).empty()) return usage_error(command, err);
   if (const std::string* rs = a.last("reflection-side"))
     if (!reflection_side_from_string(rs->c_str(), opt.reflection_side_choice))
       return usage_error(command, "--reflection-side: expected none, after or before, got '" + *rs + "'");
