@@ -390,6 +390,8 @@ std::string head::impl::setup(const head_options& o) {
   chain_cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(pitch_um) * 65536;
   chain_cfg.depth.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
   chain_cfg.depth.max_gap_um = o.max_gap_um;
+  chain_cfg.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
+  if (o.k_dn > 0) chain_cfg.extraction.gradient_threshold_dn = o.k_dn;
   chain_cfg.threshold_um = o.threshold_um;
   chain_cfg.segment.min_area_mm2 = o.min_area_mm2;
   chain_cfg.rim_margin_cells = o.rim_cells;
@@ -451,6 +453,10 @@ void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) {
 }
 
 void head::impl::apply_thresholds() {
+  // A K other than the one the head reports fixes K (with k = auto the report holds the fixed K
+  // that auto replaces, so re-sending the reported thresholds keeps auto).
+  if (settings.thresholds.gradient_threshold_dn != chain_cfg.extraction.gradient_threshold_dn)
+    chain_cfg.extraction.k_mode = threshold_mode::fixed;
   chain_cfg.extraction.gradient_threshold_dn = settings.thresholds.gradient_threshold_dn;
   chain_cfg.extraction.saturation_level_dn = settings.thresholds.saturation_level_dn;
   chain_cfg.extraction.min_relative_intensity_permille = settings.thresholds.min_relative_intensity_permille;

@@ -118,6 +118,15 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     return {};
   }
   if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
+  if (key == "k") {
+    if (value == "auto") {
+      o.k_dn = 0;
+      return {};
+    }
+    if (!parse_i64(value, 1, 65535, i)) return bad(key, "auto or an integer in 1..65535", value);
+    o.k_dn = static_cast<std::int32_t>(i);
+    return {};
+  }
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
   if (key == "health-ms") return int_opt(10, 3600000, o.health_ms);
   if (key == "max-clients") return int_opt(1, 64, o.max_clients);
@@ -182,6 +191,9 @@ const char* usage_text() noexcept {
          "  --datum-ring-cells N  local datum ring beyond the rim (default 4; 0: the plane)\n"
          "  --reflection-side S   none|after|before: substrate reflection correction (default none)\n"
          "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
+         "  --k auto|DN         extraction's gradient threshold K: auto (default) from each frame's\n"
+         "                      noise and stripe contrast, or fixed (12: the paper's); a\n"
+         "                      set_thresholds with another K than the reported one fixes it\n"
          "  --exposure-us N     initial exposure (default 1000)\n"
          "  --health-ms N       health period (default 1000)\n"
          "  --max-clients N     TCP clients (default 4)\n"

@@ -51,6 +51,8 @@ struct head_options {
   std::int32_t datum_ring_cells = 4;    ///< datum-ring-cells
   ridgeline::reflection_side reflection = ridgeline::reflection_side::none;  ///< reflection-side
   std::int32_t max_gap_um = 1500;       ///< max-gap-um
+  std::int32_t k_dn = 0;                ///< k: the extraction's gradient threshold K, DN; 0 = auto
+                                        ///< (from each frame's noise and contrast, the default)
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
   std::uint32_t max_clients = 4;        ///< max-clients
