@@ -1,6 +1,11 @@
 // Accuracy of the stripe extractors on simulated frames with ground truth, per scenario:
 // dwmf (ridgeline's DWMF-SS, default configuration: equation 9 weights), ggcm (plain centre of
-// gravity over the row), steger, and dwmf_lin (DWMF-SS with centroid_weight::linear).
+// gravity over the row), steger, dwmf_lin (DWMF-SS with centroid_weight::linear) and dwmf_auto
+// (DWMF-SS with threshold_mode::automatic: K from each frame's noise and contrast; dwmf is the
+// fixed K = 12). Beside the named scenarios, dim, thin stripes with gaps (issue 12,
+// sim::make_dim_thin_scenario): dim_thin_30 (peak 30 DN, FWHM 1.5 px, noise 1 DN, background
+// 6 DN), dim_thin_20 (20 DN, 1 px, 1 DN, 4 DN) and dim_thin_rand (each frame drawn: peak 20-48 DN,
+// FWHM 1-2 px, noise 0.5-1.5 DN, background 2-12 DN; the peaks are modulated by +-25 %).
 //
 //   bench_extract_accuracy [--quick] [--json FILE]
 //
@@ -11,6 +16,7 @@
 // CRB = the Cramer-Rao bound of the scenario's noise model for one row's pixels (rows
 // present), where defined. Steger's 2-D kernels also average neighbouring rows, which a per-row
 // bound does not cover, so it can fall below it under speckle.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -22,6 +28,7 @@
 #include "ridgeline/extract/ggcm.hpp"
 #include "ridgeline/extract/steger.hpp"
 #include "ridgeline/sim/cramer_rao.hpp"
+#include "ridgeline/sim/rng.hpp"
 #include "ridgeline/sim/scenarios.hpp"
 
 using namespace ridgeline;
@@ -77,28 +84,54 @@ void score(const std::vector<sim::truth_row>& truth, const std::vector<stripe_po
   }
 }
 
+constexpr int method_count = 5;
+
+// The scenarios of the table: the named ones, then the dim thin ones (dim < 0: named).
+struct row_scenario {
+  const char* name;
+  sim::scenario_id id;
+  int dim;  // -1 named; 0 dim_thin_30, 1 dim_thin_20, 2 dim_thin_rand
+};
+
+sim::stripe_scenario scenario_of(const row_scenario& r, int frame) {
+  if (r.dim < 0) return sim::make_scenario(r.id, width_px, height_px);
+  if (r.dim == 0) return sim::make_dim_thin_scenario(width_px, height_px, 30.0, 1.5, 1.0, 6.0);
+  if (r.dim == 1) return sim::make_dim_thin_scenario(width_px, height_px, 20.0, 1.0, 1.0, 4.0);
+  sim::rng g(4242u + static_cast<unsigned>(frame));
+  sim::stripe_scenario sc = sim::make_dim_thin_scenario(width_px, height_px, g.uniform(20.0, 48.0), g.uniform(1.0, 2.0),
+                                                        g.uniform(0.5, 1.5), g.uniform(2.0, 12.0));
+  sc.phase_rad = g.uniform(0.0, 6.283);
+  return sc;
+}
+
 template <typename Pixel>
-void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
-  const sim::stripe_scenario sc = sim::make_scenario(id, width_px, height_px);
+void run_scenario(const row_scenario& row, int frames, tally (&t)[method_count]) {
+  const sim::stripe_scenario sc0 = scenario_of(row, 0);
   std::vector<Pixel> img(static_cast<std::size_t>(width_px * height_px));
   std::vector<sim::truth_row> truth(height_px);
   std::vector<stripe_point> pts(height_px);
-  static frame_extractor<Pixel, 4096> dwmf, dwmf_lin;
-  (void)dwmf.configure(default_config_for_bit_depth(sc.bit_depth));
-  extractor_config lin = default_config_for_bit_depth(sc.bit_depth);
+  static frame_extractor<Pixel, 4096> dwmf, dwmf_lin, dwmf_auto;
+  (void)dwmf.configure(default_config_for_bit_depth(sc0.bit_depth));
+  extractor_config lin = default_config_for_bit_depth(sc0.bit_depth);
   lin.weight = centroid_weight::linear;
   (void)dwmf_lin.configure(lin);
+  extractor_config au = default_config_for_bit_depth(sc0.bit_depth);
+  au.k_mode = threshold_mode::automatic;
+  (void)dwmf_auto.configure(au);
   const int max_gap = dwmf.config().max_gap_lines;
-  ggcm_config gc;
-  gc.threshold_dn = static_cast<std::uint16_t>(sc.background_dn + 3 * sc.noise_sigma_dn);
-  const std::int32_t curvature_q8 = 256 << (sc.bit_depth > 8 ? sc.bit_depth - 8 : 0);
-  const steger_config stc =
-      steger_config::create(static_cast<std::int32_t>(std::lround(sc.sigma_px * 256)), curvature_q8).value();
   static steger_scratch<4096> scratch;
   for (int f = 0; f < frames; ++f) {
+    const sim::stripe_scenario sc = scenario_of(row, f);
+    ggcm_config gc;
+    gc.threshold_dn = static_cast<std::uint16_t>(sc.background_dn + 3 * sc.noise_sigma_dn);
+    const std::int32_t curvature_q8 = 256 << (sc.bit_depth > 8 ? sc.bit_depth - 8 : 0);
+    const steger_config stc =
+        steger_config::create(std::max<std::int32_t>(steger_min_sigma_q8, static_cast<std::int32_t>(std::lround(sc.sigma_px * 256))),
+                              curvature_q8)
+            .value();  // dim_thin_20's sigma 0.42 px is below steger's least: it runs at its least
     mutable_image_view<Pixel> out{img.data(), width_px, height_px, width_px, sc.bit_depth};
     if (sim::render_stripe_frame(sc, 1000u + static_cast<unsigned>(f), out, truth.data(), truth.size()) != status::ok) {
-      std::fprintf(stderr, "render failed for %s\n", sim::to_string(id));
+      std::fprintf(stderr, "render failed for %s\n", row.name);
       std::exit(1);
     }
     const image_view<Pixel> view = out.view();
@@ -111,6 +144,8 @@ void run_scenario(sim::scenario_id id, int frames, tally (&t)[4]) {
     score(truth, pts, long_gap, t[2]);
     if (dwmf_lin.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
     score(truth, pts, long_gap, t[3]);
+    if (dwmf_auto.extract(view, pts.data(), pts.size()) != status::ok) std::exit(1);
+    score(truth, pts, long_gap, t[4]);
     const result<double> crb = sim::crb_rms_px(sc, truth.data(), truth.size());
     if (crb) {
       long n = 0;
@@ -129,19 +164,27 @@ int main(int argc, char** argv) {
   const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
   if (!opt.ok) return 2;
   const int frames = opt.quick ? 4 : 40;
-  const char* methods[4] = {"dwmf", "ggcm", "steger", "dwmf_lin"};
+  const char* methods[method_count] = {"dwmf", "ggcm", "steger", "dwmf_lin", "dwmf_auto"};
   bench::json_rows json;
   std::printf("Stripe extraction accuracy, %d frames of %dx%d per scenario (ggcm threshold = background + 3 noise sd)\n\n",
               frames, width_px, height_px);
-  std::printf("%-15s %-8s %9s %9s %8s %8s %8s %8s %9s %7s\n", "scenario", "method", "rms_px", "crb_px",
+  std::printf("%-15s %-9s %9s %9s %8s %8s %8s %8s %9s %7s\n", "scenario", "method", "rms_px", "crb_px",
               "rms/crb", "found%", "chosen%", "outlier%", "invented", "of_rows");
-  std::string crb_misses, invented_where;
+  std::string crb_misses, invented_where, auto_invented_where, dim_missed;
   double reflection_chosen = NAN;
-  for (sim::scenario_id id : sim::all_scenarios) {
-    tally t[4];
-    if (id == sim::scenario_id::bit12) run_scenario<std::uint16_t>(id, frames, t);
-    else run_scenario<std::uint8_t>(id, frames, t);
-    for (int m = 0; m < 4; ++m) {
+  std::vector<row_scenario> rows;
+  for (sim::scenario_id id : sim::all_scenarios) rows.push_back({sim::to_string(id), id, -1});
+  rows.push_back({"dim_thin_30", sim::scenario_id::clean, 0});
+  rows.push_back({"dim_thin_20", sim::scenario_id::clean, 1});
+  rows.push_back({"dim_thin_rand", sim::scenario_id::clean, 2});
+  double clean_rms_change = 0;  // the largest rms auto / rms fixed - 1 over the named scenarios
+  long auto_new_outliers = 0;   // auto's outliers beyond fixed's, over the named scenarios
+  for (const row_scenario& row : rows) {
+    const sim::scenario_id id = row.id;
+    tally t[method_count];
+    if (row.dim < 0 && id == sim::scenario_id::bit12) run_scenario<std::uint16_t>(row, frames, t);
+    else run_scenario<std::uint8_t>(row, frames, t);
+    for (int m = 0; m < method_count; ++m) {
       const tally& a = t[m];
       const double rms = a.reported ? std::sqrt(a.sum_sq / static_cast<double>(a.reported)) : NAN;
       // RMS over the points near the truth too, so that one outlier does not hide the precision.
@@ -154,10 +197,10 @@ int main(int argc, char** argv) {
         std::snprintf(crb_s, sizeof crb_s, "%.4f", crb);
         std::snprintf(ratio_s, sizeof ratio_s, "%.2f", rms / crb);
       }
-      std::printf("%-15s %-8s %9.4f %9s %8s %8.2f %8.2f %8.3f %9ld %7ld\n", sim::to_string(id), methods[m], rms,
+      std::printf("%-15s %-9s %9.4f %9s %8s %8.2f %8.2f %8.3f %9ld %7ld\n", row.name, methods[m], rms,
                   crb_s, ratio_s, found, chosen, outl, a.invented, a.long_gap_rows);
       json.begin_row();
-      json.add("scenario", sim::to_string(id));
+      json.add("scenario", row.name);
       json.add("method", methods[m]);
       json.add("frames", static_cast<long long>(frames));
       json.add("rms_px", rms);
@@ -167,10 +210,19 @@ int main(int argc, char** argv) {
       json.add("outlier_share", outl / 100);
       json.add("invented_points", static_cast<long long>(a.invented));
       json.add("long_gap_rows", static_cast<long long>(a.long_gap_rows));
-      if (m == 0) {
-        if (crb == crb && rms > 1.5 * crb) crb_misses += std::string(crb_misses.empty() ? "" : ", ") + sim::to_string(id);
+      if (m == 0 && row.dim < 0) {
+        if (crb == crb && rms > 1.5 * crb) crb_misses += std::string(crb_misses.empty() ? "" : ", ") + row.name;
         if (id == sim::scenario_id::reflection55) reflection_chosen = chosen;
-        if (a.invented != 0) invented_where += std::string(invented_where.empty() ? "" : ", ") + sim::to_string(id);
+        if (a.invented != 0) invented_where += std::string(invented_where.empty() ? "" : ", ") + row.name;
+      }
+      if (m == 4) {
+        if (a.invented != 0) auto_invented_where += std::string(auto_invented_where.empty() ? "" : ", ") + row.name;
+        if (row.dim >= 0 && !(found >= 99.0)) dim_missed += std::string(dim_missed.empty() ? "" : ", ") + row.name;
+        if (row.dim < 0) {
+          const double fixed_rms = t[0].reported ? std::sqrt(t[0].sum_sq / static_cast<double>(t[0].reported)) : NAN;
+          clean_rms_change = std::max(clean_rms_change, rms / fixed_rms - 1.0);
+          auto_new_outliers += std::max(0L, a.outliers - t[0].outliers);
+        }
       }
     }
   }
@@ -181,6 +233,14 @@ int main(int argc, char** argv) {
               reflection_chosen >= 99.8 ? "met" : "NOT MET", reflection_chosen);
   std::printf("  no invented points in long gaps:                    %s%s\n", invented_where.empty() ? "met" : "NOT MET in ",
               invented_where.c_str());
+  std::printf("Goals for dwmf_auto (issue 12):\n");
+  std::printf("  dim thin stripes found >= 99%%:                      %s%s\n", dim_missed.empty() ? "met" : "NOT MET in ",
+              dim_missed.c_str());
+  std::printf("  no invented points in long gaps (all scenarios):     %s%s\n",
+              auto_invented_where.empty() ? "met" : "NOT MET in ", auto_invented_where.c_str());
+  std::printf("  named scenarios: no new outliers, rms <= 5%% worse:  %s (%ld new outliers, rms at most %+.1f%%)\n",
+              auto_new_outliers == 0 && clean_rms_change <= 0.05 ? "met" : "NOT MET", auto_new_outliers,
+              100.0 * clean_rms_change);
   if (!opt.json_path.empty() &&
       !json.write(opt.json_path, "extract_accuracy", {{"width_px", std::to_string(width_px)},
                                                       {"height_px", std::to_string(height_px)},

@@ -8,6 +8,10 @@
 // best of repeated batches; extraction/read-floor and extraction/ggcm ratios beside.
 // dwmf_cs: the same frame turned so that the stripe crosses the columns, streamed row by row
 // through column_stream_extractor (all per-pixel work as rows arrive, no frame buffer).
+// dwmf_auto, dwmf_cs_auto: the same with threshold_mode::automatic (frame_extractor measures the
+// frame first; the column stream samples as rows arrive and sets the next frame's K; on this
+// frame both K are 12, so the difference is the measurement's cost). k_meas: the measurement
+// alone (measure_threshold, every 4th line and step: 1/16 of the pixels).
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -98,10 +102,15 @@ int main(int argc, char** argv) {
   bench::json_rows json;
   std::printf("Extraction speed, one core, clean 8-bit stripe; read floor path %s, event scan path %s\n\n",
               read_floor_path(), detail::event_scan_path());
-  std::printf("%-10s %-7s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
+  std::printf("%-10s %-12s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
               "x_floor", "x_ggcm");
-  static frame_extractor<std::uint8_t, 4096> dwmf;
-  static column_stream_extractor<std::uint8_t, 2048, 4, 32> colstream;
+  static frame_extractor<std::uint8_t, 4096> dwmf, dwmf_auto;
+  static column_stream_extractor<std::uint8_t, 2048, 4, 32> colstream, colstream_auto;
+  extractor_config automatic{};
+  automatic.k_mode = threshold_mode::automatic;
+  (void)dwmf_auto.configure(automatic);
+  (void)colstream_auto.configure(automatic);
+  static noise_meter meter;
   static steger_scratch<4096> scratch;
   const steger_config stc = steger_config::create(512, 256).value();
   for (const auto& wh : sizes) {
@@ -118,27 +127,36 @@ int main(int argc, char** argv) {
     const double t_floor = time_per_call([&] { g_sink = read_floor(img.data(), img.size()); }, batches, min_batch_s);
     const double t_ggcm = time_per_call([&] { (void)ggcm_frame(view, stripe_axis::rows, gc, pts.data(), pts.size()); }, batches, min_batch_s);
     const double t_dwmf = time_per_call([&] { (void)dwmf.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_auto = time_per_call([&] { (void)dwmf_auto.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_meas = time_per_call([&] { g_sink = static_cast<std::uint64_t>(measure_threshold(view, automatic, meter).gradient_threshold_dn); },
+                                        batches, min_batch_s);
     // The same frame turned so the stripe crosses the columns, streamed row by row.
     std::vector<std::uint8_t> turned(img.size());
     mutable_image_view<std::uint8_t> tv{turned.data(), h, w, h, 8};
     if (sim::transpose(view, tv) != status::ok) return 1;
-    double t_cols = 0;
+    double t_cols = 0, t_cols_auto = 0;
     if (h <= 2048) {
       t_cols = time_per_call([&] {
         (void)colstream.begin(h, 8);
         for (int y = 0; y < w; ++y) (void)colstream.push_row(tv.view().row(y));
         (void)colstream.finish([&](std::int32_t c, const stripe_point& p) { pts[static_cast<std::size_t>(c)] = p; });
       }, batches, min_batch_s);
+      t_cols_auto = time_per_call([&] {
+        (void)colstream_auto.begin(h, 8);
+        for (int y = 0; y < w; ++y) (void)colstream_auto.push_row(tv.view().row(y));
+        (void)colstream_auto.finish([&](std::int32_t c, const stripe_point& p) { pts[static_cast<std::size_t>(c)] = p; });
+      }, batches, min_batch_s);
     }
     const double t_steger = time_per_call([&] { (void)steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()); }, batches, min_batch_s);
     const struct { const char* name; double t; } rows[] = {
-        {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_cs", t_cols}, {"ggcm", t_ggcm}, {"steger", t_steger}};
+        {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_auto", t_auto}, {"k_meas", t_meas}, {"dwmf_cs", t_cols},
+        {"dwmf_cs_auto", t_cols_auto}, {"ggcm", t_ggcm}, {"steger", t_steger}};
     char frame[24];
     std::snprintf(frame, sizeof frame, "%dx%d", w, h);
     for (const auto& r : rows) {
       if (r.t <= 0) continue;
       const double mpx = static_cast<double>(w) * h / r.t / 1e6;
-      std::printf("%-10s %-7s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
+      std::printf("%-10s %-12s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
                   r.t / t_floor, r.t / t_ggcm);
       json.begin_row();
       json.add("frame", frame);
