@@ -190,11 +190,14 @@ TEST_CASE("auto threshold: the interpolated median of known steps") {
   for (int i = 0; i < 30; ++i) m.add_step(5);
   m.add_line_peak(40);
   m.add_line_peak(50);
-  m.add_line_peak(300);  // beyond the last bin: counts as 255
+  m.add_line_peak(300);  // beyond the last bin (252..255 DN at 8 bits): counts there
   const threshold_estimate e = m.estimate(automatic());
   CHECK(e.samples == 100u);
   CHECK(e.noise_q8 == (128 + 256 * 10 / 30));
-  CHECK(e.contrast_q8 == 50 * 256);  // the middle of 3 line peaks, bin 50 = [49.5, 50.5): 1.5 of 3 in
+  // The middle of 3 line peaks: bins of 4 DN, 50 in bin 12 = the integers 48..51, standing for
+  // [47.5, 51.5); the middle sample (1.5 of 3) half-way in: 49.5 DN.
+  CHECK(e.contrast_q8 == 256 * 495 / 10);
+  CHECK(sizeof(noise_meter) <= 800u);
   m.reset(8);
   for (int i = 0; i < 63; ++i) m.add_step(3);
   CHECK_FALSE(m.estimate(automatic()).valid());  // fewer than min_noise_samples

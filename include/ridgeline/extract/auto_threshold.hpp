@@ -4,7 +4,7 @@
 // Equation 7 on the mean-filtered line is the step test I[x+h] - I[x-1-h] >= K w on raw pixels
 // w = 2h + 1 apart (candidate_finder.hpp). So the noise that matters is that of the same steps:
 // the meter samples |I[j+w] - I[j]| on every n-th line at every n-th j (n = noise_sample_step)
-// into a 256-bin histogram and takes its median, which a stripe (a few samples per line) hardly
+// into a 128-bin histogram and takes its median, which a stripe (a few samples per line) hardly
 // moves. For white noise of standard deviation sigma the median of |I[j+w] - I[j]| is
 // 0.6745 x sqrt(2) sigma = 0.954 sigma; a step of F times it is F x 0.67 standard deviations of
 // a step, so k_noise_factor_permille = 5000 puts the test 3.4 step sigmas above the noise and a
@@ -13,7 +13,7 @@
 // largest sampled step: the stripe's edge where it is present in most lines.
 //
 // Cost: one subtraction, compare and histogram increment per sampled step (1/16 of the pixels at
-// n = 4), a 256-bin pass per frame for the median; integers only.
+// n = 4), one pass over 192 bins per frame for the medians; integers only. 776 bytes of state.
 #ifndef RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 #define RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 
@@ -25,8 +25,10 @@
 
 namespace ridgeline {
 
-/// Bins of the noise histograms; the last bin holds every larger step.
-constexpr std::int32_t noise_histogram_bins = 256;
+/// Bins of the step histogram (the noise); the last bin holds every larger step.
+constexpr std::int32_t noise_step_bins = 128;
+/// Bins of the line-peak histogram (the contrast), spanning the full scale.
+constexpr std::int32_t noise_peak_bins = 64;
 /// Fewest sampled steps that make an estimate; a frame with fewer leaves K where it was.
 constexpr std::uint32_t min_noise_samples = 64;
 
@@ -55,33 +57,31 @@ constexpr std::int32_t automatic_gradient_threshold_dn(const extractor_config& c
   return k > 65535 ? 65535 : static_cast<std::int32_t>(k);
 }
 
-/// Accumulates the sampled steps of a frame and turns them into a threshold_estimate. About
-/// 2 KiB (two histograms of 256 32-bit counts); no heap.
+/// Accumulates the sampled steps of a frame and turns them into a threshold_estimate. 776 bytes
+/// (two histograms of 32-bit counts, 128 and 64 bins); no heap.
 class noise_meter {
  public:
   /// Starts a frame of `bit_depth` bits (1..16). A bin of the step histogram spans 1 DN up to
-  /// 10 bits and 2^(bits - 10) DN above (its 256 bins reach 255 DN at 8 bits, 1020 DN at 12: the
-  /// noise, resolved); one of the line-peak histogram 2^(bits - 8) DN above 8 bits (its bins
-  /// reach full scale: the stripe's edges).
+  /// 10 bits and 2^(bits - 10) DN above (its 128 bins reach 127 DN at 8 bits, 508 DN at 12: the
+  /// noise, resolved); one of the line-peak histogram 2^(bits - 6) DN (its 64 bins reach full
+  /// scale: the stripe's edges, 4 DN a bin at 8 bits).
   constexpr void reset(int bit_depth) noexcept {
     shift_ = bit_depth > 10 ? bit_depth - 10 : 0;
-    peak_shift_ = bit_depth > 8 ? bit_depth - 8 : 0;
+    peak_shift_ = bit_depth > 6 ? bit_depth - 6 : 0;
     samples_ = 0;
     lines_ = 0;
-    for (std::int32_t i = 0; i < noise_histogram_bins; ++i) {
-      steps_[i] = 0;
-      peaks_[i] = 0;
-    }
+    for (std::int32_t i = 0; i < noise_step_bins; ++i) steps_[i] = 0;
+    for (std::int32_t i = 0; i < noise_peak_bins; ++i) peaks_[i] = 0;
   }
 
   /// One sampled step |I[j+w] - I[j]|, DN.
   constexpr void add_step(std::uint32_t abs_step_dn) noexcept {
-    ++steps_[bin(abs_step_dn, shift_)];
+    ++steps_[bin(abs_step_dn, shift_, noise_step_bins)];
     ++samples_;
   }
   /// The largest sampled step of one line (call once per sampled line that had a sample), DN.
   constexpr void add_line_peak(std::uint32_t max_step_dn) noexcept {
-    ++peaks_[bin(max_step_dn, peak_shift_)];
+    ++peaks_[bin(max_step_dn, peak_shift_, noise_peak_bins)];
     ++lines_;
   }
 
@@ -116,19 +116,19 @@ class noise_meter {
   }
 
  private:
-  static constexpr std::int32_t bin(std::uint32_t v, int shift) noexcept {
+  static constexpr std::int32_t bin(std::uint32_t v, int shift, std::int32_t bins) noexcept {
     const std::uint32_t b = v >> shift;
-    return b >= static_cast<std::uint32_t>(noise_histogram_bins) ? noise_histogram_bins - 1 : static_cast<std::int32_t>(b);
+    return b >= static_cast<std::uint32_t>(bins) ? bins - 1 : static_cast<std::int32_t>(b);
   }
 
   // The interpolated median, 1/256 DN. The integers of bin v are v 2^s .. (v+1) 2^s - 1; each
   // stands for the interval +-1/2 about it (0 for [0, 1/2)), over which its count is spread.
-  static constexpr std::int32_t median_q8(const std::uint32_t (&h)[noise_histogram_bins], std::uint32_t n,
-                                          int shift) noexcept {
+  template <std::int32_t Bins>
+  static constexpr std::int32_t median_q8(const std::uint32_t (&h)[Bins], std::uint32_t n, int shift) noexcept {
     std::uint32_t cum = 0;
     std::int32_t v = 0;
     // The bin holding the middle sample: 2 cum <= n < 2 (cum + h[v]).
-    while (v < noise_histogram_bins - 1 && 2u * (cum + h[v]) <= n) cum += h[v++];
+    while (v < Bins - 1 && 2u * (cum + h[v]) <= n) cum += h[v++];
     const std::int64_t lo = v == 0 ? 0 : (static_cast<std::int64_t>(v) << shift) * 256 - 128;
     const std::int64_t hi = (static_cast<std::int64_t>(v + 1) << shift) * 256 - 128;
     const std::int64_t count = h[v] > 0 ? h[v] : 1;
@@ -136,8 +136,8 @@ class noise_meter {
     return static_cast<std::int32_t>(m > 0x7FFFFFFF ? 0x7FFFFFFF : m);
   }
 
-  std::uint32_t steps_[noise_histogram_bins] = {};
-  std::uint32_t peaks_[noise_histogram_bins] = {};
+  std::uint32_t steps_[noise_step_bins] = {};
+  std::uint32_t peaks_[noise_peak_bins] = {};
   std::uint32_t samples_ = 0;
   std::uint32_t lines_ = 0;
   int shift_ = 0;
