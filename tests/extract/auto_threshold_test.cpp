@@ -170,14 +170,37 @@ TEST_CASE("auto threshold: the median step measures the simulator's noise") {
     noise_meter m;
     const threshold_estimate e = measure_threshold(f.view(), automatic(), m);
     CAPTURE(sigma);
-    CHECK(e.samples == 120u * 160u);  // every 4th row, every 4th of the 637 steps
+    CHECK(e.samples == 60u * 80u);  // every 8th row, every 8th of its 637 steps
+    CHECK(m.samples() == e.samples);
     CHECK(e.noise_q8 / 256.0 == doctest::Approx(0.954 * sigma).epsilon(0.06));
-    // The contrast: the stripe's largest step, most rows hold one (sigma 2 px: 3 px apart about
-    // 0.72 of the peak at best, a sampled step every 4 px sees less).
+    // The contrast: the stripe's largest step, which most rows hold (sigma 2 px: 3 px apart
+    // about 0.53 of the peak, plus the noise's share).
     CHECK(e.contrast_q8 / 256.0 > 0.3 * sc.peak_dn);
     CHECK(e.contrast_q8 / 256.0 < 0.8 * sc.peak_dn + 4 * sigma);
     CHECK(e.gradient_threshold_dn == automatic_gradient_threshold_dn(automatic(), e.noise_q8, e.contrast_q8));
   }
+}
+
+TEST_CASE("auto threshold: the vector largest step equals the scalar one") {
+  sim::rng r(11);
+  std::vector<std::uint8_t> a(300);
+  std::vector<std::uint16_t> b(300);
+  for (int i = 0; i < 400; ++i) {
+    const std::int32_t n = static_cast<std::int32_t>(r.uniform(0.0, 299.99));
+    const std::int32_t w = 1 + 2 * static_cast<std::int32_t>(r.uniform(0.0, 7.99));
+    const double spread = r.uniform(0.0, 1.0);
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      a[k] = static_cast<std::uint8_t>(r.uniform(0.0, 255.99 * spread));
+      b[k] = static_cast<std::uint16_t>(r.uniform(0.0, 65535.99 * spread));
+    }
+    CAPTURE(n);
+    CAPTURE(w);
+    CHECK(detail::largest_step(a.data(), n, w) == detail::largest_step_scalar(a.data(), n, w));
+    CHECK(detail::largest_step(b.data(), n, w) == detail::largest_step_scalar(b.data(), n, w));
+  }
+  const std::uint16_t extremes[12] = {0, 65535, 0, 65535, 1, 65534, 0, 0, 65535, 65535, 0, 65535};
+  CHECK(detail::largest_step(extremes, 12, 1) == 65535u);
+  CHECK(detail::largest_step(extremes, 12, 1) == detail::largest_step_scalar(extremes, 12, 1));
 }
 
 TEST_CASE("auto threshold: the interpolated median of known steps") {

@@ -128,7 +128,7 @@ TEST_CASE("column stream: equals the whole-frame column extractor with the autom
                                                           r.uniform(0.5, 1.5), r.uniform(2.0, 12.0));
     c.mean_filter_width_px = 1 + 2 * (i % 3);  // 7 px: K >= k_min = 3 is a 21 DN step, above these stripes
     c.noise_sample_step = 1 + (i * 3) % 7;
-    c.k_contrast_permille = i % 2 == 0 ? 250 : 0;
+    c.k_contrast_permille = i % 2 == 0 ? 240 : 0;
     CAPTURE(i);
     check_equal<std::uint8_t>(sc, c, 100u + static_cast<unsigned>(i), "dim_thin");
   }

@@ -138,7 +138,7 @@ constexpr const char* extract_usage =
     "  --axis A         rows (default: the stripe crosses every row) or cols\n"
     "  dwmf:\n"
     "  --k auto|DN      gradient threshold K: auto (default) follows each frame's measured\n"
-    "                   noise and stripe contrast (K = max(3, 5 x median step / w, 25 % of\n"
+    "                   noise and stripe contrast (K = max(3, 5 x median step / w, 24 % of\n"
     "                   the median line's largest step / w), 3 scaled by 2^(bits-8)); DN fixes\n"
     "                   K, 1..65535 (12 at 8 bits is the paper's and the library's default)\n"
     "  --filter N       mean filter width, odd, 1..15 (default 3; 1 = off)\n"

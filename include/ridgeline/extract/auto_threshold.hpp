@@ -10,20 +10,87 @@
 // a step, so k_noise_factor_permille = 5000 puts the test 3.4 step sigmas above the noise and a
 // noise candidate (a rise and a fall within one region) at about 1e-7 per sample. The contrast
 // part (k_contrast_permille) is a fraction of the median over the sampled lines of each line's
-// largest sampled step: the stripe's edge where it is present in most lines.
+// largest step (over every position): the stripe's edge where it is present in most lines.
 //
-// Cost: one subtraction, compare and histogram increment per sampled step (1/16 of the pixels at
-// n = 4), one pass over 192 bins per frame for the medians; integers only. 776 bytes of state.
+// Cost: a histogram increment per sampled step (1/64 of the pixels at n = 8), an
+// abs-difference-and-max pass over every n-th line (1/8 of the pixels; SSE2 / NEON on rows), one pass over 192 bins per
+// frame for the medians; integers only. 776 bytes of state.
 #ifndef RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 #define RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 
 #include <cstdint>
 
 #include "ridgeline/core/image_view.hpp"
+#include "ridgeline/detail/simd.hpp"
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/config.hpp"
 
 namespace ridgeline {
+
+namespace detail {
+
+/// max over j of |line[j+w] - line[j]|, j + w < size_px (0 when size_px <= w): the scalar form,
+/// the definition.
+template <typename Pixel>
+constexpr std::uint32_t largest_step_scalar(const Pixel* line, std::int32_t size_px, std::int32_t w) noexcept {
+  std::uint32_t top = 0;
+  for (std::int32_t j = 0; j + w < size_px; ++j) {
+    const std::uint32_t a = line[j + w] > line[j] ? static_cast<std::uint32_t>(line[j + w] - line[j])
+                                                  : static_cast<std::uint32_t>(line[j] - line[j + w]);
+    top = a > top ? a : top;
+  }
+  return top;
+}
+
+/// largest_step_scalar, 16 (8-bit) or 8 (16-bit) steps per vector operation where the build
+/// has SSE2 or NEON; the same result (a test checks it).
+inline std::uint32_t largest_step(const std::uint8_t* line, std::int32_t size_px, std::int32_t w) noexcept {
+  std::int32_t j = 0;
+  std::uint32_t top = 0;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  __m128i acc = _mm_setzero_si128();
+  for (; j + w + 16 <= size_px; j += 16) {
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(line + j + w));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(line + j));
+    acc = _mm_max_epu8(acc, _mm_or_si128(_mm_subs_epu8(a, b), _mm_subs_epu8(b, a)));
+  }
+  alignas(16) std::uint8_t lanes[16];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lanes), acc);
+  for (std::uint8_t v : lanes) top = v > top ? v : top;
+#elif defined(RIDGELINE_DETAIL_SIMD_NEON)
+  uint8x16_t acc = vdupq_n_u8(0);
+  for (; j + w + 16 <= size_px; j += 16) acc = vmaxq_u8(acc, vabdq_u8(vld1q_u8(line + j + w), vld1q_u8(line + j)));
+  top = vmaxvq_u8(acc);
+#endif
+  const std::uint32_t rest = largest_step_scalar(line + j, size_px - j, w);
+  return rest > top ? rest : top;
+}
+
+/// The 16-bit form of largest_step.
+inline std::uint32_t largest_step(const std::uint16_t* line, std::int32_t size_px, std::int32_t w) noexcept {
+  std::int32_t j = 0;
+  std::uint32_t top = 0;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  __m128i acc = _mm_setzero_si128();
+  for (; j + w + 8 <= size_px; j += 8) {
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(line + j + w));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(line + j));
+    const __m128i d = _mm_or_si128(_mm_subs_epu16(a, b), _mm_subs_epu16(b, a));
+    acc = _mm_adds_epu16(_mm_subs_epu16(d, acc), acc);  // max(d, acc) without SSE4.1
+  }
+  alignas(16) std::uint16_t lanes[8];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lanes), acc);
+  for (std::uint16_t v : lanes) top = v > top ? v : top;
+#elif defined(RIDGELINE_DETAIL_SIMD_NEON)
+  uint16x8_t acc = vdupq_n_u16(0);
+  for (; j + w + 8 <= size_px; j += 8) acc = vmaxq_u16(acc, vabdq_u16(vld1q_u16(line + j + w), vld1q_u16(line + j)));
+  top = vmaxvq_u16(acc);
+#endif
+  const std::uint32_t rest = largest_step_scalar(line + j, size_px - j, w);
+  return rest > top ? rest : top;
+}
+
+}  // namespace detail
 
 /// Bins of the step histogram (the noise); the last bin holds every larger step.
 constexpr std::int32_t noise_step_bins = 128;
@@ -86,20 +153,24 @@ class noise_meter {
   }
 
   /// Samples line `line_index` of `size_px` pixels when line_index is a multiple of `step`: the
-  /// steps |I[j+w] - I[j]| for j = 0, step, 2 step, ... with j + w < size_px, and their largest.
+  /// steps |I[j+w] - I[j]| for j = 0, step, 2 step, ... with j + w < size_px (the noise), and the
+  /// largest step of the line over every j (the contrast: a thin stripe's steepest step is one
+  /// or two j wide, which a sampled j would miss).
   template <typename Pixel>
-  constexpr void add_line(const Pixel* line, std::int32_t size_px, std::int32_t line_index, std::int32_t w,
-                          std::int32_t step) noexcept {
+  void add_line(const Pixel* line, std::int32_t size_px, std::int32_t line_index, std::int32_t w,
+                std::int32_t step) noexcept {
     if (line_index % step != 0 || size_px <= w) return;
-    std::uint32_t top = 0;
-    for (std::int32_t j = 0; j + w < size_px; j += step) {
-      const std::int32_t d = static_cast<std::int32_t>(line[j + w]) - static_cast<std::int32_t>(line[j]);
-      const std::uint32_t a = static_cast<std::uint32_t>(d < 0 ? -d : d);
-      add_step(a);
-      if (a > top) top = a;
-    }
-    add_line_peak(top);
+    for (std::int32_t j = 0; j + w < size_px; j += step) add_step(abs_step(line[j + w], line[j]));
+    add_line_peak(detail::largest_step(line, size_px, w));
   }
+
+  /// |a - b| in the pixel type (which always holds it).
+  template <typename Pixel>
+  static constexpr Pixel abs_step(Pixel a, Pixel b) noexcept {
+    return static_cast<Pixel>(a > b ? a - b : b - a);
+  }
+
+
 
   /// Steps sampled since reset().
   constexpr std::uint32_t samples() const noexcept { return samples_; }
@@ -145,26 +216,36 @@ class noise_meter {
 };
 
 /// Measures a whole frame with `meter` (reset first) as the streaming extractors do along
-/// cfg.axis: lines are the rows (axis rows) or the columns (axis cols), sampled every
-/// cfg.noise_sample_step lines and steps, steps w = cfg.mean_filter_width_px apart. Returns
-/// meter.estimate(cfg). Precondition: validate(cfg) == ok.
+/// cfg.axis: lines are the rows (axis rows) or the columns (axis cols); every
+/// cfg.noise_sample_step-th line is measured (noise_meter::add_line), steps w =
+/// cfg.mean_filter_width_px apart. Returns meter.estimate(cfg). Precondition: validate(cfg) == ok.
 template <typename Pixel>
 threshold_estimate measure_threshold(image_view<Pixel> img, const extractor_config& cfg, noise_meter& meter) noexcept {
   meter.reset(img.bit_depth());
   const std::int32_t w = cfg.mean_filter_width_px;
   const std::int32_t n = cfg.noise_sample_step;
+  const std::int32_t width = img.width_px(), height = img.height_px();
   if (cfg.axis == stripe_axis::rows) {
-    for (std::int32_t y = 0; y < img.height_px(); y += n) meter.add_line(img.row_ptr(y), img.width_px(), y, w, n);
-  } else if (img.height_px() > w) {
-    for (std::int32_t c = 0; c < img.width_px(); c += n) {
-      std::uint32_t top = 0;
-      for (std::int32_t j = 0; j + w < img.height_px(); j += n) {
-        const std::int32_t d = static_cast<std::int32_t>(img.row_ptr(j + w)[c]) - static_cast<std::int32_t>(img.row_ptr(j)[c]);
-        const std::uint32_t a = static_cast<std::uint32_t>(d < 0 ? -d : d);
-        meter.add_step(a);
-        if (a > top) top = a;
+    for (std::int32_t y = 0; y < height; y += n) meter.add_line(img.row_ptr(y), width, y, w, n);
+  } else if (height > w) {
+    // The measured columns (every n-th) a chunk at a time, walked row by row: cache lines
+    // rather than a column's stride.
+    constexpr std::int32_t chunk = 128;
+    for (std::int32_t c0 = 0; c0 < width; c0 += n * chunk) {
+      Pixel top[chunk] = {};
+      std::int32_t count = (width - c0 + n - 1) / n;
+      if (count > chunk) count = chunk;
+      for (std::int32_t j = 0; j + w < height; ++j) {
+        const Pixel* lo = img.row_ptr(j) + c0;
+        const Pixel* hi = img.row_ptr(j + w) + c0;
+        for (std::int32_t k = 0; k < count; ++k) {
+          const Pixel a = noise_meter::abs_step(hi[k * n], lo[k * n]);
+          top[k] = a > top[k] ? a : top[k];
+        }
+        if (j % n == 0)
+          for (std::int32_t k = 0; k < count; ++k) meter.add_step(noise_meter::abs_step(hi[k * n], lo[k * n]));
       }
-      meter.add_line_peak(top);
+      for (std::int32_t k = 0; k < count; ++k) meter.add_line_peak(top[k]);
     }
   }
   return meter.estimate(cfg);

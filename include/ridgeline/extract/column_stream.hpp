@@ -36,7 +36,8 @@ namespace ridgeline {
 /// MaxWidth: the widest row accepted. MaxCandidates: candidates kept per column. RingRows: rows
 /// kept for centroids, a power of two; configure() needs max_region_width_px +
 /// mean_filter_width_px / 2 + 3 <= RingRows (the oldest row a region still open can need). State size is about
-/// RingRows * MaxWidth * sizeof(Pixel) + MaxWidth * (12 * MaxCandidates + 12) bytes.
+/// (RingRows + 1) * MaxWidth * sizeof(Pixel) + MaxWidth * (12 * MaxCandidates + 12) bytes, and 800
+/// bytes of the automatic threshold's meter.
 template <typename Pixel, std::int32_t MaxWidth, std::size_t MaxCandidates = 4, std::int32_t RingRows = 32>
 class column_stream_extractor {
   static_assert(is_pixel<Pixel>::value, "column_stream_extractor reads 8-bit or 16-bit pixels.");
@@ -202,20 +203,21 @@ class column_stream_extractor {
     return status::ok;
   }
 
-  // The noise samples row r completes: the steps from row r - w to row r of every n-th column,
-  // where r - w is a multiple of n (stripe_extractor's samples j = r - w of line c).
+  // What row r completes of stripe_extractor's measurement of line (column) c, sample j = r - w:
+  // the largest step of every n-th column, and their noise samples where r - w is a multiple of
+  // n. 1/n of the row, plus 1/n^2 for the noise.
   void measure_row(std::int32_t r) noexcept {
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t n = cfg_.noise_sample_step;
-    if (r < w || (r - w) % n != 0) return;
+    if (r < w) return;
     const Pixel* hi = ring_[r & (RingRows - 1)];
     const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
     for (std::int32_t c = 0; c < width_; c += n) {
-      const std::int32_t d = static_cast<std::int32_t>(hi[c]) - static_cast<std::int32_t>(lo[c]);
-      const std::uint32_t a = static_cast<std::uint32_t>(d < 0 ? -d : d);
-      meter_.add_step(a);
-      if (a > col_peak_[c]) col_peak_[c] = static_cast<std::uint16_t>(a);
+      const Pixel a = noise_meter::abs_step(hi[c], lo[c]);
+      col_peak_[c] = a > col_peak_[c] ? a : col_peak_[c];
     }
+    if ((r - w) % n != 0) return;
+    for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
   void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
@@ -324,7 +326,7 @@ class column_stream_extractor {
   bool measure_ = false;
   threshold_estimate measured_{};
   noise_meter meter_{};
-  std::uint16_t col_peak_[MaxWidth] = {};
+  Pixel col_peak_[MaxWidth] = {};
 };
 
 }  // namespace ridgeline

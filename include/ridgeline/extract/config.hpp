@@ -134,13 +134,13 @@ struct extractor_config {
   /// Automatic K: K x w >= this multiple of the frame's median step |I[x+w] - I[x]| (about the
   /// pixel noise sigma for white noise), in per-mille, 0..100000.
   std::int32_t k_noise_factor_permille = 5000;
-  /// Automatic K: K x w >= this fraction of the frame's contrast (the median over sampled lines
-  /// of their largest step), in per-mille, 0..1000; 0 = off. The default 25 % gives K = 12 on
+  /// Automatic K: K x w >= this fraction of the frame's contrast (the median over the measured
+  /// lines of their largest step), in per-mille, 0..1000; 0 = off. The default 24 % gives K = 12 on
   /// the clean scenario (peak 200 DN, sigma 2 px), the paper's value for bright stripes.
-  std::int32_t k_contrast_permille = 250;
-  /// Automatic K: the noise is sampled on every n-th line and every n-th step of it (n = 4:
-  /// 1/16 of the pixels), 1..max_noise_sample_step.
-  std::int32_t noise_sample_step = 4;
+  std::int32_t k_contrast_permille = 240;
+  /// Automatic K: every n-th line is measured, its noise at every n-th step (n = 8: 1/64 of the
+  /// pixels), its contrast at every step, 1..max_noise_sample_step.
+  std::int32_t noise_sample_step = 8;
   /// Candidate regions wider than this are dropped (the w > 20 rule of equation 14), in px,
   /// 2..max_region_width_limit_px.
   std::int32_t max_region_width_px = 20;
