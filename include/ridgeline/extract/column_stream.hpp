@@ -212,12 +212,10 @@ class column_stream_extractor {
     if (r < w) return;
     const Pixel* hi = ring_[r & (RingRows - 1)];
     const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
-    for (std::int32_t c = 0; c < width_; c += n) {
-      const Pixel a = noise_meter::abs_step(hi[c], lo[c]);
-      col_peak_[c] = a > col_peak_[c] ? a : col_peak_[c];
-    }
+    const std::int32_t width = width_;
+    detail::track_largest_steps(col_peak_, hi, lo, width, n);
     if ((r - w) % n != 0) return;
-    for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
+    for (std::int32_t c = 0; c < width; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
   void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
