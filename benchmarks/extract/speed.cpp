@@ -11,7 +11,7 @@
 // dwmf_auto, dwmf_cs_auto: the same with threshold_mode::automatic (frame_extractor measures the
 // frame first; the column stream samples as rows arrive and sets the next frame's K; on this
 // frame both K are 12, so the difference is the measurement's cost). k_meas: the measurement
-// alone (measure_threshold, every 4th line and step: 1/16 of the pixels).
+// alone (measure_threshold with the defaults: every 16th row, its noise at every 16th step).
 #include <algorithm>
 #include <chrono>
 #include <cstdint>

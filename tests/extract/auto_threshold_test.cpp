@@ -158,7 +158,7 @@ TEST_CASE("auto threshold: K follows the formula (against floating point)") {
 
 TEST_CASE("auto threshold: the median step measures the simulator's noise") {
   // White Gaussian noise sigma: the median |I[j+w] - I[j]| is 0.6745 sqrt(2) sigma = 0.954 sigma
-  // (for sigma well above the 1 DN quantisation).
+  // (for sigma well above the 1 DN quantisation), here from 1200 samples.
   sim::rng r(5);
   for (int i = 0; i < 12; ++i) {
     const double sigma = r.uniform(2.0, 9.0);
@@ -170,9 +170,9 @@ TEST_CASE("auto threshold: the median step measures the simulator's noise") {
     noise_meter m;
     const threshold_estimate e = measure_threshold(f.view(), automatic(), m);
     CAPTURE(sigma);
-    CHECK(e.samples == 60u * 80u);  // every 8th row, every 8th of its 637 steps
+    CHECK(e.samples == 30u * 40u);  // every 16th row, every 16th of its 637 steps
     CHECK(m.samples() == e.samples);
-    CHECK(e.noise_q8 / 256.0 == doctest::Approx(0.954 * sigma).epsilon(0.06));
+    CHECK(e.noise_q8 / 256.0 == doctest::Approx(0.954 * sigma).epsilon(0.1));  // 1200 samples, a stripe in each row
     // The contrast: the stripe's largest step, which most rows hold (sigma 2 px: 3 px apart
     // about 0.53 of the peak, plus the noise's share).
     CHECK(e.contrast_q8 / 256.0 > 0.3 * sc.peak_dn);

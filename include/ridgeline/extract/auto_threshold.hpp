@@ -12,9 +12,9 @@
 // part (k_contrast_permille) is a fraction of the median over the sampled lines of each line's
 // largest step (over every position): the stripe's edge where it is present in most lines.
 //
-// Cost: a histogram increment per sampled step (1/64 of the pixels at n = 8), an
-// abs-difference-and-max pass over every n-th line (1/8 of the pixels; SSE2 / NEON on rows), one pass over 192 bins per
-// frame for the medians; integers only. 776 bytes of state.
+// Cost: a histogram increment per sampled step (1/256 of the pixels at n = 16), an
+// abs-difference-and-max pass over every n-th line (1/16 of the pixels; SSE2 / NEON along rows),
+// one pass over 192 bins per frame for the medians; integers only. 776 bytes of state.
 #ifndef RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 #define RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 
@@ -91,34 +91,11 @@ inline std::uint32_t largest_step(const std::uint16_t* line, std::int32_t size_p
 }
 
 /// peak[c] = max(peak[c], |hi[c] - lo[c]|) for c = 0, step, 2 step, ... < n: the column
-/// stream's largest steps per column. With SSE2 or NEON every c is updated, 16 (8-bit) or 8
-/// (16-bit) at a time, which is faster than the scalar stride; at the c that are multiples of
-/// step both give the same values.
+/// stream's largest steps of its measured columns (scalar: at the default step of 16 a stride
+/// costs no more than a vector pass over every column would).
 template <typename Pixel>
 inline void track_largest_steps(Pixel* peak, const Pixel* hi, const Pixel* lo, std::int32_t n, std::int32_t step) noexcept {
-  std::int32_t c = 0;
-#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
-  if (sizeof(Pixel) == 1) {
-    auto* p = reinterpret_cast<std::uint8_t*>(peak);
-    const auto* a8 = reinterpret_cast<const std::uint8_t*>(hi);
-    const auto* b8 = reinterpret_cast<const std::uint8_t*>(lo);
-    for (; c + 16 <= n; c += 16) {
-      const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a8 + c));
-      const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b8 + c));
-      const __m128i q = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + c));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(p + c),
-                       _mm_max_epu8(q, _mm_or_si128(_mm_subs_epu8(a, b), _mm_subs_epu8(b, a))));
-    }
-  }
-#elif defined(RIDGELINE_DETAIL_SIMD_NEON)
-  if (sizeof(Pixel) == 1) {
-    auto* p = reinterpret_cast<std::uint8_t*>(peak);
-    const auto* a8 = reinterpret_cast<const std::uint8_t*>(hi);
-    const auto* b8 = reinterpret_cast<const std::uint8_t*>(lo);
-    for (; c + 16 <= n; c += 16) vst1q_u8(p + c, vmaxq_u8(vld1q_u8(p + c), vabdq_u8(vld1q_u8(a8 + c), vld1q_u8(b8 + c))));
-  }
-#endif
-  for (c += (step - c % step) % step; c < n; c += step) {
+  for (std::int32_t c = 0; c < n; c += step) {
     const Pixel a = static_cast<Pixel>(hi[c] > lo[c] ? hi[c] - lo[c] : lo[c] - hi[c]);
     peak[c] = a > peak[c] ? a : peak[c];
   }

@@ -138,9 +138,10 @@ struct extractor_config {
   /// lines of their largest step), in per-mille, 0..1000; 0 = off. The default 24 % gives K = 12 on
   /// the clean scenario (peak 200 DN, sigma 2 px), the paper's value for bright stripes.
   std::int32_t k_contrast_permille = 240;
-  /// Automatic K: every n-th line is measured, its noise at every n-th step (n = 8: 1/64 of the
-  /// pixels), its contrast at every step, 1..max_noise_sample_step.
-  std::int32_t noise_sample_step = 8;
+  /// Automatic K: every n-th line is measured, its noise at every n-th step (n = 16: 1/256 of
+  /// the pixels, 1200 samples on 640 x 480), its contrast at every step (1/16 of the pixels),
+  /// 1..max_noise_sample_step.
+  std::int32_t noise_sample_step = 16;
   /// Candidate regions wider than this are dropped (the w > 20 rule of equation 14), in px,
   /// 2..max_region_width_limit_px.
   std::int32_t max_region_width_px = 20;
