@@ -11,7 +11,11 @@
 // dwmf_peak, dwmf_robust: dwmf with extractor_config::centre = peak, robust (issue 12; dwmf is
 // centre_estimator::cog). A second table times the centre of one candidate region alone
 // (detail::region_centre over the regions of the 640x480 frames of the clean and speckle
-// scenarios), per estimator, in ns per region.
+// scenarios), per estimator, in ns per region. dwmf_auto, dwmf_cs_auto: dwmf and dwmf_cs with
+// threshold_mode::automatic (frame_extractor measures the frame first; the column stream samples
+// as rows arrive and sets the next frame's K; on this frame both K are 12, so the difference is
+// the measurement's cost). k_meas: the measurement alone (measure_threshold with the defaults:
+// every 16th row, its noise at every 16th step).
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -103,7 +107,7 @@ int main(int argc, char** argv) {
   bench::json_rows json;
   std::printf("Extraction speed, one core, clean 8-bit stripe; read floor path %s, event scan path %s\n\n",
               read_floor_path(), detail::event_scan_path());
-  std::printf("%-10s %-11s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
+  std::printf("%-10s %-12s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
               "x_floor", "x_ggcm");
   static frame_extractor<std::uint8_t, 4096> dwmf, dwmf_peak, dwmf_robust;
   {
@@ -113,7 +117,13 @@ int main(int argc, char** argv) {
     c.centre = centre_estimator::robust;
     (void)dwmf_robust.configure(c);
   }
-  static column_stream_extractor<std::uint8_t, 2048, 4, 32> colstream;
+  static frame_extractor<std::uint8_t, 4096> dwmf_auto;
+  static column_stream_extractor<std::uint8_t, 2048, 4, 32> colstream, colstream_auto;
+  extractor_config automatic{};
+  automatic.k_mode = threshold_mode::automatic;
+  (void)dwmf_auto.configure(automatic);
+  (void)colstream_auto.configure(automatic);
+  static noise_meter meter;
   static steger_scratch<4096> scratch;
   const steger_config stc = steger_config::create(512, 256).value();
   for (const auto& wh : sizes) {
@@ -132,28 +142,37 @@ int main(int argc, char** argv) {
     const double t_dwmf = time_per_call([&] { (void)dwmf.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
     const double t_peak = time_per_call([&] { (void)dwmf_peak.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
     const double t_robust = time_per_call([&] { (void)dwmf_robust.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_auto = time_per_call([&] { (void)dwmf_auto.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
+    const double t_meas = time_per_call([&] { g_sink = static_cast<std::uint64_t>(measure_threshold(view, automatic, meter).gradient_threshold_dn); },
+                                        batches, min_batch_s);
     // The same frame turned so the stripe crosses the columns, streamed row by row.
     std::vector<std::uint8_t> turned(img.size());
     mutable_image_view<std::uint8_t> tv{turned.data(), h, w, h, 8};
     if (sim::transpose(view, tv) != status::ok) return 1;
-    double t_cols = 0;
+    double t_cols = 0, t_cols_auto = 0;
     if (h <= 2048) {
       t_cols = time_per_call([&] {
         (void)colstream.begin(h, 8);
         for (int y = 0; y < w; ++y) (void)colstream.push_row(tv.view().row(y));
         (void)colstream.finish([&](std::int32_t c, const stripe_point& p) { pts[static_cast<std::size_t>(c)] = p; });
       }, batches, min_batch_s);
+      t_cols_auto = time_per_call([&] {
+        (void)colstream_auto.begin(h, 8);
+        for (int y = 0; y < w; ++y) (void)colstream_auto.push_row(tv.view().row(y));
+        (void)colstream_auto.finish([&](std::int32_t c, const stripe_point& p) { pts[static_cast<std::size_t>(c)] = p; });
+      }, batches, min_batch_s);
     }
     const double t_steger = time_per_call([&] { (void)steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()); }, batches, min_batch_s);
     const struct { const char* name; double t; } rows[] = {
         {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_peak", t_peak}, {"dwmf_robust", t_robust},
-        {"dwmf_cs", t_cols}, {"ggcm", t_ggcm}, {"steger", t_steger}};
+        {"dwmf_auto", t_auto}, {"k_meas", t_meas}, {"dwmf_cs", t_cols}, {"dwmf_cs_auto", t_cols_auto},
+        {"ggcm", t_ggcm}, {"steger", t_steger}};
     char frame[24];
     std::snprintf(frame, sizeof frame, "%dx%d", w, h);
     for (const auto& r : rows) {
       if (r.t <= 0) continue;
       const double mpx = static_cast<double>(w) * h / r.t / 1e6;
-      std::printf("%-10s %-11s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
+      std::printf("%-10s %-12s %10.1f %10.0f %10.0f %10.2f %9.2f\n", frame, r.name, r.t * 1e6, 1.0 / r.t, mpx,
                   r.t / t_floor, r.t / t_ggcm);
       json.begin_row();
       json.add("frame", frame);
@@ -195,7 +214,7 @@ int main(int argc, char** argv) {
       for (const candidate& c : cands) regions.push_back({line, c.first_px, c.first_px + c.width_px - 1});
     }
     double t_cog = 0;
-    // two: cog until issue 12 item 1b lands (its row then measures the two-component fit).
+    // two: region_centre's part of it (cog); the fit itself is in bench_two_component.
     for (centre_estimator e : {centre_estimator::cog, centre_estimator::peak, centre_estimator::robust,
                                centre_estimator::two}) {
       extractor_config cfg;

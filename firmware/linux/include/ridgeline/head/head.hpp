@@ -56,6 +56,8 @@ struct head_options {
   bool policy_given = false;            ///< policy was set (else material decides)
   ridgeline::centre_estimator centre = ridgeline::centre_estimator::cog;     ///< centre: region centre estimator
   std::int32_t max_gap_um = 1500;       ///< max-gap-um
+  std::int32_t k_dn = 0;                ///< k: the extraction's gradient threshold K, DN; 0 = auto
+                                        ///< (from each frame's noise and contrast, the default)
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
   std::uint32_t max_clients = 4;        ///< max-clients
