@@ -488,8 +488,9 @@ int main(int argc, char** argv) {
                             {"640x480 default", sim::default_calib_scene(640, 480)}};
     std::printf("\nchain cost per profile (extraction, correction, mapping, depth row), straight bead, reflection 0.5,\n"
                 "%d frames of mid-scan, fastest of %d repetitions\n\n", nframes, reps);
-    std::printf("| scene | default us | transparent (leading edge + fit) us | ratio | moments, side given us |\n"
-                "| --- | --- | --- | --- | --- |\n");
+    std::printf("| scene | default us | transparent (leading edge + fit) us | ratio | moments, side given us "
+                "| default with centre two us | ratio |\n"
+                "| --- | --- | --- | --- | --- | --- | --- |\n");
     const sim::scan_part part = sim::make_straight_bead_part();
     for (const cost_case& c : cc) {
       sim::scan_setup setup = sim::default_scan_setup(part, 0.2, c.scene);
@@ -508,8 +509,8 @@ int main(int argc, char** argv) {
       const calib::sensor_calibration cal = sim::exact_sensor_calibration(c.scene);
       std::vector<std::int32_t> cells(2048 * nframes);
       const result<depth_map> map = depth_map::create(cells.data(), 2048, nframes, 2048, 50, 200, 0, 0);
-      double best[3] = {1e300, 1e300, 1e300};
-      for (int m = 0; m < 3 && ok && map; ++m)
+      double best[4] = {1e300, 1e300, 1e300, 1e300};
+      for (int m = 0; m < 4 && ok && map; ++m)
         for (int r = 0; r < reps; ++r) {
           scan_volume_config cfg;
           cfg.extraction.axis = stripe_axis::cols;
@@ -519,6 +520,7 @@ int main(int argc, char** argv) {
             cfg.reflection.side = reflection_side::after;
             cfg.reflection.method = reflection_method::moments;
           }
+          if (m == 3) cfg.extraction.centre = centre_estimator::two;
           static chain_type chain;
           if (chain.begin(cal, *map, cfg) != status::ok) { ok = false; break; }
           const auto t0 = clock_type::now();
@@ -530,16 +532,18 @@ int main(int argc, char** argv) {
           if (us < best[m]) best[m] = us;
         }
       if (!ok || !map) {
-        std::printf("| %s | failed | | | |\n", c.name);
+        std::printf("| %s | failed | | | | | |\n", c.name);
         continue;
       }
-      std::printf("| %s | %.0f | %.0f | %.2f | %.0f |\n", c.name, best[0], best[1], best[1] / best[0], best[2]);
+      std::printf("| %s | %.0f | %.0f | %.2f | %.0f | %.0f | %.2f |\n", c.name, best[0], best[1], best[1] / best[0], best[2],
+                  best[3], best[3] / best[0]);
       std::fflush(stdout);
       json.begin_row();
       json.add("scene", std::string(c.name) + ", chain cost");
       json.add("us_per_profile_default", best[0]);
       json.add("us_per_profile_transparent", best[1]);
       json.add("us_per_profile_moments", best[2]);
+      json.add("us_per_profile_centre_two", best[3]);
     }
   }
   if (!opt.json_path.empty() && !json.write(opt.json_path, "volume", {})) return 1;

@@ -9,7 +9,7 @@
 #                                 profile out through a UART-like console (main.cpp)
 #   ridgeline_extractor_only.elf  the extractor alone, for the size report
 #   ridgeline_extractor_only_cog.elf  the same with RIDGELINE_ENABLE_CENTRE_FIT 0 (cog only)
-#   ridgeline_centre_<e>.elf      one centre estimator alone (cog, peak, robust), for the same
+#   ridgeline_centre_<e>.elf      one centre estimator alone (cog, peak, two, robust), for the same
 #   header checks                 every public header alone, -ffreestanding, C++17 and C++20
 #                                 (tests/headers, the host's generator)
 #   ridgeline_insn_bench_f*.elf   the extractor over the frame 0 and N times (scripts/bench-insn)
@@ -114,13 +114,17 @@ ridgeline_fw_image(ridgeline_extractor_only SOURCES extractor_only.cpp ENTRY rid
 ridgeline_fw_image(ridgeline_extractor_only_cog SOURCES extractor_only.cpp ENTRY ridgeline_extract_lines)
 target_compile_definitions(ridgeline_extractor_only_cog PRIVATE RIDGELINE_ENABLE_CENTRE_FIT=0)
 # One centre estimator alone (issue 12), for the size report: ridgeline_centre_<name>.elf.
-foreach(centre IN ITEMS cog:0 peak:1 robust:3)
+foreach(centre IN ITEMS cog:0 peak:1 two:2 robust:3)
   string(REPLACE ":" ";" centre_pair ${centre})
   list(GET centre_pair 0 centre_name)
   list(GET centre_pair 1 centre_value)
   ridgeline_fw_image(ridgeline_centre_${centre_name} SOURCES centre_only.cpp ENTRY ridgeline_centre_region)
   target_compile_definitions(ridgeline_centre_${centre_name} PRIVATE RIDGELINE_FW_CENTRE=${centre_value})
 endforeach()
+
+# The substrate reflection's correction of a frame (correct_reflection, the fit beyond the
+# moments' range), alone, for the size report.
+ridgeline_fw_image(ridgeline_reflection_only SOURCES reflection_only.cpp ENTRY ridgeline_correct_frame)
 
 # scripts/bench-insn: the extractor over the frame 0 and RIDGELINE_BENCH_FRAMES times; the
 # difference of their instruction counts under qemu is the cost of the frames.

@@ -509,7 +509,7 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\nmaterial = transparent\ndatum-ring-cells = 3\ncentre = peak\n";
+            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);

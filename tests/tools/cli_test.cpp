@@ -218,6 +218,16 @@ TEST_CASE("cli: ggcm and steger produce a full table") {
     CHECK(close >= 95u);
     if (std::string(centre) == "cog") CHECK(ex.out == def.out);
   }
+  // --weight linear changes the centres (equation 9's weights are the default), within a tenth
+  // of a pixel on a clean stripe; --weight density is the default exactly.
+  const run_result lin = run_tool({"extract", "--centre", "peak", "--weight", "linear", files[0]});
+  REQUIRE(lin.status == 0);
+  CHECK(run_tool({"extract", "--weight", "density", files[0]}).out == def.out);
+  CHECK(lin.out != run_tool({"extract", "--centre", "peak", files[0]}).out);
+  // The new policies run; nearest follows the previous line's point, so on one clean stripe it
+  // gives the default's points.
+  CHECK(run_tool({"extract", "--policy", "nearest", files[0]}).out == def.out);
+  CHECK(run_tool({"extract", "--policy", "leading-edge", files[0]}).status == 0);
 }
 
 TEST_CASE("cli: extract's K is automatic by default, --k N fixes it") {
@@ -348,6 +358,7 @@ TEST_CASE("cli: usage errors exit 2 with the usage on stderr; help exits 0") {
            {"extract", "--filter", "4", "a.pgm"},
            {"extract", "--policy", "all", "a.pgm"},
            {"extract", "--centre", "median", "a.pgm"},
+           {"extract", "--weight", "heavy", "a.pgm"},
            {"extract", "--sigma", "9", "a.pgm"},
            {"extract", "a.pgm", "--method"},
            {"simulate", "--out", "x"},

@@ -296,7 +296,7 @@ TEST_CASE("scan --material transparent: the top surface and the reflection's sid
   const std::string jp = tool_test::read_file(d / "P" / "report.json"), jt = tool_test::read_file(d / "T" / "report.json");
   CHECK(contains(jp, "\"material\": \"opaque\", \"policy\": \"best\", \"reflection_side\": \"none\""));
   CHECK(contains(jt, "\"material\": \"transparent\", \"policy\": \"leading-edge\", \"reflection_side\": \"after\""));
-  CHECK(contains(jt, "\"reflection_intensity\": 0.600"));
+  CHECK(contains(jt, "\"reflection_intensity\": 0.6,"));
   CHECK(contains(tr.out, "selection: "));
   const std::vector<json_region> rp = regions_of(jp), rt = regions_of(jt);
   REQUIRE(rp.size() == 1);

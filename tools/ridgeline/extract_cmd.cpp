@@ -43,6 +43,11 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
   if (const std::string* c = a.last("centre"))
     if (!centre_estimator_from_string(c->c_str(), s.centre))
       return "unknown centre estimator '" + *c + "' (cog, peak, two or robust)";
+  if (const std::string* w = a.last("weight")) {
+    if (*w == "density") s.weight = centroid_weight::density;
+    else if (*w == "linear") s.weight = centroid_weight::linear;
+    else return "unknown weight '" + *w + "' (density or linear)";
+  }
   if (const std::string* t = a.last("threshold")) {
     if (!(e = parse_int_option(*t, "threshold", 0, 65535, v)).empty()) return e;
     s.ggcm_threshold_dn = static_cast<std::int32_t>(v);
@@ -67,7 +72,8 @@ int fail(const std::string& file, const std::string& reason) { return input_erro
 int run_extract(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"method", true}, {"axis", true},      {"k", true},
                                           {"filter", true}, {"policy", true},    {"threshold", true},
-                                          {"sigma", true},  {"curvature", true}, {"centre", true}};
+                                          {"sigma", true},  {"curvature", true}, {"centre", true},
+                                          {"weight", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a, true); rc >= 0) return rc;
   method_settings s;

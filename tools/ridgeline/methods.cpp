@@ -102,6 +102,7 @@ host::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel>
       if (s.mean_filter_width_px > 0) cfg.mean_filter_width_px = s.mean_filter_width_px;
       cfg.policy = s.policy;
       cfg.centre = s.centre;
+      cfg.weight = s.weight;
       cfg.axis = s.axis;
       auto& x = state_->dwmf(static_cast<Pixel*>(nullptr));
       if (x.configure(cfg) != status::ok)

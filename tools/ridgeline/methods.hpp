@@ -47,6 +47,7 @@ struct method_settings {
   std::int32_t mean_filter_width_px = -1;   ///< -1: the default
   spot_policy policy = spot_policy::best;
   centre_estimator centre = centre_estimator::cog;  ///< how each candidate region is centred
+  centroid_weight weight = centroid_weight::density;  ///< the pixel weights (--weight)
   // ggcm
   std::int32_t ggcm_threshold_dn = 0;  ///< T in DN
   // steger

@@ -192,6 +192,7 @@ struct scan_options {
   bool policy_given = false;
   double reflection_intensity = 0.35;  // --reflection-intensity (simulator)
   centre_estimator centre = centre_estimator::cog;
+  centroid_weight weight = centroid_weight::density;  // --weight
   std::int32_t max_gap_um = 1500;
   method_settings k{};  // --k: only k_auto and gradient_threshold_dn are used
 };
@@ -307,6 +308,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   cfg.extraction = default_config_for_bit_depth(first.bit_depth);
   cfg.extraction.axis = out.axis;
   cfg.extraction.centre = opt.centre;
+  cfg.extraction.weight = opt.weight;
   cfg.extraction.k_mode = opt.k.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
   if (!opt.k.k_auto) cfg.extraction.gradient_threshold_dn = opt.k.gradient_threshold_dn;
   cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
@@ -414,7 +416,7 @@ int run_scan(int argc, char** argv) {
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
       {"material", true},     {"policy", true},       {"reflection-intensity", true},
-      {"centre", true},       {"k", true},            {"out", true}};
+      {"centre", true},       {"k", true},            {"weight", true},       {"out", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -493,6 +495,11 @@ int run_scan(int argc, char** argv) {
     if (!reflection_side_from_string(rs->c_str(), opt.reflection_side_choice))
       return usage_error(command, "--reflection-side: expected none, after, before or auto, got '" + *rs + "'");
     opt.reflection_side_given = true;
+  }
+  if (const std::string* wt = a.last("weight")) {
+    if (*wt == "density") opt.weight = centroid_weight::density;
+    else if (*wt == "linear") opt.weight = centroid_weight::linear;
+    else return usage_error(command, "--weight: expected density or linear, got '" + *wt + "'");
   }
   if (const std::string* ce = a.last("centre"))
     if (!centre_estimator_from_string(ce->c_str(), opt.centre))

@@ -68,7 +68,8 @@ class sim_source final : public scan_source {
     else if (o.sim_part == "annular") part_ = sim::make_annular_bead_part();
     else part_ = sim::make_dots_part();
     setup_ = sim::default_scan_setup(part_, o.sim_pitch_mm);
-    setup_.reflection.enabled = false;  // the extractor's open problem (README); as `ridgeline scan`
+    setup_.reflection.enabled = o.sim_reflection > 0.0;  // off by default, as `ridgeline scan`
+    setup_.reflection.relative_intensity = o.sim_reflection;
     seed_ = o.sim_seed;
     setup_.seed = seed_;
     const sim::calib_scene& sc = setup_.scene;

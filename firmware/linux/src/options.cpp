@@ -81,6 +81,7 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     return {};
   }
   if (key == "sim-pitch-mm") return dbl_opt(0.01, 10.0, o.sim_pitch_mm);
+  if (key == "sim-reflection") return dbl_opt(0.0, 1.0, o.sim_reflection);
   if (key == "sim-seed") return int_opt(0, INT64_MAX, o.sim_seed);
   if (key == "sim-prerender") return bool_opt(o.sim_prerender);
   if (key == "tcp") {
@@ -204,6 +205,8 @@ const char* usage_text() noexcept {
          "  --scan-frames N     frames per scan (default: the simulated scan's, or the folder's)\n"
          "  --sim-part P        straight (default) | curved | annular | dots\n"
          "  --sim-pitch-mm P    simulated travel per frame (default 0.2)\n"
+         "  --sim-reflection R  the simulated part's reflection from the substrate, 0..1 of the\n"
+         "                      stripe (default 0: off; see --material transparent)\n"
          "  --sim-seed S        noise seed (scan k uses S + k; default 1)\n"
          "  --sim-prerender B   render one scan at start and replay it (default off)\n"
          "  --cell-um D         depth-map cell across the scan, um (default 100)\n"

@@ -354,7 +354,8 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
 template <typename Pixel>
 inline void find_candidates(const Pixel* line, std::int32_t size_px, const extractor_config& cfg,
                             density_weight<Pixel> weight, std::uint32_t saturation_dn,
-                            vector_ref<candidate>& out, candidate_counts& counts) noexcept {
+                            vector_ref<candidate>& out, candidate_counts& counts,
+                            stripe_width_tracker* width = nullptr) noexcept {
   find_candidates(line, size_px, cfg, cfg.gradient_threshold_dn, weight, saturation_dn, out, counts, width);
 }
 

@@ -32,6 +32,7 @@ struct head_options {
   std::string source = "sim";           ///< source: sim | v4l2:/dev/videoN | folder:DIR (frame_<n>.pgm)
   std::string sim_part = "straight";    ///< sim-part: straight | curved | annular | dots
   double sim_pitch_mm = 0.2;            ///< sim-pitch-mm: part travel per simulated frame
+  double sim_reflection = 0.0;          ///< sim-reflection: the transparent parts' reflection, 0..1 (0: off)
   std::uint64_t sim_seed = 1;           ///< sim-seed: noise seed of scan 0 (scan k: seed + k)
   bool sim_prerender = false;           ///< sim-prerender: render one scan at start and replay it
   std::string tcp;                      ///< tcp: HOST:PORT to listen on (PORT 0: ephemeral); empty: none
