@@ -31,12 +31,19 @@
 // from the ground line on the part's side, and Var exceeds the stripe's own spread; it is
 // limited to |D| (a reflection share of at most one half).
 //
+// Beyond the moments' range (a reflection carrying more than fit_above_share_permille of the
+// light, default 0.4: the moments stop at one half) reflection_method::fit takes over: the
+// region's pixels against two profiles of the ground's spread, the reflection's on the ground
+// line, the stripe's position searched and both amplitudes solved by least squares
+// (detail::fit_merged_pair, single precision).
+//
 // What it assumes: the substrate is a plane (or bends slowly across the frame) and is the
 // ground line's only support; the stripe's profile has the same width on the part as on the
 // substrate, up to the slope factor; one reflection per region. Measured on the scan simulator
 // at the profiler-resolution scene (bench_volume): see docs/volume.md.
 //
-// Integer only (64-bit sums); no heap; four passes over the points to fit the line, one for the
+// Integer only (64-bit sums) but for the fit (single-precision float, std::exp: an M4F has the
+// FPU, an M0+ runs it in soft float); no heap; four passes over the points to fit the line, one for the
 // ground's spread and one to correct (the nearest ground points tracked as it goes): O(lines +
 // pixels of the corrected regions) per frame.
 #ifndef RIDGELINE_EXTRACT_REFLECTION_HPP
@@ -315,8 +322,10 @@ inline bool fit_merged_pair(const image_view<Pixel>& img, stripe_axis axis, std:
 
 /// Corrects the points of one frame (points[i] the point of line i, count = the frame's
 /// lines: rows for axis rows, columns for axis cols) for the substrate's reflection, in place:
-/// a corrected point keeps its source (measured) and region and gets the new centre. Returns
-/// invalid_argument (validate(cfg) fails, null points with count > 0, count not the frame's
+/// a corrected point keeps its source (measured) and region and gets the new centre; a point
+/// whose region the extractor resolved into two (second_amplitude_dn > 0) is left alone. Returns
+/// invalid_argument (validate(cfg) fails, also for side automatic, which needs the calibration:
+/// reflection_side_for(calib::rising_end(cal, axis)), as scan_volume::begin resolves it; null points with count > 0, count not the frame's
 /// line count, an empty frame, more than max_reflection_lines lines or pixels per line), ok
 /// otherwise, also when the frame has too few ground points
 /// (stats->ground_found false, nothing changed) or cfg.side is none (nothing done).
