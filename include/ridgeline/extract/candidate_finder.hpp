@@ -355,7 +355,7 @@ template <typename Pixel>
 inline void find_candidates(const Pixel* line, std::int32_t size_px, const extractor_config& cfg,
                             density_weight<Pixel> weight, std::uint32_t saturation_dn,
                             vector_ref<candidate>& out, candidate_counts& counts) noexcept {
-  find_candidates(line, size_px, cfg, cfg.gradient_threshold_dn, weight, saturation_dn, out, counts, width);
+  find_candidates(line, size_px, cfg, cfg.gradient_threshold_dn, weight, saturation_dn, out, counts);
 }
 
 }  // namespace ridgeline
