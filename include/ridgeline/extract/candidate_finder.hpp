@@ -12,6 +12,7 @@
 #include "ridgeline/extract/centroid.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/density_weight.hpp"
+#include "ridgeline/extract/halo_fit.hpp"
 #include "ridgeline/extract/two_component.hpp"
 
 namespace ridgeline {
@@ -64,7 +65,7 @@ inline void insert_candidate(vector_ref<candidate>& out, const candidate& c,
 /// +- centroid_half_window_px when that is > 0 (the first of equal brightest pixels), else over
 /// the whole region, by cfg.centre: cog (and two, whose fit region_centre_two adds on top) the centre of gravity of
 /// equation 8 (region_centroid), peak the Gaussian log fit (region_peak_fit, its weights by
-/// cfg.weight), robust the half-level crossing midpoint (region_half_level_centre). Both the
+/// cfg.weight), robust the stripe-plus-halo fit from the half-level crossing midpoint (region_halo_fit). Both the
 /// line extractor and the column stream centre their regions here. False: nothing above the
 /// region's floor. With RIDGELINE_ENABLE_CENTRE_FIT 0 only cog is compiled in.
 template <typename Pixel>
@@ -85,7 +86,7 @@ constexpr bool region_centre(const Pixel* line, std::int32_t size_px, std::int32
       return region_peak_fit(line, size_px, cb, cd, weight, cfg.weight == centroid_weight::linear, saturation_dn,
                              out, peak);
     case centre_estimator::robust:
-      return region_half_level_centre(line, size_px, cb, cd, weight, saturation_dn, out, peak);
+      return region_halo_fit(line, size_px, cb, cd, weight, saturation_dn, out, peak);
 #else
     case centre_estimator::peak:    // validate() rejects both in this build
     case centre_estimator::robust:

@@ -273,12 +273,16 @@ constexpr bool region_peak_fit(const Pixel* line, std::int32_t line_size_px, std
 /// Saturated regions keep region_centroid's flank midpoint (at the level halfway to saturation).
 ///
 /// Integer only: levels and differences < 2^16, (level - I) << 8 < 2^24.
-/// Returns false (out unchanged) when the region has no structure above its floor.
+/// Returns false (out unchanged) when the region has no structure above its floor. When
+/// `crossings_q8` is given, it receives the left and right crossings (1/256 px) and `*crossed`
+/// (if given) is set true when the centre is their midpoint (false: region_centroid's).
 template <typename Pixel>
 constexpr bool region_half_level_centre(const Pixel* line, std::int32_t line_size_px, std::int32_t first_px,
                                         std::int32_t last_px, density_weight<Pixel> weight,
                                         std::uint32_t saturation_dn, subpixel& out,
-                                        std::uint32_t* peak_out = nullptr) noexcept {
+                                        std::uint32_t* peak_out = nullptr, std::int32_t* crossings_q8 = nullptr,
+                                        bool* crossed = nullptr) noexcept {
+  if (crossed != nullptr) *crossed = false;
   const std::uint32_t floor_dn = detail::region_floor_dn(line, line_size_px, first_px, last_px);
   const std::int32_t p = detail::brightest_px(line, first_px, last_px);
   const std::uint32_t peak_dn = line[p];
@@ -301,6 +305,11 @@ constexpr bool region_half_level_centre(const Pixel* line, std::int32_t line_siz
                                 static_cast<std::int32_t>(div_round_u32((at(xr) - level) << 8, dr));
   const std::int32_t sum_q8 = left_q8 + right_q8;
   out = subpixel::from_q8(sum_q8 >= 0 ? (sum_q8 + 1) / 2 : -((-sum_q8 + 1) / 2));
+  if (crossings_q8 != nullptr) {
+    crossings_q8[0] = left_q8;
+    crossings_q8[1] = right_q8;
+  }
+  if (crossed != nullptr) *crossed = true;
   if (peak_out != nullptr) *peak_out = peak_dn;
   return true;
 }
