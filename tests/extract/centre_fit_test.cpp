@@ -1,7 +1,8 @@
 // The centre estimators of issue 12 (extract/centre_fit.hpp): the integer Gaussian log fit
-// (centre_estimator::peak) and the half-level crossing midpoint (centre_estimator::robust),
-// against double references of the documented formulas and against the truth of
-// pixel-integrated Gaussian stripes drawn at random.
+// (centre_estimator::peak), the half-level crossing midpoint, and the stripe-plus-halo fit
+// that centre_estimator::robust runs from it (extract/halo_fit.hpp), against double references
+// of the documented formulas and against the truth of pixel-integrated Gaussian stripes (with
+// and without the simulator's one-sided halo) drawn at random.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -23,7 +24,8 @@ constexpr int line_px = 64;
 struct profile_spec {
   double x0_px, sigma_px, peak_dn, background_dn;
   double noise_dn = 0, speckle = 0;
-  double halo_ratio = 0, halo_decay_px = 6;  // a one-sided exponential tail toward larger x
+  double halo_ratio = 0, halo_decay_px = 6;  // a one-sided exponential tail from x0
+  int halo_side = +1;                         // +1: toward larger x, -1: smaller
 };
 
 // A pixel-integrated Gaussian line (the simulator's own pixel model), rounded and clipped.
@@ -34,7 +36,7 @@ std::vector<Pixel> render(const profile_spec& s, double full_scale, std::mt19937
   for (int x = 0; x < line_px; ++x) {
     double laser = s.peak_dn * sim::pixel_gaussian(x, s.x0_px, s.sigma_px);
     if (s.halo_ratio > 0)
-      laser += s.halo_ratio * s.peak_dn * sim::detail::pixel_exponential_tail(x, s.x0_px, s.halo_decay_px, +1);
+      laser += s.halo_ratio * s.peak_dn * sim::detail::pixel_exponential_tail(x, s.x0_px, s.halo_decay_px, s.halo_side);
     if (s.speckle > 0) laser *= std::fmax(0.0, 1 + s.speckle * n01(rng));
     double val = s.background_dn + laser + (s.noise_dn > 0 ? s.noise_dn * n01(rng) : 0.0);
     val = std::floor(val + 0.5);
@@ -280,38 +282,173 @@ TEST_CASE_TEMPLATE("centre_fit: bias and RMS under additive noise and speckle, a
   }
 }
 
-TEST_CASE("centre_fit: beside a one-sided halo the robust centre is pulled less than the centre of gravity") {
+namespace {
+
+// The region the candidate finder draws with the defaults around the one stripe of v (false:
+// not exactly one region).
+bool finder_region(const std::vector<std::uint8_t>& v, int& first, int& last) {
+  const density_weight<std::uint8_t> dens(8);
+  std::array<candidate, 8> buf{};
+  vector_ref<candidate> out{buf.data(), buf.size()};
+  candidate_counts counts;
+  find_candidates(v.data(), line_px, extractor_config{}, dens, 256, out, counts);
+  if (out.size() != 1) return false;
+  first = out[0].first_px;
+  last = first + out[0].width_px - 1;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("centre_fit: beside a one-sided halo the half-level centre is pulled less than the centre of gravity, "
+          "and the halo fit (robust) removes the pull") {
   const density_weight<std::uint8_t> dens(8);
   std::mt19937 rng(53);
   std::uniform_real_distribution<double> frac(0, 1);
-  stats cog, robust, robust_ref;
+  stats cog, half, half_ref, fit;
   for (int i = 0; i < 5000; ++i) {
     profile_spec s{30 + frac(rng), 2.0, 200, 10};
     s.noise_dn = 2;
     s.halo_ratio = 0.25;
     const std::vector<std::uint8_t> v = render<std::uint8_t>(s, 255, rng);
-    // The region as the candidate finder draws it with the defaults.
-    std::array<candidate, 8> buf{};
-    vector_ref<candidate> out{buf.data(), buf.size()};
-    candidate_counts counts;
-    find_candidates(v.data(), line_px, extractor_config{}, dens, 256, out, counts);
-    REQUIRE(out.size() == 1);
-    const int first = out[0].first_px, last = first + out[0].width_px - 1;
+    int first = 0, last = 0;
+    REQUIRE(finder_region(v, first, last));
     subpixel c;
     REQUIRE(region_centroid(v.data(), line_px, first, last, dens, 256, c));
     cog.add(c.px() - s.x0_px);
     REQUIRE(region_half_level_centre(v.data(), line_px, first, last, dens, 256, c));
-    robust.add(c.px() - s.x0_px);
-    robust_ref.add(reference_half_level(v, first, last) - s.x0_px);
+    half.add(c.px() - s.x0_px);
+    half_ref.add(reference_half_level(v, first, last) - s.x0_px);
+    extractor_config cfg;
+    cfg.centre = centre_estimator::robust;
+    REQUIRE(detail::region_centre(v.data(), line_px, first, last, cfg, dens, 256, c, nullptr));
+    fit.add(c.px() - s.x0_px);
   }
-  MESSAGE("halo bias px: cog ", cog.bias(), ", robust ", robust.bias());
+  MESSAGE("halo bias px: cog ", cog.bias(), ", half level ", half.bias(), ", robust (halo fit) ", fit.bias(),
+          " (RMS ", fit.rms(), ")");
   // The half-level crossings move by the halo's level over the flank's slope there: +0.29 px
   // for this halo (25 %, 6 px decay, sigma 2 px), against +0.36 px for the centre of gravity.
-  // This is not issue 12's 0.05 px: see docs/extraction.md.
-  CHECK(std::fabs(robust.bias() - robust_ref.bias()) < 0.002);
-  CHECK(robust.bias() < cog.bias() - 0.05);
-  CHECK(robust.bias() > 0.2);
-  CHECK(robust.bias() < 0.32);
+  CHECK(std::fabs(half.bias() - half_ref.bias()) < 0.002);
+  CHECK(half.bias() < cog.bias() - 0.05);
+  CHECK(half.bias() > 0.2);
+  CHECK(half.bias() < 0.32);
+  // Issue 12's goal: at most 0.05 px with the halo modelled.
+  CHECK(std::fabs(fit.bias()) < 0.05);
+  CHECK(fit.rms() < 0.1);
+}
+
+TEST_CASE("centre_fit: the halo fit recovers the simulator's stripe and tail, noiseless draws at random") {
+  // The simulator's pixel model (pixel_gaussian, pixel_exponential_tail) in doubles, unrounded
+  // where the model is exact: what the fit recovers then is the truth, to float precision.
+  std::mt19937 rng(67);
+  std::uniform_real_distribution<double> frac(0, 1), sig(1.0, 3.0), ratio(0.1, 0.4), decay(3.0, 10.0);
+  int exact = 0, tail_exact = 0;
+  double worst_px = 0;
+  for (int i = 0; i < 400; ++i) {
+    const double x0 = 30 + frac(rng), sigma = sig(rng), r = ratio(rng), len = decay(rng);
+    const int side = frac(rng) < 0.5 ? -1 : 1;
+    std::vector<float> v(line_px);
+    for (int x = 0; x < line_px; ++x)
+      v[static_cast<std::size_t>(x)] = static_cast<float>(
+          12 + 3000 * sim::pixel_gaussian(x, x0, sigma) + r * 3000 * sim::detail::pixel_exponential_tail(x, x0, len, side));
+    const int first = static_cast<int>(x0) - 14, n = 29;
+    // Started as region_halo_fit starts: pulled 0.3 px towards the halo.
+    const halo_fit_result f = fit_halo_side(v.data() + first, first, n, side, static_cast<float>(x0 + 0.3 * side),
+                                            static_cast<float>(sigma));
+    CAPTURE(x0);
+    CAPTURE(sigma);
+    CAPTURE(r);
+    CAPTURE(len);
+    CAPTURE(side);
+    REQUIRE(f.ok);
+    const double e = std::fabs(f.centre_px - x0);
+    worst_px = std::fmax(worst_px, e);
+    if (e < 0.01) ++exact;
+    if (std::fabs(f.decay_px - len) < 0.02 * len && std::fabs(f.halo_dn - r * 3000) < 0.02 * r * 3000) ++tail_exact;
+  }
+  MESSAGE("noiseless halo fits: centre within 0.01 px ", exact, " of 400, decay and height within 2 % ", tail_exact,
+          ", worst centre error ", worst_px, " px");
+  // A few fits stop short of the minimum within halo_fit_max_iterations (a slow valley along
+  // L when the tail is faint); none goes astray.
+  CHECK(exact >= 392);
+  CHECK(tail_exact >= 380);
+  CHECK(worst_px < 0.1);
+}
+
+TEST_CASE("centre_fit: the halo fit over random halos, stripes and noise (issue 12: bias <= 0.05 px)") {
+  // Halo 10-40 % of the peak, decay 3-10 px, stripe sigma 1-3 px, either side, noise 0.5-3 DN,
+  // peak 120-220 DN over 10 DN, 8 bits, the finder's regions; errors signed towards the halo.
+  std::mt19937 rng(71);
+  std::uniform_real_distribution<double> frac(0, 1);
+  const density_weight<std::uint8_t> dens(8);
+  extractor_config cfg;
+  cfg.centre = centre_estimator::robust;
+  stats half, fit;
+  stats by_sigma[2];  // sigma below and above 2 px
+  for (int i = 0; i < 6000; ++i) {
+    profile_spec s{30 + frac(rng), 1 + 2 * frac(rng), 120 + 100 * frac(rng), 10};
+    s.halo_ratio = 0.1 + 0.3 * frac(rng);
+    s.halo_decay_px = 3 + 7 * frac(rng);
+    s.halo_side = frac(rng) < 0.5 ? -1 : 1;
+    s.noise_dn = 0.5 + 2.5 * frac(rng);
+    const std::vector<std::uint8_t> v = render<std::uint8_t>(s, 255, rng);
+    int first = 0, last = 0;
+    if (!finder_region(v, first, last)) continue;  // a noise blob beside the stripe: not this test's
+    subpixel c;
+    REQUIRE(region_half_level_centre(v.data(), line_px, first, last, dens, 256, c));
+    half.add((c.px() - s.x0_px) * s.halo_side);
+    REQUIRE(detail::region_centre(v.data(), line_px, first, last, cfg, dens, 256, c, nullptr));
+    const double e = (c.px() - s.x0_px) * s.halo_side;
+    fit.add(e);
+    by_sigma[s.sigma_px < 2 ? 0 : 1].add(e);
+  }
+  MESSAGE("random halos: half level bias ", half.bias(), " RMS ", half.rms(), "; robust (halo fit) bias ", fit.bias(),
+          " RMS ", fit.rms(), "; sigma < 2: ", by_sigma[0].bias(), " / ", by_sigma[0].rms(), ", sigma >= 2: ",
+          by_sigma[1].bias(), " / ", by_sigma[1].rms(), " (n ", fit.n, ")");
+  CHECK(fit.n > 5500);
+  CHECK(half.bias() > 0.15);
+  CHECK(std::fabs(fit.bias()) < 0.05);
+  CHECK(std::fabs(by_sigma[0].bias()) < 0.05);
+  CHECK(std::fabs(by_sigma[1].bias()) < 0.05);
+  CHECK(fit.rms() < 0.1);
+}
+
+TEST_CASE("centre_fit: without a halo the halo fit is unbiased and within 2.5x the Cramer-Rao bound") {
+  std::mt19937 rng(73);
+  std::uniform_real_distribution<double> frac(0, 1);
+  const density_weight<std::uint8_t> dens(8);
+  extractor_config cfg;
+  cfg.centre = centre_estimator::robust;
+  sim::stripe_scenario sc{};
+  sc.width_px = line_px;
+  sc.height_px = 1;
+  sc.sigma_px = 2.0;
+  sc.background_dn = 10;
+  sc.noise_sigma_dn = 2;
+  stats fit, half;
+  double crb_sq = 0;
+  for (int i = 0; i < 6000; ++i) {
+    profile_spec s{30 + frac(rng), 2.0, 200, 10};
+    s.noise_dn = 2;
+    const std::vector<std::uint8_t> v = render<std::uint8_t>(s, 255, rng);
+    int first = 0, last = 0;
+    if (!finder_region(v, first, last)) continue;
+    const result<double> crb = sim::crb_row_std_px(sc, s.x0_px, s.peak_dn);
+    REQUIRE(crb);
+    crb_sq += crb.value() * crb.value();
+    subpixel c;
+    REQUIRE(region_half_level_centre(v.data(), line_px, first, last, dens, 256, c));
+    half.add(c.px() - s.x0_px);
+    REQUIRE(detail::region_centre(v.data(), line_px, first, last, cfg, dens, 256, c, nullptr));
+    fit.add(c.px() - s.x0_px);
+  }
+  const double crb = std::sqrt(crb_sq / static_cast<double>(fit.n));
+  MESSAGE("no halo: CRB ", crb, ", half level RMS ", half.rms(), ", robust (halo fit) bias ", fit.bias(), " RMS ",
+          fit.rms());
+  // Six parameters for a four-parameter stripe: measured 2.2x the bound (the half-level
+  // centre 1.4x, the peak fit 1.0x, the tool for additive noise).
+  CHECK(std::fabs(fit.bias()) < 0.005);
+  CHECK(fit.rms() < 2.5 * crb);
 }
 
 TEST_CASE_TEMPLATE("centre_fit: saturated regions (two or more clipped pixels) keep the flank midpoint", Pixel,
@@ -340,7 +477,9 @@ TEST_CASE_TEMPLATE("centre_fit: saturated regions (two or more clipped pixels) k
       ++wide;
     }
     REQUIRE(region_half_level_centre(v.data(), line_px, first, last, w, sat, got));
-    CHECK(got == ref);  // the robust centre: every clipped region
+    CHECK(got == ref);  // the half-level centre: every clipped region
+    REQUIRE(region_halo_fit(v.data(), line_px, first, last, w, sat, got));
+    CHECK(got == ref);  // and the halo fit (centre_estimator::robust) keeps it
   }
   CHECK(wide > 1500);
 }
@@ -423,7 +562,7 @@ TEST_CASE("centre_fit: region_centre dispatches on cfg.centre; cog (and two, for
       REQUIRE(detail::region_centre(v.data(), line_px, first, last, cfg, w, 255, got, &pk));
       CHECK(got == expect);
       cfg.centre = centre_estimator::robust;
-      REQUIRE(region_half_level_centre(v.data(), line_px, cb, cd, w, 255, expect));
+      REQUIRE(region_halo_fit(v.data(), line_px, cb, cd, w, 255, expect));
       REQUIRE(detail::region_centre(v.data(), line_px, first, last, cfg, w, 255, got, &pk));
       CHECK(got == expect);
     }
@@ -436,6 +575,7 @@ TEST_CASE("centre_fit: a flat region is no stripe for any estimator") {
   subpixel out = subpixel::from_px(7);
   CHECK_FALSE(region_peak_fit(v.data(), line_px, 10, 20, w, false, 255, out));
   CHECK_FALSE(region_half_level_centre(v.data(), line_px, 10, 20, w, 255, out));
+  CHECK_FALSE(region_halo_fit(v.data(), line_px, 10, 20, w, 255, out));
   CHECK(out == subpixel::from_px(7));
 }
 

@@ -22,7 +22,8 @@
 // Fitting both terms uses every pixel and leaves the tail's light to B.
 //
 // The fit. The start: c from the half-level crossing midpoint (region_half_level_centre), s
-// from the crossing on the side away from the tail, L = 2 s, the heights and floor by linear
+// from the crossing on the side away from the tail, L from the mean distance of the light
+// beyond 2.5 s on the tail's side (an exponential is memoryless), the heights and floor by linear
 // least squares. The side: that of the window's third moment about the start (a tail makes it
 // positive towards itself). Then at most halo_fit_max_iterations Levenberg-Marquardt steps on
 // all six parameters (6 x 6 normal equations with Marquardt's diagonal scaling, Cholesky), s and
@@ -56,12 +57,17 @@ namespace ridgeline {
 /// of the halo reaches beyond the region the gradient test draws.
 inline constexpr std::int32_t halo_fit_margin_px = 6;
 /// The most Levenberg-Marquardt steps of one side's fit (each one pass over the window).
-inline constexpr int halo_fit_max_iterations = 12;
+inline constexpr int halo_fit_max_iterations = 16;
+/// The first steps of a fit, which keep the decay L at its start (see fit_halo_side).
+inline constexpr int halo_fit_frozen_decay_steps = 4;
 /// The widest window region_halo_fit takes, px.
 inline constexpr std::int32_t halo_fit_max_window_px = max_region_width_limit_px + 2 * halo_fit_margin_px;
 /// The least spread s and decay L the fit allows, px (a narrower stripe is below a pixel: the
 /// pixel model, not the fit, then decides).
 inline constexpr float halo_fit_min_spread_px = 0.3f;
+/// The least decay L the fit allows, px: a tail shorter than a pixel is a spike at the centre,
+/// which the pixel cannot tell from the stripe itself.
+inline constexpr float halo_fit_min_decay_px = 1.0f;
 
 /// The outcome of one side's fit (detail of region_halo_fit, exposed for the tests).
 struct halo_fit_result {
@@ -161,7 +167,23 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
   float g[halo_fit_max_window_px];
   const float lo = static_cast<float>(first), hi = static_cast<float>(first + n - 1);
   const float max_len = static_cast<float>(n);
-  float p[6] = {start_px, start_spread_px, 2.0f * start_spread_px, 0.0f, 0.0f, 0.0f};
+  // L's start: the exponential is memoryless, so the light beyond any point of the tail lies on
+  // average L beyond it. The point: 2.5 s past the start's centre (the stripe is below 5 % of
+  // its height there); the light over the window's lowest pixel. The window's end cuts the tail,
+  // so this is low for a long tail; it only starts the fit.
+  float vmin = static_cast<float>(v[0]);
+  for (std::int32_t i = 1; i < n; ++i) vmin = static_cast<float>(v[i]) < vmin ? static_cast<float>(v[i]) : vmin;
+  float mass = 0.0f, moment = 0.0f;
+  for (std::int32_t i = 0; i < n; ++i) {
+    const float d = static_cast<float>(side) * (static_cast<float>(first + i) - start_px) - 2.5f * start_spread_px;
+    if (d <= 0.0f) continue;
+    const float a = static_cast<float>(v[i]) - vmin;
+    mass += a;
+    moment += a * d;
+  }
+  float l0 = mass > 0.0f ? moment / mass + 0.5f : 2.0f * start_spread_px;
+  l0 = l0 < halo_fit_min_decay_px ? halo_fit_min_decay_px : (l0 > max_len ? max_len : l0);
+  float p[6] = {start_px, start_spread_px, l0, 0.0f, 0.0f, 0.0f};
   float jtj[6][6], jtr[6];
   float rss = detail::halo_pass(v, first, n, side, p, g, jtj, jtr);
   if (!detail::halo_linear_start(p, jtj, jtr)) return res;
@@ -177,6 +199,14 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
       // (L when B is 0).
       a[i][i] = jtj[i][i] * (1.0f + lambda) + 1e-6f;
     }
+    // The first halo_fit_frozen_decay_steps steps keep L at its start: from a centre that is
+    // still off (the start is pulled towards the halo), a free L first shrinks to explain the
+    // asymmetry at the core and can end at halo_fit_min_decay_px (measured on noiseless draws).
+    if (it < halo_fit_frozen_decay_steps) {
+      for (int k = 0; k < 6; ++k) a[2][k] = a[k][2] = 0.0f;
+      a[2][2] = 1.0f;
+      b[2] = 0.0f;
+    }
     for (int i = 0; i < 6; ++i)
       for (int k = i + 1; k < 6; ++k) a[i][k] = a[k][i];
     if (!detail::cholesky_solve<6>(a, b, dx)) {
@@ -184,12 +214,18 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
       if (lambda > 1e6f) break;
       continue;
     }
+    // A trust region on the nonlinear parameters: c moves by at most s / 2, s and L by at most
+    // a factor of 2 per step (a linearised step on L from a poor start can overshoot to a tail
+    // narrower than a pixel, a spurious minimum); the linear ones follow the step as it is.
+    const float max_dc = 0.5f * p[1];
+    dx[0] = dx[0] > max_dc ? max_dc : (dx[0] < -max_dc ? -max_dc : dx[0]);
+    for (int i = 1; i <= 2; ++i) dx[i] = dx[i] > p[i] ? p[i] : (dx[i] < -0.5f * p[i] ? -0.5f * p[i] : dx[i]);
     float q[6];
     for (int i = 0; i < 6; ++i) q[i] = p[i] + dx[i];
-    // Bounds: c in the window, s and L in [min spread, window length].
+    // Bounds: c in the window, s in [min spread, window length], L in [min decay, window length].
     q[0] = q[0] < lo ? lo : (q[0] > hi ? hi : q[0]);
     q[1] = q[1] < halo_fit_min_spread_px ? halo_fit_min_spread_px : (q[1] > max_len ? max_len : q[1]);
-    q[2] = q[2] < halo_fit_min_spread_px ? halo_fit_min_spread_px : (q[2] > max_len ? max_len : q[2]);
+    q[2] = q[2] < halo_fit_min_decay_px ? halo_fit_min_decay_px : (q[2] > max_len ? max_len : q[2]);
     float jtj_q[6][6], jtr_q[6];
     const float rss_q = detail::halo_pass(v, first, n, side, q, g, jtj_q, jtr_q);
     if (rss_q <= rss) {
@@ -201,7 +237,7 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
       }
       rss = rss_q;
       lambda = lambda > 1e-6f ? lambda * 0.1f : lambda;
-      if (std::fabs(step_c) < 1.0f / 1024.0f && it > 0) {
+      if (std::fabs(step_c) < 1.0f / 1024.0f && it >= halo_fit_frozen_decay_steps) {
         converged = true;
         break;
       }
