@@ -280,9 +280,36 @@ inline bool region_halo_fit(const Pixel* line, std::int32_t line_size_px, std::i
     return false;
   if (!crossed) return true;  // saturated (or no level): region_centroid's centre stands
   const std::int32_t left_q8 = crossings_q8[0], right_q8 = crossings_q8[1];
-  const std::int32_t w_first = first_px - halo_fit_margin_px > 0 ? first_px - halo_fit_margin_px : 0;
-  const std::int32_t w_last =
+  std::int32_t w_first = first_px - halo_fit_margin_px > 0 ? first_px - halo_fit_margin_px : 0;
+  std::int32_t w_last =
       last_px + halo_fit_margin_px < line_size_px - 1 ? last_px + halo_fit_margin_px : line_size_px - 1;
+  // A halo falls monotonically away from the stripe: where a pixel rises more than 1/8 of the
+  // stripe's height above the lowest pixel between it and the brightest, the window ends, on
+  // that side, at that lowest pixel (the valley before a second line, such as a reflection
+  // beside the stripe, or a glint, which the model would take for the tail).
+  {
+    const std::int32_t p = detail::brightest_px(line, first_px, last_px);
+    const std::uint32_t fl = detail::region_floor_dn(line, line_size_px, first_px, last_px);
+    const std::uint32_t rise_dn = line[p] > fl ? (line[p] - fl) / 8u : 0u;
+    std::uint32_t run = line[p];
+    std::int32_t at = p;
+    for (std::int32_t x = p - 1; x >= w_first; --x) {
+      if (line[x] > run + rise_dn) {
+        w_first = at;
+        break;
+      }
+      if (line[x] < run) run = line[x], at = x;
+    }
+    run = line[p];
+    at = p;
+    for (std::int32_t x = p + 1; x <= w_last; ++x) {
+      if (line[x] > run + rise_dn) {
+        w_last = at;
+        break;
+      }
+      if (line[x] < run) run = line[x], at = x;
+    }
+  }
   const std::int32_t n = w_last - w_first + 1;
   if (n < 6 || n > halo_fit_max_window_px) return true;
   const Pixel* v = line + w_first;
@@ -306,6 +333,12 @@ inline bool region_halo_fit(const Pixel* line, std::int32_t line_size_px, std::i
     const halo_fit_result f = fit_halo_side(v, w_first, n, sd, c0, s0);
     if (!f.ok || !(f.halo_dn > 0.0f)) continue;
     if (f.centre_px < static_cast<float>(first_px) || f.centre_px > static_cast<float>(last_px)) return true;
+    // A halo pulls the half-level centre towards itself by less than half the clean flank's
+    // half-width (measured at most +0.5 px for halos up to 40 % beside sigma 1-3 px); a fit that
+    // moves it further, or towards the tail by more than 1/4 px, has explained something else
+    // (speckle on the flanks, a glint in the window): the half-level centre stands.
+    const float moved_px = static_cast<float>(sd) * (f.centre_px - c0);
+    if (moved_px > 0.25f || -moved_px > 0.5f * clean_half_q8 / 256.0f) return true;
     out = subpixel::from_q8(static_cast<std::int32_t>(std::lround(f.centre_px * 256.0f)));
     return true;
   }
