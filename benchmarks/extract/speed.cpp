@@ -192,7 +192,9 @@ int main(int argc, char** argv) {
   // then detail::region_centre over all of them, repeatedly.
   std::printf("\nCentre of one candidate region (detail::region_centre), ns per region, 640x480 frames\n\n");
   std::printf("%-10s %-11s %8s %10s %8s\n", "scenario", "estimator", "regions", "ns/region", "x_cog");
-  for (sim::scenario_id id : {sim::scenario_id::clean, sim::scenario_id::speckle}) {
+  // halo_glints: where centre_estimator::robust runs its halo fit to the end (elsewhere most
+  // regions stop at the tail's significance test, after the same fit).
+  for (sim::scenario_id id : {sim::scenario_id::clean, sim::scenario_id::speckle, sim::scenario_id::halo_glints}) {
     const sim::stripe_scenario sc = sim::make_scenario(id, 640, 480);
     std::vector<std::uint8_t> img(640u * 480u);
     std::vector<sim::truth_row> truth(480);

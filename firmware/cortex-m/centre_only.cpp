@@ -1,6 +1,7 @@
 // One centre estimator alone, for the size report (scripts/cross-check): the centre of one
 // candidate region by the estimator RIDGELINE_FW_CENTRE names (0 cog: region_centroid,
-// 1 peak: region_peak_fit, 3 robust: region_half_level_centre; the values of
+// 1 peak: region_peak_fit, 3 robust: region_halo_fit (the float stripe-plus-halo fit, from
+// region_half_level_centre); the values of
 // ridgeline::centre_estimator), and nothing else. Linked with --gc-sections, its text is the
 // code that estimator costs with what it falls back on (the peak fit and the robust centre call
 // region_centroid for saturated or degenerate regions).
@@ -8,6 +9,7 @@
 
 #include "ridgeline/extract/centre_fit.hpp"
 #include "ridgeline/extract/centroid.hpp"
+#include "ridgeline/extract/halo_fit.hpp"
 
 #ifndef RIDGELINE_FW_CENTRE
 #error "RIDGELINE_FW_CENTRE: 0 (cog), 1 (peak) or 3 (robust)"
@@ -27,7 +29,7 @@ extern "C" void ridgeline_centre_region(const std::uint8_t* line, std::int32_t s
 #elif RIDGELINE_FW_CENTRE == 1
   const bool ok = ridgeline::region_peak_fit(line, size_px, first_px, last_px, weight, false, 255u, x, &peak);
 #elif RIDGELINE_FW_CENTRE == 3
-  const bool ok = ridgeline::region_half_level_centre(line, size_px, first_px, last_px, weight, 255u, x, &peak);
+  const bool ok = ridgeline::region_halo_fit(line, size_px, first_px, last_px, weight, 255u, x, &peak);
 #else
 #error "RIDGELINE_FW_CENTRE: 0 (cog), 1 (peak) or 3 (robust)"
 #endif

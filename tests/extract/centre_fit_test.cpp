@@ -413,7 +413,7 @@ TEST_CASE("centre_fit: the halo fit over random halos, stripes and noise (issue 
   CHECK(fit.rms() < 0.1);
 }
 
-TEST_CASE("centre_fit: without a halo the halo fit is unbiased and within 2.5x the Cramer-Rao bound") {
+TEST_CASE("centre_fit: without a halo the halo fit is unbiased and within 2x the Cramer-Rao bound") {
   std::mt19937 rng(73);
   std::uniform_real_distribution<double> frac(0, 1);
   const density_weight<std::uint8_t> dens(8);
@@ -445,10 +445,11 @@ TEST_CASE("centre_fit: without a halo the halo fit is unbiased and within 2.5x t
   const double crb = std::sqrt(crb_sq / static_cast<double>(fit.n));
   MESSAGE("no halo: CRB ", crb, ", half level RMS ", half.rms(), ", robust (halo fit) bias ", fit.bias(), " RMS ",
           fit.rms());
-  // Six parameters for a four-parameter stripe: measured 2.2x the bound (the half-level
-  // centre 1.4x, the peak fit 1.0x, the tool for additive noise).
+  // Most lines keep the half-level centre (their tail is below halo_fit_min_z); the rest take
+  // a six-parameter fit for a four-parameter stripe: measured 1.7x the bound (the half-level
+  // centre alone 1.4x, the fit on every line 2.2x, the peak fit 1.0x: the tool for additive noise).
   CHECK(std::fabs(fit.bias()) < 0.005);
-  CHECK(fit.rms() < 2.5 * crb);
+  CHECK(fit.rms() < 2.0 * crb);
 }
 
 TEST_CASE_TEMPLATE("centre_fit: saturated regions (two or more clipped pixels) keep the flank midpoint", Pixel,

@@ -35,9 +35,9 @@
 // Arithmetic. Single-precision float, like the two-component fit (two_component.hpp): a
 // Cortex-M4F runs it in hardware; a Cortex-M0+ runs it in soft float, roughly 30 to 80 cycles per
 // float operation (estimate, not measured on hardware), where it is best left off (centre cog).
-// Per pass over the window: three exp for the Gaussian (a recurrence), two per tail pixel, and 27
-// multiply-adds per pixel for the normal equations; at most 2 (halo_fit_max_iterations + 1)
-// passes per region. No heap, no recursion; the window is at most halo_fit_max_window_px pixels.
+// Per pass over the window: five exp (three for the Gaussian, two for the tail, both by
+// recurrences) and 27 multiply-adds per pixel for the normal equations; at most
+// 2 (halo_fit_max_iterations + 3) passes per region. No heap, no recursion; the window is at most halo_fit_max_window_px pixels.
 #ifndef RIDGELINE_EXTRACT_HALO_FIT_HPP
 #define RIDGELINE_EXTRACT_HALO_FIT_HPP
 
@@ -56,6 +56,11 @@ namespace ridgeline {
 /// Pixels each side of the candidate region that the halo fit adds (within the line): the tail
 /// of the halo reaches beyond the region the gradient test draws.
 inline constexpr std::int32_t halo_fit_margin_px = 6;
+/// The least significance of the tail (its height over its standard error) for the fit's
+/// centre to replace the half-level centre: below it the window holds no halo that the noise
+/// cannot also explain, and the six-parameter fit would only add variance (a z of 3: the
+/// conventional significance, not fitted to any scenario).
+inline constexpr float halo_fit_min_z = 2.0f;
 /// The most Levenberg-Marquardt steps of one side's fit (each one pass over the window).
 inline constexpr int halo_fit_max_iterations = 16;
 /// The first steps of a fit, which keep the decay L at its start (see fit_halo_side).
@@ -79,6 +84,7 @@ struct halo_fit_result {
   float halo_dn = 0;    ///< B, DN (the tail's height at its onset)
   float floor_dn = 0;   ///< F, DN
   float rss_dn2 = 0;    ///< the residual sum of squares, DN^2
+  float halo_z = 0;     ///< B over its standard error (the tail's significance)
 };
 
 namespace detail {
@@ -103,7 +109,14 @@ inline float halo_pass(const Pixel* v, std::int32_t first, std::int32_t n, int s
     for (int j = 0; j < 6; ++j) jtj[i][j] = 0.0f;
   }
   float rss = 0.0f;
-  for (std::int32_t i = 0; i < n; ++i) {
+  // The pixels in the order of d = side u (towards the tail), so that the tail's exponentials
+  // follow by one recurrence: e0 of a pixel is e1 of the one before it, e1 shrinks by
+  // q = exp(-1 / L) per pixel (two exp per pass, none per pixel).
+  const float q = std::exp(-inv_L);
+  bool onset = false;
+  float e1_prev = 0.0f;
+  for (std::int32_t k = 0; k < n; ++k) {
+    const std::int32_t i = side > 0 ? k : n - 1 - k;
     const float u = static_cast<float>(first + i) - c;
     const float d = side > 0 ? u : -u;
     // The tail and its derivatives in d and L: t = L (e0 - e1), e0 = exp(-max(d - 1/2, 0) / L),
@@ -113,8 +126,16 @@ inline float halo_pass(const Pixel* v, std::int32_t first, std::int32_t n, int s
     const float u1 = d + 0.5f;
     if (u1 > 0.0f) {
       const float u0 = d > 0.5f ? d - 0.5f : 0.0f;
-      const float e0 = d > 0.5f ? std::exp(-u0 * inv_L) : 1.0f;
-      const float e1 = std::exp(-u1 * inv_L);
+      float e0 = 1.0f, e1 = 0.0f;
+      if (!onset) {
+        e0 = d > 0.5f ? std::exp(-u0 * inv_L) : 1.0f;  // d <= 1/2 unless c is at the window's end
+        e1 = std::exp(-u1 * inv_L);
+        onset = true;
+      } else {
+        e0 = e1_prev;
+        e1 = e1_prev * q;
+      }
+      e1_prev = e1;
       t = L * (e0 - e1);
       dt_dd = (d > 0.5f ? -e0 : 0.0f) + e1;
       dt_dl = e0 * (1.0f + u0 * inv_L) - e1 * (1.0f + u1 * inv_L);
@@ -250,6 +271,19 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
     }
   }
   (void)converged;
+  // The tail's significance: B over its standard error, sqrt(rss / (n - 6) [(J^T J)^-1]_BB)
+  // (the linearised covariance at the minimum, the noise level estimated from the residual).
+  {
+    float a[6][6], e[6] = {0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f}, col[6];
+    for (int i = 0; i < 6; ++i)
+      for (int k = 0; k <= i; ++k) a[i][k] = a[k][i] = jtj[i][k];
+    if (detail::cholesky_solve<6>(a, e, col) && col[4] > 0.0f && rss > 0.0f) {
+      const float var_b = col[4] * rss / static_cast<float>(n - 6);
+      res.halo_z = p[4] / std::sqrt(var_b);
+    } else {
+      res.halo_z = rss > 0.0f ? 0.0f : 1e30f;  // singular: no tail to speak of; exact: certain
+    }
+  }
   res.centre_px = p[0];
   res.spread_px = p[1];
   res.decay_px = p[2];
@@ -332,6 +366,7 @@ inline bool region_halo_fit(const Pixel* line, std::int32_t line_size_px, std::i
     s0 = s0 < 0.5f ? 0.5f : s0;
     const halo_fit_result f = fit_halo_side(v, w_first, n, sd, c0, s0);
     if (!f.ok || !(f.halo_dn > 0.0f)) continue;
+    if (f.halo_z < halo_fit_min_z) return true;  // a tail the noise explains: no halo to remove
     if (f.centre_px < static_cast<float>(first_px) || f.centre_px > static_cast<float>(last_px)) return true;
     // A halo pulls the half-level centre towards itself by less than half the clean flank's
     // half-width (measured at most +0.5 px for halos up to 40 % beside sigma 1-3 px); a fit that
