@@ -37,9 +37,14 @@ namespace ridgeline {
 /// kept for centroids, a power of two; configure() needs max_region_width_px +
 /// mean_filter_width_px / 2 + 3 <= RingRows (the oldest row a region still open can need), and
 /// with centre_estimator::two max_region_width_px + mean_filter_width_px / 2 + 2 + m <= RingRows
-/// for its margin m = min(two.margin_px, mean_filter_width_px / 2 + 1). State size is about
-/// (RingRows + 1) * MaxWidth * sizeof(Pixel) + MaxWidth * (20 * MaxCandidates + 30) bytes, and 800
-/// bytes of the automatic threshold's meter.
+/// for its margin m = min(two.margin_px, mean_filter_width_px / 2 + 1), and with
+/// centre_estimator::robust max_region_width_px + 2 halo_fit_margin_px <= RingRows (its fit
+/// reads halo_fit_margin_px rows each side of a region, so a region is centred, in the order the
+/// regions came, once the rows past it have arrived: region_halo_fit sees the same pixels as in
+/// the line extractor; one region per column waits, and a column whose second region is final
+/// before the first one's rows have arrived centres the first with the rows it has). State size
+/// is about (RingRows + 1) * MaxWidth * sizeof(Pixel) + MaxWidth * (20 * MaxCandidates + 39)
+/// bytes, and 800 bytes of the automatic threshold's meter.
 template <typename Pixel, std::int32_t MaxWidth, std::size_t MaxCandidates = 4, std::int32_t RingRows = 32>
 class column_stream_extractor {
   static_assert(is_pixel<Pixel>::value, "column_stream_extractor reads 8-bit or 16-bit pixels.");
@@ -58,7 +63,8 @@ class column_stream_extractor {
     if (validate(cfg) != status::ok) return status::invalid_argument;
     if (cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 3 > RingRows ||
         cfg.mean_filter_width_px + 1 > RingRows ||
-        cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 2 + two_margin(cfg) > RingRows)
+        cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 2 + two_margin(cfg) > RingRows ||
+        cfg.max_region_width_px + 2 * halo_margin(cfg) > RingRows)
       return status::invalid_argument;
     const bool fresh = !configured_ || cfg.centre != cfg_.centre || cfg.two != cfg_.two;
     cfg_ = cfg;
@@ -155,6 +161,7 @@ class column_stream_extractor {
     for (std::int32_t i = 0; i < active_count_; ++i) {
       const std::int32_t c = active_[i];
       if (state_[c] == phase::falling) emit(c);
+      if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
       state_[c] = phase::idle;
       listed_[c] = 0;
     }
@@ -206,6 +213,16 @@ class column_stream_extractor {
     if (c.centre != centre_estimator::two) return 0;
     return c.two.margin_px < c.mean_filter_width_px / 2 + 1 ? c.two.margin_px : c.mean_filter_width_px / 2 + 1;
   }
+  // The rows centre_estimator::robust reads on each side of a region (region_halo_fit), which
+  // may be more than the rows that have arrived when the region is final: such a region waits.
+  static constexpr std::int32_t halo_margin(const extractor_config& c) noexcept {
+#if RIDGELINE_ENABLE_CENTRE_FIT
+    return c.centre == centre_estimator::robust ? halo_fit_margin_px : 0;
+#else
+    (void)c;
+    return 0;
+#endif
+  }
 
   status start(std::int32_t width_px, int bit_depth) noexcept {
     width_ = width_px;
@@ -224,6 +241,7 @@ class column_stream_extractor {
       listed_[c] = 0;
       col_peak_[c] = 0;
       sample_[c] = detail::width_sample{};
+      pending_[c] = 0;
     }
     if (measure_) meter_.reset(bit_depth);
     open_ = true;
@@ -290,15 +308,38 @@ class column_stream_extractor {
     for (std::int32_t i = 0; i < active_count_; ++i) {
       const std::int32_t c = active_[i];
       if (state_[c] == phase::falling && x - b_[c] >= cfg_.max_region_width_px) emit(c);
-      if (state_[c] != phase::idle) active_[kept++] = static_cast<std::uint16_t>(c);
+      if (pending_[c] && pending_d_[c] + halo_margin(cfg_) <= rows_ - 1) centre_pending(c);
+      if (state_[c] != phase::idle || pending_[c]) active_[kept++] = static_cast<std::uint16_t>(c);
       else listed_[c] = 0;
     }
     active_count_ = kept;
   }
 
+  // Region [b_, d_] of column c is final: centred now, or, when the estimator reads rows past
+  // it that have not arrived (robust), once they have (sweep; finish). A region still waiting
+  // is centred first, with the rows there are, so that the column's regions stay in order.
   void emit(std::int32_t c) noexcept {
     state_[c] = phase::idle;
-    const std::int32_t b = b_[c], d = d_[c];
+    const std::int32_t m = halo_margin(cfg_);
+    if (m == 0) {
+      centre_region(c, b_[c], d_[c]);
+      return;
+    }
+    if (pending_[c]) centre_pending(c);
+    if (d_[c] + m <= rows_ - 1) {
+      centre_region(c, b_[c], d_[c]);
+      return;
+    }
+    pending_[c] = 1;
+    pending_b_[c] = b_[c];
+    pending_d_[c] = d_[c];
+  }
+  void centre_pending(std::int32_t c) noexcept {
+    pending_[c] = 0;
+    centre_region(c, pending_b_[c], pending_d_[c]);
+  }
+
+  void centre_region(std::int32_t c, std::int32_t b, std::int32_t d) noexcept {
     if (d - b + 1 > cfg_.max_region_width_px) {
       ++drops_.regions_too_wide;
       return;
@@ -307,7 +348,7 @@ class column_stream_extractor {
     // falling sample) exist, and so do the margin's rows (two_margin <= mean_filter / 2 + 1;
     // the column's end, rows_, clips them at finish() as the line's end clips them in the line
     // extractor). The window starts at row `base`.
-    const std::int32_t m = two_margin(cfg_);
+    const std::int32_t m = two_margin(cfg_) > halo_margin(cfg_) ? two_margin(cfg_) : halo_margin(cfg_);
     const std::int32_t e0 = m > 1 ? m : 1;
     const std::int32_t base = b - e0 > 0 ? b - e0 : 0;
     const std::int32_t top = d + e0 < rows_ - 1 ? d + e0 : rows_ - 1;
@@ -361,6 +402,9 @@ class column_stream_extractor {
   phase state_[MaxWidth] = {};
   std::int32_t b_[MaxWidth] = {};
   std::int32_t d_[MaxWidth] = {};
+  std::uint8_t pending_[MaxWidth] = {};  // robust: a final region waits for the rows past it
+  std::int32_t pending_b_[MaxWidth] = {};
+  std::int32_t pending_d_[MaxWidth] = {};
   std::uint16_t active_[MaxWidth] = {};
   std::int32_t active_count_ = 0;
   // The threshold: K of this frame, the measured one for the next, the meter and the largest

@@ -347,13 +347,16 @@ inline bool region_halo_fit(const Pixel* line, std::int32_t line_size_px, std::i
   const std::int32_t n = w_last - w_first + 1;
   if (n < 6 || n > halo_fit_max_window_px) return true;
   const Pixel* v = line + w_first;
-  const float c0 = static_cast<float>(out.q8) / 256.0f;
+  // The fit works in the window's own coordinates (pixel 0 = w_first), so that the same pixels
+  // give the same float arithmetic wherever the window lies (the column stream passes a window
+  // of the column, the line extractor the whole line).
+  const float c0 = static_cast<float>(out.q8 - w_first * subpixel::one_px_q8) / 256.0f;
   // The side: the sign of the window's third moment about c0 over its lowest pixel.
   std::uint32_t vmin = v[0];
   for (std::int32_t i = 1; i < n; ++i) vmin = v[i] < vmin ? v[i] : vmin;
   float m3 = 0.0f;
   for (std::int32_t i = 0; i < n; ++i) {
-    const float u = static_cast<float>(w_first + i) - c0;
+    const float u = static_cast<float>(i) - c0;
     m3 += static_cast<float>(v[i] - vmin) * u * u * u;
   }
   const int side = m3 >= 0.0f ? 1 : -1;
@@ -364,17 +367,18 @@ inline bool region_halo_fit(const Pixel* line, std::int32_t line_size_px, std::i
     const float clean_half_q8 = sd > 0 ? static_cast<float>(out.q8 - left_q8) : static_cast<float>(right_q8 - out.q8);
     float s0 = clean_half_q8 / (256.0f * half_width_per_spread);
     s0 = s0 < 0.5f ? 0.5f : s0;
-    const halo_fit_result f = fit_halo_side(v, w_first, n, sd, c0, s0);
+    const halo_fit_result f = fit_halo_side(v, 0, n, sd, c0, s0);
     if (!f.ok || !(f.halo_dn > 0.0f)) continue;
     if (f.halo_z < halo_fit_min_z) return true;  // a tail the noise explains: no halo to remove
-    if (f.centre_px < static_cast<float>(first_px) || f.centre_px > static_cast<float>(last_px)) return true;
+    if (f.centre_px < static_cast<float>(first_px - w_first) || f.centre_px > static_cast<float>(last_px - w_first))
+      return true;
     // A halo pulls the half-level centre towards itself by less than half the clean flank's
     // half-width (measured at most +0.5 px for halos up to 40 % beside sigma 1-3 px); a fit that
     // moves it further, or towards the tail by more than 1/4 px, has explained something else
     // (speckle on the flanks, a glint in the window): the half-level centre stands.
     const float moved_px = static_cast<float>(sd) * (f.centre_px - c0);
     if (moved_px > 0.25f || -moved_px > 0.5f * clean_half_q8 / 256.0f) return true;
-    out = subpixel::from_q8(static_cast<std::int32_t>(std::lround(f.centre_px * 256.0f)));
+    out = subpixel::from_q8(static_cast<std::int32_t>(std::lround(f.centre_px * 256.0f)) + w_first * subpixel::one_px_q8);
     return true;
   }
   return true;
