@@ -31,9 +31,10 @@
 #error "RIDGELINE_ENABLE_SIMD must be 0 or 1."
 #endif
 
-/// RIDGELINE_ENABLE_CENTRE_FIT: 1 compiles the centre estimators of extract/centre_fit.hpp
-/// (centre_estimator::peak and robust) into the extractor's region centring; 0 leaves them out
-/// (about 3 KiB of Cortex-M4 text: scripts/cross-check prints the sizes), and validate()
+/// RIDGELINE_ENABLE_CENTRE_FIT: 1 compiles the centre estimators of extract/centre_fit.hpp and
+/// extract/halo_fit.hpp (centre_estimator::peak and robust) into the extractor's region
+/// centring; 0 leaves them out (about 6 KiB of Cortex-M4 text: scripts/cross-check prints the
+/// sizes), and validate()
 /// then rejects an extractor_config asking for them with status::invalid_argument.
 #ifndef RIDGELINE_ENABLE_CENTRE_FIT
 #define RIDGELINE_ENABLE_CENTRE_FIT 1

@@ -65,8 +65,9 @@ enum class centre_estimator : std::uint8_t {
   /// asymmetric against, the single-stripe profile measured in the same frame (a stripe with
   /// a merged reflection); other regions as cog.
   two,
-  /// A centre robust against a one-sided halo: from the part of the profile above a fraction of
-  /// its peak.
+  /// A centre robust against a one-sided halo: a fit of the stripe plus a one-sided
+  /// exponential tail (extract/halo_fit.hpp, single-precision float), from the midpoint of the
+  /// half-level crossings, which stands where the tail is not significant.
   robust,
 };
 

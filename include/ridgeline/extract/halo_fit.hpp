@@ -21,23 +21,34 @@
 // flank alone is unbiased on paper but extrapolates its centre (+0.17 px, 0.31 px RMS measured).
 // Fitting both terms uses every pixel and leaves the tail's light to B.
 //
-// The fit. The start: c from the half-level crossing midpoint (region_half_level_centre), s
-// from the crossing on the side away from the tail, L from the mean distance of the light
-// beyond 2.5 s on the tail's side (an exponential is memoryless), the heights and floor by linear
-// least squares. The side: that of the window's third moment about the start (a tail makes it
-// positive towards itself). Then at most halo_fit_max_iterations Levenberg-Marquardt steps on
-// all six parameters (6 x 6 normal equations with Marquardt's diagonal scaling, Cholesky), s and
-// L kept in [halo_fit_min_spread_px, window] and c in the window. A fit whose tail height comes
-// out negative (no halo on that side) is redone on the other side; if that one has none either,
-// the stripe has no halo to remove and the half-level centre stands. A fit that fails (singular,
-// c outside the region, A <= 0) falls back to the half-level centre too.
+// The fit. The window ends, on a side, at the valley before the first pixel that rises more
+// than 1/8 of the stripe's height above the lowest pixel between it and the peak (a second line
+// beside the stripe, which the tail would otherwise absorb). The start: c from the half-level
+// crossing midpoint (region_half_level_centre), s from the crossing on the side away from the
+// tail, L from the mean distance of the light beyond 2.5 s on the tail's side (an exponential
+// is memoryless), the heights and floor by linear least squares. The side: that of the
+// window's third moment about the start (a tail makes it positive towards itself). Then at
+// most halo_fit_max_iterations Levenberg-Marquardt steps on all six parameters (6 x 6 normal
+// equations with Marquardt's diagonal scaling, Cholesky; L held for the first
+// halo_fit_frozen_decay_steps; a trust region of s / 2 on c and a factor of 2 on s and L), s in
+// [halo_fit_min_spread_px, window], L in [halo_fit_min_decay_px, window], c in the window.
+// The result replaces the half-level centre only when the tail is there: B > 0 and B over its
+// standard error (linearised covariance) >= halo_fit_min_z, with the centre moved away from
+// the tail by at most half the clean half-width (towards it by at most 1/4 px) and inside the
+// region. A fit with B <= 0 (no halo on that side) is redone on the other side. Every other
+// outcome (singular, A <= 0, an insignificant tail, a window under 6 pixels) keeps the
+// half-level centre, which is unbiased on a symmetric stripe.
 //
-// Arithmetic. Single-precision float, like the two-component fit (two_component.hpp): a
+// Arithmetic. The fit works in the window's own coordinates, so the column stream (which
+// passes a window of the column) and the line extractor (the whole line) compute the same.
+// Single-precision float, like the two-component fit (two_component.hpp): a
 // Cortex-M4F runs it in hardware; a Cortex-M0+ runs it in soft float, roughly 30 to 80 cycles per
 // float operation (estimate, not measured on hardware), where it is best left off (centre cog).
 // Per pass over the window: five exp (three for the Gaussian, two for the tail, both by
 // recurrences) and 27 multiply-adds per pixel for the normal equations; at most
-// 2 (halo_fit_max_iterations + 3) passes per region. No heap, no recursion; the window is at most halo_fit_max_window_px pixels.
+// 2 (halo_fit_max_iterations + 2) passes per region (measured 13 on lines like halo_glints',
+// 20 on clean stripes; 6-9 us per region on x86-64, bench_extract_speed). No heap, no
+// recursion, no exceptions; the window is at most halo_fit_max_window_px pixels.
 #ifndef RIDGELINE_EXTRACT_HALO_FIT_HPP
 #define RIDGELINE_EXTRACT_HALO_FIT_HPP
 
@@ -76,7 +87,7 @@ inline constexpr float halo_fit_min_decay_px = 1.0f;
 
 /// The outcome of one side's fit (detail of region_halo_fit, exposed for the tests).
 struct halo_fit_result {
-  bool ok = false;      ///< converged to a stripe (A > 0) with its centre inside the window
+  bool ok = false;      ///< ended at a stripe (A > 0) with its centre strictly inside the window
   float centre_px = 0;  ///< c, px along the line
   float spread_px = 0;  ///< s, px (the point Gaussian's; sigma = sqrt(s^2 - 1/12) for a pixel-integrated one)
   float decay_px = 0;   ///< L, px
@@ -210,7 +221,6 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
   if (!detail::halo_linear_start(p, jtj, jtr)) return res;
   rss = detail::halo_pass(v, first, n, side, p, g, jtj, jtr);
   float lambda = 1e-3f;
-  bool converged = false;
   for (int it = 0; it < halo_fit_max_iterations; ++it) {
     float a[6][6], b[6], dx[6];
     for (int i = 0; i < 6; ++i) {
@@ -259,18 +269,15 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
       rss = rss_q;
       lambda = lambda > 1e-6f ? lambda * 0.1f : lambda;
       if (std::fabs(step_c) < 1.0f / 1024.0f && it >= halo_fit_frozen_decay_steps) {
-        converged = true;
         break;
       }
     } else {
       lambda *= 10.0f;
       if (lambda > 1e6f) {
-        converged = true;  // no step lowers the residual: p is the minimum to float precision
-        break;
+        break;  // no step lowers the residual: p is the minimum to float precision
       }
     }
   }
-  (void)converged;
   // The tail's significance: B over its standard error, sqrt(rss / (n - 6) [(J^T J)^-1]_BB)
   // (the linearised covariance at the minimum, the noise level estimated from the residual).
   {
@@ -298,8 +305,10 @@ inline halo_fit_result fit_halo_side(const Pixel* v, std::int32_t first, std::in
 /// The centre of region [first_px, last_px] beside a one-sided halo (centre_estimator::robust):
 /// the stripe-plus-tail fit of the header's comment over the region widened by
 /// halo_fit_margin_px each side (within the line), from the half-level crossing midpoint
-/// (region_half_level_centre). Regions with no halo (the tail's height <= 0 on both sides), fits
-/// that fail, and regions without a window of 6 pixels keep the half-level centre; saturated
+/// (region_half_level_centre). Regions with no halo (the tail's height <= 0 on both sides, or
+/// below halo_fit_min_z standard errors), fits that fail or move the centre beyond the bounds of
+/// the header's comment, and regions without a window of 6 pixels keep the half-level centre
+/// (unbiased on a symmetric stripe); saturated
 /// regions (the brightest pixel at or above `saturation_dn`) keep region_centroid's flank
 /// midpoint (via region_half_level_centre). Returns false (out unchanged) when the region has no
 /// structure above its floor; `*peak_out` as region_centroid.
