@@ -1,7 +1,8 @@
 // One centre estimator alone, for the size report (scripts/cross-check): the centre of one
 // candidate region by the estimator RIDGELINE_FW_CENTRE names (0 cog: region_centroid,
 // 1 peak: region_peak_fit, 2 two: detail::region_centre_two, the cog and the two-component fit
-// in single precision float, 3 robust: region_half_level_centre; the values of
+// in single precision float, 3 robust: region_halo_fit (the float stripe-plus-halo fit, from
+// region_half_level_centre); the values of
 // ridgeline::centre_estimator), and nothing else. Linked with --gc-sections, its text is the
 // code that estimator costs with what it falls back on (the peak fit and the robust centre call
 // region_centroid for saturated or degenerate regions).
@@ -10,6 +11,7 @@
 #include "ridgeline/extract/candidate_finder.hpp"
 #include "ridgeline/extract/centre_fit.hpp"
 #include "ridgeline/extract/centroid.hpp"
+#include "ridgeline/extract/halo_fit.hpp"
 
 #ifndef RIDGELINE_FW_CENTRE
 #error "RIDGELINE_FW_CENTRE: 0 (cog), 1 (peak), 2 (two) or 3 (robust)"
@@ -41,7 +43,7 @@ extern "C" void ridgeline_centre_region(const std::uint8_t* line, std::int32_t s
   x = c.second_x;
   peak = c.second_amplitude_dn;
 #elif RIDGELINE_FW_CENTRE == 3
-  const bool ok = ridgeline::region_half_level_centre(line, size_px, first_px, last_px, weight, 255u, x, &peak);
+  const bool ok = ridgeline::region_halo_fit(line, size_px, first_px, last_px, weight, 255u, x, &peak);
 #else
 #error "RIDGELINE_FW_CENTRE: 0 (cog), 1 (peak), 2 (two) or 3 (robust)"
 #endif
