@@ -16,6 +16,13 @@ set(RIDGELINE_EMULATED_TEST_EXCLUDE "*renders well under a second*" CACHE STRING
 
 # Warnings every test target compiles with.
 set(RIDGELINE_TEST_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+# The float fits of the extraction (centre_estimator two and robust) must give the line and the
+# column extractors the same bits, which the tests check; a fused multiply-add contracted in one
+# inlined copy and not in the other (GCC's default on AArch64) would break that. So the tests
+# build without contraction (docs/extraction.md, "Known limits").
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  list(APPEND RIDGELINE_TEST_WARNINGS -ffp-contract=off)
+endif()
 
 # ridgeline_collect_test_sources(<out-var>): the one place that says which files are unit tests.
 function(ridgeline_collect_test_sources out_var)
