@@ -409,10 +409,13 @@ int main(int argc, char** argv) {
                                  {"1024x768 across at 45 deg", across_scene(1024, 768, 45.0), cell_um / 2}};
     std::vector<double> intensities = {0.1, 0.3, 0.5, 0.7};
     std::vector<double> gains = {0.8, 0.5};
-    if (opt.quick) {
+    std::vector<int> part_index = {0, 1, 2, 3};
+    if (opt.quick) {  // CI runs --quick: one scene, one intensity, two parts
       tcases.erase(tcases.begin());
-      intensities = {0.3, 0.7};
+      tcases.pop_back();
+      intensities = {0.5};
       gains = {0.8};
+      part_index = {0, 3};
     }
     for (const tcase& tc : tcases) {
       const result<double> zres = calib::z_resolution_mm_per_px(sim::exact_sensor_calibration(tc.scene));
@@ -421,7 +424,8 @@ int main(int argc, char** argv) {
       std::printf("| part | reflection | bead gain | default chain %% | moments, side given %% | transparent %% "
                   "| side found (simulator's) | us/profile default / transparent |\n"
                   "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
-      for (const part_case& pc : parts) {
+      for (int pi : part_index) {
+        const part_case& pc = parts[pi];
         const double truth = sim::part_volume_mm3(pc.part);
         for (double gain : gains)
           for (double ri : intensities) {
@@ -478,21 +482,23 @@ int main(int argc, char** argv) {
   // with the reflection at 0.5, rendered once, pushed through a fresh chain per repetition; the
   // fastest of the repetitions (the least disturbed by other work on the machine).
   if (opt.runs("transparent") || opt.runs("cost")) {
-    const int reps = opt.quick ? 3 : 15;
+    const int reps = opt.quick ? 1 : 15;
     const int nframes = 12;
     struct cost_case {
       const char* name;
       sim::calib_scene scene;
     };
-    const cost_case cc[] = {{"1280x960 fx x2", fine}, {"1024x768", sim::default_calib_scene(1024, 768)},
-                            {"640x480 default", sim::default_calib_scene(640, 480)}};
+    const cost_case all_cc[] = {{"640x480 default", sim::default_calib_scene(640, 480)},
+                                {"1024x768", sim::default_calib_scene(1024, 768)}, {"1280x960 fx x2", fine}};
+    const std::size_t cc_count = opt.quick ? 1 : 3;
     std::printf("\nchain cost per profile (extraction, correction, mapping, depth row), straight bead, reflection 0.5,\n"
                 "%d frames of mid-scan, fastest of %d repetitions\n\n", nframes, reps);
     std::printf("| scene | default us | transparent (leading edge + fit) us | ratio | moments, side given us "
                 "| default with centre two us | ratio |\n"
                 "| --- | --- | --- | --- | --- | --- | --- |\n");
     const sim::scan_part part = sim::make_straight_bead_part();
-    for (const cost_case& c : cc) {
+    for (std::size_t ci = 0; ci < cc_count; ++ci) {
+      const cost_case& c = all_cc[ci];
       sim::scan_setup setup = sim::default_scan_setup(part, 0.2, c.scene);
       setup.reflection.relative_intensity = 0.5;
       const std::size_t fpx = static_cast<std::size_t>(c.scene.width_px) * static_cast<std::size_t>(c.scene.height_px);
