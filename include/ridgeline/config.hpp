@@ -31,11 +31,11 @@
 #error "RIDGELINE_ENABLE_SIMD must be 0 or 1."
 #endif
 
-/// RIDGELINE_ENABLE_CENTRE_FIT: 1 compiles the centre estimators of extract/centre_fit.hpp and
-/// extract/halo_fit.hpp (centre_estimator::peak and robust) into the extractor's region
-/// centring; 0 leaves them out (about 6 KiB of Cortex-M4 text: scripts/cross-check prints the
-/// sizes), and validate()
-/// then rejects an extractor_config asking for them with status::invalid_argument.
+/// RIDGELINE_ENABLE_CENTRE_FIT: 1 compiles the centre estimators of extract/centre_fit.hpp,
+/// extract/halo_fit.hpp and extract/two_component.hpp (centre_estimator::peak, robust and two)
+/// into the extractor's region centring; 0 leaves them out (cog only: scripts/cross-check prints
+/// both sizes; the fits of two and robust are single-precision float, soft float on an M0+), and
+/// validate() then rejects an extractor_config asking for them with status::invalid_argument.
 #ifndef RIDGELINE_ENABLE_CENTRE_FIT
 #define RIDGELINE_ENABLE_CENTRE_FIT 1
 #endif

@@ -227,7 +227,7 @@ struct region_builder {
       return;
     }
     candidate c{};
-    if (cfg.centre == centre_estimator::two && width_tracker != nullptr) {
+    if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg.centre == centre_estimator::two && width_tracker != nullptr) {
       if (!region_centre_two(line, size_px, b, d, cfg, weight, saturation_dn, *width_tracker, c, counts, sample)) {
         ++counts.regions_flat;
         return;

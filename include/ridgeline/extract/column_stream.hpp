@@ -356,7 +356,7 @@ class column_stream_extractor {
     const std::int32_t n = top - base + 1;
     for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(base + i) & (RingRows - 1)][c];
     candidate cand{};
-    if (cfg_.centre == centre_estimator::two) {
+    if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two) {
       if (!detail::region_centre_two(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, two_width_, cand,
                                      drops_, sample_[c])) {
         ++drops_.regions_flat;

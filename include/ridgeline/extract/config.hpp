@@ -276,7 +276,7 @@ struct extractor_config {
 };
 
 /// Checks every field against its documented range: status::ok or status::invalid_argument
-/// (also for centre peak or robust in a build with RIDGELINE_ENABLE_CENTRE_FIT 0).
+/// (also for a centre other than cog in a build with RIDGELINE_ENABLE_CENTRE_FIT 0).
 constexpr status validate(const extractor_config& c) noexcept {
   const bool ok =
       c.mean_filter_width_px >= 1 && c.mean_filter_width_px <= max_mean_filter_width_px &&
@@ -302,7 +302,7 @@ constexpr status validate(const extractor_config& c) noexcept {
       static_cast<std::uint8_t>(c.leading_end) <= static_cast<std::uint8_t>(line_end::high_x) &&
       static_cast<std::uint8_t>(c.weight) <= static_cast<std::uint8_t>(centroid_weight::linear) &&
       static_cast<std::uint8_t>(c.centre) <= static_cast<std::uint8_t>(centre_estimator::robust) &&
-      (RIDGELINE_ENABLE_CENTRE_FIT || (c.centre != centre_estimator::peak && c.centre != centre_estimator::robust)) &&
+      (RIDGELINE_ENABLE_CENTRE_FIT || c.centre == centre_estimator::cog) &&
       static_cast<std::uint8_t>(c.axis) <= static_cast<std::uint8_t>(stripe_axis::cols) &&
       two_component_config_valid(c.two);
   return ok ? status::ok : status::invalid_argument;
