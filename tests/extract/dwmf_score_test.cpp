@@ -112,6 +112,26 @@ TEST_CASE("spot policies: nearest follows the previous point, leading_edge the c
   CHECK(validate(cfg) == status::invalid_argument);
 }
 
+TEST_CASE("spot policies and centre estimators read back from the names to_string writes") {
+  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(spot_policy::leading_edge); ++k) {
+    const spot_policy p = static_cast<spot_policy>(k);
+    spot_policy got = spot_policy::all;
+    CHECK(spot_policy_from_string(to_string(p), got));
+    CHECK(got == p);
+  }
+  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(centre_estimator::robust); ++k) {
+    const centre_estimator e = static_cast<centre_estimator>(k);
+    centre_estimator got = centre_estimator::cog;
+    CHECK(centre_estimator_from_string(to_string(e), got));
+    CHECK(got == e);
+  }
+  spot_policy p = spot_policy::first;
+  CHECK_FALSE(spot_policy_from_string("leading", p));
+  CHECK_FALSE(spot_policy_from_string("leading-edge2", p));
+  CHECK_FALSE(spot_policy_from_string(nullptr, p));
+  CHECK(p == spot_policy::first);
+}
+
 TEST_CASE("DWMF-SS: history is clamped at zero beyond R") {
   const candidate line[] = {cand(5, 100), cand(95, 100)};
   const subpixel prev = subpixel::from_px(0);

@@ -29,13 +29,10 @@ bool parse_method(const std::string& name, method_id& out) noexcept {
 }
 
 bool parse_policy(const std::string& name, spot_policy& out) noexcept {
-  for (spot_policy p : {spot_policy::best, spot_policy::strongest, spot_policy::first, spot_policy::last,
-                        spot_policy::nearest, spot_policy::leading_edge})
-    if (name == to_string(p)) {
-      out = p;
-      return true;
-    }
-  return false;
+  spot_policy p{};
+  if (!spot_policy_from_string(name.c_str(), p) || p == spot_policy::all) return false;
+  out = p;
+  return true;
 }
 
 std::string parse_k_option(const std::string& text, method_settings& s) {

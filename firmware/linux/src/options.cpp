@@ -130,14 +130,12 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     return {};
   }
   if (key == "policy") {
-    for (ridgeline::spot_policy p : {ridgeline::spot_policy::best, ridgeline::spot_policy::strongest,
-                                     ridgeline::spot_policy::first, ridgeline::spot_policy::last,
-                                     ridgeline::spot_policy::nearest, ridgeline::spot_policy::leading_edge})
-      if (value == ridgeline::to_string(p)) {
-        o.policy = p;
-        o.policy_given = true;
-        return {};
-      }
+    ridgeline::spot_policy p{};
+    if (ridgeline::spot_policy_from_string(value.c_str(), p) && p != ridgeline::spot_policy::all) {
+      o.policy = p;
+      o.policy_given = true;
+      return {};
+    }
     return bad(key, "best, strongest, first, last, nearest or leading-edge", value);
   }
   if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);

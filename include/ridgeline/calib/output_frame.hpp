@@ -33,6 +33,7 @@
 #include <Eigen/Core>
 
 #include "ridgeline/calib/types.hpp"
+#include "ridgeline/core/enum_names.hpp"
 #include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
 
@@ -56,18 +57,7 @@ constexpr const char* to_string(output_frame f) noexcept {
 /// The frame named `name` ("board", "profiler", as to_string writes them) into `out`; false (out
 /// unchanged) for any other text or null.
 constexpr bool output_frame_from_string(const char* name, output_frame& out) noexcept {
-  if (name == nullptr) return false;
-  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(output_frame::profiler); ++k) {
-    const output_frame f = static_cast<output_frame>(k);
-    const char* t = to_string(f);
-    std::size_t i = 0;
-    while (name[i] != '\0' && name[i] == t[i]) ++i;
-    if (name[i] == '\0' && t[i] == '\0') {
-      out = f;
-      return true;
-    }
-  }
-  return false;
+  return enum_from_string(name, output_frame::profiler, out);
 }
 
 /// Below this horizontal part of the laser plane's unit normal (the sine of the angle between

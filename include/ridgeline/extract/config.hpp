@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "ridgeline/config.hpp"
+#include "ridgeline/core/enum_names.hpp"
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/extract/axis.hpp"
 
@@ -84,18 +85,7 @@ constexpr const char* to_string(centre_estimator e) noexcept {
 /// The estimator named `name` ("cog", "peak", "two", "robust", as to_string writes them) into
 /// `out`; false (out unchanged) for any other text or null.
 constexpr bool centre_estimator_from_string(const char* name, centre_estimator& out) noexcept {
-  if (name == nullptr) return false;
-  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(centre_estimator::robust); ++k) {
-    const centre_estimator e = static_cast<centre_estimator>(k);
-    const char* t = to_string(e);
-    std::size_t i = 0;
-    while (name[i] != '\0' && name[i] == t[i]) ++i;
-    if (name[i] == '\0' && t[i] == '\0') {
-      out = e;
-      return true;
-    }
-  }
-  return false;
+  return enum_from_string(name, centre_estimator::robust, out);
 }
 
 /// Where K of equation 7 comes from (issue 12: a fixed threshold misses dim, thin stripes).
@@ -121,6 +111,13 @@ constexpr const char* to_string(threshold_mode m) noexcept {
 
 /// Largest noise sampling step (lines and samples).
 constexpr std::int32_t max_noise_sample_step = 64;
+
+/// The policy named `name` (as to_string writes it) into `out`; false (out unchanged) for any
+/// other text or null. spot_policy::all is a name too: callers that need one point per line
+/// refuse it themselves.
+constexpr bool spot_policy_from_string(const char* name, spot_policy& out) noexcept {
+  return enum_from_string(name, spot_policy::leading_edge, out);
+}
 
 /// Largest candidate region the integer centroid handles (its 32-bit sums are proven for this).
 constexpr std::int32_t max_region_width_limit_px = 64;

@@ -53,6 +53,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "ridgeline/core/enum_names.hpp"
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/extract/axis.hpp"
@@ -103,18 +104,7 @@ constexpr const char* to_string(reflection_side s) noexcept {
 /// The side named `name` ("none", "after", "before", "auto", as to_string writes them) into `out`;
 /// false (out unchanged) for any other text or null.
 constexpr bool reflection_side_from_string(const char* name, reflection_side& out) noexcept {
-  if (name == nullptr) return false;
-  for (std::uint8_t k = 0; k <= static_cast<std::uint8_t>(reflection_side::automatic); ++k) {
-    const reflection_side s = static_cast<reflection_side>(k);
-    const char* t = to_string(s);
-    std::size_t i = 0;
-    while (name[i] != '\0' && name[i] == t[i]) ++i;
-    if (name[i] == '\0' && t[i] == '\0') {
-      out = s;
-      return true;
-    }
-  }
-  return false;
+  return enum_from_string(name, reflection_side::automatic, out);
 }
 
 /// The largest frame correct_reflection takes, lines and pixels per line (its 64-bit sums are
