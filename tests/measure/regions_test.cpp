@@ -44,6 +44,23 @@ region_measure only_region(const depth_map& m, segmenter& seg, std::int32_t thre
   return *r;
 }
 
+TEST_CASE("regions: a two-step block gives its lowest cell and the height of its volume's centroid") {
+  // 10 x 10 cells: the left half 400 um high, the right half 1200 um.
+  map_store s(30, 30, 100, 100);
+  paint(s.map, [](double x, double y) {
+    if (x < 1000 || x >= 2000 || y < 1000 || y >= 2000) return 0.0;
+    return x < 1500 ? 400.0 : 1200.0;
+  });
+  auto seg = std::make_unique<segmenter>();
+  const region_measure r = only_region(s.map, *seg, 100);
+  CHECK(r.cell_count == 100);
+  CHECK(r.min_height_mm == doctest::Approx(0.4));
+  CHECK(r.max_height_mm == doctest::Approx(1.2));
+  // Columns of 400 and 1200 um, equal footprints: (400^2 + 1200^2) / (2 (400 + 1200)) = 500 um.
+  CHECK(r.centroid_z_mm == doctest::Approx(0.5));
+  CHECK(r.mean_height_mm == doctest::Approx(0.8));
+}
+
 TEST_CASE("regions: a box gives its volume, area, heights, box and axes exactly") {
   // 40 x 10 cells of 50 x 100 um, 1000 um high: 2 mm x 1 mm x 1 mm.
   map_store s(60, 30, 50, 100);
@@ -54,7 +71,9 @@ TEST_CASE("regions: a box gives its volume, area, heights, box and axes exactly"
   CHECK(r.volume_mm3 == doctest::Approx(2.0).epsilon(1e-12));  // eq. 16: 400 x 5000 um2 x 1000 um
   CHECK(r.area_mm2 == doctest::Approx(2.0).epsilon(1e-12));
   CHECK(r.max_height_mm == doctest::Approx(1.0));
+  CHECK(r.min_height_mm == doctest::Approx(1.0));
   CHECK(r.mean_height_mm == doctest::Approx(1.0));
+  CHECK(r.centroid_z_mm == doctest::Approx(0.5));    // a box's volume centroid: half its height
   CHECK(r.centroid_x_mm == doctest::Approx(1.475));  // cell centres 500 .. 2450
   CHECK(r.centroid_y_mm == doctest::Approx(1.45));   // 1000 .. 1900
   CHECK(r.x_first_cell == 10);

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "proto_test_support.hpp"
@@ -226,7 +227,7 @@ TEST_CASE("profile: integer conversion to nanometres") {
 region_measurement region(std::uint16_t id, std::int64_t big) {
   region_measurement m;
   m.region_id = id;
-  m.flags = region_flags::valid;
+  m.flags = region_flags::known;  // valid, every value present
   m.point_count = 0xFFFFFFFFu;
   m.volume_um3 = big;
   m.area_um2 = -big;
@@ -258,7 +259,7 @@ TEST_CASE("measurement: round trip, layout, capacity and errors") {
   CHECK(le_at(p, 14, 2) == 0);
   const std::size_t r1 = 16 + 48;
   CHECK(le_at(p, r1 + 0, 2) == 0xFFFF);
-  CHECK(le_at(p, r1 + 2, 2) == 1);
+  CHECK(le_at(p, r1 + 2, 2) == 0x01FF);
   CHECK(le_at(p, r1 + 4, 4) == 0xFFFFFFFFu);
   CHECK(le_at(p, r1 + 8, 8) == 0x8000000000000001ull);
   CHECK(le_at(p, r1 + 16, 8) == 0x7FFFFFFFFFFFFFFFull);
@@ -288,10 +289,16 @@ TEST_CASE("measurement: round trip, layout, capacity and errors") {
   longer.push_back(1);
   CHECK(decode_measurement(longer.data(), longer.size(), back) == status::bad_format);
   bytes flag = p;
-  flag[r1 + 2] = 0x03;
+  flag[r1 + 3] = 0x02;  // bit 9: reserved
   back.regions[0].region_id = 5;
   CHECK(decode_measurement(flag.data(), flag.size(), back) == status::bad_format);
   CHECK(back.regions[0].region_id == 5);  // untouched
+  // A value without its presence bit (the drafts before presence bits sent such regions).
+  bytes absent = p;
+  absent[r1 + 2] = 0x01;  // valid only, the values still there
+  absent[r1 + 3] = 0x00;
+  CHECK(decode_measurement(absent.data(), absent.size(), back) == status::bad_format);
+  CHECK(back.regions[0].region_id == 5);
 
   std::uint8_t exact[256];
   for (auto& b : exact) b = 0xAA;
@@ -303,7 +310,44 @@ TEST_CASE("measurement: round trip, layout, capacity and errors") {
   m.header.region_count = 1;
   m.regions[0].flags = 0x8000;
   CHECK(encode_measurement(m, out, sizeof out).error() == status::invalid_argument);
+  m.regions[0] = region(1, 5);
+  m.regions[0].flags = static_cast<std::uint16_t>(region_flags::known & ~region_flags::centroid_z_present);
+  CHECK(encode_measurement(m, out, sizeof out).error() == status::invalid_argument);  // centroid_z not 0
   CHECK(max_measurement_regions == 1364);
+}
+
+TEST_CASE("measurement: each absent value travels as absent, each present one as itself") {
+  const std::uint16_t bits[] = {region_flags::volume_present,     region_flags::area_present,
+                                region_flags::min_height_present, region_flags::max_height_present,
+                                region_flags::mean_height_present, region_flags::centroid_x_present,
+                                region_flags::centroid_y_present, region_flags::centroid_z_present};
+  for (const std::uint16_t bit : bits) {
+    CAPTURE(bit);
+    region_measurement r;
+    r.region_id = 9;
+    r.flags = static_cast<std::uint16_t>(region_flags::valid | bit);
+    r.point_count = 12;
+    // Only the field of `bit` holds a value; the others are absent, so 0.
+    if (bit == region_flags::volume_present) r.volume_um3 = -3;
+    if (bit == region_flags::area_present) r.area_um2 = 4;
+    if (bit == region_flags::min_height_present) r.min_height_um = 0;  // a measured 0 stays measured
+    if (bit == region_flags::max_height_present) r.max_height_um = 6;
+    if (bit == region_flags::mean_height_present) r.mean_height_um = 7;
+    if (bit == region_flags::centroid_x_present) r.centroid_x_um = 8;
+    if (bit == region_flags::centroid_y_present) r.centroid_y_um = 9;
+    if (bit == region_flags::centroid_z_present) r.centroid_z_um = 10;
+    measurement_header h;
+    h.region_count = 1;
+    std::uint8_t out[128];
+    const result<std::size_t> n = encode_measurement(h, &r, 1, out, sizeof out);
+    REQUIRE(n.has_value());
+    const bytes p = payload_of(out, *n);
+    CHECK(le_at(p, 16 + 2, 2) == (1u | bit));
+    region_measurement back;
+    REQUIRE(decode_measurement(p.data(), p.size(), &back, 1).has_value());
+    CHECK(back == r);
+    for (const std::uint16_t other : bits) CHECK(back.has(other) == (other == bit));
+  }
 }
 
 TEST_CASE("health: round trip of extreme values, layout and length errors") {
@@ -339,54 +383,92 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   CHECK(exact.has_value());
 }
 
-TEST_CASE("scan_end: round trip, layout of docs/protocol.md, and errors") {
+scan_end_message full_scan_end() {
   scan_end_message m;
   m.scan_id = 3;
   m.first_sequence = 0xFFFFFFF0u;
   m.frame_count = 111;
   m.flags = scan_end_flags::true_volume_present | scan_end_flags::measured;
-  m.position_scale_nm = 200000;
+  m.trigger = trigger_mode::encoder;
+  m.direction = 2;
+  m.position_um_q16 = -0x0123456789LL;
   m.map_x0_um = -12345;
+  m.map_y0_um = 777;
   m.map_cell_x_um = 100;
-  m.map_width_cells = 400;
+  m.map_cell_y_um = 200;
+  m.map_width_cells = 250;
+  m.map_height_cells = 111;
+  m.max_gap_um = 1500;
+  m.max_gap_rows = 2;
+  m.z_min_um = -5000;
+  m.z_max_um = 2147483647;
   m.true_volume_um3 = 18000000000LL;
   m.timestamp_ns = 0x0102030405060708ull;
-  std::uint8_t out[128];
+  return m;
+}
+
+TEST_CASE("scan_end: round trip, layout of docs/protocol.md, and errors") {
+  const scan_end_message m = full_scan_end();
+  std::uint8_t out[160];
   const result<std::size_t> n = encode_scan_end(m, out, sizeof out);
   REQUIRE(n.has_value());
   const bytes p = payload_of(out, *n);
-  REQUIRE(p.size() == 48);
+  REQUIRE(p.size() == 80);
   CHECK(le_at(p, 0, 4) == 3);
   CHECK(le_at(p, 4, 4) == 0xFFFFFFF0u);
   CHECK(le_at(p, 8, 4) == 111);
   CHECK(le_at(p, 12, 2) == 5);
-  CHECK(le_at(p, 14, 2) == 0);
-  CHECK(le_at(p, 16, 4) == 200000);
-  CHECK(le_at(p, 20, 4) == static_cast<std::uint32_t>(-12345));
-  CHECK(le_at(p, 24, 4) == 100);
-  CHECK(le_at(p, 28, 4) == 400);
-  CHECK(le_at(p, 32, 8) == 18000000000ull);
-  CHECK(le_at(p, 40, 8) == 0x0102030405060708ull);
+  CHECK(le_at(p, 14, 1) == 1);  // encoder
+  CHECK(le_at(p, 15, 1) == 2);
+  CHECK(le_at(p, 16, 8) == static_cast<std::uint64_t>(-0x0123456789LL));
+  CHECK(le_at(p, 24, 4) == static_cast<std::uint32_t>(-12345));
+  CHECK(le_at(p, 28, 4) == 777);
+  CHECK(le_at(p, 32, 4) == 100);
+  CHECK(le_at(p, 36, 4) == 200);
+  CHECK(le_at(p, 40, 4) == 250);
+  CHECK(le_at(p, 44, 4) == 111);
+  CHECK(le_at(p, 48, 4) == 1500);
+  CHECK(le_at(p, 52, 4) == 2);
+  CHECK(le_at(p, 56, 4) == static_cast<std::uint32_t>(-5000));
+  CHECK(le_at(p, 60, 4) == 0x7FFFFFFFu);
+  CHECK(le_at(p, 64, 8) == 18000000000ull);
+  CHECK(le_at(p, 72, 8) == 0x0102030405060708ull);
   const result<scan_end_message> back = decode_scan_end(p.data(), p.size());
   REQUIRE(back.has_value());
   CHECK(*back == m);
+  CHECK(back->encoder_positions());
 
-  CHECK(decode_scan_end(p.data(), 47).error() == status::truncated);
+  // The 48-byte scan-end of the drafts before the map's rules travelled: refused, not misread.
+  CHECK(decode_scan_end(p.data(), 48).error() == status::truncated);
+  CHECK(decode_scan_end(p.data(), 79).error() == status::truncated);
   bytes longer = p;
   longer.push_back(0);
   CHECK(decode_scan_end(longer.data(), longer.size()).error() == status::bad_format);
-  bytes reserved = p;
-  reserved[14] = 1;
-  CHECK(decode_scan_end(reserved.data(), reserved.size()).error() == status::bad_format);
-  bytes flag = p;
-  flag[12] = 0x08;
-  CHECK(decode_scan_end(flag.data(), flag.size()).error() == status::bad_format);
-  bytes no_flag = p;
-  no_flag[12] = 0x04;  // a true volume without true_volume_present
-  CHECK(decode_scan_end(no_flag.data(), no_flag.size()).error() == status::bad_format);
-  bytes cell = p;
-  cell[24] = 0;
-  CHECK(decode_scan_end(cell.data(), cell.size()).error() == status::bad_format);
+  struct corruption {
+    std::size_t offset;
+    std::uint8_t value;
+    std::string what;
+  };
+  const corruption bad_bytes[] = {
+      {12, 0x02, "bit 1, once encoder_positions"}, {12, 0x08, "a reserved flag"},
+      {12, 0x04, "a true volume without its flag"}, {14, 3, "an unknown trigger mode"},
+      {15, 3, "an unknown direction"},             {32, 0, "cell X 0"},
+      {36, 0, "cell Y 0"},                          {40, 0, "width 0"},
+      {44, 0, "height 0"},                          {51, 0x80, "a negative max gap"},
+      {55, 0x80, "negative max gap rows"},          {63, 0x80, "z_max below z_min"}};
+  for (const corruption& c : bad_bytes) {
+    CAPTURE(c.what);
+    bytes b = p;
+    b[c.offset] = c.value;
+    CHECK(decode_scan_end(b.data(), b.size()).error() == status::bad_format);
+  }
+  bytes z_min = p;  // INT32_MIN is the map's empty cell, never a height limit
+  z_min[56] = z_min[57] = z_min[58] = 0;
+  z_min[59] = 0x80;
+  CHECK(decode_scan_end(z_min.data(), z_min.size()).error() == status::bad_format);
+  bytes zero_scale = p;
+  for (std::size_t i = 16; i < 24; ++i) zero_scale[i] = 0;
+  CHECK(decode_scan_end(zero_scale.data(), zero_scale.size()).error() == status::bad_format);
 
   scan_end_message bad = m;
   bad.flags = 0x0010;
@@ -396,6 +478,16 @@ TEST_CASE("scan_end: round trip, layout of docs/protocol.md, and errors") {
   CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
   bad = m;
   bad.map_cell_x_um = 0;
+  CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
+  bad = m;
+  bad.position_um_q16 = 0;
+  CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
+  bad = m;
+  bad.z_min_um = 5;
+  bad.z_max_um = 4;
+  CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
+  bad = m;
+  bad.direction = 3;
   CHECK(encode_scan_end(bad, out, sizeof out).error() == status::invalid_argument);
   CHECK(encode_scan_end(m, out, *n - 1).error() == status::buffer_full);
 }

@@ -23,6 +23,7 @@
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/proto/protocol.hpp"
+#include "ridgeline/proto/scan_map.hpp"
 
 namespace ridgeline::cli {
 namespace {
@@ -83,6 +84,31 @@ std::vector<std::uint8_t> encode_profiles_bin(const scan_data& s) {
   return b;
 }
 
+// A region's value in the unit of `scale` when it was measured, else null (absent on the wire).
+std::string measured_or_null(const proto::region_measurement& r, std::uint16_t presence_bit, std::int64_t v,
+                             double scale, int decimals) {
+  return r.has(presence_bit) ? fmt(static_cast<double>(v) * scale, decimals) : std::string("null");
+}
+
+const char* trigger_name(proto::trigger_mode t) {
+  switch (t) {
+    case proto::trigger_mode::free_run: return "free-run";
+    case proto::trigger_mode::encoder: return "encoder";
+    case proto::trigger_mode::external: return "external";
+  }
+  return "unknown";
+}
+
+// The rules of the head's depth map (docs/protocol.md 11a), as the scan-end carried them.
+std::string map_rules_json(const proto::scan_end_message& e) {
+  return "{\"x0_um\": " + std::to_string(e.map_x0_um) + ", \"y0_um\": " + std::to_string(e.map_y0_um) +
+         ", \"cell_x_um\": " + std::to_string(e.map_cell_x_um) + ", \"cell_y_um\": " + std::to_string(e.map_cell_y_um) +
+         ", \"width_cells\": " + std::to_string(e.map_width_cells) + ", \"height_cells\": " +
+         std::to_string(e.map_height_cells) + ", \"max_gap_um\": " + std::to_string(e.max_gap_um) +
+         ", \"max_gap_rows\": " + std::to_string(e.max_gap_rows) + ", \"z_min_um\": " + std::to_string(e.z_min_um) +
+         ", \"z_max_um\": " + std::to_string(e.z_max_um) + ", \"direction\": " + std::to_string(e.direction) + "}";
+}
+
 std::string counters_json(const proto::frame_decoder_counters& c) {
   return "{\"frames_ok\": " + std::to_string(c.frames_ok) + ", \"idle_delimiters\": " +
          std::to_string(c.idle_delimiters) + ", \"rejected\": " + std::to_string(c.rejected()) +
@@ -113,31 +139,28 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
   o = host::write_bytes_file(dir + "/profiles.bin", bin.data(), bin.size());
   if (!o.ok()) return o.error;
 
-  // The depth map, rebuilt from the profiles as the head built it (before its datum plane).
+  // The depth map as the head built it before levelling it, rebuilt from the profiles with the
+  // rules the scan-end message carries (proto/scan_map.hpp).
   const proto::scan_end_message& e = s.end;
-  const bool enc = (e.flags & proto::scan_end_flags::encoder_positions) != 0;
-  const std::int32_t dy_um = std::max<std::int32_t>(1, enc ? 1 : e.position_scale_nm / 1000);
-  const std::int32_t width = static_cast<std::int32_t>(std::min<std::uint32_t>(e.map_width_cells, 16384));
-  const std::int32_t height = static_cast<std::int32_t>(std::max<std::uint32_t>(1, std::min<std::uint32_t>(e.frame_count, 32767)));
-  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), depth_invalid_um);
-  const result<depth_map> map = depth_map::create(cells.data(), width, height, width,
-                                                  static_cast<std::int32_t>(e.map_cell_x_um), dy_um, e.map_x0_um, 0);
-  if (!map) return "the scan's map geometry is invalid (width " + std::to_string(width) + ")";
-  auto builder = std::make_unique<depth_map_builder<16384>>();
-  depth_builder_config bc;
-  bc.max_gap_um = 1500;
-  bc.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
-  bc.encoder_um_per_count_q16 = static_cast<std::int64_t>(e.position_scale_nm) * 65536 / 1000;
-  if (builder->begin(*map, bc) != status::ok) return "the depth map builder refused the scan's geometry";
+  const bool enc = e.encoder_positions();
+  constexpr std::size_t max_width = 16384;
+  if (e.map_width_cells > max_width)
+    return "the scan's map is " + std::to_string(e.map_width_cells) + " cells wide, at most " +
+           std::to_string(max_width) + " here";
+  if (proto::scan_map_cells(e) > (std::size_t{1} << 28))
+    return "the scan's map has " + std::to_string(proto::scan_map_cells(e)) + " cells, too many";
+  std::vector<std::int32_t> cells(proto::scan_map_cells(e), depth_invalid_um);
+  const result<depth_map> map = proto::scan_map_create(e, cells.data(), cells.size());
+  if (!map) return "the scan's map geometry is invalid";
+  auto builder = std::make_unique<depth_map_builder<max_width>>();
+  if (builder->begin(*map, proto::scan_map_builder_config(e)) != status::ok)
+    return "the depth map builder refused the scan's rules";
   std::vector<profile_point_um> pts;
   for (const received_profile& p : s.profiles) {
     pts.resize(p.h.point_count);
-    for (std::size_t i = 0; i < p.h.point_count; ++i) {
-      pts[i].x_um = static_cast<std::int32_t>(proto::x_nm(p.h, p.points[i], i) / 1000);
-      pts[i].z_um = p.points[i].valid() ? static_cast<std::int32_t>(proto::z_nm(p.h, p.points[i]) / 1000) : depth_invalid_um;
-    }
-    if (enc) (void)builder->push_profile_encoder(p.h.encoder_count, pts.data(), pts.size());
-    else (void)builder->push_profile_trigger(static_cast<std::int64_t>(p.h.sequence - e.first_sequence), pts.data(), pts.size());
+    if (proto::profile_points_um(p.h, p.points.data(), pts.data(), pts.size()) != status::ok)
+      return "a profile's points do not fit";
+    (void)proto::push_scan_profile(*builder, e, p.h, pts.data(), pts.size());
   }
   (void)builder->finish();
   o = host::write_depth_map_dir(dir, *map);
@@ -151,18 +174,22 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
   j += "  \"scan_id\": " + std::to_string(e.scan_id) + ",\n  \"first_sequence\": " + std::to_string(e.first_sequence) +
        ",\n  \"frame_count\": " + std::to_string(e.frame_count) + ",\n  \"profiles_received\": " +
        std::to_string(s.profiles.size()) + ",\n  \"sequence_gaps\": " + std::to_string(s.sequence_gaps) +
-       ",\n  \"position_scale_nm\": " + std::to_string(e.position_scale_nm) + ",\n  \"encoder_positions\": " +
-       (enc ? "true" : "false") + ",\n  \"measured\": " + (s.measured ? "true" : "false") + ",\n  \"regions\": [";
+       ",\n  \"trigger\": \"" + trigger_name(e.trigger) + "\",\n  \"position_um_per_step\": " +
+       fmt(static_cast<double>(e.position_um_q16) / 65536.0, 6) + ",\n  \"encoder_positions\": " +
+       (enc ? "true" : "false") + ",\n  \"map\": " + map_rules_json(e) + ",\n  \"measured\": " + (s.measured ? "true" : "false") + ",\n  \"regions\": [";
   for (std::size_t k = 0; k < s.regions.size(); ++k) {
     const proto::region_measurement& r = s.regions[k];
-    measured_mm3 += static_cast<double>(r.volume_um3) * 1e-9;
+    if (r.has(proto::region_flags::volume_present)) measured_mm3 += static_cast<double>(r.volume_um3) * 1e-9;
     j += std::string(k ? "," : "") + "\n    {\"id\": " + std::to_string(r.region_id) + ", \"valid\": " +
          ((r.flags & proto::region_flags::valid) ? "true" : "false") + ", \"cells\": " + std::to_string(r.point_count) +
-         ", \"volume_mm3\": " + fmt(static_cast<double>(r.volume_um3) * 1e-9, 6) + ", \"area_mm2\": " +
-         fmt(static_cast<double>(r.area_um2) * 1e-6, 6) + ", \"max_height_mm\": " + fmt(r.max_height_um * 1e-3, 3) +
-         ", \"mean_height_mm\": " + fmt(r.mean_height_um * 1e-3, 3) + ", \"centroid_mm\": [" +
-         fmt(r.centroid_x_um * 1e-3, 3) + ", " + fmt(r.centroid_y_um * 1e-3, 3) + ", " + fmt(r.centroid_z_um * 1e-3, 3) +
-         "]}";
+         ", \"volume_mm3\": " + measured_or_null(r, proto::region_flags::volume_present, r.volume_um3, 1e-9, 6) +
+         ", \"area_mm2\": " + measured_or_null(r, proto::region_flags::area_present, r.area_um2, 1e-6, 6) +
+         ", \"min_height_mm\": " + measured_or_null(r, proto::region_flags::min_height_present, r.min_height_um, 1e-3, 3) +
+         ", \"max_height_mm\": " + measured_or_null(r, proto::region_flags::max_height_present, r.max_height_um, 1e-3, 3) +
+         ", \"mean_height_mm\": " + measured_or_null(r, proto::region_flags::mean_height_present, r.mean_height_um, 1e-3, 3) +
+         ", \"centroid_mm\": [" + measured_or_null(r, proto::region_flags::centroid_x_present, r.centroid_x_um, 1e-3, 3) +
+         ", " + measured_or_null(r, proto::region_flags::centroid_y_present, r.centroid_y_um, 1e-3, 3) + ", " +
+         measured_or_null(r, proto::region_flags::centroid_z_present, r.centroid_z_um, 1e-3, 3) + "]}";
   }
   j += std::string(s.regions.empty() ? "" : "\n  ") + "],\n  \"volume_mm3\": " + fmt(measured_mm3, 6) + ",\n";
   if (e.flags & proto::scan_end_flags::true_volume_present)
@@ -377,8 +404,12 @@ int run_receive(int argc, char** argv) {
           return;
         }
         if (!quiet) std::fputs("\r\033[K", stderr);
+        std::size_t without_volume = 0;
+        for (const proto::region_measurement& r : cur.regions)
+          if (!r.has(proto::region_flags::volume_present)) ++without_volume;
         std::printf("scan %u: %zu profiles (%llu missing), %zu region(s), measured volume %.4f mm3", e->scan_id,
                     cur.profiles.size(), static_cast<unsigned long long>(cur.sequence_gaps), cur.regions.size(), measured);
+        if (without_volume > 0) std::printf(" (%zu region(s) without a volume: not measured)", without_volume);
         if (e->flags & proto::scan_end_flags::true_volume_present) {
           const double t = static_cast<double>(e->true_volume_um3) * 1e-9;
           std::printf(", true volume %.4f mm3 (%+.2f %%)", t, t > 0 ? 100.0 * (measured - t) / t : 0.0);

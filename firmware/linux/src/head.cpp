@@ -22,7 +22,10 @@
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/port/v4l2_capture.hpp"
+#include "ridgeline/proto/profile_encoder.hpp"
 #include "ridgeline/proto/protocol.hpp"
+#include "ridgeline/proto/region_encoder.hpp"
+#include "ridgeline/proto/scan_map.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
 
@@ -216,24 +219,7 @@ class v4l2_source final : public scan_source {
 };
 
 
-// Offset and scale (um) so that every value of [lo, hi] fits an i16 count: scale 1 um (exact)
-// for a span up to 65532 um.
-void choose_counts(std::int64_t lo, std::int64_t hi, std::int64_t& offset_um, std::int64_t& scale_um) {
-  if (lo > hi) { offset_um = 0; scale_um = 1; return; }
-  offset_um = lo + (hi - lo) / 2;
-  const std::int64_t half = hi - offset_um + 1;
-  scale_um = std::max<std::int64_t>(1, (half + 32765) / 32766);
-}
-
-std::int16_t to_counts(std::int64_t v_um, std::int64_t offset_um, std::int64_t scale_um) {
-  const std::int64_t d = v_um - offset_um;
-  const std::int64_t c = d >= 0 ? (d + scale_um / 2) / scale_um : -((-d + scale_um / 2) / scale_um);
-  return static_cast<std::int16_t>(std::clamp<std::int64_t>(c, -32767, 32767));
-}
-
 }  // namespace
-
-enum class trigger_kind { free_run, gpio, encoder };
 
 struct head::impl {
   head_options opt;
@@ -246,6 +232,9 @@ struct head::impl {
   std::vector<std::int32_t> cells;
   std::vector<std::uint8_t> mask;
   depth_map map{};
+  bool keep_built_map = false;
+  std::vector<std::int32_t> built_cells;  // the last scan's map before levelling (keep_built_map)
+  depth_map built_map{};
   std::int32_t map_x0_um = 0, map_width = 0, frames_per_scan = 0, pitch_um = 0;
   scan_region regions[max_regions];
   proto::region_measurement wire_regions[max_regions];
@@ -254,7 +243,6 @@ struct head::impl {
   std::unique_ptr<port::uart> serial;
   std::unique_ptr<proto::frame_decoder<port::tcp_rx_max_frame_bytes>> serial_rx;
 
-  trigger_kind trigger = trigger_kind::free_run;
 #if defined(RIDGELINE_GPIOD_API)
   std::unique_ptr<port::gpio_trigger_input> gpio;
   std::unique_ptr<port::gpio_encoder> encoder;
@@ -265,7 +253,8 @@ struct head::impl {
   proto::sensor_settings settings{};
   proto::command_limits limits{};
   std::vector<std::uint8_t> tx;             // one encoded frame
-  std::vector<proto::profile_point> points; // one profile's points
+  std::vector<proto::profile_point> points; // one profile's points, in counts
+  std::vector<profile_point_um> sent;       // the same as a receiver reads them, um
   std::uint8_t reply_buf[512] = {};
   std::uint8_t rx_buf[4096] = {};
 
@@ -351,7 +340,6 @@ std::string head::impl::setup(const head_options& o) {
       lc.offset = static_cast<std::uint32_t>(std::strtoul(parts[2].c_str(), nullptr, 10));
       gpio = std::make_unique<port::gpio_trigger_input>();
       if (gpio->open(lc, port::edge_detection::rising) != status::ok) return std::string(gpio->last_error());
-      trigger = trigger_kind::gpio;
       settings.trigger.mode = proto::trigger_mode::external;
     } else {
       if (parts.size() != 4) return "--trigger encoder:CHIP:A:B expected, got '" + o.trigger + "'";
@@ -361,7 +349,6 @@ std::string head::impl::setup(const head_options& o) {
       if (encoder->open(lc, static_cast<std::uint32_t>(std::strtoul(parts[3].c_str(), nullptr, 10)),
                         port::encoder_mode::quadrature_x4) != status::ok)
         return std::string(encoder->last_error());
-      trigger = trigger_kind::encoder;
       settings.trigger.mode = proto::trigger_mode::encoder;
     }
 #else
@@ -380,7 +367,7 @@ std::string head::impl::setup(const head_options& o) {
            " um wide, at most " + std::to_string(max_width_cells) + ": use a larger --cell-um";
   map_width = static_cast<std::int32_t>(hi_cell - lo_cell + 1);
   map_x0_um = static_cast<std::int32_t>(lo_cell * o.cell_um);
-  const std::int32_t row_um = trigger == trigger_kind::encoder ? std::max(1, pitch_um) : pitch_um;
+  const std::int32_t row_um = settings.trigger.mode == proto::trigger_mode::encoder ? std::max(1, pitch_um) : pitch_um;
   cells.assign(static_cast<std::size_t>(map_width) * static_cast<std::size_t>(frames_per_scan), depth_invalid_um);
   mask.assign(cells.size(), 0);
   const result<depth_map> m = depth_map::create(cells.data(), map_width, frames_per_scan, map_width, o.cell_um,
@@ -416,6 +403,7 @@ std::string head::impl::setup(const head_options& o) {
 
   // Buffers of the hot path.
   points.assign(max_lines, proto::profile_point{});
+  sent.assign(max_lines, profile_point_um{});
   tx.assign(std::max(proto::max_encoded_frame_bytes(proto::profile_payload_bytes(max_lines, true)),
                      proto::max_encoded_frame_bytes(proto::measurement_payload_bytes(max_regions))),
             0);
@@ -490,7 +478,7 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   ++counters.frames;
   pending_dropped += info.dropped_before;
   counters.frames_dropped += info.dropped_before;
-  std::uint16_t flags = proto::profile_flags::x_present;
+  std::uint16_t flags = 0;
   if (!scan_active) {
     if (thresholds_dirty) apply_thresholds();
     if (chain->begin(cal, map, chain_cfg) != status::ok) {
@@ -503,35 +491,13 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
     scan_index = 0;
     flags |= proto::profile_flags::scan_start;
   }
-  const bool use_encoder = trigger == trigger_kind::encoder;
-  const status cs = use_encoder ? chain->push_frame_encoder(img, encoder_count)
-                                : chain->push_frame_trigger(img, scan_index);
+  const bool use_encoder = settings.trigger.mode == proto::trigger_mode::encoder;
+  status cs = chain->extract_profile(img);
   const std::int64_t t2 = monotonic_now_ns();
   counters.chain_ns += t2 - t1;
-  if (cs != status::ok) ++counters.frames_failed;
 
-  // The profile: what went into the map, in integer counts.
-  const profile_point_um* pp = chain->last_profile();
-  const std::size_t n = chain->last_profile_count();
-  std::int64_t zlo = INT64_MAX, zhi = INT64_MIN, xlo = INT64_MAX, xhi = INT64_MIN;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (pp[i].z_um == depth_invalid_um) continue;
-    zlo = std::min<std::int64_t>(zlo, pp[i].z_um);
-    zhi = std::max<std::int64_t>(zhi, pp[i].z_um);
-    xlo = std::min<std::int64_t>(xlo, pp[i].x_um);
-    xhi = std::max<std::int64_t>(xhi, pp[i].x_um);
-  }
-  std::int64_t zo = 0, zs = 1, xo = 0, xs = 1;
-  choose_counts(zlo, zhi, zo, zs);
-  choose_counts(xlo, xhi, xo, xs);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (pp[i].z_um == depth_invalid_um) {
-      points[i] = proto::profile_point{proto::invalid_point_counts, 0};
-    } else {
-      points[i].z_counts = to_counts(pp[i].z_um, zo, zs);
-      points[i].x_counts = to_counts(pp[i].x_um, xo, xs);
-    }
-  }
+  // The profile in integer counts (exact to the um for a span up to 65530 um, else to half its
+  // scale); the map is built from the points as sent, so that a receiver rebuilds it exactly.
   proto::profile_header h;
   h.sequence = sequence;
   h.timestamp_ns = static_cast<std::uint64_t>(info.timestamp_ns != 0 ? info.timestamp_ns : trigger_ns);
@@ -540,41 +506,45 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped, 65535));
   if (h.dropped_frames_before != 0) flags |= proto::profile_flags::frames_dropped;
   h.flags = flags;
-  h.z_scale_nm = static_cast<std::uint32_t>(zs * 1000);
-  h.z_offset_nm = static_cast<std::int32_t>(std::clamp<std::int64_t>(zo * 1000, INT32_MIN, INT32_MAX));
-  h.x_scale_nm = static_cast<std::uint32_t>(xs * 1000);
-  h.x_offset_nm = static_cast<std::int32_t>(std::clamp<std::int64_t>(xo * 1000, INT32_MIN, INT32_MAX));
-  h.point_count = static_cast<std::uint16_t>(n);
-  const result<std::size_t> enc = proto::encode_profile(h, points.data(), n, tx.data(), tx.size());
+  const std::size_t n = chain->last_profile_count();
+  const result<std::size_t> enc = proto::encode_profile_um(h, chain->last_profile(), n, depth_invalid_um, points.data(),
+                                                           points.size(), tx.data(), tx.size(), sent.data());
   if (enc) {
     send_all(tx.data(), *enc);
     ++counters.profiles_sent;
     counters.profile_bytes += *enc;
     pending_dropped = 0;
   }
+  const std::int64_t t3 = monotonic_now_ns();
+  counters.send_ns += t3 - t2;
+  if (cs == status::ok)
+    cs = use_encoder ? chain->push_profile_encoder(encoder_count, sent.data(), n)
+                     : chain->push_profile_trigger(scan_index, sent.data(), n);
+  if (cs != status::ok) ++counters.frames_failed;
+  counters.chain_ns += monotonic_now_ns() - t3;
   last_seq = sequence;
   last_ts = h.timestamp_ns;
   ++sequence;
   ++scan_index;
-  counters.send_ns += monotonic_now_ns() - t2;
   if (scan_index >= frames_per_scan) end_scan();
 }
 
 void head::impl::end_scan() {
   const std::int64_t t0 = monotonic_now_ns();
   scan_active = false;
-  const result<scan_volume_result> r = chain->finish(regions, max_regions, mask.data(), mask.size());
+  const bool map_ok = chain->finish_map() == status::ok;
+  if (map_ok && keep_built_map) {
+    built_cells.assign(chain->map().data(), chain->map().data() + cells.size());
+    built_map = *depth_map::create(built_cells.data(), map.width_cells(), map.height_cells(), map.width_cells(),
+                                   map.dx_um(), map.dy_um(), map.x0_um(), map.y0_um());
+  }
+  const result<scan_volume_result> r = map_ok ? chain->finish(regions, max_regions, mask.data(), mask.size())
+                                              : result<scan_volume_result>(status::out_of_order);
   proto::scan_end_message e;
   e.scan_id = scan_id++;
   e.first_sequence = scan_first_sequence;
   e.frame_count = static_cast<std::uint32_t>(scan_index);
-  e.position_scale_nm = trigger == trigger_kind::encoder
-                            ? static_cast<std::int32_t>(std::lround(opt.encoder_um_per_count * 1000.0))
-                            : pitch_um * 1000;
-  if (trigger == trigger_kind::encoder) e.flags |= proto::scan_end_flags::encoder_positions;
-  e.map_x0_um = map_x0_um;
-  e.map_cell_x_um = static_cast<std::uint32_t>(opt.cell_um);
-  e.map_width_cells = static_cast<std::uint32_t>(map_width);
+  proto::set_scan_map_rules(e, map, chain->config().depth, settings.trigger.mode);
   e.timestamp_ns = last_ts;
   if (sim != nullptr) {
     e.flags |= proto::scan_end_flags::true_volume_present;
@@ -587,20 +557,8 @@ void head::impl::end_scan() {
     mh.timestamp_ns = last_ts;
     mh.region_count = static_cast<std::uint16_t>(r->regions_written);
     for (std::size_t k = 0; k < r->regions_written; ++k) {
-      const region_measure& m = regions[k].measure;
-      proto::region_measurement& w = wire_regions[k];
-      w = proto::region_measurement{};
-      w.region_id = static_cast<std::uint16_t>(k);
-      w.flags = proto::region_flags::valid;
-      w.point_count = static_cast<std::uint32_t>(std::min<std::int64_t>(m.cell_count, 0xFFFFFFFFll));
-      w.volume_um3 = static_cast<std::int64_t>(std::llround(regions[k].volume_with_rim_mm3 * 1e9));
-      w.area_um2 = static_cast<std::int64_t>(std::llround(m.area_mm2 * 1e6));
-      w.max_height_um = static_cast<std::int32_t>(std::lround(m.max_height_mm * 1000.0));
-      w.mean_height_um = static_cast<std::int32_t>(std::lround(m.mean_height_mm * 1000.0));
-      w.min_height_um = 0;  // not measured by the chain
-      w.centroid_x_um = static_cast<std::int32_t>(std::lround(m.centroid_x_mm * 1000.0));
-      w.centroid_y_um = static_cast<std::int32_t>(std::lround(m.centroid_y_mm * 1000.0));
-      w.centroid_z_um = w.mean_height_um / 2;  // a flat cross-section's centroid: half the mean height
+      wire_regions[k] = proto::to_region_measurement(static_cast<std::uint16_t>(k), regions[k].measure,
+                                                     regions[k].volume_with_rim_mm3);
       total_mm3 += regions[k].volume_with_rim_mm3;
     }
     const result<std::size_t> n = proto::encode_measurement(mh, wire_regions, r->regions_written, tx.data(), tx.size());
@@ -662,11 +620,8 @@ std::size_t head::impl::handle_command(const std::uint8_t* payload, std::size_t 
   proto::reply_code code = proto::handle_command(payload, bytes, next, parsed, limits);
   // Trigger modes this head was not set up for are refused (nothing changes).
   if (code == proto::reply_code::ok && parsed.cmd.code == proto::command_code::set_trigger_mode) {
-    const proto::trigger_mode want = parsed.cmd.trigger.mode;
-    const bool have = (want == proto::trigger_mode::free_run && trigger == trigger_kind::free_run) ||
-                      (want == proto::trigger_mode::external && trigger == trigger_kind::gpio) ||
-                      (want == proto::trigger_mode::encoder && trigger == trigger_kind::encoder);
-    if (!have) code = proto::reply_code::not_available;
+    // The settings hold the one mode the head was set up for (a command never changes it).
+    if (parsed.cmd.trigger.mode != settings.trigger.mode) code = proto::reply_code::not_available;
   }
   // Thresholds the extractor would refuse (its own rules beyond the protocol's ranges) are out
   // of range here, before anything changes.
@@ -747,7 +702,7 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     std::int64_t now = monotonic_now_ns();
     std::int64_t wait = slice_ns;
     if (s.settings.running) {
-      if (s.trigger == trigger_kind::free_run) {
+      if (s.settings.trigger.mode == proto::trigger_mode::free_run) {
         if (s.source->paced_by_head()) {
           if (now >= s.next_trigger_ns) {
             s.capture(now, 0);
@@ -762,7 +717,7 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
         }
       }
 #if defined(RIDGELINE_GPIOD_API)
-      else if (s.trigger == trigger_kind::gpio) {
+      else if (s.settings.trigger.mode == proto::trigger_mode::external) {
         port::trigger_event ev;
         if (s.gpio->wait_edge(1000000, ev) == status::ok) s.capture(ev.timestamp_ns, 0);
         wait = 0;
@@ -814,5 +769,7 @@ std::uint16_t head::tcp_port() const noexcept { return impl_->tcp ? impl_->tcp->
 const head_counters& head::counters() const noexcept { return impl_->counters; }
 double head::true_volume_mm3() const noexcept { return impl_->sim ? impl_->sim->true_volume_mm3() : 0.0; }
 std::int32_t head::scan_frames() const noexcept { return impl_->frames_per_scan; }
+void head::keep_built_maps(bool on) noexcept { impl_->keep_built_map = on; }
+const depth_map& head::built_map() const noexcept { return impl_->built_map; }
 
 }  // namespace ridgeline::head

@@ -30,7 +30,11 @@ struct region_measure {
   double volume_mm3 = 0.0;       ///< eq. 16: dx * dy * sum of heights
   std::int64_t height_sum_um = 0;  ///< the exact sum of the heights, um
   double max_height_mm = 0.0;
+  double min_height_mm = 0.0;    ///< the lowest cell of the region
   double mean_height_mm = 0.0;   ///< sum of heights / cell count
+  /// Height of the centroid of the volume under the region's cells: sum(h^2) / (2 sum(h))
+  /// (each cell a column from 0 to h); 0 when the heights do not sum above 0.
+  double centroid_z_mm = 0.0;
   double centroid_x_mm = 0.0;    ///< centroid of the footprint (each cell weighs its area)
   double centroid_y_mm = 0.0;
   /// Bounding box of the cells, inclusive indices, and its outer edges in mm.
@@ -61,7 +65,8 @@ inline result<region_measure> measure_region(const depth_map& map, const pixel_r
   if (runs == nullptr && run_count > 0) return status::invalid_argument;
   region_measure m{};
   std::int64_t n = 0, sum_z = 0, si = 0, sj = 0;
-  std::int32_t zmax = depth_invalid_um;
+  std::int32_t zmax = depth_invalid_um, zmin = 0x7fffffff;
+  double sum_zz = 0.0;  // double: the squares of a million cells of a metre overflow an int64
   std::int32_t i_lo = 0x7fffffff, i_hi = -1, j_lo = 0x7fffffff, j_hi = -1;
   // Pass 1: counts, heights, first moments, box.
   for (std::size_t k = 0; k < run_count; ++k) {
@@ -74,6 +79,8 @@ inline result<region_measure> measure_region(const depth_map& map, const pixel_r
     for (std::int32_t x = r.x_first; x <= r.x_last; ++x) {
       sum_z += row[x];
       zmax = row[x] > zmax ? row[x] : zmax;
+      zmin = row[x] < zmin ? row[x] : zmin;
+      sum_zz += static_cast<double>(row[x]) * row[x];
     }
     const std::int64_t len = r.x_last - r.x_first + 1;
     n += len;
@@ -140,6 +147,8 @@ inline result<region_measure> measure_region(const depth_map& map, const pixel_r
   m.height_sum_um = sum_z;
   m.volume_mm3 = static_cast<double>(sum_z) * cell_area_um2 * 1e-9;  // eq. 16
   m.max_height_mm = zmax * 1e-3;
+  m.min_height_mm = zmin * 1e-3;
+  m.centroid_z_mm = sum_z > 0 ? sum_zz / (2.0 * static_cast<double>(sum_z)) * 1e-3 : 0.0;
   m.mean_height_mm = static_cast<double>(sum_z) / nd * 1e-3;
   m.centroid_x_mm = (map.x0_um() + mi * dx) * 1e-3;
   m.centroid_y_mm = (map.y0_um() + mj * dy) * 1e-3;

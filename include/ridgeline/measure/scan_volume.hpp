@@ -127,6 +127,7 @@ class scan_volume {
     map_ = map;
     stats_ = scan_volume_stats{};
     started_ = true;
+    map_finished_ = false;
     return status::ok;
   }
 
@@ -141,6 +142,64 @@ class scan_volume {
   /// The same with an encoder count (position count x depth.encoder_um_per_count_q16).
   status push_frame_encoder(image_view<Pixel> frame, std::int64_t count) noexcept { return push(frame, count, true); }
 
+  /// The first half of push_frame_*: extraction, reflection correction and mapping of one
+  /// frame into last_profile(), without adding it to the map, for a caller that changes the
+  /// profile before it goes into the map (the head adds it as its wire message carries it:
+  /// push_profile_*). Returns as push_frame_* (out_of_order before begin(), the extractor's
+  /// refusal counted in frames_failed).
+  status extract_profile(image_view<Pixel> frame) noexcept {
+    last_count_ = 0;
+    if (!started_) return status::out_of_order;
+    ++stats_.frames;
+    const std::size_t lines = static_cast<std::size_t>(cfg_.extraction.axis == stripe_axis::cols ? frame.width_px()
+                                                                                                   : frame.height_px());
+    if (lines > MaxLines) { ++stats_.frames_failed; return status::too_large; }
+    const status es = frames_.extract(frame, points_, lines);
+    if (es != status::ok) { ++stats_.frames_failed; return es; }
+    if (cfg_.reflection.side != reflection_side::none) {
+      reflection_stats rs;
+      if (correct_reflection(frame, cfg_.extraction.axis, points_, lines, cfg_.reflection, &rs) != status::ok) {
+        ++stats_.frames_failed;
+        return status::invalid_argument;
+      }
+      stats_.points_reflection_corrected += rs.corrected_points;
+      if (!rs.ground_found) ++stats_.frames_without_ground;
+    }
+    std::size_t count = 0;
+    calib::profile_mapping_stats ms;
+    if (calib::map_profile_um(cal_, points_, lines, cfg_.extraction.axis, profile_, MaxLines, count, ms) != status::ok) {
+      ++stats_.frames_failed;
+      return status::invalid_argument;
+    }
+    ++stats_.frames_extracted;
+    stats_.points_mapped += ms.mapped;
+    stats_.points_no_stripe += ms.no_point + ms.gap_filled;
+    stats_.points_map_failed += ms.map_failed + ms.out_of_range;
+    if (ms.y_spread_um() > stats_.max_y_spread_um) stats_.max_y_spread_um = ms.y_spread_um();
+    last_count_ = count;
+    return status::ok;
+  }
+  /// The second half: points[0, count) into the map at trigger index `trigger` (or encoder
+  /// count), as push_frame_* would add the extracted profile. out_of_order before begin() or
+  /// after finish_map().
+  status push_profile_trigger(std::int64_t trigger, const profile_point_um* points, std::size_t count) noexcept {
+    return add(trigger, points, count, false);
+  }
+  status push_profile_encoder(std::int64_t count_ticks, const profile_point_um* points, std::size_t count) noexcept {
+    return add(count_ticks, points, count, true);
+  }
+
+  /// Ends the depth map alone (the builder's last row and its Y fill): map() is then the map as
+  /// built from the profiles, before finish() levels it (what a receiver of the profiles
+  /// rebuilds, proto/scan_map.hpp). finish() goes on from there. out_of_order before begin()
+  /// or when the map is already finished.
+  status finish_map() noexcept {
+    if (!started_ || map_finished_) return status::out_of_order;
+    if (builder_.finish() != status::ok) return status::out_of_order;
+    map_finished_ = true;
+    return status::ok;
+  }
+
   /// Ends the scan: plane, rectification, segmentation, measures of up to `capacity` regions
   /// into `out` (their order: the labeller's). Returns out_of_order before begin(); the plane
   /// fit's error (e.g. not_found: too few valid cells); buffer_full when the run or label table
@@ -150,7 +209,8 @@ class scan_volume {
                                     std::size_t mask_bytes) noexcept {
     if (!started_) return status::out_of_order;
     started_ = false;
-    if (builder_.finish() != status::ok) return status::out_of_order;
+    if (!map_finished_ && builder_.finish() != status::ok) return status::out_of_order;
+    map_finished_ = false;
     scan_volume_result r;
     const result<plane_fit_result> pf = fit_datum_plane(map_, whole_map(map_), cfg_.plane);
     if (!pf) return pf.error();
@@ -193,37 +253,15 @@ class scan_volume {
 
  private:
   status push(image_view<Pixel> frame, std::int64_t position, bool encoder) noexcept {
-    last_count_ = 0;
-    if (!started_) return status::out_of_order;
-    ++stats_.frames;
-    const std::size_t lines = static_cast<std::size_t>(cfg_.extraction.axis == stripe_axis::cols ? frame.width_px()
-                                                                                                   : frame.height_px());
-    if (lines > MaxLines) { ++stats_.frames_failed; return status::too_large; }
-    const status es = frames_.extract(frame, points_, lines);
-    if (es != status::ok) { ++stats_.frames_failed; return es; }
-    if (cfg_.reflection.side != reflection_side::none) {
-      reflection_stats rs;
-      if (correct_reflection(frame, cfg_.extraction.axis, points_, lines, cfg_.reflection, &rs) != status::ok) {
-        ++stats_.frames_failed;
-        return status::invalid_argument;
-      }
-      stats_.points_reflection_corrected += rs.corrected_points;
-      if (!rs.ground_found) ++stats_.frames_without_ground;
-    }
-    std::size_t count = 0;
-    calib::profile_mapping_stats ms;
-    if (calib::map_profile_um(cal_, points_, lines, cfg_.extraction.axis, profile_, MaxLines, count, ms) != status::ok) {
-      ++stats_.frames_failed;
-      return status::invalid_argument;
-    }
-    ++stats_.frames_extracted;
-    stats_.points_mapped += ms.mapped;
-    stats_.points_no_stripe += ms.no_point + ms.gap_filled;
-    stats_.points_map_failed += ms.map_failed + ms.out_of_range;
-    if (ms.y_spread_um() > stats_.max_y_spread_um) stats_.max_y_spread_um = ms.y_spread_um();
-    last_count_ = count;
-    const result<profile_fate> f = encoder ? builder_.push_profile_encoder(position, profile_, count)
-                                           : builder_.push_profile_trigger(position, profile_, count);
+    const status es = extract_profile(frame);
+    if (es != status::ok) return es;
+    return add(position, profile_, last_count_, encoder);
+  }
+
+  status add(std::int64_t position, const profile_point_um* points, std::size_t count, bool encoder) noexcept {
+    if (!started_ || map_finished_) return status::out_of_order;
+    const result<profile_fate> f = encoder ? builder_.push_profile_encoder(position, points, count)
+                                           : builder_.push_profile_trigger(position, points, count);
     return f ? status::ok : f.error();
   }
 
@@ -238,6 +276,7 @@ class scan_volume {
   scan_volume_stats stats_{};
   std::size_t last_count_ = 0;
   bool started_ = false;
+  bool map_finished_ = false;
 };
 
 }  // namespace ridgeline

@@ -16,25 +16,54 @@ namespace ridgeline {
 namespace proto {
 
 /// Bits of region_measurement::flags; the others are reserved (written 0, rejected when set).
+/// A value is on the wire only with its presence bit: without it the field is 0 and means
+/// "not measured" (never a measured 0). Regions of the drafts before presence bits (values
+/// without bits) are rejected, never misread; a receiver of those drafts rejects the bits as
+/// reserved.
 namespace region_flags {
-inline constexpr std::uint16_t valid = 1u << 0;  ///< enough points: the values mean something
-inline constexpr std::uint16_t known = 0x0001u;
+inline constexpr std::uint16_t valid = 1u << 0;                 ///< enough points: the values mean something
+inline constexpr std::uint16_t volume_present = 1u << 1;        ///< volume_um3 was measured
+inline constexpr std::uint16_t area_present = 1u << 2;          ///< area_um2 was measured
+inline constexpr std::uint16_t min_height_present = 1u << 3;    ///< min_height_um was measured
+inline constexpr std::uint16_t max_height_present = 1u << 4;    ///< max_height_um was measured
+inline constexpr std::uint16_t mean_height_present = 1u << 5;   ///< mean_height_um was measured
+inline constexpr std::uint16_t centroid_x_present = 1u << 6;    ///< centroid_x_um was measured
+inline constexpr std::uint16_t centroid_y_present = 1u << 7;    ///< centroid_y_um was measured
+inline constexpr std::uint16_t centroid_z_present = 1u << 8;    ///< centroid_z_um was measured
+inline constexpr std::uint16_t known = 0x01FFu;
 }  // namespace region_flags
 
-/// The results of one region of interest (48 bytes on the wire).
+/// The results of one region of interest (48 bytes on the wire). Each value is meaningful only
+/// with its presence bit in flags (region_flags); without it, it is 0.
 struct region_measurement {
   std::uint16_t region_id = 0;       ///< the region's number in the sensor's configuration
   std::uint16_t flags = 0;           ///< region_flags
   std::uint32_t point_count = 0;     ///< points that went into the values
   std::int64_t volume_um3 = 0;       ///< volume above the reference plane, cubic micrometres
-  std::int64_t area_um2 = 0;         ///< cross-section area above the reference, square micrometres
+  std::int64_t area_um2 = 0;         ///< area of the region's footprint (or cross-section), square micrometres
   std::int32_t min_height_um = 0;    ///< lowest point, um
   std::int32_t max_height_um = 0;    ///< highest point, um
   std::int32_t mean_height_um = 0;   ///< mean height, um
-  std::int32_t centroid_x_um = 0;    ///< area centroid across the profile, um
-  std::int32_t centroid_z_um = 0;    ///< area centroid in height, um
-  std::int32_t centroid_y_um = 0;    ///< area centroid along the scan (the depth map's Y), um
+  std::int32_t centroid_x_um = 0;    ///< centroid across the profile, um
+  std::int32_t centroid_z_um = 0;    ///< centroid in height (of the area or volume above the reference), um
+  std::int32_t centroid_y_um = 0;    ///< centroid along the scan (the depth map's Y), um
+
+  constexpr bool has(std::uint16_t presence_bit) const noexcept { return (flags & presence_bit) != 0; }
 };
+
+namespace detail {
+/// Every field without its presence bit is 0 (docs/protocol.md 10).
+constexpr bool region_absent_fields_zero(const region_measurement& m) noexcept {
+  return (m.has(region_flags::volume_present) || m.volume_um3 == 0) &&
+         (m.has(region_flags::area_present) || m.area_um2 == 0) &&
+         (m.has(region_flags::min_height_present) || m.min_height_um == 0) &&
+         (m.has(region_flags::max_height_present) || m.max_height_um == 0) &&
+         (m.has(region_flags::mean_height_present) || m.mean_height_um == 0) &&
+         (m.has(region_flags::centroid_x_present) || m.centroid_x_um == 0) &&
+         (m.has(region_flags::centroid_y_present) || m.centroid_y_um == 0) &&
+         (m.has(region_flags::centroid_z_present) || m.centroid_z_um == 0);
+}
+}  // namespace detail
 
 constexpr bool operator==(const region_measurement& a, const region_measurement& b) noexcept {
   return a.region_id == b.region_id && a.flags == b.flags && a.point_count == b.point_count &&
@@ -70,7 +99,8 @@ constexpr std::size_t measurement_payload_bytes(std::size_t regions) noexcept {
 }
 
 /// Encodes a measurement frame with regions[0, count) into out[0, capacity). Returns the bytes
-/// written. invalid_argument when h.region_count != count or a region has a reserved flag;
+/// written. invalid_argument when h.region_count != count, a region has a reserved flag or a
+/// value other than 0 without its presence bit;
 /// too_large when count > max_measurement_regions; buffer_full when the frame does not fit.
 [[nodiscard]] inline result<std::size_t> encode_measurement(const measurement_header& h,
                                                             const region_measurement* regions, std::size_t count,
@@ -78,7 +108,8 @@ constexpr std::size_t measurement_payload_bytes(std::size_t regions) noexcept {
   if (h.region_count != count) return status::invalid_argument;
   if (count > max_measurement_regions) return status::too_large;
   for (std::size_t i = 0; i < count; ++i)
-    if ((regions[i].flags & ~region_flags::known) != 0) return status::invalid_argument;
+    if ((regions[i].flags & ~region_flags::known) != 0 || !detail::region_absent_fields_zero(regions[i]))
+      return status::invalid_argument;
   return detail::encode_frame_with(
       message_type::measurement, measurement_payload_bytes(count), out, capacity, [&](detail::frame_writer& w) {
         detail::put_u32(w, h.sequence);
@@ -110,8 +141,9 @@ template <std::size_t MaxRegions>
 }
 
 /// Decodes a measurement payload into the header and regions[0, capacity). truncated when the
-/// payload is shorter than its region count says; bad_format when longer, or a reserved field
-/// or flag is not 0; too_large when region_count > capacity (regions untouched).
+/// payload is shorter than its region count says; bad_format when longer, a reserved field or
+/// flag is not 0, or a value without its presence bit is not 0; too_large when region_count >
+/// capacity. On any failure the caller's regions are untouched.
 [[nodiscard]] inline result<measurement_header> decode_measurement(const std::uint8_t* payload,
                                                                    std::size_t payload_bytes,
                                                                    region_measurement* regions,
@@ -127,24 +159,29 @@ template <std::size_t MaxRegions>
   if (payload_bytes < expected) return status::truncated;
   if (payload_bytes > expected) return status::bad_format;
   if (h.region_count > capacity) return status::too_large;
-  // Flags first, so that a rejected payload leaves the caller's regions untouched.
-  for (std::size_t i = 0; i < h.region_count; ++i) {
-    const std::uint16_t flags = detail::load_u16(payload + measurement_header_bytes + i * region_measurement_bytes + 2);
-    if ((flags & ~region_flags::known) != 0) return status::bad_format;
-  }
-  for (std::size_t i = 0; i < h.region_count; ++i) {
-    region_measurement& m = regions[i];
-    m.region_id = r.u16();
-    m.flags = r.u16();
-    m.point_count = r.u32();
-    m.volume_um3 = r.i64();
-    m.area_um2 = r.i64();
-    m.min_height_um = r.i32();
-    m.max_height_um = r.i32();
-    m.mean_height_um = r.i32();
-    m.centroid_x_um = r.i32();
-    m.centroid_z_um = r.i32();
-    m.centroid_y_um = r.i32();
+  // Every region is checked (pass 0) before any is written (pass 1): a rejected payload leaves
+  // the caller's regions untouched.
+  for (int pass = 0; pass < 2; ++pass) {
+    detail::byte_reader rr(payload + measurement_header_bytes, payload_bytes - measurement_header_bytes);
+    for (std::size_t i = 0; i < h.region_count; ++i) {
+      region_measurement m;
+      m.region_id = rr.u16();
+      m.flags = rr.u16();
+      m.point_count = rr.u32();
+      m.volume_um3 = rr.i64();
+      m.area_um2 = rr.i64();
+      m.min_height_um = rr.i32();
+      m.max_height_um = rr.i32();
+      m.mean_height_um = rr.i32();
+      m.centroid_x_um = rr.i32();
+      m.centroid_z_um = rr.i32();
+      m.centroid_y_um = rr.i32();
+      if (pass == 0) {
+        if ((m.flags & ~region_flags::known) != 0 || !detail::region_absent_fields_zero(m)) return status::bad_format;
+      } else {
+        regions[i] = m;
+      }
+    }
   }
   return h;
 }

@@ -18,6 +18,7 @@
 #include <memory>
 #include <string>
 
+#include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/extract/reflection.hpp"
 
 namespace ridgeline::head {
@@ -118,6 +119,13 @@ class head {
   double true_volume_mm3() const noexcept;
   /// Frames per scan.
   std::int32_t scan_frames() const noexcept;
+  /// Keeps a copy of each scan's depth map as built from its profiles, before it is levelled
+  /// (the map a receiver rebuilds from the profiles and the scan-end's rules), for tests that
+  /// compare the two. Call before run(); costs one copy of the map per scan.
+  void keep_built_maps(bool on) noexcept;
+  /// The last scan's map as built (an empty map before the first scan, or without
+  /// keep_built_maps). Read it only while run() is not running.
+  const depth_map& built_map() const noexcept;
 
   struct impl;
 

@@ -1,0 +1,164 @@
+// The head class in-process on the simulator against `ridgeline receive` over loopback TCP: the
+// depth map receive rebuilds from the profiles and the scan-end's rules is the head's own map
+// (as built, before levelling), cell for cell. The encoder placement rule is checked without
+// hardware in tests/proto/encoders_test.cpp (the head reads an encoder only through GPIO).
+#include <doctest/doctest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdint>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ridgeline/head/head.hpp"
+#include "ridgeline/port/tcp_server.hpp"
+
+extern char** environ;
+
+#if defined(RIDGELINE_CLI_PATH)
+
+namespace ridgeline_test_head_map {
+
+using namespace ridgeline;
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+long long json_int(const std::string& text, const std::string& key) {
+  const std::size_t k = text.find("\"" + key + "\":");
+  REQUIRE(k != std::string::npos);
+  return std::strtoll(text.c_str() + k + key.size() + 3, nullptr, 10);
+}
+
+// A depth map directory written by receive (tools/README.md "Depth maps"): its geometry and
+// heights in um (depth_invalid_um for an empty cell), read here without the host library.
+struct map_file {
+  long long width = 0, height = 0, dx = 0, dy = 0, x0 = 0, y0 = 0;
+  std::vector<std::int32_t> cells;
+};
+map_file read_map_dir(const std::string& dir) {
+  map_file m;
+  const std::string j = read_file(dir + "/depth.json");
+  m.width = json_int(j, "width");
+  m.height = json_int(j, "height");
+  m.dx = json_int(j, "dx_um");
+  m.dy = json_int(j, "dy_um");
+  m.x0 = json_int(j, "x0_um");
+  m.y0 = json_int(j, "y0_um");
+  const long long off = json_int(j, "z_offset_um"), scale = json_int(j, "z_scale_um");
+  const std::string pgm = read_file(dir + "/depth.pgm");
+  std::istringstream hs(pgm);
+  std::string magic;
+  long long w = 0, h = 0, maxval = 0;
+  hs >> magic >> w >> h >> maxval;
+  REQUIRE(magic == "P5");
+  REQUIRE(w == m.width);
+  REQUIRE(h == m.height);
+  REQUIRE(maxval == 65535);
+  const std::size_t start = static_cast<std::size_t>(hs.tellg()) + 1;
+  REQUIRE(pgm.size() == start + static_cast<std::size_t>(w * h * 2));
+  for (long long i = 0; i < w * h; ++i) {
+    const unsigned v = (static_cast<unsigned char>(pgm[start + 2 * i]) << 8) | static_cast<unsigned char>(pgm[start + 2 * i + 1]);
+    m.cells.push_back(v == 0 ? depth_invalid_um : static_cast<std::int32_t>(off + v * scale));
+  }
+  return m;
+}
+
+int wait_exit(pid_t pid, int timeout_ms) {
+  const std::int64_t end = port::monotonic_now_ns() + timeout_ms * 1000000LL;
+  int st = 0;
+  while (port::monotonic_now_ns() < end) {
+    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    ::usleep(10000);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  return -1;
+}
+
+TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is the head's, cell for cell") {
+  const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
+  ::mkdir(base.c_str(), 0777);
+  const std::string dir = base + "/head_map";
+  REQUIRE(std::system(("rm -rf '" + dir + "'").c_str()) == 0);
+  ::mkdir(dir.c_str(), 0777);
+
+  head::head_options o;
+  o.source = "sim";
+  o.sim_prerender = true;
+  o.tcp = "127.0.0.1:0";
+  o.period_us = 4000;
+  o.quiet = true;
+  o.start_stopped = true;  // receive's start command starts the one scan: receive sees all of it
+  o.max_scans = 1;
+  head::head h;
+  h.keep_built_maps(true);
+  REQUIRE(h.open(o) == "");
+  std::atomic<bool> stop{false};
+  int head_rc = -1;
+  std::thread runner([&] { head_rc = h.run(stop); });
+
+  const std::string port = std::to_string(h.tcp_port());
+  std::vector<std::string> args = {RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + port, "--out", dir + "/out",
+                                   "--timeout-s", "60", "--command", "start"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, (dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  const int sp = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  const int rc = sp == 0 ? wait_exit(pid, 90000) : -1;
+  stop = true;
+  runner.join();
+  REQUIRE(sp == 0);
+  REQUIRE(rc == 0);
+  CHECK(head_rc == 0);
+  CHECK(h.counters().scans_completed == 1);
+
+  const depth_map& mine = h.built_map();
+  REQUIRE(!mine.empty());
+  const map_file got = read_map_dir(dir + "/out/scan_0");
+  REQUIRE(got.width == mine.width_cells());
+  REQUIRE(got.height == mine.height_cells());
+  CHECK(got.dx == mine.dx_um());
+  CHECK(got.dy == mine.dy_um());
+  CHECK(got.x0 == mine.x0_um());
+  CHECK(got.y0 == mine.y0_um());
+  std::size_t valid = 0, differ = 0;
+  for (std::int32_t j = 0; j < mine.height_cells(); ++j)
+    for (std::int32_t i = 0; i < mine.width_cells(); ++i) {
+      const std::int32_t a = mine.at(i, j);
+      const std::int32_t b = got.cells[static_cast<std::size_t>(j) * static_cast<std::size_t>(got.width) + i];
+      if (a != depth_invalid_um) ++valid;
+      if (a != b) ++differ;
+    }
+  MESSAGE("head map " << mine.width_cells() << " x " << mine.height_cells() << ", " << valid << " valid cells");
+  CHECK(differ == 0);
+  CHECK(valid > static_cast<std::size_t>(mine.width_cells()) * static_cast<std::size_t>(mine.height_cells()) / 2);
+  // The measured values all arrive as present; the rules as the head used them.
+  const std::string j = read_file(dir + "/out/scan_0/results.json");
+  CHECK(j.find("null") == std::string::npos);
+  CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
+  CHECK(json_int(j, "max_gap_um") == o.max_gap_um);
+}
+
+}  // namespace ridgeline_test_head_map
+
+#endif
