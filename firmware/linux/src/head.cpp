@@ -22,6 +22,7 @@
 #include "ridgeline/proto/protocol.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
+#include "scan_session.hpp"
 #include "sources.hpp"
 
 namespace ridgeline::head {
@@ -29,14 +30,42 @@ namespace {
 
 using port::monotonic_now_ns;
 
-constexpr std::int32_t max_line_px = 2048;
-constexpr std::size_t max_lines = 4096;
-constexpr std::size_t max_width_cells = 2048;
-constexpr std::size_t max_regions = 64;
+/// Every link of the head at once (the TCP clients, the serial line): each frame goes to all.
+class fanout_sink final : public port::message_sink {
+ public:
+  /// A link; `rx`, when given, is the same link's receive side: while it is disconnected the
+  /// link is skipped (a serial line that hung up: no frame, no error text made per frame).
+  void add(port::message_sink& s, const port::byte_source* rx = nullptr) noexcept {
+    if (count_ < 2) {
+      sinks_[count_] = &s;
+      rx_[count_++] = rx;
+    }
+  }
+  /// ok when every link queued the frame, else the last failure (each link counts its own).
+  status send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexcept override {
+    status r = status::ok;
+    for (std::size_t i = 0; i < count_; ++i) {
+      if (rx_[i] != nullptr && rx_[i]->disconnected()) continue;
+      const status st = sinks_[i]->send_frame(bytes, size_bytes);
+      if (st != status::ok) r = st;
+    }
+    if (r == status::ok) {
+      ++counters_.frames_queued;
+      counters_.bytes_queued += size_bytes;
+    } else {
+      ++counters_.frames_dropped;
+    }
+    return r;
+  }
+  port::sink_counters counters() const noexcept override { return counters_; }
+  std::string_view last_error() const noexcept override { return {}; }
 
-/// The measuring chain (measure/scan_volume.hpp); last_profile() is what each profile message
-/// carries.
-using chain_type = scan_volume<std::uint8_t, max_line_px, max_lines, max_width_cells, 16384, 4096>;
+ private:
+  port::message_sink* sinks_[2] = {};
+  const port::byte_source* rx_[2] = {};
+  std::size_t count_ = 0;
+  port::sink_counters counters_{};
+};
 
 }  // namespace
 
@@ -46,17 +75,9 @@ struct head::impl {
   sim_source* sim = nullptr;
   calib::sensor_calibration cal{};
   std::uint8_t cal_blob[calib::calibration_blob_bytes] = {};
-  std::unique_ptr<chain_type> chain;
-  scan_volume_config chain_cfg{};
-  std::vector<std::int32_t> cells;
-  std::vector<std::uint8_t> mask;
-  depth_map map{};
-  bool keep_built_map = false;
-  std::vector<std::int32_t> built_cells;  // the last scan's map before levelling (keep_built_map)
-  depth_map built_map{};
-  std::int32_t map_x0_um = 0, map_width = 0, frames_per_scan = 0, pitch_um = 0;
-  scan_region regions[max_regions];
-  proto::region_measurement wire_regions[max_regions];
+  std::int32_t frames_per_scan = 0, pitch_um = 0;
+  scan_session session;
+  fanout_sink links;
 
   std::unique_ptr<port::tcp_server> tcp;
   std::unique_ptr<port::uart> serial;
@@ -71,22 +92,10 @@ struct head::impl {
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
-  std::vector<std::uint8_t> tx;             // one encoded frame
-  std::vector<proto::profile_point> points; // one profile's points, in counts
-  std::vector<profile_point_um> sent;       // the same as a receiver reads them, um
   std::uint8_t reply_buf[512] = {};
   std::uint8_t rx_buf[4096] = {};
 
-  // Scan state.
-  bool scan_active = false;
-  bool thresholds_dirty = false;
-  std::uint32_t scan_id = 0;
-  std::uint32_t sequence = 0;          // next profile's sequence
-  std::uint32_t scan_first_sequence = 0;
-  std::int32_t scan_index = 0;
-  std::uint32_t last_seq = 0;
-  std::uint64_t last_ts = 0;
-  std::uint64_t pending_dropped = 0;
+  std::uint64_t pending_dropped = 0;  // frames lost before the next frame the session gets
 
   std::int64_t start_ns = 0, next_trigger_ns = 0, next_health_ns = 0;
   head_counters counters{};
@@ -95,11 +104,9 @@ struct head::impl {
   std::string setup(const head_options& o);
   void send_all(const std::uint8_t* bytes, std::size_t n);
   void capture(std::int64_t trigger_ns, std::int64_t encoder_count);
-  void end_scan();
   void send_health(std::int64_t now);
   std::size_t handle_command(const std::uint8_t* payload, std::size_t bytes);
   void service_io(std::int64_t wait_ns);
-  void apply_thresholds();
 };
 
 std::string head::impl::setup(const head_options& o) {
@@ -181,51 +188,37 @@ std::string head::impl::setup(const head_options& o) {
   const double dx = o.cell_um;
   const std::int64_t lo_cell = static_cast<std::int64_t>(std::floor(x_lo * 1000.0 / dx));
   const std::int64_t hi_cell = static_cast<std::int64_t>(std::ceil(x_hi * 1000.0 / dx));
-  if (hi_cell - lo_cell + 1 > static_cast<std::int64_t>(max_width_cells))
+  if (hi_cell - lo_cell + 1 > max_map_width_cells)
     return "the platform is " + std::to_string(hi_cell - lo_cell + 1) + " cells of " + std::to_string(o.cell_um) +
-           " um wide, at most " + std::to_string(max_width_cells) + ": use a larger --cell-um";
-  map_width = static_cast<std::int32_t>(hi_cell - lo_cell + 1);
-  map_x0_um = static_cast<std::int32_t>(lo_cell * o.cell_um);
-  const std::int32_t row_um = settings.trigger.mode == proto::trigger_mode::encoder ? std::max(1, pitch_um) : pitch_um;
-  cells.assign(static_cast<std::size_t>(map_width) * static_cast<std::size_t>(frames_per_scan), depth_invalid_um);
-  mask.assign(cells.size(), 0);
-  const result<depth_map> m = depth_map::create(cells.data(), map_width, frames_per_scan, map_width, o.cell_um,
-                                                row_um, map_x0_um, 0);
-  if (!m) return "the depth map geometry is invalid";
-  map = *m;
-  chain_cfg.extraction.axis = stripe_axis::cols;
-  chain_cfg.extraction.centre = o.centre;
-  chain_cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(pitch_um) * 65536;
-  chain_cfg.depth.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
-  chain_cfg.depth.max_gap_um = o.max_gap_um;
-  chain_cfg.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
-  if (o.k_dn > 0) chain_cfg.extraction.gradient_threshold_dn = o.k_dn;
-  chain_cfg.threshold_um = o.threshold_um;
-  chain_cfg.segment.min_area_mm2 = o.min_area_mm2;
-  chain_cfg.rim_margin_cells = o.rim_cells;
-  chain_cfg.datum_ring_cells = o.datum_ring_cells;
-  if (o.transparent) chain_cfg = for_transparent_parts(chain_cfg);
-  if (!o.transparent || o.reflection_given) chain_cfg.reflection.side = o.reflection;
-  if (!o.transparent || o.policy_given) chain_cfg.extraction.policy = o.policy;
-  settings.thresholds.gradient_threshold_dn = static_cast<std::uint16_t>(chain_cfg.extraction.gradient_threshold_dn);
-  settings.thresholds.saturation_level_dn = static_cast<std::uint16_t>(chain_cfg.extraction.saturation_level_dn);
-  settings.thresholds.min_relative_intensity_permille =
-      static_cast<std::uint16_t>(chain_cfg.extraction.min_relative_intensity_permille);
-  settings.thresholds.max_region_width_px = static_cast<std::uint16_t>(chain_cfg.extraction.max_region_width_px);
+           " um wide, at most " + std::to_string(max_map_width_cells) + ": use a larger --cell-um";
+  scan_session_config sc;
+  sc.cal = cal;
+  sc.map_width_cells = static_cast<std::int32_t>(hi_cell - lo_cell + 1);
+  sc.map_x0_um = static_cast<std::int32_t>(lo_cell * o.cell_um);
+  sc.cell_x_um = o.cell_um;
+  sc.row_um = settings.trigger.mode == proto::trigger_mode::encoder ? std::max(1, pitch_um) : pitch_um;
+  sc.frames_per_scan = frames_per_scan;
+  sc.trigger = settings.trigger.mode;
+  sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
+  sc.quiet = o.quiet;
+  scan_volume_config& cc = sc.chain;
+  cc.extraction.axis = stripe_axis::cols;
+  cc.extraction.centre = o.centre;
+  cc.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(pitch_um) * 65536;
+  cc.depth.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
+  cc.depth.max_gap_um = o.max_gap_um;
+  cc.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
+  if (o.k_dn > 0) cc.extraction.gradient_threshold_dn = o.k_dn;
+  cc.threshold_um = o.threshold_um;
+  cc.segment.min_area_mm2 = o.min_area_mm2;
+  cc.rim_margin_cells = o.rim_cells;
+  cc.datum_ring_cells = o.datum_ring_cells;
+  if (o.transparent) cc = for_transparent_parts(cc);
+  if (!o.transparent || o.reflection_given) cc.reflection.side = o.reflection;
+  if (!o.transparent || o.policy_given) cc.extraction.policy = o.policy;
   limits.max_level_dn = 255;  // 8-bit frames
-  chain = std::make_unique<chain_type>();
-  if (chain->begin(cal, map, chain_cfg) != status::ok)
-    return chain_cfg.extraction.policy == spot_policy::leading_edge || chain_cfg.reflection.side == reflection_side::automatic
-               ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
-                 "moves along the columns when the surface rises (policy leading-edge, reflection-side auto need it)"
-               : "the measuring chain refused its configuration";
-
-  // Buffers of the hot path.
-  points.assign(max_lines, proto::profile_point{});
-  sent.assign(max_lines, profile_point_um{});
-  tx.assign(std::max(proto::max_encoded_frame_bytes(proto::profile_payload_bytes(max_lines, true)),
-                     proto::max_encoded_frame_bytes(proto::measurement_payload_bytes(max_regions))),
-            0);
+  if (std::string e = session.open(sc, links, counters); !e.empty()) return e;
+  settings.thresholds = session.thresholds();
 
   // Sinks.
   if (!o.tcp.empty()) {
@@ -242,6 +235,7 @@ std::string head::impl::setup(const head_options& o) {
       if (n > 0) (void)tcp->send_to(id, reply_buf, n);
     });
     if (tcp->open(tc) != status::ok) return "--tcp " + o.tcp + ": " + std::string(tcp->last_error());
+    links.add(*tcp);
   }
   if (!o.serial.empty()) {
     port::uart_config uc;
@@ -250,6 +244,7 @@ std::string head::impl::setup(const head_options& o) {
     uc.tx_queue_bytes = static_cast<std::size_t>(o.queue_kb) * 1024u;
     serial = std::make_unique<port::uart>();
     if (serial->open(uc) != status::ok) return "--serial " + o.serial + ": " + std::string(serial->last_error());
+    links.add(*serial, serial.get());
     serial_rx = std::make_unique<proto::frame_decoder<port::tcp_rx_max_frame_bytes>>();
     // One delimiter first: ends whatever partial frame the receiver holds.
     const std::uint8_t zero = 0;
@@ -262,22 +257,7 @@ std::string head::impl::setup(const head_options& o) {
   return {};
 }
 
-void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) {
-  if (tcp) (void)tcp->broadcast(bytes, n);
-  if (serial && !serial->disconnected()) (void)serial->send_frame(bytes, n);
-}
-
-void head::impl::apply_thresholds() {
-  // A K other than the one the head reports fixes K (with k = auto the report holds the fixed K
-  // that auto replaces, so re-sending the reported thresholds keeps auto).
-  if (settings.thresholds.gradient_threshold_dn != chain_cfg.extraction.gradient_threshold_dn)
-    chain_cfg.extraction.k_mode = threshold_mode::fixed;
-  chain_cfg.extraction.gradient_threshold_dn = settings.thresholds.gradient_threshold_dn;
-  chain_cfg.extraction.saturation_level_dn = settings.thresholds.saturation_level_dn;
-  chain_cfg.extraction.min_relative_intensity_permille = settings.thresholds.min_relative_intensity_permille;
-  chain_cfg.extraction.max_region_width_px = settings.thresholds.max_region_width_px;
-  thresholds_dirty = false;
-}
+void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) { (void)links.send_frame(bytes, n); }
 
 void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   port::frame_info info;
@@ -295,113 +275,20 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
     return;
   }
   ++counters.frames;
-  pending_dropped += info.dropped_before;
   counters.frames_dropped += info.dropped_before;
-  std::uint16_t flags = 0;
-  if (!scan_active) {
-    if (thresholds_dirty) apply_thresholds();
-    if (chain->begin(cal, map, chain_cfg) != status::ok) {
-      std::fprintf(stderr, "ridgeline-head: the chain refused the thresholds; the previous ones are kept\n");
-      device_failed = true;
-      return;
-    }
-    scan_active = true;
-    scan_first_sequence = sequence;
-    scan_index = 0;
-    flags |= proto::profile_flags::scan_start;
+  session.note_dropped(pending_dropped + info.dropped_before);
+  pending_dropped = 0;
+  frame_meta m;
+  m.timestamp_ns = info.timestamp_ns != 0 ? info.timestamp_ns : trigger_ns;
+  m.encoder_count = encoder_count;
+  m.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
+  const result<frame_outcome> r = session.push_frame(img, m);
+  if (!r) {
+    std::fprintf(stderr, "ridgeline-head: the chain refused the thresholds; the previous ones are kept\n");
+    device_failed = true;
+    return;
   }
-  const bool use_encoder = settings.trigger.mode == proto::trigger_mode::encoder;
-  status cs = chain->extract_profile(img);
-  const std::int64_t t2 = monotonic_now_ns();
-  counters.chain_ns += t2 - t1;
-
-  // The profile in integer counts (exact to the um for a span up to 65530 um, else to half its
-  // scale); the map is built from the points as sent, so that a receiver rebuilds it exactly.
-  proto::profile_header h;
-  h.sequence = sequence;
-  h.timestamp_ns = static_cast<std::uint64_t>(info.timestamp_ns != 0 ? info.timestamp_ns : trigger_ns);
-  h.encoder_count = use_encoder ? encoder_count : scan_index;
-  h.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
-  h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped, 65535));
-  if (h.dropped_frames_before != 0) flags |= proto::profile_flags::frames_dropped;
-  h.flags = flags;
-  const std::size_t n = chain->last_profile_count();
-  const result<std::size_t> enc = proto::encode_profile_um(h, chain->last_profile(), n, depth_invalid_um, points.data(),
-                                                           points.size(), tx.data(), tx.size(), sent.data());
-  if (enc) {
-    send_all(tx.data(), *enc);
-    ++counters.profiles_sent;
-    counters.profile_bytes += *enc;
-    pending_dropped = 0;
-  }
-  const std::int64_t t3 = monotonic_now_ns();
-  counters.send_ns += t3 - t2;
-  if (cs == status::ok)
-    cs = use_encoder ? chain->push_profile_encoder(encoder_count, sent.data(), n)
-                     : chain->push_profile_trigger(scan_index, sent.data(), n);
-  if (cs != status::ok) ++counters.frames_failed;
-  counters.chain_ns += monotonic_now_ns() - t3;
-  last_seq = sequence;
-  last_ts = h.timestamp_ns;
-  ++sequence;
-  ++scan_index;
-  if (scan_index >= frames_per_scan) end_scan();
-}
-
-void head::impl::end_scan() {
-  const std::int64_t t0 = monotonic_now_ns();
-  scan_active = false;
-  const bool map_ok = chain->finish_map() == status::ok;
-  if (map_ok && keep_built_map) {
-    built_cells.assign(chain->map().data(), chain->map().data() + cells.size());
-    built_map = *depth_map::create(built_cells.data(), map.width_cells(), map.height_cells(), map.width_cells(),
-                                   map.dx_um(), map.dy_um(), map.x0_um(), map.y0_um());
-  }
-  const result<scan_volume_result> r = map_ok ? chain->finish(regions, max_regions, mask.data(), mask.size())
-                                              : result<scan_volume_result>(status::out_of_order);
-  proto::scan_end_message e;
-  e.scan_id = scan_id++;
-  e.first_sequence = scan_first_sequence;
-  e.frame_count = static_cast<std::uint32_t>(scan_index);
-  proto::set_scan_map_rules(e, map, chain->config().depth, settings.trigger.mode);
-  e.timestamp_ns = last_ts;
-  if (sim != nullptr) {
-    e.flags |= proto::scan_end_flags::true_volume_present;
-    e.true_volume_um3 = static_cast<std::int64_t>(std::llround(sim->true_volume_mm3() * 1e9));
-  }
-  double total_mm3 = 0.0;
-  if (r) {
-    proto::measurement_header mh;
-    mh.sequence = last_seq;
-    mh.timestamp_ns = last_ts;
-    mh.region_count = static_cast<std::uint16_t>(r->regions_written);
-    for (std::size_t k = 0; k < r->regions_written; ++k) {
-      wire_regions[k] = proto::to_region_measurement(static_cast<std::uint16_t>(k), regions[k].measure,
-                                                     regions[k].volume_with_rim_mm3);
-      total_mm3 += regions[k].volume_with_rim_mm3;
-    }
-    const result<std::size_t> n = proto::encode_measurement(mh, wire_regions, r->regions_written, tx.data(), tx.size());
-    if (n) {
-      send_all(tx.data(), *n);
-      e.flags |= proto::scan_end_flags::measured;
-    }
-  } else {
-    ++counters.scans_unmeasured;
-  }
-  const result<std::size_t> n = proto::encode_scan_end(e, tx.data(), tx.size());
-  if (n) send_all(tx.data(), *n);
-  ++counters.scans_completed;
-  counters.finish_ns += monotonic_now_ns() - t0;
-  if (!opt.quiet) {
-    if (r)
-      std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles from sequence %u, %zu region(s), %.4f mm3%s\n",
-                   e.scan_id, e.frame_count, e.first_sequence, r->regions_written, total_mm3,
-                   sim ? (" (true " + std::to_string(sim->true_volume_mm3()) + " mm3)").c_str() : "");
-    else
-      std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles, not measured: %s\n", e.scan_id, e.frame_count,
-                   to_string(r.error()));
-  }
-  source->restart_scan();
+  if (r->scan_ended) source->restart_scan();
 }
 
 void head::impl::send_health(std::int64_t now) {
@@ -445,12 +332,7 @@ std::size_t head::impl::handle_command(const std::uint8_t* payload, std::size_t 
   // Thresholds the extractor would refuse (its own rules beyond the protocol's ranges) are out
   // of range here, before anything changes.
   if (code == proto::reply_code::ok && parsed.cmd.code == proto::command_code::set_thresholds) {
-    extractor_config x = chain_cfg.extraction;
-    x.gradient_threshold_dn = parsed.cmd.thresholds.gradient_threshold_dn;
-    x.saturation_level_dn = parsed.cmd.thresholds.saturation_level_dn;
-    x.min_relative_intensity_permille = parsed.cmd.thresholds.min_relative_intensity_permille;
-    x.max_region_width_px = parsed.cmd.thresholds.max_region_width_px;
-    if (validate(x) != status::ok) code = proto::reply_code::out_of_range;
+    if (session.check_thresholds(parsed.cmd.thresholds) != status::ok) code = proto::reply_code::out_of_range;
   }
   if (code == proto::reply_code::ok && parsed.cmd.code == proto::command_code::set_exposure &&
       source->set_exposure_us(parsed.cmd.exposure_us) != status::ok)
@@ -461,10 +343,10 @@ std::size_t head::impl::handle_command(const std::uint8_t* payload, std::size_t 
     return n ? *n : 0;
   }
   const bool was_running = settings.running;
-  if (!(next.thresholds == settings.thresholds)) thresholds_dirty = true;
   settings = next;
+  session.set_thresholds(settings.thresholds);  // from the next scan on
   if (was_running && !settings.running) {
-    scan_active = false;  // the scan in progress is abandoned: no scan_end, receivers drop it
+    session.abandon();  // the scan in progress is abandoned: no scan_end, receivers drop it
     source->restart_scan();
   }
   if (!was_running && settings.running) next_trigger_ns = monotonic_now_ns();
@@ -588,7 +470,7 @@ std::uint16_t head::tcp_port() const noexcept { return impl_->tcp ? impl_->tcp->
 const head_counters& head::counters() const noexcept { return impl_->counters; }
 double head::true_volume_mm3() const noexcept { return impl_->sim ? impl_->sim->true_volume_mm3() : 0.0; }
 std::int32_t head::scan_frames() const noexcept { return impl_->frames_per_scan; }
-void head::keep_built_maps(bool on) noexcept { impl_->keep_built_map = on; }
-const depth_map& head::built_map() const noexcept { return impl_->built_map; }
+void head::keep_built_maps(bool on) noexcept { impl_->session.keep_built_maps(on); }
+const depth_map& head::built_map() const noexcept { return impl_->session.built_map(); }
 
 }  // namespace ridgeline::head

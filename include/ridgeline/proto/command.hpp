@@ -69,6 +69,30 @@ struct extraction_thresholds {
   std::uint16_t max_region_width_px = 20;               ///< 2..max_region_width_limit_px (64)
 };
 
+/// The extractor's thresholds as set_thresholds carries them (each clamped to u16; the
+/// extractor's own ranges are narrower).
+constexpr extraction_thresholds thresholds_of(const extractor_config& c) noexcept {
+  auto u16 = [](std::int32_t v) noexcept {
+    return static_cast<std::uint16_t>(v < 0 ? 0 : (v > 0xFFFF ? 0xFFFF : v));
+  };
+  extraction_thresholds t;
+  t.gradient_threshold_dn = u16(c.gradient_threshold_dn);
+  t.saturation_level_dn = u16(c.saturation_level_dn);
+  t.min_relative_intensity_permille = u16(c.min_relative_intensity_permille);
+  t.max_region_width_px = u16(c.max_region_width_px);
+  return t;
+}
+
+/// `c` with the four thresholds of `t` (the only place they meet the extractor's fields;
+/// whether K is fixed or automatic is the caller's).
+constexpr extractor_config with_thresholds(extractor_config c, const extraction_thresholds& t) noexcept {
+  c.gradient_threshold_dn = t.gradient_threshold_dn;
+  c.saturation_level_dn = t.saturation_level_dn;
+  c.min_relative_intensity_permille = t.min_relative_intensity_permille;
+  c.max_region_width_px = t.max_region_width_px;
+  return c;
+}
+
 /// Arguments of set_trigger_mode. Both numbers are checked whatever the mode.
 struct trigger_settings {
   trigger_mode mode = trigger_mode::free_run;
