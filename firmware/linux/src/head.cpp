@@ -182,40 +182,11 @@ std::string head::impl::setup(const head_options& o) {
 #endif
   }
 
-  // The chain and its map: X over the platform the camera sees, one row per frame.
-  double x_lo = 0.0, x_hi = 0.0;
-  if (!calib::platform_x_range_mm(cal, x_lo, x_hi)) return "the calibration does not see the platform";
-  const double dx = o.cell_um;
-  const std::int64_t lo_cell = static_cast<std::int64_t>(std::floor(x_lo * 1000.0 / dx));
-  const std::int64_t hi_cell = static_cast<std::int64_t>(std::ceil(x_hi * 1000.0 / dx));
-  if (hi_cell - lo_cell + 1 > max_map_width_cells)
-    return "the platform is " + std::to_string(hi_cell - lo_cell + 1) + " cells of " + std::to_string(o.cell_um) +
-           " um wide, at most " + std::to_string(max_map_width_cells) + ": use a larger --cell-um";
+  // The chain and its map.
   scan_session_config sc;
-  sc.cal = cal;
-  sc.map_width_cells = static_cast<std::int32_t>(hi_cell - lo_cell + 1);
-  sc.map_x0_um = static_cast<std::int32_t>(lo_cell * o.cell_um);
-  sc.cell_x_um = o.cell_um;
-  sc.row_um = settings.trigger.mode == proto::trigger_mode::encoder ? std::max(1, pitch_um) : pitch_um;
-  sc.frames_per_scan = frames_per_scan;
-  sc.trigger = settings.trigger.mode;
+  if (std::string e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc); !e.empty())
+    return e;
   sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
-  sc.quiet = o.quiet;
-  scan_volume_config& cc = sc.chain;
-  cc.extraction.axis = stripe_axis::cols;
-  cc.extraction.centre = o.centre;
-  cc.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(pitch_um) * 65536;
-  cc.depth.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
-  cc.depth.max_gap_um = o.max_gap_um;
-  cc.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
-  if (o.k_dn > 0) cc.extraction.gradient_threshold_dn = o.k_dn;
-  cc.threshold_um = o.threshold_um;
-  cc.segment.min_area_mm2 = o.min_area_mm2;
-  cc.rim_margin_cells = o.rim_cells;
-  cc.datum_ring_cells = o.datum_ring_cells;
-  if (o.transparent) cc = for_transparent_parts(cc);
-  if (!o.transparent || o.reflection_given) cc.reflection.side = o.reflection;
-  if (!o.transparent || o.policy_given) cc.extraction.policy = o.policy;
   limits.max_level_dn = 255;  // 8-bit frames
   if (std::string e = session.open(sc, links, counters); !e.empty()) return e;
   settings.thresholds = session.thresholds();

@@ -45,6 +45,13 @@ struct scan_session_config {
   bool quiet = true;  ///< no per-scan line on stderr
 };
 
+/// The session of the head's options (head_options: cell size, segmentation, material, policy,
+/// K, gaps) over the platform the calibration sees: X from calib::platform_x_range_mm, one row
+/// of pitch_um per frame (at least 1 um with the encoder), positions by pitch_um per frame or
+/// encoder_um_per_count. true_volume_mm3 stays unknown. Empty string or the error.
+std::string make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
+                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out);
+
 /// One frame as the session needs it.
 struct frame_meta {
   std::int64_t timestamp_ns = 0;   ///< start of exposure (or the trigger's time), CLOCK_MONOTONIC ns

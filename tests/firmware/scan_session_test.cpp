@@ -1,0 +1,205 @@
+// The head's scan session without sockets: simulator frames in, messages out to a sink that
+// keeps them. A host rebuilds the depth map from those messages alone (proto/scan_map.hpp) and
+// gets the session's own map, cell for cell, with the frames placed by index (timed trigger)
+// and by encoder counts; the scan's profiles, measurement and scan-end come in order.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ridgeline/proto/protocol.hpp"
+#include "ridgeline/proto/scan_map.hpp"
+#include "scan_session.hpp"
+#include "sources.hpp"
+
+namespace ridgeline_test_scan_session {
+
+using namespace ridgeline;
+using bytes = std::vector<std::uint8_t>;
+
+/// A message_sink that keeps every frame.
+class keeping_sink final : public port::message_sink {
+ public:
+  std::vector<bytes> frames;
+  status send_frame(const std::uint8_t* b, std::size_t n) noexcept override {
+    frames.emplace_back(b, b + n);
+    return status::ok;
+  }
+  port::sink_counters counters() const noexcept override { return {}; }
+  std::string_view last_error() const noexcept override { return {}; }
+};
+
+struct decoded {
+  proto::message_type type{};
+  bytes payload;
+};
+
+std::vector<decoded> decode_all(const std::vector<bytes>& frames) {
+  auto d = std::make_unique<proto::frame_decoder<proto::frame_overhead_bytes + proto::max_payload_bytes>>();
+  std::vector<decoded> out;
+  for (const bytes& f : frames)
+    d->feed(f.data(), f.size(), [&](const proto::frame_view& v) {
+      out.push_back({v.type, bytes(v.payload, v.payload + v.payload_bytes)});
+    });
+  REQUIRE(d->counters().rejected() == 0);
+  return out;
+}
+
+void check_session(proto::trigger_mode mode) {
+  head::head_options o;
+  o.sim_part = "straight";
+  o.encoder_um_per_count = 50.0;  // 4 counts per 0.2 mm frame
+  o.quiet = true;
+  head::sim_source sim;
+  REQUIRE(sim.open(o) == "");
+  REQUIRE(sim.start() == status::ok);
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(sim.setup().scene);
+  const std::int32_t pitch_um = static_cast<std::int32_t>(std::lround(sim.setup().pitch_mm * 1000.0));
+  head::scan_session_config c;
+  REQUIRE(head::make_session_config(o, cal, pitch_um, sim.frames_per_scan(), mode, c) == "");
+  c.true_volume_mm3 = sim.true_volume_mm3();
+  keeping_sink sink;
+  head::head_counters counters;
+  auto session = std::make_unique<head::scan_session>();
+  session->keep_built_maps(true);
+  REQUIRE(session->open(c, sink, counters) == "");
+
+  const std::int32_t frames = sim.frames_per_scan();
+  bool ended = false;
+  for (std::int32_t k = 0; k < frames; ++k) {
+    port::frame_info info;
+    image_view<std::uint8_t> img;
+    REQUIRE(sim.next_frame(0, info, img) == status::ok);
+    head::frame_meta m;
+    m.timestamp_ns = 1000 + k;
+    m.encoder_count = 4 * k;  // the head's map starts at Y 0: count 0 at the scan start
+    m.exposure_us = 700;
+    if (k == 10) session->note_dropped(3);
+    const result<head::frame_outcome> r = session->push_frame(img, m);
+    REQUIRE(r.has_value());
+    CHECK(r->chain == status::ok);
+    ended = r->scan_ended;
+    CHECK(ended == (k == frames - 1));
+    CHECK(session->scan_active() == !ended);
+  }
+  CHECK(counters.scans_completed == 1);
+  CHECK(counters.profiles_sent == static_cast<std::uint64_t>(frames));
+
+  // The host's side: only the messages.
+  const std::vector<decoded> msgs = decode_all(sink.frames);
+  REQUIRE(msgs.size() == static_cast<std::size_t>(frames) + 2);
+  REQUIRE(msgs[frames].type == proto::message_type::measurement);
+  REQUIRE(msgs[frames + 1].type == proto::message_type::scan_end);
+  const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[frames + 1].payload.data(), msgs[frames + 1].payload.size());
+  REQUIRE(e.has_value());
+  CHECK(e->trigger == mode);
+  CHECK(e->frame_count == static_cast<std::uint32_t>(frames));
+  CHECK((e->flags & proto::scan_end_flags::measured) != 0);
+  CHECK(e->max_gap_um == o.max_gap_um);
+  CHECK(e->position_um_q16 == (mode == proto::trigger_mode::encoder ? 50 * 65536 : pitch_um * 65536));
+
+  std::vector<std::int32_t> cells(proto::scan_map_cells(*e));
+  const result<depth_map> map = proto::scan_map_create(*e, cells.data(), cells.size());
+  REQUIRE(map.has_value());
+  map->fill(depth_invalid_um);
+  auto b = std::make_unique<depth_map_builder<4096>>();
+  REQUIRE(b->begin(*map, proto::scan_map_builder_config(*e)) == status::ok);
+  std::vector<proto::profile_point> pts(4096);
+  std::vector<profile_point_um> um(4096);
+  for (std::int32_t k = 0; k < frames; ++k) {
+    REQUIRE(msgs[k].type == proto::message_type::profile);
+    const result<proto::profile_header> h = proto::decode_profile(msgs[k].payload.data(), msgs[k].payload.size(), pts.data(), pts.size());
+    REQUIRE(h.has_value());
+    CHECK(h->sequence == e->first_sequence + static_cast<std::uint32_t>(k));
+    CHECK(((h->flags & proto::profile_flags::scan_start) != 0) == (k == 0));
+    CHECK(h->dropped_frames_before == (k == 10 ? 3 : 0));
+    CHECK(h->exposure_us == 700);
+    CHECK(h->timestamp_ns == static_cast<std::uint64_t>(1000 + k));
+    CHECK(h->encoder_count == (mode == proto::trigger_mode::encoder ? 4 * k : k));
+    REQUIRE(proto::profile_points_um(*h, pts.data(), um.data(), um.size()) == status::ok);
+    REQUIRE(proto::push_scan_profile(*b, *e, *h, um.data(), h->point_count).has_value());
+  }
+  REQUIRE(b->finish() == status::ok);
+
+  const depth_map& mine = session->built_map();
+  REQUIRE(mine.width_cells() == map->width_cells());
+  REQUIRE(mine.height_cells() == map->height_cells());
+  CHECK(mine.dy_um() == map->dy_um());
+  CHECK(mine.y0_um() == map->y0_um());
+  std::size_t valid = 0, differ = 0;
+  for (std::int32_t j = 0; j < mine.height_cells(); ++j)
+    for (std::int32_t i = 0; i < mine.width_cells(); ++i) {
+      if (mine.at(i, j) != depth_invalid_um) ++valid;
+      if (mine.at(i, j) != map->at(i, j)) ++differ;
+    }
+  CHECK(differ == 0);
+  CHECK(valid > static_cast<std::size_t>(mine.width_cells()) * static_cast<std::size_t>(mine.height_cells()) / 2);
+
+  // The measurement: every value present, the straight bead's volume within 3 %.
+  std::vector<proto::region_measurement> regions(8);
+  const result<proto::measurement_header> mh =
+      proto::decode_measurement(msgs[frames].payload.data(), msgs[frames].payload.size(), regions.data(), regions.size());
+  REQUIRE(mh.has_value());
+  REQUIRE(mh->region_count >= 1);
+  double volume_mm3 = 0.0;
+  for (std::size_t k = 0; k < mh->region_count; ++k) {
+    CHECK(regions[k].flags == proto::region_flags::known);
+    CHECK(regions[k].min_height_um <= regions[k].mean_height_um);
+    CHECK(regions[k].mean_height_um <= regions[k].max_height_um);
+    CHECK(regions[k].centroid_z_um > 0);
+    volume_mm3 += static_cast<double>(regions[k].volume_um3) * 1e-9;
+  }
+  CHECK(std::fabs(volume_mm3 - sim.true_volume_mm3()) / sim.true_volume_mm3() < 0.03);
+
+  // An abandoned scan: the next frame starts a new one.
+  sim.restart_scan();
+  port::frame_info info;
+  image_view<std::uint8_t> img;
+  REQUIRE(sim.next_frame(0, info, img) == status::ok);
+  REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
+  session->abandon();
+  CHECK_FALSE(session->scan_active());
+  sink.frames.clear();
+  REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
+  const std::vector<decoded> again = decode_all(sink.frames);
+  REQUIRE(again.size() == 1);
+  const result<proto::profile_header> h = proto::decode_profile(again[0].payload.data(), again[0].payload.size(), pts.data(), pts.size());
+  REQUIRE(h.has_value());
+  CHECK((h->flags & proto::profile_flags::scan_start) != 0);
+  CHECK(h->sequence == e->first_sequence + static_cast<std::uint32_t>(frames) + 1);
+}
+
+TEST_CASE("scan session: timed trigger, the host's map from the messages is the session's") {
+  check_session(proto::trigger_mode::free_run);
+}
+
+TEST_CASE("scan session: encoder trigger, the host's map from the messages is the session's") {
+  check_session(proto::trigger_mode::encoder);
+}
+
+TEST_CASE("scan session: thresholds the extractor refuses are refused; others wait for the next scan") {
+  head::head_options o;
+  head::sim_source sim;
+  REQUIRE(sim.open(o) == "");
+  head::scan_session_config c;
+  REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), 200, 4,
+                                    proto::trigger_mode::free_run, c) == "");
+  keeping_sink sink;
+  head::head_counters counters;
+  auto session = std::make_unique<head::scan_session>();
+  REQUIRE(session->open(c, sink, counters) == "");
+  proto::extraction_thresholds t = session->thresholds();
+  CHECK(t.gradient_threshold_dn == c.chain.extraction.gradient_threshold_dn);
+  proto::extraction_thresholds bad = t;
+  bad.max_region_width_px = 1;  // below the extractor's minimum
+  CHECK(session->check_thresholds(bad) == status::invalid_argument);
+  t.gradient_threshold_dn = 30;
+  CHECK(session->check_thresholds(t) == status::ok);
+  session->set_thresholds(t);
+  CHECK(session->thresholds() == t);
+}
+
+}  // namespace ridgeline_test_scan_session
