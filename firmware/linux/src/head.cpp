@@ -14,7 +14,6 @@
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/host/calib_file.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
-#include "ridgeline/port/gpio.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
@@ -24,6 +23,7 @@
 #include "ridgeline/proto/scan_map.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
+#include "trigger.hpp"
 
 namespace ridgeline::head {
 namespace {
@@ -83,12 +83,7 @@ struct head::impl {
   std::unique_ptr<port::uart> serial;
   std::unique_ptr<proto::frame_decoder<port::tcp_rx_max_frame_bytes>> serial_rx;
 
-#if defined(RIDGELINE_GPIOD_API)
-  std::unique_ptr<port::gpio_trigger_input> gpio;
-  std::unique_ptr<port::gpio_encoder> encoder;
-#endif
-  std::int64_t last_encoder_trigger = 0;
-  bool encoder_primed = false;
+  trigger_scheduler trigger;
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
@@ -97,7 +92,7 @@ struct head::impl {
 
   std::uint64_t pending_dropped = 0;  // frames lost before the next frame the session gets
 
-  std::int64_t start_ns = 0, next_trigger_ns = 0, next_health_ns = 0;
+  std::int64_t start_ns = 0, next_health_ns = 0;
   head_counters counters{};
   bool device_failed = false;
 
@@ -149,38 +144,8 @@ std::string head::impl::setup(const head_options& o) {
   if (frames_per_scan <= 0) return "--scan-frames N is needed with --source " + o.source;
 
   // Trigger.
-  if (o.trigger.rfind("gpio:", 0) == 0 || o.trigger.rfind("encoder:", 0) == 0) {
-#if defined(RIDGELINE_GPIOD_API)
-    std::vector<std::string> parts;
-    std::size_t p = 0;
-    while (true) {
-      const std::size_t c = o.trigger.find(':', p);
-      parts.push_back(o.trigger.substr(p, c == std::string::npos ? std::string::npos : c - p));
-      if (c == std::string::npos) break;
-      p = c + 1;
-    }
-    port::gpio_line_config lc;
-    if (parts[0] == "gpio") {
-      if (parts.size() != 3) return "--trigger gpio:CHIP:LINE expected, got '" + o.trigger + "'";
-      lc.chip = parts[1];
-      lc.offset = static_cast<std::uint32_t>(std::strtoul(parts[2].c_str(), nullptr, 10));
-      gpio = std::make_unique<port::gpio_trigger_input>();
-      if (gpio->open(lc, port::edge_detection::rising) != status::ok) return std::string(gpio->last_error());
-      settings.trigger.mode = proto::trigger_mode::external;
-    } else {
-      if (parts.size() != 4) return "--trigger encoder:CHIP:A:B expected, got '" + o.trigger + "'";
-      lc.chip = parts[1];
-      lc.offset = static_cast<std::uint32_t>(std::strtoul(parts[2].c_str(), nullptr, 10));
-      encoder = std::make_unique<port::gpio_encoder>();
-      if (encoder->open(lc, static_cast<std::uint32_t>(std::strtoul(parts[3].c_str(), nullptr, 10)),
-                        port::encoder_mode::quadrature_x4) != status::ok)
-        return std::string(encoder->last_error());
-      settings.trigger.mode = proto::trigger_mode::encoder;
-    }
-#else
-    return "--trigger " + o.trigger + ": this build has no GPIO support (libgpiod not found)";
-#endif
-  }
+  if (std::string e = trigger.open(o.trigger); !e.empty()) return e;
+  settings.trigger.mode = trigger.mode();
 
   // The chain and its map.
   scan_session_config sc;
@@ -223,7 +188,7 @@ std::string head::impl::setup(const head_options& o) {
   }
   if (source->start() != status::ok) return "the source did not start: " + std::string(source->last_error());
   start_ns = monotonic_now_ns();
-  next_trigger_ns = start_ns;
+  trigger.restart(start_ns);
   next_health_ns = start_ns + static_cast<std::int64_t>(o.health_ms) * 1000000;
   return {};
 }
@@ -320,7 +285,7 @@ std::size_t head::impl::handle_command(const std::uint8_t* payload, std::size_t 
     session.abandon();  // the scan in progress is abandoned: no scan_end, receivers drop it
     source->restart_scan();
   }
-  if (!was_running && settings.running) next_trigger_ns = monotonic_now_ns();
+  if (!was_running && settings.running) trigger.restart(monotonic_now_ns());
   result<std::size_t> n = status::invalid_argument;
   if (parsed.cmd.code == proto::command_code::read_version) {
     proto::version_info v;
@@ -374,39 +339,14 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     std::int64_t now = monotonic_now_ns();
     std::int64_t wait = slice_ns;
     if (s.settings.running) {
-      if (s.settings.trigger.mode == proto::trigger_mode::free_run) {
-        if (s.source->paced_by_head()) {
-          if (now >= s.next_trigger_ns) {
-            s.capture(now, 0);
-            s.next_trigger_ns += static_cast<std::int64_t>(s.settings.trigger.free_run_period_us) * 1000;
-            now = monotonic_now_ns();
-            if (s.next_trigger_ns < now) s.next_trigger_ns = now;  // behind: no burst to catch up
-          }
-          wait = std::min<std::int64_t>(s.next_trigger_ns - now, slice_ns);
-        } else {
-          s.capture(now, 0);  // the camera's frame rate paces the loop (next_frame waits)
-          wait = 0;
-        }
+      const bool paced = s.source->paced_by_head();
+      trigger_due due;
+      if (s.trigger.poll(now, s.settings.trigger, paced, due, wait)) {
+        s.capture(due.trigger_ns, due.encoder_count);
+        now = monotonic_now_ns();
+        s.trigger.captured(now, s.settings.trigger);
+        wait = s.trigger.wait_ns(now, paced);
       }
-#if defined(RIDGELINE_GPIOD_API)
-      else if (s.settings.trigger.mode == proto::trigger_mode::external) {
-        port::trigger_event ev;
-        if (s.gpio->wait_edge(1000000, ev) == status::ok) s.capture(ev.timestamp_ns, 0);
-        wait = 0;
-      } else {
-        std::int64_t pos = 0, ts = 0;
-        (void)s.encoder->update(1000000);
-        if (s.encoder->read_position(pos, ts) == status::ok) {
-          if (!s.encoder_primed) { s.last_encoder_trigger = pos; s.encoder_primed = true; }
-          const std::int64_t div = s.settings.trigger.encoder_divider_counts;
-          if (pos - s.last_encoder_trigger >= div || s.last_encoder_trigger - pos >= div) {
-            s.last_encoder_trigger = pos;
-            s.capture(ts, pos);
-          }
-        }
-        wait = 0;
-      }
-#endif
     }
     now = monotonic_now_ns();
     if (now >= s.next_health_ns) {
