@@ -21,6 +21,7 @@
 #include "ridgeline/proto/protocol.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
+#include "commands.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
 #include "trigger.hpp"
@@ -256,53 +257,8 @@ void head::impl::send_health(std::int64_t now) {
 }
 
 std::size_t head::impl::handle_command(const std::uint8_t* payload, std::size_t bytes) {
-  ++counters.commands;
-  proto::parsed_command parsed;
-  proto::sensor_settings next = settings;
-  proto::reply_code code = proto::handle_command(payload, bytes, next, parsed, limits);
-  // Trigger modes this head was not set up for are refused (nothing changes).
-  if (code == proto::reply_code::ok && parsed.cmd.code == proto::command_code::set_trigger_mode) {
-    // The settings hold the one mode the head was set up for (a command never changes it).
-    if (parsed.cmd.trigger.mode != settings.trigger.mode) code = proto::reply_code::not_available;
-  }
-  // Thresholds the extractor would refuse (its own rules beyond the protocol's ranges) are out
-  // of range here, before anything changes.
-  if (code == proto::reply_code::ok && parsed.cmd.code == proto::command_code::set_thresholds) {
-    if (session.check_thresholds(parsed.cmd.thresholds) != status::ok) code = proto::reply_code::out_of_range;
-  }
-  if (code == proto::reply_code::ok && parsed.cmd.code == proto::command_code::set_exposure &&
-      source->set_exposure_us(parsed.cmd.exposure_us) != status::ok)
-    code = proto::reply_code::not_available;
-  if (code != proto::reply_code::ok) {
-    ++counters.commands_refused;
-    const result<std::size_t> n = proto::encode_reply(parsed, code, reply_buf, sizeof reply_buf);
-    return n ? *n : 0;
-  }
-  const bool was_running = settings.running;
-  settings = next;
-  session.set_thresholds(settings.thresholds);  // from the next scan on
-  if (was_running && !settings.running) {
-    session.abandon();  // the scan in progress is abandoned: no scan_end, receivers drop it
-    source->restart_scan();
-  }
-  if (!was_running && settings.running) trigger.restart(monotonic_now_ns());
-  result<std::size_t> n = status::invalid_argument;
-  if (parsed.cmd.code == proto::command_code::read_version) {
-    proto::version_info v;
-    v.firmware_major = firmware_major;
-    v.firmware_minor = firmware_minor;
-    v.firmware_patch = firmware_patch;
-    v.serial_number = opt.serial_number;
-    v.max_rx_frame_bytes = static_cast<std::uint16_t>(port::tcp_rx_max_frame_bytes);
-    n = proto::encode_version_reply(parsed.cmd.command_id, v, reply_buf, sizeof reply_buf);
-  } else if (parsed.cmd.code == proto::command_code::read_calibration) {
-    proto::reply_code rc = proto::reply_code::ok;
-    n = proto::encode_calibration_reply(parsed.cmd.command_id, parsed.cmd.calibration, cal_blob, sizeof cal_blob,
-                                        sizeof reply_buf - 64, reply_buf, sizeof reply_buf, rc);
-  } else {
-    n = proto::encode_reply(parsed, proto::reply_code::ok, reply_buf, sizeof reply_buf);
-  }
-  return n ? *n : 0;
+  command_context c{settings, limits, session, *source, trigger, cal_blob, sizeof cal_blob, opt.serial_number, counters};
+  return ridgeline::head::handle_command(c, payload, bytes, reply_buf, sizeof reply_buf);
 }
 
 void head::impl::service_io(std::int64_t wait_ns) {
