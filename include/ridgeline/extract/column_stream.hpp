@@ -1,6 +1,7 @@
 // ridgeline: streaming extraction of a stripe that crosses the columns (axis cols) while the
-// sensor delivers rows: the usual sensor head, whose laser line lies along the long sensor axis
-// and whose camera DMA hands over one row at a time.
+// sensor delivers rows: the usual sensor geometry, whose laser line lies along the long sensor
+// axis and whose camera DMA hands over one row at a time. (The Linux head, firmware/linux, takes
+// whole frames through frame_extractor: its reflection correction reads the pixels afterwards.)
 //
 // The per-pixel work happens as each row arrives: the gradient test of equation 7 runs down
 // every column at once (16 columns per vector step, the same SIMD masks as the row extractor),
