@@ -180,6 +180,14 @@ TEST_CASE("scan session: encoder trigger, the host's map from the messages is th
   check_session(proto::trigger_mode::encoder);
 }
 
+TEST_CASE("sim source: an unknown part name is an error, not the dots") {
+  head::head_options o;
+  o.sim_part = "cube";
+  head::sim_source sim;
+  const std::string err = sim.open(o);
+  CHECK(err.find("unknown part 'cube'") != std::string::npos);
+}
+
 TEST_CASE("scan session: thresholds the extractor refuses are refused; others wait for the next scan") {
   head::head_options o;
   head::sim_source sim;

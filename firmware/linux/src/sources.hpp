@@ -50,7 +50,8 @@ class sim_source final : public scan_source {
     if (o.sim_part == "straight") part_ = sim::make_straight_bead_part();
     else if (o.sim_part == "curved") part_ = sim::make_curved_bead_part();
     else if (o.sim_part == "annular") part_ = sim::make_annular_bead_part();
-    else part_ = sim::make_dots_part();
+    else if (o.sim_part == "dots") part_ = sim::make_dots_part();
+    else return "sim-part: unknown part '" + o.sim_part + "' (straight, curved, annular or dots)";
     setup_ = sim::default_scan_setup(part_, o.sim_pitch_mm);
     setup_.reflection.enabled = o.sim_reflection > 0.0;  // off by default, as `ridgeline scan`
     setup_.reflection.relative_intensity = o.sim_reflection;
