@@ -22,55 +22,16 @@
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
 #include "commands.hpp"
+#include "links.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
 #include "trigger.hpp"
 
 namespace ridgeline::head {
-namespace {
 
 using port::monotonic_now_ns;
 
-/// Every link of the head at once (the TCP clients, the serial line): each frame goes to all.
-class fanout_sink final : public port::message_sink {
- public:
-  /// A link; `rx`, when given, is the same link's receive side: while it is disconnected the
-  /// link is skipped (a serial line that hung up: no frame, no error text made per frame).
-  void add(port::message_sink& s, const port::byte_source* rx = nullptr) noexcept {
-    if (count_ < 2) {
-      sinks_[count_] = &s;
-      rx_[count_++] = rx;
-    }
-  }
-  /// ok when every link queued the frame, else the last failure (each link counts its own).
-  status send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexcept override {
-    status r = status::ok;
-    for (std::size_t i = 0; i < count_; ++i) {
-      if (rx_[i] != nullptr && rx_[i]->disconnected()) continue;
-      const status st = sinks_[i]->send_frame(bytes, size_bytes);
-      if (st != status::ok) r = st;
-    }
-    if (r == status::ok) {
-      ++counters_.frames_queued;
-      counters_.bytes_queued += size_bytes;
-    } else {
-      ++counters_.frames_dropped;
-    }
-    return r;
-  }
-  port::sink_counters counters() const noexcept override { return counters_; }
-  std::string_view last_error() const noexcept override { return {}; }
-
- private:
-  port::message_sink* sinks_[2] = {};
-  const port::byte_source* rx_[2] = {};
-  std::size_t count_ = 0;
-  port::sink_counters counters_{};
-};
-
-}  // namespace
-
-struct head::impl {
+struct head::impl final : command_handler {
   head_options opt;
   std::unique_ptr<scan_source> source;
   sim_source* sim = nullptr;
@@ -78,18 +39,12 @@ struct head::impl {
   std::uint8_t cal_blob[calib::calibration_blob_bytes] = {};
   std::int32_t frames_per_scan = 0, pitch_um = 0;
   scan_session session;
-  fanout_sink links;
-
-  std::unique_ptr<port::tcp_server> tcp;
-  std::unique_ptr<port::uart> serial;
-  std::unique_ptr<proto::frame_decoder<port::tcp_rx_max_frame_bytes>> serial_rx;
+  links link;
 
   trigger_scheduler trigger;
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
-  std::uint8_t reply_buf[512] = {};
-  std::uint8_t rx_buf[4096] = {};
 
   std::uint64_t pending_dropped = 0;  // frames lost before the next frame the session gets
 
@@ -101,8 +56,8 @@ struct head::impl {
   void send_all(const std::uint8_t* bytes, std::size_t n);
   void capture(std::int64_t trigger_ns, std::int64_t encoder_count);
   void send_health(std::int64_t now);
-  std::size_t handle_command(const std::uint8_t* payload, std::size_t bytes);
-  void service_io(std::int64_t wait_ns);
+  std::size_t handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply,
+                     std::size_t capacity) override;
 };
 
 std::string head::impl::setup(const head_options& o) {
@@ -154,39 +109,11 @@ std::string head::impl::setup(const head_options& o) {
     return e;
   sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
   limits.max_level_dn = 255;  // 8-bit frames
-  if (std::string e = session.open(sc, links, counters); !e.empty()) return e;
+  if (std::string e = session.open(sc, link.sink(), counters); !e.empty()) return e;
   settings.thresholds = session.thresholds();
 
-  // Sinks.
-  if (!o.tcp.empty()) {
-    const std::size_t c = o.tcp.rfind(':');
-    port::tcp_server_config tc;
-    tc.host = o.tcp.substr(0, c);
-    tc.port = static_cast<std::uint16_t>(std::strtoul(o.tcp.c_str() + c + 1, nullptr, 10));
-    tc.max_clients = o.max_clients;
-    tc.client_queue_bytes = static_cast<std::size_t>(o.queue_kb) * 1024u;
-    tcp = std::make_unique<port::tcp_server>();
-    tcp->set_frame_callback([this](port::tcp_client_id id, const proto::frame_view& f) {
-      if (f.type != proto::message_type::command) return;
-      const std::size_t n = handle_command(f.payload, f.payload_bytes);
-      if (n > 0) (void)tcp->send_to(id, reply_buf, n);
-    });
-    if (tcp->open(tc) != status::ok) return "--tcp " + o.tcp + ": " + std::string(tcp->last_error());
-    links.add(*tcp);
-  }
-  if (!o.serial.empty()) {
-    port::uart_config uc;
-    uc.device_path = o.serial;
-    uc.baud = o.baud;
-    uc.tx_queue_bytes = static_cast<std::size_t>(o.queue_kb) * 1024u;
-    serial = std::make_unique<port::uart>();
-    if (serial->open(uc) != status::ok) return "--serial " + o.serial + ": " + std::string(serial->last_error());
-    links.add(*serial, serial.get());
-    serial_rx = std::make_unique<proto::frame_decoder<port::tcp_rx_max_frame_bytes>>();
-    // One delimiter first: ends whatever partial frame the receiver holds.
-    const std::uint8_t zero = 0;
-    (void)serial->send_frame(&zero, 1);
-  }
+  // Links.
+  if (std::string e = link.open(o, *this); !e.empty()) return e;
   if (source->start() != status::ok) return "the source did not start: " + std::string(source->last_error());
   start_ns = monotonic_now_ns();
   trigger.restart(start_ns);
@@ -194,7 +121,7 @@ std::string head::impl::setup(const head_options& o) {
   return {};
 }
 
-void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) { (void)links.send_frame(bytes, n); }
+void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) { (void)link.sink().send_frame(bytes, n); }
 
 void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   port::frame_info info;
@@ -233,17 +160,9 @@ void head::impl::send_health(std::int64_t now) {
   h.uptime_ms = static_cast<std::uint64_t>((now - start_ns) / 1000000);
   h.frames_captured = counters.frames;
   h.frames_dropped = counters.frames_dropped;
-  std::uint32_t rejected = serial_rx ? serial_rx->counters().rejected() : 0;
-  std::size_t queued = serial ? serial->tx_pending_bytes() : 0;
-  if (tcp) {
-    for (std::size_t i = 0; i < opt.max_clients; ++i) {
-      const port::tcp_client_stats st = tcp->client_stats_at(i);
-      if (!st.connected) continue;
-      rejected += st.rx.rejected();
-      queued = std::max(queued, st.queued_bytes);
-    }
-  }
-  h.frames_rejected = rejected;
+  const link_stats ls = link.stats();
+  const std::size_t queued = ls.fullest_queue_bytes;
+  h.frames_rejected = ls.frames_rejected;
   const std::size_t per_frame = counters.profiles_sent > 0 ? counters.profile_bytes / counters.profiles_sent : 1;
   h.queue_depth_frames = static_cast<std::uint16_t>(std::min<std::size_t>(queued / std::max<std::size_t>(per_frame, 1), 65535));
   h.queue_capacity_frames = static_cast<std::uint16_t>(
@@ -256,30 +175,10 @@ void head::impl::send_health(std::int64_t now) {
   }
 }
 
-std::size_t head::impl::handle_command(const std::uint8_t* payload, std::size_t bytes) {
+std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply,
+                               std::size_t capacity) {
   command_context c{settings, limits, session, *source, trigger, cal_blob, sizeof cal_blob, opt.serial_number, counters};
-  return ridgeline::head::handle_command(c, payload, bytes, reply_buf, sizeof reply_buf);
-}
-
-void head::impl::service_io(std::int64_t wait_ns) {
-  const std::int64_t deadline = monotonic_now_ns() + std::max<std::int64_t>(wait_ns, 0);
-  do {
-    const std::int64_t rem = std::max<std::int64_t>(deadline - monotonic_now_ns(), 0);
-    if (tcp) (void)tcp->poll_once(serial ? std::min<std::int64_t>(rem, 1000000) : rem);
-    if (serial) {
-      std::size_t got = 0;
-      if (!serial->disconnected() && serial->read(rx_buf, sizeof rx_buf, tcp ? 0 : rem, got) == status::ok) {
-        serial_rx->feed(rx_buf, got, [&](const proto::frame_view& f) {
-          if (f.type != proto::message_type::command) return;
-          const std::size_t n = handle_command(f.payload, f.payload_bytes);
-          if (n > 0) (void)serial->send_frame(reply_buf, n);
-        });
-      }
-      if (!serial->disconnected()) (void)serial->poll_once(0);
-      else if (!tcp && rem > 0) ::usleep(static_cast<useconds_t>(std::min<std::int64_t>(rem, 5000000) / 1000));
-    }
-    if (!tcp && !serial && rem > 0) ::usleep(static_cast<useconds_t>(rem / 1000));
-  } while (monotonic_now_ns() < deadline);
+  return ridgeline::head::handle_command(c, payload, bytes, reply, capacity);
 }
 
 head::head() : impl_(std::make_unique<impl>()) {}
@@ -311,29 +210,15 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
       if (s.next_health_ns < now) s.next_health_ns = now + static_cast<std::int64_t>(s.opt.health_ms) * 1000000;
     }
     wait = std::min(wait, std::max<std::int64_t>(s.next_health_ns - now, 0));
-    s.service_io(wait);
+    s.link.service(wait);
   }
-  // Shutdown: whole frames only are queued; give the queues a bounded time to drain.
+  // Shutdown: the queues get a bounded time to drain.
   (void)s.source->stop();
-  const std::int64_t flush_end = monotonic_now_ns() + static_cast<std::int64_t>(flush_timeout_ms) * 1000000;
-  while (monotonic_now_ns() < flush_end) {
-    std::size_t pending = 0;
-    if (s.tcp) {
-      (void)s.tcp->poll_once(2000000);
-      for (std::size_t i = 0; i < s.opt.max_clients; ++i) pending += s.tcp->client_stats_at(i).queued_bytes;
-    }
-    if (s.serial && !s.serial->disconnected()) {
-      (void)s.serial->poll_once(2000000);
-      pending += s.serial->tx_pending_bytes();
-    }
-    if (pending == 0) break;
-  }
-  if (s.tcp) s.tcp->close();
-  if (s.serial) s.serial->close();
+  s.link.flush_and_close(flush_timeout_ms);
   return s.device_failed ? 1 : 0;
 }
 
-std::uint16_t head::tcp_port() const noexcept { return impl_->tcp ? impl_->tcp->bound_port() : 0; }
+std::uint16_t head::tcp_port() const noexcept { return impl_->link.tcp_port(); }
 const head_counters& head::counters() const noexcept { return impl_->counters; }
 double head::true_volume_mm3() const noexcept { return impl_->sim ? impl_->sim->true_volume_mm3() : 0.0; }
 std::int32_t head::scan_frames() const noexcept { return impl_->frames_per_scan; }
