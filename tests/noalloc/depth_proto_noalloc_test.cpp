@@ -12,6 +12,9 @@
 #include "ridgeline/measure/segment.hpp"
 #include "ridgeline/proto/frame_decoder.hpp"
 #include "ridgeline/proto/profile.hpp"
+#include "ridgeline/proto/profile_encoder.hpp"
+#include "ridgeline/proto/region_encoder.hpp"
+#include "ridgeline/proto/scan_map.hpp"
 
 namespace ridgeline_test_depth_proto_noalloc {
 
@@ -86,6 +89,59 @@ TEST_CASE("noalloc: profile frames encoded, stream-decoded and decoded on no hea
   CHECK(stats.deallocations == 0);
   CHECK(decoded == 20);
   CHECK(mismatches == 0);
+}
+
+depth_map_builder<width_cells> host_builder;
+std::int32_t host_cells[width_cells * height_cells];
+
+TEST_CASE("noalloc: profiles in um encoded, the scan-end's rules and the host's rebuild on no heap") {
+  std::uint32_t differ = 0, failures = 0;
+  const auto stats = ridgeline_test::count_allocations([&] {
+    const result<depth_map> map = depth_map::create(cells, width_cells, height_cells, width_cells, 100, 100);
+    if (!map) { ++failures; return; }
+    depth_builder_config cfg;
+    if (builder.begin(*map, cfg) != status::ok) { ++failures; return; }
+    proto::scan_end_message e;
+    e.frame_count = height_cells;
+    proto::set_scan_map_rules(e, *map, cfg, proto::trigger_mode::free_run);
+    static std::uint8_t end_wire[256];
+    if (!proto::encode_scan_end(e, end_wire, sizeof end_wire)) { ++failures; return; }
+    const result<depth_map> host = proto::scan_map_create(e, host_cells, sizeof host_cells / sizeof host_cells[0]);
+    if (!host) { ++failures; return; }
+    host->fill(depth_invalid_um);
+    if (host_builder.begin(*host, proto::scan_map_builder_config(e)) != status::ok) { ++failures; return; }
+    static std::uint8_t wire[4096];
+    static proto::frame_decoder<2048> decoder;
+    proto::profile_point counts[width_cells], back[width_cells];
+    profile_point_um profile[width_cells], sent[width_cells], um[width_cells];
+    for (std::int64_t row = 0; row < height_cells; ++row) {
+      for (std::int32_t i = 0; i < width_cells; ++i)
+        profile[i] = profile_point_um{i * 100 + 3, static_cast<std::int32_t>(5 * i - 2 * row)};
+      proto::profile_header h;
+      h.sequence = static_cast<std::uint32_t>(row);
+      const result<std::size_t> n = proto::encode_profile_um(h, profile, width_cells, depth_invalid_um, counts,
+                                                             width_cells, wire, sizeof wire, sent);
+      if (!n || !builder.push_profile_trigger(row, sent, width_cells)) { ++failures; return; }
+      for (std::size_t k = 0; k < *n; ++k)
+        if (decoder.push(wire[k]) == proto::decode_event::frame) {
+          const result<proto::profile_header> d = proto::decode_profile(decoder.frame(), back, width_cells);
+          if (!d || proto::profile_points_um(*d, back, um, width_cells) != status::ok ||
+              !proto::push_scan_profile(host_builder, e, *d, um, d->point_count))
+            ++failures;
+        }
+    }
+    if (builder.finish() != status::ok || host_builder.finish() != status::ok) { ++failures; return; }
+    for (std::int32_t j = 0; j < height_cells; ++j)
+      for (std::int32_t i = 0; i < width_cells; ++i) differ += map->at(i, j) == host->at(i, j) ? 0u : 1u;
+    region_measure m;
+    m.cell_count = 3;
+    const proto::region_measurement w = proto::to_region_measurement(0, m, 1.0);
+    if (w.volume_um3 != 1000000000) ++failures;
+  });
+  CHECK(stats.allocations == 0);
+  CHECK(stats.deallocations == 0);
+  CHECK(failures == 0);
+  CHECK(differ == 0);
 }
 
 }  // namespace ridgeline_test_depth_proto_noalloc
