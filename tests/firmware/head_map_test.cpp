@@ -22,6 +22,9 @@
 
 #include "ridgeline/head/head.hpp"
 #include "ridgeline/port/tcp_server.hpp"
+#include "ridgeline/proto/profile_encoder.hpp"
+#include "ridgeline/proto/protocol.hpp"
+#include "ridgeline/proto/scan_map.hpp"
 
 extern char** environ;
 
@@ -157,6 +160,84 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   CHECK(j.find("null") == std::string::npos);
   CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
   CHECK(json_int(j, "max_gap_um") == o.max_gap_um);
+}
+
+pid_t spawn_receive(const std::string& port, const std::string& dir) {
+  std::vector<std::string> args = {RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + port, "--out", dir + "/out",
+                                   "--timeout-s", "30"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, (dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  REQUIRE(rc == 0);
+  return pid;
+}
+
+TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {
+  const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
+  ::mkdir(base.c_str(), 0777);
+  const std::string dir = base + "/receive_absent";
+  REQUIRE(std::system(("rm -rf '" + dir + "'").c_str()) == 0);
+  ::mkdir(dir.c_str(), 0777);
+  // A sensor of two profiles whose one region has only a volume and a (measured) 0 lowest point.
+  port::tcp_server server;
+  port::tcp_server_config tc;
+  tc.host = "127.0.0.1";
+  REQUIRE(server.open(tc) == status::ok);
+  const pid_t pid = spawn_receive(std::to_string(server.bound_port()), dir);
+  const std::int64_t end = port::monotonic_now_ns() + 10000000000LL;
+  while (server.client_count() == 0 && port::monotonic_now_ns() < end) (void)server.poll_once(10000000);
+  REQUIRE(server.client_count() == 1);
+  std::vector<std::uint8_t> wire(4096);
+  auto send = [&](const result<std::size_t>& n) {
+    REQUIRE(n.has_value());
+    REQUIRE(server.broadcast(wire.data(), *n) == status::ok);
+  };
+  for (std::uint32_t k = 0; k < 2; ++k) {
+    const profile_point_um pts[3] = {{0, 100}, {100, 150}, {200, 120}};
+    proto::profile_header h;
+    h.sequence = 7 + k;
+    h.flags = k == 0 ? proto::profile_flags::scan_start : 0;
+    proto::profile_point scratch[3];
+    send(proto::encode_profile_um(h, pts, 3, depth_invalid_um, scratch, 3, wire.data(), wire.size()));
+  }
+  proto::region_measurement r;
+  r.flags = proto::region_flags::valid | proto::region_flags::volume_present | proto::region_flags::min_height_present;
+  r.point_count = 6;
+  r.volume_um3 = 2500000000LL;  // 2.5 mm3
+  proto::measurement_header mh;
+  mh.region_count = 1;
+  send(proto::encode_measurement(mh, &r, 1, wire.data(), wire.size()));
+  proto::scan_end_message e;
+  e.first_sequence = 7;
+  e.frame_count = 2;
+  e.flags = proto::scan_end_flags::measured;
+  std::int32_t cells[3 * 2];
+  depth_builder_config cfg;
+  proto::set_scan_map_rules(e, *depth_map::create(cells, 3, 2, 3, 100, 200), cfg, proto::trigger_mode::free_run);
+  send(proto::encode_scan_end(e, wire.data(), wire.size()));
+  const std::int64_t until = port::monotonic_now_ns() + 30000000000LL;
+  int rc = -1, st = 0;
+  while (port::monotonic_now_ns() < until) {
+    (void)server.poll_once(10000000);
+    if (waitpid(pid, &st, WNOHANG) == pid) {
+      rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+      break;
+    }
+  }
+  if (rc == -1) wait_exit(pid, 1000);
+  REQUIRE(rc == 0);
+  const std::string j = read_file(dir + "/out/scan_0/results.json");
+  CHECK(j.find("\"volume_mm3\": 2.500000, \"area_mm2\": null") != std::string::npos);
+  CHECK(j.find("\"min_height_mm\": 0.000, \"max_height_mm\": null, \"mean_height_mm\": null") != std::string::npos);
+  CHECK(j.find("\"centroid_mm\": [null, null, null]") != std::string::npos);
+  const std::string so = read_file(dir + "/stdout.txt");
+  CHECK(so.find("measured volume 2.5000 mm3") != std::string::npos);
 }
 
 }  // namespace ridgeline_test_head_map
