@@ -1,26 +1,16 @@
-// ridgeline-head: the head firmware's one loop (head.hpp describes it).
+// ridgeline-head: the head firmware's setup and one loop (head.hpp describes it) over its stages:
+// sources.hpp, trigger.hpp, scan_session.hpp, commands.hpp, links.hpp.
 #include "ridgeline/head/head.hpp"
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <string>
-#include <vector>
 
 #include "ridgeline/calib/calib_blob.hpp"
-#include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/port/interfaces.hpp"
-#include "ridgeline/port/tcp_server.hpp"
-#include "ridgeline/port/uart.hpp"
-#include "ridgeline/proto/profile_encoder.hpp"
 #include "ridgeline/proto/protocol.hpp"
-#include "ridgeline/proto/region_encoder.hpp"
-#include "ridgeline/proto/scan_map.hpp"
 #include "commands.hpp"
 #include "links.hpp"
 #include "scan_session.hpp"
@@ -38,10 +28,9 @@ struct head::impl final : command_handler {
   calib::sensor_calibration cal{};
   std::uint8_t cal_blob[calib::calibration_blob_bytes] = {};
   std::int32_t frames_per_scan = 0, pitch_um = 0;
+  trigger_scheduler trigger;
   scan_session session;
   links link;
-
-  trigger_scheduler trigger;
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
