@@ -82,8 +82,15 @@ if(RIDGELINE_BUILD_PORT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeL
   add_subdirectory(port/linux)
 endif()
 
-# The Linux head firmware (firmware/linux: ridgeline-head), on the port layer and the calibration.
-if(TARGET ridgeline_port_linux AND TARGET ridgeline::calib)
+# The host file formats (io/: ridgeline::io, PGM, CSV, depth maps, calibration file), for the
+# tools and the Linux head; host code, so not in a bare-metal build (tools and port both off).
+if((RIDGELINE_BUILD_TOOLS OR TARGET ridgeline_port_linux) AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt)
+  add_subdirectory(io)
+endif()
+
+# The Linux head firmware (firmware/linux: ridgeline-head), on the port layer, the calibration
+# and the io library.
+if(TARGET ridgeline_port_linux AND TARGET ridgeline::calib AND TARGET ridgeline_io)
   add_subdirectory(firmware/linux)
 endif()
 

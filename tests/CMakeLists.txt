@@ -122,7 +122,7 @@ if(TARGET ridgeline_head AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLi
   add_subdirectory(firmware)
 endif()
 
-# The host tools' tests (tools/: the ridgeline_host library and the ridgeline program).
+# The host tools' tests (the io library, io/, and the ridgeline program, tools/).
 if(RIDGELINE_BUILD_TOOLS AND EXISTS ${PROJECT_SOURCE_DIR}/tools/CMakeLists.txt)
   add_subdirectory(tools)
 endif()

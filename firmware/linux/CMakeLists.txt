@@ -1,18 +1,12 @@
 # ridgeline-head: the Linux sensor head firmware (issue #6). A static library (the head class,
 # used by the benchmark) and the executable. Needs the port layer and the calibration (Eigen),
-# and the host library for PGM frames and calibration files.
+# and the io library (ridgeline::io) for PGM frames and calibration files.
 set(RIDGELINE_HEAD_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 
 add_library(ridgeline_head_lib STATIC src/head.cpp src/options.cpp)
 target_include_directories(ridgeline_head_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ridgeline_head_lib PUBLIC ridgeline_port_linux ridgeline::calib)
+target_link_libraries(ridgeline_head_lib PUBLIC ridgeline_port_linux ridgeline::calib ridgeline::io)
 target_compile_options(ridgeline_head_lib PRIVATE ${RIDGELINE_HEAD_WARNINGS})
-# PGM frames and calibration files come from the host library (tools/common), built here from
-# its sources when the tools are not part of this build.
-target_include_directories(ridgeline_head_lib PRIVATE ${PROJECT_SOURCE_DIR}/tools/common/include)
-target_sources(ridgeline_head_lib PRIVATE
-  ${PROJECT_SOURCE_DIR}/tools/common/src/pgm.cpp
-  ${PROJECT_SOURCE_DIR}/tools/common/src/calib_file.cpp)
 
 add_executable(ridgeline_head src/main.cpp)
 set_target_properties(ridgeline_head PROPERTIES OUTPUT_NAME ridgeline-head)

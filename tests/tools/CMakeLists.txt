@@ -1,12 +1,13 @@
-# Tests of the host tools (tools/): the ridgeline_host library from memory buffers
-# (pgm_test.cpp, csv_test.cpp) and the `ridgeline` program run as a child process
-# (cli_test.cpp). Added by tests/CMakeLists.txt when the tools are built; the targets
-# ridgeline_host and ridgeline_cli come from tools/CMakeLists.txt.
+# Tests of the io library (io/: ridgeline::io) from memory buffers and files (pgm_test.cpp,
+# csv_test.cpp, depth_io_test.cpp, calib_file_test.cpp) and of the host tools (tools/): the
+# `ridgeline` program run as a child process (cli_test.cpp, ...). Added by tests/CMakeLists.txt
+# when the tools are built; ridgeline_io comes from io/CMakeLists.txt, ridgeline_cli from
+# tools/CMakeLists.txt.
 
 ridgeline_add_doctest_executable(ridgeline_tools_tests
   SOURCES pgm_test.cpp csv_test.cpp cli_test.cpp depth_io_test.cpp volume_cli_test.cpp
   LABELS tools)
-target_link_libraries(ridgeline_tools_tests PRIVATE ridgeline_host)
+target_link_libraries(ridgeline_tools_tests PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_tools_tests PRIVATE
   RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
   RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work")
@@ -16,21 +17,21 @@ add_dependencies(ridgeline_tools_tests ridgeline_cli)
 # headers, so every truncation and mutation in pgm_test.cpp also runs here.
 ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
   SOURCES pgm_test.cpp csv_test.cpp depth_io_test.cpp
-          ${PROJECT_SOURCE_DIR}/tools/common/src/pgm.cpp
-          ${PROJECT_SOURCE_DIR}/tools/common/src/csv.cpp
-          ${PROJECT_SOURCE_DIR}/tools/common/src/depth_io.cpp
-          ${PROJECT_SOURCE_DIR}/tools/common/src/volume_report.cpp
+          ${PROJECT_SOURCE_DIR}/io/src/pgm.cpp
+          ${PROJECT_SOURCE_DIR}/io/src/csv.cpp
+          ${PROJECT_SOURCE_DIR}/io/src/depth_io.cpp
+          ${PROJECT_SOURCE_DIR}/io/src/volume_report.cpp
   COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LABELS tools sanitizer)
-target_include_directories(ridgeline_tools_tests_asan PRIVATE ${PROJECT_SOURCE_DIR}/tools/common/include)
+target_include_directories(ridgeline_tools_tests_asan PRIVATE ${PROJECT_SOURCE_DIR}/io/include)
 target_compile_definitions(ridgeline_tools_tests_asan PRIVATE
   RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_asan")
 set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
 
 # The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
-# only when Eigen is there (tools/CMakeLists.txt builds ridgeline_host_calib then; tools/ is
+# only when Eigen is there (ridgeline::io has calib_file.cpp then; tools/ is
 # added after tests/, so the condition is the same one tools/ tests).
 if(TARGET ridgeline::calib)
   # Geometry B (tests/data/calib-geometry-b/README.md): its images and CSVs unpacked from the
@@ -60,7 +61,7 @@ if(TARGET ridgeline::calib)
   ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
     SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
     LABELS tools)
-  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline_host_calib)
+  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
     RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
     RIDGELINE_GEOMETRY_B_DIR="${geometry_b_dir}"

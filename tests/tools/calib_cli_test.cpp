@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "ridgeline/calib/output_frame.hpp"
-#include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/host/csv.hpp"
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/csv.hpp"
 #include "tool_test_support.hpp"
 
 #ifndef RIDGELINE_CLI_PATH
@@ -126,10 +126,10 @@ TEST_CASE("simulate --calib auto -> calibrate -> extract -> map matches the trut
   CHECK(c.out.find("stripe axis cols") != std::string::npos);  // the default scene's line runs along u
 
   // The calibration against the truth.
-  ridgeline::host::calibration_file got, truth, from_blob;
-  REQUIRE(ridgeline::host::read_calibration_file(cal, got).ok());
-  REQUIRE(ridgeline::host::read_calibration_file((set / "truth.json").string(), truth).ok());
-  REQUIRE(ridgeline::host::read_calibration_file(blob, from_blob).ok());
+  ridgeline::io::calibration_file got, truth, from_blob;
+  REQUIRE(ridgeline::io::read_calibration_file(cal, got).ok());
+  REQUIRE(ridgeline::io::read_calibration_file((set / "truth.json").string(), truth).ok());
+  REQUIRE(ridgeline::io::read_calibration_file(blob, from_blob).ok());
   CHECK(got.method == "auto");
   CHECK(truth.method == "truth");
   CHECK(std::fabs(got.cal.camera.fx_px - truth.cal.camera.fx_px) < 2.0);
@@ -163,8 +163,8 @@ TEST_CASE("simulate --calib two-step -> calibrate --method two-step -> extract -
                                  "--out", cal, "--blob", blob});
   REQUIRE_MESSAGE(c.status == 0, c.err);
   CHECK(c.out.find("method two-step, 15 poses") != std::string::npos);
-  ridgeline::host::calibration_file got;
-  REQUIRE(ridgeline::host::read_calibration_file(cal, got).ok());
+  ridgeline::io::calibration_file got;
+  REQUIRE(ridgeline::io::read_calibration_file(cal, got).ok());
   CHECK(got.method == "two-step");
   double worst_um = 0.0;
   std::size_t n = 0;
@@ -198,8 +198,8 @@ TEST_CASE("calibrate --method two-step: a pose whose board is not detected is na
                 r.err);
   CHECK_MESSAGE(r.out.find("method two-step, 15 poses (15 with a laser image, left out: pose 5)") != std::string::npos,
                 r.out);
-  ridgeline::host::calibration_file got;
-  REQUIRE(ridgeline::host::read_calibration_file(cal, got).ok());
+  ridgeline::io::calibration_file got;
+  REQUIRE(ridgeline::io::read_calibration_file(cal, got).ok());
   double poses = -1.0, left_out = -1.0;
   for (const auto& fig : got.figures) {
     if (fig.first == "poses") poses = fig.second;
@@ -247,9 +247,9 @@ TEST_CASE("calibrate --frame profiler: the board frame's points turned about Z, 
                                  blob_p, "--frame", "profiler"});
   REQUIRE_MESSAGE(p.status == 0, p.err);
   CHECK(p.out.find("world frame profiler") != std::string::npos);
-  ridgeline::host::calibration_file fb, fp;
-  REQUIRE(ridgeline::host::read_calibration_file(cal_b, fb).ok());
-  REQUIRE(ridgeline::host::read_calibration_file(cal_p, fp).ok());
+  ridgeline::io::calibration_file fb, fp;
+  REQUIRE(ridgeline::io::read_calibration_file(cal_b, fb).ok());
+  REQUIRE(ridgeline::io::read_calibration_file(cal_p, fp).ok());
   CHECK(fb.frame == ridgeline::calib::output_frame::board);
   CHECK(fp.frame == ridgeline::calib::output_frame::profiler);
   CHECK(tool_test::read_file(cal_p).find("\"world_frame\": \"profiler\"") != std::string::npos);

@@ -1,4 +1,4 @@
-// The calibration file (tools/common: calib_file.hpp): JSON written and read back bit for bit,
+// The calibration file (io/: calib_file.hpp): JSON written and read back bit for bit,
 // the blob read by content, and every kind of bad file rejected with a message that names the
 // file and the problem.
 #include <doctest/doctest.h>
@@ -8,12 +8,12 @@
 #include <string>
 
 #include "ridgeline/calib/rotation.hpp"
-#include "ridgeline/host/calib_file.hpp"
+#include "ridgeline/io/calib_file.hpp"
 #include "tool_test_support.hpp"
 
 namespace {
 
-using ridgeline::host::calibration_file;
+using ridgeline::io::calibration_file;
 
 calibration_file sample() {
   calibration_file f;
@@ -53,7 +53,7 @@ void check_equal(const calibration_file& a, const calibration_file& b) {
 
 std::string good_text() {
   std::string t;
-  REQUIRE(ridgeline::host::format_calibration_json(sample(), t).ok());
+  REQUIRE(ridgeline::io::format_calibration_json(sample(), t).ok());
   return t;
 }
 
@@ -63,7 +63,7 @@ std::string error_of(const std::string& text, const std::string& name = "bad.jso
   const auto p = dir / name;
   tool_test::write_file(p, text);
   calibration_file f;
-  const ridgeline::host::outcome o = ridgeline::host::read_calibration_file(p.string(), f);
+  const ridgeline::io::outcome o = ridgeline::io::read_calibration_file(p.string(), f);
   if (!o.ok()) CHECK_MESSAGE(o.error.find(p.string()) == 0, o.error);  // names the file
   return o.error;
 }
@@ -80,10 +80,10 @@ TEST_CASE("calibration JSON: written and read back bit for bit, and the blob by 
   const calibration_file f = sample();
   const auto dir = tool_test::fresh_dir("calib_file_roundtrip");
   const std::string json = (dir / "cal.json").string(), blob = (dir / "cal.bin").string();
-  REQUIRE(ridgeline::host::write_calibration_json_file(json, f).ok());
-  REQUIRE(ridgeline::host::write_calibration_blob_file(blob, f.cal).ok());
+  REQUIRE(ridgeline::io::write_calibration_json_file(json, f).ok());
+  REQUIRE(ridgeline::io::write_calibration_blob_file(blob, f.cal).ok());
   calibration_file g, h;
-  const ridgeline::host::outcome o = ridgeline::host::read_calibration_file(json, g);
+  const ridgeline::io::outcome o = ridgeline::io::read_calibration_file(json, g);
   REQUIRE_MESSAGE(o.ok(), o.error);
   check_equal(f, g);
   CHECK(g.method == "auto");
@@ -93,13 +93,13 @@ TEST_CASE("calibration JSON: written and read back bit for bit, and the blob by 
   REQUIRE(g.parameters.size() == 2);
   CHECK(g.parameters[0].name == "fx_px");
   CHECK(same_bits(g.parameters[0].sigma, f.parameters[0].sigma));
-  REQUIRE(ridgeline::host::read_calibration_file(blob, h).ok());
+  REQUIRE(ridgeline::io::read_calibration_file(blob, h).ok());
   check_equal(f, h);
   CHECK(h.method == "blob");
   // Written again, the text is the same.
   std::string t1, t2;
-  REQUIRE(ridgeline::host::format_calibration_json(f, t1).ok());
-  REQUIRE(ridgeline::host::format_calibration_json(g, t2).ok());
+  REQUIRE(ridgeline::io::format_calibration_json(f, t1).ok());
+  REQUIRE(ridgeline::io::format_calibration_json(g, t2).ok());
   CHECK(t1 == t2);
 }
 
@@ -111,14 +111,14 @@ TEST_CASE("calibration JSON: the world frame is written, read back, and board wh
     calibration_file f = sample();
     f.frame = frame;
     std::string text;
-    REQUIRE(ridgeline::host::format_calibration_json(f, text).ok());
+    REQUIRE(ridgeline::io::format_calibration_json(f, text).ok());
     CHECK(text.find(std::string("\"world_frame\": \"") + ridgeline::calib::to_string(frame) + "\",\n") !=
           std::string::npos);
     const std::string json = (dir / "cal.json").string();
     tool_test::write_file(json, text);
     calibration_file g;
     g.frame = frame == output_frame::board ? output_frame::profiler : output_frame::board;
-    REQUIRE(ridgeline::host::read_calibration_file(json, g).ok());
+    REQUIRE(ridgeline::io::read_calibration_file(json, g).ok());
     CHECK(g.frame == frame);
     check_equal(f, g);
     // A file from before the field (the line taken out) is in the board frame.
@@ -127,15 +127,15 @@ TEST_CASE("calibration JSON: the world frame is written, read back, and board wh
     tool_test::write_file(json, old_text);
     calibration_file h;
     h.frame = output_frame::profiler;
-    REQUIRE(ridgeline::host::read_calibration_file(json, h).ok());
+    REQUIRE(ridgeline::io::read_calibration_file(json, h).ok());
     CHECK(h.frame == output_frame::board);
     check_equal(f, h);
     // A blob has no room for it: board.
     const std::string blob = (dir / "cal.bin").string();
-    REQUIRE(ridgeline::host::write_calibration_blob_file(blob, f.cal).ok());
+    REQUIRE(ridgeline::io::write_calibration_blob_file(blob, f.cal).ok());
     calibration_file b;
     b.frame = output_frame::profiler;
-    REQUIRE(ridgeline::host::read_calibration_file(blob, b).ok());
+    REQUIRE(ridgeline::io::read_calibration_file(blob, b).ok());
     CHECK(b.frame == output_frame::board);
   }
   const std::string good = good_text();
@@ -150,7 +150,7 @@ TEST_CASE("calibration JSON: a non-finite value is not written") {
   calibration_file f = sample();
   f.cal.camera.k2 = std::nan("");
   std::string t;
-  CHECK_FALSE(ridgeline::host::format_calibration_json(f, t).ok());
+  CHECK_FALSE(ridgeline::io::format_calibration_json(f, t).ok());
 }
 
 TEST_CASE("calibration JSON: bad files are rejected with the file and the problem") {
@@ -191,17 +191,17 @@ TEST_CASE("calibration JSON: bad files are rejected with the file and the proble
     calibration_file f = sample();
     f.cal.world_to_camera.R *= 1.0 + 1e-5;
     std::string t;
-    REQUIRE(ridgeline::host::format_calibration_json(f, t).ok());
+    REQUIRE(ridgeline::io::format_calibration_json(f, t).ok());
     CHECK(error_of(t).find("is not a rotation") != std::string::npos);
     f = sample();
     f.cal.world_to_camera.R.row(0) *= -1.0;  // a reflection
-    REQUIRE(ridgeline::host::format_calibration_json(f, t).ok());
+    REQUIRE(ridgeline::io::format_calibration_json(f, t).ok());
     CHECK(error_of(t).find("is not a rotation") != std::string::npos);
   }
   SUBCASE("a corrupt blob") {
     const auto dir = tool_test::fresh_dir("calib_blob_bad");
     const std::string blob = (dir / "b.bin").string();
-    REQUIRE(ridgeline::host::write_calibration_blob_file(blob, sample().cal).ok());
+    REQUIRE(ridgeline::io::write_calibration_blob_file(blob, sample().cal).ok());
     std::string bytes = tool_test::read_file(blob);
     bytes[40] = static_cast<char>(bytes[40] ^ 1);
     CHECK(error_of(bytes, "b.bin").find("CRC") != std::string::npos);
@@ -209,7 +209,7 @@ TEST_CASE("calibration JSON: bad files are rejected with the file and the proble
   }
   SUBCASE("a missing file") { 
     calibration_file f;
-    const ridgeline::host::outcome o = ridgeline::host::read_calibration_file("/nonexistent/cal.json", f);
+    const ridgeline::io::outcome o = ridgeline::io::read_calibration_file("/nonexistent/cal.json", f);
     CHECK(o.error.find("/nonexistent/cal.json: cannot open") == 0);
   }
 }

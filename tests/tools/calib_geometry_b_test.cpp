@@ -18,8 +18,8 @@
 
 #include "ridgeline/calib/board_detect.hpp"
 #include "ridgeline/calib/output_frame.hpp"
-#include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "tool_test_support.hpp"
 
 #ifndef RIDGELINE_GEOMETRY_B_DIR
@@ -167,8 +167,8 @@ TEST_CASE("geometry B: the true calibration maps the planes to 3.7 um in Z; ever
   // The truth's platform frame is the profiler frame of its own calibration (X along the line,
   // the camera on the -Y side, X = 0 below the point the camera looks at): an independent
   // check of calib/output_frame.hpp.
-  ridgeline::host::calibration_file f;
-  REQUIRE(ridgeline::host::read_calibration_file(truth, f).ok());
+  ridgeline::io::calibration_file f;
+  REQUIRE(ridgeline::io::read_calibration_file(truth, f).ok());
   const ridgeline::result<ridgeline::calib::pose> change = ridgeline::calib::world_to_profiler(f.cal);
   REQUIRE(change.has_value());
   CHECK((change->R - Eigen::Matrix3d::Identity()).norm() < 1e-9);
@@ -180,8 +180,8 @@ TEST_CASE("geometry B: the true calibration maps the planes to 3.7 um in Z; ever
   CHECK(steps.size() == 5u);
   for (const int k : steps) {
     CAPTURE(k);
-    const ridgeline::host::pgm_read_result img =
-        ridgeline::host::read_pgm_file((data_dir / "calib" / ("board_" + std::to_string(k) + ".pgm")).string());
+    const ridgeline::io::pgm_read_result img =
+        ridgeline::io::read_pgm_file((data_dir / "calib" / ("board_" + std::to_string(k) + ".pgm")).string());
     REQUIRE_MESSAGE(img.ok(), img.message);
     CHECK(img.image.width_px == 1280);
     CHECK(img.image.height_px == 960);

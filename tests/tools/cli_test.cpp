@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "ridgeline/sim/scenarios.hpp"
 #include "tool_test_support.hpp"
 
@@ -23,7 +23,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-using ridgeline::host::point_row;
+using ridgeline::io::point_row;
 
 
 using tool_test::run_result;
@@ -31,7 +31,7 @@ using tool_test::run_tool;
 
 std::vector<point_row> parse_table(const std::string& csv) {
   std::vector<point_row> rows;
-  const ridgeline::host::outcome o = ridgeline::host::parse_point_csv(csv, rows);
+  const ridgeline::io::outcome o = ridgeline::io::parse_point_csv(csv, rows);
   CHECK_MESSAGE(o.ok(), o.error);
   return rows;
 }
@@ -96,7 +96,7 @@ TEST_CASE("cli: simulate a clean sequence, extract it, compare with the truth") 
   for (const std::string& f : files) CHECK(fs::exists(f));
   CHECK_FALSE(fs::exists(dir / "frame_0003.pgm"));
 
-  const ridgeline::host::pgm_read_result first = ridgeline::host::read_pgm_file(files[0]);
+  const ridgeline::io::pgm_read_result first = ridgeline::io::read_pgm_file(files[0]);
   REQUIRE(first.ok());
   CHECK(first.image.width_px == 640);
   CHECK(first.image.height_px == 480);
@@ -123,7 +123,7 @@ TEST_CASE("cli: a 12-bit sequence is written as 16-bit PGM with maxval 4095 and 
   const std::vector<std::string> files = frame_files(dir, 2);
   const std::string head = tool_test::read_file(files[0]).substr(0, 14);
   CHECK(head == "P5\n320 200\n409");
-  const ridgeline::host::pgm_read_result img = ridgeline::host::read_pgm_file(files[0]);
+  const ridgeline::io::pgm_read_result img = ridgeline::io::read_pgm_file(files[0]);
   REQUIRE(img.ok());
   CHECK(img.image.maxval == 4095);
   CHECK(img.image.bit_depth == 12);
@@ -155,7 +155,7 @@ TEST_CASE("cli: --axis cols on the transposed frame gives the same x as rows on 
   REQUIRE(run_tool({"simulate", "--scenario", "noisy", "--frames", "1", "--width", "300", "--height", "200",
                     "--out", dir.string()}).status == 0);
   const std::string original = frame_files(dir, 1)[0];
-  const ridgeline::host::pgm_read_result r = ridgeline::host::read_pgm_file(original);
+  const ridgeline::io::pgm_read_result r = ridgeline::io::read_pgm_file(original);
   REQUIRE(r.ok());
   const std::int32_t w = r.image.width_px, h = r.image.height_px;
   std::vector<std::uint8_t> t(r.image.pixels8.size());
@@ -163,7 +163,7 @@ TEST_CASE("cli: --axis cols on the transposed frame gives the same x as rows on 
     for (std::int32_t x = 0; x < w; ++x)
       t[static_cast<std::size_t>(x) * h + y] = r.image.pixels8[static_cast<std::size_t>(y) * w + x];
   const std::string transposed = (dir / "transposed.pgm").string();
-  REQUIRE(ridgeline::host::write_pgm_file(transposed, ridgeline::image_view<std::uint8_t>(t.data(), h, w, h), 255).ok());
+  REQUIRE(ridgeline::io::write_pgm_file(transposed, ridgeline::image_view<std::uint8_t>(t.data(), h, w, h), 255).ok());
 
   for (const char* method : {"dwmf", "ggcm", "steger"}) {
     CAPTURE(method);
@@ -241,7 +241,7 @@ TEST_CASE("cli: extract's K is automatic by default, --k N fixes it") {
   ridgeline::mutable_image_view<std::uint8_t> mv{px.data(), w, h, w, 8};
   REQUIRE(ridgeline::sim::render_stripe_frame(sc, 21, mv, truth.data(), truth.size()) == ridgeline::status::ok);
   const std::string file = (dir / "dim.pgm").string();
-  REQUIRE(ridgeline::host::write_pgm_file(file, mv.view(), 255).ok());
+  REQUIRE(ridgeline::io::write_pgm_file(file, mv.view(), 255).ok());
   const run_result dflt = run_tool({"extract", file});
   const run_result automatic = run_tool({"extract", "--k", "auto", file});
   const run_result fixed = run_tool({"extract", "--k", "12", file});

@@ -1,4 +1,4 @@
-// The CSV helpers of the host library: exact 1/256 px decimals and the point table parser.
+// The CSV helpers of the io library: exact 1/256 px decimals and the point table parser.
 #include <doctest/doctest.h>
 
 #include <cstdint>
@@ -7,14 +7,14 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/csv.hpp"
+#include "ridgeline/io/csv.hpp"
 
-using ridgeline::host::format_fixed;
-using ridgeline::host::format_q8;
-using ridgeline::host::parse_point_csv;
-using ridgeline::host::point_row;
+using ridgeline::io::format_fixed;
+using ridgeline::io::format_q8;
+using ridgeline::io::parse_point_csv;
+using ridgeline::io::point_row;
 
-TEST_SUITE("host") {
+TEST_SUITE("io") {
 
 TEST_CASE("csv: q8 values print exactly, in the shortest form") {
   CHECK(format_q8(0) == "0");
@@ -59,7 +59,7 @@ TEST_CASE("csv: point tables parse, and bad lines are reported with their number
   rows.clear();
   CHECK(parse_point_csv("frame,row,x\n", rows).ok());
   CHECK(rows.empty());
-  const ridgeline::host::outcome header = parse_point_csv("f,r,x\n0,0,1\n", rows);
+  const ridgeline::io::outcome header = parse_point_csv("f,r,x\n0,0,1\n", rows);
   CHECK(header.error.find("line 1") != std::string::npos);
   CHECK(parse_point_csv("frame,row,x\n0,0\n", rows).error.find("line 2: expected 3 fields") == 0);
   CHECK(parse_point_csv("frame,row,x\n0,a,1\n", rows).error.find("bad row") != std::string::npos);
@@ -67,4 +67,4 @@ TEST_CASE("csv: point tables parse, and bad lines are reported with their number
   CHECK_FALSE(parse_point_csv("", rows).ok());
 }
 
-}  // TEST_SUITE("host")
+}  // TEST_SUITE("io")

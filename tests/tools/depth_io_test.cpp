@@ -1,4 +1,4 @@
-// The depth-map files of the host library (depth.pgm + depth.json, PNG preview, PLY, CSV) and
+// The depth-map files of the io library (depth.pgm + depth.json, PNG preview, PLY, CSV) and
 // the volume analysis (analyse_depth_map, volume_report_json), in memory and in a scratch
 // directory. The PNG is decoded by an independent minimal parser written here (its own CRC-32
 // and Adler-32), so a bug shared by writer and reader cannot hide.
@@ -11,14 +11,14 @@
 #include <vector>
 
 #include "depth_scene.hpp"
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/pgm.hpp"
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/pgm.hpp"
+#include "ridgeline/io/volume_report.hpp"
 #include "tool_test_support.hpp"
 
 namespace {
 
-namespace host = ridgeline::host;
+namespace io = ridgeline::io;
 using ridgeline::depth_invalid_um;
 
 // --- An independent PNG reader: signature, chunks with CRC, IHDR, stored-block zlib ---------
@@ -122,25 +122,25 @@ png_decoded decode_png(const std::vector<std::uint8_t>& f) {
 
 std::string text_of(const std::vector<std::uint8_t>& v) { return std::string(v.begin(), v.end()); }
 
-std::vector<std::uint8_t> scene_pgm(host::depth_map_data& d, host::depth_encoding& enc) {
-  enc = host::choose_depth_encoding(d.view());
+std::vector<std::uint8_t> scene_pgm(io::depth_map_data& d, io::depth_encoding& enc) {
+  enc = io::choose_depth_encoding(d.view());
   std::vector<std::uint8_t> pgm;
-  REQUIRE(host::encode_depth_pgm(d.view(), enc, pgm).ok());
+  REQUIRE(io::encode_depth_pgm(d.view(), enc, pgm).ok());
   return pgm;
 }
 
 }  // namespace
 
 TEST_CASE("depth map directory: written and read back cell for cell") {
-  host::depth_map_data d = depth_scene::make();
+  io::depth_map_data d = depth_scene::make();
   const auto dir = tool_test::fresh_dir("depth_io_roundtrip");
-  host::depth_encoding enc;
-  const host::outcome w = host::write_depth_map_dir(dir.string(), d.view(), &enc);
+  io::depth_encoding enc;
+  const io::outcome w = io::write_depth_map_dir(dir.string(), d.view(), &enc);
   REQUIRE_MESSAGE(w.ok(), w.error);
   CHECK(enc.z_scale_um == 1);
   CHECK(enc.max_error_um == 0);
-  host::depth_map_data back;
-  const host::outcome r = host::read_depth_map_dir(dir.string(), back);
+  io::depth_map_data back;
+  const io::outcome r = io::read_depth_map_dir(dir.string(), back);
   REQUIRE_MESSAGE(r.ok(), r.error);
   CHECK(back.width_cells == d.width_cells);
   CHECK(back.height_cells == d.height_cells);
@@ -154,7 +154,7 @@ TEST_CASE("depth map directory: written and read back cell for cell") {
   CHECK(json.find("\"format\": \"ridgeline-depth-map\"") != std::string::npos);
   CHECK(json.find("\"version\": 1") != std::string::npos);
   CHECK(json.find("\"invalid\": 0") != std::string::npos);
-  const host::pgm_read_result pgm = host::read_pgm_file((dir / "depth.pgm").string());
+  const io::pgm_read_result pgm = io::read_pgm_file((dir / "depth.pgm").string());
   REQUIRE(pgm.ok());
   CHECK(pgm.image.maxval == 65535);
   CHECK(pgm.image.width_px == depth_scene::width);
@@ -166,20 +166,20 @@ TEST_CASE("depth map directory: written and read back cell for cell") {
 }
 
 TEST_CASE("depth map encoding: a range beyond 65534 um takes a coarser scale, error <= scale / 2") {
-  host::depth_map_data d;
+  io::depth_map_data d;
   d.width_cells = 64;
   d.height_cells = 3;
   d.heights_um.resize(64 * 3);
   for (std::size_t k = 0; k < d.heights_um.size(); ++k)
     d.heights_um[k] = -50000 + static_cast<std::int32_t>(k * 200000 / (d.heights_um.size() - 1)) + (k % 7 == 0 ? 3 : 0);
   d.heights_um[5] = depth_invalid_um;
-  const host::depth_encoding enc = host::choose_depth_encoding(d.view());
+  const io::depth_encoding enc = io::choose_depth_encoding(d.view());
   CHECK(enc.z_scale_um == 4);  // ceil(200003 / 65534)
   CHECK(enc.max_error_um == 2);
   std::vector<std::uint8_t> pgm;
-  REQUIRE(host::encode_depth_pgm(d.view(), enc, pgm).ok());
-  host::depth_map_data back;
-  const host::outcome r = host::decode_depth_map(host::format_depth_json(d.view(), enc), pgm.data(), pgm.size(), back);
+  REQUIRE(io::encode_depth_pgm(d.view(), enc, pgm).ok());
+  io::depth_map_data back;
+  const io::outcome r = io::decode_depth_map(io::format_depth_json(d.view(), enc), pgm.data(), pgm.size(), back);
   REQUIRE_MESSAGE(r.ok(), r.error);
   std::int64_t worst = 0;
   for (std::size_t k = 0; k < d.heights_um.size(); ++k) {
@@ -192,25 +192,25 @@ TEST_CASE("depth map encoding: a range beyond 65534 um takes a coarser scale, er
   }
   CHECK(worst <= 2);
   // A height outside a given encoding is refused, naming the cell.
-  host::depth_encoding tight{0, 1, 0};
+  io::depth_encoding tight{0, 1, 0};
   std::vector<std::uint8_t> bad;
-  const host::outcome o = host::encode_depth_pgm(d.view(), tight, bad);
+  const io::outcome o = io::encode_depth_pgm(d.view(), tight, bad);
   CHECK_FALSE(o.ok());
   CHECK(o.error.find("cell (0, 0)") != std::string::npos);
 }
 
 TEST_CASE("depth map reader: corrupt, truncated and mismatched files fail with a clear message") {
-  host::depth_map_data d = depth_scene::make();
-  host::depth_encoding enc;
+  io::depth_map_data d = depth_scene::make();
+  io::depth_encoding enc;
   const std::vector<std::uint8_t> pgm = scene_pgm(d, enc);
-  const std::string json = host::format_depth_json(d.view(), enc);
-  host::depth_map_data out;
+  const std::string json = io::format_depth_json(d.view(), enc);
+  io::depth_map_data out;
   auto fails_with = [&](const std::string& j, const std::vector<std::uint8_t>& p, const std::string& needle) {
-    const host::outcome o = host::decode_depth_map(j, p.data(), p.size(), out);
+    const io::outcome o = io::decode_depth_map(j, p.data(), p.size(), out);
     CHECK_FALSE(o.ok());
     CHECK_MESSAGE(o.error.find(needle) != std::string::npos, o.error);
   };
-  REQUIRE(host::decode_depth_map(json, pgm.data(), pgm.size(), out).ok());
+  REQUIRE(io::decode_depth_map(json, pgm.data(), pgm.size(), out).ok());
 
   auto replaced = [&](const std::string& from, const std::string& to) {
     std::string j = json;
@@ -235,7 +235,7 @@ TEST_CASE("depth map reader: corrupt, truncated and mismatched files fail with a
   fails_with(json + "x", pgm, "unexpected text after the JSON object");
   // Every truncation of the sidecar fails (the object never closes), none crashes.
   for (std::size_t n = 0; n + 1 < json.size(); ++n) {
-    const host::outcome o = host::decode_depth_map(json.substr(0, n), pgm.data(), pgm.size(), out);
+    const io::outcome o = io::decode_depth_map(json.substr(0, n), pgm.data(), pgm.size(), out);
     CHECK_FALSE(o.ok());
   }
   // Mutated bytes: either a clean success or a message, never a crash.
@@ -243,7 +243,7 @@ TEST_CASE("depth map reader: corrupt, truncated and mismatched files fail with a
     for (const char c : {'\0', '"', '{', '9', '-', '\\', 'e'}) {
       std::string j = json;
       j[n] = c;
-      (void)host::decode_depth_map(j, pgm.data(), pgm.size(), out).ok();
+      (void)io::decode_depth_map(j, pgm.data(), pgm.size(), out).ok();
     }
 
   // The image.
@@ -253,31 +253,31 @@ TEST_CASE("depth map reader: corrupt, truncated and mismatched files fail with a
   fails_with(json, tool_test::bytes_of("P6\n1 1\n255\nabc"), "depth.pgm: a PPM colour image");
   std::vector<std::uint8_t> eight;
   std::vector<std::uint8_t> px(static_cast<std::size_t>(depth_scene::width) * depth_scene::height, 7);
-  REQUIRE(host::encode_pgm(ridgeline::image_view<std::uint8_t>(px.data(), depth_scene::width, depth_scene::height,
+  REQUIRE(io::encode_pgm(ridgeline::image_view<std::uint8_t>(px.data(), depth_scene::width, depth_scene::height,
                                                                depth_scene::width, 8),
                            255, eight)
               .ok());
   fails_with(json, eight, "maxval 255, expected a 16-bit depth image with maxval 65535");
   for (std::size_t n = 0; n < 40; ++n) {
     std::vector<std::uint8_t> head(pgm.begin(), pgm.begin() + static_cast<std::ptrdiff_t>(n));
-    CHECK_FALSE(host::decode_depth_map(json, head.data(), head.size(), out).ok());
+    CHECK_FALSE(io::decode_depth_map(json, head.data(), head.size(), out).ok());
   }
 
   // Files: missing directory and missing image name the file.
   const auto dir = tool_test::fresh_dir("depth_io_missing");
-  host::outcome o = host::read_depth_map_dir((dir / "nothing").string(), out);
+  io::outcome o = io::read_depth_map_dir((dir / "nothing").string(), out);
   CHECK_FALSE(o.ok());
   CHECK(o.error.find("depth.json: cannot open") == 0);
   tool_test::write_file(dir / "depth.json", json);
-  o = host::read_depth_map_dir(dir.string(), out);
+  o = io::read_depth_map_dir(dir.string(), out);
   CHECK_FALSE(o.ok());
   CHECK(o.error.find("depth.pgm: cannot open") == 0);
 }
 
 TEST_CASE("PNG preview: valid chunks and CRCs, stored deflate blocks that inflate to the colours") {
-  host::depth_map_data d = depth_scene::make();
+  io::depth_map_data d = depth_scene::make();
   std::vector<std::uint8_t> png;
-  REQUIRE(host::encode_depth_png(d.view(), host::depth_png_options{}, png).ok());
+  REQUIRE(io::encode_depth_png(d.view(), io::depth_png_options{}, png).ok());
   const png_decoded p = decode_png(png);
   REQUIRE_MESSAGE(p.error.empty(), p.error);
   CHECK(p.width == static_cast<std::uint32_t>(depth_scene::width));
@@ -296,7 +296,7 @@ TEST_CASE("PNG preview: valid chunks and CRCs, stored deflate blocks that inflat
       lo = v < lo ? v : lo;
       hi = v > hi ? v : hi;
     }
-  const auto& lut = host::viridis_table();
+  const auto& lut = io::viridis_table();
   std::size_t wrong = 0, invalid = 0;
   for (std::size_t k = 0; k < d.heights_um.size(); ++k) {
     std::array<std::uint8_t, 3> want{{0, 0, 0}};
@@ -318,19 +318,19 @@ TEST_CASE("PNG preview: valid chunks and CRCs, stored deflate blocks that inflat
   for (std::size_t i = 1; i < 256; ++i) CHECK(lut[i][1] >= lut[i - 1][1]);
 
   // A larger map: several IDAT chunks (1 MiB each) and a fixed range with clamping.
-  host::depth_map_data big;
+  io::depth_map_data big;
   big.width_cells = 700;
   big.height_cells = 520;
   big.heights_um.resize(700 * 520);
   for (std::size_t k = 0; k < big.heights_um.size(); ++k) big.heights_um[k] = static_cast<std::int32_t>(k % 1000) - 100;
-  host::depth_png_options opt;
+  io::depth_png_options opt;
   opt.auto_range = false;
   opt.z_min_um = 0;
   opt.z_max_um = 510;
   opt.invalid_rgb = {{128, 128, 128}};
   big.heights_um[1] = depth_invalid_um;
   std::vector<std::uint8_t> png2;
-  REQUIRE(host::encode_depth_png(big.view(), opt, png2).ok());
+  REQUIRE(io::encode_depth_png(big.view(), opt, png2).ok());
   const png_decoded q = decode_png(png2);
   REQUIRE_MESSAGE(q.error.empty(), q.error);
   CHECK(q.idat_chunks == 2);
@@ -345,19 +345,19 @@ TEST_CASE("PNG preview: valid chunks and CRCs, stored deflate blocks that inflat
   std::vector<std::uint8_t> bad = png;
   bad[40] ^= 0x01;
   CHECK_FALSE(decode_png(bad).error.empty());
-  CHECK(host::adler32(reinterpret_cast<const std::uint8_t*>("Wikipedia"), 9) == 0x11E60398u);
-  host::depth_png_options backwards;
+  CHECK(io::adler32(reinterpret_cast<const std::uint8_t*>("Wikipedia"), 9) == 0x11E60398u);
+  io::depth_png_options backwards;
   backwards.auto_range = false;
   backwards.z_min_um = 5;
   backwards.z_max_um = 4;
-  CHECK_FALSE(host::encode_depth_png(d.view(), backwards, png2).ok());
+  CHECK_FALSE(io::encode_depth_png(d.view(), backwards, png2).ok());
   const auto dir = tool_test::fresh_dir("depth_io_png");
-  REQUIRE(host::write_depth_png_file((dir / "preview.png").string(), d.view()).ok());
+  REQUIRE(io::write_depth_png_file((dir / "preview.png").string(), d.view()).ok());
   CHECK(tool_test::read_file(dir / "preview.png") == text_of(png));
 }
 
 TEST_CASE("PLY and CSV point clouds: valid cells only, mm, exact to the um") {
-  host::depth_map_data d;
+  io::depth_map_data d;
   d.width_cells = 3;
   d.height_cells = 2;
   d.dx_um = 250;
@@ -365,31 +365,31 @@ TEST_CASE("PLY and CSV point clouds: valid cells only, mm, exact to the um") {
   d.x0_um = -500;
   d.y0_um = 1234;
   d.heights_um = {1500, depth_invalid_um, -20, 0, 7, 123456};
-  const std::string ply = host::format_depth_ply(d.view());
+  const std::string ply = io::format_depth_ply(d.view());
   CHECK(ply ==
         "ply\nformat ascii 1.0\ncomment ridgeline depth map, valid cells, mm\nelement vertex 5\n"
         "property float x\nproperty float y\nproperty float z\nend_header\n"
         "-0.5 1.234 1.5\n0 1.234 -0.02\n-0.5 2.234 0\n-0.25 2.234 0.007\n0 2.234 123.456\n");
-  const std::string csv = host::format_depth_csv(d.view());
+  const std::string csv = io::format_depth_csv(d.view());
   CHECK(csv == "x_mm,y_mm,z_mm\n-0.5,1.234,1.5\n0,1.234,-0.02\n-0.5,2.234,0\n-0.25,2.234,0.007\n0,2.234,123.456\n");
   const auto dir = tool_test::fresh_dir("depth_io_cloud");
-  REQUIRE(host::write_depth_ply_file((dir / "m.ply").string(), d.view()).ok());
-  REQUIRE(host::write_depth_csv_file((dir / "m.csv").string(), d.view()).ok());
+  REQUIRE(io::write_depth_ply_file((dir / "m.ply").string(), d.view()).ok());
+  REQUIRE(io::write_depth_csv_file((dir / "m.csv").string(), d.view()).ok());
   CHECK(tool_test::read_file(dir / "m.ply") == ply);
   CHECK(tool_test::read_file(dir / "m.csv") == csv);
-  host::depth_map_data scene = depth_scene::make();
-  const std::string big = host::format_depth_ply(scene.view());
+  io::depth_map_data scene = depth_scene::make();
+  const std::string big = io::format_depth_ply(scene.view());
   CHECK(big.find("element vertex " + std::to_string(scene.view().valid_count()) + "\n") != std::string::npos);
 }
 
 TEST_CASE("analyse_depth_map: box and spherical cap on a tilted plane") {
-  host::depth_map_data d = depth_scene::make();
+  io::depth_map_data d = depth_scene::make();
   const std::vector<std::int32_t> before = d.heights_um;
-  host::volume_options opt;
-  opt.threshold = host::volume_threshold_mode::fixed;
+  io::volume_options opt;
+  opt.threshold = io::volume_threshold_mode::fixed;
   opt.threshold_um = 100;
-  host::volume_report r;
-  const host::outcome o = host::analyse_depth_map(d.view(), opt, r);
+  io::volume_report r;
+  const io::outcome o = io::analyse_depth_map(d.view(), opt, r);
   REQUIRE_MESSAGE(o.ok(), o.error);
   CHECK(d.heights_um == before);  // the caller's map is not changed
   CHECK(r.plane.rms_residual_um < 2.5);  // uniform +-3 um noise: sigma 1.73 um (+ rounding)
@@ -419,58 +419,58 @@ TEST_CASE("analyse_depth_map: box and spherical cap on a tilted plane") {
   CHECK(std::fabs(cap.max_height_mm - 2.0) < 0.006);
   CHECK(r.total_volume_mm3 == doctest::Approx(box.volume_mm3 + cap.volume_mm3));
 
-  const std::string json = host::volume_report_json(r);
+  const std::string json = io::volume_report_json(r);
   for (const char* key : {"\"format\": \"ridgeline-volume-report\"", "\"regions\": [", "\"volume_mm3\": ",
                           "\"area_mm2\": ", "\"max_height_mm\": ", "\"centroid_mm\": [", "\"threshold_um\": 100",
                           "\"mode\": \"fixed\"", "\"mode\": \"auto\"", "\"max_runs\": 524288", "\"runs\": "})
     CHECK_MESSAGE(json.find(key) != std::string::npos, key);
-  const std::string table = host::volume_report_table(r);
+  const std::string table = io::volume_report_table(r);
   CHECK(table.find("total 2 regions") != std::string::npos);
 
   // The filters drop regions, counted.
   opt.min_area_mm2 = 60.0;  // the box (48 mm2) goes, the cap (~78 mm2) stays
-  REQUIRE(host::analyse_depth_map(d.view(), opt, r).ok());
+  REQUIRE(io::analyse_depth_map(d.view(), opt, r).ok());
   CHECK(r.regions.size() == 1);
   CHECK(r.segmentation.dropped_small == 1);
 }
 
 TEST_CASE("analyse_depth_map: errors are values with messages") {
-  host::volume_report r;
-  host::volume_options opt;
-  host::depth_map_data empty;
-  CHECK(host::analyse_depth_map(empty.view(), opt, r).error == "the depth map is empty");
-  host::depth_map_data none;
+  io::volume_report r;
+  io::volume_options opt;
+  io::depth_map_data empty;
+  CHECK(io::analyse_depth_map(empty.view(), opt, r).error == "the depth map is empty");
+  io::depth_map_data none;
   none.width_cells = 4;
   none.height_cells = 4;
   none.heights_um.assign(16, depth_invalid_um);
-  CHECK(host::analyse_depth_map(none.view(), opt, r).error == "the depth map has no valid cell");
-  host::depth_map_data d = depth_scene::make();
-  opt.plane = host::volume_plane_mode::roi;
+  CHECK(io::analyse_depth_map(none.view(), opt, r).error == "the depth map has no valid cell");
+  io::depth_map_data d = depth_scene::make();
+  opt.plane = io::volume_plane_mode::roi;
   opt.plane_roi = ridgeline::cell_rect{390, 0, 20, 10};
-  const host::outcome o = host::analyse_depth_map(d.view(), opt, r);
+  const io::outcome o = io::analyse_depth_map(d.view(), opt, r);
   CHECK(o.error.find("is not inside the 400 x 300 map") != std::string::npos);
 
   // More runs than the table holds: vertical stripes on every other column of 1024 x 1030
   // cells are 512 x 1030 = 527360 runs > 524288 (but only 512 labels).
-  host::depth_map_data stripes;
+  io::depth_map_data stripes;
   stripes.width_cells = 1024;
   stripes.height_cells = 1030;
   stripes.heights_um.resize(1024 * 1030);
   for (std::size_t k = 0; k < stripes.heights_um.size(); ++k) stripes.heights_um[k] = (k % 2 == 0) ? 1000 : 0;
-  host::volume_options flat;
-  flat.plane = host::volume_plane_mode::none;
-  flat.threshold = host::volume_threshold_mode::fixed;
+  io::volume_options flat;
+  flat.plane = io::volume_plane_mode::none;
+  flat.threshold = io::volume_threshold_mode::fixed;
   flat.threshold_um = 500;
-  const host::outcome ov = host::analyse_depth_map(stripes.view(), flat, r);
+  const io::outcome ov = io::analyse_depth_map(stripes.view(), flat, r);
   CHECK_FALSE(ov.ok());
   CHECK_MESSAGE(ov.error.find("more than 524288 foreground runs") != std::string::npos, ov.error);
   CHECK(r.regions.empty());
   // A flat map: Otsu has nothing to split.
-  host::depth_map_data flat_map;
+  io::depth_map_data flat_map;
   flat_map.width_cells = 10;
   flat_map.height_cells = 10;
   flat_map.heights_um.assign(100, 42);
-  host::volume_options otsu;
-  otsu.plane = host::volume_plane_mode::none;
-  CHECK(host::analyse_depth_map(flat_map.view(), otsu, r).error.find("Otsu found no threshold") == 0);
+  io::volume_options otsu;
+  otsu.plane = io::volume_plane_mode::none;
+  CHECK(io::analyse_depth_map(flat_map.view(), otsu, r).error.find("Otsu found no threshold") == 0);
 }

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/io/depth_io.hpp"
 
 namespace depth_scene {
 
@@ -63,8 +63,8 @@ inline std::int32_t noise_um(std::int32_t i, std::int32_t j, std::int32_t amplit
 }
 
 /// The scene (noise amplitude in um, 0 for none).
-inline ridgeline::host::depth_map_data make(std::int32_t noise_amplitude_um = 3) {
-  ridgeline::host::depth_map_data d;
+inline ridgeline::io::depth_map_data make(std::int32_t noise_amplitude_um = 3) {
+  ridgeline::io::depth_map_data d;
   d.width_cells = width;
   d.height_cells = height;
   d.dx_um = d.dy_um = pitch_um;

@@ -1,4 +1,4 @@
-// The PGM reader and writer of the host library: good files of every sample width, the header
+// The PGM reader and writer of the io library: good files of every sample width, the header
 // rules of the netpbm specification, one precise error per kind of bad input, and robustness
 // against every truncation and many mutations of a valid file.
 #include <doctest/doctest.h>
@@ -7,14 +7,14 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "tool_test_support.hpp"
 
 using ridgeline::image_view;
-using ridgeline::host::pgm_errc;
-using ridgeline::host::pgm_read_result;
-using ridgeline::host::read_pgm;
-using ridgeline::host::read_pgm_file;
+using ridgeline::io::pgm_errc;
+using ridgeline::io::pgm_read_result;
+using ridgeline::io::read_pgm;
+using ridgeline::io::read_pgm_file;
 
 namespace {
 
@@ -38,7 +38,7 @@ void check_fails(const std::string& file, pgm_errc code, const std::string& reas
 
 }  // namespace
 
-TEST_SUITE("host") {
+TEST_SUITE("io") {
 
 TEST_CASE("pgm: an 8-bit image is read with its size, maxval, bit depth and samples") {
   const pgm_read_result r = parse("P5\n3 2\n255\n" + bytes({0, 1, 2, 253, 254, 255}));
@@ -87,7 +87,7 @@ TEST_CASE("pgm: a 16-bit image is big-endian, and maxval sets the bit depth") {
 }
 
 TEST_CASE("pgm: bit depth is the number of bits of maxval") {
-  using ridgeline::host::bit_depth_for_maxval;
+  using ridgeline::io::bit_depth_for_maxval;
   CHECK(bit_depth_for_maxval(0) == 0);
   CHECK(bit_depth_for_maxval(1) == 1);
   CHECK(bit_depth_for_maxval(255) == 8);
@@ -239,7 +239,7 @@ TEST_CASE("pgm: every truncation of a valid file fails cleanly, mutations never 
     if (r.ok()) {
       const std::size_t n = static_cast<std::size_t>(r.image.width_px) * static_cast<std::size_t>(r.image.height_px);
       CHECK((r.image.wide() ? r.image.pixels16.size() : r.image.pixels8.size()) == n);
-      CHECK(r.image.bit_depth == ridgeline::host::bit_depth_for_maxval(r.image.maxval));
+      CHECK(r.image.bit_depth == ridgeline::io::bit_depth_for_maxval(r.image.maxval));
     } else {
       CHECK_FALSE(r.message.empty());
     }
@@ -249,29 +249,29 @@ TEST_CASE("pgm: every truncation of a valid file fails cleanly, mutations never 
 TEST_CASE("pgm: the writer's bytes, 8 and 16 bits") {
   const std::uint8_t p8[] = {0, 128, 255, 7, 8, 9};
   std::vector<std::uint8_t> out;
-  REQUIRE(ridgeline::host::encode_pgm(image_view<std::uint8_t>(p8, 3, 2, 3), 255, out).ok());
+  REQUIRE(ridgeline::io::encode_pgm(image_view<std::uint8_t>(p8, 3, 2, 3), 255, out).ok());
   CHECK(std::string(out.begin(), out.end()) == "P5\n3 2\n255\n" + bytes({0, 128, 255, 7, 8, 9}));
 
   const std::uint16_t p16[] = {4095, 258, 0, 1};
   out.clear();
-  REQUIRE(ridgeline::host::encode_pgm(image_view<std::uint16_t>(p16, 2, 2, 2, 12), 4095, out).ok());
+  REQUIRE(ridgeline::io::encode_pgm(image_view<std::uint16_t>(p16, 2, 2, 2, 12), 4095, out).ok());
   CHECK(std::string(out.begin(), out.end()) ==
         "P5\n2 2\n4095\n" + bytes({0x0f, 0xff, 0x01, 0x02, 0x00, 0x00, 0x00, 0x01}));
 
   // A strided view writes only its width.
   const std::uint8_t strided[] = {1, 2, 99, 3, 4, 99};
   out.clear();
-  REQUIRE(ridgeline::host::encode_pgm(image_view<std::uint8_t>(strided, 2, 2, 3), 255, out).ok());
+  REQUIRE(ridgeline::io::encode_pgm(image_view<std::uint8_t>(strided, 2, 2, 3), 255, out).ok());
   CHECK(std::string(out.begin(), out.end()) == "P5\n2 2\n255\n" + bytes({1, 2, 3, 4}));
 
   // Refused, output unchanged.
   out.clear();
-  CHECK_FALSE(ridgeline::host::encode_pgm(image_view<std::uint8_t>(p8, 3, 2, 3), 0, out).ok());
-  CHECK_FALSE(ridgeline::host::encode_pgm(image_view<std::uint16_t>(p16, 2, 2, 2), 65536, out).ok());
-  const ridgeline::host::outcome big = ridgeline::host::encode_pgm(image_view<std::uint8_t>(p8, 3, 2, 3), 200, out);
+  CHECK_FALSE(ridgeline::io::encode_pgm(image_view<std::uint8_t>(p8, 3, 2, 3), 0, out).ok());
+  CHECK_FALSE(ridgeline::io::encode_pgm(image_view<std::uint16_t>(p16, 2, 2, 2), 65536, out).ok());
+  const ridgeline::io::outcome big = ridgeline::io::encode_pgm(image_view<std::uint8_t>(p8, 3, 2, 3), 200, out);
   CHECK_FALSE(big.ok());
   CHECK(big.error.find("sample 255") != std::string::npos);
-  CHECK_FALSE(ridgeline::host::encode_pgm(image_view<std::uint8_t>(), 255, out).ok());
+  CHECK_FALSE(ridgeline::io::encode_pgm(image_view<std::uint8_t>(), 255, out).ok());
   CHECK(out.empty());
 }
 
@@ -279,7 +279,7 @@ TEST_CASE("pgm: files round-trip, and unreadable files are reported") {
   const auto dir = tool_test::fresh_dir("pgm_files");
   const std::uint16_t p16[] = {0, 1000, 4095, 17, 2048, 3};
   const std::string f16 = (dir / "a16.pgm").string();
-  REQUIRE(ridgeline::host::write_pgm_file(f16, image_view<std::uint16_t>(p16, 3, 2, 3, 12), 4095).ok());
+  REQUIRE(ridgeline::io::write_pgm_file(f16, image_view<std::uint16_t>(p16, 3, 2, 3, 12), 4095).ok());
   const pgm_read_result r16 = read_pgm_file(f16);
   REQUIRE(r16.ok());
   CHECK(r16.image.pixels16 == std::vector<std::uint16_t>(p16, p16 + 6));
@@ -287,7 +287,7 @@ TEST_CASE("pgm: files round-trip, and unreadable files are reported") {
 
   const std::uint8_t p8[] = {5, 6, 7, 8};
   const std::string f8 = (dir / "a8.pgm").string();
-  REQUIRE(ridgeline::host::write_pgm_file(f8, image_view<std::uint8_t>(p8, 4, 1, 4), 255).ok());
+  REQUIRE(ridgeline::io::write_pgm_file(f8, image_view<std::uint8_t>(p8, 4, 1, 4), 255).ok());
   const pgm_read_result r8 = read_pgm_file(f8);
   REQUIRE(r8.ok());
   CHECK(r8.image.pixels8 == std::vector<std::uint8_t>(p8, p8 + 4));
@@ -309,11 +309,11 @@ TEST_CASE("pgm: files round-trip, and unreadable files are reported") {
   CHECK(directory.error == pgm_errc::unreadable);
   CHECK_FALSE(directory.message.empty());
 
-  const ridgeline::host::outcome w =
-      ridgeline::host::write_pgm_file((dir / "no_such_dir" / "x.pgm").string(),
+  const ridgeline::io::outcome w =
+      ridgeline::io::write_pgm_file((dir / "no_such_dir" / "x.pgm").string(),
                                       image_view<std::uint8_t>(p8, 4, 1, 4), 255);
   CHECK_FALSE(w.ok());
   CHECK(w.error.find("cannot create") != std::string::npos);
 }
 
-}  // TEST_SUITE("host")
+}  // TEST_SUITE("io")

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "tool_test_support.hpp"
 
 #ifndef RIDGELINE_CLI_PATH
@@ -25,7 +25,7 @@
 namespace ridgeline_test_scan_cli {
 
 namespace fs = std::filesystem;
-namespace host = ridgeline::host;
+namespace io = ridgeline::io;
 
 
 using tool_test::run_result;
@@ -136,8 +136,8 @@ TEST_CASE("scan --simulate dots: every output file, and the volumes within 6 % o
   CHECK(field(json, "rms_um") < 20.0);
 
   // The depth map reads back with the report's geometry.
-  host::depth_map_data map;
-  const host::outcome o = host::read_depth_map_dir(a.string(), map);
+  io::depth_map_data map;
+  const io::outcome o = io::read_depth_map_dir(a.string(), map);
   REQUIRE_MESSAGE(o.ok(), o.error);
   CHECK(map.width_cells == field(json, "width_cells"));
   CHECK(map.height_cells == frames);
@@ -155,7 +155,7 @@ TEST_CASE("scan --simulate dots: every output file, and the volumes within 6 % o
   std::int64_t lines = 0;
   for (char c : csv) lines += c == '\n' ? 1 : 0;
   CHECK(lines == valid + 1);
-  const host::pgm_read_result frame0 = host::read_pgm_file((a / "frames" / "frame_0000.pgm").string());
+  const io::pgm_read_result frame0 = io::read_pgm_file((a / "frames" / "frame_0000.pgm").string());
   REQUIRE(frame0.ok());
   CHECK(frame0.image.width_px == 640);
   CHECK(frame0.image.height_px == 480);
@@ -372,7 +372,7 @@ TEST_CASE("scan: bad input exits 1, usage errors 2, with the reason") {
     const fs::path d = small_scan("scan_size");
     std::vector<std::uint8_t> px(320 * 240, 10);
     const auto img = ridgeline::image_view<std::uint8_t>::create(px.data(), 320, 240, 320, 8).value();
-    REQUIRE(host::write_pgm_file((d / "frame_0003.pgm").string(), img, 255).ok());
+    REQUIRE(io::write_pgm_file((d / "frame_0003.pgm").string(), img, 255).ok());
     const run_result r = run_scan({"--calib", cal, "--frames", d.string(), "--pitch-mm", "0.2", "--out", out});
     CHECK(r.status == 1);
     CHECK_MESSAGE(contains(r.err, "frame_0003.pgm: size 320 x 240 px differs from frame 0's 640 x 480 px"), r.err);
@@ -381,7 +381,7 @@ TEST_CASE("scan: bad input exits 1, usage errors 2, with the reason") {
     const fs::path d = small_scan("scan_size0");
     std::vector<std::uint8_t> px(320 * 240, 10);
     const auto img = ridgeline::image_view<std::uint8_t>::create(px.data(), 320, 240, 320, 8).value();
-    REQUIRE(host::write_pgm_file((d / "frame_0000.pgm").string(), img, 255).ok());
+    REQUIRE(io::write_pgm_file((d / "frame_0000.pgm").string(), img, 255).ok());
     const run_result r = run_scan({"--calib", cal, "--frames", d.string(), "--pitch-mm", "0.2", "--out", out});
     CHECK(r.status == 1);
     CHECK_MESSAGE(contains(r.err, "the calibration is for 640 x 480 px images"), r.err);

@@ -1,4 +1,4 @@
-// `ridgeline volume`, run as a child process on depth maps written by the host library: the
+// `ridgeline volume`, run as a child process on depth maps written by the io library: the
 // box and spherical cap of depth_scene.hpp under every threshold and plane mode, bad files,
 // usage errors, and a table overflow that must be an error.
 #include <doctest/doctest.h>
@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "depth_scene.hpp"
-#include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/io/depth_io.hpp"
 #include "tool_test_support.hpp"
 
 #ifndef RIDGELINE_CLI_PATH
@@ -24,7 +24,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-namespace host = ridgeline::host;
+namespace io = ridgeline::io;
 
 
 using tool_test::run_result;
@@ -107,8 +107,8 @@ scene_result run_scene(const fs::path& dir, const std::vector<std::string>& extr
 
 fs::path write_scene(const std::string& name) {
   const fs::path dir = tool_test::fresh_dir(name);
-  host::depth_map_data d = depth_scene::make();
-  const host::outcome o = host::write_depth_map_dir(dir.string(), d.view());
+  io::depth_map_data d = depth_scene::make();
+  const io::outcome o = io::write_depth_map_dir(dir.string(), d.view());
   REQUIRE_MESSAGE(o.ok(), o.error);
   return dir;
 }
@@ -172,7 +172,7 @@ TEST_CASE("ridgeline volume: Otsu 1D and 3D thresholds") {
 TEST_CASE("ridgeline volume: plane none, filters, and an empty result") {
   // An untilted scene written without a plane: heights already relative to the datum.
   const fs::path dir = tool_test::fresh_dir("volume_flat");
-  host::depth_map_data d = depth_scene::make(0);
+  io::depth_map_data d = depth_scene::make(0);
   for (std::int32_t j = 0; j < d.height_cells; ++j)
     for (std::int32_t i = 0; i < d.width_cells; ++i) {
       std::int32_t& v = d.heights_um[static_cast<std::size_t>(j) * d.width_cells + i];
@@ -180,7 +180,7 @@ TEST_CASE("ridgeline volume: plane none, filters, and an empty result") {
       v = static_cast<std::int32_t>(std::floor((depth_scene::in_box(i, j) ? 2000.0 : 0.0) +
                                                depth_scene::cap_height_um(i, j) + 0.5));
     }
-  REQUIRE(host::write_depth_map_dir(dir.string(), d.view()).ok());
+  REQUIRE(io::write_depth_map_dir(dir.string(), d.view()).ok());
   const scene_result s = run_scene(dir, {"--plane", "none", "--threshold-um", "0"});
   CHECK(s.json.find("\"plane\": {\"mode\": \"none\"") != std::string::npos);
   CHECK(s.box.volume_mm3 == doctest::Approx(96.0));
@@ -248,7 +248,7 @@ TEST_CASE("ridgeline volume: more separate pieces than labels is an error, not a
   // 520 x 520 cells with an isolated high cell at every (even, even) position: 67600 separate
   // pieces (8-connected), more than the 65536 labels.
   const fs::path dir = tool_test::fresh_dir("volume_overflow");
-  host::depth_map_data d;
+  io::depth_map_data d;
   d.width_cells = 520;
   d.height_cells = 520;
   d.dx_um = d.dy_um = 50;
@@ -256,7 +256,7 @@ TEST_CASE("ridgeline volume: more separate pieces than labels is an error, not a
   for (std::int32_t j = 0; j < 520; ++j)
     for (std::int32_t i = 0; i < 520; ++i)
       d.heights_um[static_cast<std::size_t>(j) * 520 + i] = (i % 2 == 0 && j % 2 == 0) ? 300 : 0;
-  REQUIRE(host::write_depth_map_dir(dir.string(), d.view()).ok());
+  REQUIRE(io::write_depth_map_dir(dir.string(), d.view()).ok());
   const run_result r = run_volume_tool({"--map", dir.string(), "--plane", "none", "--threshold-um", "100",
                                         "--json", (dir / "r.json").string()});
   REQUIRE(r.exited);

@@ -21,9 +21,9 @@
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/output_frame.hpp"
 #include "ridgeline/calib/two_step.hpp"
-#include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "ridgeline/sim/calib_scene.hpp"
 #endif
 
@@ -151,14 +151,14 @@ std::string distortion_lines(const calib::distortion_selection& d, const double 
 }
 
 // Text entries for the calibration file's report.
-void add_distortion_notes(const calib::distortion_selection& d, host::calibration_file& f) {
+void add_distortion_notes(const calib::distortion_selection& d, io::calibration_file& f) {
   f.notes.emplace_back("distortion_model", calib::to_string(d.model));
   for (int k = 0; k < calib::distortion_term::count; ++k)
     f.notes.emplace_back(std::string("distortion_") + calib::distortion_term_name(k), calib::to_string(d.state[k]));
 }
 
 // Warnings to stderr (and into the file): a calibration a person should check before use.
-void report_warnings(std::uint32_t warnings, host::calibration_file& f) {
+void report_warnings(std::uint32_t warnings, io::calibration_file& f) {
   std::string all;
   for (int b = 0; b < 32; ++b) {
     const std::uint32_t bit = 1u << b;
@@ -191,7 +191,7 @@ std::string parse_steps_csv(const std::string& path, std::vector<step_entry>& ou
       if (line != "step,z_mm") return where + "expected the header \"step,z_mm\"";
       continue;
     }
-    const std::vector<std::string_view> f = host::split_csv_line(line);
+    const std::vector<std::string_view> f = io::split_csv_line(line);
     if (f.size() != 2) return where + "expected 2 fields, found " + std::to_string(f.size());
     step_entry e;
     std::int64_t s = 0;
@@ -235,12 +235,12 @@ bool parse_board(const std::string& spec, calib::dot_grid_board& b) {
 }
 
 // Stripe centres of a laser image as image points, for an axis.
-host::outcome stripe_points(frame_runner& runner, const host::pgm_image& img, stripe_axis axis,
+io::outcome stripe_points(frame_runner& runner, const io::pgm_image& img, stripe_axis axis,
                             std::vector<calib::image_point>& out) {
   method_settings s;
   s.axis = axis;
   std::vector<stripe_point> pts;
-  const host::outcome o = img.wide() ? runner.run(s, img.view16(), pts) : runner.run(s, img.view8(), pts);
+  const io::outcome o = img.wide() ? runner.run(s, img.view16(), pts) : runner.run(s, img.view8(), pts);
   if (!o.ok()) return o;
   out.clear();
   for (std::size_t line = 0; line < pts.size(); ++line) {
@@ -249,7 +249,7 @@ host::outcome stripe_points(frame_runner& runner, const host::pgm_image& img, st
     out.push_back(axis == stripe_axis::rows ? calib::image_point{x, static_cast<double>(line)}
                                             : calib::image_point{static_cast<double>(line), x});
   }
-  return host::outcome::success();
+  return io::outcome::success();
 }
 
 // Room for the largest board --board takes (512 dots) in images up to about 4096 x 3072 (a
@@ -307,7 +307,7 @@ enum class board_read { ok, bad_file, not_detected };
 board_read detect_board(const std::string& path, const calib::dot_grid_board& board, const std::string& spec,
                         bool aligned, std::int32_t& width, std::int32_t& height, std::vector<calib::board_dot>& dots,
                         std::string& why) {
-  host::pgm_read_result b = host::read_pgm_file(path);
+  io::pgm_read_result b = io::read_pgm_file(path);
   if (!b.ok()) {
     why = path + ": " + b.message;
     return board_read::bad_file;
@@ -407,19 +407,19 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
     used.push_back(i);
     const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
     if (!fs::exists(lpath)) continue;
-    host::pgm_read_result l = host::read_pgm_file(lpath);
+    io::pgm_read_result l = io::read_pgm_file(lpath);
     if (!l.ok()) return fail(command, lpath + ": " + l.message);
     if (l.image.width_px != width || l.image.height_px != height)
       return fail(command, lpath + ": size differs from the board image's");
     if (!axis_known) {
       std::vector<calib::image_point> pr, pc;
-      host::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
+      io::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
       if (o.ok()) o = stripe_points(runner, l.image, stripe_axis::cols, pc);
       if (!o.ok()) return fail(command, lpath + ": " + o.error);
       axis = pc.size() > pr.size() ? stripe_axis::cols : stripe_axis::rows;
       axis_known = true;
     }
-    const host::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
+    const io::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
     if (!o.ok()) return fail(command, lpath + ": " + o.error);
     ++laser_images;
   }
@@ -461,7 +461,7 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
     return fail(command, d.string() + ": calibration failed: " + why);
   }
   if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, d.string() + ": " + e);
-  host::calibration_file f;
+  io::calibration_file f;
   f.cal = cal;
   f.method = "two-step";
   f.frame = frame;
@@ -484,10 +484,10 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
   for (int j = 0; j < calib::two_step_param::count; ++j) f.parameters.push_back({param_names[j], vals[j], r.intrinsic_sigma(j)});
   add_distortion_notes(r.distortion, f);
   report_warnings(r.warnings, f);
-  host::outcome o = host::write_calibration_json_file(out_path, f);
+  io::outcome o = io::write_calibration_json_file(out_path, f);
   if (!o.ok()) return fail(command, o.error);
   if (blob != nullptr) {
-    o = host::write_calibration_blob_file(*blob, cal);
+    o = io::write_calibration_blob_file(*blob, cal);
     if (!o.ok()) return fail(command, o.error);
   }
   const std::string left =
@@ -594,7 +594,7 @@ int run_calibrate(int argc, char** argv) {
       continue;
     }
     used.push_back(i);
-    host::pgm_read_result l = host::read_pgm_file(lpath);
+    io::pgm_read_result l = io::read_pgm_file(lpath);
     if (!l.ok()) return fail(command, lpath + ": " + l.message);
     if (l.image.width_px != width || l.image.height_px != height)
       return fail(command, lpath + ": size differs from the board image's");
@@ -605,14 +605,14 @@ int run_calibrate(int argc, char** argv) {
       } else {
         // The axis along which the stripe crosses each line once gives more points.
         std::vector<calib::image_point> pr, pc;
-        host::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
+        io::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
         if (!o.ok()) return fail(command, lpath + ": " + o.error);
         o = stripe_points(runner, l.image, stripe_axis::cols, pc);
         if (!o.ok()) return fail(command, lpath + ": " + o.error);
         axis = pc.size() > pr.size() ? stripe_axis::cols : stripe_axis::rows;
       }
     }
-    const host::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
+    const io::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
     if (!o.ok()) return fail(command, lpath + ": " + o.error);
   }
   if (used.size() < 3)
@@ -647,7 +647,7 @@ int run_calibrate(int argc, char** argv) {
   }
   if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, *dir + ": " + e);
 
-  host::calibration_file f;
+  io::calibration_file f;
   f.cal = cal;
   f.method = "auto";
   f.frame = frame;
@@ -667,10 +667,10 @@ int run_calibrate(int argc, char** argv) {
   for (int j = 0; j < calib::auto_param::count; ++j) f.parameters.push_back({param_names[j], r.value(j), r.sigma(j)});
   add_distortion_notes(r.distortion, f);
   report_warnings(r.warnings, f);
-  host::outcome o = host::write_calibration_json_file(*out_path, f);
+  io::outcome o = io::write_calibration_json_file(*out_path, f);
   if (!o.ok()) return fail(command, o.error);
   if (const std::string* blob = a.last("blob")) {
-    o = host::write_calibration_blob_file(*blob, cal);
+    o = io::write_calibration_blob_file(*blob, cal);
     if (!o.ok()) return fail(command, o.error);
   }
   const std::string left =
@@ -714,8 +714,8 @@ int run_map(int argc, char** argv) {
     else return usage_error(command, "unknown axis '" + *ax + "' (rows or cols)");
   }
   if (a.positionals.size() > 1) return usage_error(command, "expected at most one CSV file");
-  host::calibration_file f;
-  host::outcome o = host::read_calibration_file(*cal_path, f);
+  io::calibration_file f;
+  io::outcome o = io::read_calibration_file(*cal_path, f);
   if (!o.ok()) return fail(command, o.error);
   std::string text;
   std::string name = "<stdin>";
@@ -728,21 +728,21 @@ int run_map(int argc, char** argv) {
     name = a.positionals[0];
     if (!read_text(name, text)) return fail(command, name + ": cannot read the file");
   }
-  std::vector<host::point_row> rows;
-  o = host::parse_point_csv(text, rows);
+  std::vector<io::point_row> rows;
+  o = io::parse_point_csv(text, rows);
   if (!o.ok()) return fail(command, name + ": " + o.error);
   std::string out = "frame,row,x,X_mm,Y_mm,Z_mm\n";
-  for (const host::point_row& r : rows) {
+  for (const io::point_row& r : rows) {
     out += std::to_string(r.frame) + "," + std::to_string(r.row) + ",";
     if (r.has_x) {
-      host::append_fixed(out, r.x, 8);
+      io::append_fixed(out, r.x, 8);
       const double u = axis == stripe_axis::rows ? r.x : static_cast<double>(r.row);
       const double v = axis == stripe_axis::rows ? static_cast<double>(r.row) : r.x;
       const result<Eigen::Vector3d> w = calib::map_to_world(f.cal, u, v);
       if (w) {
         for (int k = 0; k < 3; ++k) {
           out.push_back(',');
-          host::append_fixed(out, (*w)(k), 6);
+          io::append_fixed(out, (*w)(k), 6);
         }
       } else {
         out += ",,,";
@@ -817,12 +817,12 @@ int run_simulate_calib(int argc, char** argv) {
       if (sim::render_board_image(s, p, sd, view, dt.data(), dt.size()) != status::ok)
         return usage_error(command, "the scene cannot be rendered");
       const std::string bpath = (dir / ("board_" + n + ".pgm")).string();
-      host::outcome o = host::write_pgm_file(bpath, view.view(), 255);
+      io::outcome o = io::write_pgm_file(bpath, view.view(), 255);
       if (!o.ok()) return fail(command, bpath + ": " + o.error);
       if (sim::render_laser_image(s, p, seq.laser_in_camera, sd + 1u, view, lt.data(), lt.size()) != status::ok)
         return usage_error(command, "the scene cannot be rendered");
       const std::string lpath = (dir / ("laser_" + n + ".pgm")).string();
-      o = host::write_pgm_file(lpath, view.view(), 255);
+      o = io::write_pgm_file(lpath, view.view(), 255);
       if (!o.ok()) return fail(command, lpath + ": " + o.error);
       poses_csv += n + "\n";
       for (std::int32_t u = 0; u < width; ++u) {
@@ -831,10 +831,10 @@ int run_simulate_calib(int argc, char** argv) {
         const Eigen::Vector3d xw =
             w2c.R.transpose() * (Eigen::Vector3d(t.camera_mm[0], t.camera_mm[1], t.camera_mm[2]) - w2c.t_mm);
         laser_truth += n + "," + std::to_string(u) + ",";
-        host::append_fixed(laser_truth, t.v_px, 6);
+        io::append_fixed(laser_truth, t.v_px, 6);
         for (int k2 = 0; k2 < 3; ++k2) {
           laser_truth.push_back(',');
-          host::append_fixed(laser_truth, xw(k2), 6);
+          io::append_fixed(laser_truth, xw(k2), 6);
         }
         laser_truth.push_back('\n');
       }
@@ -842,7 +842,7 @@ int run_simulate_calib(int argc, char** argv) {
     if (sim::render_lift_board(s, 0, static_cast<std::uint64_t>(seed) + 1000003u, view, dt.data(), dt.size()) != status::ok)
       return usage_error(command, "the scene cannot be rendered");
     const std::string wpath = (dir / "world.pgm").string();
-    const host::outcome wo = host::write_pgm_file(wpath, view.view(), 255);
+    const io::outcome wo = io::write_pgm_file(wpath, view.view(), 255);
     if (!wo.ok()) return fail(command, wpath + ": " + wo.error);
     const std::string poses_path = (dir / "poses.csv").string();
     if (!write_text(poses_path, poses_csv)) return fail(command, poses_path + ": write error");
@@ -854,24 +854,24 @@ int run_simulate_calib(int argc, char** argv) {
     if (sim::render_lift_board(s, i, sd, view, dt.data(), dt.size()) != status::ok)
       return usage_error(command, "the scene cannot be rendered");
     const std::string bpath = (dir / ("board_" + n + ".pgm")).string();
-    host::outcome o = host::write_pgm_file(bpath, view.view(), 255);
+    io::outcome o = io::write_pgm_file(bpath, view.view(), 255);
     if (!o.ok()) return fail(command, bpath + ": " + o.error);
     if (sim::render_lift_laser(s, i, sd + 1u, view, lt.data(), lt.size()) != status::ok)
       return usage_error(command, "the scene cannot be rendered");
     const std::string lpath = (dir / ("laser_" + n + ".pgm")).string();
-    o = host::write_pgm_file(lpath, view.view(), 255);
+    o = io::write_pgm_file(lpath, view.view(), 255);
     if (!o.ok()) return fail(command, lpath + ": " + o.error);
     steps_csv += n + ",";
-    host::append_fixed(steps_csv, sim::lift_z_mm(s, i), 9);
+    io::append_fixed(steps_csv, sim::lift_z_mm(s, i), 9);
     steps_csv.push_back('\n');
     for (std::int32_t u = 0; u < width; ++u) {
       const sim::stripe_truth& t = lt[static_cast<std::size_t>(u)];
       if (!t.present) continue;
       laser_truth += n + "," + std::to_string(u) + ",";
-      host::append_fixed(laser_truth, t.v_px, 6);
+      io::append_fixed(laser_truth, t.v_px, 6);
       for (int k = 0; k < 3; ++k) {
         laser_truth.push_back(',');
-        host::append_fixed(laser_truth, t.point_mm[k] - origin[k], 6);
+        io::append_fixed(laser_truth, t.point_mm[k] - origin[k], 6);
       }
       laser_truth.push_back('\n');
     }
@@ -880,7 +880,7 @@ int run_simulate_calib(int argc, char** argv) {
   if (kind == "auto" && !write_text(steps_path, steps_csv)) return fail(command, steps_path + ": write error");
   const std::string lt_path = (dir / "laser_truth.csv").string();
   if (!write_text(lt_path, laser_truth)) return fail(command, lt_path + ": write error");
-  host::calibration_file truth;
+  io::calibration_file truth;
   truth.method = "truth";
   truth.cal.camera = s.camera;
   truth.cal.world_to_camera = s.world_to_camera;
@@ -889,7 +889,7 @@ int run_simulate_calib(int argc, char** argv) {
   truth.cal.image_width_px = s.width_px;
   truth.cal.image_height_px = s.height_px;
   const std::string truth_path = (dir / "truth.json").string();
-  const host::outcome o = host::write_calibration_json_file(truth_path, truth);
+  const io::outcome o = io::write_calibration_json_file(truth_path, truth);
   if (!o.ok()) return fail(command, o.error);
   if (kind == "two-step") {
     std::printf("ridgeline simulate: two-step calibration set, %lld free poses, board dots:%dx%d:%g, %lld x %lld px, "

@@ -157,7 +157,7 @@ int run_demo(int argc, char** argv) {
         }
       for (std::size_t m = 0; m < methods.size(); ++m) {
         const clock::time_point t0 = clock::now();
-        const host::outcome o = f.wide() ? runner.run(methods[m].settings, f.view16(), points)
+        const io::outcome o = f.wide() ? runner.run(methods[m].settings, f.view16(), points)
                                          : runner.run(methods[m].settings, f.view8(), points);
         const clock::time_point t1 = clock::now();
         if (!o.ok()) {

@@ -6,9 +6,9 @@
 
 #include "cli.hpp"
 #include "methods.hpp"
-#include "ridgeline/host/csv.hpp"
+#include "ridgeline/io/csv.hpp"
 #include "ridgeline/extract/steger.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/pgm.hpp"
 
 namespace ridgeline::cli {
 
@@ -83,13 +83,13 @@ int run_extract(int argc, char** argv) {
 
   frame_runner runner;
   std::vector<stripe_point> points;
-  std::string out = std::string(host::point_csv_header) + "\n";
+  std::string out = std::string(io::point_csv_header) + "\n";
   std::fputs(out.c_str(), stdout);
   for (std::size_t frame = 0; frame < a.positionals.size(); ++frame) {
     const std::string& file = a.positionals[frame];
-    host::pgm_read_result r = host::read_pgm_file(file);
+    io::pgm_read_result r = io::read_pgm_file(file);
     if (!r.ok()) return fail(file, r.message);
-    const host::outcome o = r.image.wide() ? runner.run(s, r.image.view16(), points)
+    const io::outcome o = r.image.wide() ? runner.run(s, r.image.view16(), points)
                                            : runner.run(s, r.image.view8(), points);
     if (!o.ok()) return fail(file, o.error);
     out.clear();
@@ -98,7 +98,7 @@ int run_extract(int argc, char** argv) {
       out += prefix;
       out += std::to_string(line);
       out.push_back(',');
-      if (points[line].valid()) host::append_q8(out, points[line].x.q8);
+      if (points[line].valid()) io::append_q8(out, points[line].x.q8);
       out.push_back('\n');
     }
     if (std::fwrite(out.data(), 1, out.size(), stdout) != out.size()) break;

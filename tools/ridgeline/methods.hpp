@@ -12,7 +12,7 @@
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 
 namespace ridgeline::cli {
 
@@ -67,15 +67,15 @@ class frame_runner {
   /// One point per line of img into points (resized to the number of lines: rows, or columns
   /// with axis cols). Fails, with a message, when a line is longer than tool_max_line_px, the
   /// image is empty, or a parameter is out of range for this frame's bit depth.
-  host::outcome run(const method_settings& s, image_view<std::uint8_t> img,
+  io::outcome run(const method_settings& s, image_view<std::uint8_t> img,
                     std::vector<stripe_point>& points);
-  host::outcome run(const method_settings& s, image_view<std::uint16_t> img,
+  io::outcome run(const method_settings& s, image_view<std::uint16_t> img,
                     std::vector<stripe_point>& points);
 
  private:
   struct state;
   template <typename Pixel>
-  host::outcome run_impl(const method_settings& s, image_view<Pixel> img,
+  io::outcome run_impl(const method_settings& s, image_view<Pixel> img,
                          std::vector<stripe_point>& points);
   std::unique_ptr<state> state_;
 };

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "ridgeline/depth/depth_map.hpp"
-#include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/io/depth_io.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/proto/protocol.hpp"
@@ -107,10 +107,10 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
              fmt(static_cast<double>(proto::x_nm(p.h, p.points[i], i)) * 1e-6, 6) + "," +
              fmt(static_cast<double>(proto::z_nm(p.h, p.points[i])) * 1e-6, 6) + "\n";
     }
-  host::outcome o = host::write_bytes_file(dir + "/profiles.csv", csv.data(), csv.size());
+  io::outcome o = io::write_bytes_file(dir + "/profiles.csv", csv.data(), csv.size());
   if (!o.ok()) return o.error;
   const std::vector<std::uint8_t> bin = encode_profiles_bin(s);
-  o = host::write_bytes_file(dir + "/profiles.bin", bin.data(), bin.size());
+  o = io::write_bytes_file(dir + "/profiles.bin", bin.data(), bin.size());
   if (!o.ok()) return o.error;
 
   // The depth map, rebuilt from the profiles as the head built it (before its datum plane).
@@ -140,9 +140,9 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
     else (void)builder->push_profile_trigger(static_cast<std::int64_t>(p.h.sequence - e.first_sequence), pts.data(), pts.size());
   }
   (void)builder->finish();
-  o = host::write_depth_map_dir(dir, *map);
+  o = io::write_depth_map_dir(dir, *map);
   if (!o.ok()) return o.error;
-  o = host::write_depth_png_file(dir + "/preview.png", *map);
+  o = io::write_depth_png_file(dir + "/preview.png", *map);
   if (!o.ok()) return o.error;
 
   // results.json
@@ -169,7 +169,7 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
     j += "  \"true_volume_mm3\": " + fmt(static_cast<double>(e.true_volume_um3) * 1e-9, 6) + ",\n";
   j += "  \"decoder\": " + counters_json(dec) + ",\n  \"messages_rejected\": " + std::to_string(messages_rejected) +
        "\n}\n";
-  o = host::write_bytes_file(dir + "/results.json", j.data(), j.size());
+  o = io::write_bytes_file(dir + "/results.json", j.data(), j.size());
   if (!o.ok()) return o.error;
   return {};
 }

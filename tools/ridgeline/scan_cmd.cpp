@@ -21,11 +21,11 @@
 #ifdef RIDGELINE_TOOL_HAS_CALIB
 #include "methods.hpp"
 #include "ridgeline/calib/mapping.hpp"
-#include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/pgm.hpp"
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/pgm.hpp"
+#include "ridgeline/io/volume_report.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
@@ -57,11 +57,11 @@ constexpr const char* command = "scan";
 // Capacities of the chain: lines and line lengths as the other commands (tool_max_line_px),
 // maps up to 16384 cells across, and the run / label tables of `ridgeline volume`.
 constexpr std::int32_t max_map_width_cells = 16384;
-constexpr std::int32_t max_scan_frames = host::depth_map_max_side_cells;  // one map row per frame
+constexpr std::int32_t max_scan_frames = io::depth_map_max_side_cells;  // one map row per frame
 template <typename Pixel>
 using chain_type = scan_volume<Pixel, tool_max_line_px, static_cast<std::size_t>(tool_max_line_px),
-                               static_cast<std::size_t>(max_map_width_cells), host::volume_max_runs,
-                               host::volume_max_labels>;
+                               static_cast<std::size_t>(max_map_width_cells), io::volume_max_runs,
+                               io::volume_max_labels>;
 
 int fail(const std::string& message) {
   std::fflush(stdout);
@@ -91,7 +91,7 @@ std::string json_string(const std::string& s) {
   return o + "\"";
 }
 
-std::string fixed(double v, int decimals) { return host::format_fixed(v, decimals); }
+std::string fixed(double v, int decimals) { return io::format_fixed(v, decimals); }
 
 std::string g17(double v) {
   char buf[40];
@@ -211,10 +211,10 @@ struct frame_source {
     return simulate ? "simulated frame " + std::to_string(n) : paths[static_cast<std::size_t>(n)];
   }
   // Frame n into img; "" or the error.
-  std::string get(std::int32_t n, host::pgm_image& img) {
+  std::string get(std::int32_t n, io::pgm_image& img) {
     const clock_type::time_point t0 = clock_type::now();
     if (!simulate) {
-      host::pgm_read_result r = host::read_pgm_file(paths[static_cast<std::size_t>(n)]);
+      io::pgm_read_result r = io::read_pgm_file(paths[static_cast<std::size_t>(n)]);
       read_ms += ms_since(t0);
       if (!r.ok()) return paths[static_cast<std::size_t>(n)] + ": " + r.message;
       img = std::move(r.image);
@@ -244,7 +244,7 @@ struct scan_outcome {
   scan_volume_result result{};
   scan_volume_stats stats{};
   depth_build_stats depth{};
-  host::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
+  io::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
   stripe_axis axis = stripe_axis::rows;
   scan_volume_config used{};  // the chain's configuration, the side and leading end resolved
   std::int32_t frame_width = 0, frame_height = 0;
@@ -254,16 +254,16 @@ struct scan_outcome {
 };
 
 template <typename Pixel>
-image_view<Pixel> view_of(const host::pgm_image& img);
+image_view<Pixel> view_of(const io::pgm_image& img);
 template <>
-image_view<std::uint8_t> view_of<std::uint8_t>(const host::pgm_image& img) { return img.view8(); }
+image_view<std::uint8_t> view_of<std::uint8_t>(const io::pgm_image& img) { return img.view8(); }
 template <>
-image_view<std::uint16_t> view_of<std::uint16_t>(const host::pgm_image& img) { return img.view16(); }
+image_view<std::uint16_t> view_of<std::uint16_t>(const io::pgm_image& img) { return img.view16(); }
 
 // Runs the chain over every frame of src (frame 0 already in `first`). "" or the error.
 template <typename Pixel>
 std::string run_chain(const scan_options& opt, const calib::sensor_calibration& cal, frame_source& src,
-                      host::pgm_image& first, const fs::path& frames_out, scan_outcome& out) {
+                      io::pgm_image& first, const fs::path& frames_out, scan_outcome& out) {
   out.frame_width = first.width_px;
   out.frame_height = first.height_px;
   out.maxval = first.maxval;
@@ -331,9 +331,9 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   }
   out.used = chain->config();
 
-  host::pgm_image img;
+  io::pgm_image img;
   for (std::int32_t n = 0; n < height; ++n) {
-    host::pgm_image& f = n == 0 ? first : img;
+    io::pgm_image& f = n == 0 ? first : img;
     if (n > 0) {
       const std::string e = src.get(n, img);
       if (!e.empty()) return e;
@@ -349,7 +349,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
       std::string num = std::to_string(n);
       if (num.size() < 4) num.insert(0, 4 - num.size(), '0');
       const std::string p = (frames_out / ("frame_" + num + ".pgm")).string();
-      const host::outcome o = host::write_pgm_file(p, f.view8(), 255);
+      const io::outcome o = io::write_pgm_file(p, f.view8(), 255);
       if (!o.ok()) return p + ": " + o.error;
     }
     const clock_type::time_point t0 = clock_type::now();
@@ -360,19 +360,19 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   out.stats = chain->stats();
 
   const clock_type::time_point t0 = clock_type::now();
-  out.regions.assign(host::volume_max_labels, scan_region{});
+  out.regions.assign(io::volume_max_labels, scan_region{});
   std::vector<std::uint8_t> mask(cells.size());
   const result<scan_volume_result> r = chain->finish(out.regions.data(), out.regions.size(), mask.data(), mask.size());
   out.finish_ms = ms_since(t0);
   // The builder's last row is flushed by finish(): the map and its counts are complete only now
   // (and the heights are above the datum plane once the plane fit succeeded).
   out.depth = chain->depth_stats();
-  out.map = host::depth_map_data::copy_of(chain->map());
+  out.map = io::depth_map_data::copy_of(chain->map());
   if (!r) {
     if (r.error() == status::buffer_full)
       return "segmentation tables overflowed: more than " +
-             std::to_string(chain->segmentation().overflow() == labelling_overflow::runs ? host::volume_max_runs
-                                                                                         : host::volume_max_labels) +
+             std::to_string(chain->segmentation().overflow() == labelling_overflow::runs ? io::volume_max_runs
+                                                                                         : io::volume_max_labels) +
              " " + to_string(chain->segmentation().overflow()) + " at threshold " + std::to_string(opt.threshold_um) +
              " um; the map is too fragmented (noise above the threshold?): raise --threshold-um";
     std::int64_t valid = 0;
@@ -507,10 +507,10 @@ int run_scan(int argc, char** argv) {
 
   const clock_type::time_point t_start = clock_type::now();
   // The calibration.
-  host::calibration_file cal_file;
+  io::calibration_file cal_file;
   frame_source src;
   if (!opt.calib_path.empty()) {
-    const host::outcome o = host::read_calibration_file(opt.calib_path, cal_file);
+    const io::outcome o = io::read_calibration_file(opt.calib_path, cal_file);
     if (!o.ok()) return fail(o.error);
   }
   if (frames != nullptr) {
@@ -533,7 +533,7 @@ int run_scan(int argc, char** argv) {
   const calib::sensor_calibration& cal = cal_file.cal;
 
   // Frame 0: size and bit depth of the scan.
-  host::pgm_image first;
+  io::pgm_image first;
   if (!(err = src.get(0, first)).empty()) return fail(err);
   if (first.width_px != cal.image_width_px || first.height_px != cal.image_height_px)
     return fail(src.name(0) + ": frame " + std::to_string(first.width_px) + " x " + std::to_string(first.height_px) +
@@ -549,10 +549,10 @@ int run_scan(int argc, char** argv) {
     frames_out = out_path / "frames";
     fs::create_directories(frames_out, ec);
     if (ec) return fail(frames_out.string() + ": cannot create the directory: " + ec.message());
-    host::calibration_file truth;
+    io::calibration_file truth;
     truth.cal = cal;
     truth.method = cal_file.method;
-    const host::outcome o = host::write_calibration_json_file((frames_out / "calibration.json").string(), truth);
+    const io::outcome o = io::write_calibration_json_file((frames_out / "calibration.json").string(), truth);
     if (!o.ok()) return fail(o.error);
   }
 
@@ -563,13 +563,13 @@ int run_scan(int argc, char** argv) {
 
   // Outputs: the depth map (heights above the datum plane) and its views, then the report.
   const depth_map out_map = res.map.view();
-  host::outcome o = host::write_depth_map_dir(opt.out_dir, out_map);
+  io::outcome o = io::write_depth_map_dir(opt.out_dir, out_map);
   if (!o.ok()) return fail(o.error);
   const std::string png = (out_path / "preview.png").string(), ply = (out_path / "points.ply").string(),
                     csv = (out_path / "points.csv").string(), report_path = (out_path / "report.json").string();
-  if (!(o = host::write_depth_png_file(png, out_map)).ok()) return fail(png + ": " + o.error);
-  if (!(o = host::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
-  if (!(o = host::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
+  if (!(o = io::write_depth_png_file(png, out_map)).ok()) return fail(png + ": " + o.error);
+  if (!(o = io::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
+  if (!(o = io::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
 
   std::vector<std::int32_t> match;
   if (src.simulate) match = match_features(res.regions, opt.part, src.setup);
@@ -644,8 +644,8 @@ int run_scan(int argc, char** argv) {
   s += "  \"segmentation\": {\"runs\": " + std::to_string(g.runs) + ", \"blobs\": " + std::to_string(g.blobs) +
        ", \"kept\": " + std::to_string(g.kept) + ", \"dropped_low\": " + std::to_string(g.dropped_low) +
        ", \"dropped_small\": " + std::to_string(g.dropped_small) + ", \"dropped_border\": " +
-       std::to_string(g.dropped_border) + ", \"max_runs\": " + std::to_string(host::volume_max_runs) +
-       ", \"max_labels\": " + std::to_string(host::volume_max_labels) + "},\n";
+       std::to_string(g.dropped_border) + ", \"max_runs\": " + std::to_string(io::volume_max_runs) +
+       ", \"max_labels\": " + std::to_string(io::volume_max_labels) + "},\n";
   s += "  \"total_volume_mm3\": " + fixed(total, 6) + ", \"total_volume_above_threshold_mm3\": " + fixed(total_thr, 6) +
        ", \"total_area_mm2\": " + fixed(total_area, 6) + ",\n";
   if (src.simulate) {
@@ -685,7 +685,7 @@ int run_scan(int argc, char** argv) {
   }
   s += res.regions.empty() ? "]\n" : "\n  ]\n";
   s += "}\n";
-  if (!(o = host::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
+  if (!(o = io::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
 
   // The table.
   const double frames_n = res.stats.frames > 0 ? res.stats.frames : 1;

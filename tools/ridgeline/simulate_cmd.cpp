@@ -8,8 +8,8 @@
 
 #include "cli.hpp"
 #include "methods.hpp"
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "scenes.hpp"
 
 namespace ridgeline::cli {
@@ -78,7 +78,7 @@ int run_simulate(int argc, char** argv) {
   if (digits < 4) digits = 4;
 
   sim_frame f;
-  std::string truth = std::string(host::point_csv_header) + "\n";
+  std::string truth = std::string(io::point_csv_header) + "\n";
   const std::uint32_t maxval = sim::full_scale_dn(s.bit_depth);
   for (std::int64_t n = 0; n < frames; ++n) {
     if (f.render(s, static_cast<std::uint64_t>(seed) + static_cast<std::uint64_t>(n)) != status::ok)
@@ -88,15 +88,15 @@ int run_simulate(int argc, char** argv) {
       number.insert(0, static_cast<std::size_t>(digits) - number.size(), '0');
     const std::string file = "frame_" + number + ".pgm";
     const std::string path = (dir / file).string();
-    const host::outcome o = f.wide() ? host::write_pgm_file(path, f.view16(), maxval)
-                                     : host::write_pgm_file(path, f.view8(), maxval);
+    const io::outcome o = f.wide() ? io::write_pgm_file(path, f.view16(), maxval)
+                                     : io::write_pgm_file(path, f.view8(), maxval);
     if (!o.ok()) return output_error(path, o.error);
     for (std::size_t row = 0; row < f.truth.size(); ++row) {
       truth += std::to_string(n);
       truth.push_back(',');
       truth += std::to_string(row);
       truth.push_back(',');
-      if (f.truth[row].present) host::append_fixed(truth, f.truth[row].x_px, 6);
+      if (f.truth[row].present) io::append_fixed(truth, f.truth[row].x_px, 6);
       truth.push_back('\n');
     }
   }

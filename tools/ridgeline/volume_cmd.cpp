@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "cli.hpp"
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/volume_report.hpp"
 
 namespace ridgeline::cli {
 
@@ -45,14 +45,14 @@ int run_volume(int argc, char** argv) {
   const std::string* dir = a.last("map");
   if (dir == nullptr || dir->empty()) return usage_error(command, "--map DIR is required");
 
-  host::volume_options opt;
+  io::volume_options opt;
   if (const std::string* p = a.last("plane")) {
     if (*p == "auto") {
-      opt.plane = host::volume_plane_mode::automatic;
+      opt.plane = io::volume_plane_mode::automatic;
     } else if (*p == "none") {
-      opt.plane = host::volume_plane_mode::none;
+      opt.plane = io::volume_plane_mode::none;
     } else if (parse_roi(*p, opt.plane_roi)) {
-      opt.plane = host::volume_plane_mode::roi;
+      opt.plane = io::volume_plane_mode::roi;
     } else {
       return usage_error(command, "--plane: expected auto, none or roi:X0,Y0,X1,Y1 (cells, X0 <= X1, Y0 <= Y1), got '" +
                                       *p + "'");
@@ -65,13 +65,13 @@ int run_volume(int argc, char** argv) {
     std::int64_t v = 0;
     if (!(err = parse_int_option(*t, "threshold-um", -1000000000, 1000000000, v)).empty())
       return usage_error(command, err);
-    opt.threshold = host::volume_threshold_mode::fixed;
+    opt.threshold = io::volume_threshold_mode::fixed;
     opt.threshold_um = static_cast<std::int32_t>(v);
   } else if (o != nullptr) {
     if (*o == "1d")
-      opt.threshold = host::volume_threshold_mode::otsu_1d;
+      opt.threshold = io::volume_threshold_mode::otsu_1d;
     else if (*o == "3d")
-      opt.threshold = host::volume_threshold_mode::otsu_3d;
+      opt.threshold = io::volume_threshold_mode::otsu_3d;
     else
       return usage_error(command, "--otsu: expected 1d or 3d, got '" + *o + "'");
   }
@@ -84,32 +84,32 @@ int run_volume(int argc, char** argv) {
       return usage_error(command, err);
   opt.drop_border_regions = a.has("drop-border");
 
-  host::depth_map_data data;
-  host::outcome r = host::read_depth_map_dir(*dir, data);
+  io::depth_map_data data;
+  io::outcome r = io::read_depth_map_dir(*dir, data);
   if (!r.ok()) return input_error(command, *dir, r.error);
-  host::volume_report report;
-  r = host::analyse_depth_map(data.view(), opt, report);
+  io::volume_report report;
+  r = io::analyse_depth_map(data.view(), opt, report);
   if (!r.ok()) return input_error(command, *dir, r.error);
 
-  if (report.plane_mode == host::volume_plane_mode::none)
+  if (report.plane_mode == io::volume_plane_mode::none)
     std::printf("map %d x %d cells, %d x %d um, %lld valid; plane: none\n", report.width_cells,
                 report.height_cells, report.dx_um, report.dy_um, static_cast<long long>(report.valid_cells));
   else
     std::printf("map %d x %d cells, %d x %d um, %lld valid; plane (%s): tilt %.4f deg, rms %.2f um, %lld cells used, "
                 "%lld rejected\n",
                 report.width_cells, report.height_cells, report.dx_um, report.dy_um,
-                static_cast<long long>(report.valid_cells), host::to_string(report.plane_mode), report.plane_tilt_deg,
+                static_cast<long long>(report.valid_cells), io::to_string(report.plane_mode), report.plane_tilt_deg,
                 report.plane.rms_residual_um, static_cast<long long>(report.plane.used_cells),
                 static_cast<long long>(report.plane.rejected_cells));
   const segment_stats& g = report.segmentation;
   std::printf("threshold (%s): %d um; %zu runs, %zu blobs, %zu kept, %zu too low, %zu too small, %zu at the border\n",
-              host::to_string(report.threshold_mode), report.threshold_um, g.runs, g.blobs, g.kept, g.dropped_low,
+              io::to_string(report.threshold_mode), report.threshold_um, g.runs, g.blobs, g.kept, g.dropped_low,
               g.dropped_small, g.dropped_border);
-  std::fputs(host::volume_report_table(report).c_str(), stdout);
+  std::fputs(io::volume_report_table(report).c_str(), stdout);
 
   if (const std::string* json = a.last("json")) {
-    const std::string text = host::volume_report_json(report);
-    r = host::write_bytes_file(*json, text.data(), text.size());
+    const std::string text = io::volume_report_json(report);
+    r = io::write_bytes_file(*json, text.data(), text.size());
     if (!r.ok()) return input_error(command, *json, r.error);
   }
   return exit_ok;

@@ -14,8 +14,8 @@
 
 #include "ridgeline/calib/calib_blob.hpp"
 #include "ridgeline/calib/mapping.hpp"
-#include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/port/gpio.hpp"
 #include "ridgeline/port/interfaces.hpp"
@@ -170,7 +170,7 @@ class folder_source final : public scan_source {
     info.exposure_us = 0;
     // Replay, not a camera: the file is read here (this allocates, the one exception).
     const std::string& path = files_[index_];
-    current_ = host::read_pgm_file(path);
+    current_ = io::read_pgm_file(path);
     index_ = (index_ + 1) % files_.size();
     if (!current_.ok() || current_.image.wide()) {
       error_ = path + ": " + (current_.ok() ? std::string("16-bit frames are not supported by the head") : current_.message);
@@ -182,7 +182,7 @@ class folder_source final : public scan_source {
 
  private:
   std::vector<std::string> files_;
-  host::pgm_read_result current_;
+  io::pgm_read_result current_;
   std::size_t index_ = 0;
   std::uint64_t sequence_ = 0;
   bool started_ = false;
@@ -314,8 +314,8 @@ std::string head::impl::setup(const head_options& o) {
     if (o.calib_path.empty()) return "--calib FILE is needed with --source " + o.source;
   }
   if (!o.calib_path.empty()) {
-    host::calibration_file f;
-    const host::outcome r = host::read_calibration_file(o.calib_path, f);
+    io::calibration_file f;
+    const io::outcome r = io::read_calibration_file(o.calib_path, f);
     if (!r.ok()) return r.error;
     cal = f.cal;
   }

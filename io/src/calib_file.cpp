@@ -1,7 +1,7 @@
-// ridgeline host library: the calibration file (see calib_file.hpp): a JSON writer and a small
+// ridgeline io library: the calibration file (see calib_file.hpp): a JSON writer and a small
 // strict JSON parser (RFC 8259: objects, arrays, strings, numbers, true, false, null; no
 // comments, no trailing commas, no duplicate keys).
-#include "ridgeline/host/calib_file.hpp"
+#include "ridgeline/io/calib_file.hpp"
 
 #include <cctype>
 #include <cerrno>
@@ -17,7 +17,7 @@
 
 #include "ridgeline/calib/calib_blob.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 namespace {
 
@@ -514,4 +514,4 @@ outcome read_calibration_file(const std::string& path, calibration_file& out) {
   return outcome::success();
 }
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io

@@ -1,5 +1,5 @@
-// ridgeline host library: depth maps to and from files (see depth_io.hpp for the formats).
-#include "ridgeline/host/depth_io.hpp"
+// ridgeline io library: depth maps to and from files (see depth_io.hpp for the formats).
+#include "ridgeline/io/depth_io.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "ridgeline/core/crc32.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/pgm.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 namespace {
 
@@ -703,4 +703,4 @@ outcome write_depth_csv_file(const std::string& path, const depth_map& map) {
   return write_bytes_file(path, s.data(), s.size());
 }
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io

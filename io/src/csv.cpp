@@ -1,12 +1,12 @@
-// ridgeline host library: CSV helpers (see csv.hpp).
-#include "ridgeline/host/csv.hpp"
+// ridgeline io library: CSV helpers (see csv.hpp).
+#include "ridgeline/io/csv.hpp"
 
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 void append_q8(std::string& out, std::int32_t q8) {
   // |q8| in 64 bits so that INT32_MIN is fine; 1/256 = 0.00390625, so the fraction in units
@@ -125,4 +125,4 @@ outcome parse_point_csv(std::string_view text, std::vector<point_row>& rows) {
   return outcome::success();
 }
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io

@@ -1,12 +1,12 @@
-// ridgeline host library: the volume analysis of a depth map, as one call: datum plane ->
+// ridgeline io library: the volume analysis of a depth map, as one call: datum plane ->
 // rectification -> threshold -> segmentation -> region measures, and its report as JSON
 // (format "ridgeline-volume-report", version 1). Used by `ridgeline volume` and by any other
 // host command that has a depth map in memory (e.g. `ridgeline scan`).
 //
 // Host code: the segmentation tables (about 12 MB) and a copy of the map are allocated here;
 // the caller's map is never changed.
-#ifndef RIDGELINE_HOST_VOLUME_REPORT_HPP
-#define RIDGELINE_HOST_VOLUME_REPORT_HPP
+#ifndef RIDGELINE_IO_VOLUME_REPORT_HPP
+#define RIDGELINE_IO_VOLUME_REPORT_HPP
 
 #include <cstddef>
 #include <cstdint>
@@ -15,11 +15,11 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/measure/regions.hpp"
 #include "ridgeline/measure/segment.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 inline constexpr const char* volume_report_format_name = "ridgeline-volume-report";
 inline constexpr int volume_report_format_version = 1;
@@ -115,6 +115,6 @@ std::string volume_report_json(const volume_report& r);
 /// total), as `ridgeline volume` prints it.
 std::string volume_report_table(const volume_report& r);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_VOLUME_REPORT_HPP
+#endif  // RIDGELINE_IO_VOLUME_REPORT_HPP

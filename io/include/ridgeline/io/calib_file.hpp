@@ -1,9 +1,9 @@
-// ridgeline host library: the calibration file, a versioned human-readable JSON document
+// ridgeline io library: the calibration file, a versioned human-readable JSON document
 // (format "ridgeline-calibration", version 1; tools/README.md describes every field), and
 // reading either it or the binary flash blob (calib_blob.hpp) by content. Needs Eigen
-// (target ridgeline_host_calib, built only when ridgeline::calib exists).
-#ifndef RIDGELINE_HOST_CALIB_FILE_HPP
-#define RIDGELINE_HOST_CALIB_FILE_HPP
+// (compiled into ridgeline::io only when ridgeline::calib exists).
+#ifndef RIDGELINE_IO_CALIB_FILE_HPP
+#define RIDGELINE_IO_CALIB_FILE_HPP
 
 #include <string>
 #include <utility>
@@ -11,9 +11,9 @@
 
 #include "ridgeline/calib/output_frame.hpp"
 #include "ridgeline/calib/types.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 inline constexpr const char* calibration_format_name = "ridgeline-calibration";
 /// The major version this code writes and reads; another major version is rejected.
@@ -56,6 +56,6 @@ outcome write_calibration_blob_file(const std::string& path, const calib::sensor
 /// Errors start with the path ("cal.json: line 3, column 7: expected ':'").
 outcome read_calibration_file(const std::string& path, calibration_file& out);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_CALIB_FILE_HPP
+#endif  // RIDGELINE_IO_CALIB_FILE_HPP

@@ -1,4 +1,4 @@
-// ridgeline host library: depth maps to and from files.
+// ridgeline io library: depth maps to and from files.
 //
 // - The exchange form, a directory holding depth.pgm and depth.json. depth.pgm is a 16-bit
 //   binary PGM (maxval 65535), one sample per cell, row j (scan position) = image row j:
@@ -12,8 +12,8 @@
 // - A colour preview (PNG, RGB 8-bit; viridis from the lowest to the highest height, invalid
 //   cells black), written without zlib: stored deflate blocks, CRC-32 per chunk, Adler-32.
 // - Point clouds of the valid cells in mm: ASCII PLY (x y z) and CSV (x_mm,y_mm,z_mm).
-#ifndef RIDGELINE_HOST_DEPTH_IO_HPP
-#define RIDGELINE_HOST_DEPTH_IO_HPP
+#ifndef RIDGELINE_IO_DEPTH_IO_HPP
+#define RIDGELINE_IO_DEPTH_IO_HPP
 
 #include <array>
 #include <cstddef>
@@ -22,9 +22,9 @@
 #include <vector>
 
 #include "ridgeline/depth/depth_map.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 inline constexpr const char* depth_map_format_name = "ridgeline-depth-map";
 /// The version this code writes and reads; another version is rejected.
@@ -129,6 +129,6 @@ std::uint32_t adler32(const std::uint8_t* data, std::size_t size) noexcept;
 /// Writes bytes to a file (created or truncated); the message has the system's reason.
 outcome write_bytes_file(const std::string& path, const void* data, std::size_t size);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_DEPTH_IO_HPP
+#endif  // RIDGELINE_IO_DEPTH_IO_HPP

@@ -1,20 +1,20 @@
-// ridgeline host library: the small CSV dialect the tools write and read.
+// ridgeline io library: the small CSV dialect the tools write and read.
 //
 // Point tables have the header `frame,row,x` and one line per image line: the 0-based frame
 // index, the line index (a row, or a column for axis cols) and the stripe centre in px (pixel
 // centres at integers), empty when the line has no point. No quoting: fields never contain
 // commas. Lines end with LF; a CR before the LF is accepted when reading.
-#ifndef RIDGELINE_HOST_CSV_HPP
-#define RIDGELINE_HOST_CSV_HPP
+#ifndef RIDGELINE_IO_CSV_HPP
+#define RIDGELINE_IO_CSV_HPP
 
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 /// The header line of a point table (without the newline).
 inline constexpr const char* point_csv_header = "frame,row,x";
@@ -45,6 +45,6 @@ struct point_row {
 /// line; rows then holds the lines before it.
 outcome parse_point_csv(std::string_view text, std::vector<point_row>& rows);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_CSV_HPP
+#endif  // RIDGELINE_IO_CSV_HPP

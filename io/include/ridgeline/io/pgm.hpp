@@ -1,4 +1,4 @@
-// ridgeline host library: binary PGM (netpbm P5) reading and writing.
+// ridgeline io library: binary PGM (netpbm P5) reading and writing.
 //
 // Reading follows the netpbm specification (https://netpbm.sourceforge.net/doc/pgm.html):
 //   "P5", whitespace, width, whitespace, height, whitespace, maxval, exactly one whitespace byte,
@@ -14,8 +14,8 @@
 // bounded (pgm_max_side_px, pgm_max_pixels) before a byte is allocated; pixel data read from a
 // file is buffered as it arrives, so a header that promises more data than the file holds costs
 // no more memory than the file itself.
-#ifndef RIDGELINE_HOST_PGM_HPP
-#define RIDGELINE_HOST_PGM_HPP
+#ifndef RIDGELINE_IO_PGM_HPP
+#define RIDGELINE_IO_PGM_HPP
 
 #include <cstddef>
 #include <cstdint>
@@ -23,9 +23,9 @@
 #include <vector>
 
 #include "ridgeline/core/image_view.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 /// The largest width and the largest height the reader accepts, in px.
 inline constexpr std::uint32_t pgm_max_side_px = 65535;
@@ -114,6 +114,6 @@ extern template outcome write_pgm_file<std::uint8_t>(const std::string&, image_v
 extern template outcome write_pgm_file<std::uint16_t>(const std::string&,
                                                       image_view<std::uint16_t>, std::uint32_t);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_PGM_HPP
+#endif  // RIDGELINE_IO_PGM_HPP

@@ -1,6 +1,6 @@
-// ridgeline host library: the volume analysis of a depth map and its report (see
+// ridgeline io library: the volume analysis of a depth map and its report (see
 // volume_report.hpp).
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/volume_report.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/depth_io.hpp"
 #include "ridgeline/measure/otsu.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 namespace {
 
@@ -264,4 +264,4 @@ std::string volume_report_table(const volume_report& r) {
   return s;
 }
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io

@@ -1,12 +1,12 @@
-// ridgeline host library: the error value host functions return when they have nothing else to
+// ridgeline io library: the error value host functions return when they have nothing else to
 // return. Host code only (it holds a std::string).
-#ifndef RIDGELINE_HOST_OUTCOME_HPP
-#define RIDGELINE_HOST_OUTCOME_HPP
+#ifndef RIDGELINE_IO_OUTCOME_HPP
+#define RIDGELINE_IO_OUTCOME_HPP
 
 #include <string>
 #include <utility>
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 /// Success, or a failure with a message meant for a person (no trailing newline, no program
 /// name: the caller prefixes what it is working on, e.g. the file name).
@@ -18,6 +18,6 @@ struct [[nodiscard]] outcome {
   bool ok() const noexcept { return error.empty(); }
 };
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_OUTCOME_HPP
+#endif  // RIDGELINE_IO_OUTCOME_HPP

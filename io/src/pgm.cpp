@@ -1,5 +1,5 @@
-// ridgeline host library: binary PGM reading and writing (see pgm.hpp for the format rules).
-#include "ridgeline/host/pgm.hpp"
+// ridgeline io library: binary PGM reading and writing (see pgm.hpp for the format rules).
+#include "ridgeline/io/pgm.hpp"
 
 #include <cerrno>
 #include <cstdio>
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 namespace {
 
@@ -439,4 +439,4 @@ template outcome write_pgm_file<std::uint8_t>(const std::string&, image_view<std
 template outcome write_pgm_file<std::uint16_t>(const std::string&, image_view<std::uint16_t>,
                                                std::uint32_t);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io

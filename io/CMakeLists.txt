@@ -1,0 +1,20 @@
+# ridgeline_io (ridgeline::io): the host file formats, namespace ridgeline::io. Binary PGM
+# (pgm.hpp), the CSV dialect of the tools (csv.hpp), depth-map files (depth_io.hpp), the
+# volume report (volume_report.hpp) and, when ridgeline::calib (Eigen) exists, the calibration
+# file (calib_file.hpp). Host code: the full C++17 standard library is allowed here, unlike in
+# include/. One static library, compiled once and linked by the tools, the Linux head and
+# (through the head) the benchmarks.
+add_library(ridgeline_io STATIC
+  src/pgm.cpp
+  src/csv.cpp
+  src/depth_io.cpp
+  src/volume_report.cpp)
+add_library(ridgeline::io ALIAS ridgeline_io)
+target_include_directories(ridgeline_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ridgeline_io PUBLIC ridgeline::ridgeline)
+target_compile_features(ridgeline_io PUBLIC cxx_std_17)
+target_compile_options(ridgeline_io PRIVATE -Wall -Wextra -Wpedantic -Werror)
+if(TARGET ridgeline::calib)
+  target_sources(ridgeline_io PRIVATE src/calib_file.cpp)
+  target_link_libraries(ridgeline_io PUBLIC ridgeline::calib)
+endif()
