@@ -1,6 +1,8 @@
 # ridgeline_port_linux: the Linux port layer, thin adapters behind the small interfaces of
 # include/ridgeline/port/*.hpp (frame source, trigger, lines, byte streams). C++17, may allocate
-# at setup, never per frame; errors are status values.
+# at setup, never per frame; errors are status values. Every descriptor an adapter owns is a
+# port::unique_fd (unique_fd.hpp); every received byte stream is decoded by one model,
+# port::frame_receiver / port::framed_stream (frame_receiver.hpp, header-only).
 #
 # Sources: src/*.cpp (UART, TCP, V4L2, ...). GPIO (libgpiod 1.6 or 2.x, chosen at configure
 # time) is added by gpio.cmake.

@@ -315,7 +315,7 @@ TEST_CASE("tcp_server: commands from a client reach the callback; bad bytes are 
 
   // Replies go to the sender only.
   struct reply_reader {
-    std::unique_ptr<ridgeline::port::tcp_command_decoder> dec = std::make_unique<ridgeline::port::tcp_command_decoder>();
+    std::unique_ptr<ridgeline::port::frame_receiver> dec = std::make_unique<ridgeline::port::frame_receiver>();
     std::vector<std::uint8_t> ids;
   } replies;
   const std::int64_t deadline = ridgeline::port::monotonic_now_ns() + test_limit_ns;

@@ -19,6 +19,7 @@
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/port/gpio.hpp"
 #include "ridgeline/port/interfaces.hpp"
+#include "ridgeline/port/frame_receiver.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/port/v4l2_capture.hpp"
@@ -252,7 +253,7 @@ struct head::impl {
 
   std::unique_ptr<port::tcp_server> tcp;
   std::unique_ptr<port::uart> serial;
-  std::unique_ptr<proto::frame_decoder<port::tcp_rx_max_frame_bytes>> serial_rx;
+  std::unique_ptr<port::framed_stream> serial_rx;  // the UART's receive model
 
   trigger_kind trigger = trigger_kind::free_run;
 #if defined(RIDGELINE_GPIOD_API)
@@ -267,7 +268,6 @@ struct head::impl {
   std::vector<std::uint8_t> tx;             // one encoded frame
   std::vector<proto::profile_point> points; // one profile's points
   std::uint8_t reply_buf[512] = {};
-  std::uint8_t rx_buf[4096] = {};
 
   // Scan state.
   bool scan_active = false;
@@ -443,7 +443,7 @@ std::string head::impl::setup(const head_options& o) {
     uc.tx_queue_bytes = static_cast<std::size_t>(o.queue_kb) * 1024u;
     serial = std::make_unique<port::uart>();
     if (serial->open(uc) != status::ok) return "--serial " + o.serial + ": " + std::string(serial->last_error());
-    serial_rx = std::make_unique<proto::frame_decoder<port::tcp_rx_max_frame_bytes>>();
+    serial_rx = std::make_unique<port::framed_stream>(*serial);
     // One delimiter first: ends whatever partial frame the receiver holds.
     const std::uint8_t zero = 0;
     (void)serial->send_frame(&zero, 1);
@@ -719,9 +719,8 @@ void head::impl::service_io(std::int64_t wait_ns) {
     const std::int64_t rem = std::max<std::int64_t>(deadline - monotonic_now_ns(), 0);
     if (tcp) (void)tcp->poll_once(serial ? std::min<std::int64_t>(rem, 1000000) : rem);
     if (serial) {
-      std::size_t got = 0;
-      if (!serial->disconnected() && serial->read(rx_buf, sizeof rx_buf, tcp ? 0 : rem, got) == status::ok) {
-        serial_rx->feed(rx_buf, got, [&](const proto::frame_view& f) {
+      if (!serial->disconnected()) {
+        (void)serial_rx->poll_once(tcp ? 0 : rem, [&](const proto::frame_view& f) {
           if (f.type != proto::message_type::command) return;
           const std::size_t n = handle_command(f.payload, f.payload_bytes);
           if (n > 0) (void)serial->send_frame(reply_buf, n);

@@ -36,17 +36,17 @@ bool parse_ipv4(const std::string& host, in_addr& out) noexcept {
 
 struct tcp_server::impl {
   struct slot {
-    int fd = -1;
+    unique_fd fd;
     tcp_client_id id = 0;
     detail::byte_ring queue;
-    tcp_command_decoder decoder;
+    frame_receiver rx;
     std::uint64_t frames_queued = 0;
     std::uint64_t frames_dropped = 0;
     std::uint64_t bytes_sent = 0;
   };
 
   tcp_server_config cfg;
-  int listen_fd = -1;
+  unique_fd listen_fd;
   std::uint16_t port = 0;
   std::vector<slot> slots;
   std::vector<pollfd> pfds;         // [0] is the listening socket, then one per connected client
@@ -58,15 +58,14 @@ struct tcp_server::impl {
 
   std::size_t slot_of(tcp_client_id id) const noexcept {
     const std::size_t i = id & 0xFFFFu;
-    return i < slots.size() && slots[i].fd >= 0 && slots[i].id == id ? i : slots.size();
+    return i < slots.size() && slots[i].fd && slots[i].id == id ? i : slots.size();
   }
 
   void drop(slot& s, bool vanished) noexcept {
-    if (s.fd < 0) return;
-    ::close(s.fd);
-    s.fd = -1;
+    if (!s.fd) return;
+    s.fd.reset();
     s.queue.clear();
-    s.decoder.reset();
+    s.rx.reset();
     if (vanished) ++counters.clients_dropped;
     else ++counters.clients_closed;
   }
@@ -74,7 +73,7 @@ struct tcp_server::impl {
   // Writes queued bytes until the kernel is full. False when the client vanished (dropped).
   bool flush(slot& s) noexcept {
     while (!s.queue.empty()) {
-      const ssize_t n = ::send(s.fd, s.queue.front(), s.queue.front_bytes(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      const ssize_t n = ::send(s.fd.get(), s.queue.front(), s.queue.front_bytes(), MSG_NOSIGNAL | MSG_DONTWAIT);
       if (n > 0) {
         s.queue.pop(static_cast<std::size_t>(n));
         s.bytes_sent += static_cast<std::uint64_t>(n);
@@ -104,30 +103,29 @@ struct tcp_server::impl {
 
   void accept_all() noexcept {
     for (;;) {
-      const int fd = ::accept4(listen_fd, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
-      if (fd < 0) return;  // EAGAIN (done) or a transient accept error: try again next poll
+      unique_fd fd(::accept4(listen_fd.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
+      if (!fd) return;  // EAGAIN (done) or a transient accept error: try again next poll
       std::size_t free_slot = slots.size();
       for (std::size_t i = 0; i < slots.size(); ++i)
-        if (slots[i].fd < 0) {
+        if (!slots[i].fd) {
           free_slot = i;
           break;
         }
       if (free_slot == slots.size()) {
-        ::close(fd);
         ++counters.clients_refused;
-        continue;
+        continue;  // fd closes here
       }
       const int one = 1;
-      ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      ::setsockopt(fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
       if (cfg.socket_send_buffer_bytes > 0)
-        ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &cfg.socket_send_buffer_bytes, sizeof cfg.socket_send_buffer_bytes);
+        ::setsockopt(fd.get(), SOL_SOCKET, SO_SNDBUF, &cfg.socket_send_buffer_bytes,
+                     sizeof cfg.socket_send_buffer_bytes);
       slot& s = slots[free_slot];
-      s.fd = fd;
+      s.fd = std::move(fd);
       generation = generation >= 0xFFFFu ? 1 : generation + 1;
       s.id = (static_cast<tcp_client_id>(generation) << 16) | static_cast<tcp_client_id>(free_slot);
       s.queue.clear();
-      s.decoder.reset();
-      s.decoder.clear_counters();
+      s.rx.restart();
       s.frames_queued = s.frames_dropped = s.bytes_sent = 0;
       ++counters.clients_accepted;
     }
@@ -144,7 +142,7 @@ status tcp_server::fail(status s, std::string message) noexcept {
 
 status tcp_server::open(const tcp_server_config& cfg) {
   impl& m = *impl_;
-  if (m.listen_fd >= 0) return fail(status::out_of_order, "tcp_server: already open");
+  if (m.listen_fd) return fail(status::out_of_order, "tcp_server: already open");
   in_addr addr{};
   if (!parse_ipv4(cfg.host, addr))
     return fail(status::invalid_argument, "tcp_server: '" + cfg.host + "' is not an IPv4 dotted-quad address");
@@ -152,33 +150,30 @@ status tcp_server::open(const tcp_server_config& cfg) {
     return fail(status::invalid_argument, "tcp_server: max_clients must be 1..1024, not " + std::to_string(cfg.max_clients));
   if (cfg.client_queue_bytes == 0) return fail(status::invalid_argument, "tcp_server: client_queue_bytes must be > 0");
 
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (fd < 0) return fail(status::io_error, errno_text("tcp_server: socket", errno));
+  unique_fd fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  if (!fd) return fail(status::io_error, errno_text("tcp_server: socket", errno));
   const int one = 1;
-  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  ::setsockopt(fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   sockaddr_in sa{};
   sa.sin_family = AF_INET;
   sa.sin_port = htons(cfg.port);
   sa.sin_addr = addr;
   const std::string where = cfg.host + ":" + std::to_string(cfg.port);
-  if (::bind(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0) {
-    const int err = errno;
-    ::close(fd);
+  if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0) {
+    const int err = errno;  // before the message is built
     return fail(status::io_error, errno_text("tcp_server: bind " + where, err));
   }
-  if (::listen(fd, cfg.listen_backlog > 0 ? cfg.listen_backlog : 8) != 0) {
-    const int err = errno;
-    ::close(fd);
+  if (::listen(fd.get(), cfg.listen_backlog > 0 ? cfg.listen_backlog : 8) != 0) {
+    const int err = errno;  // before the message is built
     return fail(status::io_error, errno_text("tcp_server: listen " + where, err));
   }
   socklen_t len = sizeof sa;
-  if (::getsockname(fd, reinterpret_cast<sockaddr*>(&sa), &len) != 0) {
-    const int err = errno;
-    ::close(fd);
+  if (::getsockname(fd.get(), reinterpret_cast<sockaddr*>(&sa), &len) != 0) {
+    const int err = errno;  // before the message is built
     return fail(status::io_error, errno_text("tcp_server: getsockname " + where, err));
   }
   m.cfg = cfg;
-  m.listen_fd = fd;
+  m.listen_fd = std::move(fd);
   m.port = ntohs(sa.sin_port);
   m.slots = std::vector<impl::slot>(cfg.max_clients);
   for (impl::slot& s : m.slots) s.queue.reset(cfg.client_queue_bytes);
@@ -192,23 +187,20 @@ status tcp_server::open(const tcp_server_config& cfg) {
 
 void tcp_server::close() noexcept {
   impl& m = *impl_;
-  for (impl::slot& s : m.slots)
-    if (s.fd >= 0) {
-      ::close(s.fd);
-      s.fd = -1;
-      s.queue.clear();
-    }
-  if (m.listen_fd >= 0) ::close(m.listen_fd);
-  m.listen_fd = -1;
+  for (impl::slot& s : m.slots) {
+    s.fd.reset();
+    s.queue.clear();
+  }
+  m.listen_fd.reset();
   m.port = 0;
 }
 
-bool tcp_server::is_open() const noexcept { return impl_->listen_fd >= 0; }
+bool tcp_server::is_open() const noexcept { return impl_->listen_fd.is_valid(); }
 std::uint16_t tcp_server::bound_port() const noexcept { return impl_->port; }
 
 status tcp_server::broadcast(const std::uint8_t* bytes, std::size_t size_bytes) noexcept {
   impl& m = *impl_;
-  if (m.listen_fd < 0) {
+  if (!m.listen_fd) {
     ++m.sink.frames_dropped;
     return fail(status::io_error, "tcp_server: not open");
   }
@@ -216,7 +208,7 @@ status tcp_server::broadcast(const std::uint8_t* bytes, std::size_t size_bytes) 
   if (size_bytes > m.cfg.client_queue_bytes) {
     ++m.sink.frames_dropped;
     for (impl::slot& s : m.slots)
-      if (s.fd >= 0) {
+      if (s.fd) {
         ++s.frames_dropped;
         ++m.counters.client_frames_dropped;
       }
@@ -226,7 +218,7 @@ status tcp_server::broadcast(const std::uint8_t* bytes, std::size_t size_bytes) 
   }
   bool any_dropped = false;
   for (impl::slot& s : m.slots)
-    if (s.fd >= 0 && m.enqueue(s, bytes, size_bytes) == status::buffer_full) any_dropped = true;
+    if (s.fd && m.enqueue(s, bytes, size_bytes) == status::buffer_full) any_dropped = true;
   if (any_dropped) {
     ++m.sink.frames_dropped;
     return status::buffer_full;
@@ -253,14 +245,14 @@ status tcp_server::send_to(tcp_client_id id, const std::uint8_t* bytes, std::siz
 
 status tcp_server::poll_once(std::int64_t timeout_ns) noexcept {
   impl& m = *impl_;
-  if (m.listen_fd < 0) return fail(status::io_error, "tcp_server: not open");
+  if (!m.listen_fd) return fail(status::io_error, "tcp_server: not open");
   std::size_t n = 0;
-  m.pfds[n++] = pollfd{m.listen_fd, POLLIN, 0};
+  m.pfds[n++] = pollfd{m.listen_fd.get(), POLLIN, 0};
   for (std::size_t i = 0; i < m.slots.size(); ++i) {
     const impl::slot& s = m.slots[i];
-    if (s.fd < 0) continue;
+    if (!s.fd) continue;
     m.pfd_slot[n] = i;
-    m.pfds[n++] = pollfd{s.fd, static_cast<short>(POLLIN | (s.queue.empty() ? 0 : POLLOUT)), 0};
+    m.pfds[n++] = pollfd{s.fd.get(), static_cast<short>(POLLIN | (s.queue.empty() ? 0 : POLLOUT)), 0};
   }
   const int r = ::poll(m.pfds.data(), static_cast<nfds_t>(n), poll_timeout_ms(timeout_ns));
   if (r < 0) return errno == EINTR ? status::timeout : fail(status::io_error, errno_text("tcp_server: poll", errno));
@@ -270,18 +262,18 @@ status tcp_server::poll_once(std::int64_t timeout_ns) noexcept {
     const short ev = m.pfds[k].revents;
     if (ev == 0) continue;
     impl::slot& s = m.slots[m.pfd_slot[k]];
-    if (s.fd != m.pfds[k].fd) continue;  // dropped meanwhile (by a callback)
+    if (s.fd.get() != m.pfds[k].fd) continue;  // dropped meanwhile (by a callback)
     if ((ev & (POLLIN | POLLHUP | POLLERR)) != 0) {
       // Read what there is; EOF or an error ends the client. POLLHUP alone still lets recv
       // report the last bytes and then EOF.
       for (;;) {
-        const ssize_t got = ::recv(s.fd, m.rx_buf, sizeof m.rx_buf, MSG_DONTWAIT);
+        const ssize_t got = ::recv(s.fd.get(), m.rx_buf, sizeof m.rx_buf, MSG_DONTWAIT);
         if (got > 0) {
           const tcp_client_id id = s.id;
-          s.decoder.feed(m.rx_buf, static_cast<std::size_t>(got), [&](const proto::frame_view& f) {
+          (void)s.rx.feed(m.rx_buf, static_cast<std::size_t>(got), [&](const proto::frame_view& f) {
             if (on_frame_) on_frame_(id, f);
           });
-          if (s.fd < 0) break;
+          if (!s.fd) break;
           continue;
         }
         if (got < 0 && errno == EINTR) continue;
@@ -289,7 +281,7 @@ status tcp_server::poll_once(std::int64_t timeout_ns) noexcept {
         m.drop(s, /*vanished=*/got < 0);  // EOF: the client closed; an error: it vanished (reset...)
         break;
       }
-      if (s.fd < 0) continue;
+      if (!s.fd) continue;
     }
     if ((ev & POLLOUT) != 0) m.flush(s);
   }
@@ -299,7 +291,7 @@ status tcp_server::poll_once(std::int64_t timeout_ns) noexcept {
 
 std::size_t tcp_server::client_count() const noexcept {
   std::size_t n = 0;
-  for (const impl::slot& s : impl_->slots) n += s.fd >= 0 ? 1 : 0;
+  for (const impl::slot& s : impl_->slots) n += s.fd ? 1 : 0;
   return n;
 }
 
@@ -322,8 +314,8 @@ tcp_client_stats stats_of(bool connected, tcp_client_id id, std::uint64_t q,
 tcp_client_stats tcp_server::client_stats_at(std::size_t index) const noexcept {
   if (index >= impl_->slots.size()) return tcp_client_stats{};
   const impl::slot& s = impl_->slots[index];
-  return stats_of(s.fd >= 0, s.id, s.frames_queued, s.frames_dropped, s.bytes_sent, s.queue.size_bytes(),
-                  s.decoder.counters());
+  return stats_of(s.fd.is_valid(), s.id, s.frames_queued, s.frames_dropped, s.bytes_sent,
+                  s.queue.size_bytes(), s.rx.counters());
 }
 
 tcp_client_stats tcp_server::client_stats(tcp_client_id id) const noexcept {
@@ -337,7 +329,7 @@ tcp_server_counters tcp_server::server_counters() const noexcept { return impl_-
 std::size_t tcp_server::client_ids(tcp_client_id* out, std::size_t capacity) const noexcept {
   std::size_t n = 0;
   for (const impl::slot& s : impl_->slots)
-    if (s.fd >= 0) {
+    if (s.fd) {
       if (n < capacity) out[n] = s.id;
       ++n;
     }
@@ -353,10 +345,7 @@ status tcp_client::fail(status s, std::string message) noexcept {
   return s;
 }
 
-void tcp_client::close() noexcept {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
-}
+void tcp_client::close() noexcept { fd_.reset(); }
 
 status tcp_client::connect(const std::string& host, std::uint16_t port, std::int64_t timeout_ns,
                            int receive_buffer_bytes) {
@@ -368,36 +357,29 @@ status tcp_client::connect(const std::string& host, std::uint16_t port, std::int
   if (!parse_ipv4(host, sa.sin_addr))
     return fail(status::invalid_argument, "tcp_client: '" + host + "' is not an IPv4 dotted-quad address");
   const std::string where = host + ":" + std::to_string(port);
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (fd < 0) return fail(status::io_error, errno_text("tcp_client: socket", errno));
+  unique_fd fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  if (!fd) return fail(status::io_error, errno_text("tcp_client: socket", errno));
   if (receive_buffer_bytes > 0)
-    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &receive_buffer_bytes, sizeof receive_buffer_bytes);
-  if (::connect(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0) {
+    ::setsockopt(fd.get(), SOL_SOCKET, SO_RCVBUF, &receive_buffer_bytes, sizeof receive_buffer_bytes);
+  if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0) {
     if (errno != EINPROGRESS) {
       const int err = errno;
-      ::close(fd);
       return fail(status::io_error, errno_text("tcp_client: connect " + where, err));
     }
-    pollfd p{fd, POLLOUT, 0};
+    pollfd p{fd.get(), POLLOUT, 0};
     int r = 0;
     do r = ::poll(&p, 1, poll_timeout_ms(timeout_ns));
     while (r < 0 && errno == EINTR);
-    if (r == 0) {
-      ::close(fd);
-      return fail(status::timeout, "tcp_client: connect " + where + ": no answer within the timeout");
-    }
+    if (r == 0) return fail(status::timeout, "tcp_client: connect " + where + ": no answer within the timeout");
     int err = 0;
     socklen_t len = sizeof err;
     if (r < 0) err = errno;
-    else if (::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) != 0) err = errno;
-    if (err != 0) {
-      ::close(fd);
-      return fail(status::io_error, errno_text("tcp_client: connect " + where, err));
-    }
+    else if (::getsockopt(fd.get(), SOL_SOCKET, SO_ERROR, &err, &len) != 0) err = errno;
+    if (err != 0) return fail(status::io_error, errno_text("tcp_client: connect " + where, err));
   }
   const int one = 1;
-  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  fd_ = fd;
+  ::setsockopt(fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  fd_ = std::move(fd);
   error_.clear();
   return status::ok;
 }
@@ -405,12 +387,12 @@ status tcp_client::connect(const std::string& host, std::uint16_t port, std::int
 status tcp_client::read(std::uint8_t* out, std::size_t capacity_bytes, std::int64_t timeout_ns,
                         std::size_t& bytes_read) noexcept {
   bytes_read = 0;
-  if (fd_ < 0) return fail(status::io_error, "tcp_client: not connected");
+  if (!fd_) return fail(status::io_error, "tcp_client: not connected");
   if (disconnected_) return fail(status::io_error, "tcp_client: disconnected");
   if (capacity_bytes == 0) return status::invalid_argument;
   const std::int64_t deadline_ns = timeout_ns < 0 ? -1 : monotonic_now_ns() + timeout_ns;
   for (;;) {
-    const ssize_t n = ::recv(fd_, out, capacity_bytes, MSG_DONTWAIT);
+    const ssize_t n = ::recv(fd_.get(), out, capacity_bytes, MSG_DONTWAIT);
     if (n > 0) {
       bytes_read = static_cast<std::size_t>(n);
       return status::ok;
@@ -430,7 +412,7 @@ status tcp_client::read(std::uint8_t* out, std::size_t capacity_bytes, std::int6
       left_ns = deadline_ns - monotonic_now_ns();
       if (left_ns <= 0) return status::timeout;
     }
-    pollfd p{fd_, POLLIN, 0};
+    pollfd p{fd_.get(), POLLIN, 0};
     const int r = ::poll(&p, 1, poll_timeout_ms(left_ns));
     if (r < 0 && errno != EINTR) return fail(status::io_error, errno_text("tcp_client: poll", errno));
     if (r == 0) return status::timeout;
@@ -438,11 +420,11 @@ status tcp_client::read(std::uint8_t* out, std::size_t capacity_bytes, std::int6
 }
 
 status tcp_client::send_all(const std::uint8_t* bytes, std::size_t size_bytes, std::int64_t timeout_ns) noexcept {
-  if (fd_ < 0) return fail(status::io_error, "tcp_client: not connected");
+  if (!fd_) return fail(status::io_error, "tcp_client: not connected");
   const std::int64_t deadline_ns = timeout_ns < 0 ? -1 : monotonic_now_ns() + timeout_ns;
   std::size_t done = 0;
   while (done < size_bytes) {
-    const ssize_t n = ::send(fd_, bytes + done, size_bytes - done, MSG_NOSIGNAL | MSG_DONTWAIT);
+    const ssize_t n = ::send(fd_.get(), bytes + done, size_bytes - done, MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n > 0) {
       done += static_cast<std::size_t>(n);
       continue;
@@ -458,7 +440,7 @@ status tcp_client::send_all(const std::uint8_t* bytes, std::size_t size_bytes, s
       left_ns = deadline_ns - monotonic_now_ns();
       if (left_ns <= 0) return fail(status::timeout, "tcp_client: send: timeout");
     }
-    pollfd p{fd_, POLLOUT, 0};
+    pollfd p{fd_.get(), POLLOUT, 0};
     const int r = ::poll(&p, 1, poll_timeout_ms(left_ns));
     if (r < 0 && errno != EINTR) return fail(status::io_error, errno_text("tcp_client: poll", errno));
     if (r == 0) return fail(status::timeout, "tcp_client: send: timeout");

@@ -105,7 +105,7 @@ status uart::fail_errno(const char* what, int err) noexcept {
 }
 
 status uart::open(const uart_config& cfg) {
-  if (fd_ >= 0) return fail(status::out_of_order, "uart " + path_ + " is already open");
+  if (fd_) return fail(status::out_of_order, "uart " + path_ + " is already open");
   if (cfg.device_path.empty()) return fail(status::invalid_argument, "uart: empty device path");
   if (cfg.tx_queue_bytes == 0)
     return fail(status::invalid_argument, "uart " + cfg.device_path + ": tx_queue_bytes must be > 0");
@@ -118,19 +118,12 @@ status uart::open(const uart_config& cfg) {
   }
   path_ = cfg.device_path;
   disconnected_ = false;
-  const int fd = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) return fail_errno("open", errno);
-  if (!::isatty(fd)) {
-    const int err = errno;
-    ::close(fd);
-    return fail_errno("isatty (not a terminal)", err);
-  }
+  unique_fd owner(::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC));
+  if (!owner) return fail_errno("open", errno);
+  const int fd = owner.get();
+  if (!::isatty(fd)) return fail_errno("isatty (not a terminal)", errno);
   termios t{};
-  if (::tcgetattr(fd, &t) != 0) {
-    const int err = errno;
-    ::close(fd);
-    return fail_errno("tcgetattr", err);
-  }
+  if (::tcgetattr(fd, &t) != 0) return fail_errno("tcgetattr", errno);
   // What cfmakeraw() does, spelled out so that every bit is visible, plus 8N1 and the options.
   t.c_iflag &= ~static_cast<tcflag_t>(IGNBRK | BRKINT | PARMRK | ISTRIP | INLCR | IGNCR | ICRNL | IXON |
                                       IXOFF | IXANY | INPCK);
@@ -141,35 +134,25 @@ status uart::open(const uart_config& cfg) {
   if (cfg.hardware_flow_control) t.c_cflag |= CRTSCTS;
   t.c_cc[VMIN] = 0;  // reads never wait in the driver: poll() does the waiting
   t.c_cc[VTIME] = 0;
-  if (::cfsetispeed(&t, speed) != 0 || ::cfsetospeed(&t, speed) != 0) {
-    const int err = errno;
-    ::close(fd);
-    return fail_errno("cfsetspeed", err);
-  }
-  if (::tcsetattr(fd, TCSANOW, &t) != 0) {
-    const int err = errno;
-    ::close(fd);
-    return fail_errno("tcsetattr", err);
-  }
+  if (::cfsetispeed(&t, speed) != 0 || ::cfsetospeed(&t, speed) != 0) return fail_errno("cfsetspeed", errno);
+  if (::tcsetattr(fd, TCSANOW, &t) != 0) return fail_errno("tcsetattr", errno);
   // tcsetattr succeeds when any one change took; read back and check the essentials.
   termios check{};
   if (::tcgetattr(fd, &check) != 0 || (check.c_lflag & (ICANON | ECHO)) != 0 ||
       (check.c_cflag & CSIZE) != CS8 || ::cfgetospeed(&check) != speed) {
-    ::close(fd);
     return fail(status::io_error, "uart " + path_ + ": the driver did not accept raw 8N1 at " +
                                       std::to_string(cfg.baud) + " baud");
   }
   ::tcflush(fd, TCIOFLUSH);
   if (!impl_) impl_ = std::make_unique<impl>();
   impl_->tx.reset(cfg.tx_queue_bytes);
-  fd_ = fd;
+  fd_ = std::move(owner);
   error_.clear();
   return status::ok;
 }
 
 void uart::close() noexcept {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
+  fd_.reset();
   if (impl_) impl_->tx.clear();
 }
 
@@ -178,7 +161,7 @@ std::size_t uart::tx_pending_bytes() const noexcept { return impl_ ? impl_->tx.s
 status uart::drain() noexcept {
   detail::byte_ring& q = impl_->tx;
   while (!q.empty()) {
-    const ssize_t n = ::write(fd_, q.front(), q.front_bytes());
+    const ssize_t n = ::write(fd_.get(), q.front(), q.front_bytes());
     if (n > 0) {
       q.pop(static_cast<std::size_t>(n));
       counters_.bytes_written += static_cast<std::uint64_t>(n);
@@ -198,9 +181,9 @@ status uart::drain() noexcept {
 }
 
 status uart::send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexcept {
-  if (fd_ < 0 || disconnected_) {
+  if (!fd_ || disconnected_) {
     ++counters_.tx.frames_dropped;
-    return fail(status::io_error, fd_ < 0 ? "uart: not open" : "uart " + path_ + ": disconnected");
+    return fail(status::io_error, !fd_ ? "uart: not open" : "uart " + path_ + ": disconnected");
   }
   detail::byte_ring& q = impl_->tx;
   if (size_bytes > q.capacity_bytes()) {
@@ -222,7 +205,7 @@ status uart::send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexc
     // Fast path: straight into the kernel; the queue (which has room for the whole frame) takes
     // whatever the kernel does not.
     while (done < size_bytes) {
-      const ssize_t n = ::write(fd_, bytes + done, size_bytes - done);
+      const ssize_t n = ::write(fd_.get(), bytes + done, size_bytes - done);
       if (n > 0) {
         done += static_cast<std::size_t>(n);
         counters_.bytes_written += static_cast<std::uint64_t>(n);
@@ -249,11 +232,11 @@ status uart::send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexc
 }
 
 status uart::poll_once(std::int64_t timeout_ns) noexcept {
-  if (fd_ < 0) return fail(status::io_error, "uart: not open");
+  if (!fd_) return fail(status::io_error, "uart: not open");
   if (disconnected_) return fail(status::io_error, "uart " + path_ + ": disconnected");
   status s = drain();
   if (s != status::timeout) return s;
-  pollfd p{fd_, POLLOUT, 0};
+  pollfd p{fd_.get(), POLLOUT, 0};
   const int r = ::poll(&p, 1, poll_timeout_ms(timeout_ns));
   if (r < 0) return errno == EINTR ? status::timeout : fail_errno("poll", errno);
   if (r == 0) return status::timeout;
@@ -269,13 +252,13 @@ status uart::poll_once(std::int64_t timeout_ns) noexcept {
 status uart::read(std::uint8_t* out, std::size_t capacity_bytes, std::int64_t timeout_ns,
                   std::size_t& bytes_read) noexcept {
   bytes_read = 0;
-  if (fd_ < 0) return fail(status::io_error, "uart: not open");
+  if (!fd_) return fail(status::io_error, "uart: not open");
   if (disconnected_) return fail(status::io_error, "uart " + path_ + ": disconnected");
   if (capacity_bytes == 0) return status::invalid_argument;
   const std::int64_t deadline_ns = timeout_ns < 0 ? -1 : monotonic_now_ns() + timeout_ns;
   bool hangup = false;  // poll said POLLHUP/POLLERR: no data now means the other end is gone
   for (;;) {
-    const ssize_t n = ::read(fd_, out, capacity_bytes);
+    const ssize_t n = ::read(fd_.get(), out, capacity_bytes);
     if (n > 0) {
       bytes_read = static_cast<std::size_t>(n);
       counters_.bytes_read += static_cast<std::uint64_t>(n);
@@ -303,7 +286,7 @@ status uart::read(std::uint8_t* out, std::size_t capacity_bytes, std::int64_t ti
       if (left_ns <= 0) return status::timeout;
     }
     if (!impl_->tx.empty() && drain() == status::io_error) return status::io_error;
-    pollfd p{fd_, static_cast<short>(POLLIN | (impl_->tx.empty() ? 0 : POLLOUT)), 0};
+    pollfd p{fd_.get(), static_cast<short>(POLLIN | (impl_->tx.empty() ? 0 : POLLOUT)), 0};
     const int r = ::poll(&p, 1, poll_timeout_ms(left_ns));
     if (r < 0) {
       if (errno == EINTR) continue;

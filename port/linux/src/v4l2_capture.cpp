@@ -47,18 +47,17 @@ status v4l2_device::fail_errno(status s, const char* what, int err) noexcept {
 }
 
 status v4l2_device::open(const v4l2_config& cfg) {
-  if (fd_ >= 0) return fail(status::out_of_order, "v4l2: open() on a device that is already open");
+  if (fd_) return fail(status::out_of_order, "v4l2: open() on a device that is already open");
   if (cfg.device_path.empty() || cfg.width_px <= 0 || cfg.height_px <= 0 || cfg.buffer_count < 2 ||
       cfg.buffer_count > max_buffers)
     return fail(status::invalid_argument,
                 "v4l2: needs a device path, a positive size and 2..32 buffers");
   cfg_ = cfg;
-  const int fd = ::open(cfg.device_path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) return fail_errno(status::io_error, "open", errno);
-  fd_ = fd;
+  fd_.reset(::open(cfg.device_path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC));
+  if (!fd_) return fail_errno(status::io_error, "open", errno);
 
   v4l2_capability cap{};
-  if (xioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_QUERYCAP, &cap) < 0) {
     const int err = errno;
     close();
     return fail_errno(err == ENOTTY ? status::unsupported : status::io_error,
@@ -78,7 +77,7 @@ status v4l2_device::open(const v4l2_config& cfg) {
   fmt.fmt.pix.height = static_cast<std::uint32_t>(cfg.height_px);
   fmt.fmt.pix.pixelformat = v4l2_fourcc_of(cfg.format);
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
-  if (xioctl(fd_, VIDIOC_S_FMT, &fmt) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_S_FMT, &fmt) < 0) {
     const int err = errno;
     close();
     return fail_errno(status::io_error, "VIDIOC_S_FMT", err);
@@ -99,13 +98,13 @@ status v4l2_device::open(const v4l2_config& cfg) {
   if (cfg.frame_rate_hz > 0) {
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (xioctl(fd_, VIDIOC_G_PARM, &parm) < 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
+    if (xioctl(fd_.get(), VIDIOC_G_PARM, &parm) < 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
       close();
       return fail(status::unsupported, cfg.device_path + ": the device cannot set a frame rate (no V4L2_CAP_TIMEPERFRAME)");
     }
     parm.parm.capture.timeperframe.numerator = 1;
     parm.parm.capture.timeperframe.denominator = cfg.frame_rate_hz;
-    if (xioctl(fd_, VIDIOC_S_PARM, &parm) < 0) {
+    if (xioctl(fd_.get(), VIDIOC_S_PARM, &parm) < 0) {
       const int err = errno;
       close();
       return fail_errno(status::io_error, "VIDIOC_S_PARM", err);
@@ -115,7 +114,7 @@ status v4l2_device::open(const v4l2_config& cfg) {
   {
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (xioctl(fd_, VIDIOC_G_PARM, &parm) == 0 && parm.parm.capture.timeperframe.denominator != 0)
+    if (xioctl(fd_.get(), VIDIOC_G_PARM, &parm) == 0 && parm.parm.capture.timeperframe.denominator != 0)
       format_.frame_interval_ns = static_cast<std::int64_t>(parm.parm.capture.timeperframe.numerator) * 1000000000LL /
                                   parm.parm.capture.timeperframe.denominator;
   }
@@ -132,7 +131,7 @@ status v4l2_device::open(const v4l2_config& cfg) {
                           std::pair<std::uint32_t, v4l2_exposure_control>{V4L2_CID_EXPOSURE, v4l2_exposure_control::relative}}) {
     v4l2_queryctrl q{};
     q.id = id;
-    if (xioctl(fd_, VIDIOC_QUERYCTRL, &q) == 0 && !(q.flags & V4L2_CTRL_FLAG_DISABLED)) {
+    if (xioctl(fd_.get(), VIDIOC_QUERYCTRL, &q) == 0 && !(q.flags & V4L2_CTRL_FLAG_DISABLED)) {
       exposure_kind_ = kind;
       exposure_min_ = q.minimum;
       exposure_max_ = q.maximum;
@@ -149,10 +148,9 @@ status v4l2_device::open(const v4l2_config& cfg) {
 }
 
 void v4l2_device::close() noexcept {
-  if (fd_ < 0) return;
+  if (!fd_) return;
   (void)stop();
-  ::close(fd_);
-  fd_ = -1;
+  fd_.reset();
 }
 
 void v4l2_device::unmap_all() noexcept {
@@ -167,30 +165,30 @@ status v4l2_device::queue(std::uint32_t index) noexcept {
   b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   b.memory = V4L2_MEMORY_MMAP;
   b.index = index;
-  if (xioctl(fd_, VIDIOC_QBUF, &b) < 0) return fail_errno(status::io_error, "VIDIOC_QBUF", errno);
+  if (xioctl(fd_.get(), VIDIOC_QBUF, &b) < 0) return fail_errno(status::io_error, "VIDIOC_QBUF", errno);
   return status::ok;
 }
 
 status v4l2_device::start() noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: start() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: start() before open()");
   if (streaming_) return fail(status::out_of_order, "v4l2: start() while streaming");
 
   v4l2_requestbuffers req{};
   req.count = cfg_.buffer_count;
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   req.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
+  if (xioctl(fd_.get(), VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
   // The driver decides the count; more than we can track are given back by asking again.
   if (req.count > max_buffers) {
     req.count = max_buffers;
-    if (xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
+    if (xioctl(fd_.get(), VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
   }
   auto release_all = [this]() noexcept {
     unmap_all();
     v4l2_requestbuffers zero{};
     zero.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     zero.memory = V4L2_MEMORY_MMAP;
-    (void)xioctl(fd_, VIDIOC_REQBUFS, &zero);
+    (void)xioctl(fd_.get(), VIDIOC_REQBUFS, &zero);
     buffer_count_ = 0;
   };
   if (req.count < 2 || req.count > max_buffers) {
@@ -205,12 +203,12 @@ status v4l2_device::start() noexcept {
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = i;
-    if (xioctl(fd_, VIDIOC_QUERYBUF, &b) < 0) {
+    if (xioctl(fd_.get(), VIDIOC_QUERYBUF, &b) < 0) {
       const int err = errno;
       release_all();
       return fail_errno(status::io_error, "VIDIOC_QUERYBUF", err);
     }
-    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
+    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_.get(), b.m.offset);
     if (p == MAP_FAILED) {
       const int err = errno;
       release_all();
@@ -226,7 +224,7 @@ status v4l2_device::start() noexcept {
     }
   }
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (xioctl(fd_, VIDIOC_STREAMON, &type) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_STREAMON, &type) < 0) {
     const int err = errno;
     release_all();
     return fail_errno(status::io_error, "VIDIOC_STREAMON", err);
@@ -244,14 +242,14 @@ status v4l2_device::stop() noexcept {
   status s = status::ok;
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   // STREAMOFF also takes every buffer out of the driver's queues.
-  if (xioctl(fd_, VIDIOC_STREAMOFF, &type) < 0) s = fail_errno(status::io_error, "VIDIOC_STREAMOFF", errno);
+  if (xioctl(fd_.get(), VIDIOC_STREAMOFF, &type) < 0) s = fail_errno(status::io_error, "VIDIOC_STREAMOFF", errno);
   streaming_ = false;
   held_index_ = -1;
   unmap_all();
   v4l2_requestbuffers zero{};
   zero.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   zero.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(fd_, VIDIOC_REQBUFS, &zero) < 0 && s == status::ok)
+  if (xioctl(fd_.get(), VIDIOC_REQBUFS, &zero) < 0 && s == status::ok)
     s = fail_errno(status::io_error, "VIDIOC_REQBUFS 0", errno);
   buffer_count_ = 0;
   return s;
@@ -273,7 +271,7 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
-    if (xioctl(fd_, VIDIOC_DQBUF, &b) < 0) {
+    if (xioctl(fd_.get(), VIDIOC_DQBUF, &b) < 0) {
       const int err = errno;
       if (err != EAGAIN) return fail_errno(status::io_error, "VIDIOC_DQBUF", err);
       // Nothing ready: wait for POLLIN until the deadline.
@@ -286,7 +284,7 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
         ts.tv_nsec = static_cast<long>(left_ns % 1000000000LL);
         tsp = &ts;
       }
-      pollfd pfd{fd_, POLLIN, 0};
+      pollfd pfd{fd_.get(), POLLIN, 0};
       const int r = ::ppoll(&pfd, 1, tsp, nullptr);
       if (r < 0) {
         if (errno == EINTR) continue;
@@ -332,10 +330,10 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
 }
 
 status v4l2_device::find_control(std::string_view name, std::uint32_t& id) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: find_control() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: find_control() before open()");
   v4l2_queryctrl q{};
   q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
-  while (xioctl(fd_, VIDIOC_QUERYCTRL, &q) == 0) {
+  while (xioctl(fd_.get(), VIDIOC_QUERYCTRL, &q) == 0) {
     const std::size_t n = ::strnlen(reinterpret_cast<const char*>(q.name), sizeof q.name);
     if (std::string_view(reinterpret_cast<const char*>(q.name), n) == name) {
       id = q.id;
@@ -347,11 +345,11 @@ status v4l2_device::find_control(std::string_view name, std::uint32_t& id) noexc
 }
 
 status v4l2_device::set_control(std::uint32_t id, std::int32_t value) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: set_control() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: set_control() before open()");
   v4l2_control c{};
   c.id = id;
   c.value = value;
-  if (xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_S_CTRL, &c) < 0) {
     const int err = errno;
     return fail_errno(err == ERANGE || err == EINVAL ? status::invalid_argument : status::io_error,
                       "VIDIOC_S_CTRL", err);
@@ -360,10 +358,10 @@ status v4l2_device::set_control(std::uint32_t id, std::int32_t value) noexcept {
 }
 
 status v4l2_device::get_control(std::uint32_t id, std::int32_t& value) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: get_control() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: get_control() before open()");
   v4l2_control c{};
   c.id = id;
-  if (xioctl(fd_, VIDIOC_G_CTRL, &c) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_G_CTRL, &c) < 0) {
     const int err = errno;
     return fail_errno(err == EINVAL ? status::invalid_argument : status::io_error, "VIDIOC_G_CTRL", err);
   }
@@ -372,7 +370,7 @@ status v4l2_device::get_control(std::uint32_t id, std::int32_t& value) noexcept 
 }
 
 status v4l2_device::set_exposure_us(std::uint32_t exposure_us) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: set_exposure_us() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: set_exposure_us() before open()");
   if (exposure_kind_ == v4l2_exposure_control::none)
     return fail(status::unsupported, cfg_.device_path +
                                          ": the device has no exposure control (neither "
@@ -393,7 +391,7 @@ status v4l2_device::set_exposure_us(std::uint32_t exposure_us) noexcept {
 }
 
 status v4l2_device::set_exposure_raw(std::int32_t value) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: set_exposure_raw() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: set_exposure_raw() before open()");
   if (exposure_kind_ == v4l2_exposure_control::none)
     return fail(status::unsupported, cfg_.device_path +
                                          ": the device has no exposure control (neither "

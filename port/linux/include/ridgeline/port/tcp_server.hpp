@@ -1,7 +1,8 @@
 // ridgeline port layer: the Ethernet side. tcp_server listens on an IPv4 address, serves up to
 // max_clients clients and broadcasts encoded frames to all of them through a bounded queue per
 // client, so that a slow or vanished client never stalls acquisition; it decodes the bytes each
-// client sends and hands complete frames (commands) to a callback. tcp_client is the host side
+// client sends with one frame_receiver per client (frame_receiver.hpp, the receive model of every
+// byte stream) and hands complete frames (commands) to a callback. tcp_client is the host side
 // (the receiver tool, the tests).
 //
 // Threading: tcp_server is single-threaded and driven by the caller: broadcast()/send_to() only
@@ -19,15 +20,16 @@
 #include <string>
 #include <string_view>
 
+#include "ridgeline/port/frame_receiver.hpp"
 #include "ridgeline/port/interfaces.hpp"
+#include "ridgeline/port/unique_fd.hpp"
 #include "ridgeline/proto/frame.hpp"
 #include "ridgeline/proto/frame_decoder.hpp"
 
 namespace ridgeline::port {
 
-/// The largest un-stuffed frame a client may send (commands are at most a few dozen bytes).
-inline constexpr std::size_t tcp_rx_max_frame_bytes = 256;
-using tcp_command_decoder = proto::frame_decoder<tcp_rx_max_frame_bytes>;
+/// The largest un-stuffed frame a client may send: the one limit of every stream.
+inline constexpr std::size_t tcp_rx_max_frame_bytes = rx_max_frame_bytes;
 
 struct tcp_server_config {
   std::string host = "0.0.0.0";                 ///< IPv4 address to bind, dotted quad
@@ -133,8 +135,8 @@ class tcp_client final : public byte_source {
   status connect(const std::string& host, std::uint16_t port, std::int64_t timeout_ns,
                  int receive_buffer_bytes = 0);
   void close() noexcept;
-  bool is_open() const noexcept { return fd_ >= 0; }
-  int native_handle() const noexcept { return fd_; }
+  bool is_open() const noexcept { return fd_.is_valid(); }
+  int native_handle() const noexcept { return fd_.get(); }
 
   /// byte_source. ok / timeout / io_error; EOF or reset sets disconnected().
   status read(std::uint8_t* out, std::size_t capacity_bytes, std::int64_t timeout_ns,
@@ -149,7 +151,7 @@ class tcp_client final : public byte_source {
 
  private:
   status fail(status s, std::string message) noexcept;
-  int fd_ = -1;
+  unique_fd fd_;
   bool disconnected_ = false;
   std::string error_;
 };

@@ -15,6 +15,7 @@
 #include <string_view>
 
 #include "ridgeline/port/interfaces.hpp"
+#include "ridgeline/port/unique_fd.hpp"
 
 namespace ridgeline::port {
 
@@ -50,9 +51,9 @@ class uart final : public message_sink, public byte_source {
   status open(const uart_config& cfg);
   /// Closes the fd (queued bytes are discarded). Safe to call when closed.
   void close() noexcept;
-  bool is_open() const noexcept { return fd_ >= 0; }
+  bool is_open() const noexcept { return fd_.is_valid(); }
   /// The fd, for tcgetattr and poll integration; -1 when closed.
-  int native_handle() const noexcept { return fd_; }
+  int native_handle() const noexcept { return fd_.get(); }
 
   // message_sink. send_frame: ok / buffer_full / too_large / io_error (not open or disconnected).
   status send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexcept override;
@@ -79,7 +80,7 @@ class uart final : public message_sink, public byte_source {
   status fail_errno(const char* what, int err) noexcept;
   status drain() noexcept;
 
-  int fd_ = -1;
+  unique_fd fd_;
   bool disconnected_ = false;
   std::string path_;
   std::string error_;

@@ -24,6 +24,7 @@
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/port/interfaces.hpp"
+#include "ridgeline/port/unique_fd.hpp"
 
 namespace ridgeline::port {
 
@@ -226,9 +227,9 @@ class v4l2_device {
   status open(const v4l2_config& cfg);
   /// Stops streaming if needed and closes. Safe to call when closed.
   void close() noexcept;
-  bool is_open() const noexcept { return fd_ >= 0; }
+  bool is_open() const noexcept { return fd_.is_valid(); }
   bool is_streaming() const noexcept { return streaming_; }
-  int native_handle() const noexcept { return fd_; }
+  int native_handle() const noexcept { return fd_.get(); }
 
   /// REQBUFS (MMAP, the granted count), QUERYBUF + mmap each, QBUF all, STREAMON. ok;
   /// out_of_order when not open or already streaming; unsupported when the driver grants
@@ -283,7 +284,7 @@ class v4l2_device {
   void unmap_all() noexcept;
   status queue(std::uint32_t index) noexcept;
 
-  int fd_ = -1;
+  unique_fd fd_;
   bool streaming_ = false;
   v4l2_config cfg_;
   v4l2_negotiated_format format_;
