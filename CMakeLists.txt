@@ -78,14 +78,15 @@ else()
   set(RIDGELINE_PORT_DEFAULT OFF)
 endif()
 option(RIDGELINE_BUILD_PORT "Build the Linux port layer (port/linux)" ${RIDGELINE_PORT_DEFAULT})
-if(RIDGELINE_BUILD_PORT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeLists.txt)
-  add_subdirectory(port/linux)
-endif()
 
-# The host file formats (io/: ridgeline::io, PGM, CSV, depth maps, calibration file), for the
-# tools and the Linux head; host code, so not in a bare-metal build (tools and port both off).
-if((RIDGELINE_BUILD_TOOLS OR TARGET ridgeline_port_linux) AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt)
+# The host library (io/: ridgeline::io): the file formats (PGM, CSV, depth maps, calibration
+# file) and io::outcome, the host's error shape, for the tools, the port layer and the Linux
+# head; host code, so not in a bare-metal build (tools and port both off).
+if((RIDGELINE_BUILD_TOOLS OR RIDGELINE_BUILD_PORT) AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt)
   add_subdirectory(io)
+endif()
+if(RIDGELINE_BUILD_PORT AND TARGET ridgeline_io AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeLists.txt)
+  add_subdirectory(port/linux)
 endif()
 
 # The Linux head firmware (firmware/linux: ridgeline-head), on the port layer, the calibration

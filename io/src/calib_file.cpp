@@ -288,17 +288,17 @@ std::string json_string(const std::string& s) {
 
 outcome read_whole(const std::string& path, std::string& text) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) return outcome::failure(path + ": cannot open the file: " + std::strerror(errno));
+  if (!f) return outcome::failure(status::io_error, path + ": cannot open the file: " + std::strerror(errno));
   text.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-  if (f.bad()) return outcome::failure(path + ": read error");
+  if (f.bad()) return outcome::failure(status::io_error, path + ": read error");
   return outcome::success();
 }
 
 outcome write_whole(const std::string& path, const void* data, std::size_t n) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) return outcome::failure(path + ": cannot create the file: " + std::strerror(errno));
+  if (f == nullptr) return outcome::failure(status::io_error, path + ": cannot create the file: " + std::strerror(errno));
   const bool written = std::fwrite(data, 1, n, f) == n;
-  if (std::fclose(f) != 0 || !written) return outcome::failure(path + ": write error");
+  if (std::fclose(f) != 0 || !written) return outcome::failure(status::io_error, path + ": write error");
   return outcome::success();
 }
 
@@ -375,7 +375,7 @@ outcome format_calibration_json(const calibration_file& f, std::string& out) {
     o += "\n    }";
   }
   o += first ? "}\n}\n" : "\n  }\n}\n";
-  if (!finite) return outcome::failure("a calibration value is not a finite number");
+  if (!finite) return outcome::failure(status::bad_format, "a calibration value is not a finite number");
   out = std::move(o);
   return outcome::success();
 }
@@ -383,80 +383,80 @@ outcome format_calibration_json(const calibration_file& f, std::string& out) {
 outcome parse_calibration_json(const std::string& text, calibration_file& out) {
   json_value root;
   json_parser p(text);
-  if (!p.parse(root)) return outcome::failure(p.error());
-  if (root.kind != json_value::object_v) return outcome::failure("not a calibration file: the document is not a JSON object");
+  if (!p.parse(root)) return outcome::failure(status::bad_format, p.error());
+  if (root.kind != json_value::object_v) return outcome::failure(status::bad_format, "not a calibration file: the document is not a JSON object");
   const json_value* fmt = root.find("format");
   if (fmt == nullptr || fmt->kind != json_value::string_v || fmt->text != calibration_format_name)
-    return outcome::failure(std::string("not a calibration file: \"format\" must be \"") + calibration_format_name + "\"");
+    return outcome::failure(status::bad_format, std::string("not a calibration file: \"format\" must be \"") + calibration_format_name + "\"");
   reader r;
   double version = 0.0;
-  if (!r.number(root, "", "version", version)) return outcome::failure(r.error);
+  if (!r.number(root, "", "version", version)) return outcome::failure(status::bad_format, r.error);
   if (version != std::floor(version) || version < 1.0)
-    return outcome::failure("field \"version\" must be a positive integer");
+    return outcome::failure(status::bad_format, "field \"version\" must be a positive integer");
   if (version != calibration_format_version)
-    return outcome::failure("unsupported version " + std::to_string(static_cast<long long>(version)) +
+    return outcome::failure(status::unsupported, "unsupported version " + std::to_string(static_cast<long long>(version)) +
                             " (this tool reads version " + std::to_string(calibration_format_version) + ")");
   calibration_file f;
   calib::sensor_calibration& c = f.cal;
   const json_value* img = r.member(root, "", "image", json_value::object_v, "an object");
-  if (img == nullptr) return outcome::failure(r.error);
+  if (img == nullptr) return outcome::failure(status::bad_format, r.error);
   double w = 0.0, h = 0.0;
-  if (!r.number(*img, "image", "width_px", w) || !r.number(*img, "image", "height_px", h)) return outcome::failure(r.error);
+  if (!r.number(*img, "image", "width_px", w) || !r.number(*img, "image", "height_px", h)) return outcome::failure(status::bad_format, r.error);
   if (w != std::floor(w) || h != std::floor(h) || w < 1 || h < 1 || w > 65535 || h > 65535)
-    return outcome::failure("\"image\": width_px and height_px must be integers in 1..65535");
+    return outcome::failure(status::bad_format, "\"image\": width_px and height_px must be integers in 1..65535");
   c.image_width_px = static_cast<std::int32_t>(w);
   c.image_height_px = static_cast<std::int32_t>(h);
   const json_value* cam = r.member(root, "", "camera", json_value::object_v, "an object");
-  if (cam == nullptr) return outcome::failure(r.error);
+  if (cam == nullptr) return outcome::failure(status::bad_format, r.error);
   double* cams[] = {&c.camera.fx_px, &c.camera.fy_px, &c.camera.cx_px, &c.camera.cy_px, &c.camera.k1,
                     &c.camera.k2,    &c.camera.k3,    &c.camera.p1,    &c.camera.p2};
   const char* cam_names[] = {"fx_px", "fy_px", "cx_px", "cy_px", "k1", "k2", "k3", "p1", "p2"};
   for (int i = 0; i < 9; ++i)
-    if (!r.number(*cam, "camera", cam_names[i], *cams[i])) return outcome::failure(r.error);
+    if (!r.number(*cam, "camera", cam_names[i], *cams[i])) return outcome::failure(status::bad_format, r.error);
   if (!(c.camera.fx_px > 0.0) || !(c.camera.fy_px > 0.0))
-    return outcome::failure("\"camera\": fx_px and fy_px must be positive");
+    return outcome::failure(status::bad_format, "\"camera\": fx_px and fy_px must be positive");
   // Optional: every file before it was in the board frame.
   if (const json_value* fr = root.find("world_frame")) {
     if (fr->kind != json_value::string_v || fr->text.find('\0') != std::string::npos ||
         !calib::output_frame_from_string(fr->text.c_str(), f.frame))
-      return outcome::failure("field \"world_frame\" must be \"board\" or \"profiler\"");
+      return outcome::failure(status::bad_format, "field \"world_frame\" must be \"board\" or \"profiler\"");
   }
   const json_value* wc = r.member(root, "", "world_to_camera", json_value::object_v, "an object");
-  if (wc == nullptr) return outcome::failure(r.error);
+  if (wc == nullptr) return outcome::failure(status::bad_format, r.error);
   const json_value* R = r.member(*wc, "world_to_camera", "R", json_value::array_v, "an array of 3 rows");
-  if (R == nullptr) return outcome::failure(r.error);
-  if (R->items.size() != 3) return outcome::failure("field \"world_to_camera.R\" must hold 3 rows");
+  if (R == nullptr) return outcome::failure(status::bad_format, r.error);
+  if (R->items.size() != 3) return outcome::failure(status::bad_format, "field \"world_to_camera.R\" must hold 3 rows");
   for (int row = 0; row < 3; ++row) {
     json_value holder;
     holder.kind = json_value::object_v;
     holder.members.emplace_back("R[" + std::to_string(row) + "]", R->items[static_cast<std::size_t>(row)]);
     double v[3];
-    if (!r.vector(holder, "world_to_camera", "R[" + std::to_string(row) + "]", v, 3)) return outcome::failure(r.error);
+    if (!r.vector(holder, "world_to_camera", "R[" + std::to_string(row) + "]", v, 3)) return outcome::failure(status::bad_format, r.error);
     for (int k = 0; k < 3; ++k) c.world_to_camera.R(row, k) = v[k];
   }
   const Eigen::Matrix3d& M = c.world_to_camera.R;
   const double orth = (M.transpose() * M - Eigen::Matrix3d::Identity()).norm();
   if (!(orth <= 1e-6) || !(M.determinant() > 0.0))
-    return outcome::failure("field \"world_to_camera.R\" is not a rotation (|R^T R - I| = " + std::to_string(orth) +
+    return outcome::failure(status::bad_format, "field \"world_to_camera.R\" is not a rotation (|R^T R - I| = " + std::to_string(orth) +
                             ", det = " + std::to_string(M.determinant()) + "; tolerance 1e-6)");
   double t[3];
-  if (!r.vector(*wc, "world_to_camera", "t_mm", t, 3)) return outcome::failure(r.error);
+  if (!r.vector(*wc, "world_to_camera", "t_mm", t, 3)) return outcome::failure(status::bad_format, r.error);
   c.world_to_camera.t_mm = Eigen::Vector3d(t[0], t[1], t[2]);
   const json_value* lp = r.member(root, "", "laser_plane_camera", json_value::object_v, "an object");
-  if (lp == nullptr) return outcome::failure(r.error);
+  if (lp == nullptr) return outcome::failure(status::bad_format, r.error);
   double n[3];
   if (!r.vector(*lp, "laser_plane_camera", "n", n, 3) || !r.number(*lp, "laser_plane_camera", "d_mm", c.laser_in_camera.d_mm))
-    return outcome::failure(r.error);
+    return outcome::failure(status::bad_format, r.error);
   c.laser_in_camera.n = Eigen::Vector3d(n[0], n[1], n[2]);
   if (!(std::fabs(c.laser_in_camera.n.norm() - 1.0) <= 1e-6))
-    return outcome::failure("field \"laser_plane_camera.n\" is not a unit vector (tolerance 1e-6)");
+    return outcome::failure(status::bad_format, "field \"laser_plane_camera.n\" is not a unit vector (tolerance 1e-6)");
   const json_value* method = r.member(root, "", "method", json_value::string_v, "a string");
-  if (method == nullptr) return outcome::failure(r.error);
+  if (method == nullptr) return outcome::failure(status::bad_format, r.error);
   if (method->text != "auto" && method->text != "two-step" && method->text != "truth")
-    return outcome::failure("field \"method\" must be \"auto\", \"two-step\" or \"truth\", got \"" + method->text + "\"");
+    return outcome::failure(status::bad_format, "field \"method\" must be \"auto\", \"two-step\" or \"truth\", got \"" + method->text + "\"");
   f.method = method->text;
   const json_value* rep = r.member(root, "", "report", json_value::object_v, "an object");
-  if (rep == nullptr) return outcome::failure(r.error);
+  if (rep == nullptr) return outcome::failure(status::bad_format, r.error);
   for (const auto& m : rep->members) {
     if (m.first == "parameters" && m.second.kind == json_value::object_v) {
       for (const auto& pm : m.second.members) {
@@ -468,7 +468,7 @@ outcome parse_calibration_json(const std::string& text, calibration_file& out) {
         if (pm.second.kind != json_value::object_v ||
             !r.number(pm.second, "report.parameters." + pm.first, "value", cp.value) ||
             (!null_sigma && !r.number(pm.second, "report.parameters." + pm.first, "sigma", cp.sigma)))
-          return outcome::failure(r.error.empty() ? "field \"report.parameters." + pm.first + "\" must be an object" : r.error);
+          return outcome::failure(status::bad_format, r.error.empty() ? "field \"report.parameters." + pm.first + "\" must be an object" : r.error);
         f.parameters.push_back(cp);
       }
     } else if (m.second.kind == json_value::number_v) {
@@ -484,14 +484,14 @@ outcome parse_calibration_json(const std::string& text, calibration_file& out) {
 outcome write_calibration_json_file(const std::string& path, const calibration_file& f) {
   std::string text;
   const outcome o = format_calibration_json(f, text);
-  if (!o.ok()) return outcome::failure(path + ": " + o.error);
+  if (!o.ok()) return outcome::failure(o.code, path + ": " + o.error);
   return write_whole(path, text.data(), text.size());
 }
 
 outcome write_calibration_blob_file(const std::string& path, const calib::sensor_calibration& cal) {
   std::uint8_t blob[calib::calibration_blob_bytes];
   const calib::blob_result r = calib::write_calibration_blob(cal, blob, sizeof blob);
-  if (!r.ok()) return outcome::failure(path + ": " + calib::to_string(r.issue));
+  if (!r.ok()) return outcome::failure(status::invalid_argument, path + ": " + calib::to_string(r.issue));
   return write_whole(path, blob, r.bytes);
 }
 
@@ -499,18 +499,18 @@ outcome read_calibration_file(const std::string& path, calibration_file& out) {
   std::string text;
   const outcome o = read_whole(path, text);
   if (!o.ok()) return o;
-  if (text.empty()) return outcome::failure(path + ": empty file");
+  if (text.empty()) return outcome::failure(status::truncated, path + ": empty file");
   if (text.size() >= 4 && std::memcmp(text.data(), calib::blob_magic, 4) == 0) {
     calibration_file f;
     const calib::blob_result r = calib::read_calibration_blob(reinterpret_cast<const std::uint8_t*>(text.data()),
                                                               text.size(), f.cal);
-    if (!r.ok()) return outcome::failure(path + ": calibration blob: " + calib::to_string(r.issue));
+    if (!r.ok()) return outcome::failure(status::bad_format, path + ": calibration blob: " + calib::to_string(r.issue));
     f.method = "blob";
     out = std::move(f);
     return outcome::success();
   }
   const outcome p = parse_calibration_json(text, out);
-  if (!p.ok()) return outcome::failure(path + ": " + p.error);
+  if (!p.ok()) return outcome::failure(status::bad_format, path + ": " + p.error);
   return outcome::success();
 }
 

@@ -109,19 +109,19 @@ outcome parse_point_csv(std::string_view text, std::vector<point_row>& rows) {
     const std::string where = "line " + std::to_string(line_no) + ": ";
     if (line_no == 1) {
       if (line != point_csv_header)
-        return outcome::failure(where + "expected the header \"" + point_csv_header + "\"");
+        return outcome::failure(status::bad_format, where + "expected the header \"" + point_csv_header + "\"");
       continue;
     }
     const std::vector<std::string_view> f = split_csv_line(line);
-    if (f.size() != 3) return outcome::failure(where + "expected 3 fields, found " + std::to_string(f.size()));
+    if (f.size() != 3) return outcome::failure(status::bad_format, where + "expected 3 fields, found " + std::to_string(f.size()));
     point_row r;
-    if (!parse_int(f[0], r.frame)) return outcome::failure(where + "bad frame index");
-    if (!parse_int(f[1], r.row)) return outcome::failure(where + "bad row index");
+    if (!parse_int(f[0], r.frame)) return outcome::failure(status::bad_format, where + "bad frame index");
+    if (!parse_int(f[1], r.row)) return outcome::failure(status::bad_format, where + "bad row index");
     r.has_x = !f[2].empty();
-    if (r.has_x && !parse_double(f[2], r.x)) return outcome::failure(where + "bad x value");
+    if (r.has_x && !parse_double(f[2], r.x)) return outcome::failure(status::bad_format, where + "bad x value");
     rows.push_back(r);
   }
-  if (line_no == 0) return outcome::failure("empty table (no header)");
+  if (line_no == 0) return outcome::failure(status::bad_format, "empty table (no header)");
   return outcome::success();
 }
 

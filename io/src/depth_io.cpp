@@ -368,10 +368,10 @@ depth_encoding choose_depth_encoding(const depth_map& map) noexcept {
 }
 
 outcome encode_depth_pgm(const depth_map& map, const depth_encoding& enc, std::vector<std::uint8_t>& out) {
-  if (map.empty() || map.data() == nullptr) return outcome::failure("the depth map is empty");
+  if (map.empty() || map.data() == nullptr) return outcome::failure(status::invalid_argument, "the depth map is empty");
   if (map.width_cells() > depth_map_max_side_cells || map.height_cells() > depth_map_max_side_cells)
-    return outcome::failure("the depth map is larger than 32767 x 32767 cells");
-  if (enc.z_scale_um < 1) return outcome::failure("z_scale_um must be >= 1");
+    return outcome::failure(status::invalid_argument, "the depth map is larger than 32767 x 32767 cells");
+  if (enc.z_scale_um < 1) return outcome::failure(status::invalid_argument, "z_scale_um must be >= 1");
   const std::int32_t w = map.width_cells();
   const std::int32_t h = map.height_cells();
   std::vector<std::uint16_t> samples(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
@@ -383,7 +383,7 @@ outcome encode_depth_pgm(const depth_map& map, const depth_encoding& enc, std::v
         const std::int64_t num = static_cast<std::int64_t>(row[i]) - enc.z_offset_um;
         v = detail::div_round(num, enc.z_scale_um);
         if (num < 0 || v < 1 || v > 65535)
-          return outcome::failure("height " + std::to_string(row[i]) + " um at cell (" + std::to_string(i) + ", " +
+          return outcome::failure(status::bad_format, "height " + std::to_string(row[i]) + " um at cell (" + std::to_string(i) + ", " +
                                   std::to_string(j) + ") is outside the encoding's range");
       }
       samples[static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + static_cast<std::size_t>(i)] =
@@ -421,16 +421,16 @@ std::string format_depth_json(const depth_map& map, const depth_encoding& enc) {
 outcome parse_depth_json(const std::string& text, depth_json_info& out) {
   std::vector<json_member> ms;
   json_reader r(text);
-  if (!r.parse_top(ms)) return outcome::failure(r.error());
+  if (!r.parse_top(ms)) return outcome::failure(status::bad_format, r.error());
   const json_member* fmt = find_member(ms, "format");
-  if (fmt == nullptr) return outcome::failure("missing field \"format\"");
+  if (fmt == nullptr) return outcome::failure(status::bad_format, "missing field \"format\"");
   if (fmt->kind != json_member::string || fmt->text != depth_map_format_name)
-    return outcome::failure(std::string("field \"format\" must be \"") + depth_map_format_name + "\"");
+    return outcome::failure(status::bad_format, std::string("field \"format\" must be \"") + depth_map_format_name + "\"");
   std::string err;
   std::int64_t version = 0, w = 0, h = 0, dx = 0, dy = 0, x0 = 0, y0 = 0, off = 0, scale = 0, invalid = 0;
-  if (!get_int(ms, "version", 0, 1000000, version, err)) return outcome::failure(err);
+  if (!get_int(ms, "version", 0, 1000000, version, err)) return outcome::failure(status::bad_format, err);
   if (version != depth_map_format_version)
-    return outcome::failure("unsupported version " + std::to_string(version) + " (this reader reads version " +
+    return outcome::failure(status::unsupported, "unsupported version " + std::to_string(version) + " (this reader reads version " +
                             std::to_string(depth_map_format_version) + ")");
   if (!get_int(ms, "width", 1, depth_map_max_side_cells, w, err) ||
       !get_int(ms, "height", 1, depth_map_max_side_cells, h, err) || !get_int(ms, "dx_um", 1, int32_hi, dx, err) ||
@@ -438,15 +438,15 @@ outcome parse_depth_json(const std::string& text, depth_json_info& out) {
       !get_int(ms, "y0_um", int32_lo, int32_hi, y0, err) ||
       !get_int(ms, "z_offset_um", int32_lo, int32_hi, off, err) ||
       !get_int(ms, "z_scale_um", 1, 65536, scale, err) || !get_int(ms, "invalid", 0, 0, invalid, err))
-    return outcome::failure(err);
+    return outcome::failure(status::bad_format, err);
   // Every sample 1..65535 must decode to a valid int32 height.
   if (off + scale <= int32_lo || off + 65535 * scale > int32_hi)
-    return outcome::failure("z_offset_um + v * z_scale_um leaves the int32 range for v in 1..65535");
+    return outcome::failure(status::invalid_argument, "z_offset_um + v * z_scale_um leaves the int32 range for v in 1..65535");
   out = depth_json_info{};
   if (const json_member* img = find_member(ms, "image")) {
     if (img->kind != json_member::string || img->text.empty() || img->text.find('/') != std::string::npos ||
         img->text.find('\\') != std::string::npos)
-      return outcome::failure("field \"image\" must be a file name in the same directory");
+      return outcome::failure(status::bad_format, "field \"image\" must be a file name in the same directory");
     out.image = img->text;
   }
   out.width_cells = static_cast<std::int32_t>(w);
@@ -464,13 +464,13 @@ namespace {
 
 outcome decode_with(const depth_json_info& info, const pgm_read_result& pgm, depth_map_data& out) {
   const std::string image = info.image;
-  if (!pgm.ok()) return outcome::failure(image + ": " + pgm.message);
+  if (!pgm.ok()) return outcome::failure(pgm.code(), image + ": " + pgm.message);
   const pgm_image& img = pgm.image;
   if (img.maxval != 65535)
-    return outcome::failure(image + ": maxval " + std::to_string(img.maxval) +
+    return outcome::failure(status::bad_format, image + ": maxval " + std::to_string(img.maxval) +
                             ", expected a 16-bit depth image with maxval 65535");
   if (img.width_px != info.width_cells || img.height_px != info.height_cells)
-    return outcome::failure(image + ": " + std::to_string(img.width_px) + " x " + std::to_string(img.height_px) +
+    return outcome::failure(status::bad_format, image + ": " + std::to_string(img.width_px) + " x " + std::to_string(img.height_px) +
                             " cells, but " + depth_map_json_name + " says " + std::to_string(info.width_cells) +
                             " x " + std::to_string(info.height_cells));
   out = depth_map_data{};
@@ -494,18 +494,18 @@ outcome decode_with(const depth_json_info& info, const pgm_read_result& pgm, dep
 outcome decode_depth_map(const std::string& json_text, const void* pgm, std::size_t pgm_size, depth_map_data& out) {
   depth_json_info info;
   outcome o = parse_depth_json(json_text, info);
-  if (!o.ok()) return outcome::failure(std::string(depth_map_json_name) + ": " + o.error);
+  if (!o.ok()) return outcome::failure(o.code, std::string(depth_map_json_name) + ": " + o.error);
   return decode_with(info, read_pgm(pgm, pgm_size), out);
 }
 
 outcome write_bytes_file(const std::string& path, const void* data, std::size_t size) {
   errno = 0;
   std::unique_ptr<std::FILE, file_closer> f(std::fopen(path.c_str(), "wb"));
-  if (!f) return outcome::failure(std::string("cannot create: ") + std::strerror(errno));
+  if (!f) return outcome::failure(status::io_error, std::string("cannot create: ") + std::strerror(errno));
   const std::size_t put = size == 0 ? 0 : std::fwrite(data, 1, size, f.get());
   const bool flushed = std::fflush(f.get()) == 0;
-  if (put != size || !flushed) return outcome::failure(std::string("write error: ") + std::strerror(errno));
-  if (std::fclose(f.release()) != 0) return outcome::failure(std::string("write error: ") + std::strerror(errno));
+  if (put != size || !flushed) return outcome::failure(status::io_error, std::string("write error: ") + std::strerror(errno));
+  if (std::fclose(f.release()) != 0) return outcome::failure(status::io_error, std::string("write error: ") + std::strerror(errno));
   return outcome::success();
 }
 
@@ -516,15 +516,15 @@ outcome write_depth_map_dir(const std::string& dir, const depth_map& map, depth_
   if (!o.ok()) return o;
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) return outcome::failure(dir + ": cannot create the directory: " + ec.message());
+  if (ec) return outcome::failure(status::io_error, dir + ": cannot create the directory: " + ec.message());
   const std::filesystem::path d(dir);
   const std::string pgm_path = (d / depth_map_pgm_name).string();
   o = write_bytes_file(pgm_path, pgm.data(), pgm.size());
-  if (!o.ok()) return outcome::failure(pgm_path + ": " + o.error);
+  if (!o.ok()) return outcome::failure(o.code, pgm_path + ": " + o.error);
   const std::string json = format_depth_json(map, enc);
   const std::string json_path = (d / depth_map_json_name).string();
   o = write_bytes_file(json_path, json.data(), json.size());
-  if (!o.ok()) return outcome::failure(json_path + ": " + o.error);
+  if (!o.ok()) return outcome::failure(o.code, json_path + ": " + o.error);
   if (used != nullptr) *used = enc;
   return outcome::success();
 }
@@ -533,10 +533,10 @@ outcome read_depth_map_dir(const std::string& dir, depth_map_data& out) {
   const std::filesystem::path d(dir);
   std::string text, err;
   if (!read_whole_file((d / depth_map_json_name).string(), text, err))
-    return outcome::failure(std::string(depth_map_json_name) + ": " + err);
+    return outcome::failure(status::io_error, std::string(depth_map_json_name) + ": " + err);
   depth_json_info info;
   outcome o = parse_depth_json(text, info);
-  if (!o.ok()) return outcome::failure(std::string(depth_map_json_name) + ": " + o.error);
+  if (!o.ok()) return outcome::failure(o.code, std::string(depth_map_json_name) + ": " + o.error);
   return decode_with(info, read_pgm_file((d / info.image).string()), out);
 }
 
@@ -581,7 +581,7 @@ std::uint32_t adler32(const std::uint8_t* data, std::size_t size) noexcept {
 }
 
 outcome encode_depth_png(const depth_map& map, const depth_png_options& opt, std::vector<std::uint8_t>& out) {
-  if (map.empty() || map.data() == nullptr) return outcome::failure("the depth map is empty");
+  if (map.empty() || map.data() == nullptr) return outcome::failure(status::invalid_argument, "the depth map is empty");
   std::int64_t lo = opt.z_min_um, hi = opt.z_max_um;
   if (opt.auto_range) {
     lo = std::numeric_limits<std::int64_t>::max();
@@ -592,13 +592,13 @@ outcome encode_depth_png(const depth_map& map, const depth_png_options& opt, std
     });
     if (hi < lo) lo = hi = 0;
   } else if (hi < lo) {
-    return outcome::failure("the colour range's maximum is below its minimum");
+    return outcome::failure(status::invalid_argument, "the colour range's maximum is below its minimum");
   }
   const std::uint64_t w = static_cast<std::uint64_t>(map.width_cells());
   const std::uint64_t h = static_cast<std::uint64_t>(map.height_cells());
   const std::uint64_t raw_size = h * (1 + 3 * w);
   if (raw_size > (std::uint64_t{1} << 32))
-    return outcome::failure("the depth map is too large for a PNG preview (more than 4 GiB of pixels)");
+    return outcome::failure(status::invalid_argument, "the depth map is too large for a PNG preview (more than 4 GiB of pixels)");
   // The filtered scanlines (filter type 0 = none), then the zlib stream of stored blocks.
   std::vector<std::uint8_t> raw;
   raw.reserve(static_cast<std::size_t>(raw_size));

@@ -341,6 +341,22 @@ const char* to_string(pgm_errc e) noexcept {
   return "unknown";
 }
 
+status to_status(pgm_errc e) noexcept {
+  switch (e) {
+    case pgm_errc::ok: return status::ok;
+    case pgm_errc::unreadable: return status::io_error;
+    case pgm_errc::empty:
+    case pgm_errc::truncated: return status::truncated;
+    case pgm_errc::too_large: return status::too_large;
+    case pgm_errc::bad_magic:
+    case pgm_errc::bad_header:
+    case pgm_errc::bad_maxval:
+    case pgm_errc::bad_size:
+    case pgm_errc::bad_sample: break;
+  }
+  return status::bad_format;
+}
+
 int bit_depth_for_maxval(std::uint32_t maxval) noexcept {
   int bits = 0;
   while (maxval != 0) {
@@ -381,18 +397,18 @@ pgm_read_result read_pgm_file(const std::string& path) {
 template <typename Pixel>
 outcome encode_pgm(image_view<Pixel> img, std::uint32_t maxval, std::vector<std::uint8_t>& out) {
   if (maxval < 1 || maxval > pgm_max_maxval)
-    return outcome::failure("maxval " + std::to_string(maxval) + " is outside 1..65535");
+    return outcome::failure(status::invalid_argument, "maxval " + std::to_string(maxval) + " is outside 1..65535");
   const std::int32_t w = img.width_px();
   const std::int32_t h = img.height_px();
-  if (img.empty() || img.data() == nullptr) return outcome::failure("the image is empty");
+  if (img.empty() || img.data() == nullptr) return outcome::failure(status::invalid_argument, "the image is empty");
   if (static_cast<std::uint32_t>(w) > pgm_max_side_px || static_cast<std::uint32_t>(h) > pgm_max_side_px ||
       std::uint64_t(w) * std::uint64_t(h) > pgm_max_pixels)
-    return outcome::failure("the image is larger than PGM readers here accept");
+    return outcome::failure(status::invalid_argument, "the image is larger than PGM readers here accept");
   for (std::int32_t y = 0; y < h; ++y) {
     const Pixel* row = img.row_ptr(y);
     for (std::int32_t x = 0; x < w; ++x)
       if (row[x] > maxval)
-        return outcome::failure("sample " + std::to_string(row[x]) + " at x " + std::to_string(x) +
+        return outcome::failure(status::invalid_argument, "sample " + std::to_string(row[x]) + " at x " + std::to_string(x) +
                                 ", y " + std::to_string(y) + " exceeds maxval " +
                                 std::to_string(maxval));
   }
@@ -421,12 +437,12 @@ outcome write_pgm_file(const std::string& path, image_view<Pixel> img, std::uint
   if (!e.ok()) return e;
   errno = 0;
   std::unique_ptr<std::FILE, file_closer> f(std::fopen(path.c_str(), "wb"));
-  if (!f) return outcome::failure(std::string("cannot create: ") + std::strerror(errno));
+  if (!f) return outcome::failure(status::io_error, std::string("cannot create: ") + std::strerror(errno));
   const std::size_t put = std::fwrite(bytes.data(), 1, bytes.size(), f.get());
   const bool flushed = std::fflush(f.get()) == 0;
-  if (put != bytes.size() || !flushed) return outcome::failure(std::string("write error: ") + std::strerror(errno));
+  if (put != bytes.size() || !flushed) return outcome::failure(status::io_error, std::string("write error: ") + std::strerror(errno));
   if (std::fclose(f.release()) != 0)
-    return outcome::failure(std::string("write error: ") + std::strerror(errno));
+    return outcome::failure(status::io_error, std::string("write error: ") + std::strerror(errno));
   return outcome::success();
 }
 

@@ -94,9 +94,9 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   out.threshold_mode = opt.threshold;
   out.min_height_um = opt.min_height_um;
   out.min_area_mm2 = opt.min_area_mm2;
-  if (map.empty() || map.data() == nullptr) return outcome::failure("the depth map is empty");
+  if (map.empty() || map.data() == nullptr) return outcome::failure(status::invalid_argument, "the depth map is empty");
   out.valid_cells = map.valid_count();
-  if (out.valid_cells == 0) return outcome::failure("the depth map has no valid cell");
+  if (out.valid_cells == 0) return outcome::failure(status::not_found, "the depth map has no valid cell");
 
   depth_map_data work = depth_map_data::copy_of(map);
   const depth_map m = work.view();
@@ -110,17 +110,17 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     out.plane_roi = roi;
     if (roi.width_cells <= 0 || roi.height_cells <= 0 || roi.x_first_cell < 0 || roi.y_first_cell < 0 ||
         roi.x_first_cell > m.width_cells() - roi.width_cells || roi.y_first_cell > m.height_cells() - roi.height_cells)
-      return outcome::failure("the plane region (cells " + std::to_string(roi.x_first_cell) + "," +
+      return outcome::failure(status::invalid_argument, "the plane region (cells " + std::to_string(roi.x_first_cell) + "," +
                               std::to_string(roi.y_first_cell) + " .. " +
                               std::to_string(roi.x_first_cell + roi.width_cells - 1) + "," +
                               std::to_string(roi.y_first_cell + roi.height_cells - 1) + ") is not inside the " +
                               std::to_string(m.width_cells()) + " x " + std::to_string(m.height_cells()) + " map");
     const result<plane_fit_result> fit = fit_datum_plane(m, roi, opt.plane_fit);
-    if (!fit) return outcome::failure(std::string("the datum plane fit failed: ") + status_reason(fit.error()));
+    if (!fit) return outcome::failure(status::numeric_failure, std::string("the datum plane fit failed: ") + status_reason(fit.error()));
     out.plane = *fit;
     out.plane_tilt_deg = out.plane.plane.tilt_rad() * rad_to_deg;
     const result<rectify_stats> rs = rectify_to_plane(m, out.plane.plane, opt.rectify);
-    if (!rs) return outcome::failure("rectification failed: the plane is not valid");
+    if (!rs) return outcome::failure(status::numeric_failure, "rectification failed: the plane is not valid");
     out.rectified = *rs;
   }
 
@@ -147,14 +147,14 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     const result<std::int32_t> t = otsu_height_threshold_um(m, static_cast<std::int32_t>(lo),
                                                             static_cast<std::int32_t>(width < 1 ? 1 : width),
                                                             hist.data(), hist.size());
-    if (!t) return outcome::failure("Otsu found no threshold: every valid height lies in one histogram bin");
+    if (!t) return outcome::failure(status::not_found, "Otsu found no threshold: every valid height lies in one histogram bin");
     out.threshold_um = *t;
     s = seg->segment(m, out.threshold_um, sc);
   } else {
     auto ws = std::make_unique<otsu3d_workspace<32>>();
     const otsu3d_config oc{};
     const result<otsu3d_result> t = otsu3d_threshold(m, *ws, oc);
-    if (!t) return outcome::failure("3D Otsu found no threshold: the heights do not split into two classes");
+    if (!t) return outcome::failure(status::not_found, "3D Otsu found no threshold: the heights do not split into two classes");
     out.threshold_um = t->height_threshold_um;
     out.threshold_mean_um = t->quantiser.level_top_um(t->t_level);
     out.threshold_median_um = t->quantiser.level_top_um(t->q_level);
@@ -162,15 +162,15 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     s = seg->segment_with(m, classify, sc);
   }
   if (opt.threshold != volume_threshold_mode::otsu_3d) out.threshold_mean_um = out.threshold_median_um = out.threshold_um;
-  if (s == status::buffer_full) return outcome::failure(overflow_message(*seg, out));
-  if (s != status::ok) return outcome::failure("segmentation failed");
+  if (s == status::buffer_full) return outcome::failure(status::buffer_full, overflow_message(*seg, out));
+  if (s != status::ok) return outcome::failure(status::bad_format, "segmentation failed");
   out.segmentation = seg->stats();
 
   out.regions.resize(seg->region_count());
   const result<std::size_t> n = measure_regions(m, *seg, out.regions.data(), out.regions.size());
   if (!n || *n != out.regions.size()) {
     out.regions.clear();
-    return outcome::failure("measuring the regions failed");
+    return outcome::failure(status::bad_format, "measuring the regions failed");
   }
   for (const region_measure& r : out.regions) {
     out.total_volume_mm3 += r.volume_mm3;

@@ -91,6 +91,22 @@ TEST_CASE("tcp_server: binds an ephemeral port; bad addresses and ports in use a
   CHECK(std::string(c.last_error()).find("refused") != std::string::npos);
 }
 
+TEST_CASE("tcp_server, tcp_client: setup calls return an io::outcome with the code and the message") {
+  tcp_server server;
+  const ridgeline::io::outcome ok = server.open(small_config());
+  CHECK(ok.ok());
+  CHECK(ok.error.empty());
+  const ridgeline::io::outcome again = server.open(small_config());
+  CHECK(again.code == status::out_of_order);
+  CHECK(again.error == std::string(server.last_error()));
+  CHECK(again.error.find("already open") != std::string::npos);
+  tcp_client c;
+  const ridgeline::io::outcome bad = c.connect("not-an-ip", 1, 100 * ms_ns);
+  CHECK(bad.code == status::invalid_argument);
+  CHECK(bad.error.find("not-an-ip") != std::string::npos);
+  CHECK(bad.error == std::string(c.last_error()));
+}
+
 TEST_CASE("tcp_server: 2000 profiles broadcast to 2 clients arrive once, in order, bit-identical") {
   tcp_server server;
   REQUIRE(server.open(small_config()) == status::ok);

@@ -115,7 +115,7 @@ TEST_CASE("v4l2_capture: errors without a driver") {
 
   // A file that is no V4L2 device.
   cfg.device_path = "/dev/null";
-  const status s = cam.open(cfg);
+  const status s = cam.open(cfg).code;
   CHECK((s == status::unsupported || s == status::io_error));
   CHECK_FALSE(cam.device().is_open());
 }

@@ -80,9 +80,9 @@ io::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel> i
   const bool rows = s.axis == stripe_axis::rows;
   const std::int32_t lines = rows ? img.height_px() : img.width_px();
   const std::int32_t length = rows ? img.width_px() : img.height_px();
-  if (img.empty()) return io::outcome::failure("the image is empty");
+  if (img.empty()) return io::outcome::failure(status::invalid_argument, "the image is empty");
   if (length > tool_max_line_px)
-    return io::outcome::failure(
+    return io::outcome::failure(status::bad_format, 
         "frame " + std::to_string(img.width_px()) + " x " + std::to_string(img.height_px()) +
         " is too large: its " + (rows ? "rows" : "columns") + " are " + std::to_string(length) +
         " px long, more than the tool's capacity of " + std::to_string(tool_max_line_px) + " px");
@@ -103,7 +103,7 @@ io::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel> i
       cfg.axis = s.axis;
       auto& x = state_->dwmf(static_cast<Pixel*>(nullptr));
       if (x.configure(cfg) != status::ok)
-        return io::outcome::failure("the dwmf parameters are out of range for " +
+        return io::outcome::failure(status::invalid_argument, "the dwmf parameters are out of range for " +
                                       std::to_string(bits) + "-bit data");
       st = x.extract(img, points.data(), points.size());
       break;
@@ -119,7 +119,7 @@ io::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel> i
           s.steger_curvature_q8 >= 0 ? s.steger_curvature_q8 : (256 << scale_shift);
       if (curvature != state_->steger_curvature_q8 || s.steger_sigma_q8 != state_->steger_sigma_q8) {
         result<steger_config> c = steger_config::create(s.steger_sigma_q8, curvature);
-        if (!c) return io::outcome::failure("the steger parameters are out of range");
+        if (!c) return io::outcome::failure(status::invalid_argument, "the steger parameters are out of range");
         state_->steger = c.value();
         state_->steger_sigma_q8 = s.steger_sigma_q8;
         state_->steger_curvature_q8 = curvature;
@@ -129,7 +129,7 @@ io::outcome frame_runner::run_impl(const method_settings& s, image_view<Pixel> i
     }
   }
   if (st != status::ok)
-    return io::outcome::failure(std::string(to_string(s.method)) + " failed: " + ridgeline::to_string(st));
+    return io::outcome::failure(st, std::string(to_string(s.method)) + " failed: " + ridgeline::to_string(st));
   return io::outcome::success();
 }
 

@@ -14,6 +14,7 @@
 
 #include "byte_ring.hpp"
 #include "ridgeline/port/errno_text.hpp"
+#include "to_outcome.hpp"
 
 namespace ridgeline::port {
 
@@ -140,18 +141,18 @@ status tcp_server::fail(status s, std::string message) noexcept {
   return s;
 }
 
-status tcp_server::open(const tcp_server_config& cfg) {
+io::outcome tcp_server::open(const tcp_server_config& cfg) {
   impl& m = *impl_;
-  if (m.listen_fd) return fail(status::out_of_order, "tcp_server: already open");
+  if (m.listen_fd) return detail::to_outcome(fail(status::out_of_order, "tcp_server: already open"), error_);
   in_addr addr{};
   if (!parse_ipv4(cfg.host, addr))
-    return fail(status::invalid_argument, "tcp_server: '" + cfg.host + "' is not an IPv4 dotted-quad address");
+    return detail::to_outcome(fail(status::invalid_argument, "tcp_server: '" + cfg.host + "' is not an IPv4 dotted-quad address"), error_);
   if (cfg.max_clients == 0 || cfg.max_clients > max_client_slots)
-    return fail(status::invalid_argument, "tcp_server: max_clients must be 1..1024, not " + std::to_string(cfg.max_clients));
-  if (cfg.client_queue_bytes == 0) return fail(status::invalid_argument, "tcp_server: client_queue_bytes must be > 0");
+    return detail::to_outcome(fail(status::invalid_argument, "tcp_server: max_clients must be 1..1024, not " + std::to_string(cfg.max_clients)), error_);
+  if (cfg.client_queue_bytes == 0) return detail::to_outcome(fail(status::invalid_argument, "tcp_server: client_queue_bytes must be > 0"), error_);
 
   unique_fd fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-  if (!fd) return fail(status::io_error, errno_text("tcp_server: socket", errno));
+  if (!fd) return detail::to_outcome(fail(status::io_error, errno_text("tcp_server: socket", errno)), error_);
   const int one = 1;
   ::setsockopt(fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   sockaddr_in sa{};
@@ -161,16 +162,16 @@ status tcp_server::open(const tcp_server_config& cfg) {
   const std::string where = cfg.host + ":" + std::to_string(cfg.port);
   if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0) {
     const int err = errno;  // before the message is built
-    return fail(status::io_error, errno_text("tcp_server: bind " + where, err));
+    return detail::to_outcome(fail(status::io_error, errno_text("tcp_server: bind " + where, err)), error_);
   }
   if (::listen(fd.get(), cfg.listen_backlog > 0 ? cfg.listen_backlog : 8) != 0) {
     const int err = errno;  // before the message is built
-    return fail(status::io_error, errno_text("tcp_server: listen " + where, err));
+    return detail::to_outcome(fail(status::io_error, errno_text("tcp_server: listen " + where, err)), error_);
   }
   socklen_t len = sizeof sa;
   if (::getsockname(fd.get(), reinterpret_cast<sockaddr*>(&sa), &len) != 0) {
     const int err = errno;  // before the message is built
-    return fail(status::io_error, errno_text("tcp_server: getsockname " + where, err));
+    return detail::to_outcome(fail(status::io_error, errno_text("tcp_server: getsockname " + where, err)), error_);
   }
   m.cfg = cfg;
   m.listen_fd = std::move(fd);
@@ -182,7 +183,7 @@ status tcp_server::open(const tcp_server_config& cfg) {
   m.counters = tcp_server_counters{};
   m.sink = sink_counters{};
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void tcp_server::close() noexcept {
@@ -347,7 +348,7 @@ status tcp_client::fail(status s, std::string message) noexcept {
 
 void tcp_client::close() noexcept { fd_.reset(); }
 
-status tcp_client::connect(const std::string& host, std::uint16_t port, std::int64_t timeout_ns,
+io::outcome tcp_client::connect(const std::string& host, std::uint16_t port, std::int64_t timeout_ns,
                            int receive_buffer_bytes) {
   close();
   disconnected_ = false;
@@ -355,33 +356,33 @@ status tcp_client::connect(const std::string& host, std::uint16_t port, std::int
   sa.sin_family = AF_INET;
   sa.sin_port = htons(port);
   if (!parse_ipv4(host, sa.sin_addr))
-    return fail(status::invalid_argument, "tcp_client: '" + host + "' is not an IPv4 dotted-quad address");
+    return detail::to_outcome(fail(status::invalid_argument, "tcp_client: '" + host + "' is not an IPv4 dotted-quad address"), error_);
   const std::string where = host + ":" + std::to_string(port);
   unique_fd fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-  if (!fd) return fail(status::io_error, errno_text("tcp_client: socket", errno));
+  if (!fd) return detail::to_outcome(fail(status::io_error, errno_text("tcp_client: socket", errno)), error_);
   if (receive_buffer_bytes > 0)
     ::setsockopt(fd.get(), SOL_SOCKET, SO_RCVBUF, &receive_buffer_bytes, sizeof receive_buffer_bytes);
   if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0) {
     if (errno != EINPROGRESS) {
       const int err = errno;
-      return fail(status::io_error, errno_text("tcp_client: connect " + where, err));
+      return detail::to_outcome(fail(status::io_error, errno_text("tcp_client: connect " + where, err)), error_);
     }
     pollfd p{fd.get(), POLLOUT, 0};
     int r = 0;
     do r = ::poll(&p, 1, poll_timeout_ms(timeout_ns));
     while (r < 0 && errno == EINTR);
-    if (r == 0) return fail(status::timeout, "tcp_client: connect " + where + ": no answer within the timeout");
+    if (r == 0) return detail::to_outcome(fail(status::timeout, "tcp_client: connect " + where + ": no answer within the timeout"), error_);
     int err = 0;
     socklen_t len = sizeof err;
     if (r < 0) err = errno;
     else if (::getsockopt(fd.get(), SOL_SOCKET, SO_ERROR, &err, &len) != 0) err = errno;
-    if (err != 0) return fail(status::io_error, errno_text("tcp_client: connect " + where, err));
+    if (err != 0) return detail::to_outcome(fail(status::io_error, errno_text("tcp_client: connect " + where, err)), error_);
   }
   const int one = 1;
   ::setsockopt(fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
   fd_ = std::move(fd);
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 status tcp_client::read(std::uint8_t* out, std::size_t capacity_bytes, std::int64_t timeout_ns,

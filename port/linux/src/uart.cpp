@@ -10,6 +10,7 @@
 
 #include "byte_ring.hpp"
 #include "ridgeline/port/errno_text.hpp"
+#include "to_outcome.hpp"
 
 namespace ridgeline::port {
 
@@ -104,26 +105,26 @@ status uart::fail_errno(const char* what, int err) noexcept {
   return fail(status::io_error, errno_text(std::string(what) + " " + path_, err));
 }
 
-status uart::open(const uart_config& cfg) {
-  if (fd_) return fail(status::out_of_order, "uart " + path_ + " is already open");
-  if (cfg.device_path.empty()) return fail(status::invalid_argument, "uart: empty device path");
+io::outcome uart::open(const uart_config& cfg) {
+  if (fd_) return detail::to_outcome(fail(status::out_of_order, "uart " + path_ + " is already open"), error_);
+  if (cfg.device_path.empty()) return detail::to_outcome(fail(status::invalid_argument, "uart: empty device path"), error_);
   if (cfg.tx_queue_bytes == 0)
-    return fail(status::invalid_argument, "uart " + cfg.device_path + ": tx_queue_bytes must be > 0");
+    return detail::to_outcome(fail(status::invalid_argument, "uart " + cfg.device_path + ": tx_queue_bytes must be > 0"), error_);
   speed_t speed{};
   if (!find_baud(cfg.baud, speed)) {
     std::string list;
     for (const baud_entry& e : baud_table) list += (list.empty() ? "" : ", ") + std::to_string(e.baud);
-    return fail(status::unsupported, "uart " + cfg.device_path + ": " + std::to_string(cfg.baud) +
-                                         " baud is not a standard rate; use one of " + list);
+    return detail::to_outcome(fail(status::unsupported, "uart " + cfg.device_path + ": " + std::to_string(cfg.baud) +
+                                         " baud is not a standard rate; use one of " + list), error_);
   }
   path_ = cfg.device_path;
   disconnected_ = false;
   unique_fd owner(::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC));
-  if (!owner) return fail_errno("open", errno);
+  if (!owner) return detail::to_outcome(fail_errno("open", errno), error_);
   const int fd = owner.get();
-  if (!::isatty(fd)) return fail_errno("isatty (not a terminal)", errno);
+  if (!::isatty(fd)) return detail::to_outcome(fail_errno("isatty (not a terminal)", errno), error_);
   termios t{};
-  if (::tcgetattr(fd, &t) != 0) return fail_errno("tcgetattr", errno);
+  if (::tcgetattr(fd, &t) != 0) return detail::to_outcome(fail_errno("tcgetattr", errno), error_);
   // What cfmakeraw() does, spelled out so that every bit is visible, plus 8N1 and the options.
   t.c_iflag &= ~static_cast<tcflag_t>(IGNBRK | BRKINT | PARMRK | ISTRIP | INLCR | IGNCR | ICRNL | IXON |
                                       IXOFF | IXANY | INPCK);
@@ -134,21 +135,21 @@ status uart::open(const uart_config& cfg) {
   if (cfg.hardware_flow_control) t.c_cflag |= CRTSCTS;
   t.c_cc[VMIN] = 0;  // reads never wait in the driver: poll() does the waiting
   t.c_cc[VTIME] = 0;
-  if (::cfsetispeed(&t, speed) != 0 || ::cfsetospeed(&t, speed) != 0) return fail_errno("cfsetspeed", errno);
-  if (::tcsetattr(fd, TCSANOW, &t) != 0) return fail_errno("tcsetattr", errno);
+  if (::cfsetispeed(&t, speed) != 0 || ::cfsetospeed(&t, speed) != 0) return detail::to_outcome(fail_errno("cfsetspeed", errno), error_);
+  if (::tcsetattr(fd, TCSANOW, &t) != 0) return detail::to_outcome(fail_errno("tcsetattr", errno), error_);
   // tcsetattr succeeds when any one change took; read back and check the essentials.
   termios check{};
   if (::tcgetattr(fd, &check) != 0 || (check.c_lflag & (ICANON | ECHO)) != 0 ||
       (check.c_cflag & CSIZE) != CS8 || ::cfgetospeed(&check) != speed) {
-    return fail(status::io_error, "uart " + path_ + ": the driver did not accept raw 8N1 at " +
-                                      std::to_string(cfg.baud) + " baud");
+    return detail::to_outcome(fail(status::io_error, "uart " + path_ + ": the driver did not accept raw 8N1 at " +
+                                      std::to_string(cfg.baud) + " baud"), error_);
   }
   ::tcflush(fd, TCIOFLUSH);
   if (!impl_) impl_ = std::make_unique<impl>();
   impl_->tx.reset(cfg.tx_queue_bytes);
   fd_ = std::move(owner);
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void uart::close() noexcept {

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "ridgeline/port/errno_text.hpp"
+#include "to_outcome.hpp"
 
 namespace ridgeline::port {
 
@@ -46,29 +47,29 @@ status v4l2_device::fail_errno(status s, const char* what, int err) noexcept {
   return s;
 }
 
-status v4l2_device::open(const v4l2_config& cfg) {
-  if (fd_) return fail(status::out_of_order, "v4l2: open() on a device that is already open");
+io::outcome v4l2_device::open(const v4l2_config& cfg) {
+  if (fd_) return detail::to_outcome(fail(status::out_of_order, "v4l2: open() on a device that is already open"), error_);
   if (cfg.device_path.empty() || cfg.width_px <= 0 || cfg.height_px <= 0 || cfg.buffer_count < 2 ||
       cfg.buffer_count > max_buffers)
-    return fail(status::invalid_argument,
-                "v4l2: needs a device path, a positive size and 2..32 buffers");
+    return detail::to_outcome(fail(status::invalid_argument,
+                "v4l2: needs a device path, a positive size and 2..32 buffers"), error_);
   cfg_ = cfg;
   fd_.reset(::open(cfg.device_path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC));
-  if (!fd_) return fail_errno(status::io_error, "open", errno);
+  if (!fd_) return detail::to_outcome(fail_errno(status::io_error, "open", errno), error_);
 
   v4l2_capability cap{};
   if (xioctl(fd_.get(), VIDIOC_QUERYCAP, &cap) < 0) {
     const int err = errno;
     close();
-    return fail_errno(err == ENOTTY ? status::unsupported : status::io_error,
-                      "VIDIOC_QUERYCAP (not a V4L2 device?)", err);
+    return detail::to_outcome(fail_errno(err == ENOTTY ? status::unsupported : status::io_error,
+                      "VIDIOC_QUERYCAP (not a V4L2 device?)", err), error_);
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING)) {
     close();
-    return fail(status::unsupported, cfg.device_path +
+    return detail::to_outcome(fail(status::unsupported, cfg.device_path +
                                          ": not a single-planar streaming capture device "
-                                         "(needs V4L2_CAP_VIDEO_CAPTURE and V4L2_CAP_STREAMING)");
+                                         "(needs V4L2_CAP_VIDEO_CAPTURE and V4L2_CAP_STREAMING)"), error_);
   }
 
   v4l2_format fmt{};
@@ -80,7 +81,7 @@ status v4l2_device::open(const v4l2_config& cfg) {
   if (xioctl(fd_.get(), VIDIOC_S_FMT, &fmt) < 0) {
     const int err = errno;
     close();
-    return fail_errno(status::io_error, "VIDIOC_S_FMT", err);
+    return detail::to_outcome(fail_errno(status::io_error, "VIDIOC_S_FMT", err), error_);
   }
   const status fs = v4l2_check_format(cfg.format, cfg.width_px, cfg.height_px, fmt.fmt.pix.pixelformat,
                                       fmt.fmt.pix.width, fmt.fmt.pix.height, fmt.fmt.pix.bytesperline,
@@ -93,21 +94,21 @@ status v4l2_device::open(const v4l2_config& cfg) {
                       " bytesperline " + std::to_string(fmt.fmt.pix.bytesperline) + " sizeimage " +
                       std::to_string(fmt.fmt.pix.sizeimage);
     close();
-    return fail(fs, std::move(msg));
+    return detail::to_outcome(fail(fs, std::move(msg)), error_);
   }
   if (cfg.frame_rate_hz > 0) {
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if (xioctl(fd_.get(), VIDIOC_G_PARM, &parm) < 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
       close();
-      return fail(status::unsupported, cfg.device_path + ": the device cannot set a frame rate (no V4L2_CAP_TIMEPERFRAME)");
+      return detail::to_outcome(fail(status::unsupported, cfg.device_path + ": the device cannot set a frame rate (no V4L2_CAP_TIMEPERFRAME)"), error_);
     }
     parm.parm.capture.timeperframe.numerator = 1;
     parm.parm.capture.timeperframe.denominator = cfg.frame_rate_hz;
     if (xioctl(fd_.get(), VIDIOC_S_PARM, &parm) < 0) {
       const int err = errno;
       close();
-      return fail_errno(status::io_error, "VIDIOC_S_PARM", err);
+      return detail::to_outcome(fail_errno(status::io_error, "VIDIOC_S_PARM", err), error_);
     }
   }
   format_.frame_interval_ns = 0;
@@ -144,7 +145,7 @@ status v4l2_device::open(const v4l2_config& cfg) {
   sequence_.reset();
   counters_ = v4l2_counters{};
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void v4l2_device::close() noexcept {
@@ -406,12 +407,12 @@ status v4l2_device::set_exposure_raw(std::int32_t value) noexcept {
 }
 
 template <typename Pixel>
-status v4l2_capture<Pixel>::open(const v4l2_config& cfg) {
+io::outcome v4l2_capture<Pixel>::open(const v4l2_config& cfg) {
   if (!v4l2_format_fits<Pixel>(cfg.format))
-    return device_.fail(status::invalid_argument,
+    return detail::to_outcome(device_.fail(status::invalid_argument,
                         std::string("v4l2: format ") + to_string(cfg.format) +
                             (sizeof(Pixel) == 1 ? " needs v4l2_capture<std::uint16_t>"
-                                                : " needs v4l2_capture<std::uint8_t>"));
+                                                : " needs v4l2_capture<std::uint8_t>")), device_.error_);
   return device_.open(cfg);
 }
 

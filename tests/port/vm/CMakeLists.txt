@@ -10,7 +10,8 @@ set(RIDGELINE_VM_FLAGS -Wall -Wextra -Wpedantic -Werror)
 
 add_executable(ridgeline_vm_v4l2_test vm_v4l2_test.cpp
   ${RIDGELINE_VM_PORT_DIR}/src/v4l2_capture.cpp ${RIDGELINE_VM_PORT_DIR}/src/errno_text.cpp)
-target_include_directories(ridgeline_vm_v4l2_test PRIVATE ${RIDGELINE_VM_PORT_DIR}/include)
+# io/include for io::outcome (header-only), the return of the setup calls.
+target_include_directories(ridgeline_vm_v4l2_test PRIVATE ${RIDGELINE_VM_PORT_DIR}/include ${PROJECT_SOURCE_DIR}/io/include)
 target_link_libraries(ridgeline_vm_v4l2_test PRIVATE ridgeline::ridgeline)
 target_compile_options(ridgeline_vm_v4l2_test PRIVATE ${RIDGELINE_VM_FLAGS})
 target_link_options(ridgeline_vm_v4l2_test PRIVATE -static)
@@ -22,7 +23,7 @@ if(RIDGELINE_GPIOD_API GREATER 0 AND RIDGELINE_GPIOD_STATIC)
   add_executable(ridgeline_vm_gpio_test vm_gpio_test.cpp
     ${RIDGELINE_VM_PORT_DIR}/src/gpio/gpiod_v${RIDGELINE_GPIOD_API}.cpp
     ${RIDGELINE_VM_PORT_DIR}/src/errno_text.cpp)
-  target_include_directories(ridgeline_vm_gpio_test PRIVATE ${RIDGELINE_VM_PORT_DIR}/include)
+  target_include_directories(ridgeline_vm_gpio_test PRIVATE ${RIDGELINE_VM_PORT_DIR}/include ${PROJECT_SOURCE_DIR}/io/include)
   target_compile_definitions(ridgeline_vm_gpio_test PRIVATE RIDGELINE_GPIOD_API=${RIDGELINE_GPIOD_API})
   target_link_libraries(ridgeline_vm_gpio_test PRIVATE ridgeline::ridgeline ${RIDGELINE_GPIOD_STATIC})
   target_compile_options(ridgeline_vm_gpio_test PRIVATE ${RIDGELINE_VM_FLAGS})

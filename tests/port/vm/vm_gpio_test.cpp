@@ -88,7 +88,7 @@ gpio_line_config line(std::uint32_t offset, bool active_low = false) {
 void trigger(checker& c) {
   std::printf("-- trigger input\n");
   gpio_trigger_input t;
-  status s = t.open(line(0), edge_detection::both);
+  status s = t.open(line(0), edge_detection::both).code;
   if (!c.check(s == status::ok, "trigger: request line 0 for both edges (%.*s)", static_cast<int>(t.last_error().size()),
                t.last_error().data()))
     return;
@@ -150,7 +150,7 @@ void trigger(checker& c) {
   }
   gpio_trigger_input busy1, busy2;
   (void)busy1.open(line(7), edge_detection::both);
-  const status sb = busy2.open(line(7), edge_detection::both);
+  const status sb = busy2.open(line(7), edge_detection::both).code;
   c.check(sb == status::io_error, "a line requested twice: io_error (%.*s)", static_cast<int>(busy2.last_error().size()),
           busy2.last_error().data());
 }

@@ -76,7 +76,7 @@ template <typename Pixel>
 void stream_format(checker& c, v4l2_pixel_format f) {
   std::printf("-- %s 640x480\n", to_string(f));
   v4l2_capture<Pixel> cam;
-  status s = cam.open(config(f));
+  status s = cam.open(config(f)).code;
   if (!c.check(s == status::ok, "%s: open: %s %.*s", to_string(f), ridgeline::to_string(s),
                static_cast<int>(cam.last_error().size()), cam.last_error().data()))
     return;
@@ -198,20 +198,20 @@ void restart_and_errors(checker& c) {
   cam.close();
 
   v4l2_capture8 wrong;
-  const status sw = wrong.open(config(v4l2_pixel_format::y16));
+  const status sw = wrong.open(config(v4l2_pixel_format::y16)).code;
   c.check(sw == status::invalid_argument,
           "Y16 into an 8-bit capture: invalid_argument (%.*s)", static_cast<int>(wrong.last_error().size()),
           wrong.last_error().data());
   v4l2_config odd = config(v4l2_pixel_format::grey);
   odd.width_px = 641;
   odd.height_px = 479;
-  const status so = wrong.open(odd);
+  const status so = wrong.open(odd).code;
   c.check(so == status::unsupported, "641x479: %s (%.*s)", ridgeline::to_string(so),
           static_cast<int>(wrong.last_error().size()), wrong.last_error().data());
   v4l2_config none = config(v4l2_pixel_format::grey);
   none.device_path = "/dev/video9";
   v4l2_capture8 absent;
-  const status sa = absent.open(none);
+  const status sa = absent.open(none).code;
   c.check(sa == status::io_error, "absent device: io_error (%.*s)",
           static_cast<int>(absent.last_error().size()), absent.last_error().data());
 }

@@ -51,6 +51,9 @@ enum class pgm_errc : std::uint8_t {
 
 /// A short name for the error code ("truncated", "bad magic", ...).
 const char* to_string(pgm_errc e) noexcept;
+/// The host error code (outcome.hpp) of a reading error: ok, io_error (unreadable), truncated
+/// (empty, truncated), too_large, bad_format (every other kind).
+status to_status(pgm_errc e) noexcept;
 
 /// The number of bits needed to hold maxval (1 -> 1, 255 -> 8, 4095 -> 12, 65535 -> 16);
 /// 0 for maxval 0.
@@ -83,6 +86,10 @@ struct [[nodiscard]] pgm_read_result {
   pgm_image image;      ///< valid only when ok
 
   bool ok() const noexcept { return error == pgm_errc::ok; }
+  /// The host error code of error (to_status).
+  status code() const noexcept { return to_status(error); }
+  /// The same failure as an outcome, the one error shape of the host (empty image dropped).
+  outcome as_outcome() const { return ok() ? outcome::success() : outcome::failure(code(), message); }
 };
 
 /// Reads the first PGM image of size bytes at data. Allocates only after the header passed

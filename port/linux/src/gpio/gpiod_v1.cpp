@@ -9,6 +9,7 @@
 
 #include "ridgeline/port/errno_text.hpp"
 #include "ridgeline/port/gpio.hpp"
+#include "../to_outcome.hpp"
 
 #if RIDGELINE_GPIOD_API != 1
 #error "gpiod_v1.cpp is the libgpiod 1.x back end; gpio.cmake must define RIDGELINE_GPIOD_API=1 for it."
@@ -81,12 +82,12 @@ status gpio_trigger_input::fail(status s, std::string message) noexcept {
 
 bool gpio_trigger_input::is_open() const noexcept { return impl_ != nullptr; }
 
-status gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edges) {
-  if (impl_) return fail(status::out_of_order, "gpio: trigger input already open");
-  if (cfg.chip.empty()) return fail(status::invalid_argument, "gpio: no chip given");
+io::outcome gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edges) {
+  if (impl_) return detail::to_outcome(fail(status::out_of_order, "gpio: trigger input already open"), error_);
+  if (cfg.chip.empty()) return detail::to_outcome(fail(status::invalid_argument, "gpio: no chip given"), error_);
   auto p = std::make_unique<impl>();
   std::string err;
-  if (!open_line(cfg.chip, cfg.offset, p->cl.chip, p->cl.line, err)) return fail(status::io_error, err);
+  if (!open_line(cfg.chip, cfg.offset, p->cl.chip, p->cl.line, err)) return detail::to_outcome(fail(status::io_error, err), error_);
   const int flags = cfg.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
   int r = -1;
   switch (edges) {
@@ -97,8 +98,8 @@ status gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edge
   if (r < 0) {
     const int e = errno;
     gpiod_chip_close(p->cl.chip);
-    return fail(status::io_error, errno_text("gpio: request edge events on " + chip_path(cfg.chip) + " line " +
-                                                 std::to_string(cfg.offset), e));
+    return detail::to_outcome(fail(status::io_error, errno_text("gpio: request edge events on " + chip_path(cfg.chip) + " line " +
+                                                 std::to_string(cfg.offset), e)), error_);
   }
   p->name = chip_path(cfg.chip) + " line " + std::to_string(cfg.offset);
   impl_ = std::move(p);
@@ -106,7 +107,7 @@ status gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edge
   last_seqno_ = 0;
   missed_total_ = 0;
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void gpio_trigger_input::close() noexcept {
@@ -173,23 +174,23 @@ status gpio_output::fail(status s, std::string message) noexcept {
 
 bool gpio_output::is_open() const noexcept { return impl_ != nullptr; }
 
-status gpio_output::open(const gpio_line_config& cfg, bool initially_on) {
-  if (impl_) return fail(status::out_of_order, "gpio: output already open");
-  if (cfg.chip.empty()) return fail(status::invalid_argument, "gpio: no chip given");
+io::outcome gpio_output::open(const gpio_line_config& cfg, bool initially_on) {
+  if (impl_) return detail::to_outcome(fail(status::out_of_order, "gpio: output already open"), error_);
+  if (cfg.chip.empty()) return detail::to_outcome(fail(status::invalid_argument, "gpio: no chip given"), error_);
   auto p = std::make_unique<impl>();
   std::string err;
-  if (!open_line(cfg.chip, cfg.offset, p->cl.chip, p->cl.line, err)) return fail(status::io_error, err);
+  if (!open_line(cfg.chip, cfg.offset, p->cl.chip, p->cl.line, err)) return detail::to_outcome(fail(status::io_error, err), error_);
   const int flags = cfg.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
   if (gpiod_line_request_output_flags(p->cl.line, cfg.consumer.c_str(), flags, initially_on ? 1 : 0) < 0) {
     const int e = errno;
     gpiod_chip_close(p->cl.chip);
-    return fail(status::io_error, errno_text("gpio: request output " + chip_path(cfg.chip) + " line " +
-                                                 std::to_string(cfg.offset), e));
+    return detail::to_outcome(fail(status::io_error, errno_text("gpio: request output " + chip_path(cfg.chip) + " line " +
+                                                 std::to_string(cfg.offset), e)), error_);
   }
   p->name = chip_path(cfg.chip) + " line " + std::to_string(cfg.offset);
   impl_ = std::move(p);
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void gpio_output::close() noexcept {
@@ -236,14 +237,14 @@ status gpio_encoder::fail(status s, std::string message) noexcept {
 
 bool gpio_encoder::is_open() const noexcept { return impl_ != nullptr; }
 
-status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b, encoder_mode mode) {
-  if (impl_) return fail(status::out_of_order, "gpio: encoder already open");
+io::outcome gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b, encoder_mode mode) {
+  if (impl_) return detail::to_outcome(fail(status::out_of_order, "gpio: encoder already open"), error_);
   if (line_a.chip.empty() || line_a.offset == offset_b)
-    return fail(status::invalid_argument, "gpio: an encoder needs a chip and two different lines");
+    return detail::to_outcome(fail(status::invalid_argument, "gpio: an encoder needs a chip and two different lines"), error_);
   auto p = std::make_unique<impl>();
   const std::string path = chip_path(line_a.chip);
   p->chip = gpiod_chip_open(path.c_str());
-  if (p->chip == nullptr) return fail(status::io_error, errno_text("gpio: open " + path, errno));
+  if (p->chip == nullptr) return detail::to_outcome(fail(status::io_error, errno_text("gpio: open " + path, errno)), error_);
   const std::uint32_t offsets[2] = {line_a.offset, offset_b};
   const int flags = line_a.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
   for (int i = 0; i < 2; ++i) {
@@ -252,8 +253,8 @@ status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b
         gpiod_line_request_both_edges_events_flags(p->line[i], line_a.consumer.c_str(), flags) < 0) {
       const int e = errno;
       gpiod_chip_close(p->chip);  // also releases requested lines
-      return fail(status::io_error, errno_text("gpio: request edge events on " + path + " line " +
-                                                   std::to_string(offsets[i]), e));
+      return detail::to_outcome(fail(status::io_error, errno_text("gpio: request edge events on " + path + " line " +
+                                                   std::to_string(offsets[i]), e)), error_);
     }
   }
   const int a = gpiod_line_get_value(p->line[0]);
@@ -261,7 +262,7 @@ status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b
   if (a < 0 || b < 0) {
     const int e = errno;
     gpiod_chip_close(p->chip);
-    return fail(status::io_error, errno_text("gpio: read encoder lines on " + path, e));
+    return detail::to_outcome(fail(status::io_error, errno_text("gpio: read encoder lines on " + path, e)), error_);
   }
   p->name = path + " lines " + std::to_string(offsets[0]) + "/" + std::to_string(offsets[1]);
   impl_ = std::move(p);
@@ -271,7 +272,7 @@ status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b
   missed_ = 0;
   last_edge_ns_ = 0;
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void gpio_encoder::close() noexcept {

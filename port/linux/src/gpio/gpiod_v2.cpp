@@ -9,6 +9,7 @@
 
 #include "ridgeline/port/errno_text.hpp"
 #include "ridgeline/port/gpio.hpp"
+#include "../to_outcome.hpp"
 
 #if RIDGELINE_GPIOD_API != 2
 #error "gpiod_v2.cpp is the libgpiod 2.x back end; gpio.cmake must define RIDGELINE_GPIOD_API=2 for it."
@@ -114,9 +115,9 @@ status gpio_trigger_input::fail(status s, std::string message) noexcept {
 
 bool gpio_trigger_input::is_open() const noexcept { return impl_ != nullptr; }
 
-status gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edges) {
-  if (impl_) return fail(status::out_of_order, "gpio: trigger input already open");
-  if (cfg.chip.empty()) return fail(status::invalid_argument, "gpio: no chip given");
+io::outcome gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edges) {
+  if (impl_) return detail::to_outcome(fail(status::out_of_order, "gpio: trigger input already open"), error_);
+  if (cfg.chip.empty()) return detail::to_outcome(fail(status::invalid_argument, "gpio: no chip given"), error_);
   auto p = std::make_unique<impl>();
   line_setup setup;
   setup.active_low = cfg.active_low;
@@ -126,12 +127,12 @@ status gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edge
   p->offset = cfg.offset;
   std::string err;
   if (make_request(cfg.chip, cfg.consumer, &p->offset, 1, setup, p->r, err) != status::ok)
-    return fail(status::io_error, err);
+    return detail::to_outcome(fail(status::io_error, err), error_);
   // One event per read: wait_edge() hands out one edge per call.
   p->events = gpiod_edge_event_buffer_new(1);
   if (p->events == nullptr) {
     p->r.release();
-    return fail(status::io_error, errno_text("gpio: edge event buffer", ENOMEM));
+    return detail::to_outcome(fail(status::io_error, errno_text("gpio: edge event buffer", ENOMEM)), error_);
   }
   p->name = chip_path(cfg.chip) + " line " + std::to_string(cfg.offset);
   impl_ = std::move(p);
@@ -139,7 +140,7 @@ status gpio_trigger_input::open(const gpio_line_config& cfg, edge_detection edge
   last_seqno_ = 0;
   missed_total_ = 0;
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void gpio_trigger_input::close() noexcept {
@@ -205,9 +206,9 @@ status gpio_output::fail(status s, std::string message) noexcept {
 
 bool gpio_output::is_open() const noexcept { return impl_ != nullptr; }
 
-status gpio_output::open(const gpio_line_config& cfg, bool initially_on) {
-  if (impl_) return fail(status::out_of_order, "gpio: output already open");
-  if (cfg.chip.empty()) return fail(status::invalid_argument, "gpio: no chip given");
+io::outcome gpio_output::open(const gpio_line_config& cfg, bool initially_on) {
+  if (impl_) return detail::to_outcome(fail(status::out_of_order, "gpio: output already open"), error_);
+  if (cfg.chip.empty()) return detail::to_outcome(fail(status::invalid_argument, "gpio: no chip given"), error_);
   auto p = std::make_unique<impl>();
   line_setup setup;
   setup.direction = GPIOD_LINE_DIRECTION_OUTPUT;
@@ -216,11 +217,11 @@ status gpio_output::open(const gpio_line_config& cfg, bool initially_on) {
   p->offset = cfg.offset;
   std::string err;
   if (make_request(cfg.chip, cfg.consumer, &p->offset, 1, setup, p->r, err) != status::ok)
-    return fail(status::io_error, err);
+    return detail::to_outcome(fail(status::io_error, err), error_);
   p->name = chip_path(cfg.chip) + " line " + std::to_string(cfg.offset);
   impl_ = std::move(p);
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void gpio_output::close() noexcept {
@@ -268,10 +269,10 @@ status gpio_encoder::fail(status s, std::string message) noexcept {
 
 bool gpio_encoder::is_open() const noexcept { return impl_ != nullptr; }
 
-status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b, encoder_mode mode) {
-  if (impl_) return fail(status::out_of_order, "gpio: encoder already open");
+io::outcome gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b, encoder_mode mode) {
+  if (impl_) return detail::to_outcome(fail(status::out_of_order, "gpio: encoder already open"), error_);
   if (line_a.chip.empty() || line_a.offset == offset_b)
-    return fail(status::invalid_argument, "gpio: an encoder needs a chip and two different lines");
+    return detail::to_outcome(fail(status::invalid_argument, "gpio: an encoder needs a chip and two different lines"), error_);
   auto p = std::make_unique<impl>();
   p->offsets[0] = line_a.offset;
   p->offsets[1] = offset_b;
@@ -280,14 +281,14 @@ status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b
   setup.edge = GPIOD_LINE_EDGE_BOTH;
   std::string err;
   if (make_request(line_a.chip, line_a.consumer, p->offsets, 2, setup, p->r, err) != status::ok)
-    return fail(status::io_error, err);
+    return detail::to_outcome(fail(status::io_error, err), error_);
   p->events = gpiod_edge_event_buffer_new(impl::batch);
   gpiod_line_value values[2] = {GPIOD_LINE_VALUE_ERROR, GPIOD_LINE_VALUE_ERROR};
   if (p->events == nullptr || gpiod_line_request_get_values(p->r.req, values) < 0) {
     const int e = p->events == nullptr ? ENOMEM : errno;
     if (p->events != nullptr) gpiod_edge_event_buffer_free(p->events);
     p->r.release();
-    return fail(status::io_error, errno_text("gpio: read encoder lines on " + chip_path(line_a.chip), e));
+    return detail::to_outcome(fail(status::io_error, errno_text("gpio: read encoder lines on " + chip_path(line_a.chip), e)), error_);
   }
   p->name = chip_path(line_a.chip) + " lines " + std::to_string(p->offsets[0]) + "/" + std::to_string(p->offsets[1]);
   impl_ = std::move(p);
@@ -297,7 +298,7 @@ status gpio_encoder::open(const gpio_line_config& line_a, std::uint32_t offset_b
   missed_ = 0;
   last_edge_ns_ = 0;
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void gpio_encoder::close() noexcept {

@@ -25,6 +25,7 @@
 #include <string_view>
 
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
 
 namespace ridgeline::port {
@@ -154,7 +155,7 @@ class gpio_trigger_input final : public trigger_input {
   /// Requests the line as an input with the given edge detection. ok; out_of_order when already
   /// open; invalid_argument for an empty chip; io_error when the chip or line cannot be had
   /// (absent, busy: last_error() says which).
-  status open(const gpio_line_config& cfg, edge_detection edges);
+  io::outcome open(const gpio_line_config& cfg, edge_detection edges);
   void close() noexcept;
   bool is_open() const noexcept;
 
@@ -196,7 +197,7 @@ class gpio_output final : public output_line {
 
   /// Requests the line as an output driven to `initially_on` (logical, see active_low). ok;
   /// out_of_order when open; invalid_argument; io_error.
-  status open(const gpio_line_config& cfg, bool initially_on);
+  io::outcome open(const gpio_line_config& cfg, bool initially_on);
   /// Releases the line (the kernel keeps or resets the level, as the driver does).
   void close() noexcept;
   bool is_open() const noexcept;
@@ -227,7 +228,7 @@ class gpio_encoder final : public port_object {
 
   /// Requests both lines (same chip, cfg.offset is A) for both edges, reads their levels and
   /// starts at count 0. ok; out_of_order; invalid_argument (same offsets, empty chip); io_error.
-  status open(const gpio_line_config& line_a, std::uint32_t offset_b, encoder_mode mode);
+  io::outcome open(const gpio_line_config& line_a, std::uint32_t offset_b, encoder_mode mode);
   void close() noexcept;
   bool is_open() const noexcept;
 

@@ -21,6 +21,7 @@
 #include <string_view>
 
 #include "ridgeline/port/frame_receiver.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/unique_fd.hpp"
 #include "ridgeline/proto/frame.hpp"
@@ -75,7 +76,7 @@ class tcp_server final : public message_sink {
   /// Binds and listens (SO_REUSEADDR) and allocates all client queues. ok; invalid_argument
   /// (host not a dotted quad, max_clients 0 or > 1024, client_queue_bytes 0); out_of_order
   /// (already open); io_error (socket/bind/listen failed; last_error()).
-  status open(const tcp_server_config& cfg);
+  io::outcome open(const tcp_server_config& cfg);
   /// Closes every client and the listening socket. Safe when closed.
   void close() noexcept;
   bool is_open() const noexcept;
@@ -132,7 +133,7 @@ class tcp_client final : public byte_source {
   /// Connects to host:port (IPv4 dotted quad) within timeout_ns. receive_buffer_bytes > 0 sets
   /// SO_RCVBUF before connecting (small values make a slow reader fill up quickly in tests).
   /// ok; invalid_argument (bad host); timeout; io_error (refused, unreachable; last_error()).
-  status connect(const std::string& host, std::uint16_t port, std::int64_t timeout_ns,
+  io::outcome connect(const std::string& host, std::uint16_t port, std::int64_t timeout_ns,
                  int receive_buffer_bytes = 0);
   void close() noexcept;
   bool is_open() const noexcept { return fd_.is_valid(); }

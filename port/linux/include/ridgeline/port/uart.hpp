@@ -14,6 +14,7 @@
 #include <string>
 #include <string_view>
 
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/unique_fd.hpp"
 
@@ -48,7 +49,7 @@ class uart final : public message_sink, public byte_source {
   /// Returns ok; unsupported for a baud rate that is not standard (nothing opened);
   /// invalid_argument for an empty path or tx_queue_bytes = 0; out_of_order when already open;
   /// io_error when the OS refused (last_error() has the errno text).
-  status open(const uart_config& cfg);
+  io::outcome open(const uart_config& cfg);
   /// Closes the fd (queued bytes are discarded). Safe to call when closed.
   void close() noexcept;
   bool is_open() const noexcept { return fd_.is_valid(); }

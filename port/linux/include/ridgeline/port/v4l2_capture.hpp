@@ -23,6 +23,7 @@
 
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/unique_fd.hpp"
 
@@ -224,7 +225,7 @@ class v4l2_device {
   /// buffer_count outside 2..max_buffers; out_of_order when already open; unsupported when the
   /// device is no streaming capture device or refuses the format/size (last_error() says what
   /// it chose instead); bad_format for an inconsistent pitch; io_error when the OS refused.
-  status open(const v4l2_config& cfg);
+  io::outcome open(const v4l2_config& cfg);
   /// Stops streaming if needed and closes. Safe to call when closed.
   void close() noexcept;
   bool is_open() const noexcept { return fd_.is_valid(); }
@@ -310,7 +311,7 @@ class v4l2_capture final : public frame_source<Pixel> {
 
   /// As v4l2_device::open(); also invalid_argument when cfg.format does not fit Pixel (GREY
   /// needs std::uint8_t, Y10/Y12/Y16 std::uint16_t).
-  status open(const v4l2_config& cfg);
+  io::outcome open(const v4l2_config& cfg);
   void close() noexcept { device_.close(); }
 
   /// frame_source: see interfaces.hpp; errors as v4l2_device::start()/stop().
