@@ -175,9 +175,9 @@ struct step_entry {
   double z_mm = 0.0;
 };
 
-std::string parse_steps_csv(const std::string& path, std::vector<step_entry>& out) {
+io::outcome parse_steps_csv(const std::string& path, std::vector<step_entry>& out) {
   std::string text;
-  if (!read_text(path, text)) return path + ": cannot read the file";
+  if (!read_text(path, text)) return io::outcome::failure(status::io_error, path + ": cannot read the file");
   std::size_t pos = 0, line_no = 0;
   while (pos < text.size()) {
     std::size_t end = text.find('\n', pos);
@@ -188,24 +188,24 @@ std::string parse_steps_csv(const std::string& path, std::vector<step_entry>& ou
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::string where = path + ": line " + std::to_string(line_no) + ": ";
     if (line_no == 1) {
-      if (line != "step,z_mm") return where + "expected the header \"step,z_mm\"";
+      if (line != "step,z_mm") return io::outcome::failure(status::bad_format, where + "expected the header \"step,z_mm\"");
       continue;
     }
     const std::vector<std::string_view> f = io::split_csv_line(line);
-    if (f.size() != 2) return where + "expected 2 fields, found " + std::to_string(f.size());
+    if (f.size() != 2) return io::outcome::failure(status::bad_format, where + "expected 2 fields, found " + std::to_string(f.size()));
     step_entry e;
     std::int64_t s = 0;
     double z = 0.0;
-    if (!parse_int_option(std::string(f[0]), "step", 0, 999999, s).empty()) return where + "bad step number";
-    if (!parse_double_option(std::string(f[1]), "z_mm", -1e6, 1e6, z).empty()) return where + "bad z_mm value";
+    if (!parse_int_option(std::string(f[0]), "step", 0, 999999, s).empty()) return io::outcome::failure(status::bad_format, where + "bad step number");
+    if (!parse_double_option(std::string(f[1]), "z_mm", -1e6, 1e6, z).empty()) return io::outcome::failure(status::bad_format, where + "bad z_mm value");
     for (const step_entry& o : out)
-      if (o.step == s) return where + "step " + std::to_string(s) + " listed twice";
+      if (o.step == s) return io::outcome::failure(status::bad_format, where + "step " + std::to_string(s) + " listed twice");
     e.step = s;
     e.z_mm = z;
     out.push_back(e);
   }
-  if (line_no == 0) return path + ": empty file (expected the header \"step,z_mm\")";
-  return {};
+  if (line_no == 0) return io::outcome::failure(status::bad_format, path + ": empty file (expected the header \"step,z_mm\")");
+  return io::outcome::success();
 }
 
 // "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]" (diameter default: half the pitch). The diameter is
@@ -267,14 +267,14 @@ std::string swapped_spec(const std::string& spec) {
   return "dots:" + spec.substr(x + 1, colon - x - 1) + "x" + spec.substr(5, x - 5) + spec.substr(colon);
 }
 // --frame: the solvers' board-frame calibration re-expressed in `frame` before it is written;
-// "" or why it cannot be (calib/output_frame.hpp).
-std::string express_in(calib::output_frame frame, calib::sensor_calibration& cal) {
+// success or why it cannot be, with express_in_frame's status (calib/output_frame.hpp).
+io::outcome express_in(calib::output_frame frame, calib::sensor_calibration& cal) {
   const status st = calib::express_in_frame(cal, frame, cal);
-  if (st == status::ok) return {};
+  if (st == status::ok) return io::outcome::success();
   const char* why = st == status::numeric_failure ? "the laser plane is parallel to the platform or passes through the camera"
                     : st == status::not_found     ? "the optical axis does not meet the laser plane in front of the camera"
                                                   : "the calibration is not finite";
-  return std::string("no ") + calib::to_string(frame) + " frame: " + why;
+  return io::outcome::failure(st, std::string("no ") + calib::to_string(frame) + " frame: " + why);
 }
 
 
@@ -460,7 +460,7 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
       why += " (" + pass_line(r.passes[r.pass_count - 1], two_step_name) + ")";
     return fail(command, d.string() + ": calibration failed: " + why);
   }
-  if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, d.string() + ": " + e);
+  if (const io::outcome e = express_in(frame, cal); !e.ok()) return fail(command, d.string() + ": " + e.error);
   io::calibration_file f;
   f.cal = cal;
   f.method = "two-step";
@@ -528,7 +528,6 @@ int run_calibrate(int argc, char** argv) {
                                           {"distortion", true}, {"verbose", false}, {"frame", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
-  std::string err;
   const std::string method = a.has("method") ? *a.last("method") : "auto";
   if (method != "auto" && method != "two-step")
     return usage_error(command, "unknown method '" + method + "' (auto or two-step)");
@@ -563,8 +562,7 @@ int run_calibrate(int argc, char** argv) {
     return calibrate_two_step(board, *board_spec, d, *out_path, a.last("blob"), axis_choice, settings, frame);
 
   std::vector<step_entry> steps;
-  err = parse_steps_csv((d / "steps.csv").string(), steps);
-  if (!err.empty()) return fail(command, err);
+  if (const io::outcome o = parse_steps_csv((d / "steps.csv").string(), steps); !o.ok()) return fail(command, o.error);
   if (steps.size() < 3)
     return fail(command, (d / "steps.csv").string() + ": " + std::to_string(steps.size()) +
                              " step(s); the automatic method needs at least 3 at distinct Z");
@@ -645,7 +643,7 @@ int run_calibrate(int argc, char** argv) {
       why += " (" + pass_line(report->passes[report->pass_count - 1], auto_name) + ")";
     return fail(command, *dir + ": calibration failed: " + why);
   }
-  if (const std::string e = express_in(frame, cal); !e.empty()) return fail(command, *dir + ": " + e);
+  if (const io::outcome e = express_in(frame, cal); !e.ok()) return fail(command, *dir + ": " + e.error);
 
   io::calibration_file f;
   f.cal = cal;
