@@ -11,7 +11,7 @@ the same types, lengths and character sets, plus this project's own rules:
   * build.includeDir and build.srcDir are directories, every listed header exists in includeDir;
   * every export.include entry matches a file (examples/ may still be empty), and the exported
     set holds every public header, the manifest, README.md and LICENSE, and nothing from tests,
-    benchmarks, port, firmware, tools, scripts or build directories;
+    benchmarks, io, port, firmware, tools, scripts or build directories;
   * with --cxx, the exported files alone are copied to a scratch folder, and
     tests/package/consumer/main.cpp is compiled against them with the manifest's build.flags
     and run, and one file including every exported header is compiled: the export list is
@@ -43,7 +43,7 @@ KEYWORD = re.compile(r"^[a-z\d\-+. ]+$")
 PLATFORM_OR_FRAMEWORK = re.compile(r"^(?:[a-z\d\-_]+|\*)$")
 SPDX_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9.\-+]*$")
 # Directories that must never reach a user's project through the PlatformIO package.
-NOT_EXPORTED = ("tests", "benchmarks", "port", "firmware", "tools", "scripts", ".ci")
+NOT_EXPORTED = ("tests", "benchmarks", "io", "port", "firmware", "tools", "scripts", ".ci")
 # Entries of export.include that may match nothing yet (the folder has no files so far).
 MAY_BE_EMPTY = {"examples"}
 
