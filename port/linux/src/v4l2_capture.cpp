@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "ridgeline/port/errno_text.hpp"
+#include "to_outcome.hpp"
 
 namespace ridgeline::port {
 
@@ -46,30 +47,29 @@ status v4l2_device::fail_errno(status s, const char* what, int err) noexcept {
   return s;
 }
 
-status v4l2_device::open(const v4l2_config& cfg) {
-  if (fd_ >= 0) return fail(status::out_of_order, "v4l2: open() on a device that is already open");
+io::outcome v4l2_device::open(const v4l2_config& cfg) {
+  if (fd_) return detail::to_outcome(fail(status::out_of_order, "v4l2: open() on a device that is already open"), error_);
   if (cfg.device_path.empty() || cfg.width_px <= 0 || cfg.height_px <= 0 || cfg.buffer_count < 2 ||
       cfg.buffer_count > max_buffers)
-    return fail(status::invalid_argument,
-                "v4l2: needs a device path, a positive size and 2..32 buffers");
+    return detail::to_outcome(fail(status::invalid_argument,
+                "v4l2: needs a device path, a positive size and 2..32 buffers"), error_);
   cfg_ = cfg;
-  const int fd = ::open(cfg.device_path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) return fail_errno(status::io_error, "open", errno);
-  fd_ = fd;
+  fd_.reset(::open(cfg.device_path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC));
+  if (!fd_) return detail::to_outcome(fail_errno(status::io_error, "open", errno), error_);
 
   v4l2_capability cap{};
-  if (xioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_QUERYCAP, &cap) < 0) {
     const int err = errno;
     close();
-    return fail_errno(err == ENOTTY ? status::unsupported : status::io_error,
-                      "VIDIOC_QUERYCAP (not a V4L2 device?)", err);
+    return detail::to_outcome(fail_errno(err == ENOTTY ? status::unsupported : status::io_error,
+                      "VIDIOC_QUERYCAP (not a V4L2 device?)", err), error_);
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING)) {
     close();
-    return fail(status::unsupported, cfg.device_path +
+    return detail::to_outcome(fail(status::unsupported, cfg.device_path +
                                          ": not a single-planar streaming capture device "
-                                         "(needs V4L2_CAP_VIDEO_CAPTURE and V4L2_CAP_STREAMING)");
+                                         "(needs V4L2_CAP_VIDEO_CAPTURE and V4L2_CAP_STREAMING)"), error_);
   }
 
   v4l2_format fmt{};
@@ -78,10 +78,10 @@ status v4l2_device::open(const v4l2_config& cfg) {
   fmt.fmt.pix.height = static_cast<std::uint32_t>(cfg.height_px);
   fmt.fmt.pix.pixelformat = v4l2_fourcc_of(cfg.format);
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
-  if (xioctl(fd_, VIDIOC_S_FMT, &fmt) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_S_FMT, &fmt) < 0) {
     const int err = errno;
     close();
-    return fail_errno(status::io_error, "VIDIOC_S_FMT", err);
+    return detail::to_outcome(fail_errno(status::io_error, "VIDIOC_S_FMT", err), error_);
   }
   const status fs = v4l2_check_format(cfg.format, cfg.width_px, cfg.height_px, fmt.fmt.pix.pixelformat,
                                       fmt.fmt.pix.width, fmt.fmt.pix.height, fmt.fmt.pix.bytesperline,
@@ -94,28 +94,28 @@ status v4l2_device::open(const v4l2_config& cfg) {
                       " bytesperline " + std::to_string(fmt.fmt.pix.bytesperline) + " sizeimage " +
                       std::to_string(fmt.fmt.pix.sizeimage);
     close();
-    return fail(fs, std::move(msg));
+    return detail::to_outcome(fail(fs, std::move(msg)), error_);
   }
   if (cfg.frame_rate_hz > 0) {
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (xioctl(fd_, VIDIOC_G_PARM, &parm) < 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
+    if (xioctl(fd_.get(), VIDIOC_G_PARM, &parm) < 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
       close();
-      return fail(status::unsupported, cfg.device_path + ": the device cannot set a frame rate (no V4L2_CAP_TIMEPERFRAME)");
+      return detail::to_outcome(fail(status::unsupported, cfg.device_path + ": the device cannot set a frame rate (no V4L2_CAP_TIMEPERFRAME)"), error_);
     }
     parm.parm.capture.timeperframe.numerator = 1;
     parm.parm.capture.timeperframe.denominator = cfg.frame_rate_hz;
-    if (xioctl(fd_, VIDIOC_S_PARM, &parm) < 0) {
+    if (xioctl(fd_.get(), VIDIOC_S_PARM, &parm) < 0) {
       const int err = errno;
       close();
-      return fail_errno(status::io_error, "VIDIOC_S_PARM", err);
+      return detail::to_outcome(fail_errno(status::io_error, "VIDIOC_S_PARM", err), error_);
     }
   }
   format_.frame_interval_ns = 0;
   {
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (xioctl(fd_, VIDIOC_G_PARM, &parm) == 0 && parm.parm.capture.timeperframe.denominator != 0)
+    if (xioctl(fd_.get(), VIDIOC_G_PARM, &parm) == 0 && parm.parm.capture.timeperframe.denominator != 0)
       format_.frame_interval_ns = static_cast<std::int64_t>(parm.parm.capture.timeperframe.numerator) * 1000000000LL /
                                   parm.parm.capture.timeperframe.denominator;
   }
@@ -132,7 +132,7 @@ status v4l2_device::open(const v4l2_config& cfg) {
                           std::pair<std::uint32_t, v4l2_exposure_control>{V4L2_CID_EXPOSURE, v4l2_exposure_control::relative}}) {
     v4l2_queryctrl q{};
     q.id = id;
-    if (xioctl(fd_, VIDIOC_QUERYCTRL, &q) == 0 && !(q.flags & V4L2_CTRL_FLAG_DISABLED)) {
+    if (xioctl(fd_.get(), VIDIOC_QUERYCTRL, &q) == 0 && !(q.flags & V4L2_CTRL_FLAG_DISABLED)) {
       exposure_kind_ = kind;
       exposure_min_ = q.minimum;
       exposure_max_ = q.maximum;
@@ -145,14 +145,13 @@ status v4l2_device::open(const v4l2_config& cfg) {
   sequence_.reset();
   counters_ = v4l2_counters{};
   error_.clear();
-  return status::ok;
+  return io::outcome::success();
 }
 
 void v4l2_device::close() noexcept {
-  if (fd_ < 0) return;
+  if (!fd_) return;
   (void)stop();
-  ::close(fd_);
-  fd_ = -1;
+  fd_.reset();
 }
 
 void v4l2_device::unmap_all() noexcept {
@@ -167,30 +166,30 @@ status v4l2_device::queue(std::uint32_t index) noexcept {
   b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   b.memory = V4L2_MEMORY_MMAP;
   b.index = index;
-  if (xioctl(fd_, VIDIOC_QBUF, &b) < 0) return fail_errno(status::io_error, "VIDIOC_QBUF", errno);
+  if (xioctl(fd_.get(), VIDIOC_QBUF, &b) < 0) return fail_errno(status::io_error, "VIDIOC_QBUF", errno);
   return status::ok;
 }
 
 status v4l2_device::start() noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: start() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: start() before open()");
   if (streaming_) return fail(status::out_of_order, "v4l2: start() while streaming");
 
   v4l2_requestbuffers req{};
   req.count = cfg_.buffer_count;
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   req.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
+  if (xioctl(fd_.get(), VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
   // The driver decides the count; more than we can track are given back by asking again.
   if (req.count > max_buffers) {
     req.count = max_buffers;
-    if (xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
+    if (xioctl(fd_.get(), VIDIOC_REQBUFS, &req) < 0) return fail_errno(status::io_error, "VIDIOC_REQBUFS", errno);
   }
   auto release_all = [this]() noexcept {
     unmap_all();
     v4l2_requestbuffers zero{};
     zero.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     zero.memory = V4L2_MEMORY_MMAP;
-    (void)xioctl(fd_, VIDIOC_REQBUFS, &zero);
+    (void)xioctl(fd_.get(), VIDIOC_REQBUFS, &zero);
     buffer_count_ = 0;
   };
   if (req.count < 2 || req.count > max_buffers) {
@@ -205,12 +204,12 @@ status v4l2_device::start() noexcept {
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = i;
-    if (xioctl(fd_, VIDIOC_QUERYBUF, &b) < 0) {
+    if (xioctl(fd_.get(), VIDIOC_QUERYBUF, &b) < 0) {
       const int err = errno;
       release_all();
       return fail_errno(status::io_error, "VIDIOC_QUERYBUF", err);
     }
-    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
+    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_.get(), b.m.offset);
     if (p == MAP_FAILED) {
       const int err = errno;
       release_all();
@@ -226,7 +225,7 @@ status v4l2_device::start() noexcept {
     }
   }
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (xioctl(fd_, VIDIOC_STREAMON, &type) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_STREAMON, &type) < 0) {
     const int err = errno;
     release_all();
     return fail_errno(status::io_error, "VIDIOC_STREAMON", err);
@@ -244,14 +243,14 @@ status v4l2_device::stop() noexcept {
   status s = status::ok;
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   // STREAMOFF also takes every buffer out of the driver's queues.
-  if (xioctl(fd_, VIDIOC_STREAMOFF, &type) < 0) s = fail_errno(status::io_error, "VIDIOC_STREAMOFF", errno);
+  if (xioctl(fd_.get(), VIDIOC_STREAMOFF, &type) < 0) s = fail_errno(status::io_error, "VIDIOC_STREAMOFF", errno);
   streaming_ = false;
   held_index_ = -1;
   unmap_all();
   v4l2_requestbuffers zero{};
   zero.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   zero.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(fd_, VIDIOC_REQBUFS, &zero) < 0 && s == status::ok)
+  if (xioctl(fd_.get(), VIDIOC_REQBUFS, &zero) < 0 && s == status::ok)
     s = fail_errno(status::io_error, "VIDIOC_REQBUFS 0", errno);
   buffer_count_ = 0;
   return s;
@@ -273,7 +272,7 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
-    if (xioctl(fd_, VIDIOC_DQBUF, &b) < 0) {
+    if (xioctl(fd_.get(), VIDIOC_DQBUF, &b) < 0) {
       const int err = errno;
       if (err != EAGAIN) return fail_errno(status::io_error, "VIDIOC_DQBUF", err);
       // Nothing ready: wait for POLLIN until the deadline.
@@ -286,7 +285,7 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
         ts.tv_nsec = static_cast<long>(left_ns % 1000000000LL);
         tsp = &ts;
       }
-      pollfd pfd{fd_, POLLIN, 0};
+      pollfd pfd{fd_.get(), POLLIN, 0};
       const int r = ::ppoll(&pfd, 1, tsp, nullptr);
       if (r < 0) {
         if (errno == EINTR) continue;
@@ -332,10 +331,10 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
 }
 
 status v4l2_device::find_control(std::string_view name, std::uint32_t& id) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: find_control() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: find_control() before open()");
   v4l2_queryctrl q{};
   q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
-  while (xioctl(fd_, VIDIOC_QUERYCTRL, &q) == 0) {
+  while (xioctl(fd_.get(), VIDIOC_QUERYCTRL, &q) == 0) {
     const std::size_t n = ::strnlen(reinterpret_cast<const char*>(q.name), sizeof q.name);
     if (std::string_view(reinterpret_cast<const char*>(q.name), n) == name) {
       id = q.id;
@@ -347,11 +346,11 @@ status v4l2_device::find_control(std::string_view name, std::uint32_t& id) noexc
 }
 
 status v4l2_device::set_control(std::uint32_t id, std::int32_t value) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: set_control() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: set_control() before open()");
   v4l2_control c{};
   c.id = id;
   c.value = value;
-  if (xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_S_CTRL, &c) < 0) {
     const int err = errno;
     return fail_errno(err == ERANGE || err == EINVAL ? status::invalid_argument : status::io_error,
                       "VIDIOC_S_CTRL", err);
@@ -360,10 +359,10 @@ status v4l2_device::set_control(std::uint32_t id, std::int32_t value) noexcept {
 }
 
 status v4l2_device::get_control(std::uint32_t id, std::int32_t& value) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: get_control() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: get_control() before open()");
   v4l2_control c{};
   c.id = id;
-  if (xioctl(fd_, VIDIOC_G_CTRL, &c) < 0) {
+  if (xioctl(fd_.get(), VIDIOC_G_CTRL, &c) < 0) {
     const int err = errno;
     return fail_errno(err == EINVAL ? status::invalid_argument : status::io_error, "VIDIOC_G_CTRL", err);
   }
@@ -372,7 +371,7 @@ status v4l2_device::get_control(std::uint32_t id, std::int32_t& value) noexcept 
 }
 
 status v4l2_device::set_exposure_us(std::uint32_t exposure_us) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: set_exposure_us() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: set_exposure_us() before open()");
   if (exposure_kind_ == v4l2_exposure_control::none)
     return fail(status::unsupported, cfg_.device_path +
                                          ": the device has no exposure control (neither "
@@ -393,7 +392,7 @@ status v4l2_device::set_exposure_us(std::uint32_t exposure_us) noexcept {
 }
 
 status v4l2_device::set_exposure_raw(std::int32_t value) noexcept {
-  if (fd_ < 0) return fail(status::out_of_order, "v4l2: set_exposure_raw() before open()");
+  if (!fd_) return fail(status::out_of_order, "v4l2: set_exposure_raw() before open()");
   if (exposure_kind_ == v4l2_exposure_control::none)
     return fail(status::unsupported, cfg_.device_path +
                                          ": the device has no exposure control (neither "
@@ -408,12 +407,12 @@ status v4l2_device::set_exposure_raw(std::int32_t value) noexcept {
 }
 
 template <typename Pixel>
-status v4l2_capture<Pixel>::open(const v4l2_config& cfg) {
+io::outcome v4l2_capture<Pixel>::open(const v4l2_config& cfg) {
   if (!v4l2_format_fits<Pixel>(cfg.format))
-    return device_.fail(status::invalid_argument,
+    return detail::to_outcome(device_.fail(status::invalid_argument,
                         std::string("v4l2: format ") + to_string(cfg.format) +
                             (sizeof(Pixel) == 1 ? " needs v4l2_capture<std::uint16_t>"
-                                                : " needs v4l2_capture<std::uint8_t>"));
+                                                : " needs v4l2_capture<std::uint8_t>")), device_.error_);
   return device_.open(cfg);
 }
 
