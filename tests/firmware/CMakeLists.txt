@@ -7,8 +7,7 @@ ridgeline_add_doctest_executable(ridgeline_head_e2e_tests SOURCES head_e2e_test.
   scan_session_test.cpp LABELS firmware)
 target_link_libraries(ridgeline_head_e2e_tests PRIVATE ridgeline_head_lib ridgeline_port_linux Threads::Threads)
 # scan_session_test.cpp tests the head's stages from their own headers (firmware/linux/src).
-target_include_directories(ridgeline_head_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware/linux/src
-  ${PROJECT_SOURCE_DIR}/tools/common/include)
+target_include_directories(ridgeline_head_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware/linux/src)
 target_compile_definitions(ridgeline_head_e2e_tests PRIVATE
   RIDGELINE_HEAD_PATH="$<TARGET_FILE:ridgeline_head>"
   RIDGELINE_HEAD_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work")

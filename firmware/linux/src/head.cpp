@@ -8,7 +8,7 @@
 #include <string>
 
 #include "ridgeline/calib/calib_blob.hpp"
-#include "ridgeline/host/calib_file.hpp"
+#include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/proto/protocol.hpp"
 #include "commands.hpp"
@@ -69,8 +69,8 @@ std::string head::impl::setup(const head_options& o) {
     if (o.calib_path.empty()) return "--calib FILE is needed with --source " + o.source;
   }
   if (!o.calib_path.empty()) {
-    host::calibration_file f;
-    const host::outcome r = host::read_calibration_file(o.calib_path, f);
+    io::calibration_file f;
+    const io::outcome r = io::read_calibration_file(o.calib_path, f);
     if (!r.ok()) return r.error;
     cal = f.cal;
   }

@@ -37,7 +37,7 @@ std::string links::open(const head_options& o, command_handler& commands) {
     serial_ = std::make_unique<port::uart>();
     if (serial_->open(uc) != status::ok) return "--serial " + o.serial + ": " + std::string(serial_->last_error());
     fanout_.add(*serial_, serial_.get());
-    serial_rx_ = std::make_unique<proto::frame_decoder<port::tcp_rx_max_frame_bytes>>();
+    serial_rx_ = std::make_unique<port::framed_stream>(*serial_);
     // One delimiter first: ends whatever partial frame the receiver holds.
     const std::uint8_t zero = 0;
     (void)serial_->send_frame(&zero, 1);
@@ -51,9 +51,8 @@ void links::service(std::int64_t wait_ns) {
     const std::int64_t rem = std::max<std::int64_t>(deadline - monotonic_now_ns(), 0);
     if (tcp_) (void)tcp_->poll_once(serial_ ? std::min<std::int64_t>(rem, 1000000) : rem);
     if (serial_) {
-      std::size_t got = 0;
-      if (!serial_->disconnected() && serial_->read(rx_buf_, sizeof rx_buf_, tcp_ ? 0 : rem, got) == status::ok) {
-        serial_rx_->feed(rx_buf_, got, [&](const proto::frame_view& f) {
+      if (!serial_->disconnected()) {
+        (void)serial_rx_->poll_once(tcp_ ? 0 : rem, [&](const proto::frame_view& f) {
           if (f.type != proto::message_type::command) return;
           const std::size_t n = commands_->handle(f.payload, f.payload_bytes, reply_buf_, sizeof reply_buf_);
           if (n > 0) (void)serial_->send_frame(reply_buf_, n);

@@ -1,6 +1,7 @@
 // ridgeline-head: the links. The TCP server (port::tcp_server: every client, whole frames
 // queued per client) and the serial line (port::uart and its command decoding), opened from the
-// options, fanned out behind one port::message_sink for the session and the health messages;
+// options (every byte stream decoded by the port layer's receive model, port::frame_receiver),
+// fanned out behind one port::message_sink for the session and the health messages;
 // commands from either go to one command_handler and each reply back to the client that sent
 // it. Single-threaded: service() drives both for a bounded time.
 #ifndef RIDGELINE_HEAD_LINKS_HPP
@@ -15,7 +16,7 @@
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
-#include "ridgeline/proto/frame_decoder.hpp"
+#include "ridgeline/port/frame_receiver.hpp"
 
 namespace ridgeline::head {
 
@@ -92,9 +93,8 @@ class links {
   fanout_sink fanout_;
   std::unique_ptr<port::tcp_server> tcp_;
   std::unique_ptr<port::uart> serial_;
-  std::unique_ptr<proto::frame_decoder<port::tcp_rx_max_frame_bytes>> serial_rx_;
+  std::unique_ptr<port::framed_stream> serial_rx_;  // the UART's receive model
   std::uint8_t reply_buf_[512] = {};
-  std::uint8_t rx_buf_[4096] = {};
 };
 
 }  // namespace ridgeline::head

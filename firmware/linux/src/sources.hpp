@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "ridgeline/head/head.hpp"
-#include "ridgeline/host/pgm.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/v4l2_capture.hpp"
 #include "ridgeline/sim/scan_part.hpp"
@@ -155,7 +155,7 @@ class folder_source final : public scan_source {
     info.exposure_us = 0;
     // Replay, not a camera: the file is read here (this allocates, the one exception).
     const std::string& path = files_[index_];
-    current_ = host::read_pgm_file(path);
+    current_ = io::read_pgm_file(path);
     index_ = (index_ + 1) % files_.size();
     if (!current_.ok() || current_.image.wide()) {
       error_ = path + ": " + (current_.ok() ? std::string("16-bit frames are not supported by the head") : current_.message);
@@ -167,7 +167,7 @@ class folder_source final : public scan_source {
 
  private:
   std::vector<std::string> files_;
-  host::pgm_read_result current_;
+  io::pgm_read_result current_;
   std::size_t index_ = 0;
   std::uint64_t sequence_ = 0;
   bool started_ = false;

@@ -23,7 +23,9 @@
 
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
+#include "ridgeline/port/unique_fd.hpp"
 
 namespace ridgeline::port {
 
@@ -223,12 +225,12 @@ class v4l2_device {
   /// buffer_count outside 2..max_buffers; out_of_order when already open; unsupported when the
   /// device is no streaming capture device or refuses the format/size (last_error() says what
   /// it chose instead); bad_format for an inconsistent pitch; io_error when the OS refused.
-  status open(const v4l2_config& cfg);
+  io::outcome open(const v4l2_config& cfg);
   /// Stops streaming if needed and closes. Safe to call when closed.
   void close() noexcept;
-  bool is_open() const noexcept { return fd_ >= 0; }
+  bool is_open() const noexcept { return fd_.is_valid(); }
   bool is_streaming() const noexcept { return streaming_; }
-  int native_handle() const noexcept { return fd_; }
+  int native_handle() const noexcept { return fd_.get(); }
 
   /// REQBUFS (MMAP, the granted count), QUERYBUF + mmap each, QBUF all, STREAMON. ok;
   /// out_of_order when not open or already streaming; unsupported when the driver grants
@@ -283,7 +285,7 @@ class v4l2_device {
   void unmap_all() noexcept;
   status queue(std::uint32_t index) noexcept;
 
-  int fd_ = -1;
+  unique_fd fd_;
   bool streaming_ = false;
   v4l2_config cfg_;
   v4l2_negotiated_format format_;
@@ -309,7 +311,7 @@ class v4l2_capture final : public frame_source<Pixel> {
 
   /// As v4l2_device::open(); also invalid_argument when cfg.format does not fit Pixel (GREY
   /// needs std::uint8_t, Y10/Y12/Y16 std::uint16_t).
-  status open(const v4l2_config& cfg);
+  io::outcome open(const v4l2_config& cfg);
   void close() noexcept { device_.close(); }
 
   /// frame_source: see interfaces.hpp; errors as v4l2_device::start()/stop().
