@@ -93,6 +93,23 @@ int wait_exit(pid_t pid, int timeout_ms) {
   return -1;
 }
 
+/// `ridgeline receive --tcp 127.0.0.1:PORT --out DIR/out` and `extra`, its stdout in DIR/stdout.txt.
+pid_t spawn_receive(const std::string& port, const std::string& dir, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + port, "--out", dir + "/out",
+                                   "--timeout-s", "60"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, (dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  return rc == 0 ? pid : -1;
+}
+
 TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is the head's, cell for cell") {
   const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
   ::mkdir(base.c_str(), 0777);
@@ -115,18 +132,8 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   int head_rc = -1;
   std::thread runner([&] { head_rc = h.run(stop); });
 
-  const std::string port = std::to_string(h.tcp_port());
-  std::vector<std::string> args = {RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + port, "--out", dir + "/out",
-                                   "--timeout-s", "60", "--command", "start"};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, (dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = -1;
-  const int sp = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
+  const pid_t pid = spawn_receive(std::to_string(h.tcp_port()), dir, {"--command", "start"});
+  const int sp = pid > 0 ? 0 : -1;
   const int rc = sp == 0 ? wait_exit(pid, 90000) : -1;
   stop = true;
   runner.join();
@@ -162,22 +169,6 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   CHECK(json_int(j, "max_gap_um") == o.max_gap_um);
 }
 
-pid_t spawn_receive(const std::string& port, const std::string& dir) {
-  std::vector<std::string> args = {RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + port, "--out", dir + "/out",
-                                   "--timeout-s", "30"};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, (dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  REQUIRE(rc == 0);
-  return pid;
-}
-
 TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {
   const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
   ::mkdir(base.c_str(), 0777);
@@ -190,6 +181,7 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
   tc.host = "127.0.0.1";
   REQUIRE(server.open(tc) == status::ok);
   const pid_t pid = spawn_receive(std::to_string(server.bound_port()), dir);
+  REQUIRE(pid > 0);
   const std::int64_t end = port::monotonic_now_ns() + 10000000000LL;
   while (server.client_count() == 0 && port::monotonic_now_ns() < end) (void)server.poll_once(10000000);
   REQUIRE(server.client_count() == 1);
