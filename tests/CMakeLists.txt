@@ -14,17 +14,23 @@ if(NOT TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   message(STATUS "ridgeline: no Eigen3, so the calib tests are left out: ${RIDGELINE_CALIB_TEST_SOURCES}")
 endif()
 
-# The same unit tests in three builds.
+# The same unit tests in three builds, each as unity translation units of up to 8 test files
+# (doctest and the headers are parsed once per batch instead of once per file; each test file
+# keeps its names in a namespace of its own so that the batches build).
 # 1. As they are.
 ridgeline_add_doctest_executable(ridgeline_tests
   SOURCES ${RIDGELINE_TEST_SOURCES}
   LABELS unit)
 
-# 2. Without exceptions and RTTI, as firmware builds it; doctest's assertions still all run.
+# 2. As firmware builds it: without exceptions and RTTI, and with the SIMD paths off
+#    (RIDGELINE_ENABLE_SIMD=0: the scalar paths, which the Cortex-M runs and which are the
+#    definition the SSE2 and NEON paths are tested against); doctest's assertions still all run.
+#    core/simd_path_test.cpp checks that this build really takes the scalar path.
 ridgeline_add_doctest_executable(ridgeline_tests_noexcept
   SOURCES ${RIDGELINE_TEST_SOURCES}
   COMPILE_OPTIONS -fno-exceptions -fno-rtti
-  DEFINITIONS DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS
+  DEFINITIONS DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS RIDGELINE_ENABLE_SIMD=0
+              RIDGELINE_TEST_EXPECT_SCALAR=1
   LABELS unit)
 
 # 3. Under AddressSanitizer and UndefinedBehaviorSanitizer; any report fails the run.
@@ -39,17 +45,21 @@ ridgeline_add_doctest_executable(ridgeline_tests_asan
   LABELS unit sanitizer)
 set_tests_properties(ridgeline_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
+foreach(t ridgeline_tests ridgeline_tests_noexcept ridgeline_tests_asan)
+  set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+endforeach()
+# doctest_main.cpp stays out of the unity files (it holds doctest's implementation).
+set_source_files_properties(${RIDGELINE_TESTS_DIR}/doctest_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # The calibration tests: with EIGEN_NO_MALLOC in every translation unit (one definition for the
 # whole program), so any heap use by Eigen aborts the test. Built as unity translation units
 # of up to 6 test files: Eigen and the calibration templates then cost their compile time once instead
-# of once per test file (about 15 s each at -O2). As the unit tests, also without exceptions and
-# RTTI, and under the sanitizers.
+# of once per test file (about 15 s each at -O2). Two builds, which cost most of the suite's
+# build time (a unity file of them takes 1.5..3.5 minutes at -O3):
+# 1. optimised, as firmware builds it (without exceptions and RTTI);
+# 2. under the sanitizers, with exceptions as the host tools build it.
 if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   ridgeline_add_doctest_executable(ridgeline_calib_tests
-    SOURCES ${RIDGELINE_CALIB_TEST_SOURCES}
-    LABELS unit calib)
-  ridgeline_add_doctest_executable(ridgeline_calib_tests_noexcept
     SOURCES ${RIDGELINE_CALIB_TEST_SOURCES}
     COMPILE_OPTIONS -fno-exceptions -fno-rtti
     DEFINITIONS DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS
@@ -61,42 +71,44 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
     LABELS unit calib sanitizer)
   set_tests_properties(ridgeline_calib_tests_asan PROPERTIES
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
-  foreach(t ridgeline_calib_tests ridgeline_calib_tests_noexcept ridgeline_calib_tests_asan)
+  foreach(t ridgeline_calib_tests ridgeline_calib_tests_asan)
     target_link_libraries(${t} PRIVATE ridgeline::calib)
     target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
     set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
   endforeach()
-  # doctest_main.cpp stays out of the unity file (it holds doctest's implementation).
-  set_source_files_properties(${RIDGELINE_TESTS_DIR}/doctest_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
-  # The calibration sweep (calib/calib_sweep_test.cpp, issue 11 item 5): in the three suites
-  # above with 3 small random sensors, enough to keep the harness building and clean under the
-  # sanitizers; here with 200 sensors per method over the full ranges, once, in optimised builds
-  # only (about 2 minutes of CPU at -O3; at -O1 under the sanitizers a calibration is ~20x
-  # slower). Its own label, so `ctest -LE sweep` leaves it out. RIDGELINE_CALIB_SWEEP_GOALS (on by
-  # default) asserts the issue's goals: no result beyond 2x without a warning that says why, no
-  # solver failure, median <= 1.2 and worst <= 2 over the results returned without a warning.
-  # sim/scan_transparent_test.cpp (issue 12) sweeps transparent scans the same way: two draws in
-  # the suites above, 16 here (about 30 s).
+  # The sweeps (calib/calib_sweep_test.cpp, issue 11 item 5; sim/scan_transparent_test.cpp,
+  # issue 12): in the suites above small (3 random sensors per method, 2 transparent scans),
+  # enough to keep the harness building and clean under the sanitizers; here the optimised
+  # suite's own binary runs them in full (tests/sweep_mode.hpp: 200 sensors per method over the
+  # full ranges, 16 transparent scans; about 2.5 minutes of CPU at -O3), in optimised builds
+  # only (at -O1 under the sanitizers a calibration is ~20x slower), with no build of its own.
+  # Its own label, so `ctest -LE sweep` leaves it out. RIDGELINE_CALIB_SWEEP_GOALS (on by
+  # default) asserts the goals: no result beyond 2x without a warning that says why, no solver
+  # failure, median <= 1.2 and worst <= 2 over the results returned without a warning.
   option(RIDGELINE_CALIB_SWEEP_GOALS "Assert the calibration sweep's goals (unwarned ratio <= 2, median <= 1.2)" ON)
   if(CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo)$")
-    set(sweep_definitions RIDGELINE_CALIB_SWEEP_FULL)
+    set(sweep_environment RIDGELINE_SWEEP_FULL=1)
     if(RIDGELINE_CALIB_SWEEP_GOALS)
-      list(APPEND sweep_definitions RIDGELINE_CALIB_SWEEP_GOALS)
+      list(APPEND sweep_environment RIDGELINE_SWEEP_GOALS=1)
     endif()
-    ridgeline_add_doctest_executable(ridgeline_calib_sweep_tests
-      SOURCES ${RIDGELINE_TESTS_DIR}/calib/calib_sweep_test.cpp ${RIDGELINE_TESTS_DIR}/sim/scan_transparent_test.cpp
-      DEFINITIONS ${sweep_definitions}
-      LABELS calib sweep)
-    target_link_libraries(ridgeline_calib_sweep_tests PRIVATE ridgeline::calib)
-    target_compile_definitions(ridgeline_calib_sweep_tests PRIVATE EIGEN_NO_MALLOC)
+    add_test(NAME ridgeline_calib_sweep_tests
+      COMMAND ridgeline_calib_tests "--source-file=*calib_sweep_test.cpp,*scan_transparent_test.cpp")
+    set_tests_properties(ridgeline_calib_sweep_tests PROPERTIES
+      ENVIRONMENT "${sweep_environment}" LABELS "calib;sweep")
   elseif(RIDGELINE_CALIB_SWEEP_GOALS)
     message(WARNING "ridgeline: RIDGELINE_CALIB_SWEEP_GOALS needs CMAKE_BUILD_TYPE Release or RelWithDebInfo "
-                    "(the full sweep is built only there)")
+                    "(the full sweep runs only there)")
   endif()
 endif()
 
-# Every public header compiles alone (C++17 and C++20); a broken header fails the build.
+# Every public header compiles alone (C++17 and C++20); a broken header fails the build. Here
+# the Eigen-based ones (1..10 s each, most of the checks' time) are checked alone in C++17 and
+# together in C++20: the Cortex-M4F build of scripts/cross-check checks each of them alone in
+# both standards, with -ffreestanding.
+if(NOT DEFINED RIDGELINE_HEADER_CHECK_GROUP_EIGEN)
+  set(RIDGELINE_HEADER_CHECK_GROUP_EIGEN 20)
+endif()
 add_subdirectory(headers)
 
 # No heap use: global operator new and malloc are replaced and counted.

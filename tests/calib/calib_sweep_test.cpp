@@ -31,9 +31,11 @@
 // The issue's goals (every sensor converges with ratio <= 2, or is flagged with a warning that
 // says why, or fails for a cause in its input, not init_failed / refinement_failed; median ratio
 // <= 1.2 and worst <= 2 over the results returned without a warning) are compiled in with
-// RIDGELINE_CALIB_SWEEP_GOALS (CMake option, on by default for the full sweep).
+// RIDGELINE_SWEEP_GOALS=1 (tests/sweep_mode.hpp; CMake option RIDGELINE_CALIB_SWEEP_GOALS, on by
+// default, sets it for the full sweep).
 //
-// Size. With RIDGELINE_CALIB_SWEEP_FULL (ridgeline_calib_sweep_tests, Release only) the sweep
+// Size. With RIDGELINE_SWEEP_FULL=1 (the CTest test ridgeline_calib_sweep_tests, Release only,
+// runs the calibration suite's binary so) the sweep
 // takes 200 sensors over the full ranges. Without it (the three calib suites, one of them at
 // -O1 under the sanitizers, where one calibration of a large sensor takes 5-8 s) it takes 3
 // small sensors (boards of 5..7 dots a side, 3..4 steps, 12..13 poses): the same code paths,
@@ -51,6 +53,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "../sweep_mode.hpp"
 #include "calib_sweep.hpp"
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/sim/random_sensor.hpp"
@@ -76,14 +79,11 @@ std::uint64_t env_or(const char* name, std::uint64_t fallback) {
   return (end && *end == '\0') ? static_cast<std::uint64_t>(x) : fallback;
 }
 
-#ifdef RIDGELINE_CALIB_SWEEP_FULL
-constexpr std::size_t default_cases = 200;  // the issue: at least 200 sensors per method
-#else
-constexpr std::size_t default_cases = 3;
-#endif
+// The issue: at least 200 sensors per method in the full sweep.
+std::size_t default_cases() { return ridgeline_test_sweep::full() ? 200 : 3; }
 
 std::size_t case_count() {
-  const std::uint64_t n = env_or("RIDGELINE_CALIB_SWEEP_CASES", default_cases);
+  const std::uint64_t n = env_or("RIDGELINE_CALIB_SWEEP_CASES", default_cases());
   return n > sweep::max_cases ? sweep::max_cases : static_cast<std::size_t>(n);
 }
 std::uint64_t first_seed() { return env_or("RIDGELINE_CALIB_SWEEP_FIRST_SEED", 1); }
@@ -91,7 +91,7 @@ std::uint64_t first_seed() { return env_or("RIDGELINE_CALIB_SWEEP_FIRST_SEED", 1
 // The ranges the sweep's sensors are drawn from (see "Size" above).
 sim::random_sensor_ranges sweep_ranges() {
   sim::random_sensor_ranges r;
-#ifndef RIDGELINE_CALIB_SWEEP_FULL
+  if (ridgeline_test_sweep::full()) return r;
   r.board_side_min = 5;
   r.board_side_max = 7;
   r.steps_min = 3;
@@ -101,7 +101,6 @@ sim::random_sensor_ranges sweep_ranges() {
   r.stripe_spacing_min_px = r.stripe_spacing_max_px = 4.0;
   r.eval_planes = 3;
   r.eval_points_per_plane = 50;
-#endif
   return r;
 }
 
@@ -285,7 +284,7 @@ TEST_CASE("calib sweep: both methods over seeded random sensors") {
     CHECK(s.cases == n);
     CHECK(s.failed_without_issue == 0);
     CHECK(s.ok_with_issue == 0);
-#ifdef RIDGELINE_CALIB_SWEEP_GOALS
+    if (ridgeline_test_sweep::goals()) {
     // The issue's goals. A generated sensor is always a valid input, so the only acceptable
     // failures are those that blame the input; the solver's own (init_failed,
     // refinement_failed) count against it, as do converged results worse than 2x the floor.
@@ -297,7 +296,7 @@ TEST_CASE("calib sweep: both methods over seeded random sensors") {
     CHECK(s.numeric_failures() == 0);  // init_failed or refinement_failed
     CHECK(f.clean_median <= 1.2);
     CHECK(f.clean_worst <= 2.0);
-#endif
+    }
   }
 }
 

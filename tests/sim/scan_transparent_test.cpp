@@ -9,7 +9,8 @@
 // bounds (below: the goals' 0.2 mm/px is not reached everywhere).
 //
 // In the three unit suites two draws (one from each side, at most 0.2 mm/px); the sweep target
-// (label sweep, optimised builds: RIDGELINE_CALIB_SWEEP_FULL) draws 16.
+// (the CTest test ridgeline_calib_sweep_tests, label sweep, optimised builds: RIDGELINE_SWEEP_FULL=1,
+// tests/sweep_mode.hpp) draws 16.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/sim/rng.hpp"
+#include "../sweep_mode.hpp"
 #include "scan_chain_support.hpp"
 
 namespace ridgeline_test_scan_transparent {
@@ -27,11 +29,7 @@ using namespace ridgeline;
 using namespace ridgeline_test_scan_chain;
 
 TEST_CASE("scan_volume: transparent parts: the reflection's side from the calibration, either side, any share") {
-#ifdef RIDGELINE_CALIB_SWEEP_FULL
-  const int draws = 16;
-#else
-  const int draws = 2;
-#endif
+  const int draws = ridgeline_test_sweep::full() ? 16 : 2;
   sim::rng g(0x7a11);
   const sim::scan_part parts[] = {sim::make_straight_bead_part(), sim::make_curved_bead_part(),
                                   sim::make_annular_bead_part(), sim::make_dots_part()};
