@@ -1,0 +1,237 @@
+// The head class in-process on the simulator against `ridgeline receive` over loopback TCP: the
+// depth map receive rebuilds from the profiles and the scan-end's rules is the head's own map
+// (as built, before levelling), cell for cell. The encoder placement rule is checked without
+// hardware in tests/proto/encoders_test.cpp (the head reads an encoder only through GPIO).
+#include <doctest/doctest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdint>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ridgeline/head/head.hpp"
+#include "ridgeline/port/tcp_server.hpp"
+#include "ridgeline/proto/profile_encoder.hpp"
+#include "ridgeline/proto/protocol.hpp"
+#include "ridgeline/proto/scan_map.hpp"
+
+extern char** environ;
+
+#if defined(RIDGELINE_CLI_PATH)
+
+namespace ridgeline_test_head_map {
+
+using namespace ridgeline;
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+long long json_int(const std::string& text, const std::string& key) {
+  const std::size_t k = text.find("\"" + key + "\":");
+  REQUIRE(k != std::string::npos);
+  return std::strtoll(text.c_str() + k + key.size() + 3, nullptr, 10);
+}
+
+// A depth map directory written by receive (tools/README.md "Depth maps"): its geometry and
+// heights in um (depth_invalid_um for an empty cell), read here without the host library.
+struct map_file {
+  long long width = 0, height = 0, dx = 0, dy = 0, x0 = 0, y0 = 0;
+  std::vector<std::int32_t> cells;
+};
+map_file read_map_dir(const std::string& dir) {
+  map_file m;
+  const std::string j = read_file(dir + "/depth.json");
+  m.width = json_int(j, "width");
+  m.height = json_int(j, "height");
+  m.dx = json_int(j, "dx_um");
+  m.dy = json_int(j, "dy_um");
+  m.x0 = json_int(j, "x0_um");
+  m.y0 = json_int(j, "y0_um");
+  const long long off = json_int(j, "z_offset_um"), scale = json_int(j, "z_scale_um");
+  const std::string pgm = read_file(dir + "/depth.pgm");
+  std::istringstream hs(pgm);
+  std::string magic;
+  long long w = 0, h = 0, maxval = 0;
+  hs >> magic >> w >> h >> maxval;
+  REQUIRE(magic == "P5");
+  REQUIRE(w == m.width);
+  REQUIRE(h == m.height);
+  REQUIRE(maxval == 65535);
+  const std::size_t start = static_cast<std::size_t>(hs.tellg()) + 1;
+  REQUIRE(pgm.size() == start + static_cast<std::size_t>(w * h * 2));
+  for (long long i = 0; i < w * h; ++i) {
+    const unsigned v = (static_cast<unsigned char>(pgm[start + 2 * i]) << 8) | static_cast<unsigned char>(pgm[start + 2 * i + 1]);
+    m.cells.push_back(v == 0 ? depth_invalid_um : static_cast<std::int32_t>(off + v * scale));
+  }
+  return m;
+}
+
+int wait_exit(pid_t pid, int timeout_ms) {
+  const std::int64_t end = port::monotonic_now_ns() + timeout_ms * 1000000LL;
+  int st = 0;
+  while (port::monotonic_now_ns() < end) {
+    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    ::usleep(10000);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  return -1;
+}
+
+/// `ridgeline receive --tcp 127.0.0.1:PORT --out DIR/out` and `extra`, its stdout in DIR/stdout.txt.
+pid_t spawn_receive(const std::string& port, const std::string& dir, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + port, "--out", dir + "/out",
+                                   "--timeout-s", "60"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, (dir + "/stdout.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  return rc == 0 ? pid : -1;
+}
+
+TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is the head's, cell for cell") {
+  const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
+  ::mkdir(base.c_str(), 0777);
+  const std::string dir = base + "/head_map";
+  REQUIRE(std::system(("rm -rf '" + dir + "'").c_str()) == 0);
+  ::mkdir(dir.c_str(), 0777);
+
+  head::head_options o;
+  o.source = "sim";
+  o.sim_prerender = true;
+  o.tcp = "127.0.0.1:0";
+  o.period_us = 4000;
+  o.quiet = true;
+  o.start_stopped = true;  // receive's start command starts the one scan: receive sees all of it
+  o.max_scans = 1;
+  head::head h;
+  h.keep_built_maps(true);
+  REQUIRE(h.open(o) == "");
+  std::atomic<bool> stop{false};
+  int head_rc = -1;
+  std::thread runner([&] { head_rc = h.run(stop); });
+
+  const pid_t pid = spawn_receive(std::to_string(h.tcp_port()), dir, {"--command", "start"});
+  const int sp = pid > 0 ? 0 : -1;
+  const int rc = sp == 0 ? wait_exit(pid, 90000) : -1;
+  stop = true;
+  runner.join();
+  REQUIRE(sp == 0);
+  REQUIRE(rc == 0);
+  CHECK(head_rc == 0);
+  CHECK(h.counters().scans_completed == 1);
+
+  const depth_map& mine = h.built_map();
+  REQUIRE(!mine.empty());
+  const map_file got = read_map_dir(dir + "/out/scan_0");
+  REQUIRE(got.width == mine.width_cells());
+  REQUIRE(got.height == mine.height_cells());
+  CHECK(got.dx == mine.dx_um());
+  CHECK(got.dy == mine.dy_um());
+  CHECK(got.x0 == mine.x0_um());
+  CHECK(got.y0 == mine.y0_um());
+  std::size_t valid = 0, differ = 0;
+  for (std::int32_t j = 0; j < mine.height_cells(); ++j)
+    for (std::int32_t i = 0; i < mine.width_cells(); ++i) {
+      const std::int32_t a = mine.at(i, j);
+      const std::int32_t b = got.cells[static_cast<std::size_t>(j) * static_cast<std::size_t>(got.width) + i];
+      if (a != depth_invalid_um) ++valid;
+      if (a != b) ++differ;
+    }
+  MESSAGE("head map " << mine.width_cells() << " x " << mine.height_cells() << ", " << valid << " valid cells");
+  CHECK(differ == 0);
+  CHECK(valid > static_cast<std::size_t>(mine.width_cells()) * static_cast<std::size_t>(mine.height_cells()) / 2);
+  // The measured values all arrive as present; the rules as the head used them.
+  const std::string j = read_file(dir + "/out/scan_0/results.json");
+  CHECK(j.find("null") == std::string::npos);
+  CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
+  CHECK(json_int(j, "max_gap_um") == o.max_gap_um);
+}
+
+TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {
+  const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
+  ::mkdir(base.c_str(), 0777);
+  const std::string dir = base + "/receive_absent";
+  REQUIRE(std::system(("rm -rf '" + dir + "'").c_str()) == 0);
+  ::mkdir(dir.c_str(), 0777);
+  // A sensor of two profiles whose one region has only a volume and a (measured) 0 lowest point.
+  port::tcp_server server;
+  port::tcp_server_config tc;
+  tc.host = "127.0.0.1";
+  REQUIRE(server.open(tc) == status::ok);
+  const pid_t pid = spawn_receive(std::to_string(server.bound_port()), dir);
+  REQUIRE(pid > 0);
+  const std::int64_t end = port::monotonic_now_ns() + 10000000000LL;
+  while (server.client_count() == 0 && port::monotonic_now_ns() < end) (void)server.poll_once(10000000);
+  REQUIRE(server.client_count() == 1);
+  std::vector<std::uint8_t> wire(4096);
+  auto send = [&](const result<std::size_t>& n) {
+    REQUIRE(n.has_value());
+    REQUIRE(server.broadcast(wire.data(), *n) == status::ok);
+  };
+  for (std::uint32_t k = 0; k < 2; ++k) {
+    const profile_point_um pts[3] = {{0, 100}, {100, 150}, {200, 120}};
+    proto::profile_header h;
+    h.sequence = 7 + k;
+    h.flags = k == 0 ? proto::profile_flags::scan_start : 0;
+    proto::profile_point scratch[3];
+    send(proto::encode_profile_um(h, pts, 3, depth_invalid_um, scratch, 3, wire.data(), wire.size()));
+  }
+  proto::region_measurement r;
+  r.flags = proto::region_flags::valid | proto::region_flags::volume_present | proto::region_flags::min_height_present;
+  r.point_count = 6;
+  r.volume_um3 = 2500000000LL;  // 2.5 mm3
+  proto::measurement_header mh;
+  mh.region_count = 1;
+  send(proto::encode_measurement(mh, &r, 1, wire.data(), wire.size()));
+  proto::scan_end_message e;
+  e.first_sequence = 7;
+  e.frame_count = 2;
+  e.flags = proto::scan_end_flags::measured;
+  std::int32_t cells[3 * 2];
+  depth_builder_config cfg;
+  proto::set_scan_map_rules(e, *depth_map::create(cells, 3, 2, 3, 100, 200), cfg, proto::trigger_mode::free_run);
+  send(proto::encode_scan_end(e, wire.data(), wire.size()));
+  const std::int64_t until = port::monotonic_now_ns() + 30000000000LL;
+  int rc = -1, st = 0;
+  while (port::monotonic_now_ns() < until) {
+    (void)server.poll_once(10000000);
+    if (waitpid(pid, &st, WNOHANG) == pid) {
+      rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+      break;
+    }
+  }
+  if (rc == -1) wait_exit(pid, 1000);
+  REQUIRE(rc == 0);
+  const std::string j = read_file(dir + "/out/scan_0/results.json");
+  CHECK(j.find("\"volume_mm3\": 2.500000, \"area_mm2\": null") != std::string::npos);
+  CHECK(j.find("\"min_height_mm\": 0.000, \"max_height_mm\": null, \"mean_height_mm\": null") != std::string::npos);
+  CHECK(j.find("\"centroid_mm\": [null, null, null]") != std::string::npos);
+  const std::string so = read_file(dir + "/stdout.txt");
+  CHECK(so.find("measured volume 2.5000 mm3") != std::string::npos);
+}
+
+}  // namespace ridgeline_test_head_map
+
+#endif
