@@ -24,7 +24,10 @@
 #include "../common/alloc_counter.hpp"
 #include "../common/report.hpp"
 #include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/measure/scan_analysis.hpp"
+#include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_match.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
 
@@ -33,7 +36,8 @@ using namespace ridgeline;
 namespace {
 
 using clock_type = std::chrono::steady_clock;
-using chain_type = scan_volume<std::uint8_t, 2048, 2048, 2048, 65536, 8192>;
+constexpr std::size_t max_map_width = 2048;
+using chain_type = scan_volume<std::uint8_t, 2048, 2048, max_map_width, 65536, 8192>;
 
 constexpr std::int32_t max_features = sim::max_scan_features;
 
@@ -58,21 +62,17 @@ struct part_case {
   sim::scan_part part;
 };
 
-// Per feature: the relative volume error of the region whose centroid is nearest the feature's
-// footprint centre (map y = part y - y_start); a feature without a region within 3 mm counts
-// as -100 %.
-void match_features(const sim::scan_part& part, double y_start_mm, const double* cx_mm, const double* cy_mm,
-                    const double* vol_mm3, std::size_t regions, double* rel_out) {
+// Per feature: the relative volume error of the region matched to it (sim/scan_match.hpp); a
+// feature without a region counts as -100 %.
+void feature_errors(const sim::scan_part& part, const sim::scan_setup& setup, const scan_region* regions,
+                    std::size_t count, double* rel_out) {
+  std::vector<sim::region_match> m(count);
+  sim::match_regions_to_features(regions, count, part, setup, m.data());
+  std::int32_t of[max_features];
+  sim::regions_of_features(m.data(), count, part.feature_count, of);
   for (std::int32_t f = 0; f < part.feature_count; ++f) {
-    const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[f]);
-    const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - y_start_mm;
-    double best = 1e300, vol = 0.0;
-    for (std::size_t k = 0; k < regions; ++k) {
-      const double d = std::hypot(cx_mm[k] - cx, cy_mm[k] - cy);
-      if (d < best) { best = d; vol = vol_mm3[k]; }
-    }
     const double tv = sim::feature_volume_mm3(part.features[f]);
-    rel_out[f] = best < 3.0 ? (vol - tv) / tv : -1.0;
+    rel_out[f] = of[f] >= 0 ? (regions[of[f]].volume_with_rim_mm3 - tv) / tv : -1.0;
   }
 }
 
@@ -93,31 +93,30 @@ scan_figures run_scan(const sim::scan_part& part_in, double pitch_mm, std::int32
   setup.reflection.relative_intensity = reflection_intensity;
   const sim::calib_scene& sc = setup.scene;
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
-  double box[4];
-  sim::features_box_mm(part, box);
   const std::int32_t dy_um = static_cast<std::int32_t>(std::lround(pitch_mm * 1000.0));
-  const std::int32_t width = static_cast<std::int32_t>(std::ceil((box[1] - box[0] + 6.0) * 1000.0 / cell_um));
   const std::int32_t height = setup.frame_count;
-  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  const result<scan_map_plan> plan = plan_scan_map(cal, cell_um, height, dy_um, static_cast<std::int32_t>(max_map_width));
+  if (!plan) return fig;
+  std::vector<std::int32_t> cells(plan->cell_count());
   std::vector<std::int32_t> cells_t(cells.size());
-  const std::int32_t x0_um = static_cast<std::int32_t>(std::lround((box[0] - 3.0) * 1000.0));
-  const result<depth_map> map = depth_map::create(cells.data(), width, height, width, cell_um, dy_um, x0_um, 0);
-  const result<depth_map> map_t = depth_map::create(cells_t.data(), width, height, width, cell_um, dy_um, x0_um, 0);
+  const result<depth_map> map = plan->map_over(cells.data());
+  const result<depth_map> map_t = plan->map_over(cells_t.data());
   if (!map || !map_t) return fig;
-  scan_volume_config cfg;
-  cfg.extraction.axis = stripe_axis::cols;
-  cfg.extraction.centroid_half_window_px = half_window_px;
-  cfg.reflection.side = correction;
-  cfg.reflection.method = method;
-  if (transparent) cfg = for_transparent_parts(cfg);
-  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
-  cfg.depth.max_gap_um = 1500;
-  cfg.segment.min_area_mm2 = 0.3;
-  static chain_type chain, chain_t;
+  scan_settings settings;
+  settings.extraction.axis = stripe_axis::cols;
+  settings.extraction.centroid_half_window_px = half_window_px;
+  settings.reflection = correction;
+  settings.transparent = transparent;
+  settings.pitch_um = dy_um;
+  settings.cell_um = cell_um;
+  if (validate(settings) != status::ok) return fig;
+  scan_volume_config cfg = make_scan_volume_config(settings);
+  if (!transparent) cfg.reflection.method = method;
+  static chain_type chain;
   if (chain.begin(cal, *map, cfg) != status::ok) return fig;
   fig.side_used = chain.config().reflection.side;
   // The truth-fed chain: its own builder, plane and segmentation on the true centres.
-  auto builder = std::make_unique<depth_map_builder<2048>>();
+  auto builder = std::make_unique<depth_map_builder<max_map_width>>();
   map_t->fill(depth_invalid_um);
   if (builder->begin(*map_t, cfg.depth) != status::ok) return fig;
   std::vector<std::uint8_t> px(static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px));
@@ -157,36 +156,17 @@ scan_figures run_scan(const sim::scan_part& part_in, double pitch_mm, std::int32
   if (!r) return fig;
   for (std::size_t k = 0; k < r->regions_written; ++k) fig.volume_mm3 += regs[k].volume_with_rim_mm3;
   fig.regions = r->regions_written;
-  std::vector<double> cx(r->regions_written), cy(r->regions_written), vols(r->regions_written);
-  for (std::size_t k = 0; k < r->regions_written; ++k) {
-    cx[k] = regs[k].measure.centroid_x_mm;
-    cy[k] = regs[k].measure.centroid_y_mm;
-    vols[k] = regs[k].volume_with_rim_mm3;
-  }
-  match_features(part, setup.y_start_mm, cx.data(), cy.data(), vols.data(), vols.size(), fig.feature_rel);
+  feature_errors(part, setup, regs.data(), r->regions_written, fig.feature_rel);
   for (std::int32_t f = 0; f < part.feature_count; ++f)
     if (std::fabs(fig.feature_rel[f]) > std::fabs(fig.worst_feature_rel)) fig.worst_feature_rel = fig.feature_rel[f];
-  // Truth-fed analysis, the same steps as scan_volume::finish.
+  // Truth-fed: the same per-scan analysis (measure/scan_analysis.hpp) on the truth-fed map.
   if (builder->finish() != status::ok) return fig;
-  const result<plane_fit_result> pf = fit_datum_plane(*map_t, whole_map(*map_t), cfg.plane);
-  if (!pf || !rectify_to_plane(*map_t, pf->plane, cfg.rectify)) return fig;
   static depth_segmenter<65536, 8192> seg;
-  if (seg.segment(*map_t, cfg.threshold_um, cfg.segment) != status::ok) return fig;
-  cx.assign(seg.region_count(), 0.0);
-  cy.assign(seg.region_count(), 0.0);
-  vols.assign(seg.region_count(), 0.0);
-  for (std::size_t k = 0; k < seg.region_count(); ++k) {
-    const result<local_datum_volume> v =
-        region_volume_local_datum_mm3(*map_t, seg.runs(), seg.run_count(), seg.region_blob(k), cfg.rim_margin_cells,
-                                      cfg.datum_ring_cells, cfg.threshold_um, mask.data(), mask.size());
-    const result<region_measure> m = measure_region(*map_t, seg, k);
-    if (!v || !m) return fig;
-    fig.truth_v_volume_mm3 += v->volume_mm3;
-    cx[k] = m->centroid_x_mm;
-    cy[k] = m->centroid_y_mm;
-    vols[k] = v->volume_mm3;
-  }
-  match_features(part, setup.y_start_mm, cx.data(), cy.data(), vols.data(), vols.size(), fig.feature_truth_v_rel);
+  const result<scan_volume_result> rt =
+      analyse_scan_map(*map_t, analysis_config(cfg), seg, regs.data(), regs.size(), mask.data(), mask.size());
+  if (!rt) return fig;
+  for (std::size_t k = 0; k < rt->regions_written; ++k) fig.truth_v_volume_mm3 += regs[k].volume_with_rim_mm3;
+  feature_errors(part, setup, regs.data(), rt->regions_written, fig.feature_truth_v_rel);
   fig.profile_us = chain_s * 1e6 / height;
   fig.frames = static_cast<std::size_t>(height);
   fig.heap = heap;

@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
@@ -18,8 +19,9 @@ namespace ridgeline_test_scan_chain {
 
 using namespace ridgeline;
 
-// Columns of up to 960 px, 1280 of them: both scenes.
-using chain_type = scan_volume<std::uint8_t, 960, 1280, 1024, 16384, 4096>;
+// Columns of up to 960 px, 1280 of them: both scenes; maps up to chain_width_cells across.
+inline constexpr std::int32_t chain_width_cells = 2048;
+using chain_type = scan_volume<std::uint8_t, 960, 1280, static_cast<std::size_t>(chain_width_cells), 16384, 4096>;
 
 // The profiler-resolution scene of bench_volume.
 inline sim::calib_scene profiler_scene() {
@@ -52,8 +54,9 @@ struct scan_outcome {
   std::size_t truth_after = 0, truth_before = 0;
 };
 
-// Scans `part` at `pitch_mm` with noise seed `seed` through the chain; map cells opt.cell_um
-// across, one row per frame, X from the features' box - 3 mm.
+// Scans `part` at `pitch_mm` with noise seed `seed` through the chain, set up as every scan is
+// (measure/scan_plan.hpp: the map over the platform the camera sees, cells opt.cell_um across,
+// one row per frame; the scan defaults).
 inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std::uint64_t seed, const scan_options& opt = {}) {
   sim::scan_part part = part_in;
   if (opt.surface_gain >= 0.0)
@@ -65,24 +68,21 @@ inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std
   setup.dropout = opt.dropout;
   const sim::calib_scene& sc = setup.scene;
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sc);
-  double box[4];
-  sim::features_box_mm(part, box);
-  const std::int32_t dx_um = opt.cell_um;
   const std::int32_t dy_um = static_cast<std::int32_t>(std::lround(pitch_mm * 1000.0));
-  const std::int32_t width = static_cast<std::int32_t>(std::ceil((box[1] - box[0] + 6.0) * 1000.0 / dx_um));
-  const std::int32_t height = setup.frame_count;
-  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
-  const result<depth_map> map = depth_map::create(cells.data(), width, height, width, dx_um, dy_um,
-                                                  static_cast<std::int32_t>(std::lround((box[0] - 3.0) * 1000.0)), 0);
+  const result<scan_map_plan> plan = plan_scan_map(cal, opt.cell_um, setup.frame_count, dy_um, chain_width_cells);
+  REQUIRE(plan);
+  std::vector<std::int32_t> cells(plan->cell_count());
+  const result<depth_map> map = plan->map_over(cells.data());
   REQUIRE(map);
-  scan_volume_config cfg;
-  cfg.extraction.axis = stripe_axis::cols;
-  cfg.extraction.centroid_half_window_px = opt.centroid_half_window_px;
-  cfg.reflection.side = opt.correction;
-  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(dy_um) * 65536;
-  cfg.depth.max_gap_um = 1500;  // occluded flanks: interpolated across, as profilers do
-  cfg.segment.min_area_mm2 = 0.5;
-  if (opt.transparent) cfg = for_transparent_parts(cfg);
+  scan_settings settings;
+  settings.extraction.axis = stripe_axis::cols;
+  settings.extraction.centroid_half_window_px = opt.centroid_half_window_px;
+  settings.reflection = opt.correction;
+  settings.pitch_um = dy_um;
+  settings.cell_um = opt.cell_um;
+  settings.transparent = opt.transparent;
+  REQUIRE(validate(settings) == status::ok);
+  const scan_volume_config cfg = make_scan_volume_config(settings);
   auto chain = std::make_unique<chain_type>();
   REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
   scan_outcome out;

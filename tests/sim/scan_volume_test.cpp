@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_match.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
 
@@ -28,19 +29,15 @@ namespace ridgeline_test_scan_volume {
 using namespace ridgeline;
 using namespace ridgeline_test_scan_chain;
 
-// The region whose centroid lies nearest the feature's footprint centre (part frame: map y =
-// part y - y_start of the default setup).
-const scan_region* match(const scan_outcome& o, const sim::scan_part& part, const sim::scan_feature& f, double pitch_mm) {
+// The region matched to the feature (sim/scan_match.hpp), or null.
+const scan_region* match(const scan_outcome& o, const sim::scan_part& part, std::int32_t feature, double pitch_mm) {
   const sim::scan_setup setup = sim::default_scan_setup(part, pitch_mm);
-  const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(f);
-  const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
-  const scan_region* best = nullptr;
-  double bd = 1e300;
-  for (const scan_region& r : o.regions) {
-    const double d = std::hypot(r.measure.centroid_x_mm - cx, r.measure.centroid_y_mm - cy);
-    if (d < bd) { bd = d; best = &r; }
-  }
-  return bd < 3.0 ? best : nullptr;
+  std::vector<sim::region_match> m(o.regions.size());
+  sim::match_regions_to_features(o.regions.data(), o.regions.size(), part, setup, m.data());
+  std::vector<std::int32_t> of(static_cast<std::size_t>(part.feature_count));
+  sim::regions_of_features(m.data(), m.size(), part.feature_count, of.data());
+  const std::int32_t k = of[static_cast<std::size_t>(feature)];
+  return k < 0 ? nullptr : &o.regions[static_cast<std::size_t>(k)];
 }
 
 TEST_CASE("scan_volume: a straight bead, end to end, within 3 % of its exact volume") {
@@ -80,7 +77,7 @@ TEST_CASE("scan_volume: five dots, each found and measured within 6 % of its exa
   REQUIRE(o.regions.size() == static_cast<std::size_t>(part.feature_count));
   for (std::int32_t k = 0; k < part.feature_count; ++k) {
     const sim::scan_feature& f = part.features[k];
-    const scan_region* r = match(o, part, f, 0.2);
+    const scan_region* r = match(o, part, k, 0.2);
     REQUIRE(r != nullptr);
     const double truth = sim::feature_volume_mm3(f);
     const double rel = (r->volume_with_rim_mm3 - truth) / truth;

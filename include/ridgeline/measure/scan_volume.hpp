@@ -5,11 +5,14 @@
 //               measured centres to world X, Z (calib/profile_mapping.hpp), one profile into the
 //               depth map at its scan position (depth/depth_map.hpp: trigger index x pitch, or an
 //               encoder count); bounded time per frame, no heap;
-//   per scan    datum-plane fit (PCA, robust: what stands on the plane is rejected) and
-//               rectification, segmentation by a height threshold (run-length 8-connected
-//               labelling, overflow reported), and per region the measures of regions.hpp, the
-//               volume (eq. 16) taken over the region dilated by a rim margin so that flanks
-//               below the threshold are not lost.
+//   per scan    the analysis of measure/scan_analysis.hpp: datum-plane fit (PCA, robust: what
+//               stands on the plane is rejected) and rectification, segmentation by a height
+//               threshold (run-length 8-connected labelling, overflow reported), and per region
+//               the measures of regions.hpp, the volume (eq. 16) taken over the region dilated
+//               by a rim margin so that flanks below the threshold are not lost.
+//
+// measure/scan_plan.hpp sets a scan up (the map's geometry, this configuration from a
+// driver's settings); measure/scan_defaults.hpp holds the defaults.
 //
 // Every buffer is the caller's or a member of fixed size; the class is large (frame_extractor
 // column buffer, builder row, run and label tables): keep it static or in a long-lived object.
@@ -33,23 +36,48 @@
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/reflection.hpp"
 #include "ridgeline/measure/regions.hpp"
+#include "ridgeline/measure/scan_analysis.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/measure/segment.hpp"
 
 namespace ridgeline {
 
+/// The depth-map builder's settings of a scan: the builder's defaults with the scan's gap rule
+/// (scan_defaults::max_gap_um).
+constexpr depth_builder_config scan_depth_config() noexcept {
+  depth_builder_config d{};
+  d.max_gap_um = scan_defaults::max_gap_um;
+  return d;
+}
+
+/// The whole chain's configuration; its defaults are the scan's (measure/scan_defaults.hpp).
+/// The per-scan part (plane .. datum_ring_cells) is the scan_analysis_config that finish()
+/// runs (analysis_config()).
 struct scan_volume_config {
   extractor_config extraction{};          ///< axis: along which the stripe is found per line
   reflection_config reflection{};         ///< the substrate's reflection through a transparent part (off by default)
-  depth_builder_config depth{};           ///< positions, direction mode, gap limits
+  depth_builder_config depth = scan_depth_config();  ///< positions, direction mode, gap limits
   plane_fit_config plane{};               ///< robust by default (MAD)
   rectify_height rectify = rectify_height::vertical_offset;  ///< exact eq.-16 volume on a tilted datum
-  std::int32_t threshold_um = 50;         ///< segmentation: heights above this are "part"
-  segment_config segment{};               ///< minimum height and area
-  std::int32_t rim_margin_cells = 6;      ///< volume over the region dilated by this (0: the region only)
+  std::int32_t threshold_um = scan_defaults::threshold_um;  ///< segmentation: heights above this are "part"
+  segment_config segment{0, scan_defaults::min_area_mm2, false};  ///< minimum height and area
+  std::int32_t rim_margin_cells = scan_defaults::rim_margin_cells;  ///< volume over the region dilated by this (0: the region only)
   /// Width of the ring outside the rim whose ground (|height| <= threshold_um) is each region's
   /// local datum (regions.hpp, region_volume_local_datum_mm3), cells; 0: the levelled plane.
-  std::int32_t datum_ring_cells = 4;
+  std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;
 };
+
+/// The per-scan analysis of `cfg` (the datum plane over the whole map).
+constexpr scan_analysis_config analysis_config(const scan_volume_config& cfg) noexcept {
+  scan_analysis_config a;
+  a.plane = cfg.plane;
+  a.rectify = cfg.rectify;
+  a.threshold_um = cfg.threshold_um;
+  a.segment = cfg.segment;
+  a.rim_margin_cells = cfg.rim_margin_cells;
+  a.datum_ring_cells = cfg.datum_ring_cells;
+  return a;
+}
 
 /// `cfg` set up for transparent parts (adhesive beads and dots on a substrate): the substrate,
 /// seen through the part, lights a second stripe on the ground line. The top surface is taken
@@ -76,23 +104,6 @@ struct scan_volume_stats {
   double max_y_spread_um = 0.0;           ///< largest world-Y spread of one profile (laser plane tilt)
 };
 
-/// One measured region: the measures of regions.hpp plus the rim-inclusive volume.
-struct scan_region {
-  region_measure measure{};
-  double volume_with_rim_mm3 = 0.0;
-  double local_datum_um = 0.0;   ///< the datum the rim volume was taken over (0 without a ring)
-  std::size_t datum_ring_cells = 0;  ///< ground cells that made it
-};
-
-/// The per-scan result.
-struct scan_volume_result {
-  plane_fit_result plane{};
-  rectify_stats rectified{};
-  segment_stats segmentation{};
-  std::size_t region_count = 0;          ///< regions found (may exceed what the caller's array holds)
-  std::size_t regions_written = 0;
-};
-
 /// The chain for frames up to MaxLineLength pixels long per line (the column length for axis
 /// cols) and MaxLines lines, maps up to MaxWidthCells cells wide, with run / label tables of
 /// MaxRuns / MaxLabels entries.
@@ -117,7 +128,7 @@ class scan_volume {
       cfg.extraction.leading_end = *rising;
       if (cfg.reflection.side == reflection_side::automatic) cfg.reflection.side = reflection_side_for(*rising);
     }
-    if (cfg.threshold_um < 0 || cfg.rim_margin_cells < 0 || cfg.datum_ring_cells < 0) return status::invalid_argument;
+    if (validate(analysis_config(cfg)) != status::ok) return status::invalid_argument;
     if (frames_.configure(cfg.extraction) != status::ok || validate(cfg.reflection) != status::ok)
       return status::invalid_argument;
     map.fill(depth_invalid_um);
@@ -141,41 +152,18 @@ class scan_volume {
   /// The same with an encoder count (position count x depth.encoder_um_per_count_q16).
   status push_frame_encoder(image_view<Pixel> frame, std::int64_t count) noexcept { return push(frame, count, true); }
 
-  /// Ends the scan: plane, rectification, segmentation, measures of up to `capacity` regions
-  /// into `out` (their order: the labeller's). Returns out_of_order before begin(); the plane
-  /// fit's error (e.g. not_found: too few valid cells); buffer_full when the run or label table
-  /// overflowed (segmentation().overflow() says which; nothing is measured then); ok otherwise,
-  /// with result.region_count possibly larger than capacity (only `capacity` written).
+  /// Ends the scan: the per-scan analysis of measure/scan_analysis.hpp (analyse_scan_map: plane,
+  /// rectification, segmentation, measures of up to `capacity` regions into `out`, in the
+  /// labeller's order) on the map. Returns out_of_order before begin(); else analyse_scan_map's
+  /// outcome: the plane fit's error (e.g. not_found: too few valid cells); buffer_full when the
+  /// run or label table overflowed (segmentation().overflow() says which; nothing is measured
+  /// then); ok, with result.region_count possibly larger than capacity (only `capacity` written).
   result<scan_volume_result> finish(scan_region* out, std::size_t capacity, std::uint8_t* mask,
                                     std::size_t mask_bytes) noexcept {
     if (!started_) return status::out_of_order;
     started_ = false;
     if (builder_.finish() != status::ok) return status::out_of_order;
-    scan_volume_result r;
-    const result<plane_fit_result> pf = fit_datum_plane(map_, whole_map(map_), cfg_.plane);
-    if (!pf) return pf.error();
-    r.plane = *pf;
-    const result<rectify_stats> rs = rectify_to_plane(map_, pf->plane, cfg_.rectify);
-    if (!rs) return rs.error();
-    r.rectified = *rs;
-    const status ss = seg_.segment(map_, cfg_.threshold_um, cfg_.segment);
-    r.segmentation = seg_.stats();
-    if (ss != status::ok) return ss;
-    r.region_count = seg_.region_count();
-    for (std::size_t k = 0; k < r.region_count && k < capacity; ++k) {
-      const result<region_measure> m = measure_region(map_, seg_, k);
-      if (!m) return m.error();
-      out[k].measure = *m;
-      const result<local_datum_volume> v =
-          region_volume_local_datum_mm3(map_, seg_.runs(), seg_.run_count(), seg_.region_blob(k), cfg_.rim_margin_cells,
-                                        cfg_.datum_ring_cells, cfg_.threshold_um, mask, mask_bytes);
-      if (!v) return v.error();
-      out[k].volume_with_rim_mm3 = v->volume_mm3;
-      out[k].local_datum_um = v->datum_um;
-      out[k].datum_ring_cells = v->ring_cells;
-      ++r.regions_written;
-    }
-    return r;
+    return analyse_scan_map(map_, analysis_config(cfg_), seg_, out, capacity, mask, mask_bytes);
   }
 
   /// The world profile of the last frame pushed (mapped points in line order; what the head

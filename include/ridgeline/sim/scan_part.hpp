@@ -45,6 +45,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "ridgeline/core/enum_names.hpp"
 #include "ridgeline/core/status.hpp"
 
 namespace ridgeline::sim {
@@ -531,6 +532,37 @@ inline scan_part make_dots_part() noexcept {
   const double y[5] = {6.0, 8.0, 10.0, 8.0, 6.0};
   for (int i = 0; i < 5; ++i) (void)p.try_add(detail::adhesive(d[i], h[i], x[i], y[i], 0.0));
   return p;
+}
+
+/// The ready-made parts by name.
+enum class scan_part_kind : std::uint8_t { straight, curved, annular, dots };
+
+/// "straight", "curved", "annular", "dots".
+constexpr const char* to_string(scan_part_kind k) noexcept {
+  switch (k) {
+    case scan_part_kind::straight: return "straight";
+    case scan_part_kind::curved: return "curved";
+    case scan_part_kind::annular: return "annular";
+    case scan_part_kind::dots: return "dots";
+  }
+  return "unknown";
+}
+
+/// The part named `name` (to_string's names) into `out`: ok, or invalid_argument (out
+/// unchanged) for any other text or null.
+constexpr status part_kind_from_string(const char* name, scan_part_kind& out) noexcept {
+  return enum_from_string(name, scan_part_kind::dots, out) ? status::ok : status::invalid_argument;
+}
+
+/// The ready-made part of that kind.
+inline scan_part make_part(scan_part_kind k) noexcept {
+  switch (k) {
+    case scan_part_kind::straight: return make_straight_bead_part();
+    case scan_part_kind::curved: return make_curved_bead_part();
+    case scan_part_kind::annular: return make_annular_bead_part();
+    case scan_part_kind::dots: return make_dots_part();
+  }
+  return make_straight_bead_part();
 }
 
 }  // namespace ridgeline::sim
