@@ -26,7 +26,10 @@
 #include "ridgeline/host/depth_io.hpp"
 #include "ridgeline/host/pgm.hpp"
 #include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
+#include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_match.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
 #endif
@@ -97,15 +100,6 @@ std::string g17(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
-}
-
-bool parse_part(const std::string& name, sim::scan_part& out) {
-  if (name == "straight") out = sim::make_straight_bead_part();
-  else if (name == "curved") out = sim::make_curved_bead_part();
-  else if (name == "annular") out = sim::make_annular_bead_part();
-  else if (name == "dots") out = sim::make_dots_part();
-  else return false;
-  return true;
 }
 
 // The frames of a recorded scan: DIR/frame_<n>.pgm, n = 0, 1, 2, ... (decimal, leading zeros
@@ -179,12 +173,12 @@ struct scan_options {
   std::uint64_t seed = 1;
   std::int32_t pitch_um = 100;
   double pitch_mm = 0.1;
-  std::int32_t cell_um = 100;
+  std::int32_t cell_um = scan_defaults::cell_um;
   int axis_choice = 2;  // 0 rows, 1 cols, 2 auto
-  std::int32_t threshold_um = 50;
-  double min_area_mm2 = 0.5;
-  std::int32_t rim_cells = 6;
-  std::int32_t datum_ring_cells = 4;
+  std::int32_t threshold_um = scan_defaults::threshold_um;
+  double min_area_mm2 = scan_defaults::min_area_mm2;
+  std::int32_t rim_cells = scan_defaults::rim_margin_cells;
+  std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;
   reflection_side reflection_side_choice = reflection_side::none;
   bool reflection_side_given = false;
   bool transparent = false;            // --material transparent
@@ -193,7 +187,7 @@ struct scan_options {
   double reflection_intensity = 0.35;  // --reflection-intensity (simulator)
   centre_estimator centre = centre_estimator::cog;
   centroid_weight weight = centroid_weight::density;  // --weight
-  std::int32_t max_gap_um = 1500;
+  std::int32_t max_gap_um = scan_defaults::max_gap_um;
   method_settings k{};  // --k: only k_auto and gradient_threshold_dn are used
 };
 
@@ -284,45 +278,53 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
            " px: lines of at most " + std::to_string(tool_max_line_px) + " px and at most " +
            std::to_string(tool_max_line_px) + " lines";
 
-  // The map: X over the platform the camera sees, Y = frame index x pitch.
-  double x_lo = 0.0, x_hi = 0.0;
-  if (!calib::platform_x_range_mm(cal, x_lo, x_hi))
-    return "the calibration does not see the platform (no image border point maps to world Z = 0)";
-  const double dx = opt.cell_um;
-  const double lo_cell = std::floor(x_lo * 1000.0 / dx), hi_cell = std::ceil(x_hi * 1000.0 / dx);
-  const double width_d = hi_cell - lo_cell + 1.0;
-  if (width_d > max_map_width_cells)
-    return "the platform the camera sees is " + fixed(x_hi - x_lo, 1) + " mm wide: " + fixed(width_d, 0) +
-           " cells of " + std::to_string(opt.cell_um) + " um, at most " + std::to_string(max_map_width_cells) +
-           " (use a larger --cell-um)";
-  if (std::fabs(lo_cell * dx) > 2e9) return "the platform view lies beyond +-2000 m: a broken calibration";
-  const std::int32_t width = static_cast<std::int32_t>(width_d);
+  // The map (measure/scan_plan.hpp): X over the platform the camera sees, Y = frame index x pitch.
   const std::int32_t height = src.count();
-  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
-  const result<depth_map> map =
-      depth_map::create(cells.data(), width, height, width, opt.cell_um, opt.pitch_um,
-                        static_cast<std::int32_t>(lo_cell * dx), 0);
-  if (!map) return "cannot make a depth map of " + std::to_string(width) + " x " + std::to_string(height) + " cells";
+  const result<scan_map_plan> plan = plan_scan_map(cal, opt.cell_um, height, opt.pitch_um, max_map_width_cells);
+  if (!plan) {
+    double x_lo = 0.0, x_hi = 0.0;
+    switch (plan.error()) {
+      case status::not_found:
+        return "the calibration does not see the platform (no image border point maps to world Z = 0)";
+      case status::too_large:
+        (void)calib::platform_x_range_mm(cal, x_lo, x_hi);
+        return "the platform the camera sees is " + fixed(x_hi - x_lo, 1) + " mm wide: " +
+               fixed(std::ceil(x_hi * 1000.0 / opt.cell_um) - std::floor(x_lo * 1000.0 / opt.cell_um) + 1.0, 0) +
+               " cells of " + std::to_string(opt.cell_um) + " um, at most " + std::to_string(max_map_width_cells) +
+               " (use a larger --cell-um)";
+      case status::numeric_failure: return "the platform view lies beyond +-2000 m: a broken calibration";
+      default: return "cannot plan a depth map of " + std::to_string(height) + " rows";
+    }
+  }
+  std::vector<std::int32_t> cells(plan->cell_count());
+  const result<depth_map> map = plan->map_over(cells.data());
+  if (!map)
+    return "cannot make a depth map of " + std::to_string(plan->width_cells) + " x " + std::to_string(height) + " cells";
 
-  scan_volume_config cfg;
-  cfg.extraction = default_config_for_bit_depth(first.bit_depth);
-  cfg.extraction.axis = out.axis;
-  cfg.extraction.centre = opt.centre;
-  cfg.extraction.weight = opt.weight;
-  cfg.extraction.k_mode = opt.k.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
-  if (!opt.k.k_auto) cfg.extraction.gradient_threshold_dn = opt.k.gradient_threshold_dn;
-  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
-  cfg.depth.max_gap_um = opt.max_gap_um;
-  cfg.threshold_um = opt.threshold_um;
-  cfg.segment.min_area_mm2 = opt.min_area_mm2;
-  cfg.rim_margin_cells = opt.rim_cells;
-  cfg.datum_ring_cells = opt.datum_ring_cells;
-  if (opt.transparent) cfg = for_transparent_parts(cfg);
-  if (!opt.transparent || opt.reflection_side_given) cfg.reflection.side = opt.reflection_side_choice;
-  if (!opt.transparent || opt.policy_given) cfg.extraction.policy = opt.policy;
+  scan_settings settings;
+  settings.extraction = default_config_for_bit_depth(first.bit_depth);
+  settings.extraction.axis = out.axis;
+  settings.extraction.centre = opt.centre;
+  settings.extraction.weight = opt.weight;
+  settings.extraction.k_mode = opt.k.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
+  if (!opt.k.k_auto) settings.extraction.gradient_threshold_dn = opt.k.gradient_threshold_dn;
+  settings.extraction.policy = opt.policy;
+  settings.policy_given = opt.policy_given;
+  settings.cell_um = opt.cell_um;
+  settings.pitch_um = opt.pitch_um;
+  settings.max_gap_um = opt.max_gap_um;
+  settings.threshold_um = opt.threshold_um;
+  settings.min_area_mm2 = opt.min_area_mm2;
+  settings.rim_margin_cells = opt.rim_cells;
+  settings.datum_ring_cells = opt.datum_ring_cells;
+  settings.transparent = opt.transparent;
+  settings.reflection = opt.reflection_side_choice;
+  settings.reflection_given = opt.reflection_side_given;
+  if (validate(settings) != status::ok) return "the scan settings are out of range";
+  const scan_volume_config cfg = make_scan_volume_config(settings);
   auto chain = std::make_unique<chain_type<Pixel>>();
   if (chain->begin(cal, *map, cfg) != status::ok) {
-    if (cfg.extraction.policy == spot_policy::leading_edge || cfg.reflection.side == reflection_side::automatic)
+    if (needs_rising_end(cfg))
       return "the calibration does not say which way the stripe moves along the " +
              std::string(out.axis == stripe_axis::cols ? "columns" : "rows") +
              " when the surface rises (needed by --policy leading-edge and --reflection-side auto): give the "
@@ -387,26 +389,6 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   return {};
 }
 
-// Per region, the nearest feature of the simulated part (its footprint box centre, in map
-// coordinates: Y = part Y - y_start) within 3 mm; -1 when none.
-std::vector<std::int32_t> match_features(const std::vector<scan_region>& regions, const sim::scan_part& part,
-                                         const sim::scan_setup& setup) {
-  std::vector<std::int32_t> m(regions.size(), -1);
-  for (std::size_t k = 0; k < regions.size(); ++k) {
-    double best = 3.0;
-    for (std::int32_t i = 0; i < part.feature_count; ++i) {
-      const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[static_cast<std::size_t>(i)]);
-      const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
-      const double d = std::hypot(regions[k].measure.centroid_x_mm - cx, regions[k].measure.centroid_y_mm - cy);
-      if (d < best) {
-        best = d;
-        m[k] = i;
-      }
-    }
-  }
-  return m;
-}
-
 }  // namespace
 
 int run_scan(int argc, char** argv) {
@@ -433,7 +415,9 @@ int run_scan(int argc, char** argv) {
       if (a.has(o)) return usage_error(command, std::string("--") + o + " needs --simulate");
   } else {
     opt.part_name = *simulate;
-    if (!parse_part(opt.part_name, opt.part))
+    sim::scan_part_kind kind = sim::scan_part_kind::straight;
+    if (sim::part_kind_from_string(opt.part_name.c_str(), kind) == status::ok) opt.part = sim::make_part(kind);
+    else
       return usage_error(command, "--simulate: expected straight, curved, annular or dots, got '" + opt.part_name + "'");
   }
   if (const std::string* c = a.last("calib")) {
@@ -469,10 +453,14 @@ int run_scan(int argc, char** argv) {
   } else if (frames != nullptr) {
     return usage_error(command, "--pitch-mm P is required with --frames (the travel per frame)");
   }
-  std::int64_t seed = 1, cell = 100, thr = 50, rim = 6, ring = 4, gap = 1500;
-  if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed}, int_option{"cell-um", 1, 100000, &cell},
-                                    int_option{"threshold-um", 0, 1000000, &thr}, int_option{"rim-cells", 0, 1000, &rim},
-                                    int_option{"datum-ring-cells", 0, 1000, &ring}, int_option{"max-gap-um", 0, 1000000, &gap}}))
+  std::int64_t seed = 1, cell = opt.cell_um, thr = opt.threshold_um, rim = opt.rim_cells, ring = opt.datum_ring_cells,
+               gap = opt.max_gap_um;
+  if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed},
+                                    int_option{"cell-um", 1, scan_limits::max_cell_um, &cell},
+                                    int_option{"threshold-um", 0, scan_limits::max_threshold_um, &thr},
+                                    int_option{"rim-cells", 0, scan_limits::max_rim_margin_cells, &rim},
+                                    int_option{"datum-ring-cells", 0, scan_limits::max_datum_ring_cells, &ring},
+                                    int_option{"max-gap-um", 0, scan_limits::max_gap_um, &gap}}))
            .empty())
     return usage_error(command, err);
   opt.seed = static_cast<std::uint64_t>(seed);
@@ -482,7 +470,7 @@ int run_scan(int argc, char** argv) {
   opt.datum_ring_cells = static_cast<std::int32_t>(ring);
   opt.max_gap_um = static_cast<std::int32_t>(gap);
   if (const std::string* v = a.last("min-area-mm2"))
-    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, 1e12, opt.min_area_mm2)).empty()) return usage_error(command, err);
+    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2)).empty()) return usage_error(command, err);
   if (const std::string* ax = a.last("axis")) {
     if (*ax == "rows") opt.axis_choice = 0;
     else if (*ax == "cols") opt.axis_choice = 1;
@@ -571,8 +559,10 @@ int run_scan(int argc, char** argv) {
   if (!(o = host::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
   if (!(o = host::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
 
-  std::vector<std::int32_t> match;
-  if (src.simulate) match = match_features(res.regions, opt.part, src.setup);
+  std::vector<sim::region_match> matches(res.regions.size());
+  if (src.simulate) sim::match_regions_to_features(res.regions.data(), res.regions.size(), opt.part, src.setup, matches.data());
+  std::vector<std::int32_t> match(res.regions.size(), -1);
+  for (std::size_t k = 0; k < matches.size(); ++k) match[k] = matches[k].feature;
   std::int64_t valid = 0;
   for (std::int32_t v : res.map.heights_um) valid += v != depth_invalid_um ? 1 : 0;
   double total = 0.0, total_thr = 0.0, total_area = 0.0;
