@@ -395,8 +395,8 @@ TEST_CASE("analyse_depth_map: box and spherical cap on a tilted plane") {
   CHECK(r.plane.rms_residual_um < 2.5);  // uniform +-3 um noise: sigma 1.73 um (+ rounding)
   CHECK(r.plane_tilt_deg == doctest::Approx(std::atan(std::hypot(0.02, 0.01)) * 57.29577951308232).epsilon(1e-3));
   REQUIRE(r.regions.size() == 2);
-  const ridgeline::region_measure& box = r.regions[0];  // first row 50 (the cap starts at row ~100)
-  const ridgeline::region_measure& cap = r.regions[1];
+  const ridgeline::region_measure& box = r.regions[0].measure;  // first row 50 (the cap starts at row ~100)
+  const ridgeline::region_measure& cap = r.regions[1].measure;
   // Box: exact footprint; heights 2000 um +- noise; tolerance 0.05 mm3 (noise and rounding sum
   // to < 0.01 mm3 over 4800 cells, plane error over the box < 0.5 um).
   CHECK(box.cell_count == 4800);
@@ -417,7 +417,14 @@ TEST_CASE("analyse_depth_map: box and spherical cap on a tilted plane") {
   CHECK(std::fabs(cap.centroid_x_mm - 28.0) < 0.02);
   CHECK(std::fabs(cap.centroid_y_mm - 15.0) < 0.02);
   CHECK(std::fabs(cap.max_height_mm - 2.0) < 0.006);
-  CHECK(r.total_volume_mm3 == doctest::Approx(box.volume_mm3 + cap.volume_mm3));
+  CHECK(r.total_volume_above_threshold_mm3 == doctest::Approx(box.volume_mm3 + cap.volume_mm3));
+  // The rim-inclusive volume (6 cells, local datum of a 4-cell ring: the scan's defaults) adds
+  // the ground round the box (noise, +-3 um: < 0.05 mm3) and the cap's rim below the threshold,
+  // which brings the cap to its analytic volume (0.1 %).
+  CHECK(std::fabs(r.regions[0].volume_with_rim_mm3 - depth_scene::box_volume_mm3) < 0.05);
+  CHECK(std::fabs(r.regions[1].volume_with_rim_mm3 - depth_scene::cap_volume_mm3()) < 0.001 * depth_scene::cap_volume_mm3());
+  CHECK(r.regions[1].volume_with_rim_mm3 > cap.volume_mm3);
+  CHECK(r.total_volume_mm3 == doctest::Approx(r.regions[0].volume_with_rim_mm3 + r.regions[1].volume_with_rim_mm3));
 
   const std::string json = host::volume_report_json(r);
   for (const char* key : {"\"format\": \"ridgeline-volume-report\"", "\"regions\": [", "\"volume_mm3\": ",
@@ -472,5 +479,6 @@ TEST_CASE("analyse_depth_map: errors are values with messages") {
   flat_map.heights_um.assign(100, 42);
   host::volume_options otsu;
   otsu.plane = host::volume_plane_mode::none;
+  otsu.threshold = host::volume_threshold_mode::otsu_1d;
   CHECK(host::analyse_depth_map(flat_map.view(), otsu, r).error.find("Otsu found no threshold") == 0);
 }

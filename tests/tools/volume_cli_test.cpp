@@ -37,7 +37,7 @@ run_result run_volume_tool(const std::vector<std::string>& args) {
 // A region of the report, read by finding keys in the JSON text (independent of the writer's
 // code: only the documented field names are used).
 struct json_region {
-  double volume_mm3 = 0, area_mm2 = 0, max_height_mm = 0, cx = 0, cy = 0;
+  double volume_mm3 = 0, above_threshold_mm3 = 0, area_mm2 = 0, max_height_mm = 0, cx = 0, cy = 0;
 };
 
 double number_after(const std::string& s, std::size_t at) {
@@ -60,6 +60,7 @@ std::vector<json_region> regions_of(const std::string& json) {
     if (at == std::string::npos) break;
     json_region r;
     r.volume_mm3 = field(json, "volume_mm3", at);
+    r.above_threshold_mm3 = field(json, "volume_above_threshold_mm3", at);
     r.area_mm2 = field(json, "area_mm2", at);
     r.max_height_mm = field(json, "max_height_mm", at);
     const std::size_t c = json.find("\"centroid_mm\": [", at);
@@ -133,10 +134,12 @@ TEST_CASE("ridgeline volume: box and cap on a tilted plane, fixed threshold, aut
     CHECK(std::fabs(s.box.max_height_mm - 2.0) < 0.006);
     CHECK(std::fabs(s.box.cx - 9.0) < 1e-6);
     CHECK(std::fabs(s.box.cy - 8.0) < 1e-6);
-    // Cap: the discrete truth at T = 100 um within 0.05 mm3, the analytic volume within 0.5 %
-    // (the rim below T holds about pi a T^2 / slope = 0.165 mm3).
-    CHECK(std::fabs(s.cap.volume_mm3 - depth_scene::cap_discrete_volume_mm3(100.0)) < 0.05);
-    CHECK(std::fabs(s.cap.volume_mm3 - cap_truth) < 0.005 * cap_truth);
+    // Cap: above the threshold, the discrete truth at T = 100 um within 0.05 mm3, the analytic
+    // volume within 0.5 % (the rim below T holds about pi a T^2 / slope = 0.165 mm3); with the
+    // rim (6 cells, the default) the analytic volume within 0.1 %.
+    CHECK(std::fabs(s.cap.above_threshold_mm3 - depth_scene::cap_discrete_volume_mm3(100.0)) < 0.05);
+    CHECK(std::fabs(s.cap.above_threshold_mm3 - cap_truth) < 0.005 * cap_truth);
+    CHECK(std::fabs(s.cap.volume_mm3 - cap_truth) < 0.001 * cap_truth);
     CHECK(std::fabs(s.cap.cx - 28.0) < 0.02);
     CHECK(std::fabs(s.cap.cy - 15.0) < 0.02);
   }
@@ -149,12 +152,12 @@ TEST_CASE("ridgeline volume: Otsu 1D and 3D thresholds") {
   // 1D Otsu: the threshold lies between the plane and the object heights; every box cell is
   // 2 mm high, so the box is whole; the cap loses its rim below T, which the discrete truth at
   // the reported T gives (0.05 mm3 as above).
-  const scene_result a = run_scene(dir, {});
+  const scene_result a = run_scene(dir, {"--otsu", "1d"});
   CHECK(a.threshold_um > 20);
   CHECK(a.threshold_um < 2000);
   CHECK(a.json.find("\"mode\": \"otsu-1d\"") != std::string::npos);
   CHECK(std::fabs(a.box.volume_mm3 - 96.0) < 0.05);
-  CHECK(std::fabs(a.cap.volume_mm3 - depth_scene::cap_discrete_volume_mm3(a.threshold_um)) < 0.05);
+  CHECK(std::fabs(a.cap.above_threshold_mm3 - depth_scene::cap_discrete_volume_mm3(a.threshold_um)) < 0.05);
   // 3D Otsu also needs the 3x3 mean and median above their thresholds: box corner cells (4 of
   // 9 neighbours inside, median on the plane) drop out, 4 x 0.02 mm3; and the rim of the cap
   // below the thresholds; on the smooth cap mean and median are close to the height, so the
@@ -166,7 +169,7 @@ TEST_CASE("ridgeline volume: Otsu 1D and 3D thresholds") {
   MESSAGE("3D Otsu thresholds: height " << b.threshold_um << ", mean " << field(b.json, "mean_threshold_um")
                                         << ", median " << field(b.json, "median_threshold_um") << " um");
   CHECK(std::fabs(b.box.volume_mm3 - 96.0) < 0.2);
-  CHECK(std::fabs(b.cap.volume_mm3 - depth_scene::cap_discrete_volume_mm3(t3)) < 0.01 * depth_scene::cap_volume_mm3());
+  CHECK(std::fabs(b.cap.above_threshold_mm3 - depth_scene::cap_discrete_volume_mm3(t3)) < 0.01 * depth_scene::cap_volume_mm3());
 }
 
 TEST_CASE("ridgeline volume: plane none, filters, and an empty result") {
@@ -184,7 +187,7 @@ TEST_CASE("ridgeline volume: plane none, filters, and an empty result") {
   const scene_result s = run_scene(dir, {"--plane", "none", "--threshold-um", "0"});
   CHECK(s.json.find("\"plane\": {\"mode\": \"none\"") != std::string::npos);
   CHECK(s.box.volume_mm3 == doctest::Approx(96.0));
-  CHECK(std::fabs(s.cap.volume_mm3 - depth_scene::cap_discrete_volume_mm3(0.0)) < 0.01);
+  CHECK(std::fabs(s.cap.above_threshold_mm3 - depth_scene::cap_discrete_volume_mm3(0.0)) < 0.01);
   // Every region filtered out: status 0, an empty regions array, the drops counted.
   const run_result r = run_volume_tool({"--map", dir.string(), "--plane", "none", "--threshold-um", "0",
                                         "--min-height-um", "5000", "--json", (dir / "r.json").string()});

@@ -38,7 +38,8 @@ bool parse_roi(const std::string& text, cell_rect& out) {
 int run_volume(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"map", true},           {"plane", true},         {"threshold-um", true},
                                           {"otsu", true},          {"min-height-um", true}, {"min-area-mm2", true},
-                                          {"drop-border", false},  {"json", true}};
+                                          {"drop-border", false},  {"rim-cells", true},     {"datum-ring-cells", true},
+                                          {"json", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -75,12 +76,17 @@ int run_volume(int argc, char** argv) {
     else
       return usage_error(command, "--otsu: expected 1d or 3d, got '" + *o + "'");
   }
-  std::int64_t min_height = 0;
-  if (!(err = parse_int_options(a, {int_option{"min-height-um", -1000000000, 1000000000, &min_height}})).empty())
+  std::int64_t min_height = 0, rim = opt.rim_margin_cells, ring = opt.datum_ring_cells;
+  if (!(err = parse_int_options(a, {int_option{"min-height-um", -1000000000, 1000000000, &min_height},
+                                    int_option{"rim-cells", 0, scan_limits::max_rim_margin_cells, &rim},
+                                    int_option{"datum-ring-cells", 0, scan_limits::max_datum_ring_cells, &ring}}))
+           .empty())
     return usage_error(command, err);
   opt.min_height_um = static_cast<std::int32_t>(min_height);
+  opt.rim_margin_cells = static_cast<std::int32_t>(rim);
+  opt.datum_ring_cells = static_cast<std::int32_t>(ring);
   if (const std::string* v = a.last("min-area-mm2"))
-    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, 1e12, opt.min_area_mm2)).empty())
+    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2)).empty())
       return usage_error(command, err);
   opt.drop_border_regions = a.has("drop-border");
 

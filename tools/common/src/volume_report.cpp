@@ -101,8 +101,19 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   depth_map_data work = depth_map_data::copy_of(map);
   const depth_map m = work.view();
 
-  // The datum plane.
+  // The datum plane (measure/scan_analysis.hpp).
+  scan_analysis_config ac;
+  ac.plane = opt.plane_fit;
+  ac.rectify = opt.rectify;
+  ac.rim_margin_cells = opt.rim_margin_cells;
+  ac.datum_ring_cells = opt.datum_ring_cells;
+  ac.segment = segment_config{opt.min_height_um, opt.min_area_mm2, opt.drop_border_regions};
+  out.rim_margin_cells = opt.rim_margin_cells;
+  out.datum_ring_cells = opt.datum_ring_cells;
+  if (opt.rim_margin_cells < 0 || opt.datum_ring_cells < 0)
+    return outcome::failure("the rim margin and the datum ring must be >= 0 cells");
   if (opt.plane == volume_plane_mode::none) {
+    ac.datum = datum_source::none;
     out.plane_roi = cell_rect{};
     out.plane.plane = datum_plane{0.0, 0.0, 1.0, 0.0};
   } else {
@@ -115,18 +126,19 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
                               std::to_string(roi.x_first_cell + roi.width_cells - 1) + "," +
                               std::to_string(roi.y_first_cell + roi.height_cells - 1) + ") is not inside the " +
                               std::to_string(m.width_cells()) + " x " + std::to_string(m.height_cells()) + " map");
-    const result<plane_fit_result> fit = fit_datum_plane(m, roi, opt.plane_fit);
-    if (!fit) return outcome::failure(std::string("the datum plane fit failed: ") + status_reason(fit.error()));
-    out.plane = *fit;
+    ac.datum = opt.plane == volume_plane_mode::roi ? datum_source::roi : datum_source::whole_map;
+    ac.plane_roi = roi;
+    // A plane the fit returns is always valid for rectify_to_plane: an error is the fit's.
+    const result<datum_levelling> lv = level_to_datum(m, ac);
+    if (!lv) return outcome::failure(std::string("the datum plane fit failed: ") + status_reason(lv.error()));
+    out.plane = lv->plane;
     out.plane_tilt_deg = out.plane.plane.tilt_rad() * rad_to_deg;
-    const result<rectify_stats> rs = rectify_to_plane(m, out.plane.plane, opt.rectify);
-    if (!rs) return outcome::failure("rectification failed: the plane is not valid");
-    out.rectified = *rs;
+    out.rectified = lv->rectified;
   }
 
   // The threshold, and the segmentation.
   std::unique_ptr<segmenter> seg = std::make_unique<segmenter>();
-  const segment_config sc{opt.min_height_um, opt.min_area_mm2, opt.drop_border_regions};
+  const segment_config& sc = ac.segment;
   status s = status::ok;
   if (opt.threshold == volume_threshold_mode::fixed) {
     out.threshold_um = opt.threshold_um;
@@ -166,15 +178,20 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   if (s != status::ok) return outcome::failure("segmentation failed");
   out.segmentation = seg->stats();
 
+  // The regions, as the chain measures them (the ring's ground: |height| <= the threshold).
+  ac.threshold_um = out.threshold_um;
   out.regions.resize(seg->region_count());
-  const result<std::size_t> n = measure_regions(m, *seg, out.regions.data(), out.regions.size());
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(m.width_cells()) * static_cast<std::size_t>(m.height_cells()));
+  const result<std::size_t> n =
+      measure_scan_regions(m, *seg, ac, out.regions.data(), out.regions.size(), mask.data(), mask.size());
   if (!n || *n != out.regions.size()) {
     out.regions.clear();
     return outcome::failure("measuring the regions failed");
   }
-  for (const region_measure& r : out.regions) {
-    out.total_volume_mm3 += r.volume_mm3;
-    out.total_area_mm2 += r.area_mm2;
+  for (const scan_region& r : out.regions) {
+    out.total_volume_mm3 += r.volume_with_rim_mm3;
+    out.total_volume_above_threshold_mm3 += r.measure.volume_mm3;
+    out.total_area_mm2 += r.measure.area_mm2;
   }
   return outcome::success();
 }
@@ -220,15 +237,20 @@ std::string volume_report_json(const volume_report& r) {
        ", \"dropped_border\": " + std::to_string(g.dropped_border) +
        ", \"max_runs\": " + std::to_string(r.max_runs) + ", \"max_labels\": " + std::to_string(r.max_labels) +
        ", \"min_height_um\": " + std::to_string(r.min_height_um) + ", \"min_area_mm2\": " + fixed(r.min_area_mm2, 6) +
-       "},\n";
+       ", \"rim_cells\": " + std::to_string(r.rim_margin_cells) +
+       ", \"datum_ring_cells\": " + std::to_string(r.datum_ring_cells) + "},\n";
   s += "  \"total_volume_mm3\": " + fixed(r.total_volume_mm3, 6) + ",\n";
+  s += "  \"total_volume_above_threshold_mm3\": " + fixed(r.total_volume_above_threshold_mm3, 6) + ",\n";
   s += "  \"total_area_mm2\": " + fixed(r.total_area_mm2, 6) + ",\n";
   s += "  \"regions\": [";
   for (std::size_t k = 0; k < r.regions.size(); ++k) {
-    const region_measure& m = r.regions[k];
+    const region_measure& m = r.regions[k].measure;
     s += k == 0 ? "\n" : ",\n";
     s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
-         ", \"volume_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
+         ", \"volume_mm3\": " + fixed(r.regions[k].volume_with_rim_mm3, 6) +
+         ", \"local_datum_um\": " + fixed(r.regions[k].local_datum_um, 3) +
+         ", \"datum_ring_cells\": " + std::to_string(r.regions[k].datum_ring_cells) +
+         ", \"volume_above_threshold_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
          ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
          ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +
          ", \"bbox_mm\": [" + fixed(m.x_min_mm, 3) + ", " + fixed(m.y_min_mm, 3) + ", " + fixed(m.x_max_mm, 3) + ", " +
@@ -252,9 +274,9 @@ std::string volume_report_table(const volume_report& r) {
                 "length_mm", "width_mm");
   s += line;
   for (std::size_t k = 0; k < r.regions.size(); ++k) {
-    const region_measure& m = r.regions[k];
+    const region_measure& m = r.regions[k].measure;
     std::snprintf(line, sizeof line, "%4zu %12.4f %10.4f %8.3f %8.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.3f\n",
-                  k + 1, m.volume_mm3, m.area_mm2, m.max_height_mm, m.mean_height_mm, m.centroid_x_mm,
+                  k + 1, r.regions[k].volume_with_rim_mm3, m.area_mm2, m.max_height_mm, m.mean_height_mm, m.centroid_x_mm,
                   m.centroid_y_mm, m.x_min_mm, m.y_min_mm, m.x_max_mm, m.y_max_mm, m.length_mm, m.width_mm);
     s += line;
   }

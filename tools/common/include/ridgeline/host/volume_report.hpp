@@ -1,7 +1,9 @@
-// ridgeline host library: the volume analysis of a depth map, as one call: datum plane ->
-// rectification -> threshold -> segmentation -> region measures, and its report as JSON
-// (format "ridgeline-volume-report", version 1). Used by `ridgeline volume` and by any other
-// host command that has a depth map in memory (e.g. `ridgeline scan`).
+// ridgeline host library: the volume analysis of a depth map, as one call, and its report as
+// JSON (format "ridgeline-volume-report", version 1). The analysis is the chain's own
+// (measure/scan_analysis.hpp: datum plane -> rectification -> segmentation -> region measures
+// with the rim-inclusive volume over a local datum); this adds the plane modes and the Otsu
+// thresholds of `ridgeline volume`, host storage and messages for a person. Used by
+// `ridgeline volume`; `ridgeline scan` runs the same analysis inside scan_volume::finish.
 //
 // Host code: the segmentation tables (about 12 MB) and a copy of the map are allocated here;
 // the caller's map is never changed.
@@ -17,6 +19,8 @@
 #include "ridgeline/depth/plane_fit.hpp"
 #include "ridgeline/host/outcome.hpp"
 #include "ridgeline/measure/regions.hpp"
+#include "ridgeline/measure/scan_analysis.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/measure/segment.hpp"
 
 namespace ridgeline::host {
@@ -38,8 +42,8 @@ enum class volume_plane_mode : std::uint8_t {
 
 /// How foreground cells are told from the background on the rectified map.
 enum class volume_threshold_mode : std::uint8_t {
-  fixed,    ///< height > volume_options::threshold_um
-  otsu_1d,  ///< height > Otsu's threshold of the height histogram (the default)
+  fixed,    ///< height > volume_options::threshold_um (the default)
+  otsu_1d,  ///< height > Otsu's threshold of the height histogram
   otsu_3d,  ///< the paper's 3D Otsu (height, 3x3 mean, 3x3 median; 32 levels per component)
 };
 
@@ -52,11 +56,17 @@ struct volume_options {
   plane_fit_config plane_fit{};  ///< robust = mad, k = 3 by default
   /// vertical_offset: eq. 16 volumes carry no tilt error (Cavalieri); see plane_fit.hpp.
   rectify_height rectify = rectify_height::vertical_offset;
-  volume_threshold_mode threshold = volume_threshold_mode::otsu_1d;
-  std::int32_t threshold_um = 0;  ///< with volume_threshold_mode::fixed
+  /// The defaults are the scan's (measure/scan_defaults.hpp), so that a map gives the volumes
+  /// `ridgeline scan` gives.
+  volume_threshold_mode threshold = volume_threshold_mode::fixed;
+  std::int32_t threshold_um = scan_defaults::threshold_um;  ///< with volume_threshold_mode::fixed
   std::int32_t min_height_um = 0;  ///< drop regions whose highest cell is below this
-  double min_area_mm2 = 0.0;       ///< drop regions with a smaller footprint
+  double min_area_mm2 = scan_defaults::min_area_mm2;  ///< drop regions with a smaller footprint
   bool drop_border_regions = false;
+  /// The volume is taken over the region dilated by this many cells (0: the region alone).
+  std::int32_t rim_margin_cells = scan_defaults::rim_margin_cells;
+  /// Width of the ground ring outside the rim that is each region's local datum (0: the plane).
+  std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;
 };
 
 /// Everything analyse_depth_map found. Regions are in order of first appearance (top row
@@ -75,7 +85,7 @@ struct volume_report {
   rectify_height rectify = rectify_height::vertical_offset;
   rectify_stats rectified{};    ///< cells rewritten / clamped, largest height
   // The threshold.
-  volume_threshold_mode threshold_mode = volume_threshold_mode::otsu_1d;
+  volume_threshold_mode threshold_mode = volume_threshold_mode::fixed;
   std::int32_t threshold_um = 0;  ///< foreground: rectified height > this (3D: the height component)
   /// 3D Otsu only (else equal to threshold_um): the 3x3 mean and the 3x3 median of a
   /// foreground cell are above these too.
@@ -87,15 +97,19 @@ struct volume_report {
   segment_stats segmentation{};  ///< runs, blobs, kept, dropped_low / small / border
   std::size_t max_runs = volume_max_runs;
   std::size_t max_labels = volume_max_labels;
-  // The result.
-  std::vector<region_measure> regions;
-  double total_volume_mm3 = 0.0;
+  std::int32_t rim_margin_cells = 0;
+  std::int32_t datum_ring_cells = 0;
+  // The result: per region the measures and the rim-inclusive volume (measure_scan_regions).
+  std::vector<scan_region> regions;
+  double total_volume_mm3 = 0.0;                  ///< rim-inclusive (scan_region::volume_with_rim_mm3)
+  double total_volume_above_threshold_mm3 = 0.0;  ///< over the regions alone (region_measure::volume_mm3)
   double total_area_mm2 = 0.0;
 };
 
 /// Copies `map`, fits the datum plane (opt.plane), rectifies the copy (opt.rectify), finds
 /// the threshold (opt.threshold), segments (depth_segmenter, 8-connected) and measures every
-/// kept region (measure_regions) into `out` (overwritten). Fails, with a message for a person,
+/// kept region (measure_scan_regions: rim margin, local datum ring) into `out` (overwritten);
+/// level_to_datum and measure_scan_regions of measure/scan_analysis.hpp, as scan_volume::finish. Fails, with a message for a person,
 /// when the map is empty or has no valid cell; the plane ROI is not inside the map; the plane
 /// fit fails (too few cells, collinear, vertical); rectification fails; Otsu finds no split
 /// (all heights in one bin); or the segmentation tables overflow (more than volume_max_runs
@@ -104,8 +118,10 @@ struct volume_report {
 outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volume_report& out);
 
 /// The report as JSON text (ends with a newline): format, version, map, plane, rectify,
-/// threshold, segmentation counters, total_volume_mm3, and a `regions` array whose entries
-/// hold id, cell_count, volume_mm3, area_mm2, max_height_mm, mean_height_mm, centroid_mm
+/// threshold, segmentation counters, total_volume_mm3 (rim-inclusive),
+/// total_volume_above_threshold_mm3, total_area_mm2, and a `regions` array whose entries hold
+/// id, cell_count, volume_mm3 (rim-inclusive), local_datum_um, datum_ring_cells,
+/// volume_above_threshold_mm3, area_mm2, max_height_mm, mean_height_mm, centroid_mm
 /// [x, y], bbox_mm [x_min, y_min, x_max, y_max], bbox_cells [i0, j0, i1, j1] (inclusive),
 /// length_mm, width_mm, width_moment_mm, axis_angle_deg and touches_border. tools/README.md
 /// lists every field.
