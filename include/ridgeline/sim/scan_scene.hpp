@@ -526,6 +526,241 @@ inline scan_setup default_scan_setup(const scan_part& part, double pitch_mm = 0.
   return s;
 }
 
+namespace detail {
+
+// The phases of render_scan_frame, in order (the header comment's steps).
+
+// Step 5, dropouts: ws.dropped[x] for each of the W columns, by the frame's dropout stream.
+// Returns whether the whole frame is dropped.
+inline bool mark_dropouts(const scan_setup& setup, std::int32_t frame_index, std::int32_t W,
+                          scan_workspace& ws) noexcept {
+  rng drop(frame_stream_seed(setup.seed, frame_index, 0xd7));
+  const bool frame_dropped =
+      setup.dropout.frame_probability > 0.0 && drop.uniform01() < setup.dropout.frame_probability;
+  for (std::int32_t x = 0; x < W; ++x) ws.dropped[static_cast<std::size_t>(x)] = frame_dropped ? 1u : 0u;
+  if (!frame_dropped && setup.dropout.column_run_probability > 0.0) {
+    for (std::int32_t x = 0; x < W;) {
+      if (drop.uniform01() < setup.dropout.column_run_probability) {
+        const std::int32_t len = drop.uniform_int(1, setup.dropout.max_run_px);
+        for (std::int32_t k = x; k < x + len && k < W; ++k) ws.dropped[static_cast<std::size_t>(k)] = 1u;
+        x += len;
+      } else {
+        ++x;
+      }
+    }
+  }
+  return frame_dropped;
+}
+
+// The stretch s_lo .. s_hi (mm along the line) of the laser line that projects into the W x H
+// image plus the blur's `reach`, from a 0.5 mm scan of the reference line Z = 0, and the
+// largest image step per mm along it (px_per_mm; 0 when nothing projects).
+inline void visible_line_stretch(const scan_frame_context& ctx, const scan_geometry& geo, std::int32_t W,
+                                 std::int32_t H, double reach, double& s_lo, double& s_hi,
+                                 double& px_per_mm) noexcept {
+  s_lo = 1e300;
+  s_hi = -1e300;
+  px_per_mm = 0.0;
+  double pu = 0.0;
+  bool have = false;
+  for (double s = -600.0; s <= 600.0; s += 0.5) {
+    double u = 0.0, v = 0.0;
+    const Eigen::Vector3d p = geo.l0 + s * geo.t;
+    if (!ctx.project(p, u, v)) { have = false; continue; }
+    const bool in_view = u >= -reach - 2.0 && u <= W - 1 + reach + 2.0 && v >= -reach - 2.0 && v <= H - 1 + reach + 2.0;
+    if (have && in_view) px_per_mm = std::fmax(px_per_mm, std::fabs(u - pu) / 0.5);
+    pu = u;
+    have = in_view;
+    if (in_view) {
+      s_lo = std::fmin(s_lo, s);
+      s_hi = std::fmax(s_hi, s);
+    }
+  }
+}
+
+// Step 1, sampling: the line from s_lo - 2 mm to s_hi + 2 mm in base samples
+// sample_spacing_px apart, refined at jumps and state changes, into ws.samples; the base
+// samples' counts into fi. Returns the number of samples.
+inline std::int32_t sample_laser_line(const scan_frame_context& ctx, const scan_setup& setup, std::int32_t W,
+                                      double s_lo, double s_hi, double px_per_mm, scan_workspace& ws,
+                                      scan_frame_info& fi) noexcept {
+  s_lo -= 2.0;
+  s_hi += 2.0;
+  double ds = setup.sample_spacing_px / px_per_mm;
+  std::int32_t base = static_cast<std::int32_t>(std::ceil((s_hi - s_lo) / ds)) + 1;
+  if (base > max_scan_samples / 2) {
+    base = max_scan_samples / 2;
+    ds = (s_hi - s_lo) / (base - 1);
+  }
+  sample_refiner ref{&ctx, ws.samples.data(), max_scan_samples};
+  scan_sample prev = ctx.sample(s_lo);
+  ref.emit(prev);
+  for (std::int32_t k = 1; k < base; ++k) {
+    const scan_sample cur = ctx.sample(s_lo + k * ds);
+    ref.reserve = base - k;
+    ref.refine(prev, cur, 0);
+    ref.emit(cur);
+    const bool inside = cur.code != 0 && cur.u >= 0.0f && cur.u <= static_cast<float>(W - 1);
+    if (inside) {
+      ++fi.samples;
+      if ((cur.code & 3) == 3) ++fi.seen;
+      else if ((cur.code & 1) == 0) ++fi.shadowed;
+      else ++fi.occluded;
+      if (cur.feature >= 0) {
+        ++fi.on_feature;
+        if ((cur.code & 3) != 3) ++fi.on_feature_lost;
+      }
+    }
+    prev = cur;
+  }
+  fi.sample_capacity_reached = ref.full;
+  return ref.count;
+}
+
+// The ground truth of the W columns: crossings of each column's centre line by the n samples'
+// stripe and reflection curves, refined on the exact geometry; the column counts into fi.
+inline void column_truth(const scan_frame_context& ctx, const scan_sample* smp, std::int32_t n, std::int32_t W,
+                         const scan_workspace& ws, scan_column_truth* truth, scan_frame_info& fi) noexcept {
+  for (std::int32_t x = 0; x < W; ++x) {
+    scan_column_truth t;
+    t.dropped = ws.dropped[static_cast<std::size_t>(x)] != 0u;
+    truth[x] = t;
+  }
+  for (std::int32_t i = 0; i + 1 < n; ++i) {
+    const scan_sample& a = smp[i];
+    const scan_sample& b = smp[i + 1];
+    if ((a.code & 8) == 0 || (b.code & 8) == 0) continue;
+    for (int curve = 0; curve < 2; ++curve) {
+      const bool refl = curve == 1;
+      if (refl && !(is_reflect(a) && is_reflect(b))) continue;
+      const double ua = refl ? a.ru : a.u, ub = refl ? b.ru : b.u;
+      if (ua == ub) continue;
+      const double lo = std::fmin(ua, ub), hi = std::fmax(ua, ub);
+      std::int32_t x0 = static_cast<std::int32_t>(std::ceil(lo));
+      std::int32_t x1 = static_cast<std::int32_t>(std::ceil(hi)) - 1;  // x < hi
+      x0 = x0 < 0 ? 0 : x0;
+      x1 = x1 > W - 1 ? W - 1 : x1;
+      for (std::int32_t x = x0; x <= x1; ++x) {
+        scan_column_truth& t = truth[x];
+        if (t.dropped) continue;
+        if (refl) {
+          if (t.reflection) continue;
+          double v = 0.0;
+          Eigen::Vector3d p;
+          std::int32_t which = -1;
+          if (refine_crossing(ctx, a.s_mm, b.s_mm, x, true, v, p, which)) {
+            t.reflection = true;
+            t.reflection_v_px = v;
+          }
+          continue;
+        }
+        if (is_main(a) && is_main(b)) {
+          double v = 0.0;
+          Eigen::Vector3d p;
+          std::int32_t which = -1;
+          if (!refine_crossing(ctx, a.s_mm, b.s_mm, x, false, v, p, which)) continue;
+          if (t.crossings < 255u) ++t.crossings;
+          if (!t.present || p.z() > t.world_mm[2]) {
+            t.present = true;
+            t.v_px = v;
+            t.feature = static_cast<std::int16_t>(which);
+            for (int k = 0; k < 3; ++k) t.world_mm[k] = p[k];
+            t.part_mm[0] = p.x();
+            t.part_mm[1] = p.y() - ctx.offset_y;
+            t.part_mm[2] = p.z();
+          }
+        } else if ((a.code & 1) == 0 || (b.code & 1) == 0) {
+          t.shadowed = true;
+        } else {
+          t.occluded = true;
+        }
+      }
+    }
+  }
+  for (std::int32_t x = 0; x < W; ++x) {
+    fi.columns_present += truth[x].present ? 1 : 0;
+    fi.columns_dropped += truth[x].dropped ? 1 : 0;
+    fi.columns_reflection += truth[x].reflection ? 1 : 0;
+  }
+}
+
+// Per column of W: the window ws.lo .. ws.hi of the n samples whose segments come within
+// `reach`, and their v range ws.vmin .. ws.vmax (what step 4 looks at per pixel).
+inline void column_sample_windows(const scan_sample* smp, std::int32_t n, std::int32_t W, double reach,
+                                  scan_workspace& ws) noexcept {
+  for (std::int32_t x = 0; x < W; ++x) {
+    ws.lo[static_cast<std::size_t>(x)] = std::numeric_limits<std::int32_t>::max();
+    ws.hi[static_cast<std::size_t>(x)] = -1;
+    ws.vmin[static_cast<std::size_t>(x)] = std::numeric_limits<float>::max();
+    ws.vmax[static_cast<std::size_t>(x)] = -std::numeric_limits<float>::max();
+  }
+  for (std::int32_t i = 0; i + 1 < n; ++i) {
+    const scan_sample& a = smp[i];
+    const scan_sample& b = smp[i + 1];
+    const bool m = is_main(a) && is_main(b);
+    const bool r = is_reflect(a) && is_reflect(b);
+    if (!m && !r) continue;
+    float ulo = 1e30f, uhi = -1e30f, vlo = 1e30f, vhi = -1e30f;
+    if (m) {
+      ulo = std::fmin(a.u, b.u); uhi = std::fmax(a.u, b.u);
+      vlo = std::fmin(a.v, b.v); vhi = std::fmax(a.v, b.v);
+    }
+    if (r) {
+      ulo = std::fmin(ulo, std::fmin(a.ru, b.ru)); uhi = std::fmax(uhi, std::fmax(a.ru, b.ru));
+      vlo = std::fmin(vlo, std::fmin(a.rv, b.rv)); vhi = std::fmax(vhi, std::fmax(a.rv, b.rv));
+    }
+    double xa = std::floor(ulo - reach), xb = std::ceil(uhi + reach);
+    if (xb < 0.0 || xa > W - 1) continue;
+    const std::int32_t x0 = xa < 0.0 ? 0 : static_cast<std::int32_t>(xa);
+    const std::int32_t x1 = xb > W - 1 ? W - 1 : static_cast<std::int32_t>(xb);
+    for (std::int32_t x = x0; x <= x1; ++x) {
+      const std::size_t k = static_cast<std::size_t>(x);
+      ws.lo[k] = i < ws.lo[k] ? i : ws.lo[k];
+      ws.hi[k] = i + 1 > ws.hi[k] ? i + 1 : ws.hi[k];
+      ws.vmin[k] = std::fmin(ws.vmin[k], vlo);
+      ws.vmax[k] = std::fmax(ws.vmax[k], vhi);
+    }
+  }
+}
+
+// Step 4, the image: row by row (the noise stream runs in row-major order as in
+// calib_scene.hpp), the blurred chains of the n samples (stripe gain per feature, the
+// reflection at its relative intensity), background and noise, quantised into `out`.
+template <typename Pixel>
+void render_rows(const scan_setup& setup, const scan_part& part, std::int32_t feature_count, std::int32_t frame_index,
+                 const scan_frame_context& ctx, const scan_sample* smp, std::int32_t n, double sig, double reach,
+                 const scan_workspace& ws, mutable_image_view<Pixel> out) noexcept {
+  const calib_scene& sc = setup.scene;
+  const std::int32_t W = sc.width_px;
+  const std::int32_t H = sc.height_px;
+  const stripe_appearance& look = sc.stripe_look;
+  double gain[max_scan_features + 1];
+  gain[0] = 1.0;
+  for (std::int32_t i = 0; i < feature_count; ++i) gain[i + 1] = part.features[static_cast<std::size_t>(i)].surface_gain;
+  const double refl_gain[1] = {setup.reflection.relative_intensity};
+  const double inv2s2 = 1.0 / (2.0 * sig * sig);
+  const double inv_s = 1.0 / sig;
+  const double reach2 = reach * reach;
+  rng noise(frame_stream_seed(setup.seed, frame_index, 0x4e));
+  for (std::int32_t y = 0; y < H; ++y) {
+    Pixel* row = out.row_ptr(y);
+    for (std::int32_t x = 0; x < W; ++x) {
+      const std::size_t k = static_cast<std::size_t>(x);
+      double laser = 0.0;
+      if (ws.dropped[k] == 0u && ws.hi[k] >= 0 && y >= ws.vmin[k] - reach && y <= ws.vmax[k] + reach) {
+        laser = chains_at<false>(smp, n, ws.lo[k], ws.hi[k], x, y, inv2s2, inv_s, reach2, gain);
+        if (ctx.reflect) laser += chains_at<true>(smp, n, ws.lo[k], ws.hi[k], x, y, inv2s2, inv_s, reach2, refl_gain);
+        laser *= look.peak_dn;
+      }
+      double v = look.background_dn + laser;
+      if (look.noise_sigma_dn > 0.0) v += look.noise_sigma_dn * noise.normal();
+      row[x] = quantise<Pixel>(v, out.bit_depth);
+    }
+  }
+}
+
+}  // namespace detail
+
 /// Renders frame `frame_index` (0 .. frame_count - 1) of the scan of `part` into the top-left
 /// scene.width_px x scene.height_px pixels of `out` (std::uint8_t needs bit_depth 8,
 /// std::uint16_t takes 8..16, levels scaled by 2^(bits - 8) as in calib_scene.hpp), the truth
@@ -559,212 +794,25 @@ status render_scan_frame(const scan_setup& setup, const scan_part& part, std::in
   }
 
   const std::int32_t W = sc.width_px;
-  const std::int32_t H = sc.height_px;
-  const stripe_appearance& look = sc.stripe_look;
-  const double sig = std::sqrt(look.sigma_px * look.sigma_px + 1.0 / 12.0);
+  const double sig = std::sqrt(sc.stripe_look.sigma_px * sc.stripe_look.sigma_px + 1.0 / 12.0);
   const double reach = 5.0 * sig + 1.0;
 
   scan_frame_info fi;
   fi.part_y_mm = frame_part_y_mm(setup, frame_index);
   fi.offset_y_mm = ctx.offset_y;
+  fi.frame_dropped = detail::mark_dropouts(setup, frame_index, W, ws);
 
-  // Dropouts.
-  rng drop(detail::frame_stream_seed(setup.seed, frame_index, 0xd7));
-  fi.frame_dropped = setup.dropout.frame_probability > 0.0 && drop.uniform01() < setup.dropout.frame_probability;
-  for (std::int32_t x = 0; x < W; ++x) ws.dropped[static_cast<std::size_t>(x)] = fi.frame_dropped ? 1u : 0u;
-  if (!fi.frame_dropped && setup.dropout.column_run_probability > 0.0) {
-    for (std::int32_t x = 0; x < W;) {
-      if (drop.uniform01() < setup.dropout.column_run_probability) {
-        const std::int32_t len = drop.uniform_int(1, setup.dropout.max_run_px);
-        for (std::int32_t k = x; k < x + len && k < W; ++k) ws.dropped[static_cast<std::size_t>(k)] = 1u;
-        x += len;
-      } else {
-        ++x;
-      }
-    }
-  }
-
-  // The stretch of the line that projects into the image (plus the blur's reach), from a
-  // 0.5 mm scan of the reference line Z = 0, widened by 2 mm.
-  double s_lo = 1e300, s_hi = -1e300, px_per_mm = 0.0;
-  {
-    double pu = 0.0;
-    bool have = false;
-    for (double s = -600.0; s <= 600.0; s += 0.5) {
-      double u = 0.0, v = 0.0;
-      const Eigen::Vector3d p = geo.l0 + s * geo.t;
-      if (!ctx.project(p, u, v)) { have = false; continue; }
-      const bool in_view = u >= -reach - 2.0 && u <= W - 1 + reach + 2.0 && v >= -reach - 2.0 && v <= H - 1 + reach + 2.0;
-      if (have && in_view) px_per_mm = std::fmax(px_per_mm, std::fabs(u - pu) / 0.5);
-      pu = u;
-      have = in_view;
-      if (in_view) {
-        s_lo = std::fmin(s_lo, s);
-        s_hi = std::fmax(s_hi, s);
-      }
-    }
-  }
-
+  double s_lo = 0.0, s_hi = 0.0, px_per_mm = 0.0;
+  detail::visible_line_stretch(ctx, geo, W, sc.height_px, reach, s_lo, s_hi, px_per_mm);
   std::int32_t n = 0;
-  if (!fi.frame_dropped && s_lo <= s_hi && px_per_mm > 0.0) {
-    s_lo -= 2.0;
-    s_hi += 2.0;
-    double ds = setup.sample_spacing_px / px_per_mm;
-    std::int32_t base = static_cast<std::int32_t>(std::ceil((s_hi - s_lo) / ds)) + 1;
-    if (base > max_scan_samples / 2) {
-      base = max_scan_samples / 2;
-      ds = (s_hi - s_lo) / (base - 1);
-    }
-    detail::sample_refiner ref{&ctx, ws.samples.data(), max_scan_samples};
-    scan_sample prev = ctx.sample(s_lo);
-    ref.emit(prev);
-    for (std::int32_t k = 1; k < base; ++k) {
-      const scan_sample cur = ctx.sample(s_lo + k * ds);
-      ref.reserve = base - k;
-      ref.refine(prev, cur, 0);
-      ref.emit(cur);
-      const bool inside = cur.code != 0 && cur.u >= 0.0f && cur.u <= static_cast<float>(W - 1);
-      if (inside) {
-        ++fi.samples;
-        if ((cur.code & 3) == 3) ++fi.seen;
-        else if ((cur.code & 1) == 0) ++fi.shadowed;
-        else ++fi.occluded;
-        if (cur.feature >= 0) {
-          ++fi.on_feature;
-          if ((cur.code & 3) != 3) ++fi.on_feature_lost;
-        }
-      }
-      prev = cur;
-    }
-    n = ref.count;
-    fi.sample_capacity_reached = ref.full;
-  }
+  if (!fi.frame_dropped && s_lo <= s_hi && px_per_mm > 0.0)
+    n = detail::sample_laser_line(ctx, setup, W, s_lo, s_hi, px_per_mm, ws, fi);
   fi.total_samples = n;
   const scan_sample* smp = ws.samples.data();
 
-  // Truth: crossings of each column's centre line.
-  for (std::int32_t x = 0; x < W; ++x) {
-    scan_column_truth t;
-    t.dropped = ws.dropped[static_cast<std::size_t>(x)] != 0u;
-    truth[x] = t;
-  }
-  for (std::int32_t i = 0; i + 1 < n; ++i) {
-    const scan_sample& a = smp[i];
-    const scan_sample& b = smp[i + 1];
-    if ((a.code & 8) == 0 || (b.code & 8) == 0) continue;
-    for (int curve = 0; curve < 2; ++curve) {
-      const bool refl = curve == 1;
-      if (refl && !(detail::is_reflect(a) && detail::is_reflect(b))) continue;
-      const double ua = refl ? a.ru : a.u, ub = refl ? b.ru : b.u;
-      if (ua == ub) continue;
-      const double lo = std::fmin(ua, ub), hi = std::fmax(ua, ub);
-      std::int32_t x0 = static_cast<std::int32_t>(std::ceil(lo));
-      std::int32_t x1 = static_cast<std::int32_t>(std::ceil(hi)) - 1;  // x < hi
-      x0 = x0 < 0 ? 0 : x0;
-      x1 = x1 > W - 1 ? W - 1 : x1;
-      for (std::int32_t x = x0; x <= x1; ++x) {
-        scan_column_truth& t = truth[x];
-        if (t.dropped) continue;
-        if (refl) {
-          if (t.reflection) continue;
-          double v = 0.0;
-          Eigen::Vector3d p;
-          std::int32_t which = -1;
-          if (detail::refine_crossing(ctx, a.s_mm, b.s_mm, x, true, v, p, which)) {
-            t.reflection = true;
-            t.reflection_v_px = v;
-          }
-          continue;
-        }
-        if (detail::is_main(a) && detail::is_main(b)) {
-          double v = 0.0;
-          Eigen::Vector3d p;
-          std::int32_t which = -1;
-          if (!detail::refine_crossing(ctx, a.s_mm, b.s_mm, x, false, v, p, which)) continue;
-          if (t.crossings < 255u) ++t.crossings;
-          if (!t.present || p.z() > t.world_mm[2]) {
-            t.present = true;
-            t.v_px = v;
-            t.feature = static_cast<std::int16_t>(which);
-            for (int k = 0; k < 3; ++k) t.world_mm[k] = p[k];
-            t.part_mm[0] = p.x();
-            t.part_mm[1] = p.y() - ctx.offset_y;
-            t.part_mm[2] = p.z();
-          }
-        } else if ((a.code & 1) == 0 || (b.code & 1) == 0) {
-          t.shadowed = true;
-        } else {
-          t.occluded = true;
-        }
-      }
-    }
-  }
-  for (std::int32_t x = 0; x < W; ++x) {
-    fi.columns_present += truth[x].present ? 1 : 0;
-    fi.columns_dropped += truth[x].dropped ? 1 : 0;
-    fi.columns_reflection += truth[x].reflection ? 1 : 0;
-  }
-
-  // Per column: the window of samples whose segments come within reach, and their v range.
-  for (std::int32_t x = 0; x < W; ++x) {
-    ws.lo[static_cast<std::size_t>(x)] = std::numeric_limits<std::int32_t>::max();
-    ws.hi[static_cast<std::size_t>(x)] = -1;
-    ws.vmin[static_cast<std::size_t>(x)] = std::numeric_limits<float>::max();
-    ws.vmax[static_cast<std::size_t>(x)] = -std::numeric_limits<float>::max();
-  }
-  for (std::int32_t i = 0; i + 1 < n; ++i) {
-    const scan_sample& a = smp[i];
-    const scan_sample& b = smp[i + 1];
-    const bool m = detail::is_main(a) && detail::is_main(b);
-    const bool r = detail::is_reflect(a) && detail::is_reflect(b);
-    if (!m && !r) continue;
-    float ulo = 1e30f, uhi = -1e30f, vlo = 1e30f, vhi = -1e30f;
-    if (m) {
-      ulo = std::fmin(a.u, b.u); uhi = std::fmax(a.u, b.u);
-      vlo = std::fmin(a.v, b.v); vhi = std::fmax(a.v, b.v);
-    }
-    if (r) {
-      ulo = std::fmin(ulo, std::fmin(a.ru, b.ru)); uhi = std::fmax(uhi, std::fmax(a.ru, b.ru));
-      vlo = std::fmin(vlo, std::fmin(a.rv, b.rv)); vhi = std::fmax(vhi, std::fmax(a.rv, b.rv));
-    }
-    double xa = std::floor(ulo - reach), xb = std::ceil(uhi + reach);
-    if (xb < 0.0 || xa > W - 1) continue;
-    const std::int32_t x0 = xa < 0.0 ? 0 : static_cast<std::int32_t>(xa);
-    const std::int32_t x1 = xb > W - 1 ? W - 1 : static_cast<std::int32_t>(xb);
-    for (std::int32_t x = x0; x <= x1; ++x) {
-      const std::size_t k = static_cast<std::size_t>(x);
-      ws.lo[k] = i < ws.lo[k] ? i : ws.lo[k];
-      ws.hi[k] = i + 1 > ws.hi[k] ? i + 1 : ws.hi[k];
-      ws.vmin[k] = std::fmin(ws.vmin[k], vlo);
-      ws.vmax[k] = std::fmax(ws.vmax[k], vhi);
-    }
-  }
-
-  // Render, row by row (the noise stream runs in row-major order as in calib_scene.hpp).
-  double gain[max_scan_features + 1];
-  gain[0] = 1.0;
-  for (std::int32_t i = 0; i < pg.count; ++i) gain[i + 1] = part.features[static_cast<std::size_t>(i)].surface_gain;
-  const double refl_gain[1] = {setup.reflection.relative_intensity};
-  const double inv2s2 = 1.0 / (2.0 * sig * sig);
-  const double inv_s = 1.0 / sig;
-  const double reach2 = reach * reach;
-  rng noise(detail::frame_stream_seed(setup.seed, frame_index, 0x4e));
-  for (std::int32_t y = 0; y < H; ++y) {
-    Pixel* row = out.row_ptr(y);
-    for (std::int32_t x = 0; x < W; ++x) {
-      const std::size_t k = static_cast<std::size_t>(x);
-      double laser = 0.0;
-      if (ws.dropped[k] == 0u && ws.hi[k] >= 0 && y >= ws.vmin[k] - reach && y <= ws.vmax[k] + reach) {
-        laser = detail::chains_at<false>(smp, n, ws.lo[k], ws.hi[k], x, y, inv2s2, inv_s, reach2, gain);
-        if (ctx.reflect)
-          laser += detail::chains_at<true>(smp, n, ws.lo[k], ws.hi[k], x, y, inv2s2, inv_s, reach2, refl_gain);
-        laser *= look.peak_dn;
-      }
-      double v = look.background_dn + laser;
-      if (look.noise_sigma_dn > 0.0) v += look.noise_sigma_dn * noise.normal();
-      row[x] = detail::quantise<Pixel>(v, out.bit_depth);
-    }
-  }
+  detail::column_truth(ctx, smp, n, W, ws, truth, fi);
+  detail::column_sample_windows(smp, n, W, reach, ws);
+  detail::render_rows(setup, part, pg.count, frame_index, ctx, smp, n, sig, reach, ws, out);
   if (info != nullptr) *info = fi;
   return status::ok;
 }
