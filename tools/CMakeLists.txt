@@ -8,6 +8,7 @@ add_library(ridgeline_host STATIC
   common/src/pgm.cpp
   common/src/csv.cpp
   common/src/depth_io.cpp
+  common/src/json_writer.cpp
   common/src/volume_report.cpp)
 add_library(ridgeline::host ALIAS ridgeline_host)
 target_include_directories(ridgeline_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common/include)

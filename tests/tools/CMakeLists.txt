@@ -19,6 +19,7 @@ ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
           ${PROJECT_SOURCE_DIR}/tools/common/src/pgm.cpp
           ${PROJECT_SOURCE_DIR}/tools/common/src/csv.cpp
           ${PROJECT_SOURCE_DIR}/tools/common/src/depth_io.cpp
+          ${PROJECT_SOURCE_DIR}/tools/common/src/json_writer.cpp
           ${PROJECT_SOURCE_DIR}/tools/common/src/volume_report.cpp
   COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}

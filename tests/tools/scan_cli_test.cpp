@@ -294,8 +294,10 @@ TEST_CASE("scan --material transparent: the top surface and the reflection's sid
   REQUIRE_MESSAGE(plain.status == 0, plain.err);
   REQUIRE_MESSAGE(tr.status == 0, tr.err);
   const std::string jp = tool_test::read_file(d / "P" / "report.json"), jt = tool_test::read_file(d / "T" / "report.json");
-  CHECK(contains(jp, "\"material\": \"opaque\", \"policy\": \"best\", \"reflection_side\": \"none\""));
-  CHECK(contains(jt, "\"material\": \"transparent\", \"policy\": \"leading-edge\", \"reflection_side\": \"after\""));
+  for (const char* key : {"\"material\": \"opaque\"", "\"policy\": \"best\"", "\"reflection_side\": \"none\""})
+    CHECK_MESSAGE(contains(jp, key), key);
+  for (const char* key : {"\"material\": \"transparent\"", "\"policy\": \"leading-edge\"", "\"reflection_side\": \"after\""})
+    CHECK_MESSAGE(contains(jt, key), key);
   CHECK(contains(jt, "\"reflection_intensity\": 0.6,"));
   CHECK(contains(tr.out, "selection: "));
   const std::vector<json_region> rp = regions_of(jp), rt = regions_of(jt);
@@ -311,8 +313,9 @@ TEST_CASE("scan --material transparent: the top surface and the reflection's sid
                                      "--reflection-side", "none", "--policy", "nearest", "--pitch-mm", "0.5", "--out",
                                      (d / "G").string()});
   REQUIRE_MESSAGE(given.status == 0, given.err);
-  CHECK(contains(tool_test::read_file(d / "G" / "report.json"),
-                 "\"material\": \"transparent\", \"policy\": \"nearest\", \"reflection_side\": \"none\""));
+  const std::string jg = tool_test::read_file(d / "G" / "report.json");
+  for (const char* key : {"\"material\": \"transparent\"", "\"policy\": \"nearest\"", "\"reflection_side\": \"none\""})
+    CHECK_MESSAGE(contains(jg, key), key);
   for (const std::vector<std::string>& args :
        {std::vector<std::string>{"--material", "glass"}, std::vector<std::string>{"--policy", "brightest"},
         std::vector<std::string>{"--reflection-intensity", "1.5"}}) {

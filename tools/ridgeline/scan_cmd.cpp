@@ -24,6 +24,7 @@
 #include "ridgeline/host/calib_file.hpp"
 #include "ridgeline/host/csv.hpp"
 #include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/host/json_writer.hpp"
 #include "ridgeline/host/pgm.hpp"
 #include "ridgeline/host/volume_report.hpp"
 #include "ridgeline/measure/scan_defaults.hpp"
@@ -76,31 +77,7 @@ double ms_since(clock_type::time_point t0) {
   return std::chrono::duration<double, std::milli>(clock_type::now() - t0).count();
 }
 
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    const unsigned char u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      o.push_back('\\');
-      o.push_back(c);
-    } else if (u < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      o += buf;
-    } else {
-      o.push_back(c);
-    }
-  }
-  return o + "\"";
-}
-
 std::string fixed(double v, int decimals) { return host::format_fixed(v, decimals); }
-
-std::string g17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 // The frames of a recorded scan: DIR/frame_<n>.pgm, n = 0, 1, 2, ... (decimal, leading zeros
 // allowed: frame_7.pgm and frame_0007.pgm are both frame 7). Other files are ignored. Every
@@ -574,107 +551,104 @@ int run_scan(int argc, char** argv) {
   const double rad_to_deg = 180.0 / 3.14159265358979323846;
   const double tilt_deg = res.result.rectified.tilt_rad * rad_to_deg;
 
-  std::string s = "{\n";
-  s += "  \"format\": \"ridgeline-scan-report\",\n  \"version\": 1,\n";
-  if (src.simulate)
-    s += "  \"source\": {\"kind\": \"simulate\", \"part\": " + json_string(opt.part_name) +
-         ", \"seed\": " + std::to_string(opt.seed) + ", \"reflection\": " + (opt.reflection ? "true" : "false") +
-         ", \"reflection_intensity\": " + (opt.reflection ? fixed(opt.reflection_intensity, 3) : std::string("null")) +
-         ", \"calibration\": " + (opt.calib_path.empty() ? std::string("null") : json_string(opt.calib_path)) + "},\n";
-  else
-    s += "  \"source\": {\"kind\": \"frames\", \"frames_dir\": " + json_string(opt.frames_dir) +
-         ", \"calibration\": " + json_string(opt.calib_path) + "},\n";
-  s += "  \"calibration_method\": " + json_string(cal_file.method) + ",\n";
-  s += "  \"frames\": " + std::to_string(res.stats.frames) + ",\n";
-  s += "  \"frame_size_px\": [" + std::to_string(res.frame_width) + ", " + std::to_string(res.frame_height) +
-       "], \"bit_depth\": " + std::to_string(res.bit_depth) + ", \"axis\": \"" +
-       (res.axis == stripe_axis::cols ? "cols" : "rows") + "\",\n";
-  s += "  \"pitch_mm\": " + fixed(opt.pitch_um / 1000.0, 3) + ",\n";
-  s += "  \"map\": {\"width_cells\": " + std::to_string(out_map.width_cells()) + ", \"height_cells\": " +
-       std::to_string(out_map.height_cells()) + ", \"dx_um\": " + std::to_string(out_map.dx_um()) + ", \"dy_um\": " +
-       std::to_string(out_map.dy_um()) + ", \"x0_um\": " + std::to_string(out_map.x0_um()) + ", \"y0_um\": " +
-       std::to_string(out_map.y0_um()) + ", \"valid_cells\": " + std::to_string(valid) + "},\n";
+  host::json_writer w;
+  w.begin_object();
+  w.field("format", "ridgeline-scan-report").field("version", 1);
+  w.key("source").begin_object(true);
+  if (src.simulate) {
+    w.field("kind", "simulate").field("part", opt.part_name).field("seed", opt.seed).field("reflection", opt.reflection);
+    w.key("reflection_intensity");
+    if (opt.reflection) w.fixed(opt.reflection_intensity, 3);
+    else w.null();
+    w.key("calibration");
+    if (opt.calib_path.empty()) w.null();
+    else w.value(opt.calib_path);
+  } else {
+    w.field("kind", "frames").field("frames_dir", opt.frames_dir).field("calibration", opt.calib_path);
+  }
+  w.end_object();
+  w.field("calibration_method", cal_file.method);
+  w.field("frames", res.stats.frames);
+  w.key("frame_size_px").begin_array(true).value(res.frame_width).value(res.frame_height).end_array();
+  w.field("bit_depth", res.bit_depth).field("axis", res.axis == stripe_axis::cols ? "cols" : "rows");
+  w.field_fixed("pitch_mm", opt.pitch_um / 1000.0, 3);
+  w.key("map").begin_object(true).field("width_cells", out_map.width_cells()).field("height_cells", out_map.height_cells());
+  w.field("dx_um", out_map.dx_um()).field("dy_um", out_map.dy_um()).field("x0_um", out_map.x0_um());
+  w.field("y0_um", out_map.y0_um()).field("valid_cells", valid).end_object();
   const plane_fit_result& pf = res.result.plane;
-  s += "  \"plane\": {\"normal\": [" + g17(pf.plane.nx) + ", " + g17(pf.plane.ny) + ", " + g17(pf.plane.nz) +
-       "], \"d_um\": " + g17(pf.plane.d_um) + ", \"tilt_deg\": " + fixed(tilt_deg, 6) +
-       ", \"rms_um\": " + fixed(pf.rms_residual_um, 3) + ", \"used_cells\": " + std::to_string(pf.used_cells) +
-       ", \"rejected_cells\": " + std::to_string(pf.rejected_cells) + ", \"iterations\": " +
-       std::to_string(pf.iterations) + "},\n";
-  s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
-       ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
-       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"material\": \"" +
-       (opt.transparent ? "transparent" : "opaque") + "\", \"policy\": \"" + to_string(res.used.extraction.policy) +
-       "\", \"reflection_side\": \"" + to_string(res.used.reflection.side) + "\", \"centre\": \"" +
-       to_string(res.used.extraction.centre) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+  w.key("plane").begin_object(true);
+  w.key("normal").begin_array().g17(pf.plane.nx).g17(pf.plane.ny).g17(pf.plane.nz).end_array();
+  w.field_g17("d_um", pf.plane.d_um).field_fixed("tilt_deg", tilt_deg, 6).field_fixed("rms_um", pf.rms_residual_um, 3);
+  w.field("used_cells", pf.used_cells).field("rejected_cells", pf.rejected_cells).field("iterations", pf.iterations);
+  w.end_object();
+  w.field("threshold_um", opt.threshold_um).field_fixed("min_area_mm2", opt.min_area_mm2, 6);
+  w.field("rim_cells", opt.rim_cells).field("datum_ring_cells", opt.datum_ring_cells);
+  w.field("material", opt.transparent ? "transparent" : "opaque").field("policy", to_string(res.used.extraction.policy));
+  w.field("reflection_side", to_string(res.used.reflection.side)).field("centre", to_string(res.used.extraction.centre));
+  w.field("max_gap_um", opt.max_gap_um);
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
-  s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +
-       std::to_string(cs.frames_extracted) + ", \"frames_failed\": " + std::to_string(cs.frames_failed) +
-       ", \"points_mapped\": " + std::to_string(cs.points_mapped) + ", \"points_no_stripe\": " +
-       std::to_string(cs.points_no_stripe) + ", \"points_map_failed\": " + std::to_string(cs.points_map_failed) +
-       ", \"max_y_spread_um\": " + fixed(cs.max_y_spread_um, 3) +
-       ", \"points_reflection_corrected\": " + std::to_string(cs.points_reflection_corrected) +
-       ", \"frames_without_ground\": " + std::to_string(cs.frames_without_ground) + ",\n";
-  s += "    \"depth\": {\"profiles_received\": " + std::to_string(d.profiles_received) +
-       ", \"profiles_accepted\": " + std::to_string(d.profiles_accepted) +
-       ", \"profiles_backward\": " + std::to_string(d.profiles_backward) +
-       ", \"profiles_outside_y\": " + std::to_string(d.profiles_outside_y) +
-       ", \"profiles_averaged\": " + std::to_string(d.profiles_averaged) +
-       ", \"rows_written\": " + std::to_string(d.rows_written) +
-       ", \"rows_without_data\": " + std::to_string(d.rows_without_data) + ", \"rows_filled_y\": " +
-       std::to_string(d.rows_filled_y) + ", \"rows_left_empty\": " + std::to_string(d.rows_left_empty) +
-       ", \"points_received\": " + std::to_string(d.points_received) + ", \"points_binned\": " +
-       std::to_string(d.points_binned) + ", \"points_invalid\": " + std::to_string(d.points_invalid) +
-       ", \"points_out_of_range_z\": " + std::to_string(d.points_out_of_range_z) +
-       ", \"points_out_of_order\": " + std::to_string(d.points_out_of_order) +
-       ", \"points_outside_x\": " + std::to_string(d.points_outside_x) +
-       ", \"cells_interpolated_x\": " + std::to_string(d.cells_interpolated_x) +
-       ", \"cells_filled_y\": " + std::to_string(d.cells_filled_y) + "}},\n";
+  w.key("chain").begin_object();
+  w.field("frames", cs.frames).field("frames_extracted", cs.frames_extracted).field("frames_failed", cs.frames_failed);
+  w.field("points_mapped", cs.points_mapped).field("points_no_stripe", cs.points_no_stripe);
+  w.field("points_map_failed", cs.points_map_failed).field_fixed("max_y_spread_um", cs.max_y_spread_um, 3);
+  w.field("points_reflection_corrected", cs.points_reflection_corrected);
+  w.field("frames_without_ground", cs.frames_without_ground);
+  w.key("depth").begin_object(true);
+  w.field("profiles_received", d.profiles_received).field("profiles_accepted", d.profiles_accepted);
+  w.field("profiles_backward", d.profiles_backward).field("profiles_outside_y", d.profiles_outside_y);
+  w.field("profiles_averaged", d.profiles_averaged).field("rows_written", d.rows_written);
+  w.field("rows_without_data", d.rows_without_data).field("rows_filled_y", d.rows_filled_y);
+  w.field("rows_left_empty", d.rows_left_empty).field("points_received", d.points_received);
+  w.field("points_binned", d.points_binned).field("points_invalid", d.points_invalid);
+  w.field("points_out_of_range_z", d.points_out_of_range_z).field("points_out_of_order", d.points_out_of_order);
+  w.field("points_outside_x", d.points_outside_x).field("cells_interpolated_x", d.cells_interpolated_x);
+  w.field("cells_filled_y", d.cells_filled_y).end_object();
+  w.end_object();
   const segment_stats& g = res.result.segmentation;
-  s += "  \"segmentation\": {\"runs\": " + std::to_string(g.runs) + ", \"blobs\": " + std::to_string(g.blobs) +
-       ", \"kept\": " + std::to_string(g.kept) + ", \"dropped_low\": " + std::to_string(g.dropped_low) +
-       ", \"dropped_small\": " + std::to_string(g.dropped_small) + ", \"dropped_border\": " +
-       std::to_string(g.dropped_border) + ", \"max_runs\": " + std::to_string(host::volume_max_runs) +
-       ", \"max_labels\": " + std::to_string(host::volume_max_labels) + "},\n";
-  s += "  \"total_volume_mm3\": " + fixed(total, 6) + ", \"total_volume_above_threshold_mm3\": " + fixed(total_thr, 6) +
-       ", \"total_area_mm2\": " + fixed(total_area, 6) + ",\n";
+  w.key("segmentation").begin_object(true).field("runs", g.runs).field("blobs", g.blobs).field("kept", g.kept);
+  w.field("dropped_low", g.dropped_low).field("dropped_small", g.dropped_small).field("dropped_border", g.dropped_border);
+  w.field("max_runs", host::volume_max_runs).field("max_labels", host::volume_max_labels).end_object();
+  w.field_fixed("total_volume_mm3", total, 6).field_fixed("total_volume_above_threshold_mm3", total_thr, 6);
+  w.field_fixed("total_area_mm2", total_area, 6);
   if (src.simulate) {
     std::size_t matched = 0;
     for (std::int32_t m : match) matched += m >= 0 ? 1u : 0u;
-    s += "  \"simulation\": {\"part\": " + json_string(opt.part_name) + ", \"features\": " +
-         std::to_string(opt.part.feature_count) + ", \"true_total_volume_mm3\": " +
-         fixed(sim::part_volume_mm3(opt.part), 6) + ", \"regions_matched\": " + std::to_string(matched) + "},\n";
+    w.key("simulation").begin_object(true).field("part", opt.part_name).field("features", opt.part.feature_count);
+    w.field_fixed("true_total_volume_mm3", sim::part_volume_mm3(opt.part), 6).field("regions_matched", matched);
+    w.end_object();
   }
-  s += "  \"regions\": [";
+  w.key("regions").begin_array();
   for (std::size_t k = 0; k < res.regions.size(); ++k) {
     const region_measure& m = res.regions[k].measure;
-    s += k == 0 ? "\n" : ",\n";
-    s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
-         ", \"volume_mm3\": " + fixed(res.regions[k].volume_with_rim_mm3, 6) +
-         ", \"local_datum_um\": " + fixed(res.regions[k].local_datum_um, 3) +
-         ", \"datum_ring_cells\": " + std::to_string(res.regions[k].datum_ring_cells) +
-         ", \"volume_above_threshold_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
-         ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
-         ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +
-         ", \"bbox_mm\": [" + fixed(m.x_min_mm, 3) + ", " + fixed(m.y_min_mm, 3) + ", " + fixed(m.x_max_mm, 3) + ", " +
-         fixed(m.y_max_mm, 3) + "], \"bbox_cells\": [" + std::to_string(m.x_first_cell) + ", " +
-         std::to_string(m.y_first_cell) + ", " + std::to_string(m.x_last_cell) + ", " + std::to_string(m.y_last_cell) +
-         "], \"length_mm\": " + fixed(m.length_mm, 6) + ", \"width_mm\": " + fixed(m.width_mm, 6) +
-         ", \"width_moment_mm\": " + fixed(m.width_moment_mm, 6) + ", \"axis_angle_deg\": " +
-         fixed(m.axis_angle_rad * rad_to_deg, 4) + ", \"touches_border\": " + (m.touches_border ? "true" : "false");
+    w.begin_object(true).field("id", k + 1).field("cell_count", m.cell_count);
+    w.field_fixed("volume_mm3", res.regions[k].volume_with_rim_mm3, 6);
+    w.field_fixed("local_datum_um", res.regions[k].local_datum_um, 3);
+    w.field("datum_ring_cells", res.regions[k].datum_ring_cells);
+    w.field_fixed("volume_above_threshold_mm3", m.volume_mm3, 6).field_fixed("area_mm2", m.area_mm2, 6);
+    w.field_fixed("max_height_mm", m.max_height_mm, 3).field_fixed("mean_height_mm", m.mean_height_mm, 6);
+    w.key("centroid_mm").begin_array().fixed(m.centroid_x_mm, 6).fixed(m.centroid_y_mm, 6).end_array();
+    w.key("bbox_mm").begin_array().fixed(m.x_min_mm, 3).fixed(m.y_min_mm, 3).fixed(m.x_max_mm, 3);
+    w.fixed(m.y_max_mm, 3).end_array();
+    w.key("bbox_cells").begin_array().value(m.x_first_cell).value(m.y_first_cell).value(m.x_last_cell);
+    w.value(m.y_last_cell).end_array();
+    w.field_fixed("length_mm", m.length_mm, 6).field_fixed("width_mm", m.width_mm, 6);
+    w.field_fixed("width_moment_mm", m.width_moment_mm, 6).field_fixed("axis_angle_deg", m.axis_angle_rad * rad_to_deg, 4);
+    w.field("touches_border", m.touches_border);
     if (src.simulate) {
       if (match[k] >= 0) {
         const double t = sim::feature_volume_mm3(opt.part.features[static_cast<std::size_t>(match[k])]);
-        s += ", \"true_feature\": " + std::to_string(match[k]) + ", \"true_volume_mm3\": " + fixed(t, 6) +
-             ", \"true_error_pct\": " + fixed(100.0 * (res.regions[k].volume_with_rim_mm3 - t) / t, 4);
+        w.field("true_feature", match[k]).field_fixed("true_volume_mm3", t, 6);
+        w.field_fixed("true_error_pct", 100.0 * (res.regions[k].volume_with_rim_mm3 - t) / t, 4);
       } else {
-        s += ", \"true_feature\": null, \"true_volume_mm3\": null, \"true_error_pct\": null";
+        w.key("true_feature").null().key("true_volume_mm3").null().key("true_error_pct").null();
       }
     }
-    s += "}";
+    w.end_object();
   }
-  s += res.regions.empty() ? "]\n" : "\n  ]\n";
-  s += "}\n";
+  w.end_array();
+  w.end_object();
+  const std::string& s = w.str();
   if (!(o = host::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
 
   // The table.

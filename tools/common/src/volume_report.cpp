@@ -10,6 +10,7 @@
 
 #include "ridgeline/host/csv.hpp"
 #include "ridgeline/host/depth_io.hpp"
+#include "ridgeline/host/json_writer.hpp"
 #include "ridgeline/measure/otsu.hpp"
 
 namespace ridgeline::host {
@@ -40,14 +41,6 @@ const char* status_reason(status s) noexcept {
     case status::invalid_argument: return "invalid region or configuration";
     default: return "failed";
   }
-}
-
-std::string fixed(double v, int decimals) { return format_fixed(v, decimals); }
-
-std::string g17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
 }
 
 std::string overflow_message(const segmenter& seg, const volume_report& r) {
@@ -197,73 +190,62 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
 }
 
 std::string volume_report_json(const volume_report& r) {
-  std::string s;
-  s += "{\n";
-  s += std::string("  \"format\": \"") + volume_report_format_name + "\",\n";
-  s += "  \"version\": " + std::to_string(volume_report_format_version) + ",\n";
-  s += "  \"map\": {\"width_cells\": " + std::to_string(r.width_cells) +
-       ", \"height_cells\": " + std::to_string(r.height_cells) + ", \"dx_um\": " + std::to_string(r.dx_um) +
-       ", \"dy_um\": " + std::to_string(r.dy_um) + ", \"x0_um\": " + std::to_string(r.x0_um) +
-       ", \"y0_um\": " + std::to_string(r.y0_um) + ", \"valid_cells\": " + std::to_string(r.valid_cells) + "},\n";
+  json_writer w;
+  w.begin_object();
+  w.field("format", volume_report_format_name).field("version", volume_report_format_version);
+  w.key("map").begin_object(true);
+  w.field("width_cells", r.width_cells).field("height_cells", r.height_cells).field("dx_um", r.dx_um);
+  w.field("dy_um", r.dy_um).field("x0_um", r.x0_um).field("y0_um", r.y0_um).field("valid_cells", r.valid_cells);
+  w.end_object();
   const datum_plane& p = r.plane.plane;
-  s += std::string("  \"plane\": {\"mode\": \"") + to_string(r.plane_mode) + "\"";
+  w.key("plane").begin_object(true).field("mode", to_string(r.plane_mode));
   if (r.plane_mode != volume_plane_mode::none) {
     const cell_rect& q = r.plane_roi;
-    s += ", \"roi_cells\": [" + std::to_string(q.x_first_cell) + ", " + std::to_string(q.y_first_cell) + ", " +
-         std::to_string(q.x_first_cell + q.width_cells - 1) + ", " +
-         std::to_string(q.y_first_cell + q.height_cells - 1) + "]";
-    s += std::string(", \"robust\": \"") + to_string(r.plane_robust) + "\"";
+    w.key("roi_cells").begin_array(true).value(q.x_first_cell).value(q.y_first_cell);
+    w.value(q.x_first_cell + q.width_cells - 1).value(q.y_first_cell + q.height_cells - 1).end_array();
+    w.field("robust", to_string(r.plane_robust));
   }
-  s += ", \"normal\": [" + g17(p.nx) + ", " + g17(p.ny) + ", " + g17(p.nz) + "], \"d_um\": " + g17(p.d_um);
+  w.key("normal").begin_array(true).g17(p.nx).g17(p.ny).g17(p.nz).end_array().field_g17("d_um", p.d_um);
   // Z of the plane = z0 + sx X + sy Y (um, X and Y in um): easier to read than the normal.
-  s += ", \"z_um_at_origin\": " + fixed(-p.d_um / p.nz, 3) + ", \"slope_x\": " + g17(-p.nx / p.nz) +
-       ", \"slope_y\": " + g17(-p.ny / p.nz);
-  s += ", \"tilt_deg\": " + fixed(r.plane_tilt_deg, 6) + ", \"rms_residual_um\": " + fixed(r.plane.rms_residual_um, 3) +
-       ", \"used_cells\": " + std::to_string(r.plane.used_cells) +
-       ", \"rejected_cells\": " + std::to_string(r.plane.rejected_cells) +
-       ", \"iterations\": " + std::to_string(r.plane.iterations) + "},\n";
-  s += std::string("  \"rectify\": {\"height\": \"") + to_string(r.rectify) +
-       "\", \"cells_rectified\": " + std::to_string(r.rectified.cells_rectified) +
-       ", \"cells_clamped\": " + std::to_string(r.rectified.cells_clamped) +
-       ", \"max_abs_height_um\": " + fixed(r.rectified.max_abs_height_um, 3) + "},\n";
-  s += std::string("  \"threshold\": {\"mode\": \"") + to_string(r.threshold_mode) +
-       "\", \"threshold_um\": " + std::to_string(r.threshold_um) +
-       ", \"mean_threshold_um\": " + std::to_string(r.threshold_mean_um) +
-       ", \"median_threshold_um\": " + std::to_string(r.threshold_median_um) + "},\n";
+  w.field_fixed("z_um_at_origin", -p.d_um / p.nz, 3).field_g17("slope_x", -p.nx / p.nz).field_g17("slope_y", -p.ny / p.nz);
+  w.field_fixed("tilt_deg", r.plane_tilt_deg, 6).field_fixed("rms_residual_um", r.plane.rms_residual_um, 3);
+  w.field("used_cells", r.plane.used_cells).field("rejected_cells", r.plane.rejected_cells);
+  w.field("iterations", r.plane.iterations).end_object();
+  w.key("rectify").begin_object(true).field("height", to_string(r.rectify));
+  w.field("cells_rectified", r.rectified.cells_rectified).field("cells_clamped", r.rectified.cells_clamped);
+  w.field_fixed("max_abs_height_um", r.rectified.max_abs_height_um, 3).end_object();
+  w.key("threshold").begin_object(true).field("mode", to_string(r.threshold_mode)).field("threshold_um", r.threshold_um);
+  w.field("mean_threshold_um", r.threshold_mean_um).field("median_threshold_um", r.threshold_median_um).end_object();
   const segment_stats& g = r.segmentation;
-  s += "  \"segmentation\": {\"runs\": " + std::to_string(g.runs) + ", \"blobs\": " + std::to_string(g.blobs) +
-       ", \"kept\": " + std::to_string(g.kept) + ", \"dropped_low\": " + std::to_string(g.dropped_low) +
-       ", \"dropped_small\": " + std::to_string(g.dropped_small) +
-       ", \"dropped_border\": " + std::to_string(g.dropped_border) +
-       ", \"max_runs\": " + std::to_string(r.max_runs) + ", \"max_labels\": " + std::to_string(r.max_labels) +
-       ", \"min_height_um\": " + std::to_string(r.min_height_um) + ", \"min_area_mm2\": " + fixed(r.min_area_mm2, 6) +
-       ", \"rim_cells\": " + std::to_string(r.rim_margin_cells) +
-       ", \"datum_ring_cells\": " + std::to_string(r.datum_ring_cells) + "},\n";
-  s += "  \"total_volume_mm3\": " + fixed(r.total_volume_mm3, 6) + ",\n";
-  s += "  \"total_volume_above_threshold_mm3\": " + fixed(r.total_volume_above_threshold_mm3, 6) + ",\n";
-  s += "  \"total_area_mm2\": " + fixed(r.total_area_mm2, 6) + ",\n";
-  s += "  \"regions\": [";
+  w.key("segmentation").begin_object(true).field("runs", g.runs).field("blobs", g.blobs).field("kept", g.kept);
+  w.field("dropped_low", g.dropped_low).field("dropped_small", g.dropped_small).field("dropped_border", g.dropped_border);
+  w.field("max_runs", r.max_runs).field("max_labels", r.max_labels).field("min_height_um", r.min_height_um);
+  w.field_fixed("min_area_mm2", r.min_area_mm2, 6).field("rim_cells", r.rim_margin_cells);
+  w.field("datum_ring_cells", r.datum_ring_cells).end_object();
+  w.field_fixed("total_volume_mm3", r.total_volume_mm3, 6);
+  w.field_fixed("total_volume_above_threshold_mm3", r.total_volume_above_threshold_mm3, 6);
+  w.field_fixed("total_area_mm2", r.total_area_mm2, 6);
+  w.key("regions").begin_array();
   for (std::size_t k = 0; k < r.regions.size(); ++k) {
-    const region_measure& m = r.regions[k].measure;
-    s += k == 0 ? "\n" : ",\n";
-    s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
-         ", \"volume_mm3\": " + fixed(r.regions[k].volume_with_rim_mm3, 6) +
-         ", \"local_datum_um\": " + fixed(r.regions[k].local_datum_um, 3) +
-         ", \"datum_ring_cells\": " + std::to_string(r.regions[k].datum_ring_cells) +
-         ", \"volume_above_threshold_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
-         ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
-         ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +
-         ", \"bbox_mm\": [" + fixed(m.x_min_mm, 3) + ", " + fixed(m.y_min_mm, 3) + ", " + fixed(m.x_max_mm, 3) + ", " +
-         fixed(m.y_max_mm, 3) + "]" + ", \"bbox_cells\": [" + std::to_string(m.x_first_cell) + ", " +
-         std::to_string(m.y_first_cell) + ", " + std::to_string(m.x_last_cell) + ", " +
-         std::to_string(m.y_last_cell) + "]" + ", \"length_mm\": " + fixed(m.length_mm, 6) +
-         ", \"width_mm\": " + fixed(m.width_mm, 6) + ", \"width_moment_mm\": " + fixed(m.width_moment_mm, 6) +
-         ", \"axis_angle_deg\": " + fixed(m.axis_angle_rad * rad_to_deg, 4) +
-         ", \"touches_border\": " + (m.touches_border ? "true" : "false") + "}";
+    const scan_region& sr = r.regions[k];
+    const region_measure& m = sr.measure;
+    w.begin_object(true).field("id", k + 1).field("cell_count", m.cell_count);
+    w.field_fixed("volume_mm3", sr.volume_with_rim_mm3, 6).field_fixed("local_datum_um", sr.local_datum_um, 3);
+    w.field("datum_ring_cells", sr.datum_ring_cells).field_fixed("volume_above_threshold_mm3", m.volume_mm3, 6);
+    w.field_fixed("area_mm2", m.area_mm2, 6).field_fixed("max_height_mm", m.max_height_mm, 3);
+    w.field_fixed("mean_height_mm", m.mean_height_mm, 6);
+    w.key("centroid_mm").begin_array().fixed(m.centroid_x_mm, 6).fixed(m.centroid_y_mm, 6).end_array();
+    w.key("bbox_mm").begin_array().fixed(m.x_min_mm, 3).fixed(m.y_min_mm, 3).fixed(m.x_max_mm, 3);
+    w.fixed(m.y_max_mm, 3).end_array();
+    w.key("bbox_cells").begin_array().value(m.x_first_cell).value(m.y_first_cell).value(m.x_last_cell);
+    w.value(m.y_last_cell).end_array();
+    w.field_fixed("length_mm", m.length_mm, 6).field_fixed("width_mm", m.width_mm, 6);
+    w.field_fixed("width_moment_mm", m.width_moment_mm, 6).field_fixed("axis_angle_deg", m.axis_angle_rad * rad_to_deg, 4);
+    w.field("touches_border", m.touches_border).end_object();
   }
-  s += r.regions.empty() ? "]\n" : "\n  ]\n";
-  s += "}\n";
-  return s;
+  w.end_array();
+  w.end_object();
+  return w.str();
 }
 
 std::string volume_report_table(const volume_report& r) {
