@@ -620,21 +620,8 @@ int run_scan(int argc, char** argv) {
   }
   w.key("regions").begin_array();
   for (std::size_t k = 0; k < res.regions.size(); ++k) {
-    const region_measure& m = res.regions[k].measure;
-    w.begin_object(true).field("id", k + 1).field("cell_count", m.cell_count);
-    w.field_fixed("volume_mm3", res.regions[k].volume_with_rim_mm3, 6);
-    w.field_fixed("local_datum_um", res.regions[k].local_datum_um, 3);
-    w.field("datum_ring_cells", res.regions[k].datum_ring_cells);
-    w.field_fixed("volume_above_threshold_mm3", m.volume_mm3, 6).field_fixed("area_mm2", m.area_mm2, 6);
-    w.field_fixed("max_height_mm", m.max_height_mm, 3).field_fixed("mean_height_mm", m.mean_height_mm, 6);
-    w.key("centroid_mm").begin_array().fixed(m.centroid_x_mm, 6).fixed(m.centroid_y_mm, 6).end_array();
-    w.key("bbox_mm").begin_array().fixed(m.x_min_mm, 3).fixed(m.y_min_mm, 3).fixed(m.x_max_mm, 3);
-    w.fixed(m.y_max_mm, 3).end_array();
-    w.key("bbox_cells").begin_array().value(m.x_first_cell).value(m.y_first_cell).value(m.x_last_cell);
-    w.value(m.y_last_cell).end_array();
-    w.field_fixed("length_mm", m.length_mm, 6).field_fixed("width_mm", m.width_mm, 6);
-    w.field_fixed("width_moment_mm", m.width_moment_mm, 6).field_fixed("axis_angle_deg", m.axis_angle_rad * rad_to_deg, 4);
-    w.field("touches_border", m.touches_border);
+    w.begin_object(true);
+    host::region_json_fields(w, k + 1, res.regions[k]);
     if (src.simulate) {
       if (match[k] >= 0) {
         const double t = sim::feature_volume_mm3(opt.part.features[static_cast<std::size_t>(match[k])]);

@@ -189,6 +189,23 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   return outcome::success();
 }
 
+void region_json_fields(json_writer& w, std::size_t id, const scan_region& r) {
+  const region_measure& m = r.measure;
+  w.field("id", id).field("cell_count", m.cell_count);
+  w.field_fixed("volume_mm3", r.volume_with_rim_mm3, 6).field_fixed("local_datum_um", r.local_datum_um, 3);
+  w.field("datum_ring_cells", r.datum_ring_cells).field_fixed("volume_above_threshold_mm3", m.volume_mm3, 6);
+  w.field_fixed("area_mm2", m.area_mm2, 6).field_fixed("max_height_mm", m.max_height_mm, 3);
+  w.field_fixed("mean_height_mm", m.mean_height_mm, 6);
+  w.key("centroid_mm").begin_array().fixed(m.centroid_x_mm, 6).fixed(m.centroid_y_mm, 6).end_array();
+  w.key("bbox_mm").begin_array().fixed(m.x_min_mm, 3).fixed(m.y_min_mm, 3).fixed(m.x_max_mm, 3);
+  w.fixed(m.y_max_mm, 3).end_array();
+  w.key("bbox_cells").begin_array().value(m.x_first_cell).value(m.y_first_cell).value(m.x_last_cell);
+  w.value(m.y_last_cell).end_array();
+  w.field_fixed("length_mm", m.length_mm, 6).field_fixed("width_mm", m.width_mm, 6);
+  w.field_fixed("width_moment_mm", m.width_moment_mm, 6).field_fixed("axis_angle_deg", m.axis_angle_rad * rad_to_deg, 4);
+  w.field("touches_border", m.touches_border);
+}
+
 std::string volume_report_json(const volume_report& r) {
   json_writer w;
   w.begin_object();
@@ -227,21 +244,9 @@ std::string volume_report_json(const volume_report& r) {
   w.field_fixed("total_area_mm2", r.total_area_mm2, 6);
   w.key("regions").begin_array();
   for (std::size_t k = 0; k < r.regions.size(); ++k) {
-    const scan_region& sr = r.regions[k];
-    const region_measure& m = sr.measure;
-    w.begin_object(true).field("id", k + 1).field("cell_count", m.cell_count);
-    w.field_fixed("volume_mm3", sr.volume_with_rim_mm3, 6).field_fixed("local_datum_um", sr.local_datum_um, 3);
-    w.field("datum_ring_cells", sr.datum_ring_cells).field_fixed("volume_above_threshold_mm3", m.volume_mm3, 6);
-    w.field_fixed("area_mm2", m.area_mm2, 6).field_fixed("max_height_mm", m.max_height_mm, 3);
-    w.field_fixed("mean_height_mm", m.mean_height_mm, 6);
-    w.key("centroid_mm").begin_array().fixed(m.centroid_x_mm, 6).fixed(m.centroid_y_mm, 6).end_array();
-    w.key("bbox_mm").begin_array().fixed(m.x_min_mm, 3).fixed(m.y_min_mm, 3).fixed(m.x_max_mm, 3);
-    w.fixed(m.y_max_mm, 3).end_array();
-    w.key("bbox_cells").begin_array().value(m.x_first_cell).value(m.y_first_cell).value(m.x_last_cell);
-    w.value(m.y_last_cell).end_array();
-    w.field_fixed("length_mm", m.length_mm, 6).field_fixed("width_mm", m.width_mm, 6);
-    w.field_fixed("width_moment_mm", m.width_moment_mm, 6).field_fixed("axis_angle_deg", m.axis_angle_rad * rad_to_deg, 4);
-    w.field("touches_border", m.touches_border).end_object();
+    w.begin_object(true);
+    region_json_fields(w, k + 1, r.regions[k]);
+    w.end_object();
   }
   w.end_array();
   w.end_object();

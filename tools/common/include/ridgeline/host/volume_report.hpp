@@ -17,6 +17,7 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/host/json_writer.hpp"
 #include "ridgeline/host/outcome.hpp"
 #include "ridgeline/measure/regions.hpp"
 #include "ridgeline/measure/scan_analysis.hpp"
@@ -126,6 +127,12 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
 /// length_mm, width_mm, width_moment_mm, axis_angle_deg and touches_border. tools/README.md
 /// lists every field.
 std::string volume_report_json(const volume_report& r);
+
+/// One region's fields as both reports write them (inside an object the caller opened): id,
+/// cell_count, volume_mm3 (rim-inclusive), local_datum_um, datum_ring_cells,
+/// volume_above_threshold_mm3, area_mm2, max_height_mm, mean_height_mm, centroid_mm, bbox_mm,
+/// bbox_cells, length_mm, width_mm, width_moment_mm, axis_angle_deg, touches_border.
+void region_json_fields(json_writer& w, std::size_t id, const scan_region& r);
 
 /// The regions as a table for a person (a header line, then one line per region, then the
 /// total), as `ridgeline volume` prints it.
