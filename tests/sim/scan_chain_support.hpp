@@ -40,6 +40,7 @@ struct scan_options {
   sim::dropout_settings dropout{};
   bool transparent = false;  ///< for_transparent_parts(): leading edge, side from the calibration, fit
   double surface_gain = -1.0;  ///< the features' stripe gain; < 0: the part's own
+  bool keep_raw_map = false;  ///< also build the map of the chain's profiles before any plane (scan_outcome::raw_cells)
 };
 
 struct scan_outcome {
@@ -52,6 +53,11 @@ struct scan_outcome {
   // The simulator's side of the reflection: columns where the truth has both the stripe on a
   // feature and the reflection, with the reflection at larger v (after) and smaller v.
   std::size_t truth_after = 0, truth_before = 0;
+  scan_map_plan plan{};
+  scan_volume_config config{};  ///< what the chain was given
+  /// With scan_options::keep_raw_map: the chain's profiles (last_profile()) binned by a second
+  /// builder with the chain's depth settings: the map a receiver or a file holds, unlevelled.
+  std::vector<std::int32_t> raw_cells;
 };
 
 // Scans `part` at `pitch_mm` with noise seed `seed` through the chain, set up as every scan is
@@ -87,6 +93,16 @@ inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std
   REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
   scan_outcome out;
   out.side_used = chain->config().reflection.side;
+  out.plan = *plan;
+  out.config = cfg;
+  auto raw_builder = std::make_unique<depth_map_builder<static_cast<std::size_t>(chain_width_cells)>>();
+  result<depth_map> raw = status::invalid_argument;
+  if (opt.keep_raw_map) {
+    out.raw_cells.assign(plan->cell_count(), depth_invalid_um);
+    raw = plan->map_over(out.raw_cells.data());
+    REQUIRE(raw);
+    REQUIRE(raw_builder->begin(*raw, cfg.depth) == status::ok);
+  }
   std::vector<std::uint8_t> px(static_cast<std::size_t>(sc.width_px) * static_cast<std::size_t>(sc.height_px));
   const mutable_image_view<std::uint8_t> view{px.data(), sc.width_px, sc.height_px, sc.width_px, 8};
   std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(sc.width_px));
@@ -94,10 +110,12 @@ inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std
   for (std::int32_t n = 0; n < setup.frame_count; ++n) {
     REQUIRE(sim::render_scan_frame(setup, part, n, view, truth.data(), truth.size(), *ws) == status::ok);
     REQUIRE(chain->push_frame_trigger(view.view(), n) == status::ok);
+    if (opt.keep_raw_map) REQUIRE(raw_builder->push_profile_trigger(n, chain->last_profile(), chain->last_profile_count()));
     for (const sim::scan_column_truth& t : truth)
       if (t.present && t.reflection && t.feature >= 0 && std::fabs(t.reflection_v_px - t.v_px) > 1.0)
         ++(t.reflection_v_px > t.v_px ? out.truth_after : out.truth_before);
   }
+  if (opt.keep_raw_map) REQUIRE(raw_builder->finish() == status::ok);
   out.regions.resize(32);
   std::vector<std::uint8_t> mask(cells.size());
   const result<scan_volume_result> r = chain->finish(out.regions.data(), out.regions.size(), mask.data(), mask.size());
