@@ -1,5 +1,5 @@
 // One per-scan analysis: the chain's (scan_volume::finish) and `ridgeline volume`'s
-// (host::analyse_depth_map) are measure/scan_analysis.hpp's, so a simulated scan measured by
+// (io::analyse_depth_map) are measure/scan_analysis.hpp's, so a simulated scan measured by
 // the chain and the same scan's depth map written to files, read back and analysed with the
 // default options give the same regions, bit for bit.
 #include <doctest/doctest.h>
@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/volume_report.hpp"
 #include "../sim/scan_chain_support.hpp"
 #include "tool_test_support.hpp"
 
@@ -33,14 +33,14 @@ TEST_CASE("one analysis: scan_volume::finish and analyse_depth_map on the map re
   REQUIRE(raw);
 
   const std::string dir = tool_test::fresh_dir("scan_analysis_io").string();
-  const host::outcome w = host::write_depth_map_dir(dir, *raw);
+  const io::outcome w = io::write_depth_map_dir(dir, *raw);
   REQUIRE_MESSAGE(w.ok(), w.error);
-  host::depth_map_data back;
-  const host::outcome rd = host::read_depth_map_dir(dir, back);
+  io::depth_map_data back;
+  const io::outcome rd = io::read_depth_map_dir(dir, back);
   REQUIRE_MESSAGE(rd.ok(), rd.error);
   CHECK(back.heights_um == o.raw_cells);
-  host::volume_report report;
-  const host::outcome a = host::analyse_depth_map(back.view(), host::volume_options{}, report);
+  io::volume_report report;
+  const io::outcome a = io::analyse_depth_map(back.view(), io::volume_options{}, report);
   REQUIRE_MESSAGE(a.ok(), a.error);
 
   CHECK(report.threshold_um == o.config.threshold_um);

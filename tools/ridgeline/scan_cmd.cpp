@@ -21,12 +21,12 @@
 #ifdef RIDGELINE_TOOL_HAS_CALIB
 #include "methods.hpp"
 #include "ridgeline/calib/mapping.hpp"
-#include "ridgeline/host/calib_file.hpp"
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/json_writer.hpp"
-#include "ridgeline/host/pgm.hpp"
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/json_writer.hpp"
+#include "ridgeline/io/pgm.hpp"
+#include "ridgeline/io/volume_report.hpp"
 #include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
@@ -61,11 +61,11 @@ constexpr const char* command = "scan";
 // Capacities of the chain: lines and line lengths as the other commands (tool_max_line_px),
 // maps up to 16384 cells across, and the run / label tables of `ridgeline volume`.
 constexpr std::int32_t max_map_width_cells = 16384;
-constexpr std::int32_t max_scan_frames = host::depth_map_max_side_cells;  // one map row per frame
+constexpr std::int32_t max_scan_frames = io::depth_map_max_side_cells;  // one map row per frame
 template <typename Pixel>
 using chain_type = scan_volume<Pixel, tool_max_line_px, static_cast<std::size_t>(tool_max_line_px),
-                               static_cast<std::size_t>(max_map_width_cells), host::volume_max_runs,
-                               host::volume_max_labels>;
+                               static_cast<std::size_t>(max_map_width_cells), io::volume_max_runs,
+                               io::volume_max_labels>;
 
 int fail(const std::string& message) {
   std::fflush(stdout);
@@ -77,7 +77,7 @@ double ms_since(clock_type::time_point t0) {
   return std::chrono::duration<double, std::milli>(clock_type::now() - t0).count();
 }
 
-std::string fixed(double v, int decimals) { return host::format_fixed(v, decimals); }
+std::string fixed(double v, int decimals) { return io::format_fixed(v, decimals); }
 
 // The frames of a recorded scan: DIR/frame_<n>.pgm, n = 0, 1, 2, ... (decimal, leading zeros
 // allowed: frame_7.pgm and frame_0007.pgm are both frame 7). Other files are ignored. Every
@@ -182,10 +182,10 @@ struct frame_source {
     return simulate ? "simulated frame " + std::to_string(n) : paths[static_cast<std::size_t>(n)];
   }
   // Frame n into img; "" or the error.
-  std::string get(std::int32_t n, host::pgm_image& img) {
+  std::string get(std::int32_t n, io::pgm_image& img) {
     const clock_type::time_point t0 = clock_type::now();
     if (!simulate) {
-      host::pgm_read_result r = host::read_pgm_file(paths[static_cast<std::size_t>(n)]);
+      io::pgm_read_result r = io::read_pgm_file(paths[static_cast<std::size_t>(n)]);
       read_ms += ms_since(t0);
       if (!r.ok()) return paths[static_cast<std::size_t>(n)] + ": " + r.message;
       img = std::move(r.image);
@@ -215,7 +215,7 @@ struct scan_outcome {
   scan_volume_result result{};
   scan_volume_stats stats{};
   depth_build_stats depth{};
-  host::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
+  io::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
   stripe_axis axis = stripe_axis::rows;
   scan_volume_config used{};  // the chain's configuration, the side and leading end resolved
   std::int32_t frame_width = 0, frame_height = 0;
@@ -225,16 +225,16 @@ struct scan_outcome {
 };
 
 template <typename Pixel>
-image_view<Pixel> view_of(const host::pgm_image& img);
+image_view<Pixel> view_of(const io::pgm_image& img);
 template <>
-image_view<std::uint8_t> view_of<std::uint8_t>(const host::pgm_image& img) { return img.view8(); }
+image_view<std::uint8_t> view_of<std::uint8_t>(const io::pgm_image& img) { return img.view8(); }
 template <>
-image_view<std::uint16_t> view_of<std::uint16_t>(const host::pgm_image& img) { return img.view16(); }
+image_view<std::uint16_t> view_of<std::uint16_t>(const io::pgm_image& img) { return img.view16(); }
 
 // Runs the chain over every frame of src (frame 0 already in `first`). "" or the error.
 template <typename Pixel>
 std::string run_chain(const scan_options& opt, const calib::sensor_calibration& cal, frame_source& src,
-                      host::pgm_image& first, const fs::path& frames_out, scan_outcome& out) {
+                      io::pgm_image& first, const fs::path& frames_out, scan_outcome& out) {
   out.frame_width = first.width_px;
   out.frame_height = first.height_px;
   out.maxval = first.maxval;
@@ -310,9 +310,9 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   }
   out.used = chain->config();
 
-  host::pgm_image img;
+  io::pgm_image img;
   for (std::int32_t n = 0; n < height; ++n) {
-    host::pgm_image& f = n == 0 ? first : img;
+    io::pgm_image& f = n == 0 ? first : img;
     if (n > 0) {
       const std::string e = src.get(n, img);
       if (!e.empty()) return e;
@@ -328,7 +328,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
       std::string num = std::to_string(n);
       if (num.size() < 4) num.insert(0, 4 - num.size(), '0');
       const std::string p = (frames_out / ("frame_" + num + ".pgm")).string();
-      const host::outcome o = host::write_pgm_file(p, f.view8(), 255);
+      const io::outcome o = io::write_pgm_file(p, f.view8(), 255);
       if (!o.ok()) return p + ": " + o.error;
     }
     const clock_type::time_point t0 = clock_type::now();
@@ -339,19 +339,19 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   out.stats = chain->stats();
 
   const clock_type::time_point t0 = clock_type::now();
-  out.regions.assign(host::volume_max_labels, scan_region{});
+  out.regions.assign(io::volume_max_labels, scan_region{});
   std::vector<std::uint8_t> mask(cells.size());
   const result<scan_volume_result> r = chain->finish(out.regions.data(), out.regions.size(), mask.data(), mask.size());
   out.finish_ms = ms_since(t0);
   // The builder's last row is flushed by finish(): the map and its counts are complete only now
   // (and the heights are above the datum plane once the plane fit succeeded).
   out.depth = chain->depth_stats();
-  out.map = host::depth_map_data::copy_of(chain->map());
+  out.map = io::depth_map_data::copy_of(chain->map());
   if (!r) {
     if (r.error() == status::buffer_full)
       return "segmentation tables overflowed: more than " +
-             std::to_string(chain->segmentation().overflow() == labelling_overflow::runs ? host::volume_max_runs
-                                                                                         : host::volume_max_labels) +
+             std::to_string(chain->segmentation().overflow() == labelling_overflow::runs ? io::volume_max_runs
+                                                                                         : io::volume_max_labels) +
              " " + to_string(chain->segmentation().overflow()) + " at threshold " + std::to_string(opt.threshold_um) +
              " um; the map is too fragmented (noise above the threshold?): raise --threshold-um";
     std::int64_t valid = 0;
@@ -472,10 +472,10 @@ int run_scan(int argc, char** argv) {
 
   const clock_type::time_point t_start = clock_type::now();
   // The calibration.
-  host::calibration_file cal_file;
+  io::calibration_file cal_file;
   frame_source src;
   if (!opt.calib_path.empty()) {
-    const host::outcome o = host::read_calibration_file(opt.calib_path, cal_file);
+    const io::outcome o = io::read_calibration_file(opt.calib_path, cal_file);
     if (!o.ok()) return fail(o.error);
   }
   if (frames != nullptr) {
@@ -498,7 +498,7 @@ int run_scan(int argc, char** argv) {
   const calib::sensor_calibration& cal = cal_file.cal;
 
   // Frame 0: size and bit depth of the scan.
-  host::pgm_image first;
+  io::pgm_image first;
   if (!(err = src.get(0, first)).empty()) return fail(err);
   if (first.width_px != cal.image_width_px || first.height_px != cal.image_height_px)
     return fail(src.name(0) + ": frame " + std::to_string(first.width_px) + " x " + std::to_string(first.height_px) +
@@ -514,10 +514,10 @@ int run_scan(int argc, char** argv) {
     frames_out = out_path / "frames";
     fs::create_directories(frames_out, ec);
     if (ec) return fail(frames_out.string() + ": cannot create the directory: " + ec.message());
-    host::calibration_file truth;
+    io::calibration_file truth;
     truth.cal = cal;
     truth.method = cal_file.method;
-    const host::outcome o = host::write_calibration_json_file((frames_out / "calibration.json").string(), truth);
+    const io::outcome o = io::write_calibration_json_file((frames_out / "calibration.json").string(), truth);
     if (!o.ok()) return fail(o.error);
   }
 
@@ -528,13 +528,13 @@ int run_scan(int argc, char** argv) {
 
   // Outputs: the depth map (heights above the datum plane) and its views, then the report.
   const depth_map out_map = res.map.view();
-  host::outcome o = host::write_depth_map_dir(opt.out_dir, out_map);
+  io::outcome o = io::write_depth_map_dir(opt.out_dir, out_map);
   if (!o.ok()) return fail(o.error);
   const std::string png = (out_path / "preview.png").string(), ply = (out_path / "points.ply").string(),
                     csv = (out_path / "points.csv").string(), report_path = (out_path / "report.json").string();
-  if (!(o = host::write_depth_png_file(png, out_map)).ok()) return fail(png + ": " + o.error);
-  if (!(o = host::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
-  if (!(o = host::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
+  if (!(o = io::write_depth_png_file(png, out_map)).ok()) return fail(png + ": " + o.error);
+  if (!(o = io::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
+  if (!(o = io::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
 
   std::vector<sim::region_match> matches(res.regions.size());
   if (src.simulate) sim::match_regions_to_features(res.regions.data(), res.regions.size(), opt.part, src.setup, matches.data());
@@ -551,7 +551,7 @@ int run_scan(int argc, char** argv) {
   const double rad_to_deg = 180.0 / 3.14159265358979323846;
   const double tilt_deg = res.result.rectified.tilt_rad * rad_to_deg;
 
-  host::json_writer w;
+  io::json_writer w;
   w.begin_object();
   w.field("format", "ridgeline-scan-report").field("version", 1);
   w.key("source").begin_object(true);
@@ -608,7 +608,7 @@ int run_scan(int argc, char** argv) {
   const segment_stats& g = res.result.segmentation;
   w.key("segmentation").begin_object(true).field("runs", g.runs).field("blobs", g.blobs).field("kept", g.kept);
   w.field("dropped_low", g.dropped_low).field("dropped_small", g.dropped_small).field("dropped_border", g.dropped_border);
-  w.field("max_runs", host::volume_max_runs).field("max_labels", host::volume_max_labels).end_object();
+  w.field("max_runs", io::volume_max_runs).field("max_labels", io::volume_max_labels).end_object();
   w.field_fixed("total_volume_mm3", total, 6).field_fixed("total_volume_above_threshold_mm3", total_thr, 6);
   w.field_fixed("total_area_mm2", total_area, 6);
   if (src.simulate) {
@@ -621,7 +621,7 @@ int run_scan(int argc, char** argv) {
   w.key("regions").begin_array();
   for (std::size_t k = 0; k < res.regions.size(); ++k) {
     w.begin_object(true);
-    host::region_json_fields(w, k + 1, res.regions[k]);
+    io::region_json_fields(w, k + 1, res.regions[k]);
     if (src.simulate) {
       if (match[k] >= 0) {
         const double t = sim::feature_volume_mm3(opt.part.features[static_cast<std::size_t>(match[k])]);
@@ -636,7 +636,7 @@ int run_scan(int argc, char** argv) {
   w.end_array();
   w.end_object();
   const std::string& s = w.str();
-  if (!(o = host::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
+  if (!(o = io::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
 
   // The table.
   const double frames_n = res.stats.frames > 0 ? res.stats.frames : 1;

@@ -1,4 +1,4 @@
-// ridgeline host library: the volume analysis of a depth map, as one call, and its report as
+// ridgeline io library: the volume analysis of a depth map, as one call, and its report as
 // JSON (format "ridgeline-volume-report", version 1). The analysis is the chain's own
 // (measure/scan_analysis.hpp: datum plane -> rectification -> segmentation -> region measures
 // with the rim-inclusive volume over a local datum); this adds the plane modes and the Otsu
@@ -7,8 +7,8 @@
 //
 // Host code: the segmentation tables (about 12 MB) and a copy of the map are allocated here;
 // the caller's map is never changed.
-#ifndef RIDGELINE_HOST_VOLUME_REPORT_HPP
-#define RIDGELINE_HOST_VOLUME_REPORT_HPP
+#ifndef RIDGELINE_IO_VOLUME_REPORT_HPP
+#define RIDGELINE_IO_VOLUME_REPORT_HPP
 
 #include <cstddef>
 #include <cstdint>
@@ -17,14 +17,14 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
-#include "ridgeline/host/json_writer.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/json_writer.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/measure/regions.hpp"
 #include "ridgeline/measure/scan_analysis.hpp"
 #include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/measure/segment.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 inline constexpr const char* volume_report_format_name = "ridgeline-volume-report";
 inline constexpr int volume_report_format_version = 1;
@@ -138,6 +138,6 @@ void region_json_fields(json_writer& w, std::size_t id, const scan_region& r);
 /// total), as `ridgeline volume` prints it.
 std::string volume_report_table(const volume_report& r);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_VOLUME_REPORT_HPP
+#endif  // RIDGELINE_IO_VOLUME_REPORT_HPP

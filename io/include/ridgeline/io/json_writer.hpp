@@ -1,4 +1,4 @@
-// ridgeline host library: a small JSON writer for the tools' reports. It owns the commas,
+// ridgeline io library: a small JSON writer for the tools' reports. It owns the commas,
 // quotes, escapes and indentation, so that a report is a sequence of key / value calls rather
 // than string concatenation.
 //
@@ -8,14 +8,14 @@
 // An empty container is "{}" / "[]". Numbers are written as the caller formats them: whole
 // numbers exactly, fixed(v, decimals) with that many decimals, g17(v) round-trip exact;
 // non-finite values are written as null (JSON has no NaN or infinity).
-#ifndef RIDGELINE_HOST_JSON_WRITER_HPP
-#define RIDGELINE_HOST_JSON_WRITER_HPP
+#ifndef RIDGELINE_IO_JSON_WRITER_HPP
+#define RIDGELINE_IO_JSON_WRITER_HPP
 
 #include <string>
 #include <string_view>
 #include <vector>
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 /// `text` as a JSON string literal (quotes, backslashes and control characters escaped).
 std::string json_quote(std::string_view text);
@@ -78,6 +78,6 @@ class json_writer {
   bool after_key_ = false;
 };
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_JSON_WRITER_HPP
+#endif  // RIDGELINE_IO_JSON_WRITER_HPP

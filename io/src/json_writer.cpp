@@ -1,12 +1,12 @@
-// ridgeline host library: the JSON writer (see json_writer.hpp).
-#include "ridgeline/host/json_writer.hpp"
+// ridgeline io library: the JSON writer (see json_writer.hpp).
+#include "ridgeline/io/json_writer.hpp"
 
 #include <cmath>
 #include <cstdio>
 
-#include "ridgeline/host/csv.hpp"
+#include "ridgeline/io/csv.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 std::string json_quote(std::string_view text) {
   std::string o = "\"";
@@ -115,4 +115,4 @@ json_writer& json_writer::null() {
   return *this;
 }
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io

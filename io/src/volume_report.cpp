@@ -1,6 +1,6 @@
-// ridgeline host library: the volume analysis of a depth map and its report (see
+// ridgeline io library: the volume analysis of a depth map and its report (see
 // volume_report.hpp).
-#include "ridgeline/host/volume_report.hpp"
+#include "ridgeline/io/volume_report.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "ridgeline/host/csv.hpp"
-#include "ridgeline/host/depth_io.hpp"
-#include "ridgeline/host/json_writer.hpp"
+#include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/measure/otsu.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 namespace {
 
@@ -87,9 +87,9 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   out.threshold_mode = opt.threshold;
   out.min_height_um = opt.min_height_um;
   out.min_area_mm2 = opt.min_area_mm2;
-  if (map.empty() || map.data() == nullptr) return outcome::failure("the depth map is empty");
+  if (map.empty() || map.data() == nullptr) return outcome::failure(status::invalid_argument, "the depth map is empty");
   out.valid_cells = map.valid_count();
-  if (out.valid_cells == 0) return outcome::failure("the depth map has no valid cell");
+  if (out.valid_cells == 0) return outcome::failure(status::not_found, "the depth map has no valid cell");
 
   depth_map_data work = depth_map_data::copy_of(map);
   const depth_map m = work.view();
@@ -104,7 +104,7 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   out.rim_margin_cells = opt.rim_margin_cells;
   out.datum_ring_cells = opt.datum_ring_cells;
   if (opt.rim_margin_cells < 0 || opt.datum_ring_cells < 0)
-    return outcome::failure("the rim margin and the datum ring must be >= 0 cells");
+    return outcome::failure(status::invalid_argument, "the rim margin and the datum ring must be >= 0 cells");
   if (opt.plane == volume_plane_mode::none) {
     ac.datum = datum_source::none;
     out.plane_roi = cell_rect{};
@@ -114,7 +114,7 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     out.plane_roi = roi;
     if (roi.width_cells <= 0 || roi.height_cells <= 0 || roi.x_first_cell < 0 || roi.y_first_cell < 0 ||
         roi.x_first_cell > m.width_cells() - roi.width_cells || roi.y_first_cell > m.height_cells() - roi.height_cells)
-      return outcome::failure("the plane region (cells " + std::to_string(roi.x_first_cell) + "," +
+      return outcome::failure(status::invalid_argument, "the plane region (cells " + std::to_string(roi.x_first_cell) + "," +
                               std::to_string(roi.y_first_cell) + " .. " +
                               std::to_string(roi.x_first_cell + roi.width_cells - 1) + "," +
                               std::to_string(roi.y_first_cell + roi.height_cells - 1) + ") is not inside the " +
@@ -123,7 +123,7 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     ac.plane_roi = roi;
     // A plane the fit returns is always valid for rectify_to_plane: an error is the fit's.
     const result<datum_levelling> lv = level_to_datum(m, ac);
-    if (!lv) return outcome::failure(std::string("the datum plane fit failed: ") + status_reason(lv.error()));
+    if (!lv) return outcome::failure(status::numeric_failure, std::string("the datum plane fit failed: ") + status_reason(lv.error()));
     out.plane = lv->plane;
     out.plane_tilt_deg = out.plane.plane.tilt_rad() * rad_to_deg;
     out.rectified = lv->rectified;
@@ -152,14 +152,14 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     const result<std::int32_t> t = otsu_height_threshold_um(m, static_cast<std::int32_t>(lo),
                                                             static_cast<std::int32_t>(width < 1 ? 1 : width),
                                                             hist.data(), hist.size());
-    if (!t) return outcome::failure("Otsu found no threshold: every valid height lies in one histogram bin");
+    if (!t) return outcome::failure(status::not_found, "Otsu found no threshold: every valid height lies in one histogram bin");
     out.threshold_um = *t;
     s = seg->segment(m, out.threshold_um, sc);
   } else {
     auto ws = std::make_unique<otsu3d_workspace<32>>();
     const otsu3d_config oc{};
     const result<otsu3d_result> t = otsu3d_threshold(m, *ws, oc);
-    if (!t) return outcome::failure("3D Otsu found no threshold: the heights do not split into two classes");
+    if (!t) return outcome::failure(status::not_found, "3D Otsu found no threshold: the heights do not split into two classes");
     out.threshold_um = t->height_threshold_um;
     out.threshold_mean_um = t->quantiser.level_top_um(t->t_level);
     out.threshold_median_um = t->quantiser.level_top_um(t->q_level);
@@ -167,8 +167,8 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
     s = seg->segment_with(m, classify, sc);
   }
   if (opt.threshold != volume_threshold_mode::otsu_3d) out.threshold_mean_um = out.threshold_median_um = out.threshold_um;
-  if (s == status::buffer_full) return outcome::failure(overflow_message(*seg, out));
-  if (s != status::ok) return outcome::failure("segmentation failed");
+  if (s == status::buffer_full) return outcome::failure(status::buffer_full, overflow_message(*seg, out));
+  if (s != status::ok) return outcome::failure(status::bad_format, "segmentation failed");
   out.segmentation = seg->stats();
 
   // The regions, as the chain measures them (the ring's ground: |height| <= the threshold).
@@ -179,7 +179,7 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
       measure_scan_regions(m, *seg, ac, out.regions.data(), out.regions.size(), mask.data(), mask.size());
   if (!n || *n != out.regions.size()) {
     out.regions.clear();
-    return outcome::failure("measuring the regions failed");
+    return outcome::failure(status::bad_format, "measuring the regions failed");
   }
   for (const scan_region& r : out.regions) {
     out.total_volume_mm3 += r.volume_with_rim_mm3;
@@ -273,4 +273,4 @@ std::string volume_report_table(const volume_report& r) {
   return s;
 }
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
