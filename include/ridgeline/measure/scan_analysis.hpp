@@ -1,5 +1,5 @@
 // ridgeline: the per-scan analysis of a depth map, the one every path runs (the chain's
-// scan_volume::finish, the host's `ridgeline volume` through host::analyse_depth_map):
+// scan_volume::finish, the host's `ridgeline volume` through io::analyse_depth_map):
 //
 //   level_to_datum         datum-plane fit (robust: what stands on the plane is rejected) over
 //                          the whole map or a rectangle of it, and rectification of the map to
