@@ -8,6 +8,7 @@ add_library(ridgeline_io STATIC
   src/pgm.cpp
   src/csv.cpp
   src/depth_io.cpp
+  src/json_writer.cpp
   src/volume_report.cpp)
 add_library(ridgeline::io ALIAS ridgeline_io)
 target_include_directories(ridgeline_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -24,9 +24,13 @@
 #include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/io/csv.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/io/pgm.hpp"
 #include "ridgeline/io/volume_report.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
+#include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
+#include "ridgeline/sim/scan_match.hpp"
 #include "ridgeline/sim/scan_part.hpp"
 #include "ridgeline/sim/scan_scene.hpp"
 #endif
@@ -73,40 +77,7 @@ double ms_since(clock_type::time_point t0) {
   return std::chrono::duration<double, std::milli>(clock_type::now() - t0).count();
 }
 
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    const unsigned char u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      o.push_back('\\');
-      o.push_back(c);
-    } else if (u < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      o += buf;
-    } else {
-      o.push_back(c);
-    }
-  }
-  return o + "\"";
-}
-
 std::string fixed(double v, int decimals) { return io::format_fixed(v, decimals); }
-
-std::string g17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-bool parse_part(const std::string& name, sim::scan_part& out) {
-  if (name == "straight") out = sim::make_straight_bead_part();
-  else if (name == "curved") out = sim::make_curved_bead_part();
-  else if (name == "annular") out = sim::make_annular_bead_part();
-  else if (name == "dots") out = sim::make_dots_part();
-  else return false;
-  return true;
-}
 
 // The frames of a recorded scan: DIR/frame_<n>.pgm, n = 0, 1, 2, ... (decimal, leading zeros
 // allowed: frame_7.pgm and frame_0007.pgm are both frame 7). Other files are ignored. Every
@@ -179,12 +150,12 @@ struct scan_options {
   std::uint64_t seed = 1;
   std::int32_t pitch_um = 100;
   double pitch_mm = 0.1;
-  std::int32_t cell_um = 100;
+  std::int32_t cell_um = scan_defaults::cell_um;
   int axis_choice = 2;  // 0 rows, 1 cols, 2 auto
-  std::int32_t threshold_um = 50;
-  double min_area_mm2 = 0.5;
-  std::int32_t rim_cells = 6;
-  std::int32_t datum_ring_cells = 4;
+  std::int32_t threshold_um = scan_defaults::threshold_um;
+  double min_area_mm2 = scan_defaults::min_area_mm2;
+  std::int32_t rim_cells = scan_defaults::rim_margin_cells;
+  std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;
   reflection_side reflection_side_choice = reflection_side::none;
   bool reflection_side_given = false;
   bool transparent = false;            // --material transparent
@@ -193,7 +164,7 @@ struct scan_options {
   double reflection_intensity = 0.35;  // --reflection-intensity (simulator)
   centre_estimator centre = centre_estimator::cog;
   centroid_weight weight = centroid_weight::density;  // --weight
-  std::int32_t max_gap_um = 1500;
+  std::int32_t max_gap_um = scan_defaults::max_gap_um;
   method_settings k{};  // --k: only k_auto and gradient_threshold_dn are used
 };
 
@@ -284,45 +255,53 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
            " px: lines of at most " + std::to_string(tool_max_line_px) + " px and at most " +
            std::to_string(tool_max_line_px) + " lines";
 
-  // The map: X over the platform the camera sees, Y = frame index x pitch.
-  double x_lo = 0.0, x_hi = 0.0;
-  if (!calib::platform_x_range_mm(cal, x_lo, x_hi))
-    return "the calibration does not see the platform (no image border point maps to world Z = 0)";
-  const double dx = opt.cell_um;
-  const double lo_cell = std::floor(x_lo * 1000.0 / dx), hi_cell = std::ceil(x_hi * 1000.0 / dx);
-  const double width_d = hi_cell - lo_cell + 1.0;
-  if (width_d > max_map_width_cells)
-    return "the platform the camera sees is " + fixed(x_hi - x_lo, 1) + " mm wide: " + fixed(width_d, 0) +
-           " cells of " + std::to_string(opt.cell_um) + " um, at most " + std::to_string(max_map_width_cells) +
-           " (use a larger --cell-um)";
-  if (std::fabs(lo_cell * dx) > 2e9) return "the platform view lies beyond +-2000 m: a broken calibration";
-  const std::int32_t width = static_cast<std::int32_t>(width_d);
+  // The map (measure/scan_plan.hpp): X over the platform the camera sees, Y = frame index x pitch.
   const std::int32_t height = src.count();
-  std::vector<std::int32_t> cells(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
-  const result<depth_map> map =
-      depth_map::create(cells.data(), width, height, width, opt.cell_um, opt.pitch_um,
-                        static_cast<std::int32_t>(lo_cell * dx), 0);
-  if (!map) return "cannot make a depth map of " + std::to_string(width) + " x " + std::to_string(height) + " cells";
+  const result<scan_map_plan> plan = plan_scan_map(cal, opt.cell_um, height, opt.pitch_um, max_map_width_cells);
+  if (!plan) {
+    double x_lo = 0.0, x_hi = 0.0;
+    switch (plan.error()) {
+      case status::not_found:
+        return "the calibration does not see the platform (no image border point maps to world Z = 0)";
+      case status::too_large:
+        (void)calib::platform_x_range_mm(cal, x_lo, x_hi);
+        return "the platform the camera sees is " + fixed(x_hi - x_lo, 1) + " mm wide: " +
+               fixed(std::ceil(x_hi * 1000.0 / opt.cell_um) - std::floor(x_lo * 1000.0 / opt.cell_um) + 1.0, 0) +
+               " cells of " + std::to_string(opt.cell_um) + " um, at most " + std::to_string(max_map_width_cells) +
+               " (use a larger --cell-um)";
+      case status::numeric_failure: return "the platform view lies beyond +-2000 m: a broken calibration";
+      default: return "cannot plan a depth map of " + std::to_string(height) + " rows";
+    }
+  }
+  std::vector<std::int32_t> cells(plan->cell_count());
+  const result<depth_map> map = plan->map_over(cells.data());
+  if (!map)
+    return "cannot make a depth map of " + std::to_string(plan->width_cells) + " x " + std::to_string(height) + " cells";
 
-  scan_volume_config cfg;
-  cfg.extraction = default_config_for_bit_depth(first.bit_depth);
-  cfg.extraction.axis = out.axis;
-  cfg.extraction.centre = opt.centre;
-  cfg.extraction.weight = opt.weight;
-  cfg.extraction.k_mode = opt.k.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
-  if (!opt.k.k_auto) cfg.extraction.gradient_threshold_dn = opt.k.gradient_threshold_dn;
-  cfg.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(opt.pitch_um) * 65536;
-  cfg.depth.max_gap_um = opt.max_gap_um;
-  cfg.threshold_um = opt.threshold_um;
-  cfg.segment.min_area_mm2 = opt.min_area_mm2;
-  cfg.rim_margin_cells = opt.rim_cells;
-  cfg.datum_ring_cells = opt.datum_ring_cells;
-  if (opt.transparent) cfg = for_transparent_parts(cfg);
-  if (!opt.transparent || opt.reflection_side_given) cfg.reflection.side = opt.reflection_side_choice;
-  if (!opt.transparent || opt.policy_given) cfg.extraction.policy = opt.policy;
+  scan_settings settings;
+  settings.extraction = default_config_for_bit_depth(first.bit_depth);
+  settings.extraction.axis = out.axis;
+  settings.extraction.centre = opt.centre;
+  settings.extraction.weight = opt.weight;
+  settings.extraction.k_mode = opt.k.k_auto ? threshold_mode::automatic : threshold_mode::fixed;
+  if (!opt.k.k_auto) settings.extraction.gradient_threshold_dn = opt.k.gradient_threshold_dn;
+  settings.extraction.policy = opt.policy;
+  settings.policy_given = opt.policy_given;
+  settings.cell_um = opt.cell_um;
+  settings.pitch_um = opt.pitch_um;
+  settings.max_gap_um = opt.max_gap_um;
+  settings.threshold_um = opt.threshold_um;
+  settings.min_area_mm2 = opt.min_area_mm2;
+  settings.rim_margin_cells = opt.rim_cells;
+  settings.datum_ring_cells = opt.datum_ring_cells;
+  settings.transparent = opt.transparent;
+  settings.reflection = opt.reflection_side_choice;
+  settings.reflection_given = opt.reflection_side_given;
+  if (validate(settings) != status::ok) return "the scan settings are out of range";
+  const scan_volume_config cfg = make_scan_volume_config(settings);
   auto chain = std::make_unique<chain_type<Pixel>>();
   if (chain->begin(cal, *map, cfg) != status::ok) {
-    if (cfg.extraction.policy == spot_policy::leading_edge || cfg.reflection.side == reflection_side::automatic)
+    if (needs_rising_end(cfg))
       return "the calibration does not say which way the stripe moves along the " +
              std::string(out.axis == stripe_axis::cols ? "columns" : "rows") +
              " when the surface rises (needed by --policy leading-edge and --reflection-side auto): give the "
@@ -387,26 +366,6 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   return {};
 }
 
-// Per region, the nearest feature of the simulated part (its footprint box centre, in map
-// coordinates: Y = part Y - y_start) within 3 mm; -1 when none.
-std::vector<std::int32_t> match_features(const std::vector<scan_region>& regions, const sim::scan_part& part,
-                                         const sim::scan_setup& setup) {
-  std::vector<std::int32_t> m(regions.size(), -1);
-  for (std::size_t k = 0; k < regions.size(); ++k) {
-    double best = 3.0;
-    for (std::int32_t i = 0; i < part.feature_count; ++i) {
-      const sim::detail::feature_geometry g = sim::detail::make_feature_geometry(part.features[static_cast<std::size_t>(i)]);
-      const double cx = 0.5 * (g.box[0] + g.box[1]), cy = 0.5 * (g.box[2] + g.box[3]) - setup.y_start_mm;
-      const double d = std::hypot(regions[k].measure.centroid_x_mm - cx, regions[k].measure.centroid_y_mm - cy);
-      if (d < best) {
-        best = d;
-        m[k] = i;
-      }
-    }
-  }
-  return m;
-}
-
 }  // namespace
 
 int run_scan(int argc, char** argv) {
@@ -433,7 +392,9 @@ int run_scan(int argc, char** argv) {
       if (a.has(o)) return usage_error(command, std::string("--") + o + " needs --simulate");
   } else {
     opt.part_name = *simulate;
-    if (!parse_part(opt.part_name, opt.part))
+    sim::scan_part_kind kind = sim::scan_part_kind::straight;
+    if (sim::part_kind_from_string(opt.part_name.c_str(), kind) == status::ok) opt.part = sim::make_part(kind);
+    else
       return usage_error(command, "--simulate: expected straight, curved, annular or dots, got '" + opt.part_name + "'");
   }
   if (const std::string* c = a.last("calib")) {
@@ -469,10 +430,14 @@ int run_scan(int argc, char** argv) {
   } else if (frames != nullptr) {
     return usage_error(command, "--pitch-mm P is required with --frames (the travel per frame)");
   }
-  std::int64_t seed = 1, cell = 100, thr = 50, rim = 6, ring = 4, gap = 1500;
-  if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed}, int_option{"cell-um", 1, 100000, &cell},
-                                    int_option{"threshold-um", 0, 1000000, &thr}, int_option{"rim-cells", 0, 1000, &rim},
-                                    int_option{"datum-ring-cells", 0, 1000, &ring}, int_option{"max-gap-um", 0, 1000000, &gap}}))
+  std::int64_t seed = 1, cell = opt.cell_um, thr = opt.threshold_um, rim = opt.rim_cells, ring = opt.datum_ring_cells,
+               gap = opt.max_gap_um;
+  if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed},
+                                    int_option{"cell-um", 1, scan_limits::max_cell_um, &cell},
+                                    int_option{"threshold-um", 0, scan_limits::max_threshold_um, &thr},
+                                    int_option{"rim-cells", 0, scan_limits::max_rim_margin_cells, &rim},
+                                    int_option{"datum-ring-cells", 0, scan_limits::max_datum_ring_cells, &ring},
+                                    int_option{"max-gap-um", 0, scan_limits::max_gap_um, &gap}}))
            .empty())
     return usage_error(command, err);
   opt.seed = static_cast<std::uint64_t>(seed);
@@ -482,7 +447,7 @@ int run_scan(int argc, char** argv) {
   opt.datum_ring_cells = static_cast<std::int32_t>(ring);
   opt.max_gap_um = static_cast<std::int32_t>(gap);
   if (const std::string* v = a.last("min-area-mm2"))
-    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, 1e12, opt.min_area_mm2)).empty()) return usage_error(command, err);
+    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2)).empty()) return usage_error(command, err);
   if (const std::string* ax = a.last("axis")) {
     if (*ax == "rows") opt.axis_choice = 0;
     else if (*ax == "cols") opt.axis_choice = 1;
@@ -571,8 +536,10 @@ int run_scan(int argc, char** argv) {
   if (!(o = io::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
   if (!(o = io::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
 
-  std::vector<std::int32_t> match;
-  if (src.simulate) match = match_features(res.regions, opt.part, src.setup);
+  std::vector<sim::region_match> matches(res.regions.size());
+  if (src.simulate) sim::match_regions_to_features(res.regions.data(), res.regions.size(), opt.part, src.setup, matches.data());
+  std::vector<std::int32_t> match(res.regions.size(), -1);
+  for (std::size_t k = 0; k < matches.size(); ++k) match[k] = matches[k].feature;
   std::int64_t valid = 0;
   for (std::int32_t v : res.map.heights_um) valid += v != depth_invalid_um ? 1 : 0;
   double total = 0.0, total_thr = 0.0, total_area = 0.0;
@@ -584,107 +551,91 @@ int run_scan(int argc, char** argv) {
   const double rad_to_deg = 180.0 / 3.14159265358979323846;
   const double tilt_deg = res.result.rectified.tilt_rad * rad_to_deg;
 
-  std::string s = "{\n";
-  s += "  \"format\": \"ridgeline-scan-report\",\n  \"version\": 1,\n";
-  if (src.simulate)
-    s += "  \"source\": {\"kind\": \"simulate\", \"part\": " + json_string(opt.part_name) +
-         ", \"seed\": " + std::to_string(opt.seed) + ", \"reflection\": " + (opt.reflection ? "true" : "false") +
-         ", \"reflection_intensity\": " + (opt.reflection ? fixed(opt.reflection_intensity, 3) : std::string("null")) +
-         ", \"calibration\": " + (opt.calib_path.empty() ? std::string("null") : json_string(opt.calib_path)) + "},\n";
-  else
-    s += "  \"source\": {\"kind\": \"frames\", \"frames_dir\": " + json_string(opt.frames_dir) +
-         ", \"calibration\": " + json_string(opt.calib_path) + "},\n";
-  s += "  \"calibration_method\": " + json_string(cal_file.method) + ",\n";
-  s += "  \"frames\": " + std::to_string(res.stats.frames) + ",\n";
-  s += "  \"frame_size_px\": [" + std::to_string(res.frame_width) + ", " + std::to_string(res.frame_height) +
-       "], \"bit_depth\": " + std::to_string(res.bit_depth) + ", \"axis\": \"" +
-       (res.axis == stripe_axis::cols ? "cols" : "rows") + "\",\n";
-  s += "  \"pitch_mm\": " + fixed(opt.pitch_um / 1000.0, 3) + ",\n";
-  s += "  \"map\": {\"width_cells\": " + std::to_string(out_map.width_cells()) + ", \"height_cells\": " +
-       std::to_string(out_map.height_cells()) + ", \"dx_um\": " + std::to_string(out_map.dx_um()) + ", \"dy_um\": " +
-       std::to_string(out_map.dy_um()) + ", \"x0_um\": " + std::to_string(out_map.x0_um()) + ", \"y0_um\": " +
-       std::to_string(out_map.y0_um()) + ", \"valid_cells\": " + std::to_string(valid) + "},\n";
+  io::json_writer w;
+  w.begin_object();
+  w.field("format", "ridgeline-scan-report").field("version", 1);
+  w.key("source").begin_object(true);
+  if (src.simulate) {
+    w.field("kind", "simulate").field("part", opt.part_name).field("seed", opt.seed).field("reflection", opt.reflection);
+    w.key("reflection_intensity");
+    if (opt.reflection) w.fixed(opt.reflection_intensity, 3);
+    else w.null();
+    w.key("calibration");
+    if (opt.calib_path.empty()) w.null();
+    else w.value(opt.calib_path);
+  } else {
+    w.field("kind", "frames").field("frames_dir", opt.frames_dir).field("calibration", opt.calib_path);
+  }
+  w.end_object();
+  w.field("calibration_method", cal_file.method);
+  w.field("frames", res.stats.frames);
+  w.key("frame_size_px").begin_array(true).value(res.frame_width).value(res.frame_height).end_array();
+  w.field("bit_depth", res.bit_depth).field("axis", res.axis == stripe_axis::cols ? "cols" : "rows");
+  w.field_fixed("pitch_mm", opt.pitch_um / 1000.0, 3);
+  w.key("map").begin_object(true).field("width_cells", out_map.width_cells()).field("height_cells", out_map.height_cells());
+  w.field("dx_um", out_map.dx_um()).field("dy_um", out_map.dy_um()).field("x0_um", out_map.x0_um());
+  w.field("y0_um", out_map.y0_um()).field("valid_cells", valid).end_object();
   const plane_fit_result& pf = res.result.plane;
-  s += "  \"plane\": {\"normal\": [" + g17(pf.plane.nx) + ", " + g17(pf.plane.ny) + ", " + g17(pf.plane.nz) +
-       "], \"d_um\": " + g17(pf.plane.d_um) + ", \"tilt_deg\": " + fixed(tilt_deg, 6) +
-       ", \"rms_um\": " + fixed(pf.rms_residual_um, 3) + ", \"used_cells\": " + std::to_string(pf.used_cells) +
-       ", \"rejected_cells\": " + std::to_string(pf.rejected_cells) + ", \"iterations\": " +
-       std::to_string(pf.iterations) + "},\n";
-  s += "  \"threshold_um\": " + std::to_string(opt.threshold_um) + ", \"min_area_mm2\": " + fixed(opt.min_area_mm2, 6) +
-       ", \"rim_cells\": " + std::to_string(opt.rim_cells) +
-       ", \"datum_ring_cells\": " + std::to_string(opt.datum_ring_cells) + ", \"material\": \"" +
-       (opt.transparent ? "transparent" : "opaque") + "\", \"policy\": \"" + to_string(res.used.extraction.policy) +
-       "\", \"reflection_side\": \"" + to_string(res.used.reflection.side) + "\", \"centre\": \"" +
-       to_string(res.used.extraction.centre) + "\", \"max_gap_um\": " + std::to_string(opt.max_gap_um) + ",\n";
+  w.key("plane").begin_object(true);
+  w.key("normal").begin_array().g17(pf.plane.nx).g17(pf.plane.ny).g17(pf.plane.nz).end_array();
+  w.field_g17("d_um", pf.plane.d_um).field_fixed("tilt_deg", tilt_deg, 6).field_fixed("rms_um", pf.rms_residual_um, 3);
+  w.field("used_cells", pf.used_cells).field("rejected_cells", pf.rejected_cells).field("iterations", pf.iterations);
+  w.end_object();
+  w.field("threshold_um", opt.threshold_um).field_fixed("min_area_mm2", opt.min_area_mm2, 6);
+  w.field("rim_cells", opt.rim_cells).field("datum_ring_cells", opt.datum_ring_cells);
+  w.field("material", opt.transparent ? "transparent" : "opaque").field("policy", to_string(res.used.extraction.policy));
+  w.field("reflection_side", to_string(res.used.reflection.side)).field("centre", to_string(res.used.extraction.centre));
+  w.field("max_gap_um", opt.max_gap_um);
   const scan_volume_stats& cs = res.stats;
   const depth_build_stats& d = res.depth;
-  s += "  \"chain\": {\"frames\": " + std::to_string(cs.frames) + ", \"frames_extracted\": " +
-       std::to_string(cs.frames_extracted) + ", \"frames_failed\": " + std::to_string(cs.frames_failed) +
-       ", \"points_mapped\": " + std::to_string(cs.points_mapped) + ", \"points_no_stripe\": " +
-       std::to_string(cs.points_no_stripe) + ", \"points_map_failed\": " + std::to_string(cs.points_map_failed) +
-       ", \"max_y_spread_um\": " + fixed(cs.max_y_spread_um, 3) +
-       ", \"points_reflection_corrected\": " + std::to_string(cs.points_reflection_corrected) +
-       ", \"frames_without_ground\": " + std::to_string(cs.frames_without_ground) + ",\n";
-  s += "    \"depth\": {\"profiles_received\": " + std::to_string(d.profiles_received) +
-       ", \"profiles_accepted\": " + std::to_string(d.profiles_accepted) +
-       ", \"profiles_backward\": " + std::to_string(d.profiles_backward) +
-       ", \"profiles_outside_y\": " + std::to_string(d.profiles_outside_y) +
-       ", \"profiles_averaged\": " + std::to_string(d.profiles_averaged) +
-       ", \"rows_written\": " + std::to_string(d.rows_written) +
-       ", \"rows_without_data\": " + std::to_string(d.rows_without_data) + ", \"rows_filled_y\": " +
-       std::to_string(d.rows_filled_y) + ", \"rows_left_empty\": " + std::to_string(d.rows_left_empty) +
-       ", \"points_received\": " + std::to_string(d.points_received) + ", \"points_binned\": " +
-       std::to_string(d.points_binned) + ", \"points_invalid\": " + std::to_string(d.points_invalid) +
-       ", \"points_out_of_range_z\": " + std::to_string(d.points_out_of_range_z) +
-       ", \"points_out_of_order\": " + std::to_string(d.points_out_of_order) +
-       ", \"points_outside_x\": " + std::to_string(d.points_outside_x) +
-       ", \"cells_interpolated_x\": " + std::to_string(d.cells_interpolated_x) +
-       ", \"cells_filled_y\": " + std::to_string(d.cells_filled_y) + "}},\n";
+  w.key("chain").begin_object();
+  w.field("frames", cs.frames).field("frames_extracted", cs.frames_extracted).field("frames_failed", cs.frames_failed);
+  w.field("points_mapped", cs.points_mapped).field("points_no_stripe", cs.points_no_stripe);
+  w.field("points_map_failed", cs.points_map_failed).field_fixed("max_y_spread_um", cs.max_y_spread_um, 3);
+  w.field("points_reflection_corrected", cs.points_reflection_corrected);
+  w.field("frames_without_ground", cs.frames_without_ground);
+  w.key("depth").begin_object(true);
+  w.field("profiles_received", d.profiles_received).field("profiles_accepted", d.profiles_accepted);
+  w.field("profiles_backward", d.profiles_backward).field("profiles_outside_y", d.profiles_outside_y);
+  w.field("profiles_averaged", d.profiles_averaged).field("rows_written", d.rows_written);
+  w.field("rows_without_data", d.rows_without_data).field("rows_filled_y", d.rows_filled_y);
+  w.field("rows_left_empty", d.rows_left_empty).field("points_received", d.points_received);
+  w.field("points_binned", d.points_binned).field("points_invalid", d.points_invalid);
+  w.field("points_out_of_range_z", d.points_out_of_range_z).field("points_out_of_order", d.points_out_of_order);
+  w.field("points_outside_x", d.points_outside_x).field("cells_interpolated_x", d.cells_interpolated_x);
+  w.field("cells_filled_y", d.cells_filled_y).end_object();
+  w.end_object();
   const segment_stats& g = res.result.segmentation;
-  s += "  \"segmentation\": {\"runs\": " + std::to_string(g.runs) + ", \"blobs\": " + std::to_string(g.blobs) +
-       ", \"kept\": " + std::to_string(g.kept) + ", \"dropped_low\": " + std::to_string(g.dropped_low) +
-       ", \"dropped_small\": " + std::to_string(g.dropped_small) + ", \"dropped_border\": " +
-       std::to_string(g.dropped_border) + ", \"max_runs\": " + std::to_string(io::volume_max_runs) +
-       ", \"max_labels\": " + std::to_string(io::volume_max_labels) + "},\n";
-  s += "  \"total_volume_mm3\": " + fixed(total, 6) + ", \"total_volume_above_threshold_mm3\": " + fixed(total_thr, 6) +
-       ", \"total_area_mm2\": " + fixed(total_area, 6) + ",\n";
+  w.key("segmentation").begin_object(true).field("runs", g.runs).field("blobs", g.blobs).field("kept", g.kept);
+  w.field("dropped_low", g.dropped_low).field("dropped_small", g.dropped_small).field("dropped_border", g.dropped_border);
+  w.field("max_runs", io::volume_max_runs).field("max_labels", io::volume_max_labels).end_object();
+  w.field_fixed("total_volume_mm3", total, 6).field_fixed("total_volume_above_threshold_mm3", total_thr, 6);
+  w.field_fixed("total_area_mm2", total_area, 6);
   if (src.simulate) {
     std::size_t matched = 0;
     for (std::int32_t m : match) matched += m >= 0 ? 1u : 0u;
-    s += "  \"simulation\": {\"part\": " + json_string(opt.part_name) + ", \"features\": " +
-         std::to_string(opt.part.feature_count) + ", \"true_total_volume_mm3\": " +
-         fixed(sim::part_volume_mm3(opt.part), 6) + ", \"regions_matched\": " + std::to_string(matched) + "},\n";
+    w.key("simulation").begin_object(true).field("part", opt.part_name).field("features", opt.part.feature_count);
+    w.field_fixed("true_total_volume_mm3", sim::part_volume_mm3(opt.part), 6).field("regions_matched", matched);
+    w.end_object();
   }
-  s += "  \"regions\": [";
+  w.key("regions").begin_array();
   for (std::size_t k = 0; k < res.regions.size(); ++k) {
-    const region_measure& m = res.regions[k].measure;
-    s += k == 0 ? "\n" : ",\n";
-    s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
-         ", \"volume_mm3\": " + fixed(res.regions[k].volume_with_rim_mm3, 6) +
-         ", \"local_datum_um\": " + fixed(res.regions[k].local_datum_um, 3) +
-         ", \"datum_ring_cells\": " + std::to_string(res.regions[k].datum_ring_cells) +
-         ", \"volume_above_threshold_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
-         ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
-         ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +
-         ", \"bbox_mm\": [" + fixed(m.x_min_mm, 3) + ", " + fixed(m.y_min_mm, 3) + ", " + fixed(m.x_max_mm, 3) + ", " +
-         fixed(m.y_max_mm, 3) + "], \"bbox_cells\": [" + std::to_string(m.x_first_cell) + ", " +
-         std::to_string(m.y_first_cell) + ", " + std::to_string(m.x_last_cell) + ", " + std::to_string(m.y_last_cell) +
-         "], \"length_mm\": " + fixed(m.length_mm, 6) + ", \"width_mm\": " + fixed(m.width_mm, 6) +
-         ", \"width_moment_mm\": " + fixed(m.width_moment_mm, 6) + ", \"axis_angle_deg\": " +
-         fixed(m.axis_angle_rad * rad_to_deg, 4) + ", \"touches_border\": " + (m.touches_border ? "true" : "false");
+    w.begin_object(true);
+    io::region_json_fields(w, k + 1, res.regions[k]);
     if (src.simulate) {
       if (match[k] >= 0) {
         const double t = sim::feature_volume_mm3(opt.part.features[static_cast<std::size_t>(match[k])]);
-        s += ", \"true_feature\": " + std::to_string(match[k]) + ", \"true_volume_mm3\": " + fixed(t, 6) +
-             ", \"true_error_pct\": " + fixed(100.0 * (res.regions[k].volume_with_rim_mm3 - t) / t, 4);
+        w.field("true_feature", match[k]).field_fixed("true_volume_mm3", t, 6);
+        w.field_fixed("true_error_pct", 100.0 * (res.regions[k].volume_with_rim_mm3 - t) / t, 4);
       } else {
-        s += ", \"true_feature\": null, \"true_volume_mm3\": null, \"true_error_pct\": null";
+        w.key("true_feature").null().key("true_volume_mm3").null().key("true_error_pct").null();
       }
     }
-    s += "}";
+    w.end_object();
   }
-  s += res.regions.empty() ? "]\n" : "\n  ]\n";
-  s += "}\n";
+  w.end_array();
+  w.end_object();
+  const std::string& s = w.str();
   if (!(o = io::write_bytes_file(report_path, s.data(), s.size())).ok()) return fail(report_path + ": " + o.error);
 
   // The table.
