@@ -5,6 +5,8 @@
 #include <string>
 
 #include "ridgeline/head/head.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
+#include "ridgeline/sim/scan_part.hpp"
 
 namespace ridgeline::head {
 namespace {
@@ -75,7 +77,8 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     return {};
   }
   if (key == "sim-part") {
-    if (value != "straight" && value != "curved" && value != "annular" && value != "dots")
+    sim::scan_part_kind kind{};
+    if (sim::part_kind_from_string(value.c_str(), kind) != status::ok)
       return bad(key, "straight, curved, annular or dots", value);
     o.sim_part = value;
     return {};
@@ -109,11 +112,11 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "encoder-um") return dbl_opt(0.001, 1000.0, o.encoder_um_per_count);
   if (key == "pitch-mm") return dbl_opt(0.001, 100.0, o.pitch_mm);
   if (key == "scan-frames") return int_opt(0, 32767, o.scan_frames);
-  if (key == "cell-um") return int_opt(1, 100000, o.cell_um);
-  if (key == "threshold-um") return int_opt(0, 1000000, o.threshold_um);
-  if (key == "min-area-mm2") return dbl_opt(0.0, 1e6, o.min_area_mm2);
-  if (key == "rim-cells") return int_opt(0, 100, o.rim_cells);
-  if (key == "datum-ring-cells") return int_opt(0, 100, o.datum_ring_cells);
+  if (key == "cell-um") return int_opt(1, scan_limits::max_cell_um, o.cell_um);
+  if (key == "threshold-um") return int_opt(0, scan_limits::max_threshold_um, o.threshold_um);
+  if (key == "min-area-mm2") return dbl_opt(0.0, scan_limits::max_min_area_mm2, o.min_area_mm2);
+  if (key == "rim-cells") return int_opt(0, scan_limits::max_rim_margin_cells, o.rim_cells);
+  if (key == "datum-ring-cells") return int_opt(0, scan_limits::max_datum_ring_cells, o.datum_ring_cells);
   if (key == "reflection-side") {
     if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection))
       return bad(key, "none, after, before or auto", value);
@@ -138,7 +141,7 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     }
     return bad(key, "best, strongest, first, last, nearest or leading-edge", value);
   }
-  if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
+  if (key == "max-gap-um") return int_opt(0, scan_limits::max_gap_um, o.max_gap_um);
   if (key == "k") {
     if (value == "auto") {
       o.k_dn = 0;

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <string>
 
-#include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
@@ -52,38 +52,47 @@ struct scan_session::state {
 std::string make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
                                 std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out) {
   out = scan_session_config{};
+  // The chain's configuration, the way every driver sets a scan up (measure/scan_plan.hpp).
+  scan_settings st;
+  st.extraction.axis = stripe_axis::cols;
+  st.extraction.centre = o.centre;
+  st.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
+  if (o.k_dn > 0) st.extraction.gradient_threshold_dn = o.k_dn;
+  st.extraction.policy = o.policy;
+  st.policy_given = o.policy_given;
+  st.cell_um = o.cell_um;
+  st.pitch_um = pitch_um;
+  st.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
+  st.max_gap_um = o.max_gap_um;
+  st.threshold_um = o.threshold_um;
+  st.min_area_mm2 = o.min_area_mm2;
+  st.rim_margin_cells = o.rim_cells;
+  st.datum_ring_cells = o.datum_ring_cells;
+  st.transparent = o.transparent;
+  st.reflection = o.reflection;
+  st.reflection_given = o.reflection_given;
+  if (validate(st) != status::ok) return "the scan settings are out of range";
   // X over the platform the camera sees, one row per frame.
-  double x_lo = 0.0, x_hi = 0.0;
-  if (!calib::platform_x_range_mm(cal, x_lo, x_hi)) return "the calibration does not see the platform";
-  const double dx = o.cell_um;
-  const std::int64_t lo_cell = static_cast<std::int64_t>(std::floor(x_lo * 1000.0 / dx));
-  const std::int64_t hi_cell = static_cast<std::int64_t>(std::ceil(x_hi * 1000.0 / dx));
-  if (hi_cell - lo_cell + 1 > max_map_width_cells)
-    return "the platform is " + std::to_string(hi_cell - lo_cell + 1) + " cells of " + std::to_string(o.cell_um) +
-           " um wide, at most " + std::to_string(max_map_width_cells) + ": use a larger --cell-um";
+  const result<scan_map_plan> plan = plan_scan_map(cal, o.cell_um, frames_per_scan, pitch_um, max_map_width_cells);
+  if (!plan) {
+    switch (plan.error()) {
+      case status::not_found: return "the calibration does not see the platform";
+      case status::too_large:
+        return "the platform is wider than " + std::to_string(max_map_width_cells) + " cells of " +
+               std::to_string(o.cell_um) + " um: use a larger --cell-um";
+      case status::invalid_argument: return "a scan needs at least one frame and a pitch of at least 1 um";
+      default: return "the calibration's view of the platform is out of range";
+    }
+  }
   out.cal = cal;
-  out.map_width_cells = static_cast<std::int32_t>(hi_cell - lo_cell + 1);
-  out.map_x0_um = static_cast<std::int32_t>(lo_cell * o.cell_um);
-  out.cell_x_um = o.cell_um;
-  out.row_um = trigger == proto::trigger_mode::encoder ? std::max(1, pitch_um) : pitch_um;
+  out.map_width_cells = plan->width_cells;
+  out.map_x0_um = plan->x0_um;
+  out.cell_x_um = plan->dx_um;
+  out.row_um = plan->dy_um;
   out.frames_per_scan = frames_per_scan;
   out.trigger = trigger;
   out.quiet = o.quiet;
-  scan_volume_config& cc = out.chain;
-  cc.extraction.axis = stripe_axis::cols;
-  cc.extraction.centre = o.centre;
-  cc.depth.trigger_pitch_um_q16 = static_cast<std::int64_t>(pitch_um) * 65536;
-  cc.depth.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
-  cc.depth.max_gap_um = o.max_gap_um;
-  cc.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
-  if (o.k_dn > 0) cc.extraction.gradient_threshold_dn = o.k_dn;
-  cc.threshold_um = o.threshold_um;
-  cc.segment.min_area_mm2 = o.min_area_mm2;
-  cc.rim_margin_cells = o.rim_cells;
-  cc.datum_ring_cells = o.datum_ring_cells;
-  if (o.transparent) cc = for_transparent_parts(cc);
-  if (!o.transparent || o.reflection_given) cc.reflection.side = o.reflection;
-  if (!o.transparent || o.policy_given) cc.extraction.policy = o.policy;
+  out.chain = make_scan_volume_config(st);
   return {};
 }
 
@@ -106,7 +115,7 @@ std::string scan_session::open(const scan_session_config& c, port::message_sink&
   if (!m) return "the depth map geometry is invalid";
   s.map = *m;
   if (s.chain.begin(c.cal, s.map, c.chain) != status::ok)
-    return c.chain.extraction.policy == spot_policy::leading_edge || c.chain.reflection.side == reflection_side::automatic
+    return needs_rising_end(c.chain)
                ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
                  "moves along the columns when the surface rises (policy leading-edge, reflection-side auto need it)"
                : "the measuring chain refused its configuration";

@@ -47,11 +47,10 @@ class scan_source : public port::frame_source8 {
 class sim_source final : public scan_source {
  public:
   std::string open(const head_options& o) {
-    if (o.sim_part == "straight") part_ = sim::make_straight_bead_part();
-    else if (o.sim_part == "curved") part_ = sim::make_curved_bead_part();
-    else if (o.sim_part == "annular") part_ = sim::make_annular_bead_part();
-    else if (o.sim_part == "dots") part_ = sim::make_dots_part();
-    else return "sim-part: unknown part '" + o.sim_part + "' (straight, curved, annular or dots)";
+    sim::scan_part_kind kind{};
+    if (sim::part_kind_from_string(o.sim_part.c_str(), kind) != status::ok)
+      return "sim-part: unknown part '" + o.sim_part + "' (straight, curved, annular or dots)";
+    part_ = sim::make_part(kind);
     setup_ = sim::default_scan_setup(part_, o.sim_pitch_mm);
     setup_.reflection.enabled = o.sim_reflection > 0.0;  // off by default, as `ridgeline scan`
     setup_.reflection.relative_intensity = o.sim_reflection;

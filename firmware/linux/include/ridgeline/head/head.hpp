@@ -20,6 +20,7 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/extract/reflection.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
 
 namespace ridgeline::head {
 
@@ -46,18 +47,18 @@ struct head_options {
   double encoder_um_per_count = 1.0;    ///< encoder-um: travel per encoder count, um
   double pitch_mm = 0.2;                ///< pitch-mm: travel per profile (not sim: the sim's pitch is sim-pitch-mm)
   std::int32_t scan_frames = 0;         ///< scan-frames: frames per scan (0: the source's: sim, folder)
-  std::int32_t cell_um = 100;           ///< cell-um: depth map cell across the scan
-  std::int32_t threshold_um = 50;       ///< threshold-um: segmentation height
-  double min_area_mm2 = 0.5;            ///< min-area-mm2
-  std::int32_t rim_cells = 6;           ///< rim-cells
-  std::int32_t datum_ring_cells = 4;    ///< datum-ring-cells
+  std::int32_t cell_um = scan_defaults::cell_um;           ///< cell-um: depth map cell across the scan
+  std::int32_t threshold_um = scan_defaults::threshold_um;       ///< threshold-um: segmentation height
+  double min_area_mm2 = scan_defaults::min_area_mm2;            ///< min-area-mm2
+  std::int32_t rim_cells = scan_defaults::rim_margin_cells;           ///< rim-cells
+  std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;    ///< datum-ring-cells
   ridgeline::reflection_side reflection = ridgeline::reflection_side::none;  ///< reflection-side
   bool reflection_given = false;        ///< reflection-side was set (else material decides)
   bool transparent = false;             ///< material: transparent (leading edge, side auto)
   ridgeline::spot_policy policy = ridgeline::spot_policy::best;  ///< policy
   bool policy_given = false;            ///< policy was set (else material decides)
   ridgeline::centre_estimator centre = ridgeline::centre_estimator::cog;     ///< centre: region centre estimator
-  std::int32_t max_gap_um = 1500;       ///< max-gap-um
+  std::int32_t max_gap_um = scan_defaults::max_gap_um;       ///< max-gap-um
   std::int32_t k_dn = 0;                ///< k: the extraction's gradient threshold K, DN; 0 = auto
                                         ///< (from each frame's noise and contrast, the default)
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
