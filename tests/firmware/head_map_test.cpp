@@ -166,7 +166,7 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   const std::string j = read_file(dir + "/out/scan_0/results.json");
   CHECK(j.find("null") == std::string::npos);
   CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
-  CHECK(json_int(j, "max_gap_um") == o.max_gap_um);
+  CHECK(json_int(j, "max_gap_um") == o.scan.max_gap_um);
 }
 
 TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {

@@ -98,7 +98,7 @@ void check_session(proto::trigger_mode mode) {
   CHECK(e->trigger == mode);
   CHECK(e->frame_count == static_cast<std::uint32_t>(frames));
   CHECK((e->flags & proto::scan_end_flags::measured) != 0);
-  CHECK(e->max_gap_um == o.max_gap_um);
+  CHECK(e->max_gap_um == o.scan.max_gap_um);
   CHECK(e->position_um_q16 == (mode == proto::trigger_mode::encoder ? 50 * 65536 : pitch_um * 65536));
 
   std::vector<std::int32_t> cells(proto::scan_map_cells(*e));

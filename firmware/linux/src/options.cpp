@@ -112,43 +112,44 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "encoder-um") return dbl_opt(0.001, 1000.0, o.encoder_um_per_count);
   if (key == "pitch-mm") return dbl_opt(0.001, 100.0, o.pitch_mm);
   if (key == "scan-frames") return int_opt(0, 32767, o.scan_frames);
-  if (key == "cell-um") return int_opt(1, scan_limits::max_cell_um, o.cell_um);
-  if (key == "threshold-um") return int_opt(0, scan_limits::max_threshold_um, o.threshold_um);
-  if (key == "min-area-mm2") return dbl_opt(0.0, scan_limits::max_min_area_mm2, o.min_area_mm2);
-  if (key == "rim-cells") return int_opt(0, scan_limits::max_rim_margin_cells, o.rim_cells);
-  if (key == "datum-ring-cells") return int_opt(0, scan_limits::max_datum_ring_cells, o.datum_ring_cells);
+  if (key == "cell-um") return int_opt(1, scan_limits::max_cell_um, o.scan.cell_um);
+  if (key == "threshold-um") return int_opt(0, scan_limits::max_threshold_um, o.scan.threshold_um);
+  if (key == "min-area-mm2") return dbl_opt(0.0, scan_limits::max_min_area_mm2, o.scan.min_area_mm2);
+  if (key == "rim-cells") return int_opt(0, scan_limits::max_rim_margin_cells, o.scan.rim_margin_cells);
+  if (key == "datum-ring-cells") return int_opt(0, scan_limits::max_datum_ring_cells, o.scan.datum_ring_cells);
   if (key == "reflection-side") {
-    if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection))
+    if (!ridgeline::reflection_side_from_string(value.c_str(), o.scan.reflection))
       return bad(key, "none, after, before or auto", value);
-    o.reflection_given = true;
+    o.scan.reflection_given = true;
     return {};
   }
   if (key == "centre") {
-    if (!ridgeline::centre_estimator_from_string(value.c_str(), o.centre)) return bad(key, "cog, peak, two or robust", value);
+    if (!ridgeline::centre_estimator_from_string(value.c_str(), o.scan.extraction.centre)) return bad(key, "cog, peak, two or robust", value);
     return {};
   }
   if (key == "material") {
     if (value != "opaque" && value != "transparent") return bad(key, "opaque or transparent", value);
-    o.transparent = value == "transparent";
+    o.scan.transparent = value == "transparent";
     return {};
   }
   if (key == "policy") {
     ridgeline::spot_policy p{};
     if (ridgeline::spot_policy_from_string(value.c_str(), p) && p != ridgeline::spot_policy::all) {
-      o.policy = p;
-      o.policy_given = true;
+      o.scan.extraction.policy = p;
+      o.scan.policy_given = true;
       return {};
     }
     return bad(key, "best, strongest, first, last, nearest or leading-edge", value);
   }
-  if (key == "max-gap-um") return int_opt(0, scan_limits::max_gap_um, o.max_gap_um);
+  if (key == "max-gap-um") return int_opt(0, scan_limits::max_gap_um, o.scan.max_gap_um);
   if (key == "k") {
     if (value == "auto") {
-      o.k_dn = 0;
+      o.scan.extraction.k_mode = threshold_mode::automatic;
       return {};
     }
     if (!parse_i64(value, 1, 65535, i)) return bad(key, "auto or an integer in 1..65535", value);
-    o.k_dn = static_cast<std::int32_t>(i);
+    o.scan.extraction.k_mode = threshold_mode::fixed;
+    o.scan.extraction.gradient_threshold_dn = static_cast<std::int32_t>(i);
     return {};
   }
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);

@@ -53,33 +53,18 @@ std::string make_session_config(const head_options& o, const calib::sensor_calib
                                 std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out) {
   out = scan_session_config{};
   // The chain's configuration, the way every driver sets a scan up (measure/scan_plan.hpp).
-  scan_settings st;
-  st.extraction.axis = stripe_axis::cols;
-  st.extraction.centre = o.centre;
-  st.extraction.k_mode = o.k_dn > 0 ? threshold_mode::fixed : threshold_mode::automatic;
-  if (o.k_dn > 0) st.extraction.gradient_threshold_dn = o.k_dn;
-  st.extraction.policy = o.policy;
-  st.policy_given = o.policy_given;
-  st.cell_um = o.cell_um;
+  scan_settings st = o.scan;
   st.pitch_um = pitch_um;
   st.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
-  st.max_gap_um = o.max_gap_um;
-  st.threshold_um = o.threshold_um;
-  st.min_area_mm2 = o.min_area_mm2;
-  st.rim_margin_cells = o.rim_cells;
-  st.datum_ring_cells = o.datum_ring_cells;
-  st.transparent = o.transparent;
-  st.reflection = o.reflection;
-  st.reflection_given = o.reflection_given;
   if (validate(st) != status::ok) return "the scan settings are out of range";
   // X over the platform the camera sees, one row per frame.
-  const result<scan_map_plan> plan = plan_scan_map(cal, o.cell_um, frames_per_scan, pitch_um, max_map_width_cells);
+  const result<scan_map_plan> plan = plan_scan_map(cal, st.cell_um, frames_per_scan, pitch_um, max_map_width_cells);
   if (!plan) {
     switch (plan.error()) {
       case status::not_found: return "the calibration does not see the platform";
       case status::too_large:
         return "the platform is wider than " + std::to_string(max_map_width_cells) + " cells of " +
-               std::to_string(o.cell_um) + " um: use a larger --cell-um";
+               std::to_string(st.cell_um) + " um: use a larger --cell-um";
       case status::invalid_argument: return "a scan needs at least one frame and a pitch of at least 1 um";
       default: return "the calibration's view of the platform is out of range";
     }

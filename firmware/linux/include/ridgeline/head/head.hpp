@@ -20,13 +20,22 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/extract/reflection.hpp"
-#include "ridgeline/measure/scan_defaults.hpp"
+#include "ridgeline/measure/scan_plan.hpp"
 
 namespace ridgeline::head {
 
 inline constexpr std::uint16_t firmware_major = 0;
 inline constexpr std::uint16_t firmware_minor = 1;
 inline constexpr std::uint16_t firmware_patch = 0;
+
+/// The scan settings of a head before any option: the library's (scan_settings), with the
+/// stripe along the image columns and K automatic (from each frame's noise and contrast).
+inline scan_settings head_scan_defaults() noexcept {
+  scan_settings s;
+  s.extraction.axis = stripe_axis::cols;
+  s.extraction.k_mode = threshold_mode::automatic;
+  return s;
+}
 
 /// Every setting of the head. The names in comments are the configuration-file keys and the
 /// flags (--KEY VALUE); `ridgeline-head --help` lists them with their defaults.
@@ -47,20 +56,14 @@ struct head_options {
   double encoder_um_per_count = 1.0;    ///< encoder-um: travel per encoder count, um
   double pitch_mm = 0.2;                ///< pitch-mm: travel per profile (not sim: the sim's pitch is sim-pitch-mm)
   std::int32_t scan_frames = 0;         ///< scan-frames: frames per scan (0: the source's: sim, folder)
-  std::int32_t cell_um = scan_defaults::cell_um;           ///< cell-um: depth map cell across the scan
-  std::int32_t threshold_um = scan_defaults::threshold_um;       ///< threshold-um: segmentation height
-  double min_area_mm2 = scan_defaults::min_area_mm2;            ///< min-area-mm2
-  std::int32_t rim_cells = scan_defaults::rim_margin_cells;           ///< rim-cells
-  std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;    ///< datum-ring-cells
-  ridgeline::reflection_side reflection = ridgeline::reflection_side::none;  ///< reflection-side
-  bool reflection_given = false;        ///< reflection-side was set (else material decides)
-  bool transparent = false;             ///< material: transparent (leading edge, side auto)
-  ridgeline::spot_policy policy = ridgeline::spot_policy::best;  ///< policy
-  bool policy_given = false;            ///< policy was set (else material decides)
-  ridgeline::centre_estimator centre = ridgeline::centre_estimator::cog;     ///< centre: region centre estimator
-  std::int32_t max_gap_um = scan_defaults::max_gap_um;       ///< max-gap-um
-  std::int32_t k_dn = 0;                ///< k: the extraction's gradient threshold K, DN; 0 = auto
-                                        ///< (from each frame's noise and contrast, the default)
+  /// The scan's rules, the library's defaults and ranges (measure/scan_plan.hpp) but with the
+  /// stripe along the image columns and K automatic (head_scan_defaults): cell-um (cell_um),
+  /// threshold-um, min-area-mm2, rim-cells (rim_margin_cells), datum-ring-cells, max-gap-um,
+  /// material (transparent), policy (extraction.policy, policy_given), reflection-side
+  /// (reflection, reflection_given), centre (extraction.centre), k (extraction.k_mode and
+  /// gradient_threshold_dn). Its pitch_um and encoder scale are the setup's (pitch-mm or
+  /// sim-pitch-mm, encoder-um), not read from here.
+  scan_settings scan = head_scan_defaults();
   std::uint32_t exposure_us = 1000;     ///< exposure-us: initial exposure
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
   std::uint32_t max_clients = 4;        ///< max-clients
