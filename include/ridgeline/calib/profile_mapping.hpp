@@ -17,9 +17,9 @@
 #include <cstdint>
 
 #include "ridgeline/calib/mapping.hpp"
+#include "ridgeline/calib/profile_point.hpp"
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/status.hpp"
-#include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
 

@@ -18,7 +18,7 @@
 // block (Schur-complement) LM: a 9 x 9 intrinsics block and one 6 x 6 block per pose, so the
 // stack use grows linearly with MaxPoses (about 1.3 KB per pose in the solver; the solver
 // object lives on the caller's stack, ~25 KB at MaxPoses 16).
-// Errors: no exceptions; a status and report.issue (calib_issue of auto_calib.hpp).
+// Errors: no exceptions; a status and report.issue (calib_issue of types.hpp).
 #ifndef RIDGELINE_CALIB_TWO_STEP_HPP
 #define RIDGELINE_CALIB_TWO_STEP_HPP
 

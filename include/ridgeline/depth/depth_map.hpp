@@ -17,14 +17,12 @@
 #include <cstdint>
 #include <limits>
 
+#include "ridgeline/calib/profile_point.hpp"
 #include "ridgeline/config.hpp"
 #include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
 
 namespace ridgeline {
-
-/// The height of a cell that holds no measurement.
-constexpr std::int32_t depth_invalid_um = std::numeric_limits<std::int32_t>::min();
 
 namespace detail {
 /// floor(a / b) for b > 0.
@@ -132,13 +130,6 @@ class depth_map {
   std::int32_t dy_ = 1;
   std::int32_t x0_ = 0;
   std::int32_t y0_ = 0;
-};
-
-/// One calibrated point of a profile: X across the line and Z (height), micrometres. A point
-/// whose z_um is depth_invalid_um is a missing measurement (skipped and counted).
-struct profile_point_um {
-  std::int32_t x_um = 0;
-  std::int32_t z_um = depth_invalid_um;
 };
 
 /// What the builder does when the scan position goes backward (after commercial profilers'
