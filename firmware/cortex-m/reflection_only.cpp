@@ -1,5 +1,6 @@
 // The transparent part's reflection correction alone, for the size report (scripts/cross-check):
-// correct_reflection (extract/reflection.hpp) over a frame's points with the default
+// correct_reflection (extract/reflection.hpp) over a frame's points and their region records
+// (extract/region_record.hpp, made by the extractor) with the default
 // configuration, reflection_method::fit (the moments and, beyond their range, the least-squares
 // fit in single precision float), and nothing else. Linked with --gc-sections, its text is what
 // the correction costs.
@@ -10,14 +11,14 @@
 
 volatile std::uint32_t ridgeline_corrected_points;
 
-// The entry point of the image (see cortex-m.ld): the frame and the points come from the caller.
-extern "C" void ridgeline_correct_frame(const std::uint8_t* pixels, std::int32_t width_px, std::int32_t height_px,
-                                       ridgeline::stripe_point* points, std::size_t count) {
-  const auto view = ridgeline::image_view<std::uint8_t>::create(pixels, width_px, height_px, width_px, 8);
-  if (!view) return;
+// The entry point of the image (see cortex-m.ld): the points and their records come from the
+// caller.
+extern "C" void ridgeline_correct_frame(ridgeline::stripe_point* points,
+                                       const ridgeline::region_record<ridgeline::region_record_full_samples>* regions,
+                                       std::size_t count) {
   ridgeline::reflection_config cfg;
   cfg.side = ridgeline::reflection_side::after;
   ridgeline::reflection_stats st;
-  if (ridgeline::correct_reflection(*view, ridgeline::stripe_axis::cols, points, count, cfg, &st) == ridgeline::status::ok)
+  if (ridgeline::correct_reflection(points, regions, count, cfg, &st) == ridgeline::status::ok)
     ridgeline_corrected_points = st.corrected_points;
 }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "ridgeline/extract/column_stream.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/reflection.hpp"
 
@@ -42,9 +43,12 @@ std::vector<std::uint8_t> render(const scene& s) {
   return px;
 }
 
+using record = region_record<region_record_full_samples>;
+
 struct extracted {
   std::vector<std::uint8_t> px;
   std::vector<stripe_point> points;
+  std::vector<record> regions;  // the chosen regions, recorded with the default margin
   image_view<std::uint8_t> view{};
 };
 
@@ -59,7 +63,9 @@ extracted extract(const scene& s, spot_policy policy = spot_policy::best) {
   cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;  // the part raises the stripe towards it
   REQUIRE(fx.configure(cfg) == status::ok);
   e.points.resize(static_cast<std::size_t>(s.width));
-  REQUIRE(fx.extract(e.view, e.points.data(), e.points.size()) == status::ok);
+  e.regions.resize(static_cast<std::size_t>(s.width));
+  REQUIRE(fx.extract(e.view, e.points.data(), e.points.size(), e.regions.data(), e.regions.size(),
+                     reflection_config{}.moment_margin_px) == status::ok);
   return e;
 }
 
@@ -78,7 +84,7 @@ void check_corrected(const scene& s, reflection_side side) {
   reflection_config rc;
   rc.side = side;
   reflection_stats st;
-  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st) == status::ok);
   CHECK(st.ground_found);
   CHECK(st.measured_points == static_cast<std::uint32_t>(s.width));
   CHECK(st.ground_points >= static_cast<std::uint32_t>(s.width - (s.p1 - s.p0) - 8));
@@ -130,7 +136,7 @@ TEST_CASE("reflection: a reflection brighter than the stripe: the fit recovers i
           rc.side = side;
           rc.method = method == 0 ? reflection_method::fit : reflection_method::moments;
           reflection_stats st;
-          REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+          REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st) == status::ok);
           INFO("measured " << st.measured_points << " ground " << st.ground_points);
           REQUIRE(st.ground_found);
           for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u) {
@@ -163,7 +169,7 @@ TEST_CASE("reflection: points whose region does not reach the ground line, and s
   reflection_config rc;
   rc.side = reflection_side::after;
   reflection_stats st;
-  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st) == status::ok);
   CHECK(st.ground_found);
   CHECK(st.corrected_points == 0);
   for (std::size_t u = 0; u < e.points.size(); ++u) CHECK(e.points[u].x.q8 == before[u].x.q8);
@@ -172,10 +178,10 @@ TEST_CASE("reflection: points whose region does not reach the ground line, and s
   e = extract(s);
   const std::vector<stripe_point> b2 = e.points;
   rc.side = reflection_side::before;
-  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st) == status::ok);
   CHECK(st.corrected_points == 0);
   rc.side = reflection_side::none;
-  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st) == status::ok);
   CHECK(st.corrected_points == 0);
   for (std::size_t u = 0; u < e.points.size(); ++u) CHECK(e.points[u].x.q8 == b2[u].x.q8);
 }
@@ -191,24 +197,28 @@ TEST_CASE("reflection: no ground line, bad arguments") {
   rc.side = reflection_side::after;
   rc.min_ground_points = 500;  // more points than the frame has lines: no ground line
   reflection_stats st;
-  REQUIRE(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), rc, &st) == status::ok);
+  REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st) == status::ok);
   CHECK_FALSE(st.ground_found);
   CHECK(st.corrected_points == 0);
   for (std::size_t u = 0; u < e.points.size(); ++u) CHECK(e.points[u].x.q8 == before[u].x.q8);
   rc = reflection_config{};
   rc.side = reflection_side::after;
-  CHECK(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size() - 1, rc, &st) ==
+  CHECK(correct_reflection(e.points.data(), e.regions.data(), 0, rc, &st) == status::invalid_argument);
+  CHECK(correct_reflection(static_cast<stripe_point*>(nullptr), e.regions.data(), e.points.size(), rc, &st) ==
         status::invalid_argument);
-  CHECK(correct_reflection(e.view, stripe_axis::rows, e.points.data(), e.points.size(), rc, &st) ==
-        status::invalid_argument);  // 120 rows, not 400
-  CHECK(correct_reflection(e.view, stripe_axis::cols, static_cast<stripe_point*>(nullptr), e.points.size(), rc, &st) ==
+  CHECK(correct_reflection(e.points.data(), static_cast<const record*>(nullptr), e.points.size(), rc, &st) ==
         status::invalid_argument);
+  {  // records made with another margin than the configuration's
+    reflection_config m = rc;
+    m.moment_margin_px = 3;
+    CHECK(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), m, &st) == status::invalid_argument);
+  }
   for (auto bad : {&reflection_config::ground_tolerance_q8, &reflection_config::min_offset_q8,
                    &reflection_config::max_bridge_lines, &reflection_config::min_ground_points}) {
     reflection_config b = rc;
     b.*bad = 0;
     CHECK(validate(b) == status::invalid_argument);
-    CHECK(correct_reflection(e.view, stripe_axis::cols, e.points.data(), e.points.size(), b, &st) ==
+    CHECK(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), b, &st) ==
           status::invalid_argument);
   }
   reflection_config b = rc;
@@ -221,6 +231,132 @@ TEST_CASE("reflection: no ground line, bad arguments") {
   b.max_slope_q8 = -1;
   CHECK(validate(b) == status::invalid_argument);
   CHECK(validate(rc) == status::ok);
+}
+
+// The same frame through column_stream_extractor, rows pushed one by one: the records it hands
+// over at finish() and the points it emits.
+void stream(const extracted& e, const scene& s, spot_policy policy, std::int32_t margin, std::vector<stripe_point>& points,
+            std::vector<record>& regions) {
+  static column_stream_extractor<std::uint8_t, 400, 8, 64, record> cs;  // 64 rows: margin 8 needs 40
+  extractor_config cfg;
+  cfg.axis = stripe_axis::cols;
+  cfg.policy = policy;
+  cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;
+  REQUIRE(cs.configure(cfg) == status::ok);
+  REQUIRE(cs.record_margin(margin) == status::ok);
+  REQUIRE(cs.begin(s.width, 8) == status::ok);
+  for (std::int32_t y = 0; y < s.height; ++y) REQUIRE(cs.push_row(e.view.row(y)) == status::ok);
+  points.assign(static_cast<std::size_t>(s.width), stripe_point{});
+  regions.assign(static_cast<std::size_t>(s.width), record{});
+  auto sink = [&](std::int32_t c, const stripe_point& p) { points[static_cast<std::size_t>(c)] = p; };
+  REQUIRE(cs.finish(sink, regions.data(), regions.size()) == status::ok);
+}
+
+TEST_CASE("reflection: the column stream records what frame_extractor records, and both correct alike") {
+  // Shares below and above the fit's threshold (moments and fit), both sides, both policies,
+  // margins 0, 2 and 8 (8 reads 9 rows past a region: its records wait for rows to arrive).
+  std::size_t corrected = 0, fitted_share = 0;
+  for (double share : {0.3, 1.0})
+    for (bool flip : {false, true})
+      for (spot_policy policy : {spot_policy::best, spot_policy::leading_edge})
+        for (std::int32_t margin : {0, 2, 8}) {
+          scene s;
+          s.share = share;
+          s.flip = flip;
+          s.lift_px = 2.5;
+          extracted e;
+          e.px = render(s);
+          e.view = image_view<std::uint8_t>::create(e.px.data(), s.width, s.height, s.width, 8).value();
+          static frame_extractor<std::uint8_t, 512> fx;
+          extractor_config cfg;
+          cfg.axis = stripe_axis::cols;
+          cfg.policy = policy;
+          cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;
+          REQUIRE(fx.configure(cfg) == status::ok);
+          e.points.resize(static_cast<std::size_t>(s.width));
+          e.regions.resize(static_cast<std::size_t>(s.width));
+          REQUIRE(fx.extract(e.view, e.points.data(), e.points.size(), e.regions.data(), e.regions.size(), margin) ==
+                  status::ok);
+          std::vector<stripe_point> sp;
+          std::vector<record> sr;
+          stream(e, s, policy, margin, sp, sr);
+          std::size_t valid = 0;
+          for (std::size_t u = 0; u < sp.size(); ++u) {
+            INFO("column " << u << " margin " << margin);
+            REQUIRE(sp[u].source == e.points[u].source);
+            REQUIRE(sp[u].x.q8 == e.points[u].x.q8);
+            const record& a = e.regions[u];
+            const record& b = sr[u];
+            REQUIRE(a.valid() == b.valid());
+            valid += a.valid() ? 1 : 0;
+            CHECK(a.first_px == b.first_px);
+            CHECK(a.width_px == b.width_px);
+            CHECK(a.span_first_px == b.span_first_px);
+            CHECK(a.span_px == b.span_px);
+            CHECK(a.margin_px == b.margin_px);
+            CHECK(a.floor_dn == b.floor_dn);
+            CHECK(a.samples_px == b.samples_px);
+            CHECK(a.centre_q8 == b.centre_q8);
+            CHECK(a.spread_q8 == b.spread_q8);
+            for (std::size_t k = 0; k < a.samples_px; ++k) CHECK(a.samples[k] == b.samples[k]);
+            // The record is the point's region, widened as asked.
+            if (a.valid()) {
+              CHECK(a.width_px == e.points[u].width_px);
+              CHECK(a.span_px == a.width_px + 2 * margin);  // no region near the column's ends
+            }
+          }
+          CHECK(valid == static_cast<std::size_t>(s.width));  // a stripe on every column
+          reflection_config rc;
+          rc.side = flip ? reflection_side::before : reflection_side::after;
+          rc.moment_margin_px = margin;
+          reflection_stats st_frame, st_stream;
+          REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc, &st_frame) == status::ok);
+          REQUIRE(correct_reflection(sp.data(), sr.data(), sp.size(), rc, &st_stream) == status::ok);
+          CHECK(st_frame.corrected_points == st_stream.corrected_points);
+          CHECK(st_frame.ground_spread_q8 == st_stream.ground_spread_q8);
+          for (std::size_t u = 0; u < sp.size(); ++u) CHECK(sp[u].x.q8 == e.points[u].x.q8);
+          corrected += st_frame.corrected_points;
+          if (share > 0.5) fitted_share += st_frame.corrected_points;
+        }
+  // The comparison is of corrected points, moments and fit alike.
+  CHECK(corrected > 1000);
+  CHECK(fitted_share > 500);
+}
+
+TEST_CASE("reflection: records without pixels: the moments still correct, the fit leaves the point alone") {
+  scene s;
+  s.share = 1.0;
+  s.lift_px = 3.0;
+  extracted e = extract(s, spot_policy::leading_edge);
+  std::vector<region_record<0>> bare(e.regions.size());
+  static frame_extractor<std::uint8_t, 512> fx;
+  extractor_config cfg;
+  cfg.axis = stripe_axis::cols;
+  cfg.policy = spot_policy::leading_edge;
+  REQUIRE(fx.configure(cfg) == status::ok);
+  std::vector<stripe_point> pts(e.points.size());
+  REQUIRE(fx.extract(e.view, pts.data(), pts.size(), bare.data(), bare.size(), 2) == status::ok);
+  for (std::size_t u = 0; u < bare.size(); ++u) {
+    CHECK(bare[u].samples_px == 0);
+    CHECK(bare[u].centre_q8 == e.regions[u].centre_q8);
+    CHECK(bare[u].spread_q8 == e.regions[u].spread_q8);
+  }
+  reflection_config rc;
+  rc.side = reflection_side::after;
+  reflection_stats full, none;
+  std::vector<stripe_point> pts_full = e.points;
+  REQUIRE(correct_reflection(pts_full.data(), e.regions.data(), pts_full.size(), rc, &full) == status::ok);
+  REQUIRE(correct_reflection(pts.data(), bare.data(), pts.size(), rc, &none) == status::ok);
+  CHECK(full.unfitted_points == 0);
+  CHECK(none.unfitted_points > 50);  // a reflection as bright as the stripe: the fit's range
+  CHECK(none.corrected_points + none.unfitted_points <= full.corrected_points + 2);
+  rc.method = reflection_method::moments;
+  std::vector<stripe_point> m_full = e.points, m_bare = e.points;
+  REQUIRE(correct_reflection(m_full.data(), e.regions.data(), m_full.size(), rc, &full) == status::ok);
+  REQUIRE(correct_reflection(m_bare.data(), bare.data(), m_bare.size(), rc, &none) == status::ok);
+  CHECK(full.corrected_points == none.corrected_points);
+  CHECK(full.corrected_points > 50);
+  for (std::size_t u = 0; u < m_full.size(); ++u) CHECK(m_full[u].x.q8 == m_bare[u].x.q8);
 }
 
 TEST_CASE("reflection: side names read back as to_string writes them") {

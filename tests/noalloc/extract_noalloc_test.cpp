@@ -28,6 +28,8 @@ frame_extractor<std::uint16_t, 512> fx16;
 stripe_extractor<std::uint8_t> stream8;
 steger_scratch<512> steger_rows;
 column_stream_extractor<std::uint8_t, 512, 4, 32> column_stream;
+region_record<region_record_full_samples> regions[w];  // the reflection correction's records
+column_stream_extractor<std::uint8_t, 512, 4, 32, region_record<region_record_full_samples>> column_records;
 }  // namespace
 
 TEST_CASE("no allocation: simulate and extract with every policy, weight, centre estimator and axis") {
@@ -77,16 +79,21 @@ TEST_CASE("no allocation: simulate and extract with every policy, weight, centre
       extractor_config cols;
       cols.axis = stripe_axis::cols;
       (void)fx8.configure(cols);
-      if (fx8.extract(tv.view(), points, w) != status::ok) return;
+      if (fx8.extract(tv.view(), points, w, regions, w, reflection_config{}.moment_margin_px) != status::ok) return;
       points_seen += fx8.stats().measured_points;
       // The reflection correction on those points (both sides).
       for (reflection_side side : {reflection_side::after, reflection_side::before}) {
         reflection_config rc;
         rc.side = side;
         reflection_stats rs;
-        if (correct_reflection(tv.view(), stripe_axis::cols, points, h, rc, &rs) != status::ok) return;
+        if (correct_reflection(points, regions, h, rc, &rs) != status::ok) return;
         points_seen += rs.ground_points;
       }
+      // The same records from the column stream.
+      (void)column_records.configure(extractor_config{});
+      (void)column_records.begin(h, 8);
+      for (int y = 0; y < w; ++y) (void)column_records.push_row(tv.view().row(y));
+      (void)column_records.finish([&](std::int32_t, const stripe_point& q) { points_seen += q.valid(); }, regions, w);
       // Columns streamed row by row.
       (void)column_stream.configure(extractor_config{});
       (void)column_stream.begin(h, 8);

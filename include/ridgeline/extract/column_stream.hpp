@@ -15,12 +15,19 @@
 // frame at finish(); a first frame uses cfg.gradient_threshold_dn. A frame begun with an explicit
 // K (begin(width, bits, k)) uses that. With the K of the frame equal, the points equal
 // frame_extractor's in both modes.
+//
+// Region records (region_record.hpp, for the reflection correction): with Record a
+// region_record<N>, every candidate's region is recorded from the ring once the rows past its
+// widened span have arrived (or the column has ended), and finish(sink, records, count) hands
+// over the chosen one of each column: the same records as frame_extractor::extract with records
+// makes of the same frame with axis cols.
 #ifndef RIDGELINE_EXTRACT_COLUMN_STREAM_HPP
 #define RIDGELINE_EXTRACT_COLUMN_STREAM_HPP
 
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "ridgeline/core/fixed_vector.hpp"
 #include "ridgeline/core/image_view.hpp"
@@ -30,6 +37,7 @@
 #include "ridgeline/extract/candidate_finder.hpp"
 #include "ridgeline/extract/centroid.hpp"
 #include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/extract/region_record.hpp"
 
 namespace ridgeline {
 
@@ -44,8 +52,13 @@ namespace ridgeline {
 /// the line extractor; one region per column waits, and a column whose second region is final
 /// before the first one's rows have arrived centres the first with the rows it has). State size
 /// is about (RingRows + 1) * MaxWidth * sizeof(Pixel) + MaxWidth * (20 * MaxCandidates + 39)
-/// bytes, and 800 bytes of the automatic threshold's meter.
-template <typename Pixel, std::int32_t MaxWidth, std::size_t MaxCandidates = 4, std::int32_t RingRows = 32>
+/// bytes, and 800 bytes of the automatic threshold's meter. Record: no_region_record (records
+/// nothing), or region_record<N> to record regions (record_margin()): then also
+/// MaxWidth * (MaxCandidates * sizeof(Record) + 67) bytes, and configure() needs
+/// max_region_width_px + mean_filter_width_px / 2 + (halo_fit_margin_px with centre robust)
+/// + 2 margin + 3 <= RingRows.
+template <typename Pixel, std::int32_t MaxWidth, std::size_t MaxCandidates = 4, std::int32_t RingRows = 32,
+          typename Record = no_region_record>
 class column_stream_extractor {
   static_assert(is_pixel<Pixel>::value, "column_stream_extractor reads 8-bit or 16-bit pixels.");
   static_assert(MaxWidth >= 1 && MaxWidth <= 65535, "column_stream_extractor needs MaxWidth in 1..65535.");
@@ -53,6 +66,11 @@ class column_stream_extractor {
                 "column_stream_extractor needs RingRows a power of two, at least 8.");
 
  public:
+  /// Whether this extractor records regions (Record is a region_record).
+  static constexpr bool records = !std::is_same<Record, no_region_record>::value;
+  static_assert(!records || is_region_record<Record>::value,
+                "column_stream_extractor records into region_record<N> or, with no_region_record, not at all.");
+
   column_stream_extractor() noexcept { (void)configure(extractor_config{}); }
 
   /// invalid_argument when validate(cfg) fails or the regions and filter need more rows than
@@ -64,7 +82,7 @@ class column_stream_extractor {
     if (cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 3 > RingRows ||
         cfg.mean_filter_width_px + 1 > RingRows ||
         cfg.max_region_width_px + cfg.mean_filter_width_px / 2 + 2 + two_margin(cfg) > RingRows ||
-        cfg.max_region_width_px + 2 * halo_margin(cfg) > RingRows)
+        cfg.max_region_width_px + 2 * halo_margin(cfg) > RingRows || !records_fit(cfg, margin_))
       return status::invalid_argument;
     const bool fresh = !configured_ || cfg.centre != cfg_.centre || cfg.two != cfg_.two;
     cfg_ = cfg;
@@ -76,6 +94,18 @@ class column_stream_extractor {
     return select_.configure(cfg_);
   }
   const extractor_config& config() const noexcept { return cfg_; }
+
+  /// With records: the margin the regions are widened by (reflection_config::moment_margin_px),
+  /// 0..max_region_margin_px, default 2; takes effect at the next begin(). invalid_argument
+  /// (nothing changed) outside that range, without records, or when the ring is too small for
+  /// it with the current configuration (class comment).
+  status record_margin(std::int32_t margin_px) noexcept {
+    if (!records || margin_px < 0 || margin_px > max_region_margin_px || !records_fit(cfg_, margin_px))
+      return status::invalid_argument;
+    margin_ = margin_px;
+    return status::ok;
+  }
+  std::int32_t record_margin() const noexcept { return margin_; }
 
   /// K of the current (or last) frame, DN.
   std::int32_t gradient_threshold_dn() const noexcept { return k_dn_; }
@@ -162,6 +192,7 @@ class column_stream_extractor {
       const std::int32_t c = active_[i];
       if (state_[c] == phase::falling) emit(c);
       if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
+      if constexpr (records) complete_records(c, true);  // and the records' spans
       state_[c] = phase::idle;
       listed_[c] = 0;
     }
@@ -197,6 +228,25 @@ class column_stream_extractor {
     return select_.finish(sink);
   }
 
+  /// finish() that also writes the record of each column's chosen region into records[0 ..
+  /// width) (an invalid record where none was chosen); with records only. invalid_argument (the
+  /// frame stays open) for null records or records_count below the frame's width; out_of_order
+  /// without begin().
+  template <typename Sink>
+  status finish(Sink&& sink, Record* out, std::size_t records_count) noexcept {
+    static_assert(records, "finish with records needs a column_stream_extractor whose Record is a region_record.");
+    if (!open_) return status::out_of_order;
+    if (out == nullptr || records_count < static_cast<std::size_t>(width_)) return status::invalid_argument;
+    for (std::int32_t c = 0; c < width_; ++c) chosen_[c] = -1;
+    select_.set_choice_hook(&column_stream_extractor::note_choice, this);
+    const status s = finish(sink);
+    select_.set_choice_hook(nullptr, nullptr);
+    // A column longer than the records' longest line has none (as frame_extractor's records).
+    const bool fit = rows_ <= max_record_line_px;
+    for (std::int32_t c = 0; c < width_; ++c) out[c] = fit && chosen_[c] >= 0 ? rec_[c][chosen_[c]] : Record{};
+    return s;
+  }
+
   const extraction_stats& stats() const noexcept { return select_.stats(); }
   /// centre_estimator::two's measurement of the single stripe's width (as stripe_extractor's).
   const stripe_width_tracker& width() const noexcept { return two_width_; }
@@ -207,6 +257,62 @@ class column_stream_extractor {
 
  private:
   enum class phase : std::uint8_t { idle, rising, falling };
+
+  // The record type in storage (a small stand-in without records) and the capacity of each
+  // column's queue of regions waiting for the rows past their span: their ends lie within
+  // max_region_margin_px + 1 rows and two regions' ends at least 2 apart, so 8 is enough.
+  using stored_record = typename std::conditional<records, Record, region_record<0>>::type;
+  static constexpr std::int32_t rec_cols = records ? MaxWidth : 1;
+  static constexpr std::size_t rec_cands = records ? MaxCandidates : 1;
+  static constexpr std::int32_t rec_queue = 8;
+
+  static constexpr bool records_fit(const extractor_config& c, std::int32_t margin_px) noexcept {
+    return !records || c.max_region_width_px + c.mean_filter_width_px / 2 + halo_margin(c) + 2 * margin_px + 3 <= RingRows;
+  }
+
+  bool waiting(std::int32_t c) const noexcept {
+    if constexpr (records) return rec_wait_[c] != 0;
+    (void)c;
+    return false;
+  }
+
+  static void note_choice(void* self, std::int32_t line, const candidate*, std::int32_t index) noexcept {
+    static_cast<column_stream_extractor*>(self)->chosen_[line] = static_cast<std::int16_t>(index);
+  }
+
+  // Region [b, d] of column c has just become a candidate (or was dropped): its record waits
+  // for the rows past its span (row d + margin + 1), unless they are here.
+  void queue_record(std::int32_t c, std::int32_t b, std::int32_t d) noexcept {
+    if (!records) return;
+    if (rec_wait_[c] == rec_queue) complete_records(c, true);  // cannot happen (rec_queue's comment)
+    rec_b_[c][rec_wait_[c]] = b;
+    rec_d_[c][rec_wait_[c]] = d;
+    ++rec_wait_[c];
+    complete_records(c, false);
+  }
+
+  // Records the waiting regions of column c whose rows have all arrived (all of them at the
+  // column's end, `end`, which clips the spans as a line's end clips them).
+  void complete_records(std::int32_t c, bool end) noexcept {
+    std::int32_t kept = 0;
+    for (std::int32_t q = 0; q < rec_wait_[c]; ++q) {
+      const std::int32_t b = rec_b_[c][q], d = rec_d_[c][q];
+      if (!end && d + margin_ + 1 > rows_ - 1) {
+        rec_b_[c][kept] = b;
+        rec_d_[c][kept] = d;
+        ++kept;
+        continue;
+      }
+      for (std::size_t k = 0; k < count_[c]; ++k) {
+        if (cands_[c][k].first_px != b) continue;
+        // Before the column's end no span reaches it: the longest line stands in for its length.
+        (void)record_region([this, c](std::int32_t y) noexcept { return ring_[y & (RingRows - 1)][c]; },
+                            end ? rows_ : max_record_line_px, b, d - b + 1, margin_, rec_[c][k]);
+        break;
+      }
+    }
+    rec_wait_[c] = static_cast<std::uint8_t>(kept);
+  }
 
   // The pixels centre_estimator::two adds on each side of a region (region_centre_two).
   static constexpr std::int32_t two_margin(const extractor_config& c) noexcept {
@@ -242,6 +348,7 @@ class column_stream_extractor {
       col_peak_[c] = 0;
       sample_[c] = detail::width_sample{};
       pending_[c] = 0;
+      if constexpr (records) rec_wait_[c] = 0;
     }
     if (measure_) meter_.reset(bit_depth);
     open_ = true;
@@ -309,7 +416,11 @@ class column_stream_extractor {
       const std::int32_t c = active_[i];
       if (state_[c] == phase::falling && x - b_[c] >= cfg_.max_region_width_px) emit(c);
       if (pending_[c] && pending_d_[c] + halo_margin(cfg_) <= rows_ - 1) centre_pending(c);
-      if (state_[c] != phase::idle || pending_[c]) active_[kept++] = static_cast<std::uint16_t>(c);
+      if constexpr (records) {
+        if (rec_wait_[c] != 0) complete_records(c, false);
+      }
+      if (state_[c] != phase::idle || pending_[c] || waiting(c))
+        active_[kept++] = static_cast<std::uint16_t>(c);
       else listed_[c] = 0;
     }
     active_count_ = kept;
@@ -377,9 +488,23 @@ class column_stream_extractor {
     cand.width_px = static_cast<std::uint16_t>(d - b + 1);
     vector_ref<candidate> list(cands_[c], MaxCandidates, count_[c]);
     candidate_counts counts{};
+    std::int32_t before[rec_cands] = {};  // the records follow their candidates (by first pixel)
+    const std::size_t had = count_[c];
+    if constexpr (records)
+      for (std::size_t k = 0; k < had; ++k) before[k] = cands_[c][k].first_px;
     detail::insert_candidate(list, cand, counts);
     count_[c] = static_cast<std::uint8_t>(list.size());
     if (counts.dropped_full != 0 && dropped_[c] < 0xFFFFu) ++dropped_[c];
+    if constexpr (records) {
+      stored_record moved[rec_cands];
+      for (std::size_t k = 0; k < count_[c]; ++k) {
+        moved[k] = stored_record{};
+        for (std::size_t j = 0; j < had; ++j)
+          if (before[j] == cands_[c][k].first_px) moved[k] = rec_[c][j];
+      }
+      for (std::size_t k = 0; k < count_[c]; ++k) rec_[c][k] = moved[k];
+      queue_record(c, b, d);
+    }
   }
 
   extractor_config cfg_{};
@@ -416,6 +541,14 @@ class column_stream_extractor {
   threshold_estimate measured_{};
   noise_meter meter_{};
   Pixel col_peak_[MaxWidth] = {};
+  // Records: the margin, each candidate's record, the regions waiting for their rows, and the
+  // choice of each column at finish().
+  std::int32_t margin_ = 2;
+  stored_record rec_[rec_cols][rec_cands] = {};
+  std::int32_t rec_b_[rec_cols][rec_queue] = {};
+  std::int32_t rec_d_[rec_cols][rec_queue] = {};
+  std::uint8_t rec_wait_[rec_cols] = {};
+  std::int16_t chosen_[rec_cols] = {};
 };
 
 }  // namespace ridgeline

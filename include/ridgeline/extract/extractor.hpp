@@ -18,6 +18,7 @@
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/density_weight.hpp"
 #include "ridgeline/extract/dwmf_score.hpp"
+#include "ridgeline/extract/region_record.hpp"
 #include "ridgeline/extract/screening.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
 
@@ -179,6 +180,17 @@ class stripe_extractor {
   /// this frame (latched from the last frame by begin()) and this frame's measurement so far.
   const stripe_width_tracker& width() const noexcept { return width_; }
 
+  /// Called once per line as its candidate is chosen (not for spot_policy::all), before the
+  /// point goes through screening: the line, the chosen candidate and its index in the line's
+  /// list (null and -1 when none was chosen). The extractors record the chosen region through
+  /// it (region_record.hpp).
+  using choice_hook = void (*)(void* context, std::int32_t line, const candidate* chosen, std::int32_t index);
+  /// Sets (or, with null, removes) the hook; it stays until changed.
+  void set_choice_hook(choice_hook hook, void* context) noexcept {
+    hook_ = hook;
+    hook_context_ = context;
+  }
+
  private:
   status start(std::int32_t line_size_px, int bit_depth) noexcept {
     line_size_px_ = line_size_px;
@@ -245,13 +257,13 @@ class stripe_extractor {
     const std::int32_t k = choose_candidate(line, neighbours, n, have_prev ? &last_choice_x_ : nullptr,
                                             line_size_px_, cfg_, scores);
     stripe_point p{};
+    if (hook_ != nullptr) hook_(hook_context_, j, k >= 0 ? &line[static_cast<std::size_t>(k)] : nullptr, k);
     if (k >= 0) {
       const candidate& c = line[static_cast<std::size_t>(k)];
       p.x = c.x;
       p.peak = c.peak_dn;
       p.width_px = c.width_px;
       p.source = point_source::measured;
-      p.first_px = static_cast<std::uint16_t>(c.first_px);
       p.second_x = c.second_x;
       p.amplitude_dn = c.amplitude_dn;
       p.second_amplitude_dn = c.second_amplitude_dn;
@@ -281,8 +293,8 @@ class stripe_extractor {
       return;
     }
     for (std::size_t k = 0; k < line.size; ++k) {
-      stripe_point p{line[k].x, line[k].peak_dn, line[k].width_px, point_source::measured,
-                     static_cast<std::uint16_t>(line[k].first_px), line[k].second_x, line[k].amplitude_dn,
+      stripe_point p{line[k].x,        line[k].peak_dn,      line[k].width_px,
+                     point_source::measured, line[k].second_x, line[k].amplitude_dn,
                      line[k].second_amplitude_dn};
       count_and_emit(i, p, sink);
     }
@@ -302,6 +314,8 @@ class stripe_extractor {
   std::int32_t chosen_ = 0;
   std::int32_t last_choice_line_ = -1;
   subpixel last_choice_x_{};
+  choice_hook hook_ = nullptr;
+  void* hook_context_ = nullptr;
   bool open_ = false;
   bool configured_ = false;
   // The threshold: K of this frame, the measured one for the next, the meter.
@@ -340,6 +354,25 @@ class frame_extractor {
     return run(img, out_count, out != nullptr, sink);
   }
 
+  /// extract() that also records the chosen region of each line into regions[0 .. lines)
+  /// (region_record.hpp: widened by `margin_px`, from this frame's pixels, as the choice is made;
+  /// a line without a chosen region gets an invalid record), for the reflection correction.
+  /// invalid_argument also for null regions, regions_count smaller than the number of lines or
+  /// a margin outside 0..max_region_margin_px.
+  template <std::size_t MaxSamples>
+  status extract(image_view<Pixel> img, stripe_point* out, std::size_t out_count, region_record<MaxSamples>* regions,
+                 std::size_t regions_count, std::int32_t margin_px) noexcept {
+    if (regions == nullptr || margin_px < 0 || margin_px > max_region_margin_px) return status::invalid_argument;
+    const bool by_rows = lines_.config().axis == stripe_axis::rows;
+    if (regions_count < static_cast<std::size_t>(by_rows ? img.height_px() : img.width_px()))
+      return status::invalid_argument;
+    recording<MaxSamples> rec{img, by_rows, regions, margin_px};
+    lines_.set_choice_hook(&recording<MaxSamples>::record, &rec);
+    const status s = extract(img, out, out_count);
+    lines_.set_choice_hook(nullptr, nullptr);
+    return s;
+  }
+
   /// Every candidate of every line, for spot_policy::all (or to inspect candidates under any
   /// policy): sink(line, point) once per candidate in line and x order.
   template <typename Sink>
@@ -366,6 +399,34 @@ class frame_extractor {
   const threshold_estimate& measured_threshold() const noexcept { return measured_; }
 
  private:
+  // The choice hook of extract() with records: line j's chosen region, from the frame.
+  template <std::size_t MaxSamples>
+  struct recording {
+    image_view<Pixel> img;
+    bool by_rows;
+    region_record<MaxSamples>* regions;
+    std::int32_t margin_px;
+    static void record(void* context, std::int32_t line, const candidate* c, std::int32_t) noexcept {
+      const recording& r = *static_cast<const recording*>(context);
+      region_record<MaxSamples>& out = r.regions[line];
+      if (c == nullptr) {
+        out = region_record<MaxSamples>{};
+        return;
+      }
+      const image_view<Pixel>& im = r.img;
+      if (r.by_rows) {
+        const Pixel* row = im.row_ptr(line);
+        (void)record_region(
+            [row](std::int32_t x) noexcept { return row[x]; }, im.width_px(), c->first_px, c->width_px, r.margin_px,
+            out);
+      } else {
+        (void)record_region(
+            [&im, line](std::int32_t y) noexcept { return im.row_ptr(y)[line]; }, im.height_px(), c->first_px,
+            c->width_px, r.margin_px, out);
+      }
+    }
+  };
+
   template <typename Sink>
   status run(image_view<Pixel> img, std::size_t out_count, bool have_out, Sink& sink) noexcept {
     const bool by_rows = lines_.config().axis == stripe_axis::rows;

@@ -1,6 +1,7 @@
 // ridgeline: correction of the secondary reflection of a transparent part on a planar substrate,
-// per frame, after extraction (the points of frame_extractor, or of any extractor that fills
-// stripe_point::first_px and width_px).
+// per frame, after extraction: on the points and the region records (region_record.hpp) that
+// the extractor made while it had the pixels (frame_extractor::extract with records,
+// column_stream_extractor::finish with records). It reads no pixels itself.
 //
 // The reflection. Light of the laser sheet that enters a transparent adhesive lights the
 // substrate under it; the camera sees that spot through the adhesive. The spot lies in the
@@ -45,7 +46,8 @@
 // Integer only (64-bit sums) but for the fit (single-precision float, std::exp: an M4F has the
 // FPU, an M0+ runs it in soft float); no heap; four passes over the points to fit the line, one for the
 // ground's spread and one to correct (the nearest ground points tracked as it goes): O(lines +
-// pixels of the corrected regions) per frame.
+// pixels of the fitted regions) per frame. The fit needs the records' pixels: records without
+// them (a MaxSamples smaller than the span) leave such a point alone (reflection_stats::unfitted_points).
 #ifndef RIDGELINE_EXTRACT_REFLECTION_HPP
 #define RIDGELINE_EXTRACT_REFLECTION_HPP
 
@@ -54,10 +56,9 @@
 #include <cstdint>
 
 #include "ridgeline/core/enum_names.hpp"
-#include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
-#include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/region_record.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
 
 namespace ridgeline {
@@ -108,8 +109,9 @@ constexpr bool reflection_side_from_string(const char* name, reflection_side& ou
 }
 
 /// The largest frame correct_reflection takes, lines and pixels per line (its 64-bit sums are
-/// proven for this).
+/// proven for this; records are made on lines of at most max_record_line_px, the same).
 inline constexpr std::int32_t max_reflection_lines = 8192;
+static_assert(max_record_line_px == max_reflection_lines, "the records' line length is the correction's");
 
 /// Settings of correct_reflection.
 struct reflection_config {
@@ -124,7 +126,8 @@ struct reflection_config {
   std::int32_t max_bridge_lines = 512;
   /// The fewest ground points a frame needs for a correction, >= 2.
   std::int32_t min_ground_points = 16;
-  /// Pixels added on each side of a candidate region for its moments, 0..8: equation 7's region
+  /// Pixels added on each side of a candidate region for its moments, 0..8 (the records must be
+  /// made with this margin: region_record::margin_px): equation 7's region
   /// ends where the intensity stops falling by K per pixel, which cuts a merged reflection's
   /// outer tail and so its share of the spread (measured on the scan simulator: the correction
   /// left +0.13..0.16 px of the bias at 3-5 px from the ground line with 0, within +-0.06 px with
@@ -160,7 +163,7 @@ constexpr status validate(const reflection_config& c) noexcept {
                   c.fit_above_share_permille >= 0 && c.fit_above_share_permille <= 1000 &&
                   c.ground_tolerance_q8 >= 1 && c.min_offset_q8 >= 1 && c.max_bridge_lines >= 1 &&
                   c.max_bridge_lines <= 65535 && c.min_ground_points >= 2 &&
-                  c.moment_margin_px >= 0 && c.moment_margin_px <= 8 && c.max_slope_q8 >= 0 &&
+                  c.moment_margin_px >= 0 && c.moment_margin_px <= max_region_margin_px && c.max_slope_q8 >= 0 &&
                   c.max_slope_q8 <= 4096 && c.slope_factor_permille >= 1000 && c.slope_factor_permille <= 4000;
   return ok ? status::ok : status::invalid_argument;
 }
@@ -171,51 +174,15 @@ struct reflection_stats {
   std::uint32_t ground_points = 0;    ///< of them on the ground line
   std::uint32_t corrected_points = 0;
   std::int32_t ground_spread_q8 = 0;  ///< the stripe's spread s^2 on the ground, 1/256 px^2
+  /// Points the fit would have taken whose record holds no pixels (left alone).
+  std::uint32_t unfitted_points = 0;
   bool ground_found = false;          ///< false: too few ground points; nothing corrected
 };
 
 namespace detail {
 
-// Pixel x of line `line` of the frame.
-template <typename Pixel>
-constexpr std::int32_t line_pixel(const image_view<Pixel>& img, stripe_axis axis, std::int32_t line,
-                                  std::int32_t x) noexcept {
-  return axis == stripe_axis::rows ? static_cast<std::int32_t>(img.row_ptr(line)[x])
-                                   : static_cast<std::int32_t>(img.row_ptr(x)[line]);
-}
-
-// Linear-weight moments of a point's region [first, first + width) widened by `ext` pixels on
-// each side (clipped to the line): centre (1/256 px) and spread about it (1/256 px^2), measured
-// from the brighter pixel just outside that span, as region_centroid measures its weights.
-// False for an empty region or one outside the line.
-template <typename Pixel>
-constexpr bool region_moments(const image_view<Pixel>& img, stripe_axis axis, std::int32_t line,
-                              std::int32_t line_size, const stripe_point& p, std::int32_t ext, std::int64_t& centre_q8,
-                              std::int64_t& spread_q8) noexcept {
-  if (p.width_px == 0 || p.width_px > max_region_width_limit_px || p.first_px + p.width_px > line_size) return false;
-  const std::int32_t b = p.first_px - ext < 0 ? 0 : p.first_px - ext;
-  const std::int32_t d = p.first_px + p.width_px - 1 + ext >= line_size ? line_size - 1 : p.first_px + p.width_px - 1 + ext;
-  const std::int32_t left = b > 0 ? line_pixel(img, axis, line, b - 1) : line_pixel(img, axis, line, b);
-  const std::int32_t right = d + 1 < line_size ? line_pixel(img, axis, line, d + 1) : line_pixel(img, axis, line, d);
-  const std::int32_t floor_dn = left > right ? left : right;
-  std::int64_t s0 = 0, s1 = 0, s2 = 0;
-  for (std::int32_t x = b; x <= d; ++x) {
-    const std::int32_t w = line_pixel(img, axis, line, x) - floor_dn;
-    if (w <= 0) continue;
-    const std::int64_t k = x - b;
-    s0 += w;
-    s1 += w * k;
-    s2 += w * k * k;
-  }
-  if (s0 == 0) return false;
-  // Var = s2/s0 - (s1/s0)^2 = (s2 s0 - s1^2) / s0^2; at most 80 pixels (64 + 2 x 8), so
-  // s2 < 80^2 * 65535 * 80 < 2^35 and s0 < 2^23: s2 s0 < 2^58.
-  centre_q8 = static_cast<std::int64_t>(b) * 256 + (s1 * 256 + s0 / 2) / s0;
-  spread_q8 = ((s2 * s0 - s1 * s1) / s0) * 256 / s0;
-  return true;
-}
-
-// The fit of reflection_method::fit over pixels [b, d] of `line` (floor subtracted): the
+// The fit of reflection_method::fit over the n pixels y_dn of positions b .. b + n - 1 (floor
+// subtracted): the
 // stripe's centre m on the part's side of g (sign +1: m > g), profiles exp(-(x - c)^2 / (2 s^2))
 // with s^2 = var_m (stripe) and var_g (reflection), both amplitudes solved by linear least
 // squares at each m (the reflection's clamped at >= 0). A grid of 1/4 px from g to the span's
@@ -223,17 +190,16 @@ constexpr bool region_moments(const image_view<Pixel>& img, stripe_axis axis, st
 // is 80 px, sums of 80 squares of <= 65535 DN fit a float's range; the result is needed to
 // about 1/256 px of a few-pixel offset. False when no m gives a positive stripe amplitude;
 // else m (px) and the reflection's share A2 / A1.
-template <typename Pixel>
-inline bool fit_merged_pair(const image_view<Pixel>& img, stripe_axis axis, std::int32_t line, std::int32_t b,
-                            std::int32_t d, float floor_dn, float g_px, float var_m, float var_g, int sign,
-                            float& m_px, float& share, float* cost_out = nullptr) noexcept {
-  constexpr std::int32_t cap = max_region_width_limit_px + 2 * 8;
+inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int32_t n, float floor_dn, float g_px,
+                            float var_m, float var_g, int sign, float& m_px, float& share,
+                            float* cost_out = nullptr) noexcept {
+  constexpr std::int32_t cap = static_cast<std::int32_t>(region_record_full_samples);
   float y[cap];
   float eg[cap];  // the reflection's profile: fixed
-  const std::int32_t n = d - b + 1;
+  const std::int32_t d = b + n - 1;
   if (n < 3 || n > cap || !(var_m > 0.0f) || !(var_g > 0.0f)) return false;
   for (std::int32_t k = 0; k < n; ++k) {
-    y[k] = static_cast<float>(line_pixel(img, axis, line, b + k)) - floor_dn;
+    y[k] = static_cast<float>(y_dn[k]) - floor_dn;
     const float u = static_cast<float>(b + k) - g_px;
     eg[k] = std::exp(-u * u / (2.0f * var_g));
   }
@@ -310,32 +276,35 @@ inline bool fit_merged_pair(const image_view<Pixel>& img, stripe_axis axis, std:
 
 }  // namespace detail
 
-/// Corrects the points of one frame (points[i] the point of line i, count = the frame's
-/// lines: rows for axis rows, columns for axis cols) for the substrate's reflection, in place:
-/// a corrected point keeps its source (measured) and region and gets the new centre; a point
-/// whose region the extractor resolved into two (second_amplitude_dn > 0) is left alone. Returns
-/// invalid_argument (validate(cfg) fails, also for side automatic, which needs the calibration:
-/// reflection_side_for(calib::rising_end(cal, axis)), as scan_volume::begin resolves it; null points with count > 0, count not the frame's
-/// line count, an empty frame, more than max_reflection_lines lines or pixels per line), ok
-/// otherwise, also when the frame has too few ground points
-/// (stats->ground_found false, nothing changed) or cfg.side is none (nothing done).
-/// `stats` may be null.
-template <typename Pixel>
-status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point* points, std::size_t count,
+/// Corrects the points of one frame (points[i] the point of line i, regions[i] its region's
+/// record, both count long: one per line of the frame) for the substrate's reflection, in
+/// place: a corrected point keeps its source (measured) and region and gets the new centre; a
+/// point whose region the extractor resolved into two (second_amplitude_dn > 0), or whose
+/// record is not valid, is left alone. Returns invalid_argument (validate(cfg) fails, also for
+/// side automatic, which needs the calibration: reflection_side_for(calib::rising_end(cal,
+/// axis)), as scan_volume::begin resolves it; null pointers, count 0 or above
+/// max_reflection_lines, a measured point beyond max_reflection_lines px, a valid record made
+/// with another margin than cfg.moment_margin_px), ok otherwise, also when the frame has too few
+/// ground points (stats->ground_found false, nothing changed) or cfg.side is none (nothing
+/// done). `stats` may be null.
+template <std::size_t MaxSamples>
+status correct_reflection(stripe_point* points, const region_record<MaxSamples>* regions, std::size_t count,
                           const reflection_config& cfg, reflection_stats* stats = nullptr) noexcept {
   reflection_stats st;
   auto done = [&]() noexcept {  // every ok outcome: the counts so far
     if (stats != nullptr) *stats = st;
     return status::ok;
   };
-  if (validate(cfg) != status::ok || (points == nullptr && count > 0) || img.empty()) return status::invalid_argument;
-  const std::int32_t lines = axis == stripe_axis::rows ? img.height_px() : img.width_px();
-  const std::int32_t line_size = axis == stripe_axis::rows ? img.width_px() : img.height_px();
-  if (count != static_cast<std::size_t>(lines) || lines > max_reflection_lines || line_size > max_reflection_lines)
+  if (validate(cfg) != status::ok || points == nullptr || regions == nullptr || count == 0 ||
+      count > static_cast<std::size_t>(max_reflection_lines))
     return status::invalid_argument;
-  if (cfg.side == reflection_side::none) return done();
-  const std::int32_t n = lines;
+  const std::int32_t n = static_cast<std::int32_t>(count);
   auto measured = [&](std::int32_t i) noexcept { return points[i].source == point_source::measured; };
+  for (std::int32_t i = 0; i < n; ++i) {
+    if (measured(i) && (points[i].x.q8 < 0 || points[i].x.q8 >= max_reflection_lines * 256)) return status::invalid_argument;
+    if (regions[i].valid() && regions[i].margin_px != cfg.moment_margin_px) return status::invalid_argument;
+  }
+  if (cfg.side == reflection_side::none) return done();
   for (std::int32_t i = 0; i < n; ++i) st.measured_points += measured(i) ? 1u : 0u;
 
   // Robust line x = a + b (i - ic) over the measured points: four least-squares passes, the
@@ -405,10 +374,8 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
   // The stripe's spread on the ground.
   std::int64_t spread_sum = 0;
   for (std::int32_t i = 0; i < n; ++i) {
-    if (!is_ground(i)) continue;
-    std::int64_t c = 0, v = 0;
-    if (!detail::region_moments(img, axis, i, line_size, points[i], cfg.moment_margin_px, c, v)) continue;
-    spread_sum += v;
+    if (!is_ground(i) || !regions[i].valid()) continue;
+    spread_sum += regions[i].spread_q8;
     ++st.ground_points;
   }
   if (st.ground_points < static_cast<std::uint32_t>(cfg.min_ground_points)) return done();
@@ -443,14 +410,14 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     else if (ir >= 0)
       g_q8 += residual_q8(ir);
     const stripe_point& p = points[i];
+    const region_record<MaxSamples>& rec = regions[i];
     // A region the extractor resolved into two (centre_estimator::two) is already taken apart.
-    if (p.second_amplitude_dn > 0) continue;
+    if (p.second_amplitude_dn > 0 || !rec.valid()) continue;
     // Only a region that spans the ground line holds the reflection.
-    const std::int64_t first_q8 = static_cast<std::int64_t>(p.first_px) * 256;
-    const std::int64_t last_q8 = static_cast<std::int64_t>(p.first_px + p.width_px - 1) * 256;
+    const std::int64_t first_q8 = static_cast<std::int64_t>(rec.first_px) * 256;
+    const std::int64_t last_q8 = static_cast<std::int64_t>(rec.first_px + rec.width_px - 1) * 256;
     if (g_q8 < first_q8 || g_q8 > last_q8) continue;
-    std::int64_t c_q8 = 0, var_q8 = 0;
-    if (!detail::region_moments(img, axis, i, line_size, p, cfg.moment_margin_px, c_q8, var_q8)) continue;
+    const std::int64_t c_q8 = rec.centre_q8, var_q8 = rec.spread_q8;
     const std::int64_t d_q8 = c_q8 - g_q8;  // (1 - q)(m - g): on the part's side
     if (d_q8 * sign < cfg.min_offset_q8) continue;
     // The stripe's slope across the line from the neighbours two lines away (q8 px per line).
@@ -479,15 +446,14 @@ status correct_reflection(image_view<Pixel> img, stripe_axis axis, stripe_point*
     // No excess spread: no reflection, nothing to fit.
     const std::int64_t share_q8 = have && d_q8 + corr_q8 != 0 ? (corr_q8 * 256) / (d_q8 + corr_q8) : 0;
     if (cfg.method == reflection_method::fit && share_q8 * 1000 >= 256 * static_cast<std::int64_t>(cfg.fit_above_share_permille)) {
-      const std::int32_t ext = cfg.moment_margin_px;
-      const std::int32_t b = p.first_px - ext < 0 ? 0 : p.first_px - ext;
-      const std::int32_t e = p.first_px + p.width_px - 1 + ext >= line_size ? line_size - 1 : p.first_px + p.width_px - 1 + ext;
-      const std::int32_t left = b > 0 ? detail::line_pixel(img, axis, i, b - 1) : detail::line_pixel(img, axis, i, b);
-      const std::int32_t right = e + 1 < line_size ? detail::line_pixel(img, axis, i, e + 1) : detail::line_pixel(img, axis, i, e);
+      if (rec.samples_px == 0) {  // the record holds no pixels to fit
+        ++st.unfitted_points;
+        continue;
+      }
       float m_px = 0.0f, share = 0.0f;
       const float var_g = static_cast<float>(spread_q8) / 256.0f;
       const float var_m = static_cast<float>(spread_q8 + tilt_q8) / 256.0f;
-      if (!detail::fit_merged_pair(img, axis, i, b, e, static_cast<float>(left > right ? left : right),
+      if (!detail::fit_merged_pair(rec.samples, rec.span_first_px, rec.samples_px, static_cast<float>(rec.floor_dn),
                                    static_cast<float>(g_q8) / 256.0f, var_m, var_g, static_cast<int>(sign), m_px, share))
         continue;
       if (share * 1000.0f < static_cast<float>(cfg.min_reflection_share_permille)) continue;

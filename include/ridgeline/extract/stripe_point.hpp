@@ -21,7 +21,6 @@ struct stripe_point {
   std::uint16_t peak = 0;       ///< brightest pixel of the candidate region, in data units
   std::uint16_t width_px = 0;   ///< candidate region width in px (0 for interpolated points)
   point_source source = point_source::none;
-  std::uint16_t first_px = 0;   ///< first pixel of the candidate region (with width_px: its span)
   /// centre_estimator::two (candidate.hpp): the region's other component, 1/256 px; x holds
   /// the brighter. Which of the two is the part's stripe is the selection's choice (a
   /// transparent part's stripe lies away from the substrate's ground line), left to a later

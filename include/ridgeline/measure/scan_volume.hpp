@@ -199,11 +199,13 @@ class scan_volume {
     const std::size_t lines = static_cast<std::size_t>(cfg_.extraction.axis == stripe_axis::cols ? frame.width_px()
                                                                                                    : frame.height_px());
     if (lines > MaxLines) { ++stats_.frames_failed; return status::too_large; }
-    const status es = frames_.extract(frame, points_, lines);
+    const bool reflect = cfg_.reflection.side != reflection_side::none;
+    const status es = reflect ? frames_.extract(frame, points_, lines, regions_, MaxLines, cfg_.reflection.moment_margin_px)
+                              : frames_.extract(frame, points_, lines);
     if (es != status::ok) { ++stats_.frames_failed; return es; }
-    if (cfg_.reflection.side != reflection_side::none) {
+    if (reflect) {
       reflection_stats rs;
-      if (correct_reflection(frame, cfg_.extraction.axis, points_, lines, cfg_.reflection, &rs) != status::ok) {
+      if (correct_reflection(points_, regions_, lines, cfg_.reflection, &rs) != status::ok) {
         ++stats_.frames_failed;
         return status::invalid_argument;
       }
@@ -231,6 +233,7 @@ class scan_volume {
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
   stripe_point points_[MaxLines] = {};
+  region_record<region_record_full_samples> regions_[MaxLines] = {};  // for the reflection correction
   profile_point_um profile_[MaxLines] = {};
   calib::sensor_calibration cal_{};
   scan_volume_config cfg_{};
