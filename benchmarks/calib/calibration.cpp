@@ -48,6 +48,8 @@
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/two_step.hpp"
 #include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/sim/calib_poses.hpp"
+#include "ridgeline/sim/calib_render.hpp"
 #include "ridgeline/sim/calib_scene.hpp"
 
 #ifdef RIDGELINE_BENCH_HAS_OPENCV

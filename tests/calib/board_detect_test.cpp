@@ -17,6 +17,8 @@
 #include <vector>
 
 #include "ridgeline/calib/board_detect.hpp"
+#include "ridgeline/sim/calib_poses.hpp"
+#include "ridgeline/sim/calib_render.hpp"
 #include "ridgeline/sim/calib_scene.hpp"
 
 // A namespace per file: the calibration tests build as one unity translation unit.

@@ -11,6 +11,8 @@
 
 #include "sim_test_support.hpp"
 #include "ridgeline/extract/extractor.hpp"
+#include "ridgeline/sim/calib_poses.hpp"
+#include "ridgeline/sim/calib_render.hpp"
 #include "ridgeline/sim/calib_scene.hpp"
 
 // A namespace per file: the calibration tests build as one unity translation unit.

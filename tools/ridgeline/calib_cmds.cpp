@@ -24,6 +24,8 @@
 #include "ridgeline/host/calib_file.hpp"
 #include "ridgeline/host/csv.hpp"
 #include "ridgeline/host/pgm.hpp"
+#include "ridgeline/sim/calib_poses.hpp"
+#include "ridgeline/sim/calib_render.hpp"
 #include "ridgeline/sim/calib_scene.hpp"
 #endif
 
