@@ -60,6 +60,8 @@
 #include "ridgeline/core/run_length_labels.hpp"
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/image_view.hpp"
+#include "ridgeline/core/otsu_histogram.hpp"
+#include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
 
 namespace ridgeline::calib {
@@ -193,28 +195,9 @@ std::int32_t otsu_threshold(image_view<Pixel> img) noexcept {
       ++hist[b > 255u ? 255u : b];
     }
   }
-  double total = 0.0;
-  double sum_all = 0.0;
-  for (int t = 0; t < 256; ++t) {
-    total += hist[t];
-    sum_all += static_cast<double>(t) * hist[t];
-  }
-  double w0 = 0.0;
-  double sum0 = 0.0;
-  double best = -1.0;
-  int best_t = 0;
-  for (int t = 0; t < 255; ++t) {
-    w0 += hist[t];
-    sum0 += static_cast<double>(t) * hist[t];
-    const double w1 = total - w0;
-    if (w0 <= 0.0 || w1 <= 0.0) continue;
-    const double d = sum0 / w0 - (sum_all - sum0) / w1;
-    const double between = w0 * w1 * d * d;
-    if (between > best) {
-      best = between;
-      best_t = t;
-    }
-  }
+  // A histogram of one grey level (not_found) has no split: bin 0.
+  const result<otsu_result> o = otsu_threshold_1d(hist, 256, otsu_tie::first);
+  const int best_t = o ? static_cast<int>(o->threshold_bin) : 0;
   return (best_t << shift) + ((1 << shift) - 1);
 }
 
