@@ -19,14 +19,6 @@
 
 namespace ridgeline::sim {
 
-namespace detail {
-
-// Standard normal cumulative distribution.
-inline double phi(double x) noexcept { return 0.5 * std::erfc(-x * 0.70710678118654752440); }
-
-
-}  // namespace detail
-
 /// Renders a board image (light on, laser off) of the board in pose `board_to_camera` into the
 /// top-left s.width_px x s.height_px pixels of `out`, and the truth of every dot into
 /// truth[r * cols + c] (rows * cols entries). Dots in `hidden` (may be null) are not drawn.

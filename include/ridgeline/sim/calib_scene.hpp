@@ -309,8 +309,10 @@ inline board_view make_view(const calib_scene& s, const calib::pose& board_to_ca
   return board_view{&s.camera, board_to_camera, board_plane_in_camera(board_to_camera)};
 }
 
-// Whether `out` holds the scene's image, and a level in 8-bit DN to a pixel of `bit_depth` bits
-// (the board, laser and scan renderers share them).
+// Standard normal cumulative distribution, whether `out` holds the scene's image, and a level
+// in 8-bit DN to a pixel of `bit_depth` bits (the board, laser and scan renderers share them).
+inline double phi(double x) noexcept { return 0.5 * std::erfc(-x * 0.70710678118654752440); }
+
 template <typename Pixel>
 inline bool out_fits(const calib_scene& s, const mutable_image_view<Pixel>& out) noexcept {
   const bool depth_ok = std::is_same<Pixel, std::uint8_t>::value
