@@ -48,11 +48,12 @@ using record = region_record<region_record_full_samples>;
 struct extracted {
   std::vector<std::uint8_t> px;
   std::vector<stripe_point> points;
-  std::vector<record> regions;  // the chosen regions, recorded with the default margin
+  std::vector<record> regions;  // the chosen regions, recorded with extract()'s margin
   image_view<std::uint8_t> view{};
 };
 
-extracted extract(const scene& s, spot_policy policy = spot_policy::best) {
+extracted extract(const scene& s, spot_policy policy = spot_policy::best,
+                  std::int32_t margin = reflection_config{}.moment_margin_px) {
   extracted e;
   e.px = render(s);
   e.view = image_view<std::uint8_t>::create(e.px.data(), s.width, s.height, s.width, 8).value();
@@ -64,8 +65,8 @@ extracted extract(const scene& s, spot_policy policy = spot_policy::best) {
   REQUIRE(fx.configure(cfg) == status::ok);
   e.points.resize(static_cast<std::size_t>(s.width));
   e.regions.resize(static_cast<std::size_t>(s.width));
-  REQUIRE(fx.extract(e.view, e.points.data(), e.points.size(), e.regions.data(), e.regions.size(),
-                     reflection_config{}.moment_margin_px) == status::ok);
+  REQUIRE(fx.extract(e.view, e.points.data(), e.points.size(), e.regions.data(), e.regions.size(), margin) ==
+          status::ok);
   return e;
 }
 
@@ -264,19 +265,7 @@ TEST_CASE("reflection: the column stream records what frame_extractor records, a
           s.share = share;
           s.flip = flip;
           s.lift_px = 2.5;
-          extracted e;
-          e.px = render(s);
-          e.view = image_view<std::uint8_t>::create(e.px.data(), s.width, s.height, s.width, 8).value();
-          static frame_extractor<std::uint8_t, 512> fx;
-          extractor_config cfg;
-          cfg.axis = stripe_axis::cols;
-          cfg.policy = policy;
-          cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;
-          REQUIRE(fx.configure(cfg) == status::ok);
-          e.points.resize(static_cast<std::size_t>(s.width));
-          e.regions.resize(static_cast<std::size_t>(s.width));
-          REQUIRE(fx.extract(e.view, e.points.data(), e.points.size(), e.regions.data(), e.regions.size(), margin) ==
-                  status::ok);
+          extracted e = extract(s, policy, margin);
           std::vector<stripe_point> sp;
           std::vector<record> sr;
           stream(e, s, policy, margin, sp, sr);
