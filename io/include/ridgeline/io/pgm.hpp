@@ -1,4 +1,4 @@
-// ridgeline host library: binary PGM (netpbm P5) reading and writing.
+// ridgeline io library: binary PGM (netpbm P5) reading and writing.
 //
 // Reading follows the netpbm specification (https://netpbm.sourceforge.net/doc/pgm.html):
 //   "P5", whitespace, width, whitespace, height, whitespace, maxval, exactly one whitespace byte,
@@ -14,8 +14,8 @@
 // bounded (pgm_max_side_px, pgm_max_pixels) before a byte is allocated; pixel data read from a
 // file is buffered as it arrives, so a header that promises more data than the file holds costs
 // no more memory than the file itself.
-#ifndef RIDGELINE_HOST_PGM_HPP
-#define RIDGELINE_HOST_PGM_HPP
+#ifndef RIDGELINE_IO_PGM_HPP
+#define RIDGELINE_IO_PGM_HPP
 
 #include <cstddef>
 #include <cstdint>
@@ -23,9 +23,9 @@
 #include <vector>
 
 #include "ridgeline/core/image_view.hpp"
-#include "ridgeline/host/outcome.hpp"
+#include "ridgeline/io/outcome.hpp"
 
-namespace ridgeline::host {
+namespace ridgeline::io {
 
 /// The largest width and the largest height the reader accepts, in px.
 inline constexpr std::uint32_t pgm_max_side_px = 65535;
@@ -51,6 +51,9 @@ enum class pgm_errc : std::uint8_t {
 
 /// A short name for the error code ("truncated", "bad magic", ...).
 const char* to_string(pgm_errc e) noexcept;
+/// The host error code (outcome.hpp) of a reading error: ok, io_error (unreadable), truncated
+/// (empty, truncated), too_large, bad_format (every other kind).
+status to_status(pgm_errc e) noexcept;
 
 /// The number of bits needed to hold maxval (1 -> 1, 255 -> 8, 4095 -> 12, 65535 -> 16);
 /// 0 for maxval 0.
@@ -83,6 +86,10 @@ struct [[nodiscard]] pgm_read_result {
   pgm_image image;      ///< valid only when ok
 
   bool ok() const noexcept { return error == pgm_errc::ok; }
+  /// The host error code of error (to_status).
+  status code() const noexcept { return to_status(error); }
+  /// The same failure as an outcome, the one error shape of the host (empty image dropped).
+  outcome as_outcome() const { return ok() ? outcome::success() : outcome::failure(code(), message); }
 };
 
 /// Reads the first PGM image of size bytes at data. Allocates only after the header passed
@@ -114,6 +121,6 @@ extern template outcome write_pgm_file<std::uint8_t>(const std::string&, image_v
 extern template outcome write_pgm_file<std::uint16_t>(const std::string&,
                                                       image_view<std::uint16_t>, std::uint32_t);
 
-}  // namespace ridgeline::host
+}  // namespace ridgeline::io
 
-#endif  // RIDGELINE_HOST_PGM_HPP
+#endif  // RIDGELINE_IO_PGM_HPP
