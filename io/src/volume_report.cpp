@@ -10,6 +10,7 @@
 
 #include "ridgeline/io/csv.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/measure/otsu.hpp"
 
 namespace ridgeline::io {
@@ -40,14 +41,6 @@ const char* status_reason(status s) noexcept {
     case status::invalid_argument: return "invalid region or configuration";
     default: return "failed";
   }
-}
-
-std::string fixed(double v, int decimals) { return format_fixed(v, decimals); }
-
-std::string g17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
 }
 
 std::string overflow_message(const segmenter& seg, const volume_report& r) {
@@ -101,8 +94,19 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   depth_map_data work = depth_map_data::copy_of(map);
   const depth_map m = work.view();
 
-  // The datum plane.
+  // The datum plane (measure/scan_analysis.hpp).
+  scan_analysis_config ac;
+  ac.plane = opt.plane_fit;
+  ac.rectify = opt.rectify;
+  ac.rim_margin_cells = opt.rim_margin_cells;
+  ac.datum_ring_cells = opt.datum_ring_cells;
+  ac.segment = segment_config{opt.min_height_um, opt.min_area_mm2, opt.drop_border_regions};
+  out.rim_margin_cells = opt.rim_margin_cells;
+  out.datum_ring_cells = opt.datum_ring_cells;
+  if (opt.rim_margin_cells < 0 || opt.datum_ring_cells < 0)
+    return outcome::failure(status::invalid_argument, "the rim margin and the datum ring must be >= 0 cells");
   if (opt.plane == volume_plane_mode::none) {
+    ac.datum = datum_source::none;
     out.plane_roi = cell_rect{};
     out.plane.plane = datum_plane{0.0, 0.0, 1.0, 0.0};
   } else {
@@ -115,18 +119,19 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
                               std::to_string(roi.x_first_cell + roi.width_cells - 1) + "," +
                               std::to_string(roi.y_first_cell + roi.height_cells - 1) + ") is not inside the " +
                               std::to_string(m.width_cells()) + " x " + std::to_string(m.height_cells()) + " map");
-    const result<plane_fit_result> fit = fit_datum_plane(m, roi, opt.plane_fit);
-    if (!fit) return outcome::failure(status::numeric_failure, std::string("the datum plane fit failed: ") + status_reason(fit.error()));
-    out.plane = *fit;
+    ac.datum = opt.plane == volume_plane_mode::roi ? datum_source::roi : datum_source::whole_map;
+    ac.plane_roi = roi;
+    // A plane the fit returns is always valid for rectify_to_plane: an error is the fit's.
+    const result<datum_levelling> lv = level_to_datum(m, ac);
+    if (!lv) return outcome::failure(status::numeric_failure, std::string("the datum plane fit failed: ") + status_reason(lv.error()));
+    out.plane = lv->plane;
     out.plane_tilt_deg = out.plane.plane.tilt_rad() * rad_to_deg;
-    const result<rectify_stats> rs = rectify_to_plane(m, out.plane.plane, opt.rectify);
-    if (!rs) return outcome::failure(status::numeric_failure, "rectification failed: the plane is not valid");
-    out.rectified = *rs;
+    out.rectified = lv->rectified;
   }
 
   // The threshold, and the segmentation.
   std::unique_ptr<segmenter> seg = std::make_unique<segmenter>();
-  const segment_config sc{opt.min_height_um, opt.min_area_mm2, opt.drop_border_regions};
+  const segment_config& sc = ac.segment;
   status s = status::ok;
   if (opt.threshold == volume_threshold_mode::fixed) {
     out.threshold_um = opt.threshold_um;
@@ -166,82 +171,86 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   if (s != status::ok) return outcome::failure(status::bad_format, "segmentation failed");
   out.segmentation = seg->stats();
 
+  // The regions, as the chain measures them (the ring's ground: |height| <= the threshold).
+  ac.threshold_um = out.threshold_um;
   out.regions.resize(seg->region_count());
-  const result<std::size_t> n = measure_regions(m, *seg, out.regions.data(), out.regions.size());
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(m.width_cells()) * static_cast<std::size_t>(m.height_cells()));
+  const result<std::size_t> n =
+      measure_scan_regions(m, *seg, ac, out.regions.data(), out.regions.size(), mask.data(), mask.size());
   if (!n || *n != out.regions.size()) {
     out.regions.clear();
     return outcome::failure(status::bad_format, "measuring the regions failed");
   }
-  for (const region_measure& r : out.regions) {
-    out.total_volume_mm3 += r.volume_mm3;
-    out.total_area_mm2 += r.area_mm2;
+  for (const scan_region& r : out.regions) {
+    out.total_volume_mm3 += r.volume_with_rim_mm3;
+    out.total_volume_above_threshold_mm3 += r.measure.volume_mm3;
+    out.total_area_mm2 += r.measure.area_mm2;
   }
   return outcome::success();
 }
 
+void region_json_fields(json_writer& w, std::size_t id, const scan_region& r) {
+  const region_measure& m = r.measure;
+  w.field("id", id).field("cell_count", m.cell_count);
+  w.field_fixed("volume_mm3", r.volume_with_rim_mm3, 6).field_fixed("local_datum_um", r.local_datum_um, 3);
+  w.field("datum_ring_cells", r.datum_ring_cells).field_fixed("volume_above_threshold_mm3", m.volume_mm3, 6);
+  w.field_fixed("area_mm2", m.area_mm2, 6).field_fixed("max_height_mm", m.max_height_mm, 3);
+  w.field_fixed("mean_height_mm", m.mean_height_mm, 6);
+  w.key("centroid_mm").begin_array().fixed(m.centroid_x_mm, 6).fixed(m.centroid_y_mm, 6).end_array();
+  w.key("bbox_mm").begin_array().fixed(m.x_min_mm, 3).fixed(m.y_min_mm, 3).fixed(m.x_max_mm, 3);
+  w.fixed(m.y_max_mm, 3).end_array();
+  w.key("bbox_cells").begin_array().value(m.x_first_cell).value(m.y_first_cell).value(m.x_last_cell);
+  w.value(m.y_last_cell).end_array();
+  w.field_fixed("length_mm", m.length_mm, 6).field_fixed("width_mm", m.width_mm, 6);
+  w.field_fixed("width_moment_mm", m.width_moment_mm, 6).field_fixed("axis_angle_deg", m.axis_angle_rad * rad_to_deg, 4);
+  w.field("touches_border", m.touches_border);
+}
+
 std::string volume_report_json(const volume_report& r) {
-  std::string s;
-  s += "{\n";
-  s += std::string("  \"format\": \"") + volume_report_format_name + "\",\n";
-  s += "  \"version\": " + std::to_string(volume_report_format_version) + ",\n";
-  s += "  \"map\": {\"width_cells\": " + std::to_string(r.width_cells) +
-       ", \"height_cells\": " + std::to_string(r.height_cells) + ", \"dx_um\": " + std::to_string(r.dx_um) +
-       ", \"dy_um\": " + std::to_string(r.dy_um) + ", \"x0_um\": " + std::to_string(r.x0_um) +
-       ", \"y0_um\": " + std::to_string(r.y0_um) + ", \"valid_cells\": " + std::to_string(r.valid_cells) + "},\n";
+  json_writer w;
+  w.begin_object();
+  w.field("format", volume_report_format_name).field("version", volume_report_format_version);
+  w.key("map").begin_object(true);
+  w.field("width_cells", r.width_cells).field("height_cells", r.height_cells).field("dx_um", r.dx_um);
+  w.field("dy_um", r.dy_um).field("x0_um", r.x0_um).field("y0_um", r.y0_um).field("valid_cells", r.valid_cells);
+  w.end_object();
   const datum_plane& p = r.plane.plane;
-  s += std::string("  \"plane\": {\"mode\": \"") + to_string(r.plane_mode) + "\"";
+  w.key("plane").begin_object(true).field("mode", to_string(r.plane_mode));
   if (r.plane_mode != volume_plane_mode::none) {
     const cell_rect& q = r.plane_roi;
-    s += ", \"roi_cells\": [" + std::to_string(q.x_first_cell) + ", " + std::to_string(q.y_first_cell) + ", " +
-         std::to_string(q.x_first_cell + q.width_cells - 1) + ", " +
-         std::to_string(q.y_first_cell + q.height_cells - 1) + "]";
-    s += std::string(", \"robust\": \"") + to_string(r.plane_robust) + "\"";
+    w.key("roi_cells").begin_array(true).value(q.x_first_cell).value(q.y_first_cell);
+    w.value(q.x_first_cell + q.width_cells - 1).value(q.y_first_cell + q.height_cells - 1).end_array();
+    w.field("robust", to_string(r.plane_robust));
   }
-  s += ", \"normal\": [" + g17(p.nx) + ", " + g17(p.ny) + ", " + g17(p.nz) + "], \"d_um\": " + g17(p.d_um);
+  w.key("normal").begin_array(true).g17(p.nx).g17(p.ny).g17(p.nz).end_array().field_g17("d_um", p.d_um);
   // Z of the plane = z0 + sx X + sy Y (um, X and Y in um): easier to read than the normal.
-  s += ", \"z_um_at_origin\": " + fixed(-p.d_um / p.nz, 3) + ", \"slope_x\": " + g17(-p.nx / p.nz) +
-       ", \"slope_y\": " + g17(-p.ny / p.nz);
-  s += ", \"tilt_deg\": " + fixed(r.plane_tilt_deg, 6) + ", \"rms_residual_um\": " + fixed(r.plane.rms_residual_um, 3) +
-       ", \"used_cells\": " + std::to_string(r.plane.used_cells) +
-       ", \"rejected_cells\": " + std::to_string(r.plane.rejected_cells) +
-       ", \"iterations\": " + std::to_string(r.plane.iterations) + "},\n";
-  s += std::string("  \"rectify\": {\"height\": \"") + to_string(r.rectify) +
-       "\", \"cells_rectified\": " + std::to_string(r.rectified.cells_rectified) +
-       ", \"cells_clamped\": " + std::to_string(r.rectified.cells_clamped) +
-       ", \"max_abs_height_um\": " + fixed(r.rectified.max_abs_height_um, 3) + "},\n";
-  s += std::string("  \"threshold\": {\"mode\": \"") + to_string(r.threshold_mode) +
-       "\", \"threshold_um\": " + std::to_string(r.threshold_um) +
-       ", \"mean_threshold_um\": " + std::to_string(r.threshold_mean_um) +
-       ", \"median_threshold_um\": " + std::to_string(r.threshold_median_um) + "},\n";
+  w.field_fixed("z_um_at_origin", -p.d_um / p.nz, 3).field_g17("slope_x", -p.nx / p.nz).field_g17("slope_y", -p.ny / p.nz);
+  w.field_fixed("tilt_deg", r.plane_tilt_deg, 6).field_fixed("rms_residual_um", r.plane.rms_residual_um, 3);
+  w.field("used_cells", r.plane.used_cells).field("rejected_cells", r.plane.rejected_cells);
+  w.field("iterations", r.plane.iterations).end_object();
+  w.key("rectify").begin_object(true).field("height", to_string(r.rectify));
+  w.field("cells_rectified", r.rectified.cells_rectified).field("cells_clamped", r.rectified.cells_clamped);
+  w.field_fixed("max_abs_height_um", r.rectified.max_abs_height_um, 3).end_object();
+  w.key("threshold").begin_object(true).field("mode", to_string(r.threshold_mode)).field("threshold_um", r.threshold_um);
+  w.field("mean_threshold_um", r.threshold_mean_um).field("median_threshold_um", r.threshold_median_um).end_object();
   const segment_stats& g = r.segmentation;
-  s += "  \"segmentation\": {\"runs\": " + std::to_string(g.runs) + ", \"blobs\": " + std::to_string(g.blobs) +
-       ", \"kept\": " + std::to_string(g.kept) + ", \"dropped_low\": " + std::to_string(g.dropped_low) +
-       ", \"dropped_small\": " + std::to_string(g.dropped_small) +
-       ", \"dropped_border\": " + std::to_string(g.dropped_border) +
-       ", \"max_runs\": " + std::to_string(r.max_runs) + ", \"max_labels\": " + std::to_string(r.max_labels) +
-       ", \"min_height_um\": " + std::to_string(r.min_height_um) + ", \"min_area_mm2\": " + fixed(r.min_area_mm2, 6) +
-       "},\n";
-  s += "  \"total_volume_mm3\": " + fixed(r.total_volume_mm3, 6) + ",\n";
-  s += "  \"total_area_mm2\": " + fixed(r.total_area_mm2, 6) + ",\n";
-  s += "  \"regions\": [";
+  w.key("segmentation").begin_object(true).field("runs", g.runs).field("blobs", g.blobs).field("kept", g.kept);
+  w.field("dropped_low", g.dropped_low).field("dropped_small", g.dropped_small).field("dropped_border", g.dropped_border);
+  w.field("max_runs", r.max_runs).field("max_labels", r.max_labels).field("min_height_um", r.min_height_um);
+  w.field_fixed("min_area_mm2", r.min_area_mm2, 6).field("rim_cells", r.rim_margin_cells);
+  w.field("datum_ring_cells", r.datum_ring_cells).end_object();
+  w.field_fixed("total_volume_mm3", r.total_volume_mm3, 6);
+  w.field_fixed("total_volume_above_threshold_mm3", r.total_volume_above_threshold_mm3, 6);
+  w.field_fixed("total_area_mm2", r.total_area_mm2, 6);
+  w.key("regions").begin_array();
   for (std::size_t k = 0; k < r.regions.size(); ++k) {
-    const region_measure& m = r.regions[k];
-    s += k == 0 ? "\n" : ",\n";
-    s += "    {\"id\": " + std::to_string(k + 1) + ", \"cell_count\": " + std::to_string(m.cell_count) +
-         ", \"volume_mm3\": " + fixed(m.volume_mm3, 6) + ", \"area_mm2\": " + fixed(m.area_mm2, 6) +
-         ", \"max_height_mm\": " + fixed(m.max_height_mm, 3) + ", \"mean_height_mm\": " + fixed(m.mean_height_mm, 6) +
-         ", \"centroid_mm\": [" + fixed(m.centroid_x_mm, 6) + ", " + fixed(m.centroid_y_mm, 6) + "]" +
-         ", \"bbox_mm\": [" + fixed(m.x_min_mm, 3) + ", " + fixed(m.y_min_mm, 3) + ", " + fixed(m.x_max_mm, 3) + ", " +
-         fixed(m.y_max_mm, 3) + "]" + ", \"bbox_cells\": [" + std::to_string(m.x_first_cell) + ", " +
-         std::to_string(m.y_first_cell) + ", " + std::to_string(m.x_last_cell) + ", " +
-         std::to_string(m.y_last_cell) + "]" + ", \"length_mm\": " + fixed(m.length_mm, 6) +
-         ", \"width_mm\": " + fixed(m.width_mm, 6) + ", \"width_moment_mm\": " + fixed(m.width_moment_mm, 6) +
-         ", \"axis_angle_deg\": " + fixed(m.axis_angle_rad * rad_to_deg, 4) +
-         ", \"touches_border\": " + (m.touches_border ? "true" : "false") + "}";
+    w.begin_object(true);
+    region_json_fields(w, k + 1, r.regions[k]);
+    w.end_object();
   }
-  s += r.regions.empty() ? "]\n" : "\n  ]\n";
-  s += "}\n";
-  return s;
+  w.end_array();
+  w.end_object();
+  return w.str();
 }
 
 std::string volume_report_table(const volume_report& r) {
@@ -252,9 +261,9 @@ std::string volume_report_table(const volume_report& r) {
                 "length_mm", "width_mm");
   s += line;
   for (std::size_t k = 0; k < r.regions.size(); ++k) {
-    const region_measure& m = r.regions[k];
+    const region_measure& m = r.regions[k].measure;
     std::snprintf(line, sizeof line, "%4zu %12.4f %10.4f %8.3f %8.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.3f\n",
-                  k + 1, m.volume_mm3, m.area_mm2, m.max_height_mm, m.mean_height_mm, m.centroid_x_mm,
+                  k + 1, r.regions[k].volume_with_rim_mm3, m.area_mm2, m.max_height_mm, m.mean_height_mm, m.centroid_x_mm,
                   m.centroid_y_mm, m.x_min_mm, m.y_min_mm, m.x_max_mm, m.y_max_mm, m.length_mm, m.width_mm);
     s += line;
   }

@@ -20,6 +20,7 @@ ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
           ${PROJECT_SOURCE_DIR}/io/src/pgm.cpp
           ${PROJECT_SOURCE_DIR}/io/src/csv.cpp
           ${PROJECT_SOURCE_DIR}/io/src/depth_io.cpp
+          ${PROJECT_SOURCE_DIR}/io/src/json_writer.cpp
           ${PROJECT_SOURCE_DIR}/io/src/volume_report.cpp
   COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
@@ -60,6 +61,7 @@ if(TARGET ridgeline::calib)
 
   ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
     SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
+            scan_analysis_io_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
