@@ -24,6 +24,8 @@
 #include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/io/csv.hpp"
 #include "ridgeline/io/pgm.hpp"
+#include "ridgeline/sim/calib_poses.hpp"
+#include "ridgeline/sim/calib_render.hpp"
 #include "ridgeline/sim/calib_scene.hpp"
 #endif
 
