@@ -49,13 +49,13 @@ run_result run(bool prerender, std::int64_t scans) {
   o.max_scans = scans;
   o.quiet = true;
   head::head h;
-  const std::string err = h.open(o);
-  if (!err.empty()) {
-    std::fprintf(stderr, "bench_head: %s\n", err.c_str());
+  const io::outcome r = h.open(o);
+  if (!r.ok()) {
+    std::fprintf(stderr, "bench_head: %s\n", r.error.c_str());
     return out;
   }
   port::tcp_client c;
-  if (c.connect("127.0.0.1", h.tcp_port(), 5000000000LL) != status::ok) return out;
+  if (!c.connect("127.0.0.1", h.tcp_port(), 5000000000LL).ok()) return out;
   std::atomic<bool> stop{false};
   const std::int64_t cpu0 = cpu_ns(), t0 = port::monotonic_now_ns();
   std::thread t([&] { (void)h.run(stop, 500); });

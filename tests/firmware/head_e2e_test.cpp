@@ -179,7 +179,7 @@ struct tcp_reader {
   stream s;
   bool open = false;
   void connect(std::uint16_t port, int rcvbuf = 0) {
-    REQUIRE(c.connect("127.0.0.1", port, 5000 * ms, rcvbuf) == status::ok);
+    REQUIRE(c.connect("127.0.0.1", port, 5000 * ms, rcvbuf).ok());
     open = true;
   }
   void pump() {
@@ -288,7 +288,7 @@ TEST_CASE("head: corrupted bytes on the serial path are counted and dropped, the
   port::uart rx;
   port::uart_config uc;
   uc.device_path = client_side.slave;
-  REQUIRE(rx.open(uc) == status::ok);
+  REQUIRE(rx.open(uc).ok());
   // The relay: head -> client, flipping one byte in every 7th frame (never making or removing
   // a 0x00, so frame boundaries stay where they are).
   std::atomic<bool> stop{false};

@@ -127,7 +127,7 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   o.max_scans = 1;
   head::head h;
   h.keep_built_maps(true);
-  REQUIRE(h.open(o) == "");
+  REQUIRE(h.open(o).ok());
   std::atomic<bool> stop{false};
   int head_rc = -1;
   std::thread runner([&] { head_rc = h.run(stop); });
@@ -179,7 +179,7 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
   port::tcp_server server;
   port::tcp_server_config tc;
   tc.host = "127.0.0.1";
-  REQUIRE(server.open(tc) == status::ok);
+  REQUIRE(server.open(tc).ok());
   const pid_t pid = spawn_receive(std::to_string(server.bound_port()), dir);
   REQUIRE(pid > 0);
   const std::int64_t end = port::monotonic_now_ns() + 10000000000LL;

@@ -54,18 +54,18 @@ void check_session(proto::trigger_mode mode) {
   o.encoder_um_per_count = 50.0;  // 4 counts per 0.2 mm frame
   o.quiet = true;
   head::sim_source sim;
-  REQUIRE(sim.open(o) == "");
+  REQUIRE(sim.open(o).ok());
   REQUIRE(sim.start() == status::ok);
   const calib::sensor_calibration cal = sim::exact_sensor_calibration(sim.setup().scene);
   const std::int32_t pitch_um = static_cast<std::int32_t>(std::lround(sim.setup().pitch_mm * 1000.0));
   head::scan_session_config c;
-  REQUIRE(head::make_session_config(o, cal, pitch_um, sim.frames_per_scan(), mode, c) == "");
+  REQUIRE(head::make_session_config(o, cal, pitch_um, sim.frames_per_scan(), mode, c).ok());
   c.true_volume_mm3 = sim.true_volume_mm3();
   keeping_sink sink;
   head::head_counters counters;
   auto session = std::make_unique<head::scan_session>();
   session->keep_built_maps(true);
-  REQUIRE(session->open(c, sink, counters) == "");
+  REQUIRE(session->open(c, sink, counters).ok());
 
   const std::int32_t frames = sim.frames_per_scan();
   bool ended = false;
@@ -184,21 +184,23 @@ TEST_CASE("sim source: an unknown part name is an error, not the dots") {
   head::head_options o;
   o.sim_part = "cube";
   head::sim_source sim;
-  const std::string err = sim.open(o);
-  CHECK(err.find("unknown part 'cube'") != std::string::npos);
+  const io::outcome r = sim.open(o);
+  CHECK(r.code == status::invalid_argument);
+  CHECK(r.error.find("unknown part 'cube'") != std::string::npos);
 }
 
 TEST_CASE("scan session: thresholds the extractor refuses are refused; others wait for the next scan") {
   head::head_options o;
   head::sim_source sim;
-  REQUIRE(sim.open(o) == "");
+  REQUIRE(sim.open(o).ok());
   head::scan_session_config c;
   REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), 200, 4,
-                                    proto::trigger_mode::free_run, c) == "");
+                                    proto::trigger_mode::free_run, c)
+              .ok());
   keeping_sink sink;
   head::head_counters counters;
   auto session = std::make_unique<head::scan_session>();
-  REQUIRE(session->open(c, sink, counters) == "");
+  REQUIRE(session->open(c, sink, counters).ok());
   proto::extraction_thresholds t = session->thresholds();
   CHECK(t.gradient_threshold_dn == c.chain.extraction.gradient_threshold_dn);
   proto::extraction_thresholds bad = t;

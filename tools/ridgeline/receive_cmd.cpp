@@ -288,14 +288,14 @@ int run_receive(int argc, char** argv) {
     std::int64_t port = 0;
     if (c == std::string::npos || !parse_int_option(hp.substr(c + 1), "tcp", 1, 65535, port).empty())
       return usage_error(cmd_name, "--tcp: expected HOST:PORT, got '" + hp + "'");
-    if (l.tcp.connect(hp.substr(0, c), static_cast<std::uint16_t>(port), 5000000000LL) != status::ok)
-      return input_error(cmd_name, hp, l.error());
+    if (const io::outcome r = l.tcp.connect(hp.substr(0, c), static_cast<std::uint16_t>(port), 5000000000LL); !r.ok())
+      return input_error(cmd_name, hp, r.error);
   } else {
     l.is_tcp = false;
     port::uart_config uc;
     uc.device_path = *a.last("serial");
     uc.baud = static_cast<std::uint32_t>(baud);
-    if (l.serial.open(uc) != status::ok) return input_error(cmd_name, uc.device_path, l.error());
+    if (const io::outcome r = l.serial.open(uc); !r.ok()) return input_error(cmd_name, uc.device_path, r.error);
   }
 
   auto decoder = std::make_unique<proto::frame_decoder<max_frame_bytes>>();

@@ -41,7 +41,7 @@ struct head::impl final : command_handler {
   head_counters counters{};
   bool device_failed = false;
 
-  std::string setup(const head_options& o);
+  io::outcome setup(const head_options& o);
   void send_all(const std::uint8_t* bytes, std::size_t n);
   void capture(std::int64_t trigger_ns, std::int64_t encoder_count);
   void send_health(std::int64_t now);
@@ -49,7 +49,7 @@ struct head::impl final : command_handler {
                      std::size_t capacity) override;
 };
 
-std::string head::impl::setup(const head_options& o) {
+io::outcome head::impl::setup(const head_options& o) {
   opt = o;
   settings.running = !o.start_stopped;
   settings.exposure_us = o.exposure_us;
@@ -59,51 +59,52 @@ std::string head::impl::setup(const head_options& o) {
   // Source and calibration.
   if (o.source == "sim") {
     auto s = std::make_unique<sim_source>();
-    if (std::string e = s->open(o); !e.empty()) return e;
+    if (io::outcome e = s->open(o); !e.ok()) return e;
     cal = sim::exact_sensor_calibration(s->setup().scene);
     pitch_um = static_cast<std::int32_t>(std::lround(s->setup().pitch_mm * 1000.0));
     sim = s.get();
     source = std::move(s);
   } else {
     pitch_um = static_cast<std::int32_t>(std::lround(o.pitch_mm * 1000.0));
-    if (o.calib_path.empty()) return "--calib FILE is needed with --source " + o.source;
+    if (o.calib_path.empty()) return io::outcome::failure(status::invalid_argument, "--calib FILE is needed with --source " + o.source);
   }
   if (!o.calib_path.empty()) {
     io::calibration_file f;
     const io::outcome r = io::read_calibration_file(o.calib_path, f);
-    if (!r.ok()) return r.error;
+    if (!r.ok()) return r;
     cal = f.cal;
   }
   if (o.source.rfind("folder:", 0) == 0) {
     auto s = std::make_unique<folder_source>();
-    if (std::string e = s->open(o.source.substr(7)); !e.empty()) return e;
+    if (io::outcome e = s->open(o.source.substr(7)); !e.ok()) return e;
     source = std::move(s);
   } else if (o.source.rfind("v4l2:", 0) == 0) {
     auto s = std::make_unique<v4l2_source>();
-    if (std::string e = s->open(o.source.substr(5), cal.image_width_px, cal.image_height_px); !e.empty()) return e;
+    if (io::outcome e = s->open(o.source.substr(5), cal.image_width_px, cal.image_height_px); !e.ok()) return e;
     source = std::move(s);
   }
   const calib::blob_result br = calib::write_calibration_blob(cal, cal_blob, sizeof cal_blob);
-  if (!br.ok()) return "the calibration cannot be written as a blob";
+  if (!br.ok()) return io::outcome::failure(status::invalid_argument, "the calibration cannot be written as a blob");
   frames_per_scan = o.scan_frames > 0 ? o.scan_frames : source->frames_per_scan();
-  if (frames_per_scan <= 0) return "--scan-frames N is needed with --source " + o.source;
+  if (frames_per_scan <= 0) return io::outcome::failure(status::invalid_argument, "--scan-frames N is needed with --source " + o.source);
 
   // Trigger.
-  if (std::string e = trigger.open(o.trigger); !e.empty()) return e;
+  if (io::outcome e = trigger.open(o.trigger); !e.ok()) return e;
   settings.trigger.mode = trigger.mode();
 
   // The chain and its map.
   scan_session_config sc;
-  if (std::string e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc); !e.empty())
+  if (io::outcome e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc); !e.ok())
     return e;
   sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
   limits.max_level_dn = 255;  // 8-bit frames
-  if (std::string e = session.open(sc, link.sink(), counters); !e.empty()) return e;
+  if (io::outcome e = session.open(sc, link.sink(), counters); !e.ok()) return e;
   settings.thresholds = session.thresholds();
 
   // Links.
-  if (std::string e = link.open(o, *this); !e.empty()) return e;
-  if (source->start() != status::ok) return "the source did not start: " + std::string(source->last_error());
+  if (io::outcome e = link.open(o, *this); !e.ok()) return e;
+  if (const status st = source->start(); st != status::ok)
+    return io::outcome::failure(st, "the source did not start: " + std::string(source->last_error()));
   start_ns = monotonic_now_ns();
   trigger.restart(start_ns);
   next_health_ns = start_ns + static_cast<std::int64_t>(o.health_ms) * 1000000;
@@ -173,7 +174,7 @@ std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, s
 head::head() : impl_(std::make_unique<impl>()) {}
 head::~head() = default;
 
-std::string head::open(const head_options& o) { return impl_->setup(o); }
+io::outcome head::open(const head_options& o) { return impl_->setup(o); }
 
 int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
   impl& s = *impl_;

@@ -10,7 +10,7 @@ namespace ridgeline::head {
 
 using port::monotonic_now_ns;
 
-std::string links::open(const head_options& o, command_handler& commands) {
+io::outcome links::open(const head_options& o, command_handler& commands) {
   commands_ = &commands;
   max_clients_ = o.max_clients;
   if (!o.tcp.empty()) {
@@ -26,7 +26,7 @@ std::string links::open(const head_options& o, command_handler& commands) {
       const std::size_t n = commands_->handle(f.payload, f.payload_bytes, reply_buf_, sizeof reply_buf_);
       if (n > 0) (void)tcp_->send_to(id, reply_buf_, n);
     });
-    if (tcp_->open(tc) != status::ok) return "--tcp " + o.tcp + ": " + std::string(tcp_->last_error());
+    if (io::outcome r = tcp_->open(tc); !r.ok()) return io::outcome::failure(r.code, "--tcp " + o.tcp + ": " + r.error);
     fanout_.add(*tcp_);
   }
   if (!o.serial.empty()) {
@@ -35,7 +35,7 @@ std::string links::open(const head_options& o, command_handler& commands) {
     uc.baud = o.baud;
     uc.tx_queue_bytes = static_cast<std::size_t>(o.queue_kb) * 1024u;
     serial_ = std::make_unique<port::uart>();
-    if (serial_->open(uc) != status::ok) return "--serial " + o.serial + ": " + std::string(serial_->last_error());
+    if (io::outcome r = serial_->open(uc); !r.ok()) return io::outcome::failure(r.code, "--serial " + o.serial + ": " + r.error);
     fanout_.add(*serial_, serial_.get());
     serial_rx_ = std::make_unique<port::framed_stream>(*serial_);
     // One delimiter first: ends whatever partial frame the receiver holds.

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "ridgeline/head/head.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
@@ -76,8 +77,8 @@ struct link_stats {
 
 class links {
  public:
-  /// Opens --tcp and --serial (either, both or none). Empty string or the error.
-  std::string open(const head_options& o, command_handler& commands);
+  /// Opens --tcp and --serial (either, both or none). io::outcome: success or the error.
+  io::outcome open(const head_options& o, command_handler& commands);
   /// Every link, as one sink.
   port::message_sink& sink() noexcept { return fanout_; }
   /// Polls the links (reads commands, answers, drains queues) for wait_ns (0: once).

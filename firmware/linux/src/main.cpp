@@ -46,8 +46,8 @@ int main(int argc, char** argv) {
       if (!in) return usage_error(path + ": cannot be read: " + std::strerror(errno));
       std::ostringstream text;
       text << in.rdbuf();
-      const std::string err = apply_config_text(text.str(), opt);
-      if (!err.empty()) return usage_error(path + ": " + err);
+      const ridgeline::io::outcome r = apply_config_text(text.str(), opt);
+      if (!r.ok()) return usage_error(path + ": " + r.error);
     }
   }
   for (int i = 1; i < argc; ++i) {
@@ -64,8 +64,8 @@ int main(int argc, char** argv) {
       if (i + 1 >= argc) return usage_error("option '--" + key + "' needs a value");
       value = argv[++i];
     }
-    const std::string err = apply_option(key, value, opt);
-    if (!err.empty()) return usage_error("--" + err);
+    const ridgeline::io::outcome r = apply_option(key, value, opt);
+    if (!r.ok()) return usage_error("--" + r.error);
   }
 
   struct sigaction sa {};
@@ -76,9 +76,9 @@ int main(int argc, char** argv) {
   signal(SIGPIPE, SIG_IGN);
 
   head h;
-  const std::string err = h.open(opt);
-  if (!err.empty()) {
-    std::fprintf(stderr, "ridgeline-head: %s\n", err.c_str());
+  const ridgeline::io::outcome r = h.open(opt);
+  if (!r.ok()) {
+    std::fprintf(stderr, "ridgeline-head: %s\n", r.error.c_str());
     return 1;
   }
   if (!opt.quiet)

@@ -11,8 +11,8 @@
 namespace ridgeline::head {
 namespace {
 
-std::string bad(const std::string& key, const std::string& what, const std::string& value) {
-  return key + ": expected " + what + ", got '" + value + "'";
+io::outcome bad(const std::string& key, const std::string& what, const std::string& value) {
+  return io::outcome::failure(status::invalid_argument, key + ": expected " + what + ", got '" + value + "'");
 }
 
 bool parse_i64(const std::string& v, std::int64_t lo, std::int64_t hi, std::int64_t& out) {
@@ -52,23 +52,23 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
-std::string apply_option(const std::string& key, const std::string& value, head_options& o) {
+io::outcome apply_option(const std::string& key, const std::string& value, head_options& o) {
   std::int64_t i = 0;
   double d = 0.0;
-  auto int_opt = [&](std::int64_t lo, std::int64_t hi, auto& dst) -> std::string {
+  auto int_opt = [&](std::int64_t lo, std::int64_t hi, auto& dst) -> io::outcome {
     if (!parse_i64(value, lo, hi, i))
       return bad(key, "an integer in " + std::to_string(lo) + ".." + std::to_string(hi), value);
     dst = static_cast<std::remove_reference_t<decltype(dst)>>(i);
     return {};
   };
-  auto dbl_opt = [&](double lo, double hi, double& dst) -> std::string {
+  auto dbl_opt = [&](double lo, double hi, double& dst) -> io::outcome {
     if (!parse_f64(value, lo, hi, d))
       return bad(key, "a number in " + std::to_string(lo) + ".." + std::to_string(hi), value);
     dst = d;
     return {};
   };
-  auto bool_opt = [&](bool& dst) -> std::string {
-    return parse_bool(value, dst) ? std::string() : bad(key, "1/0, true/false, yes/no or on/off", value);
+  auto bool_opt = [&](bool& dst) -> io::outcome {
+    return parse_bool(value, dst) ? io::outcome::success() : bad(key, "1/0, true/false, yes/no or on/off", value);
   };
   if (key == "source") {
     if (value != "sim" && value.rfind("v4l2:", 0) != 0 && value.rfind("folder:", 0) != 0)
@@ -161,10 +161,10 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "max-scans") return int_opt(0, INT64_MAX, o.max_scans);
   if (key == "ready-file") { o.ready_file = value; return {}; }
   if (key == "quiet") return bool_opt(o.quiet);
-  return "unknown key '" + key + "'";
+  return io::outcome::failure(status::invalid_argument, "unknown key '" + key + "'");
 }
 
-std::string apply_config_text(const std::string& text, head_options& o) {
+io::outcome apply_config_text(const std::string& text, head_options& o) {
   std::size_t pos = 0;
   int line_no = 0;
   while (pos <= text.size()) {
@@ -176,9 +176,10 @@ std::string apply_config_text(const std::string& text, head_options& o) {
     const std::string line = trim(hash == std::string::npos ? raw : raw.substr(0, hash));
     if (line.empty()) continue;
     const std::size_t eq = line.find('=');
-    if (eq == std::string::npos) return "line " + std::to_string(line_no) + ": expected 'key = value'";
-    const std::string err = apply_option(trim(line.substr(0, eq)), trim(line.substr(eq + 1)), o);
-    if (!err.empty()) return "line " + std::to_string(line_no) + ": " + err;
+    if (eq == std::string::npos)
+      return io::outcome::failure(status::invalid_argument, "line " + std::to_string(line_no) + ": expected 'key = value'");
+    const io::outcome r = apply_option(trim(line.substr(0, eq)), trim(line.substr(eq + 1)), o);
+    if (!r.ok()) return io::outcome::failure(r.code, "line " + std::to_string(line_no) + ": " + r.error);
   }
   return {};
 }

@@ -49,24 +49,25 @@ struct scan_session::state {
   std::uint64_t last_timestamp_ns = 0;
 };
 
-std::string make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
+io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
                                 std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out) {
   out = scan_session_config{};
   // The chain's configuration, the way every driver sets a scan up (measure/scan_plan.hpp).
   scan_settings st = o.scan;
   st.pitch_um = pitch_um;
   st.encoder_um_per_count_q16 = static_cast<std::int64_t>(std::llround(o.encoder_um_per_count * 65536.0));
-  if (validate(st) != status::ok) return "the scan settings are out of range";
+  if (validate(st) != status::ok) return io::outcome::failure(status::invalid_argument, "the scan settings are out of range");
   // X over the platform the camera sees, one row per frame.
   const result<scan_map_plan> plan = plan_scan_map(cal, st.cell_um, frames_per_scan, pitch_um, max_map_width_cells);
   if (!plan) {
     switch (plan.error()) {
-      case status::not_found: return "the calibration does not see the platform";
+      case status::not_found: return io::outcome::failure(plan.error(), "the calibration does not see the platform");
       case status::too_large:
-        return "the platform is wider than " + std::to_string(max_map_width_cells) + " cells of " +
-               std::to_string(st.cell_um) + " um: use a larger --cell-um";
-      case status::invalid_argument: return "a scan needs at least one frame and a pitch of at least 1 um";
-      default: return "the calibration's view of the platform is out of range";
+        return io::outcome::failure(plan.error(), "the platform is wider than " + std::to_string(max_map_width_cells) +
+                                                " cells of " + std::to_string(st.cell_um) + " um: use a larger --cell-um");
+      case status::invalid_argument:
+        return io::outcome::failure(plan.error(), "a scan needs at least one frame and a pitch of at least 1 um");
+      default: return io::outcome::failure(plan.error(), "the calibration's view of the platform is out of range");
     }
   }
   out.cal = cal;
@@ -84,11 +85,11 @@ std::string make_session_config(const head_options& o, const calib::sensor_calib
 scan_session::scan_session() = default;
 scan_session::~scan_session() = default;
 
-std::string scan_session::open(const scan_session_config& c, port::message_sink& sink, head_counters& counters) {
+io::outcome scan_session::open(const scan_session_config& c, port::message_sink& sink, head_counters& counters) {
   if (c.map_width_cells <= 0 || c.map_width_cells > static_cast<std::int32_t>(max_width_cells))
-    return "the depth map is " + std::to_string(c.map_width_cells) + " cells wide, at most " +
-           std::to_string(max_width_cells);
-  if (c.frames_per_scan <= 0) return "a scan needs at least one frame";
+    return io::outcome::failure(status::too_large, "the depth map is " + std::to_string(c.map_width_cells) +
+                                                   " cells wide, at most " + std::to_string(max_width_cells));
+  if (c.frames_per_scan <= 0) return io::outcome::failure(status::invalid_argument, "a scan needs at least one frame");
   s_ = std::make_unique<state>();
   state& s = *s_;
   s.cfg = c;
@@ -97,13 +98,14 @@ std::string scan_session::open(const scan_session_config& c, port::message_sink&
   s.mask.assign(s.cells.size(), 0);
   const result<depth_map> m = depth_map::create(s.cells.data(), c.map_width_cells, c.frames_per_scan,
                                                 c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
-  if (!m) return "the depth map geometry is invalid";
+  if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
   s.map = *m;
-  if (s.chain.begin(c.cal, s.map, c.chain) != status::ok)
-    return needs_rising_end(c.chain)
-               ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
-                 "moves along the columns when the surface rises (policy leading-edge, reflection-side auto need it)"
-               : "the measuring chain refused its configuration";
+  if (const status st = s.chain.begin(c.cal, s.map, c.chain); st != status::ok)
+    return io::outcome::failure(
+        st, needs_rising_end(c.chain)
+                ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
+                  "moves along the columns when the surface rises (policy leading-edge, reflection-side auto need it)"
+                : "the measuring chain refused its configuration");
   s.points.assign(max_lines, proto::profile_point{});
   s.sent.assign(max_lines, profile_point_um{});
   s.tx.assign(std::max(proto::max_encoded_frame_bytes(proto::profile_payload_bytes(max_lines, true)),

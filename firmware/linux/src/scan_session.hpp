@@ -16,6 +16,7 @@
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/head/head.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/proto/protocol.hpp"
@@ -48,8 +49,8 @@ struct scan_session_config {
 /// The session of the head's options (head_options: cell size, segmentation, material, policy,
 /// K, gaps) over the platform the calibration sees: X from calib::platform_x_range_mm, one row
 /// of pitch_um per frame (at least 1 um with the encoder), positions by pitch_um per frame or
-/// encoder_um_per_count. true_volume_mm3 stays unknown. Empty string or the error.
-std::string make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
+/// encoder_um_per_count. true_volume_mm3 stays unknown. io::outcome: success or the error.
+io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
                                 std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out);
 
 /// One frame as the session needs it.
@@ -73,9 +74,9 @@ class scan_session {
   scan_session& operator=(const scan_session&) = delete;
 
   /// Allocates the chain and the map and checks the configuration (the chain's begin()).
-  /// Empty string or the error. Messages go to `sink`, counts to `counters` (both outlive the
+  /// io::outcome: success or the error. Messages go to `sink`, counts to `counters` (both outlive the
   /// session).
-  std::string open(const scan_session_config& c, port::message_sink& sink, head_counters& counters);
+  io::outcome open(const scan_session_config& c, port::message_sink& sink, head_counters& counters);
 
   /// One frame: a profile message, and at the scan's last frame the measurement and the
   /// scan-end. A frame when no scan is active starts one (thresholds set since are applied

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "ridgeline/head/head.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/io/pgm.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/v4l2_capture.hpp"
@@ -46,10 +47,11 @@ class scan_source : public port::frame_source8 {
 // ---------------------------------------------------------------------------------------------
 class sim_source final : public scan_source {
  public:
-  std::string open(const head_options& o) {
+  io::outcome open(const head_options& o) {
     sim::scan_part_kind kind{};
     if (sim::part_kind_from_string(o.sim_part.c_str(), kind) != status::ok)
-      return "sim-part: unknown part '" + o.sim_part + "' (straight, curved, annular or dots)";
+      return io::outcome::failure(status::invalid_argument,
+                                  "sim-part: unknown part '" + o.sim_part + "' (straight, curved, annular or dots)");
     part_ = sim::make_part(kind);
     setup_ = sim::default_scan_setup(part_, o.sim_pitch_mm);
     setup_.reflection.enabled = o.sim_reflection > 0.0;  // off by default, as `ridgeline scan`
@@ -67,7 +69,7 @@ class sim_source final : public scan_source {
         const mutable_image_view<std::uint8_t> v{recorded_.data() + frame_px * static_cast<std::size_t>(n),
                                                  sc.width_px, sc.height_px, sc.width_px, 8};
         if (sim::render_scan_frame(setup_, part_, n, v, truth_.data(), truth_.size(), *ws_) != status::ok)
-          return "the simulator refused frame " + std::to_string(n);
+          return io::outcome::failure(status::invalid_argument, "the simulator refused frame " + std::to_string(n));
       }
     }
     return {};
@@ -121,9 +123,9 @@ class sim_source final : public scan_source {
 // ---------------------------------------------------------------------------------------------
 class folder_source final : public scan_source {
  public:
-  std::string open(const std::string& dir) {
+  io::outcome open(const std::string& dir) {
     DIR* d = opendir(dir.c_str());
-    if (d == nullptr) return dir + ": " + std::strerror(errno);
+    if (d == nullptr) return io::outcome::failure(status::io_error, dir + ": " + std::strerror(errno));
     std::map<long, std::string> found;
     while (dirent* e = readdir(d)) {
       const std::string name = e->d_name;
@@ -133,10 +135,10 @@ class folder_source final : public scan_source {
       found[std::strtol(num.c_str(), nullptr, 10)] = dir + "/" + name;
     }
     closedir(d);
-    if (found.empty()) return dir + ": no frame_<n>.pgm files";
+    if (found.empty()) return io::outcome::failure(status::not_found, dir + ": no frame_<n>.pgm files");
     long expect = 0;
     for (const auto& f : found) {
-      if (f.first != expect) return dir + ": frame " + std::to_string(expect) + " is missing";
+      if (f.first != expect) return io::outcome::failure(status::not_found, dir + ": frame " + std::to_string(expect) + " is missing");
       files_.push_back(f.second);
       ++expect;
     }
@@ -177,13 +179,12 @@ class folder_source final : public scan_source {
 // ---------------------------------------------------------------------------------------------
 class v4l2_source final : public scan_source {
  public:
-  std::string open(const std::string& path, std::int32_t w, std::int32_t h) {
+  io::outcome open(const std::string& path, std::int32_t w, std::int32_t h) {
     port::v4l2_config cfg;
     cfg.device_path = path;
     cfg.width_px = w;
     cfg.height_px = h;
-    if (cam_.open(cfg) != status::ok) return std::string(cam_.last_error());
-    return {};
+    return cam_.open(cfg);
   }
   std::int32_t frames_per_scan() const noexcept override { return 0; }
   bool paced_by_head() const noexcept override { return false; }

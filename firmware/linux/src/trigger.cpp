@@ -30,7 +30,7 @@ class encoder_input final : public port::trigger_input {
 trigger_scheduler::trigger_scheduler() = default;
 trigger_scheduler::~trigger_scheduler() = default;
 
-std::string trigger_scheduler::open(const std::string& spec) {
+io::outcome trigger_scheduler::open(const std::string& spec) {
   mode_ = proto::trigger_mode::free_run;
   if (spec.rfind("gpio:", 0) != 0 && spec.rfind("encoder:", 0) != 0) return {};
 #if defined(RIDGELINE_GPIOD_API)
@@ -44,27 +44,28 @@ std::string trigger_scheduler::open(const std::string& spec) {
   }
   port::gpio_line_config lc;
   if (parts[0] == "gpio") {
-    if (parts.size() != 3) return "--trigger gpio:CHIP:LINE expected, got '" + spec + "'";
+    if (parts.size() != 3) return io::outcome::failure(status::invalid_argument, "--trigger gpio:CHIP:LINE expected, got '" + spec + "'");
     lc.chip = parts[1];
     lc.offset = static_cast<std::uint32_t>(std::strtoul(parts[2].c_str(), nullptr, 10));
     auto g = std::make_unique<port::gpio_trigger_input>();
-    if (g->open(lc, port::edge_detection::rising) != status::ok) return std::string(g->last_error());
+    if (io::outcome r = g->open(lc, port::edge_detection::rising); !r.ok()) return r;
     input_ = std::move(g);
     mode_ = proto::trigger_mode::external;
   } else {
-    if (parts.size() != 4) return "--trigger encoder:CHIP:A:B expected, got '" + spec + "'";
+    if (parts.size() != 4) return io::outcome::failure(status::invalid_argument, "--trigger encoder:CHIP:A:B expected, got '" + spec + "'");
     lc.chip = parts[1];
     lc.offset = static_cast<std::uint32_t>(std::strtoul(parts[2].c_str(), nullptr, 10));
     auto e = std::make_unique<encoder_input>();
-    if (e->enc.open(lc, static_cast<std::uint32_t>(std::strtoul(parts[3].c_str(), nullptr, 10)),
-                    port::encoder_mode::quadrature_x4) != status::ok)
-      return std::string(e->enc.last_error());
+    if (io::outcome r = e->enc.open(lc, static_cast<std::uint32_t>(std::strtoul(parts[3].c_str(), nullptr, 10)),
+                                    port::encoder_mode::quadrature_x4);
+        !r.ok())
+      return r;
     input_ = std::move(e);
     mode_ = proto::trigger_mode::encoder;
   }
   return {};
 #else
-  return "--trigger " + spec + ": this build has no GPIO support (libgpiod not found)";
+  return io::outcome::failure(status::unsupported, "--trigger " + spec + ": this build has no GPIO support (libgpiod not found)");
 #endif
 }
 

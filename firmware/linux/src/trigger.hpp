@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/proto/command.hpp"
 
@@ -28,9 +29,9 @@ class trigger_scheduler {
   trigger_scheduler(const trigger_scheduler&) = delete;
   trigger_scheduler& operator=(const trigger_scheduler&) = delete;
 
-  /// Parses and opens `spec` (free-run | gpio:CHIP:LINE | encoder:CHIP:A:B). Empty string or
+  /// Parses and opens `spec` (free-run | gpio:CHIP:LINE | encoder:CHIP:A:B). io::outcome: success or
   /// the error (a malformed spec, a line that cannot be had, no GPIO in this build).
-  std::string open(const std::string& spec);
+  io::outcome open(const std::string& spec);
   /// The trigger mode opened (the one the head reports and accepts).
   proto::trigger_mode mode() const noexcept { return mode_; }
   /// The free-run timer starts over at `now_ns` (start, a start command).

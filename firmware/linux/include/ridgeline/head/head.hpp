@@ -9,7 +9,8 @@
 // and health messages. Everything is allocated in open(); the per-frame path does not allocate
 // (the folder source excepted: it reads one file per frame).
 //
-// Errors are values: open() returns an empty string or a sentence for a person.
+// Errors are values: open() and the option setters return the host's io::outcome (a status code
+// and a sentence for a person).
 #ifndef RIDGELINE_HEAD_HEAD_HPP
 #define RIDGELINE_HEAD_HEAD_HPP
 
@@ -20,6 +21,7 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/extract/reflection.hpp"
+#include "ridgeline/io/outcome.hpp"
 #include "ridgeline/measure/scan_plan.hpp"
 
 namespace ridgeline::head {
@@ -75,11 +77,12 @@ struct head_options {
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
 };
 
-/// Applies one setting by its key ("source", "tcp", ...). Empty string or the error.
-std::string apply_option(const std::string& key, const std::string& value, head_options& o);
+/// Applies one setting by its key ("source", "tcp", ...): success, or invalid_argument (a bad
+/// value, an unknown key) with the sentence.
+io::outcome apply_option(const std::string& key, const std::string& value, head_options& o);
 /// Applies a configuration file's text: `key = value` lines, `#` comments, blank lines.
 /// Errors name the line ("line 3: unknown key 'x'").
-std::string apply_config_text(const std::string& text, head_options& o);
+io::outcome apply_config_text(const std::string& text, head_options& o);
 /// The help text of the executable.
 const char* usage_text() noexcept;
 
@@ -108,8 +111,9 @@ class head {
   head(const head&) = delete;
   head& operator=(const head&) = delete;
 
-  /// Sets everything up (source, calibration, chain, sinks). Empty string or the error.
-  std::string open(const head_options& o);
+  /// Sets everything up (source, calibration, chain, sinks): success, or the failing step's code and
+  /// sentence.
+  io::outcome open(const head_options& o);
   /// Runs until `stop` becomes true (a signal handler's flag) or max_scans scans are done:
   /// the frame in progress is finished, then the transmit queues are flushed for at most
   /// flush_timeout_ms and everything is closed. Returns 0, or 1 after a device failure
