@@ -198,8 +198,8 @@ io::outcome parse_steps_csv(const std::string& path, std::vector<step_entry>& ou
     step_entry e;
     std::int64_t s = 0;
     double z = 0.0;
-    if (!parse_int_option(std::string(f[0]), "step", 0, 999999, s).empty()) return io::outcome::failure(status::bad_format, where + "bad step number");
-    if (!parse_double_option(std::string(f[1]), "z_mm", -1e6, 1e6, z).empty()) return io::outcome::failure(status::bad_format, where + "bad z_mm value");
+    if (!parse_int_option(std::string(f[0]), "step", 0, 999999, s).ok()) return io::outcome::failure(status::bad_format, where + "bad step number");
+    if (!parse_double_option(std::string(f[1]), "z_mm", -1e6, 1e6, z).ok()) return io::outcome::failure(status::bad_format, where + "bad z_mm value");
     for (const step_entry& o : out)
       if (o.step == s) return io::outcome::failure(status::bad_format, where + "step " + std::to_string(s) + " listed twice");
     e.step = s;
@@ -219,14 +219,14 @@ bool parse_board(const std::string& spec, calib::dot_grid_board& b) {
   const std::size_t colon2 = spec.find(':', colon + 1);
   std::int64_t rows = 0, cols = 0;
   double pitch = 0.0;
-  if (!parse_int_option(spec.substr(5, x - 5), "board", 3, 64, rows).empty()) return false;
-  if (!parse_int_option(spec.substr(x + 1, colon - x - 1), "board", 3, 64, cols).empty()) return false;
+  if (!parse_int_option(spec.substr(5, x - 5), "board", 3, 64, rows).ok()) return false;
+  if (!parse_int_option(spec.substr(x + 1, colon - x - 1), "board", 3, 64, cols).ok()) return false;
   if (!parse_double_option(spec.substr(colon + 1, colon2 == std::string::npos ? std::string::npos : colon2 - colon - 1),
-                           "board", 1e-3, 1e4, pitch).empty())
+                           "board", 1e-3, 1e4, pitch).ok())
     return false;
   double diameter = pitch / 2.0;
   if (colon2 != std::string::npos &&
-      (!parse_double_option(spec.substr(colon2 + 1), "board", 0.0, 1e4, diameter).empty() || !(diameter < pitch)))
+      (!parse_double_option(spec.substr(colon2 + 1), "board", 0.0, 1e4, diameter).ok() || !(diameter < pitch)))
     return false;
   if (rows * cols > 512) return false;
   b.rows = static_cast<std::int32_t>(rows);
@@ -375,7 +375,7 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
         continue;
       }
       std::int64_t v = 0;
-      if (!parse_int_option(line, "pose", 0, 999999, v).empty()) return fail(command, where + "bad pose number");
+      if (!parse_int_option(line, "pose", 0, 999999, v).ok()) return fail(command, where + "bad pose number");
       for (std::int64_t o : ids)
         if (o == v) return fail(command, where + "pose " + line + " listed twice");
       ids.push_back(v);
@@ -704,7 +704,6 @@ int run_map(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"calib", true}, {"axis", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a, true); rc >= 0) return rc;
-  std::string err;
   const std::string* cal_path = a.last("calib");
   if (cal_path == nullptr || cal_path->empty()) return usage_error(command, "--calib FILE is required");
   stripe_axis axis = stripe_axis::rows;
@@ -765,7 +764,6 @@ int run_simulate_calib(int argc, char** argv) {
                                           {"width", true}, {"height", true}, {"out", true},     {"poses", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
-  std::string err;
   const std::string kind = *a.last("calib");
   if (kind != "auto" && kind != "two-step") return usage_error(command, "--calib: expected auto or two-step, got '" + kind + "'");
   const std::string* out_dir = a.last("out");
@@ -780,9 +778,9 @@ int run_simulate_calib(int argc, char** argv) {
   for (const int_opt& o : {int_opt{"steps", 1, 64, &nsteps}, int_opt{"poses", 1, 64, &nposes}, int_opt{"width", 64, 8192, &width},
                            int_opt{"height", 64, 8192, &height}, int_opt{"seed", 0, INT64_MAX / 4, &seed}})
     if (const std::string* v = a.last(o.name))
-      if (!(err = parse_int_option(*v, o.name, o.lo, o.hi, *o.value)).empty()) return usage_error(command, err);
+      if (const io::outcome r = parse_int_option(*v, o.name, o.lo, o.hi, *o.value); !r.ok()) return usage_error(command, r.error);
   if (const std::string* v = a.last("step-mm"))
-    if (!(err = parse_double_option(*v, "step-mm", 0.01, 100.0, step_mm)).empty()) return usage_error(command, err);
+    if (const io::outcome r = parse_double_option(*v, "step-mm", 0.01, 100.0, step_mm); !r.ok()) return usage_error(command, r.error);
 
   sim::calib_scene s = sim::default_calib_scene(static_cast<std::int32_t>(width), static_cast<std::int32_t>(height));
   s.lift_steps = static_cast<std::int32_t>(nsteps);

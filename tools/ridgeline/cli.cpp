@@ -64,10 +64,11 @@ std::string parse_args(int argc, char** argv, int first, const std::vector<optio
   return {};
 }
 
-std::string parse_int_option(const std::string& text, const char* name, std::int64_t lo,
+io::outcome parse_int_option(const std::string& text, const char* name, std::int64_t lo,
                              std::int64_t hi, std::int64_t& out) {
-  const std::string err = std::string("--") + name + ": expected an integer in " +
-                          std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + text + "'";
+  const io::outcome err = io::outcome::failure(status::invalid_argument, std::string("--") + name +
+                                                                         ": expected an integer in " + std::to_string(lo) +
+                                                                         ".." + std::to_string(hi) + ", got '" + text + "'");
   if (text.empty() || text.size() > 19) return err;
   std::size_t i = text[0] == '-' ? 1 : 0;
   if (i == text.size()) return err;
@@ -80,12 +81,12 @@ std::string parse_int_option(const std::string& text, const char* name, std::int
   return {};
 }
 
-std::string parse_double_option(const std::string& text, const char* name, double lo, double hi,
+io::outcome parse_double_option(const std::string& text, const char* name, double lo, double hi,
                                 double& out) {
   char range[96];
   std::snprintf(range, sizeof range, "%g..%g", lo, hi);
-  const std::string err =
-      std::string("--") + name + ": expected a number in " + range + ", got '" + text + "'";
+  const io::outcome err = io::outcome::failure(
+      status::invalid_argument, std::string("--") + name + ": expected a number in " + range + ", got '" + text + "'");
   if (text.empty()) return err;
   char* end = nullptr;
   errno = 0;
@@ -447,11 +448,11 @@ const char* usage_text(const std::string& command) {
   return nullptr;
 }
 
-std::string parse_int_options(const parsed_args& a, const std::vector<int_option>& table) {
+io::outcome parse_int_options(const parsed_args& a, const std::vector<int_option>& table) {
   for (const int_option& o : table)
     if (const std::string* v = a.last(o.name)) {
-      std::string err = parse_int_option(*v, o.name, o.lo, o.hi, *o.value);
-      if (!err.empty()) return err;
+      io::outcome r = parse_int_option(*v, o.name, o.lo, o.hi, *o.value);
+      if (!r.ok()) return r;
     }
   return {};
 }

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "ridgeline/io/outcome.hpp"
+
 namespace ridgeline::cli {
 
 /// Exit statuses of every subcommand.
@@ -49,9 +51,9 @@ std::string parse_args(int argc, char** argv, int first, const std::vector<optio
 int parse_command_args(int argc, char** argv, const char* command, const std::vector<option_spec>& specs,
                        parsed_args& out, bool positionals = false);
 
-/// Parses a decimal integer in [lo, hi] (the whole string). Returns an empty string or the
-/// error for option `name` ("--frames: expected an integer in 1..100000, got 'x'").
-std::string parse_int_option(const std::string& text, const char* name, std::int64_t lo,
+/// Parses a decimal integer in [lo, hi] (the whole string). Success, or invalid_argument with
+/// the error for option `name` ("--frames: expected an integer in 1..100000, got 'x'").
+io::outcome parse_int_option(const std::string& text, const char* name, std::int64_t lo,
                              std::int64_t hi, std::int64_t& out);
 /// One integer option of a table: --name, its range, and where the value goes (left as it is
 /// when the option is absent).
@@ -60,12 +62,12 @@ struct int_option {
   std::int64_t lo, hi;
   std::int64_t* value;
 };
-/// Parses every option of `table` present in `a` (the last occurrence wins). Returns an empty
-/// string or the first error, as parse_int_option.
-std::string parse_int_options(const parsed_args& a, const std::vector<int_option>& table);
+/// Parses every option of `table` present in `a` (the last occurrence wins). Success or the
+/// first error, as parse_int_option.
+io::outcome parse_int_options(const parsed_args& a, const std::vector<int_option>& table);
 
 /// Parses a finite decimal number in [lo, hi], as parse_int_option.
-std::string parse_double_option(const std::string& text, const char* name, double lo, double hi,
+io::outcome parse_double_option(const std::string& text, const char* name, double lo, double hi,
                                 double& out);
 
 /// The usage text of a subcommand ("extract", "simulate", "demo", "calibrate", "map", "help"), or of the whole tool

@@ -79,12 +79,11 @@ int run_demo(int argc, char** argv) {
       {"frames", true}, {"scenario", true}, {"width", true}, {"height", true}, {"seed", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
-  std::string err;
 
   std::int64_t frames = 0, width = 640, height = 480, seed = 1;
-  if (!(err = parse_int_options(a, {int_option{"frames", 1, 10000, &frames}, int_option{"width", 1, tool_max_line_px, &width},
+  if (const io::outcome r = parse_int_options(a, {int_option{"frames", 1, 10000, &frames}, int_option{"width", 1, tool_max_line_px, &width},
                            int_option{"height", 1, tool_max_line_px, &height},
-                           int_option{"seed", 0, INT64_MAX, &seed}})).empty()) return usage_error(command, err);
+                           int_option{"seed", 0, INT64_MAX, &seed}}); !r.ok()) return usage_error(command, r.error);
 
   std::vector<sim::scenario_id> scenarios;
   for (const std::string& list : a.all("scenario")) {

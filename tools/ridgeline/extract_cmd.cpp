@@ -18,7 +18,6 @@ constexpr const char* command = "extract";
 
 // Reads the method options into s; returns the usage error or "".
 std::string settings_from(const parsed_args& a, method_settings& s) {
-  std::string e;
   std::int64_t v = 0;
   double d = 0.0;
   if (const std::string* m = a.last("method"))
@@ -32,9 +31,9 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
       return "unknown axis '" + *ax + "' (rows or cols)";
   }
   if (const std::string* k = a.last("k"))
-    if (!(e = parse_k_option(*k, s)).empty()) return e;
+    if (const io::outcome r = parse_k_option(*k, s); !r.ok()) return r.error;
   if (const std::string* f = a.last("filter")) {
-    if (!(e = parse_int_option(*f, "filter", 1, max_mean_filter_width_px, v)).empty()) return e;
+    if (const io::outcome r = parse_int_option(*f, "filter", 1, max_mean_filter_width_px, v); !r.ok()) return r.error;
     if (v % 2 == 0) return "--filter: the mean filter width must be odd, got " + *f;
     s.mean_filter_width_px = static_cast<std::int32_t>(v);
   }
@@ -49,17 +48,17 @@ std::string settings_from(const parsed_args& a, method_settings& s) {
     else return "unknown weight '" + *w + "' (density or linear)";
   }
   if (const std::string* t = a.last("threshold")) {
-    if (!(e = parse_int_option(*t, "threshold", 0, 65535, v)).empty()) return e;
+    if (const io::outcome r = parse_int_option(*t, "threshold", 0, 65535, v); !r.ok()) return r.error;
     s.ggcm_threshold_dn = static_cast<std::int32_t>(v);
   }
   if (const std::string* sg = a.last("sigma")) {
-    if (!(e = parse_double_option(*sg, "sigma", steger_min_sigma_q8 / 256.0,
-                                      steger_max_sigma_q8 / 256.0, d)).empty())
-      return e;
+    if (const io::outcome r = parse_double_option(*sg, "sigma", steger_min_sigma_q8 / 256.0,
+                                      steger_max_sigma_q8 / 256.0, d); !r.ok())
+      return r.error;
     s.steger_sigma_q8 = static_cast<std::int32_t>(std::lround(d * 256.0));
   }
   if (const std::string* c = a.last("curvature")) {
-    if (!(e = parse_double_option(*c, "curvature", 0.0, 65536.0, d)).empty()) return e;
+    if (const io::outcome r = parse_double_option(*c, "curvature", 0.0, 65536.0, d); !r.ok()) return r.error;
     s.steger_curvature_q8 = static_cast<std::int32_t>(std::lround(d * 256.0));
   }
   return {};

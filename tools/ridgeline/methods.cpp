@@ -35,14 +35,14 @@ bool parse_policy(const std::string& name, spot_policy& out) noexcept {
   return true;
 }
 
-std::string parse_k_option(const std::string& text, method_settings& s) {
+io::outcome parse_k_option(const std::string& text, method_settings& s) {
   if (text == "auto") {
     s.k_auto = true;
     return {};
   }
   std::int64_t v = 0;
-  const std::string e = parse_int_option(text, "k", 1, 65535, v);
-  if (!e.empty()) return e + " (or auto)";
+  const io::outcome r = parse_int_option(text, "k", 1, 65535, v);
+  if (!r.ok()) return io::outcome::failure(r.code, r.error + " (or auto)");
   s.k_auto = false;
   s.gradient_threshold_dn = static_cast<std::int32_t>(v);
   return {};

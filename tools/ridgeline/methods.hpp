@@ -31,8 +31,9 @@ bool parse_method(const std::string& name, method_id& out) noexcept;
 bool parse_policy(const std::string& name, spot_policy& out) noexcept;
 
 struct method_settings;
-/// Parses the value of --k: "auto" (k_auto) or a fixed K of 1..65535 DN; "" or the usage error.
-std::string parse_k_option(const std::string& text, method_settings& s);
+/// Parses the value of --k: "auto" (k_auto) or a fixed K of 1..65535 DN; success, or
+/// invalid_argument with the usage error.
+io::outcome parse_k_option(const std::string& text, method_settings& s);
 
 /// What to run, with the parameters the command line may change. Grey levels that default to
 /// "scaled" follow the frame's bit depth: the 8-bit value times 2^(bits - 8).

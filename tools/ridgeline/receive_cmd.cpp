@@ -242,11 +242,11 @@ int run_receive(int argc, char** argv) {
   if (const int rc = parse_command_args(argc, argv, cmd_name, specs, a); rc >= 0) return rc;
   if (a.has("tcp") == a.has("serial")) return usage_error(cmd_name, "give exactly one of --tcp HOST:PORT and --serial DEVICE");
   std::int64_t scans = 1, timeout_s = 60, baud = 115200;
-  if (std::string err = parse_int_options(a, {{"scans", 0, 1000000, &scans},
+  if (const io::outcome r = parse_int_options(a, {{"scans", 0, 1000000, &scans},
                                               {"timeout-s", 1, 86400, &timeout_s},
                                               {"baud", 50, 4000000, &baud}});
-      !err.empty())
-    return usage_error(cmd_name, err);
+      !r.ok())
+    return usage_error(cmd_name, r.error);
   if (scans > 0 && !a.has("out")) return usage_error(cmd_name, "--out DIR is needed (or --scans 0 to only send commands)");
   const std::string out_dir = a.has("out") ? *a.last("out") : std::string();
   const bool quiet = a.has("quiet") || !::isatty(2);  // the progress line only on a terminal
@@ -264,14 +264,14 @@ int run_receive(int argc, char** argv) {
       else return usage_error(cmd_name, "--command: expected start, stop or read-version, got '" + o.second + "'");
     } else if (o.first == "set-exposure-us") {
       std::int64_t v = 0;
-      if (std::string err = parse_int_option(o.second, "set-exposure-us", 0, 0xFFFFFFFFll, v); !err.empty())
-        return usage_error(cmd_name, err);
+      if (const io::outcome r = parse_int_option(o.second, "set-exposure-us", 0, 0xFFFFFFFFll, v); !r.ok())
+        return usage_error(cmd_name, r.error);
       c.code = proto::command_code::set_exposure;
       c.exposure_us = static_cast<std::uint32_t>(v);
     } else if (o.first == "set-period-us") {
       std::int64_t v = 0;
-      if (std::string err = parse_int_option(o.second, "set-period-us", 0, 0xFFFFFFFFll, v); !err.empty())
-        return usage_error(cmd_name, err);
+      if (const io::outcome r = parse_int_option(o.second, "set-period-us", 0, 0xFFFFFFFFll, v); !r.ok())
+        return usage_error(cmd_name, r.error);
       c.code = proto::command_code::set_trigger_mode;
       c.trigger.free_run_period_us = static_cast<std::uint32_t>(v);
     } else {
@@ -286,7 +286,7 @@ int run_receive(int argc, char** argv) {
     const std::string& hp = *a.last("tcp");
     const std::size_t c = hp.rfind(':');
     std::int64_t port = 0;
-    if (c == std::string::npos || !parse_int_option(hp.substr(c + 1), "tcp", 1, 65535, port).empty())
+    if (c == std::string::npos || !parse_int_option(hp.substr(c + 1), "tcp", 1, 65535, port).ok())
       return usage_error(cmd_name, "--tcp: expected HOST:PORT, got '" + hp + "'");
     if (const io::outcome r = l.tcp.connect(hp.substr(0, c), static_cast<std::uint16_t>(port), 5000000000LL); !r.ok())
       return input_error(cmd_name, hp, r.error);

@@ -409,8 +409,8 @@ int run_scan(int argc, char** argv) {
   opt.write_frames = a.has("write-frames");
   opt.reflection = a.has("reflection") || a.has("reflection-intensity");
   if (const std::string* v = a.last("reflection-intensity"))
-    if (!(err = parse_double_option(*v, "reflection-intensity", 0.0, 1.0, opt.reflection_intensity)).empty())
-      return usage_error(command, err);
+    if (const io::outcome r = parse_double_option(*v, "reflection-intensity", 0.0, 1.0, opt.reflection_intensity); !r.ok())
+      return usage_error(command, r.error);
   if (const std::string* m = a.last("material")) {
     if (*m == "transparent") opt.transparent = true;
     else if (*m != "opaque") return usage_error(command, "--material: expected opaque or transparent, got '" + *m + "'");
@@ -422,7 +422,7 @@ int run_scan(int argc, char** argv) {
   }
 
   if (const std::string* p = a.last("pitch-mm")) {
-    if (!(err = parse_double_option(*p, "pitch-mm", 0.001, 100.0, opt.pitch_mm)).empty()) return usage_error(command, err);
+    if (const io::outcome r = parse_double_option(*p, "pitch-mm", 0.001, 100.0, opt.pitch_mm); !r.ok()) return usage_error(command, r.error);
     const double um = opt.pitch_mm * 1000.0;
     if (std::fabs(um - std::round(um)) > 1e-6)
       return usage_error(command, "--pitch-mm: must be a whole number of um (0.001 mm steps), got '" + *p + "'");
@@ -432,14 +432,13 @@ int run_scan(int argc, char** argv) {
   }
   std::int64_t seed = 1, cell = opt.cell_um, thr = opt.threshold_um, rim = opt.rim_cells, ring = opt.datum_ring_cells,
                gap = opt.max_gap_um;
-  if (!(err = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed},
+  if (const io::outcome r = parse_int_options(a, {int_option{"seed", 0, INT64_MAX / 4, &seed},
                                     int_option{"cell-um", 1, scan_limits::max_cell_um, &cell},
                                     int_option{"threshold-um", 0, scan_limits::max_threshold_um, &thr},
                                     int_option{"rim-cells", 0, scan_limits::max_rim_margin_cells, &rim},
                                     int_option{"datum-ring-cells", 0, scan_limits::max_datum_ring_cells, &ring},
-                                    int_option{"max-gap-um", 0, scan_limits::max_gap_um, &gap}}))
-           .empty())
-    return usage_error(command, err);
+                                    int_option{"max-gap-um", 0, scan_limits::max_gap_um, &gap}}); !r.ok())
+    return usage_error(command, r.error);
   opt.seed = static_cast<std::uint64_t>(seed);
   opt.cell_um = static_cast<std::int32_t>(cell);
   opt.threshold_um = static_cast<std::int32_t>(thr);
@@ -447,7 +446,7 @@ int run_scan(int argc, char** argv) {
   opt.datum_ring_cells = static_cast<std::int32_t>(ring);
   opt.max_gap_um = static_cast<std::int32_t>(gap);
   if (const std::string* v = a.last("min-area-mm2"))
-    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2)).empty()) return usage_error(command, err);
+    if (const io::outcome r = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2); !r.ok()) return usage_error(command, r.error);
   if (const std::string* ax = a.last("axis")) {
     if (*ax == "rows") opt.axis_choice = 0;
     else if (*ax == "cols") opt.axis_choice = 1;
@@ -455,7 +454,7 @@ int run_scan(int argc, char** argv) {
     else return usage_error(command, "--axis: expected rows, cols or auto, got '" + *ax + "'");
   }
   if (const std::string* k = a.last("k"))
-    if (!(err = parse_k_option(*k, opt.k)).empty()) return usage_error(command, err);
+    if (const io::outcome r = parse_k_option(*k, opt.k); !r.ok()) return usage_error(command, r.error);
   if (const std::string* rs = a.last("reflection-side")) {
     if (!reflection_side_from_string(rs->c_str(), opt.reflection_side_choice))
       return usage_error(command, "--reflection-side: expected none, after, before or auto, got '" + *rs + "'");

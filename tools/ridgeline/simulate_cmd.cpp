@@ -42,7 +42,6 @@ int run_simulate(int argc, char** argv) {
                                           {"list", false}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
-  std::string err;
   if (a.has("list")) {
     for (sim::scenario_id id : sim::all_scenarios) std::printf("%s\n", sim::to_string(id));
     return exit_ok;
@@ -57,9 +56,9 @@ int run_simulate(int argc, char** argv) {
   if (out_dir == nullptr || out_dir->empty()) return usage_error(command, "--out DIR is required");
 
   std::int64_t frames = 10, width = 640, height = 480, seed = 1;
-  if (!(err = parse_int_options(a, {int_option{"frames", 1, 100000, &frames}, int_option{"width", 1, tool_max_line_px, &width},
+  if (const io::outcome r = parse_int_options(a, {int_option{"frames", 1, 100000, &frames}, int_option{"width", 1, tool_max_line_px, &width},
                            int_option{"height", 1, tool_max_line_px, &height},
-                           int_option{"seed", 0, INT64_MAX, &seed}})).empty()) return usage_error(command, err);
+                           int_option{"seed", 0, INT64_MAX, &seed}}); !r.ok()) return usage_error(command, r.error);
 
   const sim::stripe_scenario s =
       sim::make_scenario(id, static_cast<int>(width), static_cast<int>(height));

@@ -23,8 +23,7 @@ bool parse_roi(const std::string& text, cell_rect& out) {
   for (int k = 0; k < 4; ++k) {
     const std::size_t end = k < 3 ? text.find(',', pos) : text.size();
     if (end == std::string::npos) return false;
-    std::string err = parse_int_option(text.substr(pos, end - pos), "plane", 0, 32766, v[k]);
-    if (!err.empty()) return false;
+    if (!parse_int_option(text.substr(pos, end - pos), "plane", 0, 32766, v[k]).ok()) return false;
     pos = end + 1;
   }
   if (v[2] < v[0] || v[3] < v[1]) return false;
@@ -42,7 +41,6 @@ int run_volume(int argc, char** argv) {
                                           {"json", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
-  std::string err;
   const std::string* dir = a.last("map");
   if (dir == nullptr || dir->empty()) return usage_error(command, "--map DIR is required");
 
@@ -64,8 +62,8 @@ int run_volume(int argc, char** argv) {
   if (t != nullptr && o != nullptr) return usage_error(command, "--threshold-um and --otsu exclude each other");
   if (t != nullptr) {
     std::int64_t v = 0;
-    if (!(err = parse_int_option(*t, "threshold-um", -1000000000, 1000000000, v)).empty())
-      return usage_error(command, err);
+    if (const io::outcome r = parse_int_option(*t, "threshold-um", -1000000000, 1000000000, v); !r.ok())
+      return usage_error(command, r.error);
     opt.threshold = io::volume_threshold_mode::fixed;
     opt.threshold_um = static_cast<std::int32_t>(v);
   } else if (o != nullptr) {
@@ -77,17 +75,16 @@ int run_volume(int argc, char** argv) {
       return usage_error(command, "--otsu: expected 1d or 3d, got '" + *o + "'");
   }
   std::int64_t min_height = 0, rim = opt.rim_margin_cells, ring = opt.datum_ring_cells;
-  if (!(err = parse_int_options(a, {int_option{"min-height-um", -1000000000, 1000000000, &min_height},
+  if (const io::outcome r = parse_int_options(a, {int_option{"min-height-um", -1000000000, 1000000000, &min_height},
                                     int_option{"rim-cells", 0, scan_limits::max_rim_margin_cells, &rim},
-                                    int_option{"datum-ring-cells", 0, scan_limits::max_datum_ring_cells, &ring}}))
-           .empty())
-    return usage_error(command, err);
+                                    int_option{"datum-ring-cells", 0, scan_limits::max_datum_ring_cells, &ring}}); !r.ok())
+    return usage_error(command, r.error);
   opt.min_height_um = static_cast<std::int32_t>(min_height);
   opt.rim_margin_cells = static_cast<std::int32_t>(rim);
   opt.datum_ring_cells = static_cast<std::int32_t>(ring);
   if (const std::string* v = a.last("min-area-mm2"))
-    if (!(err = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2)).empty())
-      return usage_error(command, err);
+    if (const io::outcome r = parse_double_option(*v, "min-area-mm2", 0.0, scan_limits::max_min_area_mm2, opt.min_area_mm2); !r.ok())
+      return usage_error(command, r.error);
   opt.drop_border_regions = a.has("drop-border");
 
   io::depth_map_data data;
