@@ -225,8 +225,9 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
   if (rc == -1) wait_exit(pid, 1000);
   REQUIRE(rc == 0);
   const std::string j = read_file(dir + "/out/scan_0/results.json");
-  CHECK(j.find("\"volume_mm3\": 2.500000, \"area_mm2\": null") != std::string::npos);
-  CHECK(j.find("\"min_height_mm\": 0.000, \"max_height_mm\": null, \"mean_height_mm\": null") != std::string::npos);
+  // Numbers as io::json_writer writes them: fixed decimals without trailing zeros (a measured 0 is 0).
+  CHECK(j.find("\"volume_mm3\": 2.5, \"area_mm2\": null") != std::string::npos);
+  CHECK(j.find("\"min_height_mm\": 0, \"max_height_mm\": null, \"mean_height_mm\": null") != std::string::npos);
   CHECK(j.find("\"centroid_mm\": [null, null, null]") != std::string::npos);
   const std::string so = read_file(dir + "/stdout.txt");
   CHECK(so.find("measured volume 2.5000 mm3") != std::string::npos);

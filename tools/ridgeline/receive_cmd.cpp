@@ -20,6 +20,7 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/proto/protocol.hpp"
@@ -85,9 +86,11 @@ std::vector<std::uint8_t> encode_profiles_bin(const scan_data& s) {
 }
 
 // A region's value in the unit of `scale` when it was measured, else null (absent on the wire).
-std::string measured_or_null(const proto::region_measurement& r, std::uint16_t presence_bit, std::int64_t v,
-                             double scale, int decimals) {
-  return r.has(presence_bit) ? fmt(static_cast<double>(v) * scale, decimals) : std::string("null");
+/// A measured value (its presence bit set), scaled, with `decimals` decimals; else null.
+void measured_or_null(io::json_writer& w, const proto::region_measurement& r, std::uint16_t presence_bit,
+                      std::int64_t v, double scale, int decimals) {
+  if (r.has(presence_bit)) w.fixed(static_cast<double>(v) * scale, decimals);
+  else w.null();
 }
 
 const char* trigger_name(proto::trigger_mode t) {
@@ -100,23 +103,36 @@ const char* trigger_name(proto::trigger_mode t) {
 }
 
 // The rules of the head's depth map (docs/protocol.md 11a), as the scan-end carried them.
-std::string map_rules_json(const proto::scan_end_message& e) {
-  return "{\"x0_um\": " + std::to_string(e.map_x0_um) + ", \"y0_um\": " + std::to_string(e.map_y0_um) +
-         ", \"cell_x_um\": " + std::to_string(e.map_cell_x_um) + ", \"cell_y_um\": " + std::to_string(e.map_cell_y_um) +
-         ", \"width_cells\": " + std::to_string(e.map_width_cells) + ", \"height_cells\": " +
-         std::to_string(e.map_height_cells) + ", \"max_gap_um\": " + std::to_string(e.max_gap_um) +
-         ", \"max_gap_rows\": " + std::to_string(e.max_gap_rows) + ", \"z_min_um\": " + std::to_string(e.z_min_um) +
-         ", \"z_max_um\": " + std::to_string(e.z_max_um) + ", \"direction\": " + std::to_string(e.direction) + "}";
+void map_rules_json(io::json_writer& w, const proto::scan_end_message& e) {
+  w.begin_object(true)
+      .field("x0_um", e.map_x0_um)
+      .field("y0_um", e.map_y0_um)
+      .field("cell_x_um", e.map_cell_x_um)
+      .field("cell_y_um", e.map_cell_y_um)
+      .field("width_cells", e.map_width_cells)
+      .field("height_cells", e.map_height_cells)
+      .field("max_gap_um", e.max_gap_um)
+      .field("max_gap_rows", e.max_gap_rows)
+      .field("z_min_um", e.z_min_um)
+      .field("z_max_um", e.z_max_um)
+      .field("direction", e.direction)
+      .end_object();
 }
 
-std::string counters_json(const proto::frame_decoder_counters& c) {
-  return "{\"frames_ok\": " + std::to_string(c.frames_ok) + ", \"idle_delimiters\": " +
-         std::to_string(c.idle_delimiters) + ", \"rejected\": " + std::to_string(c.rejected()) +
-         ", \"oversized\": " + std::to_string(c.oversized) + ", \"cobs_error\": " + std::to_string(c.cobs_error) +
-         ", \"truncated\": " + std::to_string(c.truncated) + ", \"bad_length\": " + std::to_string(c.bad_length) +
-         ", \"bad_crc\": " + std::to_string(c.bad_crc) + ", \"bad_magic\": " + std::to_string(c.bad_magic) +
-         ", \"unknown_version\": " + std::to_string(c.unknown_version) + ", \"unknown_type\": " +
-         std::to_string(c.unknown_type) + "}";
+void counters_json(io::json_writer& w, const proto::frame_decoder_counters& c) {
+  w.begin_object(true)
+      .field("frames_ok", c.frames_ok)
+      .field("idle_delimiters", c.idle_delimiters)
+      .field("rejected", c.rejected())
+      .field("oversized", c.oversized)
+      .field("cobs_error", c.cobs_error)
+      .field("truncated", c.truncated)
+      .field("bad_length", c.bad_length)
+      .field("bad_crc", c.bad_crc)
+      .field("bad_magic", c.bad_magic)
+      .field("unknown_version", c.unknown_version)
+      .field("unknown_type", c.unknown_type)
+      .end_object();
 }
 
 // Writes DIR/scan_<k>/...; returns an empty string or the error. `measured_mm3` gets the sum.
@@ -170,32 +186,50 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
 
   // results.json
   measured_mm3 = 0.0;
-  std::string j = "{\n  \"format\": \"ridgeline-receive-results\",\n  \"version\": 1,\n";
-  j += "  \"scan_id\": " + std::to_string(e.scan_id) + ",\n  \"first_sequence\": " + std::to_string(e.first_sequence) +
-       ",\n  \"frame_count\": " + std::to_string(e.frame_count) + ",\n  \"profiles_received\": " +
-       std::to_string(s.profiles.size()) + ",\n  \"sequence_gaps\": " + std::to_string(s.sequence_gaps) +
-       ",\n  \"trigger\": \"" + trigger_name(e.trigger) + "\",\n  \"position_um_per_step\": " +
-       fmt(static_cast<double>(e.position_um_q16) / 65536.0, 6) + ",\n  \"encoder_positions\": " +
-       (enc ? "true" : "false") + ",\n  \"map\": " + map_rules_json(e) + ",\n  \"measured\": " + (s.measured ? "true" : "false") + ",\n  \"regions\": [";
-  for (std::size_t k = 0; k < s.regions.size(); ++k) {
-    const proto::region_measurement& r = s.regions[k];
+  io::json_writer w;
+  w.begin_object()
+      .field("format", "ridgeline-receive-results")
+      .field("version", 1)
+      .field("scan_id", e.scan_id)
+      .field("first_sequence", e.first_sequence)
+      .field("frame_count", e.frame_count)
+      .field("profiles_received", s.profiles.size())
+      .field("sequence_gaps", s.sequence_gaps)
+      .field("trigger", trigger_name(e.trigger))
+      .field_fixed("position_um_per_step", static_cast<double>(e.position_um_q16) / 65536.0, 6)
+      .field("encoder_positions", enc)
+      .key("map");
+  map_rules_json(w, e);
+  w.field("measured", s.measured).key("regions").begin_array();
+  for (const proto::region_measurement& r : s.regions) {
     if (r.has(proto::region_flags::volume_present)) measured_mm3 += static_cast<double>(r.volume_um3) * 1e-9;
-    j += std::string(k ? "," : "") + "\n    {\"id\": " + std::to_string(r.region_id) + ", \"valid\": " +
-         ((r.flags & proto::region_flags::valid) ? "true" : "false") + ", \"cells\": " + std::to_string(r.point_count) +
-         ", \"volume_mm3\": " + measured_or_null(r, proto::region_flags::volume_present, r.volume_um3, 1e-9, 6) +
-         ", \"area_mm2\": " + measured_or_null(r, proto::region_flags::area_present, r.area_um2, 1e-6, 6) +
-         ", \"min_height_mm\": " + measured_or_null(r, proto::region_flags::min_height_present, r.min_height_um, 1e-3, 3) +
-         ", \"max_height_mm\": " + measured_or_null(r, proto::region_flags::max_height_present, r.max_height_um, 1e-3, 3) +
-         ", \"mean_height_mm\": " + measured_or_null(r, proto::region_flags::mean_height_present, r.mean_height_um, 1e-3, 3) +
-         ", \"centroid_mm\": [" + measured_or_null(r, proto::region_flags::centroid_x_present, r.centroid_x_um, 1e-3, 3) +
-         ", " + measured_or_null(r, proto::region_flags::centroid_y_present, r.centroid_y_um, 1e-3, 3) + ", " +
-         measured_or_null(r, proto::region_flags::centroid_z_present, r.centroid_z_um, 1e-3, 3) + "]}";
+    w.begin_object(true)
+        .field("id", r.region_id)
+        .field("valid", (r.flags & proto::region_flags::valid) != 0)
+        .field("cells", r.point_count)
+        .key("volume_mm3");
+    measured_or_null(w, r, proto::region_flags::volume_present, r.volume_um3, 1e-9, 6);
+    w.key("area_mm2");
+    measured_or_null(w, r, proto::region_flags::area_present, r.area_um2, 1e-6, 6);
+    w.key("min_height_mm");
+    measured_or_null(w, r, proto::region_flags::min_height_present, r.min_height_um, 1e-3, 3);
+    w.key("max_height_mm");
+    measured_or_null(w, r, proto::region_flags::max_height_present, r.max_height_um, 1e-3, 3);
+    w.key("mean_height_mm");
+    measured_or_null(w, r, proto::region_flags::mean_height_present, r.mean_height_um, 1e-3, 3);
+    w.key("centroid_mm").begin_array(true);
+    measured_or_null(w, r, proto::region_flags::centroid_x_present, r.centroid_x_um, 1e-3, 3);
+    measured_or_null(w, r, proto::region_flags::centroid_y_present, r.centroid_y_um, 1e-3, 3);
+    measured_or_null(w, r, proto::region_flags::centroid_z_present, r.centroid_z_um, 1e-3, 3);
+    w.end_array().end_object();
   }
-  j += std::string(s.regions.empty() ? "" : "\n  ") + "],\n  \"volume_mm3\": " + fmt(measured_mm3, 6) + ",\n";
+  w.end_array().field_fixed("volume_mm3", measured_mm3, 6);
   if (e.flags & proto::scan_end_flags::true_volume_present)
-    j += "  \"true_volume_mm3\": " + fmt(static_cast<double>(e.true_volume_um3) * 1e-9, 6) + ",\n";
-  j += "  \"decoder\": " + counters_json(dec) + ",\n  \"messages_rejected\": " + std::to_string(messages_rejected) +
-       "\n}\n";
+    w.field_fixed("true_volume_mm3", static_cast<double>(e.true_volume_um3) * 1e-9, 6);
+  w.key("decoder");
+  counters_json(w, dec);
+  w.field("messages_rejected", messages_rejected).end_object();
+  const std::string& j = w.str();
   o = io::write_bytes_file(dir + "/results.json", j.data(), j.size());
   if (!o.ok()) return o.error;
   return {};
