@@ -16,6 +16,7 @@
 #include <Eigen/LU>
 
 #include "ridgeline/calib/calib_blob.hpp"
+#include "ridgeline/io/json_writer.hpp"
 
 namespace ridgeline::io {
 
@@ -270,22 +271,6 @@ struct reader {
   }
 };
 
-void put_number(std::string& out, double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  out += buf;
-}
-
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') { o.push_back('\\'); o.push_back(c); }
-    else if (static_cast<unsigned char>(c) < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
-    else o.push_back(c);
-  }
-  return o + "\"";
-}
-
 outcome read_whole(const std::string& path, std::string& text) {
   std::ifstream f(path, std::ios::binary);
   if (!f) return outcome::failure(status::io_error, path + ": cannot open the file: " + std::strerror(errno));
@@ -306,77 +291,70 @@ outcome write_whole(const std::string& path, const void* data, std::size_t n) {
 
 outcome format_calibration_json(const calibration_file& f, std::string& out) {
   const calib::sensor_calibration& c = f.cal;
-  std::string o;
+  json_writer w;
   bool finite = true;
   auto num = [&](double v) {
     if (!std::isfinite(v)) finite = false;
-    put_number(o, v);
+    w.g17(v);
   };
   auto vec3 = [&](const Eigen::Vector3d& v) {
-    o += "[";
-    for (int i = 0; i < 3; ++i) { if (i) o += ", "; num(v(i)); }
-    o += "]";
+    w.begin_array(true);
+    for (int i = 0; i < 3; ++i) num(v(i));
+    w.end_array();
   };
-  o += "{\n  \"format\": \"";
-  o += calibration_format_name;
-  o += "\",\n  \"version\": " + std::to_string(calibration_format_version) + ",\n";
-  o += "  \"image\": {\"width_px\": " + std::to_string(c.image_width_px) +
-       ", \"height_px\": " + std::to_string(c.image_height_px) + "},\n";
-  o += "  \"camera\": {\n";
+  w.begin_object()
+      .field("format", calibration_format_name)
+      .field("version", calibration_format_version)
+      .key("image")
+      .begin_object(true)
+      .field("width_px", c.image_width_px)
+      .field("height_px", c.image_height_px)
+      .end_object();
+  w.key("camera").begin_object();
   const std::pair<const char*, double> cam[] = {{"fx_px", c.camera.fx_px}, {"fy_px", c.camera.fy_px},
                                                 {"cx_px", c.camera.cx_px}, {"cy_px", c.camera.cy_px},
                                                 {"k1", c.camera.k1},       {"k2", c.camera.k2},
                                                 {"k3", c.camera.k3},       {"p1", c.camera.p1},
                                                 {"p2", c.camera.p2}};
-  for (std::size_t i = 0; i < 9; ++i) {
-    o += std::string("    \"") + cam[i].first + "\": ";
-    num(cam[i].second);
-    o += i + 1 < 9 ? ",\n" : "\n";
+  for (const auto& m : cam) {
+    w.key(m.first);
+    num(m.second);
   }
-  o += "  },\n  \"world_frame\": " + json_string(calib::to_string(f.frame)) + ",\n";
-  o += "  \"world_to_camera\": {\n    \"R\": [";
+  w.end_object().field("world_frame", calib::to_string(f.frame));
+  w.key("world_to_camera").begin_object().key("R").begin_array();
   for (int r = 0; r < 3; ++r) {
-    o += r ? ",\n          [" : "[";
-    for (int k = 0; k < 3; ++k) { if (k) o += ", "; num(c.world_to_camera.R(r, k)); }
-    o += "]";
+    w.begin_array(true);
+    for (int k = 0; k < 3; ++k) num(c.world_to_camera.R(r, k));
+    w.end_array();
   }
-  o += "],\n    \"t_mm\": ";
+  w.end_array().key("t_mm");
   vec3(c.world_to_camera.t_mm);
-  o += "\n  },\n  \"laser_plane_camera\": {\"n\": ";
+  w.end_object();
+  w.key("laser_plane_camera").begin_object(true).key("n");
   vec3(c.laser_in_camera.n);
-  o += ", \"d_mm\": ";
+  w.key("d_mm");
   num(c.laser_in_camera.d_mm);
-  o += "},\n  \"method\": " + json_string(f.method) + ",\n  \"report\": {";
-  bool first = true;
+  w.end_object().field("method", f.method).key("report").begin_object();
   for (const auto& fig : f.figures) {
-    o += first ? "\n    " : ",\n    ";
-    first = false;
-    o += json_string(fig.first) + ": ";
+    w.key(fig.first);
     num(fig.second);
   }
-  for (const auto& note : f.notes) {
-    o += first ? "\n    " : ",\n    ";
-    first = false;
-    o += json_string(note.first) + ": " + json_string(note.second);
-  }
+  for (const auto& note : f.notes) w.field(note.first, note.second);
   if (!f.parameters.empty()) {
-    o += first ? "\n    " : ",\n    ";
-    first = false;
-    o += "\"parameters\": {";
-    for (std::size_t i = 0; i < f.parameters.size(); ++i) {
-      o += i ? ",\n      " : "\n      ";
-      o += json_string(f.parameters[i].name) + ": {\"value\": ";
-      num(f.parameters[i].value);
-      o += ", \"sigma\": ";
-      if (std::isnan(f.parameters[i].sigma)) o += "null";  // not determined by the data
-      else num(f.parameters[i].sigma);
-      o += "}";
+    w.key("parameters").begin_object();
+    for (const auto& p : f.parameters) {
+      w.key(p.name).begin_object(true).key("value");
+      num(p.value);
+      w.key("sigma");
+      if (std::isnan(p.sigma)) w.null();  // not determined by the data
+      else num(p.sigma);
+      w.end_object();
     }
-    o += "\n    }";
+    w.end_object();
   }
-  o += first ? "}\n}\n" : "\n  }\n}\n";
+  w.end_object().end_object();
   if (!finite) return outcome::failure(status::bad_format, "a calibration value is not a finite number");
-  out = std::move(o);
+  out = w.str();
   return outcome::success();
 }
 
