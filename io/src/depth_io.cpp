@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ridgeline/core/crc32.hpp"
+#include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/io/pgm.hpp"
 
 namespace ridgeline::io {
@@ -394,28 +395,22 @@ outcome encode_depth_pgm(const depth_map& map, const depth_encoding& enc, std::v
 }
 
 std::string format_depth_json(const depth_map& map, const depth_encoding& enc) {
-  std::string s = "{\n";
-  auto field = [&](const char* key, const std::string& value, bool last = false) {
-    s += "  \"";
-    s += key;
-    s += "\": ";
-    s += value;
-    s += last ? "\n" : ",\n";
-  };
-  field("format", std::string("\"") + depth_map_format_name + "\"");
-  field("version", std::to_string(depth_map_format_version));
-  field("image", std::string("\"") + depth_map_pgm_name + "\"");
-  field("width", std::to_string(map.width_cells()));
-  field("height", std::to_string(map.height_cells()));
-  field("dx_um", std::to_string(map.dx_um()));
-  field("dy_um", std::to_string(map.dy_um()));
-  field("x0_um", std::to_string(map.x0_um()));
-  field("y0_um", std::to_string(map.y0_um()));
-  field("z_offset_um", std::to_string(enc.z_offset_um));
-  field("z_scale_um", std::to_string(enc.z_scale_um));
-  field("invalid", "0", true);
-  s += "}\n";
-  return s;
+  json_writer w;
+  w.begin_object()
+      .field("format", depth_map_format_name)
+      .field("version", depth_map_format_version)
+      .field("image", depth_map_pgm_name)
+      .field("width", map.width_cells())
+      .field("height", map.height_cells())
+      .field("dx_um", map.dx_um())
+      .field("dy_um", map.dy_um())
+      .field("x0_um", map.x0_um())
+      .field("y0_um", map.y0_um())
+      .field("z_offset_um", enc.z_offset_um)
+      .field("z_scale_um", enc.z_scale_um)
+      .field("invalid", 0)
+      .end_object();
+  return w.str();
 }
 
 outcome parse_depth_json(const std::string& text, depth_json_info& out) {
