@@ -1,6 +1,6 @@
 // ridgeline-head: the links. The TCP server (port::tcp_server: every client, whole frames
 // queued per client) and the serial line (port::uart and its command decoding), opened from the
-// options (every byte stream decoded by the port layer's receive model, port::frame_receiver),
+// options and then held as the port interfaces (port::polled_sink, the UART's byte_source) (every byte stream decoded by the port layer's receive model, port::frame_receiver),
 // fanned out behind one port::message_sink for the session and the health messages;
 // commands from either go to one command_handler and each reply back to the client that sent
 // it. Single-threaded: service() drives both for a bounded time.
@@ -32,6 +32,8 @@ class fanout_sink final : public port::message_sink {
       rx_[count_++] = rx;
     }
   }
+  /// Forgets every link (they are being closed).
+  void clear() noexcept { count_ = 0; }
   /// ok when every link queued the frame, else the last failure (each link counts its own).
   status send_frame(const std::uint8_t* bytes, std::size_t size_bytes) noexcept override {
     status r = status::ok;
@@ -86,14 +88,16 @@ class links {
   link_stats stats() const noexcept;
   /// Gives the queues up to timeout_ms to drain, then closes everything.
   void flush_and_close(std::uint32_t timeout_ms);
-  std::uint16_t tcp_port() const noexcept { return tcp_ ? tcp_->bound_port() : 0; }
+  std::uint16_t tcp_port() const noexcept { return tcp_port_; }
 
  private:
-  std::size_t max_clients_ = 0;
+  // Built as port::tcp_server and port::uart in open(), held as the port interfaces after.
   command_handler* commands_ = nullptr;
   fanout_sink fanout_;
-  std::unique_ptr<port::tcp_server> tcp_;
-  std::unique_ptr<port::uart> serial_;
+  std::unique_ptr<port::polled_sink> tcp_;
+  std::uint16_t tcp_port_ = 0;
+  std::unique_ptr<port::polled_sink> serial_;        // owns the UART
+  port::byte_source* serial_in_ = nullptr;          // the same UART's receive side
   std::unique_ptr<port::framed_stream> serial_rx_;  // the UART's receive model
   std::uint8_t reply_buf_[512] = {};
 };

@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <utility>
 #include <vector>
@@ -323,6 +324,18 @@ tcp_client_stats tcp_server::client_stats(tcp_client_id id) const noexcept {
   const std::size_t i = id & 0xFFFFu;
   if (i >= impl_->slots.size() || impl_->slots[i].id != id) return tcp_client_stats{};
   return client_stats_at(i);
+}
+
+link_queue_stats tcp_server::queue_stats() const noexcept {
+  link_queue_stats q;
+  for (std::size_t i = 0; i < impl_->slots.size(); ++i) {
+    const tcp_client_stats c = client_stats_at(i);
+    if (!c.connected) continue;
+    q.pending_bytes += c.queued_bytes;
+    q.fullest_queue_bytes = std::max(q.fullest_queue_bytes, c.queued_bytes);
+    q.frames_rejected += c.rx.rejected();
+  }
+  return q;
 }
 
 tcp_server_counters tcp_server::server_counters() const noexcept { return impl_->counters; }

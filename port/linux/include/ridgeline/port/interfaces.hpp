@@ -162,6 +162,23 @@ class message_sink : public virtual port_object {
   virtual sink_counters counters() const noexcept = 0;
 };
 
+/// What a link's transmit queue holds now, and what its own receive side refused: the figures
+/// a head reports in its health message.
+struct link_queue_stats {
+  std::size_t pending_bytes = 0;        ///< queued, not yet taken by the kernel (every client's summed)
+  std::size_t fullest_queue_bytes = 0;  ///< the fullest single queue (of a multi-client link: its fullest client's)
+  std::uint64_t frames_rejected = 0;    ///< received frames the link's own decoders rejected (0: it decodes none)
+};
+
+/// A message_sink its caller drives (no service thread: the TCP server, the UART). poll_once()
+/// moves queued bytes into the kernel and does the link's other work (a server accepts, reads
+/// and decodes its clients); the implementation documents its returns (ok, timeout, io_error).
+class polled_sink : public message_sink {
+ public:
+  virtual status poll_once(std::int64_t timeout_ns) noexcept = 0;
+  virtual link_queue_stats queue_stats() const noexcept = 0;
+};
+
 /// The same interface under the name the issue uses for the serial side.
 using byte_sink = message_sink;
 

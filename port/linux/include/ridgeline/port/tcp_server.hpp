@@ -64,7 +64,7 @@ struct tcp_server_counters {
   std::uint64_t client_frames_dropped = 0; ///< per-client drops summed over all clients
 };
 
-class tcp_server final : public message_sink {
+class tcp_server final : public polled_sink {
  public:
   /// Called from poll_once() with every verified frame a client sent. The view is valid during
   /// the call only. Reply with send_to(id, ...).
@@ -103,7 +103,10 @@ class tcp_server final : public message_sink {
   /// Waits up to timeout_ns for any socket event, then accepts new clients, reads and decodes
   /// client bytes (calling the callback), writes queued bytes, and drops closed or failed clients.
   /// ok (something happened), timeout (nothing within timeout_ns), io_error (not open, poll failed).
-  status poll_once(std::int64_t timeout_ns) noexcept;
+  status poll_once(std::int64_t timeout_ns) noexcept override;
+  /// polled_sink: the connected clients' queued bytes (summed, and the fullest) and the frames
+  /// their decoders rejected.
+  link_queue_stats queue_stats() const noexcept override;
 
   std::size_t client_count() const noexcept;
   /// Stats of the client in slot `index` (0 <= index < max_clients); connected = false when empty.

@@ -37,7 +37,7 @@ struct uart_counters {
   std::uint64_t bytes_read = 0;      ///< bytes read()
 };
 
-class uart final : public message_sink, public byte_source {
+class uart final : public polled_sink, public byte_source {
  public:
   uart();
   ~uart() override;
@@ -65,7 +65,14 @@ class uart final : public message_sink, public byte_source {
 
   /// Moves queued bytes into the kernel, waiting up to timeout_ns for room if the queue is not
   /// empty. ok (queue empty now), timeout (bytes still queued), io_error (disconnected or failed).
-  status poll_once(std::int64_t timeout_ns) noexcept;
+  status poll_once(std::int64_t timeout_ns) noexcept override;
+  /// polled_sink: tx_pending_bytes() (one queue); it decodes nothing itself (frames_rejected 0:
+  /// a port::framed_stream over it counts its rejects).
+  link_queue_stats queue_stats() const noexcept override {
+    link_queue_stats q;
+    q.pending_bytes = q.fullest_queue_bytes = tx_pending_bytes();
+    return q;
+  }
 
   // byte_source. read: ok / timeout / io_error; EIO or POLLHUP (the other end of a pty closed,
   // a USB adapter unplugged) sets disconnected().
