@@ -11,15 +11,8 @@
 // by the fraction of light the dot removes (dark dots: (B - I) / B; bright dots: (I - B) / B),
 // where B is a plane fitted to the background pixels on the window's frame, so that a smooth
 // illumination gradient neither shifts nor scales the weights; pixels of other blobs are left
-// out; (5) grid ordering: a seed dot with two grid steps (two pairs of opposite neighbours
-// among its six nearest, the most orthogonal pair) gives the two grid directions; a homography
-// from grid to image, refitted after each ring, predicts the next ring of dots, corrected by
-// the residual of the placed neighbours (the lens distortion the homography leaves), which are
-// matched within match_tolerance of the local spacing. The steps found are a basis of the dot
-// lattice but, under strong tilt and perspective, not always the board's own axes (a sheared
-// basis such as a and a - b); when the grid grown fits the board neither way round, a shear
-// of the basis whose extent is exactly the board's is taken instead. This holds for tilts of
-// 45 degrees and more in any direction (foreshortening 0.7 plus perspective convergence).
+// out; (5) grid ordering (calib/grid_order.hpp): a seed dot's two grid steps and a homography
+// refitted ring by ring place the candidates on the board's rows and columns.
 //
 // Index convention (the board has no orientation marker): col increases along the grid
 // direction closest to image +u; with rows_up (the default) row increases along the other
@@ -47,9 +40,15 @@
 // every row and every column of the board must have at least one dot detected, else the
 // result is grid_incomplete (a guess would shift all indices).
 //
+// This header holds steps 1-4: the thresholds (otsu_threshold, tile_threshold) and, inside
+// board_detector, blob filtering (select_dots, dot_shaped) and the centre of a dot, each in its
+// own section; blob filtering stays here because apart it would be two short functions over
+// the labeller's blobs that nothing else uses. Step 5 is calib/grid_order.hpp, usable on any
+// table of points.
+//
 // Per-pixel thresholding and labelling are integer; the centroid and the grid geometry use
-// double (calibration runs off the real-time path). No heap: every table is inside the
-// board_detector object (see its size).
+// double (calibration runs off the real-time path), their small linear systems solved by
+// Eigen's LU. No heap: every table is inside the board_detector object (see its size).
 #ifndef RIDGELINE_CALIB_BOARD_DETECT_HPP
 #define RIDGELINE_CALIB_BOARD_DETECT_HPP
 
@@ -57,8 +56,12 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "ridgeline/core/run_length_labels.hpp"
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include "ridgeline/calib/grid_order.hpp"
 #include "ridgeline/calib/types.hpp"
+#include "ridgeline/core/run_length_labels.hpp"
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/otsu_histogram.hpp"
 #include "ridgeline/core/result.hpp"
@@ -165,19 +168,6 @@ struct board_detection {
   std::int32_t grid_rows = 0;
   bool turned = false;             ///< any_turn: the grid was relabelled as turned by 90 degrees
   constexpr bool ok() const noexcept { return status == ridgeline::status::ok; }
-};
-
-/// A dot-like blob before grid ordering (for inspection).
-struct dot_candidate {
-  double u_px = 0.0;
-  double v_px = 0.0;
-  std::int32_t area_px = 0;
-  /// Grid index relative to the seed along its two steps (when assigned). Under strong tilt
-  /// these steps can be a sheared basis of the lattice (see the header comment), so (i, j)
-  /// need not be the board's axes; the output's (row, col) are.
-  std::int32_t i = 0;
-  std::int32_t j = 0;
-  bool assigned = false;
 };
 
 /// Reports the Otsu threshold of `img`: foreground (dark) is I <= returned value, in DN of the
@@ -375,24 +365,9 @@ class board_detector {
     res.blobs = static_cast<std::int32_t>(labels_.blob_count());
 
     // 3-4. Filter blobs and centre the dot-like ones.
-    const std::int64_t max_area = cfg.max_area_px > 0
-                                      ? cfg.max_area_px
-                                      : static_cast<std::int64_t>(img.width_px()) * img.height_px() / 20;
     std::size_t dot_like = 0;
-    for (std::size_t b = 0; b < labels_.blob_count(); ++b) {
-      const blob_moments& m = labels_.blob(b);
-      if (m.touches_border) {
-        ++res.rejected;
-        ++res.rejected_border;
-        continue;
-      }
-      if (m.area_px < cfg.min_area_px || m.area_px > max_area || !dot_shaped(m, cfg)) {
-        ++res.rejected;
-        continue;
-      }
-      if (dot_like >= MaxDots) return fail(res, ridgeline::status::buffer_full, board_error::candidate_overflow);
-      blob_of_[dot_like++] = static_cast<std::int32_t>(b);
-    }
+    if (!select_dots(img.width_px(), img.height_px(), cfg, res, dot_like))
+      return fail(res, ridgeline::status::buffer_full, board_error::candidate_overflow);
     for (std::size_t q = 0; q < dot_like; ++q) {
       const std::size_t b = static_cast<std::size_t>(blob_of_[q]);
       dot_candidate c;
@@ -405,27 +380,14 @@ class board_detector {
     res.candidates = static_cast<std::int32_t>(candidate_count_);
 
     // 5. Grid ordering.
-    const board_error ge = order_grid(board, cfg, res);
-    std::int32_t assigned = 0;
-    for (std::size_t k = 0; k < candidate_count_; ++k) assigned += cand_[k].assigned ? 1 : 0;
-    res.unassigned = res.candidates - assigned;
-    if (ge != board_error::none) return fail(res, ridgeline::status::not_found, ge);
-
-    const std::int32_t cells = board.rows * board.cols;
-    for (std::int32_t q = 0; q < cells; ++q) slot_[q] = -1;
-    for (std::size_t k = 0; k < candidate_count_; ++k) {
-      if (!cand_[k].assigned) continue;
-      std::int32_t row = 0, col = 0;
-      board_index(cand_[k], row, col);
-      slot_[row * board.cols + col] = static_cast<std::int32_t>(k);
-    }
-    std::size_t n = 0;
-    for (std::int32_t q = 0; q < cells; ++q) {
-      const std::int32_t k = slot_[q];
-      if (k < 0) continue;
-      out[n++] = board_dot{static_cast<std::int16_t>(q / board.cols), static_cast<std::int16_t>(q % board.cols),
-                           cand_[k].u_px, cand_[k].v_px};
-    }
+    const grid_order_result go =
+        order_.order(cand_, candidate_count_, board, grid_order_config{cfg.match_tolerance, cfg.rows_up, cfg.any_turn});
+    res.unassigned = res.candidates - go.assigned;
+    res.grid_cols = go.grid_cols;
+    res.grid_rows = go.grid_rows;
+    res.turned = go.turned;
+    if (!go.ok()) return fail(res, ridgeline::status::not_found, board_error_of(go.error));
+    const std::size_t n = order_.write_dots(cand_, candidate_count_, out, out_capacity);
     res.found = static_cast<std::int32_t>(n);
     res.missing = board.rows * board.cols - res.found;
     return res;
@@ -438,12 +400,56 @@ class board_detector {
   }
 
  private:
+  // The ordering's failures under their board_error names (invalid_argument cannot happen:
+  // detect() checked the board and the tolerance, and there are at most MaxDots candidates).
+  static constexpr board_error board_error_of(grid_order_error e) noexcept {
+    switch (e) {
+      case grid_order_error::none: return board_error::none;
+      case grid_order_error::invalid_argument: return board_error::invalid_argument;
+      case grid_order_error::too_few_dots: return board_error::too_few_dots;
+      case grid_order_error::collinear_dots: return board_error::collinear_dots;
+      case grid_order_error::no_seed_cell: return board_error::no_seed_cell;
+      case grid_order_error::grid_incomplete: return board_error::grid_incomplete;
+      case grid_order_error::grid_too_large: return board_error::grid_too_large;
+      case grid_order_error::grid_turned: return board_error::grid_turned;
+    }
+    return board_error::invalid_argument;
+  }
+
   static board_detection fail(board_detection r, ridgeline::status s, board_error e) noexcept {
     r.status = s;
     r.error = e;
     r.found = 0;
     r.missing = 0;
     return r;
+  }
+
+  // --- blob filtering: which connected components count as dots ----------------------
+
+  // Keeps the labeller's blobs that can be dots in blob_of_[0 .. dot_like): not touching the
+  // image border (a partly visible dot's centroid is biased), area within bounds, and dot
+  // shaped (dot_shaped); counts the others in res.rejected (and rejected_border). false when
+  // more than MaxDots pass (candidate_overflow).
+  bool select_dots(std::int32_t width_px, std::int32_t height_px, const board_detect_config& cfg,
+                   board_detection& res, std::size_t& dot_like) noexcept {
+    const std::int64_t max_area = cfg.max_area_px > 0 ? cfg.max_area_px
+                                                      : static_cast<std::int64_t>(width_px) * height_px / 20;
+    dot_like = 0;
+    for (std::size_t b = 0; b < labels_.blob_count(); ++b) {
+      const blob_moments& m = labels_.blob(b);
+      if (m.touches_border) {
+        ++res.rejected;
+        ++res.rejected_border;
+        continue;
+      }
+      if (m.area_px < cfg.min_area_px || m.area_px > max_area || !dot_shaped(m, cfg)) {
+        ++res.rejected;
+        continue;
+      }
+      if (dot_like >= MaxDots) return false;
+      blob_of_[dot_like++] = static_cast<std::int32_t>(b);
+    }
+    return true;
   }
 
   // Pixel-centre covariance of a blob from its integer moments.
@@ -456,6 +462,8 @@ class board_detector {
     cxy = m.sum_xy / n - mx * my;
   }
 
+  // Whether a blob is shaped like a dot: ellipse fill within min_fill..max_fill and aspect
+  // ratio (of the principal std deviations) at most max_aspect (see the header comment).
   static bool dot_shaped(const blob_moments& m, const board_detect_config& cfg) noexcept {
     double cxx = 0.0;
     double cyy = 0.0;
@@ -472,6 +480,8 @@ class board_detector {
     return fill >= cfg.min_fill && fill <= cfg.max_fill &&
            l_max <= cfg.max_aspect * cfg.max_aspect * l_min;
   }
+
+  // --- the centre of a dot -------------------------------------------------------------
 
   // The centroid margin of dot-like blob q of `count`: at most half the gap to the nearest
   // other dot-like blob, so that no window reaches a neighbour's blurred rim, which is not
@@ -509,6 +519,22 @@ class board_detector {
     return half < 1 ? 1 : (half < cfg.centroid_margin_px ? half : cfg.centroid_margin_px);
   }
 
+  // The plane of the background: the 3 x 3 normal equations a (augmented by the right-hand
+  // side), solved by LU with partial pivoting; false if a pivot is below 1e-12 (singular).
+  static bool solve_plane(const double (&a)[3][4], double (&x)[3]) noexcept {
+    Eigen::Matrix3d m;
+    Eigen::Vector3d rhs;
+    for (int r = 0; r < 3; ++r) {
+      for (int q = 0; q < 3; ++q) m(r, q) = a[r][q];
+      rhs(r) = a[r][3];
+    }
+    const Eigen::PartialPivLU<Eigen::Matrix3d> lu(m);
+    if (!(lu.matrixLU().diagonal().cwiseAbs().minCoeff() > 1e-12)) return false;
+    const Eigen::Vector3d p = lu.solve(rhs);
+    for (int r = 0; r < 3; ++r) x[r] = p(r);
+    return true;
+  }
+
   // Grey-level centroid of blob b over its box widened by mg px (see the header comment).
   template <typename Pixel>
   bool grey_centroid(image_view<Pixel> img, std::size_t b, const blob_moments& m, std::int32_t mg,
@@ -538,7 +564,7 @@ class board_detector {
       }
     }
     double plane[3] = {};
-    if (!solve3(a, plane)) return false;
+    if (!solve_plane(a, plane)) return false;
     // Weighted centroid; pixels of other blobs are skipped.
     double sw = 0.0;
     double swx = 0.0;
@@ -567,417 +593,12 @@ class board_detector {
     return true;
   }
 
-  // Gauss-Jordan with partial pivoting on an N x (N + 1) augmented matrix.
-  template <int N>
-  static bool solve(double (&a)[N][N + 1], double (&x)[N]) noexcept {
-    for (int col = 0; col < N; ++col) {
-      int piv = col;
-      for (int r = col + 1; r < N; ++r)
-        if (std::fabs(a[r][col]) > std::fabs(a[piv][col])) piv = r;
-      if (!(std::fabs(a[piv][col]) > 1e-12)) return false;
-      if (piv != col)
-        for (int q = 0; q <= N; ++q) {
-          const double tmp = a[col][q];
-          a[col][q] = a[piv][q];
-          a[piv][q] = tmp;
-        }
-      for (int r = 0; r < N; ++r) {
-        if (r == col) continue;
-        const double f = a[r][col] / a[col][col];
-        for (int q = col; q <= N; ++q) a[r][q] -= f * a[col][q];
-      }
-    }
-    for (int r = 0; r < N; ++r) x[r] = a[r][N] / a[r][r];
-    return true;
-  }
-  static bool solve3(double (&a)[3][4], double (&x)[3]) noexcept { return solve<3>(a, x); }
-
-  // --- grid ordering -------------------------------------------------------------------
-
-  // A homography from relative grid (i, j) to image, in image coordinates relative to
-  // (ou, ov) and divided by `scale`.
-  struct grid_map {
-    double h[8] = {1, 0, 0, 0, 1, 0, 0, 0};
-    double ou = 0.0, ov = 0.0, scale = 1.0;
-    // false where the denominator is not positive: w = 1 at the seed, and it keeps its sign
-    // over the whole board plane in front of the camera, so a cell beyond that is no dot.
-    bool predict(double i, double j, double& u, double& v) const noexcept {
-      const double w = h[6] * i + h[7] * j + 1.0;
-      if (!(w > 1e-6)) return false;
-      u = ou + scale * (h[0] * i + h[1] * j + h[2]) / w;
-      v = ov + scale * (h[3] * i + h[4] * j + h[5]) / w;
-      return true;
-    }
-  };
-
-  // Fits the map to every assigned candidate (least squares, h33 = 1). false if singular.
-  bool fit_map(grid_map& g) const noexcept {
-    double a[8][9] = {};
-    std::int32_t n = 0;
-    for (std::size_t k = 0; k < candidate_count_; ++k) {
-      const dot_candidate& c = cand_[k];
-      if (!c.assigned) continue;
-      ++n;
-      const double i = c.i;
-      const double j = c.j;
-      const double u = (c.u_px - g.ou) / g.scale;
-      const double v = (c.v_px - g.ov) / g.scale;
-      const double ru[8] = {i, j, 1.0, 0.0, 0.0, 0.0, -u * i, -u * j};
-      const double rv[8] = {0.0, 0.0, 0.0, i, j, 1.0, -v * i, -v * j};
-      for (int r = 0; r < 8; ++r) {
-        for (int q = 0; q < 8; ++q) a[r][q] += ru[r] * ru[q] + rv[r] * rv[q];
-        a[r][8] += ru[r] * u + rv[r] * v;
-      }
-    }
-    if (n < 4) return false;
-    double h[8] = {};
-    if (!solve<8>(a, h)) return false;
-    for (int r = 0; r < 8; ++r) g.h[r] = h[r];
-    return true;
-  }
-
-  // The K nearest other candidates of k (indices, nearest first; -1 when fewer exist).
-  template <int K>
-  void nearest(std::size_t k, std::int32_t (&idx)[K]) const noexcept {
-    double d[K];
-    for (int q = 0; q < K; ++q) {
-      d[q] = 1e300;
-      idx[q] = -1;
-    }
-    for (std::size_t o = 0; o < candidate_count_; ++o) {
-      if (o == k) continue;
-      const double du = cand_[o].u_px - cand_[k].u_px;
-      const double dv = cand_[o].v_px - cand_[k].v_px;
-      double dd = du * du + dv * dv;
-      std::int32_t oi = static_cast<std::int32_t>(o);
-      for (int q = 0; q < K; ++q)
-        if (dd < d[q]) {
-          const double td = d[q];
-          const std::int32_t ti = idx[q];
-          d[q] = dd;
-          idx[q] = oi;
-          dd = td;
-          oi = ti;
-        }
-    }
-  }
-
-  // Tries candidate s as the seed. Among its six nearest neighbours, two that are opposite
-  // (e + e' shorter than 2 match_tolerance |e|) form a grid step; s is a seed when two such
-  // steps, at 45..135 degrees and within 2:1 in length, exist. Of several, the most
-  // orthogonal pair is taken: under a 45-degree tilt about the board's diagonal plus
-  // perspective, the short diagonal a - b can be shorter than b (the four nearest are then
-  // +-a and +-(a - b), a sheared basis at ~50 degrees, against ~65 for a and b). Six
-  // neighbours hold b then too. A dot on the board's edge has one step only.
-  bool seed_axes(std::size_t s, const board_detect_config& cfg, double (&a)[2], double (&b)[2],
-                 std::int32_t (&nb)[4]) const noexcept {
-    constexpr int k_near = 6;
-    std::int32_t idx[k_near];
-    nearest(s, idx);
-    double e[k_near][2];
-    double len[k_near];
-    int m = 0;
-    for (; m < k_near && idx[m] >= 0; ++m) {
-      e[m][0] = cand_[idx[m]].u_px - cand_[s].u_px;
-      e[m][1] = cand_[idx[m]].v_px - cand_[s].v_px;
-      len[m] = std::sqrt(e[m][0] * e[m][0] + e[m][1] * e[m][1]);
-    }
-    if (m < 4) return false;
-    // Opposite pairs: each neighbour with its most opposite unpaired partner.
-    int pair[k_near / 2][2];
-    int np = 0;
-    bool used[k_near] = {};
-    for (int x = 0; x < m; ++x) {
-      if (used[x]) continue;
-      int best = -1;
-      double best_s = 2.0 * cfg.match_tolerance * len[x];
-      for (int y = x + 1; y < m; ++y) {
-        if (used[y]) continue;
-        const double sx = e[x][0] + e[y][0];
-        const double sy = e[x][1] + e[y][1];
-        const double sl = std::sqrt(sx * sx + sy * sy);
-        if (sl < best_s) { best_s = sl; best = y; }
-      }
-      if (best < 0) continue;
-      used[x] = used[best] = true;
-      pair[np][0] = x;
-      pair[np][1] = best;
-      ++np;
-    }
-    // The most orthogonal acceptable pair of steps (smallest |cos|).
-    int pa = -1, pb = -1;
-    double best_cos = 0.7;  // 45..135 degrees
-    for (int p = 0; p < np; ++p)
-      for (int q = p + 1; q < np; ++q) {
-        const double ax = 0.5 * (e[pair[p][0]][0] - e[pair[p][1]][0]);
-        const double ay = 0.5 * (e[pair[p][0]][1] - e[pair[p][1]][1]);
-        const double bx = 0.5 * (e[pair[q][0]][0] - e[pair[q][1]][0]);
-        const double by = 0.5 * (e[pair[q][0]][1] - e[pair[q][1]][1]);
-        const double la = std::sqrt(ax * ax + ay * ay);
-        const double lb = std::sqrt(bx * bx + by * by);
-        if (!(la > 0.0) || !(lb > 0.0) || la > 2.0 * lb || lb > 2.0 * la) continue;
-        const double c = std::fabs(ax * bx + ay * by) / (la * lb);
-        if (c < best_cos) { best_cos = c; pa = p; pb = q; }
-      }
-    if (pa < 0) return false;
-    // Mean half-differences are the two axes.
-    int ia0 = pair[pa][0], ia1 = pair[pa][1], ib0 = pair[pb][0], ib1 = pair[pb][1];
-    double ax[2] = {0.5 * (e[ia0][0] - e[ia1][0]), 0.5 * (e[ia0][1] - e[ia1][1])};
-    double bx[2] = {0.5 * (e[ib0][0] - e[ib1][0]), 0.5 * (e[ib0][1] - e[ib1][1])};
-    const double la = std::sqrt(ax[0] * ax[0] + ax[1] * ax[1]);
-    const double lb = std::sqrt(bx[0] * bx[0] + bx[1] * bx[1]);
-    // Columns run along the axis closer to +u.
-    if (std::fabs(bx[0]) / lb > std::fabs(ax[0]) / la) {
-      const double t0 = ax[0], t1 = ax[1];
-      ax[0] = bx[0]; ax[1] = bx[1];
-      bx[0] = t0; bx[1] = t1;
-      int t = ia0; ia0 = ib0; ib0 = t;
-      t = ia1; ia1 = ib1; ib1 = t;
-    }
-    if (ax[0] < 0.0) {
-      ax[0] = -ax[0]; ax[1] = -ax[1];
-      const int t = ia0; ia0 = ia1; ia1 = t;
-    }
-    // Rows: towards a turned by -90 degrees on screen (up) with rows_up, else +90 (down).
-    const double ref[2] = {cfg.rows_up ? ax[1] : -ax[1], cfg.rows_up ? -ax[0] : ax[0]};
-    if (bx[0] * ref[0] + bx[1] * ref[1] < 0.0) {
-      bx[0] = -bx[0]; bx[1] = -bx[1];
-      const int t = ib0; ib0 = ib1; ib1 = t;
-    }
-    a[0] = ax[0]; a[1] = ax[1];
-    b[0] = bx[0]; b[1] = bx[1];
-    nb[0] = idx[ia0]; nb[1] = idx[ia1]; nb[2] = idx[ib0]; nb[3] = idx[ib1];  // +a, -a, +b, -b
-    return true;
-  }
-
-  // Whether the centres lie on one line: the ratio of their principal std deviations < 0.05.
-  // Only asked once no seed is found, to name the reason: a long thin board seen at a slant
-  // (3 x 64 dots foreshortened to 0.7) has a ratio of 0.02 and is still a grid.
-  bool centres_collinear(double mu, double mv) const noexcept {
-    double cuu = 0.0, cvv = 0.0, cuv = 0.0;
-    for (std::size_t k = 0; k < candidate_count_; ++k) {
-      const double du = cand_[k].u_px - mu;
-      const double dv = cand_[k].v_px - mv;
-      cuu += du * du; cvv += dv * dv; cuv += du * dv;
-    }
-    const double ht = 0.5 * (cuu + cvv);
-    const double det = cuu * cvv - cuv * cuv;
-    const double disc = std::sqrt(ht * ht - det > 0.0 ? ht * ht - det : 0.0);
-    return !(ht - disc > 0.0025 * (ht + disc));
-  }
-
-  // A labelling (col, row) = l (i, j) + offset of the relative indices.
-  struct labelling {
-    std::int32_t l[2][2] = {{1, 0}, {0, 1}};
-    std::int32_t col0 = 0, row0 = 0;  // offsets: the smallest col and row become 0
-    std::int32_t ncols = 0, nrows = 0;
-  };
-
-  // The extent of the assigned candidates under x.l; sets x's offsets and extent.
-  void measure(labelling& x) const noexcept {
-    std::int32_t cmin = 1 << 30, cmax = -(1 << 30), rmin = 1 << 30, rmax = -(1 << 30);
-    for (std::size_t k = 0; k < candidate_count_; ++k) {
-      if (!cand_[k].assigned) continue;
-      const std::int32_t c = x.l[0][0] * cand_[k].i + x.l[0][1] * cand_[k].j;
-      const std::int32_t r = x.l[1][0] * cand_[k].i + x.l[1][1] * cand_[k].j;
-      cmin = c < cmin ? c : cmin;
-      cmax = c > cmax ? c : cmax;
-      rmin = r < rmin ? r : rmin;
-      rmax = r > rmax ? r : rmax;
-    }
-    x.col0 = -cmin;
-    x.row0 = -rmin;
-    x.ncols = cmax - cmin + 1;
-    x.nrows = rmax - rmin + 1;
-  }
-
-  // The labelling whose rows are the functionals f (of (i, j), det +-1), oriented as the
-  // seed is: col along the one whose grid direction is nearest image +u, pointing to +u;
-  // row signed so that det > 0, which keeps the handedness of (i, j).
-  labelling oriented(const std::int32_t (&f)[2][2], const double (&a)[2], const double (&b)[2]) const noexcept {
-    const std::int32_t det = f[0][0] * f[1][1] - f[0][1] * f[1][0];
-    // Columns of f^-1: the (i, j) steps along which one functional grows and the other stays.
-    const std::int32_t inv[2][2] = {{f[1][1] * det, -f[0][1] * det}, {-f[1][0] * det, f[0][0] * det}};
-    double d[2][2];
-    for (int q = 0; q < 2; ++q) {
-      d[q][0] = inv[0][q] * a[0] + inv[1][q] * b[0];
-      d[q][1] = inv[0][q] * a[1] + inv[1][q] * b[1];
-    }
-    const double n0 = std::sqrt(d[0][0] * d[0][0] + d[0][1] * d[0][1]);
-    const double n1 = std::sqrt(d[1][0] * d[1][0] + d[1][1] * d[1][1]);
-    const int c = std::fabs(d[1][0]) * n0 > std::fabs(d[0][0]) * n1 ? 1 : 0;
-    const std::int32_t sc = d[c][0] < 0.0 ? -1 : 1;
-    labelling x;
-    for (int q = 0; q < 2; ++q) {
-      x.l[0][q] = sc * f[c][q];
-      x.l[1][q] = f[1 - c][q];
-    }
-    if (x.l[0][0] * x.l[1][1] - x.l[0][1] * x.l[1][0] < 0)
-      for (int q = 0; q < 2; ++q) x.l[1][q] = -x.l[1][q];
-    measure(x);
-    return x;
-  }
-
-  board_error order_grid(const dot_grid_board& board, const board_detect_config& cfg,
-                         board_detection& res) noexcept {
-    const std::size_t n = candidate_count_;
-    if (n < 5) return board_error::too_few_dots;
-    double mu = 0.0, mv = 0.0;
-    for (std::size_t k = 0; k < n; ++k) { mu += cand_[k].u_px; mv += cand_[k].v_px; }
-    mu /= static_cast<double>(n);
-    mv /= static_cast<double>(n);
-
-    // Seed: the candidate nearest the centre of all whose neighbours form a cross.
-    std::int32_t seed = -1;
-    double a[2] = {}, b[2] = {};
-    std::int32_t nb[4] = {};
-    for (std::size_t k = 0; k < n; ++k) tried_[k] = false;
-    for (std::size_t attempt = 0; attempt < n && seed < 0; ++attempt) {
-      std::int32_t best = -1;
-      double best_d = 1e300;
-      for (std::size_t k = 0; k < n; ++k) {
-        if (tried_[k]) continue;
-        const double d = (cand_[k].u_px - mu) * (cand_[k].u_px - mu) + (cand_[k].v_px - mv) * (cand_[k].v_px - mv);
-        if (d < best_d) { best_d = d; best = static_cast<std::int32_t>(k); }
-      }
-      tried_[best] = true;
-      if (seed_axes(static_cast<std::size_t>(best), cfg, a, b, nb)) seed = best;
-    }
-    if (seed < 0) return centres_collinear(mu, mv) ? board_error::collinear_dots : board_error::no_seed_cell;
-
-    auto assign = [&](std::int32_t k, std::int32_t i, std::int32_t j) noexcept {
-      cand_[k].assigned = true;
-      cand_[k].i = i;
-      cand_[k].j = j;
-    };
-    assign(seed, 0, 0);
-    assign(nb[0], 1, 0);
-    assign(nb[1], -1, 0);
-    assign(nb[2], 0, 1);
-    assign(nb[3], 0, -1);
-    grid_map g;
-    g.ou = cand_[seed].u_px;
-    g.ov = cand_[seed].v_px;
-    g.scale = std::sqrt(std::sqrt((a[0] * a[0] + a[1] * a[1]) * (b[0] * b[0] + b[1] * b[1])));
-    if (!fit_map(g)) return board_error::no_seed_cell;
-
-    // Grow ring by ring (Chebyshev distance from the seed), refitting after each ring. Each
-    // cell is visited once, in its ring; at ring 1 the seed's cross is already placed. The
-    // rings may reach rows + cols - 2: a sheared basis (see below) spans the board so far.
-    const std::int32_t max_ring = board.rows + board.cols - 2;
-    for (std::int32_t ring = 1; ring <= max_ring; ++ring) {
-      std::int32_t added = 0;
-      for (std::int32_t j = -ring; j <= ring; ++j)
-        for (std::int32_t i = -ring; i <= ring; ++i) {
-          if (i > -ring && i < ring && j > -ring && j < ring) continue;  // inside the ring
-          if (ring == 1 && (i == 0 || j == 0)) continue;                // the seed's cross
-          double u = 0.0, v = 0.0, ua = 0.0, va = 0.0, ub = 0.0, vb = 0.0;
-          if (!g.predict(i, j, u, v) || !g.predict(i + 1, j, ua, va) || !g.predict(i, j + 1, ub, vb)) continue;
-          const double sa = std::sqrt((ua - u) * (ua - u) + (va - v) * (va - v));
-          const double sb = std::sqrt((ub - u) * (ub - u) + (vb - v) * (vb - v));
-          const double tol = cfg.match_tolerance * (sa < sb ? sa : sb);
-          // Plus the mean residual of the placed neighbours: what the one homography does
-          // not model (lens distortion: 0.3 spacing and more at the edge of a wide-angle
-          // view with k1 = -0.35) varies slowly across the grid.
-          double du = 0.0, dv = 0.0;
-          std::int32_t nn = 0;
-          for (std::size_t k = 0; k < n; ++k) {
-            const dot_candidate& c = cand_[k];
-            if (!c.assigned || c.i < i - 1 || c.i > i + 1 || c.j < j - 1 || c.j > j + 1) continue;
-            double pu = 0.0, pv = 0.0;
-            if (!g.predict(c.i, c.j, pu, pv)) continue;
-            du += c.u_px - pu;
-            dv += c.v_px - pv;
-            ++nn;
-          }
-          if (nn > 0) {
-            u += du / nn;
-            v += dv / nn;
-          }
-          std::int32_t best = -1;
-          double best_d = tol * tol;
-          for (std::size_t k = 0; k < n; ++k) {
-            if (cand_[k].assigned) continue;
-            const double d = (cand_[k].u_px - u) * (cand_[k].u_px - u) + (cand_[k].v_px - v) * (cand_[k].v_px - v);
-            if (d < best_d) { best_d = d; best = static_cast<std::int32_t>(k); }
-          }
-          if (best >= 0) {
-            assign(best, i, j);
-            ++added;
-          }
-        }
-      // A ring without a dot: the board (convex, its dots 8-connected in any basis the seed
-      // can have) ends inside the previous ring.
-      if (added == 0) break;
-      (void)fit_map(g);
-    }
-
-    // The labelling: the seed's axes, or when the grid grown with them fits the board
-    // neither way round, a shear of them whose extent is exactly the board's. A seed's steps
-    // are a basis of the dot lattice, but not always the board's own axes (see seed_axes):
-    // with (a, a - b) the board appears as a parallelogram, too wide in (i, j).
-    const std::int32_t identity[2][2] = {{1, 0}, {0, 1}};
-    labelling x = oriented(identity, a, b);
-    auto fits = [&](const labelling& y, bool turned) noexcept {
-      return turned ? y.ncols <= board.rows && y.nrows <= board.cols : y.ncols <= board.cols && y.nrows <= board.rows;
-    };
-    auto exact = [&](const labelling& y, bool turned) noexcept {
-      return turned ? y.ncols == board.rows && y.nrows == board.cols : y.ncols == board.cols && y.nrows == board.rows;
-    };
-    if (!fits(x, false) && !fits(x, true)) {
-      const std::int32_t shears[4][2][2] = {{{1, 0}, {1, 1}}, {{1, 0}, {1, -1}}, {{1, 1}, {0, 1}}, {{1, -1}, {0, 1}}};
-      for (const auto& f : shears) {
-        const labelling y = oriented(f, a, b);
-        if (exact(y, false) || exact(y, true)) {
-          x = y;
-          break;
-        }
-      }
-    }
-    res.grid_cols = x.ncols;
-    res.grid_rows = x.nrows;
-    turned_ = false;
-    if (exact(x, false)) {
-      // The board as seen.
-    } else if (exact(x, true)) {
-      // A non-square board whose row axis is nearest +u. Turned by 90 degrees:
-      // (col, row) = (row', -col') + const, a rotation, so the handedness is kept.
-      if (!cfg.any_turn) return board_error::grid_turned;
-      turned_ = true;
-    } else if (fits(x, false) || (fits(x, true) && cfg.any_turn)) {
-      return board_error::grid_incomplete;
-    } else {
-      return fits(x, true) ? board_error::grid_turned : board_error::grid_too_large;
-    }
-    if (turned_) {
-      labelling t;
-      for (int q = 0; q < 2; ++q) {
-        t.l[0][q] = x.l[1][q];
-        t.l[1][q] = -x.l[0][q];
-      }
-      measure(t);
-      x = t;
-    }
-    res.turned = turned_;
-    label_ = x;
-    return board_error::none;
-  }
-
-  // The board (row, col) of an assigned candidate (see order_grid).
-  void board_index(const dot_candidate& c, std::int32_t& row, std::int32_t& col) const noexcept {
-    col = label_.l[0][0] * c.i + label_.l[0][1] * c.j + label_.col0;
-    row = label_.l[1][0] * c.i + label_.l[1][1] * c.j + label_.row0;
-  }
-
   run_labeller<MaxRuns, MaxLabels> labels_{};
   tile_threshold tiles_{};
   dot_candidate cand_[MaxDots] = {};
   std::size_t candidate_count_ = 0;
   std::int32_t blob_of_[MaxDots] = {};  // the labeller's blob of each dot-like blob
-  bool tried_[MaxDots] = {};            // seed search: candidates already tried
-  std::int32_t slot_[MaxDots] = {};     // output: board index row * cols + col -> candidate or -1
-  labelling label_{};                   // of the last successful ordering
-  bool turned_ = false;
+  grid_orderer<MaxDots> order_{};
 };
 
 }  // namespace ridgeline::calib
