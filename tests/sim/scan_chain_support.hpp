@@ -40,6 +40,7 @@ struct scan_options {
   sim::dropout_settings dropout{};
   bool transparent = false;  ///< for_transparent_parts(): leading edge, side from the calibration, fit
   double surface_gain = -1.0;  ///< the features' stripe gain; < 0: the part's own
+  bool reflection_moments = false;  ///< reflection_method::moments instead of the settings' method
   bool keep_raw_map = false;  ///< also build the map of the chain's profiles before any plane (scan_outcome::raw_cells)
 };
 
@@ -62,8 +63,9 @@ struct scan_outcome {
 
 // Scans `part` at `pitch_mm` with noise seed `seed` through the chain, set up as every scan is
 // (measure/scan_plan.hpp: the map over the platform the camera sees, cells opt.cell_um across,
-// one row per frame; the scan defaults).
-inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std::uint64_t seed, const scan_options& opt = {}) {
+// one row per frame; the scan defaults). Chain: chain_type or another scan_volume of its sizes.
+template <typename Chain = chain_type>
+scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std::uint64_t seed, const scan_options& opt = {}) {
   sim::scan_part part = part_in;
   if (opt.surface_gain >= 0.0)
     for (std::int32_t k = 0; k < part.feature_count; ++k) part.features[static_cast<std::size_t>(k)].surface_gain = opt.surface_gain;
@@ -88,8 +90,9 @@ inline scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std
   settings.cell_um = opt.cell_um;
   settings.transparent = opt.transparent;
   REQUIRE(validate(settings) == status::ok);
-  const scan_volume_config cfg = make_scan_volume_config(settings);
-  auto chain = std::make_unique<chain_type>();
+  scan_volume_config cfg = make_scan_volume_config(settings);
+  if (opt.reflection_moments) cfg.reflection.method = reflection_method::moments;
+  auto chain = std::make_unique<Chain>();
   REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
   scan_outcome out;
   out.side_used = chain->config().reflection.side;

@@ -147,6 +147,35 @@ TEST_CASE("scan_volume: the transparent bead's reflection: whole region, half wi
   CHECK(fixed.stats.frames_without_ground == 0);
 }
 
+TEST_CASE("scan_volume: region records of 0 samples give the moments correction's volumes of the full ones") {
+  // RecordSamples = 0 keeps the moments only, which is all reflection_method::moments reads: the
+  // same points are moved by the same amounts, so every figure of the scan is the same.
+  using moments_chain = scan_volume<std::uint8_t, 960, 1280, static_cast<std::size_t>(chain_width_cells), 16384, 4096, 0>;
+  static_assert(sizeof(moments_chain) + 1280 * (sizeof(chain_type::record_type) - sizeof(moments_chain::record_type)) ==
+                    sizeof(chain_type),
+                "the records are the only difference between the two chains");
+  scan_options opt;
+  opt.reflection_intensity = 0.35;
+  opt.correction = reflection_side::after;
+  opt.reflection_moments = true;
+  const sim::scan_part part = sim::make_dots_part();
+  const scan_outcome full = run_scan(part, 0.3, 33, opt);
+  const scan_outcome small = run_scan<moments_chain>(part, 0.3, 33, opt);
+  CHECK(full.config.reflection.method == reflection_method::moments);
+  CHECK(full.stats.points_reflection_corrected > 0);
+  CHECK(small.stats.points_reflection_corrected == full.stats.points_reflection_corrected);
+  CHECK(small.stats.points_mapped == full.stats.points_mapped);
+  CHECK(small.stats.frames_without_ground == full.stats.frames_without_ground);
+  CHECK(small.result.region_count == full.result.region_count);
+  REQUIRE(full.regions.size() >= 1);
+  REQUIRE(small.regions.size() == full.regions.size());
+  for (std::size_t k = 0; k < full.regions.size(); ++k) {
+    CHECK(small.regions[k].measure.area_mm2 == full.regions[k].measure.area_mm2);
+    CHECK(small.regions[k].measure.volume_mm3 == full.regions[k].measure.volume_mm3);
+    CHECK(small.regions[k].volume_with_rim_mm3 == full.regions[k].volume_with_rim_mm3);
+  }
+}
+
 TEST_CASE("scan_volume: dropped frames and dropped column runs are bridged, counted, and cost little volume") {
   const sim::scan_part part = sim::make_straight_bead_part();
   const double truth = sim::feature_volume_mm3(part.features[0]);

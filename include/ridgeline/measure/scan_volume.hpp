@@ -15,7 +15,8 @@
 // driver's settings); measure/scan_defaults.hpp holds the defaults.
 //
 // Every buffer is the caller's or a member of fixed size; the class is large (frame_extractor
-// column buffer, builder row, run and label tables): keep it static or in a long-lived object.
+// column buffer, builder row, run and label tables, the reflection correction's region records:
+// see RecordSamples for their size): keep it static or in a long-lived object.
 // Mapping is double precision (Linux heads); on a microcontroller the same chain would map with
 // calib/fixed_lut.hpp.
 #ifndef RIDGELINE_MEASURE_SCAN_VOLUME_HPP
@@ -35,6 +36,7 @@
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/reflection.hpp"
+#include "ridgeline/extract/region_record.hpp"
 #include "ridgeline/measure/regions.hpp"
 #include "ridgeline/measure/scan_analysis.hpp"
 #include "ridgeline/measure/scan_defaults.hpp"
@@ -107,10 +109,26 @@ struct scan_volume_stats {
 /// The chain for frames up to MaxLineLength pixels long per line (the column length for axis
 /// cols) and MaxLines lines, maps up to MaxWidthCells cells wide, with run / label tables of
 /// MaxRuns / MaxLabels entries.
+///
+/// RecordSamples is the pixel capacity of the MaxLines region records the reflection
+/// correction works on (extract/region_record.hpp), which the chain holds whether or not it
+/// corrects reflections: sizeof(region_record<N>) = 20 + 2 max(N, 1) bytes rounded up to 4.
+///   region_record_full_samples (80, the default): 180 B a line, 720 KiB at 4096 lines; every
+///     method works on every region;
+///   0: 24 B a line, 96 KiB at 4096 lines (624 KiB less); the moments only: enough for
+///     reflection_method::moments (the same volumes), while reflection_method::fit leaves each
+///     point it would fit alone and counts it (reflection_stats::unfitted_points);
+///   any N between: points whose region's widened span fits N pixels are fitted, the others
+///     counted so.
+/// A chain that never corrects reflections can take 0.
 template <typename Pixel, std::int32_t MaxLineLength = 2048, std::size_t MaxLines = 4096,
-          std::size_t MaxWidthCells = 2048, std::size_t MaxRuns = 16384, std::size_t MaxLabels = 4096>
+          std::size_t MaxWidthCells = 2048, std::size_t MaxRuns = 16384, std::size_t MaxLabels = 4096,
+          std::size_t RecordSamples = region_record_full_samples>
 class scan_volume {
  public:
+  /// The region record the chain keeps per line.
+  using record_type = region_record<RecordSamples>;
+
   /// Starts a scan into `map` (caller storage, filled with invalid). invalid_argument for a bad
   /// configuration (extractor, reflection correction, builder, threshold < 0, margin < 0).
   ///
@@ -259,7 +277,7 @@ class scan_volume {
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
   stripe_point points_[MaxLines] = {};
-  region_record<region_record_full_samples> regions_[MaxLines] = {};  // for the reflection correction
+  record_type regions_[MaxLines] = {};  // for the reflection correction
   profile_point_um profile_[MaxLines] = {};
   calib::sensor_calibration cal_{};
   scan_volume_config cfg_{};
