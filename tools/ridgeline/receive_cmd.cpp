@@ -14,8 +14,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <initializer_list>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ridgeline/depth/depth_map.hpp"
@@ -103,36 +105,29 @@ const char* trigger_name(proto::trigger_mode t) {
 }
 
 // The rules of the head's depth map (docs/protocol.md 11a), as the scan-end carried them.
+/// A one-line object of whole numbers, in the order given.
+template <typename Int>
+void int_object(io::json_writer& w, std::initializer_list<std::pair<const char*, Int>> fields) {
+  w.begin_object(true);
+  for (const auto& f : fields) w.field(f.first, f.second);
+  w.end_object();
+}
+
 void map_rules_json(io::json_writer& w, const proto::scan_end_message& e) {
-  w.begin_object(true)
-      .field("x0_um", e.map_x0_um)
-      .field("y0_um", e.map_y0_um)
-      .field("cell_x_um", e.map_cell_x_um)
-      .field("cell_y_um", e.map_cell_y_um)
-      .field("width_cells", e.map_width_cells)
-      .field("height_cells", e.map_height_cells)
-      .field("max_gap_um", e.max_gap_um)
-      .field("max_gap_rows", e.max_gap_rows)
-      .field("z_min_um", e.z_min_um)
-      .field("z_max_um", e.z_max_um)
-      .field("direction", e.direction)
-      .end_object();
+  int_object<long long>(w, {{"x0_um", e.map_x0_um}, {"y0_um", e.map_y0_um}, {"cell_x_um", e.map_cell_x_um},
+                            {"cell_y_um", e.map_cell_y_um}, {"width_cells", e.map_width_cells},
+                            {"height_cells", e.map_height_cells}, {"max_gap_um", e.max_gap_um},
+                            {"max_gap_rows", e.max_gap_rows}, {"z_min_um", e.z_min_um}, {"z_max_um", e.z_max_um},
+                            {"direction", e.direction}});
 }
 
 void counters_json(io::json_writer& w, const proto::frame_decoder_counters& c) {
-  w.begin_object(true)
-      .field("frames_ok", c.frames_ok)
-      .field("idle_delimiters", c.idle_delimiters)
-      .field("rejected", c.rejected())
-      .field("oversized", c.oversized)
-      .field("cobs_error", c.cobs_error)
-      .field("truncated", c.truncated)
-      .field("bad_length", c.bad_length)
-      .field("bad_crc", c.bad_crc)
-      .field("bad_magic", c.bad_magic)
-      .field("unknown_version", c.unknown_version)
-      .field("unknown_type", c.unknown_type)
-      .end_object();
+  int_object<unsigned long long>(w, {{"frames_ok", c.frames_ok}, {"idle_delimiters", c.idle_delimiters},
+                                     {"rejected", c.rejected()}, {"oversized", c.oversized},
+                                     {"cobs_error", c.cobs_error}, {"truncated", c.truncated},
+                                     {"bad_length", c.bad_length}, {"bad_crc", c.bad_crc},
+                                     {"bad_magic", c.bad_magic}, {"unknown_version", c.unknown_version},
+                                     {"unknown_type", c.unknown_type}});
 }
 
 // Writes DIR/scan_<k>/...; returns an empty string or the error. `measured_mm3` gets the sum.
