@@ -127,7 +127,7 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   o.max_scans = 1;
   head::head h;
   h.keep_built_maps(true);
-  REQUIRE(h.open(o) == "");
+  REQUIRE(h.open(o).ok());
   std::atomic<bool> stop{false};
   int head_rc = -1;
   std::thread runner([&] { head_rc = h.run(stop); });
@@ -166,7 +166,7 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   const std::string j = read_file(dir + "/out/scan_0/results.json");
   CHECK(j.find("null") == std::string::npos);
   CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
-  CHECK(json_int(j, "max_gap_um") == o.max_gap_um);
+  CHECK(json_int(j, "max_gap_um") == o.scan.max_gap_um);
 }
 
 TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {
@@ -179,7 +179,7 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
   port::tcp_server server;
   port::tcp_server_config tc;
   tc.host = "127.0.0.1";
-  REQUIRE(server.open(tc) == status::ok);
+  REQUIRE(server.open(tc).ok());
   const pid_t pid = spawn_receive(std::to_string(server.bound_port()), dir);
   REQUIRE(pid > 0);
   const std::int64_t end = port::monotonic_now_ns() + 10000000000LL;
@@ -225,8 +225,9 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
   if (rc == -1) wait_exit(pid, 1000);
   REQUIRE(rc == 0);
   const std::string j = read_file(dir + "/out/scan_0/results.json");
-  CHECK(j.find("\"volume_mm3\": 2.500000, \"area_mm2\": null") != std::string::npos);
-  CHECK(j.find("\"min_height_mm\": 0.000, \"max_height_mm\": null, \"mean_height_mm\": null") != std::string::npos);
+  // Numbers as io::json_writer writes them: fixed decimals without trailing zeros (a measured 0 is 0).
+  CHECK(j.find("\"volume_mm3\": 2.5, \"area_mm2\": null") != std::string::npos);
+  CHECK(j.find("\"min_height_mm\": 0, \"max_height_mm\": null, \"mean_height_mm\": null") != std::string::npos);
   CHECK(j.find("\"centroid_mm\": [null, null, null]") != std::string::npos);
   const std::string so = read_file(dir + "/stdout.txt");
   CHECK(so.find("measured volume 2.5000 mm3") != std::string::npos);

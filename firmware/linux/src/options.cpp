@@ -5,12 +5,14 @@
 #include <string>
 
 #include "ridgeline/head/head.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
+#include "ridgeline/sim/scan_part.hpp"
 
 namespace ridgeline::head {
 namespace {
 
-std::string bad(const std::string& key, const std::string& what, const std::string& value) {
-  return key + ": expected " + what + ", got '" + value + "'";
+io::outcome bad(const std::string& key, const std::string& what, const std::string& value) {
+  return io::outcome::failure(status::invalid_argument, key + ": expected " + what + ", got '" + value + "'");
 }
 
 bool parse_i64(const std::string& v, std::int64_t lo, std::int64_t hi, std::int64_t& out) {
@@ -50,23 +52,23 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
-std::string apply_option(const std::string& key, const std::string& value, head_options& o) {
+io::outcome apply_option(const std::string& key, const std::string& value, head_options& o) {
   std::int64_t i = 0;
   double d = 0.0;
-  auto int_opt = [&](std::int64_t lo, std::int64_t hi, auto& dst) -> std::string {
+  auto int_opt = [&](std::int64_t lo, std::int64_t hi, auto& dst) -> io::outcome {
     if (!parse_i64(value, lo, hi, i))
       return bad(key, "an integer in " + std::to_string(lo) + ".." + std::to_string(hi), value);
     dst = static_cast<std::remove_reference_t<decltype(dst)>>(i);
     return {};
   };
-  auto dbl_opt = [&](double lo, double hi, double& dst) -> std::string {
+  auto dbl_opt = [&](double lo, double hi, double& dst) -> io::outcome {
     if (!parse_f64(value, lo, hi, d))
       return bad(key, "a number in " + std::to_string(lo) + ".." + std::to_string(hi), value);
     dst = d;
     return {};
   };
-  auto bool_opt = [&](bool& dst) -> std::string {
-    return parse_bool(value, dst) ? std::string() : bad(key, "1/0, true/false, yes/no or on/off", value);
+  auto bool_opt = [&](bool& dst) -> io::outcome {
+    return parse_bool(value, dst) ? io::outcome::success() : bad(key, "1/0, true/false, yes/no or on/off", value);
   };
   if (key == "source") {
     if (value != "sim" && value.rfind("v4l2:", 0) != 0 && value.rfind("folder:", 0) != 0)
@@ -75,7 +77,8 @@ std::string apply_option(const std::string& key, const std::string& value, head_
     return {};
   }
   if (key == "sim-part") {
-    if (value != "straight" && value != "curved" && value != "annular" && value != "dots")
+    sim::scan_part_kind kind{};
+    if (sim::part_kind_from_string(value.c_str(), kind) != status::ok)
       return bad(key, "straight, curved, annular or dots", value);
     o.sim_part = value;
     return {};
@@ -109,43 +112,44 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "encoder-um") return dbl_opt(0.001, 1000.0, o.encoder_um_per_count);
   if (key == "pitch-mm") return dbl_opt(0.001, 100.0, o.pitch_mm);
   if (key == "scan-frames") return int_opt(0, 32767, o.scan_frames);
-  if (key == "cell-um") return int_opt(1, 100000, o.cell_um);
-  if (key == "threshold-um") return int_opt(0, 1000000, o.threshold_um);
-  if (key == "min-area-mm2") return dbl_opt(0.0, 1e6, o.min_area_mm2);
-  if (key == "rim-cells") return int_opt(0, 100, o.rim_cells);
-  if (key == "datum-ring-cells") return int_opt(0, 100, o.datum_ring_cells);
+  if (key == "cell-um") return int_opt(1, scan_limits::max_cell_um, o.scan.cell_um);
+  if (key == "threshold-um") return int_opt(0, scan_limits::max_threshold_um, o.scan.threshold_um);
+  if (key == "min-area-mm2") return dbl_opt(0.0, scan_limits::max_min_area_mm2, o.scan.min_area_mm2);
+  if (key == "rim-cells") return int_opt(0, scan_limits::max_rim_margin_cells, o.scan.rim_margin_cells);
+  if (key == "datum-ring-cells") return int_opt(0, scan_limits::max_datum_ring_cells, o.scan.datum_ring_cells);
   if (key == "reflection-side") {
-    if (!ridgeline::reflection_side_from_string(value.c_str(), o.reflection))
+    if (!ridgeline::reflection_side_from_string(value.c_str(), o.scan.reflection))
       return bad(key, "none, after, before or auto", value);
-    o.reflection_given = true;
+    o.scan.reflection_given = true;
     return {};
   }
   if (key == "centre") {
-    if (!ridgeline::centre_estimator_from_string(value.c_str(), o.centre)) return bad(key, "cog, peak, two or robust", value);
+    if (!ridgeline::centre_estimator_from_string(value.c_str(), o.scan.extraction.centre)) return bad(key, "cog, peak, two or robust", value);
     return {};
   }
   if (key == "material") {
     if (value != "opaque" && value != "transparent") return bad(key, "opaque or transparent", value);
-    o.transparent = value == "transparent";
+    o.scan.transparent = value == "transparent";
     return {};
   }
   if (key == "policy") {
     ridgeline::spot_policy p{};
     if (ridgeline::spot_policy_from_string(value.c_str(), p) && p != ridgeline::spot_policy::all) {
-      o.policy = p;
-      o.policy_given = true;
+      o.scan.extraction.policy = p;
+      o.scan.policy_given = true;
       return {};
     }
     return bad(key, "best, strongest, first, last, nearest or leading-edge", value);
   }
-  if (key == "max-gap-um") return int_opt(0, 1000000, o.max_gap_um);
+  if (key == "max-gap-um") return int_opt(0, scan_limits::max_gap_um, o.scan.max_gap_um);
   if (key == "k") {
     if (value == "auto") {
-      o.k_dn = 0;
+      o.scan.extraction.k_mode = threshold_mode::automatic;
       return {};
     }
     if (!parse_i64(value, 1, 65535, i)) return bad(key, "auto or an integer in 1..65535", value);
-    o.k_dn = static_cast<std::int32_t>(i);
+    o.scan.extraction.k_mode = threshold_mode::fixed;
+    o.scan.extraction.gradient_threshold_dn = static_cast<std::int32_t>(i);
     return {};
   }
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
@@ -157,10 +161,10 @@ std::string apply_option(const std::string& key, const std::string& value, head_
   if (key == "max-scans") return int_opt(0, INT64_MAX, o.max_scans);
   if (key == "ready-file") { o.ready_file = value; return {}; }
   if (key == "quiet") return bool_opt(o.quiet);
-  return "unknown key '" + key + "'";
+  return io::outcome::failure(status::invalid_argument, "unknown key '" + key + "'");
 }
 
-std::string apply_config_text(const std::string& text, head_options& o) {
+io::outcome apply_config_text(const std::string& text, head_options& o) {
   std::size_t pos = 0;
   int line_no = 0;
   while (pos <= text.size()) {
@@ -172,9 +176,10 @@ std::string apply_config_text(const std::string& text, head_options& o) {
     const std::string line = trim(hash == std::string::npos ? raw : raw.substr(0, hash));
     if (line.empty()) continue;
     const std::size_t eq = line.find('=');
-    if (eq == std::string::npos) return "line " + std::to_string(line_no) + ": expected 'key = value'";
-    const std::string err = apply_option(trim(line.substr(0, eq)), trim(line.substr(eq + 1)), o);
-    if (!err.empty()) return "line " + std::to_string(line_no) + ": " + err;
+    if (eq == std::string::npos)
+      return io::outcome::failure(status::invalid_argument, "line " + std::to_string(line_no) + ": expected 'key = value'");
+    const io::outcome r = apply_option(trim(line.substr(0, eq)), trim(line.substr(eq + 1)), o);
+    if (!r.ok()) return io::outcome::failure(r.code, "line " + std::to_string(line_no) + ": " + r.error);
   }
   return {};
 }
