@@ -1,7 +1,8 @@
 // ridgeline-head: the command policy (commands.hpp).
 #include "commands.hpp"
 
-#include "ridgeline/port/tcp_server.hpp"
+#include "ridgeline/port/frame_receiver.hpp"
+#include "ridgeline/port/interfaces.hpp"
 
 namespace ridgeline::head {
 
@@ -46,7 +47,7 @@ std::size_t handle_command(command_context& c, const std::uint8_t* payload, std:
     v.firmware_minor = firmware_minor;
     v.firmware_patch = firmware_patch;
     v.serial_number = c.serial_number;
-    v.max_rx_frame_bytes = static_cast<std::uint16_t>(port::tcp_rx_max_frame_bytes);
+    v.max_rx_frame_bytes = static_cast<std::uint16_t>(port::rx_max_frame_bytes);
     n = proto::encode_version_reply(parsed.cmd.command_id, v, reply_buf, reply_capacity);
   } else if (parsed.cmd.code == proto::command_code::read_calibration) {
     proto::reply_code rc = proto::reply_code::ok;

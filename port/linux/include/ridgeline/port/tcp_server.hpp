@@ -29,9 +29,6 @@
 
 namespace ridgeline::port {
 
-/// The largest un-stuffed frame a client may send: the one limit of every stream.
-inline constexpr std::size_t tcp_rx_max_frame_bytes = rx_max_frame_bytes;
-
 struct tcp_server_config {
   std::string host = "0.0.0.0";                 ///< IPv4 address to bind, dotted quad
   std::uint16_t port = 0;                       ///< 0: an ephemeral port; see bound_port()
