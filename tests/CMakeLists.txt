@@ -4,11 +4,12 @@ set(RIDGELINE_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 include(${PROJECT_SOURCE_DIR}/cmake/RidgelineTesting.cmake)
 
 ridgeline_collect_test_sources(RIDGELINE_TEST_SOURCES)
-# The calibration tests (tests/calib/, and those of the calibration-scene and scan simulators,
-# sim/calib_*_test.cpp and sim/scan_*_test.cpp) need Eigen
+# The calibration tests (tests/calib/, the laser-grid and stereo tests tests/grid/ and tests/stereo/,
+# and those of the calibration-scene, scan and grid simulators,
+# sim/calib_*_test.cpp, sim/scan_*_test.cpp and sim/grid_*_test.cpp) need Eigen
 # (ridgeline::calib) and form an executable of their own; without Eigen they are left out.
 set(RIDGELINE_CALIB_TEST_SOURCES ${RIDGELINE_TEST_SOURCES})
-list(FILTER RIDGELINE_CALIB_TEST_SOURCES INCLUDE REGEX "/calib/|/(calib|scan)_[a-z_]*_test\\.cpp$")
+list(FILTER RIDGELINE_CALIB_TEST_SOURCES INCLUDE REGEX "/calib/|/grid/|/stereo/|/(calib|scan|grid|stereo)_[a-z_]*_test\\.cpp$")
 list(REMOVE_ITEM RIDGELINE_TEST_SOURCES ${RIDGELINE_CALIB_TEST_SOURCES})
 if(NOT TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   message(STATUS "ridgeline: no Eigen3, so the calib tests are left out: ${RIDGELINE_CALIB_TEST_SOURCES}")
