@@ -589,29 +589,46 @@ outcome encode_depth_png(const depth_map& map, const depth_png_options& opt, std
   } else if (hi < lo) {
     return outcome::failure(status::invalid_argument, "the colour range's maximum is below its minimum");
   }
-  const std::uint64_t w = static_cast<std::uint64_t>(map.width_cells());
-  const std::uint64_t h = static_cast<std::uint64_t>(map.height_cells());
-  const std::uint64_t raw_size = h * (1 + 3 * w);
-  if (raw_size > (std::uint64_t{1} << 32))
+  const std::size_t w = static_cast<std::size_t>(map.width_cells());
+  const std::size_t h = static_cast<std::size_t>(map.height_cells());
+  if (static_cast<std::uint64_t>(h) * (1 + 3 * static_cast<std::uint64_t>(w)) > (std::uint64_t{1} << 32))
     return outcome::failure(status::invalid_argument, "the depth map is too large for a PNG preview (more than 4 GiB of pixels)");
-  // The filtered scanlines (filter type 0 = none), then the zlib stream of stored blocks.
-  std::vector<std::uint8_t> raw;
-  raw.reserve(static_cast<std::size_t>(raw_size));
+  std::vector<std::uint8_t> rgb;
+  rgb.reserve(3 * w * h);
   const auto& lut = viridis_table();
   const double span = static_cast<double>(hi - lo);
   for (std::int32_t j = 0; j < map.height_cells(); ++j) {
-    raw.push_back(0);
     const std::int32_t* row = map.row_ptr(j);
     for (std::int32_t i = 0; i < map.width_cells(); ++i) {
       if (row[i] == depth_invalid_um) {
-        raw.insert(raw.end(), opt.invalid_rgb.begin(), opt.invalid_rgb.end());
+        rgb.insert(rgb.end(), opt.invalid_rgb.begin(), opt.invalid_rgb.end());
         continue;
       }
       std::int64_t z = row[i];
       z = z < lo ? lo : (z > hi ? hi : z);
       const std::size_t idx = span > 0.0 ? static_cast<std::size_t>(static_cast<double>(z - lo) / span * 255.0 + 0.5) : 0;
-      raw.insert(raw.end(), lut[idx].begin(), lut[idx].end());
+      rgb.insert(rgb.end(), lut[idx].begin(), lut[idx].end());
     }
+  }
+  return encode_rgb_png(map.width_cells(), map.height_cells(), rgb.data(), out);
+}
+
+outcome encode_rgb_png(std::int32_t width_px, std::int32_t height_px, const std::uint8_t* rgb,
+                       std::vector<std::uint8_t>& out) {
+  if (width_px <= 0 || height_px <= 0 || rgb == nullptr)
+    return outcome::failure(status::invalid_argument, "the image is empty");
+  const std::uint64_t w = static_cast<std::uint64_t>(width_px);
+  const std::uint64_t h = static_cast<std::uint64_t>(height_px);
+  const std::uint64_t raw_size = h * (1 + 3 * w);
+  if (raw_size > (std::uint64_t{1} << 32))
+    return outcome::failure(status::invalid_argument, "the image is too large for a PNG (more than 4 GiB of pixels)");
+  // The filtered scanlines (filter type 0 = none), then the zlib stream of stored blocks.
+  std::vector<std::uint8_t> raw;
+  raw.reserve(static_cast<std::size_t>(raw_size));
+  for (std::uint64_t j = 0; j < h; ++j) {
+    raw.push_back(0);
+    const std::uint8_t* row = rgb + static_cast<std::size_t>(j * 3 * w);
+    raw.insert(raw.end(), row, row + static_cast<std::size_t>(3 * w));
   }
   std::vector<std::uint8_t> z;
   z.reserve(raw.size() + raw.size() / 65535 * 5 + 16);
@@ -652,6 +669,14 @@ outcome encode_depth_png(const depth_map& map, const depth_png_options& opt, std
 outcome write_depth_png_file(const std::string& path, const depth_map& map, const depth_png_options& opt) {
   std::vector<std::uint8_t> png;
   outcome o = encode_depth_png(map, opt, png);
+  if (!o.ok()) return o;
+  return write_bytes_file(path, png.data(), png.size());
+}
+
+outcome write_rgb_png_file(const std::string& path, std::int32_t width_px, std::int32_t height_px,
+                           const std::uint8_t* rgb) {
+  std::vector<std::uint8_t> png;
+  outcome o = encode_rgb_png(width_px, height_px, rgb, png);
   if (!o.ok()) return o;
   return write_bytes_file(path, png.data(), png.size());
 }

@@ -356,6 +356,32 @@ TEST_CASE("PNG preview: valid chunks and CRCs, stored deflate blocks that inflat
   CHECK(tool_test::read_file(dir / "preview.png") == text_of(png));
 }
 
+TEST_CASE("RGB PNG: any image round-trips through the independent decoder byte for byte") {
+  // Sizes that straddle the 65535-byte stored-block limit, so several blocks are tested.
+  const std::int32_t sizes[][2] = {{1, 1}, {7, 3}, {300, 80}, {129, 257}};
+  std::uint32_t state = 12345u;
+  for (const auto& sz : sizes) {
+    std::vector<std::uint8_t> rgb(static_cast<std::size_t>(sz[0]) * static_cast<std::size_t>(sz[1]) * 3);
+    for (std::uint8_t& b : rgb) {
+      state = state * 1664525u + 1013904223u;
+      b = static_cast<std::uint8_t>(state >> 24);
+    }
+    std::vector<std::uint8_t> png;
+    REQUIRE(io::encode_rgb_png(sz[0], sz[1], rgb.data(), png).ok());
+    const png_decoded p = decode_png(png);
+    REQUIRE_MESSAGE(p.error.empty(), p.error);
+    CHECK(p.width == static_cast<std::uint32_t>(sz[0]));
+    CHECK(p.height == static_cast<std::uint32_t>(sz[1]));
+    CHECK(p.colour_type == 2);
+    CHECK(p.rgb == rgb);
+  }
+  std::vector<std::uint8_t> png;
+  const std::uint8_t one[3] = {1, 2, 3};
+  CHECK_FALSE(io::encode_rgb_png(0, 1, one, png).ok());
+  CHECK_FALSE(io::encode_rgb_png(1, 1, nullptr, png).ok());
+  CHECK(png.empty());
+}
+
 TEST_CASE("PLY and CSV point clouds: valid cells only, mm, exact to the um") {
   io::depth_map_data d;
   d.width_cells = 3;

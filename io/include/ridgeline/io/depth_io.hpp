@@ -113,6 +113,12 @@ struct depth_png_options {
 /// without auto_range).
 outcome encode_depth_png(const depth_map& map, const depth_png_options& opt, std::vector<std::uint8_t>& out);
 outcome write_depth_png_file(const std::string& path, const depth_map& map, const depth_png_options& opt = {});
+/// The same PNG writer for any RGB image: `rgb` holds width_px * height_px * 3 bytes, row by
+/// row (R, G, B per pixel). Fails for an empty image or more than 4 GiB of pixel data.
+outcome encode_rgb_png(std::int32_t width_px, std::int32_t height_px, const std::uint8_t* rgb,
+                       std::vector<std::uint8_t>& out);
+outcome write_rgb_png_file(const std::string& path, std::int32_t width_px, std::int32_t height_px,
+                           const std::uint8_t* rgb);
 
 /// ASCII PLY: "element vertex N" (N valid cells), properties float x y z, then "x y z" per
 /// valid cell in mm (3 decimals: exact to the um), row by row.
