@@ -14,7 +14,8 @@ add_executable(ridgeline_cli
   ridgeline/calib_cmds.cpp
   ridgeline/volume_cmd.cpp
   ridgeline/scan_cmd.cpp
-  ridgeline/receive_cmd.cpp)
+  ridgeline/receive_cmd.cpp
+  ridgeline/grid_cmd.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")

@@ -61,7 +61,7 @@ if(TARGET ridgeline::calib)
 
   ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
     SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
-            scan_analysis_io_test.cpp
+            scan_analysis_io_test.cpp grid_cli_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE

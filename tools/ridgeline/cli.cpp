@@ -114,6 +114,8 @@ constexpr const char* main_usage =
     "  volume     datum plane, segmentation and region volumes of a depth map (JSON out)\n"
     "  scan       the whole chain on recorded or simulated frames: depth map and volumes\n"
     "  receive    scans from a ridgeline-head over TCP or serial: profiles, depth map, results\n"
+    "  grid       3-D points of a laser grid from a calibrated stereo pair (CSV, PLY, overlay)\n"
+    "  simulate-grid  render a laser-grid stereo pair with its rig and ground truth\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -445,7 +447,7 @@ const char* usage_text(const std::string& command) {
   if (command == "scan") return scan_usage;
   if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
-  return nullptr;
+  return grid_usage_text(command);
 }
 
 io::outcome parse_int_options(const parsed_args& a, const std::vector<int_option>& table) {

@@ -96,6 +96,11 @@ int run_volume(int argc, char** argv);
 int run_scan(int argc, char** argv);
 /// receive_cmd.cpp: scans from a head over TCP or serial (status 2 without the port layer).
 int run_receive(int argc, char** argv);
+/// grid_cmd.cpp: the laser-grid stereo pipeline and its simulator (status 2 without Eigen).
+int run_grid(int argc, char** argv);
+int run_simulate_grid(int argc, char** argv);
+/// The usage texts of "grid" and "simulate-grid" (nullptr for other commands).
+const char* grid_usage_text(const std::string& command);
 
 }  // namespace ridgeline::cli
 

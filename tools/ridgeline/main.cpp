@@ -45,6 +45,8 @@ int dispatch(int argc, char** argv) {
   if (cmd == "volume") return run_volume(argc, argv);
   if (cmd == "scan") return run_scan(argc, argv);
   if (cmd == "receive") return run_receive(argc, argv);
+  if (cmd == "grid") return run_grid(argc, argv);
+  if (cmd == "simulate-grid") return run_simulate_grid(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
