@@ -1,7 +1,8 @@
 # ridgeline_io (ridgeline::io): the host file formats, namespace ridgeline::io. Binary PGM
 # (pgm.hpp), the CSV dialect of the tools (csv.hpp), depth-map files (depth_io.hpp), the
 # volume report (volume_report.hpp) and, when ridgeline::calib (Eigen) exists, the calibration
-# file (calib_file.hpp). Host code: the full C++17 standard library is allowed here, unlike in
+# file (calib_file.hpp) and the stereo calibration file (stereo_file.hpp; both read with
+# src/json_reader.hpp). Host code: the full C++17 standard library is allowed here, unlike in
 # include/. One static library, compiled once and linked by the tools, the Linux head and
 # (through the head) the benchmarks.
 add_library(ridgeline_io STATIC
@@ -16,6 +17,6 @@ target_link_libraries(ridgeline_io PUBLIC ridgeline::ridgeline)
 target_compile_features(ridgeline_io PUBLIC cxx_std_17)
 target_compile_options(ridgeline_io PRIVATE -Wall -Wextra -Wpedantic -Werror)
 if(TARGET ridgeline::calib)
-  target_sources(ridgeline_io PRIVATE src/calib_file.cpp)
+  target_sources(ridgeline_io PRIVATE src/calib_file.cpp src/stereo_file.cpp)
   target_link_libraries(ridgeline_io PUBLIC ridgeline::calib)
 endif()

@@ -1,6 +1,5 @@
-// ridgeline io library: the calibration file (see calib_file.hpp): a JSON writer and a small
-// strict JSON parser (RFC 8259: objects, arrays, strings, numbers, true, false, null; no
-// comments, no trailing commas, no duplicate keys).
+// ridgeline io library: the calibration file (see calib_file.hpp), written with json_writer and
+// read with the strict JSON reader of json_reader.hpp (shared with stereo_file.cpp).
 #include "ridgeline/io/calib_file.hpp"
 
 #include <cctype>
@@ -17,275 +16,17 @@
 
 #include "ridgeline/calib/calib_blob.hpp"
 #include "ridgeline/io/json_writer.hpp"
+#include "json_reader.hpp"
 
 namespace ridgeline::io {
 
 namespace {
 
-// ---------------------------------------------------------------- JSON values and parser
-
-struct json_value {
-  enum kind_t { null_v, bool_v, number_v, string_v, array_v, object_v } kind = null_v;
-  bool boolean = false;
-  double number = 0.0;
-  std::string text;
-  std::vector<json_value> items;
-  std::vector<std::pair<std::string, json_value>> members;
-
-  const json_value* find(const std::string& key) const {
-    for (const auto& m : members)
-      if (m.first == key) return &m.second;
-    return nullptr;
-  }
-};
-
-class json_parser {
- public:
-  explicit json_parser(const std::string& s) : s_(s) {}
-
-  bool parse(json_value& v) {
-    skip_ws();
-    if (!value(v, 0)) return false;
-    skip_ws();
-    if (pos_ != s_.size()) return fail("unexpected text after the JSON document");
-    return true;
-  }
-  const std::string& error() const { return error_; }
-
- private:
-  const std::string& s_;
-  std::size_t pos_ = 0;
-  std::size_t line_ = 1, col_ = 1;
-  std::string error_;
-
-  bool fail(const std::string& what) {
-    if (pos_ >= s_.size())
-      error_ = "line " + std::to_string(line_) + ", column " + std::to_string(col_) +
-               ": unexpected end of file (truncated?): " + what;
-    else
-      error_ = "line " + std::to_string(line_) + ", column " + std::to_string(col_) + ": " + what;
-    return false;
-  }
-  void advance() {
-    if (s_[pos_] == '\n') {
-      ++line_;
-      col_ = 1;
-    } else {
-      ++col_;
-    }
-    ++pos_;
-  }
-  void skip_ws() {
-    while (pos_ < s_.size() && (s_[pos_] == ' ' || s_[pos_] == '\t' || s_[pos_] == '\n' || s_[pos_] == '\r'))
-      advance();
-  }
-  bool literal(const char* word) {
-    const std::size_t n = std::strlen(word);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (pos_ >= s_.size() || s_[pos_] != word[i]) return fail(std::string("expected '") + word + "'");
-      advance();
-    }
-    return true;
-  }
-  bool value(json_value& v, int depth) {
-    if (depth > 64) return fail("nesting deeper than 64 levels");
-    if (pos_ >= s_.size()) return fail("expected a value");
-    const char c = s_[pos_];
-    if (c == '{') return object(v, depth);
-    if (c == '[') return array(v, depth);
-    if (c == '"') {
-      v.kind = json_value::string_v;
-      return string(v.text);
-    }
-    if (c == 't') { v.kind = json_value::bool_v; v.boolean = true; return literal("true"); }
-    if (c == 'f') { v.kind = json_value::bool_v; v.boolean = false; return literal("false"); }
-    if (c == 'n') { v.kind = json_value::null_v; return literal("null"); }
-    if (c == '-' || (c >= '0' && c <= '9')) return number(v);
-    return fail(std::string("unexpected character '") + c + "', expected a value");
-  }
-  bool digits() {
-    if (pos_ >= s_.size() || s_[pos_] < '0' || s_[pos_] > '9') return fail("expected a digit");
-    while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') advance();
-    return true;
-  }
-  bool number(json_value& v) {
-    const std::size_t start = pos_;
-    if (s_[pos_] == '-') advance();
-    if (pos_ < s_.size() && s_[pos_] == '0') {
-      advance();
-      if (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') return fail("leading zero in a number");
-    } else if (!digits()) {
-      return false;
-    }
-    if (pos_ < s_.size() && s_[pos_] == '.') {
-      advance();
-      if (!digits()) return false;
-    }
-    if (pos_ < s_.size() && (s_[pos_] == 'e' || s_[pos_] == 'E')) {
-      advance();
-      if (pos_ < s_.size() && (s_[pos_] == '+' || s_[pos_] == '-')) advance();
-      if (!digits()) return false;
-    }
-    const std::string token = s_.substr(start, pos_ - start);
-    errno = 0;
-    char* end = nullptr;
-    const double d = std::strtod(token.c_str(), &end);
-    if (end != token.c_str() + token.size()) return fail("bad number '" + token + "'");
-    if (errno == ERANGE && std::isinf(d)) return fail("number out of range '" + token + "'");
-    v.kind = json_value::number_v;
-    v.number = d;
-    return true;
-  }
-  bool string(std::string& out) {
-    advance();  // the opening quote
-    out.clear();
-    for (;;) {
-      if (pos_ >= s_.size()) return fail("unterminated string");
-      const char c = s_[pos_];
-      if (c == '"') {
-        advance();
-        return true;
-      }
-      if (static_cast<unsigned char>(c) < 0x20) return fail("control character in a string");
-      if (c == '\\') {
-        advance();
-        if (pos_ >= s_.size()) return fail("unterminated string");
-        const char e = s_[pos_];
-        const char* from = "\"\\/bfnrt";
-        const char* to = "\"\\/\b\f\n\r\t";
-        const char* k = std::strchr(from, e);
-        if (e == 'u') {
-          advance();
-          unsigned cp = 0;
-          for (int i = 0; i < 4; ++i) {
-            if (pos_ >= s_.size() || !std::isxdigit(static_cast<unsigned char>(s_[pos_])))
-              return fail("bad \\u escape");
-            const char h = s_[pos_];
-            cp = cp * 16 + static_cast<unsigned>(h <= '9' ? h - '0' : (h | 0x20) - 'a' + 10);
-            advance();
-          }
-          // Basic Multilingual Plane only, as UTF-8 (surrogates kept as they come).
-          if (cp < 0x80) out.push_back(static_cast<char>(cp));
-          else if (cp < 0x800) { out.push_back(static_cast<char>(0xC0 | (cp >> 6))); out.push_back(static_cast<char>(0x80 | (cp & 0x3F))); }
-          else { out.push_back(static_cast<char>(0xE0 | (cp >> 12))); out.push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F))); out.push_back(static_cast<char>(0x80 | (cp & 0x3F))); }
-          continue;
-        }
-        if (k == nullptr || e == '\0') return fail(std::string("bad escape '\\") + e + "'");
-        out.push_back(to[k - from]);
-        advance();
-        continue;
-      }
-      out.push_back(c);
-      advance();
-    }
-  }
-  bool array(json_value& v, int depth) {
-    v.kind = json_value::array_v;
-    advance();
-    skip_ws();
-    if (pos_ < s_.size() && s_[pos_] == ']') { advance(); return true; }
-    for (;;) {
-      json_value item;
-      skip_ws();
-      if (!value(item, depth + 1)) return false;
-      v.items.push_back(std::move(item));
-      skip_ws();
-      if (pos_ >= s_.size()) return fail("expected ',' or ']'");
-      if (s_[pos_] == ',') { advance(); continue; }
-      if (s_[pos_] == ']') { advance(); return true; }
-      return fail(std::string("expected ',' or ']', found '") + s_[pos_] + "'");
-    }
-  }
-  bool object(json_value& v, int depth) {
-    v.kind = json_value::object_v;
-    advance();
-    skip_ws();
-    if (pos_ < s_.size() && s_[pos_] == '}') { advance(); return true; }
-    for (;;) {
-      skip_ws();
-      if (pos_ >= s_.size() || s_[pos_] != '"') return fail("expected a key string");
-      std::string key;
-      if (!string(key)) return false;
-      if (v.find(key) != nullptr) return fail("duplicate key \"" + key + "\"");
-      skip_ws();
-      if (pos_ >= s_.size() || s_[pos_] != ':') return fail("expected ':'");
-      advance();
-      skip_ws();
-      json_value item;
-      if (!value(item, depth + 1)) return false;
-      v.members.emplace_back(std::move(key), std::move(item));
-      skip_ws();
-      if (pos_ >= s_.size()) return fail("expected ',' or '}'");
-      if (s_[pos_] == ',') { advance(); continue; }
-      if (s_[pos_] == '}') { advance(); return true; }
-      return fail(std::string("expected ',' or '}', found '") + s_[pos_] + "'");
-    }
-  }
-};
-
-// ---------------------------------------------------------------- field access
-
-struct reader {
-  std::string error;
-
-  const json_value* member(const json_value& obj, const std::string& path, const std::string& key,
-                           json_value::kind_t kind, const char* kind_name) {
-    const std::string full = path.empty() ? key : path + "." + key;
-    const json_value* v = obj.find(key);
-    if (v == nullptr) {
-      error = "missing field \"" + full + "\"";
-      return nullptr;
-    }
-    if (v->kind != kind) {
-      error = "field \"" + full + "\" must be " + kind_name;
-      return nullptr;
-    }
-    return v;
-  }
-  bool number(const json_value& obj, const std::string& path, const std::string& key, double& out) {
-    const json_value* v = member(obj, path, key, json_value::number_v, "a number");
-    if (v == nullptr) return false;
-    if (!std::isfinite(v->number)) {
-      error = "field \"" + (path.empty() ? key : path + "." + key) + "\" is not a finite number";
-      return false;
-    }
-    out = v->number;
-    return true;
-  }
-  bool vector(const json_value& obj, const std::string& path, const std::string& key, double* out, std::size_t n) {
-    const json_value* v = member(obj, path, key, json_value::array_v, "an array of numbers");
-    if (v == nullptr) return false;
-    const std::string full = path.empty() ? key : path + "." + key;
-    if (v->items.size() != n) {
-      error = "field \"" + full + "\" must hold " + std::to_string(n) + " numbers";
-      return false;
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      if (v->items[i].kind != json_value::number_v || !std::isfinite(v->items[i].number)) {
-        error = "field \"" + full + "\"[" + std::to_string(i) + "] is not a finite number";
-        return false;
-      }
-      out[i] = v->items[i].number;
-    }
-    return true;
-  }
-};
-
-outcome read_whole(const std::string& path, std::string& text) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return outcome::failure(status::io_error, path + ": cannot open the file: " + std::strerror(errno));
-  text.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-  if (f.bad()) return outcome::failure(status::io_error, path + ": read error");
-  return outcome::success();
-}
-
-outcome write_whole(const std::string& path, const void* data, std::size_t n) {
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) return outcome::failure(status::io_error, path + ": cannot create the file: " + std::strerror(errno));
-  const bool written = std::fwrite(data, 1, n, f) == n;
-  if (std::fclose(f) != 0 || !written) return outcome::failure(status::io_error, path + ": write error");
-  return outcome::success();
-}
+using detail::json_parser;
+using detail::json_value;
+using detail::read_whole;
+using detail::reader;
+using detail::write_whole;
 
 }  // namespace
 
@@ -304,23 +45,9 @@ outcome format_calibration_json(const calibration_file& f, std::string& out) {
   };
   w.begin_object()
       .field("format", calibration_format_name)
-      .field("version", calibration_format_version)
-      .key("image")
-      .begin_object(true)
-      .field("width_px", c.image_width_px)
-      .field("height_px", c.image_height_px)
-      .end_object();
-  w.key("camera").begin_object();
-  const std::pair<const char*, double> cam[] = {{"fx_px", c.camera.fx_px}, {"fy_px", c.camera.fy_px},
-                                                {"cx_px", c.camera.cx_px}, {"cy_px", c.camera.cy_px},
-                                                {"k1", c.camera.k1},       {"k2", c.camera.k2},
-                                                {"k3", c.camera.k3},       {"p1", c.camera.p1},
-                                                {"p2", c.camera.p2}};
-  for (const auto& m : cam) {
-    w.key(m.first);
-    num(m.second);
-  }
-  w.end_object().field("world_frame", calib::to_string(f.frame));
+      .field("version", calibration_format_version);
+  if (!detail::write_image_camera(w, c.image_width_px, c.image_height_px, c.camera)) finite = false;
+  w.field("world_frame", calib::to_string(f.frame));
   w.key("world_to_camera").begin_object().key("R").begin_array();
   for (int r = 0; r < 3; ++r) {
     w.begin_array(true);
@@ -376,23 +103,8 @@ outcome parse_calibration_json(const std::string& text, calibration_file& out) {
                             " (this tool reads version " + std::to_string(calibration_format_version) + ")");
   calibration_file f;
   calib::sensor_calibration& c = f.cal;
-  const json_value* img = r.member(root, "", "image", json_value::object_v, "an object");
-  if (img == nullptr) return outcome::failure(status::bad_format, r.error);
-  double w = 0.0, h = 0.0;
-  if (!r.number(*img, "image", "width_px", w) || !r.number(*img, "image", "height_px", h)) return outcome::failure(status::bad_format, r.error);
-  if (w != std::floor(w) || h != std::floor(h) || w < 1 || h < 1 || w > 65535 || h > 65535)
-    return outcome::failure(status::bad_format, "\"image\": width_px and height_px must be integers in 1..65535");
-  c.image_width_px = static_cast<std::int32_t>(w);
-  c.image_height_px = static_cast<std::int32_t>(h);
-  const json_value* cam = r.member(root, "", "camera", json_value::object_v, "an object");
-  if (cam == nullptr) return outcome::failure(status::bad_format, r.error);
-  double* cams[] = {&c.camera.fx_px, &c.camera.fy_px, &c.camera.cx_px, &c.camera.cy_px, &c.camera.k1,
-                    &c.camera.k2,    &c.camera.k3,    &c.camera.p1,    &c.camera.p2};
-  const char* cam_names[] = {"fx_px", "fy_px", "cx_px", "cy_px", "k1", "k2", "k3", "p1", "p2"};
-  for (int i = 0; i < 9; ++i)
-    if (!r.number(*cam, "camera", cam_names[i], *cams[i])) return outcome::failure(status::bad_format, r.error);
-  if (!(c.camera.fx_px > 0.0) || !(c.camera.fy_px > 0.0))
-    return outcome::failure(status::bad_format, "\"camera\": fx_px and fy_px must be positive");
+  if (!detail::read_image_camera(r, root, "", c.image_width_px, c.image_height_px, c.camera))
+    return outcome::failure(status::bad_format, r.error);
   // Optional: every file before it was in the board frame.
   if (const json_value* fr = root.find("world_frame")) {
     if (fr->kind != json_value::string_v || fr->text.find('\0') != std::string::npos ||
