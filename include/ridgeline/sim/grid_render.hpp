@@ -177,6 +177,30 @@ inline double sample_radiance(const render_context& rc, const Eigen::Vector3d& d
   return albedo * value;
 }
 
+// A pixel corner's view: the face it hits, the hit in projector coordinates, and whether the
+// projector lights it.
+struct corner_sample {
+  std::int32_t face = -1;
+  Eigen::Vector3d xp = Eigen::Vector3d::Zero();
+  bool lit = false;
+};
+
+inline corner_sample eval_corner(const render_context& rc, const Eigen::Vector3d& dir) noexcept {
+  corner_sample c;
+  const grid_scene& s = *rc.s;
+  double t_best = 1e300;
+  Eigen::Vector3d normal;
+  for (std::int32_t k = 0; k < s.count; ++k) {
+    std::int32_t fk = -1;
+    if (hit_primitive(s.primitives[k], rc.camera_centre, dir, t_best, normal, fk)) c.face = k * 8 + fk;
+  }
+  if (c.face < 0) return c;
+  const Eigen::Vector3d hit = rc.camera_centre + t_best * dir;
+  c.xp = apply(rc.g->projector.projector_from_left, hit);
+  c.lit = !rc.may_shadow || lit_by_projector(*rc.g, s, hit);
+  return c;
+}
+
 }  // namespace detail
 
 /// Renders camera `which`'s frame of the scene into `out` (its size must be the camera's;
@@ -237,6 +261,8 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
   const bool noisy = g.noise.read_noise_dn > 0.0 || g.noise.dn_per_electron > 0.0;
   const double near_sigmas = 5.0;  // beyond 5 sigma a strip adds < 4e-6 of its peak
   rng noise(seed);
+  detail::corner_sample cache[2];  // the right corners of pixel cache_u (top, bottom)
+  std::int32_t cache_u = -2;
   double row_x = 0.0;
   double row_y = 0.0;
   bool row_seeded = false;
@@ -245,6 +271,7 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
     double x = row_x;
     double y = row_y;
     bool seeded = row_seeded;
+    cache_u = -2;
     for (std::int32_t u = 0; u < out.width_px; ++u) {
       double value = s.background_dn;
       if (detail::pixel_normalised(cam, u, v, seeded, x, y)) {
@@ -293,14 +320,66 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
             const double det = ja * jd - jb * jb;
             const double xu = jd / det / cam.fx_px, yu = -jb / det / cam.fx_px;
             const double xv = -jb / det / cam.fy_px, yv = ja / det / cam.fy_px;
-            value = 0.0;
-            for (std::int32_t a = 0; a < n; ++a) {
-              const double dv = rc.offsets[a];
-              for (std::int32_t b = 0; b < n; ++b) {
-                const double du = rc.offsets[b];
-                const Eigen::Vector3d ds =
-                    rc.left_from_camera * Eigen::Vector3d(x + xu * du + xv * dv, y + yu * du + yv * dv, 1.0);
-                value += rc.weights[a] * rc.weights[b] * detail::sample_radiance(rc, ds, face, texture);
+            const double cx = x, cy = y;
+            auto corner_dir = [&](double du, double dv) {
+              return Eigen::Vector3d(rc.left_from_camera *
+                                     Eigen::Vector3d(cx + xu * du + xv * dv, cy + yu * du + yv * dv, 1.0));
+            };
+            // Fast path (no blur): when the pixel's four corners see the centre's face and the
+            // same shadow state, the projector-frame point is interpolated bilinearly between
+            // the corners for every sample (the surface is smooth over a pixel: the error is
+            // below 1e-3 sigma for the primitives' curvatures); albedo and incidence are the
+            // centre's. The right corners are kept for the next pixel.
+            bool uniform = false;
+            const Eigen::Vector3d centre_xp = apply(p.projector_from_left, hit);
+            const bool lit_centre = !rc.may_shadow || lit_by_projector(g, s, hit);
+            if (blur == 0.0) {
+              detail::corner_sample c[4];  // top-left, top-right, bottom-left, bottom-right
+              if (cache_u == u - 1 && cache[0].face == face && cache[1].face == face) {
+                c[0] = cache[0];
+                c[2] = cache[1];
+              } else {
+                c[0] = detail::eval_corner(rc, corner_dir(-0.5, -0.5));
+                c[2] = detail::eval_corner(rc, corner_dir(-0.5, 0.5));
+              }
+              c[1] = detail::eval_corner(rc, corner_dir(0.5, -0.5));
+              c[3] = detail::eval_corner(rc, corner_dir(0.5, 0.5));
+              cache[0] = c[1];
+              cache[1] = c[3];
+              cache_u = u;
+              uniform = true;
+              for (int k = 0; k < 4; ++k)
+                if (c[k].face != face || c[k].lit != lit_centre) uniform = false;
+              if (uniform) {
+                const Eigen::Vector3d to_p = rc.projector_centre - hit;
+                const double cos_inc = std::fabs(normal.dot(to_p)) / to_p.norm();
+                const bool same_side = (normal.dot(to_p) > 0.0) == (normal.dot(to_c) > 0.0);
+                double laser = 0.0;
+                if (same_side && lit_centre) {
+                  for (std::int32_t a = 0; a < n; ++a) {
+                    const double t = rc.offsets[a] + 0.5;
+                    const Eigen::Vector3d left = (1.0 - t) * c[0].xp + t * c[2].xp;
+                    const Eigen::Vector3d right_xp = (1.0 - t) * c[1].xp + t * c[3].xp;
+                    for (std::int32_t b = 0; b < n; ++b) {
+                      const double sb = rc.offsets[b] + 0.5;
+                      double unused = 0.0;
+                      laser += rc.weights[a] * rc.weights[b] *
+                               detail::fast_profile(rc, (1.0 - sb) * left + sb * right_xp, 5.0, unused);
+                    }
+                  }
+                }
+                value = s.primitives[best].albedo * texture * (s.ambient_dn + p.peak_dn * cos_inc * laser);
+              }
+            }
+            (void)centre_xp;
+            if (!uniform) {
+              value = 0.0;
+              for (std::int32_t a = 0; a < n; ++a) {
+                const double dv = rc.offsets[a];
+                for (std::int32_t b = 0; b < n; ++b) {
+                  const double du = rc.offsets[b];
+                  value += rc.weights[a] * rc.weights[b] * detail::sample_radiance(rc, corner_dir(du, dv), face, texture);
+                }
               }
             }
           }

@@ -275,13 +275,23 @@ inline bool hit_primitive(const surface_primitive& p, const Eigen::Vector3d& o, 
   return false;
 }
 
+// sin(2 pi cycles) to 1e-7 by a Taylor polynomial after range reduction: the texture needs
+// no more, and std::sin of large arguments was a fifth of the rendering time.
+inline double sin_cycles(double cycles) noexcept {
+  double y = 6.283185307179586 * (cycles - std::floor(cycles + 0.5));  // [-pi, pi]
+  if (y > 1.5707963267948966) y = 3.141592653589793 - y;
+  if (y < -1.5707963267948966) y = -3.141592653589793 - y;
+  const double y2 = y * y;
+  return y * (1.0 + y2 * (-1.0 / 6 + y2 * (1.0 / 120 + y2 * (-1.0 / 5040 + y2 * (1.0 / 362880 - y2 / 39916800.0)))));
+}
+
 // The weak texture: a smooth albedo factor 1 + contrast * (...) in [1 - contrast, 1 + contrast],
 // a function of the 3-D point so that both cameras see the same surface.
 inline double texture_factor(const grid_scene& s, const Eigen::Vector3d& x) noexcept {
   if (s.texture_contrast == 0.0) return 1.0;
-  const double k = 6.283185307179586 / s.texture_period_mm;
-  const double a = std::sin(k * (0.80 * x.x() + 0.35 * x.y() + 0.49 * x.z()) + 0.7);
-  const double b = std::sin(k * (-0.42 * x.x() + 1.31 * x.y() + 0.29 * x.z()) + 2.1);
+  const double k = 1.0 / s.texture_period_mm;
+  const double a = sin_cycles(k * (0.80 * x.x() + 0.35 * x.y() + 0.49 * x.z()) + 0.11);
+  const double b = sin_cycles(k * (-0.42 * x.x() + 1.31 * x.y() + 0.29 * x.z()) + 0.33);
   return 1.0 + s.texture_contrast * 0.5 * (a + b);
 }
 
