@@ -3,6 +3,7 @@
 // evaluation of the strip model, occlusion and shadow, capacity, determinism, bad input.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -34,7 +35,7 @@ Eigen::Vector2d independent_project(const ridgeline::calib::camera_intrinsics& c
 
 // Inverse of independent_project by fixed-point iteration (a different method from the
 // simulator's Newton): the camera-frame ray (x, y, 1) of pixel (u, v).
-[[maybe_unused]] Eigen::Vector3d independent_ray(const ridgeline::calib::camera_intrinsics& c, double u, double v) {
+Eigen::Vector3d independent_ray(const ridgeline::calib::camera_intrinsics& c, double u, double v) {
   const double xd = (u - c.cx_px) / c.fx_px;
   const double yd = (v - c.cy_px) / c.fy_px;
   double x = xd;
@@ -44,8 +45,12 @@ Eigen::Vector2d independent_project(const ridgeline::calib::camera_intrinsics& c
     const double rad = 1.0 + c.k1 * r2 + c.k2 * r2 * r2 + c.k3 * r2 * r2 * r2;
     const double tx = 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x);
     const double ty = c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y;
-    x = (xd - tx) / rad;
-    y = (yd - ty) / rad;
+    const double xn = (xd - tx) / rad;
+    const double yn = (yd - ty) / rad;
+    const bool done = std::fabs(xn - x) + std::fabs(yn - y) < 1e-15;
+    x = xn;
+    y = yn;
+    if (done) break;
   }
   return Eigen::Vector3d(x, y, 1.0);
 }
@@ -60,6 +65,73 @@ struct image {
 };
 
 grid_setup small_random_setup(rng& r) { return random_grid_setup(r, 320, 560); }
+
+// A setup and plane for exact strip measurements: 16-bit, no noise, no ambient light, no texture,
+// equal strips.
+void make_clean(grid_setup& g, grid_scene& s) {
+  g.noise.read_noise_dn = 0.0;
+  g.noise.dn_per_electron = 0.0;
+  g.projector.strip_variation = 0.0;
+  s.ambient_dn = 0.0;
+  s.texture_contrast = 0.0;
+}
+
+// The strip model evaluated independently on a one-plane scene: the left camera's pixel (u, v)
+// box-integrated (m x m midpoint samples) over the Gaussian of light plane `index` (vertical
+// strip when !horizontal), times the cosine of incidence and peak, in 8-bit DN.
+double analytic_pixel(const grid_setup& g, const surface_primitive& pl, double u, double v, std::int32_t index,
+                      bool horizontal, int m) {
+  const ridgeline::calib::pose& pp = g.projector.projector_from_left;
+  const Eigen::Vector3d pc = -(pp.R.transpose() * pp.t_mm);
+  const Eigen::Vector3d n = pl.axes.col(2);
+  const double tn = std::tan(index * g.projector.pitch_rad);
+  double sum = 0.0;
+  for (int a = 0; a < m; ++a) {
+    for (int b = 0; b < m; ++b) {
+      const Eigen::Vector3d ray = independent_ray(g.rig.left.camera, u - 0.5 + (b + 0.5) / m, v - 0.5 + (a + 0.5) / m);
+      const double lambda = n.dot(pl.centre_mm) / n.dot(ray);
+      const Eigen::Vector3d x = lambda * ray;
+      const Eigen::Vector3d xp = pp.R * x + pp.t_mm;
+      const double off = horizontal ? xp.y() - tn * xp.z() : xp.x() - tn * xp.z();
+      const double sn = off / std::sqrt(1.0 + tn * tn) / xp.norm() / g.projector.sigma_rad;
+      const Eigen::Vector3d to_p = (pc - x).normalized();
+      sum += std::exp(-0.5 * sn * sn) * std::fabs(n.dot(to_p));
+    }
+  }
+  return pl.albedo * g.projector.peak_dn * sum / (m * m);
+}
+
+// The point of the segment x1..x2 (on one light plane and the scene plane) whose left-image
+// coordinate `coord` (0: u, 1: v) is `target`, by bisection; returns the other coordinate.
+double line_crossing(const grid_setup& g, const Eigen::Vector3d& x1, const Eigen::Vector3d& x2, int coord,
+                     double target) {
+  double lo = 0.0, hi = 1.0;
+  const double s1 = independent_project(g.rig.left.camera, x1)[coord] - target;
+  for (int it = 0; it < 80; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    const double sm = independent_project(g.rig.left.camera, x1 + mid * (x2 - x1))[coord] - target;
+    if ((sm > 0.0) == (s1 > 0.0)) lo = mid; else hi = mid;
+  }
+  return independent_project(g.rig.left.camera, x1 + 0.5 * (lo + hi) * (x2 - x1))[1 - coord];
+}
+
+// Segment a..b (excluding its last 1e-9) against an axis-aligned box: a slab test written anew.
+bool segment_hits_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
+                      const Eigen::Vector3d& hi) {
+  double t0 = 0.0, t1 = 1.0 - 1e-9;
+  for (int k = 0; k < 3; ++k) {
+    const double d = b[k] - a[k];
+    if (std::fabs(d) < 1e-15) {
+      if (a[k] <= lo[k] || a[k] >= hi[k]) return false;
+      continue;
+    }
+    double ta = (lo[k] - a[k]) / d, tb = (hi[k] - a[k]) / d;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t0 < t1 - 1e-12;
+}
 
 }  // namespace
 
@@ -217,6 +289,211 @@ TEST_CASE("grid render and truth: bad configurations return invalid_argument and
   grid_scene full;
   for (int k = 0; k < grid_scene::max_primitives; ++k) CHECK(full.add(scene.primitives[0]) == status::ok);
   CHECK(full.add(scene.primitives[0]) == status::buffer_full);
+}
+
+TEST_CASE("grid render: strip centres agree with an independent evaluation of the strip model to 0.002 px") {
+  rng r(2024);
+  double worst_model = 0.0;
+  double worst_line = 0.0;
+  int measured = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    grid_setup g = small_random_setup(r);
+    grid_scene s = make_grid_scene(grid_surface::plane, g.working_distance_mm, &r);
+    make_clean(g, s);
+    image<std::uint16_t> img(g.rig.left.width_px, g.rig.left.height_px);
+    REQUIRE(render_grid_image(g, s, grid_camera::left, 1, img.view(16)) == status::ok);
+    static crossing_truth t[16641];
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, t, 16641, sum) == status::ok);
+    const std::int32_t nj = 2 * g.projector.half_count_j + 1;
+    const double scale = 65535.0 / 255.0;
+    const double sigma_px = g.projector.sigma_rad * g.rig.left.camera.fx_px * 1.3;
+    const int half = static_cast<int>(std::ceil(6.0 * sigma_px));
+    for (std::int32_t k = 0; k < sum.stored; ++k) {
+      const crossing_truth& c = t[k];
+      if (!c.clean_left()) continue;
+      for (int dir = 0; dir < 2; ++dir) {  // 0: along the vertical strip i, 1: along horizontal strip j
+        const std::int32_t k2 = dir == 0 ? k + 1 : k + nj;
+        if (k2 >= sum.stored || (dir == 0 && c.j == g.projector.half_count_j) || !t[k2].clean_left()) continue;
+        const crossing_truth& c2 = t[k2];
+        // A row (vertical strip) or column (horizontal strip) half way between the crossings.
+        const int coord = dir == 0 ? 1 : 0;
+        const double a1 = coord == 1 ? c.v_left_px : c.u_left_px;
+        const double a2 = coord == 1 ? c2.v_left_px : c2.u_left_px;
+        const int line = static_cast<int>(std::lround(0.5 * (a1 + a2)));
+        const double centre = line_crossing(g, c.point_mm, c2.point_mm, coord, line);
+        const int c0 = static_cast<int>(std::lround(centre));
+        const int limit = coord == 1 ? img.w : img.h;
+        if (c0 - half < 0 || c0 + half >= limit) continue;
+        double sr = 0.0, wr = 0.0, sa = 0.0, wa = 0.0;
+        for (int q = c0 - half; q <= c0 + half; ++q) {
+          const int u = coord == 1 ? q : line;
+          const int v = coord == 1 ? line : q;
+          const double rendered = img.at(u, v);
+          const double model = analytic_pixel(g, s.primitives[0], u, v, dir == 0 ? c.i : c.j, dir == 1, 8) * scale;
+          sr += q * rendered;
+          wr += rendered;
+          sa += q * model;
+          wa += model;
+        }
+        REQUIRE(wr > 0.0);
+        const double rendered_centroid = sr / wr;
+        const double model_centroid = sa / wa;
+        worst_model = std::max(worst_model, std::fabs(rendered_centroid - model_centroid));
+        worst_line = std::max(worst_line, std::fabs(rendered_centroid - centre));
+        ++measured;
+      }
+    }
+  }
+  MESSAGE("strip centroids: " << measured << " measured, worst against the model " << worst_model
+                              << " px, against the projected light plane " << worst_line << " px");
+  CHECK(measured > 100);
+  CHECK(worst_model < 0.002);
+  // The intensity centroid is not the light plane's image exactly: perspective across a strip
+  // a few pixels wide shifts it by up to about 3 sigma_px^2 tan(angle) / f (docs/grid.md).
+  CHECK(worst_line < 0.05);
+}
+
+TEST_CASE("grid render: crossings saturate an 8-bit frame, single strips do not") {
+  rng r(555);
+  for (int trial = 0; trial < 3; ++trial) {
+    grid_setup g = small_random_setup(r);
+    g.projector.peak_dn = 170.0;
+    g.projector.strip_variation = 0.1;
+    grid_scene s = make_grid_scene(grid_surface::plane, g.working_distance_mm);
+    image<std::uint8_t> img(g.rig.left.width_px, g.rig.left.height_px);
+    REQUIRE(render_grid_image(g, s, grid_camera::left, 3, img.view(8)) == status::ok);
+    static crossing_truth t[16641];
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, t, 16641, sum) == status::ok);
+    const std::int32_t nj = 2 * g.projector.half_count_j + 1;
+    int clean = 0, saturated = 0, arms = 0, arm_saturated = 0;
+    for (std::int32_t k = 0; k < sum.stored; ++k) {
+      const crossing_truth& c = t[k];
+      if (!c.clean_left()) continue;
+      ++clean;
+      if (img.at(static_cast<int>(std::lround(c.u_left_px)), static_cast<int>(std::lround(c.v_left_px))) == 255)
+        ++saturated;
+      if (c.j < g.projector.half_count_j && t[k + 1].clean_left()) {
+        // The brightest pixel of the row half way to the next crossing along strip i.
+        const int v = static_cast<int>(std::lround(0.5 * (c.v_left_px + t[k + 1].v_left_px)));
+        const int u0 = static_cast<int>(std::lround(0.5 * (c.u_left_px + t[k + 1].u_left_px)));
+        int peak = 0;
+        for (int u = std::max(0, u0 - 6); u <= std::min(img.w - 1, u0 + 6); ++u) peak = std::max<int>(peak, img.at(u, v));
+        ++arms;
+        arm_saturated += peak == 255 ? 1 : 0;
+        CHECK(peak > 100);
+      }
+    }
+    (void)nj;
+    CHECK(clean >= 4);
+    CHECK(saturated >= clean * 9 / 10);
+    CHECK(arm_saturated == 0);
+    CHECK(arms >= 2);
+  }
+}
+
+TEST_CASE("grid truth and render: a box on a plane occludes crossings from each camera and shadows the plane") {
+  rng r(31337);
+  int occluded_seen = 0, shadow_pixels = 0, lit_pixels = 0, near_edges = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    grid_setup g = small_random_setup(r);
+    const double d = g.working_distance_mm;
+    const double depth = d * r.uniform(0.15, 0.3);
+    grid_scene s;
+    surface_primitive box;
+    box.kind = primitive_kind::box;
+    box.centre_mm = Eigen::Vector3d(r.uniform(-0.03, 0.03) * d, r.uniform(-0.03, 0.03) * d, d + 0.5 * depth);
+    box.size_mm = Eigen::Vector3d(d * r.uniform(0.06, 0.12), d * r.uniform(0.06, 0.15), 0.5 * depth);
+    REQUIRE(s.add(box) == status::ok);
+    surface_primitive back;
+    back.kind = primitive_kind::plane;
+    back.centre_mm = Eigen::Vector3d(0.0, 0.0, d + depth);
+    back.axes.col(0) = Eigen::Vector3d::UnitX();
+    back.axes.col(1) = -Eigen::Vector3d::UnitY();
+    back.axes.col(2) = -Eigen::Vector3d::UnitZ();
+    REQUIRE(s.add(back) == status::ok);
+    make_clean(g, s);
+    const Eigen::Vector3d lo = box.centre_mm - box.size_mm;
+    const Eigen::Vector3d hi = box.centre_mm + box.size_mm;
+    const ridgeline::calib::pose& pp = g.projector.projector_from_left;
+    const Eigen::Vector3d pc = -(pp.R.transpose() * pp.t_mm);
+    const ridgeline::calib::pose& rl = g.rig.right_from_left;
+    const Eigen::Vector3d cr = -(rl.R.transpose() * rl.t_mm);
+
+    static crossing_truth t[16641];
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, t, 16641, sum) == status::ok);
+    for (std::int32_t k = 0; k < sum.stored; ++k) {
+      const crossing_truth& c = t[k];
+      // The first hit of the projector ray, found anew: the back plane, unless the box is nearer.
+      const Eigen::Vector3d dir = pp.R.transpose() * Eigen::Vector3d(std::tan(c.i * g.projector.pitch_rad),
+                                                                    std::tan(c.j * g.projector.pitch_rad), 1.0);
+      const double tp = (d + depth - pc.z()) / dir.z();
+      Eigen::Vector3d x = pc + tp * dir;
+      // Slab entry into the box along the ray.
+      double t0 = 0.0, t1 = tp;
+      for (int a = 0; a < 3; ++a) {
+        double ta = (lo[a] - pc[a]) / dir[a], tb = (hi[a] - pc[a]) / dir[a];
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+      }
+      if (t0 < t1) x = pc + t0 * dir;
+      REQUIRE((c.flags_left & crossing_no_surface) == 0);
+      CHECK((c.point_mm - x).norm() < 1e-6);
+      const bool occ_l = segment_hits_box(Eigen::Vector3d::Zero(), x, lo, hi);
+      const bool occ_r = segment_hits_box(cr, x, lo, hi);
+      CHECK(((c.flags_left & crossing_occluded) != 0) == occ_l);
+      CHECK(((c.flags_right & crossing_occluded) != 0) == occ_r);
+      occluded_seen += (occ_l ? 1 : 0) + (occ_r ? 1 : 0);
+      near_edges += (c.flags_left & crossing_near_edge) ? 1 : 0;
+    }
+
+    // Pixels of the left image that see the back plane: in the projector's shadow they get no
+    // laser; lit and on a light plane they do.
+    image<std::uint16_t> img(g.rig.left.width_px, g.rig.left.height_px);
+    REQUIRE(render_grid_image(g, s, grid_camera::left, 1, img.view(16)) == status::ok);
+    for (int v = 2; v < img.h - 2; v += 2) {
+      for (int u = 2; u < img.w - 2; ++u) {
+        int cls = -1;  // 0 shadowed, 1 lit on a strip centre; -1 other or mixed
+        bool mixed = false;
+        for (int q = 0; q < 5 && !mixed; ++q) {
+          const double du = q == 1 ? 1.0 : q == 2 ? -1.0 : 0.0;
+          const double dv = q == 3 ? 1.0 : q == 4 ? -1.0 : 0.0;
+          const Eigen::Vector3d ray = independent_ray(g.rig.left.camera, u + du, v + dv);
+          const Eigen::Vector3d x = ray * ((d + depth) / ray.z());
+          const bool seen = !segment_hits_box(Eigen::Vector3d::Zero(), x, lo, hi);
+          const bool lit = !segment_hits_box(pc, x, lo, hi);
+          const int this_cls = !seen ? -2 : lit ? 1 : 0;
+          if (q == 0) cls = this_cls; else if (this_cls != cls) mixed = true;
+        }
+        if (mixed || cls < 0) continue;
+        const Eigen::Vector3d ray = independent_ray(g.rig.left.camera, u, v);
+        const Eigen::Vector3d xp = pp.R * (ray * ((d + depth) / ray.z())) + pp.t_mm;
+        const double ti = xp.x() / xp.z(), tj = xp.y() / xp.z();
+        const std::int32_t i = static_cast<std::int32_t>(std::lround(std::atan(ti) / g.projector.pitch_rad));
+        const std::int32_t j = static_cast<std::int32_t>(std::lround(std::atan(tj) / g.projector.pitch_rad));
+        if (std::abs(i) > g.projector.half_count_i || std::abs(j) > g.projector.half_count_j) continue;
+        const double ai = std::fabs(std::atan(ti) - i * g.projector.pitch_rad) / g.projector.sigma_rad;
+        if (cls == 0) {
+          if (ai < 1.0) {
+            CHECK(img.at(u, v) == 0);
+            ++shadow_pixels;
+          }
+        } else if (ai < 0.3) {
+          CHECK(img.at(u, v) > 0.3 * g.projector.peak_dn * 65535.0 / 255.0);
+          ++lit_pixels;
+        }
+      }
+    }
+  }
+  MESSAGE("occluded " << occluded_seen << ", near edge " << near_edges << ", shadow pixels " << shadow_pixels
+                      << ", lit strip pixels " << lit_pixels);
+  CHECK(occluded_seen > 0);
+  CHECK(near_edges > 0);
+  CHECK(shadow_pixels > 20);
+  CHECK(lit_pixels > 100);
 }
 
 TEST_SUITE_END();
