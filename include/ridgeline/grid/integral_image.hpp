@@ -1,0 +1,76 @@
+// ridgeline: a summed-area table (integral image) of a band of rows in uint32 with wrap-around
+// arithmetic, the store SURF's box filters read (seed section 2.2.1; Viola-Jones, Bay et al.).
+//
+// Entry (x, y) of a band that starts at image row y0 holds the sum of the pixels of columns
+// [0, x) and rows [y0, y0 + y), modulo 2^32. A box sum is four such entries added and subtracted
+// modulo 2^32, and is exact whenever the true sum of the box is below 2^32: for 16-bit pixels any
+// box of at most 65537 pixels, for 8-bit any box of at most 16843009 pixels. So the table never
+// needs more than 32 bits however large the band is, and a band's table gives the same box sums
+// as a whole frame's.
+#ifndef RIDGELINE_GRID_INTEGRAL_IMAGE_HPP
+#define RIDGELINE_GRID_INTEGRAL_IMAGE_HPP
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ridgeline/config.hpp"
+#include "ridgeline/core/image_view.hpp"
+
+namespace ridgeline {
+namespace grid {
+
+/// A view of an integral image: (rows_px + 1) x (width_px + 1) uint32 entries, row stride
+/// width_px + 1, in caller storage. first_row is the image row of its first pixel row.
+struct integral_view {
+  const std::uint32_t* data = nullptr;
+  std::int32_t width_px = 0;   ///< pixel columns covered (the table has one entry more per row)
+  std::int32_t rows_px = 0;    ///< pixel rows covered
+  std::int32_t first_row = 0;  ///< image row of the first covered pixel row
+
+  constexpr std::int32_t stride() const noexcept { return width_px + 1; }
+  /// The sum of pixels x0 <= x < x1, y0 <= y < y1 (image rows), modulo 2^32. Precondition:
+  /// 0 <= x0 <= x1 <= width_px, first_row <= y0 <= y1 <= first_row + rows_px.
+  constexpr std::uint32_t box(std::int32_t x0, std::int32_t y0, std::int32_t x1, std::int32_t y1) const noexcept {
+    RIDGELINE_ASSERT(x0 >= 0 && x0 <= x1 && x1 <= width_px);
+    RIDGELINE_ASSERT(y0 >= first_row && y0 <= y1 && y1 <= first_row + rows_px);
+    const std::uint32_t* a = data + static_cast<std::ptrdiff_t>(y0 - first_row) * stride();
+    const std::uint32_t* b = data + static_cast<std::ptrdiff_t>(y1 - first_row) * stride();
+    return b[x1] - b[x0] - a[x1] + a[x0];  // unsigned: wraps modulo 2^32 by definition
+  }
+};
+
+/// The number of uint32 entries an integral image of width_px x rows_px needs.
+constexpr std::size_t integral_words(std::int32_t width_px, std::int32_t rows_px) noexcept {
+  return width_px < 0 || rows_px < 0
+             ? 0
+             : static_cast<std::size_t>(width_px + 1) * static_cast<std::size_t>(rows_px + 1);
+}
+
+/// Builds the integral image of rows [0, rows.height_px()) of `rows` into `out` (at least
+/// integral_words(rows.width_px(), rows.height_px()) entries) and returns its view with
+/// first_row = `first_row` (the image row of rows' first row). One pass, two loads and one store
+/// per pixel; integer only.
+template <typename Pixel>
+integral_view build_integral(const image_view<Pixel>& rows, std::int32_t first_row, std::uint32_t* out) noexcept {
+  const std::int32_t w = rows.width_px();
+  const std::int32_t h = rows.height_px();
+  const std::int32_t stride = w + 1;
+  for (std::int32_t x = 0; x <= w; ++x) out[x] = 0;
+  for (std::int32_t y = 0; y < h; ++y) {
+    const Pixel* p = rows.row_ptr(y);
+    const std::uint32_t* prev = out + static_cast<std::ptrdiff_t>(y) * stride;
+    std::uint32_t* cur = out + static_cast<std::ptrdiff_t>(y + 1) * stride;
+    std::uint32_t run = 0;
+    cur[0] = 0;
+    for (std::int32_t x = 0; x < w; ++x) {
+      run += p[x];
+      cur[x + 1] = prev[x + 1] + run;
+    }
+  }
+  return integral_view{out, w, h, first_row};
+}
+
+}  // namespace grid
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_GRID_INTEGRAL_IMAGE_HPP
