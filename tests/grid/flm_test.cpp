@@ -119,7 +119,7 @@ struct run_result {
 template <typename Pixel>
 run_result run(const frame<Pixel>& f, const flm_config& c, std::int32_t capacity = 4096) {
   run_result r;
-  std::vector<std::uint32_t> integral(integral_words(f.w, f.h));
+  std::vector<std::uint32_t> integral(flm_workspace_words(f.w, f.h, c));
   std::vector<flm_peak> peaks(8192);
   const flm_workspace ws{integral.data(), integral.size(), peaks.data(), static_cast<std::int32_t>(peaks.size())};
   r.cand.resize(static_cast<std::size_t>(capacity > 0 ? capacity : 1));
@@ -250,7 +250,7 @@ void check_random_grids(int bit_depth, std::uint32_t seed0, int count, bool bent
     CAPTURE(s.pitch_v);
     REQUIRE(r.st == status::ok);
     CHECK(r.report.levels.usable);
-    const score sc = evaluate(f, r.cand, flm_geometry_of(c).border_px + 1, tol_px);
+    const score sc = evaluate(f, r.cand, flm_geometry_of(c).border_px + 2, tol_px);
     CAPTURE(sc.visible);
     CAPTURE(sc.worst_px);
     CHECK(sc.visible > 10);
@@ -306,28 +306,87 @@ TEST_CASE("texture under the grid adds no false candidates") {
   const frame<std::uint8_t> f = draw<std::uint8_t>(s, 5, 30.0);
   flm_config c;
   const run_result r = run(f, c);
-  const score sc = evaluate(f, r.cand, flm_geometry_of(c).border_px + 1, 2.0);
+  const score sc = evaluate(f, r.cand, flm_geometry_of(c).border_px + 2, 2.0);
   CHECK(sc.visible > 50);
   CHECK(sc.found == sc.visible);
   CHECK(sc.false_pos == 0);
 }
 
+TEST_CASE("merge_maxima: maxima closer than w merge into the strongest, carrying their counts (eqs. 2, 3)") {
+  // Independent expectation: brute force over all pairs, on random clusters.
+  std::mt19937 rng(77);
+  for (int trial = 0; trial < 30; ++trial) {
+    std::vector<flm_peak> pk;
+    const int n = 5 + static_cast<int>(rng() % 60);
+    for (int i = 0; i < n; ++i) {
+      flm_peak p;
+      p.v_px = static_cast<std::int32_t>(rng() % 60);
+      p.u_px = static_cast<std::int32_t>(rng() % 60);
+      p.det = (rng() % 7 == 0) ? -1 : static_cast<std::int64_t>(rng() % 5);  // ties and invalid ones
+      p.count = 1 + rng() % 4;
+      pk.push_back(p);
+    }
+    std::sort(pk.begin(), pk.end(), [](const flm_peak& a, const flm_peak& b) { return a.v_px < b.v_px; });
+    for (auto& p : pk) p.start_row = p.v_px;  // ascent length 0
+    const std::int32_t w = 2 + static_cast<std::int32_t>(rng() % 8);
+    const std::int32_t y0 = static_cast<std::int32_t>(rng() % 20), y1 = y0 + 10 + static_cast<std::int32_t>(rng() % 40);
+    std::vector<flm_peak> got = pk;
+    const std::int32_t away = merge_maxima(got.data(), n, w, w, y0, y1);
+    std::int32_t want_away = 0;
+    for (int i = 0; i < n; ++i) {
+      const flm_peak& p = pk[static_cast<std::size_t>(i)];
+      bool keep = p.det >= 0 && p.v_px >= y0 && p.v_px < y1;
+      std::uint32_t sum = 0;
+      if (keep) {
+        for (int j = 0; j < n; ++j) {
+          const flm_peak& o = pk[static_cast<std::size_t>(j)];
+          if (o.det < 0 || (o.u_px - p.u_px) * (o.u_px - p.u_px) + (o.v_px - p.v_px) * (o.v_px - p.v_px) >= w * w) continue;
+          sum += o.count;
+          const bool earlier = o.v_px < p.v_px || (o.v_px == p.v_px && o.u_px < p.u_px);
+          if (j != i && (o.det > p.det || (o.det == p.det && earlier))) keep = false;
+        }
+        if (!keep) ++want_away;
+      }
+      CHECK(got[static_cast<std::size_t>(i)].kept == keep);
+      if (keep) CHECK(got[static_cast<std::size_t>(i)].merged == sum);
+    }
+    CHECK(away == want_away);
+  }
+  // Two maxima 3 px apart, w = 5: one survives, the stronger, with both counts.
+  flm_peak two[2];
+  two[0].u_px = 10; two[0].v_px = 10; two[0].start_row = 10; two[0].det = 50; two[0].count = 3;
+  two[1].u_px = 13; two[1].v_px = 10; two[1].start_row = 10; two[1].det = 80; two[1].count = 2;
+  CHECK(merge_maxima(two, 2, 5, 5, 0, 100) == 1);
+  CHECK_FALSE(two[0].kept);
+  CHECK(two[1].kept);
+  CHECK(two[1].merged == 5);
+  // w = 3: 3 px apart is not closer than w; both stay.
+  CHECK(merge_maxima(two, 2, 3, 3, 0, 100) == 0);
+  CHECK(two[0].kept);
+  CHECK(two[1].kept);
+}
+
+// A finer coarse step gives many more raw detections per crossing; after the ascent and the
+// merge each crossing still gives exactly one candidate, none closer than w to another.
 TEST_CASE("redundant detections merge: one candidate per crossing, none closer than w") {
   grid_spec s;
   s.angle = 0.2;
   s.fwhm = 7;
   s.pitch_u = s.pitch_v = 40;
+  s.peak = 300;  // clipped at 255: flat-topped crossings
+  s.noise = 4;
   const frame<std::uint8_t> f = draw<std::uint8_t>(s, 9);
   flm_config c;
   c.strip_width_px = 7;
-  c.coarse_step_px = 1;  // every pixel: many raw detections per crossing
+  c.coarse_step_px = 1;
   const run_result r = run(f, c);
   REQUIRE(r.st == status::ok);
-  const score sc = evaluate(f, r.cand, flm_geometry_of(c).border_px + 1, 2.0);
+  const score sc = evaluate(f, r.cand, flm_geometry_of(c).border_px + 2, 2.0);
+  CHECK(sc.visible > 20);
   CHECK(sc.found == sc.visible);
   CHECK(sc.duplicates == 0);
   CHECK(sc.false_pos == 0);
-  CHECK(r.report.raw_detections > 4 * r.report.candidates);
+  CHECK(r.report.raw_detections > 10 * static_cast<std::int32_t>(r.cand.size()));
   std::uint64_t merged = 0;
   for (std::size_t i = 0; i < r.cand.size(); ++i) {
     CHECK(r.cand[i].merged_count >= 1);
@@ -335,7 +394,6 @@ TEST_CASE("redundant detections merge: one candidate per crossing, none closer t
     for (std::size_t j = i + 1; j < r.cand.size(); ++j)
       CHECK(std::hypot(r.cand[i].u_px - r.cand[j].u_px, r.cand[i].v_px - r.cand[j].v_px) >= 7.0);
   }
-  CHECK(merged > 4 * r.cand.size());
   CHECK(merged <= static_cast<std::uint64_t>(r.report.raw_detections));
 }
 
@@ -356,7 +414,7 @@ TEST_CASE("a full candidate array is counted, and the candidates kept are the fi
     CHECK(part.cand[static_cast<std::size_t>(i)].v_px == all.cand[static_cast<std::size_t>(i)].v_px);
   }
   // A peak store too small is counted too.
-  std::vector<std::uint32_t> integral(integral_words(f.w, f.h));
+  std::vector<std::uint32_t> integral(flm_workspace_words(f.w, f.h, c));
   std::vector<flm_peak> peaks(5);
   std::vector<crossing_candidate> out(4096);
   flm_report rep;
@@ -398,7 +456,7 @@ void check_bands(int bit_depth) {
         std::vector<Pixel> buf(f.px.begin() + static_cast<std::ptrdiff_t>(a) * f.w,
                                f.px.begin() + static_cast<std::ptrdiff_t>(b) * f.w);
         const image_view<Pixel> rows(buf.data(), f.w, b - a, f.w, bit_depth);
-        std::vector<std::uint32_t> integral(flm_integral_words(f.w, y1 - y0, c));
+        std::vector<std::uint32_t> integral(flm_workspace_words(f.w, y1 - y0, c));
         const flm_workspace ws{integral.data(), integral.size(), peaks.data(), 8192};
         REQUIRE(find_crossings_band(rows, a, f.h, y0, y1, c, whole.report.levels, ws, out.data(), 4096, rep) ==
                 status::ok);
@@ -427,11 +485,11 @@ TEST_CASE("band by band gives exactly the candidates of the whole frame") {
 TEST_CASE("bad arguments give invalid_argument and change nothing") {
   grid_spec s;
   const frame<std::uint8_t> f = draw<std::uint8_t>(s, 13);
-  std::vector<std::uint32_t> integral(integral_words(f.w, f.h));
+  flm_config c;
+  std::vector<std::uint32_t> integral(flm_workspace_words(f.w, f.h, c));
   std::vector<flm_peak> peaks(1024);
   std::vector<crossing_candidate> out(1024);
   const flm_workspace ws{integral.data(), integral.size(), peaks.data(), 1024};
-  flm_config c;
   flm_report rep;
   flm_config bad = c;
   bad.strip_width_px = 0;
@@ -439,7 +497,7 @@ TEST_CASE("bad arguments give invalid_argument and change nothing") {
   CHECK(find_crossings(f.view(), c, ws, nullptr, 10, rep) == status::invalid_argument);
   CHECK(find_crossings(f.view(), c, ws, out.data(), -1, rep) == status::invalid_argument);
   CHECK(find_crossings(image_view<std::uint8_t>(), c, ws, out.data(), 1024, rep) == status::invalid_argument);
-  const flm_workspace tiny{integral.data(), integral_words(f.w, 2 * flm_margin_rows(c)), peaks.data(), 1024};
+  const flm_workspace tiny{integral.data(), flm_workspace_words(f.w, 0, c), peaks.data(), 1024};
   CHECK(find_crossings(f.view(), c, tiny, out.data(), 1024, rep) == status::invalid_argument);
   const flm_workspace nopeaks{integral.data(), integral.size(), nullptr, 0};
   CHECK(find_crossings(f.view(), c, nopeaks, out.data(), 1024, rep) == status::invalid_argument);
@@ -453,7 +511,7 @@ TEST_CASE("bad arguments give invalid_argument and change nothing") {
   CHECK(find_crossings_band(f.view(), 0, f.h, 20, 10, c, lv, ws, out.data(), 1024, rep) == status::invalid_argument);
   CHECK(rep.candidates == 0);
   // A small workspace still works band by band (find_crossings picks the band height).
-  const flm_workspace small{integral.data(), flm_integral_words(f.w, 16, c), peaks.data(), 1024};
+  const flm_workspace small{integral.data(), flm_workspace_words(f.w, 16, c), peaks.data(), 1024};
   CHECK(find_crossings(f.view(), c, small, out.data(), 1024, rep) == status::ok);
   CHECK(rep.candidates > 10);
 }

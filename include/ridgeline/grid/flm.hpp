@@ -13,20 +13,24 @@
 //  1. The integral image of the band and a margin of rows (grid/integral_image.hpp).
 //  2. Coarse samples every coarse_step px in both directions (image coordinates, so every band
 //     samples the same pixels). The grey constraint first (pixel >= grey threshold: the seed
-//     binarises, eq. 1's T); only then the box Hessian: Dxx, Dyy <= -curvature threshold and
-//     det(H) >= det threshold. A sample that passes is a raw detection.
-//  3. From each raw detection, steepest ascent of det(H) over the 8 neighbours at full
-//     resolution (at most climb_steps moves) to a local maximum. At the maximum the whole
-//     discriminant is evaluated again, plus the edge-gradient constraint of eq. 1 in both
-//     directions (box gradients Gx, Gy small against the curvatures: the maximum sits at the
-//     centre of a symmetric cross, not on the side of a bright edge or at a T) and an arm test
-//     (an addition to the seed: a ring of radius ~2 lobes around the point must cross exactly
-//     four bright arms, which strips, blobs, edges and T-junctions do not).
-//  4. Redundancy removal (eqs. 2 and 3): maxima closer than the strip width w merge into the
-//     strongest one (the largest det(H); ties by (v, u)). Its merged_count is the number of raw
-//     detections that climbed to any maximum within w of it: the seed's n_r. The seed averages
-//     the n_r redundant points; here the merged point is the strongest maximum itself, a better
-//     start for RCM than the mean of coarse samples (docs/grid.md).
+//     binarises, eq. 1's T); only then the box Hessian, cheapest term first: Dxx, Dyy <= -half
+//     the curvature threshold, det(H) >= a quarter of the det threshold (a sample may lie up
+//     to step / 2 off the centre). A sample that passes is a raw detection.
+//  3. A raw detection that none of its 8 coarse neighbours beats (larger det, ties by raster
+//     order) starts a steepest ascent of det(H) over the 8 neighbours at full resolution (at
+//     most l moves) to a local maximum. At the maximum the whole discriminant is evaluated at
+//     full thresholds, plus the edge-gradient constraint of eq. 1 in both directions (box
+//     gradients Gx, Gy small against the curvatures: the maximum sits at the centre of a
+//     symmetric cross, not on the flank of a bright edge or at a T) and an arm test (an
+//     addition to the seed: a ring of radius 2 l around the point must cross exactly four bright
+//     arms, which single strips, blobs, edges and T-junctions do not). A maximum on the edge of
+//     the searched area (flm_geometry::border_px from the frame's edge) is dropped.
+//  4. Redundancy removal (eqs. 2 and 3, merge_maxima): maxima closer than the strip width w
+//     merge into the strongest one (the largest det(H); ties by (v, u)). Its merged_count is the
+//     number of ascents that ended at any maximum within w of it, the seed's n_r counted over
+//     ascent starts (step 3 has already folded the other raw detections into these). The seed
+//     averages the n_r redundant points; here the merged point is the strongest maximum itself,
+//     a better start for RCM than a mean of coarse samples (docs/grid.md).
 //
 // Bands: every decision depends only on pixels within flm_margin_rows() of the rows it is made
 // for, so find_crossings_band over any partition of the frame's rows gives exactly the same
@@ -56,7 +60,7 @@ struct flm_config {
   /// w: the strips' full width at half maximum in the image, px (2..31). Sets the box lobe
   /// l = w rounded up to odd (at least 3), the merge radius w (eqs. 2 and 3) and the ring.
   std::int32_t strip_width_px = 5;
-  /// Step of the coarse samples, px; 0: automatic, max(1, l / 2). At most l.
+  /// Step of the coarse samples, px; 0: automatic, (l - 1) / 2 (1 for w <= 3, 2 for w = 4, 5). At most l.
   std::int32_t coarse_step_px = 0;
   /// Grey constraint: pixel >= background + max(noise_factor x noise, grey_permille x contrast / 1000).
   std::int32_t grey_permille = 300;
@@ -139,7 +143,7 @@ constexpr flm_geometry flm_geometry_of(const flm_config& c) noexcept {
   g.lobe_half = (g.lobe - 1) / 2;
   g.lobe_length = 2 * g.lobe - 1;
   g.area = g.lobe * g.lobe_length;
-  g.step = c.coarse_step_px > 0 ? c.coarse_step_px : (g.lobe / 2 > 1 ? g.lobe / 2 : 1);
+  g.step = c.coarse_step_px > 0 ? c.coarse_step_px : g.lobe / 2;
   g.climb_steps = g.lobe;
   g.merge_px = c.strip_width_px;
   g.ring_px = 2 * g.lobe;
@@ -172,18 +176,26 @@ struct flm_peak {
   bool kept = false;
 };
 
-/// Caller storage for one band: the integral image (integral_words(width, band rows + 2 margin))
-/// and the local maxima of a band with its margins.
+/// Caller storage for one band: `words` uint32 (flm_workspace_words: the band's integral image
+/// and three rows of coarse responses) and the local maxima of a band with its margins.
 struct flm_workspace {
-  std::uint32_t* integral = nullptr;
-  std::size_t integral_words = 0;
+  std::uint32_t* words = nullptr;
+  std::size_t word_count = 0;
   flm_peak* peaks = nullptr;
   std::int32_t peak_capacity = 0;
 };
 
-/// Integral-image words a band of band_rows rows of width_px needs (with its margins).
-constexpr std::size_t flm_integral_words(std::int32_t width_px, std::int32_t band_rows, const flm_config& c) noexcept {
-  return integral_words(width_px, band_rows + 2 * flm_margin_rows(c));
+/// Words of the three rows of coarse responses (int64, plus one word to align them).
+constexpr std::size_t flm_coarse_words(std::int32_t width_px, const flm_config& c) noexcept {
+  return width_px < 0 ? 0 : 6 * (static_cast<std::size_t>(width_px / flm_geometry_of(c).step) + 2) + 1;
+}
+
+/// Workspace words a band of band_rows rows of width_px needs: the integral image of the band
+/// with its margins (integral_words(width_px, band_rows + 2 flm_margin_rows(c))) and the coarse
+/// rows. 2048 px wide, default config: (band_rows + 74) x 2049 + 6151 words.
+/// Precondition: validate(c) == ok.
+constexpr std::size_t flm_workspace_words(std::int32_t width_px, std::int32_t band_rows, const flm_config& c) noexcept {
+  return integral_words(width_px, band_rows + 2 * flm_margin_rows(c)) + flm_coarse_words(width_px, c);
 }
 
 /// What one call (or a sequence of band calls sharing it) found and why it dropped the rest.
@@ -198,7 +210,7 @@ struct flm_report {
   std::int64_t hessian_evaluations = 0;  ///< box Hessians computed (coarse and ascent)
   std::int32_t raw_detections = 0;       ///< samples that passed grey + Hessian constraints
   std::int32_t maxima = 0;               ///< distinct local maxima reached
-  std::int32_t rejected_discriminant = 0;  ///< maxima failing grey or Hessian constraints
+  std::int32_t rejected_discriminant = 0;  ///< maxima failing grey or Hessian constraints, or on the border
   std::int32_t rejected_gradient = 0;    ///< maxima failing the edge-gradient constraint
   std::int32_t rejected_arms = 0;        ///< maxima failing the arm test
   std::int32_t merged_away = 0;          ///< maxima merged into a stronger one within w
@@ -270,24 +282,45 @@ struct flm_hessian {
   std::int64_t det = 0;
 };
 
-// The box Hessian at (x, y) (SURF's approximation, lobes of l x L; seed eq. 1's det(H)).
-// Ranges: every box sum < 3 l L 65535 < 2^31 for l <= 31, so Dxx, Dyy, Dxy are exact in int32;
-// det < 2^62 in int64.
+// Dxx = left + right - 2 centre = outer - 3 centre (outer: 3 l columns, L rows) at column x,
+// from the table rows a (image row y - q) and b (y + q + 1). Box sums wrap modulo 2^32; the
+// result is exact in int32 because |Dxx| <= 3 l L 65535 < 2^31 for l <= 31.
+inline std::int32_t flm_dxx(const std::uint32_t* a, const std::uint32_t* b, std::int32_t x, std::int32_t r,
+                            std::int32_t l) noexcept {
+  const std::int32_t x0 = x - r - l, x1 = x - r, x2 = x + r + 1, x3 = x + r + l + 1;
+  const std::uint32_t outer = b[x3] - b[x0] - a[x3] + a[x0];
+  const std::uint32_t centre = b[x2] - b[x1] - a[x2] + a[x1];
+  return static_cast<std::int32_t>(outer - 3u * centre);
+}
+
+// Dyy at column x: rows y - r - l, y - r, y + r + 1, y + r + l + 1 (table rows t0..t3), columns
+// x - q .. x + q.
+inline std::int32_t flm_dyy(const std::uint32_t* t0, const std::uint32_t* t1, const std::uint32_t* t2,
+                            const std::uint32_t* t3, std::int32_t x, std::int32_t q) noexcept {
+  const std::int32_t xa = x - q, xb = x + q + 1;
+  const std::uint32_t outer = t3[xb] - t3[xa] - t0[xb] + t0[xa];
+  const std::uint32_t centre = t2[xb] - t2[xa] - t1[xb] + t1[xa];
+  return static_cast<std::int32_t>(outer - 3u * centre);
+}
+
+// The box Hessian at (x, y) (SURF's approximation, lobes of l x L; seed eq. 1's det(H)), for
+// (x, y) at least 3 r + 1 px inside the table. Dxy: four l x l quadrants one pixel off the axes.
+// Ranges: Dxx, Dyy, Dxy exact in int32 (above); det < 2^62 in int64.
 inline flm_hessian flm_hessian_at(const integral_view& iv, const flm_geometry& g, std::int32_t x, std::int32_t y) noexcept {
   const std::int32_t r = g.lobe_half, l = g.lobe, q = g.lobe - 1;
   flm_hessian h;
-  // Dxx = left + right - 2 centre = outer - 3 centre; outer spans 3 l columns, L rows.
-  const std::uint32_t ox = iv.box(x - r - l, y - q, x + r + l + 1, y + q + 1);
-  const std::uint32_t cx = iv.box(x - r, y - q, x + r + 1, y + q + 1);
-  h.dxx = static_cast<std::int32_t>(ox - 3u * cx);
-  const std::uint32_t oy = iv.box(x - q, y - r - l, x + q + 1, y + r + l + 1);
-  const std::uint32_t cy = iv.box(x - q, y - r, x + q + 1, y + r + 1);
-  h.dyy = static_cast<std::int32_t>(oy - 3u * cy);
-  // Dxy: four l x l quadrants one pixel off the axes.
-  const std::uint32_t pp = iv.box(x + 1, y + 1, x + l + 1, y + l + 1);
-  const std::uint32_t mm = iv.box(x - l, y - l, x, y);
-  const std::uint32_t pm = iv.box(x + 1, y - l, x + l + 1, y);
-  const std::uint32_t mp = iv.box(x - l, y + 1, x, y + l + 1);
+  h.dxx = flm_dxx(iv.table_row(y - q), iv.table_row(y + q + 1), x, r, l);
+  h.dyy = flm_dyy(iv.table_row(y - r - l), iv.table_row(y - r), iv.table_row(y + r + 1), iv.table_row(y + r + l + 1), x, q);
+  const std::uint32_t* m = iv.table_row(y - l);
+  const std::uint32_t* c0 = iv.table_row(y);
+  const std::uint32_t* c1 = iv.table_row(y + 1);
+  const std::uint32_t* p = iv.table_row(y + l + 1);
+  // pp = box(x+1.., y+1..), mm = box(x-l.., y-l..), pm = box(x+1.., y-l..), mp = box(x-l.., y+1..)
+  const std::int32_t xm = x - l, xc = x, xc1 = x + 1, xp = x + l + 1;
+  const std::uint32_t pp = p[xp] - p[xc1] - c1[xp] + c1[xc1];
+  const std::uint32_t mm = c0[xc] - c0[xm] - m[xc] + m[xm];
+  const std::uint32_t pm = c0[xp] - c0[xc1] - m[xp] + m[xc1];
+  const std::uint32_t mp = p[xc] - p[xm] - c1[xc] + c1[xm];
   h.dxy = static_cast<std::int32_t>(pp + mm - pm - mp);
   const std::int64_t wxy = (static_cast<std::int64_t>(g.dxy_weight_q10) * h.dxy) / 1024;
   h.det = static_cast<std::int64_t>(h.dxx) * h.dyy - wxy * wxy;
@@ -297,6 +330,43 @@ inline flm_hessian flm_hessian_at(const integral_view& iv, const flm_geometry& g
 inline std::int64_t flm_abs64(std::int64_t v) noexcept { return v < 0 ? -v : v; }
 
 }  // namespace detail
+
+/// Redundancy removal by the distribution model (seed eqs. 2 and 3, section 2.2.2): of the
+/// valid maxima (det >= 0) with v in [y_begin, y_end), keeps each one that no valid maximum closer
+/// than merge_px (Euclidean) beats: a larger det, or an equal det and an earlier (v, u). A kept
+/// maximum's `merged` is the sum of `count` over the valid maxima closer than merge_px, itself
+/// included (the seed's n_r; at most 65535). Sets `kept` on every entry; returns how many valid
+/// maxima in the rows were not kept. `peaks` must be sorted by start_row, and every maximum's
+/// start_row within (row_span - merge_px) / 2 rows of its v_px (find_crossings_band: the ascent's
+/// length), so that only entries within row_span start rows need comparing.
+inline std::int32_t merge_maxima(flm_peak* peaks, std::int32_t count, std::int32_t merge_px, std::int32_t row_span,
+                                 std::int32_t y_begin, std::int32_t y_end) noexcept {
+  const std::int64_t w2 = static_cast<std::int64_t>(merge_px) * merge_px;
+  std::int32_t away = 0;
+  for (std::int32_t i = 0; i < count; ++i) {
+    flm_peak& pk = peaks[i];
+    pk.kept = false;
+    if (pk.det < 0 || pk.v_px < y_begin || pk.v_px >= y_end) continue;
+    bool dominated = false;
+    std::uint64_t merged = 0;
+    std::int32_t j = i;
+    while (j > 0 && peaks[j - 1].start_row >= pk.start_row - row_span) --j;
+    for (; j < count && peaks[j].start_row <= pk.start_row + row_span; ++j) {
+      const flm_peak& o = peaks[j];
+      if (o.det < 0) continue;
+      const std::int64_t du = o.u_px - pk.u_px, dv = o.v_px - pk.v_px;
+      if (du * du + dv * dv >= w2) continue;
+      merged += o.count;
+      if (j == i) continue;
+      if (o.det > pk.det || (o.det == pk.det && (o.v_px < pk.v_px || (o.v_px == pk.v_px && o.u_px < pk.u_px))))
+        dominated = true;
+    }
+    if (dominated) { ++away; continue; }
+    pk.kept = true;
+    pk.merged = static_cast<std::uint32_t>(merged > 65535 ? 65535 : merged);
+  }
+  return away;
+}
 
 /// Finds the crossings whose maxima lie in image rows [y_begin, y_end), appending them, sorted by
 /// (v, u), to out[report.candidates ...] up to `capacity` entries in all (the rest are counted in
@@ -324,7 +394,8 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
   const std::int32_t ya = y_begin - g.margin_rows > 0 ? y_begin - g.margin_rows : 0;
   const std::int32_t yb = y_end + g.margin_rows < H ? y_end + g.margin_rows : H;
   if (rows_first > ya || rows_first + rows.height_px() < yb) return status::invalid_argument;
-  if (ws.integral == nullptr || ws.integral_words < integral_words(W, yb - ya)) return status::invalid_argument;
+  const std::size_t coarse_words = flm_coarse_words(W, c);
+  if (ws.words == nullptr || ws.word_count < integral_words(W, yb - ya) + coarse_words) return status::invalid_argument;
   if (ws.peaks == nullptr || ws.peak_capacity < 1) return status::invalid_argument;
 
   // Thresholds from the levels (the same for every band).
@@ -337,6 +408,10 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
   const std::int64_t curv = static_cast<std::int64_t>(c.curvature_permille) * ca / 1000;
   const std::int64_t detr = static_cast<std::int64_t>(c.det_permille) * ca / 1000;
   const std::int64_t det_thr = detr * detr > 0 ? detr * detr : 1;
+  // The coarse samples may lie up to step / 2 off a crossing's centre in each direction: they
+  // pass at half the curvature and half the det root; the maximum they climb to must pass all.
+  const std::int64_t coarse_curv = curv / 2;
+  const std::int64_t coarse_det = det_thr / 4 > 0 ? det_thr / 4 : 1;
   report.levels = levels;
   report.grey_threshold_dn = grey_dn;
   report.curvature_threshold = curv;
@@ -344,7 +419,10 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
   if (!levels.usable || y_begin == y_end || W <= 2 * g.border_px || H <= 2 * g.border_px) return status::ok;
 
   const image_view<Pixel> band(rows.row_ptr(ya - rows_first), W, yb - ya, rows.stride_px(), rows.bit_depth());
-  const integral_view iv = build_integral(band, ya, ws.integral);
+  // The coarse rows first (8-byte aligned), the integral image after them.
+  std::uint32_t* cw = ws.words + ((reinterpret_cast<std::uintptr_t>(ws.words) % 8) != 0 ? 1 : 0);
+  std::int64_t* coarse = reinterpret_cast<std::int64_t*>(static_cast<void*>(cw));
+  const integral_view iv = build_integral(band, ya, ws.words + coarse_words);
   const std::int32_t bx0 = g.border_px, bx1 = W - g.border_px;  // evaluable: [b, W - b) x [b, H - b)
   const std::int32_t by0 = g.border_px, by1 = H - g.border_px;
   auto evaluable = [&](std::int32_t x, std::int32_t y) { return x >= bx0 && x < bx1 && y >= by0 && y < by1; };
@@ -358,55 +436,102 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
     return h.dxx <= -curv && h.dyy <= -curv && h.det >= det_thr;
   };
 
-  // 2. and 3.: coarse samples in rows [y_begin - w - C, y_end + w + C) climb to maxima.
+  // 2. Coarse samples in rows [y_begin - w - C, y_end + w + C) and one coarse row beyond on
+  // either side (the neighbours of the first and last). Cheapest test first: grey, then Dxx,
+  // then Dyy, then Dxy and det. A raw detection keeps its det in a ring of three coarse rows.
+  // 3. A raw detection that no coarse neighbour beats (larger det, or equal and earlier in
+  // raster order) climbs at full resolution to a local maximum of det(H).
   const std::int32_t reach = g.merge_px + g.climb_steps;
-  std::int32_t s0 = y_begin - reach < by0 ? by0 : y_begin - reach;
-  const std::int32_t s1 = y_end + reach > by1 ? by1 : y_end + reach;
-  s0 = ((s0 + g.step - 1) / g.step) * g.step;
-  const std::int32_t sx0 = ((bx0 + g.step - 1) / g.step) * g.step;
+  const std::int32_t st = g.step;
+  auto ceil_step = [st](std::int32_t v) { return v >= 0 ? ((v + st - 1) / st) * st : -((-v) / st) * st; };
+  const std::int32_t s0 = ceil_step(y_begin - reach);  // first start row (if evaluable)
+  const std::int32_t s1 = y_end + reach;                // starts below s1
+  const std::int32_t sx0 = ceil_step(bx0);
+  const std::int32_t ncol = sx0 < bx1 ? (bx1 - 1 - sx0) / st + 1 : 0;
+  const std::int32_t ring_stride = W / st + 2;
+  std::int64_t* ring_row[3] = {coarse, coarse + ring_stride, coarse + 2 * ring_stride};
+  auto coarse_row = [&](std::int32_t y, std::int64_t* dst) {
+    const bool own = y >= y_begin && y < y_end;
+    if (y < by0 || y >= by1) {
+      for (std::int32_t j = 0; j < ncol; ++j) dst[j] = -1;
+      return;
+    }
+    const Pixel* p = rows.row_ptr(y - rows_first);
+    const std::int32_t r = g.lobe_half, l = g.lobe, q = g.lobe - 1;
+    const std::uint32_t* xa = iv.table_row(y - q);
+    const std::uint32_t* xb = iv.table_row(y + q + 1);
+    const std::uint32_t* y0r = iv.table_row(y - r - l);
+    const std::uint32_t* y1r = iv.table_row(y - r);
+    const std::uint32_t* y2r = iv.table_row(y + r + 1);
+    const std::uint32_t* y3r = iv.table_row(y + r + l + 1);
+    if (own) report.coarse_samples += ncol;
+    for (std::int32_t j = 0, x = sx0; j < ncol; ++j, x += st) {
+      dst[j] = -1;
+      if (static_cast<std::int32_t>(p[x]) < grey_dn) continue;
+      ++evals;
+      if (detail::flm_dxx(xa, xb, x, r, l) > -coarse_curv) continue;
+      if (detail::flm_dyy(y0r, y1r, y2r, y3r, x, q) > -coarse_curv) continue;
+      const detail::flm_hessian h = detail::flm_hessian_at(iv, g, x, y);
+      if (h.det < coarse_det) continue;
+      dst[j] = h.det;
+      if (own) ++report.raw_detections;
+    }
+  };
   std::int32_t npeaks = 0;
   static constexpr std::int32_t dxs[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
   static constexpr std::int32_t dys[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
-  for (std::int32_t y = s0; y < s1; y += g.step) {
-    const bool own = y >= y_begin && y < y_end;
-    const Pixel* p = rows.row_ptr(y - rows_first);
-    for (std::int32_t x = sx0; x < bx1; x += g.step) {
-      if (own) ++report.coarse_samples;
-      if (static_cast<std::int32_t>(p[x]) < grey_dn) continue;
-      detail::flm_hessian h = hessian(x, y);
-      if (!passes(h)) continue;
-      if (own) ++report.raw_detections;
-      std::int32_t cx = x, cy = y;
-      std::int64_t best = h.det;
-      for (std::int32_t k = 0; k < g.climb_steps; ++k) {
-        std::int32_t nx = cx, ny = cy;
-        for (int d = 0; d < 8; ++d) {
-          const std::int32_t tx = cx + dxs[d], ty = cy + dys[d];
-          if (!evaluable(tx, ty)) continue;
-          const std::int64_t v = hessian(tx, ty).det;
-          if (v > best) { best = v; nx = tx; ny = ty; }
-        }
-        if (nx == cx && ny == cy) break;
-        cx = nx;
-        cy = ny;
+  auto climb_from = [&](std::int32_t x, std::int32_t y, std::int64_t det0) {
+    std::int32_t cx = x, cy = y;
+    std::int64_t best = det0;
+    for (std::int32_t k = 0; k < g.climb_steps; ++k) {
+      std::int32_t nx = cx, ny = cy;
+      for (int d = 0; d < 8; ++d) {
+        const std::int32_t tx = cx + dxs[d], ty = cy + dys[d];
+        if (!evaluable(tx, ty)) continue;
+        const std::int64_t v = hessian(tx, ty).det;
+        if (v > best) { best = v; nx = tx; ny = ty; }
       }
-      // The same maximum reached from an earlier start: that start lies within 2 C rows.
-      bool known = false;
-      for (std::int32_t i = npeaks - 1; i >= 0 && ws.peaks[i].start_row >= y - 2 * g.climb_steps; --i) {
-        if (ws.peaks[i].u_px == cx && ws.peaks[i].v_px == cy) { ++ws.peaks[i].count; known = true; break; }
-      }
-      if (known) continue;
-      if (npeaks == ws.peak_capacity) {
-        if (cy >= y_begin && cy < y_end) ++report.peak_overflow;
-        continue;
-      }
-      flm_peak& pk = ws.peaks[npeaks++];
-      pk = flm_peak{};
-      pk.det = best;
-      pk.u_px = cx;
-      pk.v_px = cy;
-      pk.start_row = y;
-      pk.count = 1;
+      if (nx == cx && ny == cy) break;
+      cx = nx;
+      cy = ny;
+    }
+    // The same maximum reached from an earlier start: that start lies within 2 C rows.
+    for (std::int32_t i = npeaks - 1; i >= 0 && ws.peaks[i].start_row >= y - 2 * g.climb_steps; --i) {
+      if (ws.peaks[i].u_px == cx && ws.peaks[i].v_px == cy) { ++ws.peaks[i].count; return; }
+    }
+    if (npeaks == ws.peak_capacity) {
+      if (cy >= y_begin && cy < y_end) ++report.peak_overflow;
+      return;
+    }
+    flm_peak& pk = ws.peaks[npeaks++];
+    pk = flm_peak{};
+    pk.det = best;
+    pk.u_px = cx;
+    pk.v_px = cy;
+    pk.start_row = y;
+    pk.count = 1;
+  };
+  // ring_row[0] = row y - st, [1] = y, [2] = y + st.
+  coarse_row(s0 - st, ring_row[1]);
+  coarse_row(s0, ring_row[2]);
+  for (std::int32_t y = s0; y < s1; y += st) {
+    std::int64_t* t = ring_row[0];
+    ring_row[0] = ring_row[1];
+    ring_row[1] = ring_row[2];
+    ring_row[2] = t;
+    coarse_row(y + st, ring_row[2]);
+    if (y < by0 || y >= by1) continue;
+    const std::int64_t* up = ring_row[0];
+    const std::int64_t* mid = ring_row[1];
+    const std::int64_t* dn = ring_row[2];
+    for (std::int32_t j = 0; j < ncol; ++j) {
+      const std::int64_t d = mid[j];
+      if (d < 0) continue;
+      // Beaten by an earlier neighbour (>=) or a later one (>)?
+      bool beaten = up[j] >= d || (j > 0 && (up[j - 1] >= d || mid[j - 1] >= d || dn[j - 1] > d)) ||
+                    dn[j] > d || (j + 1 < ncol && (up[j + 1] >= d || mid[j + 1] > d || dn[j + 1] > d));
+      if (beaten) continue;
+      climb_from(sx0 + j * st, y, d);
     }
   }
 
@@ -428,7 +553,9 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
     const std::int32_t x = pk.u_px, y = pk.v_px;
     if (own) ++report.maxima;
     const detail::flm_hessian h = hessian(x, y);
-    if (pixel(x, y) < grey_dn || !passes(h)) {
+    // A maximum on the edge of the searched area may be the clipped flank of a crossing outside.
+    const bool on_edge = x == bx0 || x == bx1 - 1 || y == by0 || y == by1 - 1;
+    if (on_edge || pixel(x, y) < grey_dn || !passes(h)) {
       if (own) ++report.rejected_discriminant;
       pk.det = -1;
       continue;
@@ -472,32 +599,8 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
     ++valid;
   }
 
-  // 4. Redundancy removal (eqs. 2 and 3): keep a maximum when no valid maximum within w is
-  // stronger; it carries the raw detections of all valid maxima within w.
-  const std::int64_t w2 = static_cast<std::int64_t>(g.merge_px) * g.merge_px;
-  const std::int32_t span = g.merge_px + 2 * g.climb_steps;
-  for (std::int32_t i = 0; i < npeaks; ++i) {
-    flm_peak& pk = ws.peaks[i];
-    pk.kept = false;
-    if (pk.det < 0 || pk.v_px < y_begin || pk.v_px >= y_end) continue;
-    bool dominated = false;
-    std::uint64_t merged = 0;
-    std::int32_t j = i;
-    while (j > 0 && ws.peaks[j - 1].start_row >= pk.start_row - span) --j;
-    for (; j < npeaks && ws.peaks[j].start_row <= pk.start_row + span; ++j) {
-      const flm_peak& o = ws.peaks[j];
-      if (o.det < 0) continue;
-      const std::int64_t du = o.u_px - pk.u_px, dv = o.v_px - pk.v_px;
-      if (du * du + dv * dv >= w2) continue;
-      merged += o.count;
-      if (j == i) continue;
-      if (o.det > pk.det || (o.det == pk.det && (o.v_px < pk.v_px || (o.v_px == pk.v_px && o.u_px < pk.u_px))))
-        dominated = true;
-    }
-    if (dominated) { ++report.merged_away; continue; }
-    pk.kept = true;
-    pk.merged = static_cast<std::uint32_t>(merged > 65535 ? 65535 : merged);
-  }
+  // 4. Redundancy removal (eqs. 2 and 3).
+  report.merged_away += merge_maxima(ws.peaks, npeaks, g.merge_px, g.merge_px + 2 * g.climb_steps, y_begin, y_end);
   // Compact the kept maxima, sort them by (v, u) (insertion: they arrive nearly sorted), append.
   std::int32_t nk = 0;
   for (std::int32_t i = 0; i < npeaks; ++i)
@@ -536,7 +639,9 @@ status find_crossings(const image_view<Pixel>& img, const flm_config& c, const f
   const flm_levels lv = measure_levels(img, c);
   const std::int32_t m = flm_margin_rows(c);
   const std::size_t per_row = static_cast<std::size_t>(img.width_px()) + 1;
-  const std::int64_t cover = ws.integral_words / per_row > 0 ? static_cast<std::int64_t>(ws.integral_words / per_row) - 1 : 0;
+  const std::size_t cw = flm_coarse_words(img.width_px(), c);
+  const std::size_t iw = ws.word_count > cw ? ws.word_count - cw : 0;
+  const std::int64_t cover = iw / per_row > 0 ? static_cast<std::int64_t>(iw / per_row) - 1 : 0;
   std::int64_t band = cover - 2 * m;
   if (cover >= img.height_px()) band = img.height_px();
   if (band < 1) return status::invalid_argument;

@@ -37,6 +37,11 @@ struct integral_view {
     const std::uint32_t* b = data + static_cast<std::ptrdiff_t>(y1 - first_row) * stride();
     return b[x1] - b[x0] - a[x1] + a[x0];  // unsigned: wraps modulo 2^32 by definition
   }
+  /// Row pointer of table row (image row y, i.e. the sums of rows [first_row, y)); unchecked,
+  /// for hot loops that have checked their range once.
+  constexpr const std::uint32_t* table_row(std::int32_t y) const noexcept {
+    return data + static_cast<std::ptrdiff_t>(y - first_row) * stride();
+  }
 };
 
 /// The number of uint32 entries an integral image of width_px x rows_px needs.
