@@ -44,6 +44,13 @@ if(TARGET ridgeline::calib)
   set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration bench_volume)
 endif()
 
+# Laser grid (issue 14)
+if(TARGET ridgeline::calib)
+  # FLM on the laser-grid simulator's scenes (the simulator needs Eigen).
+  ridgeline_add_benchmark(bench_grid_flm grid/flm.cpp)
+  target_link_libraries(bench_grid_flm PRIVATE ridgeline::calib)
+endif()
+
 # The whole head in-process on the simulator (firmware/linux).
 if(TARGET ridgeline_head_lib)
   ridgeline_add_benchmark(bench_head head/throughput.cpp)
