@@ -95,6 +95,10 @@ struct rcm_config {
   float min_residual_sigma_px = 0.03f;
   /// The quadratic term is kept when |c2| > curvature_t * sd(c2); > 0.
   float curvature_t = 2.0f;
+  /// Compensate each centre for the background's slope across the cut and for the albedo
+  /// gradient it shows (the surface's texture moves a strip's intensity peak off its geometric
+  /// centre; see rcm_cut_at). Off: plain Steger centres.
+  bool texture_compensation = true;
   /// The highest degree of a strip's fit: 1 (lines only, for flat scenes) or 2 (a quadratic
   /// where the curvature test keeps it).
   std::int32_t max_degree = 2;
@@ -128,6 +132,8 @@ struct rcm_strip_detail {
   float weight[rcm_max_centres] = {};
   bool inlier[rcm_max_centres] = {};
   bool saturated[rcm_max_centres] = {};  ///< the cut's peak pixel was at full scale
+  /// The texture shift taken off each centre (already applied to across_px), px.
+  float texture_px[rcm_max_centres] = {};
   std::int32_t inliers = 0;
   std::int32_t degree = 0;  ///< 1 (line) or 2 (quadratic); 0 before a fit
   float origin_px = 0.0f;
@@ -319,23 +325,40 @@ inline bool rcm_fit_robust(rcm_strip_detail& d, int p, const rcm_config& cfg) no
 struct rcm_cut {
   bool found = false;
   bool saturated = false;
-  float across_px = 0.0f;
+  bool texture_valid = false;    ///< texture_shift_px was measured (ambient light to see by)
+  float across_px = 0.0f;        ///< the centre, background slope taken off
+  float texture_shift_px = 0.0f; ///< how far the albedo gradient moved the peak, px
 };
 
+/// The per-cut constants of a strip.
+struct rcm_cut_params {
+  float sigma_s = 1.0f;        ///< the smoothing kernel's sigma, px
+  float sigma_total2 = 2.0f;   ///< strip sigma^2 + sigma_s^2, px^2 (nominal)
+  std::int32_t bg_offset = 6;  ///< background samples at centre -+ bg_offset, px
+  float min_contrast_dn = 6.0f;
+  bool texture = true;         ///< rcm_config::texture_compensation
+};
+
+/// The longest cut rcm_cut_at reads: the window (at most 24 px either side) plus the kernel or
+/// the background samples, whichever reaches farther.
+constexpr std::int32_t rcm_max_cut_px = 2 * (24 + steger_max_half_width_px + 2) + 1;
+
 /// One cut of a strip: pixels p(a, c) = data[a * sa + c * sc], c in [0, nc), searched for the
-/// ridge in [centre - window, centre + window]. Integer convolution with the Steger kernels.
+/// ridge in [centre - window, centre + window]. Integer convolution with the Steger kernels;
+/// float for the centre.
 template <typename Pixel>
 inline rcm_cut rcm_cut_at(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t sc, std::int32_t nc,
                           std::uint32_t mask, std::int32_t a, std::int32_t centre,
-                          std::int32_t window, const steger_kernels& kr, float sigma_s,
-                          float sigma_total2, float min_contrast_dn) noexcept {
+                          std::int32_t window, const steger_kernels& kr,
+                          const rcm_cut_params& cp) noexcept {
   rcm_cut cut;
   const std::int32_t h = kr.half_width_px;
-  const std::int32_t first = centre - window - h - 1, last = centre + window + h + 1;
+  const std::int32_t reach = (h > cp.bg_offset ? h : cp.bg_offset) + 2;
+  const std::int32_t first = centre - window - reach, last = centre + window + reach;
   if (first < 0 || last >= nc) return cut;
   // The cut's pixels, masked to the bit depth (16 bits at most, so every sum below fits int32:
   // 65535 * steger_max_kernel_l1 < 2^29).
-  std::int32_t px[2 * (24 + steger_max_half_width_px + 1) + 1];
+  std::int32_t px[rcm_max_cut_px];
   const std::int32_t len = last - first + 1;
   const Pixel* row = data + static_cast<std::ptrdiff_t>(a) * sa + static_cast<std::ptrdiff_t>(first) * sc;
   for (std::int32_t i = 0; i < len; ++i) px[i] = static_cast<std::int32_t>(row[i * sc] & mask);
@@ -352,7 +375,7 @@ inline rcm_cut rcm_cut_at(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t s
     }
   }
   if (best_r2 >= 0) return cut;
-  // r and r' at a pixel; t = -sigma r' / r'' (the scale-normalised kernels carry sigma, sigma^2).
+  // r, r' and r'' at a pixel.
   auto eval = [&](std::int32_t i, std::int32_t& r0, std::int32_t& r1, std::int32_t& r2) {
     r0 = kr.g[0] * px[i];
     r1 = 0;
@@ -364,32 +387,63 @@ inline rcm_cut rcm_cut_at(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t s
       r2 += kr.g2[ks] * (px[i - k] + px[i + k]);
     }
   };
+  // The background either side (3 px means at -+ bg_offset): its level and slope, DN and
+  // DN/px. The slope is taken off the profile's first derivative.
+  auto background = [&](std::int32_t i, float& level, float& slope) {
+    const std::int32_t lo = i - cp.bg_offset, hi = i + cp.bg_offset;
+    const float bl = static_cast<float>(px[lo - 1] + px[lo] + px[lo + 1]) / 3.0f;
+    const float bh = static_cast<float>(px[hi - 1] + px[hi] + px[hi + 1]) / 3.0f;
+    level = 0.5f * (bl + bh);
+    slope = cp.texture ? (bh - bl) / (2.0f * static_cast<float>(cp.bg_offset)) : 0.0f;
+  };
+  const float to_f1 = 1.0f / (4096.0f * cp.sigma_s);                // r' -> DN/px
+  const float to_f2 = 1.0f / (4096.0f * cp.sigma_s * cp.sigma_s);   // r'' -> DN/px^2
   std::int32_t i = best_i, r0 = 0, r1 = 0, r2 = 0;
   eval(i, r0, r1, r2);
-  float t = -sigma_s * static_cast<float>(r1) / static_cast<float>(r2);
+  float bg = 0.0f, beta = 0.0f;
+  background(i, bg, beta);
+  float t = -(static_cast<float>(r1) * to_f1 - beta) / (static_cast<float>(r2) * to_f2);
   if (t > 0.5f || t < -0.5f) {
     const std::int32_t j = i + (t > 0.0f ? 1 : -1);
+    if (j - cp.bg_offset - 1 < 0 || j + cp.bg_offset + 1 >= len) return cut;
     std::int32_t q0 = 0, q1 = 0, q2 = 0;
     eval(j, q0, q1, q2);
     if (q2 >= 0) return cut;
-    const float tj = -sigma_s * static_cast<float>(q1) / static_cast<float>(q2);
+    float bgj = 0.0f, betaj = 0.0f;
+    background(j, bgj, betaj);
+    const float tj = -(static_cast<float>(q1) * to_f1 - betaj) / (static_cast<float>(q2) * to_f2);
     if (tj > 0.5f || tj < -0.5f) return cut;
     i = j;
     r0 = q0;
     r1 = q1;
     r2 = q2;
+    bg = bgj;
+    beta = betaj;
     t = tj;
   }
-  // Contrast from the curvature: -f'' s^2 with f'' = r2 / (4096 sigma_s^2).
-  const float f2 = static_cast<float>(r2) / (4096.0f * sigma_s * sigma_s);
-  if (-f2 * sigma_total2 < min_contrast_dn) return cut;
+  const float f2 = static_cast<float>(r2) * to_f2;
+  // Contrast from the curvature: -f'' s^2.
+  if (-f2 * cp.sigma_total2 < cp.min_contrast_dn) return cut;
   // The second-order model's overshoot on a Gaussian: t = d / (1 - d^2 / s^2); s^2 from this
-  // cut, s^2 = (f - background) / -f'', the background the lower of the cut's two ends.
-  const float bg = static_cast<float>(px[0] < px[len - 1] ? px[0] : px[len - 1]);
+  // cut, s^2 = (f - background) / -f''.
   float s2 = (static_cast<float>(r0) / 4096.0f - bg) / -f2;
-  if (!(s2 > 0.5f * sigma_total2)) s2 = 0.5f * sigma_total2;
-  if (s2 > 4.0f * sigma_total2) s2 = 4.0f * sigma_total2;
-  const float d = t * (1.0f - t * t / s2);
+  if (!(s2 > 0.5f * cp.sigma_total2)) s2 = 0.5f * cp.sigma_total2;
+  if (s2 > 4.0f * cp.sigma_total2) s2 = 4.0f * cp.sigma_total2;
+  float d = t * (1.0f - t * t / s2);
+  // Texture: the surface's albedo multiplies the strip as it does the ambient light, so a
+  // background sloping by beta on a level bg says the albedo's log-slope is beta / bg, which
+  // moves the strip's peak by (beta / bg) sigma_w^2 (sigma_w^2 = s^2 - sigma_s^2, the strip's
+  // own width along the cut). Only where there is ambient light to see it by.
+  // Returned apart (texture_shift_px): rcm_collect applies it only away from the crossing.
+  if (cp.texture && bg >= cp.min_contrast_dn) {
+    float alpha = beta / bg;
+    if (alpha > 0.1f) alpha = 0.1f;
+    if (alpha < -0.1f) alpha = -0.1f;
+    float sw2 = s2 - cp.sigma_s * cp.sigma_s;
+    if (sw2 < 0.25f) sw2 = 0.25f;
+    cut.texture_shift_px = alpha * sw2;
+    cut.texture_valid = true;
+  }
   const std::int32_t full = static_cast<std::int32_t>(mask);
   cut.saturated = px[i] >= full || px[i - 1] >= full || px[i + 1] >= full;
   cut.found = true;
@@ -406,8 +460,20 @@ inline void rcm_collect(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t sc,
   d = rcm_strip_detail{};
   d.origin_px = static_cast<float>(a0);
   d.scale_px = cfg.roi_radius_px;
-  const float sigma_total2 = cfg.strip_sigma_px * cfg.strip_sigma_px + sigma_s * sigma_s;
+  rcm_cut_params cp;
+  cp.sigma_s = sigma_s;
+  cp.sigma_total2 = cfg.strip_sigma_px * cfg.strip_sigma_px + sigma_s * sigma_s;
+  // Background samples 3 total sigmas out, clear of the strip (1 % of its peak).
+  cp.bg_offset = static_cast<std::int32_t>(std::ceil(3.0f * std::sqrt(cp.sigma_total2)));
+  if (cp.bg_offset > steger_max_half_width_px) cp.bg_offset = steger_max_half_width_px;
+  cp.min_contrast_dn = cfg.min_contrast_dn;
+  cp.texture = cfg.texture_compensation;
   const float r = cfg.roi_radius_px;
+  // The albedo slope is read from the background either side of the cut; nearer the crossing
+  // than this the other strip's tail reaches those samples (4 sigma from it, with the other
+  // strip tilted by up to 1/2 and the candidate's error).
+  const float k_texture = 4.0f * cfg.strip_sigma_px + 0.5f * static_cast<float>(cp.bg_offset) +
+                          cfg.max_candidate_error_px;
   const std::int32_t kmax = static_cast<std::int32_t>(r);
   const std::int32_t kex = static_cast<std::int32_t>(std::ceil(cfg.exclusion_radius_px));
   for (int side = -1; side <= 1; side += 2) {
@@ -435,8 +501,7 @@ inline void rcm_collect(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t sc,
       }
       if (window > 24) window = 24;
       const std::int32_t centre = static_cast<std::int32_t>(std::floor(pred + 0.5f));
-      const rcm_cut cut = rcm_cut_at(data, sa, sc, nc, mask, a, centre, window, kr, sigma_s,
-                                     sigma_total2, cfg.min_contrast_dn);
+      const rcm_cut cut = rcm_cut_at(data, sa, sc, nc, mask, a, centre, window, kr, cp);
       if (!cut.found) {
         if (!inner && ++gap > cfg.max_gap_cuts) break;
         continue;
@@ -453,6 +518,10 @@ inline void rcm_collect(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t sc,
       d.weight[n] = 1.0f - 0.75f * dist2 / (r * r);
       d.inlier[n] = true;
       d.saturated[n] = cut.saturated;
+      // The texture shift where it can be read (see k_texture); each cut's own, so that its
+      // noise stays independent from cut to cut and shows in the fit's residuals.
+      d.texture_px[n] = cut.texture_valid && static_cast<float>(k) >= k_texture ? cut.texture_shift_px : 0.0f;
+      d.across_px[n] -= d.texture_px[n];
       const float dev = cut.across_px - pred;
       if (track_n < 2 || (dev < 1.0f && dev > -1.0f)) {
         track_a[track_n % 5] = static_cast<float>(a);
@@ -478,6 +547,7 @@ inline bool rcm_fit_strip(rcm_strip_detail& d, const rcm_config& cfg, bool& sing
     return false;
   }
   if (d.inliers < cfg.min_centres) return false;
+
   if (p0 == 3) {
     const float sd2 = d.coef_cov[2][2];
     const float c2 = d.coef[2];
