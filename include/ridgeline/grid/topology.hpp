@@ -29,8 +29,8 @@
 // with the step is a conflict: counted (topology_stats::conflicting_links), and the first,
 // breadth-first (shortest) path's indices are kept.
 //
-// Cost: O(n^2) distance tests for the linking (n = crossings; ~250 crossings take ~0.1 ms), O(n)
-// per component for the traversal. No heap: the caller owns the storage (grid_topology<N>).
+// Cost: a Shell sort by v, then distance tests against the crossings within the longest link in
+// v (about n^2 x 2 max_link_ratio spacing / image height), O(n) for the traversal. No heap: the caller owns the storage (grid_topology<N>).
 #ifndef RIDGELINE_GRID_TOPOLOGY_HPP
 #define RIDGELINE_GRID_TOPOLOGY_HPP
 
@@ -110,12 +110,6 @@ inline void strip_direction(const crossing_point& p, int d, float& tx, float& ty
   }
 }
 
-/// True when (wx, wy) lies within the cone of half angle acos(cos_max) about (tx, ty).
-inline bool in_cone(float wx, float wy, float w_norm, float tx, float ty, float cos_max) noexcept {
-  const float t_norm = std::sqrt(tx * tx + ty * ty);
-  return wx * tx + wy * ty >= cos_max * w_norm * t_norm;
-}
-
 inline int opposite(int d) noexcept { return d ^ 1; }
 
 }  // namespace detail
@@ -153,25 +147,48 @@ inline int opposite(int d) noexcept { return d ^ 1; }
     view.component[p] = no_component;
     for (int d = 0; d < 4; ++d) view.steps[4 * p + d] = 0;
   }
-  float best_dist[4];
-  for (std::int32_t p = 0; p < count; ++p) {
+  // Visit only the crossings within d_max in v: indices sorted by v (Shell sort, in queue).
+  for (std::int32_t p = 0; p < count; ++p) view.queue[p] = p;
+  for (std::int32_t gap = count / 2; gap > 0; gap /= 2)
+    for (std::int32_t x = gap; x < count; ++x) {
+      const std::int32_t moving = view.queue[x];
+      std::int32_t y = x;
+      while (y >= gap && points[view.queue[y - gap]].v_px > points[moving].v_px) {
+        view.queue[y] = view.queue[y - gap];
+        y -= gap;
+      }
+      view.queue[y] = moving;
+    }
+  const float cos2 = cos_max * cos_max;
+  const float d_min2 = d_min * d_min, d_max2 = d_max * d_max;
+  // (w . t)^2 >= cos^2 |w|^2 |t|^2 with w . t > 0: w within the cone about t, without a root.
+  auto in_cone = [&](float wx, float wy, float w2, const crossing_point& c, int d) {
+    float tx, ty;
+    detail::strip_direction(c, d, tx, ty);
+    const float dot = wx * tx + wy * ty;
+    return dot > 0.0f && dot * dot >= cos2 * w2 * (tx * tx + ty * ty);
+  };
+  float best_dist2[4];
+  std::int32_t first = 0;  // the first sorted crossing with v >= v_p - d_max
+  for (std::int32_t x = 0; x < count; ++x) {
+    const std::int32_t p = view.queue[x];
     const crossing_point& a = points[p];
+    while (points[view.queue[first]].v_px < a.v_px - d_max) ++first;
     if (a.outcome != refine_outcome::ok) continue;
-    for (float& b : best_dist) b = d_max;
-    for (std::int32_t q = 0; q < count; ++q) {
+    for (float& b : best_dist2) b = d_max2;
+    for (std::int32_t y = first; y < count; ++y) {
+      const std::int32_t q = view.queue[y];
+      const float wy = points[q].v_px - a.v_px;
+      if (wy > d_max) break;
       if (q == p || points[q].outcome != refine_outcome::ok) continue;
-      const float wx = points[q].u_px - a.u_px, wy = points[q].v_px - a.v_px;
-      if (std::fabs(wx) > d_max || std::fabs(wy) > d_max) continue;
-      const float w = std::sqrt(wx * wx + wy * wy);
-      if (!(w >= d_min && w < d_max)) continue;
+      const float wx = points[q].u_px - a.u_px;
+      if (std::fabs(wx) > d_max) continue;
+      const float w2 = wx * wx + wy * wy;
+      if (!(w2 >= d_min2 && w2 < d_max2)) continue;
       for (int d = 0; d < 4; ++d) {
-        if (!(w < best_dist[d])) continue;
-        float tx, ty;
-        detail::strip_direction(a, d, tx, ty);
-        if (!detail::in_cone(wx, wy, w, tx, ty, cos_max)) continue;
-        detail::strip_direction(points[q], d, tx, ty);
-        if (!detail::in_cone(wx, wy, w, tx, ty, cos_max)) continue;
-        best_dist[d] = w;
+        if (!(w2 < best_dist2[d])) continue;
+        if (!in_cone(wx, wy, w2, a, d) || !in_cone(wx, wy, w2, points[q], d)) continue;
+        best_dist2[d] = w2;
         view.nodes[p].neighbour[d] = q;
       }
     }
