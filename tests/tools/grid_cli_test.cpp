@@ -162,23 +162,29 @@ double check_pair(const fs::path& d, const run_result& r) {
         best = &t;
       }
     }
-    if (best == nullptr || best_d > 2.0 || std::hypot(best->ur - o.ur, best->vr - o.vr) > 2.0) {
+    // Crossings near an occlusion, shadow or fold edge (not clean) have arms on two faces: their
+    // points are only required to be near; farther than 2 px from a clean crossing, or 6 px
+    // from one near an edge, a point is false.
+    const double best_dr = best == nullptr ? 1e30 : std::hypot(best->ur - o.ur, best->vr - o.vr);
+    if (best == nullptr || (best->clean_both ? (best_d > 2.0 || best_dr > 2.0) : (best_d > 6.0 || best_dr > 6.0))) {
       ++false_points;
       continue;
     }
-    CHECK_MESSAGE(++seen[{best->i, best->j}] == 1, "crossing (" << best->i << ", " << best->j << ") output twice");
-    if (best->clean_both) ++found_clean;
-    // The 3-D tolerance from the geometry: 0.25 px of disparity error in depth
-    // (dZ = Z^2 / (f B) dd) and 0.25 px across (Z / f), 8 sigma of a 0.03 px detector.
-    const double z = best->z;
-    const double tol_z = z * z / (f_px * baseline_mm) * 0.25;
-    const double tol_xy = z / f_px * 0.25;
-    const double err = std::sqrt((o.x - best->x) * (o.x - best->x) + (o.y - best->y) * (o.y - best->y) +
-                                 (o.z - best->z) * (o.z - best->z));
-    CHECK_MESSAGE(err <= std::sqrt(tol_z * tol_z + 2.0 * tol_xy * tol_xy) + 0.01,
-                  "crossing (" << best->i << ", " << best->j << "): 3-D error " << err << " mm at Z " << z);
-    CHECK(std::hypot(best->ul - o.ul, best->vl - o.vl) < 0.5);
-    CHECK(std::hypot(best->ur - o.ur, best->vr - o.vr) < 0.5);
+    CHECK_MESSAGE((++seen[std::make_pair(best->i, best->j)] == 1), "crossing (" << best->i << ", " << best->j << ") output twice");
+    if (best->clean_both) {
+      ++found_clean;
+      // The 3-D tolerance from the geometry: 0.25 px of disparity error in depth
+      // (dZ = Z^2 / (f B) dd) and 0.25 px across (Z / f), 8 sigma of a 0.03 px detector.
+      const double z = best->z;
+      const double tol_z = z * z / (f_px * baseline_mm) * 0.25;
+      const double tol_xy = z / f_px * 0.25;
+      const double err = std::sqrt((o.x - best->x) * (o.x - best->x) + (o.y - best->y) * (o.y - best->y) +
+                                   (o.z - best->z) * (o.z - best->z));
+      CHECK_MESSAGE(err <= std::sqrt(tol_z * tol_z + 2.0 * tol_xy * tol_xy) + 0.01,
+                    "crossing (" << best->i << ", " << best->j << "): 3-D error " << err << " mm at Z " << z);
+      CHECK(best_d < 0.5);
+      CHECK(best_dr < 0.5);
+    }
     if (o.indexed) {
       ++indexed;
       if (!offset_set) {

@@ -185,7 +185,7 @@ constexpr std::uint8_t colour_unmatched[3] = {255, 40, 40};
 constexpr std::uint8_t colour_rejected[3] = {60, 120, 255};
 
 void draw_camera(rgb_canvas& c, const tool_pipeline& p, stereo::side s, std::int32_t x0, float spacing_px) {
-  const stereo::grid_camera_data& cam = p.camera(s);
+  const auto& cam = p.camera(s);
   const double r = spacing_px > 0.0f ? 0.18 * spacing_px : 8.0;
   const std::int32_t h = static_cast<std::int32_t>(r * 0.7) + 1;
   for (std::size_t k = 0; k < cam.point_count; ++k) {
@@ -260,7 +260,7 @@ void print_summary(const stereo::grid_stereo_report& r) {
   cam("right", r.right);
   std::fprintf(stderr, "matched %d, triangulation failed %d, point overflow %d\n", r.matched,
                r.triangulation_failed, r.point_overflow);
-  for (int k = 0; k < stereo::unmatched_reason_count; ++k)
+  for (int k = 1; k < stereo::unmatched_reason_count; ++k)
     if (r.unmatched_left[k] > 0 || r.unmatched_right[k] > 0)
       std::fprintf(stderr, "unmatched (%s): %d left, %d right\n", stereo::unmatched_reason_name(k),
                    r.unmatched_left[k], r.unmatched_right[k]);
@@ -450,13 +450,13 @@ int run_simulate_grid(int argc, char** argv) {
     if (bit_depth == 8) {
       std::vector<std::uint8_t> px(n);
       mutable_image_view<std::uint8_t> img{px.data(), v.width_px, v.height_px, v.width_px, 8};
-      if (sim::render_grid_image(g, scene, k == 1, static_cast<std::uint64_t>(seed) * 2u + static_cast<std::uint64_t>(k), img) != status::ok)
+      if (sim::render_grid_image(g, scene, k == 1 ? sim::grid_camera::right : sim::grid_camera::left, static_cast<std::uint64_t>(seed) * 2u + static_cast<std::uint64_t>(k), img) != status::ok)
         return usage_error(command, "the simulator cannot render this setup");
       o = io::write_pgm_file(path, img.view(), maxval);
     } else {
       std::vector<std::uint16_t> px(n);
       mutable_image_view<std::uint16_t> img{px.data(), v.width_px, v.height_px, v.width_px, 16};
-      if (sim::render_grid_image(g, scene, k == 1, static_cast<std::uint64_t>(seed) * 2u + static_cast<std::uint64_t>(k), img) != status::ok)
+      if (sim::render_grid_image(g, scene, k == 1 ? sim::grid_camera::right : sim::grid_camera::left, static_cast<std::uint64_t>(seed) * 2u + static_cast<std::uint64_t>(k), img) != status::ok)
         return usage_error(command, "the simulator cannot render this setup");
       o = io::write_pgm_file(path, img.view(), maxval);
     }
