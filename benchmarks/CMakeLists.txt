@@ -49,6 +49,16 @@ if(TARGET ridgeline::calib)
   # FLM on the laser-grid simulator's scenes (the simulator needs Eigen).
   ridgeline_add_benchmark(bench_grid_flm grid/flm.cpp)
   target_link_libraries(bench_grid_flm PRIVATE ridgeline::calib)
+  # The whole pipeline per pair (stereo/grid_stereo.hpp) against the seed's tables; OpenCV's
+  # triangulatePoints beside it where bench_calibration found OpenCV.
+  ridgeline_add_benchmark(bench_grid_stereo grid/stereo.cpp)
+  target_link_libraries(bench_grid_stereo PRIVATE ridgeline::calib)
+  target_compile_options(bench_grid_stereo PRIVATE -Wno-mismatched-new-delete)
+  if(RIDGELINE_OPENCV_INCLUDE_DIR AND RIDGELINE_OPENCV_CALIB3D_LIB AND RIDGELINE_OPENCV_CORE_LIB)
+    target_include_directories(bench_grid_stereo SYSTEM PRIVATE ${RIDGELINE_OPENCV_INCLUDE_DIR})
+    target_link_libraries(bench_grid_stereo PRIVATE ${RIDGELINE_OPENCV_CALIB3D_LIB} ${RIDGELINE_OPENCV_CORE_LIB})
+    target_compile_definitions(bench_grid_stereo PRIVATE RIDGELINE_BENCH_HAS_OPENCV=1)
+  endif()
 endif()
 
 # The whole head in-process on the simulator (firmware/linux).
