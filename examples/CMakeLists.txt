@@ -6,3 +6,15 @@ if(RIDGELINE_BUILD_TESTS)
   add_test(NAME example_stream_rows COMMAND example_stream_rows)
   set_tests_properties(example_stream_rows PROPERTIES LABELS example)
 endif()
+
+# The laser-grid stereo pipeline in one call, on a simulated pair (the stereo maths and the
+# simulator need Eigen: only with ridgeline::calib).
+if(TARGET ridgeline::calib)
+  add_executable(example_grid_stereo grid_stereo.cpp)
+  target_link_libraries(example_grid_stereo PRIVATE ridgeline::calib)
+  target_compile_options(example_grid_stereo PRIVATE -Wall -Wextra -Werror)
+  if(RIDGELINE_BUILD_TESTS)
+    add_test(NAME example_grid_stereo COMMAND example_grid_stereo)
+    set_tests_properties(example_grid_stereo PROPERTIES LABELS example)
+  endif()
+endif()
