@@ -167,6 +167,20 @@ TEST_CASE("grid truth: crossings lie on both light planes and the surface, and p
       CHECK(std::fabs(ul.y() - c.v_left_px) < 1e-7);
       CHECK(std::fabs(ur.x() - c.u_right_px) < 1e-7);
       CHECK(std::fabs(ur.y() - c.v_right_px) < 1e-7);
+      // Strip directions: the light plane meets the scene plane in a line; its image's slope.
+      const Eigen::Vector3d ni = pp.R.transpose() * Eigen::Vector3d(1.0, 0.0, -std::tan(c.i * g.projector.pitch_rad));
+      const Eigen::Vector3d nj_ = pp.R.transpose() * Eigen::Vector3d(0.0, 1.0, -std::tan(c.j * g.projector.pitch_rad));
+      const Eigen::Vector3d li = ni.cross(pl.axes.col(2)).normalized() * 0.05;
+      const Eigen::Vector3d lj = nj_.cross(pl.axes.col(2)).normalized() * 0.05;
+      const Eigen::Vector2d vi = independent_project(g.rig.left.camera, c.point_mm + li) -
+                                 independent_project(g.rig.left.camera, c.point_mm - li);
+      const Eigen::Vector2d hj = independent_project(g.rig.left.camera, c.point_mm + lj) -
+                                 independent_project(g.rig.left.camera, c.point_mm - lj);
+      CHECK(std::fabs(c.vertical_slope_left - vi.x() / vi.y()) < 1e-4);
+      CHECK(std::fabs(c.horizontal_slope_left - hj.y() / hj.x()) < 1e-4);
+      const Eigen::Vector2d vir = independent_project(g.rig.right.camera, rl.R * (c.point_mm + li) + rl.t_mm) -
+                                  independent_project(g.rig.right.camera, rl.R * (c.point_mm - li) + rl.t_mm);
+      CHECK(std::fabs(c.vertical_slope_right - vir.x() / vir.y()) < 1e-4);
       // On one plane nothing occludes; visibility is the image rectangle with the margin.
       const double m = 8.0;
       const bool in_l = ul.x() >= m && ul.y() >= m && ul.x() <= g.rig.left.width_px - 1 - m &&

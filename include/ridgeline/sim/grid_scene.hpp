@@ -519,6 +519,11 @@ struct crossing_truth {
   std::uint8_t flags_left = 0;                         ///< crossing_flag bits for the left camera
   std::uint8_t flags_right = 0;
   std::int32_t face = -1;                              ///< the scene face hit (primitive * 8 + face)
+  /// The strips' directions through the crossing in each image (as grid/types.hpp's
+  /// crossing_point): dv/du of horizontal strip j and du/dv of vertical strip i, by central
+  /// differences along the light planes over +-0.02 pitch; 0 where a camera cannot see them.
+  double horizontal_slope_left = 0.0, vertical_slope_left = 0.0;
+  double horizontal_slope_right = 0.0, vertical_slope_right = 0.0;
 
   /// Visible: a surface, inside the image, not occluded (near_edge allowed).
   constexpr bool visible_left() const noexcept { return (flags_left & ~crossing_near_edge) == 0; }
@@ -594,6 +599,36 @@ inline status grid_truth(const grid_setup& g, const grid_scene& s, crossing_trut
         t.face = h.face;
         t.flags_left = detail::camera_flags(g, s, h.point_mm, false, o, t.u_left_px, t.v_left_px);
         t.flags_right = detail::camera_flags(g, s, h.point_mm, true, o, t.u_right_px, t.v_right_px);
+        // Strip directions in both images by central differences along the two light planes.
+        const double eps = 0.02;
+        const double pr = p.pitch_rad;
+        const Eigen::Matrix3d left_from_p = p.projector_from_left.R.transpose();
+        for (int along_i = 0; along_i < 2; ++along_i) {  // 0: vertical strip (vary j), 1: horizontal (vary i)
+          double uu[2][2] = {};
+          double vv[2][2] = {};
+          bool ok = true;
+          for (int sgn = 0; sgn < 2 && ok; ++sgn) {
+            const double e = sgn == 0 ? -eps : eps;
+            const Eigen::Vector3d dp(std::tan((i + (along_i ? e : 0.0)) * pr), std::tan((j + (along_i ? 0.0 : e)) * pr), 1.0);
+            const ray_hit hs = cast_ray(s, pc, left_from_p * dp);
+            if (hs.face < 0) {
+              ok = false;
+              break;
+            }
+            ok = project_camera_point(g.rig.left.camera, hs.point_mm, uu[0][sgn], vv[0][sgn]) &&
+                 project_camera_point(g.rig.right.camera, apply(g.rig.right_from_left, hs.point_mm), uu[1][sgn],
+                                      vv[1][sgn]);
+          }
+          if (!ok) continue;
+          for (int cam = 0; cam < 2; ++cam) {
+            const double du = uu[cam][1] - uu[cam][0];
+            const double dv = vv[cam][1] - vv[cam][0];
+            const double slope = along_i ? (std::fabs(du) > 1e-12 ? dv / du : 0.0) : (std::fabs(dv) > 1e-12 ? du / dv : 0.0);
+            double& target = along_i ? (cam ? t.horizontal_slope_right : t.horizontal_slope_left)
+                                     : (cam ? t.vertical_slope_right : t.vertical_slope_left);
+            target = slope;
+          }
+        }
         // Near an edge: a point along any of the four arms within the margin lies on another
         // face (fold, step, silhouette), or is hidden from a camera (occlusion edge).
         if (o.edge_margin > 0.0) {
@@ -604,9 +639,8 @@ inline status grid_truth(const grid_setup& g, const grid_scene& s, crossing_trut
             const double di[4] = {off, -off, 0.0, 0.0};
             const double dj[4] = {0.0, 0.0, off, -off};
             for (int a = 0; a < 4; ++a) {
-              const double pr = p.pitch_rad;
               const Eigen::Vector3d dp(std::tan((i + di[a]) * pr), std::tan((j + dj[a]) * pr), 1.0);
-              const ray_hit ha = cast_ray(s, pc, p.projector_from_left.R.transpose() * dp);
+              const ray_hit ha = cast_ray(s, pc, left_from_p * dp);
               if (ha.face != h.face) {
                 edge_l = edge_r = true;
                 break;
