@@ -271,7 +271,8 @@ struct region_builder {
   void finish() noexcept {
     if (state == phase::falling) emit();
     state = phase::idle;
-    if (width_tracker != nullptr) sample.add_to(*width_tracker);
+    // Only centre_estimator::two fills the sample (region_centre_two); a cog-only build has none.
+    if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && width_tracker != nullptr) sample.add_to(*width_tracker);
   }
 };
 

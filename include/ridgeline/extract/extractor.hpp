@@ -134,7 +134,12 @@ class stripe_extractor {
     vector_ref<candidate> cands(cand_[slot(pushed_)], MaxCandidates);
     candidate_counts counts{};
     if (measure_) meter_.add_line(line.data, line.size_px, pushed_, cfg_.mean_filter_width_px, cfg_.noise_sample_step);
-    find_candidates(line.data, line.size_px, cfg_, k_dn_, weight_, saturation_dn_, cands, counts, &width_);
+    // The width is measured for centre_estimator::two only (as column_stream_extractor does):
+    // other estimators never read it, and a null tracker leaves the width sample's float maths
+    // (logf, erff) out of a cog-only build (RIDGELINE_ENABLE_CENTRE_FIT 0).
+    stripe_width_tracker* const width =
+        RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two ? &width_ : nullptr;
+    find_candidates(line.data, line.size_px, cfg_, k_dn_, weight_, saturation_dn_, cands, counts, width);
     accept_candidates(cands.size(), counts, sink);
     return status::ok;
   }
@@ -178,6 +183,7 @@ class stripe_extractor {
 
   /// centre_estimator::two's measurement of the single stripe's width: the width in use in
   /// this frame (latched from the last frame by begin()) and this frame's measurement so far.
+  /// Measured only while the configuration's centre is two (other estimators do not use it).
   const stripe_width_tracker& width() const noexcept { return width_; }
 
   /// Called once per line as its candidate is chosen (not for spot_policy::all), before the
