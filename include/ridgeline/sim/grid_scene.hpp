@@ -9,7 +9,8 @@
 // stereo/stereo_rig.hpp; X_right = R X_left + t_mm. The projector's pose is projector_from_left
 // (X_proj = R X_left + t_mm). In the projector frame, vertical strip i is the light plane
 // x = tan(i * pitch) z and horizontal strip j the plane y = tan(j * pitch) z, so crossing (i, j)
-// is the projector ray (tan(i pitch), tan(j pitch), 1). Each strip is a Gaussian across its light
+// is the projector ray (tan(i pitch), tan(j pitch), 1). Each strip is a Gaussian (seed section
+// 2.3.1: the strip cross-section is Gaussian, peaked at the centre) across its light
 // plane with an angular sigma, so its width in mm grows with distance as a real laser's does.
 // Pixel centres are at integer coordinates. The cameras use sim/camera_projection.hpp (the
 // simulator's own Brown-Conrady model), never calib/.
