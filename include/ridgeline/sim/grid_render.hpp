@@ -331,7 +331,6 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
             // below 1e-3 sigma for the primitives' curvatures); albedo and incidence are the
             // centre's. The right corners are kept for the next pixel.
             bool uniform = false;
-            const Eigen::Vector3d centre_xp = apply(p.projector_from_left, hit);
             const bool lit_centre = !rc.may_shadow || lit_by_projector(g, s, hit);
             if (blur == 0.0) {
               detail::corner_sample c[4];  // top-left, top-right, bottom-left, bottom-right
@@ -371,7 +370,6 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
                 value = s.primitives[best].albedo * texture * (s.ambient_dn + p.peak_dn * cos_inc * laser);
               }
             }
-            (void)centre_xp;
             if (!uniform) {
               value = 0.0;
               for (std::int32_t a = 0; a < n; ++a) {

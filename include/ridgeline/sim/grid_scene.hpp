@@ -505,7 +505,8 @@ inline bool seen_from(const grid_scene& s, const Eigen::Vector3d& c_mm, const Ei
 enum crossing_flag : std::uint8_t {
   crossing_no_surface = 1u << 0,    ///< the projector ray hits nothing
   crossing_outside_image = 1u << 1, ///< the point projects outside the image (with the margin) or behind
-  crossing_occluded = 1u << 2,      ///< a surface lies between the camera and the point
+  crossing_occluded = 1u << 2,      ///< a surface lies between the camera and the point, or the
+                                    ///< surface turns its back to the camera
   crossing_near_edge = 1u << 3,     ///< within the edge margin of an occlusion, shadow or fold edge
                                     ///< (visible, but its arms are not all on one face and in view)
 };
@@ -554,7 +555,8 @@ struct grid_truth_summary {
 namespace detail {
 
 inline std::uint8_t camera_flags(const grid_setup& g, const grid_scene& s, const Eigen::Vector3d& x,
-                                 bool right, const grid_truth_options& o, double& u, double& v) noexcept {
+                                 const Eigen::Vector3d& normal, bool right, const grid_truth_options& o, double& u,
+                                 double& v) noexcept {
   const stereo::camera_view& cam = right ? g.rig.right : g.rig.left;
   const Eigen::Vector3d xc = right ? apply(g.rig.right_from_left, x) : x;
   std::uint8_t f = 0;
@@ -567,7 +569,9 @@ inline std::uint8_t camera_flags(const grid_setup& g, const grid_scene& s, const
         v <= cam.height_px - 1 - o.image_margin_px))
     f |= crossing_outside_image;
   const Eigen::Vector3d c = right ? right_camera_centre(g) : Eigen::Vector3d::Zero();
-  if (!seen_from(s, c, x)) f |= crossing_occluded;
+  // Hidden: something in between, or the surface turns its back to the camera (the normal
+  // faces the projector; an open patch lit from one side is dark from the other).
+  if (!seen_from(s, c, x) || !(normal.dot(c - x) > 0.0)) f |= crossing_occluded;
   return f;
 }
 
@@ -598,8 +602,8 @@ inline status grid_truth(const grid_setup& g, const grid_scene& s, crossing_trut
       } else {
         t.point_mm = h.point_mm;
         t.face = h.face;
-        t.flags_left = detail::camera_flags(g, s, h.point_mm, false, o, t.u_left_px, t.v_left_px);
-        t.flags_right = detail::camera_flags(g, s, h.point_mm, true, o, t.u_right_px, t.v_right_px);
+        t.flags_left = detail::camera_flags(g, s, h.point_mm, h.normal, false, o, t.u_left_px, t.v_left_px);
+        t.flags_right = detail::camera_flags(g, s, h.point_mm, h.normal, true, o, t.u_right_px, t.v_right_px);
         // Strip directions in both images by central differences along the two light planes.
         const double eps = 0.02;
         const double pr = p.pitch_rad;
