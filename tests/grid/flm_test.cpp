@@ -208,7 +208,7 @@ TEST_CASE("configuration: validation and derived sizes") {
   b.det_permille = 0;
   CHECK(validate(b) == status::invalid_argument);
   b = c;
-  b.arm_test = 2;
+  b.min_arms = 2;
   CHECK(validate(b) == status::invalid_argument);
 }
 

@@ -67,14 +67,17 @@ struct flm_config {
   std::int32_t noise_factor = 4;
   /// Both Dxx and Dyy <= -(curvature_permille / 1000) x contrast x lobe area. A strip alone
   /// gives about 1.6 contrast x area across it and 0 along it.
-  std::int32_t curvature_permille = 400;
+  std::int32_t curvature_permille = 250;
   /// det(H) >= (det_permille / 1000 x contrast x lobe area)^2; a crossing gives about (2 x ...)^2.
-  std::int32_t det_permille = 600;
+  std::int32_t det_permille = 350;
   /// Edge-gradient constraint at the maximum, both directions: |Gx| / l^2 <= (gradient_permille
   /// / 1000) x |Dxx| / area, the same for y (mean differences of l x l boxes either side).
   std::int32_t gradient_permille = 500;
-  /// Arm test: 1 asks for exactly four bright arms on the ring around a maximum; 0 skips it.
-  std::int32_t arm_test = 1;
+  /// Arm test: the ring of radius 2 l around a maximum must cross at least min_arms and at most
+  /// five bright arms. 3 (default) keeps crossings whose fourth arm is cut by an occlusion or
+  /// silhouette edge next to it, at the price of T-junctions of strips on two surfaces; 4 asks
+  /// for all four; 0 skips the test.
+  std::int32_t min_arms = 3;
   /// The frame is usable when its strip contrast is at least min_contrast_noise x noise.
   std::int32_t min_contrast_noise = 6;
   /// measure_levels samples every level_row_step-th row (and every second pixel of it).
@@ -92,7 +95,7 @@ constexpr status validate(const flm_config& c) noexcept {
   if (c.curvature_permille < 0 || c.curvature_permille > 4000) return status::invalid_argument;
   if (c.det_permille < 1 || c.det_permille > 4000) return status::invalid_argument;
   if (c.gradient_permille < 0 || c.gradient_permille > 100000) return status::invalid_argument;
-  if (c.arm_test != 0 && c.arm_test != 1) return status::invalid_argument;
+  if (c.min_arms != 0 && c.min_arms != 3 && c.min_arms != 4) return status::invalid_argument;
   if (c.min_contrast_noise < 0 || c.min_contrast_noise > 1000) return status::invalid_argument;
   if (c.level_row_step < 1 || c.level_row_step > 1024) return status::invalid_argument;
   return status::ok;
@@ -571,7 +574,7 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
       pk.det = -1;
       continue;
     }
-    if (c.arm_test) {
+    if (c.min_arms > 0) {
       // Ring samples: box means of (2 rb + 1)^2 pixels; bright when above the ring's mid level.
       const std::int64_t nb = static_cast<std::int64_t>(2 * rb + 1) * (2 * rb + 1);
       std::int64_t v[detail::flm_ring_n];
@@ -590,7 +593,7 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
           if (b && !prev) ++runs;
         }
       }
-      if (runs != 4) {
+      if (runs < c.min_arms || runs > 5) {
         if (own) ++report.rejected_arms;
         pk.det = -1;
         continue;
