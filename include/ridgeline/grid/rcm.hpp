@@ -559,6 +559,107 @@ inline bool rcm_fit_strip(rcm_strip_detail& d, const rcm_config& cfg, bool& sing
   return true;
 }
 
+/// A weighted line through one side's centres (side -1: along < origin, +1: along > origin)
+/// with one trimmed pass (those beyond 3 robust sigmas of the first fit dropped): its value c0
+/// and its variance var0 at the origin, from the residuals. Returns the number of centres used,
+/// 0 when too few or singular.
+inline std::int32_t rcm_half_line(const rcm_strip_detail& d, int side, const rcm_config& cfg,
+                                  float& c0, float& c1, float& var0) noexcept {
+  float lim = 1e30f;
+  std::int32_t n = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    float m00 = 0.0f, m01 = 0.0f, m11 = 0.0f, b0 = 0.0f, b1 = 0.0f;
+    n = 0;
+    for (std::int32_t i = 0; i < d.count; ++i) {
+      const float x = (d.along_px[i] - d.origin_px) / d.scale_px;
+      if ((side < 0) != (x < 0.0f)) continue;
+      if (pass == 1) {
+        const float r = d.across_px[i] - (c0 + c1 * x);
+        if (r > lim || r < -lim) continue;
+      }
+      const float w = d.weight[i];
+      m00 += w;
+      m01 += w * x;
+      m11 += w * x * x;
+      b0 += w * d.across_px[i];
+      b1 += w * x * d.across_px[i];
+      ++n;
+    }
+    const float det = m00 * m11 - m01 * m01;
+    if (n < cfg.min_centres || !(det > 1e-6f * m00 * m11)) return 0;
+    c0 = (m11 * b0 - m01 * b1) / det;
+    c1 = (m00 * b1 - m01 * b0) / det;
+    float absr[rcm_max_centres];
+    std::int32_t k = 0;
+    float swr2 = 0.0f, sw = 0.0f;
+    for (std::int32_t i = 0; i < d.count; ++i) {
+      const float x = (d.along_px[i] - d.origin_px) / d.scale_px;
+      if ((side < 0) != (x < 0.0f)) continue;
+      const float r = d.across_px[i] - (c0 + c1 * x);
+      if (pass == 1 && (r > lim || r < -lim)) continue;
+      absr[k++] = r < 0.0f ? -r : r;
+      swr2 += d.weight[i] * r * r;
+      sw += d.weight[i];
+    }
+    // var(c0) of a weighted line at x = 0 (unit weights' form, enough for a test): s^2 m11 / det.
+    var0 = swr2 / sw * static_cast<float>(n) / static_cast<float>(n - 2) * m11 / det * sw / static_cast<float>(n);
+    float sigma = 1.4826f * rcm_select(absr, k, k / 2);
+    if (sigma < cfg.min_residual_sigma_px) sigma = cfg.min_residual_sigma_px;
+    lim = 3.0f * sigma;
+  }
+  return n;
+}
+
+/// Keeps only one side's centres of d (side as in rcm_half_line); returns how many it dropped.
+inline std::int32_t rcm_keep_side(rcm_strip_detail& d, int side) noexcept {
+  std::int32_t n = 0;
+  const std::int32_t before = d.count;
+  for (std::int32_t i = 0; i < d.count; ++i) {
+    const bool neg = d.along_px[i] < d.origin_px;
+    if ((side < 0) != neg) continue;
+    d.along_px[n] = d.along_px[i];
+    d.across_px[n] = d.across_px[i];
+    d.weight[n] = d.weight[i];
+    d.inlier[n] = true;
+    d.saturated[n] = d.saturated[i];
+    d.texture_px[n] = d.texture_px[i];
+    ++n;
+  }
+  d.count = n;
+  return before - n;
+}
+
+/// Where the line across = c0 + c1 (along - origin) / scale of strip s (horizontal: v(u);
+/// vertical: u(v)) meets the other strip's fit o; false when they do not meet.
+inline bool rcm_meet(const rcm_strip_detail& s, float c0, float c1, bool s_horizontal,
+                     const rcm_strip_detail& o, float& u, float& v) noexcept {
+  // Work in (along_s, across_s): the other strip gives along_s = o.value_at(across_s).
+  float a = s.origin_px, c = c0;
+  for (int it = 0; it < 8; ++it) {
+    const float hs = c1 / s.scale_px, gs = o.slope_at(c);
+    const float det = hs * gs - 1.0f;
+    if (!(det > 1e-3f || det < -1e-3f)) return false;
+    const float f1 = c0 + c1 * (a - s.origin_px) / s.scale_px - c, f2 = o.value_at(c) - a;
+    a += -(gs * f1 + f2) / det;
+    c += -(f1 + hs * f2) / det;
+  }
+  u = s_horizontal ? a : c;
+  v = s_horizontal ? c : a;
+  return std::isfinite(u) && std::isfinite(v);
+}
+
+/// The sum of the 3 x 3 pixels around (u, v) (0 outside the image).
+template <typename Pixel>
+inline std::int32_t rcm_brightness(image_view<Pixel> img, float u, float v) noexcept {
+  const std::int32_t x = static_cast<std::int32_t>(std::floor(u + 0.5f));
+  const std::int32_t y = static_cast<std::int32_t>(std::floor(v + 0.5f));
+  if (x < 1 || y < 1 || x + 1 >= img.width_px() || y + 1 >= img.height_px()) return 0;
+  std::int32_t sum = 0;
+  for (std::int32_t dy = -1; dy <= 1; ++dy)
+    for (std::int32_t dx = -1; dx <= 1; ++dx) sum += static_cast<std::int32_t>(img.row(y + dy)[x + dx]);
+  return sum;
+}
+
 }  // namespace detail
 
 /// The robust correction with a checked configuration and its Steger kernels, built once.
@@ -627,12 +728,45 @@ class rcm_refiner {
     detail::rcm_collect(img.data(), stride, 1, img.height_px(), img.width_px(), mask, cand.v_px,
                         cand.u_px, cfg_, kernels_, sigma_s_, dd.vertical);
     bool singular_h = false, singular_v = false;
-    const bool ok_h = detail::rcm_fit_strip(dd.horizontal, cfg_, singular_h);
-    const bool ok_v = detail::rcm_fit_strip(dd.vertical, cfg_, singular_v);
+    bool ok_h = detail::rcm_fit_strip(dd.horizontal, cfg_, singular_h);
+    bool ok_v = detail::rcm_fit_strip(dd.vertical, cfg_, singular_v);
+    // A strip broken at the crossing (a step edge, an occlusion: its two sides' lines miss each
+    // other at the candidate by more than 1 px and 6 sigma) is fitted on one side only: the side
+    // whose line meets the other strip where the image is brighter, the crossing itself (both
+    // strips' light), not where only the other strip shines.
+    std::int32_t dropped = 0;
+    for (int s = 0; s < 2; ++s) {
+      rcm_strip_detail& d = s == 0 ? dd.horizontal : dd.vertical;
+      const rcm_strip_detail& o = s == 0 ? dd.vertical : dd.horizontal;
+      const bool other_ok = s == 0 ? ok_v : ok_h;
+      if (!other_ok) continue;
+      float c0[2] = {}, c1[2] = {}, var[2] = {};
+      const std::int32_t nl = detail::rcm_half_line(d, -1, cfg_, c0[0], c1[0], var[0]);
+      const std::int32_t nr = detail::rcm_half_line(d, +1, cfg_, c0[1], c1[1], var[1]);
+      if (nl == 0 || nr == 0) continue;
+      const float gap = c0[0] - c0[1];
+      if (!(gap * gap > 1.0f && gap * gap > 36.0f * (var[0] + var[1]))) continue;
+      std::int32_t bright[2] = {-1, -1};
+      for (int h = 0; h < 2; ++h) {
+        float u = 0.0f, v = 0.0f;
+        if (detail::rcm_meet(d, c0[h], c1[h], s == 0, o, u, v)) bright[h] = detail::rcm_brightness(img, u, v);
+      }
+      if (bright[0] < 0 && bright[1] < 0) continue;
+      dropped += detail::rcm_keep_side(d, bright[0] >= bright[1] ? -1 : +1);
+      bool singular = false;
+      const bool ok = detail::rcm_fit_strip(d, cfg_, singular);
+      if (s == 0) {
+        ok_h = ok;
+        singular_h = singular;
+      } else {
+        ok_v = ok;
+        singular_v = singular;
+      }
+    }
     out.horizontal_centres = static_cast<std::uint16_t>(dd.horizontal.inliers);
     out.vertical_centres = static_cast<std::uint16_t>(dd.vertical.inliers);
     out.outliers_removed = static_cast<std::uint16_t>(
-        (dd.horizontal.degree > 0 ? dd.horizontal.count - dd.horizontal.inliers : 0) +
+        dropped + (dd.horizontal.degree > 0 ? dd.horizontal.count - dd.horizontal.inliers : 0) +
         (dd.vertical.degree > 0 ? dd.vertical.count - dd.vertical.inliers : 0));
     if (singular_h || singular_v) {
       out.outcome = refine_outcome::fit_failed;
