@@ -49,6 +49,18 @@ if(TARGET ridgeline::calib)
   # FLM on the laser-grid simulator's scenes (the simulator needs Eigen).
   ridgeline_add_benchmark(bench_grid_flm grid/flm.cpp)
   target_link_libraries(bench_grid_flm PRIVATE ridgeline::calib)
+  # RCM (grid/rcm.hpp) on the simulator's scenes, against its truth and the Cramer-Rao bound;
+  # OpenCV's cornerSubPix on the same candidates where installed (Debian: libopencv-imgproc-dev).
+  ridgeline_add_benchmark(bench_grid_rcm grid/rcm.cpp)
+  target_link_libraries(bench_grid_rcm PRIVATE ridgeline::calib)
+  find_path(RIDGELINE_OPENCV_IMGPROC_INCLUDE_DIR opencv2/imgproc.hpp PATH_SUFFIXES opencv4)
+  find_library(RIDGELINE_OPENCV_IMGPROC_LIB opencv_imgproc)
+  find_library(RIDGELINE_OPENCV_CORE_LIB opencv_core)
+  if(RIDGELINE_OPENCV_IMGPROC_INCLUDE_DIR AND RIDGELINE_OPENCV_IMGPROC_LIB AND RIDGELINE_OPENCV_CORE_LIB)
+    target_include_directories(bench_grid_rcm SYSTEM PRIVATE ${RIDGELINE_OPENCV_IMGPROC_INCLUDE_DIR})
+    target_link_libraries(bench_grid_rcm PRIVATE ${RIDGELINE_OPENCV_IMGPROC_LIB} ${RIDGELINE_OPENCV_CORE_LIB})
+    target_compile_definitions(bench_grid_rcm PRIVATE RIDGELINE_BENCH_HAS_OPENCV=1)
+  endif()
 endif()
 
 # The whole head in-process on the simulator (firmware/linux).

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "ridgeline/grid/rcm.hpp"
@@ -423,4 +424,84 @@ TEST_CASE("rcm: bad arguments give a status") {
   const auto r = rcm.refine(img, c);
   REQUIRE(r.has_value());
   CHECK(r.value().outcome != refine_outcome::ok);
+}
+
+// On the laser-grid simulator at random rigs (focal length, baseline, distance, distortion,
+// grid pitch and roll, strip width drawn by sim::random_grid_setup), candidates drawn within
+// 3 px of the truth: the refined crossings against the simulator's truth.
+#include "ridgeline/sim/grid_render.hpp"
+#include "ridgeline/sim/grid_scene.hpp"
+
+TEST_CASE("rcm: simulated frames at random rigs") {
+  using namespace ridgeline;
+  sim::rng r(20261224);
+  std::mt19937 jitter(3);
+  for (int rig = 0; rig < 4; ++rig) {
+    sim::grid_setup g = sim::random_grid_setup(r, 320, 480);
+    const sim::grid_surface kind = rig % 2 == 0 ? sim::grid_surface::plane : sim::grid_surface::fold_convex;
+    sim::grid_scene scene = sim::make_grid_scene(kind, g.working_distance_mm, &r);
+    // Untextured: the accuracy of the method itself (a texture whose period in the image is a
+    // few strip widths moves the strips' intensity peaks; the bench measures textured scenes).
+    scene.texture_contrast = 0.0;
+    const int w = g.rig.left.width_px, h = g.rig.left.height_px;
+    std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
+    REQUIRE(sim::render_grid_image(g, scene, sim::grid_camera::left, 11u + rig,
+                                   mutable_image_view<std::uint8_t>{img.data(), w, h, w, 8}) == status::ok);
+    std::vector<sim::crossing_truth> truth(1024);
+    sim::grid_truth_summary sum;
+    REQUIRE(sim::grid_truth(g, scene, truth.data(), truth.size(), sum) == status::ok);
+    const double f = g.rig.left.camera.fx_px;
+    const rcm_refiner rcm = rcm_refiner::create(rcm_config_for(static_cast<float>(g.projector.sigma_rad * f),
+                                                               static_cast<float>(g.projector.pitch_rad * f)))
+                                .value();
+    const image_view<std::uint8_t> view(img.data(), w, h, w, 8);
+    double sq = 0.0, sq_cand = 0.0;
+    int n = 0, clean = 0, refused = 0;
+    for (int k = 0; k < sum.stored; ++k) {
+      const sim::crossing_truth& t = truth[static_cast<std::size_t>(k)];
+      if (!t.clean_left()) continue;
+      ++clean;
+      const crossing_candidate c = candidate_near(t.u_left_px, t.v_left_px, jitter, 3.0);
+      const auto p = rcm.refine(view, c);
+      REQUIRE(p.has_value());
+      if (p.value().outcome != refine_outcome::ok) {
+        ++refused;
+        continue;
+      }
+      const double e2 = std::pow(p.value().u_px - t.u_left_px, 2) + std::pow(p.value().v_px - t.v_left_px, 2);
+      sq += e2;
+      sq_cand += std::pow(c.u_px - t.u_left_px, 2) + std::pow(c.v_px - t.v_left_px, 2);
+      ++n;
+    }
+    CAPTURE(rig);
+    REQUIRE(n > 0);
+    const double rms = std::sqrt(sq / n), rms_cand = std::sqrt(sq_cand / n);
+    MESSAGE("rig " << rig << " (" << w << " x " << h << ", " << std::string(to_string(kind)) << "): " << n << " of " << clean
+                   << " clean crossings refined, RMS " << rms << " px (candidates " << rms_cand << " px)");
+    CHECK(refused <= clean / 20);
+    CHECK(rms < 0.05);
+    CHECK(rms < rms_cand / 10.0);
+
+    // The same rig with the simulator's weak texture (contrast 0.08): worse, but still far
+    // better than the candidates.
+    scene.texture_contrast = 0.08;
+    REQUIRE(sim::render_grid_image(g, scene, sim::grid_camera::left, 11u + rig,
+                                   mutable_image_view<std::uint8_t>{img.data(), w, h, w, 8}) == status::ok);
+    double sq_tex = 0.0;
+    int n_tex = 0;
+    for (int k = 0; k < sum.stored; ++k) {
+      const sim::crossing_truth& t = truth[static_cast<std::size_t>(k)];
+      if (!t.clean_left()) continue;
+      const crossing_candidate c = candidate_near(t.u_left_px, t.v_left_px, jitter, 3.0);
+      const auto p = rcm.refine(view, c);
+      REQUIRE(p.has_value());
+      if (p.value().outcome != refine_outcome::ok) continue;
+      sq_tex += std::pow(p.value().u_px - t.u_left_px, 2) + std::pow(p.value().v_px - t.v_left_px, 2);
+      ++n_tex;
+    }
+    REQUIRE(n_tex > 0);
+    MESSAGE("  textured: RMS " << std::sqrt(sq_tex / n_tex) << " px");
+    CHECK(n_tex >= clean - clean / 20);
+    CHECK(std::sqrt(sq_tex / n_tex) < 0.3);
+  }
 }

@@ -124,16 +124,17 @@ inline rcm_config rcm_config_for(float strip_sigma_px, float grid_spacing_px) no
 /// One strip's working set and fit, in the strip's own frame: "along" is u for the horizontal
 /// strip and v for the vertical one, "across" the other coordinate (px, pixel centres at
 /// integers). The fit is across = c[0] + c[1] x + c[2] x^2 with x = (along - origin_px) /
-/// scale_px.
+/// scale_px. Only the first `count` entries of the arrays are meaningful (the rest are not
+/// initialised: the refiner fills them per call without clearing 6 KB).
 struct rcm_strip_detail {
   std::int32_t count = 0;  ///< centres found (inliers and outliers)
-  float along_px[rcm_max_centres] = {};
-  float across_px[rcm_max_centres] = {};
-  float weight[rcm_max_centres] = {};
-  bool inlier[rcm_max_centres] = {};
-  bool saturated[rcm_max_centres] = {};  ///< the cut's peak pixel was at full scale
+  float along_px[rcm_max_centres];
+  float across_px[rcm_max_centres];
+  float weight[rcm_max_centres];
+  bool inlier[rcm_max_centres];
+  bool saturated[rcm_max_centres];  ///< the cut's peak pixel was at full scale
   /// The texture shift taken off each centre (already applied to across_px), px.
-  float texture_px[rcm_max_centres] = {};
+  float texture_px[rcm_max_centres];
   std::int32_t inliers = 0;
   std::int32_t degree = 0;  ///< 1 (line) or 2 (quadratic); 0 before a fit
   float origin_px = 0.0f;
@@ -457,7 +458,15 @@ inline void rcm_collect(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t sc,
                         std::int32_t nc, std::uint32_t mask, std::int32_t a0, std::int32_t c0,
                         const rcm_config& cfg, const steger_kernels& kr, float sigma_s,
                         rcm_strip_detail& d) noexcept {
-  d = rcm_strip_detail{};
+  // The arrays are written before they are read ([0, count) only), so only the scalars reset.
+  d.count = 0;
+  d.inliers = 0;
+  d.degree = 0;
+  d.residual_sigma_px = 0.0f;
+  for (int r = 0; r < 3; ++r) {
+    d.coef[r] = 0.0f;
+    for (int c = 0; c < 3; ++c) d.coef_cov[r][c] = 0.0f;
+  }
   d.origin_px = static_cast<float>(a0);
   d.scale_px = cfg.roi_radius_px;
   rcm_cut_params cp;
@@ -731,7 +740,8 @@ class rcm_refiner {
     bool ok_h = detail::rcm_fit_strip(dd.horizontal, cfg_, singular_h);
     bool ok_v = detail::rcm_fit_strip(dd.vertical, cfg_, singular_v);
     // A strip broken at the crossing (a step edge, an occlusion: its two sides' lines miss each
-    // other at the candidate by more than 1 px and 6 sigma) is fitted on one side only: the side
+    // other at the candidate by more than 2 px and 6 sigma; a fold's kink near the crossing
+    // parts them by up to about 1.5 px, the simulator's steps by 4.7 px and more) is fitted on one side only: the side
     // whose line meets the other strip where the image is brighter, the crossing itself (both
     // strips' light), not where only the other strip shines.
     std::int32_t dropped = 0;
@@ -745,7 +755,7 @@ class rcm_refiner {
       const std::int32_t nr = detail::rcm_half_line(d, +1, cfg_, c0[1], c1[1], var[1]);
       if (nl == 0 || nr == 0) continue;
       const float gap = c0[0] - c0[1];
-      if (!(gap * gap > 1.0f && gap * gap > 36.0f * (var[0] + var[1]))) continue;
+      if (!(gap * gap > 4.0f && gap * gap > 36.0f * (var[0] + var[1]))) continue;
       std::int32_t bright[2] = {-1, -1};
       for (int h = 0; h < 2; ++h) {
         float u = 0.0f, v = 0.0f;
