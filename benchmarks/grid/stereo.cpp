@@ -2,7 +2,7 @@
 // laser-grid simulator, against the seed's own tables (binocular-laser-grid-weak-texture.txt,
 // Tables 2-6) and the goals.
 //
-//   bench_grid_stereo [--quick] [--json FILE] [--section true-rig|opencv]
+//   bench_grid_stereo [--quick] [--json FILE] [--section calibrated-rig|opencv]
 //
 // Presets: the seed's setup class (sim::seed_grid_setup: 2048 x 2048, f 3500 px, baseline
 // 120 mm, 1 m, 221 crossings) and a second, different one (sim::compact_grid_setup: 1280 x 1024,
@@ -32,7 +32,9 @@
 // The seed's figures (MATLAB, i7-8750H, per 2048 x 2048 image): FLM 99.0 % of 208 crossings
 // (Table 2), 96-98 % (Table 3); absolute error 0.24-0.45 mm and 0.68-1.29 per mille on 350 mm
 // (Table 5); 0.13 s FLM + 0.37 s RCM + 0.04 s reconstruction (Table 5).
-// The rig: the simulator's true one. Section opencv (when OpenCV is installed): cv::
+// The rig: the simulator's true one ("true"), and ("calib") the rig stereo calibration
+// (calib/stereo_calibrate.hpp) finds from 15 simulated board poses per preset (the dots' true
+// projections with 0.05 px noise), on the same images. Section opencv (when OpenCV is installed): cv::
 // triangulatePoints on the same matches (normalised coordinates from stereo/undistort.hpp, the
 // DLT), its RMS 3-D error beside ours.
 #include <algorithm>
@@ -46,9 +48,11 @@
 
 #include "../common/alloc_counter.hpp"
 #include "../common/report.hpp"
+#include "ridgeline/calib/stereo_calibrate.hpp"
 #include "ridgeline/sim/grid_render.hpp"
 #include "ridgeline/sim/grid_scene.hpp"
 #include "ridgeline/sim/rng.hpp"
+#include "ridgeline/sim/stereo_board.hpp"
 #include "ridgeline/stereo/grid_stereo.hpp"
 
 #ifdef RIDGELINE_BENCH_HAS_OPENCV
@@ -123,21 +127,98 @@ double opencv_rms(const pipeline_type& p, const stereo::stereo_rig& rig, const s
 }
 #endif
 
-figures run_case(pipeline_type& p, const sim::grid_setup& g, const sim::grid_scene& s, std::uint64_t seed, int runs,
-                 bool with_opencv) {
+// A rendered pair and its truth.
+struct rendered_pair {
+  std::int32_t w = 0, h = 0;
+  std::vector<std::uint8_t> left, right;
+  std::vector<sim::crossing_truth> truth;
+  bool ok = false;
+};
+
+rendered_pair render(const sim::grid_setup& g, const sim::grid_scene& s, std::uint64_t seed) {
+  rendered_pair r;
+  r.w = g.rig.left.width_px;
+  r.h = g.rig.left.height_px;
+  r.left.assign(static_cast<std::size_t>(r.w) * static_cast<std::size_t>(r.h), 0);
+  r.right = r.left;
+  r.ok = sim::render_grid_pair(g, s, seed, mutable_image_view<std::uint8_t>{r.left.data(), r.w, r.h, r.w, 8},
+                               mutable_image_view<std::uint8_t>{r.right.data(), r.w, r.h, r.w, 8}) == status::ok;
+  r.truth.resize(static_cast<std::size_t>((2 * g.projector.half_count_i + 1) * (2 * g.projector.half_count_j + 1)));
+  sim::grid_truth_summary sum;
+  r.ok = r.ok && sim::grid_truth(g, s, r.truth.data(), r.truth.size(), sum) == status::ok;
+  return r;
+}
+
+// The rig from stereo calibration on simulated board poses (calib/stereo_calibrate.hpp): 15
+// poses of a 9 x 12 dot board that both cameras of `g` see whole (sim/stereo_board.hpp), the
+// dots' true projections plus Gaussian noise of `noise_px` (what a board detector measures;
+// rendering and detecting 30 images of 2048 x 2048 px would dominate the benchmark). Returns
+// false when a step fails; `baseline_error_mm` receives |t| - |t_true|.
+bool calibrated_rig(const sim::grid_setup& g, double noise_px, std::uint64_t seed, stereo::stereo_rig& out,
+                    double& baseline_error_mm, double& rms_px) {
+  sim::stereo_board_scene sb;
+  sb.rig = g.rig;
+  sb.distance_mm = g.working_distance_mm;
+  // The board: about a third of the view's width at the working distance.
+  const double view_mm = g.rig.left.width_px / g.rig.left.camera.fx_px * g.working_distance_mm;
+  sb.board.rows = 9;
+  sb.board.cols = 12;
+  sb.board.pitch_mm = 0.35 * view_mm / (sb.board.cols - 1);
+  sb.board.dot_diameter_mm = 0.45 * sb.board.pitch_mm;
+  // The rig frame: origin between the camera centres, Z towards the working point.
+  const Eigen::Vector3d c_right = g.rig.right_from_left.R.transpose() * (-g.rig.right_from_left.t_mm);
+  const calib::pose rig_from_left = sim::look_at(0.5 * c_right, Eigen::Vector3d(0.0, 0.0, g.working_distance_mm), 0.0);
+  sb.rig_to_left.R = rig_from_left.R.transpose();
+  sb.rig_to_left.t_mm = -(rig_from_left.R.transpose() * rig_from_left.t_mm);
+  constexpr int poses = 15;
+  calib::pose board_to_left[poses];
+  if (sim::make_stereo_board_poses(sb, poses, seed, board_to_left) != status::ok) return false;
+  static calib::board_dot dots[poses][2][9 * 12];
+  calib::stereo_pose_view views[poses];
+  sim::rng r(seed * 7u + 1u);
+  for (int k = 0; k < poses; ++k) {
+    for (int side = 0; side < 2; ++side) {
+      const calib::pose p = sim::board_to_camera(sb, board_to_left[k], side);
+      const calib::camera_intrinsics& cam = side == 0 ? g.rig.left.camera : g.rig.right.camera;
+      int n = 0;
+      for (int row = 0; row < sb.board.rows; ++row)
+        for (int col = 0; col < sb.board.cols; ++col) {
+          const Eigen::Vector3d xb(col * sb.board.pitch_mm, row * sb.board.pitch_mm, 0.0);
+          double u = 0.0, v = 0.0;
+          if (!sim::project_camera_point(cam, p.R * xb + p.t_mm, u, v)) return false;
+          calib::board_dot& d = dots[k][side][n++];
+          d.row = static_cast<std::int16_t>(row);
+          d.col = static_cast<std::int16_t>(col);
+          d.u_px = u + noise_px * r.normal();
+          d.v_px = v + noise_px * r.normal();
+        }
+      if (side == 0) {
+        views[k].left = dots[k][0];
+        views[k].left_count = static_cast<std::size_t>(n);
+      } else {
+        views[k].right = dots[k][1];
+        views[k].right_count = static_cast<std::size_t>(n);
+      }
+    }
+  }
+  static calib::stereo_calib_report<32> rep;
+  if (calib::stereo_calibrate<32>(sb.board, views, poses, g.rig.left.width_px, g.rig.left.height_px,
+                                  g.rig.right.width_px, g.rig.right.height_px, out, rep) != status::ok)
+    return false;
+  baseline_error_mm = out.right_from_left.t_mm.norm() - g.rig.right_from_left.t_mm.norm();
+  rms_px = 0.5 * (rep.camera[0].reprojection_rms_px + rep.camera[1].reprojection_rms_px);
+  return true;
+}
+
+figures run_case(pipeline_type& p, const rendered_pair& img, const stereo::stereo_rig& rig, int runs, bool with_opencv) {
   figures f;
-  const std::int32_t w = g.rig.left.width_px, h = g.rig.left.height_px;
-  std::vector<std::uint8_t> left(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
-  std::vector<std::uint8_t> right(left.size());
-  if (sim::render_grid_pair(g, s, seed, mutable_image_view<std::uint8_t>{left.data(), w, h, w, 8},
-                            mutable_image_view<std::uint8_t>{right.data(), w, h, w, 8}) != status::ok) {
+  if (!img.ok) {
     f.st = status::invalid_argument;
     return f;
   }
-  const image_view<std::uint8_t> L(left.data(), w, h, w), R(right.data(), w, h, w);
-  std::vector<sim::crossing_truth> truth(static_cast<std::size_t>((2 * g.projector.half_count_i + 1) * (2 * g.projector.half_count_j + 1)));
-  sim::grid_truth_summary sum;
-  (void)sim::grid_truth(g, s, truth.data(), truth.size(), sum);
+  const std::int32_t w = img.w, h = img.h;
+  const image_view<std::uint8_t> L(img.left.data(), w, h, w), R(img.right.data(), w, h, w);
+  const std::vector<sim::crossing_truth>& truth = img.truth;
 
   // Timed runs, stage by stage; the figures come from the last run (all runs are identical).
   const stereo::grid_stereo_config cfg{};
@@ -145,7 +226,7 @@ figures run_case(pipeline_type& p, const sim::grid_setup& g, const sim::grid_sce
   for (int k = 0; k < runs; ++k) {
     const long long heap0 = bench::heap_allocations.load();
     const clock_type::time_point t0 = clock_type::now();
-    status st = p.begin(g.rig, cfg);
+    status st = p.begin(rig, cfg);
     bool full = false;
     const auto keep = [&](status x) {
       if (x == status::buffer_full) full = true;
@@ -239,7 +320,7 @@ figures run_case(pipeline_type& p, const sim::grid_setup& g, const sim::grid_sce
     f.distance_mean_mm = dl / f.distance_pairs;
   }
 #ifdef RIDGELINE_BENCH_HAS_OPENCV
-  if (with_opencv) f.opencv_rms_mm = opencv_rms(p, g.rig, truth_of_point, truth);
+  if (with_opencv) f.opencv_rms_mm = opencv_rms(p, rig, truth_of_point, truth);
 #else
   (void)with_opencv;
 #endif
@@ -249,7 +330,7 @@ figures run_case(pipeline_type& p, const sim::grid_setup& g, const sim::grid_sce
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section true-rig|opencv]");
+  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section calibrated-rig|opencv]");
   if (!opt.ok) return 2;
   using sim::ambient_level;
   using sim::grid_surface;
@@ -281,16 +362,21 @@ int main(int argc, char** argv) {
 
   // The pipeline with the device capacities of the seed's cameras, allocated once.
   std::unique_ptr<pipeline_type> p(new pipeline_type());
-  std::printf("Laser-grid stereo pipeline (stereo/grid_stereo.hpp), whole pair, true rig; storage %zu bytes "
+  std::printf("Laser-grid stereo pipeline (stereo/grid_stereo.hpp), whole pair, true and calibrated rig; storage %zu bytes "
               "(grid_stereo_capacity::seed_device)\n",
               sizeof(pipeline_type));
-  std::printf("%-8s %-15s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "preset", "scene", "size",
+  std::printf("%-8s %-15s %-5s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "preset", "scene", "rig", "size",
               "visible", "found", "rate %", "false %", "RMS mm", "RMS all", "pairs", "dist %o", "ms/pair", "FLM", "RCM", "topo",
               "match", "heap", "goals");
-  std::printf("%-8s %-15s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "seed", "Tables 2-5",
+  std::printf("%-8s %-15s %-5s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "seed", "Tables 2-5", "",
               "2048x2048", "208", "206", "99.0", "-", "0.24-0.45", "-", "6", "0.7-1.3", "1040", "260", "740", "-", "40", "-",
               "(per pair: twice the seed's per-image FLM and RCM)");
   bench::json_rows json;
+  const bool with_calibrated = opt.runs("calibrated-rig") || opt.section.empty();
+  std::string calibrated_for;
+  bool calibrated_ok = false;
+  stereo::stereo_rig calibrated{};
+  double baseline_error_mm = 0.0, calib_rms_px = 0.0;
   std::uint64_t seed = 5000;
   sim::rng r(424242u);
   bool all_met = true;
@@ -301,7 +387,22 @@ int main(int argc, char** argv) {
                                                     : sim::random_grid_setup(r, 640, 640);
     sim::grid_scene s = sim::make_grid_scene(sc.surface, g.working_distance_mm);
     s.ambient_dn = sim::ambient_dn(sc.ambient);
-    const figures f = run_case(*p, g, s, ++seed, runs, opencv);
+    const rendered_pair img = render(g, s, ++seed);
+    // The calibrated rig, once per preset (the same boards for every scene of it); a random
+    // rig is drawn per scene.
+    if (preset != calibrated_for || preset == "random") {
+      calibrated_for = preset;
+      calibrated_ok = with_calibrated &&
+                      calibrated_rig(g, 0.05, 77u + seed, calibrated, baseline_error_mm, calib_rms_px);
+      if (with_calibrated)
+        std::printf("%-8s stereo calibration on 15 simulated board poses, 0.05 px dot noise: %s, reprojection RMS %.3f "
+                    "px, baseline error %+.4f mm\n",
+                    sc.preset, calibrated_ok ? "ok" : "FAILED", calib_rms_px, baseline_error_mm);
+    }
+    for (int which = 0; which < 2; ++which) {
+    if (which == 1 && !calibrated_ok) continue;
+    const char* rig_name = which == 0 ? "true" : "calib";
+    const figures f = run_case(*p, img, which == 0 ? g.rig : calibrated, runs, opencv && which == 0);
     if (f.st != status::ok) std::fprintf(stderr, "%s %s: pipeline status %s\n", sc.preset, sc.name, to_string(f.st));
     const double rate = f.visible > 0 ? 100.0 * f.found / f.visible : 0.0;
     const double fp = f.points > 0 ? 100.0 * f.false_points / f.points : 0.0;
@@ -320,8 +421,8 @@ int main(int argc, char** argv) {
     if (f.distance_pairs > 0 && f.distance_permille > 0.3) goals += " dist";
     if (f.ms_total > 20.0) goals += " time";
     if (f.heap != 0) goals += " heap";
-    std::printf("%-8s %-15s %9s %7d %6d %7.2f %7.2f %8.4f %8.4f %6d %7s %8.2f %6.2f %6.2f %6.2f %6.2f %5lld %s\n",
-                sc.preset, sc.name, size, f.visible, f.found, rate, fp, f.rms_mm, f.rms_all_mm, f.distance_pairs, dist, f.ms_total,
+    std::printf("%-8s %-15s %-5s %9s %7d %6d %7.2f %7.2f %8.4f %8.4f %6d %7s %8.2f %6.2f %6.2f %6.2f %6.2f %5lld %s\n",
+                sc.preset, sc.name, rig_name, size, f.visible, f.found, rate, fp, f.rms_mm, f.rms_all_mm, f.distance_pairs, dist, f.ms_total,
                 f.ms_flm, f.ms_rcm, f.ms_topology, f.ms_match, f.heap,
                 goals.empty() ? "met" : ("NOT met:" + goals).c_str());
     if (f.opencv_rms_mm >= 0.0)
@@ -330,6 +431,7 @@ int main(int argc, char** argv) {
     json.begin_row();
     json.add("preset", sc.preset);
     json.add("scene", sc.name);
+    json.add("rig", rig_name);
     json.add("width_px", static_cast<long long>(g.rig.left.width_px));
     json.add("height_px", static_cast<long long>(g.rig.left.height_px));
     json.add("status", to_string(f.st));
@@ -360,6 +462,7 @@ int main(int argc, char** argv) {
     json.add("spacing_px", static_cast<double>(f.report.spacing_px));
     json.add("opencv_rms_mm", f.opencv_rms_mm);
     json.add("goals_met", met);
+    }
   }
   std::printf("goals: found >= 99.5 %%, false <= 0.2 %%, RMS <= 0.15 mm at 1 m (seed preset), distance <= 0.3 per "
               "mille, <= 20 ms per pair, 0 heap: %s\n",

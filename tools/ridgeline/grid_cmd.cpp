@@ -50,12 +50,13 @@ constexpr const char* grid_usage =
     "                     squares refined crossings left unmatched, blue crosses FLM candidates\n"
     "                     that the refinement rejected)\n"
     "  --strip-width-px W strip width (FWHM) in px, the FLM box-filter and merge scale\n"
-    "                     (default 0: the FLM default)\n"
-    "  --spacing-px S     grid spacing in px (default 0: estimated from the left image)\n"
-    "  --roi-radius-px R  RCM ROI radius in px (default 0: 0.45 x the spacing, seed section\n"
+    "                     and RCM's strip sigma (default 0: measured in each image)\n"
+    "  --spacing-px S     grid spacing in px (default 0: estimated in each image from the\n"
+    "                     FLM candidates)\n"
+    "  --roi-radius-px R  RCM ROI radius in px (default 0: 0.4 x the spacing, seed section\n"
     "                     2.3.2)\n"
-    "  --threshold T      FLM response threshold, relative to the strongest response, 0..1\n"
-    "                     (default 0: the FLM default)\n"
+    "  --threshold T      FLM's Hessian-determinant threshold, its det_permille / 1000\n"
+    "                     (0..4; default 0: the FLM default, 0.35)\n"
     "  --max-epipolar-px D  largest distance from the epipolar line for a match, px\n"
     "                     (default 0: the matcher's default)\n"
     "  --summary          print the pipeline's counts on standard error\n"
@@ -319,7 +320,7 @@ int run_grid(int argc, char** argv) {
   const dopt dopts[] = {{"strip-width-px", 0.0, 100.0, &cfg.strip_width_px},
                         {"spacing-px", 0.0, 2000.0, &cfg.spacing_px},
                         {"roi-radius-px", 0.0, 1000.0, &cfg.roi_radius_px},
-                        {"threshold", 0.0, 1.0, &cfg.relative_threshold},
+                        {"threshold", 0.0, 4.0, &cfg.relative_threshold},
                         {"max-epipolar-px", 0.0, 100.0, &cfg.max_epipolar_px}};
   for (const dopt& o : dopts)
     if (const std::string* v = a.last(o.name)) {

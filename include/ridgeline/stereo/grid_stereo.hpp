@@ -83,7 +83,8 @@ struct grid_stereo_config {
   float spacing_px = 0.0f;
   /// RCM ROI radius (px). 0: rcm_config_for's 0.4 x the spacing (seed section 2.3.2).
   float roi_radius_px = 0.0f;
-  /// FLM's Hessian threshold override (flm_config::det_permille); 0: flm as given.
+  /// FLM's Hessian threshold override, as a fraction: flm_config::det_permille / 1000; 0: flm
+  /// as given.
   float relative_threshold = 0.0f;
   /// Matching: largest epipolar distance (px); 0: match.max_epipolar_px as given.
   float max_epipolar_px = 0.0f;
