@@ -248,8 +248,8 @@ std::string format_ply(const tool_pipeline& p) {
 
 void print_summary(const stereo::grid_stereo_report& r) {
   auto cam = [](const char* name, const stereo::grid_camera_report& c) {
-    std::fprintf(stderr, "%s: %d candidates (%d over capacity), %d refined, %d rejected", name, c.candidates,
-                 c.candidate_overflow, c.refined, c.candidates - c.refined);
+    std::fprintf(stderr, "%s: %d candidates (%d over capacity), %d refined, %d duplicates, %d rejected", name,
+                 c.candidates, c.candidate_overflow, c.refined, c.duplicates, c.candidates - c.refined - c.duplicates);
     for (int k = 1; k < stereo::refine_outcome_count; ++k)
       if (c.rejected[k] > 0)
         std::fprintf(stderr, " [%s: %d]", grid::to_string(static_cast<grid::refine_outcome>(k)), c.rejected[k]);

@@ -9,7 +9,8 @@
 //     candidate to its nearest neighbour. Not in the seed (its R is set by hand, section
 //     2.3.2); it is what lets one set of defaults work from 45 to 100 px spacing.
 //  3. RCM (grid/rcm.hpp, seed section 2.3): the sub-pixel crossing with covariance, ROI radius
-//     tied to the spacing.
+//     tied to the spacing. Two candidates refined onto one crossing (near occlusion edges) keep
+//     one point: the seed's redundancy removal (eqs. 2-3) applied again after the correction.
 //  4. Grid topology (grid/topology.hpp): neighbours and (i, j).
 //  5. Undistortion (stereo/undistort.hpp) with each camera's model.
 //  6. Matching (stereo/epipolar_match.hpp, seed section 2.3.4): epipolar distance plus topology
@@ -98,10 +99,12 @@ enum class side : std::uint8_t { left = 0, right = 1 };
 
 /// One image's counts.
 struct grid_camera_report {
-  std::int32_t candidates = 0;          ///< FLM candidates kept (<= max_crossings)
+  /// FLM candidates kept (<= max_crossings); candidates = refined + duplicates + rejected.
+  std::int32_t candidates = 0;
   std::int32_t candidate_overflow = 0;  ///< FLM candidates dropped: the array was full
   std::int32_t peak_overflow = 0;       ///< FLM maxima lost: its peak workspace was full
-  std::int32_t refined = 0;             ///< RCM outcome ok
+  std::int32_t refined = 0;             ///< RCM outcome ok, duplicates not counted
+  std::int32_t duplicates = 0;          ///< refined onto a crossing another candidate gave (removed)
   std::int32_t rejected[refine_outcome_count] = {};  ///< per refine_outcome (index 0, ok, unused)
   std::int32_t undistort_failed = 0;    ///< refined, but outside the distortion's inverse
   std::int32_t indexed = 0;             ///< in the main topology component: (i, j) known
@@ -151,7 +154,8 @@ struct grid_stereo_point {
 template <std::size_t MaxCrossings>
 struct grid_camera_data {
   grid::crossing_candidate candidates[MaxCrossings];
-  grid::crossing_point points[MaxCrossings];  ///< one per candidate, same order (outcome says)
+  grid::crossing_point points[MaxCrossings];  ///< one per candidate, same order (outcome says);
+                                              ///< duplicates removed from both (refine())
   normalized_point normalized[MaxCrossings];
   std::int32_t match[MaxCrossings];           ///< the point of the other image it matched, or -1
   std::size_t candidate_count = 0;
@@ -338,7 +342,8 @@ class grid_stereo_pipeline {
     return st;
   }
 
-  /// Stage 2 and 3, the spacing and RCM on the image detect() saw. Returns ok; invalid_argument
+  /// Stage 2 and 3, the spacing, RCM on the image detect() saw, and the removal of duplicates
+  /// (two candidates refined onto one crossing: remove_duplicates). Returns ok; invalid_argument
   /// when detect() has not run on this side, the image does not fit, or the RCM configuration
   /// derived from the strip width, spacing and ROI radius is out of range (e.g. a spacing so
   /// small that the ROI is below 4 px).
@@ -363,10 +368,11 @@ class grid_stereo_pipeline {
     const status st = refiner.value().refine_all(img, c.candidates, c.candidate_count, c.points, N, &ok_count);
     if (st != status::ok) return st;
     c.point_count = c.candidate_count;
-    r.refined = static_cast<std::int32_t>(ok_count);
     for (int k = 0; k < refine_outcome_count; ++k) r.rejected[k] = 0;
     for (std::size_t k = 0; k < c.point_count; ++k)
       if (c.points[k].outcome != grid::refine_outcome::ok) ++r.rejected[static_cast<int>(c.points[k].outcome)];
+    r.duplicates = remove_duplicates(c, 0.25f * spacing);
+    r.refined = static_cast<std::int32_t>(ok_count) - r.duplicates;
     return status::ok;
   }
 
@@ -487,6 +493,40 @@ class grid_stereo_pipeline {
 
  private:
   static constexpr int slot(side s) noexcept { return s == side::left ? 0 : 1; }
+
+  // Two FLM candidates near an occlusion or fold edge can refine to one crossing (each fits
+  // the same two strips). Of refined points closer than min_px (a quarter of the spacing: true
+  // crossings are a spacing apart) the one with the smaller covariance trace stays; the others
+  // leave both arrays, which stay parallel. Returns how many left. O(n^2) distance tests.
+  static std::int32_t remove_duplicates(camera_data& c, float min_px) noexcept {
+    const float min2 = min_px * min_px;
+    std::int32_t removed = 0;
+    std::size_t kept = 0;
+    for (std::size_t a = 0; a < c.point_count; ++a) {
+      const grid::crossing_point& p = c.points[a];
+      bool drop = false;
+      if (p.outcome == grid::refine_outcome::ok) {
+        const float tp = p.cov_uu_px2 + p.cov_vv_px2;
+        for (std::size_t b = 0; b < c.point_count && !drop; ++b) {
+          const grid::crossing_point& q = c.points[b];
+          if (b == a || q.outcome != grid::refine_outcome::ok) continue;
+          const float du = p.u_px - q.u_px, dv = p.v_px - q.v_px;
+          if (!(du * du + dv * dv < min2)) continue;
+          const float tq = q.cov_uu_px2 + q.cov_vv_px2;
+          drop = tq < tp || (tq == tp && b < a);  // the better one, or the first of equals, stays
+        }
+      }
+      if (drop) {
+        ++removed;
+        continue;
+      }
+      c.points[kept] = c.points[a];
+      c.candidates[kept] = c.candidates[a];
+      ++kept;
+    }
+    c.point_count = c.candidate_count = kept;
+    return removed;
+  }
   grid_camera_report& cam_report(side s) noexcept { return s == side::left ? report_.left : report_.right; }
   template <typename Pixel>
   bool fits(side s, const image_view<Pixel>& img) const noexcept {
