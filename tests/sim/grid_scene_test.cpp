@@ -368,6 +368,54 @@ TEST_CASE("grid render: strip centres agree with an independent evaluation of th
   CHECK(worst_line < 0.05);
 }
 
+TEST_CASE("grid render: optical blur widens the strips by its variance and keeps their centres") {
+  rng r(4242);
+  int measured = 0;
+  double worst_shift = 0.0, worst_rel = 0.0;
+  for (int trial = 0; trial < 3; ++trial) {
+    grid_setup g = small_random_setup(r);
+    grid_scene s = make_grid_scene(grid_surface::plane, g.working_distance_mm, &r);
+    make_clean(g, s);
+    const double blur = r.uniform(0.4, 1.2);
+    image<std::uint16_t> sharp(g.rig.left.width_px, g.rig.left.height_px), soft = sharp;
+    REQUIRE(render_grid_image(g, s, grid_camera::left, 1, sharp.view(16)) == status::ok);
+    g.noise.blur_sigma_px = blur;
+    REQUIRE(render_grid_image(g, s, grid_camera::left, 1, soft.view(16)) == status::ok);
+    static crossing_truth t[16641];
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, t, 16641, sum) == status::ok);
+    const int half = static_cast<int>(std::ceil(6.0 * g.projector.sigma_rad * g.rig.left.camera.fx_px * 1.3 + 4.0 * blur));
+    for (std::int32_t k = 0; k + 1 < sum.stored; ++k) {
+      const crossing_truth& c = t[k];
+      if (c.j == g.projector.half_count_j || !c.clean_left() || !t[k + 1].clean_left()) continue;
+      const int v = static_cast<int>(std::lround(0.5 * (c.v_left_px + t[k + 1].v_left_px)));
+      const int u0 = static_cast<int>(std::lround(0.5 * (c.u_left_px + t[k + 1].u_left_px)));
+      if (u0 - half < 0 || u0 + half >= sharp.w) continue;
+      double m[2][3] = {};
+      for (int q = 0; q < 2; ++q) {
+        const image<std::uint16_t>& im = q == 0 ? sharp : soft;
+        for (int u = u0 - half; u <= u0 + half; ++u) {
+          const double w = im.at(u, v);
+          m[q][0] += w;
+          m[q][1] += w * u;
+          m[q][2] += w * u * u;
+        }
+      }
+      const double c0 = m[0][1] / m[0][0], c1 = m[1][1] / m[1][0];
+      const double var0 = m[0][2] / m[0][0] - c0 * c0, var1 = m[1][2] / m[1][0] - c1 * c1;
+      // The cut along a row of a strip tilted by slope du/dv is wider by 1 + slope^2.
+      const double expected = blur * blur * (1.0 + c.vertical_slope_left * c.vertical_slope_left);
+      worst_shift = std::max(worst_shift, std::fabs(c1 - c0));
+      worst_rel = std::max(worst_rel, std::fabs((var1 - var0) - expected) / expected);
+      ++measured;
+    }
+  }
+  MESSAGE("blur: " << measured << " strips, centre shift " << worst_shift << " px, variance error " << worst_rel);
+  CHECK(measured > 20);
+  CHECK(worst_shift < 0.003);
+  CHECK(worst_rel < 0.03);
+}
+
 TEST_CASE("grid render: crossings saturate an 8-bit frame, single strips do not") {
   rng r(555);
   for (int trial = 0; trial < 3; ++trial) {

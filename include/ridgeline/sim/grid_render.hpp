@@ -6,11 +6,13 @@
 // method seeded from the neighbouring pixel) is cast into the scene; the hit point's albedo (with
 // the weak texture) times the ambient light is the cheap path. Where the hit lies within a few
 // strip sigmas (plus the pixel's footprint) of a light plane, the pixel is supersampled
-// (supersample x supersample rays over the pixel, or over the pixel convolved with the blur
-// Gaussian when blur_sigma_px > 0), and each sample adds the laser: peak_dn x the strip profile
-// (grid_scene.hpp laser_profile) x albedo x the cosine of incidence, zero in the projector's
-// shadow. Then read and shot noise (seeded sim/rng.hpp), rounding and clipping: crossings, where
-// two strips add, saturate in 8 bits with the presets.
+// (supersample x supersample samples over the pixel) and each sample adds the laser: peak_dn x
+// the strip profile (grid_scene.hpp laser_profile) x albedo x the cosine of incidence, zero in
+// the projector's shadow. Where the pixel's corners see one face in one shadow state, the
+// samples are interpolated between the corners and the blur is applied per strip analytically;
+// elsewhere every sample is cast, over the pixel convolved with the blur. Then read and shot
+// noise (seeded sim/rng.hpp), rounding and clipping: crossings, where two strips add, saturate
+// in 8 bits with the presets.
 //
 // Limits: the ambient term is sampled once per pixel (at its centre) and not blurred; pixels
 // whose centre is far from every strip are not supersampled even if a sub-pixel part of them
@@ -93,6 +95,8 @@ struct render_context {
   double offsets[16] = {};
   double weights[16] = {};
   std::int32_t samples = 1;
+  double box_offsets[8] = {};  // the fast path's samples: supersample per axis over the pixel
+  std::int32_t box_samples = 1;
   bool may_shadow = true;  // false: no surface of the scene can shadow another (one convex primitive)
   // Strip tables: tan(k pitch) and 1 / sqrt(1 + tan^2) for k = -64..64 (index k + 64).
   double tan_k[129] = {};
@@ -136,6 +140,33 @@ inline double fast_profile(const render_context& rc, const Eigen::Vector3d& xp, 
     const double a = std::fabs(xp.y() - rc.tan_k[j + 64] * xp.z()) * rc.inv_norm_k[j + 64] * inv_sigma_norm;
     if (a < min_dist) min_dist = a;
     if (a < cutoff_sigmas) sum += rc.factor_j[j + 64] * std::exp(-0.5 * a * a);
+  }
+  return sum;
+}
+
+// The signed offset of projector-frame point xp from light plane k (vertical strip when
+// `vertical`), in sigmas.
+inline double strip_offset(const render_context& rc, const Eigen::Vector3d& xp, std::int32_t k, bool vertical) noexcept {
+  const double c = vertical ? xp.x() : xp.y();
+  return (c - rc.tan_k[k + 64] * xp.z()) * rc.inv_norm_k[k + 64] / (rc.g->projector.sigma_rad * xp.norm());
+}
+
+// fast_profile for the given strips i and j (the pixel's nearest), each Gaussian widened by
+// its blur factor w = 1 + |grad a|^2 blur^2 (a Gaussian blurred by a Gaussian, exactly, while
+// the offset a is linear over the blur's reach): exp(-a^2 / 2w) / sqrt(w). w = 1: no blur.
+inline double fixed_profile(const render_context& rc, const Eigen::Vector3d& xp, std::int32_t i, std::int32_t j,
+                            double wi, double wj) noexcept {
+  if (!(xp.z() > 0.0)) return 0.0;
+  const double tx = xp.x() / xp.z();
+  const double ty = xp.y() / xp.z();
+  double sum = 0.0;
+  if (std::fabs(ty) <= rc.tan_lim_j && std::fabs(tx) <= rc.tan_lim_i + 1.0) {
+    const double a = strip_offset(rc, xp, i, true);
+    if (a * a < 25.0 * wi) sum += rc.factor_i[i + 64] * std::exp(-0.5 * a * a / wi) / std::sqrt(wi);
+  }
+  if (std::fabs(tx) <= rc.tan_lim_i && std::fabs(ty) <= rc.tan_lim_j + 1.0) {
+    const double a = strip_offset(rc, xp, j, false);
+    if (a * a < 25.0 * wj) sum += rc.factor_j[j + 64] * std::exp(-0.5 * a * a / wj) / std::sqrt(wj);
   }
   return sum;
 }
@@ -253,6 +284,8 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
     wsum += rc.weights[k];
   }
   for (std::int32_t k = 0; k < n; ++k) rc.weights[k] /= wsum;
+  rc.box_samples = g.supersample;
+  for (std::int32_t k = 0; k < g.supersample; ++k) rc.box_offsets[k] = -0.5 + (k + 0.5) / g.supersample;
 
   const calib::camera_intrinsics& cam = view.camera;
   const double scale = (std::ldexp(1.0, out.bit_depth) - 1.0) / 255.0;
@@ -325,14 +358,15 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
               return Eigen::Vector3d(rc.left_from_camera *
                                      Eigen::Vector3d(cx + xu * du + xv * dv, cy + yu * du + yv * dv, 1.0));
             };
-            // Fast path (no blur): when the pixel's four corners see the centre's face and the
-            // same shadow state, the projector-frame point is interpolated bilinearly between
-            // the corners for every sample (the surface is smooth over a pixel: the error is
-            // below 1e-3 sigma for the primitives' curvatures); albedo and incidence are the
-            // centre's. The right corners are kept for the next pixel.
+            // Fast path: when the four corners of the sampled area (the pixel, or the pixel and
+            // the blur's reach) see the centre's face and the same shadow state, the
+            // projector-frame point is interpolated bilinearly between the corners for every
+            // sample (the surface is smooth over a pixel: the error is below 1e-3 sigma for the
+            // primitives' curvatures, and symmetric); albedo and incidence are the centre's.
+            // Without blur the right corners are kept for the next pixel.
             bool uniform = false;
             const bool lit_centre = !rc.may_shadow || lit_by_projector(g, s, hit);
-            if (blur == 0.0) {
+            {
               detail::corner_sample c[4];  // top-left, top-right, bottom-left, bottom-right
               if (cache_u == u - 1 && cache[0].face == face && cache[1].face == face) {
                 c[0] = cache[0];
@@ -355,17 +389,35 @@ status render_grid_image(const grid_setup& g, const grid_scene& s, grid_camera w
                 const bool same_side = (normal.dot(to_p) > 0.0) == (normal.dot(to_c) > 0.0);
                 double laser = 0.0;
                 if (same_side && lit_centre) {
-                  for (std::int32_t a = 0; a < n; ++a) {
-                    const double t = rc.offsets[a] + 0.5;
-                    const Eigen::Vector3d left = (1.0 - t) * c[0].xp + t * c[2].xp;
-                    const Eigen::Vector3d right_xp = (1.0 - t) * c[1].xp + t * c[3].xp;
-                    for (std::int32_t b = 0; b < n; ++b) {
-                      const double sb = rc.offsets[b] + 0.5;
-                      double unused = 0.0;
-                      laser += rc.weights[a] * rc.weights[b] *
-                               detail::fast_profile(rc, (1.0 - sb) * left + sb * right_xp, 5.0, unused);
+                  const Eigen::Vector3d xpc = apply(p.projector_from_left, hit);
+                  const std::int32_t si = detail::nearest_strip(rc, xpc.x() / xpc.z(), p.half_count_i);
+                  const std::int32_t sj = detail::nearest_strip(rc, xpc.y() / xpc.z(), p.half_count_j);
+                  double wi = 1.0;
+                  double wj = 1.0;
+                  if (blur > 0.0) {
+                    // The offsets' gradients (sigmas per pixel) from the corners.
+                    double ao[2][4];
+                    for (int k = 0; k < 4; ++k) {
+                      ao[0][k] = detail::strip_offset(rc, c[k].xp, si, true);
+                      ao[1][k] = detail::strip_offset(rc, c[k].xp, sj, false);
+                    }
+                    for (int q = 0; q < 2; ++q) {
+                      const double gu = 0.5 * ((ao[q][1] - ao[q][0]) + (ao[q][3] - ao[q][2]));
+                      const double gv = 0.5 * ((ao[q][2] - ao[q][0]) + (ao[q][3] - ao[q][1]));
+                      (q == 0 ? wi : wj) = 1.0 + (gu * gu + gv * gv) * blur * blur;
                     }
                   }
+                  const std::int32_t nb = rc.box_samples;
+                  for (std::int32_t a = 0; a < nb; ++a) {
+                    const double t = rc.box_offsets[a] + 0.5;
+                    const Eigen::Vector3d left = (1.0 - t) * c[0].xp + t * c[2].xp;
+                    const Eigen::Vector3d right_xp = (1.0 - t) * c[1].xp + t * c[3].xp;
+                    for (std::int32_t b = 0; b < nb; ++b) {
+                      const double sb = rc.box_offsets[b] + 0.5;
+                      laser += detail::fixed_profile(rc, (1.0 - sb) * left + sb * right_xp, si, sj, wi, wj);
+                    }
+                  }
+                  laser /= static_cast<double>(nb * nb);
                 }
                 value = s.primitives[best].albedo * texture * (s.ambient_dn + p.peak_dn * cos_inc * laser);
               }

@@ -57,7 +57,7 @@ struct grid_projector {
 struct grid_camera_noise {
   double read_noise_dn = 0.8;          ///< Gaussian read noise, standard deviation
   double dn_per_electron = 0.0255;     ///< shot noise: variance = signal_dn * dn_per_electron (0: none)
-  double blur_sigma_px = 0.0;          ///< Gaussian optical blur (0 to 1.5 px), folded into the sampling
+  double blur_sigma_px = 0.0;          ///< Gaussian optical blur of the strips (0 to 1.5 px; grid_render.hpp)
 };
 
 /// Everything of the sensor but the scene: the two cameras, the projector, noise, sampling.
