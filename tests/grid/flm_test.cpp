@@ -8,10 +8,13 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "ridgeline/grid/flm.hpp"
 #include "ridgeline/grid/integral_image.hpp"
+#include "ridgeline/sim/grid_render.hpp"
+#include "ridgeline/sim/grid_scene.hpp"
 
 namespace flm_test {
 
@@ -514,6 +517,74 @@ TEST_CASE("bad arguments give invalid_argument and change nothing") {
   const flm_workspace small{integral.data(), flm_workspace_words(f.w, 16, c), peaks.data(), 1024};
   CHECK(find_crossings(f.view(), c, small, out.data(), 1024, rep) == status::ok);
   CHECK(rep.candidates > 10);
+}
+
+}  // namespace flm_test
+
+// On the simulator's scenes at random rigs (sim/grid_scene.hpp, sim/grid_render.hpp): every
+// clean crossing (visible, arms clear of edges) is found within 2 px, and no candidate lies
+// away from a visible crossing, except at steps (T-junctions of strips on two surfaces, which
+// min_arms = 3 lets through: counted, and bounded here).
+namespace flm_test {
+
+TEST_CASE("simulator scenes at random rigs: every clean crossing found, no false candidates off steps") {
+  using namespace ridgeline::sim;
+  rng r(1414);
+  const grid_surface surfaces[] = {grid_surface::plane,    grid_surface::fold_convex, grid_surface::fold_concave,
+                                   grid_surface::cylinder, grid_surface::sphere,      grid_surface::step};
+  const ambient_level light[] = {ambient_level::normal, ambient_level::dim, ambient_level::none};
+  int step_false = 0, step_cands = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const grid_setup g = random_grid_setup(r, 360, 640);
+    const grid_surface kind = surfaces[trial % 6];
+    grid_scene s = make_grid_scene(kind, g.working_distance_mm, &r);
+    s.ambient_dn = ambient_dn(light[(trial / 2) % 3]);
+    frame<std::uint8_t> f;
+    f.w = g.rig.left.width_px;
+    f.h = g.rig.left.height_px;
+    f.px.resize(static_cast<std::size_t>(f.w) * f.h);
+    ridgeline::mutable_image_view<std::uint8_t> mv{f.px.data(), f.w, f.h, f.w, 8};
+    REQUIRE(render_grid_image(g, s, grid_camera::left, r.next_u64(), mv) == status::ok);
+    std::vector<crossing_truth> truth(4096);
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, truth.data(), truth.size(), sum) == status::ok);
+    truth.resize(static_cast<std::size_t>(sum.stored));
+    flm_config c;
+    c.strip_width_px = static_cast<std::int32_t>(std::lround(2.3548 * g.projector.sigma_rad * g.rig.left.camera.fx_px));
+    const run_result res = run(f, c);
+    REQUIRE(res.st == status::ok);
+    const double border = flm_geometry_of(c).border_px + 2;
+    int clean = 0, found = 0, false_pos = 0;
+    for (const crossing_truth& t : truth) {
+      if (!t.clean_left() || t.u_left_px < border || t.v_left_px < border || t.u_left_px > f.w - 1 - border ||
+          t.v_left_px > f.h - 1 - border)
+        continue;
+      ++clean;
+      for (const crossing_candidate& k : res.cand)
+        if (std::hypot(k.u_px - t.u_left_px, k.v_px - t.v_left_px) <= 2.0) { ++found; break; }
+    }
+    for (const crossing_candidate& k : res.cand) {
+      bool near = false;
+      for (const crossing_truth& t : truth)
+        near = near || (t.visible_left() && std::hypot(k.u_px - t.u_left_px, k.v_px - t.v_left_px) <= 3.0);
+      if (!near) ++false_pos;
+    }
+    CAPTURE(trial);
+    const std::string kind_name = to_string(kind);
+    CAPTURE(kind_name);
+    CAPTURE(s.ambient_dn);
+    CAPTURE(c.strip_width_px);
+    CAPTURE(f.w);
+    CHECK(clean > 3);
+    CHECK(found == clean);
+    if (kind == grid_surface::step) {
+      step_false += false_pos;
+      step_cands += static_cast<int>(res.cand.size());
+    } else {
+      CHECK(false_pos == 0);
+    }
+  }
+  CHECK(step_false * 20 <= step_cands);  // at most 5 % at steps
 }
 
 }  // namespace flm_test
