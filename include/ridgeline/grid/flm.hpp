@@ -60,7 +60,8 @@ struct flm_config {
   /// w: the strips' full width at half maximum in the image, px (2..31). Sets the box lobe
   /// l = w rounded up to odd (at least 3), the merge radius w (eqs. 2 and 3) and the ring.
   std::int32_t strip_width_px = 5;
-  /// Step of the coarse samples, px; 0: automatic, (l - 1) / 2 (1 for w <= 3, 2 for w = 4, 5). At most l.
+  /// Step of the coarse samples, px; 0: automatic, (l - 1) / 2 (1 for w <= 3, 2 for w = 4, 5, 3 for
+  /// w = 6, 7). At most l.
   std::int32_t coarse_step_px = 0;
   /// Grey constraint: pixel >= background + max(noise_factor x noise, grey_permille x contrast / 1000).
   std::int32_t grey_permille = 300;
@@ -195,7 +196,7 @@ constexpr std::size_t flm_coarse_words(std::int32_t width_px, const flm_config& 
 
 /// Workspace words a band of band_rows rows of width_px needs: the integral image of the band
 /// with its margins (integral_words(width_px, band_rows + 2 flm_margin_rows(c))) and the coarse
-/// rows. 2048 px wide, default config: (band_rows + 74) x 2049 + 6151 words.
+/// rows. 2048 px wide, default config (w = 5, margin 29): (band_rows + 59) x 2049 + 6157 words.
 /// Precondition: validate(c) == ok.
 constexpr std::size_t flm_workspace_words(std::int32_t width_px, std::int32_t band_rows, const flm_config& c) noexcept {
   return integral_words(width_px, band_rows + 2 * flm_margin_rows(c)) + flm_coarse_words(width_px, c);
