@@ -185,6 +185,31 @@ TEST_CASE("integral image box sums equal direct sums, 8- and 16-bit, with wrap-a
   (void)img;
 }
 
+template <typename Pixel>
+void check_table(std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  for (int w : {1, 7, 15, 16, 17, 31, 33, 64, 77}) {
+    const int h = 1 + static_cast<int>(rng() % 9);
+    std::vector<Pixel> px(static_cast<std::size_t>(w) * h);
+    for (auto& p : px) p = static_cast<Pixel>(rng());  // full range of the type
+    std::vector<std::uint32_t> t(integral_words(w, h), 0xdeadbeefu);
+    (void)build_integral(image_view<Pixel>(px.data(), w, h, w), 0, t.data());
+    // Entry (x, y): sum of rows < y, columns < x, modulo 2^32 (here exact: small frames).
+    for (int y = 0; y <= h; ++y)
+      for (int x = 0; x <= w; ++x) {
+        std::uint64_t sum = 0;
+        for (int yy = 0; yy < y; ++yy)
+          for (int xx = 0; xx < x; ++xx) sum += px[static_cast<std::size_t>(yy) * w + xx];
+        CHECK(t[static_cast<std::size_t>(y) * (w + 1) + x] == static_cast<std::uint32_t>(sum));
+      }
+  }
+}
+
+TEST_CASE("integral image: every entry equals the direct sum (vector path and scalar tails)") {
+  check_table<std::uint8_t>(3);
+  check_table<std::uint16_t>(4);
+}
+
 TEST_CASE("configuration: validation and derived sizes") {
   flm_config c;
   CHECK(validate(c) == status::ok);
