@@ -12,6 +12,8 @@
 // defaults except strip_width_px, which is set from the setup (the projector's sigma at the
 // working distance, rounded), as `ridgeline grid` does from its option.
 //
+// clean: the simulator's clean_left() crossings among the visible (arms clear of any edge).
+// "4 arms": the same scene with min_arms = 4 (no T-junctions, fewer near-edge crossings).
 // Visible: the simulator's visible_left() (on a surface, inside the image, not occluded; near
 // an edge allowed) and at least flm_geometry::border_px + 1 px inside the frame (FLM does not
 // search the box filters' border). found: visible crossings with a candidate within 3 px.
@@ -44,10 +46,11 @@ struct scene_case {
   sim::grid_surface surface;
   sim::ambient_level ambient;
   int bit_depth;
+  std::int32_t min_arms = 3;
 };
 
 struct outcome {
-  int visible = 0, found = 0, candidates = 0, false_points = 0;
+  int visible = 0, found = 0, clean = 0, clean_found = 0, candidates = 0, false_points = 0;
   double ms = 0;
   flm_report report;
 };
@@ -66,7 +69,7 @@ double best_seconds(F&& f, int runs) {
 
 template <typename Pixel>
 outcome run_case(const sim::grid_setup& g, const sim::grid_scene& s, int bit_depth, std::uint64_t seed, int runs,
-                 std::int32_t band_rows) {
+                 std::int32_t band_rows, std::int32_t min_arms) {
   outcome o;
   const std::int32_t w = g.rig.left.width_px, h = g.rig.left.height_px;
   std::vector<Pixel> px(static_cast<std::size_t>(w) * h);
@@ -85,6 +88,7 @@ outcome run_case(const sim::grid_setup& g, const sim::grid_scene& s, int bit_dep
   c.strip_width_px = static_cast<std::int32_t>(
       std::lround(2.3548 * g.projector.sigma_rad * g.rig.left.camera.fx_px));
   c.strip_width_px = std::max(flm_min_strip_width_px, std::min(flm_max_strip_width_px, c.strip_width_px));
+  c.min_arms = min_arms;
   std::vector<std::uint32_t> words(flm_workspace_words(w, band_rows, c));
   std::vector<flm_peak> peaks(16384);
   std::vector<crossing_candidate> cand(8192);
@@ -118,6 +122,10 @@ outcome run_case(const sim::grid_setup& g, const sim::grid_scene& s, int bit_dep
     if (!vis[t]) continue;
     ++o.visible;
     if (hits[t] > 0) ++o.found;
+    if (truth[t].clean_left()) {
+      ++o.clean;
+      if (hits[t] > 0) ++o.clean_found;
+    }
   }
   return o;
 }
@@ -141,32 +149,35 @@ int main(int argc, char** argv) {
       {"plane 12-bit", false, grid_surface::plane, ambient_level::normal, 12},
       {"compact plane", true, grid_surface::plane, ambient_level::normal, 8},
       {"compact step", true, grid_surface::step, ambient_level::normal, 8},
+      {"step, 4 arms", false, grid_surface::step, ambient_level::normal, 8, 4},
+      {"sphere, 4 arms", false, grid_surface::sphere, ambient_level::normal, 8, 4},
   };
   if (opt.quick) cases = {{"compact plane", true, grid_surface::plane, ambient_level::normal, 8},
                           {"compact step", true, grid_surface::step, ambient_level::normal, 8}};
   const int runs = opt.quick ? 2 : 7;
-  const std::int32_t band_rows = 192;
+  const std::int32_t band_rows = 256;
 
   std::printf("FLM (grid/flm.hpp) on the laser-grid simulator, left camera; vector path: %s; band %d rows\n",
               ridgeline::detail::simd_path(), band_rows);
-  std::printf("%-16s %9s %8s %6s %7s %8s %8s %9s %9s  %s\n", "scene", "size", "visible", "found", "rate %",
-              "cands", "false %", "ms/image", "Mpx/s", "goal (chain): >= 99.5 % found, <= 0.2 % false");
+  std::printf("%-16s %9s %8s %6s %7s %6s %8s %6s %8s %9s %7s  %s\n", "scene", "size", "visible", "found", "rate %",
+              "clean", "found %", "cands", "false %", "ms/image", "Mpx/s", "goal (chain): >= 99.5 % found, <= 0.2 % false");
   bench::json_rows json;
   std::uint64_t seed = 1000;
   for (const scene_case& sc : cases) {
     const sim::grid_setup g = sc.compact ? sim::compact_grid_setup() : sim::seed_grid_setup();
     sim::grid_scene s = sim::make_grid_scene(sc.surface, g.working_distance_mm);
     s.ambient_dn = sim::ambient_dn(sc.ambient);
-    const outcome o = sc.bit_depth > 8 ? run_case<std::uint16_t>(g, s, sc.bit_depth, ++seed, runs, band_rows)
-                                       : run_case<std::uint8_t>(g, s, sc.bit_depth, ++seed, runs, band_rows);
+    const outcome o = sc.bit_depth > 8 ? run_case<std::uint16_t>(g, s, sc.bit_depth, ++seed, runs, band_rows, sc.min_arms)
+                                       : run_case<std::uint8_t>(g, s, sc.bit_depth, ++seed, runs, band_rows, sc.min_arms);
     const double rate = o.visible > 0 ? 100.0 * o.found / o.visible : 0.0;
     const double fp = o.candidates > 0 ? 100.0 * o.false_points / o.candidates : 0.0;
     const double mpx = g.rig.left.width_px * static_cast<double>(g.rig.left.height_px) / (o.ms * 1e3);
     const bool goal = rate >= 99.5 && fp <= 0.2;
     char size[32];
     std::snprintf(size, sizeof size, "%dx%d", g.rig.left.width_px, g.rig.left.height_px);
-    std::printf("%-16s %9s %8d %6d %7.2f %8d %8.2f %9.2f %9.0f  %s\n", sc.name, size, o.visible, o.found, rate,
-                o.candidates, fp, o.ms, mpx, goal ? "met" : "NOT met");
+    const double clean_rate = o.clean > 0 ? 100.0 * o.clean_found / o.clean : 0.0;
+    std::printf("%-16s %9s %8d %6d %7.2f %6d %8.2f %6d %8.2f %9.2f %7.0f  %s\n", sc.name, size, o.visible, o.found, rate,
+                o.clean, clean_rate, o.candidates, fp, o.ms, mpx, goal ? "met" : "NOT met");
     json.begin_row();
     json.add("scene", sc.name);
     json.add("width_px", static_cast<long long>(g.rig.left.width_px));
@@ -175,6 +186,9 @@ int main(int argc, char** argv) {
     json.add("visible", static_cast<long long>(o.visible));
     json.add("found", static_cast<long long>(o.found));
     json.add("found_percent", rate);
+    json.add("clean", static_cast<long long>(o.clean));
+    json.add("clean_found_percent", clean_rate);
+    json.add("min_arms", static_cast<long long>(sc.min_arms));
     json.add("candidates", static_cast<long long>(o.candidates));
     json.add("false_percent", fp);
     json.add("ms_per_image", o.ms);
