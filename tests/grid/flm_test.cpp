@@ -560,7 +560,7 @@ TEST_CASE("simulator scenes at random rigs: every clean crossing found, no false
   const ambient_level light[] = {ambient_level::normal, ambient_level::dim, ambient_level::none};
   int step_false = 0, step_cands = 0;
   for (int trial = 0; trial < 12; ++trial) {
-    const grid_setup g = random_grid_setup(r, 360, 640);
+    const grid_setup g = random_grid_setup(r, 320, 480);
     const grid_surface kind = surfaces[trial % 6];
     grid_scene s = make_grid_scene(kind, g.working_distance_mm, &r);
     s.ambient_dn = ambient_dn(light[(trial / 2) % 3]);
