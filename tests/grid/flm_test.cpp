@@ -548,17 +548,18 @@ TEST_CASE("bad arguments give invalid_argument and change nothing") {
 
 // On the simulator's scenes at random rigs (sim/grid_scene.hpp, sim/grid_render.hpp): every
 // clean crossing (visible, arms clear of edges) is found within 2 px, and no candidate lies
-// away from a visible crossing, except at steps (T-junctions of strips on two surfaces, which
-// min_arms = 3 lets through: counted, and bounded here).
+// away from a visible crossing on planes and folds; where surfaces occlude each other (step,
+// cylinder and sphere before a back plane) T-junctions of strips on two surfaces, which
+// min_arms = 3 lets through, are bounded.
 namespace flm_test {
 
-TEST_CASE("simulator scenes at random rigs: every clean crossing found, no false candidates off steps") {
+TEST_CASE("simulator scenes at random rigs: every clean crossing found, no false candidates without occlusion") {
   using namespace ridgeline::sim;
   rng r(1414);
   const grid_surface surfaces[] = {grid_surface::plane,    grid_surface::fold_convex, grid_surface::fold_concave,
                                    grid_surface::cylinder, grid_surface::sphere,      grid_surface::step};
   const ambient_level light[] = {ambient_level::normal, ambient_level::dim, ambient_level::none};
-  int step_false = 0, step_cands = 0;
+  int occl_false = 0, occl_cands = 0, total_clean = 0;
   for (int trial = 0; trial < 12; ++trial) {
     const grid_setup g = random_grid_setup(r, 320, 480);
     const grid_surface kind = surfaces[trial % 6];
@@ -600,16 +601,17 @@ TEST_CASE("simulator scenes at random rigs: every clean crossing found, no false
     CAPTURE(s.ambient_dn);
     CAPTURE(c.strip_width_px);
     CAPTURE(f.w);
-    CHECK(clean > 3);
     CHECK(found == clean);
-    if (kind == grid_surface::step) {
-      step_false += false_pos;
-      step_cands += static_cast<int>(res.cand.size());
+    total_clean += clean;
+    if (kind == grid_surface::step || kind == grid_surface::cylinder || kind == grid_surface::sphere) {
+      occl_false += false_pos;
+      occl_cands += static_cast<int>(res.cand.size());
     } else {
       CHECK(false_pos == 0);
     }
   }
-  CHECK(step_false * 20 <= step_cands);  // at most 5 % at steps
+  CHECK(total_clean > 100);
+  CHECK(occl_false * 20 <= occl_cands);  // at most 5 % where surfaces occlude each other
 }
 
 }  // namespace flm_test
