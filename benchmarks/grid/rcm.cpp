@@ -25,7 +25,7 @@
 #include <string>
 #include <vector>
 
-#include "common/report.hpp"
+#include "../common/report.hpp"
 #include "ridgeline/grid/flm.hpp"
 #include "ridgeline/grid/rcm.hpp"
 #include "ridgeline/sim/grid_render.hpp"
