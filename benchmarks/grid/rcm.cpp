@@ -306,7 +306,7 @@ scene_case make_case(const std::string& name, const sim::grid_setup& g, sim::gri
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section SCENE]");
   if (!opt.ok) return 2;
   using sim::ambient_level;
   using sim::grid_surface;
@@ -352,6 +352,10 @@ int main(int argc, char** argv) {
   bench::json_rows json;
   std::uint64_t seed = 77;
   for (const auto& c : cases) {
+    if (!opt.runs(c.name.c_str())) {
+      ++seed;
+      continue;
+    }
     const scene_result r = run_scene(c, seed++, opt.quick ? 1 : 3);
     char size[32];
     std::snprintf(size, sizeof size, "%dx%d", r.width, r.height);

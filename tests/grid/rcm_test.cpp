@@ -202,10 +202,16 @@ TEST_CASE("rcm: a bent strip fitted by a line alone would be off; the quadratic 
   CHECK(det.horizontal.degree == 2);
   CHECK(std::hypot(r.value().u_px - tu, r.value().v_px - tv) < 0.03);
   // The same with lines only: the line misses by far more.
+  // By default the line's residual (above max_residual_sigma_px) refuses it.
   rcm_config lines_only = make_refiner(s.sigma_px).config();
   lines_only.max_degree = 1;
-  const auto rl = rcm_refiner::create(lines_only).value().refine(
-      view(s, px), candidate_near(tu, tv, rng, 2.0), &det);
+  const crossing_candidate c2 = candidate_near(tu, tv, rng, 2.0);
+  const auto refused = rcm_refiner::create(lines_only).value().refine(view(s, px), c2, &det);
+  REQUIRE(refused.has_value());
+  CHECK(refused.value().outcome == refine_outcome::fit_failed);
+  CHECK(det.horizontal.residual_sigma_px > lines_only.max_residual_sigma_px);
+  lines_only.max_residual_sigma_px = 100.0f;
+  const auto rl = rcm_refiner::create(lines_only).value().refine(view(s, px), c2, &det);
   REQUIRE(rl.has_value());
   CHECK(det.horizontal.degree == 1);
   REQUIRE(rl.value().outcome == refine_outcome::ok);
@@ -361,6 +367,27 @@ TEST_CASE("rcm: failures give their outcome") {
     REQUIRE(r.has_value());
     CHECK(r.value().outcome == refine_outcome::parallel_strips);
   }
+  SUBCASE("a candidate 9.9 px from the crossing") {
+    // Both strips are still found (the first cuts search +-(3 + k/2) px), but their intersection
+    // lies beyond max_move_px (2 x 3 + 2 = 8 px) of the candidate.
+    const auto px = quantise(s, render_clean(s), rng);
+    crossing_candidate c;
+    c.u_px = static_cast<std::int32_t>(std::lround(tu + 7.0));
+    c.v_px = static_cast<std::int32_t>(std::lround(tv + 7.0));
+    rcm_detail det;
+    const auto r = rcm.refine(view(s, px), c, &det);
+    REQUIRE(r.has_value());
+    CHECK(r.value().outcome == refine_outcome::moved_too_far);
+    CHECK(det.horizontal.inliers >= rcm.config().min_centres);
+    CHECK(det.vertical.inliers >= rcm.config().min_centres);
+    // With a larger allowance the same candidate gives the crossing.
+    rcm_config far = rcm.config();
+    far.max_move_px = 14.0f;
+    const auto rf = rcm_refiner::create(far).value().refine(view(s, px), c);
+    REQUIRE(rf.has_value());
+    REQUIRE(rf.value().outcome == refine_outcome::ok);
+    CHECK(std::hypot(rf.value().u_px - tu, rf.value().v_px - tv) < 0.05);
+  }
   SUBCASE("a candidate near a lone strip end") {
     // Only the vertical strip is present near the candidate; the horizontal strip runs 20 px
     // below it, out of the first cuts' window: too few horizontal centres, not a wrong point.
@@ -369,8 +396,9 @@ TEST_CASE("rcm: failures give their outcome") {
     const auto r = rcm.refine(view(s, px), c);
     REQUIRE(r.has_value());
     // Either no horizontal centres at all, or the column cuts caught the tilted vertical strip
-    // itself, and the two fits are then the same strip.
+    // itself (at 45 degrees or more from them: poor centres, or the same strip twice).
     CHECK((r.value().outcome == refine_outcome::too_few_horizontal ||
+           r.value().outcome == refine_outcome::fit_failed ||
            r.value().outcome == refine_outcome::parallel_strips));
   }
 }
@@ -392,6 +420,9 @@ TEST_CASE("rcm: bad arguments give a status") {
   CHECK(rcm_refiner::create(bad).error() == status::invalid_argument);
   bad = cfg;
   bad.min_centres = 2;
+  CHECK(rcm_refiner::create(bad).error() == status::invalid_argument);
+  bad = cfg;
+  bad.max_move_px = 25.0f;  // beyond R = 24
   CHECK(rcm_refiner::create(bad).error() == status::invalid_argument);
   bad = cfg;
   bad.max_degree = 3;

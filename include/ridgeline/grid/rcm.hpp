@@ -12,19 +12,25 @@
 //     glints away from the strip do not enter.
 //  2. Each cut's centre is Steger's (extract/steger.hpp, the same integer kernels): the
 //     sigma-smoothed profile's first and second derivatives r', r'' at the pixel where r'' is most
-//     negative, t = -r'/r'' (1-D: the profile along a column of a straight strip is symmetric
-//     about its centre whatever the strip's tilt). The second-order model overshoots on a
+//     negative, t = -(r' - beta)/r'' with beta the background's slope across the cut (1-D: the
+//     profile along a column of a straight strip is symmetric about its centre whatever the
+//     strip's tilt). The second-order model overshoots on a
 //     Gaussian (t = d / (1 - d^2 / s^2) for a true offset d, s^2 the smoothed profile's
 //     variance, up to 0.02 px); the centre is corrected by d = t (1 - t^2 / s^2), with s^2 taken
 //     from the same cut (s^2 = -(r - background) / r''). Integer convolution per pixel; float
-//     per centre.
-//  3. "Fitting model" and "loss function": a weighted least-squares polynomial across = f(along)
+//     per centre. Texture (texture_compensation): the albedo multiplies the strip as it does the
+//     ambient light, so beta / background is the albedo's log-slope, which moves the strip's
+//     intensity peak by (beta / background) sigma_w^2; that is taken off each cut away from the
+//     crossing.
+//  3. "Fitting model" and "Loss Function" (seed section 2.3.2): a weighted least-squares polynomial across = f(along)
 //     for each strip, a line or a quadratic where the strip bends, weights falling with the
 //     distance from the candidate, w = 1 - 0.75 (d / R)^2 (1 at the candidate, 1/4 at R).
 //     Outliers (a glint on an arm, a cut that caught the wrong structure) are removed
 //     iteratively: |residual| > outlier_k * 1.4826 * median |residual|, refit. The quadratic is
 //     kept only when its curvature term is significant, |c2| > curvature_t * sd(c2); otherwise
 //     the line is refitted on the inliers.
+//     A strip whose two sides' lines miss each other at the candidate by more than 2 px (a step
+//     edge, an occlusion) is fitted on the side that meets the other strip at the brighter point.
 //  4. The crossing is the intersection of the two fitted curves (Newton on v = H(u), u = G(v)).
 //     Its covariance is J^-1 diag(var H(u), var G(v)) J^-T, J the Jacobian of the two curve
 //     equations and var H(u) the variance of the fitted curve's value at the crossing, from the
@@ -34,11 +40,12 @@
 // Departures from the seed (docs/grid.md): the seed's fitting model and loss function were lost
 // in the text (section 2.3.2 names them only); here they are the weighted polynomial above, with
 // the outlier removal its Figure 13 shows ("outliers automatically removed") made explicit, and a
-// stated line/quadratic test. The seed runs a 2-D Steger over the ROI; here each cut is 1-D
+// stated line/quadratic test; the background-slope, texture and broken-strip steps are
+// additions. The seed runs a 2-D Steger over the ROI; here each cut is 1-D
 // (cheaper by the kernel length, and the cuts' noises are independent, which the covariance
 // assumes).
 //
-// Everything is allocation-free; the working storage (rcm_detail, about 6 KB) is on the stack or
+// Everything is allocation-free; the working storage (rcm_detail, 7.1 KB) is on the stack or
 // the caller's.
 #ifndef RIDGELINE_GRID_RCM_HPP
 #define RIDGELINE_GRID_RCM_HPP
@@ -83,6 +90,9 @@ struct rcm_config {
   /// How far the true crossing may lie from the candidate, px (the search window of a strip's
   /// first cuts); 0..16.
   float max_candidate_error_px = 3.0f;
+  /// The refined point may lie at most this far from the candidate, px (outcome moved_too_far
+  /// beyond it); 0 chooses 2 max_candidate_error_px + 2. At most roi_radius_px.
+  float max_move_px = 0.0f;
   /// A cut gives a centre only where the strip stands at least this far above its
   /// surroundings, DN, measured on the smoothed profile from its curvature
   /// (-r'' (strip_sigma^2 + smoothing_sigma^2)); >= 0.
@@ -93,6 +103,10 @@ struct rcm_config {
   /// Floor of the robust residual sigma, px, so that a noiseless strip does not lose good
   /// centres to rounding; >= 0.
   float min_residual_sigma_px = 0.03f;
+  /// A strip whose fit leaves a residual sigma above this, px, is not described by a line or a
+  /// quadratic (a strip wrapping round a silhouette, a profile cut by an edge): outcome
+  /// fit_failed; > 0.
+  float max_residual_sigma_px = 0.2f;
   /// The quadratic term is kept when |c2| > curvature_t * sd(c2); > 0.
   float curvature_t = 2.0f;
   /// Compensate each centre for the background's slope across the cut and for the albedo
@@ -103,6 +117,8 @@ struct rcm_config {
   /// where the curvature test keeps it).
   std::int32_t max_degree = 2;
   /// Fewest inlier centres per strip, 3..rcm_max_centres (a line needs 2, the statistics more).
+  /// The refiner asks for at least (roi_radius_px - exclusion_radius_px) / 3 as well (a third
+  /// of one arm), so that a few centres at a silhouette do not carry a crossing.
   std::int32_t min_centres = 6;
   /// A strip is followed no further after this many consecutive cuts without a centre, 1..64.
   std::int32_t max_gap_cuts = 6;
@@ -550,7 +566,10 @@ inline void rcm_collect(const Pixel* data, std::ptrdiff_t sa, std::ptrdiff_t sc,
 inline bool rcm_fit_strip(rcm_strip_detail& d, const rcm_config& cfg, bool& singular) noexcept {
   singular = false;
   if (d.count < cfg.min_centres) return false;
-  const int p0 = cfg.max_degree == 2 && d.count >= cfg.min_centres + 2 ? 3 : 2;
+  // A strip seen on one side only is extrapolated to the crossing: a line, never a quadratic.
+  bool neg = false, pos = false;
+  for (std::int32_t i = 0; i < d.count; ++i) (d.along_px[i] < d.origin_px ? neg : pos) = true;
+  const int p0 = cfg.max_degree == 2 && neg && pos && d.count >= cfg.min_centres + 2 ? 3 : 2;
   if (!rcm_fit_robust(d, p0, cfg)) {
     singular = d.degree == 0;
     return false;
@@ -692,16 +711,23 @@ class rcm_refiner {
     if (!in(c.outlier_k, 1e-3f, 1e3f)) return status::invalid_argument;
     if (!in(c.min_residual_sigma_px, 0.0f, 10.0f)) return status::invalid_argument;
     if (!in(c.curvature_t, 1e-3f, 1e3f)) return status::invalid_argument;
+    if (!in(c.max_residual_sigma_px, 1e-4f, 100.0f)) return status::invalid_argument;
     if (c.max_degree < 1 || c.max_degree > 2) return status::invalid_argument;
     if (c.min_centres < 3 || c.min_centres > rcm_max_centres) return status::invalid_argument;
     if (c.max_gap_cuts < 1 || c.max_gap_cuts > 64) return status::invalid_argument;
+    if (c.max_move_px == 0.0f) c.max_move_px = 2.0f * c.max_candidate_error_px + 2.0f;
+    if (!in(c.max_move_px, 0.0f, c.roi_radius_px)) return status::invalid_argument;
+    const std::int32_t arm_third =
+        static_cast<std::int32_t>(std::ceil((c.roi_radius_px - c.exclusion_radius_px) / 3.0f));
+    if (c.min_centres < arm_third) c.min_centres = arm_third;
     const std::int32_t sigma_q8 = static_cast<std::int32_t>(c.smoothing_sigma_px * 256.0f + 0.5f);
     const result<steger_config> sc = steger_config::create(sigma_q8, 0);
     if (!sc) return status::invalid_argument;
     return rcm_refiner(c, sc.value().kernels(), static_cast<float>(sigma_q8) / 256.0f);
   }
 
-  /// The configuration with the automatic fields (smoothing sigma, exclusion radius) resolved.
+  /// The configuration with the automatic fields (smoothing sigma, exclusion radius, largest
+  /// move, fewest centres) resolved.
   const rcm_config& config() const noexcept { return cfg_; }
 
   /// Refines one candidate. Returns invalid_argument when img has no pixels or a bit depth above
@@ -710,9 +736,10 @@ class rcm_refiner {
   ///  - ok: u_px, v_px, the covariance (px^2), the slopes and the counts are set;
   ///  - too_few_horizontal / too_few_vertical: that strip gave fewer than min_centres inlier
   ///    centres (occluded, dim, out of the image, or its centres disagree);
-  ///  - fit_failed: a weighted fit met a singular system;
+  ///  - fit_failed: a weighted fit met a singular system, or a strip's fit leaves a residual
+  ///    sigma above max_residual_sigma_px (the model does not describe it);
   ///  - parallel_strips: the fits cross at less than rcm_min_crossing_angle_rad;
-  ///  - moved_too_far: their intersection lies farther than R from the candidate.
+  ///  - moved_too_far: their intersection lies farther than max_move_px from the candidate.
   /// On a failure u_px, v_px are the candidate's, the covariance is 0 and the counts say how far
   /// it got. detail, when not null, receives both strips' centres and fits.
   template <typename Pixel>
@@ -782,6 +809,11 @@ class rcm_refiner {
       out.outcome = refine_outcome::fit_failed;
       return out;
     }
+    if ((ok_h && dd.horizontal.residual_sigma_px > cfg_.max_residual_sigma_px) ||
+        (ok_v && dd.vertical.residual_sigma_px > cfg_.max_residual_sigma_px)) {
+      out.outcome = refine_outcome::fit_failed;
+      return out;
+    }
     if (!ok_h) {
       out.outcome = refine_outcome::too_few_horizontal;
       return out;
@@ -812,7 +844,7 @@ class rcm_refiner {
       if (std::fabs(du) + std::fabs(dv) < 1e-4f) break;
     }
     const float cu = u - static_cast<float>(cand.u_px), cv = v - static_cast<float>(cand.v_px);
-    if (!(cu * cu + cv * cv <= cfg_.roi_radius_px * cfg_.roi_radius_px)) {
+    if (!(cu * cu + cv * cv <= cfg_.max_move_px * cfg_.max_move_px)) {
       out.outcome = refine_outcome::moved_too_far;
       return out;
     }

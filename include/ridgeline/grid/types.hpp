@@ -36,9 +36,9 @@ enum class refine_outcome : std::uint8_t {
   ok = 0,
   too_few_horizontal,  ///< fewer Steger centres of the horizontal strip than the fit needs
   too_few_vertical,    ///< the same for the vertical strip
-  fit_failed,          ///< a weighted fit met a singular system
+  fit_failed,          ///< a weighted fit met a singular system or does not describe its strip
   parallel_strips,     ///< the two fitted strips do not cross at a usable angle
-  moved_too_far,       ///< the intersection lies farther from the candidate than the ROI radius
+  moved_too_far,       ///< the intersection lies farther than rcm_config::max_move_px from the candidate
 };
 
 constexpr const char* to_string(refine_outcome o) noexcept {
@@ -48,7 +48,7 @@ constexpr const char* to_string(refine_outcome o) noexcept {
     case refine_outcome::too_few_vertical: return "too few vertical strip centres";
     case refine_outcome::fit_failed: return "strip fit failed";
     case refine_outcome::parallel_strips: return "strips nearly parallel";
-    case refine_outcome::moved_too_far: return "intersection outside the ROI";
+    case refine_outcome::moved_too_far: return "intersection too far from the candidate";
   }
   return "unknown";
 }
