@@ -356,7 +356,7 @@ int main(int argc, char** argv) {
       ++seed;
       continue;
     }
-    const scene_result r = run_scene(c, seed++, opt.quick ? 1 : 3);
+    const scene_result r = run_scene(c, seed++, opt.quick ? 1 : 15);
     char size[32];
     std::snprintf(size, sizeof size, "%dx%d", r.width, r.height);
     std::printf("%-18s %9s %4d %4d %4d %4d %8.4f %8.4f %8.4f %8.4f %6.2f %8.4f %8.4f %8.3f %8.3f %8.2f %7.2f %7.1f\n",

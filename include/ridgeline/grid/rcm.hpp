@@ -70,6 +70,8 @@ constexpr std::int32_t rcm_max_centres = 2 * rcm_max_roi_radius_px + 1;
 /// The smallest angle between the two fitted strips at their crossing, rad (20 degrees);
 /// below it the outcome is parallel_strips.
 constexpr float rcm_min_crossing_angle_rad = 0.349f;
+/// sin(rcm_min_crossing_angle_rad), what the test compares with.
+constexpr float rcm_min_crossing_sin = 0.3420f;
 
 /// Parameters of the robust correction. Build with rcm_config_for() from the strip width and the
 /// grid spacing, adjust, then rcm_refiner::create() checks the ranges.
@@ -832,7 +834,7 @@ class rcm_refiner {
       gs = G.slope_at(v);
       det = hs * gs - 1.0f;
       const float dir = std::sqrt((1.0f + hs * hs) * (1.0f + gs * gs));
-      if (!(std::fabs(det) >= std::sin(rcm_min_crossing_angle_rad) * dir)) {
+      if (!(std::fabs(det) >= rcm_min_crossing_sin * dir)) {
         out.outcome = refine_outcome::parallel_strips;
         return out;
       }
