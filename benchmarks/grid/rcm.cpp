@@ -25,7 +25,7 @@
 #include <string>
 #include <vector>
 
-#include "common/report.hpp"
+#include "../common/report.hpp"
 #include "ridgeline/grid/flm.hpp"
 #include "ridgeline/grid/rcm.hpp"
 #include "ridgeline/sim/grid_render.hpp"
@@ -306,7 +306,7 @@ scene_case make_case(const std::string& name, const sim::grid_setup& g, sim::gri
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section SCENE]");
   if (!opt.ok) return 2;
   using sim::ambient_level;
   using sim::grid_surface;
@@ -352,7 +352,11 @@ int main(int argc, char** argv) {
   bench::json_rows json;
   std::uint64_t seed = 77;
   for (const auto& c : cases) {
-    const scene_result r = run_scene(c, seed++, opt.quick ? 1 : 3);
+    if (!opt.runs(c.name.c_str())) {
+      ++seed;
+      continue;
+    }
+    const scene_result r = run_scene(c, seed++, opt.quick ? 1 : 15);
     char size[32];
     std::snprintf(size, sizeof size, "%dx%d", r.width, r.height);
     std::printf("%-18s %9s %4d %4d %4d %4d %8.4f %8.4f %8.4f %8.4f %6.2f %8.4f %8.4f %8.3f %8.3f %8.2f %7.2f %7.1f\n",
