@@ -158,6 +158,7 @@ TEST_CASE("topology: two paths that disagree are counted as a conflict") {
   grid_topology<8> topo;
   topology_config cfg;
   cfg.spacing_px = 100.0f;
+  cfg.step_tolerance = 0.45f;  // the diagonal link is 1.41 spacings long
   REQUIRE(topo.build(p, 5, cfg) == status::ok);
   CHECK(topo.stats().components == 1);
   CHECK(topo.stats().links == 5);
@@ -195,6 +196,9 @@ TEST_CASE("topology: bad arguments give a status") {
   CHECK(topo.build(p, 2, cfg) == status::invalid_argument);
   cfg = topology_config{};
   cfg.max_link_ratio = cfg.min_link_ratio;
+  CHECK(topo.build(p, 2, cfg) == status::invalid_argument);
+  cfg = topology_config{};
+  cfg.step_tolerance = 0.5f;
   CHECK(topo.build(p, 2, cfg) == status::invalid_argument);
   cfg = topology_config{};
   cfg.max_angle_rad = 2.0f;

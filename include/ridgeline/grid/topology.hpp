@@ -18,8 +18,13 @@
 //  - a link's length d is compared with the local spacing s along the same axis: the shortest of
 //    the links along that axis next to it, i.e. the strip's continuation before p and after q,
 //    and the links of the two parallel strips that start at p's and q's neighbours across;
-//    when there is none, s = spacing_px. d < 1.5 s: step 1; 1.5 s <= d < 2.5 s: step 2 (one
-//    crossing missing between them); d >= 2.5 s: the link is dropped (counted as too_long).
+//    when there is none, s = spacing_px. |d / s - 1| <= step_tolerance (0.12): step 1;
+//    |d / s - 2| <= step_tolerance: step 2 (one crossing missing between them); otherwise the
+//    link is dropped (counted as irregular). The tolerance also cuts most links across a depth
+//    discontinuity (a step's or a sphere's silhouette), where the strip's image jumps along
+//    itself and the spacing changes abruptly; the angle test (max_angle_rad, 0.07 rad) cuts those
+//    where it jumps across. The parts then become separate components, which is what the stereo
+//    matcher needs (one index offset per component).
 //  - limits: two missing crossings in a row are not bridged (the link is dropped); when every
 //    link next to a bridge is itself a bridge, the bridge is taken as one step, and the
 //    traversal then meets the disagreement as a conflict (counted) where the grid closes around
@@ -52,8 +57,9 @@ struct topology_config {
   float spacing_px = 100.0f;      ///< nominal distance between neighbouring crossings (> 0)
   float min_link_ratio = 0.4f;    ///< shortest link, x spacing_px (> 0)
   float max_link_ratio = 2.6f;    ///< longest link (a bridged gap), x spacing_px (> min_link_ratio)
-  float max_angle_rad = 0.35f;    ///< link direction vs strip direction, at both ends (0, pi/2)
-  bool bridge_gaps = true;        ///< false: links longer than 1.5 x local spacing are dropped
+  float max_angle_rad = 0.07f;    ///< link direction vs strip direction, at both ends (0, pi/2)
+  float step_tolerance = 0.12f;  ///< |d / s - step| allowed for step 1 or 2, (0, 0.5)
+  bool bridge_gaps = true;        ///< false: no step 2 (links near 2 s are dropped)
   /// Where the main reference is looked for (the best-connected crossing nearest this point);
   /// negative: the centroid of all crossings.
   float reference_u_px = -1.0f;
@@ -64,7 +70,7 @@ struct topology_config {
 struct topology_stats {
   std::int32_t links = 0;              ///< mutual links kept (each counted once)
   std::int32_t bridged_links = 0;      ///< of these, links with step 2 (one crossing missing)
-  std::int32_t too_long_links = 0;     ///< mutual links dropped by the step rule (d >= 2.5 s)
+  std::int32_t irregular_links = 0;    ///< mutual links dropped by the step rule (d / s off 1 and 2)
   std::int32_t conflicting_links = 0;  ///< links whose two ends' indices disagree with the step
   std::int32_t components = 0;         ///< connected components (of >= 2 crossings)
   std::int32_t isolated = 0;           ///< crossings without any link
@@ -132,7 +138,7 @@ inline int opposite(int d) noexcept { return d ^ 1; }
     return status::invalid_argument;
   if (!(cfg.spacing_px > 0.0f) || !(cfg.min_link_ratio > 0.0f) ||
       !(cfg.max_link_ratio > cfg.min_link_ratio) || !(cfg.max_angle_rad > 0.0f) ||
-      !(cfg.max_angle_rad < 1.5707963f))
+      !(cfg.max_angle_rad < 1.5707963f) || !(cfg.step_tolerance > 0.0f && cfg.step_tolerance < 0.5f))
     return status::invalid_argument;
   if (n > view.capacity || n > 32767u) return status::too_large;
   stats = topology_stats{};
@@ -227,12 +233,13 @@ inline int opposite(int d) noexcept { return d ^ 1; }
         consider(view.nodes[q].neighbour[perp + side], detail::opposite(d));
       }
       if (s < 0.0f) s = cfg.spacing_px;
+      const float ratio = len / s;
       std::uint8_t step = 0;
-      if (len < 1.5f * s) step = 1;
-      else if (cfg.bridge_gaps && len < 2.5f * s) step = 2;
+      if (std::fabs(ratio - 1.0f) <= cfg.step_tolerance) step = 1;
+      else if (cfg.bridge_gaps && std::fabs(ratio - 2.0f) <= cfg.step_tolerance) step = 2;
       view.steps[4 * p + d] = step;
       view.steps[4 * q + detail::opposite(d)] = step;
-      if (step == 0) ++stats.too_long_links;
+      if (step == 0) ++stats.irregular_links;
     }
   for (std::int32_t p = 0; p < count; ++p)
     for (int d = 0; d < 4; ++d) {

@@ -26,6 +26,11 @@
 //     along the epipolar lines; it is counted, not guessed. Points left over (a component that
 //     spans two components of B) vote again, up to four rounds.
 //     A hypothesis needs min_votes votes; smaller components go to step 3.
+//     Consistency: where the chosen offset predicts a partner (i, j) that the other image has in
+//     that component but that is not a candidate, the offset contradicts the geometry; more
+//     such points than max_contradiction_fraction of the matched ones (and at least 2) make the
+//     component inconsistent (a topology error, typically a link across a depth discontinuity
+//     that looks regular): none of its points is matched (inconsistent_component, counted).
 //  3. Points outside any component (or in one too small to vote): matched only when they have
 //     exactly one candidate (ambiguous_epipolar when more).
 //  4. One-to-one: a point of B is given to one point of A at most (partner_taken for the
@@ -64,8 +69,9 @@ enum class unmatched_reason : std::uint8_t {
   partner_taken,         ///< its partner was already given to another point (one-to-one)
   left_right_mismatch,   ///< the other direction chose differently
   candidate_overflow,    ///< the candidate store was full before this point's candidates
+  inconsistent_component,///< its component contradicts one offset (a topology error): not trusted
 };
-inline constexpr int unmatched_reason_count = 9;
+inline constexpr int unmatched_reason_count = 10;
 
 constexpr const char* to_string(unmatched_reason r) noexcept {
   switch (r) {
@@ -78,6 +84,7 @@ constexpr const char* to_string(unmatched_reason r) noexcept {
     case unmatched_reason::partner_taken: return "partner taken";
     case unmatched_reason::left_right_mismatch: return "left-right mismatch";
     case unmatched_reason::candidate_overflow: return "candidate overflow";
+    case unmatched_reason::inconsistent_component: return "inconsistent component";
   }
   return "unknown";
 }
@@ -91,6 +98,10 @@ struct match_config {
   double vote_margin = 0.8;         ///< (0, 1]
   double ambiguity_ratio = 3.0;     ///< >= 1
   double residual_floor_px = 0.1;   ///< >= 0: residuals below it count as equal
+  /// A component is inconsistent when more of its points than this fraction of its matched ones
+  /// (and at least 2) contradict its offset: the other image has a crossing at the predicted
+  /// (i, j) in the chosen component, but it is not a candidate. [0, 1]
+  double max_contradiction_fraction = 0.05;
 };
 
 /// One camera's crossings for the matcher: normalised points (stereo/undistort.hpp) and,
@@ -122,6 +133,8 @@ struct match_stats {
   std::uint32_t ambiguous_components_left = 0; ///< left components left unmatched as ambiguous
   std::uint32_t ambiguous_components_right = 0;
   std::uint32_t hypothesis_overflow = 0;       ///< offset hypotheses beyond the vote table
+  std::uint32_t inconsistent_components_left = 0;  ///< left components rejected as inconsistent
+  std::uint32_t inconsistent_components_right = 0;
 };
 
 /// The matcher with storage for Capacity points per image and MaxCandidates candidate pairs
@@ -146,7 +159,8 @@ class epipolar_matcher {
     stats_ = match_stats{};
     if (!(cfg.max_epipolar_px > 0.0) || !(cfg.z_min_mm > 0.0) || !(cfg.z_max_mm > cfg.z_min_mm) ||
         cfg.min_votes < 1 || !(cfg.vote_margin > 0.0 && cfg.vote_margin <= 1.0) ||
-        !(cfg.ambiguity_ratio >= 1.0) || !(cfg.residual_floor_px >= 0.0))
+        !(cfg.ambiguity_ratio >= 1.0) || !(cfg.residual_floor_px >= 0.0) ||
+        !(cfg.max_contradiction_fraction >= 0.0 && cfg.max_contradiction_fraction <= 1.0))
       return status::invalid_argument;
     const match_input* in[2] = {&left, &right};
     for (const match_input* s : in) {
@@ -160,7 +174,9 @@ class epipolar_matcher {
     n_[1] = static_cast<std::int32_t>(right.count);
     cfg_ = cfg;
     find_candidates(rig);
-    for (int s = 0; s < 2; ++s) one_way(s, s == 0 ? stats_.ambiguous_components_left : stats_.ambiguous_components_right);
+    for (int s = 0; s < 2; ++s)
+      one_way(s, s == 0 ? stats_.ambiguous_components_left : stats_.ambiguous_components_right,
+              s == 0 ? stats_.inconsistent_components_left : stats_.inconsistent_components_right);
     // Left-right check and the final reasons.
     for (std::int32_t l = 0; l < n_[0]; ++l) {
       const std::int32_t r = partner_[0][l];
@@ -266,7 +282,48 @@ class epipolar_matcher {
   std::int32_t candidates_of(int s, std::int32_t a) const noexcept { return start_[s][a + 1] - start_[s][a]; }
 
   // A = side s, B = the other. Fills partner_[s], pair_of_[s] and reason_[s].
-  void one_way(int s, std::uint32_t& ambiguous_components) noexcept {
+  // B's points in a component, sorted by (component, j, i), for the lookup of a predicted
+  // partner: Shell sort of indices into sorted_.
+  bool key_less(const match_input& B, std::int32_t x, std::int32_t y) const noexcept {
+    if (B.component[x] != B.component[y]) return B.component[x] < B.component[y];
+    if (B.nodes[x].j != B.nodes[y].j) return B.nodes[x].j < B.nodes[y].j;
+    return B.nodes[x].i < B.nodes[y].i;
+  }
+  void sort_other(int o) noexcept {
+    const match_input& B = in_[o];
+    sorted_count_ = 0;
+    for (std::int32_t b = 0; b < n_[o]; ++b)
+      if (B.component[b] >= 0) sorted_[sorted_count_++] = b;
+    for (std::int32_t gap = sorted_count_ / 2; gap > 0; gap /= 2)
+      for (std::int32_t x = gap; x < sorted_count_; ++x) {
+        const std::int32_t moving = sorted_[x];
+        std::int32_t y = x;
+        while (y >= gap && key_less(B, moving, sorted_[y - gap])) {
+          sorted_[y] = sorted_[y - gap];
+          y -= gap;
+        }
+        sorted_[y] = moving;
+      }
+  }
+  /// True when B has a point at (component, i, j).
+  bool other_has(int o, std::int32_t component, std::int32_t i, std::int32_t j) const noexcept {
+    const match_input& B = in_[o];
+    std::int32_t lo = 0, hi = sorted_count_;
+    while (lo < hi) {
+      const std::int32_t mid = (lo + hi) / 2;
+      const std::int32_t b = sorted_[mid];
+      const bool less = B.component[b] != component ? B.component[b] < component
+                        : B.nodes[b].j != j         ? B.nodes[b].j < j
+                                                    : B.nodes[b].i < i;
+      if (less) lo = mid + 1;
+      else hi = mid;
+    }
+    if (lo >= sorted_count_) return false;
+    const std::int32_t b = sorted_[lo];
+    return B.component[b] == component && B.nodes[b].i == i && B.nodes[b].j == j;
+  }
+
+  void one_way(int s, std::uint32_t& ambiguous_components, std::uint32_t& inconsistent_components) noexcept {
     const int o = 1 - s;
     const match_input& A = in_[s];
     const match_input& B = in_[o];
@@ -298,7 +355,9 @@ class epipolar_matcher {
         }
         corder_[y] = c;
       }
-      for (std::int32_t x = 0; x < k_count; ++x) vote_component(s, corder_[x], ambiguous_components);
+      sort_other(o);
+      for (std::int32_t x = 0; x < k_count; ++x)
+        vote_component(s, corder_[x], ambiguous_components, inconsistent_components);
     }
     // Unique-candidate rule for what is left without a topology decision.
     for (std::int32_t a = 0; a < n_[s]; ++a) {
@@ -320,7 +379,8 @@ class epipolar_matcher {
     reason_[s][a] = unmatched_reason::matched;
   }
 
-  void vote_component(int s, std::int32_t c, std::uint32_t& ambiguous_components) noexcept {
+  void vote_component(int s, std::int32_t c, std::uint32_t& ambiguous_components,
+                      std::uint32_t& inconsistent_components) noexcept {
     const int o = 1 - s;
     const match_input& A = in_[s];
     const match_input& B = in_[o];
@@ -388,7 +448,7 @@ class epipolar_matcher {
       }
       const hypothesis chosen = hyp_[first_h];
       used[used_count++] = chosen.component;
-      std::int32_t assigned = 0;
+      std::int32_t assigned = 0, contradictions = 0;
       for (std::int32_t x = first; x < last; ++x) {
         const std::int32_t a = members_[x];
         if (reason_[s][a] != unmatched_reason::ambiguous_epipolar &&
@@ -409,7 +469,31 @@ class epipolar_matcher {
           found = true;
           ++assigned;
         }
-        if (!found) reason_[s][a] = was_taken ? unmatched_reason::partner_taken : unmatched_reason::no_partner_at_offset;
+        if (!found) {
+          reason_[s][a] = was_taken ? unmatched_reason::partner_taken : unmatched_reason::no_partner_at_offset;
+          if (!was_taken && other_has(o, chosen.component, A.nodes[a].i + chosen.di, A.nodes[a].j + chosen.dj))
+            ++contradictions;
+        }
+      }
+      // The offset is one constant only where the topology of both images is right; a link
+      // across a depth discontinuity that happens to look regular breaks that. The symptom: the
+      // other image has a crossing where the offset puts the partner, but it is not a candidate
+      // (off the epipolar line or out of the depth range). Such a component is not trusted:
+      // its pairs could be one column off.
+      if (contradictions >= 2 && contradictions > cfg_.max_contradiction_fraction * assigned) {
+        ++inconsistent_components;
+        for (std::int32_t x = first; x < last; ++x) {
+          const std::int32_t a = members_[x];
+          if (reason_[s][a] == unmatched_reason::matched) {
+            taken_[partner_[s][a]] = 0;
+            partner_[s][a] = -1;
+            pair_of_[s][a] = -1;
+          }
+          if (reason_[s][a] == unmatched_reason::matched || reason_[s][a] == unmatched_reason::ambiguous_epipolar ||
+              reason_[s][a] == unmatched_reason::no_partner_at_offset || reason_[s][a] == unmatched_reason::partner_taken)
+            reason_[s][a] = unmatched_reason::inconsistent_component;
+        }
+        return;
       }
       if (assigned == 0) return;
     }
@@ -435,6 +519,8 @@ class epipolar_matcher {
   float cand_res_[MaxCandidates];
   float cand_depth_[MaxCandidates];
   hypothesis hyp_[max_hypotheses];
+  std::int32_t sorted_[Capacity];
+  std::int32_t sorted_count_ = 0;
 };
 
 }  // namespace stereo
