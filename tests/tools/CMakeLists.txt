@@ -70,5 +70,5 @@ if(TARGET ridgeline::calib)
     RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_calib")
   add_dependencies(ridgeline_tools_calib_tests ridgeline_cli)
   # The stereo calibration file and `ridgeline stereo-calibrate` (issue 14).
-  target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp)
+  target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp stereo_cli_test.cpp)
 endif()

@@ -1,5 +1,5 @@
 // ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, calibrate, map, volume,
-// scan, help.
+// scan, help; stereo-calibrate and stereo-board-pairs (stereo_calib_cmd.cpp).
 #include <cstdio>
 #include <exception>
 #include <new>
@@ -10,6 +10,11 @@
 #ifndef RIDGELINE_TOOL_VERSION
 #define RIDGELINE_TOOL_VERSION "unknown"
 #endif
+
+namespace ridgeline::cli {
+int run_stereo_calibrate(int argc, char** argv);    // stereo_calib_cmd.cpp
+int run_stereo_board_pairs(int argc, char** argv);  // stereo_calib_cmd.cpp
+}  // namespace ridgeline::cli
 
 namespace {
 
@@ -45,6 +50,8 @@ int dispatch(int argc, char** argv) {
   if (cmd == "volume") return run_volume(argc, argv);
   if (cmd == "scan") return run_scan(argc, argv);
   if (cmd == "receive") return run_receive(argc, argv);
+  if (cmd == "stereo-calibrate") return run_stereo_calibrate(argc, argv);
+  if (cmd == "stereo-board-pairs") return run_stereo_board_pairs(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
