@@ -26,9 +26,11 @@
 //     matrix S times the variance factor s^2 = cost / (2 dots - free parameters): the
 //     covariance of the intrinsics and of the relative pose with the board poses marginalised.
 //
-// Storage: no heap; the dots belong to the caller. Stack: about 1.9 KB per board pose for the
-// joint solver plus 1.3 KB per pose for the per-camera solver and ~25 KB fixed (24 x 24
-// matrices, the report): ~130 KB at MaxPoses = 32 (the default), ~55 KB at 12.
+// Storage: no heap; the dots belong to the caller, the report (6.4 KB at MaxPoses 12, 8.3 KB
+// at 32) too. Stack (GCC 12 -O2 -fstack-usage, the deepest call chain): about 3.3 KB per
+// board pose (the joint solver's blocks, the per-camera views and two_step's camera solver)
+// plus ~20 KB (24 x 24 matrices and their solves): ~60 KB at MaxPoses 12, ~120 KB at 32 (the
+// default).
 // Errors: no exceptions; a status and report.issue (calib_issue of types.hpp), see
 // stereo_calibrate().
 #ifndef RIDGELINE_CALIB_STEREO_CALIBRATE_HPP
