@@ -213,6 +213,85 @@ TEST_CASE("grid truth: the seed preset shows 17 x 13 crossings on a plane at 1 m
   CHECK(du < 100.0);
 }
 
+TEST_CASE("grid truth: on spheres and cylinders the crossings lie on the surface, nearest hit first") {
+  rng r(8080);
+  int on_curve = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const grid_setup g = small_random_setup(r);
+    const bool sphere = trial % 2 == 0;
+    const grid_scene s = make_grid_scene(sphere ? grid_surface::sphere : grid_surface::cylinder, g.working_distance_mm, &r);
+    static crossing_truth t[16641];
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, t, 16641, sum) == status::ok);
+    const surface_primitive& c = s.primitives[0];
+    const surface_primitive& back = s.primitives[1];
+    const ridgeline::calib::pose& pp = g.projector.projector_from_left;
+    const Eigen::Vector3d pc = -(pp.R.transpose() * pp.t_mm);
+    for (std::int32_t k = 0; k < sum.stored; ++k) {
+      const crossing_truth& x = t[k];
+      REQUIRE(x.face >= 0);
+      // Distance from the sphere's centre or the cylinder's axis.
+      auto radial = [&](const Eigen::Vector3d& q) {
+        const Eigen::Vector3d d = q - c.centre_mm;
+        return sphere ? d.norm() : (d - d.dot(c.axes.col(2)) * c.axes.col(2)).norm();
+      };
+      if (x.face / 8 == 0) {
+        CHECK(std::fabs(radial(x.point_mm) - c.size_mm.x()) < 1e-6);
+        ++on_curve;
+      } else {
+        CHECK(std::fabs(back.axes.col(2).dot(x.point_mm - back.centre_mm)) < 1e-6);
+      }
+      // Nothing of the curved surface between the projector and the point: sample the segment.
+      for (int q = 1; q < 200; ++q) {
+        const Eigen::Vector3d y = pc + (x.point_mm - pc) * (q / 200.0);
+        if (radial(y) < c.size_mm.x() - 1e-6 && (sphere || std::fabs((y - c.centre_mm).dot(c.axes.col(2))) < c.size_mm.z())) {
+          FAIL_CHECK("the projector ray passes through the surface before the crossing");
+          break;
+        }
+      }
+    }
+  }
+  CHECK(on_curve > 50);
+}
+
+TEST_CASE("grid truth: crossings whose arms reach over a fold's edge are flagged near_edge") {
+  rng r(6060);
+  int near = 0, far = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const grid_setup g = small_random_setup(r);
+    const bool convex = trial % 2 == 0;
+    const grid_scene s = make_grid_scene(convex ? grid_surface::fold_convex : grid_surface::fold_concave,
+                                         g.working_distance_mm, &r);
+    static crossing_truth t[16641];
+    grid_truth_summary sum;
+    REQUIRE(grid_truth(g, s, t, 16641, sum) == status::ok);
+    // The faces meet along a line; the plane through it and the projector's centre parts the
+    // projector rays that hit one face from those that hit the other.
+    const surface_primitive& a = s.primitives[0];
+    const Eigen::Vector3d edge = a.centre_mm - a.size_mm.x() * a.axes.col(0);
+    const Eigen::Vector3d along = a.axes.col(1);
+    const ridgeline::calib::pose& pp = g.projector.projector_from_left;
+    const Eigen::Vector3d pc = -(pp.R.transpose() * pp.t_mm);
+    const Eigen::Vector3d m = (edge - pc).cross(along);
+    const double pr = g.projector.pitch_rad;
+    auto side = [&](double i, double j) {
+      return m.dot(pp.R.transpose() * Eigen::Vector3d(std::tan(i * pr), std::tan(j * pr), 1.0)) > 0.0;
+    };
+    for (std::int32_t k = 0; k < sum.stored; ++k) {
+      const crossing_truth& x = t[k];
+      if (!x.visible_left()) continue;
+      const bool s0 = side(x.i, x.j);
+      const bool straddles = side(x.i + 0.4, x.j) != s0 || side(x.i - 0.4, x.j) != s0 ||
+                             side(x.i, x.j + 0.4) != s0 || side(x.i, x.j - 0.4) != s0;
+      CHECK(((x.flags_left & crossing_near_edge) != 0) == straddles);
+      CHECK(((x.flags_right & crossing_near_edge) != 0) == straddles);
+      (straddles ? near : far) += 1;
+    }
+  }
+  CHECK(near > 10);
+  CHECK(far > 100);
+}
+
 TEST_CASE("grid truth: capacity overflow is counted and the stored prefix is unchanged") {
   rng r(77);
   const grid_setup g = small_random_setup(r);
