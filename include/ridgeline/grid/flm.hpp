@@ -374,7 +374,9 @@ inline std::int32_t merge_maxima(flm_peak* peaks, std::int32_t count, std::int32
 
 /// Finds the crossings whose maxima lie in image rows [y_begin, y_end), appending them, sorted by
 /// (v, u), to out[report.candidates ...] up to `capacity` entries in all (the rest are counted in
-/// report.candidate_overflow). `rows` holds image rows [rows_first, rows_first + rows.height_px())
+/// report.candidate_overflow). A candidate's response is det(H) / A^2 at its maximum (A = l L:
+/// the product of the two lobe-mean second differences, DN^2, at most 2^31 - 1); its
+/// merged_count is merge_maxima's n_r. `rows` holds image rows [rows_first, rows_first + rows.height_px())
 /// of a frame frame_height_px tall; it must cover [max(0, y_begin - m), min(frame_height_px,
 /// y_end + m)) with m = flm_margin_rows(c). A band reads nothing else, so a device can call this
 /// as bands of rows arrive. Calling it over any partition of [0, frame_height_px) with one report
