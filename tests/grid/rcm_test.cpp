@@ -431,6 +431,17 @@ TEST_CASE("rcm: bad arguments give a status") {
   bad.max_gap_cuts = 0;
   CHECK(rcm_refiner::create(bad).error() == status::invalid_argument);
 
+  // rcm_config_for keeps R clear of the exclusion disc for any valid strip and any spacing.
+  for (float sigma = 0.5f; sigma <= 5.0f; sigma += 0.5f)
+    for (float spacing = 1.0f; spacing <= 400.0f; spacing *= 2.0f) {
+      CAPTURE(sigma);
+      CAPTURE(spacing);
+      const auto made = rcm_refiner::create(rcm_config_for(sigma, spacing));
+      REQUIRE(made.has_value());
+      CHECK(made.value().config().roi_radius_px >= made.value().config().exclusion_radius_px + 3.0f);
+    }
+  CHECK(rcm_refiner::create(rcm_config_for(7.0f, 100.0f)).error() == status::invalid_argument);
+
   const rcm_refiner rcm = rcm_refiner::create(cfg).value();
   std::vector<std::uint8_t> px(64 * 64, 0);
   const image_view<std::uint8_t> img(px.data(), 64, 64, 64);

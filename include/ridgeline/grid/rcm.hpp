@@ -126,14 +126,17 @@ struct rcm_config {
   std::int32_t max_gap_cuts = 6;
 };
 
-/// A configuration for strips of Gaussian sigma strip_sigma_px and a grid of spacing
-/// grid_spacing_px (the distance between neighbouring parallel strips in the image, px):
-/// R = 0.4 spacing (clamped to 8..rcm_max_roi_radius_px), the other fields their defaults.
+/// A configuration for strips of Gaussian sigma strip_sigma_px (FWHM / 2.355) and a grid of
+/// spacing grid_spacing_px (the distance between neighbouring parallel strips in the image,
+/// px): R = 0.4 spacing, but at least the default exclusion disc plus 8 px (3 sigma +
+/// max_candidate_error_px + 8) and at most rcm_max_roi_radius_px; the other fields their
+/// defaults. rcm_refiner::create still checks strip_sigma_px.
 inline rcm_config rcm_config_for(float strip_sigma_px, float grid_spacing_px) noexcept {
   rcm_config c;
   c.strip_sigma_px = strip_sigma_px;
   float r = 0.4f * grid_spacing_px;
-  if (!(r >= 8.0f)) r = 8.0f;
+  const float r_min = 3.0f * strip_sigma_px + c.max_candidate_error_px + 8.0f;
+  if (!(r >= r_min)) r = r_min;
   if (r > static_cast<float>(rcm_max_roi_radius_px)) r = static_cast<float>(rcm_max_roi_radius_px);
   c.roi_radius_px = r;
   return c;
