@@ -60,7 +60,8 @@ struct flm_config {
   /// w: the strips' full width at half maximum in the image, px (2..31). Sets the box lobe
   /// l = w rounded up to odd (at least 3), the merge radius w (eqs. 2 and 3) and the ring.
   std::int32_t strip_width_px = 5;
-  /// Step of the coarse samples, px; 0: automatic, (l - 1) / 2 (1 for w <= 3, 2 for w = 4, 5). At most l.
+  /// Step of the coarse samples, px; 0: automatic, (l - 1) / 2 (1 for w <= 3, 2 for w = 4, 5, 3 for
+  /// w = 6, 7). At most l.
   std::int32_t coarse_step_px = 0;
   /// Grey constraint: pixel >= background + max(noise_factor x noise, grey_permille x contrast / 1000).
   std::int32_t grey_permille = 300;
@@ -195,7 +196,7 @@ constexpr std::size_t flm_coarse_words(std::int32_t width_px, const flm_config& 
 
 /// Workspace words a band of band_rows rows of width_px needs: the integral image of the band
 /// with its margins (integral_words(width_px, band_rows + 2 flm_margin_rows(c))) and the coarse
-/// rows. 2048 px wide, default config: (band_rows + 74) x 2049 + 6151 words.
+/// rows. 2048 px wide, default config (w = 5, margin 29): (band_rows + 59) x 2049 + 6157 words.
 /// Precondition: validate(c) == ok.
 constexpr std::size_t flm_workspace_words(std::int32_t width_px, std::int32_t band_rows, const flm_config& c) noexcept {
   return integral_words(width_px, band_rows + 2 * flm_margin_rows(c)) + flm_coarse_words(width_px, c);
@@ -373,7 +374,9 @@ inline std::int32_t merge_maxima(flm_peak* peaks, std::int32_t count, std::int32
 
 /// Finds the crossings whose maxima lie in image rows [y_begin, y_end), appending them, sorted by
 /// (v, u), to out[report.candidates ...] up to `capacity` entries in all (the rest are counted in
-/// report.candidate_overflow). `rows` holds image rows [rows_first, rows_first + rows.height_px())
+/// report.candidate_overflow). A candidate's response is det(H) / A^2 at its maximum (A = l L:
+/// the product of the two lobe-mean second differences, DN^2, at most 2^31 - 1); its
+/// merged_count is merge_maxima's n_r. `rows` holds image rows [rows_first, rows_first + rows.height_px())
 /// of a frame frame_height_px tall; it must cover [max(0, y_begin - m), min(frame_height_px,
 /// y_end + m)) with m = flm_margin_rows(c). A band reads nothing else, so a device can call this
 /// as bands of rows arrive. Calling it over any partition of [0, frame_height_px) with one report
