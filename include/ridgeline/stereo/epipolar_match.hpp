@@ -195,11 +195,13 @@ class epipolar_matcher {
       const std::int32_t l = partner_[1][r];
       if (l >= 0 && partner_[0][l] != r) reason_[1][r] = unmatched_reason::left_right_mismatch;
     }
-    for (int s = 0; s < 2; ++s)
+    for (int s = 0; s < 2; ++s) {
+      std::uint32_t* counts = s == 0 ? stats_.left : stats_.right;
       for (std::int32_t a = 0; a < n_[s]; ++a) {
         if (reason_[s][a] == unmatched_reason::left_right_mismatch) partner_[s][a] = -1;
-        (s == 0 ? stats_.left : stats_.right)[static_cast<int>(reason_[s][a])]++;
+        counts[static_cast<int>(reason_[s][a])] += 1;
       }
+    }
     stats_.matches = static_cast<std::uint32_t>(count_);
     return status::ok;
   }
