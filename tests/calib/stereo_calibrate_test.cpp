@@ -147,9 +147,7 @@ inline sweep_result sweep(distortion_model model, std::uint64_t rigs) {
   return r;
 }
 
-}  // namespace stereo_calibrate_test
-
-using namespace stereo_calibrate_test;
+// The tests stay inside the namespace: in a unity build its names must not meet the other files'.
 
 TEST_CASE("stereo calibration: random rigs recover the truth within the reported sigmas") {
   // The model of the truth (k3 = 0): every error must be within the sigmas.
@@ -337,3 +335,5 @@ TEST_CASE("stereo calibration: rendered board pairs, detected, calibrate the rig
   CHECK(dR < 5e-3);
   CHECK(std::fabs(rig.left.camera.fx_px / scene.rig.left.camera.fx_px - 1.0) < 0.01);
 }
+
+}  // namespace stereo_calibrate_test

@@ -85,9 +85,7 @@ void check_calibration(const rig_set& s, const std::vector<std::string>& inputs,
   CHECK(figure(f, "right_reprojection_rms_px") < 0.1);
 }
 
-}  // namespace stereo_cli_test
-
-using namespace stereo_cli_test;
+// The tests stay inside the namespace: in a unity build its names must not meet the other files'.
 
 TEST_CASE("stereo-calibrate: rendered pairs of random rigs calibrate to their truth") {
   for (int seed : {11, 12}) {
@@ -214,3 +212,5 @@ TEST_CASE("stereo-calibrate: bad input gives a message and exit status 1") {
   r = run_tool({"stereo-board-pairs", "--poses", "0", "--out", out});
   CHECK(r.status == 2);
 }
+
+}  // namespace stereo_cli_test

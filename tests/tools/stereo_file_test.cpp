@@ -13,7 +13,7 @@
 #include "ridgeline/io/stereo_file.hpp"
 #include "tool_test_support.hpp"
 
-namespace {
+namespace stereo_file_test {
 
 using ridgeline::io::stereo_calibration_file;
 
@@ -79,7 +79,7 @@ std::string read_error(const std::string& text, ridgeline::status* code = nullpt
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-}  // namespace
+// The tests stay inside the namespace: in a unity build its names must not meet the other files'.
 
 TEST_CASE("stereo file: random rigs round trip bit for bit through the file") {
   std::mt19937_64 g(20261223);
@@ -253,3 +253,5 @@ TEST_CASE("stereo file: writing refuses values that cannot be read back") {
   CHECK(o.code == ridgeline::status::io_error);
   CHECK(has(o.error, "rig.json: cannot create"));
 }
+
+}  // namespace stereo_file_test
