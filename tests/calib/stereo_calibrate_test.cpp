@@ -333,6 +333,7 @@ TEST_CASE("stereo calibration: rendered board pairs, detected, calibrate the rig
   CHECK(dB < 0.005 * B);
   CHECK(dB < 5.0 * rep.baseline_sigma_mm + 0.001 * B);
   CHECK(dR < 5e-3);
+  CHECK(dR < 4.0 * rep.rotation_sigma_rad);
   CHECK(std::fabs(rig.left.camera.fx_px / scene.rig.left.camera.fx_px - 1.0) < 0.01);
 }
 

@@ -7,8 +7,9 @@
 // the usual bundle-adjusted method:
 //  1. Per camera, Zhang's method as the two-step calibration does it (calib/two_step.hpp):
 //     homographies, closed-form intrinsics, board poses, then two_step's block LM camera solver
-//     (detail::two_step_camera_solver) over the poses that camera sees, with the same automatic
-//     choice of distortion terms (calib/distortion_model.hpp). Each camera needs >= 3 poses.
+//     (detail::two_step_camera_solver) over the poses that camera sees, with the distortion
+//     terms of the options (k1, k2, p1, p2 by default; `automatic` makes two_step's choice by
+//     significance, calib/distortion_model.hpp). Each camera needs >= 3 poses.
 //  2. The relative pose right_from_left from the poses seen by both: each gives one candidate
 //     B_p A_p^-1 (A_p board -> left, B_p board -> right). The medoid candidate (least summed
 //     rotation angle x baseline + translation distance to the others) is the reference; the
@@ -79,7 +80,11 @@ struct stereo_calib_options {
   std::size_t min_common_poses = 3;      ///< poses seen by both cameras (>= 1)
   std::size_t min_dots_per_view = 8;     ///< >= 4 (a homography) in any case
   /// The distortion terms estimated, per camera; automatic: chosen in each camera's stage.
-  distortion_model distortion = distortion_model::automatic;
+  /// Default k1, k2, p1, p2 rather than automatic: boards that both cameras see stay in the
+  /// common view and leave the image corners empty, so the automatic choice fixes real terms
+  /// (on simulated rigs it fixed every term of a camera with k2 = -0.09) and what they did
+  /// moves into the rotation: 2-3 mrad, 6-10 of its sigmas, against ~1 sigma with k1k2p1p2.
+  distortion_model distortion = distortion_model::k1k2p1p2;
   double min_significance = 3.0;  ///< automatic: keep a term while |value| / sigma >= this
   lm_options lm{};                ///< both stages (max_iterations per run)
 };
