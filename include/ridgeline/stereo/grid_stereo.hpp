@@ -30,6 +30,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <initializer_list>
 
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/status.hpp"
