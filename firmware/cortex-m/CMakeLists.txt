@@ -13,10 +13,16 @@
 #   header checks                 every public header alone, -ffreestanding, C++17 and C++20
 #                                 (tests/headers, the host's generator)
 #   ridgeline_insn_bench_f*.elf   the extractor over the frame 0 and N times (scripts/bench-insn)
+#   ridgeline_grid_fw.elf         the laser-grid detection (FLM, RCM, topology) of an embedded
+#                                 frame, results out through the console (grid_fw.cpp)
+#   ridgeline_grid_only.elf       the grid detection alone, for the size report (grid_only.cpp);
+#                                 ridgeline_grid_flm_only.elf, ridgeline_grid_rcm_only.elf: one part
+#   ridgeline_grid_insn_bench_*.elf  not in the default build: scripts/bench-insn's second table
 # and after linking each ELF, a check that no heap or exception symbol is in it.
 # CTest: *_no_heap (and that the check rejects an object that allocates and throws); with a
 # qemu machine for the core, firmware_profile (the firmware under qemu against the host's
-# profile of the same frame); firmware_library_json_consumer (the PlatformIO package).
+# profile of the same frame) and firmware_grid (the grid firmware against the host's results);
+# firmware_library_json_consumer (the PlatformIO package).
 cmake_minimum_required(VERSION 3.16)
 project(ridgeline_firmware LANGUAGES CXX)
 enable_testing()
@@ -68,6 +74,8 @@ include(ExternalProject)
 set(host_dir ${CMAKE_CURRENT_BINARY_DIR}/host)
 set(frame_header ${host_dir}/generated/sim_frame.hpp)
 set(host_profile ${host_dir}/host_profile.txt)
+set(grid_frame_header ${host_dir}/generated/grid_frame.hpp)
+set(host_grid ${host_dir}/host_grid.txt)
 ExternalProject_Add(ridgeline_fw_host
   SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/host
   BINARY_DIR ${host_dir}
@@ -75,16 +83,21 @@ ExternalProject_Add(ridgeline_fw_host
              -DCMAKE_CXX_COMPILER=${RIDGELINE_HOST_CXX}
   INSTALL_COMMAND ""
   BUILD_ALWAYS ON  # its own build decides what is out of date (a changed header, say)
-  BUILD_BYPRODUCTS ${frame_header} ${host_profile})
+  BUILD_BYPRODUCTS ${frame_header} ${host_profile} ${grid_frame_header} ${host_grid})
 
 set(RIDGELINE_FW_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 set(linker_script ${CMAKE_CURRENT_SOURCE_DIR}/cortex-m.ld)
 
-# ridgeline_fw_image(<name> SOURCES ... [ENTRY <symbol>]): one bare-metal ELF, checked for heap
-# and exception symbols as soon as it is linked.
+# ridgeline_fw_image(<name> SOURCES ... [ENTRY <symbol>] [ON_REQUEST]): one bare-metal ELF,
+# checked for heap and exception symbols as soon as it is linked. ON_REQUEST: not in the
+# default build (and so no CTest check of it); built when named (scripts/bench-insn).
 function(ridgeline_fw_image name)
-  cmake_parse_arguments(ARG "" "ENTRY" "SOURCES" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
+  cmake_parse_arguments(ARG "ON_REQUEST" "ENTRY" "SOURCES" ${ARGN})
+  if(ARG_ON_REQUEST)
+    add_executable(${name} EXCLUDE_FROM_ALL ${ARG_SOURCES})
+  else()
+    add_executable(${name} ${ARG_SOURCES})
+  endif()
   set_target_properties(${name} PROPERTIES SUFFIX .elf CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
                                            CXX_EXTENSIONS OFF LINK_DEPENDS ${linker_script})
   target_link_libraries(${name} PRIVATE ridgeline::ridgeline)
@@ -102,6 +115,9 @@ function(ridgeline_fw_image name)
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake
     COMMAND ${CMAKE_SIZE} $<TARGET_FILE:${name}>
     VERBATIM)
+  if(ARG_ON_REQUEST)
+    return()
+  endif()
   add_test(NAME ${name}_no_heap
     COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DFILES=$<TARGET_FILE:${name}>
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake)
@@ -134,6 +150,31 @@ foreach(frames IN ITEMS 0 ${RIDGELINE_BENCH_FRAMES})
   target_compile_definitions(ridgeline_insn_bench_f${frames} PRIVATE RIDGELINE_BENCH_FRAMES=${frames})
 endforeach()
 
+# The laser-grid detection of issue 14 (grid_format.hpp): the firmware that runs it on the
+# embedded grid frame, and the detection alone (all of it, FLM alone, RCM alone) for the size
+# report.
+ridgeline_fw_image(ridgeline_grid_fw SOURCES startup.cpp grid_fw.cpp)
+foreach(part IN ITEMS grid_only:3 grid_flm_only:1 grid_rcm_only:2)
+  string(REPLACE ":" ";" part_pair ${part})
+  list(GET part_pair 0 part_name)
+  list(GET part_pair 1 part_value)
+  ridgeline_fw_image(ridgeline_${part_name} SOURCES grid_only.cpp ENTRY ridgeline_detect_grid)
+  target_compile_definitions(ridgeline_${part_name} PRIVATE RIDGELINE_FW_GRID_PART=${part_value})
+endforeach()
+# scripts/bench-insn's second table: the grid detection once (f0), then with N more runs of FLM,
+# of RCM or of the topology. Only built on request (bench-insn names them).
+foreach(variant IN ITEMS f0:0:0:0 flm:${RIDGELINE_BENCH_FRAMES}:0:0 rcm:0:${RIDGELINE_BENCH_FRAMES}:0
+                         topology:0:0:${RIDGELINE_BENCH_FRAMES})
+  string(REPLACE ":" ";" v ${variant})
+  list(GET v 0 v_name)
+  list(GET v 1 v_flm)
+  list(GET v 2 v_rcm)
+  list(GET v 3 v_topology)
+  ridgeline_fw_image(ridgeline_grid_insn_bench_${v_name} SOURCES startup.cpp grid_insn_bench.cpp ON_REQUEST)
+  target_compile_definitions(ridgeline_grid_insn_bench_${v_name} PRIVATE RIDGELINE_GRID_BENCH_FLM=${v_flm}
+                             RIDGELINE_GRID_BENCH_RCM=${v_rcm} RIDGELINE_GRID_BENCH_TOPOLOGY=${v_topology})
+endforeach()
+
 # The check must be able to fail: an object that does use the heap and throws.
 add_library(ridgeline_fw_heap_canary OBJECT heap_canary.cpp)
 target_compile_options(ridgeline_fw_heap_canary PRIVATE -fexceptions)
@@ -150,6 +191,12 @@ if(RIDGELINE_FW_QEMU_MACHINE)
             -DEXPECTED=${host_profile} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/firmware_profile.txt
             -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
   set_tests_properties(firmware_profile PROPERTIES LABELS cross TIMEOUT 180)
+  add_test(NAME firmware_grid
+    COMMAND ${CMAKE_COMMAND} -DQEMU=${RIDGELINE_QEMU_SYSTEM_ARM}
+            -DMACHINE=${RIDGELINE_FW_QEMU_MACHINE} -DELF=$<TARGET_FILE:ridgeline_grid_fw>
+            -DEXPECTED=${host_grid} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/firmware_grid.txt
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare_grid.cmake)
+  set_tests_properties(firmware_grid PROPERTIES LABELS cross TIMEOUT 120)
 endif()
 
 # The PlatformIO package for a board: the files library.json exports, and only those, build a

@@ -1,6 +1,8 @@
 # The firmware's host side, built with the host compiler as an external project of the
 # firmware build (firmware/cortex-m/CMakeLists.txt): renders the embedded frame (sim_frame.hpp)
-# and computes the reference profile (host_profile.txt) from it.
+# and computes the reference profile (host_profile.txt) from it; renders the embedded laser-grid
+# frame (grid_frame.hpp, with the Eigen-based simulator) and computes the grid detection's
+# reference results (host_grid.txt) from it.
 cmake_minimum_required(VERSION 3.16)
 project(ridgeline_firmware_host LANGUAGES CXX)
 
@@ -40,3 +42,32 @@ add_custom_command(OUTPUT ${host_profile}
   DEPENDS ridgeline_fw_host_reference
   COMMENT "Host reference profile of the firmware's frame")
 add_custom_target(ridgeline_fw_host_profile ALL DEPENDS ${host_profile})
+
+# The laser-grid frame (issue 14) and the grid detection's reference results.
+set(RIDGELINE_FW_GRID_SURFACE sphere CACHE STRING "Surface of the embedded grid frame (sim/grid_scene.hpp)")
+set(RIDGELINE_FW_GRID_SEED 14 CACHE STRING "Noise seed of the embedded grid frame")
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+add_executable(ridgeline_fw_grid_frame_gen grid_frame_gen.cpp)
+target_include_directories(ridgeline_fw_grid_frame_gen PRIVATE ${RIDGELINE_ROOT}/include)
+target_link_libraries(ridgeline_fw_grid_frame_gen PRIVATE Eigen3::Eigen)
+target_compile_options(ridgeline_fw_grid_frame_gen PRIVATE -Wall -Wextra -Werror)
+
+set(grid_frame_header ${CMAKE_CURRENT_BINARY_DIR}/generated/grid_frame.hpp)
+add_custom_command(OUTPUT ${grid_frame_header}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/generated
+  COMMAND ridgeline_fw_grid_frame_gen ${grid_frame_header} ${RIDGELINE_FW_GRID_SURFACE} ${RIDGELINE_FW_GRID_SEED}
+  DEPENDS ridgeline_fw_grid_frame_gen
+  COMMENT "Rendering the grid firmware's frame (${RIDGELINE_FW_GRID_SURFACE})")
+add_custom_target(ridgeline_fw_grid_frame ALL DEPENDS ${grid_frame_header})
+
+add_executable(ridgeline_fw_grid_host_reference grid_host_reference.cpp ${grid_frame_header})
+target_include_directories(ridgeline_fw_grid_host_reference PRIVATE
+  ${RIDGELINE_ROOT}/include ${CMAKE_CURRENT_SOURCE_DIR}/.. ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_options(ridgeline_fw_grid_host_reference PRIVATE -Wall -Wextra -Werror -fno-exceptions -fno-rtti)
+
+set(host_grid ${CMAKE_CURRENT_BINARY_DIR}/host_grid.txt)
+add_custom_command(OUTPUT ${host_grid}
+  COMMAND ridgeline_fw_grid_host_reference > ${host_grid}
+  DEPENDS ridgeline_fw_grid_host_reference
+  COMMENT "Host reference of the grid firmware's detection")
+add_custom_target(ridgeline_fw_host_grid ALL DEPENDS ${host_grid})
