@@ -43,6 +43,16 @@ set(qemu_machine_cortex-m7 mps2-an500)
 set(RIDGELINE_FW_QEMU_MACHINE "${qemu_machine_${RIDGELINE_CORTEX_M_NAME}}" CACHE STRING
     "qemu-system-arm machine that runs the firmware (empty: build only)")
 
+# The grid firmware (grid_fw.cpp) and its host side (the grid frame, rendered with the
+# Eigen-based simulator, and the host's results) are built where qemu can run the firmware:
+# elsewhere nothing would compare them, and the detection alone (grid_only.cpp) needs no frame.
+if(RIDGELINE_FW_QEMU_MACHINE)
+  set(grid_firmware_default ON)
+else()
+  set(grid_firmware_default OFF)
+endif()
+option(RIDGELINE_FW_GRID_FIRMWARE "Build the grid firmware and its host reference" ${grid_firmware_default})
+
 # Eigen (header-only) for the calib/ headers, looked up here too so that its target is visible
 # in this directory (an imported target is visible only where it was found and below).
 find_package(Eigen3 3.3 NO_MODULE QUIET)
@@ -74,16 +84,20 @@ include(ExternalProject)
 set(host_dir ${CMAKE_CURRENT_BINARY_DIR}/host)
 set(frame_header ${host_dir}/generated/sim_frame.hpp)
 set(host_profile ${host_dir}/host_profile.txt)
-set(grid_frame_header ${host_dir}/generated/grid_frame.hpp)
-set(host_grid ${host_dir}/host_grid.txt)
+set(grid_byproducts)
+if(RIDGELINE_FW_GRID_FIRMWARE)
+  set(grid_frame_header ${host_dir}/generated/grid_frame.hpp)
+  set(host_grid ${host_dir}/host_grid.txt)
+  set(grid_byproducts ${grid_frame_header} ${host_grid})
+endif()
 ExternalProject_Add(ridgeline_fw_host
   SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/host
   BINARY_DIR ${host_dir}
   CMAKE_ARGS -DRIDGELINE_ROOT=${RIDGELINE_ROOT} -DCMAKE_BUILD_TYPE=Release
-             -DCMAKE_CXX_COMPILER=${RIDGELINE_HOST_CXX}
+             -DCMAKE_CXX_COMPILER=${RIDGELINE_HOST_CXX} -DRIDGELINE_FW_GRID=${RIDGELINE_FW_GRID_FIRMWARE}
   INSTALL_COMMAND ""
   BUILD_ALWAYS ON  # its own build decides what is out of date (a changed header, say)
-  BUILD_BYPRODUCTS ${frame_header} ${host_profile} ${grid_frame_header} ${host_grid})
+  BUILD_BYPRODUCTS ${frame_header} ${host_profile} ${grid_byproducts})
 
 set(RIDGELINE_FW_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 set(linker_script ${CMAKE_CURRENT_SOURCE_DIR}/cortex-m.ld)
@@ -151,9 +165,11 @@ foreach(frames IN ITEMS 0 ${RIDGELINE_BENCH_FRAMES})
 endforeach()
 
 # The laser-grid detection of issue 14 (grid_format.hpp): the firmware that runs it on the
-# embedded grid frame, and the detection alone (all of it, FLM alone, RCM alone) for the size
-# report.
-ridgeline_fw_image(ridgeline_grid_fw SOURCES startup.cpp grid_fw.cpp)
+# embedded grid frame (RIDGELINE_FW_GRID_FIRMWARE), and the detection alone (all of it, FLM
+# alone, RCM alone) for the size report.
+if(RIDGELINE_FW_GRID_FIRMWARE)
+  ridgeline_fw_image(ridgeline_grid_fw SOURCES startup.cpp grid_fw.cpp)
+endif()
 foreach(part IN ITEMS grid_only:3 grid_flm_only:1 grid_rcm_only:2)
   string(REPLACE ":" ";" part_pair ${part})
   list(GET part_pair 0 part_name)
@@ -162,9 +178,13 @@ foreach(part IN ITEMS grid_only:3 grid_flm_only:1 grid_rcm_only:2)
   target_compile_definitions(ridgeline_${part_name} PRIVATE RIDGELINE_FW_GRID_PART=${part_value})
 endforeach()
 # scripts/bench-insn's second table: the grid detection once (f0), then with N more runs of FLM,
-# of RCM or of the topology. Only built on request (bench-insn names them).
-foreach(variant IN ITEMS f0:0:0:0 flm:${RIDGELINE_BENCH_FRAMES}:0:0 rcm:0:${RIDGELINE_BENCH_FRAMES}:0
-                         topology:0:0:${RIDGELINE_BENCH_FRAMES})
+# of RCM or of the topology. Only built on request (bench-insn names them); they embed the frame.
+set(grid_bench_variants)
+if(RIDGELINE_FW_GRID_FIRMWARE)
+  set(grid_bench_variants f0:0:0:0 flm:${RIDGELINE_BENCH_FRAMES}:0:0 rcm:0:${RIDGELINE_BENCH_FRAMES}:0
+                          topology:0:0:${RIDGELINE_BENCH_FRAMES})
+endif()
+foreach(variant IN LISTS grid_bench_variants)
   string(REPLACE ":" ";" v ${variant})
   list(GET v 0 v_name)
   list(GET v 1 v_flm)
@@ -191,6 +211,8 @@ if(RIDGELINE_FW_QEMU_MACHINE)
             -DEXPECTED=${host_profile} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/firmware_profile.txt
             -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
   set_tests_properties(firmware_profile PROPERTIES LABELS cross TIMEOUT 180)
+endif()
+if(RIDGELINE_FW_QEMU_MACHINE AND RIDGELINE_FW_GRID_FIRMWARE)
   add_test(NAME firmware_grid
     COMMAND ${CMAKE_COMMAND} -DQEMU=${RIDGELINE_QEMU_SYSTEM_ARM}
             -DMACHINE=${RIDGELINE_FW_QEMU_MACHINE} -DELF=$<TARGET_FILE:ridgeline_grid_fw>

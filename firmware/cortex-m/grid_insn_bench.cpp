@@ -6,7 +6,10 @@
 // frame, free of start-up, loader and output. The same source builds for the host and for
 // AArch64 Linux (extras from the command line) and as Cortex-M firmware (extras fixed at build
 // time by RIDGELINE_GRID_BENCH_FLM, _RCM, _TOPOLOGY, as qemu passes no arguments to it). It
-// prints a checksum of the results' text form (grid_format.hpp), which every target must share.
+// prints a checksum of the results' text form (grid_format.hpp) without the refined points'
+// floats, which every target must share: candidates, outcomes, counts, topology. The floats
+// differ in their last bits between targets that fuse multiply-adds and those that do not
+// (firmware_grid compares them with a tolerance), so the points only enter the second checksum.
 #include <cstddef>
 #include <cstdint>
 
@@ -17,13 +20,19 @@ namespace {
 
 ridgeline_fw::grid_state state;
 
-// FNV-1a over the text form.
+// FNV-1a over the text form (one line per write): h over the lines without floats, all over all.
 struct hash_tx {
   std::uint32_t h = 2166136261u;
+  std::uint32_t all = 2166136261u;
   void write(const char* data, std::size_t size) noexcept {
-    for (std::size_t i = 0; i < size; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 16777619u;
+    const bool floats = size > 0 && (data[0] == 'p' || data[0] == 'q');
+    for (std::size_t i = 0; i < size; ++i) {
+      if (!floats) h = (h ^ static_cast<unsigned char>(data[i])) * 16777619u;
+      all = (all ^ static_cast<unsigned char>(data[i])) * 16777619u;
+    }
   }
 };
+std::uint32_t points_checksum = 0;
 
 std::uint32_t run(std::int32_t flm_extra, std::int32_t rcm_extra, std::int32_t topology_extra) noexcept {
   using namespace ridgeline_fw;
@@ -36,6 +45,7 @@ std::uint32_t run(std::int32_t flm_extra, std::int32_t rcm_extra, std::int32_t t
     state.topology_status = state.topology.build(state.points, state.refined, grid_topology_config());
   hash_tx tx;
   write_grid(tx, grid_frame::width_px, grid_frame::height_px, state);
+  points_checksum = tx.all;
   return tx.h;
 }
 
@@ -53,7 +63,8 @@ int firmware_main() {
   const std::uint32_t checksum = run(RIDGELINE_GRID_BENCH_FLM, RIDGELINE_GRID_BENCH_RCM, RIDGELINE_GRID_BENCH_TOPOLOGY);
   ridgeline_fw::line_formatter f;
   f.text("checksum ").number(checksum).text(" candidates ").number(state.flm.candidates);
-  f.text(" refined ").number(static_cast<std::uint32_t>(state.refined)).text("\n");
+  f.text(" refined ").number(static_cast<std::uint32_t>(state.refined)).text(" points ").number(points_checksum);
+  f.text("\n");
   char line[ridgeline_fw::line_formatter::capacity_chars + 1] = {};
   for (std::size_t i = 0; i < f.size(); ++i) line[i] = f.data()[i];
   ridgeline_fw::semihosting::write0(line);
@@ -68,8 +79,8 @@ int main(int argc, char** argv) {
   const int rcm = argc > 2 ? std::atoi(argv[2]) : 0;
   const int topology = argc > 3 ? std::atoi(argv[3]) : 0;
   const std::uint32_t checksum = run(flm, rcm, topology);
-  std::printf("checksum %d candidates %d refined %d\n", static_cast<int>(checksum), static_cast<int>(state.flm.candidates),
-              static_cast<int>(state.refined));
+  std::printf("checksum %d candidates %d refined %d points %d\n", static_cast<int>(checksum),
+              static_cast<int>(state.flm.candidates), static_cast<int>(state.refined), static_cast<int>(points_checksum));
   return 0;
 }
 #endif

@@ -43,7 +43,12 @@ add_custom_command(OUTPUT ${host_profile}
   COMMENT "Host reference profile of the firmware's frame")
 add_custom_target(ridgeline_fw_host_profile ALL DEPENDS ${host_profile})
 
-# The laser-grid frame (issue 14) and the grid detection's reference results.
+# The laser-grid frame (issue 14) and the grid detection's reference results (only for a
+# firmware build that runs the grid firmware: RIDGELINE_FW_GRID_FIRMWARE there).
+option(RIDGELINE_FW_GRID "Render the grid frame and compute the grid reference" ON)
+if(NOT RIDGELINE_FW_GRID)
+  return()
+endif()
 set(RIDGELINE_FW_GRID_SURFACE sphere CACHE STRING "Surface of the embedded grid frame (sim/grid_scene.hpp)")
 set(RIDGELINE_FW_GRID_SEED 14 CACHE STRING "Noise seed of the embedded grid frame")
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
