@@ -59,18 +59,24 @@ inline ridgeline::grid::rcm_config grid_rcm_config() noexcept {
   return ridgeline::grid::rcm_config_for(3.0f / 2.3548f, 38.0f);
 }
 
+/// The topology for the same spacing. The frame's sphere bends the strips by more than the
+/// default 4 degrees between neighbours and changes the spacing along them by more than 12 %
+/// (it is 2.6 spacings wide in a 320 px frame), so both limits are wider than the defaults.
 inline ridgeline::grid::topology_config grid_topology_config() noexcept {
   ridgeline::grid::topology_config c;
   c.spacing_px = 38.0f;
+  c.max_angle_rad = 0.25f;
+  c.step_tolerance = 0.25f;
   return c;
 }
 
-constexpr std::size_t grid_integral_words =
-    ridgeline::grid::flm_integral_words(grid_max_width_px, grid_band_rows, grid_flm_config());
+/// FLM's workspace: the band's integral image with its margins and three rows of coarse responses.
+constexpr std::size_t grid_workspace_words =
+    ridgeline::grid::flm_workspace_words(grid_max_width_px, grid_band_rows, grid_flm_config());
 
 /// Everything the detection of one frame writes: static in the images (.bss).
 struct grid_state {
-  std::uint32_t integral[grid_integral_words];
+  std::uint32_t flm_words[grid_workspace_words];
   ridgeline::grid::flm_peak peaks[grid_peak_capacity];
   ridgeline::grid::crossing_candidate candidates[grid_max_crossings];
   ridgeline::grid::crossing_point points[grid_max_crossings];
@@ -86,7 +92,7 @@ struct grid_state {
 
 /// FLM over the frame (find_crossings: the levels, then band by band).
 inline void grid_run_flm(const ridgeline::image_view<std::uint8_t>& img, grid_state& s) noexcept {
-  const ridgeline::grid::flm_workspace ws{s.integral, grid_integral_words, s.peaks, grid_peak_capacity};
+  const ridgeline::grid::flm_workspace ws{s.flm_words, grid_workspace_words, s.peaks, grid_peak_capacity};
   s.flm_status = ridgeline::grid::find_crossings(img, grid_flm_config(), ws, s.candidates, grid_max_crossings, s.flm);
 }
 
