@@ -5,7 +5,8 @@
 //
 // Settings: the embedded frame's (host/grid_frame_gen.cpp): strips 3 px wide (FWHM), grid
 // spacing about 38 px. Storage: static, no heap; FLM runs band by band over an integral image
-// of grid_band_rows rows and its margins (80 KB for 320 px), so that it fits a 128 KB RAM.
+// of grid_band_rows rows and its margins (80.9 KB for 320 px, with its coarse rows 88.6 KB), so
+// that it fits cortex-m.ld's 128 KB RAM with 30 KB of stack.
 //
 // Text form, one line each (integers only):
 //   grid <w>x<h> 8-bit
