@@ -1,5 +1,5 @@
 // Host build step of the firmware: renders the laser-grid frame that the grid images embed
-// (grid_fw.cpp, grid_only.cpp's callers, grid_insn_bench.cpp), with the simulator of issue 14
+// (grid_fw.cpp, grid_insn_bench.cpp, and the host's grid_host_reference.cpp), with the simulator of issue 14
 // (sim/grid_scene.hpp, sim/grid_render.hpp; Eigen, host only).
 //
 //   ridgeline_fw_grid_frame_gen <out.hpp> <surface> <seed> [out.pgm]
@@ -8,9 +8,9 @@
 // grid (35 crossings) at a pitch of 38 px at 600 mm, strips 3 px wide (FWHM), light distortion,
 // the grid rolled by 3 degrees so that no strip runs along a pixel row or column. As for
 // sim_frame.hpp, the frame is rendered here and its bytes embedded, so that the firmware and
-// the host reference detect on the very same pixels. The left camera's visible crossings'
-// truth goes into the header too (as comments and an array), for a reader and for a check that
-// the embedded frame is a fair one.
+// the host reference detect on the very same pixels. The number of crossings visible in this
+// (left) camera and their true positions go into the header too (a constant and comments), for
+// a reader to judge the detection by.
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
