@@ -1,6 +1,6 @@
 // Host build step of the firmware: renders the laser-grid frame that the grid images embed
-// (grid_fw.cpp, grid_insn_bench.cpp, and the host's grid_host_reference.cpp), with the simulator of issue 14
-// (sim/grid_scene.hpp, sim/grid_render.hpp; Eigen, host only).
+// (grid_fw.cpp, grid_insn_bench.cpp, and the host's grid_host_reference.cpp), with the
+// simulator of issue 14 (sim/grid_scene.hpp, sim/grid_render.hpp; Eigen, host only).
 //
 //   ridgeline_fw_grid_frame_gen <out.hpp> <surface> <seed> [out.pgm]
 //
