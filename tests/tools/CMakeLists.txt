@@ -61,7 +61,7 @@ if(TARGET ridgeline::calib)
 
   ridgeline_add_doctest_executable(ridgeline_tools_calib_tests
     SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
-            scan_analysis_io_test.cpp
+            scan_analysis_io_test.cpp grid_cli_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
@@ -69,4 +69,6 @@ if(TARGET ridgeline::calib)
     RIDGELINE_GEOMETRY_B_DIR="${geometry_b_dir}"
     RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_calib")
   add_dependencies(ridgeline_tools_calib_tests ridgeline_cli)
+  # The stereo calibration file and `ridgeline stereo-calibrate` (issue 14).
+  target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp stereo_cli_test.cpp)
 endif()
