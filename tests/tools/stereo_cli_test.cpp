@@ -209,6 +209,17 @@ TEST_CASE("stereo-calibrate: bad input gives a message and exit status 1") {
   r = run_tool({"stereo-calibrate", "--help"});
   CHECK(r.status == 0);
   CHECK(has(r.out, "ridgeline-stereo-calibration"));
+  // `ridgeline help` knows both commands and shows the same text; the overview lists them.
+  for (const char* cmd : {"stereo-calibrate", "stereo-board-pairs"}) {
+    CAPTURE(cmd);
+    const auto h = run_tool({"help", cmd});
+    CHECK(h.status == 0);
+    CHECK(h.out == r.out);
+  }
+  const auto overview = run_tool({"--help"});
+  CHECK(has(overview.out, "  stereo-calibrate "));
+  CHECK(has(overview.out, "  stereo-board-pairs "));
+  CHECK(has(overview.out, "  grid "));
   r = run_tool({"stereo-board-pairs", "--poses", "0", "--out", out});
   CHECK(r.status == 2);
 }

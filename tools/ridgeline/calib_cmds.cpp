@@ -210,31 +210,6 @@ io::outcome parse_steps_csv(const std::string& path, std::vector<step_entry>& ou
   return io::outcome::success();
 }
 
-// "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]" (diameter default: half the pitch). The diameter is
-// part of the dot model: a circular dot's centroid is not the image of its centre.
-bool parse_board(const std::string& spec, calib::dot_grid_board& b) {
-  if (spec.compare(0, 5, "dots:") != 0) return false;
-  const std::size_t x = spec.find('x', 5), colon = spec.find(':', 5);
-  if (x == std::string::npos || colon == std::string::npos || x > colon) return false;
-  const std::size_t colon2 = spec.find(':', colon + 1);
-  std::int64_t rows = 0, cols = 0;
-  double pitch = 0.0;
-  if (!parse_int_option(spec.substr(5, x - 5), "board", 3, 64, rows).ok()) return false;
-  if (!parse_int_option(spec.substr(x + 1, colon - x - 1), "board", 3, 64, cols).ok()) return false;
-  if (!parse_double_option(spec.substr(colon + 1, colon2 == std::string::npos ? std::string::npos : colon2 - colon - 1),
-                           "board", 1e-3, 1e4, pitch).ok())
-    return false;
-  double diameter = pitch / 2.0;
-  if (colon2 != std::string::npos &&
-      (!parse_double_option(spec.substr(colon2 + 1), "board", 0.0, 1e4, diameter).ok() || !(diameter < pitch)))
-    return false;
-  if (rows * cols > 512) return false;
-  b.rows = static_cast<std::int32_t>(rows);
-  b.cols = static_cast<std::int32_t>(cols);
-  b.pitch_mm = pitch;
-  b.dot_diameter_mm = diameter;
-  return true;
-}
 
 // Stripe centres of a laser image as image points, for an axis.
 io::outcome stripe_points(frame_runner& runner, const io::pgm_image& img, stripe_axis axis,
@@ -522,6 +497,33 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
 }
 
 }  // namespace
+
+// "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]" (diameter default: half the pitch). The diameter is
+// part of the dot model: a circular dot's centroid is not the image of its centre. Declared in
+// cli.hpp: stereo-calibrate reads --board with it too.
+bool parse_board(const std::string& spec, calib::dot_grid_board& b) {
+  if (spec.compare(0, 5, "dots:") != 0) return false;
+  const std::size_t x = spec.find('x', 5), colon = spec.find(':', 5);
+  if (x == std::string::npos || colon == std::string::npos || x > colon) return false;
+  const std::size_t colon2 = spec.find(':', colon + 1);
+  std::int64_t rows = 0, cols = 0;
+  double pitch = 0.0;
+  if (!parse_int_option(spec.substr(5, x - 5), "board", 3, 64, rows).ok()) return false;
+  if (!parse_int_option(spec.substr(x + 1, colon - x - 1), "board", 3, 64, cols).ok()) return false;
+  if (!parse_double_option(spec.substr(colon + 1, colon2 == std::string::npos ? std::string::npos : colon2 - colon - 1),
+                           "board", 1e-3, 1e4, pitch).ok())
+    return false;
+  double diameter = pitch / 2.0;
+  if (colon2 != std::string::npos &&
+      (!parse_double_option(spec.substr(colon2 + 1), "board", 0.0, 1e4, diameter).ok() || !(diameter < pitch)))
+    return false;
+  if (rows * cols > 512) return false;
+  b.rows = static_cast<std::int32_t>(rows);
+  b.cols = static_cast<std::int32_t>(cols);
+  b.pitch_mm = pitch;
+  b.dot_diameter_mm = diameter;
+  return true;
+}
 
 int run_calibrate(int argc, char** argv) {
   constexpr const char* command = "calibrate";

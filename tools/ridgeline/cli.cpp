@@ -116,6 +116,8 @@ constexpr const char* main_usage =
     "  receive    scans from a ridgeline-head over TCP or serial: profiles, depth map, results\n"
     "  grid       3-D points of a laser grid from a calibrated stereo pair (CSV, PLY, overlay)\n"
     "  simulate-grid  render a laser-grid stereo pair with its rig and ground truth\n"
+    "  stereo-calibrate  calibrate a camera pair from board image pairs (stereo calibration JSON)\n"
+    "  stereo-board-pairs  render board image pairs of a random camera pair, with its truth\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -432,7 +434,8 @@ constexpr const char* receive_usage =
 constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
-    "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume), or the overview.\n";
+    "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
+    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs), or the overview.\n";
 
 }  // namespace
 
@@ -447,7 +450,8 @@ const char* usage_text(const std::string& command) {
   if (command == "scan") return scan_usage;
   if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
-  return grid_usage_text(command);
+  if (const char* text = grid_usage_text(command)) return text;
+  return stereo_usage_text(command);
 }
 
 io::outcome parse_int_options(const parsed_args& a, const std::vector<int_option>& table) {

@@ -9,6 +9,10 @@
 
 #include "ridgeline/io/outcome.hpp"
 
+namespace ridgeline::calib {
+struct dot_grid_board;
+}  // namespace ridgeline::calib
+
 namespace ridgeline::cli {
 
 /// Exit statuses of every subcommand.
@@ -101,6 +105,14 @@ int run_grid(int argc, char** argv);
 int run_simulate_grid(int argc, char** argv);
 /// The usage texts of "grid" and "simulate-grid" (nullptr for other commands).
 const char* grid_usage_text(const std::string& command);
+/// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
+/// for other commands).
+const char* stereo_usage_text(const std::string& command);
+
+/// calib_cmds.cpp (builds with Eigen only): a board spec "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]"
+/// (3..64 rows and columns, at most 512 dots; the diameter defaults to half the pitch), as
+/// `calibrate` and `stereo-calibrate` read --board. False when malformed or out of range.
+bool parse_board(const std::string& spec, calib::dot_grid_board& b);
 
 }  // namespace ridgeline::cli
 

@@ -83,6 +83,10 @@ int parse_stereo_args(int argc, char** argv, const char* command, const std::vec
 
 }  // namespace
 
+const char* stereo_usage_text(const std::string& command) {
+  return command == "stereo-calibrate" || command == "stereo-board-pairs" ? stereo_usage : nullptr;
+}
+
 #ifndef RIDGELINE_TOOL_HAS_CALIB
 
 namespace {
@@ -110,31 +114,6 @@ int fail(const char* command, const std::string& message) {
   std::fflush(stdout);
   std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
   return exit_bad_input;
-}
-
-// "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]" as `ridgeline calibrate` reads it (calib_cmds.cpp).
-bool parse_board(const std::string& spec, calib::dot_grid_board& b) {
-  if (spec.compare(0, 5, "dots:") != 0) return false;
-  const std::size_t x = spec.find('x', 5), colon = spec.find(':', 5);
-  if (x == std::string::npos || colon == std::string::npos || x > colon) return false;
-  const std::size_t colon2 = spec.find(':', colon + 1);
-  std::int64_t rows = 0, cols = 0;
-  double pitch = 0.0;
-  if (!parse_int_option(spec.substr(5, x - 5), "board", 3, 64, rows).ok()) return false;
-  if (!parse_int_option(spec.substr(x + 1, colon - x - 1), "board", 3, 64, cols).ok()) return false;
-  if (!parse_double_option(spec.substr(colon + 1, colon2 == std::string::npos ? std::string::npos : colon2 - colon - 1),
-                           "board", 1e-3, 1e4, pitch).ok())
-    return false;
-  double diameter = pitch / 2.0;
-  if (colon2 != std::string::npos &&
-      (!parse_double_option(spec.substr(colon2 + 1), "board", 0.0, 1e4, diameter).ok() || !(diameter < pitch)))
-    return false;
-  if (rows * cols > 512) return false;
-  b.rows = static_cast<std::int32_t>(rows);
-  b.cols = static_cast<std::int32_t>(cols);
-  b.pitch_mm = pitch;
-  b.dot_diameter_mm = diameter;
-  return true;
 }
 
 using stereo_detector = calib::board_detector<65536, 8192, 512>;
