@@ -633,16 +633,17 @@ status find_crossings_band(const image_view<Pixel>& rows, std::int32_t rows_firs
   return report.candidate_overflow > 0 || report.peak_overflow > 0 ? status::buffer_full : status::ok;
 }
 
-/// The whole frame: measures the levels (measure_levels), then runs find_crossings_band over
-/// bands as tall as the workspace's integral image allows. Returns what find_crossings_band
-/// returns; invalid_argument also for an empty image or a workspace too small for one row band.
-/// report is reset first.
+/// The whole frame with levels the caller has (measure_levels on this image, or e.g. the
+/// previous frame's): runs find_crossings_band over bands as tall as the workspace's integral
+/// image allows. Returns what find_crossings_band returns; invalid_argument also for an empty
+/// image or a workspace too small for one row band. report is reset first. With
+/// lv = measure_levels(img, c) it gives exactly what the overload below gives.
 template <typename Pixel>
-status find_crossings(const image_view<Pixel>& img, const flm_config& c, const flm_workspace& ws,
-                      crossing_candidate* out, std::int32_t capacity, flm_report& report) noexcept {
+status find_crossings(const image_view<Pixel>& img, const flm_config& c, const flm_levels& lv,
+                      const flm_workspace& ws, crossing_candidate* out, std::int32_t capacity,
+                      flm_report& report) noexcept {
   report = flm_report{};
   if (validate(c) != status::ok || img.empty()) return status::invalid_argument;
-  const flm_levels lv = measure_levels(img, c);
   const std::int32_t m = flm_margin_rows(c);
   const std::size_t per_row = static_cast<std::size_t>(img.width_px()) + 1;
   const std::size_t cw = flm_coarse_words(img.width_px(), c);
@@ -659,6 +660,20 @@ status find_crossings(const image_view<Pixel>& img, const flm_config& c, const f
     if (s != status::ok) worst = s;
   }
   return worst;
+}
+
+/// The whole frame: measures the levels (measure_levels), then runs find_crossings_band over
+/// bands as tall as the workspace's integral image allows (the overload above). Returns what
+/// find_crossings_band returns; invalid_argument also for an empty image or a workspace too
+/// small for one row band. report is reset first.
+template <typename Pixel>
+status find_crossings(const image_view<Pixel>& img, const flm_config& c, const flm_workspace& ws,
+                      crossing_candidate* out, std::int32_t capacity, flm_report& report) noexcept {
+  if (validate(c) != status::ok || img.empty()) {
+    report = flm_report{};
+    return status::invalid_argument;
+  }
+  return find_crossings(img, c, measure_levels(img, c), ws, out, capacity, report);
 }
 
 }  // namespace grid

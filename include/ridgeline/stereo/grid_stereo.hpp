@@ -247,20 +247,44 @@ float estimate_strip_fwhm(const image_view<Pixel>& img, const grid::flm_levels& 
   return select_kth(scratch, n, n / 2);
 }
 
-/// The median nearest-neighbour distance of n candidates (px); 0 for fewer than 4. O(n^2).
-/// The nearest neighbour of a crossing is one grid step away along a strip, so the median is
-/// the spacing as long as most candidates are true crossings.
+/// The median nearest-neighbour distance of n candidates (px); 0 for fewer than 4. The nearest
+/// neighbour of a crossing is one grid step away along a strip, so the median is the spacing
+/// as long as most candidates are true crossings. Candidates sorted by v_px (FLM's order) are
+/// searched outwards from each one until the row distance alone exceeds the best found (the
+/// same minimum as comparing all pairs, in about O(n sqrt n)); any other order compares all
+/// pairs, O(n^2).
 template <std::size_t N>
 float median_neighbour_distance(const grid::crossing_candidate* c, std::size_t n, float (&scratch)[N]) noexcept {
   if (n < 4) return 0.0f;
   const std::size_t m = n < N ? n : N;
+  bool sorted = true;
+  for (std::size_t k = 1; k < n && sorted; ++k) sorted = c[k - 1].v_px <= c[k].v_px;
+  const auto d2_of = [&](std::size_t a, std::size_t b) {
+    const std::int64_t du = c[a].u_px - c[b].u_px, dv = c[a].v_px - c[b].v_px;
+    return du * du + dv * dv;
+  };
   for (std::size_t a = 0; a < m; ++a) {
     std::int64_t best = -1;
-    for (std::size_t b = 0; b < n; ++b) {
-      if (a == b) continue;
-      const std::int64_t du = c[a].u_px - c[b].u_px, dv = c[a].v_px - c[b].v_px;
-      const std::int64_t d2 = du * du + dv * dv;
+    const auto consider = [&](std::size_t b) {
+      const std::int64_t d2 = d2_of(a, b);
       if (d2 > 0 && (best < 0 || d2 < best)) best = d2;
+    };
+    if (sorted) {
+      // Rows further than sqrt(best) cannot hold a nearer neighbour; d2 == 0 (a repeated
+      // position) is skipped as in the full comparison.
+      for (std::size_t b = a + 1; b < n; ++b) {
+        const std::int64_t dv = c[b].v_px - c[a].v_px;
+        if (best >= 0 && dv * dv > best) break;
+        consider(b);
+      }
+      for (std::size_t b = a; b-- > 0;) {
+        const std::int64_t dv = c[a].v_px - c[b].v_px;
+        if (best >= 0 && dv * dv > best) break;
+        consider(b);
+      }
+    } else {
+      for (std::size_t b = 0; b < n; ++b)
+        if (b != a) consider(b);
     }
     scratch[a] = best < 0 ? 0.0f : std::sqrt(static_cast<float>(best));
   }
@@ -323,8 +347,11 @@ class grid_stereo_pipeline {
     // The strip width, measured per image when the caller gives none.
     grid::flm_config fc = cfg_.flm;
     r.strip_width_px = cfg_strip_width_px_ > 0.0f ? cfg_strip_width_px_ : static_cast<float>(fc.strip_width_px);
+    // The frame's levels, measured once: the strip measure and FLM both use them (they depend
+    // on level_row_step and min_contrast_noise, not on the strip width set below).
+    const grid::flm_levels levels = grid::measure_levels(img, fc);
     if (!(cfg_strip_width_px_ > 0.0f) && auto_strip_) {
-      const float w = detail::estimate_strip_fwhm(img, grid::measure_levels(img, fc), scratch_);
+      const float w = detail::estimate_strip_fwhm(img, levels, scratch_);
       if (w > 0.0f) {
         const float lo = static_cast<float>(grid::flm_min_strip_width_px), hi = static_cast<float>(grid::flm_max_strip_width_px);
         r.strip_width_px = w < lo ? lo : (w > hi ? hi : w);
@@ -335,7 +362,7 @@ class grid_stereo_pipeline {
     const grid::flm_workspace ws{integral_, integral_capacity, peaks_, peak_capacity};
     // Too few rows for one band beyond the filter margins at this strip width: a capacity limit.
     if (grid::flm_workspace_words(img.width_px(), 1, fc) > integral_capacity) return status::too_large;
-    const status st = grid::find_crossings(img, fc, ws, c.candidates, static_cast<std::int32_t>(N), r.flm);
+    const status st = grid::find_crossings(img, fc, levels, ws, c.candidates, static_cast<std::int32_t>(N), r.flm);
     if (st == status::invalid_argument) return st;
     c.candidate_count = static_cast<std::size_t>(r.flm.candidates);
     c.point_count = 0;
