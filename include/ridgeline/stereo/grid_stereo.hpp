@@ -214,6 +214,17 @@ float estimate_strip_fwhm(const image_view<Pixel>& img, const grid::flm_levels& 
     while (x < W - 4 && n < N) {
       if (static_cast<std::int32_t>(p[x]) <= thr) {
         ++x;
+        // Skip the background 8 pixels at a time (a branch-free maximum per block); the
+        // first block with a pixel above thr is scanned pixel by pixel as before.
+        while (x + 8 <= W - 4) {
+          std::int32_t hi = static_cast<std::int32_t>(p[x]);
+          for (std::int32_t k = 1; k < 8; ++k) {
+            const std::int32_t v = static_cast<std::int32_t>(p[x + k]);
+            hi = v > hi ? v : hi;
+          }
+          if (hi > thr) break;
+          x += 8;
+        }
         continue;
       }
       const std::int32_t a = x;
