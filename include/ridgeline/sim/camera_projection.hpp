@@ -25,13 +25,12 @@ inline void distort_normalised(const calib::camera_intrinsics& c, double x, doub
   yd = y * radial + c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y;
 }
 
-/// Inverts distort_normalised by Newton's method started at (xd, yd). Returns false (x, y then
-/// hold the last iterate) when it does not converge to 1e-13 within 20 steps or meets a
-/// singular Jacobian, which happens only far outside any real lens's field of view.
-inline bool undistort_normalised(const calib::camera_intrinsics& c, double xd, double yd, double& x,
-                                 double& y) noexcept {
-  x = xd;
-  y = yd;
+/// Inverts distort_normalised by Newton's method started at the (x, y) given (for example a
+/// neighbouring pixel's solution). Returns true once a step is below tolerance (|dx| + |dy|,
+/// unitless); false (x, y then hold the last iterate) when it does not converge within 20 steps
+/// or meets a singular Jacobian, which happens only far outside any real lens's field of view.
+inline bool undistort_normalised_from(const calib::camera_intrinsics& c, double xd, double yd, double& x,
+                                      double& y, double tolerance) noexcept {
   for (int it = 0; it < 20; ++it) {
     const double r2 = x * x + y * y;
     const double radial = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
@@ -47,9 +46,19 @@ inline bool undistort_normalised(const calib::camera_intrinsics& c, double xd, d
     const double dy = (a * fy - b * fx) / det;
     x -= dx;
     y -= dy;
-    if (std::fabs(dx) + std::fabs(dy) < 1e-13) return true;
+    if (std::fabs(dx) + std::fabs(dy) < tolerance) return true;
   }
   return false;
+}
+
+/// Inverts distort_normalised by Newton's method started at (xd, yd). Returns false (x, y then
+/// hold the last iterate) when it does not converge to 1e-13 within 20 steps or meets a
+/// singular Jacobian, which happens only far outside any real lens's field of view.
+inline bool undistort_normalised(const calib::camera_intrinsics& c, double xd, double yd, double& x,
+                                 double& y) noexcept {
+  x = xd;
+  y = yd;
+  return undistort_normalised_from(c, xd, yd, x, y, 1e-13);
 }
 
 /// Projects a camera-frame point (mm) to pixels. Returns false, leaving u and v unchanged,

@@ -42,24 +42,7 @@ namespace detail {
 // three steps instead of the cold start's five or six. false when it does not converge.
 inline bool undistort_seeded(const calib::camera_intrinsics& c, double xd, double yd, double& x,
                              double& y) noexcept {
-  for (int it = 0; it < 20; ++it) {
-    const double r2 = x * x + y * y;
-    const double radial = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
-    const double dradial = c.k1 + r2 * (2.0 * c.k2 + 3.0 * c.k3 * r2);
-    const double fx = x * radial + 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x) - xd;
-    const double fy = y * radial + c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y - yd;
-    const double a = radial + 2.0 * x * x * dradial + 2.0 * c.p1 * y + 6.0 * c.p2 * x;
-    const double b = 2.0 * x * y * dradial + 2.0 * c.p1 * x + 2.0 * c.p2 * y;
-    const double d = radial + 2.0 * y * y * dradial + 6.0 * c.p1 * y + 2.0 * c.p2 * x;
-    const double det = a * d - b * b;
-    if (!(std::fabs(det) > 1e-12)) return false;
-    const double dx = (d * fx - b * fy) / det;
-    const double dy = (a * fy - b * fx) / det;
-    x -= dx;
-    y -= dy;
-    if (std::fabs(dx) + std::fabs(dy) < 1e-14) return true;
-  }
-  return false;
+  return undistort_normalised_from(c, xd, yd, x, y, 1e-14);
 }
 
 // The undistorted normalised coordinates of pixel (u, v), seeded by (x, y) when `seeded`.
