@@ -426,8 +426,8 @@ int main(int argc, char** argv) {
                 f.ms_flm, f.ms_rcm, f.ms_topology, f.ms_match, f.heap,
                 goals.empty() ? "met" : ("NOT met:" + goals).c_str());
     if (f.opencv_rms_mm >= 0.0)
-      std::printf("%-8s %-15s   OpenCV triangulatePoints (DLT) on the same matches: RMS %.4f mm (ours %.4f)\n", "",
-                  "", f.opencv_rms_mm, f.rms_mm);
+      std::printf("%-8s %-15s   OpenCV triangulatePoints (DLT) on the same matches: RMS %.4f mm (ours on the same points, RMS all: %.4f)\n", "",
+                  "", f.opencv_rms_mm, f.rms_all_mm);
     json.begin_row();
     json.add("preset", sc.preset);
     json.add("scene", sc.name);
