@@ -2,7 +2,7 @@
 
 # The stages of the pipeline that have unit tests: tests/<stage>/*_test.cpp joins the suite.
 # A stage without a folder (yet) simply contributes nothing.
-set(RIDGELINE_TEST_STAGES core extract sim calib depth measure proto grid stereo)
+set(RIDGELINE_TEST_STAGES core extract sim calib depth measure proto grid stereo sweep photometric fusion)
 
 # A local escape hatch while a test is being written: a regex of test files to leave out,
 # e.g. -DRIDGELINE_TEST_EXCLUDE=extract/foo_test. Empty (everything) by default and in CI.

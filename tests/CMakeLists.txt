@@ -5,11 +5,12 @@ include(${PROJECT_SOURCE_DIR}/cmake/RidgelineTesting.cmake)
 
 ridgeline_collect_test_sources(RIDGELINE_TEST_SOURCES)
 # The calibration tests (tests/calib/, the laser-grid and stereo tests tests/grid/ and tests/stereo/,
-# and those of the calibration-scene, scan and grid simulators,
-# sim/calib_*_test.cpp, sim/scan_*_test.cpp and sim/grid_*_test.cpp) need Eigen
+# the laser-sweep and photometric tests tests/sweep/, tests/photometric/ and tests/fusion/, and
+# those of the calibration-scene, scan, grid and sweep simulators, sim/calib_*_test.cpp,
+# sim/scan_*_test.cpp, sim/grid_*_test.cpp and sim/sweep_*_test.cpp) need Eigen
 # (ridgeline::calib) and form an executable of their own; without Eigen they are left out.
 set(RIDGELINE_CALIB_TEST_SOURCES ${RIDGELINE_TEST_SOURCES})
-list(FILTER RIDGELINE_CALIB_TEST_SOURCES INCLUDE REGEX "/calib/|/grid/|/stereo/|/(calib|scan|grid|stereo)_[a-z_]*_test\\.cpp$")
+list(FILTER RIDGELINE_CALIB_TEST_SOURCES INCLUDE REGEX "/calib/|/grid/|/stereo/|/sweep/|/photometric/|/fusion/|/(calib|scan|grid|stereo|sweep)_[a-z_]*_test\\.cpp$")
 list(REMOVE_ITEM RIDGELINE_TEST_SOURCES ${RIDGELINE_CALIB_TEST_SOURCES})
 if(NOT TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   message(STATUS "ridgeline: no Eigen3, so the calib tests are left out: ${RIDGELINE_CALIB_TEST_SOURCES}")
