@@ -40,11 +40,12 @@
 
 namespace ridgeline::sim {
 
-/// What the per-frame render reads of a pixel (36 bytes, kept together for the frame loop).
+/// What the per-frame render reads of a pixel (48 bytes, kept together for the frame loop).
 struct sweep_render_pixel {
   float point_mm[3] = {0.0f, 0.0f, 0.0f};  ///< camera frame; NaN where the ray meets no surface
   float static_dn[3] = {0.0f, 0.0f, 0.0f}; ///< the noise-free image without the laser (r, g, b)
   float laser_dn[3] = {0.0f, 0.0f, 0.0f};  ///< the laser's value on the plane (0: not lit)
+  float noise_dn[3] = {0.0f, 0.0f, 0.0f};  ///< the noise's standard deviation on static_dn
 };
 
 /// Flags of sweep_truth_pixel::flags.
@@ -347,6 +348,13 @@ inline status precompute_sweep(const sweep_scene& s, const sweep_static& st) noe
         rp.static_dn[c] = static_cast<float>(sweep_backscatter_dn(s, c, u, v));
         rp.laser_dn[c] = 0.0f;
       }
+      auto set_noise = [&] {
+        for (int c = 0; c < 3; ++c) {
+          const double sig = rp.static_dn[c] > 0.0f ? rp.static_dn[c] : 0.0;
+          rp.noise_dn[c] = static_cast<float>(std::sqrt(s.camera.read_noise_dn * s.camera.read_noise_dn +
+                                                        s.camera.dn_per_electron * sig));
+        }
+      };
       const Eigen::Vector3d d = R.transpose() * Eigen::Vector3d(x, y, 1.0).normalized();
       const sweep_ray_hit h = sweep_cast_object(ob, cam_obj, d);
       if (!h.hit) {
@@ -355,6 +363,7 @@ inline status precompute_sweep(const sweep_scene& s, const sweep_static& st) noe
         tp.range_mm = nan;
         tp.albedo = 0.0f;
         tp.flags = 0;
+        set_noise();
         continue;
       }
       const Eigen::Vector3d p_obj = h.point_obj;
@@ -394,6 +403,7 @@ inline status precompute_sweep(const sweep_scene& s, const sweep_static& st) noe
         tp.normal[j] = static_cast<float>(n_cam[j]);
       }
       tp.depth_mm = static_cast<float>(p_cam.z());
+      set_noise();
       tp.range_mm = static_cast<float>(r);
       tp.albedo = static_cast<float>(rho);
       tp.flags = flags;
@@ -455,26 +465,31 @@ status render_sweep_frame(const sweep_scene& s, const sweep_static& st, std::int
     for (std::int32_t u = 0; u < W; ++u) {
       const sweep_render_pixel& p = src[u];
       float val[3] = {p.static_dn[0], p.static_dn[1], p.static_dn[2]};
+      float sd[3] = {p.noise_dn[0], p.noise_dn[1], p.noise_dn[2]};
       if (opt.laser_on && (p.laser_dn[0] > 0.0f || p.laser_dn[1] > 0.0f || p.laser_dn[2] > 0.0f)) {
         const float dist = n0 * p.point_mm[0] + n1 * p.point_mm[1] + n2 * p.point_mm[2] - d;
         const float gsh = sweep_sheet(dist, sigma);
         if (gsh > 0.0f)
-          for (int c = 0; c < 3; ++c) val[c] += gsh * p.laser_dn[c];
+          for (int c = 0; c < 3; ++c) {
+            val[c] += gsh * p.laser_dn[c];
+            sd[c] = std::sqrt(read2 + shot * (val[c] > 0.0f ? val[c] : 0.0f));
+          }
+      }
+      if (opt.noise) {
+        const std::uint64_t r3[3] = {g.next_u64(), g.next_u64(), g.next_u64()};
+        for (int c = 0; c < 3; ++c) {
+          const std::uint64_t r = r3[c];
+          const std::int32_t sum = static_cast<std::int32_t>((r & 0xffffu) + ((r >> 16) & 0xffffu) +
+                                                             ((r >> 32) & 0xffffu) + (r >> 48));
+          val[c] += sd[c] * (static_cast<float>(sum - 2 * 65535) * unit);
+        }
       }
       for (int c = 0; c < 3; ++c) {
-        float x = val[c];
-        if (opt.noise) {
-          const std::uint64_t r = g.next_u64();
-          const float z = (static_cast<float>(static_cast<std::int32_t>((r & 0xffffu) + ((r >> 16) & 0xffffu) +
-                                                                        ((r >> 32) & 0xffffu) + (r >> 48)) -
-                                              2 * 65535) ) * unit;
-          const float var = read2 + shot * (x > 0.0f ? x : 0.0f);
-          x += std::sqrt(var) * z;
-        }
-        x = std::floor(x + 0.5f);
-        if (!(x > 0.0f)) x = 0.0f;
-        if (x > maxval) x = maxval;
-        row[3 * u + c] = static_cast<Pixel>(x);
+        // floor(x + 0.5) saturated to 0..maxval, as a truncation of the clamped value.
+        float y = val[c] + 0.5f;
+        y = y > 0.0f ? y : 0.0f;
+        y = y < maxval ? y : maxval;
+        row[3 * u + c] = static_cast<Pixel>(y);
       }
     }
   }
