@@ -1,12 +1,14 @@
 # ridgeline_io (ridgeline::io): the host file formats, namespace ridgeline::io. Binary PGM
-# (pgm.hpp), the CSV dialect of the tools (csv.hpp), depth-map files (depth_io.hpp), the
-# volume report (volume_report.hpp) and, when ridgeline::calib (Eigen) exists, the calibration
-# file (calib_file.hpp) and the stereo calibration file (stereo_file.hpp; both read with
-# src/json_reader.hpp). Host code: the full C++17 standard library is allowed here, unlike in
-# include/. One static library, compiled once and linked by the tools, the Linux head and
-# (through the head) the benchmarks.
+# (pgm.hpp) and PPM (ppm.hpp; both on src/netpbm.cpp), the CSV dialect of the tools (csv.hpp),
+# depth-map files (depth_io.hpp), the volume report (volume_report.hpp) and, when
+# ridgeline::calib (Eigen) exists, the calibration file (calib_file.hpp) and the stereo
+# calibration file (stereo_file.hpp; both read with src/json_reader.hpp). Host code: the full
+# C++17 standard library is allowed here, unlike in include/. One static library, compiled once
+# and linked by the tools, the Linux head and (through the head) the benchmarks.
 add_library(ridgeline_io STATIC
   src/pgm.cpp
+  src/netpbm.cpp
+  src/ppm.cpp
   src/csv.cpp
   src/depth_io.cpp
   src/json_writer.cpp
