@@ -1,5 +1,5 @@
 # ridgeline_io (ridgeline::io): the host file formats, namespace ridgeline::io. Binary PGM
-# (pgm.hpp) and PPM (ppm.hpp; both on src/netpbm.cpp), the CSV dialect of the tools (csv.hpp),
+# (pgm.hpp) and PPM (ppm.hpp; both on src/netpbm.cpp), the Portable Float Map (pfm.hpp), the CSV dialect of the tools (csv.hpp),
 # depth-map files (depth_io.hpp), the volume report (volume_report.hpp) and, when
 # ridgeline::calib (Eigen) exists, the calibration file (calib_file.hpp) and the stereo
 # calibration file (stereo_file.hpp; both read with src/json_reader.hpp). Host code: the full
@@ -9,6 +9,7 @@ add_library(ridgeline_io STATIC
   src/pgm.cpp
   src/netpbm.cpp
   src/ppm.cpp
+  src/pfm.cpp
   src/csv.cpp
   src/depth_io.cpp
   src/json_writer.cpp
