@@ -10,6 +10,7 @@ add_library(ridgeline_io STATIC
   src/netpbm.cpp
   src/ppm.cpp
   src/pfm.cpp
+  src/lights_file.cpp
   src/csv.cpp
   src/depth_io.cpp
   src/json_writer.cpp

@@ -2,7 +2,9 @@
 // files (RFC 8259: objects, arrays, strings, numbers, true, false, null; no comments, no trailing
 // commas, no duplicate keys), the checked field access that names the field in its errors, the
 // "image" / "camera" objects that the calibration file and the stereo calibration file share,
-// and whole-file reading and writing. Used by calib_file.cpp and stereo_file.cpp.
+// and whole-file reading and writing. Used by calib_file.cpp and stereo_file.cpp, and without
+// the image / camera part (which needs Eigen: define RIDGELINE_IO_JSON_READER_NO_CAMERA before
+// including) by lights_file.cpp.
 #ifndef RIDGELINE_IO_SRC_JSON_READER_HPP
 #define RIDGELINE_IO_SRC_JSON_READER_HPP
 
@@ -19,7 +21,9 @@
 #include <utility>
 #include <vector>
 
+#ifndef RIDGELINE_IO_JSON_READER_NO_CAMERA
 #include "ridgeline/calib/types.hpp"
+#endif
 #include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/io/outcome.hpp"
 
@@ -290,6 +294,7 @@ inline outcome write_whole(const std::string& path, const void* data, std::size_
   return outcome::success();
 }
 
+#ifndef RIDGELINE_IO_JSON_READER_NO_CAMERA
 // ---------------------------------------------------------------- image and camera objects
 
 /// Reads parent.image {width_px, height_px} and parent.camera {fx_px, ..., p2}; `path` names
@@ -342,6 +347,8 @@ inline bool write_image_camera(json_writer& w, std::int32_t width_px, std::int32
   w.end_object();
   return finite;
 }
+
+#endif  // RIDGELINE_IO_JSON_READER_NO_CAMERA
 
 }  // namespace ridgeline::io::detail
 

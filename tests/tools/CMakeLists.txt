@@ -5,7 +5,7 @@
 # tools/CMakeLists.txt.
 
 ridgeline_add_doctest_executable(ridgeline_tools_tests
-  SOURCES pgm_test.cpp ppm_test.cpp pfm_test.cpp csv_test.cpp cli_test.cpp depth_io_test.cpp volume_cli_test.cpp outcome_test.cpp
+  SOURCES pgm_test.cpp ppm_test.cpp pfm_test.cpp lights_file_test.cpp csv_test.cpp cli_test.cpp depth_io_test.cpp volume_cli_test.cpp outcome_test.cpp
   LABELS tools)
 target_link_libraries(ridgeline_tools_tests PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_tools_tests PRIVATE
@@ -16,11 +16,13 @@ add_dependencies(ridgeline_tools_tests ridgeline_cli)
 # The reader under AddressSanitizer and UndefinedBehaviorSanitizer: it parses untrusted
 # headers, so every truncation and mutation in pgm_test.cpp and ppm_test.cpp also runs here.
 ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
-  SOURCES pgm_test.cpp ppm_test.cpp pfm_test.cpp csv_test.cpp depth_io_test.cpp outcome_test.cpp
+  SOURCES pgm_test.cpp ppm_test.cpp pfm_test.cpp lights_file_test.cpp csv_test.cpp depth_io_test.cpp
+          outcome_test.cpp
           ${PROJECT_SOURCE_DIR}/io/src/pgm.cpp
           ${PROJECT_SOURCE_DIR}/io/src/netpbm.cpp
           ${PROJECT_SOURCE_DIR}/io/src/ppm.cpp
           ${PROJECT_SOURCE_DIR}/io/src/pfm.cpp
+          ${PROJECT_SOURCE_DIR}/io/src/lights_file.cpp
           ${PROJECT_SOURCE_DIR}/io/src/csv.cpp
           ${PROJECT_SOURCE_DIR}/io/src/depth_io.cpp
           ${PROJECT_SOURCE_DIR}/io/src/json_writer.cpp
