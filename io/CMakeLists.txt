@@ -1,16 +1,12 @@
 # ridgeline_io (ridgeline::io): the host file formats, namespace ridgeline::io. Binary PGM
-# (pgm.hpp) and PPM (ppm.hpp; both on src/netpbm.cpp), the Portable Float Map (pfm.hpp), the CSV dialect of the tools (csv.hpp),
-# depth-map files (depth_io.hpp), the volume report (volume_report.hpp) and, when
-# ridgeline::calib (Eigen) exists, the calibration file (calib_file.hpp) and the stereo
-# calibration file (stereo_file.hpp; both read with src/json_reader.hpp). Host code: the full
-# C++17 standard library is allowed here, unlike in include/. One static library, compiled once
-# and linked by the tools, the Linux head and (through the head) the benchmarks.
+# (pgm.hpp), the CSV dialect of the tools (csv.hpp), depth-map files (depth_io.hpp), the
+# volume report (volume_report.hpp) and, when ridgeline::calib (Eigen) exists, the calibration
+# file (calib_file.hpp) and the stereo calibration file (stereo_file.hpp; both read with
+# src/json_reader.hpp). Host code: the full C++17 standard library is allowed here, unlike in
+# include/. One static library, compiled once and linked by the tools, the Linux head and
+# (through the head) the benchmarks.
 add_library(ridgeline_io STATIC
   src/pgm.cpp
-  src/netpbm.cpp
-  src/ppm.cpp
-  src/pfm.cpp
-  src/lights_file.cpp
   src/csv.cpp
   src/depth_io.cpp
   src/json_writer.cpp
@@ -20,6 +16,15 @@ target_include_directories(ridgeline_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(ridgeline_io PUBLIC ridgeline::ridgeline)
 target_compile_features(ridgeline_io PUBLIC cxx_std_17)
 target_compile_options(ridgeline_io PRIVATE -Wall -Wextra -Wpedantic -Werror)
+# Issue 15's colour and sweep formats: binary PPM (ppm.hpp; it shares the PGM reader's header
+# tokenizer and byte sources, src/netpbm.cpp), the Portable Float Map (pfm.hpp), the lights file
+# (lights_file.hpp; JSON without Eigen), the laser planes CSV (laser_planes_file.hpp).
+target_sources(ridgeline_io PRIVATE
+  src/netpbm.cpp
+  src/ppm.cpp
+  src/pfm.cpp
+  src/lights_file.cpp
+  src/laser_planes_file.cpp)
 if(TARGET ridgeline::calib)
   target_sources(ridgeline_io PRIVATE src/calib_file.cpp src/stereo_file.cpp)
   target_link_libraries(ridgeline_io PUBLIC ridgeline::calib)

@@ -5,7 +5,7 @@
 # tools/CMakeLists.txt.
 
 ridgeline_add_doctest_executable(ridgeline_tools_tests
-  SOURCES pgm_test.cpp ppm_test.cpp pfm_test.cpp lights_file_test.cpp csv_test.cpp cli_test.cpp depth_io_test.cpp volume_cli_test.cpp outcome_test.cpp
+  SOURCES pgm_test.cpp csv_test.cpp cli_test.cpp depth_io_test.cpp volume_cli_test.cpp outcome_test.cpp
   LABELS tools)
 target_link_libraries(ridgeline_tools_tests PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_tools_tests PRIVATE
@@ -14,15 +14,10 @@ target_compile_definitions(ridgeline_tools_tests PRIVATE
 add_dependencies(ridgeline_tools_tests ridgeline_cli)
 
 # The reader under AddressSanitizer and UndefinedBehaviorSanitizer: it parses untrusted
-# headers, so every truncation and mutation in pgm_test.cpp and ppm_test.cpp also runs here.
+# headers, so every truncation and mutation in pgm_test.cpp also runs here.
 ridgeline_add_doctest_executable(ridgeline_tools_tests_asan
-  SOURCES pgm_test.cpp ppm_test.cpp pfm_test.cpp lights_file_test.cpp csv_test.cpp depth_io_test.cpp
-          outcome_test.cpp
+  SOURCES pgm_test.cpp csv_test.cpp depth_io_test.cpp outcome_test.cpp
           ${PROJECT_SOURCE_DIR}/io/src/pgm.cpp
-          ${PROJECT_SOURCE_DIR}/io/src/netpbm.cpp
-          ${PROJECT_SOURCE_DIR}/io/src/ppm.cpp
-          ${PROJECT_SOURCE_DIR}/io/src/pfm.cpp
-          ${PROJECT_SOURCE_DIR}/io/src/lights_file.cpp
           ${PROJECT_SOURCE_DIR}/io/src/csv.cpp
           ${PROJECT_SOURCE_DIR}/io/src/depth_io.cpp
           ${PROJECT_SOURCE_DIR}/io/src/json_writer.cpp
@@ -35,6 +30,16 @@ target_compile_definitions(ridgeline_tools_tests_asan PRIVATE
   RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_asan")
 set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
+# Issue 15's colour and sweep file formats (PPM, PFM, the lights file, the laser planes file,
+# the frame folder), in both executables: the readers parse untrusted input.
+set(ridgeline_sweep_io_tests ppm_test.cpp pfm_test.cpp lights_file_test.cpp laser_planes_file_test.cpp)
+target_sources(ridgeline_tools_tests PRIVATE ${ridgeline_sweep_io_tests})
+target_sources(ridgeline_tools_tests_asan PRIVATE ${ridgeline_sweep_io_tests}
+  ${PROJECT_SOURCE_DIR}/io/src/netpbm.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/ppm.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/pfm.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/lights_file.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/laser_planes_file.cpp)
 
 # The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
 # only when Eigen is there (ridgeline::io has calib_file.cpp then; tools/ is
