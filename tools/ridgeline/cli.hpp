@@ -105,6 +105,10 @@ int run_grid(int argc, char** argv);
 int run_simulate_grid(int argc, char** argv);
 /// The usage texts of "grid" and "simulate-grid" (nullptr for other commands).
 const char* grid_usage_text(const std::string& command);
+/// sweep_sim_cmd.cpp: the laser-sweep simulator (status 2 without Eigen) and its usage text
+/// (nullptr for other commands).
+int run_simulate_sweep(int argc, char** argv);
+const char* sweep_sim_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);
