@@ -227,7 +227,7 @@ TEST_CASE("sweep: the truth centre lies on the frame's plane and on the surface,
     prepared p(s);
     REQUIRE(precompute_sweep(s, p.st) == status::ok);
     std::vector<sweep_row_truth> rows(s.camera.height_px);
-    int found = 0, total = 0;
+    int found = 0, total = 0, near_edge = 0;
     for (int f = 0; f < s.laser.frame_count; f += 3) {
       REQUIRE(sweep_truth_centres(s, p.st, f, rows.data(), s.camera.height_px) == status::ok);
       const ridgeline::sweep::frame_plane pl = sweep_plane(s, f);
@@ -252,6 +252,12 @@ TEST_CASE("sweep: the truth centre lies on the frame's plane and on the surface,
         const Eigen::Vector2d uv = independent_project(s.camera.intrinsics, X);
         CHECK(std::fabs(uv.x() - x) < 1e-6);
         CHECK(std::fabs(uv.y() - v) < 1e-6);
+        // A whole stripe: the emitter sees 2 px either side; a cut one is flagged.
+        const int uc = static_cast<int>(std::lround(x));
+        bool whole = uc >= 2 && uc + 2 < s.camera.width_px;
+        for (int k = uc - 2; whole && k <= uc + 2; ++k) whole = (p.t(k, v).flags & sweep_laser_seen) != 0;
+        if (!whole) CHECK((rows[v].flags & sweep_row_near_edge) != 0);
+        near_edge += (rows[v].flags & sweep_row_near_edge) != 0;
         // The precomputed plane distance changes sign across it.
         const int u0 = static_cast<int>(std::floor(x));
         if (u0 + 1 < s.camera.width_px) {
@@ -264,6 +270,8 @@ TEST_CASE("sweep: the truth centre lies on the frame's plane and on the surface,
       }
     }
     CHECK(found > total / 4);  // the sweeps cross the object
+    CHECK(near_edge < found / 3);
+    if (scene_index == 2) CHECK(near_edge > 0);  // the steps' walls and shadows cut some stripes
   }
 }
 

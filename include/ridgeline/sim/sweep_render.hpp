@@ -505,6 +505,9 @@ enum sweep_row_flag : std::uint8_t {
   sweep_row_found = 1u,     ///< x_px holds the laser centre on this row
   sweep_row_multiple = 2u,  ///< the row meets the plane more than once where the laser shows;
                             ///< x_px is the crossing with the strongest laser (sum over channels)
+  sweep_row_near_edge = 4u, ///< within 3 sheet sigmas (at least 2 px) of x_px the stripe is cut:
+                            ///< a pixel the emitter does not see, or a jump of the plane distance
+                            ///< (a depth discontinuity); the imaged stripe is then one-sided
 };
 
 /// The truth of one frame's row.
@@ -539,6 +542,7 @@ inline status sweep_truth_centres(const sweep_scene& s, const sweep_static& st, 
   for (std::int32_t v = 0; v < H; ++v) {
     sweep_row_truth rt;
     double best_strength = -1.0;
+    bool edge = false;
     const std::size_t base = static_cast<std::size_t>(v) * static_cast<std::size_t>(W);
     for (std::int32_t u = 0; u + 1 < W; ++u) {
       const sweep_truth_pixel& t0 = st.truth[base + u];
@@ -588,10 +592,25 @@ inline status sweep_truth_centres(const sweep_scene& s, const sweep_static& st, 
       if (strength > best_strength) {
         best_strength = strength;
         rt.x_px = x;
+        // Is the stripe around it whole? Its half width in px from the distance's slope.
+        const double slope = std::fabs(g1c - g0c);
+        const double half = slope > 1e-9 ? 3.0 * s.laser.sigma_mm / slope : 1e9;
+        const std::int32_t reach = static_cast<std::int32_t>(std::ceil(half < 2.0 ? 2.0 : (half > 64.0 ? 64.0 : half)));
+        edge = false;
+        double prev = 0.0;
+        for (std::int32_t k = u - reach; k <= u + 1 + reach && !edge; ++k) {
+          if (k < 0 || k >= W) { edge = true; break; }
+          const sweep_render_pixel& rk = st.render[base + k];
+          if (!(st.truth[base + k].flags & sweep_laser_seen)) { edge = true; break; }
+          const double gk = n.dot(Eigen::Vector3d(rk.point_mm[0], rk.point_mm[1], rk.point_mm[2])) - pl.d_mm;
+          if (k > u - reach && std::fabs(gk - prev) > 3.0 * slope + 1e-3) edge = true;
+          prev = gk;
+        }
       }
     }
     if (rt.crossings > 0) rt.flags = sweep_row_found;
     if (rt.crossings > 1) rt.flags = static_cast<std::uint8_t>(rt.flags | sweep_row_multiple);
+    if (rt.crossings > 0 && edge) rt.flags = static_cast<std::uint8_t>(rt.flags | sweep_row_near_edge);
     rows[v] = rt;
   }
   return status::ok;

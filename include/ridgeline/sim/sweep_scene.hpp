@@ -226,8 +226,8 @@ inline sweep_texture make_sweep_texture(std::uint64_t seed) noexcept {
   dir(t.band, 6.283185307179586);  // |band| = 1: a unit direction
   t.phase1 = g.uniform(0.0, two_pi);
   t.phase2 = g.uniform(0.0, two_pi);
-  t.band_period_mm = g.uniform(8.0, 14.0);
-  t.spot_period_mm = g.uniform(14.0, 22.0);
+  t.band_period_mm = g.uniform(20.0, 32.0);
+  t.spot_period_mm = g.uniform(24.0, 34.0);
   t.spot_offset[0] = g.uniform(0.0, t.spot_period_mm);
   t.spot_offset[1] = g.uniform(0.0, t.spot_period_mm);
   return t;
