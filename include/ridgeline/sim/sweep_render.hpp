@@ -40,7 +40,8 @@
 
 namespace ridgeline::sim {
 
-/// What the per-frame render reads of a pixel (48 bytes, kept together for the frame loop).
+/// What the per-frame render reads of a pixel (48 bytes, kept together for the frame loop; the
+/// noise figures of the scene are baked in by the precompute).
 struct sweep_render_pixel {
   float point_mm[3] = {0.0f, 0.0f, 0.0f};  ///< camera frame; NaN where the ray meets no surface
   float static_dn[3] = {0.0f, 0.0f, 0.0f}; ///< the noise-free image without the laser (r, g, b)
