@@ -18,13 +18,15 @@ target_compile_features(ridgeline_io PUBLIC cxx_std_17)
 target_compile_options(ridgeline_io PRIVATE -Wall -Wextra -Wpedantic -Werror)
 # Issue 15's colour and sweep formats: binary PPM (ppm.hpp; it shares the PGM reader's header
 # tokenizer and byte sources, src/netpbm.cpp), the Portable Float Map (pfm.hpp), the lights file
-# (lights_file.hpp; JSON without Eigen), the laser planes CSV (laser_planes_file.hpp).
+# (lights_file.hpp; JSON without Eigen), the laser planes CSV (laser_planes_file.hpp),
+# the frame folder of a sweep (frame_folder.hpp).
 target_sources(ridgeline_io PRIVATE
   src/netpbm.cpp
   src/ppm.cpp
   src/pfm.cpp
   src/lights_file.cpp
-  src/laser_planes_file.cpp)
+  src/laser_planes_file.cpp
+  src/frame_folder.cpp)
 if(TARGET ridgeline::calib)
   target_sources(ridgeline_io PRIVATE src/calib_file.cpp src/stereo_file.cpp)
   target_link_libraries(ridgeline_io PUBLIC ridgeline::calib)

@@ -32,14 +32,16 @@ set_tests_properties(ridgeline_tools_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
 # Issue 15's colour and sweep file formats (PPM, PFM, the lights file, the laser planes file,
 # the frame folder), in both executables: the readers parse untrusted input.
-set(ridgeline_sweep_io_tests ppm_test.cpp pfm_test.cpp lights_file_test.cpp laser_planes_file_test.cpp)
+set(ridgeline_sweep_io_tests ppm_test.cpp pfm_test.cpp lights_file_test.cpp laser_planes_file_test.cpp
+                             frame_folder_test.cpp)
 target_sources(ridgeline_tools_tests PRIVATE ${ridgeline_sweep_io_tests})
 target_sources(ridgeline_tools_tests_asan PRIVATE ${ridgeline_sweep_io_tests}
   ${PROJECT_SOURCE_DIR}/io/src/netpbm.cpp
   ${PROJECT_SOURCE_DIR}/io/src/ppm.cpp
   ${PROJECT_SOURCE_DIR}/io/src/pfm.cpp
   ${PROJECT_SOURCE_DIR}/io/src/lights_file.cpp
-  ${PROJECT_SOURCE_DIR}/io/src/laser_planes_file.cpp)
+  ${PROJECT_SOURCE_DIR}/io/src/laser_planes_file.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/frame_folder.cpp)
 
 # The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
 # only when Eigen is there (ridgeline::io has calib_file.cpp then; tools/ is
