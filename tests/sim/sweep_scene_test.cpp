@@ -25,7 +25,7 @@ TEST_SUITE_BEGIN("sim");
 namespace {
 
 // Brown-Conrady written out again (not sim/camera_projection.hpp): pixel of a camera-frame point.
-Eigen::Vector2d independent_project(const ridgeline::calib::camera_intrinsics& c, const Eigen::Vector3d& p) {
+Eigen::Vector2d sweep_test_project(const ridgeline::calib::camera_intrinsics& c, const Eigen::Vector3d& p) {
   const double x = p.x() / p.z();
   const double y = p.y() / p.z();
   const double r2 = x * x + y * y;
@@ -37,7 +37,7 @@ Eigen::Vector2d independent_project(const ridgeline::calib::camera_intrinsics& c
 }
 
 // Its inverse by fixed-point iteration (not the simulator's Newton): the ray (x, y, 1).
-Eigen::Vector3d independent_ray(const ridgeline::calib::camera_intrinsics& c, double u, double v) {
+Eigen::Vector3d sweep_test_ray(const ridgeline::calib::camera_intrinsics& c, double u, double v) {
   const double xd = (u - c.cx_px) / c.fx_px;
   const double yd = (v - c.cy_px) / c.fy_px;
   double x = xd;
@@ -57,12 +57,12 @@ Eigen::Vector3d independent_ray(const ridgeline::calib::camera_intrinsics& c, do
   return Eigen::Vector3d(x, y, 1.0);
 }
 
-struct prepared {
+struct sweep_prepared {
   sweep_scene scene;
   std::vector<sweep_render_pixel> render;
   std::vector<sweep_truth_pixel> truth;
   sweep_static st;
-  explicit prepared(const sweep_scene& s) : scene(s), render(sweep_pixels_needed(s)), truth(sweep_pixels_needed(s)) {
+  explicit sweep_prepared(const sweep_scene& s) : scene(s), render(sweep_pixels_needed(s)), truth(sweep_pixels_needed(s)) {
     st = sweep_static{render.data(), truth.data(), render.size()};
   }
   const sweep_truth_pixel& t(int u, int v) const { return truth[static_cast<std::size_t>(v) * scene.camera.width_px + u]; }
@@ -70,11 +70,11 @@ struct prepared {
 };
 
 template <typename Pixel>
-struct rgb_image {
+struct sweep_rgb_image {
   std::int32_t w, h;
   std::vector<Pixel> data;
   mutable_rgb_view<Pixel> view;
-  rgb_image(std::int32_t width, std::int32_t height, int bits) : w(width), h(height), data(3u * width * height) {
+  sweep_rgb_image(std::int32_t width, std::int32_t height, int bits) : w(width), h(height), data(3u * width * height) {
     view = mutable_rgb_view<Pixel>{data.data(), w, h, 3 * w, bits};
   }
   int at(int u, int v, int c) const { return data[(static_cast<std::size_t>(v) * w + u) * 3 + c]; }
@@ -82,7 +82,7 @@ struct rgb_image {
 
 // The surface in the object frame, marched with a fine fixed step (not the simulator's march):
 // true when the segment from p towards d stays above h.
-bool fine_path_free(const sweep_object& ob, const Eigen::Vector3d& p, const Eigen::Vector3d& d, double len) {
+bool sweep_fine_path_free(const sweep_object& ob, const Eigen::Vector3d& p, const Eigen::Vector3d& d, double len) {
   const double top = sweep_max_height_mm(ob);
   for (double s = 0.02; s < len; s += 0.02) {
     const Eigen::Vector3d q = p + s * d;
@@ -94,11 +94,11 @@ bool fine_path_free(const sweep_object& ob, const Eigen::Vector3d& p, const Eige
   return true;
 }
 
-double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+double sweep_angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / 3.141592653589793;
 }
 
-Eigen::Vector3d to_object(const sweep_scene& s, const Eigen::Vector3d& p_cam) {
+Eigen::Vector3d sweep_to_object(const sweep_scene& s, const Eigen::Vector3d& p_cam) {
   return s.object.object_to_camera.R.transpose() * (p_cam - s.object.object_to_camera.t_mm);
 }
 
@@ -110,9 +110,9 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
     sweep_scene s = compact_sweep_scene(kind);
     s.lights.crosstalk[0][1] = 0.08f;  // a crosstalk, so that C is not the identity
     s.lights.crosstalk[2][1] = 0.05f;
-    prepared p(s);
+    sweep_prepared p(s);
     REQUIRE(precompute_sweep(s, p.st) == status::ok);
-    rgb_image<std::uint8_t> off(s.camera.width_px, s.camera.height_px, 8), on(s.camera.width_px, s.camera.height_px, 8);
+    sweep_rgb_image<std::uint8_t> off(s.camera.width_px, s.camera.height_px, 8), on(s.camera.width_px, s.camera.height_px, 8);
     sweep_frame_options o;
     o.noise = false;
     o.laser_on = false;
@@ -133,10 +133,10 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
       if (!(t.flags & sweep_hit)) continue;
       const Eigen::Vector3d P(p.r(u, v).point_mm[0], p.r(u, v).point_mm[1], p.r(u, v).point_mm[2]);
       // Geometry: on the pixel's ray, on the surface, depth and range.
-      const Eigen::Vector2d uv = independent_project(s.camera.intrinsics, P);
+      const Eigen::Vector2d uv = sweep_test_project(s.camera.intrinsics, P);
       CHECK(std::fabs(uv.x() - u) < 2e-3);
       CHECK(std::fabs(uv.y() - v) < 2e-3);
-      const Eigen::Vector3d q = to_object(s, P);
+      const Eigen::Vector3d q = sweep_to_object(s, P);
       CHECK(std::fabs(q.z() - sweep_height_mm(s.object, q.x(), q.y())) < 1e-3);
       CHECK(t.depth_mm == doctest::Approx(P.z()).epsilon(1e-6));
       CHECK(t.range_mm == doctest::Approx(P.norm()).epsilon(1e-6));
@@ -148,7 +148,7 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
       const Eigen::Vector3d n = s.object.object_to_camera.R * n_obj;
       const Eigen::Vector3d tn(t.normal[0], t.normal[1], t.normal[2]);
       CHECK(std::fabs(tn.norm() - 1.0) < 1e-5);
-      CHECK(angle_deg(n, tn) < 0.05);
+      CHECK(sweep_angle_deg(n, tn) < 0.05);
       CHECK(tn.dot(P) < 0.0);  // towards the camera
       CHECK(t.albedo == doctest::Approx(sweep_albedo(tex, s.object.texture_contrast, q)).epsilon(1e-6));
       // Lights: which reach the point (a fine march of our own), and the value.
@@ -158,7 +158,7 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
         const Eigen::Vector3d l = Eigen::Vector3d(s.lights.lights[k].direction[0], s.lights.lights[k].direction[1],
                                                   s.lights.lights[k].direction[2]).normalized();
         const double c = n.dot(l);
-        const bool reach = c > 0.0 && fine_path_free(s.object, q + 1e-4 * n_obj, s.object.object_to_camera.R.transpose() * l, 1e4);
+        const bool reach = c > 0.0 && sweep_fine_path_free(s.object, q + 1e-4 * n_obj, s.object.object_to_camera.R.transpose() * l, 1e4);
         // Within 0.5 mm of a shadow's edge the simulator's march (steps up to 0.4 mm) may
         // differ from this fine one: such pixels are counted, not compared.
         if (reach != bool((t.light_mask() >> k) & 1u)) {
@@ -169,7 +169,7 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
               Eigen::Vector3d q2 = q;
               q2[axis] += dx;
               q2.z() = sweep_height_mm(s.object, q2.x(), q2.y()) + 1e-4;
-              edge = edge || fine_path_free(s.object, q2, lo, 1e4) != reach;
+              edge = edge || sweep_fine_path_free(s.object, q2, lo, 1e4) != reach;
             }
           CHECK(edge);
           ++near_edge;
@@ -183,7 +183,7 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
       if (skip) continue;
       const Eigen::Vector3d to_e = emitter - P;
       const double cl = n.dot(to_e.normalized());
-      const bool seen = cl > 0.0 && fine_path_free(s.object, q + 1e-4 * n_obj, to_object(s, emitter) - q, 1.0);
+      const bool seen = cl > 0.0 && sweep_fine_path_free(s.object, q + 1e-4 * n_obj, sweep_to_object(s, emitter) - q, 1.0);
       const double dist = pn.dot(P) - pl.d_mm;
       for (int c = 0; c < 3; ++c) {
         double expect = s.lights.lights[c].backscatter_dn;
@@ -224,7 +224,7 @@ TEST_CASE("sweep: the truth centre lies on the frame's plane and on the surface,
   int scene_index = 0;
   for (const sweep_scene& s : scenes) {
     CAPTURE(scene_index++);
-    prepared p(s);
+    sweep_prepared p(s);
     REQUIRE(precompute_sweep(s, p.st) == status::ok);
     std::vector<sweep_row_truth> rows(s.camera.height_px);
     int found = 0, total = 0, near_edge = 0;
@@ -243,13 +243,13 @@ TEST_CASE("sweep: the truth centre lies on the frame's plane and on the surface,
         REQUIRE(x >= 0.0);
         REQUIRE(x <= s.camera.width_px - 1.0);
         // Triangulate: the independent ray of (x, v) with the plane, then that point must lie on the surface.
-        const Eigen::Vector3d ray = independent_ray(s.camera.intrinsics, x, v);
+        const Eigen::Vector3d ray = sweep_test_ray(s.camera.intrinsics, x, v);
         const double lambda = pl.d_mm / n.dot(ray);
         const Eigen::Vector3d X = lambda * ray;
-        const Eigen::Vector3d q = to_object(s, X);
+        const Eigen::Vector3d q = sweep_to_object(s, X);
         CHECK(std::fabs(q.z() - sweep_height_mm(s.object, q.x(), q.y())) < 1e-3);
         // and it reprojects to (x, v).
-        const Eigen::Vector2d uv = independent_project(s.camera.intrinsics, X);
+        const Eigen::Vector2d uv = sweep_test_project(s.camera.intrinsics, X);
         CHECK(std::fabs(uv.x() - x) < 1e-6);
         CHECK(std::fabs(uv.y() - v) < 1e-6);
         // A whole stripe: the emitter sees 2 px either side; a cut one is flagged.
@@ -279,10 +279,10 @@ TEST_CASE("sweep: normals are unit and match finite differences of the depth map
   for (sweep_object_kind kind : {sweep_object_kind::shell, sweep_object_kind::steps}) {
     CAPTURE(to_string(kind));
     const sweep_scene s = compact_sweep_scene(kind);
-    prepared p(s);
+    sweep_prepared p(s);
     REQUIRE(precompute_sweep(s, p.st) == status::ok);
     auto point = [&](int u, int v) {
-      const Eigen::Vector3d ray = independent_ray(s.camera.intrinsics, u, v);
+      const Eigen::Vector3d ray = sweep_test_ray(s.camera.intrinsics, u, v);
       return Eigen::Vector3d(ray * p.t(u, v).depth_mm);
     };
     std::vector<double> err;
@@ -304,7 +304,7 @@ TEST_CASE("sweep: normals are unit and match finite differences of the depth map
         const Eigen::Vector3d dv = point(u, v + 1) - point(u, v - 1);
         Eigen::Vector3d fd = du.cross(dv).normalized();
         if (fd.dot(point(u, v)) > 0.0) fd = -fd;
-        err.push_back(angle_deg(fd, tn));
+        err.push_back(sweep_angle_deg(fd, tn));
       }
     REQUIRE(err.size() > 1000u);
     std::sort(err.begin(), err.end());
@@ -315,9 +315,9 @@ TEST_CASE("sweep: normals are unit and match finite differences of the depth map
 
 TEST_CASE("sweep: the laser is absent where the emitter does not see the point and away from the plane") {
   const sweep_scene s = compact_sweep_scene(sweep_object_kind::steps);
-  prepared p(s);
+  sweep_prepared p(s);
   REQUIRE(precompute_sweep(s, p.st) == status::ok);
-  rgb_image<std::uint8_t> off(s.camera.width_px, s.camera.height_px, 8), on(s.camera.width_px, s.camera.height_px, 8);
+  sweep_rgb_image<std::uint8_t> off(s.camera.width_px, s.camera.height_px, 8), on(s.camera.width_px, s.camera.height_px, 8);
   sweep_frame_options o;
   o.noise = false;
   int unseen = 0, far = 0, near = 0;
@@ -353,16 +353,16 @@ TEST_CASE("sweep: the laser is absent where the emitter does not see the point a
 
 TEST_CASE("sweep: frames are deterministic; the seed, the frame and laser-off change the noise") {
   const sweep_scene s = compact_sweep_scene(sweep_object_kind::shell);
-  prepared p(s);
+  sweep_prepared p(s);
   REQUIRE(precompute_sweep(s, p.st) == status::ok);
   const int w = s.camera.width_px, h = s.camera.height_px;
-  rgb_image<std::uint8_t> a(w, h, 8), b(w, h, 8), c(w, h, 8);
+  sweep_rgb_image<std::uint8_t> a(w, h, 8), b(w, h, 8), c(w, h, 8);
   sweep_frame_options o;
   o.seed = 99;
   REQUIRE(render_sweep_frame(s, p.st, 3, o, a.view) == status::ok);
   REQUIRE(render_sweep_frame(s, p.st, 3, o, b.view) == status::ok);
   CHECK(a.data == b.data);
-  prepared p2(s);  // a second precompute gives the same bytes
+  sweep_prepared p2(s);  // a second precompute gives the same bytes
   REQUIRE(precompute_sweep(s, p2.st) == status::ok);
   REQUIRE(render_sweep_frame(s, p2.st, 3, o, b.view) == status::ok);
   CHECK(a.data == b.data);
@@ -382,10 +382,10 @@ TEST_CASE("sweep: noise has zero mean and the variance read^2 + dn_per_electron 
   sweep_scene s = compact_sweep_scene(sweep_object_kind::shell, 12);
   s.camera.read_noise_dn = 6.0;
   s.camera.dn_per_electron = 0.5;
-  prepared p(s);
+  sweep_prepared p(s);
   REQUIRE(precompute_sweep(s, p.st) == status::ok);
   const int w = s.camera.width_px, h = s.camera.height_px;
-  rgb_image<std::uint16_t> clean(w, h, 12), noisy(w, h, 12);
+  sweep_rgb_image<std::uint16_t> clean(w, h, 12), noisy(w, h, 12);
   sweep_frame_options o;
   o.laser_on = false;
   o.noise = false;
@@ -424,12 +424,12 @@ TEST_CASE("sweep: noise has zero mean and the variance read^2 + dn_per_electron 
 TEST_CASE("sweep: 8 and 16-bit (12 significant) output agree and saturate at maxval") {
   const sweep_scene s8 = compact_sweep_scene(sweep_object_kind::shell, 8);
   const sweep_scene s12 = compact_sweep_scene(sweep_object_kind::shell, 12);
-  prepared p8(s8), p12(s12);
+  sweep_prepared p8(s8), p12(s12);
   REQUIRE(precompute_sweep(s8, p8.st) == status::ok);
   REQUIRE(precompute_sweep(s12, p12.st) == status::ok);
   const int w = s8.camera.width_px, h = s8.camera.height_px;
-  rgb_image<std::uint8_t> a(w, h, 8);
-  rgb_image<std::uint16_t> b(w, h, 12);
+  sweep_rgb_image<std::uint8_t> a(w, h, 8);
+  sweep_rgb_image<std::uint16_t> b(w, h, 12);
   sweep_frame_options o;
   o.noise = false;
   REQUIRE(render_sweep_frame(s8, p8.st, 6, o, a.view) == status::ok);
@@ -443,7 +443,7 @@ TEST_CASE("sweep: 8 and 16-bit (12 significant) output agree and saturate at max
     bright8.lights.lights[k].intensity_dn *= 3.0f;
     bright12.lights.lights[k].intensity_dn *= 3.0f;
   }
-  prepared q8(bright8), q12(bright12);
+  sweep_prepared q8(bright8), q12(bright12);
   REQUIRE(precompute_sweep(bright8, q8.st) == status::ok);
   REQUIRE(precompute_sweep(bright12, q12.st) == status::ok);
   o.noise = true;
@@ -458,9 +458,9 @@ TEST_CASE("sweep: the unmixing variant has no red scene light; backscatter varia
   sweep_scene s = compact_sweep_scene(sweep_object_kind::shell);
   sweep_make_unmix(s);
   s.backscatter_variation = 0.3;
-  prepared p(s);
+  sweep_prepared p(s);
   REQUIRE(precompute_sweep(s, p.st) == status::ok);
-  rgb_image<std::uint8_t> off(s.camera.width_px, s.camera.height_px, 8);
+  sweep_rgb_image<std::uint8_t> off(s.camera.width_px, s.camera.height_px, 8);
   sweep_frame_options o;
   o.noise = false;
   o.laser_on = false;
@@ -501,7 +501,7 @@ TEST_CASE("sweep: bad configuration and storage are rejected with a status") {
   CHECK(bad([](sweep_scene& s) { s.object.height_mm = 0.0; }) == status::invalid_argument);
   CHECK(bad([](sweep_scene& s) { s.backscatter_variation = 1.0; }) == status::invalid_argument);
 
-  prepared p(good);
+  sweep_prepared p(good);
   sweep_static short_storage = p.st;
   short_storage.count -= 1;
   CHECK(precompute_sweep(good, short_storage) == status::invalid_argument);
@@ -509,8 +509,8 @@ TEST_CASE("sweep: bad configuration and storage are rejected with a status") {
   null_storage.truth = nullptr;
   CHECK(precompute_sweep(good, null_storage) == status::invalid_argument);
   REQUIRE(precompute_sweep(good, p.st) == status::ok);
-  rgb_image<std::uint8_t> img(good.camera.width_px, good.camera.height_px, 8);
-  rgb_image<std::uint16_t> img16(good.camera.width_px, good.camera.height_px, 12);
+  sweep_rgb_image<std::uint8_t> img(good.camera.width_px, good.camera.height_px, 8);
+  sweep_rgb_image<std::uint16_t> img16(good.camera.width_px, good.camera.height_px, 12);
   CHECK(render_sweep_frame(good, p.st, 0, sweep_frame_options{}, img.view) == status::ok);
   CHECK(render_sweep_frame(good, p.st, 0, sweep_frame_options{}, img16.view) == status::invalid_argument);  // 12 != 8 bits
   mutable_rgb_view<std::uint8_t> narrow = img.view;

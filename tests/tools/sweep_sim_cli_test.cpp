@@ -29,20 +29,20 @@ namespace fs = std::filesystem;
 namespace io = ridgeline::io;
 using tool_test::run_tool;
 
-struct centre_row {
+struct sweep_sim_centre_row {
   int frame = 0, row = 0;
   bool found = false;
   double x = 0.0;
 };
 
-std::vector<centre_row> read_centres(const fs::path& p) {
+std::vector<sweep_sim_centre_row> sweep_sim_read_centres(const fs::path& p) {
   std::istringstream in(tool_test::read_file(p));
   std::string line;
   std::getline(in, line);
   REQUIRE(line == "frame,row,x");
-  std::vector<centre_row> out;
+  std::vector<sweep_sim_centre_row> out;
   while (std::getline(in, line)) {
-    centre_row r;
+    sweep_sim_centre_row r;
     const std::size_t a = line.find(','), b = line.find(',', a + 1);
     REQUIRE(a != std::string::npos);
     REQUIRE(b != std::string::npos);
@@ -91,10 +91,10 @@ TEST_CASE("simulate-sweep: the files read back and the truth centres triangulate
       frames.push_back(std::move(f.image));
     }
     CHECK(!fs::exists(dir / "frames" / "frame_6.ppm"));
-    const std::vector<centre_row> rows = read_centres(dir / "truth_centres.csv");
+    const std::vector<sweep_sim_centre_row> rows = sweep_sim_read_centres(dir / "truth_centres.csv");
     REQUIRE(rows.size() == 6u * 240u);
     int found = 0, on_depth = 0, peaked = 0;
-    for (const centre_row& c : rows) {
+    for (const sweep_sim_centre_row& c : rows) {
       if (!c.found) continue;
       ++found;
       const ridgeline::sweep::frame_plane& pl = planes[static_cast<std::size_t>(c.frame)];
@@ -156,6 +156,14 @@ TEST_CASE("simulate-sweep: laser-off alternates exposures, unmix has no red ligh
   CHECK(big_on > 100);
   CHECK(big_off == 0);
 
+  // The crosstalk goes into lights.json.
+  r = run_tool({"simulate-sweep", "--out", (dir / "xt").string(), "--preset", "compact", "--frames", "1", "--crosstalk", "0.1"});
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  ridgeline::photometric::light_set lights;
+  REQUIRE(io::read_lights_file((dir / "xt" / "lights.json").string(), lights).ok());
+  CHECK(lights.crosstalk[0][1] == doctest::Approx(0.1));
+  CHECK(lights.crosstalk[2][2] == doctest::Approx(1.0));
+
   r = run_tool({"simulate-sweep", "--out", (dir / "unmix").string(), "--preset", "compact", "--frames", "2", "--mode", "unmix"});
   REQUIRE_MESSAGE(r.status == 0, r.err);
   CHECK(!fs::exists(dir / "unmix" / "lights.json"));
@@ -174,6 +182,8 @@ TEST_CASE("simulate-sweep: bad command lines exit 2, an unwritable output exits 
   CHECK(run_tool({"simulate-sweep", "--out", dir.string(), "--frames", "0"}).status == 2);
   CHECK(run_tool({"simulate-sweep", "--out", dir.string(), "--mode", "strobe"}).status == 2);
   CHECK(run_tool({"simulate-sweep", "--out", dir.string(), "--preset", "huge"}).status == 2);
+  CHECK(run_tool({"simulate-sweep", "--out", dir.string(), "--crosstalk", "0.5"}).status == 2);
+  CHECK(run_tool({"simulate-sweep", "--out", dir.string(), "--backscatter-variation", "-1"}).status == 2);
   tool_test::write_file(dir / "file", std::string("x"));
   const auto r = run_tool({"simulate-sweep", "--out", (dir / "file").string(), "--preset", "compact"});
   CHECK(r.status == 1);

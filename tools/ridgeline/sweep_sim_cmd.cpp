@@ -32,7 +32,8 @@ namespace {
 
 constexpr const char* simulate_sweep_usage =
     "usage: ridgeline simulate-sweep --out DIR [--scene S] [--preset P] [--frames N] [--bits B]\n"
-    "                                [--seed N] [--mode M]\n"
+    "                                [--seed N] [--mode M] [--crosstalk X]\n"
+    "                                [--backscatter-variation F]\n"
     "\n"
     "Renders a laser sweep of the sweep simulator (sim/sweep_scene.hpp): a static RGB camera over\n"
     "a textured object in attenuating, backscattering water, three coloured lights and a\n"
@@ -66,6 +67,11 @@ constexpr const char* simulate_sweep_usage =
     "  --mode M           keyframe (default: the laser in every frame), laser-off (alternating\n"
     "                     exposures: frame 2k has the laser at position k, frame 2k+1 is\n"
     "                     laser-off) or unmix (lights in green and blue only, a red laser)\n"
+    "  --crosstalk X      every off-diagonal entry of the 3x3 channel crosstalk (0..0.3;\n"
+    "                     default 0; written to lights.json)\n"
+    "  --backscatter-variation F  the backscatter varies smoothly by up to +-F of its value\n"
+    "                     over the image (0..0.9; default 0): a stress case outside the light\n"
+    "                     model, which lights.json cannot hold\n"
     "\n"
     "exit status: 0 success, 1 output error, 2 usage error (or not available: a build\n"
     "without Eigen).\n";
@@ -132,7 +138,8 @@ int render_frames(const char* command, const sim::sweep_scene& s, const sim::swe
 int run_simulate_sweep(int argc, char** argv) {
   constexpr const char* command = "simulate-sweep";
   const std::vector<option_spec> specs = {{"out", true},  {"scene", true}, {"preset", true}, {"frames", true},
-                                          {"bits", true}, {"seed", true},  {"mode", true}};
+                                          {"bits", true}, {"seed", true},  {"mode", true},
+                                          {"crosstalk", true}, {"backscatter-variation", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   const std::string* out_dir = a.last("out");
@@ -152,6 +159,12 @@ int run_simulate_sweep(int argc, char** argv) {
       !r.ok())
     return usage_error(command, r.error);
   if (bits != 8 && bits != 16) return usage_error(command, "--bits: expected 8 or 16");
+  double crosstalk = 0.0, variation = 0.0;
+  if (const std::string* v = a.last("crosstalk"))
+    if (const io::outcome r = parse_double_option(*v, "crosstalk", 0.0, 0.3, crosstalk); !r.ok()) return usage_error(command, r.error);
+  if (const std::string* v = a.last("backscatter-variation"))
+    if (const io::outcome r = parse_double_option(*v, "backscatter-variation", 0.0, 0.9, variation); !r.ok())
+      return usage_error(command, r.error);
   const int bit_depth = bits == 8 ? 8 : 12;
 
   sim::sweep_scene s;
@@ -170,6 +183,10 @@ int run_simulate_sweep(int argc, char** argv) {
     s.laser.motion.step_rad = frames > 1 ? span / static_cast<double>(frames - 1) : 0.0;
   }
   if (mode == "unmix") sim::sweep_make_unmix(s);
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 3; ++k)
+      if (c != k) s.lights.crosstalk[c][k] = static_cast<float>(crosstalk);
+  s.backscatter_variation = variation;
   sim::sweep_set_bit_depth(s, bit_depth);
   if (sim::validate(s) != status::ok)
     return usage_error(command, "the simulator rejected the scene (seed " + std::to_string(seed) + ")");
