@@ -11,7 +11,7 @@
 //     on the plane (sweep_scene.hpp, sweep_laser).
 //  2. render_sweep_frame(): per frame, the static image plus the laser's Gaussian sheet where a
 //     pixel's point is within 5 sigma of the frame's plane, then shot and read noise (a sum of four
-//     uniform deviates per sample, bit-identical everywhere: integer arithmetic only), rounding
+//     uniform 8-bit deviates per sample: an integer random stream, the same everywhere), rounding
 //     and saturation at 2^bits - 1.
 // Pixels are point-sampled at their centres (integer coordinates).
 //
@@ -436,7 +436,7 @@ inline float sweep_sheet(float dist_mm, float sigma_mm) noexcept {
 /// invalid_argument when st is short or null, `out`'s size differs from the camera's, its
 /// stride is below 3 * width, its data is null or its bit depth differs from the scene's (or
 /// the sample type cannot hold it). Noise: per sample, sigma^2 = read^2 + dn_per_electron *
-/// max(0, signal), an approximately Gaussian deviate (the sum of four uniform 16-bit deviates,
+/// max(0, signal), an approximately Gaussian deviate (the sum of four uniform 8-bit deviates,
 /// scaled to unit variance; bounded at 3.46 sigma).
 template <typename Pixel>
 status render_sweep_frame(const sweep_scene& s, const sweep_static& st, std::int32_t frame,
@@ -457,9 +457,20 @@ status render_sweep_frame(const sweep_scene& s, const sweep_static& st, std::int
   std::uint64_t sm = opt.seed ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(frame)) * 0x9e3779b97f4a7c15ull) ^
                      (opt.laser_on ? 0x1234567ull : 0x7654321ull);
   rng g(splitmix64_next(sm));
-  // Sum of four uniform 16-bit deviates minus its mean, scaled to unit variance:
-  // var of one uniform on 0..65535 is (65536^2 - 1) / 12.
-  const float unit = static_cast<float>(1.0 / std::sqrt(4.0 * (65536.0 * 65536.0 - 1.0) / 12.0));
+  // Sum of four uniform 8-bit deviates (32 random bits a sample) minus its mean, scaled to unit
+  // variance: var of one uniform on 0..255 is (256^2 - 1) / 12.
+  const float unit = static_cast<float>(1.0 / std::sqrt(4.0 * (256.0 * 256.0 - 1.0) / 12.0));
+  std::uint64_t pool = 0;
+  bool half_left = false;
+  auto next32 = [&]() noexcept {
+    if (half_left) {
+      half_left = false;
+      return static_cast<std::uint32_t>(pool >> 32);
+    }
+    pool = g.next_u64();
+    half_left = true;
+    return static_cast<std::uint32_t>(pool);
+  };
   for (std::int32_t v = 0; v < H; ++v) {
     Pixel* row = out.row_ptr(v);
     const sweep_render_pixel* src = st.render + static_cast<std::size_t>(v) * static_cast<std::size_t>(W);
@@ -477,12 +488,10 @@ status render_sweep_frame(const sweep_scene& s, const sweep_static& st, std::int
           }
       }
       if (opt.noise) {
-        const std::uint64_t r3[3] = {g.next_u64(), g.next_u64(), g.next_u64()};
         for (int c = 0; c < 3; ++c) {
-          const std::uint64_t r = r3[c];
-          const std::int32_t sum = static_cast<std::int32_t>((r & 0xffffu) + ((r >> 16) & 0xffffu) +
-                                                             ((r >> 32) & 0xffffu) + (r >> 48));
-          val[c] += sd[c] * (static_cast<float>(sum - 2 * 65535) * unit);
+          const std::uint32_t r = next32();
+          const std::int32_t sum = static_cast<std::int32_t>((r & 0xffu) + ((r >> 8) & 0xffu) + ((r >> 16) & 0xffu) + (r >> 24));
+          val[c] += sd[c] * (static_cast<float>(sum - 2 * 255) * unit);
         }
       }
       for (int c = 0; c < 3; ++c) {
