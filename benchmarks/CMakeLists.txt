@@ -90,3 +90,10 @@ add_custom_target(bench
   DEPENDS bench_extract_accuracy bench_extract_speed bench_extract_memory bench_centroid_variants
           ${RIDGELINE_CALIB_BENCH_TARGET}
   USES_TERMINAL)
+
+# Laser sweep (issue 15): the rotating-laser calibration on rendered board frames, two board
+# layouts, uniform and per-frame angles, with and without the board line fit.
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_calib sweep/bench_sweep_calib.cpp)
+  target_link_libraries(bench_sweep_calib PRIVATE ridgeline::calib)
+endif()

@@ -5,11 +5,11 @@
 //
 // Tolerances. The line centres carry ~0.03 px of noise per column (2 DN on a 180 DN, 1.5 px
 // sigma sheet); one board pose's plane from 63 dots at ~0.02 px is good to ~0.01 mm in depth
-// and ~0.005 degrees in tilt at these sizes. A frame's plane from 3 poses x ~200 columns and
-// the joint model over ~8 frames: the observed errors are ~0.01-0.03 degrees and ~0.01-0.05 mm
-// at the working distance (printed by bench_sweep_calib). The tests require 0.1 degrees and
-// 0.25 mm: about 4x the largest seen, still 10x below what a wrong axis or a step error of one
-// frame gives (the step here is 0.5..3 degrees).
+// at these sizes. Over 40 such geometries bench_sweep_calib measured per-frame plane errors of
+// 0.007 degrees RMS (p95 0.017) and 0.003 mm RMS (p95 0.008) at the working distance, the
+// step to 0.06 % and a joint fit RMS of ~0.005 mm. The tests require 0.05 degrees, 0.05 mm,
+// 0.5 % of the step and 0.02 mm RMS: 3-6x the p95, still 10x below what a wrong axis or
+// a step off by a frame gives (the step here is 0.5..3 degrees).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -118,24 +118,24 @@ TEST_CASE("rotating laser: recovered planes match the truth on random geometries
       REQUIRE(s == status::ok);
       CHECK(rep.frames == 8);
       CHECK(rep.poses == 3);
-      CHECK(rep.rms_mm < 0.05);
+      CHECK(rep.rms_mm < 0.02);
       CHECK(rep.rms_mm <= rep.initial_rms_mm + 1e-9 * (1.0 + rep.initial_rms_mm));
       // The axis direction (up to sign) and the step.
       const Eigen::Vector3d kt(r.su.laser.axis_dir), ke(est.axis_dir);
       CHECK(std::acos(std::fmin(1.0, std::fabs(kt.dot(ke)))) < 1.0 * deg);
       const double step_sign = kt.dot(ke) > 0.0 ? 1.0 : -1.0;
-      CHECK(std::fabs(step_sign * est.step_rad - r.su.laser.step_rad) < 0.01 * std::fabs(r.su.laser.step_rad) + 0.002 * deg);
+      CHECK(std::fabs(step_sign * est.step_rad - r.su.laser.step_rad) < 0.005 * std::fabs(r.su.laser.step_rad));
       for (std::int32_t f = 0; f < 8; ++f) {
         CAPTURE(f);
         const sweep::frame_plane t = sweep::plane_of_frame(r.su.laser, f);
         const sweep::frame_plane e = calibrated_plane(est, rep, f);
-        CHECK(plane_angle_rad(t, e) < 0.1 * deg);
-        CHECK(distance_error_mm(t, e, z) < 0.25);
+        CHECK(plane_angle_rad(t, e) < 0.05 * deg);
+        CHECK(distance_error_mm(t, e, z) < 0.05);
       }
       // The axis point lies on the true axis within the depth accuracy scaled by the lever.
       const Eigen::Vector3d pt(r.su.laser.axis_point_mm), pe(est.axis_point_mm);
       const Eigen::Vector3d off = (pe - pt) - kt * kt.dot(pe - pt);
-      CHECK(off.norm() < 2.0);
+      CHECK(off.norm() < 1.0);
     }
   }
 }
@@ -184,7 +184,7 @@ TEST_CASE("rotating laser: non-uniform encoder angles need per_frame, which reco
     const sweep::frame_plane t = sweep::plane_of_frame(l, f);
     const sweep::frame_plane e = calibrated_plane(est, rep, f);
     CHECK(plane_angle_rad(t, e) < 0.05 * deg);
-    CHECK(distance_error_mm(t, e, z) < 0.15);
+    CHECK(distance_error_mm(t, e, z) < 0.05);
   }
 }
 

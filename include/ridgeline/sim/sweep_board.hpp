@@ -60,17 +60,19 @@ struct sweep_board_setup {
 
 /// Draws a set-up at random: a width x height camera with f 600..2000 px (scaled by
 /// width / 640), the principal point within 3 % of the centre, k1 in -0.15..0.1, k2 0..0.05,
-/// p1, p2 within 1e-3; a board working distance of 250..600 mm; a 9 x 7 dot board sized to
-/// fill about 60 % of the view width there; the laser's axis 40..150 mm above or below the
+/// p1, p2 within 1e-3; a board working distance of 250..600 mm; a dot board sized to
+/// fill about 50 % of the view width there; the laser's axis 40..150 mm above or below the
 /// camera (offset along y, -20..20 mm along x and z) and turned from the camera's x axis by up
 /// to 12 degrees; `frames` frames whose lines sweep over the middle 60 % of the view height at
-/// the working distance; `poses` board poses tilted by 10..30 degrees, at 0.85..1.15 times the
+/// the working distance (a board_rows x board_cols board, 7 x 9 by default); `poses` board poses tilted by 10..30 degrees, at 0.85..1.15 times the
 /// distance, every dot inside the image with a 4 px margin. Returns invalid_argument for
 /// poses outside 2..max_sweep_board_poses or frames < 2, not_found when a pose could not be
 /// placed in 200 draws.
 inline status make_sweep_board_setup(std::uint64_t seed, std::int32_t width_px, std::int32_t height_px,
-                                     std::int32_t frames, std::int32_t poses, sweep_board_setup& out) noexcept {
-  if (poses < 2 || poses > max_sweep_board_poses || frames < 2 || width_px < 64 || height_px < 48)
+                                     std::int32_t frames, std::int32_t poses, sweep_board_setup& out,
+                                     std::int32_t board_rows = 7, std::int32_t board_cols = 9) noexcept {
+  if (poses < 2 || poses > max_sweep_board_poses || frames < 2 || width_px < 64 || height_px < 48 || board_rows < 3 ||
+      board_cols < 3 || board_rows * board_cols > max_scene_dots)
     return status::invalid_argument;
   rng r(seed);
   const double deg = 3.14159265358979323846 / 180.0;
@@ -90,8 +92,8 @@ inline status make_sweep_board_setup(std::uint64_t seed, std::int32_t width_px, 
   const double dist = r.uniform(250.0, 600.0);
   const double view_w_mm = width_px * dist / f;
   const double view_h_mm = height_px * dist / f;
-  s.board.rows = 7;
-  s.board.cols = 9;
+  s.board.rows = board_rows;
+  s.board.cols = board_cols;
   s.board.pitch_mm = 0.6 * view_w_mm / (s.board.cols - 1) * 0.85;
   s.board.dot_diameter_mm = 0.5 * s.board.pitch_mm;
 
