@@ -118,6 +118,8 @@ constexpr const char* main_usage =
     "  simulate-grid  render a laser-grid stereo pair with its rig and ground truth\n"
     "  stereo-calibrate  calibrate a camera pair from board image pairs (stereo calibration JSON)\n"
     "  stereo-board-pairs  render board image pairs of a random camera pair, with its truth\n"
+    "  sweep-calibrate  a rotating laser's planes from board frames (laser planes CSV)\n"
+    "  simulate-sweep-boards  render board frames of a random rotating laser, with its truth\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -435,7 +437,8 @@ constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
-    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs), or the overview.\n";
+    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, sweep-calibrate,\n"
+    "simulate-sweep-boards), or the overview.\n";
 
 }  // namespace
 
@@ -451,6 +454,7 @@ const char* usage_text(const std::string& command) {
   if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
   if (const char* text = grid_usage_text(command)) return text;
+  if (const char* text = sweep_calib_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 

@@ -108,6 +108,9 @@ const char* grid_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);
+/// sweep_calib_cmd.cpp: the usage text of "sweep-calibrate" and "simulate-sweep-boards"
+/// (nullptr for other commands).
+const char* sweep_calib_usage_text(const std::string& command);
 
 /// calib_cmds.cpp (builds with Eigen only): a board spec "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]"
 /// (3..64 rows and columns, at most 512 dots; the diameter defaults to half the pitch), as

@@ -1,5 +1,6 @@
 // ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, calibrate, map, volume,
-// scan, help; stereo-calibrate and stereo-board-pairs (stereo_calib_cmd.cpp).
+// scan, help; stereo-calibrate and stereo-board-pairs (stereo_calib_cmd.cpp); sweep-calibrate and
+// simulate-sweep-boards (sweep_calib_cmd.cpp).
 #include <cstdio>
 #include <exception>
 #include <new>
@@ -14,6 +15,8 @@
 namespace ridgeline::cli {
 int run_stereo_calibrate(int argc, char** argv);    // stereo_calib_cmd.cpp
 int run_stereo_board_pairs(int argc, char** argv);  // stereo_calib_cmd.cpp
+int run_sweep_calibrate(int argc, char** argv);       // sweep_calib_cmd.cpp
+int run_simulate_sweep_boards(int argc, char** argv); // sweep_calib_cmd.cpp
 }  // namespace ridgeline::cli
 
 namespace {
@@ -54,6 +57,8 @@ int dispatch(int argc, char** argv) {
   if (cmd == "simulate-grid") return run_simulate_grid(argc, argv);
   if (cmd == "stereo-calibrate") return run_stereo_calibrate(argc, argv);
   if (cmd == "stereo-board-pairs") return run_stereo_board_pairs(argc, argv);
+  if (cmd == "sweep-calibrate") return run_sweep_calibrate(argc, argv);
+  if (cmd == "simulate-sweep-boards") return run_simulate_sweep_boards(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
