@@ -94,6 +94,46 @@ TEST_CASE("sweep-calibrate: simulated board frames give the true planes, uniform
   }
 }
 
+// A grey PGM (as the simulator writes it: "P5\nW H\n255\n" + samples) as a PPM whose three
+// channels equal the grey.
+void pgm_to_ppm(const fs::path& pgm, const fs::path& ppm) {
+  const std::string t = tool_test::read_file(pgm);
+  std::size_t pos = 0;
+  for (int fields = 0; fields < 4; ++pos)
+    if (t[pos] == '\n' || t[pos] == ' ') ++fields;
+  std::string out = "P6" + t.substr(2, pos - 2);
+  for (std::size_t i = pos; i < t.size(); ++i) out.append(3, t[i]);
+  tool_test::write_file(ppm, out);
+  fs::remove(pgm);
+}
+
+TEST_CASE("sweep-calibrate: PPM board frames read as the mean of their channels") {
+  const fs::path base = tool_test::fresh_dir("sweep_calib_ppm");
+  const fs::path dir = base / "set";
+  const run_result sim = run_tool({"simulate-sweep-boards", "--out", dir.string(), "--seed", "5", "--poses", "2", "--frames", "4"});
+  REQUIRE_MESSAGE(sim.status == 0, sim.err);
+  const std::vector<std::string> extra = split_args(sim.out);
+  auto calibrate = [&](const fs::path& out) {
+    std::vector<std::string> args = {"sweep-calibrate", "--calib", (dir / "camera.json").string(), "--boards", dir.string(),
+                                     "--out", out.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_tool(args);
+  };
+  const run_result a = calibrate(base / "pgm.csv");
+  REQUIRE_MESSAGE(a.status == 0, a.err);
+  pgm_to_ppm(dir / "pose_1" / "board.pgm", dir / "pose_1" / "board.ppm");
+  for (int f = 0; f < 4; ++f)
+    pgm_to_ppm(dir / "pose_1" / ("frame_" + std::to_string(f) + ".pgm"), dir / "pose_1" / ("frame_" + std::to_string(f) + ".ppm"));
+  const run_result b = calibrate(base / "ppm.csv");
+  REQUIRE_MESSAGE(b.status == 0, b.err);
+  CHECK(tool_test::read_file(base / "pgm.csv") == tool_test::read_file(base / "ppm.csv"));
+  // A frame given twice (.pgm and .ppm).
+  fs::copy_file(dir / "pose_0" / "frame_1.pgm", dir / "pose_0" / "frame_01.pgm");
+  const run_result c = calibrate(base / "twice.csv");
+  CHECK(c.status == 1);
+  CHECK(has(c.err, "appears twice"));
+}
+
 TEST_CASE("sweep-calibrate: bad input names the file and exits 1") {
   const fs::path base = tool_test::fresh_dir("sweep_calib_bad");
   const fs::path dir = base / "set";

@@ -3,13 +3,13 @@
 // ridgeline simulate-sweep-boards: such board frames rendered for a random set-up
 // (sim/sweep_board.hpp), with the camera file and the true planes. Both need Eigen (status 2
 // without it).
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli.hpp"
@@ -20,7 +20,9 @@
 #include "ridgeline/calib/two_step.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/laser_planes_file.hpp"
 #include "ridgeline/io/pgm.hpp"
+#include "ridgeline/io/ppm.hpp"
 #include "ridgeline/sim/sweep_board.hpp"
 #endif
 
@@ -39,8 +41,9 @@ constexpr const char* sweep_calib_usage =
     "\n"
     "DIR holds one directory per board pose, DIR/pose_<p> (p a number), each with board.pgm (the\n"
     "board lit, laser off or dim) and the sweep's frames frame_<n>.pgm (the laser on the board;\n"
-    "frame n at the same laser angle in every pose). A frame seen in two or more poses gives a\n"
-    "plane; the rotating model is fitted to all of them (docs/sweep.md).\n"
+    "frame n at the same laser angle in every pose; .ppm instead of .pgm is read as the mean of\n"
+    "its three channels). A frame seen in two or more poses gives a plane; the rotating model\n"
+    "is fitted to all of them (docs/sweep.md).\n"
     "\n"
     "--board: as for `ridgeline calibrate`.\n"
     "--angles: uniform (default): angle0 + n step; per-frame: a free angle per frame (an\n"
@@ -124,34 +127,44 @@ struct pose_dir {
   std::map<long, fs::path> frames;
 };
 
-// Extracts one frame and appends its board points.
+// Reads a grey image: a PGM as it is, a PPM as the mean of its three channels (rounded), so
+// that colour board frames work too. The error message does not name the file.
+bool read_grey(const fs::path& path, io::pgm_image& out, std::string& error) {
+  if (path.extension() != ".ppm") {
+    io::pgm_read_result r = io::read_pgm_file(path.string());
+    if (!r.ok()) { error = r.message; return false; }
+    out = std::move(r.image);
+    return true;
+  }
+  io::ppm_read_result r = io::read_ppm_file(path.string());
+  if (!r.ok()) { error = r.message; return false; }
+  out = io::pgm_image{};
+  out.width_px = r.image.width_px;
+  out.height_px = r.image.height_px;
+  out.maxval = r.image.maxval;
+  out.bit_depth = r.image.bit_depth;
+  const std::size_t n = static_cast<std::size_t>(out.width_px) * static_cast<std::size_t>(out.height_px);
+  if (r.image.wide()) {
+    out.pixels16.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      out.pixels16[i] = static_cast<std::uint16_t>(
+          (r.image.samples16[3 * i] + r.image.samples16[3 * i + 1] + r.image.samples16[3 * i + 2] + 1u) / 3u);
+  } else {
+    out.pixels8.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      out.pixels8[i] = static_cast<std::uint8_t>(
+          (r.image.samples8[3 * i] + r.image.samples8[3 * i + 1] + r.image.samples8[3 * i + 2] + 1u) / 3u);
+  }
+  return true;
+}
+
+// Extracts one frame.
 template <typename Pixel>
 status extract_frame(image_view<Pixel> img, const extractor_config& cfg, std::vector<stripe_point>& prof) {
   static frame_extractor<Pixel, max_line_px> fx;
   if (fx.configure(cfg) != status::ok) return status::invalid_argument;
   prof.assign(static_cast<std::size_t>(cfg.axis == stripe_axis::rows ? img.height_px() : img.width_px()), stripe_point{});
   return fx.extract(img, prof.data(), prof.size());
-}
-
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
-io::outcome write_planes_csv(const std::string& path, const std::vector<sweep::frame_plane>& planes) {
-  std::string text = "frame,nx,ny,nz,d_mm\n";
-  for (const sweep::frame_plane& p : planes) {
-    text += std::to_string(p.frame);
-    for (double v : {p.n[0], p.n[1], p.n[2], p.d_mm}) text += "," + fmt("%.17g", v);
-    text += "\n";
-  }
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) return io::outcome::failure(status::io_error, path + ": cannot write the file: " + std::strerror(errno));
-  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  const bool closed = std::fclose(f) == 0;
-  if (!ok || !closed) return io::outcome::failure(status::io_error, path + ": write error");
-  return io::outcome::success();
 }
 
 }  // namespace
@@ -210,10 +223,14 @@ int run_sweep_calibrate(int argc, char** argv) {
       fs::directory_iterator fit(e.path(), ec2);
       if (ec2) return fail(command, e.path().string() + ": cannot read the directory: " + ec2.message());
       for (const fs::directory_entry& fe : fit) {
-        const long n = parse_numbered(fe.path().filename().string(), "frame_", ".pgm");
+        long n = parse_numbered(fe.path().filename().string(), "frame_", ".pgm");
+        if (n < 0) n = parse_numbered(fe.path().filename().string(), "frame_", ".ppm");
         if (n < 0) continue;
         if (static_cast<std::size_t>(n) >= max_frames)
           return fail(command, fe.path().string() + ": frame number above " + std::to_string(max_frames - 1));
+        if (pd.frames.count(n))
+          return fail(command, fe.path().string() + ": frame " + std::to_string(n) + " appears twice (with " +
+                                   pd.frames[n].filename().string() + ")");
         pd.frames[n] = fe.path();
       }
       by_index[p] = pd;
@@ -230,9 +247,11 @@ int run_sweep_calibrate(int argc, char** argv) {
   long max_frame = -1;
   std::size_t used_poses = 0, outliers = 0, centres = 0;
   for (const pose_dir& pd : poses) {
-    const std::string board_path = (pd.dir / "board.pgm").string();
-    io::pgm_read_result img = io::read_pgm_file(board_path);
-    if (!img.ok()) return fail(command, board_path + ": " + img.message);
+    std::string board_path = (pd.dir / "board.pgm").string();
+    if (!fs::exists(board_path) && fs::exists(pd.dir / "board.ppm")) board_path = (pd.dir / "board.ppm").string();
+    struct { io::pgm_image image; } img;
+    std::string error;
+    if (!read_grey(board_path, img.image, error)) return fail(command, board_path + ": " + error);
     if (img.image.width_px != width || img.image.height_px != height)
       return fail(command, board_path + ": " + std::to_string(img.image.width_px) + " x " + std::to_string(img.image.height_px) +
                                " px, but the calibration is for " + std::to_string(width) + " x " + std::to_string(height));
@@ -253,8 +272,8 @@ int run_sweep_calibrate(int argc, char** argv) {
     ++used_poses;
     for (const auto& fr : pd.frames) {
       const std::string path = fr.second.string();
-      io::pgm_read_result fi = io::read_pgm_file(path);
-      if (!fi.ok()) return fail(command, path + ": " + fi.message);
+      struct { io::pgm_image image; } fi;
+      if (!read_grey(fr.second, fi.image, error)) return fail(command, path + ": " + error);
       if (fi.image.width_px != width || fi.image.height_px != height)
         return fail(command, path + ": " + std::to_string(fi.image.width_px) + " x " + std::to_string(fi.image.height_px) +
                                  " px, but the calibration is for " + std::to_string(width) + " x " + std::to_string(height));
@@ -284,7 +303,7 @@ int run_sweep_calibrate(int argc, char** argv) {
                              std::to_string(pts.size()) + " points)");
   std::vector<sweep::frame_plane> planes;
   for (long f = 0; f <= max_frame; ++f) planes.push_back(calib::calibrated_plane(laser, rep, static_cast<std::int32_t>(f)));
-  if (const io::outcome o = write_planes_csv(*out_path, planes); !o.ok()) return fail(command, o.error);
+  if (const io::outcome o = io::write_laser_planes_file(*out_path, planes); !o.ok()) return fail(command, o.error);
 
   const double deg = 180.0 / 3.14159265358979323846;
   std::printf("sweep-calibrate: %zu poses, %zu frames with a plane (%d..%d), %zu points (%zu centres, %zu line outliers)\n",
@@ -356,7 +375,7 @@ int run_simulate_sweep_boards(int argc, char** argv) {
     return fail(command, o.error);
   std::vector<sweep::frame_plane> planes;
   for (std::int32_t f = 0; f < su.frames; ++f) planes.push_back(sweep::plane_of_frame(su.laser, f));
-  if (const io::outcome o = write_planes_csv((fs::path(*out) / "truth.csv").string(), planes); !o.ok())
+  if (const io::outcome o = io::write_laser_planes_file((fs::path(*out) / "truth.csv").string(), planes); !o.ok())
     return fail(command, o.error);
   std::printf("--board dots:%dx%d:%.6g:%.6g --axis cols\n", sc.board.rows, sc.board.cols, sc.board.pitch_mm,
               sc.board.dot_diameter_mm);
