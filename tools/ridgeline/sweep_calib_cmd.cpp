@@ -106,7 +106,7 @@ sweep_detector& detector() {
 }
 
 constexpr std::int32_t max_line_px = 4096;
-constexpr std::size_t max_frames = 4096;
+constexpr std::size_t max_frames = 1024;  // ~300 KB of the calibration's stack
 using laser_report = calib::rotating_laser_report<max_frames>;
 
 // "prefix<digits>suffix" -> the number, or -1.

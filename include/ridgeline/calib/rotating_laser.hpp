@@ -24,7 +24,10 @@
 // normal_at_zero is the initial reference normal carried along by the axis rotation; with it
 // fixed, angle0 is what is estimated (the two are one degree of freedom).
 //
-// Doubles and fixed-size Eigen only; the per-frame tables are MaxFrames long (template).
+// Doubles and fixed-size Eigen only; the per-frame tables are MaxFrames long (template): about
+// 300 bytes of stack per frame of capacity in rotating_laser_calibrate (75 KB at 256), and
+// 25 bytes per frame in the report (keep it static or in a longer-lived object). Points of
+// frames that only one pose sees are not used (their plane is not known to the fit).
 #ifndef RIDGELINE_CALIB_ROTATING_LASER_HPP
 #define RIDGELINE_CALIB_ROTATING_LASER_HPP
 
@@ -337,9 +340,10 @@ inline status rotating_laser_calibrate(const laser_board_point* pts, std::size_t
   const symmetric_eigen<3> es(M);
   if (es.info() != Eigen::Success) return fail(rotating_laser_issue::parallel_planes, status::invalid_argument);
   const Eigen::Vector3d ev = es.eigenvalues();
-  // The middle eigenvalue is sum sin^2 of the normals' spread: 0.05 degrees over the frames.
+  // The middle eigenvalue is about sum_f sin^2 of each normal's angle from their mean: below
+  // frames x (0.05 degrees)^2 the laser does not turn measurably (plane noise is ~0.01 degree).
   const double spread = 0.05 * 3.14159265358979323846 / 180.0;
-  if (!(ev(1) > spread * spread * static_cast<double>(rep.frames) * 0.01))
+  if (!(ev(1) > spread * spread * static_cast<double>(rep.frames)))
     return fail(rotating_laser_issue::parallel_planes, status::invalid_argument);
   if (ev(0) > opt.max_normal_spread * ev(1)) return fail(rotating_laser_issue::not_a_pencil, status::invalid_argument);
   Eigen::Vector3d k = es.eigenvectors().col(0).normalized();
