@@ -59,6 +59,7 @@ int dispatch(int argc, char** argv) {
   if (cmd == "stereo-board-pairs") return run_stereo_board_pairs(argc, argv);
   if (cmd == "sweep-calibrate") return run_sweep_calibrate(argc, argv);
   if (cmd == "simulate-sweep-boards") return run_simulate_sweep_boards(argc, argv);
+  if (cmd == "simulate-sweep") return run_simulate_sweep(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
