@@ -1,0 +1,143 @@
+// ridgeline: laser separation by spectral unmixing, one frame at a time. Not in the seed
+// (section 3.3 uses keyframes); it applies when the laser's colour differs from the scene's
+// light: the camera's three channels see, per pixel, f = a l + b1 s1 + b2 s2 (+ noise), where l
+// is the laser's colour, s1 and s2 are up to two colours of the scene's light (what a white
+// surface returns under the scene's lights, per channel) and a, b1, b2 >= 0 vary per pixel. The
+// linear combination u . f with u . l = 1 and u . s_k = 0 gives a, the laser's amount, whatever
+// the scene's shading and albedo (as long as the albedo is grey: a coloured albedo tilts the
+// scene's colour out of span(s1, s2) and leaks in).
+//
+// u is the minimum-norm solution: l's component orthogonal to span(s_k), divided by its squared
+// length. Its norm |u| is the noise gain (per-channel noise sigma becomes |u| sigma). Conditioning
+// limits, checked at configure():
+// - the scene colours must be independent: the second's component orthogonal to the first at
+//   least 5 % of its length (else numeric_failure);
+// - the laser must stand out of their span: the gain |u| (with l scaled to a largest component
+//   of 1) at most max_noise_gain (default 8, else numeric_failure). With three scene-light
+//   colours spanning RGB no combination is left: only two can be cancelled.
+//
+// Per pixel, integer: a = (sum_c u_c f_c + 2^11) >> 12 with u in Q12, clamped to 0..max. The
+// laser-only grey image is a in DN of the laser's strongest channel; the background is
+// f_c - l_c a, clamped at 0. No heap, no state between frames.
+#ifndef RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
+#define RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "ridgeline/core/image_view.hpp"
+#include "ridgeline/core/rgb_view.hpp"
+#include "ridgeline/core/status.hpp"
+
+namespace ridgeline {
+namespace sweep {
+
+/// The colours of an unmixing set-up: per channel r, g, b, any positive scale each.
+struct unmix_setup {
+  double laser[3] = {1.0, 0.0, 0.0};
+  double scene[2][3] = {{0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
+  int scene_count = 2;             ///< 0, 1 or 2 scene colours to cancel
+  double max_noise_gain = 8.0;     ///< >= 1
+};
+
+template <typename Pixel>
+class spectral_unmixer {
+  static_assert(is_pixel<Pixel>::value, "spectral_unmixer reads 8-bit or 16-bit samples.");
+
+ public:
+  /// Computes the combination. invalid_argument for a negative or zero laser colour, a zero
+  /// scene colour, scene_count outside 0..2 or max_noise_gain below 1; numeric_failure for an
+  /// ill-conditioned set-up (see above). On failure nothing changes.
+  status configure(const unmix_setup& s) noexcept {
+    if (s.scene_count < 0 || s.scene_count > 2 || !(s.max_noise_gain >= 1.0) || s.max_noise_gain > 1000.0)
+      return status::invalid_argument;
+    double l[3];
+    double lmax = 0.0;
+    for (int c = 0; c < 3; ++c) {
+      if (!(s.laser[c] >= 0.0)) return status::invalid_argument;
+      lmax = s.laser[c] > lmax ? s.laser[c] : lmax;
+    }
+    if (!(lmax > 0.0)) return status::invalid_argument;
+    for (int c = 0; c < 3; ++c) l[c] = s.laser[c] / lmax;
+    // Orthonormal basis of the scene colours (Gram-Schmidt).
+    double e[2][3] = {};
+    for (int k = 0; k < s.scene_count; ++k) {
+      double v[3] = {s.scene[k][0], s.scene[k][1], s.scene[k][2]};
+      const double n0 = std::sqrt(dot(v, v));
+      if (!(n0 > 0.0) || !std::isfinite(n0)) return status::invalid_argument;
+      for (int m = 0; m < k; ++m) {
+        const double p = dot(v, e[m]);
+        for (int c = 0; c < 3; ++c) v[c] -= p * e[m][c];
+      }
+      const double n = std::sqrt(dot(v, v));
+      if (n < 0.05 * n0) return status::numeric_failure;
+      for (int c = 0; c < 3; ++c) e[k][c] = v[c] / n;
+    }
+    double p[3] = {l[0], l[1], l[2]};
+    for (int k = 0; k < s.scene_count; ++k) {
+      const double d = dot(p, e[k]);
+      for (int c = 0; c < 3; ++c) p[c] -= d * e[k][c];
+    }
+    const double pp = dot(p, p);
+    if (!(pp > 0.0)) return status::numeric_failure;
+    const double gain = 1.0 / std::sqrt(pp);
+    if (gain > s.max_noise_gain) return status::numeric_failure;
+    for (int c = 0; c < 3; ++c) {
+      u_q12_[c] = static_cast<std::int32_t>(std::lround(p[c] / pp * 4096.0));
+      l_q12_[c] = static_cast<std::int32_t>(std::lround(l[c] * 4096.0));
+    }
+    gain_ = gain;
+    configured_ = true;
+    return status::ok;
+  }
+
+  /// The noise gain |u| of the configured set-up.
+  double noise_gain() const noexcept { return gain_; }
+  const std::int32_t* coefficients_q12() const noexcept { return u_q12_; }
+
+  /// Separates one frame into the laser-only image and the background (RGB order), both
+  /// caller-owned and of the frame's size. out_of_order before a successful configure();
+  /// invalid_argument for an empty frame, null outputs or outputs of another size.
+  status separate(rgb_view<Pixel> frame, mutable_image_view<Pixel> laser, mutable_rgb_view<Pixel> background) const noexcept {
+    if (!configured_) return status::out_of_order;
+    const std::int32_t w = frame.width_px(), h = frame.height_px();
+    if (frame.empty() || frame.data() == nullptr || laser.data == nullptr || background.data == nullptr ||
+        laser.width_px != w || laser.height_px != h || background.width_px != w || background.height_px != h ||
+        laser.stride_px < w || background.stride_samples < 3 * w)
+      return status::invalid_argument;
+    const std::int64_t max_dn = (std::int64_t{1} << frame.bit_depth()) - 1;
+    const int o0 = frame.sample_offset(rgb_channel::r), o1 = frame.sample_offset(rgb_channel::g),
+              o2 = frame.sample_offset(rgb_channel::b);
+    for (std::int32_t y = 0; y < h; ++y) {
+      const Pixel* f = frame.row_ptr(y);
+      Pixel* lo = laser.row_ptr(y);
+      Pixel* bo = background.row_ptr(y);
+      for (std::int32_t x = 0; x < w; ++x) {
+        const std::int64_t f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
+        std::int64_t a = (u_q12_[0] * f0 + u_q12_[1] * f1 + u_q12_[2] * f2 + 2048) >> 12;
+        a = a < 0 ? 0 : (a > max_dn ? max_dn : a);
+        lo[x] = static_cast<Pixel>(a);
+        const std::int64_t b0 = f0 - ((l_q12_[0] * a + 2048) >> 12);
+        const std::int64_t b1 = f1 - ((l_q12_[1] * a + 2048) >> 12);
+        const std::int64_t b2 = f2 - ((l_q12_[2] * a + 2048) >> 12);
+        bo[3 * x] = static_cast<Pixel>(b0 < 0 ? 0 : b0);
+        bo[3 * x + 1] = static_cast<Pixel>(b1 < 0 ? 0 : b1);
+        bo[3 * x + 2] = static_cast<Pixel>(b2 < 0 ? 0 : b2);
+      }
+    }
+    return status::ok;
+  }
+
+ private:
+  static double dot(const double* a, const double* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  std::int32_t u_q12_[3] = {4096, 0, 0};
+  std::int32_t l_q12_[3] = {4096, 0, 0};
+  double gain_ = 1.0;
+  bool configured_ = false;
+};
+
+}  // namespace sweep
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
