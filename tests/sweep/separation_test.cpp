@@ -151,8 +151,9 @@ std::vector<kept<Pixel>> run_keyframes(const scene& sc, std::int32_t frames, con
     const std::vector<Pixel> f = sc.frame<Pixel>(n, noise);
     const rgb_view<Pixel> v(f.data(), sc.w, sc.h, 3 * sc.w, sc.bits);
     REQUIRE(sep.push(v, sink) == status::ok);
-    // Latency: frame j is out once frame j + K/2 is in.
-    CHECK(static_cast<std::int32_t>(out.size()) == (n + 1 > K / 2 ? n + 1 - K / 2 : 0));
+    // Latency: frame j is out once frame j + R/2 is in.
+    const std::int32_t r = cfg.ring_frames == 0 ? K : cfg.ring_frames;
+    CHECK(static_cast<std::int32_t>(out.size()) == (n + 1 > r / 2 ? n + 1 - r / 2 : 0));
   }
   REQUIRE(sep.flush(sink) == status::ok);
   CHECK(sep.flush(sink) == status::out_of_order);
@@ -322,6 +323,27 @@ TEST_CASE("separation: independent search gives the same exact restoration") {
   std::int32_t restored = 0, one_side = 0;
   check_exact(sc, out, cfg.weights, cfg.thresholds.fixed_dn[0], restored, one_side);
   CHECK(restored > 0);
+}
+
+TEST_CASE("separation: a ring of R frames in a larger capacity gives the R-frame result") {
+  sim::rng r(1510);
+  const scene sc = random_scene(r);
+  sw::keyframe_config cfg = fixed_config(6, sc);
+  const auto a = run_keyframes<std::uint8_t, 5>(sc, sc.frames_inside(), cfg);
+  cfg.ring_frames = 5;
+  const auto b = run_keyframes<std::uint8_t, 12>(sc, sc.frames_inside(), cfg);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i].laser == b[i].laser);
+    CHECK(a[i].background == b[i].background);
+    CHECK(a[i].rows == b[i].rows);
+  }
+  cfg.ring_frames = 13;
+  ring_storage<std::uint8_t, 12> st(sc.w, sc.h);
+  sw::keyframe_separator<std::uint8_t, 12, 256> sep;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+  cfg.ring_frames = 2;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
 }
 
 TEST_CASE("separation: no clean neighbour is reported, and no laser is invented") {

@@ -105,6 +105,9 @@ int run_grid(int argc, char** argv);
 int run_simulate_grid(int argc, char** argv);
 /// The usage texts of "grid" and "simulate-grid" (nullptr for other commands).
 const char* grid_usage_text(const std::string& command);
+/// separate_cmd.cpp: laser separation of a sweep's colour frames (issue 15).
+int run_separate(int argc, char** argv);
+const char* separate_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);

@@ -22,12 +22,13 @@
 //   laser's colour weights (laser_value, distortion_area.hpp), in the frame's sample type and
 //   bit depth. It is zero outside the distorted spans.
 // - The reference of the distortion test (running_minimum) is the per-pixel minimum of every
-//   frame pushed so far; the first H + 1 = K/2 + 1 frames are tested against the minimum of all
-//   of them, once they are in.
+//   frame pushed so far; the first R/2 + 1 frames are tested against the minimum of all of them,
+//   once they are in.
 //
 // Streaming: push() takes the frames in order and emits separated frame j through the sink once
-// frame j + K/2 has arrived (latency K/2 frames); flush() at the end of the sweep emits the rest.
-// The ring holds the last K frames; frame j can look K/2 frames ahead and K - 1 - K/2 back.
+// frame j + R/2 has arrived (latency R/2 frames for a ring of R <= K frames); flush() at the end
+// of the sweep emits the rest. The ring holds the last R frames; frame j can look R/2 frames ahead
+// and R - 1 - R/2 back.
 // Memory is the caller's (separation_buffers, sizes from keyframe_separator::sizes_for):
 // K frames, the reference, the span lists, the background and laser outputs. No heap.
 #ifndef RIDGELINE_SWEEP_SEPARATION_HPP
@@ -65,6 +66,8 @@ struct keyframe_config {
   separation_thresholds thresholds{};
   pair_search search = pair_search::symmetric;
   laser_weights weights{};
+  /// Frames in the ring, 3..K (the separator's capacity); 0 = K.
+  int ring_frames = 0;
 };
 
 /// invalid_argument for a value outside its documented range.
@@ -124,7 +127,7 @@ struct separation_counters {
   std::uint32_t rows_span_merged = 0;      ///< tested rows with more runs than MaxSpans
 };
 
-/// The keyframe separator. K frames in the ring (3..64), MaxWidth pixels per row at most,
+/// The keyframe separator. K frames in the ring at most (3..64; keyframe_config::ring_frames), MaxWidth pixels per row at most,
 /// MaxSpans distorted spans per row.
 template <typename Pixel, int K = 8, std::int32_t MaxWidth = 4096, std::size_t MaxSpans = 4>
 class keyframe_separator {
@@ -134,17 +137,22 @@ class keyframe_separator {
   static_assert(MaxSpans >= 1 && MaxSpans <= 255, "1 to 255 spans per row");
 
  public:
-  static constexpr int ring_frames = K;
-  /// Frames of look-ahead: the latency of push().
-  static constexpr int lookahead = K / 2;
+  /// The ring's capacity (keyframe_config::ring_frames may use fewer).
+  static constexpr int capacity_frames = K;
+  /// Frames of look-ahead, R / 2 for a ring of R frames: the latency of push().
+  int lookahead() const noexcept { return r_ / 2; }
+  int ring_frames() const noexcept { return r_; }
 
-  static constexpr separation_sizes sizes_for(std::int32_t width_px, std::int32_t height_px) noexcept {
+  /// The buffer sizes for a frame size and a ring of `ring_frames` frames (0 = K).
+  static constexpr separation_sizes sizes_for(std::int32_t width_px, std::int32_t height_px,
+                                              int ring_frames = 0) noexcept {
+    const std::size_t r = static_cast<std::size_t>(ring_frames <= 0 || ring_frames > K ? K : ring_frames);
     const std::size_t px = static_cast<std::size_t>(width_px) * static_cast<std::size_t>(height_px);
     separation_sizes s;
-    s.frames = 3 * px * K;
+    s.frames = 3 * px * r;
     s.reference = 3 * px;
-    s.spans = static_cast<std::size_t>(K) * static_cast<std::size_t>(height_px) * MaxSpans;
-    s.span_counts = static_cast<std::size_t>(K) * static_cast<std::size_t>(height_px);
+    s.spans = r * static_cast<std::size_t>(height_px) * MaxSpans;
+    s.span_counts = r * static_cast<std::size_t>(height_px);
     s.background = 3 * px;
     s.laser = px;
     s.rows = static_cast<std::size_t>(height_px);
@@ -157,10 +165,11 @@ class keyframe_separator {
   status configure(const keyframe_config& cfg, std::int32_t width_px, std::int32_t height_px, int bit_depth,
                    const separation_buffers<Pixel>& buf) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
+    if (cfg.ring_frames != 0 && (cfg.ring_frames < 3 || cfg.ring_frames > K)) return status::invalid_argument;
     if (width_px < 1 || height_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>())
       return status::invalid_argument;
     if (width_px > MaxWidth) return status::too_large;
-    const separation_sizes s = sizes_for(width_px, height_px);
+    const separation_sizes s = sizes_for(width_px, height_px, cfg.ring_frames);
     if (buf.frames == nullptr || buf.frames_count < s.frames || buf.reference == nullptr ||
         buf.reference_count < s.reference || buf.spans == nullptr || buf.spans_count < s.spans ||
         buf.span_counts == nullptr || buf.span_counts_count < s.span_counts || buf.background == nullptr ||
@@ -168,6 +177,7 @@ class keyframe_separator {
         buf.rows == nullptr || buf.rows_count < s.rows)
       return status::invalid_argument;
     cfg_ = cfg;
+    r_ = cfg.ring_frames == 0 ? K : cfg.ring_frames;
     w_ = width_px;
     h_ = height_px;
     bits_ = bit_depth;
@@ -242,7 +252,7 @@ class keyframe_separator {
   /// The distorted spans of frame `frame` in row y (the frame must still be in the ring and
   /// tested); count 0 otherwise.
   std::size_t spans_of(std::int32_t frame, std::int32_t y, const row_span*& out) const noexcept {
-    if (frame < 0 || frame >= pushed_ || frame < pushed_ - K || y < 0 || y >= h_ || !tested(frame)) {
+    if (frame < 0 || frame >= pushed_ || frame < pushed_ - r_ || y < 0 || y >= h_ || !tested(frame)) {
       out = nullptr;
       return 0;
     }
@@ -251,17 +261,17 @@ class keyframe_separator {
   }
 
  private:
-  static constexpr std::int32_t fill_frames() noexcept { return lookahead + 1; }
+  std::int32_t fill_frames() const noexcept { return lookahead() + 1; }
   bool tested(std::int32_t frame) const noexcept { return pushed_ >= fill_frames() || !open_ || frame < 0; }
 
   Pixel* slot_frame(std::int32_t frame) const noexcept {
-    return buf_.frames + static_cast<std::size_t>(frame % K) * frame_samples_;
+    return buf_.frames + static_cast<std::size_t>(frame % r_) * frame_samples_;
   }
   row_span* slot_spans(std::int32_t frame, std::int32_t y) const noexcept {
-    return buf_.spans + (static_cast<std::size_t>(frame % K) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y)) * MaxSpans;
+    return buf_.spans + (static_cast<std::size_t>(frame % r_) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y)) * MaxSpans;
   }
   std::uint8_t* slot_count(std::int32_t frame, std::int32_t y) const noexcept {
-    return buf_.span_counts + static_cast<std::size_t>(frame % K) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y);
+    return buf_.span_counts + static_cast<std::size_t>(frame % r_) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y);
   }
 
   template <typename Sink>
@@ -286,7 +296,7 @@ class keyframe_separator {
       test_frame(n, true);
     }
     if (pushed_ >= fill_frames())
-      while (emitted_ + lookahead < pushed_) emit(emitted_, sink);
+      while (emitted_ + lookahead() < pushed_) emit(emitted_, sink);
     return status::ok;
   }
 
@@ -324,7 +334,7 @@ class keyframe_separator {
 
   template <typename Sink>
   void emit(std::int32_t j, Sink& sink) noexcept {
-    const std::int32_t oldest = pushed_ - K < 0 ? 0 : pushed_ - K;
+    const std::int32_t oldest = pushed_ - r_ < 0 ? 0 : pushed_ - r_;
     const std::int32_t newest = pushed_ - 1;
     const Pixel* fj = slot_frame(j);
     const std::size_t row_samples = 3 * static_cast<std::size_t>(w_);
@@ -344,7 +354,7 @@ class keyframe_separator {
       ++counters_.rows_distorted;
       // The search: nearest clean frame per side (kl, kr), and the smallest symmetric k.
       std::int32_t kl = 0, kr = 0, ks = 0;
-      const std::int32_t kmax = K;
+      const std::int32_t kmax = r_;
       for (std::int32_t k = 1; k < kmax; ++k) {
         const bool has_l = j - k >= oldest, has_r = j + k <= newest;
         if (!has_l && !has_r) break;
@@ -412,10 +422,23 @@ class keyframe_separator {
   int bits_ = 8;
   std::int32_t max_dn_ = 255;
   std::int32_t pushed_ = 0, emitted_ = 0;
+  int r_ = K;
   bool open_ = false;
   separation_counters counters_{};
   std::uint8_t mask_[MaxWidth] = {};
 };
+
+/// The extractor settings for a laser-only image: the defaults with the given axis, the
+/// gradient threshold K = 12 DN of an 8-bit image scaled to the bit depth, and no gap repair
+/// (max_gap_lines 0: an interpolated point would be invented where the laser is occluded or
+/// where a row had no clean neighbour).
+inline extractor_config separated_extractor_config(stripe_axis axis, int bit_depth) noexcept {
+  extractor_config c;
+  c.axis = axis;
+  c.gradient_threshold_dn = 12 << (bit_depth > 8 ? bit_depth - 8 : 0);
+  c.max_gap_lines = 0;
+  return c;
+}
 
 /// Extraction on a separated frame (the first half of item 3): the existing extractor on the
 /// laser-only image, one stripe_point per image row (axis rows) or column (axis cols), into
