@@ -90,3 +90,10 @@ add_custom_target(bench
   DEPENDS bench_extract_accuracy bench_extract_speed bench_extract_memory bench_centroid_variants
           ${RIDGELINE_CALIB_BENCH_TARGET}
   USES_TERMINAL)
+
+# Laser separation (issue 15): the keyframe ring, laser-off subtraction and spectral unmixing,
+# with extraction, on the sweep simulator (which needs Eigen).
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_separation sweep/bench_sweep_separation.cpp)
+  target_link_libraries(bench_sweep_separation PRIVATE ridgeline::calib)
+endif()

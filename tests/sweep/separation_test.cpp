@@ -480,8 +480,12 @@ TEST_CASE("separation: bad arguments are statuses") {
   CHECK(sw::weights_for_colour(0, 0, 0, w) == status::invalid_argument);
   CHECK(sw::weights_for_colour(-1, 1, 0, w) == status::invalid_argument);
   REQUIRE(sw::weights_for_colour(3, 1, 0, w) == status::ok);
-  CHECK(w.q8[0] + w.q8[1] + w.q8[2] == 256);
-  CHECK(w.q8[0] == 192);
+  // w = l l_max / |l|^2 = (3, 1, 0) 3 / 10: w . l = l_max.
+  CHECK(w.q8[0] == 230);
+  CHECK(w.q8[1] == 77);
+  CHECK(w.q8[2] == 0);
+  REQUIRE(sw::weights_for_colour(1, 1, 1, w) == status::ok);
+  CHECK((w.q8[0] == 85 && w.q8[1] == 85 && w.q8[2] == 85));
 }
 
 TEST_CASE("separation: BGR and planar input give the same result as RGB") {

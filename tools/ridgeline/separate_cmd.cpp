@@ -53,7 +53,7 @@ constexpr const char* separate_usage =
     "  --off even|odd    laser-off: which frame numbers n are the laser-off exposures (default\n"
     "                    even); only the laser-on frames are written and printed\n"
     "  --scene R,G,B     unmix: a scene light colour to cancel (give it up to twice)\n"
-    "  --k DN            the extractor's gradient threshold (default 12 DN, scaled to the depth)\n"
+    "  --k DN            the extractor's gradient threshold (default 4 DN, scaled to the depth)\n"
     "\n"
     "exit status: 0 success, 1 bad input (no frames, unreadable or corrupt file, frames of\n"
     "different sizes or bit depths, an ill-conditioned unmixing) or an output error, 2 usage\n"

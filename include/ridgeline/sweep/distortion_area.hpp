@@ -238,26 +238,23 @@ inline channel_levels frame_levels(const Pixel* frame, const Pixel* ref, std::in
   return automatic_levels(frame, ref, width_px, height_px, stride, bit_depth, t);
 }
 
-/// Q8 weights (sum 256) that combine the channels of a laser-only difference into one grey
-/// value: proportional to the laser's colour (its value per channel on a white target, any
-/// scale), so the grey image keeps the laser's full signal and the channels it does not show in
-/// add no noise. invalid_argument for a negative or all-zero colour.
+/// Q8 weights that combine the channels of a laser-only difference into one grey value: the
+/// matched combination for the laser's colour l (its value per channel on a white target, any
+/// scale), w_c = l_c l_max / |l|^2, so that w . l = l_max: the grey image is the laser's signal
+/// in its strongest channel, the channels it shows in add their signal and the ones it does
+/// not show in add no noise (the best signal-to-noise ratio for equal noise per channel).
+/// A white laser (1, 1, 1) gives the mean of the channels, a pure red one the red channel.
+/// weights_for_colour: invalid_argument for a negative or all-zero colour.
 struct laser_weights {
-  std::int32_t q8[3] = {86, 85, 85};
+  std::int32_t q8[3] = {85, 85, 85};
 };
 inline status weights_for_colour(double r, double g, double b, laser_weights& out) noexcept {
   if (!(r >= 0.0) || !(g >= 0.0) || !(b >= 0.0)) return status::invalid_argument;
-  const double s = r + g + b;
-  if (!(s > 0.0)) return status::invalid_argument;
-  const double v[3] = {r / s, g / s, b / s};
-  std::int32_t sum = 0;
-  int biggest = 0;
-  for (int c = 0; c < 3; ++c) {
-    out.q8[c] = static_cast<std::int32_t>(v[c] * 256.0 + 0.5);
-    sum += out.q8[c];
-    if (v[c] > v[biggest]) biggest = c;
-  }
-  out.q8[biggest] += 256 - sum;  // exactly 256 in all
+  const double n2 = r * r + g * g + b * b;
+  if (!(n2 > 0.0) || !(n2 < 1e300)) return status::invalid_argument;
+  const double mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
+  const double v[3] = {r, g, b};
+  for (int c = 0; c < 3; ++c) out.q8[c] = static_cast<std::int32_t>(v[c] * mx / n2 * 256.0 + 0.5);
   return status::ok;
 }
 

@@ -429,13 +429,16 @@ class keyframe_separator {
 };
 
 /// The extractor settings for a laser-only image: the defaults with the given axis, the
-/// gradient threshold K = 12 DN of an 8-bit image scaled to the bit depth, and no gap repair
+/// gradient threshold K = 4 DN of an 8-bit image scaled to the bit depth (the laser-only image
+/// has a background of 0 and about 1 DN of noise; the default 12 DN, made for a stripe on a lit
+/// scene, loses the dim rows of a sweep: 51 % of the compact shell's rows found against 98.6 %
+/// at 4, bench_sweep_separation --quick), and no gap repair
 /// (max_gap_lines 0: an interpolated point would be invented where the laser is occluded or
 /// where a row had no clean neighbour).
 inline extractor_config separated_extractor_config(stripe_axis axis, int bit_depth) noexcept {
   extractor_config c;
   c.axis = axis;
-  c.gradient_threshold_dn = 12 << (bit_depth > 8 ? bit_depth - 8 : 0);
+  c.gradient_threshold_dn = 4 << (bit_depth > 8 ? bit_depth - 8 : 0);
   c.max_gap_lines = 0;
   return c;
 }

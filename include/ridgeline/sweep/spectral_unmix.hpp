@@ -18,7 +18,7 @@
 //
 // Per pixel, integer: a = (sum_c u_c f_c + 2^11) >> 12 with u in Q12, clamped to 0..max. The
 // laser-only grey image is a in DN of the laser's strongest channel; the background is
-// f_c - l_c a, clamped at 0. No heap, no state between frames.
+// f_c - l_c a, clamped at 0 (the offset stays in it). No heap, no state between frames.
 #ifndef RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
 #define RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
 
@@ -38,6 +38,10 @@ struct unmix_setup {
   double laser[3] = {1.0, 0.0, 0.0};
   double scene[2][3] = {{0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
   int scene_count = 2;             ///< 0, 1 or 2 scene colours to cancel
+  /// A constant offset per channel subtracted (clamped at 0) before the combination, DN: the
+  /// water's backscatter (the lights file's backscatter_dn), a constant colour that would
+  /// otherwise be a third scene colour. 0..65535.
+  std::int32_t offset_dn[3] = {0, 0, 0};
   double max_noise_gain = 8.0;     ///< >= 1
 };
 
@@ -52,6 +56,8 @@ class spectral_unmixer {
   status configure(const unmix_setup& s) noexcept {
     if (s.scene_count < 0 || s.scene_count > 2 || !(s.max_noise_gain >= 1.0) || s.max_noise_gain > 1000.0)
       return status::invalid_argument;
+    for (int c = 0; c < 3; ++c)
+      if (s.offset_dn[c] < 0 || s.offset_dn[c] > 65535) return status::invalid_argument;
     double l[3];
     double lmax = 0.0;
     for (int c = 0; c < 3; ++c) {
@@ -87,6 +93,7 @@ class spectral_unmixer {
       u_q12_[c] = static_cast<std::int32_t>(std::lround(p[c] / pp * 4096.0));
       l_q12_[c] = static_cast<std::int32_t>(std::lround(l[c] * 4096.0));
     }
+    for (int c = 0; c < 3; ++c) offset_[c] = s.offset_dn[c];
     gain_ = gain;
     configured_ = true;
     return status::ok;
@@ -115,7 +122,8 @@ class spectral_unmixer {
       Pixel* bo = background.row_ptr(y);
       for (std::int32_t x = 0; x < w; ++x) {
         const std::int64_t f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
-        std::int64_t a = (u_q12_[0] * f0 + u_q12_[1] * f1 + u_q12_[2] * f2 + 2048) >> 12;
+        std::int64_t a =
+            (u_q12_[0] * sub(f0, offset_[0]) + u_q12_[1] * sub(f1, offset_[1]) + u_q12_[2] * sub(f2, offset_[2]) + 2048) >> 12;
         a = a < 0 ? 0 : (a > max_dn ? max_dn : a);
         lo[x] = static_cast<Pixel>(a);
         const std::int64_t b0 = f0 - ((l_q12_[0] * a + 2048) >> 12);
@@ -130,9 +138,11 @@ class spectral_unmixer {
   }
 
  private:
+  static std::int64_t sub(std::int64_t v, std::int32_t o) noexcept { return v > o ? v - o : 0; }
   static double dot(const double* a, const double* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
   std::int32_t u_q12_[3] = {4096, 0, 0};
   std::int32_t l_q12_[3] = {4096, 0, 0};
+  std::int32_t offset_[3] = {0, 0, 0};
   double gain_ = 1.0;
   bool configured_ = false;
 };
