@@ -371,7 +371,8 @@ TEST_CASE("separation: no clean neighbour is reported, and no laser is invented"
           for (std::int32_t x = 0; x < sc.w; ++x) CHECK(k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0);
         }
         if (y >= sc.line_rows) {
-          CHECK(o == sw::row_outcome::undistorted);
+          // Below the line's end: distorted only within the vertical margin (restored, exact).
+          if (y >= sc.line_rows + cfg.thresholds.vertical_margin_px) CHECK(o == sw::row_outcome::undistorted);
           for (std::int32_t x = 0; x < sc.w; ++x) CHECK(k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0);
         }
       }

@@ -84,3 +84,5 @@ if(TARGET ridgeline::calib)
   # The stereo calibration file and `ridgeline stereo-calibrate` (issue 14).
   target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp stereo_cli_test.cpp)
 endif()
+# Issue 15: `ridgeline separate` on frame folders written by the test.
+target_sources(ridgeline_tools_tests PRIVATE separate_cli_test.cpp)

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <map>
 #include <memory>
 #include <string>
 #include <system_error>
@@ -14,6 +13,7 @@
 #include "cli.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/io/csv.hpp"
+#include "ridgeline/io/frame_folder.hpp"
 #include "ridgeline/io/pgm.hpp"
 #include "ridgeline/io/ppm.hpp"
 #include "ridgeline/sweep/laser_off.hpp"
@@ -170,26 +170,6 @@ std::string settings_from(const parsed_args& a, settings& s) {
   return {};
 }
 
-// frame_<n>.ppm of a directory, by n. Returns "" or the error.
-std::string list_frames(const std::string& dir, std::map<std::int64_t, std::string>& out) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return "not a directory";
-  fs::directory_iterator it(dir, ec);
-  if (ec) return ec.message();
-  for (const fs::directory_entry& e : it) {
-    const std::string name = e.path().filename().string();
-    if (name.size() <= 10 || name.compare(0, 6, "frame_") != 0 || name.compare(name.size() - 4, 4, ".ppm") != 0)
-      continue;
-    const std::string digits = name.substr(6, name.size() - 10);
-    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-    const std::int64_t n = std::stoll(digits);
-    if (out.count(n) != 0) return "two files for frame " + std::to_string(n) + ": " + out[n] + " and " + e.path().string();
-    out[n] = e.path().string();
-  }
-  if (out.empty()) return "no frame_<n>.ppm files";
-  return {};
-}
-
 // The run over one sample type.
 template <typename Pixel>
 class runner {
@@ -337,14 +317,16 @@ class runner {
 int fail(const std::string& file, const std::string& reason) { return input_error(command, file, reason); }
 
 template <typename Pixel>
-int run_all(const settings& s, const std::map<std::int64_t, std::string>& files, io::ppm_read_result first) {
+int run_all(const settings& s, const std::vector<io::frame_file>& files, io::ppm_read_result first) {
   const std::int32_t w = first.image.width_px, h = first.image.height_px;
   const std::uint32_t maxval = first.image.maxval;
   runner<Pixel> r(s, w, h, first.image.bit_depth);
-  const std::string& first_file = files.begin()->second;
+  const std::string& first_file = files.front().path;
   if (std::string e = r.start(); !e.empty()) return fail(first_file, e);
   bool is_first = true;
-  for (const auto& [n, file] : files) {
+  for (const io::frame_file& ff : files) {
+    const std::int64_t n = ff.frame;
+    const std::string& file = ff.path;
     io::ppm_read_result img = is_first ? std::move(first) : io::read_ppm_file(file);
     is_first = false;
     if (!img.ok()) return fail(file, img.message);
@@ -376,12 +358,17 @@ int run_separate(int argc, char** argv) {
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   settings s;
   if (const std::string err = settings_from(a, s); !err.empty()) return usage_error(command, err);
-  std::map<std::int64_t, std::string> files;
-  if (const std::string err = list_frames(s.frames_dir, files); !err.empty()) return fail(s.frames_dir, err);
+  std::vector<io::frame_file> files;
+  if (const io::outcome o = io::list_frame_folder(s.frames_dir, files); !o.ok()) {
+    // The message starts with the directory.
+    std::fflush(stdout);
+    std::fprintf(stderr, "ridgeline %s: %s\n", command, o.error.c_str());
+    return exit_bad_input;
+  }
   std::error_code ec;
   fs::create_directories(s.out_dir, ec);
   if (ec || !fs::is_directory(s.out_dir, ec)) return fail(s.out_dir, "cannot create the output directory");
-  const std::string& first_file = files.begin()->second;
+  const std::string& first_file = files.front().path;
   io::ppm_read_result first = io::read_ppm_file(first_file);
   if (!first.ok()) return fail(first_file, first.message);
   std::fputs((std::string(io::point_csv_header) + "\n").c_str(), stdout);

@@ -14,7 +14,7 @@
 // for a white laser).
 //
 // The area is kept compact: per row at most MaxSpans sorted, disjoint spans [x0, x1), widened by
-// a margin (the laser's tails below the threshold). A row with more runs than spans merges the
+// a margin along the row and over the neighbouring rows (the laser's tails below the threshold). A row with more runs than spans merges the
 // last ones into one larger span: the area only grows, which keeps the separation conservative.
 // Integer arithmetic per pixel; no heap.
 #ifndef RIDGELINE_SWEEP_DISTORTION_AREA_HPP
@@ -69,9 +69,16 @@ struct separation_thresholds {
   std::int32_t min_dn_8bit = 6;
   /// Every n-th row and every n-th pixel of it are sampled for the automatic threshold, >= 1.
   std::int32_t sample_step = 4;
-  /// Each run of distorted pixels is widened by this many pixels on each side, 0..255.
+  /// Each run of distorted pixels is widened by this many pixels on each side along the row,
+  /// 0..255 (the laser's tails across a roughly vertical line).
   std::int32_t margin_px = 3;
+  /// ... and by this many rows up and down, 0..max_vertical_margin_px (the tails across a
+  /// roughly horizontal line, stripe_axis cols).
+  std::int32_t vertical_margin_px = 3;
 };
+
+/// The largest vertical margin (it sets the mask ring of the separator: 2 m + 1 rows).
+inline constexpr std::int32_t max_vertical_margin_px = 8;
 
 /// invalid_argument for a value outside its documented range, ok otherwise.
 constexpr status validate(const separation_thresholds& t) noexcept {
@@ -82,6 +89,7 @@ constexpr status validate(const separation_thresholds& t) noexcept {
   if (t.min_dn_8bit < 1 || t.min_dn_8bit > 255) return status::invalid_argument;
   if (t.sample_step < 1 || t.sample_step > 64) return status::invalid_argument;
   if (t.margin_px < 0 || t.margin_px > 255) return status::invalid_argument;
+  if (t.vertical_margin_px < 0 || t.vertical_margin_px > max_vertical_margin_px) return status::invalid_argument;
   return status::ok;
 }
 

@@ -315,14 +315,32 @@ class keyframe_separator {
     Pixel* f = slot_frame(n);
     const std::ptrdiff_t stride = 3 * static_cast<std::ptrdiff_t>(w_);
     const channel_levels lv = frame_levels(f, running ? buf_.reference : nullptr, w_, h_, stride, bits_, t);
-    for (std::int32_t y = 0; y < h_; ++y) {
-      const Pixel* row = f + y * stride;
-      Pixel* ref = running ? buf_.reference + y * stride : nullptr;
-      distortion_mask_row(row, ref, w_, lv, t.laser_channels, t.combine, mask_);
-      if (update && running) min_into(ref, row, static_cast<std::size_t>(stride));
+    // The mask rows are kept in a ring of 2m + 1 rows; row yo's spans come from the union of
+    // rows yo - m .. yo + m (the vertical margin), m rows after row yo + m was tested.
+    const std::int32_t m = t.vertical_margin_px;
+    const std::int32_t ring = 2 * m + 1;
+    for (std::int32_t y = 0; y < h_ + m; ++y) {
+      if (y < h_) {
+        const Pixel* row = f + y * stride;
+        Pixel* ref = running ? buf_.reference + y * stride : nullptr;
+        distortion_mask_row(row, ref, w_, lv, t.laser_channels, t.combine, mask_rows_[y % ring]);
+        if (update && running) min_into(ref, row, static_cast<std::size_t>(stride));
+      }
+      const std::int32_t yo = y - m;
+      if (yo < 0) continue;
+      const std::uint8_t* mask = mask_rows_[yo % ring];
+      if (m > 0) {
+        const std::int32_t a = yo - m < 0 ? 0 : yo - m, b = yo + m >= h_ ? h_ - 1 : yo + m;
+        std::memcpy(mask_, mask_rows_[a % ring], static_cast<std::size_t>(w_));
+        for (std::int32_t k = a + 1; k <= b; ++k) {
+          const std::uint8_t* src = mask_rows_[k % ring];
+          for (std::int32_t x = 0; x < w_; ++x) mask_[x] = static_cast<std::uint8_t>(mask_[x] | src[x]);
+        }
+        mask = mask_;
+      }
       bool merged = false;
-      const std::size_t ns = spans_from_mask<MaxSpans>(mask_, w_, t.margin_px, slot_spans(n, y), merged);
-      *slot_count(n, y) = static_cast<std::uint8_t>(ns);
+      const std::size_t ns = spans_from_mask<MaxSpans>(mask, w_, t.margin_px, slot_spans(n, yo), merged);
+      *slot_count(n, yo) = static_cast<std::uint8_t>(ns);
       if (merged) ++counters_.rows_span_merged;
     }
   }
@@ -426,6 +444,7 @@ class keyframe_separator {
   bool open_ = false;
   separation_counters counters_{};
   std::uint8_t mask_[MaxWidth] = {};
+  std::uint8_t mask_rows_[2 * max_vertical_margin_px + 1][MaxWidth] = {};
 };
 
 /// The extractor settings for a laser-only image: the defaults with the given axis, the
