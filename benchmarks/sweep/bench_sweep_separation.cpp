@@ -43,6 +43,7 @@ struct rendered {
 };
 
 bool render(const sim::sweep_scene& s, bool with_off, rendered& r) {
+  r = rendered{};
   r.scene = s;
   const std::size_t n = sim::sweep_pixels_needed(s);
   std::vector<sim::sweep_render_pixel> rp(n);
@@ -94,6 +95,13 @@ sweep::laser_weights weights_of(const sim::sweep_scene& s) {
   return w;
 }
 
+// The albedo normalisation with the scene's backscatter as the background's constant part.
+sweep::albedo_normalisation normalisation_of(const sim::sweep_scene& s) {
+  sweep::albedo_normalisation a;
+  for (int c = 0; c < 3; ++c) a.offset_dn[c] = static_cast<std::int32_t>(std::lround(s.lights.lights[c].backscatter_dn));
+  return a;
+}
+
 // The keyframe ring: timed once without extraction and once with it.
 scores run_keyframe(const rendered& r) {
   const sim::sweep_scene& s = r.scene;
@@ -109,6 +117,7 @@ scores run_keyframe(const rendered& r) {
                                                   rows.data(), rows.size()};
   sweep::keyframe_config cfg;
   cfg.weights = weights_of(s);
+  cfg.normalisation = normalisation_of(s);
   cfg.thresholds.laser_channels = 1 | 2;  // the laser shows in red and green
   auto sep = std::make_unique<key_t>();
   auto ex = std::make_unique<ex_t>();
@@ -149,8 +158,8 @@ scores run_laser_off(const rendered& r) {
   scores sc;
   const std::int32_t n = static_cast<std::int32_t>(r.on.size());
   for (int pass = 0; pass < 2; ++pass) {
-    if (sep.configure(weights_of(s), w, h, 8, {frames.data(), frames.size(), bg.data(), bg.size(), laser.data(), laser.size()}) !=
-        status::ok)
+    if (sep.configure(weights_of(s), w, h, 8, {frames.data(), frames.size(), bg.data(), bg.size(), laser.data(), laser.size()},
+                      normalisation_of(s)) != status::ok)
       return sc;
     auto sink = [&](const sweep::separated_frame<std::uint8_t>& f) {
       if (pass == 1) {
@@ -237,14 +246,14 @@ int main(int argc, char** argv) {
               "outl. %", "invented", "no-clean", "sep ms", "sep+ext ms");
   bool ok = true;
   for (const named& sn : scenes) {
+    rendered r;
     for (int mode = 0; mode < 3; ++mode) {
       sim::sweep_scene s = sn.scene;
       if (mode == 2) sim::sweep_make_unmix(s);
-      rendered r;
-      if (!render(s, mode == 1, r)) {
+      if ((mode == 0 || mode == 2) && !render(s, mode == 0, r)) {
         std::fprintf(stderr, "rendering %s failed\n", sn.name.c_str());
         ok = false;
-        continue;
+        break;
       }
       const char* mname = mode == 0 ? "keyframe" : (mode == 1 ? "laser-off" : "unmix");
       const scores sc = mode == 0 ? run_keyframe(r) : (mode == 1 ? run_laser_off(r) : run_unmix(r));

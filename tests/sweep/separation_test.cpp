@@ -168,6 +168,7 @@ sw::keyframe_config fixed_config(std::int32_t t_dn, const scene& sc) {
   sw::keyframe_config c;
   c.thresholds.source = sw::threshold_source::fixed;
   for (int k = 0; k < 3; ++k) c.thresholds.fixed_dn[k] = t_dn;
+  c.normalisation.enabled = false;  // the exact checks compare the plain difference
   REQUIRE(sw::weights_for_colour(sc.colour[0], sc.colour[1], sc.colour[2], c.weights) == status::ok);
   return c;
 }
@@ -457,6 +458,37 @@ TEST_CASE("separation: the 16-bit path is exact too (12 and 16 bits)") {
   }
 }
 
+TEST_CASE("separation: the albedo normalisation divides the laser by the restored background") {
+  sim::rng r(1511);
+  for (int bits : {8, 12}) {
+    const scene sc = random_scene(r, bits);
+    sw::keyframe_config plain = fixed_config(6 << (bits - 8), sc);
+    sw::keyframe_config norm = plain;
+    norm.normalisation.enabled = true;
+    norm.normalisation.offset_dn[1] = 3;
+    norm.normalisation.max_gain = 4;
+    const auto a = run_keyframes<std::uint16_t, 6>(sc, sc.frames_inside(), plain);
+    const auto b = run_keyframes<std::uint16_t, 6>(sc, sc.frames_inside(), norm);
+    REQUIRE(a.size() == b.size());
+    const std::int64_t ref = std::int64_t{1} << (bits - 1), top = (1 << bits) - 1;
+    std::int32_t nonzero = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      CHECK(a[k].background == b[k].background);
+      for (std::size_t i = 0; i < a[k].laser.size(); ++i) {
+        const std::int64_t v = a[k].laser[i];
+        std::int64_t bg = static_cast<std::int64_t>(a[k].background[3 * i]) + a[k].background[3 * i + 1] +
+                          a[k].background[3 * i + 2] - 3;
+        bg = bg < ref / 4 ? ref / 4 : bg;
+        std::int64_t want = v == 0 ? 0 : (v * ref + bg / 2) / bg;
+        want = want > top ? top : want;
+        REQUIRE(b[k].laser[i] == want);
+        nonzero += v > 0 ? 1 : 0;
+      }
+    }
+    CHECK(nonzero > 0);
+  }
+}
+
 TEST_CASE("separation: bad arguments are statuses") {
   const scene sc;
   ring_storage<std::uint8_t, 4> st(sc.w, sc.h);
@@ -473,6 +505,12 @@ TEST_CASE("separation: bad arguments are statuses") {
   cfg.thresholds.laser_channels = 0;
   CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
   cfg.thresholds.laser_channels = 1;
+  cfg.normalisation.max_gain = 0;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+  cfg.normalisation.max_gain = 8;
+  cfg.thresholds.vertical_margin_px = 9;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+  cfg.thresholds.vertical_margin_px = 3;
   REQUIRE(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::ok);
   CHECK(sep.push(rgb_view<std::uint8_t>(f.data(), sc.w - 1, sc.h, 3 * sc.w, 8), sink) == status::invalid_argument);
   CHECK(sep.push(rgb_view<std::uint8_t>(f.data(), sc.w, sc.h, 3 * sc.w, 7), sink) == status::invalid_argument);
@@ -540,8 +578,10 @@ TEST_CASE("separation: laser-off subtraction averages the neighbouring off frame
     const std::size_t n = static_cast<std::size_t>(3 * sc.w * sc.h);
     std::vector<std::uint16_t> frames(3 * n), bgo(n), lo(n / 3);
     sw::laser_off_separator<std::uint16_t> sep;
-    REQUIRE(sep.configure(w, sc.w, sc.h, bits, {frames.data(), frames.size(), bgo.data(), bgo.size(), lo.data(), lo.size()}) ==
-            status::ok);
+    sw::albedo_normalisation off;
+    off.enabled = false;
+    REQUIRE(sep.configure(w, sc.w, sc.h, bits, {frames.data(), frames.size(), bgo.data(), bgo.size(), lo.data(), lo.size()},
+                          off) == status::ok);
     // Exposures: off, on, off, on, on, off, on (flush). The off frames differ by a brightness
     // offset, so the average is visible.
     const bool on[7] = {false, true, false, true, true, false, true};
@@ -607,6 +647,7 @@ TEST_CASE("separation: spectral unmixing recovers the laser under two scene colo
     s.scene[1][1] = 0.3 * r.uniform01();
     s.scene[1][2] = 1.0;
     s.scene_count = 2;
+    s.normalise = false;
     sw::spectral_unmixer<std::uint16_t> u;
     REQUIRE(u.configure(s) == status::ok);
     CHECK(u.noise_gain() >= 1.0);

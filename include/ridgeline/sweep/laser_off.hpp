@@ -3,7 +3,8 @@
 // laser on every other exposure. Each laser-on frame's background is the nearest laser-off
 // frame before and after it, averaged per sample ((a + b + 1) >> 1) when both exist, the one
 // that exists otherwise; the laser-only image is max(on - background, 0) combined with the
-// laser's colour weights (laser_value). The scene must not move between the exposures.
+// laser's colour weights (laser_value), by default divided by the background
+// (albedo_normalisation, distortion_area.hpp). The scene must not move between the exposures.
 //
 // Streaming: push(frame, laser_on) in capture order; a laser-on frame is emitted when the next
 // laser-off frame arrives (latency one frame), or when another laser-on frame or flush() comes
@@ -53,9 +54,11 @@ class laser_off_separator {
   static_assert(is_pixel<Pixel>::value, "laser_off_separator reads 8-bit or 16-bit samples.");
 
  public:
-  /// invalid_argument for bad weights (sum 0, outside 0..256), sizes, bit depth or short buffers.
+  /// invalid_argument for bad weights (sum 0, outside 0..256), sizes, bit depth, short buffers or
+  /// a bad normalisation.
   status configure(const laser_weights& w, std::int32_t width_px, std::int32_t height_px, int bit_depth,
-                   const laser_off_buffers<Pixel>& buf) noexcept {
+                   const laser_off_buffers<Pixel>& buf, const albedo_normalisation& norm = {}) noexcept {
+    if (validate(norm) != status::ok) return status::invalid_argument;
     std::int32_t s = 0;
     for (int c = 0; c < 3; ++c) {
       if (w.q8[c] < 0 || w.q8[c] > 256) return status::invalid_argument;
@@ -68,6 +71,7 @@ class laser_off_separator {
         buf.background_count < n || buf.laser == nullptr || buf.laser_count < n / 3)
       return status::invalid_argument;
     w_ = w;
+    norm_ = make_normaliser(norm, bit_depth);
     width_ = width_px;
     height_ = height_px;
     bits_ = bit_depth;
@@ -160,7 +164,8 @@ class laser_off_separator {
         ++counters_.with_one_off;
       }
       const std::size_t px = n_ / 3;
-      for (std::size_t i = 0; i < px; ++i) buf_.laser[i] = laser_value(on + 3 * i, buf_.background + 3 * i, w_, max_dn);
+      for (std::size_t i = 0; i < px; ++i)
+        buf_.laser[i] = normalised_laser(laser_value(on + 3 * i, buf_.background + 3 * i, w_, max_dn), buf_.background + 3 * i, norm_);
     }
     out.background = rgb_view<Pixel>(buf_.background, width_, height_, 3 * width_, bits_, rgb_order::rgb);
     out.laser = image_view<Pixel>(buf_.laser, width_, height_, width_, bits_);
@@ -171,6 +176,7 @@ class laser_off_separator {
   }
 
   laser_weights w_{};
+  normaliser norm_{};
   laser_off_buffers<Pixel> buf_{};
   std::int32_t width_ = 0, height_ = 0;
   int bits_ = 8;

@@ -20,7 +20,8 @@
 //   reported (row_outcome::no_clean_neighbour, counted).
 // - The laser-only grey image is max(frame - background, 0) per channel, combined with the
 //   laser's colour weights (laser_value, distortion_area.hpp), in the frame's sample type and
-//   bit depth. It is zero outside the distorted spans.
+//   bit depth, and by default divided by the restored background (albedo_normalisation: the
+//   texture's albedo cancels; not in the seed). It is zero outside the distorted spans.
 // - The reference of the distortion test (running_minimum) is the per-pixel minimum of every
 //   frame pushed so far; the first R/2 + 1 frames are tested against the minimum of all of them,
 //   once they are in.
@@ -68,11 +69,13 @@ struct keyframe_config {
   laser_weights weights{};
   /// Frames in the ring, 3..K (the separator's capacity); 0 = K.
   int ring_frames = 0;
+  /// The laser-only image divided by the restored background (distortion_area.hpp).
+  albedo_normalisation normalisation{};
 };
 
 /// invalid_argument for a value outside its documented range.
 constexpr status validate(const keyframe_config& c) noexcept {
-  if (validate(c.thresholds) != status::ok) return status::invalid_argument;
+  if (validate(c.thresholds) != status::ok || validate(c.normalisation) != status::ok) return status::invalid_argument;
   std::int32_t s = 0;
   for (int k = 0; k < 3; ++k) {
     if (c.weights.q8[k] < 0 || c.weights.q8[k] > 256) return status::invalid_argument;
@@ -182,6 +185,7 @@ class keyframe_separator {
     h_ = height_px;
     bits_ = bit_depth;
     max_dn_ = (1 << bit_depth) - 1;
+    norm_ = make_normaliser(cfg.normalisation, bit_depth);
     buf_ = buf;
     frame_samples_ = 3 * static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_);
     pushed_ = 0;
@@ -418,7 +422,7 @@ class keyframe_separator {
           for (std::size_t i = x0; i < x1; ++i) brow[i] = one[i];
         }
         for (std::size_t x = js[s].x0; x < js[s].x1; ++x)
-          lrow[x] = laser_value(frow + 3 * x, brow + 3 * x, cfg_.weights, max_dn_);
+          lrow[x] = normalised_laser(laser_value(frow + 3 * x, brow + 3 * x, cfg_.weights, max_dn_), brow + 3 * x, norm_);
       }
     }
     counters_.rows_without_clean += static_cast<std::uint32_t>(without);
@@ -439,6 +443,7 @@ class keyframe_separator {
   std::int32_t w_ = 0, h_ = 0;
   int bits_ = 8;
   std::int32_t max_dn_ = 255;
+  normaliser norm_{};
   std::int32_t pushed_ = 0, emitted_ = 0;
   int r_ = K;
   bool open_ = false;

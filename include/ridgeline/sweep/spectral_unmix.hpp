@@ -18,7 +18,9 @@
 //
 // Per pixel, integer: a = (sum_c u_c f_c + 2^11) >> 12 with u in Q12, clamped to 0..max. The
 // laser-only grey image is a in DN of the laser's strongest channel; the background is
-// f_c - l_c a, clamped at 0 (the offset stays in it). No heap, no state between frames.
+// f_c - l_c a, clamped at 0 (the offset stays in it); the laser image is then divided by the
+// background (albedo_normalisation, distortion_area.hpp; off with normalise = false). No heap,
+// no state between frames.
 #ifndef RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
 #define RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
 
@@ -29,6 +31,7 @@
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/rgb_view.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/sweep/distortion_area.hpp"
 
 namespace ridgeline {
 namespace sweep {
@@ -43,6 +46,9 @@ struct unmix_setup {
   /// otherwise be a third scene colour. 0..65535.
   std::int32_t offset_dn[3] = {0, 0, 0};
   double max_noise_gain = 8.0;     ///< >= 1
+  /// The laser-only image divided by the background (distortion_area.hpp); its offsets are
+  /// taken from offset_dn.
+  bool normalise = true;
 };
 
 template <typename Pixel>
@@ -94,6 +100,7 @@ class spectral_unmixer {
       l_q12_[c] = static_cast<std::int32_t>(std::lround(l[c] * 4096.0));
     }
     for (int c = 0; c < 3; ++c) offset_[c] = s.offset_dn[c];
+    normalise_ = s.normalise;
     gain_ = gain;
     configured_ = true;
     return status::ok;
@@ -114,6 +121,10 @@ class spectral_unmixer {
         laser.stride_px < w || background.stride_samples < 3 * w)
       return status::invalid_argument;
     const std::int64_t max_dn = (std::int64_t{1} << frame.bit_depth()) - 1;
+    albedo_normalisation an;
+    an.enabled = normalise_;
+    for (int c = 0; c < 3; ++c) an.offset_dn[c] = offset_[c];
+    const normaliser norm = make_normaliser(an, frame.bit_depth());
     const int o0 = frame.sample_offset(rgb_channel::r), o1 = frame.sample_offset(rgb_channel::g),
               o2 = frame.sample_offset(rgb_channel::b);
     for (std::int32_t y = 0; y < h; ++y) {
@@ -132,6 +143,7 @@ class spectral_unmixer {
         bo[3 * x] = static_cast<Pixel>(b0 < 0 ? 0 : b0);
         bo[3 * x + 1] = static_cast<Pixel>(b1 < 0 ? 0 : b1);
         bo[3 * x + 2] = static_cast<Pixel>(b2 < 0 ? 0 : b2);
+        lo[x] = normalised_laser(lo[x], bo + 3 * x, norm);
       }
     }
     return status::ok;
@@ -143,6 +155,7 @@ class spectral_unmixer {
   std::int32_t u_q12_[3] = {4096, 0, 0};
   std::int32_t l_q12_[3] = {4096, 0, 0};
   std::int32_t offset_[3] = {0, 0, 0};
+  bool normalise_ = true;
   double gain_ = 1.0;
   bool configured_ = false;
 };
