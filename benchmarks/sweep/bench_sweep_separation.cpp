@@ -7,7 +7,7 @@
 //
 // Full: the default 1024 x 768, 48-frame sweep over the shell, and the steps scene (the second
 // scene). --quick: the compact 320 x 240, 16-frame scenes and one random scene (CTest).
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -25,7 +25,12 @@
 namespace {
 
 using namespace ridgeline;
-using clock_type = std::chrono::steady_clock;
+// Thread CPU time: the machine is shared, and wall time would count the other processes' turns.
+double cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
 
 struct scores {
   long long truth_rows = 0, found = 0, outliers = 0, invented = 0;
@@ -86,6 +91,9 @@ void score(const std::vector<sim::sweep_row_truth>& truth, const std::vector<str
   }
 }
 
+// Each timing is the fastest of this many runs over the sweep (the machine is shared).
+int repeats = 3;
+
 using key_t = sweep::keyframe_separator<std::uint8_t, 8, 4096, 4>;
 using ex_t = frame_extractor<std::uint8_t, 2048>;
 
@@ -125,21 +133,23 @@ scores run_keyframe(const rendered& r) {
   std::vector<stripe_point> pts(static_cast<std::size_t>(h));
   scores sc;
   const std::int32_t n = static_cast<std::int32_t>(r.on.size());
-  for (int pass = 0; pass < 2; ++pass) {
+  for (int pass = 0; pass < 2 * repeats; ++pass) {
+    const bool extracting = pass % 2 == 1, scoring = pass == 2 * repeats - 1;
     if (sep->configure(cfg, w, h, 8, b) != status::ok) return sc;
     auto sink = [&](const sweep::separated_frame<std::uint8_t>& f) {
-      if (pass == 1) {
-        (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
+      if (extracting) (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
+      if (scoring) {
         score(r.truth[static_cast<std::size_t>(f.frame)], pts, sc);
         sc.no_clean_rows += f.rows_without_clean;
       }
     };
-    const auto t0 = clock_type::now();
+    const double t0 = cpu_ms();
     for (std::int32_t i = 0; i < n; ++i)
       (void)sep->push(rgb_view<std::uint8_t>(r.on[static_cast<std::size_t>(i)].data(), w, h, 3 * w, 8), sink);
     (void)sep->flush(sink);
-    const double ms = std::chrono::duration<double, std::milli>(clock_type::now() - t0).count() / n;
-    (pass == 0 ? sc.sep_ms : sc.sep_extract_ms) = ms;
+    const double ms = (cpu_ms() - t0) / n;
+    double& best = extracting ? sc.sep_extract_ms : sc.sep_ms;
+    best = pass < 2 || ms < best ? ms : best;
   }
   sc.frames = n;
   return sc;
@@ -157,25 +167,25 @@ scores run_laser_off(const rendered& r) {
   std::vector<stripe_point> pts(static_cast<std::size_t>(h));
   scores sc;
   const std::int32_t n = static_cast<std::int32_t>(r.on.size());
-  for (int pass = 0; pass < 2; ++pass) {
+  for (int pass = 0; pass < 2 * repeats; ++pass) {
+    const bool extracting = pass % 2 == 1, scoring = pass == 2 * repeats - 1;
     if (sep.configure(weights_of(s), w, h, 8, {frames.data(), frames.size(), bg.data(), bg.size(), laser.data(), laser.size()},
                       normalisation_of(s)) != status::ok)
       return sc;
     auto sink = [&](const sweep::separated_frame<std::uint8_t>& f) {
-      if (pass == 1) {
-        (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
-        score(r.truth[static_cast<std::size_t>(f.frame / 2)], pts, sc);
-      }
+      if (extracting) (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
+      if (scoring) score(r.truth[static_cast<std::size_t>(f.frame / 2)], pts, sc);
     };
-    const auto t0 = clock_type::now();
+    const double t0 = cpu_ms();
     for (std::int32_t i = 0; i < n; ++i) {
       (void)sep.push(rgb_view<std::uint8_t>(r.off[static_cast<std::size_t>(i)].data(), w, h, 3 * w, 8), false, sink);
       (void)sep.push(rgb_view<std::uint8_t>(r.on[static_cast<std::size_t>(i)].data(), w, h, 3 * w, 8), true, sink);
     }
     (void)sep.push(rgb_view<std::uint8_t>(r.off[0].data(), w, h, 3 * w, 8), false, sink);  // a last off frame
     (void)sep.flush(sink);
-    const double ms = std::chrono::duration<double, std::milli>(clock_type::now() - t0).count() / n;
-    (pass == 0 ? sc.sep_ms : sc.sep_extract_ms) = ms;
+    const double ms = (cpu_ms() - t0) / n;
+    double& best = extracting ? sc.sep_extract_ms : sc.sep_ms;
+    best = pass < 2 || ms < best ? ms : best;
   }
   sc.frames = n;
   return sc;
@@ -202,21 +212,23 @@ scores run_unmix(const rendered& r) {
   (void)ex->configure(sweep::separated_extractor_config(stripe_axis::rows, 8));
   std::vector<stripe_point> pts(static_cast<std::size_t>(h));
   const std::int32_t n = static_cast<std::int32_t>(r.on.size());
-  for (int pass = 0; pass < 2; ++pass) {
-    const auto t0 = clock_type::now();
+  for (int pass = 0; pass < 2 * repeats; ++pass) {
+    const bool extracting = pass % 2 == 1, scoring = pass == 2 * repeats - 1;
+    const double t0 = cpu_ms();
     for (std::int32_t i = 0; i < n; ++i) {
       const mutable_image_view<std::uint8_t> lo{laser.data(), w, h, w, 8};
       (void)um.separate(rgb_view<std::uint8_t>(r.on[static_cast<std::size_t>(i)].data(), w, h, 3 * w, 8), lo,
                         mutable_rgb_view<std::uint8_t>{bg.data(), w, h, 3 * w, 8});
-      if (pass == 1) {
+      if (extracting) {
         sweep::separated_frame<std::uint8_t> f;
         f.laser = lo.view();
         (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
-        score(r.truth[static_cast<std::size_t>(i)], pts, sc);
       }
+      if (scoring) score(r.truth[static_cast<std::size_t>(i)], pts, sc);
     }
-    const double ms = std::chrono::duration<double, std::milli>(clock_type::now() - t0).count() / n;
-    (pass == 0 ? sc.sep_ms : sc.sep_extract_ms) = ms;
+    const double ms = (cpu_ms() - t0) / n;
+    double& best = extracting ? sc.sep_extract_ms : sc.sep_ms;
+    best = pass < 2 || ms < best ? ms : best;
   }
   sc.frames = n;
   return sc;
@@ -227,6 +239,7 @@ scores run_unmix(const rendered& r) {
 int main(int argc, char** argv) {
   const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
   if (!opt.ok) return 2;
+  if (opt.quick) repeats = 1;
   struct named {
     std::string name;
     sim::sweep_scene scene;
@@ -280,7 +293,8 @@ int main(int argc, char** argv) {
   }
   std::printf("RMS over the rows found within 1 px of the truth; outliers: found rows beyond 1 px, of the found;\n"
               "invented: rows with a centre where the truth has none; goals: RMS <= 0.1 px, found >= 98 %%,\n"
-              "outliers <= 0.5 %%, none invented, <= 5 ms per 1024 x 768 frame.\n");
+              "outliers <= 0.5 %%, none invented, <= 5 ms per 1024 x 768 frame. Times: thread CPU time, the fastest of %d runs;\n"
+              "laser-off: per laser position (two exposures).\n", repeats);
   if (!opt.json_path.empty() &&
       !json.write(opt.json_path, "bench_sweep_separation", {{"quick", opt.quick ? "true" : "false"}})) {
     std::fprintf(stderr, "cannot write %s\n", opt.json_path.c_str());

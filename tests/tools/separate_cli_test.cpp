@@ -35,7 +35,8 @@ std::vector<std::string> lines_of(const std::string& text) {
   return v;
 }
 
-// A sweep: texture plus a line (vertical; transposed with `cols`), laser colour (1, 0.4, 0.1).
+// A sweep: texture plus a line added to it (not scaled by the texture: the laser-off and unmix
+// checks run with --normalise off, which is exact for this model) (vertical; transposed with `cols`), laser colour (1, 0.4, 0.1).
 struct sweep_frames {
   std::int32_t w = 120, h = 48;
   int bits = 8;
@@ -199,7 +200,8 @@ TEST_CASE("separate: laser-off and unmix modes") {
       numbers.push_back(2 * i + 1);
     }
     const run_result rr =
-        run_tool({"separate", "--frames", dir.string(), "--out", out.string(), "--mode", "laser-off", "--laser", "1,0.4,0.1"});
+        run_tool({"separate", "--frames", dir.string(), "--out", out.string(), "--mode", "laser-off", "--laser", "1,0.4,0.1",
+                  "--normalise", "off"});
     INFO(rr.err);
     REQUIRE(rr.status == 0);
     const auto x = parse_csv(rr.out, n, s.lines(), numbers);
@@ -229,7 +231,7 @@ TEST_CASE("separate: laser-off and unmix modes") {
       numbers.push_back(i);
     }
     const run_result rr = run_tool({"separate", "--frames", dir.string(), "--out", out.string(), "--mode", "unmix",
-                                    "--laser", "1,0,0", "--scene", "0,1,0", "--scene", "0,0,1"});
+                                    "--laser", "1,0,0", "--scene", "0,1,0", "--scene", "0,0,1", "--normalise", "off"});
     INFO(rr.err);
     REQUIRE(rr.status == 0);
     const auto x = parse_csv(rr.out, n, u.lines(), numbers);

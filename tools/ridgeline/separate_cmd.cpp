@@ -53,6 +53,11 @@ constexpr const char* separate_usage =
     "  --off even|odd    laser-off: which frame numbers n are the laser-off exposures (default\n"
     "                    even); only the laser-on frames are written and printed\n"
     "  --scene R,G,B     unmix: a scene light colour to cancel (give it up to twice)\n"
+    "  --normalise on|off  divide the laser image by the restored background (default on: the\n"
+    "                    surface's albedo cancels)\n"
+    "  --backscatter R,G,B  the constant part of the background per channel, DN (the lights\n"
+    "                    file's backscatter_dn; default 0,0,0): left out of the normalisation and\n"
+    "                    subtracted before unmixing\n"
     "  --k DN            the extractor's gradient threshold (default 4 DN, scaled to the depth)\n"
     "\n"
     "exit status: 0 success, 1 bad input (no frames, unreadable or corrupt file, frames of\n"
@@ -163,6 +168,20 @@ std::string settings_from(const parsed_args& a, settings& s) {
     if (!parse_triple(scenes[i], 0.0, 1e6, s.unmix.scene[i]))
       return "--scene: expected R,G,B (non-negative), got '" + scenes[i] + "'";
   for (int c = 0; c < 3; ++c) s.unmix.laser[c] = s.laser[c];
+  if (const std::string* nm = a.last("normalise")) {
+    if (*nm == "on") s.key.normalisation.enabled = true;
+    else if (*nm == "off") s.key.normalisation.enabled = false;
+    else return "--normalise: expected on or off, got '" + *nm + "'";
+  }
+  s.unmix.normalise = s.key.normalisation.enabled;
+  if (const std::string* bs = a.last("backscatter")) {
+    double b[3];
+    if (!parse_triple(*bs, 0.0, 65535.0, b)) return "--backscatter: expected R,G,B in 0..65535 DN, got '" + *bs + "'";
+    for (int c = 0; c < 3; ++c) {
+      s.key.normalisation.offset_dn[c] = static_cast<std::int32_t>(b[c] + 0.5);
+      s.unmix.offset_dn[c] = s.key.normalisation.offset_dn[c];
+    }
+  }
   if (const std::string* k = a.last("k")) {
     if (const io::outcome e = parse_int_option(*k, "k", 1, 65535, v); !e.ok()) return e.error;
     s.k_dn = static_cast<std::int32_t>(v);
@@ -208,7 +227,8 @@ class runner {
       off_ = std::make_unique<sweep::laser_off_separator<Pixel>>();
       if (off_->configure(s_.key.weights, w_, h_, bits_,
                           {frames_.data(), frames_.size(), background_.data(), background_.size(), laser_.data(),
-                           laser_.size()}) != status::ok)
+                           laser_.size()},
+                          s_.key.normalisation) != status::ok)
         return "cannot set up the laser-off separation";
     } else {
       const status st = unmix_.configure(s_.unmix);
@@ -353,7 +373,8 @@ int run_separate(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"frames", true}, {"out", true},    {"axis", true},      {"mode", true},
                                           {"ring", true},   {"threshold", true}, {"noise-factor", true},
                                           {"margin", true}, {"search", true}, {"reference", true}, {"laser", true},
-                                          {"off", true},    {"scene", true},  {"k", true}};
+                                          {"off", true},    {"scene", true},  {"k", true},
+                                          {"normalise", true}, {"backscatter", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   settings s;
