@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/rgb_view.hpp"
@@ -319,12 +320,15 @@ constexpr normaliser make_normaliser(const albedo_normalisation& a, int bit_dept
 }
 
 /// The normalised laser value of v at a pixel whose background samples are b[0..3).
+/// 32-bit arithmetic for 8-bit samples (255 x 3 x 65535 fits), 64-bit for 16-bit ones.
 template <typename Pixel>
 constexpr Pixel normalised_laser(Pixel v, const Pixel* b, const normaliser& n) noexcept {
+  using acc = std::conditional_t<sizeof(Pixel) == 1, std::int32_t, std::int64_t>;
   if (!n.enabled || v == 0) return v;
-  std::int64_t bg = static_cast<std::int64_t>(b[0]) + b[1] + b[2] - n.offset;
-  bg = bg < n.floor ? n.floor : bg;
-  const std::int64_t o = (static_cast<std::int64_t>(v) * n.reference + bg / 2) / bg;
+  acc bg = static_cast<acc>(static_cast<acc>(b[0]) + b[1] + b[2] - n.offset);
+  const acc fl = static_cast<acc>(n.floor);
+  bg = bg < fl ? fl : bg;
+  const acc o = (static_cast<acc>(v) * static_cast<acc>(n.reference) + bg / 2) / bg;
   return static_cast<Pixel>(o > n.max_dn ? n.max_dn : o);
 }
 

@@ -156,16 +156,25 @@ class laser_off_separator {
       ++counters_.without_off;
     } else {
       if (a != nullptr && b != nullptr) {
-        for (std::size_t i = 0; i < n_; ++i)
-          buf_.background[i] = static_cast<Pixel>((static_cast<std::uint32_t>(a[i]) + b[i] + 1u) >> 1);
+        Pixel* const bo = buf_.background;
+        const std::size_t n = n_;
+        for (std::size_t i = 0; i < n; ++i) bo[i] = static_cast<Pixel>((static_cast<std::uint32_t>(a[i]) + b[i] + 1u) >> 1);
         ++counters_.with_both_off;
       } else {
         std::memcpy(buf_.background, a != nullptr ? a : b, sizeof(Pixel) * n_);
         ++counters_.with_one_off;
       }
+      // Locals: the stores go through a Pixel pointer (for 8 bit, a char type that may alias
+      // the members), so nothing here is reloaded from the object in the loop.
       const std::size_t px = n_ / 3;
-      for (std::size_t i = 0; i < px; ++i)
-        buf_.laser[i] = normalised_laser(laser_value(on + 3 * i, buf_.background + 3 * i, w_, max_dn), buf_.background + 3 * i, norm_);
+      Pixel* const lo = buf_.laser;
+      const Pixel* const bg = buf_.background;
+      const laser_weights w = w_;
+      const normaliser nm = norm_;
+      for (std::size_t i = 0; i < px; ++i) lo[i] = laser_value(on + 3 * i, bg + 3 * i, w, max_dn);
+      if (nm.enabled)
+        for (std::size_t i = 0; i < px; ++i)
+          if (lo[i] != 0) lo[i] = normalised_laser(lo[i], bg + 3 * i, nm);
     }
     out.background = rgb_view<Pixel>(buf_.background, width_, height_, 3 * width_, bits_, rgb_order::rgb);
     out.laser = image_view<Pixel>(buf_.laser, width_, height_, width_, bits_);

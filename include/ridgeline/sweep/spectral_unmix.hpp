@@ -125,6 +125,10 @@ class spectral_unmixer {
     an.enabled = normalise_;
     for (int c = 0; c < 3; ++c) an.offset_dn[c] = offset_[c];
     const normaliser norm = make_normaliser(an, frame.bit_depth());
+    // 64-bit sums: |u| up to max_noise_gain (<= 1000) x 4096 times three 16-bit samples.
+    using acc = std::int64_t;
+    const acc u0 = u_q12_[0], u1 = u_q12_[1], u2 = u_q12_[2], l0 = l_q12_[0], l1 = l_q12_[1], l2 = l_q12_[2];
+    const acc off0 = offset_[0], off1 = offset_[1], off2 = offset_[2], top = static_cast<acc>(max_dn);
     const int o0 = frame.sample_offset(rgb_channel::r), o1 = frame.sample_offset(rgb_channel::g),
               o2 = frame.sample_offset(rgb_channel::b);
     for (std::int32_t y = 0; y < h; ++y) {
@@ -132,14 +136,13 @@ class spectral_unmixer {
       Pixel* lo = laser.row_ptr(y);
       Pixel* bo = background.row_ptr(y);
       for (std::int32_t x = 0; x < w; ++x) {
-        const std::int64_t f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
-        std::int64_t a =
-            (u_q12_[0] * sub(f0, offset_[0]) + u_q12_[1] * sub(f1, offset_[1]) + u_q12_[2] * sub(f2, offset_[2]) + 2048) >> 12;
-        a = a < 0 ? 0 : (a > max_dn ? max_dn : a);
+        const acc f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
+        acc a = (u0 * sub(f0, off0) + u1 * sub(f1, off1) + u2 * sub(f2, off2) + 2048) >> 12;
+        a = a < 0 ? 0 : (a > top ? top : a);
         lo[x] = static_cast<Pixel>(a);
-        const std::int64_t b0 = f0 - ((l_q12_[0] * a + 2048) >> 12);
-        const std::int64_t b1 = f1 - ((l_q12_[1] * a + 2048) >> 12);
-        const std::int64_t b2 = f2 - ((l_q12_[2] * a + 2048) >> 12);
+        const acc b0 = f0 - ((l0 * a + 2048) >> 12);
+        const acc b1 = f1 - ((l1 * a + 2048) >> 12);
+        const acc b2 = f2 - ((l2 * a + 2048) >> 12);
         bo[3 * x] = static_cast<Pixel>(b0 < 0 ? 0 : b0);
         bo[3 * x + 1] = static_cast<Pixel>(b1 < 0 ? 0 : b1);
         bo[3 * x + 2] = static_cast<Pixel>(b2 < 0 ? 0 : b2);
@@ -150,7 +153,8 @@ class spectral_unmixer {
   }
 
  private:
-  static std::int64_t sub(std::int64_t v, std::int32_t o) noexcept { return v > o ? v - o : 0; }
+  template <typename T>
+  static T sub(T v, T o) noexcept { return v > o ? v - o : 0; }
   static double dot(const double* a, const double* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
   std::int32_t u_q12_[3] = {4096, 0, 0};
   std::int32_t l_q12_[3] = {4096, 0, 0};
