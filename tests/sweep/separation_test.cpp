@@ -458,33 +458,44 @@ TEST_CASE("separation: the 16-bit path is exact too (12 and 16 bits)") {
   }
 }
 
+namespace {
+template <typename P>
+std::int32_t check_normalisation(const scene& sc, const sw::keyframe_config& plain, const sw::keyframe_config& norm) {
+  const auto a = run_keyframes<P, 6>(sc, sc.frames_inside(), plain);
+  const auto b = run_keyframes<P, 6>(sc, sc.frames_inside(), norm);
+  REQUIRE(a.size() == b.size());
+  const std::int64_t ref = std::int64_t{1} << (sc.bits - 1), top = (1 << sc.bits) - 1;
+  std::int32_t nonzero = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    CHECK(a[k].background == b[k].background);
+    for (std::size_t i = 0; i < a[k].laser.size(); ++i) {
+      const std::int64_t v = a[k].laser[i];
+      std::int64_t bg = static_cast<std::int64_t>(a[k].background[3 * i]) + a[k].background[3 * i + 1] +
+                        a[k].background[3 * i + 2] - 3;
+      bg = bg < ref / 4 ? ref / 4 : bg;
+      // The Q16 reciprocal of the documented formula, written out again.
+      const std::int64_t recip = ((ref << 16) + bg / 2) / bg;
+      std::int64_t want = (v * recip + 32768) >> 16;
+      want = want > top ? top : want;
+      REQUIRE(static_cast<std::int64_t>(b[k].laser[i]) == want);
+      nonzero += v > 0 ? 1 : 0;
+    }
+  }
+  return nonzero;
+}
+}  // namespace
+
 TEST_CASE("separation: the albedo normalisation divides the laser by the restored background") {
   sim::rng r(1511);
   for (int bits : {8, 12}) {
     const scene sc = random_scene(r, bits);
-    sw::keyframe_config plain = fixed_config(6 << (bits - 8), sc);
+    const sw::keyframe_config plain = fixed_config(6 << (bits - 8), sc);
     sw::keyframe_config norm = plain;
     norm.normalisation.enabled = true;
     norm.normalisation.offset_dn[1] = 3;
     norm.normalisation.max_gain = 4;
-    const auto a = run_keyframes<std::uint16_t, 6>(sc, sc.frames_inside(), plain);
-    const auto b = run_keyframes<std::uint16_t, 6>(sc, sc.frames_inside(), norm);
-    REQUIRE(a.size() == b.size());
-    const std::int64_t ref = std::int64_t{1} << (bits - 1), top = (1 << bits) - 1;
-    std::int32_t nonzero = 0;
-    for (std::size_t k = 0; k < a.size(); ++k) {
-      CHECK(a[k].background == b[k].background);
-      for (std::size_t i = 0; i < a[k].laser.size(); ++i) {
-        const std::int64_t v = a[k].laser[i];
-        std::int64_t bg = static_cast<std::int64_t>(a[k].background[3 * i]) + a[k].background[3 * i + 1] +
-                          a[k].background[3 * i + 2] - 3;
-        bg = bg < ref / 4 ? ref / 4 : bg;
-        std::int64_t want = v == 0 ? 0 : (v * ref + bg / 2) / bg;
-        want = want > top ? top : want;
-        REQUIRE(b[k].laser[i] == want);
-        nonzero += v > 0 ? 1 : 0;
-      }
-    }
+    const std::int32_t nonzero = bits == 8 ? check_normalisation<std::uint8_t>(sc, plain, norm)
+                                           : check_normalisation<std::uint16_t>(sc, plain, norm);
     CHECK(nonzero > 0);
   }
 }

@@ -118,7 +118,8 @@ inline bool spans_intersect(const row_span* a, std::size_t na, const row_span* b
 /// Saturating difference a - b (0 when b >= a).
 template <typename Pixel>
 constexpr std::int32_t sat_sub(Pixel a, Pixel b) noexcept {
-  return a > b ? static_cast<std::int32_t>(a) - static_cast<std::int32_t>(b) : 0;
+  const std::int32_t d = static_cast<std::int32_t>(a) - static_cast<std::int32_t>(b);
+  return d > 0 ? d : 0;  // a select, not a branch: the noise makes the sign unpredictable
 }
 
 /// The per-frame thresholds of the three channels, DN (a channel not in the laser's set is
@@ -281,7 +282,8 @@ constexpr Pixel laser_value(const Pixel* f, const Pixel* b, const laser_weights&
 /// and pulls its centre towards the brighter side (0.14 px RMS on the simulator's shell with an
 /// ideal background). The restored background is the same albedo times the lights' smooth
 /// shading: dividing by it cancels the texture. out = v reference / max(B, reference /
-/// max_gain), B = sum_c (background_c - offset_c), clamped to the bit depth. Not in the seed
+/// max_gain), B = sum_c (background_c - offset_c), clamped to the bit depth (by a Q16
+/// reciprocal, see normaliser). Not in the seed
 /// (section 3.3 subtracts only); it brings the simulator's shell to 0.088 px.
 struct albedo_normalisation {
   bool enabled = true;
@@ -303,12 +305,21 @@ constexpr status validate(const albedo_normalisation& a) noexcept {
   return status::ok;
 }
 
-/// albedo_normalisation resolved for a bit depth (per frame set-up).
+/// albedo_normalisation resolved for a bit depth (at configure). The division is made by a Q16
+/// reciprocal: r(B) = (ref 2^16 + B'/2) / B' with B' = max(B - offsets, ref / max_gain), and
+/// out = min(max, (v r(B) + 2^15) >> 16). For 8-bit samples r is a table over the 766 possible
+/// sums (no division and no branch per pixel); 16-bit samples compute it per pixel.
 struct normaliser {
   bool enabled = false;
   std::int64_t reference = 1, floor = 1, offset = 0;
   std::int32_t max_dn = 255;
+  std::uint32_t recip8[3 * 255 + 1] = {};
 };
+constexpr std::int64_t normaliser_reciprocal(const normaliser& n, std::int64_t sum) noexcept {
+  std::int64_t b = sum - n.offset;
+  b = b < n.floor ? n.floor : b;
+  return ((n.reference << 16) + b / 2) / b;
+}
 constexpr normaliser make_normaliser(const albedo_normalisation& a, int bit_depth) noexcept {
   normaliser n;
   n.enabled = a.enabled;
@@ -316,20 +327,26 @@ constexpr normaliser make_normaliser(const albedo_normalisation& a, int bit_dept
   n.floor = n.reference / a.max_gain > 0 ? n.reference / a.max_gain : 1;
   n.offset = static_cast<std::int64_t>(a.offset_dn[0]) + a.offset_dn[1] + a.offset_dn[2];
   n.max_dn = (1 << bit_depth) - 1;
+  if (bit_depth <= 8)
+    for (std::int64_t sum = 0; sum <= 3 * 255; ++sum)
+      n.recip8[sum] = static_cast<std::uint32_t>(normaliser_reciprocal(n, sum));
   return n;
 }
 
 /// The normalised laser value of v at a pixel whose background samples are b[0..3).
-/// 32-bit arithmetic for 8-bit samples (255 x 3 x 65535 fits), 64-bit for 16-bit ones.
 template <typename Pixel>
 constexpr Pixel normalised_laser(Pixel v, const Pixel* b, const normaliser& n) noexcept {
-  using acc = std::conditional_t<sizeof(Pixel) == 1, std::int32_t, std::int64_t>;
-  if (!n.enabled || v == 0) return v;
-  acc bg = static_cast<acc>(static_cast<acc>(b[0]) + b[1] + b[2] - n.offset);
-  const acc fl = static_cast<acc>(n.floor);
-  bg = bg < fl ? fl : bg;
-  const acc o = (static_cast<acc>(v) * static_cast<acc>(n.reference) + bg / 2) / bg;
-  return static_cast<Pixel>(o > n.max_dn ? n.max_dn : o);
+  if (!n.enabled) return v;
+  if constexpr (sizeof(Pixel) == 1) {
+    // v <= 255 and r <= 64 x 2^16: 32 bits suffice.
+    const std::uint32_t r = n.recip8[static_cast<std::uint32_t>(b[0]) + b[1] + b[2]];
+    const std::uint32_t o = (static_cast<std::uint32_t>(v) * r + 32768u) >> 16;
+    return static_cast<Pixel>(o > static_cast<std::uint32_t>(n.max_dn) ? static_cast<std::uint32_t>(n.max_dn) : o);
+  } else {
+    const std::int64_t r = normaliser_reciprocal(n, static_cast<std::int64_t>(b[0]) + b[1] + b[2]);
+    const std::int64_t o = (static_cast<std::int64_t>(v) * r + 32768) >> 16;
+    return static_cast<Pixel>(o > n.max_dn ? n.max_dn : o);
+  }
 }
 
 }  // namespace sweep

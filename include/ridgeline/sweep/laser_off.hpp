@@ -170,11 +170,13 @@ class laser_off_separator {
       Pixel* const lo = buf_.laser;
       const Pixel* const bg = buf_.background;
       const laser_weights w = w_;
-      const normaliser nm = norm_;
-      for (std::size_t i = 0; i < px; ++i) lo[i] = laser_value(on + 3 * i, bg + 3 * i, w, max_dn);
-      if (nm.enabled)
+      const normaliser& nm = norm_;
+      if (nm.enabled) {
         for (std::size_t i = 0; i < px; ++i)
-          if (lo[i] != 0) lo[i] = normalised_laser(lo[i], bg + 3 * i, nm);
+          lo[i] = normalised_laser(laser_value(on + 3 * i, bg + 3 * i, w, max_dn), bg + 3 * i, nm);
+      } else {
+        for (std::size_t i = 0; i < px; ++i) lo[i] = laser_value(on + 3 * i, bg + 3 * i, w, max_dn);
+      }
     }
     out.background = rgb_view<Pixel>(buf_.background, width_, height_, 3 * width_, bits_, rgb_order::rgb);
     out.laser = image_view<Pixel>(buf_.laser, width_, height_, width_, bits_);
