@@ -677,6 +677,16 @@ TEST_CASE("separation: spectral unmixing recovers the laser under two scene colo
     }
     REQUIRE(u.separate(rgb_view<std::uint16_t>(f.data(), w, h, 3 * w, bits),
                        {lo.data(), w, h, w, bits}, {bo.data(), w, h, 3 * w, bits}) == status::ok);
+    if (bits == 8) {
+      // The 8-bit path (32-bit sums) gives the 16-bit path's result on the same samples.
+      sw::spectral_unmixer<std::uint8_t> u8;
+      REQUIRE(u8.configure(s) == status::ok);
+      std::vector<std::uint8_t> f8(f.begin(), f.end()), lo8(lo.size()), bo8(bo.size());
+      REQUIRE(u8.separate(rgb_view<std::uint8_t>(f8.data(), w, h, 3 * w, 8), {lo8.data(), w, h, w, 8},
+                          {bo8.data(), w, h, 3 * w, 8}) == status::ok);
+      for (std::size_t i = 0; i < lo.size(); ++i) REQUIRE(lo8[i] == lo[i]);
+      for (std::size_t i = 0; i < bo.size(); ++i) REQUIRE(bo8[i] == bo[i]);
+    }
     // Rounding of the inputs (0.5 DN per channel) through the gain, plus the Q12 coefficients.
     const double tol = 0.5 * u.noise_gain() * std::sqrt(3.0) + top * 3.0 * u.noise_gain() / 4096.0 + 1.0;
     for (std::int32_t i = 0; i < w * h; ++i) {

@@ -26,6 +26,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <algorithm>
 #include <cstdint>
 
 #include "ridgeline/core/image_view.hpp"
@@ -125,8 +126,29 @@ class spectral_unmixer {
     an.enabled = normalise_;
     for (int c = 0; c < 3; ++c) an.offset_dn[c] = offset_[c];
     const normaliser norm = make_normaliser(an, frame.bit_depth());
-    // 64-bit sums: |u| up to max_noise_gain (<= 1000) x 4096 times three 16-bit samples.
-    using acc = std::int64_t;
+    // 32-bit sums for 8-bit samples when |u_c| x 3 x 255 fits (any gain up to about 680),
+    // 64-bit otherwise (16-bit samples: |u| up to 1000 x 4096 times three 16-bit samples).
+    std::int64_t umax = 0;
+    for (int c = 0; c < 3; ++c) umax = std::max<std::int64_t>(umax, u_q12_[c] < 0 ? -std::int64_t{u_q12_[c]} : u_q12_[c]);
+    if (sizeof(Pixel) == 1 && umax * 3 * 255 + 4096 < (std::int64_t{1} << 31)) {
+      run<std::int32_t>(frame, laser, background, max_dn, norm);
+    } else {
+      run<std::int64_t>(frame, laser, background, max_dn, norm);
+    }
+    return status::ok;
+  }
+
+ private:
+  template <typename T>
+  static T sub(T v, T o) noexcept {
+    const T d = v - o;
+    return d > 0 ? d : 0;
+  }
+
+  template <typename acc>
+  void run(rgb_view<Pixel> frame, mutable_image_view<Pixel> laser, mutable_rgb_view<Pixel> background, std::int64_t max_dn,
+           const normaliser& norm) const noexcept {
+    const std::int32_t w = frame.width_px(), h = frame.height_px();
     const acc u0 = u_q12_[0], u1 = u_q12_[1], u2 = u_q12_[2], l0 = l_q12_[0], l1 = l_q12_[1], l2 = l_q12_[2];
     const acc off0 = offset_[0], off1 = offset_[1], off2 = offset_[2], top = static_cast<acc>(max_dn);
     const int o0 = frame.sample_offset(rgb_channel::r), o1 = frame.sample_offset(rgb_channel::g),
@@ -138,23 +160,20 @@ class spectral_unmixer {
       for (std::int32_t x = 0; x < w; ++x) {
         const acc f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
         acc a = (u0 * sub(f0, off0) + u1 * sub(f1, off1) + u2 * sub(f2, off2) + 2048) >> 12;
-        a = a < 0 ? 0 : (a > top ? top : a);
-        lo[x] = static_cast<Pixel>(a);
+        a = a < 0 ? 0 : a;
+        a = a > top ? top : a;
         const acc b0 = f0 - ((l0 * a + 2048) >> 12);
         const acc b1 = f1 - ((l1 * a + 2048) >> 12);
         const acc b2 = f2 - ((l2 * a + 2048) >> 12);
-        bo[3 * x] = static_cast<Pixel>(b0 < 0 ? 0 : b0);
-        bo[3 * x + 1] = static_cast<Pixel>(b1 < 0 ? 0 : b1);
-        bo[3 * x + 2] = static_cast<Pixel>(b2 < 0 ? 0 : b2);
-        lo[x] = normalised_laser(lo[x], bo + 3 * x, norm);
+        const Pixel bp[3] = {static_cast<Pixel>(b0 < 0 ? 0 : b0), static_cast<Pixel>(b1 < 0 ? 0 : b1),
+                             static_cast<Pixel>(b2 < 0 ? 0 : b2)};
+        bo[3 * x] = bp[0];
+        bo[3 * x + 1] = bp[1];
+        bo[3 * x + 2] = bp[2];
+        lo[x] = normalised_laser(static_cast<Pixel>(a), bp, norm);
       }
     }
-    return status::ok;
   }
-
- private:
-  template <typename T>
-  static T sub(T v, T o) noexcept { return v > o ? v - o : 0; }
   static double dot(const double* a, const double* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
   std::int32_t u_q12_[3] = {4096, 0, 0};
   std::int32_t l_q12_[3] = {4096, 0, 0};
