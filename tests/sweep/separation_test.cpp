@@ -3,12 +3,15 @@
 // random texture and a moving line, drawn at random, with the truth computed here.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/sim/rng.hpp"
+#include "ridgeline/sim/sweep_render.hpp"
+#include "ridgeline/sim/sweep_scene.hpp"
 #include "ridgeline/sweep/distortion_area.hpp"
 #include "ridgeline/sweep/laser_off.hpp"
 #include "ridgeline/sweep/separation.hpp"
@@ -717,6 +720,181 @@ TEST_CASE("separation: spectral unmixing recovers the laser under two scene colo
   std::uint8_t px[3] = {0, 0, 0};
   sw::spectral_unmixer<std::uint8_t> fresh;
   CHECK(fresh.separate(rgb_view<std::uint8_t>(px, 1, 1, 3), {px, 1, 1, 1, 8}, {px, 1, 1, 3, 8}) == status::out_of_order);
+}
+
+}  // namespace ridgeline_test_sweep_separation
+
+// Random scenes from the sweep simulator (sim/sweep_scene.hpp): the three modes against its
+// truth. Not tuned on: the geometry, lights, laser and texture are drawn per seed.
+
+namespace ridgeline_test_sweep_separation {
+namespace {
+
+struct sim_sweep {
+  sim::sweep_scene s;
+  std::vector<std::vector<std::uint8_t>> on, off;
+  std::vector<std::vector<double>> truth;       // x per row, NaN where none
+  std::vector<std::vector<std::int32_t>> peak;  // the noise-free laser's brightest value per row
+};
+
+sim_sweep render_sim(const sim::sweep_scene& s) {
+  sim_sweep r;
+  r.s = s;
+  const std::size_t n = sim::sweep_pixels_needed(s);
+  std::vector<sim::sweep_render_pixel> rp(n);
+  std::vector<sim::sweep_truth_pixel> tp(n);
+  const sim::sweep_static st{rp.data(), tp.data(), n};
+  REQUIRE(sim::precompute_sweep(s, st) == status::ok);
+  const std::int32_t w = s.camera.width_px, h = s.camera.height_px;
+  std::vector<std::uint8_t> clean_on(3 * n), clean_off(3 * n);
+  for (std::int32_t f = 0; f < s.laser.frame_count; ++f) {
+    std::vector<std::uint8_t> a(3 * n), b(3 * n);
+    sim::sweep_frame_options o;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{a.data(), w, h, 3 * w, 8}) == status::ok);
+    o.laser_on = false;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{b.data(), w, h, 3 * w, 8}) == status::ok);
+    o.noise = false;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{clean_off.data(), w, h, 3 * w, 8}) ==
+            status::ok);
+    o.laser_on = true;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{clean_on.data(), w, h, 3 * w, 8}) ==
+            status::ok);
+    r.on.push_back(std::move(a));
+    r.off.push_back(std::move(b));
+    std::vector<sim::sweep_row_truth> t(static_cast<std::size_t>(h));
+    REQUIRE(sim::sweep_truth_centres(s, st, f, t.data(), h) == status::ok);
+    std::vector<double> x(static_cast<std::size_t>(h));
+    std::vector<std::int32_t> pk(static_cast<std::size_t>(h), 0);
+    for (std::int32_t y = 0; y < h; ++y) {
+      x[static_cast<std::size_t>(y)] = t[static_cast<std::size_t>(y)].x_px;
+      for (std::int32_t i = 3 * y * w; i < 3 * (y + 1) * w; ++i) {
+        const std::int32_t d = static_cast<std::int32_t>(clean_on[static_cast<std::size_t>(i)]) - clean_off[static_cast<std::size_t>(i)];
+        pk[static_cast<std::size_t>(y)] = std::max(pk[static_cast<std::size_t>(y)], d);
+      }
+    }
+    r.truth.push_back(std::move(x));
+    r.peak.push_back(std::move(pk));
+  }
+  return r;
+}
+
+struct sim_score {
+  std::int32_t truth = 0, found = 0, outliers = 0, invented = 0;
+  double se = 0.0;
+  std::int32_t inliers = 0;
+  void add(const sim_sweep& r, std::int32_t frame, const std::vector<stripe_point>& pts) {
+    for (std::size_t y = 0; y < pts.size(); ++y) {
+      const double t = r.truth[static_cast<std::size_t>(frame)][y];
+      const bool has = std::isfinite(t), got = pts[y].valid();
+      truth += has ? 1 : 0;
+      // Nothing where the laser is absent: no truth and no laser light in the noise-free frames.
+      if (!has && got && r.peak[static_cast<std::size_t>(frame)][y] < 2) ++invented;
+      if (has && got) {
+        ++found;
+        const double e = pts[y].x.px() - t;
+        if (std::fabs(e) > 1.0) {
+          ++outliers;
+        } else {
+          se += e * e;
+          ++inliers;
+        }
+      }
+    }
+  }
+  void check(const char* mode) const {
+    INFO(mode << ": truth " << truth << " found " << found << " outliers " << outliers << " invented " << invented
+              << " rms " << std::sqrt(se / (inliers > 0 ? inliers : 1)));
+    REQUIRE(truth > 100);
+    CHECK(found >= truth * 95 / 100);
+    CHECK(outliers <= found / 50);
+    CHECK(std::sqrt(se / inliers) < 0.25);
+    CHECK(invented == 0);
+  }
+};
+
+sw::albedo_normalisation sim_normalisation(const sim::sweep_scene& s) {
+  sw::albedo_normalisation a;
+  for (int c = 0; c < 3; ++c) a.offset_dn[c] = static_cast<std::int32_t>(std::lround(s.lights.lights[c].backscatter_dn));
+  return a;
+}
+
+}  // namespace
+
+TEST_CASE("separation: random simulated sweeps, the three modes against the simulator's truth") {
+  for (std::uint64_t seed : {151u, 152u, 153u}) {
+    CAPTURE(seed);
+    const sim::sweep_scene s = sim::random_sweep_scene(seed, 160, 120, 12);
+    const std::int32_t w = s.camera.width_px, h = s.camera.height_px;
+    sw::laser_weights wt;
+    REQUIRE(sw::weights_for_colour(s.laser.gain[0], s.laser.gain[1], s.laser.gain[2], wt) == status::ok);
+    frame_extractor<std::uint8_t, 256> ex;
+    REQUIRE(ex.configure(sw::separated_extractor_config(ridgeline::stripe_axis::rows, 8)) == status::ok);
+    std::vector<stripe_point> pts(static_cast<std::size_t>(h));
+    const sim_sweep r = render_sim(s);
+    {
+      sw::keyframe_config cfg;
+      cfg.weights = wt;
+      cfg.thresholds.laser_channels = 1 | 2;
+      cfg.normalisation = sim_normalisation(s);
+      ring_storage<std::uint8_t, 8> st(w, h);
+      sw::keyframe_separator<std::uint8_t, 8, 256> sep;
+      REQUIRE(sep.configure(cfg, w, h, 8, st.buf) == status::ok);
+      sim_score sc;
+      auto sink = [&](const sw::separated_frame<std::uint8_t>& f) {
+        REQUIRE(sw::extract_separated(ex, f, pts.data(), pts.size()) == status::ok);
+        sc.add(r, f.frame, pts);
+      };
+      for (const auto& f : r.on) REQUIRE(sep.push(rgb_view<std::uint8_t>(f.data(), w, h, 3 * w, 8), sink) == status::ok);
+      REQUIRE(sep.flush(sink) == status::ok);
+      sc.check("keyframe");
+    }
+    {
+      const std::size_t n3 = 3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+      std::vector<std::uint8_t> frames(3 * n3), bg(n3), lo(n3 / 3);
+      sw::laser_off_separator<std::uint8_t> sep;
+      REQUIRE(sep.configure(wt, w, h, 8, {frames.data(), frames.size(), bg.data(), bg.size(), lo.data(), lo.size()},
+                            sim_normalisation(s)) == status::ok);
+      sim_score sc;
+      auto sink = [&](const sw::separated_frame<std::uint8_t>& f) {
+        REQUIRE(sw::extract_separated(ex, f, pts.data(), pts.size()) == status::ok);
+        sc.add(r, f.frame / 2, pts);
+      };
+      for (std::size_t i = 0; i < r.on.size(); ++i) {
+        REQUIRE(sep.push(rgb_view<std::uint8_t>(r.off[i].data(), w, h, 3 * w, 8), false, sink) == status::ok);
+        REQUIRE(sep.push(rgb_view<std::uint8_t>(r.on[i].data(), w, h, 3 * w, 8), true, sink) == status::ok);
+      }
+      REQUIRE(sep.flush(sink) == status::ok);
+      CHECK(sep.counters().with_both_off == r.on.size() - 1);
+      sc.check("laser-off");
+    }
+    {
+      sim::sweep_scene su = s;
+      sim::sweep_make_unmix(su);
+      const sim_sweep ru = render_sim(su);
+      sw::unmix_setup u;
+      for (int c = 0; c < 3; ++c) {
+        u.laser[c] = su.laser.gain[c];
+        u.scene[0][c] = su.lights.crosstalk[c][1];
+        u.scene[1][c] = su.lights.crosstalk[c][2];
+        u.offset_dn[c] = static_cast<std::int32_t>(std::lround(su.lights.lights[c].backscatter_dn));
+      }
+      sw::spectral_unmixer<std::uint8_t> um;
+      REQUIRE(um.configure(u) == status::ok);
+      std::vector<std::uint8_t> bg(3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h)),
+          lo(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+      sim_score sc;
+      for (std::size_t i = 0; i < ru.on.size(); ++i) {
+        const ridgeline::mutable_image_view<std::uint8_t> lv{lo.data(), w, h, w, 8};
+        REQUIRE(um.separate(rgb_view<std::uint8_t>(ru.on[i].data(), w, h, 3 * w, 8), lv,
+                            ridgeline::mutable_rgb_view<std::uint8_t>{bg.data(), w, h, 3 * w, 8}) == status::ok);
+        sw::separated_frame<std::uint8_t> f;
+        f.laser = lv.view();
+        REQUIRE(sw::extract_separated(ex, f, pts.data(), pts.size()) == status::ok);
+        sc.add(ru, static_cast<std::int32_t>(i), pts);
+      }
+      sc.check("unmix");
+    }
+  }
 }
 
 }  // namespace ridgeline_test_sweep_separation
