@@ -105,6 +105,10 @@ int run_grid(int argc, char** argv);
 int run_simulate_grid(int argc, char** argv);
 /// The usage texts of "grid" and "simulate-grid" (nullptr for other commands).
 const char* grid_usage_text(const std::string& command);
+/// sweep_sim_cmd.cpp: the laser-sweep simulator (status 2 without Eigen) and its usage text
+/// (nullptr for other commands).
+int run_simulate_sweep(int argc, char** argv);
+const char* sweep_sim_usage_text(const std::string& command);
 /// separate_cmd.cpp: laser separation of a sweep's colour frames (issue 15).
 int run_separate(int argc, char** argv);
 const char* separate_usage_text(const std::string& command);
