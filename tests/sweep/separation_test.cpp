@@ -199,12 +199,13 @@ template <typename Pixel>
 void check_exact(const scene& sc, const std::vector<kept<Pixel>>& out, const sw::laser_weights& w,
                  std::int32_t threshold_dn, std::int32_t& restored_rows, std::int32_t& one_side_rows) {
   const std::int32_t top = (1 << sc.bits) - 1;
+  std::int64_t bad = 0;  // mismatching samples (counted, not asserted one by one: fast under ASan)
   for (const kept<Pixel>& k : out) {
     const std::vector<Pixel> f = sc.frame<Pixel>(k.frame);
     for (std::int32_t y = 0; y < sc.h; ++y) {
       const sw::row_outcome o = k.rows[static_cast<std::size_t>(y)];
       if (o == sw::row_outcome::no_clean_neighbour) {
-        for (std::int32_t x = 0; x < sc.w; ++x) REQUIRE(k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0);
+        for (std::int32_t x = 0; x < sc.w; ++x) bad += k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0 ? 0 : 1;
         continue;
       }
       if (o == sw::row_outcome::restored_one_side) ++one_side_rows;
@@ -219,16 +220,17 @@ void check_exact(const scene& sc, const std::vector<kept<Pixel>>& out, const sw:
             // Nothing over the threshold: the frame is kept (a tail of a line outside the image
             // below the threshold stays in it).
             REQUIRE(k.background[i] == f[i]);
-            REQUIRE(fv[c] - bv[c] <= threshold_dn);
+            bad += fv[c] - bv[c] <= threshold_dn ? 0 : 1;
           } else {
-            REQUIRE(static_cast<std::int32_t>(k.background[i]) == bv[c]);
+            bad += static_cast<std::int32_t>(k.background[i]) == bv[c] ? 0 : 1;
           }
         }
         const std::int32_t want = o == sw::row_outcome::undistorted ? 0 : expected_laser(fv, bv, w, top);
-        REQUIRE(static_cast<std::int32_t>(k.laser[static_cast<std::size_t>(y * sc.w + x)]) == want);
+        bad += static_cast<std::int32_t>(k.laser[static_cast<std::size_t>(y * sc.w + x)]) == want ? 0 : 1;
       }
     }
   }
+  CHECK(bad == 0);
 }
 
 }  // namespace
@@ -469,6 +471,7 @@ std::int32_t check_normalisation(const scene& sc, const sw::keyframe_config& pla
   REQUIRE(a.size() == b.size());
   const std::int64_t ref = std::int64_t{1} << (sc.bits - 1), top = (1 << sc.bits) - 1;
   std::int32_t nonzero = 0;
+  std::int64_t bad = 0;
   for (std::size_t k = 0; k < a.size(); ++k) {
     CHECK(a[k].background == b[k].background);
     for (std::size_t i = 0; i < a[k].laser.size(); ++i) {
@@ -480,10 +483,11 @@ std::int32_t check_normalisation(const scene& sc, const sw::keyframe_config& pla
       const std::int64_t recip = ((ref << 16) + bg / 2) / bg;
       std::int64_t want = (v * recip + 32768) >> 16;
       want = want > top ? top : want;
-      REQUIRE(static_cast<std::int64_t>(b[k].laser[i]) == want);
+      bad += static_cast<std::int64_t>(b[k].laser[i]) == want ? 0 : 1;
       nonzero += v > 0 ? 1 : 0;
     }
   }
+  CHECK(bad == 0);
   return nonzero;
 }
 }  // namespace
@@ -616,6 +620,7 @@ TEST_CASE("separation: laser-off subtraction averages the neighbouring off frame
     CHECK(sep.counters().with_both_off == 2);
     CHECK(sep.counters().with_one_off == 2);
     const std::int32_t top = (1 << bits) - 1;
+    std::int64_t bad = 0;
     for (std::size_t k = 0; k < 4; ++k) {
       CHECK(out[k].frame == index[k]);
       const auto& f = seen[static_cast<std::size_t>(index[k])];
@@ -626,11 +631,12 @@ TEST_CASE("separation: laser-off subtraction averages the neighbouring off frame
           const std::int32_t av = a[i + c];
           bv[c] = next_off[k] < 0 ? av : (av + seen[static_cast<std::size_t>(next_off[k])][i + c] + 1) / 2;
           fv[c] = f[i + c];
-          REQUIRE(out[k].background[i + c] == bv[c]);
+          bad += out[k].background[i + c] == bv[c] ? 0 : 1;
         }
-        REQUIRE(out[k].laser[i / 3] == expected_laser(fv, bv, w, top));
+        bad += out[k].laser[i / 3] == expected_laser(fv, bv, w, top) ? 0 : 1;
       }
     }
+    CHECK(bad == 0);
     // Nothing before any off frame: no laser.
     sw::laser_off_separator<std::uint16_t> s2;
     REQUIRE(s2.configure(w, sc.w, sc.h, bits, {frames.data(), frames.size(), bgo.data(), bgo.size(), lo.data(), lo.size()}) ==
