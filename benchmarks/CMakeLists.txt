@@ -97,3 +97,10 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_sweep_calib sweep/bench_sweep_calib.cpp)
   target_link_libraries(bench_sweep_calib PRIVATE ridgeline::calib)
 endif()
+
+# Laser separation (issue 15): the keyframe ring, laser-off subtraction and spectral unmixing,
+# with extraction, on the sweep simulator (which needs Eigen).
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_separation sweep/bench_sweep_separation.cpp)
+  target_link_libraries(bench_sweep_separation PRIVATE ridgeline::calib)
+endif()

@@ -88,3 +88,5 @@ if(TARGET ridgeline::calib)
   # `ridgeline simulate-sweep` (issue 15).
   target_sources(ridgeline_tools_calib_tests PRIVATE sweep_sim_cli_test.cpp)
 endif()
+# Issue 15: `ridgeline separate` on frame folders written by the test.
+target_sources(ridgeline_tools_tests PRIVATE separate_cli_test.cpp)
