@@ -34,6 +34,7 @@ double cpu_ms() {
 
 struct scores {
   long long truth_rows = 0, found = 0, outliers = 0, invented = 0;
+  long long at_cut = 0;  // rows with a centre where the truth has no crossing but laser light shows
   double se = 0.0;
   long long inliers = 0;
   double sep_ms = 0.0, sep_extract_ms = 0.0;
@@ -45,7 +46,15 @@ struct rendered {
   sim::sweep_scene scene;
   std::vector<std::vector<std::uint8_t>> on, off;  // per laser position
   std::vector<std::vector<sim::sweep_row_truth>> truth;
+  // Per laser position and row: the brightest noise-free laser light on the row (DN, summed
+  // over the channels). A row without a true crossing can still show laser light: the sheet's
+  // tail on the top edge of a wall whose crossing the camera does not see. A centre there is a
+  // point of a cut stripe, not an invented one; "invented" counts rows without laser light.
+  std::vector<std::vector<float>> light_dn;
 };
+
+// Laser light below this (DN, noise-free, summed over the channels) counts as none.
+constexpr float no_light_dn = 3.0f;
 
 bool render(const sim::sweep_scene& s, bool with_off, rendered& r) {
   r = rendered{};
@@ -68,16 +77,29 @@ bool render(const sim::sweep_scene& s, bool with_off, rendered& r) {
     std::vector<sim::sweep_row_truth> t(static_cast<std::size_t>(h));
     if (sim::sweep_truth_centres(s, st, f, t.data(), h) != status::ok) return false;
     r.truth.push_back(std::move(t));
+    const sweep::frame_plane pl = sim::sweep_plane(s, f);
+    std::vector<float> light(static_cast<std::size_t>(h), 0.0f);
+    for (std::int32_t v = 0; v < h; ++v)
+      for (std::int32_t u = 0; u < w; ++u) {
+        const sim::sweep_render_pixel& p = rp[static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + u];
+        const float sum = p.laser_dn[0] + p.laser_dn[1] + p.laser_dn[2];
+        if (!(sum > 0.0f)) continue;
+        const double dist = pl.n[0] * p.point_mm[0] + pl.n[1] * p.point_mm[1] + pl.n[2] * p.point_mm[2] - pl.d_mm;
+        const float lit = sum * sim::sweep_sheet(static_cast<float>(dist), static_cast<float>(s.laser.sigma_mm));
+        if (lit > light[static_cast<std::size_t>(v)]) light[static_cast<std::size_t>(v)] = lit;
+      }
+    r.light_dn.push_back(std::move(light));
   }
   return true;
 }
 
-void score(const std::vector<sim::sweep_row_truth>& truth, const std::vector<stripe_point>& pts, scores& sc) {
+void score(const std::vector<sim::sweep_row_truth>& truth, const std::vector<float>& light_dn,
+           const std::vector<stripe_point>& pts, scores& sc) {
   for (std::size_t y = 0; y < truth.size(); ++y) {
     const bool has = std::isfinite(truth[y].x_px);
     const bool got = pts[y].valid();
     if (has) ++sc.truth_rows;
-    if (!has && got) ++sc.invented;
+    if (!has && got) ++(light_dn[y] < no_light_dn ? sc.invented : sc.at_cut);
     if (has && got) {
       ++sc.found;
       const double e = pts[y].x.px() - truth[y].x_px;
@@ -139,7 +161,7 @@ scores run_keyframe(const rendered& r) {
     auto sink = [&](const sweep::separated_frame<std::uint8_t>& f) {
       if (extracting) (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
       if (scoring) {
-        score(r.truth[static_cast<std::size_t>(f.frame)], pts, sc);
+        score(r.truth[static_cast<std::size_t>(f.frame)], r.light_dn[static_cast<std::size_t>(f.frame)], pts, sc);
         sc.no_clean_rows += f.rows_without_clean;
       }
     };
@@ -174,7 +196,7 @@ scores run_laser_off(const rendered& r) {
       return sc;
     auto sink = [&](const sweep::separated_frame<std::uint8_t>& f) {
       if (extracting) (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
-      if (scoring) score(r.truth[static_cast<std::size_t>(f.frame / 2)], pts, sc);
+      if (scoring) score(r.truth[static_cast<std::size_t>(f.frame / 2)], r.light_dn[static_cast<std::size_t>(f.frame / 2)], pts, sc);
     };
     const double t0 = cpu_ms();
     for (std::int32_t i = 0; i < n; ++i) {
@@ -224,7 +246,7 @@ scores run_unmix(const rendered& r) {
         f.laser = lo.view();
         (void)sweep::extract_separated(*ex, f, pts.data(), pts.size());
       }
-      if (scoring) score(r.truth[static_cast<std::size_t>(i)], pts, sc);
+      if (scoring) score(r.truth[static_cast<std::size_t>(i)], r.light_dn[static_cast<std::size_t>(i)], pts, sc);
     }
     const double ms = (cpu_ms() - t0) / n;
     double& best = extracting ? sc.sep_extract_ms : sc.sep_ms;
@@ -255,8 +277,8 @@ int main(int argc, char** argv) {
   }
   bench::json_rows json;
   std::printf("Laser separation + extraction against the simulator's truth (8 bit, one core)\n");
-  std::printf("%-16s %-9s %6s %9s %8s %8s %9s %8s %9s %11s\n", "scene", "mode", "frames", "RMS px", "found %",
-              "outl. %", "invented", "no-clean", "sep ms", "sep+ext ms");
+  std::printf("%-16s %-9s %6s %9s %8s %8s %9s %7s %8s %9s %11s\n", "scene", "mode", "frames", "RMS px", "found %",
+              "outl. %", "invented", "at cut", "no-clean", "sep ms", "sep+ext ms");
   bool ok = true;
   for (const named& sn : scenes) {
     rendered r;
@@ -273,8 +295,8 @@ int main(int argc, char** argv) {
       const double rms = sc.inliers > 0 ? std::sqrt(sc.se / sc.inliers) : NAN;
       const double found = sc.truth_rows > 0 ? 100.0 * sc.found / sc.truth_rows : NAN;
       const double outl = sc.found > 0 ? 100.0 * sc.outliers / sc.found : NAN;
-      std::printf("%-16s %-9s %6lld %9.4f %8.2f %8.3f %9lld %8lld %9.3f %11.3f\n", sn.name.c_str(), mname, sc.frames, rms,
-                  found, outl, sc.invented, sc.no_clean_rows, sc.sep_ms, sc.sep_extract_ms);
+      std::printf("%-16s %-9s %6lld %9.4f %8.2f %8.3f %9lld %7lld %8lld %9.3f %11.3f\n", sn.name.c_str(), mname, sc.frames,
+                  rms, found, outl, sc.invented, sc.at_cut, sc.no_clean_rows, sc.sep_ms, sc.sep_extract_ms);
       json.begin_row();
       json.add("scene", sn.name);
       json.add("mode", mname);
@@ -286,15 +308,17 @@ int main(int argc, char** argv) {
       json.add("found_percent", found);
       json.add("outlier_percent", outl);
       json.add("invented_rows", sc.invented);
+      json.add("rows_at_a_cut", sc.at_cut);
       json.add("rows_without_clean_neighbour", sc.no_clean_rows);
       json.add("separation_ms_per_frame", sc.sep_ms);
       json.add("separation_extraction_ms_per_frame", sc.sep_extract_ms);
     }
   }
   std::printf("RMS over the rows found within 1 px of the truth; outliers: found rows beyond 1 px, of the found;\n"
-              "invented: rows with a centre where the truth has none; goals: RMS <= 0.1 px, found >= 98 %%,\n"
+              "invented: rows with a centre where the truth has none and no laser light shows (below %.0f DN noise-free);\n"
+              "at cut: rows with a centre where the truth has no crossing but the sheet's tail lights a wall's edge; goals: RMS <= 0.1 px, found >= 98 %%,\n"
               "outliers <= 0.5 %%, none invented, <= 5 ms per 1024 x 768 frame. Times: thread CPU time, the fastest of %d runs;\n"
-              "laser-off: per laser position (two exposures).\n", repeats);
+              "laser-off: per laser position (two exposures).\n", static_cast<double>(no_light_dn), repeats);
   if (!opt.json_path.empty() &&
       !json.write(opt.json_path, "bench_sweep_separation", {{"quick", opt.quick ? "true" : "false"}})) {
     std::fprintf(stderr, "cannot write %s\n", opt.json_path.c_str());
