@@ -18,6 +18,8 @@ add_executable(ridgeline_cli
   ridgeline/grid_cmd.cpp)
 # Issue 14: stereo-calibrate and stereo-board-pairs (status 2 without Eigen, as calibrate).
 target_sources(ridgeline_cli PRIVATE ridgeline/stereo_calib_cmd.cpp)
+# Issue 15: photometric (status 2 without Eigen).
+target_sources(ridgeline_cli PRIVATE ridgeline/photometric_cmd.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")

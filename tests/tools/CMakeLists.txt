@@ -81,4 +81,6 @@ if(TARGET ridgeline::calib)
   add_dependencies(ridgeline_tools_calib_tests ridgeline_cli)
   # The stereo calibration file and `ridgeline stereo-calibrate` (issue 14).
   target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp stereo_cli_test.cpp)
+  # `ridgeline photometric` (issue 15).
+  target_sources(ridgeline_tools_calib_tests PRIVATE photometric_cli_test.cpp)
 endif()

@@ -118,6 +118,7 @@ constexpr const char* main_usage =
     "  simulate-grid  render a laser-grid stereo pair with its rig and ground truth\n"
     "  stereo-calibrate  calibrate a camera pair from board image pairs (stereo calibration JSON)\n"
     "  stereo-board-pairs  render board image pairs of a random camera pair, with its truth\n"
+    "  photometric  surface normals from one RGB image lit by three coloured lights (PFM, PNG)\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -435,7 +436,7 @@ constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
-    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs), or the overview.\n";
+    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric), or the overview.\n";
 
 }  // namespace
 
@@ -451,6 +452,7 @@ const char* usage_text(const std::string& command) {
   if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
   if (const char* text = grid_usage_text(command)) return text;
+  if (const char* text = photometric_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 

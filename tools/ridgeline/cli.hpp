@@ -109,6 +109,10 @@ const char* grid_usage_text(const std::string& command);
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);
 
+/// photometric_cmd.cpp: normals from one RGB image and a lights file (status 2 without Eigen),
+/// and its usage text (nullptr for other commands).
+int run_photometric(int argc, char** argv);
+const char* photometric_usage_text(const std::string& command);
 /// calib_cmds.cpp (builds with Eigen only): a board spec "dots:ROWSxCOLS:PITCH_MM[:DIAMETER_MM]"
 /// (3..64 rows and columns, at most 512 dots; the diameter defaults to half the pitch), as
 /// `calibrate` and `stereo-calibrate` read --board. False when malformed or out of range.

@@ -54,6 +54,7 @@ int dispatch(int argc, char** argv) {
   if (cmd == "simulate-grid") return run_simulate_grid(argc, argv);
   if (cmd == "stereo-calibrate") return run_stereo_calibrate(argc, argv);
   if (cmd == "stereo-board-pairs") return run_stereo_board_pairs(argc, argv);
+  if (cmd == "photometric") return run_photometric(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
