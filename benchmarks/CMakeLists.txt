@@ -90,3 +90,9 @@ add_custom_target(bench
   DEPENDS bench_extract_accuracy bench_extract_speed bench_extract_memory bench_centroid_variants
           ${RIDGELINE_CALIB_BENCH_TARGET}
   USES_TERMINAL)
+
+# Photometric normals (issue 15) on the laser-sweep simulator's scenes (the simulator needs Eigen).
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_photometric photometric/bench_photometric.cpp)
+  target_link_libraries(bench_photometric PRIVATE ridgeline::calib)
+endif()

@@ -503,3 +503,108 @@ TEST_CASE("photometric: range maps from the working plane and from a depth map")
       }
   }
 }
+
+TEST_CASE_TEMPLATE("photometric: the 3 x 3 mean solves the mean light signals of the valid neighbours", Pixel,
+                   std::uint8_t, std::uint16_t) {
+  sim::rng g(sizeof(Pixel) == 1 ? 0x33u : 0x34u);
+  for (int trial = 0; trial < 6; ++trial) {
+    const int bits = sizeof(Pixel) == 1 ? 8 : 16;
+    lights_case c = random_lights(g, bits, trial % 2 == 1, false);
+    const normal_setup s = normal_setup::create(c.set, bits).value();
+    const std::int32_t w = 33, h = 21;
+    test_image im = render_image(c, g, w, h, false);
+    // Some saturated and some shadowed pixels (a channel at the maximum or at the backscatter).
+    for (int k = 0; k < 40; ++k) {
+      const std::size_t i = g.uniform_below(static_cast<std::uint32_t>(w * h));
+      const int ch = static_cast<int>(g.uniform_below(3));
+      im.rgb16[i * 3 + ch] = static_cast<std::uint16_t>(k % 2 ? c.max_value : std::floor(c.set.lights[ch].backscatter_dn));
+    }
+    std::vector<Pixel> px(im.rgb16.begin(), im.rgb16.end());
+    const auto view = rgb_view<Pixel>::create(px.data(), w, h, 3 * w, bits).value();
+    normal_smoothing_storage<64> storage;
+    outputs plain, mean;
+    REQUIRE(solve_normals(s, view, plain.map(w, h)) == status::ok);
+    REQUIRE(solve_normals(s, view, mean.map(w, h), storage.view()) == status::ok);
+
+    // The expectation in double: x = C^-1 (I - B) with Eigen, own tests, mean, solve.
+    Eigen::Matrix3d C, Minv = model_inverse(c);
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) C(r, k) = c.set.crosstalk[r][k];
+    const Eigen::Matrix3d Cinv = C.inverse();
+    const Eigen::Matrix3d G = Minv * C;  // L^-1 diag(1/E)
+    std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(w) * h);
+    std::vector<bool> ok(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      Eigen::Vector3d I, B;
+      bool sat = false;
+      for (int k = 0; k < 3; ++k) {
+        I[k] = px[i * 3 + k];
+        B[k] = c.set.lights[k].backscatter_dn;
+        sat = sat || I[k] >= c.max_value;
+      }
+      x[i] = Cinv * (I - B);
+      ok[i] = !sat && x[i].minCoeff() > s.shadow_margin_dn;
+      CHECK(ok[i] == (plain.mask[i] == 0 || (plain.mask[i] & (mask_saturated | mask_shadowed)) == 0));
+    }
+    int solved = 0;
+    for (std::int32_t y = 0; y < h; ++y)
+      for (std::int32_t xx = 0; xx < w; ++xx) {
+        const std::size_t i = static_cast<std::size_t>(y) * w + xx;
+        // Saturation and shadow masks are the unsmoothed ones.
+        CHECK((mean.mask[i] & (mask_saturated | mask_shadowed | mask_shadow_r | mask_shadow_g | mask_shadow_b)) ==
+              (plain.mask[i] & (mask_saturated | mask_shadowed | mask_shadow_r | mask_shadow_g | mask_shadow_b)));
+        if (!ok[i]) continue;
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        int n = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const std::int32_t yy = y + dy, x2 = xx + dx;
+            if (yy < 0 || yy >= h || x2 < 0 || x2 >= w) continue;
+            const std::size_t j = static_cast<std::size_t>(yy) * w + x2;
+            if (!ok[j]) continue;
+            sum += x[j];
+            ++n;
+          }
+        const Eigen::Vector3d m = G * (sum / n);
+        if (m.norm() < s.min_albedo * 1.01 || m.z() > -1e-3) continue;  // near the dark / away limits
+        REQUIRE(mean.mask[i] == 0);
+        const double bb = std::sqrt((G.cwiseAbs() * Cinv.cwiseAbs() * Eigen::Vector3d::Constant(1.0 / 512.0)).squaredNorm());
+        CHECK(angle_rad(from_q14(mean.n[i]), m.normalized()) <= std::asin(std::fmin(1.0, bb / m.norm())) + 4.0 / normal_one_q14);
+        ++solved;
+      }
+    CHECK(solved > w * h / 2);
+    // Storage narrower than the image.
+    normal_smoothing_storage<16> narrow;
+    CHECK(solve_normals(s, view, mean.map(w, h), narrow.view()) == status::invalid_argument);
+  }
+}
+
+TEST_CASE("photometric: the 3 x 3 mean reduces the noise on a plane of textured albedo") {
+  sim::rng g(0x77u);
+  const lights_case c = random_lights(g, 16, true, false);
+  const normal_setup s = normal_setup::create(c.set, 16).value();
+  const std::int32_t w = 48, h = 32;
+  const Eigen::Vector3d n = random_normal(g, 30.0);
+  std::vector<std::uint16_t> px(static_cast<std::size_t>(w) * h * 3);
+  for (std::size_t i = 0; i < px.size() / 3; ++i) {
+    const rendered r = render(c, n, g.uniform(0.3, 0.9), c.set.working_distance_mm);
+    for (int k = 0; k < 3; ++k)  // noise of about 1 % of the signal range
+      px[i * 3 + k] = static_cast<std::uint16_t>(quantise(r.value[k] + g.uniform(-1.0, 1.0) * 0.01 * c.max_value, c.max_value));
+  }
+  const auto view = rgb_view<std::uint16_t>::create(px.data(), w, h, 3 * w, 16).value();
+  normal_smoothing_storage<64> storage;
+  outputs plain, mean;
+  REQUIRE(solve_normals(s, view, plain.map(w, h)) == status::ok);
+  REQUIRE(solve_normals(s, view, mean.map(w, h), storage.view()) == status::ok);
+  double e_plain = 0.0, e_mean = 0.0;
+  int count = 0;
+  for (std::size_t i = 0; i < plain.mask.size(); ++i) {
+    if (plain.mask[i] != 0 || mean.mask[i] != 0) continue;
+    e_plain += angle_rad(from_q14(plain.n[i]), n);
+    e_mean += angle_rad(from_q14(mean.n[i]), n);
+    ++count;
+  }
+  REQUIRE(count > w * h * 9 / 10);
+  // Nine samples: the error falls by about 3 (2 with the border's smaller neighbourhoods).
+  CHECK(e_mean < 0.5 * e_plain);
+}

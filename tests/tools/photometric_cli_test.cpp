@@ -188,10 +188,18 @@ TEST_CASE("photometric cli: normals of random surfaces and light sets, 8 and 16 
     const fs::path d = tool_test::fresh_dir("photometric_" + std::to_string(trial));
     tool_test::write_file(d / "lights.json", lights_json(s));
     write_image(d / "image.ppm", s, render(s, false));
-    const run_result r = photometric(d);
+    const run_result r = photometric(d, {"--pixelwise"});
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out.find("valid") != std::string::npos);
     const pfm_check c = check_pfm(d / "out" / "normals.pfm", s);
+    // The default 3 x 3 mean: on this curved surface the median within a fraction of a degree; the
+    // worst at the image border, where the neighbourhood is one-sided (a half-pixel shift).
+    const run_result rm = photometric(d);
+    REQUIRE_MESSAGE(rm.status == 0, rm.err);
+    const pfm_check cm = check_pfm(d / "out" / "normals.pfm", s);
+    CHECK(cm.valid >= c.valid * 95 / 100);
+    CHECK(cm.median_deg < (s.bits == 8 ? 1.0 : 0.3));
+    CHECK(cm.max_deg < (s.bits == 8 ? 4.0 : 3.0));
     // Every light reaches this surface (slopes below 25 degrees, lights 20-50 degrees off axis
     // and 120 apart in azimuth, rarely grazing): most pixels are solved.
     CHECK(c.valid > s.w * s.h * 8 / 10);
@@ -211,10 +219,10 @@ TEST_CASE("photometric cli: --calib corrects the attenuation along each pixel's 
     tool_test::write_file(d / "lights.json", lights_json(s));
     write_image(d / "image.ppm", s, render(s, true));
     write_calib(d / "camera.json", s, s.w, s.h);
-    const run_result with = photometric(d, {"--calib", (d / "camera.json").string()});
+    const run_result with = photometric(d, {"--calib", (d / "camera.json").string(), "--pixelwise"});
     REQUIRE_MESSAGE(with.status == 0, with.err);
     const pfm_check a = check_pfm(d / "out" / "normals.pfm", s);
-    const run_result without = photometric(d);
+    const run_result without = photometric(d, {"--pixelwise"});
     REQUIRE_MESSAGE(without.status == 0, without.err);
     const pfm_check b = check_pfm(d / "out" / "normals.pfm", s);
     CHECK(a.median_deg < 0.1);

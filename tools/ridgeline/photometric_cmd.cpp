@@ -30,12 +30,14 @@ namespace {
 
 constexpr const char* photometric_usage =
     "usage: ridgeline photometric --lights FILE.json --image FILE.ppm [--calib CAMERA.json]\n"
-    "                             --out OUTDIR\n"
+    "                             --out OUTDIR [--pixelwise]\n"
     "\n"
     "Multispectral photometric stereo (photometric/normals.hpp): one RGB image lit by three\n"
     "coloured lights from three directions, a Lambertian surface of uniform (grey) colour.\n"
-    "Per pixel it removes the backscatter, unmixes the channel crosstalk, solves for the albedo\n"
-    "times the normal in fixed point and normalises. It writes\n"
+    "Per pixel it removes the backscatter, unmixes the channel crosstalk, takes the mean of the\n"
+    "light signals over the 3 x 3 neighbours that are neither saturated nor shadowed (a noise\n"
+    "reduction by up to 3), solves for the albedo times the normal in fixed point and\n"
+    "normalises. It writes\n"
     "  OUTDIR/normals.pfm  3-channel Portable Float Map (little-endian, rows bottom-up as the\n"
     "                      format defines): unit normals in the camera frame (X right, Y down,\n"
     "                      Z forward) pointing towards the camera, NaN where unknown\n"
@@ -54,6 +56,7 @@ constexpr const char* photometric_usage =
     "                     water's attenuation (Beer-Lambert per channel). Without it the image\n"
     "                     is solved as if every pixel were at the working distance.\n"
     "  --out OUTDIR       output directory (created when missing)\n"
+    "  --pixelwise        solve every pixel from its own samples only (no 3 x 3 mean)\n"
     "\n"
     "exit status: 0 success, 1 bad input (unreadable or malformed lights file, image or\n"
     "calibration; ill-conditioned lights: coplanar directions or a singular crosstalk; an\n"
@@ -97,18 +100,24 @@ struct normal_outputs {
 
 template <typename View>
 status solve(const photometric::normal_setup& s, const View& view, const std::vector<std::uint16_t>* ranges,
-             const photometric::attenuation_lut<256>* lut, normal_outputs& out) {
-  const photometric::normal_map m = out.map(view.width_px(), view.height_px());
-  if (ranges == nullptr) return photometric::solve_normals(s, view, m);
-  const image_view<std::uint16_t> rv(ranges->data(), view.width_px(), view.height_px(), view.width_px(), 16);
-  return photometric::solve_normals_attenuated(s, *lut, view, rv, m);
+             const photometric::attenuation_lut<256>* lut, bool pixelwise, normal_outputs& out) {
+  const std::int32_t w = view.width_px(), h = view.height_px();
+  const photometric::normal_map m = out.map(w, h);
+  std::vector<std::int32_t> signal(static_cast<std::size_t>(w) * 9);
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(w) * 3);
+  const photometric::normal_smoothing sm{signal.data(), mask.data(), w};
+  if (ranges == nullptr) return pixelwise ? photometric::solve_normals(s, view, m) : photometric::solve_normals(s, view, m, sm);
+  const image_view<std::uint16_t> rv(ranges->data(), w, h, w, 16);
+  return pixelwise ? photometric::solve_normals_attenuated(s, *lut, view, rv, m)
+                   : photometric::solve_normals_attenuated(s, *lut, view, rv, m, sm);
 }
 
 }  // namespace
 
 int run_photometric(int argc, char** argv) {
   constexpr const char* command = "photometric";
-  const std::vector<option_spec> specs = {{"lights", true}, {"image", true}, {"calib", true}, {"out", true}};
+  const std::vector<option_spec> specs = {{"lights", true}, {"image", true}, {"calib", true}, {"out", true},
+                                          {"pixelwise", false}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   const std::string* lights_path = a.last("lights");
@@ -180,8 +189,9 @@ int run_photometric(int argc, char** argv) {
 
   normal_outputs out;
   const std::vector<std::uint16_t>* rp = attenuate ? &ranges : nullptr;
-  const status s = img.image.wide() ? solve(*setup, img.image.view16(), rp, &lut, out)
-                                    : solve(*setup, img.image.view8(), rp, &lut, out);
+  const bool pixelwise = a.has("pixelwise");
+  const status s = img.image.wide() ? solve(*setup, img.image.view16(), rp, &lut, pixelwise, out)
+                                    : solve(*setup, img.image.view8(), rp, &lut, pixelwise, out);
   if (s != status::ok) return input_error(command, *image_path, std::string("the solve failed: ") + to_string(s));
 
   const std::size_t count = out.n.size();

@@ -118,6 +118,22 @@ status solve_normals_attenuated(const normal_setup& s, const attenuation_lut<N>&
   });
 }
 
+/// solve_normals_attenuated with the 3 x 3 mean of the light signals (solve_normals'
+/// smoothing; the gains of the centre pixel apply to the mean). Outcomes: those of the smoothed
+/// solve_normals, and invalid_argument for a range map of another size.
+template <typename View, std::size_t N>
+status solve_normals_attenuated(const normal_setup& s, const attenuation_lut<N>& lut,
+                                const View& image, const image_view<std::uint16_t>& range_q4,
+                                const normal_map& out, const normal_smoothing& smoothing) noexcept {
+  if (range_q4.width_px() != image.width_px() || range_q4.height_px() != image.height_px())
+    return status::invalid_argument;
+  return detail::solve_image_smoothed(s, image, out, smoothing,
+                                      [&](std::int32_t x, std::int32_t y, std::int32_t* g) {
+                                        lut.gains_q14(range_q4.at(x, y), g);
+                                        return true;
+                                      });
+}
+
 /// Host helper (per camera, once): |ray| = |(x_u, y_u, 1)| of every pixel's undistorted ray,
 /// the factor from camera Z to range. `out` holds width_px x height_px floats, row y at
 /// y * stride_px. Outcomes: ok; invalid_argument for a zero focal length, bad sizes or a null

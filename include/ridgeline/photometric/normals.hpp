@@ -120,27 +120,27 @@ struct pixel_normal_reference {
 namespace detail {
 
 constexpr int bit_width_u64(std::uint64_t v) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  return v == 0u ? 0 : 64 - __builtin_clzll(v);
+#else
   int w = 0;
   while (v != 0u) {
     v >>= 1;
     ++w;
   }
   return w;
+#endif
 }
 
-/// floor(sqrt(v)) for a 32-bit value, bit by bit (16 iterations, no multiply).
+/// floor(sqrt(v)) for a 32-bit value, bit by bit: 16 fixed iterations, no multiply, and no
+/// data-dependent branch (the selects become conditional moves), so its time is constant.
 constexpr std::uint32_t isqrt_u32(std::uint32_t v) noexcept {
   std::uint32_t root = 0;
-  std::uint32_t bit = 1u << 30;
-  while (bit > v) bit >>= 2;
-  while (bit != 0u) {
-    if (v >= root + bit) {
-      v -= root + bit;
-      root = (root >> 1) + bit;
-    } else {
-      root >>= 1;
-    }
-    bit >>= 2;
+  for (std::uint32_t bit = 1u << 30; bit != 0u; bit >>= 2) {
+    const std::uint32_t t = root + bit;
+    const bool take = v >= t;
+    v -= take ? t : 0u;
+    root = (root >> 1) + (take ? bit : 0u);
   }
   return root;
 }
@@ -294,19 +294,21 @@ constexpr std::uint8_t unmix_pixel(const normal_setup& s, const std::int32_t sam
   return mask;
 }
 
-/// The fixed-point per-pixel path (seed section 3.2): the three samples in DN (channel order
-/// r, g, b), optional Beer-Lambert gains per light in Q14 (attenuation_lut; nullptr: none), the
-/// normal, albedo and mask. Integer only: no float, no heap.
-constexpr pixel_normal solve_pixel(const normal_setup& s, const std::int32_t sample_dn[3],
-                                   const std::int32_t* gain_q14 = nullptr) noexcept {
-  pixel_normal out;
-  // A saturated channel also falsifies the unmixed signals: no shadow bits then.
+/// The per-pixel tests before the solve: mask_saturated alone when a channel is at the maximum
+/// (a clipped channel also falsifies the unmixing, so no shadow bits then), else the shadow
+/// bits of unmix_pixel; x_q8 holds the light signals when the answer is 0.
+constexpr std::uint8_t classify_pixel(const normal_setup& s, const std::int32_t sample_dn[3],
+                                      std::int32_t x_q8[3]) noexcept {
   for (int c = 0; c < 3; ++c)
-    if (sample_dn[c] >= s.max_value) out.mask = mask_saturated;
-  if (out.mask != 0) return out;
-  std::int32_t x[3] = {0, 0, 0};
-  out.mask = unmix_pixel(s, sample_dn, x);
-  if (out.mask != 0) return out;
+    if (sample_dn[c] >= s.max_value) return mask_saturated;
+  return unmix_pixel(s, sample_dn, x_q8);
+}
+
+/// The solve from the light signals x (1/256 DN) of a pixel that classify_pixel passed: the
+/// optional gains, m = L^-1 diag(1/E) x, the normalisation, the dark and facing-away tests.
+constexpr pixel_normal solve_signal(const normal_setup& s, const std::int32_t x[3],
+                                    const std::int32_t* gain_q14 = nullptr) noexcept {
+  pixel_normal out;
   std::int64_t xs[3] = {x[0], x[1], x[2]};
   if (gain_q14 != nullptr)
     for (int k = 0; k < 3; ++k) xs[k] = detail::shift_round(xs[k] * gain_q14[k], 14);
@@ -357,6 +359,21 @@ constexpr pixel_normal solve_pixel(const normal_setup& s, const std::int32_t sam
   return out;
 }
 
+/// The fixed-point per-pixel path (seed section 3.2): the three samples in DN (channel order
+/// r, g, b), optional Beer-Lambert gains per light in Q14 (attenuation_lut; nullptr: none), the
+/// normal, albedo and mask. Integer only: no float, no heap.
+constexpr pixel_normal solve_pixel(const normal_setup& s, const std::int32_t sample_dn[3],
+                                   const std::int32_t* gain_q14 = nullptr) noexcept {
+  std::int32_t x[3] = {0, 0, 0};
+  const std::uint8_t mask = classify_pixel(s, sample_dn, x);
+  if (mask != 0) {
+    pixel_normal out;
+    out.mask = mask;
+    return out;
+  }
+  return solve_signal(s, x, gain_q14);
+}
+
 /// The same decisions in double (host tests): samples in DN, gains as factors (nullptr: none).
 inline pixel_normal_reference solve_pixel_reference(const normal_setup& s, const double sample_dn[3],
                                                     const double* gain = nullptr) noexcept {
@@ -400,6 +417,24 @@ struct normal_map {
   std::int32_t width_px = 0;
   std::int32_t height_px = 0;
   std::int32_t stride_px = 0;
+};
+
+/// Caller storage for the 3 x 3 smoothing of solve_normals: three rows of light signals and of
+/// masks for images up to max_width_px wide (9 int32 and 3 bytes per pixel of width).
+struct normal_smoothing {
+  std::int32_t* signal_q8 = nullptr;  ///< 3 rows x max_width_px x 3 signals
+  std::uint8_t* mask = nullptr;       ///< 3 rows x max_width_px
+  std::int32_t max_width_px = 0;
+};
+
+/// normal_smoothing's storage for images up to MaxWidth px wide (36 KiB at 1024 px: static or
+/// caller memory rather than a small stack).
+template <std::int32_t MaxWidth>
+struct normal_smoothing_storage {
+  static_assert(MaxWidth > 0, "normal_smoothing_storage needs a positive width.");
+  std::int32_t signal_q8[3 * 3 * MaxWidth] = {};
+  std::uint8_t mask[3 * MaxWidth] = {};
+  normal_smoothing view() noexcept { return normal_smoothing{signal_q8, mask, MaxWidth}; }
 };
 
 namespace detail {
@@ -467,6 +502,70 @@ status solve_image(const normal_setup& s, const View& image, const normal_map& o
   return status::ok;
 }
 
+/// Reciprocals 65536 / n (rounded) for the neighbourhood means; the same factor on the three
+/// signals of a pixel leaves the normal's direction exact.
+inline constexpr std::int32_t mean_reciprocal_q16[10] = {0, 65536, 32768, 21845, 16384, 13107, 10923, 9362, 8192, 7282};
+
+/// The image loop with the 3 x 3 mean of the light signals: every neighbour that passes
+/// classify_pixel itself joins the mean; a pixel that fails keeps its own mask.
+template <typename View, typename GainFn>
+status solve_image_smoothed(const normal_setup& s, const View& image, const normal_map& out,
+                            const normal_smoothing& sm, GainFn&& gains) noexcept {
+  const status st = check_normal_map(s, image, out);
+  if (st != status::ok) return st;
+  const std::int32_t W = image.width_px(), H = image.height_px();
+  if (image.empty()) return status::ok;
+  if (sm.signal_q8 == nullptr || sm.mask == nullptr || sm.max_width_px < W) return status::invalid_argument;
+  auto fill_row = [&](std::int32_t y) {
+    const auto row = row_reader(image, y);
+    const std::ptrdiff_t base = static_cast<std::ptrdiff_t>(y % 3) * W;
+    for (std::int32_t x = 0; x < W; ++x) {
+      std::int32_t sample[3];
+      row.read(x, sample);
+      sm.mask[base + x] = classify_pixel(s, sample, &sm.signal_q8[(base + x) * 3]);
+    }
+  };
+  fill_row(0);
+  if (H > 1) fill_row(1);
+  for (std::int32_t y = 0; y < H; ++y) {
+    if (y >= 1 && y + 1 < H) fill_row(y + 1);
+    const std::int32_t y0 = y > 0 ? y - 1 : 0, y1 = y + 1 < H ? y + 1 : H - 1;
+    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * out.stride_px;
+    for (std::int32_t x = 0; x < W; ++x) {
+      const std::uint8_t own = sm.mask[static_cast<std::ptrdiff_t>(y % 3) * W + x];
+      pixel_normal p;
+      if (own != 0) {
+        p.mask = own;
+      } else {
+        std::int64_t acc[3] = {0, 0, 0};
+        int n = 0;
+        const std::int32_t x0 = x > 0 ? x - 1 : 0, x1 = x + 1 < W ? x + 1 : W - 1;
+        for (std::int32_t yy = y0; yy <= y1; ++yy) {
+          const std::ptrdiff_t base = static_cast<std::ptrdiff_t>(yy % 3) * W;
+          for (std::int32_t xx = x0; xx <= x1; ++xx) {
+            if (sm.mask[base + xx] != 0) continue;
+            const std::int32_t* v = &sm.signal_q8[(base + xx) * 3];
+            acc[0] += v[0];
+            acc[1] += v[1];
+            acc[2] += v[2];
+            ++n;
+          }
+        }
+        const std::int32_t mean[3] = {
+            static_cast<std::int32_t>(shift_round(acc[0] * mean_reciprocal_q16[n], 16)),
+            static_cast<std::int32_t>(shift_round(acc[1] * mean_reciprocal_q16[n], 16)),
+            static_cast<std::int32_t>(shift_round(acc[2] * mean_reciprocal_q16[n], 16))};
+        std::int32_t g[3];
+        p = solve_signal(s, mean, gains(x, y, g) ? g : nullptr);
+      }
+      out.normals[o + x] = p.n;
+      out.mask[o + x] = p.mask;
+      if (out.albedo_q12 != nullptr) out.albedo_q12[o + x] = p.albedo_q12;
+    }
+  }
+  return status::ok;
+}
+
 }  // namespace detail
 
 /// Normals of a whole image without attenuation correction (in air, or where the Beer-Lambert
@@ -476,6 +575,20 @@ status solve_image(const normal_setup& s, const View& image, const normal_map& o
 template <typename View>
 status solve_normals(const normal_setup& s, const View& image, const normal_map& out) noexcept {
   return detail::solve_image(s, image, out, [](std::int32_t, std::int32_t, std::int32_t*) { return false; });
+}
+
+/// The same with the 3 x 3 mean of the light signals before the solve (a noise reduction by up
+/// to 3 at the cost of a 3 px footprint): each pixel that passes the saturation and shadow tests
+/// is solved from the mean signal of the neighbours (itself included) that pass them too; the
+/// masks are exactly the unsmoothed ones for saturation and shadow. The mean of m = rho n over
+/// neighbours of different albedo but the same normal is that normal, so albedo texture does
+/// not bias it; across a crease it averages the faces. Outcomes: those of solve_normals, and
+/// invalid_argument for a smoothing storage narrower than the image or null.
+template <typename View>
+status solve_normals(const normal_setup& s, const View& image, const normal_map& out,
+                     const normal_smoothing& smoothing) noexcept {
+  return detail::solve_image_smoothed(s, image, out, smoothing,
+                                      [](std::int32_t, std::int32_t, std::int32_t*) { return false; });
 }
 
 }  // namespace photometric
