@@ -21,6 +21,9 @@
 // fixed point only (32-bit multiplies with 64-bit accumulators, one 32-bit division per
 // component, an integer square root: a Cortex-M without FPU runs it). solve_pixel_reference is
 // the same computation in double, for the host tests to check the fixed-point path against.
+// solve_normals with a normal_smoothing solves each pixel from the mean light signals of its
+// valid 3 x 3 neighbours (a ridgeline addition: single frames are too noisy for the issue's
+// Normals goal pixel by pixel; docs/sweep.md, "Photometric stereo").
 #ifndef RIDGELINE_PHOTOMETRIC_NORMALS_HPP
 #define RIDGELINE_PHOTOMETRIC_NORMALS_HPP
 
