@@ -25,6 +25,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include <Eigen/Core>
+
 #include "ridgeline/calib/camera_model.hpp"
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/result.hpp"
