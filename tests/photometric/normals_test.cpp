@@ -11,6 +11,10 @@
 #include "ridgeline/photometric/normals.hpp"
 #include "ridgeline/sim/rng.hpp"
 
+// Everything in a namespace of its own: the Eigen suite is a unity build, and unqualified
+// lookup then finds these helpers before other test files' ones.
+namespace photometric_normals_test {
+
 using namespace ridgeline;
 using namespace ridgeline::photometric;
 
@@ -608,3 +612,5 @@ TEST_CASE("photometric: the 3 x 3 mean reduces the noise on a plane of textured 
   // Nine samples: the error falls by about 3 (2 with the border's smaller neighbourhoods).
   CHECK(e_mean < 0.5 * e_plain);
 }
+
+}  // namespace photometric_normals_test

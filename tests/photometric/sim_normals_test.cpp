@@ -12,6 +12,10 @@
 #include "ridgeline/sim/sweep_render.hpp"
 #include "ridgeline/sim/sweep_scene.hpp"
 
+// Everything in a namespace of its own: the Eigen suite is a unity build, and unqualified
+// lookup then finds these helpers before other test files' ones.
+namespace photometric_sim_test {
+
 using namespace ridgeline;
 using namespace ridgeline::photometric;
 
@@ -108,3 +112,5 @@ TEST_CASE("photometric on the sweep simulator: with noise the 3 x 3 mean meets t
     CHECK(mean.coverage > 0.95);
   }
 }
+
+}  // namespace photometric_sim_test

@@ -22,6 +22,9 @@
 #error "RIDGELINE_CLI_PATH must name the ridgeline executable (tests/tools/CMakeLists.txt)."
 #endif
 
+// Everything in a namespace of its own, apart from the other tool tests' helpers.
+namespace photometric_cli_test {
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -295,3 +298,5 @@ TEST_CASE("photometric cli: bad input exits 1 naming the file") {
   CHECK(help.status == 0);
   CHECK(help.out.find("normals.pfm") != std::string::npos);
 }
+
+}  // namespace photometric_cli_test
