@@ -91,6 +91,13 @@ add_custom_target(bench
           ${RIDGELINE_CALIB_BENCH_TARGET}
   USES_TERMINAL)
 
+# Laser sweep (issue 15): the rotating-laser calibration on rendered board frames, two board
+# layouts, uniform and per-frame angles, with and without the board line fit.
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_calib sweep/bench_sweep_calib.cpp)
+  target_link_libraries(bench_sweep_calib PRIVATE ridgeline::calib)
+endif()
+
 # Photometric normals (issue 15) on the laser-sweep simulator's scenes (the simulator needs Eigen).
 if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_photometric photometric/bench_photometric.cpp)

@@ -18,6 +18,8 @@ add_executable(ridgeline_cli
   ridgeline/grid_cmd.cpp)
 # Issue 14: stereo-calibrate and stereo-board-pairs (status 2 without Eigen, as calibrate).
 target_sources(ridgeline_cli PRIVATE ridgeline/stereo_calib_cmd.cpp)
+# Issue 15: sweep-calibrate and simulate-sweep-boards (status 2 without Eigen, as calibrate).
+target_sources(ridgeline_cli PRIVATE ridgeline/sweep_calib_cmd.cpp)
 # Issue 15: simulate-sweep (status 2 without Eigen).
 target_sources(ridgeline_cli PRIVATE ridgeline/sweep_sim_cmd.cpp)
 # Issue 15: photometric (status 2 without Eigen).

@@ -112,6 +112,9 @@ const char* sweep_sim_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);
+/// sweep_calib_cmd.cpp: the usage text of "sweep-calibrate" and "simulate-sweep-boards"
+/// (nullptr for other commands).
+const char* sweep_calib_usage_text(const std::string& command);
 
 /// photometric_cmd.cpp: normals from one RGB image and a lights file (status 2 without Eigen),
 /// and its usage text (nullptr for other commands).
