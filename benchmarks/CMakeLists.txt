@@ -104,3 +104,9 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_sweep_separation sweep/bench_sweep_separation.cpp)
   target_link_libraries(bench_sweep_separation PRIVATE ridgeline::calib)
 endif()
+
+# Photometric normals (issue 15) on the laser-sweep simulator's scenes (the simulator needs Eigen).
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_photometric photometric/bench_photometric.cpp)
+  target_link_libraries(bench_photometric PRIVATE ridgeline::calib)
+endif()

@@ -122,6 +122,7 @@ constexpr const char* main_usage =
     "  simulate-sweep-boards  render board frames of a random rotating laser, with its truth\n"
     "  simulate-sweep  render a laser sweep under three coloured lights, with planes and truth\n"
     "  separate   laser-only images, backgrounds and laser centres of a sweep's colour frames\n"
+    "  photometric  surface normals from one RGB image lit by three coloured lights (PFM, PNG)\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -440,7 +441,7 @@ constexpr const char* help_usage =
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
     "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, sweep-calibrate,\n"
-    "simulate-sweep-boards, simulate-sweep, separate), or the overview.\n";
+    "simulate-sweep-boards, simulate-sweep, separate, photometric), or the overview.\n";
 
 }  // namespace
 
@@ -459,6 +460,7 @@ const char* usage_text(const std::string& command) {
   if (const char* text = sweep_calib_usage_text(command)) return text;
   if (const char* text = sweep_sim_usage_text(command)) return text;
   if (const char* text = separate_usage_text(command)) return text;
+  if (const char* text = photometric_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 
