@@ -85,6 +85,10 @@ option(RIDGELINE_BUILD_PORT "Build the Linux port layer (port/linux)" ${RIDGELIN
 if((RIDGELINE_BUILD_TOOLS OR RIDGELINE_BUILD_PORT) AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt)
   add_subdirectory(io)
 endif()
+# The host processing library (host/: ridgeline::host, normal integration with FFTW), on io.
+if(TARGET ridgeline_io AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/host/CMakeLists.txt)
+  add_subdirectory(host)
+endif()
 if(RIDGELINE_BUILD_PORT AND TARGET ridgeline_io AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeLists.txt)
   add_subdirectory(port/linux)
 endif()

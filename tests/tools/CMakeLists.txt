@@ -72,3 +72,15 @@ if(TARGET ridgeline::calib)
   # The stereo calibration file and `ridgeline stereo-calibrate` (issue 14).
   target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp stereo_cli_test.cpp)
 endif()
+
+# The host library (host/: ridgeline::host, normal integration with FFTW; issue 15 item 5).
+if(TARGET ridgeline::host)
+  ridgeline_add_doctest_executable(ridgeline_host_tests
+    SOURCES normal_integration_test.cpp
+    LABELS tools)
+  target_link_libraries(ridgeline_host_tests PRIVATE ridgeline::host)
+  target_compile_definitions(ridgeline_host_tests PRIVATE
+    RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
+    RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_host")
+  add_dependencies(ridgeline_host_tests ridgeline_cli)
+endif()
