@@ -73,7 +73,7 @@ void render(const host::pixel_rays& rays, const Surface& s, std::vector<float>& 
   for (std::size_t i = 0; i < n; ++i) {
     if (!rays.valid[i]) continue;
     double z;
-    Eigen::Vector3d nn;
+    Eigen::Vector3d nn = Eigen::Vector3d::Zero();
     if (!s.hit(Eigen::Vector3d(rays.x[i], rays.y[i], 1.0), z, nn)) continue;
     normals[3 * i] = static_cast<float>(nn.x());
     normals[3 * i + 1] = static_cast<float>(nn.y());
@@ -131,7 +131,7 @@ TEST_CASE("log-depth gradients from normals match finite differences of ln Z (pe
           auto log_z_at = [&](double uu, double vv) {
             const result<Eigen::Vector3d> r = calib::pixel_to_ray(cam, uu, vv);
             double z = 0.0;
-            Eigen::Vector3d nn;
+            Eigen::Vector3d nn = Eigen::Vector3d::Zero();
             const bool ok = r && (which == 0 ? pl.hit(*r, z, nn) : sp.hit(*r, z, nn));
             return ok ? std::log(z) : std::numeric_limits<double>::quiet_NaN();
           };
