@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "points_ply.hpp"
 
 #ifdef RIDGELINE_TOOL_HAS_CALIB
 #include "ridgeline/io/csv.hpp"
@@ -237,13 +238,13 @@ std::string format_csv(const tool_pipeline& p) {
 }
 
 std::string format_ply(const tool_pipeline& p) {
-  std::string s = "ply\nformat ascii 1.0\ncomment ridgeline grid: matched crossings, left camera frame, mm\nelement vertex " +
-                  std::to_string(p.point_count()) + "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
-  for (std::size_t k = 0; k < p.point_count(); ++k) {
-    const stereo::grid_stereo_point& q = p.point(k);
-    s += fixed(q.x_mm, 4) + " " + fixed(q.y_mm, 4) + " " + fixed(q.z_mm, 4) + "\n";
-  }
-  return s;
+  return format_points_ply("ridgeline grid: matched crossings, left camera frame, mm", p.point_count(),
+                           [&](std::size_t k, double& x, double& y, double& z) {
+                             const stereo::grid_stereo_point& q = p.point(k);
+                             x = q.x_mm;
+                             y = q.y_mm;
+                             z = q.z_mm;
+                           });
 }
 
 void print_summary(const stereo::grid_stereo_report& r) {
