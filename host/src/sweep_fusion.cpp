@@ -9,6 +9,7 @@
 
 #include "ridgeline/calib/camera_model.hpp"
 #include "ridgeline/photometric/attenuation.hpp"
+#include "ridgeline/sweep/triangulate.hpp"
 
 namespace ridgeline::host {
 
@@ -19,19 +20,6 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 
 }  // namespace
-
-bool triangulate_centre(const calib::camera_intrinsics& camera, const sweep::frame_plane& plane, double x_px,
-                        double row_px, double& z_mm) {
-  const result<Eigen::Vector3d> ray = calib::pixel_to_ray(camera, x_px, row_px);
-  if (!ray) return false;
-  calib::plane pl;
-  pl.n = Eigen::Vector3d(plane.n[0], plane.n[1], plane.n[2]);
-  pl.d_mm = plane.d_mm;
-  const result<Eigen::Vector3d> x = calib::intersect_ray_plane(Eigen::Vector3d::Zero(), *ray, pl);
-  if (!x) return false;
-  z_mm = x->z();
-  return z_mm > 0.0;
-}
 
 sweep_fusion::sweep_fusion(std::int32_t w, std::int32_t h) : solver_(w, h) {}
 sweep_fusion::~sweep_fusion() = default;
@@ -105,12 +93,12 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
       ++out.centres_without_plane;
       continue;
     }
-    double z = 0.0;
-    if (!triangulate_centre(camera_, *it->second, c.x_px, c.row, z)) {
+    const sweep::triangulated_point t = sweep::triangulate_px(camera_, *it->second, c.x_px, c.row);
+    if (!t.ok()) {
       ++out.centres_not_triangulated;
       continue;
     }
-    out.points.push_back(laser_depth_point{c.row, c.x_px, z});
+    out.points.push_back(laser_depth_point{c.row, c.x_px, t.z_mm});
   }
   out.timing.triangulate_ms = ms_since(t0);
 

@@ -1,6 +1,6 @@
 // ridgeline host library: the fusion half of the laser-sweep chain (issue 15 item 5, seed
 // section 3.4) once the frames are separated and the laser centres extracted: triangulation of
-// every centre with its frame's laser plane, normals from the restored background (seed section
+// every centre with its frame's laser plane (sweep/triangulate.hpp), normals from the restored background (seed section
 // 3.2, photometric/normals.hpp), their integration (normal_integration.hpp), the fusion with the
 // laser points (depth_fusion.hpp), then the attenuation loop: the fused depth gives every pixel
 // its range, the normals are solved again with the Beer-Lambert gains of those ranges
@@ -104,11 +104,6 @@ class sweep_fusion {
   poisson_dct_solver solver_;
   photometric::normal_setup setup_{};
 };
-
-/// Camera-frame Z (mm) of a laser centre: the pixel's ray intersected with the plane; false when
-/// the undistortion fails or the ray is parallel to or behind the plane.
-bool triangulate_centre(const calib::camera_intrinsics& camera, const sweep::frame_plane& plane, double x_px,
-                        double row_px, double& z_mm);
 
 }  // namespace ridgeline::host
 
