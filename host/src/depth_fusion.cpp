@@ -32,6 +32,7 @@ io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std:
   const bool laser_only = options.mode == fusion_mode::laser_only;
   // The residual (or, laser-only, ln Z itself) of every usable point, grouped by row.
   std::vector<std::vector<fusion::row_sample>> rows(h);
+  std::vector<std::vector<std::int32_t>> row_frame(h);
   std::vector<double> all;
   for (const laser_depth_point& p : points) {
     const bool on_image = p.row >= 0 && static_cast<std::size_t>(p.row) < h && std::isfinite(p.x_px) && p.x_px >= 0.0f &&
@@ -63,20 +64,67 @@ io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std:
       value -= ps;
     }
     rows[static_cast<std::size_t>(p.row)].push_back(fusion::row_sample{p.x_px, static_cast<float>(value)});
+    row_frame[static_cast<std::size_t>(p.row)].push_back(p.frame);
   }
   // Outliers: against the median residual of their row (laser-only: not applicable, ln Z varies).
+  for (std::size_t v = 0; v < h; ++v) {
+    auto& r = rows[v];
+    auto& fr = row_frame[v];
+    if (r.empty() || laser_only || !(options.outlier_log_depth > 0.0) || r.size() < 3) continue;
+    std::vector<double> vals;
+    for (const auto& s : r) vals.push_back(s.value);
+    const double med = median_of(vals);
+    std::size_t keep = 0;
+    for (std::size_t k = 0; k < r.size(); ++k) {
+      if (std::fabs(r[k].value - med) > options.outlier_log_depth) {
+        ++rep.points_outliers;
+        continue;
+      }
+      r[keep] = r[k];
+      fr[keep] = fr[k];
+      ++keep;
+    }
+    r.resize(keep);
+    fr.resize(keep);
+  }
+  // Smoothing along each line: the mean residual of the same frame's points within k rows.
+  if (!laser_only && options.line_smoothing_rows > 0) {
+    const std::int64_t k = options.line_smoothing_rows;
+    // Per frame, the residual of each row (NaN: none), as a dense column per frame.
+    std::vector<std::int32_t> frames;
+    for (const auto& fr : row_frame) frames.insert(frames.end(), fr.begin(), fr.end());
+    std::sort(frames.begin(), frames.end());
+    frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+    const std::size_t nf = frames.size();
+    std::vector<double> line(nf * h, std::numeric_limits<double>::quiet_NaN());
+    auto slot = [&](std::int32_t f) {
+      return static_cast<std::size_t>(std::lower_bound(frames.begin(), frames.end(), f) - frames.begin());
+    };
+    for (std::size_t v = 0; v < h; ++v)
+      for (std::size_t q = 0; q < rows[v].size(); ++q) line[slot(row_frame[v][q]) * h + v] = rows[v][q].value;
+    // Prefix sums per frame: the mean over [v - k, v + k] in O(1).
+    std::vector<double> sum(h + 1), cnt(h + 1);
+    std::vector<double> smoothed(nf * h, std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t f = 0; f < nf; ++f) {
+      const double* l = line.data() + f * h;
+      for (std::size_t v = 0; v < h; ++v) {
+        const bool ok = std::isfinite(l[v]);
+        sum[v + 1] = sum[v] + (ok ? l[v] : 0.0);
+        cnt[v + 1] = cnt[v] + (ok ? 1.0 : 0.0);
+      }
+      for (std::size_t v = 0; v < h; ++v) {
+        if (!std::isfinite(l[v])) continue;
+        const std::size_t a = static_cast<std::size_t>(std::max<std::int64_t>(0, static_cast<std::int64_t>(v) - k));
+        const std::size_t b = static_cast<std::size_t>(std::min<std::int64_t>(static_cast<std::int64_t>(h), static_cast<std::int64_t>(v) + k + 1));
+        smoothed[f * h + v] = (sum[b] - sum[a]) / (cnt[b] - cnt[a]);
+      }
+    }
+    for (std::size_t v = 0; v < h; ++v)
+      for (std::size_t q = 0; q < rows[v].size(); ++q)
+        rows[v][q].value = static_cast<float>(smoothed[slot(row_frame[v][q]) * h + v]);
+  }
   for (auto& r : rows) {
     if (r.empty()) continue;
-    if (!laser_only && options.outlier_log_depth > 0.0 && r.size() >= 3) {
-      std::vector<double> v;
-      for (const auto& s : r) v.push_back(s.value);
-      const double med = median_of(v);
-      const auto end = std::remove_if(r.begin(), r.end(), [&](const fusion::row_sample& s) {
-        return std::fabs(s.value - med) > options.outlier_log_depth;
-      });
-      rep.points_outliers += static_cast<std::int32_t>(r.end() - end);
-      r.erase(end, r.end());
-    }
     for (const auto& s : r) all.push_back(s.value);
     rep.points_used += static_cast<std::int32_t>(r.size());
     fusion::sort_row_samples(r.data(), r.size());

@@ -98,7 +98,7 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
       ++out.centres_not_triangulated;
       continue;
     }
-    out.points.push_back(laser_depth_point{c.row, c.x_px, t.z_mm});
+    out.points.push_back(laser_depth_point{c.row, c.x_px, t.z_mm, c.frame});
   }
   out.timing.triangulate_ms = ms_since(t0);
 

@@ -109,7 +109,7 @@ TEST_CASE("fused depth beats the laser alone and the photometric surface alone o
             const result<Eigen::Vector3d> r = calib::pixel_to_ray(cam, x, v);
             if (r) {
               const result<Eigen::Vector3d> X = calib::intersect_ray_plane(Eigen::Vector3d::Zero(), *r, calib::plane{n, d});
-              if (X) pts.push_back(host::laser_depth_point{v, static_cast<float>(x), X->z()});
+              if (X) pts.push_back(host::laser_depth_point{v, static_cast<float>(x), X->z(), f});
             }
             break;
           }
@@ -147,14 +147,18 @@ TEST_CASE("fused depth beats the laser alone and the photometric surface alone o
     CHECK(rms[0] < rms[1]);
     CHECK(rms[0] < rms[2]);
     CHECK(counts[0] > w * h * 8 / 10);
-    // On the lines the fused depth is the laser's (within the centre noise's depth effect and
+    // Without the smoothing along the lines, the fused depth on a line is the laser's (within
     // the photometric surface's change over a fraction of a pixel).
+    host::fusion_options exact_opt;
+    exact_opt.line_smoothing_rows = 0;
+    std::vector<float> exact;
+    REQUIRE(host::fuse_depth(w, h, log_ps, grad.known, pts, exact_opt, exact).ok());
     int on_line = 0;
     double on_line_err = 0.0;
     for (const auto& p : pts) {
       const long u = std::lround(p.x_px);
       if (std::fabs(p.x_px - static_cast<float>(u)) > 0.05f) continue;
-      const float z = fused[static_cast<std::size_t>(p.row * w + u)];
+      const float z = exact[static_cast<std::size_t>(p.row * w + u)];
       if (!std::isfinite(z)) continue;
       on_line_err = std::max(on_line_err, std::fabs(z - p.z_mm) / p.z_mm);
       ++on_line;

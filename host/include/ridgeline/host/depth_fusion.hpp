@@ -21,6 +21,7 @@ struct laser_depth_point {
   std::int32_t row = 0;
   float x_px = 0.0f;
   double z_mm = 0.0;
+  std::int32_t frame = 0;  ///< the laser line (frame) it belongs to
 };
 
 /// What the fused map is made of (the last two are the benchmark's comparisons).
@@ -37,6 +38,12 @@ struct fusion_options {
   /// than this (ln Z; 0.01 is 4 mm at 400 mm) is left out as an outlier (a wrong centre, a
   /// reflection); 0 keeps every point.
   double outlier_log_depth = 0.01;
+  /// The residual of each point is replaced by the mean over the points of the same line
+  /// (frame) within this many rows on either side before the interpolation: the photometric
+  /// surface's error is smooth along a line, the laser's centre noise is not, so averaging
+  /// 2 k + 1 rows lowers the laser's noise by sqrt(2 k + 1) and keeps the correction. 0: the
+  /// residual of every point as it is (the fused map passes exactly through the points).
+  std::int32_t line_smoothing_rows = 8;
 };
 
 struct fusion_report {
