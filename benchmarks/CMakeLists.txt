@@ -73,6 +73,13 @@ if(TARGET ridgeline::calib)
   endif()
 endif()
 
+# Laser sweep (issue 15): the whole chain on the sweep simulator, fused depth and its time
+# (host/: ridgeline::host, FFTW).
+if(TARGET ridgeline::host)
+  ridgeline_add_benchmark(bench_fusion fusion/bench_fusion.cpp)
+  target_link_libraries(bench_fusion PRIVATE ridgeline::host)
+endif()
+
 # The whole head in-process on the simulator (firmware/linux).
 if(TARGET ridgeline_head_lib)
   ridgeline_add_benchmark(bench_head head/throughput.cpp)

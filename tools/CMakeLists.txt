@@ -37,6 +37,14 @@ if(TARGET ridgeline_port_linux)
   target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_PORT=1)
 endif()
 
+# Issue 15: `ridgeline fuse` (the whole laser-sweep chain) on the host library (FFTW); without
+# ridgeline::host the command says it is not available (status 2).
+target_sources(ridgeline_cli PRIVATE ridgeline/fuse_cmd.cpp ridgeline/depth_picture.cpp)
+if(TARGET ridgeline::host)
+  target_link_libraries(ridgeline_cli PRIVATE ridgeline::host)
+  target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_HOST=1)
+endif()
+
 if(RIDGELINE_INSTALL)
   # A component of its own, so that installing the library (ridgeline_development) leaves it out.
   install(TARGETS ridgeline_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT ridgeline_tools)

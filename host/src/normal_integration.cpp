@@ -83,14 +83,18 @@ void gradients_from_normals(const pixel_rays& rays, const float* normals_xyz, lo
   }
 }
 
-poisson_dct_solver::poisson_dct_solver(std::int32_t width_px, std::int32_t height_px)
+poisson_dct_solver::poisson_dct_solver(std::int32_t width_px, std::int32_t height_px, bool measure_plans)
     : width_(width_px < 1 ? 1 : width_px), height_(height_px < 1 ? 1 : height_px) {
   const std::size_t n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
   buffer_ = fftw_alloc_real(n);
   spectrum_ = fftw_alloc_real(n);
   // FFTW's 2-D arrays are row-major with the last index fastest: n0 = rows, n1 = columns.
-  forward_ = fftw_plan_r2r_2d(height_, width_, buffer_, spectrum_, FFTW_REDFT10, FFTW_REDFT10, FFTW_ESTIMATE);
-  inverse_ = fftw_plan_r2r_2d(height_, width_, spectrum_, buffer_, FFTW_REDFT01, FFTW_REDFT01, FFTW_ESTIMATE);
+  // FFTW_MEASURE times candidate plans once per size (a second or two at 1024 x 768, paid at
+  // set-up) for transforms about twice as fast as FFTW_ESTIMATE's; it overwrites the buffers,
+  // which hold nothing yet.
+  const unsigned flags = measure_plans ? FFTW_MEASURE : FFTW_ESTIMATE;
+  forward_ = fftw_plan_r2r_2d(height_, width_, buffer_, spectrum_, FFTW_REDFT10, FFTW_REDFT10, flags);
+  inverse_ = fftw_plan_r2r_2d(height_, width_, spectrum_, buffer_, FFTW_REDFT01, FFTW_REDFT01, flags);
   // The 1-D Laplacian with free ends (-1 2 -1, 1 -1 at the ends) has the DCT-II eigenvalues
   // 2 - 2 cos(pi k / N).
   const double pi = 3.14159265358979323846;
@@ -169,8 +173,11 @@ io::outcome poisson_dct_solver::solve(const log_depth_gradients& g, std::vector<
       b[i] -= e;
     }
   const double b_norm = std::sqrt(dot(b, b));
-  z = b;
-  solve_laplacian(z.data());  // plain Frankot-Chellappa: exact when every pair has weight 1
+  const bool warm = options.warm_start && z.size() == n && any_hole && hole_w != 1.0;
+  if (!warm) {
+    z = b;
+    solve_laplacian(z.data());  // plain Frankot-Chellappa: exact when every pair has weight 1
+  }
   poisson_report rep;
   if (!any_hole || hole_w == 1.0 || b_norm == 0.0) {
     if (report) *report = rep;

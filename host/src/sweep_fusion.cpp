@@ -2,6 +2,7 @@
 #include "ridgeline/host/sweep_fusion.hpp"
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -15,13 +16,15 @@ namespace ridgeline::host {
 
 namespace {
 
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
+// Processor time of this (single-threaded) process: the "one core" figure, which a busy
+// machine's other processes do not inflate as they do wall time.
+using cpu_time = std::clock_t;
+cpu_time cpu_now() { return std::clock(); }
+double ms_since(cpu_time t0) { return 1000.0 * static_cast<double>(std::clock() - t0) / CLOCKS_PER_SEC; }
 
 }  // namespace
 
-sweep_fusion::sweep_fusion(std::int32_t w, std::int32_t h) : solver_(w, h) {}
+sweep_fusion::sweep_fusion(std::int32_t w, std::int32_t h) : solver_(w, h, true) {}
 sweep_fusion::~sweep_fusion() = default;
 
 io::outcome sweep_fusion::create(const calib::camera_intrinsics& camera, const photometric::light_set& lights,
@@ -76,14 +79,14 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
   if (background.bit_depth() != bit_depth_)
     return io::outcome::failure(status::invalid_argument, "background of " + std::to_string(background.bit_depth()) +
                                                               " bits for a chain of " + std::to_string(bit_depth_));
-  const auto t_start = std::chrono::steady_clock::now();
+  const auto t_start = cpu_now();
   out = sweep_fusion_result{};
   out.width_px = w;
   out.height_px = h;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
 
   // 1. Triangulation (seed section 3.1): each centre with its frame's plane.
-  auto t0 = std::chrono::steady_clock::now();
+  auto t0 = cpu_now();
   std::unordered_map<std::int32_t, const sweep::frame_plane*> plane_of;
   for (const sweep::frame_plane& p : planes) plane_of[p.frame] = &p;
   out.points.reserve(centres.size());
@@ -126,7 +129,7 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
   const int passes = 1 + (attenuating ? config_.attenuation_iterations : 0);
   for (int pass = 0; pass < passes; ++pass) {
     // 2. Normals (seed section 3.2), with the Beer-Lambert gains of the current ranges.
-    t0 = std::chrono::steady_clock::now();
+    t0 = cpu_now();
     const status s = attenuating ? photometric::solve_normals_attenuated(setup_, lut, background, range_view, map)
                                  : photometric::solve_normals(setup_, background, map);
     if (s != status::ok) return io::outcome::failure(s, std::string("normals: ") + to_string(s));
@@ -142,13 +145,17 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
     }
     out.timing.normals_ms += ms_since(t0);
     // 3. Integration.
-    t0 = std::chrono::steady_clock::now();
-    if (io::outcome o = integrate_normals(rays_, out.normals_xyz.data(), solver_, log_ps, config_.poisson, &grad);
+    t0 = cpu_now();
+    poisson_report prep;
+    poisson_options popt = config_.poisson;
+    popt.warm_start = pass > 0;  // the last pass's surface is close: fewer CG steps
+    if (io::outcome o = integrate_normals(rays_, out.normals_xyz.data(), solver_, log_ps, popt, &grad, &prep);
         !o.ok())
       return o;
+    out.cg_iterations.push_back(prep.iterations);
     out.timing.integrate_ms += ms_since(t0);
     // 4. Fusion (seed section 3.4).
-    t0 = std::chrono::steady_clock::now();
+    t0 = cpu_now();
     if (io::outcome o = fuse_depth(w, h, log_ps, grad.known, out.points, config_.fusion, out.depth_mm, &out.report);
         !o.ok())
       return o;
@@ -165,7 +172,7 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
     }
     if (pass + 1 < passes) {
       previous = out.depth_mm;
-      t0 = std::chrono::steady_clock::now();
+      t0 = cpu_now();
       (void)photometric::fill_ranges_from_depth(ray_norm_.data(), w, out.depth_mm.data(), w, w, h, range_q4.data(), w);
       out.timing.normals_ms += ms_since(t0);
     }

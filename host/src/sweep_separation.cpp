@@ -2,6 +2,7 @@
 #include "ridgeline/host/sweep_separation.hpp"
 
 #include <chrono>
+#include <ctime>
 #include <memory>
 #include <string>
 
@@ -71,7 +72,7 @@ io::outcome separate_impl(const std::vector<rgb_view<Pixel>>& frames, const std:
       for (std::int32_t x = 0; x < 3 * w; ++x) acc[x] += row[x];
     }
   };
-  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t t0 = std::clock();  // processor time: one core, whatever else runs
   for (const rgb_view<Pixel>& f : frames) {
     const status s = chain.push(f, sink);
     if (s != status::ok) return io::outcome::failure(s, std::string("separation: ") + to_string(s));
@@ -79,7 +80,7 @@ io::outcome separate_impl(const std::vector<rgb_view<Pixel>>& frames, const std:
   if (const status s = chain.flush(sink); s != status::ok)
     return io::outcome::failure(s, std::string("separation: ") + to_string(s));
   if (failed != status::ok) return io::outcome::failure(failed, std::string("extraction: ") + to_string(failed));
-  out.separate_extract_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  out.separate_extract_ms = 1000.0 * static_cast<double>(std::clock() - t0) / CLOCKS_PER_SEC;
   out.per_frame_ms = out.separate_extract_ms / static_cast<double>(frames.size());
   out.counters = sep->counters();
   out.width_px = w;

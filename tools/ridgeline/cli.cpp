@@ -118,6 +118,7 @@ constexpr const char* main_usage =
     "  simulate-grid  render a laser-grid stereo pair with its rig and ground truth\n"
     "  stereo-calibrate  calibrate a camera pair from board image pairs (stereo calibration JSON)\n"
     "  stereo-board-pairs  render board image pairs of a random camera pair, with its truth\n"
+    "  fuse       laser sweep + photometric stereo: fused dense depth (PFM, PLY, PNG)\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -450,6 +451,7 @@ const char* usage_text(const std::string& command) {
   if (command == "scan") return scan_usage;
   if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
+  if (const char* text = fuse_usage_text(command)) return text;
   if (const char* text = grid_usage_text(command)) return text;
   return stereo_usage_text(command);
 }

@@ -105,6 +105,10 @@ int run_grid(int argc, char** argv);
 int run_simulate_grid(int argc, char** argv);
 /// The usage texts of "grid" and "simulate-grid" (nullptr for other commands).
 const char* grid_usage_text(const std::string& command);
+/// fuse_cmd.cpp: the whole laser-sweep chain (status 2 without ridgeline::host) and its usage
+/// text (nullptr for other commands).
+int run_fuse(int argc, char** argv);
+const char* fuse_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);

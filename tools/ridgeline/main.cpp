@@ -1,5 +1,5 @@
 // ridgeline: the host command-line tool. Subcommands: extract, simulate, demo, calibrate, map, volume,
-// scan, help; stereo-calibrate and stereo-board-pairs (stereo_calib_cmd.cpp).
+// scan, help; stereo-calibrate and stereo-board-pairs (stereo_calib_cmd.cpp); fuse (fuse_cmd.cpp).
 #include <cstdio>
 #include <exception>
 #include <new>
@@ -52,6 +52,7 @@ int dispatch(int argc, char** argv) {
   if (cmd == "receive") return run_receive(argc, argv);
   if (cmd == "grid") return run_grid(argc, argv);
   if (cmd == "simulate-grid") return run_simulate_grid(argc, argv);
+  if (cmd == "fuse") return run_fuse(argc, argv);
   if (cmd == "stereo-calibrate") return run_stereo_calibrate(argc, argv);
   if (cmd == "stereo-board-pairs") return run_stereo_board_pairs(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");

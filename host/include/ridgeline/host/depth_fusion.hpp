@@ -43,7 +43,7 @@ struct fusion_options {
   /// surface's error is smooth along a line, the laser's centre noise is not, so averaging
   /// 2 k + 1 rows lowers the laser's noise by sqrt(2 k + 1) and keeps the correction. 0: the
   /// residual of every point as it is (the fused map passes exactly through the points).
-  std::int32_t line_smoothing_rows = 8;
+  std::int32_t line_smoothing_rows = 16;
 };
 
 struct fusion_report {

@@ -64,8 +64,12 @@ struct poisson_options {
   /// flat); a small weight lets each known region keep its own shape and fills holes smoothly
   /// (harmonic), solved by conjugate gradients preconditioned by the DCT solve.
   double hole_weight = 1e-3;
-  int max_iterations = 40;          ///< conjugate-gradient steps at most
+  int max_iterations = 10;          ///< conjugate-gradient steps at most (bench_fusion: 10 already
+                                    ///< gives the fused RMS of 40; the laser corrects the rest)
   double tolerance = 1e-7;          ///< stop when |residual| <= tolerance |right-hand side|
+  /// Start the conjugate gradients from the log depth passed in (when it has the image's size:
+  /// the previous pass of the attenuation loop) instead of the plain DCT solution.
+  bool warm_start = false;
 };
 
 /// What a solve did.
@@ -74,11 +78,12 @@ struct poisson_report {
   double relative_residual = 0.0;   ///< |b - A z| / |b| at the end
 };
 
-/// A Poisson solver for one image size: FFTW plans and buffers made once (FFTW_ESTIMATE, so
-/// creation is quick) and reused for every solve. Not copyable; one thread at a time.
+/// A Poisson solver for one image size: FFTW plans and buffers made once and reused for every
+/// solve (FFTW_ESTIMATE: quick to create; measure_plans: FFTW_MEASURE, slower to create, faster
+/// transforms). Not copyable; one thread at a time.
 class poisson_dct_solver {
  public:
-  poisson_dct_solver(std::int32_t width_px, std::int32_t height_px);
+  poisson_dct_solver(std::int32_t width_px, std::int32_t height_px, bool measure_plans = false);
   ~poisson_dct_solver();
   poisson_dct_solver(const poisson_dct_solver&) = delete;
   poisson_dct_solver& operator=(const poisson_dct_solver&) = delete;

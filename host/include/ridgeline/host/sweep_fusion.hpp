@@ -37,10 +37,11 @@ struct sweep_fusion_config {
   photometric::normal_config normals{};
   /// Passes of the attenuation loop after the first (which uses the working-distance plane's
   /// ranges): each re-solves the normals with the ranges of the last fused depth.
-  int attenuation_iterations = 2;
+  int attenuation_iterations = 1;
 };
 
-/// Milliseconds per stage of one run (the last pass of each loop stage is summed over passes).
+/// Milliseconds of processor time per stage of one run (single-threaded: one core), summed over
+/// the attenuation passes.
 struct sweep_fusion_timing {
   double triangulate_ms = 0.0;
   double normals_ms = 0.0;
@@ -64,6 +65,7 @@ struct sweep_fusion_result {
   /// The change of the fused depth each attenuation pass made (RMS over the pixels known in
   /// both, mm): one entry per pass after the first.
   std::vector<double> pass_change_mm;
+  std::vector<int> cg_iterations;              ///< the integration's CG steps per pass
 };
 
 /// The chain for one camera and lights file at one image size and bit depth: the ray table, the
