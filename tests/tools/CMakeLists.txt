@@ -86,7 +86,7 @@ endif()
 # The host library (host/: ridgeline::host, normal integration with FFTW; issue 15 item 5).
 if(TARGET ridgeline::host)
   ridgeline_add_doctest_executable(ridgeline_host_tests
-    SOURCES normal_integration_test.cpp depth_fusion_test.cpp sweep_fusion_test.cpp
+    SOURCES normal_integration_test.cpp depth_fusion_test.cpp sweep_fusion_test.cpp fuse_cli_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_host_tests PRIVATE ridgeline::host)
   target_compile_definitions(ridgeline_host_tests PRIVATE
