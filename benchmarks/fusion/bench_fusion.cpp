@@ -240,14 +240,14 @@ int main(int argc, char** argv) {
       edit(c);
       vs.push_back({name, c});
     };
-    add("default (smooth 16 rows, 1 pass, 10 CG)", [](host::sweep_fusion_config&) {});
+    add("default (smooth 16 rows, 1 pass, 10 CG, 400 px)", [](host::sweep_fusion_config&) {});
     add("no line smoothing", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 0; });
     add("smooth 8 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 8; });
     add("smooth 32 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 32; });
     add("attenuation passes 0", [](host::sweep_fusion_config& c) { c.attenuation_iterations = 0; });
     add("attenuation passes 2", [](host::sweep_fusion_config& c) { c.attenuation_iterations = 2; });
     add("attenuation passes 3", [](host::sweep_fusion_config& c) { c.attenuation_iterations = 3; });
-    add("extrapolate 400 px beyond the lines", [](host::sweep_fusion_config& c) { c.fusion.limits.max_extrapolation_px = 400.0f; });
+    add("extrapolate 16 px beyond the lines", [](host::sweep_fusion_config& c) { c.fusion.limits.max_extrapolation_px = 16.0f; });
     add("CG steps at most 40", [](host::sweep_fusion_config& c) { c.poisson.max_iterations = 40; });
     add("hole weight 0.01", [](host::sweep_fusion_config& c) { c.poisson.hole_weight = 0.01; });
     add("hole weight 0.1", [](host::sweep_fusion_config& c) { c.poisson.hole_weight = 0.1; });

@@ -49,7 +49,9 @@ constexpr pair_weights line_weights(float d_left_px, float d_right_px) noexcept 
 
 struct anchor_limits {
   float max_gap_px = 64.0f;             ///< farther apart than this, two lines are not bridged
-  float max_extrapolation_px = 16.0f;   ///< beyond the outermost line, hold its value this far
+  /// Beyond the outermost line, hold its value this far (bench_fusion: 400 px beyond the
+  /// lines keeps the default scene at 0.033 mm while coverage goes from 53 % to 99 %).
+  float max_extrapolation_px = 400.0f;
 };
 
 /// Sorts `samples` by x_px in place (insertion sort: a row holds one sample per frame, tens).
