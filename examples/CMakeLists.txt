@@ -18,3 +18,15 @@ if(TARGET ridgeline::calib)
     set_tests_properties(example_grid_stereo PROPERTIES LABELS example)
   endif()
 endif()
+
+# The laser sweep with photometric stereo (issue 15): simulate, separate, fuse, compare (the host
+# library: FFTW; only with ridgeline::host).
+if(TARGET ridgeline::host)
+  add_executable(example_sweep_fusion sweep_fusion.cpp)
+  target_link_libraries(example_sweep_fusion PRIVATE ridgeline::host)
+  target_compile_options(example_sweep_fusion PRIVATE -Wall -Wextra -Werror)
+  if(RIDGELINE_BUILD_TESTS)
+    add_test(NAME example_sweep_fusion COMMAND example_sweep_fusion)
+    set_tests_properties(example_sweep_fusion PROPERTIES LABELS example)
+  endif()
+endif()

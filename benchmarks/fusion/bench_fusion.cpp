@@ -97,8 +97,10 @@ chain_figures run_chain(const sweep_data& d, const host::sweep_fusion_config& cf
   }
   sweep::keyframe_config kc;
   if (sweep::weights_for_colour(s.laser.gain[0], s.laser.gain[1], s.laser.gain[2], kc.weights) != status::ok) return f;
+  extractor_config ec;
+  ec.gradient_threshold_dn = 4;  // the separated image has no background
   host::sweep_separation_result<std::uint8_t> sep;
-  const io::outcome so = host::separate_sweep(views, numbers, kc, extractor_config{}, sep);
+  const io::outcome so = host::separate_sweep(views, numbers, kc, ec, sep);
   if (!so.ok()) {
     std::fprintf(stderr, "separation: %s\n", so.error.c_str());
     return f;
@@ -240,7 +242,10 @@ int main(int argc, char** argv) {
       edit(c);
       vs.push_back({name, c});
     };
-    add("default (smooth 16 rows, 1 pass, 10 CG, 400 px)", [](host::sweep_fusion_config&) {});
+    add("default (16 rows, 24 px, 1 pass, 10 CG, 400 px)", [](host::sweep_fusion_config&) {});
+    add("no field smoothing", [](host::sweep_fusion_config& c) { c.fusion.field_smoothing_px = 0; });
+    add("field smoothing 48 px", [](host::sweep_fusion_config& c) { c.fusion.field_smoothing_px = 48; });
+    add("field smoothing 96 px", [](host::sweep_fusion_config& c) { c.fusion.field_smoothing_px = 96; });
     add("no line smoothing", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 0; });
     add("smooth 8 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 8; });
     add("smooth 32 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 32; });

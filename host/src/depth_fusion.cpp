@@ -154,6 +154,24 @@ io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std:
     (void)fusion::interpolate_row(r.data(), r.size(), width_px, field.data() + v * w, options.limits);
   }
   (void)fusion::fill_columns(field.data(), width_px, height_px, w, options.limits);
+  if (!laser_only && options.field_smoothing_px > 0) {
+    const std::int64_t k = options.field_smoothing_px;
+    std::vector<double> sum(w + 1), cnt(w + 1);
+    for (std::size_t v = 0; v < h; ++v) {
+      float* row = field.data() + v * w;
+      for (std::size_t u = 0; u < w; ++u) {
+        const bool ok = std::isfinite(row[u]);
+        sum[u + 1] = sum[u] + (ok ? row[u] : 0.0);
+        cnt[u + 1] = cnt[u] + (ok ? 1.0 : 0.0);
+      }
+      for (std::size_t u = 0; u < w; ++u) {
+        if (!std::isfinite(row[u])) continue;
+        const std::size_t a = static_cast<std::size_t>(std::max<std::int64_t>(0, static_cast<std::int64_t>(u) - k));
+        const std::size_t b = static_cast<std::size_t>(std::min<std::int64_t>(static_cast<std::int64_t>(w), static_cast<std::int64_t>(u) + k + 1));
+        row[u] = static_cast<float>((sum[b] - sum[a]) / (cnt[b] - cnt[a]));
+      }
+    }
+  }
   for (std::size_t i = 0; i < w * h; ++i) {
     if (!std::isfinite(field[i])) continue;
     if (laser_only) {

@@ -147,10 +147,11 @@ TEST_CASE("fused depth beats the laser alone and the photometric surface alone o
     CHECK(rms[0] < rms[1]);
     CHECK(rms[0] < rms[2]);
     CHECK(counts[0] > w * h * 8 / 10);
-    // Without the smoothing along the lines, the fused depth on a line is the laser's (within
+    // Without the smoothing along and across the lines, the fused depth on a line is the laser's (within
     // the photometric surface's change over a fraction of a pixel).
     host::fusion_options exact_opt;
     exact_opt.line_smoothing_rows = 0;
+    exact_opt.field_smoothing_px = 0;
     std::vector<float> exact;
     REQUIRE(host::fuse_depth(w, h, log_ps, grad.known, pts, exact_opt, exact).ok());
     int on_line = 0;
