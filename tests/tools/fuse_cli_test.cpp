@@ -135,16 +135,17 @@ TEST_CASE("ridgeline fuse: bad input names the file and the problem") {
     CHECK(r.status == 1);
     CHECK(r.err.find("camera.json is for 640 x 480") != std::string::npos);
   }
-  SUBCASE("a corrupt lights file and a missing frame") {
+  SUBCASE("a corrupt lights file and a folder without frames") {
     tool_test::write_file(ws.dir / "lights.json", std::string("{\"format\": \"nope\"}"));
     tool_test::run_result r = tool_test::run_tool(args_for(ws.dir, out));
     CHECK(r.status == 1);
     CHECK(r.err.find("lights.json") != std::string::npos);
     REQUIRE(io::write_lights_file((ws.dir / "lights.json").string(), ws.scene.lights).ok());
-    tool_test::fs::remove(ws.dir / "frames" / "frame_2.ppm");
+    tool_test::fs::remove_all(ws.dir / "frames");
+    tool_test::fs::create_directories(ws.dir / "frames");
     r = tool_test::run_tool(args_for(ws.dir, out));
     CHECK(r.status == 1);
-    CHECK(r.err.find("frame 2 is missing") != std::string::npos);
+    CHECK(r.err.find("no frame_<n>.ppm files") != std::string::npos);
   }
   SUBCASE("a missing option is a usage error") {
     std::vector<std::string> a = args_for(ws.dir, out);

@@ -23,6 +23,7 @@
 #include "ridgeline/host/sweep_separation.hpp"
 #include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/frame_folder.hpp"
 #include "ridgeline/io/laser_planes_file.hpp"
 #include "ridgeline/io/lights_file.hpp"
 #include "ridgeline/io/pfm.hpp"
@@ -37,7 +38,7 @@ constexpr const char* fuse_usage =
     "usage: ridgeline fuse --calib CAMERA.json --lasers LASERS.csv --frames DIR --lights FILE.json\n"
     "                      --out OUTDIR\n"
     "\n"
-    "The whole laser-sweep chain: DIR holds frame_<n>.ppm (n = 0, 1, 2, ..., leading zeros\n"
+    "The whole laser-sweep chain: DIR holds frame_<n>.ppm (sweep order by n, leading zeros\n"
     "allowed), the sweep of a static scene (8 or 16 bits, all the calibration's size). Each frame\n"
     "is separated (keyframe restoration) and its laser centres extracted, one per image row; each\n"
     "centre is triangulated with its frame's plane from LASERS.csv (frame,nx,ny,nz,d_mm); the\n"
@@ -76,49 +77,7 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr const char* command = "fuse";
-constexpr std::int64_t max_sweep_frames = 4096;
-
-// DIR/frame_<n>.ppm, numbered 0..N-1 without gaps (as scan's frame_<n>.pgm).
-std::string list_ppm_frames(const std::string& dir, std::vector<std::string>& paths, std::vector<std::int32_t>& numbers) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return dir + ": not a directory (or cannot be read)";
-  std::map<std::int64_t, std::string> found;
-  fs::directory_iterator it(dir, ec), end;
-  if (ec) return dir + ": cannot read the directory: " + ec.message();
-  for (; it != end; it.increment(ec)) {
-    if (ec) return dir + ": cannot read the directory: " + ec.message();
-    const std::string name = it->path().filename().string();
-    if (name.size() < 11 || name.compare(0, 6, "frame_") != 0 || name.compare(name.size() - 4, 4, ".ppm") != 0) continue;
-    const std::string digits = name.substr(6, name.size() - 10);
-    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-    const std::size_t nz = digits.find_first_not_of('0');
-    const std::string sig = nz == std::string::npos ? "0" : digits.substr(nz);
-    if (sig.size() > 9) return dir + "/" + name + ": frame number too large";
-    const std::int64_t n = std::stoll(sig);
-    const auto prev = found.find(n);
-    if (prev != found.end())
-      return dir + ": " + fs::path(prev->second).filename().string() + " and " + name + " both name frame " +
-             std::to_string(n);
-    found[n] = it->path().string();
-  }
-  if (found.empty()) return dir + ": no frame files (expected frame_0.ppm, frame_1.ppm, ...)";
-  std::int64_t expect = 0;
-  for (const auto& kv : found) {
-    if (kv.first != expect)
-      return dir + ": frame " + std::to_string(expect) + " is missing (frames must be numbered 0, 1, 2, ... without gaps)";
-    ++expect;
-  }
-  if (expect > max_sweep_frames)
-    return dir + ": " + std::to_string(expect) + " frames, at most " + std::to_string(max_sweep_frames);
-  if (expect < 3) return dir + ": " + std::to_string(expect) + " frame(s); a sweep needs at least 3";
-  paths.clear();
-  numbers.clear();
-  for (const auto& kv : found) {
-    paths.push_back(kv.second);
-    numbers.push_back(static_cast<std::int32_t>(kv.first));
-  }
-  return {};
-}
+constexpr std::size_t max_sweep_frames = 4096;
 
 template <typename Pixel>
 int fuse_frames(const std::vector<io::ppm_image>& images, const std::vector<std::string>& paths,
@@ -205,12 +164,21 @@ int run_fuse(int argc, char** argv) {
     return input_error(command, lasers_path, o.error);
   photometric::light_set lights;
   if (io::outcome o = io::read_lights_file(lights_path, lights); !o.ok()) return input_error(command, lights_path, o.error);
+  // The frame folder (io/frame_folder.hpp): frame_<n>.ppm sorted by n.
+  std::vector<io::frame_file> folder;
+  if (io::outcome o = io::list_frame_folder(frames_dir, folder); !o.ok()) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "ridgeline %s: %s\n", command, o.error.c_str());
+    return exit_bad_input;
+  }
+  if (folder.size() < 3 || folder.size() > max_sweep_frames)
+    return input_error(command, frames_dir,
+                       std::to_string(folder.size()) + " frames; a sweep needs 3 to " + std::to_string(max_sweep_frames));
   std::vector<std::string> paths;
   std::vector<std::int32_t> numbers;
-  if (const std::string e = list_ppm_frames(frames_dir, paths, numbers); !e.empty()) {
-    std::fflush(stdout);
-    std::fprintf(stderr, "ridgeline %s: %s\n", command, e.c_str());
-    return exit_bad_input;
+  for (const io::frame_file& f : folder) {
+    paths.push_back(f.path);
+    numbers.push_back(f.frame);
   }
   // Every frame needs its plane.
   std::map<std::int32_t, bool> has_plane;
