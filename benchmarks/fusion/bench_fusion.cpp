@@ -242,13 +242,14 @@ int main(int argc, char** argv) {
       edit(c);
       vs.push_back({name, c});
     };
-    add("default (16 rows, 24 px, 1 pass, 10 CG, 400 px)", [](host::sweep_fusion_config&) {});
+    add("default (32 rows, 24 px, 1 pass, 10 CG, 400 px)", [](host::sweep_fusion_config&) {});
     add("no field smoothing", [](host::sweep_fusion_config& c) { c.fusion.field_smoothing_px = 0; });
     add("field smoothing 48 px", [](host::sweep_fusion_config& c) { c.fusion.field_smoothing_px = 48; });
     add("field smoothing 96 px", [](host::sweep_fusion_config& c) { c.fusion.field_smoothing_px = 96; });
     add("no line smoothing", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 0; });
     add("smooth 8 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 8; });
-    add("smooth 32 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 32; });
+    add("smooth 16 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 16; });
+    add("smooth 64 rows", [](host::sweep_fusion_config& c) { c.fusion.line_smoothing_rows = 64; });
     add("attenuation passes 0", [](host::sweep_fusion_config& c) { c.attenuation_iterations = 0; });
     add("attenuation passes 2", [](host::sweep_fusion_config& c) { c.attenuation_iterations = 2; });
     add("attenuation passes 3", [](host::sweep_fusion_config& c) { c.attenuation_iterations = 3; });
