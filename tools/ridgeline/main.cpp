@@ -55,6 +55,7 @@ int dispatch(int argc, char** argv) {
   if (cmd == "fuse") return run_fuse(argc, argv);
   if (cmd == "stereo-calibrate") return run_stereo_calibrate(argc, argv);
   if (cmd == "stereo-board-pairs") return run_stereo_board_pairs(argc, argv);
+  if (cmd == "photometric") return run_photometric(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
