@@ -103,3 +103,10 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_photometric photometric/bench_photometric.cpp)
   target_link_libraries(bench_photometric PRIVATE ridgeline::calib)
 endif()
+
+# Laser separation (issue 15): the keyframe ring, laser-off subtraction and spectral unmixing,
+# with extraction, on the sweep simulator (which needs Eigen).
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_separation sweep/bench_sweep_separation.cpp)
+  target_link_libraries(bench_sweep_separation PRIVATE ridgeline::calib)
+endif()

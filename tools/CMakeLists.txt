@@ -20,6 +20,8 @@ add_executable(ridgeline_cli
 target_sources(ridgeline_cli PRIVATE ridgeline/stereo_calib_cmd.cpp)
 # Issue 15: photometric (status 2 without Eigen).
 target_sources(ridgeline_cli PRIVATE ridgeline/photometric_cmd.cpp)
+# Issue 15: separate (laser separation of a sweep's colour frames).
+target_sources(ridgeline_cli PRIVATE ridgeline/separate_cmd.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")

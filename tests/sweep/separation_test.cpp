@@ -151,8 +151,9 @@ std::vector<kept<Pixel>> run_keyframes(const scene& sc, std::int32_t frames, con
     const std::vector<Pixel> f = sc.frame<Pixel>(n, noise);
     const rgb_view<Pixel> v(f.data(), sc.w, sc.h, 3 * sc.w, sc.bits);
     REQUIRE(sep.push(v, sink) == status::ok);
-    // Latency: frame j is out once frame j + K/2 is in.
-    CHECK(static_cast<std::int32_t>(out.size()) == (n + 1 > K / 2 ? n + 1 - K / 2 : 0));
+    // Latency: frame j is out once frame j + R/2 is in.
+    const std::int32_t r = cfg.ring_frames == 0 ? K : cfg.ring_frames;
+    CHECK(static_cast<std::int32_t>(out.size()) == (n + 1 > r / 2 ? n + 1 - r / 2 : 0));
   }
   REQUIRE(sep.flush(sink) == status::ok);
   CHECK(sep.flush(sink) == status::out_of_order);
@@ -167,6 +168,7 @@ sw::keyframe_config fixed_config(std::int32_t t_dn, const scene& sc) {
   sw::keyframe_config c;
   c.thresholds.source = sw::threshold_source::fixed;
   for (int k = 0; k < 3; ++k) c.thresholds.fixed_dn[k] = t_dn;
+  c.normalisation.enabled = false;  // the exact checks compare the plain difference
   REQUIRE(sw::weights_for_colour(sc.colour[0], sc.colour[1], sc.colour[2], c.weights) == status::ok);
   return c;
 }
@@ -324,6 +326,27 @@ TEST_CASE("separation: independent search gives the same exact restoration") {
   CHECK(restored > 0);
 }
 
+TEST_CASE("separation: a ring of R frames in a larger capacity gives the R-frame result") {
+  sim::rng r(1510);
+  const scene sc = random_scene(r);
+  sw::keyframe_config cfg = fixed_config(6, sc);
+  const auto a = run_keyframes<std::uint8_t, 5>(sc, sc.frames_inside(), cfg);
+  cfg.ring_frames = 5;
+  const auto b = run_keyframes<std::uint8_t, 12>(sc, sc.frames_inside(), cfg);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i].laser == b[i].laser);
+    CHECK(a[i].background == b[i].background);
+    CHECK(a[i].rows == b[i].rows);
+  }
+  cfg.ring_frames = 13;
+  ring_storage<std::uint8_t, 12> st(sc.w, sc.h);
+  sw::keyframe_separator<std::uint8_t, 12, 256> sep;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+  cfg.ring_frames = 2;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+}
+
 TEST_CASE("separation: no clean neighbour is reported, and no laser is invented") {
   sim::rng r(1504);
   for (int trial = 0; trial < 3; ++trial) {
@@ -349,7 +372,8 @@ TEST_CASE("separation: no clean neighbour is reported, and no laser is invented"
           for (std::int32_t x = 0; x < sc.w; ++x) CHECK(k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0);
         }
         if (y >= sc.line_rows) {
-          CHECK(o == sw::row_outcome::undistorted);
+          // Below the line's end: distorted only within the vertical margin (restored, exact).
+          if (y >= sc.line_rows + cfg.thresholds.vertical_margin_px) CHECK(o == sw::row_outcome::undistorted);
           for (std::int32_t x = 0; x < sc.w; ++x) CHECK(k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0);
         }
       }
@@ -434,6 +458,48 @@ TEST_CASE("separation: the 16-bit path is exact too (12 and 16 bits)") {
   }
 }
 
+namespace {
+template <typename P>
+std::int32_t check_normalisation(const scene& sc, const sw::keyframe_config& plain, const sw::keyframe_config& norm) {
+  const auto a = run_keyframes<P, 6>(sc, sc.frames_inside(), plain);
+  const auto b = run_keyframes<P, 6>(sc, sc.frames_inside(), norm);
+  REQUIRE(a.size() == b.size());
+  const std::int64_t ref = std::int64_t{1} << (sc.bits - 1), top = (1 << sc.bits) - 1;
+  std::int32_t nonzero = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    CHECK(a[k].background == b[k].background);
+    for (std::size_t i = 0; i < a[k].laser.size(); ++i) {
+      const std::int64_t v = a[k].laser[i];
+      std::int64_t bg = static_cast<std::int64_t>(a[k].background[3 * i]) + a[k].background[3 * i + 1] +
+                        a[k].background[3 * i + 2] - 3;
+      bg = bg < ref / 4 ? ref / 4 : bg;
+      // The Q16 reciprocal of the documented formula, written out again.
+      const std::int64_t recip = ((ref << 16) + bg / 2) / bg;
+      std::int64_t want = (v * recip + 32768) >> 16;
+      want = want > top ? top : want;
+      REQUIRE(static_cast<std::int64_t>(b[k].laser[i]) == want);
+      nonzero += v > 0 ? 1 : 0;
+    }
+  }
+  return nonzero;
+}
+}  // namespace
+
+TEST_CASE("separation: the albedo normalisation divides the laser by the restored background") {
+  sim::rng r(1511);
+  for (int bits : {8, 12}) {
+    const scene sc = random_scene(r, bits);
+    const sw::keyframe_config plain = fixed_config(6 << (bits - 8), sc);
+    sw::keyframe_config norm = plain;
+    norm.normalisation.enabled = true;
+    norm.normalisation.offset_dn[1] = 3;
+    norm.normalisation.max_gain = 4;
+    const std::int32_t nonzero = bits == 8 ? check_normalisation<std::uint8_t>(sc, plain, norm)
+                                           : check_normalisation<std::uint16_t>(sc, plain, norm);
+    CHECK(nonzero > 0);
+  }
+}
+
 TEST_CASE("separation: bad arguments are statuses") {
   const scene sc;
   ring_storage<std::uint8_t, 4> st(sc.w, sc.h);
@@ -450,6 +516,12 @@ TEST_CASE("separation: bad arguments are statuses") {
   cfg.thresholds.laser_channels = 0;
   CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
   cfg.thresholds.laser_channels = 1;
+  cfg.normalisation.max_gain = 0;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+  cfg.normalisation.max_gain = 8;
+  cfg.thresholds.vertical_margin_px = 9;
+  CHECK(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::invalid_argument);
+  cfg.thresholds.vertical_margin_px = 3;
   REQUIRE(sep.configure(cfg, sc.w, sc.h, 8, st.buf) == status::ok);
   CHECK(sep.push(rgb_view<std::uint8_t>(f.data(), sc.w - 1, sc.h, 3 * sc.w, 8), sink) == status::invalid_argument);
   CHECK(sep.push(rgb_view<std::uint8_t>(f.data(), sc.w, sc.h, 3 * sc.w, 7), sink) == status::invalid_argument);
@@ -458,8 +530,12 @@ TEST_CASE("separation: bad arguments are statuses") {
   CHECK(sw::weights_for_colour(0, 0, 0, w) == status::invalid_argument);
   CHECK(sw::weights_for_colour(-1, 1, 0, w) == status::invalid_argument);
   REQUIRE(sw::weights_for_colour(3, 1, 0, w) == status::ok);
-  CHECK(w.q8[0] + w.q8[1] + w.q8[2] == 256);
-  CHECK(w.q8[0] == 192);
+  // w = l l_max / |l|^2 = (3, 1, 0) 3 / 10: w . l = l_max.
+  CHECK(w.q8[0] == 230);
+  CHECK(w.q8[1] == 77);
+  CHECK(w.q8[2] == 0);
+  REQUIRE(sw::weights_for_colour(1, 1, 1, w) == status::ok);
+  CHECK((w.q8[0] == 85 && w.q8[1] == 85 && w.q8[2] == 85));
 }
 
 TEST_CASE("separation: BGR and planar input give the same result as RGB") {
@@ -513,8 +589,10 @@ TEST_CASE("separation: laser-off subtraction averages the neighbouring off frame
     const std::size_t n = static_cast<std::size_t>(3 * sc.w * sc.h);
     std::vector<std::uint16_t> frames(3 * n), bgo(n), lo(n / 3);
     sw::laser_off_separator<std::uint16_t> sep;
-    REQUIRE(sep.configure(w, sc.w, sc.h, bits, {frames.data(), frames.size(), bgo.data(), bgo.size(), lo.data(), lo.size()}) ==
-            status::ok);
+    sw::albedo_normalisation off;
+    off.enabled = false;
+    REQUIRE(sep.configure(w, sc.w, sc.h, bits, {frames.data(), frames.size(), bgo.data(), bgo.size(), lo.data(), lo.size()},
+                          off) == status::ok);
     // Exposures: off, on, off, on, on, off, on (flush). The off frames differ by a brightness
     // offset, so the average is visible.
     const bool on[7] = {false, true, false, true, true, false, true};
@@ -580,6 +658,7 @@ TEST_CASE("separation: spectral unmixing recovers the laser under two scene colo
     s.scene[1][1] = 0.3 * r.uniform01();
     s.scene[1][2] = 1.0;
     s.scene_count = 2;
+    s.normalise = false;
     sw::spectral_unmixer<std::uint16_t> u;
     REQUIRE(u.configure(s) == status::ok);
     CHECK(u.noise_gain() >= 1.0);

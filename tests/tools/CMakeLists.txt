@@ -98,3 +98,5 @@ if(TARGET ridgeline::host)
     RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_host")
   add_dependencies(ridgeline_host_tests ridgeline_cli)
 endif()
+# Issue 15: `ridgeline separate` on frame folders written by the test.
+target_sources(ridgeline_tools_tests PRIVATE separate_cli_test.cpp)

@@ -120,6 +120,7 @@ constexpr const char* main_usage =
     "  stereo-board-pairs  render board image pairs of a random camera pair, with its truth\n"
     "  photometric  surface normals from one RGB image lit by three coloured lights (PFM, PNG)\n"
     "  fuse       laser sweep + photometric stereo: fused dense depth (PFM, PLY, PNG)\n"
+    "  separate   laser-only images, backgrounds and laser centres of a sweep's colour frames\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -437,7 +438,8 @@ constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
-    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric), or the overview.\n";
+    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric, separate, fuse), or\n"
+    "the overview.\n";
 
 }  // namespace
 
@@ -455,6 +457,7 @@ const char* usage_text(const std::string& command) {
   if (const char* text = fuse_usage_text(command)) return text;
   if (const char* text = grid_usage_text(command)) return text;
   if (const char* text = photometric_usage_text(command)) return text;
+  if (const char* text = separate_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 

@@ -109,6 +109,9 @@ const char* grid_usage_text(const std::string& command);
 /// text (nullptr for other commands).
 int run_fuse(int argc, char** argv);
 const char* fuse_usage_text(const std::string& command);
+/// separate_cmd.cpp: laser separation of a sweep's colour frames (issue 15).
+int run_separate(int argc, char** argv);
+const char* separate_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);

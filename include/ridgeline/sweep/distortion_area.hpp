@@ -14,7 +14,7 @@
 // for a white laser).
 //
 // The area is kept compact: per row at most MaxSpans sorted, disjoint spans [x0, x1), widened by
-// a margin (the laser's tails below the threshold). A row with more runs than spans merges the
+// a margin along the row and over the neighbouring rows (the laser's tails below the threshold). A row with more runs than spans merges the
 // last ones into one larger span: the area only grows, which keeps the separation conservative.
 // Integer arithmetic per pixel; no heap.
 #ifndef RIDGELINE_SWEEP_DISTORTION_AREA_HPP
@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/rgb_view.hpp"
@@ -69,9 +70,16 @@ struct separation_thresholds {
   std::int32_t min_dn_8bit = 6;
   /// Every n-th row and every n-th pixel of it are sampled for the automatic threshold, >= 1.
   std::int32_t sample_step = 4;
-  /// Each run of distorted pixels is widened by this many pixels on each side, 0..255.
+  /// Each run of distorted pixels is widened by this many pixels on each side along the row,
+  /// 0..255 (the laser's tails across a roughly vertical line).
   std::int32_t margin_px = 3;
+  /// ... and by this many rows up and down, 0..max_vertical_margin_px (the tails across a
+  /// roughly horizontal line, stripe_axis cols).
+  std::int32_t vertical_margin_px = 3;
 };
+
+/// The largest vertical margin (it sets the mask ring of the separator: 2 m + 1 rows).
+inline constexpr std::int32_t max_vertical_margin_px = 8;
 
 /// invalid_argument for a value outside its documented range, ok otherwise.
 constexpr status validate(const separation_thresholds& t) noexcept {
@@ -82,6 +90,7 @@ constexpr status validate(const separation_thresholds& t) noexcept {
   if (t.min_dn_8bit < 1 || t.min_dn_8bit > 255) return status::invalid_argument;
   if (t.sample_step < 1 || t.sample_step > 64) return status::invalid_argument;
   if (t.margin_px < 0 || t.margin_px > 255) return status::invalid_argument;
+  if (t.vertical_margin_px < 0 || t.vertical_margin_px > max_vertical_margin_px) return status::invalid_argument;
   return status::ok;
 }
 
@@ -109,7 +118,8 @@ inline bool spans_intersect(const row_span* a, std::size_t na, const row_span* b
 /// Saturating difference a - b (0 when b >= a).
 template <typename Pixel>
 constexpr std::int32_t sat_sub(Pixel a, Pixel b) noexcept {
-  return a > b ? static_cast<std::int32_t>(a) - static_cast<std::int32_t>(b) : 0;
+  const std::int32_t d = static_cast<std::int32_t>(a) - static_cast<std::int32_t>(b);
+  return d > 0 ? d : 0;  // a select, not a branch: the noise makes the sign unpredictable
 }
 
 /// The per-frame thresholds of the three channels, DN (a channel not in the laser's set is
@@ -238,26 +248,23 @@ inline channel_levels frame_levels(const Pixel* frame, const Pixel* ref, std::in
   return automatic_levels(frame, ref, width_px, height_px, stride, bit_depth, t);
 }
 
-/// Q8 weights (sum 256) that combine the channels of a laser-only difference into one grey
-/// value: proportional to the laser's colour (its value per channel on a white target, any
-/// scale), so the grey image keeps the laser's full signal and the channels it does not show in
-/// add no noise. invalid_argument for a negative or all-zero colour.
+/// Q8 weights that combine the channels of a laser-only difference into one grey value: the
+/// matched combination for the laser's colour l (its value per channel on a white target, any
+/// scale), w_c = l_c l_max / |l|^2, so that w . l = l_max: the grey image is the laser's signal
+/// in its strongest channel, the channels it shows in add their signal and the ones it does
+/// not show in add no noise (the best signal-to-noise ratio for equal noise per channel).
+/// A white laser (1, 1, 1) gives the mean of the channels, a pure red one the red channel.
+/// weights_for_colour: invalid_argument for a negative or all-zero colour.
 struct laser_weights {
-  std::int32_t q8[3] = {86, 85, 85};
+  std::int32_t q8[3] = {85, 85, 85};
 };
 inline status weights_for_colour(double r, double g, double b, laser_weights& out) noexcept {
   if (!(r >= 0.0) || !(g >= 0.0) || !(b >= 0.0)) return status::invalid_argument;
-  const double s = r + g + b;
-  if (!(s > 0.0)) return status::invalid_argument;
-  const double v[3] = {r / s, g / s, b / s};
-  std::int32_t sum = 0;
-  int biggest = 0;
-  for (int c = 0; c < 3; ++c) {
-    out.q8[c] = static_cast<std::int32_t>(v[c] * 256.0 + 0.5);
-    sum += out.q8[c];
-    if (v[c] > v[biggest]) biggest = c;
-  }
-  out.q8[biggest] += 256 - sum;  // exactly 256 in all
+  const double n2 = r * r + g * g + b * b;
+  if (!(n2 > 0.0) || !(n2 < 1e300)) return status::invalid_argument;
+  const double mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
+  const double v[3] = {r, g, b};
+  for (int c = 0; c < 3; ++c) out.q8[c] = static_cast<std::int32_t>(v[c] * mx / n2 * 256.0 + 0.5);
   return status::ok;
 }
 
@@ -268,6 +275,78 @@ constexpr Pixel laser_value(const Pixel* f, const Pixel* b, const laser_weights&
   const std::int32_t v =
       (w.q8[0] * sat_sub(f[0], b[0]) + w.q8[1] * sat_sub(f[1], b[1]) + w.q8[2] * sat_sub(f[2], b[2]) + 128) >> 8;
   return static_cast<Pixel>(v > max_dn ? max_dn : v);
+}
+
+/// Albedo normalisation of the laser-only image. The laser's value at a pixel is the laser's
+/// irradiance times the surface's albedo, so a textured surface modulates the stripe's profile
+/// and pulls its centre towards the brighter side (0.14 px RMS on the simulator's shell with an
+/// ideal background). The restored background is the same albedo times the lights' smooth
+/// shading: dividing by it cancels the texture. out = v reference / max(B, reference /
+/// max_gain), B = sum_c (background_c - offset_c), clamped to the bit depth (by a Q16
+/// reciprocal, see normaliser). Not in the seed
+/// (section 3.3 subtracts only); it brings the simulator's shell to 0.088 px.
+struct albedo_normalisation {
+  bool enabled = true;
+  /// The background level (sum of the three channels minus the offsets) that keeps the laser's
+  /// value unchanged, DN; 0 = 2^(bit_depth - 1).
+  std::int32_t reference_dn = 0;
+  /// The constant part of the background per channel, DN (the water's backscatter: the lights
+  /// file's backscatter_dn), 0..65535.
+  std::int32_t offset_dn[3] = {0, 0, 0};
+  /// The largest gain (in shadows the background is dark), 1..64.
+  std::int32_t max_gain = 8;
+};
+
+constexpr status validate(const albedo_normalisation& a) noexcept {
+  if (a.reference_dn < 0 || a.reference_dn > 3 * 65535 || a.max_gain < 1 || a.max_gain > 64)
+    return status::invalid_argument;
+  for (int c = 0; c < 3; ++c)
+    if (a.offset_dn[c] < 0 || a.offset_dn[c] > 65535) return status::invalid_argument;
+  return status::ok;
+}
+
+/// albedo_normalisation resolved for a bit depth (at configure). The division is made by a Q16
+/// reciprocal: r(B) = (ref 2^16 + B'/2) / B' with B' = max(B - offsets, ref / max_gain), and
+/// out = min(max, (v r(B) + 2^15) >> 16). For 8-bit samples r is a table over the 766 possible
+/// sums (no division and no branch per pixel); 16-bit samples compute it per pixel.
+struct normaliser {
+  bool enabled = false;
+  std::int64_t reference = 1, floor = 1, offset = 0;
+  std::int32_t max_dn = 255;
+  std::uint32_t recip8[3 * 255 + 1] = {};
+};
+constexpr std::int64_t normaliser_reciprocal(const normaliser& n, std::int64_t sum) noexcept {
+  std::int64_t b = sum - n.offset;
+  b = b < n.floor ? n.floor : b;
+  return ((n.reference << 16) + b / 2) / b;
+}
+constexpr normaliser make_normaliser(const albedo_normalisation& a, int bit_depth) noexcept {
+  normaliser n;
+  n.enabled = a.enabled;
+  n.reference = a.reference_dn > 0 ? a.reference_dn : (std::int64_t{1} << (bit_depth - 1));
+  n.floor = n.reference / a.max_gain > 0 ? n.reference / a.max_gain : 1;
+  n.offset = static_cast<std::int64_t>(a.offset_dn[0]) + a.offset_dn[1] + a.offset_dn[2];
+  n.max_dn = (1 << bit_depth) - 1;
+  if (bit_depth <= 8)
+    for (std::int64_t sum = 0; sum <= 3 * 255; ++sum)
+      n.recip8[sum] = static_cast<std::uint32_t>(normaliser_reciprocal(n, sum));
+  return n;
+}
+
+/// The normalised laser value of v at a pixel whose background samples are b[0..3).
+template <typename Pixel>
+constexpr Pixel normalised_laser(Pixel v, const Pixel* b, const normaliser& n) noexcept {
+  if (!n.enabled) return v;
+  if constexpr (sizeof(Pixel) == 1) {
+    // v <= 255 and r <= 64 x 2^16: 32 bits suffice.
+    const std::uint32_t r = n.recip8[static_cast<std::uint32_t>(b[0]) + b[1] + b[2]];
+    const std::uint32_t o = (static_cast<std::uint32_t>(v) * r + 32768u) >> 16;
+    return static_cast<Pixel>(o > static_cast<std::uint32_t>(n.max_dn) ? static_cast<std::uint32_t>(n.max_dn) : o);
+  } else {
+    const std::int64_t r = normaliser_reciprocal(n, static_cast<std::int64_t>(b[0]) + b[1] + b[2]);
+    const std::int64_t o = (static_cast<std::int64_t>(v) * r + 32768) >> 16;
+    return static_cast<Pixel>(o > n.max_dn ? n.max_dn : o);
+  }
 }
 
 }  // namespace sweep

@@ -20,14 +20,16 @@
 //   reported (row_outcome::no_clean_neighbour, counted).
 // - The laser-only grey image is max(frame - background, 0) per channel, combined with the
 //   laser's colour weights (laser_value, distortion_area.hpp), in the frame's sample type and
-//   bit depth. It is zero outside the distorted spans.
+//   bit depth, and by default divided by the restored background (albedo_normalisation: the
+//   texture's albedo cancels; not in the seed). It is zero outside the distorted spans.
 // - The reference of the distortion test (running_minimum) is the per-pixel minimum of every
-//   frame pushed so far; the first H + 1 = K/2 + 1 frames are tested against the minimum of all
-//   of them, once they are in.
+//   frame pushed so far; the first R/2 + 1 frames are tested against the minimum of all of them,
+//   once they are in.
 //
 // Streaming: push() takes the frames in order and emits separated frame j through the sink once
-// frame j + K/2 has arrived (latency K/2 frames); flush() at the end of the sweep emits the rest.
-// The ring holds the last K frames; frame j can look K/2 frames ahead and K - 1 - K/2 back.
+// frame j + R/2 has arrived (latency R/2 frames for a ring of R <= K frames); flush() at the end
+// of the sweep emits the rest. The ring holds the last R frames; frame j can look R/2 frames ahead
+// and R - 1 - R/2 back.
 // Memory is the caller's (separation_buffers, sizes from keyframe_separator::sizes_for):
 // K frames, the reference, the span lists, the background and laser outputs. No heap.
 #ifndef RIDGELINE_SWEEP_SEPARATION_HPP
@@ -65,11 +67,15 @@ struct keyframe_config {
   separation_thresholds thresholds{};
   pair_search search = pair_search::symmetric;
   laser_weights weights{};
+  /// Frames in the ring, 3..K (the separator's capacity); 0 = K.
+  int ring_frames = 0;
+  /// The laser-only image divided by the restored background (distortion_area.hpp).
+  albedo_normalisation normalisation{};
 };
 
 /// invalid_argument for a value outside its documented range.
 constexpr status validate(const keyframe_config& c) noexcept {
-  if (validate(c.thresholds) != status::ok) return status::invalid_argument;
+  if (validate(c.thresholds) != status::ok || validate(c.normalisation) != status::ok) return status::invalid_argument;
   std::int32_t s = 0;
   for (int k = 0; k < 3; ++k) {
     if (c.weights.q8[k] < 0 || c.weights.q8[k] > 256) return status::invalid_argument;
@@ -124,7 +130,7 @@ struct separation_counters {
   std::uint32_t rows_span_merged = 0;      ///< tested rows with more runs than MaxSpans
 };
 
-/// The keyframe separator. K frames in the ring (3..64), MaxWidth pixels per row at most,
+/// The keyframe separator. K frames in the ring at most (3..64; keyframe_config::ring_frames), MaxWidth pixels per row at most,
 /// MaxSpans distorted spans per row.
 template <typename Pixel, int K = 8, std::int32_t MaxWidth = 4096, std::size_t MaxSpans = 4>
 class keyframe_separator {
@@ -134,17 +140,22 @@ class keyframe_separator {
   static_assert(MaxSpans >= 1 && MaxSpans <= 255, "1 to 255 spans per row");
 
  public:
-  static constexpr int ring_frames = K;
-  /// Frames of look-ahead: the latency of push().
-  static constexpr int lookahead = K / 2;
+  /// The ring's capacity (keyframe_config::ring_frames may use fewer).
+  static constexpr int capacity_frames = K;
+  /// Frames of look-ahead, R / 2 for a ring of R frames: the latency of push().
+  int lookahead() const noexcept { return r_ / 2; }
+  int ring_frames() const noexcept { return r_; }
 
-  static constexpr separation_sizes sizes_for(std::int32_t width_px, std::int32_t height_px) noexcept {
+  /// The buffer sizes for a frame size and a ring of `ring_frames` frames (0 = K).
+  static constexpr separation_sizes sizes_for(std::int32_t width_px, std::int32_t height_px,
+                                              int ring_frames = 0) noexcept {
+    const std::size_t r = static_cast<std::size_t>(ring_frames <= 0 || ring_frames > K ? K : ring_frames);
     const std::size_t px = static_cast<std::size_t>(width_px) * static_cast<std::size_t>(height_px);
     separation_sizes s;
-    s.frames = 3 * px * K;
+    s.frames = 3 * px * r;
     s.reference = 3 * px;
-    s.spans = static_cast<std::size_t>(K) * static_cast<std::size_t>(height_px) * MaxSpans;
-    s.span_counts = static_cast<std::size_t>(K) * static_cast<std::size_t>(height_px);
+    s.spans = r * static_cast<std::size_t>(height_px) * MaxSpans;
+    s.span_counts = r * static_cast<std::size_t>(height_px);
     s.background = 3 * px;
     s.laser = px;
     s.rows = static_cast<std::size_t>(height_px);
@@ -157,10 +168,11 @@ class keyframe_separator {
   status configure(const keyframe_config& cfg, std::int32_t width_px, std::int32_t height_px, int bit_depth,
                    const separation_buffers<Pixel>& buf) noexcept {
     if (validate(cfg) != status::ok) return status::invalid_argument;
+    if (cfg.ring_frames != 0 && (cfg.ring_frames < 3 || cfg.ring_frames > K)) return status::invalid_argument;
     if (width_px < 1 || height_px < 1 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>())
       return status::invalid_argument;
     if (width_px > MaxWidth) return status::too_large;
-    const separation_sizes s = sizes_for(width_px, height_px);
+    const separation_sizes s = sizes_for(width_px, height_px, cfg.ring_frames);
     if (buf.frames == nullptr || buf.frames_count < s.frames || buf.reference == nullptr ||
         buf.reference_count < s.reference || buf.spans == nullptr || buf.spans_count < s.spans ||
         buf.span_counts == nullptr || buf.span_counts_count < s.span_counts || buf.background == nullptr ||
@@ -168,10 +180,12 @@ class keyframe_separator {
         buf.rows == nullptr || buf.rows_count < s.rows)
       return status::invalid_argument;
     cfg_ = cfg;
+    r_ = cfg.ring_frames == 0 ? K : cfg.ring_frames;
     w_ = width_px;
     h_ = height_px;
     bits_ = bit_depth;
     max_dn_ = (1 << bit_depth) - 1;
+    norm_ = make_normaliser(cfg.normalisation, bit_depth);
     buf_ = buf;
     frame_samples_ = 3 * static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_);
     pushed_ = 0;
@@ -242,7 +256,7 @@ class keyframe_separator {
   /// The distorted spans of frame `frame` in row y (the frame must still be in the ring and
   /// tested); count 0 otherwise.
   std::size_t spans_of(std::int32_t frame, std::int32_t y, const row_span*& out) const noexcept {
-    if (frame < 0 || frame >= pushed_ || frame < pushed_ - K || y < 0 || y >= h_ || !tested(frame)) {
+    if (frame < 0 || frame >= pushed_ || frame < pushed_ - r_ || y < 0 || y >= h_ || !tested(frame)) {
       out = nullptr;
       return 0;
     }
@@ -251,17 +265,17 @@ class keyframe_separator {
   }
 
  private:
-  static constexpr std::int32_t fill_frames() noexcept { return lookahead + 1; }
+  std::int32_t fill_frames() const noexcept { return lookahead() + 1; }
   bool tested(std::int32_t frame) const noexcept { return pushed_ >= fill_frames() || !open_ || frame < 0; }
 
   Pixel* slot_frame(std::int32_t frame) const noexcept {
-    return buf_.frames + static_cast<std::size_t>(frame % K) * frame_samples_;
+    return buf_.frames + static_cast<std::size_t>(frame % r_) * frame_samples_;
   }
   row_span* slot_spans(std::int32_t frame, std::int32_t y) const noexcept {
-    return buf_.spans + (static_cast<std::size_t>(frame % K) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y)) * MaxSpans;
+    return buf_.spans + (static_cast<std::size_t>(frame % r_) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y)) * MaxSpans;
   }
   std::uint8_t* slot_count(std::int32_t frame, std::int32_t y) const noexcept {
-    return buf_.span_counts + static_cast<std::size_t>(frame % K) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y);
+    return buf_.span_counts + static_cast<std::size_t>(frame % r_) * static_cast<std::size_t>(h_) + static_cast<std::size_t>(y);
   }
 
   template <typename Sink>
@@ -286,7 +300,7 @@ class keyframe_separator {
       test_frame(n, true);
     }
     if (pushed_ >= fill_frames())
-      while (emitted_ + lookahead < pushed_) emit(emitted_, sink);
+      while (emitted_ + lookahead() < pushed_) emit(emitted_, sink);
     return status::ok;
   }
 
@@ -305,14 +319,32 @@ class keyframe_separator {
     Pixel* f = slot_frame(n);
     const std::ptrdiff_t stride = 3 * static_cast<std::ptrdiff_t>(w_);
     const channel_levels lv = frame_levels(f, running ? buf_.reference : nullptr, w_, h_, stride, bits_, t);
-    for (std::int32_t y = 0; y < h_; ++y) {
-      const Pixel* row = f + y * stride;
-      Pixel* ref = running ? buf_.reference + y * stride : nullptr;
-      distortion_mask_row(row, ref, w_, lv, t.laser_channels, t.combine, mask_);
-      if (update && running) min_into(ref, row, static_cast<std::size_t>(stride));
+    // The mask rows are kept in a ring of 2m + 1 rows; row yo's spans come from the union of
+    // rows yo - m .. yo + m (the vertical margin), m rows after row yo + m was tested.
+    const std::int32_t m = t.vertical_margin_px;
+    const std::int32_t ring = 2 * m + 1;
+    for (std::int32_t y = 0; y < h_ + m; ++y) {
+      if (y < h_) {
+        const Pixel* row = f + y * stride;
+        Pixel* ref = running ? buf_.reference + y * stride : nullptr;
+        distortion_mask_row(row, ref, w_, lv, t.laser_channels, t.combine, mask_rows_[y % ring]);
+        if (update && running) min_into(ref, row, static_cast<std::size_t>(stride));
+      }
+      const std::int32_t yo = y - m;
+      if (yo < 0) continue;
+      const std::uint8_t* mask = mask_rows_[yo % ring];
+      if (m > 0) {
+        const std::int32_t a = yo - m < 0 ? 0 : yo - m, b = yo + m >= h_ ? h_ - 1 : yo + m;
+        std::memcpy(mask_, mask_rows_[a % ring], static_cast<std::size_t>(w_));
+        for (std::int32_t k = a + 1; k <= b; ++k) {
+          const std::uint8_t* src = mask_rows_[k % ring];
+          for (std::int32_t x = 0; x < w_; ++x) mask_[x] = static_cast<std::uint8_t>(mask_[x] | src[x]);
+        }
+        mask = mask_;
+      }
       bool merged = false;
-      const std::size_t ns = spans_from_mask<MaxSpans>(mask_, w_, t.margin_px, slot_spans(n, y), merged);
-      *slot_count(n, y) = static_cast<std::uint8_t>(ns);
+      const std::size_t ns = spans_from_mask<MaxSpans>(mask, w_, t.margin_px, slot_spans(n, yo), merged);
+      *slot_count(n, yo) = static_cast<std::uint8_t>(ns);
       if (merged) ++counters_.rows_span_merged;
     }
   }
@@ -324,7 +356,7 @@ class keyframe_separator {
 
   template <typename Sink>
   void emit(std::int32_t j, Sink& sink) noexcept {
-    const std::int32_t oldest = pushed_ - K < 0 ? 0 : pushed_ - K;
+    const std::int32_t oldest = pushed_ - r_ < 0 ? 0 : pushed_ - r_;
     const std::int32_t newest = pushed_ - 1;
     const Pixel* fj = slot_frame(j);
     const std::size_t row_samples = 3 * static_cast<std::size_t>(w_);
@@ -344,7 +376,7 @@ class keyframe_separator {
       ++counters_.rows_distorted;
       // The search: nearest clean frame per side (kl, kr), and the smallest symmetric k.
       std::int32_t kl = 0, kr = 0, ks = 0;
-      const std::int32_t kmax = K;
+      const std::int32_t kmax = r_;
       for (std::int32_t k = 1; k < kmax; ++k) {
         const bool has_l = j - k >= oldest, has_r = j + k <= newest;
         if (!has_l && !has_r) break;
@@ -390,7 +422,7 @@ class keyframe_separator {
           for (std::size_t i = x0; i < x1; ++i) brow[i] = one[i];
         }
         for (std::size_t x = js[s].x0; x < js[s].x1; ++x)
-          lrow[x] = laser_value(frow + 3 * x, brow + 3 * x, cfg_.weights, max_dn_);
+          lrow[x] = normalised_laser(laser_value(frow + 3 * x, brow + 3 * x, cfg_.weights, max_dn_), brow + 3 * x, norm_);
       }
     }
     counters_.rows_without_clean += static_cast<std::uint32_t>(without);
@@ -411,11 +443,29 @@ class keyframe_separator {
   std::int32_t w_ = 0, h_ = 0;
   int bits_ = 8;
   std::int32_t max_dn_ = 255;
+  normaliser norm_{};
   std::int32_t pushed_ = 0, emitted_ = 0;
+  int r_ = K;
   bool open_ = false;
   separation_counters counters_{};
   std::uint8_t mask_[MaxWidth] = {};
+  std::uint8_t mask_rows_[2 * max_vertical_margin_px + 1][MaxWidth] = {};
 };
+
+/// The extractor settings for a laser-only image: the defaults with the given axis, the
+/// gradient threshold K = 4 DN of an 8-bit image scaled to the bit depth (the laser-only image
+/// has a background of 0 and about 1 DN of noise; the default 12 DN, made for a stripe on a lit
+/// scene, loses the dim rows of a sweep: 51 % of the compact shell's rows found against 98.6 %
+/// at 4, bench_sweep_separation --quick), and no gap repair
+/// (max_gap_lines 0: an interpolated point would be invented where the laser is occluded or
+/// where a row had no clean neighbour).
+inline extractor_config separated_extractor_config(stripe_axis axis, int bit_depth) noexcept {
+  extractor_config c;
+  c.axis = axis;
+  c.gradient_threshold_dn = 4 << (bit_depth > 8 ? bit_depth - 8 : 0);
+  c.max_gap_lines = 0;
+  return c;
+}
 
 /// Extraction on a separated frame (the first half of item 3): the existing extractor on the
 /// laser-only image, one stripe_point per image row (axis rows) or column (axis cols), into

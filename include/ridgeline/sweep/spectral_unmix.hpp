@@ -18,7 +18,9 @@
 //
 // Per pixel, integer: a = (sum_c u_c f_c + 2^11) >> 12 with u in Q12, clamped to 0..max. The
 // laser-only grey image is a in DN of the laser's strongest channel; the background is
-// f_c - l_c a, clamped at 0. No heap, no state between frames.
+// f_c - l_c a, clamped at 0 (the offset stays in it); the laser image is then divided by the
+// background (albedo_normalisation, distortion_area.hpp; off with normalise = false). No heap,
+// no state between frames.
 #ifndef RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
 #define RIDGELINE_SWEEP_SPECTRAL_UNMIX_HPP
 
@@ -29,6 +31,7 @@
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/rgb_view.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/sweep/distortion_area.hpp"
 
 namespace ridgeline {
 namespace sweep {
@@ -38,7 +41,14 @@ struct unmix_setup {
   double laser[3] = {1.0, 0.0, 0.0};
   double scene[2][3] = {{0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
   int scene_count = 2;             ///< 0, 1 or 2 scene colours to cancel
+  /// A constant offset per channel subtracted (clamped at 0) before the combination, DN: the
+  /// water's backscatter (the lights file's backscatter_dn), a constant colour that would
+  /// otherwise be a third scene colour. 0..65535.
+  std::int32_t offset_dn[3] = {0, 0, 0};
   double max_noise_gain = 8.0;     ///< >= 1
+  /// The laser-only image divided by the background (distortion_area.hpp); its offsets are
+  /// taken from offset_dn.
+  bool normalise = true;
 };
 
 template <typename Pixel>
@@ -52,6 +62,8 @@ class spectral_unmixer {
   status configure(const unmix_setup& s) noexcept {
     if (s.scene_count < 0 || s.scene_count > 2 || !(s.max_noise_gain >= 1.0) || s.max_noise_gain > 1000.0)
       return status::invalid_argument;
+    for (int c = 0; c < 3; ++c)
+      if (s.offset_dn[c] < 0 || s.offset_dn[c] > 65535) return status::invalid_argument;
     double l[3];
     double lmax = 0.0;
     for (int c = 0; c < 3; ++c) {
@@ -87,6 +99,8 @@ class spectral_unmixer {
       u_q12_[c] = static_cast<std::int32_t>(std::lround(p[c] / pp * 4096.0));
       l_q12_[c] = static_cast<std::int32_t>(std::lround(l[c] * 4096.0));
     }
+    for (int c = 0; c < 3; ++c) offset_[c] = s.offset_dn[c];
+    normalise_ = s.normalise;
     gain_ = gain;
     configured_ = true;
     return status::ok;
@@ -107,6 +121,14 @@ class spectral_unmixer {
         laser.stride_px < w || background.stride_samples < 3 * w)
       return status::invalid_argument;
     const std::int64_t max_dn = (std::int64_t{1} << frame.bit_depth()) - 1;
+    albedo_normalisation an;
+    an.enabled = normalise_;
+    for (int c = 0; c < 3; ++c) an.offset_dn[c] = offset_[c];
+    const normaliser norm = make_normaliser(an, frame.bit_depth());
+    // 64-bit sums: |u| up to max_noise_gain (<= 1000) x 4096 times three 16-bit samples.
+    using acc = std::int64_t;
+    const acc u0 = u_q12_[0], u1 = u_q12_[1], u2 = u_q12_[2], l0 = l_q12_[0], l1 = l_q12_[1], l2 = l_q12_[2];
+    const acc off0 = offset_[0], off1 = offset_[1], off2 = offset_[2], top = static_cast<acc>(max_dn);
     const int o0 = frame.sample_offset(rgb_channel::r), o1 = frame.sample_offset(rgb_channel::g),
               o2 = frame.sample_offset(rgb_channel::b);
     for (std::int32_t y = 0; y < h; ++y) {
@@ -114,25 +136,30 @@ class spectral_unmixer {
       Pixel* lo = laser.row_ptr(y);
       Pixel* bo = background.row_ptr(y);
       for (std::int32_t x = 0; x < w; ++x) {
-        const std::int64_t f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
-        std::int64_t a = (u_q12_[0] * f0 + u_q12_[1] * f1 + u_q12_[2] * f2 + 2048) >> 12;
-        a = a < 0 ? 0 : (a > max_dn ? max_dn : a);
+        const acc f0 = f[3 * x + o0], f1 = f[3 * x + o1], f2 = f[3 * x + o2];
+        acc a = (u0 * sub(f0, off0) + u1 * sub(f1, off1) + u2 * sub(f2, off2) + 2048) >> 12;
+        a = a < 0 ? 0 : (a > top ? top : a);
         lo[x] = static_cast<Pixel>(a);
-        const std::int64_t b0 = f0 - ((l_q12_[0] * a + 2048) >> 12);
-        const std::int64_t b1 = f1 - ((l_q12_[1] * a + 2048) >> 12);
-        const std::int64_t b2 = f2 - ((l_q12_[2] * a + 2048) >> 12);
+        const acc b0 = f0 - ((l0 * a + 2048) >> 12);
+        const acc b1 = f1 - ((l1 * a + 2048) >> 12);
+        const acc b2 = f2 - ((l2 * a + 2048) >> 12);
         bo[3 * x] = static_cast<Pixel>(b0 < 0 ? 0 : b0);
         bo[3 * x + 1] = static_cast<Pixel>(b1 < 0 ? 0 : b1);
         bo[3 * x + 2] = static_cast<Pixel>(b2 < 0 ? 0 : b2);
+        lo[x] = normalised_laser(lo[x], bo + 3 * x, norm);
       }
     }
     return status::ok;
   }
 
  private:
+  template <typename T>
+  static T sub(T v, T o) noexcept { return v > o ? v - o : 0; }
   static double dot(const double* a, const double* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
   std::int32_t u_q12_[3] = {4096, 0, 0};
   std::int32_t l_q12_[3] = {4096, 0, 0};
+  std::int32_t offset_[3] = {0, 0, 0};
+  bool normalise_ = true;
   double gain_ = 1.0;
   bool configured_ = false;
 };
