@@ -110,3 +110,10 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_sweep_separation sweep/bench_sweep_separation.cpp)
   target_link_libraries(bench_sweep_separation PRIVATE ridgeline::calib)
 endif()
+
+# Laser sweep (issue 15): the rotating-laser calibration on rendered board frames, two board
+# layouts, uniform and per-frame angles, with and without the board line fit.
+if(TARGET ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_calib sweep/bench_sweep_calib.cpp)
+  target_link_libraries(bench_sweep_calib PRIVATE ridgeline::calib)
+endif()

@@ -121,6 +121,8 @@ constexpr const char* main_usage =
     "  photometric  surface normals from one RGB image lit by three coloured lights (PFM, PNG)\n"
     "  fuse       laser sweep + photometric stereo: fused dense depth (PFM, PLY, PNG)\n"
     "  separate   laser-only images, backgrounds and laser centres of a sweep's colour frames\n"
+    "  sweep-calibrate  a rotating laser's planes from board frames (laser planes CSV)\n"
+    "  simulate-sweep-boards  render board frames of a random rotating laser, with its truth\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -438,8 +440,8 @@ constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
-    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric, separate, fuse), or\n"
-    "the overview.\n";
+    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric, separate, fuse,\n"
+    "sweep-calibrate, simulate-sweep-boards), or the overview.\n";
 
 }  // namespace
 
@@ -458,6 +460,7 @@ const char* usage_text(const std::string& command) {
   if (const char* text = grid_usage_text(command)) return text;
   if (const char* text = photometric_usage_text(command)) return text;
   if (const char* text = separate_usage_text(command)) return text;
+  if (const char* text = sweep_calib_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 
