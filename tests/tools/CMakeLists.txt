@@ -87,6 +87,8 @@ if(TARGET ridgeline::calib)
   target_sources(ridgeline_tools_calib_tests PRIVATE photometric_cli_test.cpp)
   # `ridgeline sweep-calibrate` and `simulate-sweep-boards` (issue 15).
   target_sources(ridgeline_tools_calib_tests PRIVATE sweep_calib_cli_test.cpp)
+  # `ridgeline simulate-sweep` (issue 15).
+  target_sources(ridgeline_tools_calib_tests PRIVATE sweep_sim_cli_test.cpp)
 endif()
 
 # The host library (host/: ridgeline::host, normal integration with FFTW; issue 15 item 5).

@@ -123,6 +123,7 @@ constexpr const char* main_usage =
     "  separate   laser-only images, backgrounds and laser centres of a sweep's colour frames\n"
     "  sweep-calibrate  a rotating laser's planes from board frames (laser planes CSV)\n"
     "  simulate-sweep-boards  render board frames of a random rotating laser, with its truth\n"
+    "  simulate-sweep  render a laser sweep under three coloured lights, with planes and truth\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -441,7 +442,7 @@ constexpr const char* help_usage =
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
     "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric, separate, fuse,\n"
-    "sweep-calibrate, simulate-sweep-boards), or the overview.\n";
+    "sweep-calibrate, simulate-sweep-boards, simulate-sweep), or the overview.\n";
 
 }  // namespace
 
@@ -461,6 +462,7 @@ const char* usage_text(const std::string& command) {
   if (const char* text = photometric_usage_text(command)) return text;
   if (const char* text = separate_usage_text(command)) return text;
   if (const char* text = sweep_calib_usage_text(command)) return text;
+  if (const char* text = sweep_sim_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 

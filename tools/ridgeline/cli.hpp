@@ -112,6 +112,10 @@ const char* fuse_usage_text(const std::string& command);
 /// separate_cmd.cpp: laser separation of a sweep's colour frames (issue 15).
 int run_separate(int argc, char** argv);
 const char* separate_usage_text(const std::string& command);
+/// sweep_sim_cmd.cpp: the laser-sweep simulator (status 2 without Eigen) and its usage text
+/// (nullptr for other commands).
+int run_simulate_sweep(int argc, char** argv);
+const char* sweep_sim_usage_text(const std::string& command);
 /// stereo_calib_cmd.cpp: the usage text of "stereo-calibrate" and "stereo-board-pairs" (nullptr
 /// for other commands).
 const char* stereo_usage_text(const std::string& command);

@@ -62,6 +62,7 @@ int dispatch(int argc, char** argv) {
   if (cmd == "separate") return run_separate(argc, argv);
   if (cmd == "sweep-calibrate") return run_sweep_calibrate(argc, argv);
   if (cmd == "simulate-sweep-boards") return run_simulate_sweep_boards(argc, argv);
+  if (cmd == "simulate-sweep") return run_simulate_sweep(argc, argv);
   if (!cmd.empty() && cmd[0] == '-') return usage_error("", "unknown option '" + cmd + "'");
   return usage_error("", "unknown command '" + cmd + "'");
 }
