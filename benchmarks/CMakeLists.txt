@@ -73,6 +73,13 @@ if(TARGET ridgeline::calib)
   endif()
 endif()
 
+# Laser sweep (issue 15): the whole chain on the sweep simulator, fused depth and its time
+# (host/: ridgeline::host, FFTW).
+if(TARGET ridgeline::host)
+  ridgeline_add_benchmark(bench_fusion fusion/bench_fusion.cpp)
+  target_link_libraries(bench_fusion PRIVATE ridgeline::host)
+endif()
+
 # The whole head in-process on the simulator (firmware/linux).
 if(TARGET ridgeline_head_lib)
   ridgeline_add_benchmark(bench_head head/throughput.cpp)
@@ -91,11 +98,10 @@ add_custom_target(bench
           ${RIDGELINE_CALIB_BENCH_TARGET}
   USES_TERMINAL)
 
-# Laser sweep (issue 15): the rotating-laser calibration on rendered board frames, two board
-# layouts, uniform and per-frame angles, with and without the board line fit.
+# Photometric normals (issue 15) on the laser-sweep simulator's scenes (the simulator needs Eigen).
 if(TARGET ridgeline::calib)
-  ridgeline_add_benchmark(bench_sweep_calib sweep/bench_sweep_calib.cpp)
-  target_link_libraries(bench_sweep_calib PRIVATE ridgeline::calib)
+  ridgeline_add_benchmark(bench_photometric photometric/bench_photometric.cpp)
+  target_link_libraries(bench_photometric PRIVATE ridgeline::calib)
 endif()
 
 # Laser separation (issue 15): the keyframe ring, laser-off subtraction and spectral unmixing,
@@ -105,8 +111,9 @@ if(TARGET ridgeline::calib)
   target_link_libraries(bench_sweep_separation PRIVATE ridgeline::calib)
 endif()
 
-# Photometric normals (issue 15) on the laser-sweep simulator's scenes (the simulator needs Eigen).
+# Laser sweep (issue 15): the rotating-laser calibration on rendered board frames, two board
+# layouts, uniform and per-frame angles, with and without the board line fit.
 if(TARGET ridgeline::calib)
-  ridgeline_add_benchmark(bench_photometric photometric/bench_photometric.cpp)
-  target_link_libraries(bench_photometric PRIVATE ridgeline::calib)
+  ridgeline_add_benchmark(bench_sweep_calib sweep/bench_sweep_calib.cpp)
+  target_link_libraries(bench_sweep_calib PRIVATE ridgeline::calib)
 endif()

@@ -18,14 +18,14 @@ add_executable(ridgeline_cli
   ridgeline/grid_cmd.cpp)
 # Issue 14: stereo-calibrate and stereo-board-pairs (status 2 without Eigen, as calibrate).
 target_sources(ridgeline_cli PRIVATE ridgeline/stereo_calib_cmd.cpp)
+# Issue 15: photometric (status 2 without Eigen).
+target_sources(ridgeline_cli PRIVATE ridgeline/photometric_cmd.cpp)
+# Issue 15: separate (laser separation of a sweep's colour frames).
+target_sources(ridgeline_cli PRIVATE ridgeline/separate_cmd.cpp)
 # Issue 15: sweep-calibrate and simulate-sweep-boards (status 2 without Eigen, as calibrate).
 target_sources(ridgeline_cli PRIVATE ridgeline/sweep_calib_cmd.cpp)
 # Issue 15: simulate-sweep (status 2 without Eigen).
 target_sources(ridgeline_cli PRIVATE ridgeline/sweep_sim_cmd.cpp)
-# Issue 15: separate (laser separation of a sweep's colour frames).
-target_sources(ridgeline_cli PRIVATE ridgeline/separate_cmd.cpp)
-# Issue 15: photometric (status 2 without Eigen).
-target_sources(ridgeline_cli PRIVATE ridgeline/photometric_cmd.cpp)
 set_target_properties(ridgeline_cli PROPERTIES OUTPUT_NAME ridgeline)
 target_link_libraries(ridgeline_cli PRIVATE ridgeline::io)
 target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_VERSION="${PROJECT_VERSION}")
@@ -43,6 +43,14 @@ endif()
 if(TARGET ridgeline_port_linux)
   target_link_libraries(ridgeline_cli PRIVATE ridgeline_port_linux)
   target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_PORT=1)
+endif()
+
+# Issue 15: `ridgeline fuse` (the whole laser-sweep chain) on the host library (FFTW); without
+# ridgeline::host the command says it is not available (status 2).
+target_sources(ridgeline_cli PRIVATE ridgeline/fuse_cmd.cpp ridgeline/depth_picture.cpp)
+if(TARGET ridgeline::host)
+  target_link_libraries(ridgeline_cli PRIVATE ridgeline::host)
+  target_compile_definitions(ridgeline_cli PRIVATE RIDGELINE_TOOL_HAS_HOST=1)
 endif()
 
 if(RIDGELINE_INSTALL)

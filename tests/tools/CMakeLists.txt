@@ -83,12 +83,24 @@ if(TARGET ridgeline::calib)
   add_dependencies(ridgeline_tools_calib_tests ridgeline_cli)
   # The stereo calibration file and `ridgeline stereo-calibrate` (issue 14).
   target_sources(ridgeline_tools_calib_tests PRIVATE stereo_file_test.cpp stereo_cli_test.cpp)
+  # `ridgeline photometric` (issue 15).
+  target_sources(ridgeline_tools_calib_tests PRIVATE photometric_cli_test.cpp)
   # `ridgeline sweep-calibrate` and `simulate-sweep-boards` (issue 15).
   target_sources(ridgeline_tools_calib_tests PRIVATE sweep_calib_cli_test.cpp)
   # `ridgeline simulate-sweep` (issue 15).
   target_sources(ridgeline_tools_calib_tests PRIVATE sweep_sim_cli_test.cpp)
-  # `ridgeline photometric` (issue 15).
-  target_sources(ridgeline_tools_calib_tests PRIVATE photometric_cli_test.cpp)
+endif()
+
+# The host library (host/: ridgeline::host, normal integration with FFTW; issue 15 item 5).
+if(TARGET ridgeline::host)
+  ridgeline_add_doctest_executable(ridgeline_host_tests
+    SOURCES normal_integration_test.cpp depth_fusion_test.cpp sweep_fusion_test.cpp fuse_cli_test.cpp
+    LABELS tools)
+  target_link_libraries(ridgeline_host_tests PRIVATE ridgeline::host)
+  target_compile_definitions(ridgeline_host_tests PRIVATE
+    RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
+    RIDGELINE_TOOLS_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_host")
+  add_dependencies(ridgeline_host_tests ridgeline_cli)
 endif()
 # Issue 15: `ridgeline separate` on frame folders written by the test.
 target_sources(ridgeline_tools_tests PRIVATE separate_cli_test.cpp)

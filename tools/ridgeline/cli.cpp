@@ -118,11 +118,12 @@ constexpr const char* main_usage =
     "  simulate-grid  render a laser-grid stereo pair with its rig and ground truth\n"
     "  stereo-calibrate  calibrate a camera pair from board image pairs (stereo calibration JSON)\n"
     "  stereo-board-pairs  render board image pairs of a random camera pair, with its truth\n"
+    "  photometric  surface normals from one RGB image lit by three coloured lights (PFM, PNG)\n"
+    "  fuse       laser sweep + photometric stereo: fused dense depth (PFM, PLY, PNG)\n"
+    "  separate   laser-only images, backgrounds and laser centres of a sweep's colour frames\n"
     "  sweep-calibrate  a rotating laser's planes from board frames (laser planes CSV)\n"
     "  simulate-sweep-boards  render board frames of a random rotating laser, with its truth\n"
     "  simulate-sweep  render a laser sweep under three coloured lights, with planes and truth\n"
-    "  separate   laser-only images, backgrounds and laser centres of a sweep's colour frames\n"
-    "  photometric  surface normals from one RGB image lit by three coloured lights (PFM, PNG)\n"
     "  help       show the help of a command: ridgeline help extract\n"
     "\n"
     "options:\n"
@@ -440,8 +441,8 @@ constexpr const char* help_usage =
     "usage: ridgeline help [COMMAND]\n"
     "\n"
     "Shows the help of COMMAND (extract, simulate, demo, calibrate, map, volume, scan, receive,\n"
-    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, sweep-calibrate,\n"
-    "simulate-sweep-boards, simulate-sweep, separate, photometric), or the overview.\n";
+    "grid, simulate-grid, stereo-calibrate, stereo-board-pairs, photometric, separate, fuse,\n"
+    "sweep-calibrate, simulate-sweep-boards, simulate-sweep), or the overview.\n";
 
 }  // namespace
 
@@ -456,11 +457,12 @@ const char* usage_text(const std::string& command) {
   if (command == "scan") return scan_usage;
   if (command == "receive") return receive_usage;
   if (command == "help") return help_usage;
+  if (const char* text = fuse_usage_text(command)) return text;
   if (const char* text = grid_usage_text(command)) return text;
+  if (const char* text = photometric_usage_text(command)) return text;
+  if (const char* text = separate_usage_text(command)) return text;
   if (const char* text = sweep_calib_usage_text(command)) return text;
   if (const char* text = sweep_sim_usage_text(command)) return text;
-  if (const char* text = separate_usage_text(command)) return text;
-  if (const char* text = photometric_usage_text(command)) return text;
   return stereo_usage_text(command);
 }
 
