@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <memory>
 #include <string>
@@ -71,8 +72,16 @@ struct chain_figures {
   int centres = 0, points = 0, outliers = 0, normal_pixels = 0;
   std::vector<double> pass_change_mm;
   std::vector<int> cg_iterations;
+  double near_pct_px = 0, near_pct_error = 0;  // pixels within 3 px of a pixel without a normal
+  int regions = 0, regions_unanchored = 0, pixels_unanchored = 0, pixels_at_cuts = 0;
   bool ok = false;
 };
+
+std::string fixed1(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", v);
+  return b;
+}
 
 double rms_on(const std::vector<float>& est, const std::vector<float>& mask, const std::vector<sim::sweep_truth_pixel>& t) {
   double s = 0;
@@ -144,6 +153,41 @@ chain_figures run_chain(const sweep_data& d, const host::sweep_fusion_config& cf
       if (std::isfinite(r.depth_mm[i])) ++swept_covered;
     }
   f.swept_coverage_pct = swept ? 100.0 * static_cast<double>(swept_covered) / static_cast<double>(swept) : 0.0;
+  {
+    // The error next to the discontinuities: the pixels within 3 px of a pixel without a normal.
+    std::vector<std::uint8_t> kn(r.depth_mm.size());
+    for (std::size_t i = 0; i < kn.size(); ++i) kn[i] = std::isfinite(r.normals_xyz[3 * i]);
+    double near = 0, far = 0;
+    long nn = 0;
+    for (std::int32_t v = 0; v < h; ++v)
+      for (std::int32_t u = 0; u < w; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
+        if (!std::isfinite(r.depth_mm[i]) || !std::isfinite(d.truth[i].depth_mm)) continue;
+        bool nb = false;
+        for (int dv = -3; dv <= 3 && !nb; ++dv)
+          for (int du = -3; du <= 3; ++du) {
+            const int uu = u + du, vv = v + dv;
+            if (uu < 0 || vv < 0 || uu >= w || vv >= h) continue;
+            if (!kn[static_cast<std::size_t>(vv) * static_cast<std::size_t>(w) + static_cast<std::size_t>(uu)]) {
+              nb = true;
+              break;
+            }
+          }
+        const double e = r.depth_mm[i] - d.truth[i].depth_mm;
+        if (nb) {
+          near += e * e;
+          ++nn;
+        } else {
+          far += e * e;
+        }
+      }
+    f.near_pct_px = covered ? 100.0 * static_cast<double>(nn) / static_cast<double>(covered) : 0.0;
+    f.near_pct_error = near + far > 0.0 ? 100.0 * near / (near + far) : 0.0;
+    f.regions = r.report.regions;
+    f.regions_unanchored = r.report.regions_unanchored;
+    f.pixels_unanchored = r.report.pixels_unanchored;
+    f.pixels_at_cuts = r.report.pixels_at_cuts;
+  }
   f.rms_mm = rms_on(r.depth_mm, r.depth_mm, d.truth);
   f.rms_laser_mm = rms_on(r.laser_depth_mm, r.depth_mm, d.truth);
   f.rms_ps_mm = rms_on(r.photometric_depth_mm, r.depth_mm, d.truth);
@@ -190,6 +234,7 @@ int main(int argc, char** argv) {
     std::printf("bench_fusion: the whole chain on the simulator (one core)\n\n");
     std::printf("%-14s %9s %7s %7s %7s %9s %9s %9s | %8s %7s %7s %7s %7s %8s %6s\n", "scene", "size", "frames", "cover%", "swept%",
                 "RMS mm", "laser mm", "photo mm", "sep+ex", "triang", "normals", "integr", "fuse", "fusion", "goal");
+    std::vector<std::string> notes;
     for (std::size_t k = 0; k < scenes.size(); ++k) {
       const sweep_data& d = data[k];
       const chain_figures f = run_chain(d, host::sweep_fusion_config{});
@@ -224,8 +269,20 @@ int main(int argc, char** argv) {
       json.add("centres", static_cast<long long>(f.centres));
       json.add("points_used", static_cast<long long>(f.points));
       json.add("outliers", static_cast<long long>(f.outliers));
+      json.add("regions", static_cast<long long>(f.regions));
+      json.add("regions_unanchored", static_cast<long long>(f.regions_unanchored));
+      json.add("pixels_unanchored", static_cast<long long>(f.pixels_unanchored));
+      json.add("pixels_at_cuts", static_cast<long long>(f.pixels_at_cuts));
+      json.add("near_discontinuity_percent_of_pixels", f.near_pct_px);
+      json.add("near_discontinuity_percent_of_squared_error", f.near_pct_error);
       json.add("goal_met", goal);
+      notes.push_back(std::string("  ") + scenes[k].name + ": " + std::to_string(f.regions) + " regions (" +
+                      std::to_string(f.regions_unanchored) + " without a laser point: " + std::to_string(f.pixels_unanchored) +
+                      " px left unknown), " + std::to_string(f.pixels_at_cuts) + " px left unknown at cuts; the pixels within 3 px of a pixel without a normal are " +
+                      fixed1(f.near_pct_px) + " % of the fused pixels and hold " + fixed1(f.near_pct_error) +
+                      " % of the squared error");
     }
+    for (const std::string& n : notes) std::printf("%s\n", n.c_str());
     std::printf("\n(sep+ex: separation + extraction per frame; fusion: triangulation, normals, integration and\n"
                 "fusion with the attenuation passes, the whole 48-frame fusion; set-up per camera not included)\n");
   }
@@ -277,6 +334,44 @@ int main(int argc, char** argv) {
       json.add("rms_mm", f.rms_mm);
       json.add("coverage_percent", f.coverage_pct);
       json.add("photometric_only_rms_mm", f.rms_ps_mm);
+      json.add("fusion_total_ms", f.fusion_total_ms);
+    }
+  }
+  if (opt.runs("methods") && data.size() > 1) {
+    const sweep_data& d = data[1];
+    std::printf("\nmethods on %s: RMS mm / coverage %% / swept coverage %% / fusion ms\n", scenes[1].name);
+    struct variant {
+      const char* name;
+      host::sweep_fusion_config cfg;
+    };
+    std::vector<variant> vs;
+    auto add = [&](const char* name, auto edit) {
+      host::sweep_fusion_config c;
+      edit(c);
+      vs.push_back({name, c});
+    };
+    add("default (regions, width/70 px erosion, steps 0.004, 4 px margin)", [](host::sweep_fusion_config&) {});
+    add("one region (the fusion before the split)", [](host::sweep_fusion_config& c) { c.fusion.split_regions = false; });
+    add("regions from the normals only (no laser steps)", [](host::sweep_fusion_config& c) { c.fusion.step_log_depth = 0.0; });
+    add("erosion 2 px", [](host::sweep_fusion_config& c) { c.fusion.region_erosion_px = 2; });
+    add("erosion 8 px", [](host::sweep_fusion_config& c) { c.fusion.region_erosion_px = 8; });
+    add("cut margin 0 px", [](host::sweep_fusion_config& c) { c.fusion.cut_margin_px = 0; });
+    add("cut margin 2 px", [](host::sweep_fusion_config& c) { c.fusion.cut_margin_px = 2; });
+    add("no region fill (median residual)", [](host::sweep_fusion_config& c) { c.fusion.fill_regions = false; });
+    for (const variant& v : vs) {
+      const chain_figures f = run_chain(d, v.cfg);
+      if (!f.ok) {
+        all_ok = false;
+        continue;
+      }
+      std::printf("  %-64s %8.4f %6.1f %6.1f %7.0f  near-discontinuity share of the squared error %.1f %%\n", v.name, f.rms_mm,
+                  f.coverage_pct, f.swept_coverage_pct, f.fusion_total_ms, f.near_pct_error);
+      json.begin_row();
+      json.add("section", "methods");
+      json.add("scene", scenes[1].name);
+      json.add("variant", v.name);
+      json.add("rms_mm", f.rms_mm);
+      json.add("coverage_percent", f.coverage_pct);
       json.add("fusion_total_ms", f.fusion_total_ms);
     }
   }

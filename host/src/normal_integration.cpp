@@ -145,6 +145,10 @@ io::outcome poisson_dct_solver::solve(const log_depth_gradients& g, std::vector<
                                                               std::to_string(width_) + " x " + std::to_string(height_));
   const std::size_t w = static_cast<std::size_t>(width_), h = static_cast<std::size_t>(height_), n = w * h;
   const double hole_w = options.hole_weight;
+  const bool cut = g.region.size() == n;
+  auto pair_known = [&](std::size_t i, std::size_t j) {
+    return g.known[i] && g.known[j] && (!cut || g.region[i] == g.region[j]);
+  };
   // The normal equations A z = b of the weighted least squares over pixel pairs: b_k = the sum
   // over the pairs into k of weight * gradient minus that over the pairs out of k.
   std::vector<double>& b = r_;
@@ -153,7 +157,7 @@ io::outcome poisson_dct_solver::solve(const log_depth_gradients& g, std::vector<
   for (std::size_t v = 0; v < h; ++v)
     for (std::size_t u = 0; u + 1 < w; ++u) {
       const std::size_t i = v * w + u, j = i + 1;
-      if (!(g.known[i] && g.known[j])) {
+      if (!pair_known(i, j)) {
         any_hole = true;
         continue;
       }
@@ -164,7 +168,7 @@ io::outcome poisson_dct_solver::solve(const log_depth_gradients& g, std::vector<
   for (std::size_t v = 0; v + 1 < h; ++v)
     for (std::size_t u = 0; u < w; ++u) {
       const std::size_t i = v * w + u, j = i + w;
-      if (!(g.known[i] && g.known[j])) {
+      if (!pair_known(i, j)) {
         any_hole = true;
         continue;
       }
@@ -189,7 +193,7 @@ io::outcome poisson_dct_solver::solve(const log_depth_gradients& g, std::vector<
     for (std::size_t v = 0; v < h; ++v)
       for (std::size_t u = 0; u + 1 < w; ++u) {
         const std::size_t i = v * w + u, j = i + 1;
-        const double wt = (g.known[i] && g.known[j]) ? 1.0 : hole_w;
+        const double wt = pair_known(i, j) ? 1.0 : hole_w;
         const double d = wt * (x[i] - x[j]);
         out[i] += d;
         out[j] -= d;
@@ -197,7 +201,7 @@ io::outcome poisson_dct_solver::solve(const log_depth_gradients& g, std::vector<
     for (std::size_t v = 0; v + 1 < h; ++v)
       for (std::size_t u = 0; u < w; ++u) {
         const std::size_t i = v * w + u, j = i + w;
-        const double wt = (g.known[i] && g.known[j]) ? 1.0 : hole_w;
+        const double wt = pair_known(i, j) ? 1.0 : hole_w;
         const double d = wt * (x[i] - x[j]);
         out[i] += d;
         out[j] -= d;

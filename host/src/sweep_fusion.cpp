@@ -149,14 +149,17 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
     poisson_report prep;
     poisson_options popt = config_.poisson;
     popt.warm_start = pass > 0;  // the last pass's surface is close: fewer CG steps
-    if (io::outcome o = integrate_normals(rays_, out.normals_xyz.data(), solver_, log_ps, popt, &grad, &prep);
-        !o.ok())
-      return o;
+    gradients_from_normals(rays_, out.normals_xyz.data(), grad);
+    // The regions (depth_fusion.hpp's label_regions): the integration does not join them.
+    if (config_.fusion.split_regions)
+      (void)label_regions(w, h, grad.known, region_erosion_for(config_.fusion, w), grad.region);
+    if (io::outcome o = solver_.solve(grad, log_ps, popt, &prep); !o.ok()) return o;
     out.cg_iterations.push_back(prep.iterations);
     out.timing.integrate_ms += ms_since(t0);
     // 4. Fusion (seed section 3.4).
     t0 = cpu_now();
-    if (io::outcome o = fuse_depth(w, h, log_ps, grad.known, out.points, config_.fusion, out.depth_mm, &out.report);
+    if (io::outcome o = fuse_depth(w, h, log_ps, grad.known, out.points, config_.fusion, out.depth_mm, &out.report,
+                                   grad.region.empty() ? nullptr : &grad.region);
         !o.ok())
       return o;
     out.timing.fuse_ms += ms_since(t0);

@@ -33,6 +33,9 @@ namespace fusion {
 struct row_sample {
   float x_px = 0.0f;
   float value = 0.0f;
+  /// The region (connected part of the surface, host/depth_fusion.hpp's label_regions) the
+  /// sample lies in; only interpolate_row_regions reads it.
+  std::int32_t region = 0;
 };
 
 /// The interpolation weights of the two nearest lines at distances d_left and d_right (px, >= 0):
@@ -105,6 +108,133 @@ inline status interpolate_row(const row_sample* samples, std::size_t count, std:
       if (samples[right].x_px - x <= lim.max_extrapolation_px) v = samples[right].value;
     }
     out[u] = v;
+  }
+  return status::ok;
+}
+
+/// interpolate_row within regions: out[u] is interpolated as interpolate_row does, but only
+/// from the samples whose region equals region_row[u] (the region label of pixel u; <= 0: no
+/// region, out[u] = NaN), so no value crosses a region's edge: a depth discontinuity. Within a
+/// region the nearest valid sample of the same region on each side is used, bridging other
+/// regions between them (within max_gap_px); with samples on one side only, that side's value
+/// is held (within max_extrapolation_px); a region the row's samples miss stays NaN. `samples`
+/// sorted by x_px. Returns ok, or invalid_argument (nothing written) as interpolate_row, or for
+/// a null region_row.
+inline status interpolate_row_regions(const row_sample* samples, std::size_t count, const std::int32_t* region_row,
+                                      std::int32_t width_px, float* out, const anchor_limits& lim = anchor_limits{}) noexcept {
+  if (out == nullptr || region_row == nullptr || width_px < 1 || (count > 0 && samples == nullptr) ||
+      !(lim.max_gap_px >= 0.0f) || !(lim.max_extrapolation_px >= 0.0f))
+    return status::invalid_argument;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  auto usable = [&](std::size_t k, std::int32_t r) {
+    return samples[k].region == r && std::isfinite(samples[k].x_px) && std::isfinite(samples[k].value);
+  };
+  std::int32_t a = 0;
+  while (a < width_px) {
+    const std::int32_t r = region_row[a];
+    std::int32_t b = a + 1;  // the run [a, b) of region r
+    while (b < width_px && region_row[b] == r) ++b;
+    if (r <= 0) {
+      for (std::int32_t u = a; u < b; ++u) out[u] = nan;
+      a = b;
+      continue;
+    }
+    std::size_t next = 0;      // the first sample with x > u
+    std::size_t left = count;  // the last usable sample of r with x <= u
+    for (std::int32_t u = a; u < b; ++u) {
+      const float x = static_cast<float>(u);
+      while (next < count && !(samples[next].x_px > x)) {
+        if (usable(next, r)) left = next;
+        ++next;
+      }
+      std::size_t right = next;
+      while (right < count && !usable(right, r)) ++right;
+      const bool has_l = left < count, has_r = right < count;
+      float v = nan;
+      if (has_l && has_r) {
+        const float dl = x - samples[left].x_px, dr = samples[right].x_px - x;
+        if (dl + dr <= lim.max_gap_px) {
+          const pair_weights wt = line_weights(dl, dr);
+          v = wt.left * samples[left].value + wt.right * samples[right].value;
+        } else if (dl <= dr && dl <= lim.max_extrapolation_px) {
+          v = samples[left].value;
+        } else if (dr <= lim.max_extrapolation_px) {
+          v = samples[right].value;
+        } else if (dl <= lim.max_extrapolation_px) {
+          v = samples[left].value;
+        }
+      } else if (has_l) {
+        if (x - samples[left].x_px <= lim.max_extrapolation_px) v = samples[left].value;
+      } else if (has_r) {
+        if (samples[right].x_px - x <= lim.max_extrapolation_px) v = samples[right].value;
+      }
+      out[u] = v;
+    }
+    a = b;
+  }
+  return status::ok;
+}
+
+namespace detail {
+
+// fill_columns on the rows [y0, y1) of column u only.
+inline void fill_column_span(float* field, std::size_t stride, std::size_t u, std::size_t y0, std::size_t y1,
+                             const anchor_limits& lim) noexcept {
+  std::int64_t above = -1;  // the last finite row (of the original values) before y
+  std::size_t y = y0;
+  while (y < y1) {
+    if (std::isfinite(field[y * stride + u])) {
+      above = static_cast<std::int64_t>(y);
+      ++y;
+      continue;
+    }
+    std::size_t below = y;  // the run of NaNs [y, below)
+    while (below < y1 && !std::isfinite(field[below * stride + u])) ++below;
+    const bool has_a = above >= 0, has_b = below < y1;
+    const float va = has_a ? field[static_cast<std::size_t>(above) * stride + u] : 0.0f;
+    const float vb = has_b ? field[below * stride + u] : 0.0f;
+    for (std::size_t t = y; t < below; ++t) {
+      const float da = has_a ? static_cast<float>(static_cast<std::int64_t>(t) - above) : 0.0f;
+      const float db = has_b ? static_cast<float>(below - t) : 0.0f;
+      float v = field[t * stride + u];
+      if (has_a && has_b && da + db <= lim.max_gap_px) {
+        const pair_weights wt = line_weights(da, db);
+        v = wt.left * va + wt.right * vb;
+      } else if (has_a && da <= lim.max_extrapolation_px && (!has_b || da <= db)) {
+        v = va;
+      } else if (has_b && db <= lim.max_extrapolation_px) {
+        v = vb;
+      } else if (has_a && da <= lim.max_extrapolation_px) {
+        v = va;
+      }
+      field[t * stride + u] = v;
+    }
+    y = below;
+  }
+}
+
+}  // namespace detail
+
+/// fill_columns within regions: each column is filled only inside its runs of one region
+/// (`region`, row stride region_stride; <= 0: no region, left as it is), so no value crosses a
+/// region's edge. Returns ok, or invalid_argument (nothing written) as fill_columns, or for a
+/// null region or a region stride below the width.
+inline status fill_columns_regions(float* field, const std::int32_t* region, std::int32_t width_px,
+                                   std::int32_t height_px, std::size_t stride, std::size_t region_stride,
+                                   const anchor_limits& lim = anchor_limits{}) noexcept {
+  if (field == nullptr || region == nullptr || width_px < 1 || height_px < 1 || stride < static_cast<std::size_t>(width_px) ||
+      region_stride < static_cast<std::size_t>(width_px))
+    return status::invalid_argument;
+  const std::size_t w = static_cast<std::size_t>(width_px), h = static_cast<std::size_t>(height_px);
+  for (std::size_t u = 0; u < w; ++u) {
+    std::size_t y = 0;
+    while (y < h) {
+      const std::int32_t r = region[y * region_stride + u];
+      std::size_t end = y + 1;
+      while (end < h && region[end * region_stride + u] == r) ++end;
+      if (r > 0) detail::fill_column_span(field, stride, u, y, end, lim);
+      y = end;
+    }
   }
   return status::ok;
 }

@@ -45,6 +45,10 @@ struct log_depth_gradients {
   std::int32_t height_px = 0;
   std::vector<double> d_du, d_dv;
   std::vector<std::uint8_t> known;
+  /// Optional region labels (width * height; empty: none): a pixel pair whose ends lie in
+  /// different regions is treated as a pair with an unknown end (a cut: host/depth_fusion.hpp's
+  /// label_regions), so each region integrates on its own.
+  std::vector<std::int32_t> region;
 };
 
 /// The smallest |n . r| / |r| (cosine between the normal and the ray) a normal may have: closer
