@@ -19,7 +19,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <ctime>
 #include <memory>
 #include <string>
@@ -350,11 +349,12 @@ int main(int argc, char** argv) {
       edit(c);
       vs.push_back({name, c});
     };
-    add("default (regions, width/70 px erosion, steps 0.004, 4 px margin)", [](host::sweep_fusion_config&) {});
+    add("default (regions, erosion 2 px, laser steps 0.004, margin 4 px)", [](host::sweep_fusion_config&) {});
     add("one region (the fusion before the split)", [](host::sweep_fusion_config& c) { c.fusion.split_regions = false; });
     add("regions from the normals only (no laser steps)", [](host::sweep_fusion_config& c) { c.fusion.step_log_depth = 0.0; });
-    add("erosion 2 px", [](host::sweep_fusion_config& c) { c.fusion.region_erosion_px = 2; });
+    add("no erosion", [](host::sweep_fusion_config& c) { c.fusion.region_erosion_px = 0; });
     add("erosion 8 px", [](host::sweep_fusion_config& c) { c.fusion.region_erosion_px = 8; });
+    add("erosion 15 px", [](host::sweep_fusion_config& c) { c.fusion.region_erosion_px = 15; });
     add("cut margin 0 px", [](host::sweep_fusion_config& c) { c.fusion.cut_margin_px = 0; });
     add("cut margin 2 px", [](host::sweep_fusion_config& c) { c.fusion.cut_margin_px = 2; });
     add("no region fill (median residual)", [](host::sweep_fusion_config& c) { c.fusion.fill_regions = false; });

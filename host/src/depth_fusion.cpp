@@ -87,7 +87,7 @@ std::int32_t label_regions(std::int32_t width_px, std::int32_t height_px, const 
 io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std::vector<double>& log_ps,
                        const std::vector<std::uint8_t>& known, const std::vector<laser_depth_point>& points,
                        const fusion_options& options, std::vector<float>& depth_mm, fusion_report* report,
-                       const std::vector<std::int32_t>* regions) {
+                       const std::vector<std::int32_t>* regions, std::vector<std::int32_t>* regions_out) {
   fusion_report rep;
   const std::size_t w = static_cast<std::size_t>(width_px < 0 ? 0 : width_px);
   const std::size_t h = static_cast<std::size_t>(height_px < 0 ? 0 : height_px);
@@ -200,8 +200,18 @@ io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std:
     std::vector<std::int32_t> size(np, 0), cluster(np, 0);
     for (std::size_t i = 0; i < np; ++i) ++size[find(i)];
     std::int32_t clusters = 0;
+    // A cluster below min_cluster_points is dropped only where its region holds a larger one
+    // (it then disagrees with the rest of its surface); alone in its region it stays.
+    std::vector<std::int32_t> largest(static_cast<std::size_t>(rep.regions) + 1, 0);
     for (std::size_t i = 0; i < np; ++i)
-      if (find(i) == i && size[i] >= options.min_cluster_points) cluster[i] = ++clusters;
+      if (find(i) == i) {
+        std::int32_t& m = largest[static_cast<std::size_t>(rows[ids[i].row][ids[i].k].region)];
+        m = std::max(m, size[i]);
+      }
+    for (std::size_t i = 0; i < np; ++i)
+      if (find(i) == i && (size[i] >= options.min_cluster_points ||
+                           largest[static_cast<std::size_t>(rows[ids[i].row][ids[i].k].region)] < options.min_cluster_points))
+        cluster[i] = ++clusters;
     // The growth: seeds at the points' pixels, then 4-neighbours of the same region.
     std::vector<std::int32_t> label(w * h, 0);
     std::vector<std::size_t> queue;
@@ -215,19 +225,39 @@ io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std:
       label[px] = c;
       queue.push_back(px);
     }
-    for (std::size_t head = 0; head < queue.size(); ++head) {
-      const std::size_t i = queue[head];
-      const std::size_t u = i % w;
-      auto visit = [&](std::size_t j) {
-        if (label[j] == 0 && region[j] == region[i]) {
-          label[j] = label[i];
-          queue.push_back(j);
-        }
-      };
-      if (u > 0) visit(i - 1);
-      if (u + 1 < w) visit(i + 1);
-      if (i >= w) visit(i - w);
-      if (i + w < w * h) visit(i + w);
+    // The growth goes by clearance (the distance to the nearest pixel without a normal): first
+    // through the pixels at least 16 px from one, then 8, 4, 2 and the rest, so the open parts
+    // of a surface are claimed by their own points before a narrow passage (an occluding edge's
+    // corner where no shadow parts the surfaces) lets another cluster through.
+    std::vector<std::uint8_t> unknown(w * h);
+    for (std::size_t i = 0; i < w * h; ++i) unknown[i] = known[i] ? 0 : 1;
+    std::vector<std::uint32_t> d2(w * h);
+    std::vector<std::int64_t> scratch(fusion::laser_distance_scratch_count(width_px, height_px));
+    if (fusion::squared_laser_distance(unknown.data(), width_px, height_px, w, d2.data(), w, scratch.data(), scratch.size()) !=
+        status::ok)
+      d2.assign(w * h, 0);
+    for (const std::uint32_t clearance : {256u, 64u, 16u, 4u, 0u}) {
+      if (clearance == 256u) {
+        // the seeds are the first front
+      } else {
+        queue.clear();
+        for (std::size_t i = 0; i < w * h; ++i)
+          if (label[i] != 0) queue.push_back(i);
+      }
+      for (std::size_t head = 0; head < queue.size(); ++head) {
+        const std::size_t i = queue[head];
+        const std::size_t u = i % w;
+        auto visit = [&](std::size_t j) {
+          if (label[j] == 0 && region[j] == region[i] && (d2[j] == fusion::no_laser_distance2 || d2[j] >= clearance)) {
+            label[j] = label[i];
+            queue.push_back(j);
+          }
+        };
+        if (u > 0) visit(i - 1);
+        if (u + 1 < w) visit(i + 1);
+        if (i >= w) visit(i - w);
+        if (i + w < w * h) visit(i + w);
+      }
     }
     // The points of a dropped cluster go; the others take their cluster as region (a point
     // whose pixel another cluster reached first keeps its own).
@@ -533,6 +563,7 @@ io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std:
     depth_mm[i] = static_cast<float>(std::exp(log_ps[i] + f));
     ++rep.pixels_known;
   }
+  if (regions_out) regions_out->swap(region);
   if (report) *report = rep;
   return io::outcome::success();
 }

@@ -126,6 +126,7 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
   std::vector<double> log_ps;
   log_depth_gradients grad;
   std::vector<float> previous;
+  std::vector<std::int32_t> fused_regions;
   const int passes = 1 + (attenuating ? config_.attenuation_iterations : 0);
   for (int pass = 0; pass < passes; ++pass) {
     // 2. Normals (seed section 3.2), with the Beer-Lambert gains of the current ranges.
@@ -151,15 +152,22 @@ io::outcome sweep_fusion::run_impl(const rgb_view<Pixel>& background, const std:
     popt.warm_start = pass > 0;  // the last pass's surface is close: fewer CG steps
     gradients_from_normals(rays_, out.normals_xyz.data(), grad);
     // The regions (depth_fusion.hpp's label_regions): the integration does not join them.
-    if (config_.fusion.split_regions)
-      (void)label_regions(w, h, grad.known, region_erosion_for(config_.fusion, w), grad.region);
+    // From the second pass on, the cuts the last fusion found through known pixels (an
+    // occluding edge's corner) cut the integration too, so the jump there does not bend the
+    // surfaces on either side.
+    if (config_.fusion.split_regions) {
+      if (pass > 0 && fused_regions.size() == n)
+        grad.region = fused_regions;
+      else
+        (void)label_regions(w, h, grad.known, region_erosion_for(config_.fusion, w), grad.region);
+    }
     if (io::outcome o = solver_.solve(grad, log_ps, popt, &prep); !o.ok()) return o;
     out.cg_iterations.push_back(prep.iterations);
     out.timing.integrate_ms += ms_since(t0);
     // 4. Fusion (seed section 3.4).
     t0 = cpu_now();
     if (io::outcome o = fuse_depth(w, h, log_ps, grad.known, out.points, config_.fusion, out.depth_mm, &out.report,
-                                   grad.region.empty() ? nullptr : &grad.region);
+                                   grad.region.empty() ? nullptr : &grad.region, &fused_regions);
         !o.ok())
       return o;
     out.timing.fuse_ms += ms_since(t0);

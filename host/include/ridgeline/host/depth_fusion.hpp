@@ -60,16 +60,18 @@ struct fusion_options {
   /// laser's. false: they stay NaN.
   bool fill_regions = true;
   /// label_regions' erosion (px): bridges of known pixels up to twice this wide do not join
-  /// two regions (an occluding edge's corner where no shadow separates the two surfaces).
-  /// Negative: the image width / 70 (bench_fusion: 14 px at 1024, 5 at 320 cut the steps
-  /// scene's box from its floor; 8 px at 1024 did not).
-  std::int32_t region_erosion_px = -1;
+  /// two regions. Wider bridges (an occluding edge's corner where no shadow parts the two
+  /// surfaces) are cut by the laser (step_log_depth).
+  std::int32_t region_erosion_px = 2;
   /// With split_regions, depth steps the normals miss: neighbouring laser points (the same line
   /// on the next rows, the next line on a row) whose raw residuals differ by more than this (ln
   /// Z; 0.004 is 1.6 mm at 400 mm) are not joined, and each region is cut between the clusters
-  /// of joined points (every pixel takes the geodesically nearest point's cluster). 0: off.
+  /// of joined points: every pixel takes the cluster of the point whose growth reaches it
+  /// first, the growth going through the pixels far from any unknown one (16 px, then 8, 4, 2,
+  /// 0) before the narrow ones. 0: off.
   double step_log_depth = 0.004;
-  /// Clusters of fewer points than this are dropped (counted as outliers).
+  /// Clusters of fewer points than this are dropped (counted as outliers) where their region
+  /// holds a cluster of at least this many.
   std::int32_t min_cluster_points = 8;
   /// Pixels within this many px of a place where two regions touch (a cut through known
   /// pixels) are left unknown (counted in pixels_at_cuts). 0: none.
@@ -98,7 +100,8 @@ struct fusion_report {
 /// count.
 /// The erosion fuse_depth uses for `options` on an image `width_px` wide.
 inline std::int32_t region_erosion_for(const fusion_options& options, std::int32_t width_px) {
-  return options.region_erosion_px >= 0 ? options.region_erosion_px : (width_px + 35) / 70;
+  (void)width_px;
+  return options.region_erosion_px > 0 ? options.region_erosion_px : 0;
 }
 
 std::int32_t label_regions(std::int32_t width_px, std::int32_t height_px, const std::vector<std::uint8_t>& known,
@@ -110,11 +113,15 @@ std::int32_t label_regions(std::int32_t width_px, std::int32_t height_px, const 
 /// (poisson_dct_solver::solve), `known` its pixels with a normal (log_depth_gradients::known).
 /// `regions` (optional, width * height): the region labels to use with split_regions (e.g.
 /// the labels the integration was cut with); without them label_regions(known) is used.
+/// `regions_out` (optional) receives the labels the fusion ended with (the regions cut again
+/// between the laser's clusters; the photometric-only mode: the input labels), for the next
+/// integration to be cut with.
 /// Fails (invalid_argument) when the sizes disagree or no laser point is usable.
 io::outcome fuse_depth(std::int32_t width_px, std::int32_t height_px, const std::vector<double>& log_photometric,
                        const std::vector<std::uint8_t>& known, const std::vector<laser_depth_point>& points,
                        const fusion_options& options, std::vector<float>& depth_mm, fusion_report* report = nullptr,
-                       const std::vector<std::int32_t>* regions = nullptr);
+                       const std::vector<std::int32_t>* regions = nullptr,
+                       std::vector<std::int32_t>* regions_out = nullptr);
 
 /// The distance of every pixel to the nearest laser point (px; the points' pixels rounded),
 /// fusion/laser_distance.hpp's transform; +inf everywhere without points.
