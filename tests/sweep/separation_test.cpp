@@ -3,12 +3,15 @@
 // random texture and a moving line, drawn at random, with the truth computed here.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/sim/rng.hpp"
+#include "ridgeline/sim/sweep_render.hpp"
+#include "ridgeline/sim/sweep_scene.hpp"
 #include "ridgeline/sweep/distortion_area.hpp"
 #include "ridgeline/sweep/laser_off.hpp"
 #include "ridgeline/sweep/separation.hpp"
@@ -196,12 +199,13 @@ template <typename Pixel>
 void check_exact(const scene& sc, const std::vector<kept<Pixel>>& out, const sw::laser_weights& w,
                  std::int32_t threshold_dn, std::int32_t& restored_rows, std::int32_t& one_side_rows) {
   const std::int32_t top = (1 << sc.bits) - 1;
+  std::int64_t bad = 0;  // mismatching samples (counted, not asserted one by one: fast under ASan)
   for (const kept<Pixel>& k : out) {
     const std::vector<Pixel> f = sc.frame<Pixel>(k.frame);
     for (std::int32_t y = 0; y < sc.h; ++y) {
       const sw::row_outcome o = k.rows[static_cast<std::size_t>(y)];
       if (o == sw::row_outcome::no_clean_neighbour) {
-        for (std::int32_t x = 0; x < sc.w; ++x) REQUIRE(k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0);
+        for (std::int32_t x = 0; x < sc.w; ++x) bad += k.laser[static_cast<std::size_t>(y * sc.w + x)] == 0 ? 0 : 1;
         continue;
       }
       if (o == sw::row_outcome::restored_one_side) ++one_side_rows;
@@ -216,16 +220,17 @@ void check_exact(const scene& sc, const std::vector<kept<Pixel>>& out, const sw:
             // Nothing over the threshold: the frame is kept (a tail of a line outside the image
             // below the threshold stays in it).
             REQUIRE(k.background[i] == f[i]);
-            REQUIRE(fv[c] - bv[c] <= threshold_dn);
+            bad += fv[c] - bv[c] <= threshold_dn ? 0 : 1;
           } else {
-            REQUIRE(static_cast<std::int32_t>(k.background[i]) == bv[c]);
+            bad += static_cast<std::int32_t>(k.background[i]) == bv[c] ? 0 : 1;
           }
         }
         const std::int32_t want = o == sw::row_outcome::undistorted ? 0 : expected_laser(fv, bv, w, top);
-        REQUIRE(static_cast<std::int32_t>(k.laser[static_cast<std::size_t>(y * sc.w + x)]) == want);
+        bad += static_cast<std::int32_t>(k.laser[static_cast<std::size_t>(y * sc.w + x)]) == want ? 0 : 1;
       }
     }
   }
+  CHECK(bad == 0);
 }
 
 }  // namespace
@@ -466,6 +471,7 @@ std::int32_t check_normalisation(const scene& sc, const sw::keyframe_config& pla
   REQUIRE(a.size() == b.size());
   const std::int64_t ref = std::int64_t{1} << (sc.bits - 1), top = (1 << sc.bits) - 1;
   std::int32_t nonzero = 0;
+  std::int64_t bad = 0;
   for (std::size_t k = 0; k < a.size(); ++k) {
     CHECK(a[k].background == b[k].background);
     for (std::size_t i = 0; i < a[k].laser.size(); ++i) {
@@ -477,10 +483,11 @@ std::int32_t check_normalisation(const scene& sc, const sw::keyframe_config& pla
       const std::int64_t recip = ((ref << 16) + bg / 2) / bg;
       std::int64_t want = (v * recip + 32768) >> 16;
       want = want > top ? top : want;
-      REQUIRE(static_cast<std::int64_t>(b[k].laser[i]) == want);
+      bad += static_cast<std::int64_t>(b[k].laser[i]) == want ? 0 : 1;
       nonzero += v > 0 ? 1 : 0;
     }
   }
+  CHECK(bad == 0);
   return nonzero;
 }
 }  // namespace
@@ -613,6 +620,7 @@ TEST_CASE("separation: laser-off subtraction averages the neighbouring off frame
     CHECK(sep.counters().with_both_off == 2);
     CHECK(sep.counters().with_one_off == 2);
     const std::int32_t top = (1 << bits) - 1;
+    std::int64_t bad = 0;
     for (std::size_t k = 0; k < 4; ++k) {
       CHECK(out[k].frame == index[k]);
       const auto& f = seen[static_cast<std::size_t>(index[k])];
@@ -623,11 +631,12 @@ TEST_CASE("separation: laser-off subtraction averages the neighbouring off frame
           const std::int32_t av = a[i + c];
           bv[c] = next_off[k] < 0 ? av : (av + seen[static_cast<std::size_t>(next_off[k])][i + c] + 1) / 2;
           fv[c] = f[i + c];
-          REQUIRE(out[k].background[i + c] == bv[c]);
+          bad += out[k].background[i + c] == bv[c] ? 0 : 1;
         }
-        REQUIRE(out[k].laser[i / 3] == expected_laser(fv, bv, w, top));
+        bad += out[k].laser[i / 3] == expected_laser(fv, bv, w, top) ? 0 : 1;
       }
     }
+    CHECK(bad == 0);
     // Nothing before any off frame: no laser.
     sw::laser_off_separator<std::uint16_t> s2;
     REQUIRE(s2.configure(w, sc.w, sc.h, bits, {frames.data(), frames.size(), bgo.data(), bgo.size(), lo.data(), lo.size()}) ==
@@ -677,6 +686,16 @@ TEST_CASE("separation: spectral unmixing recovers the laser under two scene colo
     }
     REQUIRE(u.separate(rgb_view<std::uint16_t>(f.data(), w, h, 3 * w, bits),
                        {lo.data(), w, h, w, bits}, {bo.data(), w, h, 3 * w, bits}) == status::ok);
+    if (bits == 8) {
+      // The 8-bit path (32-bit sums) gives the 16-bit path's result on the same samples.
+      sw::spectral_unmixer<std::uint8_t> u8;
+      REQUIRE(u8.configure(s) == status::ok);
+      std::vector<std::uint8_t> f8(f.begin(), f.end()), lo8(lo.size()), bo8(bo.size());
+      REQUIRE(u8.separate(rgb_view<std::uint8_t>(f8.data(), w, h, 3 * w, 8), {lo8.data(), w, h, w, 8},
+                          {bo8.data(), w, h, 3 * w, 8}) == status::ok);
+      for (std::size_t i = 0; i < lo.size(); ++i) REQUIRE(lo8[i] == lo[i]);
+      for (std::size_t i = 0; i < bo.size(); ++i) REQUIRE(bo8[i] == bo[i]);
+    }
     // Rounding of the inputs (0.5 DN per channel) through the gain, plus the Q12 coefficients.
     const double tol = 0.5 * u.noise_gain() * std::sqrt(3.0) + top * 3.0 * u.noise_gain() / 4096.0 + 1.0;
     for (std::int32_t i = 0; i < w * h; ++i) {
@@ -707,6 +726,181 @@ TEST_CASE("separation: spectral unmixing recovers the laser under two scene colo
   std::uint8_t px[3] = {0, 0, 0};
   sw::spectral_unmixer<std::uint8_t> fresh;
   CHECK(fresh.separate(rgb_view<std::uint8_t>(px, 1, 1, 3), {px, 1, 1, 1, 8}, {px, 1, 1, 3, 8}) == status::out_of_order);
+}
+
+}  // namespace ridgeline_test_sweep_separation
+
+// Random scenes from the sweep simulator (sim/sweep_scene.hpp): the three modes against its
+// truth. Not tuned on: the geometry, lights, laser and texture are drawn per seed.
+
+namespace ridgeline_test_sweep_separation {
+namespace {
+
+struct sim_sweep {
+  sim::sweep_scene s;
+  std::vector<std::vector<std::uint8_t>> on, off;
+  std::vector<std::vector<double>> truth;       // x per row, NaN where none
+  std::vector<std::vector<std::int32_t>> peak;  // the noise-free laser's brightest value per row
+};
+
+sim_sweep render_sim(const sim::sweep_scene& s) {
+  sim_sweep r;
+  r.s = s;
+  const std::size_t n = sim::sweep_pixels_needed(s);
+  std::vector<sim::sweep_render_pixel> rp(n);
+  std::vector<sim::sweep_truth_pixel> tp(n);
+  const sim::sweep_static st{rp.data(), tp.data(), n};
+  REQUIRE(sim::precompute_sweep(s, st) == status::ok);
+  const std::int32_t w = s.camera.width_px, h = s.camera.height_px;
+  std::vector<std::uint8_t> clean_on(3 * n), clean_off(3 * n);
+  for (std::int32_t f = 0; f < s.laser.frame_count; ++f) {
+    std::vector<std::uint8_t> a(3 * n), b(3 * n);
+    sim::sweep_frame_options o;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{a.data(), w, h, 3 * w, 8}) == status::ok);
+    o.laser_on = false;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{b.data(), w, h, 3 * w, 8}) == status::ok);
+    o.noise = false;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{clean_off.data(), w, h, 3 * w, 8}) ==
+            status::ok);
+    o.laser_on = true;
+    REQUIRE(sim::render_sweep_frame(s, st, f, o, ridgeline::mutable_rgb_view<std::uint8_t>{clean_on.data(), w, h, 3 * w, 8}) ==
+            status::ok);
+    r.on.push_back(std::move(a));
+    r.off.push_back(std::move(b));
+    std::vector<sim::sweep_row_truth> t(static_cast<std::size_t>(h));
+    REQUIRE(sim::sweep_truth_centres(s, st, f, t.data(), h) == status::ok);
+    std::vector<double> x(static_cast<std::size_t>(h));
+    std::vector<std::int32_t> pk(static_cast<std::size_t>(h), 0);
+    for (std::int32_t y = 0; y < h; ++y) {
+      x[static_cast<std::size_t>(y)] = t[static_cast<std::size_t>(y)].x_px;
+      for (std::int32_t i = 3 * y * w; i < 3 * (y + 1) * w; ++i) {
+        const std::int32_t d = static_cast<std::int32_t>(clean_on[static_cast<std::size_t>(i)]) - clean_off[static_cast<std::size_t>(i)];
+        pk[static_cast<std::size_t>(y)] = std::max(pk[static_cast<std::size_t>(y)], d);
+      }
+    }
+    r.truth.push_back(std::move(x));
+    r.peak.push_back(std::move(pk));
+  }
+  return r;
+}
+
+struct sim_score {
+  std::int32_t truth = 0, found = 0, outliers = 0, invented = 0;
+  double se = 0.0;
+  std::int32_t inliers = 0;
+  void add(const sim_sweep& r, std::int32_t frame, const std::vector<stripe_point>& pts) {
+    for (std::size_t y = 0; y < pts.size(); ++y) {
+      const double t = r.truth[static_cast<std::size_t>(frame)][y];
+      const bool has = std::isfinite(t), got = pts[y].valid();
+      truth += has ? 1 : 0;
+      // Nothing where the laser is absent: no truth and no laser light in the noise-free frames.
+      if (!has && got && r.peak[static_cast<std::size_t>(frame)][y] < 2) ++invented;
+      if (has && got) {
+        ++found;
+        const double e = pts[y].x.px() - t;
+        if (std::fabs(e) > 1.0) {
+          ++outliers;
+        } else {
+          se += e * e;
+          ++inliers;
+        }
+      }
+    }
+  }
+  void check(const char* mode) const {
+    INFO(mode << ": truth " << truth << " found " << found << " outliers " << outliers << " invented " << invented
+              << " rms " << std::sqrt(se / (inliers > 0 ? inliers : 1)));
+    REQUIRE(truth > 100);
+    CHECK(found >= truth * 95 / 100);
+    CHECK(outliers <= found / 50);
+    CHECK(std::sqrt(se / inliers) < 0.25);
+    CHECK(invented == 0);
+  }
+};
+
+sw::albedo_normalisation sim_normalisation(const sim::sweep_scene& s) {
+  sw::albedo_normalisation a;
+  for (int c = 0; c < 3; ++c) a.offset_dn[c] = static_cast<std::int32_t>(std::lround(s.lights.lights[c].backscatter_dn));
+  return a;
+}
+
+}  // namespace
+
+TEST_CASE("separation: random simulated sweeps, the three modes against the simulator's truth") {
+  for (std::uint64_t seed : {151u, 152u, 153u}) {
+    CAPTURE(seed);
+    const sim::sweep_scene s = sim::random_sweep_scene(seed, 160, 120, 12);
+    const std::int32_t w = s.camera.width_px, h = s.camera.height_px;
+    sw::laser_weights wt;
+    REQUIRE(sw::weights_for_colour(s.laser.gain[0], s.laser.gain[1], s.laser.gain[2], wt) == status::ok);
+    frame_extractor<std::uint8_t, 256> ex;
+    REQUIRE(ex.configure(sw::separated_extractor_config(ridgeline::stripe_axis::rows, 8)) == status::ok);
+    std::vector<stripe_point> pts(static_cast<std::size_t>(h));
+    const sim_sweep r = render_sim(s);
+    {
+      sw::keyframe_config cfg;
+      cfg.weights = wt;
+      cfg.thresholds.laser_channels = 1 | 2;
+      cfg.normalisation = sim_normalisation(s);
+      ring_storage<std::uint8_t, 8> st(w, h);
+      sw::keyframe_separator<std::uint8_t, 8, 256> sep;
+      REQUIRE(sep.configure(cfg, w, h, 8, st.buf) == status::ok);
+      sim_score sc;
+      auto sink = [&](const sw::separated_frame<std::uint8_t>& f) {
+        REQUIRE(sw::extract_separated(ex, f, pts.data(), pts.size()) == status::ok);
+        sc.add(r, f.frame, pts);
+      };
+      for (const auto& f : r.on) REQUIRE(sep.push(rgb_view<std::uint8_t>(f.data(), w, h, 3 * w, 8), sink) == status::ok);
+      REQUIRE(sep.flush(sink) == status::ok);
+      sc.check("keyframe");
+    }
+    {
+      const std::size_t n3 = 3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+      std::vector<std::uint8_t> frames(3 * n3), bg(n3), lo(n3 / 3);
+      sw::laser_off_separator<std::uint8_t> sep;
+      REQUIRE(sep.configure(wt, w, h, 8, {frames.data(), frames.size(), bg.data(), bg.size(), lo.data(), lo.size()},
+                            sim_normalisation(s)) == status::ok);
+      sim_score sc;
+      auto sink = [&](const sw::separated_frame<std::uint8_t>& f) {
+        REQUIRE(sw::extract_separated(ex, f, pts.data(), pts.size()) == status::ok);
+        sc.add(r, f.frame / 2, pts);
+      };
+      for (std::size_t i = 0; i < r.on.size(); ++i) {
+        REQUIRE(sep.push(rgb_view<std::uint8_t>(r.off[i].data(), w, h, 3 * w, 8), false, sink) == status::ok);
+        REQUIRE(sep.push(rgb_view<std::uint8_t>(r.on[i].data(), w, h, 3 * w, 8), true, sink) == status::ok);
+      }
+      REQUIRE(sep.flush(sink) == status::ok);
+      CHECK(sep.counters().with_both_off == r.on.size() - 1);
+      sc.check("laser-off");
+    }
+    {
+      sim::sweep_scene su = s;
+      sim::sweep_make_unmix(su);
+      const sim_sweep ru = render_sim(su);
+      sw::unmix_setup u;
+      for (int c = 0; c < 3; ++c) {
+        u.laser[c] = su.laser.gain[c];
+        u.scene[0][c] = su.lights.crosstalk[c][1];
+        u.scene[1][c] = su.lights.crosstalk[c][2];
+        u.offset_dn[c] = static_cast<std::int32_t>(std::lround(su.lights.lights[c].backscatter_dn));
+      }
+      sw::spectral_unmixer<std::uint8_t> um;
+      REQUIRE(um.configure(u) == status::ok);
+      std::vector<std::uint8_t> bg(3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h)),
+          lo(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+      sim_score sc;
+      for (std::size_t i = 0; i < ru.on.size(); ++i) {
+        const ridgeline::mutable_image_view<std::uint8_t> lv{lo.data(), w, h, w, 8};
+        REQUIRE(um.separate(rgb_view<std::uint8_t>(ru.on[i].data(), w, h, 3 * w, 8), lv,
+                            ridgeline::mutable_rgb_view<std::uint8_t>{bg.data(), w, h, 3 * w, 8}) == status::ok);
+        sw::separated_frame<std::uint8_t> f;
+        f.laser = lv.view();
+        REQUIRE(sw::extract_separated(ex, f, pts.data(), pts.size()) == status::ok);
+        sc.add(ru, static_cast<std::int32_t>(i), pts);
+      }
+      sc.check("unmix");
+    }
+  }
 }
 
 }  // namespace ridgeline_test_sweep_separation
