@@ -14,7 +14,10 @@
 // (one core: everything runs on this thread). Goals: RMS <= 0.1 mm on >= 90 % of the pixels; the
 // whole 48-frame fusion (everything after separation and extraction) <= 1 s.
 // Section "methods": the fusion's choices measured on the default scene (smoothing along the
-// lines, attenuation passes, hole weight).
+// lines, attenuation passes, hole weight) and on the steps scene (the regions: erosion, the
+// laser's step cut, the margin at cuts). The chain section also prints, per scene, the regions
+// and the share of the squared error held by the pixels next to a discontinuity (within 3 px
+// of a pixel without a normal).
 #include <chrono>
 #include <algorithm>
 #include <cmath>
