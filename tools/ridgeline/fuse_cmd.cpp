@@ -139,6 +139,10 @@ int fuse_frames(const std::vector<io::ppm_image>& images, const std::vector<std:
               r.report.points_outliers);
   std::printf("normals: %d px; fused depth: %zu px (%.1f %%), %.2f .. %.2f mm\n", r.normal_pixels, known.size(), pct,
               pic.z_min_mm, pic.z_max_mm);
+  std::printf("regions: %d (%d without a laser point: %d px left unknown); %d px left unknown beside cuts, "
+              "%d px given their region's median\n",
+              r.report.regions, r.report.regions_unanchored, r.report.pixels_unanchored, r.report.pixels_at_cuts,
+              r.report.pixels_region_filled);
   std::printf("time (one core): separation + extraction %.1f ms per frame, fusion %.0f ms\n", sep.per_frame_ms,
               r.timing.total_ms);
   std::printf("written: %s, %s, %s\n", pfm.c_str(), ply_path.c_str(), png.c_str());

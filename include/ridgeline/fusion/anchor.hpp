@@ -52,8 +52,9 @@ constexpr pair_weights line_weights(float d_left_px, float d_right_px) noexcept 
 
 struct anchor_limits {
   float max_gap_px = 64.0f;             ///< farther apart than this, two lines are not bridged
-  /// Beyond the outermost line, hold its value this far (bench_fusion: 400 px beyond the
-  /// lines keeps the default scene at 0.033 mm while coverage goes from 53 % to 99 %).
+  /// Beyond the outermost line, hold its value this far (bench_fusion's methods table: since
+  /// the region fill takes each region's median residual where no line reaches, the limit
+  /// rarely matters; 16 px instead of 400 px keeps 99 % coverage on the default scene).
   float max_extrapolation_px = 400.0f;
 };
 
