@@ -18,6 +18,9 @@
 #   ridgeline_grid_only.elf       the grid detection alone, for the size report (grid_only.cpp);
 #                                 ridgeline_grid_flm_only.elf, ridgeline_grid_rcm_only.elf: one part
 #   ridgeline_grid_insn_bench_*.elf  not in the default build: scripts/bench-insn's second table
+#   ridgeline_sweep_only.elf      the laser sweep's per-pixel stages alone (keyframe separation,
+#                                 photometric normals; sweep_only.cpp), for the size report; on
+#                                 the Cortex-M0+ (no FPU) checked for soft-float helpers
 # and after linking each ELF, a check that no heap or exception symbol is in it.
 # CTest: *_no_heap (and that the check rejects an object that allocates and throws); with a
 # qemu machine for the core, firmware_profile (the firmware under qemu against the host's
@@ -194,6 +197,26 @@ foreach(variant IN LISTS grid_bench_variants)
   target_compile_definitions(ridgeline_grid_insn_bench_${v_name} PRIVATE RIDGELINE_GRID_BENCH_FLM=${v_flm}
                              RIDGELINE_GRID_BENCH_RCM=${v_rcm} RIDGELINE_GRID_BENCH_TOPOLOGY=${v_topology})
 endforeach()
+
+# The laser sweep's per-pixel stages of issue 15 alone, for the size report. Where the core has
+# no FPU (the M0+) they must not call a soft-float helper: integer per pixel, as documented.
+ridgeline_fw_image(ridgeline_sweep_only SOURCES sweep_only.cpp ENTRY ridgeline_sweep_pixels)
+if(RIDGELINE_CORTEX_M_NAME STREQUAL "cortex-m0plus")
+  add_custom_command(TARGET ridgeline_sweep_only POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DFILES=$<TARGET_FILE:ridgeline_sweep_only>
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_soft_float.cmake
+    VERBATIM)
+  add_test(NAME ridgeline_sweep_only_no_soft_float
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DFILES=$<TARGET_FILE:ridgeline_sweep_only>
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_soft_float.cmake)
+  set_tests_properties(ridgeline_sweep_only_no_soft_float PROPERTIES LABELS cross)
+  # The check must be able to fail: an object with a float multiply and a double division.
+  add_library(ridgeline_fw_soft_float_canary OBJECT soft_float_canary.cpp)
+  add_test(NAME firmware_no_soft_float_check_detects_float
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} "-DFILES=$<TARGET_OBJECTS:ridgeline_fw_soft_float_canary>"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_soft_float.cmake)
+  set_tests_properties(firmware_no_soft_float_check_detects_float PROPERTIES LABELS cross WILL_FAIL TRUE)
+endif()
 
 # The check must be able to fail: an object that does use the heap and throws.
 add_library(ridgeline_fw_heap_canary OBJECT heap_canary.cpp)
