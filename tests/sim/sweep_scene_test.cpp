@@ -5,6 +5,8 @@
 // on scenes drawn at random.
 #include <doctest/doctest.h>
 
+#include "independent_camera.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -24,38 +26,8 @@ TEST_SUITE_BEGIN("sim");
 
 namespace {
 
-// Brown-Conrady written out again (not sim/camera_projection.hpp): pixel of a camera-frame point.
-Eigen::Vector2d sweep_test_project(const ridgeline::calib::camera_intrinsics& c, const Eigen::Vector3d& p) {
-  const double x = p.x() / p.z();
-  const double y = p.y() / p.z();
-  const double r2 = x * x + y * y;
-  const double r4 = r2 * r2;
-  const double rad = 1.0 + c.k1 * r2 + c.k2 * r4 + c.k3 * r4 * r2;
-  const double xd = x * rad + 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x);
-  const double yd = y * rad + c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y;
-  return Eigen::Vector2d(c.fx_px * xd + c.cx_px, c.fy_px * yd + c.cy_px);
-}
-
-// Its inverse by fixed-point iteration (not the simulator's Newton): the ray (x, y, 1).
-Eigen::Vector3d sweep_test_ray(const ridgeline::calib::camera_intrinsics& c, double u, double v) {
-  const double xd = (u - c.cx_px) / c.fx_px;
-  const double yd = (v - c.cy_px) / c.fy_px;
-  double x = xd;
-  double y = yd;
-  for (int it = 0; it < 500; ++it) {
-    const double r2 = x * x + y * y;
-    const double rad = 1.0 + c.k1 * r2 + c.k2 * r2 * r2 + c.k3 * r2 * r2 * r2;
-    const double tx = 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x);
-    const double ty = c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y;
-    const double xn = (xd - tx) / rad;
-    const double yn = (yd - ty) / rad;
-    const bool done = std::fabs(xn - x) + std::fabs(yn - y) < 1e-15;
-    x = xn;
-    y = yn;
-    if (done) break;
-  }
-  return Eigen::Vector3d(x, y, 1.0);
-}
+using ridgeline_test::independent_project;
+using ridgeline_test::independent_ray;
 
 struct sweep_prepared {
   sweep_scene scene;
@@ -133,7 +105,7 @@ TEST_CASE("sweep: each pixel's surface point, normal and value follow the model,
       if (!(t.flags & sweep_hit)) continue;
       const Eigen::Vector3d P(p.r(u, v).point_mm[0], p.r(u, v).point_mm[1], p.r(u, v).point_mm[2]);
       // Geometry: on the pixel's ray, on the surface, depth and range.
-      const Eigen::Vector2d uv = sweep_test_project(s.camera.intrinsics, P);
+      const Eigen::Vector2d uv = independent_project(s.camera.intrinsics, P);
       CHECK(std::fabs(uv.x() - u) < 2e-3);
       CHECK(std::fabs(uv.y() - v) < 2e-3);
       const Eigen::Vector3d q = sweep_to_object(s, P);
@@ -243,13 +215,13 @@ TEST_CASE("sweep: the truth centre lies on the frame's plane and on the surface,
         REQUIRE(x >= 0.0);
         REQUIRE(x <= s.camera.width_px - 1.0);
         // Triangulate: the independent ray of (x, v) with the plane, then that point must lie on the surface.
-        const Eigen::Vector3d ray = sweep_test_ray(s.camera.intrinsics, x, v);
+        const Eigen::Vector3d ray = independent_ray(s.camera.intrinsics, x, v);
         const double lambda = pl.d_mm / n.dot(ray);
         const Eigen::Vector3d X = lambda * ray;
         const Eigen::Vector3d q = sweep_to_object(s, X);
         CHECK(std::fabs(q.z() - sweep_height_mm(s.object, q.x(), q.y())) < 1e-3);
         // and it reprojects to (x, v).
-        const Eigen::Vector2d uv = sweep_test_project(s.camera.intrinsics, X);
+        const Eigen::Vector2d uv = independent_project(s.camera.intrinsics, X);
         CHECK(std::fabs(uv.x() - x) < 1e-6);
         CHECK(std::fabs(uv.y() - v) < 1e-6);
         // A whole stripe: the emitter sees 2 px either side; a cut one is flagged.
@@ -282,7 +254,7 @@ TEST_CASE("sweep: normals are unit and match finite differences of the depth map
     sweep_prepared p(s);
     REQUIRE(precompute_sweep(s, p.st) == status::ok);
     auto point = [&](int u, int v) {
-      const Eigen::Vector3d ray = sweep_test_ray(s.camera.intrinsics, u, v);
+      const Eigen::Vector3d ray = independent_ray(s.camera.intrinsics, u, v);
       return Eigen::Vector3d(ray * p.t(u, v).depth_mm);
     };
     std::vector<double> err;
