@@ -57,12 +57,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int fail(const char* command, const std::string& message) {
-  std::fflush(stdout);
-  std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
-  return exit_bad_input;
-}
-
 bool read_text(const std::string& path, std::string& out) {
   std::ifstream f(path, std::ios::binary);
   if (!f) return false;
@@ -333,7 +327,7 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
   constexpr std::size_t max_poses = 64;
   const std::string list = (d / "poses.csv").string();
   std::string text;
-  if (!read_text(list, text)) return fail(command, list + ": cannot read the file");
+  if (!read_text(list, text)) return bad_input(command, list + ": cannot read the file");
   std::vector<std::int64_t> ids;
   {
     std::size_t pos = 0, line_no = 0;
@@ -346,21 +340,21 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
       if (!line.empty() && line.back() == '\r') line.pop_back();
       const std::string where = list + ": line " + std::to_string(line_no) + ": ";
       if (line_no == 1) {
-        if (line != "pose") return fail(command, where + "expected the header \"pose\"");
+        if (line != "pose") return bad_input(command, where + "expected the header \"pose\"");
         continue;
       }
       std::int64_t v = 0;
-      if (!parse_int_option(line, "pose", 0, 999999, v).ok()) return fail(command, where + "bad pose number");
+      if (!parse_int_option(line, "pose", 0, 999999, v).ok()) return bad_input(command, where + "bad pose number");
       for (std::int64_t o : ids)
-        if (o == v) return fail(command, where + "pose " + line + " listed twice");
+        if (o == v) return bad_input(command, where + "pose " + line + " listed twice");
       ids.push_back(v);
     }
   }
   const std::size_t need = calib::two_step_options{}.min_poses;  // the library's minimum
   if (ids.size() < need)
-    return fail(command, list + ": " + std::to_string(ids.size()) + " pose(s); the two-step method needs at least " +
+    return bad_input(command, list + ": " + std::to_string(ids.size()) + " pose(s); the two-step method needs at least " +
                              std::to_string(need));
-  if (ids.size() > max_poses) return fail(command, list + ": more than " + std::to_string(max_poses) + " poses");
+  if (ids.size() > max_poses) return bad_input(command, list + ": more than " + std::to_string(max_poses) + " poses");
   std::int32_t width = 0, height = 0;
   std::vector<std::vector<calib::board_dot>> dots(ids.size());
   std::vector<std::vector<calib::image_point>> stripes(ids.size());
@@ -375,7 +369,7 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
     const std::string bpath = (d / ("board_" + n + ".pgm")).string();
     std::string why;
     const board_read br = detect_board(bpath, board, spec, false, width, height, dots[i], why);
-    if (br == board_read::bad_file) return fail(command, why);
+    if (br == board_read::bad_file) return bad_input(command, why);
     if (br == board_read::not_detected) {
       report_left_out(command, bpath, "pose " + n, why);
       left_out.push_back(n);
@@ -385,32 +379,32 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
     const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
     if (!fs::exists(lpath)) continue;
     io::pgm_read_result l = io::read_pgm_file(lpath);
-    if (!l.ok()) return fail(command, lpath + ": " + l.message);
+    if (!l.ok()) return bad_input(command, lpath + ": " + l.message);
     if (l.image.width_px != width || l.image.height_px != height)
-      return fail(command, lpath + ": size differs from the board image's");
+      return bad_input(command, lpath + ": size differs from the board image's");
     if (!axis_known) {
       std::vector<calib::image_point> pr, pc;
       io::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
       if (o.ok()) o = stripe_points(runner, l.image, stripe_axis::cols, pc);
-      if (!o.ok()) return fail(command, lpath + ": " + o.error);
+      if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
       axis = pc.size() > pr.size() ? stripe_axis::cols : stripe_axis::rows;
       axis_known = true;
     }
     const io::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
-    if (!o.ok()) return fail(command, lpath + ": " + o.error);
+    if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
     ++laser_images;
   }
   if (used.size() < need)
-    return fail(command, d.string() + ": " + std::to_string(used.size()) + " of " + std::to_string(ids.size()) +
+    return bad_input(command, d.string() + ": " + std::to_string(used.size()) + " of " + std::to_string(ids.size()) +
                              " poses usable (board not detected in pose" + (left_out.size() > 1 ? "s " : " ") +
                              list_of(left_out) + "); the two-step method needs at least " + std::to_string(need));
   std::vector<calib::board_dot> world;
   const std::string wpath = (d / "world.pgm").string();
   std::string world_why;
   const board_read wr = detect_board(wpath, board, spec, true, width, height, world, world_why);
-  if (wr == board_read::bad_file) return fail(command, world_why);
+  if (wr == board_read::bad_file) return bad_input(command, world_why);
   if (wr == board_read::not_detected)
-    return fail(command,
+    return bad_input(command,
                 wpath + ": world board: " + world_why + "; world.pgm defines the world frame and cannot be left out");
   std::vector<calib::board_pose_view> views(used.size());
   for (std::size_t k = 0; k < used.size(); ++k) {
@@ -435,9 +429,9 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
       why += r.bad_pose < used.size() ? " (pose " + std::to_string(ids[used[r.bad_pose]]) + ")" : " (world board)";
     if (r.issue == calib::calib_issue::refinement_failed && r.pass_count > 0)
       why += " (" + pass_line(r.passes[r.pass_count - 1], two_step_name) + ")";
-    return fail(command, d.string() + ": calibration failed: " + why);
+    return bad_input(command, d.string() + ": calibration failed: " + why);
   }
-  if (const io::outcome e = express_in(frame, cal); !e.ok()) return fail(command, d.string() + ": " + e.error);
+  if (const io::outcome e = express_in(frame, cal); !e.ok()) return bad_input(command, d.string() + ": " + e.error);
   io::calibration_file f;
   f.cal = cal;
   f.method = "two-step";
@@ -462,10 +456,10 @@ int calibrate_two_step(const calib::dot_grid_board& board, const std::string& sp
   add_distortion_notes(r.distortion, f);
   report_warnings(r.warnings, f);
   io::outcome o = io::write_calibration_json_file(out_path, f);
-  if (!o.ok()) return fail(command, o.error);
+  if (!o.ok()) return bad_input(command, o.error);
   if (blob != nullptr) {
     o = io::write_calibration_blob_file(*blob, cal);
-    if (!o.ok()) return fail(command, o.error);
+    if (!o.ok()) return bad_input(command, o.error);
   }
   const std::string left =
       left_out.empty() ? "" : ", left out: pose" + std::string(left_out.size() > 1 ? "s " : " ") + list_of(left_out);
@@ -566,12 +560,12 @@ int run_calibrate(int argc, char** argv) {
     return calibrate_two_step(board, *board_spec, d, *out_path, a.last("blob"), axis_choice, settings, frame);
 
   std::vector<step_entry> steps;
-  if (const io::outcome o = parse_steps_csv((d / "steps.csv").string(), steps); !o.ok()) return fail(command, o.error);
+  if (const io::outcome o = parse_steps_csv((d / "steps.csv").string(), steps); !o.ok()) return bad_input(command, o.error);
   if (steps.size() < 3)
-    return fail(command, (d / "steps.csv").string() + ": " + std::to_string(steps.size()) +
+    return bad_input(command, (d / "steps.csv").string() + ": " + std::to_string(steps.size()) +
                              " step(s); the automatic method needs at least 3 at distinct Z");
   if (steps.size() > calib::max_platform_steps)
-    return fail(command, (d / "steps.csv").string() + ": more than " + std::to_string(calib::max_platform_steps) + " steps");
+    return bad_input(command, (d / "steps.csv").string() + ": more than " + std::to_string(calib::max_platform_steps) + " steps");
 
   // A step whose board is not detected is reported and left out while 3 steps remain: the
   // world frame is the board at Z = 0 whichever steps are used (each step's Z is known).
@@ -589,7 +583,7 @@ int run_calibrate(int argc, char** argv) {
     const std::string lpath = (d / ("laser_" + n + ".pgm")).string();
     std::string why;
     const board_read br = detect_board(bpath, board, *board_spec, true, width, height, dots[i], why);
-    if (br == board_read::bad_file) return fail(command, why);
+    if (br == board_read::bad_file) return bad_input(command, why);
     if (br == board_read::not_detected) {
       report_left_out(command, bpath, "step " + n, why);
       left_out.push_back(n);
@@ -597,9 +591,9 @@ int run_calibrate(int argc, char** argv) {
     }
     used.push_back(i);
     io::pgm_read_result l = io::read_pgm_file(lpath);
-    if (!l.ok()) return fail(command, lpath + ": " + l.message);
+    if (!l.ok()) return bad_input(command, lpath + ": " + l.message);
     if (l.image.width_px != width || l.image.height_px != height)
-      return fail(command, lpath + ": size differs from the board image's");
+      return bad_input(command, lpath + ": size differs from the board image's");
     if (!axis_known) {
       axis_known = true;
       if (axis_choice >= 0) {
@@ -608,17 +602,17 @@ int run_calibrate(int argc, char** argv) {
         // The axis along which the stripe crosses each line once gives more points.
         std::vector<calib::image_point> pr, pc;
         io::outcome o = stripe_points(runner, l.image, stripe_axis::rows, pr);
-        if (!o.ok()) return fail(command, lpath + ": " + o.error);
+        if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
         o = stripe_points(runner, l.image, stripe_axis::cols, pc);
-        if (!o.ok()) return fail(command, lpath + ": " + o.error);
+        if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
         axis = pc.size() > pr.size() ? stripe_axis::cols : stripe_axis::rows;
       }
     }
     const io::outcome o = stripe_points(runner, l.image, axis, stripes[i]);
-    if (!o.ok()) return fail(command, lpath + ": " + o.error);
+    if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
   }
   if (used.size() < 3)
-    return fail(command, *dir + ": " + std::to_string(used.size()) + " of " + std::to_string(steps.size()) +
+    return bad_input(command, *dir + ": " + std::to_string(used.size()) + " of " + std::to_string(steps.size()) +
                              " steps usable (board not detected in step" + (left_out.size() > 1 ? "s " : " ") +
                              list_of(left_out) + "); the automatic method needs at least 3");
 
@@ -645,9 +639,9 @@ int run_calibrate(int argc, char** argv) {
     std::string why = calib::to_string(report->issue);
     if (report->issue == calib::calib_issue::refinement_failed && report->pass_count > 0)
       why += " (" + pass_line(report->passes[report->pass_count - 1], auto_name) + ")";
-    return fail(command, *dir + ": calibration failed: " + why);
+    return bad_input(command, *dir + ": calibration failed: " + why);
   }
-  if (const io::outcome e = express_in(frame, cal); !e.ok()) return fail(command, *dir + ": " + e.error);
+  if (const io::outcome e = express_in(frame, cal); !e.ok()) return bad_input(command, *dir + ": " + e.error);
 
   io::calibration_file f;
   f.cal = cal;
@@ -670,10 +664,10 @@ int run_calibrate(int argc, char** argv) {
   add_distortion_notes(r.distortion, f);
   report_warnings(r.warnings, f);
   io::outcome o = io::write_calibration_json_file(*out_path, f);
-  if (!o.ok()) return fail(command, o.error);
+  if (!o.ok()) return bad_input(command, o.error);
   if (const std::string* blob = a.last("blob")) {
     o = io::write_calibration_blob_file(*blob, cal);
-    if (!o.ok()) return fail(command, o.error);
+    if (!o.ok()) return bad_input(command, o.error);
   }
   const std::string left =
       left_out.empty() ? "" : " (left out: step" + std::string(left_out.size() > 1 ? "s " : " ") + list_of(left_out) + ")";
@@ -717,21 +711,21 @@ int run_map(int argc, char** argv) {
   if (a.positionals.size() > 1) return usage_error(command, "expected at most one CSV file");
   io::calibration_file f;
   io::outcome o = io::read_calibration_file(*cal_path, f);
-  if (!o.ok()) return fail(command, o.error);
+  if (!o.ok()) return bad_input(command, o.error);
   std::string text;
   std::string name = "<stdin>";
   if (a.positionals.empty() || a.positionals[0] == "-") {
     char buf[65536];
     std::size_t got = 0;
     while ((got = std::fread(buf, 1, sizeof buf, stdin)) > 0) text.append(buf, got);
-    if (std::ferror(stdin)) return fail(command, "<stdin>: read error");
+    if (std::ferror(stdin)) return bad_input(command, "<stdin>: read error");
   } else {
     name = a.positionals[0];
-    if (!read_text(name, text)) return fail(command, name + ": cannot read the file");
+    if (!read_text(name, text)) return bad_input(command, name + ": cannot read the file");
   }
   std::vector<io::point_row> rows;
   o = io::parse_point_csv(text, rows);
-  if (!o.ok()) return fail(command, name + ": " + o.error);
+  if (!o.ok()) return bad_input(command, name + ": " + o.error);
   std::string out = "frame,row,x,X_mm,Y_mm,Z_mm\n";
   for (const io::point_row& r : rows) {
     out += std::to_string(r.frame) + "," + std::to_string(r.row) + ",";
@@ -792,7 +786,7 @@ int run_simulate_calib(int argc, char** argv) {
   std::error_code ec;
   const fs::path dir(*out_dir);
   fs::create_directories(dir, ec);
-  if (ec) return fail(command, *out_dir + ": cannot create the directory: " + ec.message());
+  if (ec) return bad_input(command, *out_dir + ": cannot create the directory: " + ec.message());
   std::vector<std::uint8_t> px(static_cast<std::size_t>(width * height));
   mutable_image_view<std::uint8_t> view{px.data(), static_cast<std::int32_t>(width), static_cast<std::int32_t>(height),
                                         static_cast<std::int32_t>(width), 8};
@@ -818,12 +812,12 @@ int run_simulate_calib(int argc, char** argv) {
         return usage_error(command, "the scene cannot be rendered");
       const std::string bpath = (dir / ("board_" + n + ".pgm")).string();
       io::outcome o = io::write_pgm_file(bpath, view.view(), 255);
-      if (!o.ok()) return fail(command, bpath + ": " + o.error);
+      if (!o.ok()) return bad_input(command, bpath + ": " + o.error);
       if (sim::render_laser_image(s, p, seq.laser_in_camera, sd + 1u, view, lt.data(), lt.size()) != status::ok)
         return usage_error(command, "the scene cannot be rendered");
       const std::string lpath = (dir / ("laser_" + n + ".pgm")).string();
       o = io::write_pgm_file(lpath, view.view(), 255);
-      if (!o.ok()) return fail(command, lpath + ": " + o.error);
+      if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
       poses_csv += n + "\n";
       for (std::int32_t u = 0; u < width; ++u) {
         const sim::stripe_truth& t = lt[static_cast<std::size_t>(u)];
@@ -843,9 +837,9 @@ int run_simulate_calib(int argc, char** argv) {
       return usage_error(command, "the scene cannot be rendered");
     const std::string wpath = (dir / "world.pgm").string();
     const io::outcome wo = io::write_pgm_file(wpath, view.view(), 255);
-    if (!wo.ok()) return fail(command, wpath + ": " + wo.error);
+    if (!wo.ok()) return bad_input(command, wpath + ": " + wo.error);
     const std::string poses_path = (dir / "poses.csv").string();
-    if (!write_text(poses_path, poses_csv)) return fail(command, poses_path + ": write error");
+    if (!write_text(poses_path, poses_csv)) return bad_input(command, poses_path + ": write error");
   }
   std::string steps_csv = "step,z_mm\n";
   for (std::int32_t i = 0; kind == "auto" && i < s.lift_steps; ++i) {
@@ -855,12 +849,12 @@ int run_simulate_calib(int argc, char** argv) {
       return usage_error(command, "the scene cannot be rendered");
     const std::string bpath = (dir / ("board_" + n + ".pgm")).string();
     io::outcome o = io::write_pgm_file(bpath, view.view(), 255);
-    if (!o.ok()) return fail(command, bpath + ": " + o.error);
+    if (!o.ok()) return bad_input(command, bpath + ": " + o.error);
     if (sim::render_lift_laser(s, i, sd + 1u, view, lt.data(), lt.size()) != status::ok)
       return usage_error(command, "the scene cannot be rendered");
     const std::string lpath = (dir / ("laser_" + n + ".pgm")).string();
     o = io::write_pgm_file(lpath, view.view(), 255);
-    if (!o.ok()) return fail(command, lpath + ": " + o.error);
+    if (!o.ok()) return bad_input(command, lpath + ": " + o.error);
     steps_csv += n + ",";
     io::append_fixed(steps_csv, sim::lift_z_mm(s, i), 9);
     steps_csv.push_back('\n');
@@ -877,9 +871,9 @@ int run_simulate_calib(int argc, char** argv) {
     }
   }
   const std::string steps_path = (dir / "steps.csv").string();
-  if (kind == "auto" && !write_text(steps_path, steps_csv)) return fail(command, steps_path + ": write error");
+  if (kind == "auto" && !write_text(steps_path, steps_csv)) return bad_input(command, steps_path + ": write error");
   const std::string lt_path = (dir / "laser_truth.csv").string();
-  if (!write_text(lt_path, laser_truth)) return fail(command, lt_path + ": write error");
+  if (!write_text(lt_path, laser_truth)) return bad_input(command, lt_path + ": write error");
   io::calibration_file truth;
   truth.method = "truth";
   truth.cal.camera = s.camera;
@@ -890,7 +884,7 @@ int run_simulate_calib(int argc, char** argv) {
   truth.cal.image_height_px = s.height_px;
   const std::string truth_path = (dir / "truth.json").string();
   const io::outcome o = io::write_calibration_json_file(truth_path, truth);
-  if (!o.ok()) return fail(command, o.error);
+  if (!o.ok()) return bad_input(command, o.error);
   if (kind == "two-step") {
     std::printf("ridgeline simulate: two-step calibration set, %lld free poses, board dots:%dx%d:%g, %lld x %lld px, "
                 "in %s (poses.csv, world.pgm, truth.json, laser_truth.csv)\n",

@@ -481,6 +481,12 @@ int input_error(const char* command, const std::string& path, const std::string&
   return exit_bad_input;
 }
 
+int bad_input(const char* command, const std::string& message) {
+  std::fflush(stdout);
+  std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
+  return exit_bad_input;
+}
+
 int parse_command_args(int argc, char** argv, const char* command, const std::vector<option_spec>& specs,
                        parsed_args& out, bool positionals) {
   const std::string err = parse_args(argc, argv, 2, specs, out);

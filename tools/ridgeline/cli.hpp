@@ -86,6 +86,10 @@ int usage_error(const char* command, const std::string& message);
 /// the lines already printed come first); returns exit_bad_input.
 int input_error(const char* command, const std::string& path, const std::string& reason);
 
+/// Prints "ridgeline <command>: <message>" on stderr (after flushing stdout, as input_error) for
+/// a bad input whose message names the file itself; returns exit_bad_input.
+int bad_input(const char* command, const std::string& message);
+
 int run_extract(int argc, char** argv);
 int run_simulate(int argc, char** argv);
 int run_demo(int argc, char** argv);

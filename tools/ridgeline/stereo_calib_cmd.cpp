@@ -110,12 +110,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int fail(const char* command, const std::string& message) {
-  std::fflush(stdout);
-  std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
-  return exit_bad_input;
-}
-
 using stereo_detector = calib::board_detector<65536, 8192, 512>;
 stereo_detector& detector() {
   static stereo_detector d;  // ~1.4 MB of tables: not on the stack
@@ -240,10 +234,10 @@ int run_stereo_calibrate(int argc, char** argv) {
 
   std::vector<pose_files> files;
   const io::outcome lo = pairs ? list_pairs(*pairs, files) : list_dirs(*left, *right, files);
-  if (!lo.ok()) return fail(command, lo.error);
-  if (files.empty()) return fail(command, "no board images found");
+  if (!lo.ok()) return bad_input(command, lo.error);
+  if (files.empty()) return bad_input(command, "no board images found");
   if (files.size() > max_stereo_poses)
-    return fail(command, std::to_string(files.size()) + " poses: at most " + std::to_string(max_stereo_poses) + " are taken");
+    return bad_input(command, std::to_string(files.size()) + " poses: at most " + std::to_string(max_stereo_poses) + " are taken");
 
   // Detect every image's board; a board not found leaves that view out.
   const std::size_t ndots = static_cast<std::size_t>(board.rows * board.cols);
@@ -256,14 +250,14 @@ int run_stereo_calibrate(int argc, char** argv) {
       const std::string& path = files[p].path[c];
       if (path.empty()) continue;
       io::pgm_read_result img = io::read_pgm_file(path);
-      if (!img.ok()) return fail(command, path + ": " + img.message);
+      if (!img.ok()) return bad_input(command, path + ": " + img.message);
       if (width[c] == 0) {
         width[c] = img.image.width_px;
         height[c] = img.image.height_px;
         first[c] = path;
       }
       if (img.image.width_px != width[c] || img.image.height_px != height[c])
-        return fail(command, path + ": size " + std::to_string(img.image.width_px) + " x " + std::to_string(img.image.height_px) +
+        return bad_input(command, path + ": size " + std::to_string(img.image.width_px) + " x " + std::to_string(img.image.height_px) +
                                  " differs from " + first[c] + "'s " + std::to_string(width[c]) + " x " + std::to_string(height[c]));
       std::vector<calib::board_dot>& d = dots[2 * p + static_cast<std::size_t>(c)];
       d.assign(ndots, calib::board_dot{});
@@ -293,11 +287,11 @@ int run_stereo_calibrate(int argc, char** argv) {
   const std::string lost = left_out ? " (" + std::to_string(left_out) + " image" + (left_out > 1 ? "s" : "") + " left out)" : "";
   for (int c = 0; c < 2; ++c)
     if (seen[c] < opt.min_poses_per_camera)
-      return fail(command, std::string("too few poses: the ") + (c == 0 ? "left" : "right") + " camera has " +
+      return bad_input(command, std::string("too few poses: the ") + (c == 0 ? "left" : "right") + " camera has " +
                                std::to_string(seen[c]) + " usable board image" + (seen[c] == 1 ? "" : "s") + lost + ", " +
                                std::to_string(opt.min_poses_per_camera) + " are needed");
   if (both < opt.min_common_poses)
-    return fail(command, "too few poses seen by both cameras: " + std::to_string(both) + lost + ", " +
+    return bad_input(command, "too few poses seen by both cameras: " + std::to_string(both) + lost + ", " +
                              std::to_string(opt.min_common_poses) + " are needed");
 
   stereo::stereo_rig rig;
@@ -311,7 +305,7 @@ int run_stereo_calibrate(int argc, char** argv) {
       why += " (" + files[rep.bad_pose].path[static_cast<int>(rep.bad_camera)] + ")";
     else if (rep.issue == calib::calib_issue::parallel_poses || rep.issue == calib::calib_issue::refinement_failed)
       why += std::string(" (") + calib::to_string(rep.bad_camera) + " camera or joint solution)";
-    return fail(command, why);
+    return bad_input(command, why);
   }
 
   std::printf("stereo calibration: %zu poses (%zu seen by both, %zu left only, %zu right only)%s, board %dx%d pitch %g mm\n",
@@ -343,7 +337,7 @@ int run_stereo_calibrate(int argc, char** argv) {
         f.figures.emplace_back(std::string(c == 0 ? "left_" : "right_") + calib::two_step_param_name(j) + "_sigma",
                                rep.camera[c].sigma(j));
   const io::outcome w = io::write_stereo_calibration_file(*out_path, f);
-  if (!w.ok()) return fail(command, w.error);
+  if (!w.ok()) return bad_input(command, w.error);
   std::printf("wrote %s\n", out_path->c_str());
   return exit_ok;
 }
@@ -366,12 +360,12 @@ int run_stereo_board_pairs(int argc, char** argv) {
       sim::random_stereo_board_scene(static_cast<std::uint64_t>(seed), static_cast<std::int32_t>(width), static_cast<std::int32_t>(height));
   std::vector<calib::pose> poses(static_cast<std::size_t>(nposes));
   if (sim::make_stereo_board_poses(s, static_cast<std::int32_t>(nposes), static_cast<std::uint64_t>(seed) + 1, poses.data()) != status::ok)
-    return fail(command, "the random rig's board cannot be placed in both views at this size (try another --seed)");
+    return bad_input(command, "the random rig's board cannot be placed in both views at this size (try another --seed)");
   const fs::path dir(*out_dir);
   std::error_code ec;
   for (const char* sub : {"left", "right"}) {
     fs::create_directories(dir / sub, ec);
-    if (ec) return fail(command, (dir / sub).string() + ": cannot create the directory: " + ec.message());
+    if (ec) return bad_input(command, (dir / sub).string() + ": cannot create the directory: " + ec.message());
   }
   std::vector<std::uint8_t> px(static_cast<std::size_t>(width * height));
   const mutable_image_view<std::uint8_t> view{px.data(), static_cast<std::int32_t>(width), static_cast<std::int32_t>(height),
@@ -382,12 +376,12 @@ int run_stereo_board_pairs(int argc, char** argv) {
     for (std::size_t p = 0; p < poses.size(); ++p) {
       const std::uint64_t image_seed = static_cast<std::uint64_t>(seed) * 1000003u + 2 * p + static_cast<std::uint64_t>(c);
       if (sim::render_board_image(cs, sim::board_to_camera(s, poses[p], c), image_seed, view, truth.data(), truth.size()) != status::ok)
-        return fail(command, "cannot render the board image");
+        return bad_input(command, "cannot render the board image");
       char name[32];
       std::snprintf(name, sizeof name, "pose_%02zu.pgm", p);
       const std::string path = (dir / (c == 0 ? "left" : "right") / name).string();
       const io::outcome o = io::write_pgm_file(path, view.view(), 255);
-      if (!o.ok()) return fail(command, o.error);
+      if (!o.ok()) return bad_input(command, o.error);
     }
   }
   io::stereo_calibration_file f;
@@ -398,7 +392,7 @@ int run_stereo_board_pairs(int argc, char** argv) {
                {"board_dot_diameter_mm", s.board.dot_diameter_mm},
                {"seed", static_cast<double>(seed)}};
   const io::outcome w = io::write_stereo_calibration_file((dir / "truth.json").string(), f);
-  if (!w.ok()) return fail(command, w.error);
+  if (!w.ok()) return bad_input(command, w.error);
   std::printf("wrote %zu board pairs of %" PRId64 " x %" PRId64 " to %s (baseline %.2f mm); truth.json holds the rig\n",
               poses.size(), width, height, out_dir->c_str(), s.rig.right_from_left.t_mm.norm());
   std::printf("board: dots:%dx%d:%.9g:%.9g\n", s.board.rows, s.board.cols, s.board.pitch_mm, s.board.dot_diameter_mm);

@@ -93,12 +93,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int fail(const char* command, const std::string& message) {
-  std::fflush(stdout);
-  std::fprintf(stderr, "ridgeline %s: %s\n", command, message.c_str());
-  return exit_bad_input;
-}
-
 using sweep_detector = calib::board_detector<65536, 8192, 512>;
 sweep_detector& detector() {
   static sweep_detector d;  // ~1.4 MB of tables: not on the stack
@@ -202,7 +196,7 @@ int run_sweep_calibrate(int argc, char** argv) {
   const bool line_fit = !a.has("no-line-fit");
 
   io::calibration_file cf;
-  if (const io::outcome o = io::read_calibration_file(*cal_path, cf); !o.ok()) return fail(command, o.error);
+  if (const io::outcome o = io::read_calibration_file(*cal_path, cf); !o.ok()) return bad_input(command, o.error);
   const calib::camera_intrinsics cam = cf.cal.camera;
   const std::int32_t width = cf.cal.image_width_px, height = cf.cal.image_height_px;
 
@@ -211,7 +205,7 @@ int run_sweep_calibrate(int argc, char** argv) {
   {
     std::error_code ec;
     fs::directory_iterator it(*boards, ec);
-    if (ec) return fail(command, *boards + ": cannot read the directory: " + ec.message());
+    if (ec) return bad_input(command, *boards + ": cannot read the directory: " + ec.message());
     std::map<long, pose_dir> by_index;
     for (const fs::directory_entry& e : it) {
       const long p = parse_numbered(e.path().filename().string(), "pose_", "");
@@ -221,15 +215,15 @@ int run_sweep_calibrate(int argc, char** argv) {
       pd.dir = e.path();
       std::error_code ec2;
       fs::directory_iterator fit(e.path(), ec2);
-      if (ec2) return fail(command, e.path().string() + ": cannot read the directory: " + ec2.message());
+      if (ec2) return bad_input(command, e.path().string() + ": cannot read the directory: " + ec2.message());
       for (const fs::directory_entry& fe : fit) {
         long n = parse_numbered(fe.path().filename().string(), "frame_", ".pgm");
         if (n < 0) n = parse_numbered(fe.path().filename().string(), "frame_", ".ppm");
         if (n < 0) continue;
         if (static_cast<std::size_t>(n) >= max_frames)
-          return fail(command, fe.path().string() + ": frame number above " + std::to_string(max_frames - 1));
+          return bad_input(command, fe.path().string() + ": frame number above " + std::to_string(max_frames - 1));
         if (pd.frames.count(n))
-          return fail(command, fe.path().string() + ": frame " + std::to_string(n) + " appears twice (with " +
+          return bad_input(command, fe.path().string() + ": frame " + std::to_string(n) + " appears twice (with " +
                                    pd.frames[n].filename().string() + ")");
         pd.frames[n] = fe.path();
       }
@@ -238,7 +232,7 @@ int run_sweep_calibrate(int argc, char** argv) {
     for (auto& kv : by_index) poses.push_back(kv.second);
   }
   if (poses.size() < 2)
-    return fail(command, *boards + ": " + std::to_string(poses.size()) + " pose directories (pose_<p>): at least 2 are needed");
+    return bad_input(command, *boards + ": " + std::to_string(poses.size()) + " pose directories (pose_<p>): at least 2 are needed");
 
   std::vector<calib::laser_board_point> pts;
   std::vector<stripe_point> prof;
@@ -251,9 +245,9 @@ int run_sweep_calibrate(int argc, char** argv) {
     if (!fs::exists(board_path) && fs::exists(pd.dir / "board.ppm")) board_path = (pd.dir / "board.ppm").string();
     struct { io::pgm_image image; } img;
     std::string error;
-    if (!read_grey(board_path, img.image, error)) return fail(command, board_path + ": " + error);
+    if (!read_grey(board_path, img.image, error)) return bad_input(command, board_path + ": " + error);
     if (img.image.width_px != width || img.image.height_px != height)
-      return fail(command, board_path + ": " + std::to_string(img.image.width_px) + " x " + std::to_string(img.image.height_px) +
+      return bad_input(command, board_path + ": " + std::to_string(img.image.width_px) + " x " + std::to_string(img.image.height_px) +
                                " px, but the calibration is for " + std::to_string(width) + " x " + std::to_string(height));
     const calib::board_detection d = img.image.wide()
                                          ? detector().detect(img.image.view16(), board, calib::board_detect_config{}, dots.data(), ndots)
@@ -273,14 +267,14 @@ int run_sweep_calibrate(int argc, char** argv) {
     for (const auto& fr : pd.frames) {
       const std::string path = fr.second.string();
       struct { io::pgm_image image; } fi;
-      if (!read_grey(fr.second, fi.image, error)) return fail(command, path + ": " + error);
+      if (!read_grey(fr.second, fi.image, error)) return bad_input(command, path + ": " + error);
       if (fi.image.width_px != width || fi.image.height_px != height)
-        return fail(command, path + ": " + std::to_string(fi.image.width_px) + " x " + std::to_string(fi.image.height_px) +
+        return bad_input(command, path + ": " + std::to_string(fi.image.width_px) + " x " + std::to_string(fi.image.height_px) +
                                  " px, but the calibration is for " + std::to_string(width) + " x " + std::to_string(height));
       extractor_config cfg = default_config_for_bit_depth(fi.image.bit_depth);
       cfg.axis = axis;
       const status es = fi.image.wide() ? extract_frame(fi.image.view16(), cfg, prof) : extract_frame(fi.image.view8(), cfg, prof);
-      if (es != status::ok) return fail(command, path + ": extraction failed (" + to_string(es) + ")");
+      if (es != status::ok) return bad_input(command, path + ": extraction failed (" + to_string(es) + ")");
       std::vector<calib::laser_board_point> buf(prof.size());
       std::size_t n = 0;
       calib::profile_points_report rep;
@@ -292,18 +286,18 @@ int run_sweep_calibrate(int argc, char** argv) {
       if (fr.first > max_frame) max_frame = fr.first;
     }
   }
-  if (max_frame < 0) return fail(command, *boards + ": no frame_<n>.pgm in the pose directories");
+  if (max_frame < 0) return bad_input(command, *boards + ": no frame_<n>.pgm in the pose directories");
 
   static laser_report rep;
   sweep::rotating_laser laser;
   const status s = calib::rotating_laser_calibrate<max_frames>(pts.data(), pts.size(), laser, rep, opt);
   if (s != status::ok)
-    return fail(command, *boards + ": calibration failed: " + calib::to_string(rep.issue) + " (" + std::to_string(used_poses) +
+    return bad_input(command, *boards + ": calibration failed: " + calib::to_string(rep.issue) + " (" + std::to_string(used_poses) +
                              " poses with a board, " + std::to_string(rep.frames) + " frames with a plane, " +
                              std::to_string(pts.size()) + " points)");
   std::vector<sweep::frame_plane> planes;
   for (long f = 0; f <= max_frame; ++f) planes.push_back(calib::calibrated_plane(laser, rep, static_cast<std::int32_t>(f)));
-  if (const io::outcome o = io::write_laser_planes_file(*out_path, planes); !o.ok()) return fail(command, o.error);
+  if (const io::outcome o = io::write_laser_planes_file(*out_path, planes); !o.ok()) return bad_input(command, o.error);
 
   const double deg = 180.0 / 3.14159265358979323846;
   std::printf("sweep-calibrate: %zu poses, %zu frames with a plane (%d..%d), %zu points (%zu centres, %zu line outliers)\n",
@@ -337,10 +331,10 @@ int run_simulate_sweep_boards(int argc, char** argv) {
   sim::sweep_board_setup su;
   if (sim::make_sweep_board_setup(static_cast<std::uint64_t>(seed), static_cast<std::int32_t>(w), static_cast<std::int32_t>(h),
                                   static_cast<std::int32_t>(nframe), static_cast<std::int32_t>(npose), su) != status::ok)
-    return fail(command, "no set-up could be placed for this seed and size");
+    return bad_input(command, "no set-up could be placed for this seed and size");
   std::error_code ec;
   fs::create_directories(*out, ec);
-  if (ec) return fail(command, *out + ": cannot create the directory: " + ec.message());
+  if (ec) return bad_input(command, *out + ": cannot create the directory: " + ec.message());
   const sim::calib_scene& sc = su.scene;
   std::vector<std::uint8_t> img(static_cast<std::size_t>(w * h));
   std::vector<sim::dot_truth> dt(static_cast<std::size_t>(sc.board.rows * sc.board.cols));
@@ -352,17 +346,17 @@ int run_simulate_sweep_boards(int argc, char** argv) {
   for (std::int32_t p = 0; p < su.pose_count; ++p) {
     const fs::path dir = fs::path(*out) / ("pose_" + std::to_string(p));
     fs::create_directories(dir, ec);
-    if (ec) return fail(command, dir.string() + ": cannot create the directory: " + ec.message());
+    if (ec) return bad_input(command, dir.string() + ": cannot create the directory: " + ec.message());
     if (sim::render_board_image(sc, su.board_to_camera[static_cast<std::size_t>(p)], static_cast<std::uint64_t>(seed) * 31 + p, view,
                                 dt.data(), dt.size()) != status::ok)
-      return fail(command, "rendering failed");
-    if (const io::outcome o = io::write_pgm_file((dir / "board.pgm").string(), cview, 255); !o.ok()) return fail(command, o.error);
+      return bad_input(command, "rendering failed");
+    if (const io::outcome o = io::write_pgm_file((dir / "board.pgm").string(), cview, 255); !o.ok()) return bad_input(command, o.error);
     for (std::int32_t f = 0; f < su.frames; ++f) {
       if (sim::render_sweep_board_frame(sc, su.board_to_camera[static_cast<std::size_t>(p)], su.laser, f,
                                         static_cast<std::uint64_t>(seed) * 977 + p * 101 + f, view, st.data(), st.size()) != status::ok)
-        return fail(command, "rendering failed");
+        return bad_input(command, "rendering failed");
       if (const io::outcome o = io::write_pgm_file((dir / ("frame_" + std::to_string(f) + ".pgm")).string(), cview, 255); !o.ok())
-        return fail(command, o.error);
+        return bad_input(command, o.error);
     }
   }
   io::calibration_file cf;
@@ -372,11 +366,11 @@ int run_simulate_sweep_boards(int argc, char** argv) {
   cf.cal.image_height_px = static_cast<std::int32_t>(h);
   cf.cal.laser_in_camera = sim::to_calib_plane(sweep::plane_of_frame(su.laser, 0));
   if (const io::outcome o = io::write_calibration_json_file((fs::path(*out) / "camera.json").string(), cf); !o.ok())
-    return fail(command, o.error);
+    return bad_input(command, o.error);
   std::vector<sweep::frame_plane> planes;
   for (std::int32_t f = 0; f < su.frames; ++f) planes.push_back(sweep::plane_of_frame(su.laser, f));
   if (const io::outcome o = io::write_laser_planes_file((fs::path(*out) / "truth.csv").string(), planes); !o.ok())
-    return fail(command, o.error);
+    return bad_input(command, o.error);
   std::printf("--board dots:%dx%d:%.6g:%.6g --axis cols\n", sc.board.rows, sc.board.cols, sc.board.pitch_mm,
               sc.board.dot_diameter_mm);
   return exit_ok;
