@@ -227,4 +227,37 @@ TEST_CASE("calib_scene: bad arguments are rejected without writing") {
   CHECK(sim::validate(s) == status::invalid_argument);
 }
 
+TEST_CASE("calib_scene: a region-of-interest scene sees the laser line where the full image does") {
+  for (const std::int32_t w : {640, 1280, 2048}) {
+    const sim::calib_scene full = sim::default_calib_scene(w, w * 3 / 4);
+    const sim::calib_scene roi = sim::roi_calib_scene(w, 256);
+    REQUIRE(sim::validate(roi) == status::ok);
+    CHECK(roi.width_px == w);
+    CHECK(roi.height_px == 256);
+    const double top = full.camera.cy_px - roi.camera.cy_px;
+    CHECK(top >= 0.0);
+    CHECK(top + 256 <= full.height_px);
+    CHECK(top == std::floor(top));
+    // The laser line on the platform (Z = 0) and 4 mm above it, across the middle half of the
+    // image, projects inside the window, at the full image's row minus the window's first row.
+    const double n_y = full.laser_in_world.n.y();
+    for (const double z : {0.0, 4.0}) {
+      for (double x = 5.0; x <= 60.0; x += 5.0) {
+        const double y = (full.laser_in_world.d_mm - full.laser_in_world.n.x() * x - full.laser_in_world.n.z() * z) / n_y;
+        double uf = 0, vf = 0, ur = 0, vr = 0;
+        project_world(full, x, y, z, uf, vf);
+        project_world(roi, x, y, z, ur, vr);
+        CHECK(ur == doctest::Approx(uf));
+        CHECK(vr == doctest::Approx(vf - top));
+        if (uf > 0.25 * w && uf < 0.75 * w) {
+          CHECK(vr > 0.0);
+          CHECK(vr < 255.0);
+        }
+      }
+    }
+  }
+  // A window taller than the full image is the full image.
+  CHECK(sim::roi_calib_scene(640, 600).height_px == 480);
+}
+
 }  // namespace ridgeline_test_calib_scene_test

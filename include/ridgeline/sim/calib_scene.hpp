@@ -174,6 +174,37 @@ inline calib_scene default_calib_scene(std::int32_t width_px = 640, std::int32_t
   return s;
 }
 
+/// A line-rate profiler's view: the scene of default_calib_scene(width_px, 3/4 width_px) (the
+/// same field of view, finer pixels) read through a window of height_px full-width rows (a
+/// region of interest, as profilers read at kHz rates: 1280 x 256 at 10 kHz). The window is
+/// placed on the rows where the laser line falls on the platform's middle (world X at the board
+/// centre) between Z = -2 mm and Z = +6 mm, centred on them, inside the full image; the camera's
+/// cy_px moves with the window (cy_px of the window = cy_px of the full image - first row).
+/// height_px larger than the full image keeps the full image.
+inline calib_scene roi_calib_scene(std::int32_t width_px, std::int32_t height_px) noexcept {
+  const std::int32_t full_h = width_px * 3 / 4;
+  calib_scene s = default_calib_scene(width_px, full_h);
+  if (height_px >= full_h || height_px <= 0) return s;
+  const double x_mm = s.board_origin_x_mm + 0.5 * (s.board.cols - 1) * s.board.pitch_mm;
+  // The laser plane n . X = d meets X = x_mm, Z = z at Y = (d - n_x x - n_z z) / n_y.
+  const Eigen::Vector3d& n = s.laser_in_world.n;
+  double v_lo = 1e300, v_hi = -1e300;
+  for (double z_mm = -2.0; z_mm <= 6.0; z_mm += 1.0) {
+    const double y_mm = (s.laser_in_world.d_mm - n.x() * x_mm - n.z() * z_mm) / n.y();
+    double u_px = 0.0, v_px = 0.0;
+    if (!project_camera_point(s.camera, apply(s.world_to_camera, Eigen::Vector3d(x_mm, y_mm, z_mm)), u_px, v_px))
+      continue;
+    v_lo = v_px < v_lo ? v_px : v_lo;
+    v_hi = v_px > v_hi ? v_px : v_hi;
+  }
+  double top = std::floor(0.5 * (v_lo + v_hi) - 0.5 * height_px);
+  if (!(top >= 0.0)) top = 0.0;
+  if (top > full_h - height_px) top = full_h - height_px;
+  s.camera.cy_px -= top;
+  s.height_px = height_px;
+  return s;
+}
+
 /// The largest board the simulator draws (rows * cols), and the capacity of dot_mask.
 inline constexpr std::int32_t max_scene_dots = 1024;
 
