@@ -88,8 +88,10 @@ struct head_process {
   std::uint16_t port = 0;
   head_process(const std::string& dir, const std::vector<std::string>& extra) {
     const std::string ready = dir + "/ready";
+    // A scan ending while the one before is still analysed (a slow or sanitized build) waits
+    // for it while the frame queue has room, so that every scan is measured.
     std::vector<std::string> args = {RIDGELINE_HEAD_PATH, "--source", "sim", "--sim-prerender", "1", "--quiet", "1",
-                                     "--ready-file", ready};
+                                     "--ready-file", ready, "--analysis-wait-frames", "48"};
     args.insert(args.end(), extra.begin(), extra.end());
     pid = spawn(args);
     const std::int64_t end = monotonic_now_ns() + 30000 * ms;  // includes rendering one scan
@@ -144,6 +146,7 @@ struct stream {
   std::vector<complete_scan> scans;
   complete_scan cur;
   bool in_scan = false;
+  std::vector<complete_scan> closed;  // all profiles in, the scan-end (sent after its analysis) not yet
   std::vector<proto::profile_point> pts = std::vector<proto::profile_point>(8192);
 
   void feed(const std::uint8_t* d, std::size_t n) {
@@ -153,6 +156,7 @@ struct stream {
         const result<proto::profile_header> h = proto::decode_profile(f, pts.data(), pts.size());
         REQUIRE(h.has_value());
         if (h->flags & proto::profile_flags::scan_start) {
+          if (in_scan && !cur.sequences.empty()) closed.push_back(cur);
           cur = complete_scan{};
           in_scan = true;
         }
@@ -166,8 +170,16 @@ struct stream {
         if (in_scan && !cur.sequences.empty() && cur.sequences.front() == e->first_sequence) {
           cur.end = *e;
           scans.push_back(cur);
+          in_scan = false;
+        } else {
+          for (std::size_t k = 0; k < closed.size(); ++k)
+            if (closed[k].sequences.front() == e->first_sequence) {
+              closed[k].end = *e;
+              scans.push_back(closed[k]);
+              closed.erase(closed.begin() + static_cast<std::ptrdiff_t>(k));
+              break;
+            }
         }
-        in_scan = false;
       }
       frames.push_back(std::move(r));
     });

@@ -68,16 +68,23 @@ void check_session(proto::trigger_mode mode) {
   REQUIRE(session->open(c, sink, counters).ok());
 
   const std::int32_t frames = sim.frames_per_scan();
+  // Frames 1, 2 and 3 (before the part) are lost (rendered, never pushed): they keep their sequence numbers
+  // and rows, the scan still ends at the source's last frame.
+  const auto lost = [](std::int32_t k) { return k >= 1 && k < 4; };
+  const std::int32_t pushed = frames - 3;
   bool ended = false;
   for (std::int32_t k = 0; k < frames; ++k) {
     port::frame_info info;
     image_view<std::uint8_t> img;
     REQUIRE(sim.next_frame(0, info, img) == status::ok);
+    if (lost(k)) {
+      session->note_dropped(1);
+      continue;
+    }
     head::frame_meta m;
     m.timestamp_ns = 1000 + k;
     m.encoder_count = 4 * k;  // the head's map starts at Y 0: count 0 at the scan start
     m.exposure_us = 700;
-    if (k == 10) session->note_dropped(3);
     const result<head::frame_outcome> r = session->push_frame(img, m);
     REQUIRE(r.has_value());
     CHECK(r->chain == status::ok);
@@ -85,15 +92,19 @@ void check_session(proto::trigger_mode mode) {
     CHECK(ended == (k == frames - 1));
     CHECK(session->scan_active() == !ended);
   }
+  // The analysis runs on its own thread; its measurement and scan-end come when it is done.
+  REQUIRE(session->finish_analysis(60000000000LL));
   CHECK(counters.scans_completed == 1);
-  CHECK(counters.profiles_sent == static_cast<std::uint64_t>(frames));
+  CHECK(counters.scans_measured == 1);
+  CHECK(counters.profiles_sent == static_cast<std::uint64_t>(pushed));
+  CHECK(counters.frames_processed == static_cast<std::uint64_t>(pushed));
 
   // The host's side: only the messages.
   const std::vector<decoded> msgs = decode_all(sink.frames);
-  REQUIRE(msgs.size() == static_cast<std::size_t>(frames) + 2);
-  REQUIRE(msgs[frames].type == proto::message_type::measurement);
-  REQUIRE(msgs[frames + 1].type == proto::message_type::scan_end);
-  const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[frames + 1].payload.data(), msgs[frames + 1].payload.size());
+  REQUIRE(msgs.size() == static_cast<std::size_t>(pushed) + 2);
+  REQUIRE(msgs[pushed].type == proto::message_type::measurement);
+  REQUIRE(msgs[pushed + 1].type == proto::message_type::scan_end);
+  const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[pushed + 1].payload.data(), msgs[pushed + 1].payload.size());
   REQUIRE(e.has_value());
   CHECK(e->trigger == mode);
   CHECK(e->frame_count == static_cast<std::uint32_t>(frames));
@@ -109,13 +120,15 @@ void check_session(proto::trigger_mode mode) {
   REQUIRE(b->begin(*map, proto::scan_map_builder_config(*e)) == status::ok);
   std::vector<proto::profile_point> pts(4096);
   std::vector<profile_point_um> um(4096);
-  for (std::int32_t k = 0; k < frames; ++k) {
-    REQUIRE(msgs[k].type == proto::message_type::profile);
-    const result<proto::profile_header> h = proto::decode_profile(msgs[k].payload.data(), msgs[k].payload.size(), pts.data(), pts.size());
+  for (std::int32_t k = 0, i = 0; k < frames; ++k) {
+    if (lost(k)) continue;
+    REQUIRE(msgs[i].type == proto::message_type::profile);
+    const result<proto::profile_header> h = proto::decode_profile(msgs[i].payload.data(), msgs[i].payload.size(), pts.data(), pts.size());
+    ++i;
     REQUIRE(h.has_value());
     CHECK(h->sequence == e->first_sequence + static_cast<std::uint32_t>(k));
     CHECK(((h->flags & proto::profile_flags::scan_start) != 0) == (k == 0));
-    CHECK(h->dropped_frames_before == (k == 10 ? 3 : 0));
+    CHECK(h->dropped_frames_before == (k == 4 ? 3 : 0));
     CHECK(h->exposure_us == 700);
     CHECK(h->timestamp_ns == static_cast<std::uint64_t>(1000 + k));
     CHECK(h->encoder_count == (mode == proto::trigger_mode::encoder ? 4 * k : k));
@@ -141,7 +154,7 @@ void check_session(proto::trigger_mode mode) {
   // The measurement: every value present, the straight bead's volume within 3 %.
   std::vector<proto::region_measurement> regions(8);
   const result<proto::measurement_header> mh =
-      proto::decode_measurement(msgs[frames].payload.data(), msgs[frames].payload.size(), regions.data(), regions.size());
+      proto::decode_measurement(msgs[pushed].payload.data(), msgs[pushed].payload.size(), regions.data(), regions.size());
   REQUIRE(mh.has_value());
   REQUIRE(mh->region_count >= 1);
   double volume_mm3 = 0.0;
@@ -170,6 +183,8 @@ void check_session(proto::trigger_mode mode) {
   REQUIRE(h.has_value());
   CHECK((h->flags & proto::profile_flags::scan_start) != 0);
   CHECK(h->sequence == e->first_sequence + static_cast<std::uint32_t>(frames) + 1);
+  session->abandon();
+  CHECK(session->finish_analysis(60000000000LL));
 }
 
 TEST_CASE("scan session: timed trigger, the host's map from the messages is the session's") {

@@ -359,11 +359,41 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   h.frames_rejected = 0xFFFFFFFFu;
   h.queue_depth_frames = 0xFFFF;
   h.queue_capacity_frames = 16;
-  std::uint8_t out[80];
+  // The pipeline's counters after the first 40 bytes, each a distinct value.
+  h.frames_queued = 0x0102030405060708ull;
+  h.frames_processed = 0xFFFFFFFFFFFFFFFEull;
+  h.dropped_source = 2;
+  h.dropped_unreadable = 3;
+  h.dropped_queue_full = 0x8000000000000001ull;
+  h.dropped_chain = 5;
+  h.dropped_unsent = 6;
+  h.link_dropped = 7;
+  h.scans_measured = 0xFFFFFFFFu;
+  h.scans_unmeasured = 9;
+  h.scans_analysis_busy = 10;
+  h.frame_queue_depth = 0xFFFF;
+  h.frame_queue_capacity = 64;
+  h.analyses_in_flight = 2;
+  std::uint8_t out[200];
   const result<std::size_t> n = encode_health(h, out, sizeof out);
   REQUIRE(n.has_value());
   const bytes p = payload_of(out, *n);
-  REQUIRE(p.size() == 40);
+  REQUIRE(p.size() == 128);
+  CHECK(le_at(p, 40, 8) == h.frames_queued);
+  CHECK(le_at(p, 48, 8) == h.frames_processed);
+  CHECK(le_at(p, 56, 8) == 2);
+  CHECK(le_at(p, 64, 8) == 3);
+  CHECK(le_at(p, 72, 8) == h.dropped_queue_full);
+  CHECK(le_at(p, 80, 8) == 5);
+  CHECK(le_at(p, 88, 8) == 6);
+  CHECK(le_at(p, 96, 8) == 7);
+  CHECK(le_at(p, 104, 4) == 0xFFFFFFFFu);
+  CHECK(le_at(p, 108, 4) == 9);
+  CHECK(le_at(p, 112, 4) == 10);
+  CHECK(le_at(p, 116, 2) == 0xFFFF);
+  CHECK(le_at(p, 118, 2) == 64);
+  CHECK(le_at(p, 120, 1) == 2);
+  CHECK(le_at(p, 121, 7) == 0);
   CHECK(le_at(p, 0, 8) == h.uptime_ms);
   CHECK(le_at(p, 8, 8) == h.frames_captured);
   CHECK(le_at(p, 16, 8) == 1);
@@ -374,13 +404,39 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   const result<health_message> d = decode_health(p.data(), p.size());
   REQUIRE(d.has_value());
   CHECK(*d == h);
-  CHECK(decode_health(p.data(), 39).error() == status::truncated);
+  CHECK(decode_health(p.data(), 127).error() == status::truncated);
+  CHECK(decode_health(p.data(), 40).error() == status::truncated);  // the earlier draft's health
+  for (std::size_t k = 121; k < 128; ++k) {  // reserved bytes
+    bytes r = p;
+    r[k] = 1;
+    CHECK(decode_health(r.data(), r.size()).error() == status::bad_format);
+  }
   bytes longer = p;
   longer.push_back(0);
   CHECK(decode_health(longer.data(), longer.size()).error() == status::bad_format);
   CHECK(encode_health(h, out, *n - 1).error() == status::buffer_full);
   const result<std::size_t> exact = encode_health(h, out, *n);
   CHECK(exact.has_value());
+}
+
+TEST_CASE("health: the balance of the pipeline's counters") {
+  health_message h;
+  h.dropped_source = 1;
+  h.dropped_unreadable = 2;
+  h.dropped_queue_full = 3;
+  h.dropped_chain = 4;
+  h.dropped_unsent = 5;
+  h.frames_dropped = 15;
+  h.frames_processed = 100;
+  h.frames_queued = 110;        // 100 + 4 + 5 + 1 in flight
+  h.frames_captured = 117;      // 110 + 1 + 2 + 3 + 1 in flight
+  CHECK(h.balanced());
+  CHECK(h.frames_in_flight() == 2);
+  h.frames_dropped = 14;  // a reason left out
+  CHECK_FALSE(h.balanced());
+  h.frames_dropped = 15;
+  h.frames_queued = 108;  // more out of processing than in
+  CHECK_FALSE(h.balanced());
 }
 
 scan_end_message full_scan_end() {

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <deque>
 #include <initializer_list>
 #include <memory>
 #include <string>
@@ -46,7 +47,56 @@ struct scan_data {
   bool measured = false;
   proto::scan_end_message end{};
   std::uint64_t sequence_gaps = 0;
+  bool have_health = false;
+  proto::health_message health{};  // the head's last health before the scan-end
 };
+
+/// The head's pipeline counters in one line (docs/protocol.md "Health": the balance).
+std::string health_line(const proto::health_message& h) {
+  char b[640];
+  std::snprintf(b, sizeof b,
+                "head health at %.1f s: %llu frames captured = %llu processed + %llu dropped (source %llu, unreadable "
+                "%llu, queue full %llu, chain %llu, unsent %llu) + %llu in flight%s; frame queue %u/%u; scans "
+                "measured %u, unmeasured %u (analysis busy %u), %u in analysis; link drops %llu",
+                static_cast<double>(h.uptime_ms) * 1e-3, static_cast<unsigned long long>(h.frames_captured),
+                static_cast<unsigned long long>(h.frames_processed), static_cast<unsigned long long>(h.frames_dropped),
+                static_cast<unsigned long long>(h.dropped_source), static_cast<unsigned long long>(h.dropped_unreadable),
+                static_cast<unsigned long long>(h.dropped_queue_full), static_cast<unsigned long long>(h.dropped_chain),
+                static_cast<unsigned long long>(h.dropped_unsent), static_cast<unsigned long long>(h.frames_in_flight()),
+                h.balanced() ? "" : " (NOT BALANCED)", h.frame_queue_depth, h.frame_queue_capacity, h.scans_measured,
+                h.scans_unmeasured, h.scans_analysis_busy, h.analyses_in_flight,
+                static_cast<unsigned long long>(h.link_dropped));
+  return b;
+}
+
+void health_json(io::json_writer& w, const proto::health_message& h) {
+  w.begin_object()
+      .field("uptime_ms", h.uptime_ms)
+      .field("frames_captured", h.frames_captured)
+      .field("frames_processed", h.frames_processed)
+      .field("frames_dropped", h.frames_dropped)
+      .field("frames_in_flight", h.frames_in_flight())
+      .field("balanced", h.balanced())
+      .key("dropped")
+      .begin_object(true)
+      .field("source", h.dropped_source)
+      .field("unreadable", h.dropped_unreadable)
+      .field("queue_full", h.dropped_queue_full)
+      .field("chain", h.dropped_chain)
+      .field("unsent", h.dropped_unsent)
+      .end_object()
+      .field("frames_queued", h.frames_queued)
+      .field("frame_queue_depth", h.frame_queue_depth)
+      .field("frame_queue_capacity", h.frame_queue_capacity)
+      .field("scans_measured", h.scans_measured)
+      .field("scans_unmeasured", h.scans_unmeasured)
+      .field("scans_analysis_busy", h.scans_analysis_busy)
+      .field("analyses_in_flight", h.analyses_in_flight)
+      .field("link_dropped", h.link_dropped)
+      .field("candidate_overflows", h.candidate_overflows)
+      .field("frames_rejected", h.frames_rejected)
+      .end_object();
+}
 
 std::string fmt(double v, int decimals) {
   char b[64];
@@ -223,6 +273,10 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
     w.field_fixed("true_volume_mm3", static_cast<double>(e.true_volume_um3) * 1e-9, 6);
   w.key("decoder");
   counters_json(w, dec);
+  if (s.have_health) {
+    w.key("head_health");
+    health_json(w, s.health);
+  }
   w.field("messages_rejected", messages_rejected).end_object();
   const std::string& j = w.str();
   o = io::write_bytes_file(dir + "/results.json", j.data(), j.size());
@@ -333,6 +387,15 @@ int run_receive(int argc, char** argv) {
   std::vector<proto::region_measurement> regions(proto::max_measurement_regions);
   scan_data cur;
   bool in_scan = false;
+  // Scans whose profiles are all in but whose scan-end has not come yet: the head analyses a
+  // scan while the next one runs, so its measurement and scan-end come during the next scan.
+  std::deque<scan_data> closed;
+  constexpr std::size_t max_closed = 4;
+  bool have_measurement = false;  // the measurement just before a scan-end
+  proto::measurement_header pending_mh{};
+  std::vector<proto::region_measurement> pending_regions;
+  bool have_health = false;
+  proto::health_message last_health{};
   std::uint64_t messages_rejected = 0;
   std::int64_t saved = 0;
   std::size_t cmd_sent = 0;
@@ -378,7 +441,11 @@ int run_receive(int argc, char** argv) {
         const result<proto::profile_header> h = proto::decode_profile(f, points.data(), points.size());
         if (!h) { ++messages_rejected; return; }
         if (h->flags & proto::profile_flags::scan_start) {
-          cur = scan_data{};  // a partial scan before this one is dropped
+          if (in_scan && !cur.profiles.empty()) {  // waits for its scan-end (or is dropped)
+            closed.push_back(std::move(cur));
+            if (closed.size() > max_closed) closed.pop_front();
+          }
+          cur = scan_data{};
           in_scan = true;
         } else if (!in_scan) {
           return;  // the middle of a scan that started before we joined
@@ -398,27 +465,57 @@ int run_receive(int argc, char** argv) {
         const result<proto::measurement_header> m =
             proto::decode_measurement(f.payload, f.payload_bytes, regions.data(), regions.size());
         if (!m) { ++messages_rejected; return; }
-        if (!in_scan) return;
-        cur.mh = *m;
-        cur.regions.clear();
-        for (std::size_t k = 0; k < m->region_count; ++k) cur.regions.push_back(regions[k]);
-        cur.measured = true;
+        // Its scan is the one of the scan-end that follows it.
+        pending_mh = *m;
+        pending_regions.assign(regions.begin(), regions.begin() + m->region_count);
+        have_measurement = true;
+        return;
+      }
+      case proto::message_type::health: {
+        const result<proto::health_message> hm = proto::decode_health(f);
+        if (!hm) { ++messages_rejected; return; }
+        last_health = *hm;
+        have_health = true;
         return;
       }
       case proto::message_type::scan_end: {
         const result<proto::scan_end_message> e = proto::decode_scan_end(f);
         if (!e) { ++messages_rejected; return; }
-        if (!in_scan || cur.profiles.empty() || cur.profiles.front().h.sequence != e->first_sequence) {
+        const bool measurement = have_measurement;
+        have_measurement = false;
+        // The scan it closes: its first profile received lies in first_sequence ..
+        // first_sequence + frame_count - 1 (the first frames may have been lost).
+        const auto of_this_scan = [&](const scan_data& d) {
+          return !d.profiles.empty() &&
+                 static_cast<std::uint32_t>(d.profiles.front().h.sequence - e->first_sequence) < e->frame_count;
+        };
+        scan_data done;
+        if (in_scan && of_this_scan(cur)) {
           in_scan = false;
-          return;
+          done = std::move(cur);
+          cur = scan_data{};
+        } else {
+          auto it = closed.begin();
+          while (it != closed.end() && !of_this_scan(*it)) ++it;
+          if (it == closed.end()) return;  // a scan we did not see start
+          done = std::move(*it);
+          closed.erase(it);
         }
-        in_scan = false;
         if (saved >= scans) return;
-        cur.end = *e;
-        if (!cur.measured) cur.regions.clear();
-        // Profiles lost at the end of the scan count as gaps too.
+        done.end = *e;
+        done.measured = measurement && (e->flags & proto::scan_end_flags::measured) != 0;
+        if (done.measured) {
+          done.mh = pending_mh;
+          done.regions = pending_regions;
+        } else {
+          done.regions.clear();
+        }
+        done.have_health = have_health;
+        done.health = last_health;
+        // Profiles lost at the start and the end of the scan count as gaps too.
+        done.sequence_gaps += done.profiles.front().h.sequence - e->first_sequence;
         const std::uint32_t last = e->first_sequence + e->frame_count - 1;
-        if (cur.profiles.back().h.sequence != last) cur.sequence_gaps += last - cur.profiles.back().h.sequence;
+        if (done.profiles.back().h.sequence != last) done.sequence_gaps += last - done.profiles.back().h.sequence;
         if (!make_dir(out_dir)) {
           std::fprintf(stderr, "\nridgeline receive: %s: %s\n", out_dir.c_str(), std::strerror(errno));
           failed = true;
@@ -426,7 +523,7 @@ int run_receive(int argc, char** argv) {
         }
         const std::string dir = out_dir + "/scan_" + std::to_string(saved);
         double measured = 0.0;
-        const std::string err = write_scan(dir, cur, decoder->counters(), messages_rejected, measured);
+        const std::string err = write_scan(dir, done, decoder->counters(), messages_rejected, measured);
         if (!err.empty()) {
           std::fprintf(stderr, "\nridgeline receive: %s\n", err.c_str());
           failed = true;
@@ -434,16 +531,17 @@ int run_receive(int argc, char** argv) {
         }
         if (!quiet) std::fputs("\r\033[K", stderr);
         std::size_t without_volume = 0;
-        for (const proto::region_measurement& r : cur.regions)
+        for (const proto::region_measurement& r : done.regions)
           if (!r.has(proto::region_flags::volume_present)) ++without_volume;
         std::printf("scan %u: %zu profiles (%llu missing), %zu region(s), measured volume %.4f mm3", e->scan_id,
-                    cur.profiles.size(), static_cast<unsigned long long>(cur.sequence_gaps), cur.regions.size(), measured);
+                    done.profiles.size(), static_cast<unsigned long long>(done.sequence_gaps), done.regions.size(), measured);
         if (without_volume > 0) std::printf(" (%zu region(s) without a volume: not measured)", without_volume);
         if (e->flags & proto::scan_end_flags::true_volume_present) {
           const double t = static_cast<double>(e->true_volume_um3) * 1e-9;
           std::printf(", true volume %.4f mm3 (%+.2f %%)", t, t > 0 ? 100.0 * (measured - t) / t : 0.0);
         }
         std::printf("; picture %s/preview.png\n", dir.c_str());
+        if (saved + 1 >= scans) std::printf("%s\n", have_health ? health_line(last_health).c_str() : "head health: no health message received yet");
         std::fflush(stdout);
         ++saved;
         return;

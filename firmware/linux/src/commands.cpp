@@ -36,7 +36,7 @@ std::size_t handle_command(command_context& c, const std::uint8_t* payload, std:
   settings = next;
   c.session.set_thresholds(settings.thresholds);  // from the next scan on
   if (was_running && !settings.running) {
-    c.session.abandon();  // the scan in progress is abandoned: no scan_end, receivers drop it
+    c.abandon_scan = true;  // the scan in progress is abandoned: no scan_end, receivers drop it
     c.source.restart_scan();
   }
   if (!was_running && settings.running) c.trigger.restart(port::monotonic_now_ns());

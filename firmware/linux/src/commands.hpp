@@ -2,7 +2,8 @@
 // of the settings) and the head's own: a trigger mode it was not set up for is not_available,
 // thresholds the extractor refuses are out_of_range, an exposure the source cannot set is
 // not_available; a refused command changes nothing. An accepted one is applied: thresholds
-// from the next scan on, stop abandons the scan in progress, start restarts the free-run timer.
+// from the next scan on, stop abandons the scan in progress (abandon_scan), start restarts the
+// free-run timer. The caller runs it with the acquisition paused (head.cpp).
 #ifndef RIDGELINE_HEAD_COMMANDS_HPP
 #define RIDGELINE_HEAD_COMMANDS_HPP
 
@@ -28,6 +29,9 @@ struct command_context {
   std::size_t cal_blob_bytes;
   std::uint32_t serial_number;
   head_counters& counters;
+  /// Set by an accepted stop: the caller abandons the scan in progress where the frame stream
+  /// stands (the frames already queued belong to it).
+  bool abandon_scan = false;
 };
 
 /// Handles one command payload; the reply frame's bytes in reply_buf[0, reply_capacity) (0

@@ -1,17 +1,36 @@
-// ridgeline-head: the head firmware's setup and one loop (head.hpp describes it) over its stages:
-// sources.hpp, trigger.hpp, scan_session.hpp, commands.hpp, links.hpp.
+// ridgeline-head: the head firmware's setup and its three threads (head.hpp describes them;
+// firmware/linux/README.md "Threads") over its stages: sources.hpp, trigger.hpp,
+// frame_queue.hpp, scan_session.hpp, commands.hpp, links.hpp.
+//
+// Who owns what:
+//   acquisition thread: the trigger, the source, the settings it reads (running, trigger,
+//     exposure) and the frame queue's producer side; it never waits on the processing.
+//   processing thread (the caller of run()): the queue's consumer side, the scan session (the
+//     per-frame chain, encoding), every sink and link (TCP server, UART: single-threaded port
+//     objects, only this thread calls them), the commands and the health messages.
+//   analysis thread (inside scan_session): one finished map at a time; its results go back to
+//     the processing thread, which sends them.
+// A command runs on the processing thread with the acquisition paused at the top of its loop
+// (between two frames), so the source, the trigger and the settings have one user at a time.
 #include "ridgeline/head/head.hpp"
 
+#include <sys/prctl.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include "ridgeline/calib/calib_blob.hpp"
 #include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/proto/protocol.hpp"
 #include "commands.hpp"
+#include "frame_queue.hpp"
 #include "links.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
@@ -29,22 +48,40 @@ struct head::impl final : command_handler {
   std::uint8_t cal_blob[calib::calibration_blob_bytes] = {};
   std::int32_t frames_per_scan = 0, pitch_um = 0;
   trigger_scheduler trigger;
+  frame_queue queue;
   scan_session session;
   links link;
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
 
-  std::uint64_t pending_dropped = 0;  // frames lost before the next frame the session gets
-
-  std::int64_t start_ns = 0, next_health_ns = 0;
+  std::int64_t start_ns = 0, next_health_ns = 0, last_service_ns = 0;
   head_counters counters{};
-  bool device_failed = false;
+  std::atomic<bool> device_failed{false};
+
+  // The acquisition thread and its hand-shakes (ctl_m guards paused and acq_running).
+  std::thread acq;
+  std::mutex ctl_m;
+  std::condition_variable ctl_cv;
+  std::atomic<bool> acq_stop{false}, pause_req{false}, acq_done{false};
+  bool paused = false, acq_running = false;
+  // The acquisition's own (or the processing's while the acquisition is paused or done).
+  std::uint64_t lost_pending = 0;  // frames lost since the last queued frame
+  std::int32_t scan_captured = 0;  // frames of the scan in progress captured, lost or not
+  std::int64_t scans_captured = 0;
+  bool abandon_next = false;
+  bool oversize_reported = false;
 
   io::outcome setup(const head_options& o);
-  void send_all(const std::uint8_t* bytes, std::size_t n);
-  void capture(std::int64_t trigger_ns, std::int64_t encoder_count);
+  void acquisition_loop() noexcept;
+  void capture(std::int64_t trigger_ns, std::int64_t encoder_count) noexcept;
+  void count_captured(std::uint64_t n) noexcept;
+  void process(queued_frame& f) noexcept;
+  void service_links(std::int64_t now) noexcept;
   void send_health(std::int64_t now);
+  void pause_acquisition();
+  void resume_acquisition();
+  void stop_acquisition();
   std::size_t handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply,
                      std::size_t capacity) override;
 };
@@ -92,13 +129,26 @@ io::outcome head::impl::setup(const head_options& o) {
   if (io::outcome e = trigger.open(o.trigger); !e.ok()) return e;
   settings.trigger.mode = trigger.mode();
 
-  // The chain and its map.
+  // The frame queue: slots of the calibration's image size (a frame of another size is refused).
+  const std::size_t frame_bytes =
+      static_cast<std::size_t>(std::max(cal.image_width_px, 1)) * static_cast<std::size_t>(std::max(cal.image_height_px, 1));
+  if (io::outcome e = queue.open(o.frame_queue, frame_bytes); !e.ok()) return e;
+
+  // The chain and its maps.
   scan_session_config sc;
   if (io::outcome e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc); !e.ok())
     return e;
   sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
   limits.max_level_dn = 255;  // 8-bit frames
   if (io::outcome e = session.open(sc, link.sink(), counters); !e.ok()) return e;
+  session.set_result_callback([](void* q) { static_cast<frame_queue*>(q)->wake(); }, &queue);
+  if (o.analysis_wait_frames > 0)
+    session.set_wait_callback(
+        [](void* p) {
+          const impl& h = *static_cast<const impl*>(p);
+          return h.queue.depth() < std::min<std::size_t>(h.opt.analysis_wait_frames, h.queue.capacity());
+        },
+        this);
   settings.thresholds = session.thresholds();
 
   // Links.
@@ -111,101 +161,274 @@ io::outcome head::impl::setup(const head_options& o) {
   return {};
 }
 
-void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) { (void)link.sink().send_frame(bytes, n); }
+// ---- The acquisition thread ------------------------------------------------------------------
 
-void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
+void head::impl::count_captured(std::uint64_t n) noexcept {
+  // The scans keep the source's boundaries whatever was lost (scan_session::note_dropped).
+  const std::uint64_t total = static_cast<std::uint64_t>(scan_captured) + n;
+  const std::uint64_t fps = static_cast<std::uint64_t>(frames_per_scan);
+  scans_captured += static_cast<std::int64_t>(total / fps);
+  scan_captured = static_cast<std::int32_t>(total % fps);
+  if (total >= fps && scan_captured == 0) source->restart_scan();
+}
+
+void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) noexcept {
   port::frame_info info;
   image_view<std::uint8_t> img;
   const std::int64_t t0 = monotonic_now_ns();
-  const status s = source->next_frame(1000000000LL, info, img);
+  // A bounded wait, so that a command or the stop is seen within 50 ms without frames.
+  const status s = source->next_frame(50000000LL, info, img);
   const std::int64_t t1 = monotonic_now_ns();
   counters.render_ns += t1 - t0;
   if (s == status::timeout) return;
   if (s != status::ok) {
-    if (s == status::bad_format) { ++pending_dropped; ++counters.frames_dropped; return; }
+    if (s == status::bad_format) {
+      ++counters.frames_unreadable;
+      ++lost_pending;
+      count_captured(1);
+      return;
+    }
     std::fprintf(stderr, "ridgeline-head: frame source failed: %.*s\n", static_cast<int>(source->last_error().size()),
                  source->last_error().data());
     device_failed = true;
     return;
   }
   ++counters.frames;
-  counters.frames_dropped += info.dropped_before;
-  session.note_dropped(pending_dropped + info.dropped_before);
-  pending_dropped = 0;
-  frame_meta m;
-  m.timestamp_ns = info.timestamp_ns != 0 ? info.timestamp_ns : trigger_ns;
-  m.encoder_count = encoder_count;
-  m.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
-  const result<frame_outcome> r = session.push_frame(img, m);
+  if (info.dropped_before != 0) {
+    counters.frames_dropped += info.dropped_before;
+    if (session.analysing()) counters.frames_lost_in_analysis += info.dropped_before;
+    lost_pending += info.dropped_before;
+    count_captured(info.dropped_before);
+  }
+  queued_frame* q = queue.begin_push();
+  if (q == nullptr) {  // the processing is behind: this frame is lost, acquisition goes on
+    ++counters.frames_queue_full;
+    if (session.analysing()) ++counters.frames_lost_in_analysis;
+    ++lost_pending;
+    count_captured(1);
+    return;
+  }
+  if (!q->assign(img)) {
+    if (!oversize_reported)
+      std::fprintf(stderr, "ridgeline-head: a %d x %d frame is larger than the calibration's %d x %d: dropped\n",
+                   img.width_px(), img.height_px(), cal.image_width_px, cal.image_height_px);
+    oversize_reported = true;
+    ++counters.frames_unreadable;  // counted as the source's unreadable frames
+    ++lost_pending;
+    count_captured(1);
+    return;
+  }
+  q->meta.timestamp_ns = info.timestamp_ns != 0 ? info.timestamp_ns : trigger_ns;
+  q->meta.encoder_count = encoder_count;
+  q->meta.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
+  q->lost_before = lost_pending;
+  q->abandon_before = abandon_next;
+  lost_pending = 0;
+  abandon_next = false;
+  counters.copy_ns += monotonic_now_ns() - t1;
+  queue.commit_push();
+  ++counters.frames_queued;
+  count_captured(1);
+}
+
+void head::impl::acquisition_loop() noexcept {
+  // Short waits to the next free-run trigger are slept precisely (the default timer slack of
+  // 50 us is half a 10 kHz period).
+  (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0, 0, 0);
+  while (!acq_stop.load()) {
+    if (pause_req.load()) {
+      std::unique_lock<std::mutex> lk(ctl_m);
+      paused = true;
+      ctl_cv.notify_all();
+      ctl_cv.wait(lk, [&] { return !pause_req.load() || acq_stop.load(); });
+      paused = false;
+      continue;
+    }
+    if (device_failed.load()) break;
+    if (opt.max_scans > 0 && scans_captured >= opt.max_scans) break;  // every frame of the last scan is in
+    std::int64_t now = monotonic_now_ns();
+    std::int64_t wait = 5000000;
+    if (settings.running) {
+      const bool paced = source->paced_by_head();
+      trigger_due due;
+      if (trigger.poll(now, settings.trigger, paced, due, wait)) {
+        capture(due.trigger_ns, due.encoder_count);
+        now = monotonic_now_ns();
+        trigger.captured(now, settings.trigger);
+        wait = trigger.wait_ns(now, paced);
+      }
+    }
+    if (wait > 0) {
+      std::unique_lock<std::mutex> lk(ctl_m);
+      ctl_cv.wait_for(lk, std::chrono::nanoseconds(wait), [&] { return pause_req.load() || acq_stop.load(); });
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lk(ctl_m);
+    acq_running = false;
+    acq_done = true;
+  }
+  ctl_cv.notify_all();
+  queue.wake();
+}
+
+void head::impl::pause_acquisition() {
+  std::unique_lock<std::mutex> lk(ctl_m);
+  if (!acq_running) return;
+  pause_req = true;
+  ctl_cv.notify_all();
+  ctl_cv.wait(lk, [&] { return paused || !acq_running; });
+}
+
+void head::impl::resume_acquisition() {
+  {
+    std::lock_guard<std::mutex> lk(ctl_m);
+    pause_req = false;
+  }
+  ctl_cv.notify_all();
+}
+
+void head::impl::stop_acquisition() {
+  {
+    std::lock_guard<std::mutex> lk(ctl_m);
+    acq_stop = true;
+  }
+  ctl_cv.notify_all();
+  if (acq.joinable()) acq.join();  // within one next_frame (at most its 50 ms wait) or one render
+}
+
+// ---- The processing thread -------------------------------------------------------------------
+
+void head::impl::process(queued_frame& f) noexcept {
+  if (f.abandon_before) session.abandon();
+  session.note_dropped(f.lost_before);
+  const result<frame_outcome> r = session.push_frame(f.view(), f.meta);
   if (!r) {
     std::fprintf(stderr, "ridgeline-head: the chain refused the thresholds; the previous ones are kept\n");
     device_failed = true;
-    return;
   }
-  if (r->scan_ended) source->restart_scan();
+}
+
+void head::impl::service_links(std::int64_t now) noexcept {
+  link.service(0);
+  last_service_ns = now;
 }
 
 void head::impl::send_health(std::int64_t now) {
+  const head_counters& k = counters;
   proto::health_message h;
   h.uptime_ms = static_cast<std::uint64_t>((now - start_ns) / 1000000);
-  h.frames_captured = counters.frames;
-  h.frames_dropped = counters.frames_dropped;
+  // Read downstream first, so that no stage shows more out than in.
+  h.scans_measured = static_cast<std::uint32_t>(k.scans_measured);
+  h.scans_unmeasured = static_cast<std::uint32_t>(k.scans_unmeasured);
+  h.scans_analysis_busy = static_cast<std::uint32_t>(k.scans_analysis_busy);
+  h.frames_processed = k.frames_processed;
+  h.dropped_chain = k.frames_failed;
+  h.dropped_unsent = k.frames_unsent;
+  h.frames_queued = k.frames_queued;
+  h.dropped_queue_full = k.frames_queue_full;
+  h.dropped_source = k.frames_dropped;
+  h.dropped_unreadable = k.frames_unreadable;
+  h.frames_captured = k.frames + h.dropped_source + h.dropped_unreadable;
+  h.frames_dropped = h.dropped_source + h.dropped_unreadable + h.dropped_queue_full + h.dropped_chain + h.dropped_unsent;
+  h.frame_queue_depth = static_cast<std::uint16_t>(std::min<std::size_t>(queue.depth(), 65535));
+  h.frame_queue_capacity = static_cast<std::uint16_t>(std::min<std::size_t>(queue.capacity(), 65535));
+  h.analyses_in_flight = static_cast<std::uint8_t>(session.analyses_in_flight());
+  const port::sink_counters sc = link.sink().counters();
+  h.link_dropped = sc.frames_dropped;
   const link_stats ls = link.stats();
   const std::size_t queued = ls.fullest_queue_bytes;
   h.frames_rejected = ls.frames_rejected;
-  const std::size_t per_frame = counters.profiles_sent > 0 ? counters.profile_bytes / counters.profiles_sent : 1;
+  const std::size_t per_frame = k.profiles_sent > 0 ? k.profile_bytes / k.profiles_sent : 1;
   h.queue_depth_frames = static_cast<std::uint16_t>(std::min<std::size_t>(queued / std::max<std::size_t>(per_frame, 1), 65535));
   h.queue_capacity_frames = static_cast<std::uint16_t>(
       std::min<std::size_t>(static_cast<std::size_t>(opt.queue_kb) * 1024u / std::max<std::size_t>(per_frame, 1), 65535));
-  std::uint8_t buf[128];
+  std::uint8_t buf[proto::frame_overhead_bytes + proto::health_payload_bytes + 16];
   const result<std::size_t> n = proto::encode_health(h, buf, sizeof buf);
   if (n) {
-    send_all(buf, *n);
+    (void)link.sink().send_frame(buf, *n);
     ++counters.health_sent;
   }
 }
 
 std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply,
                                std::size_t capacity) {
+  // The processing thread, inside link.service(): the acquisition waits at the top of its loop.
+  pause_acquisition();
   command_context c{settings, limits, session, *source, trigger, cal_blob, sizeof cal_blob, opt.serial_number, counters};
-  return ridgeline::head::handle_command(c, payload, bytes, reply, capacity);
+  const std::size_t n = ridgeline::head::handle_command(c, payload, bytes, reply, capacity);
+  if (c.abandon_scan) {
+    abandon_next = true;  // at the next queued frame: the frames queued before the stop are the old scan's
+    scan_captured = 0;
+    lost_pending = 0;
+  }
+  resume_acquisition();
+  return n;
 }
 
 head::head() : impl_(std::make_unique<impl>()) {}
-head::~head() = default;
+head::~head() {
+  if (impl_) impl_->stop_acquisition();
+}
 
 io::outcome head::open(const head_options& o) { return impl_->setup(o); }
 
 int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
   impl& s = *impl_;
-  const std::int64_t slice_ns = 5000000;
-  while (!stop.load() && !s.device_failed &&
-         !(s.opt.max_scans > 0 && static_cast<std::int64_t>(s.counters.scans_completed) >= s.opt.max_scans)) {
+  if (s.acq.joinable() || s.acq_done) return 1;  // run() once per open()
+  {
+    std::lock_guard<std::mutex> lk(s.ctl_m);
+    s.acq_running = true;
+  }
+  s.acq = std::thread([&s] { s.acquisition_loop(); });
+  const std::int64_t service_ns = 1000000;  // the links are polled at least every 1 ms
+  bool tail_noted = false;
+  while (!stop.load() && !s.device_failed.load()) {
     std::int64_t now = monotonic_now_ns();
-    std::int64_t wait = slice_ns;
-    if (s.settings.running) {
-      const bool paced = s.source->paced_by_head();
-      trigger_due due;
-      if (s.trigger.poll(now, s.settings.trigger, paced, due, wait)) {
-        s.capture(due.trigger_ns, due.encoder_count);
-        now = monotonic_now_ns();
-        s.trigger.captured(now, s.settings.trigger);
-        wait = s.trigger.wait_ns(now, paced);
-      }
+    const std::int64_t wait = std::max<std::int64_t>(
+        std::min(s.next_health_ns - now, s.last_service_ns + service_ns - now), 0);
+    if (queued_frame* f = s.queue.front(wait)) {
+      s.process(*f);
+      s.queue.pop();
     }
+    (void)s.session.poll_results();
     now = monotonic_now_ns();
+    // The links after every frame would be a poll() per profile: every 200 us is enough for
+    // the queued bytes (send_frame writes what the kernel takes at once).
+    if (now - s.last_service_ns >= 200000 || s.queue.depth() == 0) s.service_links(now);
     if (now >= s.next_health_ns) {
       s.send_health(now);
       s.next_health_ns += static_cast<std::int64_t>(s.opt.health_ms) * 1000000;
       if (s.next_health_ns < now) s.next_health_ns = now + static_cast<std::int64_t>(s.opt.health_ms) * 1000000;
     }
-    wait = std::min(wait, std::max<std::int64_t>(s.next_health_ns - now, 0));
-    s.link.service(wait);
+    if (s.acq_done.load() && s.queue.depth() == 0) {
+      // The acquisition ended (max_scans, a device failure): the last scan's lost tail, the
+      // analysis in flight, then out.
+      if (!tail_noted) {
+        s.session.note_dropped(s.lost_pending);
+        (void)s.session.end_lost_scan();
+        tail_noted = true;
+      }
+      if (s.session.analyses_in_flight() == 0) break;
+    }
   }
-  // Shutdown: the queues get a bounded time to drain.
+  // Shutdown: the acquisition thread first (bounded by one next_frame), then what it queued,
+  // then the analysis in flight (bounded by one analysis), then the links' queues get a
+  // bounded time to drain.
+  s.stop_acquisition();
+  while (queued_frame* f = s.queue.front(0)) {
+    if (!s.device_failed.load()) s.process(*f);
+    else ++s.counters.frames_failed;  // a failed chain takes nothing more: counted, not sent
+    s.queue.pop();
+  }
+  if (!tail_noted) {
+    s.session.note_dropped(s.lost_pending);
+    (void)s.session.end_lost_scan();
+  }
+  (void)s.session.finish_analysis(5000000000LL);
   (void)s.source->stop();
   s.link.flush_and_close(flush_timeout_ms);
-  return s.device_failed ? 1 : 0;
+  return s.device_failed.load() ? 1 : 0;
 }
 
 std::uint16_t head::tcp_port() const noexcept { return impl_->link.tcp_port(); }

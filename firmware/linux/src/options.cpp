@@ -156,6 +156,10 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "health-ms") return int_opt(10, 3600000, o.health_ms);
   if (key == "max-clients") return int_opt(1, 64, o.max_clients);
   if (key == "queue-kb") return int_opt(16, 1 << 20, o.queue_kb);
+  if (key == "frame-queue") return int_opt(1, 4096, o.frame_queue);
+  if (key == "analysis-wait-frames") return int_opt(0, 4096, o.analysis_wait_frames);
+  if (key == "sim-width-px") return int_opt(64, 4096, o.sim_width_px);
+  if (key == "sim-height-px") return int_opt(16, 4096, o.sim_height_px);
   if (key == "serial-number") return int_opt(0, 0xFFFFFFFFll, o.serial_number);
   if (key == "stopped") return bool_opt(o.start_stopped);
   if (key == "max-scans") return int_opt(0, INT64_MAX, o.max_scans);
@@ -212,6 +216,8 @@ const char* usage_text() noexcept {
          "                      stripe (default 0: off; see --material transparent)\n"
          "  --sim-seed S        noise seed (scan k uses S + k; default 1)\n"
          "  --sim-prerender B   render one scan at start and replay it (default off)\n"
+         "  --sim-width-px N    the simulator's frame width (default 640)\n"
+         "  --sim-height-px N   its rows; below 3/4 of the width, a window on the laser line (default 480)\n"
          "  --cell-um D         depth-map cell across the scan, um (default 100)\n"
          "  --threshold-um T    segmentation threshold (default 50)\n"
          "  --min-area-mm2 A    smallest region (default 0.5)\n"
@@ -232,6 +238,9 @@ const char* usage_text() noexcept {
          "  --health-ms N       health period (default 1000)\n"
          "  --max-clients N     TCP clients (default 4)\n"
          "  --queue-kb N        transmit queue per client and of the serial port, KiB (default 1024)\n"
+         "  --frame-queue N     frames between the acquisition and the processing (default 64)\n"
+         "  --analysis-wait-frames N  a scan ending while the previous one is analysed waits while\n"
+         "                      fewer than N frames are queued (default 0: it goes out unmeasured)\n"
          "  --serial-number N   reported by read_version (default 1)\n"
          "  --stopped B         start stopped, wait for a start command (default off)\n"
          "  --max-scans N       exit 0 after N scans (default 0: run until stopped)\n"

@@ -2,9 +2,13 @@
 #include "scan_session.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
@@ -22,19 +26,17 @@ constexpr std::size_t max_width_cells = static_cast<std::size_t>(max_map_width_c
 constexpr std::size_t max_regions = 64;
 
 /// The measuring chain (measure/scan_volume.hpp).
-using chain_type = scan_volume<std::uint8_t, max_line_px, max_lines, max_width_cells, 16384, 4096>;
+constexpr std::size_t max_runs = 16384, max_labels = 4096;
+using chain_type = scan_volume<std::uint8_t, max_line_px, max_lines, max_width_cells, max_runs, max_labels>;
 
 }  // namespace
 
 struct scan_session::state {
   scan_session_config cfg{};
   chain_type chain;
-  std::vector<std::int32_t> cells;
-  std::vector<std::uint8_t> mask;
-  depth_map map{};
-  std::vector<std::int32_t> built_cells;
-  scan_region regions[max_regions];
-  proto::region_measurement wire_regions[max_regions];
+  std::vector<std::int32_t> cells[2];  // the two maps: one filled, the other analysed
+  depth_map maps[2]{};
+  int filling = 0;                     // the map the chain fills
   std::vector<std::uint8_t> tx;              // one encoded frame
   std::vector<proto::profile_point> points;  // one profile's points, in counts
   std::vector<profile_point_um> sent;        // the same as a receiver reads them, um
@@ -47,6 +49,34 @@ struct scan_session::state {
   std::int32_t index = 0;      // frames of the scan so far
   std::uint32_t last_sequence = 0;
   std::uint64_t last_timestamp_ns = 0;
+};
+
+/// The analysis thread and what passes between it and the caller (under m).
+struct scan_session::worker {
+  std::thread thread;
+  std::mutex m;
+  std::condition_variable cv;       // the worker waits for a job or the stop
+  std::condition_variable done_cv;  // finish_analysis waits for the results
+  bool stop = false, hold = false;
+  // The job: a finished map, its scan-end (all but the measured flag) and the analysis' rules.
+  bool job = false, running = false;
+  int job_map = 0;
+  proto::scan_end_message end{};
+  std::uint32_t last_sequence = 0;
+  std::uint64_t last_timestamp_ns = 0;
+  scan_analysis_config analysis{};
+  // The results: the measurement and scan-end frames, ready to send.
+  bool ready = false, measured = false;
+  std::vector<std::uint8_t> measurement_frame, end_frame;
+  std::size_t measurement_bytes = 0, end_bytes = 0;
+  // The worker's own storage.
+  depth_segmenter<max_runs, max_labels> seg;
+  scan_region regions[max_regions];
+  proto::region_measurement wire_regions[max_regions];
+  std::vector<std::uint8_t> mask;
+  std::vector<std::int32_t> built_cells;
+  bool quiet = true;
+  double true_volume_mm3 = -1.0;
 };
 
 io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
@@ -83,24 +113,27 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
 }
 
 scan_session::scan_session() = default;
-scan_session::~scan_session() = default;
+
 
 io::outcome scan_session::open(const scan_session_config& c, port::message_sink& sink, head_counters& counters) {
   if (c.map_width_cells <= 0 || c.map_width_cells > static_cast<std::int32_t>(max_width_cells))
     return io::outcome::failure(status::too_large, "the depth map is " + std::to_string(c.map_width_cells) +
                                                    " cells wide, at most " + std::to_string(max_width_cells));
   if (c.frames_per_scan <= 0) return io::outcome::failure(status::invalid_argument, "a scan needs at least one frame");
+  if (w_) return io::outcome::failure(status::out_of_order, "the scan session is already open");
   s_ = std::make_unique<state>();
   state& s = *s_;
   s.cfg = c;
-  s.cells.assign(static_cast<std::size_t>(c.map_width_cells) * static_cast<std::size_t>(c.frames_per_scan),
-                 depth_invalid_um);
-  s.mask.assign(s.cells.size(), 0);
-  const result<depth_map> m = depth_map::create(s.cells.data(), c.map_width_cells, c.frames_per_scan,
-                                                c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
-  if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
-  s.map = *m;
-  if (const status st = s.chain.begin(c.cal, s.map, c.chain); st != status::ok)
+  const std::size_t cells = static_cast<std::size_t>(c.map_width_cells) * static_cast<std::size_t>(c.frames_per_scan);
+  for (int k = 0; k < 2; ++k) {
+    s.cells[k].assign(cells, depth_invalid_um);
+    const result<depth_map> m = depth_map::create(s.cells[k].data(), c.map_width_cells, c.frames_per_scan,
+                                                  c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
+    if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
+    s.maps[k] = *m;
+  }
+  s.filling = 0;
+  if (const status st = s.chain.begin(c.cal, s.maps[0], c.chain); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
                 ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
@@ -111,10 +144,155 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
   s.tx.assign(std::max(proto::max_encoded_frame_bytes(proto::profile_payload_bytes(max_lines, true)),
                        proto::max_encoded_frame_bytes(proto::measurement_payload_bytes(max_regions))),
               0);
+  auto w = std::make_unique<worker>();
+  w->mask.assign(cells, 0);
+  w->quiet = c.quiet;
+  w->true_volume_mm3 = c.true_volume_mm3;
+  w->measurement_frame.assign(proto::max_encoded_frame_bytes(proto::measurement_payload_bytes(max_regions)), 0);
+  w->end_frame.assign(proto::max_encoded_frame_bytes(proto::scan_end_payload_bytes), 0);
   sink_ = &sink;
   counters_ = &counters;
   active_ = false;
+  w_ = std::move(w);
+  w_->thread = std::thread([this] { analysis_loop(); });
   return {};
+}
+
+scan_session::~scan_session() {
+  if (!w_) return;
+  {
+    std::lock_guard<std::mutex> lk(w_->m);
+    w_->stop = true;
+    w_->hold = false;
+  }
+  w_->cv.notify_all();
+  w_->thread.join();
+}
+
+void scan_session::hold_analysis(bool on) noexcept {
+  {
+    std::lock_guard<std::mutex> lk(w_->m);
+    w_->hold = on;
+  }
+  w_->cv.notify_all();
+}
+
+std::size_t scan_session::analyses_in_flight() const noexcept {
+  std::lock_guard<std::mutex> lk(w_->m);
+  return static_cast<std::size_t>(w_->job) + static_cast<std::size_t>(w_->running) + static_cast<std::size_t>(w_->ready);
+}
+
+void scan_session::analysis_loop() noexcept {
+  worker& w = *w_;
+  state& s = *s_;
+  std::unique_lock<std::mutex> lk(w.m);
+  for (;;) {
+    w.cv.wait(lk, [&] { return (w.job && !w.hold) || (w.stop && !w.job); });
+    if (!w.job) return;  // stopped with nothing left
+    w.job = false;
+    w.running = true;
+    const int k = w.job_map;
+    proto::scan_end_message e = w.end;
+    const scan_analysis_config cfg = w.analysis;
+    const std::uint32_t last_sequence = w.last_sequence;
+    const std::uint64_t last_timestamp_ns = w.last_timestamp_ns;
+    lk.unlock();
+
+    // The map s.maps[k] is this thread's until the result is handed back.
+    const std::int64_t t0 = monotonic_now_ns();
+    const depth_map& map = s.maps[k];
+    if (keep_built_) {
+      w.built_cells.resize(s.cells[k].size());  // allocates once (a test's option)
+      std::copy(s.cells[k].begin(), s.cells[k].end(), w.built_cells.begin());
+      built_map_ = *depth_map::create(w.built_cells.data(), map.width_cells(), map.height_cells(), map.width_cells(),
+                                      map.dx_um(), map.dy_um(), map.x0_um(), map.y0_um());
+    }
+    const result<scan_volume_result> r =
+        analyse_scan_map(map, cfg, w.seg, w.regions, max_regions, w.mask.data(), w.mask.size());
+    std::size_t mbytes = 0;
+    double total_mm3 = 0.0;
+    if (r) {
+      proto::measurement_header mh;
+      mh.sequence = last_sequence;
+      mh.timestamp_ns = last_timestamp_ns;
+      mh.region_count = static_cast<std::uint16_t>(r->regions_written);
+      for (std::size_t j = 0; j < r->regions_written; ++j) {
+        w.wire_regions[j] = proto::to_region_measurement(static_cast<std::uint16_t>(j), w.regions[j].measure,
+                                                         w.regions[j].volume_with_rim_mm3);
+        total_mm3 += w.regions[j].volume_with_rim_mm3;
+      }
+      const result<std::size_t> n = proto::encode_measurement(mh, w.wire_regions, r->regions_written,
+                                                              w.measurement_frame.data(), w.measurement_frame.size());
+      if (n) {
+        mbytes = *n;
+        e.flags |= proto::scan_end_flags::measured;
+      }
+    }
+    const result<std::size_t> n = proto::encode_scan_end(e, w.end_frame.data(), w.end_frame.size());
+    counters_->finish_ns += monotonic_now_ns() - t0;
+    if (!w.quiet) {
+      if (r)
+        std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles from sequence %u, %zu region(s), %.4f mm3%s\n",
+                     e.scan_id, e.frame_count, e.first_sequence, r->regions_written, total_mm3,
+                     w.true_volume_mm3 >= 0.0 ? (" (true " + std::to_string(w.true_volume_mm3) + " mm3)").c_str() : "");
+      else
+        std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles, not measured: %s\n", e.scan_id, e.frame_count,
+                     to_string(r.error()));
+    }
+
+    lk.lock();
+    w.measured = mbytes > 0;
+    w.measurement_bytes = mbytes;
+    w.end_bytes = n ? *n : 0;
+    w.running = false;
+    w.ready = true;
+    analysing_ = false;
+    w.done_cv.notify_all();
+    if (notify_ != nullptr) notify_(notify_ctx_);
+  }
+}
+
+std::size_t scan_session::poll_results() noexcept {
+  worker& w = *w_;
+  std::unique_lock<std::mutex> lk(w.m);
+  if (!w.ready) return 0;
+  // The frames are not touched by the worker until the next job, which only this thread gives.
+  const bool measured = w.measured;
+  const std::size_t mb = w.measurement_bytes, eb = w.end_bytes;
+  w.ready = false;
+  lk.unlock();
+  const std::int64_t t0 = monotonic_now_ns();
+  if (mb > 0) (void)sink_->send_frame(w.measurement_frame.data(), mb);
+  if (eb > 0) (void)sink_->send_frame(w.end_frame.data(), eb);
+  counters_->send_ns += monotonic_now_ns() - t0;
+  ++counters_->scans_completed;
+  if (measured) ++counters_->scans_measured;
+  else ++counters_->scans_unmeasured;
+  return 1;
+}
+
+bool scan_session::finish_analysis(std::int64_t timeout_ns) noexcept {
+  if (!w_) return true;
+  worker& w = *w_;
+  bool idle = false;
+  {
+    std::unique_lock<std::mutex> lk(w.m);
+    idle = w.done_cv.wait_for(lk, std::chrono::nanoseconds(timeout_ns), [&] { return !w.job && !w.running; });
+  }
+  (void)poll_results();
+  return idle;
+}
+
+bool scan_session::end_lost_scan() noexcept {
+  if (!active_ || pending_dropped_ == 0) return false;
+  state& s = *s_;
+  const std::uint64_t room = static_cast<std::uint64_t>(s.cfg.frames_per_scan - s.index);
+  if (pending_dropped_ < room) return false;
+  s.sequence += static_cast<std::uint32_t>(room);
+  s.index += static_cast<std::int32_t>(room);
+  pending_dropped_ -= room;
+  end_scan();
+  return true;
 }
 
 proto::extraction_thresholds scan_session::thresholds() const noexcept {
@@ -135,8 +313,27 @@ void scan_session::set_thresholds(const proto::extraction_thresholds& t) noexcep
 result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, const frame_meta& m) noexcept {
   state& s = *s_;
   head_counters& counters = *counters_;
+  (void)poll_results();
   const std::int64_t t1 = monotonic_now_ns();
   std::uint16_t flags = 0;
+  // Frames lost before this one keep their places (note_dropped): through the end of the scan
+  // in progress, then whole scans, then into the scan this frame belongs to.
+  const std::uint64_t lost = pending_dropped_;
+  std::uint64_t lost_in_scan = 0;
+  if (active_ && pending_dropped_ > 0) {
+    (void)end_lost_scan();
+    if (active_) {
+      s.sequence += static_cast<std::uint32_t>(pending_dropped_);
+      s.index += static_cast<std::int32_t>(pending_dropped_);
+      pending_dropped_ = 0;
+    }
+  }
+  if (!active_ && pending_dropped_ > 0) {
+    const std::uint64_t fps = static_cast<std::uint64_t>(s.cfg.frames_per_scan);
+    s.sequence += static_cast<std::uint32_t>(pending_dropped_ / fps * fps);
+    lost_in_scan = pending_dropped_ % fps;
+  }
+  pending_dropped_ = lost;  // reported in this frame's profile
   if (!active_) {
     if (s.thresholds_dirty) {
       // A K other than the one reported fixes K (with k = auto the report holds the fixed K
@@ -146,10 +343,11 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
       s.cfg.chain.extraction = proto::with_thresholds(s.cfg.chain.extraction, s.next_thresholds);
       s.thresholds_dirty = false;
     }
-    if (s.chain.begin(s.cfg.cal, s.map, s.cfg.chain) != status::ok) return status::io_error;
+    if (s.chain.begin(s.cfg.cal, s.maps[s.filling], s.cfg.chain) != status::ok) return status::io_error;
     active_ = true;
     s.first_sequence = s.sequence;
-    s.index = 0;
+    s.index = static_cast<std::int32_t>(lost_in_scan);
+    s.sequence += static_cast<std::uint32_t>(lost_in_scan);
     flags |= proto::profile_flags::scan_start;
   }
   const bool use_encoder = s.cfg.trigger == proto::trigger_mode::encoder;
@@ -176,14 +374,16 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
     (void)sink_->send_frame(s.tx.data(), *enc);
     ++counters.profiles_sent;
     counters.profile_bytes += *enc;
-    pending_dropped_ = 0;
   }
+  pending_dropped_ = 0;
   const std::int64_t t3 = monotonic_now_ns();
   counters.send_ns += t3 - t2;
   if (out.chain == status::ok)
     out.chain = use_encoder ? s.chain.push_profile_encoder(m.encoder_count, s.sent.data(), n)
                             : s.chain.push_profile_trigger(s.index, s.sent.data(), n);
   if (out.chain != status::ok) ++counters.frames_failed;
+  else if (!enc) ++counters.frames_unsent;
+  else ++counters.frames_processed;
   counters.chain_ns += monotonic_now_ns() - t3;
   s.last_sequence = s.sequence;
   s.last_timestamp_ns = h.timestamp_ns;
@@ -198,61 +398,65 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
 
 void scan_session::end_scan() noexcept {
   state& s = *s_;
+  worker& w = *w_;
   head_counters& counters = *counters_;
   const std::int64_t t0 = monotonic_now_ns();
   active_ = false;
+  (void)poll_results();  // the previous scan's results first: the worker holds at most one
   const bool map_ok = s.chain.finish_map() == status::ok;
-  if (map_ok && keep_built_) {
-    s.built_cells.assign(s.chain.map().data(), s.chain.map().data() + s.cells.size());
-    built_map_ = *depth_map::create(s.built_cells.data(), s.map.width_cells(), s.map.height_cells(),
-                                    s.map.width_cells(), s.map.dx_um(), s.map.dy_um(), s.map.x0_um(), s.map.y0_um());
-  }
-  const result<scan_volume_result> r = map_ok ? s.chain.finish(s.regions, max_regions, s.mask.data(), s.mask.size())
-                                              : result<scan_volume_result>(status::out_of_order);
   proto::scan_end_message e;
   e.scan_id = s.scan_id++;
   e.first_sequence = s.first_sequence;
   e.frame_count = static_cast<std::uint32_t>(s.index);
-  proto::set_scan_map_rules(e, s.map, s.chain.config().depth, s.cfg.trigger);
+  proto::set_scan_map_rules(e, s.maps[s.filling], s.chain.config().depth, s.cfg.trigger);
   e.timestamp_ns = s.last_timestamp_ns;
   if (s.cfg.true_volume_mm3 >= 0.0) {
     e.flags |= proto::scan_end_flags::true_volume_present;
     e.true_volume_um3 = static_cast<std::int64_t>(std::llround(s.cfg.true_volume_mm3 * 1e9));
   }
-  double total_mm3 = 0.0;
-  if (r) {
-    proto::measurement_header mh;
-    mh.sequence = s.last_sequence;
-    mh.timestamp_ns = s.last_timestamp_ns;
-    mh.region_count = static_cast<std::uint16_t>(r->regions_written);
-    for (std::size_t k = 0; k < r->regions_written; ++k) {
-      s.wire_regions[k] = proto::to_region_measurement(static_cast<std::uint16_t>(k), s.regions[k].measure,
-                                                       s.regions[k].volume_with_rim_mm3);
-      total_mm3 += s.regions[k].volume_with_rim_mm3;
+  const auto hand = [&]() {
+    std::lock_guard<std::mutex> lk(w.m);
+    if (w.job || w.running || w.ready) return false;
+    w.job = true;
+    w.job_map = s.filling;
+    w.end = e;
+    w.last_sequence = s.last_sequence;
+    w.last_timestamp_ns = s.last_timestamp_ns;
+    w.analysis = analysis_config(s.chain.config());
+    analysing_ = true;
+    return true;
+  };
+  bool handed = map_ok && hand();
+  if (map_ok && !handed && may_wait_ != nullptr && may_wait_(may_wait_ctx_)) {
+    // The caller lets the processing wait while it costs no frame (its queue has room).
+    ++counters.scans_analysis_waited;
+    const std::int64_t tw = monotonic_now_ns();
+    while (!handed && may_wait_(may_wait_ctx_)) {
+      {
+        std::unique_lock<std::mutex> lk(w.m);
+        w.done_cv.wait_for(lk, std::chrono::milliseconds(1), [&] { return !w.job && !w.running; });
+      }
+      (void)poll_results();
+      handed = hand();
     }
-    const result<std::size_t> n =
-        proto::encode_measurement(mh, s.wire_regions, r->regions_written, s.tx.data(), s.tx.size());
-    if (n) {
-      (void)sink_->send_frame(s.tx.data(), *n);
-      e.flags |= proto::scan_end_flags::measured;
-    }
+    counters.analysis_wait_ns += monotonic_now_ns() - tw;
+  }
+  if (handed) {
+    w.cv.notify_one();
+    s.filling = 1 - s.filling;  // the next scan fills the other map
   } else {
+    // The analysis is busy with the scan before (or the map could not be finished): this
+    // scan's end goes out now, unmeasured, and its map is filled again by the next scan.
+    if (map_ok) ++counters.scans_analysis_busy;
+    const result<std::size_t> n = proto::encode_scan_end(e, s.tx.data(), s.tx.size());
+    if (n) (void)sink_->send_frame(s.tx.data(), *n);
+    ++counters.scans_completed;
     ++counters.scans_unmeasured;
-  }
-  const result<std::size_t> n = proto::encode_scan_end(e, s.tx.data(), s.tx.size());
-  if (n) (void)sink_->send_frame(s.tx.data(), *n);
-  ++counters.scans_completed;
-  counters.finish_ns += monotonic_now_ns() - t0;
-  if (!s.cfg.quiet) {
-    if (r)
-      std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles from sequence %u, %zu region(s), %.4f mm3%s\n",
-                   e.scan_id, e.frame_count, e.first_sequence, r->regions_written, total_mm3,
-                   s.cfg.true_volume_mm3 >= 0.0 ? (" (true " + std::to_string(s.cfg.true_volume_mm3) + " mm3)").c_str()
-                                                : "");
-    else
+    if (!s.cfg.quiet)
       std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles, not measured: %s\n", e.scan_id, e.frame_count,
-                   to_string(r.error()));
+                   map_ok ? "the analysis of the scan before was still running" : "its map could not be finished");
   }
+  counters.chain_ns += monotonic_now_ns() - t0;
 }
 
 }  // namespace ridgeline::head

@@ -4,9 +4,21 @@
 // message with the map's rules (proto/scan_map.hpp); every encoded frame goes to one
 // port::message_sink. No sockets, no clock of its own beyond timing counters: a test feeds it
 // frames and reads the messages (tests/firmware/scan_session_test.cpp).
+//
+// Two threads: the caller's (push_frame, poll_results and every other call; the only one that
+// touches the sink) and the analysis thread the session starts in open(). There are two depth
+// maps: at a scan's end the finished map goes to the analysis thread (datum plane,
+// segmentation, volumes) and the next scan fills the other one. The analysis encodes the
+// measurement and the scan-end; the caller sends them at its next push_frame or poll_results,
+// so a scan's measurement and scan-end come after some profiles of the next scan (receivers
+// match them by first_sequence, docs/protocol.md "Scan end"). When a scan ends while the
+// analysis of the one before is still running, the caller does not wait: the scan-end goes out
+// at once without a measurement (counted: scans_analysis_busy) and its map is reused, unless
+// the caller lets it wait (set_wait_callback: the head, while its frame queue has room).
 #ifndef RIDGELINE_HEAD_SCAN_SESSION_HPP
 #define RIDGELINE_HEAD_SCAN_SESSION_HPP
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -63,7 +75,7 @@ struct frame_meta {
 /// What push_frame did.
 struct frame_outcome {
   status chain = status::ok;  ///< the chain's status for the frame (ok, or why it was refused)
-  bool scan_ended = false;    ///< the frame was the scan's last: measurement and scan-end were sent
+  bool scan_ended = false;    ///< the frame was the scan's last: the scan went to the analysis (or out unmeasured)
 };
 
 class scan_session {
@@ -78,13 +90,48 @@ class scan_session {
   /// session).
   io::outcome open(const scan_session_config& c, port::message_sink& sink, head_counters& counters);
 
-  /// One frame: a profile message, and at the scan's last frame the measurement and the
-  /// scan-end. A frame when no scan is active starts one (thresholds set since are applied
-  /// then). Returns io_error when the chain refuses the new thresholds at a scan start
+  /// One frame: a profile message, and at the scan's last frame the scan to the analysis
+  /// thread (its measurement and scan-end follow, poll_results). A frame when no scan is
+  /// active starts one (thresholds set since are applied then). Returns io_error when the chain refuses the new thresholds at a scan start
   /// (nothing is sent: the head stops), else ok with the outcome.
   result<frame_outcome> push_frame(image_view<std::uint8_t> frame, const frame_meta& m) noexcept;
-  /// Frames lost before the next profile (reported in it, frames_dropped).
+  /// Frames lost before the next frame pushed (reported in its profile, dropped_frames_before).
+  /// They keep their places: each takes a sequence number and a row (position) of the scan,
+  /// so a lost frame is a missing sequence and an empty (gap-filled) row, and the scans keep
+  /// the source's boundaries. A scan whose last frames were lost ends at the next frame pushed
+  /// (or at end_lost_scan()).
   void note_dropped(std::uint64_t frames) noexcept { pending_dropped_ += frames; }
+  /// Ends the scan in progress when the frames noted lost reach its end (the source stopped
+  /// after them): its scan-end goes out as for a whole scan. true when it ended one.
+  bool end_lost_scan() noexcept;
+
+  /// Sends what the analysis thread finished (the measurement and the scan-end of a scan), if
+  /// anything; push_frame does too. The number of scans whose results were sent.
+  std::size_t poll_results() noexcept;
+  /// Waits up to timeout_ns for the analysis thread to finish what it was given, then sends
+  /// it (poll_results). true when nothing is left to analyse.
+  bool finish_analysis(std::int64_t timeout_ns) noexcept;
+  /// Called from the analysis thread each time a result is ready (e.g. to wake the caller's
+  /// wait); set before the first frame.
+  void set_result_callback(void (*fn)(void*), void* ctx) noexcept {
+    notify_ = fn;
+    notify_ctx_ = ctx;
+  }
+  /// How long a scan's end may wait for the analysis of the scan before: while fn(ctx) is
+  /// true (the head: while its frame queue has room for more frames, --analysis-wait-frames).
+  /// Without it (the default) a scan ending while the analysis is busy goes out unmeasured at
+  /// once. Counted either way: scans_analysis_waited, analysis_wait_ns, scans_analysis_busy.
+  void set_wait_callback(bool (*fn)(void*), void* ctx) noexcept {
+    may_wait_ = fn;
+    may_wait_ctx_ = ctx;
+  }
+  /// True while the analysis thread has a scan (any thread may ask).
+  bool analysing() const noexcept { return analysing_.load(std::memory_order_relaxed); }
+  /// For tests: while held, the analysis thread starts nothing new (a scan ending meanwhile
+  /// finds it busy).
+  void hold_analysis(bool on) noexcept;
+  /// Scans handed to the analysis thread and not yet sent (0, 1 or 2).
+  std::size_t analyses_in_flight() const noexcept;
   /// The scan in progress is dropped: no scan-end, receivers drop it; the next frame starts a
   /// new scan.
   void abandon() noexcept { active_ = false; }
@@ -99,14 +146,24 @@ class scan_session {
   /// makes K fixed (with automatic K it reports the fixed K that automatic replaces).
   void set_thresholds(const proto::extraction_thresholds& t) noexcept;
 
-  /// Keeps a copy of each scan's map as built, before levelling (head::keep_built_maps).
+  /// Keeps a copy of each analysed scan's map as built, before levelling (head::keep_built_maps;
+  /// a scan left unmeasured because the analysis was busy is not kept). Read built_map() only
+  /// after finish_analysis().
   void keep_built_maps(bool on) noexcept { keep_built_ = on; }
   const depth_map& built_map() const noexcept { return built_map_; }
 
  private:
   void end_scan() noexcept;
+  void analysis_loop() noexcept;
   struct state;
+  struct worker;
   std::unique_ptr<state> s_;
+  std::unique_ptr<worker> w_;
+  void (*notify_)(void*) = nullptr;
+  void* notify_ctx_ = nullptr;
+  bool (*may_wait_)(void*) = nullptr;
+  void* may_wait_ctx_ = nullptr;
+  std::atomic<bool> analysing_{false};
   port::message_sink* sink_ = nullptr;
   head_counters* counters_ = nullptr;
   bool active_ = false;

@@ -53,7 +53,7 @@ class sim_source final : public scan_source {
       return io::outcome::failure(status::invalid_argument,
                                   "sim-part: unknown part '" + o.sim_part + "' (straight, curved, annular or dots)");
     part_ = sim::make_part(kind);
-    setup_ = sim::default_scan_setup(part_, o.sim_pitch_mm);
+    setup_ = sim::default_scan_setup(part_, o.sim_pitch_mm, sim::roi_calib_scene(o.sim_width_px, o.sim_height_px));
     setup_.reflection.enabled = o.sim_reflection > 0.0;  // off by default, as `ridgeline scan`
     setup_.reflection.relative_intensity = o.sim_reflection;
     seed_ = o.sim_seed;

@@ -1,13 +1,17 @@
 // ridgeline-head: the Linux sensor head firmware as a class, so that the executable
 // (src/main.cpp), the benchmark (benchmarks/head/) and tests run the same code.
 //
-// One thread drives everything: the trigger (free-run timer, GPIO edge, encoder position), the
-// frame source (simulator, folder of PGM frames, V4L2), the measuring chain of
-// measure/scan_volume.hpp (extraction, mapping, depth map per frame; datum plane,
-// segmentation, volumes per scan), the sinks (port::tcp_server, port::uart: whole frames
-// queued, a slow client loses whole frames, never stalls the head), commands from any client
-// and health messages. Everything is allocated in open(); the per-frame path does not allocate
-// (the folder source excepted: it reads one file per frame).
+// Three threads (firmware/linux/README.md "Threads"): the acquisition thread runs the trigger
+// (free-run timer, GPIO edge, encoder position) and the frame source (simulator, folder of PGM
+// frames, V4L2) and copies each frame into a bounded queue; the processing thread (the caller
+// of run()) runs the per-frame chain of measure/scan_volume.hpp (extraction, mapping, depth
+// map), encodes and sends the profiles and owns the links (port::tcp_server, port::uart: whole
+// frames queued, a slow client loses whole frames, never stalls the head), the commands and the
+// health messages; the analysis thread measures each finished scan (datum plane,
+// segmentation, volumes) on the second of two depth maps while the next scan fills the other.
+// Nothing waits on a later stage: a full queue drops the frame, a busy analysis leaves the scan
+// unmeasured, and both are counted (head_counters). Everything is allocated in open(); the
+// per-frame path does not allocate (the folder source excepted: it reads one file per frame).
 //
 // Errors are values: open() and the option setters return the host's io::outcome (a status code
 // and a sentence for a person).
@@ -70,6 +74,12 @@ struct head_options {
   std::uint32_t health_ms = 1000;       ///< health-ms: health message period
   std::uint32_t max_clients = 4;        ///< max-clients
   std::uint32_t queue_kb = 1024;        ///< queue-kb: transmit queue per client / of the UART, KiB
+  std::uint32_t frame_queue = 64;       ///< frame-queue: frames between acquisition and processing
+  /// analysis-wait-frames: a scan ending while the previous scan's analysis runs waits for it
+  /// while fewer frames than this are queued (0: never waits, the scan goes out unmeasured)
+  std::uint32_t analysis_wait_frames = 0;
+  std::int32_t sim_width_px = 640;      ///< sim-width-px: the simulator's frame width
+  std::int32_t sim_height_px = 480;     ///< sim-height-px: its rows (below 3/4 of the width: a window on the line)
   std::uint32_t serial_number = 1;      ///< serial-number (read_version)
   bool start_stopped = false;           ///< stopped: wait for a start command
   std::int64_t max_scans = 0;           ///< max-scans: exit after this many scans (0: run until stopped)
@@ -86,22 +96,73 @@ io::outcome apply_config_text(const std::string& text, head_options& o);
 /// The help text of the executable.
 const char* usage_text() noexcept;
 
-/// What the head did since open().
+/// A count one thread writes and any thread reads while the head runs (a relaxed atomic;
+/// copied and compared as its value).
+template <typename T>
+class head_count {
+ public:
+  head_count(T v = 0) noexcept : v_(v) {}  // NOLINT: a count reads as its value
+  head_count(const head_count& o) noexcept : v_(o.load()) {}
+  head_count& operator=(const head_count& o) noexcept {
+    v_.store(o.load(), std::memory_order_relaxed);
+    return *this;
+  }
+  T load() const noexcept { return v_.load(std::memory_order_relaxed); }
+  operator T() const noexcept { return load(); }  // NOLINT
+  head_count& operator++() noexcept {
+    v_.fetch_add(1, std::memory_order_relaxed);
+    return *this;
+  }
+  head_count& operator+=(T d) noexcept {
+    v_.fetch_add(d, std::memory_order_relaxed);
+    return *this;
+  }
+
+ private:
+  std::atomic<T> v_;
+};
+
+/// What the head did since open(). Each stage counts what it got and what became of it; once
+/// the head is idle (nothing queued, no analysis running) every frame captured is accounted for:
+///   captured = frames + frames_dropped + frames_unreadable   (the source's frames, lost or not)
+///   acquisition: frames = frames_queued + frames_queue_full
+///   processing:  frames_queued = frames_processed + frames_failed + frames_unsent
+///   so captured = frames_processed + (frames_dropped + frames_unreadable + frames_queue_full
+///                                     + frames_failed + frames_unsent)
+///   analysis:    scans_completed = scans_measured + scans_unmeasured
+///                (scans_analysis_busy of the unmeasured were not analysed at all).
+/// While it runs, the differences are the frames in flight. The health message reports every
+/// term (firmware/linux/README.md "Counters").
 struct head_counters {
-  std::uint64_t frames = 0;             ///< frames captured
-  std::uint64_t frames_dropped = 0;     ///< reported by the source
-  std::uint64_t frames_failed = 0;      ///< refused by the chain
-  std::uint64_t profiles_sent = 0;
-  std::uint64_t profile_bytes = 0;      ///< encoded profile bytes (each counted once, not per client)
-  std::uint64_t scans_completed = 0;
-  std::uint64_t scans_unmeasured = 0;   ///< completed but the per-scan measurement failed
-  std::uint64_t commands = 0;
-  std::uint64_t commands_refused = 0;
-  std::uint64_t health_sent = 0;
-  std::int64_t render_ns = 0;           ///< time in the frame source (the simulator's rendering)
-  std::int64_t chain_ns = 0;            ///< time in push_frame (extraction, mapping, map)
-  std::int64_t send_ns = 0;             ///< encode and queue to the sinks
-  std::int64_t finish_ns = 0;           ///< per-scan finish (plane, segmentation, volumes)
+  using count = head_count<std::uint64_t>;
+  using time_ns = head_count<std::int64_t>;
+  // The acquisition thread.
+  count frames;                ///< frames the source delivered
+  count frames_dropped;        ///< lost by the source before delivery (its dropped_before)
+  count frames_unreadable;     ///< frames the source could not read (a file that is not a frame)
+  count frames_queued;         ///< delivered frames handed to the processing
+  count frames_queue_full;     ///< delivered frames dropped: the frame queue was full
+  // The processing thread.
+  count frames_processed;      ///< profile sent, the chain took the frame
+  count frames_failed;         ///< refused by the chain (its profile is sent empty; not in the map)
+  count frames_unsent;         ///< the profile could not be encoded (nothing sent)
+  count profiles_sent;
+  count profile_bytes;         ///< encoded profile bytes (each counted once, not per client)
+  count scans_completed;       ///< scan-ends sent
+  count scans_measured;        ///< of those, with their measurement
+  count scans_unmeasured;      ///< completed but not measured (the analysis failed or was busy)
+  count scans_analysis_busy;   ///< of the unmeasured: the previous scan's analysis was still running
+  count scans_analysis_waited; ///< scan ends that waited for the analysis (analysis-wait-frames)
+  count frames_lost_in_analysis;  ///< frames lost (any reason at acquisition) while an analysis ran
+  count commands;
+  count commands_refused;
+  count health_sent;
+  time_ns render_ns;           ///< time in the frame source (the simulator's rendering)
+  time_ns copy_ns;             ///< copying frames into the frame queue's slots
+  time_ns chain_ns;            ///< time in push_frame (extraction, mapping, map)
+  time_ns send_ns;             ///< encode and queue to the sinks
+  time_ns finish_ns;           ///< per-scan analysis (plane, segmentation, volumes), on its thread
+  time_ns analysis_wait_ns;    ///< the processing's waits for the analysis (analysis-wait-frames)
 };
 
 class head {
