@@ -23,6 +23,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "ridgeline/port/tcp_server.hpp"
@@ -463,6 +464,116 @@ TEST_CASE("head: bad commands get an error reply and change nothing") {
   REQUIRE(pump_until([&] { c.pump(); }, [&] { return exposures_after(mark2).size() >= 5; }, 10000));
   for (std::uint32_t e : exposures_after(mark2)) CHECK(e == 700);
   CHECK(h.stop() == 0);
+}
+
+/// A head started stopped, started by a command once the client is in, run to its end
+/// (--max-scans): everything it sent, and its last health message (sent at its exit).
+struct whole_run {
+  stream s;
+  proto::health_message health{};
+  std::size_t health_messages = 0;
+  int rc = -1;
+};
+
+whole_run run_whole(const std::string& dir, std::vector<std::string> extra) {
+  extra.insert(extra.end(), {"--tcp", "127.0.0.1:0", "--stopped", "1"});
+  head_process h(dir, extra);
+  tcp_reader c;
+  c.connect(h.port);
+  const bytes start = command_frame({1, 0, 0x01, 0});
+  REQUIRE(c.c.send_all(start.data(), start.size(), 2000 * ms) == status::ok);
+  whole_run out;
+  const bool ended = pump_until([&] { c.pump(); }, [&] { return !alive(h.pid) || c.c.disconnected(); }, 120000);
+  REQUIRE(ended);
+  out.rc = wait_exit(h.pid, 15000);
+  h.pid = -1;
+  c.pump();
+  for (const frame_rec& f : c.s.frames)
+    if (f.type == proto::message_type::health) {
+      const result<proto::health_message> hm = proto::decode_health(f.payload(), f.payload_bytes());
+      REQUIRE(hm.has_value());
+      out.health = *hm;
+      ++out.health_messages;
+    }
+  out.s = std::move(c.s);
+  return out;
+}
+
+/// Profiles received, and the sum of their dropped_frames_before.
+std::pair<std::uint64_t, std::uint64_t> profiles_and_lost(const stream& s) {
+  std::vector<proto::profile_point> pts(8192);
+  std::uint64_t n = 0, lost = 0;
+  for (const frame_rec& f : s.frames)
+    if (f.type == proto::message_type::profile) {
+      const result<proto::profile_header> h = proto::decode_profile(f.payload(), f.payload_bytes(), pts.data(), pts.size());
+      REQUIRE(h.has_value());
+      ++n;
+      lost += h->dropped_frames_before;
+    }
+  return {n, lost};
+}
+
+TEST_CASE("head: a one-frame queue and a fast trigger drop frames; every frame is counted, the balance holds") {
+  const std::string dir = work_dir("balance");
+  // 10 kHz asked, the chain takes longer than 100 us: the processing is behind, the one-slot
+  // queue is often full and the acquisition drops frames (it does not wait).
+  const whole_run r = run_whole(dir, {"--period-us", "100", "--frame-queue", "1", "--max-scans", "3",
+                                      "--analysis-wait-frames", "0", "--health-ms", "100"});
+  CHECK(r.rc == 0);
+  REQUIRE(r.health_messages >= 1);
+  const proto::health_message& h = r.health;
+  const std::uint64_t fps = 120;  // the straight bead's scan
+  CHECK(h.frames_captured == 3 * fps);  // three whole scans captured, lost frames included
+  CHECK(h.balanced());
+  CHECK(h.frames_in_flight() == 0);
+  CHECK(h.dropped_queue_full > 0);
+  CHECK(h.frame_queue_capacity == 1);
+  CHECK(h.frames_captured == h.frames_processed + h.frames_dropped);
+  CHECK(h.frames_queued == h.frames_processed + h.dropped_chain + h.dropped_unsent);
+  CHECK(h.frames_captured == h.frames_queued + h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  // The receiver's own count: a profile per queued frame, and the frames the profiles say were
+  // lost before them are the acquisition's drops (the last scan's lost tail excepted).
+  const auto [profiles, lost] = profiles_and_lost(r.s);
+  CHECK(profiles == h.frames_queued);
+  CHECK(lost <= h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  CHECK(lost + fps > h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  // Every scan ended (measured or not), each with its whole sequence range.
+  CHECK(h.scans_measured + h.scans_unmeasured == 3);
+  std::size_t ends = 0;
+  for (const frame_rec& f : r.s.frames) ends += f.type == proto::message_type::scan_end;
+  CHECK(ends == 3);
+}
+
+TEST_CASE("head: no frame is lost while the end-of-scan analysis runs") {
+  const std::string dir = work_dir("no_loss");
+  // 500 Hz: the chain keeps up; each scan's analysis (about 100 ms, 50 frames) runs while the
+  // next scan is captured, and the processing never waits for it.
+  const whole_run r = run_whole(dir, {"--period-us", "2000", "--max-scans", "3", "--analysis-wait-frames", "0"});
+  CHECK(r.rc == 0);
+  REQUIRE(r.health_messages >= 1);
+  const proto::health_message& h = r.health;
+  CHECK(h.frames_captured == 360);
+  CHECK(h.frames_dropped == 0);
+  CHECK(h.balanced());
+  CHECK(h.frames_processed == 360);
+  // The scans: every sequence, and scan 0's scan-end came after profiles of scan 1: the
+  // analysis ran while frames were captured and processed.
+  REQUIRE(r.s.scans.size() == 3);
+  for (const complete_scan& sc : r.s.scans) check_scan_whole(sc);
+  std::size_t scan1_profiles_before_end0 = 0;
+  std::vector<proto::profile_point> pts(8192);
+  for (const frame_rec& f : r.s.frames) {
+    if (f.type == proto::message_type::scan_end) {
+      const result<proto::scan_end_message> e = proto::decode_scan_end(f.payload(), f.payload_bytes());
+      REQUIRE(e.has_value());
+      if (e->scan_id == 0) break;
+    } else if (f.type == proto::message_type::profile) {
+      const result<proto::profile_header> ph = proto::decode_profile(f.payload(), f.payload_bytes(), pts.data(), pts.size());
+      REQUIRE(ph.has_value());
+      if (ph->sequence >= 120) ++scan1_profiles_before_end0;
+    }
+  }
+  CHECK(scan1_profiles_before_end0 > 0);
 }
 
 std::string read_text(const std::string& path) {

@@ -228,3 +228,89 @@ TEST_CASE("scan session: thresholds the extractor refuses are refused; others wa
 }
 
 }  // namespace ridgeline_test_scan_session
+
+namespace ridgeline_test_scan_session {
+
+/// The scan-ends among `frames`, in arrival order: (scan_id, measured).
+std::vector<std::pair<std::uint32_t, bool>> scan_ends(const std::vector<bytes>& frames) {
+  std::vector<std::pair<std::uint32_t, bool>> out;
+  for (const decoded& d : decode_all(frames))
+    if (d.type == proto::message_type::scan_end) {
+      const result<proto::scan_end_message> e = proto::decode_scan_end(d.payload.data(), d.payload.size());
+      REQUIRE(e.has_value());
+      out.emplace_back(e->scan_id, (e->flags & proto::scan_end_flags::measured) != 0);
+    }
+  return out;
+}
+
+TEST_CASE("scan session: a scan ending while the analysis of the one before runs goes out unmeasured at once, or waits when allowed") {
+  head::head_options o;
+  o.quiet = true;
+  head::sim_source sim;
+  REQUIRE(sim.open(o).ok());
+  REQUIRE(sim.start() == status::ok);
+  head::scan_session_config c;
+  constexpr std::int32_t fps = 8;
+  REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), 200, fps,
+                                    proto::trigger_mode::free_run, c)
+              .ok());
+  keeping_sink sink;
+  head::head_counters counters;
+  auto session = std::make_unique<head::scan_session>();
+  REQUIRE(session->open(c, sink, counters).ok());
+  auto push_scan = [&] {
+    for (std::int32_t k = 0; k < fps; ++k) {
+      port::frame_info info;
+      image_view<std::uint8_t> img;
+      REQUIRE(sim.next_frame(0, info, img) == status::ok);
+      REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
+    }
+  };
+  // Scan 0 goes to the analysis, which is held: scan 1 finds it busy and goes out at once,
+  // unmeasured, before scan 0's end.
+  session->hold_analysis(true);
+  push_scan();
+  CHECK(session->analyses_in_flight() == 1);
+  CHECK(session->analysing());
+  push_scan();
+  CHECK(counters.scans_analysis_busy == 1);
+  CHECK(counters.scans_unmeasured == 1);
+  CHECK(counters.scans_completed == 1);
+  CHECK(counters.frames_processed == 2 * fps);
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{1, false}});
+  session->hold_analysis(false);
+  REQUIRE(session->finish_analysis(60000000000LL));
+  CHECK_FALSE(session->analysing());
+  CHECK(session->analyses_in_flight() == 0);
+  CHECK(counters.scans_completed == 2);
+  // Scan 0's analysis ran (the plane before the part: no region, but measured).
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{1, false}, {0, true}});
+  CHECK(counters.scans_measured == 1);
+
+  // Allowed to wait (the head: while its frame queue has room): scan 3 waits for scan 2's
+  // analysis (released by the wait itself here) and is measured.
+  sink.frames.clear();
+  struct waiter {
+    head::scan_session* s;
+    int calls = 0;
+  } w{session.get()};
+  session->set_wait_callback(
+      [](void* p) {
+        waiter& x = *static_cast<waiter*>(p);
+        if (x.calls++ == 0) x.s->hold_analysis(false);
+        return true;
+      },
+      &w);
+  session->hold_analysis(true);
+  push_scan();
+  push_scan();
+  REQUIRE(session->finish_analysis(60000000000LL));
+  CHECK(w.calls >= 1);
+  CHECK(counters.scans_analysis_waited == 1);
+  CHECK(counters.scans_analysis_busy == 1);  // unchanged
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{2, true}, {3, true}});
+  CHECK(counters.scans_completed == 4);
+  CHECK(counters.scans_measured + counters.scans_unmeasured == counters.scans_completed);
+}
+
+}  // namespace ridgeline_test_scan_session

@@ -427,6 +427,7 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
   }
   (void)s.session.finish_analysis(5000000000LL);
   (void)s.source->stop();
+  s.send_health(monotonic_now_ns());  // the final counts: nothing in flight any more
   s.link.flush_and_close(flush_timeout_ms);
   return s.device_failed.load() ? 1 : 0;
 }
