@@ -71,7 +71,7 @@ void check_session(proto::trigger_mode mode) {
   bool ended = false;
   for (std::int32_t k = 0; k < frames; ++k) {
     port::frame_info info;
-    image_view<std::uint8_t> img;
+    head::head_frame img;
     REQUIRE(sim.next_frame(0, info, img) == status::ok);
     head::frame_meta m;
     m.timestamp_ns = 1000 + k;
@@ -157,7 +157,7 @@ void check_session(proto::trigger_mode mode) {
   // An abandoned scan: the next frame starts a new one.
   sim.restart_scan();
   port::frame_info info;
-  image_view<std::uint8_t> img;
+  head::head_frame img;
   REQUIRE(sim.next_frame(0, info, img) == status::ok);
   REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
   session->abandon();

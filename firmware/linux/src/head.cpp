@@ -80,7 +80,8 @@ io::outcome head::impl::setup(const head_options& o) {
     source = std::move(s);
   } else if (o.source.rfind("v4l2:", 0) == 0) {
     auto s = std::make_unique<v4l2_source>();
-    if (io::outcome e = s->open(o.source.substr(5), cal.image_width_px, cal.image_height_px); !e.ok()) return e;
+    if (io::outcome e = s->open(o.source.substr(5), cal.image_width_px, cal.image_height_px, o.pixel_format); !e.ok())
+      return e;
     source = std::move(s);
   }
   const calib::blob_result br = calib::write_calibration_blob(cal, cal_blob, sizeof cal_blob);
@@ -94,11 +95,13 @@ io::outcome head::impl::setup(const head_options& o) {
 
   // The chain and its map.
   scan_session_config sc;
-  if (io::outcome e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc); !e.ok())
+  if (io::outcome e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc,
+                                         source->bit_depth());
+      !e.ok())
     return e;
   sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
-  limits.max_level_dn = 255;  // 8-bit frames
   if (io::outcome e = session.open(sc, link.sink(), counters); !e.ok()) return e;
+  limits.max_level_dn = session.max_level_dn();  // 2^bits - 1 of the source's frames
   settings.thresholds = session.thresholds();
 
   // Links.
@@ -115,7 +118,7 @@ void head::impl::send_all(const std::uint8_t* bytes, std::size_t n) { (void)link
 
 void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   port::frame_info info;
-  image_view<std::uint8_t> img;
+  head_frame img;
   const std::int64_t t0 = monotonic_now_ns();
   const status s = source->next_frame(1000000000LL, info, img);
   const std::int64_t t1 = monotonic_now_ns();

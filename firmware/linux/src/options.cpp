@@ -87,6 +87,17 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "sim-reflection") return dbl_opt(0.0, 1.0, o.sim_reflection);
   if (key == "sim-seed") return int_opt(0, INT64_MAX, o.sim_seed);
   if (key == "sim-prerender") return bool_opt(o.sim_prerender);
+  if (key == "sim-bits") {
+    if (value != "8" && value != "10" && value != "12" && value != "16") return bad(key, "8, 10, 12 or 16", value);
+    o.sim_bits = std::atoi(value.c_str());
+    return {};
+  }
+  if (key == "pixel-format") {
+    if (value != "GREY" && value != "Y10" && value != "Y12" && value != "Y16" && value != "auto")
+      return bad(key, "GREY, Y10, Y12, Y16 or auto", value);
+    o.pixel_format = value;
+    return {};
+  }
   if (key == "tcp") {
     const std::size_t c = value.rfind(':');
     if (c == std::string::npos || c == 0 || !parse_i64(value.substr(c + 1), 0, 65535, i))
@@ -145,11 +156,14 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "k") {
     if (value == "auto") {
       o.scan.extraction.k_mode = threshold_mode::automatic;
+      o.scan.extraction.gradient_threshold_dn = head_scan_defaults().extraction.gradient_threshold_dn;
+      o.k_given = false;
       return {};
     }
     if (!parse_i64(value, 1, 65535, i)) return bad(key, "auto or an integer in 1..65535", value);
     o.scan.extraction.k_mode = threshold_mode::fixed;
     o.scan.extraction.gradient_threshold_dn = static_cast<std::int32_t>(i);
+    o.k_given = true;
     return {};
   }
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);

@@ -21,14 +21,25 @@ constexpr std::size_t max_lines = 4096;
 constexpr std::size_t max_width_cells = static_cast<std::size_t>(max_map_width_cells);
 constexpr std::size_t max_regions = 64;
 
-/// The measuring chain (measure/scan_volume.hpp).
-using chain_type = scan_volume<std::uint8_t, max_line_px, max_lines, max_width_cells, 16384, 4096>;
+/// The measuring chains (measure/scan_volume.hpp), one per pixel type: a session allocates the
+/// one of its frames' bit depth.
+template <typename Pixel>
+using chain_of = scan_volume<Pixel, max_line_px, max_lines, max_width_cells, 16384, 4096>;
+using chain8 = chain_of<std::uint8_t>;
+using chain16 = chain_of<std::uint16_t>;
 
 }  // namespace
 
 struct scan_session::state {
   scan_session_config cfg{};
-  chain_type chain;
+  std::unique_ptr<chain8> c8;    // 8-bit frames
+  std::unique_ptr<chain16> c16;  // 9..16-bit frames
+  /// Calls f with the chain in use.
+  template <typename F>
+  decltype(auto) with_chain(F&& f) {
+    if (c16) return f(*c16);
+    return f(*c8);
+  }
   std::vector<std::int32_t> cells;
   std::vector<std::uint8_t> mask;
   depth_map map{};
@@ -50,8 +61,11 @@ struct scan_session::state {
 };
 
 io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
-                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out) {
+                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out,
+                                int bit_depth) {
   out = scan_session_config{};
+  if (bit_depth < 1 || bit_depth > 16)
+    return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(bit_depth) + " bits (1..16)");
   // The chain's configuration, the way every driver sets a scan up (measure/scan_plan.hpp).
   scan_settings st = o.scan;
   st.pitch_um = pitch_um;
@@ -79,8 +93,19 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.trigger = trigger;
   out.quiet = o.quiet;
   out.chain = make_scan_volume_config(st);
+  // The levels in DN of the frames' depth (extract/config.hpp: default_config_for_bit_depth).
+  out.bit_depth = bit_depth;
+  if (bit_depth > 8) {
+    const int up = bit_depth - 8;
+    if (!o.k_given) out.chain.extraction.gradient_threshold_dn <<= up;
+    out.chain.extraction.k_min_dn <<= up;
+  }
   return {};
 }
+
+std::size_t chain_bytes(int bit_depth) noexcept { return bit_depth > 8 ? sizeof(chain16) : sizeof(chain8); }
+
+int scan_session::bit_depth() const noexcept { return s_ ? s_->cfg.bit_depth : 8; }
 
 scan_session::scan_session() = default;
 scan_session::~scan_session() = default;
@@ -100,7 +125,10 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
                                                 c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
   if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
   s.map = *m;
-  if (const status st = s.chain.begin(c.cal, s.map, c.chain); st != status::ok)
+  if (c.bit_depth < 1 || c.bit_depth > 16)
+    return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(c.bit_depth) + " bits (1..16)");
+  if (c.bit_depth > 8) s.c16 = std::make_unique<chain16>(); else s.c8 = std::make_unique<chain8>();
+  if (const status st = s.with_chain([&](auto& ch) { return ch.begin(c.cal, s.map, c.chain); }); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
                 ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
@@ -132,8 +160,9 @@ void scan_session::set_thresholds(const proto::extraction_thresholds& t) noexcep
   s_->thresholds_dirty = true;
 }
 
-result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, const frame_meta& m) noexcept {
+result<frame_outcome> scan_session::push_frame(const head_frame& frame, const frame_meta& m) noexcept {
   state& s = *s_;
+  if (frame.wide != (s.c16 != nullptr) || frame.bit_depth() != s.cfg.bit_depth) return status::bad_format;
   head_counters& counters = *counters_;
   const std::int64_t t1 = monotonic_now_ns();
   std::uint16_t flags = 0;
@@ -146,7 +175,8 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
       s.cfg.chain.extraction = proto::with_thresholds(s.cfg.chain.extraction, s.next_thresholds);
       s.thresholds_dirty = false;
     }
-    if (s.chain.begin(s.cfg.cal, s.map, s.cfg.chain) != status::ok) return status::io_error;
+    if (s.with_chain([&](auto& ch) { return ch.begin(s.cfg.cal, s.map, s.cfg.chain); }) != status::ok)
+      return status::io_error;
     active_ = true;
     s.first_sequence = s.sequence;
     s.index = 0;
@@ -154,7 +184,7 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   }
   const bool use_encoder = s.cfg.trigger == proto::trigger_mode::encoder;
   frame_outcome out;
-  out.chain = s.chain.extract_profile(frame);
+  out.chain = s.c16 ? s.c16->extract_profile(frame.image16) : s.c8->extract_profile(frame.image8);
   const std::int64_t t2 = monotonic_now_ns();
   counters.chain_ns += t2 - t1;
 
@@ -168,8 +198,9 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped_, 65535));
   if (h.dropped_frames_before != 0) flags |= proto::profile_flags::frames_dropped;
   h.flags = flags;
-  const std::size_t n = s.chain.last_profile_count();
-  const result<std::size_t> enc = proto::encode_profile_um(h, s.chain.last_profile(), n, depth_invalid_um,
+  const std::size_t n = s.with_chain([](auto& ch) { return ch.last_profile_count(); });
+  const profile_point_um* profile = s.with_chain([](auto& ch) { return ch.last_profile(); });
+  const result<std::size_t> enc = proto::encode_profile_um(h, profile, n, depth_invalid_um,
                                                            s.points.data(), s.points.size(), s.tx.data(), s.tx.size(),
                                                            s.sent.data());
   if (enc) {
@@ -181,8 +212,10 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   const std::int64_t t3 = monotonic_now_ns();
   counters.send_ns += t3 - t2;
   if (out.chain == status::ok)
-    out.chain = use_encoder ? s.chain.push_profile_encoder(m.encoder_count, s.sent.data(), n)
-                            : s.chain.push_profile_trigger(s.index, s.sent.data(), n);
+    out.chain = s.with_chain([&](auto& ch) {
+      return use_encoder ? ch.push_profile_encoder(m.encoder_count, s.sent.data(), n)
+                         : ch.push_profile_trigger(s.index, s.sent.data(), n);
+    });
   if (out.chain != status::ok) ++counters.frames_failed;
   counters.chain_ns += monotonic_now_ns() - t3;
   s.last_sequence = s.sequence;
@@ -201,19 +234,23 @@ void scan_session::end_scan() noexcept {
   head_counters& counters = *counters_;
   const std::int64_t t0 = monotonic_now_ns();
   active_ = false;
-  const bool map_ok = s.chain.finish_map() == status::ok;
+  const bool map_ok = s.with_chain([](auto& ch) { return ch.finish_map(); }) == status::ok;
   if (map_ok && keep_built_) {
-    s.built_cells.assign(s.chain.map().data(), s.chain.map().data() + s.cells.size());
+    const std::int32_t* built = s.with_chain([](auto& ch) { return ch.map().data(); });
+    s.built_cells.assign(built, built + s.cells.size());
     built_map_ = *depth_map::create(s.built_cells.data(), s.map.width_cells(), s.map.height_cells(),
                                     s.map.width_cells(), s.map.dx_um(), s.map.dy_um(), s.map.x0_um(), s.map.y0_um());
   }
-  const result<scan_volume_result> r = map_ok ? s.chain.finish(s.regions, max_regions, s.mask.data(), s.mask.size())
-                                              : result<scan_volume_result>(status::out_of_order);
+  const result<scan_volume_result> r =
+      map_ok ? s.with_chain([&](auto& ch) { return ch.finish(s.regions, max_regions, s.mask.data(), s.mask.size()); })
+             : result<scan_volume_result>(status::out_of_order);
   proto::scan_end_message e;
   e.scan_id = s.scan_id++;
   e.first_sequence = s.first_sequence;
   e.frame_count = static_cast<std::uint32_t>(s.index);
-  proto::set_scan_map_rules(e, s.map, s.chain.config().depth, s.cfg.trigger);
+  const depth_builder_config depth =
+      s.with_chain([](auto& ch) -> const scan_volume_config& { return ch.config(); }).depth;
+  proto::set_scan_map_rules(e, s.map, depth, s.cfg.trigger);
   e.timestamp_ns = s.last_timestamp_ns;
   if (s.cfg.true_volume_mm3 >= 0.0) {
     e.flags |= proto::scan_end_flags::true_volume_present;

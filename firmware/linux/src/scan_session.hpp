@@ -20,6 +20,7 @@
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/proto/protocol.hpp"
+#include "frame.hpp"
 
 namespace ridgeline::head {
 
@@ -41,6 +42,10 @@ struct scan_session_config {
   std::int32_t frames_per_scan = 0;
   /// Placement: encoder counts with trigger_mode::encoder, else the frame's index in the scan.
   proto::trigger_mode trigger = proto::trigger_mode::free_run;
+  /// The frames' significant bits: 8 (8-bit frames, head_frame::image8) or 9..16 (image16).
+  /// The session allocates the chain of that pixel type only; the chain's levels (K, its
+  /// lower bound, the saturation level) are in DN of this depth.
+  int bit_depth = 8;
   /// A simulator's exact volume of each scan, sent in the scan-end (mm^3; < 0: unknown).
   double true_volume_mm3 = -1.0;
   bool quiet = true;  ///< no per-scan line on stderr
@@ -49,9 +54,15 @@ struct scan_session_config {
 /// The session of the head's options (head_options: cell size, segmentation, material, policy,
 /// K, gaps) over the platform the calibration sees: X from calib::platform_x_range_mm, one row
 /// of pitch_um per frame (at least 1 um with the encoder), positions by pitch_um per frame or
-/// encoder_um_per_count. true_volume_mm3 stays unknown. io::outcome: success or the error.
+/// encoder_um_per_count. true_volume_mm3 stays unknown. Frames of `bit_depth` bits (1..16):
+/// the levels in DN of that depth, K (unless --k gave one: o.k_given) and automatic K's lower
+/// bound the 8-bit ones x 2^(bits - 8). io::outcome: success or the error.
 io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
-                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out);
+                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out,
+                                int bit_depth = 8);
+
+/// Bytes the session's chain takes for frames of `bit_depth` bits (the 8 or the 16-bit one).
+std::size_t chain_bytes(int bit_depth) noexcept;
 
 /// One frame as the session needs it.
 struct frame_meta {
@@ -81,8 +92,19 @@ class scan_session {
   /// One frame: a profile message, and at the scan's last frame the measurement and the
   /// scan-end. A frame when no scan is active starts one (thresholds set since are applied
   /// then). Returns io_error when the chain refuses the new thresholds at a scan start
-  /// (nothing is sent: the head stops), else ok with the outcome.
-  result<frame_outcome> push_frame(image_view<std::uint8_t> frame, const frame_meta& m) noexcept;
+  /// (nothing is sent: the head stops), bad_format for a frame of another pixel width (8 /
+  /// 16 bits) or depth than the session's bit_depth (nothing is sent), else ok with the outcome.
+  result<frame_outcome> push_frame(const head_frame& frame, const frame_meta& m) noexcept;
+  result<frame_outcome> push_frame(image_view<std::uint8_t> frame, const frame_meta& m) noexcept {
+    return push_frame(head_frame::of(frame), m);
+  }
+  result<frame_outcome> push_frame(image_view<std::uint16_t> frame, const frame_meta& m) noexcept {
+    return push_frame(head_frame::of(frame), m);
+  }
+  /// The frames' bit depth the session was opened for.
+  int bit_depth() const noexcept;
+  /// The largest level in the frames' DN (2^bit_depth - 1): the protocol's max_level_dn.
+  std::uint16_t max_level_dn() const noexcept { return static_cast<std::uint16_t>(full_scale_dn_of(bit_depth())); }
   /// Frames lost before the next profile (reported in it, frames_dropped).
   void note_dropped(std::uint64_t frames) noexcept { pending_dropped_ += frames; }
   /// The scan in progress is dropped: no scan-end, receivers drop it; the next frame starts a

@@ -232,6 +232,7 @@ status v4l2_device::start() noexcept {
   }
   streaming_ = true;
   held_index_ = -1;
+  kept_mask_ = 0;
   sequence_.reset();
   last_timestamp_ns_ = 0;
   ++counters_.starts;
@@ -246,6 +247,7 @@ status v4l2_device::stop() noexcept {
   if (xioctl(fd_.get(), VIDIOC_STREAMOFF, &type) < 0) s = fail_errno(status::io_error, "VIDIOC_STREAMOFF", errno);
   streaming_ = false;
   held_index_ = -1;
+  kept_mask_ = 0;
   unmap_all();
   v4l2_requestbuffers zero{};
   zero.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -266,7 +268,45 @@ status v4l2_device::release() noexcept {
 status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std::uint8_t*& data) noexcept {
   if (!streaming_) return fail(status::out_of_order, "v4l2: next_frame() while not streaming");
   if (release() != status::ok) return status::io_error;
+  std::uint32_t index = 0;
+  const status s = take(timeout_ns, info, data, index);
+  if (s == status::ok) held_index_ = static_cast<std::int32_t>(index);
+  return s;
+}
 
+status v4l2_device::dequeue_kept(std::int64_t timeout_ns, frame_info& info, const std::uint8_t*& data,
+                                 std::uint32_t& index) noexcept {
+  if (!streaming_) return fail(status::out_of_order, "v4l2: next_frame() while not streaming");
+  if (kept_buffers() + 1 >= buffer_count_)
+    return fail(status::out_of_order, "v4l2: " + std::to_string(kept_buffers()) + " of " +
+                                          std::to_string(buffer_count_) + " buffers kept: requeue one first");
+  const status s = take(timeout_ns, info, data, index);
+  if (s == status::ok) kept_mask_ |= 1u << index;
+  return s;
+}
+
+status v4l2_device::requeue(std::uint32_t index) noexcept {
+  if (!streaming_ || index >= buffer_count_ || (kept_mask_ & (1u << index)) == 0)
+    return fail(status::invalid_argument, "v4l2: requeue of buffer " + std::to_string(index) + ", which is not kept");
+  kept_mask_ &= ~(1u << index);
+  return queue(index);
+}
+
+std::uint32_t v4l2_device::kept_buffers() const noexcept {
+  return static_cast<std::uint32_t>(__builtin_popcount(kept_mask_));
+}
+
+status v4l2_device::set_buffer_count(std::uint32_t count) noexcept {
+  if (streaming_) return fail(status::out_of_order, "v4l2: set_buffer_count() while streaming");
+  if (count < 2 || count > max_buffers)
+    return fail(status::invalid_argument, "v4l2: buffer count " + std::to_string(count) + " outside 2.." +
+                                              std::to_string(max_buffers));
+  cfg_.buffer_count = count;
+  return status::ok;
+}
+
+status v4l2_device::take(std::int64_t timeout_ns, frame_info& info, const std::uint8_t*& data,
+                         std::uint32_t& index) noexcept {
   const std::int64_t deadline_ns = timeout_ns < 0 ? -1 : monotonic_now_ns() + timeout_ns;
   for (;;) {
     v4l2_buffer b{};
@@ -319,7 +359,7 @@ status v4l2_device::dequeue(std::int64_t timeout_ns, frame_info& info, const std
     if (counters_.frames > 0 && t_ns < last_timestamp_ns_) ++counters_.timestamp_regressions;
     last_timestamp_ns_ = t_ns;
 
-    held_index_ = static_cast<std::int32_t>(b.index);
+    index = b.index;
     ++counters_.frames;
     info.sequence = seq64;
     info.timestamp_ns = t_ns;
@@ -428,6 +468,23 @@ status v4l2_capture<Pixel>::next_frame(std::int64_t timeout_ns, frame_info& info
                             f.bytes_per_line / static_cast<std::int32_t>(sizeof(Pixel)),
                             v4l2_bit_depth_of(f.format));
   info = got;
+  return status::ok;
+}
+
+template <typename Pixel>
+status v4l2_capture<Pixel>::next_frame_kept(std::int64_t timeout_ns, frame_info& info, image_view<Pixel>& image,
+                                            std::uint32_t& buffer_index) noexcept {
+  frame_info got{};
+  const std::uint8_t* data = nullptr;
+  std::uint32_t index = 0;
+  const status s = device_.dequeue_kept(timeout_ns, got, data, index);
+  if (s != status::ok) return s;
+  const v4l2_negotiated_format& f = device_.format();
+  image = image_view<Pixel>(reinterpret_cast<const Pixel*>(data), f.width_px, f.height_px,
+                            f.bytes_per_line / static_cast<std::int32_t>(sizeof(Pixel)),
+                            v4l2_bit_depth_of(f.format));
+  info = got;
+  buffer_index = index;
   return status::ok;
 }
 

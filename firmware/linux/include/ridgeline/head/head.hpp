@@ -48,6 +48,9 @@ struct head_options {
   double sim_reflection = 0.0;          ///< sim-reflection: the transparent parts' reflection, 0..1 (0: off)
   std::uint64_t sim_seed = 1;           ///< sim-seed: noise seed of scan 0 (scan k: seed + k)
   bool sim_prerender = false;           ///< sim-prerender: render one scan at start and replay it
+  int sim_bits = 8;                     ///< sim-bits: the simulator's bit depth, 8 | 10 | 12 | 16
+  std::string pixel_format = "GREY";    ///< pixel-format: V4L2 format, GREY | Y10 | Y12 | Y16 | auto
+  bool k_given = false;                 ///< k: a fixed K was given (in the frame's DN; else 12 x 2^(bits - 8))
   std::string tcp;                      ///< tcp: HOST:PORT to listen on (PORT 0: ephemeral); empty: none
   std::string serial;                   ///< serial: a tty or pty slave; empty: none
   std::uint32_t baud = 115200;          ///< baud

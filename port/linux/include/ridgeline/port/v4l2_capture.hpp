@@ -247,6 +247,21 @@ class v4l2_device {
   /// Re-queues the buffer held by the last dequeue() now. ok (also when none is held) or io_error.
   status release() noexcept;
 
+  /// Holding several frames (a pipeline queueing them without copies). dequeue_kept() is
+  /// dequeue() that re-queues nothing: the buffer `index` stays out of the driver, its data
+  /// valid, until requeue(index) or stop(); returns as dequeue(), and out_of_order when every
+  /// granted buffer but one is kept (the driver needs one to fill). requeue(): ok;
+  /// invalid_argument when `index` is not kept; io_error. Not to be mixed with dequeue() in one
+  /// stream.
+  status dequeue_kept(std::int64_t timeout_ns, frame_info& info, const std::uint8_t*& data,
+                      std::uint32_t& index) noexcept;
+  status requeue(std::uint32_t index) noexcept;
+  /// Buffers kept by dequeue_kept() now.
+  std::uint32_t kept_buffers() const noexcept;
+  /// The buffer count asked for at the next start() (2..max_buffers): ok; invalid_argument;
+  /// out_of_order while streaming.
+  status set_buffer_count(std::uint32_t count) noexcept;
+
   const v4l2_negotiated_format& format() const noexcept { return format_; }
   std::uint32_t granted_buffers() const noexcept { return buffer_count_; }
   const v4l2_counters& counters() const noexcept { return counters_; }
@@ -284,6 +299,7 @@ class v4l2_device {
   status fail_errno(status s, const char* what, int err) noexcept;
   void unmap_all() noexcept;
   status queue(std::uint32_t index) noexcept;
+  status take(std::int64_t timeout_ns, frame_info& info, const std::uint8_t*& data, std::uint32_t& index) noexcept;
 
   unique_fd fd_;
   bool streaming_ = false;
@@ -292,6 +308,7 @@ class v4l2_device {
   std::array<mapping, max_buffers> buffers_{};
   std::uint32_t buffer_count_ = 0;
   std::int32_t held_index_ = -1;
+  std::uint32_t kept_mask_ = 0;  // buffers out of the driver by dequeue_kept()
   v4l2_sequence_tracker sequence_;
   std::int64_t last_timestamp_ns_ = 0;
   v4l2_counters counters_;
@@ -322,6 +339,11 @@ class v4l2_capture final : public frame_source<Pixel> {
   status next_frame(std::int64_t timeout_ns, frame_info& info, image_view<Pixel>& image) noexcept override;
   /// Gives the buffer of the last frame back to the driver early. ok or io_error.
   status release() noexcept { return device_.release(); }
+  /// next_frame() that keeps the buffer: the image stays valid until requeue(buffer_index) or
+  /// stop() (v4l2_device::dequeue_kept).
+  status next_frame_kept(std::int64_t timeout_ns, frame_info& info, image_view<Pixel>& image,
+                         std::uint32_t& buffer_index) noexcept;
+  status requeue(std::uint32_t buffer_index) noexcept { return device_.requeue(buffer_index); }
 
   v4l2_device& device() noexcept { return device_; }
   const v4l2_device& device() const noexcept { return device_; }
