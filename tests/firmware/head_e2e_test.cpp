@@ -25,9 +25,12 @@
 #include <thread>
 #include <vector>
 
+#include "ridgeline/io/calib_file.hpp"
+#include "ridgeline/io/pgm.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/proto/protocol.hpp"
+#include "sources.hpp"
 
 extern char** environ;
 
@@ -604,6 +607,105 @@ TEST_CASE("ridgeline receive --serial: through a pty relay, commands and one sca
   CHECK(h.stop() == 0);
 }
 
+#endif
+
+// ---------------------------------------------------------------------------------------------
+// Bit depths end to end: a folder of 16-bit PGMs, bad folders.
+// ---------------------------------------------------------------------------------------------
+
+/// The volume of "scan 0: ... mm3" on the head's stderr (-1 when absent).
+double scan0_volume_mm3(const std::string& err) {
+  const std::size_t k = err.find("scan 0: ");
+  if (k == std::string::npos) return -1.0;
+  const std::size_t r = err.find("region(s), ", k);
+  if (r == std::string::npos) return -1.0;
+  return std::strtod(err.c_str() + r + 11, nullptr);
+}
+
+TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are measured; mixed folders exit 1") {
+  const std::string dir = work_dir("folder16");
+  const std::string frames = dir + "/frames";
+  ::mkdir(frames.c_str(), 0777);
+  // The simulator's scan at 16 bits, written as PGMs of maxval 65535, and its exact calibration.
+  head::head_options o;
+  o.sim_bits = 16;
+  o.sim_pitch_mm = 0.5;
+  head::sim_source sim;
+  REQUIRE(sim.open(o).ok());
+  REQUIRE(sim.start() == status::ok);
+  const std::int32_t n = sim.frames_per_scan();
+  for (std::int32_t k = 0; k < n; ++k) {
+    port::frame_info info;
+    head::head_frame f;
+    REQUIRE(sim.next_frame(0, info, f) == status::ok);
+    REQUIRE(f.wide);
+    REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm", f.image16, 65535).ok());
+  }
+  REQUIRE(io::write_calibration_blob_file(dir + "/cal.bin", sim::exact_sensor_calibration(sim.setup().scene)).ok());
+  std::string err;
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "0.5",
+                       "--period-us", "1000", "--max-scans", "1", "--tcp", "127.0.0.1:0"},
+                 err) == 0);
+  INFO(err);
+  CHECK(err.find("scan 0: " + std::to_string(n) + " profiles") != std::string::npos);
+  const double v = scan0_volume_mm3(err);
+  MESSAGE("16-bit folder: " << v << " mm3, true " << sim.true_volume_mm3() << " mm3");
+  CHECK(std::fabs(v - sim.true_volume_mm3()) / sim.true_volume_mm3() < 0.03);
+
+  // One 8-bit frame among them: exit 1, naming it.
+  {
+    std::vector<std::uint8_t> p(640 * 480, 10);
+    REQUIRE(io::write_pgm_file(frames + "/frame_3.pgm", image_view<std::uint8_t>(p.data(), 640, 480, 640, 8), 255).ok());
+  }
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find(frames + "/frame_3.pgm: 8-bit (maxval 255)") != std::string::npos);
+  CHECK(err.find("same depth") != std::string::npos);
+  // One of another size: exit 1, naming it.
+  {
+    std::vector<std::uint16_t> p(320 * 480, 1000);
+    REQUIRE(io::write_pgm_file(frames + "/frame_3.pgm", image_view<std::uint16_t>(p.data(), 320, 480, 320, 16), 65535)
+                .ok());
+  }
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find(frames + "/frame_3.pgm: 320 x 480 px") != std::string::npos);
+  CHECK(err.find("same size") != std::string::npos);
+  REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 29 MB
+}
+
+#if defined(RIDGELINE_CLI_PATH)
+TEST_CASE("ridgeline-head --sim-bits 12: thresholds in 12-bit DN, one scan through ridgeline receive within 3 %") {
+  const std::string dir = work_dir("sim12");
+  head_process h(dir, {"--sim-bits", "12", "--tcp", "127.0.0.1:0", "--period-us", "2000"});
+  tcp_reader c;
+  c.connect(h.port);
+  // max_level_dn is 4095: K 4096 is out of range, K 300 (above 8 bits' 255) and a saturation
+  // level of 4095 are taken.
+  const bytes too_high = command_frame({1, 0, 0x04, 0, 0x00, 0x10, 0, 0, 100, 0, 20, 0});
+  const bytes k300 = command_frame({2, 0, 0x04, 0, 0x2C, 0x01, 0xFF, 0x0F, 100, 0, 20, 0});
+  REQUIRE(c.c.send_all(too_high.data(), too_high.size(), 2000 * ms) == status::ok);
+  REQUIRE(c.c.send_all(k300.data(), k300.size(), 2000 * ms) == status::ok);
+  std::vector<proto::reply_view> replies;
+  REQUIRE(pump_until(
+      [&] {
+        c.pump();
+        replies.clear();
+        for (const frame_rec& f : c.s.frames)
+          if (f.type == proto::message_type::reply) {
+            const result<proto::reply_view> v = proto::decode_reply(f.payload(), f.payload_bytes());
+            REQUIRE(v.has_value());
+            replies.push_back(*v);
+          }
+      },
+      [&] { return replies.size() >= 2; }, 10000));
+  CHECK(replies[0].code == proto::reply_code::out_of_range);
+  CHECK(replies[1].code == proto::reply_code::ok);
+  const pid_t r = spawn({RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + std::to_string(h.port), "--out",
+                         dir + "/out", "--timeout-s", "60"},
+                        dir + "/stdout.txt");
+  REQUIRE(wait_exit(r, 90000) == 0);
+  check_receive_output(dir + "/out");
+  CHECK(h.stop() == 0);
+}
 #endif
 
 }  // namespace ridgeline_test_head_e2e

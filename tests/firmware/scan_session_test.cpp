@@ -4,12 +4,15 @@
 // and by encoder counts; the scan's profiles, measurement and scan-end come in order.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "ridgeline/io/pgm.hpp"
+#include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/proto/protocol.hpp"
 #include "ridgeline/proto/scan_map.hpp"
 #include "scan_session.hpp"
@@ -210,6 +213,312 @@ TEST_CASE("scan session: thresholds the extractor refuses are refused; others wa
   CHECK(session->check_thresholds(t) == status::ok);
   session->set_thresholds(t);
   CHECK(session->thresholds() == t);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bit depths: the same scene at 8, 12 and 16 bits through the session.
+// ---------------------------------------------------------------------------------------------
+
+/// What one scan at a bit depth gave, against the simulator's truth.
+struct depth_run {
+  double rms_um = 0.0;        ///< profile Z against the truth surface, where the surface is smooth
+  std::size_t compared = 0;   ///< points compared
+  std::size_t points = 0;     ///< valid points sent
+  double volume_mm3 = 0.0;    ///< the measurement's total
+  double true_volume_mm3 = 0.0;
+};
+
+/// Z of the truth surface at world X (um), interpolated between the two truth columns around
+/// it; false where they are missing, occluded, more than 3 columns apart or step by more than
+/// 50 um (the bead's flanks: there the error is the stripe's, not the depth's).
+bool truth_z_um(const std::vector<std::pair<double, double>>& t, double x_um, double& z_um) {
+  auto it = std::lower_bound(t.begin(), t.end(), std::make_pair(x_um, -1e300));
+  if (it == t.begin() || it == t.end()) return false;
+  const auto& b = *it;
+  const auto& a = *(it - 1);
+  if (b.first - a.first > 300.0 || std::fabs(b.second - a.second) > 50.0) return false;
+  const double f = (x_um - a.first) / (b.first - a.first);
+  z_um = a.second + f * (b.second - a.second);
+  return true;
+}
+
+depth_run run_at_bits(int bits) {
+  head::head_options o;
+  o.sim_part = "straight";
+  o.sim_bits = bits;
+  o.sim_pitch_mm = 0.5;  // 48 frames: light enough for CI
+  o.sim_seed = 7;        // the same noise at every depth
+  o.quiet = true;
+  head::sim_source sim;
+  REQUIRE(sim.open(o).ok());
+  REQUIRE(sim.bit_depth() == bits);
+  REQUIRE(sim.start() == status::ok);
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(sim.setup().scene);
+  const std::int32_t pitch_um = static_cast<std::int32_t>(std::lround(sim.setup().pitch_mm * 1000.0));
+  head::scan_session_config c;
+  REQUIRE(head::make_session_config(o, cal, pitch_um, sim.frames_per_scan(), proto::trigger_mode::free_run, c, bits)
+              .ok());
+  // The levels in the frame's DN: the 8-bit defaults x 2^(bits - 8).
+  const extractor_config d8 = head::head_scan_defaults().extraction;
+  CHECK(c.bit_depth == bits);
+  CHECK(c.chain.extraction.gradient_threshold_dn == d8.gradient_threshold_dn << (bits - 8));
+  CHECK(c.chain.extraction.k_min_dn == d8.k_min_dn << (bits - 8));
+  keeping_sink sink;
+  head::head_counters counters;
+  auto session = std::make_unique<head::scan_session>();
+  REQUIRE(session->open(c, sink, counters).ok());
+  CHECK(session->bit_depth() == bits);
+  CHECK(session->max_level_dn() == (1u << bits) - 1u);
+  CHECK(session->thresholds().gradient_threshold_dn == d8.gradient_threshold_dn << (bits - 8));
+
+  depth_run out;
+  out.true_volume_mm3 = sim.true_volume_mm3();
+  double sum2 = 0.0;
+  std::vector<proto::profile_point> pts(4096);
+  std::vector<profile_point_um> um(4096);
+  std::vector<std::pair<double, double>> truth;  // (X, Z) um of the frame's lit, seen columns
+  for (std::int32_t k = 0; k < sim.frames_per_scan(); ++k) {
+    port::frame_info info;
+    head::head_frame img;
+    REQUIRE(sim.next_frame(0, info, img) == status::ok);
+    REQUIRE(img.wide == (bits > 8));
+    REQUIRE(img.bit_depth() == bits);
+    truth.clear();
+    for (const sim::scan_column_truth& t : sim.last_truth())
+      if (t.present && !t.occluded && t.crossings == 1) truth.emplace_back(t.world_mm[0] * 1000.0, t.world_mm[2] * 1000.0);
+    std::sort(truth.begin(), truth.end());
+    const std::size_t before = sink.frames.size();
+    const result<head::frame_outcome> r = session->push_frame(img, head::frame_meta{});
+    REQUIRE(r.has_value());
+    CHECK(r->chain == status::ok);
+    const std::vector<decoded> msgs = decode_all({sink.frames[before]});
+    REQUIRE(msgs.size() == 1);
+    REQUIRE(msgs[0].type == proto::message_type::profile);
+    const result<proto::profile_header> h =
+        proto::decode_profile(msgs[0].payload.data(), msgs[0].payload.size(), pts.data(), pts.size());
+    REQUIRE(h.has_value());
+    REQUIRE(proto::profile_points_um(*h, pts.data(), um.data(), um.size()) == status::ok);
+    for (std::size_t i = 0; i < h->point_count; ++i) {
+      if (um[i].z_um == depth_invalid_um) continue;
+      ++out.points;
+      double z = 0.0;
+      if (!truth_z_um(truth, um[i].x_um, z)) continue;
+      sum2 += (um[i].z_um - z) * (um[i].z_um - z);
+      ++out.compared;
+    }
+  }
+  CHECK(counters.scans_completed == 1);
+  out.rms_um = out.compared > 0 ? std::sqrt(sum2 / static_cast<double>(out.compared)) : 1e9;
+  const std::vector<decoded> all = decode_all(sink.frames);
+  REQUIRE(all.size() >= 2);
+  REQUIRE(all[all.size() - 2].type == proto::message_type::measurement);
+  std::vector<proto::region_measurement> regions(8);
+  const result<proto::measurement_header> mh = proto::decode_measurement(
+      all[all.size() - 2].payload.data(), all[all.size() - 2].payload.size(), regions.data(), regions.size());
+  REQUIRE(mh.has_value());
+  for (std::size_t k = 0; k < mh->region_count; ++k) out.volume_mm3 += static_cast<double>(regions[k].volume_um3) * 1e-9;
+  return out;
+}
+
+TEST_CASE("scan session: the same scene at 8, 12 and 16 bits gives the same profile, against the simulator's truth") {
+  const depth_run r8 = run_at_bits(8);
+  const depth_run r12 = run_at_bits(12);
+  const depth_run r16 = run_at_bits(16);
+  for (const depth_run* r : {&r8, &r12, &r16}) {
+    MESSAGE("points " << r->points << ", compared " << r->compared << ", Z RMS " << r->rms_um << " um, volume "
+                      << r->volume_mm3 << " mm3 (true " << r->true_volume_mm3 << ")");
+    // Most of the sent points lie on smooth surface (substrate and bead top).
+    CHECK(r->compared > r->points / 2);
+    // Sub-pixel noise: 2 DN (8-bit) noise on a 180 DN stripe is a few hundredths of a pixel,
+    // about 10 um of Z here; a frame read at the wrong depth or levels in the wrong DN moves
+    // points by pixels (hundreds of um) or loses them.
+    CHECK(r->rms_um < 15.0);
+    CHECK(std::fabs(r->volume_mm3 - r->true_volume_mm3) / r->true_volume_mm3 < 0.03);
+  }
+  // The same geometry: the deeper frames find the same points, as accurately (finer
+  // quantisation, the same noise in 8-bit terms).
+  for (const depth_run* r : {&r12, &r16}) {
+    CHECK(std::fabs(static_cast<double>(r->points) - static_cast<double>(r8.points)) <= 0.01 * r8.points);
+    CHECK(r->rms_um < 1.2 * r8.rms_um + 1.0);
+    CHECK(std::fabs(r->volume_mm3 - r8.volume_mm3) / r8.volume_mm3 < 0.01);
+  }
+}
+
+TEST_CASE("scan session: a frame of another depth than the session's is refused, nothing sent") {
+  head::head_options o;
+  head::sim_source sim;
+  REQUIRE(sim.open(o).ok());
+  head::scan_session_config c;
+  REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), 200, 4,
+                                    proto::trigger_mode::free_run, c, 12)
+              .ok());
+  keeping_sink sink;
+  head::head_counters counters;
+  head::scan_session session;
+  REQUIRE(session.open(c, sink, counters).ok());
+  std::vector<std::uint8_t> p8(640 * 480, 6);
+  std::vector<std::uint16_t> p16(640 * 480, 96);
+  CHECK(session.push_frame(image_view<std::uint8_t>(p8.data(), 640, 480, 640, 8), head::frame_meta{}).error() ==
+        status::bad_format);
+  CHECK(session.push_frame(image_view<std::uint16_t>(p16.data(), 640, 480, 640, 16), head::frame_meta{}).error() ==
+        status::bad_format);
+  CHECK(sink.frames.empty());
+  const result<head::frame_outcome> r =
+      session.push_frame(image_view<std::uint16_t>(p16.data(), 640, 480, 640, 12), head::frame_meta{});
+  REQUIRE(r.has_value());
+  CHECK(sink.frames.size() == 1);
+  // A K given on the command line is in the frame's DN already: not scaled.
+  o.k_given = true;
+  o.scan.extraction.k_mode = threshold_mode::fixed;
+  o.scan.extraction.gradient_threshold_dn = 200;
+  REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), 200, 4,
+                                    proto::trigger_mode::free_run, c, 12)
+              .ok());
+  CHECK(c.chain.extraction.gradient_threshold_dn == 200);
+  CHECK(c.chain.extraction.k_min_dn == head::head_scan_defaults().extraction.k_min_dn * 16);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sources: holding several frames, the folder's depths.
+// ---------------------------------------------------------------------------------------------
+
+/// A copy of a frame's pixels (as 16-bit values).
+std::vector<std::uint16_t> pixels_of(const head::head_frame& f) {
+  std::vector<std::uint16_t> v;
+  for (std::int32_t y = 0; y < f.height_px(); ++y)
+    for (std::int32_t x = 0; x < f.width_px(); ++x) v.push_back(f.wide ? f.image16.at(x, y) : f.image8.at(x, y));
+  return v;
+}
+
+/// Holds 3 frames of `src`, checks buffer_full, releases one out of order, and that every held
+/// frame still has the pixels it was delivered with after the others came.
+void check_holding(head::scan_source& src) {
+  REQUIRE(src.hold_frames(0) == status::invalid_argument);
+  REQUIRE(src.hold_frames(src.max_held_frames() + 1) == status::invalid_argument);
+  REQUIRE(src.hold_frames(3) == status::ok);
+  REQUIRE(src.start() == status::ok);
+  CHECK(src.hold_frames(2) == status::out_of_order);
+  port::frame_info info;
+  head::head_frame f[4];
+  std::vector<std::uint16_t> copy[4];
+  for (int k = 0; k < 3; ++k) {
+    REQUIRE(src.next_frame(0, info, f[k]) == status::ok);
+    copy[k] = pixels_of(f[k]);
+  }
+  CHECK(f[0].slot != f[1].slot);
+  CHECK(f[1].slot != f[2].slot);
+  CHECK(f[0].slot != f[2].slot);
+  CHECK(src.frames_held() == 3);
+  CHECK(src.next_frame(0, info, f[3]) == status::buffer_full);
+  src.release_frame(f[1].slot);
+  CHECK(src.frames_held() == 2);
+  REQUIRE(src.next_frame(0, info, f[3]) == status::ok);
+  CHECK(f[3].slot == f[1].slot);
+  copy[3] = pixels_of(f[3]);
+  CHECK(copy[3] != copy[2]);  // another frame (the check below can fail)
+  CHECK(pixels_of(f[0]) == copy[0]);
+  CHECK(pixels_of(f[2]) == copy[2]);
+  CHECK(pixels_of(f[3]) == copy[3]);
+  REQUIRE(src.stop() == status::ok);
+  CHECK(src.frames_held() == 0);
+}
+
+TEST_CASE("sim source: holds N frames at once, rendered at 12 bits or replayed") {
+  for (bool prerender : {false, true}) {
+    INFO("prerender " << prerender);
+    head::head_options o;
+    o.sim_bits = 12;
+    o.sim_pitch_mm = 2.0;  // few frames
+    o.sim_prerender = prerender;
+    head::sim_source sim;
+    REQUIRE(sim.open(o).ok());
+    CHECK(sim.bit_depth() == 12);
+    check_holding(sim);
+  }
+  head::head_options o;
+  o.sim_bits = 9;
+  head::sim_source sim;
+  const io::outcome r = sim.open(o);
+  CHECK(r.code == status::invalid_argument);
+  CHECK(r.error.find("sim-bits") != std::string::npos);
+}
+
+std::string folder_dir(const std::string& name) {
+  const std::string d = std::string(RIDGELINE_HEAD_TEST_WORK_DIR) + "/" + name;
+  REQUIRE(std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str()) == 0);
+  return d;
+}
+
+/// frame_<k>.pgm of w x h, every pixel k * 37 + x (mod maxval + 1).
+void write_frame(const std::string& dir, int k, std::int32_t w, std::int32_t h, std::uint32_t maxval) {
+  const std::string path = dir + "/frame_" + std::to_string(k) + ".pgm";
+  if (maxval < 256) {
+    std::vector<std::uint8_t> p(static_cast<std::size_t>(w * h));
+    for (std::int32_t i = 0; i < w * h; ++i) p[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>((k * 37 + i % w) % (maxval + 1));
+    REQUIRE(io::write_pgm_file(path, image_view<std::uint8_t>(p.data(), w, h, w, 8), maxval).ok());
+  } else {
+    std::vector<std::uint16_t> p(static_cast<std::size_t>(w * h));
+    for (std::int32_t i = 0; i < w * h; ++i) p[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>((k * 37 + i % w) % (maxval + 1));
+    REQUIRE(io::write_pgm_file(path, image_view<std::uint16_t>(p.data(), w, h, w, 16), maxval).ok());
+  }
+}
+
+TEST_CASE("folder source: 8 and 16-bit PGMs, one depth and size per folder, frames held") {
+  for (std::uint32_t maxval : {255u, 1023u, 4095u, 65535u}) {
+    INFO("maxval " << maxval);
+    const std::string d = folder_dir("folder_" + std::to_string(maxval));
+    for (int k = 0; k < 5; ++k) write_frame(d, k, 16, 8, maxval);
+    head::folder_source f;
+    REQUIRE(f.open(d).ok());
+    const int bits = io::bit_depth_for_maxval(maxval);
+    CHECK(f.bit_depth() == bits);
+    CHECK(f.width_px() == 16);
+    CHECK(f.height_px() == 8);
+    CHECK(f.frames_per_scan() == 5);
+    REQUIRE(f.start() == status::ok);
+    port::frame_info info;
+    head::head_frame fr;
+    REQUIRE(f.next_frame(0, info, fr) == status::ok);
+    CHECK(fr.wide == (maxval > 255));
+    CHECK(fr.bit_depth() == bits);
+    CHECK(pixels_of(fr)[3] == 3);
+    REQUIRE(f.next_frame(0, info, fr) == status::ok);
+    CHECK(pixels_of(fr)[3] == (37 + 3) % (maxval + 1));
+    REQUIRE(f.stop() == status::ok);
+    check_holding(f);
+  }
+  // Mixed depths and sizes: open() fails naming the first file that differs.
+  const std::string mixed = folder_dir("folder_mixed_depth");
+  write_frame(mixed, 0, 16, 8, 4095);
+  write_frame(mixed, 1, 16, 8, 4095);
+  write_frame(mixed, 2, 16, 8, 255);
+  head::folder_source f1;
+  io::outcome r = f1.open(mixed);
+  CHECK(r.code == status::bad_format);
+  CHECK(r.error.find("frame_2.pgm: 8-bit (maxval 255)") != std::string::npos);
+  CHECK(r.error.find("same depth") != std::string::npos);
+  const std::string sized = folder_dir("folder_mixed_size");
+  write_frame(sized, 0, 16, 8, 65535);
+  write_frame(sized, 1, 16, 9, 65535);
+  head::folder_source f2;
+  r = f2.open(sized);
+  CHECK(r.code == status::bad_format);
+  CHECK(r.error.find("frame_1.pgm: 16 x 9 px") != std::string::npos);
+  CHECK(r.error.find("same size") != std::string::npos);
+  // A file that changes after open() is a lost frame, named.
+  const std::string later = folder_dir("folder_later");
+  write_frame(later, 0, 16, 8, 4095);
+  write_frame(later, 1, 16, 8, 4095);
+  head::folder_source f3;
+  REQUIRE(f3.open(later).ok());
+  write_frame(later, 1, 16, 8, 1023);
+  REQUIRE(f3.start() == status::ok);
+  port::frame_info info;
+  head::head_frame fr;
+  CHECK(f3.next_frame(0, info, fr) == status::ok);
+  CHECK(f3.next_frame(0, info, fr) == status::bad_format);
+  CHECK(std::string(f3.last_error()).find("frame_1.pgm: 10-bit") != std::string::npos);
+  CHECK(f3.frames_held() == 0);
 }
 
 }  // namespace ridgeline_test_scan_session

@@ -171,6 +171,9 @@ class sim_source final : public scan_source {
   }
   const sim::scan_setup& setup() const noexcept { return setup_; }
   double true_volume_mm3() const noexcept { return sim::part_volume_mm3(part_); }
+  /// The truth of every column of the last frame rendered: without prerendering, of the frame
+  /// the last next_frame() delivered (tests compare profiles with it).
+  const std::vector<sim::scan_column_truth>& last_truth() const noexcept { return truth_; }
 
   int bit_depth() const noexcept override { return bits_; }
   std::int32_t width_px() const noexcept override { return setup_.scene.width_px; }
