@@ -141,7 +141,8 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   m.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
   const result<frame_outcome> r = session.push_frame(img, m);
   if (!r) {
-    std::fprintf(stderr, "ridgeline-head: the chain refused the thresholds; the previous ones are kept\n");
+    std::fprintf(stderr, "ridgeline-head: %s\n", r.error() == status::bad_format ? "a frame of another bit depth than the source's"
+                                                  : "the chain refused the thresholds; the previous ones are kept");
     device_failed = true;
     return;
   }

@@ -263,6 +263,58 @@ void dropped_frames(checker& c) {
   (void)cam.stop();
 }
 
+// Holding frames (a pipeline's queue): Y16 buffers kept out of the driver by dequeue_kept()
+// stay distinct and readable while later ones arrive, one buffer always stays with the driver,
+// and each goes back at requeue().
+void kept_buffers(checker& c) {
+  std::printf("-- Y16 kept buffers\n");
+  v4l2_capture16 cam;
+  if (!c.check(cam.open(config(v4l2_pixel_format::y16)) == status::ok, "kept: open")) return;
+  c.check(cam.device().set_buffer_count(1) == status::invalid_argument, "kept: 1 buffer refused");
+  c.check(cam.device().set_buffer_count(6) == status::ok, "kept: ask for 6 buffers");
+  if (!c.check(cam.start() == status::ok, "kept: start")) return;
+  c.check(cam.device().set_buffer_count(4) == status::out_of_order, "kept: no new count while streaming");
+  const std::uint32_t granted = cam.device().granted_buffers();
+  c.check(granted >= 3, "kept: %u buffers granted", granted);
+  constexpr std::uint32_t max_kept = 32;
+  image_view<std::uint16_t> img[max_kept];
+  frame_info info[max_kept];
+  std::uint32_t index[max_kept] = {};
+  std::uint32_t mask = 0;
+  std::uint32_t kept = 0;
+  bool ok = true;
+  for (; kept + 1 < granted && kept < max_kept; ++kept) {
+    if (cam.next_frame_kept(2000 * ms, info[kept], img[kept], index[kept]) != status::ok) { ok = false; break; }
+    mask |= 1u << index[kept];
+  }
+  c.check(ok && static_cast<std::uint32_t>(__builtin_popcount(mask)) == kept && cam.device().kept_buffers() == kept,
+          "kept: %u frames held at once in distinct buffers", kept);
+  unsigned bars[8] = {};
+  bool readable = true;
+  for (std::uint32_t k = 0; k < kept; ++k) readable = readable && bars_decrease(img[k], bars) && all_within_depth(img[k]);
+  c.check(readable, "kept: every held Y16 image still readable (colour bars, below 2^16)");
+  image_view<std::uint16_t> extra;
+  frame_info extra_info;
+  std::uint32_t extra_index = 0;
+  c.check(cam.next_frame_kept(100 * ms, extra_info, extra, extra_index) == status::out_of_order,
+          "kept: the last buffer stays with the driver (out_of_order)");
+  c.check(cam.requeue(31) == status::invalid_argument, "kept: requeue of a buffer not kept: invalid_argument");
+  bool cycled = kept > 0;
+  std::uint64_t last_seq = kept > 0 ? info[kept - 1].sequence : 0;
+  for (int round = 0; round < 6 && cycled; ++round) {
+    const std::uint32_t k = static_cast<std::uint32_t>(round) % kept;
+    cycled = cam.requeue(index[k]) == status::ok &&
+             cam.next_frame_kept(2000 * ms, info[k], img[k], index[k]) == status::ok && info[k].sequence > last_seq &&
+             bars_decrease(img[k], bars);
+    if (cycled) last_seq = info[k].sequence;
+  }
+  c.check(cycled && cam.device().kept_buffers() == kept, "kept: requeue one, the next frame arrives (6 rounds)");
+  c.check(cam.stop() == status::ok && cam.device().kept_buffers() == 0, "kept: stop gives every buffer back");
+  c.check(cam.start() == status::ok && cam.next_frame(2000 * ms, extra_info, extra) == status::ok,
+          "kept: streams again after stop");
+  (void)cam.stop();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -276,5 +328,6 @@ int main(int argc, char** argv) {
   controls(c);
   restart_and_errors(c);
   dropped_frames(c);
+  kept_buffers(c);
   return c.finish();
 }
