@@ -96,6 +96,14 @@ TEST_CASE("v4l2_capture: errors without a driver") {
   frame_info info{};
   ridgeline::image_view<std::uint8_t> img;
   CHECK(cam.next_frame(0, info, img) == status::out_of_order);
+  std::uint32_t index = 99;
+  CHECK(cam.next_frame_kept(0, info, img, index) == status::out_of_order);
+  CHECK(index == 99);
+  CHECK(cam.requeue(0) == status::invalid_argument);
+  CHECK(cam.device().kept_buffers() == 0);
+  CHECK(cam.device().set_buffer_count(1) == status::invalid_argument);
+  CHECK(cam.device().set_buffer_count(v4l2_device::max_buffers + 1) == status::invalid_argument);
+  CHECK(cam.device().set_buffer_count(8) == status::ok);
   CHECK(cam.start() == status::out_of_order);
   CHECK(cam.stop() == status::ok);
 
