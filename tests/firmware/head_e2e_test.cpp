@@ -629,7 +629,7 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   // The simulator's scan at 16 bits, written as PGMs of maxval 65535, and its exact calibration.
   head::head_options o;
   o.sim_bits = 16;
-  o.sim_pitch_mm = 0.5;
+  o.sim_pitch_mm = 1.0;  // 25 frames, 15 MB of PGMs
   head::sim_source sim;
   REQUIRE(sim.open(o).ok());
   REQUIRE(sim.start() == status::ok);
@@ -643,7 +643,7 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   }
   REQUIRE(io::write_calibration_blob_file(dir + "/cal.bin", sim::exact_sensor_calibration(sim.setup().scene)).ok());
   std::string err;
-  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "0.5",
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "1.0",
                        "--period-us", "1000", "--max-scans", "1", "--tcp", "127.0.0.1:0"},
                  err) == 0);
   INFO(err);
@@ -669,13 +669,13 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
   CHECK(err.find(frames + "/frame_3.pgm: 320 x 480 px") != std::string::npos);
   CHECK(err.find("same size") != std::string::npos);
-  REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 29 MB
+  REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 15 MB
 }
 
 #if defined(RIDGELINE_CLI_PATH)
 TEST_CASE("ridgeline-head --sim-bits 12: thresholds in 12-bit DN, one scan through ridgeline receive within 3 %") {
   const std::string dir = work_dir("sim12");
-  head_process h(dir, {"--sim-bits", "12", "--tcp", "127.0.0.1:0", "--period-us", "2000"});
+  head_process h(dir, {"--sim-bits", "12", "--sim-pitch-mm", "1.0", "--tcp", "127.0.0.1:0", "--period-us", "2000"});
   tcp_reader c;
   c.connect(h.port);
   // max_level_dn is 4095: K 4096 is out of range, K 300 (above 8 bits' 255) and a saturation

@@ -242,11 +242,18 @@ bool truth_z_um(const std::vector<std::pair<double, double>>& t, double x_um, do
   return true;
 }
 
-depth_run run_at_bits(int bits) {
+/// One scan of the straight bead at `bits`; `transparent`: the bead's substrate reflection at
+/// half the stripe, measured as the head does with --material transparent (leading-edge policy,
+/// the reflection taken out).
+depth_run run_at_bits(int bits, bool transparent = false) {
   head::head_options o;
   o.sim_part = "straight";
+  if (transparent) {
+    o.sim_reflection = 0.5;
+    o.scan.transparent = true;
+  }
   o.sim_bits = bits;
-  o.sim_pitch_mm = 0.5;  // 48 frames: light enough for CI
+  o.sim_pitch_mm = 1.0;  // 25 frames: light enough for CI (the volume still within 1 %)
   o.sim_seed = 7;        // the same noise at every depth
   o.quiet = true;
   head::sim_source sim;
@@ -342,6 +349,21 @@ TEST_CASE("scan session: the same scene at 8, 12 and 16 bits gives the same prof
     CHECK(r->rms_um < 1.2 * r8.rms_um + 1.0);
     CHECK(std::fabs(r->volume_mm3 - r8.volume_mm3) / r8.volume_mm3 < 0.01);
   }
+}
+
+TEST_CASE("scan session: a transparent bead's reflection is taken out the same at 8 and 12 bits") {
+  const depth_run r8 = run_at_bits(8, true);
+  const depth_run r12 = run_at_bits(12, true);
+  for (const depth_run* r : {&r8, &r12}) {
+    MESSAGE("transparent: points " << r->points << ", compared " << r->compared << ", Z RMS " << r->rms_um
+                                   << " um, volume " << r->volume_mm3 << " mm3 (true " << r->true_volume_mm3 << ")");
+    CHECK(r->compared > r->points / 2);
+    CHECK(r->rms_um < 15.0);
+    CHECK(std::fabs(r->volume_mm3 - r->true_volume_mm3) / r->true_volume_mm3 < 0.03);
+  }
+  CHECK(std::fabs(static_cast<double>(r12.points) - static_cast<double>(r8.points)) <= 0.01 * r8.points);
+  CHECK(r12.rms_um < 1.2 * r8.rms_um + 1.0);
+  CHECK(std::fabs(r12.volume_mm3 - r8.volume_mm3) / r8.volume_mm3 < 0.01);
 }
 
 TEST_CASE("scan session: a frame of another depth than the session's is refused, nothing sent") {

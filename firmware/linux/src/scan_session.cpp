@@ -128,7 +128,7 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
   if (c.bit_depth < 1 || c.bit_depth > 16)
     return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(c.bit_depth) + " bits (1..16)");
   if (c.bit_depth > 8) s.c16 = std::make_unique<chain16>(); else s.c8 = std::make_unique<chain8>();
-  if (const status st = s.with_chain([&](auto& ch) { return ch.begin(c.cal, s.map, c.chain); }); st != status::ok)
+  if (const status st = s.with_chain([&](auto& ch) { return ch.begin(c.cal, s.map, s.cfg.chain); }); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
                 ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
