@@ -70,7 +70,6 @@ struct head::impl final : command_handler {
   std::int32_t scan_captured = 0;  // frames of the scan in progress captured, lost or not
   std::int64_t scans_captured = 0;
   bool abandon_next = false;
-  bool oversize_reported = false;
 
   io::outcome setup(const head_options& o);
   void acquisition_loop() noexcept;
@@ -117,7 +116,8 @@ io::outcome head::impl::setup(const head_options& o) {
     source = std::move(s);
   } else if (o.source.rfind("v4l2:", 0) == 0) {
     auto s = std::make_unique<v4l2_source>();
-    if (io::outcome e = s->open(o.source.substr(5), cal.image_width_px, cal.image_height_px); !e.ok()) return e;
+    if (io::outcome e = s->open(o.source.substr(5), cal.image_width_px, cal.image_height_px, o.pixel_format); !e.ok())
+      return e;
     source = std::move(s);
   }
   const calib::blob_result br = calib::write_calibration_blob(cal, cal_blob, sizeof cal_blob);
@@ -129,17 +129,22 @@ io::outcome head::impl::setup(const head_options& o) {
   if (io::outcome e = trigger.open(o.trigger); !e.ok()) return e;
   settings.trigger.mode = trigger.mode();
 
-  // The frame queue: slots of the calibration's image size (a frame of another size is refused).
-  const std::size_t frame_bytes =
-      static_cast<std::size_t>(std::max(cal.image_width_px, 1)) * static_cast<std::size_t>(std::max(cal.image_height_px, 1));
-  if (io::outcome e = queue.open(o.frame_queue, frame_bytes); !e.ok()) return e;
+  // The frame queue: the source holds its frames (no copy), the queued ones and the one just
+  // captured (sources.hpp "Holding frames").
+  if (source->max_held_frames() < 2)
+    return io::outcome::failure(status::unsupported, "the source cannot hold two frames at once");
+  const std::uint32_t slots = std::min<std::uint32_t>(o.frame_queue, source->max_held_frames() - 1);
+  if (const status st = source->hold_frames(slots + 1); st != status::ok)
+    return io::outcome::failure(st, "the source cannot hold " + std::to_string(slots + 1) + " frames");
+  if (io::outcome e = queue.open(slots); !e.ok()) return e;
 
   // The chain and its maps.
   scan_session_config sc;
-  if (io::outcome e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc); !e.ok())
+  if (io::outcome e = make_session_config(o, cal, pitch_um, frames_per_scan, settings.trigger.mode, sc,
+                                         source->bit_depth());
+      !e.ok())
     return e;
   sc.true_volume_mm3 = sim != nullptr ? sim->true_volume_mm3() : -1.0;
-  limits.max_level_dn = 255;  // 8-bit frames
   if (io::outcome e = session.open(sc, link.sink(), counters); !e.ok()) return e;
   session.set_result_callback([](void* q) { static_cast<frame_queue*>(q)->wake(); }, &queue);
   if (o.analysis_wait_frames > 0)
@@ -149,6 +154,7 @@ io::outcome head::impl::setup(const head_options& o) {
           return h.queue.depth() < std::min<std::size_t>(h.opt.analysis_wait_frames, h.queue.capacity());
         },
         this);
+  limits.max_level_dn = session.max_level_dn();  // 2^bits - 1 of the source's frames
   settings.thresholds = session.thresholds();
 
   // Links.
@@ -174,13 +180,13 @@ void head::impl::count_captured(std::uint64_t n) noexcept {
 
 void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) noexcept {
   port::frame_info info;
-  image_view<std::uint8_t> img;
+  head_frame img;
   const std::int64_t t0 = monotonic_now_ns();
   // A bounded wait, so that a command or the stop is seen within 50 ms without frames.
   const status s = source->next_frame(50000000LL, info, img);
   const std::int64_t t1 = monotonic_now_ns();
   counters.render_ns += t1 - t0;
-  if (s == status::timeout) return;
+  if (s == status::timeout || s == status::buffer_full) return;  // (full: cannot be, it holds the queue + 1)
   if (s != status::ok) {
     if (s == status::bad_format) {
       ++counters.frames_unreadable;
@@ -202,22 +208,14 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) no
   }
   queued_frame* q = queue.begin_push();
   if (q == nullptr) {  // the processing is behind: this frame is lost, acquisition goes on
+    source->release_frame(img.slot);
     ++counters.frames_queue_full;
     if (session.analysing()) ++counters.frames_lost_in_analysis;
     ++lost_pending;
     count_captured(1);
     return;
   }
-  if (!q->assign(img)) {
-    if (!oversize_reported)
-      std::fprintf(stderr, "ridgeline-head: a %d x %d frame is larger than the calibration's %d x %d: dropped\n",
-                   img.width_px(), img.height_px(), cal.image_width_px, cal.image_height_px);
-    oversize_reported = true;
-    ++counters.frames_unreadable;  // counted as the source's unreadable frames
-    ++lost_pending;
-    count_captured(1);
-    return;
-  }
+  q->frame = img;
   q->meta.timestamp_ns = info.timestamp_ns != 0 ? info.timestamp_ns : trigger_ns;
   q->meta.encoder_count = encoder_count;
   q->meta.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
@@ -225,7 +223,6 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) no
   q->abandon_before = abandon_next;
   lost_pending = 0;
   abandon_next = false;
-  counters.copy_ns += monotonic_now_ns() - t1;
   queue.commit_push();
   ++counters.frames_queued;
   count_captured(1);
@@ -302,9 +299,11 @@ void head::impl::stop_acquisition() {
 void head::impl::process(queued_frame& f) noexcept {
   if (f.abandon_before) session.abandon();
   session.note_dropped(f.lost_before);
-  const result<frame_outcome> r = session.push_frame(f.view(), f.meta);
+  const result<frame_outcome> r = session.push_frame(f.frame, f.meta);
+  source->release_frame(f.frame.slot);
   if (!r) {
-    std::fprintf(stderr, "ridgeline-head: the chain refused the thresholds; the previous ones are kept\n");
+    std::fprintf(stderr, "ridgeline-head: %s\n", r.error() == status::bad_format ? "a frame of another bit depth than the source's"
+                                                  : "the chain refused the thresholds; the previous ones are kept");
     device_failed = true;
   }
 }

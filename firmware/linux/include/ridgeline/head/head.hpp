@@ -52,6 +52,9 @@ struct head_options {
   double sim_reflection = 0.0;          ///< sim-reflection: the transparent parts' reflection, 0..1 (0: off)
   std::uint64_t sim_seed = 1;           ///< sim-seed: noise seed of scan 0 (scan k: seed + k)
   bool sim_prerender = false;           ///< sim-prerender: render one scan at start and replay it
+  int sim_bits = 8;                     ///< sim-bits: the simulator's bit depth, 8 | 10 | 12 | 16
+  std::string pixel_format = "GREY";    ///< pixel-format: V4L2 format, GREY | Y10 | Y12 | Y16 | auto
+  bool k_given = false;                 ///< k: a fixed K was given (in the frame's DN; else 12 x 2^(bits - 8))
   std::string tcp;                      ///< tcp: HOST:PORT to listen on (PORT 0: ephemeral); empty: none
   std::string serial;                   ///< serial: a tty or pty slave; empty: none
   std::uint32_t baud = 115200;          ///< baud
@@ -158,7 +161,6 @@ struct head_counters {
   count commands_refused;
   count health_sent;
   time_ns render_ns;           ///< time in the frame source (the simulator's rendering)
-  time_ns copy_ns;             ///< copying frames into the frame queue's slots
   time_ns chain_ns;            ///< time in push_frame (extraction, mapping, map)
   time_ns send_ns;             ///< encode and queue to the sinks
   time_ns finish_ns;           ///< per-scan analysis (plane, segmentation, volumes), on its thread
