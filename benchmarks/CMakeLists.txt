@@ -85,6 +85,10 @@ if(TARGET ridgeline_head_lib)
   ridgeline_add_benchmark(bench_head head/throughput.cpp)
   target_link_libraries(bench_head PRIVATE ridgeline_head_lib)
   target_compile_options(bench_head PRIVATE -Wno-mismatched-new-delete)
+  if(RIDGELINE_BUILD_TOOLS)  # the 5 kHz case through `ridgeline receive` as a process
+    target_compile_definitions(bench_head PRIVATE RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>")
+    add_dependencies(bench_head ridgeline_cli)
+  endif()
 endif()
 
 # All three at full length, tables to the console, JSON into the build tree.

@@ -1,14 +1,22 @@
-// bench_head: the whole head in-process on the simulator: source -> chain (extraction, mapping,
-// depth map) -> profile encoding -> tcp_server -> a loopback client. Profiles per second,
+// bench_head: the whole head in-process on the simulator: acquisition thread -> frame queue ->
+// processing (extraction, mapping, depth map, profile encoding) -> tcp_server -> a loopback
+// client, the end-of-scan analysis on its own thread. Per case: profiles per second received,
 // frame-to-received-profile latency (p50 / p99; the profile's timestamp is the frame's
-// CLOCK_MONOTONIC time), bytes per profile on the wire, CPU per profile (whole process, the
-// client included). The simulator's render time is measured apart, in a second run that
-// renders live (it dominates a live head); the first run replays one pre-rendered scan.
+// CLOCK_MONOTONIC time), the drops per stage (the source, the full frame queue, the chain) and
+// those while an analysis ran, scans measured, heap allocations in the steady state, CPU per
+// profile (whole process, the client included). Cases: the default 640 x 480 simulator at
+// 5 kHz and the 1280 x 256 window (sim::roi_calib_scene) at 10 kHz, one scan replayed
+// (pre-rendered: the source costs nothing), the straight bead and a second part (annular);
+// then the 640 x 480 simulator at 5 kHz through `ridgeline receive` as a process, and one
+// live-rendered scan for the simulator's render time.
 #include <time.h>
+
+#include <stdlib.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -33,20 +41,35 @@ std::int64_t cpu_ns() {
 struct run_result {
   std::uint64_t profiles = 0;
   double seconds = 0.0, p50_us = 0.0, p99_us = 0.0, bytes_per_profile = 0.0, cpu_us_per_profile = 0.0;
-  double render_ms_per_frame = 0.0, chain_ms_per_frame = 0.0, send_us_per_frame = 0.0, finish_ms_per_scan = 0.0;
+  double render_ms_per_frame = 0.0, chain_us_per_frame = 0.0, send_us_per_frame = 0.0, finish_ms_per_scan = 0.0;
+  head::head_counters k{};
   long long steady_allocations = 0;     // heap allocations between the first and the last scan end
   std::uint64_t steady_profiles = 0;     // profiles in that span
   bool ok = false;
 };
 
-run_result run(bool prerender, std::int64_t scans) {
+struct run_case {
+  const char* name;
+  std::int32_t width_px, height_px;
+  const char* part;
+  std::uint32_t period_us;
+  bool prerender;
+  std::int64_t scans;
+  bool quick;  ///< run under --quick (CTest) too
+};
+
+run_result run(const run_case& rc) {
   run_result out;
   head::head_options o;
   o.source = "sim";
-  o.sim_prerender = prerender;
+  o.sim_prerender = rc.prerender;
+  o.sim_width_px = rc.width_px;
+  o.sim_height_px = rc.height_px;
+  o.sim_part = rc.part;
   o.tcp = "127.0.0.1:0";
-  o.period_us = 100;  // as fast as the head goes
-  o.max_scans = scans;
+  o.period_us = rc.period_us;
+  o.max_scans = rc.scans;
+  o.start_stopped = true;  // started once the client is in: it sees every frame
   o.quiet = true;
   head::head h;
   const io::outcome r = h.open(o);
@@ -57,18 +80,31 @@ run_result run(bool prerender, std::int64_t scans) {
   port::tcp_client c;
   if (!c.connect("127.0.0.1", h.tcp_port(), 5000000000LL).ok()) return out;
   std::atomic<bool> stop{false};
+  std::thread t([&] { (void)h.run(stop, 2000); });
+  {
+    proto::command start;
+    start.code = proto::command_code::start;
+    start.command_id = 1;
+    std::uint8_t f[64];
+    const result<std::size_t> n = proto::encode_command(start, f, sizeof f);
+    if (!n || c.send_all(f, *n, 2000000000LL) != status::ok) {
+      stop = true;
+      t.join();
+      return out;
+    }
+  }
   const std::int64_t cpu0 = cpu_ns(), t0 = port::monotonic_now_ns();
-  std::thread t([&] { (void)h.run(stop, 500); });
   auto dec = std::make_unique<proto::frame_decoder<proto::frame_overhead_bytes + proto::max_payload_bytes>>();
   std::vector<proto::profile_point> pts(8192);
   std::vector<double> lat_us;
-  lat_us.reserve(100000);
-  std::uint64_t bytes = 0, scan_ends = 0;
+  lat_us.reserve(1000000);
+  std::uint64_t scan_ends = 0;
   long long alloc_mark = 0;
   std::size_t profiles_mark = 0;
+  std::int64_t first_ns = 0, last_ns = 0;
   std::vector<std::uint8_t> buf(1 << 16);
   const std::int64_t deadline = t0 + 600LL * 1000000000LL;
-  while (scan_ends < static_cast<std::uint64_t>(scans) && port::monotonic_now_ns() < deadline) {
+  while (scan_ends < static_cast<std::uint64_t>(rc.scans) && port::monotonic_now_ns() < deadline) {
     std::size_t got = 0;
     const status s = c.read(buf.data(), buf.size(), 100000000LL, got);
     if (s != status::ok) {
@@ -81,7 +117,8 @@ run_result run(bool prerender, std::int64_t scans) {
         const result<proto::profile_header> ph = proto::decode_profile(f, pts.data(), pts.size());
         if (!ph) return;
         lat_us.push_back(static_cast<double>(now - static_cast<std::int64_t>(ph->timestamp_ns)) * 1e-3);
-        bytes += dec->frame_size();  // un-stuffed; the wire adds COBS and the delimiter, below
+        if (first_ns == 0) first_ns = now;
+        last_ns = now;
       } else if (f.type == proto::message_type::scan_end) {
         ++scan_ends;
         // Steady state: from the first scan end on (setup and the first connection are done).
@@ -96,27 +133,86 @@ run_result run(bool prerender, std::int64_t scans) {
       }
     });
   }
-  const std::int64_t t1 = port::monotonic_now_ns();
-  stop = true;
-  t.join();
+  t.join();  // the head ends by itself after max_scans
   const std::int64_t cpu1 = cpu_ns();
   const head::head_counters& k = h.counters();
-  if (lat_us.empty()) return out;
+  out.k = k;
+  if (lat_us.size() < 2) return out;
   std::sort(lat_us.begin(), lat_us.end());
   out.profiles = lat_us.size();
-  out.seconds = static_cast<double>(t1 - t0) * 1e-9;
+  out.seconds = static_cast<double>(last_ns - first_ns) * 1e-9;
   out.p50_us = lat_us[lat_us.size() / 2];
   out.p99_us = lat_us[std::min(lat_us.size() - 1, lat_us.size() * 99 / 100)];
   out.bytes_per_profile = static_cast<double>(k.profile_bytes) / static_cast<double>(k.profiles_sent);
-  (void)bytes;
   out.cpu_us_per_profile = static_cast<double>(cpu1 - cpu0) * 1e-3 / static_cast<double>(out.profiles);
-  out.render_ms_per_frame = static_cast<double>(k.render_ns) * 1e-6 / static_cast<double>(k.frames);
-  out.chain_ms_per_frame = static_cast<double>(k.chain_ns) * 1e-6 / static_cast<double>(k.frames);
-  out.send_us_per_frame = static_cast<double>(k.send_ns) * 1e-3 / static_cast<double>(k.frames);
-  out.finish_ms_per_scan = k.scans_completed ? static_cast<double>(k.finish_ns) * 1e-6 / static_cast<double>(k.scans_completed) : 0.0;
+  const double frames = static_cast<double>(std::max<std::uint64_t>(k.frames, 1));
+  out.render_ms_per_frame = static_cast<double>(k.render_ns) * 1e-6 / frames;
+  out.chain_us_per_frame = static_cast<double>(k.chain_ns) * 1e-3 / frames;
+  out.send_us_per_frame = static_cast<double>(k.send_ns) * 1e-3 / frames;
+  const std::uint64_t analysed = k.scans_measured + k.scans_unmeasured - k.scans_analysis_busy;
+  out.finish_ms_per_scan = analysed ? static_cast<double>(k.finish_ns) * 1e-6 / static_cast<double>(analysed) : 0.0;
   out.ok = true;
   return out;
 }
+
+#if defined(RIDGELINE_CLI_PATH)
+/// The head in-process, `ridgeline receive` as a process saving every scan: profiles per second
+/// the head sent while receive took them all (receive's "N profiles (M missing)" lines).
+struct receive_result {
+  double profiles_per_s = 0.0;
+  std::uint64_t profiles_saved = 0, missing = 0, link_dropped = 0;
+  head::head_counters k{};
+  bool ok = false;
+};
+
+receive_result run_receive(std::uint32_t period_us, std::int64_t scans) {
+  receive_result out;
+  head::head_options o;
+  o.source = "sim";
+  o.sim_prerender = true;
+  o.tcp = "127.0.0.1:0";
+  o.period_us = period_us;
+  o.max_scans = scans;
+  o.start_stopped = true;
+  o.quiet = true;
+  head::head h;
+  if (!h.open(o).ok()) return out;
+  char dir[] = "/tmp/bench_head_receive_XXXXXX";
+  if (mkdtemp(dir) == nullptr) return out;
+  const std::string cmd = std::string(RIDGELINE_CLI_PATH) + " receive --tcp 127.0.0.1:" + std::to_string(h.tcp_port()) +
+                          " --out " + dir + "/out --quiet --timeout-s 120 --command start --scans " +
+                          std::to_string(scans) + " > " + dir + "/stdout.txt 2>&1";
+  std::atomic<bool> stop{false};
+  std::int64_t t0 = 0, t1 = 0;
+  std::thread t([&] {
+    t0 = port::monotonic_now_ns();
+    (void)h.run(stop, 5000);
+    t1 = port::monotonic_now_ns();
+  });
+  const int rc = std::system(cmd.c_str());
+  stop = true;
+  t.join();
+  out.k = h.counters();
+  std::FILE* f = std::fopen((std::string(dir) + "/stdout.txt").c_str(), "r");
+  if (f != nullptr) {
+    char line[1024];
+    while (std::fgets(line, sizeof line, f) != nullptr) {
+      unsigned id = 0;
+      unsigned long long n = 0, m = 0;
+      if (std::sscanf(line, "scan %u: %llu profiles (%llu missing)", &id, &n, &m) == 3) {
+        out.profiles_saved += n;
+        out.missing += m;
+      }
+    }
+    std::fclose(f);
+  }
+  (void)std::system((std::string("rm -rf ") + dir).c_str());
+  out.link_dropped = 0;
+  out.profiles_per_s = static_cast<double>(out.k.profiles_sent) / (static_cast<double>(t1 - t0) * 1e-9);
+  out.ok = rc == 0 && out.profiles_saved > 0;
+  return out;
+}
+#endif
 
 }  // namespace
 
@@ -131,46 +227,107 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const run_result replay = run(true, quick ? 2 : 10);
-  const run_result live = run(false, 1);
-  if (!replay.ok || !live.ok) {
-    std::fprintf(stderr, "bench_head: a run failed\n");
+  const std::int64_t scans = quick ? 3 : 20;
+  const run_case cases[] = {
+      {"640x480 straight 5k", 640, 480, "straight", 200, true, scans, true},
+      {"640x480 annular 5k", 640, 480, "annular", 200, true, scans, false},
+      {"1280x256 straight 10k", 1280, 256, "straight", 100, true, scans, true},
+      {"1280x256 annular 10k", 1280, 256, "annular", 100, true, scans, true},
+      {"640x480 live render", 640, 480, "straight", 100, false, 2, false},
+  };
+  constexpr std::size_t all_cases = sizeof cases / sizeof cases[0];
+  const std::size_t n_cases = quick ? 3 : all_cases;
+  run_case chosen[all_cases];
+  for (std::size_t i = 0, j = 0; i < all_cases; ++i)
+    if (!quick || cases[i].quick) chosen[j++] = cases[i];
+  run_result res[all_cases];
+  for (std::size_t i = 0; i < n_cases; ++i) {
+    res[i] = run(chosen[i]);
+    if (!res[i].ok) {
+      std::fprintf(stderr, "bench_head: case %s failed\n", chosen[i].name);
+      return 1;
+    }
+  }
+  std::printf("ridgeline-head on the simulator (8-bit, 120 frames per scan, %lld scans per case, one replayed), loopback TCP\n\n",
+              static_cast<long long>(scans));
+  std::printf("%-30s", "");
+  for (std::size_t i = 0; i < n_cases; ++i) std::printf(" %22s", chosen[i].name);
+  std::printf("\n");
+  auto row = [&](const char* label, auto f) {
+    std::printf("%-30s", label);
+    for (std::size_t i = 0; i < n_cases; ++i) std::printf(" %22s", f(res[i]).c_str());
+    std::printf("\n");
+  };
+  auto num = [](double v, int d) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.*f", d, v);
+    return std::string(b);
+  };
+  auto cnt = [](std::uint64_t v) { return std::to_string(v); };
+  row("profiles received", [&](const run_result& r) { return cnt(r.profiles); });
+  row("profiles per second", [&](const run_result& r) { return num(static_cast<double>(r.profiles) / r.seconds, 0); });
+  row("latency p50, us", [&](const run_result& r) { return num(r.p50_us, 0); });
+  row("latency p99, us", [&](const run_result& r) { return num(r.p99_us, 0); });
+  row("frames captured", [&](const run_result& r) { return cnt(r.k.frames + r.k.frames_dropped + r.k.frames_unreadable); });
+  row("dropped: source", [&](const run_result& r) { return cnt(r.k.frames_dropped + r.k.frames_unreadable); });
+  row("dropped: frame queue full", [&](const run_result& r) { return cnt(r.k.frames_queue_full); });
+  row("dropped: chain refused", [&](const run_result& r) { return cnt(r.k.frames_failed + r.k.frames_unsent); });
+  row("lost while an analysis ran", [&](const run_result& r) { return cnt(r.k.frames_lost_in_analysis); });
+  row("scans measured / ended", [&](const run_result& r) {
+    return cnt(r.k.scans_measured) + " / " + cnt(r.k.scans_completed);
+  });
+  row("  analysis busy (unmeasured)", [&](const run_result& r) { return cnt(r.k.scans_analysis_busy); });
+  row("heap allocations, steady", [&](const run_result& r) { return std::to_string(r.steady_allocations); });
+  row("  over profiles", [&](const run_result& r) { return cnt(r.steady_profiles); });
+  row("CPU per profile (process), us", [&](const run_result& r) { return num(r.cpu_us_per_profile, 1); });
+  row("chain per frame, us", [&](const run_result& r) { return num(r.chain_us_per_frame, 1); });
+  row("encode + queue per frame, us", [&](const run_result& r) { return num(r.send_us_per_frame, 1); });
+  row("source per frame, ms", [&](const run_result& r) { return num(r.render_ms_per_frame, 3); });
+  row("analysis per scan, ms", [&](const run_result& r) { return num(r.finish_ms_per_scan, 1); });
+  row("bytes per profile", [&](const run_result& r) { return num(r.bytes_per_profile, 0); });
+  std::printf("\nAsked: 5 kHz (period 200 us) at 640 px, 10 kHz (100 us) at 1280 px. Latency: from the frame's\n"
+              "timestamp (for the simulator the start of its next_frame, so the live column includes the render\n"
+              "time) to the client's read. Frames are never copied: the queue holds the source's buffers.\n");
+#if defined(RIDGELINE_CLI_PATH)
+  if (quick) goto json_out;  // CTest: the in-process cases only
+  {
+  const receive_result rr = run_receive(200, 10);
+  if (!rr.ok) {
+    std::fprintf(stderr, "bench_head: the run through ridgeline receive failed\n");
     return 1;
   }
-  std::printf("ridgeline-head on the simulator (straight bead, 640 x 480, 8-bit, 120 frames per scan), loopback TCP\n\n");
-  std::printf("%-34s %14s %14s\n", "", "replayed scan", "live render");
-  std::printf("%-34s %14llu %14llu\n", "profiles received", static_cast<unsigned long long>(replay.profiles),
-              static_cast<unsigned long long>(live.profiles));
-  std::printf("%-34s %14.1f %14.1f\n", "profiles per second", replay.profiles / replay.seconds, live.profiles / live.seconds);
-  std::printf("%-34s %14.0f %14.0f\n", "latency frame -> client p50, us", replay.p50_us, live.p50_us);
-  std::printf("%-34s %14.0f %14.0f\n", "latency frame -> client p99, us", replay.p99_us, live.p99_us);
-  std::printf("%-34s %14.0f %14.0f\n", "bytes per profile on the wire", replay.bytes_per_profile, live.bytes_per_profile);
-  std::printf("%-34s %14.0f %14.0f\n", "CPU per profile (process), us", replay.cpu_us_per_profile, live.cpu_us_per_profile);
-  std::printf("%-34s %14.3f %14.3f\n", "source (simulator) per frame, ms", replay.render_ms_per_frame, live.render_ms_per_frame);
-  std::printf("%-34s %14.3f %14.3f\n", "chain per frame, ms", replay.chain_ms_per_frame, live.chain_ms_per_frame);
-  std::printf("%-34s %14.1f %14.1f\n", "encode + queue per frame, us", replay.send_us_per_frame, live.send_us_per_frame);
-  std::printf("%-34s %14.2f %14.2f\n", "finish per scan (plane..volume), ms", replay.finish_ms_per_scan, live.finish_ms_per_scan);
-  std::printf("%-34s %14lld %14s\n", "heap allocations, steady state", replay.steady_allocations, "-");
-  std::printf("%-34s %14llu %14s\n", "  over profiles", static_cast<unsigned long long>(replay.steady_profiles), "-");
-  std::printf("\nLatency: from the frame's timestamp (start of exposure; for the simulator the start of its\n"
-              "rendering, so the live column includes the render time) to the client's read.\n");
+  std::printf("\nThrough `ridgeline receive` (a process saving every scan), 640 x 480 straight, 5 kHz asked:\n"
+              "  %.0f profiles/s sent, %llu profiles saved, %llu missing; dropped: queue full %llu, source %llu; "
+              "scans measured %llu of %llu\n",
+              rr.profiles_per_s, static_cast<unsigned long long>(rr.profiles_saved),
+              static_cast<unsigned long long>(rr.missing), static_cast<unsigned long long>(rr.k.frames_queue_full),
+              static_cast<unsigned long long>(rr.k.frames_dropped), static_cast<unsigned long long>(rr.k.scans_measured),
+              static_cast<unsigned long long>(rr.k.scans_completed));
+  }
+json_out:
+#endif
   if (!json.empty()) {
     std::FILE* f = std::fopen(json.c_str(), "w");
     if (f == nullptr) return 1;
-    auto obj = [&](const char* name, const run_result& r, bool last) {
+    std::fprintf(f, "{\n  \"benchmark\": \"head_throughput\",\n  \"cases\": [\n");
+    for (std::size_t i = 0; i < n_cases; ++i) {
+      const run_result& r = res[i];
       std::fprintf(f,
-                   "  \"%s\": {\"profiles\": %llu, \"profiles_per_s\": %.2f, \"latency_p50_us\": %.1f, "
-                   "\"latency_p99_us\": %.1f, \"bytes_per_profile\": %.1f, \"cpu_us_per_profile\": %.1f, "
-                   "\"render_ms_per_frame\": %.4f, \"chain_ms_per_frame\": %.4f, \"send_us_per_frame\": %.2f, \"finish_ms_per_scan\": %.3f}%s\n",
-                   name, static_cast<unsigned long long>(r.profiles), r.profiles / r.seconds, r.p50_us, r.p99_us,
-                   r.bytes_per_profile, r.cpu_us_per_profile, r.render_ms_per_frame, r.chain_ms_per_frame,
-                   r.send_us_per_frame, r.finish_ms_per_scan, last ? "" : ",");
-    };
-    std::fprintf(f, "{\n  \"benchmark\": \"head_throughput\",\n  \"steady_allocations\": %lld,\n  \"steady_profiles\": %llu,\n",
-                 replay.steady_allocations, static_cast<unsigned long long>(replay.steady_profiles));
-    obj("replayed", replay, false);
-    obj("live_render", live, true);
-    std::fprintf(f, "}\n");
+                   "    {\"name\": \"%s\", \"profiles\": %llu, \"profiles_per_s\": %.1f, \"latency_p50_us\": %.1f, "
+                   "\"latency_p99_us\": %.1f, \"dropped_queue_full\": %llu, \"dropped_source\": %llu, "
+                   "\"dropped_chain\": %llu, \"lost_in_analysis\": %llu, \"scans_measured\": %llu, "
+                   "\"scans_completed\": %llu, \"steady_allocations\": %lld, \"cpu_us_per_profile\": %.2f, "
+                   "\"chain_us_per_frame\": %.2f, \"analysis_ms_per_scan\": %.2f}%s\n",
+                   chosen[i].name, static_cast<unsigned long long>(r.profiles), r.profiles / r.seconds, r.p50_us, r.p99_us,
+                   static_cast<unsigned long long>(r.k.frames_queue_full),
+                   static_cast<unsigned long long>(r.k.frames_dropped + r.k.frames_unreadable),
+                   static_cast<unsigned long long>(r.k.frames_failed + r.k.frames_unsent),
+                   static_cast<unsigned long long>(r.k.frames_lost_in_analysis),
+                   static_cast<unsigned long long>(r.k.scans_measured), static_cast<unsigned long long>(r.k.scans_completed),
+                   r.steady_allocations, r.cpu_us_per_profile, r.chain_us_per_frame, r.finish_ms_per_scan,
+                   i + 1 < n_cases ? "," : "");
+    }
+    std::fprintf(f, "  ]\n}\n");
     std::fclose(f);
   }
   return 0;
