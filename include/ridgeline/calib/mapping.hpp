@@ -10,6 +10,10 @@
 // the largest that meet the bound. Over the whole image (rays that meet the laser plane far
 // outside the measuring range) the error is far larger (1 mm at 8 px): the table is for the
 // measuring range only. A per-column rational fit was not tried.
+//
+// The ray table (ray_table.hpp, build_ray_table below) is the per-line alternative with memory:
+// nodes every pixel along each image line, cubic interpolation, the double path's integer
+// micrometres for >= 99.5 % of points and never more than 1 um off (tests/calib/ray_table_test.cpp).
 #ifndef RIDGELINE_CALIB_MAPPING_HPP
 #define RIDGELINE_CALIB_MAPPING_HPP
 
@@ -21,6 +25,7 @@
 
 #include "ridgeline/calib/camera_model.hpp"
 #include "ridgeline/calib/fixed_lut.hpp"
+#include "ridgeline/calib/ray_table.hpp"
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
@@ -139,6 +144,61 @@ inline status build_fixed_lut(const sensor_calibration& cal, std::int32_t cell_s
       if (std::fabs(x_um) > 2.0e9 || std::fabs(z_um) > 2.0e9) continue;
       node[0] = static_cast<std::int32_t>(x_um);
       node[1] = static_cast<std::int32_t>(z_um);
+    }
+  }
+  t.nodes = storage;
+  out = t;
+  return status::ok;
+}
+
+/// Fills a ray_table (calib/ray_table.hpp) over storage[0, capacity) (int32 values,
+/// ray_table::values_for(axis, width, height, pitch_shift) of them) from the exact mapping:
+/// for every line of `axis`, map_to_world at each node's pixel, rounded to 1/256 um, and the
+/// world laser plane's Y = y0 + yx X + yz Z. invalid_argument for a pitch_shift outside
+/// [0, ray_table::max_pitch_shift] or a non-positive image size; too_large for null storage or
+/// storage too small. Nodes that do not map, or map beyond +-2^31 / 256 um (8.39 m), are set to
+/// invalid_node. Cost: one map_to_world per node (640 x 480 along columns: 0.31 M nodes).
+inline status build_ray_table(const sensor_calibration& cal, stripe_axis axis, std::int32_t pitch_shift,
+                              std::int32_t* storage, std::size_t capacity, ray_table& out) noexcept {
+  if (pitch_shift < 0 || pitch_shift > ray_table::max_pitch_shift || cal.image_width_px <= 0 ||
+      cal.image_height_px <= 0)
+    return status::invalid_argument;
+  const std::size_t need = ray_table::values_for(axis, cal.image_width_px, cal.image_height_px, pitch_shift);
+  if (storage == nullptr || capacity < need) return status::too_large;
+  ray_table t;
+  t.axis = axis;
+  t.width_px = cal.image_width_px;
+  t.height_px = cal.image_height_px;
+  t.pitch_shift = pitch_shift;
+  t.nodes_per_line = ray_table::nodes_per_line_for(t.length_px(), pitch_shift);
+  const double scale = 1000.0 * (1 << ray_table::node_frac_bits), limit = 2147483000.0;
+  for (std::int32_t line = 0; line < t.lines(); ++line) {
+    for (std::int32_t k = -1; k <= t.nodes_per_line - 2; ++k) {
+      std::int32_t* node = storage + 2 * (static_cast<std::ptrdiff_t>(line) * t.nodes_per_line + k + 1);
+      node[0] = node[1] = ray_table::invalid_node;
+      const double along = static_cast<double>(k) * static_cast<double>(1 << pitch_shift);
+      const double u = axis == stripe_axis::cols ? static_cast<double>(line) : along;
+      const double v = axis == stripe_axis::cols ? along : static_cast<double>(line);
+      const result<Eigen::Vector3d> w = map_to_world(cal, u, v);
+      if (!w) continue;
+      const double x = std::round(w->x() * scale), z = std::round(w->z() * scale);
+      if (!(std::fabs(x) < limit) || !(std::fabs(z) < limit)) continue;
+      node[0] = static_cast<std::int32_t>(x);
+      node[1] = static_cast<std::int32_t>(z);
+    }
+  }
+  // The laser plane in the world frame: n_c . (R P + t) = d_c, so (R^T n_c) . P = d_c - n_c . t.
+  const Eigen::Vector3d n = cal.world_to_camera.R.transpose() * cal.laser_in_camera.n;
+  const double d_um = 1000.0 * (cal.laser_in_camera.d_mm - cal.laser_in_camera.n.dot(cal.world_to_camera.t_mm));
+  t.y_known = false;
+  if (std::fabs(n.y()) > 1e-3 * n.norm()) {
+    const double yx = -n.x() / n.y(), yz = -n.z() / n.y(), y0 = d_um / n.y();
+    if (std::fabs(yx) < 1024.0 && std::fabs(yz) < 1024.0 && std::fabs(y0) < 1e15) {
+      const double q = static_cast<double>(std::int64_t{1} << ray_table::y_frac_bits);
+      t.yx_q20 = static_cast<std::int64_t>(std::llround(yx * q));
+      t.yz_q20 = static_cast<std::int64_t>(std::llround(yz * q));
+      t.y0_um = static_cast<std::int64_t>(std::llround(y0));
+      t.y_known = true;
     }
   }
   t.nodes = storage;

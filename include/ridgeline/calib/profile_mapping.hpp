@@ -7,8 +7,9 @@
 // direction it is constant, and a tilted one adds its slope times the height to the position
 // along the scan (reported as y_spread_um so that a caller can see it).
 //
-// Floating point (double) per point: for Linux heads. A microcontroller maps with the
-// fixed-point table of fixed_lut.hpp instead.
+// Floating point (double) per point, with a Newton undistortion: the exact path. The per-point
+// integer alternatives: ray_table.hpp's map_profile_ray_um (the same micrometres to within 1 um,
+// 8 bytes per pixel) and the coarse grid of fixed_lut.hpp (microcontrollers).
 #ifndef RIDGELINE_CALIB_PROFILE_MAPPING_HPP
 #define RIDGELINE_CALIB_PROFILE_MAPPING_HPP
 

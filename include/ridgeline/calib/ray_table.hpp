@@ -1,0 +1,213 @@
+// ridgeline: stripe -> world mapping by a precomputed ray table, integer only per point (a
+// Cortex-M without FPU runs it). For every image line of the extraction axis (a column u for
+// axis cols, a row v for axis rows) the table holds the world X and Z of the pixel positions
+// along the line, every 2^pitch_shift px; a stripe centre at a sub-pixel position between two
+// nodes is interpolated by the cubic (4-node Lagrange) polynomial through its neighbours, in
+// int64. Built once per calibration on the host (calib/mapping.hpp: build_ray_table, from
+// map_to_world in double precision); evaluated here without floating point or Eigen.
+//
+// Nodes hold X and Z in 1/256 um (int32: +-8.39 m), so that the table's own rounding stays far
+// below the 1 um of the profile's integer micrometres. The mapping along one line is smooth
+// (a ray-plane intersection of the undistorted ray), so the cubic through 1-px nodes is exact
+// to a few 1/1000 um and the result is the double path's integer micrometre for all but the
+// points that lie within that much of a rounding boundary. Measured on random sensors
+// (tests/calib/ray_table_test.cpp, docs/calibration.md): pitch 1 px identical for >= 99.8 % of
+// points and never more than 1 um off.
+//
+// Memory: 8 bytes per node, nodes_per_line x lines, nodes_per_line = ((length - 1) >> shift) + 4
+// (the line's nodes plus one before its start and two past its end, so that the cubic has its
+// four nodes up to the image border). Pitch 1 px along columns: 640 x 480: 2.47 MB; 1280 x 256:
+// 2.65 MB; 1280 x 1024: 10.5 MB.
+//
+// Compared with calib/fixed_lut.hpp (a coarse 2-D grid with bilinear blends, 39.5 KB at 8 px
+// cells and up to 39 um off in the measuring range): the ray table is for heads with memory,
+// where the profile has to be the double path's to the micrometre.
+//
+// World Y: a point on the laser plane has Y = y0 + yx X + yz Z (the plane's equation in the
+// world frame), so the table keeps those three numbers instead of a Y per node, and the
+// per-profile Y spread (profile_mapping.hpp's statistic: the laser plane's tilt) costs two
+// multiplications per point. Exact to 0.5 (|yx| + |yz|) um (from the rounded X and Z).
+#ifndef RIDGELINE_CALIB_RAY_TABLE_HPP
+#define RIDGELINE_CALIB_RAY_TABLE_HPP
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+#include "ridgeline/calib/profile_point.hpp"
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/extract/axis.hpp"
+#include "ridgeline/extract/stripe_point.hpp"
+
+namespace ridgeline {
+namespace calib {
+
+/// A view of a ray table in caller storage. Line l (0 <= l < lines(): columns for axis cols,
+/// rows for axis rows) has nodes_per_line nodes; node k (k = -1 .. nodes_per_line - 2) lies at
+/// position k << pitch_shift px along the line and holds (X, Z) in 1/256 um at
+/// nodes[2 * (l * nodes_per_line + k + 1) + 0 / 1]. A node whose pixel does not map to the
+/// laser plane in front of the camera, or maps beyond +-2^31 / 256 um, holds `invalid_node`.
+struct ray_table {
+  static constexpr std::int32_t invalid_node = std::numeric_limits<std::int32_t>::min();
+  static constexpr std::int32_t max_pitch_shift = 4;  ///< nodes up to 16 px apart
+  static constexpr std::int32_t node_frac_bits = 8;   ///< nodes in 1/256 um
+  static constexpr std::int32_t y_frac_bits = 20;     ///< yx, yz in 2^-20
+
+  stripe_axis axis = stripe_axis::cols;
+  std::int32_t width_px = 0;
+  std::int32_t height_px = 0;
+  std::int32_t pitch_shift = 0;
+  std::int32_t nodes_per_line = 0;
+  const std::int32_t* nodes = nullptr;
+  /// World Y (um) of a point = y0_um + (yx_q20 X + yz_q20 Z) / 2^20; y_known false when the
+  /// laser plane contains (or nearly contains) the world Y axis, or the slopes exceed 1024.
+  bool y_known = false;
+  std::int64_t y0_um = 0;
+  std::int64_t yx_q20 = 0;
+  std::int64_t yz_q20 = 0;
+
+  /// Lines along `axis` of a width x height image.
+  static constexpr std::int32_t lines_for(stripe_axis a, std::int32_t width_px, std::int32_t height_px) noexcept {
+    return a == stripe_axis::cols ? width_px : height_px;
+  }
+  /// Pixels along one line.
+  static constexpr std::int32_t length_for(stripe_axis a, std::int32_t width_px, std::int32_t height_px) noexcept {
+    return a == stripe_axis::cols ? height_px : width_px;
+  }
+  /// Nodes per line of `length_px` pixels at a pitch of 2^shift px.
+  static constexpr std::int32_t nodes_per_line_for(std::int32_t length_px, std::int32_t shift) noexcept {
+    return ((length_px - 1) >> shift) + 4;
+  }
+  /// int32 values a table needs (2 per node); 0 for a non-positive size or a bad shift.
+  static constexpr std::size_t values_for(stripe_axis a, std::int32_t width_px, std::int32_t height_px,
+                                          std::int32_t shift) noexcept {
+    return width_px <= 0 || height_px <= 0 || shift < 0 || shift > max_pitch_shift
+               ? 0u
+               : 2u * static_cast<std::size_t>(lines_for(a, width_px, height_px)) *
+                     static_cast<std::size_t>(nodes_per_line_for(length_for(a, width_px, height_px), shift));
+  }
+
+  std::int32_t lines() const noexcept { return lines_for(axis, width_px, height_px); }
+  std::int32_t length_px() const noexcept { return length_for(axis, width_px, height_px); }
+
+  /// World X and Z (um, rounded to nearest) of the stripe on image line `line` (whole px) at
+  /// `position_q8` along it (1/256 px, pixel centres at multiples of 256). Integer only.
+  /// invalid_argument for an unset table or a point outside the image (line not in
+  /// [0, lines()), position not in [0, (length_px() - 1) * 256]); not_found when one of the two
+  /// nodes around the position is invalid (a pixel that does not map). Next to a third invalid
+  /// node (or none) the interpolation is linear between the two.
+  status evaluate(std::int32_t line, std::int32_t position_q8, std::int32_t& x_um, std::int32_t& z_um) const noexcept {
+    if (nodes == nullptr || line < 0 || line >= lines() || position_q8 < 0 || position_q8 > (length_px() - 1) * 256)
+      return status::invalid_argument;
+    const std::int32_t s = pitch_shift + 8;
+    const std::int32_t i = position_q8 >> s;                  // node at or below the position
+    const std::int64_t t = position_q8 - (i << s);           // in 2^-s node intervals
+    const std::int32_t* n = nodes + 2 * (static_cast<std::ptrdiff_t>(line) * nodes_per_line + i + 1);
+    if (n[0] == invalid_node) return status::not_found;
+    if (t == 0) {
+      x_um = static_cast<std::int32_t>(round_shift(n[0], node_frac_bits));
+      z_um = static_cast<std::int32_t>(round_shift(n[1], node_frac_bits));
+      return status::ok;
+    }
+    if (n[2] == invalid_node) return status::not_found;
+    if (n[-2] == invalid_node || n[4] == invalid_node) {
+      // Linear between the two nodes: (1 - t) a + t b in 2^-s.
+      x_um = static_cast<std::int32_t>(round_shift(n[0] * ((std::int64_t{1} << s) - t) + n[2] * t, s + node_frac_bits));
+      z_um = static_cast<std::int32_t>(round_shift(n[1] * ((std::int64_t{1} << s) - t) + n[3] * t, s + node_frac_bits));
+      return status::ok;
+    }
+    // Lagrange weights of the nodes at -1, 0, 1, 2 for the position t / S, S = 2^s, in 2^-24:
+    // w-1 = -t (t - S)(t - 2S) / 6S^3, w0 = (t + S)(t - S)(t - 2S) / 2S^3,
+    // w2 = (t + S) t (t - S) / 6S^3, w1 = 1 - the others (so that they sum to 1 exactly).
+    const std::int64_t S = std::int64_t{1} << s;
+    const std::int32_t down = 3 * s - 24;
+    const std::int64_t wm = div_round(round_shift(-t * (t - S) * (t - 2 * S), down), 6);
+    const std::int64_t w0 = div_round(round_shift((t + S) * (t - S) * (t - 2 * S), down), 2);
+    const std::int64_t w2 = div_round(round_shift((t + S) * t * (t - S), down), 6);
+    const std::int64_t w1 = (std::int64_t{1} << 24) - wm - w0 - w2;
+    x_um = static_cast<std::int32_t>(
+        round_shift(wm * n[-2] + w0 * n[0] + w1 * n[2] + w2 * n[4], 24 + node_frac_bits));
+    z_um = static_cast<std::int32_t>(
+        round_shift(wm * n[-1] + w0 * n[1] + w1 * n[3] + w2 * n[5], 24 + node_frac_bits));
+    return status::ok;
+  }
+
+  /// The linear part of world Y, (yx X + yz Z) in 2^-20 um; y0_um + this / 2^20 is Y.
+  std::int64_t y_linear_q20(std::int32_t x_um, std::int32_t z_um) const noexcept {
+    return yx_q20 * x_um + yz_q20 * z_um;
+  }
+
+  /// v / 2^k rounded to nearest, halves away from zero, without shifting negative numbers.
+  static constexpr std::int64_t round_shift(std::int64_t v, std::int32_t k) noexcept {
+    if (k <= 0) return v * (std::int64_t{1} << -k);
+    const std::int64_t half = std::int64_t{1} << (k - 1);
+    return v >= 0 ? (v + half) >> k : -((-v + half) >> k);
+  }
+  /// a / b rounded to nearest, halves away from zero, for b > 0.
+  static constexpr std::int64_t div_round(std::int64_t a, std::int64_t b) noexcept {
+    return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
+  }
+};
+
+/// What happened to the points of one profile mapped through a ray table: lines == mapped +
+/// no_point + gap_filled + map_failed + outside_image. Integer only.
+struct ray_mapping_stats {
+  std::uint32_t lines = 0;
+  std::uint32_t mapped = 0;         ///< written to the profile
+  std::uint32_t no_point = 0;       ///< the line has no stripe point
+  std::uint32_t gap_filled = 0;     ///< the extractor's interpolated points, left out (measured only)
+  std::uint32_t map_failed = 0;     ///< a node around the point is invalid (the pixel does not map)
+  std::uint32_t outside_image = 0;  ///< the point lies outside the table's image
+  std::int64_t y_min_um = 0, y_max_um = 0;  ///< world Y range of the mapped points (when the table knows Y)
+  std::int64_t y_spread_um() const noexcept { return mapped ? y_max_um - y_min_um : 0; }
+};
+
+/// Maps points[0 .. line_count) (one per image line of the table's axis: for axis cols line = u
+/// and the point's x = v, for axis rows line = v and x = u) into out[0 .. count), as
+/// profile_mapping.hpp's map_profile_um does with the double path: measured points only, in
+/// line order, integer micrometres. Returns invalid_argument (nothing written) for an unset
+/// table, null pointers, out_capacity < line_count or line_count > the table's lines; ok
+/// otherwise, with `count` and `stats` filled.
+inline status map_profile_ray_um(const ray_table& table, const stripe_point* points, std::size_t line_count,
+                                 profile_point_um* out, std::size_t out_capacity, std::size_t& count,
+                                 ray_mapping_stats& stats) noexcept {
+  count = 0;
+  stats = ray_mapping_stats{};
+  if (table.nodes == nullptr || (line_count > 0 && (points == nullptr || out == nullptr)) ||
+      out_capacity < line_count || line_count > static_cast<std::size_t>(table.lines()))
+    return status::invalid_argument;
+  std::int64_t y_lo = std::numeric_limits<std::int64_t>::max(), y_hi = std::numeric_limits<std::int64_t>::min();
+  for (std::size_t line = 0; line < line_count; ++line) {
+    const stripe_point& p = points[line];
+    if (p.source != point_source::measured) {
+      if (p.source == point_source::none) ++stats.no_point;
+      else ++stats.gap_filled;
+      continue;
+    }
+    std::int32_t x_um = 0, z_um = 0;
+    const status s = table.evaluate(static_cast<std::int32_t>(line), p.x.q8, x_um, z_um);
+    if (s != status::ok) {
+      if (s == status::not_found) ++stats.map_failed;
+      else ++stats.outside_image;
+      continue;
+    }
+    if (table.y_known) {
+      const std::int64_t y = table.y_linear_q20(x_um, z_um);
+      y_lo = y < y_lo ? y : y_lo;
+      y_hi = y > y_hi ? y : y_hi;
+    }
+    out[count++] = profile_point_um{x_um, z_um};
+  }
+  stats.lines = static_cast<std::uint32_t>(line_count);
+  stats.mapped = static_cast<std::uint32_t>(count);
+  if (count > 0 && table.y_known) {
+    stats.y_min_um = table.y0_um + ray_table::round_shift(y_lo, ray_table::y_frac_bits);
+    stats.y_max_um = table.y0_um + ray_table::round_shift(y_hi, ray_table::y_frac_bits);
+  }
+  return status::ok;
+}
+
+}  // namespace calib
+}  // namespace ridgeline
+
+#endif  // RIDGELINE_CALIB_RAY_TABLE_HPP
