@@ -42,6 +42,7 @@ struct scan_options {
   double surface_gain = -1.0;  ///< the features' stripe gain; < 0: the part's own
   bool reflection_moments = false;  ///< reflection_method::moments instead of the settings' method
   bool keep_raw_map = false;  ///< also build the map of the chain's profiles before any plane (scan_outcome::raw_cells)
+  bool ray_table = false;  ///< map by the calibration's ray table (scan_mapping::ray_table) instead of exactly
 };
 
 struct scan_outcome {
@@ -92,6 +93,12 @@ scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std::uint6
   REQUIRE(validate(settings) == status::ok);
   scan_volume_config cfg = make_scan_volume_config(settings);
   if (opt.reflection_moments) cfg.reflection.method = reflection_method::moments;
+  std::vector<std::int32_t> rays;
+  if (opt.ray_table) {
+    rays.resize(calib::ray_table::values_for(cfg.extraction.axis, cal.image_width_px, cal.image_height_px, 0));
+    REQUIRE(calib::build_ray_table(cal, cfg.extraction.axis, 0, rays.data(), rays.size(), cfg.table) == status::ok);
+    cfg.mapping = scan_mapping::ray_table;
+  }
   auto chain = std::make_unique<Chain>();
   REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
   scan_outcome out;

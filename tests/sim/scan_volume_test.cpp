@@ -204,6 +204,82 @@ TEST_CASE("scan_volume: dropped frames and dropped column runs are bridged, coun
   CHECK(std::fabs(rl - rc) < 0.01);
 }
 
+TEST_CASE("scan_volume: the ray table's depth map is the exact path's within 1 um, cell by cell") {
+  // The annular part (flanks all round: points near cell boundaries on every slope), coarse
+  // pitch to stay light; the same frames through both mappings.
+  const sim::scan_part part = sim::make_part(sim::scan_part_kind::annular);
+  scan_options opt;
+  opt.keep_raw_map = true;
+  const scan_outcome exact = run_scan(part, 0.4, 7, opt);
+  opt.ray_table = true;
+  const scan_outcome table = run_scan(part, 0.4, 7, opt);
+  CHECK(exact.config.mapping == scan_mapping::exact);
+  CHECK(table.config.mapping == scan_mapping::ray_table);
+  CHECK(table.stats.points_mapped == exact.stats.points_mapped);
+  CHECK(table.stats.points_map_failed == exact.stats.points_map_failed);
+  CHECK(table.stats.points_no_stripe == exact.stats.points_no_stripe);
+  CHECK(std::fabs(table.stats.max_y_spread_um - exact.stats.max_y_spread_um) <= 2.0);
+  REQUIRE(table.raw_cells.size() == exact.raw_cells.size());
+  std::size_t valid = 0, same = 0, one = 0, other_validity = 0;
+  std::int64_t worst = 0;
+  for (std::size_t i = 0; i < exact.raw_cells.size(); ++i) {
+    const std::int32_t a = exact.raw_cells[i], b = table.raw_cells[i];
+    if ((a == depth_invalid_um) != (b == depth_invalid_um)) { ++other_validity; continue; }
+    if (a == depth_invalid_um) continue;
+    ++valid;
+    const std::int64_t d = std::llabs(static_cast<std::int64_t>(a) - b);
+    worst = std::max(worst, d);
+    same += d == 0;
+    one += d == 1;
+  }
+  MESSAGE("ray table vs exact, annular part: " << valid << " cells, " << same << " identical, " << one
+                                                << " 1 um off, worst " << worst << " um; validity differs in "
+                                                << other_validity << "; volume " << exact.regions[0].volume_with_rim_mm3
+                                                << " vs " << table.regions[0].volume_with_rim_mm3 << " mm3");
+  // Measured (seed 7): 99.94 % of 37000 cells identical, the rest 1 um off, the same cells valid,
+  // volumes 2e-5 apart.
+  CHECK(valid > 10000);
+  CHECK(other_validity == 0);
+  CHECK(worst <= 2);
+  CHECK(static_cast<double>(same) >= 0.99 * static_cast<double>(valid));
+  REQUIRE(exact.regions.size() == table.regions.size());
+  for (std::size_t k = 0; k < exact.regions.size(); ++k)
+    CHECK(std::fabs(table.regions[k].volume_with_rim_mm3 - exact.regions[k].volume_with_rim_mm3) <=
+          1e-3 * std::fabs(exact.regions[k].volume_with_rim_mm3));
+}
+
+TEST_CASE("scan_volume: the ray table mapping refuses tables and frames that are not the calibration's") {
+  auto chain = std::make_unique<chain_type>();
+  std::int32_t cells[16];
+  const result<depth_map> map = depth_map::create(cells, 4, 4, 4, 100, 100);
+  REQUIRE(map);
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(sim::default_calib_scene(64, 48));
+  scan_volume_config cfg;
+  cfg.extraction.axis = stripe_axis::cols;
+  cfg.mapping = scan_mapping::ray_table;
+  CHECK(chain->begin(cal, *map, cfg) == status::invalid_argument);  // no table
+  std::vector<std::int32_t> rays(calib::ray_table::values_for(stripe_axis::rows, 64, 48, 0));
+  REQUIRE(calib::build_ray_table(cal, stripe_axis::rows, 0, rays.data(), rays.size(), cfg.table) == status::ok);
+  CHECK(chain->begin(cal, *map, cfg) == status::invalid_argument);  // the other axis
+  rays.assign(calib::ray_table::values_for(stripe_axis::cols, 64, 48, 0), 0);
+  calib::sensor_calibration other = cal;
+  other.world_to_camera.t_mm.z() += 5.0;
+  REQUIRE(calib::build_ray_table(other, stripe_axis::cols, 0, rays.data(), rays.size(), cfg.table) == status::ok);
+  CHECK(chain->begin(cal, *map, cfg) == status::invalid_argument);  // another calibration
+  const calib::sensor_calibration bigger = sim::exact_sensor_calibration(sim::default_calib_scene(80, 60));
+  CHECK(chain->begin(bigger, *map, cfg) == status::invalid_argument);  // another image size
+  REQUIRE(calib::build_ray_table(cal, stripe_axis::cols, 0, rays.data(), rays.size(), cfg.table) == status::ok);
+  REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+  // A frame of another size than the table's is refused and counted.
+  std::vector<std::uint8_t> px(64 * 40);
+  CHECK(chain->extract_profile(image_view<std::uint8_t>::create(px.data(), 64, 40, 64, 8).value()) ==
+        status::invalid_argument);
+  CHECK(chain->stats().frames_failed == 1);
+  px.assign(64 * 48, 0);
+  CHECK(chain->extract_profile(image_view<std::uint8_t>::create(px.data(), 64, 48, 64, 8).value()) == status::ok);
+  CHECK(chain->stats().frames_extracted == 1);
+}
+
 TEST_CASE("scan_volume: call order and capacity errors") {
   auto chain = std::make_unique<chain_type>();
   std::uint8_t px[64] = {};

@@ -17,16 +17,21 @@
 // Every buffer is the caller's or a member of fixed size; the class is large (frame_extractor
 // column buffer, builder row, run and label tables, the reflection correction's region records:
 // see RecordSamples for their size): keep it static or in a long-lived object.
-// Mapping is double precision (Linux heads); on a microcontroller the same chain would map with
+// Mapping (scan_volume_config::mapping): exact, double precision with a Newton undistortion per
+// point (calib/profile_mapping.hpp), or by the caller's ray table (calib/ray_table.hpp: integer
+// per point, within 1 um of exact and identical for >= 99.5 % of points, 8 bytes per pixel; the
+// head's choice, about 20x faster). On a microcontroller the same chain would map with
 // calib/fixed_lut.hpp.
 #ifndef RIDGELINE_MEASURE_SCAN_VOLUME_HPP
 #define RIDGELINE_MEASURE_SCAN_VOLUME_HPP
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/profile_mapping.hpp"
+#include "ridgeline/calib/ray_table.hpp"
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/core/result.hpp"
@@ -52,6 +57,15 @@ constexpr depth_builder_config scan_depth_config() noexcept {
   return d;
 }
 
+/// How the chain maps stripe centres to world X, Z (calib/).
+enum class scan_mapping : std::uint8_t {
+  /// calib::map_profile_um: double precision, a Newton undistortion per point (the reference).
+  exact,
+  /// calib::map_profile_ray_um through scan_volume_config::table: integer per point, the exact
+  /// path's micrometres for >= 99.5 % of points and never more than 1 um off (ray_table.hpp).
+  ray_table,
+};
+
 /// The whole chain's configuration; its defaults are the scan's (measure/scan_defaults.hpp).
 /// The per-scan part (plane .. datum_ring_cells) is the scan_analysis_config that finish()
 /// runs (analysis_config()).
@@ -67,6 +81,13 @@ struct scan_volume_config {
   /// Width of the ring outside the rim whose ground (|height| <= threshold_um) is each region's
   /// local datum (regions.hpp, region_volume_local_datum_mm3), cells; 0: the levelled plane.
   std::int32_t datum_ring_cells = scan_defaults::datum_ring_cells;
+  /// exact by default (a scan mapped once, as `ridgeline scan` does, costs as many exact mappings
+  /// as building a table); the head maps by its table (built once per calibration, reused by
+  /// every scan).
+  scan_mapping mapping = scan_mapping::exact;
+  /// With scan_mapping::ray_table: the caller's table (calib::build_ray_table from the same
+  /// calibration, along extraction.axis), which must outlive the scan. Not read otherwise.
+  calib::ray_table table{};
 };
 
 /// The per-scan analysis of `cfg` (the datum plane over the whole map).
@@ -136,7 +157,10 @@ class scan_volume {
   /// centre): extraction.leading_end, which spot_policy::leading_edge looks for, and
   /// reflection.side when it is automatic (reflection_side_for). invalid_argument too when either
   /// is needed and the calibration cannot say (the line axis is the stripe's own direction).
-  /// config() is the configuration with both resolved.
+  /// config() is the configuration with both resolved. With scan_mapping::ray_table,
+  /// invalid_argument too for a table that is unset, of another image size or axis than the
+  /// calibration and extraction.axis, or that does not map the image centre to the
+  /// calibration's point within 2 um (a table built from another calibration).
   status begin(const calib::sensor_calibration& cal, depth_map map, const scan_volume_config& cfg_in) noexcept {
     started_ = false;
     scan_volume_config cfg = cfg_in;
@@ -148,6 +172,8 @@ class scan_volume {
     }
     if (validate(analysis_config(cfg)) != status::ok) return status::invalid_argument;
     if (frames_.configure(cfg.extraction) != status::ok || validate(cfg.reflection) != status::ok)
+      return status::invalid_argument;
+    if (cfg.mapping == scan_mapping::ray_table && !table_matches(cal, cfg.table, cfg.extraction.axis))
       return status::invalid_argument;
     map.fill(depth_invalid_um);
     if (builder_.begin(map, cfg.depth) != status::ok) return status::invalid_argument;
@@ -162,7 +188,9 @@ class scan_volume {
 
   /// One frame at trigger index `trigger` (position trigger x depth.trigger_pitch_um_q16).
   /// Returns out_of_order before begin(); the extractor's status for a frame it refuses
-  /// (too_large: taller than MaxLineLength with axis cols; counted in frames_failed); else the
+  /// (too_large: taller than MaxLineLength with axis cols; counted in frames_failed), or
+  /// invalid_argument with scan_mapping::ray_table for a frame of another size than the table's
+  /// (counted in frames_failed); else the
   /// builder's outcome (a profile dropped by the direction mode or outside the map is ok and
   /// counted by the builder: depth_stats()).
   status push_frame_trigger(image_view<Pixel> frame, std::int64_t trigger) noexcept {
@@ -183,6 +211,11 @@ class scan_volume {
     const std::size_t lines = static_cast<std::size_t>(cfg_.extraction.axis == stripe_axis::cols ? frame.width_px()
                                                                                                    : frame.height_px());
     if (lines > MaxLines) { ++stats_.frames_failed; return status::too_large; }
+    if (cfg_.mapping == scan_mapping::ray_table &&
+        (frame.width_px() != cfg_.table.width_px || frame.height_px() != cfg_.table.height_px)) {
+      ++stats_.frames_failed;
+      return status::invalid_argument;
+    }
     const bool reflect = cfg_.reflection.side != reflection_side::none;
     const status es = reflect ? frames_.extract(frame, points_, lines, regions_, MaxLines, cfg_.reflection.moment_margin_px)
                               : frames_.extract(frame, points_, lines);
@@ -197,16 +230,30 @@ class scan_volume {
       if (!rs.ground_found) ++stats_.frames_without_ground;
     }
     std::size_t count = 0;
-    calib::profile_mapping_stats ms;
-    if (calib::map_profile_um(cal_, points_, lines, cfg_.extraction.axis, profile_, MaxLines, count, ms) != status::ok) {
-      ++stats_.frames_failed;
-      return status::invalid_argument;
+    double y_spread_um = 0.0;
+    if (cfg_.mapping == scan_mapping::ray_table) {
+      calib::ray_mapping_stats rs;
+      if (calib::map_profile_ray_um(cfg_.table, points_, lines, profile_, MaxLines, count, rs) != status::ok) {
+        ++stats_.frames_failed;
+        return status::invalid_argument;
+      }
+      stats_.points_mapped += rs.mapped;
+      stats_.points_no_stripe += rs.no_point + rs.gap_filled;
+      stats_.points_map_failed += rs.map_failed + rs.outside_image;
+      y_spread_um = static_cast<double>(rs.y_spread_um());
+    } else {
+      calib::profile_mapping_stats ms;
+      if (calib::map_profile_um(cal_, points_, lines, cfg_.extraction.axis, profile_, MaxLines, count, ms) != status::ok) {
+        ++stats_.frames_failed;
+        return status::invalid_argument;
+      }
+      stats_.points_mapped += ms.mapped;
+      stats_.points_no_stripe += ms.no_point + ms.gap_filled;
+      stats_.points_map_failed += ms.map_failed + ms.out_of_range;
+      y_spread_um = ms.y_spread_um();
     }
     ++stats_.frames_extracted;
-    stats_.points_mapped += ms.mapped;
-    stats_.points_no_stripe += ms.no_point + ms.gap_filled;
-    stats_.points_map_failed += ms.map_failed + ms.out_of_range;
-    if (ms.y_spread_um() > stats_.max_y_spread_um) stats_.max_y_spread_um = ms.y_spread_um();
+    if (y_spread_um > stats_.max_y_spread_um) stats_.max_y_spread_um = y_spread_um;
     last_count_ = count;
     return status::ok;
   }
@@ -260,6 +307,21 @@ class scan_volume {
   const depth_map& map() const noexcept { return map_; }
 
  private:
+  // The table is the calibration's along `axis`: sizes, and the image centre's point (the exact
+  // mapping at set-up, double precision) within 2 um.
+  static bool table_matches(const calib::sensor_calibration& cal, const calib::ray_table& t, stripe_axis axis) noexcept {
+    if (t.nodes == nullptr || t.axis != axis || t.width_px != cal.image_width_px || t.height_px != cal.image_height_px)
+      return false;
+    const std::int32_t line = t.lines() / 2, pos_q8 = (t.length_px() - 1) * 128 + 77;
+    std::int32_t x_um = 0, z_um = 0;
+    const status ts = t.evaluate(line, pos_q8, x_um, z_um);
+    const double along = pos_q8 / 256.0;
+    const result<Eigen::Vector3d> w = calib::map_to_world(cal, axis == stripe_axis::cols ? line : along,
+                                                          axis == stripe_axis::cols ? along : line);
+    if (!w || ts != status::ok) return !w && ts != status::ok;  // both fail: the centre does not map
+    return std::fabs(w->x() * 1000.0 - x_um) <= 2.0 && std::fabs(w->z() * 1000.0 - z_um) <= 2.0;
+  }
+
   status push(image_view<Pixel> frame, std::int64_t position, bool encoder) noexcept {
     const status es = extract_profile(frame);
     if (es != status::ok) return es;
