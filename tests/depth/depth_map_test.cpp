@@ -232,6 +232,40 @@ struct motion_case {
   }
 };
 
+TEST_CASE("depth builder: profiles touching parts of a wide map: each cell gets exactly its own profiles") {
+  // The builder works on the cells a profile touches only; here profiles cover disjoint and
+  // overlapping parts of a 1000-cell map, in one row and across rows, and every cell is checked
+  // against its mean computed here.
+  map_store m(1000, 3, 10, 100);
+  depth_map_builder<1000> b;
+  depth_builder_config cfg;
+  cfg.max_gap_um = 10;
+  cfg.max_gap_rows = 0;
+  REQUIRE(b.begin(m.map, cfg) == status::ok);
+  const std::vector<profile_point_um> right = flat(9000, 9500, 10, 300);  // cells 900..950
+  const std::vector<profile_point_um> left = flat(100, 300, 10, 100);     // cells 10..30
+  const std::vector<profile_point_um> mid = flat(200, 600, 10, 200);      // cells 20..60
+  REQUIRE(b.push_profile_um(0, right.data(), right.size()));
+  REQUIRE(b.push_profile_um(10, left.data(), left.size()));   // same row 0
+  REQUIRE(b.push_profile_um(20, mid.data(), mid.size()));     // same row 0: averaged with left on 20..30
+  REQUIRE(b.push_profile_um(100, left.data(), left.size()));  // row 1: left alone
+  REQUIRE(b.push_profile_um(200, right.data(), 1));           // row 2: one point, cell 900
+  REQUIRE(b.finish() == status::ok);
+  for (std::int32_t i = 0; i < 1000; ++i) {
+    std::int32_t e0 = depth_invalid_um, e1 = depth_invalid_um, e2 = depth_invalid_um;
+    if (i >= 900 && i <= 950) e0 = 300;
+    if (i >= 10 && i < 20) e0 = 100;
+    if (i >= 20 && i <= 30) e0 = 150;
+    if (i > 30 && i <= 60) e0 = 200;
+    if (i >= 10 && i <= 30) e1 = 100;
+    if (i == 900) e2 = 300;
+    CHECK(m.map.at(i, 0) == e0);
+    CHECK(m.map.at(i, 1) == e1);
+    CHECK(m.map.at(i, 2) == e2);
+  }
+  check_balance(b.stats());
+}
+
 TEST_CASE("depth builder: track_backward writes re-scanned ground once") {
   motion_case m(scan_direction_mode::track_backward);
   // 140, 90, 140 and 210? 210 > 200 is accepted; only 140, 90, 140 are behind the maximum 200.

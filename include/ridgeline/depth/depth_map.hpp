@@ -9,7 +9,9 @@
 // interpolated where they are sparse (never across a gap wider than max_gap_um); the profile's
 // scan position (trigger index x pitch, or encoder count x um per count) is quantised to the
 // nearest row; several profiles in one row are averaged; rows skipped between two profiles are
-// filled along Y only across at most max_gap_rows. Everything dropped is counted.
+// filled along Y only across at most max_gap_rows. Everything dropped is counted. A profile
+// costs time in proportion to its points and the cells between them (the cells it touches),
+// not the map's width; a row written after skipped rows fills them across the width.
 #ifndef RIDGELINE_DEPTH_DEPTH_MAP_HPP
 #define RIDGELINE_DEPTH_DEPTH_MAP_HPP
 
@@ -245,6 +247,8 @@ class depth_map_builder {
       bin_count_[i] = 0;
     }
     acc_row_ = -1;
+    bin_lo_ = row_lo_ = max_cell;
+    bin_hi_ = row_hi_ = -1;
     last_flushed_row_ = -1;
     have_position_ = false;
     high_water_um_ = 0;
@@ -366,6 +370,7 @@ class depth_map_builder {
       bin_sum_[cell] += pts[k].z_um;
       ++bin_count_[cell];
       ++stats_.points_binned;
+      touch(static_cast<std::int32_t>(cell));
     }
     // Pass 2: interpolation between consecutive kept points (same filter as pass 1).
     have_prev = false;
@@ -389,18 +394,36 @@ class depth_map_builder {
           bin_count_[i] = 1;
           ++stats_.cells_interpolated_x;
         }
+        if (i_first <= i_last) {
+          touch(static_cast<std::int32_t>(i_first));
+          touch(static_cast<std::int32_t>(i_last));
+        }
       }
       a = b;
       have_prev = true;
     }
-    // One sample per cell into the row accumulators; clear the profile bins.
-    for (std::int32_t i = 0; i < w; ++i) {
+    // One sample per cell into the row accumulators; clear the profile bins. Only the cells
+    // the profile touched (bin_lo_ .. bin_hi_): the work is the profile's points and the cells
+    // between them, not the map's width.
+    for (std::int32_t i = bin_lo_; i <= bin_hi_; ++i) {
       if (bin_count_[i] == 0) continue;
       row_sum_[i] += detail::div_round(bin_sum_[i], bin_count_[i]);
       ++row_count_[i];
       bin_sum_[i] = 0;
       bin_count_[i] = 0;
     }
+    if (bin_lo_ <= bin_hi_) {
+      row_lo_ = bin_lo_ < row_lo_ ? bin_lo_ : row_lo_;
+      row_hi_ = bin_hi_ > row_hi_ ? bin_hi_ : row_hi_;
+    }
+    bin_lo_ = max_cell;
+    bin_hi_ = -1;
+  }
+
+  static constexpr std::int32_t max_cell = static_cast<std::int32_t>(MaxWidthCells);
+  void touch(std::int32_t i) noexcept {
+    bin_lo_ = i < bin_lo_ ? i : bin_lo_;
+    bin_hi_ = i > bin_hi_ ? i : bin_hi_;
   }
 
   bool usable(const profile_point_um& p) noexcept {
@@ -425,16 +448,17 @@ class depth_map_builder {
   void flush() noexcept {
     if (acc_row_ < 0) return;
     const std::int32_t r = acc_row_;
-    const std::int32_t w = map_.width_cells();
     std::int32_t* row = map_.row_ptr(r);
     bool any = false;
-    for (std::int32_t i = 0; i < w; ++i) {
+    for (std::int32_t i = row_lo_; i <= row_hi_; ++i) {  // the cells the row's profiles touched
       if (row_count_[i] == 0) continue;
       row[i] = detail::clamp_height_um(detail::div_round(row_sum_[i], row_count_[i]));
       row_sum_[i] = 0;
       row_count_[i] = 0;
       any = true;
     }
+    row_lo_ = max_cell;
+    row_hi_ = -1;
     acc_row_ = -1;
     if (!any) {
       ++stats_.rows_without_data;
@@ -488,6 +512,8 @@ class depth_map_builder {
   std::int64_t bin_sum_[MaxWidthCells] = {};
   std::uint32_t bin_count_[MaxWidthCells] = {};
   std::uint32_t row_written_[(32767 + 32) / 32] = {};  // 4 KB: any map height up to 32767 rows
+  std::int32_t bin_lo_ = max_cell, bin_hi_ = -1;  // cells the current profile touched (empty: lo > hi)
+  std::int32_t row_lo_ = max_cell, row_hi_ = -1;  // cells the current row's profiles touched
   std::int32_t acc_row_ = -1;
   std::int32_t last_flushed_row_ = -1;
   bool have_position_ = false;
