@@ -407,7 +407,8 @@ class depth_map_builder {
     // between them, not the map's width.
     for (std::int32_t i = bin_lo_; i <= bin_hi_; ++i) {
       if (bin_count_[i] == 0) continue;
-      row_sum_[i] += detail::div_round(bin_sum_[i], bin_count_[i]);
+      // One point per cell is the usual case: no 64-bit division for it.
+      row_sum_[i] += bin_count_[i] == 1 ? bin_sum_[i] : detail::div_round(bin_sum_[i], bin_count_[i]);
       ++row_count_[i];
       bin_sum_[i] = 0;
       bin_count_[i] = 0;
@@ -452,7 +453,7 @@ class depth_map_builder {
     bool any = false;
     for (std::int32_t i = row_lo_; i <= row_hi_; ++i) {  // the cells the row's profiles touched
       if (row_count_[i] == 0) continue;
-      row[i] = detail::clamp_height_um(detail::div_round(row_sum_[i], row_count_[i]));
+      row[i] = detail::clamp_height_um(row_count_[i] == 1 ? row_sum_[i] : detail::div_round(row_sum_[i], row_count_[i]));
       row_sum_[i] = 0;
       row_count_[i] = 0;
       any = true;
