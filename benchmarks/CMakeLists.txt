@@ -39,6 +39,9 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_volume measure/volume.cpp)
   target_link_libraries(bench_volume PRIVATE ridgeline::calib)
   target_compile_options(bench_volume PRIVATE -Wno-mismatched-new-delete)
+  # The head's per-profile chain against extraction alone, both mapping paths (issue 16).
+  ridgeline_add_benchmark(bench_chain measure/chain.cpp)
+  target_link_libraries(bench_chain PRIVATE ridgeline::calib)
   set(RIDGELINE_CALIB_BENCH_COMMAND COMMAND bench_calibration --json ${CMAKE_CURRENT_BINARY_DIR}/calibration.json
       COMMAND bench_volume --json ${CMAKE_CURRENT_BINARY_DIR}/volume.json)
   set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration bench_volume)
