@@ -33,6 +33,7 @@ struct scan_session::state {
   std::vector<std::uint8_t> mask;
   depth_map map{};
   std::vector<std::int32_t> built_cells;
+  std::vector<std::int32_t> rays;  // the ray table's nodes (scan_mapping::ray_table)
   scan_region regions[max_regions];
   proto::region_measurement wire_regions[max_regions];
   std::vector<std::uint8_t> tx;              // one encoded frame
@@ -79,6 +80,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.trigger = trigger;
   out.quiet = o.quiet;
   out.chain = make_scan_volume_config(st);
+  out.chain.mapping = scan_mapping::ray_table;  // built once in open(): integer per point, within 1 um of exact
   return {};
 }
 
@@ -100,7 +102,12 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
                                                 c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
   if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
   s.map = *m;
-  if (const status st = s.chain.begin(c.cal, s.map, c.chain); st != status::ok)
+  if (c.chain.mapping == scan_mapping::ray_table) {
+    s.rays.assign(calib::ray_table::values_for(c.chain.extraction.axis, c.cal.image_width_px, c.cal.image_height_px, 0), 0);
+    if (calib::build_ray_table(c.cal, c.chain.extraction.axis, 0, s.rays.data(), s.rays.size(), s.cfg.chain.table) != status::ok)
+      return io::outcome::failure(status::invalid_argument, "the calibration's ray table could not be built");
+  }
+  if (const status st = s.chain.begin(c.cal, s.map, s.cfg.chain); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
                 ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
