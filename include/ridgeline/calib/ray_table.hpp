@@ -11,13 +11,14 @@
 // (a ray-plane intersection of the undistorted ray), so the cubic through 1-px nodes is exact
 // to a few 1/1000 um and the result is the double path's integer micrometre for all but the
 // points that lie within that much of a rounding boundary. Measured on random sensors
-// (tests/calib/ray_table_test.cpp, docs/calibration.md): pitch 1 px identical for >= 99.8 % of
-// points and never more than 1 um off.
+// (tests/calib/ray_table_test.cpp, docs/calibration.md): pitch 1 px identical for 99.8 % of
+// points and never more than 1 um off; 2 px 99.5 %, 4 px 95 %, both never more than 1 um off.
 //
 // Memory: 8 bytes per node, nodes_per_line x lines, nodes_per_line = ((length - 1) >> shift) + 4
 // (the line's nodes plus one before its start and two past its end, so that the cubic has its
 // four nodes up to the image border). Pitch 1 px along columns: 640 x 480: 2.47 MB; 1280 x 256:
-// 2.65 MB; 1280 x 1024: 10.5 MB.
+// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain): about 11 ns a point, 7x less than the
+// double path.
 //
 // Compared with calib/fixed_lut.hpp (a coarse 2-D grid with bilinear blends, 39.5 KB at 8 px
 // cells and up to 39 um off in the measuring range): the ray table is for heads with memory,

@@ -20,7 +20,7 @@
 // Mapping (scan_volume_config::mapping): exact, double precision with a Newton undistortion per
 // point (calib/profile_mapping.hpp), or by the caller's ray table (calib/ray_table.hpp: integer
 // per point, within 1 um of exact and identical for >= 99.5 % of points, 8 bytes per pixel; the
-// head's choice, about 20x faster). On a microcontroller the same chain would map with
+// head's choice, 7x faster: bench_chain). On a microcontroller the same chain would map with
 // calib/fixed_lut.hpp.
 #ifndef RIDGELINE_MEASURE_SCAN_VOLUME_HPP
 #define RIDGELINE_MEASURE_SCAN_VOLUME_HPP
