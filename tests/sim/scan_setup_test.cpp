@@ -55,6 +55,7 @@ TEST_CASE("make_scan_volume_config carries every setting; the defaults are scan_
   CHECK(d.rim_margin_cells == scan_defaults::rim_margin_cells);
   CHECK(d.datum_ring_cells == scan_defaults::datum_ring_cells);
   CHECK(d.depth.max_gap_um == scan_defaults::max_gap_um);
+  CHECK(d.mapping == scan_mapping::exact);  // `ridgeline scan` maps exactly; the head opts into its ray table
   // scan_volume_config's own defaults are the same rules.
   const scan_volume_config plain{};
   CHECK(plain.threshold_um == d.threshold_um);
