@@ -48,6 +48,7 @@ struct scan_session::state {
   std::vector<std::int32_t> cells[2];  // the two maps: one filled, the other analysed
   depth_map maps[2]{};
   int filling = 0;                     // the map the chain fills
+  std::vector<std::int32_t> rays;  // the ray table's nodes (scan_mapping::ray_table)
   std::vector<std::uint8_t> tx;              // one encoded frame
   std::vector<proto::profile_point> points;  // one profile's points, in counts
   std::vector<profile_point_um> sent;        // the same as a receiver reads them, um
@@ -130,6 +131,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
     if (!o.k_given) out.chain.extraction.gradient_threshold_dn <<= up;
     out.chain.extraction.k_min_dn <<= up;
   }
+  out.chain.mapping = scan_mapping::ray_table;  // built once in open(): integer per point, within 1 um of exact
   return {};
 }
 
@@ -161,6 +163,11 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
   if (c.bit_depth < 1 || c.bit_depth > 16)
     return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(c.bit_depth) + " bits (1..16)");
   if (c.bit_depth > 8) s.c16 = std::make_unique<chain16>(); else s.c8 = std::make_unique<chain8>();
+  if (c.chain.mapping == scan_mapping::ray_table) {
+    s.rays.assign(calib::ray_table::values_for(c.chain.extraction.axis, c.cal.image_width_px, c.cal.image_height_px, 0), 0);
+    if (calib::build_ray_table(c.cal, c.chain.extraction.axis, 0, s.rays.data(), s.rays.size(), s.cfg.chain.table) != status::ok)
+      return io::outcome::failure(status::invalid_argument, "the calibration's ray table could not be built");
+  }
   if (const status st = s.with_chain([&](auto& ch) { return ch.begin(c.cal, s.maps[0], s.cfg.chain); }); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
