@@ -12,6 +12,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -464,8 +465,19 @@ TEST_CASE("head: bad commands get an error reply and change nothing") {
   REQUIRE(pump_until([&] { c.pump(); }, [&] { return replies().size() > probes.size(); }, 10000));
   CHECK(replies().back().code == proto::reply_code::ok);
   const std::size_t mark2 = c.s.frames.size();
-  REQUIRE(pump_until([&] { c.pump(); }, [&] { return exposures_after(mark2).size() >= 5; }, 10000));
-  for (std::uint32_t e : exposures_after(mark2)) CHECK(e == 700);
+  // Frames captured before the command and still queued keep the exposure they were taken
+  // with (at most the frame queue's 64); from the first at 700 us on, every one is.
+  REQUIRE(pump_until([&] { c.pump(); },
+                     [&] {
+                       const std::vector<std::uint32_t> e = exposures_after(mark2);
+                       return std::count(e.begin(), e.end(), 700u) >= 5;
+                     },
+                     10000));
+  const std::vector<std::uint32_t> after = exposures_after(mark2);
+  const auto first700 = std::find(after.begin(), after.end(), 700u);
+  CHECK(first700 - after.begin() <= 64);
+  for (auto it = after.begin(); it != first700; ++it) CHECK(*it == 1000);
+  for (auto it = first700; it != after.end(); ++it) CHECK(*it == 700);
   CHECK(h.stop() == 0);
 }
 
@@ -539,19 +551,32 @@ TEST_CASE("head: a one-frame queue and a fast trigger drop frames; every frame i
   const auto [profiles, lost] = profiles_and_lost(r.s);
   CHECK(profiles == h.frames_queued);
   CHECK(lost <= h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
-  CHECK(lost + fps > h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
-  // Every scan ended (measured or not), each with its whole sequence range.
-  CHECK(h.scans_measured + h.scans_unmeasured == 3);
+  // The frames lost after the last queued one are in no profile: they are the last
+  // sequences of the three scans' range that no profile carries.
+  std::uint32_t last_sequence = 0;
+  {
+    std::vector<proto::profile_point> pts(8192);
+    for (const frame_rec& f : r.s.frames)
+      if (f.type == proto::message_type::profile) {
+        const result<proto::profile_header> ph = proto::decode_profile(f.payload(), f.payload_bytes(), pts.data(), pts.size());
+        REQUIRE(ph.has_value());
+        last_sequence = std::max(last_sequence, ph->sequence);
+      }
+  }
+  CHECK(lost + (3 * fps - 1 - last_sequence) == h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  // Every scan with a frame processed ended (measured or not); a scan lost whole is in no
+  // message but its frames are counted.
   std::size_t ends = 0;
   for (const frame_rec& f : r.s.frames) ends += f.type == proto::message_type::scan_end;
-  CHECK(ends == 3);
+  CHECK(ends >= 1);
+  CHECK(ends == h.scans_measured + h.scans_unmeasured);
 }
 
 TEST_CASE("head: no frame is lost while the end-of-scan analysis runs") {
   const std::string dir = work_dir("no_loss");
-  // 500 Hz: the chain keeps up; each scan's analysis (about 100 ms, 50 frames) runs while the
-  // next scan is captured, and the processing never waits for it.
-  const whole_run r = run_whole(dir, {"--period-us", "2000", "--max-scans", "3", "--analysis-wait-frames", "0"});
+  // 250 Hz: the chain keeps up (also in a sanitized build); each scan's analysis (about
+  // 100 ms, 25 frames) runs while the next scan is captured, and the processing never waits.
+  const whole_run r = run_whole(dir, {"--period-us", "4000", "--max-scans", "3", "--analysis-wait-frames", "0"});
   CHECK(r.rc == 0);
   REQUIRE(r.health_messages >= 1);
   const proto::health_message& h = r.health;
