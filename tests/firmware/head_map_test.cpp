@@ -1,6 +1,7 @@
 // The head class in-process on the simulator against `ridgeline receive` over loopback TCP: the
 // depth map receive rebuilds from the profiles and the scan-end's rules is the head's own map
-// (as built, before levelling), cell for cell. The encoder placement rule is checked without
+// (as built, before levelling), cell for cell, with X per point and with Z-only profiles
+// (--profile-format z), and the two forms give the same map. The encoder placement rule is checked without
 // hardware in tests/proto/encoders_test.cpp (the head reads an encoder only through GPIO).
 #include <doctest/doctest.h>
 
@@ -12,6 +13,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
@@ -110,10 +112,20 @@ pid_t spawn_receive(const std::string& port, const std::string& dir, const std::
   return rc == 0 ? pid : -1;
 }
 
-TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is the head's, cell for cell") {
+// One scan of the head in-process (profiles with X, or Z-only: --profile-format z) received by
+// `ridgeline receive`: the head's map as built, receive's map (checked to be the head's, cell for
+// cell), its results.json and the bytes per profile.
+struct head_scan {
+  std::vector<std::int32_t> head_cells;
+  map_file got;
+  std::string results;
+  std::string csv;
+  double bytes_per_profile = 0.0;
+};
+head_scan run_head_scan(const std::string& name, bool z_only) {
   const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
   ::mkdir(base.c_str(), 0777);
-  const std::string dir = base + "/head_map";
+  const std::string dir = base + "/" + name;
   REQUIRE(std::system(("rm -rf '" + dir + "'").c_str()) == 0);
   ::mkdir(dir.c_str(), 0777);
 
@@ -125,6 +137,7 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
   o.quiet = true;
   o.start_stopped = true;  // receive's start command starts the one scan: receive sees all of it
   o.max_scans = 1;
+  o.z_only_profiles = z_only;
   head::head h;
   h.keep_built_maps(true);
   REQUIRE(h.open(o).ok());
@@ -144,7 +157,9 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
 
   const depth_map& mine = h.built_map();
   REQUIRE(!mine.empty());
-  const map_file got = read_map_dir(dir + "/out/scan_0");
+  head_scan out;
+  out.got = read_map_dir(dir + "/out/scan_0");
+  const map_file& got = out.got;
   REQUIRE(got.width == mine.width_cells());
   REQUIRE(got.height == mine.height_cells());
   CHECK(got.dx == mine.dx_um());
@@ -156,17 +171,63 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
     for (std::int32_t i = 0; i < mine.width_cells(); ++i) {
       const std::int32_t a = mine.at(i, j);
       const std::int32_t b = got.cells[static_cast<std::size_t>(j) * static_cast<std::size_t>(got.width) + i];
+      out.head_cells.push_back(a);
       if (a != depth_invalid_um) ++valid;
       if (a != b) ++differ;
     }
-  MESSAGE("head map " << mine.width_cells() << " x " << mine.height_cells() << ", " << valid << " valid cells");
+  REQUIRE(h.counters().profiles_sent > 0);
+  out.bytes_per_profile = static_cast<double>(h.counters().profile_bytes) / static_cast<double>(h.counters().profiles_sent);
+  MESSAGE(std::string(z_only ? "Z-only" : "X and Z") << ": head map " << mine.width_cells() << " x " << mine.height_cells() << ", "
+          << valid << " valid cells, " << out.bytes_per_profile << " bytes per profile");
   CHECK(differ == 0);
   CHECK(valid > static_cast<std::size_t>(mine.width_cells()) * static_cast<std::size_t>(mine.height_cells()) / 2);
   // The measured values all arrive as present; the rules as the head used them.
-  const std::string j = read_file(dir + "/out/scan_0/results.json");
-  CHECK(j.find("null") == std::string::npos);
-  CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
-  CHECK(json_int(j, "max_gap_um") == o.scan.max_gap_um);
+  out.results = read_file(dir + "/out/scan_0/results.json");
+  out.csv = read_file(dir + "/out/scan_0/profiles.csv");
+  CHECK(out.results.find("null") == std::string::npos);
+  CHECK(out.results.find("\"trigger\": \"free-run\"") != std::string::npos);
+  // Z-only rows come interpolated across X: the map is built from them without a gap rule.
+  CHECK(json_int(out.results, "max_gap_um") == (z_only ? 0 : o.scan.max_gap_um));
+  return out;
+}
+
+TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is the head's, cell for cell, in both "
+          "profile forms, and the two forms give the same map") {
+  const head_scan xz = run_head_scan("head_map", false);
+  const head_scan z = run_head_scan("head_map_z", true);
+  // The same replayed scan. The map from Z-only rows is the map from the chain's points; with X
+  // the points travel in whole um only over a span up to 65530 um (proto/profile_encoder.hpp):
+  // beyond it (this platform is 105.6 mm wide) X travels in 2 um counts, which moves a few points
+  // near steep edges into the next cell. So: the same cells hold heights, a small share differ.
+  REQUIRE(z.head_cells.size() == xz.head_cells.size());
+  std::size_t differ = 0, validity = 0;
+  std::int64_t worst = 0;
+  for (std::size_t k = 0; k < z.head_cells.size(); ++k) {
+    const std::int32_t a = z.head_cells[k], b = xz.head_cells[k];
+    if ((a == depth_invalid_um) != (b == depth_invalid_um)) { ++validity; continue; }
+    if (a == b) continue;
+    ++differ;
+    const std::int64_t d = std::llabs(static_cast<std::int64_t>(a) - b);
+    worst = d > worst ? d : worst;
+  }
+  MESSAGE("Z-only against X and Z: " << differ << " cells differ (worst " << worst << " um), " << validity
+                                      << " differ in holding a height");
+  CHECK(validity == 0);
+  if (static_cast<std::int64_t>(z.got.width) * z.got.dx <= 65530) CHECK(differ == 0);
+  else CHECK(differ * 50 < z.head_cells.size());
+  // One cell of 100 um per 2 bytes against 4 bytes per point (640 points over 1056 cells here).
+  CHECK(z.bytes_per_profile < 0.8 * xz.bytes_per_profile);
+  // The CSV keeps its columns; a Z-only point's X is its cell's centre.
+  const std::string header = "sequence,timestamp_ns,encoder,point,x_mm,z_mm\n";
+  CHECK(z.csv.compare(0, header.size(), header) == 0);
+  CHECK(xz.csv.compare(0, header.size(), header) == 0);
+  // The head's measurement from the two maps: the same volume within 0.1 %.
+  const std::size_t kz = z.results.find("\"volume_mm3\": "), kx = xz.results.find("\"volume_mm3\": ");
+  REQUIRE(kz != std::string::npos);
+  REQUIRE(kx != std::string::npos);
+  const double vz = std::strtod(z.results.c_str() + kz + 14, nullptr), vx = std::strtod(xz.results.c_str() + kx + 14, nullptr);
+  CHECK(vx > 1.0);
+  CHECK(std::fabs(vz - vx) < 1e-3 * vx);
 }
 
 TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {

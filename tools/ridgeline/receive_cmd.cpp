@@ -81,7 +81,8 @@ std::vector<std::uint8_t> encode_profiles_bin(const scan_data& s) {
     put_le(b, static_cast<std::uint32_t>(p.h.x_offset_nm), 4);
     for (std::size_t i = 0; i < p.h.point_count; ++i) {
       put_le(b, static_cast<std::uint16_t>(p.points[i].z_counts), 2);
-      put_le(b, static_cast<std::uint16_t>(p.points[i].x_counts), 2);
+      // A Z-only profile's x_counts is its index, so that x_nm = x_offset_nm + x_counts * x_scale_nm holds.
+      put_le(b, static_cast<std::uint16_t>(p.h.has_x() ? p.points[i].x_counts : static_cast<std::int16_t>(i)), 2);
     }
   }
   return b;

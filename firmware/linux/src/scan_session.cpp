@@ -8,6 +8,7 @@
 
 #include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
+#include "ridgeline/proto/profile_row.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
 
@@ -38,6 +39,23 @@ struct scan_session::state {
   std::vector<std::uint8_t> tx;              // one encoded frame
   std::vector<proto::profile_point> points;  // one profile's points, in counts
   std::vector<profile_point_um> sent;        // the same as a receiver reads them, um
+  std::vector<std::int32_t> row;             // Z-only: the profile's row of the map, um
+  depth_builder_config row_rules{};          // Z-only: the rules the rows are resampled by
+
+  /// The last profile as a frame in tx (with X, or as its row: cfg.z_only_profiles); sent_n
+  /// gets the number of points in `sent`, the profile as a receiver reads it.
+  result<std::size_t> encode_profile(const proto::profile_header& h, std::size_t n, std::size_t& sent_n) noexcept {
+    sent_n = n;
+    if (!cfg.z_only_profiles)
+      return proto::encode_profile_um(h, chain.last_profile(), n, depth_invalid_um, points.data(), points.size(),
+                                      tx.data(), tx.size(), sent.data());
+    sent_n = 0;
+    const status st = proto::resample_profile_row(chain.last_profile(), n, proto::row_grid_of(map), row_rules,
+                                                  row.data(), row.size());
+    if (st != status::ok) return st;
+    return proto::encode_profile_row(h, row.data(), proto::row_grid_of(map), points.data(), points.size(), tx.data(),
+                                     tx.size(), sent.data(), &sent_n);
+  }
 
   bool thresholds_dirty = false;
   proto::extraction_thresholds next_thresholds{};
@@ -78,6 +96,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.frames_per_scan = frames_per_scan;
   out.trigger = trigger;
   out.quiet = o.quiet;
+  out.z_only_profiles = o.z_only_profiles;
   out.chain = make_scan_volume_config(st);
   return {};
 }
@@ -100,7 +119,19 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
                                                 c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
   if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
   s.map = *m;
-  if (const status st = s.chain.begin(c.cal, s.map, c.chain); st != status::ok)
+  if (c.z_only_profiles) {
+    // The rows are resampled by the scan's rules and the map is built from them without
+    // interpolating again; every cell's X must fit the profile header (i32 nm).
+    const std::int64_t x_lo_nm = static_cast<std::int64_t>(c.map_x0_um) * 1000;
+    const std::int64_t x_hi_nm = s.map.cell_x_um(c.map_width_cells - 1) * 1000;
+    if (x_lo_nm < INT32_MIN || x_hi_nm > INT32_MAX || static_cast<std::int64_t>(c.cell_x_um) * 1000 > UINT32_MAX)
+      return io::outcome::failure(status::too_large, "the depth map's X reaches beyond +-2147 mm: Z-only profiles cannot "
+                                                     "carry it (use --profile-format xz)");
+    s.row_rules = c.chain.depth;
+    s.cfg.chain.depth = proto::row_map_config(c.chain.depth);
+    s.row.assign(static_cast<std::size_t>(c.map_width_cells), depth_invalid_um);
+  }
+  if (const status st = s.chain.begin(c.cal, s.map, s.cfg.chain); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
                 ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
@@ -168,10 +199,8 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped_, 65535));
   if (h.dropped_frames_before != 0) flags |= proto::profile_flags::frames_dropped;
   h.flags = flags;
-  const std::size_t n = s.chain.last_profile_count();
-  const result<std::size_t> enc = proto::encode_profile_um(h, s.chain.last_profile(), n, depth_invalid_um,
-                                                           s.points.data(), s.points.size(), s.tx.data(), s.tx.size(),
-                                                           s.sent.data());
+  std::size_t n = 0;  // the points as sent (Z-only: the row's cells)
+  const result<std::size_t> enc = s.encode_profile(h, s.chain.last_profile_count(), n);
   if (enc) {
     (void)sink_->send_frame(s.tx.data(), *enc);
     ++counters.profiles_sent;

@@ -44,6 +44,9 @@ struct scan_session_config {
   /// A simulator's exact volume of each scan, sent in the scan-end (mm^3; < 0: unknown).
   double true_volume_mm3 = -1.0;
   bool quiet = true;  ///< no per-scan line on stderr
+  /// Z-only profiles (proto/profile_row.hpp): each profile sent as its row of the depth map, the
+  /// map built from those rows (its gap rule then 0: the rows come interpolated).
+  bool z_only_profiles = false;
 };
 
 /// The session of the head's options (head_options: cell size, segmentation, material, policy,

@@ -75,6 +75,9 @@ struct head_options {
   std::int64_t max_scans = 0;           ///< max-scans: exit after this many scans (0: run until stopped)
   std::string ready_file;               ///< ready-file: written ("tcp_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
+  /// profile-format: xz (false, the default: X and Z per point) | z (true: Z per depth-map cell
+  /// of the profile's row, uniform X, half the bytes: docs/protocol.md 9a).
+  bool z_only_profiles = false;
 };
 
 /// Applies one setting by its key ("source", "tcp", ...): success, or invalid_argument (a bad
