@@ -12,6 +12,7 @@
 
 #include "ridgeline/proto/protocol.hpp"
 #include "ridgeline/proto/scan_map.hpp"
+#include "ridgeline/sim/calib_scene.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
 
@@ -210,6 +211,97 @@ TEST_CASE("scan session: thresholds the extractor refuses are refused; others wa
   CHECK(session->check_thresholds(t) == status::ok);
   session->set_thresholds(t);
   CHECK(session->thresholds() == t);
+}
+
+// Bytes per profile with X and Z-only (--profile-format z), the same frames through two
+// sessions (cells of cell_um, --cell-um): 16 frames from the middle of the scan of `part_name` at 640 x 480 (the head's
+// simulator) or through a 1280 x 256 window (sim::roi_calib_scene); the Z-only session's map,
+// rebuilt by a host from its messages alone, is its own.
+void check_profile_forms(const char* part_name, std::int32_t width_px, std::int32_t cell_um = 100) {
+  sim::scan_part_kind kind{};
+  REQUIRE(sim::part_kind_from_string(part_name, kind) == status::ok);
+  const sim::scan_part part = sim::make_part(kind);
+  const sim::calib_scene scene = width_px == 640 ? sim::default_calib_scene() : sim::roi_calib_scene(width_px, 256);
+  sim::scan_setup setup = sim::default_scan_setup(part, 0.2, scene);
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(scene);
+  constexpr std::int32_t frames = 16;
+  head::head_options o;
+  o.quiet = true;
+  o.scan.cell_um = cell_um;
+  head::scan_session_config c;
+  REQUIRE(head::make_session_config(o, cal, 200, frames, proto::trigger_mode::free_run, c).ok());
+  keeping_sink sinks[2];
+  head::head_counters counters[2];
+  std::unique_ptr<head::scan_session> sessions[2];
+  for (int f = 0; f < 2; ++f) {
+    c.z_only_profiles = f == 1;
+    sessions[f] = std::make_unique<head::scan_session>();
+    sessions[f]->keep_built_maps(true);
+    REQUIRE(sessions[f]->open(c, sinks[f], counters[f]).ok());
+  }
+  std::vector<std::uint8_t> pixels(static_cast<std::size_t>(scene.width_px) * static_cast<std::size_t>(scene.height_px));
+  std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(scene.width_px));
+  auto ws = std::make_unique<sim::scan_workspace>();
+  const std::int32_t first = setup.frame_count / 2 - frames / 2;
+  std::size_t points = 0;
+  for (std::int32_t k = 0; k < frames; ++k) {
+    const mutable_image_view<std::uint8_t> v{pixels.data(), scene.width_px, scene.height_px, scene.width_px, 8};
+    REQUIRE(sim::render_scan_frame(setup, part, first + k, v, truth.data(), truth.size(), *ws) == status::ok);
+    for (int f = 0; f < 2; ++f) {
+      const result<head::frame_outcome> r = sessions[f]->push_frame(
+          *image_view<std::uint8_t>::create(pixels.data(), scene.width_px, scene.height_px, scene.width_px, 8),
+          head::frame_meta{});
+      REQUIRE(r.has_value());
+      CHECK(r->chain == status::ok);
+    }
+  }
+  // The host's map from the Z-only messages.
+  const std::vector<decoded> msgs = decode_all(sinks[1].frames);
+  REQUIRE(msgs.size() == frames + 2);
+  const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[frames + 1].payload.data(), msgs[frames + 1].payload.size());
+  REQUIRE(e.has_value());
+  CHECK(e->max_gap_um == 0);
+  std::vector<std::int32_t> cells(proto::scan_map_cells(*e));
+  const result<depth_map> map = proto::scan_map_create(*e, cells.data(), cells.size());
+  REQUIRE(map.has_value());
+  auto b = std::make_unique<depth_map_builder<4096>>();
+  REQUIRE(b->begin(*map, proto::scan_map_builder_config(*e)) == status::ok);
+  std::vector<proto::profile_point> pts(4096);
+  std::vector<profile_point_um> um(4096);
+  for (std::int32_t k = 0; k < frames; ++k) {
+    const result<proto::profile_header> h = proto::decode_profile(msgs[k].payload.data(), msgs[k].payload.size(), pts.data(), pts.size());
+    REQUIRE(h.has_value());
+    CHECK(!h->has_x());
+    points += h->point_count;
+    REQUIRE(proto::profile_points_um(*h, pts.data(), um.data(), um.size()) == status::ok);
+    REQUIRE(proto::push_scan_profile(*b, *e, *h, um.data(), h->point_count).has_value());
+  }
+  REQUIRE(b->finish() == status::ok);
+  const depth_map& mine = sessions[1]->built_map();
+  std::size_t valid = 0, differ = 0;
+  for (std::int32_t j = 0; j < mine.height_cells(); ++j)
+    for (std::int32_t i = 0; i < mine.width_cells(); ++i) {
+      if (mine.at(i, j) != depth_invalid_um) ++valid;
+      if (mine.at(i, j) != map->at(i, j)) ++differ;
+    }
+  CHECK(differ == 0);
+  CHECK(valid > static_cast<std::size_t>(mine.width_cells()) * frames / 2);
+  const double xz = static_cast<double>(counters[0].profile_bytes) / frames;
+  const double z = static_cast<double>(counters[1].profile_bytes) / frames;
+  MESSAGE(width_px << " px, " << std::string(part_name) << ", map " << mine.width_cells() << " cells of " << mine.dx_um()
+                   << " um: X and Z " << xz << " bytes per profile, Z-only " << z << " (" << 100.0 * z / xz
+                   << " %, " << static_cast<double>(points) / frames << " cells per profile)");
+  // Each Z-only profile is 48 header bytes and 2 per cell sent, framed (10 bytes, COBS).
+  CHECK(z >= 48.0 + 10.0 + 2.0 * static_cast<double>(points) / frames);
+  CHECK(z < xz);
+}
+
+TEST_CASE("scan session: Z-only profiles at 640 and 1280 px, two parts: the host's map is the session's; bytes") {
+  SUBCASE("640 straight") { check_profile_forms("straight", 640); }
+  SUBCASE("640 dots") { check_profile_forms("dots", 640); }
+  SUBCASE("1280 straight") { check_profile_forms("straight", 1280); }
+  SUBCASE("1280 dots") { check_profile_forms("dots", 1280); }
+  SUBCASE("640 straight, cells of 160 um: about the points' pitch") { check_profile_forms("straight", 640, 160); }
 }
 
 }  // namespace ridgeline_test_scan_session
