@@ -10,12 +10,15 @@
 // more than its buffer; chunked and byte-wise feeding agree; every verified frame re-encodes to
 // the bytes it came from (or to their one accepted non-minimal COBS form) and decodes again to
 // the same frame; every message that decodes re-encodes to the same frame; in structured mode
-// every frame left intact is received.
+// every frame left intact is received; Z-only rows (check_profile_row) are the builder's rows and
+// survive the wire.
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
 
+#include "ridgeline/proto/profile_row.hpp"
 #include "ridgeline/proto/protocol.hpp"
+#include "ridgeline/proto/scan_map.hpp"
 
 namespace {
 
@@ -35,6 +38,110 @@ bool same_bytes(const std::uint8_t* a, std::size_t na, const std::uint8_t* b, st
   return na == nb && (na == 0 || std::memcmp(a, b, na) == 0);
 }
 
+// Z-only profiles (proto/profile_row.hpp) from any decoded profile: the row resampler is the
+// depth map builder's own resampling, for the profile's points on a grid drawn from its header;
+// a Z-only profile laid onto a grid (decode_profile_row) is refused without writing anything or
+// holds its points' Z in their cells and nothing elsewhere; a row sent again as a Z-only profile
+// (encode_profile_row) decodes to the same row.
+void check_z_only_on_grid(const profile_header& h, const profile_point* points, std::int32_t cells_before,
+                          std::int32_t width);
+void check_profile_row(const profile_header& h, const profile_point* points) {
+  constexpr std::int32_t max_w = 64;
+  static profile_point_um um[max_frame];
+  static std::int32_t row[max_w + 1], back[max_w + 1], cells[max_w];
+  static depth_map_builder<max_w> builder;
+  FUZZ_CHECK(profile_points_um(h, points, um, max_frame) == status::ok);
+  // A grid from the header's bytes: cells of 1..1024 um, 1..64 of them, around the points' X.
+  const std::int32_t cell = 1 + static_cast<std::int32_t>(h.sequence & 0x3FFu);
+  const std::int32_t width = 1 + static_cast<std::int32_t>((h.sequence >> 10) & 0x3Fu);
+  const std::int32_t x0 = static_cast<std::int32_t>(h.x_offset_nm / 1000) - static_cast<std::int32_t>((h.sequence >> 16) & 0xFFu) * cell;
+  const row_grid g{x0, cell, width};
+  depth_builder_config cfg;
+  cfg.max_gap_um = static_cast<std::int32_t>(h.exposure_us & 0xFFFFu);
+  cfg.z_min_um = -static_cast<std::int32_t>(h.encoder_count & 0xFFFFFF);
+  cfg.z_max_um = static_cast<std::int32_t>((h.encoder_count >> 24) & 0xFFFFFF);
+  row[width] = 12345;
+  FUZZ_CHECK(resample_profile_row(um, h.point_count, g, cfg, row, max_w) == status::ok);
+  FUZZ_CHECK(row[width] == 12345);
+  const depth_map map(cells, width, 1, width, cell, 1, x0, 0);
+  FUZZ_CHECK(builder.begin(map, cfg) == status::ok);
+  FUZZ_CHECK(builder.push_profile_um(0, um, h.point_count).has_value());
+  FUZZ_CHECK(builder.finish() == status::ok);
+  for (std::int32_t i = 0; i < width; ++i) FUZZ_CHECK(row[i] == cells[i]);
+  // The row as a Z-only profile, and back onto the grid.
+  static profile_point scratch[max_w], again[max_w];
+  static std::uint8_t wire[max_encoded_frame_bytes(profile_payload_bytes(max_w, false))];
+  static frame_decoder<profile_payload_bytes(max_w, false) + frame_overhead_bytes> d;
+  profile_header rh;
+  rh.sequence = h.sequence;
+  const result<std::size_t> n = encode_profile_row(rh, row, g, scratch, max_w, wire, sizeof wire);
+  if (!n) {
+    FUZZ_CHECK(n.error() == status::too_large);  // only an X beyond the header's range
+    return;
+  }
+  d.reset();
+  FUZZ_CHECK(d.consume(wire, *n) == *n && d.last_error() == frame_error::none);
+  const result<profile_header> rd = decode_profile(d.frame(), again, max_w);
+  FUZZ_CHECK(rd.has_value() && !rd->has_x());
+  FUZZ_CHECK(decode_profile_row(*rd, again, g, back, max_w) == status::ok);
+  for (std::int32_t i = 0; i < width; ++i) {
+    if (row[i] == depth_invalid_um) FUZZ_CHECK(back[i] == depth_invalid_um);
+    else FUZZ_CHECK(back[i] - row[i] <= static_cast<std::int32_t>(rd->z_scale_nm / 2000) &&
+                    row[i] - back[i] <= static_cast<std::int32_t>(rd->z_scale_nm / 2000));
+    if (rd->z_scale_nm == 1000) FUZZ_CHECK(back[i] == row[i]);
+  }
+  // The fuzzed profile itself laid onto the grid: refused and untouched, or exactly its points.
+  if (h.has_x()) {
+    back[0] = 777;
+    FUZZ_CHECK(decode_profile_row(h, points, g, back, max_w) == status::bad_format && back[0] == 777);
+    return;
+  }
+  // As sent, and with X on whole um (so that it can lie on a grid's cells): refused and
+  // untouched, or the points' Z in their cells.
+  for (int pass = 0; pass < 2; ++pass) {
+    profile_header zh = h;
+    if (pass == 1) {
+      zh.x_offset_nm = static_cast<std::int32_t>(zh.x_offset_nm / 1000 * 1000);
+      zh.x_scale_nm = zh.x_scale_nm / 1000 * 1000 + (zh.x_scale_nm < 1000 ? 1000 : 0);
+    }
+    check_z_only_on_grid(zh, points, static_cast<std::int32_t>((h.sequence >> 16) & 0xFFu), width);
+  }
+}
+
+// A grid of `width` cells of the profile's spacing (whole um, else 1 um) whose column
+// `cells_before` is at the profile's first point's X (whole um).
+void check_z_only_on_grid(const profile_header& h, const profile_point* points, std::int32_t cells_before,
+                          std::int32_t width) {
+  constexpr std::int32_t max_w = 64;
+  static std::int32_t back[max_w + 1];
+  static profile_point_um um[max_frame];
+  FUZZ_CHECK(profile_points_um(h, points, um, max_frame) == status::ok);
+  const std::int64_t cell = h.x_scale_nm % 1000 == 0 && h.x_scale_nm / 1000 <= 0x7FFFFFFFu ? h.x_scale_nm / 1000 : 1;
+  const std::int64_t x0_64 = h.x_offset_nm / 1000 - cells_before * cell;
+  if (x0_64 < INT32_MIN || x0_64 > INT32_MAX) return;
+  const std::int32_t x0 = static_cast<std::int32_t>(x0_64);
+  const row_grid own{x0, static_cast<std::int32_t>(cell), width};
+  for (std::int32_t i = 0; i <= max_w; ++i) back[i] = 777;
+  const status s = decode_profile_row(h, points, own, back, max_w);
+  if (s != status::ok) {
+    FUZZ_CHECK(s == status::bad_format || s == status::invalid_argument);
+    for (std::int32_t i = 0; i <= max_w; ++i) FUZZ_CHECK(back[i] == 777);
+    return;
+  }
+  const std::int64_t first = (static_cast<std::int64_t>(h.x_offset_nm) - static_cast<std::int64_t>(x0) * 1000) /
+                             (static_cast<std::int64_t>(own.cell_x_um) * 1000);
+  std::size_t held = 0;
+  for (std::int32_t i = 0; i < width; ++i) held += back[i] != depth_invalid_um ? 1 : 0;
+  std::size_t valid = 0;
+  for (std::size_t k = 0; k < h.point_count; ++k) {
+    FUZZ_CHECK(first + static_cast<std::int64_t>(k) < width);
+    const std::int32_t v = back[first + static_cast<std::int64_t>(k)];
+    FUZZ_CHECK(points[k].valid() ? v == um[k].z_um : v == depth_invalid_um);
+    valid += points[k].valid() ? 1 : 0;
+  }
+  FUZZ_CHECK(held == valid && back[width] == 777);
+}
+
 // A typed message that decodes must re-encode to exactly `frame_wire` (the canonical frame).
 void check_message(const frame_view& f, const std::uint8_t* frame_wire, std::size_t frame_wire_size) {
   static std::uint8_t out[max_wire];
@@ -49,6 +156,7 @@ void check_message(const frame_view& f, const std::uint8_t* frame_wire, std::siz
       FUZZ_CHECK(profile_payload_bytes(h->point_count, h->has_x()) == f.payload_bytes);
       const result<std::size_t> n = encode_profile(*h, points, h->point_count, out, sizeof out);
       FUZZ_CHECK(n.has_value() && same_bytes(out, *n, frame_wire, frame_wire_size));
+      check_profile_row(*h, points);
       return;
     }
     case message_type::measurement: {
