@@ -87,6 +87,17 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "sim-reflection") return dbl_opt(0.0, 1.0, o.sim_reflection);
   if (key == "sim-seed") return int_opt(0, INT64_MAX, o.sim_seed);
   if (key == "sim-prerender") return bool_opt(o.sim_prerender);
+  if (key == "sim-bits") {
+    if (value != "8" && value != "10" && value != "12" && value != "16") return bad(key, "8, 10, 12 or 16", value);
+    o.sim_bits = std::atoi(value.c_str());
+    return {};
+  }
+  if (key == "pixel-format") {
+    if (value != "GREY" && value != "Y10" && value != "Y12" && value != "Y16" && value != "auto")
+      return bad(key, "GREY, Y10, Y12, Y16 or auto", value);
+    o.pixel_format = value;
+    return {};
+  }
   if (key == "tcp") {
     const std::size_t c = value.rfind(':');
     if (c == std::string::npos || c == 0 || !parse_i64(value.substr(c + 1), 0, 65535, i))
@@ -145,11 +156,14 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "k") {
     if (value == "auto") {
       o.scan.extraction.k_mode = threshold_mode::automatic;
+      o.scan.extraction.gradient_threshold_dn = head_scan_defaults().extraction.gradient_threshold_dn;
+      o.k_given = false;
       return {};
     }
     if (!parse_i64(value, 1, 65535, i)) return bad(key, "auto or an integer in 1..65535", value);
     o.scan.extraction.k_mode = threshold_mode::fixed;
     o.scan.extraction.gradient_threshold_dn = static_cast<std::int32_t>(i);
+    o.k_given = true;
     return {};
   }
   if (key == "exposure-us") return int_opt(10, 1000000, o.exposure_us);
@@ -200,7 +214,10 @@ const char* usage_text() noexcept {
          "A configuration file holds 'key = value' lines (# comments) with the keys below; flags\n"
          "given after it override it.\n"
          "\n"
-         "  --source S          sim (default) | v4l2:/dev/videoN (8-bit GREY) | folder:DIR (frame_<n>.pgm)\n"
+         "  --source S          sim (default) | v4l2:/dev/videoN | folder:DIR (frame_<n>.pgm, all of one\n"
+         "                      depth and size: 8-bit, or 16-bit with the maxval's depth, e.g. 4095: 12)\n"
+         "  --pixel-format F    V4L2 format: GREY (default, 8 bits) | Y10 | Y12 | Y16 | auto (the first of\n"
+         "                      Y16, Y12, Y10, GREY the device takes)\n"
          "  --tcp HOST:PORT     listen for clients (PORT 0: an ephemeral port, see --ready-file)\n"
          "  --serial DEVICE     stream on a serial port or pty slave too (both may be active)\n"
          "  --baud N            serial baud rate (default 115200)\n"
@@ -217,6 +234,7 @@ const char* usage_text() noexcept {
          "                      stripe (default 0: off; see --material transparent)\n"
          "  --sim-seed S        noise seed (scan k uses S + k; default 1)\n"
          "  --sim-prerender B   render one scan at start and replay it (default off)\n"
+         "  --sim-bits N        the simulator's bit depth: 8 (default) | 10 | 12 | 16 (levels x 2^(N-8))\n"
          "  --cell-um D         depth-map cell across the scan, um (default 100)\n"
          "  --threshold-um T    segmentation threshold (default 50)\n"
          "  --min-area-mm2 A    smallest region (default 0.5)\n"
@@ -232,7 +250,9 @@ const char* usage_text() noexcept {
          "  --max-gap-um G      interpolate profiles across gaps up to G (default 1500)\n"
          "  --k auto|DN         extraction's gradient threshold K: auto (default) from each frame's\n"
          "                      noise and stripe contrast, or fixed (12: the paper's); a\n"
-         "                      set_thresholds with another K than the reported one fixes it\n"
+         "                      set_thresholds with another K than the reported one fixes it.\n"
+         "                      Levels are in DN of the frames' depth: K given is taken as is,\n"
+         "                      the defaults are the 8-bit ones x 2^(bits-8) (12-bit: K 192)\n"
          "  --exposure-us N     initial exposure (default 1000)\n"
          "  --health-ms N       health period (default 1000)\n"
          "  --max-clients N     TCP clients (default 4)\n"
