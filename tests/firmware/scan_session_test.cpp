@@ -293,7 +293,9 @@ void check_profile_forms(const char* part_name, std::int32_t width_px, std::int3
   const double z = static_cast<double>(counters[1].profile_bytes) / frames;
   MESSAGE(width_px << " px, " << std::string(part_name) << ", map " << mine.width_cells() << " cells of " << mine.dx_um()
                    << " um: X and Z " << xz << " bytes per profile, Z-only " << z << " (" << 100.0 * z / xz
-                   << " %, " << static_cast<double>(points) / frames << " cells per profile)");
+                   << " %, " << static_cast<double>(points) / frames << " cells per profile); encode + queue "
+                   << 1e-3 * static_cast<double>(counters[0].send_ns) / frames << " / "
+                   << 1e-3 * static_cast<double>(counters[1].send_ns) / frames << " us per frame");
   // Each Z-only profile is 48 header bytes and 2 per cell sent, framed (10 bytes, COBS).
   CHECK(z >= 48.0 + 10.0 + 2.0 * static_cast<double>(points) / frames);
   CHECK(z < xz);
