@@ -1,9 +1,10 @@
 // ridgeline: Z-only profiles (docs/protocol.md 9a). A profile resampled onto the depth map's X
 // cells, the row the builder would add for it, travels as a profile message without per-point X
 // (x_present clear: point k at x_offset_nm + k * x_scale_nm): Z per cell from the first to the
-// last cell holding a height, cells without one marked invalid. Half the bytes of a profile with
-// X, and the map a receiver builds from these rows is the map built from the points themselves
-// (with the rows' gap rule, row_map_config): only the points' sub-cell X positions are lost.
+// last cell holding a height, cells without one marked invalid. 2 bytes per cell against 4 per
+// point with X (about half when the cell is the points' pitch), and the map a receiver builds
+// from these rows is the map built from the points themselves (with the rows' gap rule,
+// row_map_config): what is lost is the points' own X within their cells.
 #ifndef RIDGELINE_PROTO_PROFILE_ROW_HPP
 #define RIDGELINE_PROTO_PROFILE_ROW_HPP
 
