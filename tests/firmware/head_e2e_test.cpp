@@ -498,6 +498,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
         std::string::npos);
   CHECK(run_head(dir, {"--centre", "middle"}, err) == 2);
   CHECK(err.find("centre: expected cog, peak, two or robust, got 'middle'") != std::string::npos);
+  CHECK(run_head(dir, {"--profile-format", "zx"}, err) == 2);
+  CHECK(err.find("profile-format: expected xz or z, got 'zx'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -512,7 +514,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n";
+            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n"
+            "profile-format = z\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);
