@@ -626,6 +626,11 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   const std::string dir = work_dir("folder16");
   const std::string frames = dir + "/frames";
   ::mkdir(frames.c_str(), 0777);
+  std::string err;
+  CHECK(run_head(dir, {"--sim-bits", "9"}, err) == 2);
+  CHECK(err.find("sim-bits: expected 8, 10, 12 or 16, got '9'") != std::string::npos);
+  CHECK(run_head(dir, {"--pixel-format", "RGB3"}, err) == 2);
+  CHECK(err.find("pixel-format: expected GREY, Y10, Y12, Y16 or auto, got 'RGB3'") != std::string::npos);
   // The simulator's scan at 16 bits, written as PGMs of maxval 65535, and its exact calibration.
   head::head_options o;
   o.sim_bits = 16;
@@ -642,7 +647,6 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
     REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm", f.image16, 65535).ok());
   }
   REQUIRE(io::write_calibration_blob_file(dir + "/cal.bin", sim::exact_sensor_calibration(sim.setup().scene)).ok());
-  std::string err;
   CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "1.0",
                        "--period-us", "1000", "--max-scans", "1", "--tcp", "127.0.0.1:0"},
                  err) == 0);
