@@ -674,6 +674,16 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   CHECK(err.find(frames + "/frame_3.pgm: 320 x 480 px") != std::string::npos);
   CHECK(err.find("same size") != std::string::npos);
   REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 15 MB
+  // Frames of one size, but not the calibration's: exit 1, both sizes named.
+  ::mkdir(frames.c_str(), 0777);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<std::uint16_t> p(320 * 240, 1000);
+    REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm",
+                               image_view<std::uint16_t>(p.data(), 320, 240, 320, 16), 4095)
+                .ok());
+  }
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find("the source's frames are 320 x 240 px, the calibration's image 640 x 480") != std::string::npos);
 }
 
 #if defined(RIDGELINE_CLI_PATH)

@@ -84,6 +84,11 @@ io::outcome head::impl::setup(const head_options& o) {
       return e;
     source = std::move(s);
   }
+  if (source->width_px() != cal.image_width_px || source->height_px() != cal.image_height_px)
+    return io::outcome::failure(status::invalid_argument,
+                                "the source's frames are " + std::to_string(source->width_px()) + " x " +
+                                    std::to_string(source->height_px()) + " px, the calibration's image " +
+                                    std::to_string(cal.image_width_px) + " x " + std::to_string(cal.image_height_px));
   const calib::blob_result br = calib::write_calibration_blob(cal, cal_blob, sizeof cal_blob);
   if (!br.ok()) return io::outcome::failure(status::invalid_argument, "the calibration cannot be written as a blob");
   frames_per_scan = o.scan_frames > 0 ? o.scan_frames : source->frames_per_scan();
@@ -141,7 +146,7 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) {
   m.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
   const result<frame_outcome> r = session.push_frame(img, m);
   if (!r) {
-    std::fprintf(stderr, "ridgeline-head: %s\n", r.error() == status::bad_format ? "a frame of another bit depth than the source's"
+    std::fprintf(stderr, "ridgeline-head: %s\n", r.error() == status::bad_format ? "a frame of another bit depth than the session's"
                                                   : "the chain refused the thresholds; the previous ones are kept");
     device_failed = true;
     return;
