@@ -30,6 +30,27 @@ if(RIDGELINE_GPIOD_API GREATER 0 AND RIDGELINE_GPIOD_STATIC)
   target_link_options(ridgeline_vm_gpio_test PRIVATE -static)
   list(APPEND RIDGELINE_VM_TARGETS ridgeline_vm_gpio_test)
   set(RIDGELINE_VM_GPIO_ARGS --gpio-test $<TARGET_FILE:ridgeline_vm_gpio_test>)
+
+  # The head end to end (vivid + gpio-sim through ridgeline::head::head): the head's sources
+  # (firmware/linux/src without main.cpp) and the port layer's, compiled here into one static
+  # program (the head library links the shared libgpiod).
+  if(TARGET ridgeline_head_lib)
+    file(GLOB RIDGELINE_VM_HEAD_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/linux/src/*.cpp)
+    list(REMOVE_ITEM RIDGELINE_VM_HEAD_SOURCES ${PROJECT_SOURCE_DIR}/firmware/linux/src/main.cpp)
+    file(GLOB RIDGELINE_VM_PORT_SOURCES CONFIGURE_DEPENDS ${RIDGELINE_VM_PORT_DIR}/src/*.cpp)
+    add_executable(ridgeline_vm_head_test vm_head_test.cpp ${RIDGELINE_VM_HEAD_SOURCES} ${RIDGELINE_VM_PORT_SOURCES}
+      ${RIDGELINE_VM_PORT_DIR}/src/gpio/gpiod_v${RIDGELINE_GPIOD_API}.cpp)
+    target_include_directories(ridgeline_vm_head_test PRIVATE ${PROJECT_SOURCE_DIR}/firmware/linux/include
+      ${RIDGELINE_VM_PORT_DIR}/include)
+    target_compile_definitions(ridgeline_vm_head_test PRIVATE RIDGELINE_GPIOD_API=${RIDGELINE_GPIOD_API})
+    find_package(Threads REQUIRED)
+    target_link_libraries(ridgeline_vm_head_test PRIVATE ridgeline_io ridgeline::calib ${RIDGELINE_GPIOD_STATIC}
+      Threads::Threads)
+    target_compile_options(ridgeline_vm_head_test PRIVATE ${RIDGELINE_VM_FLAGS})
+    target_link_options(ridgeline_vm_head_test PRIVATE -static)
+    list(APPEND RIDGELINE_VM_TARGETS ridgeline_vm_head_test)
+    list(APPEND RIDGELINE_VM_GPIO_ARGS --head-test $<TARGET_FILE:ridgeline_vm_head_test>)
+  endif()
 else()
   message(STATUS "ridgeline: no static libgpiod (libgpiod.a, Debian: libgpiod-dev), so the VM test runs without the GPIO part")
   set(RIDGELINE_VM_GPIO_ARGS --no-gpio)
