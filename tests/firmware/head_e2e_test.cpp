@@ -567,6 +567,72 @@ TEST_CASE("ridgeline receive over TCP: one scan, every file, the volume within 3
   CHECK(h.stop() == 0);
 }
 
+TEST_CASE("head --source folder: frames of `ridgeline scan --write-frames` replayed through the process, measured as scan measures them") {
+  const std::string dir = work_dir("folder");
+  // The frames and their calibration: the simulator's straight bead, 120 frames of 640 x 480.
+  const pid_t sc = spawn({RIDGELINE_CLI_PATH, "scan", "--simulate", "straight", "--pitch-mm", "0.2", "--write-frames",
+                          "--out", dir + "/scan"},
+                         dir + "/scan_stdout.txt");
+  REQUIRE(wait_exit(sc, 120000) == 0);
+  const std::string report = read_text(dir + "/scan/report.json");
+  const double frames = json_number(report, "frames");
+  REQUIRE(frames == 120);
+  // Stopped until receive's start, so that receive sees the first pass whole; the folder is
+  // replayed in a loop, one scan per pass. (The flags after head_process's own override its
+  // --source sim.)
+  head_process h(dir, {"--source", "folder:" + dir + "/scan/frames", "--calib", dir + "/scan/frames/calibration.json",
+                       "--pitch-mm", "0.2", "--period-us", "2000", "--tcp", "127.0.0.1:0", "--stopped", "1"});
+  const pid_t r = spawn({RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + std::to_string(h.port), "--out",
+                         dir + "/out", "--timeout-s", "60", "--command", "start"},
+                        dir + "/stdout.txt");
+  REQUIRE(wait_exit(r, 90000) == 0);
+  const std::string j = read_text(dir + "/out/scan_0/results.json");
+  CHECK(json_number(j, "frame_count") == frames);
+  CHECK(json_number(j, "profiles_received") == frames);
+  CHECK(json_number(j, "sequence_gaps") == 0);
+  CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
+  // Every point scan mapped is in the profiles (profiles.csv: one line per valid point).
+  std::ifstream csv(dir + "/out/scan_0/profiles.csv");
+  std::string line;
+  double points = -1;  // the header line
+  while (std::getline(csv, line)) ++points;
+  CHECK(points == json_number(report, "points_mapped"));
+  CHECK(points > 0.9 * 640 * frames);
+  // The same map geometry, and the head's volume and area those of scan on the same frames: the
+  // head builds its map from the profiles as sent (1 um counts), scan from the unrounded points,
+  // so they agree to the rounding (measured: 0.02 %), not bit for bit.
+  CHECK(json_number(j, "x0_um") == json_number(report, "x0_um"));
+  CHECK(json_number(j, "width_cells") == json_number(report, "width_cells"));
+  CHECK(json_number(j, "height_cells") == frames);
+  const double v_head = json_number(j, "volume_mm3"), v_scan = json_number(report, "total_volume_mm3");
+  const double a_head = json_number(j, "area_mm2"), a_scan = json_number(report, "total_area_mm2");
+  const double truth = json_number(report, "true_total_volume_mm3");
+  MESSAGE("folder replay: head " << v_head << " mm3, " << a_head << " mm2; scan " << v_scan << " mm3, " << a_scan
+                                 << " mm2; true " << truth << " mm3");
+  CHECK(std::fabs(v_head - v_scan) / v_scan < 0.002);
+  CHECK(std::fabs(a_head - a_scan) / a_scan < 0.002);
+  CHECK(std::fabs(v_head - truth) / truth < 0.03);
+  // The next pass is the same scan again: a later client gets it whole, every profile's points
+  // the same as the first pass's (only the sequences and timestamps move on).
+  tcp_reader c;
+  c.connect(h.port);
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return !c.s.scans.empty(); }, 60000));
+  const complete_scan& again = c.s.scans[0];
+  check_scan_whole(again);
+  CHECK(again.end.frame_count == frames);
+  CHECK(again.end.scan_id > 0);
+  std::vector<proto::profile_point> pts(8192);
+  double points_again = 0;
+  for (const bytes& f : again.profile_frames) {
+    const result<proto::profile_header> ph = proto::decode_profile(f.data() + proto::frame_header_bytes,
+                                                                   f.size() - proto::frame_overhead_bytes, pts.data(), pts.size());
+    REQUIRE(ph.has_value());
+    for (std::uint16_t i = 0; i < ph->point_count; ++i) points_again += pts[i].valid();
+  }
+  CHECK(points_again == points);
+  CHECK(h.stop() == 0);
+}
+
 TEST_CASE("ridgeline receive --serial: through a pty relay, commands and one scan") {
   const std::string dir = work_dir("receive_serial");
   pty head_side, client_side;
