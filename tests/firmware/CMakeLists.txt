@@ -17,3 +17,58 @@ if(RIDGELINE_BUILD_TOOLS)
   add_dependencies(ridgeline_head_e2e_tests ridgeline_cli)
 endif()
 set_tests_properties(ridgeline_head_e2e_tests PROPERTIES TIMEOUT 300)
+
+# The same tests under ASan/UBSan (RIDGELINE_SANITIZE_FLAGS: -O1, any report fails the run),
+# against a head built the same way: ridgeline_head_lib_asan from the head library's own
+# sources, include directories, definitions and libraries (so a source added to the head is
+# sanitized too), the executable ridgeline-head-asan, which these tests spawn. Each is one unity
+# translation unit, to keep the build cheap. The port layer, io and the CLI (`ridgeline receive`,
+# `scan`) are linked as built: the port layer has its own sanitized tests (tests/port).
+get_target_property(ridgeline_head_dir ridgeline_head_lib SOURCE_DIR)
+get_target_property(ridgeline_head_srcs ridgeline_head_lib SOURCES)
+set(ridgeline_head_asan_srcs)
+foreach(src IN LISTS ridgeline_head_srcs)
+  if(IS_ABSOLUTE "${src}")
+    list(APPEND ridgeline_head_asan_srcs ${src})
+  else()
+    list(APPEND ridgeline_head_asan_srcs ${ridgeline_head_dir}/${src})
+  endif()
+endforeach()
+add_library(ridgeline_head_lib_asan STATIC ${ridgeline_head_asan_srcs})
+foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES)
+  get_target_property(value ridgeline_head_lib ${prop})
+  if(value)
+    set_property(TARGET ridgeline_head_lib_asan PROPERTY ${prop} ${value})
+  endif()
+  get_target_property(value ridgeline_head_lib INTERFACE_${prop})
+  if(value)
+    set_property(TARGET ridgeline_head_lib_asan PROPERTY INTERFACE_${prop} ${value})
+  endif()
+endforeach()
+target_compile_options(ridgeline_head_lib_asan PRIVATE ${RIDGELINE_SANITIZE_FLAGS})
+target_link_options(ridgeline_head_lib_asan INTERFACE ${RIDGELINE_SANITIZE_FLAGS})
+add_executable(ridgeline_head_asan ${ridgeline_head_dir}/src/main.cpp)
+set_target_properties(ridgeline_head_asan PROPERTIES OUTPUT_NAME ridgeline-head-asan)
+target_link_libraries(ridgeline_head_asan PRIVATE ridgeline_head_lib_asan)
+target_compile_options(ridgeline_head_asan PRIVATE ${RIDGELINE_SANITIZE_FLAGS})
+
+ridgeline_add_doctest_executable(ridgeline_head_e2e_tests_asan SOURCES head_e2e_test.cpp head_map_test.cpp
+  scan_session_test.cpp
+  COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+  LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+  LABELS firmware sanitizer)
+target_link_libraries(ridgeline_head_e2e_tests_asan PRIVATE ridgeline_head_lib_asan ridgeline_port_linux Threads::Threads)
+target_include_directories(ridgeline_head_e2e_tests_asan PRIVATE ${ridgeline_head_dir}/src)
+target_compile_definitions(ridgeline_head_e2e_tests_asan PRIVATE
+  RIDGELINE_HEAD_PATH="$<TARGET_FILE:ridgeline_head_asan>"
+  RIDGELINE_HEAD_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_asan")
+add_dependencies(ridgeline_head_e2e_tests_asan ridgeline_head_asan)
+if(RIDGELINE_BUILD_TOOLS)
+  target_compile_definitions(ridgeline_head_e2e_tests_asan PRIVATE RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>")
+  add_dependencies(ridgeline_head_e2e_tests_asan ridgeline_cli)
+endif()
+foreach(t ridgeline_head_lib_asan ridgeline_head_e2e_tests_asan)
+  set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+endforeach()
+set_tests_properties(ridgeline_head_e2e_tests_asan PROPERTIES TIMEOUT 600
+  ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
