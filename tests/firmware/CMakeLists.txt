@@ -4,7 +4,7 @@
 # head class in-process against `ridgeline receive`; scan_session_test.cpp the scan session alone.
 find_package(Threads REQUIRED)
 ridgeline_add_doctest_executable(ridgeline_head_e2e_tests SOURCES head_e2e_test.cpp head_map_test.cpp
-  scan_session_test.cpp LABELS firmware)
+  scan_session_test.cpp head_soak_test.cpp LABELS firmware)
 target_link_libraries(ridgeline_head_e2e_tests PRIVATE ridgeline_head_lib ridgeline_port_linux Threads::Threads)
 # scan_session_test.cpp tests the head's stages from their own headers (firmware/linux/src).
 target_include_directories(ridgeline_head_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware/linux/src)
@@ -17,6 +17,12 @@ if(RIDGELINE_BUILD_TOOLS)
   add_dependencies(ridgeline_head_e2e_tests ridgeline_cli)
 endif()
 set_tests_properties(ridgeline_head_e2e_tests PROPERTIES TIMEOUT 300)
+# The soak (head_soak_test.cpp, skipped in the run above): a minute of the replayed simulator
+# asked for 5 kHz, streaming to a loopback client; no frame lost, resident memory constant.
+# The rate reached is printed, not asserted (scripts/soak --min-rate does). Label soak.
+add_test(NAME ridgeline_head_soak COMMAND ridgeline_head_e2e_tests "--test-case=head soak*" --no-skip)
+set_tests_properties(ridgeline_head_soak PROPERTIES LABELS soak TIMEOUT 300
+  ENVIRONMENT "RIDGELINE_SOAK_RATE_HZ=5000;RIDGELINE_SOAK_SECONDS=60")
 
 # The same tests under ASan/UBSan (RIDGELINE_SANITIZE_FLAGS: -O1, any report fails the run),
 # against a head built the same way: ridgeline_head_lib_asan from the head library's own
