@@ -4,13 +4,14 @@
 //
 //   vm_head_test [/dev/videoN]   (needs vivid, gpio-sim and configfs, as vm_gpio_test)
 //
-// Three heads one after the other, each on /dev/videoN (GREY 640 x 480 at 25 fps, the
-// calibration the simulator's default scene has, written here as a blob):
-//   1. free-run, started by a start command: every frame captured arrives as a profile, the
-//      sequences are dense, a scan-end follows every --scan-frames profiles, the frames vivid
-//      dropped (sequence gaps) are in the profiles' dropped-before and the head's counter;
-//   2. gpio:CHIP:0: one profile per rising edge, none for a falling edge or without edges;
-//   3. encoder:CHIP:2:3 with --encoder-divider 4: one profile per 4 quadrature counts, forward
+// Four heads one after the other, each on /dev/videoN (640 x 480 at 25 fps, the calibration the
+// simulator's default scene has, written here as a blob):
+//   1. free-run, started by a start command, at GREY and at Y16 (--pixel-format): every frame
+//      captured arrives as a profile, the sequences are dense, a scan-end follows every
+//      --scan-frames profiles, the frames vivid dropped (sequence gaps) are in the profiles'
+//      dropped-before and the head's counter;
+//   2. gpio:CHIP:0 (GREY): one profile per rising edge, none for a falling edge or without edges;
+//   3. encoder:CHIP:2:3 (GREY) with --encoder-divider 4: one profile per 4 quadrature counts, forward
 //      and back, each carrying the encoder count.
 // The gpio-sim chip is its own (configfs "ridgeline-head", 4 lines), apart from vm_gpio_test's.
 #include <fcntl.h>
@@ -314,30 +315,43 @@ void check_counters(checker& c, const char* what, const client& cl, const head::
           static_cast<unsigned long long>(k.frames_failed));
 }
 
-// 1. Free-run: the camera paces the head.
-void free_run(checker& c, std::int64_t period_ns) {
-  std::printf("-- head: v4l2 free-run\n");
+// 1. Free-run: the camera paces the head; `format` GREY (8 bits) or Y16 (16-bit words).
+void free_run(checker& c, std::int64_t period_ns, const char* format) {
+  std::printf("-- head: v4l2 free-run, --pixel-format %s\n", format);
   constexpr std::int32_t scan_frames = 6;
   head::head_options o = base_options(scan_frames);
+  o.pixel_format = format;
+  const std::string name = std::string("free-run ") + format;
+  const char* what = name.c_str();
   o.start_stopped = true;  // the client's start command starts it: the client sees every frame
   running_head rh;
   const io::outcome r = rh.open_and_run(o);
-  if (!c.check(r.ok(), "free-run: head open: %s", r.error.c_str())) return;
-  c.check(rh.h->scan_frames() == scan_frames, "free-run: %d frames per scan", rh.h->scan_frames());
+  if (!c.check(r.ok(), "%s: head open: %s", what, r.error.c_str())) return;
+  c.check(rh.h->scan_frames() == scan_frames, "%s: %d frames per scan", what, rh.h->scan_frames());
   client cl;
   if (!connect_and_ping(c, cl, rh.h->tcp_port())) return;
-  c.check(cl.profiles.empty(), "free-run: stopped head sends no profile (%zu)", cl.profiles.size());
+  c.check(cl.profiles.empty(), "%s: stopped head sends no profile (%zu)", what, cl.profiles.size());
   const std::int64_t t0 = monotonic_now_ns();
   cl.command(proto::command_code::start, 2);
   const bool got = cl.pump_until([&] { return cl.ends.size() >= 3; }, 30000);
   const double secs = (monotonic_now_ns() - t0) / 1e9;
-  c.check(got, "free-run: 3 scans within 30 s (%.1f s, %zu profiles: %.1f per second)", secs, cl.profiles.size(),
+  c.check(got, "%s: 3 scans within 30 s (%.1f s, %zu profiles: %.1f per second)", what, secs, cl.profiles.size(),
           cl.profiles.size() / secs);
+  // The format the head set on the device (vivid's format is the device's, seen from any fd).
+  v4l2_format f{};
+  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  const int fd = ::open(g_device, O_RDWR);
+  const bool queried = fd >= 0 && ::ioctl(fd, VIDIOC_G_FMT, &f) == 0;
+  if (fd >= 0) ::close(fd);
+  const std::uint32_t want = std::string(format) == "Y16" ? V4L2_PIX_FMT_Y16 : V4L2_PIX_FMT_GREY;
+  c.check(queried && f.fmt.pix.pixelformat == want && f.fmt.pix.width == width_px && f.fmt.pix.height == height_px,
+          "%s: the device streams %.4s %ux%u", what, reinterpret_cast<const char*>(&f.fmt.pix.pixelformat),
+          f.fmt.pix.width, f.fmt.pix.height);
   const int rc = rh.finish();
   cl.drain(5000);
-  check_stream(c, "free-run", cl, scan_frames, proto::trigger_mode::free_run);
-  check_counters(c, "free-run", cl, rh.h->counters(), rc);
-  check_drops(c, "free-run", cl, rh.h->counters(), period_ns);
+  check_stream(c, what, cl, scan_frames, proto::trigger_mode::free_run);
+  check_counters(c, what, cl, rh.h->counters(), rc);
+  check_drops(c, what, cl, rh.h->counters(), period_ns);
 }
 
 // 2. GPIO edge trigger: line 0, rising edges.
@@ -443,7 +457,8 @@ int main(int argc, char** argv) {
   c.check(loopback_up(), "loopback interface up");
   const std::int64_t period_ns = prepare_vivid(c);
   if (period_ns > 0 && write_calibration(c)) {
-    free_run(c, period_ns);
+    free_run(c, period_ns, "GREY");
+    free_run(c, period_ns, "Y16");
     if (make_chip(c)) {
       gpio_edges(c, period_ns);
       encoder(c);
