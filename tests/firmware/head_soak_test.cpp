@@ -58,11 +58,13 @@ struct soak_stream {
   std::unique_ptr<proto::frame_decoder<proto::frame_overhead_bytes + proto::max_payload_bytes>> dec =
       std::make_unique<proto::frame_decoder<proto::frame_overhead_bytes + proto::max_payload_bytes>>();
   std::vector<proto::profile_point> pts = std::vector<proto::profile_point>(8192);
-  std::uint64_t profiles = 0, gaps = 0, dropped_before = 0, scan_ends = 0, bad_scan_ends = 0, undecodable = 0;
+  std::uint64_t profiles = 0, gaps = 0, skipped = 0, dropped_before = 0, scan_ends = 0, bad_scan_ends = 0;
+  std::uint64_t undecodable = 0, unmeasured = 0;
   std::uint64_t replies = 0, health = 0;
-  std::uint32_t next_sequence = 0, scan_first = 0;
-  std::uint64_t scan_profiles = 0;
-  bool in_scan = false;
+  std::uint32_t next_sequence = 0;
+  // The scans begun (first sequence, profiles so far), the oldest dropped once closed: a
+  // scan-end may come after the next scan's first profiles (an analysis on its own thread).
+  std::vector<std::pair<std::uint32_t, std::uint64_t>> open_scans;
   proto::health_message last_health{};
 
   void feed(const std::uint8_t* d, std::size_t n) {
@@ -70,22 +72,27 @@ struct soak_stream {
       if (f.type == proto::message_type::profile) {
         const result<proto::profile_header> h = proto::decode_profile(f, pts.data(), pts.size());
         if (!h) { ++undecodable; return; }
-        if (h->sequence != next_sequence) ++gaps;
+        if (h->sequence != next_sequence) {
+          ++gaps;
+          skipped += h->sequence - next_sequence;  // sequences number the frames captured
+        }
         next_sequence = h->sequence + 1;
         dropped_before += h->dropped_frames_before;
-        if (h->flags & proto::profile_flags::scan_start) {
-          in_scan = true;
-          scan_first = h->sequence;
-          scan_profiles = 0;
-        }
-        ++scan_profiles;
+        if (h->flags & proto::profile_flags::scan_start) open_scans.emplace_back(h->sequence, 0);
+        if (!open_scans.empty()) ++open_scans.back().second;
         ++profiles;
       } else if (f.type == proto::message_type::scan_end) {
         const result<proto::scan_end_message> e = proto::decode_scan_end(f);
         if (!e) { ++undecodable; return; }
         ++scan_ends;
-        if (!in_scan || e->first_sequence != scan_first || e->frame_count != scan_profiles) ++bad_scan_ends;
-        in_scan = false;
+        if ((e->flags & proto::scan_end_flags::measured) == 0) ++unmeasured;
+        // Its own profiles, all of them (none dropped). Scans may close out of order (a scan
+        // left unmeasured while the previous one's analysis runs ends first).
+        std::size_t k = 0;
+        while (k < open_scans.size() && open_scans[k].first != e->first_sequence) ++k;
+        if (k == open_scans.size() || open_scans[k].second != e->frame_count) ++bad_scan_ends;
+        if (k < open_scans.size()) open_scans.erase(open_scans.begin() + static_cast<long>(k));
+        if (open_scans.size() > 16) open_scans.erase(open_scans.begin());  // never closed: counted at the end
       } else if (f.type == proto::message_type::health) {
         const result<proto::health_message> hm = proto::decode_health(f);
         if (!hm) { ++undecodable; return; }
@@ -221,7 +228,8 @@ TEST_CASE("head soak: a minute at the asked rate to a loopback client, no frame 
   MESSAGE("soak: asked " << rate_hz << " Hz (period " << period_us << " us) for " << elapsed_s << " s; received "
                          << s.profiles << " profiles (" << rate << " per second, " << steady_rate
                          << " per second after " << warm << " s), head: " << frames << " frames, " << sent
-                         << " profiles, " << scans << " scans; scan-ends " << s.scan_ends << "; gaps " << s.gaps
+                         << " profiles, " << scans << " scans; scan-ends " << s.scan_ends << " (" << s.unmeasured
+                         << " unmeasured); gaps " << s.gaps
                          << ", dropped " << s.dropped_before << ", health frames_dropped "
                          << s.last_health.frames_dropped << ", rejected " << s.last_health.frames_rejected
                          << "; VmRSS KiB after " << warm << " s: min " << rss_min << ", max " << rss_max
@@ -230,14 +238,18 @@ TEST_CASE("head soak: a minute at the asked rate to a loopback client, no frame 
     std::ofstream j(report);
     j << "{\"rate_asked_hz\": " << rate_hz << ", \"period_us\": " << period_us << ", \"seconds\": " << elapsed_s
       << ", \"profiles_received\": " << s.profiles << ", \"rate_hz\": " << rate << ", \"steady_rate_hz\": "
-      << steady_rate << ", \"head_frames\": " << frames << ", \"head_profiles\": " << sent << ", \"scans\": " << scans
+      << steady_rate << ", \"head_frames\": " << frames << ", \"head_profiles\": " << sent << ", \"scans\": " << scans << ", \"scans_unmeasured\": " << s.unmeasured
       << ", \"sequence_gaps\": " << s.gaps << ", \"frames_dropped\": " << s.last_health.frames_dropped
       << ", \"rss_kib_min\": " << rss_min << ", \"rss_kib_max\": " << rss_max << ", \"rss_kib\": [" << samples_json.str()
       << "]}\n";
   }
 
-  // Every frame captured was sent and received, in order, without a gap.
+  // The balance: every frame the head captured is a profile received or counted as dropped in
+  // the next profile's dropped-before, which is the gap in the sequences.
   CHECK(frames > 0);
+  CHECK(s.profiles + s.dropped_before == frames);
+  CHECK(s.skipped == s.dropped_before);
+  // And none dropped: every frame captured was sent and received, in order, without a gap.
   CHECK(s.profiles == frames);
   CHECK(sent == frames);
   CHECK(s.gaps == 0);
@@ -245,6 +257,8 @@ TEST_CASE("head soak: a minute at the asked rate to a loopback client, no frame 
   CHECK(s.undecodable == 0);
   CHECK(s.dec->counters().rejected() == 0);
   // Every scan closed, by the scan-end of its own profiles (the last may be cut by the stop).
+  // A scan the head could not measure in time is reported (scans_unmeasured), not failed: that
+  // is the analysis's speed, a benchmark's matter.
   CHECK(s.scan_ends == scans);
   CHECK(s.bad_scan_ends == 0);
   CHECK(s.scan_ends >= s.profiles / 120);

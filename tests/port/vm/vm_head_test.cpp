@@ -261,7 +261,7 @@ void check_stream(checker& c, const char* what, const client& cl, std::int32_t s
   }
   c.check(!p.empty() && dense, "%s: %zu profiles, sequences dense from %u", what, p.size(), p.empty() ? 0u : p[0].sequence);
   c.check(starts, "%s: scan_start on every %d-th profile", what, scan_frames);
-  // Scan-ends: after profile k*S + S - 1, before the next profile.
+  // Scan-ends: after profile k*S + S - 1 (later with the analysis on its own thread), in order.
   const std::size_t want_ends = p.size() / static_cast<std::size_t>(scan_frames);
   bool placed = cl.ends.size() == want_ends;
   std::size_t profiles_before = 0, end_index = 0;
@@ -272,12 +272,12 @@ void check_stream(checker& c, const char* what, const client& cl, std::int32_t s
     }
     const proto::scan_end_message& se = cl.ends[e.index];
     const std::size_t first = end_index * static_cast<std::size_t>(scan_frames);
-    placed = placed && profiles_before == first + static_cast<std::size_t>(scan_frames) &&
+    placed = placed && profiles_before >= first + static_cast<std::size_t>(scan_frames) &&
              se.frame_count == static_cast<std::uint32_t>(scan_frames) && se.first_sequence == p[first].sequence &&
              se.trigger == mode && se.scan_id == cl.ends[0].scan_id + end_index;
     ++end_index;
   }
-  c.check(placed, "%s: %zu scan-ends (want %zu), each right after its %d profiles, first sequence, trigger mode %d", what,
+  c.check(placed, "%s: %zu scan-ends (want %zu), each after its %d profiles, first sequence, trigger mode %d", what,
           cl.ends.size(), want_ends, scan_frames, static_cast<int>(mode));
   c.check(cl.undecodable == 0 && cl.dec->counters().rejected() == 0, "%s: every frame decoded (rejected %llu)", what,
           static_cast<unsigned long long>(cl.dec->counters().rejected()));
