@@ -244,10 +244,12 @@ TEST_CASE("head soak: a minute at the asked rate to a loopback client, no frame 
       << "]}\n";
   }
 
-  // The balance: every frame the head captured is a profile received or counted as dropped in
-  // the next profile's dropped-before, which is the gap in the sequences.
+  // The balance: every frame the head captured is a profile received or counted as dropped (in
+  // the head's last health message; those before a profile also in its dropped-before, which is
+  // the gap in the sequences).
   CHECK(frames > 0);
-  CHECK(s.profiles + s.dropped_before == frames);
+  CHECK(s.profiles + s.last_health.frames_dropped == frames);
+  CHECK(s.dropped_before <= s.last_health.frames_dropped);
   CHECK(s.skipped == s.dropped_before);
   // And none dropped: every frame captured was sent and received, in order, without a gap.
   CHECK(s.profiles == frames);
