@@ -692,10 +692,15 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   const std::string dir = work_dir("folder16");
   const std::string frames = dir + "/frames";
   ::mkdir(frames.c_str(), 0777);
+  std::string err;
+  CHECK(run_head(dir, {"--sim-bits", "9"}, err) == 2);
+  CHECK(err.find("sim-bits: expected 8, 10, 12 or 16, got '9'") != std::string::npos);
+  CHECK(run_head(dir, {"--pixel-format", "RGB3"}, err) == 2);
+  CHECK(err.find("pixel-format: expected GREY, Y10, Y12, Y16 or auto, got 'RGB3'") != std::string::npos);
   // The simulator's scan at 16 bits, written as PGMs of maxval 65535, and its exact calibration.
   head::head_options o;
   o.sim_bits = 16;
-  o.sim_pitch_mm = 0.5;
+  o.sim_pitch_mm = 1.0;  // 25 frames, 15 MB of PGMs
   head::sim_source sim;
   REQUIRE(sim.open(o).ok());
   REQUIRE(sim.start() == status::ok);
@@ -708,8 +713,7 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
     REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm", f.image16, 65535).ok());
   }
   REQUIRE(io::write_calibration_blob_file(dir + "/cal.bin", sim::exact_sensor_calibration(sim.setup().scene)).ok());
-  std::string err;
-  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "0.5",
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "1.0",
                        "--period-us", "1000", "--max-scans", "1", "--tcp", "127.0.0.1:0"},
                  err) == 0);
   INFO(err);
@@ -735,13 +739,23 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
   CHECK(err.find(frames + "/frame_3.pgm: 320 x 480 px") != std::string::npos);
   CHECK(err.find("same size") != std::string::npos);
-  REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 29 MB
+  REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 15 MB
+  // Frames of one size, but not the calibration's: exit 1, both sizes named.
+  ::mkdir(frames.c_str(), 0777);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<std::uint16_t> p(320 * 240, 1000);
+    REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm",
+                               image_view<std::uint16_t>(p.data(), 320, 240, 320, 16), 4095)
+                .ok());
+  }
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find("the source's frames are 320 x 240 px, the calibration's image 640 x 480") != std::string::npos);
 }
 
 #if defined(RIDGELINE_CLI_PATH)
 TEST_CASE("ridgeline-head --sim-bits 12: thresholds in 12-bit DN, one scan through ridgeline receive within 3 %") {
   const std::string dir = work_dir("sim12");
-  head_process h(dir, {"--sim-bits", "12", "--tcp", "127.0.0.1:0", "--period-us", "2000"});
+  head_process h(dir, {"--sim-bits", "12", "--sim-pitch-mm", "1.0", "--tcp", "127.0.0.1:0", "--period-us", "2000"});
   tcp_reader c;
   c.connect(h.port);
   // max_level_dn is 4095: K 4096 is out of range, K 300 (above 8 bits' 255) and a saturation
