@@ -646,6 +646,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
         std::string::npos);
   CHECK(run_head(dir, {"--centre", "middle"}, err) == 2);
   CHECK(err.find("centre: expected cog, peak, two or robust, got 'middle'") != std::string::npos);
+  CHECK(run_head(dir, {"--profile-format", "zx"}, err) == 2);
+  CHECK(err.find("profile-format: expected xz or z, got 'zx'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -660,7 +662,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n";
+            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n"
+            "profile-format = z\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);
@@ -715,6 +718,72 @@ TEST_CASE("ridgeline receive over TCP: one scan, every file, the volume within 3
   CHECK(so.find("reply to read_version (id 1): ok") != std::string::npos);
   CHECK(so.find("true volume") != std::string::npos);
   check_receive_output(dir + "/out");
+  CHECK(h.stop() == 0);
+}
+
+TEST_CASE("head --source folder: frames of `ridgeline scan --write-frames` replayed through the process, measured as scan measures them") {
+  const std::string dir = work_dir("folder");
+  // The frames and their calibration: the simulator's straight bead, 120 frames of 640 x 480.
+  const pid_t sc = spawn({RIDGELINE_CLI_PATH, "scan", "--simulate", "straight", "--pitch-mm", "0.2", "--write-frames",
+                          "--out", dir + "/scan"},
+                         dir + "/scan_stdout.txt");
+  REQUIRE(wait_exit(sc, 120000) == 0);
+  const std::string report = read_text(dir + "/scan/report.json");
+  const double frames = json_number(report, "frames");
+  REQUIRE(frames == 120);
+  // Stopped until receive's start, so that receive sees the first pass whole; the folder is
+  // replayed in a loop, one scan per pass. (The flags after head_process's own override its
+  // --source sim.)
+  head_process h(dir, {"--source", "folder:" + dir + "/scan/frames", "--calib", dir + "/scan/frames/calibration.json",
+                       "--pitch-mm", "0.2", "--period-us", "2000", "--tcp", "127.0.0.1:0", "--stopped", "1"});
+  const pid_t r = spawn({RIDGELINE_CLI_PATH, "receive", "--tcp", "127.0.0.1:" + std::to_string(h.port), "--out",
+                         dir + "/out", "--timeout-s", "60", "--command", "start"},
+                        dir + "/stdout.txt");
+  REQUIRE(wait_exit(r, 90000) == 0);
+  const std::string j = read_text(dir + "/out/scan_0/results.json");
+  CHECK(json_number(j, "frame_count") == frames);
+  CHECK(json_number(j, "profiles_received") == frames);
+  CHECK(json_number(j, "sequence_gaps") == 0);
+  CHECK(j.find("\"trigger\": \"free-run\"") != std::string::npos);
+  // Every point scan mapped is in the profiles (profiles.csv: one line per valid point).
+  std::ifstream csv(dir + "/out/scan_0/profiles.csv");
+  std::string line;
+  double points = -1;  // the header line
+  while (std::getline(csv, line)) ++points;
+  CHECK(points == json_number(report, "points_mapped"));
+  CHECK(points > 0.9 * 640 * frames);
+  // The same map geometry, and the head's volume and area those of scan on the same frames: the
+  // head builds its map from the profiles as sent (1 um counts), scan from the unrounded points,
+  // so they agree to the rounding (measured: 0.02 %), not bit for bit.
+  CHECK(json_number(j, "x0_um") == json_number(report, "x0_um"));
+  CHECK(json_number(j, "width_cells") == json_number(report, "width_cells"));
+  CHECK(json_number(j, "height_cells") == frames);
+  const double v_head = json_number(j, "volume_mm3"), v_scan = json_number(report, "total_volume_mm3");
+  const double a_head = json_number(j, "area_mm2"), a_scan = json_number(report, "total_area_mm2");
+  const double truth = json_number(report, "true_total_volume_mm3");
+  MESSAGE("folder replay: head " << v_head << " mm3, " << a_head << " mm2; scan " << v_scan << " mm3, " << a_scan
+                                 << " mm2; true " << truth << " mm3");
+  CHECK(std::fabs(v_head - v_scan) / v_scan < 0.002);
+  CHECK(std::fabs(a_head - a_scan) / a_scan < 0.002);
+  CHECK(std::fabs(v_head - truth) / truth < 0.03);
+  // The next pass is the same scan again: a later client gets it whole, every profile's points
+  // the same as the first pass's (only the sequences and timestamps move on).
+  tcp_reader c;
+  c.connect(h.port);
+  REQUIRE(pump_until([&] { c.pump(); }, [&] { return !c.s.scans.empty(); }, 60000));
+  const complete_scan& again = c.s.scans[0];
+  check_scan_whole(again);
+  CHECK(again.end.frame_count == frames);
+  CHECK(again.end.scan_id > 0);
+  std::vector<proto::profile_point> pts(8192);
+  double points_again = 0;
+  for (const bytes& f : again.profile_frames) {
+    const result<proto::profile_header> ph = proto::decode_profile(f.data() + proto::frame_header_bytes,
+                                                                   f.size() - proto::frame_overhead_bytes, pts.data(), pts.size());
+    REQUIRE(ph.has_value());
+    for (std::uint16_t i = 0; i < ph->point_count; ++i) points_again += pts[i].valid();
+  }
+  CHECK(points_again == points);
   CHECK(h.stop() == 0);
 }
 
@@ -774,6 +843,11 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   const std::string dir = work_dir("folder16");
   const std::string frames = dir + "/frames";
   ::mkdir(frames.c_str(), 0777);
+  std::string err;
+  CHECK(run_head(dir, {"--sim-bits", "9"}, err) == 2);
+  CHECK(err.find("sim-bits: expected 8, 10, 12 or 16, got '9'") != std::string::npos);
+  CHECK(run_head(dir, {"--pixel-format", "RGB3"}, err) == 2);
+  CHECK(err.find("pixel-format: expected GREY, Y10, Y12, Y16 or auto, got 'RGB3'") != std::string::npos);
   // The simulator's scan at 16 bits, written as PGMs of maxval 65535, and its exact calibration.
   head::head_options o;
   o.sim_bits = 16;
@@ -790,7 +864,6 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
     REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm", f.image16, 65535).ok());
   }
   REQUIRE(io::write_calibration_blob_file(dir + "/cal.bin", sim::exact_sensor_calibration(sim.setup().scene)).ok());
-  std::string err;
   CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "1.0",
                        "--period-us", "1000", "--max-scans", "1", "--tcp", "127.0.0.1:0"},
                  err) == 0);
@@ -818,6 +891,16 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   CHECK(err.find(frames + "/frame_3.pgm: 320 x 480 px") != std::string::npos);
   CHECK(err.find("same size") != std::string::npos);
   REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 15 MB
+  // Frames of one size, but not the calibration's: exit 1, both sizes named.
+  ::mkdir(frames.c_str(), 0777);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<std::uint16_t> p(320 * 240, 1000);
+    REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm",
+                               image_view<std::uint16_t>(p.data(), 320, 240, 320, 16), 4095)
+                .ok());
+  }
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find("the source's frames are 320 x 240 px, the calibration's image 640 x 480") != std::string::npos);
 }
 
 #if defined(RIDGELINE_CLI_PATH)
