@@ -110,6 +110,10 @@ struct head_process {
       if (!alive(pid)) break;
       ::usleep(20000);
     }
+    kill(pid, SIGKILL);  // the destructor does not run for a constructor that fails
+    int st = 0;
+    waitpid(pid, &st, 0);
+    pid = -1;
     FAIL("the head did not become ready");
   }
   /// SIGTERM; the exit status (0 expected).
