@@ -165,7 +165,7 @@ struct receive_result {
   bool ok = false;
 };
 
-receive_result run_receive(std::uint32_t period_us, std::int64_t scans) {
+receive_result run_receive(std::uint32_t period_us, std::int64_t scans, std::int64_t saved_scans) {
   receive_result out;
   head::head_options o;
   o.source = "sim";
@@ -181,7 +181,7 @@ receive_result run_receive(std::uint32_t period_us, std::int64_t scans) {
   if (mkdtemp(dir) == nullptr) return out;
   const std::string cmd = std::string(RIDGELINE_CLI_PATH) + " receive --tcp 127.0.0.1:" + std::to_string(h.tcp_port()) +
                           " --out " + dir + "/out --quiet --timeout-s 120 --command start --scans " +
-                          std::to_string(scans) + " > " + dir + "/stdout.txt 2>&1";
+                          std::to_string(saved_scans) + " > " + dir + "/stdout.txt 2>&1";
   std::atomic<bool> stop{false};
   std::int64_t t0 = 0, t1 = 0;
   std::thread t([&] {
@@ -190,8 +190,7 @@ receive_result run_receive(std::uint32_t period_us, std::int64_t scans) {
     t1 = port::monotonic_now_ns();
   });
   const int rc = std::system(cmd.c_str());
-  stop = true;
-  t.join();
+  t.join();  // the head ends by itself after max_scans
   out.k = h.counters();
   std::FILE* f = std::fopen((std::string(dir) + "/stdout.txt").c_str(), "r");
   if (f != nullptr) {
@@ -291,7 +290,8 @@ int main(int argc, char** argv) {
 #if defined(RIDGELINE_CLI_PATH)
   if (quick) goto json_out;  // CTest: the in-process cases only
   {
-  const receive_result rr = run_receive(200, 10);
+  // receive saves the first 3 scans that end (a scan whose every frame was lost never does).
+  const receive_result rr = run_receive(200, 10, 3);
   if (!rr.ok) {
     std::fprintf(stderr, "bench_head: the run through ridgeline receive failed\n");
     return 1;
