@@ -112,6 +112,34 @@ TEST_CASE("extractor: columns give the same points as rows of the transposed ima
   }
 }
 
+TEST_CASE("extractor: 8-bit columns, gathered 8 x 8 at a time, give the points of the transposed rows, any size") {
+  // Sizes that are not multiples of the 8-column blocks or the 8-row tiles, and one that is.
+  const int sizes[][2] = {{150, 117}, {64, 64}, {33, 9}, {21, 7}};
+  for (const auto& wh : sizes) {
+    const int w = wh[0], h = wh[1];
+    std::vector<double> truth;
+    const auto img = render<std::uint8_t>(w, h, truth, 200, 4, 8, 11);
+    std::vector<std::uint8_t> t(static_cast<std::size_t>(w * h));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) t[static_cast<std::size_t>(x * h + y)] = img[static_cast<std::size_t>(y * w + x)];
+    extractor_config cfg{};
+    static frame_extractor<std::uint8_t, 256> by_rows, by_cols;
+    REQUIRE(by_rows.configure(cfg) == status::ok);
+    cfg.axis = stripe_axis::cols;
+    REQUIRE(by_cols.configure(cfg) == status::ok);
+    std::vector<stripe_point> a(static_cast<std::size_t>(h)), b(static_cast<std::size_t>(h));
+    REQUIRE(by_rows.extract(image_view<std::uint8_t>(img.data(), w, h, w, 8), a.data(), a.size()) == status::ok);
+    REQUIRE(by_cols.extract(image_view<std::uint8_t>(t.data(), h, w, h, 8), b.data(), b.size()) == status::ok);
+    int valid = 0;
+    for (int i = 0; i < h; ++i) {
+      CHECK(a[static_cast<std::size_t>(i)].x == b[static_cast<std::size_t>(i)].x);
+      CHECK(a[static_cast<std::size_t>(i)].source == b[static_cast<std::size_t>(i)].source);
+      valid += a[static_cast<std::size_t>(i)].valid() ? 1 : 0;
+    }
+    CHECK(valid > h / 2);
+  }
+}
+
 TEST_CASE("extractor: errors are values") {
   static frame_extractor<std::uint8_t, 64> fx;
   std::vector<std::uint8_t> img(100 * 100, 0);

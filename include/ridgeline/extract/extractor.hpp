@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "ridgeline/core/fixed_vector.hpp"
 #include "ridgeline/core/image_view.hpp"
@@ -335,8 +336,9 @@ class stripe_extractor {
 };
 
 /// The whole-frame form: one stripe_point per line into out[0 .. lines), where lines are the
-/// image rows (axis rows) or columns (axis cols, gathered into an internal column buffer of
-/// MaxColumnLength pixels). It runs the streaming extractor, so both give identical points.
+/// image rows (axis rows) or columns (axis cols, gathered 8 at a time into an internal buffer of
+/// 8 x MaxColumnLength pixels: 16 KB for 8-bit pixels at 2048). It runs the streaming extractor,
+/// so both give identical points.
 template <typename Pixel, std::int32_t MaxColumnLength = 2048, std::size_t MaxCandidates = 8>
 class frame_extractor {
  public:
@@ -452,21 +454,78 @@ class frame_extractor {
       b = lines_.begin(line_size, img.bit_depth());
     }
     if (b != status::ok) return b;
-    for (std::int32_t i = 0; i < line_count; ++i) {
-      line_view<Pixel> lv{};
-      if (by_rows) {
-        lv = img.row(i);
-      } else {
-        for (std::int32_t y = 0; y < line_size; ++y) column_[y] = img.row_ptr(y)[i];
-        lv = line_view<Pixel>{column_, line_size};
+    if (by_rows) {
+      for (std::int32_t i = 0; i < line_count; ++i) (void)lines_.push_line(img.row(i), sink);
+      return lines_.finish(sink);
+    }
+    // Columns are gathered column_block at a time: each row's pixels of the block are read
+    // together (one cache line) instead of one column's whole height per column, which on a
+    // 640 x 480 frame is 4x faster than gathering column by column (bench_chain).
+    for (std::int32_t i0 = 0; i0 < line_count; i0 += column_block) {
+      const std::int32_t n = line_count - i0 < column_block ? line_count - i0 : column_block;
+      std::int32_t y = 0;
+      if (n == column_block) y = gather_8x8(img, i0, line_size);
+      for (; y < line_size; ++y) {
+        const Pixel* src = img.row_ptr(y) + i0;
+        for (std::int32_t k = 0; k < n; ++k) columns_[k * MaxColumnLength + y] = src[k];
       }
-      (void)lines_.push_line(lv, sink);
+      for (std::int32_t k = 0; k < n; ++k)
+        (void)lines_.push_line(line_view<Pixel>{columns_ + k * MaxColumnLength, line_size}, sink);
     }
     return lines_.finish(sink);
   }
 
+  static constexpr std::int32_t column_block = 8;  ///< columns gathered per pass over the rows (axis cols)
+
+  // Columns i0 .. i0 + 7 of rows 0 .. 8 floor(line_size / 8) into columns_, 8 x 8 pixels at a
+  // time: 8 row loads of 8 bytes, a byte transpose in 64-bit registers (three rounds of masked
+  // swaps), 8 column stores. 8-bit pixels on a little-endian target only (elsewhere it gathers
+  // nothing and the caller's scalar loop does it all). Returns the first row not gathered.
+  std::int32_t gather_8x8(const image_view<Pixel>& img, std::int32_t i0, std::int32_t line_size) noexcept {
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    if constexpr (sizeof(Pixel) == 1) {
+      std::int32_t y0 = 0;
+      // On the first block of a 64-byte stripe of columns, ask for the next stripe's cache lines:
+      // a frame fresh from memory is read down its columns, which the hardware does not
+      // prefetch on its own (a miss per row otherwise).
+      const bool ahead = (i0 & 63) == 0 && i0 + 64 < img.width_px();
+      for (; y0 + 8 <= line_size; y0 += 8) {
+        std::uint64_t r[8];
+        for (int i = 0; i < 8; ++i) {
+          const Pixel* row = img.row_ptr(y0 + i);
+          std::memcpy(&r[i], row + i0, 8);
+#if defined(__GNUC__)
+          if (ahead) __builtin_prefetch(row + i0 + 64);
+#endif
+        }
+        for (int i = 0; i < 8; i += 2) {
+          const std::uint64_t t = ((r[i] >> 8) ^ r[i + 1]) & 0x00FF00FF00FF00FFull;
+          r[i + 1] ^= t;
+          r[i] ^= t << 8;
+        }
+        for (int i : {0, 1, 4, 5}) {
+          const std::uint64_t t = ((r[i] >> 16) ^ r[i + 2]) & 0x0000FFFF0000FFFFull;
+          r[i + 2] ^= t;
+          r[i] ^= t << 16;
+        }
+        for (int i = 0; i < 4; ++i) {
+          const std::uint64_t t = ((r[i] >> 32) ^ r[i + 4]) & 0x00000000FFFFFFFFull;
+          r[i + 4] ^= t;
+          r[i] ^= t << 32;
+        }
+        for (int k = 0; k < 8; ++k) std::memcpy(columns_ + k * MaxColumnLength + y0, &r[k], 8);
+      }
+      return y0;
+    }
+#endif
+    (void)img;
+    (void)i0;
+    (void)line_size;
+    return 0;
+  }
+
   line_extractor lines_{};
-  Pixel column_[MaxColumnLength] = {};
+  Pixel columns_[column_block * MaxColumnLength] = {};
   threshold_estimate measured_{};
   noise_meter meter_{};
 };
