@@ -459,8 +459,8 @@ class frame_extractor {
       return lines_.finish(sink);
     }
     // Columns are gathered column_block at a time: each row's pixels of the block are read
-    // together (one cache line) instead of one column's whole height per column, which on a
-    // 640 x 480 frame is 4x faster than gathering column by column (bench_chain).
+    // together (one cache line) instead of one column's whole height per column: a 640 x 480
+    // scan frame along columns 258 -> 110 us at -O3 (190 us at -O2; bench_chain).
     for (std::int32_t i0 = 0; i0 < line_count; i0 += column_block) {
       const std::int32_t n = line_count - i0 < column_block ? line_count - i0 : column_block;
       std::int32_t y = 0;
