@@ -8,6 +8,7 @@
 
 #include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
+#include "ridgeline/proto/profile_row.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
 
@@ -21,14 +22,25 @@ constexpr std::size_t max_lines = 4096;
 constexpr std::size_t max_width_cells = static_cast<std::size_t>(max_map_width_cells);
 constexpr std::size_t max_regions = 64;
 
-/// The measuring chain (measure/scan_volume.hpp).
-using chain_type = scan_volume<std::uint8_t, max_line_px, max_lines, max_width_cells, 16384, 4096>;
+/// The measuring chains (measure/scan_volume.hpp), one per pixel type: a session allocates the
+/// one of its frames' bit depth.
+template <typename Pixel>
+using chain_of = scan_volume<Pixel, max_line_px, max_lines, max_width_cells, 16384, 4096>;
+using chain8 = chain_of<std::uint8_t>;
+using chain16 = chain_of<std::uint16_t>;
 
 }  // namespace
 
 struct scan_session::state {
   scan_session_config cfg{};
-  chain_type chain;
+  std::unique_ptr<chain8> c8;    // 8-bit frames
+  std::unique_ptr<chain16> c16;  // 9..16-bit frames
+  /// Calls f with the chain in use.
+  template <typename F>
+  decltype(auto) with_chain(F&& f) {
+    if (c16) return f(*c16);
+    return f(*c8);
+  }
   std::vector<std::int32_t> cells;
   std::vector<std::uint8_t> mask;
   depth_map map{};
@@ -39,6 +51,23 @@ struct scan_session::state {
   std::vector<std::uint8_t> tx;              // one encoded frame
   std::vector<proto::profile_point> points;  // one profile's points, in counts
   std::vector<profile_point_um> sent;        // the same as a receiver reads them, um
+  std::vector<std::int32_t> row;             // Z-only: the profile's row of the map, um
+  depth_builder_config row_rules{};          // Z-only: the rules the rows are resampled by
+
+  /// The profile[0, n) as a frame in tx (with X, or as its row: cfg.z_only_profiles); sent_n
+  /// gets the number of points in `sent`, the profile as a receiver reads it.
+  result<std::size_t> encode_profile(const proto::profile_header& h, const profile_point_um* profile, std::size_t n,
+                                     std::size_t& sent_n) noexcept {
+    sent_n = n;
+    if (!cfg.z_only_profiles)
+      return proto::encode_profile_um(h, profile, n, depth_invalid_um, points.data(), points.size(), tx.data(),
+                                      tx.size(), sent.data());
+    sent_n = 0;
+    const status st = proto::resample_profile_row(profile, n, proto::row_grid_of(map), row_rules, row.data(), row.size());
+    if (st != status::ok) return st;
+    return proto::encode_profile_row(h, row.data(), proto::row_grid_of(map), points.data(), points.size(), tx.data(),
+                                     tx.size(), sent.data(), &sent_n);
+  }
 
   bool thresholds_dirty = false;
   proto::extraction_thresholds next_thresholds{};
@@ -51,8 +80,11 @@ struct scan_session::state {
 };
 
 io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
-                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out) {
+                                std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out,
+                                int bit_depth) {
   out = scan_session_config{};
+  if (bit_depth < 1 || bit_depth > 16)
+    return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(bit_depth) + " bits (1..16)");
   // The chain's configuration, the way every driver sets a scan up (measure/scan_plan.hpp).
   scan_settings st = o.scan;
   st.pitch_um = pitch_um;
@@ -79,10 +111,22 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.frames_per_scan = frames_per_scan;
   out.trigger = trigger;
   out.quiet = o.quiet;
+  out.z_only_profiles = o.z_only_profiles;
   out.chain = make_scan_volume_config(st);
+  // The levels in DN of the frames' depth (extract/config.hpp: default_config_for_bit_depth).
+  out.bit_depth = bit_depth;
+  if (bit_depth > 8) {
+    const int up = bit_depth - 8;
+    if (!o.k_given) out.chain.extraction.gradient_threshold_dn <<= up;
+    out.chain.extraction.k_min_dn <<= up;
+  }
   out.chain.mapping = scan_mapping::ray_table;  // built once in open(): integer per point, within 1 um of exact
   return {};
 }
+
+std::size_t chain_bytes(int bit_depth) noexcept { return bit_depth > 8 ? sizeof(chain16) : sizeof(chain8); }
+
+int scan_session::bit_depth() const noexcept { return s_ ? s_->cfg.bit_depth : 8; }
 
 scan_session::scan_session() = default;
 scan_session::~scan_session() = default;
@@ -102,12 +146,27 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
                                                 c.map_width_cells, c.cell_x_um, c.row_um, c.map_x0_um, 0);
   if (!m) return io::outcome::failure(m.error(), "the depth map geometry is invalid");
   s.map = *m;
+  if (c.bit_depth < 1 || c.bit_depth > 16)
+    return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(c.bit_depth) + " bits (1..16)");
+  if (c.bit_depth > 8) s.c16 = std::make_unique<chain16>(); else s.c8 = std::make_unique<chain8>();
+  if (c.z_only_profiles) {
+    // The rows are resampled by the scan's rules and the map is built from them without
+    // interpolating again; every cell's X must fit the profile header (i32 nm).
+    const std::int64_t x_lo_nm = static_cast<std::int64_t>(c.map_x0_um) * 1000;
+    const std::int64_t x_hi_nm = s.map.cell_x_um(c.map_width_cells - 1) * 1000;
+    if (x_lo_nm < INT32_MIN || x_hi_nm > INT32_MAX || static_cast<std::int64_t>(c.cell_x_um) * 1000 > UINT32_MAX)
+      return io::outcome::failure(status::too_large, "the depth map's X reaches beyond +-2147 mm: Z-only profiles cannot "
+                                                     "carry it (use --profile-format xz)");
+    s.row_rules = c.chain.depth;
+    s.cfg.chain.depth = proto::row_map_config(c.chain.depth);
+    s.row.assign(static_cast<std::size_t>(c.map_width_cells), depth_invalid_um);
+  }
   if (c.chain.mapping == scan_mapping::ray_table) {
     s.rays.assign(calib::ray_table::values_for(c.chain.extraction.axis, c.cal.image_width_px, c.cal.image_height_px, 0), 0);
     if (calib::build_ray_table(c.cal, c.chain.extraction.axis, 0, s.rays.data(), s.rays.size(), s.cfg.chain.table) != status::ok)
       return io::outcome::failure(status::invalid_argument, "the calibration's ray table could not be built");
   }
-  if (const status st = s.chain.begin(c.cal, s.map, s.cfg.chain); st != status::ok)
+  if (const status st = s.with_chain([&](auto& ch) { return ch.begin(c.cal, s.map, s.cfg.chain); }); st != status::ok)
     return io::outcome::failure(
         st, needs_rising_end(c.chain)
                 ? "the measuring chain refused its configuration: the calibration does not say which way the stripe "
@@ -139,8 +198,9 @@ void scan_session::set_thresholds(const proto::extraction_thresholds& t) noexcep
   s_->thresholds_dirty = true;
 }
 
-result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, const frame_meta& m) noexcept {
+result<frame_outcome> scan_session::push_frame(const head_frame& frame, const frame_meta& m) noexcept {
   state& s = *s_;
+  if (frame.wide != (s.c16 != nullptr) || frame.bit_depth() != s.cfg.bit_depth) return status::bad_format;
   head_counters& counters = *counters_;
   const std::int64_t t1 = monotonic_now_ns();
   std::uint16_t flags = 0;
@@ -153,7 +213,8 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
       s.cfg.chain.extraction = proto::with_thresholds(s.cfg.chain.extraction, s.next_thresholds);
       s.thresholds_dirty = false;
     }
-    if (s.chain.begin(s.cfg.cal, s.map, s.cfg.chain) != status::ok) return status::io_error;
+    if (s.with_chain([&](auto& ch) { return ch.begin(s.cfg.cal, s.map, s.cfg.chain); }) != status::ok)
+      return status::io_error;
     active_ = true;
     s.first_sequence = s.sequence;
     s.index = 0;
@@ -161,7 +222,7 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   }
   const bool use_encoder = s.cfg.trigger == proto::trigger_mode::encoder;
   frame_outcome out;
-  out.chain = s.chain.extract_profile(frame);
+  out.chain = s.c16 ? s.c16->extract_profile(frame.image16) : s.c8->extract_profile(frame.image8);
   const std::int64_t t2 = monotonic_now_ns();
   counters.chain_ns += t2 - t1;
 
@@ -175,10 +236,10 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped_, 65535));
   if (h.dropped_frames_before != 0) flags |= proto::profile_flags::frames_dropped;
   h.flags = flags;
-  const std::size_t n = s.chain.last_profile_count();
-  const result<std::size_t> enc = proto::encode_profile_um(h, s.chain.last_profile(), n, depth_invalid_um,
-                                                           s.points.data(), s.points.size(), s.tx.data(), s.tx.size(),
-                                                           s.sent.data());
+  const profile_point_um* profile = s.with_chain([](auto& ch) { return ch.last_profile(); });
+  std::size_t n = 0;  // the points as sent (Z-only: the row's cells)
+  const result<std::size_t> enc =
+      s.encode_profile(h, profile, s.with_chain([](auto& ch) { return ch.last_profile_count(); }), n);
   if (enc) {
     (void)sink_->send_frame(s.tx.data(), *enc);
     ++counters.profiles_sent;
@@ -188,8 +249,10 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
   const std::int64_t t3 = monotonic_now_ns();
   counters.send_ns += t3 - t2;
   if (out.chain == status::ok)
-    out.chain = use_encoder ? s.chain.push_profile_encoder(m.encoder_count, s.sent.data(), n)
-                            : s.chain.push_profile_trigger(s.index, s.sent.data(), n);
+    out.chain = s.with_chain([&](auto& ch) {
+      return use_encoder ? ch.push_profile_encoder(m.encoder_count, s.sent.data(), n)
+                         : ch.push_profile_trigger(s.index, s.sent.data(), n);
+    });
   if (out.chain != status::ok) ++counters.frames_failed;
   counters.chain_ns += monotonic_now_ns() - t3;
   s.last_sequence = s.sequence;
@@ -208,19 +271,23 @@ void scan_session::end_scan() noexcept {
   head_counters& counters = *counters_;
   const std::int64_t t0 = monotonic_now_ns();
   active_ = false;
-  const bool map_ok = s.chain.finish_map() == status::ok;
+  const bool map_ok = s.with_chain([](auto& ch) { return ch.finish_map(); }) == status::ok;
   if (map_ok && keep_built_) {
-    s.built_cells.assign(s.chain.map().data(), s.chain.map().data() + s.cells.size());
+    const std::int32_t* built = s.with_chain([](auto& ch) { return ch.map().data(); });
+    s.built_cells.assign(built, built + s.cells.size());
     built_map_ = *depth_map::create(s.built_cells.data(), s.map.width_cells(), s.map.height_cells(),
                                     s.map.width_cells(), s.map.dx_um(), s.map.dy_um(), s.map.x0_um(), s.map.y0_um());
   }
-  const result<scan_volume_result> r = map_ok ? s.chain.finish(s.regions, max_regions, s.mask.data(), s.mask.size())
-                                              : result<scan_volume_result>(status::out_of_order);
+  const result<scan_volume_result> r =
+      map_ok ? s.with_chain([&](auto& ch) { return ch.finish(s.regions, max_regions, s.mask.data(), s.mask.size()); })
+             : result<scan_volume_result>(status::out_of_order);
   proto::scan_end_message e;
   e.scan_id = s.scan_id++;
   e.first_sequence = s.first_sequence;
   e.frame_count = static_cast<std::uint32_t>(s.index);
-  proto::set_scan_map_rules(e, s.map, s.chain.config().depth, s.cfg.trigger);
+  const depth_builder_config depth =
+      s.with_chain([](auto& ch) -> const scan_volume_config& { return ch.config(); }).depth;
+  proto::set_scan_map_rules(e, s.map, depth, s.cfg.trigger);
   e.timestamp_ns = s.last_timestamp_ns;
   if (s.cfg.true_volume_mm3 >= 0.0) {
     e.flags |= proto::scan_end_flags::true_volume_present;
