@@ -45,6 +45,7 @@ struct scan_session::state {
   std::vector<std::uint8_t> mask;
   depth_map map{};
   std::vector<std::int32_t> built_cells;
+  std::vector<std::int32_t> rays;  // the ray table's nodes (scan_mapping::ray_table)
   scan_region regions[max_regions];
   proto::region_measurement wire_regions[max_regions];
   std::vector<std::uint8_t> tx;              // one encoded frame
@@ -119,6 +120,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
     if (!o.k_given) out.chain.extraction.gradient_threshold_dn <<= up;
     out.chain.extraction.k_min_dn <<= up;
   }
+  out.chain.mapping = scan_mapping::ray_table;  // built once in open(): integer per point, within 1 um of exact
   return {};
 }
 
@@ -158,6 +160,11 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
     s.row_rules = c.chain.depth;
     s.cfg.chain.depth = proto::row_map_config(c.chain.depth);
     s.row.assign(static_cast<std::size_t>(c.map_width_cells), depth_invalid_um);
+  }
+  if (c.chain.mapping == scan_mapping::ray_table) {
+    s.rays.assign(calib::ray_table::values_for(c.chain.extraction.axis, c.cal.image_width_px, c.cal.image_height_px, 0), 0);
+    if (calib::build_ray_table(c.cal, c.chain.extraction.axis, 0, s.rays.data(), s.rays.size(), s.cfg.chain.table) != status::ok)
+      return io::outcome::failure(status::invalid_argument, "the calibration's ray table could not be built");
   }
   if (const status st = s.with_chain([&](auto& ch) { return ch.begin(c.cal, s.map, s.cfg.chain); }); st != status::ok)
     return io::outcome::failure(
