@@ -670,7 +670,7 @@ std::vector<std::pair<std::uint32_t, bool>> scan_ends(const std::vector<bytes>& 
   return out;
 }
 
-TEST_CASE("scan session: a scan ending while the analysis of the one before runs goes out unmeasured at once, or waits when allowed") {
+TEST_CASE("scan session: a scan ending while the analysis of the one before runs goes out unmeasured after it, or waits when allowed") {
   head::head_options o;
   o.quiet = true;
   head::sim_source sim;
@@ -693,25 +693,26 @@ TEST_CASE("scan session: a scan ending while the analysis of the one before runs
       REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
     }
   };
-  // Scan 0 goes to the analysis, which is held: scan 1 finds it busy and goes out at once,
-  // unmeasured, before scan 0's end.
+  // Scan 0 goes to the analysis, which is held: scan 1 finds it busy and is not measured; its
+  // scan-end waits for scan 0's, so that they keep the scans' order.
   session->hold_analysis(true);
   push_scan();
   CHECK(session->analyses_in_flight() == 1);
   CHECK(session->analysing());
   push_scan();
   CHECK(counters.scans_analysis_busy == 1);
-  CHECK(counters.scans_unmeasured == 1);
-  CHECK(counters.scans_completed == 1);
+  CHECK(counters.scans_completed == 0);
+  CHECK(session->analyses_in_flight() == 2);
   CHECK(counters.frames_processed == 2 * fps);
-  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{1, false}});
+  CHECK(scan_ends(sink.frames).empty());
   session->hold_analysis(false);
   REQUIRE(session->finish_analysis(60000000000LL));
   CHECK_FALSE(session->analysing());
   CHECK(session->analyses_in_flight() == 0);
   CHECK(counters.scans_completed == 2);
-  // Scan 0's analysis ran (the plane before the part: no region, but measured).
-  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{1, false}, {0, true}});
+  CHECK(counters.scans_unmeasured == 1);
+  // Scan 0's analysis ran (the plane before the part: no region, but measured), then scan 1.
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{0, true}, {1, false}});
   CHECK(counters.scans_measured == 1);
 
   // Allowed to wait (the head: while its frame queue has room): scan 3 waits for scan 2's

@@ -49,6 +49,11 @@ struct scan_session::state {
   std::vector<std::int32_t> cells[2];  // the two maps: one filled, the other analysed
   depth_map maps[2]{};
   int filling = 0;                     // the map the chain fills
+  // Unmeasured scan-ends (the analysis was busy) held back until the analysed scan's end before
+  // them is sent, so that scan-ends go out in scan order (more than max_deferred: at once).
+  static constexpr int max_deferred = 8;
+  proto::scan_end_message deferred[max_deferred]{};
+  int deferred_n = 0;
   std::vector<std::int32_t> rays;  // the ray table's nodes (scan_mapping::ray_table)
   std::vector<std::uint8_t> tx;              // one encoded frame
   std::vector<proto::profile_point> points;  // one profile's points, in counts
@@ -245,7 +250,15 @@ void scan_session::hold_analysis(bool on) noexcept {
 
 std::size_t scan_session::analyses_in_flight() const noexcept {
   std::lock_guard<std::mutex> lk(w_->m);
-  return static_cast<std::size_t>(w_->job) + static_cast<std::size_t>(w_->running) + static_cast<std::size_t>(w_->ready);
+  return static_cast<std::size_t>(w_->job) + static_cast<std::size_t>(w_->running) + static_cast<std::size_t>(w_->ready) +
+         static_cast<std::size_t>(s_->deferred_n);
+}
+
+void scan_session::send_unmeasured(const proto::scan_end_message& e) noexcept {
+  const result<std::size_t> n = proto::encode_scan_end(e, s_->tx.data(), s_->tx.size());
+  if (n) (void)sink_->send_frame(s_->tx.data(), *n);
+  ++counters_->scans_completed;
+  ++counters_->scans_unmeasured;
 }
 
 void scan_session::analysis_loop() noexcept {
@@ -330,11 +343,16 @@ std::size_t scan_session::poll_results() noexcept {
   const std::int64_t t0 = monotonic_now_ns();
   if (mb > 0) (void)sink_->send_frame(w.measurement_frame.data(), mb);
   if (eb > 0) (void)sink_->send_frame(w.end_frame.data(), eb);
-  counters_->send_ns += monotonic_now_ns() - t0;
   ++counters_->scans_completed;
   if (measured) ++counters_->scans_measured;
   else ++counters_->scans_unmeasured;
-  return 1;
+  // The scans that ended while it was analysed, unmeasured, in order.
+  state& s = *s_;
+  const std::size_t sent = 1 + static_cast<std::size_t>(s.deferred_n);
+  for (int k = 0; k < s.deferred_n; ++k) send_unmeasured(s.deferred[k]);
+  s.deferred_n = 0;
+  counters_->send_ns += monotonic_now_ns() - t0;
+  return sent;
 }
 
 bool scan_session::finish_analysis(std::int64_t timeout_ns) noexcept {
@@ -517,12 +535,16 @@ void scan_session::end_scan() noexcept {
     s.filling = 1 - s.filling;  // the next scan fills the other map
   } else {
     // The analysis is busy with the scan before (or the map could not be finished): this
-    // scan's end goes out now, unmeasured, and its map is filled again by the next scan.
+    // scan goes out unmeasured, after the end of the scan still analysed (deferred), and its
+    // map is filled again by the next scan.
     if (map_ok) ++counters.scans_analysis_busy;
-    const result<std::size_t> n = proto::encode_scan_end(e, s.tx.data(), s.tx.size());
-    if (n) (void)sink_->send_frame(s.tx.data(), *n);
-    ++counters.scans_completed;
-    ++counters.scans_unmeasured;
+    bool in_flight = false;
+    {
+      std::lock_guard<std::mutex> lk(w.m);
+      in_flight = w.job || w.running || w.ready;
+    }
+    if (in_flight && s.deferred_n < state::max_deferred) s.deferred[s.deferred_n++] = e;
+    else send_unmeasured(e);
     if (!s.cfg.quiet)
       std::fprintf(stderr, "ridgeline-head: scan %u: %u profiles, not measured: %s\n", e.scan_id, e.frame_count,
                    map_ok ? "the analysis of the scan before was still running" : "its map could not be finished");

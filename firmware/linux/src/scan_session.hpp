@@ -12,8 +12,9 @@
 // measurement and the scan-end; the caller sends them at its next push_frame or poll_results,
 // so a scan's measurement and scan-end come after some profiles of the next scan (receivers
 // match them by first_sequence, docs/protocol.md "Scan end"). When a scan ends while the
-// analysis of the one before is still running, the caller does not wait: the scan-end goes out
-// at once without a measurement (counted: scans_analysis_busy) and its map is reused, unless
+// analysis of the one before is still running, the caller does not wait: the scan goes out
+// without a measurement (counted: scans_analysis_busy), its scan-end right after the analysed
+// scan's (so that scan-ends keep the scans' order), and its map is reused, unless
 // the caller lets it wait (set_wait_callback: the head, while its frame queue has room).
 #ifndef RIDGELINE_HEAD_SCAN_SESSION_HPP
 #define RIDGELINE_HEAD_SCAN_SESSION_HPP
@@ -145,8 +146,8 @@ class scan_session {
   }
   /// How long a scan's end may wait for the analysis of the scan before: while fn(ctx) is
   /// true (the head: while its frame queue has room for more frames, --analysis-wait-frames).
-  /// Without it (the default) a scan ending while the analysis is busy goes out unmeasured at
-  /// once. Counted either way: scans_analysis_waited, analysis_wait_ns, scans_analysis_busy.
+  /// Without it (the default) a scan ending while the analysis is busy goes out unmeasured
+  /// (after the analysed scan's end). Counted either way: scans_analysis_waited, analysis_wait_ns, scans_analysis_busy.
   void set_wait_callback(bool (*fn)(void*), void* ctx) noexcept {
     may_wait_ = fn;
     may_wait_ctx_ = ctx;
@@ -156,7 +157,8 @@ class scan_session {
   /// For tests: while held, the analysis thread starts nothing new (a scan ending meanwhile
   /// finds it busy).
   void hold_analysis(bool on) noexcept;
-  /// Scans handed to the analysis thread and not yet sent (0, 1 or 2).
+  /// Scans ended whose scan-end is not yet sent: handed to the analysis thread, or unmeasured
+  /// and waiting for the analysed scan before them.
   std::size_t analyses_in_flight() const noexcept;
   /// The scan in progress is dropped: no scan-end, receivers drop it; the next frame starts a
   /// new scan.
@@ -181,6 +183,7 @@ class scan_session {
  private:
   void end_scan() noexcept;
   void analysis_loop() noexcept;
+  void send_unmeasured(const proto::scan_end_message& e) noexcept;
   struct state;
   struct worker;
   std::unique_ptr<state> s_;
