@@ -1,11 +1,13 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/sim/rng.hpp"
 
 namespace ridgeline_test_plane_fit {
 
@@ -191,6 +193,89 @@ TEST_CASE("plane fit: rectification modes differ by the factor cos(tilt)") {
   REQUIRE(rectify_to_plane(b.map, fa.plane, rectify_height::vertical_offset).has_value());
   CHECK(std::abs(b.map.at(25, 10) - 1000) <= 1);
   CHECK(std::abs(a.map.at(25, 10) - static_cast<std::int32_t>(std::lround(1000.0 * std::cos(3.0 * 3.14159265358979 / 180.0)))) <= 1);
+}
+
+// The robust MAD fit as fit_datum_plane documents it, with the medians found by one counting
+// pass over stored residuals per halving (the plain bisection): fit_datum_plane replays ten
+// halvings per pass from a count table and must give the same fit to the last bit.
+double reference_median(const std::vector<double>& r, double lo, double hi) {
+  const std::int64_t half = (static_cast<std::int64_t>(r.size()) + 1) / 2;
+  for (int it = 0; it < 60 && hi - lo > 1e-4; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    std::int64_t below = 0;
+    for (double v : r) below += v <= mid ? 1 : 0;
+    if (below >= half) hi = mid; else lo = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+plane_fit_result reference_mad_fit(const depth_map& m, const plane_fit_config& cfg) {
+  const detail::fit_cells cells{&m, whole_map(m), false, 0, 0};
+  plane_fit_result fit{};
+  REQUIRE(detail::pca_fit(cells, detail::inlier_rule{}, cfg.min_cells, fit) == status::ok);
+  const std::int64_t total = fit.used_cells;
+  fit.iterations = 1;
+  std::int64_t previous = total;
+  for (int it = 1; it < cfg.max_iterations + 1; ++it) {
+    std::vector<double> r;
+    for (std::int32_t j = 0; j < m.height_cells(); ++j)
+      for (std::int32_t i = 0; i < m.width_cells(); ++i)
+        if (m.valid(i, j))
+          r.push_back(fit.plane.distance_um(static_cast<double>(m.cell_x_um(i)), static_cast<double>(m.cell_y_um(j)),
+                                            static_cast<double>(m.at(i, j))));
+    const double lo = *std::min_element(r.begin(), r.end());
+    const double hi = *std::max_element(r.begin(), r.end());
+    const double centre = reference_median(r, lo, hi);
+    const double spread = (hi - centre) > (centre - lo) ? hi - centre : centre - lo;
+    for (double& v : r) v = v - centre >= 0.0 ? v - centre : -(v - centre);
+    const double mad = reference_median(r, 0.0, spread);
+    detail::inlier_rule rule{};
+    rule.all = false;
+    rule.plane = fit.plane;
+    rule.centre_um = centre;
+    rule.threshold_um = std::max(cfg.k * 1.4826 * mad, cfg.min_reject_um);
+    plane_fit_result refit{};
+    REQUIRE(detail::pca_fit(cells, rule, cfg.min_cells, refit) == status::ok);
+    refit.iterations = fit.iterations + 1;
+    fit = refit;
+    if (fit.used_cells == previous) break;
+    previous = fit.used_cells;
+  }
+  fit.rejected_cells = total - fit.used_cells;
+  return fit;
+}
+
+TEST_CASE("plane fit: the MAD fit equals the plain bisection to the last bit on random maps") {
+  sim::rng rng(0x5eed16u);
+  for (int trial = 0; trial < 12; ++trial) {
+    const std::int32_t w = rng.uniform_int(20, 300), h = rng.uniform_int(10, 120);
+    map_store s(w, h, rng.uniform_int(20, 200), rng.uniform_int(20, 200));
+    const double sx = rng.uniform(-0.02, 0.02), sy = rng.uniform(-0.02, 0.02);
+    const double z0 = rng.uniform(-50000.0, 50000.0), noise = rng.uniform(0.0, 20.0);
+    const double hole = rng.uniform(0.0, 0.2), block_h = rng.uniform(100.0, 3000.0);
+    const std::int32_t bx = rng.uniform_int(0, w / 2), by = rng.uniform_int(0, h / 2);
+    for (std::int32_t j = 0; j < h; ++j)
+      for (std::int32_t i = 0; i < w; ++i) {
+        double z = z0 + sx * static_cast<double>(s.map.cell_x_um(i)) + sy * static_cast<double>(s.map.cell_y_um(j)) +
+                   noise * rng.normal();
+        if (i >= bx && i < bx + w / 3 && j >= by && j < by + h / 3) z += block_h;
+        s.map.ref(i, j) = rng.uniform01() < hole ? depth_invalid_um : static_cast<std::int32_t>(std::lround(z));
+      }
+    plane_fit_config cfg{};
+    cfg.k = rng.uniform(2.0, 4.0);
+    const result<plane_fit_result> got = fit_datum_plane(s.map, whole_map(s.map), cfg);
+    REQUIRE(got.has_value());
+    const plane_fit_result want = reference_mad_fit(s.map, cfg);
+    CAPTURE(trial);
+    CHECK(got->plane.nx == want.plane.nx);
+    CHECK(got->plane.ny == want.plane.ny);
+    CHECK(got->plane.nz == want.plane.nz);
+    CHECK(got->plane.d_um == want.plane.d_um);
+    CHECK(got->rms_residual_um == want.rms_residual_um);
+    CHECK(got->used_cells == want.used_cells);
+    CHECK(got->rejected_cells == want.rejected_cells);
+    CHECK(got->iterations == want.iterations);
+  }
 }
 
 }  // namespace ridgeline_test_plane_fit

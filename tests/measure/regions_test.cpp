@@ -10,7 +10,9 @@
 #include "ridgeline/depth/plane_fit.hpp"
 #include "ridgeline/measure/otsu.hpp"
 #include "ridgeline/measure/regions.hpp"
+#include "ridgeline/measure/scan_analysis.hpp"
 #include "ridgeline/measure/segment.hpp"
+#include "ridgeline/sim/rng.hpp"
 
 namespace ridgeline_test_regions {
 
@@ -311,6 +313,97 @@ TEST_CASE("regions: scan to volume, end to end (profiles, tilt, fit, Otsu, segme
                               << " mm3 (" << v_dome << ", error " << (dome.volume_mm3 - v_dome) / v_dome * 100.0
                               << " %); Otsu threshold " << *otsu << " um cuts " << dome.volume_mm3 - dome_otsu.volume_mm3
                               << " mm3 of the hemisphere (predicted " << rim << ")");
+}
+
+// measure_scan_regions measures each region over the runs of its rows and the box of its rim
+// and ring only: the measures must equal measure_region over the whole run table, and the rim
+// volumes a brute-force Chebyshev-distance computation over the whole map, on random maps of
+// many dots (some at the border, noise, holes, random margins and rings).
+TEST_CASE("regions: measure_scan_regions equals whole-table measures and brute-force rim volumes") {
+  sim::rng rng(0x16a11u);
+  for (int trial = 0; trial < 6; ++trial) {
+    const std::int32_t w = rng.uniform_int(40, 120), h = rng.uniform_int(30, 80);
+    map_store s(w, h, 100, rng.uniform_int(50, 150));
+    const int dots = rng.uniform_int(3, 12);
+    double cx[12], cy[12], rad[12], top[12];
+    for (int d = 0; d < dots; ++d) {
+      cx[d] = rng.uniform(-2.0, w + 2.0);
+      cy[d] = rng.uniform(-2.0, h + 2.0);
+      rad[d] = rng.uniform(2.0, 8.0);
+      top[d] = rng.uniform(100.0, 900.0);
+    }
+    for (std::int32_t j = 0; j < h; ++j)
+      for (std::int32_t i = 0; i < w; ++i) {
+        double z = 8.0 * rng.normal();
+        for (int d = 0; d < dots; ++d) {
+          const double q = ((i - cx[d]) * (i - cx[d]) + (j - cy[d]) * (j - cy[d])) / (rad[d] * rad[d]);
+          if (q < 1.0) z += top[d] * std::sqrt(1.0 - q);
+        }
+        s.map.ref(i, j) = rng.uniform01() < 0.05 ? depth_invalid_um : static_cast<std::int32_t>(std::lround(z));
+      }
+    scan_analysis_config cfg{};
+    cfg.datum = datum_source::none;
+    cfg.segment.min_area_mm2 = 0.0;
+    cfg.rim_margin_cells = rng.uniform_int(0, 5);
+    cfg.datum_ring_cells = rng.uniform_int(0, 4);
+    auto seg = std::make_unique<segmenter>();
+    std::vector<scan_region> out(64);
+    std::vector<std::uint8_t> mask(static_cast<std::size_t>(w) * h);
+    const result<scan_volume_result> r = analyse_scan_map(s.map, cfg, *seg, out.data(), out.size(), mask.data(), mask.size());
+    REQUIRE(r.has_value());
+    REQUIRE(r->regions_written == seg->region_count());
+    CHECK(r->regions_written > 0);
+    CAPTURE(trial);
+    for (std::size_t k = 0; k < r->regions_written; ++k) {
+      const std::int32_t blob = seg->region_blob(k);
+      const result<region_measure> m = measure_region(s.map, seg->runs(), seg->run_count(), blob);
+      REQUIRE(m.has_value());
+      const region_measure& g = out[k].measure;
+      CHECK(g.cell_count == m->cell_count);
+      CHECK(g.height_sum_um == m->height_sum_um);
+      CHECK(g.max_height_mm == m->max_height_mm);
+      CHECK(g.min_height_mm == m->min_height_mm);
+      CHECK(g.centroid_z_mm == m->centroid_z_mm);
+      CHECK(g.centroid_x_mm == m->centroid_x_mm);
+      CHECK(g.centroid_y_mm == m->centroid_y_mm);
+      CHECK(g.x_first_cell == m->x_first_cell);
+      CHECK(g.y_last_cell == m->y_last_cell);
+      CHECK(g.axis_angle_rad == m->axis_angle_rad);
+      CHECK(g.length_mm == m->length_mm);
+      CHECK(g.width_moment_mm == m->width_moment_mm);
+      CHECK(g.touches_border == m->touches_border);
+      // Brute force: each valid cell within Chebyshev margin of the region sums, within
+      // margin + ring it is ring ground if |z| <= threshold.
+      std::int64_t sum = 0, ring_sum = 0, vol_cells = 0, ring_cells = 0;
+      for (std::int32_t j = 0; j < h; ++j)
+        for (std::int32_t i = 0; i < w; ++i) {
+          if (!s.map.valid(i, j)) continue;
+          std::int32_t dist = 1 << 30;
+          for (std::size_t q = 0; q < seg->run_count(); ++q) {
+            const pixel_run& run = seg->runs()[q];
+            if (run.blob != blob) continue;
+            const std::int32_t dxc = i < run.x_first ? run.x_first - i : (i > run.x_last ? i - run.x_last : 0);
+            const std::int32_t dyc = std::abs(j - run.row);
+            dist = std::min(dist, std::max(dxc, dyc));
+          }
+          const std::int32_t z = s.map.at(i, j);
+          if (dist <= cfg.rim_margin_cells) {
+            sum += z;
+            ++vol_cells;
+          } else if (cfg.datum_ring_cells > 0 && dist <= cfg.rim_margin_cells + cfg.datum_ring_cells &&
+                     std::abs(z) <= cfg.threshold_um) {
+            ring_sum += z;
+            ++ring_cells;
+          }
+        }
+      const double datum = ring_cells > 0 ? static_cast<double>(ring_sum) / static_cast<double>(ring_cells) : 0.0;
+      const double volume = (static_cast<double>(sum) - datum * static_cast<double>(vol_cells)) * s.map.dx_um() *
+                            s.map.dy_um() * 1e-9;
+      CHECK(out[k].datum_ring_cells == static_cast<std::size_t>(ring_cells));
+      CHECK(out[k].local_datum_um == datum);
+      CHECK(out[k].volume_with_rim_mm3 == volume);
+    }
+  }
 }
 
 }  // namespace ridgeline_test_regions

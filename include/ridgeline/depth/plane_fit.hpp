@@ -274,15 +274,66 @@ inline status pca_fit(const fit_cells& cells, const inlier_rule& in, std::int64_
 }
 
 // The value v with at least half of the visited residuals (r(x,y,z), filtered by nothing) at or
-// below it, by bisection on the value: no storage, ~50 passes. lo/hi bound the residuals.
+// below it, by bisection on the value: no storage beyond a fixed table, at most 60 halvings
+// (until hi - lo <= 1e-4). The halvings are replayed in blocks of median_levels: one pass
+// counts the residuals into the 2^median_levels leaves of the complete tree of the next
+// median_levels midpoints (each computed as 0.5 * (lo + hi), exactly as the halving will), and
+// the halvings then read the counts at or below each midpoint from the prefix sums. So the
+// result is bit for bit that of one counting pass per halving, in about a tenth of the passes.
+// lo/hi bound the residuals.
+inline constexpr int median_levels = 10;
+inline constexpr int median_leaves = 1 << median_levels;
+
+// edges[m - 1] = the midpoint of leaves [a, b) (m = (a + b) / 2) over the value range [lo, hi].
+inline void median_edges(double lo, double hi, int a, int b, double* edges) noexcept {
+  if (b - a < 2) return;
+  const int m = (a + b) / 2;
+  const double mid = 0.5 * (lo + hi);
+  edges[m - 1] = mid;
+  median_edges(lo, mid, a, m, edges);
+  median_edges(mid, hi, m, b, edges);
+}
+
 template <typename R>
 double median_by_bisection(const fit_cells& cells, R&& residual, double lo, double hi, std::int64_t n) noexcept {
   const std::int64_t half = (n + 1) / 2;
-  for (int it = 0; it < 60 && hi - lo > 1e-4; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    std::int64_t below = 0;
-    cells.for_each([&](double x, double y, double z) { below += residual(x, y, z) <= mid ? 1 : 0; });
-    if (below >= half) hi = mid; else lo = mid;
+  double edges[median_leaves - 1];
+  std::uint32_t counts[median_leaves];
+  int it = 0;
+  while (it < 60 && hi - lo > 1e-4) {
+    median_edges(lo, hi, 0, median_leaves, edges);
+    for (int b = 0; b < median_leaves; ++b) counts[b] = 0;
+    // Leaf b holds the residuals r with edges[b - 1] < r <= edges[b] (the first and last
+    // unbounded): a guess from the uniform spacing, corrected by comparisons with the edges.
+    const double span = hi - lo;
+    const double scale = static_cast<double>(median_leaves) / span;
+    cells.for_each([&](double x, double y, double z) {
+      const double r = residual(x, y, z);
+      const double t = (r - lo) * scale;
+      int b = t >= 0.0 ? (t < static_cast<double>(median_leaves - 1) ? static_cast<int>(t) : median_leaves - 1) : 0;
+      while (b > 0 && r <= edges[b - 1]) --b;
+      while (b < median_leaves - 1 && r > edges[b]) ++b;
+      ++counts[b];
+    });
+    // The halvings of this block, replayed: below_a counts the residuals <= the lower end of
+    // the current leaf range [a, e) (edges[a - 1]), so those <= a midpoint are below_a plus the
+    // leaves from a up to it.
+    std::int64_t below_a = 0;
+    int a = 0, e = median_leaves;
+    for (int level = 0; level < median_levels && it < 60 && hi - lo > 1e-4; ++level, ++it) {
+      const int m = (a + e) / 2;
+      const double mid = 0.5 * (lo + hi);  // == edges[m - 1]
+      std::int64_t below = below_a;
+      for (int b = a; b < m; ++b) below += counts[b];
+      if (below >= half) {
+        hi = mid;
+        e = m;
+      } else {
+        lo = mid;
+        a = m;
+        below_a = below;
+      }
+    }
   }
   return 0.5 * (lo + hi);
 }
@@ -357,8 +408,9 @@ inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect r
 ///   max_iterations < 1, min_cells < 3);
 /// - not_found: fewer than min_cells valid cells (or inliers after rejection);
 /// - numeric_failure: the cells are collinear, or the plane is vertical.
-/// Cost: 2 passes over the ROI per fit; the MAD option adds ~2 x 50 counting passes per
-/// iteration (the medians are found by bisection, so no storage is needed).
+/// Cost: 2 passes over the ROI per fit; the MAD option adds one pass for the residuals' range
+/// and ~2 x 3 counting passes per iteration (the medians are found by bisection, replayed ten
+/// halvings per pass from a 1024-leaf count table on the stack, 12 KB; no other storage).
 inline result<plane_fit_result> fit_datum_plane(const depth_map& map, cell_rect roi,
                                                 const plane_fit_config& cfg = plane_fit_config{}) noexcept {
   return detail::fit_plane_impl(map, roi, false, 0, 0, cfg);

@@ -168,13 +168,38 @@ inline result<region_measure> measure_region(const depth_map& map, const pixel_r
   return m;
 }
 
+/// A contiguous stretch of a run table: runs[first .. first + count).
+struct run_span {
+  std::size_t first = 0;
+  std::size_t count = 0;
+};
+
+/// The runs of rows y_lo .. y_hi of `runs`, which must be in row order (as a labeller or
+/// segmenter leaves them): two binary searches. Every run of a region lies within its rows, so
+/// measuring over the span gives the same result as over the whole table, in the same order.
+inline run_span runs_of_rows(const pixel_run* runs, std::size_t run_count, std::int32_t y_lo, std::int32_t y_hi) noexcept {
+  auto lower = [&](std::int32_t y) noexcept {  // first run with row >= y
+    std::size_t lo = 0, hi = run_count;
+    while (lo < hi) {
+      const std::size_t mid = lo + (hi - lo) / 2;
+      if (runs[mid].row < y) lo = mid + 1; else hi = mid;
+    }
+    return lo;
+  };
+  if (runs == nullptr || run_count == 0 || y_hi < y_lo) return run_span{};
+  const std::size_t a = lower(y_lo);
+  const std::size_t b = lower(y_hi + 1);
+  return run_span{a, b - a};
+}
+
 /// Measures kept region k of a segmenter that last segmented `map`. Returns invalid_argument
 /// for k >= region_count().
 template <std::size_t MaxRuns, std::size_t MaxLabels>
 result<region_measure> measure_region(const depth_map& map, const depth_segmenter<MaxRuns, MaxLabels>& seg,
                                       std::size_t k) noexcept {
   if (k >= seg.region_count()) return status::invalid_argument;
-  return measure_region(map, seg.runs(), seg.run_count(), seg.region_blob(k));
+  const run_span band = runs_of_rows(seg.runs(), seg.run_count(), seg.region_moments(k).y_min, seg.region_moments(k).y_max);
+  return measure_region(map, seg.runs() + band.first, band.count, seg.region_blob(k));
 }
 
 /// Measures every kept region into out[0 .. min(region_count, capacity)). Returns the number
@@ -201,6 +226,95 @@ struct local_datum_volume {
   std::size_t ring_cells = 0;     ///< ground cells that made datum_um (0: no ring, or none valid)
   std::size_t volume_cells = 0;   ///< valid cells summed into volume_mm3
 };
+
+namespace detail {
+
+// region_volume_local_datum_mm3 over the box of the region grown by the margin and ring: only
+// that box of `mask` is cleared (the whole mask with clear_whole_mask), marked and summed.
+// Every cell outside the box would hold 0 and be skipped, so the sums are the same.
+inline result<local_datum_volume> local_datum_volume_in_box(const depth_map& map, const pixel_run* runs,
+                                                            std::size_t run_count, std::int32_t blob,
+                                                            std::int32_t margin_cells, std::int32_t ring_cells,
+                                                            std::int32_t ring_limit_um, std::uint8_t* mask,
+                                                            std::size_t mask_bytes, bool clear_whole_mask) noexcept {
+  const std::int32_t w = map.width_cells(), h = map.height_cells();
+  if (mask == nullptr || margin_cells < 0 || ring_cells < 0 || ring_limit_um < 0 ||
+      (runs == nullptr && run_count > 0) || mask_bytes < static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
+    return status::invalid_argument;
+  const std::size_t stride = static_cast<std::size_t>(w);
+  std::int32_t i_lo = 0x7fffffff, i_hi = -1, j_lo = 0x7fffffff, j_hi = -1;
+  for (std::size_t k = 0; k < run_count; ++k) {
+    const pixel_run& r = runs[k];
+    if (r.blob != blob) continue;
+    if (r.row < 0 || r.row >= h || r.x_first < 0 || r.x_last >= w || r.x_first > r.x_last) return status::invalid_argument;
+    i_lo = r.x_first < i_lo ? r.x_first : i_lo;
+    i_hi = r.x_last > i_hi ? r.x_last : i_hi;
+    j_lo = r.row < j_lo ? r.row : j_lo;
+    j_hi = r.row > j_hi ? r.row : j_hi;
+  }
+  if (i_hi < 0) {
+    if (clear_whole_mask)
+      for (std::size_t i = 0; i < stride * static_cast<std::size_t>(h); ++i) mask[i] = 0;
+    return status::not_found;
+  }
+  // The box every mark falls in (64-bit: margins up to INT32_MAX do not overflow).
+  const std::int64_t grow = static_cast<std::int64_t>(margin_cells) + (ring_cells > 0 ? ring_cells : 0);
+  const std::int32_t bx0 = static_cast<std::int32_t>(i_lo - grow < 0 ? 0 : i_lo - grow);
+  const std::int32_t bx1 = static_cast<std::int32_t>(i_hi + grow >= w ? w - 1 : i_hi + grow);
+  const std::int32_t by0 = static_cast<std::int32_t>(j_lo - grow < 0 ? 0 : j_lo - grow);
+  const std::int32_t by1 = static_cast<std::int32_t>(j_hi + grow >= h ? h - 1 : j_hi + grow);
+  if (clear_whole_mask) {
+    for (std::size_t i = 0; i < stride * static_cast<std::size_t>(h); ++i) mask[i] = 0;
+  } else {
+    for (std::int32_t y = by0; y <= by1; ++y) {
+      std::uint8_t* row = mask + static_cast<std::size_t>(y) * stride;
+      for (std::int32_t x = bx0; x <= bx1; ++x) row[x] = 0;
+    }
+  }
+  // Marks the box of run r grown by g cells with `code`, a higher code winning over a lower.
+  auto mark = [&](const pixel_run& r, std::int64_t g, std::uint8_t code) noexcept {
+    const std::int32_t y0 = static_cast<std::int32_t>(r.row - g < 0 ? 0 : r.row - g);
+    const std::int32_t y1 = static_cast<std::int32_t>(r.row + g >= h ? h - 1 : r.row + g);
+    const std::int32_t x0 = static_cast<std::int32_t>(r.x_first - g < 0 ? 0 : r.x_first - g);
+    const std::int32_t x1 = static_cast<std::int32_t>(r.x_last + g >= w ? w - 1 : r.x_last + g);
+    for (std::int32_t y = y0; y <= y1; ++y) {
+      std::uint8_t* row = mask + static_cast<std::size_t>(y) * stride;
+      for (std::int32_t x = x0; x <= x1; ++x)
+        if (row[x] < code) row[x] = code;
+    }
+  };
+  for (std::size_t k = 0; k < run_count; ++k) {
+    const pixel_run& r = runs[k];
+    if (r.blob != blob) continue;
+    if (ring_cells > 0) mark(r, grow, 1);
+    mark(r, margin_cells, 2);
+  }
+  local_datum_volume out;
+  std::int64_t ring_sum_um = 0, sum_um = 0;
+  for (std::int32_t y = by0; y <= by1; ++y) {
+    const std::uint8_t* mrow = mask + static_cast<std::size_t>(y) * stride;
+    const std::int32_t* zrow = map.row_ptr(y);
+    for (std::int32_t x = bx0; x <= bx1; ++x) {
+      const std::uint8_t m = mrow[x];
+      const std::int32_t z = zrow[x];
+      if (m == 0 || z == depth_invalid_um) continue;
+      if (m == 2) {
+        sum_um += z;
+        ++out.volume_cells;
+      } else if (z <= ring_limit_um && z >= -ring_limit_um) {
+        ring_sum_um += z;
+        ++out.ring_cells;
+      }
+    }
+  }
+  out.datum_um = out.ring_cells > 0 ? static_cast<double>(ring_sum_um) / static_cast<double>(out.ring_cells) : 0.0;
+  // um * um * um -> mm3: 1e-9.
+  const double net_um = static_cast<double>(sum_um) - out.datum_um * static_cast<double>(out.volume_cells);
+  out.volume_mm3 = net_um * static_cast<double>(map.dx_um()) * static_cast<double>(map.dy_um()) * 1e-9;
+  return out;
+}
+
+}  // namespace detail
 
 /// The volume of a region with its rim, over a local datum: eq. 16 over the region's cells
 /// dilated by `margin_cells` (a square neighbourhood, Chebyshev distance), every valid cell of
@@ -229,54 +343,8 @@ inline result<local_datum_volume> region_volume_local_datum_mm3(const depth_map&
                                                                 std::int32_t margin_cells, std::int32_t ring_cells,
                                                                 std::int32_t ring_limit_um, std::uint8_t* mask,
                                                                 std::size_t mask_bytes) noexcept {
-  const std::int32_t w = map.width_cells(), h = map.height_cells();
-  if (mask == nullptr || margin_cells < 0 || ring_cells < 0 || ring_limit_um < 0 ||
-      (runs == nullptr && run_count > 0) || mask_bytes < static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
-    return status::invalid_argument;
-  const std::size_t cells = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  for (std::size_t i = 0; i < cells; ++i) mask[i] = 0;
-  // Marks the box of run r grown by g cells with `code`, a higher code winning over a lower.
-  auto mark = [&](const pixel_run& r, std::int32_t g, std::uint8_t code) noexcept {
-    const std::int32_t y0 = r.row - g < 0 ? 0 : r.row - g;
-    const std::int32_t y1 = r.row + g >= h ? h - 1 : r.row + g;
-    const std::int32_t x0 = r.x_first - g < 0 ? 0 : r.x_first - g;
-    const std::int32_t x1 = r.x_last + g >= w ? w - 1 : r.x_last + g;
-    for (std::int32_t y = y0; y <= y1; ++y) {
-      std::uint8_t* row = mask + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
-      for (std::int32_t x = x0; x <= x1; ++x)
-        if (row[x] < code) row[x] = code;
-    }
-  };
-  bool any = false;
-  for (std::size_t k = 0; k < run_count; ++k) {
-    const pixel_run& r = runs[k];
-    if (r.blob != blob) continue;
-    if (r.row < 0 || r.row >= h || r.x_first < 0 || r.x_last >= w || r.x_first > r.x_last) return status::invalid_argument;
-    any = true;
-    if (ring_cells > 0) mark(r, margin_cells + ring_cells, 1);
-    mark(r, margin_cells, 2);
-  }
-  if (!any) return status::not_found;
-  local_datum_volume out;
-  std::int64_t ring_sum_um = 0, sum_um = 0;
-  for (std::int32_t y = 0; y < h; ++y)
-    for (std::int32_t x = 0; x < w; ++x) {
-      const std::uint8_t m = mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)];
-      if (m == 0 || !map.valid(x, y)) continue;
-      const std::int32_t z = map.at(x, y);
-      if (m == 2) {
-        sum_um += z;
-        ++out.volume_cells;
-      } else if (z <= ring_limit_um && z >= -ring_limit_um) {
-        ring_sum_um += z;
-        ++out.ring_cells;
-      }
-    }
-  out.datum_um = out.ring_cells > 0 ? static_cast<double>(ring_sum_um) / static_cast<double>(out.ring_cells) : 0.0;
-  // um * um * um -> mm3: 1e-9.
-  const double net_um = static_cast<double>(sum_um) - out.datum_um * static_cast<double>(out.volume_cells);
-  out.volume_mm3 = net_um * static_cast<double>(map.dx_um()) * static_cast<double>(map.dy_um()) * 1e-9;
-  return out;
+  return detail::local_datum_volume_in_box(map, runs, run_count, blob, margin_cells, ring_cells, ring_limit_um, mask,
+                                           mask_bytes, true);
 }
 
 /// The volume of a region with its rim over the levelled plane (no local datum): see

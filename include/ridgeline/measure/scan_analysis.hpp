@@ -101,7 +101,8 @@ inline result<datum_levelling> level_to_datum(const depth_map& map, const scan_a
 /// classifier), measured in the labeller's order into up to `capacity` entries of `out`: the
 /// measures and the volume over the region dilated by cfg.rim_margin_cells above the local
 /// datum of a cfg.datum_ring_cells ring (ground: |height| <= cfg.threshold_um). `mask` is
-/// scratch of `mask_bytes` >= one byte per cell. Returns the number written; or the first
+/// scratch of `mask_bytes` >= one byte per cell (only the boxes around the regions are touched).
+/// Cost: the cells of each region's box grown by rim and ring, and the runs of its rows. Returns the number written; or the first
 /// error of measure_region / region_volume_local_datum_mm3 (invalid_argument: mask too small).
 template <std::size_t MaxRuns, std::size_t MaxLabels>
 result<std::size_t> measure_scan_regions(const depth_map& map, const depth_segmenter<MaxRuns, MaxLabels>& seg,
@@ -109,11 +110,15 @@ result<std::size_t> measure_scan_regions(const depth_map& map, const depth_segme
                                          std::uint8_t* mask, std::size_t mask_bytes) noexcept {
   std::size_t written = 0;
   for (std::size_t k = 0; k < seg.region_count() && k < capacity; ++k) {
-    const result<region_measure> m = measure_region(map, seg, k);
+    // Only the runs of the region's rows, and only the box of its rim and ring in the mask: the
+    // cost is the region's, not the map's (the same sums as over the whole run table and mask).
+    const blob_moments& bm = seg.region_moments(k);
+    const run_span band = runs_of_rows(seg.runs(), seg.run_count(), bm.y_min, bm.y_max);
+    const result<region_measure> m = measure_region(map, seg.runs() + band.first, band.count, seg.region_blob(k));
     if (!m) return m.error();
-    const result<local_datum_volume> v =
-        region_volume_local_datum_mm3(map, seg.runs(), seg.run_count(), seg.region_blob(k), cfg.rim_margin_cells,
-                                      cfg.datum_ring_cells, cfg.threshold_um, mask, mask_bytes);
+    const result<local_datum_volume> v = detail::local_datum_volume_in_box(
+        map, seg.runs() + band.first, band.count, seg.region_blob(k), cfg.rim_margin_cells, cfg.datum_ring_cells,
+        cfg.threshold_um, mask, mask_bytes, false);
     if (!v) return v.error();
     out[k].measure = *m;
     out[k].volume_with_rim_mm3 = v->volume_mm3;
