@@ -16,6 +16,7 @@ ridgeline_add_benchmark(bench_extract_speed extract/speed.cpp)
 ridgeline_add_benchmark(bench_extract_memory extract/memory.cpp)
 ridgeline_add_benchmark(bench_centroid_variants extract/centroid_variants.cpp)
 ridgeline_add_benchmark(bench_two_component extract/two_component.cpp)
+ridgeline_add_benchmark(bench_analysis measure/analysis.cpp)
 
 # Calibration (needs Eigen). OpenCV, where installed (Debian: libopencv-calib3d-dev), is a
 # comparison inside this benchmark only, never a dependency of the library.

@@ -263,6 +263,7 @@ TEST_CASE("plane fit: the MAD fit equals the plain bisection to the last bit on 
       }
     plane_fit_config cfg{};
     cfg.k = rng.uniform(2.0, 4.0);
+    cfg.lattice_cells = 0;  // iterate over every cell: the fit of the definition
     const result<plane_fit_result> got = fit_datum_plane(s.map, whole_map(s.map), cfg);
     REQUIRE(got.has_value());
     const plane_fit_result want = reference_mad_fit(s.map, cfg);
@@ -276,6 +277,47 @@ TEST_CASE("plane fit: the MAD fit equals the plain bisection to the last bit on 
     CHECK(got->rejected_cells == want.rejected_cells);
     CHECK(got->iterations == want.iterations);
   }
+}
+
+// The lattice fit (the default on maps of more than 2 x lattice_cells cells) against the fit
+// over every cell (lattice_cells = 0) on random maps of 10^5 .. 2.4 x 10^5 cells: a tilted
+// datum with noise, holes and a block or a row of bumps covering 5 .. 30 % of it. The planes
+// must agree to well under the 0.5 um rounding of the rectified heights over the whole map.
+TEST_CASE("plane fit: the lattice fit agrees with the fit over every cell") {
+  sim::rng rng(0x1a771ceu);
+  double worst_um = 0.0;
+  for (int trial = 0; trial < 4; ++trial) {
+    const std::int32_t w = rng.uniform_int(500, 1200), h = rng.uniform_int(200, 200);
+    map_store s(w, h, 100, 100);
+    const double sx = rng.uniform(-0.01, 0.01), sy = rng.uniform(-0.01, 0.01);
+    const double noise = rng.uniform(2.0, 15.0), cover = rng.uniform(0.05, 0.3);
+    for (std::int32_t j = 0; j < h; ++j)
+      for (std::int32_t i = 0; i < w; ++i) {
+        double z = 20000.0 + sx * static_cast<double>(s.map.cell_x_um(i)) + sy * static_cast<double>(s.map.cell_y_um(j)) +
+                   noise * rng.normal();
+        if (trial % 2 == 0 ? i < cover * w : ((i / 40) % 2 == 0 && (j / 40) % 2 == 0 && i < 2.0 * cover * w))
+          z += 300.0 + 200.0 * std::sin(0.05 * i);
+        s.map.ref(i, j) = rng.uniform01() < 0.03 ? depth_invalid_um : static_cast<std::int32_t>(std::lround(z));
+      }
+    plane_fit_config exact_cfg{};
+    exact_cfg.lattice_cells = 0;
+    const result<plane_fit_result> exact = fit_datum_plane(s.map, whole_map(s.map), exact_cfg);
+    const result<plane_fit_result> lattice = fit_datum_plane(s.map, whole_map(s.map));
+    REQUIRE(exact.has_value());
+    REQUIRE(lattice.has_value());
+    CHECK(lattice->lattice_cells > 0);
+    CHECK(lattice->lattice_cells <= 16384);
+    CHECK(exact->lattice_cells == 0);
+    CHECK(lattice->used_cells + lattice->rejected_cells == exact->used_cells + exact->rejected_cells);
+    CHECK(std::abs(lattice->used_cells - exact->used_cells) <= exact->used_cells / 200);
+    for (std::int32_t j : {0, h - 1})
+      for (std::int32_t i : {0, w - 1}) {
+        const double x = static_cast<double>(s.map.cell_x_um(i)), y = static_cast<double>(s.map.cell_y_um(j));
+        worst_um = std::max(worst_um, std::fabs(lattice->plane.z_at_um(x, y) - exact->plane.z_at_um(x, y)));
+      }
+  }
+  MESSAGE("lattice vs full plane fit: largest height difference over the maps " << worst_um << " um");
+  CHECK(worst_um < 0.1);
 }
 
 }  // namespace ridgeline_test_plane_fit

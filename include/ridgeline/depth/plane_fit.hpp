@@ -73,6 +73,17 @@ struct plane_fit_config {
   double min_reject_um = 2.0;   ///< the threshold is never below this (a perfect plane has MAD 0)
   int max_iterations = 10;      ///< robust refits at most; >= 1
   std::int64_t min_cells = 3;   ///< fewer valid (inlier) cells than this: not_found; >= 3
+  /// Robust fits over a ROI of more than 2 x this many cells iterate on a regular lattice of at
+  /// most this many of its cells (every s-th column of every s-th row), and only the last fit,
+  /// with the lattice's last inlier rule, runs over every valid cell (one pass, sums about the
+  /// lattice plane): the cost is ~one pass over the ROI instead of ~9 per iteration. The plane
+  /// then differs from the fit that iterates over every cell by the lattice's sampling of the
+  /// median and MAD: on maps of 10^5 to 2 x 10^6 cells (tilted datum, noise, holes, a bead or
+  /// dots) by < 0.03 um in height anywhere on the map, so < 3 % of the rectified heights differ,
+  /// by 1 um (their rounding), and rim volumes by < 6e-4 relative, a region's cell count by a
+  /// cell at the threshold (benchmarks/measure/analysis.cpp; tests/depth/plane_fit_test.cpp).
+  /// 0: iterate over every cell (the fit of the definition). fit_datum_plane_sampled ignores it.
+  std::uint32_t lattice_cells = 4096;
 };
 
 struct plane_fit_result {
@@ -80,7 +91,8 @@ struct plane_fit_result {
   double rms_residual_um = 0.0;     ///< RMS orthogonal distance of the used cells
   std::int64_t used_cells = 0;      ///< cells in the final fit (inliers)
   std::int64_t rejected_cells = 0;  ///< valid cells rejected as outliers
-  int iterations = 0;               ///< fits made (1 without robustness)
+  int iterations = 0;               ///< fits made (1 without robustness; on a lattice: its fits plus the final one)
+  std::int64_t lattice_cells = 0;   ///< valid cells of the lattice the robust fits iterated on (0: every cell)
 };
 
 namespace detail {
@@ -180,14 +192,16 @@ struct fit_cells {
   bool sampled;
   std::uint32_t samples;
   std::uint32_t seed;
+  std::int32_t stride = 1;  ///< not sampled: every stride-th cell of every stride-th row, from stride / 2
 
   template <typename F>
   void for_each(F&& f) const noexcept {
     if (!sampled) {
-      for (std::int32_t j = roi.y_first_cell; j < roi.y_first_cell + roi.height_cells; ++j) {
+      const std::int32_t s = stride, o = stride / 2;
+      for (std::int32_t j = roi.y_first_cell + o; j < roi.y_first_cell + roi.height_cells; j += s) {
         const std::int32_t* row = map->row_ptr(j);
         const double y = static_cast<double>(map->cell_y_um(j));
-        for (std::int32_t i = roi.x_first_cell; i < roi.x_first_cell + roi.width_cells; ++i)
+        for (std::int32_t i = roi.x_first_cell + o; i < roi.x_first_cell + roi.width_cells; i += s)
           if (row[i] != depth_invalid_um) f(static_cast<double>(map->cell_x_um(i)), y, static_cast<double>(row[i]));
       }
       return;
@@ -221,6 +235,38 @@ struct inlier_rule {
   }
 };
 
+// The plane through the mean (mx, my, mz) of n cells with covariance c (sums of centred
+// products). numeric_failure for collinear cells or a vertical plane.
+inline status plane_from_moments(double mx, double my, double mz, const double c_in[3][3], std::int64_t n,
+                                 plane_fit_result& out) noexcept {
+  double c[3][3];
+  for (int r = 0; r < 3; ++r)
+    for (int s = 0; s < 3; ++s) c[r][s] = r <= s ? c_in[r][s] : c_in[s][r];
+  double values[3];
+  double vectors[3][3];
+  if (!sym3_eigen_jacobi(c, values, vectors)) return status::numeric_failure;
+  // The cells must span a plane: the middle eigenvalue (spread along the second axis) must not
+  // vanish against the largest.
+  if (!(values[1] > 1e-12 * values[2])) return status::numeric_failure;
+  double nx = vectors[0][0], ny = vectors[1][0], nz = vectors[2][0];
+  const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+  nx /= len;
+  ny /= len;
+  nz /= len;
+  if (nz < 0.0) {
+    nx = -nx;
+    ny = -ny;
+    nz = -nz;
+  }
+  if (nz < 1e-6) return status::numeric_failure;  // a vertical plane is no datum for a height map
+  out.plane = datum_plane{nx, ny, nz, -(nx * mx + ny * my + nz * mz)};
+  // The smallest eigenvalue is the sum of squared orthogonal distances.
+  const double ssq = values[0] > 0.0 ? values[0] : 0.0;
+  out.rms_residual_um = std::sqrt(ssq / static_cast<double>(n));
+  out.used_cells = n;
+  return status::ok;
+}
+
 // One PCA fit over the inliers. Two passes (mean, then centred covariance) so that absolute
 // coordinates of metres in um lose no precision. Returns not_found below min_cells,
 // numeric_failure for collinear cells or a vertical plane.
@@ -246,31 +292,36 @@ inline status pca_fit(const fit_cells& cells, const inlier_rule& in, std::int64_
     for (int r = 0; r < 3; ++r)
       for (int s = r; s < 3; ++s) c[r][s] += u[r] * u[s];
   });
+  return plane_from_moments(mx, my, mz, c, n, out);
+}
+
+// pca_fit in one pass: the sums are taken about a reference point (rx, ry, rz) close to the
+// inliers' mean (the lattice fit's), then moved to the mean (C = S - n d d^T, d the mean
+// offset; with d small against the spread, nothing cancels). valid_cells counts every valid
+// cell visited.
+inline status pca_fit_one_pass(const fit_cells& cells, const inlier_rule& in, double rx, double ry, double rz,
+                               std::int64_t min_cells, plane_fit_result& out, std::int64_t& valid_cells) noexcept {
+  std::int64_t n = 0, visited = 0;
+  double s1[3] = {0, 0, 0};
+  double s2[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  cells.for_each([&](double x, double y, double z) {
+    ++visited;
+    if (!in(x, y, z)) return;
+    ++n;
+    const double u[3] = {x - rx, y - ry, z - rz};
+    for (int r = 0; r < 3; ++r) {
+      s1[r] += u[r];
+      for (int s = r; s < 3; ++s) s2[r][s] += u[r] * u[s];
+    }
+  });
+  valid_cells = visited;
+  if (n < min_cells || n < 3) return status::not_found;
+  const double nd = static_cast<double>(n);
+  const double d[3] = {s1[0] / nd, s1[1] / nd, s1[2] / nd};
+  double c[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
   for (int r = 0; r < 3; ++r)
-    for (int s = 0; s < r; ++s) c[r][s] = c[s][r];
-  double values[3];
-  double vectors[3][3];
-  if (!sym3_eigen_jacobi(c, values, vectors)) return status::numeric_failure;
-  // The cells must span a plane: the middle eigenvalue (spread along the second axis) must not
-  // vanish against the largest.
-  if (!(values[1] > 1e-12 * values[2])) return status::numeric_failure;
-  double nx = vectors[0][0], ny = vectors[1][0], nz = vectors[2][0];
-  const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-  nx /= len;
-  ny /= len;
-  nz /= len;
-  if (nz < 0.0) {
-    nx = -nx;
-    ny = -ny;
-    nz = -nz;
-  }
-  if (nz < 1e-6) return status::numeric_failure;  // a vertical plane is no datum for a height map
-  out.plane = datum_plane{nx, ny, nz, -(nx * mx + ny * my + nz * mz)};
-  // The smallest eigenvalue is the sum of squared orthogonal distances.
-  const double ssq = values[0] > 0.0 ? values[0] : 0.0;
-  out.rms_residual_um = std::sqrt(ssq / static_cast<double>(n));
-  out.used_cells = n;
-  return status::ok;
+    for (int s = r; s < 3; ++s) c[r][s] = s2[r][s] - nd * d[r] * d[s];
+  return plane_from_moments(rx + d[0], ry + d[1], rz + d[2], c, n, out);
 }
 
 // The value v with at least half of the visited residuals (r(x,y,z), filtered by nothing) at or
@@ -338,22 +389,16 @@ double median_by_bisection(const fit_cells& cells, R&& residual, double lo, doub
   return 0.5 * (lo + hi);
 }
 
-inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect roi, bool sampled,
-                                               std::uint32_t samples, std::uint32_t seed,
-                                               const plane_fit_config& cfg) noexcept {
-  if (roi.width_cells <= 0 || roi.height_cells <= 0 || roi.x_first_cell < 0 || roi.y_first_cell < 0 ||
-      roi.x_first_cell > map.width_cells() - roi.width_cells ||
-      roi.y_first_cell > map.height_cells() - roi.height_cells)
-    return status::invalid_argument;
-  if (!(cfg.k > 0.0) || !(cfg.min_reject_um >= 0.0) || cfg.max_iterations < 1 || cfg.min_cells < 3 ||
-      (sampled && samples < 3))
-    return status::invalid_argument;
-  const fit_cells cells{&map, roi, sampled, samples, seed};
-  plane_fit_result fit{};
-  inlier_rule rule{};
-  status s = pca_fit(cells, rule, cfg.min_cells, fit);
+// The fit of the definition over `cells`: a first fit over all of them, then with robustness
+// refits under the rule from the previous fit until the inlier set stops changing or
+// max_iterations refits were made. last_rule: the rule of the returned fit; total: the cells.
+inline status robust_fit(const fit_cells& cells, const plane_fit_config& cfg, plane_fit_result& fit,
+                         inlier_rule& last_rule, std::int64_t& total) noexcept {
+  fit = plane_fit_result{};
+  last_rule = inlier_rule{};
+  status s = pca_fit(cells, last_rule, cfg.min_cells, fit);
   if (s != status::ok) return s;
-  const std::int64_t total = fit.used_cells;
+  total = fit.used_cells;
   fit.iterations = 1;
   if (cfg.robust != plane_robustness::none) {
     std::int64_t previous_used = total;
@@ -392,11 +437,72 @@ inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect r
       if (s != status::ok) return s;
       refit.iterations = fit.iterations + 1;
       fit = refit;
+      last_rule = next;
       if (fit.used_cells == previous_used) break;  // the inlier set stopped changing
       previous_used = fit.used_cells;
     }
   }
   fit.rejected_cells = total - fit.used_cells;
+  return status::ok;
+}
+
+// The lattice stride for `cfg` over `roi`: 1 (every cell) unless a robust fit over more than
+// 2 x lattice_cells cells, then the smallest s whose lattice holds at most lattice_cells cells.
+inline std::int32_t lattice_stride(cell_rect roi, const plane_fit_config& cfg) noexcept {
+  const std::int64_t cells = static_cast<std::int64_t>(roi.width_cells) * roi.height_cells;
+  if (cfg.robust == plane_robustness::none || cfg.lattice_cells == 0 ||
+      cells <= 2 * static_cast<std::int64_t>(cfg.lattice_cells))
+    return 1;
+  std::int32_t s = static_cast<std::int32_t>(std::sqrt(static_cast<double>(cells) / cfg.lattice_cells));
+  s = s < 1 ? 1 : s;
+  auto count = [&](std::int32_t st) {
+    const std::int64_t nx = (roi.width_cells - st / 2 + st - 1) / st;
+    const std::int64_t ny = (roi.height_cells - st / 2 + st - 1) / st;
+    return nx * ny;
+  };
+  while (count(s) > static_cast<std::int64_t>(cfg.lattice_cells)) ++s;
+  return s;
+}
+
+inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect roi, bool sampled,
+                                               std::uint32_t samples, std::uint32_t seed,
+                                               const plane_fit_config& cfg) noexcept {
+  if (roi.width_cells <= 0 || roi.height_cells <= 0 || roi.x_first_cell < 0 || roi.y_first_cell < 0 ||
+      roi.x_first_cell > map.width_cells() - roi.width_cells ||
+      roi.y_first_cell > map.height_cells() - roi.height_cells)
+    return status::invalid_argument;
+  if (!(cfg.k > 0.0) || !(cfg.min_reject_um >= 0.0) || cfg.max_iterations < 1 || cfg.min_cells < 3 ||
+      (sampled && samples < 3))
+    return status::invalid_argument;
+  const fit_cells cells{&map, roi, sampled, samples, seed};
+  plane_fit_result fit{};
+  inlier_rule rule{};
+  std::int64_t total = 0;
+  const std::int32_t stride = sampled ? 1 : lattice_stride(roi, cfg);
+  if (stride > 1) {
+    // Iterate on the lattice, then one fit over every valid cell with the lattice's last rule,
+    // its sums taken about the lattice plane over the ROI's centre. Should the lattice hold too
+    // few cells (a mostly empty ROI), the fit iterates over every cell instead.
+    fit_cells lattice = cells;
+    lattice.stride = stride;
+    if (robust_fit(lattice, cfg, fit, rule, total) == status::ok) {
+      const double rx = 0.5 * static_cast<double>(map.cell_x_um(roi.x_first_cell) +
+                                                   map.cell_x_um(roi.x_first_cell + roi.width_cells - 1));
+      const double ry = 0.5 * static_cast<double>(map.cell_y_um(roi.y_first_cell) +
+                                                   map.cell_y_um(roi.y_first_cell + roi.height_cells - 1));
+      const double rz = fit.plane.z_at_um(rx, ry);
+      plane_fit_result full{};
+      std::int64_t valid = 0;
+      const status s = pca_fit_one_pass(cells, rule, rx, ry, rz, cfg.min_cells, full, valid);
+      if (s != status::ok) return s;
+      full.iterations = fit.iterations + 1;
+      full.rejected_cells = valid - full.used_cells;
+      full.lattice_cells = total;
+      return full;
+    }
+  }
+  const status s = robust_fit(cells, cfg, fit, rule, total);
+  if (s != status::ok) return s;
   return fit;
 }
 
@@ -410,7 +516,9 @@ inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect r
 /// - numeric_failure: the cells are collinear, or the plane is vertical.
 /// Cost: 2 passes over the ROI per fit; the MAD option adds one pass for the residuals' range
 /// and ~2 x 3 counting passes per iteration (the medians are found by bisection, replayed ten
-/// halvings per pass from a 1024-leaf count table on the stack, 12 KB; no other storage).
+/// halvings per pass from a 1024-leaf count table on the stack, 12 KB; no other storage). A
+/// robust fit over more than 2 x cfg.lattice_cells cells iterates on a lattice of that many
+/// and makes one pass over the ROI (plane_fit_config::lattice_cells says what that changes).
 inline result<plane_fit_result> fit_datum_plane(const depth_map& map, cell_rect roi,
                                                 const plane_fit_config& cfg = plane_fit_config{}) noexcept {
   return detail::fit_plane_impl(map, roi, false, 0, 0, cfg);

@@ -279,8 +279,7 @@ inline result<local_datum_volume> local_datum_volume_in_box(const depth_map& map
     const std::int32_t x1 = static_cast<std::int32_t>(r.x_last + g >= w ? w - 1 : r.x_last + g);
     for (std::int32_t y = y0; y <= y1; ++y) {
       std::uint8_t* row = mask + static_cast<std::size_t>(y) * stride;
-      for (std::int32_t x = x0; x <= x1; ++x)
-        if (row[x] < code) row[x] = code;
+      for (std::int32_t x = x0; x <= x1; ++x) row[x] = row[x] < code ? code : row[x];  // vectorises
     }
   };
   for (std::size_t k = 0; k < run_count; ++k) {
