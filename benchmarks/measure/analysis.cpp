@@ -9,7 +9,11 @@
 // the planes' largest height difference, the rectified cells that differ, the largest relative
 // rim-volume difference and region cell-count difference.
 //
-//   bench_analysis [--quick] [--small] [--json FILE]   (--small: the 1056 x 120 map only)
+//   bench_analysis [--quick] [--small] [--no-compare] [--json FILE]
+//   (--small: the 1056 x 120 map only; --no-compare: no second table. Instructions per cell,
+//   steadier than times on a busy machine: valgrind --tool=callgrind
+//   --toggle-collect='*analyse_scan_map*' bench_analysis --quick --small --no-compare, which
+//   makes 4 analyses of 126720 cells.)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -91,7 +95,7 @@ struct case_result {
   bool ok = true;
 };
 
-case_result run_case(std::int32_t w, std::int32_t h, part_kind part, int reps) {
+case_result run_case(std::int32_t w, std::int32_t h, part_kind part, int reps, bool compare) {
   std::vector<std::int32_t> original(static_cast<std::size_t>(w) * h), work(original.size());
   draw_scan(original, w, h, part, 12345u + static_cast<std::uint64_t>(w) * 7 + static_cast<std::uint64_t>(part));
   std::unique_ptr<segmenter_type> seg(new segmenter_type());
@@ -136,7 +140,7 @@ case_result run_case(std::int32_t w, std::int32_t h, part_kind part, int reps) {
   }
   // The same analysis with the plane fit iterating over every cell (the fit of the definition,
   // and the cost of the fit before the lattice): the differences the lattice makes.
-  {
+  if (compare) {
     std::vector<std::int32_t> exact_map(original);
     std::copy(original.begin(), original.end(), work.begin());
     const depth_map lat = *depth_map::create(work.data(), w, h, w, 100, 100);
@@ -186,13 +190,15 @@ case_result run_case(std::int32_t w, std::int32_t h, part_kind part, int reps) {
 int main(int argc, char** argv) {
   bool quick = false;
   bool small = false;  // the 1056 x 120 map only (e.g. under valgrind --tool=callgrind)
+  bool compare = true;  // the second table (the fit over every cell)
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) quick = true;
     else if (std::strcmp(argv[i], "--small") == 0) small = true;
+    else if (std::strcmp(argv[i], "--no-compare") == 0) compare = false;
     else if (std::strcmp(argv[i], "--json") == 0 && i + 1 < argc) json_path = argv[++i];
     else {
-      std::fprintf(stderr, "usage: bench_analysis [--quick] [--small] [--json FILE]\n");
+      std::fprintf(stderr, "usage: bench_analysis [--quick] [--small] [--no-compare] [--json FILE]\n");
       return 2;
     }
   }
@@ -209,7 +215,7 @@ int main(int argc, char** argv) {
   for (const size_case& sc : sizes)
     for (part_kind p : parts) {
       if (small && sc.w != 1056) continue;
-      const case_result r = run_case(sc.w, sc.h, p, sc.reps);
+      const case_result r = run_case(sc.w, sc.h, p, sc.reps, compare);
       ok = ok && r.ok;
       char map_name[32];
       std::snprintf(map_name, sizeof map_name, "%d x %d", sc.w, sc.h);
@@ -243,11 +249,11 @@ int main(int argc, char** argv) {
       diffs.push_back(d);
       ok = ok && r.same_regions;
     }
-  std::printf("\nThe lattice plane fit (plane_fit_config::lattice_cells, default 4096) against the fit over every cell\n\n");
-  std::printf("%-12s %-5s %14s %14s %12s %14s %14s %8s %6s\n", "map", "part", "fit every cell", "fit lattice", "plane diff",
+  if (compare) std::printf("\nThe lattice plane fit (plane_fit_config::lattice_cells, default 4096) against the fit over every cell\n\n");
+  if (compare) std::printf("%-12s %-5s %14s %14s %12s %14s %14s %8s %6s\n", "map", "part", "fit every cell", "fit lattice", "plane diff",
               "cells differ", "max vol diff", "regions", "cells");
   for (const diff_row& d : diffs)
-    std::printf("%-12s %-5s %11.1f ns %11.1f ns %9.4f um %7zu of %-5s %13.2e %8s %6lld\n", d.map, d.part,
+    if (compare) std::printf("%-12s %-5s %11.1f ns %11.1f ns %9.4f um %7zu of %-5s %13.2e %8s %6lld\n", d.map, d.part,
                 d.r.exact_fit_ns, d.r.per_cell.fit, d.r.plane_diff_um, d.r.height_diff_cells, d.cells,
                 d.r.volume_rel_diff, d.r.same_regions ? "same" : "DIFFER", static_cast<long long>(d.r.region_cell_diff));
   if (!json_path.empty() && !json.write(json_path, "bench_analysis", {{"quick", quick ? "true" : "false"}})) {
