@@ -73,6 +73,17 @@ struct plane_fit_config {
   double min_reject_um = 2.0;   ///< the threshold is never below this (a perfect plane has MAD 0)
   int max_iterations = 10;      ///< robust refits at most; >= 1
   std::int64_t min_cells = 3;   ///< fewer valid (inlier) cells than this: not_found; >= 3
+  /// Robust fits over a ROI of more than 2 x this many cells iterate on a regular lattice of at
+  /// most this many of its cells (every s-th column of every s-th row), and only the last fit,
+  /// with the lattice's last inlier rule, runs over every valid cell (one pass, sums about the
+  /// lattice plane): the cost is ~one pass over the ROI instead of ~9 per iteration. The plane
+  /// then differs from the fit that iterates over every cell by the lattice's sampling of the
+  /// median and MAD: on maps of 10^5 to 2 x 10^6 cells (tilted datum, noise, holes, a bead or
+  /// dots) by < 0.03 um in height anywhere on the map, so < 3 % of the rectified heights differ,
+  /// by 1 um (their rounding), and rim volumes by < 6e-4 relative, a region's cell count by a
+  /// cell at the threshold (benchmarks/measure/analysis.cpp; tests/depth/plane_fit_test.cpp).
+  /// 0: iterate over every cell (the fit of the definition). fit_datum_plane_sampled ignores it.
+  std::uint32_t lattice_cells = 4096;
 };
 
 struct plane_fit_result {
@@ -80,7 +91,8 @@ struct plane_fit_result {
   double rms_residual_um = 0.0;     ///< RMS orthogonal distance of the used cells
   std::int64_t used_cells = 0;      ///< cells in the final fit (inliers)
   std::int64_t rejected_cells = 0;  ///< valid cells rejected as outliers
-  int iterations = 0;               ///< fits made (1 without robustness)
+  int iterations = 0;               ///< fits made (1 without robustness; on a lattice: its fits plus the final one)
+  std::int64_t lattice_cells = 0;   ///< valid cells of the lattice the robust fits iterated on (0: every cell)
 };
 
 namespace detail {
@@ -180,14 +192,16 @@ struct fit_cells {
   bool sampled;
   std::uint32_t samples;
   std::uint32_t seed;
+  std::int32_t stride = 1;  ///< not sampled: every stride-th cell of every stride-th row, from stride / 2
 
   template <typename F>
   void for_each(F&& f) const noexcept {
     if (!sampled) {
-      for (std::int32_t j = roi.y_first_cell; j < roi.y_first_cell + roi.height_cells; ++j) {
+      const std::int32_t s = stride, o = stride / 2;
+      for (std::int32_t j = roi.y_first_cell + o; j < roi.y_first_cell + roi.height_cells; j += s) {
         const std::int32_t* row = map->row_ptr(j);
         const double y = static_cast<double>(map->cell_y_um(j));
-        for (std::int32_t i = roi.x_first_cell; i < roi.x_first_cell + roi.width_cells; ++i)
+        for (std::int32_t i = roi.x_first_cell + o; i < roi.x_first_cell + roi.width_cells; i += s)
           if (row[i] != depth_invalid_um) f(static_cast<double>(map->cell_x_um(i)), y, static_cast<double>(row[i]));
       }
       return;
@@ -221,33 +235,13 @@ struct inlier_rule {
   }
 };
 
-// One PCA fit over the inliers. Two passes (mean, then centred covariance) so that absolute
-// coordinates of metres in um lose no precision. Returns not_found below min_cells,
-// numeric_failure for collinear cells or a vertical plane.
-inline status pca_fit(const fit_cells& cells, const inlier_rule& in, std::int64_t min_cells,
-                      plane_fit_result& out) noexcept {
-  std::int64_t n = 0;
-  double sx = 0.0, sy = 0.0, sz = 0.0;
-  cells.for_each([&](double x, double y, double z) {
-    if (!in(x, y, z)) return;
-    ++n;
-    sx += x;
-    sy += y;
-    sz += z;
-  });
-  if (n < min_cells || n < 3) return status::not_found;
-  const double mx = sx / static_cast<double>(n);
-  const double my = sy / static_cast<double>(n);
-  const double mz = sz / static_cast<double>(n);
-  double c[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-  cells.for_each([&](double x, double y, double z) {
-    if (!in(x, y, z)) return;
-    const double u[3] = {x - mx, y - my, z - mz};
-    for (int r = 0; r < 3; ++r)
-      for (int s = r; s < 3; ++s) c[r][s] += u[r] * u[s];
-  });
+// The plane through the mean (mx, my, mz) of n cells with covariance c (sums of centred
+// products). numeric_failure for collinear cells or a vertical plane.
+inline status plane_from_moments(double mx, double my, double mz, const double c_in[3][3], std::int64_t n,
+                                 plane_fit_result& out) noexcept {
+  double c[3][3];
   for (int r = 0; r < 3; ++r)
-    for (int s = 0; s < r; ++s) c[r][s] = c[s][r];
+    for (int s = 0; s < 3; ++s) c[r][s] = r <= s ? c_in[r][s] : c_in[s][r];
   double values[3];
   double vectors[3][3];
   if (!sym3_eigen_jacobi(c, values, vectors)) return status::numeric_failure;
@@ -273,36 +267,138 @@ inline status pca_fit(const fit_cells& cells, const inlier_rule& in, std::int64_
   return status::ok;
 }
 
+// One PCA fit over the inliers. Two passes (mean, then centred covariance) so that absolute
+// coordinates of metres in um lose no precision. Returns not_found below min_cells,
+// numeric_failure for collinear cells or a vertical plane.
+inline status pca_fit(const fit_cells& cells, const inlier_rule& in, std::int64_t min_cells,
+                      plane_fit_result& out) noexcept {
+  std::int64_t n = 0;
+  double sx = 0.0, sy = 0.0, sz = 0.0;
+  cells.for_each([&](double x, double y, double z) {
+    if (!in(x, y, z)) return;
+    ++n;
+    sx += x;
+    sy += y;
+    sz += z;
+  });
+  if (n < min_cells || n < 3) return status::not_found;
+  const double mx = sx / static_cast<double>(n);
+  const double my = sy / static_cast<double>(n);
+  const double mz = sz / static_cast<double>(n);
+  double c[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  cells.for_each([&](double x, double y, double z) {
+    if (!in(x, y, z)) return;
+    const double u[3] = {x - mx, y - my, z - mz};
+    for (int r = 0; r < 3; ++r)
+      for (int s = r; s < 3; ++s) c[r][s] += u[r] * u[s];
+  });
+  return plane_from_moments(mx, my, mz, c, n, out);
+}
+
+// pca_fit in one pass: the sums are taken about a reference point (rx, ry, rz) close to the
+// inliers' mean (the lattice fit's), then moved to the mean (C = S - n d d^T, d the mean
+// offset; with d small against the spread, nothing cancels). valid_cells counts every valid
+// cell visited.
+inline status pca_fit_one_pass(const fit_cells& cells, const inlier_rule& in, double rx, double ry, double rz,
+                               std::int64_t min_cells, plane_fit_result& out, std::int64_t& valid_cells) noexcept {
+  std::int64_t n = 0, visited = 0;
+  double s1[3] = {0, 0, 0};
+  double s2[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  cells.for_each([&](double x, double y, double z) {
+    ++visited;
+    if (!in(x, y, z)) return;
+    ++n;
+    const double u[3] = {x - rx, y - ry, z - rz};
+    for (int r = 0; r < 3; ++r) {
+      s1[r] += u[r];
+      for (int s = r; s < 3; ++s) s2[r][s] += u[r] * u[s];
+    }
+  });
+  valid_cells = visited;
+  if (n < min_cells || n < 3) return status::not_found;
+  const double nd = static_cast<double>(n);
+  const double d[3] = {s1[0] / nd, s1[1] / nd, s1[2] / nd};
+  double c[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  for (int r = 0; r < 3; ++r)
+    for (int s = r; s < 3; ++s) c[r][s] = s2[r][s] - nd * d[r] * d[s];
+  return plane_from_moments(rx + d[0], ry + d[1], rz + d[2], c, n, out);
+}
+
 // The value v with at least half of the visited residuals (r(x,y,z), filtered by nothing) at or
-// below it, by bisection on the value: no storage, ~50 passes. lo/hi bound the residuals.
+// below it, by bisection on the value: no storage beyond a fixed table, at most 60 halvings
+// (until hi - lo <= 1e-4). The halvings are replayed in blocks of median_levels: one pass
+// counts the residuals into the 2^median_levels leaves of the complete tree of the next
+// median_levels midpoints (each computed as 0.5 * (lo + hi), exactly as the halving will), and
+// the halvings then read the counts at or below each midpoint from the prefix sums. So the
+// result is bit for bit that of one counting pass per halving, in about a tenth of the passes.
+// lo/hi bound the residuals.
+inline constexpr int median_levels = 10;
+inline constexpr int median_leaves = 1 << median_levels;
+
+// edges[m - 1] = the midpoint of leaves [a, b) (m = (a + b) / 2) over the value range [lo, hi].
+inline void median_edges(double lo, double hi, int a, int b, double* edges) noexcept {
+  if (b - a < 2) return;
+  const int m = (a + b) / 2;
+  const double mid = 0.5 * (lo + hi);
+  edges[m - 1] = mid;
+  median_edges(lo, mid, a, m, edges);
+  median_edges(mid, hi, m, b, edges);
+}
+
 template <typename R>
 double median_by_bisection(const fit_cells& cells, R&& residual, double lo, double hi, std::int64_t n) noexcept {
   const std::int64_t half = (n + 1) / 2;
-  for (int it = 0; it < 60 && hi - lo > 1e-4; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    std::int64_t below = 0;
-    cells.for_each([&](double x, double y, double z) { below += residual(x, y, z) <= mid ? 1 : 0; });
-    if (below >= half) hi = mid; else lo = mid;
+  double edges[median_leaves - 1];
+  std::uint32_t counts[median_leaves];
+  int it = 0;
+  while (it < 60 && hi - lo > 1e-4) {
+    median_edges(lo, hi, 0, median_leaves, edges);
+    for (int b = 0; b < median_leaves; ++b) counts[b] = 0;
+    // Leaf b holds the residuals r with edges[b - 1] < r <= edges[b] (the first and last
+    // unbounded): a guess from the uniform spacing, corrected by comparisons with the edges.
+    const double span = hi - lo;
+    const double scale = static_cast<double>(median_leaves) / span;
+    cells.for_each([&](double x, double y, double z) {
+      const double r = residual(x, y, z);
+      const double t = (r - lo) * scale;
+      int b = t >= 0.0 ? (t < static_cast<double>(median_leaves - 1) ? static_cast<int>(t) : median_leaves - 1) : 0;
+      while (b > 0 && r <= edges[b - 1]) --b;
+      while (b < median_leaves - 1 && r > edges[b]) ++b;
+      ++counts[b];
+    });
+    // The halvings of this block, replayed: below_a counts the residuals <= the lower end of
+    // the current leaf range [a, e) (edges[a - 1]), so those <= a midpoint are below_a plus the
+    // leaves from a up to it.
+    std::int64_t below_a = 0;
+    int a = 0, e = median_leaves;
+    for (int level = 0; level < median_levels && it < 60 && hi - lo > 1e-4; ++level, ++it) {
+      const int m = (a + e) / 2;
+      const double mid = 0.5 * (lo + hi);  // == edges[m - 1]
+      std::int64_t below = below_a;
+      for (int b = a; b < m; ++b) below += counts[b];
+      if (below >= half) {
+        hi = mid;
+        e = m;
+      } else {
+        lo = mid;
+        a = m;
+        below_a = below;
+      }
+    }
   }
   return 0.5 * (lo + hi);
 }
 
-inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect roi, bool sampled,
-                                               std::uint32_t samples, std::uint32_t seed,
-                                               const plane_fit_config& cfg) noexcept {
-  if (roi.width_cells <= 0 || roi.height_cells <= 0 || roi.x_first_cell < 0 || roi.y_first_cell < 0 ||
-      roi.x_first_cell > map.width_cells() - roi.width_cells ||
-      roi.y_first_cell > map.height_cells() - roi.height_cells)
-    return status::invalid_argument;
-  if (!(cfg.k > 0.0) || !(cfg.min_reject_um >= 0.0) || cfg.max_iterations < 1 || cfg.min_cells < 3 ||
-      (sampled && samples < 3))
-    return status::invalid_argument;
-  const fit_cells cells{&map, roi, sampled, samples, seed};
-  plane_fit_result fit{};
-  inlier_rule rule{};
-  status s = pca_fit(cells, rule, cfg.min_cells, fit);
+// The fit of the definition over `cells`: a first fit over all of them, then with robustness
+// refits under the rule from the previous fit until the inlier set stops changing or
+// max_iterations refits were made. last_rule: the rule of the returned fit; total: the cells.
+inline status robust_fit(const fit_cells& cells, const plane_fit_config& cfg, plane_fit_result& fit,
+                         inlier_rule& last_rule, std::int64_t& total) noexcept {
+  fit = plane_fit_result{};
+  last_rule = inlier_rule{};
+  status s = pca_fit(cells, last_rule, cfg.min_cells, fit);
   if (s != status::ok) return s;
-  const std::int64_t total = fit.used_cells;
+  total = fit.used_cells;
   fit.iterations = 1;
   if (cfg.robust != plane_robustness::none) {
     std::int64_t previous_used = total;
@@ -341,11 +437,72 @@ inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect r
       if (s != status::ok) return s;
       refit.iterations = fit.iterations + 1;
       fit = refit;
+      last_rule = next;
       if (fit.used_cells == previous_used) break;  // the inlier set stopped changing
       previous_used = fit.used_cells;
     }
   }
   fit.rejected_cells = total - fit.used_cells;
+  return status::ok;
+}
+
+// The lattice stride for `cfg` over `roi`: 1 (every cell) unless a robust fit over more than
+// 2 x lattice_cells cells, then the smallest s whose lattice holds at most lattice_cells cells.
+inline std::int32_t lattice_stride(cell_rect roi, const plane_fit_config& cfg) noexcept {
+  const std::int64_t cells = static_cast<std::int64_t>(roi.width_cells) * roi.height_cells;
+  if (cfg.robust == plane_robustness::none || cfg.lattice_cells == 0 ||
+      cells <= 2 * static_cast<std::int64_t>(cfg.lattice_cells))
+    return 1;
+  std::int32_t s = static_cast<std::int32_t>(std::sqrt(static_cast<double>(cells) / cfg.lattice_cells));
+  s = s < 1 ? 1 : s;
+  auto count = [&](std::int32_t st) {
+    const std::int64_t nx = (roi.width_cells - st / 2 + st - 1) / st;
+    const std::int64_t ny = (roi.height_cells - st / 2 + st - 1) / st;
+    return nx * ny;
+  };
+  while (count(s) > static_cast<std::int64_t>(cfg.lattice_cells)) ++s;
+  return s;
+}
+
+inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect roi, bool sampled,
+                                               std::uint32_t samples, std::uint32_t seed,
+                                               const plane_fit_config& cfg) noexcept {
+  if (roi.width_cells <= 0 || roi.height_cells <= 0 || roi.x_first_cell < 0 || roi.y_first_cell < 0 ||
+      roi.x_first_cell > map.width_cells() - roi.width_cells ||
+      roi.y_first_cell > map.height_cells() - roi.height_cells)
+    return status::invalid_argument;
+  if (!(cfg.k > 0.0) || !(cfg.min_reject_um >= 0.0) || cfg.max_iterations < 1 || cfg.min_cells < 3 ||
+      (sampled && samples < 3))
+    return status::invalid_argument;
+  const fit_cells cells{&map, roi, sampled, samples, seed};
+  plane_fit_result fit{};
+  inlier_rule rule{};
+  std::int64_t total = 0;
+  const std::int32_t stride = sampled ? 1 : lattice_stride(roi, cfg);
+  if (stride > 1) {
+    // Iterate on the lattice, then one fit over every valid cell with the lattice's last rule,
+    // its sums taken about the lattice plane over the ROI's centre. Should the lattice hold too
+    // few cells (a mostly empty ROI), the fit iterates over every cell instead.
+    fit_cells lattice = cells;
+    lattice.stride = stride;
+    if (robust_fit(lattice, cfg, fit, rule, total) == status::ok) {
+      const double rx = 0.5 * static_cast<double>(map.cell_x_um(roi.x_first_cell) +
+                                                   map.cell_x_um(roi.x_first_cell + roi.width_cells - 1));
+      const double ry = 0.5 * static_cast<double>(map.cell_y_um(roi.y_first_cell) +
+                                                   map.cell_y_um(roi.y_first_cell + roi.height_cells - 1));
+      const double rz = fit.plane.z_at_um(rx, ry);
+      plane_fit_result full{};
+      std::int64_t valid = 0;
+      const status s = pca_fit_one_pass(cells, rule, rx, ry, rz, cfg.min_cells, full, valid);
+      if (s != status::ok) return s;
+      full.iterations = fit.iterations + 1;
+      full.rejected_cells = valid - full.used_cells;
+      full.lattice_cells = total;
+      return full;
+    }
+  }
+  const status s = robust_fit(cells, cfg, fit, rule, total);
+  if (s != status::ok) return s;
   return fit;
 }
 
@@ -357,8 +514,11 @@ inline result<plane_fit_result> fit_plane_impl(const depth_map& map, cell_rect r
 ///   max_iterations < 1, min_cells < 3);
 /// - not_found: fewer than min_cells valid cells (or inliers after rejection);
 /// - numeric_failure: the cells are collinear, or the plane is vertical.
-/// Cost: 2 passes over the ROI per fit; the MAD option adds ~2 x 50 counting passes per
-/// iteration (the medians are found by bisection, so no storage is needed).
+/// Cost: 2 passes over the ROI per fit; the MAD option adds one pass for the residuals' range
+/// and ~2 x 3 counting passes per iteration (the medians are found by bisection, replayed ten
+/// halvings per pass from a 1024-leaf count table on the stack, 12 KB; no other storage). A
+/// robust fit over more than 2 x cfg.lattice_cells cells iterates on a lattice of that many
+/// and makes one pass over the ROI (plane_fit_config::lattice_cells says what that changes).
 inline result<plane_fit_result> fit_datum_plane(const depth_map& map, cell_rect roi,
                                                 const plane_fit_config& cfg = plane_fit_config{}) noexcept {
   return detail::fit_plane_impl(map, roi, false, 0, 0, cfg);
