@@ -12,6 +12,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -23,6 +24,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "ridgeline/io/calib_file.hpp"
@@ -91,8 +93,10 @@ struct head_process {
   std::uint16_t port = 0;
   head_process(const std::string& dir, const std::vector<std::string>& extra) {
     const std::string ready = dir + "/ready";
+    // A scan ending while the one before is still analysed (a slow or sanitized build) waits
+    // for it while the frame queue has room, so that every scan is measured.
     std::vector<std::string> args = {RIDGELINE_HEAD_PATH, "--source", "sim", "--sim-prerender", "1", "--quiet", "1",
-                                     "--ready-file", ready};
+                                     "--ready-file", ready, "--analysis-wait-frames", "48"};
     args.insert(args.end(), extra.begin(), extra.end());
     pid = spawn(args);
     const std::int64_t end = monotonic_now_ns() + 30000 * ms;  // includes rendering one scan
@@ -106,6 +110,10 @@ struct head_process {
       if (!alive(pid)) break;
       ::usleep(20000);
     }
+    kill(pid, SIGKILL);  // the destructor does not run for a constructor that fails
+    int st = 0;
+    waitpid(pid, &st, 0);
+    pid = -1;
     FAIL("the head did not become ready");
   }
   /// SIGTERM; the exit status (0 expected).
@@ -147,6 +155,7 @@ struct stream {
   std::vector<complete_scan> scans;
   complete_scan cur;
   bool in_scan = false;
+  std::vector<complete_scan> closed;  // all profiles in, the scan-end (sent after its analysis) not yet
   std::vector<proto::profile_point> pts = std::vector<proto::profile_point>(8192);
 
   void feed(const std::uint8_t* d, std::size_t n) {
@@ -156,6 +165,7 @@ struct stream {
         const result<proto::profile_header> h = proto::decode_profile(f, pts.data(), pts.size());
         REQUIRE(h.has_value());
         if (h->flags & proto::profile_flags::scan_start) {
+          if (in_scan && !cur.sequences.empty()) closed.push_back(cur);
           cur = complete_scan{};
           in_scan = true;
         }
@@ -169,8 +179,16 @@ struct stream {
         if (in_scan && !cur.sequences.empty() && cur.sequences.front() == e->first_sequence) {
           cur.end = *e;
           scans.push_back(cur);
+          in_scan = false;
+        } else {
+          for (std::size_t k = 0; k < closed.size(); ++k)
+            if (closed[k].sequences.front() == e->first_sequence) {
+              closed[k].end = *e;
+              scans.push_back(closed[k]);
+              closed.erase(closed.begin() + static_cast<std::ptrdiff_t>(k));
+              break;
+            }
         }
-        in_scan = false;
       }
       frames.push_back(std::move(r));
     });
@@ -451,9 +469,145 @@ TEST_CASE("head: bad commands get an error reply and change nothing") {
   REQUIRE(pump_until([&] { c.pump(); }, [&] { return replies().size() > probes.size(); }, 10000));
   CHECK(replies().back().code == proto::reply_code::ok);
   const std::size_t mark2 = c.s.frames.size();
-  REQUIRE(pump_until([&] { c.pump(); }, [&] { return exposures_after(mark2).size() >= 5; }, 10000));
-  for (std::uint32_t e : exposures_after(mark2)) CHECK(e == 700);
+  // Frames captured before the command and still queued keep the exposure they were taken
+  // with (at most the frame queue's 64); from the first at 700 us on, every one is.
+  REQUIRE(pump_until([&] { c.pump(); },
+                     [&] {
+                       const std::vector<std::uint32_t> e = exposures_after(mark2);
+                       return std::count(e.begin(), e.end(), 700u) >= 5;
+                     },
+                     10000));
+  const std::vector<std::uint32_t> after = exposures_after(mark2);
+  const auto first700 = std::find(after.begin(), after.end(), 700u);
+  CHECK(first700 - after.begin() <= 64);
+  for (auto it = after.begin(); it != first700; ++it) CHECK(*it == 1000);
+  for (auto it = first700; it != after.end(); ++it) CHECK(*it == 700);
   CHECK(h.stop() == 0);
+}
+
+/// A head started stopped, started by a command once the client is in, run to its end
+/// (--max-scans): everything it sent, and its last health message (sent at its exit).
+struct whole_run {
+  stream s;
+  proto::health_message health{};
+  std::size_t health_messages = 0;
+  int rc = -1;
+};
+
+whole_run run_whole(const std::string& dir, std::vector<std::string> extra) {
+  extra.insert(extra.end(), {"--tcp", "127.0.0.1:0", "--stopped", "1"});
+  head_process h(dir, extra);
+  tcp_reader c;
+  c.connect(h.port);
+  const bytes start = command_frame({1, 0, 0x01, 0});
+  REQUIRE(c.c.send_all(start.data(), start.size(), 2000 * ms) == status::ok);
+  whole_run out;
+  const bool ended = pump_until([&] { c.pump(); }, [&] { return !alive(h.pid) || c.c.disconnected(); }, 120000);
+  REQUIRE(ended);
+  out.rc = wait_exit(h.pid, 15000);
+  h.pid = -1;
+  c.pump();
+  for (const frame_rec& f : c.s.frames)
+    if (f.type == proto::message_type::health) {
+      const result<proto::health_message> hm = proto::decode_health(f.payload(), f.payload_bytes());
+      REQUIRE(hm.has_value());
+      out.health = *hm;
+      ++out.health_messages;
+    }
+  out.s = std::move(c.s);
+  return out;
+}
+
+/// Profiles received, and the sum of their dropped_frames_before.
+std::pair<std::uint64_t, std::uint64_t> profiles_and_lost(const stream& s) {
+  std::vector<proto::profile_point> pts(8192);
+  std::uint64_t n = 0, lost = 0;
+  for (const frame_rec& f : s.frames)
+    if (f.type == proto::message_type::profile) {
+      const result<proto::profile_header> h = proto::decode_profile(f.payload(), f.payload_bytes(), pts.data(), pts.size());
+      REQUIRE(h.has_value());
+      ++n;
+      lost += h->dropped_frames_before;
+    }
+  return {n, lost};
+}
+
+TEST_CASE("head: a one-frame queue and a fast trigger drop frames; every frame is counted, the balance holds") {
+  const std::string dir = work_dir("balance");
+  // 10 kHz asked, the chain takes longer than 100 us: the processing is behind, the one-slot
+  // queue is often full and the acquisition drops frames (it does not wait).
+  const whole_run r = run_whole(dir, {"--period-us", "100", "--frame-queue", "1", "--max-scans", "3",
+                                      "--analysis-wait-frames", "0", "--health-ms", "100"});
+  CHECK(r.rc == 0);
+  REQUIRE(r.health_messages >= 1);
+  const proto::health_message& h = r.health;
+  const std::uint64_t fps = 120;  // the straight bead's scan
+  CHECK(h.frames_captured == 3 * fps);  // three whole scans captured, lost frames included
+  CHECK(h.balanced());
+  CHECK(h.frames_in_flight() == 0);
+  CHECK(h.dropped_queue_full > 0);
+  CHECK(h.frame_queue_capacity == 1);
+  CHECK(h.frames_captured == h.frames_processed + h.frames_dropped);
+  CHECK(h.frames_queued == h.frames_processed + h.dropped_chain + h.dropped_unsent);
+  CHECK(h.frames_captured == h.frames_queued + h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  // The receiver's own count: a profile per queued frame, and the frames the profiles say were
+  // lost before them are the acquisition's drops (the last scan's lost tail excepted).
+  const auto [profiles, lost] = profiles_and_lost(r.s);
+  CHECK(profiles == h.frames_queued);
+  CHECK(lost <= h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  // The frames lost after the last queued one are in no profile: they are the last
+  // sequences of the three scans' range that no profile carries.
+  std::uint32_t last_sequence = 0;
+  {
+    std::vector<proto::profile_point> pts(8192);
+    for (const frame_rec& f : r.s.frames)
+      if (f.type == proto::message_type::profile) {
+        const result<proto::profile_header> ph = proto::decode_profile(f.payload(), f.payload_bytes(), pts.data(), pts.size());
+        REQUIRE(ph.has_value());
+        last_sequence = std::max(last_sequence, ph->sequence);
+      }
+  }
+  CHECK(lost + (3 * fps - 1 - last_sequence) == h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
+  // Every scan with a frame processed ended (measured or not); a scan lost whole is in no
+  // message but its frames are counted.
+  std::size_t ends = 0;
+  for (const frame_rec& f : r.s.frames) ends += f.type == proto::message_type::scan_end;
+  CHECK(ends >= 1);
+  CHECK(ends == h.scans_measured + h.scans_unmeasured);
+}
+
+TEST_CASE("head: no frame is lost while the end-of-scan analysis runs") {
+  const std::string dir = work_dir("no_loss");
+  // 250 Hz: the chain keeps up (also in a sanitized build); each scan's analysis (about
+  // 100 ms, 25 frames) runs while the next scan is captured, and the processing never waits.
+  const whole_run r = run_whole(dir, {"--period-us", "4000", "--max-scans", "3", "--analysis-wait-frames", "0"});
+  CHECK(r.rc == 0);
+  REQUIRE(r.health_messages >= 1);
+  const proto::health_message& h = r.health;
+  CHECK(h.frames_captured == 360);
+  CHECK(h.frames_dropped == 0);
+  CHECK(h.balanced());
+  CHECK(h.frames_processed == 360);
+  // The scans: every sequence.
+  REQUIRE(r.s.scans.size() == 3);
+  for (const complete_scan& sc : r.s.scans) check_scan_whole(sc);
+  std::size_t scan1_profiles_before_end0 = 0;
+  std::vector<proto::profile_point> pts(8192);
+  for (const frame_rec& f : r.s.frames) {
+    if (f.type == proto::message_type::scan_end) {
+      const result<proto::scan_end_message> e = proto::decode_scan_end(f.payload(), f.payload_bytes());
+      REQUIRE(e.has_value());
+      if (e->scan_id == 0) break;
+    } else if (f.type == proto::message_type::profile) {
+      const result<proto::profile_header> ph = proto::decode_profile(f.payload(), f.payload_bytes(), pts.data(), pts.size());
+      REQUIRE(ph.has_value());
+      if (ph->sequence >= 120) ++scan1_profiles_before_end0;
+    }
+  }
+  // Whether the analysis outlasted the first frames of the next scan depends on its speed (a
+  // few ms since the analysis work): only reported. The session test holds an analysis while
+  // the next scan's frames go through (scan_session_test.cpp).
+  MESSAGE("profiles of scan 1 before scan 0's end: " << scan1_profiles_before_end0);
 }
 
 std::string read_text(const std::string& path) {
