@@ -16,6 +16,8 @@
 #include "scan_session.hpp"
 #include "sources.hpp"
 #include "trigger.hpp"
+#include "web_server.hpp"
+#include "web_store.hpp"
 
 namespace ridgeline::head {
 
@@ -31,6 +33,8 @@ struct head::impl final : command_handler {
   trigger_scheduler trigger;
   scan_session session;
   links link;
+  web_store web;      // the web page's snapshots and command mailbox (--http)
+  web_server http;
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
@@ -103,6 +107,12 @@ io::outcome head::impl::setup(const head_options& o) {
 
   // Links.
   if (io::outcome e = link.open(o, *this); !e.ok()) return e;
+  if (!o.http.empty()) {
+    web.open(max_line_points, static_cast<std::size_t>(sc.map_width_cells) * static_cast<std::size_t>(frames_per_scan), 64);
+    web.publish_settings(settings, limits);
+    session.set_web_store(&web);
+    if (io::outcome e = http.open(o.http, web); !e.ok()) return e;
+  }
   if (const status st = source->start(); st != status::ok)
     return io::outcome::failure(st, "the source did not start: " + std::string(source->last_error()));
   start_ns = monotonic_now_ns();
@@ -163,12 +173,15 @@ void head::impl::send_health(std::int64_t now) {
     send_all(buf, *n);
     ++counters.health_sent;
   }
+  web.publish_health(h, counters);
 }
 
 std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply,
                                std::size_t capacity) {
   command_context c{settings, limits, session, *source, trigger, cal_blob, sizeof cal_blob, opt.serial_number, counters};
-  return ridgeline::head::handle_command(c, payload, bytes, reply, capacity);
+  const std::size_t n = ridgeline::head::handle_command(c, payload, bytes, reply, capacity);
+  web.publish_settings(settings, limits);  // from any link: the page shows what the head has
+  return n;
 }
 
 head::head() : impl_(std::make_unique<impl>()) {}
@@ -201,14 +214,18 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     }
     wait = std::min(wait, std::max<std::int64_t>(s.next_health_ns - now, 0));
     s.link.service(wait);
+    s.web.serve(s);  // a command from the web page, through handle() like the links'
   }
   // Shutdown: the queues get a bounded time to drain.
+  s.web.close();
+  s.http.close();
   (void)s.source->stop();
   s.link.flush_and_close(flush_timeout_ms);
   return s.device_failed ? 1 : 0;
 }
 
 std::uint16_t head::tcp_port() const noexcept { return impl_->link.tcp_port(); }
+std::uint16_t head::http_port() const noexcept { return impl_->http.port(); }
 const head_counters& head::counters() const noexcept { return impl_->counters; }
 double head::true_volume_mm3() const noexcept { return impl_->sim ? impl_->sim->true_volume_mm3() : 0.0; }
 std::int32_t head::scan_frames() const noexcept { return impl_->frames_per_scan; }

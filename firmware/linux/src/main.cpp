@@ -82,13 +82,15 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (!opt.quiet)
-    std::fprintf(stderr, "ridgeline-head: source %s, %d frames per scan%s%s%s\n", opt.source.c_str(), h.scan_frames(),
+    std::fprintf(stderr, "ridgeline-head: source %s, %d frames per scan%s%s%s%s\n", opt.source.c_str(), h.scan_frames(),
                  opt.tcp.empty() ? "" : (", tcp port " + std::to_string(h.tcp_port())).c_str(),
+                 opt.http.empty() ? "" : (", web page on port " + std::to_string(h.http_port())).c_str(),
                  opt.serial.empty() ? "" : ", serial ", opt.serial.c_str());
   if (!opt.ready_file.empty()) {
     const std::string tmp = opt.ready_file + ".tmp";
     std::FILE* f = std::fopen(tmp.c_str(), "w");
     if (f == nullptr || std::fprintf(f, "tcp_port=%u\n", static_cast<unsigned>(h.tcp_port())) < 0 ||
+        (!opt.http.empty() && std::fprintf(f, "http_port=%u\n", static_cast<unsigned>(h.http_port())) < 0) ||
         std::fclose(f) != 0 || std::rename(tmp.c_str(), opt.ready_file.c_str()) != 0) {
       std::fprintf(stderr, "ridgeline-head: %s: cannot be written\n", opt.ready_file.c_str());
       return 1;

@@ -87,11 +87,11 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "sim-reflection") return dbl_opt(0.0, 1.0, o.sim_reflection);
   if (key == "sim-seed") return int_opt(0, INT64_MAX, o.sim_seed);
   if (key == "sim-prerender") return bool_opt(o.sim_prerender);
-  if (key == "tcp") {
+  if (key == "tcp" || key == "http") {
     const std::size_t c = value.rfind(':');
     if (c == std::string::npos || c == 0 || !parse_i64(value.substr(c + 1), 0, 65535, i))
       return bad(key, "HOST:PORT (IPv4 dotted quad, port 0..65535)", value);
-    o.tcp = value;
+    (key == "tcp" ? o.tcp : o.http) = value;
     return {};
   }
   if (key == "serial") {
@@ -197,6 +197,9 @@ const char* usage_text() noexcept {
          "\n"
          "  --source S          sim (default) | v4l2:/dev/videoN (8-bit GREY) | folder:DIR (frame_<n>.pgm)\n"
          "  --tcp HOST:PORT     listen for clients (PORT 0: an ephemeral port, see --ready-file)\n"
+         "  --http HOST:PORT    serve the web page (live profile, last scan's map and results, health,\n"
+         "                      settings; firmware/linux/README.md) (PORT 0: ephemeral; default off;\n"
+         "                      refused when built with RIDGELINE_HEAD_WEB=OFF)\n"
          "  --serial DEVICE     stream on a serial port or pty slave too (both may be active)\n"
          "  --baud N            serial baud rate (default 115200)\n"
          "  --calib FILE        calibration JSON or blob (default for sim: the simulator's exact one)\n"
@@ -235,7 +238,7 @@ const char* usage_text() noexcept {
          "  --serial-number N   reported by read_version (default 1)\n"
          "  --stopped B         start stopped, wait for a start command (default off)\n"
          "  --max-scans N       exit 0 after N scans (default 0: run until stopped)\n"
-         "  --ready-file FILE   written with 'tcp_port=N' once the head is listening\n"
+         "  --ready-file FILE   written with 'tcp_port=N' (and 'http_port=N') once the head is listening\n"
          "  --quiet B           no line per scan on stderr\n"
          "\n"
          "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";

@@ -10,6 +10,7 @@
 #include "ridgeline/proto/profile_encoder.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
+#include "web_store.hpp"
 
 namespace ridgeline::head {
 namespace {
@@ -17,7 +18,7 @@ namespace {
 using port::monotonic_now_ns;
 
 constexpr std::int32_t max_line_px = 2048;
-constexpr std::size_t max_lines = 4096;
+constexpr std::size_t max_lines = max_line_points;
 constexpr std::size_t max_width_cells = static_cast<std::size_t>(max_map_width_cells);
 constexpr std::size_t max_regions = 64;
 
@@ -177,6 +178,7 @@ result<frame_outcome> scan_session::push_frame(image_view<std::uint8_t> frame, c
     ++counters.profiles_sent;
     counters.profile_bytes += *enc;
     pending_dropped_ = 0;
+    if (web_ != nullptr) web_->publish_profile(h, s.sent.data(), n, counters);
   }
   const std::int64_t t3 = monotonic_now_ns();
   counters.send_ns += t3 - t2;
@@ -241,6 +243,9 @@ void scan_session::end_scan() noexcept {
   }
   const result<std::size_t> n = proto::encode_scan_end(e, s.tx.data(), s.tx.size());
   if (n) (void)sink_->send_frame(s.tx.data(), *n);
+  if (web_ != nullptr)  // the map after finish(): heights above the datum when it was measured
+    web_->publish_scan(e.scan_id, e.frame_count, r.has_value(), (e.flags & proto::scan_end_flags::measured) != 0,
+                       s.cfg.true_volume_mm3, s.chain.map(), s.wire_regions, r ? r->regions_written : 0);
   ++counters.scans_completed;
   counters.finish_ns += monotonic_now_ns() - t0;
   if (!s.cfg.quiet) {

@@ -7,6 +7,7 @@
 #ifndef RIDGELINE_HEAD_SCAN_SESSION_HPP
 #define RIDGELINE_HEAD_SCAN_SESSION_HPP
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -25,6 +26,10 @@ namespace ridgeline::head {
 
 /// The widest depth map a session holds, cells.
 inline constexpr std::int32_t max_map_width_cells = 2048;
+/// The most points of one profile (one per image line).
+inline constexpr std::size_t max_line_points = 4096;
+
+class web_store;
 
 /// What a scan session measures and how it places the profiles.
 struct scan_session_config {
@@ -102,6 +107,8 @@ class scan_session {
   /// Keeps a copy of each scan's map as built, before levelling (head::keep_built_maps).
   void keep_built_maps(bool on) noexcept { keep_built_ = on; }
   const depth_map& built_map() const noexcept { return built_map_; }
+  /// Publishes each profile and each scan's map and results there too (the web page).
+  void set_web_store(web_store* w) noexcept { web_ = w; }
 
  private:
   void end_scan() noexcept;
@@ -113,6 +120,7 @@ class scan_session {
   bool keep_built_ = false;
   std::uint64_t pending_dropped_ = 0;
   depth_map built_map_{};
+  web_store* web_ = nullptr;
 };
 
 }  // namespace ridgeline::head

@@ -49,6 +49,7 @@ struct head_options {
   std::uint64_t sim_seed = 1;           ///< sim-seed: noise seed of scan 0 (scan k: seed + k)
   bool sim_prerender = false;           ///< sim-prerender: render one scan at start and replay it
   std::string tcp;                      ///< tcp: HOST:PORT to listen on (PORT 0: ephemeral); empty: none
+  std::string http;                     ///< http: HOST:PORT of the web page (PORT 0: ephemeral); empty: none
   std::string serial;                   ///< serial: a tty or pty slave; empty: none
   std::uint32_t baud = 115200;          ///< baud
   std::string calib_path;               ///< calib: calibration JSON or blob (default for sim: its exact one)
@@ -73,7 +74,7 @@ struct head_options {
   std::uint32_t serial_number = 1;      ///< serial-number (read_version)
   bool start_stopped = false;           ///< stopped: wait for a start command
   std::int64_t max_scans = 0;           ///< max-scans: exit after this many scans (0: run until stopped)
-  std::string ready_file;               ///< ready-file: written ("tcp_port=N") once listening
+  std::string ready_file;               ///< ready-file: written ("tcp_port=N", "http_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
 };
 
@@ -122,6 +123,8 @@ class head {
 
   /// The TCP port bound (0 without TCP).
   std::uint16_t tcp_port() const noexcept;
+  /// The web page's port bound (0 without --http).
+  std::uint16_t http_port() const noexcept;
   const head_counters& counters() const noexcept;
   /// The simulator's exact volume of one scan's part, mm^3 (0 for other sources).
   double true_volume_mm3() const noexcept;
