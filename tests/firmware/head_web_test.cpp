@@ -235,13 +235,50 @@ struct wire_client {
 
 #if RIDGELINE_HEAD_WEB
 
-TEST_CASE("head --http: a setting posted to the page is what the wire protocol reports, and the reverse") {
+TEST_CASE("head --http: the page's data are the wire's; a setting posted to the page is what the wire reports, and the reverse") {
   const std::string dir = work_dir("web_commands");
-  web_head h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "4000", "--exposure-us", "1000"});
+  web_head h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "3000", "--exposure-us", "1000"});
   wire_client w;
   w.connect(h.tcp_port);
-  REQUIRE(w.pump_until([&] { return w.profiles.size() >= 3; }, 10000));
-  for (const proto::profile_header& p : w.profiles) CHECK(p.exposure_us == 1000);
+  // Two scan-ends on the wire: the second's measurement is whole (the first may have been joined late).
+  REQUIRE(w.pump_until([&] { return w.scan_ends.size() >= 2; }, 30000));
+  const proto::scan_end_message e = w.scan_ends.back();
+  const std::vector<proto::region_measurement> regions = w.last_regions;
+  REQUIRE(!regions.empty());
+  // The page's last scan may already be a later one; with a replayed scan every scan measures the
+  // same, but its id must be at least the wire's.
+  const http_response s = http(h.http_port, "GET", "/api/scan");
+  REQUIRE(s.status == 200);
+  CHECK(json_number(s.body, "scan_id") >= e.scan_id);
+  CHECK(json_number(s.body, "width_cells") == e.map_width_cells);
+  CHECK(json_number(s.body, "height_cells") == e.map_height_cells);
+  CHECK(json_number(s.body, "volume_mm3") == doctest::Approx(static_cast<double>(regions[0].volume_um3) / 1e9).epsilon(1e-3));
+  CHECK(json_number(s.body, "area_mm2") == doctest::Approx(static_cast<double>(regions[0].area_um2) / 1e6).epsilon(1e-3));
+  CHECK(json_number(s.body, "max_height_mm") == doctest::Approx(regions[0].max_height_um / 1000.0).epsilon(1e-3));
+  CHECK(json_number(s.body, "z_max_mm") >= json_number(s.body, "max_height_mm"));
+  const http_response m = http(h.http_port, "GET", "/api/scan/map");
+  REQUIRE(m.status == 200);
+  CHECK(m.content_type == "application/octet-stream");
+  CHECK(m.body.size() == std::size_t{4} * e.map_width_cells * e.map_height_cells);
+  // The profile: as many points as the wire's profiles have, and valid ones among them.
+  const http_response p = http(h.http_port, "GET", "/api/profile");
+  REQUIRE(p.status == 200);
+  CHECK(json_number(p.body, "points") == w.profiles.back().point_count);
+  CHECK(json_number(p.body, "sequence") >= w.profiles.front().sequence);
+  CHECK(p.body.find("\"z_mm\": [") != std::string::npos);
+  // The pages, built into the firmware.
+  const http_response index = http(h.http_port, "GET", "/");
+  REQUIRE(index.status == 200);
+  CHECK(index.content_type.rfind("text/html", 0) == 0);
+  CHECK(index.body.find("/app.js") != std::string::npos);
+  CHECK(http(h.http_port, "GET", "/app.js").content_type.rfind("text/javascript", 0) == 0);
+  CHECK(http(h.http_port, "GET", "/style.css").content_type.rfind("text/css", 0) == 0);
+  const http_response health = http(h.http_port, "GET", "/api/health");
+  CHECK(json_number(health.body, "frames_captured") > 0);
+  CHECK(json_number(health.body, "profiles_sent") > 0);
+
+  // The settings: exposure, stop and start over HTTP, a threshold over the wire and HTTP.
+  for (const proto::profile_header& ph : w.profiles) CHECK(ph.exposure_us == 1000);
 
   // Exposure over HTTP: the reply's settings, then every later profile on the wire.
   const http_response r = http(h.http_port, "POST", "/api/command", R"({"command": "set_exposure", "exposure_us": 2345})");
@@ -290,50 +327,6 @@ TEST_CASE("head --http: a setting posted to the page is what the wire protocol r
   REQUIRE(v.status == 200);
   CHECK(v.body.find("\"firmware\": \"0.1.0\"") != std::string::npos);
   REQUIRE(w.pump_until([&] { return json_number(http(h.http_port, "GET", "/api/health").body, "commands") >= 6; }, 3000));
-  CHECK(h.stop() == 0);
-}
-
-TEST_CASE("head --http: the page's scan and profile are the wire's, the map has the scan's size") {
-  const std::string dir = work_dir("web_data");
-  web_head h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "2000"});
-  wire_client w;
-  w.connect(h.tcp_port);
-  // Two scan-ends on the wire: the second's measurement is whole (the first may have been joined late).
-  REQUIRE(w.pump_until([&] { return w.scan_ends.size() >= 2; }, 30000));
-  const proto::scan_end_message e = w.scan_ends.back();
-  const std::vector<proto::region_measurement> regions = w.last_regions;
-  REQUIRE(!regions.empty());
-  // The page's last scan may already be a later one; with a replayed scan every scan measures the
-  // same, but its id must be at least the wire's.
-  const http_response s = http(h.http_port, "GET", "/api/scan");
-  REQUIRE(s.status == 200);
-  CHECK(json_number(s.body, "scan_id") >= e.scan_id);
-  CHECK(json_number(s.body, "width_cells") == e.map_width_cells);
-  CHECK(json_number(s.body, "height_cells") == e.map_height_cells);
-  CHECK(json_number(s.body, "volume_mm3") == doctest::Approx(static_cast<double>(regions[0].volume_um3) / 1e9).epsilon(1e-3));
-  CHECK(json_number(s.body, "area_mm2") == doctest::Approx(static_cast<double>(regions[0].area_um2) / 1e6).epsilon(1e-3));
-  CHECK(json_number(s.body, "max_height_mm") == doctest::Approx(regions[0].max_height_um / 1000.0).epsilon(1e-3));
-  CHECK(json_number(s.body, "z_max_mm") >= json_number(s.body, "max_height_mm"));
-  const http_response m = http(h.http_port, "GET", "/api/scan/map");
-  REQUIRE(m.status == 200);
-  CHECK(m.content_type == "application/octet-stream");
-  CHECK(m.body.size() == std::size_t{4} * e.map_width_cells * e.map_height_cells);
-  // The profile: as many points as the wire's profiles have, and valid ones among them.
-  const http_response p = http(h.http_port, "GET", "/api/profile");
-  REQUIRE(p.status == 200);
-  CHECK(json_number(p.body, "points") == w.profiles.back().point_count);
-  CHECK(json_number(p.body, "sequence") >= w.profiles.front().sequence);
-  CHECK(p.body.find("\"z_mm\": [") != std::string::npos);
-  // The pages, built into the firmware.
-  const http_response index = http(h.http_port, "GET", "/");
-  REQUIRE(index.status == 200);
-  CHECK(index.content_type.rfind("text/html", 0) == 0);
-  CHECK(index.body.find("/app.js") != std::string::npos);
-  CHECK(http(h.http_port, "GET", "/app.js").content_type.rfind("text/javascript", 0) == 0);
-  CHECK(http(h.http_port, "GET", "/style.css").content_type.rfind("text/css", 0) == 0);
-  const http_response health = http(h.http_port, "GET", "/api/health");
-  CHECK(json_number(health.body, "frames_captured") > 0);
-  CHECK(json_number(health.body, "profiles_sent") > 0);
   CHECK(h.stop() == 0);
 }
 
@@ -401,12 +394,12 @@ TEST_CASE("head --http: bad requests get a 4xx with a sentence and change nothin
 
 #else
 
-TEST_CASE("head built without the web page: --http is refused with a sentence saying so") {
+TEST_CASE("head built without the web page: --http is a usage error with a sentence saying so") {
   const std::string dir = work_dir("web_off");
   const std::string err = dir + "/stderr.txt";
-  const std::string cmd = std::string(RIDGELINE_HEAD_PATH) + " --source sim --sim-prerender 1 --http 127.0.0.1:0 2> " + err;
+  const std::string cmd = std::string(RIDGELINE_HEAD_PATH) + " --source sim --http 127.0.0.1:0 2> " + err;
   const int rc = std::system(cmd.c_str());
-  CHECK(WEXITSTATUS(rc) == 1);
+  CHECK(WEXITSTATUS(rc) == 2);
   std::ifstream in(err);
   std::ostringstream s;
   s << in.rdbuf();

@@ -7,6 +7,7 @@
 #include "ridgeline/head/head.hpp"
 #include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/sim/scan_part.hpp"
+#include "web_server.hpp"
 
 namespace ridgeline::head {
 namespace {
@@ -91,6 +92,9 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
     const std::size_t c = value.rfind(':');
     if (c == std::string::npos || c == 0 || !parse_i64(value.substr(c + 1), 0, 65535, i))
       return bad(key, "HOST:PORT (IPv4 dotted quad, port 0..65535)", value);
+    if (key == "http" && !web_page_built())
+      return io::outcome::failure(status::unsupported, "http: this ridgeline-head was built without the web page "
+                                                       "(RIDGELINE_HEAD_WEB=OFF: libmicrohttpd-dev, scripts/setup-deps)");
     (key == "tcp" ? o.tcp : o.http) = value;
     return {};
   }
