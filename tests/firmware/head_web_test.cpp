@@ -27,9 +27,13 @@
 #include <string>
 #include <vector>
 
+#include <atomic>
+#include <thread>
+
 #include "ridgeline/port/interfaces.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/proto/protocol.hpp"
+#include "web_store.hpp"
 
 extern char** environ;
 
@@ -232,6 +236,116 @@ struct wire_client {
     REQUIRE(c.send_all(f, *n, 2000 * ms) == status::ok);
   }
 };
+
+/// A handler that answers every payload with a frame holding the payload reversed (so a reply
+/// can be matched to its command), on the "head's" thread.
+struct echo_handler final : head::command_handler {
+  std::thread::id thread;
+  bool wrong_thread = false;
+  std::size_t handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply, std::size_t capacity) override {
+    if (std::this_thread::get_id() != thread) wrong_thread = true;
+    std::uint8_t rev[64];
+    for (std::size_t i = 0; i < bytes; ++i) rev[i] = payload[bytes - 1 - i];
+    const result<std::size_t> n = proto::encode_frame(proto::message_type::reply, rev, bytes, reply, capacity);
+    return n ? *n : 0;
+  }
+};
+
+TEST_CASE("web store: snapshots are never torn, every command gets its own reply on the head's thread, skips are counted") {
+  head::web_store store;
+  constexpr std::size_t points = 640;
+  store.open(points, 64 * 32, 4);
+  echo_handler handler;
+  std::atomic<bool> done{false};
+  std::uint64_t published = 0;
+  std::thread head_thread([&] {
+    handler.thread = std::this_thread::get_id();
+    std::vector<profile_point_um> pts(points);
+    std::vector<std::int32_t> cells(64 * 32);
+    head::head_counters c;
+    for (std::uint32_t k = 0; !done.load(); ++k) {
+      // Every point of profile k says k: a reader that sees two values saw a torn copy.
+      for (std::size_t i = 0; i < points; ++i) pts[i] = {static_cast<std::int32_t>(k), static_cast<std::int32_t>(2 * k)};
+      proto::profile_header h;
+      h.sequence = k;
+      c.frames = k + 1;
+      store.publish_profile(h, pts.data(), points - (k % 7), c);
+      ++published;
+      if (k % 50 == 0) {
+        std::fill(cells.begin(), cells.end(), static_cast<std::int32_t>(k));
+        const depth_map m = *depth_map::create(cells.data(), 64, 32, 64, 100, 200, 0, 0);
+        proto::region_measurement r;
+        r.region_id = static_cast<std::uint16_t>(k);
+        store.publish_scan(k, 32, true, true, -1.0, m, &r, 1);
+      }
+      store.serve(handler);
+    }
+    store.close();
+  });
+  head::web_profile p;
+  head::web_scan sc;
+  int torn = 0, bad_replies = 0, ok = 0;
+  for (int round = 0; round < 300; ++round) {
+    store.copy_profile(p);
+    if (p.present) {
+      CHECK(p.points.size() == points - (p.sequence % 7));
+      for (const profile_point_um& q : p.points)
+        if (q.x_um != static_cast<std::int32_t>(p.sequence) || q.z_um != 2 * q.x_um) ++torn;
+    }
+    store.copy_scan(sc, true);
+    if (sc.present) {
+      CHECK(sc.cells.size() == std::size_t{64} * 32);
+      for (const std::int32_t v : sc.cells)
+        if (v != static_cast<std::int32_t>(sc.scan_id)) ++torn;
+      CHECK(sc.regions.size() == 1);
+      if (!sc.regions.empty()) CHECK(sc.regions[0].region_id == static_cast<std::uint16_t>(sc.scan_id));
+    }
+    const std::uint8_t cmd[4] = {static_cast<std::uint8_t>(round), 1, 2, static_cast<std::uint8_t>(round >> 8)};
+    std::uint8_t reply[128];
+    std::size_t n = 0;
+    REQUIRE(store.submit(cmd, sizeof cmd, reply, sizeof reply, n, 2000) == head::web_submit::ok);
+    proto::frame_decoder<128> dec;
+    bool matched = false;
+    dec.feed(reply, n, [&](const proto::frame_view& f) {
+      matched = f.payload_bytes == 4 && f.payload[0] == cmd[3] && f.payload[3] == cmd[0];
+    });
+    if (matched) ++ok; else ++bad_replies;
+  }
+  done.store(true);
+  head_thread.join();
+  CHECK(torn == 0);
+  CHECK(bad_replies == 0);
+  CHECK(ok == 300);
+  CHECK_FALSE(handler.wrong_thread);
+  const head::web_health hl = store.health();
+  CHECK(hl.profiles_published + hl.profiles_skipped == published);
+  CHECK(hl.web_commands == 300);
+  CHECK(hl.web_commands_timed_out == 0);
+  // After close() a submit returns at once, without the head.
+  std::uint8_t reply[16];
+  std::size_t n = 0;
+  const std::uint8_t cmd[4] = {1, 0, 1, 0};
+  CHECK(store.submit(cmd, sizeof cmd, reply, sizeof reply, n, 2000) == head::web_submit::closed);
+}
+
+TEST_CASE("web store: a command the head does not take in time is withdrawn, not run later") {
+  head::web_store store;
+  store.open(16, 16, 1);
+  echo_handler handler;
+  handler.thread = std::this_thread::get_id();
+  const std::uint8_t cmd[4] = {9, 0, 1, 0};
+  std::uint8_t reply[64];
+  std::size_t n = 0;
+  CHECK(store.submit(cmd, sizeof cmd, reply, sizeof reply, n, 50) == head::web_submit::timed_out);
+  CHECK(n == 0);
+  struct counting final : head::command_handler {
+    int calls = 0;
+    std::size_t handle(const std::uint8_t*, std::size_t, std::uint8_t*, std::size_t) override { return ++calls, 0; }
+  } later;
+  store.serve(later);
+  CHECK(later.calls == 0);
+  CHECK(store.health().web_commands_timed_out == 1);
+}
 
 #if RIDGELINE_HEAD_WEB
 
