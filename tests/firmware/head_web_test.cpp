@@ -392,23 +392,21 @@ TEST_CASE("head --http: the page's data are the wire's; a setting posted to the 
   CHECK(json_number(health.body, "profiles_sent") > 0);
 
   // The settings: exposure, stop and start over HTTP, a threshold over the wire and HTTP.
-  for (const proto::profile_header& ph : w.profiles) CHECK(ph.exposure_us == 1000);
-
   // Exposure over HTTP: the reply's settings, then every later profile on the wire.
   const http_response r = http(h.http_port, "POST", "/api/command", R"({"command": "set_exposure", "exposure_us": 2345})");
   REQUIRE(r.status == 200);
   CHECK(r.content_type == "application/json");
   CHECK(json_number(r.body, "exposure_us") == 2345);
-  const std::size_t mark = w.profiles.size();
-  REQUIRE(w.pump_until([&] { return w.profiles.size() >= mark + 20; }, 10000));
-  // The profiles queued before the command may still say 1000; from the first 2345 on, all do.
-  std::size_t first = w.profiles.size();
-  for (std::size_t i = 0; i < w.profiles.size(); ++i)
-    if (w.profiles[i].exposure_us == 2345) {
-      first = i;
-      break;
-    }
-  REQUIRE(first < w.profiles.size());
+  // The profiles queued before the command (the wire was not read during the requests) still
+  // say 1000; from the first 2345 on, all do.
+  auto first_new = [&] {
+    for (std::size_t i = 0; i < w.profiles.size(); ++i)
+      if (w.profiles[i].exposure_us == 2345) return i;
+    return w.profiles.size();
+  };
+  REQUIRE(w.pump_until([&] { return first_new() + 20 <= w.profiles.size(); }, 10000));
+  const std::size_t first = first_new();
+  for (std::size_t i = 0; i < first; ++i) CHECK(w.profiles[i].exposure_us == 1000);
   for (std::size_t i = first; i < w.profiles.size(); ++i) CHECK(w.profiles[i].exposure_us == 2345);
   CHECK(json_number(http(h.http_port, "GET", "/api/settings").body, "exposure_us") == 2345);
 

@@ -68,16 +68,23 @@ void check_session(proto::trigger_mode mode) {
   REQUIRE(session->open(c, sink, counters).ok());
 
   const std::int32_t frames = sim.frames_per_scan();
+  // Frames 1, 2 and 3 (before the part) are lost (rendered, never pushed): they keep their sequence numbers
+  // and rows, the scan still ends at the source's last frame.
+  const auto lost = [](std::int32_t k) { return k >= 1 && k < 4; };
+  const std::int32_t pushed = frames - 3;
   bool ended = false;
   for (std::int32_t k = 0; k < frames; ++k) {
     port::frame_info info;
     image_view<std::uint8_t> img;
     REQUIRE(sim.next_frame(0, info, img) == status::ok);
+    if (lost(k)) {
+      session->note_dropped(1);
+      continue;
+    }
     head::frame_meta m;
     m.timestamp_ns = 1000 + k;
     m.encoder_count = 4 * k;  // the head's map starts at Y 0: count 0 at the scan start
     m.exposure_us = 700;
-    if (k == 10) session->note_dropped(3);
     const result<head::frame_outcome> r = session->push_frame(img, m);
     REQUIRE(r.has_value());
     CHECK(r->chain == status::ok);
@@ -85,15 +92,19 @@ void check_session(proto::trigger_mode mode) {
     CHECK(ended == (k == frames - 1));
     CHECK(session->scan_active() == !ended);
   }
+  // The analysis runs on its own thread; its measurement and scan-end come when it is done.
+  REQUIRE(session->finish_analysis(60000000000LL));
   CHECK(counters.scans_completed == 1);
-  CHECK(counters.profiles_sent == static_cast<std::uint64_t>(frames));
+  CHECK(counters.scans_measured == 1);
+  CHECK(counters.profiles_sent == static_cast<std::uint64_t>(pushed));
+  CHECK(counters.frames_processed == static_cast<std::uint64_t>(pushed));
 
   // The host's side: only the messages.
   const std::vector<decoded> msgs = decode_all(sink.frames);
-  REQUIRE(msgs.size() == static_cast<std::size_t>(frames) + 2);
-  REQUIRE(msgs[frames].type == proto::message_type::measurement);
-  REQUIRE(msgs[frames + 1].type == proto::message_type::scan_end);
-  const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[frames + 1].payload.data(), msgs[frames + 1].payload.size());
+  REQUIRE(msgs.size() == static_cast<std::size_t>(pushed) + 2);
+  REQUIRE(msgs[pushed].type == proto::message_type::measurement);
+  REQUIRE(msgs[pushed + 1].type == proto::message_type::scan_end);
+  const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[pushed + 1].payload.data(), msgs[pushed + 1].payload.size());
   REQUIRE(e.has_value());
   CHECK(e->trigger == mode);
   CHECK(e->frame_count == static_cast<std::uint32_t>(frames));
@@ -109,13 +120,15 @@ void check_session(proto::trigger_mode mode) {
   REQUIRE(b->begin(*map, proto::scan_map_builder_config(*e)) == status::ok);
   std::vector<proto::profile_point> pts(4096);
   std::vector<profile_point_um> um(4096);
-  for (std::int32_t k = 0; k < frames; ++k) {
-    REQUIRE(msgs[k].type == proto::message_type::profile);
-    const result<proto::profile_header> h = proto::decode_profile(msgs[k].payload.data(), msgs[k].payload.size(), pts.data(), pts.size());
+  for (std::int32_t k = 0, i = 0; k < frames; ++k) {
+    if (lost(k)) continue;
+    REQUIRE(msgs[i].type == proto::message_type::profile);
+    const result<proto::profile_header> h = proto::decode_profile(msgs[i].payload.data(), msgs[i].payload.size(), pts.data(), pts.size());
+    ++i;
     REQUIRE(h.has_value());
     CHECK(h->sequence == e->first_sequence + static_cast<std::uint32_t>(k));
     CHECK(((h->flags & proto::profile_flags::scan_start) != 0) == (k == 0));
-    CHECK(h->dropped_frames_before == (k == 10 ? 3 : 0));
+    CHECK(h->dropped_frames_before == (k == 4 ? 3 : 0));
     CHECK(h->exposure_us == 700);
     CHECK(h->timestamp_ns == static_cast<std::uint64_t>(1000 + k));
     CHECK(h->encoder_count == (mode == proto::trigger_mode::encoder ? 4 * k : k));
@@ -141,7 +154,7 @@ void check_session(proto::trigger_mode mode) {
   // The measurement: every value present, the straight bead's volume within 3 %.
   std::vector<proto::region_measurement> regions(8);
   const result<proto::measurement_header> mh =
-      proto::decode_measurement(msgs[frames].payload.data(), msgs[frames].payload.size(), regions.data(), regions.size());
+      proto::decode_measurement(msgs[pushed].payload.data(), msgs[pushed].payload.size(), regions.data(), regions.size());
   REQUIRE(mh.has_value());
   REQUIRE(mh->region_count >= 1);
   double volume_mm3 = 0.0;
@@ -170,6 +183,8 @@ void check_session(proto::trigger_mode mode) {
   REQUIRE(h.has_value());
   CHECK((h->flags & proto::profile_flags::scan_start) != 0);
   CHECK(h->sequence == e->first_sequence + static_cast<std::uint32_t>(frames) + 1);
+  session->abandon();
+  CHECK(session->finish_analysis(60000000000LL));
 }
 
 TEST_CASE("scan session: timed trigger, the host's map from the messages is the session's") {
@@ -210,6 +225,92 @@ TEST_CASE("scan session: thresholds the extractor refuses are refused; others wa
   CHECK(session->check_thresholds(t) == status::ok);
   session->set_thresholds(t);
   CHECK(session->thresholds() == t);
+}
+
+}  // namespace ridgeline_test_scan_session
+
+namespace ridgeline_test_scan_session {
+
+/// The scan-ends among `frames`, in arrival order: (scan_id, measured).
+std::vector<std::pair<std::uint32_t, bool>> scan_ends(const std::vector<bytes>& frames) {
+  std::vector<std::pair<std::uint32_t, bool>> out;
+  for (const decoded& d : decode_all(frames))
+    if (d.type == proto::message_type::scan_end) {
+      const result<proto::scan_end_message> e = proto::decode_scan_end(d.payload.data(), d.payload.size());
+      REQUIRE(e.has_value());
+      out.emplace_back(e->scan_id, (e->flags & proto::scan_end_flags::measured) != 0);
+    }
+  return out;
+}
+
+TEST_CASE("scan session: a scan ending while the analysis of the one before runs goes out unmeasured at once, or waits when allowed") {
+  head::head_options o;
+  o.quiet = true;
+  head::sim_source sim;
+  REQUIRE(sim.open(o).ok());
+  REQUIRE(sim.start() == status::ok);
+  head::scan_session_config c;
+  constexpr std::int32_t fps = 8;
+  REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), 200, fps,
+                                    proto::trigger_mode::free_run, c)
+              .ok());
+  keeping_sink sink;
+  head::head_counters counters;
+  auto session = std::make_unique<head::scan_session>();
+  REQUIRE(session->open(c, sink, counters).ok());
+  auto push_scan = [&] {
+    for (std::int32_t k = 0; k < fps; ++k) {
+      port::frame_info info;
+      image_view<std::uint8_t> img;
+      REQUIRE(sim.next_frame(0, info, img) == status::ok);
+      REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
+    }
+  };
+  // Scan 0 goes to the analysis, which is held: scan 1 finds it busy and goes out at once,
+  // unmeasured, before scan 0's end.
+  session->hold_analysis(true);
+  push_scan();
+  CHECK(session->analyses_in_flight() == 1);
+  CHECK(session->analysing());
+  push_scan();
+  CHECK(counters.scans_analysis_busy == 1);
+  CHECK(counters.scans_unmeasured == 1);
+  CHECK(counters.scans_completed == 1);
+  CHECK(counters.frames_processed == 2 * fps);
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{1, false}});
+  session->hold_analysis(false);
+  REQUIRE(session->finish_analysis(60000000000LL));
+  CHECK_FALSE(session->analysing());
+  CHECK(session->analyses_in_flight() == 0);
+  CHECK(counters.scans_completed == 2);
+  // Scan 0's analysis ran (the plane before the part: no region, but measured).
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{1, false}, {0, true}});
+  CHECK(counters.scans_measured == 1);
+
+  // Allowed to wait (the head: while its frame queue has room): scan 3 waits for scan 2's
+  // analysis (released by the wait itself here) and is measured.
+  sink.frames.clear();
+  struct waiter {
+    head::scan_session* s;
+    int calls = 0;
+  } w{session.get()};
+  session->set_wait_callback(
+      [](void* p) {
+        waiter& x = *static_cast<waiter*>(p);
+        if (x.calls++ == 0) x.s->hold_analysis(false);
+        return true;
+      },
+      &w);
+  session->hold_analysis(true);
+  push_scan();
+  push_scan();
+  REQUIRE(session->finish_analysis(60000000000LL));
+  CHECK(w.calls >= 1);
+  CHECK(counters.scans_analysis_waited == 1);
+  CHECK(counters.scans_analysis_busy == 1);  // unchanged
+  CHECK(scan_ends(sink.frames) == std::vector<std::pair<std::uint32_t, bool>>{{2, true}, {3, true}});
+  CHECK(counters.scans_completed == 4);
+  CHECK(counters.scans_measured + counters.scans_unmeasured == counters.scans_completed);
 }
 
 }  // namespace ridgeline_test_scan_session

@@ -2,7 +2,7 @@
 """ridgeline-head's web page in a real headless browser (Debian's chromium).
 
 Starts ridgeline-head on the simulator with --http 127.0.0.1:0, lets one chromium run load the
-page (--screenshot and --dump-dom, a virtual-time budget, a hard timeout), and checks the result
+page (--screenshot and --dump-dom, a virtual-time budget, a hard timeout and one retry), and checks the result
 by its pixels and its DOM:
   - a profile was drawn, and the trace's colour fills a line's worth of pixels inside the plot
     area (the rectangle the page reports in <body data-plot-rect>), almost none outside it;
@@ -128,12 +128,25 @@ def main():
                 fail("no scan completed within 30 s")
             time.sleep(0.1)
         shot = os.path.join(work, "page.png")
-        t0 = time.monotonic()
-        run = subprocess.run([chromium, "--headless", "--disable-gpu", "--no-sandbox", "--hide-scrollbars",
-                              "--no-first-run", "--user-data-dir=" + os.path.join(work, "profile"),
-                              "--window-size=1280,900", "--virtual-time-budget=2000", "--screenshot=" + shot,
-                              "--dump-dom", base + "/"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             timeout=90)
+        # The page's first requests go out at load; 1 s of virtual time has them all answered and
+        # drawn. Nothing but the head is reached (no background networking, no updates).
+        args = [chromium, "--headless", "--disable-gpu", "--no-sandbox", "--hide-scrollbars", "--no-first-run",
+                "--no-default-browser-check", "--disable-extensions", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync", "--window-size=1280,900",
+                "--virtual-time-budget=1000", "--screenshot=" + shot, "--dump-dom", base + "/"]
+        run = None
+        for attempt in (1, 2):
+            # Once in a while on a loaded machine a headless chromium never finishes: a second,
+            # fresh one is given the same bounded time.
+            t0 = time.monotonic()
+            try:
+                run = subprocess.run(args + ["--user-data-dir=" + os.path.join(work, "profile%d" % attempt)],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60)
+                break
+            except subprocess.TimeoutExpired:
+                print("chromium attempt %d: no result within 60 s" % attempt)
+        if run is None:
+            fail("chromium did not finish within 60 s, twice")
         seconds = time.monotonic() - t0
         print("chromium: %.1f s (exit %d)" % (seconds, run.returncode))
         if run.returncode != 0 or not os.path.exists(shot):

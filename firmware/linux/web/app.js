@@ -195,9 +195,11 @@ async function pollScan() {
 
 // ---- health and settings
 const HEALTH = [['uptime_ms', 'uptime, ms'], ['frames_captured', 'frames captured'], ['frames_dropped', 'frames dropped'],
-                ['frames_failed', 'frames failed'], ['profiles_sent', 'profiles sent'], ['scans_completed', 'scans completed'],
-                ['scans_unmeasured', 'scans unmeasured'], ['frames_rejected', 'frames rejected (links)'],
-                ['queue_depth_frames', 'queue depth, frames'], ['commands', 'commands'], ['commands_refused', 'commands refused'],
+                ['frames_queue_full', 'dropped: frame queue full'], ['frames_failed', 'frames failed'],
+                ['profiles_sent', 'profiles sent'], ['scans_completed', 'scans completed'],
+                ['scans_unmeasured', 'scans unmeasured'], ['frames_lost_in_analysis', 'frames lost in analysis'],
+                ['frames_rejected', 'frames rejected (links)'], ['frame_queue_depth', 'frame queue depth'],
+                ['commands', 'commands'], ['commands_refused', 'commands refused'],
                 ['chain_ms_per_frame', 'chain, ms per frame'], ['finish_ms_per_scan', 'scan finish, ms'],
                 ['web_profiles_skipped', 'profiles the page skipped']];
 
