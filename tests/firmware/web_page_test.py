@@ -2,7 +2,7 @@
 """ridgeline-head's web page in a real headless browser (Debian's chromium).
 
 Starts ridgeline-head on the simulator with --http 127.0.0.1:0, lets one chromium run load the
-page (--screenshot and --dump-dom, a virtual-time budget, a hard timeout and one retry), and checks the result
+page with ?frames=3 (--screenshot and --dump-dom, a virtual-time budget, a hard timeout and one retry), and checks the result
 by its pixels and its DOM:
   - a profile was drawn, and the trace's colour fills a line's worth of pixels inside the plot
     area (the rectangle the page reports in <body data-plot-rect>), almost none outside it;
@@ -128,12 +128,14 @@ def main():
                 fail("no scan completed within 30 s")
             time.sleep(0.1)
         shot = os.path.join(work, "page.png")
-        # The page's first requests go out at load; 1 s of virtual time has them all answered and
-        # drawn. Nothing but the head is reached (no background networking, no updates).
+        # ?frames=3: the page polls the settings, health and scan once and three profiles one after
+        # the other, then sets data-done and starts no timer (with the page's live timers a
+        # headless chromium here hung about one run in three: nothing left it idle). 1 s of virtual
+        # time has it all answered and drawn. Nothing but the head is reached.
         args = [chromium, "--headless", "--disable-gpu", "--no-sandbox", "--hide-scrollbars", "--no-first-run",
                 "--no-default-browser-check", "--disable-extensions", "--disable-background-networking",
                 "--disable-component-update", "--disable-sync", "--window-size=1280,900",
-                "--virtual-time-budget=1000", "--screenshot=" + shot, "--dump-dom", base + "/"]
+                "--virtual-time-budget=1000", "--screenshot=" + shot, "--dump-dom", base + "/?frames=3"]
         run = None
         for attempt in (1, 2):
             # Once in a while on a loaded machine a headless chromium never finishes: a second,
@@ -168,8 +170,11 @@ def main():
     if body is None:
         fail("no <body> in the DOM")
     attrs = dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body.group(1)))
+    if attrs.get("done") != "1":
+        fail("the page did not finish its polls (no data-done): %r" % attrs)
     if int(attrs.get("profiles", "0")) < 1:
         fail("no profile was drawn (data-profiles %r)" % attrs.get("profiles"))
+    print("profiles drawn: %s of 3 polls" % attrs["profiles"])
     if "map-scan" not in attrs or "bar-rect" not in attrs or "map-rect" not in attrs:
         fail("the depth map or its colour bar was not drawn: %r" % attrs)
     width, height, rows = read_png(shot)

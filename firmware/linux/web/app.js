@@ -255,8 +255,21 @@ $('set-threshold').onclick = () => command({command: 'set_thresholds', gradient_
 $('start').onclick = () => command({command: 'start'});
 $('stop').onclick = () => command({command: 'stop'});
 
-pollSettings(); pollHealth(); pollProfile(); pollScan();
-setInterval(pollProfile, 150);
-setInterval(pollHealth, 1000);
-setInterval(pollSettings, 1000);
-setInterval(pollScan, 1000);
+// ?frames=N: N profile polls one after the other, everything else once, then nothing more
+// (<body data-done>): what a headless browser's test loads, so that no timer keeps it running.
+const frames = Number(new URLSearchParams(location.search).get('frames') || 0);
+if (frames > 0) {
+  (async () => {
+    await pollSettings();
+    await pollHealth();
+    await pollScan();
+    for (let k = 0; k < frames; ++k) await pollProfile();
+    document.body.dataset.done = '1';
+  })();
+} else {
+  pollSettings(); pollHealth(); pollProfile(); pollScan();
+  setInterval(pollProfile, 150);
+  setInterval(pollHealth, 1000);
+  setInterval(pollSettings, 1000);
+  setInterval(pollScan, 1000);
+}
