@@ -351,12 +351,20 @@ TEST_CASE("web store: a command the head does not take in time is withdrawn, not
 
 TEST_CASE("head --http: the page's data are the wire's; a setting posted to the page is what the wire reports, and the reverse") {
   const std::string dir = work_dir("web_commands");
-  web_head h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "3000", "--exposure-us", "1000"});
+  web_head h(dir, {"--tcp", "127.0.0.1:0", "--period-us", "4000", "--exposure-us", "1000"});
   wire_client w;
   w.connect(h.tcp_port);
-  // Two scan-ends on the wire: the second's measurement is whole (the first may have been joined late).
-  REQUIRE(w.pump_until([&] { return w.scan_ends.size() >= 2; }, 30000));
-  const proto::scan_end_message e = w.scan_ends.back();
+  // A measured scan on the wire (a scan whose analysis found the one before still running goes
+  // out unmeasured: on a loaded machine that can be several).
+  auto measured = [&] {
+    for (const proto::scan_end_message& x : w.scan_ends)
+      if ((x.flags & proto::scan_end_flags::measured) != 0 && !w.last_regions.empty()) return true;
+    return false;
+  };
+  REQUIRE(w.pump_until(measured, 30000));
+  proto::scan_end_message e{};
+  for (const proto::scan_end_message& x : w.scan_ends)
+    if ((x.flags & proto::scan_end_flags::measured) != 0) e = x;
   const std::vector<proto::region_measurement> regions = w.last_regions;
   REQUIRE(!regions.empty());
   // The page's last scan may already be a later one; with a replayed scan every scan measures the
