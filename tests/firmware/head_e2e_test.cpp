@@ -621,6 +621,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
         std::string::npos);
   CHECK(run_head(dir, {"--centre", "middle"}, err) == 2);
   CHECK(err.find("centre: expected cog, peak, two or robust, got 'middle'") != std::string::npos);
+  CHECK(run_head(dir, {"--profile-format", "zx"}, err) == 2);
+  CHECK(err.find("profile-format: expected xz or z, got 'zx'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -635,7 +637,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   {
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
-            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n";
+            "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n"
+            "profile-format = z\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);
@@ -749,6 +752,11 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   const std::string dir = work_dir("folder16");
   const std::string frames = dir + "/frames";
   ::mkdir(frames.c_str(), 0777);
+  std::string err;
+  CHECK(run_head(dir, {"--sim-bits", "9"}, err) == 2);
+  CHECK(err.find("sim-bits: expected 8, 10, 12 or 16, got '9'") != std::string::npos);
+  CHECK(run_head(dir, {"--pixel-format", "RGB3"}, err) == 2);
+  CHECK(err.find("pixel-format: expected GREY, Y10, Y12, Y16 or auto, got 'RGB3'") != std::string::npos);
   // The simulator's scan at 16 bits, written as PGMs of maxval 65535, and its exact calibration.
   head::head_options o;
   o.sim_bits = 16;
@@ -765,7 +773,6 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
     REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm", f.image16, 65535).ok());
   }
   REQUIRE(io::write_calibration_blob_file(dir + "/cal.bin", sim::exact_sensor_calibration(sim.setup().scene)).ok());
-  std::string err;
   CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--pitch-mm", "1.0",
                        "--period-us", "1000", "--max-scans", "1", "--tcp", "127.0.0.1:0"},
                  err) == 0);
@@ -793,6 +800,16 @@ TEST_CASE("ridgeline-head --source folder: 16-bit PGMs of a simulated scan are m
   CHECK(err.find(frames + "/frame_3.pgm: 320 x 480 px") != std::string::npos);
   CHECK(err.find("same size") != std::string::npos);
   REQUIRE(std::system(("rm -rf '" + frames + "'").c_str()) == 0);  // 15 MB
+  // Frames of one size, but not the calibration's: exit 1, both sizes named.
+  ::mkdir(frames.c_str(), 0777);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<std::uint16_t> p(320 * 240, 1000);
+    REQUIRE(io::write_pgm_file(frames + "/frame_" + std::to_string(k) + ".pgm",
+                               image_view<std::uint16_t>(p.data(), 320, 240, 320, 16), 4095)
+                .ok());
+  }
+  CHECK(run_head(dir, {"--source", "folder:" + frames, "--calib", dir + "/cal.bin", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find("the source's frames are 320 x 240 px, the calibration's image 640 x 480") != std::string::npos);
 }
 
 #if defined(RIDGELINE_CLI_PATH)
