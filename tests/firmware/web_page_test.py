@@ -2,7 +2,7 @@
 """ridgeline-head's web page in a real headless browser (Debian's chromium).
 
 Starts ridgeline-head on the simulator with --http 127.0.0.1:0, lets one chromium run load the
-page with ?frames=3 (--screenshot and --dump-dom, a virtual-time budget, a hard timeout and one retry), and checks the result
+page with ?frames=3 (--screenshot and --dump-dom, a virtual-time budget, 30 s at most, up to three attempts), and checks the result
 by its pixels and its DOM:
   - a profile was drawn, and the trace's colour fills a line's worth of pixels inside the plot
     area (the rectangle the page reports in <body data-plot-rect>), almost none outside it;
@@ -130,25 +130,26 @@ def main():
         shot = os.path.join(work, "page.png")
         # ?frames=3: the page polls the settings, health and scan once and three profiles one after
         # the other, then sets data-done and starts no timer (with the page's live timers a
-        # headless chromium here hung about one run in three: nothing left it idle). 1 s of virtual
-        # time has it all answered and drawn. Nothing but the head is reached.
+        # headless chromium here hung about one run in three; without them about one in ten still
+        # does, on a machine loaded 8x: hence the retries). 1 s of virtual time has it all answered
+        # and drawn. Nothing but the head is reached.
         args = [chromium, "--headless", "--disable-gpu", "--no-sandbox", "--hide-scrollbars", "--no-first-run",
                 "--no-default-browser-check", "--disable-extensions", "--disable-background-networking",
                 "--disable-component-update", "--disable-sync", "--window-size=1280,900",
                 "--virtual-time-budget=1000", "--screenshot=" + shot, "--dump-dom", base + "/?frames=3"]
         run = None
-        for attempt in (1, 2):
-            # Once in a while on a loaded machine a headless chromium never finishes: a second,
-            # fresh one is given the same bounded time.
+        for attempt in (1, 2, 3):
+            # Once in a while a headless chromium never finishes: a fresh one is given the same
+            # bounded time (a run takes 3-17 s here, the slowest on a machine loaded 8x).
             t0 = time.monotonic()
             try:
                 run = subprocess.run(args + ["--user-data-dir=" + os.path.join(work, "profile%d" % attempt)],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60)
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=30)
                 break
             except subprocess.TimeoutExpired:
-                print("chromium attempt %d: no result within 60 s" % attempt)
+                print("chromium attempt %d: no result within 30 s" % attempt)
         if run is None:
-            fail("chromium did not finish within 60 s, twice")
+            fail("chromium did not finish within 30 s, three times")
         seconds = time.monotonic() - t0
         print("chromium: %.1f s (exit %d)" % (seconds, run.returncode))
         if run.returncode != 0 or not os.path.exists(shot):
@@ -205,13 +206,23 @@ def main():
     if lo < 1 or hi < 1:
         fail("the depth map does not show both ends of its scale")
 
-    # The bar's labels: the height range of the scan the page drew (a replayed scan: every scan's).
-    label = lambda k: re.search(r'id="bar-%s"[^>]*>([^<]*)<' % k, dom)
-    want_max, want_min = "%.3f mm" % scan["z_max_mm"], "%.3f mm" % scan["z_min_mm"]
-    got_max, got_min = label("max"), label("min")
-    if got_max is None or got_min is None or got_max.group(1) != want_max or got_min.group(1) != want_min:
-        fail("colour bar labels %r / %r, expected %r / %r" % (got_max and got_max.group(1), got_min and got_min.group(1),
-                                                              want_max, want_min))
+    # The bar's labels: the height range of the scan the page drew, "%.3f mm". /api/scan asked
+    # afterwards may hold a later scan: the same replayed frames, but on a loaded machine a scan
+    # that lost frames measures slightly differently, so the same scan must match exactly and
+    # another within 0.05 mm.
+    labels = {}
+    for k in ("max", "min"):
+        m = re.search(r'id="bar-%s"[^>]*>(-?\d+\.\d{3}) mm<' % k, dom)
+        if m is None:
+            fail("the colour bar's %s label is not a number in mm" % k)
+        labels[k] = float(m.group(1))
+    tol = 0.0005 if int(attrs["map-scan"]) == scan["scan_id"] else 0.05
+    if abs(labels["max"] - scan["z_max_mm"]) > tol or abs(labels["min"] - scan["z_min_mm"]) > tol or \
+            labels["max"] <= labels["min"]:
+        fail("colour bar labels %.3f / %.3f mm, /api/scan's range %.3f / %.3f mm" %
+             (labels["max"], labels["min"], scan["z_max_mm"], scan["z_min_mm"]))
+    print("colour bar labels %.3f / %.3f mm (scan %s; /api/scan's %d)" % (labels["max"], labels["min"],
+                                                                         attrs["map-scan"], scan["scan_id"]))
 
     # Health: numbers, nonzero.
     for key in ("frames_captured", "profiles_sent"):
