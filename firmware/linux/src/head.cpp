@@ -35,6 +35,8 @@
 #include "scan_session.hpp"
 #include "sources.hpp"
 #include "trigger.hpp"
+#include "web_server.hpp"
+#include "web_store.hpp"
 
 namespace ridgeline::head {
 
@@ -51,6 +53,8 @@ struct head::impl final : command_handler {
   frame_queue queue;
   scan_session session;
   links link;
+  web_store web;      // the web page's snapshots and command mailbox (--http)
+  web_server http;
 
   proto::sensor_settings settings{};
   proto::command_limits limits{};
@@ -164,6 +168,12 @@ io::outcome head::impl::setup(const head_options& o) {
 
   // Links.
   if (io::outcome e = link.open(o, *this); !e.ok()) return e;
+  if (!o.http.empty()) {
+    web.open(max_line_points, static_cast<std::size_t>(sc.map_width_cells) * static_cast<std::size_t>(frames_per_scan), 64);
+    web.publish_settings(settings, limits);
+    session.set_web_store(&web);
+    if (io::outcome e = http.open(o.http, web); !e.ok()) return e;
+  }
   if (const status st = source->start(); st != status::ok)
     return io::outcome::failure(st, "the source did not start: " + std::string(source->last_error()));
   start_ns = monotonic_now_ns();
@@ -353,6 +363,7 @@ void head::impl::send_health(std::int64_t now) {
     (void)link.sink().send_frame(buf, *n);
     ++counters.health_sent;
   }
+  web.publish_health(h, counters);
 }
 
 std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, std::uint8_t* reply,
@@ -366,6 +377,7 @@ std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, s
     scan_captured = 0;
     lost_pending = 0;
   }
+  web.publish_settings(settings, limits);  // from any link: the page shows what the head has
   resume_acquisition();
   return n;
 }
@@ -400,6 +412,7 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     // The links after every frame would be a poll() per profile: every 200 us is enough for
     // the queued bytes (send_frame writes what the kernel takes at once).
     if (now - s.last_service_ns >= 200000 || s.queue.depth() == 0) s.service_links(now);
+    s.web.serve(s);  // a command from the web page, through handle() like the links'
     if (now >= s.next_health_ns) {
       s.send_health(now);
       s.next_health_ns += static_cast<std::int64_t>(s.opt.health_ms) * 1000000;
@@ -429,6 +442,8 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     s.session.note_dropped(s.lost_pending);
     (void)s.session.end_lost_scan();
   }
+  s.web.close();  // no more commands from the page; then its server stops
+  s.http.close();
   (void)s.session.finish_analysis(5000000000LL);
   (void)s.source->stop();
   s.send_health(monotonic_now_ns());  // the final counts: nothing in flight any more
@@ -437,6 +452,7 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
 }
 
 std::uint16_t head::tcp_port() const noexcept { return impl_->link.tcp_port(); }
+std::uint16_t head::http_port() const noexcept { return impl_->http.port(); }
 const head_counters& head::counters() const noexcept { return impl_->counters; }
 double head::true_volume_mm3() const noexcept { return impl_->sim ? impl_->sim->true_volume_mm3() : 0.0; }
 std::int32_t head::scan_frames() const noexcept { return impl_->frames_per_scan; }

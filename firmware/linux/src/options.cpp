@@ -7,6 +7,7 @@
 #include "ridgeline/head/head.hpp"
 #include "ridgeline/measure/scan_defaults.hpp"
 #include "ridgeline/sim/scan_part.hpp"
+#include "web_server.hpp"
 
 namespace ridgeline::head {
 namespace {
@@ -98,11 +99,14 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
     o.pixel_format = value;
     return {};
   }
-  if (key == "tcp") {
+  if (key == "tcp" || key == "http") {
     const std::size_t c = value.rfind(':');
     if (c == std::string::npos || c == 0 || !parse_i64(value.substr(c + 1), 0, 65535, i))
       return bad(key, "HOST:PORT (IPv4 dotted quad, port 0..65535)", value);
-    o.tcp = value;
+    if (key == "http" && !web_page_built())
+      return io::outcome::failure(status::unsupported, "http: this ridgeline-head was built without the web page "
+                                                       "(RIDGELINE_HEAD_WEB=OFF: libmicrohttpd-dev, scripts/setup-deps)");
+    (key == "tcp" ? o.tcp : o.http) = value;
     return {};
   }
   if (key == "serial") {
@@ -223,6 +227,9 @@ const char* usage_text() noexcept {
          "  --pixel-format F    V4L2 format: GREY (default, 8 bits) | Y10 | Y12 | Y16 | auto (the first of\n"
          "                      Y16, Y12, Y10, GREY the device takes)\n"
          "  --tcp HOST:PORT     listen for clients (PORT 0: an ephemeral port, see --ready-file)\n"
+         "  --http HOST:PORT    serve the web page (live profile, last scan's map and results, health,\n"
+         "                      settings; firmware/linux/README.md) (PORT 0: ephemeral; default off;\n"
+         "                      refused when built with RIDGELINE_HEAD_WEB=OFF)\n"
          "  --serial DEVICE     stream on a serial port or pty slave too (both may be active)\n"
          "  --baud N            serial baud rate (default 115200)\n"
          "  --calib FILE        calibration JSON or blob (default for sim: the simulator's exact one)\n"
@@ -269,7 +276,7 @@ const char* usage_text() noexcept {
          "  --serial-number N   reported by read_version (default 1)\n"
          "  --stopped B         start stopped, wait for a start command (default off)\n"
          "  --max-scans N       exit 0 after N scans (default 0: run until stopped)\n"
-         "  --ready-file FILE   written with 'tcp_port=N' once the head is listening\n"
+         "  --ready-file FILE   written with 'tcp_port=N' (and 'http_port=N') once the head is listening\n"
          "  --quiet B           no line per scan on stderr\n"
          "  --profile-format F  xz (default): X and Z per point | z: Z per depth-map cell, uniform X,\n"
          "                      half the bytes (docs/protocol.md 9a)\n"

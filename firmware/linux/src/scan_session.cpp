@@ -15,6 +15,7 @@
 #include "ridgeline/proto/profile_row.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
 #include "ridgeline/proto/scan_map.hpp"
+#include "web_store.hpp"
 
 namespace ridgeline::head {
 namespace {
@@ -22,7 +23,7 @@ namespace {
 using port::monotonic_now_ns;
 
 constexpr std::int32_t max_line_px = 2048;
-constexpr std::size_t max_lines = 4096;
+constexpr std::size_t max_lines = max_line_points;
 constexpr std::size_t max_width_cells = static_cast<std::size_t>(max_map_width_cells);
 constexpr std::size_t max_regions = 64;
 
@@ -307,6 +308,9 @@ void scan_session::analysis_loop() noexcept {
         e.flags |= proto::scan_end_flags::measured;
       }
     }
+    if (web_ != nullptr)  // the analysed map: heights above the datum when it was measured
+      web_->publish_scan(e.scan_id, e.frame_count, r.has_value(), mbytes > 0, w.true_volume_mm3, map, w.wire_regions,
+                         r ? r->regions_written : 0);
     const result<std::size_t> n = proto::encode_scan_end(e, w.end_frame.data(), w.end_frame.size());
     counters_->finish_ns += monotonic_now_ns() - t0;
     if (!w.quiet) {
@@ -460,6 +464,7 @@ result<frame_outcome> scan_session::push_frame(const head_frame& frame, const fr
     (void)sink_->send_frame(s.tx.data(), *enc);
     ++counters.profiles_sent;
     counters.profile_bytes += *enc;
+    if (web_ != nullptr) web_->publish_profile(h, s.sent.data(), n, counters);
   }
   pending_dropped_ = 0;
   const std::int64_t t3 = monotonic_now_ns();
