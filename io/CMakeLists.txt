@@ -27,6 +27,10 @@ target_sources(ridgeline_io PRIVATE
   src/lights_file.cpp
   src/laser_planes_file.cpp
   src/frame_folder.cpp)
+# Issue 16's preview picture of a scan (height_preview.hpp): its PNG is zlib-compressed.
+find_package(ZLIB REQUIRED)
+target_sources(ridgeline_io PRIVATE src/height_preview.cpp)
+target_link_libraries(ridgeline_io PRIVATE ZLIB::ZLIB)
 if(TARGET ridgeline::calib)
   target_sources(ridgeline_io PRIVATE src/calib_file.cpp src/stereo_file.cpp)
   target_link_libraries(ridgeline_io PUBLIC ridgeline::calib)

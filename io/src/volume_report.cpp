@@ -10,6 +10,7 @@
 
 #include "ridgeline/io/csv.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/height_preview.hpp"
 #include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/measure/otsu.hpp"
 
@@ -73,7 +74,7 @@ const char* to_string(volume_threshold_mode m) noexcept {
   return "unknown";
 }
 
-outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volume_report& out) {
+outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volume_report& out, volume_maps* maps) {
   out = volume_report{};
   out.width_cells = map.width_cells();
   out.height_cells = map.height_cells();
@@ -170,6 +171,10 @@ outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volum
   if (s == status::buffer_full) return outcome::failure(status::buffer_full, overflow_message(*seg, out));
   if (s != status::ok) return outcome::failure(status::bad_format, "segmentation failed");
   out.segmentation = seg->stats();
+  if (maps != nullptr) {
+    maps->levelled = work;
+    region_labels_of(*seg, m.width_cells(), m.height_cells(), maps->labels);
+  }
 
   // The regions, as the chain measures them (the ring's ground: |height| <= the threshold).
   ac.threshold_um = out.threshold_um;

@@ -43,6 +43,15 @@ target_sources(ridgeline_tools_tests_asan PRIVATE ${ridgeline_sweep_io_tests}
   ${PROJECT_SOURCE_DIR}/io/src/laser_planes_file.cpp
   ${PROJECT_SOURCE_DIR}/io/src/frame_folder.cpp)
 
+# Issue 16's preview picture (io/height_preview.hpp), checked by its pixels; its PNG is read
+# with zlib (preview_png.hpp), as the scan and receive tests read theirs.
+find_package(ZLIB REQUIRED)
+target_sources(ridgeline_tools_tests PRIVATE height_preview_test.cpp)
+target_link_libraries(ridgeline_tools_tests PRIVATE ZLIB::ZLIB)
+target_sources(ridgeline_tools_tests_asan PRIVATE height_preview_test.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/height_preview.cpp)
+target_link_libraries(ridgeline_tools_tests_asan PRIVATE ZLIB::ZLIB)
+
 # The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
 # only when Eigen is there (ridgeline::io has calib_file.cpp then; tools/ is
 # added after tests/, so the condition is the same one tools/ tests).

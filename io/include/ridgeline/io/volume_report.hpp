@@ -17,6 +17,7 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/io/depth_io.hpp"
 #include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/io/outcome.hpp"
 #include "ridgeline/measure/regions.hpp"
@@ -116,7 +117,15 @@ struct volume_report {
 /// (all heights in one bin); or the segmentation tables overflow (more than volume_max_runs
 /// runs or volume_max_labels labels: the counts are in the message). On failure `out` holds
 /// what was found before the failing step (map, plane, threshold) and no regions.
-outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volume_report& out);
+/// With `maps`, also the levelled copy of the map (heights above the datum plane) and the
+/// region label of every cell (0 none, k + 1 region k; io::region_labels_of), for the preview
+/// picture (height_preview.hpp); both are set once the segmentation succeeded, else left as given.
+struct volume_maps {
+  depth_map_data levelled;
+  std::vector<std::int32_t> labels;
+};
+outcome analyse_depth_map(const depth_map& map, const volume_options& opt, volume_report& out,
+                          volume_maps* maps = nullptr);
 
 /// The report as JSON text (ends with a newline): format, version, map, plane, rectify,
 /// threshold, segmentation counters, total_volume_mm3 (rim-inclusive),
