@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "preview_font.hpp"
 #include "ridgeline/io/depth_io.hpp"
@@ -143,6 +144,10 @@ outcome render_height_preview(const depth_map& heights, const std::int32_t* labe
       std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(b), z.end());
       hi = z[b];
     }
+    // Heights are above the datum: the range holds the datum (0) and every region's top.
+    lo = std::min(lo, 0.0);
+    hi = std::max(hi, 0.0);
+    for (std::size_t k = 0; k < region_count; ++k) hi = std::max(hi, std::round(regions[k].max_height_mm * 1e3));
     if (hi <= lo) hi = lo + 1.0;
   }
   out.z_min_um = lo;
@@ -175,8 +180,27 @@ outcome render_height_preview(const depth_map& heights, const std::int32_t* labe
   const std::int32_t map_y = margin_px + gh + 10;
   const std::int32_t bar_h = std::max(map_h, min_bar_height_px);
   const std::int32_t scale_y = map_y + map_h + 12;
-  out.width_px = std::min(opt.max_width_px, std::max(margin_px + map_w + right_w, 2 * margin_px + text_width(opt.title, ts)));
-  out.height_px = std::max(scale_y + std::max(10, gh), map_y + bar_h + gh / 2) + margin_px;
+  // The legend: one entry per region in columns below the scale bar, at most 12 rows.
+  std::vector<std::string> legend_text(region_count);
+  std::int32_t legend_col_w = 0;
+  for (std::size_t k = 0; k < region_count; ++k) {
+    legend_text[k] = "R" + std::to_string(k + 1) + " " + fixed(regions[k].volume_mm3, 2) + " mm3 max " +
+                     fixed(regions[k].max_height_mm, 2) + " mm";
+    legend_col_w = std::max(legend_col_w, text_width(legend_text[k], ts) + 6 * ts * 2);
+  }
+  const std::int32_t content_w = std::max(margin_px + map_w + right_w, 2 * margin_px + text_width(opt.title, ts));
+  const std::int32_t legend_cols =
+      region_count == 0 ? 0 : std::max<std::int32_t>(1, std::min<std::int32_t>(opt.max_width_px, std::max(content_w, legend_col_w + 2 * margin_px)) - 2 * margin_px) / std::max(1, legend_col_w);
+  const std::int32_t legend_rows_needed =
+      legend_cols == 0 ? 0 : static_cast<std::int32_t>((region_count + static_cast<std::size_t>(legend_cols) - 1) / static_cast<std::size_t>(legend_cols));
+  const std::int32_t legend_rows = std::min(legend_rows_needed, 12);
+  std::size_t legend_shown = std::min(region_count, static_cast<std::size_t>(legend_rows) * static_cast<std::size_t>(std::max(legend_cols, 1)));
+  if (legend_shown < region_count && legend_shown > 0) --legend_shown;  // room for "+N more"
+  const std::int32_t legend_y = scale_y + std::max(10, gh) + 12;
+  out.legend = preview_rect{margin_px, legend_y, legend_cols * legend_col_w, legend_rows * (gh + 2 * ts)};
+  out.width_px = std::min(opt.max_width_px, std::max(content_w, region_count ? legend_col_w + 2 * margin_px : 0));
+  out.height_px = std::max(legend_rows > 0 ? legend_y + out.legend.height_px : scale_y + std::max(10, gh),
+                           map_y + bar_h + gh / 2) + margin_px;
   out.map = preview_rect{margin_px, map_y, map_w, map_h};
   out.bar = preview_rect{margin_px + map_w + bar_gap_px, map_y, bar_width_px, bar_h};
   out.title = preview_rect{margin_px, margin_px, std::min(text_width(opt.title, ts), out.width_px - 2 * margin_px), gh};
@@ -252,47 +276,87 @@ outcome render_height_preview(const depth_map& heights, const std::int32_t* labe
   draw_text(c, margin_px + sb_w + 8, scale_y + 5 - gh / 2, fixed(out.scale_bar_mm, decimals_for(out.scale_bar_mm)) + " mm", ts,
             preview_colours::text);
 
-  // The regions' labels, beside each region where they overlap no earlier label.
+  // The regions' labels beside them: "R1 12.34 mm3" where it fits inside the map clear of every
+  // region and earlier label, else "R1" alone, else "R1" at the first place. The legend below
+  // lists each region's volume and highest point.
   out.labels.assign(region_count, preview_rect{});
   std::vector<preview_rect> placed;
+  const std::int32_t bh = gh + 2 * ts;
   for (std::size_t k = 0; k < region_count; ++k) {
     if (u_hi[k] < 0) continue;  // no pixel of it survived the reduction
-    const std::string l1 = "R" + std::to_string(k + 1) + " " + fixed(regions[k].volume_mm3, 2) + " mm3";
-    const std::string l2 = "max " + fixed(regions[k].max_height_mm, 2) + " mm";
-    const std::int32_t bw = std::max(text_width(l1, ts), text_width(l2, ts)) + 2 * ts, bh = 2 * gh + 4 * ts;
+    const std::string tag = "R" + std::to_string(k + 1);
+    const std::string texts[2] = {tag + " " + fixed(regions[k].volume_mm3, 2) + " mm3", tag};
     const std::int32_t x0 = margin_px + u_lo[k], x1 = margin_px + u_hi[k], y0 = map_y + v_lo[k], y1 = map_y + v_hi[k];
-    const preview_rect cand[4] = {{x1 + 4, (y0 + y1) / 2 - bh / 2, bw, bh},
-                                  {x0 - 4 - bw, (y0 + y1) / 2 - bh / 2, bw, bh},
-                                  {x0, y1 + 4, bw, bh},
-                                  {x0, y0 - 4 - bh, bw, bh}};
-    // A place inside the map, clear of every region and of the labels placed so far; else the
-    // first place, moved into the map.
     auto in_map = [&](const preview_rect& r) {
       return r.x_px >= out.map.x_px && r.y_px >= out.map.y_px && r.x_px + r.width_px <= out.map.x_px + map_w &&
              r.y_px + r.height_px <= out.map.y_px + map_h;
     };
-    preview_rect chosen = cand[0];
-    chosen.x_px = std::clamp(chosen.x_px, out.map.x_px, std::max(out.map.x_px, out.map.x_px + map_w - bw));
-    chosen.y_px = std::clamp(chosen.y_px, out.map.y_px, std::max(out.map.y_px, out.map.y_px + map_h - bh));
-    for (const preview_rect& r : cand) {
-      bool free = in_map(r);
-      for (const preview_rect& q : placed) free = free && !overlaps(r, q);
-      for (std::size_t o = 0; o < region_count && free; ++o)
-        if (u_hi[o] >= 0)
-          free = !overlaps(r, preview_rect{margin_px + u_lo[o], map_y + v_lo[o], u_hi[o] - u_lo[o] + 1, v_hi[o] - v_lo[o] + 1});
-      if (free) {
-        chosen = r;
-        break;
+    bool found = false;
+    preview_rect chosen{};
+    std::string text = texts[1];
+    for (const std::string& t : texts) {
+      const std::int32_t bw = text_width(t, ts) + 2 * ts;
+      const preview_rect cand[4] = {{x1 + 4, (y0 + y1) / 2 - bh / 2, bw, bh},
+                                    {x0 - 4 - bw, (y0 + y1) / 2 - bh / 2, bw, bh},
+                                    {x0, y1 + 4, bw, bh},
+                                    {x0, y0 - 4 - bh, bw, bh}};
+      for (const preview_rect& r : cand) {
+        bool free = in_map(r);
+        for (const preview_rect& q : placed) free = free && !overlaps(r, q);
+        for (std::size_t o = 0; o < region_count && free; ++o)
+          if (u_hi[o] >= 0)
+            free = !overlaps(r, preview_rect{margin_px + u_lo[o], map_y + v_lo[o], u_hi[o] - u_lo[o] + 1,
+                                             v_hi[o] - v_lo[o] + 1});
+        if (free) {
+          chosen = r;
+          text = t;
+          found = true;
+          break;
+        }
       }
+      if (found) break;
+      chosen = cand[0];  // the short tag's first place, moved into the picture
+    }
+    if (!found) {
+      chosen.x_px = std::clamp(chosen.x_px, 0, std::max(0, out.width_px - chosen.width_px));
+      chosen.y_px = std::clamp(chosen.y_px, 0, std::max(0, out.height_px - chosen.height_px));
     }
     placed.push_back(chosen);
     out.labels[k] = chosen;
-    c.fill(chosen.x_px, chosen.y_px, bw, bh, preview_colours::label_box);
-    draw_text(c, chosen.x_px + ts, chosen.y_px + ts, l1, ts, preview_colours::text);
-    draw_text(c, chosen.x_px + ts, chosen.y_px + gh + 3 * ts, l2, ts, preview_colours::text);
+    c.fill(chosen.x_px, chosen.y_px, chosen.width_px, chosen.height_px, preview_colours::label_box);
+    draw_text(c, chosen.x_px + ts, chosen.y_px + ts, text, ts, preview_colours::text);
+  }
+  if (legend_rows > 0) {
+    for (std::size_t k = 0; k < legend_shown; ++k) {
+      const std::int32_t col = static_cast<std::int32_t>(k) / legend_rows, row = static_cast<std::int32_t>(k) % legend_rows;
+      draw_text(c, margin_px + col * legend_col_w, out.legend.y_px + row * (gh + 2 * ts), legend_text[k], ts,
+                preview_colours::text);
+    }
+    if (legend_shown < region_count)
+      draw_text(c, margin_px + (legend_cols - 1) * legend_col_w, out.legend.y_px + (legend_rows - 1) * (gh + 2 * ts),
+                "+" + std::to_string(region_count - legend_shown + 1) + " more", ts, preview_colours::text);
   }
 
   draw_text(c, margin_px, margin_px, opt.title, ts, preview_colours::text);
+  return outcome::success();
+}
+
+outcome parse_preview_range_mm(const std::string& text, height_preview_options& opt) {
+  const std::size_t comma = text.find(',');
+  auto number = [](const std::string& t, double& v) {
+    if (t.empty()) return false;
+    char* end = nullptr;
+    v = std::strtod(t.c_str(), &end);
+    return end == t.c_str() + t.size() && std::isfinite(v) && std::fabs(v) < 1e6;
+  };
+  double lo = 0.0, hi = 0.0;
+  if (comma == std::string::npos || !number(text.substr(0, comma), lo) || !number(text.substr(comma + 1), hi))
+    return outcome::failure(status::invalid_argument, "expected LO,HI in mm (e.g. -0.5,3), got '" + text + "'");
+  const std::int64_t lo_um = std::llround(lo * 1e3), hi_um = std::llround(hi * 1e3);
+  if (hi_um <= lo_um) return outcome::failure(status::invalid_argument, "HI must exceed LO by 1 um at least, got '" + text + "'");
+  opt.auto_range = false;
+  opt.z_min_um = static_cast<std::int32_t>(lo_um);
+  opt.z_max_um = static_cast<std::int32_t>(hi_um);
   return outcome::success();
 }
 

@@ -84,7 +84,7 @@ if(TARGET ridgeline::calib)
     SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
             scan_analysis_io_test.cpp grid_cli_test.cpp
     LABELS tools)
-  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
+  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io ZLIB::ZLIB)
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
     RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
     RIDGELINE_GEOMETRY_B_DIR="${geometry_b_dir}"

@@ -7,9 +7,15 @@
 
 #include <zlib.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
+
+#include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/height_preview.hpp"
 
 namespace preview_test {
 
@@ -70,6 +76,58 @@ inline png_image read_png(const std::string& bytes) {
     img.rgb.insert(img.rgb.end(), row + 1, row + stride);
   }
   return img;
+}
+
+/// What a preview shows, found by colour alone (no knowledge of the layout).
+struct preview_look {
+  std::size_t outline_px = 0, invalid_px = 0, text_px = 0, viridis_px = 0;
+  /// The viridis index of the ground at the two ends of the middle row of the low-lying
+  /// (index <= 60) pixels' bounding box: the median of the first and of the last 15 pixels of
+  /// that row's runs of at least 40 viridis pixels (the map, not the colour bar; -1: none).
+  int ground_left = -1, ground_right = -1;
+};
+
+inline preview_look look_at(const png_image& img) {
+  namespace io = ridgeline::io;
+  std::map<std::array<std::uint8_t, 3>, int> index;
+  for (int k = 255; k >= 0; --k) index[io::viridis_table()[static_cast<std::size_t>(k)]] = k;
+  auto idx = [&](std::int32_t x, std::int32_t y) {
+    const std::uint8_t* p = img.at(x, y);
+    const auto it = index.find({p[0], p[1], p[2]});
+    return it == index.end() ? -1 : it->second;
+  };
+  preview_look l;
+  std::int32_t y0 = img.height_px, y1 = -1;
+  for (std::int32_t y = 0; y < img.height_px; ++y)
+    for (std::int32_t x = 0; x < img.width_px; ++x) {
+      const std::uint8_t* p = img.at(x, y);
+      const std::array<std::uint8_t, 3> c{p[0], p[1], p[2]};
+      l.outline_px += c == io::preview_colours::outline ? 1 : 0;
+      l.invalid_px += c == io::preview_colours::invalid ? 1 : 0;
+      l.text_px += c == io::preview_colours::text ? 1 : 0;
+      const int i = idx(x, y);
+      if (i >= 0) ++l.viridis_px;
+      if (i >= 0 && i <= 60) y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+  if (y1 < 0) return l;
+  // The row's runs of viridis pixels of at least 40 px: the map's (the 24 px colour bar is not one).
+  const std::int32_t y = (y0 + y1) / 2;
+  std::vector<int> row;
+  for (std::int32_t x = 0; x < img.width_px;) {
+    std::int32_t e = x;
+    while (e < img.width_px && idx(e, y) >= 0) ++e;
+    if (e - x >= 40)
+      for (std::int32_t k = x; k < e; ++k) row.push_back(idx(k, y));
+    x = e + 1;
+  }
+  if (row.size() < 30) return l;
+  auto median = [](std::vector<int> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  l.ground_left = median(std::vector<int>(row.begin(), row.begin() + 15));
+  l.ground_right = median(std::vector<int>(row.end() - 15, row.end()));
+  return l;
 }
 
 }  // namespace preview_test

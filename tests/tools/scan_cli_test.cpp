@@ -15,6 +15,7 @@
 
 #include "ridgeline/io/depth_io.hpp"
 #include "ridgeline/io/pgm.hpp"
+#include "preview_png.hpp"
 #include "tool_test_support.hpp"
 
 #ifndef RIDGELINE_CLI_PATH
@@ -181,6 +182,46 @@ TEST_CASE("scan --simulate dots: every output file, and the volumes within 6 % o
   }
   CHECK(field(json, "true_total_volume_mm3") == doctest::Approx(sum_true).epsilon(1e-5));
   CHECK(field(json, "regions_matched") == 5);
+}
+
+TEST_CASE("scan --simulate dots: preview.png shows the levelled map, the dots outlined and labelled") {
+  const fs::path a = dots_scan();
+  const preview_test::png_image img = preview_test::read_png(tool_test::read_file(a / "preview.png"));
+  REQUIRE_MESSAGE(img.error.empty(), img.error);
+  CHECK(img.width_px <= 1200);
+  CHECK(img.width_px >= 600);
+  const preview_test::preview_look l = preview_test::look_at(img);
+  CHECK(l.outline_px > 5 * 20);  // five dots, each outlined
+  CHECK(l.text_px > 1000);       // title, labels, ticks, legend
+  CHECK(l.viridis_px > 20000);
+  // The substrate is tilted by 0.3 degrees (about 0.3 mm across the map, a quarter of the
+  // colour range): levelled, its two ends have the same colour, near the bottom of the bar.
+  REQUIRE(l.ground_left >= 0);
+  MESSAGE("ground colour index at the ends: " << l.ground_left << ", " << l.ground_right);
+  CHECK(std::abs(l.ground_left - l.ground_right) <= 6);
+  CHECK(l.ground_left <= 30);
+  // The depth map written beside it is the one shown: heights above the datum, the same ground.
+  io::depth_map_data map;
+  REQUIRE(io::read_depth_map_dir(a.string(), map).ok());
+  std::int64_t left = 0, right = 0, nl = 0, nr = 0;
+  for (std::int32_t j = 0; j < map.height_cells; ++j)
+    for (std::int32_t i = 0; i < map.width_cells; ++i) {
+      const std::int32_t z = map.heights_um[static_cast<std::size_t>(j * map.width_cells + i)];
+      if (z == ridgeline::depth_invalid_um || std::abs(z) > 100) continue;
+      if (i < map.width_cells / 4) left += z, ++nl;
+      if (i >= 3 * map.width_cells / 4) right += z, ++nr;
+    }
+  REQUIRE((nl > 0 && nr > 0));
+  CHECK(std::abs(static_cast<double>(left) / nl - static_cast<double>(right) / nr) < 20.0);
+}
+
+TEST_CASE("scan --preview-range-mm: a given range, and a bad one is a usage error") {
+  const fs::path d = tool_test::fresh_dir("scan_preview_range");
+  const run_result bad = run_scan({"--simulate", "straight", "--preview-range-mm", "2,1", "--out", (d / "x").string()});
+  CHECK(bad.status == 2);
+  CHECK(contains(bad.err, "--preview-range-mm"));
+  const run_result bad2 = run_scan({"--simulate", "straight", "--preview-range-mm", "1", "--out", (d / "x").string()});
+  CHECK(bad2.status == 2);
 }
 
 TEST_CASE("scan --frames on the written frames gives the simulated scan's report") {

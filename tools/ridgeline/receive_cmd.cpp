@@ -22,7 +22,9 @@
 
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/height_preview.hpp"
 #include "ridgeline/io/json_writer.hpp"
+#include "ridgeline/io/volume_report.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/proto/protocol.hpp"
@@ -130,9 +132,38 @@ void counters_json(io::json_writer& w, const proto::frame_decoder_counters& c) {
                                      {"unknown_type", c.unknown_type}});
 }
 
+// DIR/preview.png: the rebuilt map levelled and segmented as the head does it with the scan
+// defaults (io::analyse_depth_map), the regions outlined with their volumes. A map the analysis
+// cannot level (no datum plane) is drawn as built, and the title says why.
+std::string write_preview(const std::string& dir, const depth_map& built, const scan_data& s,
+                          const io::height_preview_options& popt) {
+  io::volume_report rep;
+  io::volume_maps maps;
+  const io::outcome a = io::analyse_depth_map(built, io::volume_options{}, rep, &maps);
+  double head_mm3 = 0.0;
+  for (const proto::region_measurement& r : s.regions)
+    if (r.has(proto::region_flags::volume_present)) head_mm3 += static_cast<double>(r.volume_um3) * 1e-9;
+  char title[200];
+  int n = a.ok() ? std::snprintf(title, sizeof title, "scan %u  %zu region%s  %.2f mm3 (head %.2f)", s.end.scan_id,
+                                 rep.regions.size(), rep.regions.size() == 1 ? "" : "s", rep.total_volume_mm3, head_mm3)
+                 : std::snprintf(title, sizeof title, "scan %u  not levelled", s.end.scan_id);
+  if ((s.end.flags & proto::scan_end_flags::true_volume_present) && n > 0 && static_cast<std::size_t>(n) < sizeof title)
+    std::snprintf(title + n, sizeof title - static_cast<std::size_t>(n), "  true %.2f mm3",
+                  static_cast<double>(s.end.true_volume_um3) * 1e-9);
+  io::height_preview_options o = popt;
+  o.title = title;
+  const std::vector<io::preview_region> pr = io::preview_regions_of(rep.regions.data(), rep.regions.size());
+  io::height_preview pic;
+  const io::outcome r = a.ok() ? io::render_height_preview(maps.levelled.view(), maps.labels.data(), pr.data(), pr.size(), o, pic)
+                               : io::render_height_preview(built, nullptr, nullptr, 0, o, pic);
+  if (!r.ok()) return dir + "/preview.png: " + r.error;
+  const io::outcome w = io::write_preview_png_file(dir + "/preview.png", pic);
+  return w.ok() ? std::string() : w.error;
+}
+
 // Writes DIR/scan_<k>/...; returns an empty string or the error. `measured_mm3` gets the sum.
 std::string write_scan(const std::string& dir, const scan_data& s, const proto::frame_decoder_counters& dec,
-                       std::uint64_t messages_rejected, double& measured_mm3) {
+                       std::uint64_t messages_rejected, double& measured_mm3, const io::height_preview_options& popt) {
   if (!make_dir(dir)) return dir + ": " + std::strerror(errno);
   // profiles.csv
   std::string csv = "sequence,timestamp_ns,encoder,point,x_mm,z_mm\n";
@@ -176,8 +207,7 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
   (void)builder->finish();
   o = io::write_depth_map_dir(dir, *map);
   if (!o.ok()) return o.error;
-  o = io::write_depth_png_file(dir + "/preview.png", *map);
-  if (!o.ok()) return o.error;
+  if (std::string err = write_preview(dir, *map, s, popt); !err.empty()) return err;
 
   // results.json
   measured_mm3 = 0.0;
@@ -266,7 +296,7 @@ int run_receive(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"tcp", true},     {"serial", true},          {"baud", true},
                                           {"out", true},     {"scans", true},           {"timeout-s", true},
                                           {"command", true}, {"set-exposure-us", true}, {"set-period-us", true},
-                                          {"quiet", false}};
+                                          {"quiet", false},  {"preview-range-mm", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, cmd_name, specs, a); rc >= 0) return rc;
   if (a.has("tcp") == a.has("serial")) return usage_error(cmd_name, "give exactly one of --tcp HOST:PORT and --serial DEVICE");
@@ -279,6 +309,10 @@ int run_receive(int argc, char** argv) {
   if (scans > 0 && !a.has("out")) return usage_error(cmd_name, "--out DIR is needed (or --scans 0 to only send commands)");
   const std::string out_dir = a.has("out") ? *a.last("out") : std::string();
   const bool quiet = a.has("quiet") || !::isatty(2);  // the progress line only on a terminal
+  io::height_preview_options preview_opt;
+  if (const std::string* v = a.last("preview-range-mm"))
+    if (const io::outcome r = io::parse_preview_range_mm(*v, preview_opt); !r.ok())
+      return usage_error(cmd_name, "--preview-range-mm: " + r.error);
 
   // The commands, in the order given.
   std::vector<proto::command> cmds;
@@ -426,7 +460,7 @@ int run_receive(int argc, char** argv) {
         }
         const std::string dir = out_dir + "/scan_" + std::to_string(saved);
         double measured = 0.0;
-        const std::string err = write_scan(dir, cur, decoder->counters(), messages_rejected, measured);
+        const std::string err = write_scan(dir, cur, decoder->counters(), messages_rejected, measured, preview_opt);
         if (!err.empty()) {
           std::fprintf(stderr, "\nridgeline receive: %s\n", err.c_str());
           failed = true;

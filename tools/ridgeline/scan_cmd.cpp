@@ -24,6 +24,7 @@
 #include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/io/csv.hpp"
 #include "ridgeline/io/depth_io.hpp"
+#include "ridgeline/io/height_preview.hpp"
 #include "ridgeline/io/json_writer.hpp"
 #include "ridgeline/io/pgm.hpp"
 #include "ridgeline/io/volume_report.hpp"
@@ -216,6 +217,7 @@ struct scan_outcome {
   scan_volume_stats stats{};
   depth_build_stats depth{};
   io::depth_map_data map;  // the depth map, heights above the datum plane (vertical offset, um)
+  std::vector<std::int32_t> labels;  // per cell: 0, or k + 1 in region k (the preview's outlines)
   stripe_axis axis = stripe_axis::rows;
   scan_volume_config used{};  // the chain's configuration, the side and leading end resolved
   std::int32_t frame_width = 0, frame_height = 0;
@@ -363,6 +365,7 @@ std::string run_chain(const scan_options& opt, const calib::sensor_calibration& 
   }
   out.result = *r;
   out.regions.resize(r->regions_written);
+  io::region_labels_of(chain->segmentation(), out.map.width_cells, out.map.height_cells, out.labels);
   return {};
 }
 
@@ -375,7 +378,8 @@ int run_scan(int argc, char** argv) {
       {"threshold-um", true}, {"min-area-mm2", true}, {"rim-cells", true},    {"max-gap-um", true},
       {"reflection", false},  {"datum-ring-cells", true}, {"reflection-side", true},
       {"material", true},     {"policy", true},       {"reflection-intensity", true},
-      {"centre", true},       {"k", true},            {"weight", true},       {"out", true}};
+      {"centre", true},       {"k", true},            {"weight", true},       {"out", true},
+      {"preview-range-mm", true}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, command, specs, a); rc >= 0) return rc;
   std::string err;
@@ -403,6 +407,10 @@ int run_scan(int argc, char** argv) {
   } else if (frames != nullptr) {
     return usage_error(command, "--calib FILE is required with --frames");
   }
+  io::height_preview_options preview_opt;
+  if (const std::string* v = a.last("preview-range-mm"))
+    if (const io::outcome r = io::parse_preview_range_mm(*v, preview_opt); !r.ok())
+      return usage_error(command, "--preview-range-mm: " + r.error);
   const std::string* out_dir = a.last("out");
   if (out_dir == nullptr || out_dir->empty()) return usage_error(command, "--out OUTDIR is required");
   opt.out_dir = *out_dir;
@@ -531,7 +539,23 @@ int run_scan(int argc, char** argv) {
   if (!o.ok()) return fail(o.error);
   const std::string png = (out_path / "preview.png").string(), ply = (out_path / "points.ply").string(),
                     csv = (out_path / "points.csv").string(), report_path = (out_path / "report.json").string();
-  if (!(o = io::write_depth_png_file(png, out_map)).ok()) return fail(png + ": " + o.error);
+  {
+    // The picture: heights above the datum, the regions outlined with their volumes.
+    double total_mm3 = 0.0;
+    for (const scan_region& r : res.regions) total_mm3 += r.volume_with_rim_mm3;
+    char title[200];
+    int n = std::snprintf(title, sizeof title, "scan %s  %zu region%s  %.2f mm3",
+                          src.simulate ? opt.part_name.c_str() : "frames", res.regions.size(),
+                          res.regions.size() == 1 ? "" : "s", total_mm3);
+    if (src.simulate && n > 0 && static_cast<std::size_t>(n) < sizeof title)
+      std::snprintf(title + n, sizeof title - static_cast<std::size_t>(n), "  true %.2f mm3", sim::part_volume_mm3(opt.part));
+    preview_opt.title = title;
+    const std::vector<io::preview_region> pr = io::preview_regions_of(res.regions.data(), res.regions.size());
+    io::height_preview pic;
+    if (!(o = io::render_height_preview(out_map, res.labels.data(), pr.data(), pr.size(), preview_opt, pic)).ok())
+      return fail(png + ": " + o.error);
+    if (!(o = io::write_preview_png_file(png, pic)).ok()) return fail(o.error);
+  }
   if (!(o = io::write_depth_ply_file(ply, out_map)).ok()) return fail(ply + ": " + o.error);
   if (!(o = io::write_depth_csv_file(csv, out_map)).ok()) return fail(csv + ": " + o.error);
 

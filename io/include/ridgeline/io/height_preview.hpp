@@ -2,9 +2,10 @@
 // receive` and the head (--preview-dir) write. It shows the levelled map (height above the
 // datum plane, the output of measure/scan_analysis.hpp) in viridis over a stated range, invalid
 // cells grey, each region's outline (its 8-connected boundary) in red with a label "R1 12.34
-// mm3" and its highest point beside it, a colour bar with ticks in mm, a scale bar in mm along
-// X and a title line. Cells need not be square (cell X size vs row pitch): the map is scaled to
-// its true aspect inside a bounded box. Text is drawn with a built-in 5 x 7 bitmap font.
+// mm3" beside it, a colour bar with ticks in mm, a scale bar in mm along X, a legend of the
+// regions (volume, highest point) and a title line. Cells need not be square (cell X size vs
+// row pitch): the map is scaled to its true aspect inside a bounded box. Text is drawn with a
+// built-in 5 x 7 bitmap font.
 //
 // Written as a zlib-compressed PNG (the flat colour areas shrink some 20-50x; zlib1g).
 // Host code: the picture and the PNG are allocated here.
@@ -18,14 +19,15 @@
 #include <vector>
 
 #include "ridgeline/depth/depth_map.hpp"
+#include "ridgeline/measure/scan_analysis.hpp"
 #include "ridgeline/io/outcome.hpp"
 
 namespace ridgeline::io {
 
 /// What the label of region k (cells labelled k + 1) says.
 struct preview_region {
-  double volume_mm3 = 0.0;      ///< shown as "R<k+1> 12.34 mm3"
-  double max_height_mm = 0.0;   ///< shown below it as "max 1.23 mm"
+  double volume_mm3 = 0.0;      ///< shown as "R<k+1> 12.34 mm3" beside it and in the legend
+  double max_height_mm = 0.0;   ///< in the legend ("max 1.23 mm"); the automatic range holds it
 };
 
 /// The colours of the picture (the map's heights: io::viridis_table()).
@@ -39,8 +41,9 @@ inline constexpr std::array<std::uint8_t, 3> label_box{{0, 0, 0}};      ///< beh
 
 struct height_preview_options {
   /// The heights at the colour bar's ends. auto_range: the 0.5 % and 99.5 % quantiles of the
-  /// valid heights (a few spikes do not wash the picture out); else z_min_um .. z_max_um.
-  /// Heights outside are clamped to the ends.
+  /// valid heights (a few spikes do not wash the picture out), widened to hold 0 (the datum)
+  /// and every region's max_height_mm; else z_min_um .. z_max_um. Heights outside are clamped
+  /// to the ends.
   bool auto_range = true;
   std::int32_t z_min_um = 0;
   std::int32_t z_max_um = 0;
@@ -71,7 +74,11 @@ struct height_preview {
   double scale_bar_mm = 0.0;
   double z_min_um = 0.0, z_max_um = 0.0;  ///< the range used
   std::vector<double> ticks_mm;           ///< the colour bar's labelled heights
-  std::vector<preview_rect> labels;       ///< region k's label box, in region order
+  /// Region k's label box beside it ("R1 12.34 mm3", or "R1" where the long one fits nowhere
+  /// clear of the regions and earlier labels), in region order; empty when the region has no
+  /// pixel (reduced away).
+  std::vector<preview_rect> labels;
+  preview_rect legend{};  ///< "R1 12.34 mm3 max 1.23 mm" per region, in columns below the map
   preview_rect title{};
 };
 
@@ -93,6 +100,18 @@ outcome render_height_preview(const depth_map& heights, const std::int32_t* labe
 outcome encode_preview_png(const height_preview& p, std::vector<std::uint8_t>& out);
 /// encode_preview_png written to `path` (the message names the file when writing fails).
 outcome write_preview_png_file(const std::string& path, const height_preview& p);
+
+/// The labels' values of measured regions (measure_scan_regions' output): the rim-inclusive
+/// volume and the highest cell.
+inline std::vector<preview_region> preview_regions_of(const scan_region* regions, std::size_t count) {
+  std::vector<preview_region> out(count);
+  for (std::size_t k = 0; k < count; ++k) out[k] = {regions[k].volume_with_rim_mm3, regions[k].measure.max_height_mm};
+  return out;
+}
+
+/// Parses "LO,HI" (mm, LO < HI) into a given range of `opt` (the tools' --preview-range-mm).
+/// Fails with a sentence naming what is wrong.
+outcome parse_preview_range_mm(const std::string& text, height_preview_options& opt);
 
 /// Per-cell labels for render_height_preview from a depth_segmenter (measure/segment.hpp) that
 /// segmented a map of width_cells x height_cells: 0 outside the kept regions, k + 1 in kept
