@@ -5,6 +5,10 @@ set(RIDGELINE_HEAD_WARNINGS -Wall -Wextra -Wpedantic -Werror)
 
 add_library(ridgeline_head_lib STATIC src/head.cpp src/options.cpp src/scan_session.cpp
   src/trigger.cpp src/commands.cpp src/links.cpp)
+# Issue 16: the per-scan preview pictures (--preview-dir), drawn on a thread of their own.
+find_package(Threads REQUIRED)
+target_sources(ridgeline_head_lib PRIVATE src/preview_writer.cpp)
+target_link_libraries(ridgeline_head_lib PUBLIC Threads::Threads)
 target_include_directories(ridgeline_head_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ridgeline_head_lib PUBLIC ridgeline_port_linux ridgeline::calib ridgeline::io)
 target_compile_options(ridgeline_head_lib PRIVATE ${RIDGELINE_HEAD_WARNINGS})

@@ -12,6 +12,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -25,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include "../tools/preview_png.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/port/uart.hpp"
 #include "ridgeline/proto/protocol.hpp"
@@ -480,6 +482,40 @@ int run_head(const std::string& dir, const std::vector<std::string>& args, std::
   return rc;
 }
 
+// A preview picture of the simulator's straight bead: a valid PNG of bounded size, the bead
+// outlined and labelled, the ground (tilted in the raw map) one colour at both ends.
+void check_preview_png(const std::string& path) {
+  INFO(path);
+  const preview_test::png_image img = preview_test::read_png(read_text(path));
+  REQUIRE_MESSAGE(img.error.empty(), img.error);
+  CHECK(img.width_px <= 1200);
+  const preview_test::preview_look l = preview_test::look_at(img);
+  CHECK(l.outline_px > 100);
+  CHECK(l.text_px > 500);
+  REQUIRE(l.ground_left >= 0);
+  MESSAGE("ground colour index at the ends: " << l.ground_left << ", " << l.ground_right);
+  CHECK(std::abs(l.ground_left - l.ground_right) <= 6);
+  CHECK(l.ground_left <= 30);
+}
+
+TEST_CASE("ridgeline-head --preview-dir: a picture per scan; one that cannot be written is reported, not fatal") {
+  const std::string dir = work_dir("head_preview");
+  std::string err;
+  const std::string pics = dir + "/pics/deeper";
+  CHECK(run_head(dir, {"--source", "sim", "--sim-prerender", "1", "--period-us", "1000", "--max-scans", "2",
+                       "--preview-dir", pics, "--quiet", "1"}, err) == 0);
+  CHECK(err.find("preview") == std::string::npos);
+  check_preview_png(pics + "/scan_0.png");
+  check_preview_png(pics + "/scan_1.png");
+  // A directory that cannot be created: each scan's failure on stderr, the head runs on.
+  CHECK(run_head(dir, {"--source", "sim", "--sim-prerender", "1", "--period-us", "1000", "--max-scans", "2",
+                       "--preview-dir", "/proc/no-such-dir", "--quiet", "1"}, err) == 0);
+  CHECK(err.find("preview of scan 0 not written: /proc/no-such-dir") != std::string::npos);
+  CHECK(err.find("preview of scan 1 not written") != std::string::npos);
+  CHECK(err.find("previews: 0 written, 2 failed") != std::string::npos);
+  CHECK(run_head(dir, {"--preview-dir", ""}, err) == 2);
+}
+
 TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flags over it, SIGINT") {
   const std::string dir = work_dir("cli");
   std::string err;
@@ -551,6 +587,25 @@ void check_receive_output(const std::string& out) {
   CHECK(std::fabs(measured - truth) / truth < 0.03);
   CHECK(json_number(j, "profiles_received") == json_number(j, "frame_count"));
   CHECK(json_number(j, "sequence_gaps") == 0);
+  check_preview_png(out + "/scan_0/preview.png");
+  // ... while the map as built (depth.pgm, before levelling) is tilted: its ground's median
+  // height differs between the left and the right quarter (the substrate's 0.3 degrees).
+  ridgeline::io::depth_map_data m;
+  REQUIRE(ridgeline::io::read_depth_map_dir(out + "/scan_0", m).ok());
+  std::vector<std::int32_t> left, right;
+  for (std::int32_t j = 0; j < m.height_cells; ++j)
+    for (std::int32_t i = 0; i < m.width_cells; ++i) {
+      const std::int32_t z = m.heights_um[static_cast<std::size_t>(j * m.width_cells + i)];
+      if (z == ridgeline::depth_invalid_um) continue;
+      if (i < m.width_cells / 4) left.push_back(z);
+      if (i >= 3 * m.width_cells / 4) right.push_back(z);
+    }
+  REQUIRE((left.size() > 100 && right.size() > 100));
+  std::nth_element(left.begin(), left.begin() + static_cast<std::ptrdiff_t>(left.size() / 2), left.end());
+  std::nth_element(right.begin(), right.begin() + static_cast<std::ptrdiff_t>(right.size() / 2), right.end());
+  const std::int32_t tilt_um = right[right.size() / 2] - left[left.size() / 2];
+  MESSAGE("raw map: ground right minus left quarter " << tilt_um << " um");
+  CHECK(std::abs(tilt_um) > 100);
 }
 
 TEST_CASE("ridgeline receive over TCP: one scan, every file, the volume within 3 % of the simulator's") {

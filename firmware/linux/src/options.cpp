@@ -161,6 +161,11 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "max-scans") return int_opt(0, INT64_MAX, o.max_scans);
   if (key == "ready-file") { o.ready_file = value; return {}; }
   if (key == "quiet") return bool_opt(o.quiet);
+  if (key == "preview-dir") {
+    if (value.empty()) return bad(key, "a directory", value);
+    o.preview_dir = value;
+    return {};
+  }
   return io::outcome::failure(status::invalid_argument, "unknown key '" + key + "'");
 }
 
@@ -237,6 +242,9 @@ const char* usage_text() noexcept {
          "  --max-scans N       exit 0 after N scans (default 0: run until stopped)\n"
          "  --ready-file FILE   written with 'tcp_port=N' once the head is listening\n"
          "  --quiet B           no line per scan on stderr\n"
+         "  --preview-dir DIR   a picture of each scan, DIR/scan_<id>.png: the height above the\n"
+         "                      datum, regions outlined with their volumes (written on a thread\n"
+         "                      of its own; a failure is reported, never fatal)\n"
          "\n"
          "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";
 }

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <string>
 
+#include "preview_writer.hpp"
 #include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
 #include "ridgeline/proto/region_encoder.hpp"
@@ -78,6 +79,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.frames_per_scan = frames_per_scan;
   out.trigger = trigger;
   out.quiet = o.quiet;
+  out.preview_dir = o.preview_dir;
   out.chain = make_scan_volume_config(st);
   return {};
 }
@@ -114,6 +116,7 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
   sink_ = &sink;
   counters_ = &counters;
   active_ = false;
+  preview_.reset(c.preview_dir.empty() ? nullptr : new preview_writer(c.preview_dir));
   return {};
 }
 
@@ -236,6 +239,8 @@ void scan_session::end_scan() noexcept {
       (void)sink_->send_frame(s.tx.data(), *n);
       e.flags |= proto::scan_end_flags::measured;
     }
+    // The picture: a copy handed to the preview thread (preview_writer.hpp), drawn off this path.
+    if (preview_) preview_->submit(s.chain.map(), s.chain.segmentation(), s.regions, r->regions_written, e.scan_id, s.cfg.true_volume_mm3);
   } else {
     ++counters.scans_unmeasured;
   }

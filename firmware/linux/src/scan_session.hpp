@@ -23,6 +23,8 @@
 
 namespace ridgeline::head {
 
+class preview_writer;
+
 /// The widest depth map a session holds, cells.
 inline constexpr std::int32_t max_map_width_cells = 2048;
 
@@ -44,6 +46,7 @@ struct scan_session_config {
   /// A simulator's exact volume of each scan, sent in the scan-end (mm^3; < 0: unknown).
   double true_volume_mm3 = -1.0;
   bool quiet = true;  ///< no per-scan line on stderr
+  std::string preview_dir;  ///< not empty: a picture per scan there (preview_writer.hpp)
 };
 
 /// The session of the head's options (head_options: cell size, segmentation, material, policy,
@@ -102,6 +105,8 @@ class scan_session {
   /// Keeps a copy of each scan's map as built, before levelling (head::keep_built_maps).
   void keep_built_maps(bool on) noexcept { keep_built_ = on; }
   const depth_map& built_map() const noexcept { return built_map_; }
+  /// The preview pictures' writer (null without scan_session_config::preview_dir).
+  preview_writer* previews() noexcept { return preview_.get(); }
 
  private:
   void end_scan() noexcept;
@@ -113,6 +118,7 @@ class scan_session {
   bool keep_built_ = false;
   std::uint64_t pending_dropped_ = 0;
   depth_map built_map_{};
+  std::unique_ptr<preview_writer> preview_;
 };
 
 }  // namespace ridgeline::head

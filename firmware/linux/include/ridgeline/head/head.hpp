@@ -75,6 +75,7 @@ struct head_options {
   std::int64_t max_scans = 0;           ///< max-scans: exit after this many scans (0: run until stopped)
   std::string ready_file;               ///< ready-file: written ("tcp_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
+  std::string preview_dir;              ///< preview-dir: a picture per scan, DIR/scan_<id>.png (empty: none)
 };
 
 /// Applies one setting by its key ("source", "tcp", ...): success, or invalid_argument (a bad
