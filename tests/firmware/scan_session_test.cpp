@@ -6,12 +6,14 @@
 
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "ridgeline/proto/protocol.hpp"
 #include "ridgeline/proto/scan_map.hpp"
+#include "preview_writer.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
 
@@ -210,6 +212,55 @@ TEST_CASE("scan session: thresholds the extractor refuses are refused; others wa
   CHECK(session->check_thresholds(t) == status::ok);
   session->set_thresholds(t);
   CHECK(session->thresholds() == t);
+}
+
+TEST_CASE("scan session --preview-dir: every measured scan's picture is written or counted as dropped") {
+  head::head_options o;
+  o.sim_part = "straight";
+  o.preview_dir = std::string(RIDGELINE_HEAD_TEST_WORK_DIR) + "/session_preview";
+  std::error_code ec;
+  std::filesystem::remove_all(o.preview_dir, ec);
+  head::sim_source sim;
+  REQUIRE(sim.open(o).ok());
+  REQUIRE(sim.start() == status::ok);
+  const std::int32_t pitch_um = static_cast<std::int32_t>(std::lround(sim.setup().pitch_mm * 1000.0));
+  head::scan_session_config c;
+  REQUIRE(head::make_session_config(o, sim::exact_sensor_calibration(sim.setup().scene), pitch_um, 30,
+                                    proto::trigger_mode::free_run, c)
+              .ok());
+  CHECK(c.preview_dir == o.preview_dir);
+  keeping_sink sink;
+  head::head_counters counters;
+  auto session = std::make_unique<head::scan_session>();
+  REQUIRE(session->open(c, sink, counters).ok());
+  REQUIRE(session->previews() != nullptr);
+  // Four scans of 30 frames back to back: perhaps faster than pictures are drawn (some dropped).
+  for (std::int32_t k = 0; k < 4 * 30; ++k) {
+    port::frame_info info;
+    image_view<std::uint8_t> img;
+    REQUIRE(sim.next_frame(0, info, img) == status::ok);
+    REQUIRE(session->push_frame(img, head::frame_meta{}).has_value());
+  }
+  session->previews()->drain();
+  const std::uint64_t measured = counters.scans_completed - counters.scans_unmeasured;
+  CHECK(counters.scans_completed == 4);
+  CHECK(measured >= 1);
+  const head::preview_writer& w = *session->previews();
+  CHECK(w.failed() == 0);
+  CHECK(w.written() >= 1);
+  CHECK(w.written() + w.dropped() == measured);
+  std::uint64_t files = 0;
+  for (std::uint32_t id = 0; id < 4; ++id) files += std::filesystem::is_regular_file(o.preview_dir + "/scan_" + std::to_string(id) + ".png") ? 1 : 0;
+  CHECK(files == w.written());
+  // Without the option there is no writer.
+  head::head_options plain;
+  head::scan_session_config c2;
+  REQUIRE(head::make_session_config(plain, sim::exact_sensor_calibration(sim.setup().scene), pitch_um, 30,
+                                    proto::trigger_mode::free_run, c2)
+              .ok());
+  auto s2 = std::make_unique<head::scan_session>();
+  REQUIRE(s2->open(c2, sink, counters).ok());
+  CHECK(s2->previews() == nullptr);
 }
 
 }  // namespace ridgeline_test_scan_session
