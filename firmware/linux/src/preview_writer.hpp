@@ -1,7 +1,7 @@
 // ridgeline-head: the per-scan preview pictures (--preview-dir DIR, io/height_preview.hpp),
 // drawn and written on a thread of their own, so that neither the drawing (tens of ms) nor the
-// file system ever holds up the scan path. The scan's end hands over a copy of the levelled
-// map, the segmentation's runs and the regions' values (submit: a copy into buffers reused
+// file system ever holds up the acquisition or the analysis. The analysis thread, once a
+// scan's analysis ends, hands over a copy of the levelled map, the segmentation's runs and the regions' values (submit: a copy into buffers reused
 // from scan to scan); while a picture is still being written, one more scan waits and any
 // further one is dropped and counted. A picture that cannot be drawn or written is counted
 // and reported on stderr; it never stops the head.
