@@ -27,10 +27,15 @@ target_sources(ridgeline_io PRIVATE
   src/lights_file.cpp
   src/laser_planes_file.cpp
   src/frame_folder.cpp)
-# Issue 16's preview picture of a scan (height_preview.hpp): its PNG is zlib-compressed.
-find_package(ZLIB REQUIRED)
+# Issue 16's preview picture of a scan (height_preview.hpp): its PNG is zlib-compressed when
+# zlib is there (zlib1g-dev, scripts/setup-deps), else written in stored deflate blocks as the
+# plain depth PNG (a cross build's sysroot may lack zlib).
+find_package(ZLIB)
 target_sources(ridgeline_io PRIVATE src/height_preview.cpp)
-target_link_libraries(ridgeline_io PRIVATE ZLIB::ZLIB)
+if(ZLIB_FOUND)
+  target_link_libraries(ridgeline_io PRIVATE ZLIB::ZLIB)
+  target_compile_definitions(ridgeline_io PRIVATE RIDGELINE_IO_HAS_ZLIB=1)
+endif()
 if(TARGET ridgeline::calib)
   target_sources(ridgeline_io PRIVATE src/calib_file.cpp src/stereo_file.cpp)
   target_link_libraries(ridgeline_io PUBLIC ridgeline::calib)

@@ -1,7 +1,9 @@
 // ridgeline io library: height_preview.hpp.
 #include "ridgeline/io/height_preview.hpp"
 
+#if defined(RIDGELINE_IO_HAS_ZLIB)
 #include <zlib.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -78,6 +80,7 @@ bool overlaps(const preview_rect& a, const preview_rect& b) {
          b.y_px < a.y_px + a.height_px;
 }
 
+#if defined(RIDGELINE_IO_HAS_ZLIB)
 void put_be32(std::vector<std::uint8_t>& out, std::uint32_t v) {
   for (int s = 24; s >= 0; s -= 8) out.push_back(static_cast<std::uint8_t>((v >> s) & 0xFFu));
 }
@@ -91,6 +94,7 @@ void put_chunk(std::vector<std::uint8_t>& out, const char* type, const std::uint
   crc = crc32(crc, out.data() + start, static_cast<uInt>(size + 4));
   put_be32(out, static_cast<std::uint32_t>(crc));
 }
+#endif
 
 }  // namespace
 
@@ -364,6 +368,9 @@ outcome encode_preview_png(const height_preview& p, std::vector<std::uint8_t>& o
   if (p.width_px <= 0 || p.height_px <= 0 ||
       p.rgb.size() != static_cast<std::size_t>(p.width_px) * static_cast<std::size_t>(p.height_px) * 3)
     return outcome::failure(status::invalid_argument, "the picture is empty");
+#if !defined(RIDGELINE_IO_HAS_ZLIB)
+  return encode_rgb_png(p.width_px, p.height_px, p.rgb.data(), out);  // stored blocks
+#else
   const std::size_t stride = static_cast<std::size_t>(p.width_px) * 3;
   std::vector<std::uint8_t> raw;
   raw.reserve(static_cast<std::size_t>(p.height_px) * (stride + 1));
@@ -386,6 +393,7 @@ outcome encode_preview_png(const height_preview& p, std::vector<std::uint8_t>& o
   put_chunk(out, "IDAT", z.data(), zsize);
   put_chunk(out, "IEND", nullptr, 0);
   return outcome::success();
+#endif
 }
 
 outcome write_preview_png_file(const std::string& path, const height_preview& p) {

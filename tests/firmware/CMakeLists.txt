@@ -6,9 +6,12 @@ find_package(Threads REQUIRED)
 ridgeline_add_doctest_executable(ridgeline_head_e2e_tests SOURCES head_e2e_test.cpp head_map_test.cpp
   scan_session_test.cpp LABELS firmware)
 target_link_libraries(ridgeline_head_e2e_tests PRIVATE ridgeline_head_lib ridgeline_port_linux Threads::Threads)
-# The preview pictures are read with zlib (tests/tools/preview_png.hpp).
-find_package(ZLIB REQUIRED)
-target_link_libraries(ridgeline_head_e2e_tests PRIVATE ZLIB::ZLIB)
+# The preview pictures are read with zlib when there is one (tests/tools/preview_png.hpp).
+find_package(ZLIB)
+if(ZLIB_FOUND)
+  target_link_libraries(ridgeline_head_e2e_tests PRIVATE ZLIB::ZLIB)
+  target_compile_definitions(ridgeline_head_e2e_tests PRIVATE RIDGELINE_TEST_HAS_ZLIB=1)
+endif()
 # scan_session_test.cpp tests the head's stages from their own headers (firmware/linux/src).
 target_include_directories(ridgeline_head_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware/linux/src)
 target_compile_definitions(ridgeline_head_e2e_tests PRIVATE

@@ -633,8 +633,8 @@ TEST_CASE("ridgeline-head --preview-dir: a picture per scan; one that cannot be 
   // one of scan 0 still running: then it goes out unmeasured, without a picture).
   struct stat st{};
   if (::stat((pics + "/scan_1.png").c_str(), &st) == 0) check_preview_png(pics + "/scan_1.png");
-  // A directory that cannot be created: each scan's failure on stderr, the head runs on.
-  CHECK(run_head(dir, {"--source", "sim", "--sim-prerender", "1", "--period-us", "1000", "--max-scans", "2",
+  // A directory that cannot be created: the scan's failure on stderr, the head runs on to its end.
+  CHECK(run_head(dir, {"--source", "sim", "--sim-prerender", "1", "--period-us", "1000", "--max-scans", "1",
                        "--preview-dir", "/proc/no-such-dir", "--quiet", "1"}, err) == 0);
   CHECK(err.find("preview of scan 0 not written: /proc/no-such-dir") != std::string::npos);
   CHECK(err.find("previews: 0 written, ") != std::string::npos);

@@ -44,13 +44,18 @@ target_sources(ridgeline_tools_tests_asan PRIVATE ${ridgeline_sweep_io_tests}
   ${PROJECT_SOURCE_DIR}/io/src/frame_folder.cpp)
 
 # Issue 16's preview picture (io/height_preview.hpp), checked by its pixels; its PNG is read
-# with zlib (preview_png.hpp), as the scan and receive tests read theirs.
-find_package(ZLIB REQUIRED)
+# with zlib when there is one (preview_png.hpp), as the scan and receive tests read theirs.
+find_package(ZLIB)
 target_sources(ridgeline_tools_tests PRIVATE height_preview_test.cpp)
-target_link_libraries(ridgeline_tools_tests PRIVATE ZLIB::ZLIB)
 target_sources(ridgeline_tools_tests_asan PRIVATE height_preview_test.cpp
   ${PROJECT_SOURCE_DIR}/io/src/height_preview.cpp)
-target_link_libraries(ridgeline_tools_tests_asan PRIVATE ZLIB::ZLIB)
+if(ZLIB_FOUND)
+  foreach(t ridgeline_tools_tests ridgeline_tools_tests_asan)
+    target_link_libraries(${t} PRIVATE ZLIB::ZLIB)
+    target_compile_definitions(${t} PRIVATE RIDGELINE_TEST_HAS_ZLIB=1)
+  endforeach()
+  target_compile_definitions(ridgeline_tools_tests_asan PRIVATE RIDGELINE_IO_HAS_ZLIB=1)
+endif()
 
 # The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
 # only when Eigen is there (ridgeline::io has calib_file.cpp then; tools/ is
@@ -84,7 +89,11 @@ if(TARGET ridgeline::calib)
     SOURCES calib_file_test.cpp calib_cli_test.cpp scan_cli_test.cpp calib_geometry_b_test.cpp
             scan_analysis_io_test.cpp grid_cli_test.cpp
     LABELS tools)
-  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io ZLIB::ZLIB)
+  target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
+  if(ZLIB_FOUND)
+    target_link_libraries(ridgeline_tools_calib_tests PRIVATE ZLIB::ZLIB)
+    target_compile_definitions(ridgeline_tools_calib_tests PRIVATE RIDGELINE_TEST_HAS_ZLIB=1)
+  endif()
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
     RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
     RIDGELINE_GEOMETRY_B_DIR="${geometry_b_dir}"

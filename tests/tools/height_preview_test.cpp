@@ -321,7 +321,9 @@ TEST_CASE("height preview: the PNG holds the picture, compressed") {
   CHECK(img.width_px == p.width_px);
   CHECK(img.height_px == p.height_px);
   CHECK(img.rgb == p.rgb);
+#if defined(RIDGELINE_TEST_HAS_ZLIB)
   CHECK(png.size() * 20 < p.rgb.size());  // flat colours: more than 20x smaller than the pixels
+#endif
   io::height_preview none;
   std::vector<std::uint8_t> out;
   CHECK_FALSE(io::encode_preview_png(none, out).ok());

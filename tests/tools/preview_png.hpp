@@ -1,11 +1,14 @@
 // Tests: a reader for the preview PNGs (io/height_preview.hpp) that checks what a viewer
-// checks: the signature, every chunk's CRC, IHDR (8-bit RGB, no interlace), the IDAT stream
-// inflated by zlib, filter type 0 on every row. Used by height_preview_test.cpp and by the
-// command-line tests of `scan` and `receive`.
+// checks: the signature, every chunk's CRC (a CRC-32 of its own), IHDR (8-bit RGB, no
+// interlace), the IDAT stream inflated by zlib (without zlib, RIDGELINE_TEST_HAS_ZLIB unset:
+// stored blocks only, as the library writes then), filter type 0 on every row. Used by
+// height_preview_test.cpp and by the command-line tests of `scan` and `receive`.
 #ifndef RIDGELINE_TESTS_TOOLS_PREVIEW_PNG_HPP
 #define RIDGELINE_TESTS_TOOLS_PREVIEW_PNG_HPP
 
+#if defined(RIDGELINE_TEST_HAS_ZLIB)
 #include <zlib.h>
+#endif
 
 #include <algorithm>
 #include <array>
@@ -32,6 +35,37 @@ inline std::uint32_t be32(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
 }
 
+inline std::uint32_t crc32_of(const std::uint8_t* p, std::size_t n) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) {
+    c ^= p[i];
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xFFFFFFFFu;
+}
+
+// The zlib stream `z` inflated into `raw` (its size the image's); false when it does not.
+inline bool inflate_into(const std::vector<std::uint8_t>& z, std::vector<std::uint8_t>& raw) {
+#if defined(RIDGELINE_TEST_HAS_ZLIB)
+  uLongf raw_size = static_cast<uLongf>(raw.size());
+  return uncompress(raw.data(), &raw_size, z.data(), static_cast<uLong>(z.size())) == Z_OK && raw_size == raw.size();
+#else
+  std::size_t q = 2, at = 0;  // CMF, FLG, then stored blocks
+  for (bool last = false; !last;) {
+    if (q + 5 > z.size() || (z[q] >> 1) != 0) return false;
+    last = (z[q] & 1) != 0;
+    const std::size_t len = z[q + 1] | (std::size_t{z[q + 2]} << 8);
+    q += 5;
+    if (q + len > z.size() || at + len > raw.size()) return false;
+    std::copy(z.begin() + static_cast<std::ptrdiff_t>(q), z.begin() + static_cast<std::ptrdiff_t>(q + len),
+              raw.begin() + static_cast<std::ptrdiff_t>(at));
+    q += len;
+    at += len;
+  }
+  return at == raw.size();
+#endif
+}
+
 inline png_image read_png(const std::string& bytes) {
   png_image img;
   const auto* b = reinterpret_cast<const std::uint8_t*>(bytes.data());
@@ -47,9 +81,7 @@ inline png_image read_png(const std::string& bytes) {
     if (p + 12 + len > n) return img.error = "chunk beyond the file", img;
     const std::string type(reinterpret_cast<const char*>(b + p + 4), 4);
     const std::uint8_t* data = b + p + 8;
-    uLong crc = crc32(0L, Z_NULL, 0);
-    crc = crc32(crc, b + p + 4, len + 4);
-    if (be32(data + len) != static_cast<std::uint32_t>(crc)) return img.error = type + ": bad CRC", img;
+    if (be32(data + len) != crc32_of(b + p + 4, len + 4)) return img.error = type + ": bad CRC", img;
     if (type == "IHDR") {
       if (len != 13) return img.error = "IHDR size", img;
       img.width_px = static_cast<std::int32_t>(be32(data));
@@ -66,9 +98,7 @@ inline png_image read_png(const std::string& bytes) {
   if (!ihdr || !iend) return img.error = "IHDR or IEND missing", img;
   const std::size_t stride = static_cast<std::size_t>(img.width_px) * 3 + 1;
   std::vector<std::uint8_t> raw(stride * static_cast<std::size_t>(img.height_px));
-  uLongf raw_size = static_cast<uLongf>(raw.size());
-  if (uncompress(raw.data(), &raw_size, z.data(), static_cast<uLong>(z.size())) != Z_OK || raw_size != raw.size())
-    return img.error = "IDAT does not inflate to the image size", img;
+  if (!inflate_into(z, raw)) return img.error = "IDAT does not inflate to the image size", img;
   img.rgb.reserve(raw.size());
   for (std::int32_t y = 0; y < img.height_px; ++y) {
     const std::uint8_t* row = raw.data() + static_cast<std::size_t>(y) * stride;

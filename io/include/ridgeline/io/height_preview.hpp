@@ -7,7 +7,8 @@
 // row pitch): the map is scaled to its true aspect inside a bounded box. Text is drawn with a
 // built-in 5 x 7 bitmap font.
 //
-// Written as a zlib-compressed PNG (the flat colour areas shrink some 20-50x; zlib1g).
+// Written as a zlib-compressed PNG (the flat colour areas shrink some 20-50x; zlib1g), or in
+// stored deflate blocks (encode_rgb_png) in a build without zlib.
 // Host code: the picture and the PNG are allocated here.
 #ifndef RIDGELINE_IO_HEIGHT_PREVIEW_HPP
 #define RIDGELINE_IO_HEIGHT_PREVIEW_HPP
@@ -95,8 +96,8 @@ std::array<std::uint8_t, 3> preview_colour(double z_um, double z_min_um, double 
 outcome render_height_preview(const depth_map& heights, const std::int32_t* labels, const preview_region* regions,
                               std::size_t region_count, const height_preview_options& opt, height_preview& out);
 
-/// The picture as a PNG (RGB 8-bit, zlib-compressed), appended to `out`; fails for an empty
-/// picture or when zlib fails.
+/// The picture as a PNG (RGB 8-bit, zlib-compressed; stored blocks without zlib), appended to
+/// `out`; fails for an empty picture or when zlib fails.
 outcome encode_preview_png(const height_preview& p, std::vector<std::uint8_t>& out);
 /// encode_preview_png written to `path` (the message names the file when writing fails).
 outcome write_preview_png_file(const std::string& path, const height_preview& p);
