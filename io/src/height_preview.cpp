@@ -193,8 +193,9 @@ outcome render_height_preview(const depth_map& heights, const std::int32_t* labe
     legend_col_w = std::max(legend_col_w, text_width(legend_text[k], ts) + 6 * ts * 2);
   }
   const std::int32_t content_w = std::max(margin_px + map_w + right_w, 2 * margin_px + text_width(opt.title, ts));
-  const std::int32_t legend_cols =
-      region_count == 0 ? 0 : std::max<std::int32_t>(1, std::min<std::int32_t>(opt.max_width_px, std::max(content_w, legend_col_w + 2 * margin_px)) - 2 * margin_px) / std::max(1, legend_col_w);
+  const std::int32_t legend_avail_w =
+      std::min(opt.max_width_px, std::max(content_w, legend_col_w + 2 * margin_px)) - 2 * margin_px;
+  const std::int32_t legend_cols = region_count == 0 ? 0 : std::max(1, legend_avail_w / std::max(1, legend_col_w));
   const std::int32_t legend_rows_needed =
       legend_cols == 0 ? 0 : static_cast<std::int32_t>((region_count + static_cast<std::size_t>(legend_cols) - 1) / static_cast<std::size_t>(legend_cols));
   const std::int32_t legend_rows = std::min(legend_rows_needed, 12);
@@ -338,7 +339,7 @@ outcome render_height_preview(const depth_map& heights, const std::int32_t* labe
     }
     if (legend_shown < region_count)
       draw_text(c, margin_px + (legend_cols - 1) * legend_col_w, out.legend.y_px + (legend_rows - 1) * (gh + 2 * ts),
-                "+" + std::to_string(region_count - legend_shown + 1) + " more", ts, preview_colours::text);
+                "+" + std::to_string(region_count - legend_shown) + " more", ts, preview_colours::text);
   }
 
   draw_text(c, margin_px, margin_px, opt.title, ts, preview_colours::text);

@@ -248,6 +248,38 @@ TEST_CASE("height preview: the range is robust to spikes, or given; a given rang
   CHECK(p.ticks_mm.back() == doctest::Approx(2.0));
 }
 
+TEST_CASE("height preview: many regions: the legend stays within the bounds, the rest counted") {
+  // 200 regions of 2 x 2 cells on a 100 x 80 map: a legend of at most 12 rows and "+N more".
+  io::depth_map_data m;
+  m.width_cells = 100;
+  m.height_cells = 80;
+  m.heights_um.assign(8000, 0);
+  std::vector<std::int32_t> labels(8000, 0);
+  std::vector<io::preview_region> regions;
+  for (std::int32_t r = 0; r < 10; ++r)
+    for (std::int32_t q = 0; q < 20; ++q) {
+      regions.push_back({0.001 * static_cast<double>(regions.size()), 0.5});
+      for (std::int32_t dj = 0; dj < 2; ++dj)
+        for (std::int32_t di = 0; di < 2; ++di) {
+          const std::size_t c = static_cast<std::size_t>((4 + 7 * r + dj) * 100 + 2 + 5 * q + di);
+          m.heights_um[c] = 500;
+          labels[c] = static_cast<std::int32_t>(regions.size());
+        }
+    }
+  io::height_preview p;
+  REQUIRE(io::render_height_preview(m.view(), labels.data(), regions.data(), regions.size(), {}, p).ok());
+  CHECK(p.width_px <= 1200);
+  CHECK(p.legend.height_px == 12 * (7 * 2 + 2 * 2));
+  CHECK(p.legend.x_px + p.legend.width_px <= p.width_px);
+  CHECK(p.legend.y_px + p.legend.height_px <= p.height_px);
+  CHECK(count_colour(p, p.legend, io::preview_colours::text) > 1000);
+  // Every region has a label box inside the picture.
+  for (const io::preview_rect& l : p.labels) {
+    CHECK(l.width_px > 0);
+    CHECK((l.x_px >= 0 && l.y_px >= 0 && l.x_px + l.width_px <= p.width_px && l.y_px + l.height_px <= p.height_px));
+  }
+}
+
 TEST_CASE("height preview: bad input is refused") {
   scene s = make_scene();
   io::height_preview p;
