@@ -39,6 +39,9 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_volume measure/volume.cpp)
   target_link_libraries(bench_volume PRIVATE ridgeline::calib)
   target_compile_options(bench_volume PRIVATE -Wno-mismatched-new-delete)
+  # The head's per-profile chain against extraction alone, both mapping paths (issue 16).
+  ridgeline_add_benchmark(bench_chain measure/chain.cpp)
+  target_link_libraries(bench_chain PRIVATE ridgeline::calib)
   set(RIDGELINE_CALIB_BENCH_COMMAND COMMAND bench_calibration --json ${CMAKE_CURRENT_BINARY_DIR}/calibration.json
       COMMAND bench_volume --json ${CMAKE_CURRENT_BINARY_DIR}/volume.json)
   set(RIDGELINE_CALIB_BENCH_TARGET bench_calibration bench_volume)
@@ -85,6 +88,10 @@ if(TARGET ridgeline_head_lib)
   ridgeline_add_benchmark(bench_head head/throughput.cpp)
   target_link_libraries(bench_head PRIVATE ridgeline_head_lib)
   target_compile_options(bench_head PRIVATE -Wno-mismatched-new-delete)
+  if(RIDGELINE_BUILD_TOOLS)  # the 5 kHz case through `ridgeline receive` as a process
+    target_compile_definitions(bench_head PRIVATE RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>")
+    add_dependencies(bench_head ridgeline_cli)
+  endif()
 endif()
 
 # All three at full length, tables to the console, JSON into the build tree.

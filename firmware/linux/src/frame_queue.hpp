@@ -1,62 +1,40 @@
-// ridgeline-head: the bounded queue between the acquisition thread and the processing. A ring of
-// frame slots allocated once (open()); each slot holds a copy of one frame's pixels, because a
-// source's image is valid only until its next next_frame() (port/interfaces.hpp). One producer,
-// one consumer. The producer never waits: begin_push() on a full queue returns nullptr and the
-// caller counts the drop (head_counters::frames_queue_full). The consumer waits on a condition
-// variable that push and wake() signal.
+// ridgeline-head: the bounded queue between the acquisition thread and the processing: a ring of
+// slots allocated once (open()), each holding one frame as the source delivered it (head_frame:
+// a view of the source's buffer, no copy) with what the acquisition knew about it. The source
+// holds capacity() + 1 frames at once (scan_source::hold_frames: the queued ones and the one just
+// captured), and the consumer gives each frame back (scan_source::release_frame) when it pops it.
+// One producer, one consumer. The producer never waits: begin_push() on a full queue returns
+// nullptr and the caller counts the drop (head_counters::frames_queue_full). The consumer waits
+// on a condition variable that push and wake() signal.
 #ifndef RIDGELINE_HEAD_FRAME_QUEUE_HPP
 #define RIDGELINE_HEAD_FRAME_QUEUE_HPP
 
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <cstring>
 #include <mutex>
 #include <vector>
 
-#include "ridgeline/core/image_view.hpp"
+#include "frame.hpp"
 #include "ridgeline/io/outcome.hpp"
 #include "scan_session.hpp"
 
 namespace ridgeline::head {
 
-/// One frame in the queue: its pixels (rows packed, stride = width) and what the acquisition
-/// knew about it.
+/// One frame in the queue and what the acquisition knew about it.
 struct queued_frame {
-  std::vector<std::uint8_t> pixels;  // capacity: the largest frame, allocated by open()
-  std::int32_t width_px = 0, height_px = 0;
-  std::int32_t bits = 8;
+  head_frame frame{};             ///< the source's buffer (frame.slot), valid until released
   frame_meta meta{};
   std::uint64_t lost_before = 0;  ///< frames lost since the previous queued frame (every reason)
   bool abandon_before = false;    ///< a stop command abandoned the scan in progress before this frame
-
-  image_view<std::uint8_t> view() const noexcept {
-    return image_view<std::uint8_t>{pixels.data(), width_px, height_px, width_px, bits};
-  }
-  /// Copies `img` in; false when it is larger than the slot (nothing copied).
-  bool assign(const image_view<std::uint8_t>& img) noexcept {
-    const std::size_t w = static_cast<std::size_t>(img.width_px()), h = static_cast<std::size_t>(img.height_px());
-    if (img.width_px() <= 0 || img.height_px() <= 0 || w * h > pixels.size()) return false;
-    if (img.stride_px() == img.width_px()) {
-      std::memcpy(pixels.data(), img.data(), w * h);
-    } else {
-      for (std::size_t y = 0; y < h; ++y)
-        std::memcpy(pixels.data() + y * w, img.data() + y * static_cast<std::size_t>(img.stride_px()), w);
-    }
-    width_px = img.width_px();
-    height_px = img.height_px();
-    bits = img.bit_depth();
-    return true;
-  }
 };
 
 class frame_queue {
  public:
-  /// `slots` slots of `max_frame_bytes` each. io::outcome: success or the error (0 slots).
-  io::outcome open(std::size_t slots, std::size_t max_frame_bytes) {
+  /// `slots` slots. io::outcome: success or the error (0 slots).
+  io::outcome open(std::size_t slots) {
     if (slots == 0) return io::outcome::failure(status::invalid_argument, "the frame queue needs at least one slot");
     slots_.assign(slots, queued_frame{});
-    for (queued_frame& f : slots_) f.pixels.assign(max_frame_bytes, 0);
     head_ = tail_ = count_ = 0;
     return {};
   }
