@@ -184,6 +184,11 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
     o.preview_dir = value;
     return {};
   }
+  if (key == "profile-format") {
+    if (value != "xz" && value != "z") return bad(key, "xz or z", value);
+    o.z_only_profiles = value == "z";
+    return {};
+  }
   return io::outcome::failure(status::invalid_argument, "unknown key '" + key + "'");
 }
 
@@ -274,6 +279,8 @@ const char* usage_text() noexcept {
          "  --preview-dir DIR   a picture of each scan, DIR/scan_<id>.png: the height above the\n"
          "                      datum, regions outlined with their volumes (written on a thread\n"
          "                      of its own; a failure is reported, never fatal)\n"
+         "  --profile-format F  xz (default): X and Z per point | z: Z per depth-map cell, uniform X,\n"
+         "                      half the bytes (docs/protocol.md 9a)\n"
          "\n"
          "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";
 }

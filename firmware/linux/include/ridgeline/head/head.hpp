@@ -89,6 +89,9 @@ struct head_options {
   std::string ready_file;               ///< ready-file: written ("tcp_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
   std::string preview_dir;              ///< preview-dir: a picture per scan, DIR/scan_<id>.png (empty: none)
+  /// profile-format: xz (false, the default: X and Z per point) | z (true: Z per depth-map cell
+  /// of the profile's row, uniform X, half the bytes: docs/protocol.md 9a).
+  bool z_only_profiles = false;
 };
 
 /// Applies one setting by its key ("source", "tcp", ...): success, or invalid_argument (a bad
