@@ -441,6 +441,8 @@ constexpr const char* receive_usage =
     "  --quiet             no progress line\n"
     "  --preview-range-mm LO,HI  the heights at the ends of preview.png's colour bar (default:\n"
     "                      the 0.5 % and 99.5 % quantiles of the map's heights)\n"
+    "  --no-preview        no preview.png (its analysis and drawing take time per scan in which\n"
+    "                      the link is not read: for long runs at high rates)\n"
     "\n"
     "exit status: 0 success, 1 connection failure, timeout or output error, 2 usage error (or\n"
     "not available: a build without port/linux).\n";

@@ -212,9 +212,10 @@ std::string write_preview(const std::string& dir, const depth_map& built, const 
   return w.ok() ? std::string() : w.error;
 }
 
-// Writes DIR/scan_<k>/...; returns an empty string or the error. `measured_mm3` gets the sum.
+// Writes DIR/scan_<k>/... (preview.png unless popt is null); returns an empty string or the
+// error. `measured_mm3` gets the sum.
 std::string write_scan(const std::string& dir, const scan_data& s, const proto::frame_decoder_counters& dec,
-                       std::uint64_t messages_rejected, double& measured_mm3, const io::height_preview_options& popt) {
+                       std::uint64_t messages_rejected, double& measured_mm3, const io::height_preview_options* popt) {
   if (!make_dir(dir)) return dir + ": " + std::strerror(errno);
   // profiles.csv
   std::string csv = "sequence,timestamp_ns,encoder,point,x_mm,z_mm\n";
@@ -258,7 +259,8 @@ std::string write_scan(const std::string& dir, const scan_data& s, const proto::
   (void)builder->finish();
   o = io::write_depth_map_dir(dir, *map);
   if (!o.ok()) return o.error;
-  if (std::string err = write_preview(dir, *map, s, popt); !err.empty()) return err;
+  if (popt != nullptr)
+    if (std::string err = write_preview(dir, *map, s, *popt); !err.empty()) return err;
 
   // results.json
   measured_mm3 = 0.0;
@@ -351,7 +353,8 @@ int run_receive(int argc, char** argv) {
   const std::vector<option_spec> specs = {{"tcp", true},     {"serial", true},          {"baud", true},
                                           {"out", true},     {"scans", true},           {"timeout-s", true},
                                           {"command", true}, {"set-exposure-us", true}, {"set-period-us", true},
-                                          {"quiet", false},  {"preview-range-mm", true}};
+                                          {"quiet", false},  {"preview-range-mm", true},
+                                          {"no-preview", false}};
   parsed_args a;
   if (const int rc = parse_command_args(argc, argv, cmd_name, specs, a); rc >= 0) return rc;
   if (a.has("tcp") == a.has("serial")) return usage_error(cmd_name, "give exactly one of --tcp HOST:PORT and --serial DEVICE");
@@ -365,6 +368,7 @@ int run_receive(int argc, char** argv) {
   const std::string out_dir = a.has("out") ? *a.last("out") : std::string();
   const bool quiet = a.has("quiet") || !::isatty(2);  // the progress line only on a terminal
   io::height_preview_options preview_opt;
+  const bool no_preview = a.has("no-preview");
   if (const std::string* v = a.last("preview-range-mm"))
     if (const io::outcome r = io::parse_preview_range_mm(*v, preview_opt); !r.ok())
       return usage_error(cmd_name, "--preview-range-mm: " + r.error);
@@ -558,7 +562,7 @@ int run_receive(int argc, char** argv) {
         }
         const std::string dir = out_dir + "/scan_" + std::to_string(saved);
         double measured = 0.0;
-        const std::string err = write_scan(dir, done, decoder->counters(), messages_rejected, measured, preview_opt);
+        const std::string err = write_scan(dir, done, decoder->counters(), messages_rejected, measured, no_preview ? nullptr : &preview_opt);
         if (!err.empty()) {
           std::fprintf(stderr, "\nridgeline receive: %s\n", err.c_str());
           failed = true;
