@@ -39,6 +39,10 @@ endif()
 
 add_library(ridgeline_head_lib STATIC src/head.cpp src/options.cpp src/scan_session.cpp
   src/trigger.cpp src/commands.cpp src/links.cpp src/web_store.cpp ${RIDGELINE_WEB_SOURCES})
+# Issue 16: the per-scan preview pictures (--preview-dir), drawn on a thread of their own.
+find_package(Threads REQUIRED)
+target_sources(ridgeline_head_lib PRIVATE src/preview_writer.cpp)
+target_link_libraries(ridgeline_head_lib PUBLIC Threads::Threads)
 target_include_directories(ridgeline_head_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ridgeline_head_lib PUBLIC ridgeline_port_linux ridgeline::calib ridgeline::io)
 if(RIDGELINE_HEAD_WEB)

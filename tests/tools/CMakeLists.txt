@@ -43,6 +43,20 @@ target_sources(ridgeline_tools_tests_asan PRIVATE ${ridgeline_sweep_io_tests}
   ${PROJECT_SOURCE_DIR}/io/src/laser_planes_file.cpp
   ${PROJECT_SOURCE_DIR}/io/src/frame_folder.cpp)
 
+# Issue 16's preview picture (io/height_preview.hpp), checked by its pixels; its PNG is read
+# with zlib when there is one (preview_png.hpp), as the scan and receive tests read theirs.
+find_package(ZLIB)
+target_sources(ridgeline_tools_tests PRIVATE height_preview_test.cpp)
+target_sources(ridgeline_tools_tests_asan PRIVATE height_preview_test.cpp
+  ${PROJECT_SOURCE_DIR}/io/src/height_preview.cpp)
+if(ZLIB_FOUND)
+  foreach(t ridgeline_tools_tests ridgeline_tools_tests_asan)
+    target_link_libraries(${t} PRIVATE ZLIB::ZLIB)
+    target_compile_definitions(${t} PRIVATE RIDGELINE_TEST_HAS_ZLIB=1)
+  endforeach()
+  target_compile_definitions(ridgeline_tools_tests_asan PRIVATE RIDGELINE_IO_HAS_ZLIB=1)
+endif()
+
 # The calibration file (JSON and blob) and the calibrate / map / simulate --calib commands:
 # only when Eigen is there (ridgeline::io has calib_file.cpp then; tools/ is
 # added after tests/, so the condition is the same one tools/ tests).
@@ -76,6 +90,10 @@ if(TARGET ridgeline::calib)
             scan_analysis_io_test.cpp grid_cli_test.cpp
     LABELS tools)
   target_link_libraries(ridgeline_tools_calib_tests PRIVATE ridgeline::io)
+  if(ZLIB_FOUND)
+    target_link_libraries(ridgeline_tools_calib_tests PRIVATE ZLIB::ZLIB)
+    target_compile_definitions(ridgeline_tools_calib_tests PRIVATE RIDGELINE_TEST_HAS_ZLIB=1)
+  endif()
   target_compile_definitions(ridgeline_tools_calib_tests PRIVATE
     RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>"
     RIDGELINE_GEOMETRY_B_DIR="${geometry_b_dir}"

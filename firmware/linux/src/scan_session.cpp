@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "preview_writer.hpp"
 #include "ridgeline/measure/scan_plan.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
 #include "ridgeline/proto/profile_row.hpp"
@@ -147,6 +148,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.frames_per_scan = frames_per_scan;
   out.trigger = trigger;
   out.quiet = o.quiet;
+  out.preview_dir = o.preview_dir;
   out.z_only_profiles = o.z_only_profiles;
   out.chain = make_scan_volume_config(st);
   // The levels in DN of the frames' depth (extract/config.hpp: default_config_for_bit_depth).
@@ -225,6 +227,7 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
   sink_ = &sink;
   counters_ = &counters;
   active_ = false;
+  preview_.reset(c.preview_dir.empty() ? nullptr : new preview_writer(c.preview_dir));
   w_ = std::move(w);
   w_->thread = std::thread([this] { analysis_loop(); });
   return {};
@@ -307,6 +310,8 @@ void scan_session::analysis_loop() noexcept {
         mbytes = *n;
         e.flags |= proto::scan_end_flags::measured;
       }
+      // The picture: a copy handed to the preview thread (preview_writer.hpp), drawn off this one.
+      if (preview_) preview_->submit(map, w.seg, w.regions, r->regions_written, e.scan_id, w.true_volume_mm3);
     }
     if (web_ != nullptr)  // the analysed map: heights above the datum when it was measured
       web_->publish_scan(e.scan_id, e.frame_count, r.has_value(), mbytes > 0, w.true_volume_mm3, map, w.wire_regions,

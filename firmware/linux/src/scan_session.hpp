@@ -38,6 +38,8 @@
 
 namespace ridgeline::head {
 
+class preview_writer;
+
 /// The widest depth map a session holds, cells.
 inline constexpr std::int32_t max_map_width_cells = 2048;
 /// The most points of one profile (one per image line).
@@ -67,6 +69,7 @@ struct scan_session_config {
   /// A simulator's exact volume of each scan, sent in the scan-end (mm^3; < 0: unknown).
   double true_volume_mm3 = -1.0;
   bool quiet = true;  ///< no per-scan line on stderr
+  std::string preview_dir;  ///< not empty: a picture per scan there (preview_writer.hpp)
   /// Z-only profiles (proto/profile_row.hpp): each profile sent as its row of the depth map, the
   /// map built from those rows (its gap rule then 0: the rows come interpolated).
   bool z_only_profiles = false;
@@ -186,6 +189,8 @@ class scan_session {
   const depth_map& built_map() const noexcept { return built_map_; }
   /// Publishes each profile and each scan's map and results there too (the web page).
   void set_web_store(web_store* w) noexcept { web_ = w; }
+  /// The preview pictures' writer (null without scan_session_config::preview_dir).
+  preview_writer* previews() noexcept { return preview_.get(); }
 
  private:
   void end_scan() noexcept;
@@ -207,6 +212,7 @@ class scan_session {
   std::uint64_t pending_dropped_ = 0;
   depth_map built_map_{};
   web_store* web_ = nullptr;
+  std::unique_ptr<preview_writer> preview_;
 };
 
 }  // namespace ridgeline::head

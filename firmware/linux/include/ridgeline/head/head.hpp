@@ -89,6 +89,7 @@ struct head_options {
   std::int64_t max_scans = 0;           ///< max-scans: exit after this many scans (0: run until stopped)
   std::string ready_file;               ///< ready-file: written ("tcp_port=N", "http_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
+  std::string preview_dir;              ///< preview-dir: a picture per scan, DIR/scan_<id>.png (empty: none)
   /// profile-format: xz (false, the default: X and Z per point) | z (true: Z per depth-map cell
   /// of the profile's row, uniform X, half the bytes: docs/protocol.md 9a).
   bool z_only_profiles = false;
