@@ -623,6 +623,11 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   CHECK(err.find("centre: expected cog, peak, two or robust, got 'middle'") != std::string::npos);
   CHECK(run_head(dir, {"--profile-format", "zx"}, err) == 2);
   CHECK(err.find("profile-format: expected xz or z, got 'zx'") != std::string::npos);
+  CHECK(run_head(dir, {"--z-pitch-um", "-1"}, err) == 2);
+  CHECK(err.find("z-pitch-um: expected an integer in 0..1000000, got '-1'") != std::string::npos);
+  // 105.6 mm of platform in 10 um samples: more than a profile holds.
+  CHECK(run_head(dir, {"--profile-format", "z", "--z-pitch-um", "10", "--max-scans", "1"}, err) == 1);
+  CHECK(err.find("samples of 10 um, at most") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {
@@ -638,7 +643,7 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
     std::ofstream good(dir + "/good.conf");
     good << "source = sim   # the simulator\nsim-prerender = yes\nperiod-us = 1000\nmax-scans = 5\n"
             "tcp = 127.0.0.1:0\nmaterial = transparent\nsim-reflection = 0.5\ndatum-ring-cells = 3\ncentre = peak\n"
-            "profile-format = z\n";
+            "profile-format = z\nz-pitch-um = 150\n";
   }
   CHECK(run_head(dir, {"--config", dir + "/good.conf", "--max-scans", "1"}, err) == 0);
   CHECK(err.find("scan 0: 120 profiles") != std::string::npos);

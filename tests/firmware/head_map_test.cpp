@@ -1,7 +1,7 @@
 // The head class in-process on the simulator against `ridgeline receive` over loopback TCP: the
 // depth map receive rebuilds from the profiles and the scan-end's rules is the head's own map
 // (as built, before levelling), cell for cell, with X per point and with Z-only profiles
-// (--profile-format z), and the two forms give the same map. The encoder placement rule is checked without
+// (--profile-format z), and the two forms give the same volume. The encoder placement rule is checked without
 // hardware in tests/proto/encoders_test.cpp (the head reads an encoder only through GPIO).
 #include <doctest/doctest.h>
 
@@ -121,7 +121,31 @@ struct head_scan {
   std::string results;
   std::string csv;
   double bytes_per_profile = 0.0;
+  long long z_pitch_um = 0;  ///< Z-only: the samples' pitch (the CSV's X step, the scan-end's gap rule)
 };
+
+// The first profile's valid points in the CSV: their X extent over their number, minus one (um).
+double first_profile_spacing_um(const std::string& csv) {
+  std::size_t pos = csv.find('\n') + 1;
+  long long seq0 = -1;
+  double lo = 1e300, hi = -1e300;
+  int n = 0;
+  while (pos < csv.size()) {
+    const std::size_t nl = csv.find('\n', pos);
+    const std::string l = csv.substr(pos, nl - pos);
+    pos = nl == std::string::npos ? csv.size() : nl + 1;
+    const long long seq = std::atoll(l.c_str());
+    if (seq0 < 0) seq0 = seq;
+    if (seq != seq0) break;
+    std::size_t c = 0;
+    for (int k = 0; k < 4; ++k) c = l.find(',', c) + 1;
+    const double x_mm = std::strtod(l.c_str() + c, nullptr);
+    lo = std::fmin(lo, x_mm);
+    hi = std::fmax(hi, x_mm);
+    ++n;
+  }
+  return n > 1 ? (hi - lo) * 1000.0 / (n - 1) : 0.0;
+}
 head_scan run_head_scan(const std::string& name, bool z_only) {
   const std::string base = RIDGELINE_HEAD_TEST_WORK_DIR;
   ::mkdir(base.c_str(), 0777);
@@ -186,8 +210,34 @@ head_scan run_head_scan(const std::string& name, bool z_only) {
   out.csv = read_file(dir + "/out/scan_0/profiles.csv");
   CHECK(out.results.find("null") == std::string::npos);
   CHECK(out.results.find("\"trigger\": \"free-run\"") != std::string::npos);
-  // Z-only rows come interpolated across X: the map is built from them without a gap rule.
-  CHECK(json_int(out.results, "max_gap_um") == (z_only ? 0 : o.scan.max_gap_um));
+  // Z-only samples come interpolated across X by the scan's gap rule: the map is built from them
+  // interpolating between neighbouring samples only (gap rule: the samples' pitch).
+  const long long gap = json_int(out.results, "max_gap_um");
+  if (!z_only) CHECK(gap == o.scan.max_gap_um);
+  else {
+    // The pitch: the CSV's points (X at their samples) lie on it, and it is the sensor's own
+    // sampling, the platform (the map's width, within a cell at each end) over its lines.
+    std::int64_t x_first_um = 0, point_first = -1, steps = 0;
+    std::size_t pos = out.csv.find('\n') + 1;
+    for (int line = 0; line < 4 && pos < out.csv.size(); ++line) {
+      const std::size_t nl = out.csv.find('\n', pos);
+      const std::string l = out.csv.substr(pos, nl - pos);
+      pos = nl + 1;
+      std::size_t c3 = 0;
+      for (int k = 0; k < 3; ++k) c3 = l.find(',', c3) + 1;
+      const long long point = std::atoll(l.c_str() + c3);
+      const std::int64_t x_um = std::llround(std::strtod(l.c_str() + l.find(',', c3) + 1, nullptr) * 1000.0);
+      if (point_first < 0) {
+        point_first = point;
+        x_first_um = x_um;
+      } else {
+        CHECK(x_um - x_first_um == (point - point_first) * gap);
+        ++steps;
+      }
+    }
+    CHECK(steps == 3);
+    out.z_pitch_um = gap;
+  }
   return out;
 }
 
@@ -195,39 +245,53 @@ TEST_CASE("head in-process -> ridgeline receive over TCP: receive's depth map is
           "profile forms, and the two forms give the same map") {
   const head_scan xz = run_head_scan("head_map", false);
   const head_scan z = run_head_scan("head_map_z", true);
-  // The same replayed scan. The map from Z-only rows is the map from the chain's points; with X
-  // the points travel in whole um only over a span up to 65530 um (proto/profile_encoder.hpp):
-  // beyond it (this platform is 105.6 mm wide) X travels in 2 um counts, which moves a few points
-  // near steep edges into the next cell. So: the same cells hold heights, a small share differ.
+  // The same replayed scan. Z-only samples at the sensor's own pitch (about 165 um here) against
+  // the points themselves: the map differs where the samples smooth the points' X (steep edges)
+  // and at the ends of the stripe; the volume agrees.
   REQUIRE(z.head_cells.size() == xz.head_cells.size());
-  std::size_t differ = 0, validity = 0;
-  std::int64_t worst = 0;
+  std::size_t differ = 0, validity = 0, valid = 0;
+  std::int64_t worst = 0, sum_abs = 0;
   for (std::size_t k = 0; k < z.head_cells.size(); ++k) {
     const std::int32_t a = z.head_cells[k], b = xz.head_cells[k];
+    if (b != depth_invalid_um) ++valid;
     if ((a == depth_invalid_um) != (b == depth_invalid_um)) { ++validity; continue; }
     if (a == b) continue;
     ++differ;
     const std::int64_t d = std::llabs(static_cast<std::int64_t>(a) - b);
+    sum_abs += d;
     worst = d > worst ? d : worst;
   }
-  MESSAGE("Z-only against X and Z: " << differ << " cells differ (worst " << worst << " um), " << validity
-                                      << " differ in holding a height");
-  CHECK(validity == 0);
-  if (static_cast<std::int64_t>(z.got.width) * z.got.dx <= 65530) CHECK(differ == 0);
-  else CHECK(differ * 50 < z.head_cells.size());
-  // One cell of 100 um per 2 bytes against 4 bytes per point (640 points over 1056 cells here).
-  CHECK(z.bytes_per_profile < 0.8 * xz.bytes_per_profile);
+  MESSAGE("Z-only against X and Z: " << differ << " of " << valid << " cells differ (mean "
+                                      << static_cast<double>(sum_abs) / static_cast<double>(differ > 0 ? differ : 1)
+                                      << " um, worst " << worst << " um), " << validity << " differ in holding a height");
+  CHECK(validity * 100 < valid);
+  // The default pitch is the sensor's own sampling: the points' spacing within 3 %.
+  const double spacing = first_profile_spacing_um(xz.csv);
+  MESSAGE("Z-only pitch " << z.z_pitch_um << " um, the points " << spacing << " um apart");
+  CHECK(std::fabs(static_cast<double>(z.z_pitch_um) - spacing) < 0.03 * spacing);
+  // About half the bytes: 2 per sample at the points' own pitch against 4 per point.
+  MESSAGE("bytes per profile: X and Z " << xz.bytes_per_profile << ", Z-only " << z.bytes_per_profile << " ("
+                                        << 100.0 * z.bytes_per_profile / xz.bytes_per_profile << " %)");
+  CHECK(z.bytes_per_profile < 0.55 * xz.bytes_per_profile);
   // The CSV keeps its columns; a Z-only point's X is its cell's centre.
   const std::string header = "sequence,timestamp_ns,encoder,point,x_mm,z_mm\n";
   CHECK(z.csv.compare(0, header.size(), header) == 0);
   CHECK(xz.csv.compare(0, header.size(), header) == 0);
-  // The head's measurement from the two maps: the same volume within 0.1 %.
+  // The head's measurement from the two maps: the same volume within 1 % (measured: -0.55 %, the
+  // region 15 cells of 2613 smaller at the bead's foot), both within 3 % of the simulator's truth.
   const std::size_t kz = z.results.find("\"volume_mm3\": "), kx = xz.results.find("\"volume_mm3\": ");
   REQUIRE(kz != std::string::npos);
   REQUIRE(kx != std::string::npos);
   const double vz = std::strtod(z.results.c_str() + kz + 14, nullptr), vx = std::strtod(xz.results.c_str() + kx + 14, nullptr);
   CHECK(vx > 1.0);
-  CHECK(std::fabs(vz - vx) < 1e-3 * vx);
+  const std::size_t kt = xz.results.find("\"true_volume_mm3\": ");
+  REQUIRE(kt != std::string::npos);
+  const double vt = std::strtod(xz.results.c_str() + kt + 19, nullptr);
+  MESSAGE("volume: X and Z " << vx << " mm3, Z-only " << vz << " mm3 (" << 100.0 * (vz - vx) / vx << " %), true "
+                             << vt << " mm3");
+  CHECK(std::fabs(vz - vx) < 1e-2 * vx);
+  CHECK(std::fabs(vx - vt) < 0.03 * vt);
+  CHECK(std::fabs(vz - vt) < 0.03 * vt);
 }
 
 TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never a measured 0") {

@@ -231,11 +231,12 @@ TEST_CASE("scan session: thresholds the extractor refuses are refused; others wa
   CHECK(session->thresholds() == t);
 }
 
-// Bytes per profile with X and Z-only (--profile-format z), the same frames through two
-// sessions (cells of cell_um, --cell-um): 16 frames from the middle of the scan of `part_name` at 640 x 480 (the head's
+// Bytes per profile with X and Z-only (--profile-format z, samples of z_pitch_um, --z-pitch-um,
+// 0: the sensor's own), the same frames through two sessions (cells of cell_um, --cell-um): 16 frames from the middle of the scan of `part_name` at 640 x 480 (the head's
 // simulator) or through a 1280 x 256 window (sim::roi_calib_scene); the Z-only session's map,
 // rebuilt by a host from its messages alone, is its own.
-void check_profile_forms(const char* part_name, std::int32_t width_px, std::int32_t cell_um = 100) {
+void check_profile_forms(const char* part_name, std::int32_t width_px, std::int32_t cell_um = 100,
+                         std::int32_t z_pitch_um = 0) {
   sim::scan_part_kind kind{};
   REQUIRE(sim::part_kind_from_string(part_name, kind) == status::ok);
   const sim::scan_part part = sim::make_part(kind);
@@ -246,8 +247,10 @@ void check_profile_forms(const char* part_name, std::int32_t width_px, std::int3
   head::head_options o;
   o.quiet = true;
   o.scan.cell_um = cell_um;
+  o.z_pitch_um = z_pitch_um;
   head::scan_session_config c;
   REQUIRE(head::make_session_config(o, cal, 200, frames, proto::trigger_mode::free_run, c).ok());
+  if (z_pitch_um > 0) CHECK(c.z_pitch_um == z_pitch_um);
   keeping_sink sinks[2];
   head::head_counters counters[2];
   std::unique_ptr<head::scan_session> sessions[2];
@@ -273,12 +276,14 @@ void check_profile_forms(const char* part_name, std::int32_t width_px, std::int3
       CHECK(r->chain == status::ok);
     }
   }
+  // The measurements and scan-ends come from the analysis threads.
+  for (int f = 0; f < 2; ++f) REQUIRE(sessions[f]->finish_analysis(60000000000LL));
   // The host's map from the Z-only messages.
   const std::vector<decoded> msgs = decode_all(sinks[1].frames);
   REQUIRE(msgs.size() == frames + 2);
   const result<proto::scan_end_message> e = proto::decode_scan_end(msgs[frames + 1].payload.data(), msgs[frames + 1].payload.size());
   REQUIRE(e.has_value());
-  CHECK(e->max_gap_um == 0);
+  CHECK(e->max_gap_um == c.z_pitch_um);
   std::vector<std::int32_t> cells(proto::scan_map_cells(*e));
   const result<depth_map> map = proto::scan_map_create(*e, cells.data(), cells.size());
   REQUIRE(map.has_value());
@@ -290,11 +295,28 @@ void check_profile_forms(const char* part_name, std::int32_t width_px, std::int3
     const result<proto::profile_header> h = proto::decode_profile(msgs[k].payload.data(), msgs[k].payload.size(), pts.data(), pts.size());
     REQUIRE(h.has_value());
     CHECK(!h->has_x());
+    CHECK(h->x_scale_nm == static_cast<std::uint32_t>(c.z_pitch_um) * 1000u);
     points += h->point_count;
     REQUIRE(proto::profile_points_um(*h, pts.data(), um.data(), um.size()) == status::ok);
     REQUIRE(proto::push_scan_profile(*b, *e, *h, um.data(), h->point_count).has_value());
   }
   REQUIRE(b->finish() == status::ok);
+  // The points' own spacing with X: their extent over their number, per profile.
+  double spacing_um = 0.0;
+  const std::vector<decoded> xmsgs = decode_all(sinks[0].frames);
+  for (std::int32_t k = 0; k < frames; ++k) {
+    const result<proto::profile_header> h = proto::decode_profile(xmsgs[k].payload.data(), xmsgs[k].payload.size(), pts.data(), pts.size());
+    REQUIRE(h.has_value());
+    REQUIRE(proto::profile_points_um(*h, pts.data(), um.data(), um.size()) == status::ok);
+    std::int32_t lo = INT32_MAX, hi = INT32_MIN, nv = 0;
+    for (std::size_t i = 0; i < h->point_count; ++i)
+      if (um[i].z_um != depth_invalid_um) {
+        lo = std::min(lo, um[i].x_um);
+        hi = std::max(hi, um[i].x_um);
+        ++nv;
+      }
+    if (nv > 1) spacing_um += static_cast<double>(hi - lo) / (nv - 1) / frames;
+  }
   const depth_map& mine = sessions[1]->built_map();
   std::size_t valid = 0, differ = 0;
   for (std::int32_t j = 0; j < mine.height_cells(); ++j)
@@ -307,13 +329,20 @@ void check_profile_forms(const char* part_name, std::int32_t width_px, std::int3
   const double xz = static_cast<double>(counters[0].profile_bytes) / frames;
   const double z = static_cast<double>(counters[1].profile_bytes) / frames;
   MESSAGE(width_px << " px, " << std::string(part_name) << ", map " << mine.width_cells() << " cells of " << mine.dx_um()
-                   << " um: X and Z " << xz << " bytes per profile, Z-only " << z << " (" << 100.0 * z / xz
-                   << " %, " << static_cast<double>(points) / frames << " cells per profile); encode + queue "
+                   << " um, Z-only pitch " << c.z_pitch_um << " um: X and Z " << xz << " bytes per profile, Z-only "
+                   << z << " (" << 100.0 * z / xz << " %, " << static_cast<double>(points) / frames
+                   << " samples per profile, the points " << spacing_um << " um apart); encode + queue "
                    << 1e-3 * static_cast<double>(counters[0].send_ns) / frames << " / "
                    << 1e-3 * static_cast<double>(counters[1].send_ns) / frames << " us per frame");
   // Each Z-only profile is 48 header bytes and 2 per cell sent, framed (10 bytes, COBS).
   CHECK(z >= 48.0 + 10.0 + 2.0 * static_cast<double>(points) / frames);
   CHECK(z < xz);
+  // The default pitch is the sensor's own sampling: the points' spacing on the part (mostly the
+  // platform) within 3 %, and about half the bytes.
+  if (z_pitch_um == 0) {
+    CHECK(std::fabs(c.z_pitch_um - spacing_um) < 0.03 * spacing_um);
+    CHECK(z <= 0.55 * xz);
+  }
 }
 
 TEST_CASE("scan session: Z-only profiles at 640 and 1280 px, two parts: the host's map is the session's; bytes") {
@@ -321,7 +350,9 @@ TEST_CASE("scan session: Z-only profiles at 640 and 1280 px, two parts: the host
   SUBCASE("640 dots") { check_profile_forms("dots", 640); }
   SUBCASE("1280 straight") { check_profile_forms("straight", 1280); }
   SUBCASE("1280 dots") { check_profile_forms("dots", 1280); }
-  SUBCASE("640 straight, cells of 160 um: about the points' pitch") { check_profile_forms("straight", 640, 160); }
+  SUBCASE("640 straight, cells of 160 um") { check_profile_forms("straight", 640, 160); }
+  SUBCASE("640 dots, --z-pitch-um 100: the map's own cells (its rows)") { check_profile_forms("dots", 640, 100, 100); }
+  SUBCASE("1280 straight, --z-pitch-um 37") { check_profile_forms("straight", 1280, 100, 37); }
 }
 
 // ---------------------------------------------------------------------------------------------

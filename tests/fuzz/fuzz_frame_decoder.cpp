@@ -42,7 +42,7 @@ bool same_bytes(const std::uint8_t* a, std::size_t na, const std::uint8_t* b, st
 // depth map builder's own resampling, for the profile's points on a grid drawn from its header;
 // a Z-only profile laid onto a grid (decode_profile_row) is refused without writing anything or
 // holds its points' Z in their cells and nothing elsewhere; a row sent again as a Z-only profile
-// (encode_profile_row) decodes to the same row.
+// (encode_profile_row) decodes to the same row, and the map built from it (z_map_config) is the row.
 void check_z_only_on_grid(const profile_header& h, const profile_point* points, std::int32_t cells_before,
                           std::int32_t width);
 void check_profile_row(const profile_header& h, const profile_point* points) {
@@ -76,7 +76,7 @@ void check_profile_row(const profile_header& h, const profile_point* points) {
   rh.sequence = h.sequence;
   const result<std::size_t> n = encode_profile_row(rh, row, g, scratch, max_w, wire, sizeof wire);
   if (!n) {
-    FUZZ_CHECK(n.error() == status::too_large);  // only an X beyond the header's range
+    FUZZ_CHECK(n.error() == status::too_large);  // only an X or Z beyond the header's range
     return;
   }
   d.reset();
@@ -89,6 +89,16 @@ void check_profile_row(const profile_header& h, const profile_point* points) {
     else FUZZ_CHECK(back[i] - row[i] <= static_cast<std::int32_t>(rd->z_scale_nm / 2000) &&
                     row[i] - back[i] <= static_cast<std::int32_t>(rd->z_scale_nm / 2000));
     if (rd->z_scale_nm == 1000) FUZZ_CHECK(back[i] == row[i]);
+  }
+  // The map a receiver builds from the samples as read (z_map_config) over the grid's own
+  // cells is the row (exact Z only: a coarser scale may move a sample out of the Z window).
+  if (rd->z_scale_nm == 1000) {
+    static profile_point_um read[max_w];
+    FUZZ_CHECK(profile_points_um(*rd, again, read, max_w) == status::ok);
+    FUZZ_CHECK(builder.begin(map, z_map_config(cfg, g)) == status::ok);
+    FUZZ_CHECK(builder.push_profile_um(0, read, rd->point_count).has_value());
+    FUZZ_CHECK(builder.finish() == status::ok);
+    for (std::int32_t i = 0; i < width; ++i) FUZZ_CHECK(cells[i] == row[i]);
   }
   // The fuzzed profile itself laid onto the grid: refused and untouched, or exactly its points.
   if (h.has_x()) {

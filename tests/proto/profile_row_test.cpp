@@ -1,9 +1,12 @@
-// Z-only profiles (proto/profile_row.hpp, docs/protocol.md 9a): the row resampler is the depth
-// map builder's own resampling, a map built from Z-only rows sent over the wire is the map built
-// from the points themselves, cell for cell, and malformed Z-only packets are refused by status.
+// Z-only profiles (proto/profile_row.hpp, docs/protocol.md 9a): the resampler is the depth map
+// builder's own resampling, and at any pitch an independent computation's; a map built from
+// Z-only rows on the map's own grid sent over the wire is the map built from the points
+// themselves, cell for cell; at another pitch the map from the samples keeps every gap the
+// points' map leaves; malformed Z-only packets are refused by status.
 #include <doctest/doctest.h>
 
 #include <cstddef>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -93,6 +96,184 @@ TEST_CASE("resample_profile_row: the row depth_map_builder adds for one profile"
   CHECK(row[0] == 5);
 }
 
+// The samples of `pts` on `g` computed directly from resample_profile_row's contract, in
+// doubles, cell by cell: the kept points (usable Z, X not below the previous kept one), each
+// sample the rounded mean of the kept points nearest to it, else the interpolation between the
+// consecutive kept points at most max_gap_um apart whose X lie strictly around its centre.
+std::vector<std::int32_t> reference_samples(const std::vector<profile_point_um>& pts, const row_grid& g,
+                                            const depth_builder_config& cfg) {
+  std::vector<profile_point_um> kept;
+  for (const profile_point_um& p : pts) {
+    if (p.z_um == depth_invalid_um || p.z_um < cfg.z_min_um || p.z_um > cfg.z_max_um) continue;
+    if (!kept.empty() && p.x_um < kept.back().x_um) continue;
+    kept.push_back(p);
+  }
+  std::vector<std::int32_t> out(static_cast<std::size_t>(g.width_cells), depth_invalid_um);
+  for (std::int32_t i = 0; i < g.width_cells; ++i) {
+    const double c = static_cast<double>(g.x0_um) + static_cast<double>(i) * g.cell_x_um;
+    double sum = 0.0;
+    int count = 0;
+    for (const profile_point_um& p : kept)
+      if (std::lround((p.x_um - static_cast<double>(g.x0_um)) / g.cell_x_um) == i) {
+        sum += p.z_um;
+        ++count;
+      }
+    if (count > 0) {
+      out[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::lround(sum / count));
+      continue;
+    }
+    for (std::size_t k = 1; k < kept.size(); ++k) {
+      const profile_point_um a = kept[k - 1], b = kept[k];
+      if (!(a.x_um < c && c < b.x_um) || b.x_um - a.x_um > cfg.max_gap_um) continue;
+      out[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(
+          a.z_um + std::lround(static_cast<double>(b.z_um - a.z_um) * (c - a.x_um) / (b.x_um - a.x_um)));
+      break;
+    }
+  }
+  return out;
+}
+
+TEST_CASE("resample_profile_row at any pitch: an independent computation of its contract, on random profiles") {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<std::int32_t> pitch(1, 700), origin(-17000, -9000), gap(0, 1500), width(1, 400);
+  std::size_t valid = 0, interpolated = 0;
+  for (int k = 0; k < 120; ++k) {
+    const row_grid g{origin(rng), k % 10 == 0 ? 100 : pitch(rng), width(rng)};
+    depth_builder_config cfg;
+    cfg.max_gap_um = gap(rng);
+    cfg.z_min_um = -1000;
+    cfg.z_max_um = 3000;
+    const std::vector<profile_point_um> pts = random_profile(rng, k);
+    std::vector<std::int32_t> row(static_cast<std::size_t>(g.width_cells) + 1, 77);
+    REQUIRE(resample_profile_row(pts.data(), pts.size(), g, cfg, row.data(), row.size()) == status::ok);
+    CHECK(row.back() == 77);
+    row.pop_back();
+    const std::vector<std::int32_t> want = reference_samples(pts, g, cfg);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      if (row[i] != want[i]) ++differ;
+      if (row[i] != depth_invalid_um) ++valid;
+    }
+    CHECK_MESSAGE(differ == 0, "pitch " << g.cell_x_um << " um, max gap " << cfg.max_gap_um);
+    // The interpolated share: samples no point is nearest to.
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      bool binned = false;
+      for (const profile_point_um& p : pts)
+        binned = binned || std::lround((p.x_um - static_cast<double>(g.x0_um)) / g.cell_x_um) == static_cast<long>(i);
+      if (!binned && row[i] != depth_invalid_um) ++interpolated;
+    }
+  }
+  CHECK(valid > 5000);
+  CHECK(interpolated > 500);
+}
+
+// Z-only samples at pitch `pitch_um` over a map of 100 um cells, through the wire: the map a
+// receiver builds from them (z_map_config) leaves empty every cell the points' own map leaves
+// empty across a gap wider than the gap rule and two pitches, except within half a pitch and
+// half a cell of its ends; the samples inside such a gap arrive invalid.
+void check_gaps_at_pitch(std::int32_t pitch_um, std::int32_t max_gap_um, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  depth_builder_config cfg;
+  cfg.max_gap_um = max_gap_um;
+  cfg.max_gap_rows = 0;  // X only: no filling along Y
+  cfg.z_min_um = -1000;
+  cfg.z_max_um = 3000;
+  cfg.trigger_pitch_um_q16 = 200 * 65536;
+  constexpr std::int32_t w = 300, h = 40, dx = 100;
+  std::vector<std::int32_t> a_cells(w * h), z_cells(w * h);
+  const depth_map a = *depth_map::create(a_cells.data(), w, h, w, dx, 200, -15000, 0);
+  const depth_map zm = *depth_map::create(z_cells.data(), w, h, w, dx, 200, -15000, 0);
+  const row_grid g = z_grid_over(zm, pitch_um);
+  CHECK(g.x0_um == zm.x0_um());
+  CHECK(static_cast<std::int64_t>(g.width_cells - 1) * pitch_um >= static_cast<std::int64_t>(w - 1) * dx);
+  CHECK(static_cast<std::int64_t>(g.width_cells - 2) * pitch_um < static_cast<std::int64_t>(w - 1) * dx);
+  auto ab = std::make_unique<depth_map_builder<512>>();
+  auto zb = std::make_unique<depth_map_builder<512>>();
+  REQUIRE(ab->begin(a, cfg) == status::ok);
+  REQUIRE(zb->begin(zm, z_map_config(cfg, g)) == status::ok);
+  const std::size_t gw = static_cast<std::size_t>(g.width_cells);
+  std::vector<std::int32_t> samples(gw);
+  std::vector<profile_point> scratch(gw), decoded(gw);
+  std::vector<profile_point_um> sent(gw), read(gw);
+  bytes wire(max_encoded_frame_bytes(profile_payload_bytes(gw, false)));
+  std::size_t gaps = 0, gap_cells = 0, kept_empty = 0, invalid_inside = 0, samples_inside = 0;
+  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> wide_of(h);
+  for (std::int32_t k = 0; k < h; ++k) {
+    const std::vector<profile_point_um> pts = random_profile(rng, k);
+    REQUIRE(ab->push_profile_trigger(k, pts.data(), pts.size()).has_value());
+    REQUIRE(resample_profile_row(pts.data(), pts.size(), g, cfg, samples.data(), samples.size()) == status::ok);
+    profile_header hd;
+    hd.sequence = static_cast<std::uint32_t>(k);
+    std::size_t sent_count = 0;
+    const result<std::size_t> n = encode_profile_row(hd, samples.data(), g, scratch.data(), scratch.size(), wire.data(),
+                                                     wire.size(), sent.data(), &sent_count);
+    REQUIRE(n.has_value());
+    const bytes p = payload_of(wire.data(), *n);
+    const result<profile_header> got = decode_profile(p.data(), p.size(), decoded.data(), decoded.size());
+    REQUIRE(got.has_value());
+    CHECK(!got->has_x());
+    CHECK(got->x_scale_nm == static_cast<std::uint32_t>(pitch_um) * 1000);
+    REQUIRE(got->point_count == sent_count);
+    REQUIRE(profile_points_um(*got, decoded.data(), read.data(), read.size()) == status::ok);
+    for (std::size_t i = 0; i < sent_count; ++i) {
+      CHECK(read[i].x_um == sent[i].x_um);
+      CHECK(read[i].z_um == sent[i].z_um);
+    }
+    REQUIRE(zb->push_profile_trigger(k, read.data(), sent_count).has_value());
+    // The wide gaps between consecutive kept points, and the samples inside them as received.
+    bool have = false;
+    profile_point_um prev{};
+    for (const profile_point_um& q : pts) {
+      if (q.z_um == depth_invalid_um || q.z_um < cfg.z_min_um || q.z_um > cfg.z_max_um) continue;
+      if (have && q.x_um < prev.x_um) continue;
+      if (have && q.x_um - prev.x_um > std::max(max_gap_um, 2 * pitch_um)) {
+        wide_of[static_cast<std::size_t>(k)].push_back({prev.x_um, q.x_um});
+        for (std::size_t i = 0; i < sent_count; ++i) {
+          if (2 * (read[i].x_um - prev.x_um) <= pitch_um || 2 * (q.x_um - read[i].x_um) <= pitch_um) continue;
+          ++samples_inside;
+          if (read[i].z_um == depth_invalid_um) ++invalid_inside;
+        }
+      }
+      prev = q;
+      have = true;
+    }
+  }
+  REQUIRE(ab->finish() == status::ok);
+  REQUIRE(zb->finish() == status::ok);
+  const std::int32_t margin2 = pitch_um + dx;  // twice the margin at each end
+  for (std::int32_t j = 0; j < h; ++j)
+    for (const auto& ab_x : wide_of[static_cast<std::size_t>(j)]) {
+      ++gaps;
+      for (std::int32_t i = 0; i < w; ++i) {
+        const std::int32_t c = a.cell_x_um(i);
+        if (2 * (c - ab_x.first) <= margin2 || 2 * (ab_x.second - c) <= margin2) continue;
+        ++gap_cells;
+        CHECK(a.at(i, j) == depth_invalid_um);
+        if (zm.at(i, j) == depth_invalid_um) ++kept_empty;
+      }
+    }
+  CHECK(gaps > 10);
+  CHECK(gap_cells > 50);
+  CHECK(kept_empty == gap_cells);
+  CHECK(invalid_inside == samples_inside);
+  std::size_t validity = 0, valid = 0;
+  for (std::int32_t j = 0; j < h; ++j)
+    for (std::int32_t i = 0; i < w; ++i) {
+      if (a.at(i, j) != depth_invalid_um) ++valid;
+      if ((a.at(i, j) == depth_invalid_um) != (zm.at(i, j) == depth_invalid_um)) ++validity;
+    }
+  MESSAGE("pitch " << pitch_um << " um, gap rule " << max_gap_um << " um: " << gaps << " wide gaps, " << gap_cells
+                   << " cells inside them all empty from the samples; " << validity << " of " << valid
+                   << " valid cells differ in holding a height between the two maps");
+  CHECK(valid > static_cast<std::size_t>(w * h) / 3);
+}
+
+TEST_CASE("Z-only samples at another pitch than the map's cells keep the gaps the points' map leaves") {
+  SUBCASE("pitch 165 um, gap rule 450 um") { check_gaps_at_pitch(165, 450, 21); }
+  SUBCASE("pitch 73 um, gap rule 300 um") { check_gaps_at_pitch(73, 300, 22); }
+  SUBCASE("pitch 260 um, gap rule 200 um") { check_gaps_at_pitch(260, 200, 23); }
+}
+
 // A scan of `frames` random profiles placed by index with a pitch that puts several profiles in
 // some rows and skips others (averaging, Y filling): built from the points, and from Z-only
 // rows that went over the wire; the two maps, cell for cell.
@@ -111,7 +292,7 @@ void check_scan(std::int32_t dx, std::int64_t pitch_q16, std::uint32_t seed) {
   auto ab = std::make_unique<depth_map_builder<256>>();
   auto bb = std::make_unique<depth_map_builder<256>>();
   REQUIRE(ab->begin(a, cfg) == status::ok);
-  REQUIRE(bb->begin(bm, row_map_config(cfg)) == status::ok);
+  REQUIRE(bb->begin(bm, z_map_config(cfg, row_grid_of(bm))) == status::ok);
   std::vector<profile_point> scratch(w), decoded(w);
   std::vector<profile_point_um> sent(w), read(w);
   bytes wire(max_encoded_frame_bytes(profile_payload_bytes(w, false)));
@@ -166,7 +347,7 @@ void check_scan(std::int32_t dx, std::int64_t pitch_q16, std::uint32_t seed) {
   CHECK(valid > static_cast<std::size_t>(w * h) / 3);
   CHECK(ab->stats().profiles_averaged == bb->stats().profiles_averaged);
   CHECK(ab->stats().cells_filled_y == bb->stats().cells_filled_y);
-  CHECK(bb->stats().cells_interpolated_x == 0);  // the rows came interpolated
+  CHECK(bb->stats().cells_interpolated_x == 0);  // the rows came interpolated; on the map's grid, nothing between
   MESSAGE("dx " << dx << " um: " << z_bytes / 75 << " bytes per Z-only profile, " << xz_bytes / 75 << " with X");
   CHECK(z_bytes < xz_bytes);
 }
@@ -252,6 +433,12 @@ TEST_CASE("encode_profile_row: its errors") {
         status::too_large);
   CHECK(encode_profile_row(profile_header{}, row, row_grid{0, 4294968, 4}, scratch, 4, wire, sizeof wire).error() ==
         status::too_large);
+  // Heights whose middle lies beyond +-2147 mm of 0: the Z offset does not fit the header.
+  const std::int32_t far[4] = {2147484, 2147490, depth_invalid_um, 2147600};
+  CHECK(encode_profile_row(profile_header{}, far, row_grid{0, 100, 4}, scratch, 4, wire, sizeof wire).error() ==
+        status::too_large);
+  const std::int32_t near_edge[4] = {2147000, 2147400, depth_invalid_um, 2147450};
+  CHECK(encode_profile_row(profile_header{}, near_edge, row_grid{0, 100, 4}, scratch, 4, wire, sizeof wire).has_value());
   profile_header bad;
   bad.dropped_frames_before = 3;  // without frames_dropped
   CHECK(encode_profile_row(bad, row, row_grid{0, 100, 4}, scratch, 4, wire, sizeof wire).error() ==

@@ -184,6 +184,7 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
     o.z_only_profiles = value == "z";
     return {};
   }
+  if (key == "z-pitch-um") return int_opt(0, 1000000, o.z_pitch_um);
   return io::outcome::failure(status::invalid_argument, "unknown key '" + key + "'");
 }
 
@@ -271,8 +272,10 @@ const char* usage_text() noexcept {
          "  --max-scans N       exit 0 after N scans (default 0: run until stopped)\n"
          "  --ready-file FILE   written with 'tcp_port=N' once the head is listening\n"
          "  --quiet B           no line per scan on stderr\n"
-         "  --profile-format F  xz (default): X and Z per point | z: Z per depth-map cell, uniform X,\n"
-         "                      half the bytes (docs/protocol.md 9a)\n"
+         "  --profile-format F  xz (default): X and Z per point | z: Z only on uniform X samples,\n"
+         "                      about half the bytes (docs/protocol.md 9a)\n"
+         "  --z-pitch-um N      the Z-only samples' pitch, um (default 0: the sensor's lateral\n"
+         "                      sampling at the datum, the platform's X range over the lines)\n"
          "\n"
          "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";
 }

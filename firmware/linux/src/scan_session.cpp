@@ -53,10 +53,11 @@ struct scan_session::state {
   std::vector<std::uint8_t> tx;              // one encoded frame
   std::vector<proto::profile_point> points;  // one profile's points, in counts
   std::vector<profile_point_um> sent;        // the same as a receiver reads them, um
-  std::vector<std::int32_t> row;             // Z-only: the profile's row of the map, um
-  depth_builder_config row_rules{};          // Z-only: the rules the rows are resampled by
+  std::vector<std::int32_t> row;             // Z-only: the profile's samples on zgrid, um
+  depth_builder_config row_rules{};          // Z-only: the rules the samples are resampled by
+  proto::row_grid zgrid{};                   // Z-only: the samples' X
 
-  /// The profile[0, n) as a frame in tx (with X, or as its row: cfg.z_only_profiles); sent_n
+  /// The profile[0, n) as a frame in tx (with X, or as its samples on zgrid: cfg.z_only_profiles); sent_n
   /// gets the number of points in `sent`, the profile as a receiver reads it.
   result<std::size_t> encode_profile(const proto::profile_header& h, const profile_point_um* profile, std::size_t n,
                                      std::size_t& sent_n) noexcept {
@@ -65,9 +66,9 @@ struct scan_session::state {
       return proto::encode_profile_um(h, profile, n, depth_invalid_um, points.data(), points.size(), tx.data(),
                                       tx.size(), sent.data());
     sent_n = 0;
-    const status st = proto::resample_profile_row(profile, n, proto::row_grid_of(maps[0]), row_rules, row.data(), row.size());
+    const status st = proto::resample_profile_row(profile, n, zgrid, row_rules, row.data(), row.size());
     if (st != status::ok) return st;
-    return proto::encode_profile_row(h, row.data(), proto::row_grid_of(maps[0]), points.data(), points.size(), tx.data(),
+    return proto::encode_profile_row(h, row.data(), zgrid, points.data(), points.size(), tx.data(),
                                      tx.size(), sent.data(), &sent_n);
   }
 
@@ -143,6 +144,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.quiet = o.quiet;
   out.z_only_profiles = o.z_only_profiles;
   out.chain = make_scan_volume_config(st);
+  out.z_pitch_um = o.z_pitch_um > 0 ? o.z_pitch_um : auto_z_pitch_um(cal, out.chain.extraction.axis);
   // The levels in DN of the frames' depth (extract/config.hpp: default_config_for_bit_depth).
   out.bit_depth = bit_depth;
   if (bit_depth > 8) {
@@ -152,6 +154,40 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   }
   out.chain.mapping = scan_mapping::ray_table;  // built once in open(): integer per point, within 1 um of exact
   return {};
+}
+
+std::int32_t auto_z_pitch_um(const calib::sensor_calibration& cal, stripe_axis axis) noexcept {
+  // Per image line, where the stripe would lie on the platform: the point of the line whose
+  // laser-plane point has world Z = 0 (bisection along the line; Z is monotone along it).
+  const bool by_rows = axis == stripe_axis::rows;
+  const int lines = by_rows ? cal.image_height_px : cal.image_width_px;
+  const double along = (by_rows ? cal.image_width_px : cal.image_height_px) - 1.0;
+  const auto world_at = [&](int line, double t, Eigen::Vector3d& w) {
+    const result<Eigen::Vector3d> p = by_rows ? calib::map_to_world(cal, t, line) : calib::map_to_world(cal, line, t);
+    if (!p || !p->allFinite()) return false;
+    w = *p;
+    return true;
+  };
+  double x_lo = 1e300, x_hi = -1e300;
+  int seen = 0;
+  for (int line = 0; line < lines; ++line) {
+    Eigen::Vector3d a, b;
+    double ta = 0.0, tb = along;
+    if (!world_at(line, ta, a) || !world_at(line, tb, b) || (a.z() > 0.0) == (b.z() > 0.0)) continue;
+    for (int k = 0; k < 40; ++k) {
+      const double tm = 0.5 * (ta + tb);
+      Eigen::Vector3d m;
+      if (!world_at(line, tm, m)) break;
+      if ((m.z() > 0.0) == (a.z() > 0.0)) { ta = tm; a = m; } else { tb = tm; b = m; }
+    }
+    const double x = 0.5 * (a.x() + b.x());
+    x_lo = std::min(x_lo, x);
+    x_hi = std::max(x_hi, x);
+    ++seen;
+  }
+  if (seen < 2 || !(x_hi > x_lo)) return 0;
+  const double p = std::round((x_hi - x_lo) * 1000.0 / (seen - 1));
+  return p < 1.0 ? 1 : (p > 1e6 ? 1000000 : static_cast<std::int32_t>(p));
 }
 
 std::size_t chain_bytes(int bit_depth) noexcept { return bit_depth > 8 ? sizeof(chain16) : sizeof(chain8); }
@@ -183,16 +219,24 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
     return io::outcome::failure(status::invalid_argument, "frames of " + std::to_string(c.bit_depth) + " bits (1..16)");
   if (c.bit_depth > 8) s.c16 = std::make_unique<chain16>(); else s.c8 = std::make_unique<chain8>();
   if (c.z_only_profiles) {
-    // The rows are resampled by the scan's rules and the map is built from them without
-    // interpolating again; every cell's X must fit the profile header (i32 nm).
-    const std::int64_t x_lo_nm = static_cast<std::int64_t>(c.map_x0_um) * 1000;
-    const std::int64_t x_hi_nm = s.maps[0].cell_x_um(c.map_width_cells - 1) * 1000;
-    if (x_lo_nm < INT32_MIN || x_hi_nm > INT32_MAX || static_cast<std::int64_t>(c.cell_x_um) * 1000 > UINT32_MAX)
+    // The profiles are resampled by the scan's rules onto samples of the Z-only pitch over the
+    // map, and the map is built from the samples as sent; every sample's X must fit the
+    // profile header (i32 nm) and the grid a profile (4096 samples here).
+    const std::int32_t pitch_um = c.z_pitch_um > 0 ? c.z_pitch_um : c.cell_x_um;
+    s.zgrid = proto::z_grid_over(s.maps[0], pitch_um);
+    const std::int64_t x_lo_nm = static_cast<std::int64_t>(s.zgrid.x0_um) * 1000;
+    const std::int64_t x_hi_nm = (s.zgrid.x0_um + static_cast<std::int64_t>(s.zgrid.width_cells - 1) * pitch_um) * 1000;
+    if (x_lo_nm < INT32_MIN || x_hi_nm > INT32_MAX || static_cast<std::int64_t>(pitch_um) * 1000 > UINT32_MAX)
       return io::outcome::failure(status::too_large, "the depth map's X reaches beyond +-2147 mm: Z-only profiles cannot "
                                                      "carry it (use --profile-format xz)");
+    const std::size_t limit = std::min(max_lines, proto::max_profile_points(false));
+    if (static_cast<std::size_t>(s.zgrid.width_cells) > limit)
+      return io::outcome::failure(status::too_large, "the Z-only grid is " + std::to_string(s.zgrid.width_cells) +
+                                                     " samples of " + std::to_string(pitch_um) + " um, at most " +
+                                                     std::to_string(limit) + ": use a larger --z-pitch-um");
     s.row_rules = c.chain.depth;
-    s.cfg.chain.depth = proto::row_map_config(c.chain.depth);
-    s.row.assign(static_cast<std::size_t>(c.map_width_cells), depth_invalid_um);
+    s.cfg.chain.depth = proto::z_map_config(c.chain.depth, s.zgrid);
+    s.row.assign(static_cast<std::size_t>(s.zgrid.width_cells), depth_invalid_um);
   }
   if (c.chain.mapping == scan_mapping::ray_table) {
     s.rays.assign(calib::ray_table::values_for(c.chain.extraction.axis, c.cal.image_width_px, c.cal.image_height_px, 0), 0);

@@ -27,6 +27,7 @@
 #include "ridgeline/calib/types.hpp"
 #include "ridgeline/core/image_view.hpp"
 #include "ridgeline/depth/depth_map.hpp"
+#include "ridgeline/extract/axis.hpp"
 #include "ridgeline/head/head.hpp"
 #include "ridgeline/io/outcome.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
@@ -61,20 +62,30 @@ struct scan_session_config {
   /// A simulator's exact volume of each scan, sent in the scan-end (mm^3; < 0: unknown).
   double true_volume_mm3 = -1.0;
   bool quiet = true;  ///< no per-scan line on stderr
-  /// Z-only profiles (proto/profile_row.hpp): each profile sent as its row of the depth map, the
-  /// map built from those rows (its gap rule then 0: the rows come interpolated).
+  /// Z-only profiles (proto/profile_row.hpp): each profile resampled onto samples z_pitch_um
+  /// apart from map_x0_um (the depth builder's rules), sent without X, and the map built from
+  /// the samples as sent (gap rule: the pitch, proto::z_map_config).
   bool z_only_profiles = false;
+  /// The Z-only pitch, um; 0: the map's cell (the samples are the map's rows).
+  std::int32_t z_pitch_um = 0;
 };
 
 /// The session of the head's options (head_options: cell size, segmentation, material, policy,
 /// K, gaps) over the platform the calibration sees: X from calib::platform_x_range_mm, one row
 /// of pitch_um per frame (at least 1 um with the encoder), positions by pitch_um per frame or
-/// encoder_um_per_count. true_volume_mm3 stays unknown. Frames of `bit_depth` bits (1..16):
+/// encoder_um_per_count. true_volume_mm3 stays unknown. The Z-only pitch is o.z_pitch_um, or
+/// with 0 the sensor's lateral sampling at the datum (auto_z_pitch_um). Frames of `bit_depth` bits (1..16):
 /// the levels in DN of that depth, K (unless --k gave one: o.k_given) and automatic K's lower
 /// bound the 8-bit ones x 2^(bits - 8). io::outcome: success or the error.
 io::outcome make_session_config(const head_options& o, const calib::sensor_calibration& cal, std::int32_t pitch_um,
                                 std::int32_t frames_per_scan, proto::trigger_mode trigger, scan_session_config& out,
                                 int bit_depth = 8);
+
+/// The sensor's own lateral sampling at the datum, whole um (>= 1): per image line (a row with
+/// stripe_axis::rows, a column with cols: one point each) the world X where the stripe lies on
+/// a flat platform (its laser-plane point at world Z = 0), their extent over the lines that see
+/// it, minus one, rounded. 0 when fewer than two lines see the platform under the laser.
+std::int32_t auto_z_pitch_um(const calib::sensor_calibration& cal, stripe_axis axis) noexcept;
 
 /// Bytes the session's chain takes for frames of `bit_depth` bits (the 8 or the 16-bit one).
 std::size_t chain_bytes(int bit_depth) noexcept;

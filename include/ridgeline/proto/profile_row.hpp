@@ -1,10 +1,14 @@
-// ridgeline: Z-only profiles (docs/protocol.md 9a). A profile resampled onto the depth map's X
-// cells, the row the builder would add for it, travels as a profile message without per-point X
-// (x_present clear: point k at x_offset_nm + k * x_scale_nm): Z per cell from the first to the
-// last cell holding a height, cells without one marked invalid. 2 bytes per cell against 4 per
-// point with X (about half when the cell is the points' pitch), and the map a receiver builds
-// from these rows is the map built from the points themselves (with the rows' gap rule,
-// row_map_config): what is lost is the points' own X within their cells.
+// ridgeline: Z-only profiles (docs/protocol.md 9a). A profile resampled onto a uniform X grid
+// of its own pitch (by default the sensor's own lateral sampling, not the depth map's cell)
+// travels as a profile message without per-point X (x_present clear: point k at x_offset_nm +
+// k * x_scale_nm): Z per sample from the first to the last one holding a height, samples
+// without one marked invalid. 2 bytes per sample against 4 per point with X: about half when
+// the pitch is the points' own. The resampling is the depth map builder's (binning, then
+// interpolation only across gaps up to max_gap_um), so no gap the builder leaves is bridged; a
+// map is then built from the samples as sent (z_map_config: interpolating between neighbouring
+// samples only), by the sensor and by every receiver alike. What is lost is the points' own X
+// between samples. With the pitch and origin of the map's cells (row_grid_of) the samples are
+// the row the builder would add and the map is the map from the points, cell for cell.
 #ifndef RIDGELINE_PROTO_PROFILE_ROW_HPP
 #define RIDGELINE_PROTO_PROFILE_ROW_HPP
 
@@ -32,11 +36,23 @@ constexpr row_grid row_grid_of(const depth_map& map) noexcept {
   return row_grid{map.x0_um(), map.dx_um(), map.width_cells()};
 }
 
-/// The builder's rules for a map built from Z-only rows: `cfg` with max_gap_um 0. The rows are
-/// already interpolated across X (resample_profile_row applies cfg.max_gap_um): interpolating
-/// again between their cell centres would fill cells that the points themselves leave empty.
-constexpr depth_builder_config row_map_config(depth_builder_config cfg) noexcept {
-  cfg.max_gap_um = 0;
+/// A grid of `pitch_um` samples (>= 1) from the first cell centre of `map` to at least its last
+/// one: x0_um = map.x0_um(), width = ceil((width - 1) * dx / pitch) + 1 (0 for an empty map).
+constexpr row_grid z_grid_over(const depth_map& map, std::int32_t pitch_um) noexcept {
+  const std::int64_t p = pitch_um < 1 ? 1 : pitch_um;
+  const std::int64_t span = map.width_cells() > 0 ? static_cast<std::int64_t>(map.width_cells() - 1) * map.dx_um() : -1;
+  return row_grid{map.x0_um(), static_cast<std::int32_t>(p),
+                  span < 0 ? 0 : static_cast<std::int32_t>((span + p - 1) / p + 1)};
+}
+
+/// The builder's rules for a map built from Z-only samples on `g`: `cfg` with max_gap_um the
+/// grid's pitch. The samples are already interpolated across X by cfg.max_gap_um
+/// (resample_profile_row); the map's builder then interpolates between neighbouring samples
+/// only, never across an empty one, so it closes no gap the samples leave. On the map's own
+/// grid (row_grid_of) no cell centre lies strictly between two neighbouring samples: the map is
+/// the rows themselves.
+constexpr depth_builder_config z_map_config(depth_builder_config cfg, const row_grid& g) noexcept {
+  cfg.max_gap_um = g.cell_x_um < 0 ? 0 : g.cell_x_um;
   return cfg;
 }
 
@@ -116,8 +132,9 @@ inline status resample_profile_row(const profile_point_um* pts, std::size_t n, c
 /// sent[0, *sent_count) with X at the cells' centres; it needs g.width_cells entries.
 /// Returns the bytes written; invalid_argument for a null pointer with a non-empty row, a cell
 /// size < 1, a negative width, or when `h` is inconsistent (encode_profile); too_large when the
-/// row is wider than scratch_capacity or the profile's point limit, or the X offset or scale
-/// does not fit the header (+-2147483647 nm, 4294967295 nm); buffer_full as encode_profile.
+/// row is wider than scratch_capacity or the profile's point limit, or the X offset or scale, or
+/// the Z offset (the middle of the row's heights) or scale, does not fit the header
+/// (+-2147483647 nm, 4294967295 nm); buffer_full as encode_profile.
 [[nodiscard]] inline result<std::size_t> encode_profile_row(profile_header h, const std::int32_t* row, const row_grid& g,
                                                             profile_point* scratch, std::size_t scratch_capacity,
                                                             std::uint8_t* out, std::size_t capacity,
@@ -142,6 +159,10 @@ inline status resample_profile_row(const profile_point_um* pts, std::size_t n, c
   const std::int64_t x_scale_nm = static_cast<std::int64_t>(g.cell_x_um) * 1000;
   if (x_first_nm < INT32_MIN || x_first_nm > INT32_MAX || x_scale_nm > UINT32_MAX) return status::too_large;
   const count_scale zs = choose_count_scale(zlo, zhi);
+  // A height further than +-2147 mm from 0 (the offset's i32 nm) cannot be carried.
+  if (count > 0 && (zs.offset_um * 1000 < INT32_MIN || zs.offset_um * 1000 > INT32_MAX ||
+                    zs.scale_um * 1000 > static_cast<std::int64_t>(UINT32_MAX)))
+    return status::too_large;
   for (std::size_t k = 0; k < count; ++k) {
     const std::int32_t z = row[first + k];
     scratch[k] = profile_point{z == depth_invalid_um ? invalid_point_counts : to_counts(z, zs), 0};

@@ -88,9 +88,12 @@ struct head_options {
   std::int64_t max_scans = 0;           ///< max-scans: exit after this many scans (0: run until stopped)
   std::string ready_file;               ///< ready-file: written ("tcp_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
-  /// profile-format: xz (false, the default: X and Z per point) | z (true: Z per depth-map cell
-  /// of the profile's row, uniform X, half the bytes: docs/protocol.md 9a).
+  /// profile-format: xz (false, the default: X and Z per point) | z (true: Z only, on uniform X
+  /// samples z_pitch_um apart, about half the bytes: docs/protocol.md 9a).
   bool z_only_profiles = false;
+  /// z-pitch-um: the Z-only samples' pitch (0, the default: the sensor's lateral sampling at
+  /// the datum, scan_session.hpp auto_z_pitch_um).
+  std::int32_t z_pitch_um = 0;
 };
 
 /// Applies one setting by its key ("source", "tcp", ...): success, or invalid_argument (a bad
