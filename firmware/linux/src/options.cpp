@@ -275,7 +275,8 @@ const char* usage_text() noexcept {
          "  --profile-format F  xz (default): X and Z per point | z: Z only on uniform X samples,\n"
          "                      about half the bytes (docs/protocol.md 9a)\n"
          "  --z-pitch-um N      the Z-only samples' pitch, um (default 0: the sensor's lateral\n"
-         "                      sampling at the datum, the platform's X range over the lines)\n"
+         "                      sampling at the datum, the stripe's X extent on a flat platform\n"
+         "                      over the image lines)\n"
          "\n"
          "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";
 }
