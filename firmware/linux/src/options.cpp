@@ -193,6 +193,7 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
     o.z_only_profiles = value == "z";
     return {};
   }
+  if (key == "z-pitch-um") return int_opt(0, 1000000, o.z_pitch_um);
   return io::outcome::failure(status::invalid_argument, "unknown key '" + key + "'");
 }
 
@@ -286,8 +287,11 @@ const char* usage_text() noexcept {
          "  --preview-dir DIR   a picture of each scan, DIR/scan_<id>.png: the height above the\n"
          "                      datum, regions outlined with their volumes (written on a thread\n"
          "                      of its own; a failure is reported, never fatal)\n"
-         "  --profile-format F  xz (default): X and Z per point | z: Z per depth-map cell, uniform X,\n"
-         "                      half the bytes (docs/protocol.md 9a)\n"
+         "  --profile-format F  xz (default): X and Z per point | z: Z only on uniform X samples,\n"
+         "                      about half the bytes (docs/protocol.md 9a)\n"
+         "  --z-pitch-um N      the Z-only samples' pitch, um (default 0: the sensor's lateral\n"
+         "                      sampling at the datum, the stripe's X extent on a flat platform\n"
+         "                      over the image lines)\n"
          "\n"
          "exit status: 0 after SIGINT/SIGTERM or --max-scans, 1 setup or device failure, 2 usage error.\n";
 }

@@ -90,9 +90,12 @@ struct head_options {
   std::string ready_file;               ///< ready-file: written ("tcp_port=N", "http_port=N") once listening
   bool quiet = false;                   ///< quiet: no per-scan line on stderr
   std::string preview_dir;              ///< preview-dir: a picture per scan, DIR/scan_<id>.png (empty: none)
-  /// profile-format: xz (false, the default: X and Z per point) | z (true: Z per depth-map cell
-  /// of the profile's row, uniform X, half the bytes: docs/protocol.md 9a).
+  /// profile-format: xz (false, the default: X and Z per point) | z (true: Z only, on uniform X
+  /// samples z_pitch_um apart, about half the bytes: docs/protocol.md 9a).
   bool z_only_profiles = false;
+  /// z-pitch-um: the Z-only samples' pitch (0, the default: the sensor's lateral sampling at
+  /// the datum, scan_session.hpp auto_z_pitch_um).
+  std::int32_t z_pitch_um = 0;
 };
 
 /// Applies one setting by its key ("source", "tcp", ...): success, or invalid_argument (a bad
