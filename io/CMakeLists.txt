@@ -33,7 +33,16 @@ target_sources(ridgeline_io PRIVATE
 find_package(ZLIB)
 target_sources(ridgeline_io PRIVATE src/height_preview.cpp)
 if(ZLIB_FOUND)
-  target_link_libraries(ridgeline_io PRIVATE ZLIB::ZLIB)
+  # The static archive where there is one (Debian's libz.a is position-independent): the static
+  # programs of the VM test (tests/port/vm) link the io library too, and a -static link cannot
+  # take libz.so. Else the shared library.
+  find_library(RIDGELINE_ZLIB_STATIC NAMES libz.a)
+  if(RIDGELINE_ZLIB_STATIC)
+    target_link_libraries(ridgeline_io PRIVATE ${RIDGELINE_ZLIB_STATIC})
+    target_include_directories(ridgeline_io PRIVATE ${ZLIB_INCLUDE_DIRS})
+  else()
+    target_link_libraries(ridgeline_io PRIVATE ZLIB::ZLIB)
+  endif()
   target_compile_definitions(ridgeline_io PRIVATE RIDGELINE_IO_HAS_ZLIB=1)
 endif()
 if(TARGET ridgeline::calib)

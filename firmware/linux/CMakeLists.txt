@@ -16,7 +16,7 @@ option(RIDGELINE_HEAD_WEB "Build ridgeline-head's web page (--http; needs libmic
 if(RIDGELINE_HEAD_WEB)
   find_package(PkgConfig QUIET)
   if(PkgConfig_FOUND)
-    pkg_check_modules(MICROHTTPD IMPORTED_TARGET libmicrohttpd)
+    pkg_check_modules(MICROHTTPD IMPORTED_TARGET GLOBAL libmicrohttpd)
   endif()
   if(NOT MICROHTTPD_FOUND)
     message(FATAL_ERROR "ridgeline-head's web page needs libmicrohttpd (and pkg-config): install libmicrohttpd-dev "

@@ -24,11 +24,13 @@ if(RIDGELINE_BUILD_TOOLS)
 endif()
 set_tests_properties(ridgeline_head_e2e_tests PROPERTIES TIMEOUT 300)
 # The soak (head_soak_test.cpp, skipped in the run above): a minute of the replayed simulator
-# asked for 5 kHz, streaming to a loopback client; no frame lost, resident memory constant.
+# asked for 2 kHz under CTest (it runs beside other tests on CI's two cores; scripts/soak asks
+# 5 kHz by default, which the head does not hold at 640 x 480 on this class of machine:
+# README), streaming to a loopback client; no frame lost, resident memory constant.
 # The rate reached is printed, not asserted (scripts/soak --min-rate does). Label soak.
 add_test(NAME ridgeline_head_soak COMMAND ridgeline_head_e2e_tests "--test-case=head soak*" --no-skip)
 set_tests_properties(ridgeline_head_soak PROPERTIES LABELS soak TIMEOUT 300
-  ENVIRONMENT "RIDGELINE_SOAK_RATE_HZ=5000;RIDGELINE_SOAK_SECONDS=60")
+  ENVIRONMENT "RIDGELINE_SOAK_RATE_HZ=2000;RIDGELINE_SOAK_SECONDS=60")
 
 # The same tests under ASan/UBSan (RIDGELINE_SANITIZE_FLAGS: -O1, any report fails the run),
 # against a head built the same way: ridgeline_head_lib_asan from the head library's own
@@ -40,6 +42,11 @@ get_target_property(ridgeline_head_dir ridgeline_head_lib SOURCE_DIR)
 get_target_property(ridgeline_head_srcs ridgeline_head_lib SOURCES)
 set(ridgeline_head_asan_srcs)
 foreach(src IN LISTS ridgeline_head_srcs)
+  # Sources only: a generated header (the web page's assets) is made by the head library's
+  # own rule, which the dependency below runs first.
+  if(NOT src MATCHES "\\.(c|cc|cpp)$")
+    continue()
+  endif()
   if(IS_ABSOLUTE "${src}")
     list(APPEND ridgeline_head_asan_srcs ${src})
   else()
@@ -47,6 +54,7 @@ foreach(src IN LISTS ridgeline_head_srcs)
   endif()
 endforeach()
 add_library(ridgeline_head_lib_asan STATIC ${ridgeline_head_asan_srcs})
+add_dependencies(ridgeline_head_lib_asan ridgeline_head_lib)
 foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES)
   get_target_property(value ridgeline_head_lib ${prop})
   if(value)
@@ -75,6 +83,10 @@ target_compile_definitions(ridgeline_head_e2e_tests_asan PRIVATE
   RIDGELINE_HEAD_PATH="$<TARGET_FILE:ridgeline_head_asan>"
   RIDGELINE_HEAD_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work_asan")
 add_dependencies(ridgeline_head_e2e_tests_asan ridgeline_head_asan)
+if(ZLIB_FOUND)  # the preview pictures, read as in the optimised tests
+  target_link_libraries(ridgeline_head_e2e_tests_asan PRIVATE ZLIB::ZLIB)
+  target_compile_definitions(ridgeline_head_e2e_tests_asan PRIVATE RIDGELINE_TEST_HAS_ZLIB=1)
+endif()
 if(RIDGELINE_BUILD_TOOLS)
   target_compile_definitions(ridgeline_head_e2e_tests_asan PRIVATE RIDGELINE_CLI_PATH="$<TARGET_FILE:ridgeline_cli>")
   add_dependencies(ridgeline_head_e2e_tests_asan ridgeline_cli)

@@ -26,6 +26,9 @@ struct queued_frame {
   head_frame frame{};             ///< the source's buffer (frame.slot), valid until released
   frame_meta meta{};
   std::uint64_t lost_before = 0;  ///< frames lost since the previous queued frame (every reason)
+  /// Frames a self-paced camera made and dropped between two edges of an edge or encoder
+  /// trigger: reported in the profile (dropped_frames_before), no places in the scan.
+  std::uint64_t skipped_before = 0;
   bool abandon_before = false;    ///< a stop command abandoned the scan in progress before this frame
 };
 

@@ -71,6 +71,7 @@ struct head::impl final : command_handler {
   bool paused = false, acq_running = false;
   // The acquisition's own (or the processing's while the acquisition is paused or done).
   std::uint64_t lost_pending = 0;  // frames lost since the last queued frame
+  std::uint64_t skipped_pending = 0;  // an untriggered camera's frames since the last queued frame
   std::int32_t scan_captured = 0;  // frames of the scan in progress captured, lost or not
   std::int64_t scans_captured = 0;
   bool abandon_next = false;
@@ -142,7 +143,13 @@ io::outcome head::impl::setup(const head_options& o) {
   // captured (sources.hpp "Holding frames").
   if (source->max_held_frames() < 2)
     return io::outcome::failure(status::unsupported, "the source cannot hold two frames at once");
-  const std::uint32_t slots = std::min<std::uint32_t>(o.frame_queue, source->max_held_frames() - 1);
+  std::uint32_t slots = std::min<std::uint32_t>(o.frame_queue, source->max_held_frames() - 1);
+  // A camera that runs on its own clock under an edge or encoder trigger: the frames its
+  // driver holds wait for the next edge and are stale when one takes them, so it holds few (a
+  // queue of 2, 4 driver buffers as before the threads): the frames it makes between edges are
+  // then dropped by the driver and counted from the sequence gaps. (Taking the first frame
+  // exposed after the edge instead is open: firmware/linux/README.md "Open".)
+  if (!source->paced_by_head() && settings.trigger.mode != proto::trigger_mode::free_run) slots = std::min<std::uint32_t>(slots, 2);
   if (const status st = source->hold_frames(slots + 1); st != status::ok)
     return io::outcome::failure(st, "the source cannot hold " + std::to_string(slots + 1) + " frames");
   if (io::outcome e = queue.open(slots); !e.ok()) return e;
@@ -217,9 +224,13 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) no
   ++counters.frames;
   if (info.dropped_before != 0) {
     counters.frames_dropped += info.dropped_before;
-    if (session.analysing()) counters.frames_lost_in_analysis += info.dropped_before;
-    lost_pending += info.dropped_before;
-    count_captured(info.dropped_before);
+    if (!source->paced_by_head() && settings.trigger.mode != proto::trigger_mode::free_run) {
+      skipped_pending += info.dropped_before;  // made between edges: no edge asked for them
+    } else {
+      if (session.analysing()) counters.frames_lost_in_analysis += info.dropped_before;
+      lost_pending += info.dropped_before;
+      count_captured(info.dropped_before);
+    }
   }
   queued_frame* q = queue.begin_push();
   if (q == nullptr) {  // the processing is behind: this frame is lost, acquisition goes on
@@ -235,6 +246,8 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) no
   q->meta.encoder_count = encoder_count;
   q->meta.exposure_us = info.exposure_us != 0 ? info.exposure_us : settings.exposure_us;
   q->lost_before = lost_pending;
+  q->skipped_before = skipped_pending;
+  skipped_pending = 0;
   q->abandon_before = abandon_next;
   lost_pending = 0;
   abandon_next = false;
@@ -314,6 +327,7 @@ void head::impl::stop_acquisition() {
 void head::impl::process(queued_frame& f) noexcept {
   if (f.abandon_before) session.abandon();
   session.note_dropped(f.lost_before);
+  session.note_skipped(f.skipped_before);
   const result<frame_outcome> r = session.push_frame(f.frame, f.meta);
   source->release_frame(f.frame.slot);
   if (!r) {

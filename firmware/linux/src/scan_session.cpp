@@ -502,7 +502,7 @@ result<frame_outcome> scan_session::push_frame(const head_frame& frame, const fr
   h.timestamp_ns = static_cast<std::uint64_t>(m.timestamp_ns);
   h.encoder_count = use_encoder ? m.encoder_count : s.index;
   h.exposure_us = m.exposure_us;
-  h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped_, 65535));
+  h.dropped_frames_before = static_cast<std::uint16_t>(std::min<std::uint64_t>(pending_dropped_ + pending_skipped_, 65535));
   if (h.dropped_frames_before != 0) flags |= proto::profile_flags::frames_dropped;
   h.flags = flags;
   const profile_point_um* profile = s.with_chain([](auto& ch) { return ch.last_profile(); });
@@ -516,6 +516,7 @@ result<frame_outcome> scan_session::push_frame(const head_frame& frame, const fr
     if (web_ != nullptr) web_->publish_profile(h, s.sent.data(), n, counters);
   }
   pending_dropped_ = 0;
+  pending_skipped_ = 0;
   const std::int64_t t3 = monotonic_now_ns();
   counters.send_ns += t3 - t2;
   if (out.chain == status::ok)

@@ -147,6 +147,9 @@ class scan_session {
   /// the source's boundaries. A scan whose last frames were lost ends at the next frame pushed
   /// (or at end_lost_scan()).
   void note_dropped(std::uint64_t frames) noexcept { pending_dropped_ += frames; }
+  /// Frames reported in the next profile (frames_dropped) that keep no places: a self-paced
+  /// camera's frames between two trigger edges, which no edge asked for.
+  void note_skipped(std::uint64_t frames) noexcept { pending_skipped_ += frames; }
   /// Ends the scan in progress when the frames noted lost reach its end (the source stopped
   /// after them): its scan-end goes out as for a whole scan. true when it ended one.
   bool end_lost_scan() noexcept;
@@ -221,6 +224,7 @@ class scan_session {
   bool active_ = false;
   bool keep_built_ = false;
   std::uint64_t pending_dropped_ = 0;
+  std::uint64_t pending_skipped_ = 0;
   depth_map built_map_{};
   web_store* web_ = nullptr;
   std::unique_ptr<preview_writer> preview_;

@@ -116,8 +116,14 @@ bool trigger_scheduler::poll(std::int64_t now_ns, const proto::trigger_settings&
 
 void trigger_scheduler::captured(std::int64_t now_ns, const proto::trigger_settings& t) noexcept {
   if (mode_ != proto::trigger_mode::free_run) return;
-  next_trigger_ns_ += static_cast<std::int64_t>(t.free_run_period_us) * 1000;
-  if (next_trigger_ns_ < now_ns) next_trigger_ns_ = now_ns;  // behind: no burst to catch up
+  // The timer keeps its phase, so the rate is the period's on average despite a late wake-up:
+  // a frame up to one period late is followed by the next on the grid (at once if that is due).
+  // Behind by more than a period, the missed ticks are skipped: never a burst to catch up.
+  const std::int64_t period_ns = static_cast<std::int64_t>(t.free_run_period_us) * 1000;
+  next_trigger_ns_ += period_ns;
+  if (period_ns > 0 && next_trigger_ns_ < now_ns - period_ns)
+    next_trigger_ns_ += (now_ns - next_trigger_ns_) / period_ns * period_ns;
+  if (next_trigger_ns_ < now_ns - period_ns) next_trigger_ns_ = now_ns;
 }
 
 }  // namespace ridgeline::head

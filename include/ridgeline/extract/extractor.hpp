@@ -493,7 +493,17 @@ class frame_extractor {
         std::uint64_t r[8];
         for (int i = 0; i < 8; ++i) {
           const Pixel* row = img.row_ptr(y0 + i);
+#if defined(__GNUC__) && !defined(__clang__)
+// GCC 12 at -O3, with a caller's image of constant size inlined, warns of a read past the image
+// on a path it cannot exclude (y0 + 8 <= line_size <= the image's height, i0 + 8 <= its width).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#pragma GCC diagnostic ignored "-Wstringop-overread"
+#endif
           std::memcpy(&r[i], row + i0, 8);
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 #if defined(__GNUC__)
           if (ahead) __builtin_prefetch(row + i0 + 64);
 #endif

@@ -36,6 +36,8 @@ if(RIDGELINE_GPIOD_API GREATER 0 AND RIDGELINE_GPIOD_STATIC)
   # program (the head library links the shared libgpiod).
   if(TARGET ridgeline_head_lib)
     file(GLOB RIDGELINE_VM_HEAD_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/linux/src/*.cpp)
+    # Without the web page (no static libmicrohttpd): its stand-in, as RIDGELINE_HEAD_WEB=OFF builds it.
+    list(FILTER RIDGELINE_VM_HEAD_SOURCES EXCLUDE REGEX "/web_server\\.cpp$")
     list(REMOVE_ITEM RIDGELINE_VM_HEAD_SOURCES ${PROJECT_SOURCE_DIR}/firmware/linux/src/main.cpp)
     file(GLOB RIDGELINE_VM_PORT_SOURCES CONFIGURE_DEPENDS ${RIDGELINE_VM_PORT_DIR}/src/*.cpp)
     add_executable(ridgeline_vm_head_test vm_head_test.cpp ${RIDGELINE_VM_HEAD_SOURCES} ${RIDGELINE_VM_PORT_SOURCES}
