@@ -93,6 +93,25 @@ TEST_CASE("encode_profile_um: a wider span gets a coarser whole-um scale, within
   CHECK(back[3].z_um == depth_invalid_um);
 }
 
+TEST_CASE("encode_profile_um: a profile whose X or Z offset is beyond +-2147 mm is refused, not clamped") {
+  profile_point scratch[2];
+  std::uint8_t out[256];
+  std::vector<profile_point_um> sent(2);
+  // The midpoints of these spans lie beyond the header's i32 nm offset (2147.48 mm).
+  const profile_point_um far_x[2] = {{2200000, 10}, {2200100, 20}};
+  const profile_point_um far_z[2] = {{10, -2300000}, {20, -2300050}};
+  const profile_point_um near_edge[2] = {{2147000, 10}, {2147400, 20}};  // midpoint 2147.2 mm: fits
+  CHECK(encode_profile_um(profile_header{}, far_x, 2, depth_invalid_um, scratch, 2, out, sizeof out, sent.data())
+            .error() == status::too_large);
+  CHECK(encode_profile_um(profile_header{}, far_z, 2, depth_invalid_um, scratch, 2, out, sizeof out, sent.data())
+            .error() == status::too_large);
+  const result<std::size_t> ok =
+      encode_profile_um(profile_header{}, near_edge, 2, depth_invalid_um, scratch, 2, out, sizeof out, sent.data());
+  REQUIRE(ok);
+  CHECK(sent[0].x_um == 2147000);
+  CHECK(sent[1].x_um == 2147400);
+}
+
 TEST_CASE("encode_profile_um: no valid point, empty profile, and its errors") {
   profile_header h;
   const std::vector<profile_point_um> none = {{5, depth_invalid_um}, {6, depth_invalid_um}};

@@ -43,8 +43,12 @@ constexpr std::int16_t to_counts(std::int64_t v_um, const count_scale& s) noexce
 }
 
 namespace detail {
-constexpr std::int32_t clamp_i32(std::int64_t v) noexcept {
-  return static_cast<std::int32_t>(v < -2147483647LL - 1 ? -2147483647LL - 1 : (v > 2147483647LL ? 2147483647LL : v));
+/// Whether a count scale fits a profile header: the offset as i32 nm (+-2147 mm), the scale as
+/// u32 nm. A scale that does not fit is refused (too_large), never clamped: a clamped offset
+/// would send every point wrong.
+constexpr bool fits_header(const count_scale& s) noexcept {
+  return s.offset_um * 1000 >= INT32_MIN && s.offset_um * 1000 <= INT32_MAX &&
+         s.scale_um * 1000 <= static_cast<std::int64_t>(UINT32_MAX);
 }
 }  // namespace detail
 
@@ -76,6 +80,7 @@ template <typename PointUm>
   }
   const count_scale zs = choose_count_scale(zlo, zhi);
   const count_scale xs = choose_count_scale(xlo, xhi);
+  if (!detail::fits_header(zs) || !detail::fits_header(xs)) return status::too_large;
   for (std::size_t i = 0; i < count; ++i) {
     if (points[i].z_um == invalid_z_um) {
       scratch[i] = profile_point{invalid_point_counts, 0};
@@ -94,9 +99,9 @@ template <typename PointUm>
   }
   h.flags = static_cast<std::uint16_t>(h.flags | profile_flags::x_present);
   h.z_scale_nm = static_cast<std::uint32_t>(zs.scale_um * 1000);
-  h.z_offset_nm = detail::clamp_i32(zs.offset_um * 1000);
+  h.z_offset_nm = static_cast<std::int32_t>(zs.offset_um * 1000);
   h.x_scale_nm = static_cast<std::uint32_t>(xs.scale_um * 1000);
-  h.x_offset_nm = detail::clamp_i32(xs.offset_um * 1000);
+  h.x_offset_nm = static_cast<std::int32_t>(xs.offset_um * 1000);
   h.point_count = static_cast<std::uint16_t>(count);
   return encode_profile(h, scratch, count, out, capacity);
 }

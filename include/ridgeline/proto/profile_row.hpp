@@ -160,16 +160,14 @@ inline status resample_profile_row(const profile_point_um* pts, std::size_t n, c
   if (x_first_nm < INT32_MIN || x_first_nm > INT32_MAX || x_scale_nm > UINT32_MAX) return status::too_large;
   const count_scale zs = choose_count_scale(zlo, zhi);
   // A height further than +-2147 mm from 0 (the offset's i32 nm) cannot be carried.
-  if (count > 0 && (zs.offset_um * 1000 < INT32_MIN || zs.offset_um * 1000 > INT32_MAX ||
-                    zs.scale_um * 1000 > static_cast<std::int64_t>(UINT32_MAX)))
-    return status::too_large;
+  if (count > 0 && !detail::fits_header(zs)) return status::too_large;
   for (std::size_t k = 0; k < count; ++k) {
     const std::int32_t z = row[first + k];
     scratch[k] = profile_point{z == depth_invalid_um ? invalid_point_counts : to_counts(z, zs), 0};
   }
   h.flags = static_cast<std::uint16_t>(h.flags & ~profile_flags::x_present);
   h.z_scale_nm = static_cast<std::uint32_t>(zs.scale_um * 1000);
-  h.z_offset_nm = detail::clamp_i32(zs.offset_um * 1000);
+  h.z_offset_nm = static_cast<std::int32_t>(zs.offset_um * 1000);
   h.x_scale_nm = static_cast<std::uint32_t>(x_scale_nm);
   h.x_offset_nm = static_cast<std::int32_t>(x_first_nm);
   h.point_count = static_cast<std::uint16_t>(count);
