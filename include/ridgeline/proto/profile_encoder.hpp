@@ -62,7 +62,8 @@ constexpr bool fits_header(const count_scale& s) noexcept {
 /// that a sender can measure exactly what it sends; it is written once the counts are made,
 /// also when the frame then does not fit. It may be `points` itself.
 /// Returns the bytes written; too_large when count > scratch_capacity or the profile's point
-/// limit; otherwise as encode_profile (invalid_argument, buffer_full).
+/// limit, or when the X or Z offset (the middle of the points' span) is beyond +-2147 mm
+/// (detail::fits_header); otherwise as encode_profile (invalid_argument, buffer_full).
 template <typename PointUm>
 [[nodiscard]] result<std::size_t> encode_profile_um(profile_header h, const PointUm* points, std::size_t count,
                                                     std::int32_t invalid_z_um, profile_point* scratch,
