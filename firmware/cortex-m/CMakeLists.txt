@@ -6,7 +6,8 @@
 #
 # Builds (all part of the default build, so a failure fails the build):
 #   ridgeline_fw.elf              the firmware: frame buffer fed row by row, streaming extractor,
-#                                 profile out through a UART-like console (main.cpp)
+#                                 profile out through a UART-like console (main.cpp); on the
+#                                 M0+ linked for qemu's microbit (microbit.ld), a two-row ring
 #   ridgeline_extractor_only.elf  the extractor alone, for the size report
 #   ridgeline_extractor_only_cog.elf  the same with RIDGELINE_ENABLE_CENTRE_FIT 0 (cog only)
 #   ridgeline_centre_<e>.elf      one centre estimator alone (cog, peak, two, robust), for the same
@@ -14,7 +15,8 @@
 #                                 (tests/headers, the host's generator)
 #   ridgeline_insn_bench_f*.elf   the extractor over the frame 0 and N times (scripts/bench-insn)
 #   ridgeline_grid_fw.elf         the laser-grid detection (FLM, RCM, topology) of an embedded
-#                                 frame, results out through the console (grid_fw.cpp)
+#                                 frame, results out through the console (grid_fw.cpp); not
+#                                 on the M0+ (its state does not fit the microbit's RAM)
 #   ridgeline_grid_only.elf       the grid detection alone, for the size report (grid_only.cpp);
 #                                 ridgeline_grid_flm_only.elf, ridgeline_grid_rcm_only.elf: one part
 #   ridgeline_grid_insn_bench_*.elf  not in the default build: scripts/bench-insn's second table
@@ -23,8 +25,9 @@
 #                                 the Cortex-M0+ (no FPU) checked for soft-float helpers
 # and after linking each ELF, a check that no heap or exception symbol is in it.
 # CTest: *_no_heap (and that the check rejects an object that allocates and throws); with a
-# qemu machine for the core, firmware_profile (the firmware under qemu against the host's
-# profile of the same frame) and firmware_grid (the grid firmware against the host's results);
+# qemu machine for the core (every core: mps2-an386, mps2-an500, microbit), firmware_profile
+# (the firmware under qemu against the host's profile of the same frame, with the stack it used)
+# and firmware_grid (the grid firmware against the host's results; M4F and M7);
 # firmware_library_json_consumer (the PlatformIO package).
 cmake_minimum_required(VERSION 3.16)
 project(ridgeline_firmware LANGUAGES CXX)
@@ -40,16 +43,34 @@ endif()
 
 get_filename_component(RIDGELINE_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 set(RIDGELINE_HOST_CXX c++ CACHE STRING "Host C++ compiler for the frame generator and the reference")
-# qemu machines with this core and the memory map of cortex-m.ld; none for the M0+.
+# qemu machines with this core's instruction set, and the memory map (linker script) of the
+# images that run on them. The MPS2 boards have the M4F's and the M7's cores and the memory of
+# cortex-m.ld. qemu has no M0+ board: its microbit machine (nRF51822) is a Cortex-M0, the same
+# ARMv6-M instruction set, with 256 KiB of flash and 16 KiB of RAM (microbit.ld).
 set(qemu_machine_cortex-m4f mps2-an386)
 set(qemu_machine_cortex-m7 mps2-an500)
+set(qemu_machine_cortex-m0plus microbit)
 set(RIDGELINE_FW_QEMU_MACHINE "${qemu_machine_${RIDGELINE_CORTEX_M_NAME}}" CACHE STRING
     "qemu-system-arm machine that runs the firmware (empty: build only)")
+# Rows of the firmware's frame buffer (main.cpp): the whole frame where RAM allows, as a camera
+# DMA into a frame buffer would; on the microbit's 16 KiB a ring of two rows (the DMA fills one
+# while the extractor reads the other), which the streaming extractor needs and nothing more.
+if(RIDGELINE_FW_QEMU_MACHINE STREQUAL "microbit")
+  set(board_linker_script ${CMAKE_CURRENT_SOURCE_DIR}/microbit.ld)
+  set(frame_buffer_rows_default 2)
+else()
+  set(board_linker_script ${CMAKE_CURRENT_SOURCE_DIR}/cortex-m.ld)
+  set(frame_buffer_rows_default 0)  # the whole frame
+endif()
+set(RIDGELINE_FW_FRAME_BUFFER_ROWS ${frame_buffer_rows_default} CACHE STRING
+    "Rows of the firmware's frame buffer (0: the whole frame)")
 
 # The grid firmware (grid_fw.cpp) and its host side (the grid frame, rendered with the
 # Eigen-based simulator, and the host's results) are built where qemu can run the firmware:
 # elsewhere nothing would compare them, and the detection alone (grid_only.cpp) needs no frame.
-if(RIDGELINE_FW_QEMU_MACHINE)
+# The grid detection's state (about 100 KB, most of it FLM's band workspace) does not fit the
+# microbit's 16 KiB of RAM: no grid firmware there.
+if(RIDGELINE_FW_QEMU_MACHINE AND NOT RIDGELINE_FW_QEMU_MACHINE STREQUAL "microbit")
   set(grid_firmware_default ON)
 else()
   set(grid_firmware_default OFF)
@@ -103,25 +124,33 @@ ExternalProject_Add(ridgeline_fw_host
   BUILD_BYPRODUCTS ${frame_header} ${host_profile} ${grid_byproducts})
 
 set(RIDGELINE_FW_WARNINGS -Wall -Wextra -Wpedantic -Werror)
-set(linker_script ${CMAKE_CURRENT_SOURCE_DIR}/cortex-m.ld)
+set(generic_linker_script ${CMAKE_CURRENT_SOURCE_DIR}/cortex-m.ld)
 
-# ridgeline_fw_image(<name> SOURCES ... [ENTRY <symbol>] [ON_REQUEST]): one bare-metal ELF,
-# checked for heap and exception symbols as soon as it is linked. ON_REQUEST: not in the
-# default build (and so no CTest check of it); built when named (scripts/bench-insn).
+# ridgeline_fw_image(<name> SOURCES ... [ENTRY <symbol>] [ON_REQUEST] [BOARD]): one bare-metal
+# ELF, checked for heap and exception symbols as soon as it is linked. ON_REQUEST: not in the
+# default build (and so no CTest check of it); built when named (scripts/bench-insn). BOARD: an
+# image that runs under qemu, linked for the memory map of RIDGELINE_FW_QEMU_MACHINE's board
+# (microbit.ld for the M0+); the others (size-only images) link with cortex-m.ld.
 function(ridgeline_fw_image name)
-  cmake_parse_arguments(ARG "ON_REQUEST" "ENTRY" "SOURCES" ${ARGN})
+  cmake_parse_arguments(ARG "ON_REQUEST;BOARD" "ENTRY" "SOURCES" ${ARGN})
+  set(linker_script ${generic_linker_script})
+  if(ARG_BOARD)
+    set(linker_script ${board_linker_script})
+  endif()
   if(ARG_ON_REQUEST)
     add_executable(${name} EXCLUDE_FROM_ALL ${ARG_SOURCES})
   else()
     add_executable(${name} ${ARG_SOURCES})
   endif()
   set_target_properties(${name} PROPERTIES SUFFIX .elf CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
-                                           CXX_EXTENSIONS OFF LINK_DEPENDS ${linker_script})
+                                           CXX_EXTENSIONS OFF
+                                           LINK_DEPENDS "${linker_script};${CMAKE_CURRENT_SOURCE_DIR}/cortex-m-sections.ld")
   target_link_libraries(${name} PRIVATE ridgeline::ridgeline)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${host_dir}/generated)
   target_compile_options(${name} PRIVATE ${RIDGELINE_FW_WARNINGS})
   # No crt0: startup.cpp is the start-up code (and the extractor-only image has none).
-  target_link_options(${name} PRIVATE -nostartfiles -T ${linker_script}
+  # -L: where the linker script's INCLUDE finds cortex-m-sections.ld.
+  target_link_options(${name} PRIVATE -nostartfiles -L ${CMAKE_CURRENT_SOURCE_DIR} -T ${linker_script}
                       -Wl,-Map=$<TARGET_FILE:${name}>.map)
   if(ARG_ENTRY)
     target_link_options(${name} PRIVATE -Wl,--entry=${ARG_ENTRY})
@@ -141,7 +170,8 @@ function(ridgeline_fw_image name)
   set_tests_properties(${name}_no_heap PROPERTIES LABELS "cross;noalloc")
 endfunction()
 
-ridgeline_fw_image(ridgeline_fw SOURCES startup.cpp main.cpp)
+ridgeline_fw_image(ridgeline_fw SOURCES startup.cpp main.cpp BOARD)
+target_compile_definitions(ridgeline_fw PRIVATE RIDGELINE_FW_FRAME_BUFFER_ROWS=${RIDGELINE_FW_FRAME_BUFFER_ROWS})
 ridgeline_fw_image(ridgeline_extractor_only SOURCES extractor_only.cpp ENTRY ridgeline_extract_lines)
 # The same with the centre estimators of issue 12 compiled out (RIDGELINE_ENABLE_CENTRE_FIT 0).
 ridgeline_fw_image(ridgeline_extractor_only_cog SOURCES extractor_only.cpp ENTRY ridgeline_extract_lines)
@@ -163,7 +193,7 @@ ridgeline_fw_image(ridgeline_reflection_only SOURCES reflection_only.cpp ENTRY r
 # difference of their instruction counts under qemu is the cost of the frames.
 set(RIDGELINE_BENCH_FRAMES 8 CACHE STRING "Frames extracted by the instruction-count benchmark")
 foreach(frames IN ITEMS 0 ${RIDGELINE_BENCH_FRAMES})
-  ridgeline_fw_image(ridgeline_insn_bench_f${frames} SOURCES startup.cpp insn_bench.cpp)
+  ridgeline_fw_image(ridgeline_insn_bench_f${frames} SOURCES startup.cpp insn_bench.cpp BOARD)
   target_compile_definitions(ridgeline_insn_bench_f${frames} PRIVATE RIDGELINE_BENCH_FRAMES=${frames})
 endforeach()
 
@@ -171,7 +201,7 @@ endforeach()
 # embedded grid frame (RIDGELINE_FW_GRID_FIRMWARE), and the detection alone (all of it, FLM
 # alone, RCM alone) for the size report.
 if(RIDGELINE_FW_GRID_FIRMWARE)
-  ridgeline_fw_image(ridgeline_grid_fw SOURCES startup.cpp grid_fw.cpp)
+  ridgeline_fw_image(ridgeline_grid_fw SOURCES startup.cpp grid_fw.cpp BOARD)
 endif()
 foreach(part IN ITEMS grid_only:3 grid_flm_only:1 grid_rcm_only:2)
   string(REPLACE ":" ";" part_pair ${part})
@@ -193,7 +223,7 @@ foreach(variant IN LISTS grid_bench_variants)
   list(GET v 1 v_flm)
   list(GET v 2 v_rcm)
   list(GET v 3 v_topology)
-  ridgeline_fw_image(ridgeline_grid_insn_bench_${v_name} SOURCES startup.cpp grid_insn_bench.cpp ON_REQUEST)
+  ridgeline_fw_image(ridgeline_grid_insn_bench_${v_name} SOURCES startup.cpp grid_insn_bench.cpp ON_REQUEST BOARD)
   target_compile_definitions(ridgeline_grid_insn_bench_${v_name} PRIVATE RIDGELINE_GRID_BENCH_FLM=${v_flm}
                              RIDGELINE_GRID_BENCH_RCM=${v_rcm} RIDGELINE_GRID_BENCH_TOPOLOGY=${v_topology})
 endforeach()

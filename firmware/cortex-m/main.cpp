@@ -7,6 +7,13 @@
 // in flash (sim_frame.hpp, rendered on the build host), the row interrupt is PendSV, and the
 // UART is the semihosting console, so that qemu can run it and a test can compare the profile
 // with the host's. No heap, no exceptions, no RTTI, no C library stdio.
+//
+// The frame buffer holds RIDGELINE_FW_FRAME_BUFFER_ROWS rows (0: the whole frame). The Cortex-M0+
+// build runs on qemu's microbit machine, whose 16 KiB of RAM cannot hold the 32 KiB frame: there
+// it is a ring of two rows, the DMA writing one while the extractor reads the other, which is
+// all the streaming extractor needs. The firmware also reports the stack it used (an "info"
+// line, which the comparison leaves out): the stack below main's frame is painted first and its
+// untouched part measured afterwards.
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -15,13 +22,24 @@
 #include "semihosting.hpp"
 #include "sim_frame.hpp"
 
+#ifndef RIDGELINE_FW_FRAME_BUFFER_ROWS
+#define RIDGELINE_FW_FRAME_BUFFER_ROWS 0
+#endif
+
+extern "C" std::uint32_t __bss_end;  // cortex-m.ld, microbit.ld: the stack grows down towards it
+
 namespace {
 
 using ridgeline_fw::sim_frame::height_px;
 using ridgeline_fw::sim_frame::width_px;
 
+constexpr std::int32_t buffer_rows = RIDGELINE_FW_FRAME_BUFFER_ROWS > 0 ? RIDGELINE_FW_FRAME_BUFFER_ROWS : height_px;
+static_assert(buffer_rows >= 2 || buffer_rows == height_px,
+              "a ring needs two rows: one being filled while the other is extracted");
+
 // The frame buffer a camera DMA would write: in RAM, owned by the firmware, never on the heap.
-alignas(4) std::uint8_t frame_buffer[height_px][width_px];
+// Row y of the frame is in frame_buffer[y % buffer_rows].
+alignas(4) std::uint8_t frame_buffer[buffer_rows][width_px];
 
 // Written by the interrupt, read by the main loop.
 volatile std::int32_t rows_delivered = 0;
@@ -62,18 +80,24 @@ void request_next_row() noexcept {
   asm volatile("dsb\n isb" ::: "memory");
 }
 
-}  // namespace
+constexpr std::uint32_t stack_paint = 0x5a17c0deu;
 
-// The row interrupt: one row of the sensor into the frame buffer.
-extern "C" void ridgeline_pendsv_handler() {
-  const std::int32_t row = rows_delivered;
-  if (row >= height_px) return;
-  std::memcpy(frame_buffer[row], ridgeline_fw::sim_frame::pixels + row * width_px,
-              static_cast<std::size_t>(width_px));
-  rows_delivered = row + 1;
+// Paints the stack from the end of .bss up to a little below this function's frame.
+__attribute__((noinline)) std::uint32_t* paint_stack() noexcept {
+  std::uint32_t* const top = static_cast<std::uint32_t*>(__builtin_frame_address(0)) - 16;
+  for (std::uint32_t* p = &__bss_end; p < top; ++p) *p = stack_paint;
+  return top;
 }
 
-int firmware_main() {
+// Bytes of the painted stack that were written since.
+std::uint32_t stack_used(const std::uint32_t* top) noexcept {
+  const std::uint32_t* p = &__bss_end;
+  while (p < top && *p == stack_paint) ++p;
+  return static_cast<std::uint32_t>(reinterpret_cast<const char*>(top) - reinterpret_cast<const char*>(p));
+}
+
+// The frame through the extractor, its profile out: 0, or 1 (configuration), 2 (extraction).
+__attribute__((noinline)) int extract_frame() noexcept {
   if (extractor.configure(ridgeline_fw::firmware_config()) != ridgeline::status::ok) return 1;
   if (extractor.begin(width_px, 8) != ridgeline::status::ok) return 1;
   ridgeline_fw::write_header(uart, width_px, height_px);
@@ -85,11 +109,33 @@ int firmware_main() {
     while (rows_delivered <= y) {
       // The interrupt has been taken by now on qemu; real hardware would sleep here (WFI).
     }
-    const ridgeline::line_view<std::uint8_t> line{frame_buffer[y], width_px};
+    const ridgeline::line_view<std::uint8_t> line{frame_buffer[y % buffer_rows], width_px};
     if (extractor.push_line(line, sink) != ridgeline::status::ok) return 2;
   }
   if (extractor.finish(sink) != ridgeline::status::ok) return 2;
   ridgeline_fw::write_footer(uart, extractor.stats());
-  uart.flush();
   return 0;
+}
+
+}  // namespace
+
+// The row interrupt: one row of the sensor into the frame buffer.
+extern "C" void ridgeline_pendsv_handler() {
+  const std::int32_t row = rows_delivered;
+  if (row >= height_px) return;
+  std::memcpy(frame_buffer[row % buffer_rows], ridgeline_fw::sim_frame::pixels + row * width_px,
+              static_cast<std::size_t>(width_px));
+  rows_delivered = row + 1;
+}
+
+int firmware_main() {
+  const std::uint32_t* const top = paint_stack();
+  const int result = extract_frame();
+  const std::uint32_t used = stack_used(top);
+  ridgeline_fw::line_formatter f;
+  f.text("info stack_bytes ").number(used).text(" of ").number(static_cast<std::uint32_t>(
+      reinterpret_cast<const char*>(top) - reinterpret_cast<const char*>(&__bss_end))).text("\n");
+  uart.write(f.data(), f.size());
+  uart.flush();
+  return result;
 }

@@ -3,7 +3,8 @@
 #
 # Runs the firmware under qemu with semihosting, keeps what it printed in OUTPUT, and compares
 # it with the host build's profile of the same frame line by line: every row's centre (1/256
-# px), peak, width and source must be equal, and so must the counters.
+# px), peak, width and source must be equal, and so must the counters. "info" lines of the
+# firmware (its stack use) are reported, not compared.
 cmake_minimum_required(VERSION 3.16)  # list() keeps empty elements (CMP0007)
 execute_process(
   # The semihosting console on qemu's stdout, and nothing else there (no serial, no monitor).
@@ -20,7 +21,17 @@ file(READ ${EXPECTED} expected)
 string(STRIP "${expected}" expected)
 string(STRIP "${actual}" actual)
 string(REPLACE "\n" ";" expected_lines "${expected}")
-string(REPLACE "\n" ";" actual_lines "${actual}")
+string(REPLACE "\n" ";" all_actual_lines "${actual}")
+set(actual_lines)
+set(info)
+foreach(line IN LISTS all_actual_lines)
+  if(line MATCHES "^info ")
+    string(REGEX REPLACE "^info " "" line "${line}")
+    list(APPEND info "${line}")
+  else()
+    list(APPEND actual_lines "${line}")
+  endif()
+endforeach()
 list(LENGTH expected_lines n_expected)
 list(LENGTH actual_lines n_actual)
 set(mismatches 0)
@@ -49,5 +60,6 @@ endif()
 if(mismatches GREATER 0)
   message(FATAL_ERROR "firmware on ${MACHINE}: profile differs from the host's (${mismatches} lines)")
 endif()
+string(REPLACE ";" ", " info "${info}")
 message(STATUS "firmware on ${MACHINE}: ${rows} rows, every point equal to the host's "
-               "(x in 1/256 px, peak, width, source) and the same counters")
+               "(x in 1/256 px, peak, width, source) and the same counters; ${info}")
