@@ -40,6 +40,7 @@ if(TARGET ridgeline::calib)
   ridgeline_add_benchmark(bench_volume measure/volume.cpp)
   target_link_libraries(bench_volume PRIVATE ridgeline::calib)
   target_compile_options(bench_volume PRIVATE -Wno-mismatched-new-delete)
+  set_tests_properties(bench_volume_quick PROPERTIES COST 40)  # among the longest: started first
   # The head's per-profile chain against extraction alone, both mapping paths (issue 16).
   ridgeline_add_benchmark(bench_chain measure/chain.cpp)
   target_link_libraries(bench_chain PRIVATE ridgeline::calib)

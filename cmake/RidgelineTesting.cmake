@@ -42,10 +42,11 @@ function(ridgeline_collect_test_sources out_var)
 endfunction()
 
 # ridgeline_add_doctest_executable(<name> SOURCES ... [COMPILE_OPTIONS ...] [LINK_OPTIONS ...]
-#                                  [DEFINITIONS ...] [LABELS ...])
-# One doctest executable (with the shared main), registered with CTest under the same name.
+#                                  [DEFINITIONS ...] [LABELS ...] [TEST_ARGS ...])
+# One doctest executable (with the shared main), registered with CTest under the same name
+# (run with TEST_ARGS, e.g. a doctest filter).
 function(ridgeline_add_doctest_executable name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;COMPILE_OPTIONS;LINK_OPTIONS;DEFINITIONS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;COMPILE_OPTIONS;LINK_OPTIONS;DEFINITIONS;LABELS;TEST_ARGS" ${ARGN})
   add_executable(${name} ${RIDGELINE_TESTS_DIR}/doctest_main.cpp ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ridgeline::ridgeline doctest::doctest)
   target_compile_options(${name} PRIVATE ${RIDGELINE_TEST_WARNINGS} ${ARG_COMPILE_OPTIONS})
@@ -54,7 +55,7 @@ function(ridgeline_add_doctest_executable name)
   if(CMAKE_CROSSCOMPILING_EMULATOR AND RIDGELINE_EMULATED_TEST_EXCLUDE)
     add_test(NAME ${name} COMMAND ${name} "--test-case-exclude=${RIDGELINE_EMULATED_TEST_EXCLUDE}")
   else()
-    add_test(NAME ${name} COMMAND ${name})
+    add_test(NAME ${name} COMMAND ${name} ${ARG_TEST_ARGS})
   endif()
   if(ARG_LABELS)
     set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")

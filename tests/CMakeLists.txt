@@ -66,22 +66,39 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
     COMPILE_OPTIONS -fno-exceptions -fno-rtti
     DEFINITIONS DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS
     LABELS unit calib)
+  # Under the sanitizers, without the two sweeps' files and the six heaviest whole-scene cases
+  # (whole simulated scans, board sweeps and random-rig scene sweeps: 85 of its 145 s in CI, the
+  # suite's longest test) that the optimised suite runs in full: the same functions run under
+  # the sanitizers in the other cases of the same files, on smaller scenes.
+  set(RIDGELINE_CALIB_ASAN_TEST_SOURCES ${RIDGELINE_CALIB_TEST_SOURCES})
+  list(FILTER RIDGELINE_CALIB_ASAN_TEST_SOURCES EXCLUDE REGEX "/(calib_sweep|scan_transparent)_test\\.cpp$")
+  set(RIDGELINE_CALIB_ASAN_EXCLUDE
+      "*at the profiler-resolution scene the issue's goals hold*"
+      "*the transparent bead's reflection: whole region*"
+      "*sweep over sensors, boards and free poses*"
+      "*simulator scenes at random rigs: every clean crossing found*"
+      "*random rigs and scenes give the truth's points*"
+      "*dropped frames and dropped column runs are bridged*")
+  string(REPLACE ";" "," RIDGELINE_CALIB_ASAN_EXCLUDE "${RIDGELINE_CALIB_ASAN_EXCLUDE}")
   ridgeline_add_doctest_executable(ridgeline_calib_tests_asan
-    SOURCES ${RIDGELINE_CALIB_TEST_SOURCES}
+    SOURCES ${RIDGELINE_CALIB_ASAN_TEST_SOURCES}
     COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
     LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
-    LABELS unit calib sanitizer)
-  set_tests_properties(ridgeline_calib_tests_asan PROPERTIES
+    LABELS unit calib sanitizer
+    TEST_ARGS "--test-case-exclude=${RIDGELINE_CALIB_ASAN_EXCLUDE}")
+  # COST: the longest tests start first (a clean clone has no timing record of its own).
+  set_tests_properties(ridgeline_calib_tests_asan PROPERTIES COST 70
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
   foreach(t ridgeline_calib_tests ridgeline_calib_tests_asan)
     target_link_libraries(${t} PRIVATE ridgeline::calib)
     target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
     set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
   endforeach()
+  set_tests_properties(ridgeline_calib_tests PROPERTIES COST 35)
 
   # The sweeps (calib/calib_sweep_test.cpp, issue 11 item 5; sim/scan_transparent_test.cpp,
-  # issue 12): in the suites above small (3 random sensors per method, 2 transparent scans),
-  # enough to keep the harness building and clean under the sanitizers; here the optimised
+  # issue 12): in the optimised suite above small (3 random sensors per method, 2 transparent
+  # scans; the sanitized suite leaves both files out); here the optimised
   # suite's own binary runs them in full (tests/sweep_mode.hpp: 200 sensors per method over the
   # full ranges, 16 transparent scans; about 2.5 minutes of CPU at -O3), in optimised builds
   # only (at -O1 under the sanitizers a calibration is ~20x slower), with no build of its own.
@@ -97,7 +114,7 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
     add_test(NAME ridgeline_calib_sweep_tests
       COMMAND ridgeline_calib_tests "--source-file=*calib_sweep_test.cpp,*scan_transparent_test.cpp")
     set_tests_properties(ridgeline_calib_sweep_tests PROPERTIES
-      ENVIRONMENT "${sweep_environment}" LABELS "calib;sweep")
+      ENVIRONMENT "${sweep_environment}" LABELS "calib;sweep" COST 35)
   elseif(RIDGELINE_CALIB_SWEEP_GOALS)
     message(WARNING "ridgeline: RIDGELINE_CALIB_SWEEP_GOALS needs CMAKE_BUILD_TYPE Release or RelWithDebInfo "
                     "(the full sweep runs only there)")

@@ -330,8 +330,8 @@ int main(int argc, char** argv) {
     };
     std::vector<reflection_case> rcases = {{"1280x960 fx x2", fine, cell_um / 2, {0.0, 0.05, 0.1, 0.2, 0.35}},
                                            {"640x480 default", sim::default_calib_scene(640, 480), cell_um, {0.0, 0.35}}};
-    if (opt.quick) {
-      rcases[0].intensities = {0.0, 0.35};
+    if (opt.quick) {  // CI runs --quick: one scene, one intensity
+      rcases[0].intensities = {0.35};
       rcases.pop_back();
     }
     for (const reflection_case& rc : rcases) {

@@ -29,7 +29,9 @@ set_tests_properties(ridgeline_head_e2e_tests PROPERTIES TIMEOUT 300)
 # README), streaming to a loopback client; no frame lost, resident memory constant.
 # The rate reached is printed, not asserted (scripts/soak --min-rate does). Label soak.
 add_test(NAME ridgeline_head_soak COMMAND ridgeline_head_e2e_tests "--test-case=head soak*" --no-skip)
-set_tests_properties(ridgeline_head_soak PROPERTIES LABELS soak TIMEOUT 300
+# COST (seconds, roughly): CTest starts the longest tests first, so that none of them is the
+# run's tail on CI's two cores (a clean clone has no timing record of its own).
+set_tests_properties(ridgeline_head_soak PROPERTIES LABELS soak TIMEOUT 300 COST 70
   ENVIRONMENT "RIDGELINE_SOAK_RATE_HZ=2000;RIDGELINE_SOAK_SECONDS=60")
 
 # The same tests under ASan/UBSan (RIDGELINE_SANITIZE_FLAGS: -O1, any report fails the run),
@@ -94,7 +96,7 @@ endif()
 foreach(t ridgeline_head_lib_asan ridgeline_head_e2e_tests_asan)
   set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 endforeach()
-set_tests_properties(ridgeline_head_e2e_tests_asan PROPERTIES TIMEOUT 600
+set_tests_properties(ridgeline_head_e2e_tests_asan PROPERTIES TIMEOUT 600 COST 100
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
 
 # The web page (--http): head_web_test.cpp over plain HTTP, and the page in a real headless

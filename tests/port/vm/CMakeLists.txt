@@ -69,4 +69,6 @@ set_tests_properties(ridgeline_vm_kernel_drivers PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 900
   # One VM at a time: two runs would share the cache folder.
-  RESOURCE_LOCK ridgeline_vm)
+  RESOURCE_LOCK ridgeline_vm
+  # Among the longest (a VM boot and the head in it): started first (see tests/firmware's COST).
+  COST 90)
