@@ -4,7 +4,7 @@
 # head class in-process against `ridgeline receive`; scan_session_test.cpp the scan session alone.
 find_package(Threads REQUIRED)
 ridgeline_add_doctest_executable(ridgeline_head_e2e_tests SOURCES head_e2e_test.cpp head_map_test.cpp
-  scan_session_test.cpp head_soak_test.cpp head_web_test.cpp LABELS firmware)
+  scan_session_test.cpp head_soak_test.cpp head_web_test.cpp head_trigger_test.cpp LABELS firmware)
 target_link_libraries(ridgeline_head_e2e_tests PRIVATE ridgeline_head_lib ridgeline_port_linux Threads::Threads)
 # The preview pictures are read with zlib when there is one (tests/tools/preview_png.hpp).
 find_package(ZLIB)
@@ -75,7 +75,7 @@ target_link_libraries(ridgeline_head_asan PRIVATE ridgeline_head_lib_asan)
 target_compile_options(ridgeline_head_asan PRIVATE ${RIDGELINE_SANITIZE_FLAGS})
 
 ridgeline_add_doctest_executable(ridgeline_head_e2e_tests_asan SOURCES head_e2e_test.cpp head_map_test.cpp
-  scan_session_test.cpp
+  scan_session_test.cpp head_trigger_test.cpp
   COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
   LABELS firmware sanitizer)

@@ -31,6 +31,7 @@
 #include "ridgeline/proto/protocol.hpp"
 #include "commands.hpp"
 #include "frame_queue.hpp"
+#include "head_testing.hpp"
 #include "links.hpp"
 #include "scan_session.hpp"
 #include "sources.hpp"
@@ -72,13 +73,43 @@ struct head::impl final : command_handler {
   // The acquisition's own (or the processing's while the acquisition is paused or done).
   std::uint64_t lost_pending = 0;  // frames lost since the last queued frame
   std::uint64_t skipped_pending = 0;  // an untriggered camera's frames since the last queued frame
+  // A self-paced camera under an edge or encoder trigger (firmware/linux/README.md "What it
+  // does", a camera on its own clock): on an edge at T the head takes the camera's first frame
+  // exposed at or after T. Between edges it keeps reading the camera (so that the driver always
+  // has buffers to fill) and holds the newest frames here, oldest first: a frame exposed after
+  // an edge may be read before the edge is seen. Older frames are released and counted skipped.
+  struct held_frame {
+    head_frame img{};
+    port::frame_info info{};
+  };
+  static constexpr std::uint32_t lookback_frames = 4;
+  bool edge_camera = false;  // fixed at setup: the source paces itself, the trigger is not free-run
+  held_frame lookback[lookback_frames];
+  std::uint32_t lookback_count = 0;
+  bool edge_pending = false;      // an edge seen, its frame not yet taken
+  trigger_due edge{};
+  std::int64_t edge_deadline_ns = 0;
+  std::int64_t camera_period_ns = 0;  // measured from the frames' timestamps and sequences
+  std::int64_t last_frame_ts = 0, last_timeout_note_ns = 0;
+  std::uint64_t last_frame_seq = 0;
+  bool have_last_frame = false;
   std::int32_t scan_captured = 0;  // frames of the scan in progress captured, lost or not
   std::int64_t scans_captured = 0;
   bool abandon_next = false;
 
-  io::outcome setup(const head_options& o);
+  io::outcome setup(const head_options& o, std::unique_ptr<scan_source> given_source = nullptr,
+                    std::unique_ptr<port::trigger_input> given_trigger = nullptr,
+                    proto::trigger_mode given_mode = proto::trigger_mode::free_run);
   void acquisition_loop() noexcept;
   void capture(std::int64_t trigger_ns, std::int64_t encoder_count) noexcept;
+  void enqueue(const head_frame& img, const port::frame_info& info, std::int64_t trigger_ns,
+               std::int64_t encoder_count) noexcept;
+  status read_camera(std::int64_t timeout_ns, port::frame_info& info, head_frame& img) noexcept;
+  void skip_frame(const held_frame& f) noexcept;
+  void drop_oldest_held() noexcept;
+  void drain_camera() noexcept;
+  void capture_edge() noexcept;
+  std::int64_t edge_wait_ns() const noexcept;
   void count_captured(std::uint64_t n) noexcept;
   void process(queued_frame& f) noexcept;
   void service_links(std::int64_t now) noexcept;
@@ -90,7 +121,8 @@ struct head::impl final : command_handler {
                      std::size_t capacity) override;
 };
 
-io::outcome head::impl::setup(const head_options& o) {
+io::outcome head::impl::setup(const head_options& o, std::unique_ptr<scan_source> given_source,
+                              std::unique_ptr<port::trigger_input> given_trigger, proto::trigger_mode given_mode) {
   opt = o;
   settings.running = !o.start_stopped;
   settings.exposure_us = o.exposure_us;
@@ -98,7 +130,10 @@ io::outcome head::impl::setup(const head_options& o) {
   settings.trigger.encoder_divider_counts = static_cast<std::uint16_t>(o.encoder_divider);
 
   // Source and calibration.
-  if (o.source == "sim") {
+  if (given_source) {  // a test's own (head_testing.hpp): its calibration from --calib
+    pitch_um = static_cast<std::int32_t>(std::lround(o.pitch_mm * 1000.0));
+    if (o.calib_path.empty()) return io::outcome::failure(status::invalid_argument, "--calib FILE is needed with a given source");
+  } else if (o.source == "sim") {
     auto s = std::make_unique<sim_source>();
     if (io::outcome e = s->open(o); !e.ok()) return e;
     cal = sim::exact_sensor_calibration(s->setup().scene);
@@ -115,7 +150,9 @@ io::outcome head::impl::setup(const head_options& o) {
     if (!r.ok()) return r;
     cal = f.cal;
   }
-  if (o.source.rfind("folder:", 0) == 0) {
+  if (given_source) {
+    source = std::move(given_source);
+  } else if (o.source.rfind("folder:", 0) == 0) {
     auto s = std::make_unique<folder_source>();
     if (io::outcome e = s->open(o.source.substr(7)); !e.ok()) return e;
     source = std::move(s);
@@ -136,22 +173,22 @@ io::outcome head::impl::setup(const head_options& o) {
   if (frames_per_scan <= 0) return io::outcome::failure(status::invalid_argument, "--scan-frames N is needed with --source " + o.source);
 
   // Trigger.
-  if (io::outcome e = trigger.open(o.trigger); !e.ok()) return e;
+  if (given_trigger) trigger.open_input(std::move(given_trigger), given_mode);
+  else if (io::outcome e = trigger.open(o.trigger); !e.ok()) return e;
   settings.trigger.mode = trigger.mode();
+  edge_camera = !source->paced_by_head() && settings.trigger.mode != proto::trigger_mode::free_run;
 
   // The frame queue: the source holds its frames (no copy), the queued ones and the one just
-  // captured (sources.hpp "Holding frames").
-  if (source->max_held_frames() < 2)
-    return io::outcome::failure(status::unsupported, "the source cannot hold two frames at once");
-  std::uint32_t slots = std::min<std::uint32_t>(o.frame_queue, source->max_held_frames() - 1);
-  // A camera that runs on its own clock under an edge or encoder trigger: the frames its
-  // driver holds wait for the next edge and are stale when one takes them, so it holds few (a
-  // queue of 2, 4 driver buffers as before the threads): the frames it makes between edges are
-  // then dropped by the driver and counted from the sequence gaps. (Taking the first frame
-  // exposed after the edge instead is open: firmware/linux/README.md "Open".)
-  if (!source->paced_by_head() && settings.trigger.mode != proto::trigger_mode::free_run) slots = std::min<std::uint32_t>(slots, 2);
-  if (const status st = source->hold_frames(slots + 1); st != status::ok)
-    return io::outcome::failure(st, "the source cannot hold " + std::to_string(slots + 1) + " frames");
+  // captured (sources.hpp "Holding frames"), and with a self-paced camera under an edge trigger
+  // the frames held between edges (lookback_frames). The queue holds only frames an edge took
+  // (never stale ones: they are chosen by their timestamps before they are queued), so it is
+  // as long as for free-run: it fills only when the processing is behind.
+  const std::uint32_t extra = 1 + (edge_camera ? lookback_frames : 0);
+  if (source->max_held_frames() < extra + 1)
+    return io::outcome::failure(status::unsupported, "the source cannot hold " + std::to_string(extra + 1) + " frames at once");
+  const std::uint32_t slots = std::min<std::uint32_t>(o.frame_queue, source->max_held_frames() - extra);
+  if (const status st = source->hold_frames(slots + extra); st != status::ok)
+    return io::outcome::failure(st, "the source cannot hold " + std::to_string(slots + extra) + " frames");
   if (io::outcome e = queue.open(slots); !e.ok()) return e;
 
   // The chain and its maps.
@@ -221,17 +258,18 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) no
     device_failed = true;
     return;
   }
-  ++counters.frames;
   if (info.dropped_before != 0) {
     counters.frames_dropped += info.dropped_before;
-    if (!source->paced_by_head() && settings.trigger.mode != proto::trigger_mode::free_run) {
-      skipped_pending += info.dropped_before;  // made between edges: no edge asked for them
-    } else {
-      if (session.analysing()) counters.frames_lost_in_analysis += info.dropped_before;
-      lost_pending += info.dropped_before;
-      count_captured(info.dropped_before);
-    }
+    if (session.analysing()) counters.frames_lost_in_analysis += info.dropped_before;
+    lost_pending += info.dropped_before;
+    count_captured(info.dropped_before);
   }
+  enqueue(img, info, trigger_ns, encoder_count);
+}
+
+void head::impl::enqueue(const head_frame& img, const port::frame_info& info, std::int64_t trigger_ns,
+                         std::int64_t encoder_count) noexcept {
+  ++counters.frames;
   queued_frame* q = queue.begin_push();
   if (q == nullptr) {  // the processing is behind: this frame is lost, acquisition goes on
     source->release_frame(img.slot);
@@ -256,6 +294,115 @@ void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) no
   count_captured(1);
 }
 
+// ---- A self-paced camera under an edge or encoder trigger ----------------------------------
+
+status head::impl::read_camera(std::int64_t timeout_ns, port::frame_info& info, head_frame& img) noexcept {
+  const std::int64_t t0 = monotonic_now_ns();
+  const status s = source->next_frame(timeout_ns, info, img);
+  counters.render_ns += monotonic_now_ns() - t0;
+  if (s == status::timeout || s == status::buffer_full) return s;
+  if (s != status::ok) {
+    if (s == status::bad_format) {  // unreadable: counted, no place (it was no edge's yet)
+      ++counters.frames_unreadable;
+      return s;
+    }
+    std::fprintf(stderr, "ridgeline-head: frame source failed: %.*s\n", static_cast<int>(source->last_error().size()),
+                 source->last_error().data());
+    device_failed = true;
+    return s;
+  }
+  if (info.dropped_before != 0) {  // the driver had no buffer: made while no edge asked for them
+    counters.frames_dropped += info.dropped_before;
+    counters.frames_skipped += info.dropped_before;
+    skipped_pending += info.dropped_before;
+  }
+  if (have_last_frame && info.sequence > last_frame_seq && info.timestamp_ns > last_frame_ts)
+    camera_period_ns = (info.timestamp_ns - last_frame_ts) / static_cast<std::int64_t>(info.sequence - last_frame_seq);
+  last_frame_seq = info.sequence;
+  last_frame_ts = info.timestamp_ns;
+  have_last_frame = true;
+  return s;
+}
+
+void head::impl::skip_frame(const held_frame& f) noexcept {
+  source->release_frame(f.img.slot);
+  ++counters.frames_dropped;  // captured, not delivered to the scan: the balance's dropped_source
+  ++counters.frames_skipped;
+  ++skipped_pending;           // reported in the next profile's dropped-before, no place
+}
+
+void head::impl::drop_oldest_held() noexcept {
+  skip_frame(lookback[0]);
+  for (std::uint32_t k = 1; k < lookback_count; ++k) lookback[k - 1] = lookback[k];
+  --lookback_count;
+}
+
+void head::impl::drain_camera() noexcept {
+  // Whatever the camera has ready (bounded: a camera faster than this loop drops in its driver,
+  // counted from the sequence gaps); the newest lookback_frames are kept.
+  for (std::uint32_t n = 0; n < 64 && !device_failed.load(); ++n) {
+    held_frame f;
+    const status s = read_camera(0, f.info, f.img);  // into the slot the next capture would use
+    if (s == status::bad_format) continue;
+    if (s != status::ok) return;
+    if (lookback_count == lookback_frames) drop_oldest_held();
+    lookback[lookback_count++] = f;
+  }
+}
+
+std::int64_t head::impl::edge_wait_ns() const noexcept {
+  // The frame exposed at or after the edge ends within about a frame period plus the exposure;
+  // four periods and 200 ms of slack for a loaded machine, at most 5 s.
+  const std::int64_t exposure_ns = static_cast<std::int64_t>(settings.exposure_us) * 1000;
+  return std::min<std::int64_t>(200000000LL + 4 * camera_period_ns + exposure_ns, 5000000000LL);
+}
+
+void head::impl::capture_edge() noexcept {
+  // The frames held since the last edge first: those exposed before this edge are skipped.
+  while (lookback_count > 0 && lookback[0].info.timestamp_ns < edge.trigger_ns) drop_oldest_held();
+  if (lookback_count > 0) {
+    const held_frame f = lookback[0];
+    for (std::uint32_t k = 1; k < lookback_count; ++k) lookback[k - 1] = lookback[k];
+    --lookback_count;
+    edge_pending = false;
+    enqueue(f.img, f.info, edge.trigger_ns, edge.encoder_count);
+    return;
+  }
+  // Then the camera, until its first frame exposed at or after the edge, or the deadline. At
+  // most 50 ms per call, so that a command or the stop is seen (the edge stays pending).
+  const std::int64_t slice_end = monotonic_now_ns() + 50000000LL;
+  while (!device_failed.load()) {
+    const std::int64_t now = monotonic_now_ns();
+    if (now >= edge_deadline_ns) {
+      // No frame: the camera stopped or stalls. Counted; the edge's place in the scan is kept
+      // as a lost frame, so that the scan's rows stay on the edges.
+      ++counters.edge_timeouts;
+      ++lost_pending;
+      count_captured(1);
+      edge_pending = false;
+      if (now - last_timeout_note_ns >= 1000000000LL) {
+        std::fprintf(stderr, "ridgeline-head: no frame from the camera within %lld ms of a trigger edge (%llu so far)\n",
+                     static_cast<long long>((edge_deadline_ns - edge.trigger_ns) / 1000000),
+                     static_cast<unsigned long long>(counters.edge_timeouts.load()));
+        last_timeout_note_ns = now;
+      }
+      return;
+    }
+    if (now >= slice_end) return;
+    held_frame f;
+    const status s = read_camera(std::min(edge_deadline_ns, slice_end) - now, f.info, f.img);
+    if (s == status::timeout || s == status::bad_format) continue;
+    if (s != status::ok) return;  // buffer_full cannot be (a slot is kept for it); a failure is noted
+    if (f.info.timestamp_ns < edge.trigger_ns) {
+      skip_frame(f);
+      continue;
+    }
+    edge_pending = false;
+    enqueue(f.img, f.info, edge.trigger_ns, edge.encoder_count);
+    return;
+  }
+}
+
 void head::impl::acquisition_loop() noexcept {
   // Short waits to the next free-run trigger are slept precisely (the default timer slack of
   // 50 us is half a 10 kHz period).
@@ -273,7 +420,20 @@ void head::impl::acquisition_loop() noexcept {
     if (opt.max_scans > 0 && scans_captured >= opt.max_scans) break;  // every frame of the last scan is in
     std::int64_t now = monotonic_now_ns();
     std::int64_t wait = 5000000;
-    if (settings.running) {
+    if (settings.running && edge_camera) {
+      if (!edge_pending) {
+        trigger_due due;
+        if (trigger.poll(now, settings.trigger, false, due, wait)) {
+          edge = due;
+          edge_pending = true;
+          edge_deadline_ns = due.trigger_ns + edge_wait_ns();
+        } else {
+          drain_camera();
+        }
+      }
+      if (edge_pending) capture_edge();
+      wait = 0;
+    } else if (settings.running) {
       const bool paced = source->paced_by_head();
       trigger_due due;
       if (trigger.poll(now, settings.trigger, paced, due, wait)) {
@@ -288,6 +448,7 @@ void head::impl::acquisition_loop() noexcept {
       ctl_cv.wait_for(lk, std::chrono::nanoseconds(wait), [&] { return pause_req.load() || acq_stop.load(); });
     }
   }
+  while (lookback_count > 0) drop_oldest_held();  // captured, never an edge's: skipped
   {
     std::lock_guard<std::mutex> lk(ctl_m);
     acq_running = false;
@@ -390,6 +551,7 @@ std::size_t head::impl::handle(const std::uint8_t* payload, std::size_t bytes, s
     abandon_next = true;  // at the next queued frame: the frames queued before the stop are the old scan's
     scan_captured = 0;
     lost_pending = 0;
+    edge_pending = false;  // an edge before the stop takes no frame of the next scan
   }
   web.publish_settings(settings, limits);  // from any link: the page shows what the head has
   resume_acquisition();
@@ -472,5 +634,10 @@ double head::true_volume_mm3() const noexcept { return impl_->sim ? impl_->sim->
 std::int32_t head::scan_frames() const noexcept { return impl_->frames_per_scan; }
 void head::keep_built_maps(bool on) noexcept { impl_->session.keep_built_maps(on); }
 const depth_map& head::built_map() const noexcept { return impl_->session.built_map(); }
+
+io::outcome head_test_access::open(head& h, const head_options& o, std::unique_ptr<scan_source> source,
+                                   std::unique_ptr<port::trigger_input> trigger, proto::trigger_mode mode) {
+  return h.impl_->setup(o, std::move(source), std::move(trigger), mode);
+}
 
 }  // namespace ridgeline::head

@@ -32,6 +32,13 @@ class trigger_scheduler {
   /// Parses and opens `spec` (free-run | gpio:CHIP:LINE | encoder:CHIP:A:B). io::outcome: success or
   /// the error (a malformed spec, a line that cannot be had, no GPIO in this build).
   io::outcome open(const std::string& spec);
+  /// Takes `input` as the trigger, in `mode` (external: its edges; encoder: its positions), instead
+  /// of a spec's GPIO lines: for tests (head_testing.hpp). free_run ignores the input.
+  void open_input(std::unique_ptr<port::trigger_input> input, proto::trigger_mode mode) noexcept {
+    input_ = std::move(input);
+    mode_ = input_ ? mode : proto::trigger_mode::free_run;
+    encoder_primed_ = false;
+  }
   /// The trigger mode opened (the one the head reports and accepts).
   proto::trigger_mode mode() const noexcept { return mode_; }
   /// The free-run timer starts over at `now_ns` (start, a start command).

@@ -198,6 +198,7 @@ const HEALTH = [['uptime_ms', 'uptime, ms'], ['frames_captured', 'frames capture
                 ['frames_queue_full', 'dropped: frame queue full'], ['frames_failed', 'frames failed'],
                 ['profiles_sent', 'profiles sent'], ['scans_completed', 'scans completed'],
                 ['scans_unmeasured', 'scans unmeasured'], ['frames_lost_in_analysis', 'frames lost in analysis'],
+                ['frames_skipped', 'frames no edge took'], ['edge_timeouts', 'edges without a frame'],
                 ['frames_rejected', 'frames rejected (links)'], ['frame_queue_depth', 'frame queue depth'],
                 ['commands', 'commands'], ['commands_refused', 'commands refused'],
                 ['chain_ms_per_frame', 'chain, ms per frame'], ['finish_ms_per_scan', 'scan finish, ms'],

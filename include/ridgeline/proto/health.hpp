@@ -27,7 +27,7 @@ struct health_message {
   // The pipeline, per stage (docs/protocol.md "Health": the balance).
   std::uint64_t frames_queued = 0;         ///< acquisition -> processing
   std::uint64_t frames_processed = 0;      ///< profile sent, the chain took the frame
-  std::uint64_t dropped_source = 0;        ///< lost by the camera / source before delivery
+  std::uint64_t dropped_source = 0;        ///< lost by the camera / source before delivery, or no edge took it (docs/protocol.md)
   std::uint64_t dropped_unreadable = 0;    ///< delivered but not readable as a frame (bad file, wrong size)
   std::uint64_t dropped_queue_full = 0;    ///< the processing was behind: the frame queue was full
   std::uint64_t dropped_chain = 0;         ///< refused by the chain (sent as an empty profile)

@@ -356,6 +356,16 @@ status v4l2_device::take(std::int64_t timeout_ns, frame_info& info, const std::u
       ++counters_.non_monotonic_stamps;
       t_ns = monotonic_now_ns();
     }
+    // frame_info's timestamp is the start of exposure. A driver stamping the end of the frame
+    // (V4L2_BUF_FLAG_TSTAMP_SRC_EOF, which is also what a driver that says nothing means) is
+    // moved back by the nominal frame interval when the driver reports one (G_PARM): a
+    // free-running camera's frames follow each other, so a frame's exposure began no earlier
+    // than one interval before its end (an estimate on the early side: vivid's EOF stamp is
+    // 0.9 of an interval after its start). Without an interval the stamp is left as it is.
+    if ((b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) != V4L2_BUF_FLAG_TSTAMP_SRC_SOE) {
+      ++counters_.end_of_frame_stamps;
+      t_ns -= format_.frame_interval_ns;
+    }
     if (counters_.frames > 0 && t_ns < last_timestamp_ns_) ++counters_.timestamp_regressions;
     last_timestamp_ns_ = t_ns;
 

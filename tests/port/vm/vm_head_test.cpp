@@ -10,7 +10,11 @@
 //      captured arrives as a profile, the sequences are dense, a scan-end follows every
 //      --scan-frames profiles, the frames vivid dropped (sequence gaps) are in the profiles'
 //      dropped-before and the head's counter;
-//   2. gpio:CHIP:0 (GREY): one profile per rising edge, none for a falling edge or without edges;
+//   2. gpio:CHIP:0 (GREY): one profile per rising edge, none for a falling edge or without edges,
+//      each the camera's first frame exposed at or after its edge (its timestamp between the
+//      edge and one frame period after), with vivid stamping the end of the frame (its default:
+//      the port layer moves the stamp back by the frame interval) and, when vivid has the
+//      control, the start of exposure;
 //   3. encoder:CHIP:2:3 (GREY) with --encoder-divider 4: one profile per 4 quadrature counts, forward
 //      and back, each carrying the encoder count.
 // The gpio-sim chip is its own (configfs "ridgeline-head", 4 lines), apart from vm_gpio_test's.
@@ -143,6 +147,28 @@ bool make_chip(checker& c) {
 }
 bool pull(int line, bool up) {
   return write_file(g_sysfs + "/sim_gpio" + std::to_string(line) + "/pull", up ? "pull-up" : "pull-down");
+}
+
+// vivid's "Timestamp Source" control (a menu: 0 End of Frame, 1 Start of Exposure), found by
+// name; false when the device has none. Set while nobody streams.
+bool set_vivid_timestamp_source(bool start_of_exposure) {
+  const int fd = ::open(g_device, O_RDWR);
+  if (fd < 0) return false;
+  bool done = false;
+  v4l2_queryctrl q{};
+  q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
+  while (!done && ::ioctl(fd, VIDIOC_QUERYCTRL, &q) == 0) {
+    if (std::strcmp(reinterpret_cast<const char*>(q.name), "Timestamp Source") == 0) {
+      v4l2_control ctl{};
+      ctl.id = q.id;
+      ctl.value = start_of_exposure ? 1 : 0;
+      done = ::ioctl(fd, VIDIOC_S_CTRL, &ctl) == 0;
+      break;
+    }
+    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
+  }
+  ::close(fd);
+  return done;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -284,13 +310,25 @@ void check_stream(checker& c, const char* what, const client& cl, std::int32_t s
 }
 
 // The frames vivid dropped: each profile's dropped-before against its timestamp step (vivid
-// numbers its frames by time, 25 per second), and their sum against the head's counter.
-void check_drops(checker& c, const char* what, const client& cl, const head::head_counters& k, std::int64_t period_ns) {
+// numbers its frames by time, 25 per second), and their sum against the head's counter. With
+// `stopped_ns` (an edge trigger: the frames after the last edge are skipped at the stop, in no
+// profile), the head's count may exceed the sum by the frames between the last profile and then.
+void check_drops(checker& c, const char* what, const client& cl, const head::head_counters& k, std::int64_t period_ns,
+                 std::int64_t stopped_ns = 0) {
   const std::vector<proto::profile_header>& p = cl.profiles;
   std::uint64_t dropped = 0;
   for (const proto::profile_header& h : p) dropped += h.dropped_frames_before;
-  c.check(dropped == k.frames_dropped, "%s: dropped-before in the profiles sum to %llu, the head counted %llu", what,
-          static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(k.frames_dropped));
+  if (stopped_ns == 0 || p.empty()) {
+    c.check(dropped == k.frames_dropped, "%s: dropped-before in the profiles sum to %llu, the head counted %llu", what,
+            static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(k.frames_dropped));
+  } else {
+    const std::int64_t tail = (stopped_ns - static_cast<std::int64_t>(p.back().timestamp_ns)) / period_ns + 1;
+    c.check(dropped <= k.frames_dropped && k.frames_dropped - dropped <= static_cast<std::uint64_t>(tail),
+            "%s: dropped-before in the profiles sum to %llu, the head counted %llu (%llu after the last profile, "
+            "at most %lld)",
+            what, static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(k.frames_dropped),
+            static_cast<unsigned long long>(k.frames_dropped - dropped), static_cast<long long>(tail));
+  }
   if (p.size() < 2) return;
   // Over the whole run (timestamp jitter does not add up: vivid schedules by absolute time).
   double spanned = 0, worst = 0;
@@ -354,9 +392,11 @@ void free_run(checker& c, std::int64_t period_ns, const char* format) {
   check_drops(c, what, cl, rh.h->counters(), period_ns);
 }
 
-// 2. GPIO edge trigger: line 0, rising edges.
-void gpio_edges(checker& c, std::int64_t period_ns) {
-  std::printf("-- head: v4l2, --trigger gpio:%s:0\n", g_chip.c_str());
+// 2. GPIO edge trigger: line 0, rising edges; vivid stamping the start of exposure (`soe`) or
+// the end of the frame.
+void gpio_edges(checker& c, std::int64_t period_ns, bool soe) {
+  const char* what = soe ? "gpio (vivid: start-of-exposure stamps)" : "gpio (vivid: end-of-frame stamps)";
+  std::printf("-- head: v4l2, --trigger gpio:%s:0, %s\n", g_chip.c_str(), what);
   constexpr std::int32_t scan_frames = 4;
   constexpr int pulses = 9;
   pull(0, false);
@@ -364,29 +404,57 @@ void gpio_edges(checker& c, std::int64_t period_ns) {
   o.trigger = "gpio:" + g_chip + ":0";
   running_head rh;
   const io::outcome r = rh.open_and_run(o);
-  if (!c.check(r.ok(), "gpio: head open: %s", r.error.c_str())) return;
+  if (!c.check(r.ok(), "%s: head open: %s", what, r.error.c_str())) return;
   client cl;
   if (!connect_and_ping(c, cl, rh.h->tcp_port())) return;
   cl.pump_until([] { return false; }, 400);
-  c.check(cl.profiles.empty(), "gpio: no edge, no profile in 400 ms (%zu)", cl.profiles.size());
+  c.check(cl.profiles.empty(), "%s: no edge, no profile in 400 ms (%zu)", what, cl.profiles.size());
   bool each = true, falling_none = true;
+  std::int64_t edge_after[pulses] = {}, edge_before[pulses] = {};  // the edge is between the two
   for (int i = 0; i < pulses; ++i) {
+    // Pulses at different phases of vivid's frames (a step of 0.37 of a period).
+    sleep_ms(static_cast<int>((i * 37 % 100) * (period_ns / ms) / 100));
+    edge_after[i] = monotonic_now_ns();
     pull(0, true);
+    edge_before[i] = monotonic_now_ns();
     each = cl.pump_until([&] { return cl.profiles.size() == static_cast<std::size_t>(i + 1); }, 5000) && each;
     pull(0, false);
-    // The falling edge makes none (and the camera meanwhile drops frames into full buffers).
+    // The falling edge makes none (and the head meanwhile skips the camera's frames).
     cl.pump_until([] { return false; }, 250);
     falling_none = falling_none && cl.profiles.size() == static_cast<std::size_t>(i + 1);
   }
-  c.check(each, "gpio: one profile per rising edge, %d pulses -> %zu profiles", pulses, cl.profiles.size());
-  c.check(falling_none, "gpio: no profile for the falling edges");
+  c.check(each, "%s: one profile per rising edge, %d pulses -> %zu profiles", what, pulses, cl.profiles.size());
+  c.check(falling_none, "%s: no profile for the falling edges", what);
+  const std::int64_t stopped = monotonic_now_ns();
   const int rc = rh.finish();
   cl.drain(5000);
-  check_stream(c, "gpio", cl, scan_frames, proto::trigger_mode::external);
-  check_counters(c, "gpio", cl, rh.h->counters(), rc);
-  check_drops(c, "gpio", cl, rh.h->counters(), period_ns);
-  c.check(rh.h->counters().frames_dropped > 0, "gpio: the camera ran on between edges: %llu frames dropped and counted",
-          static_cast<unsigned long long>(rh.h->counters().frames_dropped));
+  // Each profile is the first frame exposed at or after its edge: its start of exposure (the
+  // profile's timestamp) is at or after the edge and less than a frame period after it (else
+  // the frame before would have been at or after the edge too).
+  bool first_after = cl.profiles.size() == static_cast<std::size_t>(pulses);
+  double worst_early_ms = 0, worst_late_ms = 0;
+  for (std::size_t i = 0; i < cl.profiles.size() && i < static_cast<std::size_t>(pulses); ++i) {
+    const std::int64_t ts = static_cast<std::int64_t>(cl.profiles[i].timestamp_ns);
+    const bool ok = ts >= edge_after[i] && ts < edge_before[i] + period_ns;
+    if (!ok)
+      c.info("%s: pulse %zu: exposure starts %.2f ms after the edge (its write took %.2f ms), dropped-before %u", what,
+             i, (ts - edge_after[i]) / 1e6, (edge_before[i] - edge_after[i]) / 1e6,
+             static_cast<unsigned>(cl.profiles[i].dropped_frames_before));
+    first_after = first_after && ok;
+    worst_early_ms = std::min(worst_early_ms, (ts - edge_after[i]) / 1e6);
+    worst_late_ms = std::max(worst_late_ms, (ts - edge_before[i] - period_ns) / 1e6);
+  }
+  c.check(first_after,
+          "%s: each profile's exposure starts at or after its edge, within a frame period (earliest %.2f ms from "
+          "the edge, latest %.2f ms from edge + period; want >= 0 and < 0)",
+          what, worst_early_ms, worst_late_ms);
+  check_stream(c, what, cl, scan_frames, proto::trigger_mode::external);
+  check_counters(c, what, cl, rh.h->counters(), rc);
+  check_drops(c, what, cl, rh.h->counters(), period_ns, stopped);
+  const head::head_counters& k = rh.h->counters();
+  c.check(k.frames_dropped > 0 && k.frames_skipped == k.frames_dropped && k.edge_timeouts == 0,
+          "%s: the camera ran on between edges: %llu frames skipped and counted, no edge timed out (%llu)", what,
+          static_cast<unsigned long long>(k.frames_skipped), static_cast<unsigned long long>(k.edge_timeouts));
 }
 
 // One quadrature step (A leads B forward: 00 -> 10 -> 11 -> 01), lines 2 (A) and 3 (B).
@@ -460,7 +528,13 @@ int main(int argc, char** argv) {
     free_run(c, period_ns, "GREY");
     free_run(c, period_ns, "Y16");
     if (make_chip(c)) {
-      gpio_edges(c, period_ns);
+      gpio_edges(c, period_ns, false);  // vivid's default
+      if (set_vivid_timestamp_source(true)) {
+        gpio_edges(c, period_ns, true);
+        set_vivid_timestamp_source(false);
+      } else {
+        c.info("vivid has no Timestamp Source control: the start-of-exposure case is not run");
+      }
       encoder(c);
     }
   }

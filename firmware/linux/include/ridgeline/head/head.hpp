@@ -149,7 +149,15 @@ struct head_counters {
   using time_ns = head_count<std::int64_t>;
   // The acquisition thread.
   count frames;                ///< frames the source delivered
-  count frames_dropped;        ///< lost by the source before delivery (its dropped_before)
+  count frames_dropped;        ///< lost by the source before delivery (its dropped_before), and skipped ones
+  /// Of frames_dropped: a self-paced camera's frames under an edge or encoder trigger that no
+  /// edge took (made before an edge's, or after it and before the next edge's), released by the
+  /// head or dropped by the driver (firmware/linux/README.md "What it does").
+  count frames_skipped;
+  /// Edges (or encoder steps) whose frame, the camera's first exposed at or after the edge, did
+  /// not come within the bounded wait (the camera stopped or stalled): no frame, the edge's
+  /// place in the scan is kept as a lost frame (a missing sequence, not in frames_dropped).
+  count edge_timeouts;
   count frames_unreadable;     ///< frames the source could not read (a file that is not a frame)
   count frames_queued;         ///< delivered frames handed to the processing
   count frames_queue_full;     ///< delivered frames dropped: the frame queue was full
@@ -211,6 +219,7 @@ class head {
   struct impl;
 
  private:
+  friend struct head_test_access;  // head_testing.hpp: a test's own source and trigger
   std::unique_ptr<impl> impl_;
 };
 

@@ -55,7 +55,7 @@ class port_object {
 /// What a frame_source reports with each image.
 struct frame_info {
   std::uint64_t sequence = 0;        ///< frame counter of the source, +1 per captured frame (gaps = drops)
-  std::int64_t timestamp_ns = 0;     ///< CLOCK_MONOTONIC time of the start of exposure (or the best the driver gives)
+  std::int64_t timestamp_ns = 0;     ///< CLOCK_MONOTONIC time of the start of exposure (or the best estimate: v4l2_capture.hpp)
   std::uint32_t dropped_before = 0;  ///< frames the source lost between the previous delivered frame and this one
   std::uint32_t exposure_us = 0;     ///< exposure time of this frame in microseconds (0 when unknown)
 };

@@ -206,6 +206,7 @@ struct v4l2_counters {
   std::uint64_t bad_buffers = 0;           ///< buffers with V4L2_BUF_FLAG_ERROR or too few bytes
   std::uint64_t non_monotonic_stamps = 0;  ///< buffers whose timestamp was not CLOCK_MONOTONIC (replaced by the dequeue time)
   std::uint64_t timestamp_regressions = 0; ///< timestamps earlier than the previous frame's
+  std::uint64_t end_of_frame_stamps = 0;   ///< buffers stamped at the end of the frame (not SOE): moved back by frame_interval_ns
   std::uint64_t starts = 0;                ///< successful start() calls
 };
 
