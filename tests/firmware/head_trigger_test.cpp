@@ -306,7 +306,7 @@ TEST_CASE("head trigger: a camera that stops: its edges time out, counted and re
   const std::int64_t period = 4 * ms;
   const std::vector<edge_at> edges = {{5 * period + period / 2, 0}, {12 * period, 0}, {30 * period, 0}, {40 * period, 0}};
   // Each timed-out edge waits 200 ms + 4 periods + the exposure (1 ms): about 0.22 s.
-  const run_result r = run_head(period, 20, edges, 2, 800 * ms);
+  const run_result r = run_head(period, 20, edges, 2, 500 * ms);  // both timeouts are over about 0.4 s after t0
   const std::int64_t t0 = r.t0;
   CHECK(r.rc == 0);
   REQUIRE(r.s.profiles.size() == 2);

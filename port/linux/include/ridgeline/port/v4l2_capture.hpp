@@ -3,7 +3,10 @@
 // MMAP streaming with the buffer count the driver grants, ppoll with a timeout, DQBUF/QBUF with
 // no allocation per frame, GREY (std::uint8_t) and Y10/Y12/Y16 (std::uint16_t, value in the low
 // bits), exposure through V4L2_CID_EXPOSURE_ABSOLUTE or V4L2_CID_EXPOSURE, CLOCK_MONOTONIC
-// timestamps, dropped frames counted from gaps in the driver's sequence numbers, clean
+// timestamps of the start of exposure (a driver's end-of-frame stamp, V4L2_BUF_FLAG_TSTAMP_SRC_EOF
+// or none said, moved back by the frame interval when the driver reports one: the earliest a
+// free-running camera's frame can have started), dropped frames counted from gaps in the
+// driver's sequence numbers, clean
 // stop()/start() cycles. Linux headers only (linux/videodev2.h), no libv4l.
 //
 // The pure parts (format arithmetic, sequence accounting) are in this header and need no device;
