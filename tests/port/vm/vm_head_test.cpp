@@ -432,7 +432,7 @@ void gpio_edges(checker& c, std::int64_t period_ns, bool soe) {
   // profile's timestamp) is at or after the edge and less than a frame period after it (else
   // the frame before would have been at or after the edge too).
   bool first_after = cl.profiles.size() == static_cast<std::size_t>(pulses);
-  double worst_early_ms = 0, worst_late_ms = 0;
+  double worst_early_ms = 1e9, worst_late_ms = -1e9;
   for (std::size_t i = 0; i < cl.profiles.size() && i < static_cast<std::size_t>(pulses); ++i) {
     const std::int64_t ts = static_cast<std::int64_t>(cl.profiles[i].timestamp_ns);
     const bool ok = ts >= edge_after[i] && ts < edge_before[i] + period_ns;
@@ -445,8 +445,8 @@ void gpio_edges(checker& c, std::int64_t period_ns, bool soe) {
     worst_late_ms = std::max(worst_late_ms, (ts - edge_before[i] - period_ns) / 1e6);
   }
   c.check(first_after,
-          "%s: each profile's exposure starts at or after its edge, within a frame period (earliest %.2f ms from "
-          "the edge, latest %.2f ms from edge + period; want >= 0 and < 0)",
+          "%s: each profile's exposure starts at or after its edge, within a frame period (start - edge: at least "
+          "%.2f ms, want >= 0; start - (edge + period): at most %.2f ms, want < 0)",
           what, worst_early_ms, worst_late_ms);
   check_stream(c, what, cl, scan_frames, proto::trigger_mode::external);
   check_counters(c, what, cl, rh.h->counters(), rc);
