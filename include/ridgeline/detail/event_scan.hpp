@@ -10,6 +10,7 @@
 
 #include <cstdint>
 
+#include "ridgeline/detail/event_scan_dsp.hpp"
 #include "ridgeline/detail/simd.hpp"
 
 namespace ridgeline {
@@ -44,8 +45,14 @@ inline event_masks block_events_scalar(const Pixel* hi, const Pixel* lo, std::in
   return block_events_scalar_n(hi, lo, kw, event_block_px);
 }
 
-/// The name of the path block_events takes on this build ("sse2", "neon" or "scalar").
-constexpr const char* event_scan_path() noexcept { return simd_path(); }
+/// The name of the path block_events takes on this build ("sse2", "neon", "dsp" or "scalar").
+constexpr const char* event_scan_path() noexcept {
+#if defined(RIDGELINE_DETAIL_SIMD_DSP)
+  return "dsp";  // 8-bit pixels only (event_scan_dsp.hpp); 16-bit ones take the scalar form
+#else
+  return simd_path();
+#endif
+}
 
 /// 8-bit pixels. Precondition: 1 <= kw <= 255 (the caller skips lines where kw > 255, which
 /// cannot hold a step).
@@ -70,6 +77,10 @@ inline event_masks block_events(const std::uint8_t* hi, const std::uint8_t* lo, 
   const uint8x16_t down = vcgeq_u8(vqsubq_u8(b, a), k);
   if (vmaxvq_u8(vorrq_u8(up, down)) == 0) return event_masks{};
   return block_events_scalar(hi, lo, kw);  // rare: a block that holds a step
+#elif defined(RIDGELINE_DETAIL_SIMD_DSP)
+  event_masks m;
+  dsp::block_events(hi, lo, kw, m.rising, m.falling);
+  return m;
 #else
   return block_events_scalar(hi, lo, kw);
 #endif
@@ -120,6 +131,8 @@ inline bool pair_has_event(const std::uint8_t* hi, const std::uint8_t* lo, std::
   const uint8x16_t d0 = vabdq_u8(vld1q_u8(hi), vld1q_u8(lo));
   const uint8x16_t d1 = vabdq_u8(vld1q_u8(hi + 16), vld1q_u8(lo + 16));
   return vmaxvq_u8(vmaxq_u8(d0, d1)) >= static_cast<std::uint8_t>(kw);
+#elif defined(RIDGELINE_DETAIL_SIMD_DSP)
+  return dsp::pair_has_event(hi, lo, kw);
 #else
   return block_events_scalar(hi, lo, kw).any() || block_events_scalar(hi + 16, lo + 16, kw).any();
 #endif
