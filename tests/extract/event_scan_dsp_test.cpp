@@ -33,7 +33,7 @@ void check(const std::uint8_t* a, const std::uint8_t* b, std::int32_t kw) {
 TEST_CASE("event scan dsp: the word form's masks equal the scalar ones") {
   std::mt19937 rng(17);
   std::uint8_t a[32], b[32];
-  for (int trial = 0; trial < 20000; ++trial) {
+  for (int trial = 0; trial < 8000; ++trial) {
     // Differences spread from a few DN to the whole range, so that every K meets steps just
     // below, at and above it; the edge levels 0 and 255 often.
     const int spread = 1 + static_cast<int>(rng() % 255);

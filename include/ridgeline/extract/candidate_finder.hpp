@@ -226,24 +226,26 @@ struct region_builder {
       ++counts.regions_too_wide;
       return;
     }
-    candidate c{};
     if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg.centre == centre_estimator::two && width_tracker != nullptr) {
+      candidate c{};
       if (!region_centre_two(line, size_px, b, d, cfg, weight, saturation_dn, *width_tracker, c, counts, sample)) {
         ++counts.regions_flat;
         return;
       }
-    } else {
-      std::uint32_t peak = 0;
-      if (!region_centre(line, size_px, b, d, cfg, weight, saturation_dn, c.x, &peak)) {
-        ++counts.regions_flat;
-        return;
-      }
-      c.peak_dn = static_cast<std::uint16_t>(peak);
-      c.second_x = c.x;
+      c.first_px = b;
+      c.width_px = static_cast<std::uint16_t>(width);
+      insert_candidate(out, c, counts);
+      return;
     }
-    c.first_px = b;
-    c.width_px = static_cast<std::uint16_t>(width);
-    insert_candidate(out, c, counts);
+    subpixel x{};
+    std::uint32_t peak = 0;
+    if (!region_centre(line, size_px, b, d, cfg, weight, saturation_dn, x, &peak)) {
+      ++counts.regions_flat;
+      return;
+    }
+    // Every field given: no zeroing first (a call to memset at -Os on Cortex-M).
+    insert_candidate(out, candidate{x, b, static_cast<std::uint16_t>(width), static_cast<std::uint16_t>(peak), x, 0, 0},
+                     counts);
   }
   // I_b - I_a >= K at a = x - 1, b = x.
   void rising(std::int32_t x) noexcept {
@@ -267,6 +269,55 @@ struct region_builder {
         emit();  // a late fall belongs to no rise
       }
     }
+  }
+  // A run of rising steps at x0 .. x1 (consecutive), as rising(x) for each: after the first,
+  // the region is rising and only restarts where a rise outlasts the widest region.
+  void rising_run(std::int32_t x0, std::int32_t x1) noexcept {
+    rising(x0);
+    while (x1 - b >= cfg.max_region_width_px) b += cfg.max_region_width_px;
+  }
+  // A run of falling steps at x0 .. x1, as falling(x) for each: the fall goes on up to
+  // x = b + max_region_width_px, and a later one emits the region (then, idle, the rest of the
+  // run does nothing).
+  void falling_run(std::int32_t x0, std::int32_t x1) noexcept {
+    if (state == phase::idle) return;
+    if (state == phase::rising) {
+      d = x0 - 1;
+      state = phase::falling;
+      ++x0;
+    }
+    if (x0 > x1) return;
+    const std::int32_t last = b + cfg.max_region_width_px;  // the last x that continues the fall
+    if (x1 <= last) {
+      d = x1 - 1;
+      return;
+    }
+    if (x0 <= last) d = last - 1;
+    emit();
+  }
+  /// The events of one word of samples: bit k of `rising` / `falling` is a step at x_base + k
+  /// (the two masks disjoint), taken in x order a run of equal steps at a time (the stripe's
+  /// flanks are runs of several samples each).
+  template <typename Mask>
+  void events(std::int32_t x_base, Mask rising_bits, Mask falling_bits) noexcept {
+    static_assert(sizeof(Mask) >= sizeof(unsigned), "event masks are unsigned words of 32 or 64 bits");
+    constexpr int width = static_cast<int>(8 * sizeof(Mask));
+    Mask bits = rising_bits | falling_bits;
+    while (bits != 0) {
+      const int k = ctz(bits);
+      const bool up = ((rising_bits >> k) & 1u) != 0;
+      const Mask run = (up ? rising_bits : falling_bits) >> k;
+      const int n = ~run == 0 ? width - k : ctz(static_cast<Mask>(~run));
+      const Mask span = n >= width ? static_cast<Mask>(~Mask{0}) : static_cast<Mask>((Mask{1} << n) - 1u);
+      bits &= static_cast<Mask>(~(span << k));
+      if (up) rising_run(x_base + k, x_base + k + n - 1);
+      else falling_run(x_base + k, x_base + k + n - 1);
+    }
+  }
+  template <typename Mask>
+  static int ctz(Mask m) noexcept {
+    if constexpr (sizeof(Mask) <= sizeof(unsigned)) return __builtin_ctz(static_cast<unsigned>(m));
+    else return __builtin_ctzll(static_cast<unsigned long long>(m));
   }
   void finish() noexcept {
     if (state == phase::falling) emit();
@@ -314,16 +365,7 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;
   // Events in x order: rising and falling bits of a block are disjoint.
-  auto decode = [&](std::int32_t j_base, detail::event_masks m) noexcept {
-    std::uint32_t bits = m.rising | m.falling;
-    while (bits != 0) {
-      const int k = __builtin_ctz(bits);
-      bits &= bits - 1;
-      const std::int32_t x = x0 + j_base + k;
-      if ((m.rising >> k) & 1u) rb.rising(x);
-      else rb.falling(x);
-    }
-  };
+  auto decode = [&](std::int32_t j_base, detail::event_masks m) noexcept { rb.events(x0 + j_base, m.rising, m.falling); };
   std::int32_t j = 0;
   for (; j + 2 * detail::event_block_px <= count; j += 2 * detail::event_block_px) {
     if (!detail::pair_has_event(hi + j, lo + j, kw)) continue;  // most of a line: background

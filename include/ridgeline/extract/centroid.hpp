@@ -45,14 +45,22 @@ constexpr bool region_centroid(const Pixel* line, std::int32_t line_size_px, std
   std::uint32_t sum_w = 0;
   std::uint32_t sum_wx = 0;
   std::uint32_t peak_dn = 0;
-  for (std::int32_t x = first_px; x <= last_px; ++x) {
-    const std::uint32_t v = line[x];
-    const std::uint32_t w = weight(v);
-    const std::uint32_t wf = w > floor_w ? w - floor_w : 0u;
-    sum_w += wf;
-    sum_wx += wf * static_cast<std::uint32_t>(x - first_px);
-    peak_dn = v > peak_dn ? v : peak_dn;
-  }
+  auto sums = [&](auto weight_of) noexcept {
+    for (std::int32_t x = first_px; x <= last_px; ++x) {
+      const std::uint32_t v = line[x];
+      const std::uint32_t w = weight_of(v);
+      const std::uint32_t wf = w > floor_w ? w - floor_w : 0u;
+      sum_w += wf;
+      sum_wx += wf * static_cast<std::uint32_t>(x - first_px);
+      peak_dn = v > peak_dn ? v : peak_dn;
+    }
+  };
+  // 8-bit data: the table read directly (the same weights, without operator()'s per-pixel
+  // shifts, clamp and choice of weight).
+  if (const std::uint16_t* table = weight.direct_table())
+    sums([table](std::uint32_t v) noexcept { return static_cast<std::uint32_t>(table[v]); });
+  else
+    sums(weight);
   if (sum_w == 0) return false;
   if (peak_out != nullptr) *peak_out = peak_dn;
   if (peak_dn < saturation_dn || floor_dn >= saturation_dn) {

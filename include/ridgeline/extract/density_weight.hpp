@@ -66,6 +66,15 @@ struct density_weight {
       : shift_right_(bit_depth > index_bits ? bit_depth - index_bits : 0),
         shift_left_(bit_depth < index_bits ? index_bits - bit_depth : 0), linear_(linear) {}
 
+  /// The weight table itself, indexed by the pixel's value, when that is what operator() does:
+  /// 8-bit data in 8-bit pixels with the density weight (no shift, no value beyond the table).
+  /// Null otherwise. Per-pixel loops take it to skip the shifts, clamp and weight choice.
+  constexpr const std::uint16_t* direct_table() const noexcept {
+    return sizeof(Pixel) == 1 && shift_right_ == 0 && shift_left_ == 0 && !linear_
+               ? detail::density_weight_table<index_bits>::values.data()
+               : nullptr;
+  }
+
   /// The weight of a pixel, 0..density_weight_max. Values above the bit depth's full scale are
   /// clamped to it.
   constexpr std::uint32_t operator()(std::uint32_t value_dn) const noexcept {

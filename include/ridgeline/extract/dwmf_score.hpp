@@ -95,6 +95,7 @@ inline void dwmf_score_line(candidate_span line, const candidate_span* neighbour
 /// best: the highest DWMF final score above 0 (ties: smaller x). strongest, first, last,
 /// nearest (to `previous`; without it as best; ties: smaller x) and leading_edge (the one
 /// nearest cfg.leading_end): among the candidates equation 14 does not reject. `scores` is scratch with room for line.size.
+/// A line of at most one candidate is never scored: `neighbours` and `scores` may then be null.
 /// Precondition: cfg.policy != spot_policy::all.
 inline std::int32_t choose_candidate(candidate_span line, const candidate_span* neighbours,
                                      std::size_t neighbour_count, const subpixel* previous,

@@ -133,15 +133,21 @@ class stripe_extractor {
     if (!open_) return status::out_of_order;
     if (line.size_px != line_size_px_ || line.data == nullptr) return status::invalid_argument;
     vector_ref<candidate> cands(cand_[slot(pushed_)], MaxCandidates);
-    candidate_counts counts{};
     if (measure_) meter_.add_line(line.data, line.size_px, pushed_, cfg_.mean_filter_width_px, cfg_.noise_sample_step);
     // The width is measured for centre_estimator::two only (as column_stream_extractor does):
     // other estimators never read it, and a null tracker leaves the width sample's float maths
     // (logf, erff) out of a cog-only build (RIDGELINE_ENABLE_CENTRE_FIT 0).
     stripe_width_tracker* const width =
         RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two ? &width_ : nullptr;
-    find_candidates(line.data, line.size_px, cfg_, k_dn_, weight_, saturation_dn_, cands, counts, width);
-    accept_candidates(cands.size(), counts, sink);
+    // The search counts its drops straight into the frame's totals (find_candidates adds to
+    // them), rather than into a zeroed per-line record added afterwards.
+    candidate_counts& drops = stats_.candidate_drops;
+    const std::uint32_t full_before = drops.dropped_full;
+    find_candidates(line.data, line.size_px, cfg_, k_dn_, weight_, saturation_dn_, cands, drops, width);
+    stats_.lines_with_overflow += drops.dropped_full != full_before ? 1u : 0u;
+    stats_.two_fitted_regions = drops.two_fitted;  // always equal (both from 0 at begin())
+    stats_.two_resolved_regions = drops.two_resolved;
+    accept_line(cands.size(), sink);
     return status::ok;
   }
 
@@ -226,14 +232,20 @@ class stripe_extractor {
 
   template <typename Sink>
   void accept_candidates(std::size_t count, const candidate_counts& drops, Sink& sink) noexcept {
-    const std::int32_t i = pushed_++;
-    ++stats_.lines;
-    cand_size_[slot(i)] = static_cast<std::uint8_t>(count);
-    stats_.candidates += static_cast<std::uint32_t>(count);
     stats_.lines_with_overflow += drops.dropped_full ? 1u : 0u;
     stats_.candidate_drops.add(drops);
     stats_.two_fitted_regions += drops.two_fitted;
     stats_.two_resolved_regions += drops.two_resolved;
+    accept_line(count, sink);
+  }
+
+  // The next line's `count` candidates are in its ring slot and its drops counted.
+  template <typename Sink>
+  void accept_line(std::size_t count, Sink& sink) noexcept {
+    const std::int32_t i = pushed_++;
+    ++stats_.lines;
+    cand_size_[slot(i)] = static_cast<std::uint8_t>(count);
+    stats_.candidates += static_cast<std::uint32_t>(count);
     if (cfg_.policy == spot_policy::all) {
       emit_all(i, sink);
       return;
@@ -252,44 +264,49 @@ class stripe_extractor {
   template <typename Sink>
   void choose(std::int32_t j, Sink& sink) noexcept {
     chosen_ = j + 1;
+    const bool have_prev = last_choice_line_ >= 0 && j - last_choice_line_ - 1 <= cfg_.max_gap_lines;
+    const candidate_span line = span_of(j);
+    const subpixel* const prev = have_prev ? &last_choice_x_ : nullptr;
+    // A line of one candidate (most lines) or none: choose_candidate reads neither the
+    // neighbours nor the scores, so neither is gathered (nor zeroed: 256 bytes of stack).
+    const std::int32_t k = line.size <= 1 ? choose_candidate(line, nullptr, 0, prev, line_size_px_, cfg_, nullptr)
+                                          : choose_among(j, line, prev);
+    if (hook_ != nullptr) hook_(hook_context_, j, k >= 0 ? &line[static_cast<std::size_t>(k)] : nullptr, k);
+    auto counting = [&](std::int32_t line_no, const stripe_point& q) noexcept { count_and_emit(line_no, q, sink); };
+    if (k < 0) {
+      screen_.push(stripe_point{}, counting);
+      return;
+    }
+    const candidate& c = line[static_cast<std::size_t>(k)];
+    stripe_point p{c.x, c.peak_dn, c.width_px, point_source::measured, c.second_x, c.amplitude_dn,
+                   c.second_amplitude_dn};
+    // leading_edge on a region resolved into two (centre two): the component nearer the
+    // leading end is the surface, the other what lies behind it (a transparent part's
+    // substrate), whichever is brighter.
+    if (cfg_.policy == spot_policy::leading_edge && c.second_amplitude_dn > 0 &&
+        (cfg_.leading_end == line_end::low_x ? c.second_x.q8 < c.x.q8 : c.second_x.q8 > c.x.q8)) {
+      p.x = c.second_x;
+      p.second_x = c.x;
+      p.amplitude_dn = c.second_amplitude_dn;
+      p.second_amplitude_dn = c.amplitude_dn;
+    }
+    last_choice_line_ = j;
+    last_choice_x_ = p.x;
+    ++stats_.chosen_points;
+    screen_.push(p, counting);
+  }
+
+  // choose_candidate over a line of two or more candidates, with the lists of the lines within
+  // the continuity radius around j.
+  std::int32_t choose_among(std::int32_t j, candidate_span line, const subpixel* prev) noexcept {
     candidate_span neighbours[2 * max_continuity_radius_lines];
     std::size_t n = 0;
     for (std::int32_t d = 1; d <= radius_; ++d) {
       if (j - d >= 0) neighbours[n++] = span_of(j - d);
       if (j + d < pushed_) neighbours[n++] = span_of(j + d);
     }
-    const bool have_prev = last_choice_line_ >= 0 && j - last_choice_line_ - 1 <= cfg_.max_gap_lines;
-    const candidate_span line = span_of(j);
     dwmf_scores scores[MaxCandidates];
-    const std::int32_t k = choose_candidate(line, neighbours, n, have_prev ? &last_choice_x_ : nullptr,
-                                            line_size_px_, cfg_, scores);
-    stripe_point p{};
-    if (hook_ != nullptr) hook_(hook_context_, j, k >= 0 ? &line[static_cast<std::size_t>(k)] : nullptr, k);
-    if (k >= 0) {
-      const candidate& c = line[static_cast<std::size_t>(k)];
-      p.x = c.x;
-      p.peak = c.peak_dn;
-      p.width_px = c.width_px;
-      p.source = point_source::measured;
-      p.second_x = c.second_x;
-      p.amplitude_dn = c.amplitude_dn;
-      p.second_amplitude_dn = c.second_amplitude_dn;
-      // leading_edge on a region resolved into two (centre two): the component nearer the
-      // leading end is the surface, the other what lies behind it (a transparent part's
-      // substrate), whichever is brighter.
-      if (cfg_.policy == spot_policy::leading_edge && c.second_amplitude_dn > 0 &&
-          (cfg_.leading_end == line_end::low_x ? c.second_x.q8 < c.x.q8 : c.second_x.q8 > c.x.q8)) {
-        p.x = c.second_x;
-        p.second_x = c.x;
-        p.amplitude_dn = c.second_amplitude_dn;
-        p.second_amplitude_dn = c.amplitude_dn;
-      }
-      last_choice_line_ = j;
-      last_choice_x_ = p.x;
-      ++stats_.chosen_points;
-    }
-    auto counting = [&](std::int32_t line_no, const stripe_point& q) noexcept { count_and_emit(line_no, q, sink); };
-    screen_.push(p, counting);
+    return choose_candidate(line, neighbours, n, prev, line_size_px_, cfg_, scores);
   }
 
   template <typename Sink>
