@@ -31,6 +31,17 @@
 #error "RIDGELINE_ENABLE_SIMD must be 0 or 1."
 #endif
 
+/// RIDGELINE_ENABLE_DISPATCH: 1 lets an x86-64 GCC/Clang build choose the line scan's widest
+/// vector path (AVX2, AVX-512BW) at run time, once, by cpuid (__builtin_cpu_supports); 0 keeps
+/// the path the compiler targets (-march), with no cpuid (firmware, freestanding builds). Only
+/// with RIDGELINE_ENABLE_SIMD 1; every path gives identical results.
+#ifndef RIDGELINE_ENABLE_DISPATCH
+#define RIDGELINE_ENABLE_DISPATCH 1
+#endif
+#if RIDGELINE_ENABLE_DISPATCH != 0 && RIDGELINE_ENABLE_DISPATCH != 1
+#error "RIDGELINE_ENABLE_DISPATCH must be 0 or 1."
+#endif
+
 /// RIDGELINE_ENABLE_CENTRE_FIT: 1 compiles the centre estimators of extract/centre_fit.hpp,
 /// extract/halo_fit.hpp and extract/two_component.hpp (centre_estimator::peak, robust and two)
 /// into the extractor's region centring; 0 leaves them out (cog only: scripts/cross-check prints

@@ -16,6 +16,19 @@
 #define RIDGELINE_DETAIL_SIMD_NEON 1
 #endif
 
+// RIDGELINE_DETAIL_SCAN_DISPATCH: 1 when the line scan (event_scan.hpp) chooses AVX2 or
+// AVX-512 at run time (x86-64, GCC or Clang, RIDGELINE_ENABLE_DISPATCH, and the compiler does not
+// already target AVX-512BW); immintrin.h then gives the wider intrinsics to target() functions.
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2) && RIDGELINE_ENABLE_DISPATCH && defined(__x86_64__) && \
+    (defined(__GNUC__) || defined(__clang__)) && !defined(__AVX512BW__)
+#define RIDGELINE_DETAIL_SCAN_DISPATCH 1
+#else
+#define RIDGELINE_DETAIL_SCAN_DISPATCH 0
+#endif
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2) && (RIDGELINE_DETAIL_SCAN_DISPATCH || defined(__AVX2__))
+#include <immintrin.h>
+#endif
+
 namespace ridgeline {
 namespace detail {
 /// The name of the vector path this build takes ("sse2", "neon" or "scalar").

@@ -313,42 +313,17 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;
-  // Events in x order: rising and falling bits of a block are disjoint.
-  auto decode = [&](std::int32_t j_base, detail::event_masks m) noexcept {
-    std::uint32_t bits = m.rising | m.falling;
+  // Events in x order: words come in increasing j, and rising and falling bits are disjoint.
+  detail::scan_events(hi, lo, count, kw, [&](std::int32_t j_base, auto rising, auto falling) noexcept {
+    auto bits = rising | falling;
     while (bits != 0) {
-      const int k = __builtin_ctz(bits);
+      const int k = detail::mask_ctz(bits);
       bits &= bits - 1;
       const std::int32_t x = x0 + j_base + k;
-      if ((m.rising >> k) & 1u) rb.rising(x);
+      if ((rising >> k) & 1u) rb.rising(x);
       else rb.falling(x);
     }
-  };
-  std::int32_t j = 0;
-  for (; j + 2 * detail::event_block_px <= count; j += 2 * detail::event_block_px) {
-    if (!detail::pair_has_event(hi + j, lo + j, kw)) continue;  // most of a line: background
-    for (int half = 0; half < 2; ++half) {
-      const std::int32_t jb = j + half * detail::event_block_px;
-      const detail::event_masks m = detail::block_events(hi + jb, lo + jb, kw);
-      if (m.any()) decode(jb, m);
-    }
-  }
-  for (; j + detail::event_block_px <= count; j += detail::event_block_px) {
-    const detail::event_masks m = detail::block_events(hi + j, lo + j, kw);
-    if (m.any()) decode(j, m);
-  }
-  if (j < count) {  // the tail: a last block that overlaps the one before, already-seen bits masked off
-    const std::int32_t back = count >= detail::event_block_px ? count - detail::event_block_px : 0;
-    if (count >= detail::event_block_px) {
-      detail::event_masks m = detail::block_events(hi + back, lo + back, kw);
-      const std::uint32_t fresh = ~((1u << (j - back)) - 1u);
-      m.rising &= fresh;
-      m.falling &= fresh;
-      if (m.any()) decode(back, m);
-    } else {
-      decode(0, detail::block_events_scalar_n(hi, lo, kw, count));  // a line shorter than a block
-    }
-  }
+  });
   rb.finish();
 }
 
