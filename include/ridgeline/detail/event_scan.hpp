@@ -48,6 +48,24 @@ inline event_masks block_events_scalar(const Pixel* hi, const Pixel* lo, std::in
 /// "scalar"): the baseline; the line scan (scan_events below) may take a wider one.
 constexpr const char* event_scan_path() noexcept { return simd_path(); }
 
+#if defined(RIDGELINE_DETAIL_SIMD_NEON)
+/// The bit masks of two vectors of 16 all-ones / all-zeros lanes (NEON has no movemask): each
+/// lane ANDed with its bit's weight (1 .. 128 in each half), then three pairwise adds sum each
+/// half of each into one byte (at most 255: exact): bytes r0-7, r8-15, f0-7, f8-15 of lane 0.
+inline event_masks neon_masks(uint8x16_t up, uint8x16_t down) noexcept {
+  static constexpr std::uint8_t weights[16] = {1, 2, 4, 8, 16, 32, 64, 128, 1, 2, 4, 8, 16, 32, 64, 128};
+  const uint8x16_t w = vld1q_u8(weights);
+  uint8x16_t s = vpaddq_u8(vandq_u8(up, w), vandq_u8(down, w));
+  s = vpaddq_u8(s, s);
+  s = vpaddq_u8(s, s);
+  const std::uint32_t v = vgetq_lane_u32(vreinterpretq_u32_u8(s), 0);
+  event_masks m;
+  m.rising = v & 0xFFFFu;
+  m.falling = v >> 16;
+  return m;
+}
+#endif
+
 /// 8-bit pixels. Precondition: 1 <= kw <= 255 (the caller skips lines where kw > 255, which
 /// cannot hold a step).
 inline event_masks block_events(const std::uint8_t* hi, const std::uint8_t* lo, std::int32_t kw) noexcept {
@@ -67,10 +85,7 @@ inline event_masks block_events(const std::uint8_t* hi, const std::uint8_t* lo, 
   const uint8x16_t a = vld1q_u8(hi);
   const uint8x16_t b = vld1q_u8(lo);
   const uint8x16_t k = vdupq_n_u8(static_cast<std::uint8_t>(kw));
-  const uint8x16_t up = vcgeq_u8(vqsubq_u8(a, b), k);
-  const uint8x16_t down = vcgeq_u8(vqsubq_u8(b, a), k);
-  if (vmaxvq_u8(vorrq_u8(up, down)) == 0) return event_masks{};
-  return block_events_scalar(hi, lo, kw);  // rare: a block that holds a step
+  return neon_masks(vcgeq_u8(vqsubq_u8(a, b), k), vcgeq_u8(vqsubq_u8(b, a), k));
 #else
   return block_events_scalar(hi, lo, kw);
 #endif
@@ -95,10 +110,11 @@ inline event_masks block_events(const std::uint16_t* hi, const std::uint16_t* lo
   return m;
 #elif defined(RIDGELINE_DETAIL_SIMD_NEON)
   const uint16x8_t k = vdupq_n_u16(static_cast<std::uint16_t>(kw));
-  const uint16x8_t h0 = vcgeq_u16(vabdq_u16(vld1q_u16(hi), vld1q_u16(lo)), k);
-  const uint16x8_t h1 = vcgeq_u16(vabdq_u16(vld1q_u16(hi + 8), vld1q_u16(lo + 8)), k);
-  if (vmaxvq_u16(vorrq_u16(h0, h1)) == 0) return event_masks{};
-  return block_events_scalar(hi, lo, kw);
+  const uint16x8_t a0 = vld1q_u16(hi), b0 = vld1q_u16(lo), a1 = vld1q_u16(hi + 8), b1 = vld1q_u16(lo + 8);
+  // Lanes all-ones or all-zeros: narrowing to bytes keeps them.
+  const uint8x16_t up = vcombine_u8(vmovn_u16(vcgeq_u16(vqsubq_u16(a0, b0), k)), vmovn_u16(vcgeq_u16(vqsubq_u16(a1, b1), k)));
+  const uint8x16_t down = vcombine_u8(vmovn_u16(vcgeq_u16(vqsubq_u16(b0, a0), k)), vmovn_u16(vcgeq_u16(vqsubq_u16(b1, a1), k)));
+  return neon_masks(up, down);
 #else
   return block_events_scalar(hi, lo, kw);
 #endif
