@@ -223,39 +223,64 @@ struct scan_isa_block {
 
 template <typename Isa> struct scan_narrower { using type = scan_isa_block; };
 
+// The whole-line scan is forced inline, so that in a dispatched build it and the words of the
+// ISA inline into the one target() function per line (scan_chunk_avx2, scan_chunk_avx512).
+#if defined(__GNUC__) || defined(__clang__)
+#define RIDGELINE_DETAIL_SCAN_INLINE __attribute__((always_inline)) inline
+#else
+#define RIDGELINE_DETAIL_SCAN_INLINE inline
+#endif
+
 /// scan_events on one ISA: whole words, then a last word that overlaps the one before (the
-/// samples already seen masked off); a line shorter than one word goes to the next narrower ISA,
-/// one shorter than a block to block_events_scalar_n.
+/// samples already seen masked off); a line shorter than one word goes to the next narrower ISA
+/// (NARROW), one shorter than a block to block_events_scalar_n. A macro, as the body of
+/// scan_line and of the target() scans of a dispatched build (GCC will not inline a target()
+/// word into a default-target loop, even one that is itself inlined into a target() function).
+#define RIDGELINE_DETAIL_SCAN_LINE_BODY(ISA, NARROW)                                  \
+  constexpr std::int32_t wpx = ISA::template word_px<Pixel>();                       \
+  if (count < wpx) {                                                                 \
+    NARROW;                                                                          \
+    return;                                                                          \
+  }                                                                                  \
+  std::int32_t j = 0;                                                                \
+  for (; j + wpx <= count; j += wpx) ISA::word(hi, lo, kw, j, f);                    \
+  if (j == count) return;                                                            \
+  const std::int32_t seen = j;                                                       \
+  auto fresh = [&f, seen](std::int32_t jb, auto rising, auto falling) noexcept {     \
+    using mask = decltype(rising);                                                   \
+    constexpr std::int32_t bits = static_cast<std::int32_t>(8 * sizeof(mask));       \
+    if (jb + bits <= seen) return;                                                   \
+    if (jb < seen) {                                                                 \
+      const mask keep = static_cast<mask>(~((static_cast<mask>(1) << (seen - jb)) - 1u)); \
+      rising &= keep;                                                                \
+      falling &= keep;                                                               \
+      if ((rising | falling) == 0) return;                                           \
+    }                                                                                \
+    f(jb, rising, falling);                                                          \
+  };                                                                                 \
+  ISA::word(hi, lo, kw, count - wpx, fresh)
+
 template <typename Isa, typename Pixel, typename F>
-inline void scan_line(const Pixel* hi, const Pixel* lo, std::int32_t count, std::int32_t kw, F& f) noexcept {
-  constexpr std::int32_t wpx = Isa::template word_px<Pixel>();
-  if (count < wpx) {
-    if constexpr (wpx <= event_block_px) {
-      if (count <= 0) return;
-      const event_masks m = block_events_scalar_n(hi, lo, kw, count);
-      if (m.any()) f(0, m.rising, m.falling);
-    } else {
-      scan_line<typename scan_narrower<Isa>::type>(hi, lo, count, kw, f);
-    }
-    return;
+RIDGELINE_DETAIL_SCAN_INLINE void scan_line(const Pixel* hi, const Pixel* lo, std::int32_t count, std::int32_t kw,
+                                            F& f) noexcept;
+
+/// A line shorter than one word of Isa.
+template <typename Isa, typename Pixel, typename F>
+RIDGELINE_DETAIL_SCAN_INLINE void scan_short(const Pixel* hi, const Pixel* lo, std::int32_t count, std::int32_t kw,
+                                             F& f) noexcept {
+  if constexpr (Isa::template word_px<Pixel>() <= event_block_px) {
+    if (count <= 0) return;
+    const event_masks m = block_events_scalar_n(hi, lo, kw, count);
+    if (m.any()) f(0, m.rising, m.falling);
+  } else {
+    scan_line<typename scan_narrower<Isa>::type>(hi, lo, count, kw, f);
   }
-  std::int32_t j = 0;
-  for (; j + wpx <= count; j += wpx) Isa::word(hi, lo, kw, j, f);
-  if (j == count) return;
-  const std::int32_t seen = j;
-  auto fresh = [&f, seen](std::int32_t jb, auto rising, auto falling) noexcept {
-    using mask = decltype(rising);
-    constexpr std::int32_t bits = static_cast<std::int32_t>(8 * sizeof(mask));
-    if (jb + bits <= seen) return;
-    if (jb < seen) {
-      const mask keep = static_cast<mask>(~((static_cast<mask>(1) << (seen - jb)) - 1u));
-      rising &= keep;
-      falling &= keep;
-      if ((rising | falling) == 0) return;
-    }
-    f(jb, rising, falling);
-  };
-  Isa::word(hi, lo, kw, count - wpx, fresh);
+}
+
+template <typename Isa, typename Pixel, typename F>
+RIDGELINE_DETAIL_SCAN_INLINE void scan_line(const Pixel* hi, const Pixel* lo, std::int32_t count, std::int32_t kw,
+                                            F& f) noexcept {
+  RIDGELINE_DETAIL_SCAN_LINE_BODY(Isa, (scan_short<Isa>(hi, lo, count, kw, f)));
 }
 
 #if RIDGELINE_ENABLE_SIMD && defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -277,20 +302,20 @@ struct scan_isa_avx2 {
   template <typename Pixel>
   static constexpr std::int32_t word_px() noexcept { return 64; }
   // The lanes of 32 8-bit differences d with d -sat (kw - 1) != 0.
-  RIDGELINE_DETAIL_TARGET_AVX2 static std::uint32_t bits8(__m256i d, __m256i k1) noexcept {
+  RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_DETAIL_SCAN_INLINE static std::uint32_t bits8(__m256i d, __m256i k1) noexcept {
     return ~static_cast<std::uint32_t>(
         _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_subs_epu8(d, k1), _mm256_setzero_si256())));
   }
   // The same of 2 x 16 16-bit differences: lanes all-ones or all-zeros, so signed packing to
   // bytes keeps them; packs works per 128-bit half, the permute puts the quarters in order.
-  RIDGELINE_DETAIL_TARGET_AVX2 static std::uint32_t bits16(__m256i d0, __m256i d1, __m256i k1) noexcept {
+  RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_DETAIL_SCAN_INLINE static std::uint32_t bits16(__m256i d0, __m256i d1, __m256i k1) noexcept {
     const __m256i zero = _mm256_setzero_si256();
     const __m256i q0 = _mm256_cmpeq_epi16(_mm256_subs_epu16(d0, k1), zero);
     const __m256i q1 = _mm256_cmpeq_epi16(_mm256_subs_epu16(d1, k1), zero);
     return ~static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_permute4x64_epi64(_mm256_packs_epi16(q0, q1), 0xD8)));
   }
   template <typename F>
-  RIDGELINE_DETAIL_TARGET_AVX2 static void word(const std::uint8_t* hi, const std::uint8_t* lo, std::int32_t kw,
+  RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_DETAIL_SCAN_INLINE static void word(const std::uint8_t* hi, const std::uint8_t* lo, std::int32_t kw,
                                                 std::int32_t j, F& f) noexcept {
     const __m256i k1 = _mm256_set1_epi8(static_cast<char>(kw - 1));
     const __m256i a0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(hi + j));
@@ -307,7 +332,7 @@ struct scan_isa_avx2 {
     f(j, rising, falling);
   }
   template <typename F>
-  RIDGELINE_DETAIL_TARGET_AVX2 static void word(const std::uint16_t* hi, const std::uint16_t* lo, std::int32_t kw,
+  RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_DETAIL_SCAN_INLINE static void word(const std::uint16_t* hi, const std::uint16_t* lo, std::int32_t kw,
                                                 std::int32_t j, F& f) noexcept {
     const __m256i k1 = _mm256_set1_epi16(static_cast<short>(kw - 1));
     __m256i up[4], down[4];
@@ -337,7 +362,7 @@ struct scan_isa_avx512 {
   template <typename Pixel>
   static constexpr std::int32_t word_px() noexcept { return sizeof(Pixel) == 1 ? 128 : 64; }
   template <typename F>
-  RIDGELINE_DETAIL_TARGET_AVX512 static void word(const std::uint8_t* hi, const std::uint8_t* lo, std::int32_t kw,
+  RIDGELINE_DETAIL_TARGET_AVX512 RIDGELINE_DETAIL_SCAN_INLINE static void word(const std::uint8_t* hi, const std::uint8_t* lo, std::int32_t kw,
                                                   std::int32_t j, F& f) noexcept {
     const __m512i k = _mm512_set1_epi8(static_cast<char>(kw));
     const __m512i a0 = _mm512_loadu_si512(hi + j), b0 = _mm512_loadu_si512(lo + j);
@@ -352,7 +377,7 @@ struct scan_isa_avx512 {
     if ((r1 | f1) != 0) f(j + 64, r1, f1);
   }
   template <typename F>
-  RIDGELINE_DETAIL_TARGET_AVX512 static void word(const std::uint16_t* hi, const std::uint16_t* lo, std::int32_t kw,
+  RIDGELINE_DETAIL_TARGET_AVX512 RIDGELINE_DETAIL_SCAN_INLINE static void word(const std::uint16_t* hi, const std::uint16_t* lo, std::int32_t kw,
                                                   std::int32_t j, F& f) noexcept {
     const __m512i k = _mm512_set1_epi16(static_cast<short>(kw));
     const __m512i a0 = _mm512_loadu_si512(hi + j), b0 = _mm512_loadu_si512(lo + j);
@@ -456,11 +481,24 @@ struct scan_chunk_sink {
   template <typename M>
   void operator()(std::int32_t j, M rising, M falling) noexcept { out[n++] = event_word{j, rising, falling}; }
 };
+// The whole-line scans of a dispatched build, one target() function per ISA and pixel type.
+template <typename Pixel, typename F>
+RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_DETAIL_SCAN_INLINE void scan_line_avx2(const Pixel* hi, const Pixel* lo,
+                                                                              std::int32_t count, std::int32_t kw,
+                                                                              F& f) noexcept {
+  RIDGELINE_DETAIL_SCAN_LINE_BODY(scan_isa_avx2, (scan_line<scan_isa_base>(hi, lo, count, kw, f)));
+}
+template <typename Pixel, typename F>
+RIDGELINE_DETAIL_TARGET_AVX512 RIDGELINE_DETAIL_SCAN_INLINE void scan_line_avx512(const Pixel* hi, const Pixel* lo,
+                                                                                  std::int32_t count, std::int32_t kw,
+                                                                                  F& f) noexcept {
+  RIDGELINE_DETAIL_SCAN_LINE_BODY(scan_isa_avx512, (scan_line_avx2(hi, lo, count, kw, f)));
+}
 template <typename Pixel>
 RIDGELINE_DETAIL_TARGET_AVX2 inline std::int32_t scan_chunk_avx2(const Pixel* hi, const Pixel* lo, std::int32_t count,
                                                                  std::int32_t kw, event_word* out) noexcept {
   scan_chunk_sink sink{out, 0};
-  scan_line<scan_isa_avx2>(hi, lo, count, kw, sink);
+  scan_line_avx2(hi, lo, count, kw, sink);
   return sink.n;
 }
 template <typename Pixel>
@@ -468,10 +506,11 @@ RIDGELINE_DETAIL_TARGET_AVX512 inline std::int32_t scan_chunk_avx512(const Pixel
                                                                      std::int32_t count, std::int32_t kw,
                                                                      event_word* out) noexcept {
   scan_chunk_sink sink{out, 0};
-  scan_line<scan_isa_avx512>(hi, lo, count, kw, sink);
+  scan_line_avx512(hi, lo, count, kw, sink);
   return sink.n;
 }
 #endif
+#undef RIDGELINE_DETAIL_SCAN_LINE_BODY
 
 /// The line scan (see above) on `path` (one that scan_path_available allows): the samples
 /// j < count of hi, lo, kw as block_events asks; f(j, rising, falling) for every word that holds
