@@ -1,8 +1,14 @@
 // Speed of the stripe extractors on one core, against the "read floor": one plain pass that
-// sums every pixel of the same frame (SSE2 PSADBW on x86-64, NEON pairwise adds on AArch64, a
-// scalar loop elsewhere), the least work that still reads the whole frame.
+// sums every pixel of the same frame (PSADBW on x86-64, as wide as the line scan's path: AVX-512
+// or AVX2 VPSADBW when the extractor scans with AVX-512 or AVX2, SSE2 otherwise; NEON pairwise
+// adds on AArch64, a scalar loop elsewhere), the least work that still reads the whole frame.
+// The SSE2 floor is printed too (floor_sse2), so the x_floor column is never taken against a
+// narrower floor than the extractor's.
 //
-//   bench_extract_speed [--quick] [--json FILE]
+//   bench_extract_speed [--quick] [--json FILE] [--path scalar|sse2|neon|avx2|avx512]
+//
+// --path (or RIDGELINE_SCAN_PATH=...) forces the line scan's path (detail::set_scan_path; the
+// floor follows it); by default the widest this CPU has.
 //
 // Frames: the clean scenario (8-bit) at each size. Times are steady_clock time per frame, the
 // best of repeated batches; extraction/read-floor and extraction/ggcm ratios beside.
@@ -20,6 +26,8 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -33,7 +41,7 @@
 #include "ridgeline/sim/scenarios.hpp"
 
 #if defined(__SSE2__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #elif defined(__aarch64__)
 #include <arm_neon.h>
 #endif
@@ -61,7 +69,51 @@ __attribute__((noinline)) std::uint64_t read_floor(const std::uint8_t* p, std::s
   return total;
 }
 
-const char* read_floor_path() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define RIDGELINE_BENCH_WIDE_FLOOR 1
+__attribute__((noinline, target("avx2"))) std::uint64_t read_floor_avx2(const std::uint8_t* p, std::size_t n) {
+  std::size_t i = 0;
+  __m256i acc = _mm256_setzero_si256();
+  const __m256i zero = _mm256_setzero_si256();
+  for (; i + 32 <= n; i += 32)
+    acc = _mm256_add_epi64(acc, _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i)), zero));
+  alignas(32) std::uint64_t lanes[4];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), acc);
+  std::uint64_t total = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+  for (; i < n; ++i) total += p[i];
+  return total;
+}
+__attribute__((noinline, target("avx512f,avx512bw"))) std::uint64_t read_floor_avx512(const std::uint8_t* p,
+                                                                                     std::size_t n) {
+  std::size_t i = 0;
+  __m512i acc = _mm512_setzero_si512();
+  const __m512i zero = _mm512_setzero_si512();
+  for (; i + 64 <= n; i += 64) acc = _mm512_add_epi64(acc, _mm512_sad_epu8(_mm512_loadu_si512(p + i), zero));
+  alignas(64) std::uint64_t lanes[8];
+  _mm512_store_si512(lanes, acc);
+  std::uint64_t total = 0;
+  for (std::uint64_t v : lanes) total += v;
+  for (; i < n; ++i) total += p[i];
+  return total;
+}
+#endif
+
+// The floor as wide as the line scan's path.
+std::uint64_t read_floor_widest(detail::scan_path path, const std::uint8_t* p, std::size_t n) {
+#if defined(RIDGELINE_BENCH_WIDE_FLOOR)
+  if (path == detail::scan_path::avx512) return read_floor_avx512(p, n);
+  if (path == detail::scan_path::avx2) return read_floor_avx2(p, n);
+#endif
+  (void)path;
+  return read_floor(p, n);
+}
+
+const char* read_floor_path(detail::scan_path path) {
+#if defined(RIDGELINE_BENCH_WIDE_FLOOR)
+  if (path == detail::scan_path::avx512) return "avx512";
+  if (path == detail::scan_path::avx2) return "avx2";
+#endif
+  (void)path;
 #if defined(__SSE2__)
   return "sse2";
 #elif defined(__aarch64__)
@@ -99,14 +151,34 @@ volatile std::uint64_t g_sink;
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE]");
+  // --path NAME (or RIDGELINE_SCAN_PATH): the line scan's path, taken out before the options.
+  const char* want_path = std::getenv("RIDGELINE_SCAN_PATH");
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    if (i > 0 && !std::strcmp(argv[i], "--path") && i + 1 < argc) want_path = argv[++i];
+    else args.push_back(argv[i]);
+  }
+  const bench::options opt = bench::parse_options(static_cast<int>(args.size()), args.data(),
+                                                  "[--quick] [--json FILE] [--path scalar|sse2|neon|avx2|avx512]");
   if (!opt.ok) return 2;
+  if (want_path != nullptr && *want_path != '\0') {
+    bool set = false;
+    for (detail::scan_path p : {detail::scan_path::scalar, detail::scan_path::sse2, detail::scan_path::neon,
+                                detail::scan_path::avx2, detail::scan_path::avx512})
+      if (!std::strcmp(want_path, detail::scan_path_name(p))) set = detail::set_scan_path(p);
+    if (!set) {
+      std::fprintf(stderr, "scan path %s: unknown or not available here\n", want_path);
+      return 2;
+    }
+  }
+  const detail::scan_path path = detail::active_scan_path();
   const int batches = opt.quick ? 3 : 15;
   const double min_batch_s = opt.quick ? 0.01 : 0.05;
   const int sizes[4][2] = {{640, 480}, {1280, 1024}, {2048, 256}, {2048, 2048}};
   bench::json_rows json;
-  std::printf("Extraction speed, one core, clean 8-bit stripe; read floor path %s, event scan path %s\n\n",
-              read_floor_path(), detail::event_scan_path());
+  std::printf("Extraction speed, one core, clean 8-bit stripe; extractor's line scan path %s, read floor path %s "
+              "(floor_sse2: the SSE2 floor)\n\n",
+              detail::scan_path_name(path), read_floor_path(path));
   std::printf("%-10s %-12s %10s %10s %10s %10s %9s\n", "frame", "method", "us/frame", "frames/s", "Mpx/s",
               "x_floor", "x_ggcm");
   static frame_extractor<std::uint8_t, 4096> dwmf, dwmf_peak, dwmf_robust;
@@ -137,7 +209,9 @@ int main(int argc, char** argv) {
     const image_view<std::uint8_t> view = mv.view();
     ggcm_config gc;
     gc.threshold_dn = 16;
-    const double t_floor = time_per_call([&] { g_sink = read_floor(img.data(), img.size()); }, batches, min_batch_s);
+    const double t_floor =
+        time_per_call([&] { g_sink = read_floor_widest(path, img.data(), img.size()); }, batches, min_batch_s);
+    const double t_floor_sse2 = time_per_call([&] { g_sink = read_floor(img.data(), img.size()); }, batches, min_batch_s);
     const double t_ggcm = time_per_call([&] { (void)ggcm_frame(view, stripe_axis::rows, gc, pts.data(), pts.size()); }, batches, min_batch_s);
     const double t_dwmf = time_per_call([&] { (void)dwmf.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
     const double t_peak = time_per_call([&] { (void)dwmf_peak.extract(view, pts.data(), pts.size()); }, batches, min_batch_s);
@@ -164,7 +238,7 @@ int main(int argc, char** argv) {
     }
     const double t_steger = time_per_call([&] { (void)steger_frame(view, stripe_axis::rows, stc, scratch, pts.data(), pts.size()); }, batches, min_batch_s);
     const struct { const char* name; double t; } rows[] = {
-        {"floor", t_floor}, {"dwmf", t_dwmf}, {"dwmf_peak", t_peak}, {"dwmf_robust", t_robust},
+        {"floor", t_floor}, {"floor_sse2", t_floor_sse2}, {"dwmf", t_dwmf}, {"dwmf_peak", t_peak}, {"dwmf_robust", t_robust},
         {"dwmf_auto", t_auto}, {"k_meas", t_meas}, {"dwmf_cs", t_cols}, {"dwmf_cs_auto", t_cols_auto},
         {"ggcm", t_ggcm}, {"steger", t_steger}};
     char frame[24];
@@ -183,6 +257,7 @@ int main(int argc, char** argv) {
       json.add("frames_per_s", 1.0 / r.t);
       json.add("mpixel_per_s", mpx);
       json.add("ratio_to_read_floor", r.t / t_floor);
+      json.add("ratio_to_read_floor_sse2", r.t / t_floor_sse2);
       json.add("ratio_to_ggcm", r.t / t_ggcm);
     }
   }
@@ -241,8 +316,8 @@ int main(int argc, char** argv) {
     }
   }
   if (!opt.json_path.empty() &&
-      !json.write(opt.json_path, "extract_speed", {{"read_floor_path", read_floor_path()},
-                                                   {"event_scan_path", detail::event_scan_path()}})) {
+      !json.write(opt.json_path, "extract_speed", {{"read_floor_path", read_floor_path(path)},
+                                                   {"event_scan_path", detail::scan_path_name(path)}})) {
     std::fprintf(stderr, "cannot write %s\n", opt.json_path.c_str());
     return 1;
   }
