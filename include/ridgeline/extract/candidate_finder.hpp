@@ -304,20 +304,15 @@ struct region_builder {
     constexpr int width = static_cast<int>(8 * sizeof(Mask));
     Mask bits = rising_bits | falling_bits;
     while (bits != 0) {
-      const int k = ctz(bits);
+      const int k = mask_ctz(bits);
       const bool up = ((rising_bits >> k) & 1u) != 0;
       const Mask run = (up ? rising_bits : falling_bits) >> k;
-      const int n = ~run == 0 ? width - k : ctz(static_cast<Mask>(~run));
+      const int n = ~run == 0 ? width - k : mask_ctz(static_cast<Mask>(~run));
       const Mask span = n >= width ? static_cast<Mask>(~Mask{0}) : static_cast<Mask>((Mask{1} << n) - 1u);
       bits &= static_cast<Mask>(~(span << k));
       if (up) rising_run(x_base + k, x_base + k + n - 1);
       else falling_run(x_base + k, x_base + k + n - 1);
     }
-  }
-  template <typename Mask>
-  static int ctz(Mask m) noexcept {
-    if constexpr (sizeof(Mask) <= sizeof(unsigned)) return __builtin_ctz(static_cast<unsigned>(m));
-    else return __builtin_ctzll(static_cast<unsigned long long>(m));
   }
   void finish() noexcept {
     if (state == phase::falling) emit();
@@ -364,33 +359,11 @@ inline void find_candidates(const Pixel* line, std::int32_t size_px, const extra
   const Pixel* hi = line + w;  // hi[j] = I[x + h] for x = h + 1 + j
   const Pixel* lo = line;      // lo[j] = I[x - 1 - h]
   const std::int32_t x0 = h + 1;
-  // Events in x order: rising and falling bits of a block are disjoint.
-  auto decode = [&](std::int32_t j_base, detail::event_masks m) noexcept { rb.events(x0 + j_base, m.rising, m.falling); };
-  std::int32_t j = 0;
-  for (; j + 2 * detail::event_block_px <= count; j += 2 * detail::event_block_px) {
-    if (!detail::pair_has_event(hi + j, lo + j, kw)) continue;  // most of a line: background
-    for (int half = 0; half < 2; ++half) {
-      const std::int32_t jb = j + half * detail::event_block_px;
-      const detail::event_masks m = detail::block_events(hi + jb, lo + jb, kw);
-      if (m.any()) decode(jb, m);
-    }
-  }
-  for (; j + detail::event_block_px <= count; j += detail::event_block_px) {
-    const detail::event_masks m = detail::block_events(hi + j, lo + j, kw);
-    if (m.any()) decode(j, m);
-  }
-  if (j < count) {  // the tail: a last block that overlaps the one before, already-seen bits masked off
-    const std::int32_t back = count >= detail::event_block_px ? count - detail::event_block_px : 0;
-    if (count >= detail::event_block_px) {
-      detail::event_masks m = detail::block_events(hi + back, lo + back, kw);
-      const std::uint32_t fresh = ~((1u << (j - back)) - 1u);
-      m.rising &= fresh;
-      m.falling &= fresh;
-      if (m.any()) decode(back, m);
-    } else {
-      decode(0, detail::block_events_scalar_n(hi, lo, kw, count));  // a line shorter than a block
-    }
-  }
+  // Events in x order: words come in increasing j, and rising and falling bits are disjoint;
+  // the region builder takes them a run of equal steps at a time.
+  detail::scan_events(hi, lo, count, kw, [&](std::int32_t j_base, auto rising, auto falling) noexcept {
+    rb.events(x0 + j_base, rising, falling);
+  });
   rb.finish();
 }
 
