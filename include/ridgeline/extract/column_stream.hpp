@@ -180,7 +180,8 @@ class column_stream_extractor {
         }
       }
     }
-    sweep(x);
+    if (wheel_) sweep_due(x);
+    else sweep(x);
     return status::ok;
   }
 
@@ -190,13 +191,24 @@ class column_stream_extractor {
   status finish(Sink&& sink) noexcept {
     if (!open_) return status::out_of_order;
     open_ = false;
-    for (std::int32_t i = 0; i < active_count_; ++i) {
-      const std::int32_t c = active_[i];
-      if (state_[c] == phase::falling) emit(c);
-      if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
-      if constexpr (records) complete_records(c, true);  // and the records' spans
-      state_[c] = phase::idle;
-      listed_[c] = 0;
+    if (wheel_) {
+      // The falling regions still waiting for their last sample are final now (the order of
+      // the columns does not matter: each column's regions are its own).
+      for (std::int32_t c = 0; c < width_; ++c) {
+        if (state_[c] == phase::falling) emit(c);
+        state_[c] = phase::idle;
+        listed_[c] = 0;
+      }
+      for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
+    } else {
+      for (std::int32_t i = 0; i < active_count_; ++i) {
+        const std::int32_t c = active_[i];
+        if (state_[c] == phase::falling) emit(c);
+        if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
+        if constexpr (records) complete_records(c, true);  // and the records' spans
+        state_[c] = phase::idle;
+        listed_[c] = 0;
+      }
     }
     active_count_ = 0;
     // The columns' width samples, for the next frame (a histogram: the order does not matter).
@@ -341,6 +353,8 @@ class column_stream_extractor {
     rows_ = 0;
     two_width_.begin_frame();
     active_count_ = 0;
+    wheel_ = !records && halo_margin(cfg_) == 0;
+    for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
     drops_ = candidate_counts{};
     for (std::int32_t c = 0; c < width_px; ++c) {
       state_[c] = phase::idle;
@@ -392,7 +406,7 @@ class column_stream_extractor {
     } else if (state_[c] == phase::idle) {
       b_[c] = x;
       state_[c] = phase::rising;
-      if (!listed_[c]) {
+      if (!wheel_ && !listed_[c]) {
         listed_[c] = 1;
         active_[active_count_++] = static_cast<std::uint16_t>(c);
       }
@@ -404,6 +418,7 @@ class column_stream_extractor {
     if (state_[c] == phase::rising) {
       d_[c] = x - 1;
       state_[c] = phase::falling;
+      if (wheel_) schedule(c, x);
     } else if (state_[c] == phase::falling) {
       if (x - 1 - b_[c] < cfg_.max_region_width_px) d_[c] = x - 1;
       else emit(c);
@@ -426,6 +441,42 @@ class column_stream_extractor {
       else listed_[c] = 0;
     }
     active_count_ = kept;
+  }
+
+  // The wheel (wheel_: without records and robust's wait, where nothing but a falling region's
+  // end needs a look after each sample): sweep()'s test, x - b >= max_region_width_px for a
+  // falling column, first holds at sample due = max(b + max_region_width_px, x_fall), fixed
+  // when the region starts to fall (b changes only by a rise, and a rise ends a falling region).
+  // So instead of every active column after every sample, only the columns due at x are
+  // looked at: buckets of columns by due sample modulo RingRows (due - x <= max_region_width_px
+  // < RingRows), chained through due_next_. A column sits in at most one bucket (listed_); one
+  // whose region was ended by a rise and that falls again before its old bucket comes due is
+  // moved to its new due sample then (later dues are strictly later: a new region starts after
+  // the old one fell).
+  void schedule(std::int32_t c, std::int32_t x) noexcept {
+    const std::int32_t due = b_[c] + cfg_.max_region_width_px > x ? b_[c] + cfg_.max_region_width_px : x;
+    due_[c] = due;
+    if (!listed_[c]) link(c, due);
+  }
+  void link(std::int32_t c, std::int32_t due) noexcept {
+    listed_[c] = 1;
+    const std::int32_t slot = due & (RingRows - 1);
+    due_next_[c] = due_head_[slot];
+    due_head_[slot] = static_cast<std::uint16_t>(c);
+  }
+  void sweep_due(std::int32_t x) noexcept {
+    const std::int32_t slot = x & (RingRows - 1);
+    std::uint16_t c = due_head_[slot];
+    due_head_[slot] = no_column;
+    while (c != no_column) {
+      const std::uint16_t next = due_next_[c];
+      listed_[c] = 0;
+      if (state_[c] == phase::falling) {
+        if (due_[c] == x) emit(c);
+        else link(c, due_[c]);  // due_[c] > x: it fell again (class comment above)
+      }
+      c = next;
+    }
   }
 
   // Region [b_, d_] of column c is final: centred now, or, when the estimator reads rows past
@@ -534,6 +585,13 @@ class column_stream_extractor {
   std::int32_t pending_d_[MaxWidth] = {};
   std::uint16_t active_[MaxWidth] = {};
   std::int32_t active_count_ = 0;
+  // The wheel (schedule()): whether this frame uses it, each column's due sample, the buckets'
+  // first columns and each column's next one in its bucket.
+  static constexpr std::uint16_t no_column = 0xFFFFu;
+  bool wheel_ = false;
+  std::int32_t due_[MaxWidth] = {};
+  std::uint16_t due_head_[RingRows] = {};
+  std::uint16_t due_next_[MaxWidth] = {};
   // The threshold: K of this frame, the measured one for the next, the meter and the largest
   // sampled step of each sampled column.
   std::int32_t k_dn_ = 12;
