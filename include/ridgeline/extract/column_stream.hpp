@@ -144,17 +144,27 @@ class column_stream_extractor {
     if (!open_) return status::out_of_order;
     if (row.size_px != width_ || row.data == nullptr) return status::invalid_argument;
     Pixel* dst = ring_[rows_ & (RingRows - 1)];
-    std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t r = rows_++;
-    if (r < w) return status::ok;  // the first sample compares rows w and 0
-    const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
-    if (measure_) measure_row(r);
     const std::int32_t kw = k_dn_ * w;
-    if (kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) {
+    const bool scan = kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u);
+    // With the automatic threshold (and a vector form) the largest steps, the copy and the
+    // block test take one pass (measured_scan), then the noise samples.
+    const bool fused = scan && measure_ && measured_scan_available;
+    if (r < w || !fused) {
+      std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
+      if (r < w) return status::ok;  // the first sample compares rows w and 0
+      if (measure_) measure_row(r);
+    }
+    const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
+    if (scan) {
       const Pixel* hi = dst;
       const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
       std::int32_t c = 0;
+      if (fused) {
+        c = measured_scan(row.data, dst, lo, kw, x);
+        sample_noise(r);
+      }
       for (; c + 2 * detail::event_block_px <= width_; c += 2 * detail::event_block_px) {
         if (!detail::pair_has_event(hi + c, lo + c, kw)) continue;
         for (int half = 0; half < 2; ++half) {
@@ -167,7 +177,7 @@ class column_stream_extractor {
         const detail::event_masks m = detail::block_events(hi + c, lo + c, kw);
         if (m.any()) apply(c, m, x);
       }
-      if (c < width_) {
+      if (c < width_) {  // the tail: a last block that overlaps the one before, already-seen bits masked off
         if (width_ >= detail::event_block_px) {
           const std::int32_t back = width_ - detail::event_block_px;
           detail::event_masks m = detail::block_events(hi + back, lo + back, kw);
@@ -271,6 +281,62 @@ class column_stream_extractor {
 
  private:
   enum class phase : std::uint8_t { idle, rising, falling };
+
+  // Whether measured_scan has a vector form for this pixel type and build (8-bit, SSE2).
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  static constexpr bool measured_scan_available = sizeof(Pixel) == 1;
+#else
+  static constexpr bool measured_scan_available = false;
+#endif
+
+  // With the automatic threshold: row r (from src) into the ring at dst, 32 columns at a time,
+  // every column's largest step (col_peak_; finish() reads every n-th, the columns
+  // stripe_extractor samples: one vector max over all columns costs less than the scalar
+  // stride of measure_row), and the block test of each pair of blocks against row r - w on the
+  // same |hi - lo| (pair_has_event's test, exact), the blocks with a step decoded by
+  // block_events from the copy. Copies and tracks the columns after the last whole pair too;
+  // returns the first column not yet tested (push_row goes on from there).
+  std::int32_t measured_scan(const Pixel* src, Pixel* dst, const Pixel* lo, std::int32_t kw, std::int32_t x) noexcept {
+    std::int32_t c = 0;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+    if constexpr (sizeof(Pixel) == 1) {
+      const auto* s8 = reinterpret_cast<const std::uint8_t*>(src);
+      auto* d8 = reinterpret_cast<std::uint8_t*>(dst);
+      const auto* l8 = reinterpret_cast<const std::uint8_t*>(lo);
+      auto* p8 = reinterpret_cast<std::uint8_t*>(col_peak_);
+      const __m128i k1 = _mm_set1_epi8(static_cast<char>(kw - 1));
+      const __m128i zero = _mm_setzero_si128();
+      for (; c + 2 * detail::event_block_px <= width_; c += 2 * detail::event_block_px) {
+        const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s8 + c));
+        const __m128i a1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s8 + c + 16));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(d8 + c), a0);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(d8 + c + 16), a1);
+        const __m128i b0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l8 + c));
+        const __m128i b1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l8 + c + 16));
+        const __m128i d0 = _mm_or_si128(_mm_subs_epu8(a0, b0), _mm_subs_epu8(b0, a0));
+        const __m128i d1 = _mm_or_si128(_mm_subs_epu8(a1, b1), _mm_subs_epu8(b1, a1));
+        __m128i* p = reinterpret_cast<__m128i*>(p8 + c);
+        _mm_storeu_si128(p, _mm_max_epu8(_mm_loadu_si128(p), d0));
+        _mm_storeu_si128(p + 1, _mm_max_epu8(_mm_loadu_si128(p + 1), d1));
+        const __m128i excess = _mm_subs_epu8(_mm_max_epu8(d0, d1), k1);
+        if (_mm_movemask_epi8(_mm_cmpeq_epi8(excess, zero)) == 0xFFFF) continue;  // most of a row
+        for (int half = 0; half < 2; ++half) {
+          const std::int32_t cb = c + half * detail::event_block_px;
+          const detail::event_masks m = detail::block_events(dst + cb, lo + cb, kw);
+          if (m.any()) apply(cb, m, x);
+        }
+      }
+    }
+#endif
+    std::memcpy(dst + c, src + c, static_cast<std::size_t>(width_ - c) * sizeof(Pixel));
+    for (std::int32_t k = c; k < width_; ++k) {
+      const Pixel a = noise_meter::abs_step(dst[k], lo[k]);
+      col_peak_[k] = a > col_peak_[k] ? a : col_peak_[k];
+    }
+    (void)x;
+    (void)kw;
+    return c;
+  }
 
   // The record type in storage (a small stand-in without records) and the capacity of each
   // column's queue of regions waiting for the rows past their span: their ends lie within
@@ -382,8 +448,16 @@ class column_stream_extractor {
     const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
     const std::int32_t width = width_;
     detail::track_largest_steps(col_peak_, hi, lo, width, n);
+    sample_noise(r);
+  }
+  // The noise samples row r completes (every n-th column where r - w is a multiple of n).
+  void sample_noise(std::int32_t r) noexcept {
+    const std::int32_t w = cfg_.mean_filter_width_px;
+    const std::int32_t n = cfg_.noise_sample_step;
     if ((r - w) % n != 0) return;
-    for (std::int32_t c = 0; c < width; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
+    const Pixel* hi = ring_[r & (RingRows - 1)];
+    const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
+    for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
   void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
