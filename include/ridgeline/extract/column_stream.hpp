@@ -592,7 +592,14 @@ class column_stream_extractor {
     const std::int32_t top = d + e0 < rows_ - 1 ? d + e0 : rows_ - 1;
     Pixel window[max_region_width_limit_px + 2 * 9];
     const std::int32_t n = top - base + 1;
-    for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(base + i) & (RingRows - 1)][c];
+    {  // down the column, in at most two runs (the ring wraps once at most: n <= RingRows)
+      const std::int32_t first = base & (RingRows - 1);
+      const std::int32_t run = n < RingRows - first ? n : RingRows - first;
+      const Pixel* p = &ring_[first][c];
+      for (std::int32_t i = 0; i < run; ++i, p += MaxWidth) window[i] = *p;
+      p = &ring_[0][c];
+      for (std::int32_t i = run; i < n; ++i, p += MaxWidth) window[i] = *p;
+    }
     candidate cand{};
     if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two) {
       if (!detail::region_centre_two(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, two_width_, cand,
