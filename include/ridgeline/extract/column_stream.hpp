@@ -158,37 +158,18 @@ class column_stream_extractor {
     }
     const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
     if (scan) {
-      const Pixel* hi = dst;
       const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
       std::int32_t c = 0;
       if (fused) {
         c = measured_scan(row.data, dst, lo, kw, x);
         sample_noise(r);
       }
-      for (; c + 2 * detail::event_block_px <= width_; c += 2 * detail::event_block_px) {
-        if (!detail::pair_has_event(hi + c, lo + c, kw)) continue;
-        for (int half = 0; half < 2; ++half) {
-          const std::int32_t cb = c + half * detail::event_block_px;
-          const detail::event_masks m = detail::block_events(hi + cb, lo + cb, kw);
-          if (m.any()) apply(cb, m, x);
-        }
-      }
-      for (; c + detail::event_block_px <= width_; c += detail::event_block_px) {
-        const detail::event_masks m = detail::block_events(hi + c, lo + c, kw);
-        if (m.any()) apply(c, m, x);
-      }
-      if (c < width_) {  // the tail: a last block that overlaps the one before, already-seen bits masked off
-        if (width_ >= detail::event_block_px) {
-          const std::int32_t back = width_ - detail::event_block_px;
-          detail::event_masks m = detail::block_events(hi + back, lo + back, kw);
-          const std::uint32_t fresh = ~((1u << (c - back)) - 1u);
-          m.rising &= fresh;
-          m.falling &= fresh;
-          if (m.any()) apply(back, m, x);
-        } else {
-          apply(0, detail::block_events_scalar_n(hi, lo, kw, width_), x);
-        }
-      }
+      // The rest of the row (all of it without the fused pass): the line scan's words on the
+      // widest path there is (detail::scan_events), events in column order.
+      if (c < width_)
+        detail::scan_events(dst + c, lo + c, width_ - c, kw, [this, c, x](std::int32_t j, auto rising, auto falling) noexcept {
+          apply(c + j, rising, falling, x);
+        });
     }
     if (wheel_) sweep_due(x);
     else sweep(x);
@@ -323,7 +304,7 @@ class column_stream_extractor {
         for (int half = 0; half < 2; ++half) {
           const std::int32_t cb = c + half * detail::event_block_px;
           const detail::event_masks m = detail::block_events(dst + cb, lo + cb, kw);
-          if (m.any()) apply(cb, m, x);
+          if (m.any()) apply(cb, m.rising, m.falling, x);
         }
       }
     }
@@ -460,13 +441,15 @@ class column_stream_extractor {
     for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
-  void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
-    std::uint32_t bits = m.rising | m.falling;
+  // The events of one word of columns c0 + k (bit k of the masks, 32 or 64 bits), in order.
+  template <typename Mask>
+  void apply(std::int32_t c0, Mask rise, Mask fall, std::int32_t x) noexcept {
+    Mask bits = rise | fall;
     while (bits != 0) {
-      const int k = __builtin_ctz(bits);
+      const int k = detail::mask_ctz(bits);
       bits &= bits - 1;
       const std::int32_t c = c0 + k;
-      if ((m.rising >> k) & 1u) rising(c, x);
+      if ((rise >> k) & 1u) rising(c, x);
       else falling(c, x);
     }
   }
