@@ -18,6 +18,8 @@ namespace {
 // the K frame_extractor extracts the frame with.
 template <typename Pixel>
 void check_equal(sim::stripe_scenario sc, extractor_config cfg, unsigned seed, const char* name);
+template <typename Pixel>
+void compare_stream(image_view<Pixel> tv, extractor_config cfg, const char* name, bool sparse = false);
 
 template <typename Pixel>
 void check_equal(sim::scenario_id id, int rows_w, int rows_h, extractor_config cfg, unsigned seed) {
@@ -35,28 +37,42 @@ void check_equal(sim::stripe_scenario sc, extractor_config cfg, unsigned seed, c
   mutable_image_view<Pixel> tv{t.data(), rows_h, rows_w, rows_h, sc.bit_depth};
   REQUIRE(sim::transpose(mv.view(), tv) == status::ok);
 
+  compare_stream(tv.view(), cfg, name);
+}
+
+// The stream against frame_extractor's axis cols on frame tv (columns: the lines), point for
+// point, stats and (automatic) the measured threshold; most columns must have a point unless
+// `sparse`.
+template <typename Pixel>
+void compare_stream(image_view<Pixel> tv, extractor_config cfg, const char* name, bool sparse) {
+  const int rows_h = tv.width_px(), rows_w = tv.height_px();
+  const int bit_depth = tv.bit_depth();
   cfg.axis = stripe_axis::cols;
   static frame_extractor<Pixel, 1024, 4> whole;
   REQUIRE(whole.configure(cfg) == status::ok);
+  whole.reset_width();
   std::vector<stripe_point> expected(static_cast<std::size_t>(rows_h));
-  REQUIRE(whole.extract(tv.view(), expected.data(), expected.size()) == status::ok);
+  REQUIRE(whole.extract(tv, expected.data(), expected.size()) == status::ok);
 
   static column_stream_extractor<Pixel, 1024, 4, 32> cs;
   REQUIRE(cs.configure(cfg) == status::ok);
   const bool automatic = cfg.k_mode == threshold_mode::automatic;
   if (automatic) {
-    REQUIRE(cs.begin(rows_h, sc.bit_depth) == status::ok);
+    REQUIRE(cs.begin(rows_h, bit_depth) == status::ok);
     CHECK(cs.gradient_threshold_dn() == cfg.gradient_threshold_dn);  // a first frame
-    for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.view().row(y)) == status::ok);
+    for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.row(y)) == status::ok);
     REQUIRE(cs.finish([](std::int32_t, const stripe_point&) {}) == status::ok);
     CHECK(cs.measured_threshold().samples == whole.measured_threshold().samples);
     CHECK(cs.measured_threshold().noise_q8 == whole.measured_threshold().noise_q8);
     CHECK(cs.measured_threshold().contrast_q8 == whole.measured_threshold().contrast_q8);
     CHECK(cs.measured_threshold().gradient_threshold_dn == whole.measured_threshold().gradient_threshold_dn);
   }
-  REQUIRE(cs.begin(rows_h, sc.bit_depth) == status::ok);
+  // Both from the default stripe width (centre_estimator::two: the stream has seen the frame
+  // once more in automatic mode, and both would carry the width over from the calls before).
+  cs.reset_width();
+  REQUIRE(cs.begin(rows_h, bit_depth) == status::ok);
   CHECK(cs.gradient_threshold_dn() == whole.gradient_threshold_dn());
-  for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.view().row(y)) == status::ok);
+  for (int y = 0; y < rows_w; ++y) REQUIRE(cs.push_row(tv.row(y)) == status::ok);
   std::vector<stripe_point> got;
   REQUIRE(cs.finish([&](std::int32_t col, const stripe_point& p) {
             REQUIRE(col == static_cast<int>(got.size()));
@@ -72,13 +88,101 @@ void check_equal(sim::stripe_scenario sc, extractor_config cfg, unsigned seed, c
     CHECK(got[i].peak == expected[i].peak);
     valid += got[i].valid();
   }
-  CHECK(valid > rows_h / 2);
+  if (!sparse) CHECK(valid > rows_h / 2);
   CHECK(cs.stats().candidates == whole.stats().candidates);
   CHECK(cs.stats().candidate_drops.dropped_full == whole.stats().candidate_drops.dropped_full);
   CHECK(cs.stats().candidate_drops.regions_too_wide == whole.stats().candidate_drops.regions_too_wide);
   CHECK(cs.stats().lines_with_overflow == whole.stats().lines_with_overflow);
+  CHECK(cs.stats().candidate_drops.regions_flat == whole.stats().candidate_drops.regions_flat);
+  CHECK(cs.stats().candidate_drops.two_fitted == whole.stats().candidate_drops.two_fitted);
+  CHECK(cs.stats().candidate_drops.two_resolved == whole.stats().candidate_drops.two_resolved);
+  CHECK(cs.stats().chosen_points == whole.stats().chosen_points);
+  CHECK(cs.stats().measured_points == whole.stats().measured_points);
+  CHECK(cs.stats().screening.discarded_points == whole.stats().screening.discarded_points);
+  CHECK(cs.stats().screening.interpolated_points == whole.stats().screening.interpolated_points);
+}
+
+// A frame of `width` columns and `height` rows (already turned: the columns are the lines) of
+// random blobs on noise: a blob per column now and then, of random height, width and place, so
+// that regions start, fall, rise again before their widest span, end at the frame's edges, are
+// too wide, and sit side by side in neighbouring columns (the wheel's every case), with levels
+// up to full scale (clipped).
+template <typename Pixel>
+std::vector<Pixel> random_frame(sim::rng& r, int width, int height, int bits) {
+  const std::int32_t full = (1 << bits) - 1;
+  std::vector<Pixel> f(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  const std::int32_t noise = r.uniform_int(0, full / 40 + 1);
+  const std::int32_t base = r.uniform_int(0, full / 8);
+  for (auto& v : f) v = static_cast<Pixel>(base + r.uniform_int(0, noise));
+  const int blobs = width * height / r.uniform_int(20, 200);
+  for (int i = 0; i < blobs; ++i) {
+    const int c = r.uniform_int(0, width - 1);
+    const int y0 = r.uniform_int(-3, height - 1);
+    const int len = r.uniform_int(1, 30);
+    const std::int32_t amp = r.uniform_int(full / 16, full);
+    for (int k = 0; k < len; ++k) {
+      const int y = y0 + k;
+      if (y < 0 || y >= height) continue;
+      // A peaked blob, sometimes with a dip (a rise after a fall within one span).
+      const int dist = k < len - 1 - k ? k : len - 1 - k;
+      std::int32_t v = base + amp * (dist + 1) / (len / 2 + 1);
+      if (len > 8 && k == len / 2) v = base;
+      Pixel& p = f[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(c)];
+      p = static_cast<Pixel>(v > full ? full : (v > p ? v : p));
+    }
+  }
+  return f;
+}
+
+template <typename Pixel>
+void check_random_frames(int bits, unsigned seed) {
+  sim::rng r(seed);
+  for (int i = 0; i < 24; ++i) {
+    const int width = r.uniform_int(1, 3) == 1 ? r.uniform_int(1, 40) : r.uniform_int(41, 300);
+    const int height = r.uniform_int(8, 160);
+    const std::vector<Pixel> f = random_frame<Pixel>(r, width, height, bits);
+    const image_view<Pixel> v{f.data(), width, height, width, bits};
+    extractor_config c = bits > 8 ? default_config_for_bit_depth(bits) : extractor_config{};
+    c.mean_filter_width_px = 1 + 2 * r.uniform_int(0, 3);
+    c.max_region_width_px = r.uniform_int(2, 20);
+    c.gradient_threshold_dn = r.uniform_int(1, bits > 8 ? 200 : 40);
+    c.k_mode = i % 3 == 2 ? threshold_mode::automatic : threshold_mode::fixed;
+    c.noise_sample_step = r.uniform_int(1, 17);
+    c.policy = i % 4 == 1 ? spot_policy::strongest : (i % 4 == 3 ? spot_policy::nearest : spot_policy::best);
+    const centre_estimator centres[] = {centre_estimator::cog, centre_estimator::peak, centre_estimator::two,
+                                        centre_estimator::robust};
+    c.centre = centres[i % 4];
+    if (c.centre == centre_estimator::robust && c.max_region_width_px > 12) c.max_region_width_px = 12;  // its ring margin
+    CAPTURE(i);
+    CAPTURE(width);
+    CAPTURE(height);
+    CAPTURE(std::string(to_string(c.centre)));
+    compare_stream(v, c, "random", true);
+  }
 }
 }  // namespace
+
+TEST_CASE("column stream: equals the whole-frame column extractor on random frames") {
+  // Random widths (narrower than a block, odd, several words), filters, widest regions, K
+  // (fixed and automatic), policies and estimators, 8 and 12-bit.
+  check_random_frames<std::uint8_t>(8, 17);
+  check_random_frames<std::uint16_t>(12, 18);
+  check_random_frames<std::uint16_t>(16, 19);
+}
+
+TEST_CASE("column stream: equals the whole-frame column extractor on every scan path") {
+  // The row's block test runs on the line scan's path in use (detail::scan_events): each path
+  // this build and CPU can run, against frame_extractor on the same path.
+  const detail::scan_path saved = detail::active_scan_path();
+  for (detail::scan_path p : {detail::scan_path::scalar, detail::scan_path::sse2, detail::scan_path::neon,
+                              detail::scan_path::avx2, detail::scan_path::avx512}) {
+    if (!detail::set_scan_path(p)) continue;
+    CAPTURE(std::string(detail::scan_path_name(p)));
+    check_random_frames<std::uint8_t>(8, 23);
+    check_random_frames<std::uint16_t>(12, 24);
+  }
+  REQUIRE(detail::set_scan_path(saved));
+}
 
 TEST_CASE("column stream: equals the whole-frame column extractor on every scenario") {
   for (sim::scenario_id id : sim::all_scenarios) {

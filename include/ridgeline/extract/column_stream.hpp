@@ -5,9 +5,11 @@
 // needs; this extractor records the same ones: Record below.)
 //
 // The per-pixel work happens as each row arrives: the gradient test of equation 7 runs down
-// every column at once (16 columns per vector step, the same SIMD masks as the row extractor),
-// each column keeps its own region state, and a region's centre (equations 8, 9) is taken from a
-// small ring of the latest rows as soon as the region can no longer grow. Only the choice of one
+// every column at once (the row extractor's line scan, detail::scan_events: 32 to 128 columns
+// per test on the widest vector path there is, the same masks), only the columns with a step
+// are touched, each column keeps its own region state, and a region's centre (equations 8, 9)
+// is taken from a small ring of the latest rows as soon as the region can no longer grow (a
+// wheel of due rows says which, so that the columns waiting are not looked at every row). Only the choice of one
 // point per column (equations 10-15) waits for the end of the frame, because a column's
 // neighbours and history are the columns beside it. No frame buffer is needed: the ring holds
 // RingRows rows. The points equal frame_extractor's with axis cols exactly (a test checks it).
