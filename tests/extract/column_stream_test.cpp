@@ -278,3 +278,35 @@ TEST_CASE("column stream: errors are values") {
   CHECK(lines == 64);
   CHECK(cs.finish([&](std::int32_t, const stripe_point&) {}) == status::out_of_order);
 }
+
+TEST_CASE("column stream: the largest steps of every column (detail::track_steps) on every path equal the scalar form") {
+  sim::rng r(31);
+  const detail::scan_path saved = detail::active_scan_path();
+  for (detail::scan_path p : {detail::scan_path::scalar, detail::scan_path::sse2, detail::scan_path::neon,
+                              detail::scan_path::avx2, detail::scan_path::avx512}) {
+    if (!detail::scan_path_available(p)) continue;
+    CAPTURE(std::string(detail::scan_path_name(p)));
+    for (int i = 0; i < 200; ++i) {
+      const int n = r.uniform_int(0, 300);
+      std::vector<std::uint8_t> a8(static_cast<std::size_t>(n) + 1), b8(a8.size()), p8(a8.size()), q8;
+      std::vector<std::uint16_t> a16(a8.size()), b16(a8.size()), p16(a8.size()), q16;
+      for (std::size_t k = 0; k < a8.size(); ++k) {
+        a8[k] = static_cast<std::uint8_t>(r.uniform_int(0, 255));
+        b8[k] = static_cast<std::uint8_t>(r.uniform_int(0, 255));
+        p8[k] = static_cast<std::uint8_t>(r.uniform_int(0, 255));
+        a16[k] = static_cast<std::uint16_t>(r.uniform_int(0, 65535));
+        b16[k] = static_cast<std::uint16_t>(r.uniform_int(0, 65535));
+        p16[k] = static_cast<std::uint16_t>(r.uniform_int(0, 65535));
+      }
+      q8 = p8;
+      q16 = p16;
+      detail::track_steps(p, p8.data(), a8.data(), b8.data(), n);
+      detail::track_steps_scalar(q8.data(), a8.data(), b8.data(), n);
+      detail::track_steps(p, p16.data(), a16.data(), b16.data(), n);
+      detail::track_steps_scalar(q16.data(), a16.data(), b16.data(), n);
+      CHECK(p8 == q8);  // the element past n untouched too
+      CHECK(p16 == q16);
+    }
+  }
+  CHECK(detail::active_scan_path() == saved);
+}

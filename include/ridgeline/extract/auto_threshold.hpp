@@ -21,6 +21,7 @@
 #include <cstdint>
 
 #include "ridgeline/core/image_view.hpp"
+#include "ridgeline/detail/event_scan.hpp"
 #include "ridgeline/detail/simd.hpp"
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/config.hpp"
@@ -90,15 +91,118 @@ inline std::uint32_t largest_step(const std::uint16_t* line, std::int32_t size_p
   return rest > top ? rest : top;
 }
 
-/// peak[c] = max(peak[c], |hi[c] - lo[c]|) for c = 0, step, 2 step, ... < n: the column
-/// stream's largest steps of its measured columns (scalar: at the default step of 16 a stride
-/// costs no more than a vector pass over every column would).
+/// peak[c] = max(peak[c], |hi[c] - lo[c]|) for every c < n: the scalar form, the definition.
 template <typename Pixel>
-inline void track_largest_steps(Pixel* peak, const Pixel* hi, const Pixel* lo, std::int32_t n, std::int32_t step) noexcept {
-  for (std::int32_t c = 0; c < n; c += step) {
+constexpr void track_steps_scalar(Pixel* peak, const Pixel* hi, const Pixel* lo, std::int32_t n) noexcept {
+  for (std::int32_t c = 0; c < n; ++c) {
     const Pixel a = static_cast<Pixel>(hi[c] > lo[c] ? hi[c] - lo[c] : lo[c] - hi[c]);
     peak[c] = a > peak[c] ? a : peak[c];
   }
+}
+
+// The vector forms of track_steps: the columns they did (a multiple of their width); the
+// scalar form does the rest.
+#if defined(RIDGELINE_DETAIL_SCAN_AVX512)
+RIDGELINE_DETAIL_TARGET_AVX512 inline std::int32_t track_steps_avx512(std::uint8_t* peak, const std::uint8_t* hi,
+                                                                      const std::uint8_t* lo, std::int32_t n) noexcept {
+  std::int32_t c = 0;
+  for (; c + 64 <= n; c += 64) {
+    const __m512i a = _mm512_loadu_si512(hi + c), b = _mm512_loadu_si512(lo + c);
+    const __m512i d = _mm512_or_si512(_mm512_subs_epu8(a, b), _mm512_subs_epu8(b, a));
+    _mm512_storeu_si512(peak + c, _mm512_max_epu8(_mm512_loadu_si512(peak + c), d));
+  }
+  return c;
+}
+RIDGELINE_DETAIL_TARGET_AVX512 inline std::int32_t track_steps_avx512(std::uint16_t* peak, const std::uint16_t* hi,
+                                                                      const std::uint16_t* lo, std::int32_t n) noexcept {
+  std::int32_t c = 0;
+  for (; c + 32 <= n; c += 32) {
+    const __m512i a = _mm512_loadu_si512(hi + c), b = _mm512_loadu_si512(lo + c);
+    const __m512i d = _mm512_or_si512(_mm512_subs_epu16(a, b), _mm512_subs_epu16(b, a));
+    _mm512_storeu_si512(peak + c, _mm512_max_epu16(_mm512_loadu_si512(peak + c), d));
+  }
+  return c;
+}
+#endif
+#if defined(RIDGELINE_DETAIL_SCAN_AVX2)
+RIDGELINE_DETAIL_TARGET_AVX2 inline std::int32_t track_steps_avx2(std::uint8_t* peak, const std::uint8_t* hi,
+                                                                  const std::uint8_t* lo, std::int32_t n) noexcept {
+  std::int32_t c = 0;
+  for (; c + 32 <= n; c += 32) {
+    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(hi + c));
+    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lo + c));
+    __m256i* p = reinterpret_cast<__m256i*>(peak + c);
+    _mm256_storeu_si256(p, _mm256_max_epu8(_mm256_loadu_si256(p), _mm256_or_si256(_mm256_subs_epu8(a, b), _mm256_subs_epu8(b, a))));
+  }
+  return c;
+}
+RIDGELINE_DETAIL_TARGET_AVX2 inline std::int32_t track_steps_avx2(std::uint16_t* peak, const std::uint16_t* hi,
+                                                                  const std::uint16_t* lo, std::int32_t n) noexcept {
+  std::int32_t c = 0;
+  for (; c + 16 <= n; c += 16) {
+    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(hi + c));
+    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lo + c));
+    __m256i* p = reinterpret_cast<__m256i*>(peak + c);
+    _mm256_storeu_si256(p, _mm256_max_epu16(_mm256_loadu_si256(p), _mm256_or_si256(_mm256_subs_epu16(a, b), _mm256_subs_epu16(b, a))));
+  }
+  return c;
+}
+#endif
+inline std::int32_t track_steps_base(std::uint8_t* peak, const std::uint8_t* hi, const std::uint8_t* lo,
+                                     std::int32_t n) noexcept {
+  std::int32_t c = 0;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  for (; c + 16 <= n; c += 16) {
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + c));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + c));
+    __m128i* p = reinterpret_cast<__m128i*>(peak + c);
+    _mm_storeu_si128(p, _mm_max_epu8(_mm_loadu_si128(p), _mm_or_si128(_mm_subs_epu8(a, b), _mm_subs_epu8(b, a))));
+  }
+#elif defined(RIDGELINE_DETAIL_SIMD_NEON)
+  for (; c + 16 <= n; c += 16) vst1q_u8(peak + c, vmaxq_u8(vld1q_u8(peak + c), vabdq_u8(vld1q_u8(hi + c), vld1q_u8(lo + c))));
+#else
+  (void)peak, (void)hi, (void)lo, (void)n;
+#endif
+  return c;
+}
+inline std::int32_t track_steps_base(std::uint16_t* peak, const std::uint16_t* hi, const std::uint16_t* lo,
+                                     std::int32_t n) noexcept {
+  std::int32_t c = 0;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  for (; c + 8 <= n; c += 8) {
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + c));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + c));
+    __m128i* p = reinterpret_cast<__m128i*>(peak + c);
+    const __m128i d = _mm_or_si128(_mm_subs_epu16(a, b), _mm_subs_epu16(b, a));
+    const __m128i q = _mm_loadu_si128(p);
+    _mm_storeu_si128(p, _mm_adds_epu16(_mm_subs_epu16(d, q), q));  // max(d, q) without SSE4.1
+  }
+#elif defined(RIDGELINE_DETAIL_SIMD_NEON)
+  for (; c + 8 <= n; c += 8) vst1q_u16(peak + c, vmaxq_u16(vld1q_u16(peak + c), vabdq_u16(vld1q_u16(hi + c), vld1q_u16(lo + c))));
+#else
+  (void)peak, (void)hi, (void)lo, (void)n;
+#endif
+  return c;
+}
+
+/// track_steps_scalar on the line scan's path `path` (one scan_path_available allows: AVX-512
+/// and AVX2 where the scan has them, else the baseline vector ISA): the column stream's largest
+/// steps of every column, of which it reads the measured ones (every noise_sample_step-th: at
+/// the default step of 16 one vector pass over all columns costs less than a scalar stride).
+/// The same values on every path (a test checks it).
+template <typename Pixel>
+inline void track_steps(scan_path path, Pixel* peak, const Pixel* hi, const Pixel* lo, std::int32_t n) noexcept {
+  std::int32_t c = 0;
+#if defined(RIDGELINE_DETAIL_SCAN_AVX512)
+  if (path == scan_path::avx512) c = track_steps_avx512(peak, hi, lo, n);
+  else
+#endif
+#if defined(RIDGELINE_DETAIL_SCAN_AVX2)
+  if (path == scan_path::avx2) c = track_steps_avx2(peak, hi, lo, n);
+  else
+#endif
+  if (path != scan_path::scalar) c = track_steps_base(peak, hi, lo, n);
+  track_steps_scalar(peak + c, hi + c, lo + c, n - c);
 }
 
 }  // namespace detail

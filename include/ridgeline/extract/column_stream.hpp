@@ -149,29 +149,16 @@ class column_stream_extractor {
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t r = rows_++;
     const std::int32_t kw = k_dn_ * w;
-    const bool scan = kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u);
-    // With the automatic threshold (and a vector form) the largest steps, the copy and the
-    // block test take one pass (measured_scan), then the noise samples.
-    const bool fused = scan && measure_ && measured_scan_available;
-    if (r < w || !fused) {
-      std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
-      if (r < w) return status::ok;  // the first sample compares rows w and 0
-      if (measure_) measure_row(r);
-    }
+    std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
+    if (r < w) return status::ok;  // the first sample compares rows w and 0
     const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
-    if (scan) {
-      const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
-      std::int32_t c = 0;
-      if (fused) {
-        c = measured_scan(row.data, dst, lo, kw, x);
-        sample_noise(r);
-      }
-      // The rest of the row (all of it without the fused pass): the line scan's words on the
-      // widest path there is (detail::scan_events), events in column order.
-      if (c < width_)
-        detail::scan_events(dst + c, lo + c, width_ - c, kw, [this, c, x](std::int32_t j, auto rising, auto falling) noexcept {
-          apply(c + j, rising, falling, x);
-        });
+    const detail::scan_path path = detail::active_scan_path();
+    if (measure_) measure_row(path, r);
+    if (kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) {
+      // The block test down every column: the line scan's words on the widest path there is,
+      // events in column order; only the columns with a step are touched.
+      detail::scan_events(path, dst, ring_[(r - w) & (RingRows - 1)], width_, kw,
+                          [this, x](std::int32_t c, auto rising, auto falling) noexcept { apply(c, rising, falling, x); });
     }
     if (wheel_) sweep_due(x);
     else sweep(x);
@@ -264,62 +251,6 @@ class column_stream_extractor {
 
  private:
   enum class phase : std::uint8_t { idle, rising, falling };
-
-  // Whether measured_scan has a vector form for this pixel type and build (8-bit, SSE2).
-#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
-  static constexpr bool measured_scan_available = sizeof(Pixel) == 1;
-#else
-  static constexpr bool measured_scan_available = false;
-#endif
-
-  // With the automatic threshold: row r (from src) into the ring at dst, 32 columns at a time,
-  // every column's largest step (col_peak_; finish() reads every n-th, the columns
-  // stripe_extractor samples: one vector max over all columns costs less than the scalar
-  // stride of measure_row), and the block test of each pair of blocks against row r - w on the
-  // same |hi - lo| (pair_has_event's test, exact), the blocks with a step decoded by
-  // block_events from the copy. Copies and tracks the columns after the last whole pair too;
-  // returns the first column not yet tested (push_row goes on from there).
-  std::int32_t measured_scan(const Pixel* src, Pixel* dst, const Pixel* lo, std::int32_t kw, std::int32_t x) noexcept {
-    std::int32_t c = 0;
-#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
-    if constexpr (sizeof(Pixel) == 1) {
-      const auto* s8 = reinterpret_cast<const std::uint8_t*>(src);
-      auto* d8 = reinterpret_cast<std::uint8_t*>(dst);
-      const auto* l8 = reinterpret_cast<const std::uint8_t*>(lo);
-      auto* p8 = reinterpret_cast<std::uint8_t*>(col_peak_);
-      const __m128i k1 = _mm_set1_epi8(static_cast<char>(kw - 1));
-      const __m128i zero = _mm_setzero_si128();
-      for (; c + 2 * detail::event_block_px <= width_; c += 2 * detail::event_block_px) {
-        const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s8 + c));
-        const __m128i a1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s8 + c + 16));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(d8 + c), a0);
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(d8 + c + 16), a1);
-        const __m128i b0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l8 + c));
-        const __m128i b1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l8 + c + 16));
-        const __m128i d0 = _mm_or_si128(_mm_subs_epu8(a0, b0), _mm_subs_epu8(b0, a0));
-        const __m128i d1 = _mm_or_si128(_mm_subs_epu8(a1, b1), _mm_subs_epu8(b1, a1));
-        __m128i* p = reinterpret_cast<__m128i*>(p8 + c);
-        _mm_storeu_si128(p, _mm_max_epu8(_mm_loadu_si128(p), d0));
-        _mm_storeu_si128(p + 1, _mm_max_epu8(_mm_loadu_si128(p + 1), d1));
-        const __m128i excess = _mm_subs_epu8(_mm_max_epu8(d0, d1), k1);
-        if (_mm_movemask_epi8(_mm_cmpeq_epi8(excess, zero)) == 0xFFFF) continue;  // most of a row
-        for (int half = 0; half < 2; ++half) {
-          const std::int32_t cb = c + half * detail::event_block_px;
-          const detail::event_masks m = detail::block_events(dst + cb, lo + cb, kw);
-          if (m.any()) apply(cb, m.rising, m.falling, x);
-        }
-      }
-    }
-#endif
-    std::memcpy(dst + c, src + c, static_cast<std::size_t>(width_ - c) * sizeof(Pixel));
-    for (std::int32_t k = c; k < width_; ++k) {
-      const Pixel a = noise_meter::abs_step(dst[k], lo[k]);
-      col_peak_[k] = a > col_peak_[k] ? a : col_peak_[k];
-    }
-    (void)x;
-    (void)kw;
-    return c;
-  }
 
   // The record type in storage (a small stand-in without records) and the capacity of each
   // column's queue of regions waiting for the rows past their span: their ends lie within
@@ -421,16 +352,11 @@ class column_stream_extractor {
   }
 
   // What row r completes of stripe_extractor's measurement of line (column) c, sample j = r - w:
-  // the largest step of every n-th column, and their noise samples where r - w is a multiple of
-  // n. 1/n of the row, plus 1/n^2 for the noise.
-  void measure_row(std::int32_t r) noexcept {
+  // the largest step of every n-th column (of every column, in one vector pass on the scan's
+  // path: finish() reads every n-th), and their noise samples where r - w is a multiple of n.
+  void measure_row(detail::scan_path path, std::int32_t r) noexcept {
     const std::int32_t w = cfg_.mean_filter_width_px;
-    const std::int32_t n = cfg_.noise_sample_step;
-    if (r < w) return;
-    const Pixel* hi = ring_[r & (RingRows - 1)];
-    const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
-    const std::int32_t width = width_;
-    detail::track_largest_steps(col_peak_, hi, lo, width, n);
+    detail::track_steps(path, col_peak_, ring_[r & (RingRows - 1)], ring_[(r - w) & (RingRows - 1)], width_);
     sample_noise(r);
   }
   // The noise samples row r completes (every n-th column where r - w is a multiple of n).
