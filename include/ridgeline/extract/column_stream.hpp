@@ -158,7 +158,7 @@ class column_stream_extractor {
       // The block test down every column: the line scan's words on the widest path there is,
       // events in column order; only the columns with a step are touched.
       detail::scan_events(path, dst, ring_[(r - w) & (RingRows - 1)], width_, kw,
-                          [this, x](std::int32_t c, auto rising, auto falling) noexcept { apply(c, rising, falling, x); });
+                          [this, x](std::int32_t c, auto rising, auto falling) noexcept { this->apply(c, rising, falling, x); });
     }
     if (wheel_) sweep_due(x);
     else sweep(x);
