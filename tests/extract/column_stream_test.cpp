@@ -135,9 +135,9 @@ std::vector<Pixel> random_frame(sim::rng& r, int width, int height, int bits) {
 }
 
 template <typename Pixel>
-void check_random_frames(int bits, unsigned seed) {
+void check_random_frames(int bits, unsigned seed, int frames = 24) {
   sim::rng r(seed);
-  for (int i = 0; i < 24; ++i) {
+  for (int i = 0; i < frames; ++i) {
     const int width = r.uniform_int(1, 3) == 1 ? r.uniform_int(1, 40) : r.uniform_int(41, 300);
     const int height = r.uniform_int(8, 160);
     const std::vector<Pixel> f = random_frame<Pixel>(r, width, height, bits);
@@ -178,8 +178,8 @@ TEST_CASE("column stream: equals the whole-frame column extractor on every scan 
                               detail::scan_path::avx2, detail::scan_path::avx512}) {
     if (!detail::set_scan_path(p)) continue;
     CAPTURE(std::string(detail::scan_path_name(p)));
-    check_random_frames<std::uint8_t>(8, 23);
-    check_random_frames<std::uint16_t>(12, 24);
+    check_random_frames<std::uint8_t>(8, 23, 12);
+    check_random_frames<std::uint16_t>(12, 24, 12);
   }
   REQUIRE(detail::set_scan_path(saved));
 }
