@@ -9,10 +9,11 @@
 // per test on the widest vector path there is, the same masks), only the columns with a step
 // are touched, each column keeps its own region state, and a region's centre (equations 8, 9)
 // is taken from a small ring of the latest rows as soon as the region can no longer grow (a
-// wheel of due rows says which, so that the columns waiting are not looked at every row). Only the choice of one
-// point per column (equations 10-15) waits for the end of the frame, because a column's
-// neighbours and history are the columns beside it. No frame buffer is needed: the ring holds
-// RingRows rows. The points equal frame_extractor's with axis cols exactly (a test checks it).
+// wheel of due rows says which, so that the columns waiting are not looked at every row). Only
+// the choice of one point per column (equations 10-15) waits for the end of the frame, because
+// a column's neighbours and history are the columns beside it. No frame buffer is needed: the
+// ring holds RingRows rows. The points equal frame_extractor's with axis cols exactly (a test
+// checks it).
 //
 // threshold_mode::automatic: the noise is sampled as rows arrive (the same steps down the same
 // columns as stripe_extractor samples along them, auto_threshold.hpp) and sets K of the next
