@@ -10,6 +10,7 @@
 
 #include <cstdint>
 
+#include "ridgeline/detail/event_scan_dsp.hpp"
 #include "ridgeline/detail/simd.hpp"
 
 namespace ridgeline {
@@ -44,9 +45,15 @@ inline event_masks block_events_scalar(const Pixel* hi, const Pixel* lo, std::in
   return block_events_scalar_n(hi, lo, kw, event_block_px);
 }
 
-/// The name of the path block_events and pair_has_event take on this build ("sse2", "neon" or
-/// "scalar"): the baseline; the line scan (scan_events below) may take a wider one.
-constexpr const char* event_scan_path() noexcept { return simd_path(); }
+/// The name of the path block_events and pair_has_event take on this build ("sse2", "neon",
+/// "dsp" or "scalar"): the baseline; the line scan (scan_events below) may take a wider one.
+constexpr const char* event_scan_path() noexcept {
+#if defined(RIDGELINE_DETAIL_SIMD_DSP)
+  return "dsp";  // 8-bit pixels only (event_scan_dsp.hpp); 16-bit ones take the scalar form
+#else
+  return simd_path();
+#endif
+}
 
 #if defined(RIDGELINE_DETAIL_SIMD_NEON)
 /// The bit masks of two vectors of 16 all-ones / all-zeros lanes (NEON has no movemask): each
@@ -86,6 +93,10 @@ inline event_masks block_events(const std::uint8_t* hi, const std::uint8_t* lo, 
   const uint8x16_t b = vld1q_u8(lo);
   const uint8x16_t k = vdupq_n_u8(static_cast<std::uint8_t>(kw));
   return neon_masks(vcgeq_u8(vqsubq_u8(a, b), k), vcgeq_u8(vqsubq_u8(b, a), k));
+#elif defined(RIDGELINE_DETAIL_SIMD_DSP)
+  event_masks m;
+  dsp::block_events(hi, lo, kw, m.rising, m.falling);
+  return m;
 #else
   return block_events_scalar(hi, lo, kw);
 #endif
@@ -137,6 +148,8 @@ inline bool pair_has_event(const std::uint8_t* hi, const std::uint8_t* lo, std::
   const uint8x16_t d0 = vabdq_u8(vld1q_u8(hi), vld1q_u8(lo));
   const uint8x16_t d1 = vabdq_u8(vld1q_u8(hi + 16), vld1q_u8(lo + 16));
   return vmaxvq_u8(vmaxq_u8(d0, d1)) >= static_cast<std::uint8_t>(kw);
+#elif defined(RIDGELINE_DETAIL_SIMD_DSP)
+  return dsp::pair_has_event(hi, lo, kw);
 #else
   return block_events_scalar(hi, lo, kw).any() || block_events_scalar(hi + 16, lo + 16, kw).any();
 #endif
