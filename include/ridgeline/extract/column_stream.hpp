@@ -5,12 +5,15 @@
 // needs; this extractor records the same ones: Record below.)
 //
 // The per-pixel work happens as each row arrives: the gradient test of equation 7 runs down
-// every column at once (16 columns per vector step, the same SIMD masks as the row extractor),
-// each column keeps its own region state, and a region's centre (equations 8, 9) is taken from a
-// small ring of the latest rows as soon as the region can no longer grow. Only the choice of one
-// point per column (equations 10-15) waits for the end of the frame, because a column's
-// neighbours and history are the columns beside it. No frame buffer is needed: the ring holds
-// RingRows rows. The points equal frame_extractor's with axis cols exactly (a test checks it).
+// every column at once (the row extractor's line scan, detail::scan_events: 32 to 128 columns
+// per test on the widest vector path there is, the same masks), only the columns with a step
+// are touched, each column keeps its own region state, and a region's centre (equations 8, 9)
+// is taken from a small ring of the latest rows as soon as the region can no longer grow (a
+// wheel of due rows says which, so that the columns waiting are not looked at every row). Only
+// the choice of one point per column (equations 10-15) waits for the end of the frame, because
+// a column's neighbours and history are the columns beside it. No frame buffer is needed: the
+// ring holds RingRows rows. The points equal frame_extractor's with axis cols exactly (a test
+// checks it).
 //
 // threshold_mode::automatic: the noise is sampled as rows arrive (the same steps down the same
 // columns as stripe_extractor samples along them, auto_threshold.hpp) and sets K of the next
@@ -144,43 +147,22 @@ class column_stream_extractor {
     if (!open_) return status::out_of_order;
     if (row.size_px != width_ || row.data == nullptr) return status::invalid_argument;
     Pixel* dst = ring_[rows_ & (RingRows - 1)];
-    std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t r = rows_++;
+    const std::int32_t kw = k_dn_ * w;
+    std::memcpy(dst, row.data, static_cast<std::size_t>(width_) * sizeof(Pixel));
     if (r < w) return status::ok;  // the first sample compares rows w and 0
     const std::int32_t x = r - w / 2;  // the sample (filtered-row coordinate) this row completes
-    if (measure_) measure_row(r);
-    const std::int32_t kw = k_dn_ * w;
+    const detail::scan_path path = detail::active_scan_path();
+    if (measure_) measure_row(path, r);
     if (kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) {
-      const Pixel* hi = dst;
-      const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
-      std::int32_t c = 0;
-      for (; c + 2 * detail::event_block_px <= width_; c += 2 * detail::event_block_px) {
-        if (!detail::pair_has_event(hi + c, lo + c, kw)) continue;
-        for (int half = 0; half < 2; ++half) {
-          const std::int32_t cb = c + half * detail::event_block_px;
-          const detail::event_masks m = detail::block_events(hi + cb, lo + cb, kw);
-          if (m.any()) apply(cb, m, x);
-        }
-      }
-      for (; c + detail::event_block_px <= width_; c += detail::event_block_px) {
-        const detail::event_masks m = detail::block_events(hi + c, lo + c, kw);
-        if (m.any()) apply(c, m, x);
-      }
-      if (c < width_) {
-        if (width_ >= detail::event_block_px) {
-          const std::int32_t back = width_ - detail::event_block_px;
-          detail::event_masks m = detail::block_events(hi + back, lo + back, kw);
-          const std::uint32_t fresh = ~((1u << (c - back)) - 1u);
-          m.rising &= fresh;
-          m.falling &= fresh;
-          if (m.any()) apply(back, m, x);
-        } else {
-          apply(0, detail::block_events_scalar_n(hi, lo, kw, width_), x);
-        }
-      }
+      // The block test down every column: the line scan's words on the widest path there is,
+      // events in column order; only the columns with a step are touched.
+      detail::scan_events(path, dst, ring_[(r - w) & (RingRows - 1)], width_, kw,
+                          [this, x](std::int32_t c, auto rising, auto falling) noexcept { this->apply(c, rising, falling, x); });
     }
-    sweep(x);
+    if (wheel_) sweep_due(x);
+    else sweep(x);
     return status::ok;
   }
 
@@ -190,13 +172,24 @@ class column_stream_extractor {
   status finish(Sink&& sink) noexcept {
     if (!open_) return status::out_of_order;
     open_ = false;
-    for (std::int32_t i = 0; i < active_count_; ++i) {
-      const std::int32_t c = active_[i];
-      if (state_[c] == phase::falling) emit(c);
-      if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
-      if constexpr (records) complete_records(c, true);  // and the records' spans
-      state_[c] = phase::idle;
-      listed_[c] = 0;
+    if (wheel_) {
+      // The falling regions still waiting for their last sample are final now (the order of
+      // the columns does not matter: each column's regions are its own).
+      for (std::int32_t c = 0; c < width_; ++c) {
+        if (state_[c] == phase::falling) emit(c);
+        state_[c] = phase::idle;
+        listed_[c] = 0;
+      }
+      for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
+    } else {
+      for (std::int32_t i = 0; i < active_count_; ++i) {
+        const std::int32_t c = active_[i];
+        if (state_[c] == phase::falling) emit(c);
+        if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
+        if constexpr (records) complete_records(c, true);  // and the records' spans
+        state_[c] = phase::idle;
+        listed_[c] = 0;
+      }
     }
     active_count_ = 0;
     // The columns' width samples, for the next frame (a histogram: the order does not matter).
@@ -341,6 +334,8 @@ class column_stream_extractor {
     rows_ = 0;
     two_width_.begin_frame();
     active_count_ = 0;
+    wheel_ = !records && halo_margin(cfg_) == 0;
+    for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
     drops_ = candidate_counts{};
     for (std::int32_t c = 0; c < width_px; ++c) {
       state_[c] = phase::idle;
@@ -358,27 +353,32 @@ class column_stream_extractor {
   }
 
   // What row r completes of stripe_extractor's measurement of line (column) c, sample j = r - w:
-  // the largest step of every n-th column, and their noise samples where r - w is a multiple of
-  // n. 1/n of the row, plus 1/n^2 for the noise.
-  void measure_row(std::int32_t r) noexcept {
+  // the largest step of every n-th column (of every column, in one vector pass on the scan's
+  // path: finish() reads every n-th), and their noise samples where r - w is a multiple of n.
+  void measure_row(detail::scan_path path, std::int32_t r) noexcept {
+    const std::int32_t w = cfg_.mean_filter_width_px;
+    detail::track_steps(path, col_peak_, ring_[r & (RingRows - 1)], ring_[(r - w) & (RingRows - 1)], width_);
+    sample_noise(r);
+  }
+  // The noise samples row r completes (every n-th column where r - w is a multiple of n).
+  void sample_noise(std::int32_t r) noexcept {
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t n = cfg_.noise_sample_step;
-    if (r < w) return;
+    if ((r - w) % n != 0) return;
     const Pixel* hi = ring_[r & (RingRows - 1)];
     const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
-    const std::int32_t width = width_;
-    detail::track_largest_steps(col_peak_, hi, lo, width, n);
-    if ((r - w) % n != 0) return;
-    for (std::int32_t c = 0; c < width; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
+    for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
-  void apply(std::int32_t c0, const detail::event_masks& m, std::int32_t x) noexcept {
-    std::uint32_t bits = m.rising | m.falling;
+  // The events of one word of columns c0 + k (bit k of the masks, 32 or 64 bits), in order.
+  template <typename Mask>
+  void apply(std::int32_t c0, Mask rise, Mask fall, std::int32_t x) noexcept {
+    Mask bits = rise | fall;
     while (bits != 0) {
-      const int k = __builtin_ctz(bits);
+      const int k = detail::mask_ctz(bits);
       bits &= bits - 1;
       const std::int32_t c = c0 + k;
-      if ((m.rising >> k) & 1u) rising(c, x);
+      if ((rise >> k) & 1u) rising(c, x);
       else falling(c, x);
     }
   }
@@ -392,7 +392,7 @@ class column_stream_extractor {
     } else if (state_[c] == phase::idle) {
       b_[c] = x;
       state_[c] = phase::rising;
-      if (!listed_[c]) {
+      if (!wheel_ && !listed_[c]) {
         listed_[c] = 1;
         active_[active_count_++] = static_cast<std::uint16_t>(c);
       }
@@ -404,6 +404,7 @@ class column_stream_extractor {
     if (state_[c] == phase::rising) {
       d_[c] = x - 1;
       state_[c] = phase::falling;
+      if (wheel_) schedule(c, x);
     } else if (state_[c] == phase::falling) {
       if (x - 1 - b_[c] < cfg_.max_region_width_px) d_[c] = x - 1;
       else emit(c);
@@ -426,6 +427,42 @@ class column_stream_extractor {
       else listed_[c] = 0;
     }
     active_count_ = kept;
+  }
+
+  // The wheel (wheel_: without records and robust's wait, where nothing but a falling region's
+  // end needs a look after each sample): sweep()'s test, x - b >= max_region_width_px for a
+  // falling column, first holds at sample due = max(b + max_region_width_px, x_fall), fixed
+  // when the region starts to fall (b changes only by a rise, and a rise ends a falling region).
+  // So instead of every active column after every sample, only the columns due at x are
+  // looked at: buckets of columns by due sample modulo RingRows (due - x <= max_region_width_px
+  // < RingRows), chained through due_next_. A column sits in at most one bucket (listed_); one
+  // whose region was ended by a rise and that falls again before its old bucket comes due is
+  // moved to its new due sample then (later dues are strictly later: a new region starts after
+  // the old one fell).
+  void schedule(std::int32_t c, std::int32_t x) noexcept {
+    const std::int32_t due = b_[c] + cfg_.max_region_width_px > x ? b_[c] + cfg_.max_region_width_px : x;
+    due_[c] = due;
+    if (!listed_[c]) link(c, due);
+  }
+  void link(std::int32_t c, std::int32_t due) noexcept {
+    listed_[c] = 1;
+    const std::int32_t slot = due & (RingRows - 1);
+    due_next_[c] = due_head_[slot];
+    due_head_[slot] = static_cast<std::uint16_t>(c);
+  }
+  void sweep_due(std::int32_t x) noexcept {
+    const std::int32_t slot = x & (RingRows - 1);
+    std::uint16_t c = due_head_[slot];
+    due_head_[slot] = no_column;
+    while (c != no_column) {
+      const std::uint16_t next = due_next_[c];
+      listed_[c] = 0;
+      if (state_[c] == phase::falling) {
+        if (due_[c] == x) emit(c);
+        else link(c, due_[c]);  // due_[c] > x: it fell again (class comment above)
+      }
+      c = next;
+    }
   }
 
   // Region [b_, d_] of column c is final: centred now, or, when the estimator reads rows past
@@ -467,7 +504,14 @@ class column_stream_extractor {
     const std::int32_t top = d + e0 < rows_ - 1 ? d + e0 : rows_ - 1;
     Pixel window[max_region_width_limit_px + 2 * 9];
     const std::int32_t n = top - base + 1;
-    for (std::int32_t i = 0; i < n; ++i) window[i] = ring_[(base + i) & (RingRows - 1)][c];
+    {  // down the column, in at most two runs (the ring wraps once at most: n <= RingRows)
+      const std::int32_t first = base & (RingRows - 1);
+      const std::int32_t run = n < RingRows - first ? n : RingRows - first;
+      const Pixel* p = &ring_[first][c];
+      for (std::int32_t i = 0; i < run; ++i, p += MaxWidth) window[i] = *p;
+      p = &ring_[0][c];
+      for (std::int32_t i = run; i < n; ++i, p += MaxWidth) window[i] = *p;
+    }
     candidate cand{};
     if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two) {
       if (!detail::region_centre_two(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, two_width_, cand,
@@ -534,6 +578,13 @@ class column_stream_extractor {
   std::int32_t pending_d_[MaxWidth] = {};
   std::uint16_t active_[MaxWidth] = {};
   std::int32_t active_count_ = 0;
+  // The wheel (schedule()): whether this frame uses it, each column's due sample, the buckets'
+  // first columns and each column's next one in its bucket.
+  static constexpr std::uint16_t no_column = 0xFFFFu;
+  bool wheel_ = false;
+  std::int32_t due_[MaxWidth] = {};
+  std::uint16_t due_head_[RingRows] = {};
+  std::uint16_t due_next_[MaxWidth] = {};
   // The threshold: K of this frame, the measured one for the next, the meter and the largest
   // sampled step of each sampled column.
   std::int32_t k_dn_ = 12;
