@@ -11,8 +11,8 @@
 //      --scan-frames profiles, the frames vivid dropped (sequence gaps) are in the profiles'
 //      dropped-before and the head's counter;
 //   2. gpio:CHIP:0 (GREY): one profile per rising edge, none for a falling edge or without edges,
-//      each the camera's first frame exposed at or after its edge (its timestamp between the
-//      edge and one frame period after), with vivid stamping the end of the frame (its default:
+//      none exposed before its edge, and most the first frame after it (within one frame
+//      period; vivid drops frames under load), with vivid stamping the end of the frame (its default:
 //      the port layer moves the stamp back by the frame interval) and, when vivid has the
 //      control, the start of exposure;
 //   3. encoder:CHIP:2:3 (GREY) with --encoder-divider 4: one profile per 4 quadrature counts, forward
@@ -428,26 +428,34 @@ void gpio_edges(checker& c, std::int64_t period_ns, bool soe) {
   const std::int64_t stopped = monotonic_now_ns();
   const int rc = rh.finish();
   cl.drain(5000);
-  // Each profile is the first frame exposed at or after its edge: its start of exposure (the
-  // profile's timestamp) is at or after the edge and less than a frame period after it (else
-  // the frame before would have been at or after the edge too).
-  bool first_after = cl.profiles.size() == static_cast<std::size_t>(pulses);
+  // No profile's frame was exposed before its edge (the stale frame the head must never take):
+  // its start of exposure (the profile's timestamp) is at or after the edge, asserted for every
+  // pulse. The first such frame starts less than a frame period after the edge; a later one
+  // means the frame between was lost, which vivid does on a loaded machine (a driver drop and a
+  // frame the head skipped look the same in a profile), so this part is asserted for most of
+  // the pulses only. head_trigger_test.cpp checks the exact first frame deterministically.
+  bool none_stale = cl.profiles.size() == static_cast<std::size_t>(pulses);
+  int first_taken = 0;
   double worst_early_ms = 1e9, worst_late_ms = -1e9;
   for (std::size_t i = 0; i < cl.profiles.size() && i < static_cast<std::size_t>(pulses); ++i) {
     const std::int64_t ts = static_cast<std::int64_t>(cl.profiles[i].timestamp_ns);
-    const bool ok = ts >= edge_after[i] && ts < edge_before[i] + period_ns;
-    if (!ok)
+    const bool after = ts >= edge_after[i];
+    const bool first = after && ts < edge_before[i] + period_ns;
+    if (!first)
       c.info("%s: pulse %zu: exposure starts %.2f ms after the edge (its write took %.2f ms), dropped-before %u", what,
              i, (ts - edge_after[i]) / 1e6, (edge_before[i] - edge_after[i]) / 1e6,
              static_cast<unsigned>(cl.profiles[i].dropped_frames_before));
-    first_after = first_after && ok;
+    none_stale = none_stale && after;
+    first_taken += first ? 1 : 0;
     worst_early_ms = std::min(worst_early_ms, (ts - edge_after[i]) / 1e6);
     worst_late_ms = std::max(worst_late_ms, (ts - edge_before[i] - period_ns) / 1e6);
   }
-  c.check(first_after,
-          "%s: each profile's exposure starts at or after its edge, within a frame period (start - edge: at least "
-          "%.2f ms, want >= 0; start - (edge + period): at most %.2f ms, want < 0)",
-          what, worst_early_ms, worst_late_ms);
+  c.check(none_stale, "%s: no profile's exposure starts before its edge (start - edge: at least %.2f ms, want >= 0)",
+          what, worst_early_ms);
+  c.check(2 * first_taken > pulses,
+          "%s: most profiles are the first frame after their edge: %d of %d within a frame period (start - (edge + "
+          "period): at most %.2f ms)",
+          what, first_taken, pulses, worst_late_ms);
   check_stream(c, what, cl, scan_frames, proto::trigger_mode::external);
   check_counters(c, what, cl, rh.h->counters(), rc);
   check_drops(c, what, cl, rh.h->counters(), period_ns, stopped);
