@@ -3,7 +3,10 @@
 // MMAP streaming with the buffer count the driver grants, ppoll with a timeout, DQBUF/QBUF with
 // no allocation per frame, GREY (std::uint8_t) and Y10/Y12/Y16 (std::uint16_t, value in the low
 // bits), exposure through V4L2_CID_EXPOSURE_ABSOLUTE or V4L2_CID_EXPOSURE, CLOCK_MONOTONIC
-// timestamps, dropped frames counted from gaps in the driver's sequence numbers, clean
+// timestamps of the start of exposure (a driver's end-of-frame stamp, V4L2_BUF_FLAG_TSTAMP_SRC_EOF
+// or none said, moved back by the frame interval when the driver reports one: the earliest a
+// free-running camera's frame can have started), dropped frames counted from gaps in the
+// driver's sequence numbers, clean
 // stop()/start() cycles. Linux headers only (linux/videodev2.h), no libv4l.
 //
 // The pure parts (format arithmetic, sequence accounting) are in this header and need no device;
@@ -206,6 +209,7 @@ struct v4l2_counters {
   std::uint64_t bad_buffers = 0;           ///< buffers with V4L2_BUF_FLAG_ERROR or too few bytes
   std::uint64_t non_monotonic_stamps = 0;  ///< buffers whose timestamp was not CLOCK_MONOTONIC (replaced by the dequeue time)
   std::uint64_t timestamp_regressions = 0; ///< timestamps earlier than the previous frame's
+  std::uint64_t end_of_frame_stamps = 0;   ///< buffers stamped at the end of the frame (not SOE): moved back by frame_interval_ns
   std::uint64_t starts = 0;                ///< successful start() calls
 };
 
