@@ -261,7 +261,8 @@ int main(int argc, char** argv) {
       json.add("ratio_to_ggcm", r.t / t_ggcm);
     }
   }
-  std::printf("\nGoals: dwmf <= 2x the read floor and <= 1.2x ggcm (see the x_floor and x_ggcm columns).\n");
+  std::printf("\nGoals (issue 17): dwmf <= 1.5x the read floor at every size, >= 30 kHz (frames/s) at 2048x256, the\n"
+              "column stream (dwmf_cs) <= 2x the read floor; x_floor is against the floor as wide as the scan's path.\n");
 
   // The centre of one region alone, per estimator: the regions of 640x480 frames found once,
   // then detail::region_centre over all of them, repeatedly.
