@@ -12,8 +12,7 @@
 #include "grid_format.hpp"
 #include "grid_frame.hpp"
 #include "semihosting.hpp"
-
-extern "C" std::uint32_t __bss_end;  // cortex-m.ld: the stack grows down towards it
+#include "stack_paint.hpp"
 
 namespace {
 
@@ -28,22 +27,6 @@ struct semihosting_tx {
     ridgeline_fw::semihosting::write0(line);
   }
 };
-
-constexpr std::uint32_t stack_paint = 0x5a17c0deu;
-
-// Paints the stack from the end of .bss up to a little below this function's frame.
-__attribute__((noinline)) std::uint32_t* paint_stack() noexcept {
-  std::uint32_t* const top = static_cast<std::uint32_t*>(__builtin_frame_address(0)) - 16;
-  for (std::uint32_t* p = &__bss_end; p < top; ++p) *p = stack_paint;
-  return top;
-}
-
-// Bytes of the painted stack that were written since.
-std::uint32_t stack_used(const std::uint32_t* top) noexcept {
-  const std::uint32_t* p = &__bss_end;
-  while (p < top && *p == stack_paint) ++p;
-  return static_cast<std::uint32_t>(reinterpret_cast<const char*>(top) - reinterpret_cast<const char*>(p));
-}
 
 __attribute__((noinline)) void detect() noexcept {
   using namespace ridgeline_fw;
@@ -63,8 +46,7 @@ int firmware_main() {
   semihosting_tx tx;
   write_grid(tx, grid_frame::width_px, grid_frame::height_px, state);
   line_formatter f;
-  f.text("info stack_bytes ").number(used).text(" of ").number(static_cast<std::uint32_t>(
-      reinterpret_cast<const char*>(top) - reinterpret_cast<const char*>(&__bss_end))).text("\n");
+  f.text("info stack_bytes ").number(used).text(" of ").number(stack_room(top)).text("\n");
   tx.write(f.data(), f.size());
   return state.flm_status == ridgeline::status::ok && state.rcm_status == ridgeline::status::ok ? 0 : 1;
 }

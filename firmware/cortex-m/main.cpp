@@ -21,12 +21,11 @@
 #include "profile_format.hpp"
 #include "semihosting.hpp"
 #include "sim_frame.hpp"
+#include "stack_paint.hpp"
 
 #ifndef RIDGELINE_FW_FRAME_BUFFER_ROWS
 #define RIDGELINE_FW_FRAME_BUFFER_ROWS 0
 #endif
-
-extern "C" std::uint32_t __bss_end;  // cortex-m.ld, microbit.ld: the stack grows down towards it
 
 namespace {
 
@@ -80,22 +79,6 @@ void request_next_row() noexcept {
   asm volatile("dsb\n isb" ::: "memory");
 }
 
-constexpr std::uint32_t stack_paint = 0x5a17c0deu;
-
-// Paints the stack from the end of .bss up to a little below this function's frame.
-__attribute__((noinline)) std::uint32_t* paint_stack() noexcept {
-  std::uint32_t* const top = static_cast<std::uint32_t*>(__builtin_frame_address(0)) - 16;
-  for (std::uint32_t* p = &__bss_end; p < top; ++p) *p = stack_paint;
-  return top;
-}
-
-// Bytes of the painted stack that were written since.
-std::uint32_t stack_used(const std::uint32_t* top) noexcept {
-  const std::uint32_t* p = &__bss_end;
-  while (p < top && *p == stack_paint) ++p;
-  return static_cast<std::uint32_t>(reinterpret_cast<const char*>(top) - reinterpret_cast<const char*>(p));
-}
-
 // The frame through the extractor, its profile out: 0, or 1 (configuration), 2 (extraction).
 __attribute__((noinline)) int extract_frame() noexcept {
   if (extractor.configure(ridgeline_fw::firmware_config()) != ridgeline::status::ok) return 1;
@@ -129,12 +112,11 @@ extern "C" void ridgeline_pendsv_handler() {
 }
 
 int firmware_main() {
-  const std::uint32_t* const top = paint_stack();
+  const std::uint32_t* const top = ridgeline_fw::paint_stack();
   const int result = extract_frame();
-  const std::uint32_t used = stack_used(top);
+  const std::uint32_t used = ridgeline_fw::stack_used(top);
   ridgeline_fw::line_formatter f;
-  f.text("info stack_bytes ").number(used).text(" of ").number(static_cast<std::uint32_t>(
-      reinterpret_cast<const char*>(top) - reinterpret_cast<const char*>(&__bss_end))).text("\n");
+  f.text("info stack_bytes ").number(used).text(" of ").number(ridgeline_fw::stack_room(top)).text("\n");
   uart.write(f.data(), f.size());
   uart.flush();
   return result;
