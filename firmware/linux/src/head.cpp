@@ -104,6 +104,7 @@ struct head::impl final : command_handler {
   void capture(std::int64_t trigger_ns, std::int64_t encoder_count) noexcept;
   void enqueue(const head_frame& img, const port::frame_info& info, std::int64_t trigger_ns,
                std::int64_t encoder_count) noexcept;
+  status next_source_frame(std::int64_t timeout_ns, port::frame_info& info, head_frame& img) noexcept;
   status read_camera(std::int64_t timeout_ns, port::frame_info& info, head_frame& img) noexcept;
   void skip_frame(const held_frame& f) noexcept;
   void drop_oldest_held() noexcept;
@@ -237,27 +238,35 @@ void head::impl::count_captured(std::uint64_t n) noexcept {
   if (total >= fps && scan_captured == 0) source->restart_scan();
 }
 
+// The source's next frame within timeout_ns, its time counted; an unreadable frame is counted
+// (frames_unreadable) and a failure reported once and marked (device_failed). The callers give
+// an unreadable frame a place in the scan or none.
+status head::impl::next_source_frame(std::int64_t timeout_ns, port::frame_info& info, head_frame& img) noexcept {
+  const std::int64_t t0 = monotonic_now_ns();
+  const status s = source->next_frame(timeout_ns, info, img);
+  counters.render_ns += monotonic_now_ns() - t0;
+  if (s == status::ok || s == status::timeout || s == status::buffer_full) return s;
+  if (s == status::bad_format) {
+    ++counters.frames_unreadable;
+    return s;
+  }
+  std::fprintf(stderr, "ridgeline-head: frame source failed: %.*s\n", static_cast<int>(source->last_error().size()),
+               source->last_error().data());
+  device_failed = true;
+  return s;
+}
+
 void head::impl::capture(std::int64_t trigger_ns, std::int64_t encoder_count) noexcept {
   port::frame_info info;
   head_frame img;
-  const std::int64_t t0 = monotonic_now_ns();
   // A bounded wait, so that a command or the stop is seen within 50 ms without frames.
-  const status s = source->next_frame(50000000LL, info, img);
-  const std::int64_t t1 = monotonic_now_ns();
-  counters.render_ns += t1 - t0;
-  if (s == status::timeout || s == status::buffer_full) return;  // (full: cannot be, it holds the queue + 1)
-  if (s != status::ok) {
-    if (s == status::bad_format) {
-      ++counters.frames_unreadable;
-      ++lost_pending;
-      count_captured(1);
-      return;
-    }
-    std::fprintf(stderr, "ridgeline-head: frame source failed: %.*s\n", static_cast<int>(source->last_error().size()),
-                 source->last_error().data());
-    device_failed = true;
+  const status s = next_source_frame(50000000LL, info, img);
+  if (s == status::bad_format) {  // unreadable: its place in the scan is kept, as a lost frame
+    ++lost_pending;
+    count_captured(1);
     return;
   }
+  if (s != status::ok) return;  // timeout; buffer full (cannot be: it holds the queue + 1); failed
   if (info.dropped_before != 0) {
     counters.frames_dropped += info.dropped_before;
     if (session.analysing()) counters.frames_lost_in_analysis += info.dropped_before;
@@ -297,20 +306,8 @@ void head::impl::enqueue(const head_frame& img, const port::frame_info& info, st
 // ---- A self-paced camera under an edge or encoder trigger ----------------------------------
 
 status head::impl::read_camera(std::int64_t timeout_ns, port::frame_info& info, head_frame& img) noexcept {
-  const std::int64_t t0 = monotonic_now_ns();
-  const status s = source->next_frame(timeout_ns, info, img);
-  counters.render_ns += monotonic_now_ns() - t0;
-  if (s == status::timeout || s == status::buffer_full) return s;
-  if (s != status::ok) {
-    if (s == status::bad_format) {  // unreadable: counted, no place (it was no edge's yet)
-      ++counters.frames_unreadable;
-      return s;
-    }
-    std::fprintf(stderr, "ridgeline-head: frame source failed: %.*s\n", static_cast<int>(source->last_error().size()),
-                 source->last_error().data());
-    device_failed = true;
-    return s;
-  }
+  const status s = next_source_frame(timeout_ns, info, img);
+  if (s != status::ok) return s;  // unreadable: counted, no place (it was no edge's yet)
   if (info.dropped_before != 0) {  // the driver had no buffer: made while no edge asked for them
     counters.frames_dropped += info.dropped_before;
     counters.frames_skipped += info.dropped_before;
