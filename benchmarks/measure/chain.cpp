@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -56,6 +57,7 @@ struct scene_case {
 };
 
 struct stage_times {  // ns per profile, medians over the repeats
+  double gathered = 0;  // frame_extractor over gathered columns (the chain's extraction before issue 16's second pass)
   double extraction = 0, mapping = 0, extract_profile = 0, encode = 0, builder = 0;
   double chain() const { return extract_profile + encode + builder; }
 };
@@ -91,8 +93,13 @@ struct run_out {
   double points_per_profile = 0;
   double bytes_per_profile = 0;
   std::uint64_t map_failed = 0;
+  std::uint64_t points_differing = 0;  // column stream against frame_extractor, field by field
   bool ok = false;
 };
+
+bool same_point(const stripe_point& a, const stripe_point& b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
 
 // The head's chain over the replayed scan, `repeats` times.
 run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& table, int repeats) {
@@ -111,12 +118,13 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   if (!map) return out;
   auto chain = std::make_unique<chain_type>();
   auto extractor = std::make_unique<frame_extractor<std::uint8_t, 2048, 8>>();
-  std::vector<stripe_point> pts(4096);
+  auto stream = std::make_unique<column_stream_extractor<std::uint8_t, 4096, 8>>();
+  std::vector<stripe_point> by_rows(4096);
   const std::size_t lines = static_cast<std::size_t>(d.setup.scene.width_px);
   std::vector<proto::profile_point> scratch(4096);
   std::vector<profile_point_um> sent(4096);
   std::vector<std::uint8_t> tx(proto::max_encoded_frame_bytes(proto::profile_payload_bytes(4096, true)));
-  std::vector<double> ext, mp, xp, enc, bld;
+  std::vector<double> gat, ext, mp, xp, enc, bld;
   std::vector<stripe_point> all(lines * static_cast<std::size_t>(frames));
   std::vector<profile_point_um> mapped(4096);
   std::uint64_t points = 0, bytes = 0, profiles = 0;
@@ -130,11 +138,27 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   for (int r = 0; r < repeats; ++r) {
     if (chain->begin(d.cal, *map, cfg) != status::ok) return out;
     if (extractor->configure(chain->config().extraction) != status::ok) return out;
-    // Extraction alone, the whole scan.
+    if (stream->configure(chain->config().extraction) != status::ok) return out;
+    // Extraction alone, the whole scan: the frame extractor over gathered columns, then the
+    // column stream over the rows (the chain's way, scan_volume.hpp), compared point for point.
     std::int64_t t0 = now_ns();
     for (std::int32_t n = 0; n < frames; ++n)
       if (extractor->extract(d.frame(n), all.data() + lines * static_cast<std::size_t>(n), lines) != status::ok) return out;
-    ext.push_back(static_cast<double>(now_ns() - t0) / frames);
+    gat.push_back(static_cast<double>(now_ns() - t0) / frames);
+    std::int64_t stream_ns = 0;
+    for (std::int32_t n = 0; n < frames; ++n) {
+      const image_view<std::uint8_t> f = d.frame(n);
+      t0 = now_ns();
+      if (stream->begin(f.width_px(), 8) != status::ok) return out;
+      for (std::int32_t y = 0; y < f.height_px(); ++y) (void)stream->push_row(f.row(y));
+      stripe_point* o = by_rows.data();
+      if (stream->finish([o](std::int32_t line, const stripe_point& p) { o[line] = p; }) != status::ok) return out;
+      stream_ns += now_ns() - t0 - timer_ns;
+      if (r == 0)
+        for (std::size_t i = 0; i < lines; ++i)
+          out.points_differing += same_point(by_rows[i], all[lines * static_cast<std::size_t>(n) + i]) ? 0 : 1;
+    }
+    ext.push_back(static_cast<double>(stream_ns) / frames);
     // Mapping alone, of the same points, the whole scan.
     t0 = now_ns();
     for (std::int32_t n = 0; n < frames; ++n) {
@@ -179,6 +203,7 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
     bld.push_back(static_cast<double>(c) / frames);
     if (chain->finish_map() != status::ok) return out;
   }
+  out.t.gathered = median(gat);
   out.t.extraction = median(ext);
   out.t.mapping = median(mp);
   out.t.extract_profile = median(xp);
@@ -231,17 +256,23 @@ int main(int argc, char** argv) {
     std::printf("%s: %d frames, %.0f points per profile, %.0f bytes per encoded profile; ray table %.2f MB, built in %.0f ms\n",
                 c.name.c_str(), d.setup.frame_count, rt.points_per_profile, rt.bytes_per_profile,
                 static_cast<double>(rays.size()) * 4.0 / 1e6, build_ms);
-    std::printf("  %-15s %11s %11s %11s %11s %11s %11s %11s\n", "mapping", "extraction", "mapping", "extr.+map",
-                "encode", "builder", "chain", "chain/extr");
+    std::printf("  %-15s %11s %11s %11s %11s %11s %11s %11s %11s\n", "mapping", "gathered", "extraction", "mapping",
+                "extr.+map", "encode", "builder", "chain", "chain/extr");
     for (int k = 0; k < 2; ++k) {
       const run_out& r = k == 0 ? ex : rt;
       const char* name = k == 0 ? "exact (double)" : "ray table";
       const double ratio = r.t.chain() / r.t.extraction;
-      std::printf("  %-15s %11.0f %11.0f %11.0f %11.0f %11.0f %11.0f %11.2f\n", name, r.t.extraction, r.t.mapping,
-                  r.t.extract_profile, r.t.encode, r.t.builder, r.t.chain(), ratio);
+      std::printf("  %-15s %11.0f %11.0f %11.0f %11.0f %11.0f %11.0f %11.0f %11.2f\n", name, r.t.gathered, r.t.extraction,
+                  r.t.mapping, r.t.extract_profile, r.t.encode, r.t.builder, r.t.chain(), ratio);
+      if (r.points_differing != 0) {
+        std::printf("  the column stream's points differ from frame_extractor's in %llu lines\n",
+                    static_cast<unsigned long long>(r.points_differing));
+        all_ok = false;
+      }
       json.begin_row();
       json.add("scene", c.name);
       json.add("mapping", k == 0 ? "exact" : "ray_table");
+      json.add("gathered_extraction_ns", r.t.gathered);
       json.add("extraction_ns", r.t.extraction);
       json.add("mapping_ns", r.t.mapping);
       json.add("extract_profile_ns", r.t.extract_profile);

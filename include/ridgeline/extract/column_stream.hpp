@@ -146,7 +146,7 @@ class column_stream_extractor {
   status push_row(line_view<Pixel> row) noexcept {
     if (!open_) return status::out_of_order;
     if (row.size_px != width_ || row.data == nullptr) return status::invalid_argument;
-    Pixel* dst = ring_[rows_ & (RingRows - 1)];
+    Pixel* dst = ring_row(rows_);
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t r = rows_++;
     const std::int32_t kw = k_dn_ * w;
@@ -158,7 +158,7 @@ class column_stream_extractor {
     if (kw <= static_cast<std::int32_t>((1u << (8 * sizeof(Pixel))) - 1u)) {
       // The block test down every column: the line scan's words on the widest path there is,
       // events in column order; only the columns with a step are touched.
-      detail::scan_events(path, dst, ring_[(r - w) & (RingRows - 1)], width_, kw,
+      detail::scan_events(path, dst, ring_row(r - w), width_, kw,
                           [this, x](std::int32_t c, auto rising, auto falling) noexcept { this->apply(c, rising, falling, x); });
     }
     if (wheel_) sweep_due(x);
@@ -301,7 +301,7 @@ class column_stream_extractor {
       for (std::size_t k = 0; k < count_[c]; ++k) {
         if (cands_[c][k].first_px != b) continue;
         // Before the column's end no span reaches it: the longest line stands in for its length.
-        (void)record_region([this, c](std::int32_t y) noexcept { return ring_[y & (RingRows - 1)][c]; },
+        (void)record_region([this, c](std::int32_t y) noexcept { return ring_row(y)[c]; },
                             end ? rows_ : max_record_line_px, b, d - b + 1, margin_, rec_[c][k]);
         break;
       }
@@ -327,6 +327,7 @@ class column_stream_extractor {
 
   status start(std::int32_t width_px, int bit_depth) noexcept {
     width_ = width_px;
+    stride_ = ring_stride(width_px);
     bit_depth_ = bit_depth;
     weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
     saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
@@ -357,7 +358,7 @@ class column_stream_extractor {
   // path: finish() reads every n-th), and their noise samples where r - w is a multiple of n.
   void measure_row(detail::scan_path path, std::int32_t r) noexcept {
     const std::int32_t w = cfg_.mean_filter_width_px;
-    detail::track_steps(path, col_peak_, ring_[r & (RingRows - 1)], ring_[(r - w) & (RingRows - 1)], width_);
+    detail::track_steps(path, col_peak_, ring_row(r), ring_row(r - w), width_);
     sample_noise(r);
   }
   // The noise samples row r completes (every n-th column where r - w is a multiple of n).
@@ -365,8 +366,8 @@ class column_stream_extractor {
     const std::int32_t w = cfg_.mean_filter_width_px;
     const std::int32_t n = cfg_.noise_sample_step;
     if ((r - w) % n != 0) return;
-    const Pixel* hi = ring_[r & (RingRows - 1)];
-    const Pixel* lo = ring_[(r - w) & (RingRows - 1)];
+    const Pixel* hi = ring_row(r);
+    const Pixel* lo = ring_row(r - w);
     for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
@@ -507,10 +508,10 @@ class column_stream_extractor {
     {  // down the column, in at most two runs (the ring wraps once at most: n <= RingRows)
       const std::int32_t first = base & (RingRows - 1);
       const std::int32_t run = n < RingRows - first ? n : RingRows - first;
-      const Pixel* p = &ring_[first][c];
-      for (std::int32_t i = 0; i < run; ++i, p += MaxWidth) window[i] = *p;
-      p = &ring_[0][c];
-      for (std::int32_t i = run; i < n; ++i, p += MaxWidth) window[i] = *p;
+      const Pixel* p = ring_row(first) + c;
+      for (std::int32_t i = 0; i < run; ++i, p += stride_) window[i] = *p;
+      p = ring_ + c;
+      for (std::int32_t i = run; i < n; ++i, p += stride_) window[i] = *p;
     }
     candidate cand{};
     if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two) {
@@ -564,7 +565,18 @@ class column_stream_extractor {
   bool open_ = false;
   bool configured_ = false;
   candidate_counts drops_{};
-  Pixel ring_[RingRows][MaxWidth] = {};
+  // The ring: RingRows rows of stride_ pixels, the frame's width rounded up to a cache line plus
+  // one line, so that a column's window down the ring (centre_region) falls in as many cache
+  // sets as it has rows: at a stride of a multiple of 4 KiB (MaxWidth 2048 or 4096 bytes, say)
+  // every row of a column maps to the same L1 set and the window's reads miss (a 1280 x 256
+  // frame through a 4096-wide stream: 111 -> NN us).
+  static constexpr std::int32_t line_px = static_cast<std::int32_t>(64 / sizeof(Pixel));
+  static constexpr std::int32_t ring_stride(std::int32_t width_px) noexcept {
+    return (width_px + line_px - 1) / line_px * line_px + line_px;
+  }
+  Pixel* ring_row(std::int32_t r) noexcept { return ring_ + static_cast<std::size_t>(r & (RingRows - 1)) * static_cast<std::size_t>(stride_); }
+  std::int32_t stride_ = ring_stride(MaxWidth);
+  alignas(64) Pixel ring_[static_cast<std::size_t>(RingRows) * static_cast<std::size_t>(ring_stride(MaxWidth))] = {};
   candidate cands_[MaxWidth][MaxCandidates] = {};
   std::uint8_t count_[MaxWidth] = {};
   std::uint16_t dropped_[MaxWidth] = {};  // buffer-full drops per column (saturating)

@@ -15,8 +15,15 @@
 // driver's settings); measure/scan_defaults.hpp holds the defaults.
 //
 // Every buffer is the caller's or a member of fixed size; the class is large (frame_extractor
-// column buffer, builder row, run and label tables, the reflection correction's region records:
-// see RecordSamples for their size): keep it static or in a long-lived object.
+// column buffer, the column stream's per-column state, builder row, run and label tables, the
+// reflection correction's region records: see RecordSamples for their size): keep it static or
+// in a long-lived object.
+// Extraction along columns (axis cols, the head's geometry) without the reflection correction
+// runs the frame's rows through extract/column_stream.hpp instead of gathering its columns: the
+// same points bit for bit (column_stream_test.cpp, scan_volume_test.cpp), 2-4x less time on the
+// head's scan frames (bench_chain, issue 16). The frame extractor stays for axis rows, for the
+// reflection correction (its region records of every line) and for a configuration whose
+// regions the stream's ring cannot hold (column_stream_extractor::configure).
 // Mapping (scan_volume_config::mapping): exact, double precision with a Newton undistortion per
 // point (calib/profile_mapping.hpp), or by the caller's ray table (calib/ray_table.hpp: integer
 // per point, within 1 um of exact and identical for >= 99.5 % of points, 8 bytes per pixel; the
@@ -38,6 +45,8 @@
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/extract/auto_threshold.hpp"
+#include "ridgeline/extract/column_stream.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/extractor.hpp"
 #include "ridgeline/extract/reflection.hpp"
@@ -173,6 +182,8 @@ class scan_volume {
     if (validate(analysis_config(cfg)) != status::ok) return status::invalid_argument;
     if (frames_.configure(cfg.extraction) != status::ok || validate(cfg.reflection) != status::ok)
       return status::invalid_argument;
+    stream_on_ = cfg.extraction.axis == stripe_axis::cols && cfg.reflection.side == reflection_side::none &&
+                 stream_.configure(cfg.extraction) == status::ok;
     if (cfg.mapping == scan_mapping::ray_table && !table_matches(cal, cfg.table, cfg.extraction.axis))
       return status::invalid_argument;
     map.fill(depth_invalid_um);
@@ -217,8 +228,9 @@ class scan_volume {
       return status::invalid_argument;
     }
     const bool reflect = cfg_.reflection.side != reflection_side::none;
-    const status es = reflect ? frames_.extract(frame, points_, lines, regions_, MaxLines, cfg_.reflection.moment_margin_px)
-                              : frames_.extract(frame, points_, lines);
+    const status es = reflect    ? frames_.extract(frame, points_, lines, regions_, MaxLines, cfg_.reflection.moment_margin_px)
+                      : stream_on_ && lines <= static_cast<std::size_t>(stream_lines) ? extract_by_rows(frame)
+                                   : frames_.extract(frame, points_, lines);
     if (es != status::ok) { ++stats_.frames_failed; return es; }
     if (reflect) {
       reflection_stats rs;
@@ -322,6 +334,27 @@ class scan_volume {
     return std::fabs(w->x() * 1000.0 - x_um) <= 2.0 && std::fabs(w->z() * 1000.0 - z_um) <= 2.0;
   }
 
+  // Axis cols through the column stream, with frame_extractor's outcomes and points: too_large
+  // for columns longer than MaxLineLength, invalid_argument for an empty frame; with the
+  // automatic threshold the frame is measured first and extracted with its own K, as
+  // frame_extractor does (the stream alone would use the previous frame's).
+  status extract_by_rows(image_view<Pixel> frame) noexcept {
+    if (frame.empty()) return status::invalid_argument;
+    if (frame.height_px() > MaxLineLength) return status::too_large;
+    const extractor_config& c = cfg_.extraction;
+    status b = status::ok;
+    if (c.k_mode == threshold_mode::automatic) {
+      const threshold_estimate m = measure_threshold(frame, c, meter_);
+      b = stream_.begin(frame.width_px(), frame.bit_depth(), m.valid() ? m.gradient_threshold_dn : c.gradient_threshold_dn);
+    } else {
+      b = stream_.begin(frame.width_px(), frame.bit_depth());
+    }
+    if (b != status::ok) return b;
+    for (std::int32_t y = 0; y < frame.height_px(); ++y) (void)stream_.push_row(frame.row(y));
+    stripe_point* out = points_;
+    return stream_.finish([out](std::int32_t line, const stripe_point& p) noexcept { out[line] = p; });
+  }
+
   status push(image_view<Pixel> frame, std::int64_t position, bool encoder) noexcept {
     const status es = extract_profile(frame);
     if (es != status::ok) return es;
@@ -335,7 +368,12 @@ class scan_volume {
     return f ? status::ok : f.error();
   }
 
+  // The column stream's widest frame: MaxLines columns (at most its 65535).
+  static constexpr std::int32_t stream_lines = MaxLines < 65535 ? static_cast<std::int32_t>(MaxLines) : 65535;
   frame_extractor<Pixel, MaxLineLength, 8> frames_{};
+  column_stream_extractor<Pixel, stream_lines, 8> stream_{};
+  noise_meter meter_{};
+  bool stream_on_ = false;
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
   stripe_point points_[MaxLines] = {};
