@@ -76,6 +76,14 @@ inline assert_handler_fn set_assert_handler(assert_handler_fn handler) noexcept 
 
 }  // namespace ridgeline
 
+/// RIDGELINE_NOINLINE: keeps a rarely taken path out of line, so that the loop around its
+/// caller's common path stays small enough to inline (GCC and Clang; elsewhere nothing).
+#if defined(__GNUC__)
+#define RIDGELINE_NOINLINE __attribute__((noinline))
+#else
+#define RIDGELINE_NOINLINE
+#endif
+
 #if RIDGELINE_ENABLE_ASSERT
 #define RIDGELINE_ASSERT(expr)                                                                  \
   ((expr) ? static_cast<void>(0)                                                               \

@@ -185,3 +185,150 @@ TEST_CASE("extractor: spot_policy::all reports every candidate of a line in x or
     CHECK(got[i].second == doctest::Approx(20 + 30 * (i % 3)).epsilon(0.001));
   }
 }
+
+namespace {
+// What one frame of the selection stage gave: every sink call, every choice-hook call, stats.
+struct selection_log {
+  std::vector<std::int32_t> lines;
+  std::vector<stripe_point> points;
+  std::vector<std::int32_t> hooked;  // line, then index, per hook call
+  extraction_stats stats{};
+};
+void note_hook(void* log, std::int32_t line, const candidate*, std::int32_t index) noexcept {
+  static_cast<selection_log*>(log)->hooked.push_back(line);
+  static_cast<selection_log*>(log)->hooked.push_back(index);
+}
+bool same_point(const stripe_point& a, const stripe_point& b) {
+  return a.x == b.x && a.peak == b.peak && a.width_px == b.width_px && a.source == b.source &&
+         a.second_x == b.second_x && a.amplitude_dn == b.amplitude_dn && a.second_amplitude_dn == b.second_amplitude_dn;
+}
+}  // namespace
+
+TEST_CASE("extractor: push_frame_candidates equals push_candidates line by line") {
+  // Random candidate lists: mostly one per line on a drifting stripe (screening's main run),
+  // with empty lines, gaps, jumps (suspect runs), crowded lines (scores), wide regions
+  // (rejected), two-component regions (leading_edge) and buffer-full drops.
+  constexpr std::size_t cap = 4;
+  std::mt19937 rng(17);
+  const spot_policy policies[] = {spot_policy::best, spot_policy::strongest, spot_policy::first, spot_policy::last,
+                                  spot_policy::all, spot_policy::nearest, spot_policy::leading_edge};
+  int compared = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const std::int32_t lines = trial % 7 == 0 ? trial % 3 : 1 + static_cast<std::int32_t>(rng() % 400);
+    std::vector<candidate> lists(static_cast<std::size_t>(lines > 0 ? lines : 1) * cap);
+    std::vector<std::uint8_t> counts(static_cast<std::size_t>(lines > 0 ? lines : 1), 0);
+    std::vector<std::uint16_t> full(counts.size(), 0);
+    double x = 50;
+    for (std::int32_t i = 0; i < lines; ++i) {
+      x += (rng() % 100 < 3 ? 40.0 : 0.7) * ((rng() % 2) ? 1 : -1);
+      const unsigned r = rng() % 100;
+      const std::size_t n = r < 10 ? 0 : r < 80 ? 1 : 2 + rng() % (cap - 1);
+      std::int32_t at = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        candidate& c = lists[static_cast<std::size_t>(i) * cap + k];
+        const double cx = k == 0 ? x : x + 5.0 * static_cast<double>(k) + static_cast<double>(rng() % 30);
+        c.x = subpixel::from_q8(static_cast<std::int32_t>(cx * 256) + static_cast<std::int32_t>(rng() % 64));
+        c.first_px = at + static_cast<std::int32_t>(cx) - 3;
+        at += 2;
+        c.width_px = static_cast<std::uint16_t>(rng() % 100 < 5 ? 30 : 3 + rng() % 10);
+        c.peak_dn = static_cast<std::uint16_t>(20 + rng() % 230);
+        c.second_x = c.x;
+        if (rng() % 10 == 0) {
+          c.second_x = subpixel::from_q8(c.x.q8 + static_cast<std::int32_t>(rng() % 1000) - 500);
+          c.amplitude_dn = static_cast<std::uint16_t>(rng() % 200);
+          c.second_amplitude_dn = static_cast<std::uint16_t>(1 + rng() % 200);
+        }
+      }
+      counts[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(n);
+      full[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>(rng() % 50 == 0 ? 1 + rng() % 3 : 0);
+    }
+    candidate_counts frame_drops{};
+    frame_drops.regions_too_wide = rng() % 5;
+    frame_drops.regions_flat = rng() % 5;
+    frame_drops.two_fitted = rng() % 5;
+    frame_drops.two_resolved = rng() % 3;
+    frame_drops.dropped_full = 77;  // not read
+    for (spot_policy policy : policies) {
+      extractor_config cfg;
+      cfg.policy = policy;
+      cfg.leading_end = trial % 2 ? line_end::low_x : line_end::high_x;
+      cfg.continuity_radius_lines = 1 + trial % 3;
+      cfg.min_run_length_lines = 1 + trial % 6;
+      cfg.max_gap_lines = trial % 5;
+      cfg.min_relative_intensity_permille = trial % 4 == 0 ? 0 : 300;
+      for (bool hooked : {false, true}) {
+        selection_log by_line, by_frame;
+        static stripe_extractor<std::uint8_t, cap> a, b;
+        REQUIRE(a.configure(cfg) == status::ok);
+        REQUIRE(b.configure(cfg) == status::ok);
+        a.set_choice_hook(hooked ? &note_hook : nullptr, hooked ? &by_line : nullptr);
+        b.set_choice_hook(hooked ? &note_hook : nullptr, hooked ? &by_frame : nullptr);
+        REQUIRE(a.begin(lines > 0 ? lines : 1, 8) == status::ok);
+        REQUIRE(b.begin(lines > 0 ? lines : 1, 8) == status::ok);
+        auto sink_a = [&](std::int32_t line, const stripe_point& p) {
+          by_line.lines.push_back(line);
+          by_line.points.push_back(p);
+        };
+        auto sink_b = [&](std::int32_t line, const stripe_point& p) {
+          by_frame.lines.push_back(line);
+          by_frame.points.push_back(p);
+        };
+        for (std::int32_t i = 0; i < lines; ++i) {
+          candidate_counts d{};
+          if (i == 0) {
+            d = frame_drops;
+            d.dropped_full = 0;
+          }
+          d.dropped_full = full[static_cast<std::size_t>(i)];
+          REQUIRE(a.push_candidates(&lists[static_cast<std::size_t>(i) * cap], counts[static_cast<std::size_t>(i)], d,
+                                    sink_a) == status::ok);
+        }
+        REQUIRE(a.finish(sink_a) == status::ok);
+        const auto* rows = reinterpret_cast<const candidate(*)[cap]>(lists.data());
+        REQUIRE(b.push_frame_candidates(rows, counts.data(), full.data(), lines, frame_drops, sink_b) == status::ok);
+        REQUIRE(b.finish(sink_b) == status::ok);
+        a.set_choice_hook(nullptr, nullptr);
+        b.set_choice_hook(nullptr, nullptr);
+        CAPTURE(trial);
+        CAPTURE(static_cast<int>(policy));
+        REQUIRE(by_line.lines == by_frame.lines);
+        for (std::size_t k = 0; k < by_line.points.size(); ++k)
+          REQUIRE(same_point(by_line.points[k], by_frame.points[k]));
+        CHECK(by_line.hooked == by_frame.hooked);
+        const extraction_stats& sa = a.stats();
+        const extraction_stats& sb = b.stats();
+        CHECK(sa.lines == sb.lines);
+        CHECK(sa.candidates == sb.candidates);
+        CHECK(sa.lines_with_overflow == sb.lines_with_overflow);
+        CHECK(sa.candidate_drops.regions_too_wide == sb.candidate_drops.regions_too_wide);
+        CHECK(sa.candidate_drops.regions_flat == sb.candidate_drops.regions_flat);
+        CHECK(sa.candidate_drops.dropped_full == sb.candidate_drops.dropped_full);
+        CHECK(sa.candidate_drops.two_fitted == sb.candidate_drops.two_fitted);
+        CHECK(sa.candidate_drops.two_resolved == sb.candidate_drops.two_resolved);
+        CHECK(sa.chosen_points == sb.chosen_points);
+        CHECK(sa.measured_points == sb.measured_points);
+        CHECK(sa.empty_lines == sb.empty_lines);
+        CHECK(sa.two_fitted_regions == sb.two_fitted_regions);
+        CHECK(sa.two_resolved_regions == sb.two_resolved_regions);
+        CHECK(sa.screening.discarded_points == sb.screening.discarded_points);
+        CHECK(sa.screening.discarded_runs == sb.screening.discarded_runs);
+        CHECK(sa.screening.interpolated_points == sb.screening.interpolated_points);
+        ++compared;
+      }
+    }
+  }
+  CHECK(compared == 60 * 7 * 2);
+  // Errors: only as a frame's whole input, counts within MaxCandidates.
+  static stripe_extractor<std::uint8_t, cap> e;
+  const candidate none[1][cap] = {};
+  const std::uint8_t too_many[1] = {cap + 1};
+  const std::uint16_t no_drops[1] = {0};
+  auto nothing = [](std::int32_t, const stripe_point&) {};
+  CHECK(e.push_frame_candidates(none, too_many, no_drops, 1, candidate_counts{}, nothing) == status::out_of_order);
+  REQUIRE(e.begin(1, 8) == status::ok);
+  CHECK(e.push_frame_candidates(none, too_many, no_drops, 1, candidate_counts{}, nothing) == status::invalid_argument);
+  CHECK(e.push_frame_candidates(nullptr, too_many, no_drops, 1, candidate_counts{}, nothing) ==
+        status::invalid_argument);
+  CHECK(e.push_candidates(nullptr, 0, candidate_counts{}, nothing) == status::ok);
+  CHECK(e.push_frame_candidates(none, too_many, no_drops, 1, candidate_counts{}, nothing) == status::out_of_order);
+}

@@ -10,6 +10,74 @@
 
 namespace ridgeline {
 
+namespace detail {
+
+/// region_centroid's sums over a region's pixels, added one at a time in order (first pixel
+/// first), with few operations per pixel, the same values:
+/// - each pixel's weight above the floor, w(I) - w(T) clamped at 0, is w(max(I, T)) - w(T):
+///   the weight does not fall as the pixel brightens (asserted below), so a pixel at or below T
+///   weighs w(T) and one above at least w(T). The sum of w(max(I, T)) less n w(T) is sum_w.
+/// - their moment about the first pixel, sum((w_i - w(T)) i), is n times the sum less the sum
+///   of the running sums (pixel i of n counts n - i times in that) less w(T) n (n - 1) / 2: an
+///   addition per pixel instead of a multiplication by its offset. Integer identities, exact
+///   in unsigned 32-bit arithmetic (the true values are below 2^32, region_centroid's comment).
+/// - the brightest of max(I, T), which is the region's brightest pixel whenever a weight is
+///   above the floor (some pixel is then brighter than T): the only case that reads it.
+/// `weight_of`: a pixel's weight (density_weight, or its table read directly).
+template <typename WeightOf>
+struct centroid_sums {
+  WeightOf weight_of;
+  std::uint32_t floor_dn;
+  std::uint32_t floor_w;          // weight_of(floor_dn)
+  std::uint32_t sum = 0;          // sum of w(max(I, T))
+  std::uint32_t running = 0;      // sum over the pixels added of `sum` after each
+  std::uint32_t raised_peak = 0;  // the brightest max(I, T)
+
+  constexpr void add(std::uint32_t v) noexcept {
+    const std::uint32_t u = v > floor_dn ? v : floor_dn;
+    sum += weight_of(u);
+    running += sum;
+    raised_peak = u > raised_peak ? u : raised_peak;
+  }
+  /// Once the region's `count` pixels are added: sum(w_i - w(T)), clamped at 0 each.
+  constexpr std::uint32_t sum_w(std::uint32_t count) const noexcept { return sum - count * floor_w; }
+  /// ... and sum((w_i - w(T)) (x_i - first)), clamped the same way.
+  constexpr std::uint32_t moment(std::uint32_t count) const noexcept {
+    return count * sum - running - floor_w * (count * (count - 1u) / 2u);
+  }
+  /// ... and the brightest pixel, when sum_w(count) > 0.
+  constexpr std::uint32_t peak_dn() const noexcept { return raised_peak; }
+};
+
+template <int IndexBits>
+constexpr bool weight_table_rises() noexcept {
+  for (std::uint32_t i = 1; i < density_weight_table<IndexBits>::size; ++i)
+    if (density_weight_table<IndexBits>::values[i] < density_weight_table<IndexBits>::values[i - 1]) return false;
+  return true;
+}
+// centroid_sums's first identity: the weight (the table, and so density_weight's shifts and
+// clamp, and the linear weight) does not fall as the pixel brightens.
+static_assert(weight_table_rises<8>() && weight_table_rises<12>(), "the density weight must not fall as I rises");
+
+/// Calls f(weight_of) with the weight of `weight` as a callable: for 8-bit data the table read
+/// directly (the same weights, without operator()'s per-pixel shifts, clamp and choice of
+/// weight), else `weight` itself.
+template <typename Pixel, typename F>
+constexpr void with_weight_of(density_weight<Pixel> weight, F&& f) noexcept {
+  if (const std::uint16_t* table = weight.direct_table())
+    f([table](std::uint32_t v) noexcept { return static_cast<std::uint32_t>(table[v]); });
+  else
+    f(weight);
+}
+
+/// The centre of gravity of an unsaturated region from its sums (equation 8), 1/256 px.
+constexpr subpixel centroid_from_sums(std::int32_t first_px, std::uint32_t sum_w, std::uint32_t moment) noexcept {
+  return subpixel::from_q8(first_px * subpixel::one_px_q8 +
+                           static_cast<std::int32_t>(div_round_u32(moment << 8, sum_w)));
+}
+
+}  // namespace detail
+
 /// The centre of candidate region [first_px, last_px] of `line`, in 1/256 px.
 ///
 /// Unsaturated regions: equation 8 with the density weight of equation 9 (density_weight.hpp),
@@ -45,27 +113,18 @@ constexpr bool region_centroid(const Pixel* line, std::int32_t line_size_px, std
   std::uint32_t sum_w = 0;
   std::uint32_t sum_wx = 0;
   std::uint32_t peak_dn = 0;
-  auto sums = [&](auto weight_of) noexcept {
-    for (std::int32_t x = first_px; x <= last_px; ++x) {
-      const std::uint32_t v = line[x];
-      const std::uint32_t w = weight_of(v);
-      const std::uint32_t wf = w > floor_w ? w - floor_w : 0u;
-      sum_w += wf;
-      sum_wx += wf * static_cast<std::uint32_t>(x - first_px);
-      peak_dn = v > peak_dn ? v : peak_dn;
-    }
-  };
-  // 8-bit data: the table read directly (the same weights, without operator()'s per-pixel
-  // shifts, clamp and choice of weight).
-  if (const std::uint16_t* table = weight.direct_table())
-    sums([table](std::uint32_t v) noexcept { return static_cast<std::uint32_t>(table[v]); });
-  else
-    sums(weight);
+  detail::with_weight_of(weight, [&](auto weight_of) noexcept {
+    detail::centroid_sums<decltype(weight_of)> sums{weight_of, floor_dn, floor_w};
+    for (std::int32_t x = first_px; x <= last_px; ++x) sums.add(line[x]);
+    const std::uint32_t n = static_cast<std::uint32_t>(last_px - first_px + 1);
+    sum_w = sums.sum_w(n);
+    sum_wx = sums.moment(n);
+    peak_dn = sums.peak_dn();
+  });
   if (sum_w == 0) return false;
   if (peak_out != nullptr) *peak_out = peak_dn;
   if (peak_dn < saturation_dn || floor_dn >= saturation_dn) {
-    out = subpixel::from_q8(first_px * subpixel::one_px_q8 +
-                            static_cast<std::int32_t>(div_round_u32(sum_wx << 8, sum_w)));
+    out = detail::centroid_from_sums(first_px, sum_w, sum_wx);
     return true;
   }
   // Half-level crossings. Every pixel outside [first, last] is <= floor < level, and the peak is

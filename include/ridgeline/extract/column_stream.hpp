@@ -178,6 +178,7 @@ class column_stream_extractor {
       for (std::int32_t c = 0; c < width_; ++c) {
         if (state_[c] == phase::falling) emit(c);
         state_[c] = phase::idle;
+        quick_[c] = 0;
         listed_[c] = 0;
       }
       for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
@@ -188,6 +189,7 @@ class column_stream_extractor {
         if (pending_[c]) centre_pending(c);  // the column's end clips its window, as the line's end
         if constexpr (records) complete_records(c, true);  // and the records' spans
         state_[c] = phase::idle;
+        quick_[c] = 0;
         listed_[c] = 0;
       }
     }
@@ -207,19 +209,10 @@ class column_stream_extractor {
     const std::int32_t line_size = rows_ > 0 ? rows_ : 1;
     const status b = select_.begin(line_size, bit_depth_);
     if (b != status::ok) return b;
-    for (std::int32_t c = 0; c < width_; ++c) {
-      candidate_counts col{};
-      if (c == 0) {  // the frame's region drops are carried once, with the first column
-        col.regions_too_wide = drops_.regions_too_wide;
-        col.regions_flat = drops_.regions_flat;
-      }
-      if (c == 0) {
-        col.two_fitted = drops_.two_fitted;
-        col.two_resolved = drops_.two_resolved;
-      }
-      col.dropped_full = dropped_[c];
-      (void)select_.push_candidates(cands_[c], count_[c], col, sink);
-    }
+    // Every column's candidates at once, where they are (the frame's region drops carried by
+    // the first column, each column's buffer-full drops by itself).
+    const status p = select_.push_frame_candidates(cands_, count_, dropped_, width_, drops_, sink);
+    if (p != status::ok) return p;
     return select_.finish(sink);
   }
 
@@ -338,16 +331,20 @@ class column_stream_extractor {
     wheel_ = !records && halo_margin(cfg_) == 0;
     for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
     drops_ = candidate_counts{};
-    for (std::int32_t c = 0; c < width_px; ++c) {
-      state_[c] = phase::idle;
-      count_[c] = 0;
-      dropped_[c] = 0;
-      listed_[c] = 0;
-      col_peak_[c] = 0;
-      sample_[c] = detail::width_sample{};
-      pending_[c] = 0;
-      if constexpr (records) rec_wait_[c] = 0;
-    }
+    // Each column's state, zero (phase::idle), an array at a time.
+    const std::size_t n = static_cast<std::size_t>(width_px);
+    std::memset(state_, 0, n * sizeof state_[0]);
+    std::memset(quick_, 0, n * sizeof quick_[0]);
+    std::memset(count_, 0, n * sizeof count_[0]);
+    std::memset(dropped_, 0, n * sizeof dropped_[0]);
+    std::memset(listed_, 0, n * sizeof listed_[0]);
+    std::memset(col_peak_, 0, n * sizeof col_peak_[0]);
+    std::memset(pending_, 0, n * sizeof pending_[0]);
+    if constexpr (records) std::memset(rec_wait_, 0, n * sizeof rec_wait_[0]);
+    // The width samples (centre_estimator::two) written since they were last reset: the others
+    // still are (48 bytes a column not written for nothing every frame).
+    for (std::int32_t c = 0; c < sampled_px_; ++c) sample_[c] = detail::width_sample{};
+    sampled_px_ = 0;
     if (measure_) meter_.reset(bit_depth);
     open_ = true;
     return status::ok;
@@ -371,20 +368,28 @@ class column_stream_extractor {
     for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
   }
 
-  // The events of one word of columns c0 + k (bit k of the masks, 32 or 64 bits), in order.
+  // The events of one word of columns c0 + k (bit k of the masks, 32 or 64 bits): the rises,
+  // then the falls, each in column order. A column has one event a row and its regions are
+  // its own (their centres, records and drops; the drops are sums), so which column's event
+  // comes first does not matter; the falls keep their order (the wheel's buckets list them).
+  // Most events go on with what the row before did (a stripe's flank is a run of steps down
+  // each column): such a rise does nothing and such a fall moves the region's end, which
+  // quick_ tells from one number.
   template <typename Mask>
   void apply(std::int32_t c0, Mask rise, Mask fall, std::int32_t x) noexcept {
-    Mask bits = rise | fall;
-    while (bits != 0) {
-      const int k = detail::mask_ctz(bits);
-      bits &= bits - 1;
-      const std::int32_t c = c0 + k;
-      if ((rise >> k) & 1u) rising(c, x);
+    for (Mask bits = rise; bits != 0; bits &= bits - 1) {
+      const std::int32_t c = c0 + detail::mask_ctz(bits);
+      if (x >= quick_[c]) rising(c, x);  // else rising with x - b < max_region_width_px: nothing
+    }
+    for (Mask bits = fall; bits != 0; bits &= bits - 1) {
+      const std::int32_t c = c0 + detail::mask_ctz(bits);
+      if (x <= -quick_[c]) d_[c] = x - 1;  // falling with x - 1 - b < max_region_width_px
       else falling(c, x);
     }
   }
 
-  // The same rules as detail::region_builder, one column at a time.
+  // The same rules as detail::region_builder, one column at a time (quick_ kept with state_
+  // and b_: apply()).
   void rising(std::int32_t c, std::int32_t x) noexcept {
     if (state_[c] == phase::falling) {
       emit(c);  // the column stays on the active list: it opens again at once
@@ -400,11 +405,13 @@ class column_stream_extractor {
     } else if (x - b_[c] >= cfg_.max_region_width_px) {
       b_[c] = x;
     }
+    quick_[c] = b_[c] + cfg_.max_region_width_px;
   }
   void falling(std::int32_t c, std::int32_t x) noexcept {
     if (state_[c] == phase::rising) {
       d_[c] = x - 1;
       state_[c] = phase::falling;
+      quick_[c] = -(b_[c] + cfg_.max_region_width_px);
       if (wheel_) schedule(c, x);
     } else if (state_[c] == phase::falling) {
       if (x - 1 - b_[c] < cfg_.max_region_width_px) d_[c] = x - 1;
@@ -471,11 +478,12 @@ class column_stream_extractor {
   // is centred first, with the rows there are, so that the column's regions stay in order.
   void emit(std::int32_t c) noexcept {
     state_[c] = phase::idle;
+    quick_[c] = 0;
+    if (halo_margin(cfg_) == 0) centre_region(c, b_[c], d_[c]);
+    else emit_or_wait(c);
+  }
+  RIDGELINE_NOINLINE void emit_or_wait(std::int32_t c) noexcept {
     const std::int32_t m = halo_margin(cfg_);
-    if (m == 0) {
-      centre_region(c, b_[c], d_[c]);
-      return;
-    }
     if (pending_[c]) centre_pending(c);
     if (d_[c] + m <= rows_ - 1) {
       centre_region(c, b_[c], d_[c]);
@@ -490,11 +498,63 @@ class column_stream_extractor {
     centre_region(c, pending_b_[c], pending_d_[c]);
   }
 
-  void centre_region(std::int32_t c, std::int32_t b, std::int32_t d) noexcept {
+  RIDGELINE_NOINLINE void centre_region(std::int32_t c, std::int32_t b, std::int32_t d) noexcept {
     if (d - b + 1 > cfg_.max_region_width_px) {
       ++drops_.regions_too_wide;
       return;
     }
+    // centre_estimator::cog over the whole region (centroid_half_window_px 0) as region_centre
+    // takes it on centre_window's window, straight down column c in the ring instead: the
+    // floor from rows b - 1 and d + 1 (row b, row d at the column's ends, as the window's ends
+    // clip it), region_centroid's sums over rows b .. d in at most two runs (the ring wraps
+    // once at most), the candidate as centre_window makes it. A saturated region (its
+    // half-level crossings read the pixels around them) is left to centre_window.
+    if (cfg_.centre == centre_estimator::cog && cfg_.centroid_half_window_px == 0) {
+      const std::uint32_t left_dn = ring_row(b > 0 ? b - 1 : b)[c];
+      const std::uint32_t right_dn = ring_row(d + 1 < rows_ ? d + 1 : d)[c];
+      const std::uint32_t floor_dn = left_dn > right_dn ? left_dn : right_dn;
+      const std::int32_t n = d - b + 1;
+      std::uint32_t sum_w = 0, moment = 0, peak_dn = 0;
+      detail::with_weight_of(weight_, [&](auto weight_of) noexcept {
+        detail::centroid_sums<decltype(weight_of)> sums{weight_of, floor_dn, weight_of(floor_dn)};
+        const std::int32_t first = b & (RingRows - 1);
+        const std::int32_t run = n < RingRows - first ? n : RingRows - first;
+        const std::ptrdiff_t stride = stride_;
+        const Pixel* p = ring_row(first) + c;
+        for (const Pixel* const end = p + run * stride; p != end; p += stride) sums.add(*p);
+        p = ring_ + c;
+        for (const Pixel* const end = p + (n - run) * stride; p != end; p += stride) sums.add(*p);
+        sum_w = sums.sum_w(static_cast<std::uint32_t>(n));
+        moment = sums.moment(static_cast<std::uint32_t>(n));
+        peak_dn = sums.peak_dn();
+      });
+      if (sum_w == 0) {
+        ++drops_.regions_flat;
+        return;
+      }
+      if (peak_dn < saturation_dn_ || floor_dn >= saturation_dn_) {
+        const subpixel x = detail::centroid_from_sums(b, sum_w, moment);
+        add_candidate(c, b, d,
+                      candidate{x, b, static_cast<std::uint16_t>(n), static_cast<std::uint16_t>(peak_dn), x, 0, 0});
+        return;
+      }
+    }
+    centre_by_window(c, b, d);
+  }
+
+  // centre_region by centre_window.
+  RIDGELINE_NOINLINE void centre_by_window(std::int32_t c, std::int32_t b, std::int32_t d) noexcept {
+    candidate cand;
+    if (!centre_window(c, b, d, cand)) {
+      ++drops_.regions_flat;
+      return;
+    }
+    add_candidate(c, b, d, cand);
+  }
+
+  // The centre of region [b, d] of column c by cfg_.centre, over a window gathered down the
+  // column (the line extractor's region_centre or region_centre_two on it). False: flat.
+  bool centre_window(std::int32_t c, std::int32_t b, std::int32_t d, candidate& out) noexcept {
     // Rows b - e0 .. d + e0 of column c, e0 = max(1, margin): a (b >= 1 always) and e (the
     // falling sample) exist, and so do the margin's rows (two_margin <= mean_filter / 2 + 1;
     // the column's end, rows_, clips them at finish() as the line's end clips them in the line
@@ -515,24 +575,42 @@ class column_stream_extractor {
     }
     candidate cand{};
     if (RIDGELINE_ENABLE_CENTRE_FIT != 0 && cfg_.centre == centre_estimator::two) {
+      sampled_px_ = width_;  // sample_[c] may change (reset at the next start())
       if (!detail::region_centre_two(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, two_width_, cand,
-                                     drops_, sample_[c])) {
-        ++drops_.regions_flat;
-        return;
-      }
+                                     drops_, sample_[c]))
+        return false;
       cand.second_x = subpixel::from_q8(cand.second_x.q8 + base * subpixel::one_px_q8);
     } else {
       std::uint32_t peak = 0;
-      if (!detail::region_centre(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, cand.x, &peak)) {
-        ++drops_.regions_flat;
-        return;
-      }
+      if (!detail::region_centre(window, n, b - base, d - base, cfg_, weight_, saturation_dn_, cand.x, &peak))
+        return false;
       cand.peak_dn = static_cast<std::uint16_t>(peak);
       cand.second_x = subpixel::from_q8(cand.x.q8 + base * subpixel::one_px_q8);
     }
     cand.x = subpixel::from_q8(cand.x.q8 + base * subpixel::one_px_q8);
     cand.first_px = b;
     cand.width_px = static_cast<std::uint16_t>(d - b + 1);
+    out = cand;
+    return true;
+  }
+
+  // Region [b, d]'s candidate into column c's list (insert_candidate: x order, the dimmest
+  // dropped when full), its record following it.
+  void add_candidate(std::int32_t c, std::int32_t b, std::int32_t d, const candidate& cand) noexcept {
+    if constexpr (!records) {
+      // Room, and no candidate to the right of it (regions come in order): insert_candidate
+      // appends it and moves nothing.
+      const std::size_t had = count_[c];
+      if (had < MaxCandidates && (had == 0 || !(cand.x < cands_[c][had - 1].x))) {
+        cands_[c][had] = cand;
+        count_[c] = static_cast<std::uint8_t>(had + 1);
+        return;
+      }
+    }
+    insert_candidate(c, b, d, cand);
+  }
+  RIDGELINE_NOINLINE void insert_candidate(std::int32_t c, std::int32_t b, std::int32_t d,
+                                           const candidate& cand) noexcept {
     vector_ref<candidate> list(cands_[c], MaxCandidates, count_[c]);
     candidate_counts counts{};
     std::int32_t before[rec_cands] = {};  // the records follow their candidates (by first pixel)
@@ -582,7 +660,12 @@ class column_stream_extractor {
   std::uint16_t dropped_[MaxWidth] = {};  // buffer-full drops per column (saturating)
   std::uint8_t listed_[MaxWidth] = {};    // on the active list
   detail::width_sample sample_[MaxWidth] = {};  // centre_estimator::two: each column's width sample
+  std::int32_t sampled_px_ = 0;                 // sample_[0 .. sampled_px_) may not be reset
   phase state_[MaxWidth] = {};
+  // What apply() tells an event by: b + max_region_width_px while rising (a rise before it
+  // does nothing), -(b + max_region_width_px) while falling (a fall up to it moves d), 0 idle
+  // (rows are from 1: anything goes to rising() and falling()).
+  std::int32_t quick_[MaxWidth] = {};
   std::int32_t b_[MaxWidth] = {};
   std::int32_t d_[MaxWidth] = {};
   std::uint8_t pending_[MaxWidth] = {};  // robust: a final region waits for the rows past it

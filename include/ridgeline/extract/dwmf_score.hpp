@@ -91,6 +91,12 @@ inline void dwmf_score_line(candidate_span line, const candidate_span* neighbour
   }
 }
 
+/// choose_candidate for a line of at most one candidate (line.size <= 1), which every policy
+/// picks unless equation 14 rejects it (it is its own I_max, so only its width can): 0, or -1.
+constexpr std::int32_t choose_single_candidate(candidate_span line, const extractor_config& cfg) noexcept {
+  return line.size == 0 || dwmf_rejected(line[0], line[0].peak_dn, cfg) ? -1 : 0;
+}
+
 /// The index of the candidate a single-point policy chooses on `line`, or -1 for none.
 /// best: the highest DWMF final score above 0 (ties: smaller x). strongest, first, last,
 /// nearest (to `previous`; without it as best; ties: smaller x) and leading_edge (the one
@@ -101,11 +107,9 @@ inline std::int32_t choose_candidate(candidate_span line, const candidate_span* 
                                      std::size_t neighbour_count, const subpixel* previous,
                                      std::int32_t line_size_px, const extractor_config& cfg,
                                      dwmf_scores* scores) noexcept {
-  if (line.size == 0) return -1;
+  // At most one candidate: the scores would change nothing.
+  if (line.size <= 1) return choose_single_candidate(line, cfg);
   std::int32_t best = -1;
-  // One candidate: every policy picks it unless equation 14 rejects it (it is its own I_max, so
-  // only its width can); the scores would change nothing.
-  if (line.size == 1) return dwmf_rejected(line[0], line[0].peak_dn, cfg) ? -1 : 0;
   if (cfg.policy == spot_policy::best || (cfg.policy == spot_policy::nearest && previous == nullptr)) {
     dwmf_score_line(line, neighbours, neighbour_count, previous, line_size_px, cfg, scores);
     std::uint32_t best_score = 0;

@@ -165,6 +165,63 @@ class stripe_extractor {
     return status::ok;
   }
 
+  /// The selection stage over a whole frame whose candidates are all known at once (the
+  /// column-streaming extractor's, at its frame's end): as push_candidates of lines 0, 1, ...
+  /// lines - 1 in turn, where line i's candidates are lists[i][0 .. counts[i]) (x order, at most
+  /// MaxCandidates) and its drops are full_drops[i] buffer-full drops, line 0's also `drops`
+  /// (regions too wide or flat, two fitted and resolved; its dropped_full is not read). The same
+  /// choices, points, stats, hook and sink calls in the same order; but the lists are read where
+  /// they are, not copied into the ring, and every line is chosen as it comes (all its
+  /// neighbours are there). Only as a frame's whole input: out_of_order unless begun and nothing
+  /// pushed yet; invalid_argument (nothing taken) for a count above MaxCandidates, null arrays
+  /// or lines < 0. finish() follows.
+  template <typename Sink>
+  status push_frame_candidates(const candidate (*lists)[MaxCandidates], const std::uint8_t* counts,
+                               const std::uint16_t* full_drops, std::int32_t lines, const candidate_counts& drops,
+                               Sink&& sink) noexcept {
+    if (!open_ || pushed_ != 0) return status::out_of_order;
+    if (lines < 0 || (lines > 0 && (lists == nullptr || counts == nullptr || full_drops == nullptr)))
+      return status::invalid_argument;
+    // The stats of every line (sums: their order does not matter), and the counts checked.
+    std::uint32_t total = 0, overflowed = 0, full = 0, too_many = 0;
+    for (std::int32_t i = 0; i < lines; ++i) {
+      total += counts[i];
+      overflowed += full_drops[i] != 0 ? 1u : 0u;
+      full += full_drops[i];
+      too_many += counts[i] > MaxCandidates ? 1u : 0u;
+    }
+    if (too_many != 0) return status::invalid_argument;
+    stats_.lines += static_cast<std::uint32_t>(lines);
+    stats_.candidates += total;
+    stats_.lines_with_overflow += overflowed;
+    if (lines > 0) {
+      candidate_counts first = drops;
+      first.dropped_full = 0;
+      stats_.candidate_drops.add(first);
+      stats_.two_fitted_regions += drops.two_fitted;
+      stats_.two_resolved_regions += drops.two_resolved;
+    }
+    stats_.candidate_drops.dropped_full += full;
+    pushed_ = lines;
+    auto spans = [lists, counts](std::int32_t i) noexcept { return candidate_span{lists[i], counts[i]}; };
+    if (cfg_.policy == spot_policy::all) {
+      for (std::int32_t i = 0; i < lines; ++i) emit_all(spans(i), i, sink);
+      chosen_ = lines;
+      return status::ok;
+    }
+    // Lines chosen and screened as many at a time as the screening's ring holds, then the
+    // lines that made final emitted: the same calls in the same order as push() line by line,
+    // but the loops apart (the sink, the caller's code, is not called inside the choice's).
+    auto counting = [&](std::int32_t line_no, const stripe_point& q) noexcept { count_and_emit(line_no, q, sink); };
+    for (std::int32_t j = 0; j < lines;) {
+      const std::int32_t room = screen_.room();
+      const std::int32_t end = lines - j < room ? lines : j + room;
+      for (; j < end; ++j) screen_.push_held(choose_point(j, spans(j), lines, spans));
+      screen_.emit_final(counting);
+    }
+    return status::ok;
+  }
+
   /// Ends the frame and emits every line not yet emitted. out_of_order without begin().
   template <typename Sink>
   status finish(Sink&& sink) noexcept {
@@ -247,7 +304,7 @@ class stripe_extractor {
     cand_size_[slot(i)] = static_cast<std::uint8_t>(count);
     stats_.candidates += static_cast<std::uint32_t>(count);
     if (cfg_.policy == spot_policy::all) {
-      emit_all(i, sink);
+      emit_all(span_of(i), i, sink);
       return;
     }
     if (i - radius_ >= 0) choose(i - radius_, sink);
@@ -263,20 +320,23 @@ class stripe_extractor {
   // Chooses the point of line j (all lines up to j + r that exist have been pushed).
   template <typename Sink>
   void choose(std::int32_t j, Sink& sink) noexcept {
-    chosen_ = j + 1;
-    const bool have_prev = last_choice_line_ >= 0 && j - last_choice_line_ - 1 <= cfg_.max_gap_lines;
-    const candidate_span line = span_of(j);
-    const subpixel* const prev = have_prev ? &last_choice_x_ : nullptr;
-    // A line of one candidate (most lines) or none: choose_candidate reads neither the
-    // neighbours nor the scores, so neither is gathered (nor zeroed: 256 bytes of stack).
-    const std::int32_t k = line.size <= 1 ? choose_candidate(line, nullptr, 0, prev, line_size_px_, cfg_, nullptr)
-                                          : choose_among(j, line, prev);
-    if (hook_ != nullptr) hook_(hook_context_, j, k >= 0 ? &line[static_cast<std::size_t>(k)] : nullptr, k);
+    const stripe_point p =
+        choose_point(j, span_of(j), pushed_, [this](std::int32_t i) noexcept { return span_of(i); });
     auto counting = [&](std::int32_t line_no, const stripe_point& q) noexcept { count_and_emit(line_no, q, sink); };
-    if (k < 0) {
-      screen_.push(stripe_point{}, counting);
-      return;
-    }
+    screen_.push(p, counting);
+  }
+
+  // The point choose() takes of line j, whose candidates are `line`, with lines 0 .. lines - 1
+  // pushed and spans(i) the list of line i (an empty point for none), the hook called and the
+  // choice counted; screening is the caller's.
+  template <typename Spans>
+  stripe_point choose_point(std::int32_t j, candidate_span line, std::int32_t lines, const Spans& spans) noexcept {
+    chosen_ = j + 1;
+    // A line of one candidate (most lines) or none: choose_candidate reads neither the previous
+    // point, the neighbours nor the scores, so none is gathered (nor zeroed: 256 bytes of stack).
+    const std::int32_t k = line.size <= 1 ? choose_single_candidate(line, cfg_) : choose_among(j, line, lines, spans);
+    if (hook_ != nullptr) hook_(hook_context_, j, k >= 0 ? &line[static_cast<std::size_t>(k)] : nullptr, k);
+    if (k < 0) return stripe_point{};
     const candidate& c = line[static_cast<std::size_t>(k)];
     stripe_point p{c.x, c.peak_dn, c.width_px, point_source::measured, c.second_x, c.amplitude_dn,
                    c.second_amplitude_dn};
@@ -293,25 +353,28 @@ class stripe_extractor {
     last_choice_line_ = j;
     last_choice_x_ = p.x;
     ++stats_.chosen_points;
-    screen_.push(p, counting);
+    return p;
   }
 
   // choose_candidate over a line of two or more candidates, with the lists of the lines within
   // the continuity radius around j.
-  std::int32_t choose_among(std::int32_t j, candidate_span line, const subpixel* prev) noexcept {
+  template <typename Spans>
+  RIDGELINE_NOINLINE std::int32_t choose_among(std::int32_t j, candidate_span line, std::int32_t lines,
+                                               const Spans& spans) noexcept {
+    const bool have_prev = last_choice_line_ >= 0 && j - last_choice_line_ - 1 <= cfg_.max_gap_lines;
+    const subpixel* const prev = have_prev ? &last_choice_x_ : nullptr;
     candidate_span neighbours[2 * max_continuity_radius_lines];
     std::size_t n = 0;
     for (std::int32_t d = 1; d <= radius_; ++d) {
-      if (j - d >= 0) neighbours[n++] = span_of(j - d);
-      if (j + d < pushed_) neighbours[n++] = span_of(j + d);
+      if (j - d >= 0) neighbours[n++] = spans(j - d);
+      if (j + d < lines) neighbours[n++] = spans(j + d);
     }
     dwmf_scores scores[MaxCandidates];
     return choose_candidate(line, neighbours, n, prev, line_size_px_, cfg_, scores);
   }
 
   template <typename Sink>
-  void emit_all(std::int32_t i, Sink& sink) noexcept {
-    const candidate_span line = span_of(i);
+  void emit_all(candidate_span line, std::int32_t i, Sink& sink) noexcept {
     if (line.size == 0) {
       count_and_emit(i, stripe_point{}, sink);
       return;

@@ -68,13 +68,36 @@ class run_screen {
   /// sink(line, point), every line whose decision is now final.
   template <typename Sink>
   void push(const stripe_point& p, Sink& sink) noexcept {
+    push_held(p);
+    emit_final(sink);
+  }
+
+  /// push() without the emission: the lines it makes final wait in the ring for emit_final().
+  /// At most room() pushes between two emit_final() calls.
+  void push_held(const stripe_point& p) noexcept {
     const std::int32_t j = next_in_++;
     slot& s = at(j);
     s.point = p;
-    s.state = p.valid() ? mark::pending : mark::empty;
-    if (suspect_.active && j - suspect_.last - 1 > max_gap_) discard_suspect();
-    if (p.valid()) accept(j, p);
-    while (next_out_ <= j - latency()) emit_one(sink);
+    if (p.valid() && !suspect_.active && main_.active && main_.last == j - 1 &&
+        abs_distance_q8(p.x, main_.last_x) <= jump_q8_) {
+      // The common case: main goes on from the line before (what accept() does then, with no
+      // suspect to discard and no gap to fill).
+      s.state = mark::kept;
+      main_.last = j;
+      main_.last_x = p.x;
+    } else {
+      s.state = p.valid() ? mark::pending : mark::empty;
+      if (suspect_.active && j - suspect_.last - 1 > max_gap_) discard_suspect();
+      if (p.valid()) accept(j, p);
+    }
+  }
+  /// Lines that can be pushed (push_held) before the ring is full: lines not yet emitted hold it.
+  constexpr std::int32_t room() const noexcept { return ring_lines - (next_in_ - next_out_); }
+  /// Emits every line whose decision is final, through sink(line, point): what push() would
+  /// have emitted by now.
+  template <typename Sink>
+  void emit_final(Sink& sink) noexcept {
+    while (next_out_ <= next_in_ - 1 - latency()) emit_one(sink);
   }
 
   /// Ends the frame: an unconfirmed run is discarded, and every remaining line is emitted.
@@ -103,7 +126,7 @@ class run_screen {
     return r.active && j - r.last - 1 <= max_gap_ && abs_distance_q8(p.x, r.last_x) <= jump_q8_;
   }
 
-  void accept(std::int32_t j, const stripe_point& p) noexcept {
+  RIDGELINE_NOINLINE void accept(std::int32_t j, const stripe_point& p) noexcept {
     if (continues(main_, j, p)) {
       if (suspect_.active) discard_suspect();
       fill_gap(main_.last, j);
@@ -134,7 +157,7 @@ class run_screen {
     suspect_ = run{};
   }
 
-  void discard_suspect() noexcept {
+  RIDGELINE_NOINLINE void discard_suspect() noexcept {
     for (std::int32_t k = suspect_.first; k <= suspect_.last; ++k) {
       if (at(k).state != mark::pending) continue;
       at(k).state = mark::empty;
@@ -164,10 +187,11 @@ class run_screen {
 
   template <typename Sink>
   void emit_one(Sink& sink) noexcept {
-    slot& s = at(next_out_);
+    const slot& s = at(next_out_);
     RIDGELINE_ASSERT(s.state != mark::pending);
-    sink(next_out_, s.state == mark::kept ? s.point : stripe_point{});
-    ++next_out_;
+    const std::int32_t line = next_out_++;
+    if (s.state == mark::kept) sink(line, s.point);  // the slot's point itself, not a copy
+    else sink(line, stripe_point{});
   }
 
   slot ring_[ring_lines];
