@@ -56,7 +56,7 @@ namespace ridgeline {
 /// regions came, once the rows past it have arrived: region_halo_fit sees the same pixels as in
 /// the line extractor; one region per column waits, and a column whose second region is final
 /// before the first one's rows have arrived centres the first with the rows it has). State size
-/// is about (RingRows + 1) * MaxWidth * sizeof(Pixel) + MaxWidth * (20 * MaxCandidates + 39)
+/// is about (RingRows + 1) * MaxWidth * sizeof(Pixel) + MaxWidth * (20 * MaxCandidates + 83)
 /// bytes, and 800 bytes of the automatic threshold's meter. Record: no_region_record (records
 /// nothing), or region_record<N> to record regions (record_margin()): then also
 /// MaxWidth * (MaxCandidates * sizeof(Record) + 67) bytes, and configure() needs
@@ -93,6 +93,7 @@ class column_stream_extractor {
     cfg_ = cfg;
     cfg_.axis = stripe_axis::cols;
     configured_ = true;
+    cog_in_ring_ = cfg_.centre == centre_estimator::cog && cfg_.centroid_half_window_px == 0;
     if (fresh) two_width_.reset(cfg_.two);  // as stripe_extractor::configure
     next_k_dn_ = 0;
     measured_ = threshold_estimate{};
@@ -175,12 +176,12 @@ class column_stream_extractor {
     if (wheel_) {
       // The falling regions still waiting for their last sample are final now (the order of
       // the columns does not matter: each column's regions are its own).
-      for (std::int32_t c = 0; c < width_; ++c) {
+      for (std::int32_t c = 0; c < width_; ++c)
         if (state_[c] == phase::falling) emit(c);
-        state_[c] = phase::idle;
-        quick_[c] = 0;
-        listed_[c] = 0;
-      }
+      const std::size_t n = static_cast<std::size_t>(width_);
+      std::memset(state_, 0, n * sizeof state_[0]);  // phase::idle
+      std::memset(quick_, 0, n * sizeof quick_[0]);
+      std::memset(listed_, 0, n * sizeof listed_[0]);
       for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
     } else {
       for (std::int32_t i = 0; i < active_count_; ++i) {
@@ -323,6 +324,7 @@ class column_stream_extractor {
     stride_ = ring_stride(width_px);
     bit_depth_ = bit_depth;
     weight_ = density_weight<Pixel>(bit_depth, cfg_.weight == centroid_weight::linear);
+    table_ = weight_.direct_table();
     saturation_dn_ = cfg_.saturation_level_dn > 0 ? static_cast<std::uint32_t>(cfg_.saturation_level_dn)
                                                   : (1u << bit_depth) - 1u;
     rows_ = 0;
@@ -509,25 +511,30 @@ class column_stream_extractor {
     // clip it), region_centroid's sums over rows b .. d in at most two runs (the ring wraps
     // once at most), the candidate as centre_window makes it. A saturated region (its
     // half-level crossings read the pixels around them) is left to centre_window.
-    if (cfg_.centre == centre_estimator::cog && cfg_.centroid_half_window_px == 0) {
-      const std::uint32_t left_dn = ring_row(b > 0 ? b - 1 : b)[c];
+    if (cog_in_ring_) {
+      const std::ptrdiff_t stride = stride_;
+      const std::int32_t first = b & (RingRows - 1);
+      const Pixel* const top = ring_ + c;  // column c of the ring's first row
+      const Pixel* p = top + first * stride;
+      const std::uint32_t left_dn = b > 0 ? (first > 0 ? p[-stride] : top[(RingRows - 1) * stride]) : *p;
       const std::uint32_t right_dn = ring_row(d + 1 < rows_ ? d + 1 : d)[c];
       const std::uint32_t floor_dn = left_dn > right_dn ? left_dn : right_dn;
       const std::int32_t n = d - b + 1;
+      const std::int32_t run = n < RingRows - first ? n : RingRows - first;
       std::uint32_t sum_w = 0, moment = 0, peak_dn = 0;
-      detail::with_weight_of(weight_, [&](auto weight_of) noexcept {
+      auto sum_region = [&](auto weight_of) noexcept {
         detail::centroid_sums<decltype(weight_of)> sums{weight_of, floor_dn, weight_of(floor_dn)};
-        const std::int32_t first = b & (RingRows - 1);
-        const std::int32_t run = n < RingRows - first ? n : RingRows - first;
-        const std::ptrdiff_t stride = stride_;
-        const Pixel* p = ring_row(first) + c;
         for (const Pixel* const end = p + run * stride; p != end; p += stride) sums.add(*p);
-        p = ring_ + c;
-        for (const Pixel* const end = p + (n - run) * stride; p != end; p += stride) sums.add(*p);
+        if (run < n)
+          for (const Pixel *q = top, *const end = top + (n - run) * stride; q != end; q += stride) sums.add(*q);
         sum_w = sums.sum_w(static_cast<std::uint32_t>(n));
         moment = sums.moment(static_cast<std::uint32_t>(n));
         peak_dn = sums.peak_dn();
-      });
+      };
+      // 8-bit data: the table read directly (detail::with_weight_of), found at start().
+      const std::uint16_t* const table = table_;
+      if (table != nullptr) sum_region([table](std::uint32_t v) noexcept { return static_cast<std::uint32_t>(table[v]); });
+      else sum_region(weight_);
       if (sum_w == 0) {
         ++drops_.regions_flat;
         return;
@@ -636,6 +643,8 @@ class column_stream_extractor {
   stripe_extractor<Pixel, MaxCandidates> select_{};
   stripe_width_tracker two_width_{};
   density_weight<Pixel> weight_{max_bit_depth<Pixel>()};
+  const std::uint16_t* table_ = nullptr;  // weight_.direct_table()
+  bool cog_in_ring_ = false;              // cog over the whole region: centre_region's own way
   std::uint32_t saturation_dn_ = 0;
   std::int32_t width_ = 0;
   int bit_depth_ = 8;

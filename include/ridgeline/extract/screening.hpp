@@ -97,7 +97,8 @@ class run_screen {
   /// have emitted by now.
   template <typename Sink>
   void emit_final(Sink& sink) noexcept {
-    while (next_out_ <= next_in_ - 1 - latency()) emit_one(sink);
+    const std::int32_t last = next_in_ - 1 - latency();  // the sink pushes nothing
+    while (next_out_ <= last) emit_one(sink);
   }
 
   /// Ends the frame: an unconfirmed run is discarded, and every remaining line is emitted.
