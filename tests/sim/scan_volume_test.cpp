@@ -305,4 +305,88 @@ TEST_CASE("scan_volume: call order and capacity errors") {
   CHECK_FALSE(chain->finish(nullptr, 0, mask, sizeof mask));
 }
 
+// The chain extracts axis-cols frames without the reflection correction through the column
+// stream (scan_volume.hpp extract_by_rows): its profile must be frame_extractor's points mapped,
+// exactly, for every configuration; one the stream's ring cannot hold falls back to
+// frame_extractor. Frames: the head's scan frames of two parts, and random blobs on noise.
+TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame_extractor's, mapped") {
+  const sim::calib_scene scene = sim::default_calib_scene();
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(scene);
+  std::vector<std::int32_t> cells(64 * 64);
+  const result<depth_map> map = depth_map::create(cells.data(), 64, 64, 64, 1000, 1000);
+  REQUIRE(map);
+  const std::int32_t w = scene.width_px, h = scene.height_px;
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  std::vector<stripe_point> pts(static_cast<std::size_t>(w));
+  std::vector<profile_point_um> want(static_cast<std::size_t>(w));
+  std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(w));
+  auto ws = std::make_unique<sim::scan_workspace>();
+  std::uint64_t rng = 0x9E3779B97F4A7C15ull;
+  auto next = [&rng](std::uint32_t n) {
+    rng ^= rng << 13, rng ^= rng >> 7, rng ^= rng << 17;
+    return static_cast<std::int32_t>(rng % n);
+  };
+  std::size_t compared = 0, mapped = 0, streamed = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    scan_volume_config cfg;
+    cfg.extraction.axis = stripe_axis::cols;
+    if (trial % 3 == 1) cfg.extraction.k_mode = threshold_mode::automatic;
+    if (trial >= 8) {  // random settings; some the stream's 32-row ring cannot hold
+      cfg.extraction.mean_filter_width_px = 1 + 2 * next(5);
+      cfg.extraction.gradient_threshold_dn = 2 + next(20);
+      cfg.extraction.max_region_width_px = trial % 5 == 0 ? 40 : 4 + next(24);
+      cfg.extraction.centre = static_cast<centre_estimator>(next(3));
+      cfg.extraction.policy = static_cast<spot_policy>(next(4));
+    }
+    const mutable_image_view<std::uint8_t> v{px.data(), w, h, w, 8};
+    if (trial < 12) {  // the head's frames: a bead or a ring on the platform, noise per trial
+      const sim::scan_part part = trial % 2 == 0 ? sim::make_straight_bead_part() : sim::make_annular_bead_part();
+      sim::scan_setup setup = sim::default_scan_setup(part, 0.2, scene);
+      setup.seed = static_cast<std::uint64_t>(trial) + 1;
+      REQUIRE(sim::render_scan_frame(setup, part, next(setup.frame_count), v, truth.data(), truth.size(), *ws) ==
+              status::ok);
+    } else {  // blobs of random size and level on noise, some saturated
+      for (std::uint8_t& p : px) p = static_cast<std::uint8_t>(next(24));
+      for (int b = 0; b < 400; ++b) {
+        const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
+        const std::int32_t r = 1 + next(6), level = 40 + next(216);
+        for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
+          for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
+            px[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+                static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
+      }
+    }
+    // Fresh extractors: centre_estimator::two's width carries over from frame to frame in each.
+    auto chain = std::make_unique<chain_type>();
+    auto frames = std::make_unique<frame_extractor<std::uint8_t, 960, 8>>();
+    REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+    REQUIRE(frames->configure(chain->config().extraction) == status::ok);
+    // The stream's 32-row ring holds a region, the filter's reach and with centre two its
+    // margin (column_stream.hpp, configure).
+    const extractor_config& e = cfg.extraction;
+    const std::int32_t two_m = e.centre == centre_estimator::two ? std::min(e.two.margin_px, e.mean_filter_width_px / 2 + 1) : 0;
+    CHECK(chain->by_column_stream() == (e.max_region_width_px + e.mean_filter_width_px / 2 + 3 <= 32 &&
+                                        e.max_region_width_px + e.mean_filter_width_px / 2 + 2 + two_m <= 32));
+    streamed += chain->by_column_stream();
+    const image_view<std::uint8_t> img{px.data(), w, h, w, 8};
+    REQUIRE(chain->extract_profile(img) == status::ok);
+    REQUIRE(frames->extract(img, pts.data(), pts.size()) == status::ok);
+    std::size_t count = 0;
+    calib::profile_mapping_stats ms;
+    REQUIRE(calib::map_profile_um(cal, pts.data(), pts.size(), stripe_axis::cols, want.data(), want.size(), count, ms) ==
+            status::ok);
+    INFO("trial " << trial);
+    REQUIRE(chain->last_profile_count() == count);
+    bool same = true;
+    for (std::size_t i = 0; i < count; ++i)
+      same = same && chain->last_profile()[i].x_um == want[i].x_um && chain->last_profile()[i].z_um == want[i].z_um;
+    CHECK(same);
+    ++compared;
+    mapped += count;
+  }
+  CHECK(compared == 24);
+  CHECK(streamed >= 16);
+  CHECK(mapped > 12 * 500);  // the scan frames' profiles are nearly whole
+}
+
 }  // namespace ridgeline_test_scan_volume

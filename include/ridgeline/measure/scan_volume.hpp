@@ -311,6 +311,9 @@ class scan_volume {
   std::size_t last_profile_count() const noexcept { return last_count_; }
 
   const scan_volume_stats& stats() const noexcept { return stats_; }
+  /// Whether the scan begun last extracts through the column stream (axis cols, no reflection
+  /// correction, regions the stream's ring holds: file comment) rather than frame_extractor.
+  bool by_column_stream() const noexcept { return stream_on_; }
   /// The configuration of the scan begun last, with leading_end and an automatic reflection
   /// side resolved (begin()).
   const scan_volume_config& config() const noexcept { return cfg_; }
