@@ -1,6 +1,6 @@
 // bench_chain: the head's per-profile chain against extraction alone (issue 16, item 1), on
 // pre-rendered simulated scans replayed from memory, with the stripe along columns (axis cols)
-// as in the head. Per profile: extraction alone (the frame extractor with the chain's
+// and the automatic threshold as in the head (head_scan_defaults). Per profile: extraction alone (the frame extractor with the chain's
 // configuration), the chain's extract_profile (extraction + mapping; the reflection step is off
 // as in the head unless the part is transparent), the profile encoding (proto/profile_encoder.hpp
 // encode_profile_um: counts, CRC, COBS) and the depth-map builder (push_profile_trigger), the way
@@ -106,6 +106,7 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   run_out out;
   scan_settings st;
   st.extraction.axis = stripe_axis::cols;
+  st.extraction.k_mode = threshold_mode::automatic;  // the head's defaults (head_scan_defaults)
   st.pitch_um = static_cast<std::int32_t>(std::lround(d.setup.pitch_mm * 1000.0));
   scan_volume_config cfg = make_scan_volume_config(st);
   cfg.mapping = mapping;
@@ -120,6 +121,7 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   auto extractor = std::make_unique<frame_extractor<std::uint8_t, 2048, 8>>();
   auto stream = std::make_unique<column_stream_extractor<std::uint8_t, 4096, 8>>();
   std::vector<stripe_point> by_rows(4096);
+  noise_meter meter;
   const std::size_t lines = static_cast<std::size_t>(d.setup.scene.width_px);
   std::vector<proto::profile_point> scratch(4096);
   std::vector<profile_point_um> sent(4096);
@@ -149,7 +151,11 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
     for (std::int32_t n = 0; n < frames; ++n) {
       const image_view<std::uint8_t> f = d.frame(n);
       t0 = now_ns();
-      if (stream->begin(f.width_px(), 8) != status::ok) return out;
+      // K of the frame itself first, as the chain does (scan_volume.hpp extract_by_rows).
+      const threshold_estimate k = measure_threshold(f, chain->config().extraction, meter);
+      if (stream->begin(f.width_px(), 8, k.valid() ? k.gradient_threshold_dn : chain->config().extraction.gradient_threshold_dn) !=
+          status::ok)
+        return out;
       for (std::int32_t y = 0; y < f.height_px(); ++y) (void)stream->push_row(f.row(y));
       stripe_point* o = by_rows.data();
       if (stream->finish([o](std::int32_t line, const stripe_point& p) { o[line] = p; }) != status::ok) return out;

@@ -203,6 +203,56 @@ TEST_CASE("auto threshold: the vector largest step equals the scalar one") {
   CHECK(detail::largest_step(extremes, 12, 1) == detail::largest_step_scalar(extremes, 12, 1));
 }
 
+// measure_threshold along columns (a pass over rows, vector steps per chunk of columns) against
+// its definition: every n-th column measured as a line (noise_meter::add_line) of the frame
+// turned, on random frames of odd sizes, filters and sample steps, 8 and 16 bits, every path.
+template <typename Pixel>
+void check_measure_cols(sim::rng& r, Pixel max_dn) {
+  const std::int32_t width = 1 + static_cast<std::int32_t>(r.uniform(0.0, 700.0));
+  const std::int32_t height = 1 + static_cast<std::int32_t>(r.uniform(0.0, 90.0));
+  extractor_config c = automatic();
+  c.axis = stripe_axis::cols;
+  c.mean_filter_width_px = 1 + 2 * static_cast<std::int32_t>(r.uniform(0.0, 4.99));
+  c.noise_sample_step = 1 + static_cast<std::int32_t>(r.uniform(0.0, static_cast<double>(max_noise_sample_step) - 0.01));
+  std::vector<Pixel> px(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  const double spread = r.uniform(0.0, 1.0);
+  for (Pixel& p : px) p = static_cast<Pixel>(r.uniform(0.0, (static_cast<double>(max_dn) + 0.99) * spread));
+  const int bits = sizeof(Pixel) == 1 ? 8 : 16;
+  const image_view<Pixel> img{px.data(), width, height, width, bits};
+  noise_meter want;
+  want.reset(bits);
+  std::vector<Pixel> line(static_cast<std::size_t>(height));
+  for (std::int32_t x = 0; x < width; ++x) {
+    for (std::int32_t y = 0; y < height; ++y) line[static_cast<std::size_t>(y)] = px[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x)];
+    want.add_line(line.data(), height, x, c.mean_filter_width_px, c.noise_sample_step);
+  }
+  const threshold_estimate e = want.estimate(c);
+  for (detail::scan_path p : {detail::scan_path::scalar, detail::scan_path::sse2, detail::scan_path::neon,
+                              detail::scan_path::avx2, detail::scan_path::avx512}) {
+    if (!detail::set_scan_path(p)) continue;
+    noise_meter m;
+    const threshold_estimate g = measure_threshold(img, c, m);
+    CAPTURE(width);
+    CAPTURE(height);
+    CAPTURE(c.noise_sample_step);
+    CAPTURE(detail::scan_path_name(p));
+    CHECK(g.samples == e.samples);
+    CHECK(g.noise_q8 == e.noise_q8);
+    CHECK(g.contrast_q8 == e.contrast_q8);
+    CHECK(g.gradient_threshold_dn == e.gradient_threshold_dn);
+    CHECK(m.samples() == want.samples());
+  }
+  (void)detail::set_scan_path(detail::best_scan_path());
+}
+
+TEST_CASE("auto threshold: measured along columns as the columns' own lines would be, on every path") {
+  sim::rng r(29);
+  for (int i = 0; i < 60; ++i) {
+    check_measure_cols<std::uint8_t>(r, 255);
+    check_measure_cols<std::uint16_t>(r, 65535);
+  }
+}
+
 TEST_CASE("auto threshold: the interpolated median of known steps") {
   noise_meter m;
   m.reset(8);

@@ -343,24 +343,26 @@ threshold_estimate measure_threshold(image_view<Pixel> img, const extractor_conf
   if (cfg.axis == stripe_axis::rows) {
     for (std::int32_t y = 0; y < height; y += n) meter.add_line(img.row_ptr(y), width, y, w, n);
   } else if (height > w) {
-    // The measured columns (every n-th) a chunk at a time, walked row by row: cache lines
-    // rather than a column's stride.
-    constexpr std::int32_t chunk = 128;
-    for (std::int32_t c0 = 0; c0 < width; c0 += n * chunk) {
-      Pixel top[chunk] = {};
-      std::int32_t count = (width - c0 + n - 1) / n;
-      if (count > chunk) count = chunk;
+    // Row by row over a chunk of columns at a time: the largest step of every column of the
+    // chunk (detail::track_steps, one vector pass on the line scan's path: cheaper than a scalar
+    // stride over every n-th column, and it reads the rows as cache lines), then the measured
+    // columns' (every n-th) peaks; the noise samples of the measured columns on every n-th step
+    // row. The meter counts into histograms, so the order of the samples does not matter.
+    constexpr std::int32_t chunk_px = 256;  // 256 or 512 bytes of stack
+    const std::int32_t chunk = n <= chunk_px ? chunk_px / n * n : n;  // a multiple of n
+    Pixel top[chunk_px > max_noise_sample_step ? chunk_px : max_noise_sample_step];
+    const detail::scan_path path = detail::active_scan_path();
+    for (std::int32_t c0 = 0; c0 < width; c0 += chunk) {
+      const std::int32_t m = width - c0 < chunk ? width - c0 : chunk;
+      for (std::int32_t k = 0; k < m; ++k) top[k] = 0;
       for (std::int32_t j = 0; j + w < height; ++j) {
         const Pixel* lo = img.row_ptr(j) + c0;
         const Pixel* hi = img.row_ptr(j + w) + c0;
-        for (std::int32_t k = 0; k < count; ++k) {
-          const Pixel a = noise_meter::abs_step(hi[k * n], lo[k * n]);
-          top[k] = a > top[k] ? a : top[k];
-        }
+        detail::track_steps(path, top, hi, lo, m);
         if (j % n == 0)
-          for (std::int32_t k = 0; k < count; ++k) meter.add_step(noise_meter::abs_step(hi[k * n], lo[k * n]));
+          for (std::int32_t k = 0; k < m; k += n) meter.add_step(noise_meter::abs_step(hi[k], lo[k]));
       }
-      for (std::int32_t k = 0; k < count; ++k) meter.add_line_peak(top[k]);
+      for (std::int32_t k = 0; k < m; k += n) meter.add_line_peak(top[k]);
     }
   }
   return meter.estimate(cfg);
