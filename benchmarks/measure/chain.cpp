@@ -122,6 +122,7 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   auto stream = std::make_unique<column_stream_extractor<std::uint8_t, 4096, 8>>();
   std::vector<stripe_point> by_rows(4096);
   noise_meter meter;
+  std::vector<std::uint8_t> peaks(4096);
   const std::size_t lines = static_cast<std::size_t>(d.setup.scene.width_px);
   std::vector<proto::profile_point> scratch(4096);
   std::vector<profile_point_um> sent(4096);
@@ -152,7 +153,7 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
       const image_view<std::uint8_t> f = d.frame(n);
       t0 = now_ns();
       // K of the frame itself first, as the chain does (scan_volume.hpp extract_by_rows).
-      const threshold_estimate k = measure_threshold(f, chain->config().extraction, meter);
+      const threshold_estimate k = measure_threshold(f, chain->config().extraction, meter, peaks.data(), peaks.size());
       if (stream->begin(f.width_px(), 8, k.valid() ? k.gradient_threshold_dn : chain->config().extraction.gradient_threshold_dn) !=
           status::ok)
         return out;

@@ -69,6 +69,33 @@ TEST_CASE("depth builder: begin validates and calls out of order are refused") {
   CHECK(b.finish() == status::out_of_order);
 }
 
+TEST_CASE("depth builder: one floor division gives div_round, floor_div and the ceiling") {
+  // The builder bins and interpolates with one division per point (detail::floor_divmod);
+  // against the definitions, on values around every multiple and half of b, both signs.
+  std::uint64_t x = 0x2545F4914F6CDD1Dull;
+  auto next = [&x]() {
+    x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+    return x;
+  };
+  std::size_t checked = 0;
+  for (int i = 0; i < 8000; ++i) {
+    const std::int64_t b = i < 100 ? 1 + i : 1 + static_cast<std::int64_t>(next() % (i % 2 ? 1000 : 2000000000));
+    const std::int64_t m = static_cast<std::int64_t>(next() % 4000001) - 2000000;
+    const std::int64_t base = i % 3 == 0 ? static_cast<std::int64_t>(next() % 8000000001ull) - 4000000000 : m * b;
+    for (std::int64_t a : {base, base + b / 2, base - b / 2, base + b / 2 + 1, base - b / 2 - 1, base + (b + 1) / 2,
+                           base - (b + 1) / 2, base + 1, base - 1}) {
+      const detail::floor_quotient f = detail::floor_divmod(a, b);
+      CHECK(f.q == detail::floor_div(a, b));
+      CHECK(f.rounded(a < 0, b) == detail::div_round(a, b));
+      CHECK(f.ceil() == -detail::floor_div(-a, b));
+      CHECK(f.r >= 0);
+      CHECK(f.r < b);
+      ++checked;
+    }
+  }
+  CHECK(checked == 72000);
+}
+
 TEST_CASE("depth builder: sparse points are interpolated exactly on a linear profile") {
   // z = 1000 + 3 x / 10 (um); points every 300 um, cells every 100 um, max gap 300.
   map_store s(31, 1, 100, 100);

@@ -241,6 +241,16 @@ void check_measure_cols(sim::rng& r, Pixel max_dn) {
     CHECK(g.contrast_q8 == e.contrast_q8);
     CHECK(g.gradient_threshold_dn == e.gradient_threshold_dn);
     CHECK(m.samples() == want.samples());
+    // With a workspace of the frame's width (one pass), and one too small (the chunked pass).
+    std::vector<Pixel> ws(static_cast<std::size_t>(width) + 3, static_cast<Pixel>(7));
+    for (std::size_t size : {ws.size(), static_cast<std::size_t>(width), static_cast<std::size_t>(width) - 1}) {
+      noise_meter mw;
+      const threshold_estimate gw = measure_threshold(img, c, mw, ws.data(), size);
+      CHECK(gw.samples == e.samples);
+      CHECK(gw.noise_q8 == e.noise_q8);
+      CHECK(gw.contrast_q8 == e.contrast_q8);
+      CHECK(gw.gradient_threshold_dn == e.gradient_threshold_dn);
+    }
   }
   (void)detail::set_scan_path(detail::best_scan_path());
 }

@@ -35,6 +35,25 @@ constexpr std::int64_t floor_div(std::int64_t a, std::int64_t b) noexcept {
 constexpr std::int64_t div_round(std::int64_t a, std::int64_t b) noexcept {
   return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
 }
+/// floor(a / b) and the remainder a - floor(a / b) b in [0, b), for b > 0: one division for
+/// floor_div, div_round and the ceiling (floor + (remainder != 0)) of the same quotient.
+struct floor_quotient {
+  std::int64_t q = 0;
+  std::int64_t r = 0;
+  /// div_round(a, b) from the same quotient: halves away from zero (a >= 0: up; a < 0: down).
+  constexpr std::int64_t rounded(bool a_negative, std::int64_t b) const noexcept {
+    return q + (a_negative ? (r > b / 2 ? 1 : 0) : (r >= b - b / 2 ? 1 : 0));
+  }
+  constexpr std::int64_t ceil() const noexcept { return q + (r != 0 ? 1 : 0); }
+};
+constexpr floor_quotient floor_divmod(std::int64_t a, std::int64_t b) noexcept {
+  floor_quotient f{a / b, a % b};
+  if (f.r < 0) {
+    f.q -= 1;
+    f.r += b;
+  }
+  return f;
+}
 /// Clamps a 64-bit height to the valid int32 range (never produces depth_invalid_um).
 constexpr std::int32_t clamp_height_um(std::int64_t z) noexcept {
   return z > std::numeric_limits<std::int32_t>::max()
@@ -362,7 +381,8 @@ class depth_map_builder {
       }
       have_prev = true;
       prev_x = pts[k].x_um;
-      const std::int64_t cell = detail::div_round(pts[k].x_um - x0, dx);
+      const std::int64_t off = pts[k].x_um - x0;
+      const std::int64_t cell = detail::floor_divmod(off, dx).rounded(off < 0, dx);  // div_round(off, dx)
       if (cell < 0 || cell >= w) {
         ++stats_.points_outside_x;
         continue;
@@ -375,14 +395,16 @@ class depth_map_builder {
     // Pass 2: interpolation between consecutive kept points (same filter as pass 1).
     have_prev = false;
     profile_point_um a{};
+    std::int64_t a_floor = 0;  // floor((a.x - x0) / dx): b's of the step before
     for (std::size_t k = 0; k < n; ++k) {
       if (!usable_quiet(pts[k])) continue;
       if (have_prev && pts[k].x_um < a.x_um) continue;
       const profile_point_um b = pts[k];
+      const detail::floor_quotient bq = detail::floor_divmod(b.x_um - x0, dx);
       if (have_prev && b.x_um > a.x_um && static_cast<std::int64_t>(b.x_um) - a.x_um <= cfg_.max_gap_um) {
         // Cells whose centre lies strictly between a and b.
-        std::int64_t i_first = detail::floor_div(a.x_um - x0, dx) + 1;
-        std::int64_t i_last = -detail::floor_div(-(b.x_um - x0), dx) - 1;  // ceil - 1
+        std::int64_t i_first = a_floor + 1;
+        std::int64_t i_last = bq.ceil() - 1;
         if (i_first < 0) i_first = 0;
         if (i_last > w - 1) i_last = w - 1;
         const std::int64_t span = static_cast<std::int64_t>(b.x_um) - a.x_um;
@@ -400,6 +422,7 @@ class depth_map_builder {
         }
       }
       a = b;
+      a_floor = bq.q;
       have_prev = true;
     }
     // One sample per cell into the row accumulators; clear the profile bins. Only the cells

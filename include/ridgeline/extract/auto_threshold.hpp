@@ -13,11 +13,13 @@
 // largest step (over every position): the stripe's edge where it is present in most lines.
 //
 // Cost: a histogram increment per sampled step (1/256 of the pixels at n = 16), an
-// abs-difference-and-max pass over every n-th line (1/16 of the pixels; SSE2 / NEON along rows),
-// one pass over 192 bins per frame for the medians; integers only. 776 bytes of state.
+// abs-difference-and-max pass over every n-th line (1/16 of the pixels; SSE2 / NEON along rows;
+// along columns one vector pass over every pixel, row by row, which reads the frame as cache
+// lines), one pass over 192 bins per frame for the medians; integers only. 776 bytes of state.
 #ifndef RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 #define RIDGELINE_EXTRACT_AUTO_THRESHOLD_HPP
 
+#include <cstddef>
 #include <cstdint>
 
 #include "ridgeline/core/image_view.hpp"
@@ -330,41 +332,67 @@ class noise_meter {
   int peak_shift_ = 0;
 };
 
+namespace detail {
+// measure_threshold's columns (axis cols), `chunk` columns at a time (a multiple of n, or the
+// whole width) with top[0, chunk) for their largest steps: row by row, every column's largest
+// step by track_steps (one vector pass on the line scan's path: cheaper than a scalar stride
+// over every n-th column, and the rows are read as cache lines), the noise samples of the
+// measured columns (every n-th) on every n-th step row, then the measured columns' peaks. The
+// meter counts into histograms, so the order of the samples does not matter. The fewer the
+// chunks the better: each is a pass down the frame (the 120 scan frames of bench_chain's
+// 1280 x 256 scan replayed from memory: 38 us a frame in chunks of 256 columns, 24 us in one).
+template <typename Pixel>
+void measure_columns(image_view<Pixel> img, std::int32_t w, std::int32_t n, noise_meter& meter, Pixel* top,
+                     std::int32_t chunk) noexcept {
+  const std::int32_t width = img.width_px(), height = img.height_px();
+  const scan_path path = active_scan_path();
+  for (std::int32_t c0 = 0; c0 < width; c0 += chunk) {
+    const std::int32_t m = width - c0 < chunk ? width - c0 : chunk;
+    for (std::int32_t k = 0; k < m; ++k) top[k] = 0;
+    for (std::int32_t j = 0; j + w < height; ++j) {
+      const Pixel* lo = img.row_ptr(j) + c0;
+      const Pixel* hi = img.row_ptr(j + w) + c0;
+      track_steps(path, top, hi, lo, m);
+      if (j % n == 0)
+        for (std::int32_t k = 0; k < m; k += n) meter.add_step(noise_meter::abs_step(hi[k], lo[k]));
+    }
+    for (std::int32_t k = 0; k < m; k += n) meter.add_line_peak(top[k]);
+  }
+}
+}  // namespace detail
+
 /// Measures a whole frame with `meter` (reset first) as the streaming extractors do along
 /// cfg.axis: lines are the rows (axis rows) or the columns (axis cols); every
 /// cfg.noise_sample_step-th line is measured (noise_meter::add_line), steps w =
 /// cfg.mean_filter_width_px apart. Returns meter.estimate(cfg). Precondition: validate(cfg) == ok.
+/// Along columns it keeps the largest steps of 256 columns on the stack (256 or 512 bytes) and
+/// so passes down the frame once per 256 columns; the overload with a workspace passes once.
 template <typename Pixel>
 threshold_estimate measure_threshold(image_view<Pixel> img, const extractor_config& cfg, noise_meter& meter) noexcept {
   meter.reset(img.bit_depth());
   const std::int32_t w = cfg.mean_filter_width_px;
   const std::int32_t n = cfg.noise_sample_step;
-  const std::int32_t width = img.width_px(), height = img.height_px();
   if (cfg.axis == stripe_axis::rows) {
-    for (std::int32_t y = 0; y < height; y += n) meter.add_line(img.row_ptr(y), width, y, w, n);
-  } else if (height > w) {
-    // Row by row over a chunk of columns at a time: the largest step of every column of the
-    // chunk (detail::track_steps, one vector pass on the line scan's path: cheaper than a scalar
-    // stride over every n-th column, and it reads the rows as cache lines), then the measured
-    // columns' (every n-th) peaks; the noise samples of the measured columns on every n-th step
-    // row. The meter counts into histograms, so the order of the samples does not matter.
-    constexpr std::int32_t chunk_px = 256;  // 256 or 512 bytes of stack
-    const std::int32_t chunk = n <= chunk_px ? chunk_px / n * n : n;  // a multiple of n
-    Pixel top[chunk_px > max_noise_sample_step ? chunk_px : max_noise_sample_step];
-    const detail::scan_path path = detail::active_scan_path();
-    for (std::int32_t c0 = 0; c0 < width; c0 += chunk) {
-      const std::int32_t m = width - c0 < chunk ? width - c0 : chunk;
-      for (std::int32_t k = 0; k < m; ++k) top[k] = 0;
-      for (std::int32_t j = 0; j + w < height; ++j) {
-        const Pixel* lo = img.row_ptr(j) + c0;
-        const Pixel* hi = img.row_ptr(j + w) + c0;
-        detail::track_steps(path, top, hi, lo, m);
-        if (j % n == 0)
-          for (std::int32_t k = 0; k < m; k += n) meter.add_step(noise_meter::abs_step(hi[k], lo[k]));
-      }
-      for (std::int32_t k = 0; k < m; k += n) meter.add_line_peak(top[k]);
-    }
+    for (std::int32_t y = 0; y < img.height_px(); y += n) meter.add_line(img.row_ptr(y), img.width_px(), y, w, n);
+  } else if (img.height_px() > w) {
+    constexpr std::int32_t chunk_px = 256;  // >= max_noise_sample_step
+    Pixel top[chunk_px];
+    detail::measure_columns(img, w, n, meter, top, chunk_px / n * n);
   }
+  return meter.estimate(cfg);
+}
+
+/// The same with the caller's workspace for the largest steps along columns: with
+/// workspace_px >= the frame's width one pass down the frame (the chunked pass otherwise). Rows
+/// need none. The same estimate as without.
+template <typename Pixel>
+threshold_estimate measure_threshold(image_view<Pixel> img, const extractor_config& cfg, noise_meter& meter,
+                                     Pixel* workspace, std::size_t workspace_px) noexcept {
+  if (cfg.axis == stripe_axis::rows || workspace == nullptr || workspace_px < static_cast<std::size_t>(img.width_px()))
+    return measure_threshold(img, cfg, meter);
+  meter.reset(img.bit_depth());
+  if (img.height_px() > cfg.mean_filter_width_px)
+    detail::measure_columns(img, cfg.mean_filter_width_px, cfg.noise_sample_step, meter, workspace, img.width_px());
   return meter.estimate(cfg);
 }
 

@@ -464,7 +464,8 @@ class frame_extractor {
     status b = status::ok;
     if (cfg.k_mode == threshold_mode::automatic) {
       // The whole frame is here: it is measured first and extracted with its own K.
-      measured_ = measure_threshold(img, cfg, meter_);
+      // The column buffer is free until the columns are gathered: the measurement's workspace.
+      measured_ = measure_threshold(img, cfg, meter_, columns_, sizeof columns_ / sizeof columns_[0]);
       b = lines_.begin(line_size, img.bit_depth(),
                        measured_.valid() ? measured_.gradient_threshold_dn : cfg.gradient_threshold_dn);
     } else {

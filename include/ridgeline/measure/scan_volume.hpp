@@ -347,7 +347,7 @@ class scan_volume {
     const extractor_config& c = cfg_.extraction;
     status b = status::ok;
     if (c.k_mode == threshold_mode::automatic) {
-      const threshold_estimate m = measure_threshold(frame, c, meter_);
+      const threshold_estimate m = measure_threshold(frame, c, meter_, peaks_, static_cast<std::size_t>(stream_lines));
       b = stream_.begin(frame.width_px(), frame.bit_depth(), m.valid() ? m.gradient_threshold_dn : c.gradient_threshold_dn);
     } else {
       b = stream_.begin(frame.width_px(), frame.bit_depth());
@@ -376,6 +376,7 @@ class scan_volume {
   frame_extractor<Pixel, MaxLineLength, 8> frames_{};
   column_stream_extractor<Pixel, stream_lines, 8> stream_{};
   noise_meter meter_{};
+  Pixel peaks_[stream_lines] = {};  // the automatic threshold's workspace (measure_threshold)
   bool stream_on_ = false;
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
