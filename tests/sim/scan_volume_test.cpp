@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "ridgeline/extract/column_stream.hpp"
 #include "ridgeline/measure/scan_volume.hpp"
 #include "ridgeline/sim/scan_match.hpp"
 #include "ridgeline/sim/scan_part.hpp"
@@ -321,16 +322,17 @@ TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame
   std::vector<profile_point_um> want(static_cast<std::size_t>(w));
   std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(w));
   auto ws = std::make_unique<sim::scan_workspace>();
+  auto stream = std::make_unique<column_stream_extractor<std::uint8_t, 640, 8>>();
   std::uint64_t rng = 0x9E3779B97F4A7C15ull;
   auto next = [&rng](std::uint32_t n) {
     rng ^= rng << 13, rng ^= rng >> 7, rng ^= rng << 17;
     return static_cast<std::int32_t>(rng % n);
   };
-  std::size_t compared = 0, mapped = 0, streamed = 0;
+  std::size_t compared = 0, mapped = 0, streamed = 0, estimates = 0;
   for (int trial = 0; trial < 24; ++trial) {
     scan_volume_config cfg;
     cfg.extraction.axis = stripe_axis::cols;
-    if (trial % 3 == 1) cfg.extraction.k_mode = threshold_mode::automatic;
+    if (trial % 3 != 0) cfg.extraction.k_mode = threshold_mode::automatic;
     if (trial >= 8) {  // random settings; some the stream's 32-row ring cannot hold
       cfg.extraction.mean_filter_width_px = 1 + 2 * next(5);
       cfg.extraction.gradient_threshold_dn = 2 + next(20);
@@ -338,25 +340,8 @@ TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame
       cfg.extraction.centre = static_cast<centre_estimator>(next(3));
       cfg.extraction.policy = static_cast<spot_policy>(next(4));
     }
-    const mutable_image_view<std::uint8_t> v{px.data(), w, h, w, 8};
-    if (trial < 12) {  // the head's frames: a bead or a ring on the platform, noise per trial
-      const sim::scan_part part = trial % 2 == 0 ? sim::make_straight_bead_part() : sim::make_annular_bead_part();
-      sim::scan_setup setup = sim::default_scan_setup(part, 0.2, scene);
-      setup.seed = static_cast<std::uint64_t>(trial) + 1;
-      REQUIRE(sim::render_scan_frame(setup, part, next(setup.frame_count), v, truth.data(), truth.size(), *ws) ==
-              status::ok);
-    } else {  // blobs of random size and level on noise, some saturated
-      for (std::uint8_t& p : px) p = static_cast<std::uint8_t>(next(24));
-      for (int b = 0; b < 400; ++b) {
-        const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
-        const std::int32_t r = 1 + next(6), level = 40 + next(216);
-        for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
-          for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
-            px[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
-                static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
-      }
-    }
-    // Fresh extractors: centre_estimator::two's width carries over from frame to frame in each.
+    // Fresh extractors: centre_estimator::two's width carries over from frame to frame in
+    // each; three frames per trial (with the blobs, the noise and so the automatic K change).
     auto chain = std::make_unique<chain_type>();
     auto frames = std::make_unique<frame_extractor<std::uint8_t, 960, 8>>();
     REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
@@ -368,25 +353,62 @@ TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame
     CHECK(chain->by_column_stream() == (e.max_region_width_px + e.mean_filter_width_px / 2 + 3 <= 32 &&
                                         e.max_region_width_px + e.mean_filter_width_px / 2 + 2 + two_m <= 32));
     streamed += chain->by_column_stream();
-    const image_view<std::uint8_t> img{px.data(), w, h, w, 8};
-    REQUIRE(chain->extract_profile(img) == status::ok);
-    REQUIRE(frames->extract(img, pts.data(), pts.size()) == status::ok);
-    std::size_t count = 0;
-    calib::profile_mapping_stats ms;
-    REQUIRE(calib::map_profile_um(cal, pts.data(), pts.size(), stripe_axis::cols, want.data(), want.size(), count, ms) ==
-            status::ok);
-    INFO("trial " << trial);
-    REQUIRE(chain->last_profile_count() == count);
-    bool same = true;
-    for (std::size_t i = 0; i < count; ++i)
-      same = same && chain->last_profile()[i].x_um == want[i].x_um && chain->last_profile()[i].z_um == want[i].z_um;
-    CHECK(same);
-    ++compared;
-    mapped += count;
+    const sim::scan_part part = trial % 2 == 0 ? sim::make_straight_bead_part() : sim::make_annular_bead_part();
+    sim::scan_setup setup = sim::default_scan_setup(part, 0.2, scene);
+    setup.seed = static_cast<std::uint64_t>(trial) + 1;
+    const std::int32_t first = next(static_cast<std::uint32_t>(setup.frame_count - 3));
+    const std::int32_t noise_dn = 4 + next(40);
+    for (std::int32_t f = 0; f < 3; ++f) {
+      const mutable_image_view<std::uint8_t> v{px.data(), w, h, w, 8};
+      if (trial < 12) {  // the head's frames: a bead or a ring on the platform, noise per trial
+        REQUIRE(sim::render_scan_frame(setup, part, first + f, v, truth.data(), truth.size(), *ws) == status::ok);
+      } else {  // blobs of random size and level on noise, some saturated, the noise per frame
+        const std::int32_t noise = f == 0 ? noise_dn : 4 + next(40);
+        for (std::uint8_t& p : px) p = static_cast<std::uint8_t>(next(static_cast<std::uint32_t>(noise)));
+        for (int b = 0; b < 400; ++b) {
+          const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
+          const std::int32_t r = 1 + next(6), level = 40 + next(216);
+          for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
+            for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
+              px[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+                  static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
+        }
+      }
+      const image_view<std::uint8_t> img{px.data(), w, h, w, 8};
+      REQUIRE(chain->extract_profile(img) == status::ok);
+      REQUIRE(frames->extract(img, pts.data(), pts.size()) == status::ok);
+      std::size_t count = 0;
+      calib::profile_mapping_stats ms;
+      REQUIRE(calib::map_profile_um(cal, pts.data(), pts.size(), stripe_axis::cols, want.data(), want.size(), count, ms) ==
+              status::ok);
+      INFO("trial " << trial << " frame " << f);
+      REQUIRE(chain->last_profile_count() == count);
+      bool same = true;
+      for (std::size_t i = 0; i < count; ++i)
+        same = same && chain->last_profile()[i].x_um == want[i].x_um && chain->last_profile()[i].z_um == want[i].z_um;
+      CHECK(same);
+      ++compared;
+      mapped += count;
+      // The stream's own automatic measurement as the rows arrive (the K of its next frame) is
+      // measure_threshold's of the frame.
+      if (e.k_mode == threshold_mode::automatic && stream->configure(e) == status::ok) {
+        REQUIRE(stream->begin(w, 8) == status::ok);
+        for (std::int32_t y = 0; y < h; ++y) REQUIRE(stream->push_row(img.row(y)) == status::ok);
+        REQUIRE(stream->finish([](std::int32_t, const stripe_point&) {}) == status::ok);
+        noise_meter meter;
+        const threshold_estimate a = stream->measured_threshold(), b = measure_threshold(img, e, meter);
+        CHECK(a.samples == b.samples);
+        CHECK(a.noise_q8 == b.noise_q8);
+        CHECK(a.contrast_q8 == b.contrast_q8);
+        CHECK(a.gradient_threshold_dn == b.gradient_threshold_dn);
+        ++estimates;
+      }
+    }
   }
-  CHECK(compared == 24);
+  CHECK(compared == 72);
   CHECK(streamed >= 16);
-  CHECK(mapped > 12 * 500);  // the scan frames' profiles are nearly whole
+  CHECK(mapped > 36 * 500);  // the scan frames' profiles are nearly whole
+  CHECK(estimates >= 20);
 }
 
 }  // namespace ridgeline_test_scan_volume
