@@ -17,8 +17,8 @@
 // Memory: 8 bytes per node, nodes_per_line x lines, nodes_per_line = ((length - 1) >> shift) + 4
 // (the line's nodes plus one before its start and two past its end, so that the cubic has its
 // four nodes up to the image border). Pitch 1 px along columns: 640 x 480: 2.47 MB; 1280 x 256:
-// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain): about 11 ns a point, 7x less than the
-// double path.
+// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain): about 8 ns a point (10.4 us for 1280 points, 13.2
+// before the weights at 1 px came from a table), 9x less than the double path.
 //
 // Compared with calib/fixed_lut.hpp (a coarse 2-D grid with bilinear blends, 39.5 KB at 8 px
 // cells and up to 39 um off in the measuring range): the ray table is for heads with memory,
@@ -42,6 +42,47 @@
 
 namespace ridgeline {
 namespace calib {
+
+namespace detail {
+/// v / 2^k rounded to nearest, halves away from zero, without shifting negative numbers.
+constexpr std::int64_t round_shift(std::int64_t v, std::int32_t k) noexcept {
+  if (k <= 0) return v * (std::int64_t{1} << -k);
+  const std::int64_t half = std::int64_t{1} << (k - 1);
+  return v >= 0 ? (v + half) >> k : -((-v + half) >> k);
+}
+/// a / b rounded to nearest, halves away from zero, for b > 0.
+constexpr std::int64_t div_round(std::int64_t a, std::int64_t b) noexcept {
+  return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+
+/// The cubic's Lagrange weights of the nodes at -1, 0, 2 for the position t / S, S = 2^s, in
+/// 2^-24 (the node at 1 takes 1 minus their sum, so that the four sum to 1 exactly):
+/// w-1 = -t (t - S)(t - 2S) / 6S^3, w0 = (t + S)(t - S)(t - 2S) / 2S^3,
+/// w2 = (t + S) t (t - S) / 6S^3; each within +-2^24.
+struct cubic_weights {
+  std::int32_t wm = 0, w0 = 0, w2 = 0;
+};
+constexpr cubic_weights cubic_weights_at(std::int64_t t, std::int32_t s) noexcept {
+  const std::int64_t S = std::int64_t{1} << s;
+  const std::int32_t down = 3 * s - 24;
+  cubic_weights w;
+  w.wm = static_cast<std::int32_t>(div_round(round_shift(-t * (t - S) * (t - 2 * S), down), 6));
+  w.w0 = static_cast<std::int32_t>(div_round(round_shift((t + S) * (t - S) * (t - 2 * S), down), 2));
+  w.w2 = static_cast<std::int32_t>(div_round(round_shift((t + S) * t * (t - S), down), 6));
+  return w;
+}
+struct cubic_weight_table {
+  cubic_weights w[256];
+};
+constexpr cubic_weight_table make_cubic_weights_1px() noexcept {
+  cubic_weight_table table{};
+  for (std::int32_t t = 0; t < 256; ++t) table.w[t] = cubic_weights_at(t, 8);
+  return table;
+}
+/// cubic_weights_at(t, 8), t = 0 .. 255: the weights at the pitch of 1 px (the head's), 3 KB of
+/// constants instead of 4 multiplications and 3 divisions per point.
+inline constexpr cubic_weight_table cubic_weights_1px = make_cubic_weights_1px();
+}  // namespace detail
 
 /// A view of a ray table in caller storage. Line l (0 <= l < lines(): columns for axis cols,
 /// rows for axis rows) has nodes_per_line nodes; node k (k = -1 .. nodes_per_line - 2) lies at
@@ -117,14 +158,10 @@ struct ray_table {
       z_um = static_cast<std::int32_t>(round_shift(n[1] * ((std::int64_t{1} << s) - t) + n[3] * t, s + node_frac_bits));
       return status::ok;
     }
-    // Lagrange weights of the nodes at -1, 0, 1, 2 for the position t / S, S = 2^s, in 2^-24:
-    // w-1 = -t (t - S)(t - 2S) / 6S^3, w0 = (t + S)(t - S)(t - 2S) / 2S^3,
-    // w2 = (t + S) t (t - S) / 6S^3, w1 = 1 - the others (so that they sum to 1 exactly).
-    const std::int64_t S = std::int64_t{1} << s;
-    const std::int32_t down = 3 * s - 24;
-    const std::int64_t wm = div_round(round_shift(-t * (t - S) * (t - 2 * S), down), 6);
-    const std::int64_t w0 = div_round(round_shift((t + S) * (t - S) * (t - 2 * S), down), 2);
-    const std::int64_t w2 = div_round(round_shift((t + S) * t * (t - S), down), 6);
+    // The cubic's weights (cubic_weights); at the pitch of 1 px (s = 8, the head's) read from a
+    // table of the 256 positions made by the same function at compile time.
+    const detail::cubic_weights cw = s == 8 ? detail::cubic_weights_1px.w[t] : detail::cubic_weights_at(t, s);
+    const std::int64_t wm = cw.wm, w0 = cw.w0, w2 = cw.w2;
     const std::int64_t w1 = (std::int64_t{1} << 24) - wm - w0 - w2;
     x_um = static_cast<std::int32_t>(
         round_shift(wm * n[-2] + w0 * n[0] + w1 * n[2] + w2 * n[4], 24 + node_frac_bits));
@@ -139,15 +176,9 @@ struct ray_table {
   }
 
   /// v / 2^k rounded to nearest, halves away from zero, without shifting negative numbers.
-  static constexpr std::int64_t round_shift(std::int64_t v, std::int32_t k) noexcept {
-    if (k <= 0) return v * (std::int64_t{1} << -k);
-    const std::int64_t half = std::int64_t{1} << (k - 1);
-    return v >= 0 ? (v + half) >> k : -((-v + half) >> k);
-  }
+  static constexpr std::int64_t round_shift(std::int64_t v, std::int32_t k) noexcept { return detail::round_shift(v, k); }
   /// a / b rounded to nearest, halves away from zero, for b > 0.
-  static constexpr std::int64_t div_round(std::int64_t a, std::int64_t b) noexcept {
-    return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
-  }
+  static constexpr std::int64_t div_round(std::int64_t a, std::int64_t b) noexcept { return detail::div_round(a, b); }
 };
 
 /// What happened to the points of one profile mapped through a ray table: lines == mapped +
