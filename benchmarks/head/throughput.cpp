@@ -147,8 +147,10 @@ run_result run(const run_case& rc) {
   out.cpu_us_per_profile = static_cast<double>(cpu1 - cpu0) * 1e-3 / static_cast<double>(out.profiles);
   const double frames = static_cast<double>(std::max<std::uint64_t>(k.frames, 1));
   out.render_ms_per_frame = static_cast<double>(k.render_ns) * 1e-6 / frames;
-  out.chain_us_per_frame = static_cast<double>(k.chain_ns) * 1e-3 / frames;
-  out.send_us_per_frame = static_cast<double>(k.send_ns) * 1e-3 / frames;
+  // Per frame the processing took (a frame dropped at the full queue never reached the chain).
+  const double processed = static_cast<double>(std::max<std::uint64_t>(k.frames_processed + k.frames_failed, 1));
+  out.chain_us_per_frame = static_cast<double>(k.chain_ns) * 1e-3 / processed;
+  out.send_us_per_frame = static_cast<double>(k.send_ns) * 1e-3 / processed;
   const std::uint64_t analysed = k.scans_measured + k.scans_unmeasured - k.scans_analysis_busy;
   out.finish_ms_per_scan = analysed ? static_cast<double>(k.finish_ns) * 1e-6 / static_cast<double>(analysed) : 0.0;
   out.ok = true;
@@ -207,7 +209,11 @@ receive_result run_receive(std::uint32_t period_us, std::int64_t scans, std::int
   }
   (void)std::system((std::string("rm -rf ") + dir).c_str());
   out.link_dropped = 0;
-  out.profiles_per_s = static_cast<double>(out.k.profiles_sent) / (static_cast<double>(t1 - t0) * 1e-9);
+  // From the first profile sent to the last: the head's run also holds receive's start (a
+  // process, its connection and command) and the last scan's analysis, which are no rate.
+  const std::int64_t span_ns = out.k.last_profile_ns - out.k.first_profile_ns;
+  out.profiles_per_s = span_ns > 0 ? static_cast<double>(out.k.profiles_sent - 1) / (static_cast<double>(span_ns) * 1e-9)
+                                   : static_cast<double>(out.k.profiles_sent) / (static_cast<double>(t1 - t0) * 1e-9);
   out.ok = rc == 0 && out.profiles_saved > 0;
   return out;
 }
@@ -291,7 +297,7 @@ int main(int argc, char** argv) {
   if (quick) goto json_out;  // CTest: the in-process cases only
   {
   // receive saves the first 3 scans that end (a scan whose every frame was lost never does).
-  const receive_result rr = run_receive(200, 10, 3);
+  const receive_result rr = run_receive(200, 30, 3);
   if (!rr.ok) {
     std::fprintf(stderr, "bench_head: the run through ridgeline receive failed\n");
     return 1;

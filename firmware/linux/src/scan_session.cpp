@@ -512,6 +512,9 @@ result<frame_outcome> scan_session::push_frame(const head_frame& frame, const fr
   if (enc) {
     (void)sink_->send_frame(s.tx.data(), *enc);
     ++counters.profiles_sent;
+    const std::int64_t sent_ns = monotonic_now_ns();
+    if (counters.first_profile_ns == 0) counters.first_profile_ns = sent_ns;
+    counters.last_profile_ns = sent_ns;
     counters.profile_bytes += *enc;
     if (web_ != nullptr) web_->publish_profile(h, s.sent.data(), n, counters);
   }

@@ -181,6 +181,8 @@ struct head_counters {
   time_ns send_ns;             ///< encode and queue to the sinks
   time_ns finish_ns;           ///< per-scan analysis (plane, segmentation, volumes), on its thread
   time_ns analysis_wait_ns;    ///< the processing's waits for the analysis (analysis-wait-frames)
+  time_ns first_profile_ns;    ///< monotonic time the first profile was sent (0: none yet)
+  time_ns last_profile_ns;     ///< monotonic time the latest profile was sent
 };
 
 class head {
