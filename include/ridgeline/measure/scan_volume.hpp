@@ -311,6 +311,9 @@ class scan_volume {
   std::size_t last_profile_count() const noexcept { return last_count_; }
 
   const scan_volume_stats& stats() const noexcept { return stats_; }
+  /// Whether the scan begun last extracts through the column stream (axis cols, no reflection
+  /// correction, regions the stream's ring holds: file comment) rather than frame_extractor.
+  bool by_column_stream() const noexcept { return stream_on_; }
   /// The configuration of the scan begun last, with leading_end and an automatic reflection
   /// side resolved (begin()).
   const scan_volume_config& config() const noexcept { return cfg_; }
@@ -344,7 +347,7 @@ class scan_volume {
     const extractor_config& c = cfg_.extraction;
     status b = status::ok;
     if (c.k_mode == threshold_mode::automatic) {
-      const threshold_estimate m = measure_threshold(frame, c, meter_);
+      const threshold_estimate m = measure_threshold(frame, c, meter_, peaks_, static_cast<std::size_t>(stream_lines));
       b = stream_.begin(frame.width_px(), frame.bit_depth(), m.valid() ? m.gradient_threshold_dn : c.gradient_threshold_dn);
     } else {
       b = stream_.begin(frame.width_px(), frame.bit_depth());
@@ -373,6 +376,7 @@ class scan_volume {
   frame_extractor<Pixel, MaxLineLength, 8> frames_{};
   column_stream_extractor<Pixel, stream_lines, 8> stream_{};
   noise_meter meter_{};
+  Pixel peaks_[stream_lines] = {};  // the automatic threshold's workspace (measure_threshold)
   bool stream_on_ = false;
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
