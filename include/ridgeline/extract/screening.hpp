@@ -190,9 +190,8 @@ class run_screen {
   void emit_one(Sink& sink) noexcept {
     const slot& s = at(next_out_);
     RIDGELINE_ASSERT(s.state != mark::pending);
-    const std::int32_t line = next_out_++;
-    if (s.state == mark::kept) sink(line, s.point);  // the slot's point itself, not a copy
-    else sink(line, stripe_point{});
+    sink(next_out_, s.state == mark::kept ? s.point : stripe_point{});
+    ++next_out_;
   }
 
   slot ring_[ring_lines];
