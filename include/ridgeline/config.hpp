@@ -54,6 +54,22 @@
 #error "RIDGELINE_ENABLE_CENTRE_FIT must be 0 or 1."
 #endif
 
+/// RIDGELINE_CRC32_SLICES: how many 256-entry tables the CRC-32 (core/crc32.hpp) uses for runs
+/// of bytes: 1 (one byte per step, 1 KiB of tables), 4, 8 or 16 (slice-by-N: N bytes per step,
+/// N KiB of tables, several times faster on a host). Every choice gives the same CRC. Default 8,
+/// except 1 on an M-profile Arm (Cortex-M), where the tables would cost 7-15 KiB of flash.
+#ifndef RIDGELINE_CRC32_SLICES
+#if defined(__ARM_ARCH_PROFILE) && __ARM_ARCH_PROFILE == 'M'
+#define RIDGELINE_CRC32_SLICES 1
+#else
+#define RIDGELINE_CRC32_SLICES 8
+#endif
+#endif
+#if RIDGELINE_CRC32_SLICES != 1 && RIDGELINE_CRC32_SLICES != 4 && RIDGELINE_CRC32_SLICES != 8 && \
+    RIDGELINE_CRC32_SLICES != 16
+#error "RIDGELINE_CRC32_SLICES must be 1, 4, 8 or 16."
+#endif
+
 namespace ridgeline {
 
 /// Signature of the handler called when a precondition fails (programmer error, not bad input).

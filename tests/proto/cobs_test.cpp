@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <random>
@@ -136,6 +137,72 @@ TEST_CASE("cobs: random data round trips and matches the reference encoder") {
     CHECK(*d == size);
     CHECK(dec == in);
   }
+}
+
+}  // namespace ridgeline_test_cobs
+
+namespace ridgeline_test_cobs {
+
+// cobs_encode and cobs_decode work a block at a time; the definitions are the per-byte writer
+// and decoder (proto_test_support.hpp). On valid encodings with long blocks and many zeros and on
+// damaged ones (a 0x00 inside, a code byte promising more than is left, bytes dropped), at every
+// capacity: the same result, the same error, the same bytes written.
+TEST_CASE("cobs: encode and decode in blocks equal the per-byte definitions, every capacity") {
+  using ridgeline_test_proto_support::per_byte_cobs_decode;
+  using ridgeline_test_proto_support::random_wire_bytes;
+  std::mt19937 rng(1619);
+  int errors_seen[4] = {0, 0, 0, 0};  // ok, bad_format, truncated, buffer_full
+  for (int trial = 0; trial < 160; ++trial) {
+    const unsigned zeros[] = {0, 1, 16, 128, 256};
+    const bytes in = random_wire_bytes(rng, trial < 10 ? static_cast<std::size_t>(trial) * 60 : rng() % 700, zeros[trial % 5]);
+    const bytes enc = reference_cobs(in);
+    // Encoding, at every capacity up to the size (each written byte as the per-byte writer's).
+    for (std::size_t cap = 0; cap <= enc.size() + 1; ++cap) {
+      if (trial % 4 != 0 && cap + 20 < enc.size() && cap % 17 != 0) continue;
+      bytes got(enc.size() + 4, 0xEE), want(enc.size() + 4, 0xEE);
+      ridgeline::proto::detail::cobs_writer w(want.data(), cap);
+      for (std::uint8_t b : in) w.put_u8(b);
+      w.finish(false);
+      const result<std::size_t> g = cobs_encode(in.data(), in.size(), got.data(), cap);
+      REQUIRE(g.has_value() == !w.overflow());
+      if (g) CHECK(*g == enc.size());
+      else CHECK(g.error() == status::buffer_full);
+      if (got != want) {
+        CHECK_MESSAGE(got == want, "size " << in.size() << " capacity " << cap);
+        break;
+      }
+    }
+    // Decoding: the encoding, or a damaged copy.
+    bytes d = enc;
+    switch (trial % 5) {
+      case 1: d[rng() % d.size()] = 0; break;
+      case 2: d.resize(d.size() - rng() % (d.size() / 3 + 1)); break;
+      case 3: d.erase(d.begin() + static_cast<std::ptrdiff_t>(rng() % d.size())); break;
+      case 4: d[rng() % d.size()] = static_cast<std::uint8_t>(1 + rng() % 255); break;
+      default: break;
+    }
+    for (std::size_t cap = 0; cap <= in.size() + 2; ++cap) {
+      if (trial % 3 != 0 && cap + 20 < in.size() && cap % 13 != 0) continue;
+      bytes got(in.size() + 4, 0xEE), want(in.size() + 4, 0xEE);
+      const result<std::size_t> g = cobs_decode(d.data(), d.size(), got.data(), cap);
+      const result<std::size_t> r = per_byte_cobs_decode(d.data(), d.size(), want.data(), cap);
+      REQUIRE(g.has_value() == r.has_value());
+      if (g) {
+        CHECK(*g == *r);
+        ++errors_seen[0];
+        CHECK(bytes(got.begin(), got.begin() + static_cast<std::ptrdiff_t>(*g)) ==
+              bytes(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(*r)));
+      } else {
+        CHECK(g.error() == r.error());
+        ++errors_seen[g.error() == status::bad_format ? 1 : g.error() == status::truncated ? 2 : 3];
+      }
+      // Nothing at or beyond capacity.
+      bool untouched = true;
+      for (std::size_t k = cap; k < got.size(); ++k) untouched = untouched && got[k] == 0xEE;
+      CHECK(untouched);
+    }
+  }
+  for (int k = 0; k < 4; ++k) CHECK(errors_seen[k] > 10);
 }
 
 }  // namespace ridgeline_test_cobs

@@ -3,12 +3,14 @@
 // the scan-end's rules is the sensor's map, cell for cell, under both placement rules.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <random>
 #include <vector>
 
+#include "proto_test_support.hpp"
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/proto/frame_decoder.hpp"
 #include "ridgeline/proto/profile_encoder.hpp"
@@ -136,6 +138,146 @@ TEST_CASE("encode_profile_um: no valid point, empty profile, and its errors") {
   CHECK(encode_profile_um<profile_point_um>(profile_header{}, nullptr, 2, depth_invalid_um, scratch, 2, out,
                                             sizeof out)
             .error() == status::invalid_argument);
+}
+
+// encode_profile_um (spans in 32 bits, unit scales without divisions, the frame in runs)
+// against its definition: the scales of choose_count_scale over the valid points, each count by
+// to_counts, the payload field by field, the frame by the per-byte writer; `sent` from the
+// counts. Profiles of 0..4096 points: unit and coarser scales, invalid points, values whose
+// counts hold many 0x00 bytes or none; every capacity for some.
+TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte writer") {
+  namespace sup = ridgeline_test_proto_support;
+  std::mt19937 rng(1617);
+  int sweeps = 0;
+  for (int trial = 0; trial < 48; ++trial) {
+    const bool sweep = trial % 8 == 5;  // every capacity, on profiles of up to 400 points
+    const std::size_t count = trial < 4 ? static_cast<std::size_t>(trial) * 1365 : rng() % (sweep ? 401 : 4097);
+    const int kind = trial % 6;
+    const std::int32_t span = kind == 4 ? 900000 : (kind == 5 ? 65530 : 20000);
+    const std::int32_t base = static_cast<std::int32_t>(rng() % 200000) - 100000;
+    std::vector<profile_point_um> in(count);
+    for (std::size_t i = 0; i < count; ++i) {
+      auto& q = in[i];
+      q.x_um = base + static_cast<std::int32_t>(rng() % static_cast<std::uint32_t>(span + 1));
+      q.z_um = base / 2 + static_cast<std::int32_t>(rng() % static_cast<std::uint32_t>(span + 1));
+      if (kind == 1) {  // counts with 0x00 bytes: values on multiples of 256 from the middle
+        q.x_um = base + span / 2 + 256 * (static_cast<std::int32_t>(rng() % 60) - 30);
+        q.z_um = base / 2 + span / 2 + static_cast<std::int32_t>(rng() % 4) * 256;
+      }
+      if (kind == 2 && i > 0) q.z_um = in[i - 1].z_um;  // flat: repeated counts
+      if (kind == 3 ? rng() % 3 == 0 : rng() % 50 == 0) q.z_um = depth_invalid_um;
+    }
+    if (kind == 5 && count > 2) {  // the span's ends exactly
+      in[0] = {base, base / 2};
+      in[1] = {base + span, base / 2 + span};
+    }
+    // The definition.
+    std::int64_t zlo = INT64_MAX, zhi = INT64_MIN, xlo = INT64_MAX, xhi = INT64_MIN;
+    for (const auto& q : in) {
+      if (q.z_um == depth_invalid_um) continue;
+      zlo = std::min<std::int64_t>(zlo, q.z_um);
+      zhi = std::max<std::int64_t>(zhi, q.z_um);
+      xlo = std::min<std::int64_t>(xlo, q.x_um);
+      xhi = std::max<std::int64_t>(xhi, q.x_um);
+    }
+    const count_scale zs = choose_count_scale(zlo, zhi), xs = choose_count_scale(xlo, xhi);
+    profile_header h;
+    h.sequence = static_cast<std::uint32_t>(trial);
+    h.timestamp_ns = 123456789u * static_cast<std::uint64_t>(trial);
+    h.encoder_count = trial - 20;
+    h.exposure_us = 250;
+    h.flags = static_cast<std::uint16_t>(profile_flags::x_present | (trial % 7 == 0 ? profile_flags::saturated : 0));
+    h.z_scale_nm = static_cast<std::uint32_t>(zs.scale_um * 1000);
+    h.z_offset_nm = static_cast<std::int32_t>(zs.offset_um * 1000);
+    h.x_scale_nm = static_cast<std::uint32_t>(xs.scale_um * 1000);
+    h.x_offset_nm = static_cast<std::int32_t>(xs.offset_um * 1000);
+    h.point_count = static_cast<std::uint16_t>(count);
+    std::vector<profile_point> counts(count);
+    std::vector<profile_point_um> want_sent(count);
+    for (std::size_t i = 0; i < count; ++i) {
+      const bool valid = in[i].z_um != depth_invalid_um;
+      counts[i] = valid ? profile_point{to_counts(in[i].z_um, zs), to_counts(in[i].x_um, xs)} : profile_point{};
+      want_sent[i].x_um = static_cast<std::int32_t>(xs.offset_um + counts[i].x_counts * xs.scale_um);
+      want_sent[i].z_um = valid ? static_cast<std::int32_t>(zs.offset_um + counts[i].z_counts * zs.scale_um) : depth_invalid_um;
+    }
+    const bytes raw = sup::raw_frame(0x01, sup::reference_profile_payload(h, counts));
+    const std::size_t max = max_encoded_frame_bytes(profile_payload_bytes(count, true));
+    bytes want(max + 4, 0x3C), got(max + 4, 0x3C);
+    const result<std::size_t> w = sup::per_byte_encode(raw, want.data(), max);
+    REQUIRE(w.has_value());
+    CHECK(bytes(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(*w)) == sup::wire(raw));
+    std::vector<profile_point> scratch(count + 1);
+    std::vector<profile_point_um> sent(count);
+    h.flags = static_cast<std::uint16_t>(h.flags & ~profile_flags::x_present);  // set by the encoder
+    const result<std::size_t> g = encode_profile_um(h, in.data(), count, depth_invalid_um, scratch.data(),
+                                                    scratch.size(), got.data(), max, sent.data());
+    REQUIRE(g.has_value());
+    CHECK(*g == *w);
+    CHECK(got == want);
+    bool same_sent = true;
+    for (std::size_t i = 0; i < count; ++i)
+      same_sent = same_sent && sent[i].x_um == want_sent[i].x_um && sent[i].z_um == want_sent[i].z_um;
+    CHECK(same_sent);
+    // sent may be the points themselves.
+    std::vector<profile_point_um> in_place = in;
+    REQUIRE(encode_profile_um(h, in_place.data(), count, depth_invalid_um, scratch.data(), scratch.size(), got.data(),
+                              max, in_place.data())
+                .has_value());
+    same_sent = true;
+    for (std::size_t i = 0; i < count; ++i)
+      same_sent = same_sent && in_place[i].x_um == want_sent[i].x_um && in_place[i].z_um == want_sent[i].z_um;
+    CHECK(same_sent);
+    if (!sweep) continue;
+    ++sweeps;
+    for (std::size_t cap = 0; cap < *w; ++cap) {
+      std::fill(want.begin(), want.end(), 0x3C);
+      std::fill(got.begin(), got.end(), 0x3C);
+      CHECK(sup::per_byte_encode(raw, want.data(), cap).error() == status::buffer_full);
+      const result<std::size_t> gc = encode_profile_um(h, in.data(), count, depth_invalid_um, scratch.data(),
+                                                       scratch.size(), got.data(), cap);
+      REQUIRE(!gc.has_value());
+      CHECK(gc.error() == status::buffer_full);
+      if (got != want) {
+        CHECK_MESSAGE(got == want, "points " << count << " capacity " << cap);
+        break;
+      }
+    }
+  }
+  CHECK(sweeps == 6);
+}
+
+// The encoder's division by multiplication (detail::count_divider) is to_counts for every value
+// of 32 bits at every scale and offset a header holds (fits_header), the halves and the clamp
+// included.
+TEST_CASE("count_divider: exactly to_counts at every scale a header holds") {
+  std::mt19937_64 rng(1620);
+  std::size_t differ = 0, checked = 0;
+  const std::int64_t fixed_scales[] = {1, 2, 3, 7, 256, 1000, 4095, 65536, 999999, 4294966, 4294967};
+  for (int trial = 0; trial < 400; ++trial) {
+    count_scale s;
+    s.scale_um = trial < 11 ? fixed_scales[trial] : 1 + static_cast<std::int64_t>(rng() % (trial % 2 ? 4294967u : 300u));
+    s.offset_um = trial % 5 == 0 ? (trial % 10 == 0 ? 2147483 : -2147483) : static_cast<std::int64_t>(rng() % 4294967u) - 2147483;
+    REQUIRE(proto::detail::fits_header(s));
+    const proto::detail::count_divider divide(s);
+    for (int k = 0; k < 300; ++k) {
+      std::int64_t v = 0;
+      switch (k % 4) {
+        case 0: v = static_cast<std::int32_t>(static_cast<std::uint32_t>(rng())); break;  // any int32
+        case 1: {  // at a half: offset + (q + 1/2) scale, and one either side
+          const std::int64_t q = static_cast<std::int64_t>(rng() % 70000) - 35000;
+          v = s.offset_um + q * s.scale_um + s.scale_um / 2 + static_cast<std::int64_t>(rng() % 3) - 1;
+          break;
+        }
+        case 2: v = k % 8 == 2 ? INT32_MIN : INT32_MAX; break;
+        default: v = s.offset_um + static_cast<std::int64_t>(rng() % 2001) - 1000; break;
+      }
+      if (v < INT32_MIN || v > INT32_MAX) continue;
+      ++checked;
+      differ += divide(static_cast<std::int32_t>(v)) == to_counts(v, s) ? 0 : 1;
+    }
+  }
+  CHECK(checked > 100000);
+  CHECK(differ == 0);
 }
 
 TEST_CASE("choose_count_scale and to_counts") {

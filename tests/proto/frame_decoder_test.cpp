@@ -1,7 +1,9 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -289,6 +291,102 @@ TEST_CASE("decoder: a stream of frames with random corruption recovers at the ne
   CHECK(d.counters().frames_ok == expected.size());
   CHECK(expected.size() > frames / 3);
   CHECK(d.counters().rejected() > 0);
+}
+
+}  // namespace ridgeline_test_frame_decoder
+
+namespace ridgeline_test_frame_decoder {
+
+// feed() and consume() take runs (the bytes up to each 0x00, the data of a COBS block copied at
+// once); push() stays byte by byte, the definition. On streams of good frames, frames with
+// flipped bits, zeroed, dropped and inserted bytes, cut frames, garbage and frames too large for
+// the buffer, in random chunks: the same frames, errors, counters and bytes pending.
+TEST_CASE("decoder: feed and consume in runs equal push byte by byte on damaged streams") {
+  constexpr std::size_t max_frame = 700;
+  std::mt19937 rng(1618);
+  auto bytewise = std::make_unique<frame_decoder<max_frame>>();
+  auto fed = std::make_unique<frame_decoder<max_frame>>();
+  auto consumed = std::make_unique<frame_decoder<max_frame>>();
+  std::size_t total_frames = 0, total_rejected = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    bytes stream;
+    const int pieces = 1 + static_cast<int>(rng() % 12);
+    for (int k = 0; k < pieces; ++k) {
+      const unsigned zeros[] = {0, 2, 30, 128};
+      const std::size_t len = rng() % 4 == 0 ? rng() % 1000 : rng() % 300;  // some beyond the buffer
+      bytes frame(max_encoded_frame_bytes(len));
+      const bytes payload = random_wire_bytes(rng, len, zeros[rng() % 4]);
+      const result<std::size_t> n = encode_frame(rng() % 2 ? message_type::profile : message_type::reply,
+                                                 payload.data(), len, frame.data(), frame.size());
+      REQUIRE(n.has_value());
+      frame.resize(*n);
+      switch (rng() % 8) {
+        case 0: frame[rng() % frame.size()] ^= static_cast<std::uint8_t>(1u << (rng() % 8)); break;
+        case 1: frame[rng() % (frame.size() - 1)] = 0; break;
+        case 2: frame.erase(frame.begin() + static_cast<std::ptrdiff_t>(rng() % (frame.size() - 1))); break;
+        case 3: frame.insert(frame.begin() + static_cast<std::ptrdiff_t>(rng() % frame.size()), static_cast<std::uint8_t>(1 + rng() % 255)); break;
+        case 4: frame.erase(frame.begin(), frame.begin() + static_cast<std::ptrdiff_t>(rng() % frame.size())); break;
+        case 5: frame = random_wire_bytes(rng, rng() % 400, zeros[rng() % 4]); break;
+        default: break;  // intact
+      }
+      if (rng() % 5 == 0) frame.push_back(0);  // an idle delimiter
+      stream.insert(stream.end(), frame.begin(), frame.end());
+    }
+    if (rng() % 2 == 0) stream.resize(stream.size() - rng() % (stream.size() / 2 + 1));  // cut off mid-frame
+    // The definition: push() one byte at a time.
+    std::vector<bytes> want_frames;
+    for (std::uint8_t b : stream) {
+      const decode_event e = bytewise->push(b);
+      if (e == decode_event::frame) want_frames.emplace_back(bytewise->frame_bytes(), bytewise->frame_bytes() + bytewise->frame_size());
+    }
+    // feed() in random chunks.
+    std::vector<bytes> got_frames;
+    for (std::size_t at = 0; at < stream.size();) {
+      const std::size_t n = std::min<std::size_t>(stream.size() - at, 1 + rng() % (rng() % 2 ? 9 : 900));
+      fed->feed(stream.data() + at, n, [&](const frame_view& f) {
+        got_frames.emplace_back(f.payload - frame_header_bytes, f.payload + f.payload_bytes + frame_crc_bytes);
+      });
+      at += n;
+    }
+    CHECK(got_frames == want_frames);
+    // consume() in random chunks, stopping after each frame.
+    std::vector<bytes> consumed_frames;
+    for (std::size_t at = 0; at < stream.size();) {
+      const std::size_t n = std::min<std::size_t>(stream.size() - at, 1 + rng() % 700);
+      for (std::size_t used = 0; used < n;) {
+        const std::uint32_t ok_before = consumed->counters().frames_ok;
+        const std::size_t took = consumed->consume(stream.data() + at + used, n - used);
+        REQUIRE(took >= 1);
+        REQUIRE(took <= n - used);
+        used += took;
+        if (consumed->counters().frames_ok != ok_before) {
+          CHECK(stream[at + used - 1] == 0);
+          consumed_frames.emplace_back(consumed->frame_bytes(), consumed->frame_bytes() + consumed->frame_size());
+        } else {
+          CHECK(used == n);  // consume() takes everything when no frame completes
+        }
+      }
+      at += n;
+    }
+    CHECK(consumed_frames == want_frames);
+    const frame_decoder_counters& c = bytewise->counters();
+    for (const frame_decoder<max_frame>* d : {fed.get(), consumed.get()}) {
+      for (frame_error e : {frame_error::none, frame_error::oversized, frame_error::cobs_error, frame_error::truncated,
+                            frame_error::bad_length, frame_error::bad_crc, frame_error::bad_magic,
+                            frame_error::unknown_version, frame_error::unknown_type})
+        CHECK(d->counters().count(e) == c.count(e));
+      CHECK(d->counters().idle_delimiters == c.idle_delimiters);
+      CHECK(d->pending_bytes() == bytewise->pending_bytes());
+      CHECK(d->last_error() == bytewise->last_error());
+    }
+    total_frames += want_frames.size();
+    total_rejected = c.rejected();
+  }
+  CHECK(total_frames > 20);
+  CHECK(total_rejected > 40);
+  CHECK(bytewise->counters().oversized > 0);
+  CHECK(bytewise->counters().cobs_error > 0);
+  CHECK(bytewise->counters().bad_crc > 0);
 }
 
 }  // namespace ridgeline_test_frame_decoder

@@ -2,6 +2,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -30,6 +31,96 @@ TEST_CASE("crc32: the check value and the bitwise definition") {
     for (auto& b : data) b = static_cast<std::uint8_t>(rng());
     CHECK(crc32(data.data(), data.size()) == bitwise_crc32(data.data(), data.size()));
   }
+}
+
+// The sliced CRC (RIDGELINE_CRC32_SLICES, and each of 4, 8, 16 whatever the build chose) is the
+// one-table CRC: every length 0..300 at every alignment 0..15, longer buffers up to 4096 at
+// random alignments, and any split of a buffer into runs continued by crc32_update.
+TEST_CASE("crc32: the sliced paths equal the one-table definition at every length, alignment and split") {
+  std::mt19937 rng(16);
+  bytes pool(4096 + 16);
+  for (auto& b : pool) b = static_cast<std::uint8_t>(rng());
+  const auto check_one = [&](const std::uint8_t* p, std::size_t n) {
+    const std::uint32_t want = ridgeline::detail::crc32_update_bytewise(crc32_init, p, n);
+    const bool same = crc32_update(crc32_init, p, n) == want &&
+                      ridgeline::detail::crc32_update_sliced<4>(crc32_init, p, n) == want &&
+                      ridgeline::detail::crc32_update_sliced<8>(crc32_init, p, n) == want &&
+                      ridgeline::detail::crc32_update_sliced<16>(crc32_init, p, n) == want;
+    if (!same) CHECK_MESSAGE(same, "length " << n);
+    return same;
+  };
+  std::size_t failed = 0;
+  for (std::size_t n = 0; n <= 300; ++n)
+    for (std::size_t align = 0; align < 16; ++align) failed += check_one(pool.data() + align, n) ? 0 : 1;
+  for (int trial = 0; trial < 300; ++trial) {
+    const std::size_t n = trial < 4 ? 4093 + static_cast<std::size_t>(trial) : 301 + rng() % 3796;
+    failed += check_one(pool.data() + rng() % 16, n) ? 0 : 1;
+  }
+  CHECK(failed == 0);
+  // The bitwise definition (no table) on some of them.
+  for (std::size_t n : {0u, 1u, 15u, 16u, 31u, 32u, 33u, 1000u, 4096u})
+    CHECK(crc32(pool.data() + 3, n) == bitwise_crc32(pool.data() + 3, n));
+  // Random splits into runs of 0..70 bytes (short runs take the one-table path, longer ones
+  // the slices), continued across the splits.
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t n = rng() % 4097;
+    const std::uint8_t* p = pool.data() + rng() % 16;
+    std::uint32_t state = crc32_init;
+    for (std::size_t at = 0; at < n;) {
+      const std::size_t run = std::min<std::size_t>(n - at, rng() % 71);
+      state = crc32_update(state, p + at, run);
+      at += run;
+    }
+    CHECK(crc32_final(state) == bitwise_crc32(p, n));
+  }
+}
+
+// encode_frame works in runs (a stage, the sliced CRC, COBS a block at a time): its output
+// equals the per-byte writer's, and so does every byte it writes when the frame does not fit,
+// at every capacity; nothing at or beyond out + capacity is touched.
+TEST_CASE("encode_frame: byte for byte the per-byte writer, at every capacity") {
+  std::mt19937 rng(161);
+  int full_sweeps = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    const unsigned zeros[] = {0, 1, 8, 64, 200, 256};
+    const std::size_t len = trial < 8 ? static_cast<std::size_t>(trial) * 127 : rng() % 1400;
+    const bytes payload = random_wire_bytes(rng, len, zeros[trial % 6]);
+    const std::uint8_t type = static_cast<std::uint8_t>(trial % 2 == 0 ? 0x01 : 0x11);
+    const bytes raw = raw_frame(type, payload);
+    const std::size_t max = max_encoded_frame_bytes(len);
+    bytes want(max + 8, 0xA5), got(max + 8, 0xA5);
+    const result<std::size_t> w = per_byte_encode(raw, want.data(), max);
+    REQUIRE(w.has_value());
+    const result<std::size_t> g = encode_frame(static_cast<message_type>(type), payload.data(), len, got.data(), max);
+    REQUIRE(g.has_value());
+    CHECK(*g == *w);
+    CHECK(got == want);
+    CHECK(bytes(got.begin(), got.begin() + static_cast<std::ptrdiff_t>(*g)) == wire(raw));
+    // Every capacity from 0 to the exact size for some; a few near the end for the rest.
+    const bool sweep = trial % 10 == 0 || len < 40;
+    full_sweeps += sweep ? 1 : 0;
+    for (std::size_t cap = 0; cap <= *w; ++cap) {
+      if (!sweep && cap + 300 < *w && cap % 97 != 0) continue;
+      std::fill(want.begin(), want.end(), 0xA5);
+      std::fill(got.begin(), got.end(), 0xA5);
+      const result<std::size_t> wc = per_byte_encode(raw, want.data(), cap);
+      const result<std::size_t> gc = encode_frame(static_cast<message_type>(type), payload.data(), len, got.data(), cap);
+      REQUIRE(gc.has_value() == wc.has_value());
+      if (!gc) {
+        CHECK(gc.error() == status::buffer_full);
+        CHECK(cap < *w);
+      } else {
+        CHECK(cap == *w);
+      }
+      if (got != want) {
+        CHECK_MESSAGE(got == want, "payload " << len << " capacity " << cap);
+        break;
+      }
+    }
+  }
+  CHECK(full_sweeps >= 12);
+  std::uint8_t out[4];
+  CHECK(encode_frame(message_type::reply, nullptr, max_payload_bytes + 1, out, sizeof out).error() == status::too_large);
 }
 
 // The worked example of docs/protocol.md: command id 1, set_exposure 500 us.

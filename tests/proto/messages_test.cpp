@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -562,6 +563,101 @@ TEST_CASE("profile: the scan_start flag is bit 4 and round-trips") {
   const result<profile_header> d = decode_profile(p.data(), p.size(), back, 1);
   REQUIRE(d.has_value());
   CHECK(d->flags == profile_flags::scan_start);
+}
+
+}  // namespace ridgeline_test_messages
+
+namespace ridgeline_test_messages {
+
+// Counts of several kinds: any, many 0x00 bytes (multiples of 256, small values, invalid points
+// 0x8000), no 0x00 bytes at all (long COBS blocks), invalid points.
+std::int16_t random_counts(std::mt19937& rng, int kind) {
+  const auto any = [&] { return static_cast<std::int16_t>(static_cast<std::int32_t>(rng() % 65535u) - 32767); };
+  switch (kind) {
+    case 0: return any();
+    case 1: {
+      const std::int16_t zeroish[] = {0, 256, -256, 0x7F00, 5, -32768, 0x0100, 0x00FF};
+      return rng() % 3 == 0 ? any() : zeroish[rng() % 8];
+    }
+    case 2: return static_cast<std::int16_t>(((1 + rng() % 127) << 8) | (1 + rng() % 255));
+    default: return rng() % 4 == 0 ? invalid_point_counts : any();
+  }
+}
+
+// encode_profile writes in runs (a stage of points, the sliced CRC, COBS in blocks): its frames
+// equal the per-byte writer's over the reference payload, at every capacity for some of them;
+// decode_profile reads them back, and refuses a payload one byte short or long as before.
+TEST_CASE("profile: encode and decode byte for byte against the per-byte reference, every capacity") {
+  std::mt19937 rng(1616);
+  for (int trial = 0; trial < 60; ++trial) {
+    const bool with_x = trial % 2 == 0;
+    const std::size_t count = trial < 6 ? static_cast<std::size_t>(trial * 250) % 4097 : (rng() % 4097);
+    const int kind = trial % 4;
+    profile_header h;
+    h.sequence = static_cast<std::uint32_t>(rng());
+    h.timestamp_ns = (static_cast<std::uint64_t>(rng()) << 32) | rng();
+    h.encoder_count = -static_cast<std::int64_t>(rng());
+    h.exposure_us = trial % 3 == 0 ? 0u : static_cast<std::uint32_t>(rng());
+    h.flags = static_cast<std::uint16_t>((with_x ? profile_flags::x_present : 0) | (trial % 5 == 0 ? profile_flags::scan_start : 0));
+    h.z_scale_nm = 1000;
+    h.z_offset_nm = static_cast<std::int32_t>(rng() % 2000000) - 1000000;
+    h.x_scale_nm = trial % 3 == 0 ? 256u : 1000u;
+    h.x_offset_nm = 0;
+    h.point_count = static_cast<std::uint16_t>(count);
+    std::vector<profile_point> pts(count);
+    for (auto& q : pts) {
+      q.z_counts = random_counts(rng, kind);
+      q.x_counts = with_x ? random_counts(rng, kind) : std::int16_t{0};
+    }
+    const bytes payload = reference_profile_payload(h, pts);
+    REQUIRE(payload.size() == profile_payload_bytes(count, with_x));
+    const bytes raw = raw_frame(0x01, payload);
+    const std::size_t max = max_encoded_frame_bytes(payload.size());
+    bytes want(max + 4, 0x5A), got(max + 4, 0x5A);
+    const result<std::size_t> w = per_byte_encode(raw, want.data(), max);
+    REQUIRE(w.has_value());
+    const result<std::size_t> g = encode_profile(h, pts.data(), count, got.data(), max);
+    REQUIRE(g.has_value());
+    CHECK(*g == *w);
+    REQUIRE(got == want);
+    // Every capacity for the smaller profiles, every 61st and the last 200 for the others.
+    const bool sweep = payload.size() < 1200;
+    for (std::size_t cap = 0; cap < *w; ++cap) {
+      if (!sweep && cap + 200 < *w && cap % 61 != 0) continue;
+      std::fill(want.begin(), want.end(), 0x5A);
+      std::fill(got.begin(), got.end(), 0x5A);
+      CHECK(per_byte_encode(raw, want.data(), cap).error() == status::buffer_full);
+      const result<std::size_t> gc = encode_profile(h, pts.data(), count, got.data(), cap);
+      REQUIRE(!gc.has_value());
+      CHECK(gc.error() == status::buffer_full);
+      if (got != want) {
+        CHECK_MESSAGE(got == want, "points " << count << " capacity " << cap);
+        break;
+      }
+    }
+    // Back: the same header and points; one byte short or long is refused; too small a
+    // capacity writes nothing.
+    std::vector<profile_point> back(count + 1, profile_point{7, 7});
+    const result<profile_header> d = decode_profile(payload.data(), payload.size(), back.data(), count);
+    REQUIRE(d.has_value());
+    check_same(*d, h);
+    bool same = true;
+    for (std::size_t i = 0; i < count; ++i) same = same && back[i] == profile_point{pts[i].z_counts, with_x ? pts[i].x_counts : std::int16_t{0}};
+    CHECK(same);
+    CHECK(back[count] == profile_point{7, 7});
+    bytes longer = payload;
+    longer.push_back(0);
+    CHECK(decode_profile(longer.data(), longer.size(), back.data(), count + 1).error() == status::bad_format);
+    CHECK(decode_profile(payload.data(), payload.size() - 1, back.data(), count + 1).error() ==
+          status::truncated);
+    if (count > 0) {
+      std::vector<profile_point> small(count, profile_point{3, 3});
+      CHECK(decode_profile(payload.data(), payload.size(), small.data(), count - 1).error() == status::too_large);
+      bool untouched = true;
+      for (const auto& q : small) untouched = untouched && q == profile_point{3, 3};
+      CHECK(untouched);
+    }
+  }
 }
 
 }  // namespace ridgeline_test_messages

@@ -8,6 +8,11 @@
 #include <string>
 #include <vector>
 
+#include "ridgeline/core/result.hpp"
+#include "ridgeline/core/status.hpp"
+#include "ridgeline/proto/cobs.hpp"
+#include "ridgeline/proto/profile.hpp"
+
 namespace ridgeline_test_proto_support {
 
 using bytes = std::vector<std::uint8_t>;
@@ -92,6 +97,73 @@ inline bytes wire(const bytes& raw) {
   bytes w = reference_cobs(raw);
   w.push_back(0);
   return w;
+}
+
+/// The frame writer as it was before it worked in runs: every byte of the raw frame (bitwise
+/// CRC) through detail::cobs_writer::put_u8, then the last code byte and the delimiter. `out`
+/// gets exactly what that writer wrote (also when the frame does not fit).
+inline ridgeline::result<std::size_t> per_byte_encode(const bytes& raw, std::uint8_t* out, std::size_t capacity) {
+  ridgeline::proto::detail::cobs_writer w(out, capacity);
+  for (std::uint8_t b : raw) w.put_u8(b);
+  w.finish(true);
+  if (w.overflow()) return ridgeline::status::buffer_full;
+  return w.size();
+}
+
+/// COBS decoding one byte at a time, as cobs_decode was before it worked in blocks.
+inline ridgeline::result<std::size_t> per_byte_cobs_decode(const std::uint8_t* in, std::size_t size, std::uint8_t* out,
+                                                           std::size_t capacity) {
+  if (size == 0) return ridgeline::status::bad_format;
+  ridgeline::proto::detail::cobs_unstuffer u;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < size; ++i) {
+    if (in[i] == 0) return ridgeline::status::bad_format;
+    const int b = u.push(in[i]);
+    if (b < 0) continue;
+    if (n >= capacity) return ridgeline::status::buffer_full;
+    out[n++] = static_cast<std::uint8_t>(b);
+  }
+  if (!u.complete()) return ridgeline::status::truncated;
+  return n;
+}
+
+/// Random bytes in which each is 0x00 with probability zero_in_256 / 256, with now and then a
+/// run of 250..600 non-zero bytes (COBS's full 254-byte blocks).
+template <typename Rng>
+bytes random_wire_bytes(Rng& rng, std::size_t size, unsigned zero_in_256) {
+  bytes b(size);
+  for (std::size_t i = 0; i < size; ++i) {
+    if (rng() % 64 == 0) {  // a long run without zeros
+      const std::size_t run = 250 + rng() % 351;
+      for (std::size_t k = 0; k < run && i < size; ++k, ++i) b[i] = static_cast<std::uint8_t>(1 + rng() % 255);
+      if (i >= size) break;
+    }
+    b[i] = rng() % 256 < zero_in_256 ? 0 : static_cast<std::uint8_t>(1 + rng() % 255);
+  }
+  return b;
+}
+
+// A profile's payload from the layout of docs/protocol.md, field by field.
+inline bytes reference_profile_payload(const ridgeline::proto::profile_header& h,
+                                       const std::vector<ridgeline::proto::profile_point>& pts) {
+  bytes p;
+  put_le(p, h.sequence, 4);
+  put_le(p, h.timestamp_ns, 8);
+  put_le(p, static_cast<std::uint64_t>(h.encoder_count), 8);
+  put_le(p, h.exposure_us, 4);
+  put_le(p, h.flags, 2);
+  put_le(p, h.dropped_frames_before, 2);
+  put_le(p, h.z_scale_nm, 4);
+  put_le(p, static_cast<std::uint32_t>(h.z_offset_nm), 4);
+  put_le(p, h.x_scale_nm, 4);
+  put_le(p, static_cast<std::uint32_t>(h.x_offset_nm), 4);
+  put_le(p, h.point_count, 2);
+  put_le(p, 0, 2);
+  for (const ridgeline::proto::profile_point& q : pts) {
+    put_le(p, static_cast<std::uint16_t>(q.z_counts), 2);
+    if (h.has_x()) put_le(p, static_cast<std::uint16_t>(q.x_counts), 2);
+  }
+  return p;
 }
 
 inline std::uint64_t le_at(const bytes& b, std::size_t offset, int n) {

@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
@@ -23,6 +24,24 @@ namespace proto {
 constexpr std::size_t cobs_max_encoded_bytes(std::size_t size) noexcept { return size + size / 254u + 1u; }
 
 namespace detail {
+
+/// The index of the first 0x00 in p[0, size), or size when there is none. A machine word at a
+/// time (a word holds a 0x00 when (v - 0x01..01) & ~v & 0x80..80 is not 0, exactly), then the
+/// bytes of the word that has one; the words are read with memcpy, so p needs no alignment.
+inline std::size_t find_zero(const std::uint8_t* p, std::size_t size) noexcept {
+  using word = std::size_t;
+  constexpr word ones = ~word{0} / 0xFFu;
+  constexpr word highs = ones << 7;
+  std::size_t i = 0;
+  for (; size - i >= sizeof(word); i += sizeof(word)) {
+    word v;
+    std::memcpy(&v, p + i, sizeof v);
+    if (((v - ones) & ~v & highs) != 0) break;
+  }
+  for (; i < size; ++i)
+    if (p[i] == 0) return i;
+  return size;
+}
 
 /// Streaming COBS encoder into out[0, capacity). Bytes past capacity are not written but are
 /// counted, so size() after finish() is the exact encoded size even when overflow() is set.
@@ -42,6 +61,28 @@ class cobs_writer {
       after_full_block_ = true;
     }
   }
+  /// The same as put_u8 of p[0], ..., p[size - 1], a block at a time: the bytes up to the next
+  /// 0x00 or the end of the block are copied at once. Writes exactly what put_u8 writes.
+  void put_run(const std::uint8_t* p, std::size_t size) noexcept {
+    while (size > 0) {
+      const std::size_t room = 0xFFu - code_;  // data bytes the current block still takes, 1..254
+      const std::size_t take = size < room ? size : room;
+      std::size_t k = find_zero(p, take);
+      copy(pos_, p, k);
+      pos_ += k;
+      code_ = static_cast<std::uint8_t>(code_ + k);
+      after_full_block_ = false;
+      if (k < take) {  // p[k] is a 0x00: it ends the block
+        close_block();
+        ++k;
+      } else if (code_ == 0xFFu) {
+        close_block();
+        after_full_block_ = true;
+      }
+      p += k;
+      size -= k;
+    }
+  }
   /// Writes the last code byte (nothing more may be put) and, when `delimiter`, a 0x00.
   constexpr void finish(bool delimiter) noexcept {
     if (after_full_block_) {
@@ -57,6 +98,11 @@ class cobs_writer {
  private:
   constexpr void write(std::size_t at, std::uint8_t b) noexcept {
     if (at < capacity_) out_[at] = b;
+  }
+  // p[0, n) at out[at, ...), as far as it lies below capacity.
+  void copy(std::size_t at, const std::uint8_t* p, std::size_t n) noexcept {
+    if (at >= capacity_ || n == 0) return;
+    std::memcpy(out_ + at, p, n < capacity_ - at ? n : capacity_ - at);
   }
   constexpr void close_block() noexcept {
     write(code_pos_, code_);
@@ -86,6 +132,11 @@ class cobs_unstuffer {
     --left_;
     return b;
   }
+  /// Data bytes still to come in the current block (0: the next byte is a code byte). They
+  /// decode to themselves, so a caller may copy up to that many and skip_data() them.
+  constexpr std::size_t data_left() const noexcept { return left_; }
+  /// Takes n <= data_left() data bytes that the caller copied itself.
+  constexpr void skip_data(std::size_t n) noexcept { left_ = static_cast<std::uint8_t>(left_ - n); }
   /// True when the input so far ends on a block boundary (a complete encoding).
   constexpr bool complete() const noexcept { return left_ == 0; }
   constexpr void reset() noexcept { *this = cobs_unstuffer{}; }
@@ -103,7 +154,7 @@ class cobs_unstuffer {
 [[nodiscard]] inline result<std::size_t> cobs_encode(const std::uint8_t* in, std::size_t size, std::uint8_t* out,
                                                    std::size_t capacity) noexcept {
   detail::cobs_writer w(out, capacity);
-  for (std::size_t i = 0; i < size; ++i) w.put_u8(in[i]);
+  if (size > 0) w.put_run(in, size);
   w.finish(false);
   if (w.overflow()) return status::buffer_full;
   return w.size();
@@ -116,16 +167,29 @@ class cobs_unstuffer {
 [[nodiscard]] inline result<std::size_t> cobs_decode(const std::uint8_t* in, std::size_t size, std::uint8_t* out,
                                                    std::size_t capacity) noexcept {
   if (size == 0) return status::bad_format;
-  detail::cobs_unstuffer u;
+  // A block at a time; of the errors a byte-wise decoder would meet, the first in the input wins.
+  std::size_t i = 0;
   std::size_t n = 0;
-  for (std::size_t i = 0; i < size; ++i) {
-    if (in[i] == 0) return status::bad_format;
-    const int b = u.push(in[i]);
-    if (b < 0) continue;
-    if (n >= capacity) return status::buffer_full;
-    out[n++] = static_cast<std::uint8_t>(b);
+  bool zero_pending = false;  // the previous block ended with an implied 0x00, sent at this code byte
+  while (i < size) {
+    const std::uint8_t code = in[i++];
+    if (code == 0) return status::bad_format;
+    if (zero_pending) {
+      if (n >= capacity) return status::buffer_full;
+      out[n++] = 0;
+    }
+    const std::size_t want = code - 1u;
+    const std::size_t avail = want < size - i ? want : size - i;
+    const std::size_t zero_at = detail::find_zero(in + i, avail);
+    const std::size_t room = capacity - n;
+    if (zero_at < avail && zero_at <= room) return status::bad_format;
+    if (avail > room) return status::buffer_full;
+    if (avail > 0) std::memcpy(out + n, in + i, avail);
+    n += avail;
+    i += avail;
+    if (avail < want) return status::truncated;  // the input ends inside this block
+    zero_pending = code != 0xFFu;
   }
-  if (!u.complete()) return status::truncated;
   return n;
 }
 

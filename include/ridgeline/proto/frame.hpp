@@ -13,6 +13,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "ridgeline/config.hpp"
 #include "ridgeline/core/crc32.hpp"
@@ -116,9 +117,14 @@ inline frame_error check_frame(const std::uint8_t* frame, std::size_t size, fram
 namespace detail {
 
 /// Writes one frame through COBS into out[0, capacity): header at construction, payload bytes
-/// by put_u8, CRC and delimiter by finish(). Never writes at or beyond out + capacity.
+/// by put_u8 and put_bytes, CRC and delimiter by finish(). Never writes at or
+/// beyond out + capacity. The plain bytes gather in a small stage and go through the CRC and
+/// COBS a run at a time (crc32_update, cobs_writer::put_run): the same bytes as one at a time.
 class frame_writer {
  public:
+  /// The stage's size (bytes that put_u8 gathers before they go through the CRC and COBS).
+  static constexpr std::size_t stage_bytes = 128;
+
   frame_writer(std::uint8_t* out, std::size_t capacity, message_type type, std::size_t payload_bytes) noexcept
       : cobs_(out, capacity), expected_(frame_header_bytes + payload_bytes) {
     RIDGELINE_ASSERT(payload_bytes <= max_payload_bytes);
@@ -129,12 +135,24 @@ class frame_writer {
     put_u16(*this, static_cast<std::uint16_t>(payload_bytes));
   }
   void put_u8(std::uint8_t b) noexcept {
-    crc_ = crc32_update(crc_, &b, 1);
-    cobs_.put_u8(b);
-    ++written_;
+    stage_[staged_++] = b;
+    if (staged_ == stage_bytes) flush();
+  }
+  /// p[0, size), as put_u8 of each: into the stage when it is short and fits there, else
+  /// after the staged bytes straight through the CRC and COBS.
+  void put_bytes(const std::uint8_t* p, std::size_t size) noexcept {
+    if (size <= stage_bytes - staged_ && (staged_ > 0 || size < stage_bytes / 4)) {
+      if (size > 0) std::memcpy(stage_ + staged_, p, size);
+      staged_ += size;
+      if (staged_ == stage_bytes) flush();
+      return;
+    }
+    flush();
+    run(p, size);
   }
   /// The encoded size with delimiter, or buffer_full when it did not fit.
   result<std::size_t> finish() noexcept {
+    flush();
     // A payload writer that wrote another count than it declared is a bug in this library.
     RIDGELINE_ASSERT(written_ == expected_);
     const std::uint32_t crc = crc32_final(crc_);
@@ -145,10 +163,23 @@ class frame_writer {
   }
 
  private:
+  void flush() noexcept {
+    run(stage_, staged_);
+    staged_ = 0;
+  }
+  void run(const std::uint8_t* p, std::size_t size) noexcept {
+    if (size == 0) return;
+    crc_ = crc32_update(crc_, p, size);
+    cobs_.put_run(p, size);
+    written_ += size;
+  }
+
   cobs_writer cobs_;
   std::uint32_t crc_ = crc32_init;
   std::size_t written_ = 0;
   std::size_t expected_;
+  std::size_t staged_ = 0;
+  std::uint8_t stage_[stage_bytes];
 };
 
 /// A complete frame of `payload_bytes` whose payload `write(frame_writer&)` puts.
@@ -171,7 +202,7 @@ result<std::size_t> encode_frame_with(message_type type, std::size_t payload_byt
                                                       std::size_t payload_bytes, std::uint8_t* out,
                                                       std::size_t capacity) noexcept {
   return detail::encode_frame_with(type, payload_bytes, out, capacity, [&](detail::frame_writer& w) {
-    for (std::size_t i = 0; i < payload_bytes; ++i) w.put_u8(payload[i]);
+    w.put_bytes(payload, payload_bytes);
   });
 }
 

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "ridgeline/proto/cobs.hpp"
 #include "ridgeline/proto/frame.hpp"
@@ -101,16 +102,28 @@ class frame_decoder {
   /// frame, and returns how many bytes it took (size when no frame completed). Call again with
   /// the rest after using frame().
   std::size_t consume(const std::uint8_t* data, std::size_t size) noexcept {
-    for (std::size_t i = 0; i < size; ++i)
-      if (push(data[i]) == decode_event::frame) return i + 1;
+    std::size_t i = 0;
+    while (i < size) {
+      const std::size_t z = i + detail::find_zero(data + i, size - i);
+      push_run(data + i, z - i);
+      if (z == size) break;
+      i = z + 1;
+      if (push(0) == decode_event::frame) return i;
+    }
     return size;
   }
 
   /// Feeds all of data[0, size), calling on_frame(const frame_view&) for each verified frame.
   template <typename OnFrame>
   void feed(const std::uint8_t* data, std::size_t size, OnFrame&& on_frame) noexcept {
-    for (std::size_t i = 0; i < size; ++i)
-      if (push(data[i]) == decode_event::frame) on_frame(static_cast<const frame_view&>(frame_));
+    std::size_t i = 0;
+    while (i < size) {
+      const std::size_t z = i + detail::find_zero(data + i, size - i);
+      push_run(data + i, z - i);
+      if (z == size) break;
+      i = z + 1;
+      if (push(0) == decode_event::frame) on_frame(static_cast<const frame_view&>(frame_));
+    }
   }
 
   /// The last verified frame; valid only after push() returned decode_event::frame (or
@@ -130,6 +143,35 @@ class frame_decoder {
   void clear_counters() noexcept { counters_ = frame_decoder_counters{}; }
 
  private:
+  // data[0, size), which holds no 0x00, as push() of each byte: code bytes one at a time, the
+  // data bytes of a block copied at once (those beyond the buffer dropped, as push() does).
+  void push_run(const std::uint8_t* data, std::size_t size) noexcept {
+    if (size == 0) return;
+    in_frame_ = true;
+    while (size > 0) {
+      std::size_t m = unstuffer_.data_left();
+      if (m == 0) {
+        if (unstuffer_.push(*data) >= 0) append_zero();
+        ++data;
+        --size;
+        continue;
+      }
+      if (m > size) m = size;
+      const std::size_t room = MaxFrameBytes - size_;
+      const std::size_t kept = m < room ? m : room;
+      if (kept > 0) std::memcpy(buffer_ + size_, data, kept);
+      size_ += kept;
+      if (kept < m) overflow_ = true;
+      unstuffer_.skip_data(m);
+      data += m;
+      size -= m;
+    }
+  }
+  // The implied 0x00 a code byte releases (the only byte unstuffer_.push() returns for one).
+  void append_zero() noexcept {
+    if (size_ < MaxFrameBytes) buffer_[size_++] = 0;
+    else overflow_ = true;
+  }
   void start_frame() noexcept {
     size_ = 0;
     overflow_ = false;

@@ -86,6 +86,41 @@ constexpr bool profile_header_consistent(const profile_header& h) noexcept {
          ((h.flags & profile_flags::frames_dropped) != 0) == (h.dropped_frames_before != 0);
 }
 template <typename Sink>
+void put_profile_points(Sink& s, const profile_point* points, std::size_t count, bool x) noexcept {
+  for (std::size_t i = 0; i < count; ++i) {
+    put_i16(s, points[i].z_counts);
+    if (x) put_i16(s, points[i].x_counts);
+  }
+}
+// The same into a frame writer, a block of points at a time (the same bytes): the block goes
+// through the CRC and COBS as one run.
+inline void put_profile_points(frame_writer& w, const profile_point* points, std::size_t count, bool x) noexcept {
+  constexpr std::size_t block_points = frame_writer::stage_bytes / 4;
+  std::uint8_t block[4 * block_points];
+  while (count > 0) {
+    const std::size_t m = count < block_points ? count : block_points;
+    if (x) {
+      for (std::size_t i = 0; i < m; ++i) {
+        const auto z = static_cast<std::uint16_t>(points[i].z_counts);
+        const auto xc = static_cast<std::uint16_t>(points[i].x_counts);
+        block[4 * i] = static_cast<std::uint8_t>(z & 0xFFu);
+        block[4 * i + 1] = static_cast<std::uint8_t>(z >> 8);
+        block[4 * i + 2] = static_cast<std::uint8_t>(xc & 0xFFu);
+        block[4 * i + 3] = static_cast<std::uint8_t>(xc >> 8);
+      }
+    } else {
+      for (std::size_t i = 0; i < m; ++i) {
+        const auto z = static_cast<std::uint16_t>(points[i].z_counts);
+        block[2 * i] = static_cast<std::uint8_t>(z & 0xFFu);
+        block[2 * i + 1] = static_cast<std::uint8_t>(z >> 8);
+      }
+    }
+    w.put_bytes(block, m * profile_point_bytes(x));
+    points += m;
+    count -= m;
+  }
+}
+template <typename Sink>
 void put_profile(Sink& s, const profile_header& h, const profile_point* points, std::size_t count) noexcept {
   put_u32(s, h.sequence);
   put_u64(s, h.timestamp_ns);
@@ -99,11 +134,7 @@ void put_profile(Sink& s, const profile_header& h, const profile_point* points, 
   put_i32(s, h.x_offset_nm);
   put_u16(s, static_cast<std::uint16_t>(count));
   put_u16(s, 0);  // reserved
-  const bool x = h.has_x();
-  for (std::size_t i = 0; i < count; ++i) {
-    put_i16(s, points[i].z_counts);
-    if (x) put_i16(s, points[i].x_counts);
-  }
+  put_profile_points(s, points, count, h.has_x());
 }
 }  // namespace detail
 
@@ -148,10 +179,19 @@ void put_profile(Sink& s, const profile_header& h, const profile_point* points, 
   if (payload_bytes < expected) return status::truncated;
   if (payload_bytes > expected) return status::bad_format;
   if (h.point_count > capacity) return status::too_large;
-  const bool x = h.has_x();
-  for (std::size_t i = 0; i < h.point_count; ++i) {
-    points[i].z_counts = r.i16();
-    points[i].x_counts = x ? r.i16() : std::int16_t{0};
+  // The size is checked: the points are read straight from the payload.
+  const std::uint8_t* p = payload + profile_header_bytes;
+  const std::size_t n = h.point_count;
+  if (h.has_x()) {
+    for (std::size_t i = 0; i < n; ++i) {
+      points[i].z_counts = detail::to_i16(detail::load_u16(p + 4 * i));
+      points[i].x_counts = detail::to_i16(detail::load_u16(p + 4 * i + 2));
+    }
+  } else {
+    for (std::size_t i = 0; i < n; ++i) {
+      points[i].z_counts = detail::to_i16(detail::load_u16(p + 2 * i));
+      points[i].x_counts = 0;
+    }
   }
   return h;
 }

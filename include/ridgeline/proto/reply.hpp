@@ -79,7 +79,7 @@ void put_reply_head(Sink& w, std::uint16_t command_id, std::uint8_t code, reply_
   return detail::encode_frame_with(message_type::reply, reply_head_bytes + data_bytes, out, capacity,
                                    [&](detail::frame_writer& w) {
                                      detail::put_reply_head(w, command_id, command_code, code);
-                                     for (std::size_t i = 0; i < data_bytes; ++i) w.put_u8(data[i]);
+                                     if (data_bytes > 0) w.put_bytes(data, data_bytes);
                                    });
 }
 
@@ -138,7 +138,7 @@ void put_reply_head(Sink& w, std::uint16_t command_id, std::uint8_t code, reply_
                                      detail::put_u32(w, static_cast<std::uint32_t>(blob_bytes));
                                      detail::put_u32(w, req.offset_bytes);
                                      detail::put_u16(w, static_cast<std::uint16_t>(chunk));
-                                     for (std::size_t i = 0; i < chunk; ++i) w.put_u8(blob[req.offset_bytes + i]);
+                                     if (chunk > 0) w.put_bytes(blob + req.offset_bytes, chunk);
                                    });
 }
 
