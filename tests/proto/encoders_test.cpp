@@ -148,28 +148,35 @@ TEST_CASE("encode_profile_um: no valid point, empty profile, and its errors") {
 TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte writer") {
   namespace sup = ridgeline_test_proto_support;
   std::mt19937 rng(1617);
-  int sweeps = 0;
+  int sweeps = 0, refused = 0, scales_seen[2] = {0, 0};
   for (int trial = 0; trial < 48; ++trial) {
     const bool sweep = trial % 8 == 5;  // every capacity, on profiles of up to 400 points
     const std::size_t count = trial < 4 ? static_cast<std::size_t>(trial) * 1365 : rng() % (sweep ? 401 : 4097);
-    const int kind = trial % 6;
-    const std::int32_t span = kind == 4 ? 900000 : (kind == 5 ? 65530 : 20000);
-    const std::int32_t base = static_cast<std::int32_t>(rng() % 200000) - 100000;
+    const int kind = trial % 8;
+    // Spans: 1 um scales (kinds 0-3, 5 at exactly 65530 um), coarser (4), the whole int32 range
+    // (6, scale 65539 um), and offsets at the header's +-2147 mm limit (7).
+    const std::int64_t span = kind == 4 ? 900000 : (kind == 5 ? 65530 : (kind == 6 ? 4294967294LL : (kind == 7 ? 300000 : 20000)));
+    const std::int64_t base = kind == 6 ? INT32_MIN + 1
+                              : kind == 7 ? (trial % 16 == 7 ? 2147483 - 150000 : -2147483 - 150000)
+                                          : static_cast<std::int64_t>(rng() % 200000) - 100000;
     std::vector<profile_point_um> in(count);
     for (std::size_t i = 0; i < count; ++i) {
       auto& q = in[i];
-      q.x_um = base + static_cast<std::int32_t>(rng() % static_cast<std::uint32_t>(span + 1));
-      q.z_um = base / 2 + static_cast<std::int32_t>(rng() % static_cast<std::uint32_t>(span + 1));
+      const auto within = [&](std::int64_t from) {
+        return static_cast<std::int32_t>(from + static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(span + 1)));
+      };
+      q.x_um = within(base);
+      q.z_um = within(kind >= 6 ? base : base / 2);
       if (kind == 1) {  // counts with 0x00 bytes: values on multiples of 256 from the middle
-        q.x_um = base + span / 2 + 256 * (static_cast<std::int32_t>(rng() % 60) - 30);
-        q.z_um = base / 2 + span / 2 + static_cast<std::int32_t>(rng() % 4) * 256;
+        q.x_um = static_cast<std::int32_t>(base + span / 2 + 256 * (static_cast<std::int32_t>(rng() % 60) - 30));
+        q.z_um = static_cast<std::int32_t>(base / 2 + span / 2 + static_cast<std::int32_t>(rng() % 4) * 256);
       }
       if (kind == 2 && i > 0) q.z_um = in[i - 1].z_um;  // flat: repeated counts
       if (kind == 3 ? rng() % 3 == 0 : rng() % 50 == 0) q.z_um = depth_invalid_um;
     }
-    if (kind == 5 && count > 2) {  // the span's ends exactly
-      in[0] = {base, base / 2};
-      in[1] = {base + span, base / 2 + span};
+    if ((kind == 5 || kind == 6) && count > 2) {  // the span's ends exactly
+      in[0] = {static_cast<std::int32_t>(base), static_cast<std::int32_t>(kind == 6 ? base : base / 2)};
+      in[1] = {static_cast<std::int32_t>(base + span), static_cast<std::int32_t>((kind == 6 ? base : base / 2) + span)};
     }
     // The definition.
     std::int64_t zlo = INT64_MAX, zhi = INT64_MIN, xlo = INT64_MAX, xhi = INT64_MIN;
@@ -181,6 +188,17 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
       xhi = std::max<std::int64_t>(xhi, q.x_um);
     }
     const count_scale zs = choose_count_scale(zlo, zhi), xs = choose_count_scale(xlo, xhi);
+    if (!proto::detail::fits_header(zs) || !proto::detail::fits_header(xs)) {
+      std::vector<profile_point> scratch(count);
+      bytes out(16);
+      CHECK(encode_profile_um(profile_header{}, in.data(), count, depth_invalid_um, scratch.data(), count, out.data(),
+                              out.size())
+                .error() == status::too_large);
+      ++refused;
+      continue;
+    }
+    ++scales_seen[zs.scale_um == 1 ? 0 : 1];
+    ++scales_seen[xs.scale_um == 1 ? 0 : 1];
     profile_header h;
     h.sequence = static_cast<std::uint32_t>(trial);
     h.timestamp_ns = 123456789u * static_cast<std::uint64_t>(trial);
@@ -199,6 +217,7 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
       counts[i] = valid ? profile_point{to_counts(in[i].z_um, zs), to_counts(in[i].x_um, xs)} : profile_point{};
       want_sent[i].x_um = static_cast<std::int32_t>(xs.offset_um + counts[i].x_counts * xs.scale_um);
       want_sent[i].z_um = valid ? static_cast<std::int32_t>(zs.offset_um + counts[i].z_counts * zs.scale_um) : depth_invalid_um;
+      // (A sent value beyond int32 wraps, as the encoder's cast does; only at the int32 range's ends.)
     }
     const bytes raw = sup::raw_frame(0x01, sup::reference_profile_payload(h, counts));
     const std::size_t max = max_encoded_frame_bytes(profile_payload_bytes(count, true));
@@ -244,9 +263,13 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
     }
   }
   CHECK(sweeps == 6);
+  CHECK(refused < 6);
+  CHECK(scales_seen[0] > 20);
+  CHECK(scales_seen[1] > 20);
 }
 
-// The encoder's division by multiplication (detail::count_divider) is to_counts for every value
+// The encoder's counters (detail::unit_counter at 1 um, else the division by multiplication
+// detail::count_divider) are to_counts for every value
 // of 32 bits at every scale and offset a header holds (fits_header), the halves and the clamp
 // included.
 TEST_CASE("count_divider: exactly to_counts at every scale a header holds") {
@@ -258,7 +281,8 @@ TEST_CASE("count_divider: exactly to_counts at every scale a header holds") {
     s.scale_um = trial < 11 ? fixed_scales[trial] : 1 + static_cast<std::int64_t>(rng() % (trial % 2 ? 4294967u : 300u));
     s.offset_um = trial % 5 == 0 ? (trial % 10 == 0 ? 2147483 : -2147483) : static_cast<std::int64_t>(rng() % 4294967u) - 2147483;
     REQUIRE(proto::detail::fits_header(s));
-    const proto::detail::count_divider divide(s);
+    const proto::detail::unit_counter unit{s.offset_um};
+    const proto::detail::count_divider divide(s.scale_um >= 2 ? s : count_scale{s.offset_um, 2});
     for (int k = 0; k < 300; ++k) {
       std::int64_t v = 0;
       switch (k % 4) {
@@ -273,7 +297,8 @@ TEST_CASE("count_divider: exactly to_counts at every scale a header holds") {
       }
       if (v < INT32_MIN || v > INT32_MAX) continue;
       ++checked;
-      differ += divide(static_cast<std::int32_t>(v)) == to_counts(v, s) ? 0 : 1;
+      const std::int32_t v32 = static_cast<std::int32_t>(v);
+      differ += (s.scale_um == 1 ? unit(v32) : divide(v32)) == to_counts(v, s) ? 0 : 1;
     }
   }
   CHECK(checked > 100000);

@@ -9,8 +9,10 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "ridgeline/config.hpp"
 #include "ridgeline/core/result.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/detail/simd.hpp"
 #include "ridgeline/proto/profile.hpp"
 
 namespace ridgeline {
@@ -37,7 +39,8 @@ constexpr count_scale choose_count_scale(std::int64_t lo_um, std::int64_t hi_um)
 
 namespace detail {
 constexpr std::int16_t clamp_counts(std::int64_t c) noexcept {
-  return static_cast<std::int16_t>(c < -32767 ? -32767 : (c > 32767 ? 32767 : c));
+  const std::int64_t lo = c < -32767 ? -32767 : c;
+  return static_cast<std::int16_t>(lo > 32767 ? 32767 : lo);
 }
 }  // namespace detail
 
@@ -59,17 +62,20 @@ class count_divider {
  public:
   explicit count_divider(const count_scale& s) noexcept : s_(s) {
 #if defined(__SIZEOF_INT128__)
-    // Scale 1 would need m = 2^64: q = n then, without the product.
-    m_ = s.scale_um > 1 ? ~std::uint64_t{0} / static_cast<std::uint64_t>(s.scale_um) + 1u : 0u;
+    RIDGELINE_ASSERT(s.scale_um >= 2);  // scale 1 would need m = 2^64: unit_counter
+    m_ = ~std::uint64_t{0} / static_cast<std::uint64_t>(s.scale_um) + 1u;
 #endif
   }
   std::int16_t operator()(std::int32_t v_um) const noexcept {
 #if defined(__SIZEOF_INT128__)
     __extension__ using u128 = unsigned __int128;
+    // Without branches on the sign (a profile's Z scatters around the offset): |d| and the
+    // quotient's sign by the sign mask.
     const std::int64_t d = static_cast<std::int64_t>(v_um) - s_.offset_um;
-    const std::uint64_t n = static_cast<std::uint64_t>(d >= 0 ? d : -d) + static_cast<std::uint64_t>(s_.scale_um / 2);
-    const auto q = static_cast<std::int64_t>(m_ == 0 ? n : static_cast<std::uint64_t>((static_cast<u128>(n) * m_) >> 64));
-    return clamp_counts(d >= 0 ? q : -q);
+    const std::uint64_t sign = static_cast<std::uint64_t>(0) - static_cast<std::uint64_t>(d < 0);
+    const std::uint64_t n = ((static_cast<std::uint64_t>(d) ^ sign) - sign) + static_cast<std::uint64_t>(s_.scale_um / 2);
+    const auto q = static_cast<std::uint64_t>((static_cast<u128>(n) * m_) >> 64);
+    return clamp_counts(static_cast<std::int64_t>((q ^ sign) - sign));
 #else
     return to_counts(v_um, s_);
 #endif
@@ -79,6 +85,93 @@ class count_divider {
   count_scale s_;
   std::uint64_t m_ = 0;
 };
+
+/// to_counts at a scale of 1 um: the clamped difference.
+struct unit_counter {
+  std::int64_t offset_um;
+  std::int16_t operator()(std::int32_t v_um) const noexcept { return clamp_counts(v_um - offset_um); }
+};
+
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+// SSE2: the spans and counts of a profile, 4 points at a time, over blocks of the points' X and
+// Z gathered into arrays (PointUm is any type with x_um and z_um). Exactly the scalar results.
+inline constexpr std::size_t simd_block_points = 64;
+template <typename PointUm>
+void gather_block(const PointUm* points, std::size_t n, std::int32_t* z, std::int32_t* x) noexcept {
+  for (std::size_t i = 0; i < n; ++i) {
+    z[i] = points[i].z_um;
+    x[i] = points[i].x_um;
+  }
+}
+inline __m128i min_epi32_sse2(__m128i a, __m128i b) noexcept {
+  const __m128i gt = _mm_cmpgt_epi32(a, b);
+  return _mm_or_si128(_mm_and_si128(gt, b), _mm_andnot_si128(gt, a));
+}
+inline __m128i max_epi32_sse2(__m128i a, __m128i b) noexcept {
+  const __m128i gt = _mm_cmpgt_epi32(a, b);
+  return _mm_or_si128(_mm_and_si128(gt, a), _mm_andnot_si128(gt, b));
+}
+inline std::int32_t hmin_epi32_sse2(__m128i v) noexcept {
+  v = min_epi32_sse2(v, _mm_shuffle_epi32(v, _MM_SHUFFLE(1, 0, 3, 2)));
+  v = min_epi32_sse2(v, _mm_shuffle_epi32(v, _MM_SHUFFLE(2, 3, 0, 1)));
+  return _mm_cvtsi128_si32(v);
+}
+inline std::int32_t hmax_epi32_sse2(__m128i v) noexcept {
+  v = max_epi32_sse2(v, _mm_shuffle_epi32(v, _MM_SHUFFLE(1, 0, 3, 2)));
+  v = max_epi32_sse2(v, _mm_shuffle_epi32(v, _MM_SHUFFLE(2, 3, 0, 1)));
+  return _mm_cvtsi128_si32(v);
+}
+
+/// to_counts of 4 values at one scale, in double: d = v - offset and n = |d| + scale / 2 are
+/// integers below 2^34, exact in double; t = n * fl(1 / scale) + 2^-30 is within 2^-36 of
+/// n / scale + 2^-30 while n / scale < 2^15 (two roundings of relative 2^-53), so that its
+/// integer part is floor(n / scale) (the fraction of n / scale is 0 or at least 1 / scale >
+/// 2^-23); min(t, 32767) is the clamp (a larger t means a count of at least 32768), and
+/// truncating t with the sign of d gives to_counts.
+/// At a scale of 1 um the count of a valid point is v - offset itself, in 32 bits: the valid
+/// points lie in [lo, hi], the offset too, and the span is at most 65530 um, so that
+/// |v - offset| <= 32765 (no clamp); an invalid point's value is dropped by the caller.
+struct counts_sse2 {
+  __m128d offset, half, inverse;
+  __m128i offset32;
+  bool unit;
+  explicit counts_sse2(const count_scale& s) noexcept
+      : offset(_mm_set1_pd(static_cast<double>(s.offset_um))),
+        half(_mm_set1_pd(static_cast<double>(s.scale_um / 2))),
+        inverse(_mm_set1_pd(1.0 / static_cast<double>(s.scale_um))),
+        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 ? s.offset_um : 0))),
+        unit(s.scale_um == 1) {}
+  __m128i two(__m128d v) const noexcept {
+    const __m128d d = _mm_sub_pd(v, offset);
+    const __m128d sign = _mm_and_pd(d, _mm_set1_pd(-0.0));
+    const __m128d a = _mm_xor_pd(d, sign);
+    __m128d t = _mm_add_pd(_mm_mul_pd(_mm_add_pd(a, half), inverse), _mm_set1_pd(0x1p-30));
+    t = _mm_min_pd(t, _mm_set1_pd(32767.0));
+    return _mm_cvttpd_epi32(_mm_xor_pd(t, sign));
+  }
+  __m128i operator()(__m128i v) const noexcept {
+    if (unit) return _mm_sub_epi32(v, offset32);
+    const __m128i lo = two(_mm_cvtepi32_pd(v));
+    const __m128i hi = two(_mm_cvtepi32_pd(_mm_shuffle_epi32(v, _MM_SHUFFLE(1, 0, 3, 2))));
+    return _mm_unpacklo_epi64(lo, hi);
+  }
+};
+static_assert(sizeof(profile_point) == 4, "profile_point is two int16: z_counts, then x_counts.");
+#endif
+
+/// The counts of points[0, count) (invalid_z_um: the invalid point), Z and X by the counters.
+template <typename PointUm, typename ZCounter, typename XCounter>
+void make_counts(const PointUm* points, std::size_t count, std::int32_t invalid_z_um, const ZCounter& zc,
+                 const XCounter& xc, profile_point* scratch) noexcept {
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::int32_t z = points[i].z_um, x = points[i].x_um;
+    const bool valid = z != invalid_z_um;
+    profile_point c;
+    c.z_counts = valid ? zc(z) : invalid_point_counts;
+    c.x_counts = valid ? xc(x) : std::int16_t{0};
+    scratch[i] = c;
+  }
+}
 }  // namespace detail
 
 namespace detail {
@@ -112,7 +205,38 @@ template <typename PointUm>
   if (count > scratch_capacity || count > max_profile_points(true)) return status::too_large;
   // The spans in 32 bits (the points' own type): with no valid point lo > hi as before.
   std::int32_t zlo = INT32_MAX, zhi = INT32_MIN, xlo = INT32_MAX, xhi = INT32_MIN;
-  for (std::size_t i = 0; i < count; ++i) {
+  std::size_t first = 0;  // the points before it are done by SSE2
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  {
+    const __m128i invalid = _mm_set1_epi32(invalid_z_um), high = _mm_set1_epi32(INT32_MAX),
+                  low = _mm_set1_epi32(INT32_MIN);
+    __m128i vzlo = high, vzhi = low, vxlo = high, vxhi = low;
+    alignas(16) std::int32_t zb[detail::simd_block_points], xb[detail::simd_block_points];
+    for (; count - first >= 4; first += detail::simd_block_points) {
+      const std::size_t rest = count - first;
+      const std::size_t m = (rest < detail::simd_block_points ? rest : detail::simd_block_points) & ~std::size_t{3};
+      detail::gather_block(points + first, m, zb, xb);
+      for (std::size_t k = 0; k < m; k += 4) {
+        const __m128i z = _mm_load_si128(reinterpret_cast<const __m128i*>(zb + k));
+        const __m128i x = _mm_load_si128(reinterpret_cast<const __m128i*>(xb + k));
+        const __m128i bad = _mm_cmpeq_epi32(z, invalid);
+        vzlo = detail::min_epi32_sse2(vzlo, _mm_or_si128(_mm_and_si128(bad, high), _mm_andnot_si128(bad, z)));
+        vzhi = detail::max_epi32_sse2(vzhi, _mm_or_si128(_mm_and_si128(bad, low), _mm_andnot_si128(bad, z)));
+        vxlo = detail::min_epi32_sse2(vxlo, _mm_or_si128(_mm_and_si128(bad, high), _mm_andnot_si128(bad, x)));
+        vxhi = detail::max_epi32_sse2(vxhi, _mm_or_si128(_mm_and_si128(bad, low), _mm_andnot_si128(bad, x)));
+      }
+      if (m < detail::simd_block_points) {
+        first += m;
+        break;
+      }
+    }
+    zlo = detail::hmin_epi32_sse2(vzlo);
+    zhi = detail::hmax_epi32_sse2(vzhi);
+    xlo = detail::hmin_epi32_sse2(vxlo);
+    xhi = detail::hmax_epi32_sse2(vxhi);
+  }
+#endif
+  for (std::size_t i = first; i < count; ++i) {
     const std::int32_t z = points[i].z_um, x = points[i].x_um;
     if (z == invalid_z_um) continue;
     zlo = z < zlo ? z : zlo;
@@ -126,26 +250,38 @@ template <typename PointUm>
   // A scale of 1 um (any span up to 65530 um) makes to_counts the clamped difference; a coarser
   // one divides by multiplying (detail::count_divider): the same counts without two 64-bit
   // divisions per point.
-  if (zs.scale_um == 1 && xs.scale_um == 1) {
-    const std::int64_t zo = zs.offset_um, xo = xs.offset_um;
-    for (std::size_t i = 0; i < count; ++i) {
-      const std::int32_t z = points[i].z_um, x = points[i].x_um;
-      const bool valid = z != invalid_z_um;
-      scratch[i].z_counts = valid ? detail::clamp_counts(z - zo) : invalid_point_counts;
-      scratch[i].x_counts = valid ? detail::clamp_counts(x - xo) : std::int16_t{0};
-    }
-  } else {
-    const detail::count_divider zc(zs), xc(xs);
-    for (std::size_t i = 0; i < count; ++i) {
-      const std::int32_t z = points[i].z_um, x = points[i].x_um;
-      if (z == invalid_z_um) {
-        scratch[i] = profile_point{invalid_point_counts, 0};
-      } else {
-        scratch[i].z_counts = zc(z);
-        scratch[i].x_counts = xc(x);
+  first = 0;
+#if defined(RIDGELINE_DETAIL_SIMD_SSE2)
+  {
+    const detail::counts_sse2 zc(zs), xc(xs);
+    const __m128i invalid = _mm_set1_epi32(invalid_z_um), invalid_counts = _mm_set1_epi32(invalid_point_counts);
+    alignas(16) std::int32_t zb[detail::simd_block_points], xb[detail::simd_block_points];
+    for (; count - first >= 4;) {
+      const std::size_t rest = count - first;
+      const std::size_t m = (rest < detail::simd_block_points ? rest : detail::simd_block_points) & ~std::size_t{3};
+      detail::gather_block(points + first, m, zb, xb);
+      for (std::size_t k = 0; k < m; k += 4) {
+        const __m128i z = _mm_load_si128(reinterpret_cast<const __m128i*>(zb + k));
+        const __m128i x = _mm_load_si128(reinterpret_cast<const __m128i*>(xb + k));
+        const __m128i bad = _mm_cmpeq_epi32(z, invalid);
+        const __m128i zq = _mm_or_si128(_mm_andnot_si128(bad, zc(z)), _mm_and_si128(bad, invalid_counts));
+        const __m128i xq = _mm_andnot_si128(bad, xc(x));
+        const __m128i packed = _mm_packs_epi32(zq, xq);  // z0..z3 x0..x3, all within int16
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(scratch + first + k),
+                         _mm_unpacklo_epi16(packed, _mm_srli_si128(packed, 8)));
       }
+      first += m;
     }
   }
+#endif
+  const detail::unit_counter zu{zs.offset_um}, xu{xs.offset_um};
+  const PointUm* rest_points = points + first;
+  profile_point* rest_scratch = scratch + first;
+  const std::size_t rest = count - first;
+  if (zs.scale_um == 1 && xs.scale_um == 1) detail::make_counts(rest_points, rest, invalid_z_um, zu, xu, rest_scratch);
+  else if (zs.scale_um == 1) detail::make_counts(rest_points, rest, invalid_z_um, zu, detail::count_divider(xs), rest_scratch);
+  else if (xs.scale_um == 1) detail::make_counts(rest_points, rest, invalid_z_um, detail::count_divider(zs), xu, rest_scratch);
+  else detail::make_counts(rest_points, rest, invalid_z_um, detail::count_divider(zs), detail::count_divider(xs), rest_scratch);
   if (sent != nullptr) {
     const std::int64_t zo = zs.offset_um, xo = xs.offset_um, zk = zs.scale_um, xk = xs.scale_um;
     for (std::size_t i = 0; i < count; ++i) {
