@@ -56,13 +56,14 @@
 
 /// RIDGELINE_CRC32_SLICES: how many 256-entry tables the CRC-32 (core/crc32.hpp) uses for runs
 /// of bytes: 1 (one byte per step, 1 KiB of tables), 4, 8 or 16 (slice-by-N: N bytes per step,
-/// N KiB of tables, several times faster on a host). Every choice gives the same CRC. Default 8,
-/// except 1 on an M-profile Arm (Cortex-M), where the tables would cost 7-15 KiB of flash.
+/// N KiB of tables, several times faster on a host). Every choice gives the same CRC. Default 16,
+/// except 1 on an M-profile Arm (Cortex-M), where the tables would cost 7-15 KiB of flash. (On
+/// x86-64 with dispatch, runs of 64 bytes and more fold by PCLMULQDQ where the CPU has it.)
 #ifndef RIDGELINE_CRC32_SLICES
 #if defined(__ARM_ARCH_PROFILE) && __ARM_ARCH_PROFILE == 'M'
 #define RIDGELINE_CRC32_SLICES 1
 #else
-#define RIDGELINE_CRC32_SLICES 8
+#define RIDGELINE_CRC32_SLICES 16
 #endif
 #endif
 #if RIDGELINE_CRC32_SLICES != 1 && RIDGELINE_CRC32_SLICES != 4 && RIDGELINE_CRC32_SLICES != 8 && \

@@ -33,8 +33,9 @@ TEST_CASE("crc32: the check value and the bitwise definition") {
   }
 }
 
-// The sliced CRC (RIDGELINE_CRC32_SLICES, and each of 4, 8, 16 whatever the build chose) is the
-// one-table CRC: every length 0..300 at every alignment 0..15, longer buffers up to 4096 at
+// The sliced CRC (RIDGELINE_CRC32_SLICES, and each of 4, 8, 16 whatever the build chose) and the
+// run-time one (crc32_update_fast: PCLMULQDQ folding for runs of 64 bytes and more where the CPU
+// has it) are the one-table CRC: every length 0..300 at every alignment 0..15, longer buffers up to 4096 at
 // random alignments, and any split of a buffer into runs continued by crc32_update.
 TEST_CASE("crc32: the sliced paths equal the one-table definition at every length, alignment and split") {
   std::mt19937 rng(16);
@@ -43,6 +44,7 @@ TEST_CASE("crc32: the sliced paths equal the one-table definition at every lengt
   const auto check_one = [&](const std::uint8_t* p, std::size_t n) {
     const std::uint32_t want = ridgeline::detail::crc32_update_bytewise(crc32_init, p, n);
     const bool same = crc32_update(crc32_init, p, n) == want &&
+                      ridgeline::detail::crc32_update_fast(crc32_init, p, n) == want &&
                       ridgeline::detail::crc32_update_sliced<4>(crc32_init, p, n) == want &&
                       ridgeline::detail::crc32_update_sliced<8>(crc32_init, p, n) == want &&
                       ridgeline::detail::crc32_update_sliced<16>(crc32_init, p, n) == want;
@@ -57,18 +59,30 @@ TEST_CASE("crc32: the sliced paths equal the one-table definition at every lengt
     failed += check_one(pool.data() + rng() % 16, n) ? 0 : 1;
   }
   CHECK(failed == 0);
+#if RIDGELINE_DETAIL_CRC32_CLMUL
+  if (ridgeline::detail::crc32_clmul_available()) {  // the folding alone, from any state
+    for (std::size_t n = 64; n <= 4096; n += 16) {
+      const std::uint32_t from = static_cast<std::uint32_t>(rng());
+      const std::uint8_t* p = pool.data() + n % 16;
+      if (ridgeline::detail::crc32_update_clmul(from, p, n) != ridgeline::detail::crc32_update_bytewise(from, p, n)) ++failed;
+    }
+    CHECK(failed == 0);
+  } else {
+    MESSAGE("this CPU has no PCLMULQDQ: the CRC's folding path is not tested here");
+  }
+#endif
   // The bitwise definition (no table) on some of them.
   for (std::size_t n : {0u, 1u, 15u, 16u, 31u, 32u, 33u, 1000u, 4096u})
     CHECK(crc32(pool.data() + 3, n) == bitwise_crc32(pool.data() + 3, n));
-  // Random splits into runs of 0..70 bytes (short runs take the one-table path, longer ones
-  // the slices), continued across the splits.
+  // Random splits into runs of 0..200 bytes (short runs take the one-table path, longer ones
+  // the slices or the folding), continued across the splits.
   for (int trial = 0; trial < 200; ++trial) {
     const std::size_t n = rng() % 4097;
     const std::uint8_t* p = pool.data() + rng() % 16;
     std::uint32_t state = crc32_init;
     for (std::size_t at = 0; at < n;) {
-      const std::size_t run = std::min<std::size_t>(n - at, rng() % 71);
-      state = crc32_update(state, p + at, run);
+      const std::size_t run = std::min<std::size_t>(n - at, rng() % 201);
+      state = trial % 2 ? crc32_update(state, p + at, run) : ridgeline::detail::crc32_update_fast(state, p + at, run);
       at += run;
     }
     CHECK(crc32_final(state) == bitwise_crc32(p, n));

@@ -12,6 +12,18 @@
 
 #include "ridgeline/config.hpp"
 
+// RIDGELINE_DETAIL_CRC32_CLMUL: 1 when long runs may take the carry-less multiplication path
+// (x86-64 PCLMULQDQ, chosen at run time by cpuid: GCC or Clang, RIDGELINE_ENABLE_SIMD and
+// RIDGELINE_ENABLE_DISPATCH). It gives the same CRC as the tables.
+#if RIDGELINE_ENABLE_SIMD && RIDGELINE_ENABLE_DISPATCH && defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && \
+    defined(__SSE2__)
+#define RIDGELINE_DETAIL_CRC32_CLMUL 1
+#include <emmintrin.h>
+#include <wmmintrin.h>
+#else
+#define RIDGELINE_DETAIL_CRC32_CLMUL 0
+#endif
+
 namespace ridgeline {
 
 namespace detail {
@@ -104,6 +116,70 @@ constexpr std::uint32_t crc32(const char* text, std::size_t size) noexcept {
     state = detail::crc32_table[(state ^ static_cast<std::uint8_t>(text[i])) & 0xFFu] ^ (state >> 8);
   return crc32_final(state);
 }
+
+namespace detail {
+#if RIDGELINE_DETAIL_CRC32_CLMUL
+/// The CRC over data[0, size), size >= 64 and a multiple of 16, by folding 128-bit lanes with
+/// carry-less products and a Barrett reduction at the end (Gopal et al., "Fast CRC Computation
+/// for Generic Polynomials Using PCLMULQDQ Instruction", Intel 2009; the constants are those of
+/// the reflected polynomial 0xEDB88320 given there: x^(4*128+32), x^(4*128-32), x^(128+32),
+/// x^(128-32), x^64 mod P, and P and its Barrett constant).
+// x's two halves multiplied by k's (its 128 bits moved on by the distance k stands for), plus next.
+__attribute__((target("pclmul,sse2"))) inline __m128i crc32_clmul_fold(__m128i x, __m128i k, __m128i next) noexcept {
+  return _mm_xor_si128(_mm_xor_si128(_mm_clmulepi64_si128(x, k, 0x00), _mm_clmulepi64_si128(x, k, 0x11)), next);
+}
+__attribute__((target("pclmul,sse2"))) inline std::uint32_t crc32_update_clmul(std::uint32_t state,
+                                                                              const std::uint8_t* data,
+                                                                              std::size_t size) noexcept {
+  const __m128i k1k2 = _mm_set_epi64x(0x01c6e41596, 0x0154442bd4);
+  const __m128i k3k4 = _mm_set_epi64x(0x00ccaa009e, 0x01751997d0);
+  const __m128i k5k0 = _mm_set_epi64x(0, 0x0163cd6124);
+  const __m128i poly = _mm_set_epi64x(0x01f7011641, 0x01db710641);
+  const auto load = [](const std::uint8_t* p) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)); };
+  __m128i x1 = _mm_xor_si128(load(data), _mm_cvtsi32_si128(static_cast<int>(state)));
+  __m128i x2 = load(data + 16), x3 = load(data + 32), x4 = load(data + 48);
+  data += 64;
+  size -= 64;
+  for (; size >= 64; data += 64, size -= 64) {  // four lanes, 64 bytes a step
+    x1 = crc32_clmul_fold(x1, k1k2, load(data));
+    x2 = crc32_clmul_fold(x2, k1k2, load(data + 16));
+    x3 = crc32_clmul_fold(x3, k1k2, load(data + 32));
+    x4 = crc32_clmul_fold(x4, k1k2, load(data + 48));
+  }
+  x1 = crc32_clmul_fold(x1, k3k4, x2);  // the four lanes into one
+  x1 = crc32_clmul_fold(x1, k3k4, x3);
+  x1 = crc32_clmul_fold(x1, k3k4, x4);
+  for (; size >= 16; data += 16, size -= 16) x1 = crc32_clmul_fold(x1, k3k4, load(data));
+  // 128 -> 64 bits, then 64 -> 32 by Barrett reduction.
+  const __m128i low32 = _mm_setr_epi32(-1, 0, -1, 0);
+  __m128i x = _mm_xor_si128(_mm_srli_si128(x1, 8), _mm_clmulepi64_si128(x1, k3k4, 0x10));
+  x = _mm_xor_si128(_mm_srli_si128(x, 4), _mm_clmulepi64_si128(_mm_and_si128(x, low32), k5k0, 0x00));
+  __m128i t = _mm_clmulepi64_si128(_mm_and_si128(x, low32), poly, 0x10);
+  t = _mm_clmulepi64_si128(_mm_and_si128(t, low32), poly, 0x00);
+  x = _mm_xor_si128(x, t);
+  return static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_srli_si128(x, 4)));
+}
+/// Whether this CPU has PCLMULQDQ (asked once).
+inline bool crc32_clmul_available() noexcept {
+  static const bool available = __builtin_cpu_supports("pclmul") != 0;
+  return available;
+}
+#endif
+
+/// crc32_update at run time: runs of 64 bytes and more by carry-less multiplication where the
+/// CPU has it (RIDGELINE_DETAIL_CRC32_CLMUL), the rest by the tables. Not a constant expression.
+inline std::uint32_t crc32_update_fast(std::uint32_t state, const std::uint8_t* data, std::size_t size) noexcept {
+#if RIDGELINE_DETAIL_CRC32_CLMUL
+  if (size >= 64 && crc32_clmul_available()) {
+    const std::size_t folded = size & ~std::size_t{15};
+    state = crc32_update_clmul(state, data, folded);
+    data += folded;
+    size -= folded;
+  }
+#endif
+  return crc32_update(state, data, size);
+}
+}  // namespace detail
 
 static_assert(crc32("123456789", 9) == 0xCBF43926u,
               "CRC-32 must give the IEEE 802.3 check value 0xCBF43926 for \"123456789\".");

@@ -104,7 +104,8 @@ inline frame_error check_frame(const std::uint8_t* frame, std::size_t size, fram
   if (declared > present) return frame_error::truncated;
   if (declared < present) return frame_error::bad_length;
   const std::uint32_t crc = detail::load_u32(frame + size - frame_crc_bytes);
-  if (crc32(frame, size - frame_crc_bytes) != crc) return frame_error::bad_crc;
+  if (crc32_final(ridgeline::detail::crc32_update_fast(crc32_init, frame, size - frame_crc_bytes)) != crc)
+    return frame_error::bad_crc;
   if (frame[0] != frame_magic_0 || frame[1] != frame_magic_1) return frame_error::bad_magic;
   if (frame[2] != protocol_version) return frame_error::unknown_version;
   if (!is_known_message_type(frame[3])) return frame_error::unknown_type;
@@ -122,8 +123,13 @@ namespace detail {
 /// COBS a run at a time (crc32_update, cobs_writer::put_run): the same bytes as one at a time.
 class frame_writer {
  public:
-  /// The stage's size (bytes that put_u8 gathers before they go through the CRC and COBS).
+  /// The stage's size (bytes that put_u8 gathers before they go through the CRC and COBS):
+  /// 128 on a Cortex-M (its stack), 512 elsewhere (longer runs for the CRC's folding).
+#if defined(__ARM_ARCH_PROFILE) && __ARM_ARCH_PROFILE == 'M'
   static constexpr std::size_t stage_bytes = 128;
+#else
+  static constexpr std::size_t stage_bytes = 512;
+#endif
 
   frame_writer(std::uint8_t* out, std::size_t capacity, message_type type, std::size_t payload_bytes) noexcept
       : cobs_(out, capacity), expected_(frame_header_bytes + payload_bytes) {
@@ -169,7 +175,7 @@ class frame_writer {
   }
   void run(const std::uint8_t* p, std::size_t size) noexcept {
     if (size == 0) return;
-    crc_ = crc32_update(crc_, p, size);
+    crc_ = ridgeline::detail::crc32_update_fast(crc_, p, size);
     cobs_.put_run(p, size);
     written_ += size;
   }
