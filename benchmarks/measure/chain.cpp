@@ -14,7 +14,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstring>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -97,8 +96,10 @@ struct run_out {
   bool ok = false;
 };
 
-bool same_point(const stripe_point& a, const stripe_point& b) {
-  return std::memcmp(&a, &b, sizeof a) == 0;
+bool same_point(const stripe_point& a, const stripe_point& b) {  // field by field (not the padding)
+  return a.x.q8 == b.x.q8 && a.peak == b.peak && a.width_px == b.width_px && a.source == b.source &&
+         a.second_x.q8 == b.second_x.q8 && a.amplitude_dn == b.amplitude_dn &&
+         a.second_amplitude_dn == b.second_amplitude_dn;
 }
 
 // The head's chain over the replayed scan, `repeats` times.
