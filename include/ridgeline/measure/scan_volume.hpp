@@ -20,8 +20,10 @@
 // in a long-lived object.
 // Extraction along columns (axis cols, the head's geometry) without the reflection correction
 // runs the frame's rows through extract/column_stream.hpp instead of gathering its columns: the
-// same points bit for bit (column_stream_test.cpp, scan_volume_test.cpp), 2-4x less time on the
-// head's scan frames (bench_chain, issue 16). The frame extractor stays for axis rows, for the
+// same points bit for bit (column_stream_test.cpp, scan_volume_test.cpp), about half the time on
+// the head's scan frames (bench_chain: 1280 x 256 122 -> 67 us, issue 16). The stream's state
+// costs memory: the head's chain, scan_volume<uint8_t, 2048, 4096, 2048, 16384, 4096>, is 2.63 MB
+// (1.49 MB without it). The frame extractor stays for axis rows, for the
 // reflection correction (its region records of every line) and for a configuration whose
 // regions the stream's ring cannot hold (column_stream_extractor::configure).
 // Mapping (scan_volume_config::mapping): exact, double precision with a Newton undistortion per
