@@ -102,27 +102,17 @@ class frame_decoder {
   /// frame, and returns how many bytes it took (size when no frame completed). Call again with
   /// the rest after using frame().
   std::size_t consume(const std::uint8_t* data, std::size_t size) noexcept {
-    std::size_t i = 0;
-    while (i < size) {
-      const std::size_t z = i + detail::find_zero(data + i, size - i);
-      push_run(data + i, z - i);
-      if (z == size) break;
-      i = z + 1;
-      if (push(0) == decode_event::frame) return i;
-    }
-    return size;
+    bool framed = false;
+    return consume_to_frame(data, size, framed);
   }
 
   /// Feeds all of data[0, size), calling on_frame(const frame_view&) for each verified frame.
   template <typename OnFrame>
   void feed(const std::uint8_t* data, std::size_t size, OnFrame&& on_frame) noexcept {
-    std::size_t i = 0;
-    while (i < size) {
-      const std::size_t z = i + detail::find_zero(data + i, size - i);
-      push_run(data + i, z - i);
-      if (z == size) break;
-      i = z + 1;
-      if (push(0) == decode_event::frame) on_frame(static_cast<const frame_view&>(frame_));
+    for (std::size_t i = 0; i < size;) {
+      bool framed = false;
+      i += consume_to_frame(data + i, size - i, framed);
+      if (framed) on_frame(static_cast<const frame_view&>(frame_));
     }
   }
 
@@ -143,6 +133,23 @@ class frame_decoder {
   void clear_counters() noexcept { counters_ = frame_decoder_counters{}; }
 
  private:
+  // consume(): up to and including the delimiter that completes a verified frame (framed set),
+  // or all of data[0, size).
+  std::size_t consume_to_frame(const std::uint8_t* data, std::size_t size, bool& framed) noexcept {
+    std::size_t i = 0;
+    while (i < size) {
+      const std::size_t z = i + detail::find_zero(data + i, size - i);
+      push_run(data + i, z - i);
+      if (z == size) break;
+      i = z + 1;
+      if (push(0) == decode_event::frame) {
+        framed = true;
+        return i;
+      }
+    }
+    return size;
+  }
+
   // data[0, size), which holds no 0x00, as push() of each byte: code bytes one at a time, the
   // data bytes of a block copied at once (those beyond the buffer dropped, as push() does).
   void push_run(const std::uint8_t* data, std::size_t size) noexcept {
