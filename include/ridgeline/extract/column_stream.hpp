@@ -656,7 +656,8 @@ class column_stream_extractor {
   // one line, so that a column's window down the ring (centre_region) falls in as many cache
   // sets as it has rows: at a stride of a multiple of 4 KiB (MaxWidth 2048 or 4096 bytes, say)
   // every row of a column maps to the same L1 set and the window's reads miss (a 1280 x 256
-  // frame through a 4096-wide stream: 111 -> NN us).
+  // scan frame of the head, extracted again and again by a 4096-wide stream: 111 -> 70 us, by
+  // a timing program, before issue 16's per-column cuts).
   static constexpr std::int32_t line_px = static_cast<std::int32_t>(64 / sizeof(Pixel));
   static constexpr std::int32_t ring_stride(std::int32_t width_px) noexcept {
     return (width_px + line_px - 1) / line_px * line_px + line_px;
