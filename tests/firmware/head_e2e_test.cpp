@@ -296,10 +296,15 @@ TEST_CASE("head: over loopback TCP and a real pty at once, every profile of a sc
   // The true volume travels with the simulator's scans.
   CHECK((sa.end.flags & proto::scan_end_flags::true_volume_present) != 0);
   CHECK(sa.end.true_volume_um3 > 0);
-  // Health messages arrive (once a second).
-  std::size_t health = 0;
-  for (const frame_rec& f : a.s.frames) health += f.type == proto::message_type::health;
-  CHECK(health >= 1);
+  // Health messages arrive (once a second). Two scans at 4 ms a frame can pass in less than a
+  // second after the connection, so wait for one rather than count what came with the scans.
+  auto health_count = [&] {
+    std::size_t n = 0;
+    for (const frame_rec& f : a.s.frames) n += f.type == proto::message_type::health;
+    return n;
+  };
+  CHECK(pump_until(pump, [&] { return health_count() >= 1; }, 10000));
+  CHECK(health_count() >= 1);
   CHECK(h.stop() == 0);
 }
 
