@@ -167,13 +167,14 @@ struct receive_result {
   bool ok = false;
 };
 
-receive_result run_receive(std::uint32_t period_us, std::int64_t scans, std::int64_t saved_scans) {
+receive_result run_receive(std::uint32_t period_us, std::int64_t scans, std::int64_t saved_scans, std::uint32_t rt_priority) {
   receive_result out;
   head::head_options o;
   o.source = "sim";
   o.sim_prerender = true;
   o.tcp = "127.0.0.1:0";
   o.period_us = period_us;
+  o.rt_priority = rt_priority;
   o.max_scans = scans;
   o.start_stopped = true;
   o.quiet = true;
@@ -275,6 +276,7 @@ int main(int argc, char** argv) {
   row("latency p99, us", [&](const run_result& r) { return num(r.p99_us, 0); });
   row("frames captured", [&](const run_result& r) { return cnt(r.k.frames + r.k.frames_dropped + r.k.frames_unreadable); });
   row("dropped: source", [&](const run_result& r) { return cnt(r.k.frames_dropped + r.k.frames_unreadable); });
+  row("ticks skipped (woke > 4 periods late)", [&](const run_result& r) { return cnt(r.k.ticks_skipped); });
   row("dropped: frame queue full", [&](const run_result& r) { return cnt(r.k.frames_queue_full); });
   row("dropped: chain refused", [&](const run_result& r) { return cnt(r.k.frames_failed + r.k.frames_unsent); });
   row("lost while an analysis ran", [&](const run_result& r) { return cnt(r.k.frames_lost_in_analysis); });
@@ -297,18 +299,23 @@ int main(int argc, char** argv) {
   if (quick) goto json_out;  // CTest: the in-process cases only
   {
   // receive saves the first 3 scans that end (a scan whose every frame was lost never does).
-  const receive_result rr = run_receive(200, 30, 3);
-  if (!rr.ok) {
-    std::fprintf(stderr, "bench_head: the run through ridgeline receive failed\n");
-    return 1;
+  // Twice: the acquisition at normal priority, then at SCHED_FIFO 10 (--rt-priority 10) if the
+  // system allows it.
+  std::printf("\nThrough `ridgeline receive` (a process saving the first 3 scans), 640 x 480 straight, 5 kHz asked, 30 scans:\n");
+  for (const std::uint32_t rt : {0u, 10u}) {
+    const receive_result rr = run_receive(200, 30, 3, rt);
+    if (!rr.ok) {
+      std::fprintf(stderr, "bench_head: the run through ridgeline receive failed\n");
+      return 1;
+    }
+    std::printf("  %-26s %.0f profiles/s sent, %llu of them saved, %llu missing; dropped: queue full %llu, source %llu; "
+                "scans measured %llu of %llu; free-run ticks skipped %llu\n",
+                rt == 0 ? "acquisition at normal:" : "acquisition --rt-priority 10:", rr.profiles_per_s,
+                static_cast<unsigned long long>(rr.profiles_saved), static_cast<unsigned long long>(rr.missing),
+                static_cast<unsigned long long>(rr.k.frames_queue_full), static_cast<unsigned long long>(rr.k.frames_dropped),
+                static_cast<unsigned long long>(rr.k.scans_measured), static_cast<unsigned long long>(rr.k.scans_completed),
+                static_cast<unsigned long long>(rr.k.ticks_skipped));
   }
-  std::printf("\nThrough `ridgeline receive` (a process saving every scan), 640 x 480 straight, 5 kHz asked:\n"
-              "  %.0f profiles/s sent, %llu profiles saved, %llu missing; dropped: queue full %llu, source %llu; "
-              "scans measured %llu of %llu\n",
-              rr.profiles_per_s, static_cast<unsigned long long>(rr.profiles_saved),
-              static_cast<unsigned long long>(rr.missing), static_cast<unsigned long long>(rr.k.frames_queue_full),
-              static_cast<unsigned long long>(rr.k.frames_dropped), static_cast<unsigned long long>(rr.k.scans_measured),
-              static_cast<unsigned long long>(rr.k.scans_completed));
   }
 json_out:
 #endif

@@ -701,6 +701,8 @@ TEST_CASE("ridgeline-head: --help, usage errors, the configuration file and flag
   // 105.6 mm of platform in 10 um samples: more than a profile holds.
   CHECK(run_head(dir, {"--profile-format", "z", "--z-pitch-um", "10", "--max-scans", "1"}, err) == 1);
   CHECK(err.find("samples of 10 um, at most") != std::string::npos);
+  CHECK(run_head(dir, {"--rt-priority", "100"}, err) == 2);
+  CHECK(err.find("rt-priority: expected an integer in 0..99, got '100'") != std::string::npos);
   CHECK(run_head(dir, {"--no-such", "1"}, err) == 2);
   CHECK(err.find("unknown key 'no-such'") != std::string::npos);
   {

@@ -16,11 +16,13 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "head_testing.hpp"
+#include "trigger.hpp"
 #include "ridgeline/io/calib_file.hpp"
 #include "ridgeline/port/tcp_server.hpp"
 #include "ridgeline/proto/protocol.hpp"
@@ -316,6 +318,78 @@ TEST_CASE("head trigger: a camera that stops: its edges time out, counted and re
   CHECK(r.last_delivered == 19);  // every frame the camera made reached the head
   CHECK(r.stop_s < 1.0);          // the stop is seen within one bounded wait
   check_balance(r);
+}
+
+// The free-run timer alone, on a simulated clock: a head that wakes late by random amounts.
+// Every tick on the grid t0 + k period is either taken or skipped (taken + skipped = the ticks
+// due by the last poll); up to catch_up_ticks periods late nothing is skipped and the rate is the
+// period's; further behind, the oldest ticks are skipped and the burst stays bounded.
+struct free_run_sim {
+  ridgeline::head::trigger_scheduler t;
+  ridgeline::proto::trigger_settings s;
+  std::int64_t t0 = 1000000000, now = 0, taken = 0, max_burst = 0;
+  explicit free_run_sim(std::uint32_t period_us) {
+    s.mode = ridgeline::proto::trigger_mode::free_run;
+    s.free_run_period_us = period_us;
+    t.restart(t0);
+    now = t0;
+  }
+  // One wake-up at `now`: every frame due is taken (each capture costs capture_ns).
+  void wake(std::int64_t capture_ns) {
+    std::int64_t burst = 0;
+    for (;;) {
+      ridgeline::head::trigger_due due;
+      std::int64_t wait = 0;
+      if (!t.poll(now, s, /*paced_by_head=*/true, due, wait)) break;
+      now += capture_ns;
+      t.captured(now, s);
+      ++taken;
+      ++burst;
+      REQUIRE(burst < 1000);  // never a burst without end
+    }
+    max_burst = std::max(max_burst, burst);
+  }
+  std::int64_t wait_ns() const { return t.wait_ns(now, true); }
+  std::int64_t ticks_due() const { return (now - t0) / (static_cast<std::int64_t>(s.free_run_period_us) * 1000) + 1; }
+};
+
+TEST_CASE("head trigger: the free-run timer keeps its grid through late wake-ups, skips only beyond its catch-up, counted") {
+  std::mt19937_64 rng(20261224);
+  for (const std::uint32_t period_us : {100u, 200u, 1000u}) {
+    CAPTURE(period_us);
+    const std::int64_t p = static_cast<std::int64_t>(period_us) * 1000;
+    const std::int64_t catch_up = ridgeline::head::trigger_scheduler::catch_up_ticks;
+    // Late by up to catch_up - 0.5 periods after each wait, captures of 10 us: no tick skipped.
+    free_run_sim a(period_us);
+    std::uniform_int_distribution<std::int64_t> late(0, catch_up * p - p / 2);
+    for (int i = 0; i < 5000; ++i) {
+      a.wake(10000);
+      a.now += a.wait_ns() + late(rng);
+    }
+    a.wake(10000);
+    CHECK(a.t.ticks_skipped() == 0);
+    CHECK(a.taken == a.ticks_due());
+    CHECK(a.max_burst <= catch_up + 1);
+    CHECK(a.max_burst >= 2);  // it did catch up
+    // Stalls of 3..40 periods now and then: what is more than catch_up behind is skipped, the
+    // rest taken; every tick is one or the other.
+    free_run_sim b(period_us);
+    std::uniform_int_distribution<std::int64_t> stall(3 * p, 40 * p);
+    std::int64_t stalls_beyond = 0;
+    for (int i = 0; i < 2000; ++i) {
+      b.wake(5000);
+      const std::int64_t extra = i % 50 == 7 ? stall(rng) : 0;
+      stalls_beyond += extra > (catch_up + 1) * p ? 1 : 0;
+      b.now += b.wait_ns() + extra;
+    }
+    b.wake(5000);
+    CHECK(b.taken + static_cast<std::int64_t>(b.t.ticks_skipped()) == b.ticks_due());
+    CHECK(b.t.ticks_skipped() > 0);
+    CHECK(stalls_beyond > 0);
+    CHECK(b.max_burst <= catch_up + 2);
+    // Each stall of s periods skips about s - catch_up ticks: at most 40 per stall of 40 stalls.
+    CHECK(static_cast<std::int64_t>(b.t.ticks_skipped()) <= 40 * 40);
+  }
 }
 
 }  // namespace ridgeline_test_head_trigger

@@ -15,12 +15,15 @@
 #include "ridgeline/head/head.hpp"
 
 #include <sys/prctl.h>
+#include <pthread.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -404,6 +407,14 @@ void head::impl::acquisition_loop() noexcept {
   // Short waits to the next free-run trigger are slept precisely (the default timer slack of
   // 50 us is half a 10 kHz period).
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0, 0, 0);
+  if (opt.rt_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = static_cast<int>(opt.rt_priority);
+    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (e != 0)
+      std::fprintf(stderr, "ridgeline-head: --rt-priority %u refused (%s): the acquisition runs at normal priority\n",
+                   static_cast<unsigned>(opt.rt_priority), std::strerror(e));
+  }
   while (!acq_stop.load()) {
     if (pause_req.load()) {
       std::unique_lock<std::mutex> lk(ctl_m);
@@ -436,7 +447,9 @@ void head::impl::acquisition_loop() noexcept {
       if (trigger.poll(now, settings.trigger, paced, due, wait)) {
         capture(due.trigger_ns, due.encoder_count);
         now = monotonic_now_ns();
+        const std::uint64_t skipped_before = trigger.ticks_skipped();
         trigger.captured(now, settings.trigger);
+        counters.ticks_skipped += trigger.ticks_skipped() - skipped_before;
         wait = trigger.wait_ns(now, paced);
       }
     }

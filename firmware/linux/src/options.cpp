@@ -175,6 +175,7 @@ io::outcome apply_option(const std::string& key, const std::string& value, head_
   if (key == "max-clients") return int_opt(1, 64, o.max_clients);
   if (key == "queue-kb") return int_opt(16, 1 << 20, o.queue_kb);
   if (key == "frame-queue") return int_opt(1, 4096, o.frame_queue);
+  if (key == "rt-priority") return int_opt(0, 99, o.rt_priority);
   if (key == "analysis-wait-frames") return int_opt(0, 4096, o.analysis_wait_frames);
   if (key == "sim-width-px") return int_opt(64, 4096, o.sim_width_px);
   if (key == "sim-height-px") return int_opt(16, 4096, o.sim_height_px);
@@ -277,6 +278,9 @@ const char* usage_text() noexcept {
          "  --max-clients N     TCP clients (default 4)\n"
          "  --queue-kb N        transmit queue per client and of the serial port, KiB (default 1024)\n"
          "  --frame-queue N     frames between the acquisition and the processing (default 64)\n"
+         "  --rt-priority N     SCHED_FIFO priority 1..99 of the acquisition thread, so that it\n"
+         "                      wakes on time under load (default 0: the normal scheduler; refused\n"
+         "                      by the system: said once, the head goes on without it)\n"
          "  --analysis-wait-frames N  a scan ending while the previous one is analysed waits while\n"
          "                      fewer than N frames are queued (default 0: it goes out unmeasured)\n"
          "  --serial-number N   reported by read_version (default 1)\n"

@@ -215,6 +215,7 @@ reply get_health(web_store& store) {
   w.field("frames_lost_in_analysis", static_cast<unsigned long long>(c.frames_lost_in_analysis));
   w.field("frames_skipped", static_cast<unsigned long long>(c.frames_skipped));
   w.field("edge_timeouts", static_cast<unsigned long long>(c.edge_timeouts));
+  w.field("ticks_skipped", static_cast<unsigned long long>(c.ticks_skipped));
   w.field("profiles_sent", static_cast<unsigned long long>(c.profiles_sent));
   w.field("profile_bytes", static_cast<unsigned long long>(c.profile_bytes));
   w.field("scans_completed", static_cast<unsigned long long>(c.scans_completed));

@@ -363,56 +363,62 @@ class depth_map_builder {
   }
 
   // Resamples one profile onto the X grid and adds it, as one sample per cell, to the row
-  // accumulators. Pass 1 bins each point into its nearest cell (mean of the points there);
-  // pass 2 interpolates cells that no point fell into between two neighbouring points no more
-  // than max_gap_um apart.
+  // accumulators. Each kept point is binned into its nearest cell (the mean of the points
+  // there); then the cells whose centre lies strictly between it and the previous kept point,
+  // no more than max_gap_um apart, that no point fell into are interpolated. One pass does
+  // both: X only increases along the kept points, so a later point's nearest cell is at least
+  // this point's, and every cell between the two is at most this point's nearest (binned
+  // already, before the interpolation looks at it): two passes, binning first, give the same.
   void resample(const profile_point_um* pts, std::size_t n) noexcept {
     const std::int32_t w = map_.width_cells();
     const std::int64_t dx = map_.dx_um();
     const std::int64_t x0 = map_.x0_um();
-    // Pass 1: binning. Also marks which points are usable (kept) for pass 2.
     bool have_prev = false;
-    std::int64_t prev_x = 0;
+    profile_point_um a{};
+    detail::floor_quotient aq{};  // floor((a.x - x0) / dx) and its remainder
     for (std::size_t k = 0; k < n; ++k) {
-      if (!usable(pts[k])) continue;
-      if (have_prev && pts[k].x_um < prev_x) {
+      const profile_point_um b = pts[k];
+      if (!usable(b)) continue;
+      if (have_prev && b.x_um < a.x_um) {
         ++stats_.points_out_of_order;
         continue;
       }
-      have_prev = true;
-      prev_x = pts[k].x_um;
-      const std::int64_t off = pts[k].x_um - x0;
-      const std::int64_t cell = detail::floor_divmod(off, dx).rounded(off < 0, dx);  // div_round(off, dx)
+      const std::int64_t off = static_cast<std::int64_t>(b.x_um) - x0;
+      const std::int64_t step = have_prev ? static_cast<std::int64_t>(b.x_um) - a.x_um : 0;
+      detail::floor_quotient bq;
+      if (have_prev && step < 4 * dx) {
+        // The next point is less than 4 cells on: r < 5 dx, four conditional subtractions (no
+        // division, no branch to mispredict: points and cells of about the same pitch make the
+        // number of cells crossed irregular).
+        bq.q = aq.q;
+        bq.r = aq.r + step;
+        for (int t = 0; t < 4; ++t) {
+          const bool over = bq.r >= dx;
+          bq.r -= over ? dx : 0;
+          bq.q += over ? 1 : 0;
+        }
+      } else {
+        bq = detail::floor_divmod(off, dx);
+      }
+      const std::int64_t cell = bq.rounded(off < 0, dx);  // div_round(off, dx)
       if (cell < 0 || cell >= w) {
         ++stats_.points_outside_x;
-        continue;
+      } else {
+        bin_sum_[cell] += b.z_um;
+        ++bin_count_[cell];
+        ++stats_.points_binned;
+        touch(static_cast<std::int32_t>(cell));
       }
-      bin_sum_[cell] += pts[k].z_um;
-      ++bin_count_[cell];
-      ++stats_.points_binned;
-      touch(static_cast<std::int32_t>(cell));
-    }
-    // Pass 2: interpolation between consecutive kept points (same filter as pass 1).
-    have_prev = false;
-    profile_point_um a{};
-    std::int64_t a_floor = 0;  // floor((a.x - x0) / dx): b's of the step before
-    for (std::size_t k = 0; k < n; ++k) {
-      if (!usable_quiet(pts[k])) continue;
-      if (have_prev && pts[k].x_um < a.x_um) continue;
-      const profile_point_um b = pts[k];
-      const detail::floor_quotient bq = detail::floor_divmod(b.x_um - x0, dx);
-      if (have_prev && b.x_um > a.x_um && static_cast<std::int64_t>(b.x_um) - a.x_um <= cfg_.max_gap_um) {
-        // Cells whose centre lies strictly between a and b.
-        std::int64_t i_first = a_floor + 1;
+      if (have_prev && step > 0 && step <= cfg_.max_gap_um) {
+        std::int64_t i_first = aq.q + 1;
         std::int64_t i_last = bq.ceil() - 1;
         if (i_first < 0) i_first = 0;
         if (i_last > w - 1) i_last = w - 1;
-        const std::int64_t span = static_cast<std::int64_t>(b.x_um) - a.x_um;
         const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
         for (std::int64_t i = i_first; i <= i_last; ++i) {
           if (bin_count_[i] != 0) continue;
           const std::int64_t xc = x0 + i * dx;
-          bin_sum_[i] = a.z_um + detail::div_round(dz * (xc - a.x_um), span);
+          bin_sum_[i] = a.z_um + detail::div_round(dz * (xc - a.x_um), step);
           bin_count_[i] = 1;
           ++stats_.cells_interpolated_x;
         }
@@ -422,7 +428,7 @@ class depth_map_builder {
         }
       }
       a = b;
-      a_floor = bq.q;
+      aq = bq;
       have_prev = true;
     }
     // One sample per cell into the row accumulators; clear the profile bins. Only the cells
@@ -430,8 +436,10 @@ class depth_map_builder {
     // between them, not the map's width.
     for (std::int32_t i = bin_lo_; i <= bin_hi_; ++i) {
       if (bin_count_[i] == 0) continue;
-      // One point per cell is the usual case: no 64-bit division for it.
-      row_sum_[i] += bin_count_[i] == 1 ? bin_sum_[i] : detail::div_round(bin_sum_[i], bin_count_[i]);
+      // One or two points per cell are the usual cases (points a little denser than cells): no
+      // 64-bit division by a variable for them.
+      const std::uint32_t c = bin_count_[i];
+      row_sum_[i] += c == 1 ? bin_sum_[i] : c == 2 ? detail::div_round(bin_sum_[i], 2) : detail::div_round(bin_sum_[i], c);
       ++row_count_[i];
       bin_sum_[i] = 0;
       bin_count_[i] = 0;
@@ -460,9 +468,6 @@ class depth_map_builder {
       return false;
     }
     return true;
-  }
-  bool usable_quiet(const profile_point_um& p) const noexcept {
-    return p.z_um != depth_invalid_um && p.z_um >= cfg_.z_min_um && p.z_um <= cfg_.z_max_um;
   }
 
   // Writes the accumulated row (mean per cell; cells without a sample are left as they are),

@@ -79,6 +79,11 @@ struct head_options {
   std::uint32_t max_clients = 4;        ///< max-clients
   std::uint32_t queue_kb = 1024;        ///< queue-kb: transmit queue per client / of the UART, KiB
   std::uint32_t frame_queue = 64;       ///< frame-queue: frames between acquisition and processing
+  /// rt-priority: SCHED_FIFO priority of the acquisition thread, 1..99 (0, the default: the
+  /// normal scheduler). A late wake-up of more than 4 periods skips free-run ticks
+  /// (ticks_skipped); under load a real-time acquisition wakes on time. Refused by the system
+  /// (no CAP_SYS_NICE, no RT budget): said once on stderr, the head goes on without it.
+  std::uint32_t rt_priority = 0;
   /// analysis-wait-frames: a scan ending while the previous scan's analysis runs waits for it
   /// while fewer frames than this are queued (0: never waits, the scan goes out unmeasured)
   std::uint32_t analysis_wait_frames = 0;
@@ -159,6 +164,10 @@ struct head_counters {
   /// place in the scan is kept as a lost frame (a missing sequence, not in frames_dropped).
   count edge_timeouts;
   count frames_unreadable;     ///< frames the source could not read (a file that is not a frame)
+  /// Free-run ticks of a source the head paces (the simulator, a folder) skipped because the
+  /// acquisition woke more than 4 periods late: those frames were never made, so nothing of a
+  /// scan is lost, but the rate is below the period's (not in the balance).
+  count ticks_skipped;
   count frames_queued;         ///< delivered frames handed to the processing
   count frames_queue_full;     ///< delivered frames dropped: the frame queue was full
   // The processing thread.
