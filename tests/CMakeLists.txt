@@ -80,10 +80,17 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
       "*random rigs and scenes give the truth's points*"
       "*dropped frames and dropped column runs are bridged*")
   string(REPLACE ";" "," RIDGELINE_CALIB_ASAN_EXCLUDE "${RIDGELINE_CALIB_ASAN_EXCLUDE}")
+  # UBSan's pointer checks (vptr, pointer-overflow, alignment, null, object-size) instrument
+  # every step of Eigen's expression templates: without them a unity file of these tests
+  # compiles in 57 s instead of 96 s (the suite's build, 450 s of CPU, is the longest of CI's).
+  # ASan still catches a bad access itself, and the integer checks (signed overflow, shifts,
+  # division, bounds, enums, bool) stay; the other suites keep every check.
+  set(RIDGELINE_CALIB_SANITIZE_FLAGS ${RIDGELINE_SANITIZE_FLAGS}
+      -fno-sanitize=vptr,pointer-overflow,alignment,null,object-size)
   ridgeline_add_doctest_executable(ridgeline_calib_tests_asan
     SOURCES ${RIDGELINE_CALIB_ASAN_TEST_SOURCES}
-    COMPILE_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
-    LINK_OPTIONS ${RIDGELINE_SANITIZE_FLAGS}
+    COMPILE_OPTIONS ${RIDGELINE_CALIB_SANITIZE_FLAGS}
+    LINK_OPTIONS ${RIDGELINE_CALIB_SANITIZE_FLAGS}
     LABELS unit calib sanitizer
     TEST_ARGS "--test-case-exclude=${RIDGELINE_CALIB_ASAN_EXCLUDE}")
   # COST: the longest tests start first (a clean clone has no timing record of its own).
