@@ -259,6 +259,8 @@ void check_balance(const run_result& r) {
   CHECK(h.frames_in_flight() == 0);
   CHECK(h.dropped_source == k.frames_dropped);
   CHECK(h.frames_captured == static_cast<std::uint64_t>(r.last_delivered + 1));
+  CHECK(h.edge_timeouts == k.edge_timeouts);  // the edges without a frame reach the host too
+  CHECK(h.ticks_skipped == 0);                // an edge trigger has no free-run ticks
   CHECK(r.s.undecodable == 0);
 }
 

@@ -375,11 +375,13 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   h.frame_queue_depth = 0xFFFF;
   h.frame_queue_capacity = 64;
   h.analyses_in_flight = 2;
+  h.edge_timeouts = 0x8877665544332211ull;
+  h.ticks_skipped = 11;
   std::uint8_t out[200];
   const result<std::size_t> n = encode_health(h, out, sizeof out);
   REQUIRE(n.has_value());
   const bytes p = payload_of(out, *n);
-  REQUIRE(p.size() == 128);
+  REQUIRE(p.size() == 144);
   CHECK(le_at(p, 40, 8) == h.frames_queued);
   CHECK(le_at(p, 48, 8) == h.frames_processed);
   CHECK(le_at(p, 56, 8) == 2);
@@ -395,6 +397,8 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   CHECK(le_at(p, 118, 2) == 64);
   CHECK(le_at(p, 120, 1) == 2);
   CHECK(le_at(p, 121, 7) == 0);
+  CHECK(le_at(p, 128, 8) == h.edge_timeouts);
+  CHECK(le_at(p, 136, 8) == 11);
   CHECK(le_at(p, 0, 8) == h.uptime_ms);
   CHECK(le_at(p, 8, 8) == h.frames_captured);
   CHECK(le_at(p, 16, 8) == 1);
@@ -405,8 +409,9 @@ TEST_CASE("health: round trip of extreme values, layout and length errors") {
   const result<health_message> d = decode_health(p.data(), p.size());
   REQUIRE(d.has_value());
   CHECK(*d == h);
-  CHECK(decode_health(p.data(), 127).error() == status::truncated);
-  CHECK(decode_health(p.data(), 40).error() == status::truncated);  // the earlier draft's health
+  CHECK(decode_health(p.data(), 143).error() == status::truncated);
+  CHECK(decode_health(p.data(), 128).error() == status::truncated);  // the second draft's health
+  CHECK(decode_health(p.data(), 40).error() == status::truncated);   // the first draft's
   for (std::size_t k = 121; k < 128; ++k) {  // reserved bytes
     bytes r = p;
     r[k] = 1;

@@ -59,7 +59,8 @@ std::string health_line(const proto::health_message& h) {
   std::snprintf(b, sizeof b,
                 "head health at %.1f s: %llu frames captured = %llu processed + %llu dropped (source %llu, unreadable "
                 "%llu, queue full %llu, chain %llu, unsent %llu) + %llu in flight%s; frame queue %u/%u; scans "
-                "measured %u, unmeasured %u (analysis busy %u), %u in analysis; link drops %llu",
+                "measured %u, unmeasured %u (analysis busy %u), %u in analysis; link drops %llu; edges without a "
+                "frame %llu, free-run ticks skipped %llu",
                 static_cast<double>(h.uptime_ms) * 1e-3, static_cast<unsigned long long>(h.frames_captured),
                 static_cast<unsigned long long>(h.frames_processed), static_cast<unsigned long long>(h.frames_dropped),
                 static_cast<unsigned long long>(h.dropped_source), static_cast<unsigned long long>(h.dropped_unreadable),
@@ -67,7 +68,8 @@ std::string health_line(const proto::health_message& h) {
                 static_cast<unsigned long long>(h.dropped_unsent), static_cast<unsigned long long>(h.frames_in_flight()),
                 h.balanced() ? "" : " (NOT BALANCED)", h.frame_queue_depth, h.frame_queue_capacity, h.scans_measured,
                 h.scans_unmeasured, h.scans_analysis_busy, h.analyses_in_flight,
-                static_cast<unsigned long long>(h.link_dropped));
+                static_cast<unsigned long long>(h.link_dropped), static_cast<unsigned long long>(h.edge_timeouts),
+                static_cast<unsigned long long>(h.ticks_skipped));
   return b;
 }
 
@@ -97,6 +99,8 @@ void health_json(io::json_writer& w, const proto::health_message& h) {
       .field("link_dropped", h.link_dropped)
       .field("candidate_overflows", h.candidate_overflows)
       .field("frames_rejected", h.frames_rejected)
+      .field("edge_timeouts", h.edge_timeouts)
+      .field("ticks_skipped", h.ticks_skipped)
       .end_object();
 }
 

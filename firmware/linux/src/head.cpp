@@ -533,6 +533,8 @@ void head::impl::send_health(std::int64_t now) {
   h.frame_queue_depth = static_cast<std::uint16_t>(std::min<std::size_t>(queue.depth(), 65535));
   h.frame_queue_capacity = static_cast<std::uint16_t>(std::min<std::size_t>(queue.capacity(), 65535));
   h.analyses_in_flight = static_cast<std::uint8_t>(session.analyses_in_flight());
+  h.edge_timeouts = k.edge_timeouts;
+  h.ticks_skipped = k.ticks_skipped;
   const port::sink_counters sc = link.sink().counters();
   h.link_dropped = sc.frames_dropped;
   const link_stats ls = link.stats();

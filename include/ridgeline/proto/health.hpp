@@ -1,6 +1,8 @@
 // ridgeline: the health message (type 0x03, docs/protocol.md "Health"): counters and uptime the
-// sensor sends periodically, 128 bytes: the first 40 as in the earlier draft, then the
-// pipeline's counters per stage, which balance (captured = processed + dropped + in flight).
+// sensor sends periodically, 144 bytes: the first 40 as in the first draft, then the
+// pipeline's counters per stage, which balance (captured = processed + dropped + in flight),
+// then (after 7 reserved bytes, where the second draft ended) the trigger's edges without a
+// frame and the free-run ticks skipped.
 #ifndef RIDGELINE_PROTO_HEALTH_HPP
 #define RIDGELINE_PROTO_HEALTH_HPP
 
@@ -39,6 +41,9 @@ struct health_message {
   std::uint16_t frame_queue_depth = 0;     ///< frames waiting for the processing now
   std::uint16_t frame_queue_capacity = 0;  ///< the frame queue's slots
   std::uint8_t analyses_in_flight = 0;     ///< scans ended whose analysis is not yet sent
+  // After the reserved bytes (docs/protocol.md "Health"): not frames, so not in the balance.
+  std::uint64_t edge_timeouts = 0;         ///< trigger edges whose frame never came (a lost scan place each)
+  std::uint64_t ticks_skipped = 0;         ///< free-run ticks of a sensor-paced source skipped: frames never made
 
   /// Frames captured and not yet processed or dropped (0 when the sensor is idle):
   /// frames_captured - frames_processed - frames_dropped.
@@ -62,10 +67,11 @@ constexpr bool operator==(const health_message& a, const health_message& b) noex
          a.dropped_chain == b.dropped_chain && a.dropped_unsent == b.dropped_unsent && a.link_dropped == b.link_dropped &&
          a.scans_measured == b.scans_measured && a.scans_unmeasured == b.scans_unmeasured &&
          a.scans_analysis_busy == b.scans_analysis_busy && a.frame_queue_depth == b.frame_queue_depth &&
-         a.frame_queue_capacity == b.frame_queue_capacity && a.analyses_in_flight == b.analyses_in_flight;
+         a.frame_queue_capacity == b.frame_queue_capacity && a.analyses_in_flight == b.analyses_in_flight &&
+         a.edge_timeouts == b.edge_timeouts && a.ticks_skipped == b.ticks_skipped;
 }
 
-inline constexpr std::size_t health_payload_bytes = 128;
+inline constexpr std::size_t health_payload_bytes = 144;
 
 /// Encodes a health frame into out[0, capacity); the bytes written, or buffer_full.
 [[nodiscard]] inline result<std::size_t> encode_health(const health_message& h, std::uint8_t* out,
@@ -96,11 +102,13 @@ inline constexpr std::size_t health_payload_bytes = 128;
                                      w.put_u8(0);  // reserved
                                      detail::put_u16(w, 0);
                                      detail::put_u32(w, 0);
+                                     detail::put_u64(w, h.edge_timeouts);
+                                     detail::put_u64(w, h.ticks_skipped);
                                    });
 }
 
-/// Decodes a health payload: truncated when shorter than 128 bytes (the 40-byte health of the
-/// earlier draft too), bad_format when longer or a reserved byte is not 0.
+/// Decodes a health payload: truncated when shorter than 144 bytes (the 40- and 128-byte health
+/// of the earlier drafts too), bad_format when longer or a reserved byte is not 0.
 [[nodiscard]] inline result<health_message> decode_health(const std::uint8_t* payload,
                                                           std::size_t payload_bytes) noexcept {
   if (payload_bytes < health_payload_bytes) return status::truncated;
@@ -129,6 +137,8 @@ inline constexpr std::size_t health_payload_bytes = 128;
   h.frame_queue_capacity = r.u16();
   h.analyses_in_flight = r.u8();
   if (r.u8() != 0 || r.u16() != 0 || r.u32() != 0) return status::bad_format;
+  h.edge_timeouts = r.u64();
+  h.ticks_skipped = r.u64();
   return h;
 }
 
