@@ -553,6 +553,10 @@ TEST_CASE("head: a one-frame queue and a fast trigger drop frames; every frame i
   CHECK(h.frames_in_flight() == 0);
   CHECK(h.dropped_queue_full > 0);
   CHECK(h.frame_queue_capacity == 1);
+  // The simulator renders each frame live, in milliseconds: the 100 us timer is always more
+  // than its 4 ticks of catch-up behind, and the ticks it skips reach the host (not frames).
+  CHECK(h.ticks_skipped > 0);
+  CHECK(h.edge_timeouts == 0);
   CHECK(h.frames_captured == h.frames_processed + h.frames_dropped);
   CHECK(h.frames_queued == h.frames_processed + h.dropped_chain + h.dropped_unsent);
   CHECK(h.frames_captured == h.frames_queued + h.dropped_source + h.dropped_unreadable + h.dropped_queue_full);
