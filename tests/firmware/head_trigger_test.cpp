@@ -329,7 +329,7 @@ TEST_CASE("head trigger: a camera that stops: its edges time out, counted and re
 struct free_run_sim {
   ridgeline::head::trigger_scheduler t;
   ridgeline::proto::trigger_settings s;
-  std::int64_t t0 = 1000000000, now = 0, taken = 0, max_burst = 0;
+  std::int64_t t0 = 1000000000, now = 0, taken = 0, skipped = 0, max_burst = 0;
   explicit free_run_sim(std::uint32_t period_us) {
     s.mode = ridgeline::proto::trigger_mode::free_run;
     s.free_run_period_us = period_us;
@@ -344,7 +344,7 @@ struct free_run_sim {
       std::int64_t wait = 0;
       if (!t.poll(now, s, /*paced_by_head=*/true, due, wait)) break;
       now += capture_ns;
-      t.captured(now, s);
+      skipped += static_cast<std::int64_t>(t.captured(now, s));
       ++taken;
       ++burst;
       REQUIRE(burst < 1000);  // never a burst without end
@@ -369,7 +369,7 @@ TEST_CASE("head trigger: the free-run timer keeps its grid through late wake-ups
       a.now += a.wait_ns() + late(rng);
     }
     a.wake(10000);
-    CHECK(a.t.ticks_skipped() == 0);
+    CHECK(a.skipped == 0);
     CHECK(a.taken == a.ticks_due());
     CHECK(a.max_burst <= catch_up + 1);
     CHECK(a.max_burst >= 2);  // it did catch up
@@ -385,12 +385,12 @@ TEST_CASE("head trigger: the free-run timer keeps its grid through late wake-ups
       b.now += b.wait_ns() + extra;
     }
     b.wake(5000);
-    CHECK(b.taken + static_cast<std::int64_t>(b.t.ticks_skipped()) == b.ticks_due());
-    CHECK(b.t.ticks_skipped() > 0);
+    CHECK(b.taken + b.skipped == b.ticks_due());
+    CHECK(b.skipped > 0);
     CHECK(stalls_beyond > 0);
     CHECK(b.max_burst <= catch_up + 2);
     // Each stall of s periods skips about s - catch_up ticks: at most 40 per stall of 40 stalls.
-    CHECK(static_cast<std::int64_t>(b.t.ticks_skipped()) <= 40 * 40);
+    CHECK(b.skipped <= 40 * 40);
   }
 }
 

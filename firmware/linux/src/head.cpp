@@ -447,9 +447,7 @@ void head::impl::acquisition_loop() noexcept {
       if (trigger.poll(now, settings.trigger, paced, due, wait)) {
         capture(due.trigger_ns, due.encoder_count);
         now = monotonic_now_ns();
-        const std::uint64_t skipped_before = trigger.ticks_skipped();
-        trigger.captured(now, settings.trigger);
-        counters.ticks_skipped += trigger.ticks_skipped() - skipped_before;
+        counters.ticks_skipped += trigger.captured(now, settings.trigger);
         wait = trigger.wait_ns(now, paced);
       }
     }

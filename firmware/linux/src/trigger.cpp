@@ -114,25 +114,24 @@ bool trigger_scheduler::poll(std::int64_t now_ns, const proto::trigger_settings&
   return false;
 }
 
-void trigger_scheduler::captured(std::int64_t now_ns, const proto::trigger_settings& t) noexcept {
-  if (mode_ != proto::trigger_mode::free_run) return;
+std::uint64_t trigger_scheduler::captured(std::int64_t now_ns, const proto::trigger_settings& t) noexcept {
+  if (mode_ != proto::trigger_mode::free_run) return 0;
   // The timer keeps its phase, so the rate is the period's on average despite late wake-ups,
   // as a free-running camera's does: it goes on exposing while the head is late, and its frames
   // wait in the driver's buffers. Up to catch_up_ticks ticks behind, the frames due are taken
-  // one after the other (at once); further behind, the oldest ticks are skipped (counted in
-  // ticks_skipped): the burst is bounded, as a camera's buffers are.
+  // one after the other (at once); further behind, the oldest ticks are skipped (returned, for
+  // the head's ticks_skipped): the burst is bounded, as a camera's buffers are.
   const std::int64_t period_ns = static_cast<std::int64_t>(t.free_run_period_us) * 1000;
   next_trigger_ns_ += period_ns;
   if (period_ns <= 0) {
     next_trigger_ns_ = now_ns;
-    return;
+    return 0;
   }
   const std::int64_t oldest_ns = now_ns - catch_up_ticks * period_ns;
-  if (next_trigger_ns_ < oldest_ns) {
-    const std::int64_t behind = (oldest_ns - next_trigger_ns_ + period_ns - 1) / period_ns;
-    next_trigger_ns_ += behind * period_ns;
-    ticks_skipped_ += static_cast<std::uint64_t>(behind);
-  }
+  if (next_trigger_ns_ >= oldest_ns) return 0;
+  const std::int64_t behind = (oldest_ns - next_trigger_ns_ + period_ns - 1) / period_ns;
+  next_trigger_ns_ += behind * period_ns;
+  return static_cast<std::uint64_t>(behind);
 }
 
 }  // namespace ridgeline::head

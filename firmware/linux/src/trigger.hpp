@@ -52,12 +52,10 @@ class trigger_scheduler {
             std::int64_t& wait_ns) noexcept;
   /// Free-run ticks a late head may still take at once after a wake-up (a camera's buffers).
   static constexpr std::int64_t catch_up_ticks = 4;
-  /// After a free-run frame: the next trigger one period on the grid; more than catch_up_ticks
-  /// ticks behind, the oldest are skipped (ticks_skipped).
-  void captured(std::int64_t now_ns, const proto::trigger_settings& t) noexcept;
-  /// Free-run ticks skipped because the head was more than catch_up_ticks periods late (the
-  /// source paced by the head never made those frames: nothing of a scan is lost).
-  std::uint64_t ticks_skipped() const noexcept { return ticks_skipped_; }
+  /// After a free-run frame: the next trigger one period on the grid. Returns the ticks skipped
+  /// because the head was more than catch_up_ticks periods late (0 when it was not, and outside
+  /// free-run): a source paced by the head never made those frames, so nothing of a scan is lost.
+  std::uint64_t captured(std::int64_t now_ns, const proto::trigger_settings& t) noexcept;
   /// How long the caller may wait before the next poll (free-run paced by the head: until the
   /// next trigger, at most 5 ms; otherwise 0).
   std::int64_t wait_ns(std::int64_t now_ns, bool paced_by_head) const noexcept {
@@ -72,7 +70,6 @@ class trigger_scheduler {
   std::int64_t next_trigger_ns_ = 0;
   std::int64_t last_encoder_trigger_ = 0;
   bool encoder_primed_ = false;
-  std::uint64_t ticks_skipped_ = 0;
 };
 
 }  // namespace ridgeline::head
