@@ -5,7 +5,10 @@
 // as in the head unless the part is transparent), the profile encoding (proto/profile_encoder.hpp
 // encode_profile_um: counts, CRC, COBS) and the depth-map builder (push_profile_trigger), the way
 // firmware/linux/src/scan_session.cpp runs them; mapping = extract_profile - extraction. Both
-// mapping paths (scan_volume_config::mapping: exact, ray_table), at 640 x 480
+// mapping paths (scan_volume_config::mapping: exact, ray_table), and the ray table with the
+// head's threshold_timing::previous_frame (each frame's K measured by the stream on the frame
+// before: one pass over the frame; its points are checked against frame_extractor with that K
+// fixed), at 640 x 480
 // (sim::default_calib_scene) and 1280 x 256 (sim::roi_calib_scene), straight and annular bead.
 // Also the ray table's build time and memory per scene. The chain is the head's
 // (scan_volume<uint8_t, 2048, 4096, 2048, 16384, 4096>). Times are medians over repeats of
@@ -103,7 +106,8 @@ bool same_point(const stripe_point& a, const stripe_point& b) {  // field by fie
 }
 
 // The head's chain over the replayed scan, `repeats` times.
-run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& table, int repeats) {
+run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& table, int repeats,
+            threshold_timing timing = threshold_timing::this_frame) {
   run_out out;
   scan_settings st;
   st.extraction.axis = stripe_axis::cols;
@@ -112,6 +116,7 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   scan_volume_config cfg = make_scan_volume_config(st);
   cfg.mapping = mapping;
   cfg.table = table;
+  cfg.k_timing = timing;
   const std::int32_t frames = d.setup.frame_count;
   const result<scan_map_plan> plan = plan_scan_map(d.cal, st.cell_um, frames, st.pitch_um, 2048);
   if (!plan) return out;
@@ -121,7 +126,8 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   auto chain = std::make_unique<chain_type>();
   auto extractor = std::make_unique<frame_extractor<std::uint8_t, 2048, 8>>();
   auto stream = std::make_unique<column_stream_extractor<std::uint8_t, 4096, 8>>();
-  std::vector<stripe_point> by_rows(4096);
+  std::vector<stripe_point> by_rows(4096), expected(4096);
+  auto reference = std::make_unique<frame_extractor<std::uint8_t, 2048, 8>>();
   noise_meter meter;
   std::vector<std::uint8_t> peaks(4096);
   const std::size_t lines = static_cast<std::size_t>(d.setup.scene.width_px);
@@ -154,17 +160,42 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
       const image_view<std::uint8_t> f = d.frame(n);
       t0 = now_ns();
       // K of the frame itself first, as the chain does (scan_volume.hpp extract_by_rows).
-      const threshold_estimate k = measure_threshold(f, chain->config().extraction, meter, peaks.data(), peaks.size());
-      if (stream->begin(f.width_px(), 8, k.valid() ? k.gradient_threshold_dn : chain->config().extraction.gradient_threshold_dn) !=
-          status::ok)
+      // As scan_volume::extract_by_rows does: this_frame measures the frame first;
+      // previous_frame measures only a scan's first frame, then the stream carries K on.
+      const std::int32_t k_cfg = chain->config().extraction.gradient_threshold_dn;
+      if (timing == threshold_timing::this_frame || !stream->has_next_threshold(8)) {
+        const threshold_estimate k = measure_threshold(f, chain->config().extraction, meter, peaks.data(), peaks.size());
+        const std::int32_t kf = k.valid() ? k.gradient_threshold_dn : k_cfg;
+        const status b = timing == threshold_timing::this_frame ? stream->begin(f.width_px(), 8, kf)
+                         : stream->seed_threshold(kf, 8) == status::ok ? stream->begin(f.width_px(), 8)
+                                                                      : status::invalid_argument;
+        if (b != status::ok) return out;
+      } else if (stream->begin(f.width_px(), 8) != status::ok) {
         return out;
-      for (std::int32_t y = 0; y < f.height_px(); ++y) (void)stream->push_row(f.row(y));
+      }
+      const std::size_t row_bytes = static_cast<std::size_t>(f.width_px());
+      for (std::int32_t y = 0; y < f.height_px(); ++y) {
+        if (y + 4 < f.height_px()) detail::prefetch_bytes(f.row_ptr(y + 4), row_bytes);
+        (void)stream->push_row(f.row(y));
+      }
       stripe_point* o = by_rows.data();
       if (stream->finish([o](std::int32_t line, const stripe_point& p) { o[line] = p; }) != status::ok) return out;
       stream_ns += now_ns() - t0 - timer_ns;
-      if (r == 0)
+      if (r == 0 && timing == threshold_timing::this_frame)
         for (std::size_t i = 0; i < lines; ++i)
           out.points_differing += same_point(by_rows[i], all[lines * static_cast<std::size_t>(n) + i]) ? 0 : 1;
+      if (r == 0 && timing == threshold_timing::previous_frame) {
+        // frame_extractor with K fixed at what measure_threshold gives on the frame before
+        // (on the scan's first frame, on itself): the points previous_frame promises.
+        extractor_config fixed = chain->config().extraction;
+        const threshold_estimate kp = measure_threshold(d.frame(n > 0 ? n - 1 : 0), fixed, meter, peaks.data(), peaks.size());
+        fixed.k_mode = threshold_mode::fixed;
+        fixed.gradient_threshold_dn = kp.valid() ? kp.gradient_threshold_dn : fixed.gradient_threshold_dn;
+        if (reference->configure(fixed) != status::ok ||
+            reference->extract(f, expected.data(), expected.size()) != status::ok)
+          return out;
+        for (std::size_t i = 0; i < lines; ++i) out.points_differing += same_point(by_rows[i], expected[i]) ? 0 : 1;
+      }
     }
     ext.push_back(static_cast<double>(stream_ns) / frames);
     // Mapping alone, of the same points, the whole scan.
@@ -257,7 +288,8 @@ int main(int argc, char** argv) {
     const double build_ms = static_cast<double>(now_ns() - b0) * 1e-6;
     const run_out ex = run(d, scan_mapping::exact, table, repeats);
     const run_out rt = run(d, scan_mapping::ray_table, table, repeats);
-    if (!ex.ok || !rt.ok) {
+    const run_out pf = run(d, scan_mapping::ray_table, table, repeats, threshold_timing::previous_frame);
+    if (!ex.ok || !rt.ok || !pf.ok) {
       std::fprintf(stderr, "bench_chain: a run failed on %s\n", c.name.c_str());
       return 1;
     }
@@ -266,9 +298,9 @@ int main(int argc, char** argv) {
                 static_cast<double>(rays.size()) * 4.0 / 1e6, build_ms);
     std::printf("  %-15s %11s %11s %11s %11s %11s %11s %11s %11s\n", "mapping", "gathered", "extraction", "mapping",
                 "extr.+map", "encode", "builder", "chain", "chain/extr");
-    for (int k = 0; k < 2; ++k) {
-      const run_out& r = k == 0 ? ex : rt;
-      const char* name = k == 0 ? "exact (double)" : "ray table";
+    for (int k = 0; k < 3; ++k) {
+      const run_out& r = k == 0 ? ex : k == 1 ? rt : pf;
+      const char* name = k == 0 ? "exact (double)" : k == 1 ? "ray table" : "ray, K before";
       const double ratio = r.t.chain() / r.t.extraction;
       std::printf("  %-15s %11.0f %11.0f %11.0f %11.0f %11.0f %11.0f %11.0f %11.2f\n", name, r.t.gathered, r.t.extraction,
                   r.t.mapping, r.t.extract_profile, r.t.encode, r.t.builder, r.t.chain(), ratio);
@@ -280,6 +312,7 @@ int main(int argc, char** argv) {
       json.begin_row();
       json.add("scene", c.name);
       json.add("mapping", k == 0 ? "exact" : "ray_table");
+      json.add("k_timing", k == 2 ? "previous_frame" : "this_frame");
       json.add("gathered_extraction_ns", r.t.gathered);
       json.add("extraction_ns", r.t.extraction);
       json.add("mapping_ns", r.t.mapping);

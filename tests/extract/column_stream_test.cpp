@@ -279,6 +279,46 @@ TEST_CASE("column stream: errors are values") {
   CHECK(cs.finish([&](std::int32_t, const stripe_point&) {}) == status::out_of_order);
 }
 
+// seed_threshold: the K a first frame takes in automatic mode, measured elsewhere; the frame
+// then measures itself for the next one, and configure() forgets both.
+TEST_CASE("column stream: a seeded threshold starts the automatic mode") {
+  static column_stream_extractor<std::uint8_t, 64, 4, 32> cs;
+  extractor_config c;
+  c.k_mode = threshold_mode::automatic;
+  c.noise_sample_step = 1;  // enough samples in 64 x 40 pixels
+  REQUIRE(cs.configure(c) == status::ok);
+  CHECK_FALSE(cs.has_next_threshold(8));
+  CHECK(cs.seed_threshold(0, 8) == status::invalid_argument);
+  CHECK(cs.seed_threshold(65536, 8) == status::invalid_argument);
+  CHECK(cs.seed_threshold(9, 9) == status::invalid_argument);  // 8-bit pixels
+  CHECK(cs.seed_threshold(9, 0) == status::invalid_argument);
+  CHECK_FALSE(cs.has_next_threshold(8));
+  REQUIRE(cs.seed_threshold(7, 6) == status::ok);
+  CHECK(cs.has_next_threshold(6));
+  CHECK_FALSE(cs.has_next_threshold(8));  // a K measured at 6 bits is not one of 8-bit frames
+  REQUIRE(cs.begin(64, 8) == status::ok);
+  CHECK(cs.gradient_threshold_dn() == c.gradient_threshold_dn);
+  REQUIRE(cs.finish([](std::int32_t, const stripe_point&) {}) == status::ok);
+  REQUIRE(cs.seed_threshold(7, 8) == status::ok);
+  REQUIRE(cs.begin(64, 8) == status::ok);
+  CHECK(cs.gradient_threshold_dn() == 7);
+  // Noise rows: the frame measures itself, and its K is the next frame's.
+  std::uint8_t row[64];
+  std::uint32_t v = 1;
+  for (int y = 0; y < 40; ++y) {
+    for (std::uint8_t& p : row) p = static_cast<std::uint8_t>((v = v * 1103515245u + 12345u) >> 27);
+    REQUIRE(cs.push_row(line_view<std::uint8_t>{row, 64}) == status::ok);
+  }
+  REQUIRE(cs.finish([](std::int32_t, const stripe_point&) {}) == status::ok);
+  REQUIRE(cs.measured_threshold().valid());
+  CHECK(cs.has_next_threshold(8));
+  REQUIRE(cs.begin(64, 8) == status::ok);
+  CHECK(cs.gradient_threshold_dn() == cs.measured_threshold().gradient_threshold_dn);
+  REQUIRE(cs.finish([](std::int32_t, const stripe_point&) {}) == status::ok);
+  REQUIRE(cs.configure(c) == status::ok);
+  CHECK_FALSE(cs.has_next_threshold(8));
+}
+
 TEST_CASE("column stream: the largest steps of every column (detail::track_steps) on every path equal the scalar form") {
   sim::rng r(31);
   const detail::scan_path saved = detail::active_scan_path();

@@ -411,4 +411,105 @@ TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame
   CHECK(estimates >= 20);
 }
 
+// threshold_timing::previous_frame (the head's): each axis-cols profile is frame_extractor's
+// with K fixed at measure_threshold's of the frame before, and a scan's first frame is measured
+// by itself; the K changes from frame to frame here (the noise does). this_frame on the same
+// frames is frame_extractor's with the automatic K, which differs where the K does.
+TEST_CASE("scan_volume: previous_frame takes each frame's K from the frame before, the scan's first from itself") {
+  const sim::calib_scene scene = sim::default_calib_scene();
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(scene);
+  std::vector<std::int32_t> cells(64 * 64);
+  const result<depth_map> map = depth_map::create(cells.data(), 64, 64, 64, 1000, 1000);
+  REQUIRE(map);
+  const std::int32_t w = scene.width_px, h = scene.height_px;
+  constexpr int frames_per_scan = 5;
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * frames_per_scan);
+  std::vector<stripe_point> pts(static_cast<std::size_t>(w));
+  std::vector<profile_point_um> want(static_cast<std::size_t>(w));
+  std::uint64_t rng = 0xD1B54A32D192ED03ull;
+  auto next = [&rng](std::uint32_t n) {
+    rng ^= rng << 13, rng ^= rng >> 7, rng ^= rng << 17;
+    return static_cast<std::int32_t>(rng % n);
+  };
+  auto frame = [&](int f) {
+    return image_view<std::uint8_t>{px.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(w) * static_cast<std::size_t>(h),
+                                    w, h, w, 8};
+  };
+  // Profiles of `chain` on the scan's frames against frame_extractor's with the given K per
+  // frame, mapped by the exact path; how many differ.
+  auto compare = [&](chain_type& chain, const std::int32_t (&k_dn)[frames_per_scan], const extractor_config& e) {
+    int differing = 0;
+    for (int f = 0; f < frames_per_scan; ++f) {
+      REQUIRE(chain.extract_profile(frame(f)) == status::ok);
+      extractor_config fixed = e;
+      fixed.k_mode = threshold_mode::fixed;
+      fixed.gradient_threshold_dn = k_dn[f];
+      auto ref = std::make_unique<frame_extractor<std::uint8_t, 960, 8>>();
+      REQUIRE(ref->configure(fixed) == status::ok);
+      REQUIRE(ref->extract(frame(f), pts.data(), pts.size()) == status::ok);
+      std::size_t count = 0;
+      calib::profile_mapping_stats ms;
+      REQUIRE(calib::map_profile_um(cal, pts.data(), pts.size(), stripe_axis::cols, want.data(), want.size(), count, ms) ==
+              status::ok);
+      bool same = chain.last_profile_count() == count;
+      for (std::size_t i = 0; same && i < count; ++i)
+        same = chain.last_profile()[i].x_um == want[i].x_um && chain.last_profile()[i].z_um == want[i].z_um;
+      differing += same ? 0 : 1;
+    }
+    return differing;
+  };
+  int k_changes = 0, this_frame_differs = 0, trials = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    // Blobs of random size and level on noise whose level changes per frame.
+    for (int f = 0; f < frames_per_scan; ++f) {
+      std::uint8_t* p0 = px.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+      const std::int32_t noise = 2 + next(60);
+      for (std::int32_t i = 0; i < w * h; ++i) p0[i] = static_cast<std::uint8_t>(next(static_cast<std::uint32_t>(noise)));
+      for (int b = 0; b < 400; ++b) {
+        const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
+        const std::int32_t r = 1 + next(6), level = 60 + next(196);
+        for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
+          for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
+            p0[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+                static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
+      }
+    }
+    scan_volume_config cfg;
+    cfg.extraction.axis = stripe_axis::cols;
+    cfg.extraction.k_mode = threshold_mode::automatic;
+    if (trial >= 3) {
+      cfg.extraction.mean_filter_width_px = 1 + 2 * next(4);
+      cfg.extraction.max_region_width_px = 4 + next(20);
+    }
+    // K of each frame measured alone (measure_threshold), the configured one where too few
+    // steps were sampled.
+    std::int32_t own[frames_per_scan], before[frames_per_scan];
+    for (int f = 0; f < frames_per_scan; ++f) {
+      noise_meter meter;
+      const threshold_estimate m = measure_threshold(frame(f), cfg.extraction, meter);
+      own[f] = m.valid() ? m.gradient_threshold_dn : cfg.extraction.gradient_threshold_dn;
+    }
+    for (int f = 0; f < frames_per_scan; ++f) before[f] = own[f > 0 ? f - 1 : 0];
+    for (int f = 1; f < frames_per_scan; ++f) k_changes += own[f] != own[f - 1] ? 1 : 0;
+    INFO("trial " << trial);
+    auto chain = std::make_unique<chain_type>();
+    cfg.k_timing = threshold_timing::previous_frame;
+    REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+    REQUIRE(chain->by_column_stream());
+    CHECK(compare(*chain, before, chain->config().extraction) == 0);
+    // A second scan starts over: its first frame is measured by itself again.
+    REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+    CHECK(compare(*chain, before, chain->config().extraction) == 0);
+    cfg.k_timing = threshold_timing::this_frame;
+    REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+    CHECK(compare(*chain, own, chain->config().extraction) == 0);
+    REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+    this_frame_differs += compare(*chain, before, chain->config().extraction);
+    ++trials;
+  }
+  CHECK(trials == 10);
+  CHECK(k_changes >= 20);          // the K did change from frame to frame
+  CHECK(this_frame_differs >= 10);  // and then the two timings' profiles differ
+}
+
 }  // namespace ridgeline_test_scan_volume

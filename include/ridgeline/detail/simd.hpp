@@ -6,6 +6,8 @@
 #ifndef RIDGELINE_DETAIL_SIMD_HPP
 #define RIDGELINE_DETAIL_SIMD_HPP
 
+#include <cstddef>
+
 #include "ridgeline/config.hpp"
 
 #if RIDGELINE_ENABLE_SIMD && (defined(__SSE2__) || defined(_M_X64))
@@ -39,6 +41,19 @@ constexpr const char* simd_path() noexcept {
   return "neon";
 #else
   return "scalar";
+#endif
+}
+
+/// Asks for the cache lines of [p, p + bytes) to be read ahead (GCC and Clang; a no-op
+/// elsewhere and where the core has no cache to fill). For rows of a frame fresh from memory
+/// that a pass will read a few rows later: a pass that works on each row before it reads the
+/// next one leaves the hardware prefetcher too little lead, and misses on every row.
+inline void prefetch_bytes(const void* p, std::size_t bytes) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  const char* c = static_cast<const char*>(p);
+  for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(c + b);
+#else
+  (void)p, (void)bytes;
 #endif
 }
 }  // namespace detail

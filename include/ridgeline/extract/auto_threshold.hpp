@@ -341,6 +341,10 @@ namespace detail {
 // meter counts into histograms, so the order of the samples does not matter. The fewer the
 // chunks the better: each is a pass down the frame (the 120 scan frames of bench_chain's
 // 1280 x 256 scan replayed from memory: 38 us a frame in chunks of 256 columns, 24 us in one).
+// The rows measure_columns asks for ahead of the one it reads (prefetch_bytes): a frame fresh
+// from memory, 120 scan frames of 1280 x 256 replayed (bench_chain's), 68 -> 65 us a frame for
+// the measurement and the column stream after it (4 to 16 rows ahead: the same).
+constexpr std::int32_t measure_ahead_rows = 8;
 template <typename Pixel>
 void measure_columns(image_view<Pixel> img, std::int32_t w, std::int32_t n, noise_meter& meter, Pixel* top,
                      std::int32_t chunk) noexcept {
@@ -352,6 +356,8 @@ void measure_columns(image_view<Pixel> img, std::int32_t w, std::int32_t n, nois
     for (std::int32_t j = 0; j + w < height; ++j) {
       const Pixel* lo = img.row_ptr(j) + c0;
       const Pixel* hi = img.row_ptr(j + w) + c0;
+      if (j + w + measure_ahead_rows < height)
+        prefetch_bytes(img.row_ptr(j + w + measure_ahead_rows) + c0, static_cast<std::size_t>(m) * sizeof(Pixel));
       track_steps(path, top, hi, lo, m);
       if (j % n == 0)
         for (std::int32_t k = 0; k < m; k += n) meter.add_step(noise_meter::abs_step(hi[k], lo[k]));

@@ -115,6 +115,22 @@ class column_stream_extractor {
 
   /// K of the current (or last) frame, DN.
   std::int32_t gradient_threshold_dn() const noexcept { return k_dn_; }
+  /// threshold_mode::automatic: whether begin(width, bit_depth) has a measured K for a frame of
+  /// `bit_depth` bits (the last finished frame's, or seed_threshold's), rather than
+  /// cfg.gradient_threshold_dn. False after configure().
+  bool has_next_threshold(int bit_depth) const noexcept { return next_k_dn_ > 0 && next_k_bits_ == bit_depth; }
+  /// Gives the next begin(width, bit_depth) of this bit depth, in automatic mode, K =
+  /// `gradient_threshold_dn` as if the frame before had measured it: for a first frame measured
+  /// by itself (measure_threshold) when the stream should measure each later one for the next.
+  /// invalid_argument (nothing changed) for a K outside 1..65535 or a bit depth the pixel type
+  /// cannot hold.
+  status seed_threshold(std::int32_t gradient_threshold_dn, int bit_depth) noexcept {
+    if (gradient_threshold_dn < 1 || gradient_threshold_dn > 65535 || bit_depth < 1 || bit_depth > max_bit_depth<Pixel>())
+      return status::invalid_argument;
+    next_k_dn_ = gradient_threshold_dn;
+    next_k_bits_ = bit_depth;
+    return status::ok;
+  }
   /// The automatic threshold's measurement of the last finished frame (invalid in fixed mode,
   /// for a frame begun with an explicit K, and before the first frame).
   const threshold_estimate& measured_threshold() const noexcept { return measured_; }
@@ -698,7 +714,7 @@ class column_stream_extractor {
   bool measure_ = false;
   threshold_estimate measured_{};
   noise_meter meter_{};
-  Pixel col_peak_[MaxWidth] = {};
+  alignas(64) Pixel col_peak_[MaxWidth] = {};  // read and written a vector at a time, as the ring's rows
   // Records: the margin, each candidate's record, the regions waiting for their rows, and the
   // choice of each column at finish().
   std::int32_t margin_ = 2;

@@ -47,6 +47,7 @@
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/depth/depth_map.hpp"
 #include "ridgeline/depth/plane_fit.hpp"
+#include "ridgeline/detail/simd.hpp"
 #include "ridgeline/extract/auto_threshold.hpp"
 #include "ridgeline/extract/column_stream.hpp"
 #include "ridgeline/extract/config.hpp"
@@ -77,6 +78,20 @@ enum class scan_mapping : std::uint8_t {
   ray_table,
 };
 
+/// Which frame the automatic threshold (threshold_mode::automatic) of a frame is measured on,
+/// where the chain extracts through the column stream (axis cols, no reflection correction;
+/// scan_volume::by_column_stream). Elsewhere every frame is measured by itself.
+enum class threshold_timing : std::uint8_t {
+  /// The frame itself, before it is extracted: frame_extractor's points exactly, at the cost of
+  /// a pass over the frame before the extraction's (memory-bound on a frame fresh from DRAM).
+  this_frame,
+  /// The frame before it in the scan, measured by the column stream while it extracted that
+  /// one (as a streaming sensor must: it has no frame to measure first); the first frame of a
+  /// scan is measured by itself. The points are frame_extractor's with K fixed at the previous
+  /// frame's measurement. One pass over each frame instead of two: the head's choice.
+  previous_frame,
+};
+
 /// The whole chain's configuration; its defaults are the scan's (measure/scan_defaults.hpp).
 /// The per-scan part (plane .. datum_ring_cells) is the scan_analysis_config that finish()
 /// runs (analysis_config()).
@@ -96,6 +111,9 @@ struct scan_volume_config {
   /// as building a table); the head maps by its table (built once per calibration, reused by
   /// every scan).
   scan_mapping mapping = scan_mapping::exact;
+  /// The automatic threshold's frame (threshold_timing); this_frame by default (`ridgeline
+  /// scan`), previous_frame on the head.
+  threshold_timing k_timing = threshold_timing::this_frame;
   /// With scan_mapping::ray_table: the caller's table (calib::build_ray_table from the same
   /// calibration, along extraction.axis), which must outlive the scan. Not read otherwise.
   calib::ray_table table{};
@@ -340,25 +358,40 @@ class scan_volume {
   }
 
   // Axis cols through the column stream, with frame_extractor's outcomes and points: too_large
-  // for columns longer than MaxLineLength, invalid_argument for an empty frame; with the
-  // automatic threshold the frame is measured first and extracted with its own K, as
-  // frame_extractor does (the stream alone would use the previous frame's).
+  // for columns longer than MaxLineLength, invalid_argument for an empty frame. With the
+  // automatic threshold and threshold_timing::this_frame the frame is measured first and
+  // extracted with its own K, as frame_extractor does; with previous_frame the stream uses the
+  // K it measured on the frame before (the scan's first frame is measured first and seeds it).
   status extract_by_rows(image_view<Pixel> frame) noexcept {
     if (frame.empty()) return status::invalid_argument;
     if (frame.height_px() > MaxLineLength) return status::too_large;
     const extractor_config& c = cfg_.extraction;
     status b = status::ok;
-    if (c.k_mode == threshold_mode::automatic) {
+    const bool measure_first = c.k_mode == threshold_mode::automatic &&
+                               (cfg_.k_timing == threshold_timing::this_frame || !stream_.has_next_threshold(frame.bit_depth()));
+    if (measure_first) {
       const threshold_estimate m = measure_threshold(frame, c, meter_, peaks_, static_cast<std::size_t>(stream_lines));
-      b = stream_.begin(frame.width_px(), frame.bit_depth(), m.valid() ? m.gradient_threshold_dn : c.gradient_threshold_dn);
+      const std::int32_t k = m.valid() ? m.gradient_threshold_dn : c.gradient_threshold_dn;
+      if (cfg_.k_timing == threshold_timing::this_frame) b = stream_.begin(frame.width_px(), frame.bit_depth(), k);
+      else b = stream_.seed_threshold(k, frame.bit_depth()) == status::ok ? stream_.begin(frame.width_px(), frame.bit_depth())
+                                                                        : status::invalid_argument;
     } else {
       b = stream_.begin(frame.width_px(), frame.bit_depth());
     }
     if (b != status::ok) return b;
-    for (std::int32_t y = 0; y < frame.height_px(); ++y) (void)stream_.push_row(frame.row(y));
+    // The rows a few ahead are asked for (a frame fresh from memory: the stream works on each
+    // row before it reads the next, and the hardware alone lags; 120 scan frames of 1280 x 256
+    // replayed with previous_frame, 78 -> 61 us a frame, bench_chain's frames).
+    const std::int32_t h = frame.height_px();
+    const std::size_t row_bytes = static_cast<std::size_t>(frame.width_px()) * sizeof(Pixel);
+    for (std::int32_t y = 0; y < h; ++y) {
+      if (y + stream_ahead_rows < h) detail::prefetch_bytes(frame.row_ptr(y + stream_ahead_rows), row_bytes);
+      (void)stream_.push_row(frame.row(y));
+    }
     stripe_point* out = points_;
     return stream_.finish([out](std::int32_t line, const stripe_point& p) noexcept { out[line] = p; });
   }
+  static constexpr std::int32_t stream_ahead_rows = 4;
 
   status push(image_view<Pixel> frame, std::int64_t position, bool encoder) noexcept {
     const status es = extract_profile(frame);
@@ -378,7 +411,7 @@ class scan_volume {
   frame_extractor<Pixel, MaxLineLength, 8> frames_{};
   column_stream_extractor<Pixel, stream_lines, 8> stream_{};
   noise_meter meter_{};
-  Pixel peaks_[stream_lines] = {};  // the automatic threshold's workspace (measure_threshold)
+  alignas(64) Pixel peaks_[stream_lines] = {};  // the automatic threshold's workspace (measure_threshold)
   bool stream_on_ = false;
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
