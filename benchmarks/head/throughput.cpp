@@ -6,7 +6,8 @@
 // those while an analysis ran, scans measured, heap allocations in the steady state, CPU per
 // profile (whole process, the client included). Cases: the default 640 x 480 simulator at
 // 5 kHz and the 1280 x 256 window (sim::roi_calib_scene) at 10 kHz, one scan replayed
-// (pre-rendered: the source costs nothing), the straight bead and a second part (annular);
+// (pre-rendered: the source costs nothing), the straight bead and a second part (annular),
+// the 1280 px cases also with the acquisition thread at SCHED_FIFO 10 (--rt-priority 10);
 // then the 640 x 480 simulator at 5 kHz through `ridgeline receive` as a process, and one
 // live-rendered scan for the simulator's render time.
 #include <time.h>
@@ -56,6 +57,7 @@ struct run_case {
   bool prerender;
   std::int64_t scans;
   bool quick;  ///< run under --quick (CTest) too
+  std::uint32_t rt_priority = 0;  ///< head_options::rt_priority (0: the acquisition at normal priority)
 };
 
 run_result run(const run_case& rc) {
@@ -69,6 +71,7 @@ run_result run(const run_case& rc) {
   o.tcp = "127.0.0.1:0";
   o.period_us = rc.period_us;
   o.max_scans = rc.scans;
+  o.rt_priority = rc.rt_priority;
   o.start_stopped = true;  // started once the client is in: it sees every frame
   o.quiet = true;
   head::head h;
@@ -239,6 +242,8 @@ int main(int argc, char** argv) {
       {"640x480 annular 5k", 640, 480, "annular", 200, true, scans, false},
       {"1280x256 straight 10k", 1280, 256, "straight", 100, true, scans, true},
       {"1280x256 annular 10k", 1280, 256, "annular", 100, true, scans, true},
+      {"1280x256 straight rt", 1280, 256, "straight", 100, true, scans, false, 10},
+      {"1280x256 annular rt", 1280, 256, "annular", 100, true, scans, false, 10},
       {"640x480 live render", 640, 480, "straight", 100, false, 2, false},
   };
   constexpr std::size_t all_cases = sizeof cases / sizeof cases[0];
@@ -276,7 +281,7 @@ int main(int argc, char** argv) {
   row("latency p99, us", [&](const run_result& r) { return num(r.p99_us, 0); });
   row("frames captured", [&](const run_result& r) { return cnt(r.k.frames + r.k.frames_dropped + r.k.frames_unreadable); });
   row("dropped: source", [&](const run_result& r) { return cnt(r.k.frames_dropped + r.k.frames_unreadable); });
-  row("ticks skipped (woke > 4 periods late)", [&](const run_result& r) { return cnt(r.k.ticks_skipped); });
+  row("ticks skipped (> 16 periods late)", [&](const run_result& r) { return cnt(r.k.ticks_skipped); });
   row("dropped: frame queue full", [&](const run_result& r) { return cnt(r.k.frames_queue_full); });
   row("dropped: chain refused", [&](const run_result& r) { return cnt(r.k.frames_failed + r.k.frames_unsent); });
   row("lost while an analysis ran", [&](const run_result& r) { return cnt(r.k.frames_lost_in_analysis); });
@@ -292,7 +297,8 @@ int main(int argc, char** argv) {
   row("source per frame, ms", [&](const run_result& r) { return num(r.render_ms_per_frame, 3); });
   row("analysis per scan, ms", [&](const run_result& r) { return num(r.finish_ms_per_scan, 1); });
   row("bytes per profile", [&](const run_result& r) { return num(r.bytes_per_profile, 0); });
-  std::printf("\nAsked: 5 kHz (period 200 us) at 640 px, 10 kHz (100 us) at 1280 px. Latency: from the frame's\n"
+  std::printf("\nAsked: 5 kHz (period 200 us) at 640 px, 10 kHz (100 us) at 1280 px; \"rt\": the acquisition thread at\n"
+              "SCHED_FIFO 10 (--rt-priority 10; at normal priority when the system refuses). Latency: from the frame's\n"
               "timestamp (for the simulator the start of its next_frame, so the live column includes the render\n"
               "time) to the client's read. Frames are never copied: the queue holds the source's buffers.\n");
 #if defined(RIDGELINE_CLI_PATH)

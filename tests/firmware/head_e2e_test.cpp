@@ -553,9 +553,6 @@ TEST_CASE("head: a one-frame queue and a fast trigger drop frames; every frame i
   CHECK(h.frames_in_flight() == 0);
   CHECK(h.dropped_queue_full > 0);
   CHECK(h.frame_queue_capacity == 1);
-  // The simulator renders each frame live, in milliseconds: the 100 us timer is always more
-  // than its 4 ticks of catch-up behind, and the ticks it skips reach the host (not frames).
-  CHECK(h.ticks_skipped > 0);
   CHECK(h.edge_timeouts == 0);
   CHECK(h.frames_captured == h.frames_processed + h.frames_dropped);
   CHECK(h.frames_queued == h.frames_processed + h.dropped_chain + h.dropped_unsent);
@@ -584,6 +581,28 @@ TEST_CASE("head: a one-frame queue and a fast trigger drop frames; every frame i
   for (const frame_rec& f : r.s.frames) ends += f.type == proto::message_type::scan_end;
   CHECK(ends >= 1);
   CHECK(ends == h.scans_measured + h.scans_unmeasured);
+}
+
+// The simulator rendering each frame live (milliseconds a frame) under a 100 us free-run timer:
+// every wake-up is far more than the timer's catch-up (16 ticks, 1.6 ms) behind, so the ticks
+// it cannot make are skipped, counted and sent in health; they are not frames, so no frame is
+// dropped and the scan is whole. A pitch of 2 mm: 12 frames a scan.
+TEST_CASE("head: a live-rendered simulator under a fast timer: its skipped ticks reach the host, no frame lost") {
+  const std::string dir = work_dir("ticks_skipped");
+  const whole_run r = run_whole(dir, {"--period-us", "100", "--sim-prerender", "0", "--sim-pitch-mm", "2",
+                                      "--max-scans", "1", "--health-ms", "100"});
+  CHECK(r.rc == 0);
+  REQUIRE(r.health_messages >= 1);
+  const proto::health_message& h = r.health;
+  REQUIRE(h.frames_captured >= 2);
+  // Each render takes longer than 16 periods (1.6 ms): at least (frames - 1) renders' worth.
+  CHECK(h.ticks_skipped >= h.frames_captured - 1);
+  CHECK(h.frames_dropped == 0);
+  CHECK(h.balanced());
+  CHECK(h.edge_timeouts == 0);
+  const auto [profiles, lost] = profiles_and_lost(r.s);
+  CHECK(profiles == h.frames_captured);
+  CHECK(lost == 0);
 }
 
 TEST_CASE("head: no frame is lost while the end-of-scan analysis runs") {

@@ -371,7 +371,9 @@ TEST_CASE("head trigger: the free-run timer keeps its grid through late wake-ups
     a.wake(10000);
     CHECK(a.skipped == 0);
     CHECK(a.taken == a.ticks_due());
-    CHECK(a.max_burst <= catch_up + 1);
+    // The ticks due at the wake-up, and those that fall due during the burst's captures.
+    const std::int64_t capture_ns = 10000;
+    CHECK(a.max_burst <= catch_up + 1 + ((catch_up + 1) * capture_ns + p - capture_ns - 1) / (p - capture_ns));
     CHECK(a.max_burst >= 2);  // it did catch up
     // Stalls of 3..40 periods now and then: what is more than catch_up behind is skipped, the
     // rest taken; every tick is one or the other.
@@ -388,7 +390,7 @@ TEST_CASE("head trigger: the free-run timer keeps its grid through late wake-ups
     CHECK(b.taken + b.skipped == b.ticks_due());
     CHECK(b.skipped > 0);
     CHECK(stalls_beyond > 0);
-    CHECK(b.max_burst <= catch_up + 2);
+    CHECK(b.max_burst <= catch_up + 2 + ((catch_up + 2) * 5000 + p - 5000 - 1) / (p - 5000));
     // Each stall of s periods skips about s - catch_up ticks: at most 40 per stall of 40 stalls.
     CHECK(b.skipped <= 40 * 40);
   }

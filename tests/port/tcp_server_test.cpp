@@ -135,6 +135,62 @@ TEST_CASE("tcp_server: 2000 profiles broadcast to 2 clients arrive once, in orde
   CHECK(server.server_counters().client_frames_dropped == 0);
 }
 
+// hold_writes: held frames stay in the client queues (the kernel has none of their bytes);
+// hold_batch_bytes of them, or the release, write them, in order; a reply (send_to) is never
+// held; poll_once writes held bytes too.
+TEST_CASE("tcp_server: held writes wait in the queue until the batch size or the release, in order") {
+  tcp_server server;
+  REQUIRE(server.open(small_config()) == status::ok);
+  host a;
+  REQUIRE(connect_and_accept(server, a));
+  const tcp_client_id id = server.client_stats_at(0).id;
+  REQUIRE(server.client_stats(id).connected);
+  server.hold_writes(true);
+  std::uint32_t seq = 0;
+  std::size_t held_bytes = 0;
+  for (; seq < 10; ++seq) {
+    const bytes f = make_frame(seq);
+    REQUIRE(server.broadcast(f.data(), f.size()) == status::ok);
+    held_bytes += f.size();
+  }
+  REQUIRE(held_bytes < tcp_server::hold_batch_bytes);
+  CHECK(server.client_stats(id).bytes_sent == 0);
+  CHECK(server.client_stats(id).queued_bytes == held_bytes);
+  // A reply is written at once, behind what was held.
+  const bytes reply = make_frame(seq++);
+  REQUIRE(server.send_to(id, reply.data(), reply.size()) == status::ok);
+  CHECK(server.client_stats(id).queued_bytes == 0);
+  CHECK(server.client_stats(id).bytes_sent == held_bytes + reply.size());
+  // Held again up to the batch size: the frame that reaches it writes the queue.
+  std::size_t queued = 0;
+  std::uint32_t batches = 0;
+  for (std::uint32_t k = 0; k < 200; ++k, ++seq) {
+    const bytes f = make_frame(seq);
+    REQUIRE(server.broadcast(f.data(), f.size()) == status::ok);
+    const std::size_t now_queued = server.client_stats(id).queued_bytes;
+    if (now_queued < queued + f.size()) ++batches;  // written (the kernel took some or all)
+    else CHECK(now_queued < tcp_server::hold_batch_bytes);
+    queued = now_queued;
+    a.read_now();
+  }
+  CHECK(batches >= 1);
+  CHECK(batches <= 200 * 2000 / tcp_server::hold_batch_bytes + 2);  // far fewer writes than frames
+  // The release writes what is left, and everything arrives once, in order.
+  server.hold_writes(false);
+  CHECK(pump(server, {&a}, [&] { return a.rx.seqs.size() >= seq; }));
+  CHECK(a.rx.is_run(0, seq));
+  CHECK(a.rx.mismatched == 0);
+  CHECK(server.client_stats(id).queued_bytes == 0);
+  // Held bytes go out at poll_once too.
+  server.hold_writes(true);
+  const bytes f = make_frame(seq++);
+  REQUIRE(server.broadcast(f.data(), f.size()) == status::ok);
+  CHECK(server.client_stats(id).queued_bytes == f.size());
+  CHECK(pump(server, {&a}, [&] { return a.rx.seqs.size() >= seq; }));
+  CHECK(a.rx.is_run(0, seq));
+  server.hold_writes(false);
+}
+
 TEST_CASE("tcp_server: a client that never reads loses frames (counted); broadcast never stalls; the other client completes") {
   tcp_server_config cfg = small_config();
   cfg.client_queue_bytes = 32 * 1024;

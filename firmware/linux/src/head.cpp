@@ -589,15 +589,23 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     std::int64_t now = monotonic_now_ns();
     const std::int64_t wait = std::max<std::int64_t>(
         std::min(s.next_health_ns - now, s.last_service_ns + service_ns - now), 0);
-    if (queued_frame* f = s.queue.front(wait)) {
+    queued_frame* const f = s.queue.front(wait);
+    if (f != nullptr) {
+      // More frames behind this one: its profile waits in the client queues and leaves with
+      // theirs (links::hold_writes); the last of a backlog writes them all. A write costs
+      // about the same whatever its size, so a backlog drains faster and no latency is added
+      // when the head keeps up.
+      s.link.hold_writes(s.queue.depth() > 1);
       s.process(*f);
       s.queue.pop();
+      if (s.queue.depth() == 0) s.link.hold_writes(false);
     }
     (void)s.session.poll_results();
     now = monotonic_now_ns();
-    // The links after every frame would be a poll() per profile: every 200 us is enough for
-    // the queued bytes (send_frame writes what the kernel takes at once).
-    if (now - s.last_service_ns >= 200000 || s.queue.depth() == 0) s.service_links(now);
+    // The links: after a frame, every 200 us (a poll() per profile would cost a few us a frame;
+    // send_frame and hold_writes(false) write the queued bytes themselves); when no frame came
+    // (the wait above ran out), at once.
+    if (now - s.last_service_ns >= 200000 || f == nullptr) s.service_links(now);
     s.web.serve(s);  // a command from the web page, through handle() like the links'
     if (now >= s.next_health_ns) {
       s.send_health(now);

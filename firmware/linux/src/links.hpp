@@ -85,6 +85,13 @@ class links {
   port::message_sink& sink() noexcept { return fanout_; }
   /// Polls the links (reads commands, answers, drains queues) for wait_ns (0: once).
   void service(std::int64_t wait_ns);
+  /// port::polled_sink::hold_writes on every link: the processing thread holds while more
+  /// frames wait behind the one it processes, so that a backlog's profiles leave in a few large
+  /// writes, and releases (everything queued is written) when it has caught up.
+  void hold_writes(bool held) noexcept {
+    if (tcp_) tcp_->hold_writes(held);
+    if (serial_) serial_->hold_writes(held);
+  }
   link_stats stats() const noexcept;
   /// Gives the queues up to timeout_ms to drain, then closes everything.
   void flush_and_close(std::uint32_t timeout_ms);

@@ -114,6 +114,8 @@ struct frame_outcome {
 
 class scan_session {
  public:
+  /// The nice value of the analysis thread (it runs below the acquisition and the processing).
+  static constexpr int analysis_nice = 5;
   scan_session();
   ~scan_session();
   scan_session(const scan_session&) = delete;

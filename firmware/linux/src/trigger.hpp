@@ -51,7 +51,7 @@ class trigger_scheduler {
   bool poll(std::int64_t now_ns, const proto::trigger_settings& t, bool paced_by_head, trigger_due& due,
             std::int64_t& wait_ns) noexcept;
   /// Free-run ticks a late head may still take at once after a wake-up (a camera's buffers).
-  static constexpr std::int64_t catch_up_ticks = 4;
+  static constexpr std::int64_t catch_up_ticks = 16;
   /// After a free-run frame: the next trigger one period on the grid. Returns the ticks skipped
   /// because the head was more than catch_up_ticks periods late (0 when it was not, and outside
   /// free-run): a source paced by the head never made those frames, so nothing of a scan is lost.

@@ -56,6 +56,7 @@ struct tcp_server::impl {
   std::uint32_t generation = 0;
   tcp_server_counters counters;
   sink_counters sink;
+  bool held = false;  // hold_writes
   std::uint8_t rx_buf[rx_chunk_bytes] = {};
 
   std::size_t slot_of(tcp_client_id id) const noexcept {
@@ -90,8 +91,11 @@ struct tcp_server::impl {
   }
 
   // Queues one frame for one client: ok, buffer_full (dropped, counted) or not_found.
-  status enqueue(slot& s, const std::uint8_t* bytes, std::size_t size_bytes) noexcept {
-    if (!s.queue.empty() && !flush(s)) return status::not_found;
+  // Held (hold_writes): written only once the queue holds hold_batch_bytes, or to make room.
+  // Otherwise the frame goes behind what is queued and all of it is written: one send() per
+  // frame, not one for the queue and one for the frame.
+  status enqueue(slot& s, const std::uint8_t* bytes, std::size_t size_bytes, bool may_hold = true) noexcept {
+    if (s.queue.free_bytes() < size_bytes && !flush(s)) return status::not_found;
     if (s.queue.free_bytes() < size_bytes) {
       ++s.frames_dropped;
       ++counters.client_frames_dropped;
@@ -99,6 +103,7 @@ struct tcp_server::impl {
     }
     s.queue.push_all(bytes, size_bytes);
     ++s.frames_queued;
+    if (held && may_hold && s.queue.size_bytes() < tcp_server::hold_batch_bytes) return status::ok;
     if (!flush(s)) return status::not_found;
     return status::ok;
   }
@@ -242,7 +247,16 @@ status tcp_server::send_to(tcp_client_id id, const std::uint8_t* bytes, std::siz
     ++m.counters.client_frames_dropped;
     return status::too_large;
   }
-  return m.enqueue(s, bytes, size_bytes);
+  return m.enqueue(s, bytes, size_bytes, /*may_hold=*/false);  // a reply is never held
+}
+
+void tcp_server::hold_writes(bool held) noexcept {
+  impl& m = *impl_;
+  const bool release = m.held && !held;
+  m.held = held;
+  if (!release) return;
+  for (impl::slot& s : m.slots)
+    if (s.fd && !s.queue.empty()) (void)m.flush(s);
 }
 
 status tcp_server::poll_once(std::int64_t timeout_ns) noexcept {

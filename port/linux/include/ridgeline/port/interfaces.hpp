@@ -177,6 +177,12 @@ class polled_sink : public message_sink {
  public:
   virtual status poll_once(std::int64_t timeout_ns) noexcept = 0;
   virtual link_queue_stats queue_stats() const noexcept = 0;
+  /// While held, send_frame() only queues (no write to the kernel) until the queued bytes reach
+  /// the link's batch size; releasing writes what is queued. A producer with more frames
+  /// waiting holds, so that its frames leave in a few large writes instead of one per frame
+  /// (a write's cost hardly depends on its size). poll_once() still writes. The default (a link
+  /// without batching) ignores it.
+  virtual void hold_writes(bool held) noexcept { (void)held; }
 };
 
 /// The same interface under the name the issue uses for the serial side.

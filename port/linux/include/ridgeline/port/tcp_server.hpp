@@ -84,7 +84,7 @@ class tcp_server final : public polled_sink {
   void set_frame_callback(frame_callback cb) { on_frame_ = std::move(cb); }
 
   /// Queues one whole encoded frame for every connected client and writes what each socket takes
-  /// at once; never waits. A client whose queue cannot take the frame loses it (counted for that
+  /// at once (unless held: hold_writes); never waits. A client whose queue cannot take the frame loses it (counted for that
   /// client). Returns ok (queued for all, or no client), buffer_full (dropped for at least one),
   /// too_large (larger than a client queue: dropped for all), io_error (not open).
   status broadcast(const std::uint8_t* bytes, std::size_t size_bytes) noexcept;
@@ -93,8 +93,8 @@ class tcp_server final : public polled_sink {
     return broadcast(bytes, size_bytes);
   }
   sink_counters counters() const noexcept override;
-  /// Queues a frame for one client (a reply). ok, buffer_full, too_large, not_found (no such
-  /// client now).
+  /// Queues a frame for one client (a reply) and writes what the socket takes, held or not. ok,
+  /// buffer_full, too_large, not_found (no such client now).
   status send_to(tcp_client_id id, const std::uint8_t* bytes, std::size_t size_bytes) noexcept;
 
   /// Waits up to timeout_ns for any socket event, then accepts new clients, reads and decodes
@@ -104,6 +104,13 @@ class tcp_server final : public polled_sink {
   /// polled_sink: the connected clients' queued bytes (summed, and the fullest) and the frames
   /// their decoders rejected.
   link_queue_stats queue_stats() const noexcept override;
+  /// polled_sink: while held, broadcast() queues without writing until a client's
+  /// queue holds hold_batch_bytes (or lacks room for the frame); hold_writes(false) writes
+  /// every client's queue at once. Loopback here: a send() of 5 KB costs about 8.5 us, one of
+  /// 41 KB 10.5 us.
+  void hold_writes(bool held) noexcept override;
+  /// The queued bytes at which a held client's queue is written anyway.
+  static constexpr std::size_t hold_batch_bytes = 64 * 1024;
 
   std::size_t client_count() const noexcept;
   /// Stats of the client in slot `index` (0 <= index < max_clients); connected = false when empty.
