@@ -83,9 +83,12 @@ int wait_exit(pid_t pid, int timeout_ms) {
   return -1;
 }
 
+// Whether the child still runs, without reaping it (WNOWAIT): a waitpid here would take an
+// exited child's status, and the wait_exit after it would then find no child and time out
+// (-1): the head e2e cases that end when the head exits failed so, now and then, under load.
 bool alive(pid_t pid) {
-  int st = 0;
-  return waitpid(pid, &st, WNOHANG) == 0;
+  siginfo_t info{};
+  return waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == 0;
 }
 
 /// A head on the simulator (one scan rendered at start and replayed: fast and deterministic).

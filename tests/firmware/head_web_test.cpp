@@ -91,9 +91,9 @@ struct web_head {
     }
     FAIL("the head did not become ready with an http_port");
   }
-  bool alive() {
-    int st = 0;
-    return pid > 0 && waitpid(pid, &st, WNOHANG) == 0;
+  bool alive() {  // without reaping (WNOWAIT): stop() still gets the exit status
+    siginfo_t info{};
+    return pid > 0 && waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == 0;
   }
   int stop() {
     kill(pid, SIGTERM);
