@@ -7,7 +7,7 @@
 // profile (whole process, the client included). Cases: the default 640 x 480 simulator at
 // 5 kHz and the 1280 x 256 window (sim::roi_calib_scene) at 10 kHz, one scan replayed
 // (pre-rendered: the source costs nothing), the straight bead and a second part (annular),
-// the 1280 px cases also with the acquisition thread at SCHED_FIFO 10 (--rt-priority 10);
+// the 1280 px cases also with --rt-priority 10 (the acquisition at SCHED_FIFO 10, the processing at 9);
 // then the 640 x 480 simulator at 5 kHz through `ridgeline receive` as a process, and one
 // live-rendered scan for the simulator's render time.
 #include <time.h>
@@ -298,9 +298,9 @@ int main(int argc, char** argv) {
   row("analysis per scan, ms", [&](const run_result& r) { return num(r.finish_ms_per_scan, 1); });
   row("bytes per profile", [&](const run_result& r) { return num(r.bytes_per_profile, 0); });
   std::printf("\nAsked: 5 kHz (period 200 us) at 640 px, 10 kHz (100 us) at 1280 px; \"rt\": the acquisition thread at\n"
-              "SCHED_FIFO 10 (--rt-priority 10; at normal priority when the system refuses). Latency: from the frame's\n"
-              "timestamp (for the simulator the start of its next_frame, so the live column includes the render\n"
-              "time) to the client's read. Frames are never copied: the queue holds the source's buffers.\n");
+              "SCHED_FIFO 10 and the processing at 9 (--rt-priority 10; normal priority when the system refuses).\n"
+              "Latency: from the frame's timestamp (for the simulator the start of its next_frame, so the live\n"
+              "column includes the render time) to the client's read. Frames are never copied: the queue holds the source's buffers.\n");
 #if defined(RIDGELINE_CLI_PATH)
   if (quick) goto json_out;  // CTest: the in-process cases only
   {

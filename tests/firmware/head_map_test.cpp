@@ -5,7 +5,11 @@
 // hardware in tests/proto/encoders_test.cpp (the head reads an encoder only through GPIO).
 #include <doctest/doctest.h>
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/syscall.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
@@ -356,6 +360,93 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
   CHECK(j.find("\"centroid_mm\": [null, null, null]") != std::string::npos);
   const std::string so = read_file(dir + "/stdout.txt");
   CHECK(so.find("measured volume 2.5000 mm3") != std::string::npos);
+}
+
+
+// --rt-priority 10: while run() runs, the acquisition thread is SCHED_FIFO 10 and the thread
+// that called run() (the processing) SCHED_FIFO 9; the caller's own policy is back after run().
+// Read from /proc (fields 40 and 41 of each task's stat: rt_priority, policy). Where the system
+// refuses real-time scheduling (no CAP_SYS_NICE), the head runs at normal priority: checked so.
+namespace {
+struct sched_of {
+  int rt_priority = -1, policy = -1;
+};
+sched_of task_sched(long tid) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
+  std::string all;
+  std::getline(in, all);
+  sched_of r;
+  const std::size_t close = all.rfind(')');  // the command name may hold spaces
+  if (close == std::string::npos) return r;
+  std::istringstream rest(all.substr(close + 2));
+  std::string field;
+  // Fields 3 .. 39 then 40 (rt_priority) and 41 (policy).
+  for (int f = 3; f <= 41 && rest >> field; ++f) {
+    if (f == 40) r.rt_priority = std::atoi(field.c_str());
+    if (f == 41) r.policy = std::atoi(field.c_str());
+  }
+  return r;
+}
+std::vector<long> task_ids() {
+  std::vector<long> ids;
+  DIR* d = ::opendir("/proc/self/task");
+  if (d == nullptr) return ids;
+  while (dirent* e = ::readdir(d))
+    if (e->d_name[0] != '.') ids.push_back(std::atol(e->d_name));
+  ::closedir(d);
+  return ids;
+}
+}  // namespace
+
+TEST_CASE("head: --rt-priority 10 runs the acquisition at SCHED_FIFO 10 and the processing at 9, the caller's policy restored") {
+  sched_param probe{};
+  probe.sched_priority = 1;
+  int old_policy = 0;
+  sched_param old_param{};
+  REQUIRE(pthread_getschedparam(pthread_self(), &old_policy, &old_param) == 0);
+  const bool rt_allowed = pthread_setschedparam(pthread_self(), SCHED_FIFO, &probe) == 0;
+  if (rt_allowed) REQUIRE(pthread_setschedparam(pthread_self(), old_policy, &old_param) == 0);
+  head::head_options o;
+  o.source = "sim";
+  o.sim_prerender = true;
+  o.period_us = 1000;
+  o.quiet = true;
+  o.rt_priority = 10;
+  head::head h;
+  REQUIRE(h.open(o).ok());
+  std::atomic<bool> stop{false};
+  std::atomic<long> runner_tid{0};
+  std::atomic<int> policy_after{-1};
+  int head_rc = -1;
+  std::thread runner([&] {
+    runner_tid = static_cast<long>(::syscall(SYS_gettid));
+    head_rc = h.run(stop);
+    policy_after = sched_getscheduler(0);
+  });
+  // Wait until frames flow (the acquisition has set its priority by then).
+  const std::int64_t deadline = ridgeline::port::monotonic_now_ns() + 20000000000LL;
+  while (h.counters().frames_processed < 20 && ridgeline::port::monotonic_now_ns() < deadline) ::usleep(5000);
+  CHECK(h.counters().frames_processed >= 20);
+  int fifo_10 = 0;
+  sched_of processing;
+  for (long tid : task_ids()) {
+    const sched_of t = task_sched(tid);
+    if (tid == runner_tid.load()) processing = t;
+    else if (t.policy == SCHED_FIFO && t.rt_priority == 10) ++fifo_10;
+  }
+  stop = true;
+  runner.join();
+  CHECK(head_rc == 0);
+  if (rt_allowed) {
+    CHECK(fifo_10 == 1);  // the acquisition
+    CHECK(processing.policy == SCHED_FIFO);
+    CHECK(processing.rt_priority == 9);
+  } else {
+    MESSAGE("real-time scheduling refused here: the head ran at normal priority");
+    CHECK(fifo_10 == 0);
+    CHECK(processing.policy == SCHED_OTHER);
+  }
+  CHECK(policy_after.load() == old_policy);  // run() gave the caller its policy back
 }
 
 }  // namespace ridgeline_test_head_map

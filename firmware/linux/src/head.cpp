@@ -575,6 +575,37 @@ head::~head() {
 
 io::outcome head::open(const head_options& o) { return impl_->setup(o); }
 
+namespace {
+// The calling thread at SCHED_FIFO rt_priority - 1 while it lives (rt_priority >= 2), its own
+// policy back at the end. Refused by the system: said once on stderr, nothing changed.
+class processing_priority {
+ public:
+  explicit processing_priority(std::uint32_t rt_priority) noexcept {
+    if (rt_priority < 2) return;
+    if (pthread_getschedparam(pthread_self(), &policy_, &param_) != 0) return;
+    sched_param sp{};
+    sp.sched_priority = static_cast<int>(rt_priority) - 1;
+    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (e != 0) {
+      std::fprintf(stderr, "ridgeline-head: SCHED_FIFO %d for the processing refused (%s): it runs at normal priority\n",
+                   sp.sched_priority, std::strerror(e));
+      return;
+    }
+    changed_ = true;
+  }
+  ~processing_priority() {
+    if (changed_) (void)pthread_setschedparam(pthread_self(), policy_, &param_);
+  }
+  processing_priority(const processing_priority&) = delete;
+  processing_priority& operator=(const processing_priority&) = delete;
+
+ private:
+  bool changed_ = false;
+  int policy_ = SCHED_OTHER;
+  sched_param param_{};
+};
+}  // namespace
+
 int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
   impl& s = *impl_;
   if (s.acq.joinable() || s.acq_done) return 1;  // run() once per open()
@@ -583,6 +614,10 @@ int head::run(const std::atomic<bool>& stop, std::uint32_t flush_timeout_ms) {
     s.acq_running = true;
   }
   s.acq = std::thread([&s] { s.acquisition_loop(); });
+  // --rt-priority N >= 2: the processing (this thread, until run() returns) at SCHED_FIFO
+  // N - 1, below the acquisition and above every normal thread (the analysis, a receiver on the
+  // same machine), so that a frame is not left waiting while another thread has the core.
+  const processing_priority keep_priority(s.opt.rt_priority);
   const std::int64_t service_ns = 1000000;  // the links are polled at least every 1 ms
   bool tail_noted = false;
   while (!stop.load() && !s.device_failed.load()) {

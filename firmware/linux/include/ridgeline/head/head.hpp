@@ -80,9 +80,11 @@ struct head_options {
   std::uint32_t queue_kb = 1024;        ///< queue-kb: transmit queue per client / of the UART, KiB
   std::uint32_t frame_queue = 64;       ///< frame-queue: frames between acquisition and processing
   /// rt-priority: SCHED_FIFO priority of the acquisition thread, 1..99 (0, the default: the
-  /// normal scheduler). A late wake-up of more than 4 periods skips free-run ticks
-  /// (ticks_skipped); under load a real-time acquisition wakes on time. Refused by the system
-  /// (no CAP_SYS_NICE, no RT budget): said once on stderr, the head goes on without it.
+  /// normal scheduler), and from 2 up of the processing (the thread that calls run(), for as
+  /// long as run() runs) at one less. A late wake-up of more than 16 periods skips free-run
+  /// ticks (ticks_skipped); under load a real-time acquisition wakes on time, and a real-time
+  /// processing is not preempted by the analysis or a receiver on the same machine. Refused by
+  /// the system (no CAP_SYS_NICE, no RT budget): said once on stderr, the head goes on without it.
   std::uint32_t rt_priority = 0;
   /// analysis-wait-frames: a scan ending while the previous scan's analysis runs waits for it
   /// while fewer frames than this are queued (0: never waits, the scan goes out unmeasured)
