@@ -306,6 +306,21 @@ TEST_CASE("scan_volume: call order and capacity errors") {
   CHECK_FALSE(chain->finish(nullptr, 0, mask, sizeof mask));
 }
 
+// A w x h frame of noise below `noise` DN with 400 blobs of random size and level (from
+// `min_level` up, some saturated) drawn by `next(n)` (uniform in 0 .. n - 1).
+template <typename Next>
+void draw_blobs(std::uint8_t* px, std::int32_t w, std::int32_t h, std::int32_t noise, std::int32_t min_level, Next& next) {
+  for (std::int32_t i = 0; i < w * h; ++i) px[i] = static_cast<std::uint8_t>(next(static_cast<std::uint32_t>(noise)));
+  for (int b = 0; b < 400; ++b) {
+    const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
+    const std::int32_t r = 1 + next(6), level = min_level + next(static_cast<std::uint32_t>(256 - min_level));
+    for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
+      for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
+        px[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+            static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
+  }
+}
+
 // The chain extracts axis-cols frames without the reflection correction through the column
 // stream (scan_volume.hpp extract_by_rows): its profile must be frame_extractor's points mapped,
 // exactly, for every configuration; one the stream's ring cannot hold falls back to
@@ -363,16 +378,7 @@ TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame
       if (trial < 12) {  // the head's frames: a bead or a ring on the platform, noise per trial
         REQUIRE(sim::render_scan_frame(setup, part, first + f, v, truth.data(), truth.size(), *ws) == status::ok);
       } else {  // blobs of random size and level on noise, some saturated, the noise per frame
-        const std::int32_t noise = f == 0 ? noise_dn : 4 + next(40);
-        for (std::uint8_t& p : px) p = static_cast<std::uint8_t>(next(static_cast<std::uint32_t>(noise)));
-        for (int b = 0; b < 400; ++b) {
-          const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
-          const std::int32_t r = 1 + next(6), level = 40 + next(216);
-          for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
-            for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
-              px[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
-                  static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
-        }
+        draw_blobs(px.data(), w, h, f == 0 ? noise_dn : 4 + next(40), 40, next);
       }
       const image_view<std::uint8_t> img{px.data(), w, h, w, 8};
       REQUIRE(chain->extract_profile(img) == status::ok);
@@ -462,17 +468,8 @@ TEST_CASE("scan_volume: previous_frame takes each frame's K from the frame befor
   for (int trial = 0; trial < 10; ++trial) {
     // Blobs of random size and level on noise whose level changes per frame.
     for (int f = 0; f < frames_per_scan; ++f) {
-      std::uint8_t* p0 = px.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-      const std::int32_t noise = 2 + next(60);
-      for (std::int32_t i = 0; i < w * h; ++i) p0[i] = static_cast<std::uint8_t>(next(static_cast<std::uint32_t>(noise)));
-      for (int b = 0; b < 400; ++b) {
-        const std::int32_t cx = next(static_cast<std::uint32_t>(w)), cy = next(static_cast<std::uint32_t>(h));
-        const std::int32_t r = 1 + next(6), level = 60 + next(196);
-        for (std::int32_t y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
-          for (std::int32_t x = std::max(0, cx - 2); x <= std::min(w - 1, cx + 2); ++x)
-            p0[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
-                static_cast<std::uint8_t>(std::max<std::int32_t>(level - 30 * std::abs(y - cy) / r, 0));
-      }
+      draw_blobs(px.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(w) * static_cast<std::size_t>(h), w, h,
+                 2 + next(60), 60, next);
     }
     scan_volume_config cfg;
     cfg.extraction.axis = stripe_axis::cols;
