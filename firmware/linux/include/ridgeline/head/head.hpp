@@ -167,8 +167,9 @@ struct head_counters {
   count edge_timeouts;
   count frames_unreadable;     ///< frames the source could not read (a file that is not a frame)
   /// Free-run ticks of a source the head paces (the simulator, a folder) skipped because the
-  /// acquisition woke more than 4 periods late: those frames were never made, so nothing of a
-  /// scan is lost, but the rate is below the period's (not in the balance).
+  /// acquisition woke more than trigger_scheduler::catch_up_ticks (16) periods late: those
+  /// frames were never made, so nothing of a scan is lost, but the rate is below the period's
+  /// (not in the balance).
   count ticks_skipped;
   count frames_queued;         ///< delivered frames handed to the processing
   count frames_queue_full;     ///< delivered frames dropped: the frame queue was full
