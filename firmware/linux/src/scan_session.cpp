@@ -319,9 +319,10 @@ void scan_session::send_unmeasured(const proto::scan_end_message& e) noexcept {
 void scan_session::analysis_loop() noexcept {
   worker& w = *w_;
   state& s = *s_;
-  // Below the acquisition and the processing (nice 10 for this thread alone): an analysis of
-  // a few ms must not hold a core that the acquisition's next trigger or the processing's next
-  // frame wakes up for; it has the scan's length to finish (a busy analysis is counted).
+  // Below the acquisition and the processing (analysis_nice, for this thread alone): an
+  // analysis of a few ms must not hold a core that the acquisition's next trigger or the
+  // processing's next frame wakes up for; it has the scan's length to finish (a busy analysis
+  // is counted).
   (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), analysis_nice);
   std::unique_lock<std::mutex> lk(w.m);
   for (;;) {

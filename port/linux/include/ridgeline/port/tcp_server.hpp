@@ -84,8 +84,8 @@ class tcp_server final : public polled_sink {
   void set_frame_callback(frame_callback cb) { on_frame_ = std::move(cb); }
 
   /// Queues one whole encoded frame for every connected client and writes what each socket takes
-  /// at once (unless held: hold_writes); never waits. A client whose queue cannot take the frame loses it (counted for that
-  /// client). Returns ok (queued for all, or no client), buffer_full (dropped for at least one),
+  /// at once (unless held: hold_writes); never waits. A client whose queue cannot take the frame
+  /// loses it (counted for that client). Returns ok (queued for all, or no client), buffer_full (dropped for at least one),
   /// too_large (larger than a client queue: dropped for all), io_error (not open).
   status broadcast(const std::uint8_t* bytes, std::size_t size_bytes) noexcept;
   /// message_sink: the same as broadcast().
