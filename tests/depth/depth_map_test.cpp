@@ -1,6 +1,8 @@
 #include <doctest/doctest.h>
 
 #include <cstdint>
+#include <map>
+#include <random>
 #include <vector>
 
 #include "ridgeline/depth/depth_map.hpp"
@@ -366,6 +368,121 @@ TEST_CASE("depth builder: every dropped point and profile is counted") {
   CHECK(s.map.at(1, 0) == depth_invalid_um);
   CHECK(s.map.at(3, 0) == 10);  // 250 rounds to cell 3 (2.5 -> 3); 250 .. 400 is interpolated
   CHECK(s.map.at(4, 0) == 10);
+}
+
+// The builder's rule written out plainly (the file comment of depth_map_builder): a profile's
+// usable points (Z valid and in range, X not below the previous kept point's), each averaged
+// into its nearest cell; the cells strictly between two consecutive kept points at most
+// max_gap_um apart that no point fell into take the straight line between them; the profiles
+// of one row visit are averaged cell by cell. Two passes over maps, no shortcut.
+struct reference_row {
+  std::map<std::int64_t, std::int64_t> sum;
+  std::map<std::int64_t, std::int64_t> count;
+  std::uint64_t binned = 0, interpolated = 0, invalid = 0, out_of_range = 0, out_of_order = 0, outside = 0;
+  static std::int64_t round_div(std::int64_t a, std::int64_t b) { return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b); }
+  static std::int64_t floor_div(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+  void add(const std::vector<profile_point_um>& pts, const depth_map& m, const depth_builder_config& c) {
+    std::vector<profile_point_um> kept;
+    for (const profile_point_um& p : pts) {
+      if (p.z_um == depth_invalid_um) { ++invalid; continue; }
+      if (p.z_um < c.z_min_um || p.z_um > c.z_max_um) { ++out_of_range; continue; }
+      if (!kept.empty() && p.x_um < kept.back().x_um) { ++out_of_order; continue; }
+      kept.push_back(p);
+    }
+    std::map<std::int64_t, std::int64_t> bsum, bcount, value;
+    for (const profile_point_um& p : kept) {
+      const std::int64_t cell = round_div(std::int64_t{p.x_um} - m.x0_um(), m.dx_um());
+      if (cell < 0 || cell >= m.width_cells()) { ++outside; continue; }
+      bsum[cell] += p.z_um;
+      ++bcount[cell];
+      ++binned;
+    }
+    for (const auto& kv : bsum) value[kv.first] = round_div(kv.second, bcount[kv.first]);
+    for (std::size_t k = 1; k < kept.size(); ++k) {
+      const profile_point_um a = kept[k - 1], b = kept[k];
+      const std::int64_t step = std::int64_t{b.x_um} - a.x_um;
+      if (step <= 0 || step > c.max_gap_um) continue;
+      for (std::int64_t i = floor_div(std::int64_t{a.x_um} - m.x0_um(), m.dx_um()); i * m.dx_um() + m.x0_um() < b.x_um; ++i) {
+        const std::int64_t xc = m.x0_um() + i * m.dx_um();
+        if (xc <= a.x_um || i < 0 || i >= m.width_cells() || bcount.count(i) != 0 || value.count(i) != 0) continue;
+        value[i] = a.z_um + round_div((std::int64_t{b.z_um} - a.z_um) * (xc - a.x_um), step);
+        ++interpolated;
+      }
+    }
+    for (const auto& kv : value) {
+      sum[kv.first] += kv.second;
+      ++count[kv.first];
+    }
+  }
+  std::int32_t cell(std::int64_t i) const {
+    const auto it = count.find(i);
+    return it == count.end() ? depth_invalid_um : static_cast<std::int32_t>(round_div(sum.at(i), it->second));
+  }
+};
+
+TEST_CASE("depth builder: random profiles give the plainly written rule's cells and counts") {
+  // Profiles of random density (points 0.2 to 3 cells apart, so cells with several points and
+  // gaps of several cells), noise in X that puts points out of order, invalid and out-of-range
+  // points, profiles running past both map edges, one to three profiles per row, random cell
+  // pitch, origin and gap limit.
+  std::mt19937 rng(20261224u);
+  for (int trial = 0; trial < 60; ++trial) {
+    const std::int32_t dx = std::uniform_int_distribution<std::int32_t>(7, 400)(rng);
+    const std::int32_t w = std::uniform_int_distribution<std::int32_t>(20, 700)(rng);
+    const std::int32_t x0 = std::uniform_int_distribution<std::int32_t>(-50000, 50000)(rng);
+    const std::int32_t rows = 6;
+    map_store s(w, rows, dx, 100, x0, 0);
+    depth_builder_config c;
+    c.max_gap_um = std::uniform_int_distribution<std::int32_t>(0, 6 * dx)(rng);
+    c.max_gap_rows = 0;
+    c.z_min_um = -400000;
+    c.z_max_um = 400000;
+    c.direction = scan_direction_mode::bidirectional;
+    depth_map_builder<700> b;
+    REQUIRE(b.begin(s.map, c) == status::ok);
+    std::vector<reference_row> ref(rows);
+    for (std::int32_t r = 0; r < rows; ++r) {
+      const int visits = std::uniform_int_distribution<int>(1, 3)(rng);
+      for (int v = 0; v < visits; ++v) {
+        const double spacing = std::uniform_real_distribution<double>(0.2, 3.0)(rng) * dx;
+        const std::int32_t first = x0 - std::uniform_int_distribution<std::int32_t>(-w * dx / 2, 3 * dx)(rng);
+        const std::int32_t z0 = std::uniform_int_distribution<std::int32_t>(-300000, 300000)(rng);
+        std::vector<profile_point_um> p;
+        double x = first;
+        while (x < static_cast<double>(x0) + (w + 3.0) * dx && p.size() < 2000) {
+          const std::int32_t jitter = std::uniform_int_distribution<std::int32_t>(-dx / 3, dx / 3)(rng);
+          std::int32_t z = z0 + std::uniform_int_distribution<std::int32_t>(-90000, 90000)(rng);
+          const int kind = std::uniform_int_distribution<int>(0, 39)(rng);
+          if (kind == 0) z = depth_invalid_um;
+          if (kind == 1) z = 500000;
+          p.push_back({static_cast<std::int32_t>(x) + (kind == 2 ? jitter : 0), z});
+          x += spacing;
+        }
+        REQUIRE(b.push_profile_um(r * 100 + v * 10, p.data(), p.size()).value() == profile_fate::accepted);
+        ref[static_cast<std::size_t>(r)].add(p, s.map, c);
+      }
+    }
+    REQUIRE(b.finish() == status::ok);
+    std::uint64_t binned = 0, interpolated = 0, invalid = 0, out_of_range = 0, out_of_order = 0, outside = 0;
+    int wrong = 0;
+    for (std::int32_t r = 0; r < rows; ++r) {
+      const reference_row& e = ref[static_cast<std::size_t>(r)];
+      for (std::int32_t i = 0; i < w; ++i) wrong += s.map.at(i, r) == e.cell(i) ? 0 : 1;
+      binned += e.binned, interpolated += e.interpolated, invalid += e.invalid;
+      out_of_range += e.out_of_range, out_of_order += e.out_of_order, outside += e.outside;
+    }
+    CAPTURE(trial);
+    CHECK(wrong == 0);
+    const depth_build_stats& st = b.stats();
+    CHECK(st.points_binned == binned);
+    CHECK(st.cells_interpolated_x == interpolated);
+    CHECK(st.points_invalid == invalid);
+    CHECK(st.points_out_of_range_z == out_of_range);
+    CHECK(st.points_out_of_order == out_of_order);
+    CHECK(st.points_outside_x == outside);
+    CHECK(st.rows_written == static_cast<std::uint32_t>(rows));
+    check_balance(st);
+  }
 }
 
 }  // namespace ridgeline_test_depth_map

@@ -40,6 +40,15 @@
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
 
+// evaluate() is forced inline into map_profile_ray_um's loop: GCC kept it a call, and the
+// call, its results through memory and the loop's values spilled around it took a third of
+// the mapping (1280 points in bench_chain: 10.4 -> ... us).
+#if defined(__GNUC__) || defined(__clang__)
+#define RIDGELINE_DETAIL_RAY_INLINE __attribute__((always_inline)) inline
+#else
+#define RIDGELINE_DETAIL_RAY_INLINE inline
+#endif
+
 namespace ridgeline {
 namespace calib {
 
@@ -138,7 +147,8 @@ struct ray_table {
   /// [0, lines()), position not in [0, (length_px() - 1) * 256]); not_found when one of the two
   /// nodes around the position is invalid (a pixel that does not map). Next to a third invalid
   /// node (or none) the interpolation is linear between the two.
-  status evaluate(std::int32_t line, std::int32_t position_q8, std::int32_t& x_um, std::int32_t& z_um) const noexcept {
+  RIDGELINE_DETAIL_RAY_INLINE status evaluate(std::int32_t line, std::int32_t position_q8, std::int32_t& x_um,
+                                              std::int32_t& z_um) const noexcept {
     if (nodes == nullptr || line < 0 || line >= lines() || position_q8 < 0 || position_q8 > (length_px() - 1) * 256)
       return status::invalid_argument;
     const std::int32_t s = pitch_shift + 8;

@@ -224,7 +224,7 @@ enum class profile_fate : std::uint8_t {
 };
 
 /// Resamples profiles into a depth_map. MaxWidthCells bounds the map's width (the builder keeps
-/// one row of accumulators: 24 bytes per cell, plus a 4 KB bit set of written rows). No heap;
+/// one row of accumulators and one of the last profile's cells: 16 bytes per cell, plus a 4 KB bit set of written rows). No heap;
 /// integer arithmetic only (64-bit sums).
 ///
 /// Several profiles in one row are averaged (the mean of each cell over the profiles that have
@@ -262,12 +262,13 @@ class depth_map_builder {
     for (std::size_t i = 0; i < MaxWidthCells; ++i) {
       row_sum_[i] = 0;
       row_count_[i] = 0;
-      bin_sum_[i] = 0;
-      bin_count_[i] = 0;
+      cur_[i] = depth_invalid_um;
     }
+    cur_lo_ = max_cell;
+    cur_hi_ = -1;
     acc_row_ = -1;
-    bin_lo_ = row_lo_ = max_cell;
-    bin_hi_ = row_hi_ = -1;
+    row_lo_ = max_cell;
+    row_hi_ = -1;
     last_flushed_row_ = -1;
     have_position_ = false;
     high_water_um_ = 0;
@@ -304,6 +305,7 @@ class depth_map_builder {
       acc_row_ = r;
     } else {
       ++stats_.profiles_averaged;
+      fold_profile();
     }
     resample(points, count);
     ++stats_.profiles_accepted;
@@ -362,113 +364,147 @@ class depth_map_builder {
     return ok;
   }
 
-  // Resamples one profile onto the X grid and adds it, as one sample per cell, to the row
-  // accumulators. Each kept point is binned into its nearest cell (the mean of the points
-  // there); then the cells whose centre lies strictly between it and the previous kept point,
-  // no more than max_gap_um apart, that no point fell into are interpolated. One pass does
-  // both: X only increases along the kept points, so a later point's nearest cell is at least
-  // this point's, and every cell between the two is at most this point's nearest (binned
-  // already, before the interpolation looks at it): two passes, binning first, give the same.
+  // Resamples one profile onto the X grid into cur_ (one value per cell). Each kept point is
+  // binned into its nearest cell (the mean of the points there); then the cells whose centre
+  // lies strictly between it and the previous kept point, no more than max_gap_um apart, that
+  // no point fell into are interpolated. One pass does both, in increasing X: the kept points'
+  // X only increases, so their nearest cells do not decrease, and a cell is complete when a
+  // point goes to a later one. The cells strictly between two kept points that no point fell
+  // into are those between the two points' own nearest cells (a cell centred between them is
+  // the nearest of no other kept point). So a cell's value is a plain store from registers:
+  // the mean of its points so far, stored at each of them (the last store stands), and a point
+  // outside the map stores into a spare slot past the row (cur_[MaxWidthCells]). No branch on
+  // whether a point ends its cell: at points about as dense as cells (bench_chain's 1280
+  // points in 964 cells) it would be mispredicted at every other point.
   void resample(const profile_point_um* pts, std::size_t n) noexcept {
-    const std::int32_t w = map_.width_cells();
+    const std::int64_t w = map_.width_cells();
     const std::int64_t dx = map_.dx_um();
     const std::int64_t x0 = map_.x0_um();
-    bool have_prev = false;
-    profile_point_um a{};
-    detail::floor_quotient aq{};  // floor((a.x - x0) / dx) and its remainder
-    for (std::size_t k = 0; k < n; ++k) {
-      const profile_point_um b = pts[k];
-      if (!usable(b)) continue;
-      if (have_prev && b.x_um < a.x_um) {
-        ++stats_.points_out_of_order;
-        continue;
-      }
-      const std::int64_t off = static_cast<std::int64_t>(b.x_um) - x0;
-      const std::int64_t step = have_prev ? static_cast<std::int64_t>(b.x_um) - a.x_um : 0;
-      detail::floor_quotient bq;
-      if (have_prev && step < 4 * dx) {
-        // The next point is less than 4 cells on: r < 5 dx, four conditional subtractions (no
-        // division, no branch to mispredict: points and cells of about the same pitch make the
-        // number of cells crossed irregular).
-        bq.q = aq.q;
-        bq.r = aq.r + step;
-        for (int t = 0; t < 4; ++t) {
-          const bool over = bq.r >= dx;
-          bq.r -= over ? dx : 0;
-          bq.q += over ? 1 : 0;
+    const std::int32_t z_min = cfg_.z_min_um;
+    // z usable when (uint32)(z - z_min) <= z_span: one comparison (depth_invalid_um < z_min).
+    const auto z_span = static_cast<std::uint32_t>(static_cast<std::uint32_t>(cfg_.z_max_um) - static_cast<std::uint32_t>(z_min));
+    const std::int64_t max_gap = cfg_.max_gap_um;
+    // div_round(off, dx) = q + (r >= half), half by the sign of off (floor_quotient::rounded).
+    const std::int64_t half_up = dx - dx / 2, half_down = dx / 2 + 1;
+    constexpr std::int64_t spare = static_cast<std::int64_t>(MaxWidthCells);
+    // The counts in registers (the compiler cannot keep a member across the stores into cur_),
+    // added to stats_ at the end.
+    std::uint64_t rejected = 0, out_of_order = 0, outside = 0, kept = 0, interpolated = 0;
+    std::int64_t first_cell = spare, last_cell = -1;  // the cells written (none: first > last)
+    // The open cell: the nearest cell of the last kept point (a), and the sum and count of the
+    // kept points there (count 0 when the cell lies outside the map).
+    std::int64_t open_cell = 0, open_sum = 0;
+    std::uint32_t open_count = 0;
+    // The open cell's value: the mean of its points. One or two points per cell are the usual
+    // cases (points a little denser than cells): no 64-bit division by a variable for them.
+    const auto open_value = [&]() noexcept {
+      return static_cast<std::int32_t>(open_count <= 1   ? open_sum
+                                       : open_count == 2 ? detail::div_round(open_sum, 2)
+                                                         : detail::div_round(open_sum, open_count));
+    };
+    const auto usable = [&](std::int32_t z) noexcept {
+      return static_cast<std::uint32_t>(static_cast<std::uint32_t>(z) - static_cast<std::uint32_t>(z_min)) <= z_span;
+    };
+    // b into its cell: a's (the open one) continued, or a new one. The cell's mean so far is
+    // stored at every point (the last store stands): no branch on whether the cell ends here.
+    const auto bin = [&](std::int64_t cell, std::int32_t z, bool same) noexcept {
+      const bool inside = static_cast<std::uint64_t>(cell) < static_cast<std::uint64_t>(w);
+      open_sum = (same ? open_sum : 0) + (inside ? z : 0);
+      open_count = (same ? open_count : 0u) + (inside ? 1u : 0u);
+      open_cell = cell;
+      cur_[inside ? cell : spare] = open_value();
+      first_cell = inside && first_cell == spare ? cell : first_cell;
+      last_cell = inside ? cell : last_cell;
+      outside += inside ? 0u : 1u;
+    };
+    std::size_t k = 0;
+    while (k < n && !usable(pts[k].z_um)) ++k, ++rejected;
+    if (k < n) {
+      profile_point_um a = pts[k++];
+      std::int64_t off = static_cast<std::int64_t>(a.x_um) - x0;
+      detail::floor_quotient aq = detail::floor_divmod(off, dx);  // floor((a.x - x0) / dx)
+      bin(aq.q + (aq.r >= (off < 0 ? half_down : half_up) ? 1 : 0), a.z_um, false);
+      ++kept;
+      for (; k < n; ++k) {
+        const profile_point_um b = pts[k];
+        if (!usable(b.z_um)) {
+          ++rejected;
+          continue;
         }
-      } else {
-        bq = detail::floor_divmod(off, dx);
-      }
-      const std::int64_t cell = bq.rounded(off < 0, dx);  // div_round(off, dx)
-      if (cell < 0 || cell >= w) {
-        ++stats_.points_outside_x;
-      } else {
-        bin_sum_[cell] += b.z_um;
-        ++bin_count_[cell];
-        ++stats_.points_binned;
-        touch(static_cast<std::int32_t>(cell));
-      }
-      if (have_prev && step > 0 && step <= cfg_.max_gap_um) {
-        std::int64_t i_first = aq.q + 1;
-        std::int64_t i_last = bq.ceil() - 1;
-        if (i_first < 0) i_first = 0;
-        if (i_last > w - 1) i_last = w - 1;
-        const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
-        for (std::int64_t i = i_first; i <= i_last; ++i) {
-          if (bin_count_[i] != 0) continue;
-          const std::int64_t xc = x0 + i * dx;
-          bin_sum_[i] = a.z_um + detail::div_round(dz * (xc - a.x_um), step);
-          bin_count_[i] = 1;
-          ++stats_.cells_interpolated_x;
+        if (b.x_um < a.x_um) {
+          ++out_of_order;
+          continue;
         }
-        if (i_first <= i_last) {
-          touch(static_cast<std::int32_t>(i_first));
-          touch(static_cast<std::int32_t>(i_last));
+        ++kept;
+        off = static_cast<std::int64_t>(b.x_um) - x0;
+        const std::int64_t step = static_cast<std::int64_t>(b.x_um) - a.x_um;
+        if (step < 2 * dx) {
+          // Less than 2 cells on: r < 3 dx, two conditional subtractions (no division, no
+          // branch to mispredict: points and cells of about the same pitch make the number of
+          // cells crossed irregular).
+          aq.r += step;
+          for (int t = 0; t < 2; ++t) {
+            const bool over = aq.r >= dx;
+            aq.r -= over ? dx : 0;
+            aq.q += over ? 1 : 0;
+          }
+        } else {
+          aq = detail::floor_divmod(off, dx);
         }
+        const std::int64_t cell = aq.q + (aq.r >= (off < 0 ? half_down : half_up) ? 1 : 0);  // div_round(off, dx)
+        // The cells centred strictly between a and b that no point fell into: those between
+        // a's nearest cell and b's (a cell centred between the two is nearer to a or b than to
+        // any other kept point, and a's and b's nearest hold points).
+        if (cell - open_cell > 1 && step <= max_gap) {
+          const std::int64_t i_first = open_cell + 1 > 0 ? open_cell + 1 : 0;
+          const std::int64_t i_last = cell - 1 < w - 1 ? cell - 1 : w - 1;
+          if (i_first <= i_last) {
+            const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
+            for (std::int64_t i = i_first; i <= i_last; ++i)
+              cur_[i] = static_cast<std::int32_t>(a.z_um + detail::div_round(dz * (x0 + i * dx - a.x_um), step));
+            interpolated += static_cast<std::uint64_t>(i_last - i_first + 1);
+            first_cell = first_cell == spare ? i_first : first_cell;
+            last_cell = i_last;
+          }
+        }
+        bin(cell, b.z_um, cell == open_cell);
+        a = b;
       }
-      a = b;
-      aq = bq;
-      have_prev = true;
     }
-    // One sample per cell into the row accumulators; clear the profile bins. Only the cells
-    // the profile touched (bin_lo_ .. bin_hi_): the work is the profile's points and the cells
-    // between them, not the map's width.
-    for (std::int32_t i = bin_lo_; i <= bin_hi_; ++i) {
-      if (bin_count_[i] == 0) continue;
-      // One or two points per cell are the usual cases (points a little denser than cells): no
-      // 64-bit division by a variable for them.
-      const std::uint32_t c = bin_count_[i];
-      row_sum_[i] += c == 1 ? bin_sum_[i] : c == 2 ? detail::div_round(bin_sum_[i], 2) : detail::div_round(bin_sum_[i], c);
+    // The rejected points by reason (rare: a second pass over the profile only when there are any).
+    if (rejected != 0) {
+      std::uint64_t invalid = 0;
+      for (std::size_t i = 0; i < n; ++i) invalid += pts[i].z_um == depth_invalid_um ? 1u : 0u;
+      stats_.points_invalid += invalid;
+      stats_.points_out_of_range_z += rejected - invalid;
+    }
+    stats_.points_out_of_order += out_of_order;
+    stats_.points_outside_x += outside;
+    stats_.points_binned += kept - outside;
+    stats_.cells_interpolated_x += interpolated;
+    cur_lo_ = static_cast<std::int32_t>(first_cell);
+    cur_hi_ = static_cast<std::int32_t>(last_cell);
+  }
+
+  // Adds the profile in cur_ to the row's accumulators and clears cur_ (a second profile in
+  // the row: the row's cells become means).
+  void fold_profile() noexcept {
+    for (std::int32_t i = cur_lo_; i <= cur_hi_; ++i) {
+      const std::int32_t v = cur_[i];
+      if (v == depth_invalid_um) continue;
+      row_sum_[i] += v;
       ++row_count_[i];
-      bin_sum_[i] = 0;
-      bin_count_[i] = 0;
+      cur_[i] = depth_invalid_um;
     }
-    if (bin_lo_ <= bin_hi_) {
-      row_lo_ = bin_lo_ < row_lo_ ? bin_lo_ : row_lo_;
-      row_hi_ = bin_hi_ > row_hi_ ? bin_hi_ : row_hi_;
+    if (cur_lo_ <= cur_hi_) {
+      row_lo_ = cur_lo_ < row_lo_ ? cur_lo_ : row_lo_;
+      row_hi_ = cur_hi_ > row_hi_ ? cur_hi_ : row_hi_;
     }
-    bin_lo_ = max_cell;
-    bin_hi_ = -1;
+    cur_lo_ = max_cell;
+    cur_hi_ = -1;
   }
 
   static constexpr std::int32_t max_cell = static_cast<std::int32_t>(MaxWidthCells);
-  void touch(std::int32_t i) noexcept {
-    bin_lo_ = i < bin_lo_ ? i : bin_lo_;
-    bin_hi_ = i > bin_hi_ ? i : bin_hi_;
-  }
-
-  bool usable(const profile_point_um& p) noexcept {
-    if (p.z_um == depth_invalid_um) {
-      ++stats_.points_invalid;
-      return false;
-    }
-    if (p.z_um < cfg_.z_min_um || p.z_um > cfg_.z_max_um) {
-      ++stats_.points_out_of_range_z;
-      return false;
-    }
-    return true;
-  }
 
   // Writes the accumulated row (mean per cell; cells without a sample are left as they are),
   // then fills the rows between it and the previously written row if the gap is short enough.
@@ -479,12 +515,26 @@ class depth_map_builder {
     const std::int32_t r = acc_row_;
     std::int32_t* row = map_.row_ptr(r);
     bool any = false;
-    for (std::int32_t i = row_lo_; i <= row_hi_; ++i) {  // the cells the row's profiles touched
-      if (row_count_[i] == 0) continue;
-      row[i] = detail::clamp_height_um(row_count_[i] == 1 ? row_sum_[i] : detail::div_round(row_sum_[i], row_count_[i]));
-      row_sum_[i] = 0;
-      row_count_[i] = 0;
-      any = true;
+    if (row_lo_ > row_hi_) {
+      // One profile in the row (the usual case): its cells as they are, without the
+      // accumulators. Written without a branch per cell; a cell it did not reach keeps its value.
+      any = cur_lo_ <= cur_hi_;
+      for (std::int32_t i = cur_lo_; i <= cur_hi_; ++i) {
+        const std::int32_t v = cur_[i];
+        row[i] = v != depth_invalid_um ? v : row[i];
+        cur_[i] = depth_invalid_um;
+      }
+      cur_lo_ = max_cell;
+      cur_hi_ = -1;
+    } else {
+      fold_profile();
+      for (std::int32_t i = row_lo_; i <= row_hi_; ++i) {  // the cells the row's profiles touched
+        if (row_count_[i] == 0) continue;
+        row[i] = detail::clamp_height_um(row_count_[i] == 1 ? row_sum_[i] : detail::div_round(row_sum_[i], row_count_[i]));
+        row_sum_[i] = 0;
+        row_count_[i] = 0;
+        any = true;
+      }
     }
     row_lo_ = max_cell;
     row_hi_ = -1;
@@ -538,11 +588,12 @@ class depth_map_builder {
   depth_build_stats stats_{};
   std::int64_t row_sum_[MaxWidthCells] = {};
   std::uint32_t row_count_[MaxWidthCells] = {};
-  std::int64_t bin_sum_[MaxWidthCells] = {};
-  std::uint32_t bin_count_[MaxWidthCells] = {};
   std::uint32_t row_written_[(32767 + 32) / 32] = {};  // 4 KB: any map height up to 32767 rows
-  std::int32_t bin_lo_ = max_cell, bin_hi_ = -1;  // cells the current profile touched (empty: lo > hi)
-  std::int32_t row_lo_ = max_cell, row_hi_ = -1;  // cells the current row's profiles touched
+  std::int32_t row_lo_ = max_cell, row_hi_ = -1;  // cells the row's accumulators hold (empty: lo > hi)
+  // The last profile's cells (depth_invalid_um where it has none), and the spare slot the
+  // resampling writes to while it stays in one cell.
+  std::int32_t cur_[MaxWidthCells + 1] = {};
+  std::int32_t cur_lo_ = max_cell, cur_hi_ = -1;  // the cells the last profile wrote
   std::int32_t acc_row_ = -1;
   std::int32_t last_flushed_row_ = -1;
   bool have_position_ = false;

@@ -45,6 +45,33 @@ inline std::size_t find_zero(const std::uint8_t* p, std::size_t size) noexcept {
 
 /// Streaming COBS encoder into out[0, capacity). Bytes past capacity are not written but are
 /// counted, so size() after finish() is the exact encoded size even when overflow() is set.
+/// The byte index (0 = the lowest address) of the lowest 0x00 flagged in a zero_bytes mask.
+inline std::size_t lowest_flagged_byte(std::size_t m) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  return static_cast<std::size_t>(sizeof(std::size_t) == 8 ? __builtin_ctzll(static_cast<unsigned long long>(m))
+                                                           : __builtin_ctz(static_cast<unsigned>(m))) / 8u;
+#else
+  std::size_t k = 0;
+  while ((m & 0x80u) == 0) m >>= 8, ++k;
+  return k;
+#endif
+}
+/// The 0x00 bytes of a little-endian word w: the top bit of each such byte set, nothing else
+/// ((w & 0x7F..7F) + 0x7F..7F sets the top bit of every byte whose low seven bits are not all
+/// 0, without carries between bytes; OR w adds the bytes whose top bit is set). Exact for every
+/// byte, unlike the test find_zero makes, which may also flag a 0x01 above a 0x00.
+inline std::size_t zero_bytes(std::size_t w) noexcept {
+  constexpr std::size_t low7 = ~std::size_t{0} / 0xFFu * 0x7Fu;
+  return ~(((w & low7) + low7) | w | low7);
+}
+/// Whether words load little-endian (the zero_bytes masks' byte order).
+inline constexpr bool cobs_little_endian =
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__)
+    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
+#else
+    false;
+#endif
+
 class cobs_writer {
  public:
   constexpr cobs_writer(std::uint8_t* out, std::size_t capacity) noexcept : out_(out), capacity_(capacity) {}
@@ -61,26 +88,45 @@ class cobs_writer {
       after_full_block_ = true;
     }
   }
-  /// The same as put_u8 of p[0], ..., p[size - 1], a block at a time: the bytes up to the next
-  /// 0x00 or the end of the block are copied at once. Writes exactly what put_u8 writes.
+  /// The same as put_u8 of p[0], ..., p[size - 1], a block at a time: up to the end of the
+  /// current block (254 data bytes) the bytes are copied at once, 0x00s included. Each 0x00
+  /// lands where the code byte of the block it starts goes, and is overwritten by that code
+  /// byte when the block ends; the 0x00s are found a word at a time (zero_bytes). Writes
+  /// exactly what put_u8 writes.
   void put_run(const std::uint8_t* p, std::size_t size) noexcept {
     while (size > 0) {
       const std::size_t room = 0xFFu - code_;  // data bytes the current block still takes, 1..254
       const std::size_t take = size < room ? size : room;
-      std::size_t k = find_zero(p, take);
-      copy(pos_, p, k);
-      pos_ += k;
-      code_ = static_cast<std::uint8_t>(code_ + k);
+      copy(pos_, p, take);
+      // Closes the block at each 0x00 of p[0, take); `done` is the bytes up to and with the
+      // last 0x00 so far. After a 0x00 fewer than 254 bytes of the chunk are left, so no block
+      // fills up before the chunk ends.
+      std::size_t done = 0;
+      const auto zero_at = [&](std::size_t z) noexcept {
+        write(code_pos_, static_cast<std::uint8_t>(code_ + (z - done)));
+        code_pos_ = pos_ + z;
+        code_ = 1;
+        done = z + 1;
+      };
+      std::size_t i = 0;
+      if (cobs_little_endian) {
+        for (; take - i >= sizeof(std::size_t); i += sizeof(std::size_t)) {
+          std::size_t w;
+          std::memcpy(&w, p + i, sizeof w);
+          for (std::size_t m = zero_bytes(w); m != 0; m &= m - 1) zero_at(i + lowest_flagged_byte(m));
+        }
+      }
+      for (; i < take; ++i)
+        if (p[i] == 0) zero_at(i);
+      pos_ += take;
+      code_ = static_cast<std::uint8_t>(code_ + (take - done));
       after_full_block_ = false;
-      if (k < take) {  // p[k] is a 0x00: it ends the block
-        close_block();
-        ++k;
-      } else if (code_ == 0xFFu) {
+      if (code_ == 0xFFu) {
         close_block();
         after_full_block_ = true;
       }
-      p += k;
-      size -= k;
+      p += take;
+      size -= take;
     }
   }
   /// Writes the last code byte (nothing more may be put) and, when `delimiter`, a 0x00.

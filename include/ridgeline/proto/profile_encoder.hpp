@@ -157,6 +157,43 @@ struct counts_sse2 {
   }
 };
 static_assert(sizeof(profile_point) == 4, "profile_point is two int16: z_counts, then x_counts.");
+
+/// Whether offset + c x scale is an int32 for every count c (|c| <= 32767).
+constexpr bool sent_fits_int32(const count_scale& s) noexcept {
+  const std::int64_t off = s.offset_um < 0 ? -s.offset_um : s.offset_um;
+  return off + 32767 * s.scale_um <= INT32_MAX;
+}
+/// offset + counts x scale of 4 counts (int32 lanes), in double where the scale is not 1 um:
+/// the values are integers below 2^31 (sent_fits_int32), exact in double and in the conversion.
+struct sent_sse2 {
+  __m128d offset, scale;
+  __m128i offset32;
+  bool unit;
+  explicit sent_sse2(const count_scale& s) noexcept
+      : offset(_mm_set1_pd(static_cast<double>(s.offset_um))),
+        scale(_mm_set1_pd(static_cast<double>(s.scale_um))),
+        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 ? s.offset_um : 0))),
+        unit(s.scale_um == 1) {}
+  __m128i operator()(__m128i c) const noexcept {
+    if (unit) return _mm_add_epi32(c, offset32);
+    const __m128i lo = _mm_cvttpd_epi32(_mm_add_pd(offset, _mm_mul_pd(_mm_cvtepi32_pd(c), scale)));
+    const __m128i hi = _mm_cvttpd_epi32(
+        _mm_add_pd(offset, _mm_mul_pd(_mm_cvtepi32_pd(_mm_shuffle_epi32(c, _MM_SHUFFLE(1, 0, 3, 2))), scale)));
+    return _mm_unpacklo_epi64(lo, hi);
+  }
+};
+/// Whether PointUm is two int32, x_um then z_um (profile_point_um's layout), for store_sent.
+template <typename PointUm>
+constexpr bool sent_layout() noexcept {
+  return sizeof(PointUm) == 8 && offsetof(PointUm, x_um) == 0 && offsetof(PointUm, z_um) == 4;
+}
+/// Four points (x_um, z_um) from lanes of X and Z.
+/// Only for a PointUm that is two int32 (sent_layout).
+template <typename PointUm>
+void store_sent(PointUm* out, __m128i x, __m128i z) noexcept {
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_unpacklo_epi32(x, z));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out) + 1, _mm_unpackhi_epi32(x, z));
+}
 #endif
 
 /// The counts of points[0, count) (invalid_z_um: the invalid point), Z and X by the counters.
@@ -251,9 +288,17 @@ template <typename PointUm>
   // one divides by multiplying (detail::count_divider): the same counts without two 64-bit
   // divisions per point.
   first = 0;
+  std::size_t sent_done = 0;  // the points whose `sent` the SSE2 loop wrote
 #if defined(RIDGELINE_DETAIL_SIMD_SSE2)
   {
     const detail::counts_sse2 zc(zs), xc(xs);
+    // The points as sent, in the same loop, where every value offset + counts x scale is an
+    // int32 (then exact in double and through the conversion: the scalar loop below gives the
+    // same); a profile whose values could leave int32 takes the scalar loop.
+    const bool sent_here = detail::sent_layout<PointUm>() && sent != nullptr && detail::sent_fits_int32(zs) &&
+                           detail::sent_fits_int32(xs);
+    const detail::sent_sse2 z_sent(zs), x_sent(xs);
+    const __m128i invalid_z = _mm_set1_epi32(invalid_z_um);
     const __m128i invalid = _mm_set1_epi32(invalid_z_um), invalid_counts = _mm_set1_epi32(invalid_point_counts);
     alignas(16) std::int32_t zb[detail::simd_block_points], xb[detail::simd_block_points];
     for (; count - first >= 4;) {
@@ -269,9 +314,16 @@ template <typename PointUm>
         const __m128i packed = _mm_packs_epi32(zq, xq);  // z0..z3 x0..x3, all within int16
         _mm_storeu_si128(reinterpret_cast<__m128i*>(scratch + first + k),
                          _mm_unpacklo_epi16(packed, _mm_srli_si128(packed, 8)));
+        if (sent_here) {
+          // An invalid point keeps invalid_z_um and gets X = the X offset (its X counts are 0).
+          const __m128i zv = _mm_or_si128(_mm_andnot_si128(bad, z_sent(zq)), _mm_and_si128(bad, invalid_z));
+          const __m128i xv = x_sent(xq);
+          detail::store_sent(sent + first + k, xv, zv);
+        }
       }
       first += m;
     }
+    if (sent_here) sent_done = first;
   }
 #endif
   const detail::unit_counter zu{zs.offset_um}, xu{xs.offset_um};
@@ -284,7 +336,7 @@ template <typename PointUm>
   else detail::make_counts(rest_points, rest, invalid_z_um, detail::count_divider(zs), detail::count_divider(xs), rest_scratch);
   if (sent != nullptr) {
     const std::int64_t zo = zs.offset_um, xo = xs.offset_um, zk = zs.scale_um, xk = xs.scale_um;
-    for (std::size_t i = 0; i < count; ++i) {
+    for (std::size_t i = sent_done; i < count; ++i) {
       const profile_point c = scratch[i];
       sent[i].x_um = static_cast<std::int32_t>(xo + static_cast<std::int64_t>(c.x_counts) * xk);
       sent[i].z_um = c.z_counts != invalid_point_counts ? static_cast<std::int32_t>(zo + static_cast<std::int64_t>(c.z_counts) * zk)
