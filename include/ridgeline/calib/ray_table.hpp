@@ -17,8 +17,9 @@
 // Memory: 8 bytes per node, nodes_per_line x lines, nodes_per_line = ((length - 1) >> shift) + 4
 // (the line's nodes plus one before its start and two past its end, so that the cubic has its
 // four nodes up to the image border). Pitch 1 px along columns: 640 x 480: 2.47 MB; 1280 x 256:
-// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain): about 8 ns a point (10.4 us for 1280 points, 13.2
-// before the weights at 1 px came from a table), 9x less than the double path.
+// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain): about 7 ns a point (8.7 us for 1280 points; 10.4
+// before evaluate() was forced inline, 13.2 before the weights at 1 px came from a table), 11x
+// less than the double path.
 //
 // Compared with calib/fixed_lut.hpp (a coarse 2-D grid with bilinear blends, 39.5 KB at 8 px
 // cells and up to 39 um off in the measuring range): the ray table is for heads with memory,
@@ -42,7 +43,7 @@
 
 // evaluate() is forced inline into map_profile_ray_um's loop: GCC kept it a call, and the
 // call, its results through memory and the loop's values spilled around it took a third of
-// the mapping (1280 points in bench_chain: 10.4 -> ... us).
+// the mapping (1280 points in bench_chain: 10.4 -> 8.7 us a profile).
 #if defined(__GNUC__) || defined(__clang__)
 #define RIDGELINE_DETAIL_RAY_INLINE __attribute__((always_inline)) inline
 #else
