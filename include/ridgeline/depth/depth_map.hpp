@@ -54,6 +54,35 @@ constexpr floor_quotient floor_divmod(std::int64_t a, std::int64_t b) noexcept {
   }
   return f;
 }
+#if defined(__SIZEOF_INT128__)
+#define RIDGELINE_DETAIL_BUILDER_RECIPROCALS 1
+/// Steps up to this many um between two points interpolate by multiplication (reciprocals).
+inline constexpr std::int64_t reciprocal_max_step_um = 256;
+/// m[d] = floor((2^64 - 1) / d) + 1 = 2^64 / d + e (0 < e <= 1) for d = 2 .. 256: floor(x / d) =
+/// (x m[d]) >> 64 exactly when x d < 2^64 (the product's error x e / 2^64 stays below 1 / d,
+/// and the fraction of x / d is at most 1 - 1 / d). 2 KB of constants.
+struct reciprocal_table {
+  std::uint64_t m[reciprocal_max_step_um + 1] = {};
+};
+constexpr reciprocal_table make_reciprocals() noexcept {
+  reciprocal_table t{};
+  for (std::int64_t d = 2; d <= reciprocal_max_step_um; ++d) t.m[d] = ~std::uint64_t{0} / static_cast<std::uint64_t>(d) + 1u;
+  return t;
+}
+inline constexpr reciprocal_table reciprocals = make_reciprocals();
+/// div_round(n, d) for 2 <= d <= 256 and |n| < 2^40 (then x = |n| + d / 2 has x d < 2^49).
+constexpr std::int64_t div_round_small(std::int64_t n, std::int64_t d) noexcept {
+  __extension__ using u128 = unsigned __int128;
+  // Without a branch on the sign (dz changes sign from point to point): |n| and the result's
+  // sign by the sign mask.
+  const std::uint64_t sign = static_cast<std::uint64_t>(0) - static_cast<std::uint64_t>(n < 0);
+  const std::uint64_t x = ((static_cast<std::uint64_t>(n) ^ sign) - sign) + static_cast<std::uint64_t>(d / 2);
+  const auto q = static_cast<std::uint64_t>((static_cast<u128>(x) * reciprocals.m[d]) >> 64);
+  return static_cast<std::int64_t>((q ^ sign) - sign);
+}
+#else
+#define RIDGELINE_DETAIL_BUILDER_RECIPROCALS 0
+#endif
 /// Clamps a 64-bit height to the valid int32 range (never produces depth_invalid_um).
 constexpr std::int32_t clamp_height_um(std::int64_t z) noexcept {
   return z > std::numeric_limits<std::int32_t>::max()
@@ -266,6 +295,7 @@ class depth_map_builder {
     }
     cur_lo_ = max_cell;
     cur_hi_ = -1;
+    sparse_ = false;
     acc_row_ = -1;
     row_lo_ = max_cell;
     row_hi_ = -1;
@@ -376,7 +406,38 @@ class depth_map_builder {
   // outside the map stores into a spare slot past the row (cur_[MaxWidthCells]). No branch on
   // whether a point ends its cell: at points about as dense as cells (bench_chain's 1280
   // points in 964 cells) it would be mispredicted at every other point.
+  // The cells i_first .. i_last (clamped to the map) on the line from a to b, step = b.x - a.x.
+  void interpolate(const profile_point_um& a, const profile_point_um& b, std::int64_t step, std::int64_t i_first,
+                   std::int64_t i_last, std::uint64_t& interpolated, std::int64_t& first_cell,
+                   std::int64_t& last_cell) noexcept {
+    const std::int64_t w = map_.width_cells(), dx = map_.dx_um(), x0 = map_.x0_um();
+    i_first = i_first > 0 ? i_first : 0;
+    i_last = i_last < w - 1 ? i_last : w - 1;
+    if (i_first > i_last) return;
+    const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
+    for (std::int64_t i = i_first; i <= i_last; ++i)
+      cur_[i] = static_cast<std::int32_t>(a.z_um + detail::div_round(dz * (x0 + i * dx - a.x_um), step));
+    interpolated += static_cast<std::uint64_t>(i_last - i_first + 1);
+    first_cell = first_cell == static_cast<std::int64_t>(MaxWidthCells) ? i_first : first_cell;
+    last_cell = i_last;
+  }
+
   void resample(const profile_point_um* pts, std::size_t n) noexcept {
+#if RIDGELINE_DETAIL_BUILDER_RECIPROCALS
+    if (sparse_) {
+      resample_as<true>(pts, n);
+      return;
+    }
+#endif
+    resample_as<false>(pts, n);
+  }
+  // Sparse: the single cells between two points without a branch (below); chosen when the
+  // profile before had at least one such cell for every four points, since the branchless
+  // cell costs every point its arithmetic (1280 points in 964 cells: 4.9 -> 7.6 us) and saves
+  // the mispredicted branch only where such cells are common (640 points in 1056 cells: 5.0 ->
+  // 4.5 us). Both ways give the same cells.
+  template <bool Sparse>
+  void resample_as(const profile_point_um* pts, std::size_t n) noexcept {
     const std::int64_t w = map_.width_cells();
     const std::int64_t dx = map_.dx_um();
     const std::int64_t x0 = map_.x0_um();
@@ -455,18 +516,39 @@ class depth_map_builder {
         // The cells centred strictly between a and b that no point fell into: those between
         // a's nearest cell and b's (a cell centred between the two is nearer to a or b than to
         // any other kept point, and a's and b's nearest hold points).
-        if (cell - open_cell > 1 && step <= max_gap) {
-          const std::int64_t i_first = open_cell + 1 > 0 ? open_cell + 1 : 0;
-          const std::int64_t i_last = cell - 1 < w - 1 ? cell - 1 : w - 1;
-          if (i_first <= i_last) {
-            const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
-            for (std::int64_t i = i_first; i <= i_last; ++i)
-              cur_[i] = static_cast<std::int32_t>(a.z_um + detail::div_round(dz * (x0 + i * dx - a.x_um), step));
-            interpolated += static_cast<std::uint64_t>(i_last - i_first + 1);
-            first_cell = first_cell == spare ? i_first : first_cell;
-            last_cell = i_last;
-          }
+        const bool gap = cell - open_cell > 1 && step <= max_gap;
+#if RIDGELINE_DETAIL_BUILDER_RECIPROCALS
+        if (!Sparse) {
+          if (gap) interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
+          bin(cell, b.z_um, cell == open_cell);
+          a = b;
+          continue;
         }
+        // One cell between them (the usual gap where points are sparser than cells) is
+        // interpolated without a branch and without a division: its value is computed at every
+        // point and stored to the spare slot when there is no such cell, since whether there
+        // is one changes from point to point (bench_chain's 640 points in 1056 cells: 285 such
+        // cells a profile). Steps up to 256 um (2 <= step: a cell centred strictly between).
+        const bool single = cell - open_cell == 2 && step <= detail::reciprocal_max_step_um;
+        if (gap && !single) {
+          interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
+        } else {
+          const std::int64_t i = open_cell + 1;
+          const bool write = gap && static_cast<std::uint64_t>(i) < static_cast<std::uint64_t>(w);
+          // Where there is no cell to write, t and the step are clamped so that the product
+          // stays small (|dz| < 2^32, t <= 256) and the table's index in range.
+          std::int64_t t = x0 + i * dx - a.x_um;
+          t = t < 0 ? 0 : (t > detail::reciprocal_max_step_um ? detail::reciprocal_max_step_um : t);
+          const std::int64_t d = step < 2 ? 2 : (step > detail::reciprocal_max_step_um ? detail::reciprocal_max_step_um : step);
+          const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
+          cur_[write ? i : spare] = static_cast<std::int32_t>(a.z_um + detail::div_round_small(dz * t, d));
+          interpolated += write ? 1u : 0u;
+          first_cell = write && first_cell == spare ? i : first_cell;
+          last_cell = write ? i : last_cell;
+        }
+#else
+        if (gap) interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
+#endif
         bin(cell, b.z_um, cell == open_cell);
         a = b;
       }
@@ -482,6 +564,7 @@ class depth_map_builder {
     stats_.points_outside_x += outside;
     stats_.points_binned += kept - outside;
     stats_.cells_interpolated_x += interpolated;
+    sparse_ = interpolated * 4 >= kept && kept > 0;
     cur_lo_ = static_cast<std::int32_t>(first_cell);
     cur_hi_ = static_cast<std::int32_t>(last_cell);
   }
@@ -594,6 +677,7 @@ class depth_map_builder {
   // resampling writes to while it stays in one cell.
   std::int32_t cur_[MaxWidthCells + 1] = {};
   std::int32_t cur_lo_ = max_cell, cur_hi_ = -1;  // the cells the last profile wrote
+  bool sparse_ = false;  // the last profile had an interpolated cell for every four points or more (resample)
   std::int32_t acc_row_ = -1;
   std::int32_t last_flushed_row_ = -1;
   bool have_position_ = false;

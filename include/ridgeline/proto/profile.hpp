@@ -95,6 +95,15 @@ void put_profile_points(Sink& s, const profile_point* points, std::size_t count,
 // The same into a frame writer, a block of points at a time (the same bytes): the block goes
 // through the CRC and COBS as one run.
 inline void put_profile_points(frame_writer& w, const profile_point* points, std::size_t count, bool x) noexcept {
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  // On a little-endian machine the points with X are their own wire bytes (z_counts, then
+  // x_counts, each int16 little-endian): they go through the CRC and COBS where they are.
+  static_assert(sizeof(profile_point) == 4, "profile_point is two int16: z_counts, then x_counts.");
+  if (x) {
+    w.put_bytes(reinterpret_cast<const std::uint8_t*>(points), 4 * count);
+    return;
+  }
+#endif
   constexpr std::size_t block_points = frame_writer::stage_bytes / 4;
   std::uint8_t block[4 * block_points];
   while (count > 0) {

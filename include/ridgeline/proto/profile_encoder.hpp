@@ -96,8 +96,26 @@ struct unit_counter {
 // SSE2: the spans and counts of a profile, 4 points at a time, over blocks of the points' X and
 // Z gathered into arrays (PointUm is any type with x_um and z_um). Exactly the scalar results.
 inline constexpr std::size_t simd_block_points = 64;
+/// Whether PointUm is two int32, x_um then z_um (profile_point_um's layout), for the shuffles
+/// of gather_block and store_sent.
+template <typename PointUm>
+constexpr bool sent_layout() noexcept {
+  return sizeof(PointUm) == 8 && offsetof(PointUm, x_um) == 0 && offsetof(PointUm, z_um) == 4;
+}
+/// n (a multiple of 4) points' Z and X into z[0, n), x[0, n).
 template <typename PointUm>
 void gather_block(const PointUm* points, std::size_t n, std::int32_t* z, std::int32_t* x) noexcept {
+  if (sent_layout<PointUm>()) {
+    // Four points are two vectors x0 z0 x1 z1, x2 z2 x3 z3: two shuffles and two unpacks.
+    for (std::size_t i = 0; i < n; i += 4) {
+      const __m128i* p = reinterpret_cast<const __m128i*>(points + i);
+      const __m128i a = _mm_shuffle_epi32(_mm_loadu_si128(p), _MM_SHUFFLE(3, 1, 2, 0));      // x0 x1 z0 z1
+      const __m128i b = _mm_shuffle_epi32(_mm_loadu_si128(p + 1), _MM_SHUFFLE(3, 1, 2, 0));  // x2 x3 z2 z3
+      _mm_store_si128(reinterpret_cast<__m128i*>(x + i), _mm_unpacklo_epi64(a, b));
+      _mm_store_si128(reinterpret_cast<__m128i*>(z + i), _mm_unpackhi_epi64(a, b));
+    }
+    return;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     z[i] = points[i].z_um;
     x[i] = points[i].x_um;
@@ -182,11 +200,6 @@ struct sent_sse2 {
     return _mm_unpacklo_epi64(lo, hi);
   }
 };
-/// Whether PointUm is two int32, x_um then z_um (profile_point_um's layout), for store_sent.
-template <typename PointUm>
-constexpr bool sent_layout() noexcept {
-  return sizeof(PointUm) == 8 && offsetof(PointUm, x_um) == 0 && offsetof(PointUm, z_um) == 4;
-}
 /// Four points (x_um, z_um) from lanes of X and Z.
 /// Only for a PointUm that is two int32 (sent_layout).
 template <typename PointUm>
