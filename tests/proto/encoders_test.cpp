@@ -148,15 +148,21 @@ TEST_CASE("encode_profile_um: no valid point, empty profile, and its errors") {
 TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte writer") {
   namespace sup = ridgeline_test_proto_support;
   std::mt19937 rng(1617);
-  int sweeps = 0, refused = 0, scales_seen[2] = {0, 0};
+  int sweeps = 0, refused = 0, scales_seen[2] = {0, 0}, pow2_seen = 0;
   for (int trial = 0; trial < 48; ++trial) {
     const bool sweep = trial % 8 == 5;  // every capacity, on profiles of up to 400 points
     const std::size_t count = trial < 4 ? static_cast<std::size_t>(trial) * 1365 : rng() % (sweep ? 401 : 4097);
     const int kind = trial % 8;
     // Spans: 1 um scales (kinds 0-3, 5 at exactly 65530 um), coarser (4), the whole int32 range
     // (6, scale 65539 um), and offsets at the header's +-2147 mm limit (7).
-    const std::int64_t span = kind == 4 ? 900000 : (kind == 5 ? 65530 : (kind == 6 ? 4294967294LL : (kind == 7 ? 300000 : 20000)));
+    // Kind 4 also at spans whose scales are powers of two (2, 4, 8 and 2^14 um: the encoder's
+    // shifts) and one past them (2^14 + 1).
+    const std::int64_t coarse[] = {900000, 120000, 240000, 480000, 1073640000, 1073700000};
+    const std::int64_t span = kind == 4 ? coarse[(trial / 8) % 6]
+                                        : (kind == 5 ? 65530 : (kind == 6 ? 4294967294LL : (kind == 7 ? 300000 : 20000)));
+    const bool centred = kind == 6 || span > 1000000000;  // Z over the same range as X, the offsets near 0
     const std::int64_t base = kind == 6 ? INT32_MIN + 1
+                              : span > 1000000000 ? -span / 2
                               : kind == 7 ? (trial % 16 == 7 ? 2147483 - 150000 : -2147483 - 150000)
                                           : static_cast<std::int64_t>(rng() % 200000) - 100000;
     std::vector<profile_point_um> in(count);
@@ -166,7 +172,7 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
         return static_cast<std::int32_t>(from + static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(span + 1)));
       };
       q.x_um = within(base);
-      q.z_um = within(kind >= 6 ? base : base / 2);
+      q.z_um = within(centred || kind == 7 ? base : base / 2);
       if (kind == 1) {  // counts with 0x00 bytes: values on multiples of 256 from the middle
         q.x_um = static_cast<std::int32_t>(base + span / 2 + 256 * (static_cast<std::int32_t>(rng() % 60) - 30));
         q.z_um = static_cast<std::int32_t>(base / 2 + span / 2 + static_cast<std::int32_t>(rng() % 4) * 256);
@@ -174,9 +180,9 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
       if (kind == 2 && i > 0) q.z_um = in[i - 1].z_um;  // flat: repeated counts
       if (kind == 3 ? rng() % 3 == 0 : rng() % 50 == 0) q.z_um = depth_invalid_um;
     }
-    if ((kind == 5 || kind == 6) && count > 2) {  // the span's ends exactly
-      in[0] = {static_cast<std::int32_t>(base), static_cast<std::int32_t>(kind == 6 ? base : base / 2)};
-      in[1] = {static_cast<std::int32_t>(base + span), static_cast<std::int32_t>((kind == 6 ? base : base / 2) + span)};
+    if ((kind == 4 || kind == 5 || kind == 6) && count > 2) {  // the span's ends exactly
+      in[0] = {static_cast<std::int32_t>(base), static_cast<std::int32_t>(centred ? base : base / 2)};
+      in[1] = {static_cast<std::int32_t>(base + span), static_cast<std::int32_t>((centred ? base : base / 2) + span)};
     }
     // The definition.
     std::int64_t zlo = INT64_MAX, zhi = INT64_MIN, xlo = INT64_MAX, xhi = INT64_MIN;
@@ -199,6 +205,8 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
     }
     ++scales_seen[zs.scale_um == 1 ? 0 : 1];
     ++scales_seen[xs.scale_um == 1 ? 0 : 1];
+    for (const std::int64_t k : {xs.scale_um, zs.scale_um})
+      if (k == 2 || k == 4 || k == 8 || k == 16384 || k == 16385) pow2_seen |= 1 << (k == 2 ? 0 : k == 4 ? 1 : k == 8 ? 2 : k == 16384 ? 3 : 4);
     profile_header h;
     h.sequence = static_cast<std::uint32_t>(trial);
     h.timestamp_ns = 123456789u * static_cast<std::uint64_t>(trial);
@@ -266,6 +274,7 @@ TEST_CASE("encode_profile_um: byte for byte its definition through the per-byte 
   CHECK(refused < 6);
   CHECK(scales_seen[0] > 20);
   CHECK(scales_seen[1] > 20);
+  CHECK(pow2_seen == 31);  // scales 2, 4, 8, 2^14 (the shifts) and 2^14 + 1 (the double path)
 }
 
 // The encoder's counters (detail::unit_counter at 1 um, else the division by multiplication

@@ -219,28 +219,36 @@ inline status map_profile_ray_um(const ray_table& table, const stripe_point* poi
   if (table.nodes == nullptr || (line_count > 0 && (points == nullptr || out == nullptr)) ||
       out_capacity < line_count || line_count > static_cast<std::size_t>(table.lines()))
     return status::invalid_argument;
+  // The table and the counts as locals: the stores into `out` could alias a member of the
+  // caller's table or stats, and the compiler reloaded the table's fields at every point.
+  const ray_table t = table;
+  std::uint32_t no_point = 0, gap_filled = 0, map_failed = 0, outside_image = 0;
   std::int64_t y_lo = std::numeric_limits<std::int64_t>::max(), y_hi = std::numeric_limits<std::int64_t>::min();
   for (std::size_t line = 0; line < line_count; ++line) {
     const stripe_point& p = points[line];
     if (p.source != point_source::measured) {
-      if (p.source == point_source::none) ++stats.no_point;
-      else ++stats.gap_filled;
+      if (p.source == point_source::none) ++no_point;
+      else ++gap_filled;
       continue;
     }
     std::int32_t x_um = 0, z_um = 0;
-    const status s = table.evaluate(static_cast<std::int32_t>(line), p.x.q8, x_um, z_um);
+    const status s = t.evaluate(static_cast<std::int32_t>(line), p.x.q8, x_um, z_um);
     if (s != status::ok) {
-      if (s == status::not_found) ++stats.map_failed;
-      else ++stats.outside_image;
+      if (s == status::not_found) ++map_failed;
+      else ++outside_image;
       continue;
     }
-    if (table.y_known) {
-      const std::int64_t y = table.y_linear_q20(x_um, z_um);
+    if (t.y_known) {
+      const std::int64_t y = t.y_linear_q20(x_um, z_um);
       y_lo = y < y_lo ? y : y_lo;
       y_hi = y > y_hi ? y : y_hi;
     }
     out[count++] = profile_point_um{x_um, z_um};
   }
+  stats.no_point = no_point;
+  stats.gap_filled = gap_filled;
+  stats.map_failed = map_failed;
+  stats.outside_image = outside_image;
   stats.lines = static_cast<std::uint32_t>(line_count);
   stats.mapped = static_cast<std::uint32_t>(count);
   if (count > 0 && table.y_known) {

@@ -140,6 +140,52 @@ inline std::int32_t hmax_epi32_sse2(__m128i v) noexcept {
   return _mm_cvtsi128_si32(v);
 }
 
+/// The Z and X spans (zlo, zhi, xlo, xhi) of points[0, m), m = count rounded down to 4, into
+/// span; returns m. Masked: the invalid points (z == invalid_z_um) left out. Not masked: all
+/// points taken, any_invalid set when there was an invalid one (the spans are then wrong).
+template <bool Masked, typename PointUm>
+std::size_t span_sse2(const PointUm* points, std::size_t count, std::int32_t invalid_z_um, std::int32_t (&span)[4],
+                      bool& any_invalid) noexcept {
+  const __m128i invalid = _mm_set1_epi32(invalid_z_um), high = _mm_set1_epi32(INT32_MAX), low = _mm_set1_epi32(INT32_MIN);
+  __m128i vzlo = high, vzhi = low, vxlo = high, vxhi = low, seen = _mm_setzero_si128();
+  alignas(16) std::int32_t zb[simd_block_points], xb[simd_block_points];
+  std::size_t first = 0;
+  for (; count - first >= 4; first += simd_block_points) {
+    const std::size_t rest = count - first;
+    const std::size_t m = (rest < simd_block_points ? rest : simd_block_points) & ~std::size_t{3};
+    gather_block(points + first, m, zb, xb);
+    for (std::size_t k = 0; k < m; k += 4) {
+      __m128i z = _mm_load_si128(reinterpret_cast<const __m128i*>(zb + k));
+      __m128i x = _mm_load_si128(reinterpret_cast<const __m128i*>(xb + k));
+      const __m128i bad = _mm_cmpeq_epi32(z, invalid);
+      if (Masked) {
+        const __m128i zl = _mm_or_si128(_mm_and_si128(bad, high), _mm_andnot_si128(bad, z));
+        const __m128i xl = _mm_or_si128(_mm_and_si128(bad, high), _mm_andnot_si128(bad, x));
+        z = _mm_or_si128(_mm_and_si128(bad, low), _mm_andnot_si128(bad, z));
+        x = _mm_or_si128(_mm_and_si128(bad, low), _mm_andnot_si128(bad, x));
+        vzlo = min_epi32_sse2(vzlo, zl);
+        vxlo = min_epi32_sse2(vxlo, xl);
+      } else {
+        seen = _mm_or_si128(seen, bad);
+        vzlo = min_epi32_sse2(vzlo, z);
+        vxlo = min_epi32_sse2(vxlo, x);
+      }
+      vzhi = max_epi32_sse2(vzhi, z);
+      vxhi = max_epi32_sse2(vxhi, x);
+    }
+    if (m < simd_block_points) {
+      first += m;
+      break;
+    }
+  }
+  span[0] = hmin_epi32_sse2(vzlo);
+  span[1] = hmax_epi32_sse2(vzhi);
+  span[2] = hmin_epi32_sse2(vxlo);
+  span[3] = hmax_epi32_sse2(vxhi);
+  if (!Masked) any_invalid = _mm_movemask_epi8(seen) != 0;
+  return first;
+}
+
 /// to_counts of 4 values at one scale, in double: d = v - offset and n = |d| + scale / 2 are
 /// integers below 2^34, exact in double; t = n * fl(1 / scale) + 2^-30 is within 2^-36 of
 /// n / scale + 2^-30 while n / scale < 2^15 (two roundings of relative 2^-53), so that its
@@ -149,16 +195,26 @@ inline std::int32_t hmax_epi32_sse2(__m128i v) noexcept {
 /// At a scale of 1 um the count of a valid point is v - offset itself, in 32 bits: the valid
 /// points lie in [lo, hi], the offset too, and the span is at most 65530 um, so that
 /// |v - offset| <= 32765 (no clamp); an invalid point's value is dropped by the caller.
+/// A scale of 2^k um, 1 <= k <= 14: |v - offset| of a valid point stays below 32767 x 2^14 <
+/// 2^29, and its count is (|d| + 2^(k-1)) >> k with d's sign, in 32-bit lanes.
+constexpr int scale_shift(const count_scale& s) noexcept {
+  for (int k = 1; k <= 14; ++k)
+    if (s.scale_um == (std::int64_t{1} << k)) return k;
+  return 0;
+}
 struct counts_sse2 {
   __m128d offset, half, inverse;
-  __m128i offset32;
+  __m128i offset32, half32;
   bool unit;
+  int shift;  // scale_shift: 0 for the double path
   explicit counts_sse2(const count_scale& s) noexcept
       : offset(_mm_set1_pd(static_cast<double>(s.offset_um))),
         half(_mm_set1_pd(static_cast<double>(s.scale_um / 2))),
         inverse(_mm_set1_pd(1.0 / static_cast<double>(s.scale_um))),
-        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 ? s.offset_um : 0))),
-        unit(s.scale_um == 1) {}
+        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 || scale_shift(s) != 0 ? s.offset_um : 0))),
+        half32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um / 2))),
+        unit(s.scale_um == 1),
+        shift(scale_shift(s)) {}
   __m128i two(__m128d v) const noexcept {
     const __m128d d = _mm_sub_pd(v, offset);
     const __m128d sign = _mm_and_pd(d, _mm_set1_pd(-0.0));
@@ -169,6 +225,14 @@ struct counts_sse2 {
   }
   __m128i operator()(__m128i v) const noexcept {
     if (unit) return _mm_sub_epi32(v, offset32);
+    if (shift != 0) {
+      // The lanes of invalid points wrap here; the caller replaces them.
+      const __m128i d = _mm_sub_epi32(v, offset32);
+      const __m128i sign = _mm_srai_epi32(d, 31);
+      const __m128i a = _mm_sub_epi32(_mm_xor_si128(d, sign), sign);
+      const __m128i c = _mm_srl_epi32(_mm_add_epi32(a, half32), _mm_cvtsi32_si128(shift));
+      return _mm_sub_epi32(_mm_xor_si128(c, sign), sign);
+    }
     const __m128i lo = two(_mm_cvtepi32_pd(v));
     const __m128i hi = two(_mm_cvtepi32_pd(_mm_shuffle_epi32(v, _MM_SHUFFLE(1, 0, 3, 2))));
     return _mm_unpacklo_epi64(lo, hi);
@@ -187,13 +251,16 @@ struct sent_sse2 {
   __m128d offset, scale;
   __m128i offset32;
   bool unit;
+  int shift;  // scale_shift: 2^shift um (counts shifted), 0 for the double path
   explicit sent_sse2(const count_scale& s) noexcept
       : offset(_mm_set1_pd(static_cast<double>(s.offset_um))),
         scale(_mm_set1_pd(static_cast<double>(s.scale_um))),
-        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 ? s.offset_um : 0))),
-        unit(s.scale_um == 1) {}
+        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 || scale_shift(s) != 0 ? s.offset_um : 0))),
+        unit(s.scale_um == 1),
+        shift(scale_shift(s)) {}
   __m128i operator()(__m128i c) const noexcept {
     if (unit) return _mm_add_epi32(c, offset32);
+    if (shift != 0) return _mm_add_epi32(_mm_sll_epi32(c, _mm_cvtsi32_si128(shift)), offset32);
     const __m128i lo = _mm_cvttpd_epi32(_mm_add_pd(offset, _mm_mul_pd(_mm_cvtepi32_pd(c), scale)));
     const __m128i hi = _mm_cvttpd_epi32(
         _mm_add_pd(offset, _mm_mul_pd(_mm_cvtepi32_pd(_mm_shuffle_epi32(c, _MM_SHUFFLE(1, 0, 3, 2))), scale)));
@@ -258,32 +325,16 @@ template <typename PointUm>
   std::size_t first = 0;  // the points before it are done by SSE2
 #if defined(RIDGELINE_DETAIL_SIMD_SSE2)
   {
-    const __m128i invalid = _mm_set1_epi32(invalid_z_um), high = _mm_set1_epi32(INT32_MAX),
-                  low = _mm_set1_epi32(INT32_MIN);
-    __m128i vzlo = high, vzhi = low, vxlo = high, vxhi = low;
-    alignas(16) std::int32_t zb[detail::simd_block_points], xb[detail::simd_block_points];
-    for (; count - first >= 4; first += detail::simd_block_points) {
-      const std::size_t rest = count - first;
-      const std::size_t m = (rest < detail::simd_block_points ? rest : detail::simd_block_points) & ~std::size_t{3};
-      detail::gather_block(points + first, m, zb, xb);
-      for (std::size_t k = 0; k < m; k += 4) {
-        const __m128i z = _mm_load_si128(reinterpret_cast<const __m128i*>(zb + k));
-        const __m128i x = _mm_load_si128(reinterpret_cast<const __m128i*>(xb + k));
-        const __m128i bad = _mm_cmpeq_epi32(z, invalid);
-        vzlo = detail::min_epi32_sse2(vzlo, _mm_or_si128(_mm_and_si128(bad, high), _mm_andnot_si128(bad, z)));
-        vzhi = detail::max_epi32_sse2(vzhi, _mm_or_si128(_mm_and_si128(bad, low), _mm_andnot_si128(bad, z)));
-        vxlo = detail::min_epi32_sse2(vxlo, _mm_or_si128(_mm_and_si128(bad, high), _mm_andnot_si128(bad, x)));
-        vxhi = detail::max_epi32_sse2(vxhi, _mm_or_si128(_mm_and_si128(bad, low), _mm_andnot_si128(bad, x)));
-      }
-      if (m < detail::simd_block_points) {
-        first += m;
-        break;
-      }
-    }
-    zlo = detail::hmin_epi32_sse2(vzlo);
-    zhi = detail::hmax_epi32_sse2(vzhi);
-    xlo = detail::hmin_epi32_sse2(vxlo);
-    xhi = detail::hmax_epi32_sse2(vxhi);
+    // Without masking the invalid points first (a mapped profile has none); only when one
+    // turns up, again with them masked.
+    std::int32_t span[4];
+    bool any_invalid = false;
+    first = detail::span_sse2<false>(points, count, invalid_z_um, span, any_invalid);
+    if (any_invalid) first = detail::span_sse2<true>(points, count, invalid_z_um, span, any_invalid);
+    zlo = span[0];
+    zhi = span[1];
+    xlo = span[2];
+    xhi = span[3];
   }
 #endif
   for (std::size_t i = first; i < count; ++i) {
