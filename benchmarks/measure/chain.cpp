@@ -10,6 +10,8 @@
 // before: one pass over the frame; its points are checked against frame_extractor with that K
 // fixed), at 640 x 480
 // (sim::default_calib_scene) and 1280 x 256 (sim::roi_calib_scene), straight and annular bead.
+// The "K before" row is the head's chain also in leaving out each profile's world-Y spread
+// (scan_volume_config::y_spread false); the other rows keep it.
 // Also the ray table's build time and memory per scene. The chain is the head's
 // (scan_volume<uint8_t, 2048, 4096, 2048, 16384, 4096>). Times are medians over repeats of
 // the whole scan: a shared machine is noisy; the ratios are taken within one run.
@@ -117,6 +119,9 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
   cfg.mapping = mapping;
   cfg.table = table;
   cfg.k_timing = timing;
+  // As the head (firmware/linux/src/scan_session.cpp): no world-Y spread per profile, which it
+  // does not report (scan_volume_config::y_spread); the "ray table" row keeps it.
+  cfg.y_spread = timing == threshold_timing::this_frame;
   const std::int32_t frames = d.setup.frame_count;
   const result<scan_map_plan> plan = plan_scan_map(d.cal, st.cell_um, frames, st.pitch_um, 2048);
   if (!plan) return out;
@@ -209,7 +214,8 @@ run_out run(const scan_data& d, scan_mapping mapping, const calib::ray_table& ta
           return out;
       } else {
         calib::ray_mapping_stats rs;
-        if (calib::map_profile_ray_um(table, p, lines, mapped.data(), mapped.size(), count, rs) != status::ok) return out;
+        if (calib::map_profile_ray_um(table, p, lines, mapped.data(), mapped.size(), count, rs, cfg.y_spread) != status::ok)
+          return out;
       }
     }
     mp.push_back(static_cast<double>(now_ns() - t0) / frames);

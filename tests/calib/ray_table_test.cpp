@@ -289,6 +289,22 @@ TEST_CASE("ray table: refusals, invalid nodes and points outside the image") {
   CHECK(std::fabs(static_cast<double>(st.y_min_um) - y_lo) < 1.0);
   CHECK(std::fabs(static_cast<double>(st.y_max_um) - y_hi) < 1.0);
   CHECK(st.y_spread_um() == st.y_max_um - st.y_min_um);
+  CHECK(st.y_spread_um() > 0);
+  // Without the Y range: the same points and counts, no range.
+  profile_point_um out2[64];
+  std::size_t n2 = 0;
+  ray_mapping_stats st2;
+  REQUIRE(map_profile_ray_um(t, pts, 64, out2, 64, n2, st2, false) == status::ok);
+  REQUIRE(n2 == n);
+  bool same = true;
+  for (std::size_t i = 0; i < n; ++i) same = same && out2[i].x_um == out[i].x_um && out2[i].z_um == out[i].z_um;
+  CHECK(same);
+  CHECK(st2.mapped == st.mapped);
+  CHECK(st2.map_failed == st.map_failed);
+  CHECK(st2.outside_image == st.outside_image);
+  CHECK(st2.y_min_um == 0);
+  CHECK(st2.y_max_um == 0);
+  CHECK(st2.y_spread_um() == 0);
 }
 
 }  // namespace ridgeline_test_ray_table

@@ -43,6 +43,7 @@ struct scan_options {
   bool reflection_moments = false;  ///< reflection_method::moments instead of the settings' method
   bool keep_raw_map = false;  ///< also build the map of the chain's profiles before any plane (scan_outcome::raw_cells)
   bool ray_table = false;  ///< map by the calibration's ray table (scan_mapping::ray_table) instead of exactly
+  bool y_spread = true;  ///< scan_volume_config::y_spread
 };
 
 struct scan_outcome {
@@ -99,6 +100,7 @@ scan_outcome run_scan(const sim::scan_part& part_in, double pitch_mm, std::uint6
     REQUIRE(calib::build_ray_table(cal, cfg.extraction.axis, 0, rays.data(), rays.size(), cfg.table) == status::ok);
     cfg.mapping = scan_mapping::ray_table;
   }
+  cfg.y_spread = opt.y_spread;
   auto chain = std::make_unique<Chain>();
   REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
   scan_outcome out;

@@ -220,6 +220,13 @@ TEST_CASE("scan_volume: the ray table's depth map is the exact path's within 1 u
   CHECK(table.stats.points_map_failed == exact.stats.points_map_failed);
   CHECK(table.stats.points_no_stripe == exact.stats.points_no_stripe);
   CHECK(std::fabs(table.stats.max_y_spread_um - exact.stats.max_y_spread_um) <= 2.0);
+  // Without the Y spread (the head's y_spread = false): the same map, cell for cell, and no spread.
+  opt.y_spread = false;
+  const scan_outcome no_y = run_scan(part, 0.4, 7, opt);
+  CHECK(no_y.stats.max_y_spread_um == 0.0);
+  CHECK(no_y.stats.points_mapped == table.stats.points_mapped);
+  CHECK(no_y.raw_cells == table.raw_cells);
+  CHECK(no_y.result.region_count == table.result.region_count);
   REQUIRE(table.raw_cells.size() == exact.raw_cells.size());
   std::size_t valid = 0, same = 0, one = 0, other_validity = 0;
   std::int64_t worst = 0;

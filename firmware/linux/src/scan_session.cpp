@@ -165,6 +165,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
     out.chain.extraction.k_min_dn <<= up;
   }
   out.chain.mapping = scan_mapping::ray_table;  // built once in open(): integer per point, within 1 um of exact
+  out.chain.y_spread = false;  // scan_volume_stats::max_y_spread_um is not reported by the head
   // The automatic K of each frame from the one before (the scan's first frame measures
   // itself): one pass over each frame instead of two (measure/scan_volume.hpp).
   out.chain.k_timing = threshold_timing::previous_frame;

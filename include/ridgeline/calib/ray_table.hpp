@@ -210,10 +210,12 @@ struct ray_mapping_stats {
 /// profile_mapping.hpp's map_profile_um does with the double path: measured points only, in
 /// line order, integer micrometres. Returns invalid_argument (nothing written) for an unset
 /// table, null pointers, out_capacity < line_count or line_count > the table's lines; ok
-/// otherwise, with `count` and `stats` filled.
+/// otherwise, with `count` and `stats` filled. y_range false leaves the world-Y range out of
+/// `stats` (y_min_um = y_max_um = 0): two products and two comparisons a point, 1.4 us of the
+/// 8.4 a 1280-point profile takes (bench_chain), for a caller that does not report it.
 inline status map_profile_ray_um(const ray_table& table, const stripe_point* points, std::size_t line_count,
                                  profile_point_um* out, std::size_t out_capacity, std::size_t& count,
-                                 ray_mapping_stats& stats) noexcept {
+                                 ray_mapping_stats& stats, bool y_range = true) noexcept {
   count = 0;
   stats = ray_mapping_stats{};
   if (table.nodes == nullptr || (line_count > 0 && (points == nullptr || out == nullptr)) ||
@@ -221,7 +223,8 @@ inline status map_profile_ray_um(const ray_table& table, const stripe_point* poi
     return status::invalid_argument;
   // The table and the counts as locals: the stores into `out` could alias a member of the
   // caller's table or stats, and the compiler reloaded the table's fields at every point.
-  const ray_table t = table;
+  ray_table t = table;
+  t.y_known = t.y_known && y_range;
   std::uint32_t no_point = 0, gap_filled = 0, map_failed = 0, outside_image = 0;
   std::int64_t y_lo = std::numeric_limits<std::int64_t>::max(), y_hi = std::numeric_limits<std::int64_t>::min();
   for (std::size_t line = 0; line < line_count; ++line) {
@@ -251,7 +254,7 @@ inline status map_profile_ray_um(const ray_table& table, const stripe_point* poi
   stats.outside_image = outside_image;
   stats.lines = static_cast<std::uint32_t>(line_count);
   stats.mapped = static_cast<std::uint32_t>(count);
-  if (count > 0 && table.y_known) {
+  if (count > 0 && t.y_known) {
     stats.y_min_um = table.y0_um + ray_table::round_shift(y_lo, ray_table::y_frac_bits);
     stats.y_max_um = table.y0_um + ray_table::round_shift(y_hi, ray_table::y_frac_bits);
   }

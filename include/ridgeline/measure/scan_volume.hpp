@@ -114,6 +114,11 @@ struct scan_volume_config {
   /// The automatic threshold's frame (threshold_timing); this_frame by default (`ridgeline
   /// scan`), previous_frame on the head.
   threshold_timing k_timing = threshold_timing::this_frame;
+  /// Whether each profile's world-Y spread (the laser plane's tilt across the profile) goes into
+  /// scan_volume_stats::max_y_spread_um (false: it stays 0). With scan_mapping::ray_table false
+  /// saves two products and two comparisons a point (1.4 us a 1280-point profile, bench_chain).
+  /// The head does not report it and turns it off; the points are the same either way.
+  bool y_spread = true;
   /// With scan_mapping::ray_table: the caller's table (calib::build_ray_table from the same
   /// calibration, along extraction.axis), which must outlive the scan. Not read otherwise.
   calib::ray_table table{};
@@ -265,7 +270,7 @@ class scan_volume {
     double y_spread_um = 0.0;
     if (cfg_.mapping == scan_mapping::ray_table) {
       calib::ray_mapping_stats rs;
-      if (calib::map_profile_ray_um(cfg_.table, points_, lines, profile_, MaxLines, count, rs) != status::ok) {
+      if (calib::map_profile_ray_um(cfg_.table, points_, lines, profile_, MaxLines, count, rs, cfg_.y_spread) != status::ok) {
         ++stats_.frames_failed;
         return status::invalid_argument;
       }
@@ -282,7 +287,7 @@ class scan_volume {
       stats_.points_mapped += ms.mapped;
       stats_.points_no_stripe += ms.no_point + ms.gap_filled;
       stats_.points_map_failed += ms.map_failed + ms.out_of_range;
-      y_spread_um = ms.y_spread_um();
+      y_spread_um = cfg_.y_spread ? ms.y_spread_um() : 0.0;
     }
     ++stats_.frames_extracted;
     if (y_spread_um > stats_.max_y_spread_um) stats_.max_y_spread_um = y_spread_um;
