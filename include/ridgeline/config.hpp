@@ -101,6 +101,14 @@ inline assert_handler_fn set_assert_handler(assert_handler_fn handler) noexcept 
 #define RIDGELINE_NOINLINE
 #endif
 
+// A function the compiler must inline (GCC, Clang), for the hot-path helpers measured to lose
+// as calls: detail/event_scan.hpp's scans, calib/ray_table.hpp's evaluate().
+#if defined(__GNUC__) || defined(__clang__)
+#define RIDGELINE_ALWAYS_INLINE __attribute__((always_inline)) inline
+#else
+#define RIDGELINE_ALWAYS_INLINE inline
+#endif
+
 #if RIDGELINE_ENABLE_ASSERT
 #define RIDGELINE_ASSERT(expr)                                                                  \
   ((expr) ? static_cast<void>(0)                                                               \

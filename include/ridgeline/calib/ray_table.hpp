@@ -37,18 +37,10 @@
 #include <limits>
 
 #include "ridgeline/calib/profile_point.hpp"
+#include "ridgeline/config.hpp"
 #include "ridgeline/core/status.hpp"
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
-
-// evaluate() is forced inline into map_profile_ray_um's loop: GCC kept it a call, and the
-// call, its results through memory and the loop's values spilled around it took a third of
-// the mapping (1280 points in bench_chain: 10.4 -> 8.7 us a profile).
-#if defined(__GNUC__) || defined(__clang__)
-#define RIDGELINE_DETAIL_RAY_INLINE __attribute__((always_inline)) inline
-#else
-#define RIDGELINE_DETAIL_RAY_INLINE inline
-#endif
 
 namespace ridgeline {
 namespace calib {
@@ -148,8 +140,11 @@ struct ray_table {
   /// [0, lines()), position not in [0, (length_px() - 1) * 256]); not_found when one of the two
   /// nodes around the position is invalid (a pixel that does not map). Next to a third invalid
   /// node (or none) the interpolation is linear between the two.
-  RIDGELINE_DETAIL_RAY_INLINE status evaluate(std::int32_t line, std::int32_t position_q8, std::int32_t& x_um,
-                                              std::int32_t& z_um) const noexcept {
+  /// Forced inline into map_profile_ray_um's loop: GCC kept it a call, and the call, its
+  /// results through memory and the loop's values spilled around it took a third of the
+  /// mapping (1280 points in bench_chain: 10.4 -> 8.7 us a profile).
+  RIDGELINE_ALWAYS_INLINE status evaluate(std::int32_t line, std::int32_t position_q8, std::int32_t& x_um,
+                                          std::int32_t& z_um) const noexcept {
     if (nodes == nullptr || line < 0 || line >= lines() || position_q8 < 0 || position_q8 > (length_px() - 1) * 256)
       return status::invalid_argument;
     const std::int32_t s = pitch_shift + 8;

@@ -253,8 +253,8 @@ enum class profile_fate : std::uint8_t {
 };
 
 /// Resamples profiles into a depth_map. MaxWidthCells bounds the map's width (the builder keeps
-/// one row of accumulators and one of the last profile's cells: 16 bytes per cell, plus a 4 KB bit set of written rows). No heap;
-/// integer arithmetic only (64-bit sums).
+/// one row of accumulators and one of the last profile's cells: 16 bytes per cell, plus a 4 KB
+/// bit set of written rows). No heap; integer arithmetic only (64-bit sums).
 ///
 /// Several profiles in one row are averaged (the mean of each cell over the profiles that have
 /// it): with jitter several profiles land in a row, and averaging uses all of them (noise falls
@@ -394,18 +394,6 @@ class depth_map_builder {
     return ok;
   }
 
-  // Resamples one profile onto the X grid into cur_ (one value per cell). Each kept point is
-  // binned into its nearest cell (the mean of the points there); then the cells whose centre
-  // lies strictly between it and the previous kept point, no more than max_gap_um apart, that
-  // no point fell into are interpolated. One pass does both, in increasing X: the kept points'
-  // X only increases, so their nearest cells do not decrease, and a cell is complete when a
-  // point goes to a later one. The cells strictly between two kept points that no point fell
-  // into are those between the two points' own nearest cells (a cell centred between them is
-  // the nearest of no other kept point). So a cell's value is a plain store from registers:
-  // the mean of its points so far, stored at each of them (the last store stands), and a point
-  // outside the map stores into a spare slot past the row (cur_[MaxWidthCells]). No branch on
-  // whether a point ends its cell: at points about as dense as cells (bench_chain's 1280
-  // points in 964 cells) it would be mispredicted at every other point.
   // The cells i_first .. i_last (clamped to the map) on the line from a to b, step = b.x - a.x.
   void interpolate(const profile_point_um& a, const profile_point_um& b, std::int64_t step, std::int64_t i_first,
                    std::int64_t i_last, std::uint64_t& interpolated, std::int64_t& first_cell,
@@ -422,6 +410,18 @@ class depth_map_builder {
     last_cell = i_last;
   }
 
+  // Resamples one profile onto the X grid into cur_ (one value per cell). Each kept point is
+  // binned into its nearest cell (the mean of the points there); then the cells whose centre
+  // lies strictly between it and the previous kept point, no more than max_gap_um apart, that
+  // no point fell into are interpolated. One pass does both, in increasing X: the kept points'
+  // X only increases, so their nearest cells do not decrease, and a cell is complete when a
+  // point goes to a later one. The cells strictly between two kept points that no point fell
+  // into are those between the two points' own nearest cells (a cell centred between them is
+  // the nearest of no other kept point). So a cell's value is a plain store from registers:
+  // the mean of its points so far, stored at each of them (the last store stands), and a point
+  // outside the map stores into a spare slot past the row (cur_[MaxWidthCells]). No branch on
+  // whether a point ends its cell: at points about as dense as cells (bench_chain's 1280
+  // points in 964 cells) it would be mispredicted at every other point.
   void resample(const profile_point_um* pts, std::size_t n) noexcept {
 #if RIDGELINE_DETAIL_BUILDER_RECIPROCALS
     if (sparse_) {
@@ -431,11 +431,11 @@ class depth_map_builder {
 #endif
     resample_as<false>(pts, n);
   }
-  // Sparse: the single cells between two points without a branch (below); chosen when the
-  // profile before had at least one such cell for every four points, since the branchless
-  // cell costs every point its arithmetic (1280 points in 964 cells: 4.9 -> 7.6 us) and saves
-  // the mispredicted branch only where such cells are common (640 points in 1056 cells: 5.0 ->
-  // 4.5 us). Both ways give the same cells.
+  // Sparse (only where RIDGELINE_DETAIL_BUILDER_RECIPROCALS): the single cells between two
+  // points without a branch (below); chosen when the profile before had at least one such cell
+  // for every four points, since the branchless cell costs every point its arithmetic (1280
+  // points in 964 cells: 4.9 -> 7.6 us) and saves the mispredicted branch only where such
+  // cells are common (640 points in 1056 cells: 5.0 -> 4.5 us). Both ways give the same cells.
   template <bool Sparse>
   void resample_as(const profile_point_um* pts, std::size_t n) noexcept {
     const std::int64_t w = map_.width_cells();
@@ -517,38 +517,35 @@ class depth_map_builder {
         // a's nearest cell and b's (a cell centred between the two is nearer to a or b than to
         // any other kept point, and a's and b's nearest hold points).
         const bool gap = cell - open_cell > 1 && step <= max_gap;
-#if RIDGELINE_DETAIL_BUILDER_RECIPROCALS
         if (!Sparse) {
           if (gap) interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
-          bin(cell, b.z_um, cell == open_cell);
-          a = b;
-          continue;
-        }
-        // One cell between them (the usual gap where points are sparser than cells) is
-        // interpolated without a branch and without a division: its value is computed at every
-        // point and stored to the spare slot when there is no such cell, since whether there
-        // is one changes from point to point (bench_chain's 640 points in 1056 cells: 285 such
-        // cells a profile). Steps up to 256 um (2 <= step: a cell centred strictly between).
-        const bool single = cell - open_cell == 2 && step <= detail::reciprocal_max_step_um;
-        if (gap && !single) {
-          interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
         } else {
-          const std::int64_t i = open_cell + 1;
-          const bool write = gap && static_cast<std::uint64_t>(i) < static_cast<std::uint64_t>(w);
-          // Where there is no cell to write, t and the step are clamped so that the product
-          // stays small (|dz| < 2^32, t <= 256) and the table's index in range.
-          std::int64_t t = x0 + i * dx - a.x_um;
-          t = t < 0 ? 0 : (t > detail::reciprocal_max_step_um ? detail::reciprocal_max_step_um : t);
-          const std::int64_t d = step < 2 ? 2 : (step > detail::reciprocal_max_step_um ? detail::reciprocal_max_step_um : step);
-          const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
-          cur_[write ? i : spare] = static_cast<std::int32_t>(a.z_um + detail::div_round_small(dz * t, d));
-          interpolated += write ? 1u : 0u;
-          first_cell = write && first_cell == spare ? i : first_cell;
-          last_cell = write ? i : last_cell;
-        }
-#else
-        if (gap) interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
+#if RIDGELINE_DETAIL_BUILDER_RECIPROCALS
+          // One cell between them (the usual gap where points are sparser than cells) is
+          // interpolated without a branch and without a division: its value is computed at
+          // every point and stored to the spare slot when there is no such cell, since whether
+          // there is one changes from point to point (bench_chain's 640 points in 1056 cells:
+          // 285 such cells a profile). Steps up to 256 um (2 <= step: a cell centred strictly
+          // between).
+          const bool single = cell - open_cell == 2 && step <= detail::reciprocal_max_step_um;
+          if (gap && !single) {
+            interpolate(a, b, step, open_cell + 1, cell - 1, interpolated, first_cell, last_cell);
+          } else {
+            const std::int64_t i = open_cell + 1;
+            const bool write = gap && static_cast<std::uint64_t>(i) < static_cast<std::uint64_t>(w);
+            // Where there is no cell to write, t and the step are clamped so that the product
+            // stays small (|dz| < 2^32, t <= 256) and the table's index in range.
+            std::int64_t t = x0 + i * dx - a.x_um;
+            t = t < 0 ? 0 : (t > detail::reciprocal_max_step_um ? detail::reciprocal_max_step_um : t);
+            const std::int64_t d = step < 2 ? 2 : (step > detail::reciprocal_max_step_um ? detail::reciprocal_max_step_um : step);
+            const std::int64_t dz = static_cast<std::int64_t>(b.z_um) - a.z_um;
+            cur_[write ? i : spare] = static_cast<std::int32_t>(a.z_um + detail::div_round_small(dz * t, d));
+            interpolated += write ? 1u : 0u;
+            first_cell = write && first_cell == spare ? i : first_cell;
+            last_cell = write ? i : last_cell;
+          }
 #endif
+        }
         bin(cell, b.z_um, cell == open_cell);
         a = b;
       }

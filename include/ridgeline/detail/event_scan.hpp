@@ -238,11 +238,7 @@ template <typename Isa> struct scan_narrower { using type = scan_isa_block; };
 
 // The whole-line scan is forced inline, so that in a dispatched build it and the words of the
 // ISA inline into the one target() function per line (scan_chunk_avx2, scan_chunk_avx512).
-#if defined(__GNUC__) || defined(__clang__)
-#define RIDGELINE_DETAIL_SCAN_INLINE __attribute__((always_inline)) inline
-#else
-#define RIDGELINE_DETAIL_SCAN_INLINE inline
-#endif
+#define RIDGELINE_DETAIL_SCAN_INLINE RIDGELINE_ALWAYS_INLINE
 
 /// scan_events on one ISA: whole words, then a last word that overlaps the one before (the
 /// samples already seen masked off); a line shorter than one word goes to the next narrower ISA

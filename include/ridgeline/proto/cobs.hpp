@@ -25,26 +25,6 @@ constexpr std::size_t cobs_max_encoded_bytes(std::size_t size) noexcept { return
 
 namespace detail {
 
-/// The index of the first 0x00 in p[0, size), or size when there is none. A machine word at a
-/// time (a word holds a 0x00 when (v - 0x01..01) & ~v & 0x80..80 is not 0, exactly), then the
-/// bytes of the word that has one; the words are read with memcpy, so p needs no alignment.
-inline std::size_t find_zero(const std::uint8_t* p, std::size_t size) noexcept {
-  using word = std::size_t;
-  constexpr word ones = ~word{0} / 0xFFu;
-  constexpr word highs = ones << 7;
-  std::size_t i = 0;
-  for (; size - i >= sizeof(word); i += sizeof(word)) {
-    word v;
-    std::memcpy(&v, p + i, sizeof v);
-    if (((v - ones) & ~v & highs) != 0) break;
-  }
-  for (; i < size; ++i)
-    if (p[i] == 0) return i;
-  return size;
-}
-
-/// Streaming COBS encoder into out[0, capacity). Bytes past capacity are not written but are
-/// counted, so size() after finish() is the exact encoded size even when overflow() is set.
 /// The byte index (0 = the lowest address) of the lowest 0x00 flagged in a zero_bytes mask.
 inline std::size_t lowest_flagged_byte(std::size_t m) noexcept {
 #if defined(__GNUC__) || defined(__clang__)
@@ -56,10 +36,10 @@ inline std::size_t lowest_flagged_byte(std::size_t m) noexcept {
   return k;
 #endif
 }
-/// The 0x00 bytes of a little-endian word w: the top bit of each such byte set, nothing else
+/// The 0x00 bytes of a word w: the top bit of each such byte set, nothing else
 /// ((w & 0x7F..7F) + 0x7F..7F sets the top bit of every byte whose low seven bits are not all
 /// 0, without carries between bytes; OR w adds the bytes whose top bit is set). Exact for every
-/// byte, unlike the test find_zero makes, which may also flag a 0x01 above a 0x00.
+/// byte, unlike (w - 0x01..01) & ~w & 0x80..80, which may also flag a 0x01 above a 0x00.
 inline std::size_t zero_bytes(std::size_t w) noexcept {
   constexpr std::size_t low7 = ~std::size_t{0} / 0xFFu * 0x7Fu;
   return ~(((w & low7) + low7) | w | low7);
@@ -72,6 +52,26 @@ inline constexpr bool cobs_little_endian =
     false;
 #endif
 
+/// The index of the first 0x00 in p[0, size), or size when there is none. A machine word at a
+/// time (zero_bytes), read with memcpy, so p needs no alignment; on a little-endian machine the
+/// lowest flagged byte is the index, elsewhere the bytes of the word that has one are looked at.
+inline std::size_t find_zero(const std::uint8_t* p, std::size_t size) noexcept {
+  std::size_t i = 0;
+  for (; size - i >= sizeof(std::size_t); i += sizeof(std::size_t)) {
+    std::size_t w;
+    std::memcpy(&w, p + i, sizeof w);
+    const std::size_t m = zero_bytes(w);
+    if (m == 0) continue;
+    if (cobs_little_endian) return i + lowest_flagged_byte(m);
+    break;
+  }
+  for (; i < size; ++i)
+    if (p[i] == 0) return i;
+  return size;
+}
+
+/// Streaming COBS encoder into out[0, capacity). Bytes past capacity are not written but are
+/// counted, so size() after finish() is the exact encoded size even when overflow() is set.
 class cobs_writer {
  public:
   constexpr cobs_writer(std::uint8_t* out, std::size_t capacity) noexcept : out_(out), capacity_(capacity) {}

@@ -186,6 +186,13 @@ std::size_t span_sse2(const PointUm* points, std::size_t count, std::int32_t inv
   return first;
 }
 
+/// A scale of 2^k um, 1 <= k <= 14: |v - offset| of a valid point stays below 32767 x 2^14 <
+/// 2^29, and its count is (|d| + 2^(k-1)) >> k with d's sign, in 32-bit lanes.
+constexpr int scale_shift(const count_scale& s) noexcept {
+  for (int k = 1; k <= 14; ++k)
+    if (s.scale_um == (std::int64_t{1} << k)) return k;
+  return 0;
+}
 /// to_counts of 4 values at one scale, in double: d = v - offset and n = |d| + scale / 2 are
 /// integers below 2^34, exact in double; t = n * fl(1 / scale) + 2^-30 is within 2^-36 of
 /// n / scale + 2^-30 while n / scale < 2^15 (two roundings of relative 2^-53), so that its
@@ -194,14 +201,8 @@ std::size_t span_sse2(const PointUm* points, std::size_t count, std::int32_t inv
 /// truncating t with the sign of d gives to_counts.
 /// At a scale of 1 um the count of a valid point is v - offset itself, in 32 bits: the valid
 /// points lie in [lo, hi], the offset too, and the span is at most 65530 um, so that
-/// |v - offset| <= 32765 (no clamp); an invalid point's value is dropped by the caller.
-/// A scale of 2^k um, 1 <= k <= 14: |v - offset| of a valid point stays below 32767 x 2^14 <
-/// 2^29, and its count is (|d| + 2^(k-1)) >> k with d's sign, in 32-bit lanes.
-constexpr int scale_shift(const count_scale& s) noexcept {
-  for (int k = 1; k <= 14; ++k)
-    if (s.scale_um == (std::int64_t{1} << k)) return k;
-  return 0;
-}
+/// |v - offset| <= 32765 (no clamp); an invalid point's value is dropped by the caller. At a
+/// scale of 2^k um (scale_shift) the count is a shift in 32-bit lanes.
 struct counts_sse2 {
   __m128d offset, half, inverse;
   __m128i offset32, half32;
@@ -211,7 +212,7 @@ struct counts_sse2 {
       : offset(_mm_set1_pd(static_cast<double>(s.offset_um))),
         half(_mm_set1_pd(static_cast<double>(s.scale_um / 2))),
         inverse(_mm_set1_pd(1.0 / static_cast<double>(s.scale_um))),
-        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 || scale_shift(s) != 0 ? s.offset_um : 0))),
+        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.offset_um))),  // |offset| <= 2147483 um: fits_header
         half32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um / 2))),
         unit(s.scale_um == 1),
         shift(scale_shift(s)) {}
@@ -255,7 +256,7 @@ struct sent_sse2 {
   explicit sent_sse2(const count_scale& s) noexcept
       : offset(_mm_set1_pd(static_cast<double>(s.offset_um))),
         scale(_mm_set1_pd(static_cast<double>(s.scale_um))),
-        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.scale_um == 1 || scale_shift(s) != 0 ? s.offset_um : 0))),
+        offset32(_mm_set1_epi32(static_cast<std::int32_t>(s.offset_um))),
         unit(s.scale_um == 1),
         shift(scale_shift(s)) {}
   __m128i operator()(__m128i c) const noexcept {
@@ -267,8 +268,7 @@ struct sent_sse2 {
     return _mm_unpacklo_epi64(lo, hi);
   }
 };
-/// Four points (x_um, z_um) from lanes of X and Z.
-/// Only for a PointUm that is two int32 (sent_layout).
+/// Four points (x_um, z_um) from lanes of X and Z, for a PointUm that is two int32 (sent_layout).
 template <typename PointUm>
 void store_sent(PointUm* out, __m128i x, __m128i z) noexcept {
   _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_unpacklo_epi32(x, z));
@@ -362,7 +362,6 @@ template <typename PointUm>
     const bool sent_here = detail::sent_layout<PointUm>() && sent != nullptr && detail::sent_fits_int32(zs) &&
                            detail::sent_fits_int32(xs);
     const detail::sent_sse2 z_sent(zs), x_sent(xs);
-    const __m128i invalid_z = _mm_set1_epi32(invalid_z_um);
     const __m128i invalid = _mm_set1_epi32(invalid_z_um), invalid_counts = _mm_set1_epi32(invalid_point_counts);
     alignas(16) std::int32_t zb[detail::simd_block_points], xb[detail::simd_block_points];
     for (; count - first >= 4;) {
@@ -380,7 +379,7 @@ template <typename PointUm>
                          _mm_unpacklo_epi16(packed, _mm_srli_si128(packed, 8)));
         if (sent_here) {
           // An invalid point keeps invalid_z_um and gets X = the X offset (its X counts are 0).
-          const __m128i zv = _mm_or_si128(_mm_andnot_si128(bad, z_sent(zq)), _mm_and_si128(bad, invalid_z));
+          const __m128i zv = _mm_or_si128(_mm_andnot_si128(bad, z_sent(zq)), _mm_and_si128(bad, invalid));
           const __m128i xv = x_sent(xq);
           detail::store_sent(sent + first + k, xv, zv);
         }
