@@ -2,7 +2,7 @@
 // laser-grid simulator, against the seed's own tables (binocular-laser-grid-weak-texture.txt,
 // Tables 2-6) and the goals.
 //
-//   bench_grid_stereo [--quick] [--json FILE] [--section calibrated-rig|opencv]
+//   bench_grid_stereo [--quick] [--json FILE] [--section calibrated-rig|calibration-design|opencv]
 //
 // Presets: the seed's setup class (sim::seed_grid_setup: 2048 x 2048, f 3500 px, baseline
 // 120 mm, 1 m, 221 crossings) and a second, different one (sim::compact_grid_setup: 1280 x 1024,
@@ -33,8 +33,14 @@
 // (Table 2), 96-98 % (Table 3); absolute error 0.24-0.45 mm and 0.68-1.29 per mille on 350 mm
 // (Table 5); 0.13 s FLM + 0.37 s RCM + 0.04 s reconstruction (Table 5).
 // The rig: the simulator's true one ("true"), and ("calib") the rig stereo calibration
-// (calib/stereo_calibrate.hpp) finds from 15 simulated board poses per preset (the dots' true
-// projections with 0.05 px noise), on the same images. Section opencv (when OpenCV is installed): cv::
+// (calib/stereo_calibrate.hpp) finds from simulated board poses per preset (the dots' true
+// projections with 0.05 px noise), on the same images. The poses follow the "field" design:
+// 30 poses of a 12 x 16 dot board half as wide as the view, spread across the whole view and
+// tilted by 10..50 degrees. Section calibration-design compares it, on the plane scene and
+// over 5 calibrations each (different poses and noise), with the "centre" design this benchmark
+// used before (15 poses of a 9 x 12 board a third of the view wide, near the middle, tilted by
+// 10..35 degrees): with the centre design the principal points and the relative rotation are
+// poorly told apart, and the error that leaves moves all points alike. Section opencv (when OpenCV is installed): cv::
 // triangulatePoints on the same matches (normalised coordinates from stereo/undistort.hpp, the
 // DLT), its RMS 3-D error beside ours.
 #include <algorithm>
@@ -149,34 +155,49 @@ rendered_pair render(const sim::grid_setup& g, const sim::grid_scene& s, std::ui
   return r;
 }
 
-// The rig from stereo calibration on simulated board poses (calib/stereo_calibrate.hpp): 15
-// poses of a 9 x 12 dot board that both cameras of `g` see whole (sim/stereo_board.hpp), the
-// dots' true projections plus Gaussian noise of `noise_px` (what a board detector measures;
-// rendering and detecting 30 images of 2048 x 2048 px would dominate the benchmark). Returns
+// A calibration design: the board and how its poses are drawn (sim/stereo_board.hpp).
+struct calib_design {
+  const char* name;
+  int poses;
+  std::int16_t rows, cols;
+  double board_fraction;  ///< the board's width over the view's at the working distance
+  sim::board_pose_draw draw;
+};
+// The benchmark's calibration, as a rig that must hold across the whole image is calibrated.
+constexpr calib_design field_design{"field", 30, 12, 16, 0.50, {50.0, 0.20}};
+// The benchmark's earlier one, for comparison: a smaller board near the middle of the view.
+constexpr calib_design centre_design{"centre", 15, 9, 12, 0.35, {35.0, 0.10}};
+constexpr int max_design_poses = 32;
+constexpr int max_design_dots = 12 * 16;
+
+// The rig from stereo calibration on simulated board poses (calib/stereo_calibrate.hpp):
+// `d.poses` poses of `d`'s dot board that both cameras of `g` see whole (sim/stereo_board.hpp),
+// the dots' true projections plus Gaussian noise of `noise_px` (what a board detector measures;
+// rendering and detecting 60 images of 2048 x 2048 px would dominate the benchmark). Returns
 // false when a step fails; `baseline_error_mm` receives |t| - |t_true|.
-bool calibrated_rig(const sim::grid_setup& g, double noise_px, std::uint64_t seed, stereo::stereo_rig& out,
-                    double& baseline_error_mm, double& rms_px) {
+bool calibrated_rig(const sim::grid_setup& g, const calib_design& d, double noise_px, std::uint64_t seed,
+                    stereo::stereo_rig& out, double& baseline_error_mm, double& rms_px) {
+  if (d.poses > max_design_poses || d.rows * d.cols > max_design_dots) return false;
   sim::stereo_board_scene sb;
   sb.rig = g.rig;
   sb.distance_mm = g.working_distance_mm;
-  // The board: about a third of the view's width at the working distance.
+  sb.draw = d.draw;
   const double view_mm = g.rig.left.width_px / g.rig.left.camera.fx_px * g.working_distance_mm;
-  sb.board.rows = 9;
-  sb.board.cols = 12;
-  sb.board.pitch_mm = 0.35 * view_mm / (sb.board.cols - 1);
+  sb.board.rows = d.rows;
+  sb.board.cols = d.cols;
+  sb.board.pitch_mm = d.board_fraction * view_mm / (sb.board.cols - 1);
   sb.board.dot_diameter_mm = 0.45 * sb.board.pitch_mm;
   // The rig frame: origin between the camera centres, Z towards the working point.
   const Eigen::Vector3d c_right = g.rig.right_from_left.R.transpose() * (-g.rig.right_from_left.t_mm);
   const calib::pose rig_from_left = sim::look_at(0.5 * c_right, Eigen::Vector3d(0.0, 0.0, g.working_distance_mm), 0.0);
   sb.rig_to_left.R = rig_from_left.R.transpose();
   sb.rig_to_left.t_mm = -(rig_from_left.R.transpose() * rig_from_left.t_mm);
-  constexpr int poses = 15;
-  calib::pose board_to_left[poses];
-  if (sim::make_stereo_board_poses(sb, poses, seed, board_to_left) != status::ok) return false;
-  static calib::board_dot dots[poses][2][9 * 12];
-  calib::stereo_pose_view views[poses];
+  calib::pose board_to_left[max_design_poses];
+  if (sim::make_stereo_board_poses(sb, d.poses, seed, board_to_left) != status::ok) return false;
+  static calib::board_dot dots[max_design_poses][2][max_design_dots];
+  calib::stereo_pose_view views[max_design_poses];
   sim::rng r(seed * 7u + 1u);
-  for (int k = 0; k < poses; ++k) {
+  for (int k = 0; k < d.poses; ++k) {
     for (int side = 0; side < 2; ++side) {
       const calib::pose p = sim::board_to_camera(sb, board_to_left[k], side);
       const calib::camera_intrinsics& cam = side == 0 ? g.rig.left.camera : g.rig.right.camera;
@@ -186,11 +207,11 @@ bool calibrated_rig(const sim::grid_setup& g, double noise_px, std::uint64_t see
           const Eigen::Vector3d xb(col * sb.board.pitch_mm, row * sb.board.pitch_mm, 0.0);
           double u = 0.0, v = 0.0;
           if (!sim::project_camera_point(cam, p.R * xb + p.t_mm, u, v)) return false;
-          calib::board_dot& d = dots[k][side][n++];
-          d.row = static_cast<std::int16_t>(row);
-          d.col = static_cast<std::int16_t>(col);
-          d.u_px = u + noise_px * r.normal();
-          d.v_px = v + noise_px * r.normal();
+          calib::board_dot& dot = dots[k][side][n++];
+          dot.row = static_cast<std::int16_t>(row);
+          dot.col = static_cast<std::int16_t>(col);
+          dot.u_px = u + noise_px * r.normal();
+          dot.v_px = v + noise_px * r.normal();
         }
       if (side == 0) {
         views[k].left = dots[k][0];
@@ -201,9 +222,10 @@ bool calibrated_rig(const sim::grid_setup& g, double noise_px, std::uint64_t see
       }
     }
   }
-  static calib::stereo_calib_report<32> rep;
-  if (calib::stereo_calibrate<32>(sb.board, views, poses, g.rig.left.width_px, g.rig.left.height_px,
-                                  g.rig.right.width_px, g.rig.right.height_px, out, rep) != status::ok)
+  static calib::stereo_calib_report<max_design_poses> rep;
+  if (calib::stereo_calibrate<max_design_poses>(sb.board, views, static_cast<std::size_t>(d.poses), g.rig.left.width_px,
+                                                g.rig.left.height_px, g.rig.right.width_px, g.rig.right.height_px, out,
+                                                rep) != status::ok)
     return false;
   baseline_error_mm = out.right_from_left.t_mm.norm() - g.rig.right_from_left.t_mm.norm();
   rms_px = 0.5 * (rep.camera[0].reprojection_rms_px + rep.camera[1].reprojection_rms_px);
@@ -330,7 +352,8 @@ figures run_case(pipeline_type& p, const rendered_pair& img, const stereo::stere
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bench::options opt = bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section calibrated-rig|opencv]");
+  const bench::options opt =
+      bench::parse_options(argc, argv, "[--quick] [--json FILE] [--section calibrated-rig|calibration-design|opencv]");
   if (!opt.ok) return 2;
   using sim::ambient_level;
   using sim::grid_surface;
@@ -365,12 +388,15 @@ int main(int argc, char** argv) {
   std::printf("Laser-grid stereo pipeline (stereo/grid_stereo.hpp), whole pair, true and calibrated rig; storage %zu bytes "
               "(grid_stereo_capacity::seed_device)\n",
               sizeof(pipeline_type));
-  std::printf("%-8s %-15s %-5s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "preset", "scene", "rig", "size",
-              "visible", "found", "rate %", "false %", "RMS mm", "RMS all", "pairs", "dist %o", "ms/pair", "FLM", "RCM", "topo",
-              "match", "heap", "goals");
-  std::printf("%-8s %-15s %-5s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "seed", "Tables 2-5", "",
-              "2048x2048", "208", "206", "99.0", "-", "0.24-0.45", "-", "6", "0.7-1.3", "1040", "260", "740", "-", "40", "-",
-              "(per pair: twice the seed's per-image FLM and RCM)");
+  const bool main_table = opt.section.empty() || opt.section == "calibrated-rig" || opt.section == "opencv";
+  if (main_table) {
+    std::printf("%-8s %-15s %-5s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "preset", "scene", "rig", "size",
+                "visible", "found", "rate %", "false %", "RMS mm", "RMS all", "pairs", "dist %o", "ms/pair", "FLM", "RCM", "topo",
+                "match", "heap", "goals");
+    std::printf("%-8s %-15s %-5s %9s %7s %6s %7s %7s %8s %8s %6s %7s %8s %6s %6s %6s %6s %5s %s\n", "seed", "Tables 2-5", "",
+                "2048x2048", "208", "206", "99.0", "-", "0.24-0.45", "-", "6", "0.7-1.3", "1040", "260", "740", "-", "40", "-",
+                "(per pair: twice the seed's per-image FLM and RCM)");
+  }
   bench::json_rows json;
   const bool with_calibrated = opt.runs("calibrated-rig") || opt.section.empty();
   std::string calibrated_for;
@@ -381,6 +407,7 @@ int main(int argc, char** argv) {
   sim::rng r(424242u);
   bool all_met = true;
   for (const scene_case& sc : cases) {
+    if (!main_table) break;
     const std::string preset = sc.preset;
     const sim::grid_setup g = preset == "seed"      ? sim::seed_grid_setup()
                               : preset == "compact" ? sim::compact_grid_setup()
@@ -393,11 +420,12 @@ int main(int argc, char** argv) {
     if (preset != calibrated_for || preset == "random") {
       calibrated_for = preset;
       calibrated_ok = with_calibrated &&
-                      calibrated_rig(g, 0.05, 77u + seed, calibrated, baseline_error_mm, calib_rms_px);
+                      calibrated_rig(g, field_design, 0.05, 77u + seed, calibrated, baseline_error_mm, calib_rms_px);
       if (with_calibrated)
-        std::printf("%-8s stereo calibration on 15 simulated board poses, 0.05 px dot noise: %s, reprojection RMS %.3f "
-                    "px, baseline error %+.4f mm\n",
-                    sc.preset, calibrated_ok ? "ok" : "FAILED", calib_rms_px, baseline_error_mm);
+        std::printf("%-8s stereo calibration, design %s (%d poses, %dx%d dots), 0.05 px dot noise: %s, reprojection "
+                    "RMS %.3f px, baseline error %+.4f mm\n",
+                    sc.preset, field_design.name, field_design.poses, field_design.rows, field_design.cols,
+                    calibrated_ok ? "ok" : "FAILED", calib_rms_px, baseline_error_mm);
     }
     for (int which = 0; which < 2; ++which) {
     if (which == 1 && !calibrated_ok) continue;
@@ -464,9 +492,69 @@ int main(int argc, char** argv) {
     json.add("goals_met", met);
     }
   }
-  std::printf("goals: found >= 99.5 %%, false <= 0.2 %%, RMS <= 0.15 mm at 1 m (seed preset), distance <= 0.3 per "
-              "mille, <= 20 ms per pair, 0 heap: %s\n",
-              all_met ? "all met" : "not all met (see the rows)");
+  if (main_table)
+    std::printf("goals: found >= 99.5 %%, false <= 0.2 %%, RMS <= 0.15 mm at 1 m (seed preset), distance <= 0.3 per "
+                "mille, <= 20 ms per pair, 0 heap: %s\n",
+                all_met ? "all met" : "not all met (see the rows)");
+
+  // Section calibration-design: the absolute error on the plane scene with the rig of each of
+  // several calibrations (different poses and dot noise) per design.
+  if (opt.runs("calibration-design")) {
+    const int calibrations = opt.quick ? 2 : 5;
+    std::printf("\nCalibration design: plane scene, RMS mm over the clean found points with the rig of each of %d "
+                "calibrations (0.05 px dot noise, new poses and noise each)\n",
+                calibrations);
+    std::printf("%-8s %-7s %5s %6s %7s %6s %6s  %s\n", "preset", "design", "poses", "dots", "board", "tilt", "shift",
+                "RMS mm per calibration | median  max");
+    const std::vector<std::string> presets =
+        opt.quick ? std::vector<std::string>{"random"} : std::vector<std::string>{"seed", "compact"};
+    bool field_met = true;
+    for (const std::string& preset : presets) {
+      const sim::grid_setup g = preset == "seed"      ? sim::seed_grid_setup()
+                                : preset == "compact" ? sim::compact_grid_setup()
+                                                      : sim::random_grid_setup(r, 640, 640);
+      const sim::grid_scene s = sim::make_grid_scene(grid_surface::plane, g.working_distance_mm);
+      const rendered_pair img = render(g, s, ++seed);
+      for (const calib_design* d : {&centre_design, &field_design}) {
+        std::vector<double> rms;
+        std::string each;
+        for (int c = 0; c < calibrations; ++c) {
+          stereo::stereo_rig rig{};
+          double be = 0.0, rp = 0.0;
+          char buf[32];
+          if (!calibrated_rig(g, *d, 0.05, 9001u + 131u * static_cast<std::uint64_t>(c), rig, be, rp)) {
+            each += " FAILED";
+            rms.push_back(1e30);
+            continue;
+          }
+          const figures f = run_case(*p, img, rig, 1, false);
+          rms.push_back(f.st == status::ok ? f.rms_mm : 1e30);
+          std::snprintf(buf, sizeof buf, " %.4f", rms.back());
+          each += buf;
+        }
+        std::vector<double> sorted = rms;
+        std::sort(sorted.begin(), sorted.end());
+        const double median = sorted[sorted.size() / 2], worst = sorted.back();
+        if (preset == "seed" && d == &field_design && worst > 0.15) field_met = false;
+        char dots[16], board[16];
+        std::snprintf(dots, sizeof dots, "%dx%d", d->rows, d->cols);
+        std::snprintf(board, sizeof board, "%.0f %%", 100.0 * d->board_fraction);
+        std::printf("%-8s %-7s %5d %6s %7s %6.0f %6.2f %s | %.4f %.4f\n", preset.c_str(), d->name, d->poses, dots, board,
+                    d->draw.max_tilt_deg, d->draw.max_shift, each.c_str(), median, worst);
+        json.begin_row();
+        json.add("section", "calibration-design");
+        json.add("preset", preset);
+        json.add("design", d->name);
+        json.add("poses", static_cast<long long>(d->poses));
+        json.add("calibrations", static_cast<long long>(calibrations));
+        json.add("rms_mm_median", median);
+        json.add("rms_mm_max", worst);
+      }
+    }
+    if (!opt.quick)
+      std::printf("goal RMS <= 0.15 mm at 1 m (seed preset) with the field design, every calibration: %s\n",
+                  field_met ? "met" : "NOT met");
+  }
   if (!opt.json_path.empty() &&
       !json.write(opt.json_path, "bench_grid_stereo",
                   {{"rig", "true"}, {"quick", opt.quick ? "1" : "0"}, {"storage_bytes", std::to_string(sizeof(pipeline_type))}})) {

@@ -202,6 +202,56 @@ TEST_CASE("stereo calibration: board poses seen by one camera only") {
   }
 }
 
+TEST_CASE("stereo board poses: the draw's tilt and shift are honoured, every dot inside both images") {
+  // A board pose's tilt and shift, measured in the rig frame from the pose itself: the board's
+  // normal against the rig's axis, and its centre's lateral offset over its distance.
+  struct drawn {
+    double tilt_deg, shift_x, shift_y;
+  };
+  const auto measure = [](const sim::stereo_board_scene& s, const pose& board_to_left) {
+    const Eigen::Matrix3d rig_R = s.rig_to_left.R.transpose() * board_to_left.R;
+    const Eigen::Vector3d centre_b(0.5 * (s.board.cols - 1) * s.board.pitch_mm, 0.5 * (s.board.rows - 1) * s.board.pitch_mm,
+                                   0.0);
+    const Eigen::Vector3d c =
+        s.rig_to_left.R.transpose() * (board_to_left.R * centre_b + board_to_left.t_mm - s.rig_to_left.t_mm);
+    const double cos_tilt = std::fmin(1.0, -rig_R(2, 2));  // the untilted board faces -Z of the rig
+    return drawn{std::acos(cos_tilt) * 180.0 / 3.14159265358979323846, c.x() / c.z(), c.y() / c.z()};
+  };
+  constexpr std::int32_t n = 30;
+  pose poses[n];
+  int spread_wider = 0, tilted_further = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    sim::stereo_board_scene s = sim::random_stereo_board_scene(300 + seed);
+    for (const sim::board_pose_draw draw : {sim::board_pose_draw{}, sim::board_pose_draw{50.0, 0.20}}) {
+      s.draw = draw;
+      INFO("rig " << seed << " draw " << draw.max_tilt_deg << " deg, " << draw.max_shift);
+      REQUIRE(sim::make_stereo_board_poses(s, n, seed, poses) == status::ok);
+      for (const pose& p : poses) {
+        const drawn d = measure(s, p);
+        CHECK(d.tilt_deg <= draw.max_tilt_deg + 1e-6);
+        CHECK(std::fabs(d.shift_x) <= draw.max_shift + 1e-9);
+        CHECK(std::fabs(d.shift_y) <= 0.8 * draw.max_shift + 1e-9);
+        for (int side = 0; side < 2; ++side)
+          CHECK(sim::all_dots_inside(sim::camera_scene(s, side), sim::board_to_camera(s, p, side), 0.0));
+        if (draw.max_shift > 0.1) {
+          spread_wider += std::fabs(d.shift_x) > 0.1;
+          tilted_further += d.tilt_deg > 35.0;
+        }
+      }
+    }
+  }
+  // The wider draw is used: of its 180 poses, some lie beyond the default's shift and tilt.
+  CHECK(spread_wider > 10);
+  CHECK(tilted_further > 10);
+  // Draws outside the documented ranges are refused.
+  sim::stereo_board_scene s = sim::random_stereo_board_scene(301);
+  for (const sim::board_pose_draw bad : {sim::board_pose_draw{9.0, 0.1}, sim::board_pose_draw{81.0, 0.1},
+                                         sim::board_pose_draw{35.0, -0.01}, sim::board_pose_draw{35.0, 1.5}}) {
+    s.draw = bad;
+    CHECK(sim::make_stereo_board_poses(s, 4, 1, poses) == status::invalid_argument);
+  }
+}
+
 TEST_CASE("stereo calibration: the relative pose's start ignores a wrong candidate") {
   sim::rng g(5);
   pose cand[8];

@@ -30,6 +30,18 @@
 
 namespace ridgeline::sim {
 
+/// How make_stereo_board_poses draws the board poses. The defaults keep the board near the
+/// middle of the common view; a calibration that must hold over the whole image (the grid
+/// stereo benchmark's, issue 14) spreads the poses across the view and tilts them further: the
+/// principal points and the relative rotation are told apart only by dots far from the centre
+/// seen at steep angles, and their error moves every triangulated point alike.
+struct board_pose_draw {
+  double max_tilt_deg = 35.0;  ///< tilt 10..max_tilt_deg degrees about a random in-plane axis
+  /// The board centre's shift across the view, up to this fraction of its distance in x and
+  /// 0.8 of it in y.
+  double max_shift = 0.10;
+};
+
 /// A stereo rig and the board it is calibrated with.
 struct stereo_board_scene {
   stereo::stereo_rig rig{};
@@ -39,6 +51,7 @@ struct stereo_board_scene {
   /// The rig frame (cameras on its X axis, symmetric about its origin, Z along the bisector)
   /// to the left camera: where the board poses are drawn.
   calib::pose rig_to_left{};
+  board_pose_draw draw{};  ///< how make_stereo_board_poses draws the poses
 };
 
 /// The calibration simulator's scene of one camera of `s` (0 left, 1 right): its intrinsics,
@@ -112,15 +125,18 @@ inline stereo_board_scene random_stereo_board_scene(std::uint64_t seed, std::int
 }
 
 /// `count` board -> left poses that both cameras see whole: the board faces the rig, tilted by
-/// 10..35 degrees about a random axis, turned in its plane by up to +-20 degrees, its centre
-/// at 0.85..1.15 times the working distance and shifted across the common view by up to 10 %
-/// of it; a pose is drawn again until every dot is inside both images with a margin of 4 px +
-/// 3 blur sigma (later draws tilt and shift less). Returns invalid_argument for a count < 1 or
-/// a scene the simulator rejects, not_found when a pose could not be placed in 300 draws.
+/// 10..`s.draw.max_tilt_deg` degrees about a random axis, turned in its plane by up to +-20
+/// degrees, its centre at 0.85..1.15 times the working distance and shifted across the view by
+/// up to `s.draw.max_shift` (x) and 0.8 of that (y) times the distance; a pose is drawn again
+/// until every dot is inside both images with a margin of 4 px + 3 blur sigma (later draws tilt
+/// and shift less). Returns invalid_argument for a count < 1, a tilt outside 10..80 degrees, a
+/// shift outside 0..1 or a scene the simulator rejects, not_found when a pose could not be
+/// placed in 300 draws.
 inline status make_stereo_board_poses(const stereo_board_scene& s, std::int32_t count, std::uint64_t seed,
                                       calib::pose* board_to_left) noexcept {
   const calib_scene cs[2] = {camera_scene(s, 0), camera_scene(s, 1)};
-  if (count < 1 || board_to_left == nullptr || validate(cs[0]) != status::ok || validate(cs[1]) != status::ok)
+  if (count < 1 || board_to_left == nullptr || validate(cs[0]) != status::ok || validate(cs[1]) != status::ok ||
+      !(s.draw.max_tilt_deg >= 10.0 && s.draw.max_tilt_deg <= 80.0) || !(s.draw.max_shift >= 0.0 && s.draw.max_shift <= 1.0))
     return status::invalid_argument;
   rng r(seed);
   const double deg = 3.14159265358979323846 / 180.0;
@@ -133,13 +149,13 @@ inline status make_stereo_board_poses(const stereo_board_scene& s, std::int32_t 
     bool placed = false;
     for (int attempt = 0; attempt < 300 && !placed; ++attempt) {
       const double shrink = attempt < 150 ? 1.0 : 0.4;
-      const double tilt = r.uniform(10.0, 35.0) * deg * (attempt < 200 ? 1.0 : 0.6);
+      const double tilt = r.uniform(10.0, s.draw.max_tilt_deg) * deg * (attempt < 200 ? 1.0 : 0.6);
       const double axis_angle_rad = r.uniform(0.0, 360.0) * deg;
       const Eigen::Vector3d axis(std::cos(axis_angle_rad), std::sin(axis_angle_rad), 0.0);
       const double spin = r.uniform(-20.0, 20.0) * deg;
       const double dist = s.distance_mm * r.uniform(0.85, 1.15);
-      const double ox = r.uniform(-0.10, 0.10) * shrink;
-      const double oy = r.uniform(-0.08, 0.08) * shrink;
+      const double ox = r.uniform(-s.draw.max_shift, s.draw.max_shift) * shrink;
+      const double oy = r.uniform(-0.8 * s.draw.max_shift, 0.8 * s.draw.max_shift) * shrink;
       calib::pose board_to_rig;
       board_to_rig.R = axis_angle(Eigen::Vector3d::UnitZ(), spin) * axis_angle(axis, tilt) * facing;
       board_to_rig.t_mm = dist * Eigen::Vector3d(ox, oy, 1.0) - board_to_rig.R * centre_b;
