@@ -41,6 +41,9 @@ struct drawn_crossing {
   int bits = 8;
   // The horizontal strip is absent for u in [occlude_u0, occlude_u1).
   double occlude_u0 = 1e9, occlude_u1 = 1e9;
+  // A kink: for u > kink_u the horizontal strip's centre gains kink_slope (u - kink_u) (its
+  // right arm on another face, as at a fold or a silhouette).
+  double kink_u = 1e9, kink_slope = 0.0;
   // A glint: a Gaussian spot.
   double glint_u = 0.0, glint_v = 0.0, glint_sigma = 0.0, glint_dn = 0.0;
 };
@@ -55,8 +58,10 @@ std::vector<double> render_clean(const drawn_crossing& s) {
       for (int sy = 0; sy < 4; ++sy)
         for (int sx = 0; sx < 4; ++sx) {
           const double u = x - 0.375 + 0.25 * sx, v = y - 0.375 + 0.25 * sy;
-          const double hs = s.horizontal.slope(u);
-          const double dh = (v - s.horizontal.at(u)) / std::sqrt(1.0 + hs * hs);
+          const bool kinked = u > s.kink_u;
+          const double hs = s.horizontal.slope(u) + (kinked ? s.kink_slope : 0.0);
+          const double hv = s.horizontal.at(u) + (kinked ? s.kink_slope * (u - s.kink_u) : 0.0);
+          const double dh = (v - hv) / std::sqrt(1.0 + hs * hs);
           const double vs = s.vertical.slope(v);
           const double dv = (u - s.vertical.at(v)) / std::sqrt(1.0 + vs * vs);
           double val = s.background_dn;
@@ -173,6 +178,7 @@ TEST_CASE("rcm: noiseless drawn crossings, straight and bent, rotated, within 0.
       CHECK(e < 0.02);
       CHECK(p.horizontal_centres >= 30);
       CHECK(p.vertical_centres >= 30);
+      CHECK(p.arms == 0x0F);  // all four arms seen and kept
       // The fitted slopes are the drawn ones at the crossing.
       CHECK(std::fabs(p.horizontal_slope - s.horizontal.slope(tu)) < 0.01);
       CHECK(std::fabs(p.vertical_slope - s.vertical.slope(tv)) < 0.01);
@@ -276,6 +282,9 @@ TEST_CASE("rcm: an occluded arm, a glint on an arm and a saturated centre") {
       REQUIRE(r.value().outcome == refine_outcome::ok);
       for (std::int32_t i = 0; i < det.horizontal.count; ++i) CHECK(det.horizontal.along_px[i] < tu + 4.0);
       CHECK(std::hypot(r.value().u_px - tu, r.value().v_px - tv) < 0.1);
+      // Fitted from three arms: grid topology will not link it along +u.
+      CHECK(r.value().arms == ((1u << ridgeline::grid::along_minus_u) | (1u << ridgeline::grid::along_plus_v) |
+                               (1u << ridgeline::grid::along_minus_v)));
     }
   }
   SUBCASE("a glint beside the horizontal arm is removed as outliers") {
@@ -320,6 +329,65 @@ TEST_CASE("rcm: an occluded arm, a glint on an arm and a saturated centre") {
       REQUIRE(r.has_value());
       REQUIRE(r.value().outcome == refine_outcome::ok);
       CHECK(std::hypot(r.value().u_px - tu, r.value().v_px - tv) < 0.05);
+    }
+  }
+}
+
+TEST_CASE("rcm: an arm bent at the crossing is left out; a strip ending short of the other is no crossing") {
+  std::mt19937 rng(23);
+  SUBCASE("the horizontal strip's right arm turns at the crossing (a fold or a silhouette)") {
+    // Neither a line nor a quadratic describes both arms: the arm that a line describes is
+    // kept, and the crossing is where the drawn strips meet.
+    for (int trial = 0; trial < 8; ++trial) {
+      drawn_crossing s = random_crossing(rng, false);
+      s.noise_dn = 1.0;
+      double tu = 0.0, tv = 0.0;
+      truth(s, tu, tv);
+      s.kink_u = tu;
+      s.kink_slope = (trial % 2 ? 1.0 : -1.0) * (0.25 + 0.05 * trial);
+      const auto px = quantise(s, render_clean(s), rng);
+      rcm_detail det;
+      const auto r = make_refiner(s.sigma_px).refine(view(s, px), candidate_near(tu, tv, rng, 2.0), &det);
+      REQUIRE(r.has_value());
+      INFO("trial " << trial << " kink " << s.kink_slope);
+      REQUIRE(r.value().outcome == refine_outcome::ok);
+      // One arm only: every kept centre on one side of the candidate.
+      bool before = false, after = false;
+      for (std::int32_t i = 0; i < det.horizontal.count; ++i)
+        (det.horizontal.along_px[i] < det.horizontal.origin_px ? before : after) = true;
+      CHECK(before != after);
+      CHECK(std::hypot(r.value().u_px - tu, r.value().v_px - tv) < 0.15);
+    }
+  }
+  SUBCASE("the horizontal strip ends before it meets the vertical one (a T-junction)") {
+    // A pseudo-crossing: the intersection of the fits has the vertical strip's light alone.
+    for (int trial = 0; trial < 8; ++trial) {
+      drawn_crossing s = random_crossing(rng, false);
+      s.noise_dn = 1.0;
+      double tu = 0.0, tv = 0.0;
+      truth(s, tu, tv);
+      // Its end 3 sigma + 2..4 px short of the vertical strip's centre line.
+      s.occlude_u0 = tu - (3.0 * s.sigma_px + 2.0 + 0.25 * trial);
+      s.occlude_u1 = 1e9;
+      const auto px = quantise(s, render_clean(s), rng);
+      const auto r = make_refiner(s.sigma_px).refine(view(s, px), candidate_near(tu, tv, rng, 2.0));
+      REQUIRE(r.has_value());
+      INFO("trial " << trial);
+      CHECK(r.value().outcome == refine_outcome::strip_ends);
+    }
+    // Where its light reaches the crossing, it is one (the occluded-arm case above, here at
+    // 1 sigma past the centre line).
+    for (int trial = 0; trial < 8; ++trial) {
+      drawn_crossing s = random_crossing(rng, false);
+      s.noise_dn = 1.0;
+      double tu = 0.0, tv = 0.0;
+      truth(s, tu, tv);
+      s.occlude_u0 = tu + s.sigma_px;
+      const auto px = quantise(s, render_clean(s), rng);
+      const auto r = make_refiner(s.sigma_px).refine(view(s, px), candidate_near(tu, tv, rng, 2.0));
+      REQUIRE(r.has_value());
+      INFO("trial " << trial);
+      CHECK(r.value().outcome == refine_outcome::ok);
     }
   }
 }
@@ -396,10 +464,9 @@ TEST_CASE("rcm: failures give their outcome") {
     const auto r = rcm.refine(view(s, px), c);
     REQUIRE(r.has_value());
     // Either no horizontal centres at all, or the column cuts caught the tilted vertical strip
-    // itself (at 45 degrees or more from them: poor centres, or the same strip twice).
-    CHECK((r.value().outcome == refine_outcome::too_few_horizontal ||
-           r.value().outcome == refine_outcome::fit_failed ||
-           r.value().outcome == refine_outcome::parallel_strips));
+    // itself (at 45 degrees or more from them: poor centres, or the same strip twice, whose
+    // fits then do not cross near the candidate): any outcome but ok.
+    CHECK(r.value().outcome != refine_outcome::ok);
   }
 }
 

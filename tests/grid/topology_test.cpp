@@ -143,6 +143,41 @@ TEST_CASE("topology: a band of occluded columns splits the grid into two consist
   }
 }
 
+TEST_CASE("topology: no link along an arm a crossing was not fitted from") {
+  // A line of crossings whose strip was seen on one side only (crossing_point::arms: a face
+  // edge between columns -1 and 0): the neighbours are where they would be, but the strip
+  // between them was not seen, so the grid splits there into two consistent components.
+  static grid_topology<1024> topo;
+  sim::rng g(0xa4a5u);
+  for (int trial = 0; trial < 6; ++trial) {
+    const fx::scene s = fx::make_scene(g, false);
+    fx::detections d = fx::detect(s, 0, g, 0.1, 0.0);
+    int cut = 0;
+    for (std::size_t k = 0; k < d.points.size(); ++k) {
+      const int i = s.truth[d.truth_index[k]].i;
+      // Column 0 lacks its -u arm, column -1 its +u arm (in turn, both or one of them).
+      if (i == 0 && trial % 3 != 1) d.points[k].arms &= static_cast<std::uint8_t>(~(1u << along_minus_u)), ++cut;
+      if (i == -1 && trial % 3 != 2) d.points[k].arms &= static_cast<std::uint8_t>(~(1u << along_plus_u)), ++cut;
+    }
+    REQUIRE(cut > 3);
+    REQUIRE(topo.build(d.points.data(), d.points.size(), config_for(s)) == status::ok);
+    CAPTURE(trial);
+    CHECK(topo.stats().components == 2);
+    CHECK(wrong_indices(s, d, topo) == 0);
+    for (std::size_t k = 0; k < d.points.size(); ++k) {
+      const int ik = s.truth[d.truth_index[k]].i;
+      for (int dir = 0; dir < 2; ++dir) {
+        const std::int32_t q = topo.node(k).neighbour[dir];
+        if (q != no_neighbour) CHECK((s.truth[d.truth_index[q]].i < 0) == (ik < 0));
+      }
+    }
+    // With every arm, the same crossings form one component.
+    for (crossing_point& p : d.points) p.arms = 0x0F;
+    REQUIRE(topo.build(d.points.data(), d.points.size(), config_for(s)) == status::ok);
+    CHECK(topo.stats().components == 1);
+  }
+}
+
 TEST_CASE("topology: two paths that disagree are counted as a conflict") {
   // Row 0 at v = 0: u = 0, 100, 200; row 1 at v = 100: u = 0, 100. The crossing (100, 100)
   // says its vertical strip runs towards (200, 0) (slope du/dv = -1, as does (200, 0)), so

@@ -72,6 +72,10 @@ constexpr std::int32_t rcm_max_centres = 2 * rcm_max_roi_radius_px + 1;
 constexpr float rcm_min_crossing_angle_rad = 0.349f;
 /// sin(rcm_min_crossing_angle_rad), what the test compares with.
 constexpr float rcm_min_crossing_sin = 0.3420f;
+/// The smallest change of slope between a strip's two arms (px/px, about 6 degrees) that
+/// counts as a kink (rcm_refiner::refine): below it the arms are one strip, whatever texture
+/// or noise does to the residuals.
+constexpr float rcm_min_kink = 0.1f;
 
 /// Parameters of the robust correction. Build with rcm_config_for() from the strip width and the
 /// grid spacing, adjust, then rcm_refiner::create() checks the ranges.
@@ -594,10 +598,11 @@ inline bool rcm_fit_strip(rcm_strip_detail& d, const rcm_config& cfg, bool& sing
 
 /// A weighted line through one side's centres (side -1: along < origin, +1: along > origin)
 /// with one trimmed pass (those beyond 3 robust sigmas of the first fit dropped): its value c0
-/// and its variance var0 at the origin, from the residuals. Returns the number of centres used,
-/// 0 when too few or singular.
+/// and its variance var0 at the origin, from the residuals, and (when asked) the robust sigma of
+/// the residuals after the trim, px. Returns the number of centres used, 0 when too few or
+/// singular.
 inline std::int32_t rcm_half_line(const rcm_strip_detail& d, int side, const rcm_config& cfg,
-                                  float& c0, float& c1, float& var0) noexcept {
+                                  float& c0, float& c1, float& var0, float* residual_sigma_px = nullptr) noexcept {
   float lim = 1e30f;
   std::int32_t n = 0;
   for (int pass = 0; pass < 2; ++pass) {
@@ -639,6 +644,7 @@ inline std::int32_t rcm_half_line(const rcm_strip_detail& d, int side, const rcm
     float sigma = 1.4826f * rcm_select(absr, k, k / 2);
     if (sigma < cfg.min_residual_sigma_px) sigma = cfg.min_residual_sigma_px;
     lim = 3.0f * sigma;
+    if (residual_sigma_px != nullptr) *residual_sigma_px = sigma;
   }
   return n;
 }
@@ -679,6 +685,23 @@ inline bool rcm_meet(const rcm_strip_detail& s, float c0, float c1, bool s_horiz
   u = s_horizontal ? a : c;
   v = s_horizontal ? c : a;
   return std::isfinite(u) && std::isfinite(v);
+}
+
+/// -1 when every centre of d lies before its origin (along < origin), +1 when every one lies
+/// after it, 0 when it has centres on both sides (or none).
+inline int rcm_one_side(const rcm_strip_detail& d) noexcept {
+  bool neg = false, pos = false;
+  for (std::int32_t i = 0; i < d.count; ++i) (d.along_px[i] < d.origin_px ? neg : pos) = true;
+  return neg == pos ? 0 : (neg ? -1 : +1);
+}
+
+/// The arm bits (crossing_point::arms) of strip d's inlier centres: minus_bit when one lies
+/// before its origin, plus_bit when one lies after it.
+inline std::uint8_t rcm_arm_bits(const rcm_strip_detail& d, int minus_bit, int plus_bit) noexcept {
+  std::uint8_t bits = 0;
+  for (std::int32_t i = 0; i < d.count; ++i)
+    if (d.inlier[i]) bits |= static_cast<std::uint8_t>(1u << (d.along_px[i] < d.origin_px ? minus_bit : plus_bit));
+  return bits;
 }
 
 /// The sum of the 3 x 3 pixels around (u, v) (0 outside the image).
@@ -738,13 +761,17 @@ class rcm_refiner {
   /// Refines one candidate. Returns invalid_argument when img has no pixels or a bit depth above
   /// 16, or the candidate lies outside it; otherwise a crossing_point whose outcome says whether
   /// it is usable:
-  ///  - ok: u_px, v_px, the covariance (px^2), the slopes and the counts are set;
+  ///  - ok: u_px, v_px, the covariance (px^2), the slopes, the counts and the arms are set;
   ///  - too_few_horizontal / too_few_vertical: that strip gave fewer than min_centres inlier
   ///    centres (occluded, dim, out of the image, or its centres disagree);
   ///  - fit_failed: a weighted fit met a singular system, or a strip's fit leaves a residual
   ///    sigma above max_residual_sigma_px (the model does not describe it);
   ///  - parallel_strips: the fits cross at less than rcm_min_crossing_angle_rad;
-  ///  - moved_too_far: their intersection lies farther than max_move_px from the candidate.
+  ///  - moved_too_far: their intersection lies farther than max_move_px from the candidate;
+  ///  - strip_ends: a strip has centres on one side of the candidate only, and the
+  ///    intersection is not brighter than each strip on its own arm (by a quarter of the
+  ///    dimmer one, or at full scale): the strip ends short of the other (a T-junction where a
+  ///    strip leaves its face at a step or shadow edge, seen against a strip on another face).
   /// On a failure u_px, v_px are the candidate's, the covariance is 0 and the counts say how far
   /// it got. detail, when not null, receives both strips' centres and fits.
   template <typename Pixel>
@@ -805,6 +832,53 @@ class rcm_refiner {
         singular_v = singular;
       }
     }
+    // A strip that bends at the crossing (one arm on another face: a silhouette, a fold or a
+    // step edge seen at an angle) is one line on each arm but not one curve through both.
+    // Where its fit leaves a residual sigma above max_residual_sigma_px, or above twice that of
+    // a line on either arm alone with the arms' slopes rcm_min_kink or more apart (a kink that
+    // the quadratic smooths over, moving the crossing by a pixel or more), one arm is taken
+    // alone: the one whose line describes its centres (where both do, the one that meets the
+    // other strip at the brighter point, as a broken strip's). The strip is fitted again on that
+    // side and must pass the same tests below. A smoothly curved strip fits each half worse
+    // than the quadratic does, and a straight one (textured or not) has no turn between its
+    // arms: neither is cut. The halves are fitted only when the residual exceeds twice the
+    // floor min_residual_sigma_px.
+    for (int s = 0; s < 2; ++s) {
+      rcm_strip_detail& d = s == 0 ? dd.horizontal : dd.vertical;
+      const bool ok = s == 0 ? ok_h : ok_v;
+      if (!ok || !(d.residual_sigma_px > 2.0f * cfg_.min_residual_sigma_px)) continue;
+      float c0[2] = {0.0f, 0.0f}, c1[2] = {0.0f, 0.0f}, var = 0.0f, sigma[2] = {1e30f, 1e30f};
+      for (int h = 0; h < 2; ++h)
+        if (detail::rcm_half_line(d, h == 0 ? -1 : +1, cfg_, c0[h], c1[h], var, &sigma[h]) == 0) sigma[h] = 1e30f;
+      int keep = sigma[0] <= sigma[1] ? 0 : 1;
+      // Both arms straight: the one on the crossing's own face meets the other strip where
+      // both strips shine (the brighter point, as for a broken strip above).
+      const bool other_ok = s == 0 ? ok_v : ok_h;
+      if (other_ok && sigma[0] <= cfg_.max_residual_sigma_px && sigma[1] <= cfg_.max_residual_sigma_px) {
+        const rcm_strip_detail& o = s == 0 ? dd.vertical : dd.horizontal;
+        std::int32_t bright[2] = {-1, -1};
+        for (int h = 0; h < 2; ++h) {
+          float mu = 0.0f, mv = 0.0f;
+          if (detail::rcm_meet(d, c0[h], c1[h], s == 0, o, mu, mv)) bright[h] = detail::rcm_brightness(img, mu, mv);
+        }
+        if (bright[0] >= 0 || bright[1] >= 0) keep = bright[0] >= bright[1] ? 0 : 1;
+      }
+      const float worst_half = sigma[0] > sigma[1] ? sigma[0] : sigma[1];
+      const float turn = std::fabs(c1[0] - c1[1]) / d.scale_px;  // px/px between the arms' lines
+      const bool kinked = worst_half < 1e29f && d.residual_sigma_px > 2.0f * worst_half && turn > rcm_min_kink;
+      if (!(d.residual_sigma_px > cfg_.max_residual_sigma_px || kinked)) continue;
+      if (!(sigma[keep] <= cfg_.max_residual_sigma_px)) continue;
+      dropped += detail::rcm_keep_side(d, keep == 0 ? -1 : +1);
+      bool singular = false;
+      const bool refit = detail::rcm_fit_strip(d, cfg_, singular);
+      if (s == 0) {
+        ok_h = refit;
+        singular_h = singular;
+      } else {
+        ok_v = refit;
+        singular_v = singular;
+      }
+    }
     out.horizontal_centres = static_cast<std::uint16_t>(dd.horizontal.inliers);
     out.vertical_centres = static_cast<std::uint16_t>(dd.vertical.inliers);
     out.outliers_removed = static_cast<std::uint16_t>(
@@ -853,6 +927,60 @@ class rcm_refiner {
       out.outcome = refine_outcome::moved_too_far;
       return out;
     }
+    // Both strips light a true crossing, also where one of them is seen on one side only (its
+    // other arm on another face or in shadow); a strip that ends short of the other (a
+    // T-junction) leaves the intersection with the other strip's light alone. The test, for a
+    // strip e seen on one side only: the intersection must be brighter than the strip c seen
+    // on both sides is next to it (3 strip sigmas + 1 px either way along c, past e's light), by
+    // a quarter of e's own contrast on its arm (just outside the exclusion disc, over the
+    // background between the arms). Near a silhouette the shading changes fast along an arm,
+    // so c is sampled close. With both strips on one side only, the intersection must
+    // outshine the brighter arm by a quarter of the dimmer one's contrast. A saturated
+    // intersection passes. Brightness: 3 x 3 sums (rcm_brightness).
+    const int side_h = detail::rcm_one_side(H), side_v = detail::rcm_one_side(G);
+    if (side_h != 0 || side_v != 0) {
+      const float b0 = static_cast<float>(detail::rcm_brightness(img, u, v));
+      const float full = 9.0f * 0.95f * static_cast<float>(mask);
+      const float reach = cfg_.exclusion_radius_px + 1.0f, near = 3.0f * cfg_.strip_sigma_px + 1.0f;
+      // A strip's brightness on its centre line at `dist` from the intersection, on `side`
+      // (0: the mean of both sides).
+      const auto along_strip = [&](int s, int side, float dist) {
+        const rcm_strip_detail& d = s == 0 ? H : G;
+        const float at = s == 0 ? u : v;
+        float sum = 0.0f;
+        int n = 0;
+        for (int k = -1; k <= 1; k += 2) {
+          if (side != 0 && k != side) continue;
+          const float p = at + static_cast<float>(k) * dist, q = d.value_at(p);
+          sum += static_cast<float>(s == 0 ? detail::rcm_brightness(img, p, q) : detail::rcm_brightness(img, q, p));
+          ++n;
+        }
+        return sum / static_cast<float>(n);
+      };
+      // The background: the darkest of the four points between the arms, `reach` from both.
+      const float nh = 1.0f / std::sqrt(1.0f + hs * hs), ng = 1.0f / std::sqrt(1.0f + gs * gs);
+      float bg = 1e30f;
+      for (int k = 0; k < 4; ++k) {
+        const float a1 = (k & 1) ? reach : -reach, a2 = (k & 2) ? reach : -reach;
+        const float pu = u + a1 * nh + a2 * gs * ng, pv = v + a1 * hs * nh + a2 * ng;
+        const float x = static_cast<float>(detail::rcm_brightness(img, pu, pv));
+        bg = x < bg ? x : bg;
+      }
+      bool lit = b0 >= full;
+      if (!lit && (side_h == 0 || side_v == 0)) {
+        const int e = side_h != 0 ? 0 : 1;
+        const float arm = along_strip(e, e == 0 ? side_h : side_v, reach);
+        lit = b0 - along_strip(1 - e, 0, near) >= 0.25f * (arm - bg);
+      } else if (!lit) {
+        const float arm_h = along_strip(0, side_h, reach) - bg, arm_v = along_strip(1, side_v, reach) - bg;
+        const float amax = arm_h > arm_v ? arm_h : arm_v, amin = arm_h > arm_v ? arm_v : arm_h;
+        lit = b0 - bg >= amax + 0.25f * amin;
+      }
+      if (!lit) {
+        out.outcome = refine_outcome::strip_ends;
+        return out;
+      }
+    }
     hs = H.slope_at(u);
     gs = G.slope_at(v);
     det = hs * gs - 1.0f;
@@ -866,6 +994,8 @@ class rcm_refiner {
     out.cov_vv_px2 = a10 * a10 * vh + a11 * a11 * vg;
     out.horizontal_slope = hs;
     out.vertical_slope = gs;
+    out.arms = static_cast<std::uint8_t>(detail::rcm_arm_bits(H, along_minus_u, along_plus_u) |
+                                         detail::rcm_arm_bits(G, along_minus_v, along_plus_v));
     out.outcome = refine_outcome::ok;
     return out;
   }

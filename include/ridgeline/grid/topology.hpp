@@ -13,7 +13,11 @@
 //    both at p and at q (q's own slope), and at a distance in
 //    [min_link_ratio, max_link_ratio] x spacing_px;
 //  - p keeps the nearest such q; p and q are linked only when the choice is mutual (q's nearest
-//    in the opposite direction is p).
+//    in the opposite direction is p);
+//  - only along arms both crossings were fitted from (crossing_point::arms: p's arm towards q
+//    and q's towards p): a crossing whose strip was seen on one side only (its other arm on
+//    another face, occluded or in shadow) has no evidence of the strip beyond it, and the
+//    crossing that direction would find lies across the edge, on another face.
 // Step rule (a gap of one missing crossing is bridged, it does not shift the indices):
 //  - a link's length d is compared with the local spacing s along the same axis: the shortest of
 //    the links along that axis next to it, i.e. the strip's continuation before p and after q,
@@ -193,6 +197,7 @@ inline int opposite(int d) noexcept { return d ^ 1; }
       if (!(w2 >= d_min2 && w2 < d_max2)) continue;
       for (int d = 0; d < 4; ++d) {
         if (!(w2 < best_dist2[d])) continue;
+        if (((a.arms >> d) & 1u) == 0 || ((points[q].arms >> detail::opposite(d)) & 1u) == 0) continue;
         if (!in_cone(wx, wy, w2, a, d) || !in_cone(wx, wy, w2, points[q], d)) continue;
         best_dist2[d] = w2;
         view.nodes[p].neighbour[d] = q;

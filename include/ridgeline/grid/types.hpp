@@ -39,6 +39,7 @@ enum class refine_outcome : std::uint8_t {
   fit_failed,          ///< a weighted fit met a singular system or does not describe its strip
   parallel_strips,     ///< the two fitted strips do not cross at a usable angle
   moved_too_far,       ///< the intersection lies farther than rcm_config::max_move_px from the candidate
+  strip_ends,          ///< a strip seen on one side only ends short of the other: the intersection lacks its light
 };
 
 constexpr const char* to_string(refine_outcome o) noexcept {
@@ -49,6 +50,7 @@ constexpr const char* to_string(refine_outcome o) noexcept {
     case refine_outcome::fit_failed: return "strip fit failed";
     case refine_outcome::parallel_strips: return "strips nearly parallel";
     case refine_outcome::moved_too_far: return "intersection too far from the candidate";
+    case refine_outcome::strip_ends: return "a strip ends short of the other (T-junction)";
   }
   return "unknown";
 }
@@ -69,6 +71,11 @@ struct crossing_point {
   std::uint16_t horizontal_centres = 0;  ///< Steger centres kept in the horizontal fit
   std::uint16_t vertical_centres = 0;    ///< Steger centres kept in the vertical fit
   std::uint16_t outliers_removed = 0;    ///< centres dropped as outliers (both fits)
+  /// The arms its fits were made from, one bit per grid_direction (1 << along_plus_u, ...):
+  /// where a strip was seen on one side of the crossing only (an arm occluded, in shadow or on
+  /// another face), the other side's bit is clear, and grid topology does not link along it.
+  /// All four by default.
+  std::uint8_t arms = 0x0F;
   refine_outcome outcome = refine_outcome::ok;
 };
 

@@ -71,8 +71,8 @@ struct grid_stereo_capacity {
 };
 
 /// The number of refine_outcome values (grid/types.hpp).
-inline constexpr int refine_outcome_count = 6;
-static_assert(static_cast<int>(grid::refine_outcome::moved_too_far) + 1 == refine_outcome_count,
+inline constexpr int refine_outcome_count = 7;
+static_assert(static_cast<int>(grid::refine_outcome::strip_ends) + 1 == refine_outcome_count,
               "grid_stereo.hpp: refine_outcome gained a value; update refine_outcome_count to count it.");
 
 /// What the caller may set. Zeros mean "automatic" as documented per field; the sub-stage
