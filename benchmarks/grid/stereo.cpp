@@ -35,10 +35,10 @@
 // The rig: the simulator's true one ("true"), and ("calib") the rig stereo calibration
 // (calib/stereo_calibrate.hpp) finds from simulated board poses per preset (the dots' true
 // projections with 0.05 px noise), on the same images. The poses follow the "field" design:
-// 30 poses of a 12 x 16 dot board half as wide as the view, spread across the whole view and
+// 60 poses of a 12 x 16 dot board half as wide as the view, spread across the whole view and
 // tilted by 10..50 degrees. Section calibration-design compares it, on the plane scene and
-// over 5 calibrations each (different poses and noise), with the "centre" design this benchmark
-// used before (15 poses of a 9 x 12 board a third of the view wide, near the middle, tilted by
+// over 5 calibrations each (different poses and noise), with 30 such poses and with the
+// "centre" design this benchmark used before (15 poses of a 9 x 12 board a third of the view wide, near the middle, tilted by
 // 10..35 degrees): with the centre design the principal points and the relative rotation are
 // poorly told apart, and the error that leaves moves all points alike. Section opencv (when OpenCV is installed): cv::
 // triangulatePoints on the same matches (normalised coordinates from stereo/undistort.hpp, the
@@ -164,16 +164,18 @@ struct calib_design {
   sim::board_pose_draw draw;
 };
 // The benchmark's calibration, as a rig that must hold across the whole image is calibrated.
-constexpr calib_design field_design{"field", 30, 12, 16, 0.50, {50.0, 0.20}};
+constexpr calib_design field_design{"field", 60, 12, 16, 0.50, {50.0, 0.20}};
+// The same with half the poses (section calibration-design).
+constexpr calib_design field_half_design{"field", 30, 12, 16, 0.50, {50.0, 0.20}};
 // The benchmark's earlier one, for comparison: a smaller board near the middle of the view.
 constexpr calib_design centre_design{"centre", 15, 9, 12, 0.35, {35.0, 0.10}};
-constexpr int max_design_poses = 32;
+constexpr int max_design_poses = 64;
 constexpr int max_design_dots = 12 * 16;
 
 // The rig from stereo calibration on simulated board poses (calib/stereo_calibrate.hpp):
 // `d.poses` poses of `d`'s dot board that both cameras of `g` see whole (sim/stereo_board.hpp),
 // the dots' true projections plus Gaussian noise of `noise_px` (what a board detector measures;
-// rendering and detecting 60 images of 2048 x 2048 px would dominate the benchmark). Returns
+// rendering and detecting 120 images of 2048 x 2048 px would dominate the benchmark). Returns
 // false when a step fails; `baseline_error_mm` receives |t| - |t_true|.
 bool calibrated_rig(const sim::grid_setup& g, const calib_design& d, double noise_px, std::uint64_t seed,
                     stereo::stereo_rig& out, double& baseline_error_mm, double& rms_px) {
@@ -515,7 +517,7 @@ int main(int argc, char** argv) {
                                                       : sim::random_grid_setup(r, 640, 640);
       const sim::grid_scene s = sim::make_grid_scene(grid_surface::plane, g.working_distance_mm);
       const rendered_pair img = render(g, s, ++seed);
-      for (const calib_design* d : {&centre_design, &field_design}) {
+      for (const calib_design* d : {&centre_design, &field_half_design, &field_design}) {
         std::vector<double> rms;
         std::string each;
         for (int c = 0; c < calibrations; ++c) {
