@@ -716,6 +716,15 @@ inline std::int32_t rcm_brightness(image_view<Pixel> img, float u, float v) noex
   return sum;
 }
 
+/// The brightness (rcm_brightness) where the line across = c0 + c1 (along - origin) / scale of
+/// strip s meets the other strip's fit o; -1 when they do not meet.
+template <typename Pixel>
+inline std::int32_t rcm_meet_brightness(image_view<Pixel> img, const rcm_strip_detail& s, float c0, float c1,
+                                        bool s_horizontal, const rcm_strip_detail& o) noexcept {
+  float u = 0.0f, v = 0.0f;
+  return rcm_meet(s, c0, c1, s_horizontal, o, u, v) ? rcm_brightness(img, u, v) : -1;
+}
+
 }  // namespace detail
 
 /// The robust correction with a checked configuration and its Steger kernels, built once.
@@ -804,6 +813,12 @@ class rcm_refiner {
     // whose line meets the other strip where the image is brighter, the crossing itself (both
     // strips' light), not where only the other strip shines.
     std::int32_t dropped = 0;
+    // Keeps one side (-1 / +1) of strip s's centres and fits it again.
+    const auto refit_side = [&](int s, int side) {
+      rcm_strip_detail& d = s == 0 ? dd.horizontal : dd.vertical;
+      dropped += detail::rcm_keep_side(d, side);
+      (s == 0 ? ok_h : ok_v) = detail::rcm_fit_strip(d, cfg_, s == 0 ? singular_h : singular_v);
+    };
     for (int s = 0; s < 2; ++s) {
       rcm_strip_detail& d = s == 0 ? dd.horizontal : dd.vertical;
       const rcm_strip_detail& o = s == 0 ? dd.vertical : dd.horizontal;
@@ -815,22 +830,10 @@ class rcm_refiner {
       if (nl == 0 || nr == 0) continue;
       const float gap = c0[0] - c0[1];
       if (!(gap * gap > 4.0f && gap * gap > 36.0f * (var[0] + var[1]))) continue;
-      std::int32_t bright[2] = {-1, -1};
-      for (int h = 0; h < 2; ++h) {
-        float u = 0.0f, v = 0.0f;
-        if (detail::rcm_meet(d, c0[h], c1[h], s == 0, o, u, v)) bright[h] = detail::rcm_brightness(img, u, v);
-      }
+      const std::int32_t bright[2] = {detail::rcm_meet_brightness(img, d, c0[0], c1[0], s == 0, o),
+                                      detail::rcm_meet_brightness(img, d, c0[1], c1[1], s == 0, o)};
       if (bright[0] < 0 && bright[1] < 0) continue;
-      dropped += detail::rcm_keep_side(d, bright[0] >= bright[1] ? -1 : +1);
-      bool singular = false;
-      const bool ok = detail::rcm_fit_strip(d, cfg_, singular);
-      if (s == 0) {
-        ok_h = ok;
-        singular_h = singular;
-      } else {
-        ok_v = ok;
-        singular_v = singular;
-      }
+      refit_side(s, bright[0] >= bright[1] ? -1 : +1);
     }
     // A strip that bends at the crossing (one arm on another face: a silhouette, a fold or a
     // step edge seen at an angle) is one line on each arm but not one curve through both.
@@ -856,11 +859,8 @@ class rcm_refiner {
       const bool other_ok = s == 0 ? ok_v : ok_h;
       if (other_ok && sigma[0] <= cfg_.max_residual_sigma_px && sigma[1] <= cfg_.max_residual_sigma_px) {
         const rcm_strip_detail& o = s == 0 ? dd.vertical : dd.horizontal;
-        std::int32_t bright[2] = {-1, -1};
-        for (int h = 0; h < 2; ++h) {
-          float mu = 0.0f, mv = 0.0f;
-          if (detail::rcm_meet(d, c0[h], c1[h], s == 0, o, mu, mv)) bright[h] = detail::rcm_brightness(img, mu, mv);
-        }
+        const std::int32_t bright[2] = {detail::rcm_meet_brightness(img, d, c0[0], c1[0], s == 0, o),
+                                        detail::rcm_meet_brightness(img, d, c0[1], c1[1], s == 0, o)};
         if (bright[0] >= 0 || bright[1] >= 0) keep = bright[0] >= bright[1] ? 0 : 1;
       }
       const float worst_half = sigma[0] > sigma[1] ? sigma[0] : sigma[1];
@@ -868,16 +868,7 @@ class rcm_refiner {
       const bool kinked = worst_half < 1e29f && d.residual_sigma_px > 2.0f * worst_half && turn > rcm_min_kink;
       if (!(d.residual_sigma_px > cfg_.max_residual_sigma_px || kinked)) continue;
       if (!(sigma[keep] <= cfg_.max_residual_sigma_px)) continue;
-      dropped += detail::rcm_keep_side(d, keep == 0 ? -1 : +1);
-      bool singular = false;
-      const bool refit = detail::rcm_fit_strip(d, cfg_, singular);
-      if (s == 0) {
-        ok_h = refit;
-        singular_h = singular;
-      } else {
-        ok_v = refit;
-        singular_v = singular;
-      }
+      refit_side(s, keep == 0 ? -1 : +1);
     }
     out.horizontal_centres = static_cast<std::uint16_t>(dd.horizontal.inliers);
     out.vertical_centres = static_cast<std::uint16_t>(dd.vertical.inliers);
