@@ -42,7 +42,8 @@
 // 10..35 degrees): with the centre design the principal points and the relative rotation are
 // poorly told apart, and the error that leaves moves all points alike. Section opencv (when OpenCV is installed): cv::
 // triangulatePoints on the same matches (normalised coordinates from stereo/undistort.hpp, the
-// DLT), its RMS 3-D error beside ours.
+// DLT), its RMS 3-D error beside ours; with section calibration-design, cv::calibrateCamera and
+// cv::stereoCalibrate on the same dots, the plane's RMS with OpenCV's rig beside ours.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -177,8 +178,65 @@ constexpr int max_design_dots = 12 * 16;
 // the dots' true projections plus Gaussian noise of `noise_px` (what a board detector measures;
 // rendering and detecting 120 images of 2048 x 2048 px would dominate the benchmark). Returns
 // false when a step fails; `baseline_error_mm` receives |t| - |t_true|.
+#ifdef RIDGELINE_BENCH_HAS_OPENCV
+// cv::calibrateCamera per camera, then cv::stereoCalibrate on both (intrinsics refined, k1, k2,
+// p1, p2 as ours: CALIB_FIX_K3), on the same dots; false when OpenCV fails.
+bool opencv_stereo_rig(const calib::dot_grid_board& board, const calib::stereo_pose_view* views, int poses,
+                       const stereo::stereo_rig& like, stereo::stereo_rig& out) {
+  std::vector<std::vector<cv::Point3f>> obj;
+  std::vector<std::vector<cv::Point2f>> img[2];
+  for (int k = 0; k < poses; ++k) {
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> l, r;
+    for (std::size_t n = 0; n < views[k].left_count; ++n) {
+      const calib::board_dot& a = views[k].left[n];
+      const calib::board_dot& b = views[k].right[n];
+      o.emplace_back(static_cast<float>(a.col * board.pitch_mm), static_cast<float>(a.row * board.pitch_mm), 0.0f);
+      l.emplace_back(static_cast<float>(a.u_px), static_cast<float>(a.v_px));
+      r.emplace_back(static_cast<float>(b.u_px), static_cast<float>(b.v_px));
+    }
+    obj.push_back(o);
+    img[0].push_back(l);
+    img[1].push_back(r);
+  }
+  const cv::Size size(like.left.width_px, like.left.height_px);
+  cv::Mat K[2], D[2];
+  std::vector<cv::Mat> rv, tv;
+  for (int c = 0; c < 2; ++c) {
+    cv::calibrateCamera(obj, img[c], size, K[c], D[c], rv, tv, cv::CALIB_FIX_K3);
+    if (K[c].empty()) return false;
+  }
+  cv::Mat R, T, E, F;
+  cv::stereoCalibrate(obj, img[0], img[1], K[0], D[0], K[1], D[1], size, R, T, E, F,
+                      cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12));
+  if (R.empty() || T.empty()) return false;
+  out = like;
+  for (int c = 0; c < 2; ++c) {
+    calib::camera_intrinsics& ci = c == 0 ? out.left.camera : out.right.camera;
+    ci.fx_px = K[c].at<double>(0, 0);
+    ci.fy_px = K[c].at<double>(1, 1);
+    ci.cx_px = K[c].at<double>(0, 2);
+    ci.cy_px = K[c].at<double>(1, 2);
+    ci.k1 = D[c].at<double>(0);
+    ci.k2 = D[c].at<double>(1);
+    ci.p1 = D[c].at<double>(2);
+    ci.p2 = D[c].at<double>(3);
+    ci.k3 = 0.0;
+  }
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) out.right_from_left.R(i, j) = R.at<double>(i, j);
+    out.right_from_left.t_mm(i) = T.at<double>(i);
+  }
+  return true;
+}
+#endif
+
+// `opencv_out`, when not null and OpenCV is built in, receives cv::stereoCalibrate's rig from the
+// same dots (opencv_ok says whether it succeeded).
 bool calibrated_rig(const sim::grid_setup& g, const calib_design& d, double noise_px, std::uint64_t seed,
-                    stereo::stereo_rig& out, double& baseline_error_mm, double& rms_px) {
+                    stereo::stereo_rig& out, double& baseline_error_mm, double& rms_px,
+                    stereo::stereo_rig* opencv_out = nullptr, bool* opencv_ok = nullptr) {
   if (d.poses > max_design_poses || d.rows * d.cols > max_design_dots) return false;
   sim::stereo_board_scene sb;
   sb.rig = g.rig;
@@ -231,6 +289,12 @@ bool calibrated_rig(const sim::grid_setup& g, const calib_design& d, double nois
     return false;
   baseline_error_mm = out.right_from_left.t_mm.norm() - g.rig.right_from_left.t_mm.norm();
   rms_px = 0.5 * (rep.camera[0].reprojection_rms_px + rep.camera[1].reprojection_rms_px);
+#ifdef RIDGELINE_BENCH_HAS_OPENCV
+  if (opencv_out != nullptr && opencv_ok != nullptr) *opencv_ok = opencv_stereo_rig(sb.board, views, d.poses, g.rig, *opencv_out);
+#else
+  (void)opencv_out;
+  if (opencv_ok != nullptr) *opencv_ok = false;
+#endif
   return true;
 }
 
@@ -380,9 +444,9 @@ int main(int argc, char** argv) {
              {"random", "steps", grid_surface::step, ambient_level::normal}};
   const int runs = opt.quick ? 3 : 7;
 #ifdef RIDGELINE_BENCH_HAS_OPENCV
-  const bool opencv = opt.runs("opencv");
+  const bool opencv = opt.runs("opencv"), opencv_built = true;
 #else
-  const bool opencv = false;
+  const bool opencv = false, opencv_built = false;
 #endif
 
   // The pipeline with the device capacities of the seed's cameras, allocated once.
@@ -519,12 +583,14 @@ int main(int argc, char** argv) {
       const rendered_pair img = render(g, s, ++seed);
       for (const calib_design* d : {&centre_design, &field_half_design, &field_design}) {
         std::vector<double> rms;
-        std::string each;
+        std::string each, each_cv;
         for (int c = 0; c < calibrations; ++c) {
-          stereo::stereo_rig rig{};
+          stereo::stereo_rig rig{}, cv_rig{};
           double be = 0.0, rp = 0.0;
+          bool cv_ok = false;
           char buf[32];
-          if (!calibrated_rig(g, *d, 0.05, 9001u + 131u * static_cast<std::uint64_t>(c), rig, be, rp)) {
+          if (!calibrated_rig(g, *d, 0.05, 9001u + 131u * static_cast<std::uint64_t>(c), rig, be, rp,
+                              opencv_built ? &cv_rig : nullptr, &cv_ok)) {
             each += " FAILED";
             rms.push_back(1e30);
             continue;
@@ -533,6 +599,11 @@ int main(int argc, char** argv) {
           rms.push_back(f.st == status::ok ? f.rms_mm : 1e30);
           std::snprintf(buf, sizeof buf, " %.4f", rms.back());
           each += buf;
+          if (opencv_built) {
+            const figures fc = run_case(*p, img, cv_rig, 1, false);
+            std::snprintf(buf, sizeof buf, " %.4f", cv_ok && fc.st == status::ok ? fc.rms_mm : -1.0);
+            each_cv += buf;
+          }
         }
         std::vector<double> sorted = rms;
         std::sort(sorted.begin(), sorted.end());
@@ -543,6 +614,8 @@ int main(int argc, char** argv) {
         std::snprintf(board, sizeof board, "%.0f %%", 100.0 * d->board_fraction);
         std::printf("%-8s %-7s %5d %6s %7s %6.0f %6.2f %s | %.4f %.4f\n", preset.c_str(), d->name, d->poses, dots, board,
                     d->draw.max_tilt_deg, d->draw.max_shift, each.c_str(), median, worst);
+        if (opencv_built)
+          std::printf("%-8s %-7s   cv::stereoCalibrate on the same dots:%s\n", "", "", each_cv.c_str());
         json.begin_row();
         json.add("section", "calibration-design");
         json.add("preset", preset);
