@@ -687,14 +687,6 @@ inline bool rcm_meet(const rcm_strip_detail& s, float c0, float c1, bool s_horiz
   return std::isfinite(u) && std::isfinite(v);
 }
 
-/// -1 when every centre of d lies before its origin (along < origin), +1 when every one lies
-/// after it, 0 when it has centres on both sides (or none).
-inline int rcm_one_side(const rcm_strip_detail& d) noexcept {
-  bool neg = false, pos = false;
-  for (std::int32_t i = 0; i < d.count; ++i) (d.along_px[i] < d.origin_px ? neg : pos) = true;
-  return neg == pos ? 0 : (neg ? -1 : +1);
-}
-
 /// The arm bits (crossing_point::arms) of strip d's inlier centres: minus_bit when one lies
 /// before its origin, plus_bit when one lies after it.
 inline std::uint8_t rcm_arm_bits(const rcm_strip_detail& d, int minus_bit, int plus_bit) noexcept {
@@ -702,6 +694,12 @@ inline std::uint8_t rcm_arm_bits(const rcm_strip_detail& d, int minus_bit, int p
   for (std::int32_t i = 0; i < d.count; ++i)
     if (d.inlier[i]) bits |= static_cast<std::uint8_t>(1u << (d.along_px[i] < d.origin_px ? minus_bit : plus_bit));
   return bits;
+}
+
+/// The side a strip with arm bits `bits` was seen on alone: -1 (minus_bit only), +1 (plus_bit
+/// only), 0 (both arms, or none).
+inline int rcm_one_side(std::uint8_t bits, int minus_bit, int plus_bit) noexcept {
+  return bits == (1u << minus_bit) ? -1 : (bits == (1u << plus_bit) ? +1 : 0);
 }
 
 /// The sum of the 3 x 3 pixels around (u, v) (0 outside the image).
@@ -777,10 +775,12 @@ class rcm_refiner {
   ///    sigma above max_residual_sigma_px (the model does not describe it);
   ///  - parallel_strips: the fits cross at less than rcm_min_crossing_angle_rad;
   ///  - moved_too_far: their intersection lies farther than max_move_px from the candidate;
-  ///  - strip_ends: a strip has centres on one side of the candidate only, and the
-  ///    intersection is not brighter than each strip on its own arm (by a quarter of the
-  ///    dimmer one, or at full scale): the strip ends short of the other (a T-junction where a
-  ///    strip leaves its face at a step or shadow edge, seen against a strip on another face).
+  ///  - strip_ends: a strip has inlier centres on one side of the candidate only, and the
+  ///    intersection (unless at full scale) is not brighter than the other strip next to it by
+  ///    a quarter of the one-sided strip's contrast on its arm (both one-sided: than the
+  ///    brighter arm, by a quarter of the dimmer one's contrast): the strip ends short of the
+  ///    other (a T-junction where a strip leaves its face at a step or shadow edge, seen against
+  ///    a strip on another face).
   /// On a failure u_px, v_px are the candidate's, the covariance is 0 and the counts say how far
   /// it got. detail, when not null, receives both strips' centres and fits.
   template <typename Pixel>
@@ -921,14 +921,18 @@ class rcm_refiner {
     // Both strips light a true crossing, also where one of them is seen on one side only (its
     // other arm on another face or in shadow); a strip that ends short of the other (a
     // T-junction) leaves the intersection with the other strip's light alone. The test, for a
-    // strip e seen on one side only: the intersection must be brighter than the strip c seen
-    // on both sides is next to it (3 strip sigmas + 1 px either way along c, past e's light), by
+    // strip e whose inlier centres lie on one side only (the arms crossing_point::arms reports):
+    // the intersection must be brighter than the strip c seen on both sides is next to it (3
+    // strip sigmas + 1 px either way along c, past e's light), by
     // a quarter of e's own contrast on its arm (just outside the exclusion disc, over the
     // background between the arms). Near a silhouette the shading changes fast along an arm,
     // so c is sampled close. With both strips on one side only, the intersection must
     // outshine the brighter arm by a quarter of the dimmer one's contrast. A saturated
     // intersection passes. Brightness: 3 x 3 sums (rcm_brightness).
-    const int side_h = detail::rcm_one_side(H), side_v = detail::rcm_one_side(G);
+    const std::uint8_t arms_h = detail::rcm_arm_bits(H, along_minus_u, along_plus_u);
+    const std::uint8_t arms_v = detail::rcm_arm_bits(G, along_minus_v, along_plus_v);
+    const int side_h = detail::rcm_one_side(arms_h, along_minus_u, along_plus_u);
+    const int side_v = detail::rcm_one_side(arms_v, along_minus_v, along_plus_v);
     if (side_h != 0 || side_v != 0) {
       const float b0 = static_cast<float>(detail::rcm_brightness(img, u, v));
       const float full = 9.0f * 0.95f * static_cast<float>(mask);
@@ -985,8 +989,7 @@ class rcm_refiner {
     out.cov_vv_px2 = a10 * a10 * vh + a11 * a11 * vg;
     out.horizontal_slope = hs;
     out.vertical_slope = gs;
-    out.arms = static_cast<std::uint8_t>(detail::rcm_arm_bits(H, along_minus_u, along_plus_u) |
-                                         detail::rcm_arm_bits(G, along_minus_v, along_plus_v));
+    out.arms = static_cast<std::uint8_t>(arms_h | arms_v);
     out.outcome = refine_outcome::ok;
     return out;
   }
