@@ -36,7 +36,9 @@ using namespace ridgeline;
 namespace {
 
 using clock_type = std::chrono::steady_clock;
-constexpr std::size_t max_map_width = 2048;
+// The map's widest row, cells: the transparent section's 1024 x 768 scenes at 50 um cells see
+// more than 2048 cells of platform (scan_plan.hpp plans the map over all of it).
+constexpr std::size_t max_map_width = 4096;
 using chain_type = scan_volume<std::uint8_t, 2048, 2048, max_map_width, 65536, 8192>;
 
 constexpr std::int32_t max_features = sim::max_scan_features;
@@ -202,6 +204,9 @@ int main(int argc, char** argv) {
                              {"annular bead", sim::make_annular_bead_part()},
                              {"dots (5)", sim::make_dots_part()}};
   bench::json_rows json;
+  // Runs of the chain that failed (a row says "failed"): the benchmark then exits with 1, so that
+  // its --quick run under CTest fails instead of printing tables without figures.
+  int failed_runs = 0;
   struct scene_case {
     const char* name;
     sim::calib_scene scene;
@@ -245,7 +250,7 @@ int main(int argc, char** argv) {
       for (int s = 0; s < scans; ++s) {
         const scan_figures f = run_scan(pc.part, pitch_mm, sc.cell_um, 100u + static_cast<std::uint64_t>(s), sc.scene,
                                         sc.reflection, 0, sc.correction);
-        if (!f.ok) continue;
+        if (!f.ok) { ++failed_runs; continue; }
         ++ok;
         sum += f.volume_mm3;
         sum2 += f.volume_mm3 * f.volume_mm3;
@@ -350,6 +355,7 @@ int main(int argc, char** argv) {
               const scan_figures f = run_scan(pc.part, rpitch, rc.cell_um, 200u + static_cast<std::uint64_t>(s2), rc.scene,
                                               ri, w == 1 ? 2 : 0, w == 2 ? reflection_side::after : reflection_side::none);
               if (f.ok) { v[w] += f.volume_mm3; us[w] += f.profile_us; ++ok[w]; }
+              else ++failed_runs;
             }
           double e[3];
           for (int w = 0; w < 3; ++w) e[w] = ok[w] ? 100.0 * (v[w] / ok[w] - truth) / truth : 0.0;
@@ -422,7 +428,7 @@ int main(int argc, char** argv) {
                 const scan_figures f = run_scan(pc.part, tpitch, tc.cell_um, 300u + static_cast<std::uint64_t>(s3), tc.scene,
                                                 ri, 0, m == 1 ? given : reflection_side::none, m == 2, gain,
                                                 m == 1 ? reflection_method::moments : reflection_method::fit);
-                if (!f.ok) continue;
+                if (!f.ok) { ++failed_runs; continue; }
                 if (m == 0) { after += f.truth_after; before += f.truth_before; }
                 if (m == 2) found = f.side_used;
                 v += f.volume_mm3;
@@ -511,13 +517,15 @@ int main(int argc, char** argv) {
           if (chain.begin(cal, *map, cfg) != status::ok) { ok = false; break; }
           const auto t0 = clock_type::now();
           for (int k = 0; k < nframes; ++k)
-            (void)chain.push_frame_trigger(image_view<std::uint8_t>::create(frames.data() + fpx * static_cast<std::size_t>(k),
-                                                                            c.scene.width_px, c.scene.height_px,
-                                                                            c.scene.width_px, 8).value(), k);
+            if (chain.push_frame_trigger(image_view<std::uint8_t>::create(frames.data() + fpx * static_cast<std::size_t>(k),
+                                                                          c.scene.width_px, c.scene.height_px,
+                                                                          c.scene.width_px, 8).value(), k) != status::ok)
+              ok = false;
           const double us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count() / nframes;
           if (us < best[m]) best[m] = us;
         }
       if (!ok || !map) {
+        ++failed_runs;
         std::printf("| %s | failed | | | | | |\n", c.name);
         continue;
       }
@@ -533,5 +541,9 @@ int main(int argc, char** argv) {
     }
   }
   if (!opt.json_path.empty() && !json.write(opt.json_path, "volume", {})) return 1;
+  if (failed_runs > 0) {
+    std::fprintf(stderr, "bench_volume: %d run(s) of the chain failed (the rows marked failed)\n", failed_runs);
+    return 1;
+  }
   return 0;
 }

@@ -152,7 +152,8 @@ TEST_CASE("scan_volume: region records of 0 samples give the moments correction'
   // RecordSamples = 0 keeps the moments only, which is all reflection_method::moments reads: the
   // same points are moved by the same amounts, so every figure of the scan is the same.
   using moments_chain = scan_volume<std::uint8_t, 960, 1280, static_cast<std::size_t>(chain_width_cells), 16384, 4096, 0>;
-  static_assert(sizeof(moments_chain) + 1280 * (sizeof(chain_type::record_type) - sizeof(moments_chain::record_type)) ==
+  // A record per line, and per candidate of a column in the recording column stream (8).
+  static_assert(sizeof(moments_chain) + 1280 * 9 * (sizeof(chain_type::record_type) - sizeof(moments_chain::record_type)) ==
                     sizeof(chain_type),
                 "the records are the only difference between the two chains");
   scan_options opt;
@@ -422,6 +423,109 @@ TEST_CASE("scan_volume: axis-cols profiles through the column stream equal frame
   CHECK(streamed >= 16);
   CHECK(mapped > 36 * 500);  // the scan frames' profiles are nearly whole
   CHECK(estimates >= 20);
+}
+
+// With the reflection correction the chain extracts axis-cols frames through its recording
+// column stream: the profile must be frame_extractor's points with its region records,
+// corrected (correct_reflection) and mapped, exactly; a configuration whose widened regions
+// the stream's ring cannot hold falls back to frame_extractor. Frames: transparent beads with
+// the substrate's reflection at a random intensity, and random blobs on noise.
+TEST_CASE("scan_volume: with the reflection correction, axis-cols profiles through the recording stream equal "
+          "frame_extractor's records, corrected and mapped") {
+  const sim::calib_scene scene = sim::default_calib_scene();
+  const calib::sensor_calibration cal = sim::exact_sensor_calibration(scene);
+  std::vector<std::int32_t> cells(64 * 64);
+  const result<depth_map> map = depth_map::create(cells.data(), 64, 64, 64, 1000, 1000);
+  REQUIRE(map);
+  const std::int32_t w = scene.width_px, h = scene.height_px;
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  std::vector<stripe_point> pts(static_cast<std::size_t>(w));
+  std::vector<chain_type::record_type> recs(static_cast<std::size_t>(w));
+  std::vector<profile_point_um> want(static_cast<std::size_t>(w));
+  std::vector<sim::scan_column_truth> truth(static_cast<std::size_t>(w));
+  auto ws = std::make_unique<sim::scan_workspace>();
+  std::uint64_t rng = 0x2545F4914F6CDD1Dull;
+  auto next = [&rng](std::uint32_t n) {
+    rng ^= rng << 13, rng ^= rng >> 7, rng ^= rng << 17;
+    return static_cast<std::int32_t>(rng % n);
+  };
+  std::size_t compared = 0, streamed = 0, fell_back = 0, corrected = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    scan_volume_config cfg;
+    cfg.extraction.axis = stripe_axis::cols;
+    if (trial % 2 == 0) {
+      cfg = for_transparent_parts(cfg);  // leading edge, the side from the calibration, the fit
+    } else {
+      cfg.reflection.side = next(2) == 0 ? reflection_side::after : reflection_side::before;
+      cfg.reflection.method = next(2) == 0 ? reflection_method::moments : reflection_method::fit;
+    }
+    if (trial % 3 != 0) cfg.extraction.k_mode = threshold_mode::automatic;
+    if (trial >= 6) {  // random settings; some the stream's 32-row ring cannot hold with the margin
+      cfg.extraction.mean_filter_width_px = 1 + 2 * next(5);
+      cfg.extraction.gradient_threshold_dn = 2 + next(20);
+      cfg.extraction.max_region_width_px = trial % 7 == 0 ? 28 : 4 + next(20);
+      cfg.extraction.centre = static_cast<centre_estimator>(next(3));
+      cfg.reflection.moment_margin_px = next(5);
+    }
+    auto chain = std::make_unique<chain_type>();
+    auto frames = std::make_unique<frame_extractor<std::uint8_t, 960, 8>>();
+    // The same chain without the recording stream (StreamRecords false): frame_extractor.
+    using unstreamed_chain = scan_volume<std::uint8_t, 960, 1280, static_cast<std::size_t>(chain_width_cells), 16384, 4096,
+                                         region_record_full_samples, false>;
+    auto plain = std::make_unique<unstreamed_chain>();
+    REQUIRE(chain->begin(cal, *map, cfg) == status::ok);
+    REQUIRE(plain->begin(cal, *map, cfg) == status::ok);
+    CHECK_FALSE(plain->by_column_stream());
+    const scan_volume_config& used = chain->config();
+    REQUIRE(frames->configure(used.extraction) == status::ok);
+    REQUIRE(used.reflection.side != reflection_side::none);
+    streamed += chain->by_column_stream() ? 1 : 0;
+    fell_back += chain->by_column_stream() ? 0 : 1;
+    const sim::scan_part part = trial % 4 < 2 ? sim::make_straight_bead_part() : sim::make_annular_bead_part();
+    sim::scan_setup setup = sim::default_scan_setup(part, 0.2, scene);
+    setup.seed = static_cast<std::uint64_t>(trial) + 101;
+    setup.reflection.enabled = true;
+    setup.reflection.relative_intensity = 0.1 + 0.1 * next(7);
+    const std::int32_t first = next(static_cast<std::uint32_t>(setup.frame_count - 3));
+    std::uint64_t want_corrected = 0;
+    for (std::int32_t f = 0; f < 3; ++f) {
+      const mutable_image_view<std::uint8_t> v{px.data(), w, h, w, 8};
+      if (trial < 18) {
+        REQUIRE(sim::render_scan_frame(setup, part, first + f, v, truth.data(), truth.size(), *ws) == status::ok);
+      } else {
+        draw_blobs(px.data(), w, h, 4 + next(40), 40, next);
+      }
+      const image_view<std::uint8_t> img{px.data(), w, h, w, 8};
+      REQUIRE(chain->extract_profile(img) == status::ok);
+      REQUIRE(plain->extract_profile(img) == status::ok);
+      REQUIRE(frames->extract(img, pts.data(), pts.size(), recs.data(), recs.size(), used.reflection.moment_margin_px) ==
+              status::ok);
+      reflection_stats rs;
+      REQUIRE(correct_reflection(pts.data(), recs.data(), pts.size(), used.reflection, &rs) == status::ok);
+      want_corrected += rs.corrected_points;
+      std::size_t count = 0;
+      calib::profile_mapping_stats ms;
+      REQUIRE(calib::map_profile_um(cal, pts.data(), pts.size(), stripe_axis::cols, want.data(), want.size(), count, ms) ==
+              status::ok);
+      INFO("trial " << trial << " frame " << f << " by stream " << chain->by_column_stream());
+      REQUIRE(chain->last_profile_count() == count);
+      REQUIRE(plain->last_profile_count() == count);
+      bool same = true;
+      for (std::size_t i = 0; i < count; ++i)
+        same = same && chain->last_profile()[i].x_um == want[i].x_um && chain->last_profile()[i].z_um == want[i].z_um &&
+               plain->last_profile()[i].x_um == want[i].x_um && plain->last_profile()[i].z_um == want[i].z_um;
+      CHECK(same);
+      ++compared;
+    }
+    CHECK(chain->stats().points_reflection_corrected == want_corrected);
+    CHECK(plain->stats().points_reflection_corrected == want_corrected);
+    corrected += want_corrected;
+  }
+  CHECK(compared == 72);
+  CHECK(streamed >= 16);
+  CHECK(fell_back >= 1);
+  MESSAGE("recording stream: " << streamed << " of 24 scans, " << corrected << " points corrected");
+  CHECK(corrected > 200);  // the correction did change points
 }
 
 // threshold_timing::previous_frame (the head's): each axis-cols profile is frame_extractor's

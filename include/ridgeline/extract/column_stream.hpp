@@ -178,8 +178,12 @@ class column_stream_extractor {
       detail::scan_events(path, dst, ring_row(r - w), width_, kw,
                           [this, x](std::int32_t c, auto rising, auto falling) noexcept { this->apply(c, rising, falling, x); });
     }
-    if (wheel_) sweep_due(x);
-    else sweep(x);
+    if (wheel_) {
+      sweep_due(x);
+      if constexpr (records) records_due(r);
+    } else {
+      sweep(x);
+    }
     return status::ok;
   }
 
@@ -192,13 +196,21 @@ class column_stream_extractor {
     if (wheel_) {
       // The falling regions still waiting for their last sample are final now (the order of
       // the columns does not matter: each column's regions are its own).
-      for (std::int32_t c = 0; c < width_; ++c)
+      for (std::int32_t c = 0; c < width_; ++c) {
         if (state_[c] == phase::falling) emit(c);
+        if constexpr (records) {
+          if (rec_wait_[c] != 0) complete_records(c, true);  // the column's end clips the spans
+        }
+      }
       const std::size_t n = static_cast<std::size_t>(width_);
       std::memset(state_, 0, n * sizeof state_[0]);  // phase::idle
       std::memset(quick_, 0, n * sizeof quick_[0]);
       std::memset(listed_, 0, n * sizeof listed_[0]);
       for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
+      if constexpr (records) {
+        std::memset(rec_listed_, 0, n * sizeof rec_listed_[0]);
+        for (std::int32_t i = 0; i < RingRows; ++i) rec_due_head_[i] = no_column;
+      }
     } else {
       for (std::int32_t i = 0; i < active_count_; ++i) {
         const std::int32_t c = active_[i];
@@ -294,6 +306,32 @@ class column_stream_extractor {
     rec_d_[c][rec_wait_[c]] = d;
     ++rec_wait_[c];
     complete_records(c, false);
+    if (wheel_ && rec_wait_[c] != 0 && !rec_listed_[c]) link_record(c);
+  }
+
+  // The records' wheel (with wheel_): a column whose records wait sits in the bucket of the row
+  // its first waiting record is complete at, d + margin + 1 (the regions queue in order, so
+  // that one comes first; it lies 1 .. margin + 1 rows ahead of the row that queued it, fewer
+  // than RingRows), and is looked at only then, where sweep() looks at every active column
+  // after every row. complete_records() is the same either way; it runs at the same rows.
+  void link_record(std::int32_t c) noexcept {
+    rec_listed_[c] = 1;
+    const std::int32_t slot = (rec_d_[c][0] + margin_ + 1) & (RingRows - 1);
+    rec_due_next_[c] = rec_due_head_[slot];
+    rec_due_head_[slot] = static_cast<std::uint16_t>(c);
+  }
+  // After row r: the columns whose first waiting record is complete with it.
+  void records_due(std::int32_t r) noexcept {
+    const std::int32_t slot = r & (RingRows - 1);
+    std::uint16_t c = rec_due_head_[slot];
+    rec_due_head_[slot] = no_column;
+    while (c != no_column) {
+      const std::uint16_t next = rec_due_next_[c];
+      rec_listed_[c] = 0;
+      complete_records(c, false);
+      if (rec_wait_[c] != 0) link_record(c);
+      c = next;
+    }
   }
 
   // Records the waiting regions of column c whose rows have all arrived (all of them at the
@@ -346,7 +384,7 @@ class column_stream_extractor {
     rows_ = 0;
     two_width_.begin_frame();
     active_count_ = 0;
-    wheel_ = !records && halo_margin(cfg_) == 0;
+    wheel_ = halo_margin(cfg_) == 0;
     for (std::int32_t i = 0; i < RingRows; ++i) due_head_[i] = no_column;
     drops_ = candidate_counts{};
     // Each column's state, zero (phase::idle), an array at a time.
@@ -358,7 +396,11 @@ class column_stream_extractor {
     std::memset(listed_, 0, n * sizeof listed_[0]);
     std::memset(col_peak_, 0, n * sizeof col_peak_[0]);
     std::memset(pending_, 0, n * sizeof pending_[0]);
-    if constexpr (records) std::memset(rec_wait_, 0, n * sizeof rec_wait_[0]);
+    if constexpr (records) {
+      std::memset(rec_wait_, 0, n * sizeof rec_wait_[0]);
+      std::memset(rec_listed_, 0, n * sizeof rec_listed_[0]);
+      for (std::int32_t i = 0; i < RingRows; ++i) rec_due_head_[i] = no_column;
+    }
     // The width samples (centre_estimator::two) written since they were last reset: the others
     // still are (48 bytes a column not written for nothing every frame).
     for (std::int32_t c = 0; c < sampled_px_; ++c) sample_[c] = detail::width_sample{};
@@ -455,8 +497,9 @@ class column_stream_extractor {
     active_count_ = kept;
   }
 
-  // The wheel (wheel_: without records and robust's wait, where nothing but a falling region's
-  // end needs a look after each sample): sweep()'s test, x - b >= max_region_width_px for a
+  // The wheel (wheel_: without robust's wait, where nothing but a falling region's end, and
+  // with records a waiting record's rows, need a look after each sample; the records have a
+  // wheel of their own, link_record): sweep()'s test, x - b >= max_region_width_px for a
   // falling column, first holds at sample due = max(b + max_region_width_px, x_fall), fixed
   // when the region starts to fall (b changes only by a rise, and a rise ends a falling region).
   // So instead of every active column after every sample, only the columns due at x are
@@ -620,15 +663,15 @@ class column_stream_extractor {
   // Region [b, d]'s candidate into column c's list (insert_candidate: x order, the dimmest
   // dropped when full), its record following it.
   void add_candidate(std::int32_t c, std::int32_t b, std::int32_t d, const candidate& cand) noexcept {
-    if constexpr (!records) {
-      // Room, and no candidate to the right of it (regions come in order): insert_candidate
-      // appends it and moves nothing.
-      const std::size_t had = count_[c];
-      if (had < MaxCandidates && (had == 0 || !(cand.x < cands_[c][had - 1].x))) {
-        cands_[c][had] = cand;
-        count_[c] = static_cast<std::uint8_t>(had + 1);
-        return;
-      }
+    // Room, and no candidate to the right of it (regions come in order): insert_candidate
+    // appends it and moves nothing, neither candidates nor their records. Its record is
+    // written whole when its rows have arrived (record_region), always before finish() reads it.
+    const std::size_t had = count_[c];
+    if (had < MaxCandidates && (had == 0 || !(cand.x < cands_[c][had - 1].x))) {
+      cands_[c][had] = cand;
+      count_[c] = static_cast<std::uint8_t>(had + 1);
+      if constexpr (records) queue_record(c, b, d);
+      return;
     }
     insert_candidate(c, b, d, cand);
   }
@@ -723,6 +766,11 @@ class column_stream_extractor {
   std::int32_t rec_d_[rec_cols][rec_queue] = {};
   std::uint8_t rec_wait_[rec_cols] = {};
   std::int16_t chosen_[rec_cols] = {};
+  // The records' wheel (link_record): whether a column is in a bucket, the buckets' first
+  // columns and each column's next one.
+  std::uint8_t rec_listed_[rec_cols] = {};
+  std::uint16_t rec_due_head_[RingRows] = {};
+  std::uint16_t rec_due_next_[rec_cols] = {};
 };
 
 }  // namespace ridgeline

@@ -210,14 +210,35 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
     yy += y[k] * y[k];
   }
   // Residual sum of squares at stripe centre m (yy - the projection), with the amplitudes.
+  // The stripe's profile at m by the Gaussian's recurrence from the sample nearest m outwards,
+  // e(u + 1) = e(u) exp(-(2u + 1) / 2 var) with that ratio shrinking by exp(-1 / var) a sample:
+  // three exponentials a profile instead of one a sample (the fit's cost; within 1e-5 of
+  // std::exp per sample over a record's 80).
+  const float shrink = std::exp(-1.0f / var_m);
+  float em[cap];
   auto cost = [&](float m, float& a1, float& a2) noexcept {
+    std::int32_t k0 = static_cast<std::int32_t>(std::floor(m - static_cast<float>(b) + 0.5f));
+    k0 = k0 < 0 ? 0 : (k0 > n - 1 ? n - 1 : k0);
+    const float u0 = static_cast<float>(b + k0) - m;
+    em[k0] = std::exp(-u0 * u0 / (2.0f * var_m));
+    float e = em[k0], r = std::exp(-(2.0f * u0 + 1.0f) / (2.0f * var_m));
+    for (std::int32_t k = k0 + 1; k < n; ++k) {
+      e *= r;
+      r *= shrink;
+      em[k] = e;
+    }
+    e = em[k0];
+    r = std::exp((2.0f * u0 - 1.0f) / (2.0f * var_m));
+    for (std::int32_t k = k0 - 1; k >= 0; --k) {
+      e *= r;
+      r *= shrink;
+      em[k] = e;
+    }
     float mm = 0.0f, mg = 0.0f, ym = 0.0f;
     for (std::int32_t k = 0; k < n; ++k) {
-      const float u = static_cast<float>(b + k) - m;
-      const float e = std::exp(-u * u / (2.0f * var_m));
-      mm += e * e;
-      mg += e * eg[k];
-      ym += y[k] * e;
+      mm += em[k] * em[k];
+      mg += em[k] * eg[k];
+      ym += y[k] * em[k];
     }
     const float det = mm * gg - mg * mg;
     a1 = 0.0f;
