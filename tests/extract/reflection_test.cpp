@@ -21,6 +21,7 @@ struct scene {
   std::int32_t width = 400, height = 120;
   std::int32_t p0 = 150, p1 = 250;
   double lift_px = 3.0, share = 0.4;
+  double part_gain = 1.0;  // the part's stripe peak against the ground's (a dim, transparent part < 1)
   bool flip = false;  // v -> height - 1 - v: the ground line then has the smaller x
   double ground(std::int32_t u) const { return 80.0 + 0.01 * u; }
   double stripe(std::int32_t u) const { return ground(u) - (u >= p0 && u < p1 ? lift_px : 0.0); }
@@ -34,7 +35,7 @@ std::vector<std::uint8_t> render(const scene& s) {
     const bool part = u >= s.p0 && u < s.p1;
     const double m = s.line_x(s.stripe(u)), g = s.line_x(s.ground(u));
     for (std::int32_t v = 0; v < s.height; ++v) {
-      double i = 6.0 + 160.0 * std::exp(-(v - m) * (v - m) / (2 * sig * sig));
+      double i = 6.0 + (part ? s.part_gain : 1.0) * 160.0 * std::exp(-(v - m) * (v - m) / (2 * sig * sig));
       if (part) i += s.share * 160.0 * std::exp(-(v - g) * (v - g) / (2 * sig * sig));
       px[static_cast<std::size_t>(v) * static_cast<std::size_t>(s.width) + static_cast<std::size_t>(u)] =
           static_cast<std::uint8_t>(std::lround(std::fmin(i, 255.0)));
@@ -158,6 +159,62 @@ TEST_CASE("reflection: a reflection brighter than the stripe: the fit recovers i
         // raised that far).
         if (lift > 2.5 && lift < 4.0 && share >= 1.0) CHECK(worst[1] > 0.15);
       }
+}
+
+TEST_CASE("reflection: a faint reflection's tail next to a dim stripe's region: the fit takes it out") {
+  // A dim part (its stripe at 0.4 .. 0.6 of the ground's) with a faint reflection (0.08 .. 0.15
+  // of the ground's stripe) 3.5 .. 4.5 px (2.3 .. 3 sigma) from it: the gradient test's region
+  // ends short of the ground line, but the widened span holds the reflection's tail, which
+  // pulls the centre towards it. The fit (the reflection on the ground line, outside the
+  // span or not) takes it out; the moments need the region to span the ground line and leave
+  // it. Mean error over the part's points, both sides.
+  double worst_fit = 0.0, least_gain = 1e9, valid_share = 1.0;
+  int cases = 0;
+  for (double gain : {0.4, 0.6})
+    for (double share : {0.08, 0.15})
+      for (double lift : {3.5, 4.5})
+        for (bool flip : {false, true}) {
+          scene s;
+          s.part_gain = gain;
+          s.share = share;
+          s.lift_px = lift;
+          s.flip = flip;
+          double mean[3] = {0.0, 0.0, 0.0};  // before, fit, moments (towards the ground: > 0)
+          for (int method = 0; method < 3; ++method) {
+            extracted e = extract(s, spot_policy::leading_edge);
+            if (method > 0) {
+              reflection_config rc;
+              rc.side = flip ? reflection_side::before : reflection_side::after;
+              rc.method = method == 1 ? reflection_method::fit : reflection_method::moments;
+              REQUIRE(correct_reflection(e.points.data(), e.regions.data(), e.points.size(), rc) == status::ok);
+            }
+            int n = 0, valid = 0;
+            for (std::int32_t u = s.p0 + 5; u < s.p1 - 5; ++u, ++n) {
+              const stripe_point& p = e.points[static_cast<std::size_t>(u)];
+              if (!p.valid()) continue;
+              ++valid;
+              mean[method] += (p.x.px() - s.line_x(s.stripe(u))) * (flip ? -1.0 : 1.0);
+            }
+            REQUIRE(valid > 0);
+            if (method == 0) valid_share = std::fmin(valid_share, static_cast<double>(valid) / n);
+            mean[method] /= valid;
+          }
+          MESSAGE("gain " << gain << ", share " << share << ", lift " << lift << std::string(flip ? " (before)" : "") << ": mean error "
+                          << mean[0] << " px before, " << mean[1] << " px with the fit, " << mean[2] << " with the moments");
+          worst_fit = std::fmax(worst_fit, std::fabs(mean[1]));
+          least_gain = std::fmin(least_gain, std::fabs(mean[0]) - std::fabs(mean[1]));
+          ++cases;
+        }
+  MESSAGE("worst mean error with the fit " << worst_fit << " px; least gain " << least_gain << " px; fewest points "
+                                           << 100.0 * valid_share << " % of the part's lines");
+  CHECK(cases == 16);
+  // Measured: 0.0001 .. 0.0026 px, and 0.030 px for the dimmest stripe with the brightest
+  // reflection at 3.5 px, where the extractor gives a point in 37 % of the part's lines only
+  // (before any correction: a reflection region that bright beside a stripe that dim); without
+  // the fit of the tail, 0.034 .. 0.24 px.
+  CHECK(worst_fit < 0.04);
+  CHECK(least_gain > 0.03);
+  CHECK(valid_share > 0.3);
 }
 
 TEST_CASE("reflection: points whose region does not reach the ground line, and side none, are left alone") {

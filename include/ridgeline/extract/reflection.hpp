@@ -36,7 +36,11 @@
 // light, default 0.4: the moments stop at one half) reflection_method::fit takes over: the
 // region's pixels against two profiles of the ground's spread, the reflection's on the ground
 // line, the stripe's position searched and both amplitudes solved by least squares
-// (detail::fit_merged_pair, single precision).
+// (detail::fit_merged_pair, single precision). The fit also takes a region that ends short of
+// the ground line but whose widened span comes within two ground sigmas of it (a dim stripe
+// beside a faint reflection: the gradient test cuts them apart, the reflection's tail still
+// pulls the centre, 0.03 .. 0.24 px in reflection_test.cpp): there the floor the record
+// subtracts holds that tail too, so a constant joins the two profiles in the least squares.
 //
 // What it assumes: the substrate is a plane (or bends slowly across the frame) and is the
 // ground line's only support; the stripe's profile has the same width on the part as on the
@@ -182,7 +186,8 @@ struct reflection_stats {
 namespace detail {
 
 // The fit of reflection_method::fit over the n pixels y_dn of positions b .. b + n - 1 (floor
-// subtracted): the
+// subtracted; with free_offset a constant is fitted too, for a floor that is not the
+// background): the
 // stripe's centre m on the part's side of g (sign +1: m > g), profiles exp(-(x - c)^2 / (2 s^2))
 // with s^2 = var_m (stripe) and var_g (reflection), both amplitudes solved by linear least
 // squares at each m (the reflection's clamped at >= 0). A grid of 1/4 px from g to the span's
@@ -192,7 +197,7 @@ namespace detail {
 // else m (px) and the reflection's share A2 / A1.
 inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int32_t n, float floor_dn, float g_px,
                             float var_m, float var_g, int sign, float& m_px, float& share,
-                            float* cost_out = nullptr) noexcept {
+                            float* cost_out = nullptr, bool free_offset = false) noexcept {
   constexpr std::int32_t cap = static_cast<std::int32_t>(region_record_full_samples);
   float y[cap];
   float eg[cap];  // the reflection's profile: fixed
@@ -203,11 +208,13 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
     const float u = static_cast<float>(b + k) - g_px;
     eg[k] = std::exp(-u * u / (2.0f * var_g));
   }
-  float gg = 0.0f, yg = 0.0f, yy = 0.0f;
+  float gg = 0.0f, yg = 0.0f, yy = 0.0f, g1 = 0.0f, y1 = 0.0f;
   for (std::int32_t k = 0; k < n; ++k) {
     gg += eg[k] * eg[k];
     yg += y[k] * eg[k];
     yy += y[k] * y[k];
+    g1 += eg[k];
+    y1 += y[k];
   }
   // Residual sum of squares at stripe centre m (yy - the projection), with the amplitudes.
   // The stripe's profile at m by the Gaussian's recurrence from the sample nearest m outwards,
@@ -234,11 +241,48 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
       r *= shrink;
       em[k] = e;
     }
-    float mm = 0.0f, mg = 0.0f, ym = 0.0f;
+    float mm = 0.0f, mg = 0.0f, ym = 0.0f, m1 = 0.0f;
     for (std::int32_t k = 0; k < n; ++k) {
       mm += em[k] * em[k];
       mg += em[k] * eg[k];
       ym += y[k] * em[k];
+      m1 += em[k];
+    }
+    if (free_offset) {
+      // a1 e + a2 eg + c (the floor under a span that ends short of the reflection holds its
+      // tail): the 3 x 3 normal equations by Cramer's rule.
+      const float nn = static_cast<float>(n);
+      const float M[3][3] = {{mm, mg, m1}, {mg, gg, g1}, {m1, g1, nn}};
+      const float rhs[3] = {ym, yg, y1};
+      const auto det3 = [](const float (&A)[3][3]) noexcept {
+        return A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) - A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+               A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+      };
+      const float dm = det3(M);
+      a1 = 0.0f;
+      a2 = 0.0f;
+      float c0 = 0.0f;
+      if (dm > 1e-7f * mm * gg * nn) {
+        float sol[3];
+        for (int j = 0; j < 3; ++j) {
+          float A[3][3];
+          for (int r = 0; r < 3; ++r)
+            for (int q = 0; q < 3; ++q) A[r][q] = q == j ? rhs[r] : M[r][q];
+          sol[j] = det3(A) / dm;
+        }
+        a1 = sol[0];
+        a2 = sol[1];
+        c0 = sol[2];
+      }
+      if (!(a2 > 0.0f)) {  // no reflection: the stripe alone and the offset
+        a2 = 0.0f;
+        const float d2 = mm * nn - m1 * m1;
+        a1 = d2 > 1e-7f * mm * nn ? (ym * nn - y1 * m1) / d2 : 0.0f;
+        c0 = d2 > 1e-7f * mm * nn ? (mm * y1 - m1 * ym) / d2 : 0.0f;
+      }
+      if (!(a1 > 0.0f)) return yy;
+      return yy - 2.0f * (a1 * ym + a2 * yg + c0 * y1) + a1 * a1 * mm + a2 * a2 * gg + c0 * c0 * nn +
+             2.0f * (a1 * a2 * mg + a1 * c0 * m1 + a2 * c0 * g1);
     }
     const float det = mm * gg - mg * mg;
     a1 = 0.0f;
@@ -402,6 +446,12 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
   if (st.ground_points < static_cast<std::uint32_t>(cfg.min_ground_points)) return done();
   const std::int64_t spread_q8 = spread_sum / st.ground_points;
   st.ground_spread_q8 = static_cast<std::int32_t>(spread_q8);
+  // Two ground sigmas, q8 px (integer square root of spread x 4, in q8 x q8).
+  std::int64_t tail_q8 = 0;
+  {
+    const std::int64_t v = 4 * spread_q8 * 256;  // (2 sigma)^2 in q16
+    while ((tail_q8 + 1) * (tail_q8 + 1) <= v) ++tail_q8;
+  }
   st.ground_found = true;
 
   // The part's side: residual < 0 for side after (the part's stripe at smaller x).
@@ -434,10 +484,16 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
     const region_record<MaxSamples>& rec = regions[i];
     // A region the extractor resolved into two (centre_estimator::two) is already taken apart.
     if (p.second_amplitude_dn > 0 || !rec.valid()) continue;
-    // Only a region that spans the ground line holds the reflection.
+    // A region that spans the ground line holds the reflection; one whose widened span ends
+    // within two ground sigmas of it holds the reflection's tail, which pulls its centre as
+    // much on a dim stripe (a region of its own, or cut short of the ground line by the
+    // gradient test): the fit takes that out (below).
     const std::int64_t first_q8 = static_cast<std::int64_t>(rec.first_px) * 256;
     const std::int64_t last_q8 = static_cast<std::int64_t>(rec.first_px + rec.width_px - 1) * 256;
-    if (g_q8 < first_q8 || g_q8 > last_q8) continue;
+    const bool spans = !(g_q8 < first_q8 || g_q8 > last_q8);
+    const std::int64_t span_first_q8 = static_cast<std::int64_t>(rec.span_first_px) * 256 - tail_q8;
+    const std::int64_t span_last_q8 = static_cast<std::int64_t>(rec.span_first_px + rec.span_px - 1) * 256 + tail_q8;
+    if (!spans && (cfg.method != reflection_method::fit || g_q8 < span_first_q8 || g_q8 > span_last_q8)) continue;
     const std::int64_t c_q8 = rec.centre_q8, var_q8 = rec.spread_q8;
     const std::int64_t d_q8 = c_q8 - g_q8;  // (1 - q)(m - g): on the part's side
     if (d_q8 * sign < cfg.min_offset_q8) continue;
@@ -466,7 +522,8 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
     // The moments hold for a reflection share well below one half; beyond it the fit decides.
     // No excess spread: no reflection, nothing to fit.
     const std::int64_t share_q8 = have && d_q8 + corr_q8 != 0 ? (corr_q8 * 256) / (d_q8 + corr_q8) : 0;
-    if (cfg.method == reflection_method::fit && share_q8 * 1000 >= 256 * static_cast<std::int64_t>(cfg.fit_above_share_permille)) {
+    if (cfg.method == reflection_method::fit &&
+        (!spans || share_q8 * 1000 >= 256 * static_cast<std::int64_t>(cfg.fit_above_share_permille))) {
       if (rec.samples_px == 0) {  // the record holds no pixels to fit
         ++st.unfitted_points;
         continue;
@@ -475,7 +532,8 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
       const float var_g = static_cast<float>(spread_q8) / 256.0f;
       const float var_m = static_cast<float>(spread_q8 + tilt_q8) / 256.0f;
       if (!detail::fit_merged_pair(rec.samples, rec.span_first_px, rec.samples_px, static_cast<float>(rec.floor_dn),
-                                   static_cast<float>(g_q8) / 256.0f, var_m, var_g, static_cast<int>(sign), m_px, share))
+                                   static_cast<float>(g_q8) / 256.0f, var_m, var_g, static_cast<int>(sign), m_px, share,
+                                   nullptr, !spans))
         continue;
       if (share * 1000.0f < static_cast<float>(cfg.min_reflection_share_permille)) continue;
       points[i].x = subpixel::from_q8(static_cast<std::int32_t>(std::lround(m_px * 256.0f)));
