@@ -187,7 +187,7 @@ namespace detail {
 
 // The fit of reflection_method::fit over the n pixels y_dn of positions b .. b + n - 1 (floor
 // subtracted; with free_offset a constant is fitted too, for a floor that is not the
-// background): the
+// background; the grid only over offsets from_t_px .. to_t_px from g where given): the
 // stripe's centre m on the part's side of g (sign +1: m > g), profiles exp(-(x - c)^2 / (2 s^2))
 // with s^2 = var_m (stripe) and var_g (reflection), both amplitudes solved by linear least
 // squares at each m (the reflection's clamped at >= 0). A grid of 1/4 px from g to the span's
@@ -197,7 +197,8 @@ namespace detail {
 // else m (px) and the reflection's share A2 / A1.
 inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int32_t n, float floor_dn, float g_px,
                             float var_m, float var_g, int sign, float& m_px, float& share,
-                            float* cost_out = nullptr, bool free_offset = false) noexcept {
+                            float* cost_out = nullptr, bool free_offset = false, float from_t_px = 0.0f,
+                            float to_t_px = 1e30f) noexcept {
   constexpr std::int32_t cap = static_cast<std::int32_t>(region_record_full_samples);
   float y[cap];
   float eg[cap];  // the reflection's profile: fixed
@@ -306,6 +307,7 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
   float best_c = 0.0f, best_t = -1.0f, a1 = 0.0f, a2 = 0.0f;
   for (std::int32_t k = 1; k <= steps; ++k) {
     const float t = 0.25f * static_cast<float>(k);
+    if (t < from_t_px || t > to_t_px) continue;
     const float c = cost(g_px + static_cast<float>(sign) * t, a1, a2);
     if (a1 > 0.0f && (best_t < 0.0f || c < best_c)) {
       best_c = c;
@@ -531,9 +533,12 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
       float m_px = 0.0f, share = 0.0f;
       const float var_g = static_cast<float>(spread_q8) / 256.0f;
       const float var_m = static_cast<float>(spread_q8 + tilt_q8) / 256.0f;
+      // A tail pulls the centre towards g by a fraction of a pixel: the stripe lies a little
+      // beyond the centre of gravity, so the grid searches from just inside it to 1.5 px past.
+      const float tail_from_px = static_cast<float>(d_q8 * sign) / 256.0f - 0.25f;
       if (!detail::fit_merged_pair(rec.samples, rec.span_first_px, rec.samples_px, static_cast<float>(rec.floor_dn),
                                    static_cast<float>(g_q8) / 256.0f, var_m, var_g, static_cast<int>(sign), m_px, share,
-                                   nullptr, !spans))
+                                   nullptr, !spans, spans ? 0.0f : tail_from_px, spans ? 1e30f : tail_from_px + 1.75f))
         continue;
       if (share * 1000.0f < static_cast<float>(cfg.min_reflection_share_permille)) continue;
       points[i].x = subpixel::from_q8(static_cast<std::int32_t>(std::lround(m_px * 256.0f)));
