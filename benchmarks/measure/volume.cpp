@@ -231,7 +231,7 @@ int main(int argc, char** argv) {
   const scan_volume_config defaults{};
   std::printf("Volume through the whole chain: %d scans per part with new noise, pitch %.2f mm, true calibration,\n"
               "reflection off unless named, rim margin %d cells, local datum ring %d cells. 'truth-v' feeds the same chain the\n"
-              "true stripe centres.\nchain memory: scan_volume<u8, 2048, 2048, 2048, 65536, 8192> = %zu B (static)\n",
+              "true stripe centres.\nchain memory: scan_volume<u8, 2048, 2048, 4096, 65536, 8192> = %zu B (static)\n",
               scans, pitch_mm, defaults.rim_margin_cells, defaults.datum_ring_cells, sizeof(chain_type));
   for (const scene_case& sc : scenes) {
     if (!opt.runs("main")) break;
