@@ -61,6 +61,7 @@
 
 #include "ridgeline/core/enum_names.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/detail/baseline_math.hpp"
 #include "ridgeline/extract/config.hpp"
 #include "ridgeline/extract/region_record.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
@@ -305,9 +306,11 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
   if (!(span_px > 0.25f)) return false;
   const std::int32_t steps = static_cast<std::int32_t>(span_px * 4.0f);
   float best_c = 0.0f, best_t = -1.0f, a1 = 0.0f, a2 = 0.0f;
-  for (std::int32_t k = 1; k <= steps; ++k) {
+  // The grid's steps k / 4 px within [from_t_px, to_t_px] (all of 1 .. steps by default).
+  const std::int32_t k_first = from_t_px > 0.25f ? static_cast<std::int32_t>(std::ceil(from_t_px * 4.0f)) : 1;
+  const std::int32_t k_last = to_t_px < 0.25f * static_cast<float>(steps) ? static_cast<std::int32_t>(std::floor(to_t_px * 4.0f)) : steps;
+  for (std::int32_t k = k_first; k <= k_last; ++k) {
     const float t = 0.25f * static_cast<float>(k);
-    if (t < from_t_px || t > to_t_px) continue;
     const float c = cost(g_px + static_cast<float>(sign) * t, a1, a2);
     if (a1 > 0.0f && (best_t < 0.0f || c < best_c)) {
       best_c = c;
@@ -448,12 +451,9 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
   if (st.ground_points < static_cast<std::uint32_t>(cfg.min_ground_points)) return done();
   const std::int64_t spread_q8 = spread_sum / st.ground_points;
   st.ground_spread_q8 = static_cast<std::int32_t>(spread_q8);
-  // Two ground sigmas, q8 px (integer square root of spread x 4, in q8 x q8).
-  std::int64_t tail_q8 = 0;
-  {
-    const std::int64_t v = 4 * spread_q8 * 256;  // (2 sigma)^2 in q16
-    while ((tail_q8 + 1) * (tail_q8 + 1) <= v) ++tail_q8;
-  }
+  // Two ground sigmas, q8 px: the square root of (2 sigma)^2 in q16.
+  const std::int64_t tail_q8 =
+      spread_q8 > 0 ? static_cast<std::int64_t>(detail::isqrt_u64(static_cast<std::uint64_t>(4 * spread_q8 * 256))) : 0;
   st.ground_found = true;
 
   // The part's side: residual < 0 for side after (the part's stripe at smaller x).
