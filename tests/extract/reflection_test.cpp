@@ -310,6 +310,24 @@ void stream(const extracted& e, const scene& s, spot_policy policy, std::int32_t
   REQUIRE(cs.finish(sink, regions.data(), regions.size()) == status::ok);
 }
 
+// The same through a column stream that keeps no records: finish() with the frame records the
+// chosen regions from it (scan_volume's way).
+void stream_from_frame(const extracted& e, const scene& s, spot_policy policy, std::int32_t margin,
+                       std::vector<stripe_point>& points, std::vector<record>& regions) {
+  static column_stream_extractor<std::uint8_t, 400, 8> cs;
+  extractor_config cfg;
+  cfg.axis = stripe_axis::cols;
+  cfg.policy = policy;
+  cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;
+  REQUIRE(cs.configure(cfg) == status::ok);
+  REQUIRE(cs.begin(s.width, 8) == status::ok);
+  for (std::int32_t y = 0; y < s.height; ++y) REQUIRE(cs.push_row(e.view.row(y)) == status::ok);
+  points.assign(static_cast<std::size_t>(s.width), stripe_point{});
+  regions.assign(static_cast<std::size_t>(s.width), record{});
+  auto sink = [&](std::int32_t c, const stripe_point& p) { points[static_cast<std::size_t>(c)] = p; };
+  REQUIRE(cs.finish(sink, e.view, regions.data(), regions.size(), margin) == status::ok);
+}
+
 TEST_CASE("reflection: the column stream records what frame_extractor records, and both correct alike") {
   // Shares below and above the fit's threshold (moments and fit), both sides, both policies,
   // margins 0, 2 and 8 (8 reads 9 rows past a region: its records wait for rows to arrive).
@@ -323,28 +341,33 @@ TEST_CASE("reflection: the column stream records what frame_extractor records, a
           s.flip = flip;
           s.lift_px = 2.5;
           extracted e = extract(s, policy, margin);
-          std::vector<stripe_point> sp;
-          std::vector<record> sr;
+          std::vector<stripe_point> sp, fp;
+          std::vector<record> sr, fr;
           stream(e, s, policy, margin, sp, sr);
+          stream_from_frame(e, s, policy, margin, fp, fr);
           std::size_t valid = 0;
           for (std::size_t u = 0; u < sp.size(); ++u) {
             INFO("column " << u << " margin " << margin);
             REQUIRE(sp[u].source == e.points[u].source);
             REQUIRE(sp[u].x.q8 == e.points[u].x.q8);
+            REQUIRE(fp[u].source == e.points[u].source);
+            REQUIRE(fp[u].x.q8 == e.points[u].x.q8);
             const record& a = e.regions[u];
-            const record& b = sr[u];
-            REQUIRE(a.valid() == b.valid());
+            for (const record* bp : {&sr[u], &fr[u]}) {  // the recording stream's, the frame's
+              const record& b = *bp;
+              REQUIRE(a.valid() == b.valid());
+              CHECK(a.first_px == b.first_px);
+              CHECK(a.width_px == b.width_px);
+              CHECK(a.span_first_px == b.span_first_px);
+              CHECK(a.span_px == b.span_px);
+              CHECK(a.margin_px == b.margin_px);
+              CHECK(a.floor_dn == b.floor_dn);
+              CHECK(a.samples_px == b.samples_px);
+              CHECK(a.centre_q8 == b.centre_q8);
+              CHECK(a.spread_q8 == b.spread_q8);
+              for (std::size_t k = 0; k < a.samples_px; ++k) CHECK(a.samples[k] == b.samples[k]);
+            }
             valid += a.valid() ? 1 : 0;
-            CHECK(a.first_px == b.first_px);
-            CHECK(a.width_px == b.width_px);
-            CHECK(a.span_first_px == b.span_first_px);
-            CHECK(a.span_px == b.span_px);
-            CHECK(a.margin_px == b.margin_px);
-            CHECK(a.floor_dn == b.floor_dn);
-            CHECK(a.samples_px == b.samples_px);
-            CHECK(a.centre_q8 == b.centre_q8);
-            CHECK(a.spread_q8 == b.spread_q8);
-            for (std::size_t k = 0; k < a.samples_px; ++k) CHECK(a.samples[k] == b.samples[k]);
             // The record is the point's region, widened as asked.
             if (a.valid()) {
               CHECK(a.width_px == e.points[u].width_px);
@@ -367,6 +390,38 @@ TEST_CASE("reflection: the column stream records what frame_extractor records, a
   // The comparison is of corrected points, moments and fit alike.
   CHECK(corrected > 1000);
   CHECK(fitted_share > 500);
+}
+
+TEST_CASE("reflection: the column stream's records from a frame: errors are values, and the frame stays open") {
+  scene s;
+  extracted e = extract(s, spot_policy::best, 2);
+  static column_stream_extractor<std::uint8_t, 400, 8> cs;
+  extractor_config cfg;
+  cfg.axis = stripe_axis::cols;
+  REQUIRE(cs.configure(cfg) == status::ok);
+  std::vector<record> regions(static_cast<std::size_t>(s.width));
+  std::vector<stripe_point> points(static_cast<std::size_t>(s.width));
+  auto sink = [&](std::int32_t c, const stripe_point& p) { points[static_cast<std::size_t>(c)] = p; };
+  CHECK(cs.finish(sink, e.view, regions.data(), regions.size(), 2) == status::out_of_order);  // no begin()
+  REQUIRE(cs.begin(s.width, 8) == status::ok);
+  for (std::int32_t y = 0; y < s.height; ++y) REQUIRE(cs.push_row(e.view.row(y)) == status::ok);
+  const image_view<std::uint8_t> shorter{e.view.data(), s.width, s.height - 1, e.view.stride_px(), 8};
+  const image_view<std::uint8_t> narrower{e.view.data(), s.width - 1, s.height, e.view.stride_px(), 8};
+  CHECK(cs.finish(sink, e.view, static_cast<record*>(nullptr), regions.size(), 2) == status::invalid_argument);
+  CHECK(cs.finish(sink, e.view, regions.data(), regions.size() - 1, 2) == status::invalid_argument);
+  CHECK(cs.finish(sink, shorter, regions.data(), regions.size(), 2) == status::invalid_argument);
+  CHECK(cs.finish(sink, narrower, regions.data(), regions.size(), 2) == status::invalid_argument);
+  CHECK(cs.finish(sink, e.view, regions.data(), regions.size(), -1) == status::invalid_argument);
+  CHECK(cs.finish(sink, e.view, regions.data(), regions.size(), max_region_margin_px + 1) == status::invalid_argument);
+  // Still open: the same call with good arguments gives frame_extractor's records.
+  REQUIRE(cs.finish(sink, e.view, regions.data(), regions.size(), 2) == status::ok);
+  for (std::size_t u = 0; u < regions.size(); ++u) {
+    CHECK(points[u].x.q8 == e.points[u].x.q8);
+    CHECK(regions[u].valid() == e.regions[u].valid());
+    CHECK(regions[u].centre_q8 == e.regions[u].centre_q8);
+    CHECK(regions[u].spread_q8 == e.regions[u].spread_q8);
+  }
+  CHECK(cs.finish(sink, e.view, regions.data(), regions.size(), 2) == status::out_of_order);  // closed now
 }
 
 TEST_CASE("reflection: records without pixels: the moments still correct, the fit leaves the point alone") {

@@ -152,8 +152,8 @@ TEST_CASE("scan_volume: region records of 0 samples give the moments correction'
   // RecordSamples = 0 keeps the moments only, which is all reflection_method::moments reads: the
   // same points are moved by the same amounts, so every figure of the scan is the same.
   using moments_chain = scan_volume<std::uint8_t, 960, 1280, static_cast<std::size_t>(chain_width_cells), 16384, 4096, 0>;
-  // A record per line, and per candidate of a column in the recording column stream (8).
-  static_assert(sizeof(moments_chain) + 1280 * 9 * (sizeof(chain_type::record_type) - sizeof(moments_chain::record_type)) ==
+  // A record per line (the column stream records the chosen regions from the frame itself).
+  static_assert(sizeof(moments_chain) + 1280 * (sizeof(chain_type::record_type) - sizeof(moments_chain::record_type)) ==
                     sizeof(chain_type),
                 "the records are the only difference between the two chains");
   scan_options opt;

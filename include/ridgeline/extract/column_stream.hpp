@@ -246,6 +246,41 @@ class column_stream_extractor {
   }
 
   /// finish() that also writes the record of each column's chosen region into records[0 ..
+  /// width) from `frame`, the frame whose rows were pushed, still whole in the caller's memory
+  /// (scan_volume's case): its pixels, read down each chosen column, widened by `margin_px`
+  /// (an invalid record where none was chosen). These are frame_extractor's records of the same
+  /// frame, made for the chosen regions alone: a stream without records (Record
+  /// no_region_record) does it, with none of the memory or time of a record per candidate.
+  /// invalid_argument (the frame stays open) for null records, records_count below the
+  /// frame's width, a frame of another size than the rows pushed (width, count) or a margin
+  /// outside 0..max_region_margin_px; out_of_order without begin().
+  template <typename Sink, std::size_t MaxSamples>
+  status finish(Sink&& sink, image_view<Pixel> frame, region_record<MaxSamples>* out, std::size_t records_count,
+                std::int32_t margin_px) noexcept {
+    if (!open_) return status::out_of_order;
+    if (out == nullptr || records_count < static_cast<std::size_t>(width_) || frame.width_px() != width_ ||
+        frame.height_px() != rows_ || margin_px < 0 || margin_px > max_region_margin_px)
+      return status::invalid_argument;
+    for (std::int32_t c = 0; c < width_; ++c) detail::clear_record_fields(out[c]);  // spot_policy all chooses none
+    // The choice notes each column's region; the records are made after it, column after
+    // column: neighbouring columns read the same rows' cache lines (made as each choice comes,
+    // between the choices' own work, they took twice the time: 1280 x 960 frames).
+    struct noting {
+      static void note(void* context, std::int32_t line, const candidate* c, std::int32_t) noexcept {
+        region_record<MaxSamples>& r = static_cast<region_record<MaxSamples>*>(context)[line];
+        if (c == nullptr) return;
+        r.first_px = c->first_px;
+        r.width_px = c->width_px;
+      }
+    };
+    select_.set_choice_hook(&noting::note, out);
+    const status s = finish(sink);
+    select_.set_choice_hook(nullptr, nullptr);
+    record_chosen(frame, out, margin_px);
+    return s;
+  }
+
+  /// finish() that also writes the record of each column's chosen region into records[0 ..
   /// width) (an invalid record where none was chosen); with records only. invalid_argument (the
   /// frame stays open) for null records or records_count below the frame's width; out_of_order
   /// without begin().
@@ -260,7 +295,12 @@ class column_stream_extractor {
     select_.set_choice_hook(nullptr, nullptr);
     // A column longer than the records' longest line has none (as frame_extractor's records).
     const bool fit = rows_ <= max_record_line_px;
-    for (std::int32_t c = 0; c < width_; ++c) out[c] = fit && chosen_[c] >= 0 ? rec_[c][chosen_[c]] : Record{};
+    for (std::int32_t c = 0; c < width_; ++c) {  // the fields and the pixels held, not the whole array
+      if (fit && chosen_[c] >= 0)
+        detail::copy_record(rec_[c][chosen_[c]], out[c]);
+      else
+        detail::clear_record_fields(out[c]);
+    }
     return s;
   }
 
@@ -291,6 +331,19 @@ class column_stream_extractor {
     if constexpr (records) return rec_wait_[c] != 0;
     (void)c;
     return false;
+  }
+
+  // The records of the regions finish(sink, frame, ...) noted, from the frame (out of line: the
+  // moments' sums stay in registers).
+  template <std::size_t MaxSamples>
+  RIDGELINE_NOINLINE void record_chosen(image_view<Pixel> frame, region_record<MaxSamples>* out,
+                                        std::int32_t margin_px) const noexcept {
+    for (std::int32_t c = 0; c < width_; ++c) {
+      if (out[c].width_px == 0) continue;
+      const std::int32_t first = out[c].first_px, width = out[c].width_px;
+      (void)record_region([&frame, c](std::int32_t y) noexcept { return frame.row_ptr(y)[c]; }, frame.height_px(), first,
+                          width, margin_px, out[c]);
+    }
   }
 
   static void note_choice(void* self, std::int32_t line, const candidate*, std::int32_t index) noexcept {
@@ -689,11 +742,11 @@ class column_stream_extractor {
     if constexpr (records) {
       stored_record moved[rec_cands];
       for (std::size_t k = 0; k < count_[c]; ++k) {
-        moved[k] = stored_record{};
+        detail::clear_record_fields(moved[k]);
         for (std::size_t j = 0; j < had; ++j)
-          if (before[j] == cands_[c][k].first_px) moved[k] = rec_[c][j];
+          if (before[j] == cands_[c][k].first_px) detail::copy_record(rec_[c][j], moved[k]);
       }
-      for (std::size_t k = 0; k < count_[c]; ++k) rec_[c][k] = moved[k];
+      for (std::size_t k = 0; k < count_[c]; ++k) detail::copy_record(moved[k], rec_[c][k]);
       queue_record(c, b, d);
     }
   }

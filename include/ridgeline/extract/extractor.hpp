@@ -415,6 +415,36 @@ class stripe_extractor {
   noise_meter meter_{};
 };
 
+namespace detail {
+// A choice hook (stripe_extractor::set_choice_hook) that records line `line`'s chosen region
+// from the whole frame `img` into regions[line] (an invalid record where none was chosen):
+// frame_extractor's records, and column_stream_extractor's from a frame it was pushed.
+template <typename Pixel, std::size_t MaxSamples>
+struct frame_region_recorder {
+  image_view<Pixel> img;
+  bool by_rows;
+  region_record<MaxSamples>* regions;
+  std::int32_t margin_px;
+  static void record(void* context, std::int32_t line, const candidate* c, std::int32_t) noexcept {
+    const frame_region_recorder& r = *static_cast<const frame_region_recorder*>(context);
+    region_record<MaxSamples>& out = r.regions[line];
+    if (c == nullptr) {
+      detail::clear_record_fields(out);
+      return;
+    }
+    const image_view<Pixel>& im = r.img;
+    if (r.by_rows) {
+      const Pixel* row = im.row_ptr(line);
+      (void)record_region([row](std::int32_t x) noexcept { return row[x]; }, im.width_px(), c->first_px, c->width_px,
+                          r.margin_px, out);
+    } else {
+      (void)record_region([&im, line](std::int32_t y) noexcept { return im.row_ptr(y)[line]; }, im.height_px(),
+                          c->first_px, c->width_px, r.margin_px, out);
+    }
+  }
+};
+}  // namespace detail
+
 /// The whole-frame form: one stripe_point per line into out[0 .. lines), where lines are the
 /// image rows (axis rows) or columns (axis cols, gathered 8 at a time into an internal buffer of
 /// 8 x MaxColumnLength pixels: 16 KB for 8-bit pixels at 2048). It runs the streaming extractor,
@@ -454,8 +484,8 @@ class frame_extractor {
     const bool by_rows = lines_.config().axis == stripe_axis::rows;
     if (regions_count < static_cast<std::size_t>(by_rows ? img.height_px() : img.width_px()))
       return status::invalid_argument;
-    recording<MaxSamples> rec{img, by_rows, regions, margin_px};
-    lines_.set_choice_hook(&recording<MaxSamples>::record, &rec);
+    detail::frame_region_recorder<Pixel, MaxSamples> rec{img, by_rows, regions, margin_px};
+    lines_.set_choice_hook(&detail::frame_region_recorder<Pixel, MaxSamples>::record, &rec);
     const status s = extract(img, out, out_count);
     lines_.set_choice_hook(nullptr, nullptr);
     return s;
@@ -487,34 +517,6 @@ class frame_extractor {
   const threshold_estimate& measured_threshold() const noexcept { return measured_; }
 
  private:
-  // The choice hook of extract() with records: line j's chosen region, from the frame.
-  template <std::size_t MaxSamples>
-  struct recording {
-    image_view<Pixel> img;
-    bool by_rows;
-    region_record<MaxSamples>* regions;
-    std::int32_t margin_px;
-    static void record(void* context, std::int32_t line, const candidate* c, std::int32_t) noexcept {
-      const recording& r = *static_cast<const recording*>(context);
-      region_record<MaxSamples>& out = r.regions[line];
-      if (c == nullptr) {
-        out = region_record<MaxSamples>{};
-        return;
-      }
-      const image_view<Pixel>& im = r.img;
-      if (r.by_rows) {
-        const Pixel* row = im.row_ptr(line);
-        (void)record_region(
-            [row](std::int32_t x) noexcept { return row[x]; }, im.width_px(), c->first_px, c->width_px, r.margin_px,
-            out);
-      } else {
-        (void)record_region(
-            [&im, line](std::int32_t y) noexcept { return im.row_ptr(y)[line]; }, im.height_px(), c->first_px,
-            c->width_px, r.margin_px, out);
-      }
-    }
-  };
-
   template <typename Sink>
   status run(image_view<Pixel> img, std::size_t out_count, bool have_out, Sink& sink) noexcept {
     const bool by_rows = lines_.config().axis == stripe_axis::rows;

@@ -48,10 +48,44 @@ struct region_record {
   std::uint8_t samples_px = 0;      ///< pixels held in samples: span_px, or 0 when MaxSamples < span_px
   std::int32_t centre_q8 = 0;       ///< linear-weight centre of the span, 1/256 px
   std::int32_t spread_q8 = 0;       ///< linear-weight spread about it, 1/256 px^2
-  std::uint16_t samples[MaxSamples > 0 ? MaxSamples : 1] = {};  ///< the span's raw pixels, DN
+  /// The span's raw pixels, DN: samples[0 .. samples_px); the rest is unspecified (never read,
+  /// and not cleared when a record is made again).
+  std::uint16_t samples[MaxSamples > 0 ? MaxSamples : 1] = {};
 
   constexpr bool valid() const noexcept { return width_px != 0; }
 };
+
+namespace detail {
+// A record's fields but its pixels, cleared (valid() false): the pixels beyond samples_px are
+// never read, so they are not written (a record is 180 B, its fields 20).
+template <std::size_t MaxSamples>
+constexpr void clear_record_fields(region_record<MaxSamples>& r) noexcept {
+  r.first_px = 0;
+  r.width_px = 0;
+  r.span_first_px = 0;
+  r.span_px = 0;
+  r.margin_px = 0;
+  r.floor_dn = 0;
+  r.samples_px = 0;
+  r.centre_q8 = 0;
+  r.spread_q8 = 0;
+}
+// Copies a record's fields and its samples_px pixels (not the unused rest of the array).
+template <std::size_t MaxSamples>
+constexpr void copy_record(const region_record<MaxSamples>& from, region_record<MaxSamples>& to) noexcept {
+  to.first_px = from.first_px;
+  to.width_px = from.width_px;
+  to.span_first_px = from.span_first_px;
+  to.span_px = from.span_px;
+  to.margin_px = from.margin_px;
+  to.floor_dn = from.floor_dn;
+  to.samples_px = from.samples_px;
+  to.centre_q8 = from.centre_q8;
+  to.spread_q8 = from.spread_q8;
+  if constexpr (MaxSamples > 0)
+    for (std::size_t k = 0; k < from.samples_px; ++k) to.samples[k] = from.samples[k];
+}
+}  // namespace detail
 
 /// The record type of an extractor that records nothing (column_stream_extractor's default).
 struct no_region_record {};
@@ -71,7 +105,7 @@ struct is_region_record<region_record<N>> : std::true_type {};
 template <std::size_t MaxSamples, typename At>
 constexpr bool record_region(const At& at, std::int32_t line_size_px, std::int32_t first_px, std::int32_t width_px,
                              std::int32_t margin_px, region_record<MaxSamples>& out) noexcept {
-  out = region_record<MaxSamples>{};
+  detail::clear_record_fields(out);
   if (width_px <= 0 || width_px > max_region_width_limit_px || first_px < 0 || first_px + width_px > line_size_px ||
       line_size_px > max_record_line_px || margin_px < 0 || margin_px > max_region_margin_px)
     return false;
@@ -83,19 +117,23 @@ constexpr bool record_region(const At& at, std::int32_t line_size_px, std::int32
   const std::int32_t floor_dn = left > right ? left : right;
   const std::int32_t n = d - b + 1;
   const bool keep = static_cast<std::size_t>(n) <= MaxSamples;
+  // The pixels at or below the floor weigh 0 (taken without a branch: near the floor it would be
+  // a coin toss). Plain locals, no lambda over them: the sums stay in registers.
   std::int64_t s0 = 0, s1 = 0, s2 = 0;
-  for (std::int32_t x = b; x <= d; ++x) {
-    const std::int32_t v = static_cast<std::int32_t>(at(x));
-    if (keep) out.samples[x - b] = static_cast<std::uint16_t>(v);
-    const std::int32_t w = v - floor_dn;
-    if (w <= 0) continue;
-    const std::int64_t k = x - b;
+  const bool copy = MaxSamples > 0 && keep;
+  for (std::int32_t k = 0; k < n; ++k) {
+    const std::int32_t v = static_cast<std::int32_t>(at(b + k));
+    if constexpr (MaxSamples > 0) {
+      if (copy) out.samples[k] = static_cast<std::uint16_t>(v);
+    }
+    const std::int64_t w = v > floor_dn ? v - floor_dn : 0;
+    const std::int64_t wk = w * k;
     s0 += w;
-    s1 += w * k;
-    s2 += w * k * k;
+    s1 += wk;
+    s2 += wk * k;
   }
   if (s0 == 0) {
-    out = region_record<MaxSamples>{};
+    detail::clear_record_fields(out);
     return false;
   }
   // Var = s2/s0 - (s1/s0)^2 = (s2 s0 - s1^2) / s0^2; at most 80 pixels (64 + 2 x 8), so

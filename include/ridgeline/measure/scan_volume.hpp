@@ -22,12 +22,13 @@
 // runs the frame's rows through extract/column_stream.hpp instead of gathering its columns: the
 // same points bit for bit (column_stream_test.cpp, scan_volume_test.cpp), about half the time on
 // the head's scan frames (bench_chain: 1280 x 256 122 -> 67 us, issue 16). The stream's state
-// costs memory: the head's chain, scan_volume<uint8_t, 2048, 4096, 2048, 16384, 4096>, is 2.63 MB
-// (1.49 MB without it) without the reflection correction's stream and 9.9 MB with it
-// (StreamRecords, below). With the reflection correction a second stream records the regions
-// the correction reads, the same records as frame_extractor's (scan_volume_test.cpp). The frame
-// extractor stays for axis rows, for a chain without StreamRecords and for a configuration
-// whose regions (widened by the correction's margin) the stream's ring cannot hold
+// costs memory: the head's chain, scan_volume<uint8_t, 2048, 4096, 2048, 16384, 4096>, is 2.61 MB
+// (1.49 MB without it). With the reflection correction the same stream records the chosen
+// regions the correction reads from the frame itself once the frame's choice is made
+// (column_stream_extractor::finish with a frame): the same records as frame_extractor's
+// (scan_volume_test.cpp), and no record per candidate (a second, recording stream did that
+// before: 9.9 MB, and no faster). The frame extractor stays for axis rows, for a chain without
+// StreamRecords and for a configuration whose regions the stream's ring cannot hold
 // (column_stream_extractor::configure).
 // Mapping (scan_volume_config::mapping): exact, double precision with a Newton undistortion per
 // point (calib/profile_mapping.hpp), or by the caller's ray table (calib/ray_table.hpp: integer
@@ -180,14 +181,12 @@ struct scan_volume_stats {
 ///     counted so.
 /// A chain that never corrects reflections can take 0.
 ///
-/// StreamRecords: whether the reflection correction's frames (axis cols) run through a column
-/// stream that records its regions (true, the default), as the frames without it do, rather
-/// than through frame_extractor. It holds a record per candidate of every column:
-/// MaxLines x (8 sizeof(record_type) + about 300) bytes more, 7.3 MB at 4096 lines with full
-/// records (the head's chain, 2.6 -> 9.9 MB), 2.2 MB with RecordSamples = 0; the chain with
-/// the correction on then costs 1.5-1.6x the chain without it instead of 2.9-4.1x
-/// (bench_volume --section cost). false for a chain that never corrects reflections or cannot
-/// spare the memory: the same points either way.
+/// StreamRecords: whether the reflection correction's frames (axis cols) run through the column
+/// stream, their chosen regions recorded from the frame (true, the default), as the frames
+/// without it do, rather than through frame_extractor (false, which gathers the columns): the
+/// same points and the same memory either way; with the stream the chain with the correction
+/// on costs 1.4-1.5x the chain without it (bench_volume --section cost), with frame_extractor
+/// 2.9-4.1x.
 template <typename Pixel, std::int32_t MaxLineLength = 2048, std::size_t MaxLines = 4096,
           std::size_t MaxWidthCells = 2048, std::size_t MaxRuns = 16384, std::size_t MaxLabels = 4096,
           std::size_t RecordSamples = region_record_full_samples, bool StreamRecords = true>
@@ -219,16 +218,11 @@ class scan_volume {
     if (validate(analysis_config(cfg)) != status::ok) return status::invalid_argument;
     if (frames_.configure(cfg.extraction) != status::ok || validate(cfg.reflection) != status::ok)
       return status::invalid_argument;
-    stream_on_ = cfg.extraction.axis == stripe_axis::cols && cfg.reflection.side == reflection_side::none &&
+    // With the reflection correction the stream's chosen regions are recorded from the frame
+    // at finish (StreamRecords).
+    stream_on_ = cfg.extraction.axis == stripe_axis::cols &&
+                 (cfg.reflection.side == reflection_side::none || StreamRecords) &&
                  stream_.configure(cfg.extraction) == status::ok;
-    // The reflection correction's stream records its regions, widened by the correction's
-    // margin (the margin first to 0: the old one must not keep the new configuration from
-    // fitting the ring).
-    record_stream_on_ = StreamRecords && cfg.extraction.axis == stripe_axis::cols &&
-                        cfg.reflection.side != reflection_side::none &&
-                        record_stream_.record_margin(0) == status::ok &&
-                        record_stream_.configure(cfg.extraction) == status::ok &&
-                        record_stream_.record_margin(cfg.reflection.moment_margin_px) == status::ok;
     if (cfg.mapping == scan_mapping::ray_table && !table_matches(cal, cfg.table, cfg.extraction.axis))
       return status::invalid_argument;
     map.fill(depth_invalid_um);
@@ -273,8 +267,8 @@ class scan_volume {
       return status::invalid_argument;
     }
     const bool reflect = cfg_.reflection.side != reflection_side::none;
-    const bool by_rows = (reflect ? record_stream_on_ : stream_on_) && lines <= static_cast<std::size_t>(stream_lines);
-    const status es = by_rows   ? (reflect ? extract_by_rows(record_stream_, frame) : extract_by_rows(stream_, frame))
+    const bool by_rows = stream_on_ && lines <= static_cast<std::size_t>(stream_lines);
+    const status es = by_rows   ? extract_by_rows(stream_, frame, reflect)
                       : reflect ? frames_.extract(frame, points_, lines, regions_, MaxLines, cfg_.reflection.moment_margin_px)
                                 : frames_.extract(frame, points_, lines);
     if (es != status::ok) { ++stats_.frames_failed; return es; }
@@ -357,10 +351,10 @@ class scan_volume {
   std::size_t last_profile_count() const noexcept { return last_count_; }
 
   const scan_volume_stats& stats() const noexcept { return stats_; }
-  /// Whether the scan begun last extracts through a column stream (axis cols, regions, and
-  /// with the reflection correction their widened spans, that the stream's ring holds: file
-  /// comment) rather than frame_extractor.
-  bool by_column_stream() const noexcept { return stream_on_ || record_stream_on_; }
+  /// Whether the scan begun last extracts through a column stream (axis cols, regions that the
+  /// stream's ring holds, and with the reflection correction StreamRecords: file comment)
+  /// rather than frame_extractor.
+  bool by_column_stream() const noexcept { return stream_on_; }
   /// The configuration of the scan begun last, with leading_end and an automatic reflection
   /// side resolved (begin()).
   const scan_volume_config& config() const noexcept { return cfg_; }
@@ -390,7 +384,7 @@ class scan_volume {
   // extracted with its own K, as frame_extractor does; with previous_frame the stream uses the
   // K it measured on the frame before (the scan's first frame is measured first and seeds it).
   template <typename Stream>
-  status extract_by_rows(Stream& stream, image_view<Pixel> frame) noexcept {
+  status extract_by_rows(Stream& stream, image_view<Pixel> frame, bool records) noexcept {
     if (frame.empty()) return status::invalid_argument;
     if (frame.height_px() > MaxLineLength) return status::too_large;
     const extractor_config& c = cfg_.extraction;
@@ -418,8 +412,7 @@ class scan_volume {
     }
     stripe_point* out = points_;
     const auto sink = [out](std::int32_t line, const stripe_point& p) noexcept { out[line] = p; };
-    if constexpr (Stream::records) return stream.finish(sink, regions_, MaxLines);
-    else return stream.finish(sink);
+    return records ? stream.finish(sink, frame, regions_, MaxLines, cfg_.reflection.moment_margin_px) : stream.finish(sink);
   }
   static constexpr std::int32_t stream_ahead_rows = 4;
 
@@ -440,13 +433,9 @@ class scan_volume {
   static constexpr std::int32_t stream_lines = MaxLines < 65535 ? static_cast<std::int32_t>(MaxLines) : 65535;
   frame_extractor<Pixel, MaxLineLength, 8> frames_{};
   column_stream_extractor<Pixel, stream_lines, 8> stream_{};
-  // The same with the region records of the reflection correction (one of its own: the records
-  // of every candidate cost time where they are not needed); one column without StreamRecords.
-  column_stream_extractor<Pixel, StreamRecords ? stream_lines : 1, 8, 32, record_type> record_stream_{};
   noise_meter meter_{};
   alignas(64) Pixel peaks_[stream_lines] = {};  // the automatic threshold's workspace (measure_threshold)
   bool stream_on_ = false;
-  bool record_stream_on_ = false;
   depth_map_builder<MaxWidthCells> builder_{};
   depth_segmenter<MaxRuns, MaxLabels> seg_{};
   stripe_point points_[MaxLines] = {};
