@@ -306,23 +306,35 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
   if (!(span_px > 0.25f)) return false;
   const std::int32_t steps = static_cast<std::int32_t>(span_px * 4.0f);
   float best_c = 0.0f, best_t = -1.0f, a1 = 0.0f, a2 = 0.0f;
+  float best_a1 = 0.0f, best_a2 = 0.0f;  // the amplitudes at best_t
   // The grid's steps k / 4 px within [from_t_px, to_t_px] (all of 1 .. steps by default).
   const std::int32_t k_first = from_t_px > 0.25f ? static_cast<std::int32_t>(std::ceil(from_t_px * 4.0f)) : 1;
   const std::int32_t k_last = to_t_px < 0.25f * static_cast<float>(steps) ? static_cast<std::int32_t>(std::floor(to_t_px * 4.0f)) : steps;
+  // The costs at the best step's neighbours on the grid, for the first parabola (the same t,
+  // so the same values as evaluating them again: 0.25 k - 0.25 is exact in a float).
+  float prev_c = 0.0f, best_left = 0.0f, best_right = 0.0f;
+  std::int32_t best_k = -1;
   for (std::int32_t k = k_first; k <= k_last; ++k) {
     const float t = 0.25f * static_cast<float>(k);
     const float c = cost(g_px + static_cast<float>(sign) * t, a1, a2);
+    if (k == best_k + 1) best_right = c;
     if (a1 > 0.0f && (best_t < 0.0f || c < best_c)) {
       best_c = c;
       best_t = t;
+      best_a1 = a1;
+      best_a2 = a2;
+      best_k = k;
+      best_left = prev_c;
     }
+    prev_c = c;
   }
   if (best_t < 0.0f) return false;
   float h = 0.25f;
   for (int it = 0; it < 3; ++it) {  // a parabola through t - h, t, t + h
     float q1 = 0.0f, q2 = 0.0f;
-    const float cl = cost(g_px + static_cast<float>(sign) * (best_t - h), q1, q2);
-    const float cr = cost(g_px + static_cast<float>(sign) * (best_t + h), q1, q2);
+    const bool on_grid = it == 0 && best_k > k_first && best_k < k_last;
+    const float cl = on_grid ? best_left : cost(g_px + static_cast<float>(sign) * (best_t - h), q1, q2);
+    const float cr = on_grid ? best_right : cost(g_px + static_cast<float>(sign) * (best_t + h), q1, q2);
     const float den = cl - 2.0f * best_c + cr;
     if (den > 0.0f) {
       float step = 0.5f * h * (cl - cr) / den;
@@ -332,11 +344,14 @@ inline bool fit_merged_pair(const std::uint16_t* y_dn, std::int32_t b, std::int3
       if (q1 > 0.0f && c <= best_c) {
         best_c = c;
         best_t = t;
+        best_a1 = q1;
+        best_a2 = q2;
       }
     }
     h *= 0.35f;
   }
-  (void)cost(g_px + static_cast<float>(sign) * best_t, a1, a2);
+  a1 = best_a1;
+  a2 = best_a2;
   if (!(a1 > 0.0f)) return false;
   m_px = g_px + static_cast<float>(sign) * best_t;
   share = a2 / a1;
@@ -535,10 +550,17 @@ status correct_reflection(stripe_point* points, const region_record<MaxSamples>*
       const float var_m = static_cast<float>(spread_q8 + tilt_q8) / 256.0f;
       // A tail pulls the centre towards g by a fraction of a pixel: the stripe lies a little
       // beyond the centre of gravity, so the grid searches from just inside it to 1.5 px past.
+      // In a region that spans g the stripe's centre lies inside the region, not in the
+      // margin its record adds (the gradient test's region ends on the stripe's outer flank):
+      // the grid stops at the region's end.
       const float tail_from_px = static_cast<float>(d_q8 * sign) / 256.0f - 0.25f;
+      const float g_px = static_cast<float>(g_q8) / 256.0f;
+      const float region_end_px =
+          sign > 0 ? static_cast<float>(rec.first_px + rec.width_px - 1) : static_cast<float>(rec.first_px);
+      const float to_px = spans ? (region_end_px - g_px) * static_cast<float>(sign) : tail_from_px + 1.75f;
       if (!detail::fit_merged_pair(rec.samples, rec.span_first_px, rec.samples_px, static_cast<float>(rec.floor_dn),
-                                   static_cast<float>(g_q8) / 256.0f, var_m, var_g, static_cast<int>(sign), m_px, share,
-                                   nullptr, !spans, spans ? 0.0f : tail_from_px, spans ? 1e30f : tail_from_px + 1.75f))
+                                   g_px, var_m, var_g, static_cast<int>(sign), m_px, share, nullptr, !spans,
+                                   spans ? 0.0f : tail_from_px, to_px))
         continue;
       if (share * 1000.0f < static_cast<float>(cfg.min_reflection_share_permille)) continue;
       points[i].x = subpixel::from_q8(static_cast<std::int32_t>(std::lround(m_px * 256.0f)));
