@@ -393,7 +393,9 @@ int main(int argc, char** argv) {
     std::vector<tcase> tcases = {{"1280x960 fx x2", fine, cell_um / 2},
                                  {"1024x768", sim::default_calib_scene(1024, 768), cell_um / 2},
                                  {"1024x768 across at 45 deg", across_scene(1024, 768, 45.0), cell_um / 2}};
-    std::vector<double> intensities = {0.1, 0.3, 0.5, 0.7};
+    // 0.0: no reflection, the chain's own error at the scene (the truth-fed column says how much
+    // of it is the extraction's).
+    std::vector<double> intensities = {0.0, 0.1, 0.3, 0.5, 0.7};
     std::vector<double> gains = {0.8, 0.5};
     std::vector<int> part_index = {0, 1, 2, 3};
     if (opt.quick) {  // CI runs --quick: one scene, one intensity, two parts
@@ -408,14 +410,14 @@ int main(int argc, char** argv) {
       std::printf("\ntransparent parts, scene %s (%.3f mm/px in Z), cells %d um, pitch %.2f mm, %d scan(s) each\n\n",
                   tc.name, zres ? *zres : -1.0, tc.cell_um, tpitch, tscans);
       std::printf("| part | reflection | bead gain | default chain %% | moments, side given %% | transparent %% "
-                  "| side found (simulator's) | us/profile default / transparent |\n"
-                  "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+                  "| true centres %% | side found (simulator's) | us/profile default / transparent |\n"
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
       for (int pi : part_index) {
         const part_case& pc = parts[pi];
         const double truth = sim::part_volume_mm3(pc.part);
         for (double gain : gains)
           for (double ri : intensities) {
-            double e[3] = {0.0, 0.0, 0.0}, us[3] = {0.0, 0.0, 0.0};
+            double e[3] = {0.0, 0.0, 0.0}, us[3] = {0.0, 0.0, 0.0}, truth_fed = 0.0;
             bool okm[3] = {false, false, false};
             reflection_side found = reflection_side::none;
             long after = 0, before = 0;
@@ -430,12 +432,16 @@ int main(int argc, char** argv) {
                                                 m == 1 ? reflection_method::moments : reflection_method::fit);
                 if (!f.ok) { ++failed_runs; continue; }
                 if (m == 0) { after += f.truth_after; before += f.truth_before; }
-                if (m == 2) found = f.side_used;
+                if (m == 2) {
+                  found = f.side_used;
+                  truth_fed += f.truth_v_volume_mm3;
+                }
                 v += f.volume_mm3;
                 t_us += f.profile_us;
                 ++ok;
               }
               okm[m] = ok > 0;
+              if (m == 2 && ok) truth_fed = 100.0 * (truth_fed / ok - truth) / truth;
               e[m] = ok ? 100.0 * (v / ok - truth) / truth : 0.0;
               us[m] = ok ? t_us / ok : 0.0;
             }
@@ -445,8 +451,11 @@ int main(int argc, char** argv) {
               if (okm[m]) std::snprintf(cell[m], sizeof cell[m], "%+.2f", e[m]);
               else std::snprintf(cell[m], sizeof cell[m], "failed");
             }
-            std::printf("| %s | %.1f | %.1f | %s | %s | %s | %s (%s) | %.0f / %.0f |\n", pc.name, ri, gain, cell[0], cell[1],
-                        cell[2], to_string(found), truth_side, us[0], us[2]);
+            char fed[16];
+            if (okm[2]) std::snprintf(fed, sizeof fed, "%+.2f", truth_fed);
+            else std::snprintf(fed, sizeof fed, "failed");
+            std::printf("| %s | %.1f | %.1f | %s | %s | %s | %s | %s (%s) | %.0f / %.0f |\n", pc.name, ri, gain, cell[0],
+                        cell[1], cell[2], fed, to_string(found), truth_side, us[0], us[2]);
             std::fflush(stdout);
             json.begin_row();
             json.add("scene", std::string(tc.name) + ", transparent");
@@ -456,6 +465,7 @@ int main(int argc, char** argv) {
             json.add("default_error_percent", e[0]);
             json.add("moments_side_given_error_percent", e[1]);
             json.add("transparent_error_percent", e[2]);
+            json.add("true_centres_error_percent", truth_fed);
             json.add("side_found", to_string(found));
             json.add("side_truth", truth_side);
             json.add("us_per_profile_default", us[0]);
