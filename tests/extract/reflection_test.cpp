@@ -291,41 +291,35 @@ TEST_CASE("reflection: no ground line, bad arguments") {
   CHECK(validate(rc) == status::ok);
 }
 
-// The same frame through column_stream_extractor, rows pushed one by one: the records it hands
-// over at finish() and the points it emits.
+// The same frame through column_stream_extractor, rows pushed one by one: the points it emits
+// and the records it hands over at finish(). With `from_frame` a stream that keeps no records
+// makes them at finish() from the frame (scan_volume's way); without, a recording stream keeps
+// one per candidate as its rows arrive.
 void stream(const extracted& e, const scene& s, spot_policy policy, std::int32_t margin, std::vector<stripe_point>& points,
-            std::vector<record>& regions) {
-  static column_stream_extractor<std::uint8_t, 400, 8, 64, record> cs;  // 64 rows: margin 8 needs 40
+            std::vector<record>& regions, bool from_frame) {
+  static column_stream_extractor<std::uint8_t, 400, 8, 64, record> recording;  // 64 rows: margin 8 needs 40
+  static column_stream_extractor<std::uint8_t, 400, 8> plain;
   extractor_config cfg;
   cfg.axis = stripe_axis::cols;
   cfg.policy = policy;
   cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;
-  REQUIRE(cs.configure(cfg) == status::ok);
-  REQUIRE(cs.record_margin(margin) == status::ok);
-  REQUIRE(cs.begin(s.width, 8) == status::ok);
-  for (std::int32_t y = 0; y < s.height; ++y) REQUIRE(cs.push_row(e.view.row(y)) == status::ok);
   points.assign(static_cast<std::size_t>(s.width), stripe_point{});
   regions.assign(static_cast<std::size_t>(s.width), record{});
   auto sink = [&](std::int32_t c, const stripe_point& p) { points[static_cast<std::size_t>(c)] = p; };
-  REQUIRE(cs.finish(sink, regions.data(), regions.size()) == status::ok);
-}
-
-// The same through a column stream that keeps no records: finish() with the frame records the
-// chosen regions from it (scan_volume's way).
-void stream_from_frame(const extracted& e, const scene& s, spot_policy policy, std::int32_t margin,
-                       std::vector<stripe_point>& points, std::vector<record>& regions) {
-  static column_stream_extractor<std::uint8_t, 400, 8> cs;
-  extractor_config cfg;
-  cfg.axis = stripe_axis::cols;
-  cfg.policy = policy;
-  cfg.leading_end = s.flip ? line_end::high_x : line_end::low_x;
-  REQUIRE(cs.configure(cfg) == status::ok);
-  REQUIRE(cs.begin(s.width, 8) == status::ok);
-  for (std::int32_t y = 0; y < s.height; ++y) REQUIRE(cs.push_row(e.view.row(y)) == status::ok);
-  points.assign(static_cast<std::size_t>(s.width), stripe_point{});
-  regions.assign(static_cast<std::size_t>(s.width), record{});
-  auto sink = [&](std::int32_t c, const stripe_point& p) { points[static_cast<std::size_t>(c)] = p; };
-  REQUIRE(cs.finish(sink, e.view, regions.data(), regions.size(), margin) == status::ok);
+  auto push = [&](auto& cs) {
+    REQUIRE(cs.begin(s.width, 8) == status::ok);
+    for (std::int32_t y = 0; y < s.height; ++y) REQUIRE(cs.push_row(e.view.row(y)) == status::ok);
+  };
+  if (from_frame) {
+    REQUIRE(plain.configure(cfg) == status::ok);
+    push(plain);
+    REQUIRE(plain.finish(sink, e.view, regions.data(), regions.size(), margin) == status::ok);
+  } else {
+    REQUIRE(recording.configure(cfg) == status::ok);
+    REQUIRE(recording.record_margin(margin) == status::ok);
+    push(recording);
+    REQUIRE(recording.finish(sink, regions.data(), regions.size()) == status::ok);
+  }
 }
 
 TEST_CASE("reflection: the column stream records what frame_extractor records, and both correct alike") {
@@ -343,8 +337,8 @@ TEST_CASE("reflection: the column stream records what frame_extractor records, a
           extracted e = extract(s, policy, margin);
           std::vector<stripe_point> sp, fp;
           std::vector<record> sr, fr;
-          stream(e, s, policy, margin, sp, sr);
-          stream_from_frame(e, s, policy, margin, fp, fr);
+          stream(e, s, policy, margin, sp, sr, false);
+          stream(e, s, policy, margin, fp, fr, true);
           std::size_t valid = 0;
           for (std::size_t u = 0; u < sp.size(); ++u) {
             INFO("column " << u << " margin " << margin);
