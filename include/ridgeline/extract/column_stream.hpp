@@ -253,7 +253,8 @@ class column_stream_extractor {
   /// no_region_record) does it, with none of the memory or time of a record per candidate.
   /// invalid_argument (the frame stays open) for null records, records_count below the
   /// frame's width, a frame of another size than the rows pushed (width, count) or a margin
-  /// outside 0..max_region_margin_px; out_of_order without begin().
+  /// outside 0..max_region_margin_px; out_of_order without begin(); finish()'s own errors with
+  /// every record invalid.
   template <typename Sink, std::size_t MaxSamples>
   status finish(Sink&& sink, image_view<Pixel> frame, region_record<MaxSamples>* out, std::size_t records_count,
                 std::int32_t margin_px) noexcept {
@@ -276,7 +277,11 @@ class column_stream_extractor {
     select_.set_choice_hook(&noting::note, out);
     const status s = finish(sink);
     select_.set_choice_hook(nullptr, nullptr);
-    record_chosen(frame, out, margin_px);
+    if (s == status::ok) {
+      record_chosen(frame, out, margin_px);
+    } else {  // the choice stopped part way: no record rather than some
+      for (std::int32_t c = 0; c < width_; ++c) detail::clear_record_fields(out[c]);
+    }
     return s;
   }
 
@@ -341,8 +346,7 @@ class column_stream_extractor {
     for (std::int32_t c = 0; c < width_; ++c) {
       if (out[c].width_px == 0) continue;
       const std::int32_t first = out[c].first_px, width = out[c].width_px;
-      (void)record_region([&frame, c](std::int32_t y) noexcept { return frame.row_ptr(y)[c]; }, frame.height_px(), first,
-                          width, margin_px, out[c]);
+      (void)detail::record_column_region(frame, c, first, width, margin_px, out[c]);
     }
   }
 

@@ -416,6 +416,15 @@ class stripe_extractor {
 };
 
 namespace detail {
+// The record of region [first_px, first_px + width_px) of column `column` of the whole frame
+// `img` (record_region down the column).
+template <typename Pixel, std::size_t MaxSamples>
+bool record_column_region(const image_view<Pixel>& img, std::int32_t column, std::int32_t first_px, std::int32_t width_px,
+                          std::int32_t margin_px, region_record<MaxSamples>& out) noexcept {
+  return record_region([&img, column](std::int32_t y) noexcept { return img.row_ptr(y)[column]; }, img.height_px(),
+                       first_px, width_px, margin_px, out);
+}
+
 // A choice hook (stripe_extractor::set_choice_hook) that records line `line`'s chosen region
 // from the whole frame `img` into regions[line] (an invalid record where none was chosen):
 // frame_extractor's records, and column_stream_extractor's from a frame it was pushed.
@@ -438,8 +447,7 @@ struct frame_region_recorder {
       (void)record_region([row](std::int32_t x) noexcept { return row[x]; }, im.width_px(), c->first_px, c->width_px,
                           r.margin_px, out);
     } else {
-      (void)record_region([&im, line](std::int32_t y) noexcept { return im.row_ptr(y)[line]; }, im.height_px(),
-                          c->first_px, c->width_px, r.margin_px, out);
+      (void)record_column_region(im, line, c->first_px, c->width_px, r.margin_px, out);
     }
   }
 };

@@ -55,6 +55,10 @@ struct region_record {
   constexpr bool valid() const noexcept { return width_px != 0; }
 };
 
+// clear_record_fields and copy_record below name every field but the pixels: a field added to
+// region_record must be added there too.
+static_assert(sizeof(region_record<0>) == 24, "region_record's fields changed: update clear_record_fields and copy_record");
+
 namespace detail {
 // A record's fields but its pixels, cleared (valid() false): the pixels beyond samples_px are
 // never read, so they are not written (a record is 180 B, its fields 20).
@@ -120,11 +124,10 @@ constexpr bool record_region(const At& at, std::int32_t line_size_px, std::int32
   // The pixels at or below the floor weigh 0 (taken without a branch: near the floor it would be
   // a coin toss). Plain locals, no lambda over them: the sums stay in registers.
   std::int64_t s0 = 0, s1 = 0, s2 = 0;
-  const bool copy = MaxSamples > 0 && keep;
   for (std::int32_t k = 0; k < n; ++k) {
     const std::int32_t v = static_cast<std::int32_t>(at(b + k));
     if constexpr (MaxSamples > 0) {
-      if (copy) out.samples[k] = static_cast<std::uint16_t>(v);
+      if (keep) out.samples[k] = static_cast<std::uint16_t>(v);
     }
     const std::int64_t w = v > floor_dn ? v - floor_dn : 0;
     const std::int64_t wk = w * k;
@@ -132,10 +135,7 @@ constexpr bool record_region(const At& at, std::int32_t line_size_px, std::int32
     s1 += wk;
     s2 += wk * k;
   }
-  if (s0 == 0) {
-    detail::clear_record_fields(out);
-    return false;
-  }
+  if (s0 == 0) return false;  // the fields are still cleared (only pixels were written)
   // Var = s2/s0 - (s1/s0)^2 = (s2 s0 - s1^2) / s0^2; at most 80 pixels (64 + 2 x 8), so
   // s2 < 80^2 * 65535 * 80 < 2^35 and s0 < 2^23: s2 s0 < 2^58.
   out.first_px = static_cast<std::uint16_t>(first_px);
