@@ -2,6 +2,7 @@
 // its model, its fallbacks, the single stripe's width measured on the fly, and both extractors.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -429,6 +430,35 @@ TEST_CASE("two_component: the floor's cut of a lone stripe's moments") {
     CHECK(floor_cut_spread_ratio(static_cast<float>(alpha)) == doctest::Approx(m2 / m0).epsilon(1e-4));
     CHECK(floor_cut_kurtosis(static_cast<float>(alpha)) == doctest::Approx(m4 * m0 / (m2 * m2)).epsilon(1e-3));
   }
+}
+
+TEST_CASE("two_component: the floor-cut tables against exp and erf in double") {
+  // The closed forms of floor_cut_spread_ratio's and floor_cut_kurtosis's docs, in double (the
+  // tables come from a series instead: scripts/gen-floor-cut-tables), at 20000 alphas that are
+  // not the tables' nodes. Below alpha 1 the closed forms lose digits to cancellation, so the
+  // check starts there; the integrals of the test above cover 1.5 .. 5 independently.
+  double worst_ratio = 0.0, worst_kurtosis = 0.0;
+  for (int i = 0; i < 20000; ++i) {
+    const double alpha = 1.0 + 7.0 * (i + 0.37) / 20000.0;
+    const double e = std::exp(-0.5 * alpha * alpha);
+    const double i0 = std::sqrt(2.0 * 3.14159265358979323846) * std::erf(alpha / std::sqrt(2.0));
+    const double m0 = i0 - 2.0 * alpha * e, m2 = m0 - (2.0 / 3.0) * alpha * alpha * alpha * e;
+    const double m4 = 3.0 * i0 - (2.0 * alpha * alpha * alpha + 6.0 * alpha) * e - 0.4 * std::pow(alpha, 5) * e;
+    const float a = static_cast<float>(alpha);
+    worst_ratio = std::max(worst_ratio, std::fabs(floor_cut_spread_ratio(a) - m2 / m0));
+    worst_kurtosis = std::max(worst_kurtosis, std::fabs(floor_cut_kurtosis(a) - m4 * m0 / (m2 * m2)));
+  }
+  MESSAGE("floor-cut tables: worst |error| of the spread ratio " << worst_ratio << ", of the kurtosis "
+                                                                   << worst_kurtosis);
+  CHECK(worst_ratio < 1e-6);
+  CHECK(worst_kurtosis < 2e-6);
+  // The ends and the degenerate window.
+  CHECK(floor_cut_spread_ratio(7.9999f) == doctest::Approx(1.0).epsilon(1e-6));
+  CHECK(floor_cut_spread_ratio(0.1f) == 1.0f);
+  CHECK(floor_cut_spread_ratio(-1.0f) == 1.0f);
+  CHECK(floor_cut_spread_ratio(0.3f) == 0.05f);  // the clamp: 0.2 alpha^2 = 0.018
+  CHECK(floor_cut_kurtosis(0.2f) == doctest::Approx(15.0 / 7.0).epsilon(2e-3));
+  CHECK(floor_cut_kurtosis(std::nanf("")) == 3.0f);
 }
 
 TEST_CASE("two_component: the kurtosis pre-test spares the fits of a separate, wider line") {

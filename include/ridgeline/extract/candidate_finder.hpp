@@ -176,7 +176,7 @@ inline bool region_centre_two(const Pixel* line, std::int32_t size_px, std::int3
   // Wide but symmetric, and as peaked as one line: one wider line, without a fit.
   if (!skewed && cfg.two.one_line_kurtosis_permille > 0) {
     const float own = single_sigma_px(sh);
-    const float expected = floor_cut_kurtosis(floor_cut_alpha(sh, own));
+    const float expected = detail::floor_cut_kurtosis_u(detail::floor_cut_u(sh, own * own));
     if (sh.kurtosis() >= expected - static_cast<float>(cfg.two.one_line_kurtosis_permille) / 1000.0f) {
       if (brightest && measurable) sample.usable = true;
       return true;

@@ -41,6 +41,7 @@
 
 #include "ridgeline/core/fixed_point.hpp"
 #include "ridgeline/extract/config.hpp"
+#include "ridgeline/extract/floor_cut_table.hpp"
 
 namespace ridgeline {
 
@@ -137,8 +138,8 @@ inline bool measure_region_shape(const Pixel* line, std::int32_t size_px, std::i
   for (std::int32_t x = first_px; x <= last_px; ++x) {
     const std::uint32_t v = line[x];
     peak = v > peak ? v : peak;
-    if (v <= floor_dn) continue;
-    const std::int64_t w = static_cast<std::int64_t>(v - floor_dn);
+    // Without a branch: a pixel at or below the floor adds 0 to every sum.
+    const std::int64_t w = v > floor_dn ? static_cast<std::int64_t>(v - floor_dn) : 0;
     const std::int64_t k = x - first_px - mid;
     s0 += w;
     s1 += w * k;
@@ -450,34 +451,58 @@ inline two_fit fit_two_components(const Pixel* line, std::int32_t size_px, std::
   return r;
 }
 
+namespace detail {
+// Below this alpha^2 the cut leaves M0 under 1e-3 (M0 ~ (2/3) alpha^3, alpha 0.1145): a window
+// that ends at its own centre of gravity, where neither function is taken as meaningful.
+inline constexpr float floor_cut_min_u = 0.0131f;
+
+// A table of floor_cut_table.hpp (per_unit entries per unit of u, the first at u = -1 / per_unit)
+// at u in [0, 64), by the cubic through its four nearest entries (Catmull-Rom).
+template <int PerUnit>
+inline float floor_cut_interpolate(const float* table, float u) noexcept {
+  const float x = u * static_cast<float>(PerUnit);
+  const auto k = static_cast<std::int32_t>(x);
+  const float t = x - static_cast<float>(k);
+  const float* p = table + k;  // p[1] is the entry at u = k / PerUnit
+  return p[1] + 0.5f * t * ((p[2] - p[0]) + t * ((2.0f * p[0] - 5.0f * p[1] + 4.0f * p[2] - p[3]) +
+                                                 t * (3.0f * (p[1] - p[2]) + p[3] - p[0])));
+}
+
+// floor_cut_spread_ratio of alpha = sqrt(u): the same function without a square root.
+inline float floor_cut_spread_ratio_u(float u) noexcept {
+  if (!(u < 64.0f) || !(u >= floor_cut_min_u)) return 1.0f;
+  const float r = floor_cut_interpolate<4>(floor_cut_ratio_table, u);
+  return r > 0.05f ? r : 0.05f;
+}
+
+// floor_cut_kurtosis of alpha = sqrt(u).
+inline float floor_cut_kurtosis_u(float u) noexcept {
+  if (!(u < 64.0f) || !(u >= floor_cut_min_u)) return 3.0f;
+  return floor_cut_interpolate<4>(floor_cut_kurtosis_table, u);
+}
+}  // namespace detail
+
 /// The share of a Gaussian's second moment that survives measuring it above a floor at its own
 /// level at +-alpha standard deviations (measure_region_shape's floor on a lone stripe): with
 /// e = exp(-alpha^2 / 2) and M0 = sqrt(2 pi) erf(alpha / sqrt 2) - 2 alpha e,
-///     spread / s^2 = 1 - (2/3) alpha^3 e / M0.
-/// 1 for alpha >= 8 or a degenerate M0; 0.92 at alpha 3, 0.99 at alpha 4.
+///     spread / s^2 = 1 - (2/3) alpha^3 e / M0,
+/// read from a table in alpha^2 (floor_cut_table.hpp, which gives the series it is computed by):
+/// no exp or erf per region, within 1e-6 of the formula. 1 for alpha >= 8 (or NaN) and below
+/// alpha 0.1145 (M0 under 1e-3: a degenerate window); at least 0.05; 0.92 at alpha 3, 0.99 at 4.
 inline float floor_cut_spread_ratio(float alpha) noexcept {
   if (!(alpha < 8.0f)) return 1.0f;
-  const float e = std::exp(-0.5f * alpha * alpha);
-  const float m0 = 2.5066283f * std::erf(0.70710678f * alpha) - 2.0f * alpha * e;
-  if (!(m0 > 1e-3f)) return 1.0f;
-  const float r = 1.0f - (2.0f / 3.0f) * alpha * alpha * alpha * e / m0;
-  return r > 0.05f ? r : 0.05f;
+  return detail::floor_cut_spread_ratio_u(alpha >= 0.0f ? alpha * alpha : 0.0f);
 }
 
 /// The kurtosis a Gaussian keeps measured above a floor at its own level at +-alpha standard
 /// deviations (as floor_cut_spread_ratio): M4 M0 / M2^2 with, e = exp(-alpha^2 / 2) and
 /// I0 = sqrt(2 pi) erf(alpha / sqrt 2), M0 = I0 - 2 alpha e, M2 = M0 - (2/3) alpha^3 e,
-/// M4 = 3 I0 - (2 alpha^3 + 6 alpha) e - (2/5) alpha^5 e. 3 for alpha >= 8.
+/// M4 = 3 I0 - (2 alpha^3 + 6 alpha) e - (2/5) alpha^5 e, read from a table as
+/// floor_cut_spread_ratio (within 2e-6). 3 for alpha >= 8 (or NaN) and below alpha 0.1145;
+/// 15/7 as alpha -> 0.
 inline float floor_cut_kurtosis(float alpha) noexcept {
   if (!(alpha < 8.0f)) return 3.0f;
-  const float e = std::exp(-0.5f * alpha * alpha);
-  const float i0 = 2.5066283f * std::erf(0.70710678f * alpha);
-  const float a2 = alpha * alpha;
-  const float m0 = i0 - 2.0f * alpha * e;
-  const float m2 = m0 - (2.0f / 3.0f) * a2 * alpha * e;
-  const float m4 = 3.0f * i0 - (2.0f * a2 * alpha + 6.0f * alpha) * e - 0.4f * a2 * a2 * alpha * e;
-  if (!(m0 > 1e-3f) || !(m2 > 1e-6f)) return 3.0f;
-  return m4 * m0 / (m2 * m2);
+  return detail::floor_cut_kurtosis_u(alpha >= 0.0f ? alpha * alpha : 0.0f);
 }
 
 /// Where the floor of a window (`shape`) cuts a lone stripe of spread s_px centred at the
@@ -491,35 +516,47 @@ inline float floor_cut_px(const region_shape& shape) noexcept {
   const float cut = shape.mean_offset_px < far_end ? shape.mean_offset_px : far_end;
   return cut > 0.0f ? cut : 0.0f;
 }
-inline float floor_level_alpha(const region_shape& shape) noexcept {
-  if (!(shape.floor_dn > shape.low_end_dn && shape.peak_dn > shape.floor_dn)) return 8.0f;
-  return std::sqrt(2.0f * std::log(static_cast<float>(shape.peak_dn - shape.low_end_dn) /
-                                   static_cast<float>(shape.floor_dn - shape.low_end_dn)));
+// The level's bound squared, 2 ln((peak - low) / (T - low)); 64 (alpha 8) without one.
+inline float floor_level_u(const region_shape& shape) noexcept {
+  if (!(shape.floor_dn > shape.low_end_dn && shape.peak_dn > shape.floor_dn)) return 64.0f;
+  return 2.0f * std::log(static_cast<float>(shape.peak_dn - shape.low_end_dn) /
+                         static_cast<float>(shape.floor_dn - shape.low_end_dn));
+}
+// floor_cut_alpha squared, for a stripe of variance s2_px2.
+inline float floor_cut_u(const region_shape& shape, float s2_px2) noexcept {
+  const float cut = floor_cut_px(shape);
+  const float u = cut * cut / s2_px2;
+  const float level = floor_level_u(shape);
+  return level < u ? level : u;
 }
 }  // namespace detail
 
 inline float floor_cut_alpha(const region_shape& shape, float s_px) noexcept {
-  const float alpha = detail::floor_cut_px(shape) / s_px;
-  const float level = detail::floor_level_alpha(shape);
-  return level < alpha ? level : alpha;
+  return std::sqrt(detail::floor_cut_u(shape, s_px * s_px));
 }
 
 /// The spread (px^2) a lone stripe of spread s_px would show in a window like `shape`'s:
 /// s^2 floor_cut_spread_ratio(floor_cut_alpha). The flag's and the fit's start's reference.
 inline float single_spread_px2(const region_shape& shape, float s_px) noexcept {
-  return s_px * s_px * floor_cut_spread_ratio(floor_cut_alpha(shape, s_px));
+  const float s2 = s_px * s_px;
+  return s2 * detail::floor_cut_spread_ratio_u(detail::floor_cut_u(shape, s2));
 }
 
 /// The spread s (px) of the lone stripe whose window `shape` is: the spread with the floor's
 /// cut undone, s^2 = spread / floor_cut_spread_ratio(alpha(s)), by four fixed-point steps (the
-/// ratio changes slowly with s). 0 for a shape without spread.
+/// ratio changes slowly with s; a step that leaves s^2 as it was ends them, since every later one
+/// would too: when the floor's level is the nearer bound, or the cut is past 8 s). 0 for a shape
+/// without spread.
 inline float single_sigma_px(const region_shape& shape) noexcept {
   if (!(shape.spread_px2 > 0.0f)) return 0.0f;
-  const float cut = detail::floor_cut_px(shape), level = detail::floor_level_alpha(shape);
+  const float cut = detail::floor_cut_px(shape), level = detail::floor_level_u(shape);
+  const float cut2 = cut * cut;
   float s2 = shape.spread_px2;
   for (int k = 0; k < 4; ++k) {
-    const float a = cut / std::sqrt(s2);
-    s2 = shape.spread_px2 / floor_cut_spread_ratio(level < a ? level : a);
+    const float u = cut2 / s2;
+    const float next = shape.spread_px2 / detail::floor_cut_spread_ratio_u(level < u ? level : u);
+    if (next == s2) break;
+    s2 = next;
   }
   return std::sqrt(s2);
 }
