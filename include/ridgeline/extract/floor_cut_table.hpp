@@ -6,11 +6,14 @@
 namespace ridgeline {
 namespace detail {
 
-// Entry k of a table of n entries per unit of u = alpha^2 is at u = (k - 1) / n: one entry below
-// u = 0, so that a cubic through four entries covers [0, 64].
+/// Entry k of each table is at u = alpha^2 = (k - 1) / floor_cut_table_per_u: one entry below
+/// u = 0 (the same series at u < 0) and two past 64, so that a cubic through the four nearest
+/// entries covers [0, 64).
+inline constexpr int floor_cut_table_per_u = 4;
+inline constexpr int floor_cut_table_size = 64 * floor_cut_table_per_u + 3;
 
-/// spread / s^2 = M2 / M0 at u = (k - 1) / 4 (floor_cut_spread_ratio before its clamp).
-inline constexpr float floor_cut_ratio_table[259] = {
+/// spread / s^2 = M2 / M0 (floor_cut_spread_ratio before its clamp).
+inline constexpr float floor_cut_ratio_table[floor_cut_table_size] = {
     -0.0507101982f, 0.0f, 0.0492818689f, 0.0971131039f, 0.143474507f, 0.188350165f,
     0.231727611f, 0.273597947f, 0.313955946f, 0.352800115f, 0.390132733f, 0.425959845f,
     0.460291231f, 0.493140335f, 0.524524161f, 0.554463147f, 0.582980995f, 0.610104488f,
@@ -57,8 +60,8 @@ inline constexpr float floor_cut_ratio_table[259] = {
     1.0f,
 };
 
-/// M4 M0 / M2^2 at u = (k - 1) / 4 (floor_cut_kurtosis).
-inline constexpr float floor_cut_kurtosis_table[259] = {
+/// M4 M0 / M2^2 (floor_cut_kurtosis).
+inline constexpr float floor_cut_kurtosis_table[floor_cut_table_size] = {
     2.12945119f, 2.14285714f, 2.15666051f, 2.17085576f, 2.1854356f, 2.20039092f,
     2.2157108f, 2.23138237f, 2.2473909f, 2.26371969f, 2.28035016f, 2.29726186f,
     2.3144325f, 2.33183804f, 2.34945279f, 2.3672495f, 2.38519952f, 2.40327291f,

@@ -138,8 +138,8 @@ inline bool measure_region_shape(const Pixel* line, std::int32_t size_px, std::i
   for (std::int32_t x = first_px; x <= last_px; ++x) {
     const std::uint32_t v = line[x];
     peak = v > peak ? v : peak;
-    // Without a branch: a pixel at or below the floor adds 0 to every sum.
-    const std::int64_t w = v > floor_dn ? static_cast<std::int64_t>(v - floor_dn) : 0;
+    if (v <= floor_dn) continue;
+    const std::int64_t w = static_cast<std::int64_t>(v - floor_dn);
     const std::int64_t k = x - first_px - mid;
     s0 += w;
     s1 += w * k;
@@ -456,14 +456,13 @@ namespace detail {
 // that ends at its own centre of gravity, where neither function is taken as meaningful.
 inline constexpr float floor_cut_min_u = 0.0131f;
 
-// A table of floor_cut_table.hpp (per_unit entries per unit of u, the first at u = -1 / per_unit)
-// at u in [0, 64), by the cubic through its four nearest entries (Catmull-Rom).
-template <int PerUnit>
-inline float floor_cut_interpolate(const float* table, float u) noexcept {
-  const float x = u * static_cast<float>(PerUnit);
-  const auto k = static_cast<std::int32_t>(x);
+// A table of floor_cut_table.hpp at u in [0, 64), by the cubic through its four nearest entries
+// (Catmull-Rom).
+inline float floor_cut_interpolate(const float (&table)[floor_cut_table_size], float u) noexcept {
+  const float x = u * static_cast<float>(floor_cut_table_per_u);
+  const auto k = static_cast<std::int32_t>(x);  // at most 64 per_u - 1: p[3] is the last entry
   const float t = x - static_cast<float>(k);
-  const float* p = table + k;  // p[1] is the entry at u = k / PerUnit
+  const float* p = table + k;  // p[1] is the entry at u = k / per_u
   return p[1] + 0.5f * t * ((p[2] - p[0]) + t * ((2.0f * p[0] - 5.0f * p[1] + 4.0f * p[2] - p[3]) +
                                                  t * (3.0f * (p[1] - p[2]) + p[3] - p[0])));
 }
@@ -471,14 +470,14 @@ inline float floor_cut_interpolate(const float* table, float u) noexcept {
 // floor_cut_spread_ratio of alpha = sqrt(u): the same function without a square root.
 inline float floor_cut_spread_ratio_u(float u) noexcept {
   if (!(u < 64.0f) || !(u >= floor_cut_min_u)) return 1.0f;
-  const float r = floor_cut_interpolate<4>(floor_cut_ratio_table, u);
+  const float r = floor_cut_interpolate(floor_cut_ratio_table, u);
   return r > 0.05f ? r : 0.05f;
 }
 
 // floor_cut_kurtosis of alpha = sqrt(u).
 inline float floor_cut_kurtosis_u(float u) noexcept {
   if (!(u < 64.0f) || !(u >= floor_cut_min_u)) return 3.0f;
-  return floor_cut_interpolate<4>(floor_cut_kurtosis_table, u);
+  return floor_cut_interpolate(floor_cut_kurtosis_table, u);
 }
 }  // namespace detail
 
@@ -510,7 +509,8 @@ inline float floor_cut_kurtosis(float alpha) noexcept {
 /// end pixel) and the level of the floor above the dimmer end, taken as the background (a
 /// neighbour's tail can lift one end): alpha = min(cut / s, sqrt(2 ln((peak - low) / (T - low)))).
 namespace detail {
-// The two bounds of floor_cut_alpha: the distance to the nearer end (px) and the level (in s).
+// The two bounds of floor_cut_alpha: the distance to the nearer end (px), and the level's
+// (squared, as floor_cut_u takes it).
 inline float floor_cut_px(const region_shape& shape) noexcept {
   const float far_end = static_cast<float>(shape.size_px - 1) - shape.mean_offset_px;
   const float cut = shape.mean_offset_px < far_end ? shape.mean_offset_px : far_end;
