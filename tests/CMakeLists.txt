@@ -16,9 +16,11 @@ if(NOT TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   message(STATUS "ridgeline: no Eigen3, so the calib tests are left out: ${RIDGELINE_CALIB_TEST_SOURCES}")
 endif()
 
-# The same unit tests in three builds, each as unity translation units of up to 8 test files
-# (doctest and the headers are parsed once per batch instead of once per file; each test file
-# keeps its names in a namespace of its own so that the batches build).
+# The same unit tests in three builds, each as unity translation units of up to 19 test files
+# (two for today's 37: doctest and the headers are parsed, and their templates instantiated, once
+# per batch instead of once per file; each test file keeps its names in a namespace of its own
+# so that the batches build). All 37 in one: 78 s of CPU at -O3 and 114 s under the sanitizers,
+# against 110 s and 177 s in batches of 8.
 # 1. As they are.
 ridgeline_add_doctest_executable(ridgeline_tests
   SOURCES ${RIDGELINE_TEST_SOURCES}
@@ -48,16 +50,18 @@ ridgeline_add_doctest_executable(ridgeline_tests_asan
 set_tests_properties(ridgeline_tests_asan PROPERTIES
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1")
 foreach(t ridgeline_tests ridgeline_tests_noexcept ridgeline_tests_asan)
-  set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 19)
 endforeach()
 # doctest_main.cpp stays out of the unity files (it holds doctest's implementation).
 set_source_files_properties(${RIDGELINE_TESTS_DIR}/doctest_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # The calibration tests: with EIGEN_NO_MALLOC in every translation unit (one definition for the
 # whole program), so any heap use by Eigen aborts the test. Built as unity translation units
-# of up to 6 test files: Eigen and the calibration templates then cost their compile time once instead
-# of once per test file (about 15 s each at -O2). Two builds, which cost most of the suite's
-# build time (a unity file of them takes 1.5..3.5 minutes at -O3):
+# of up to 19 test files (two for today's 37): Eigen and the calibration templates then cost
+# their compile time once instead of once per test file (about 15 s each at -O2). Measured on
+# the 37 files: 241 s of CPU at -O3 in batches of 6, 187 s in two, 164 s in one (which needs
+# 4.2 GB and leaves one core idle); under the sanitizers 326 s in batches of 6, 196 s in one.
+# Two builds, which cost most of the suite's build time:
 # 1. optimised, as firmware builds it (without exceptions and RTTI);
 # 2. under the sanitizers, with exceptions as the host tools build it.
 if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
@@ -99,7 +103,7 @@ if(TARGET ridgeline::calib AND RIDGELINE_CALIB_TEST_SOURCES)
   foreach(t ridgeline_calib_tests ridgeline_calib_tests_asan)
     target_link_libraries(${t} PRIVATE ridgeline::calib)
     target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
-    set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+    set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 19)
   endforeach()
   set_tests_properties(ridgeline_calib_tests PROPERTIES COST 35)
 
@@ -131,7 +135,8 @@ endif()
 # Every public header compiles alone (C++17 and C++20); a broken header fails the build. Here
 # the Eigen-based ones (1..10 s each, most of the checks' time) are checked alone in C++17 and
 # together in C++20: the Cortex-M4F build of scripts/cross-check checks each of them alone in
-# both standards, with -ffreestanding.
+# both standards, with -ffreestanding; scripts/test, which runs it after the host suite, checks
+# them together in both standards here (-DRIDGELINE_HEADER_CHECK_GROUP_EIGEN="17;20").
 if(NOT DEFINED RIDGELINE_HEADER_CHECK_GROUP_EIGEN)
   set(RIDGELINE_HEADER_CHECK_GROUP_EIGEN 20)
 endif()

@@ -20,6 +20,10 @@ using ridgeline::steger_scratch;
 using ridgeline::stripe_axis;
 using ridgeline::stripe_point;
 
+// The file's names in a namespace of their own: the unity builds put several test files in one
+// translation unit (tests/CMakeLists.txt).
+namespace steger_test {
+
 namespace {
 
 const double pi = std::acos(-1.0);
@@ -356,3 +360,5 @@ TEST_CASE("steger: 16-bit frames (12-bit and 16-bit data)") {
     MESSAGE("steger ", bits, "-bit data: max |error| ", max_err, " px");
   }
 }
+
+}  // namespace steger_test

@@ -17,6 +17,10 @@
 
 using namespace ridgeline;
 
+// The file's names in a namespace of their own: the unity builds put several test files in one
+// translation unit (tests/CMakeLists.txt).
+namespace two_component_test {
+
 namespace {
 
 constexpr int line_px = 96;
@@ -530,3 +534,5 @@ TEST_CASE("two_component: configuration ranges") {
   c.centre = centre_estimator::cog;
   CHECK(cs.configure(c) == status::ok);
 }
+
+}  // namespace two_component_test

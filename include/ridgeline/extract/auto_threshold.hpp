@@ -263,6 +263,16 @@ class noise_meter {
     ++steps_[bin(abs_step_dn, shift_, noise_step_bins)];
     ++samples_;
   }
+  /// add_step(|hi[k] - lo[k]|) for k = 0, step, 2 step, ... below count (step >= 1): a row of
+  /// columns' samples. The count and the shift are kept in registers (the histogram's stores
+  /// could otherwise alias them: a store of the count per sample).
+  template <typename Pixel>
+  void add_steps(const Pixel* hi, const Pixel* lo, std::int32_t count, std::int32_t step) noexcept {
+    const int shift = shift_;
+    std::uint32_t n = 0;
+    for (std::int32_t k = 0; k < count; k += step, ++n) ++steps_[bin(abs_step(hi[k], lo[k]), shift, noise_step_bins)];
+    samples_ += n;
+  }
   /// The largest sampled step of one line (call once per sampled line that had a sample), DN.
   constexpr void add_line_peak(std::uint32_t max_step_dn) noexcept {
     ++peaks_[bin(max_step_dn, peak_shift_, noise_peak_bins)];
@@ -277,7 +287,7 @@ class noise_meter {
   void add_line(const Pixel* line, std::int32_t size_px, std::int32_t line_index, std::int32_t w,
                 std::int32_t step) noexcept {
     if (line_index % step != 0 || size_px <= w) return;
-    for (std::int32_t j = 0; j + w < size_px; j += step) add_step(abs_step(line[j + w], line[j]));
+    add_steps(line + w, line, size_px - w, step);
     add_line_peak(detail::largest_step(line, size_px, w));
   }
 
@@ -360,7 +370,7 @@ void measure_columns(image_view<Pixel> img, std::int32_t w, std::int32_t n, nois
         prefetch_bytes(img.row_ptr(j + w + measure_ahead_rows) + c0, static_cast<std::size_t>(m) * sizeof(Pixel));
       track_steps(path, top, hi, lo, m);
       if (j % n == 0)
-        for (std::int32_t k = 0; k < m; k += n) meter.add_step(noise_meter::abs_step(hi[k], lo[k]));
+        meter.add_steps(hi, lo, m, n);
     }
     for (std::int32_t k = 0; k < m; k += n) meter.add_line_peak(top[k]);
   }

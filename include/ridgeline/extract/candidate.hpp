@@ -30,6 +30,22 @@ struct candidate {
   std::uint16_t second_amplitude_dn = 0;
 };
 
+namespace detail {
+/// `to = c`, field by field. A candidate made in registers and copied whole is spilled to the
+/// stack piece by piece and read back by one 16-byte load, which waits for the pieces' stores
+/// (a store-forwarding stall, ~15 cycles: a third of the column stream's centre_region). The
+/// same holds for stripe_point (screening.hpp).
+inline void store_candidate(const candidate& c, candidate& to) noexcept {
+  to.x = c.x;
+  to.first_px = c.first_px;
+  to.width_px = c.width_px;
+  to.peak_dn = c.peak_dn;
+  to.second_x = c.second_x;
+  to.amplitude_dn = c.amplitude_dn;
+  to.second_amplitude_dn = c.second_amplitude_dn;
+}
+}  // namespace detail
+
 }  // namespace ridgeline
 
 #endif  // RIDGELINE_EXTRACT_CANDIDATE_HPP

@@ -482,7 +482,7 @@ class column_stream_extractor {
     if ((r - w) % n != 0) return;
     const Pixel* hi = ring_row(r);
     const Pixel* lo = ring_row(r - w);
-    for (std::int32_t c = 0; c < width_; c += n) meter_.add_step(noise_meter::abs_step(hi[c], lo[c]));
+    meter_.add_steps(hi, lo, width_, n);
   }
 
   // The events of one word of columns c0 + k (bit k of the masks, 32 or 64 bits): the rises,
@@ -725,7 +725,7 @@ class column_stream_extractor {
     // written whole when its rows have arrived (record_region), always before finish() reads it.
     const std::size_t had = count_[c];
     if (had < MaxCandidates && (had == 0 || !(cand.x < cands_[c][had - 1].x))) {
-      cands_[c][had] = cand;
+      detail::store_candidate(cand, cands_[c][had]);
       count_[c] = static_cast<std::uint8_t>(had + 1);
       if constexpr (records) queue_record(c, b, d);
       return;
