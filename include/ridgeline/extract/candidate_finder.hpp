@@ -52,7 +52,7 @@ inline void insert_candidate(vector_ref<candidate>& out, const candidate& c,
     for (std::size_t i = weakest; i + 1 < out.size(); ++i) out[i] = out[i + 1];
     out.pop_back();
   }
-  out.unchecked_push_back(c);
+  store_candidate(c, out.unchecked_push_back(candidate{}));  // not `= c`: store_candidate's comment
   // Regions arrive in x order except after a replacement: restore order by one insertion step.
   for (std::size_t i = out.size() - 1; i > 0 && out[i].x < out[i - 1].x; --i) {
     const candidate t = out[i];
