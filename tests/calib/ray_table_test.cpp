@@ -11,6 +11,7 @@
 #include "ridgeline/calib/mapping.hpp"
 #include "ridgeline/calib/profile_mapping.hpp"
 #include "ridgeline/calib/ray_table.hpp"
+#include "ridgeline/detail/event_scan.hpp"
 #include "ridgeline/sim/random_sensor.hpp"
 #include "ridgeline/sim/rng.hpp"
 
@@ -117,7 +118,179 @@ void compare(const sensor_calibration& cal, stripe_axis axis, const ray_table& t
   }
 }
 
+// map_profile_ray_um's definition point by point: each line's point through evaluate(), with
+// the counts and the Y range as its documentation states them.
+struct reference_profile {
+  std::vector<profile_point_um> points;
+  ray_mapping_stats stats;
+};
+reference_profile map_by_evaluate(const ray_table& t, const std::vector<stripe_point>& pts, bool y_range) {
+  reference_profile r;
+  r.stats.lines = static_cast<std::uint32_t>(pts.size());
+  std::int64_t y_lo = INT64_MAX, y_hi = INT64_MIN;
+  for (std::size_t line = 0; line < pts.size(); ++line) {
+    const stripe_point& p = pts[line];
+    if (p.source == point_source::none) { ++r.stats.no_point; continue; }
+    if (p.source != point_source::measured) { ++r.stats.gap_filled; continue; }
+    std::int32_t x = 0, z = 0;
+    const status s = t.evaluate(static_cast<std::int32_t>(line), p.x.q8, x, z);
+    if (s == status::not_found) { ++r.stats.map_failed; continue; }
+    if (s != status::ok) { ++r.stats.outside_image; continue; }
+    r.points.push_back(profile_point_um{x, z});
+    const std::int64_t y = t.y_linear_q20(x, z);
+    y_lo = y < y_lo ? y : y_lo;
+    y_hi = y > y_hi ? y : y_hi;
+  }
+  r.stats.mapped = static_cast<std::uint32_t>(r.points.size());
+  if (y_range && t.y_known && !r.points.empty()) {
+    r.stats.y_min_um = t.y0_um + ray_table::round_shift(y_lo, ray_table::y_frac_bits);
+    r.stats.y_max_um = t.y0_um + ray_table::round_shift(y_hi, ray_table::y_frac_bits);
+  }
+  return r;
+}
+
+// The scan path of detail/event_scan.hpp, put back when the test ends.
+struct scan_path_guard {
+  ridgeline::detail::scan_path saved = ridgeline::detail::active_scan_path();
+  ~scan_path_guard() { (void)ridgeline::detail::set_scan_path(saved); }
+};
+
 }  // namespace
+
+// The vector mapping (detail::map_ray_avx2, four lines at a time where the CPU has AVX2) and
+// the scalar loop, each forced through set_scan_path, against evaluate() point by point: every
+// point, count and Y range the same, on random sensors with profiles that mix the usual points
+// with everything that leaves the four-at-a-time case (no point, gap-filled points, positions
+// on a node, at and beyond the image's ends, invalid nodes around the point), line counts that
+// are not a multiple of four, and both the full and a coarser pitch.
+TEST_CASE("ray table: the vector and the scalar mapping give evaluate()'s points, counts and Y range") {
+  using ridgeline::detail::scan_path;
+  scan_path_guard guard;
+  static sim::random_sensor s;
+  long usual_groups = 0, paths_run = 0;
+  for (std::uint64_t seed = 11; seed <= 16; ++seed) {
+    REQUIRE(sim::draw_random_sensor(seed, s) == status::ok);
+    sim::rng g(seed * 31);
+    const std::int32_t w = g.uniform_int(40, 130), h = g.uniform_int(30, 90);
+    const sensor_calibration cal = window(s.truth, g.uniform_int(0, s.truth.image_width_px - w),
+                                          g.uniform_int(0, s.truth.image_height_px - h), w, h);
+    const stripe_axis axis = seed % 2 ? stripe_axis::cols : stripe_axis::rows;
+    const std::int32_t shift = seed == 16 ? 1 : 0;
+    std::vector<std::int32_t> storage(ray_table::values_for(axis, w, h, shift));
+    ray_table t;
+    REQUIRE(build_ray_table(cal, axis, shift, storage.data(), storage.size(), t) == status::ok);
+    const std::int32_t lines = t.lines(), len = t.length_px();
+    // A few invalid nodes at random (pixels that do not map).
+    for (int k = 0; k < 6; ++k) {
+      const std::int32_t line = g.uniform_int(0, lines - 1), node = g.uniform_int(0, t.nodes_per_line - 1);
+      std::int32_t* n = storage.data() + 2 * (static_cast<std::ptrdiff_t>(line) * t.nodes_per_line + node);
+      n[0] = n[1] = ray_table::invalid_node;
+    }
+    for (int pass = 0; pass < 6; ++pass) {
+      const std::size_t count = static_cast<std::size_t>(lines - g.uniform_int(0, 3));
+      std::vector<stripe_point> pts(count);
+      for (std::size_t line = 0; line < count; ++line) {
+        stripe_point& p = pts[line];
+        const std::int32_t kind = g.uniform_int(0, 39);  // 6 in 40 away from the usual case
+        p.source = kind == 0 ? point_source::none : kind == 1 ? point_source::interpolated : point_source::measured;
+        const std::int32_t r = g.uniform_int(0, (len - 1) * 256);
+        p.x = subpixel::from_q8(kind == 2   ? (r >> 8) << 8            // on a node
+                                : kind == 3 ? (len - 1) * 256         // the last pixel
+                                : kind == 4 ? (len - 1) * 256 + 1     // past it
+                                : kind == 5 ? -1 - g.uniform_int(0, 300)  // before the first
+                                            : r);
+      }
+      for (std::size_t line = 0; line + 4 <= count; line += 4) {
+        bool usual = true;
+        for (std::size_t k = line; k < line + 4; ++k)
+          usual = usual && pts[k].source == point_source::measured && pts[k].x.q8 % 256 != 0 && pts[k].x.q8 > 0 &&
+                  pts[k].x.q8 < (len - 1) * 256;
+        usual_groups += usual;
+      }
+      for (const bool y_range : {true, false}) {
+        const reference_profile ref = map_by_evaluate(t, pts, y_range);
+        for (const scan_path path : {scan_path::scalar, scan_path::avx2, scan_path::avx512}) {
+          if (!ridgeline::detail::set_scan_path(path)) continue;
+          ++paths_run;
+          std::vector<profile_point_um> out(count + 3);
+          std::size_t n = 0;
+          ray_mapping_stats st;
+          REQUIRE(map_profile_ray_um(t, pts.data(), count, out.data(), count, n, st, y_range) == status::ok);
+          INFO("seed " << seed << ", pass " << pass << ", path " << ridgeline::detail::scan_path_name(path)
+                       << ", y range " << y_range);
+          REQUIRE(n == ref.points.size());
+          long differing = 0;
+          for (std::size_t i = 0; i < n; ++i)
+            differing += out[i].x_um != ref.points[i].x_um || out[i].z_um != ref.points[i].z_um;
+          CHECK(differing == 0);
+          CHECK(st.lines == ref.stats.lines);
+          CHECK(st.mapped == ref.stats.mapped);
+          CHECK(st.no_point == ref.stats.no_point);
+          CHECK(st.gap_filled == ref.stats.gap_filled);
+          CHECK(st.map_failed == ref.stats.map_failed);
+          CHECK(st.outside_image == ref.stats.outside_image);
+          CHECK(st.y_min_um == ref.stats.y_min_um);
+          CHECK(st.y_max_um == ref.stats.y_max_um);
+        }
+      }
+    }
+  }
+  MESSAGE("groups of four in the usual case: " << usual_groups << "; profiles mapped by a forced path: " << paths_run
+                                                << " (AVX2 here: "
+                                                << ridgeline::detail::scan_path_available(scan_path::avx2) << ")");
+  CHECK(usual_groups > 100);  // the four-at-a-time case is exercised, not only the fallbacks
+  CHECK(paths_run >= 6 * 6 * 2);
+}
+
+// Values exactly half-way between two micrometres round away from zero on every path: a
+// hand-made table whose four nodes around each point are equal (the cubic then gives that value
+// at any position, since its weights sum to 1) and hold an odd number of 1/512 um, positive and
+// negative (the sums such rounding meets are too rare to come up at random).
+TEST_CASE("ray table: halves of a micrometre round away from zero on the vector and the scalar path") {
+  using ridgeline::detail::scan_path;
+  scan_path_guard guard;
+  constexpr std::int32_t lines = 16, length = 8;
+  const std::int32_t per_line = ray_table::nodes_per_line_for(length, 0);
+  std::vector<std::int32_t> nodes(static_cast<std::size_t>(2 * lines * per_line));
+  ray_table t;
+  t.axis = stripe_axis::cols;
+  t.width_px = lines;
+  t.height_px = length;
+  t.pitch_shift = 0;
+  t.nodes_per_line = per_line;
+  t.nodes = nodes.data();
+  std::vector<stripe_point> pts(static_cast<std::size_t>(lines));
+  std::vector<std::int32_t> want_x(pts.size()), want_z(pts.size());
+  for (std::int32_t line = 0; line < lines; ++line) {
+    // X = (2 line - 15) / 2 um - 3 um (odd halves from -10.5 to 4.5 um); Z its negative minus 40 um.
+    const std::int32_t x_q8 = (2 * line - 15) * 128 - 3 * 256, z_q8 = -x_q8 - 40 * 256;
+    for (std::int32_t k = 0; k < per_line; ++k) {
+      nodes[static_cast<std::size_t>(2 * (line * per_line + k))] = x_q8;
+      nodes[static_cast<std::size_t>(2 * (line * per_line + k) + 1)] = z_q8;
+    }
+    const auto away = [](std::int32_t v_q8) { return v_q8 >= 0 ? (v_q8 + 128) / 256 : -((-v_q8 + 128) / 256); };
+    want_x[static_cast<std::size_t>(line)] = away(x_q8);
+    want_z[static_cast<std::size_t>(line)] = away(z_q8);
+    pts[static_cast<std::size_t>(line)].source = point_source::measured;
+    pts[static_cast<std::size_t>(line)].x = subpixel::from_q8(256 * (1 + line % 5) + 1 + 13 * line);
+  }
+  long paths_run = 0;
+  for (const scan_path path : {scan_path::scalar, scan_path::avx2, scan_path::avx512}) {
+    if (!ridgeline::detail::set_scan_path(path)) continue;
+    ++paths_run;
+    std::vector<profile_point_um> out(pts.size());
+    std::size_t n = 0;
+    ray_mapping_stats st;
+    REQUIRE(map_profile_ray_um(t, pts.data(), pts.size(), out.data(), out.size(), n, st, false) == status::ok);
+    REQUIRE(n == pts.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      INFO("path " << ridgeline::detail::scan_path_name(path) << ", line " << i);
+      CHECK(out[i].x_um == want_x[i]);
+      CHECK(out[i].z_um == want_z[i]);
+    }
+  }
+  CHECK(paths_run >= 1);
+}
 
 // The measuring range of a random sensor: world points within its stand-off of the platform
 // (|Z| <= stand-off); beyond that the rays meet the laser plane near its horizon, metres away,

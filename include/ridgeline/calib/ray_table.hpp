@@ -17,9 +17,11 @@
 // Memory: 8 bytes per node, nodes_per_line x lines, nodes_per_line = ((length - 1) >> shift) + 4
 // (the line's nodes plus one before its start and two past its end, so that the cubic has its
 // four nodes up to the image border). Pitch 1 px along columns: 640 x 480: 2.47 MB; 1280 x 256:
-// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain): about 7 ns a point (8.7 us for 1280 points; 10.4
-// before evaluate() was forced inline, 13.2 before the weights at 1 px came from a table), 11x
-// less than the double path.
+// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain, 1280 points, the head's: no world-Y
+// range): 1.7 ns a point on x86-64 with AVX2 (four points at a time, detail::map_ray_avx2:
+// 7.0 -> 2.2 us), 5.5 ns a point in the scalar loop (8.7 us before the Y range could be left
+// out, 10.4 before evaluate() was forced inline, 13.2 before the weights at 1 px came from a
+// table); the double path takes about 78 ns.
 //
 // Compared with calib/fixed_lut.hpp (a coarse 2-D grid with bilinear blends, 39.5 KB at 8 px
 // cells and up to 39 um off in the measuring range): the ray table is for heads with memory,
@@ -39,6 +41,7 @@
 #include "ridgeline/calib/profile_point.hpp"
 #include "ridgeline/config.hpp"
 #include "ridgeline/core/status.hpp"
+#include "ridgeline/detail/event_scan.hpp"  // the scan path (AVX2 where the CPU has it) and its target
 #include "ridgeline/extract/axis.hpp"
 #include "ridgeline/extract/stripe_point.hpp"
 
@@ -84,6 +87,27 @@ constexpr cubic_weight_table make_cubic_weights_1px() noexcept {
 /// cubic_weights_at(t, 8), t = 0 .. 255: the weights at the pitch of 1 px (the head's), 3 KB of
 /// constants instead of 4 multiplications and 3 divisions per point.
 inline constexpr cubic_weight_table cubic_weights_1px = make_cubic_weights_1px();
+
+/// The four weights (w-1, w0, w1, w2) of cubic_weights_1px, w1 = 2^24 minus the others as
+/// ray_table::evaluate takes it: one 16-byte load per point for the vector mapping.
+struct alignas(16) cubic_weights4 {
+  std::int32_t w[4] = {0, 0, 0, 0};
+};
+struct cubic_weight4_table {
+  cubic_weights4 w[256];
+};
+constexpr cubic_weight4_table make_cubic_weights4_1px() noexcept {
+  cubic_weight4_table table{};
+  for (std::int32_t t = 0; t < 256; ++t) {
+    const cubic_weights c = cubic_weights_1px.w[t];
+    table.w[t].w[0] = c.wm;
+    table.w[t].w[1] = c.w0;
+    table.w[t].w[2] = (std::int32_t{1} << 24) - c.wm - c.w0 - c.w2;
+    table.w[t].w[3] = c.w2;
+  }
+  return table;
+}
+inline constexpr cubic_weight4_table cubic_weights4_1px = make_cubic_weights4_1px();
 }  // namespace detail
 
 /// A view of a ray table in caller storage. Line l (0 <= l < lines(): columns for axis cols,
@@ -200,6 +224,113 @@ struct ray_mapping_stats {
   std::int64_t y_spread_um() const noexcept { return mapped ? y_max_um - y_min_um : 0; }
 };
 
+namespace detail {
+/// map_profile_ray_um's running outputs (locals of the loop: the stores into `out` could alias
+/// a member of the caller's stats, and the compiler stored the counts at every point).
+struct ray_map_counts {
+  std::size_t count = 0;
+  std::uint32_t no_point = 0, gap_filled = 0, map_failed = 0, outside_image = 0;
+  std::int64_t y_lo = std::numeric_limits<std::int64_t>::max(), y_hi = std::numeric_limits<std::int64_t>::min();
+};
+/// The world-Y range of a mapped point (t.y_known).
+RIDGELINE_ALWAYS_INLINE void ray_y_range(const ray_table& t, const profile_point_um& q, ray_map_counts& c) noexcept {
+  const std::int64_t y = t.y_linear_q20(q.x_um, q.z_um);
+  c.y_lo = y < c.y_lo ? y : c.y_lo;
+  c.y_hi = y > c.y_hi ? y : c.y_hi;
+}
+/// One line's point through evaluate() into out[c.count], or counted where it has none.
+RIDGELINE_ALWAYS_INLINE void map_ray_point(const ray_table& t, std::size_t line, const stripe_point& p,
+                                           profile_point_um* out, ray_map_counts& c) noexcept {
+  if (p.source != point_source::measured) {
+    if (p.source == point_source::none) ++c.no_point;
+    else ++c.gap_filled;
+    return;
+  }
+  std::int32_t x_um = 0, z_um = 0;
+  const status s = t.evaluate(static_cast<std::int32_t>(line), p.x.q8, x_um, z_um);
+  if (s != status::ok) {
+    if (s == status::not_found) ++c.map_failed;
+    else ++c.outside_image;
+    return;
+  }
+  out[c.count] = profile_point_um{x_um, z_um};
+  if (t.y_known) ray_y_range(t, out[c.count], c);
+  ++c.count;
+}
+
+#if defined(RIDGELINE_DETAIL_SCAN_AVX2)
+static_assert(sizeof(profile_point_um) == 8 && offsetof(profile_point_um, x_um) == 0 &&
+                  offsetof(profile_point_um, z_um) == 4,
+              "map_ray_avx2 stores profile_point_um as x_um, z_um pairs");
+/// The sums of the four int64 lanes of v[0] .. v[3], in lanes 0 .. 3.
+RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_ALWAYS_INLINE __m256i ray_sum4(const __m256i* v) noexcept {
+  const __m256i a = _mm256_add_epi64(_mm256_unpacklo_epi64(v[0], v[1]), _mm256_unpackhi_epi64(v[0], v[1]));
+  const __m256i b = _mm256_add_epi64(_mm256_unpacklo_epi64(v[2], v[3]), _mm256_unpackhi_epi64(v[2], v[3]));
+  return _mm256_add_epi64(_mm256_permute2x128_si256(a, b, 0x20), _mm256_permute2x128_si256(a, b, 0x31));
+}
+/// Four lines at a time on AVX2, for a table at the pitch of 1 px: where all four points are
+/// measured, inside the image, between two nodes (not on one) and have four valid nodes around
+/// them (evaluate()'s cubic, its usual case), their 4 x 8 node values are four 32-byte loads
+/// (a point's nodes -1 .. 2 lie together: X, Z, X, Z, ...), the products weight x node are
+/// exact 32 x 32 -> 64-bit multiplications (vpmuldq), and the rounding of evaluate()'s
+/// round_shift(v, 32) is the high half of v + 2^31 - (v < 0) (the same integer: for v < 0,
+/// -floor((-v + 2^31) / 2^32) = floor((v + 2^31 - 1) / 2^32)). Any other group of four goes
+/// through evaluate() point by point. The same points and counts as the scalar loop, bit for
+/// bit (tests/calib/ray_table_test.cpp forces each path). 1280 points: 7.2 -> 2.4 us (bench_chain).
+RIDGELINE_DETAIL_TARGET_AVX2 inline void map_ray_avx2(const ray_table& t, const stripe_point* points,
+                                                      std::size_t line_count, profile_point_um* out,
+                                                      ray_map_counts& c) noexcept {
+  const std::uint32_t last_q8 = static_cast<std::uint32_t>(t.length_px() - 1) * 256u;
+  const std::ptrdiff_t line_values = 2 * static_cast<std::ptrdiff_t>(t.nodes_per_line);
+  const __m256i invalid = _mm256_set1_epi32(ray_table::invalid_node);
+  const __m256i half = _mm256_set1_epi64x(std::int64_t{1} << 31);
+  const __m256i zero = _mm256_setzero_si256();
+  std::size_t line = 0;
+  for (; line + 4 <= line_count; line += 4) {
+    const stripe_point* p = points + line;
+    std::int32_t pos[4];
+    bool usual = true;
+    for (int k = 0; k < 4; ++k) {
+      pos[k] = p[k].x.q8;
+      usual = usual & (p[k].source == point_source::measured) & (static_cast<std::uint32_t>(pos[k]) <= last_q8) &
+              ((pos[k] & 255) != 0);
+    }
+    if (usual) {
+      // Node -1 of the point's interval (value index 2 (line x nodes_per_line + i)).
+      const std::int32_t* base = t.nodes + line_values * static_cast<std::ptrdiff_t>(line);
+      __m256i r[4];
+      __m256i bad = zero;
+      for (int k = 0; k < 4; ++k) {
+        r[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(base + k * line_values + 2 * (pos[k] >> 8)));
+        bad = _mm256_or_si256(bad, _mm256_cmpeq_epi32(r[k], invalid));
+      }
+      if ((_mm256_movemask_ps(_mm256_castsi256_ps(bad)) & 0x55) == 0) {  // the X of the four nodes
+        __m256i px[4], pz[4];
+        for (int k = 0; k < 4; ++k) {
+          const __m256i w = _mm256_cvtepi32_epi64(
+              _mm_load_si128(reinterpret_cast<const __m128i*>(cubic_weights4_1px.w[pos[k] & 255].w)));
+          px[k] = _mm256_mul_epi32(r[k], w);                          // X of the nodes: the low halves
+          pz[k] = _mm256_mul_epi32(_mm256_srli_epi64(r[k], 32), w);  // Z: the high halves
+        }
+        __m256i sx = ray_sum4(px), sz = ray_sum4(pz);
+        sx = _mm256_add_epi64(_mm256_add_epi64(sx, half), _mm256_cmpgt_epi64(zero, sx));
+        sz = _mm256_add_epi64(_mm256_add_epi64(sz, half), _mm256_cmpgt_epi64(zero, sz));
+        // The high halves: X to the even int32 lanes, Z stays in the odd ones.
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + c.count),
+                            _mm256_blend_epi32(_mm256_srli_epi64(sx, 32), sz, 0xAA));
+        if (t.y_known)
+          for (int k = 0; k < 4; ++k) ray_y_range(t, out[c.count + static_cast<std::size_t>(k)], c);
+        c.count += 4;
+        continue;
+      }
+    }
+    for (int k = 0; k < 4; ++k) map_ray_point(t, line + static_cast<std::size_t>(k), p[k], out, c);
+  }
+  for (; line < line_count; ++line) map_ray_point(t, line, points[line], out, c);
+}
+#endif
+}  // namespace detail
+
 /// Maps points[0 .. line_count) (one per image line of the table's axis: for axis cols line = u
 /// and the point's x = v, for axis rows line = v and x = u) into out[0 .. count), as
 /// profile_mapping.hpp's map_profile_um does with the double path: measured points only, in
@@ -207,7 +338,10 @@ struct ray_mapping_stats {
 /// table, null pointers, out_capacity < line_count or line_count > the table's lines; ok
 /// otherwise, with `count` and `stats` filled. y_range false leaves the world-Y range out of
 /// `stats` (y_min_um = y_max_um = 0): two products and two comparisons a point, 1.4 us of the
-/// 8.4 a 1280-point profile takes (bench_chain), for a caller that does not report it.
+/// 8.4 a 1280-point profile took (bench_chain, before the AVX2 path), for a caller that does not report it.
+/// On x86-64 with AVX2 (at run time: the scan path of detail/event_scan.hpp, which
+/// set_scan_path forces) a table at the pitch of 1 px is mapped four points at a time
+/// (detail::map_ray_avx2), with the same results.
 inline status map_profile_ray_um(const ray_table& table, const stripe_point* points, std::size_t line_count,
                                  profile_point_um* out, std::size_t out_capacity, std::size_t& count,
                                  ray_mapping_stats& stats, bool y_range = true) noexcept {
@@ -216,42 +350,27 @@ inline status map_profile_ray_um(const ray_table& table, const stripe_point* poi
   if (table.nodes == nullptr || (line_count > 0 && (points == nullptr || out == nullptr)) ||
       out_capacity < line_count || line_count > static_cast<std::size_t>(table.lines()))
     return status::invalid_argument;
-  // The table and the counts as locals: the stores into `out` could alias a member of the
-  // caller's table or stats, and the compiler reloaded the table's fields at every point.
+  // The table as a local: the stores into `out` could alias a member of the caller's table,
+  // and the compiler reloaded the table's fields at every point.
   ray_table t = table;
   t.y_known = t.y_known && y_range;
-  std::uint32_t no_point = 0, gap_filled = 0, map_failed = 0, outside_image = 0;
-  std::int64_t y_lo = std::numeric_limits<std::int64_t>::max(), y_hi = std::numeric_limits<std::int64_t>::min();
-  for (std::size_t line = 0; line < line_count; ++line) {
-    const stripe_point& p = points[line];
-    if (p.source != point_source::measured) {
-      if (p.source == point_source::none) ++no_point;
-      else ++gap_filled;
-      continue;
-    }
-    std::int32_t x_um = 0, z_um = 0;
-    const status s = t.evaluate(static_cast<std::int32_t>(line), p.x.q8, x_um, z_um);
-    if (s != status::ok) {
-      if (s == status::not_found) ++map_failed;
-      else ++outside_image;
-      continue;
-    }
-    if (t.y_known) {
-      const std::int64_t y = t.y_linear_q20(x_um, z_um);
-      y_lo = y < y_lo ? y : y_lo;
-      y_hi = y > y_hi ? y : y_hi;
-    }
-    out[count++] = profile_point_um{x_um, z_um};
-  }
-  stats.no_point = no_point;
-  stats.gap_filled = gap_filled;
-  stats.map_failed = map_failed;
-  stats.outside_image = outside_image;
+  detail::ray_map_counts c;
+#if defined(RIDGELINE_DETAIL_SCAN_AVX2)
+  if (t.pitch_shift == 0 && ::ridgeline::detail::active_scan_path() >= ::ridgeline::detail::scan_path::avx2)
+    detail::map_ray_avx2(t, points, line_count, out, c);
+  else
+#endif
+    for (std::size_t line = 0; line < line_count; ++line) detail::map_ray_point(t, line, points[line], out, c);
+  count = c.count;
+  stats.no_point = c.no_point;
+  stats.gap_filled = c.gap_filled;
+  stats.map_failed = c.map_failed;
+  stats.outside_image = c.outside_image;
   stats.lines = static_cast<std::uint32_t>(line_count);
   stats.mapped = static_cast<std::uint32_t>(count);
   if (count > 0 && t.y_known) {
-    stats.y_min_um = table.y0_um + ray_table::round_shift(y_lo, ray_table::y_frac_bits);
-    stats.y_max_um = table.y0_um + ray_table::round_shift(y_hi, ray_table::y_frac_bits);
+    stats.y_min_um = table.y0_um + ray_table::round_shift(c.y_lo, ray_table::y_frac_bits);
+    stats.y_max_um = table.y0_um + ray_table::round_shift(c.y_hi, ray_table::y_frac_bits);
   }
   return status::ok;
 }
