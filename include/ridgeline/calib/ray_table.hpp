@@ -17,11 +17,11 @@
 // Memory: 8 bytes per node, nodes_per_line x lines, nodes_per_line = ((length - 1) >> shift) + 4
 // (the line's nodes plus one before its start and two past its end, so that the cubic has its
 // four nodes up to the image border). Pitch 1 px along columns: 640 x 480: 2.47 MB; 1280 x 256:
-// 2.65 MB; 1280 x 1024: 10.5 MB. Time (bench_chain, 1280 points, the head's: no world-Y
-// range): 1.7 ns a point on x86-64 with AVX2 (four points at a time, detail::map_ray_avx2:
-// 7.0 -> 2.2 us), 5.5 ns a point in the scalar loop (8.7 us before the Y range could be left
-// out, 10.4 before evaluate() was forced inline, 13.2 before the weights at 1 px came from a
-// table); the double path takes about 78 ns.
+// 2.65 MB; 1280 x 1024: 10.5 MB. Time (1280 points, the head's: no world-Y range): on x86-64
+// with AVX2, four points at a time (detail::map_ray_avx2), 2.9 ns a point in bench_chain (3.7 us
+// a profile, 7.0 before) and 1.7 ns with the table and the points in cache; the scalar loop
+// 5.5 ns (8.7 us a profile before the Y range could be left out, 10.4 before evaluate() was
+// forced inline, 13.2 before the weights at 1 px came from a table); the double path about 78 ns.
 //
 // Compared with calib/fixed_lut.hpp (a coarse 2-D grid with bilinear blends, 39.5 KB at 8 px
 // cells and up to 39 um off in the measuring range): the ray table is for heads with memory,
