@@ -369,7 +369,7 @@ TEST_CASE("ridgeline receive: a value the sensor did not measure is null, never 
 // refuses real-time scheduling (no CAP_SYS_NICE), the head runs at normal priority: checked so.
 namespace {
 struct sched_of {
-  int rt_priority = -1, policy = -1;
+  int rt_priority = -1, policy = -1, nice = 99;
 };
 sched_of task_sched(long tid) {
   std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
@@ -380,8 +380,9 @@ sched_of task_sched(long tid) {
   if (close == std::string::npos) return r;
   std::istringstream rest(all.substr(close + 2));
   std::string field;
-  // Fields 3 .. 39 then 40 (rt_priority) and 41 (policy).
+  // Fields 3 .. 39 then 40 (rt_priority) and 41 (policy); 19 is the nice value.
   for (int f = 3; f <= 41 && rest >> field; ++f) {
+    if (f == 19) r.nice = std::atoi(field.c_str());
     if (f == 40) r.rt_priority = std::atoi(field.c_str());
     if (f == 41) r.policy = std::atoi(field.c_str());
   }
@@ -427,13 +428,18 @@ TEST_CASE("head: --rt-priority 10 runs the acquisition at SCHED_FIFO 10 and the 
   const std::int64_t deadline = ridgeline::port::monotonic_now_ns() + 20000000000LL;
   while (h.counters().frames_processed < 20 && ridgeline::port::monotonic_now_ns() < deadline) ::usleep(5000);
   CHECK(h.counters().frames_processed >= 20);
-  int fifo_10 = 0;
+  int fifo_10 = 0, batch = 0, nice_5 = 0;
   sched_of processing;
   for (long tid : task_ids()) {
     const sched_of t = task_sched(tid);
     if (tid == runner_tid.load()) processing = t;
     else if (t.policy == SCHED_FIFO && t.rt_priority == 10) ++fifo_10;
+    batch += t.policy == SCHED_BATCH;
+    nice_5 += t.policy == SCHED_OTHER && t.nice == 5;
   }
+  // Beside a real-time processing the analysis stays SCHED_OTHER at nice 5 (not SCHED_BATCH).
+  CHECK(batch == 0);
+  CHECK(nice_5 == 1);
   stop = true;
   runner.join();
   CHECK(head_rc == 0);
@@ -447,6 +453,51 @@ TEST_CASE("head: --rt-priority 10 runs the acquisition at SCHED_FIFO 10 and the 
     CHECK(processing.policy == SCHED_OTHER);
   }
   CHECK(policy_after.load() == old_policy);  // run() gave the caller its policy back
+}
+
+// The analysis thread: SCHED_BATCH at nice 5 while the head runs at normal priority, the only
+// thread of the process so (the acquisition and the processing keep the caller's policy and
+// nice value). From /proc as above. (With --rt-priority it stays SCHED_OTHER: the test above.)
+TEST_CASE("head: the analysis thread runs SCHED_BATCH at nice 5, the acquisition and the processing as the caller") {
+  head::head_options o;
+  o.source = "sim";
+  o.sim_prerender = true;
+  o.period_us = 1000;
+  o.quiet = true;
+  head::head h;
+  REQUIRE(h.open(o).ok());
+  const sched_of caller = task_sched(static_cast<long>(::syscall(SYS_gettid)));
+  std::atomic<bool> stop{false};
+  std::atomic<long> runner_tid{0};
+  int head_rc = -1;
+  std::thread runner([&] {
+    runner_tid = static_cast<long>(::syscall(SYS_gettid));
+    head_rc = h.run(stop);
+  });
+  // A scan analysed (120 frames at 1 kHz): the analysis thread has set its policy by then.
+  const std::int64_t deadline = ridgeline::port::monotonic_now_ns() + 20000000000LL;
+  while (h.counters().scans_measured < 1 && ridgeline::port::monotonic_now_ns() < deadline) ::usleep(5000);
+  CHECK(h.counters().scans_measured >= 1);
+  int batch = 0, batch_nice_5 = 0, other = 0;
+  sched_of processing;
+  for (long tid : task_ids()) {
+    const sched_of t = task_sched(tid);
+    if (tid == runner_tid.load()) processing = t;
+    if (t.policy == SCHED_BATCH) {
+      ++batch;
+      batch_nice_5 += t.nice == 5;
+    } else if (t.policy != caller.policy || t.nice != caller.nice) {
+      ++other;
+    }
+  }
+  stop = true;
+  runner.join();
+  CHECK(head_rc == 0);
+  CHECK(batch == 1);
+  CHECK(batch_nice_5 == 1);
+  CHECK(other == 0);
+  CHECK(processing.policy == caller.policy);
+  CHECK(processing.nice == caller.nice);
 }
 
 }  // namespace ridgeline_test_head_map

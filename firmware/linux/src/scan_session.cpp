@@ -1,6 +1,8 @@
 // ridgeline-head: the scan session (scan_session.hpp).
 #include "scan_session.hpp"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -118,6 +120,7 @@ struct scan_session::worker {
   std::vector<std::uint8_t> mask;
   std::vector<std::int32_t> built_cells;
   bool quiet = true;
+  bool batch = true;  // scan_session_config::analysis_batch
   double true_volume_mm3 = -1.0;
 };
 
@@ -153,6 +156,7 @@ io::outcome make_session_config(const head_options& o, const calib::sensor_calib
   out.frames_per_scan = frames_per_scan;
   out.trigger = trigger;
   out.quiet = o.quiet;
+  out.analysis_batch = o.rt_priority < 2;
   out.preview_dir = o.preview_dir;
   out.z_only_profiles = o.z_only_profiles;
   out.chain = make_scan_volume_config(st);
@@ -273,6 +277,7 @@ io::outcome scan_session::open(const scan_session_config& c, port::message_sink&
   auto w = std::make_unique<worker>();
   w->mask.assign(cells, 0);
   w->quiet = c.quiet;
+  w->batch = c.analysis_batch;
   w->true_volume_mm3 = c.true_volume_mm3;
   w->measurement_frame.assign(proto::max_encoded_frame_bytes(proto::measurement_payload_bytes(max_regions)), 0);
   w->end_frame.assign(proto::max_encoded_frame_bytes(proto::scan_end_payload_bytes), 0);
@@ -320,10 +325,16 @@ void scan_session::send_unmeasured(const proto::scan_end_message& e) noexcept {
 void scan_session::analysis_loop() noexcept {
   worker& w = *w_;
   state& s = *s_;
-  // Below the acquisition and the processing (analysis_nice, for this thread alone): an
-  // analysis of a few ms must not hold a core that the acquisition's next trigger or the
-  // processing's next frame wakes up for; it has the scan's length to finish (a busy analysis
-  // is counted).
+  // Below the acquisition and the processing (analysis_policy at analysis_nice, for this
+  // thread alone): an analysis of a few ms must not hold a core that the acquisition's next
+  // trigger or the processing's next frame wakes up for; it has the scan's length to finish (a
+  // busy analysis is counted). SCHED_BATCH (no privilege needed) marks it CPU-bound: its
+  // wake-up does not preempt the thread running (beside a processing at normal priority only:
+  // scan_session_config::analysis_batch).
+  if (w.batch) {
+    sched_param batch{};
+    (void)pthread_setschedparam(pthread_self(), analysis_policy, &batch);
+  }
   (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), analysis_nice);
   std::unique_lock<std::mutex> lk(w.m);
   for (;;) {

@@ -19,6 +19,8 @@
 #ifndef RIDGELINE_HEAD_SCAN_SESSION_HPP
 #define RIDGELINE_HEAD_SCAN_SESSION_HPP
 
+#include <sched.h>
+
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
@@ -77,6 +79,11 @@ struct scan_session_config {
   bool z_only_profiles = false;
   /// The Z-only pitch, um; 0: the map's cell (the samples are the map's rows).
   std::int32_t z_pitch_um = 0;
+  /// The analysis thread at scan_session::analysis_policy (SCHED_BATCH) and analysis_nice;
+  /// false: SCHED_OTHER at analysis_nice. make_session_config gives false when the processing
+  /// is real-time (head_options::rt_priority >= 2), where SCHED_BATCH left more scans
+  /// unmeasured (bench_head: firmware/linux/README.md "Threads").
+  bool analysis_batch = true;
 };
 
 /// The session of the head's options (head_options: cell size, segmentation, material, policy,
@@ -114,7 +121,9 @@ struct frame_outcome {
 
 class scan_session {
  public:
-  /// The nice value of the analysis thread (it runs below the acquisition and the processing).
+  /// The scheduling of the analysis thread: SCHED_BATCH at nice 5, below the acquisition and
+  /// the processing (firmware/linux/README.md "Threads"; scan_session_config::analysis_batch).
+  static constexpr int analysis_policy = SCHED_BATCH;
   static constexpr int analysis_nice = 5;
   scan_session();
   ~scan_session();
