@@ -403,19 +403,27 @@ void scan_session::analysis_loop() noexcept {
     w.running = false;
     w.ready = true;
     analysing_ = false;
+    results_ready_.store(true, std::memory_order_release);
     w.done_cv.notify_all();
+    // The wake-up outside the lock: the processing it wakes takes the lock at once.
+    lk.unlock();
     if (notify_ != nullptr) notify_(notify_ctx_);
+    lk.lock();
   }
 }
 
-std::size_t scan_session::poll_results() noexcept {
+std::size_t scan_session::poll_results(bool wait_for_worker) noexcept {
   worker& w = *w_;
-  std::unique_lock<std::mutex> lk(w.m);
+  if (!wait_for_worker && !results_ready_.load(std::memory_order_acquire)) return 0;
+  std::unique_lock<std::mutex> lk(w.m, std::defer_lock);
+  if (wait_for_worker) lk.lock();
+  else if (!lk.try_lock()) return 0;
   if (!w.ready) return 0;
   // The frames are not touched by the worker until the next job, which only this thread gives.
   const bool measured = w.measured;
   const std::size_t mb = w.measurement_bytes, eb = w.end_bytes;
   w.ready = false;
+  results_ready_.store(false, std::memory_order_relaxed);
   lk.unlock();
   const std::int64_t t0 = monotonic_now_ns();
   if (mb > 0) (void)sink_->send_frame(w.measurement_frame.data(), mb);
@@ -440,7 +448,7 @@ bool scan_session::finish_analysis(std::int64_t timeout_ns) noexcept {
     std::unique_lock<std::mutex> lk(w.m);
     idle = w.done_cv.wait_for(lk, std::chrono::nanoseconds(timeout_ns), [&] { return !w.job && !w.running; });
   }
-  (void)poll_results();
+  (void)poll_results(true);
   return idle;
 }
 
@@ -572,7 +580,7 @@ void scan_session::end_scan() noexcept {
   head_counters& counters = *counters_;
   const std::int64_t t0 = monotonic_now_ns();
   active_ = false;
-  (void)poll_results();  // the previous scan's results first: the worker holds at most one
+  (void)poll_results(true);  // the previous scan's results first: the worker holds at most one
   const bool map_ok = s.with_chain([](auto& ch) { return ch.finish_map(); }) == status::ok;
   proto::scan_end_message e;
   e.scan_id = s.scan_id++;
@@ -607,7 +615,7 @@ void scan_session::end_scan() noexcept {
         std::unique_lock<std::mutex> lk(w.m);
         w.done_cv.wait_for(lk, std::chrono::milliseconds(1), [&] { return !w.job && !w.running; });
       }
-      (void)poll_results();
+      (void)poll_results(true);
       handed = hand();
     }
     counters.analysis_wait_ns += monotonic_now_ns() - tw;

@@ -166,8 +166,11 @@ class scan_session {
   bool end_lost_scan() noexcept;
 
   /// Sends what the analysis thread finished (the measurement and the scan-end of a scan), if
-  /// anything; push_frame does too. The number of scans whose results were sent.
-  std::size_t poll_results() noexcept;
+  /// anything; push_frame does too. The number of scans whose results were sent. Without
+  /// wait_for_worker it never blocks on the analysis thread (a results flag read first, then
+  /// a try_lock: the thread may hold the lock preempted at a lower priority, and the
+  /// processing polls at every frame); results it misses so are sent at the next call.
+  std::size_t poll_results(bool wait_for_worker = false) noexcept;
   /// Waits up to timeout_ns for the analysis thread to finish what it was given, then sends
   /// it (poll_results). true when nothing is left to analyse.
   bool finish_analysis(std::int64_t timeout_ns) noexcept;
@@ -230,6 +233,7 @@ class scan_session {
   bool (*may_wait_)(void*) = nullptr;
   void* may_wait_ctx_ = nullptr;
   std::atomic<bool> analysing_{false};
+  std::atomic<bool> results_ready_{false};  // worker::ready, for poll_results to look without the lock
   port::message_sink* sink_ = nullptr;
   head_counters* counters_ = nullptr;
   bool active_ = false;
