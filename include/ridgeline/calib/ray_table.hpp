@@ -276,7 +276,8 @@ RIDGELINE_DETAIL_TARGET_AVX2 RIDGELINE_ALWAYS_INLINE __m256i ray_sum4(const __m2
 /// round_shift(v, 32) is the high half of v + 2^31 - (v < 0) (the same integer: for v < 0,
 /// -floor((-v + 2^31) / 2^32) = floor((v + 2^31 - 1) / 2^32)). Any other group of four goes
 /// through evaluate() point by point. The same points and counts as the scalar loop, bit for
-/// bit (tests/calib/ray_table_test.cpp forces each path). 1280 points: 7.2 -> 2.4 us (bench_chain).
+/// bit (tests/calib/ray_table_test.cpp forces each path). 1280 points: 7.0 -> 3.7 us in bench_chain,
+/// 6.6 -> 2.2 us with the table and the points in cache.
 RIDGELINE_DETAIL_TARGET_AVX2 inline void map_ray_avx2(const ray_table& t, const stripe_point* points,
                                                       std::size_t line_count, profile_point_um* out,
                                                       ray_map_counts& c) noexcept {
