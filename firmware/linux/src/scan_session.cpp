@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -110,7 +111,10 @@ struct scan_session::worker {
   std::uint64_t last_timestamp_ns = 0;
   scan_analysis_config analysis{};
   // The results: the measurement and scan-end frames, ready to send.
-  bool ready = false, measured = false;
+  // ready: written under m; poll_results also reads it without m, to skip the lock when
+  // nothing is ready.
+  std::atomic<bool> ready{false};
+  bool measured = false;
   std::vector<std::uint8_t> measurement_frame, end_frame;
   std::size_t measurement_bytes = 0, end_bytes = 0;
   // The worker's own storage.
@@ -403,7 +407,6 @@ void scan_session::analysis_loop() noexcept {
     w.running = false;
     w.ready = true;
     analysing_ = false;
-    results_ready_.store(true, std::memory_order_release);
     w.done_cv.notify_all();
     // The wake-up outside the lock: the processing it wakes takes the lock at once.
     lk.unlock();
@@ -414,7 +417,7 @@ void scan_session::analysis_loop() noexcept {
 
 std::size_t scan_session::poll_results(bool wait_for_worker) noexcept {
   worker& w = *w_;
-  if (!wait_for_worker && !results_ready_.load(std::memory_order_acquire)) return 0;
+  if (!wait_for_worker && !w.ready.load(std::memory_order_acquire)) return 0;
   std::unique_lock<std::mutex> lk(w.m, std::defer_lock);
   if (wait_for_worker) lk.lock();
   else if (!lk.try_lock()) return 0;
@@ -423,7 +426,6 @@ std::size_t scan_session::poll_results(bool wait_for_worker) noexcept {
   const bool measured = w.measured;
   const std::size_t mb = w.measurement_bytes, eb = w.end_bytes;
   w.ready = false;
-  results_ready_.store(false, std::memory_order_relaxed);
   lk.unlock();
   const std::int64_t t0 = monotonic_now_ns();
   if (mb > 0) (void)sink_->send_frame(w.measurement_frame.data(), mb);

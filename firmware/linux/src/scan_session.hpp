@@ -233,7 +233,6 @@ class scan_session {
   bool (*may_wait_)(void*) = nullptr;
   void* may_wait_ctx_ = nullptr;
   std::atomic<bool> analysing_{false};
-  std::atomic<bool> results_ready_{false};  // worker::ready, for poll_results to look without the lock
   port::message_sink* sink_ = nullptr;
   head_counters* counters_ = nullptr;
   bool active_ = false;
